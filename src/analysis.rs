@@ -1,0 +1,163 @@
+//! Static analysis of the full structure with its joints: displacements for every load
+//! case (Eq. 1, K(k_J) U = F), reactions and strain energies (½ uᵀ K u per element and
+//! per joint, the form of Eqs. 12b-12c).
+#![allow(non_snake_case)]
+
+use crate::frame::Structure;
+use crate::linalg::SparseLlt;
+use crate::Error;
+use faer::Mat;
+
+/// Result of a full static solve.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    /// Displacements, n_dofs x n_cases (fixed DOFs are zero).
+    pub U: Mat<f64>,
+    /// Support reactions (fixed DOFs and springs to ground), n_dofs x n_cases.
+    pub reactions: Mat<f64>,
+    /// ½ u_eᵀ K_e u_e, n_elements x n_cases.
+    pub element_energy: Mat<f64>,
+    /// ½ θᵀ K_J θ, n_joints x n_cases.
+    pub joint_energy: Mat<f64>,
+    /// ½ k u² summed over springs to ground, per case.
+    pub ground_energy: Vec<f64>,
+    /// Total strain energy ½ Uᵀ K U = ½ Fᵀ U per case.
+    pub total_energy: Vec<f64>,
+}
+
+/// Factor K restricted to the free DOFs of `dofs` (global numbers, `index` maps global to
+/// local or None), reporting a mechanism by node and DOF.
+pub(crate) fn factor_restricted(
+    s: &Structure,
+    n: usize,
+    triplets: &[(usize, usize, f64)],
+    index: &[Option<usize>],
+    local_to_global: &[usize],
+) -> Result<SparseLlt, Error> {
+    let mut local = Vec::with_capacity(triplets.len());
+    let mut diag = vec![0.0f64; n];
+    for &(i, j, v) in triplets {
+        if let (Some(a), Some(b)) = (index[i], index[j]) {
+            local.push((a, b, v));
+            if a == b {
+                diag[a] += v;
+            }
+        }
+    }
+    // A DOF with no stiffness at all is the common mechanism; name it before factoring.
+    if let Some(a) = diag.iter().position(|&d| d <= 0.0) {
+        return Err(s.mechanism(local_to_global[a]).into());
+    }
+    // Symmetric diagonal scaling makes the pivot test below relative.
+    let scale: Vec<f64> = diag.iter().map(|d| 1.0 / d.sqrt()).collect();
+    for t in &mut local {
+        t.2 *= scale[t.0] * scale[t.1];
+    }
+    let llt = SparseLlt::factor(n, &local).map_err(|e| Error::from(s.mechanism(local_to_global[e.index])))?;
+    Ok(SparseLlt::with_scaling(llt, scale))
+}
+
+/// Solve K(k_J) U = F for every load case on the full structure.
+pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
+    s.check_parameters(params)?;
+    let mut t = s.structure_triplets();
+    t.extend(s.joint_triplets(params));
+    let n = s.n_free();
+    let llt = factor_restricted(s, n, &t, &s.free_index, &s.free)?;
+    let nc = s.n_cases();
+    let mut rhs = Mat::<f64>::zeros(n, nc);
+    for (a, &g) in s.free.iter().enumerate() {
+        for c in 0..nc {
+            rhs[(a, c)] = s.F[(g, c)];
+        }
+    }
+    let x = llt.solve(rhs.as_ref());
+    let mut U = Mat::<f64>::zeros(s.n_dofs(), nc);
+    for (a, &g) in s.free.iter().enumerate() {
+        for c in 0..nc {
+            U[(g, c)] = x[(a, c)];
+        }
+    }
+    check_not_near_singular(s, &t, &U)?;
+    Ok(postprocess(s, params, U))
+}
+
+/// A nearly singular K passes the pivot test but gives a residual far above round-off;
+/// report it as a mechanism at the DOF with the largest scaled displacement.
+fn check_not_near_singular(s: &Structure, t: &[(usize, usize, f64)], U: &Mat<f64>) -> Result<(), Error> {
+    let n = s.n_dofs();
+    for c in 0..U.ncols() {
+        let mut r = vec![0.0f64; n];
+        let mut mag = vec![0.0f64; n];
+        for &(i, j, v) in t {
+            r[i] += v * U[(j, c)];
+            mag[i] += (v * U[(j, c)]).abs();
+        }
+        let fnorm: f64 = (0..n).map(|g| s.F[(g, c)].abs()).fold(0.0, f64::max);
+        let worst = s
+            .free
+            .iter()
+            .map(|&g| ((r[g] - s.F[(g, c)]).abs(), mag[g]))
+            .fold(0.0f64, |acc, (res, m)| acc.max(res / (m + fnorm).max(f64::MIN_POSITIVE)));
+        if !(worst < 1e-6) {
+            let g = s
+                .free
+                .iter()
+                .copied()
+                .max_by(|&a, &b| U[(a, c)].abs().partial_cmp(&U[(b, c)].abs()).unwrap_or(std::cmp::Ordering::Equal))
+                .unwrap_or(0);
+            return Err(s.mechanism(g).into());
+        }
+    }
+    Ok(())
+}
+
+/// Reactions and energies from displacements.
+pub fn postprocess(s: &Structure, params: &[Vec<f64>], U: Mat<f64>) -> Solution {
+    let n = s.n_dofs();
+    let nc = U.ncols();
+    let mut internal = Mat::<f64>::zeros(n, nc);
+    let mut element_energy = Mat::<f64>::zeros(s.elements.len(), nc);
+    for (ei, e) in s.elements.iter().enumerate() {
+        for c in 0..nc {
+            let mut en = 0.0;
+            for i in 0..12 {
+                let f: f64 = (0..12).map(|j| e.K[i][j] * U[(e.dofs[j], c)]).sum();
+                internal[(e.dofs[i], c)] += f;
+                en += 0.5 * f * U[(e.dofs[i], c)];
+            }
+            element_energy[(ei, c)] = en;
+        }
+    }
+    let mut joint_energy = Mat::<f64>::zeros(s.joints.len(), nc);
+    for (ji, (j, k)) in s.joints.iter().zip(params).enumerate() {
+        let KJ = j.model.stiffness(k);
+        for c in 0..nc {
+            let mut en = 0.0;
+            for a in 0..j.dofs.len() {
+                let f: f64 = (0..j.dofs.len()).map(|b| KJ[(a, b)] * U[(j.dofs[b], c)]).sum();
+                internal[(j.dofs[a], c)] += f;
+                en += 0.5 * f * U[(j.dofs[a], c)];
+            }
+            joint_energy[(ji, c)] = en;
+        }
+    }
+    let mut reactions = Mat::<f64>::zeros(n, nc);
+    let mut ground_energy = vec![0.0; nc];
+    for c in 0..nc {
+        for g in 0..n {
+            if s.fixed[g] {
+                reactions[(g, c)] = internal[(g, c)] - s.F[(g, c)];
+            }
+        }
+        for &(g, k) in &s.ground {
+            reactions[(g, c)] -= k * U[(g, c)];
+            ground_energy[c] += 0.5 * k * U[(g, c)] * U[(g, c)];
+        }
+    }
+    let total_energy = (0..nc)
+        .map(|c| (0..n).map(|g| 0.5 * s.F[(g, c)] * U[(g, c)]).sum())
+        .collect();
+    Solution { U, reactions, element_energy, joint_energy, ground_energy, total_energy }
+}
+

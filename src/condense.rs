@@ -1,0 +1,201 @@
+//! Static condensation (paper section III) of the structure *without* its joints onto a
+//! retained DOF set R (measured DOFs plus every joint rotation), once:
+//!
+//! K_R = K_RR − K_RC K_CC⁻¹ K_CR,   F_R = F_R − K_RC K_CC⁻¹ F_C
+//!
+//! with one sparse factorization of K_CC and all retained columns solved at once. Any
+//! joint parameter vector is then solved on the small system (K_R + K_J) U_R = F_R (Eq. 4).
+#![allow(non_snake_case)]
+
+use crate::frame::{FrameError, Structure};
+use crate::linalg::dense_llt;
+use crate::Error;
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+
+/// One joint's rotations in retained numbering (None where the rotation is fixed).
+#[derive(Debug, Clone)]
+pub struct CondensedJoint {
+    pub dofs: Vec<Option<usize>>,
+}
+
+/// The condensed system. Immutable; cheap to solve for any joint parameters.
+#[derive(Debug, Clone)]
+pub struct Condensed {
+    /// Retained global DOFs, in retained order.
+    pub retained: Vec<usize>,
+    /// Reduced stiffness of the structure without joints, r x r.
+    pub K_R: Mat<f64>,
+    /// Reduced loads, r x n_cases.
+    pub F_R: Mat<f64>,
+    pub joints: Vec<CondensedJoint>,
+    /// Condensed (eliminated) free global DOFs.
+    pub condensed: Vec<usize>,
+    /// K_CC⁻¹ K_CR (n_c x r) and K_CC⁻¹ F_C (n_c x n_cases) to recover U_C.
+    pub recover_X: Mat<f64>,
+    pub recover_Y: Mat<f64>,
+}
+
+/// Condense onto `extra` (global DOFs, e.g. the measured ones) plus every free joint
+/// rotation. Fixed DOFs in `extra` are an error: they have no unknown to retain.
+pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
+    let n_dofs = s.n_dofs();
+    let mut is_ret = vec![false; n_dofs];
+    let mut retained = vec![];
+    let add = |g: usize, is_ret: &mut Vec<bool>, retained: &mut Vec<usize>| {
+        if !is_ret[g] {
+            is_ret[g] = true;
+            retained.push(g);
+        }
+    };
+    for j in &s.joints {
+        for &g in j.dofs.iter() {
+            if !s.fixed[g] {
+                add(g, &mut is_ret, &mut retained);
+            }
+        }
+    }
+    for &g in extra {
+        if g >= n_dofs {
+            return Err(Error::InvalidArgument(format!("retained DOF {g} out of range (n_dofs = {n_dofs})")));
+        }
+        if s.fixed[g] {
+            return Err(FrameError::FixedDof { label: s.labels[g].to_string(), role: "retained" }.into());
+        }
+        add(g, &mut is_ret, &mut retained);
+    }
+    let r = retained.len();
+    let mut r_index = vec![None; n_dofs];
+    for (a, &g) in retained.iter().enumerate() {
+        r_index[g] = Some(a);
+    }
+    let mut c_index = vec![None; n_dofs];
+    let mut condensed = vec![];
+    for &g in &s.free {
+        if !is_ret[g] {
+            c_index[g] = Some(condensed.len());
+            condensed.push(g);
+        }
+    }
+    let nc_dof = condensed.len();
+    let ncase = s.n_cases();
+    let t = s.structure_triplets();
+    let mut K_R = Mat::<f64>::zeros(r, r);
+    let mut K_CR = Mat::<f64>::zeros(nc_dof, r);
+    let mut cr_entries = vec![];
+    for &(i, j, v) in &t {
+        match (r_index[i], r_index[j], c_index[i]) {
+            (Some(a), Some(b), _) => K_R[(a, b)] += v,
+            (None, Some(b), Some(ci)) => {
+                K_CR[(ci, b)] += v;
+                cr_entries.push((ci, b, v));
+            }
+            _ => {}
+        }
+    }
+    let mut F_R = Mat::<f64>::zeros(r, ncase);
+    for (a, &g) in retained.iter().enumerate() {
+        for c in 0..ncase {
+            F_R[(a, c)] = s.F[(g, c)];
+        }
+    }
+    let (recover_X, recover_Y) = if nc_dof > 0 {
+        let llt = crate::analysis::factor_restricted(s, nc_dof, &t, &c_index, &condensed)?;
+        let mut rhs = Mat::<f64>::zeros(nc_dof, r + ncase);
+        rhs.as_mut().submatrix_mut(0, 0, nc_dof, r).copy_from(K_CR.as_ref());
+        for (ci, &g) in condensed.iter().enumerate() {
+            for c in 0..ncase {
+                rhs[(ci, r + c)] = s.F[(g, c)];
+            }
+        }
+        llt.solve_in_place(rhs.as_mut());
+        let X = rhs.as_ref().submatrix(0, 0, nc_dof, r).to_owned();
+        let Y = rhs.as_ref().submatrix(0, r, nc_dof, ncase).to_owned();
+        // K_RC X and K_RC Y through the sparse K_CR entries only.
+        for &(ci, b, v) in &cr_entries {
+            for a in 0..r {
+                K_R[(b, a)] -= v * X[(ci, a)];
+            }
+            for c in 0..ncase {
+                F_R[(b, c)] -= v * Y[(ci, c)];
+            }
+        }
+        (X, Y)
+    } else {
+        (Mat::zeros(0, r), Mat::zeros(0, ncase))
+    };
+    // Symmetrize away round-off.
+    for a in 0..r {
+        for b in 0..a {
+            let m = 0.5 * (K_R[(a, b)] + K_R[(b, a)]);
+            K_R[(a, b)] = m;
+            K_R[(b, a)] = m;
+        }
+    }
+    let joints = s.joints.iter().map(|j| CondensedJoint { dofs: j.dofs.iter().map(|&g| r_index[g]).collect() }).collect();
+    Ok(Condensed { retained, K_R, F_R, joints, condensed, recover_X, recover_Y })
+}
+
+impl Condensed {
+    pub fn n_retained(&self) -> usize {
+        self.retained.len()
+    }
+
+    /// Scatter Σ_i k_i G_i of every joint into an r x r matrix (added to `K`).
+    pub fn add_joints(&self, s: &Structure, params: &[Vec<f64>], K: &mut Mat<f64>) {
+        for ((cj, jd), k) in self.joints.iter().zip(&s.joints).zip(params) {
+            let KJ = jd.model.stiffness(k);
+            self.scatter(cj, KJ.as_ref(), 1.0, K);
+        }
+    }
+
+    /// K += alpha * M where M lives on the joint's 3n rotations.
+    pub fn scatter(&self, cj: &CondensedJoint, M: faer::MatRef<'_, f64>, alpha: f64, K: &mut Mat<f64>) {
+        for (a, ra) in cj.dofs.iter().enumerate() {
+            let Some(ra) = *ra else { continue };
+            for (b, rb) in cj.dofs.iter().enumerate() {
+                let Some(rb) = *rb else { continue };
+                K[(ra, rb)] += alpha * M[(a, b)];
+            }
+        }
+    }
+
+    /// K_overall = K_R + K_J(k) (Eq. 4).
+    pub fn K_overall(&self, s: &Structure, params: &[Vec<f64>]) -> Mat<f64> {
+        let mut K = self.K_R.clone();
+        self.add_joints(s, params, &mut K);
+        K
+    }
+
+    /// U_R for every load case: (K_R + K_J) U_R = F_R.
+    pub fn solve(&self, s: &Structure, params: &[Vec<f64>]) -> Result<Mat<f64>, Error> {
+        s.check_parameters(params)?;
+        self.solve_unchecked(s, params)
+    }
+
+    pub(crate) fn solve_unchecked(&self, s: &Structure, params: &[Vec<f64>]) -> Result<Mat<f64>, Error> {
+        let K = self.K_overall(s, params);
+        let llt = dense_llt(K.as_ref()).map_err(|e| Error::from(s.mechanism(self.retained[e.index])))?;
+        Ok(llt.solve(self.F_R.as_ref()))
+    }
+
+    /// Full displacements (n_dofs x n_cases) from retained ones: U_C = K_CC⁻¹(F_C − K_CR U_R).
+    pub fn expand(&self, s: &Structure, U_R: &Mat<f64>) -> Mat<f64> {
+        let nc = U_R.ncols();
+        let mut U = Mat::<f64>::zeros(s.n_dofs(), nc);
+        for (a, &g) in self.retained.iter().enumerate() {
+            for c in 0..nc {
+                U[(g, c)] = U_R[(a, c)];
+            }
+        }
+        if !self.condensed.is_empty() {
+            let XU = &self.recover_X * U_R;
+            for (ci, &g) in self.condensed.iter().enumerate() {
+                for c in 0..nc {
+                    U[(g, c)] = self.recover_Y[(ci, c)] - XU[(ci, c)];
+                }
+            }
+        }
+        U
+    }
+}

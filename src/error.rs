@@ -1,0 +1,19 @@
+//! The crate-level error: one variant per module's error enum.
+
+use crate::frame::FrameError;
+use crate::io::IoError;
+use crate::joint::JointError;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Frame(#[from] FrameError),
+    #[error(transparent)]
+    Joint(#[from] JointError),
+    #[error(transparent)]
+    Io(#[from] IoError),
+    #[error("invalid argument: {0}")]
+    InvalidArgument(String),
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,54 @@
+//! Bundled example models, loadable by name: `cube` (paper section VI-A) and `car`
+//! (a body-in-white stick model with the counts of section VI-B; see docs/car.md).
+
+pub mod car;
+pub mod cube;
+
+use crate::frame::model::{Dof, DofLabel, Load, LoadCase, Model};
+use rand::{Rng, SeedableRng};
+use std::collections::BTreeMap;
+
+/// Names of the bundled examples.
+pub const NAMES: [&str; 2] = ["cube", "car"];
+
+/// A bundled example by name.
+pub fn by_name(name: &str) -> Option<Model> {
+    match name {
+        "cube" => Some(cube::cube()),
+        "car" => Some(car::car()),
+        _ => None,
+    }
+}
+
+/// `n` seeded load cases with forces in [-f, f] N and moments in [-m, m] N·m on every
+/// component at each of `nodes` (the far ends of the joint's branches, as in section VI).
+pub fn far_end_loads(nodes: &[u64], n: usize, f: f64, m: f64, seed: u64) -> Vec<LoadCase> {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    (0..n)
+        .map(|c| LoadCase {
+            name: format!("case{:02}", c + 1),
+            loads: nodes
+                .iter()
+                .flat_map(|&node| Dof::ALL.map(|dof| (node, dof)))
+                .map(|(node, dof)| {
+                    let s = if dof.is_rotation() { m } else { f };
+                    Load { node, branch: None, dof, value: rng.random_range(-s..s) }
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// Sensor sets `joint` (the joint's 3 translations and 3 rotations per branch) and
+/// `away` (those plus all six DOFs of each far-end node).
+pub fn joint_sensor_sets(node: u64, branches: &[u64], far: &[u64]) -> BTreeMap<String, Vec<DofLabel>> {
+    let mut joint: Vec<DofLabel> = Dof::ALL[..3].iter().map(|&dof| DofLabel { node, branch: None, dof }).collect();
+    for &b in branches {
+        joint.extend(Dof::ALL[3..].iter().map(|&dof| DofLabel { node, branch: Some(b), dof }));
+    }
+    let mut away = joint.clone();
+    for &f in far {
+        away.extend(Dof::ALL.iter().map(|&dof| DofLabel { node: f, branch: None, dof }));
+    }
+    BTreeMap::from([("joint".to_string(), joint), ("away".to_string(), away)])
+}

@@ -1,0 +1,545 @@
+//! Validation, DOF numbering and assembly: [`Model`] -> [`Structure`].
+//!
+//! DOF numbering: every node has ux, uy, uz; an ordinary node has rx, ry, rz; a joint
+//! node has three rotations per branch instead (so a 3-branch joint has 12 DOFs).
+//! Rigid uncoupled springs tie two branch rotations into one DOF. Fixed DOFs are
+//! numbered too (they count in `n_dofs`) and eliminated when solving.
+#![allow(non_snake_case)]
+
+use super::element::{self, AxesError, Frame3, Mat12};
+use super::model::{Dof, DofLabel, JointModelKind, Model, Section};
+use super::FrameError;
+use crate::joint::{JointError, JointModel};
+use crate::Error;
+use faer::Mat;
+use std::collections::{BTreeMap, HashMap, HashSet};
+
+/// One assembled element.
+#[derive(Debug, Clone)]
+pub struct ElementData {
+    pub id: u64,
+    pub nodes: [u64; 2],
+    /// Global DOF numbers of its 12 end DOFs.
+    pub dofs: [usize; 12],
+    pub L: f64,
+    /// Principal frame (rows x, y', z').
+    pub lam: Frame3,
+    pub k_local: Mat12,
+    pub K: Mat12,
+}
+
+/// One assembled joint: its parametrization and the global DOFs of its 3n rotations.
+#[derive(Debug, Clone)]
+pub struct JointData {
+    pub id: String,
+    pub node: u64,
+    pub branches: Vec<u64>,
+    pub model: JointModel,
+    /// Global DOF of rotation component c of branch b at index 3b + c.
+    pub dofs: Vec<usize>,
+    /// Global DOFs of the joint node's translations.
+    pub translations: [usize; 3],
+    /// Nominal parameters from the model file.
+    pub nominal: Vec<f64>,
+}
+
+/// The validated, numbered structure. Immutable once built.
+#[derive(Debug, Clone)]
+pub struct Structure {
+    pub model: Model,
+    /// One label per global DOF (for tied DOFs, the first branch's label).
+    pub labels: Vec<DofLabel>,
+    pub fixed: Vec<bool>,
+    /// Global DOF -> index among free DOFs.
+    pub free_index: Vec<Option<usize>>,
+    /// Free DOFs in order.
+    pub free: Vec<usize>,
+    pub elements: Vec<ElementData>,
+    /// Springs to ground (global DOF, k).
+    pub ground: Vec<(usize, f64)>,
+    pub joints: Vec<JointData>,
+    /// Global load vectors, one column per load case (n_dofs x n_cases).
+    pub F: Mat<f64>,
+    pub case_names: Vec<String>,
+    label_index: HashMap<DofLabel, usize>,
+}
+
+fn finite(what: impl Fn() -> String, v: f64) -> Result<(), FrameError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(FrameError::NonFinite { what: what(), value: v })
+    }
+}
+
+fn check_section(s: &Section) -> Result<(), FrameError> {
+    let props: [(&'static str, f64); 6] =
+        [("E", s.E), ("G", s.G), ("A", s.A), ("Iy", s.Iy), ("Iz", s.Iz), ("J", s.J)];
+    for (p, v) in props {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(FrameError::NonPositiveProperty { section: s.id.clone(), property: p, value: v });
+        }
+    }
+    finite(|| format!("section '{}' Iyz", s.id), s.Iyz)?;
+    if s.Iy * s.Iz - s.Iyz * s.Iyz <= 0.0 {
+        return Err(FrameError::NonPositiveProperty {
+            section: s.id.clone(),
+            property: "Iy*Iz - Iyz^2",
+            value: s.Iy * s.Iz - s.Iyz * s.Iyz,
+        });
+    }
+    for (p, v) in [("Asy", s.Asy), ("Asz", s.Asz)] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(FrameError::NonPositiveProperty { section: s.id.clone(), property: p, value: v });
+            }
+        }
+    }
+    Ok(())
+}
+
+struct Dsu(Vec<usize>);
+impl Dsu {
+    fn find(&mut self, i: usize) -> usize {
+        let mut r = i;
+        while self.0[r] != r {
+            r = self.0[r];
+        }
+        self.0[i] = r;
+        r
+    }
+    fn union(&mut self, a: usize, b: usize) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra != rb {
+            let (lo, hi) = (ra.min(rb), ra.max(rb));
+            self.0[hi] = lo;
+        }
+    }
+}
+
+impl Structure {
+    /// Validate and number a model. Every id, property, geometry and joint is checked;
+    /// the first problem found is returned as a named error.
+    pub fn build(model: &Model) -> Result<Structure, Error> {
+        if model.format != super::model::MODEL_FORMAT {
+            return Err(FrameError::Format { found: model.format.clone(), expected: super::model::MODEL_FORMAT }.into());
+        }
+        if model.nodes.is_empty() {
+            return Err(FrameError::Empty.into());
+        }
+        // Nodes
+        let mut node_xyz: HashMap<u64, [f64; 3]> = HashMap::new();
+        for n in &model.nodes {
+            for (c, v) in n.xyz.iter().enumerate() {
+                finite(|| format!("node {} coordinate {}", n.id, ["x", "y", "z"][c]), *v)?;
+            }
+            if node_xyz.insert(n.id, n.xyz).is_some() {
+                return Err(FrameError::DuplicateId { kind: "node", id: n.id.to_string() }.into());
+            }
+        }
+        // Sections
+        let mut sections: HashMap<&str, &Section> = HashMap::new();
+        for s in &model.sections {
+            check_section(s)?;
+            if sections.insert(s.id.as_str(), s).is_some() {
+                return Err(FrameError::DuplicateId { kind: "section", id: s.id.clone() }.into());
+            }
+        }
+        // Elements (ids, references)
+        let mut elem_ids = HashSet::new();
+        let mut attached: HashMap<u64, Vec<u64>> = HashMap::new();
+        for e in &model.elements {
+            if !elem_ids.insert(e.id) {
+                return Err(FrameError::DuplicateId { kind: "element", id: e.id.to_string() }.into());
+            }
+            for n in e.nodes {
+                if !node_xyz.contains_key(&n) {
+                    return Err(FrameError::UnknownId { owner: format!("element {}", e.id), kind: "node", id: n.to_string() }.into());
+                }
+            }
+            if e.nodes[0] == e.nodes[1] {
+                return Err(FrameError::SameNodes { element: e.id, node: e.nodes[0] }.into());
+            }
+            if !sections.contains_key(e.section.as_str()) {
+                return Err(FrameError::UnknownId { owner: format!("element {}", e.id), kind: "section", id: e.section.clone() }.into());
+            }
+            if let Some(v) = e.orientation {
+                for x in v {
+                    finite(|| format!("element {} orientation", e.id), x)?;
+                }
+            }
+            for n in e.nodes {
+                attached.entry(n).or_default().push(e.id);
+            }
+        }
+        // Joints
+        let mut joint_at: HashMap<u64, usize> = HashMap::new();
+        let mut joint_ids = HashSet::new();
+        let mut joint_models = vec![];
+        for (ji, j) in model.joints.iter().enumerate() {
+            if !joint_ids.insert(j.id.clone()) {
+                return Err(FrameError::DuplicateId { kind: "joint", id: j.id.clone() }.into());
+            }
+            if !node_xyz.contains_key(&j.node) {
+                return Err(FrameError::UnknownId { owner: format!("joint '{}'", j.id), kind: "node", id: j.node.to_string() }.into());
+            }
+            if let Some(&other) = joint_at.get(&j.node) {
+                return Err(JointError::TwoJointsAtNode { node: j.node, first: model.joints[other].id.clone(), second: j.id.clone() }.into());
+            }
+            joint_at.insert(j.node, ji);
+            let here = attached.get(&j.node).cloned().unwrap_or_default();
+            let mut seen = HashSet::new();
+            for &b in &j.branches {
+                if !elem_ids.contains(&b) {
+                    return Err(FrameError::UnknownId { owner: format!("joint '{}'", j.id), kind: "element", id: b.to_string() }.into());
+                }
+                if !here.contains(&b) {
+                    return Err(JointError::BranchNotAttached { joint: j.id.clone(), element: b, node: j.node }.into());
+                }
+                if !seen.insert(b) {
+                    return Err(JointError::DuplicateBranch { joint: j.id.clone(), element: b }.into());
+                }
+            }
+            if let Some(&e) = here.iter().find(|e| !j.branches.contains(e)) {
+                return Err(JointError::UnlistedElement { joint: j.id.clone(), element: e, node: j.node }.into());
+            }
+            let jm = JointModel::new(&j.id, j.model, j.branches.len(), &j.rigid)?;
+            jm.check(&j.id, &j.parameters)?;
+            joint_models.push(jm);
+        }
+
+        // DOF numbering (before ties).
+        let mut labels: Vec<DofLabel> = vec![];
+        let mut label_index: HashMap<DofLabel, usize> = HashMap::new();
+        let mut push = |l: DofLabel, labels: &mut Vec<DofLabel>| {
+            label_index.insert(l, labels.len());
+            labels.push(l);
+        };
+        for n in &model.nodes {
+            for d in &Dof::ALL[..3] {
+                push(DofLabel { node: n.id, branch: None, dof: *d }, &mut labels);
+            }
+            match joint_at.get(&n.id) {
+                None => {
+                    for d in &Dof::ALL[3..] {
+                        push(DofLabel { node: n.id, branch: None, dof: *d }, &mut labels);
+                    }
+                }
+                Some(&ji) => {
+                    for &b in &model.joints[ji].branches {
+                        for d in &Dof::ALL[3..] {
+                            push(DofLabel { node: n.id, branch: Some(b), dof: *d }, &mut labels);
+                        }
+                    }
+                }
+            }
+        }
+        // Ties from rigid springs: merge, then renumber compactly.
+        let mut dsu = Dsu((0..labels.len()).collect());
+        for (ji, j) in model.joints.iter().enumerate() {
+            for &(a, b, c) in &joint_models[ji].ties {
+                let la = DofLabel { node: j.node, branch: Some(j.branches[a]), dof: Dof::from_index(3 + c) };
+                let lb = DofLabel { node: j.node, branch: Some(j.branches[b]), dof: Dof::from_index(3 + c) };
+                dsu.union(label_index[&la], label_index[&lb]);
+            }
+        }
+        let mut compact = vec![usize::MAX; labels.len()];
+        let mut new_labels = vec![];
+        for i in 0..labels.len() {
+            let r = dsu.find(i);
+            if compact[r] == usize::MAX {
+                compact[r] = new_labels.len();
+                new_labels.push(labels[r]);
+            }
+            compact[i] = compact[r];
+        }
+        let label_index: HashMap<DofLabel, usize> = label_index.into_iter().map(|(l, i)| (l, compact[i])).collect();
+        let labels = new_labels;
+        let n_dofs = labels.len();
+
+        let rot_dofs = |node: u64, elem: Option<u64>| -> [usize; 3] {
+            let branch = elem.filter(|_| joint_at.contains_key(&node));
+            [3, 4, 5].map(|d| label_index[&DofLabel { node, branch, dof: Dof::from_index(d) }])
+        };
+        let trans_dofs = |node: u64| -> [usize; 3] {
+            [0, 1, 2].map(|d| label_index[&DofLabel { node, branch: None, dof: Dof::from_index(d) }])
+        };
+
+        // Elements
+        let mut elements = vec![];
+        for e in &model.elements {
+            let sec = sections[e.section.as_str()];
+            let p = element::principal(sec);
+            let (L, lam) = element::axes(node_xyz[&e.nodes[0]], node_xyz[&e.nodes[1]], e.orientation, p.alpha).map_err(|err| match err {
+                AxesError::ZeroLength => FrameError::ZeroLength { element: e.id, a: e.nodes[0], b: e.nodes[1] },
+                AxesError::OrientationParallel => FrameError::OrientationParallel { element: e.id },
+            })?;
+            let k_local = element::k_local(sec, L);
+            let K = element::k_global(&k_local, &lam);
+            let mut dofs = [0usize; 12];
+            for (end, &n) in e.nodes.iter().enumerate() {
+                let t = trans_dofs(n);
+                let r = rot_dofs(n, Some(e.id));
+                dofs[6 * end..6 * end + 3].copy_from_slice(&t);
+                dofs[6 * end + 3..6 * end + 6].copy_from_slice(&r);
+            }
+            elements.push(ElementData { id: e.id, nodes: e.nodes, dofs, L, lam, k_local, K });
+        }
+
+        // Joints' global DOFs
+        let mut joints = vec![];
+        for (ji, j) in model.joints.iter().enumerate() {
+            let mut dofs = vec![];
+            for &b in &j.branches {
+                dofs.extend(rot_dofs(j.node, Some(b)));
+            }
+            joints.push(JointData {
+                id: j.id.clone(),
+                node: j.node,
+                branches: j.branches.clone(),
+                model: joint_models[ji].clone(),
+                dofs,
+                translations: trans_dofs(j.node),
+                nominal: j.parameters.clone(),
+            });
+        }
+
+        let mut s = Structure {
+            model: model.clone(),
+            labels,
+            fixed: vec![false; n_dofs],
+            free_index: vec![],
+            free: vec![],
+            elements,
+            ground: vec![],
+            joints,
+            F: Mat::zeros(n_dofs, 0),
+            case_names: vec![],
+            label_index,
+        };
+        // Supports: at a joint node a rotation support acts on every branch.
+        let mut fixed = vec![false; n_dofs];
+        let mut ground = vec![];
+        let st = &s;
+        for s in &model.supports {
+            let what = format!("support at node {}", s.node);
+            let targets = |d: Dof| -> Result<Vec<usize>, FrameError> {
+                match joint_at.get(&s.node) {
+                    Some(&ji) if d.is_rotation() => Ok(model.joints[ji]
+                        .branches
+                        .iter()
+                        .map(|&b| st.label_index[&DofLabel { node: s.node, branch: Some(b), dof: d }])
+                        .collect()),
+                    _ => st.dof_of(&what, &DofLabel { node: s.node, branch: None, dof: d }).map(|g| vec![g]),
+                }
+            };
+            for &d in &s.fixed {
+                for g in targets(d)? {
+                    fixed[g] = true;
+                }
+            }
+            for sp in &s.springs {
+                if !(sp.k.is_finite() && sp.k > 0.0) {
+                    return Err(FrameError::NonFinite { what: format!("{what}: spring on {}", sp.dof), value: sp.k }.into());
+                }
+                for g in targets(sp.dof)? {
+                    ground.push((g, sp.k));
+                }
+            }
+        }
+        let mut free_index = vec![None; n_dofs];
+        let mut free = vec![];
+        for g in 0..n_dofs {
+            if !fixed[g] {
+                free_index[g] = Some(free.len());
+                free.push(g);
+            }
+        }
+
+        // Loads
+        let mut case_names = vec![];
+        let mut seen_cases = HashSet::new();
+        let mut F = Mat::<f64>::zeros(n_dofs, model.load_cases.len());
+        for (c, lc) in model.load_cases.iter().enumerate() {
+            if !seen_cases.insert(lc.name.clone()) {
+                return Err(FrameError::DuplicateId { kind: "load case", id: lc.name.clone() }.into());
+            }
+            case_names.push(lc.name.clone());
+            for ld in &lc.loads {
+                let what = format!("load case '{}'", lc.name);
+                finite(|| format!("{what}: load at node {} {}", ld.node, ld.dof), ld.value)?;
+                let l = DofLabel { node: ld.node, branch: ld.branch, dof: ld.dof };
+                let g = s.dof_of(&what, &l)?;
+                F[(g, c)] += ld.value;
+            }
+        }
+
+        s.fixed = fixed;
+        s.free_index = free_index;
+        s.free = free;
+        s.ground = ground;
+        s.F = F;
+        s.case_names = case_names;
+        // Sensor sets must resolve too.
+        for (name, set) in &model.sensors {
+            for l in set {
+                s.dof_of(&format!("sensor set '{name}'"), l)?;
+            }
+        }
+        Ok(s)
+    }
+
+    pub fn n_dofs(&self) -> usize {
+        self.labels.len()
+    }
+
+    pub fn n_free(&self) -> usize {
+        self.free.len()
+    }
+
+    pub fn n_cases(&self) -> usize {
+        self.case_names.len()
+    }
+
+    /// Global DOF of a user label; a translation at a joint may name a branch (ignored).
+    pub fn dof_of(&self, what: &str, l: &DofLabel) -> Result<usize, FrameError> {
+        let is_joint = self.joints.iter().any(|j| j.node == l.node);
+        if !self.model.nodes.iter().any(|n| n.id == l.node) {
+            return Err(FrameError::UnknownId { owner: what.into(), kind: "node", id: l.node.to_string() });
+        }
+        let key = match (is_joint, l.branch, l.dof.is_rotation()) {
+            (false, Some(b), _) => return Err(FrameError::BranchNotAllowed { what: what.into(), node: l.node, branch: b }),
+            (true, None, true) => return Err(FrameError::BranchRequired { what: what.into(), label: l.to_string(), node: l.node }),
+            (true, Some(b), false) => {
+                let j = self.joints.iter().find(|j| j.node == l.node).expect("joint node");
+                if !j.branches.contains(&b) {
+                    return Err(FrameError::NotABranch { what: what.into(), node: l.node, branch: b });
+                }
+                DofLabel { branch: None, ..*l }
+            }
+            _ => *l,
+        };
+        self.label_index
+            .get(&key)
+            .copied()
+            .ok_or(FrameError::NotABranch { what: what.into(), node: l.node, branch: l.branch.unwrap_or(0) })
+    }
+
+    /// Global DOFs of a named sensor set.
+    pub fn sensor_set(&self, name: &str) -> Result<Vec<DofLabel>, FrameError> {
+        self.model.sensors.get(name).cloned().ok_or_else(|| FrameError::UnknownSensorSet {
+            name: name.into(),
+            known: self.model.sensors.keys().cloned().collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// Mechanism error for a global DOF.
+    pub fn mechanism(&self, g: usize) -> FrameError {
+        let l = self.labels[g];
+        FrameError::Mechanism { label: l.to_string(), node: l.node, branch: l.branch, dof: l.dof }
+    }
+
+    /// Nominal parameters of every joint, in joint order.
+    pub fn nominal_parameters(&self) -> Vec<Vec<f64>> {
+        self.joints.iter().map(|j| j.nominal.clone()).collect()
+    }
+
+    /// Check a full parameter set (one vector per joint).
+    pub fn check_parameters(&self, params: &[Vec<f64>]) -> Result<(), Error> {
+        if params.len() != self.joints.len() {
+            return Err(crate::Error::InvalidArgument(format!(
+                "expected parameters for {} joint(s), got {}",
+                self.joints.len(),
+                params.len()
+            )));
+        }
+        for (j, k) in self.joints.iter().zip(params) {
+            j.model.check(&j.id, k)?;
+        }
+        Ok(())
+    }
+
+    /// Triplets (global DOF numbering) of the structure without its joints: elements
+    /// and springs to ground.
+    pub fn structure_triplets(&self) -> Vec<(usize, usize, f64)> {
+        let mut t = Vec::with_capacity(self.elements.len() * 144 + self.ground.len());
+        for e in &self.elements {
+            for i in 0..12 {
+                for j in 0..12 {
+                    let v = e.K[i][j];
+                    if v != 0.0 {
+                        t.push((e.dofs[i], e.dofs[j], v));
+                    }
+                }
+            }
+        }
+        for &(g, k) in &self.ground {
+            t.push((g, g, k));
+        }
+        t
+    }
+
+    /// Triplets (global numbering) of every joint's K_J at the given parameters.
+    pub fn joint_triplets(&self, params: &[Vec<f64>]) -> Vec<(usize, usize, f64)> {
+        let mut t = vec![];
+        for (j, k) in self.joints.iter().zip(params) {
+            let KJ = j.model.stiffness(k);
+            for a in 0..j.dofs.len() {
+                for b in 0..j.dofs.len() {
+                    let v = KJ[(a, b)];
+                    if v != 0.0 {
+                        t.push((j.dofs[a], j.dofs[b], v));
+                    }
+                }
+            }
+        }
+        t
+    }
+
+    /// Summary counts (the `flexjoint info` payload).
+    pub fn info(&self) -> Info {
+        Info {
+            name: self.model.name.clone(),
+            nodes: self.model.nodes.len(),
+            elements: self.model.elements.len(),
+            dofs: self.n_dofs(),
+            free_dofs: self.n_free(),
+            load_cases: self.n_cases(),
+            joints: self
+                .joints
+                .iter()
+                .map(|j| JointInfo {
+                    id: j.id.clone(),
+                    node: j.node,
+                    branches: j.branches.clone(),
+                    model: j.model.kind,
+                    parameters: j.model.n_params(),
+                    names: j.model.names.clone(),
+                })
+                .collect(),
+            sensor_sets: self.model.sensors.iter().map(|(k, v)| (k.clone(), v.len())).collect(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct JointInfo {
+    pub id: String,
+    pub node: u64,
+    pub branches: Vec<u64>,
+    pub model: JointModelKind,
+    pub parameters: usize,
+    pub names: Vec<String>,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Info {
+    pub name: String,
+    pub nodes: usize,
+    pub elements: usize,
+    pub dofs: usize,
+    pub free_dofs: usize,
+    pub load_cases: usize,
+    pub joints: Vec<JointInfo>,
+    pub sensor_sets: BTreeMap<String, usize>,
+}

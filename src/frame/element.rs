@@ -1,0 +1,228 @@
+//! The 2-node, 12-DOF space-frame element: local stiffness (Euler-Bernoulli or
+//! Timoshenko) and the rotation to global axes. DOF order per element:
+//! [u1 v1 w1 θx1 θy1 θz1 u2 v2 w2 θx2 θy2 θz2] (Przemieniecki, *Theory of Matrix
+//! Structural Analysis*, 1968, eq. 5.116 with shear parameters Φ = 12EI/(G As L²)).
+#![allow(non_snake_case)]
+
+use super::model::Section;
+
+pub type Mat12 = [[f64; 12]; 12];
+
+/// Direction cosines: rows are the element's bending (principal) axes x, y', z' in global
+/// coordinates.
+pub type Frame3 = [[f64; 3]; 3];
+
+/// Bending properties about the principal axes of the section tensor.
+#[derive(Debug, Clone, Copy)]
+pub struct Principal {
+    /// Angle from local y to principal y' about local x.
+    pub alpha: f64,
+    pub I1: f64,
+    pub I2: f64,
+}
+
+/// Principal moments of (Iy, Iz, Iyz): I1 = ∫y'² dA (bending about z'),
+/// I2 = ∫z'² dA (bending about y'), y' at angle alpha from y.
+pub fn principal(sec: &Section) -> Principal {
+    // Tensor in (y, z): [[∫y², ∫yz], [∫yz, ∫z²]] = [[Iz, Iyz], [Iyz, Iy]].
+    let (a, b, c) = (sec.Iz, sec.Iyz, sec.Iy);
+    if b == 0.0 {
+        return Principal { alpha: 0.0, I1: a, I2: c };
+    }
+    let alpha = 0.5 * (2.0 * b).atan2(a - c);
+    let (s, co) = alpha.sin_cos();
+    let I1 = a * co * co + 2.0 * b * s * co + c * s * s;
+    let I2 = a * s * s - 2.0 * b * s * co + c * co * co;
+    Principal { alpha, I1, I2 }
+}
+
+/// Local element stiffness in the principal frame (x, y', z').
+/// `I_z` = I1 (bending in the x-y' plane), `I_y` = I2 (bending in the x-z' plane).
+pub fn k_local(sec: &Section, L: f64) -> Mat12 {
+    let p = principal(sec);
+    let (E, G, A, J) = (sec.E, sec.G, sec.A, sec.J);
+    let (Iz, Iy) = (p.I1, p.I2);
+    // Φ_y: shear in y' for bending about z'; Φ_z: shear in z' for bending about y'.
+    let phi_y = sec.Asy.map_or(0.0, |As| 12.0 * E * Iz / (G * As * L * L));
+    let phi_z = sec.Asz.map_or(0.0, |As| 12.0 * E * Iy / (G * As * L * L));
+    let mut k = [[0.0; 12]; 12];
+    let mut set = |i: usize, j: usize, v: f64| {
+        k[i][j] = v;
+        k[j][i] = v;
+    };
+    let ea = E * A / L;
+    set(0, 0, ea);
+    set(6, 6, ea);
+    set(0, 6, -ea);
+    let gj = G * J / L;
+    set(3, 3, gj);
+    set(9, 9, gj);
+    set(3, 9, -gj);
+    // x-y' plane: v (1, 7), θz (5, 11).
+    let c = E * Iz / (L * L * L * (1.0 + phi_y));
+    set(1, 1, 12.0 * c);
+    set(7, 7, 12.0 * c);
+    set(1, 7, -12.0 * c);
+    set(1, 5, 6.0 * L * c);
+    set(1, 11, 6.0 * L * c);
+    set(5, 7, -6.0 * L * c);
+    set(7, 11, -6.0 * L * c);
+    set(5, 5, (4.0 + phi_y) * L * L * c);
+    set(11, 11, (4.0 + phi_y) * L * L * c);
+    set(5, 11, (2.0 - phi_y) * L * L * c);
+    // x-z' plane: w (2, 8), θy (4, 10); signs follow θy = -dw/dx.
+    let c = E * Iy / (L * L * L * (1.0 + phi_z));
+    set(2, 2, 12.0 * c);
+    set(8, 8, 12.0 * c);
+    set(2, 8, -12.0 * c);
+    set(2, 4, -6.0 * L * c);
+    set(2, 10, -6.0 * L * c);
+    set(4, 8, 6.0 * L * c);
+    set(8, 10, 6.0 * L * c);
+    set(4, 4, (4.0 + phi_z) * L * L * c);
+    set(10, 10, (4.0 + phi_z) * L * L * c);
+    set(4, 10, (2.0 - phi_z) * L * L * c);
+    k
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+/// Why local axes could not be built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AxesError {
+    ZeroLength,
+    OrientationParallel,
+}
+
+/// The element's length and principal frame. `vecxz` lies in the local x-z plane;
+/// local y = vecxz × x, z = x × y, then y', z' are rotated by the principal angle.
+pub fn axes(
+    xi: [f64; 3],
+    xj: [f64; 3],
+    vecxz: Option<[f64; 3]>,
+    alpha: f64,
+) -> Result<(f64, Frame3), AxesError> {
+    let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
+    let L = norm(d);
+    let scale = norm(xi).max(norm(xj)).max(1.0);
+    if L <= 1e-12 * scale {
+        return Err(AxesError::ZeroLength);
+    }
+    let ex = [d[0] / L, d[1] / L, d[2] / L];
+    let v = vecxz.unwrap_or(if ex[2].abs() > 1.0 - 1e-9 { [1.0, 0.0, 0.0] } else { [0.0, 0.0, 1.0] });
+    let y = cross(v, ex);
+    let ny = norm(y);
+    if ny <= 1e-9 * norm(v).max(f64::MIN_POSITIVE) {
+        return Err(AxesError::OrientationParallel);
+    }
+    let ey = [y[0] / ny, y[1] / ny, y[2] / ny];
+    let ez = cross(ex, ey);
+    let (s, c) = alpha.sin_cos();
+    let ey2 = [c * ey[0] + s * ez[0], c * ey[1] + s * ez[1], c * ey[2] + s * ez[2]];
+    let ez2 = cross(ex, ey2);
+    Ok((L, [ex, ey2, ez2]))
+}
+
+/// Global element stiffness K_e = Tᵀ k T with T = diag(λ, λ, λ, λ).
+pub fn k_global(k: &Mat12, lam: &Frame3) -> Mat12 {
+    // kT = k * T, then Tᵀ (kT); block structure keeps it to 3x3 products.
+    let t = |i: usize, j: usize| -> f64 {
+        if i / 3 == j / 3 {
+            lam[i % 3][j % 3]
+        } else {
+            0.0
+        }
+    };
+    let mut kt = [[0.0; 12]; 12];
+    for i in 0..12 {
+        for j in 0..12 {
+            let b = j / 3;
+            let mut s = 0.0;
+            for m in 0..3 {
+                s += k[i][3 * b + m] * t(3 * b + m, j);
+            }
+            kt[i][j] = s;
+        }
+    }
+    let mut K = [[0.0; 12]; 12];
+    for i in 0..12 {
+        let b = i / 3;
+        for j in 0..12 {
+            let mut s = 0.0;
+            for m in 0..3 {
+                s += t(3 * b + m, i) * kt[3 * b + m][j];
+            }
+            K[i][j] = s;
+        }
+    }
+    K
+}
+
+/// Rotate a 12-vector of global end displacements to the element's principal frame.
+pub fn to_local(u: &[f64; 12], lam: &Frame3) -> [f64; 12] {
+    let mut out = [0.0; 12];
+    for b in 0..4 {
+        for i in 0..3 {
+            out[3 * b + i] = (0..3).map(|j| lam[i][j] * u[3 * b + j]).sum();
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sec(Iyz: f64) -> Section {
+        Section {
+            id: "s".into(),
+            E: 200e9,
+            G: 80e9,
+            A: 4e-4,
+            Iy: 2e-8,
+            Iz: 1e-8,
+            Iyz,
+            J: 3e-8,
+            Asy: None,
+            Asz: None,
+        }
+    }
+
+    #[test]
+    fn principal_moments_preserve_invariants() {
+        let p = principal(&sec(0.4e-8));
+        let s = sec(0.4e-8);
+        assert!((p.I1 + p.I2 - (s.Iy + s.Iz)).abs() < 1e-20);
+        // det of the tensor is invariant
+        let det = s.Iy * s.Iz - s.Iyz * s.Iyz;
+        assert!((p.I1 * p.I2 - det).abs() < 1e-30);
+    }
+
+    #[test]
+    fn global_stiffness_is_symmetric() {
+        let s = sec(0.3e-8);
+        let p = principal(&s);
+        let (L, lam) = axes([0.1, 0.2, 0.3], [1.0, -0.5, 0.9], Some([0.3, 0.2, 1.0]), p.alpha).unwrap();
+        let K = k_global(&k_local(&s, L), &lam);
+        for i in 0..12 {
+            for j in 0..12 {
+                assert!((K[i][j] - K[j][i]).abs() <= 1e-9 * K[i][i].abs().max(K[j][j].abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn axes_errors() {
+        assert_eq!(axes([0.0; 3], [0.0; 3], None, 0.0).unwrap_err(), AxesError::ZeroLength);
+        assert_eq!(
+            axes([0.0; 3], [1.0, 0.0, 0.0], Some([2.0, 0.0, 0.0]), 0.0).unwrap_err(),
+            AxesError::OrientationParallel
+        );
+    }
+}

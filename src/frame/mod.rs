@@ -1,0 +1,46 @@
+//! The frame: model description ([`model`]), the 12-DOF element ([`element`]), and the
+//! validated, numbered, assembled structure ([`assembly`]) that every later step uses.
+
+pub mod assembly;
+pub mod element;
+pub mod model;
+
+pub use assembly::Structure;
+pub use model::{Dof, DofLabel, Model};
+
+/// Errors in the frame model: ids, properties, geometry, supports, loads, singularity.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FrameError {
+    #[error("duplicate {kind} id {id}")]
+    DuplicateId { kind: &'static str, id: String },
+    #[error("{owner}: unknown {kind} id {id}")]
+    UnknownId { owner: String, kind: &'static str, id: String },
+    #[error("section '{section}': {property} = {value} must be positive and finite")]
+    NonPositiveProperty { section: String, property: &'static str, value: f64 },
+    #[error("{what}: value {value} is not finite")]
+    NonFinite { what: String, value: f64 },
+    #[error("element {element}: zero length (nodes {a} and {b} coincide)")]
+    ZeroLength { element: u64, a: u64, b: u64 },
+    #[error("element {element}: orientation vector is parallel to the element axis")]
+    OrientationParallel { element: u64 },
+    #[error("element {element}: both ends on node {node}")]
+    SameNodes { element: u64, node: u64 },
+    #[error("{what}: {label} needs a branch (node {node} is a flexible joint)")]
+    BranchRequired { what: String, label: String, node: u64 },
+    #[error("{what}: node {node} is not a flexible joint, a branch ({branch}) is not allowed")]
+    BranchNotAllowed { what: String, node: u64, branch: u64 },
+    #[error("{what}: element {branch} is not a branch of the joint at node {node}")]
+    NotABranch { what: String, node: u64, branch: u64 },
+    #[error("the model has no nodes")]
+    Empty,
+    #[error("model format '{found}' is not supported (expected '{expected}')")]
+    Format { found: String, expected: &'static str },
+    #[error("mechanism: {label} is unrestrained (the stiffness matrix is singular there)")]
+    Mechanism { label: String, node: u64, branch: Option<u64>, dof: model::Dof },
+    #[error("unknown sensor set '{name}' (model has: {known})")]
+    UnknownSensorSet { name: String, known: String },
+    #[error("unknown load case '{name}'")]
+    UnknownLoadCase { name: String },
+    #[error("{label} is a fixed DOF and cannot be {role}")]
+    FixedDof { label: String, role: &'static str },
+}

@@ -1,0 +1,216 @@
+//! The frame model as the user writes it: nodes, sections, elements, supports, joints,
+//! load cases and sensor sets. These types are also the JSON model format
+//! (`flexjoint.model/1`, see docs/model-format.md); validation happens in [`crate::frame::assembly`].
+#![allow(non_snake_case)]
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// The model-file format tag this version reads and writes.
+pub const MODEL_FORMAT: &str = "flexjoint.model/1";
+
+/// One of the six DOFs of a node, in the order ux, uy, uz, rx, ry, rz.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Dof {
+    Ux,
+    Uy,
+    Uz,
+    Rx,
+    Ry,
+    Rz,
+}
+
+impl Dof {
+    pub const ALL: [Dof; 6] = [Dof::Ux, Dof::Uy, Dof::Uz, Dof::Rx, Dof::Ry, Dof::Rz];
+
+    /// 0..6 in the order ux, uy, uz, rx, ry, rz.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    pub fn from_index(i: usize) -> Dof {
+        Dof::ALL[i]
+    }
+
+    pub fn is_rotation(self) -> bool {
+        self.index() >= 3
+    }
+
+    pub fn name(self) -> &'static str {
+        ["ux", "uy", "uz", "rx", "ry", "rz"][self.index()]
+    }
+
+    pub fn parse(s: &str) -> Option<Dof> {
+        Dof::ALL.iter().copied().find(|d| d.name() == s.trim().to_ascii_lowercase())
+    }
+}
+
+impl fmt::Display for Dof {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A DOF as a user names it: node, DOF, and for a rotation at a flexible joint the
+/// branch element whose end rotation is meant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct DofLabel {
+    pub node: u64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub branch: Option<u64>,
+    pub dof: Dof,
+}
+
+impl fmt::Display for DofLabel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.branch {
+            Some(b) => write!(f, "node {} branch {} {}", self.node, b, self.dof),
+            None => write!(f, "node {} {}", self.node, self.dof),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Node {
+    pub id: u64,
+    pub xyz: [f64; 3],
+}
+
+/// Cross-section and material. `Iy`, `Iz`, `Iyz` are about the element's local axes
+/// (Iy = ∫z² dA, Iz = ∫y² dA, Iyz = ∫yz dA); with `Iyz != 0` the element bends about the
+/// principal axes of that tensor. Shear areas `Asy`, `Asz` (along the principal axes)
+/// switch the element to Timoshenko theory; absent means Euler-Bernoulli.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Section {
+    pub id: String,
+    pub E: f64,
+    pub G: f64,
+    pub A: f64,
+    pub Iy: f64,
+    pub Iz: f64,
+    #[serde(default)]
+    pub Iyz: f64,
+    pub J: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub Asy: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub Asz: Option<f64>,
+}
+
+/// A 2-node space-frame element. `orientation` is a vector in the local x-z plane
+/// (OpenSees' `vecxz`): local y = orientation x local x. Default: global Z, or global X
+/// for an element parallel to Z.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Element {
+    pub id: u64,
+    pub nodes: [u64; 2],
+    pub section: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<[f64; 3]>,
+}
+
+/// A linear spring to ground on one DOF.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroundSpring {
+    pub dof: Dof,
+    pub k: f64,
+}
+
+/// Support at a node: fixed DOFs and springs to ground. At a flexible joint, a fixed or
+/// sprung rotation acts on every branch's rotation (a support holds the whole joint).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Support {
+    pub node: u64,
+    #[serde(default)]
+    pub fixed: Vec<Dof>,
+    #[serde(default)]
+    pub springs: Vec<GroundSpring>,
+}
+
+/// Which joint model a flexible joint uses (paper section II).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointModelKind {
+    Uncoupled,
+    Coupled,
+}
+
+impl fmt::Display for JointModelKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            JointModelKind::Uncoupled => "uncoupled",
+            JointModelKind::Coupled => "coupled",
+        })
+    }
+}
+
+/// A flexible joint at `node`, joining the ordered `branches` (element ids).
+/// `parameters` are the nominal (true or initial) stiffnesses in the model's own order
+/// (see [`crate::joint`]); `rigid` lists uncoupled springs (`"kx23"`) that are practically
+/// rigid: the spring is removed and the two rotations are tied.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointSpec {
+    pub id: String,
+    pub node: u64,
+    pub branches: Vec<u64>,
+    pub model: JointModelKind,
+    pub parameters: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rigid: Vec<String>,
+}
+
+/// A nodal force or moment. At a flexible joint a moment needs the branch it acts on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Load {
+    pub node: u64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub branch: Option<u64>,
+    pub dof: Dof,
+    pub value: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LoadCase {
+    pub name: String,
+    pub loads: Vec<Load>,
+}
+
+/// The whole model. `sensors` maps a sensor-set name to the DOFs it measures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Model {
+    pub format: String,
+    #[serde(default)]
+    pub name: String,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+    pub nodes: Vec<Node>,
+    pub sections: Vec<Section>,
+    pub elements: Vec<Element>,
+    #[serde(default)]
+    pub supports: Vec<Support>,
+    #[serde(default)]
+    pub joints: Vec<JointSpec>,
+    #[serde(default)]
+    pub load_cases: Vec<LoadCase>,
+    #[serde(default)]
+    pub sensors: BTreeMap<String, Vec<DofLabel>>,
+}
+
+impl Model {
+    pub fn new(name: &str) -> Model {
+        Model {
+            format: MODEL_FORMAT.to_string(),
+            name: name.to_string(),
+            description: String::new(),
+            nodes: vec![],
+            sections: vec![],
+            elements: vec![],
+            supports: vec![],
+            joints: vec![],
+            load_cases: vec![],
+            sensors: BTreeMap::new(),
+        }
+    }
+}

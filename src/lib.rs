@@ -1,0 +1,20 @@
+//! flexjoint: identification of flexible-joint stiffness in space-frame finite-element
+//! models from static measurements (Probabilistic System Identification of Two Flexible
+//! Joint Models). Data flows one way:
+//! [`frame::Model`] -> [`frame::Structure`] -> [`condense::Condensed`] -> estimator -> report.
+
+pub mod analysis;
+pub mod condense;
+pub mod error;
+pub mod examples;
+pub mod frame;
+pub mod io;
+pub mod joint;
+mod linalg;
+
+#[cfg(feature = "python")]
+mod python;
+
+pub use error::{Error, Result};
+pub use frame::{Dof, DofLabel, Model, Structure};
+pub use linalg::{asymmetry, is_positive_definite};
