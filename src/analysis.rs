@@ -161,3 +161,27 @@ pub fn postprocess(s: &Structure, params: &[Vec<f64>], U: Mat<f64>) -> Solution 
     Solution { U, reactions, element_energy, joint_energy, ground_energy, total_energy }
 }
 
+
+/// Readings of `U` (n_dofs x n_cases) at `labels` (every DOF when None), case-major.
+pub fn responses(
+    s: &Structure,
+    U: &Mat<f64>,
+    labels: Option<&[crate::DofLabel]>,
+) -> Result<Vec<crate::io::Reading>, Error> {
+    let all: Vec<crate::DofLabel>;
+    let labels = match labels {
+        Some(l) => l,
+        None => {
+            all = s.labels.clone();
+            &all
+        }
+    };
+    let dofs: Vec<usize> = labels.iter().map(|l| s.dof_of("responses", l)).collect::<Result<_, _>>()?;
+    let mut out = vec![];
+    for (c, name) in s.case_names.iter().enumerate() {
+        for (l, &g) in labels.iter().zip(&dofs) {
+            out.push(crate::io::Reading { case: name.clone(), label: *l, value: U[(g, c)], sigma: None });
+        }
+    }
+    Ok(out)
+}

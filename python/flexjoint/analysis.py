@@ -1,0 +1,28 @@
+"""Static analysis of the full structure with its joints (Rust module ``analysis``)."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ._core import Model
+
+__all__ = ["solve", "responses_csv"]
+
+
+def solve(model: Model, parameters: Sequence[np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """Displacements, reactions and strain energies for every load case (K(k_J) U = F, Eq. 1).
+
+    ``parameters`` holds one array per joint (nominal values when omitted)."""
+    params = None if parameters is None else [np.ascontiguousarray(p, dtype=float) for p in parameters]
+    return model.solve(params)
+
+
+def responses_csv(model: Model, parameters=None, sensors=None) -> str:
+    """Responses as CSV text (``case,node,branch,dof,value,sigma``) at ``sensors``
+    (a sensor-set name or a list of ``(node, branch, dof)``), or at every DOF."""
+    if isinstance(sensors, str):
+        sensors = model.sensor_set(sensors)
+    params = None if parameters is None else [np.ascontiguousarray(p, dtype=float) for p in parameters]
+    return model.responses_csv(params, sensors)

@@ -1,0 +1,47 @@
+"""The flexjoint exception hierarchy. Every error raised by the native core maps to one
+of these (the mapping lives in ``src/python/errors.rs``). Bad input subclasses
+``ValueError``; a singular structure raises :class:`MechanismError` naming the node and DOF."""
+
+
+class FlexjointError(Exception):
+    """Base class of every flexjoint error."""
+
+
+class InputError(FlexjointError, ValueError):
+    """Bad input: a value, array or argument that cannot be used."""
+
+
+class ModelError(InputError):
+    """An invalid model: unknown or duplicate ids, bad properties or geometry."""
+
+
+class JointError(InputError):
+    """An invalid flexible joint definition or joint parameters."""
+
+
+class FileFormatError(InputError):
+    """A model or measurement file that cannot be parsed (or has the wrong format tag)."""
+
+
+class FileError(FlexjointError, OSError):
+    """A file that cannot be read or written."""
+
+
+class MechanismError(FlexjointError):
+    """The stiffness matrix is singular: ``node``, ``branch`` and ``dof`` name an
+    unrestrained DOF."""
+
+    node: int | None = None
+    branch: int | None = None
+    dof: str | None = None
+
+
+__all__ = [
+    "FlexjointError",
+    "InputError",
+    "ModelError",
+    "JointError",
+    "FileFormatError",
+    "FileError",
+    "MechanismError",
+]

@@ -1,0 +1,80 @@
+//! The single mapping from [`crate::Error`] to the Python exception hierarchy defined in
+//! `flexjoint/errors.py` (bad input subclasses `ValueError`). Exhaustive by construction.
+
+use crate::frame::FrameError;
+use crate::io::IoError;
+use crate::joint::JointError;
+use crate::Error;
+use pyo3::prelude::*;
+
+fn raise(class: &str, msg: String, attrs: &[(&str, Py<PyAny>)]) -> PyErr {
+    Python::attach(|py| {
+        let build = || -> PyResult<PyErr> {
+            let cls = py.import("flexjoint.errors")?.getattr(class)?;
+            let exc = cls.call1((msg.clone(),))?;
+            for (k, v) in attrs {
+                exc.setattr(*k, v.bind(py))?;
+            }
+            Ok(PyErr::from_value(exc))
+        };
+        build().unwrap_or_else(|e| e)
+    })
+}
+
+pub fn input_error(msg: &str) -> PyErr {
+    raise("InputError", msg.to_string(), &[])
+}
+
+/// Map a core error to its Python exception class, with structured attributes.
+pub fn to_py(e: Error) -> PyErr {
+    let msg = e.to_string();
+    Python::attach(|py| {
+        let obj = |v: &dyn Fn(Python<'_>) -> PyResult<Py<PyAny>>| v(py).unwrap_or_else(|_| py.None());
+        match &e {
+            Error::Frame(f) => match f {
+                FrameError::Mechanism { node, branch, dof, .. } => raise(
+                    "MechanismError",
+                    msg,
+                    &[
+                        ("node", obj(&|py| Ok(node.into_pyobject(py)?.into_any().unbind()))),
+                        ("branch", obj(&|py| Ok(branch.into_pyobject(py)?.into_any().unbind()))),
+                        ("dof", obj(&|py| Ok(dof.name().into_pyobject(py)?.into_any().unbind()))),
+                    ],
+                ),
+                FrameError::Format { .. } => raise("FileFormatError", msg, &[]),
+                FrameError::DuplicateId { .. }
+                | FrameError::UnknownId { .. }
+                | FrameError::NonPositiveProperty { .. }
+                | FrameError::NonFinite { .. }
+                | FrameError::ZeroLength { .. }
+                | FrameError::OrientationParallel { .. }
+                | FrameError::SameNodes { .. }
+                | FrameError::BranchRequired { .. }
+                | FrameError::BranchNotAllowed { .. }
+                | FrameError::NotABranch { .. }
+                | FrameError::Empty
+                | FrameError::UnknownSensorSet { .. }
+                | FrameError::UnknownLoadCase { .. }
+                | FrameError::FixedDof { .. } => raise("ModelError", msg, &[]),
+            },
+            Error::Joint(j) => match j {
+                JointError::TooFewBranches { .. }
+                | JointError::BranchNotAttached { .. }
+                | JointError::DuplicateBranch { .. }
+                | JointError::UnlistedElement { .. }
+                | JointError::ParameterCount { .. }
+                | JointError::NonPositiveSpring { .. }
+                | JointError::NotPositiveDefinite { .. }
+                | JointError::NotSymmetric { .. }
+                | JointError::UnknownSpring { .. }
+                | JointError::RigidInCoupled { .. }
+                | JointError::TwoJointsAtNode { .. } => raise("JointError", msg, &[]),
+            },
+            Error::Io(i) => match i {
+                IoError::Read { .. } | IoError::Write { .. } => raise("FileError", msg, &[]),
+                IoError::Json { .. } | IoError::Csv { .. } => raise("FileFormatError", msg, &[]),
+            },
+            Error::InvalidArgument(_) => raise("InputError", msg, &[]),
+        }
+    })
+}

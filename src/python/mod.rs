@@ -1,0 +1,268 @@
+//! PyO3 bindings: the flat native module `flexjoint._core`. Wrapper types are
+//! `Py`-prefixed here and exposed under clean names; the Python package re-exports
+//! them and adds conveniences.
+
+mod arrays;
+mod errors;
+
+use crate::condense::{condense, Condensed};
+use crate::frame::model::{Dof, DofLabel};
+use crate::{analysis, examples, io, Structure};
+use arrays::{mat_in, mat_out, mats_out, vec_in, vec_out};
+use errors::{input_error, to_py};
+use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::Arc;
+
+type Label = (u64, Option<u64>, String);
+
+fn label_out(l: &DofLabel) -> Label {
+    (l.node, l.branch, l.dof.name().to_string())
+}
+
+fn label_in(l: &Label) -> PyResult<DofLabel> {
+    let dof = Dof::parse(&l.2).ok_or_else(|| input_error(&format!("dof '{}' is not one of ux, uy, uz, rx, ry, rz", l.2)))?;
+    Ok(DofLabel { node: l.0, branch: l.1, dof })
+}
+
+/// A validated frame model with its DOF numbering (immutable).
+#[pyclass(name = "Model", module = "flexjoint._core", frozen)]
+pub struct PyModel {
+    s: Arc<Structure>,
+}
+
+impl PyModel {
+    fn params_in(&self, parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>) -> PyResult<Vec<Vec<f64>>> {
+        match parameters {
+            None => Ok(self.s.nominal_parameters()),
+            Some(ps) => ps.iter().enumerate().map(|(j, p)| vec_in(p, &format!("parameters[{j}]"))).collect(),
+        }
+    }
+}
+
+#[pymethods]
+impl PyModel {
+    /// Parse a model from JSON text (format flexjoint.model/1).
+    #[staticmethod]
+    #[pyo3(signature = (text, source = "<string>"))]
+    fn from_json(text: &str, source: &str) -> PyResult<Self> {
+        let m = io::model_from_json(text, source).map_err(to_py)?;
+        Ok(PyModel { s: Arc::new(Structure::build(&m).map_err(to_py)?) })
+    }
+
+    /// Read a model file (never modified).
+    #[staticmethod]
+    fn load(path: &str) -> PyResult<Self> {
+        let m = io::read_model(path).map_err(to_py)?;
+        Ok(PyModel { s: Arc::new(Structure::build(&m).map_err(to_py)?) })
+    }
+
+    /// A bundled example by name ("cube", "car").
+    #[staticmethod]
+    fn example(name: &str) -> PyResult<Self> {
+        let m = examples::by_name(name)
+            .ok_or_else(|| input_error(&format!("unknown example '{name}' (available: {})", examples::NAMES.join(", "))))?;
+        Ok(PyModel { s: Arc::new(Structure::build(&m).map_err(to_py)?) })
+    }
+
+    fn to_json(&self) -> String {
+        io::model_to_json(&self.s.model)
+    }
+
+    fn info_json(&self) -> String {
+        serde_json::to_string(&self.s.info()).expect("Info serializes")
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.s.model.name.clone()
+    }
+
+    #[getter]
+    fn n_dofs(&self) -> usize {
+        self.s.n_dofs()
+    }
+
+    #[getter]
+    fn n_free(&self) -> usize {
+        self.s.n_free()
+    }
+
+    #[getter]
+    fn case_names(&self) -> Vec<String> {
+        self.s.case_names.clone()
+    }
+
+    #[getter]
+    fn joint_ids(&self) -> Vec<String> {
+        self.s.joints.iter().map(|j| j.id.clone()).collect()
+    }
+
+    #[getter]
+    fn fixed(&self) -> Vec<bool> {
+        self.s.fixed.clone()
+    }
+
+    /// (node, branch or None, dof) of every global DOF, in global order.
+    fn dof_labels(&self) -> Vec<Label> {
+        self.s.labels.iter().map(label_out).collect()
+    }
+
+    /// Global index of a DOF.
+    #[pyo3(signature = (node, dof, branch = None))]
+    fn dof_index(&self, node: u64, dof: String, branch: Option<u64>) -> PyResult<usize> {
+        let l = label_in(&(node, branch, dof))?;
+        self.s.dof_of("dof_index", &l).map_err(|e| to_py(e.into()))
+    }
+
+    /// Labels of a named sensor set.
+    fn sensor_set(&self, name: &str) -> PyResult<Vec<Label>> {
+        Ok(self.s.sensor_set(name).map_err(|e| to_py(e.into()))?.iter().map(label_out).collect())
+    }
+
+    fn sensor_set_names(&self) -> Vec<String> {
+        self.s.model.sensors.keys().cloned().collect()
+    }
+
+    fn nominal_parameters<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
+        self.s.joints.iter().map(|j| vec_out(py, j.nominal.clone())).collect()
+    }
+
+    fn joint_parameter_names(&self, joint: usize) -> PyResult<Vec<String>> {
+        Ok(self.joint(joint)?.model.names.clone())
+    }
+
+    /// G_i of joint `joint` as an array (p, 3n, 3n): K_J = Σ k_i G_i.
+    #[allow(non_snake_case)]
+    fn joint_G<'py>(&self, py: Python<'py>, joint: usize) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let j = self.joint(joint)?;
+        Ok(mats_out(py, &j.model.G, j.dofs.len()))
+    }
+
+    /// Global DOFs of the joint's 3n branch rotations.
+    fn joint_dofs(&self, joint: usize) -> PyResult<Vec<usize>> {
+        Ok(self.joint(joint)?.dofs.clone())
+    }
+
+    /// Joint stiffness K_J (3n x 3n) at the given parameters.
+    fn joint_stiffness<'py>(&self, py: Python<'py>, joint: usize, parameters: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let j = self.joint(joint)?;
+        let k = vec_in(&parameters, "parameters")?;
+        j.model.check(&j.id, &k).map_err(|e| to_py(e.into()))?;
+        Ok(mat_out(py, &j.model.stiffness(&k)))
+    }
+
+    /// Global load matrix (n_dofs x n_cases).
+    fn loads<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        mat_out(py, &self.s.F)
+    }
+
+    /// Full static solve. Returns a dict of arrays: displacements (n_dofs x n_cases),
+    /// reactions, element_energy, joint_energy, ground_energy, total_energy.
+    #[pyo3(signature = (parameters = None))]
+    fn solve<'py>(&self, py: Python<'py>, parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>) -> PyResult<Bound<'py, PyDict>> {
+        let params = self.params_in(parameters)?;
+        let s = self.s.clone();
+        let sol = py.detach(move || analysis::solve(&s, &params)).map_err(to_py)?;
+        let d = PyDict::new(py);
+        d.set_item("displacements", mat_out(py, &sol.U))?;
+        d.set_item("reactions", mat_out(py, &sol.reactions))?;
+        d.set_item("element_energy", mat_out(py, &sol.element_energy))?;
+        d.set_item("joint_energy", mat_out(py, &sol.joint_energy))?;
+        d.set_item("ground_energy", vec_out(py, sol.ground_energy))?;
+        d.set_item("total_energy", vec_out(py, sol.total_energy))?;
+        Ok(d)
+    }
+
+    /// Responses CSV text at `sensors` (labels) or every DOF.
+    #[pyo3(signature = (parameters = None, sensors = None))]
+    fn responses_csv(&self, py: Python<'_>, parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>, sensors: Option<Vec<Label>>) -> PyResult<String> {
+        let params = self.params_in(parameters)?;
+        let labels: Option<Vec<DofLabel>> = sensors.map(|v| v.iter().map(label_in).collect()).transpose()?;
+        let s = self.s.clone();
+        let rows = py
+            .detach(move || -> crate::Result<_> {
+                let sol = analysis::solve(&s, &params)?;
+                analysis::responses(&s, &sol.U, labels.as_deref())
+            })
+            .map_err(to_py)?;
+        Ok(io::write_readings(&rows))
+    }
+
+    /// Condense the structure without its joints onto `retained` (global DOFs) plus
+    /// every joint rotation.
+    #[pyo3(signature = (retained = Vec::new()))]
+    fn condense(&self, py: Python<'_>, retained: Vec<usize>) -> PyResult<PyCondensed> {
+        let s = self.s.clone();
+        let c = py.detach(move || condense(&s, &retained)).map_err(to_py)?;
+        Ok(PyCondensed { s: self.s.clone(), c: Arc::new(c) })
+    }
+
+    fn __repr__(&self) -> String {
+        let i = self.s.info();
+        format!("Model('{}', nodes={}, elements={}, dofs={}, load_cases={}, joints={})", i.name, i.nodes, i.elements, i.dofs, i.load_cases, i.joints.len())
+    }
+}
+
+impl PyModel {
+    fn joint(&self, j: usize) -> PyResult<&crate::frame::assembly::JointData> {
+        self.s.joints.get(j).ok_or_else(|| input_error(&format!("joint index {j} out of range (model has {})", self.s.joints.len())))
+    }
+}
+
+/// A condensed system (K_R, F_R on the retained DOFs).
+#[pyclass(name = "Condensed", module = "flexjoint._core", frozen)]
+pub struct PyCondensed {
+    s: Arc<Structure>,
+    c: Arc<Condensed>,
+}
+
+#[pymethods]
+impl PyCondensed {
+    #[getter]
+    fn retained(&self) -> Vec<usize> {
+        self.c.retained.clone()
+    }
+
+    #[getter]
+    #[allow(non_snake_case)]
+    fn K_R<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        mat_out(py, &self.c.K_R)
+    }
+
+    #[getter]
+    #[allow(non_snake_case)]
+    fn F_R<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        mat_out(py, &self.c.F_R)
+    }
+
+    /// U_R (r x n_cases) for the given joint parameters (nominal when None).
+    #[pyo3(signature = (parameters = None))]
+    fn solve<'py>(&self, py: Python<'py>, parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let params = match parameters {
+            None => self.s.nominal_parameters(),
+            Some(ps) => ps.iter().enumerate().map(|(j, p)| vec_in(p, &format!("parameters[{j}]"))).collect::<PyResult<_>>()?,
+        };
+        let u = self.c.solve(&self.s, &params).map_err(to_py)?;
+        Ok(mat_out(py, &u))
+    }
+
+    /// Full displacements (n_dofs x n_cases) recovered from U_R.
+    #[allow(non_snake_case)]
+    fn expand<'py>(&self, py: Python<'py>, U_R: PyReadonlyArray2<'py, f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let u = mat_in(&U_R, "U_R")?;
+        if u.nrows() != self.c.n_retained() {
+            return Err(input_error(&format!("U_R has {} rows, expected {}", u.nrows(), self.c.n_retained())));
+        }
+        Ok(mat_out(py, &self.c.expand(&self.s, &u)))
+    }
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyModel>()?;
+    m.add_class::<PyCondensed>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,118 @@
+//! Every class of bad input gets a named error that says what and where.
+
+use flexjoint::analysis::solve;
+use flexjoint::examples;
+use flexjoint::frame::model::*;
+use flexjoint::frame::FrameError;
+use flexjoint::joint::JointError;
+use flexjoint::{Error, Structure};
+
+fn cube() -> Model {
+    examples::cube::cube()
+}
+
+fn build_err(m: &Model) -> Error {
+    Structure::build(m).unwrap_err()
+}
+
+#[test]
+fn unknown_and_duplicate_ids() {
+    let mut m = cube();
+    m.elements[3].nodes[1] = 42;
+    assert!(matches!(build_err(&m), Error::Frame(FrameError::UnknownId { kind: "node", ref id, .. }) if id == "42"));
+    let mut m = cube();
+    m.nodes[2].id = 1;
+    assert!(matches!(build_err(&m), Error::Frame(FrameError::DuplicateId { kind: "node", .. })));
+    let mut m = cube();
+    m.elements[1].id = 1;
+    assert!(matches!(build_err(&m), Error::Frame(FrameError::DuplicateId { kind: "element", .. })));
+    let mut m = cube();
+    m.elements[0].section = "nope".into();
+    assert!(build_err(&m).to_string().contains("unknown section id nope"));
+}
+
+#[test]
+fn non_positive_properties() {
+    for (p, f) in [("E", 0usize), ("G", 1), ("A", 2), ("Iy", 3), ("Iz", 4), ("J", 5)] {
+        let mut m = cube();
+        let s = &mut m.sections[0];
+        let v = [&mut s.E, &mut s.G, &mut s.A, &mut s.Iy, &mut s.Iz, &mut s.J];
+        *v.into_iter().nth(f).unwrap() = -1.0;
+        match build_err(&m) {
+            Error::Frame(FrameError::NonPositiveProperty { property, .. }) => assert_eq!(property, p),
+            e => panic!("{p}: {e}"),
+        }
+    }
+}
+
+#[test]
+fn geometry_errors() {
+    let mut m = cube();
+    m.nodes[1].xyz = m.nodes[0].xyz;
+    assert!(matches!(build_err(&m), Error::Frame(FrameError::ZeroLength { element: 1, .. })));
+    let mut m = cube();
+    m.elements[0].orientation = Some([1.0, 0.0, 0.0]); // element 1-2 runs along x
+    assert!(matches!(build_err(&m), Error::Frame(FrameError::OrientationParallel { element: 1 })));
+}
+
+#[test]
+fn nan_and_infinite_numbers() {
+    let mut m = cube();
+    m.nodes[4].xyz[2] = f64::NAN;
+    assert!(build_err(&m).to_string().contains("node 5 coordinate z"));
+    let mut m = cube();
+    m.load_cases[0].loads[0].value = f64::INFINITY;
+    assert!(matches!(build_err(&m), Error::Frame(FrameError::NonFinite { .. })));
+    let mut m = cube();
+    m.sections[0].E = f64::NAN;
+    assert!(matches!(build_err(&m), Error::Frame(FrameError::NonPositiveProperty { property: "E", .. })));
+}
+
+#[test]
+fn joint_errors() {
+    let mut m = cube();
+    m.joints[0].branches[2] = 1; // element 1-2 does not touch node 7
+    assert!(matches!(build_err(&m), Error::Joint(JointError::BranchNotAttached { element: 1, node: 7, .. })));
+    let mut m = cube();
+    m.joints[0].model = JointModelKind::Coupled; // 9 values for a 21-parameter model
+    assert!(matches!(build_err(&m), Error::Joint(JointError::ParameterCount { expected: 21, got: 9, .. })));
+    let mut m = cube();
+    m.joints[0].model = JointModelKind::Coupled;
+    let mut k = vec![0.0; 21];
+    k[0] = -1.0; // k11 < 0: not positive definite
+    m.joints[0].parameters = k;
+    assert!(matches!(build_err(&m), Error::Joint(JointError::NotPositiveDefinite { .. })));
+    let mut m = cube();
+    m.joints[0].parameters[4] = 0.0;
+    assert!(build_err(&m).to_string().contains("ky23"));
+    let mut m = cube();
+    m.joints[0].rigid = vec!["kq12".into()];
+    assert!(matches!(build_err(&m), Error::Joint(JointError::UnknownSpring { .. })));
+}
+
+#[test]
+fn mechanism_names_node_and_dof() {
+    let mut m = cube();
+    m.nodes.push(Node { id: 99, xyz: [1.0, 1.0, 1.0] }); // a node nothing holds
+    let s = Structure::build(&m).unwrap();
+    match solve(&s, &s.nominal_parameters()).unwrap_err() {
+        Error::Frame(FrameError::Mechanism { node, dof, .. }) => {
+            assert_eq!(node, 99);
+            assert_eq!(dof, Dof::Ux);
+        }
+        e => panic!("{e}"),
+    }
+    let mut m = cube();
+    m.supports.clear();
+    let s = Structure::build(&m).unwrap();
+    let e = solve(&s, &s.nominal_parameters()).unwrap_err();
+    assert!(matches!(e, Error::Frame(FrameError::Mechanism { .. })), "{e}");
+}
+
+#[test]
+fn wrong_format_and_bad_json() {
+    let e = flexjoint::io::model_from_json(r#"{"format": "flexjoint.model/9", "nodes": []}"#, "x.json").unwrap_err();
+    assert!(e.to_string().contains("flexjoint.model/9"));
+    let e = flexjoint::io::model_from_json(r#"{"format": "flexjoint.model/1", "nodes": [{"id": 1}]}"#, "x.json").unwrap_err();
+    assert!(e.to_string().contains("x.json") && e.to_string().contains("line"), "{e}");
+}
