@@ -1,6 +1,7 @@
 //! The crate-level error: one variant per module's error enum.
 
 use crate::frame::FrameError;
+use crate::identify::IdentifyError;
 use crate::io::IoError;
 use crate::joint::JointError;
 
@@ -12,6 +13,8 @@ pub enum Error {
     Joint(#[from] JointError),
     #[error(transparent)]
     Io(#[from] IoError),
+    #[error(transparent)]
+    Identify(#[from] IdentifyError),
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
 }

@@ -4,6 +4,7 @@
 //! [`frame::Model`] -> [`frame::Structure`] -> [`condense::Condensed`] -> estimator -> report.
 
 pub mod analysis;
+pub mod identify;
 pub mod condense;
 pub mod error;
 pub mod examples;
@@ -11,6 +12,7 @@ pub mod frame;
 pub mod io;
 pub mod joint;
 mod linalg;
+pub mod simulate;
 
 #[cfg(feature = "python")]
 mod python;

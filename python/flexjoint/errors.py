@@ -45,3 +45,15 @@ __all__ = [
     "FileError",
     "MechanismError",
 ]
+
+
+class MeasurementError(InputError):
+    """Measurements that do not fit the model or the estimator (unknown DOF or case,
+    missing or non-positive sigma, a V_m that is not positive definite, too few readings)."""
+
+
+class IdentifiabilityError(FlexjointError):
+    """The data cannot determine some parameters or combinations (named in the message)."""
+
+
+__all__ += ["MeasurementError", "IdentifiabilityError"]

@@ -3,6 +3,7 @@
 
 pub mod car;
 pub mod cube;
+pub mod lattice;
 
 use crate::frame::model::{Dof, DofLabel, Load, LoadCase, Model};
 use rand::{Rng, SeedableRng};

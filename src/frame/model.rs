@@ -73,6 +73,7 @@ impl fmt::Display for DofLabel {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Node {
     pub id: u64,
     pub xyz: [f64; 3],
@@ -83,6 +84,7 @@ pub struct Node {
 /// principal axes of that tensor. Shear areas `Asy`, `Asz` (along the principal axes)
 /// switch the element to Timoshenko theory; absent means Euler-Bernoulli.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Section {
     pub id: String,
     pub E: f64,
@@ -103,6 +105,7 @@ pub struct Section {
 /// (OpenSees' `vecxz`): local y = orientation x local x. Default: global Z, or global X
 /// for an element parallel to Z.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Element {
     pub id: u64,
     pub nodes: [u64; 2],
@@ -113,6 +116,7 @@ pub struct Element {
 
 /// A linear spring to ground on one DOF.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GroundSpring {
     pub dof: Dof,
     pub k: f64,
@@ -121,6 +125,7 @@ pub struct GroundSpring {
 /// Support at a node: fixed DOFs and springs to ground. At a flexible joint, a fixed or
 /// sprung rotation acts on every branch's rotation (a support holds the whole joint).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Support {
     pub node: u64,
     #[serde(default)]
@@ -151,6 +156,7 @@ impl fmt::Display for JointModelKind {
 /// (see [`crate::joint`]); `rigid` lists uncoupled springs (`"kx23"`) that are practically
 /// rigid: the spring is removed and the two rotations are tied.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JointSpec {
     pub id: String,
     pub node: u64,
@@ -163,6 +169,7 @@ pub struct JointSpec {
 
 /// A nodal force or moment. At a flexible joint a moment needs the branch it acts on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Load {
     pub node: u64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -172,6 +179,7 @@ pub struct Load {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LoadCase {
     pub name: String,
     pub loads: Vec<Load>,
@@ -179,6 +187,7 @@ pub struct LoadCase {
 
 /// The whole model. `sensors` maps a sensor-set name to the DOFs it measures.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Model {
     pub format: String,
     #[serde(default)]

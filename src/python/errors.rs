@@ -2,6 +2,7 @@
 //! `flexjoint/errors.py` (bad input subclasses `ValueError`). Exhaustive by construction.
 
 use crate::frame::FrameError;
+use crate::identify::IdentifyError;
 use crate::io::IoError;
 use crate::joint::JointError;
 use crate::Error;
@@ -73,6 +74,18 @@ pub fn to_py(e: Error) -> PyErr {
             Error::Io(i) => match i {
                 IoError::Read { .. } | IoError::Write { .. } => raise("FileError", msg, &[]),
                 IoError::Json { .. } | IoError::Csv { .. } => raise("FileFormatError", msg, &[]),
+            },
+            Error::Identify(i) => match i {
+                IdentifyError::NotIdentifiable { .. } => raise("IdentifiabilityError", msg, &[]),
+                IdentifyError::NoReadings
+                | IdentifyError::TooFewReadings { .. }
+                | IdentifyError::MissingSigma { .. }
+                | IdentifyError::UnknownCase { .. }
+                | IdentifyError::DuplicateReading { .. }
+                | IdentifyError::CovarianceShape { .. }
+                | IdentifyError::CovarianceNotPositiveDefinite { .. }
+                | IdentifyError::JointModelMismatch { .. }
+                | IdentifyError::Option(_) => raise("MeasurementError", msg, &[]),
             },
             Error::InvalidArgument(_) => raise("InputError", msg, &[]),
         }

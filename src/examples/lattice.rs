@@ -1,0 +1,76 @@
+//! A generated regular 3-D lattice frame for benchmarks: nodes on an nx x ny x nz grid at
+//! 0.5 m spacing, beams along x, y and z, the base (z = 0) clamped, and uncoupled
+//! flexible joints at `n_joints` interior nodes (every attached member a branch).
+
+use crate::frame::model::*;
+
+pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
+    let mut m = Model::new(&format!("lattice-{nx}x{ny}x{nz}"));
+    let id = |i: usize, j: usize, k: usize| (1 + i + nx * (j + ny * k)) as u64;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                m.nodes.push(Node { id: id(i, j, k), xyz: [0.5 * i as f64, 0.5 * j as f64, 0.5 * k as f64] });
+            }
+        }
+    }
+    m.sections.push(Section { id: "tube".into(), E: 2.1e11, G: 8.1e10, A: 3e-4, Iy: 2e-7, Iz: 3e-7, Iyz: 0.0, J: 4e-7, Asy: None, Asz: None });
+    let mut eid = 0u64;
+    let mut add = |m: &mut Model, a: u64, b: u64, o: [f64; 3]| {
+        eid += 1;
+        m.elements.push(Element { id: eid, nodes: [a, b], section: "tube".into(), orientation: Some(o) });
+    };
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                if i + 1 < nx {
+                    add(&mut m, id(i, j, k), id(i + 1, j, k), [0.0, 0.0, 1.0]);
+                }
+                if j + 1 < ny {
+                    add(&mut m, id(i, j, k), id(i, j + 1, k), [0.0, 0.0, 1.0]);
+                }
+                if k + 1 < nz {
+                    add(&mut m, id(i, j, k), id(i, j, k + 1), [1.0, 0.0, 0.0]);
+                }
+            }
+        }
+    }
+    for j in 0..ny {
+        for i in 0..nx {
+            m.supports.push(Support { node: id(i, j, 0), fixed: Dof::ALL.to_vec(), springs: vec![] });
+        }
+    }
+    // Joints spread along the grid diagonal, at interior nodes.
+    let mut top_loads = vec![];
+    for q in 0..n_joints {
+        let t = (q + 1) as f64 / (n_joints + 1) as f64;
+        let (i, j, k) = (
+            1 + ((nx - 2) as f64 * t) as usize % (nx - 2),
+            1 + ((ny - 2) as f64 * t) as usize % (ny - 2),
+            1 + ((nz - 2) as f64 * t) as usize % (nz - 2),
+        );
+        let node = id(i, j, k);
+        if m.joints.iter().any(|jn| jn.node == node) {
+            continue;
+        }
+        let branches: Vec<u64> = m.elements.iter().filter(|e| e.nodes.contains(&node)).map(|e| e.id).collect();
+        let n = branches.len();
+        m.joints.push(JointSpec {
+            id: format!("J{}", q + 1),
+            node,
+            branches,
+            model: JointModelKind::Uncoupled,
+            parameters: vec![1e5; 3 * n * (n - 1) / 2],
+            rigid: vec![],
+        });
+        top_loads.push(node);
+    }
+    let top = id(nx / 2, ny / 2, nz - 1);
+    m.load_cases = (0..4)
+        .map(|c| LoadCase {
+            name: format!("case{}", c + 1),
+            loads: vec![Load { node: top, branch: None, dof: Dof::from_index(c % 3), value: 1e3 }],
+        })
+        .collect();
+    m
+}

@@ -1,0 +1,102 @@
+//! Covariance of the estimates V_b = (Jᵀ V_m⁻¹ J)⁻¹ (Eq. 10 with the Newton X), standard
+//! deviations, correlations, chi-square, and the identifiability check of the information
+//! matrix.
+#![allow(non_snake_case)]
+
+use super::{IdentifyError, Problem};
+use crate::linalg::dense_llt;
+use crate::Error;
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+use serde::Serialize;
+
+/// One iteration of the history.
+#[derive(Debug, Clone, Serialize)]
+pub struct IterRecord {
+    pub iteration: usize,
+    pub method: &'static str,
+    /// Weighted residual sum of squares (chi-square) after the step.
+    pub objective: f64,
+    pub max_relative_step: f64,
+    /// Step fraction taken (1 = full step).
+    pub damping: f64,
+    pub values: Vec<f64>,
+}
+
+/// The estimate with its uncertainty.
+#[derive(Debug, Clone)]
+pub struct Estimate {
+    /// Parameter names `<joint id>.<name>`.
+    pub names: Vec<String>,
+    pub values: Vec<f64>,
+    pub covariance: Mat<f64>,
+    pub std: Vec<f64>,
+    pub correlation: Mat<f64>,
+    /// Whitened residuals L⁻¹(y − h(k̂)).
+    pub residuals: Vec<f64>,
+    pub chi2: f64,
+    pub dof: usize,
+    pub iterations: usize,
+    pub converged: bool,
+    pub history: Vec<IterRecord>,
+    /// Condition number of the scaled information matrix at the estimate.
+    pub condition: f64,
+    pub notes: Vec<String>,
+}
+
+/// Scaled information matrix D Jᵀ V_m⁻¹ J D (D = diag |k|) and the whitened Jacobian.
+pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Result<(Mat<f64>, Mat<f64>, Vec<f64>), Error> {
+    let (h, J) = problem.response_and_jacobian(k, true)?;
+    let Jw = problem.whiten(J.expect("requested"));
+    let p = k.len();
+    let Js = Mat::<f64>::from_fn(Jw.nrows(), p, |i, j| Jw[(i, j)] * k[j].abs().max(1e-300));
+    Ok((Js.transpose() * &Js, Jw, h))
+}
+
+/// Refuse a design whose information matrix is numerically singular, naming the
+/// combination of parameters it cannot determine.
+pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> {
+    let (F, _, _) = information(problem, k)?;
+    let eig = F.self_adjoint_eigen(Side::Lower).map_err(|_| IdentifyError::NotIdentifiable { combination: "(eigen-decomposition failed)".into(), ratio: 0.0 })?;
+    let s = eig.S();
+    let p = k.len();
+    let (lo, hi) = (s[0], s[p - 1]);
+    let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
+    if !(ratio > 1e-13) {
+        let v = eig.U().col(0);
+        let mut terms: Vec<(f64, usize)> = (0..p).map(|i| (v[i], i)).filter(|(c, _)| c.abs() > 0.2).collect();
+        terms.sort_by(|a, b| b.0.abs().partial_cmp(&a.0.abs()).unwrap());
+        let combination = terms.iter().map(|(c, i)| format!("{:+.2}*{}", c, problem.names[*i])).collect::<Vec<_>>().join(" ");
+        return Err(IdentifyError::NotIdentifiable { combination: format!("the combination {combination} (relative changes)"), ratio }.into());
+    }
+    Ok(1.0 / ratio)
+}
+
+pub(crate) fn finish(problem: &Problem<'_>, k: Vec<f64>, history: Vec<IterRecord>, converged: bool, iterations: usize, notes: Vec<String>) -> Result<Estimate, Error> {
+    let condition = check_identifiable(problem, &k)?;
+    let (F, _, h) = information(problem, &k)?;
+    let p = k.len();
+    let llt = dense_llt(F.as_ref()).map_err(|_| IdentifyError::NotIdentifiable { combination: "(information matrix not positive definite)".into(), ratio: 0.0 })?;
+    let Vs = llt.solve(Mat::<f64>::identity(p, p).as_ref());
+    let covariance = Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * k[i].abs() * k[j].abs());
+    let std: Vec<f64> = (0..p).map(|i| covariance[(i, i)].sqrt()).collect();
+    let correlation = Mat::<f64>::from_fn(p, p, |i, j| covariance[(i, j)] / (std[i] * std[j]));
+    let r = problem.whitened_residual(&h);
+    let residuals: Vec<f64> = (0..r.nrows()).map(|i| r[(i, 0)]).collect();
+    let chi2 = r.squared_norm_l2();
+    Ok(Estimate {
+        names: problem.names.clone(),
+        values: k,
+        covariance,
+        std,
+        correlation,
+        residuals,
+        chi2,
+        dof: problem.n_readings() - p,
+        iterations,
+        converged,
+        history,
+        condition,
+        notes,
+    })
+}

@@ -1,0 +1,82 @@
+//! Fixed-point iteration (paper Eqs. 6-10). With every retained DOF measured, Eq. (4)
+//! rearranges to the linear regression X_m k = F_R − K_R U_m + K_overall E_m (Eq. 6),
+//! X_m[:, p] = G_p U_m, with error covariance V_e = K_overall V_m K_overallᵀ (Eq. 9)
+//! re-evaluated at the current estimate. With A = blockdiag(K_overall), V_e⁻¹ =
+//! A⁻ᵀ V_m⁻¹ A⁻¹, so Eq. (8) is solved as least squares on L⁻¹A⁻¹X, L⁻¹A⁻¹Y (factor and
+//! solve, no inverse).
+#![allow(non_snake_case)]
+
+use super::covariance::IterRecord;
+use super::gauss_newton::{damped_update, objective, scaled_lstsq};
+use super::Problem;
+use crate::linalg::dense_llt;
+use crate::Error;
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+
+/// Ok when every retained DOF (measured plus joint) is measured in every case.
+pub fn applicable(problem: &Problem<'_>) -> Result<(), String> {
+    let r = problem.c.n_retained();
+    let mut have = vec![vec![false; r]; problem.cases.len()];
+    for &(col, a) in &problem.index {
+        have[col][a] = true;
+    }
+    for (col, h) in have.iter().enumerate() {
+        if let Some(a) = h.iter().position(|x| !x) {
+            let g = problem.c.retained[a];
+            return Err(format!(
+                "joint DOF {} is not measured in case '{}'",
+                problem.s.labels[g],
+                problem.s.case_names[problem.cases[col]]
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Measured U_m as a retained x cases matrix (requires [`applicable`]).
+fn measured(problem: &Problem<'_>) -> Mat<f64> {
+    let mut U = Mat::<f64>::zeros(problem.c.n_retained(), problem.cases.len());
+    for (&(col, a), &v) in problem.index.iter().zip(&problem.y) {
+        U[(a, col)] = v;
+    }
+    U
+}
+
+/// One fixed-point iteration from `k`.
+pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRecord, Error> {
+    let Um = measured(problem);
+    let params = problem.split(k);
+    let K = problem.c.K_overall(problem.s, &params);
+    let llt = dense_llt(K.as_ref()).map_err(|e| Error::from(problem.s.mechanism(problem.c.retained[e.index])))?;
+    let p = problem.n_params();
+    let n = problem.n_readings();
+    let mut X = Mat::<f64>::zeros(n, p);
+    for q in 0..p {
+        let AX = llt.solve(problem.G_times(q, &Um).as_ref());
+        for (i, v) in problem.gather(&AX).into_iter().enumerate() {
+            X[(i, q)] = v;
+        }
+    }
+    let Y = &problem.c.F_R - &problem.c.K_R * &Um;
+    let AY = llt.solve(Y.as_ref());
+    let y = Mat::<f64>::from_fn(n, 1, |i, _| problem.gather(&AY)[i]);
+    let Xw = problem.whiten(X);
+    let yw = problem.whiten(y);
+    let scale: Vec<f64> = k.iter().map(|v| v.abs().max(1e-300)).collect();
+    let b = scaled_lstsq(&Xw, &yw, &scale);
+    let f0 = objective(problem, k)?;
+    // The fixed point is not a descent method; accept its estimate when admissible,
+    // damped only to stay admissible.
+    let mut t = 1.0;
+    for _ in 0..40 {
+        let cand: Vec<f64> = k.iter().zip(&b).map(|(a, bb)| a + t * (bb - a)).collect();
+        if problem.admissible(&cand) {
+            let f = objective(problem, &cand)?;
+            let max_relative_step = k.iter().zip(&cand).map(|(a, c)| ((c - a) / a.abs().max(1e-300)).abs()).fold(0.0, f64::max);
+            return Ok(IterRecord { iteration, method: "fixed-point", objective: f, max_relative_step, damping: t, values: cand });
+        }
+        t *= 0.5;
+    }
+    damped_update(problem, k, k, f0, "fixed-point", iteration)
+}

@@ -1,0 +1,54 @@
+//! Gauss-Newton (paper Eq. 11): linearize U_m ≈ U(k) + (∂U/∂k) Δk and solve Eq. (8) with
+//! ∂U/∂k for X and V_m for V_e. A step that leaves the admissible set (a non-positive
+//! spring, an indefinite coupled matrix) or raises the objective is halved, and the
+//! damping is recorded.
+#![allow(non_snake_case)]
+
+use super::covariance::IterRecord;
+use super::Problem;
+use crate::Error;
+use faer::linalg::solvers::SolveLstsq;
+use faer::Mat;
+
+/// Weighted least-squares solve of Jw Δ = r with columns scaled by `scale`.
+pub(crate) fn scaled_lstsq(Jw: &Mat<f64>, r: &Mat<f64>, scale: &[f64]) -> Vec<f64> {
+    let p = Jw.ncols();
+    let Js = Mat::<f64>::from_fn(Jw.nrows(), p, |i, j| Jw[(i, j)] * scale[j]);
+    let z = Js.col_piv_qr().solve_lstsq(r);
+    (0..p).map(|j| z[(j, 0)] * scale[j]).collect()
+}
+
+pub(crate) fn objective(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> {
+    let (h, _) = problem.response_and_jacobian(k, false)?;
+    let r = problem.whitened_residual(&h);
+    Ok(r.squared_norm_l2())
+}
+
+/// Move from `k` towards `target` = k + Δ, halving until admissible and not worse.
+pub(crate) fn damped_update(problem: &Problem<'_>, k: &[f64], target: &[f64], f0: f64, method: &'static str, iteration: usize) -> Result<IterRecord, Error> {
+    let mut t = 1.0;
+    for _ in 0..40 {
+        let cand: Vec<f64> = k.iter().zip(target).map(|(a, b)| a + t * (b - a)).collect();
+        if problem.admissible(&cand) {
+            let f = objective(problem, &cand)?;
+            if f.is_finite() && f <= f0 * (1.0 + 1e-12) + 1e-300 {
+                let max_relative_step = k.iter().zip(&cand).map(|(a, b)| ((b - a) / a.abs().max(1e-300)).abs()).fold(0.0, f64::max);
+                return Ok(IterRecord { iteration, method, objective: f, max_relative_step, damping: t, values: cand });
+            }
+        }
+        t *= 0.5;
+    }
+    // No acceptable step: stay, reporting a zero step (the caller stops).
+    Ok(IterRecord { iteration, method, objective: f0, max_relative_step: 0.0, damping: 0.0, values: k.to_vec() })
+}
+
+/// One Gauss-Newton iteration from `k`.
+pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRecord, Error> {
+    let (h, J) = problem.response_and_jacobian(k, true)?;
+    let r = problem.whitened_residual(&h);
+    let Jw = problem.whiten(J.expect("requested"));
+    let scale: Vec<f64> = k.iter().map(|v| v.abs().max(1e-300)).collect();
+    let dk = scaled_lstsq(&Jw, &r, &scale);
+    let target: Vec<f64> = k.iter().zip(&dk).map(|(a, d)| a + d).collect();
+    damped_update(problem, k, &target, r.squared_norm_l2(), "newton", iteration)
+}

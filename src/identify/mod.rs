@@ -1,0 +1,302 @@
+//! Weighted least-squares identification of joint parameters (paper section IV):
+//! fixed-point iteration (Eqs. 6-10), Gauss-Newton with analytic sensitivities (Eq. 11),
+//! and the covariance of the estimates (Eq. 10).
+//!
+//! Everything works on the condensed system: after [`Problem::new`] an iteration costs
+//! only dense work on the retained DOFs, independent of the size of the full model.
+#![allow(non_snake_case)]
+
+pub mod covariance;
+pub mod fixed_point;
+pub mod gauss_newton;
+
+use crate::condense::{condense, Condensed};
+use crate::frame::Structure;
+use crate::io::Reading;
+use crate::linalg::dense_llt;
+use crate::Error;
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use serde::Serialize;
+
+pub use covariance::Estimate;
+
+/// Errors of the estimator and its inputs.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IdentifyError {
+    #[error("no readings given")]
+    NoReadings,
+    #[error("{readings} readings for {parameters} parameters: the probabilistic method needs more readings than parameters")]
+    TooFewReadings { readings: usize, parameters: usize },
+    #[error("reading {index} ({label}, case '{case}') has no sigma and no covariance matrix was given")]
+    MissingSigma { index: usize, label: String, case: String },
+    #[error("reading {index}: load case '{case}' is not in the model")]
+    UnknownCase { index: usize, case: String },
+    #[error("reading {index}: {label} in case '{case}' is measured twice")]
+    DuplicateReading { index: usize, label: String, case: String },
+    #[error("covariance matrix is {rows}x{cols}, expected {n}x{n} (one row per reading)")]
+    CovarianceShape { rows: usize, cols: usize, n: usize },
+    #[error("covariance matrix V_m is not symmetric positive definite (pivot {pivot})")]
+    CovarianceNotPositiveDefinite { pivot: usize },
+    #[error("the data cannot determine {combination} (information-matrix eigenvalue ratio {ratio:.2e})")]
+    NotIdentifiable { combination: String, ratio: f64 },
+    #[error("joint '{joint}': the file says model '{found}', the request says '{requested}'")]
+    JointModelMismatch { joint: String, found: String, requested: String },
+    #[error("invalid option: {0}")]
+    Option(String),
+}
+
+/// Iteration schedule (Fig. 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Schedule {
+    /// `fixed_point_steps` fixed-point iterations, then Gauss-Newton (the paper's choice).
+    Combined,
+    Newton,
+    FixedPoint,
+}
+
+/// Estimator options with the paper's defaults.
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub schedule: Schedule,
+    /// Fixed-point steps before switching to Newton in the combined schedule (paper: 3).
+    pub fixed_point_steps: usize,
+    pub max_iterations: usize,
+    /// Converged when every relative parameter step is below this...
+    pub step_tol: f64,
+    /// ...or the relative change of the objective is below this.
+    pub objective_tol: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { schedule: Schedule::Combined, fixed_point_steps: 3, max_iterations: 100, step_tol: 1e-9, objective_tol: 1e-14 }
+    }
+}
+
+/// Readings mapped onto a condensed system, with their whitening factor.
+#[derive(Debug)]
+pub struct Problem<'a> {
+    pub s: &'a Structure,
+    pub c: Condensed,
+    /// Per reading: (column in `cases`, retained index).
+    pub index: Vec<(usize, usize)>,
+    /// Model load-case indices used, in order.
+    pub cases: Vec<usize>,
+    pub y: Vec<f64>,
+    /// Lower Cholesky factor L of V_m = L Lᵀ.
+    pub L: Mat<f64>,
+    pub readings: Vec<Reading>,
+    /// Flat parameter layout: (joint, local parameter index).
+    pub layout: Vec<(usize, usize)>,
+    pub names: Vec<String>,
+}
+
+impl<'a> Problem<'a> {
+    /// Map readings to the structure, condense onto the measured plus joint DOFs, and
+    /// factor V_m (`None`: diagonal from each reading's sigma).
+    pub fn new(s: &'a Structure, readings: &[Reading], V_m: Option<Mat<f64>>) -> Result<Problem<'a>, Error> {
+        if readings.is_empty() {
+            return Err(IdentifyError::NoReadings.into());
+        }
+        let n = readings.len();
+        let mut dofs = vec![];
+        let mut case_of = vec![];
+        let mut cases: Vec<usize> = vec![];
+        let mut seen = std::collections::HashSet::new();
+        for (i, r) in readings.iter().enumerate() {
+            let g = s.dof_of(&format!("reading {i}"), &r.label)?;
+            if s.fixed[g] {
+                return Err(crate::frame::FrameError::FixedDof { label: r.label.to_string(), role: "measured" }.into());
+            }
+            let ci = s.case_names.iter().position(|c| *c == r.case).ok_or_else(|| IdentifyError::UnknownCase { index: i, case: r.case.clone() })?;
+            if !seen.insert((ci, g)) {
+                return Err(IdentifyError::DuplicateReading { index: i, label: r.label.to_string(), case: r.case.clone() }.into());
+            }
+            let col = match cases.iter().position(|&c| c == ci) {
+                Some(p) => p,
+                None => {
+                    cases.push(ci);
+                    cases.len() - 1
+                }
+            };
+            dofs.push(g);
+            case_of.push(col);
+        }
+        let V = match V_m {
+            Some(V) => {
+                if V.nrows() != n || V.ncols() != n {
+                    return Err(IdentifyError::CovarianceShape { rows: V.nrows(), cols: V.ncols(), n }.into());
+                }
+                if V.as_ref().col_iter().any(|c| c.iter().any(|x| !x.is_finite())) || crate::linalg::asymmetry(V.as_ref()) > 1e-12 {
+                    return Err(IdentifyError::CovarianceNotPositiveDefinite { pivot: 0 }.into());
+                }
+                V
+            }
+            None => {
+                let mut V = Mat::<f64>::zeros(n, n);
+                for (i, r) in readings.iter().enumerate() {
+                    let sg = r.sigma.ok_or_else(|| IdentifyError::MissingSigma { index: i, label: r.label.to_string(), case: r.case.clone() })?;
+                    V[(i, i)] = sg * sg;
+                }
+                V
+            }
+        };
+        let L = dense_llt(V.as_ref()).map_err(|e| IdentifyError::CovarianceNotPositiveDefinite { pivot: e.index })?.L().to_owned();
+        let mut c = condense(s, &dofs)?;
+        // Keep only the measured cases in F_R.
+        let F_R = Mat::<f64>::from_fn(c.n_retained(), cases.len(), |a, j| c.F_R[(a, cases[j])]);
+        c.F_R = F_R;
+        let pos: std::collections::HashMap<usize, usize> = c.retained.iter().enumerate().map(|(a, &g)| (g, a)).collect();
+        let index = dofs.iter().zip(&case_of).map(|(g, &col)| (col, pos[g])).collect();
+        let mut layout = vec![];
+        let mut names = vec![];
+        for (ji, j) in s.joints.iter().enumerate() {
+            for (pi, nm) in j.model.names.iter().enumerate() {
+                layout.push((ji, pi));
+                names.push(format!("{}.{}", j.id, nm));
+            }
+        }
+        Ok(Problem { s, c, index, cases, y: readings.iter().map(|r| r.value).collect(), L, readings: readings.to_vec(), layout, names })
+    }
+
+    pub fn n_params(&self) -> usize {
+        self.layout.len()
+    }
+
+    pub fn n_readings(&self) -> usize {
+        self.y.len()
+    }
+
+    /// Flat vector -> one vector per joint.
+    pub fn split(&self, k: &[f64]) -> Vec<Vec<f64>> {
+        let mut out: Vec<Vec<f64>> = self.s.joints.iter().map(|j| vec![0.0; j.model.n_params()]).collect();
+        for (&(ji, pi), &v) in self.layout.iter().zip(k) {
+            out[ji][pi] = v;
+        }
+        out
+    }
+
+    pub fn flatten(&self, params: &[Vec<f64>]) -> Vec<f64> {
+        self.layout.iter().map(|&(ji, pi)| params[ji][pi]).collect()
+    }
+
+    /// Whether a flat parameter vector is admissible (positive springs, SPD coupled matrices).
+    pub fn admissible(&self, k: &[f64]) -> bool {
+        self.s.check_parameters(&self.split(k)).is_ok()
+    }
+
+    /// Apply L⁻¹ to a column vector or matrix with one row per reading.
+    pub fn whiten(&self, mut M: Mat<f64>) -> Mat<f64> {
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(self.L.as_ref(), M.as_mut(), faer::Par::Seq);
+        M
+    }
+
+    /// Gather a retained x cases matrix into reading order.
+    pub fn gather(&self, U: &Mat<f64>) -> Vec<f64> {
+        self.index.iter().map(|&(col, a)| U[(a, col)]).collect()
+    }
+
+    /// G_p scattered onto retained DOFs, as (retained indices, 3n x 3n block).
+    fn G_retained(&self, p: usize) -> (&[Option<usize>], &Mat<f64>) {
+        let (ji, pi) = self.layout[p];
+        (&self.c.joints[ji].dofs, &self.s.joints[ji].model.G[pi])
+    }
+
+    /// (G_p U) for a retained x cases matrix U.
+    pub fn G_times(&self, p: usize, U: &Mat<f64>) -> Mat<f64> {
+        let (dofs, G) = self.G_retained(p);
+        let mut out = Mat::<f64>::zeros(U.nrows(), U.ncols());
+        for (a, ra) in dofs.iter().enumerate() {
+            let Some(ra) = *ra else { continue };
+            for (b, rb) in dofs.iter().enumerate() {
+                let Some(rb) = *rb else { continue };
+                let g = G[(a, b)];
+                if g != 0.0 {
+                    for c in 0..U.ncols() {
+                        out[(ra, c)] += g * U[(rb, c)];
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Model response h(k) (reading order), the Jacobian dh/dk (Eq. 11,
+    /// dU/dk_p = −K⁻¹ G_p U, no finite differences), both unwhitened.
+    pub fn response_and_jacobian(&self, k: &[f64], with_jacobian: bool) -> Result<(Vec<f64>, Option<Mat<f64>>), Error> {
+        let params = self.split(k);
+        let K = self.c.K_overall(self.s, &params);
+        let llt = dense_llt(K.as_ref()).map_err(|e| Error::from(self.s.mechanism(self.c.retained[e.index])))?;
+        let U = llt.solve(self.c.F_R.as_ref());
+        let h = self.gather(&U);
+        if !with_jacobian {
+            return Ok((h, None));
+        }
+        let mut J = Mat::<f64>::zeros(self.n_readings(), self.n_params());
+        for p in 0..self.n_params() {
+            let dU = llt.solve(self.G_times(p, &U).as_ref());
+            for (i, v) in self.gather(&dU).into_iter().enumerate() {
+                J[(i, p)] = -v;
+            }
+        }
+        Ok((h, Some(J)))
+    }
+
+    /// Whitened residual r = L⁻¹(y − h).
+    pub fn whitened_residual(&self, h: &[f64]) -> Mat<f64> {
+        let r = Mat::<f64>::from_fn(self.n_readings(), 1, |i, _| self.y[i] - h[i]);
+        self.whiten(r)
+    }
+}
+
+/// Run the estimator from `initial` (one vector per joint) with `opts`.
+pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> Result<Estimate, Error> {
+    problem.s.check_parameters(initial)?;
+    let p = problem.n_params();
+    if problem.n_readings() <= p {
+        return Err(IdentifyError::TooFewReadings { readings: problem.n_readings(), parameters: p }.into());
+    }
+    let mut k = problem.flatten(initial);
+    covariance::check_identifiable(problem, &k)?;
+    let mut history = vec![];
+    let mut notes = vec![];
+    let fp_ok = fixed_point::applicable(problem);
+    let mut fp_steps = match opts.schedule {
+        Schedule::Combined => opts.fixed_point_steps,
+        Schedule::Newton => 0,
+        Schedule::FixedPoint => opts.max_iterations,
+    };
+    if fp_steps > 0 {
+        if let Err(why) = &fp_ok {
+            notes.push(format!("fixed-point step skipped: {why}; ran Newton instead"));
+            fp_steps = 0;
+        }
+    }
+    let mut converged = false;
+    let mut it = 0;
+    while it < opts.max_iterations {
+        it += 1;
+        let rec = if it <= fp_steps {
+            fixed_point::step(problem, &k, it)?
+        } else {
+            gauss_newton::step(problem, &k, it)?
+        };
+        let small_step = rec.max_relative_step < opts.step_tol;
+        let prev = history.last().map(|h: &covariance::IterRecord| h.objective);
+        k = rec.values.clone();
+        let obj = rec.objective;
+        history.push(rec);
+        let flat = prev.is_some_and(|p| (p - obj).abs() <= opts.objective_tol * p.max(1e-300));
+        if small_step || flat {
+            converged = true;
+            if it <= fp_steps && opts.schedule == Schedule::Combined {
+                // fixed point has settled: a Newton step will confirm and give V_b.
+                continue;
+            }
+            break;
+        }
+    }
+    covariance::finish(problem, k, history, converged, it, notes)
+}
