@@ -13,10 +13,14 @@ from .errors import (
     FlexjointError,
     InputError,
     JointError,
+    IdentifiabilityError,
+    MeasurementError,
     MechanismError,
     ModelError,
 )
 from .frame import EXAMPLES, example, info, load
+from .identify import identify, result_json
+from .simulate import Measurements, simulate
 
 __all__ = [
     "Model",
@@ -29,6 +33,10 @@ __all__ = [
     "solve",
     "responses_csv",
     "condense",
+    "simulate",
+    "Measurements",
+    "identify",
+    "result_json",
     "FlexjointError",
     "InputError",
     "ModelError",
@@ -36,4 +44,6 @@ __all__ = [
     "FileFormatError",
     "FileError",
     "MechanismError",
+    "MeasurementError",
+    "IdentifiabilityError",
 ]

@@ -9,6 +9,10 @@ import sys
 import numpy as np
 
 from . import analysis, frame
+from .identify import identify as _identify
+from .identify import result_json
+from .simulate import read_csv, write_csv
+from .simulate import simulate as _simulate
 from .errors import FlexjointError
 
 
@@ -52,6 +56,70 @@ def _cmd_export(args) -> int:
     return 0
 
 
+def _sensors(model, spec: str):
+    if spec == "joint":
+        return model.sensor_set("joint")
+    if spec == "all":
+        return model.sensor_set("away")
+    if spec in model.sensor_set_names():
+        return model.sensor_set(spec)
+    labels = []
+    with open(spec, encoding="utf-8") as f:
+        rows = [ln.strip() for ln in f if ln.strip() and not ln.startswith("#")]
+    for ln in rows[1:]:  # header node,branch,dof
+        node, branch, dof = [x.strip() for x in ln.split(",")]
+        labels.append((int(node), int(branch) if branch else None, dof))
+    return labels
+
+
+def _cmd_simulate(args) -> int:
+    model = frame.load(args.model)
+    meas = _simulate(model, _sensors(model, args.sensors), noise=args.noise, seed=args.seed, bias=args.bias,
+                        reference=not args.no_reference, cases=args.cases)
+    cov = args.out[:-4] + ".cov.csv" if args.out.endswith(".csv") else args.out + ".cov.csv"
+    write_csv(meas, args.out, covariance=cov if not args.no_reference else None)
+    print(f"wrote {args.out} ({len(meas.rows)} readings)" + ("" if args.no_reference else f" and {cov}"))
+    return 0
+
+
+def _cmd_identify(args) -> int:
+    import os
+
+    from .errors import JointError
+
+    model = frame.load(args.model)
+    info = frame.info(model)
+    if args.joint_model:
+        for j in info["joints"]:
+            if j["model"] != args.joint_model:
+                raise JointError(f"joint '{j['id']}': the model file says '{j['model']}', "
+                                 f"--joint-model says '{args.joint_model}'")
+    cov = args.covariance
+    if cov is None and args.meas.endswith(".csv") and os.path.exists(args.meas[:-4] + ".cov.csv"):
+        cov = args.meas[:-4] + ".cov.csv"
+    meas = read_csv(args.meas, covariance=cov)
+    initial = [k * args.initial for k in model.nominal_parameters()]
+    res = _identify(model, meas, initial=initial, schedule=args.schedule)
+    doc = result_json(model, res)
+    with open(args.out, "w", encoding="utf-8") as f:
+        json.dump(doc, f, indent=1)
+    _print_result(doc)
+    print(f"wrote {args.out}" + (f" (covariance from {cov})" if cov else ""))
+    return 0
+
+
+def _print_result(doc) -> None:
+    for jid, j in doc["joints"].items():
+        print(f"joint {jid} ({j['model']} model):")
+        print(f"  {'parameter':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
+        for name, p in j["parameters"].items():
+            print(f"  {name:10s} {p['value']:14.6e} {p['std']:12.4e} {100 * p['std'] / abs(p['value']):7.2f}")
+    print(f"chi2 = {doc['chi2']:.2f} on {doc['dof']} dof, {doc['iterations']} iterations, "
+          f"converged: {doc['converged']}")
+    for n in doc["notes"]:
+        print(f"note: {n}")
+
+
 def _cmd_demo(args) -> int:
     model = frame.example("cube")
     info = frame.info(model)
@@ -68,6 +136,11 @@ def _cmd_demo(args) -> int:
     print("strain energy per load case (N*m), first 5:", np.array2string(sol["total_energy"][:5], precision=5))
     print("joint share of strain energy, case 1: "
           f"{100 * sol['joint_energy'][0, 0] / sol['total_energy'][0]:.2f} %")
+    print("\nidentification (Table 2 style): 10 load cases, 5% noise, reference-point rotations, "
+          "start 50% off")
+    meas = _simulate(model, "joint", noise=0.05, seed=1, cases=10)
+    res = _identify(model, meas, initial=[1.5 * k for k in model.nominal_parameters()])
+    _print_result(result_json(model, res))
     return 0
 
 
@@ -87,6 +160,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("name", choices=frame.EXAMPLES)
     s.add_argument("--out", required=True)
     s.set_defaults(func=_cmd_export)
+    s = sub.add_parser("simulate", help="simulate noisy measurements (section V)")
+    s.add_argument("model")
+    s.add_argument("--noise", type=float, default=0.05, help="relative sigma (default 0.05)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--bias", type=float, default=1.0, help="true loads = nominal x BIAS")
+    s.add_argument("--sensors", default="joint", help="joint | all | a sensor-set name | a CSV node,branch,dof")
+    s.add_argument("--cases", type=int, help="use the first N load cases")
+    s.add_argument("--no-reference", action="store_true", help="measure every rotation absolutely")
+    s.add_argument("--out", required=True)
+    s.set_defaults(func=_cmd_simulate)
+    s = sub.add_parser("identify", help="identify joint parameters from measurements (section IV)")
+    s.add_argument("model")
+    s.add_argument("meas")
+    s.add_argument("--joint-model", choices=["uncoupled", "coupled"])
+    s.add_argument("--schedule", default="combined", choices=["combined", "newton", "fixed-point"])
+    s.add_argument("--initial", type=float, default=1.0, help="start at nominal x FACTOR")
+    s.add_argument("--covariance", help="dense V_m CSV (default: MEAS.cov.csv when present)")
+    s.add_argument("--out", required=True)
+    s.set_defaults(func=_cmd_identify)
     s = sub.add_parser("demo", help="run the main job on the bundled cube")
     s.set_defaults(func=_cmd_demo)
     return p

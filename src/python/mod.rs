@@ -259,10 +259,110 @@ impl PyCondensed {
     }
 }
 
+fn readings_in(rows: Vec<(String, u64, Option<u64>, String, f64, Option<f64>)>) -> PyResult<Vec<io::Reading>> {
+    rows.into_iter()
+        .enumerate()
+        .map(|(i, (case, node, branch, dof, value, sigma))| {
+            if !value.is_finite() {
+                return Err(input_error(&format!("reading {i}: value {value} is not finite")));
+            }
+            if let Some(sg) = sigma {
+                if !(sg.is_finite() && sg > 0.0) {
+                    return Err(input_error(&format!("reading {i}: sigma {sg} must be positive and finite")));
+                }
+            }
+            Ok(io::Reading { case, label: label_in(&(node, branch, dof))?, value, sigma })
+        })
+        .collect()
+}
+
+type Row = (String, u64, Option<u64>, String, f64, Option<f64>);
+
+fn readings_out(rows: &[io::Reading]) -> Vec<Row> {
+    rows.iter().map(|r| (r.case.clone(), r.label.node, r.label.branch, r.label.dof.name().to_string(), r.value, r.sigma)).collect()
+}
+
+/// Simulated measurements (section V). Returns (rows, V_m, exact).
+#[pyfunction]
+#[pyo3(signature = (model, sensors, parameters = None, relative = 0.05, absolute = None, floor_fraction = 1e-3, seed = 0, bias = 1.0, reference = true, cases = None))]
+#[allow(clippy::too_many_arguments)]
+fn simulate<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    sensors: Vec<Label>,
+    parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    relative: f64,
+    absolute: Option<f64>,
+    floor_fraction: f64,
+    seed: u64,
+    bias: f64,
+    reference: bool,
+    cases: Option<usize>,
+) -> PyResult<(Vec<Row>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+    let params = model.params_in(parameters)?;
+    let labels: Vec<DofLabel> = sensors.iter().map(label_in).collect::<PyResult<_>>()?;
+    let opts = crate::simulate::SimulateOptions { relative, absolute, floor_fraction, seed, bias, reference, cases };
+    let s = model.s.clone();
+    let sim = py.detach(move || crate::simulate::simulate(&s, &params, &labels, &opts)).map_err(to_py)?;
+    Ok((readings_out(&sim.readings), mat_out(py, &sim.V_m), vec_out(py, sim.exact)))
+}
+
+/// Weighted least-squares identification (section IV). Returns a dict.
+#[pyfunction]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = 3, max_iterations = 100, step_tol = 1e-9))]
+#[allow(clippy::too_many_arguments)]
+fn identify<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    readings: Vec<Row>,
+    covariance: Option<PyReadonlyArray2<'py, f64>>,
+    initial: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    schedule: &str,
+    fixed_point_steps: usize,
+    max_iterations: usize,
+    step_tol: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use crate::identify::{Options, Problem, Schedule};
+    let rows = readings_in(readings)?;
+    let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
+    let init = model.params_in(initial)?;
+    let schedule = match schedule {
+        "combined" => Schedule::Combined,
+        "newton" => Schedule::Newton,
+        "fixed-point" | "fixed_point" => Schedule::FixedPoint,
+        other => return Err(input_error(&format!("schedule '{other}' is not one of combined, newton, fixed-point"))),
+    };
+    let opts = Options { schedule, fixed_point_steps, max_iterations, step_tol, ..Default::default() };
+    let s = model.s.clone();
+    let est = py
+        .detach(move || -> crate::Result<_> {
+            let p = Problem::new(&s, &rows, v_m)?;
+            crate::identify::identify(&p, &init, &opts)
+        })
+        .map_err(to_py)?;
+    let d = PyDict::new(py);
+    d.set_item("names", est.names.clone())?;
+    d.set_item("values", vec_out(py, est.values.clone()))?;
+    d.set_item("std", vec_out(py, est.std.clone()))?;
+    d.set_item("covariance", mat_out(py, &est.covariance))?;
+    d.set_item("correlation", mat_out(py, &est.correlation))?;
+    d.set_item("residuals", vec_out(py, est.residuals.clone()))?;
+    d.set_item("chi2", est.chi2)?;
+    d.set_item("dof", est.dof)?;
+    d.set_item("iterations", est.iterations)?;
+    d.set_item("converged", est.converged)?;
+    d.set_item("condition", est.condition)?;
+    d.set_item("notes", est.notes.clone())?;
+    d.set_item("history", serde_json::to_string(&est.history).expect("history serializes"))?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
     m.add_class::<PyCondensed>()?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

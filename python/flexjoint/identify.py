@@ -1,0 +1,56 @@
+"""Weighted least-squares identification (paper section IV; Rust module ``identify``):
+fixed-point iteration (Eqs. 6-10), Gauss-Newton with analytic sensitivities (Eq. 11),
+covariance of the estimates (Eq. 10)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from . import _core
+from ._core import Model
+from .simulate import Measurements
+
+__all__ = ["identify", "result_json"]
+
+
+def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str = "combined",
+             fixed_point_steps: int = 3, max_iterations: int = 100, step_tol: float = 1e-9) -> dict:
+    """Estimate the joint parameters from ``measurements``.
+
+    ``initial`` is one array per joint (the model's nominal parameters when omitted);
+    ``schedule`` is ``"combined"`` (``fixed_point_steps`` fixed-point steps, then Newton),
+    ``"newton"`` or ``"fixed-point"``. Returns values, std, covariance, correlation,
+    whitened residuals, chi2 and its dof, iterations, convergence, history and notes."""
+    init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
+    V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
+    r = _core.identify(model, list(measurements.rows), V, init, schedule, fixed_point_steps, max_iterations,
+                       step_tol)
+    r["history"] = json.loads(r["history"])
+    return r
+
+
+def result_json(model: Model, result: dict) -> dict:
+    """The RESULT.json document of ``flexjoint identify``."""
+    info = json.loads(model.info_json())
+    joints = {}
+    for name, v, s in zip(result["names"], result["values"], result["std"]):
+        jid, pname = name.split(".", 1)
+        if jid not in joints:
+            kind = next(j["model"] for j in info["joints"] if j["id"] == jid)
+            joints[jid] = {"model": kind, "parameters": {}}
+        joints[jid]["parameters"][pname] = {"value": float(v), "std": float(s)}
+    return {
+        "joints": joints,
+        "parameter_order": list(result["names"]),
+        "covariance": np.asarray(result["covariance"]).tolist(),
+        "correlation": np.asarray(result["correlation"]).tolist(),
+        "chi2": float(result["chi2"]),
+        "dof": int(result["dof"]),
+        "iterations": int(result["iterations"]),
+        "converged": bool(result["converged"]),
+        "condition": float(result["condition"]),
+        "notes": list(result["notes"]),
+        "history": result["history"],
+    }

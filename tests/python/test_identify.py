@@ -1,0 +1,92 @@
+"""Identification from Python: an independent NumPy check of the optimum and covariance,
+the CLI round trip simulate -> identify, and bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+
+
+def test_estimate_is_the_weighted_least_squares_optimum_numpy():
+    """At the estimate, the NumPy finite-difference Jacobian J of the condensed model gives
+    J^T V^-1 r = 0 (stationarity) and V_b = (J^T V^-1 J)^-1 (Eq. 10) within 1e-4."""
+    m = fj.example("cube")
+    meas = fj.simulate(m, "joint", seed=3, cases=8)
+    res = fj.identify(m, meas)
+    assert res["converged"]
+    rows = meas.rows
+    retained_of = {}
+    c = fj.condense(m, [m.dof_index(n, d, b) for (_, n, b, d, _, _) in rows])
+    cases = m.case_names
+
+    def h(k):
+        U = c.solve([np.asarray(k)])
+        full = c.expand(U)
+        return np.array([full[m.dof_index(n, d, b), cases.index(cs)] for (cs, n, b, d, _, _) in rows])
+
+    k = res["values"]
+    y = np.array([r[4] for r in rows])
+    J = np.empty((len(y), len(k)))
+    for i in range(len(k)):
+        dk = np.zeros_like(k)
+        dk[i] = 1e-6 * k[i]
+        J[:, i] = (h(k + dk) - h(k - dk)) / (2 * dk[i])
+    W = np.linalg.inv(meas.V_m)
+    r = y - h(k)
+    grad = J.T @ W @ r
+    scale = np.abs(J.T @ W @ J).max() * np.abs(k).max() * 1e-7
+    assert np.abs(grad).max() < scale
+    Vb = np.linalg.inv(J.T @ W @ J)
+    assert np.allclose(res["covariance"], Vb, rtol=1e-4, atol=1e-6 * np.abs(Vb).max())
+    assert res["chi2"] == pytest.approx(r @ W @ r, rel=1e-8)
+    assert res["dof"] == len(y) - 9
+    del retained_of
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "flexjoint.cli", *args], capture_output=True, text=True)
+
+
+def test_cli_simulate_identify_roundtrip(tmp_path):
+    meas = tmp_path / "meas.csv"
+    r = _cli("simulate", "cube", "--noise", "0.05", "--seed", "4", "--cases", "10", "--out", str(meas))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "meas.cov.csv").exists()
+    out = tmp_path / "result.json"
+    r = _cli("identify", "cube", str(meas), "--initial", "1.5", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    assert doc["parameter_order"][0] == "J7.kx12" and len(doc["covariance"]) == 9
+    p = doc["joints"]["J7"]["parameters"]
+    assert doc["joints"]["J7"]["model"] == "uncoupled" and set(p) >= {"kx12", "kz31"}
+    # estimates within 4 reported sigma of the truth, sigmas of a few percent
+    for v in p.values():
+        assert abs(v["value"] - 1e4) < 4 * v["std"] and 0.005 < v["std"] / 1e4 < 0.2
+    assert doc["converged"] and doc["dof"] == 120 - 9
+    r = _cli("identify", "cube", str(meas), "--joint-model", "coupled", "--out", str(out))
+    assert r.returncode == 2 and "JointError" in r.stderr and "uncoupled" in r.stderr
+
+
+def test_bad_measurements():
+    m = fj.example("cube")
+    meas = fj.simulate(m, "joint", cases=2)
+    bad = fj.Measurements([("case01", 99, None, "ux", 1.0, 1.0)] + meas.rows[1:])
+    with pytest.raises(fj.ModelError, match="99"):
+        fj.identify(m, bad)
+    bad = fj.Measurements([(r[0], r[1], r[2], r[3], r[4], -1.0) for r in meas.rows])
+    with pytest.raises(fj.InputError, match="sigma"):
+        fj.identify(m, bad)
+    bad = fj.Measurements([(r[0], r[1], r[2], r[3], float("nan"), r[5]) for r in meas.rows])
+    with pytest.raises(fj.InputError, match="not finite"):
+        fj.identify(m, bad)
+    V = meas.V_m.copy()
+    V[0, 0] = -1.0
+    with pytest.raises(fj.MeasurementError, match="positive definite"):
+        fj.identify(m, fj.Measurements(meas.rows, V))
+    one = fj.simulate(m, "joint", cases=1)
+    with pytest.raises(fj.IdentifiabilityError, match="J7"):
+        fj.identify(m, one)
