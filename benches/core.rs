@@ -7,15 +7,21 @@ use flexjoint::{analysis, examples, Structure};
 use std::hint::black_box;
 
 fn retained_away(s: &Structure) -> Vec<usize> {
-    s.sensor_set("away").map(|v| v.iter().map(|l| s.dof_of("b", l).unwrap()).collect()).unwrap_or_default()
+    s.sensor_set("away")
+        .map(|v| v.iter().map(|l| s.dof_of("b", l).unwrap()).collect())
+        .unwrap_or_default()
 }
 
 fn bench_car(c: &mut Criterion) {
     let m = examples::by_name("car").unwrap();
-    c.bench_function("car/build (validate+number+element matrices)", |b| b.iter(|| Structure::build(black_box(&m)).unwrap()));
+    c.bench_function("car/build (validate+number+element matrices)", |b| {
+        b.iter(|| Structure::build(black_box(&m)).unwrap())
+    });
     let s = Structure::build(&m).unwrap();
     let ret = retained_away(&s);
-    c.bench_function("car/condense onto away set (30 + joint DOFs, 20 cases)", |b| b.iter(|| condense(black_box(&s), &ret).unwrap()));
+    c.bench_function("car/condense onto away set (30 + joint DOFs, 20 cases)", |b| {
+        b.iter(|| condense(black_box(&s), &ret).unwrap())
+    });
     c.bench_function("car/build+condense", |b| {
         b.iter(|| {
             let s = Structure::build(black_box(&m)).unwrap();
@@ -23,9 +29,13 @@ fn bench_car(c: &mut Criterion) {
         })
     });
     let p = s.nominal_parameters();
-    c.bench_function("car/full solve (20 cases)", |b| b.iter(|| analysis::solve(black_box(&s), &p).unwrap()));
+    c.bench_function("car/full solve (20 cases)", |b| {
+        b.iter(|| analysis::solve(black_box(&s), &p).unwrap())
+    });
     let cs = condense(&s, &ret).unwrap();
-    c.bench_function("car/condensed solve (20 cases)", |b| b.iter(|| cs.solve(black_box(&s), &p).unwrap()));
+    c.bench_function("car/condensed solve (20 cases)", |b| {
+        b.iter(|| cs.solve(black_box(&s), &p).unwrap())
+    });
 }
 
 fn bench_lattice(c: &mut Criterion) {
@@ -42,7 +52,9 @@ fn bench_lattice(c: &mut Criterion) {
             })
         });
         let p = s.nominal_parameters();
-        g.bench_function(format!("{label}/full solve"), |b| b.iter(|| analysis::solve(black_box(&s), &p).unwrap()));
+        g.bench_function(format!("{label}/full solve"), |b| {
+            b.iter(|| analysis::solve(black_box(&s), &p).unwrap())
+        });
     }
     g.finish();
 }

@@ -98,13 +98,20 @@ fn check_not_near_singular(s: &Structure, t: &[(usize, usize, f64)], U: &Mat<f64
             .free
             .iter()
             .map(|&g| ((r[g] - s.F[(g, c)]).abs(), mag[g]))
-            .fold(0.0f64, |acc, (res, m)| acc.max(res / (m + fnorm).max(f64::MIN_POSITIVE)));
+            .fold(0.0f64, |acc, (res, m)| {
+                acc.max(res / (m + fnorm).max(f64::MIN_POSITIVE))
+            });
         if !(worst < 1e-6) {
             let g = s
                 .free
                 .iter()
                 .copied()
-                .max_by(|&a, &b| U[(a, c)].abs().partial_cmp(&U[(b, c)].abs()).unwrap_or(std::cmp::Ordering::Equal))
+                .max_by(|&a, &b| {
+                    U[(a, c)]
+                        .abs()
+                        .partial_cmp(&U[(b, c)].abs())
+                        .unwrap_or(std::cmp::Ordering::Equal)
+                })
                 .unwrap_or(0);
             return Err(s.mechanism(g).into());
         }
@@ -158,9 +165,15 @@ pub fn postprocess(s: &Structure, params: &[Vec<f64>], U: Mat<f64>) -> Solution 
     let total_energy = (0..nc)
         .map(|c| (0..n).map(|g| 0.5 * s.F[(g, c)] * U[(g, c)]).sum())
         .collect();
-    Solution { U, reactions, element_energy, joint_energy, ground_energy, total_energy }
+    Solution {
+        U,
+        reactions,
+        element_energy,
+        joint_energy,
+        ground_energy,
+        total_energy,
+    }
 }
-
 
 /// Readings of `U` (n_dofs x n_cases) at `labels` (every DOF when None), case-major.
 pub fn responses(
@@ -176,11 +189,19 @@ pub fn responses(
             &all
         }
     };
-    let dofs: Vec<usize> = labels.iter().map(|l| s.dof_of("responses", l)).collect::<Result<_, _>>()?;
+    let dofs: Vec<usize> = labels
+        .iter()
+        .map(|l| s.dof_of("responses", l))
+        .collect::<Result<_, _>>()?;
     let mut out = vec![];
     for (c, name) in s.case_names.iter().enumerate() {
         for (l, &g) in labels.iter().zip(&dofs) {
-            out.push(crate::io::Reading { case: name.clone(), label: *l, value: U[(g, c)], sigma: None });
+            out.push(crate::io::Reading {
+                case: name.clone(),
+                label: *l,
+                value: U[(g, c)],
+                sigma: None,
+            });
         }
     }
     Ok(out)

@@ -57,10 +57,16 @@ pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
     }
     for &g in extra {
         if g >= n_dofs {
-            return Err(Error::InvalidArgument(format!("retained DOF {g} out of range (n_dofs = {n_dofs})")));
+            return Err(Error::InvalidArgument(format!(
+                "retained DOF {g} out of range (n_dofs = {n_dofs})"
+            )));
         }
         if s.fixed[g] {
-            return Err(FrameError::FixedDof { label: s.labels[g].to_string(), role: "retained" }.into());
+            return Err(FrameError::FixedDof {
+                label: s.labels[g].to_string(),
+                role: "retained",
+            }
+            .into());
         }
         add(g, &mut is_ret, &mut retained);
     }
@@ -132,8 +138,22 @@ pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
             K_R[(b, a)] = m;
         }
     }
-    let joints = s.joints.iter().map(|j| CondensedJoint { dofs: j.dofs.iter().map(|&g| r_index[g]).collect() }).collect();
-    Ok(Condensed { retained, K_R, F_R, joints, condensed, recover_X, recover_Y })
+    let joints = s
+        .joints
+        .iter()
+        .map(|j| CondensedJoint {
+            dofs: j.dofs.iter().map(|&g| r_index[g]).collect(),
+        })
+        .collect();
+    Ok(Condensed {
+        retained,
+        K_R,
+        F_R,
+        joints,
+        condensed,
+        recover_X,
+        recover_Y,
+    })
 }
 
 impl Condensed {

@@ -4,11 +4,11 @@
 //! [`frame::Model`] -> [`frame::Structure`] -> [`condense::Condensed`] -> estimator -> report.
 
 pub mod analysis;
-pub mod identify;
 pub mod condense;
 pub mod error;
 pub mod examples;
 pub mod frame;
+pub mod identify;
 pub mod io;
 pub mod joint;
 mod linalg;

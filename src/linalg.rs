@@ -4,9 +4,7 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
-};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Conj, Mat, MatMut, MatRef, Par, Side};
 
@@ -47,17 +45,12 @@ impl SparseLlt {
 
     pub fn factor_csc(A: &SparseColMat<usize, f64>) -> Result<Self, NotPositiveDefinite> {
         let n = A.nrows();
-        let symbolic = factorize_symbolic_cholesky(
-            A.symbolic(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            Default::default(),
-        )
-        .expect("symbolic analysis of a square matrix");
+        let symbolic =
+            factorize_symbolic_cholesky(A.symbolic(), Side::Lower, SymmetricOrdering::Amd, Default::default())
+                .expect("symbolic analysis of a square matrix");
         let par = par_for(n);
         let mut values = vec![0.0; symbolic.len_val()];
-        let mut mem =
-            MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
+        let mut mem = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
         let res = symbolic.factorize_numeric_llt(
             &mut values,
             A.as_ref(),
@@ -68,7 +61,12 @@ impl SparseLlt {
             Default::default(),
         );
         match res {
-            Ok(_) => Ok(SparseLlt { symbolic, values, n, scale: None }),
+            Ok(_) => Ok(SparseLlt {
+                symbolic,
+                values,
+                n,
+                scale: None,
+            }),
             Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
                 let original = match symbolic.perm() {
                     Some(p) => p.arrays().0[index],
@@ -107,12 +105,7 @@ impl SparseLlt {
     fn solve_unscaled(&self, rhs: MatMut<'_, f64>) {
         let par = par_for(self.n);
         let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par));
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            rhs,
-            par,
-            MemStack::new(&mut mem),
-        );
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
     }
 
     pub fn solve(&self, rhs: MatRef<'_, f64>) -> Mat<f64> {
@@ -125,9 +118,7 @@ impl SparseLlt {
 /// Dense Cholesky factor of a small SPD matrix; `Err` carries the failing pivot.
 pub(crate) fn dense_llt(A: MatRef<'_, f64>) -> Result<faer::linalg::solvers::Llt<f64>, NotPositiveDefinite> {
     faer::linalg::solvers::Llt::new(A, Side::Lower).map_err(|e| match e {
-        faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => {
-            NotPositiveDefinite { index }
-        }
+        faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } => NotPositiveDefinite { index },
     })
 }
 

@@ -35,7 +35,15 @@ pub struct SimulateOptions {
 
 impl Default for SimulateOptions {
     fn default() -> Self {
-        SimulateOptions { relative: 0.05, absolute: None, floor_fraction: 1e-3, seed: 0, bias: 1.0, reference: true, cases: None }
+        SimulateOptions {
+            relative: 0.05,
+            absolute: None,
+            floor_fraction: 1e-3,
+            seed: 0,
+            bias: 1.0,
+            reference: true,
+            cases: None,
+        }
     }
 }
 
@@ -47,7 +55,12 @@ pub struct Simulated {
     pub exact: Vec<f64>,
 }
 
-pub fn simulate(s: &Structure, params: &[Vec<f64>], sensors: &[DofLabel], opts: &SimulateOptions) -> Result<Simulated, Error> {
+pub fn simulate(
+    s: &Structure,
+    params: &[Vec<f64>],
+    sensors: &[DofLabel],
+    opts: &SimulateOptions,
+) -> Result<Simulated, Error> {
     let bad = |m: String| Error::InvalidArgument(m);
     if !(opts.relative.is_finite() && opts.relative >= 0.0) {
         return Err(bad(format!("relative noise {} must be >= 0", opts.relative)));
@@ -62,9 +75,15 @@ pub fn simulate(s: &Structure, params: &[Vec<f64>], sensors: &[DofLabel], opts: 
     }
     let ncase = opts.cases.unwrap_or(s.n_cases());
     if ncase == 0 || ncase > s.n_cases() {
-        return Err(bad(format!("asked for {ncase} load cases, the model has {}", s.n_cases())));
+        return Err(bad(format!(
+            "asked for {ncase} load cases, the model has {}",
+            s.n_cases()
+        )));
     }
-    let dofs: Vec<usize> = sensors.iter().map(|l| s.dof_of("sensor", l)).collect::<Result<_, _>>()?;
+    let dofs: Vec<usize> = sensors
+        .iter()
+        .map(|l| s.dof_of("sensor", l))
+        .collect::<Result<_, _>>()?;
     let U = solve(s, params)?.U;
     let mut exact = vec![];
     let mut meta = vec![];
@@ -74,12 +93,21 @@ pub fn simulate(s: &Structure, params: &[Vec<f64>], sensors: &[DofLabel], opts: 
             meta.push((c, *l));
         }
     }
-    let max_of = |rot: bool| exact.iter().zip(&meta).filter(|(_, m)| m.1.dof.is_rotation() == rot).map(|(v, _)| v.abs()).fold(0.0, f64::max);
+    let max_of = |rot: bool| {
+        exact
+            .iter()
+            .zip(&meta)
+            .filter(|(_, m)| m.1.dof.is_rotation() == rot)
+            .map(|(v, _)| v.abs())
+            .fold(0.0, f64::max)
+    };
     let floor = [opts.floor_fraction * max_of(false), opts.floor_fraction * max_of(true)];
     let sig = |v: f64, rot: bool| -> f64 {
         match opts.absolute {
             Some(a) => a,
-            None => (opts.relative * v.abs()).max(floor[rot as usize]).max(f64::MIN_POSITIVE),
+            None => (opts.relative * v.abs())
+                .max(floor[rot as usize])
+                .max(f64::MIN_POSITIVE),
         }
     };
     let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
@@ -91,7 +119,9 @@ pub fn simulate(s: &Structure, params: &[Vec<f64>], sensors: &[DofLabel], opts: 
     if opts.reference {
         for c in 0..ncase {
             for comp in [3usize, 4, 5] {
-                let group: Vec<usize> = (0..n).filter(|&i| meta[i].0 == c && meta[i].1.dof.index() == comp).collect();
+                let group: Vec<usize> = (0..n)
+                    .filter(|&i| meta[i].0 == c && meta[i].1.dof.index() == comp)
+                    .collect();
                 let Some(&r) = group.first() else { continue };
                 let sr = sig(exact[r], true);
                 let ref_meas = exact[r] + sr * z();
@@ -120,7 +150,16 @@ pub fn simulate(s: &Structure, params: &[Vec<f64>], sensors: &[DofLabel], opts: 
         }
     }
     let readings = (0..n)
-        .map(|i| Reading { case: s.case_names[meta[i].0].clone(), label: meta[i].1, value: value[i], sigma: Some(V[(i, i)].sqrt()) })
+        .map(|i| Reading {
+            case: s.case_names[meta[i].0].clone(),
+            label: meta[i].1,
+            value: value[i],
+            sigma: Some(V[(i, i)].sqrt()),
+        })
         .collect();
-    Ok(Simulated { readings, V_m: V, exact })
+    Ok(Simulated {
+        readings,
+        V_m: V,
+        exact,
+    })
 }

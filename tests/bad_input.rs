@@ -22,10 +22,16 @@ fn unknown_and_duplicate_ids() {
     assert!(matches!(build_err(&m), Error::Frame(FrameError::UnknownId { kind: "node", ref id, .. }) if id == "42"));
     let mut m = cube();
     m.nodes[2].id = 1;
-    assert!(matches!(build_err(&m), Error::Frame(FrameError::DuplicateId { kind: "node", .. })));
+    assert!(matches!(
+        build_err(&m),
+        Error::Frame(FrameError::DuplicateId { kind: "node", .. })
+    ));
     let mut m = cube();
     m.elements[1].id = 1;
-    assert!(matches!(build_err(&m), Error::Frame(FrameError::DuplicateId { kind: "element", .. })));
+    assert!(matches!(
+        build_err(&m),
+        Error::Frame(FrameError::DuplicateId { kind: "element", .. })
+    ));
     let mut m = cube();
     m.elements[0].section = "nope".into();
     assert!(build_err(&m).to_string().contains("unknown section id nope"));
@@ -49,10 +55,16 @@ fn non_positive_properties() {
 fn geometry_errors() {
     let mut m = cube();
     m.nodes[1].xyz = m.nodes[0].xyz;
-    assert!(matches!(build_err(&m), Error::Frame(FrameError::ZeroLength { element: 1, .. })));
+    assert!(matches!(
+        build_err(&m),
+        Error::Frame(FrameError::ZeroLength { element: 1, .. })
+    ));
     let mut m = cube();
     m.elements[0].orientation = Some([1.0, 0.0, 0.0]); // element 1-2 runs along x
-    assert!(matches!(build_err(&m), Error::Frame(FrameError::OrientationParallel { element: 1 })));
+    assert!(matches!(
+        build_err(&m),
+        Error::Frame(FrameError::OrientationParallel { element: 1 })
+    ));
 }
 
 #[test]
@@ -65,23 +77,43 @@ fn nan_and_infinite_numbers() {
     assert!(matches!(build_err(&m), Error::Frame(FrameError::NonFinite { .. })));
     let mut m = cube();
     m.sections[0].E = f64::NAN;
-    assert!(matches!(build_err(&m), Error::Frame(FrameError::NonPositiveProperty { property: "E", .. })));
+    assert!(matches!(
+        build_err(&m),
+        Error::Frame(FrameError::NonPositiveProperty { property: "E", .. })
+    ));
 }
 
 #[test]
 fn joint_errors() {
     let mut m = cube();
     m.joints[0].branches[2] = 1; // element 1-2 does not touch node 7
-    assert!(matches!(build_err(&m), Error::Joint(JointError::BranchNotAttached { element: 1, node: 7, .. })));
+    assert!(matches!(
+        build_err(&m),
+        Error::Joint(JointError::BranchNotAttached {
+            element: 1,
+            node: 7,
+            ..
+        })
+    ));
     let mut m = cube();
     m.joints[0].model = JointModelKind::Coupled; // 9 values for a 21-parameter model
-    assert!(matches!(build_err(&m), Error::Joint(JointError::ParameterCount { expected: 21, got: 9, .. })));
+    assert!(matches!(
+        build_err(&m),
+        Error::Joint(JointError::ParameterCount {
+            expected: 21,
+            got: 9,
+            ..
+        })
+    ));
     let mut m = cube();
     m.joints[0].model = JointModelKind::Coupled;
     let mut k = vec![0.0; 21];
     k[0] = -1.0; // k11 < 0: not positive definite
     m.joints[0].parameters = k;
-    assert!(matches!(build_err(&m), Error::Joint(JointError::NotPositiveDefinite { .. })));
+    assert!(matches!(
+        build_err(&m),
+        Error::Joint(JointError::NotPositiveDefinite { .. })
+    ));
     let mut m = cube();
     m.joints[0].parameters[4] = 0.0;
     assert!(build_err(&m).to_string().contains("ky23"));
@@ -93,7 +125,10 @@ fn joint_errors() {
 #[test]
 fn mechanism_names_node_and_dof() {
     let mut m = cube();
-    m.nodes.push(Node { id: 99, xyz: [1.0, 1.0, 1.0] }); // a node nothing holds
+    m.nodes.push(Node {
+        id: 99,
+        xyz: [1.0, 1.0, 1.0],
+    }); // a node nothing holds
     let s = Structure::build(&m).unwrap();
     match solve(&s, &s.nominal_parameters()).unwrap_err() {
         Error::Frame(FrameError::Mechanism { node, dof, .. }) => {
@@ -113,6 +148,10 @@ fn mechanism_names_node_and_dof() {
 fn wrong_format_and_bad_json() {
     let e = flexjoint::io::model_from_json(r#"{"format": "flexjoint.model/9", "nodes": []}"#, "x.json").unwrap_err();
     assert!(e.to_string().contains("flexjoint.model/9"));
-    let e = flexjoint::io::model_from_json(r#"{"format": "flexjoint.model/1", "nodes": [{"id": 1}]}"#, "x.json").unwrap_err();
-    assert!(e.to_string().contains("x.json") && e.to_string().contains("line"), "{e}");
+    let e = flexjoint::io::model_from_json(r#"{"format": "flexjoint.model/1", "nodes": [{"id": 1}]}"#, "x.json")
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("x.json") && e.to_string().contains("line"),
+        "{e}"
+    );
 }

@@ -19,18 +19,29 @@ fn coupled_cube() -> Model {
     m.joints[0].model = JointModelKind::Coupled;
     // Table 6 "Exact" (N·m), row-major upper triangle.
     m.joints[0].parameters = vec![
-        0.6098e7, -0.7255e6, -0.7805e5, 0.2627e5, -0.1502e6, 0.2830e7, 0.6098e7, 0.7805e5, -0.2551e5, 0.1374e5, -0.1502e6, 0.3122e6, -0.1530e4,
-        -0.2551e5, 0.2627e5, 0.3122e6, 0.7805e5, 0.7805e5, 0.6098e7, -0.7255e6, 0.6098e7,
+        0.6098e7, -0.7255e6, -0.7805e5, 0.2627e5, -0.1502e6, 0.2830e7, 0.6098e7, 0.7805e5, -0.2551e5, 0.1374e5,
+        -0.1502e6, 0.3122e6, -0.1530e4, -0.2551e5, 0.2627e5, 0.3122e6, 0.7805e5, 0.7805e5, 0.6098e7, -0.7255e6,
+        0.6098e7,
     ];
     m
 }
 
 #[test]
 fn noise_free_data_recover_the_truth_for_both_models() {
-    for (m, set) in [(examples::cube::cube(), "joint"), (coupled_cube(), "away"), (examples::by_name("car").unwrap(), "joint")] {
+    for (m, set) in [
+        (examples::cube::cube(), "joint"),
+        (coupled_cube(), "away"),
+        (examples::by_name("car").unwrap(), "joint"),
+    ] {
         let s = Structure::build(&m).unwrap();
         let truth = s.nominal_parameters();
-        let opts = SimulateOptions { relative: 0.0, absolute: Some(1e-9), cases: Some(10), reference: false, ..Default::default() };
+        let opts = SimulateOptions {
+            relative: 0.0,
+            absolute: Some(1e-9),
+            cases: Some(10),
+            reference: false,
+            ..Default::default()
+        };
         let mut sim = simulate(&s, &truth, &sensors(&s, set), &opts).unwrap();
         for (r, e) in sim.readings.iter_mut().zip(&sim.exact) {
             r.value = *e; // exact data, unit-ish weights
@@ -46,12 +57,24 @@ fn noise_free_data_recover_the_truth_for_both_models() {
             }
         };
         for schedule in [Schedule::Combined, Schedule::Newton] {
-            let est = identify(&p, &start, &Options { schedule, ..Default::default() }).unwrap();
+            let est = identify(
+                &p,
+                &start,
+                &Options {
+                    schedule,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
             assert!(est.converged, "{} {schedule:?}", m.name);
             // relative to each spring (uncoupled) or to the matrix's largest entry (coupled)
             let big = truth[0].iter().fold(0.0f64, |a, v| a.max(v.abs()));
             for (v, t) in est.values.iter().zip(&truth[0]) {
-                let scale = if m.joints[0].model == JointModelKind::Coupled { big } else { t.abs() };
+                let scale = if m.joints[0].model == JointModelKind::Coupled {
+                    big
+                } else {
+                    t.abs()
+                };
                 assert!((v - t).abs() <= 1e-8 * scale, "{} {schedule:?}: {v} vs {t}", m.name);
             }
         }
@@ -72,7 +95,17 @@ fn monte_carlo_uncertainty_is_calibrated() {
     let mut est_all = vec![];
     let mut std_all = vec![];
     for seed in 0..reps {
-        let sim = simulate(&s, &truth, &sens, &SimulateOptions { seed: 1000 + seed, cases: Some(10), ..Default::default() }).unwrap();
+        let sim = simulate(
+            &s,
+            &truth,
+            &sens,
+            &SimulateOptions {
+                seed: 1000 + seed,
+                cases: Some(10),
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
         let e = identify(&p, &truth, &Options::default()).unwrap();
         assert!(e.converged);
@@ -86,9 +119,19 @@ fn monte_carlo_uncertainty_is_calibrated() {
         let emp = (est_all.iter().map(|e| (e[q] - mean).powi(2)).sum::<f64>() / (reps - 1) as f64).sqrt();
         let rep: f64 = std_all.iter().map(|s| s[q]).sum::<f64>() / reps as f64;
         // mean within 4 Monte Carlo standard errors of the truth
-        assert!((mean - 1e4).abs() < 4.0 * emp / (reps as f64).sqrt(), "param {q}: mean {mean}, emp std {emp}");
-        assert!((emp / rep - 1.0).abs() < 0.15, "param {q}: empirical {emp} vs reported {rep}");
-        covered += est_all.iter().zip(&std_all).filter(|(e, s)| (e[q] - 1e4).abs() <= 1.959964 * s[q]).count();
+        assert!(
+            (mean - 1e4).abs() < 4.0 * emp / (reps as f64).sqrt(),
+            "param {q}: mean {mean}, emp std {emp}"
+        );
+        assert!(
+            (emp / rep - 1.0).abs() < 0.15,
+            "param {q}: empirical {emp} vs reported {rep}"
+        );
+        covered += est_all
+            .iter()
+            .zip(&std_all)
+            .filter(|(e, s)| (e[q] - 1e4).abs() <= 1.959964 * s[q])
+            .count();
     }
     let coverage = covered as f64 / (reps as usize * np) as f64;
     assert!((0.92..=0.98).contains(&coverage), "coverage {coverage}");
@@ -104,7 +147,18 @@ fn force_bias_does_not_average_out() {
     let sens = sensors(&s, "joint");
     let mut rows = vec![];
     for n in [10, 20] {
-        let sim = simulate(&s, &truth, &sens, &SimulateOptions { seed: 5, cases: Some(n), bias: 0.9, ..Default::default() }).unwrap();
+        let sim = simulate(
+            &s,
+            &truth,
+            &sens,
+            &SimulateOptions {
+                seed: 5,
+                cases: Some(n),
+                bias: 0.9,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
         let e = identify(&p, &truth, &Options::default()).unwrap();
         let mean_err = e.values.iter().map(|v| (v - 1e4) / 1e4).sum::<f64>() / 9.0;
@@ -112,7 +166,10 @@ fn force_bias_does_not_average_out() {
         rows.push((mean_err, mean_std, e.chi2 / e.dof as f64));
     }
     for (err, std, red) in &rows {
-        assert!(*err > 0.05 && *err > 3.0 * std / 3.0, "mean error {err}, mean std {std}");
+        assert!(
+            *err > 0.05 && *err > 3.0 * std / 3.0,
+            "mean error {err}, mean std {std}"
+        );
         assert!(*red > 2.0, "reduced chi2 {red} should reveal the model error");
     }
     assert!(rows[1].0 > 0.5 * rows[0].0, "bias shrank: {rows:?}");
@@ -123,35 +180,76 @@ fn force_bias_does_not_average_out() {
 fn bad_measurement_input() {
     let s = Structure::build(&examples::cube::cube()).unwrap();
     let truth = s.nominal_parameters();
-    let sim = simulate(&s, &truth, &sensors(&s, "joint"), &SimulateOptions { cases: Some(2), ..Default::default() }).unwrap();
+    let sim = simulate(
+        &s,
+        &truth,
+        &sensors(&s, "joint"),
+        &SimulateOptions {
+            cases: Some(2),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let mut r = sim.readings.clone();
     r[0].label.node = 77;
-    assert!(Problem::new(&s, &r, None).unwrap_err().to_string().contains("unknown node id 77"));
+    assert!(Problem::new(&s, &r, None)
+        .unwrap_err()
+        .to_string()
+        .contains("unknown node id 77"));
     let mut r = sim.readings.clone();
     r[3].case = "nope".into();
-    assert!(matches!(Problem::new(&s, &r, None), Err(Error::Identify(IdentifyError::UnknownCase { index: 3, .. }))));
+    assert!(matches!(
+        Problem::new(&s, &r, None),
+        Err(Error::Identify(IdentifyError::UnknownCase { index: 3, .. }))
+    ));
     let mut r = sim.readings.clone();
     r[1].sigma = None;
-    assert!(matches!(Problem::new(&s, &r, None), Err(Error::Identify(IdentifyError::MissingSigma { index: 1, .. }))));
+    assert!(matches!(
+        Problem::new(&s, &r, None),
+        Err(Error::Identify(IdentifyError::MissingSigma { index: 1, .. }))
+    ));
     let n = sim.readings.len();
     let mut V = Mat::<f64>::identity(n, n);
     V[(2, 2)] = -1.0;
-    assert!(matches!(Problem::new(&s, &sim.readings, Some(V)), Err(Error::Identify(IdentifyError::CovarianceNotPositiveDefinite { .. }))));
+    assert!(matches!(
+        Problem::new(&s, &sim.readings, Some(V)),
+        Err(Error::Identify(IdentifyError::CovarianceNotPositiveDefinite { .. }))
+    ));
     // fewer readings than parameters
     let few: Vec<_> = sim.readings[..8].to_vec();
     let p = Problem::new(&s, &few, None).unwrap();
-    assert!(matches!(identify(&p, &truth, &Options::default()), Err(Error::Identify(IdentifyError::TooFewReadings { readings: 8, parameters: 9 }))));
+    assert!(matches!(
+        identify(&p, &truth, &Options::default()),
+        Err(Error::Identify(IdentifyError::TooFewReadings {
+            readings: 8,
+            parameters: 9
+        }))
+    ));
     let mut dup = sim.readings.clone();
     dup.push(dup[0].clone());
-    assert!(matches!(Problem::new(&s, &dup, None), Err(Error::Identify(IdentifyError::DuplicateReading { .. }))));
+    assert!(matches!(
+        Problem::new(&s, &dup, None),
+        Err(Error::Identify(IdentifyError::DuplicateReading { .. }))
+    ));
 }
 
 #[test]
 fn unmeasured_joint_dof_falls_back_to_newton_and_says_so() {
     let s = Structure::build(&examples::cube::cube()).unwrap();
     let truth = s.nominal_parameters();
-    let sim = simulate(&s, &truth, &sensors(&s, "joint"), &SimulateOptions { cases: Some(10), ..Default::default() }).unwrap();
-    let keep: Vec<usize> = (0..sim.readings.len()).filter(|&i| !(sim.readings[i].label.branch == Some(11) && sim.readings[i].label.dof == flexjoint::Dof::Rz)).collect();
+    let sim = simulate(
+        &s,
+        &truth,
+        &sensors(&s, "joint"),
+        &SimulateOptions {
+            cases: Some(10),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let keep: Vec<usize> = (0..sim.readings.len())
+        .filter(|&i| !(sim.readings[i].label.branch == Some(11) && sim.readings[i].label.dof == flexjoint::Dof::Rz))
+        .collect();
     let r: Vec<_> = keep.iter().map(|&i| sim.readings[i].clone()).collect();
     let p = Problem::new(&s, &r, None).unwrap();
     let e = identify(&p, &truth, &Options::default()).unwrap();
@@ -167,10 +265,21 @@ fn unidentifiable_design_names_the_parameters() {
     let s = Structure::build(&examples::cube::cube()).unwrap();
     let truth = s.nominal_parameters();
     let sens = sensors(&s, "joint");
-    let sim = simulate(&s, &truth, &sens, &SimulateOptions { cases: Some(1), ..Default::default() }).unwrap();
+    let sim = simulate(
+        &s,
+        &truth,
+        &sens,
+        &SimulateOptions {
+            cases: Some(1),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
     match identify(&p, &truth, &Options::default()) {
-        Err(Error::Identify(IdentifyError::NotIdentifiable { combination, .. })) => assert!(combination.contains("J7.k"), "{combination}"),
+        Err(Error::Identify(IdentifyError::NotIdentifiable { combination, .. })) => {
+            assert!(combination.contains("J7.k"), "{combination}")
+        }
         Err(e) => panic!("unexpected error {e}"),
         Ok(_) => panic!("one load case cannot determine 9 springs"),
     }

@@ -83,8 +83,18 @@ fn rigid_rotation_of_a_joint_stores_no_energy() {
 #[test]
 fn parameter_counts() {
     for (n, unc, cou) in [(2, 3, 6), (3, 9, 21), (4, 18, 45)] {
-        assert_eq!(JointModel::new("j", JointModelKind::Uncoupled, n, &[]).unwrap().n_params(), unc);
-        assert_eq!(JointModel::new("j", JointModelKind::Coupled, n, &[]).unwrap().n_params(), cou);
+        assert_eq!(
+            JointModel::new("j", JointModelKind::Uncoupled, n, &[])
+                .unwrap()
+                .n_params(),
+            unc
+        );
+        assert_eq!(
+            JointModel::new("j", JointModelKind::Coupled, n, &[])
+                .unwrap()
+                .n_params(),
+            cou
+        );
         assert_eq!(JointModel::count(JointModelKind::Uncoupled, n), unc);
         assert_eq!(JointModel::count(JointModelKind::Coupled, n), cou);
     }
@@ -119,7 +129,12 @@ fn condensed_solution_equals_full_solution() {
                 m.joints[0].parameters = coupled::parameters((K * faer::Scale(1e5)).as_ref());
             }
             let s = Structure::build(&m).unwrap();
-            let away: Vec<usize> = s.sensor_set("away").unwrap().iter().map(|l| s.dof_of("t", l).unwrap()).collect();
+            let away: Vec<usize> = s
+                .sensor_set("away")
+                .unwrap()
+                .iter()
+                .map(|l| s.dof_of("t", l).unwrap())
+                .collect();
             let c = condense(&s, &away).unwrap();
             for _ in 0..3 {
                 let p = random_params(&s, &mut rng);
@@ -146,14 +161,41 @@ fn rigid_pair_ties_the_two_rotations() {
     let s = Structure::build(&m).unwrap();
     assert_eq!(s.n_dofs(), 53);
     let U = solve(&s, &s.nominal_parameters()).unwrap().U;
-    let g6 = s.dof_of("t", &flexjoint::DofLabel { node: 7, branch: Some(6), dof: flexjoint::Dof::Rz }).unwrap();
-    let g7 = s.dof_of("t", &flexjoint::DofLabel { node: 7, branch: Some(7), dof: flexjoint::Dof::Rz }).unwrap();
+    let g6 = s
+        .dof_of(
+            "t",
+            &flexjoint::DofLabel {
+                node: 7,
+                branch: Some(6),
+                dof: flexjoint::Dof::Rz,
+            },
+        )
+        .unwrap();
+    let g7 = s
+        .dof_of(
+            "t",
+            &flexjoint::DofLabel {
+                node: 7,
+                branch: Some(7),
+                dof: flexjoint::Dof::Rz,
+            },
+        )
+        .unwrap();
     assert_eq!(g6, g7);
     // very stiff spring converges to the tie
     let mut m2 = examples::cube::cube();
     m2.joints[0].parameters[2] = 1e12;
     let s2 = Structure::build(&m2).unwrap();
     let U2 = solve(&s2, &s2.nominal_parameters()).unwrap().U;
-    let h = s2.dof_of("t", &flexjoint::DofLabel { node: 7, branch: Some(6), dof: flexjoint::Dof::Rz }).unwrap();
+    let h = s2
+        .dof_of(
+            "t",
+            &flexjoint::DofLabel {
+                node: 7,
+                branch: Some(6),
+                dof: flexjoint::Dof::Rz,
+            },
+        )
+        .unwrap();
     assert!((U2[(h, 0)] - U[(g6, 0)]).abs() < 1e-5 * U[(g6, 0)].abs().max(1e-12));
 }

@@ -1,15 +1,16 @@
 """Type stubs for the native module ``flexjoint._core`` (hand-written)."""
 
-from typing import Sequence
+from collections.abc import Sequence
+from typing import TypeAlias
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
 
-Label = tuple[int, int | None, str]
-Row = tuple[str, int, int | None, str, float, float | None]
-F64 = npt.NDArray[np.float64]
+Label: TypeAlias = tuple[int, int | None, str]
+Row: TypeAlias = tuple[str, int, int | None, str, float, float | None]
+F64: TypeAlias = npt.NDArray[np.float64]
 
 class Model:
     """A validated frame model with its DOF numbering (immutable)."""

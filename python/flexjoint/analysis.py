@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from ._core import Model
 
-__all__ = ["solve", "responses_csv"]
+__all__ = ["responses_csv", "solve"]
 
 
 def solve(model: Model, parameters: Sequence[np.ndarray] | None = None) -> dict[str, np.ndarray]:

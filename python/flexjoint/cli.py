@@ -9,11 +9,11 @@ import sys
 import numpy as np
 
 from . import analysis, frame
+from .errors import FlexjointError
 from .identify import identify as _identify
 from .identify import result_json
 from .simulate import read_csv, write_csv
 from .simulate import simulate as _simulate
-from .errors import FlexjointError
 
 
 def _cmd_info(args) -> int:

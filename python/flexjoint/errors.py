@@ -37,13 +37,13 @@ class MechanismError(FlexjointError):
 
 
 __all__ = [
+    "FileError",
+    "FileFormatError",
     "FlexjointError",
     "InputError",
-    "ModelError",
     "JointError",
-    "FileFormatError",
-    "FileError",
     "MechanismError",
+    "ModelError",
 ]
 
 
@@ -56,4 +56,4 @@ class IdentifiabilityError(FlexjointError):
     """The data cannot determine some parameters or combinations (named in the message)."""
 
 
-__all__ += ["MeasurementError", "IdentifiabilityError"]
+__all__ += ["IdentifiabilityError", "MeasurementError"]

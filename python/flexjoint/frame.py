@@ -7,7 +7,7 @@ from os import PathLike
 
 from ._core import Model
 
-__all__ = ["Model", "load", "example", "info", "EXAMPLES"]
+__all__ = ["EXAMPLES", "Model", "example", "info", "load"]
 
 EXAMPLES = ("cube", "car")
 

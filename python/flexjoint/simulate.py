@@ -9,7 +9,7 @@ import numpy as np
 from . import _core
 from ._core import Model
 
-__all__ = ["Measurements", "simulate", "read_csv", "write_csv"]
+__all__ = ["Measurements", "read_csv", "simulate", "write_csv"]
 
 HEADER = "case,node,branch,dof,value,sigma"
 

@@ -257,10 +257,7 @@ pub fn car() -> Model {
         })
         .collect();
     m.elements = elements;
-    debug_assert_eq!(
-        m.elements.len() as u64,
-        2 * N_SIDE_MEMBERS + CROSS_MEMBERS.len() as u64
-    );
+    debug_assert_eq!(m.elements.len() as u64, 2 * N_SIDE_MEMBERS + CROSS_MEMBERS.len() as u64);
 
     for &(node, fixed) in &SUPPORTS {
         m.supports.push(Support {
@@ -328,11 +325,7 @@ mod tests {
                 d[0] * v[1] - d[1] * v[0],
             ];
             let s = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt() / len;
-            assert!(
-                s > 0.4,
-                "element {} orientation nearly parallel (sin = {s})",
-                e.id
-            );
+            assert!(s > 0.4, "element {} orientation nearly parallel (sin = {s})", e.id);
         }
         for n in &m.nodes {
             assert!(attached.contains(&n.id), "node {} has no element", n.id);
@@ -380,10 +373,7 @@ mod tests {
         assert!(xyz(FAR_ENDS[1])[2] > p[2] + 0.5);
 
         assert_eq!(m.supports.len(), 4);
-        assert!(m
-            .supports
-            .iter()
-            .all(|s| s.fixed.iter().all(|d| !d.is_rotation())));
+        assert!(m.supports.iter().all(|s| s.fixed.iter().all(|d| !d.is_rotation())));
 
         assert_eq!(m.load_cases.len(), 20);
         for (i, c) in m.load_cases.iter().enumerate() {
@@ -395,11 +385,7 @@ mod tests {
                 assert!(l.value.abs() <= lim);
             }
         }
-        assert_eq!(
-            car().load_cases,
-            m.load_cases,
-            "loads must be deterministic"
-        );
+        assert_eq!(car().load_cases, m.load_cases, "loads must be deterministic");
 
         assert_eq!(m.sensors["joint"].len(), 12);
         assert_eq!(m.sensors["away"].len(), 30);

@@ -13,7 +13,10 @@ pub fn cube() -> Model {
     let xyz = [[0.0, 0.0], [a, 0.0], [a, a], [0.0, a]];
     for (lvl, z) in [0.0, a].iter().enumerate() {
         for (i, p) in xyz.iter().enumerate() {
-            m.nodes.push(Node { id: (4 * lvl + i + 1) as u64, xyz: [p[0], p[1], *z] });
+            m.nodes.push(Node {
+                id: (4 * lvl + i + 1) as u64,
+                xyz: [p[0], p[1], *z],
+            });
         }
     }
     m.sections.push(Section {
@@ -28,7 +31,20 @@ pub fn cube() -> Model {
         Asy: None,
         Asz: None,
     });
-    let conn = [(1, 2), (2, 3), (3, 4), (4, 1), (5, 6), (6, 7), (7, 8), (8, 5), (1, 5), (2, 6), (3, 7), (4, 8)];
+    let conn = [
+        (1, 2),
+        (2, 3),
+        (3, 4),
+        (4, 1),
+        (5, 6),
+        (6, 7),
+        (7, 8),
+        (8, 5),
+        (1, 5),
+        (2, 6),
+        (3, 7),
+        (4, 8),
+    ];
     for (i, &(p, q)) in conn.iter().enumerate() {
         let vertical = i >= 8;
         m.elements.push(Element {
@@ -38,7 +54,11 @@ pub fn cube() -> Model {
             orientation: Some(if vertical { [1.0, 0.0, 0.0] } else { [0.0, 0.0, 1.0] }),
         });
     }
-    m.supports.push(Support { node: 1, fixed: Dof::ALL.to_vec(), springs: vec![] });
+    m.supports.push(Support {
+        node: 1,
+        fixed: Dof::ALL.to_vec(),
+        springs: vec![],
+    });
     m.joints.push(JointSpec {
         id: "J7".into(),
         node: 7,

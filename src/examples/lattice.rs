@@ -10,15 +10,34 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
-                m.nodes.push(Node { id: id(i, j, k), xyz: [0.5 * i as f64, 0.5 * j as f64, 0.5 * k as f64] });
+                m.nodes.push(Node {
+                    id: id(i, j, k),
+                    xyz: [0.5 * i as f64, 0.5 * j as f64, 0.5 * k as f64],
+                });
             }
         }
     }
-    m.sections.push(Section { id: "tube".into(), E: 2.1e11, G: 8.1e10, A: 3e-4, Iy: 2e-7, Iz: 3e-7, Iyz: 0.0, J: 4e-7, Asy: None, Asz: None });
+    m.sections.push(Section {
+        id: "tube".into(),
+        E: 2.1e11,
+        G: 8.1e10,
+        A: 3e-4,
+        Iy: 2e-7,
+        Iz: 3e-7,
+        Iyz: 0.0,
+        J: 4e-7,
+        Asy: None,
+        Asz: None,
+    });
     let mut eid = 0u64;
     let mut add = |m: &mut Model, a: u64, b: u64, o: [f64; 3]| {
         eid += 1;
-        m.elements.push(Element { id: eid, nodes: [a, b], section: "tube".into(), orientation: Some(o) });
+        m.elements.push(Element {
+            id: eid,
+            nodes: [a, b],
+            section: "tube".into(),
+            orientation: Some(o),
+        });
     };
     for k in 0..nz {
         for j in 0..ny {
@@ -37,7 +56,11 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
     }
     for j in 0..ny {
         for i in 0..nx {
-            m.supports.push(Support { node: id(i, j, 0), fixed: Dof::ALL.to_vec(), springs: vec![] });
+            m.supports.push(Support {
+                node: id(i, j, 0),
+                fixed: Dof::ALL.to_vec(),
+                springs: vec![],
+            });
         }
     }
     // Joints spread along the grid diagonal, at interior nodes.
@@ -53,7 +76,12 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
         if m.joints.iter().any(|jn| jn.node == node) {
             continue;
         }
-        let branches: Vec<u64> = m.elements.iter().filter(|e| e.nodes.contains(&node)).map(|e| e.id).collect();
+        let branches: Vec<u64> = m
+            .elements
+            .iter()
+            .filter(|e| e.nodes.contains(&node))
+            .map(|e| e.id)
+            .collect();
         let n = branches.len();
         m.joints.push(JointSpec {
             id: format!("J{}", q + 1),
@@ -69,7 +97,12 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
     m.load_cases = (0..4)
         .map(|c| LoadCase {
             name: format!("case{}", c + 1),
-            loads: vec![Load { node: top, branch: None, dof: Dof::from_index(c % 3), value: 1e3 }],
+            loads: vec![Load {
+                node: top,
+                branch: None,
+                dof: Dof::from_index(c % 3),
+                value: 1e3,
+            }],
         })
         .collect();
     m

@@ -33,7 +33,12 @@ pub fn far_end_loads(nodes: &[u64], n: usize, f: f64, m: f64, seed: u64) -> Vec<
                 .flat_map(|&node| Dof::ALL.map(|dof| (node, dof)))
                 .map(|(node, dof)| {
                     let s = if dof.is_rotation() { m } else { f };
-                    Load { node, branch: None, dof, value: rng.random_range(-s..s) }
+                    Load {
+                        node,
+                        branch: None,
+                        dof,
+                        value: rng.random_range(-s..s),
+                    }
                 })
                 .collect(),
         })
@@ -43,13 +48,28 @@ pub fn far_end_loads(nodes: &[u64], n: usize, f: f64, m: f64, seed: u64) -> Vec<
 /// Sensor sets `joint` (the joint's 3 translations and 3 rotations per branch) and
 /// `away` (those plus all six DOFs of each far-end node).
 pub fn joint_sensor_sets(node: u64, branches: &[u64], far: &[u64]) -> BTreeMap<String, Vec<DofLabel>> {
-    let mut joint: Vec<DofLabel> = Dof::ALL[..3].iter().map(|&dof| DofLabel { node, branch: None, dof }).collect();
+    let mut joint: Vec<DofLabel> = Dof::ALL[..3]
+        .iter()
+        .map(|&dof| DofLabel {
+            node,
+            branch: None,
+            dof,
+        })
+        .collect();
     for &b in branches {
-        joint.extend(Dof::ALL[3..].iter().map(|&dof| DofLabel { node, branch: Some(b), dof }));
+        joint.extend(Dof::ALL[3..].iter().map(|&dof| DofLabel {
+            node,
+            branch: Some(b),
+            dof,
+        }));
     }
     let mut away = joint.clone();
     for &f in far {
-        away.extend(Dof::ALL.iter().map(|&dof| DofLabel { node: f, branch: None, dof }));
+        away.extend(Dof::ALL.iter().map(|&dof| DofLabel {
+            node: f,
+            branch: None,
+            dof,
+        }));
     }
     BTreeMap::from([("joint".to_string(), joint), ("away".to_string(), away)])
 }

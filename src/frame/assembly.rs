@@ -73,11 +73,21 @@ fn finite(what: impl Fn() -> String, v: f64) -> Result<(), FrameError> {
 }
 
 fn check_section(s: &Section) -> Result<(), FrameError> {
-    let props: [(&'static str, f64); 6] =
-        [("E", s.E), ("G", s.G), ("A", s.A), ("Iy", s.Iy), ("Iz", s.Iz), ("J", s.J)];
+    let props: [(&'static str, f64); 6] = [
+        ("E", s.E),
+        ("G", s.G),
+        ("A", s.A),
+        ("Iy", s.Iy),
+        ("Iz", s.Iz),
+        ("J", s.J),
+    ];
     for (p, v) in props {
         if !(v.is_finite() && v > 0.0) {
-            return Err(FrameError::NonPositiveProperty { section: s.id.clone(), property: p, value: v });
+            return Err(FrameError::NonPositiveProperty {
+                section: s.id.clone(),
+                property: p,
+                value: v,
+            });
         }
     }
     finite(|| format!("section '{}' Iyz", s.id), s.Iyz)?;
@@ -91,7 +101,11 @@ fn check_section(s: &Section) -> Result<(), FrameError> {
     for (p, v) in [("Asy", s.Asy), ("Asz", s.Asz)] {
         if let Some(v) = v {
             if !(v.is_finite() && v > 0.0) {
-                return Err(FrameError::NonPositiveProperty { section: s.id.clone(), property: p, value: v });
+                return Err(FrameError::NonPositiveProperty {
+                    section: s.id.clone(),
+                    property: p,
+                    value: v,
+                });
             }
         }
     }
@@ -122,7 +136,11 @@ impl Structure {
     /// the first problem found is returned as a named error.
     pub fn build(model: &Model) -> Result<Structure, Error> {
         if model.format != super::model::MODEL_FORMAT {
-            return Err(FrameError::Format { found: model.format.clone(), expected: super::model::MODEL_FORMAT }.into());
+            return Err(FrameError::Format {
+                found: model.format.clone(),
+                expected: super::model::MODEL_FORMAT,
+            }
+            .into());
         }
         if model.nodes.is_empty() {
             return Err(FrameError::Empty.into());
@@ -134,7 +152,11 @@ impl Structure {
                 finite(|| format!("node {} coordinate {}", n.id, ["x", "y", "z"][c]), *v)?;
             }
             if node_xyz.insert(n.id, n.xyz).is_some() {
-                return Err(FrameError::DuplicateId { kind: "node", id: n.id.to_string() }.into());
+                return Err(FrameError::DuplicateId {
+                    kind: "node",
+                    id: n.id.to_string(),
+                }
+                .into());
             }
         }
         // Sections
@@ -142,7 +164,11 @@ impl Structure {
         for s in &model.sections {
             check_section(s)?;
             if sections.insert(s.id.as_str(), s).is_some() {
-                return Err(FrameError::DuplicateId { kind: "section", id: s.id.clone() }.into());
+                return Err(FrameError::DuplicateId {
+                    kind: "section",
+                    id: s.id.clone(),
+                }
+                .into());
             }
         }
         // Elements (ids, references)
@@ -150,18 +176,36 @@ impl Structure {
         let mut attached: HashMap<u64, Vec<u64>> = HashMap::new();
         for e in &model.elements {
             if !elem_ids.insert(e.id) {
-                return Err(FrameError::DuplicateId { kind: "element", id: e.id.to_string() }.into());
+                return Err(FrameError::DuplicateId {
+                    kind: "element",
+                    id: e.id.to_string(),
+                }
+                .into());
             }
             for n in e.nodes {
                 if !node_xyz.contains_key(&n) {
-                    return Err(FrameError::UnknownId { owner: format!("element {}", e.id), kind: "node", id: n.to_string() }.into());
+                    return Err(FrameError::UnknownId {
+                        owner: format!("element {}", e.id),
+                        kind: "node",
+                        id: n.to_string(),
+                    }
+                    .into());
                 }
             }
             if e.nodes[0] == e.nodes[1] {
-                return Err(FrameError::SameNodes { element: e.id, node: e.nodes[0] }.into());
+                return Err(FrameError::SameNodes {
+                    element: e.id,
+                    node: e.nodes[0],
+                }
+                .into());
             }
             if !sections.contains_key(e.section.as_str()) {
-                return Err(FrameError::UnknownId { owner: format!("element {}", e.id), kind: "section", id: e.section.clone() }.into());
+                return Err(FrameError::UnknownId {
+                    owner: format!("element {}", e.id),
+                    kind: "section",
+                    id: e.section.clone(),
+                }
+                .into());
             }
             if let Some(v) = e.orientation {
                 for x in v {
@@ -178,30 +222,63 @@ impl Structure {
         let mut joint_models = vec![];
         for (ji, j) in model.joints.iter().enumerate() {
             if !joint_ids.insert(j.id.clone()) {
-                return Err(FrameError::DuplicateId { kind: "joint", id: j.id.clone() }.into());
+                return Err(FrameError::DuplicateId {
+                    kind: "joint",
+                    id: j.id.clone(),
+                }
+                .into());
             }
             if !node_xyz.contains_key(&j.node) {
-                return Err(FrameError::UnknownId { owner: format!("joint '{}'", j.id), kind: "node", id: j.node.to_string() }.into());
+                return Err(FrameError::UnknownId {
+                    owner: format!("joint '{}'", j.id),
+                    kind: "node",
+                    id: j.node.to_string(),
+                }
+                .into());
             }
             if let Some(&other) = joint_at.get(&j.node) {
-                return Err(JointError::TwoJointsAtNode { node: j.node, first: model.joints[other].id.clone(), second: j.id.clone() }.into());
+                return Err(JointError::TwoJointsAtNode {
+                    node: j.node,
+                    first: model.joints[other].id.clone(),
+                    second: j.id.clone(),
+                }
+                .into());
             }
             joint_at.insert(j.node, ji);
             let here = attached.get(&j.node).cloned().unwrap_or_default();
             let mut seen = HashSet::new();
             for &b in &j.branches {
                 if !elem_ids.contains(&b) {
-                    return Err(FrameError::UnknownId { owner: format!("joint '{}'", j.id), kind: "element", id: b.to_string() }.into());
+                    return Err(FrameError::UnknownId {
+                        owner: format!("joint '{}'", j.id),
+                        kind: "element",
+                        id: b.to_string(),
+                    }
+                    .into());
                 }
                 if !here.contains(&b) {
-                    return Err(JointError::BranchNotAttached { joint: j.id.clone(), element: b, node: j.node }.into());
+                    return Err(JointError::BranchNotAttached {
+                        joint: j.id.clone(),
+                        element: b,
+                        node: j.node,
+                    }
+                    .into());
                 }
                 if !seen.insert(b) {
-                    return Err(JointError::DuplicateBranch { joint: j.id.clone(), element: b }.into());
+                    return Err(JointError::DuplicateBranch {
+                        joint: j.id.clone(),
+                        element: b,
+                    }
+                    .into());
                 }
             }
             if let Some(&e) = here.iter().find(|e| !j.branches.contains(e)) {
-                return Err(JointError::UnlistedElement { joint: j.id.clone(), element: e, node: j.node }.into());
+                return Err(JointError::UnlistedElement {
+                    joint: j.id.clone(),
+                    element: e,
+                    node: j.node,
+                }
+                .into());
             }
             let jm = JointModel::new(&j.id, j.model, j.branches.len(), &j.rigid)?;
             jm.check(&j.id, &j.parameters)?;
@@ -217,18 +294,39 @@ impl Structure {
         };
         for n in &model.nodes {
             for d in &Dof::ALL[..3] {
-                push(DofLabel { node: n.id, branch: None, dof: *d }, &mut labels);
+                push(
+                    DofLabel {
+                        node: n.id,
+                        branch: None,
+                        dof: *d,
+                    },
+                    &mut labels,
+                );
             }
             match joint_at.get(&n.id) {
                 None => {
                     for d in &Dof::ALL[3..] {
-                        push(DofLabel { node: n.id, branch: None, dof: *d }, &mut labels);
+                        push(
+                            DofLabel {
+                                node: n.id,
+                                branch: None,
+                                dof: *d,
+                            },
+                            &mut labels,
+                        );
                     }
                 }
                 Some(&ji) => {
                     for &b in &model.joints[ji].branches {
                         for d in &Dof::ALL[3..] {
-                            push(DofLabel { node: n.id, branch: Some(b), dof: *d }, &mut labels);
+                            push(
+                                DofLabel {
+                                    node: n.id,
+                                    branch: Some(b),
+                                    dof: *d,
+                                },
+                                &mut labels,
+                            );
                         }
                     }
                 }
@@ -238,8 +336,16 @@ impl Structure {
         let mut dsu = Dsu((0..labels.len()).collect());
         for (ji, j) in model.joints.iter().enumerate() {
             for &(a, b, c) in &joint_models[ji].ties {
-                let la = DofLabel { node: j.node, branch: Some(j.branches[a]), dof: Dof::from_index(3 + c) };
-                let lb = DofLabel { node: j.node, branch: Some(j.branches[b]), dof: Dof::from_index(3 + c) };
+                let la = DofLabel {
+                    node: j.node,
+                    branch: Some(j.branches[a]),
+                    dof: Dof::from_index(3 + c),
+                };
+                let lb = DofLabel {
+                    node: j.node,
+                    branch: Some(j.branches[b]),
+                    dof: Dof::from_index(3 + c),
+                };
                 dsu.union(label_index[&la], label_index[&lb]);
             }
         }
@@ -259,10 +365,22 @@ impl Structure {
 
         let rot_dofs = |node: u64, elem: Option<u64>| -> [usize; 3] {
             let branch = elem.filter(|_| joint_at.contains_key(&node));
-            [3, 4, 5].map(|d| label_index[&DofLabel { node, branch, dof: Dof::from_index(d) }])
+            [3, 4, 5].map(|d| {
+                label_index[&DofLabel {
+                    node,
+                    branch,
+                    dof: Dof::from_index(d),
+                }]
+            })
         };
         let trans_dofs = |node: u64| -> [usize; 3] {
-            [0, 1, 2].map(|d| label_index[&DofLabel { node, branch: None, dof: Dof::from_index(d) }])
+            [0, 1, 2].map(|d| {
+                label_index[&DofLabel {
+                    node,
+                    branch: None,
+                    dof: Dof::from_index(d),
+                }]
+            })
         };
 
         // Elements
@@ -270,10 +388,15 @@ impl Structure {
         for e in &model.elements {
             let sec = sections[e.section.as_str()];
             let p = element::principal(sec);
-            let (L, lam) = element::axes(node_xyz[&e.nodes[0]], node_xyz[&e.nodes[1]], e.orientation, p.alpha).map_err(|err| match err {
-                AxesError::ZeroLength => FrameError::ZeroLength { element: e.id, a: e.nodes[0], b: e.nodes[1] },
-                AxesError::OrientationParallel => FrameError::OrientationParallel { element: e.id },
-            })?;
+            let (L, lam) = element::axes(node_xyz[&e.nodes[0]], node_xyz[&e.nodes[1]], e.orientation, p.alpha)
+                .map_err(|err| match err {
+                    AxesError::ZeroLength => FrameError::ZeroLength {
+                        element: e.id,
+                        a: e.nodes[0],
+                        b: e.nodes[1],
+                    },
+                    AxesError::OrientationParallel => FrameError::OrientationParallel { element: e.id },
+                })?;
             let k_local = element::k_local(sec, L);
             let K = element::k_global(&k_local, &lam);
             let mut dofs = [0usize; 12];
@@ -283,7 +406,15 @@ impl Structure {
                 dofs[6 * end..6 * end + 3].copy_from_slice(&t);
                 dofs[6 * end + 3..6 * end + 6].copy_from_slice(&r);
             }
-            elements.push(ElementData { id: e.id, nodes: e.nodes, dofs, L, lam, k_local, K });
+            elements.push(ElementData {
+                id: e.id,
+                nodes: e.nodes,
+                dofs,
+                L,
+                lam,
+                k_local,
+                K,
+            });
         }
 
         // Joints' global DOFs
@@ -328,9 +459,24 @@ impl Structure {
                     Some(&ji) if d.is_rotation() => Ok(model.joints[ji]
                         .branches
                         .iter()
-                        .map(|&b| st.label_index[&DofLabel { node: s.node, branch: Some(b), dof: d }])
+                        .map(|&b| {
+                            st.label_index[&DofLabel {
+                                node: s.node,
+                                branch: Some(b),
+                                dof: d,
+                            }]
+                        })
                         .collect()),
-                    _ => st.dof_of(&what, &DofLabel { node: s.node, branch: None, dof: d }).map(|g| vec![g]),
+                    _ => st
+                        .dof_of(
+                            &what,
+                            &DofLabel {
+                                node: s.node,
+                                branch: None,
+                                dof: d,
+                            },
+                        )
+                        .map(|g| vec![g]),
                 }
             };
             for &d in &s.fixed {
@@ -340,7 +486,11 @@ impl Structure {
             }
             for sp in &s.springs {
                 if !(sp.k.is_finite() && sp.k > 0.0) {
-                    return Err(FrameError::NonFinite { what: format!("{what}: spring on {}", sp.dof), value: sp.k }.into());
+                    return Err(FrameError::NonFinite {
+                        what: format!("{what}: spring on {}", sp.dof),
+                        value: sp.k,
+                    }
+                    .into());
                 }
                 for g in targets(sp.dof)? {
                     ground.push((g, sp.k));
@@ -362,13 +512,21 @@ impl Structure {
         let mut F = Mat::<f64>::zeros(n_dofs, model.load_cases.len());
         for (c, lc) in model.load_cases.iter().enumerate() {
             if !seen_cases.insert(lc.name.clone()) {
-                return Err(FrameError::DuplicateId { kind: "load case", id: lc.name.clone() }.into());
+                return Err(FrameError::DuplicateId {
+                    kind: "load case",
+                    id: lc.name.clone(),
+                }
+                .into());
             }
             case_names.push(lc.name.clone());
             for ld in &lc.loads {
                 let what = format!("load case '{}'", lc.name);
                 finite(|| format!("{what}: load at node {} {}", ld.node, ld.dof), ld.value)?;
-                let l = DofLabel { node: ld.node, branch: ld.branch, dof: ld.dof };
+                let l = DofLabel {
+                    node: ld.node,
+                    branch: ld.branch,
+                    dof: ld.dof,
+                };
                 let g = s.dof_of(&what, &l)?;
                 F[(g, c)] += ld.value;
             }
@@ -405,38 +563,68 @@ impl Structure {
     pub fn dof_of(&self, what: &str, l: &DofLabel) -> Result<usize, FrameError> {
         let is_joint = self.joints.iter().any(|j| j.node == l.node);
         if !self.model.nodes.iter().any(|n| n.id == l.node) {
-            return Err(FrameError::UnknownId { owner: what.into(), kind: "node", id: l.node.to_string() });
+            return Err(FrameError::UnknownId {
+                owner: what.into(),
+                kind: "node",
+                id: l.node.to_string(),
+            });
         }
         let key = match (is_joint, l.branch, l.dof.is_rotation()) {
-            (false, Some(b), _) => return Err(FrameError::BranchNotAllowed { what: what.into(), node: l.node, branch: b }),
-            (true, None, true) => return Err(FrameError::BranchRequired { what: what.into(), label: l.to_string(), node: l.node }),
+            (false, Some(b), _) => {
+                return Err(FrameError::BranchNotAllowed {
+                    what: what.into(),
+                    node: l.node,
+                    branch: b,
+                })
+            }
+            (true, None, true) => {
+                return Err(FrameError::BranchRequired {
+                    what: what.into(),
+                    label: l.to_string(),
+                    node: l.node,
+                })
+            }
             (true, Some(b), false) => {
                 let j = self.joints.iter().find(|j| j.node == l.node).expect("joint node");
                 if !j.branches.contains(&b) {
-                    return Err(FrameError::NotABranch { what: what.into(), node: l.node, branch: b });
+                    return Err(FrameError::NotABranch {
+                        what: what.into(),
+                        node: l.node,
+                        branch: b,
+                    });
                 }
                 DofLabel { branch: None, ..*l }
             }
             _ => *l,
         };
-        self.label_index
-            .get(&key)
-            .copied()
-            .ok_or(FrameError::NotABranch { what: what.into(), node: l.node, branch: l.branch.unwrap_or(0) })
+        self.label_index.get(&key).copied().ok_or(FrameError::NotABranch {
+            what: what.into(),
+            node: l.node,
+            branch: l.branch.unwrap_or(0),
+        })
     }
 
     /// Global DOFs of a named sensor set.
     pub fn sensor_set(&self, name: &str) -> Result<Vec<DofLabel>, FrameError> {
-        self.model.sensors.get(name).cloned().ok_or_else(|| FrameError::UnknownSensorSet {
-            name: name.into(),
-            known: self.model.sensors.keys().cloned().collect::<Vec<_>>().join(", "),
-        })
+        self.model
+            .sensors
+            .get(name)
+            .cloned()
+            .ok_or_else(|| FrameError::UnknownSensorSet {
+                name: name.into(),
+                known: self.model.sensors.keys().cloned().collect::<Vec<_>>().join(", "),
+            })
     }
 
     /// Mechanism error for a global DOF.
     pub fn mechanism(&self, g: usize) -> FrameError {
         let l = self.labels[g];
-        FrameError::Mechanism { label: l.to_string(), node: l.node, branch: l.branch, dof: l.dof }
+        FrameError::Mechanism {
+            label: l.to_string(),
+            node: l.node,
+            branch: l.branch,
+            dof: l.dof,
+        }
     }
 
     /// Nominal parameters of every joint, in joint order.

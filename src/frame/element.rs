@@ -27,7 +27,11 @@ pub fn principal(sec: &Section) -> Principal {
     // Tensor in (y, z): [[∫y², ∫yz], [∫yz, ∫z²]] = [[Iz, Iyz], [Iyz, Iy]].
     let (a, b, c) = (sec.Iz, sec.Iyz, sec.Iy);
     if b == 0.0 {
-        return Principal { alpha: 0.0, I1: a, I2: c };
+        return Principal {
+            alpha: 0.0,
+            I1: a,
+            I2: c,
+        };
     }
     let alpha = 0.5 * (2.0 * b).atan2(a - c);
     let (s, co) = alpha.sin_cos();
@@ -86,7 +90,11 @@ pub fn k_local(sec: &Section, L: f64) -> Mat12 {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn norm(a: [f64; 3]) -> f64 {
@@ -102,12 +110,7 @@ pub enum AxesError {
 
 /// The element's length and principal frame. `vecxz` lies in the local x-z plane;
 /// local y = vecxz × x, z = x × y, then y', z' are rotated by the principal angle.
-pub fn axes(
-    xi: [f64; 3],
-    xj: [f64; 3],
-    vecxz: Option<[f64; 3]>,
-    alpha: f64,
-) -> Result<(f64, Frame3), AxesError> {
+pub fn axes(xi: [f64; 3], xj: [f64; 3], vecxz: Option<[f64; 3]>, alpha: f64) -> Result<(f64, Frame3), AxesError> {
     let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
     let L = norm(d);
     let scale = norm(xi).max(norm(xj)).max(1.0);
@@ -115,7 +118,11 @@ pub fn axes(
         return Err(AxesError::ZeroLength);
     }
     let ex = [d[0] / L, d[1] / L, d[2] / L];
-    let v = vecxz.unwrap_or(if ex[2].abs() > 1.0 - 1e-9 { [1.0, 0.0, 0.0] } else { [0.0, 0.0, 1.0] });
+    let v = vecxz.unwrap_or(if ex[2].abs() > 1.0 - 1e-9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 0.0, 1.0]
+    });
     let y = cross(v, ex);
     let ny = norm(y);
     if ny <= 1e-9 * norm(v).max(f64::MIN_POSITIVE) {

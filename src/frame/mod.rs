@@ -14,9 +14,17 @@ pub enum FrameError {
     #[error("duplicate {kind} id {id}")]
     DuplicateId { kind: &'static str, id: String },
     #[error("{owner}: unknown {kind} id {id}")]
-    UnknownId { owner: String, kind: &'static str, id: String },
+    UnknownId {
+        owner: String,
+        kind: &'static str,
+        id: String,
+    },
     #[error("section '{section}': {property} = {value} must be positive and finite")]
-    NonPositiveProperty { section: String, property: &'static str, value: f64 },
+    NonPositiveProperty {
+        section: String,
+        property: &'static str,
+        value: f64,
+    },
     #[error("{what}: value {value} is not finite")]
     NonFinite { what: String, value: f64 },
     #[error("element {element}: zero length (nodes {a} and {b} coincide)")]
@@ -36,7 +44,12 @@ pub enum FrameError {
     #[error("model format '{found}' is not supported (expected '{expected}')")]
     Format { found: String, expected: &'static str },
     #[error("mechanism: {label} is unrestrained (the stiffness matrix is singular there)")]
-    Mechanism { label: String, node: u64, branch: Option<u64>, dof: model::Dof },
+    Mechanism {
+        label: String,
+        node: u64,
+        branch: Option<u64>,
+        dof: model::Dof,
+    },
     #[error("unknown sensor set '{name}' (model has: {known})")]
     UnknownSensorSet { name: String, known: String },
     #[error("unknown load case '{name}'")]

@@ -43,7 +43,10 @@ impl Dof {
     }
 
     pub fn parse(s: &str) -> Option<Dof> {
-        Dof::ALL.iter().copied().find(|d| d.name() == s.trim().to_ascii_lowercase())
+        Dof::ALL
+            .iter()
+            .copied()
+            .find(|d| d.name() == s.trim().to_ascii_lowercase())
     }
 }
 

@@ -57,7 +57,12 @@ pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Result<(Mat<f64>,
 /// combination of parameters it cannot determine.
 pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> {
     let (F, _, _) = information(problem, k)?;
-    let eig = F.self_adjoint_eigen(Side::Lower).map_err(|_| IdentifyError::NotIdentifiable { combination: "(eigen-decomposition failed)".into(), ratio: 0.0 })?;
+    let eig = F
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| IdentifyError::NotIdentifiable {
+            combination: "(eigen-decomposition failed)".into(),
+            ratio: 0.0,
+        })?;
     let s = eig.S();
     let p = k.len();
     let (lo, hi) = (s[0], s[p - 1]);
@@ -66,17 +71,35 @@ pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error
         let v = eig.U().col(0);
         let mut terms: Vec<(f64, usize)> = (0..p).map(|i| (v[i], i)).filter(|(c, _)| c.abs() > 0.2).collect();
         terms.sort_by(|a, b| b.0.abs().partial_cmp(&a.0.abs()).unwrap());
-        let combination = terms.iter().map(|(c, i)| format!("{:+.2}*{}", c, problem.names[*i])).collect::<Vec<_>>().join(" ");
-        return Err(IdentifyError::NotIdentifiable { combination: format!("the combination {combination} (relative changes)"), ratio }.into());
+        let combination = terms
+            .iter()
+            .map(|(c, i)| format!("{:+.2}*{}", c, problem.names[*i]))
+            .collect::<Vec<_>>()
+            .join(" ");
+        return Err(IdentifyError::NotIdentifiable {
+            combination: format!("the combination {combination} (relative changes)"),
+            ratio,
+        }
+        .into());
     }
     Ok(1.0 / ratio)
 }
 
-pub(crate) fn finish(problem: &Problem<'_>, k: Vec<f64>, history: Vec<IterRecord>, converged: bool, iterations: usize, notes: Vec<String>) -> Result<Estimate, Error> {
+pub(crate) fn finish(
+    problem: &Problem<'_>,
+    k: Vec<f64>,
+    history: Vec<IterRecord>,
+    converged: bool,
+    iterations: usize,
+    notes: Vec<String>,
+) -> Result<Estimate, Error> {
     let condition = check_identifiable(problem, &k)?;
     let (F, _, h) = information(problem, &k)?;
     let p = k.len();
-    let llt = dense_llt(F.as_ref()).map_err(|_| IdentifyError::NotIdentifiable { combination: "(information matrix not positive definite)".into(), ratio: 0.0 })?;
+    let llt = dense_llt(F.as_ref()).map_err(|_| IdentifyError::NotIdentifiable {
+        combination: "(information matrix not positive definite)".into(),
+        ratio: 0.0,
+    })?;
     let Vs = llt.solve(Mat::<f64>::identity(p, p).as_ref());
     let covariance = Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * k[i].abs() * k[j].abs());
     let std: Vec<f64> = (0..p).map(|i| covariance[(i, i)].sqrt()).collect();

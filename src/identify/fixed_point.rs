@@ -26,8 +26,7 @@ pub fn applicable(problem: &Problem<'_>) -> Result<(), String> {
             let g = problem.c.retained[a];
             return Err(format!(
                 "joint DOF {} is not measured in case '{}'",
-                problem.s.labels[g],
-                problem.s.case_names[problem.cases[col]]
+                problem.s.labels[g], problem.s.case_names[problem.cases[col]]
             ));
         }
     }
@@ -73,8 +72,19 @@ pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRe
         let cand: Vec<f64> = k.iter().zip(&b).map(|(a, bb)| a + t * (bb - a)).collect();
         if problem.admissible(&cand) {
             let f = objective(problem, &cand)?;
-            let max_relative_step = k.iter().zip(&cand).map(|(a, c)| ((c - a) / a.abs().max(1e-300)).abs()).fold(0.0, f64::max);
-            return Ok(IterRecord { iteration, method: "fixed-point", objective: f, max_relative_step, damping: t, values: cand });
+            let max_relative_step = k
+                .iter()
+                .zip(&cand)
+                .map(|(a, c)| ((c - a) / a.abs().max(1e-300)).abs())
+                .fold(0.0, f64::max);
+            return Ok(IterRecord {
+                iteration,
+                method: "fixed-point",
+                objective: f,
+                max_relative_step,
+                damping: t,
+                values: cand,
+            });
         }
         t *= 0.5;
     }

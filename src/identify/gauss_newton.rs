@@ -25,21 +25,46 @@ pub(crate) fn objective(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> 
 }
 
 /// Move from `k` towards `target` = k + Δ, halving until admissible and not worse.
-pub(crate) fn damped_update(problem: &Problem<'_>, k: &[f64], target: &[f64], f0: f64, method: &'static str, iteration: usize) -> Result<IterRecord, Error> {
+pub(crate) fn damped_update(
+    problem: &Problem<'_>,
+    k: &[f64],
+    target: &[f64],
+    f0: f64,
+    method: &'static str,
+    iteration: usize,
+) -> Result<IterRecord, Error> {
     let mut t = 1.0;
     for _ in 0..40 {
         let cand: Vec<f64> = k.iter().zip(target).map(|(a, b)| a + t * (b - a)).collect();
         if problem.admissible(&cand) {
             let f = objective(problem, &cand)?;
             if f.is_finite() && f <= f0 * (1.0 + 1e-12) + 1e-300 {
-                let max_relative_step = k.iter().zip(&cand).map(|(a, b)| ((b - a) / a.abs().max(1e-300)).abs()).fold(0.0, f64::max);
-                return Ok(IterRecord { iteration, method, objective: f, max_relative_step, damping: t, values: cand });
+                let max_relative_step = k
+                    .iter()
+                    .zip(&cand)
+                    .map(|(a, b)| ((b - a) / a.abs().max(1e-300)).abs())
+                    .fold(0.0, f64::max);
+                return Ok(IterRecord {
+                    iteration,
+                    method,
+                    objective: f,
+                    max_relative_step,
+                    damping: t,
+                    values: cand,
+                });
             }
         }
         t *= 0.5;
     }
     // No acceptable step: stay, reporting a zero step (the caller stops).
-    Ok(IterRecord { iteration, method, objective: f0, max_relative_step: 0.0, damping: 0.0, values: k.to_vec() })
+    Ok(IterRecord {
+        iteration,
+        method,
+        objective: f0,
+        max_relative_step: 0.0,
+        damping: 0.0,
+        values: k.to_vec(),
+    })
 }
 
 /// One Gauss-Newton iteration from `k`.

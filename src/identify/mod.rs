@@ -26,7 +26,9 @@ pub use covariance::Estimate;
 pub enum IdentifyError {
     #[error("no readings given")]
     NoReadings,
-    #[error("{readings} readings for {parameters} parameters: the probabilistic method needs more readings than parameters")]
+    #[error(
+        "{readings} readings for {parameters} parameters: the probabilistic method needs more readings than parameters"
+    )]
     TooFewReadings { readings: usize, parameters: usize },
     #[error("reading {index} ({label}, case '{case}') has no sigma and no covariance matrix was given")]
     MissingSigma { index: usize, label: String, case: String },
@@ -41,7 +43,11 @@ pub enum IdentifyError {
     #[error("the data cannot determine {combination} (information-matrix eigenvalue ratio {ratio:.2e})")]
     NotIdentifiable { combination: String, ratio: f64 },
     #[error("joint '{joint}': the file says model '{found}', the request says '{requested}'")]
-    JointModelMismatch { joint: String, found: String, requested: String },
+    JointModelMismatch {
+        joint: String,
+        found: String,
+        requested: String,
+    },
     #[error("invalid option: {0}")]
     Option(String),
 }
@@ -71,7 +77,13 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Options { schedule: Schedule::Combined, fixed_point_steps: 3, max_iterations: 100, step_tol: 1e-9, objective_tol: 1e-14 }
+        Options {
+            schedule: Schedule::Combined,
+            fixed_point_steps: 3,
+            max_iterations: 100,
+            step_tol: 1e-9,
+            objective_tol: 1e-14,
+        }
     }
 }
 
@@ -108,11 +120,27 @@ impl<'a> Problem<'a> {
         for (i, r) in readings.iter().enumerate() {
             let g = s.dof_of(&format!("reading {i}"), &r.label)?;
             if s.fixed[g] {
-                return Err(crate::frame::FrameError::FixedDof { label: r.label.to_string(), role: "measured" }.into());
+                return Err(crate::frame::FrameError::FixedDof {
+                    label: r.label.to_string(),
+                    role: "measured",
+                }
+                .into());
             }
-            let ci = s.case_names.iter().position(|c| *c == r.case).ok_or_else(|| IdentifyError::UnknownCase { index: i, case: r.case.clone() })?;
+            let ci = s
+                .case_names
+                .iter()
+                .position(|c| *c == r.case)
+                .ok_or_else(|| IdentifyError::UnknownCase {
+                    index: i,
+                    case: r.case.clone(),
+                })?;
             if !seen.insert((ci, g)) {
-                return Err(IdentifyError::DuplicateReading { index: i, label: r.label.to_string(), case: r.case.clone() }.into());
+                return Err(IdentifyError::DuplicateReading {
+                    index: i,
+                    label: r.label.to_string(),
+                    case: r.case.clone(),
+                }
+                .into());
             }
             let col = match cases.iter().position(|&c| c == ci) {
                 Some(p) => p,
@@ -127,9 +155,16 @@ impl<'a> Problem<'a> {
         let V = match V_m {
             Some(V) => {
                 if V.nrows() != n || V.ncols() != n {
-                    return Err(IdentifyError::CovarianceShape { rows: V.nrows(), cols: V.ncols(), n }.into());
+                    return Err(IdentifyError::CovarianceShape {
+                        rows: V.nrows(),
+                        cols: V.ncols(),
+                        n,
+                    }
+                    .into());
                 }
-                if V.as_ref().col_iter().any(|c| c.iter().any(|x| !x.is_finite())) || crate::linalg::asymmetry(V.as_ref()) > 1e-12 {
+                if V.as_ref().col_iter().any(|c| c.iter().any(|x| !x.is_finite()))
+                    || crate::linalg::asymmetry(V.as_ref()) > 1e-12
+                {
                     return Err(IdentifyError::CovarianceNotPositiveDefinite { pivot: 0 }.into());
                 }
                 V
@@ -137,18 +172,26 @@ impl<'a> Problem<'a> {
             None => {
                 let mut V = Mat::<f64>::zeros(n, n);
                 for (i, r) in readings.iter().enumerate() {
-                    let sg = r.sigma.ok_or_else(|| IdentifyError::MissingSigma { index: i, label: r.label.to_string(), case: r.case.clone() })?;
+                    let sg = r.sigma.ok_or_else(|| IdentifyError::MissingSigma {
+                        index: i,
+                        label: r.label.to_string(),
+                        case: r.case.clone(),
+                    })?;
                     V[(i, i)] = sg * sg;
                 }
                 V
             }
         };
-        let L = dense_llt(V.as_ref()).map_err(|e| IdentifyError::CovarianceNotPositiveDefinite { pivot: e.index })?.L().to_owned();
+        let L = dense_llt(V.as_ref())
+            .map_err(|e| IdentifyError::CovarianceNotPositiveDefinite { pivot: e.index })?
+            .L()
+            .to_owned();
         let mut c = condense(s, &dofs)?;
         // Keep only the measured cases in F_R.
         let F_R = Mat::<f64>::from_fn(c.n_retained(), cases.len(), |a, j| c.F_R[(a, cases[j])]);
         c.F_R = F_R;
-        let pos: std::collections::HashMap<usize, usize> = c.retained.iter().enumerate().map(|(a, &g)| (g, a)).collect();
+        let pos: std::collections::HashMap<usize, usize> =
+            c.retained.iter().enumerate().map(|(a, &g)| (g, a)).collect();
         let index = dofs.iter().zip(&case_of).map(|(g, &col)| (col, pos[g])).collect();
         let mut layout = vec![];
         let mut names = vec![];
@@ -158,7 +201,17 @@ impl<'a> Problem<'a> {
                 names.push(format!("{}.{}", j.id, nm));
             }
         }
-        Ok(Problem { s, c, index, cases, y: readings.iter().map(|r| r.value).collect(), L, readings: readings.to_vec(), layout, names })
+        Ok(Problem {
+            s,
+            c,
+            index,
+            cases,
+            y: readings.iter().map(|r| r.value).collect(),
+            L,
+            readings: readings.to_vec(),
+            layout,
+            names,
+        })
     }
 
     pub fn n_params(&self) -> usize {
@@ -256,7 +309,11 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     problem.s.check_parameters(initial)?;
     let p = problem.n_params();
     if problem.n_readings() <= p {
-        return Err(IdentifyError::TooFewReadings { readings: problem.n_readings(), parameters: p }.into());
+        return Err(IdentifyError::TooFewReadings {
+            readings: problem.n_readings(),
+            parameters: p,
+        }
+        .into());
     }
     let mut k = problem.flatten(initial);
     covariance::check_identifiable(problem, &k)?;

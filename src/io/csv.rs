@@ -19,15 +19,28 @@ pub struct Reading {
 
 /// Parse CSV text. Blank lines and lines starting with '#' are skipped.
 pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Error> {
-    let err = |line: usize, message: String| -> Error { IoError::Csv { source_name: source_name.into(), line, message }.into() };
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let err = |line: usize, message: String| -> Error {
+        IoError::Csv {
+            source_name: source_name.into(),
+            line,
+            message,
+        }
+        .into()
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let Some((hl, header)) = lines.next() else {
         return Err(err(1, format!("empty file; expected the header '{HEADER}'")));
     };
     let cols: Vec<String> = header.split(',').map(|c| c.trim().to_ascii_lowercase()).collect();
     let expected: Vec<&str> = HEADER.split(',').collect();
     if cols != expected {
-        return Err(err(hl + 1, format!("header is '{}', expected '{HEADER}'", header.trim())));
+        return Err(err(
+            hl + 1,
+            format!("header is '{}', expected '{HEADER}'", header.trim()),
+        ));
     }
     let mut out = vec![];
     for (i, line) in lines {
@@ -36,21 +49,31 @@ pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Err
         if f.len() != 6 {
             return Err(err(ln, format!("expected 6 fields, found {}", f.len())));
         }
-        let node: u64 = f[1].parse().map_err(|_| err(ln, format!("node '{}' is not an integer id", f[1])))?;
+        let node: u64 = f[1]
+            .parse()
+            .map_err(|_| err(ln, format!("node '{}' is not an integer id", f[1])))?;
         let branch = if f[2].is_empty() {
             None
         } else {
-            Some(f[2].parse::<u64>().map_err(|_| err(ln, format!("branch '{}' is not an integer element id", f[2])))?)
+            Some(
+                f[2].parse::<u64>()
+                    .map_err(|_| err(ln, format!("branch '{}' is not an integer element id", f[2])))?,
+            )
         };
-        let dof = Dof::parse(f[3]).ok_or_else(|| err(ln, format!("dof '{}' is not one of ux, uy, uz, rx, ry, rz", f[3])))?;
-        let value: f64 = f[4].parse().map_err(|_| err(ln, format!("value '{}' is not a number", f[4])))?;
+        let dof =
+            Dof::parse(f[3]).ok_or_else(|| err(ln, format!("dof '{}' is not one of ux, uy, uz, rx, ry, rz", f[3])))?;
+        let value: f64 = f[4]
+            .parse()
+            .map_err(|_| err(ln, format!("value '{}' is not a number", f[4])))?;
         if !value.is_finite() {
             return Err(err(ln, format!("value '{}' is not finite", f[4])));
         }
         let sigma = if f[5].is_empty() {
             None
         } else {
-            let s: f64 = f[5].parse().map_err(|_| err(ln, format!("sigma '{}' is not a number", f[5])))?;
+            let s: f64 = f[5]
+                .parse()
+                .map_err(|_| err(ln, format!("sigma '{}' is not a number", f[5])))?;
             if !(s.is_finite() && s > 0.0) {
                 return Err(err(ln, format!("sigma {s} must be positive and finite")));
             }
@@ -59,14 +82,22 @@ pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Err
         if f[0].is_empty() {
             return Err(err(ln, "empty load case name".into()));
         }
-        out.push(Reading { case: f[0].to_string(), label: DofLabel { node, branch, dof }, value, sigma });
+        out.push(Reading {
+            case: f[0].to_string(),
+            label: DofLabel { node, branch, dof },
+            value,
+            sigma,
+        });
     }
     Ok(out)
 }
 
 /// Read a CSV file (read-only).
 pub fn read_readings(path: &str) -> Result<Vec<Reading>, Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::Read { path: path.into(), message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::Read {
+        path: path.into(),
+        message: e.to_string(),
+    })?;
     parse_readings(&text, path)
 }
 
@@ -77,7 +108,10 @@ pub fn write_readings(rows: &[Reading]) -> String {
     for r in rows {
         let branch = r.label.branch.map(|b| b.to_string()).unwrap_or_default();
         let sigma = r.sigma.map(|x| format!("{x:.17e}")).unwrap_or_default();
-        s.push_str(&format!("{},{},{},{},{:.17e},{}\n", r.case, r.label.node, branch, r.label.dof, r.value, sigma));
+        s.push_str(&format!(
+            "{},{},{},{},{:.17e},{}\n",
+            r.case, r.label.node, branch, r.label.dof, r.value, sigma
+        ));
     }
     s
 }
@@ -89,8 +123,26 @@ mod tests {
     #[test]
     fn roundtrip_and_errors() {
         let rows = vec![
-            Reading { case: "c1".into(), label: DofLabel { node: 7, branch: Some(6), dof: Dof::Rx }, value: 1.25e-3, sigma: Some(1e-5) },
-            Reading { case: "c1".into(), label: DofLabel { node: 7, branch: None, dof: Dof::Uz }, value: -0.1, sigma: None },
+            Reading {
+                case: "c1".into(),
+                label: DofLabel {
+                    node: 7,
+                    branch: Some(6),
+                    dof: Dof::Rx,
+                },
+                value: 1.25e-3,
+                sigma: Some(1e-5),
+            },
+            Reading {
+                case: "c1".into(),
+                label: DofLabel {
+                    node: 7,
+                    branch: None,
+                    dof: Dof::Uz,
+                },
+                value: -0.1,
+                sigma: None,
+            },
         ];
         let text = write_readings(&rows);
         assert_eq!(parse_readings(&text, "t").unwrap(), rows);

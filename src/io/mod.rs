@@ -16,7 +16,16 @@ pub enum IoError {
     #[error("cannot write '{path}': {message}")]
     Write { path: String, message: String },
     #[error("{source_name}: invalid model JSON at line {line}, column {column}: {message}")]
-    Json { source_name: String, line: usize, column: usize, message: String },
+    Json {
+        source_name: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
     #[error("{source_name}, line {line}: {message}")]
-    Csv { source_name: String, line: usize, message: String },
+    Csv {
+        source_name: String,
+        line: usize,
+        message: String,
+    },
 }

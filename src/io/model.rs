@@ -12,18 +12,39 @@ pub fn model_from_json(text: &str, source_name: &str) -> Result<Model, Error> {
     if let Ok(v) = serde_json::from_str::<serde_json::Value>(text) {
         match v.get("format").and_then(|f| f.as_str()) {
             Some(MODEL_FORMAT) => {}
-            Some(other) => return Err(FrameError::Format { found: other.into(), expected: MODEL_FORMAT }.into()),
-            None => return Err(FrameError::Format { found: "(missing)".into(), expected: MODEL_FORMAT }.into()),
+            Some(other) => {
+                return Err(FrameError::Format {
+                    found: other.into(),
+                    expected: MODEL_FORMAT,
+                }
+                .into())
+            }
+            None => {
+                return Err(FrameError::Format {
+                    found: "(missing)".into(),
+                    expected: MODEL_FORMAT,
+                }
+                .into())
+            }
         }
     }
     serde_json::from_str::<Model>(text).map_err(|e| {
-        IoError::Json { source_name: source_name.into(), line: e.line(), column: e.column(), message: e.to_string() }.into()
+        IoError::Json {
+            source_name: source_name.into(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        }
+        .into()
     })
 }
 
 /// Read a model file (read-only).
 pub fn read_model(path: &str) -> Result<Model, Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::Read { path: path.into(), message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::Read {
+        path: path.into(),
+        message: e.to_string(),
+    })?;
     model_from_json(&text, path)
 }
 

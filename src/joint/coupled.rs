@@ -79,7 +79,13 @@ pub(super) fn model(n: usize) -> JointModel {
             G.push(g);
         }
     }
-    JointModel { kind: JointModelKind::Coupled, n_branches: n, names: names(n), G, ties: vec![] }
+    JointModel {
+        kind: JointModelKind::Coupled,
+        n_branches: n,
+        names: names(n),
+        G,
+        ties: vec![],
+    }
 }
 
 #[cfg(test)]

@@ -23,7 +23,12 @@ pub enum JointError {
     #[error("joint '{joint}': element {element} is attached to joint node {node} but is not one of its branches")]
     UnlistedElement { joint: String, element: u64, node: u64 },
     #[error("joint '{joint}' ({model}): expected {expected} parameters, got {got}")]
-    ParameterCount { joint: String, model: JointModelKind, expected: usize, got: usize },
+    ParameterCount {
+        joint: String,
+        model: JointModelKind,
+        expected: usize,
+        got: usize,
+    },
     #[error("joint '{joint}': parameter {name} = {value} must be positive and finite")]
     NonPositiveSpring { joint: String, name: String, value: f64 },
     #[error("joint '{joint}': coupled stiffness matrix is not positive definite (pivot {pivot} of {size})")]
@@ -53,14 +58,12 @@ pub struct JointModel {
 
 impl JointModel {
     /// Build the parametrization; `rigid` lists uncoupled springs tied rigid.
-    pub fn new(
-        joint: &str,
-        kind: JointModelKind,
-        n: usize,
-        rigid: &[String],
-    ) -> Result<JointModel, JointError> {
+    pub fn new(joint: &str, kind: JointModelKind, n: usize, rigid: &[String]) -> Result<JointModel, JointError> {
         if n < 2 {
-            return Err(JointError::TooFewBranches { joint: joint.into(), count: n });
+            return Err(JointError::TooFewBranches {
+                joint: joint.into(),
+                count: n,
+            });
         }
         match kind {
             JointModelKind::Uncoupled => uncoupled::model(joint, n, rigid),
@@ -140,13 +143,13 @@ impl JointModel {
                     });
                 }
                 let Kc = coupled::matrix(self.n_branches, k);
-                crate::linalg::dense_llt(Kc.as_ref()).map(|_| ()).map_err(|e| {
-                    JointError::NotPositiveDefinite {
+                crate::linalg::dense_llt(Kc.as_ref())
+                    .map(|_| ())
+                    .map_err(|e| JointError::NotPositiveDefinite {
                         joint: joint.into(),
                         pivot: e.index,
                         size: Kc.nrows(),
-                    }
-                })
+                    })
             }
         }
     }

@@ -71,7 +71,13 @@ pub(super) fn model(joint: &str, n: usize, rigid: &[String]) -> Result<JointMode
             G.push(g);
         }
     }
-    Ok(JointModel { kind: JointModelKind::Uncoupled, n_branches: n, names: names_out, G, ties })
+    Ok(JointModel {
+        kind: JointModelKind::Uncoupled,
+        n_branches: n,
+        names: names_out,
+        G,
+        ties,
+    })
 }
 
 #[cfg(test)]

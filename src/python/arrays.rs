@@ -21,7 +21,9 @@ pub fn vec_out<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
 pub fn mat_in(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Mat<f64>> {
     let v = a.as_array();
     if let Some(((i, j), x)) = v.indexed_iter().find(|(_, x)| !x.is_finite()) {
-        return Err(crate::python::errors::input_error(&format!("{what}[{i}, {j}] = {x} is not finite")));
+        return Err(crate::python::errors::input_error(&format!(
+            "{what}[{i}, {j}] = {x} is not finite"
+        )));
     }
     Ok(Mat::from_fn(v.nrows(), v.ncols(), |i, j| v[(i, j)]))
 }
@@ -29,7 +31,9 @@ pub fn mat_in(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Mat<f64>> {
 pub fn vec_in(a: &PyReadonlyArray1<'_, f64>, what: &str) -> PyResult<Vec<f64>> {
     let v: Vec<f64> = a.as_array().iter().copied().collect();
     if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        return Err(crate::python::errors::input_error(&format!("{what}[{i}] = {x} is not finite")));
+        return Err(crate::python::errors::input_error(&format!(
+            "{what}[{i}] = {x} is not finite"
+        )));
     }
     Ok(v)
 }

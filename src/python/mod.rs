@@ -22,8 +22,13 @@ fn label_out(l: &DofLabel) -> Label {
 }
 
 fn label_in(l: &Label) -> PyResult<DofLabel> {
-    let dof = Dof::parse(&l.2).ok_or_else(|| input_error(&format!("dof '{}' is not one of ux, uy, uz, rx, ry, rz", l.2)))?;
-    Ok(DofLabel { node: l.0, branch: l.1, dof })
+    let dof =
+        Dof::parse(&l.2).ok_or_else(|| input_error(&format!("dof '{}' is not one of ux, uy, uz, rx, ry, rz", l.2)))?;
+    Ok(DofLabel {
+        node: l.0,
+        branch: l.1,
+        dof,
+    })
 }
 
 /// A validated frame model with its DOF numbering (immutable).
@@ -36,7 +41,11 @@ impl PyModel {
     fn params_in(&self, parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>) -> PyResult<Vec<Vec<f64>>> {
         match parameters {
             None => Ok(self.s.nominal_parameters()),
-            Some(ps) => ps.iter().enumerate().map(|(j, p)| vec_in(p, &format!("parameters[{j}]"))).collect(),
+            Some(ps) => ps
+                .iter()
+                .enumerate()
+                .map(|(j, p)| vec_in(p, &format!("parameters[{j}]")))
+                .collect(),
         }
     }
 }
@@ -48,22 +57,32 @@ impl PyModel {
     #[pyo3(signature = (text, source = "<string>"))]
     fn from_json(text: &str, source: &str) -> PyResult<Self> {
         let m = io::model_from_json(text, source).map_err(to_py)?;
-        Ok(PyModel { s: Arc::new(Structure::build(&m).map_err(to_py)?) })
+        Ok(PyModel {
+            s: Arc::new(Structure::build(&m).map_err(to_py)?),
+        })
     }
 
     /// Read a model file (never modified).
     #[staticmethod]
     fn load(path: &str) -> PyResult<Self> {
         let m = io::read_model(path).map_err(to_py)?;
-        Ok(PyModel { s: Arc::new(Structure::build(&m).map_err(to_py)?) })
+        Ok(PyModel {
+            s: Arc::new(Structure::build(&m).map_err(to_py)?),
+        })
     }
 
     /// A bundled example by name ("cube", "car").
     #[staticmethod]
     fn example(name: &str) -> PyResult<Self> {
-        let m = examples::by_name(name)
-            .ok_or_else(|| input_error(&format!("unknown example '{name}' (available: {})", examples::NAMES.join(", "))))?;
-        Ok(PyModel { s: Arc::new(Structure::build(&m).map_err(to_py)?) })
+        let m = examples::by_name(name).ok_or_else(|| {
+            input_error(&format!(
+                "unknown example '{name}' (available: {})",
+                examples::NAMES.join(", ")
+            ))
+        })?;
+        Ok(PyModel {
+            s: Arc::new(Structure::build(&m).map_err(to_py)?),
+        })
     }
 
     fn to_json(&self) -> String {
@@ -118,7 +137,13 @@ impl PyModel {
 
     /// Labels of a named sensor set.
     fn sensor_set(&self, name: &str) -> PyResult<Vec<Label>> {
-        Ok(self.s.sensor_set(name).map_err(|e| to_py(e.into()))?.iter().map(label_out).collect())
+        Ok(self
+            .s
+            .sensor_set(name)
+            .map_err(|e| to_py(e.into()))?
+            .iter()
+            .map(label_out)
+            .collect())
     }
 
     fn sensor_set_names(&self) -> Vec<String> {
@@ -146,7 +171,12 @@ impl PyModel {
     }
 
     /// Joint stiffness K_J (3n x 3n) at the given parameters.
-    fn joint_stiffness<'py>(&self, py: Python<'py>, joint: usize, parameters: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn joint_stiffness<'py>(
+        &self,
+        py: Python<'py>,
+        joint: usize,
+        parameters: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let j = self.joint(joint)?;
         let k = vec_in(&parameters, "parameters")?;
         j.model.check(&j.id, &k).map_err(|e| to_py(e.into()))?;
@@ -161,7 +191,11 @@ impl PyModel {
     /// Full static solve. Returns a dict of arrays: displacements (n_dofs x n_cases),
     /// reactions, element_energy, joint_energy, ground_energy, total_energy.
     #[pyo3(signature = (parameters = None))]
-    fn solve<'py>(&self, py: Python<'py>, parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>) -> PyResult<Bound<'py, PyDict>> {
+    fn solve<'py>(
+        &self,
+        py: Python<'py>,
+        parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let params = self.params_in(parameters)?;
         let s = self.s.clone();
         let sol = py.detach(move || analysis::solve(&s, &params)).map_err(to_py)?;
@@ -177,7 +211,12 @@ impl PyModel {
 
     /// Responses CSV text at `sensors` (labels) or every DOF.
     #[pyo3(signature = (parameters = None, sensors = None))]
-    fn responses_csv(&self, py: Python<'_>, parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>, sensors: Option<Vec<Label>>) -> PyResult<String> {
+    fn responses_csv(
+        &self,
+        py: Python<'_>,
+        parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>,
+        sensors: Option<Vec<Label>>,
+    ) -> PyResult<String> {
         let params = self.params_in(parameters)?;
         let labels: Option<Vec<DofLabel>> = sensors.map(|v| v.iter().map(label_in).collect()).transpose()?;
         let s = self.s.clone();
@@ -196,18 +235,34 @@ impl PyModel {
     fn condense(&self, py: Python<'_>, retained: Vec<usize>) -> PyResult<PyCondensed> {
         let s = self.s.clone();
         let c = py.detach(move || condense(&s, &retained)).map_err(to_py)?;
-        Ok(PyCondensed { s: self.s.clone(), c: Arc::new(c) })
+        Ok(PyCondensed {
+            s: self.s.clone(),
+            c: Arc::new(c),
+        })
     }
 
     fn __repr__(&self) -> String {
         let i = self.s.info();
-        format!("Model('{}', nodes={}, elements={}, dofs={}, load_cases={}, joints={})", i.name, i.nodes, i.elements, i.dofs, i.load_cases, i.joints.len())
+        format!(
+            "Model('{}', nodes={}, elements={}, dofs={}, load_cases={}, joints={})",
+            i.name,
+            i.nodes,
+            i.elements,
+            i.dofs,
+            i.load_cases,
+            i.joints.len()
+        )
     }
 }
 
 impl PyModel {
     fn joint(&self, j: usize) -> PyResult<&crate::frame::assembly::JointData> {
-        self.s.joints.get(j).ok_or_else(|| input_error(&format!("joint index {j} out of range (model has {})", self.s.joints.len())))
+        self.s.joints.get(j).ok_or_else(|| {
+            input_error(&format!(
+                "joint index {j} out of range (model has {})",
+                self.s.joints.len()
+            ))
+        })
     }
 }
 
@@ -239,10 +294,18 @@ impl PyCondensed {
 
     /// U_R (r x n_cases) for the given joint parameters (nominal when None).
     #[pyo3(signature = (parameters = None))]
-    fn solve<'py>(&self, py: Python<'py>, parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn solve<'py>(
+        &self,
+        py: Python<'py>,
+        parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let params = match parameters {
             None => self.s.nominal_parameters(),
-            Some(ps) => ps.iter().enumerate().map(|(j, p)| vec_in(p, &format!("parameters[{j}]"))).collect::<PyResult<_>>()?,
+            Some(ps) => ps
+                .iter()
+                .enumerate()
+                .map(|(j, p)| vec_in(p, &format!("parameters[{j}]")))
+                .collect::<PyResult<_>>()?,
         };
         let u = self.c.solve(&self.s, &params).map_err(to_py)?;
         Ok(mat_out(py, &u))
@@ -253,7 +316,11 @@ impl PyCondensed {
     fn expand<'py>(&self, py: Python<'py>, U_R: PyReadonlyArray2<'py, f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let u = mat_in(&U_R, "U_R")?;
         if u.nrows() != self.c.n_retained() {
-            return Err(input_error(&format!("U_R has {} rows, expected {}", u.nrows(), self.c.n_retained())));
+            return Err(input_error(&format!(
+                "U_R has {} rows, expected {}",
+                u.nrows(),
+                self.c.n_retained()
+            )));
         }
         Ok(mat_out(py, &self.c.expand(&self.s, &u)))
     }
@@ -268,10 +335,17 @@ fn readings_in(rows: Vec<(String, u64, Option<u64>, String, f64, Option<f64>)>) 
             }
             if let Some(sg) = sigma {
                 if !(sg.is_finite() && sg > 0.0) {
-                    return Err(input_error(&format!("reading {i}: sigma {sg} must be positive and finite")));
+                    return Err(input_error(&format!(
+                        "reading {i}: sigma {sg} must be positive and finite"
+                    )));
                 }
             }
-            Ok(io::Reading { case, label: label_in(&(node, branch, dof))?, value, sigma })
+            Ok(io::Reading {
+                case,
+                label: label_in(&(node, branch, dof))?,
+                value,
+                sigma,
+            })
         })
         .collect()
 }
@@ -279,7 +353,18 @@ fn readings_in(rows: Vec<(String, u64, Option<u64>, String, f64, Option<f64>)>) 
 type Row = (String, u64, Option<u64>, String, f64, Option<f64>);
 
 fn readings_out(rows: &[io::Reading]) -> Vec<Row> {
-    rows.iter().map(|r| (r.case.clone(), r.label.node, r.label.branch, r.label.dof.name().to_string(), r.value, r.sigma)).collect()
+    rows.iter()
+        .map(|r| {
+            (
+                r.case.clone(),
+                r.label.node,
+                r.label.branch,
+                r.label.dof.name().to_string(),
+                r.value,
+                r.sigma,
+            )
+        })
+        .collect()
 }
 
 /// Simulated measurements (section V). Returns (rows, V_m, exact).
@@ -301,10 +386,24 @@ fn simulate<'py>(
 ) -> PyResult<(Vec<Row>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
     let params = model.params_in(parameters)?;
     let labels: Vec<DofLabel> = sensors.iter().map(label_in).collect::<PyResult<_>>()?;
-    let opts = crate::simulate::SimulateOptions { relative, absolute, floor_fraction, seed, bias, reference, cases };
+    let opts = crate::simulate::SimulateOptions {
+        relative,
+        absolute,
+        floor_fraction,
+        seed,
+        bias,
+        reference,
+        cases,
+    };
     let s = model.s.clone();
-    let sim = py.detach(move || crate::simulate::simulate(&s, &params, &labels, &opts)).map_err(to_py)?;
-    Ok((readings_out(&sim.readings), mat_out(py, &sim.V_m), vec_out(py, sim.exact)))
+    let sim = py
+        .detach(move || crate::simulate::simulate(&s, &params, &labels, &opts))
+        .map_err(to_py)?;
+    Ok((
+        readings_out(&sim.readings),
+        mat_out(py, &sim.V_m),
+        vec_out(py, sim.exact),
+    ))
 }
 
 /// Weighted least-squares identification (section IV). Returns a dict.
@@ -330,9 +429,19 @@ fn identify<'py>(
         "combined" => Schedule::Combined,
         "newton" => Schedule::Newton,
         "fixed-point" | "fixed_point" => Schedule::FixedPoint,
-        other => return Err(input_error(&format!("schedule '{other}' is not one of combined, newton, fixed-point"))),
+        other => {
+            return Err(input_error(&format!(
+                "schedule '{other}' is not one of combined, newton, fixed-point"
+            )))
+        }
     };
-    let opts = Options { schedule, fixed_point_steps, max_iterations, step_tol, ..Default::default() };
+    let opts = Options {
+        schedule,
+        fixed_point_steps,
+        max_iterations,
+        step_tol,
+        ..Default::default()
+    };
     let s = model.s.clone();
     let est = py
         .detach(move || -> crate::Result<_> {
@@ -353,7 +462,10 @@ fn identify<'py>(
     d.set_item("converged", est.converged)?;
     d.set_item("condition", est.condition)?;
     d.set_item("notes", est.notes.clone())?;
-    d.set_item("history", serde_json::to_string(&est.history).expect("history serializes"))?;
+    d.set_item(
+        "history",
+        serde_json::to_string(&est.history).expect("history serializes"),
+    )?;
     Ok(d)
 }
 

@@ -4,10 +4,9 @@ import json
 import subprocess
 import sys
 
+import flexjoint as fj
 import numpy as np
 import pytest
-
-import flexjoint as fj
 
 
 def test_info_counts_match_the_issue():
@@ -92,7 +91,7 @@ def test_error_hierarchy_and_mapping(tmp_path):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "flexjoint.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "flexjoint.cli", *args], check=False, capture_output=True, text=True)
 
 
 def test_cli_info_solve_export(tmp_path):

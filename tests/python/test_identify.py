@@ -5,10 +5,9 @@ import json
 import subprocess
 import sys
 
+import flexjoint as fj
 import numpy as np
 import pytest
-
-import flexjoint as fj
 
 
 def test_estimate_is_the_weighted_least_squares_optimum_numpy():
@@ -48,7 +47,7 @@ def test_estimate_is_the_weighted_least_squares_optimum_numpy():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "flexjoint.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "flexjoint.cli", *args], check=False, capture_output=True, text=True)
 
 
 def test_cli_simulate_identify_roundtrip(tmp_path):

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import copy
 import json
 import re
 from pathlib import Path
 
-import pytest
-
 import flexjoint
+import pytest
 
 jsonschema = pytest.importorskip("jsonschema")
 
@@ -28,7 +26,7 @@ def validator():
 
 def doc_example() -> str:
     """The single ```json block of docs/model-format.md."""
-    blocks = re.findall(r"^```json\n(.*?)^```", DOC.read_text(encoding="utf-8"), re.S | re.M)
+    blocks = re.findall(r"^```json\n(.*?)^```", DOC.read_text(encoding="utf-8"), re.DOTALL | re.MULTILINE)
     assert len(blocks) == 1, f"expected one ```json block in {DOC.name}, found {len(blocks)}"
     return blocks[0]
 
