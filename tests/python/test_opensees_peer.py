@@ -155,10 +155,13 @@ def test_cube_displacements_match_opensees():
     ordinary nodes; at the joint node each branch's rotations against that branch's OpenSees
     node) is compared with OpenSees, and ``max |u_fj - u_os| <= 1e-8 * max |u_os|`` must hold,
     i.e. the tolerance is relative to the largest displacement component (translation or
-    rotation, mixed units m / rad) of that load case.
+    rotation, mixed units m / rad) of that load case. The springs are made distinct so that
+    the test also checks the branch and spring-pair numbering.
     """
-    m = flexjoint.example("cube")
-    d = json.loads(m.to_json())
+    d = json.loads(flexjoint.example("cube").to_json())
+    # Nine distinct springs (1e4 x 0.5 .. 2.9), so that a mix-up of branch or pair order fails.
+    d["joints"][0]["parameters"] = [1e4 * (0.5 + 0.3 * i) for i in range(9)]
+    m = flexjoint.Model.from_json(json.dumps(d))
     sol = m.solve()
     U = np.asarray(sol["displacements"])
     labels = m.dof_labels()
