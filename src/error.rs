@@ -1,5 +1,6 @@
 //! The crate-level error: one variant per module's error enum.
 
+use crate::compare::CompareError;
 use crate::frame::FrameError;
 use crate::identify::IdentifyError;
 use crate::io::IoError;
@@ -15,6 +16,8 @@ pub enum Error {
     Io(#[from] IoError),
     #[error(transparent)]
     Identify(#[from] IdentifyError),
+    #[error(transparent)]
+    Compare(#[from] CompareError),
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
 }

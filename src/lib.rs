@@ -4,6 +4,7 @@
 //! [`frame::Model`] -> [`frame::Structure`] -> [`condense::Condensed`] -> estimator -> report.
 
 pub mod analysis;
+pub mod compare;
 pub mod condense;
 pub mod error;
 pub mod examples;

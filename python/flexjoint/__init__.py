@@ -6,6 +6,7 @@ The package mirrors the Rust crate: :mod:`flexjoint.frame` (models), :mod:`flexj
 
 from ._core import Condensed, Model, __version__
 from .analysis import responses_csv, solve
+from .compare import mdse, with_joint_model
 from .condense import condense
 from .errors import (
     FileError,
@@ -38,6 +39,8 @@ __all__ = [
     "ModelError",
     "__version__",
     "condense",
+    "mdse",
+    "with_joint_model",
     "example",
     "identify",
     "info",

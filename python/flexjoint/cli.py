@@ -120,6 +120,31 @@ def _print_result(doc) -> None:
         print(f"note: {n}")
 
 
+def _cmd_compare(args) -> int:
+    from . import compare as cmp
+
+    model = frame.load(args.model)
+    if args.level == "joint":
+        info = frame.info(model)
+        n = len(info["joints"][0]["branches"])
+        out = cmp.joint_level(args.result_a, args.result_b, n)
+    else:
+        out = cmp.assembly_level(model, args.result_a, args.result_b, loaded=args.loaded)
+    print(f"MDSE ({out['level']} level): dominant component {out['dominant']}, eigenvalue {out['eigenvalue']:.4e}")
+    print(f"  energy (1/2 F^T K^-1 F, Eq. 12b): complex {out['energy_complex']:.4e}, simple {out['energy_simple']:.4e}"
+          f" N*m ({100 * out['relative_difference']:.1f}% difference)")
+    if "energy_flexible" in out:
+        print(f"  infinitely flexible joint: {out['energy_flexible']:.4e} N*m")
+    text = json.dumps(out, indent=1)
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as f:
+            f.write(text)
+        print(f"wrote {args.out}")
+    else:
+        print(text)
+    return 0
+
+
 def _cmd_demo(args) -> int:
     model = frame.example("cube")
     info = frame.info(model)
@@ -179,6 +204,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--covariance", help="dense V_m CSV (default: MEAS.cov.csv when present)")
     s.add_argument("--out", required=True)
     s.set_defaults(func=_cmd_identify)
+    s = sub.add_parser("compare", help="compare two identified joint models by the MDSE load (section VII)")
+    s.add_argument("model")
+    s.add_argument("result_a", help="RESULT.json of the complex (coupled) model")
+    s.add_argument("result_b", help="RESULT.json of the simple (uncoupled) model")
+    s.add_argument("--level", default="joint", choices=["joint", "assembly"])
+    s.add_argument("--loaded", default="far-ends", help="assembly level: far-ends or a sensor-set name")
+    s.add_argument("--out", help="JSON file to write (printed when omitted)")
+    s.set_defaults(func=_cmd_compare)
     s = sub.add_parser("demo", help="run the main job on the bundled cube")
     s.set_defaults(func=_cmd_demo)
     return p

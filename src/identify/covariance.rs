@@ -49,7 +49,8 @@ pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Result<(Mat<f64>,
     let (h, J) = problem.response_and_jacobian(k, true)?;
     let Jw = problem.whiten(J.expect("requested"));
     let p = k.len();
-    let Js = Mat::<f64>::from_fn(Jw.nrows(), p, |i, j| Jw[(i, j)] * k[j].abs().max(1e-300));
+    let sc = problem.scales(k);
+    let Js = Mat::<f64>::from_fn(Jw.nrows(), p, |i, j| Jw[(i, j)] * sc[j]);
     Ok((Js.transpose() * &Js, Jw, h))
 }
 
@@ -77,7 +78,7 @@ pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error
             .collect::<Vec<_>>()
             .join(" ");
         return Err(IdentifyError::NotIdentifiable {
-            combination: format!("the combination {combination} (relative changes)"),
+            combination: format!("the combination {combination} (changes relative to the parameter scales)"),
             ratio,
         }
         .into());
@@ -101,7 +102,8 @@ pub(crate) fn finish(
         ratio: 0.0,
     })?;
     let Vs = llt.solve(Mat::<f64>::identity(p, p).as_ref());
-    let covariance = Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * k[i].abs() * k[j].abs());
+    let sc = problem.scales(&k);
+    let covariance = Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * sc[i] * sc[j]);
     let std: Vec<f64> = (0..p).map(|i| covariance[(i, i)].sqrt()).collect();
     let correlation = Mat::<f64>::from_fn(p, p, |i, j| covariance[(i, j)] / (std[i] * std[j]));
     let r = problem.whitened_residual(&h);

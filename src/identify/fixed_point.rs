@@ -62,7 +62,7 @@ pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRe
     let y = Mat::<f64>::from_fn(n, 1, |i, _| problem.gather(&AY)[i]);
     let Xw = problem.whiten(X);
     let yw = problem.whiten(y);
-    let scale: Vec<f64> = k.iter().map(|v| v.abs().max(1e-300)).collect();
+    let scale = problem.scales(k);
     let b = scaled_lstsq(&Xw, &yw, &scale);
     let f0 = objective(problem, k)?;
     // The fixed point is not a descent method; accept its estimate when admissible,
@@ -72,11 +72,7 @@ pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRe
         let cand: Vec<f64> = k.iter().zip(&b).map(|(a, bb)| a + t * (bb - a)).collect();
         if problem.admissible(&cand) {
             let f = objective(problem, &cand)?;
-            let max_relative_step = k
-                .iter()
-                .zip(&cand)
-                .map(|(a, c)| ((c - a) / a.abs().max(1e-300)).abs())
-                .fold(0.0, f64::max);
+            let max_relative_step = problem.relative_step(k, &cand);
             return Ok(IterRecord {
                 iteration,
                 method: "fixed-point",

@@ -39,11 +39,7 @@ pub(crate) fn damped_update(
         if problem.admissible(&cand) {
             let f = objective(problem, &cand)?;
             if f.is_finite() && f <= f0 * (1.0 + 1e-12) + 1e-300 {
-                let max_relative_step = k
-                    .iter()
-                    .zip(&cand)
-                    .map(|(a, b)| ((b - a) / a.abs().max(1e-300)).abs())
-                    .fold(0.0, f64::max);
+                let max_relative_step = problem.relative_step(k, &cand);
                 return Ok(IterRecord {
                     iteration,
                     method,
@@ -72,7 +68,7 @@ pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRe
     let (h, J) = problem.response_and_jacobian(k, true)?;
     let r = problem.whitened_residual(&h);
     let Jw = problem.whiten(J.expect("requested"));
-    let scale: Vec<f64> = k.iter().map(|v| v.abs().max(1e-300)).collect();
+    let scale = problem.scales(k);
     let dk = scaled_lstsq(&Jw, &r, &scale);
     let target: Vec<f64> = k.iter().zip(&dk).map(|(a, d)| a + d).collect();
     damped_update(problem, k, &target, r.squared_norm_l2(), "newton", iteration)

@@ -235,6 +235,30 @@ impl<'a> Problem<'a> {
         self.layout.iter().map(|&(ji, pi)| params[ji][pi]).collect()
     }
 
+    /// Parameter scales for conditioning and relative steps: |k_p|, floored at 1e-2 of the
+    /// largest |k| of the same joint (coupled off-diagonal terms may pass through zero).
+    pub fn scales(&self, k: &[f64]) -> Vec<f64> {
+        let mut big = vec![0.0f64; self.s.joints.len()];
+        for (&(ji, _), v) in self.layout.iter().zip(k) {
+            big[ji] = big[ji].max(v.abs());
+        }
+        self.layout
+            .iter()
+            .zip(k)
+            .map(|(&(ji, _), v)| v.abs().max(1e-2 * big[ji]).max(1e-300))
+            .collect()
+    }
+
+    /// Largest step relative to the parameter scales.
+    pub fn relative_step(&self, from: &[f64], to: &[f64]) -> f64 {
+        let sc = self.scales(from);
+        from.iter()
+            .zip(to)
+            .zip(&sc)
+            .map(|((a, b), s)| ((b - a) / s).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// Whether a flat parameter vector is admissible (positive springs, SPD coupled matrices).
     pub fn admissible(&self, k: &[f64]) -> bool {
         self.s.check_parameters(&self.split(k)).is_ok()

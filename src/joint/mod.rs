@@ -163,3 +163,30 @@ pub(crate) fn pair_label(a: usize, b: usize, size: usize) -> String {
         format!("{a}{b}")
     }
 }
+
+/// Parameters of `to` that best reproduce the reduced (branch-n-clamped) stiffness of
+/// `from` at `k`, in the least-squares (Frobenius) sense; exact from uncoupled to coupled.
+/// Uncoupled results are floored at 1e-6 of the largest, to stay admissible.
+pub fn convert(from: &JointModel, k: &[f64], to: &JointModel) -> Vec<f64> {
+    let target = from.reduced(k);
+    let m = target.nrows();
+    let p = to.n_params();
+    let unit = |i: usize| {
+        let mut e = vec![0.0; p];
+        e[i] = 1.0;
+        to.reduced(&e)
+    };
+    let basis: Vec<Mat<f64>> = (0..p).map(unit).collect();
+    let A = Mat::<f64>::from_fn(m * m, p, |r, c| basis[c][(r % m, r / m)]);
+    let b = Mat::<f64>::from_fn(m * m, 1, |r, _| target[(r % m, r / m)]);
+    use faer::linalg::solvers::SolveLstsq;
+    let x = A.col_piv_qr().solve_lstsq(&b);
+    let mut out: Vec<f64> = (0..p).map(|i| x[(i, 0)]).collect();
+    if to.kind == JointModelKind::Uncoupled {
+        let big = out.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for v in &mut out {
+            *v = v.max(1e-6 * big);
+        }
+    }
+    out
+}

@@ -1,6 +1,7 @@
 //! The single mapping from [`crate::Error`] to the Python exception hierarchy defined in
 //! `flexjoint/errors.py` (bad input subclasses `ValueError`). Exhaustive by construction.
 
+use crate::compare::CompareError;
 use crate::frame::FrameError;
 use crate::identify::IdentifyError;
 use crate::io::IoError;
@@ -86,6 +87,13 @@ pub fn to_py(e: Error) -> PyErr {
                 | IdentifyError::CovarianceNotPositiveDefinite { .. }
                 | IdentifyError::JointModelMismatch { .. }
                 | IdentifyError::Option(_) => raise("MeasurementError", msg, &[]),
+            },
+            Error::Compare(c) => match c {
+                CompareError::Shape { .. }
+                | CompareError::NonFinite { .. }
+                | CompareError::NotSymmetric { .. }
+                | CompareError::NotPositiveDefinite { .. }
+                | CompareError::NoLoadedDofs => raise("InputError", msg, &[]),
             },
             Error::InvalidArgument(_) => raise("InputError", msg, &[]),
         }

@@ -241,6 +241,26 @@ impl PyModel {
         })
     }
 
+    /// Flexibility (K⁻¹ restricted to `loaded` global DOFs) with the given joint
+    /// parameters, or with infinitely flexible joints (K_J = 0) when `flexible_joints`.
+    #[pyo3(signature = (loaded, parameters = None, flexible_joints = false))]
+    fn flexibility<'py>(
+        &self,
+        py: Python<'py>,
+        loaded: Vec<usize>,
+        parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+        flexible_joints: bool,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let params = self.params_in(parameters)?;
+        let s = self.s.clone();
+        let flex = py
+            .detach(move || {
+                crate::compare::assembly_flexibility(&s, &loaded, if flexible_joints { None } else { Some(&params) })
+            })
+            .map_err(to_py)?;
+        Ok(mat_out(py, &flex))
+    }
+
     fn __repr__(&self) -> String {
         let i = self.s.info();
         format!(
@@ -469,12 +489,108 @@ fn identify<'py>(
     Ok(d)
 }
 
+fn kind_in(kind: &str) -> PyResult<crate::frame::model::JointModelKind> {
+    match kind {
+        "uncoupled" => Ok(crate::frame::model::JointModelKind::Uncoupled),
+        "coupled" => Ok(crate::frame::model::JointModelKind::Coupled),
+        other => Err(input_error(&format!(
+            "joint model '{other}' is not 'uncoupled' or 'coupled'"
+        ))),
+    }
+}
+
+fn joint_model(kind: &str, n: usize) -> PyResult<crate::joint::JointModel> {
+    crate::joint::JointModel::new("joint", kind_in(kind)?, n, &[]).map_err(|e| to_py(e.into()))
+}
+
+/// MDSE load of two stiffness matrices (section VII): unit load, largest eigenvalue of
+/// C_complex − C_simple, energies ½FᵀCF of both, dominant index.
+#[pyfunction]
+#[allow(non_snake_case)]
+fn mdse<'py>(
+    py: Python<'py>,
+    K_complex: PyReadonlyArray2<'py, f64>,
+    K_simple: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let a = mat_in(&K_complex, "K_complex")?;
+    let b = mat_in(&K_simple, "K_simple")?;
+    let m = crate::compare::mdse(a.as_ref(), b.as_ref()).map_err(|e| to_py(e.into()))?;
+    mdse_out(py, m)
+}
+
+/// MDSE on two flexibility matrices.
+#[pyfunction]
+#[allow(non_snake_case)]
+fn mdse_flexibility<'py>(
+    py: Python<'py>,
+    C_complex: PyReadonlyArray2<'py, f64>,
+    C_simple: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let a = mat_in(&C_complex, "C_complex")?;
+    let b = mat_in(&C_simple, "C_simple")?;
+    if a.nrows() != a.ncols() || a.nrows() != b.nrows() || b.nrows() != b.ncols() {
+        return Err(input_error("flexibility matrices must be square and of the same size"));
+    }
+    mdse_out(py, crate::compare::mdse_flexibility(&a, &b))
+}
+
+fn mdse_out(py: Python<'_>, m: crate::compare::Mdse) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("load", vec_out(py, m.load))?;
+    d.set_item("eigenvalue", m.eigenvalue)?;
+    d.set_item("energy_complex", m.energy_complex)?;
+    d.set_item("energy_simple", m.energy_simple)?;
+    d.set_item("dominant", m.dominant)?;
+    Ok(d)
+}
+
+/// Reduced (branch n clamped) joint stiffness of an n-branch joint (Table 6's form).
+#[pyfunction]
+fn reduced_stiffness<'py>(
+    py: Python<'py>,
+    kind: &str,
+    n_branches: usize,
+    parameters: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let jm = joint_model(kind, n_branches)?;
+    let k = vec_in(&parameters, "parameters")?;
+    jm.check("joint", &k).map_err(|e| to_py(e.into()))?;
+    Ok(mat_out(py, &jm.reduced(&k)))
+}
+
+/// Convert joint parameters between models by least squares on the reduced stiffness.
+#[pyfunction]
+fn convert_parameters<'py>(
+    py: Python<'py>,
+    from_kind: &str,
+    n_branches: usize,
+    parameters: PyReadonlyArray1<'py, f64>,
+    to_kind: &str,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let a = joint_model(from_kind, n_branches)?;
+    let b = joint_model(to_kind, n_branches)?;
+    let k = vec_in(&parameters, "parameters")?;
+    a.check("joint", &k).map_err(|e| to_py(e.into()))?;
+    Ok(vec_out(py, crate::joint::convert(&a, &k, &b)))
+}
+
+/// Parameter names of an n-branch joint model.
+#[pyfunction]
+fn parameter_names(kind: &str, n_branches: usize) -> PyResult<Vec<String>> {
+    Ok(joint_model(kind, n_branches)?.names)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
     m.add_class::<PyCondensed>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add_function(wrap_pyfunction!(mdse, m)?)?;
+    m.add_function(wrap_pyfunction!(mdse_flexibility, m)?)?;
+    m.add_function(wrap_pyfunction!(reduced_stiffness, m)?)?;
+    m.add_function(wrap_pyfunction!(convert_parameters, m)?)?;
+    m.add_function(wrap_pyfunction!(parameter_names, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,170 @@
+//! Comparison of two joint models by the maximum-difference-in-strain-energy (MDSE) load
+//! (paper section VII). With flexibilities C = K⁻¹, the load maximizing
+//! ΔE = (E_complex − E_simple) / FᵀF (Eq. 12a), E = ½ Fᵀ K⁻¹ F (Eqs. 12b-12c), is the
+//! eigenvector of the largest eigenvalue λ of C_complex − C_simple, and ΔE = λ/2.
+//!
+//! Note on the paper's printed energies: its joint-level figures (0.3358e-5 and
+//! 0.0808e-5 N·m from the Table 6 matrices) equal Fᵀ K⁻¹ F for the unit MDSE load, i.e.
+//! twice Eq. (12b); we report both (docs/reproduction.md).
+#![allow(non_snake_case)]
+
+use crate::condense::condense;
+use crate::frame::Structure;
+use crate::linalg::dense_llt;
+use crate::Error;
+use faer::linalg::solvers::Solve;
+use faer::{Mat, MatRef, Side};
+use serde::Serialize;
+
+/// Errors of the comparison.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CompareError {
+    #[error("{which} stiffness matrix is {rows}x{cols}; both must be square and of the same size ({n}x{n})")]
+    Shape {
+        which: &'static str,
+        rows: usize,
+        cols: usize,
+        n: usize,
+    },
+    #[error("{which} stiffness matrix has a non-finite entry at ({row}, {col})")]
+    NonFinite {
+        which: &'static str,
+        row: usize,
+        col: usize,
+    },
+    #[error("{which} stiffness matrix is not symmetric (relative asymmetry {asymmetry:.2e})")]
+    NotSymmetric { which: &'static str, asymmetry: f64 },
+    #[error("{which} stiffness matrix is not positive definite (pivot {pivot})")]
+    NotPositiveDefinite { which: &'static str, pivot: usize },
+    #[error("no loaded DOFs given for the assembly-level comparison")]
+    NoLoadedDofs,
+}
+
+/// The MDSE load and the energies under it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Mdse {
+    /// Unit-norm load vector (sign fixed so that its largest component is positive).
+    pub load: Vec<f64>,
+    /// Largest eigenvalue of C_complex − C_simple (= 2 ΔE).
+    pub eigenvalue: f64,
+    /// ½ Fᵀ C F for each model (Eqs. 12b-12c).
+    pub energy_complex: f64,
+    pub energy_simple: f64,
+    /// Index of the load's dominant component.
+    pub dominant: usize,
+}
+
+fn check_spd(which: &'static str, K: MatRef<'_, f64>, n: usize) -> Result<(), CompareError> {
+    if K.nrows() != n || K.ncols() != n {
+        return Err(CompareError::Shape {
+            which,
+            rows: K.nrows(),
+            cols: K.ncols(),
+            n,
+        });
+    }
+    for j in 0..n {
+        for i in 0..n {
+            if !K[(i, j)].is_finite() {
+                return Err(CompareError::NonFinite { which, row: i, col: j });
+            }
+        }
+    }
+    let a = crate::linalg::asymmetry(K);
+    if a > 1e-10 {
+        return Err(CompareError::NotSymmetric { which, asymmetry: a });
+    }
+    Ok(())
+}
+
+/// Flexibility C = K⁻¹ by factor-and-solve.
+fn flexibility(which: &'static str, K: MatRef<'_, f64>) -> Result<Mat<f64>, CompareError> {
+    let n = K.nrows();
+    let llt = dense_llt(K).map_err(|e| CompareError::NotPositiveDefinite { which, pivot: e.index })?;
+    let C = llt.solve(Mat::<f64>::identity(n, n).as_ref());
+    Ok(Mat::from_fn(n, n, |i, j| 0.5 * (C[(i, j)] + C[(j, i)])))
+}
+
+/// MDSE on two stiffness matrices of the same DOFs.
+pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mdse, CompareError> {
+    let n = K_complex.nrows();
+    check_spd("complex", K_complex, n)?;
+    check_spd("simple", K_simple, n)?;
+    let Cc = flexibility("complex", K_complex)?;
+    let Cs = flexibility("simple", K_simple)?;
+    Ok(mdse_flexibility(&Cc, &Cs))
+}
+
+/// MDSE on two flexibility matrices (symmetric positive definite, same size).
+pub fn mdse_flexibility(Cc: &Mat<f64>, Cs: &Mat<f64>) -> Mdse {
+    let n = Cc.nrows();
+    let D = Cc - Cs;
+    let eig = D
+        .self_adjoint_eigen(Side::Lower)
+        .expect("symmetric eigen-decomposition converges");
+    let lam = eig.S()[n - 1];
+    let v = eig.U().col(n - 1);
+    let dominant = (0..n).max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs())).unwrap_or(0);
+    let sign = if v[dominant] < 0.0 { -1.0 } else { 1.0 };
+    let load: Vec<f64> = (0..n).map(|i| sign * v[i]).collect();
+    let f = Mat::<f64>::from_fn(n, 1, |i, _| load[i]);
+    let e = |C: &Mat<f64>| 0.5 * (f.transpose() * C * &f)[(0, 0)];
+    Mdse {
+        load,
+        eigenvalue: lam,
+        energy_complex: e(Cc),
+        energy_simple: e(Cs),
+        dominant,
+    }
+}
+
+/// Energy ½ Fᵀ C F of a load under a flexibility.
+pub fn energy(C: &Mat<f64>, load: &[f64]) -> f64 {
+    let f = Mat::<f64>::from_fn(load.len(), 1, |i, _| load[i]);
+    0.5 * (f.transpose() * C * &f)[(0, 0)]
+}
+
+/// Flexibility of a structure at `loaded` global DOFs with the given joint parameters
+/// (`None`: infinitely flexible joints, K_J = 0), through the condensed system.
+pub fn assembly_flexibility(s: &Structure, loaded: &[usize], params: Option<&[Vec<f64>]>) -> Result<Mat<f64>, Error> {
+    if loaded.is_empty() {
+        return Err(CompareError::NoLoadedDofs.into());
+    }
+    let c = condense(s, loaded)?;
+    let K = match params {
+        Some(p) => {
+            s.check_parameters(p)?;
+            c.K_overall(s, p)
+        }
+        None => c.K_R.clone(),
+    };
+    let llt = dense_llt(K.as_ref()).map_err(|e| Error::from(s.mechanism(c.retained[e.index])))?;
+    let pos: Vec<usize> = loaded
+        .iter()
+        .map(|g| c.retained.iter().position(|r| r == g).expect("retained"))
+        .collect();
+    let mut E = Mat::<f64>::zeros(c.n_retained(), loaded.len());
+    for (j, &p) in pos.iter().enumerate() {
+        E[(p, j)] = 1.0;
+    }
+    let X = llt.solve(E.as_ref());
+    Ok(Mat::from_fn(loaded.len(), loaded.len(), |i, j| {
+        0.5 * (X[(pos[i], j)] + X[(pos[j], i)])
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn diagonal_case_is_closed_form() {
+        // K_c = diag(1, 2, 4), K_s = diag(2, 2, 8): C_c − C_s = diag(0.5, 0, 0.125).
+        let Kc = Mat::<f64>::from_fn(3, 3, |i, j| if i == j { [1.0, 2.0, 4.0][i] } else { 0.0 });
+        let Ks = Mat::<f64>::from_fn(3, 3, |i, j| if i == j { [2.0, 2.0, 8.0][i] } else { 0.0 });
+        let m = mdse(Kc.as_ref(), Ks.as_ref()).unwrap();
+        assert!((m.eigenvalue - 0.5).abs() < 1e-14);
+        assert_eq!(m.dominant, 0);
+        assert!((m.energy_complex - 0.5).abs() < 1e-14 && (m.energy_simple - 0.25).abs() < 1e-14);
+    }
+}

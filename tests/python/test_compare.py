@@ -1,0 +1,88 @@
+"""Section VII: the MDSE load on the Table 6 matrices and at assembly level."""
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+
+# Table 6 as printed (N*m), upper triangle row-major k11..k66.
+EXACT = [0.6098e7, -0.7255e6, -0.7805e5, 0.2627e5, -0.1502e6, 0.2830e7, 0.6098e7, 0.7805e5, -0.2551e5,
+         0.1374e5, -0.1502e6, 0.3122e6, -0.1530e4, -0.2551e5, 0.2627e5, 0.3122e6, 0.7805e5, 0.7805e5,
+         0.6098e7, -0.7255e6, 0.6098e7]
+COUPLED = [0.6093e7, -0.7237e6, -0.7896e5, 0.3134e5, -0.1431e6, 0.2812e7, 0.6240e7, 0.7428e5, -0.4054e5,
+           0.7228e5, -0.1295e6, 0.3108e6, -0.9172e3, -0.2547e5, 0.1992e5, 0.3009e6, 0.8608e5, 0.7609e5,
+           0.6006e7, -0.6980e6, 0.6032e7]
+UNCOUPLED = [0.166e7, 0, 0, -0.4847e6, 0, 0, 0.3281e7, 0, 0, -0.7254e6, 0, 0.4401e6, 0, 0, -0.1941e6,
+             0.1328e7, 0, 0, 0.2553e7, 0, 0.2063e7]
+
+
+def sym(v):
+    K = np.zeros((6, 6))
+    K[np.triu_indices(6)] = v
+    return K + np.triu(K, 1).T
+
+
+def test_table6_energies_match_numpy():
+    Kc, Ks = sym(COUPLED), sym(UNCOUPLED)
+    m = fj.mdse(Kc, Ks)
+    D = np.linalg.inv(Kc) - np.linalg.inv(Ks)
+    w, V = np.linalg.eigh(D)
+    f = V[:, -1] * np.sign(V[np.argmax(abs(V[:, -1])), -1])
+    assert np.allclose(m["load"], f, rtol=0, atol=1e-10)
+    assert m["eigenvalue"] == pytest.approx(w[-1], rel=1e-10)
+    assert m["energy_complex"] == pytest.approx(0.5 * f @ np.linalg.solve(Kc, f), rel=1e-10)
+    assert m["energy_simple"] == pytest.approx(0.5 * f @ np.linalg.solve(Ks, f), rel=1e-10)
+    # the paper's theta_x2 (k44) direction
+    assert m["dominant"] == 3 and abs(m["load"][3]) > 0.99
+    # The paper's printed 0.3358e-5 and 0.0808e-5 are F^T K^-1 F = 2E; the Table 6 entries are
+    # rounded to 4 digits, so agreement to 1% is what can be asked.
+    assert 2 * m["energy_complex"] == pytest.approx(0.3358e-5, rel=0.01)
+    assert 2 * m["energy_simple"] == pytest.approx(0.0808e-5, rel=0.01)
+
+
+def test_mdse_maximizes_the_ratio_and_is_scale_invariant():
+    rng = np.random.default_rng(0)
+    Kc, Ks = sym(EXACT), sym(UNCOUPLED)
+    m = fj.mdse(Kc, Ks)
+    Cc, Cs = np.linalg.inv(Kc), np.linalg.inv(Ks)
+    best = m["load"] @ (Cc - Cs) @ m["load"]
+    F = rng.standard_normal((6, 20000))
+    ratios = np.einsum("ij,ik,kj->j", F, Cc - Cs, F) / np.einsum("ij,ij->j", F, F)
+    assert ratios.max() <= best * (1 + 1e-12)
+    m2 = fj.mdse(1e3 * Kc, 1e3 * Ks)
+    assert np.allclose(m2["load"], m["load"], atol=1e-10)
+    assert m2["eigenvalue"] == pytest.approx(m["eigenvalue"] / 1e3, rel=1e-10)
+
+
+def test_bad_matrices():
+    with pytest.raises(fj.InputError, match="same size"):
+        fj.mdse(np.eye(3), np.eye(4))
+    with pytest.raises(fj.InputError, match="positive definite"):
+        fj.mdse(-np.eye(3), np.eye(3))
+    A = np.eye(3)
+    A[0, 1] = 0.5
+    with pytest.raises(fj.InputError, match="symmetric"):
+        fj.mdse(A, np.eye(3))
+
+
+def test_uncoupled_to_coupled_conversion_is_exact():
+    k = np.linspace(1e4, 9e4, 9)
+    kc = fj._core.convert_parameters("uncoupled", 3, k, "coupled")
+    assert np.allclose(fj._core.reduced_stiffness("coupled", 3, kc), fj._core.reduced_stiffness("uncoupled", 3, k))
+    # and back
+    assert np.allclose(fj._core.convert_parameters("coupled", 3, kc, "uncoupled"), k, rtol=1e-10)
+
+
+def test_assembly_level_energies_order(tmp_path):
+    """Stiffer joint -> less energy: coupled-exact joint vs an uncoupled fit vs no joint stiffness."""
+    cube = fj.with_joint_model(fj.example("cube"), "coupled", [EXACT])
+    from flexjoint.compare import assembly_level, loaded_dofs
+
+    unc = fj._core.convert_parameters("coupled", 3, np.array(EXACT), "uncoupled")
+    ra = {"joints": {"J7": {"model": "coupled", "parameters": {f"p{i}": {"value": v} for i, v in enumerate(EXACT)}}}}
+    rb = {"joints": {"J7": {"model": "uncoupled", "parameters": {f"p{i}": {"value": v} for i, v in enumerate(unc)}}}}
+    out = assembly_level(cube, ra, rb)
+    assert len(loaded_dofs(cube)) == 18
+    assert out["energy_flexible"] > out["energy_complex"] > 0 and out["energy_flexible"] > out["energy_simple"]
+    f = np.array(out["load"])
+    assert np.isclose(np.linalg.norm(f), 1.0)
