@@ -13,7 +13,7 @@ import numpy as np
 from . import _core
 from ._core import Model
 
-__all__ = ["mdse", "with_joint_model", "read_result", "joint_level", "assembly_level", "loaded_dofs"]
+__all__ = ["assembly_level", "joint_level", "loaded_dofs", "mdse", "read_result", "with_joint_model"]
 
 DOF_NAMES = ("ux", "uy", "uz", "rx", "ry", "rz")
 

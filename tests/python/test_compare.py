@@ -1,9 +1,8 @@
 """Section VII: the MDSE load on the Table 6 matrices and at assembly level."""
 
+import flexjoint as fj
 import numpy as np
 import pytest
-
-import flexjoint as fj
 
 # Table 6 as printed (N*m), upper triangle row-major k11..k66.
 EXACT = [0.6098e7, -0.7255e6, -0.7805e5, 0.2627e5, -0.1502e6, 0.2830e7, 0.6098e7, 0.7805e5, -0.2551e5,
