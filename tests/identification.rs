@@ -284,3 +284,33 @@ fn unidentifiable_design_names_the_parameters() {
         Ok(_) => panic!("one load case cannot determine 9 springs"),
     }
 }
+
+#[test]
+fn deterministic_square_solve_recovers_exact_data() {
+    let s = Structure::build(&examples::cube::cube()).unwrap();
+    let truth = s.nominal_parameters();
+    let sim = simulate(
+        &s,
+        &truth,
+        &sensors(&s, "joint"),
+        &SimulateOptions {
+            cases: Some(3),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let exact: Vec<_> = sim
+        .readings
+        .iter()
+        .zip(&sim.exact)
+        .map(|(r, e)| flexjoint::io::Reading { value: *e, ..r.clone() })
+        .collect();
+    let p = Problem::new(&s, &exact, Some(sim.V_m.clone())).unwrap();
+    let start = vec![vec![1.2e4; 9]];
+    let d = flexjoint::identify::deterministic(&p, &start, &Options::default()).unwrap();
+    assert_eq!(d.selected.len(), 9);
+    assert!(d.converged);
+    for v in &d.values {
+        assert!((v - 1e4).abs() < 1e-7 * 1e4, "{v}");
+    }
+}

@@ -20,7 +20,7 @@ from .errors import (
     ModelError,
 )
 from .frame import EXAMPLES, example, info, load
-from .identify import identify, result_json
+from .identify import deterministic, identify, result_json
 from .simulate import Measurements, simulate
 
 __all__ = [
@@ -41,6 +41,7 @@ __all__ = [
     "condense",
     "example",
     "identify",
+    "deterministic",
     "info",
     "load",
     "mdse",

@@ -12,7 +12,7 @@ from . import _core
 from ._core import Model
 from .simulate import Measurements
 
-__all__ = ["identify", "result_json"]
+__all__ = ["identify", "deterministic", "result_json"]
 
 
 def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str = "combined",
@@ -29,6 +29,15 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
                        step_tol)
     r["history"] = json.loads(r["history"])
     return r
+
+
+def deterministic(model: Model, measurements: Measurements, *, initial=None, max_iterations: int = 100) -> dict:
+    """The deterministic approach (section VI-A): as many readings as parameters, chosen as the
+    most independent sensitivity rows at ``initial`` (QR with column pivoting), solved as a
+    square system. Returns values, the indices of the readings used, iterations, convergence."""
+    init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
+    V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
+    return _core.deterministic(model, list(measurements.rows), V, init, max_iterations)
 
 
 def result_json(model: Model, result: dict) -> dict:

@@ -1,12 +1,14 @@
 //! Weighted least-squares identification of joint parameters (paper section IV):
 //! fixed-point iteration (Eqs. 6-10), Gauss-Newton with analytic sensitivities (Eq. 11),
-//! and the covariance of the estimates (Eq. 10).
+//! the covariance of the estimates (Eq. 10), and the deterministic square solve of
+//! section VI-A for comparison.
 //!
 //! Everything works on the condensed system: after [`Problem::new`] an iteration costs
 //! only dense work on the retained DOFs, independent of the size of the full model.
 #![allow(non_snake_case)]
 
 pub mod covariance;
+pub mod deterministic;
 pub mod fixed_point;
 pub mod gauss_newton;
 
@@ -20,6 +22,7 @@ use faer::Mat;
 use serde::Serialize;
 
 pub use covariance::Estimate;
+pub use deterministic::{deterministic, DeterministicEstimate};
 
 /// Errors of the estimator and its inputs.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

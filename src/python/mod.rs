@@ -489,6 +489,40 @@ fn identify<'py>(
     Ok(d)
 }
 
+/// The deterministic approach (section VI-A): p selected readings, square Newton solve.
+#[pyfunction]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, max_iterations = 100))]
+fn deterministic<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    readings: Vec<Row>,
+    covariance: Option<PyReadonlyArray2<'py, f64>>,
+    initial: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    max_iterations: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    use crate::identify::{Options, Problem};
+    let rows = readings_in(readings)?;
+    let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
+    let init = model.params_in(initial)?;
+    let opts = Options {
+        max_iterations,
+        ..Default::default()
+    };
+    let s = model.s.clone();
+    let est = py
+        .detach(move || -> crate::Result<_> {
+            let p = Problem::new(&s, &rows, v_m)?;
+            crate::identify::deterministic(&p, &init, &opts)
+        })
+        .map_err(to_py)?;
+    let d = PyDict::new(py);
+    d.set_item("values", vec_out(py, est.values))?;
+    d.set_item("selected", est.selected)?;
+    d.set_item("iterations", est.iterations)?;
+    d.set_item("converged", est.converged)?;
+    Ok(d)
+}
+
 fn kind_in(kind: &str) -> PyResult<crate::frame::model::JointModelKind> {
     match kind {
         "uncoupled" => Ok(crate::frame::model::JointModelKind::Uncoupled),
@@ -586,6 +620,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCondensed>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add_function(wrap_pyfunction!(deterministic, m)?)?;
     m.add_function(wrap_pyfunction!(mdse, m)?)?;
     m.add_function(wrap_pyfunction!(mdse_flexibility, m)?)?;
     m.add_function(wrap_pyfunction!(reduced_stiffness, m)?)?;
