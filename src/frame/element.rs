@@ -40,53 +40,102 @@ pub fn principal(sec: &Section) -> Principal {
     Principal { alpha, I1, I2 }
 }
 
-/// Local element stiffness in the principal frame (x, y', z').
-/// `I_z` = I1 (bending in the x-y' plane), `I_y` = I2 (bending in the x-z' plane).
-pub fn k_local(sec: &Section, L: f64) -> Mat12 {
+/// The element stiffness split by the property it is proportional to (EA, GJ, EI about
+/// z', EI about y'), each in the principal frame; their sum is [`k_local`]. Member
+/// stiffness errors of the diagnosis differentiate against these.
+pub fn k_local_parts(sec: &Section, L: f64) -> [Mat12; 4] {
     let p = principal(sec);
     let (E, G, A, J) = (sec.E, sec.G, sec.A, sec.J);
     let (Iz, Iy) = (p.I1, p.I2);
     // Φ_y: shear in y' for bending about z'; Φ_z: shear in z' for bending about y'.
     let phi_y = sec.Asy.map_or(0.0, |As| 12.0 * E * Iz / (G * As * L * L));
     let phi_z = sec.Asz.map_or(0.0, |As| 12.0 * E * Iy / (G * As * L * L));
-    let mut k = [[0.0; 12]; 12];
-    let mut set = |i: usize, j: usize, v: f64| {
+    let mut parts = [[[0.0; 12]; 12]; 4];
+    let set = |k: &mut Mat12, i: usize, j: usize, v: f64| {
         k[i][j] = v;
         k[j][i] = v;
     };
     let ea = E * A / L;
-    set(0, 0, ea);
-    set(6, 6, ea);
-    set(0, 6, -ea);
+    let k = &mut parts[0];
+    set(k, 0, 0, ea);
+    set(k, 6, 6, ea);
+    set(k, 0, 6, -ea);
     let gj = G * J / L;
-    set(3, 3, gj);
-    set(9, 9, gj);
-    set(3, 9, -gj);
-    // x-y' plane: v (1, 7), θz (5, 11).
-    let c = E * Iz / (L * L * L * (1.0 + phi_y));
-    set(1, 1, 12.0 * c);
-    set(7, 7, 12.0 * c);
-    set(1, 7, -12.0 * c);
-    set(1, 5, 6.0 * L * c);
-    set(1, 11, 6.0 * L * c);
-    set(5, 7, -6.0 * L * c);
-    set(7, 11, -6.0 * L * c);
-    set(5, 5, (4.0 + phi_y) * L * L * c);
-    set(11, 11, (4.0 + phi_y) * L * L * c);
-    set(5, 11, (2.0 - phi_y) * L * L * c);
-    // x-z' plane: w (2, 8), θy (4, 10); signs follow θy = -dw/dx.
-    let c = E * Iy / (L * L * L * (1.0 + phi_z));
+    let k = &mut parts[1];
+    set(k, 3, 3, gj);
+    set(k, 9, 9, gj);
+    set(k, 3, 9, -gj);
+    bending(&mut parts[2], E * Iz, phi_y, L, [1, 5, 7, 11], 1.0);
+    bending(&mut parts[3], E * Iy, phi_z, L, [2, 4, 8, 10], -1.0);
+    parts
+}
+
+/// One bending plane (DOFs [v1, θ1, v2, θ2]); `sign` = −1 for the x-z' plane, where
+/// θy = −dw/dx.
+fn bending(k: &mut Mat12, EI: f64, phi: f64, L: f64, d: [usize; 4], sign: f64) {
+    let c = EI / (L * L * L * (1.0 + phi));
+    let mut set = |i: usize, j: usize, v: f64| {
+        k[d[i]][d[j]] = v;
+        k[d[j]][d[i]] = v;
+    };
+    set(0, 0, 12.0 * c);
     set(2, 2, 12.0 * c);
-    set(8, 8, 12.0 * c);
-    set(2, 8, -12.0 * c);
-    set(2, 4, -6.0 * L * c);
-    set(2, 10, -6.0 * L * c);
-    set(4, 8, 6.0 * L * c);
-    set(8, 10, 6.0 * L * c);
-    set(4, 4, (4.0 + phi_z) * L * L * c);
-    set(10, 10, (4.0 + phi_z) * L * L * c);
-    set(4, 10, (2.0 - phi_z) * L * L * c);
+    set(0, 2, -12.0 * c);
+    set(0, 1, sign * 6.0 * L * c);
+    set(0, 3, sign * 6.0 * L * c);
+    set(1, 2, -sign * 6.0 * L * c);
+    set(2, 3, -sign * 6.0 * L * c);
+    set(1, 1, (4.0 + phi) * L * L * c);
+    set(3, 3, (4.0 + phi) * L * L * c);
+    set(1, 3, (2.0 - phi) * L * L * c);
+}
+
+/// Local element stiffness in the principal frame (x, y', z').
+/// `I_z` = I1 (bending in the x-y' plane), `I_y` = I2 (bending in the x-z' plane).
+pub fn k_local(sec: &Section, L: f64) -> Mat12 {
+    let parts = k_local_parts(sec, L);
+    let mut k = [[0.0; 12]; 12];
+    for part in &parts {
+        for i in 0..12 {
+            for j in 0..12 {
+                k[i][j] += part[i][j];
+            }
+        }
+    }
     k
+}
+
+/// dk/dΦ of the two bending planes (x-y', x-z') at the section's current Φ: every entry of
+/// the plane scales by −1/(1+Φ)² times the pattern (12, 6L, 3L², 3L²)·EI/L³, so shear
+/// deformation enters the diagnosis with analytic sensitivities.
+pub fn shear_derivatives(sec: &Section, L: f64) -> [Mat12; 2] {
+    let p = principal(sec);
+    let (E, G) = (sec.E, sec.G);
+    let phis = [
+        sec.Asy.map_or(0.0, |As| 12.0 * E * p.I1 / (G * As * L * L)),
+        sec.Asz.map_or(0.0, |As| 12.0 * E * p.I2 / (G * As * L * L)),
+    ];
+    let planes = [([1usize, 5, 7, 11], 1.0, E * p.I1), ([2, 4, 8, 10], -1.0, E * p.I2)];
+    let mut out = [[[0.0; 12]; 12]; 2];
+    for (q, (d, sign, EI)) in planes.iter().enumerate() {
+        let g = -EI / (L * L * L) / (1.0 + phis[q]).powi(2);
+        let k = &mut out[q];
+        let mut set = |i: usize, j: usize, v: f64| {
+            k[d[i]][d[j]] = v;
+            k[d[j]][d[i]] = v;
+        };
+        set(0, 0, 12.0 * g);
+        set(2, 2, 12.0 * g);
+        set(0, 2, -12.0 * g);
+        set(0, 1, sign * 6.0 * L * g);
+        set(0, 3, sign * 6.0 * L * g);
+        set(1, 2, -sign * 6.0 * L * g);
+        set(2, 3, -sign * 6.0 * L * g);
+        set(1, 1, 3.0 * L * L * g);
+        set(3, 3, 3.0 * L * L * g);
+        set(1, 3, 3.0 * L * L * g);
+    }
+    out
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -220,6 +269,29 @@ mod tests {
         for i in 0..12 {
             for j in 0..12 {
                 assert!((K[i][j] - K[j][i]).abs() <= 1e-9 * K[i][i].abs().max(K[j][j].abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn shear_derivative_matches_finite_difference() {
+        let mut s = sec(0.0);
+        let L = 0.3;
+        let h = 1e-6;
+        let As_for = |phi: f64, I: f64| 12.0 * s.E * I / (s.G * phi * L * L);
+        let p = principal(&s);
+        let d = shear_derivatives(&s, L);
+        s.Asy = Some(As_for(h, p.I1));
+        s.Asz = Some(As_for(h, p.I2));
+        let kp = k_local(&s, L);
+        s.Asy = None;
+        s.Asz = None;
+        let k0 = k_local(&s, L);
+        let scale = k0.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+        for i in 0..12 {
+            for j in 0..12 {
+                let fd = (kp[i][j] - k0[i][j]) / h;
+                assert!((fd - d[0][i][j] - d[1][i][j]).abs() < 1e-4 * scale, "{i},{j}: {fd} vs {}", d[0][i][j] + d[1][i][j]);
             }
         }
     }
