@@ -6,6 +6,7 @@
 pub mod analysis;
 pub mod compare;
 pub mod condense;
+pub mod diagnose;
 pub mod error;
 pub mod examples;
 pub mod frame;
@@ -14,6 +15,7 @@ pub mod io;
 pub mod joint;
 mod linalg;
 pub mod simulate;
+pub mod stats;
 
 #[cfg(feature = "python")]
 mod python;

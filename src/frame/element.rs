@@ -291,7 +291,11 @@ mod tests {
         for i in 0..12 {
             for j in 0..12 {
                 let fd = (kp[i][j] - k0[i][j]) / h;
-                assert!((fd - d[0][i][j] - d[1][i][j]).abs() < 1e-4 * scale, "{i},{j}: {fd} vs {}", d[0][i][j] + d[1][i][j]);
+                assert!(
+                    (fd - d[0][i][j] - d[1][i][j]).abs() < 1e-4 * scale,
+                    "{i},{j}: {fd} vs {}",
+                    d[0][i][j] + d[1][i][j]
+                );
             }
         }
     }

@@ -1,0 +1,112 @@
+//! Small statistical helpers: the chi-square survival function through the regularized
+//! incomplete gamma function (Numerical Recipes, 3rd ed., §6.2: series for x < a + 1,
+//! continued fraction otherwise) and ln Γ (Lanczos).
+
+/// ln Γ(x) for x > 0 (Lanczos, g = 7, n = 9; relative error below 1e-14).
+pub fn ln_gamma(x: f64) -> f64 {
+    const G: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        return (std::f64::consts::PI / (std::f64::consts::PI * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let mut a = G[0];
+    let t = x + 7.5;
+    for (i, g) in G.iter().enumerate().skip(1) {
+        a += g / (x + i as f64);
+    }
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+}
+
+/// Upper regularized incomplete gamma Q(a, x).
+pub fn gamma_q(a: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 1.0;
+    }
+    let gln = ln_gamma(a);
+    if x < a + 1.0 {
+        let (mut sum, mut del, mut ap) = (1.0 / a, 1.0 / a, a);
+        for _ in 0..10_000 {
+            ap += 1.0;
+            del *= x / ap;
+            sum += del;
+            if del.abs() < sum.abs() * 1e-16 {
+                break;
+            }
+        }
+        (1.0 - sum * (-x + a * x.ln() - gln).exp()).clamp(0.0, 1.0)
+    } else {
+        let tiny = 1e-300;
+        let mut b = x + 1.0 - a;
+        let mut c = 1.0 / tiny;
+        let mut d = 1.0 / b;
+        let mut h = d;
+        for i in 1..10_000 {
+            let an = -(i as f64) * (i as f64 - a);
+            b += 2.0;
+            d = an * d + b;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = b + an / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            let del = d * c;
+            h *= del;
+            if (del - 1.0).abs() < 1e-16 {
+                break;
+            }
+        }
+        ((-x + a * x.ln() - gln).exp() * h).clamp(0.0, 1.0)
+    }
+}
+
+/// P(χ²_k > x).
+pub fn chi2_sf(x: f64, k: usize) -> f64 {
+    if k == 0 {
+        return 1.0;
+    }
+    gamma_q(0.5 * k as f64, 0.5 * x.max(0.0))
+}
+
+/// ln P(χ²_k > x), accurate where the survival function underflows (asymptotic expansion
+/// of Q(a, x) for large x: ln Q ≈ (a−1) ln x − x − ln Γ(a) + ln(1 + (a−1)/x + (a−1)(a−2)/x²)).
+pub fn chi2_log_sf(x: f64, k: usize) -> f64 {
+    let q = chi2_sf(x, k);
+    if q > 1e-280 {
+        return q.ln();
+    }
+    let (a, y) = (0.5 * k as f64, 0.5 * x);
+    (a - 1.0) * y.ln() - y - ln_gamma(a) + (1.0 + (a - 1.0) / y + (a - 1.0) * (a - 2.0) / (y * y)).abs().ln()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chi2_survival_matches_tables() {
+        // Closed forms: k = 2 -> exp(-x/2); k = 1 -> erfc(sqrt(x/2)); tabulated quantiles.
+        for x in [0.1, 1.0, 5.0, 30.0] {
+            assert!((chi2_sf(x, 2) - (-x / 2.0f64).exp()).abs() < 1e-13);
+        }
+        assert!((chi2_sf(3.841458820694124, 1) - 0.05).abs() < 1e-10);
+        assert!((chi2_sf(18.307038053275146, 10) - 0.05).abs() < 1e-10);
+        assert!((chi2_sf(124.34211340400407, 100) - 0.05).abs() < 1e-9);
+        assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-13);
+        // log survival continues smoothly past underflow: k = 2 is exactly −x/2
+        assert!((chi2_log_sf(2000.0, 2) + 1000.0).abs() < 1e-6);
+        assert!((chi2_log_sf(50.0, 4) - chi2_sf(50.0, 4).ln()).abs() < 1e-9);
+    }
+}
