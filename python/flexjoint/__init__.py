@@ -8,6 +8,7 @@ from ._core import Condensed, Model, __version__
 from .analysis import responses_csv, solve
 from .compare import mdse, with_joint_model
 from .condense import condense
+from .diagnose import diagnose, report_html
 from .errors import (
     FileError,
     FileFormatError,
@@ -39,12 +40,14 @@ __all__ = [
     "ModelError",
     "__version__",
     "condense",
+    "deterministic",
+    "diagnose",
     "example",
     "identify",
-    "deterministic",
     "info",
     "load",
     "mdse",
+    "report_html",
     "responses_csv",
     "result_json",
     "simulate",

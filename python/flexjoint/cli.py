@@ -145,6 +145,39 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+def _cmd_diagnose(args) -> int:
+    import os
+
+    from .diagnose import diagnose, report_html
+
+    model = frame.load(args.model)
+    cov = args.covariance
+    if cov is None and args.meas.endswith(".csv") and os.path.exists(args.meas[:-4] + ".cov.csv"):
+        cov = args.meas[:-4] + ".cov.csv"
+    meas = read_csv(args.meas, covariance=cov)
+    rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo)
+    with open(args.out, "w", encoding="utf-8") as f:
+        json.dump(rep, f, indent=1)
+    v = rep["verdict"]
+    print(f"gap detected: {rep['gap_detected']} (chi2 {rep['chi2']:.1f} on {rep['dof']} dof, p = {rep['p_value']:.3g}; "
+          f"screening p = {rep['screening_p_value']:.3g})")
+    if v["effect"] == "unidentified":
+        print(f"verdict: detected, not identified, localized near node(s) {v['localized_near']}")
+    else:
+        cl = v["cluster"]
+        print(f"verdict: {v['effect']}" + (f" (one of {cl})" if len(cl) > 1 else "")
+              + (f" at {v['location']}" if v.get("location") else ""))
+    for s in rep["shrinkage"]["steps"]:
+        print(f"  adopted {s['effect']} at {s['location']}: chi2 {s['chi2_before']:.1f} -> {s['chi2_after']:.1f} "
+              f"(score T {s['score_statistic']:.1f})")
+    print(f"wrote {args.out}")
+    if args.html:
+        with open(args.html, "w", encoding="utf-8") as f:
+            f.write(report_html(model, rep))
+        print(f"wrote {args.html}")
+    return 0
+
+
 def _cmd_demo(args) -> int:
     model = frame.example("cube")
     info = frame.info(model)
@@ -167,6 +200,12 @@ def _cmd_demo(args) -> int:
     res = _identify(model, meas, initial=[1.5 * k for k in model.nominal_parameters()])
     _print_result(result_json(model, res))
     return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from . import reproduce
+
+    return reproduce.main(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -212,8 +251,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--loaded", default="far-ends", help="assembly level: far-ends or a sensor-set name")
     s.add_argument("--out", help="JSON file to write (printed when omitted)")
     s.set_defaults(func=_cmd_compare)
+    s = sub.add_parser("diagnose", help="diagnose the sim-to-real gap: where, which effect, how far it shrinks")
+    s.add_argument("model")
+    s.add_argument("meas")
+    s.add_argument("--out", required=True, help="REPORT.json")
+    s.add_argument("--html", help="also write a self-contained HTML report")
+    s.add_argument("--covariance", help="dense V_m CSV (default: MEAS.cov.csv when present)")
+    s.add_argument("--alpha", type=float, default=0.05)
+    s.add_argument("--draws", type=int, default=2000, help="Monte Carlo draws for the calibration")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--no-loo", action="store_true", help="skip leave-one-load-case-out prediction")
+    s.set_defaults(func=_cmd_diagnose)
     s = sub.add_parser("demo", help="run the main job on the bundled cube")
     s.set_defaults(func=_cmd_demo)
+    s = sub.add_parser("reproduce", help="reproduce the paper's tables and figures (sections VI-VII)")
+    s.add_argument("study", choices=["cube", "car", "bias", "coupling"])
+    s.add_argument("--out", required=True, help="directory for the Markdown/CSV tables and PNG plots")
+    s.add_argument("--seed", type=int, default=1)
+    s.add_argument("--fast", action="store_true", help="reduced run (fewer seeds and load-case counts)")
+    s.set_defaults(func=_cmd_reproduce)
     return p
 
 

@@ -12,7 +12,7 @@ from . import _core
 from ._core import Model
 from .simulate import Measurements
 
-__all__ = ["identify", "deterministic", "result_json"]
+__all__ = ["deterministic", "identify", "result_json"]
 
 
 def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str = "combined",

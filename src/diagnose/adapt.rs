@@ -18,6 +18,37 @@ pub struct ExtendedFit {
     pub chi2: f64,
 }
 
+impl ExtendedFit {
+    /// Standard deviations of (k, d) from the extended information matrix at the fit.
+    pub fn std(&self, problem: &Problem<'_>, A: &Mat<f64>) -> Result<(Vec<f64>, Vec<f64>), Error> {
+        use faer::linalg::solvers::Solve;
+        let p = self.k.len();
+        let q = self.d.len();
+        let (_, J) = problem.response_and_jacobian(&self.k, true)?;
+        let Jw = problem.whiten(J.expect("jacobian"));
+        let Aw = problem.whiten(A.clone());
+        let sc = problem.scales(&self.k);
+        let X = Mat::<f64>::from_fn(Jw.nrows(), p + q, |i, j| {
+            if j < p {
+                Jw[(i, j)] * sc[j]
+            } else {
+                Aw[(i, j - p)]
+            }
+        });
+        let F = X.transpose() * &X;
+        let llt =
+            crate::linalg::dense_llt(F.as_ref()).map_err(|_| crate::identify::IdentifyError::NotIdentifiable {
+                combination: "the joint parameters together with the adopted effects".into(),
+                ratio: 0.0,
+            })?;
+        let V = llt.solve(Mat::<f64>::identity(p + q, p + q).as_ref());
+        Ok((
+            (0..p).map(|j| V[(j, j)].sqrt() * sc[j]).collect(),
+            (0..q).map(|j| V[(p + j, p + j)].sqrt()).collect(),
+        ))
+    }
+}
+
 fn residual(problem: &Problem<'_>, A: &Mat<f64>, k: &[f64], d: &[f64]) -> Result<(Mat<f64>, Option<Mat<f64>>), Error> {
     let (h, J) = problem.response_and_jacobian(k, true)?;
     let n = h.len();

@@ -111,6 +111,8 @@ pub struct ReadingResidual {
     pub residual: f64,
     pub standardized: f64,
     pub redundancy: f64,
+    /// Whitened residual after adaptation (equal to `residual` when nothing was adopted).
+    pub residual_after: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -234,6 +236,8 @@ pub struct Report {
     pub p_value: f64,
     pub screening_p_value: f64,
     pub joint_parameters: BTreeMap<String, (f64, f64)>,
+    /// Joint estimates and standard deviations after adaptation (value, std).
+    pub joint_parameters_after: BTreeMap<String, (f64, f64)>,
     pub readings: Vec<ReadingResidual>,
     pub per_sensor: Vec<GroupStat>,
     pub per_node: Vec<GroupStat>,
@@ -563,6 +567,8 @@ pub fn diagnose(
     let mut chi2_cur = chi2;
     let mut cur_scored = scored.clone();
     let mut cur_calib = calib.clone();
+    let mut r_final = r.clone();
+    let mut std_final = base.est.std.clone();
     let loo_of = |A: &Mat<f64>, k: &[f64]| -> Option<Loo> {
         if !opts.loo {
             return None;
@@ -630,6 +636,9 @@ pub fn diagnose(
                 loo_after: loo_after.clone(),
                 p_value_after: chi2_sf(fitx.chi2, dof_after),
             });
+            if let Ok((sk, _)) = fitx.std(&base.problem, &A2) {
+                std_final = sk;
+            }
             adopted.push(i);
             A = A2;
             k_cur = fitx.k.clone();
@@ -641,6 +650,7 @@ pub fn diagnose(
                 readings[a].value - h1[a] - (0..A.ncols()).map(|j| A[(a, j)] * fitx.d[j]).sum::<f64>()
             });
             let r1 = base.problem.whiten(raw);
+            r_final = r1.clone();
             let sc1 = base.problem.scales(&k_cur);
             let J1w = base.problem.whiten(J1.expect("jacobian"));
             let Aw = base.problem.whiten(A.clone());
@@ -731,6 +741,13 @@ pub fn diagnose(
         }
     };
 
+    let joint_parameters_after = base
+        .est
+        .names
+        .iter()
+        .enumerate()
+        .map(|(j, nm)| (nm.clone(), (k_cur[j], finite(std_final[j]))))
+        .collect();
     let joint_parameters = base
         .est
         .names
@@ -747,6 +764,7 @@ pub fn diagnose(
             residual: r[(i, 0)],
             standardized: w[i],
             redundancy: redundancy[i],
+            residual_after: r_final[(i, 0)],
         })
         .collect();
     Ok(Report {
@@ -758,6 +776,7 @@ pub fn diagnose(
         p_value,
         screening_p_value,
         joint_parameters,
+        joint_parameters_after,
         readings: reading_rows,
         per_sensor: group_stats(&key_sensor, &w),
         per_node: group_stats(&key_node, &w),

@@ -1,7 +1,7 @@
 //! The deterministic approach of section VI-A, kept for comparison: exactly as many
 //! readings as parameters, solved as a square system h(k) = y by Newton's method, with no
 //! uncertainty. The paper does not say which readings; we pick the p readings whose
-//! whitened sensitivity rows are the most independent at the initial guess (QR with column
+//! sigma-scaled sensitivity rows are the most independent at the initial guess (QR with column
 //! pivoting on Jᵀ, the classic subset selection of Golub & Van Loan, *Matrix
 //! Computations*, §5.4.6), so that the square system is as well conditioned as the data allow.
 #![allow(non_snake_case)]
@@ -38,9 +38,14 @@ pub fn deterministic(
     }
     let k0 = problem.flatten(initial);
     let (_, J) = problem.response_and_jacobian(&k0, true)?;
-    let Jw = problem.whiten(J.expect("requested"));
+    let J = J.expect("requested");
     let sc = problem.scales(&k0);
-    let Jt = faer::Mat::<f64>::from_fn(p, Jw.nrows(), |i, j| Jw[(j, i)] * sc[i]);
+    // Rows of J scaled by each reading's own sigma (not L⁻¹ J, whose rows mix readings when
+    // V_m is not diagonal, so that a selected row is a reading).
+    let sigma: Vec<f64> = (0..J.nrows())
+        .map(|i| (0..=i).map(|j| problem.L[(i, j)].powi(2)).sum::<f64>().sqrt())
+        .collect();
+    let Jt = faer::Mat::<f64>::from_fn(p, J.nrows(), |i, j| J[(j, i)] * sc[i] / sigma[j]);
     let qr = Jt.col_piv_qr();
     let mut selected: Vec<usize> = qr.P().arrays().0[..p].to_vec();
     selected.sort_unstable();

@@ -523,6 +523,93 @@ fn deterministic<'py>(
     Ok(d)
 }
 
+/// Sim-to-real gap diagnosis; returns the report as JSON text (docs/diagnosis.md).
+#[pyfunction]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = 0.05, draws = 2000, seed = 0, max_steps = 3, cluster_threshold = 0.9, loo = true, families = None, custom = None))]
+#[allow(clippy::too_many_arguments)]
+fn diagnose<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    readings: Vec<Row>,
+    covariance: Option<PyReadonlyArray2<'py, f64>>,
+    initial: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    alpha: f64,
+    draws: usize,
+    seed: u64,
+    max_steps: usize,
+    cluster_threshold: f64,
+    loo: bool,
+    families: Option<Vec<String>>,
+    custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
+) -> PyResult<String> {
+    use crate::diagnose::effects::{Candidate, Family};
+    if !(alpha > 0.0 && alpha < 1.0) {
+        return Err(input_error(&format!("alpha = {alpha} must be in (0, 1)")));
+    }
+    if draws < 100 {
+        return Err(input_error(&format!(
+            "draws = {draws}: at least 100 Monte Carlo draws are needed"
+        )));
+    }
+    let rows = readings_in(readings)?;
+    let n = rows.len();
+    let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
+    let init = initial
+        .map(|ps| {
+            ps.iter()
+                .enumerate()
+                .map(|(j, p)| vec_in(p, &format!("initial[{j}]")))
+                .collect::<PyResult<Vec<_>>>()
+        })
+        .transpose()?;
+    let fams = families
+        .map(|names| {
+            names
+                .iter()
+                .map(|nm| {
+                    Family::ALL.iter().copied().find(|f| f.name() == nm).ok_or_else(|| {
+                        input_error(&format!(
+                            "unknown effect family '{nm}' (known: {})",
+                            Family::ALL.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
+                        ))
+                    })
+                })
+                .collect::<PyResult<Vec<_>>>()
+        })
+        .transpose()?;
+    let mut extra = vec![];
+    for (name, c) in custom.unwrap_or_default() {
+        let cm = mat_in(&c, &format!("custom effect '{name}'"))?;
+        if cm.nrows() != n {
+            return Err(input_error(&format!(
+                "custom effect '{name}' has {} rows, expected one per reading ({n})",
+                cm.nrows()
+            )));
+        }
+        extra.push(Candidate {
+            family: Family::Custom,
+            location: name.clone(),
+            nodes: vec![],
+            names: (0..cm.ncols()).map(|j| format!("{name}[{j}]")).collect(),
+            C: cm,
+        });
+    }
+    let opts = crate::diagnose::DiagnoseOptions {
+        alpha,
+        draws,
+        seed,
+        max_steps,
+        cluster_threshold,
+        loo,
+        families: fams,
+    };
+    let s = model.s.clone();
+    let rep = py
+        .detach(move || crate::diagnose::diagnose(&s, &rows, v_m, init, extra, &opts))
+        .map_err(to_py)?;
+    Ok(serde_json::to_string(&rep).expect("report serializes"))
+}
+
 fn kind_in(kind: &str) -> PyResult<crate::frame::model::JointModelKind> {
     match kind {
         "uncoupled" => Ok(crate::frame::model::JointModelKind::Uncoupled),
@@ -621,6 +708,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add_function(wrap_pyfunction!(deterministic, m)?)?;
+    m.add_function(wrap_pyfunction!(diagnose, m)?)?;
     m.add_function(wrap_pyfunction!(mdse, m)?)?;
     m.add_function(wrap_pyfunction!(mdse_flexibility, m)?)?;
     m.add_function(wrap_pyfunction!(reduced_stiffness, m)?)?;

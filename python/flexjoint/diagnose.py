@@ -1,0 +1,170 @@
+"""Sim-to-real gap diagnosis (Rust module ``diagnose``; docs/diagnosis.md): where the fitted
+model and the measurements disagree, which unmodelled effect explains it, and how far the gap
+shrinks once it is added. :func:`report_html` renders a self-contained page."""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+
+import numpy as np
+
+from . import _core
+from ._core import Model
+from .simulate import Measurements
+
+__all__ = ["FAMILIES", "diagnose", "report_html"]
+
+FAMILIES = (
+    "joint_coupling", "joint_translational_flexibility", "joint_offset", "support_flexibility",
+    "member_stiffness_error", "shear_deformation", "load_scale", "load_error", "sensor_gain", "sensor_bias",
+    "second_flexible_joint",
+)
+
+
+def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: float = 0.05, draws: int = 2000,
+             seed: int = 0, max_steps: int = 3, cluster_threshold: float = 0.9, loo: bool = True,
+             families=None, custom=None) -> dict:
+    """Diagnose the gap between ``model`` (nominal, as the user has it) and ``measurements``.
+
+    Fits the joint parameters, tests every candidate effect of the library (or ``families``) by
+    score tests calibrated by ``draws`` Monte Carlo draws, reports clusters of effects the design
+    cannot separate, adopts significant effects one at a time (at most ``max_steps``) and reports
+    how far the misfit and the leave-one-load-case-out prediction error shrink. ``custom`` adds
+    user effects as ``[(name, dh_dd)]`` with one row per reading. Returns the report dict."""
+    init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
+    V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
+    cust = None if custom is None else [(str(n), np.ascontiguousarray(np.atleast_2d(np.asarray(c, dtype=float).T).T))
+                                        for n, c in custom]
+    text = _core.diagnose(model, list(measurements.rows), V, init, alpha, draws, seed, max_steps,
+                          cluster_threshold, loo, None if families is None else list(families), cust)
+    return json.loads(text)
+
+
+def _colour(x: float, lo: float, hi: float) -> str:
+    t = 0.0 if hi <= lo else min(max((x - lo) / (hi - lo), 0.0), 1.0)
+    r, g, b = int(60 + 195 * t), int(90 + 30 * (1 - t)), int(200 * (1 - t) + 30)
+    return f"rgb({r},{g},{b})"
+
+
+def _frame_svg(model: Model, report: dict, width: int = 520, height: int = 380) -> str:
+    d = json.loads(model.to_json())
+    xyz = {n["id"]: n["xyz"] for n in d["nodes"]}
+    c30, s30 = math.cos(math.pi / 6), math.sin(math.pi / 6)
+    proj = {k: ((x - y) * c30, z + (x + y) * s30 * 0.5) for k, (x, y, z) in xyz.items()}
+    xs, ys = [p[0] for p in proj.values()], [p[1] for p in proj.values()]
+    span = max(max(xs) - min(xs), max(ys) - min(ys), 1e-9)
+    sc = 0.85 * min(width, height) / span
+
+    def pt(k):
+        x, y = proj[k]
+        return (width / 2 + sc * (x - (max(xs) + min(xs)) / 2), height / 2 - sc * (y - (max(ys) + min(ys)) / 2))
+
+    stat = {int(g["group"].split()[1]): g["mean_square"] for g in report["per_node"]}
+    vals = [math.log10(max(v, 1e-3)) for v in stat.values()] or [0.0]
+    lo, hi = 0.0, max(max(vals), 1.0)
+    out = [(f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+           f'style="background:#fafafa;border:1px solid #ccc">')]
+    for e in d["elements"]:
+        (x1, y1), (x2, y2) = pt(e["nodes"][0]), pt(e["nodes"][1])
+        out.append(f'<line x1="{x1:.1f}" y1="{y1:.1f}" x2="{x2:.1f}" y2="{y2:.1f}" stroke="#888" stroke-width="1.5"/>')
+    near = set(report["verdict"].get("localized_near") or [])
+    for k in xyz:
+        x, y = pt(k)
+        if k in stat:
+            col = _colour(math.log10(max(stat[k], 1e-3)), lo, hi)
+            out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="6" fill="{col}"><title>node {k}: mean w^2 = '
+                       f'{stat[k]:.3g}</title></circle>')
+        else:
+            out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" fill="#555"/>')
+        if k in near:
+            out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="11" fill="none" stroke="#d00" stroke-width="2"/>')
+        out.append(f'<text x="{x + 7:.1f}" y="{y - 6:.1f}" font-size="9" fill="#333">{k}</text>')
+    out.append(f'<text x="8" y="{height - 10}" font-size="11">node colour: log10 mean of squared standardized '
+               'residuals (blue ~ 1, red = large); red ring: localized near</text></svg>')
+    return "".join(out)
+
+
+def _residual_svg(report: dict, width: int = 760, height: int = 220) -> str:
+    before = [r["standardized"] for r in report["readings"]]
+    after = [r["residual_after"] / math.sqrt(max(r["redundancy"], 1e-12)) for r in report["readings"]]
+    n = len(before)
+    m = max([abs(x) for x in before + after] + [3.0])
+    out = [(f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" style="background:#fff;'
+           'border:1px solid #ccc">')]
+    mid = height / 2
+    for k, (series, col) in enumerate(((before, "#c44"), (after, "#36c"))):
+        for i, w in enumerate(series):
+            x = 10 + (width - 20) * (i + 0.5 * k) / max(n, 1)
+            y = mid - (height / 2 - 12) * w / m
+            out.append(f'<line x1="{x:.1f}" y1="{mid:.1f}" x2="{x:.1f}" y2="{y:.1f}" stroke="{col}" stroke-width="1"/>')
+    for lvl in (-2, 2):
+        y = mid - (height / 2 - 12) * lvl / m
+        out.append(f'<line x1="0" y1="{y:.1f}" x2="{width}" y2="{y:.1f}" stroke="#999" stroke-dasharray="4 3"/>')
+    out.append('<text x="8" y="14" font-size="11">standardized residuals per reading: red before, blue after '
+               'adaptation; dashed: +/-2</text></svg>')
+    return "".join(out)
+
+
+def _table(rows: list[dict], cols: list[tuple[str, str]]) -> str:
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        if isinstance(v, list):
+            return ", ".join(fmt(x) for x in v)
+        return html.escape(str(v))
+
+    head = "".join(f"<th>{html.escape(t)}</th>" for _, t in cols)
+    body = "".join("<tr>" + "".join(f"<td>{fmt(r.get(k, ''))}</td>" for k, _ in cols) + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def report_html(model: Model, report: dict) -> str:
+    """A self-contained HTML page of the report: verdict, the frame coloured by the
+    localization statistic, residuals before and after, families, ranking with clusters,
+    adaptation steps, effects not testable."""
+    v = report["verdict"]
+    verdict = html.escape(v["effect"])
+    if v.get("cluster") and len(v["cluster"]) > 1:
+        verdict += " (one of {" + ", ".join(map(html.escape, v["cluster"])) + "})"
+    if v.get("location"):
+        verdict += f" at {html.escape(v['location'])}"
+    if v["effect"] == "unidentified":
+        verdict = "detected, not identified, localized near node(s) " + ", ".join(map(str, v["localized_near"]))
+    sh = report["shrinkage"]
+    parts = [
+        ("<!doctype html><html><head><meta charset='utf-8'><title>flexjoint diagnosis</title><style>"
+        "body{font-family:sans-serif;margin:24px;max-width:1100px}table{border-collapse:collapse;margin:8px 0}"
+        "td,th{border:1px solid #ccc;padding:3px 6px;font-size:12px}th{background:#eee}</style></head><body>"),
+        f"<h1>flexjoint diagnosis: {html.escape(model.name)}</h1>",
+        (f"<p><b>Gap detected:</b> {report['gap_detected']} &mdash; chi2 = {report['chi2']:.2f} on {report['dof']} dof, "
+        f"p = {report['p_value']:.3g}; screening p (Monte Carlo calibrated, {report['monte_carlo_draws']} draws) = "
+        f"{report['screening_p_value']:.3g}; alpha = {report['alpha']}.</p>"),
+        f"<p><b>Verdict:</b> {verdict}</p>",
+        (f"<p><b>Shrinkage:</b> chi2 {sh['chi2_initial']:.2f} &rarr; {sh['chi2_final']:.2f} on {sh['dof_final']} dof "
+        f"(p = {sh['p_value_final']:.3g}, accepted: {sh['accepted']}); share of excess misfit explained: "
+        f"{100 * sh['share_of_excess_explained']:.1f}%.</p>"),
+        "<h2>Where: the frame coloured by the localization statistic</h2>", _frame_svg(model, report),
+        "<h2>Residuals before and after</h2>", _residual_svg(report),
+        "<h2>Adaptation steps</h2>",
+        _table([{**s, "loo_before": (s["loo_before"] or {}).get("normalized", ""),
+                 "loo_after": (s["loo_after"] or {}).get("normalized", "")} for s in sh["steps"]],
+               [("effect", "effect"), ("location", "location"), ("chi2_before", "chi2 before"),
+                ("chi2_after", "chi2 after"), ("score_statistic", "score T"),
+                ("share_of_excess_explained", "share explained"), ("loo_before", "LOO before (normalized)"),
+                ("loo_after", "LOO after"), ("fitted_size", "fitted size")]),
+        "<h2>Families</h2>",
+        _table(report["families"], [("effect", "family"), ("p_value", "calibrated p"), ("best_location", "best location"),
+                                    ("testable", "testable locations"), ("family_statistic", "family T"),
+                                    ("family_rank", "rank")]),
+        "<h2>Ranking</h2>",
+        _table(report["ranking"], [("effect", "effect"), ("location", "location"), ("statistic", "T"), ("rank", "dof"),
+                                   ("p_value", "calibrated p"), ("bic_change", "BIC change"),
+                                   ("log_bayes_factor", "ln Bayes factor"), ("size", "expected size"),
+                                   ("unabsorbed_share_min", "unabsorbed share (min)"), ("cluster", "cluster")]),
+        "<h2>Not testable with this design</h2>",
+        _table(report["not_testable"], [("effect", "effect"), ("location", "location"), ("reason", "reason")]),
+        "</body></html>",
+    ]
+    return "\n".join(parts)
