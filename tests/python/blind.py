@@ -32,7 +32,8 @@ def _sections(d):
     return {s["id"]: s for s in d["sections"]}
 
 
-def make_truth(nominal: fj.Model, cls: str, rng: np.random.Generator) -> Truth:
+def make_truth(nominal: fj.Model, cls: str, rng: np.random.Generator, scale: float = 1.0) -> Truth:
+    """A truth of class ``cls``; ``scale`` multiplies the drawn magnitude (for power curves)."""
     d = json.loads(nominal.to_json())
     sec0 = d["sections"][0]
     joint = d["joints"][0]
@@ -44,7 +45,7 @@ def make_truth(nominal: fj.Model, cls: str, rng: np.random.Generator) -> Truth:
         pass
     elif cls == "member_stiffness_error":
         e = d["elements"][rng.integers(len(d["elements"]))]
-        mag = sign * rng.uniform(0.15, 0.35)
+        mag = scale * sign * rng.uniform(0.15, 0.35)
         d["sections"].append(dict(sec0, id="changed", E=sec0["E"] * (1 + mag), G=sec0["G"] * (1 + mag)))
         e["section"] = "changed"
         loc = f"element {e['id']}"
@@ -59,7 +60,7 @@ def make_truth(nominal: fj.Model, cls: str, rng: np.random.Generator) -> Truth:
         s.setdefault("springs", []).append({"dof": dof, "k": kref / mag})
         loc = f"support node {s['node']}"
     elif cls == "load_scale":
-        mag = sign * rng.uniform(0.04, 0.1)
+        mag = scale * sign * rng.uniform(0.04, 0.1)
         for lc in d["load_cases"]:
             for ld in lc["loads"]:
                 ld["value"] *= 1 + mag

@@ -1,0 +1,119 @@
+"""The diagnosis on blind truths (tests/python/blind.py): false alarms near the nominal level,
+in-cluster accuracy well above chance, the gap closing on held-out load cases; the report's
+schema, HTML, and bad input. Seeds are fixed; tolerances are stated per test."""
+
+import json
+import math
+
+import blind
+import flexjoint as fj
+import numpy as np
+import pytest
+
+NOMINAL = fj.example("cube")
+DRAWS = 500
+
+
+def _diag(truth, seed, **kw):
+    meas = blind.measure(NOMINAL, truth, seed)
+    return fj.diagnose(NOMINAL, meas, draws=DRAWS, seed=seed, **kw), meas
+
+
+def test_false_alarms_near_the_nominal_level():
+    """40 data sets without a hidden effect, alpha = 0.05. Under a calibrated test the number
+    of alarms is Binomial(40, 0.05): P(X >= 7) = 0.014, so at most 6 alarms are allowed."""
+    rng = np.random.default_rng(101)
+    alarms = 0
+    for _ in range(40):
+        truth = blind.make_truth(NOMINAL, "none", rng)
+        rep, _ = _diag(truth, int(rng.integers(1 << 30)), loo=False)
+        alarms += rep["gap_detected"]
+        assert rep["verdict"]["effect"] in ("none", "unidentified") or rep["gap_detected"]
+    assert alarms <= 6
+
+
+def test_in_cluster_accuracy_well_above_chance_and_gap_closes_on_held_out_cases():
+    """Three blind truths per effect class (10 classes including the detailed joint, which is
+    outside the library), 5% noise, 20 load cases. Chance level for naming the class is about
+    1/11; we require in-cluster accuracy >= 0.7 and a smaller leave-one-case-out prediction
+    error after adaptation in >= 80% of the adapted cases."""
+    rng = np.random.default_rng(202)
+    hits, total, closed, adapted = 0, 0, 0, 0
+    for cls in blind.CLASSES[1:]:
+        for _ in range(3):
+            truth = blind.make_truth(NOMINAL, cls, rng)
+            rep, _ = _diag(truth, int(rng.integers(1 << 30)))
+            out = blind.outcome(truth, rep)
+            hits += out["in_cluster"]
+            total += 1
+            steps = rep["shrinkage"]["steps"]
+            if steps and steps[0]["loo_before"] and steps[-1]["loo_after"]:
+                adapted += 1
+                closed += steps[-1]["loo_after"]["normalized"] < steps[0]["loo_before"]["normalized"]
+    assert hits / total >= 0.7, (hits, total)
+    assert adapted >= 20 and closed / adapted >= 0.8, (closed, adapted)
+
+
+def test_confounded_effects_are_reported_as_a_cluster():
+    """A global load scale cannot be told from a global stiffness scale with these loads:
+    the verdict must name both ('one of')."""
+    rng = np.random.default_rng(7)
+    truth = blind.make_truth(NOMINAL, "load_scale", rng)
+    rep, _ = _diag(truth, 11)
+    assert rep["gap_detected"]
+    cl = set(rep["verdict"]["cluster"])
+    assert {"load_scale", "member_stiffness_error"} <= cl
+    top = rep["ranking"][0]
+    assert top["cluster_members"] and top["cluster_members"][0]["canonical_correlation"] >= 0.9
+
+
+def test_report_schema_html_and_no_nan():
+    rng = np.random.default_rng(3)
+    truth = blind.make_truth(NOMINAL, "member_stiffness_error", rng)
+    rep, _ = _diag(truth, 5)
+    for key in ("gap_detected", "chi2", "dof", "p_value", "ranking", "verdict", "shrinkage", "families",
+                "per_sensor", "per_node", "per_case", "per_type", "not_testable"):
+        assert key in rep
+    for e in rep["ranking"]:
+        assert {"effect", "location", "statistic", "p_value", "cluster"} <= set(e)
+    assert {f["effect"] for f in rep["families"]} == set(blind_families())
+    json.dumps(rep, allow_nan=False)  # raises on NaN or infinity
+    assert rep["verdict"]["effect"] == "member_stiffness_error" and rep["verdict"]["location"] == truth.location
+    page = fj.report_html(NOMINAL, rep)
+    assert page.startswith("<!doctype html>") and page.count("<svg") == 2 and "member_stiffness_error" in page
+
+
+def blind_families():
+    from flexjoint.diagnose import FAMILIES
+
+    return FAMILIES
+
+
+def test_score_statistic_predicts_the_chi2_drop_for_a_linear_effect():
+    """For an effect that is exactly linear in d (a sensor gain), the score statistic at the
+    baseline equals the chi2 drop of the refit to first order: within 10% at these sizes."""
+    rng = np.random.default_rng(4)
+    truth = blind.make_truth(NOMINAL, "sensor_gain", rng)
+    rep, _ = _diag(truth, 9)
+    s = rep["shrinkage"]["steps"][0]
+    assert s["effect"] == "sensor_gain"
+    assert s["chi2_drop"] == pytest.approx(s["score_statistic"], rel=0.1)
+
+
+def test_bad_input_and_not_testable():
+    meas = fj.simulate(NOMINAL, "joint", cases=10, seed=1)
+    n = len(meas.rows)
+    rep = fj.diagnose(NOMINAL, meas, draws=200, loo=False, families=["load_scale"],
+                      custom=[("nothing", np.zeros((n, 1)))])
+    assert any(e["location"] == "nothing" and "no sensitivity" in e["reason"] for e in rep["not_testable"])
+    json.dumps(rep, allow_nan=False)
+    car = fj.example("car")
+    with pytest.raises(fj.ModelError):
+        fj.diagnose(car, meas)  # measurements of another model: node 7 branch 6 is not a car DOF
+    with pytest.raises(fj.InputError, match="family"):
+        fj.diagnose(NOMINAL, meas, families=["gremlins"])
+    with pytest.raises(fj.InputError, match="rows"):
+        fj.diagnose(NOMINAL, meas, custom=[("short", np.zeros((3, 1)))])
+    with pytest.raises(fj.InputError, match="draws"):
+        fj.diagnose(NOMINAL, meas, draws=5)
+    assert math.isfinite(rep["chi2"])
