@@ -15,8 +15,8 @@ import sys
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 
 def main(path, out):
@@ -24,7 +24,6 @@ def main(path, out):
         m = json.load(f)
     xyz = {n["id"]: np.array(n["xyz"], float) for n in m["nodes"]}
     elems = {e["id"]: e for e in m["elements"]}
-    joint_nodes = {j["node"] for j in m.get("joints", [])}
     far = {}  # far-end node -> (joint id, branch number, element id)
     for j in m.get("joints", []):
         for k, b in enumerate(j["branches"], 1):

@@ -150,7 +150,7 @@ def summarize(records, seconds):
     keep = [r for r in main if r["cls"] not in ("joint_coupling", "detailed_joint")]
     for when in ("before", "after"):
         c = np.array([r[f"cover_{when}"] for r in keep])
-        k = int(round(c.sum() * 9))
+        k = round(float(c.sum()) * 9)
         p, lo, hi = wilson(k, 9 * len(c))
         lines.append(f"\nCoverage of the joint springs' 95% intervals {when} adaptation (truths whose joint is "
                      f"the nominal one, 9 springs each): {p:.3f} ({lo:.3f}-{hi:.3f}), n = {9 * len(c)}.")
