@@ -85,15 +85,15 @@ def _cmd_simulate(args) -> int:
 def _cmd_identify(args) -> int:
     import os
 
-    from .errors import JointError
+    from .compare import with_joint_model
 
     model = frame.load(args.model)
     info = frame.info(model)
-    if args.joint_model:
-        for j in info["joints"]:
-            if j["model"] != args.joint_model:
-                raise JointError(f"joint '{j['id']}': the model file says '{j['model']}', "
-                                 f"--joint-model says '{args.joint_model}'")
+    if args.joint_model and any(j["model"] != args.joint_model for j in info["joints"]):
+        model = with_joint_model(model, args.joint_model)
+        print(f"note: joints identified with the {args.joint_model} model (the model file says "
+              f"{sorted({j['model'] for j in info['joints']})}); initial parameters converted by least squares "
+              "on the reduced joint stiffness")
     cov = args.covariance
     if cov is None and args.meas.endswith(".csv") and os.path.exists(args.meas[:-4] + ".cov.csv"):
         cov = args.meas[:-4] + ".cov.csv"
@@ -127,7 +127,7 @@ def _cmd_compare(args) -> int:
     if args.level == "joint":
         info = frame.info(model)
         n = len(info["joints"][0]["branches"])
-        out = cmp.joint_level(args.result_a, args.result_b, n)
+        out = cmp.joint_level(args.result_a, args.result_b, n, model=model)
     else:
         out = cmp.assembly_level(model, args.result_a, args.result_b, loaded=args.loaded)
     print(f"MDSE ({out['level']} level): dominant component {out['dominant']}, eigenvalue {out['eigenvalue']:.4e}")

@@ -42,8 +42,11 @@ def with_joint_model(model: Model, kind: str, parameters=None) -> Model:
     return Model.from_json(json.dumps(d), f"{model.name} ({kind})")
 
 
-def read_result(path_or_doc) -> dict:
-    """A RESULT.json (path or parsed dict) as {joint id: (model, values in parameter order)}."""
+def read_result(path_or_doc, model: Model | None = None) -> dict:
+    """A RESULT.json (path or parsed dict) as {joint id: (model, values in parameter order)};
+    with ``model``, every joint must exist there and carry the parameter count of its model."""
+    from .errors import JointError
+
     doc = path_or_doc
     if not isinstance(doc, dict):
         with open(doc, encoding="utf-8") as f:
@@ -51,13 +54,23 @@ def read_result(path_or_doc) -> dict:
     out = {}
     for jid, j in doc["joints"].items():
         out[jid] = (j["model"], np.array([p["value"] for p in j["parameters"].values()]))
+    if model is not None:
+        info = {j["id"]: j for j in json.loads(model.info_json())["joints"]}
+        for jid, (kind, values) in out.items():
+            if jid not in info:
+                raise JointError(f"result joint '{jid}' is not a joint of model '{model.name}' "
+                                 f"(joints: {', '.join(info)})")
+            expected = len(_core.parameter_names(kind, len(info[jid]["branches"])))
+            if len(values) != expected:
+                raise JointError(f"result joint '{jid}' ({kind}) has {len(values)} parameters, expected {expected}")
     return out
 
 
-def joint_level(result_complex, result_simple, n_branches: int, joint: str | None = None) -> dict:
+def joint_level(result_complex, result_simple, n_branches: int, joint: str | None = None,
+                model: Model | None = None) -> dict:
     """MDSE at joint level: one branch (the last) clamped so that the joint is statically
     determinate; the reduced (3n-3)x(3n-3) matrices of both models are compared."""
-    a, b = read_result(result_complex), read_result(result_simple)
+    a, b = read_result(result_complex, model), read_result(result_simple, model)
     jid = joint or next(iter(a))
     Ka = _core.reduced_stiffness(a[jid][0], n_branches, a[jid][1])
     Kb = _core.reduced_stiffness(b[jid][0], n_branches, b[jid][1])
@@ -84,7 +97,7 @@ def loaded_dofs(model: Model, spec: str = "far-ends") -> list[int]:
 def assembly_level(model: Model, result_complex, result_simple, loaded: str = "far-ends") -> dict:
     """MDSE at assembly level on the ``loaded`` DOFs: each identified joint model assembled with
     the rest of the structure, plus the energy of an infinitely flexible joint (K_J = 0)."""
-    a, b = read_result(result_complex), read_result(result_simple)
+    a, b = read_result(result_complex, model), read_result(result_simple, model)
     kinds = {a[j][0] for j in a}, {b[j][0] for j in b}
     ma = with_joint_model(model, kinds[0].pop(), [a[j][1] for j in model.joint_ids])
     mb = with_joint_model(model, kinds[1].pop(), [b[j][1] for j in model.joint_ids])

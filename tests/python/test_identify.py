@@ -66,8 +66,24 @@ def test_cli_simulate_identify_roundtrip(tmp_path):
     for v in p.values():
         assert abs(v["value"] - 1e4) < 4 * v["std"] and 0.005 < v["std"] / 1e4 < 0.2
     assert doc["converged"] and doc["dof"] == 120 - 9
-    r = _cli("identify", "cube", str(meas), "--joint-model", "coupled", "--out", str(out))
-    assert r.returncode == 2 and "JointError" in r.stderr and "uncoupled" in r.stderr
+    # the same data with the coupled model (21 parameters), then the MDSE comparison of the two
+    out_c = tmp_path / "coupled.json"
+    r = _cli("identify", "cube", str(meas), "--joint-model", "coupled", "--out", str(out_c))
+    assert r.returncode == 0, r.stderr
+    assert "coupled model" in r.stdout
+    doc_c = json.loads(out_c.read_text())
+    assert doc_c["joints"]["J7"]["model"] == "coupled" and len(doc_c["parameter_order"]) == 21
+    cmp_out = tmp_path / "cmp.json"
+    r = _cli("compare", "cube", str(out_c), str(out), "--level", "joint", "--out", str(cmp_out))
+    assert r.returncode == 0, r.stderr
+    c = json.loads(cmp_out.read_text())
+    assert abs(np.linalg.norm(c["load"]) - 1) < 1e-12 and c["energy_complex"] > 0
+    # a result whose joint does not match the model file
+    bad = json.loads(out.read_text())
+    bad["joints"]["J7"]["parameters"].pop("kz31")
+    (tmp_path / "bad.json").write_text(json.dumps(bad))
+    r = _cli("compare", "cube", str(out_c), str(tmp_path / "bad.json"))
+    assert r.returncode == 2 and "JointError" in r.stderr and "expected 9" in r.stderr
 
 
 def test_bad_measurements():
