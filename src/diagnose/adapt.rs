@@ -1,7 +1,9 @@
 //! Adaptation: refit the joint parameters together with the adopted effects' parameters d
 //! on the first-order extended model h(k) + A d (A = ∂h/∂d at the baseline), by
-//! Gauss-Newton on (k, d) with the same damping rules as the baseline fit; and
-//! leave-one-load-case-out prediction of the held-out case.
+//! Gauss-Newton on (k, d) with the same damping rules as the baseline fit, and with weak
+//! Gaussian priors d ~ N(0, τ²) (τ = 100 x the family's prior scale) as ridge rows so that
+//! directions the data barely see stay bounded; and leave-one-load-case-out prediction of the
+//! held-out case.
 #![allow(non_snake_case)]
 
 use crate::identify::Problem;
@@ -20,7 +22,7 @@ pub struct ExtendedFit {
 
 impl ExtendedFit {
     /// Standard deviations of (k, d) from the extended information matrix at the fit.
-    pub fn std(&self, problem: &Problem<'_>, A: &Mat<f64>) -> Result<(Vec<f64>, Vec<f64>), Error> {
+    pub fn std(&self, problem: &Problem<'_>, A: &Mat<f64>, prior: &[f64]) -> Result<(Vec<f64>, Vec<f64>), Error> {
         use faer::linalg::solvers::Solve;
         let p = self.k.len();
         let q = self.d.len();
@@ -35,7 +37,10 @@ impl ExtendedFit {
                 Aw[(i, j - p)]
             }
         });
-        let F = X.transpose() * &X;
+        let mut F = X.transpose() * &X;
+        for j in 0..q {
+            F[(p + j, p + j)] += 1.0 / (prior[j] * prior[j]);
+        }
         let llt =
             crate::linalg::dense_llt(F.as_ref()).map_err(|_| crate::identify::IdentifyError::NotIdentifiable {
                 combination: "the joint parameters together with the adopted effects".into(),
@@ -58,26 +63,40 @@ fn residual(problem: &Problem<'_>, A: &Mat<f64>, k: &[f64], d: &[f64]) -> Result
     Ok((problem.whiten(raw), J))
 }
 
-/// Fit (k, d) from `k0`, d = 0. `A` has one row per reading of `problem`.
-pub fn fit(problem: &Problem<'_>, A: &Mat<f64>, k0: &[f64], max_iterations: usize) -> Result<ExtendedFit, Error> {
+/// Fit (k, d) from `k0`, d = 0. `A` has one row per reading of `problem`; `prior` holds the
+/// prior standard deviation τ of each column's parameter.
+pub fn fit(
+    problem: &Problem<'_>,
+    A: &Mat<f64>,
+    prior: &[f64],
+    k0: &[f64],
+    max_iterations: usize,
+) -> Result<ExtendedFit, Error> {
     let p = k0.len();
     let q = A.ncols();
+    let n = A.nrows();
     let Aw = problem.whiten(A.clone());
     let mut k = k0.to_vec();
     let mut d = vec![0.0; q];
+    let penalty = |d: &[f64]| -> f64 { d.iter().zip(prior).map(|(x, t)| (x / t).powi(2)).sum() };
     let (mut r, mut J) = residual(problem, A, &k, &d)?;
-    let mut f = r.squared_norm_l2();
+    let mut f = r.squared_norm_l2() + penalty(&d);
     for _ in 0..max_iterations {
         let Jw = problem.whiten(J.take().expect("jacobian"));
         let sc = problem.scales(&k);
-        let X = Mat::<f64>::from_fn(Jw.nrows(), p + q, |i, j| {
-            if j < p {
-                Jw[(i, j)] * sc[j]
-            } else {
-                Aw[(i, j - p)]
-            }
+        // Data rows, then one prior row per effect parameter (ridge from d ~ N(0, τ²)).
+        let X = Mat::<f64>::from_fn(n + q, p + q, |i, j| match (i < n, j < p) {
+            (true, true) => Jw[(i, j)] * sc[j],
+            (true, false) => Aw[(i, j - p)],
+            (false, _) if j == p + (i - n) => 1.0 / prior[i - n],
+            _ => 0.0,
         });
-        let z = X.col_piv_qr().solve_lstsq(&r);
+        let rr = Mat::<f64>::from_fn(
+            n + q,
+            1,
+            |i, _| if i < n { r[(i, 0)] } else { -d[i - n] / prior[i - n] },
+        );
+        let z = X.col_piv_qr().solve_lstsq(&rr);
         let mut t = 1.0;
         let mut accepted = false;
         for _ in 0..30 {
@@ -85,7 +104,7 @@ pub fn fit(problem: &Problem<'_>, A: &Mat<f64>, k0: &[f64], max_iterations: usiz
             let dc: Vec<f64> = (0..q).map(|j| d[j] + t * z[(p + j, 0)]).collect();
             if problem.admissible(&kc) {
                 let (rc, Jc) = residual(problem, A, &kc, &dc)?;
-                let fc = rc.squared_norm_l2();
+                let fc = rc.squared_norm_l2() + penalty(&dc);
                 if fc <= f * (1.0 + 1e-12) {
                     let step = problem.relative_step(&k, &kc);
                     let dstep = (0..q).map(|j| (dc[j] - d[j]).abs()).fold(0.0, f64::max);
@@ -97,7 +116,8 @@ pub fn fit(problem: &Problem<'_>, A: &Mat<f64>, k0: &[f64], max_iterations: usiz
                     f = fc;
                     accepted = true;
                     if done {
-                        return Ok(ExtendedFit { k, d, chi2: f });
+                        let chi2 = r.squared_norm_l2();
+                        return Ok(ExtendedFit { k, d, chi2 });
                     }
                     break;
                 }
@@ -112,7 +132,8 @@ pub fn fit(problem: &Problem<'_>, A: &Mat<f64>, k0: &[f64], max_iterations: usiz
             J = Jn;
         }
     }
-    Ok(ExtendedFit { k, d, chi2: f })
+    let chi2 = r.squared_norm_l2();
+    Ok(ExtendedFit { k, d, chi2 })
 }
 
 /// Leave-one-load-case-out prediction errors: for each case, fit on the others and predict
@@ -124,6 +145,7 @@ pub fn loo(
     readings: &[Reading],
     V: &Mat<f64>,
     A: &Mat<f64>,
+    prior: &[f64],
     k0: &[f64],
 ) -> Result<(f64, f64, f64), Error> {
     let s = problem.s;
@@ -157,7 +179,8 @@ pub fn loo(
             Err(_) => continue,
         };
         let Atr = Mat::<f64>::from_fn(train.len(), cols.len(), |a, j| A[(train[a], cols[j])]);
-        let fitted = match fit(&ptr, &Atr, k0, 50) {
+        let ptau: Vec<f64> = cols.iter().map(|&j| prior[j]).collect();
+        let fitted = match fit(&ptr, &Atr, &ptau, k0, 50) {
             Ok(f) => f,
             Err(_) => continue,
         };

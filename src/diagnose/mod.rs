@@ -562,6 +562,7 @@ pub fn diagnose(
     let excess0 = (chi2 - dof as f64).max(0.0);
     let mut adopted: Vec<usize> = vec![];
     let mut A = Mat::<f64>::zeros(n, 0);
+    let mut tau: Vec<f64> = vec![];
     let mut steps = vec![];
     let mut k_cur = base.est.values.clone();
     let mut chi2_cur = chi2;
@@ -569,11 +570,11 @@ pub fn diagnose(
     let mut cur_calib = calib.clone();
     let mut r_final = r.clone();
     let mut std_final = base.est.std.clone();
-    let loo_of = |A: &Mat<f64>, k: &[f64]| -> Option<Loo> {
+    let loo_of = |A: &Mat<f64>, tau: &[f64], k: &[f64]| -> Option<Loo> {
         if !opts.loo {
             return None;
         }
-        adapt::loo(&base.problem, readings, &V, A, k)
+        adapt::loo(&base.problem, readings, &V, A, tau, k)
             .ok()
             .map(|(nz, t, rr)| Loo {
                 normalized: nz,
@@ -581,7 +582,7 @@ pub fn diagnose(
                 rotation_mrad: 1e3 * rr,
             })
     };
-    let mut loo_cur = if gap_detected { loo_of(&A, &k_cur) } else { None };
+    let mut loo_cur = if gap_detected { loo_of(&A, &tau, &k_cur) } else { None };
     if gap_detected {
         for _ in 0..opts.max_steps {
             let dof_cur = n - p - A.ncols();
@@ -603,8 +604,11 @@ pub fn diagnose(
             let mut A2 = Mat::<f64>::zeros(n, q0 + qi);
             A2.as_mut().submatrix_mut(0, 0, n, q0).copy_from(A.as_ref());
             A2.as_mut().submatrix_mut(0, q0, n, qi).copy_from(cands[i].C.as_ref());
-            let fitx = adapt::fit(&base.problem, &A2, &k_cur, 50)?;
-            let loo_after = loo_of(&A2, &fitx.k);
+            let mut tau2 = tau.clone();
+            // Weakly informative: 100x the prior scale only bounds directions the data barely see.
+            tau2.extend(std::iter::repeat_n(100.0 * cands[i].family.prior_scale(), qi));
+            let fitx = adapt::fit(&base.problem, &A2, &tau2, &k_cur, 50)?;
+            let loo_after = loo_of(&A2, &tau2, &fitx.k);
             let dof_after = n - p - A2.ncols();
             let shift: BTreeMap<String, f64> = base
                 .est
@@ -636,11 +640,12 @@ pub fn diagnose(
                 loo_after: loo_after.clone(),
                 p_value_after: chi2_sf(fitx.chi2, dof_after),
             });
-            if let Ok((sk, _)) = fitx.std(&base.problem, &A2) {
+            if let Ok((sk, _)) = fitx.std(&base.problem, &A2, &tau2) {
                 std_final = sk;
             }
             adopted.push(i);
             A = A2;
+            tau = tau2;
             k_cur = fitx.k.clone();
             chi2_cur = fitx.chi2;
             loo_cur = loo_after;
