@@ -288,48 +288,25 @@ impl Structure {
         // DOF numbering (before ties).
         let mut labels: Vec<DofLabel> = vec![];
         let mut label_index: HashMap<DofLabel, usize> = HashMap::new();
-        let mut push = |l: DofLabel, labels: &mut Vec<DofLabel>| {
-            label_index.insert(l, labels.len());
-            labels.push(l);
-        };
         for n in &model.nodes {
-            for d in &Dof::ALL[..3] {
-                push(
-                    DofLabel {
-                        node: n.id,
-                        branch: None,
-                        dof: *d,
-                    },
-                    &mut labels,
-                );
-            }
-            match joint_at.get(&n.id) {
-                None => {
-                    for d in &Dof::ALL[3..] {
-                        push(
-                            DofLabel {
-                                node: n.id,
-                                branch: None,
-                                dof: *d,
-                            },
-                            &mut labels,
-                        );
-                    }
-                }
-                Some(&ji) => {
-                    for &b in &model.joints[ji].branches {
-                        for d in &Dof::ALL[3..] {
-                            push(
-                                DofLabel {
-                                    node: n.id,
-                                    branch: Some(b),
-                                    dof: *d,
-                                },
-                                &mut labels,
-                            );
-                        }
-                    }
-                }
+            // Translations are shared; rotations are the node's own, or one set per branch.
+            let rotation_owners: Vec<Option<u64>> = match joint_at.get(&n.id) {
+                None => vec![None],
+                Some(&ji) => model.joints[ji].branches.iter().map(|&b| Some(b)).collect(),
+            };
+            let owned = Dof::ALL[..3].iter().map(|&dof| (None, dof)).chain(
+                rotation_owners
+                    .iter()
+                    .flat_map(|&b| Dof::ALL[3..].iter().map(move |&dof| (b, dof))),
+            );
+            for (branch, dof) in owned {
+                let l = DofLabel {
+                    node: n.id,
+                    branch,
+                    dof,
+                };
+                label_index.insert(l, labels.len());
+                labels.push(l);
             }
         }
         // Ties from rigid springs: merge, then renumber compactly.

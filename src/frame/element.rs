@@ -73,7 +73,12 @@ pub fn k_local_parts(sec: &Section, L: f64) -> [Mat12; 4] {
 /// One bending plane (DOFs [v1, θ1, v2, θ2]); `sign` = −1 for the x-z' plane, where
 /// θy = −dw/dx.
 fn bending(k: &mut Mat12, EI: f64, phi: f64, L: f64, d: [usize; 4], sign: f64) {
-    let c = EI / (L * L * L * (1.0 + phi));
+    plane(k, d, sign, L, EI / (L * L * L * (1.0 + phi)), 4.0 + phi, 2.0 - phi);
+}
+
+/// The pattern shared by a bending plane's stiffness and its Φ-derivative: translational
+/// entries 12c, coupling ±6Lc, rotational entries `same`·L²c (same end) and `opposite`·L²c.
+fn plane(k: &mut Mat12, d: [usize; 4], sign: f64, L: f64, c: f64, same: f64, opposite: f64) {
     let mut set = |i: usize, j: usize, v: f64| {
         k[d[i]][d[j]] = v;
         k[d[j]][d[i]] = v;
@@ -85,9 +90,9 @@ fn bending(k: &mut Mat12, EI: f64, phi: f64, L: f64, d: [usize; 4], sign: f64) {
     set(0, 3, sign * 6.0 * L * c);
     set(1, 2, -sign * 6.0 * L * c);
     set(2, 3, -sign * 6.0 * L * c);
-    set(1, 1, (4.0 + phi) * L * L * c);
-    set(3, 3, (4.0 + phi) * L * L * c);
-    set(1, 3, (2.0 - phi) * L * L * c);
+    set(1, 1, same * L * L * c);
+    set(3, 3, same * L * L * c);
+    set(1, 3, opposite * L * L * c);
 }
 
 /// Local element stiffness in the principal frame (x, y', z').
@@ -119,21 +124,7 @@ pub fn shear_derivatives(sec: &Section, L: f64) -> [Mat12; 2] {
     let mut out = [[[0.0; 12]; 12]; 2];
     for (q, (d, sign, EI)) in planes.iter().enumerate() {
         let g = -EI / (L * L * L) / (1.0 + phis[q]).powi(2);
-        let k = &mut out[q];
-        let mut set = |i: usize, j: usize, v: f64| {
-            k[d[i]][d[j]] = v;
-            k[d[j]][d[i]] = v;
-        };
-        set(0, 0, 12.0 * g);
-        set(2, 2, 12.0 * g);
-        set(0, 2, -12.0 * g);
-        set(0, 1, sign * 6.0 * L * g);
-        set(0, 3, sign * 6.0 * L * g);
-        set(1, 2, -sign * 6.0 * L * g);
-        set(2, 3, -sign * 6.0 * L * g);
-        set(1, 1, 3.0 * L * L * g);
-        set(3, 3, 3.0 * L * L * g);
-        set(1, 3, 3.0 * L * L * g);
+        plane(&mut out[q], *d, *sign, L, g, 3.0, 3.0);
     }
     out
 }

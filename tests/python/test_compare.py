@@ -4,15 +4,8 @@ import flexjoint as fj
 import numpy as np
 import pytest
 
-# Table 6 as printed (N*m), upper triangle row-major k11..k66.
-EXACT = [0.6098e7, -0.7255e6, -0.7805e5, 0.2627e5, -0.1502e6, 0.2830e7, 0.6098e7, 0.7805e5, -0.2551e5,
-         0.1374e5, -0.1502e6, 0.3122e6, -0.1530e4, -0.2551e5, 0.2627e5, 0.3122e6, 0.7805e5, 0.7805e5,
-         0.6098e7, -0.7255e6, 0.6098e7]
-COUPLED = [0.6093e7, -0.7237e6, -0.7896e5, 0.3134e5, -0.1431e6, 0.2812e7, 0.6240e7, 0.7428e5, -0.4054e5,
-           0.7228e5, -0.1295e6, 0.3108e6, -0.9172e3, -0.2547e5, 0.1992e5, 0.3009e6, 0.8608e5, 0.7609e5,
-           0.6006e7, -0.6980e6, 0.6032e7]
-UNCOUPLED = [0.166e7, 0, 0, -0.4847e6, 0, 0, 0.3281e7, 0, 0, -0.7254e6, 0, 0.4401e6, 0, 0, -0.1941e6,
-             0.1328e7, 0, 0, 0.2553e7, 0, 0.2063e7]
+# Table 6 as printed (N*m), upper triangle row-major k11..k66, transcribed once in the package.
+from flexjoint.reproduce import COUPLED, EXACT, UNCOUPLED
 
 
 def sym(v):
