@@ -10,6 +10,7 @@ import numpy as np
 
 from . import analysis, frame
 from .errors import FlexjointError
+from .identify import deterministic as _deterministic
 from .identify import identify as _identify
 from .identify import result_json
 from .simulate import read_csv, write_csv
@@ -197,8 +198,15 @@ def _cmd_demo(args) -> int:
     print("\nidentification (Table 2 style): 10 load cases, 5% noise, reference-point rotations, "
           "start 50% off")
     meas = _simulate(model, "joint", noise=0.05, seed=1, cases=10)
-    res = _identify(model, meas, initial=[1.5 * k for k in model.nominal_parameters()])
-    _print_result(result_json(model, res))
+    start = [1.5 * k for k in model.nominal_parameters()]
+    res = _identify(model, meas, initial=start)
+    det = _deterministic(model, meas, initial=start)
+    print(f"  {'parameter':10s} {'deterministic':>14s} {'probabilistic':>14s} {'std %':>7s}   (x 1e4 N*m)")
+    for i, name in enumerate(model.joint_parameter_names(0)):
+        v, s_ = res["values"][i], res["std"][i]
+        print(f"  {name:10s} {det['values'][i] / 1e4:14.4f} {v / 1e4:14.4f} {100 * s_ / v:7.2f}")
+    print(f"chi2 = {res['chi2']:.2f} on {res['dof']} dof, {res['iterations']} iterations, converged: {res['converged']}; "
+          f"deterministic: {len(det['selected'])} readings, square solve")
     return 0
 
 
