@@ -314,3 +314,59 @@ fn deterministic_square_solve_recovers_exact_data() {
         assert!((v - 1e4).abs() < 1e-7 * 1e4, "{v}");
     }
 }
+
+#[test]
+fn two_joints_are_identified_together() {
+    // The cube with a second 3-branch joint at node 2 (elements 1-2, 2-3, 2-6) with other springs.
+    let mut m = examples::cube::cube();
+    m.joints.push(flexjoint::frame::model::JointSpec {
+        id: "J2".into(),
+        node: 2,
+        branches: vec![1, 2, 10],
+        model: JointModelKind::Uncoupled,
+        parameters: vec![2.0e4, 1.5e4, 3.0e4, 2.5e4, 1.2e4, 2.2e4, 1.8e4, 2.8e4, 1.6e4],
+        rigid: vec![],
+    });
+    m.sensors.clear();
+    let s = Structure::build(&m).unwrap();
+    let mut sens = vec![];
+    for (node, branches) in [(7u64, [6u64, 7, 11]), (2, [1, 2, 10])] {
+        for d in &flexjoint::Dof::ALL[..3] {
+            sens.push(flexjoint::DofLabel {
+                node,
+                branch: None,
+                dof: *d,
+            });
+        }
+        for b in branches {
+            for d in &flexjoint::Dof::ALL[3..] {
+                sens.push(flexjoint::DofLabel {
+                    node,
+                    branch: Some(b),
+                    dof: *d,
+                });
+            }
+        }
+    }
+    let truth = s.nominal_parameters();
+    let opts = SimulateOptions {
+        relative: 0.0,
+        absolute: Some(1e-9),
+        cases: Some(20),
+        reference: false,
+        ..Default::default()
+    };
+    let mut sim = simulate(&s, &truth, &sens, &opts).unwrap();
+    for (r, e) in sim.readings.iter_mut().zip(&sim.exact) {
+        r.value = *e;
+    }
+    let p = Problem::new(&s, &sim.readings, None).unwrap();
+    assert_eq!(p.n_params(), 18);
+    assert_eq!(p.names[9], "J2.kx12");
+    let start: Vec<Vec<f64>> = truth.iter().map(|k| k.iter().map(|v| 1.5 * v).collect()).collect();
+    let est = identify(&p, &start, &Options::default()).unwrap();
+    assert!(est.converged);
+    for (v, t) in est.values.iter().zip(truth.concat()) {
+        assert!((v - t).abs() <= 1e-8 * t, "{v} vs {t}");
+    }
+}

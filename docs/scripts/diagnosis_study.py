@@ -95,6 +95,15 @@ def run(reps: int, seed: int = 2026, draws: int = 1000):
         if cls != "none" and scale == 1.0 and rep["gap_detected"]:
             rec["chi2_oracle"] = oracle_chi2(nominal, truth, meas)
         records.append(rec)
+    for _ in range(reps):
+        first, second = blind.make_two(nominal, rng)
+        meas = blind.measure(nominal, second, int(rng.integers(1 << 30)))
+        rep = fj.diagnose(nominal, meas, draws=draws, seed=int(rng.integers(1 << 30)))
+        adopted = " | ".join(rep["verdict"]["adopted"])
+        records.append({"cls": "two", "scale": 1.0, "pair": [first.cls, second.cls],
+                        "locations": [first.location, second.location], "gap": rep["gap_detected"],
+                        "found_first": first.location in adopted, "found_second": second.location in adopted,
+                        "adopted": rep["verdict"]["adopted"], "accepted": rep["shrinkage"]["accepted"]})
     return records, time.time() - t0
 
 
@@ -114,7 +123,7 @@ def summarize(records, seconds):
             mags = [abs(r["magnitude"]) for r in rs]
             lines.append(f"| {cls} | x{scale} (|d| {min(mags):.3f}-{max(mags):.3f}) | {k}/{len(rs)} | "
                          f"{p:.2f} ({lo:.2f}-{hi:.2f}) |")
-    main = [r for r in records if r["scale"] == 1.0]
+    main = [r for r in records if r["scale"] == 1.0 and r["cls"] != "two"]
     cats = ["none", "unidentified"] + list(FAMILIES)
     lines.append("\nConfusion matrix (rows: hidden truth; columns: verdict; 'in cluster' counts verdicts whose "
                  "cluster contains the truth but whose top effect is another):\n")
@@ -154,6 +163,16 @@ def summarize(records, seconds):
         p, lo, hi = wilson(k, 9 * len(c))
         lines.append(f"\nCoverage of the joint springs' 95% intervals {when} adaptation (truths whose joint is "
                      f"the nominal one, 9 springs each): {p:.3f} ({lo:.3f}-{hi:.3f}), n = {9 * len(c)}.")
+    two = [r for r in records if r["cls"] == "two"]
+    if two:
+        kb = sum(r["found_first"] and r["found_second"] for r in two)
+        ko = sum(r["found_first"] or r["found_second"] for r in two)
+        ka = sum(r["accepted"] for r in two)
+        p, lo, hi = wilson(kb, len(two))
+        p1, lo1, hi1 = wilson(ko, len(two))
+        lines.append(f"\nTwo hidden effects (pairs of different classes among {', '.join(blind.PAIRABLE)}): both "
+                     f"locations among the adopted effects in {kb}/{len(two)} = {p:.2f} ({lo:.2f}-{hi:.2f}); at least "
+                     f"one in {ko}/{len(two)} = {p1:.2f} ({lo1:.2f}-{hi1:.2f}); final fit accepted in {ka}/{len(two)}.")
     lines.append(f"\n(Study run time {seconds:.0f} s.)")
     return "\n".join(lines)
 

@@ -33,8 +33,6 @@ pub enum JointError {
     NonPositiveSpring { joint: String, name: String, value: f64 },
     #[error("joint '{joint}': coupled stiffness matrix is not positive definite (pivot {pivot} of {size})")]
     NotPositiveDefinite { joint: String, pivot: usize, size: usize },
-    #[error("joint '{joint}': coupled stiffness matrix is not symmetric (relative asymmetry {asymmetry:.3e})")]
-    NotSymmetric { joint: String, asymmetry: f64 },
     #[error("joint '{joint}': unknown spring '{name}' in rigid list (springs: {known})")]
     UnknownSpring { joint: String, name: String, known: String },
     #[error("joint '{joint}': rigid pairs are only defined for the uncoupled model")]

@@ -67,7 +67,6 @@ pub fn to_py(e: Error) -> PyErr {
                 | JointError::ParameterCount { .. }
                 | JointError::NonPositiveSpring { .. }
                 | JointError::NotPositiveDefinite { .. }
-                | JointError::NotSymmetric { .. }
                 | JointError::UnknownSpring { .. }
                 | JointError::RigidInCoupled { .. }
                 | JointError::TwoJointsAtNode { .. } => raise("JointError", msg, &[]),

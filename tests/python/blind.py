@@ -16,6 +16,9 @@ CLASSES = (
     "none", "member_stiffness_error", "support_flexibility", "load_scale", "load_error", "sensor_gain",
     "sensor_bias", "shear_deformation", "joint_coupling", "second_flexible_joint", "detailed_joint",
 )
+# Classes that two-effect truths combine (structure and loads; both changes live in the model).
+PAIRABLE = ("member_stiffness_error", "support_flexibility", "load_error", "shear_deformation",
+            "second_flexible_joint")
 
 
 @dataclass
@@ -158,6 +161,16 @@ def make_truth(nominal: fj.Model, cls: str, rng: np.random.Generator, scale: flo
     d["sensors"] = {}  # the truth is measured at the nominal sensors, relabelled in measure()
     truth = fj.Model.from_json(json.dumps(d), f"truth:{cls}")
     return Truth(cls, loc, mag, truth, ident)
+
+
+def make_two(nominal: fj.Model, rng: np.random.Generator) -> tuple[Truth, Truth]:
+    """A truth with two hidden effects of different classes: the second is applied on top of
+    the first. Returns both partial truths; the second's model carries both effects."""
+    a, b = rng.choice(len(PAIRABLE), size=2, replace=False)
+    first = make_truth(nominal, PAIRABLE[a], rng)
+    both = make_truth(first.model, PAIRABLE[b], rng)
+    both.sensor_map = {**first.sensor_map, **both.sensor_map}
+    return first, both
 
 
 def measure(nominal: fj.Model, truth: Truth, rng_seed: int, cases: int = 20, noise: float = 0.05):

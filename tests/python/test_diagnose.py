@@ -54,6 +54,26 @@ def test_in_cluster_accuracy_well_above_chance_and_gap_closes_on_held_out_cases(
     assert adapted >= 20 and closed / adapted >= 0.8, (closed, adapted)
 
 
+def test_two_hidden_effects_are_both_adopted():
+    """Six truths with two hidden effects of different classes (tests/python/blind.py PAIRABLE):
+    both locations must appear among the adopted effects in at least 4 of the 6."""
+    rng = np.random.default_rng(303)
+    both = 0
+    for _ in range(6):
+        first, second = blind.make_two(NOMINAL, rng)
+        rep, _ = _diag(second, int(rng.integers(1 << 30)), loo=False)
+        adopted = " | ".join(rep["verdict"]["adopted"])
+        both += (first.location in adopted) and (second.location in adopted)
+    assert both >= 4, both
+
+
+def test_singular_design_is_a_named_error():
+    """One load case cannot determine nine springs: the baseline fit raises, naming them."""
+    one = fj.simulate(NOMINAL, "joint", cases=1, seed=2)
+    with pytest.raises(fj.IdentifiabilityError, match="J7"):
+        fj.diagnose(NOMINAL, one, draws=200)
+
+
 def test_confounded_effects_are_reported_as_a_cluster():
     """A global load scale cannot be told from a global stiffness scale with these loads:
     the verdict must name both ('one of')."""
