@@ -225,6 +225,22 @@ fn bad_measurement_input() {
             parameters: 9
         }))
     ));
+    // a model without joints has nothing to identify
+    let mut nj = examples::cube::cube();
+    nj.joints.clear();
+    nj.sensors.clear();
+    let snj = Structure::build(&nj).unwrap();
+    let rows: Vec<_> = sim
+        .readings
+        .iter()
+        .filter(|r| r.label.branch.is_none())
+        .cloned()
+        .collect();
+    let pnj = Problem::new(&snj, &rows, None).unwrap();
+    assert!(matches!(
+        identify(&pnj, &[], &Options::default()),
+        Err(Error::Identify(IdentifyError::NoParameters))
+    ));
     let mut dup = sim.readings.clone();
     dup.push(dup[0].clone());
     assert!(matches!(

@@ -29,6 +29,9 @@ pub fn deterministic(
 ) -> Result<DeterministicEstimate, Error> {
     problem.s.check_parameters(initial)?;
     let p = problem.n_params();
+    if p == 0 {
+        return Err(IdentifyError::NoParameters.into());
+    }
     if problem.n_readings() < p {
         return Err(IdentifyError::TooFewReadings {
             readings: problem.n_readings(),

@@ -29,6 +29,8 @@ pub use deterministic::{deterministic, DeterministicEstimate};
 pub enum IdentifyError {
     #[error("no readings given")]
     NoReadings,
+    #[error("the model has no flexible joints: there are no parameters to identify")]
+    NoParameters,
     #[error(
         "{readings} readings for {parameters} parameters: the probabilistic method needs more readings than parameters"
     )]
@@ -335,6 +337,9 @@ impl<'a> Problem<'a> {
 pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> Result<Estimate, Error> {
     problem.s.check_parameters(initial)?;
     let p = problem.n_params();
+    if p == 0 {
+        return Err(IdentifyError::NoParameters.into());
+    }
     if problem.n_readings() <= p {
         return Err(IdentifyError::TooFewReadings {
             readings: problem.n_readings(),

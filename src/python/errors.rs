@@ -78,6 +78,7 @@ pub fn to_py(e: Error) -> PyErr {
             Error::Identify(i) => match i {
                 IdentifyError::NotIdentifiable { .. } => raise("IdentifiabilityError", msg, &[]),
                 IdentifyError::NoReadings
+                | IdentifyError::NoParameters
                 | IdentifyError::TooFewReadings { .. }
                 | IdentifyError::MissingSigma { .. }
                 | IdentifyError::UnknownCase { .. }
