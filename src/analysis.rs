@@ -101,7 +101,7 @@ fn check_not_near_singular(s: &Structure, t: &[(usize, usize, f64)], U: &Mat<f64
             .fold(0.0f64, |acc, (res, m)| {
                 acc.max(res / (m + fnorm).max(f64::MIN_POSITIVE))
             });
-        if !(worst < 1e-6) {
+        if worst.is_nan() || worst >= 1e-6 {
             let g = s
                 .free
                 .iter()

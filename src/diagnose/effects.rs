@@ -106,6 +106,10 @@ pub struct Candidate {
 
 /// Per-element right-hand sides for one column: (global DOF, case) -> value.
 type Rhs = Vec<(usize, usize, f64)>;
+/// A structural candidate before solving: family, location, nodes, parameter names, columns.
+type StructCol = (Family, String, Vec<u64>, Vec<String>, Vec<Rhs>);
+/// Per section: member-stiffness columns, shear columns, nodes.
+type SectionCols = (Vec<Rhs>, Vec<Rhs>, Vec<u64>);
 
 fn add_matrix_action(rhs: &mut Rhs, dofs: &[usize], B: &[Vec<f64>], U: &Mat<f64>, scale: f64) {
     // rhs -= scale * B u_e, for every case
@@ -124,17 +128,18 @@ fn mat12_rows(m: &Mat12) -> Vec<Vec<f64>> {
 }
 
 /// Enumerate the whole library for the baseline.
+#[allow(clippy::needless_range_loop)] // 12x12 element algebra reads best with indices
 pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
     let s = b.s;
     let U = &b.U;
-    let mut struct_cols: Vec<(Family, String, Vec<u64>, Vec<String>, Vec<Rhs>)> = vec![];
+    let mut struct_cols: Vec<StructCol> = vec![];
     let sections: HashMap<&str, &crate::frame::model::Section> =
         s.model.sections.iter().map(|x| (x.id.as_str(), x)).collect();
     let elem_section: HashMap<u64, &str> = s.model.elements.iter().map(|e| (e.id, e.section.as_str())).collect();
 
     // Member stiffness (EA, GJ, EIz', EIy') and shear (Φy', Φz') per member and per section.
     let part_names = ["EA", "GJ", "EIz", "EIy"];
-    let mut by_section: BTreeMap<&str, (Vec<Rhs>, Vec<Rhs>, Vec<u64>)> = BTreeMap::new();
+    let mut by_section: BTreeMap<&str, SectionCols> = BTreeMap::new();
     for e in &s.elements {
         let sec = sections[elem_section[&e.id]];
         let parts = k_local_parts(sec, e.L);

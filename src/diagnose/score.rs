@@ -76,7 +76,7 @@ pub fn score(index: usize, Cw: &Mat<f64>, Q: &Mat<f64>, r: &Mat<f64>, prior: f64
         log_bayes_factor: 0.0,
         status,
     };
-    if !(cnorm > 0.0) || !cnorm.is_finite() {
+    if cnorm.is_nan() || cnorm <= 0.0 || !cnorm.is_finite() {
         return empty(Status::NoSensitivity);
     }
     let F = MC.transpose() * &MC;

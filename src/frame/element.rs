@@ -177,6 +177,7 @@ pub fn axes(xi: [f64; 3], xj: [f64; 3], vecxz: Option<[f64; 3]>, alpha: f64) -> 
 }
 
 /// Global element stiffness K_e = Tᵀ k T with T = diag(λ, λ, λ, λ).
+#[allow(clippy::needless_range_loop)] // block-structured index algebra
 pub fn k_global(k: &Mat12, lam: &Frame3) -> Mat12 {
     // kT = k * T, then Tᵀ (kT); block structure keeps it to 3x3 products.
     let t = |i: usize, j: usize| -> f64 {

@@ -45,7 +45,10 @@ pub struct Estimate {
 }
 
 /// Scaled information matrix D Jᵀ V_m⁻¹ J D (D = diag |k|) and the whitened Jacobian.
-pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Result<(Mat<f64>, Mat<f64>, Vec<f64>), Error> {
+/// (scaled information matrix, whitened Jacobian, model response at the readings)
+type Information = (Mat<f64>, Mat<f64>, Vec<f64>);
+
+pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Result<Information, Error> {
     let (h, J) = problem.response_and_jacobian(k, true)?;
     let Jw = problem.whiten(J.expect("requested"));
     let p = k.len();
@@ -68,7 +71,7 @@ pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error
     let p = k.len();
     let (lo, hi) = (s[0], s[p - 1]);
     let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
-    if !(ratio > 1e-13) {
+    if ratio.is_nan() || ratio <= 1e-13 {
         let v = eig.U().col(0);
         let mut terms: Vec<(f64, usize)> = (0..p).map(|i| (v[i], i)).filter(|(c, _)| c.abs() > 0.2).collect();
         terms.sort_by(|a, b| b.0.abs().partial_cmp(&a.0.abs()).unwrap());

@@ -346,7 +346,7 @@ impl PyCondensed {
     }
 }
 
-fn readings_in(rows: Vec<(String, u64, Option<u64>, String, f64, Option<f64>)>) -> PyResult<Vec<io::Reading>> {
+fn readings_in(rows: Vec<Row>) -> PyResult<Vec<io::Reading>> {
     rows.into_iter()
         .enumerate()
         .map(|(i, (case, node, branch, dof, value, sigma))| {
@@ -371,6 +371,8 @@ fn readings_in(rows: Vec<(String, u64, Option<u64>, String, f64, Option<f64>)>) 
 }
 
 type Row = (String, u64, Option<u64>, String, f64, Option<f64>);
+/// (rows, V_m, exact values)
+type Simulated<'py> = (Vec<Row>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
 
 fn readings_out(rows: &[io::Reading]) -> Vec<Row> {
     rows.iter()
@@ -403,7 +405,7 @@ fn simulate<'py>(
     bias: f64,
     reference: bool,
     cases: Option<usize>,
-) -> PyResult<(Vec<Row>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<Simulated<'py>> {
     let params = model.params_in(parameters)?;
     let labels: Vec<DofLabel> = sensors.iter().map(label_in).collect::<PyResult<_>>()?;
     let opts = crate::simulate::SimulateOptions {
