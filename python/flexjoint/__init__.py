@@ -22,7 +22,7 @@ from .errors import (
 )
 from .frame import EXAMPLES, example, info, load
 from .identify import deterministic, identify, result_json
-from .simulate import Measurements, simulate
+from .simulate import Measurements, read_csv, simulate, write_csv
 
 __all__ = [
     "EXAMPLES",
@@ -47,10 +47,12 @@ __all__ = [
     "info",
     "load",
     "mdse",
+    "read_csv",
     "report_html",
     "responses_csv",
     "result_json",
     "simulate",
     "solve",
     "with_joint_model",
+    "write_csv",
 ]

@@ -86,3 +86,5 @@ def diagnose(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
              families: Sequence[str] | None = None,
              custom: Sequence[tuple[str, F64]] | None = None) -> str:
     """The diagnosis report as JSON text."""
+def read_readings(path: str) -> list[Row]:
+    """Parse a readings CSV file; errors name the file and line."""

@@ -64,13 +64,37 @@ def _sensors(model, spec: str):
         return model.sensor_set("away")
     if spec in model.sensor_set_names():
         return model.sensor_set(spec)
+    import os
+
+    from .errors import FileFormatError, InputError
+
+    if not os.path.exists(spec):
+        raise InputError(f"--sensors '{spec}' is neither a sensor set (joint, all, "
+                         f"{', '.join(model.sensor_set_names())}) nor a file")
     labels = []
     with open(spec, encoding="utf-8") as f:
-        rows = [ln.strip() for ln in f if ln.strip() and not ln.startswith("#")]
-    for ln in rows[1:]:  # header node,branch,dof
-        node, branch, dof = [x.strip() for x in ln.split(",")]
-        labels.append((int(node), int(branch) if branch else None, dof))
+        lines = list(enumerate(f, start=1))
+    body = [(i, ln.strip()) for i, ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
+    for i, ln in body[1:]:  # header node,branch,dof
+        parts = [x.strip() for x in ln.split(",")]
+        try:
+            node, branch, dof = parts
+            labels.append((int(node), int(branch) if branch else None, dof))
+        except ValueError:
+            raise FileFormatError(f"{spec}, line {i}: expected 'node,branch,dof' (branch may be empty), "
+                                  f"found '{ln}'") from None
     return labels
+
+
+def _load_measurements(args):
+    """MEAS.csv with its covariance (--covariance, else MEAS.cov.csv when present), saying which."""
+    meas = read_csv(args.meas, covariance=args.covariance or "auto")
+    if meas.covariance_source:
+        print(f"note: covariance V_m from {meas.covariance_source}")
+    else:
+        print("note: no covariance file: V_m is diagonal from the sigma column (rotations measured "
+              "absolutely; with the reference-point scheme the error bars would be far smaller)")
+    return meas
 
 
 def _cmd_simulate(args) -> int:
@@ -84,7 +108,6 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_identify(args) -> int:
-    import os
 
     from .compare import with_joint_model
 
@@ -95,10 +118,8 @@ def _cmd_identify(args) -> int:
         print(f"note: joints identified with the {args.joint_model} model (the model file says "
               f"{sorted({j['model'] for j in info['joints']})}); initial parameters converted by least squares "
               "on the reduced joint stiffness")
-    cov = args.covariance
-    if cov is None and args.meas.endswith(".csv") and os.path.exists(args.meas[:-4] + ".cov.csv"):
-        cov = args.meas[:-4] + ".cov.csv"
-    meas = read_csv(args.meas, covariance=cov)
+    meas = _load_measurements(args)
+    cov = meas.covariance_source
     initial = [k * args.initial for k in model.nominal_parameters()]
     res = _identify(model, meas, initial=initial, schedule=args.schedule)
     doc = result_json(model, res)
@@ -125,6 +146,9 @@ def _cmd_compare(args) -> int:
     from . import compare as cmp
 
     model = frame.load(args.model)
+    kinds = [next(iter(cmp.read_result(f).values()))[0] for f in (args.result_a, args.result_b)]
+    if kinds == ["uncoupled", "coupled"]:
+        print("note: RESULT_A is uncoupled and RESULT_B coupled; the complex (coupled) model is expected first")
     if args.level == "joint":
         info = frame.info(model)
         n = len(info["joints"][0]["branches"])
@@ -147,15 +171,11 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_diagnose(args) -> int:
-    import os
 
     from .diagnose import diagnose, report_html
 
     model = frame.load(args.model)
-    cov = args.covariance
-    if cov is None and args.meas.endswith(".csv") and os.path.exists(args.meas[:-4] + ".cov.csv"):
-        cov = args.meas[:-4] + ".cov.csv"
-    meas = read_csv(args.meas, covariance=cov)
+    meas = _load_measurements(args)
     rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo)
     with open(args.out, "w", encoding="utf-8") as f:
         json.dump(rep, f, indent=1)
@@ -201,78 +221,97 @@ def _cmd_demo(args) -> int:
     start = [1.5 * k for k in model.nominal_parameters()]
     res = _identify(model, meas, initial=start)
     det = _deterministic(model, meas, initial=start)
-    print(f"  {'parameter':10s} {'deterministic':>14s} {'probabilistic':>14s} {'std %':>7s}   (x 1e4 N*m)")
+    truth = model.nominal_parameters()[0]
+    print(f"  {'parameter':10s} {'true':>8s} {'deterministic':>14s} {'probabilistic':>14s} {'std %':>7s}   (x 1e4 N*m)")
     for i, name in enumerate(model.joint_parameter_names(0)):
         v, s_ = res["values"][i], res["std"][i]
-        print(f"  {name:10s} {det['values'][i] / 1e4:14.4f} {v / 1e4:14.4f} {100 * s_ / v:7.2f}")
+        print(f"  {name:10s} {truth[i] / 1e4:8.4f} {det['values'][i] / 1e4:14.4f} {v / 1e4:14.4f} {100 * s_ / v:7.2f}")
     print(f"chi2 = {res['chi2']:.2f} on {res['dof']} dof, {res['iterations']} iterations, converged: {res['converged']}; "
-          f"deterministic: {len(det['selected'])} readings, square solve")
+          f"the deterministic approach solves exactly {len(det['selected'])} readings (as many as springs), "
+          "so their noise goes straight into the estimates; the probabilistic one weighs all "
+          f"{len(meas.rows)} readings")
     return 0
 
 
 def _cmd_reproduce(args) -> int:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        from .errors import InputError
+
+        raise InputError("reproduce draws its figures with matplotlib: pip install 'flexjoint[plot]'") from None
     from . import reproduce
 
     return reproduce.main(args)
 
 
+def _command(sub, name: str, **kw) -> argparse.ArgumentParser:
+    """A subcommand whose --help shows every default."""
+    return sub.add_parser(name, formatter_class=argparse.ArgumentDefaultsHelpFormatter, **kw)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="flexjoint", description=__doc__)
+    p = argparse.ArgumentParser(prog="flexjoint", description="flexjoint: identify flexible-joint stiffness in "
+                                "space-frame models from static measurements. MODEL is a model file or a bundled "
+                                "example's name (cube, car).")
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("info", help="print model counts")
-    s.add_argument("model")
+    s = _command(sub, "info", help="print model counts")
+    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
     s.add_argument("--json", action="store_true", help="print a JSON object")
     s.set_defaults(func=_cmd_info)
-    s = sub.add_parser("solve", help="static solve; write the responses CSV")
-    s.add_argument("model")
+    s = _command(sub, "solve", help="static solve; write the responses CSV")
+    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
     s.add_argument("--out", help="CSV file to write (stdout when omitted)")
     s.add_argument("--sensors", help="sensor-set name (every DOF when omitted)")
     s.set_defaults(func=_cmd_solve)
-    s = sub.add_parser("export", help="write a bundled example as a model file")
+    s = _command(sub, "export", help="write a bundled example as a model file")
     s.add_argument("name", choices=frame.EXAMPLES)
     s.add_argument("--out", required=True)
     s.set_defaults(func=_cmd_export)
-    s = sub.add_parser("simulate", help="simulate noisy measurements (section V)")
-    s.add_argument("model")
-    s.add_argument("--noise", type=float, default=0.05, help="relative sigma (default 0.05)")
+    s = _command(sub, "simulate", help="simulate noisy measurements (section V)")
+    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
+    s.add_argument("--noise", type=float, default=0.05,
+                   help="relative sigma; a floor of 1e-3 x the largest response of the same kind keeps zero "
+                        "responses from getting zero sigma, so --noise 0 still adds that floor")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--bias", type=float, default=1.0, help="true loads = nominal x BIAS")
-    s.add_argument("--sensors", default="joint", help="joint | all | a sensor-set name | a CSV node,branch,dof")
+    s.add_argument("--sensors", default="joint", help="joint (the joint's DOFs) | all (the 'away' set: joint plus the branches' far ends) | "
+                        "a sensor-set name | a CSV file with the header node,branch,dof")
     s.add_argument("--cases", type=int, help="use the first N load cases")
     s.add_argument("--no-reference", action="store_true", help="measure every rotation absolutely")
     s.add_argument("--out", required=True)
     s.set_defaults(func=_cmd_simulate)
-    s = sub.add_parser("identify", help="identify joint parameters from measurements (section IV)")
-    s.add_argument("model")
+    s = _command(sub, "identify", help="identify joint parameters from measurements (section IV)")
+    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
     s.add_argument("meas")
     s.add_argument("--joint-model", choices=["uncoupled", "coupled"])
     s.add_argument("--schedule", default="combined", choices=["combined", "newton", "fixed-point"])
     s.add_argument("--initial", type=float, default=1.0, help="start at nominal x FACTOR")
-    s.add_argument("--covariance", help="dense V_m CSV (default: MEAS.cov.csv when present)")
+    s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")
     s.add_argument("--out", required=True)
     s.set_defaults(func=_cmd_identify)
-    s = sub.add_parser("compare", help="compare two identified joint models by the MDSE load (section VII)")
-    s.add_argument("model")
+    s = _command(sub, "compare", help="compare two identified joint models by the MDSE load (section VII)")
+    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
     s.add_argument("result_a", help="RESULT.json of the complex (coupled) model")
     s.add_argument("result_b", help="RESULT.json of the simple (uncoupled) model")
     s.add_argument("--level", default="joint", choices=["joint", "assembly"])
     s.add_argument("--loaded", default="far-ends", help="assembly level: far-ends or a sensor-set name")
     s.add_argument("--out", help="JSON file to write (printed when omitted)")
     s.set_defaults(func=_cmd_compare)
-    s = sub.add_parser("diagnose", help="diagnose the sim-to-real gap: where, which effect, how far it shrinks")
-    s.add_argument("model")
+    s = _command(sub, "diagnose", help="diagnose the sim-to-real gap: where, which effect, how far it shrinks")
+    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
     s.add_argument("meas")
     s.add_argument("--out", required=True, help="REPORT.json")
     s.add_argument("--html", help="also write a self-contained HTML report")
-    s.add_argument("--covariance", help="dense V_m CSV (default: MEAS.cov.csv when present)")
+    s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")
     s.add_argument("--alpha", type=float, default=0.05)
     s.add_argument("--draws", type=int, default=2000, help="Monte Carlo draws for the calibration")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--no-loo", action="store_true", help="skip leave-one-load-case-out prediction")
     s.set_defaults(func=_cmd_diagnose)
-    s = sub.add_parser("demo", help="run the main job on the bundled cube")
+    s = _command(sub, "demo", help="run the main job on the bundled cube")
     s.set_defaults(func=_cmd_demo)
-    s = sub.add_parser("reproduce", help="reproduce the paper's tables and figures (sections VI-VII)")
+    s = _command(sub, "reproduce", help="reproduce the paper's tables and figures (sections VI-VII)")
     s.add_argument("study", choices=["cube", "car", "bias", "coupling"])
     s.add_argument("--out", required=True, help="directory for the Markdown/CSV tables and PNG plots")
     s.add_argument("--seed", type=int, default=1)
@@ -286,6 +325,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except FlexjointError as e:
+        print(f"flexjoint: error: {type(e).__name__}: {e}", file=sys.stderr)
+        return 2
+    except (OSError, ValueError) as e:  # files that cannot be opened or written, malformed JSON
         print(f"flexjoint: error: {type(e).__name__}: {e}", file=sys.stderr)
         return 2
 

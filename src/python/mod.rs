@@ -612,6 +612,12 @@ fn diagnose<'py>(
     Ok(serde_json::to_string(&rep).expect("report serializes"))
 }
 
+/// Parse a readings CSV file (`case,node,branch,dof,value,sigma`) with file and line in errors.
+#[pyfunction]
+fn read_readings(path: &str) -> PyResult<Vec<Row>> {
+    Ok(readings_out(&io::read_readings(path).map_err(to_py)?))
+}
+
 fn kind_in(kind: &str) -> PyResult<crate::frame::model::JointModelKind> {
     match kind {
         "uncoupled" => Ok(crate::frame::model::JointModelKind::Uncoupled),
@@ -710,6 +716,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add_function(wrap_pyfunction!(deterministic, m)?)?;
+    m.add_function(wrap_pyfunction!(read_readings, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose, m)?)?;
     m.add_function(wrap_pyfunction!(mdse, m)?)?;
     m.add_function(wrap_pyfunction!(mdse_flexibility, m)?)?;

@@ -105,3 +105,30 @@ def test_bad_measurements():
     one = fj.simulate(m, "joint", cases=1)
     with pytest.raises(fj.IdentifiabilityError, match="J7"):
         fj.identify(m, one)
+
+
+def test_cli_reports_file_problems_with_file_and_line(tmp_path):
+    meas = tmp_path / "m.csv"
+    assert _cli("simulate", "cube", "--cases", "3", "--out", str(meas)).returncode == 0
+    lines = meas.read_text().splitlines()
+    bad = tmp_path / "bad.csv"
+    # two comment/blank lines on top: the bad value is on file line 6
+    body = ["# measured 2026-12-13", ""] + lines
+    f = body[5].split(",")
+    f[4] = "abc"
+    body[5] = ",".join(f)
+    bad.write_text("\n".join(body) + "\n")
+    r = _cli("identify", "cube", str(bad), "--out", str(tmp_path / "r.json"))
+    assert r.returncode == 2 and "bad.csv, line 6" in r.stderr and "abc" in r.stderr
+    r = _cli("simulate", "cube", "--sensors", "jiont", "--out", str(tmp_path / "x.csv"))
+    assert r.returncode == 2 and "neither a sensor set" in r.stderr
+    r = _cli("export", "cube", "--out", str(tmp_path / "no" / "dir.json"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    # a covariance that belongs to other readings is refused, not used silently
+    cov = tmp_path / "m.cov.csv"
+    V = np.loadtxt(cov, delimiter=",")
+    np.savetxt(cov, 4 * V, delimiter=",")
+    r = _cli("identify", "cube", str(meas), "--out", str(tmp_path / "r.json"))
+    assert r.returncode == 2 and "disagrees with the sigma" in r.stderr
+    m = fj.read_csv(str(meas), covariance=None)
+    assert m.V_m is None and len(m.rows) == 36
