@@ -10,7 +10,7 @@
 
 use crate::condense::condense;
 use crate::frame::Structure;
-use crate::linalg::dense_llt;
+use crate::linalg::{dense_llt, dense_llt_checked};
 use crate::Error;
 use faer::linalg::solvers::Solve;
 use faer::{Mat, MatRef, Side};
@@ -38,6 +38,8 @@ pub enum CompareError {
     NotPositiveDefinite { which: &'static str, pivot: usize },
     #[error("no loaded DOFs given for the assembly-level comparison")]
     NoLoadedDofs,
+    #[error("empty stiffness matrices (0x0): nothing to compare")]
+    Empty,
 }
 
 /// The MDSE load and the energies under it.
@@ -88,6 +90,9 @@ fn flexibility(which: &'static str, K: MatRef<'_, f64>) -> Result<Mat<f64>, Comp
 /// MDSE on two stiffness matrices of the same DOFs.
 pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mdse, CompareError> {
     let n = K_complex.nrows();
+    if n == 0 {
+        return Err(CompareError::Empty);
+    }
     check_spd("complex", K_complex, n)?;
     check_spd("simple", K_simple, n)?;
     let Cc = flexibility("complex", K_complex)?;
@@ -138,7 +143,7 @@ pub fn assembly_flexibility(s: &Structure, loaded: &[usize], params: Option<&[Ve
         }
         None => c.K_R.clone(),
     };
-    let llt = dense_llt(K.as_ref()).map_err(|e| Error::from(s.mechanism(c.retained[e.index])))?;
+    let llt = dense_llt_checked(K.as_ref()).map_err(|e| Error::from(s.mechanism(c.retained[e.index])))?;
     let pos: Vec<usize> = loaded
         .iter()
         .map(|g| c.retained.iter().position(|r| r == g).expect("retained"))

@@ -8,7 +8,7 @@
 #![allow(non_snake_case)]
 
 use crate::frame::{FrameError, Structure};
-use crate::linalg::dense_llt;
+use crate::linalg::dense_llt_checked;
 use crate::Error;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
@@ -195,7 +195,7 @@ impl Condensed {
 
     pub(crate) fn solve_unchecked(&self, s: &Structure, params: &[Vec<f64>]) -> Result<Mat<f64>, Error> {
         let K = self.K_overall(s, params);
-        let llt = dense_llt(K.as_ref()).map_err(|e| Error::from(s.mechanism(self.retained[e.index])))?;
+        let llt = dense_llt_checked(K.as_ref()).map_err(|e| Error::from(s.mechanism(self.retained[e.index])))?;
         Ok(llt.solve(self.F_R.as_ref()))
     }
 

@@ -68,6 +68,11 @@ impl SparseLlt {
                 scale: None,
             }),
             Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
+                // faer 0.24 reports the simplicial failure 1-based (k + 1), the supernodal one 0-based.
+                let index = match symbolic.raw() {
+                    faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Simplicial(_) => index - 1,
+                    faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Supernodal(_) => index,
+                };
                 let original = match symbolic.perm() {
                     Some(p) => p.arrays().0[index],
                     None => index,
@@ -122,6 +127,20 @@ pub(crate) fn dense_llt(A: MatRef<'_, f64>) -> Result<faer::linalg::solvers::Llt
     })
 }
 
+/// Dense Cholesky with a relative pivot test: a pivot L_ii² below 1e-13 K_ii (a nearly
+/// singular direction, e.g. an unrestrained rotation lost in round-off) is reported as not
+/// positive definite at that index, as an exactly zero pivot would be.
+pub(crate) fn dense_llt_checked(A: MatRef<'_, f64>) -> Result<faer::linalg::solvers::Llt<f64>, NotPositiveDefinite> {
+    let llt = dense_llt(A)?;
+    let L = llt.L();
+    for i in 0..A.nrows() {
+        if L[(i, i)] * L[(i, i)] <= 1e-13 * A[(i, i)].abs() {
+            return Err(NotPositiveDefinite { index: i });
+        }
+    }
+    Ok(llt)
+}
+
 /// Whether a symmetric matrix is positive definite (by attempting its Cholesky factor).
 pub fn is_positive_definite(A: MatRef<'_, f64>) -> bool {
     A.nrows() == A.ncols() && dense_llt(A).is_ok()
@@ -142,5 +161,25 @@ pub fn asymmetry(A: MatRef<'_, f64>) -> f64 {
         0.0
     } else {
         asym / scale
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pivot_indices_name_the_failing_row() {
+        // Dense and sparse (simplicial for such a small matrix) agree on the 0-based index.
+        let d = [4.0, 1.0, -1.0, 2.0];
+        let A = Mat::<f64>::from_fn(4, 4, |i, j| if i == j { d[i] } else { 0.0 });
+        assert_eq!(dense_llt(A.as_ref()).unwrap_err().index, 2);
+        let t: Vec<(usize, usize, f64)> = (0..4).map(|i| (i, i, d[i])).collect();
+        assert_eq!(SparseLlt::factor(4, &t).err().unwrap().index, 2);
+        // the last row failing must not run off the end
+        let t: Vec<(usize, usize, f64)> = (0..4).map(|i| (i, i, if i == 3 { -1.0 } else { 1.0 })).collect();
+        assert_eq!(SparseLlt::factor(4, &t).err().unwrap().index, 3);
+        let near = Mat::<f64>::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 1.0 - 1e-15 });
+        assert!(dense_llt_checked(near.as_ref()).is_err());
     }
 }

@@ -70,6 +70,12 @@ pub fn simulate(
             return Err(bad(format!("absolute noise {a} must be > 0")));
         }
     }
+    if opts.absolute.is_none() && !(opts.floor_fraction.is_finite() && opts.floor_fraction > 0.0) {
+        return Err(bad(format!(
+            "floor_fraction {} must be > 0 (it keeps zero responses from zero sigma)",
+            opts.floor_fraction
+        )));
+    }
     if !(opts.bias.is_finite() && opts.bias > 0.0) {
         return Err(bad(format!("force bias {} must be > 0", opts.bias)));
     }
@@ -80,10 +86,15 @@ pub fn simulate(
             s.n_cases()
         )));
     }
-    let dofs: Vec<usize> = sensors
+    let all: Vec<usize> = sensors
         .iter()
         .map(|l| s.dof_of("sensor", l))
         .collect::<Result<_, _>>()?;
+    // Labels tied into one DOF by rigid joint springs measure the same thing: keep the first.
+    let mut seen = std::collections::HashSet::new();
+    let keep: Vec<usize> = (0..all.len()).filter(|&i| seen.insert(all[i])).collect();
+    let sensors: Vec<DofLabel> = keep.iter().map(|&i| sensors[i]).collect();
+    let dofs: Vec<usize> = keep.iter().map(|&i| all[i]).collect();
     let U = solve(s, params)?.U;
     let mut exact = vec![];
     let mut meta = vec![];

@@ -155,3 +155,23 @@ fn wrong_format_and_bad_json() {
         "{e}"
     );
 }
+
+#[test]
+fn rotation_mechanism_is_named_without_panicking() {
+    // Node 1 held in translation only: the whole cube can rotate about it.
+    let mut m = cube();
+    m.supports[0].fixed = vec![Dof::Ux, Dof::Uy, Dof::Uz];
+    let s = Structure::build(&m).unwrap();
+    match solve(&s, &s.nominal_parameters()).unwrap_err() {
+        Error::Frame(FrameError::Mechanism { node, .. }) => assert!((1..=8).contains(&node)),
+        e => panic!("{e}"),
+    }
+}
+
+#[test]
+fn a_spring_between_tied_rotations_is_refused() {
+    let mut m = cube();
+    m.joints[0].rigid = vec!["kx12".into(), "kx23".into()];
+    m.joints[0].parameters = vec![1e4; 7];
+    assert!(matches!(build_err(&m), Error::Joint(JointError::VacuousSpring { ref name, .. }) if name == "kx31"));
+}

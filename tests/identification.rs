@@ -386,3 +386,45 @@ fn two_joints_are_identified_together() {
         assert!((v - t).abs() <= 1e-8 * t, "{v} vs {t}");
     }
 }
+
+#[test]
+fn tied_sensors_are_measured_once() {
+    let mut m = examples::cube::cube();
+    m.joints[0].rigid = vec!["kx12".into()];
+    m.joints[0].parameters = vec![1e4; 8];
+    let s = Structure::build(&m).unwrap();
+    let sens = sensors(&s, "away");
+    let sim = simulate(
+        &s,
+        &s.nominal_parameters(),
+        &sens,
+        &SimulateOptions {
+            cases: Some(10),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(sim.readings.len(), 10 * (sens.len() - 1));
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
+    // With branches 1 and 2 tied in x, kx23 and kx31 act in parallel between branch 3 and
+    // the tied pair: only their sum is determined, and the check says exactly that.
+    match identify(&p, &s.nominal_parameters(), &Options::default()) {
+        Err(Error::Identify(IdentifyError::NotIdentifiable { combination, .. })) => {
+            assert!(
+                combination.contains("J7.kx23") && combination.contains("J7.kx31"),
+                "{combination}"
+            )
+        }
+        other => panic!("expected NotIdentifiable, got {other:?}"),
+    }
+    let bad = SimulateOptions {
+        cases: Some(2),
+        relative: 0.0,
+        floor_fraction: 0.0,
+        ..Default::default()
+    };
+    assert!(simulate(&s, &s.nominal_parameters(), &sens, &bad)
+        .unwrap_err()
+        .to_string()
+        .contains("floor_fraction"));
+}

@@ -585,13 +585,17 @@ pub fn diagnose(
     let mut loo_cur = if gap_detected { loo_of(&A, &tau, &k_cur) } else { None };
     if gap_detected {
         for _ in 0..opts.max_steps {
-            let dof_cur = n - p - A.ncols();
+            let dof_cur = n.saturating_sub(p + A.ncols());
             if !steps.is_empty() && chi2_sf(chi2_cur, dof_cur) >= opts.alpha {
                 break;
             }
             let next = (0..cur_scored.len())
                 .filter(|&i| {
-                    cur_scored[i].status == Status::Testable && !adopted.contains(&i) && cur_calib[i] < opts.alpha
+                    cur_scored[i].status == Status::Testable
+                        && !adopted.contains(&i)
+                        && cur_calib[i] < opts.alpha
+                        // keep at least one degree of freedom for the χ² test after adopting it
+                        && p + A.ncols() + cands[i].C.ncols() < n
                 })
                 .min_by(|&a, &b| {
                     cur_calib[a]
@@ -609,7 +613,7 @@ pub fn diagnose(
             tau2.extend(std::iter::repeat_n(100.0 * cands[i].family.prior_scale(), qi));
             let fitx = adapt::fit(&base.problem, &A2, &tau2, &k_cur, 50)?;
             let loo_after = loo_of(&A2, &tau2, &fitx.k);
-            let dof_after = n - p - A2.ncols();
+            let dof_after = n.saturating_sub(p + A2.ncols());
             let shift: BTreeMap<String, f64> = base
                 .est
                 .names
@@ -681,7 +685,7 @@ pub fn diagnose(
             cur_scored = s1;
         }
     }
-    let dof_final = n - p - A.ncols();
+    let dof_final = n.saturating_sub(p + A.ncols());
     let p_final = chi2_sf(chi2_cur, dof_final);
     let share_total = if excess0 > 0.0 {
         (chi2 - chi2_cur) / excess0
@@ -758,7 +762,7 @@ pub fn diagnose(
         .names
         .iter()
         .enumerate()
-        .map(|(j, nm)| (nm.clone(), (base.est.values[j], base.est.std[j])))
+        .map(|(j, nm)| (nm.clone(), (finite(base.est.values[j]), finite(base.est.std[j]))))
         .collect();
     let reading_rows = (0..n)
         .map(|i| ReadingResidual {

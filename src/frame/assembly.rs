@@ -336,6 +336,30 @@ impl Structure {
             }
             compact[i] = compact[r];
         }
+        // A spring whose two rotations the ties have already joined would do nothing.
+        for (ji, j) in model.joints.iter().enumerate() {
+            let jm = &joint_models[ji];
+            if jm.kind != JointModelKind::Uncoupled {
+                continue;
+            }
+            for (name, g) in jm.names.iter().zip(&jm.G) {
+                let ends: Vec<usize> = (0..g.nrows()).filter(|&a| g[(a, a)] != 0.0).collect();
+                let dof = |a: usize| {
+                    label_index[&DofLabel {
+                        node: j.node,
+                        branch: Some(j.branches[a / 3]),
+                        dof: Dof::from_index(3 + a % 3),
+                    }]
+                };
+                if ends.len() == 2 && dsu.find(dof(ends[0])) == dsu.find(dof(ends[1])) {
+                    return Err(JointError::VacuousSpring {
+                        joint: j.id.clone(),
+                        name: name.clone(),
+                    }
+                    .into());
+                }
+            }
+        }
         let label_index: HashMap<DofLabel, usize> = label_index.into_iter().map(|(l, i)| (l, compact[i])).collect();
         let labels = new_labels;
         let n_dofs = labels.len();

@@ -9,7 +9,7 @@
 use super::covariance::IterRecord;
 use super::gauss_newton::{damped_update, objective, scaled_lstsq};
 use super::Problem;
-use crate::linalg::dense_llt;
+use crate::linalg::dense_llt_checked;
 use crate::Error;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
@@ -47,7 +47,8 @@ pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRe
     let Um = measured(problem);
     let params = problem.split(k);
     let K = problem.c.K_overall(problem.s, &params);
-    let llt = dense_llt(K.as_ref()).map_err(|e| Error::from(problem.s.mechanism(problem.c.retained[e.index])))?;
+    let llt =
+        dense_llt_checked(K.as_ref()).map_err(|e| Error::from(problem.s.mechanism(problem.c.retained[e.index])))?;
     let p = problem.n_params();
     let n = problem.n_readings();
     let mut X = Mat::<f64>::zeros(n, p);
@@ -70,8 +71,11 @@ pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRe
     let mut t = 1.0;
     for _ in 0..40 {
         let cand: Vec<f64> = k.iter().zip(&b).map(|(a, bb)| a + t * (bb - a)).collect();
-        if problem.admissible(&cand) {
-            let f = objective(problem, &cand)?;
+        if let Some(f) = problem
+            .admissible(&cand)
+            .then(|| objective(problem, &cand).ok())
+            .flatten()
+        {
             let max_relative_step = problem.relative_step(k, &cand);
             return Ok(IterRecord {
                 iteration,

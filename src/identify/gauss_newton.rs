@@ -36,8 +36,12 @@ pub(crate) fn damped_update(
     let mut t = 1.0;
     for _ in 0..40 {
         let cand: Vec<f64> = k.iter().zip(target).map(|(a, b)| a + t * (b - a)).collect();
-        if problem.admissible(&cand) {
-            let f = objective(problem, &cand)?;
+        // A trial point where K_R + K_J is numerically singular counts as inadmissible.
+        if let Some(f) = problem
+            .admissible(&cand)
+            .then(|| objective(problem, &cand).ok())
+            .flatten()
+        {
             if f.is_finite() && f <= f0 * (1.0 + 1e-12) + 1e-300 {
                 let max_relative_step = problem.relative_step(k, &cand);
                 return Ok(IterRecord {

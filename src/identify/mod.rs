@@ -15,7 +15,7 @@ pub mod gauss_newton;
 use crate::condense::{condense, Condensed};
 use crate::frame::Structure;
 use crate::io::Reading;
-use crate::linalg::dense_llt;
+use crate::linalg::{dense_llt, dense_llt_checked};
 use crate::Error;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
@@ -310,7 +310,7 @@ impl<'a> Problem<'a> {
     pub fn response_and_jacobian(&self, k: &[f64], with_jacobian: bool) -> Result<(Vec<f64>, Option<Mat<f64>>), Error> {
         let params = self.split(k);
         let K = self.c.K_overall(self.s, &params);
-        let llt = dense_llt(K.as_ref()).map_err(|e| Error::from(self.s.mechanism(self.c.retained[e.index])))?;
+        let llt = dense_llt_checked(K.as_ref()).map_err(|e| Error::from(self.s.mechanism(self.c.retained[e.index])))?;
         let U = llt.solve(self.c.F_R.as_ref());
         let h = self.gather(&U);
         if !with_jacobian {
@@ -372,16 +372,27 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         } else {
             gauss_newton::step(problem, &k, it)?
         };
-        let small_step = rec.max_relative_step < opts.step_tol;
+        let stalled = rec.damping == 0.0;
+        let small_step = rec.max_relative_step < opts.step_tol && !stalled;
         let prev = history.last().map(|h: &covariance::IterRecord| h.objective);
         k = rec.values.clone();
         let obj = rec.objective;
         history.push(rec);
+        if stalled {
+            // No admissible step lowers the objective: report it, do not call it converged.
+            notes.push(format!(
+                "iteration {it}: no admissible step lowers the objective (a parameter at the positivity \
+                 or definiteness boundary?); stopped without convergence"
+            ));
+            converged = false;
+            break;
+        }
         let flat = prev.is_some_and(|p| (p - obj).abs() <= opts.objective_tol * p.max(1e-300));
-        if small_step || flat {
-            converged = true;
+        converged = small_step || flat;
+        if converged {
             if it <= fp_steps && opts.schedule == Schedule::Combined {
-                // fixed point has settled: a Newton step will confirm and give V_b.
+                // The fixed point has settled: Newton confirms (and must converge itself).
+                fp_steps = it;
                 continue;
             }
             break;

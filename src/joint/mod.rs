@@ -35,6 +35,10 @@ pub enum JointError {
     NotPositiveDefinite { joint: String, pivot: usize, size: usize },
     #[error("joint '{joint}': unknown spring '{name}' in rigid list (springs: {known})")]
     UnknownSpring { joint: String, name: String, known: String },
+    #[error(
+        "joint '{joint}': spring {name} joins two rotations that the rigid springs already tie; declare it rigid too"
+    )]
+    VacuousSpring { joint: String, name: String },
     #[error("joint '{joint}': rigid pairs are only defined for the uncoupled model")]
     RigidInCoupled { joint: String },
     #[error("node {node} carries more than one joint ('{first}' and '{second}')")]

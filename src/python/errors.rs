@@ -69,6 +69,7 @@ pub fn to_py(e: Error) -> PyErr {
                 | JointError::NotPositiveDefinite { .. }
                 | JointError::UnknownSpring { .. }
                 | JointError::RigidInCoupled { .. }
+                | JointError::VacuousSpring { .. }
                 | JointError::TwoJointsAtNode { .. } => raise("JointError", msg, &[]),
             },
             Error::Io(i) => match i {
@@ -93,7 +94,8 @@ pub fn to_py(e: Error) -> PyErr {
                 | CompareError::NonFinite { .. }
                 | CompareError::NotSymmetric { .. }
                 | CompareError::NotPositiveDefinite { .. }
-                | CompareError::NoLoadedDofs => raise("InputError", msg, &[]),
+                | CompareError::NoLoadedDofs
+                | CompareError::Empty => raise("InputError", msg, &[]),
             },
             Error::InvalidArgument(_) => raise("InputError", msg, &[]),
         }

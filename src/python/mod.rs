@@ -657,8 +657,10 @@ fn mdse_flexibility<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let a = mat_in(&C_complex, "C_complex")?;
     let b = mat_in(&C_simple, "C_simple")?;
-    if a.nrows() != a.ncols() || a.nrows() != b.nrows() || b.nrows() != b.ncols() {
-        return Err(input_error("flexibility matrices must be square and of the same size"));
+    if a.nrows() == 0 || a.nrows() != a.ncols() || a.nrows() != b.nrows() || b.nrows() != b.ncols() {
+        return Err(input_error(
+            "flexibility matrices must be square, non-empty and of the same size",
+        ));
     }
     mdse_out(py, crate::compare::mdse_flexibility(&a, &b))
 }

@@ -78,3 +78,8 @@ def test_assembly_level_energies_order(tmp_path):
     assert out["energy_flexible"] > out["energy_complex"] > 0 and out["energy_flexible"] > out["energy_simple"]
     f = np.array(out["load"])
     assert np.isclose(np.linalg.norm(f), 1.0)
+
+
+def test_empty_matrices_are_refused():
+    with pytest.raises(fj.InputError, match="empty"):
+        fj.mdse(np.zeros((0, 0)), np.zeros((0, 0)))
