@@ -12,8 +12,17 @@ use std::hint::black_box;
 fn bench(c: &mut Criterion) {
     let s = Structure::build(&examples::by_name("car").unwrap()).unwrap();
     let sens = s.sensor_set("away").unwrap();
-    let sim = simulate(&s, &s.nominal_parameters(), &sens, &SimulateOptions { seed: 1, cases: Some(20), ..Default::default() })
-        .unwrap();
+    let sim = simulate(
+        &s,
+        &s.nominal_parameters(),
+        &sens,
+        &SimulateOptions {
+            seed: 1,
+            cases: Some(20),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let mut g = c.benchmark_group("car diagnosis (20 cases, 600 readings)");
     g.sample_size(10);
     g.bench_function("baseline identification only", |b| {
@@ -23,16 +32,29 @@ fn bench(c: &mut Criterion) {
         })
     });
     for draws in [200usize, 2000] {
-        let opts = DiagnoseOptions { draws, loo: false, max_steps: 0, ..Default::default() };
+        let opts = DiagnoseOptions {
+            draws,
+            loo: false,
+            max_steps: 0,
+            ..Default::default()
+        };
         g.bench_function(format!("screen whole library, {draws} Monte Carlo draws"), |b| {
             b.iter(|| diagnose(black_box(&s), &sim.readings, Some(sim.V_m.clone()), None, vec![], &opts).unwrap())
         });
     }
     g.finish();
-    let opts = DiagnoseOptions { draws: 200, loo: false, max_steps: 0, ..Default::default() };
+    let opts = DiagnoseOptions {
+        draws: 200,
+        loo: false,
+        max_steps: 0,
+        ..Default::default()
+    };
     let rep = diagnose(&s, &sim.readings, Some(sim.V_m.clone()), None, vec![], &opts).unwrap();
     let n: usize = rep.families.iter().map(|f| f.locations).sum();
-    println!("car library: {n} candidate locations in {} families", rep.families.len());
+    println!(
+        "car library: {n} candidate locations in {} families",
+        rep.families.len()
+    );
 }
 
 criterion_group!(benches, bench);
