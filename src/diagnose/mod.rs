@@ -18,7 +18,6 @@ use crate::analysis::{factor_restricted, postprocess};
 use crate::frame::Structure;
 use crate::identify::{identify, Estimate, Options, Problem};
 use crate::io::Reading;
-use crate::linalg::SparseLlt;
 use crate::stats::chi2_sf;
 use crate::Error;
 use effects::{Candidate, Family};
@@ -68,7 +67,11 @@ pub struct Baseline<'a> {
     /// Full displacements at k̂, n_dofs x n_model_cases.
     pub U: Mat<f64>,
     pub reactions: Mat<f64>,
-    llt: SparseLlt,
+    /// K⁻¹ e_g for every measured free DOF g (n_free x measured), from one factorization.
+    measured_inverse: Mat<f64>,
+    measured_dofs: Vec<usize>,
+    /// Per reading: its column in `measured_inverse` (None for a fixed DOF).
+    reading_slot: Vec<Option<usize>>,
     pub h: Vec<f64>,
     pub sigma: Vec<f64>,
     pub reading_dof: Vec<usize>,
@@ -76,29 +79,32 @@ pub struct Baseline<'a> {
 }
 
 impl Baseline<'_> {
-    /// Solve K δU = rhs for each column's right-hand sides (global DOF, case, value) and
-    /// gather the readings: one column of dh/dd per entry.
+    /// dh/dd for each column's right-hand sides (global DOF, case, value): the readings of
+    /// K⁻¹ rhs. K is symmetric, so a reading of K⁻¹ rhs is zᵀ rhs with z = K⁻¹ e_reading:
+    /// `measured_inverse` holds those z for the measured DOFs (one solve per measured DOF,
+    /// done once), and every candidate column then costs a sparse dot product, not a solve.
     pub fn solve_columns(&self, cols: &[Vec<(usize, usize, f64)>]) -> Mat<f64> {
         let s = self.s;
         let nc = s.n_cases();
-        let nf = s.n_free();
-        let mut rhs = Mat::<f64>::zeros(nf, cols.len() * nc);
+        let nd = self.measured_dofs.len();
+        let mut out = Mat::<f64>::zeros(self.h.len(), cols.len());
+        let mut y = vec![0.0f64; nc * nd];
         for (q, col) in cols.iter().enumerate() {
+            y.iter_mut().for_each(|v| *v = 0.0);
             for &(g, c, v) in col {
                 if let Some(a) = s.free_index[g] {
-                    rhs[(a, q * nc + c)] += v;
+                    for d in 0..nd {
+                        y[c * nd + d] += self.measured_inverse[(a, d)] * v;
+                    }
+                }
+            }
+            for i in 0..self.h.len() {
+                if let Some(d) = self.reading_slot[i] {
+                    out[(i, q)] = y[self.reading_case[i] * nd + d];
                 }
             }
         }
-        if nf > 0 && !cols.is_empty() {
-            self.llt.solve_in_place(rhs.as_mut());
-        }
-        Mat::from_fn(self.h.len(), cols.len(), |i, q| {
-            match s.free_index[self.reading_dof[i]] {
-                Some(a) => rhs[(a, q * nc + self.reading_case[i])],
-                None => 0.0,
-            }
-        })
+        out
     }
 }
 
@@ -322,6 +328,25 @@ pub fn diagnose(
         .map(|i| (0..=i).map(|j| L[(i, j)] * L[(i, j)]).sum::<f64>().sqrt())
         .collect();
     let V = L * L.transpose();
+    // z = K⁻¹ e_g for each measured free DOF: the only solves the whole library needs.
+    let mut measured_dofs: Vec<usize> = reading_dof
+        .iter()
+        .copied()
+        .filter(|&g| s.free_index[g].is_some())
+        .collect();
+    measured_dofs.sort_unstable();
+    measured_dofs.dedup();
+    let mut measured_inverse = Mat::<f64>::zeros(s.n_free(), measured_dofs.len());
+    for (d, &g) in measured_dofs.iter().enumerate() {
+        measured_inverse[(s.free_index[g].expect("free"), d)] = 1.0;
+    }
+    if !measured_dofs.is_empty() {
+        llt.solve_in_place(measured_inverse.as_mut());
+    }
+    let reading_slot = reading_dof
+        .iter()
+        .map(|g| measured_dofs.binary_search(g).ok())
+        .collect();
     let base = Baseline {
         s,
         problem,
@@ -329,7 +354,9 @@ pub fn diagnose(
         params,
         U: sol.U,
         reactions: sol.reactions,
-        llt,
+        measured_inverse,
+        measured_dofs,
+        reading_slot,
         h,
         sigma,
         reading_dof,

@@ -150,15 +150,23 @@ pub fn null_min_p(scored: &[Scored], Q: &Mat<f64>, n: usize, draws: usize, seed:
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let Z = Mat::<f64>::from_fn(n, draws, |_, _| StandardNormal.sample(&mut rng));
     let R = project(Q, &Z);
-    let mut minp = vec![1.0f64; draws];
+    // p = P(χ²_k > T) falls with T for each k, so per draw only the largest T of each rank
+    // matters: one survival-function evaluation per rank and draw instead of per candidate.
+    let mut max_t: std::collections::BTreeMap<usize, Vec<f64>> = std::collections::BTreeMap::new();
     for sc in scored.iter().filter(|s| s.status == Status::Testable) {
         let WR = &sc.W * &R;
-        for d in 0..draws {
+        let best = max_t.entry(sc.rank).or_insert_with(|| vec![0.0; draws]);
+        for (d, b) in best.iter_mut().enumerate() {
             let t: f64 = (0..WR.nrows()).map(|i| WR[(i, d)] * WR[(i, d)]).sum();
-            let p = chi2_sf(t, sc.rank);
-            if p < minp[d] {
-                minp[d] = p;
+            if t > *b {
+                *b = t;
             }
+        }
+    }
+    let mut minp = vec![1.0f64; draws];
+    for (&k, best) in &max_t {
+        for (m, &t) in minp.iter_mut().zip(best) {
+            *m = m.min(chi2_sf(t, k));
         }
     }
     minp.sort_by(|a, b| a.total_cmp(b));
