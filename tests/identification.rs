@@ -14,6 +14,19 @@ fn sensors(s: &Structure, set: &str) -> Vec<flexjoint::DofLabel> {
     s.sensor_set(set).unwrap()
 }
 
+/// The cube, its true springs, and 5%-noise reference-point readings of the joint's DOFs
+/// (seed 0) for the first `cases` load cases.
+fn cube_joint_data(cases: usize) -> (Structure, Vec<Vec<f64>>, flexjoint::simulate::Simulated) {
+    let s = Structure::build(&examples::cube::cube()).unwrap();
+    let truth = s.nominal_parameters();
+    let opts = SimulateOptions {
+        cases: Some(cases),
+        ..Default::default()
+    };
+    let sim = simulate(&s, &truth, &sensors(&s, "joint"), &opts).unwrap();
+    (s, truth, sim)
+}
+
 fn coupled_cube() -> Model {
     let mut m = examples::cube::cube();
     m.joints[0].model = JointModelKind::Coupled;
@@ -166,10 +179,7 @@ fn force_bias_does_not_average_out() {
         rows.push((mean_err, mean_std, e.chi2 / e.dof as f64));
     }
     for (err, std, red) in &rows {
-        assert!(
-            *err > 0.05 && *err > 3.0 * std / 3.0,
-            "mean error {err}, mean std {std}"
-        );
+        assert!(*err > 0.05 && *err > *std, "mean error {err}, mean std {std}");
         assert!(*red > 2.0, "reduced chi2 {red} should reveal the model error");
     }
     assert!(rows[1].0 > 0.5 * rows[0].0, "bias shrank: {rows:?}");
@@ -178,18 +188,7 @@ fn force_bias_does_not_average_out() {
 
 #[test]
 fn bad_measurement_input() {
-    let s = Structure::build(&examples::cube::cube()).unwrap();
-    let truth = s.nominal_parameters();
-    let sim = simulate(
-        &s,
-        &truth,
-        &sensors(&s, "joint"),
-        &SimulateOptions {
-            cases: Some(2),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let (s, truth, sim) = cube_joint_data(2);
     let mut r = sim.readings.clone();
     r[0].label.node = 77;
     assert!(Problem::new(&s, &r, None)
@@ -251,18 +250,7 @@ fn bad_measurement_input() {
 
 #[test]
 fn unmeasured_joint_dof_falls_back_to_newton_and_says_so() {
-    let s = Structure::build(&examples::cube::cube()).unwrap();
-    let truth = s.nominal_parameters();
-    let sim = simulate(
-        &s,
-        &truth,
-        &sensors(&s, "joint"),
-        &SimulateOptions {
-            cases: Some(10),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let (s, truth, sim) = cube_joint_data(10);
     let keep: Vec<usize> = (0..sim.readings.len())
         .filter(|&i| !(sim.readings[i].label.branch == Some(11) && sim.readings[i].label.dof == flexjoint::Dof::Rz))
         .collect();
@@ -278,19 +266,7 @@ fn unmeasured_joint_dof_falls_back_to_newton_and_says_so() {
 fn unidentifiable_design_names_the_parameters() {
     // One load case: per rotation component the three branch equations sum to zero (joint
     // moment equilibrium), so 12 readings carry at most 6 independent equations for 9 springs.
-    let s = Structure::build(&examples::cube::cube()).unwrap();
-    let truth = s.nominal_parameters();
-    let sens = sensors(&s, "joint");
-    let sim = simulate(
-        &s,
-        &truth,
-        &sens,
-        &SimulateOptions {
-            cases: Some(1),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let (s, truth, sim) = cube_joint_data(1);
     let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
     match identify(&p, &truth, &Options::default()) {
         Err(Error::Identify(IdentifyError::NotIdentifiable { combination, .. })) => {
@@ -303,18 +279,7 @@ fn unidentifiable_design_names_the_parameters() {
 
 #[test]
 fn deterministic_square_solve_recovers_exact_data() {
-    let s = Structure::build(&examples::cube::cube()).unwrap();
-    let truth = s.nominal_parameters();
-    let sim = simulate(
-        &s,
-        &truth,
-        &sensors(&s, "joint"),
-        &SimulateOptions {
-            cases: Some(3),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let (s, _, sim) = cube_joint_data(3);
     let exact: Vec<_> = sim
         .readings
         .iter()

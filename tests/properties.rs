@@ -153,6 +153,19 @@ fn condensed_solution_equals_full_solution() {
     }
 }
 
+/// Global DOF of branch `branch`'s rz at the cube's joint node 7.
+fn rz_at_7(s: &Structure, branch: u64) -> usize {
+    s.dof_of(
+        "t",
+        &flexjoint::DofLabel {
+            node: 7,
+            branch: Some(branch),
+            dof: flexjoint::Dof::Rz,
+        },
+    )
+    .unwrap()
+}
+
 #[test]
 fn rigid_pair_ties_the_two_rotations() {
     let mut m = examples::cube::cube();
@@ -161,41 +174,14 @@ fn rigid_pair_ties_the_two_rotations() {
     let s = Structure::build(&m).unwrap();
     assert_eq!(s.n_dofs(), 53);
     let U = solve(&s, &s.nominal_parameters()).unwrap().U;
-    let g6 = s
-        .dof_of(
-            "t",
-            &flexjoint::DofLabel {
-                node: 7,
-                branch: Some(6),
-                dof: flexjoint::Dof::Rz,
-            },
-        )
-        .unwrap();
-    let g7 = s
-        .dof_of(
-            "t",
-            &flexjoint::DofLabel {
-                node: 7,
-                branch: Some(7),
-                dof: flexjoint::Dof::Rz,
-            },
-        )
-        .unwrap();
+    let g6 = rz_at_7(&s, 6);
+    let g7 = rz_at_7(&s, 7);
     assert_eq!(g6, g7);
     // very stiff spring converges to the tie
     let mut m2 = examples::cube::cube();
     m2.joints[0].parameters[2] = 1e12;
     let s2 = Structure::build(&m2).unwrap();
     let U2 = solve(&s2, &s2.nominal_parameters()).unwrap().U;
-    let h = s2
-        .dof_of(
-            "t",
-            &flexjoint::DofLabel {
-                node: 7,
-                branch: Some(6),
-                dof: flexjoint::Dof::Rz,
-            },
-        )
-        .unwrap();
+    let h = rz_at_7(&s2, 6);
     assert!((U2[(h, 0)] - U[(g6, 0)]).abs() < 1e-5 * U[(g6, 0)].abs().max(1e-12));
 }

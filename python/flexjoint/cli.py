@@ -146,15 +146,19 @@ def _cmd_compare(args) -> int:
     from . import compare as cmp
 
     model = frame.load(args.model)
-    kinds = [next(iter(cmp.read_result(f).values()))[0] for f in (args.result_a, args.result_b)]
+    docs = []
+    for path in (args.result_a, args.result_b):  # each file read once
+        with open(path, encoding="utf-8") as f:
+            docs.append(json.load(f))
+    kinds = [next(iter(cmp.read_result(d).values()))[0] for d in docs]
     if kinds == ["uncoupled", "coupled"]:
         print("note: RESULT_A is uncoupled and RESULT_B coupled; the complex (coupled) model is expected first")
     if args.level == "joint":
         info = frame.info(model)
         n = len(info["joints"][0]["branches"])
-        out = cmp.joint_level(args.result_a, args.result_b, n, model=model)
+        out = cmp.joint_level(docs[0], docs[1], n, model=model)
     else:
-        out = cmp.assembly_level(model, args.result_a, args.result_b, loaded=args.loaded)
+        out = cmp.assembly_level(model, docs[0], docs[1], loaded=args.loaded)
     print(f"MDSE ({out['level']} level): dominant component {out['dominant']}, eigenvalue {out['eigenvalue']:.4e}")
     print(f"  energy (1/2 F^T K^-1 F, Eq. 12b): complex {out['energy_complex']:.4e}, simple {out['energy_simple']:.4e}"
           f" N*m ({100 * out['relative_difference']:.1f}% difference)")

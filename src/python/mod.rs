@@ -37,16 +37,25 @@ pub struct PyModel {
     s: Arc<Structure>,
 }
 
+/// One array per joint, each checked finite; `what` names the argument in errors.
+fn vecs_in(ps: &[PyReadonlyArray1<'_, f64>], what: &str) -> PyResult<Vec<Vec<f64>>> {
+    ps.iter()
+        .enumerate()
+        .map(|(j, p)| vec_in(p, &format!("{what}[{j}]")))
+        .collect()
+}
+
+/// Joint parameters from Python, or the model's nominal ones when None.
+fn params_or_nominal(s: &Structure, parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>) -> PyResult<Vec<Vec<f64>>> {
+    match parameters {
+        None => Ok(s.nominal_parameters()),
+        Some(ps) => vecs_in(&ps, "parameters"),
+    }
+}
+
 impl PyModel {
     fn params_in(&self, parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>) -> PyResult<Vec<Vec<f64>>> {
-        match parameters {
-            None => Ok(self.s.nominal_parameters()),
-            Some(ps) => ps
-                .iter()
-                .enumerate()
-                .map(|(j, p)| vec_in(p, &format!("parameters[{j}]")))
-                .collect(),
-        }
+        params_or_nominal(&self.s, parameters)
     }
 }
 
@@ -319,14 +328,7 @@ impl PyCondensed {
         py: Python<'py>,
         parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let params = match parameters {
-            None => self.s.nominal_parameters(),
-            Some(ps) => ps
-                .iter()
-                .enumerate()
-                .map(|(j, p)| vec_in(p, &format!("parameters[{j}]")))
-                .collect::<PyResult<_>>()?,
-        };
+        let params = params_or_nominal(&self.s, parameters)?;
         let u = self.c.solve(&self.s, &params).map_err(to_py)?;
         Ok(mat_out(py, &u))
     }
@@ -556,14 +558,7 @@ fn diagnose<'py>(
     let rows = readings_in(readings)?;
     let n = rows.len();
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
-    let init = initial
-        .map(|ps| {
-            ps.iter()
-                .enumerate()
-                .map(|(j, p)| vec_in(p, &format!("initial[{j}]")))
-                .collect::<PyResult<Vec<_>>>()
-        })
-        .transpose()?;
+    let init = initial.map(|ps| vecs_in(&ps, "initial")).transpose()?;
     let fams = families
         .map(|names| {
             names
