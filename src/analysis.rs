@@ -78,8 +78,39 @@ pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
             U[(g, c)] = x[(a, c)];
         }
     }
+    check_finite_field(s, "displacement", &U)?;
     check_not_near_singular(s, &t, &U)?;
-    Ok(postprocess(s, params, U))
+    let sol = postprocess(s, params, U);
+    check_finite_field(s, "reaction", &sol.reactions)?;
+    for (what, m) in [
+        ("element energy", &sol.element_energy),
+        ("joint energy", &sol.joint_energy),
+    ] {
+        for c in 0..m.ncols() {
+            for i in 0..m.nrows() {
+                crate::error::finite_or_overflow(
+                    || format!("{what} [{i}] in load case '{}'", s.case_names[c]),
+                    m[(i, c)],
+                )?;
+            }
+        }
+    }
+    crate::error::all_finite("ground-spring energy per load case", &sol.ground_energy)?;
+    crate::error::all_finite("total strain energy per load case", &sol.total_energy)?;
+    Ok(sol)
+}
+
+/// Every entry of an n_dofs x n_cases field finite, else an overflow naming DOF and case.
+fn check_finite_field(s: &Structure, what: &str, U: &Mat<f64>) -> Result<(), Error> {
+    for c in 0..U.ncols() {
+        for g in 0..U.nrows() {
+            crate::error::finite_or_overflow(
+                || format!("{what} at {} in load case '{}'", s.labels[g], s.case_names[c]),
+                U[(g, c)],
+            )?;
+        }
+    }
+    Ok(())
 }
 
 /// A nearly singular K passes the pivot test but gives a residual far above round-off;

@@ -9,6 +9,7 @@
 #![allow(non_snake_case)]
 
 use crate::condense::condense;
+use crate::error::{all_finite, finite_or_overflow, NumericalError};
 use crate::frame::Structure;
 use crate::linalg::{dense_llt, dense_llt_checked};
 use crate::Error;
@@ -19,26 +20,26 @@ use serde::Serialize;
 /// Errors of the comparison.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CompareError {
-    #[error("{which} stiffness matrix is {rows}x{cols}; both must be square and of the same size ({n}x{n})")]
+    #[error("{which} matrix is {rows}x{cols}; both must be square and of the same size ({n}x{n})")]
     Shape {
         which: &'static str,
         rows: usize,
         cols: usize,
         n: usize,
     },
-    #[error("{which} stiffness matrix has a non-finite entry at ({row}, {col})")]
+    #[error("{which} matrix has a non-finite entry at ({row}, {col})")]
     NonFinite {
         which: &'static str,
         row: usize,
         col: usize,
     },
-    #[error("{which} stiffness matrix is not symmetric (relative asymmetry {asymmetry:.2e})")]
+    #[error("{which} matrix is not symmetric (relative asymmetry {asymmetry:.2e})")]
     NotSymmetric { which: &'static str, asymmetry: f64 },
     #[error("{which} stiffness matrix is not positive definite (pivot {pivot})")]
     NotPositiveDefinite { which: &'static str, pivot: usize },
     #[error("no loaded DOFs given for the assembly-level comparison")]
     NoLoadedDofs,
-    #[error("empty stiffness matrices (0x0): nothing to compare")]
+    #[error("empty matrices (0x0): nothing to compare")]
     Empty,
 }
 
@@ -56,7 +57,8 @@ pub struct Mdse {
     pub dominant: usize,
 }
 
-fn check_spd(which: &'static str, K: MatRef<'_, f64>, n: usize) -> Result<(), CompareError> {
+/// Shape, finiteness and symmetry of one of the two matrices (stiffness or flexibility).
+fn check_symmetric(which: &'static str, K: MatRef<'_, f64>, n: usize) -> Result<(), CompareError> {
     if K.nrows() != n || K.ncols() != n {
         return Err(CompareError::Shape {
             which,
@@ -88,39 +90,61 @@ fn flexibility(which: &'static str, K: MatRef<'_, f64>) -> Result<Mat<f64>, Comp
 }
 
 /// MDSE on two stiffness matrices of the same DOFs.
-pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mdse, CompareError> {
+pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mdse, Error> {
     let n = K_complex.nrows();
     if n == 0 {
-        return Err(CompareError::Empty);
+        return Err(CompareError::Empty.into());
     }
-    check_spd("complex", K_complex, n)?;
-    check_spd("simple", K_simple, n)?;
-    let Cc = flexibility("complex", K_complex)?;
-    let Cs = flexibility("simple", K_simple)?;
-    Ok(mdse_flexibility(&Cc, &Cs))
+    check_symmetric("complex stiffness", K_complex, n)?;
+    check_symmetric("simple stiffness", K_simple, n)?;
+    let Cc = flexibility("complex stiffness", K_complex)?;
+    let Cs = flexibility("simple stiffness", K_simple)?;
+    for (which, C) in [("complex", &Cc), ("simple", &Cs)] {
+        for j in 0..n {
+            for i in 0..n {
+                finite_or_overflow(|| format!("{which} flexibility K^-1 entry ({i}, {j})"), C[(i, j)])?;
+            }
+        }
+    }
+    mdse_flexibility(&Cc, &Cs)
 }
 
-/// MDSE on two flexibility matrices (symmetric positive definite, same size).
-pub fn mdse_flexibility(Cc: &Mat<f64>, Cs: &Mat<f64>) -> Mdse {
+/// MDSE on two flexibility matrices (symmetric, finite, same size; positive definite in
+/// any meaningful use).
+pub fn mdse_flexibility(Cc: &Mat<f64>, Cs: &Mat<f64>) -> Result<Mdse, Error> {
     let n = Cc.nrows();
+    if n == 0 {
+        return Err(CompareError::Empty.into());
+    }
+    check_symmetric("complex flexibility", Cc.as_ref(), n)?;
+    check_symmetric("simple flexibility", Cs.as_ref(), n)?;
     let D = Cc - Cs;
+    for j in 0..n {
+        for i in 0..n {
+            finite_or_overflow(|| format!("C_complex - C_simple entry ({i}, {j})"), D[(i, j)])?;
+        }
+    }
     let eig = D
         .self_adjoint_eigen(Side::Lower)
-        .expect("symmetric eigen-decomposition converges");
-    let lam = eig.S()[n - 1];
+        .map_err(|_| NumericalError::NoConvergence {
+            what: "MDSE load".into(),
+            operation: "symmetric eigen-decomposition of C_complex - C_simple",
+        })?;
+    let lam = finite_or_overflow(|| "largest eigenvalue of C_complex - C_simple".into(), eig.S()[n - 1])?;
     let v = eig.U().col(n - 1);
     let dominant = (0..n).max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs())).unwrap_or(0);
     let sign = if v[dominant] < 0.0 { -1.0 } else { 1.0 };
     let load: Vec<f64> = (0..n).map(|i| sign * v[i]).collect();
     let f = Mat::<f64>::from_fn(n, 1, |i, _| load[i]);
+    all_finite("MDSE load", &load)?;
     let e = |C: &Mat<f64>| 0.5 * (f.transpose() * C * &f)[(0, 0)];
-    Mdse {
+    Ok(Mdse {
         load,
         eigenvalue: lam,
-        energy_complex: e(Cc),
-        energy_simple: e(Cs),
+        energy_complex: finite_or_overflow(|| "energy of the complex model under the MDSE load".into(), e(Cc))?,
+        energy_simple: finite_or_overflow(|| "energy of the simple model under the MDSE load".into(), e(Cs))?,
         dominant,
-    }
+    })
 }
 
 /// Energy ½ Fᵀ C F of a load under a flexibility.
@@ -171,5 +195,32 @@ mod tests {
         assert!((m.eigenvalue - 0.5).abs() < 1e-14);
         assert_eq!(m.dominant, 0);
         assert!((m.energy_complex - 0.5).abs() < 1e-14 && (m.energy_simple - 0.25).abs() < 1e-14);
+    }
+
+    #[test]
+    fn extreme_matrices_are_named_errors_not_panics() {
+        let big = Mat::<f64>::from_fn(3, 3, |i, j| if i == j { 1e308 } else { 0.0 });
+        let tiny = Mat::<f64>::from_fn(3, 3, |i, j| if i == j { 1e-308 } else { 0.0 });
+        let e = mdse(big.as_ref(), tiny.as_ref()).unwrap_err();
+        assert!(matches!(e, Error::Numerical(_)), "{e}");
+        let e = mdse(tiny.as_ref(), big.as_ref()).unwrap_err();
+        assert!(matches!(e, Error::Numerical(_)), "{e}");
+    }
+
+    #[test]
+    fn flexibility_matrices_are_checked_for_symmetry() {
+        let c = Mat::<f64>::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 0.0 });
+        let a = Mat::<f64>::from_fn(2, 2, |i, j| {
+            if i == j {
+                1.0
+            } else if i < j {
+                0.5
+            } else {
+                0.0
+            }
+        });
+        let e = mdse_flexibility(&a, &c).unwrap_err();
+        assert!(matches!(e, Error::Compare(CompareError::NotSymmetric { .. })), "{e}");
+        assert!(e.to_string().contains("complex flexibility"), "{e}");
     }
 }

@@ -20,6 +20,6 @@ pub mod stats;
 #[cfg(feature = "python")]
 mod python;
 
-pub use error::{Error, Result};
+pub use error::{Error, NumericalError, Result};
 pub use frame::{Dof, DofLabel, Model, Structure};
 pub use linalg::{asymmetry, is_positive_definite};

@@ -160,6 +160,19 @@ pub fn simulate(
             V[(i, i)] = si * si;
         }
     }
+    for i in 0..n {
+        let what = || {
+            format!(
+                "simulated reading {i} ({}, case '{}')",
+                meta[i].1, s.case_names[meta[i].0]
+            )
+        };
+        crate::error::finite_or_overflow(|| format!("{}: exact value", what()), exact[i])?;
+        crate::error::finite_or_overflow(|| format!("{}: noisy value", what()), value[i])?;
+        for j in 0..n {
+            crate::error::finite_or_overflow(|| format!("{}: covariance V_m[{i}][{j}]", what()), V[(i, j)])?;
+        }
+    }
     let readings = (0..n)
         .map(|i| Reading {
             case: s.case_names[meta[i].0].clone(),

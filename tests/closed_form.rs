@@ -65,7 +65,7 @@ fn cantilever(sec: Section, tip: [f64; 3], vecxz: [f64; 3], loads: &[(Dof, f64)]
                     &DofLabel {
                         node: 2,
                         branch: None,
-                        dof: Dof::from_index(d),
+                        dof: Dof::ALL[d],
                     },
                 )
                 .unwrap(),

@@ -95,8 +95,8 @@ fn parameter_counts() {
                 .n_params(),
             cou
         );
-        assert_eq!(JointModel::count(JointModelKind::Uncoupled, n), unc);
-        assert_eq!(JointModel::count(JointModelKind::Coupled, n), cou);
+        assert_eq!(JointModel::count(JointModelKind::Uncoupled, n), Some(unc));
+        assert_eq!(JointModel::count(JointModelKind::Coupled, n), Some(cou));
     }
     let r = JointModel::new("j", JointModelKind::Uncoupled, 3, &["kx23".into()]).unwrap();
     assert_eq!(r.n_params(), 8);

@@ -100,7 +100,7 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
             loads: vec![Load {
                 node: top,
                 branch: None,
-                dof: Dof::from_index(c % 3),
+                dof: Dof::ALL[c % 3],
                 value: 1e3,
             }],
         })

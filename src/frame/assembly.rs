@@ -131,6 +131,37 @@ impl Dsu {
     }
 }
 
+/// A load-case name must survive the readings CSV (`case,node,...`, '#' starts a
+/// comment, fields are trimmed): not empty, no comma, quote or line break, no leading
+/// '#', no surrounding whitespace. Refused here, at model load, so that no reading is
+/// ever dropped or misread later.
+pub fn check_case_name(name: &str) -> Result<(), FrameError> {
+    let reason = if name.is_empty() {
+        Some("is empty")
+    } else if name.contains(',') {
+        Some("contains a comma")
+    } else if name.contains('"') || name.contains('\'') {
+        Some("contains a quote")
+    } else if name.contains('\n') || name.contains('\r') {
+        Some("contains a line break")
+    } else if name.chars().any(|c| c.is_control()) {
+        Some("contains a control character")
+    } else if name.trim_start().starts_with('#') {
+        Some("starts with '#' (a comment in CSV)")
+    } else if name.trim() != name {
+        Some("has leading or trailing whitespace")
+    } else {
+        None
+    };
+    match reason {
+        None => Ok(()),
+        Some(reason) => Err(FrameError::BadCaseName {
+            name: name.into(),
+            reason,
+        }),
+    }
+}
+
 impl Structure {
     /// Validate and number a model. Every id, property, geometry and joint is checked;
     /// the first problem found is returned as a named error.
@@ -316,12 +347,12 @@ impl Structure {
                 let la = DofLabel {
                     node: j.node,
                     branch: Some(j.branches[a]),
-                    dof: Dof::from_index(3 + c),
+                    dof: Dof::ALL[3 + c],
                 };
                 let lb = DofLabel {
                     node: j.node,
                     branch: Some(j.branches[b]),
-                    dof: Dof::from_index(3 + c),
+                    dof: Dof::ALL[3 + c],
                 };
                 dsu.union(label_index[&la], label_index[&lb]);
             }
@@ -348,7 +379,7 @@ impl Structure {
                     label_index[&DofLabel {
                         node: j.node,
                         branch: Some(j.branches[a / 3]),
-                        dof: Dof::from_index(3 + a % 3),
+                        dof: Dof::ALL[3 + a % 3],
                     }]
                 };
                 if ends.len() == 2 && dsu.find(dof(ends[0])) == dsu.find(dof(ends[1])) {
@@ -370,7 +401,7 @@ impl Structure {
                 label_index[&DofLabel {
                     node,
                     branch,
-                    dof: Dof::from_index(d),
+                    dof: Dof::ALL[d],
                 }]
             })
         };
@@ -379,7 +410,7 @@ impl Structure {
                 label_index[&DofLabel {
                     node,
                     branch: None,
-                    dof: Dof::from_index(d),
+                    dof: Dof::ALL[d],
                 }]
             })
         };
@@ -519,6 +550,7 @@ impl Structure {
                 }
                 .into());
             }
+            check_case_name(&lc.name)?;
             case_names.push(lc.name.clone());
             for ld in &lc.loads {
                 let what = format!("load case '{}'", lc.name);
@@ -530,6 +562,7 @@ impl Structure {
                 };
                 let g = s.dof_of(&what, &l)?;
                 F[(g, c)] += ld.value;
+                crate::error::finite_or_overflow(|| format!("{what}: the loads on {} summed", s.labels[g]), F[(g, c)])?;
             }
         }
 

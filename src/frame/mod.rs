@@ -52,8 +52,8 @@ pub enum FrameError {
     },
     #[error("unknown sensor set '{name}' (model has: {known})")]
     UnknownSensorSet { name: String, known: String },
-    #[error("unknown load case '{name}'")]
-    UnknownLoadCase { name: String },
+    #[error("load case name {name:?} {reason}: the readings CSV could not carry it (rename the load case)")]
+    BadCaseName { name: String, reason: &'static str },
     #[error("{label} is a fixed DOF and cannot be {role}")]
     FixedDof { label: String, role: &'static str },
 }

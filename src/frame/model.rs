@@ -30,8 +30,9 @@ impl Dof {
         self as usize
     }
 
-    pub fn from_index(i: usize) -> Dof {
-        Dof::ALL[i]
+    /// The DOF with index 0..6; `None` for any other index.
+    pub fn from_index(i: usize) -> Option<Dof> {
+        Dof::ALL.get(i).copied()
     }
 
     pub fn is_rotation(self) -> bool {

@@ -112,6 +112,20 @@ pub(crate) fn finish(
     let r = problem.whitened_residual(&h);
     let residuals: Vec<f64> = (0..r.nrows()).map(|i| r[(i, 0)]).collect();
     let chi2 = r.squared_norm_l2();
+    crate::error::finite_or_overflow(|| "chi-square of the estimate".into(), chi2)?;
+    crate::error::all_finite("estimated parameters", &k)?;
+    crate::error::all_finite("standard deviations of the estimates", &std)?;
+    crate::error::all_finite("whitened residuals", &residuals)?;
+    for j in 0..p {
+        for i in 0..p {
+            crate::error::finite_or_overflow(|| format!("covariance of the estimates ({i}, {j})"), covariance[(i, j)])?;
+            crate::error::finite_or_overflow(
+                || format!("correlation of the estimates ({i}, {j})"),
+                correlation[(i, j)],
+            )?;
+        }
+    }
+    crate::error::finite_or_overflow(|| "condition number of the information matrix".into(), condition)?;
     Ok(Estimate {
         names: problem.names.clone(),
         values: k,

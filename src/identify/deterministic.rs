@@ -39,6 +39,7 @@ pub fn deterministic(
         }
         .into());
     }
+    super::check_not_mechanism(problem.s, initial)?;
     let k0 = problem.flatten(initial);
     let (_, J) = problem.response_and_jacobian(&k0, true)?;
     let J = J.expect("requested");
@@ -61,15 +62,25 @@ pub fn deterministic(
         .collect();
     let square = Problem::new(problem.s, &rows, None)?;
     super::covariance::check_identifiable(&square, &k0)?;
+    // Converged means solved: the square system h(k) = y holds to round-off. A step of
+    // zero because no admissible step lowers the residual (damping 0: a spring driven to
+    // its positivity bound) is a stall, not convergence.
+    let y2: f64 = square.y.iter().map(|v| v * v).sum();
+    let solved = |objective: f64| objective <= 1e-16 * y2;
     let mut k = k0;
     let mut converged = false;
     let mut iterations = 0;
     for it in 1..=opts.max_iterations {
         iterations = it;
         let rec = step(&square, &k, it)?;
+        crate::error::finite_or_overflow(|| format!("deterministic residual at iteration {it}"), rec.objective)?;
         k = rec.values;
+        if rec.damping == 0.0 {
+            converged = solved(rec.objective);
+            break;
+        }
         if rec.max_relative_step < opts.step_tol || rec.objective == 0.0 {
-            converged = true;
+            converged = solved(rec.objective);
             break;
         }
     }

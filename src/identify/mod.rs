@@ -43,18 +43,20 @@ pub enum IdentifyError {
     DuplicateReading { index: usize, label: String, case: String },
     #[error("covariance matrix is {rows}x{cols}, expected {n}x{n} (one row per reading)")]
     CovarianceShape { rows: usize, cols: usize, n: usize },
-    #[error("covariance matrix V_m is not symmetric positive definite (pivot {pivot})")]
-    CovarianceNotPositiveDefinite { pivot: usize },
+    #[error("covariance matrix V_m is not positive definite (pivot {pivot} of {n})")]
+    CovarianceNotPositiveDefinite { pivot: usize, n: usize },
+    #[error("covariance matrix V_m is not symmetric: V[{row}][{col}] = {upper:e} but V[{col}][{row}] = {lower:e} (relative asymmetry {asymmetry:.2e})")]
+    CovarianceNotSymmetric {
+        row: usize,
+        col: usize,
+        upper: f64,
+        lower: f64,
+        asymmetry: f64,
+    },
+    #[error("covariance matrix V_m has a non-finite entry V[{row}][{col}] = {value}")]
+    CovarianceNonFinite { row: usize, col: usize, value: f64 },
     #[error("the data cannot determine {combination} (information-matrix eigenvalue ratio {ratio:.2e})")]
     NotIdentifiable { combination: String, ratio: f64 },
-    #[error("joint '{joint}': the file says model '{found}', the request says '{requested}'")]
-    JointModelMismatch {
-        joint: String,
-        found: String,
-        requested: String,
-    },
-    #[error("invalid option: {0}")]
-    Option(String),
 }
 
 /// Iteration schedule (Fig. 2).
@@ -167,11 +169,7 @@ impl<'a> Problem<'a> {
                     }
                     .into());
                 }
-                if V.as_ref().col_iter().any(|c| c.iter().any(|x| !x.is_finite()))
-                    || crate::linalg::asymmetry(V.as_ref()) > 1e-12
-                {
-                    return Err(IdentifyError::CovarianceNotPositiveDefinite { pivot: 0 }.into());
-                }
+                check_covariance(V.as_ref())?;
                 V
             }
             None => {
@@ -188,7 +186,7 @@ impl<'a> Problem<'a> {
             }
         };
         let L = dense_llt(V.as_ref())
-            .map_err(|e| IdentifyError::CovarianceNotPositiveDefinite { pivot: e.index })?
+            .map_err(|e| IdentifyError::CovarianceNotPositiveDefinite { pivot: e.index, n })?
             .L()
             .to_owned();
         let mut c = condense(s, &dofs)?;
@@ -206,17 +204,32 @@ impl<'a> Problem<'a> {
                 names.push(format!("{}.{}", j.id, nm));
             }
         }
-        Ok(Problem {
+        let y: Vec<f64> = readings.iter().map(|r| r.value).collect();
+        let problem = Problem {
             s,
             c,
             index,
             cases,
-            y: readings.iter().map(|r| r.value).collect(),
+            y,
             L,
             readings: readings.to_vec(),
             layout,
             names,
-        })
+        };
+        // Readings scaled by their standard deviations must be representable.
+        let yw = problem.whiten(Mat::<f64>::from_fn(n, 1, |i, _| problem.y[i]));
+        for i in 0..n {
+            crate::error::finite_or_overflow(
+                || {
+                    format!(
+                        "reading {i} ({}, case '{}') divided by its sigma",
+                        readings[i].label, readings[i].case
+                    )
+                },
+                yw[(i, 0)],
+            )?;
+        }
+        Ok(problem)
     }
 
     pub fn n_params(&self) -> usize {
@@ -333,6 +346,55 @@ impl<'a> Problem<'a> {
     }
 }
 
+/// A finite, symmetric V_m (a relative asymmetry above 1e-12 is refused, naming the
+/// worst entry pair); positive definiteness is checked by its Cholesky factor.
+pub fn check_covariance(V: faer::MatRef<'_, f64>) -> Result<(), IdentifyError> {
+    let n = V.nrows();
+    let mut scale = 0.0f64;
+    for j in 0..n {
+        for i in 0..n {
+            let v = V[(i, j)];
+            if !v.is_finite() {
+                return Err(IdentifyError::CovarianceNonFinite {
+                    row: i,
+                    col: j,
+                    value: v,
+                });
+            }
+            scale = scale.max(v.abs());
+        }
+    }
+    let mut worst = (0.0f64, 0, 0);
+    for j in 0..n {
+        for i in 0..j {
+            let d = (V[(i, j)] - V[(j, i)]).abs();
+            if d > worst.0 {
+                worst = (d, i, j);
+            }
+        }
+    }
+    let asymmetry = if scale > 0.0 { worst.0 / scale } else { 0.0 };
+    if asymmetry > 1e-12 {
+        let (_, i, j) = worst;
+        return Err(IdentifyError::CovarianceNotSymmetric {
+            row: i,
+            col: j,
+            upper: V[(i, j)],
+            lower: V[(j, i)],
+            asymmetry,
+        });
+    }
+    Ok(())
+}
+
+/// A model that is a mechanism (no supports, or only translations fixed) has a singular
+/// stiffness for every admissible joint parameter set: refuse it by the full static solve's
+/// own check (the same named [`crate::frame::FrameError::Mechanism`] as `solve`), before
+/// the condensed estimator could return round-off as an estimate.
+pub fn check_not_mechanism(s: &Structure, params: &[Vec<f64>]) -> Result<(), Error> {
+    crate::analysis::solve(s, params).map(|_| ())
+}
+
 /// Run the estimator from `initial` (one vector per joint) with `opts`.
 pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> Result<Estimate, Error> {
     problem.s.check_parameters(initial)?;
@@ -347,6 +409,7 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         }
         .into());
     }
+    check_not_mechanism(problem.s, initial)?;
     let mut k = problem.flatten(initial);
     covariance::check_identifiable(problem, &k)?;
     let mut history = vec![];
@@ -375,6 +438,8 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         let stalled = rec.damping == 0.0;
         let small_step = rec.max_relative_step < opts.step_tol && !stalled;
         let prev = history.last().map(|h: &covariance::IterRecord| h.objective);
+        crate::error::finite_or_overflow(|| format!("chi-square at iteration {it}"), rec.objective)?;
+        crate::error::all_finite(&format!("parameters at iteration {it}"), &rec.values)?;
         k = rec.values.clone();
         let obj = rec.objective;
         history.push(rec);

@@ -82,6 +82,7 @@ pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Err
         if f[0].is_empty() {
             return Err(err(ln, "empty load case name".into()));
         }
+        crate::frame::assembly::check_case_name(f[0]).map_err(|e| err(ln, e.to_string()))?;
         out.push(Reading {
             case: f[0].to_string(),
             label: DofLabel { node, branch, dof },
@@ -101,11 +102,24 @@ pub fn read_readings(path: &str) -> Result<Vec<Reading>, Error> {
     parse_readings(&text, path)
 }
 
-/// Format readings as CSV text (17 significant digits, so values round-trip).
-pub fn write_readings(rows: &[Reading]) -> String {
+/// Format readings as CSV text (17 significant digits, so values round-trip). The one
+/// CSV writer: a case name the reader could not read back (see
+/// [`crate::frame::assembly::check_case_name`]), or a value or sigma that is not finite
+/// (or a sigma not positive), is refused rather than written.
+pub fn write_readings(rows: &[Reading]) -> Result<String, IoError> {
     let mut s = String::from(HEADER);
     s.push('\n');
-    for r in rows {
+    for (i, r) in rows.iter().enumerate() {
+        let bad = |message: String| IoError::CsvWrite { row: i, message };
+        crate::frame::assembly::check_case_name(&r.case).map_err(|e| bad(e.to_string()))?;
+        if !r.value.is_finite() {
+            return Err(bad(format!("value {} is not finite", r.value)));
+        }
+        if let Some(sg) = r.sigma {
+            if !(sg.is_finite() && sg > 0.0) {
+                return Err(bad(format!("sigma {sg} must be positive and finite")));
+            }
+        }
         let branch = r.label.branch.map(|b| b.to_string()).unwrap_or_default();
         let sigma = r.sigma.map(|x| format!("{x:.17e}")).unwrap_or_default();
         s.push_str(&format!(
@@ -113,7 +127,7 @@ pub fn write_readings(rows: &[Reading]) -> String {
             r.case, r.label.node, branch, r.label.dof, r.value, sigma
         ));
     }
-    s
+    Ok(s)
 }
 
 #[cfg(test)]
@@ -144,7 +158,7 @@ mod tests {
                 sigma: None,
             },
         ];
-        let text = write_readings(&rows);
+        let text = write_readings(&rows).unwrap();
         assert_eq!(parse_readings(&text, "t").unwrap(), rows);
         let bad = "case,node,branch,dof,value,sigma\nc1,7,,uq,1.0,\n";
         let e = parse_readings(bad, "m.csv").unwrap_err().to_string();
@@ -153,5 +167,29 @@ mod tests {
         assert!(parse_readings(nan, "m").unwrap_err().to_string().contains("not finite"));
         let sig = "case,node,branch,dof,value,sigma\nc1,7,,ux,1.0,0\n";
         assert!(parse_readings(sig, "m").unwrap_err().to_string().contains("positive"));
+    }
+
+    #[test]
+    fn case_names_the_reader_cannot_carry_are_refused_by_the_writer() {
+        let row = |case: &str| Reading {
+            case: case.into(),
+            label: DofLabel {
+                node: 1,
+                branch: None,
+                dof: Dof::Ux,
+            },
+            value: 1.0,
+            sigma: Some(0.1),
+        };
+        for bad in ["#1", " #1", "a,b", "a\"b", "a\nb", " c1", ""] {
+            let e = write_readings(&[row("ok"), row(bad)]).unwrap_err();
+            assert!(matches!(e, IoError::CsvWrite { row: 1, .. }), "{bad:?}: {e}");
+        }
+        // what the writer accepts, the reader reads back, row for row
+        let text = write_readings(&[row("case 1"), row("c-2/x")]).unwrap();
+        assert_eq!(parse_readings(&text, "t").unwrap().len(), 2);
+        let mut r = row("c");
+        r.value = f64::INFINITY;
+        assert!(write_readings(&[r]).is_err());
     }
 }

@@ -13,8 +13,8 @@ pub use model::{model_from_json, model_to_json, read_model};
 pub enum IoError {
     #[error("cannot read '{path}': {message}")]
     Read { path: String, message: String },
-    #[error("cannot write '{path}': {message}")]
-    Write { path: String, message: String },
+    #[error("cannot write reading {row} as CSV: {message}")]
+    CsvWrite { row: usize, message: String },
     #[error("{source_name}: invalid model JSON at line {line}, column {column}: {message}")]
     Json {
         source_name: String,

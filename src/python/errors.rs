@@ -6,7 +6,7 @@ use crate::frame::FrameError;
 use crate::identify::IdentifyError;
 use crate::io::IoError;
 use crate::joint::JointError;
-use crate::Error;
+use crate::{Error, NumericalError};
 use pyo3::prelude::*;
 
 fn raise(class: &str, msg: String, attrs: &[(&str, Py<PyAny>)]) -> PyErr {
@@ -56,7 +56,7 @@ pub fn to_py(e: Error) -> PyErr {
                 | FrameError::NotABranch { .. }
                 | FrameError::Empty
                 | FrameError::UnknownSensorSet { .. }
-                | FrameError::UnknownLoadCase { .. }
+                | FrameError::BadCaseName { .. }
                 | FrameError::FixedDof { .. } => raise("ModelError", msg, &[]),
             },
             Error::Joint(j) => match j {
@@ -70,11 +70,13 @@ pub fn to_py(e: Error) -> PyErr {
                 | JointError::UnknownSpring { .. }
                 | JointError::RigidInCoupled { .. }
                 | JointError::VacuousSpring { .. }
-                | JointError::TwoJointsAtNode { .. } => raise("JointError", msg, &[]),
+                | JointError::TwoJointsAtNode { .. }
+                | JointError::TooManyBranches { .. } => raise("JointError", msg, &[]),
             },
             Error::Io(i) => match i {
-                IoError::Read { .. } | IoError::Write { .. } => raise("FileError", msg, &[]),
+                IoError::Read { .. } => raise("FileError", msg, &[]),
                 IoError::Json { .. } | IoError::Csv { .. } => raise("FileFormatError", msg, &[]),
+                IoError::CsvWrite { .. } => raise("InputError", msg, &[]),
             },
             Error::Identify(i) => match i {
                 IdentifyError::NotIdentifiable { .. } => raise("IdentifiabilityError", msg, &[]),
@@ -86,8 +88,8 @@ pub fn to_py(e: Error) -> PyErr {
                 | IdentifyError::DuplicateReading { .. }
                 | IdentifyError::CovarianceShape { .. }
                 | IdentifyError::CovarianceNotPositiveDefinite { .. }
-                | IdentifyError::JointModelMismatch { .. }
-                | IdentifyError::Option(_) => raise("MeasurementError", msg, &[]),
+                | IdentifyError::CovarianceNotSymmetric { .. }
+                | IdentifyError::CovarianceNonFinite { .. } => raise("MeasurementError", msg, &[]),
             },
             Error::Compare(c) => match c {
                 CompareError::Shape { .. }
@@ -96,6 +98,11 @@ pub fn to_py(e: Error) -> PyErr {
                 | CompareError::NotPositiveDefinite { .. }
                 | CompareError::NoLoadedDofs
                 | CompareError::Empty => raise("InputError", msg, &[]),
+            },
+            Error::Numerical(n) => match n {
+                NumericalError::Overflow { .. } | NumericalError::NoConvergence { .. } => {
+                    raise("NumericalError", msg, &[])
+                }
             },
             Error::InvalidArgument(_) => raise("InputError", msg, &[]),
         }

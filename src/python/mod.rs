@@ -31,6 +31,156 @@ fn label_in(l: &Label) -> PyResult<DofLabel> {
     })
 }
 
+/// A non-negative integer argument: a negative, huge, bool or non-integer value is an
+/// `InputError` naming `what` (not PyO3's bare `OverflowError`).
+fn opt_usize(v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<usize>> {
+    match v {
+        Some(x) if !x.is_none() => usize_in(x, what).map(Some),
+        _ => Ok(None),
+    }
+}
+
+fn uint_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<u64> {
+    use pyo3::types::PyBool;
+    if v.is_instance_of::<PyBool>() {
+        return Err(input_error(&format!("{what} must be an integer, got the bool {v}")));
+    }
+    if let Ok(x) = v.extract::<u64>() {
+        return Ok(x);
+    }
+    if let Ok(i) = v.extract::<i64>() {
+        return Err(input_error(&format!("{what} = {i} must be a non-negative integer")));
+    }
+    if v.hasattr("__index__").unwrap_or(false) {
+        let text = v.str().map(|t| t.to_string()).unwrap_or_default();
+        return Err(if text.starts_with('-') {
+            input_error(&format!("{what} = {text} must be a non-negative integer"))
+        } else {
+            input_error(&format!("{what} = {text} is too large (at most {})", u64::MAX))
+        });
+    }
+    let ty = v.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+    Err(input_error(&format!(
+        "{what} must be a non-negative integer, got {ty} {v}"
+    )))
+}
+
+fn usize_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
+    let x = uint_in(v, what)?;
+    usize::try_from(x).map_err(|_| input_error(&format!("{what} = {x} is too large (at most {})", usize::MAX)))
+}
+
+fn opt_uint_in(v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<u64>> {
+    match v {
+        Some(x) if !x.is_none() => uint_in(x, what).map(Some),
+        _ => Ok(None),
+    }
+}
+
+/// The items of a sequence argument.
+fn seq_in<'py>(v: &Bound<'py, PyAny>, what: &str) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    if v.is_instance_of::<pyo3::types::PyString>() {
+        return Err(input_error(&format!("{what} must be a sequence, got a string")));
+    }
+    let it = v
+        .try_iter()
+        .map_err(|_| input_error(&format!("{what} must be a sequence, got {}", type_name(v))))?;
+    it.collect()
+}
+
+fn type_name(v: &Bound<'_, PyAny>) -> String {
+    v.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+}
+
+fn str_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
+    v.extract::<String>()
+        .map_err(|_| input_error(&format!("{what} must be a string, got {} {v}", type_name(v))))
+}
+
+fn f64_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
+    v.extract::<f64>()
+        .map_err(|_| input_error(&format!("{what} must be a number, got {} {v}", type_name(v))))
+}
+
+/// A DOF label `(node, branch or None, dof)` from any 3-item sequence.
+fn label_arg(v: &Bound<'_, PyAny>, what: &str) -> PyResult<DofLabel> {
+    let items = seq_in(v, what)?;
+    if items.len() != 3 {
+        return Err(input_error(&format!(
+            "{what} must be (node, branch or None, dof), got {} items",
+            items.len()
+        )));
+    }
+    let node = uint_in(&items[0], &format!("{what}: node"))?;
+    let branch = opt_uint_in(Some(&items[1]), &format!("{what}: branch"))?;
+    let dof = str_in(&items[2], &format!("{what}: dof"))?;
+    label_in(&(node, branch, dof)).map_err(|_| {
+        input_error(&format!(
+            "{what}: dof '{}' is not one of ux, uy, uz, rx, ry, rz",
+            items[2]
+        ))
+    })
+}
+
+fn labels_arg(v: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<DofLabel>> {
+    seq_in(v, what)?
+        .iter()
+        .enumerate()
+        .map(|(i, l)| label_arg(l, &format!("{what}[{i}]")))
+        .collect()
+}
+
+fn usizes_arg(v: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<usize>> {
+    seq_in(v, what)?
+        .iter()
+        .enumerate()
+        .map(|(i, x)| usize_in(x, &format!("{what}[{i}]")))
+        .collect()
+}
+
+/// Readings `(case, node, branch, dof, value, sigma)` from any sequence of 6-item
+/// sequences, each field checked and named.
+fn rows_arg(v: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<io::Reading>> {
+    seq_in(v, what)?
+        .iter()
+        .enumerate()
+        .map(|(i, row)| {
+            let w = format!("{what}[{i}]");
+            let f = seq_in(row, &w)?;
+            if f.len() != 6 {
+                return Err(input_error(&format!(
+                    "{w} must be (case, node, branch, dof, value, sigma), got {} items",
+                    f.len()
+                )));
+            }
+            let case = str_in(&f[0], &format!("{w}: case"))?;
+            let label = label_arg(
+                &pyo3::types::PyTuple::new(row.py(), [&f[1], &f[2], &f[3]])?.into_any(),
+                &w,
+            )?;
+            let value = f64_in(&f[4], &format!("{w}: value"))?;
+            if !value.is_finite() {
+                return Err(input_error(&format!("{w}: value {value} is not finite")));
+            }
+            let sigma = if f[5].is_none() {
+                None
+            } else {
+                let sg = f64_in(&f[5], &format!("{w}: sigma"))?;
+                if !(sg.is_finite() && sg > 0.0) {
+                    return Err(input_error(&format!("{w}: sigma {sg} must be positive and finite")));
+                }
+                Some(sg)
+            };
+            Ok(io::Reading {
+                case,
+                label,
+                value,
+                sigma,
+            })
+        })
+        .collect()
+}
+
 /// A validated frame model with its DOF numbering (immutable).
 #[pyclass(name = "Model", module = "flexjoint._core", frozen)]
 pub struct PyModel {
@@ -139,7 +289,9 @@ impl PyModel {
 
     /// Global index of a DOF.
     #[pyo3(signature = (node, dof, branch = None))]
-    fn dof_index(&self, node: u64, dof: String, branch: Option<u64>) -> PyResult<usize> {
+    fn dof_index(&self, node: &Bound<'_, PyAny>, dof: String, branch: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
+        let node = uint_in(node, "dof_index: node")?;
+        let branch = opt_uint_in(branch, "dof_index: branch")?;
         let l = label_in(&(node, branch, dof))?;
         self.s.dof_of("dof_index", &l).map_err(|e| to_py(e.into()))
     }
@@ -163,19 +315,19 @@ impl PyModel {
         self.s.joints.iter().map(|j| vec_out(py, j.nominal.clone())).collect()
     }
 
-    fn joint_parameter_names(&self, joint: usize) -> PyResult<Vec<String>> {
+    fn joint_parameter_names(&self, joint: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
         Ok(self.joint(joint)?.model.names.clone())
     }
 
     /// G_i of joint `joint` as an array (p, 3n, 3n): K_J = Σ k_i G_i.
     #[allow(non_snake_case)]
-    fn joint_G<'py>(&self, py: Python<'py>, joint: usize) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    fn joint_G<'py>(&self, py: Python<'py>, joint: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let j = self.joint(joint)?;
         Ok(mats_out(py, &j.model.G, j.dofs.len()))
     }
 
     /// Global DOFs of the joint's 3n branch rotations.
-    fn joint_dofs(&self, joint: usize) -> PyResult<Vec<usize>> {
+    fn joint_dofs(&self, joint: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
         Ok(self.joint(joint)?.dofs.clone())
     }
 
@@ -183,7 +335,7 @@ impl PyModel {
     fn joint_stiffness<'py>(
         &self,
         py: Python<'py>,
-        joint: usize,
+        joint: &Bound<'py, PyAny>,
         parameters: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let j = self.joint(joint)?;
@@ -224,10 +376,13 @@ impl PyModel {
         &self,
         py: Python<'_>,
         parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>,
-        sensors: Option<Vec<Label>>,
+        sensors: Option<Bound<'_, PyAny>>,
     ) -> PyResult<String> {
         let params = self.params_in(parameters)?;
-        let labels: Option<Vec<DofLabel>> = sensors.map(|v| v.iter().map(label_in).collect()).transpose()?;
+        let labels: Option<Vec<DofLabel>> = match sensors {
+            Some(v) if !v.is_none() => Some(labels_arg(&v, "sensors")?),
+            _ => None,
+        };
         let s = self.s.clone();
         let rows = py
             .detach(move || -> crate::Result<_> {
@@ -235,13 +390,17 @@ impl PyModel {
                 analysis::responses(&s, &sol.U, labels.as_deref())
             })
             .map_err(to_py)?;
-        Ok(io::write_readings(&rows))
+        io::write_readings(&rows).map_err(|e| to_py(e.into()))
     }
 
     /// Condense the structure without its joints onto `retained` (global DOFs) plus
     /// every joint rotation.
-    #[pyo3(signature = (retained = Vec::new()))]
-    fn condense(&self, py: Python<'_>, retained: Vec<usize>) -> PyResult<PyCondensed> {
+    #[pyo3(signature = (retained = None))]
+    fn condense(&self, py: Python<'_>, retained: Option<Bound<'_, PyAny>>) -> PyResult<PyCondensed> {
+        let retained = match retained {
+            Some(v) => usizes_arg(&v, "retained")?,
+            None => vec![],
+        };
         let s = self.s.clone();
         let c = py.detach(move || condense(&s, &retained)).map_err(to_py)?;
         Ok(PyCondensed {
@@ -256,10 +415,11 @@ impl PyModel {
     fn flexibility<'py>(
         &self,
         py: Python<'py>,
-        loaded: Vec<usize>,
+        loaded: Bound<'py, PyAny>,
         parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
         flexible_joints: bool,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let loaded = usizes_arg(&loaded, "loaded")?;
         let params = self.params_in(parameters)?;
         let s = self.s.clone();
         let flex = py
@@ -285,7 +445,8 @@ impl PyModel {
 }
 
 impl PyModel {
-    fn joint(&self, j: usize) -> PyResult<&crate::frame::assembly::JointData> {
+    fn joint(&self, j: &Bound<'_, PyAny>) -> PyResult<&crate::frame::assembly::JointData> {
+        let j = usize_in(j, "joint index")?;
         self.s.joints.get(j).ok_or_else(|| {
             input_error(&format!(
                 "joint index {j} out of range (model has {})",
@@ -393,23 +554,28 @@ fn readings_out(rows: &[io::Reading]) -> Vec<Row> {
 
 /// Simulated measurements (section V). Returns (rows, V_m, exact).
 #[pyfunction]
-#[pyo3(signature = (model, sensors, parameters = None, relative = 0.05, absolute = None, floor_fraction = 1e-3, seed = 0, bias = 1.0, reference = true, cases = None))]
+#[pyo3(signature = (model, sensors, parameters = None, relative = 0.05, absolute = None, floor_fraction = 1e-3, seed = None, bias = 1.0, reference = true, cases = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
     model: &PyModel,
-    sensors: Vec<Label>,
+    sensors: Bound<'py, PyAny>,
     parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
     relative: f64,
     absolute: Option<f64>,
     floor_fraction: f64,
-    seed: u64,
+    seed: Option<Bound<'py, PyAny>>,
     bias: f64,
     reference: bool,
-    cases: Option<usize>,
+    cases: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Simulated<'py>> {
     let params = model.params_in(parameters)?;
-    let labels: Vec<DofLabel> = sensors.iter().map(label_in).collect::<PyResult<_>>()?;
+    let labels = labels_arg(&sensors, "sensors")?;
+    let seed = opt_uint_in(seed.as_ref(), "seed")?.unwrap_or(0);
+    let cases = match opt_uint_in(cases.as_ref(), "cases")? {
+        None => None,
+        Some(c) => Some(usize::try_from(c).map_err(|_| input_error(&format!("cases = {c} is too large")))?),
+    };
     let opts = crate::simulate::SimulateOptions {
         relative,
         absolute,
@@ -432,21 +598,23 @@ fn simulate<'py>(
 
 /// Weighted least-squares identification (section IV). Returns a dict.
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = 3, max_iterations = 100, step_tol = 1e-9))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = None, max_iterations = None, step_tol = 1e-9))]
 #[allow(clippy::too_many_arguments)]
 fn identify<'py>(
     py: Python<'py>,
     model: &PyModel,
-    readings: Vec<Row>,
+    readings: Bound<'py, PyAny>,
     covariance: Option<PyReadonlyArray2<'py, f64>>,
     initial: Option<Vec<PyReadonlyArray1<'py, f64>>>,
     schedule: &str,
-    fixed_point_steps: usize,
-    max_iterations: usize,
+    fixed_point_steps: Option<Bound<'py, PyAny>>,
+    max_iterations: Option<Bound<'py, PyAny>>,
     step_tol: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem, Schedule};
-    let rows = readings_in(readings)?;
+    let rows = rows_arg(&readings, "readings")?;
+    let fixed_point_steps = opt_usize(fixed_point_steps.as_ref(), "fixed_point_steps")?.unwrap_or(3);
+    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let init = model.params_in(initial)?;
     let schedule = match schedule {
@@ -459,6 +627,11 @@ fn identify<'py>(
             )))
         }
     };
+    if !(step_tol.is_finite() && step_tol > 0.0) {
+        return Err(input_error(&format!(
+            "step_tol = {step_tol} must be positive and finite"
+        )));
+    }
     let opts = Options {
         schedule,
         fixed_point_steps,
@@ -495,17 +668,18 @@ fn identify<'py>(
 
 /// The deterministic approach (section VI-A): p selected readings, square Newton solve.
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, max_iterations = 100))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, max_iterations = None))]
 fn deterministic<'py>(
     py: Python<'py>,
     model: &PyModel,
-    readings: Vec<Row>,
+    readings: Bound<'py, PyAny>,
     covariance: Option<PyReadonlyArray2<'py, f64>>,
     initial: Option<Vec<PyReadonlyArray1<'py, f64>>>,
-    max_iterations: usize,
+    max_iterations: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem};
-    let rows = readings_in(readings)?;
+    let rows = rows_arg(&readings, "readings")?;
+    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let init = model.params_in(initial)?;
     let opts = Options {
@@ -613,6 +787,21 @@ fn read_readings(path: &str) -> PyResult<Vec<Row>> {
     Ok(readings_out(&io::read_readings(path).map_err(to_py)?))
 }
 
+/// Parse readings CSV text; `source` names it in errors.
+#[pyfunction]
+#[pyo3(signature = (text, source = "<string>"))]
+fn parse_readings(text: &str, source: &str) -> PyResult<Vec<Row>> {
+    Ok(readings_out(&io::parse_readings(text, source).map_err(to_py)?))
+}
+
+/// Readings as CSV text (the one writer, `src/io/csv.rs`): refuses case names the reader
+/// could not read back and values that are not finite.
+#[pyfunction]
+fn write_readings(rows: Bound<'_, PyAny>) -> PyResult<String> {
+    let rows = rows_arg(&rows, "readings")?;
+    io::write_readings(&rows).map_err(|e| to_py(e.into()))
+}
+
 fn kind_in(kind: &str) -> PyResult<crate::frame::model::JointModelKind> {
     match kind {
         "uncoupled" => Ok(crate::frame::model::JointModelKind::Uncoupled),
@@ -621,10 +810,6 @@ fn kind_in(kind: &str) -> PyResult<crate::frame::model::JointModelKind> {
             "joint model '{other}' is not 'uncoupled' or 'coupled'"
         ))),
     }
-}
-
-fn joint_model(kind: &str, n: usize) -> PyResult<crate::joint::JointModel> {
-    crate::joint::JointModel::new("joint", kind_in(kind)?, n, &[]).map_err(|e| to_py(e.into()))
 }
 
 /// MDSE load of two stiffness matrices (section VII): unit load, largest eigenvalue of
@@ -638,7 +823,7 @@ fn mdse<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let a = mat_in(&K_complex, "K_complex")?;
     let b = mat_in(&K_simple, "K_simple")?;
-    let m = crate::compare::mdse(a.as_ref(), b.as_ref()).map_err(|e| to_py(e.into()))?;
+    let m = crate::compare::mdse(a.as_ref(), b.as_ref()).map_err(to_py)?;
     mdse_out(py, m)
 }
 
@@ -652,12 +837,7 @@ fn mdse_flexibility<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let a = mat_in(&C_complex, "C_complex")?;
     let b = mat_in(&C_simple, "C_simple")?;
-    if a.nrows() == 0 || a.nrows() != a.ncols() || a.nrows() != b.nrows() || b.nrows() != b.ncols() {
-        return Err(input_error(
-            "flexibility matrices must be square, non-empty and of the same size",
-        ));
-    }
-    mdse_out(py, crate::compare::mdse_flexibility(&a, &b))
+    mdse_out(py, crate::compare::mdse_flexibility(&a, &b).map_err(to_py)?)
 }
 
 fn mdse_out(py: Python<'_>, m: crate::compare::Mdse) -> PyResult<Bound<'_, PyDict>> {
@@ -670,18 +850,19 @@ fn mdse_out(py: Python<'_>, m: crate::compare::Mdse) -> PyResult<Bound<'_, PyDic
     Ok(d)
 }
 
-/// Reduced (branch n clamped) joint stiffness of an n-branch joint (Table 6's form).
+/// Reduced (branch n clamped) joint stiffness of an n-branch joint (Table 6's form),
+/// built from the parameters directly (no G_i).
 #[pyfunction]
 fn reduced_stiffness<'py>(
     py: Python<'py>,
     kind: &str,
-    n_branches: usize,
+    n_branches: Bound<'py, PyAny>,
     parameters: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let jm = joint_model(kind, n_branches)?;
+    let n = usize_in(&n_branches, "n_branches")?;
     let k = vec_in(&parameters, "parameters")?;
-    jm.check("joint", &k).map_err(|e| to_py(e.into()))?;
-    Ok(mat_out(py, &jm.reduced(&k)))
+    let m = crate::joint::reduced_stiffness("joint", kind_in(kind)?, n, &k).map_err(|e| to_py(e.into()))?;
+    Ok(mat_out(py, &m))
 }
 
 /// Convert joint parameters between models by least squares on the reduced stiffness.
@@ -689,21 +870,22 @@ fn reduced_stiffness<'py>(
 fn convert_parameters<'py>(
     py: Python<'py>,
     from_kind: &str,
-    n_branches: usize,
+    n_branches: Bound<'py, PyAny>,
     parameters: PyReadonlyArray1<'py, f64>,
     to_kind: &str,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let a = joint_model(from_kind, n_branches)?;
-    let b = joint_model(to_kind, n_branches)?;
+    let n = usize_in(&n_branches, "n_branches")?;
     let k = vec_in(&parameters, "parameters")?;
-    a.check("joint", &k).map_err(|e| to_py(e.into()))?;
-    Ok(vec_out(py, crate::joint::convert(&a, &k, &b)))
+    let out = crate::joint::convert_parameters("joint", kind_in(from_kind)?, n, &k, kind_in(to_kind)?)
+        .map_err(|e| to_py(e.into()))?;
+    Ok(vec_out(py, out))
 }
 
-/// Parameter names of an n-branch joint model.
+/// Parameter names of an n-branch joint model (no G_i built).
 #[pyfunction]
-fn parameter_names(kind: &str, n_branches: usize) -> PyResult<Vec<String>> {
-    Ok(joint_model(kind, n_branches)?.names)
+fn parameter_names(kind: &str, n_branches: Bound<'_, PyAny>) -> PyResult<Vec<String>> {
+    let n = usize_in(&n_branches, "n_branches")?;
+    crate::joint::parameter_names("joint", kind_in(kind)?, n).map_err(|e| to_py(e.into()))
 }
 
 #[pymodule]
@@ -714,6 +896,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add_function(wrap_pyfunction!(deterministic, m)?)?;
     m.add_function(wrap_pyfunction!(read_readings, m)?)?;
+    m.add_function(wrap_pyfunction!(parse_readings, m)?)?;
+    m.add_function(wrap_pyfunction!(write_readings, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose, m)?)?;
     m.add_function(wrap_pyfunction!(mdse, m)?)?;
     m.add_function(wrap_pyfunction!(mdse_flexibility, m)?)?;
