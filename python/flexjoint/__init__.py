@@ -19,6 +19,7 @@ from .errors import (
     MeasurementError,
     MechanismError,
     ModelError,
+    NumericalError,
 )
 from .frame import EXAMPLES, example, info, load
 from .identify import deterministic, identify, result_json
@@ -38,6 +39,7 @@ __all__ = [
     "MechanismError",
     "Model",
     "ModelError",
+    "NumericalError",
     "__version__",
     "condense",
     "deterministic",

@@ -9,11 +9,12 @@ import sys
 import numpy as np
 
 from . import analysis, frame
+from ._files import atomic_write, refuse_overwrite, write_json
 from .errors import FlexjointError
 from .identify import deterministic as _deterministic
 from .identify import identify as _identify
 from .identify import result_json
-from .simulate import read_csv, write_csv
+from .simulate import read_csv, sidecar_path, write_csv
 from .simulate import simulate as _simulate
 
 
@@ -41,8 +42,7 @@ def _cmd_solve(args) -> int:
     model = frame.load(args.model)
     text = analysis.responses_csv(model, sensors=args.sensors)
     if args.out:
-        with open(args.out, "w", encoding="utf-8") as f:
-            f.write(text)
+        atomic_write(args.out, text)
         print(f"wrote {args.out}")
     else:
         sys.stdout.write(text)
@@ -51,8 +51,7 @@ def _cmd_solve(args) -> int:
 
 def _cmd_export(args) -> int:
     model = frame.example(args.name)
-    with open(args.out, "w", encoding="utf-8") as f:
-        f.write(model.to_json())
+    atomic_write(args.out, model.to_json())
     print(f"wrote {args.out}")
     return 0
 
@@ -72,17 +71,28 @@ def _sensors(model, spec: str):
         raise InputError(f"--sensors '{spec}' is neither a sensor set (joint, all, "
                          f"{', '.join(model.sensor_set_names())}) nor a file")
     labels = []
-    with open(spec, encoding="utf-8") as f:
-        lines = list(enumerate(f, start=1))
+    try:
+        with open(spec, encoding="utf-8") as f:
+            lines = list(enumerate(f, start=1))
+    except UnicodeDecodeError as e:
+        raise FileFormatError(f"{spec}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     body = [(i, ln.strip()) for i, ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
-    for i, ln in body[1:]:  # header node,branch,dof
+    if not body or [x.strip().lower() for x in body[0][1].split(",")] != ["node", "branch", "dof"]:
+        raise FileFormatError(f"{spec}, line {body[0][0] if body else 1}: expected the header 'node,branch,dof'")
+    for i, ln in body[1:]:
         parts = [x.strip() for x in ln.split(",")]
         try:
             node, branch, dof = parts
-            labels.append((int(node), int(branch) if branch else None, dof))
+            ids = (int(node), int(branch) if branch else None)
         except ValueError:
             raise FileFormatError(f"{spec}, line {i}: expected 'node,branch,dof' (branch may be empty), "
                                   f"found '{ln}'") from None
+        for what, v in zip(("node", "branch"), ids):
+            if v is not None and not 0 <= v <= _U64_MAX:
+                raise FileFormatError(f"{spec}, line {i}: {what} {v} is not a valid id (0 to {_U64_MAX})")
+        labels.append((ids[0], ids[1], dof))
+    if not labels:
+        raise FileFormatError(f"{spec}: no sensors listed after the header")
     return labels
 
 
@@ -101,7 +111,7 @@ def _cmd_simulate(args) -> int:
     model = frame.load(args.model)
     meas = _simulate(model, _sensors(model, args.sensors), noise=args.noise, seed=args.seed, bias=args.bias,
                         reference=not args.no_reference, cases=args.cases)
-    cov = args.out[:-4] + ".cov.csv" if args.out.endswith(".csv") else args.out + ".cov.csv"
+    cov = sidecar_path(args.out)
     write_csv(meas, args.out, covariance=cov if not args.no_reference else None)
     print(f"wrote {args.out} ({len(meas.rows)} readings)" + ("" if args.no_reference else f" and {cov}"))
     return 0
@@ -123,8 +133,7 @@ def _cmd_identify(args) -> int:
     initial = [k * args.initial for k in model.nominal_parameters()]
     res = _identify(model, meas, initial=initial, schedule=args.schedule)
     doc = result_json(model, res)
-    with open(args.out, "w", encoding="utf-8") as f:
-        json.dump(doc, f, indent=1)
+    write_json(args.out, doc)
     _print_result(doc)
     print(f"wrote {args.out}" + (f" (covariance from {cov})" if cov else ""))
     return 0
@@ -135,7 +144,8 @@ def _print_result(doc) -> None:
         print(f"joint {jid} ({j['model']} model):")
         print(f"  {'parameter':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
         for name, p in j["parameters"].items():
-            print(f"  {name:10s} {p['value']:14.6e} {p['std']:12.4e} {100 * p['std'] / abs(p['value']):7.2f}")
+            rel = f"{100 * p['std'] / abs(p['value']):7.2f}" if p["value"] != 0 else "      -"
+            print(f"  {name:10s} {p['value']:14.6e} {p['std']:12.4e} {rel}")
     print(f"chi2 = {doc['chi2']:.2f} on {doc['dof']} dof, {doc['iterations']} iterations, "
           f"converged: {doc['converged']}")
     for n in doc["notes"]:
@@ -146,28 +156,33 @@ def _cmd_compare(args) -> int:
     from . import compare as cmp
 
     model = frame.load(args.model)
-    docs = []
-    for path in (args.result_a, args.result_b):  # each file read once
-        with open(path, encoding="utf-8") as f:
-            docs.append(json.load(f))
-    kinds = [next(iter(cmp.read_result(d).values()))[0] for d in docs]
+    info = frame.info(model)
+    if not info["joints"]:
+        from .errors import ModelError
+
+        raise ModelError(f"model '{args.model}' has no flexible joints: nothing to compare")
+    paths = (args.result_a, args.result_b)
+    docs = [cmp._load_result_file(p) for p in paths]  # each file read once
+    parsed = [cmp.read_result(d, model, source=p) for d, p in zip(docs, paths)]
+    kinds = [next(iter(r.values()))[0] for r in parsed]
     if kinds == ["uncoupled", "coupled"]:
         print("note: RESULT_A is uncoupled and RESULT_B coupled; the complex (coupled) model is expected first")
     if args.level == "joint":
-        info = frame.info(model)
+        jid = info["joints"][0]["id"]
         n = len(info["joints"][0]["branches"])
-        out = cmp.joint_level(docs[0], docs[1], n, model=model)
+        out = cmp.joint_level(docs[0], docs[1], n, joint=jid, model=model, sources=paths)
     else:
-        out = cmp.assembly_level(model, docs[0], docs[1], loaded=args.loaded)
+        out = cmp.assembly_level(model, docs[0], docs[1], loaded=args.loaded, sources=paths)
     print(f"MDSE ({out['level']} level): dominant component {out['dominant']}, eigenvalue {out['eigenvalue']:.4e}")
     print(f"  energy (1/2 F^T K^-1 F, Eq. 12b): complex {out['energy_complex']:.4e}, simple {out['energy_simple']:.4e}"
           f" N*m ({100 * out['relative_difference']:.1f}% difference)")
     if "energy_flexible" in out:
         print(f"  infinitely flexible joint: {out['energy_flexible']:.4e} N*m")
-    text = json.dumps(out, indent=1)
+    from ._files import dumps_json
+
+    text = dumps_json(out, "MDSE comparison")
     if args.out:
-        with open(args.out, "w", encoding="utf-8") as f:
-            f.write(text)
+        atomic_write(args.out, text + "\n")
         print(f"wrote {args.out}")
     else:
         print(text)
@@ -249,6 +264,58 @@ def _cmd_reproduce(args) -> int:
     return reproduce.main(args)
 
 
+_U64_MAX = 2**64 - 1
+
+
+def _count(text: str) -> int:
+    """argparse type of every integer flag (counts and seeds): 0 .. 2^64-1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+    if not 0 <= v <= _U64_MAX:
+        raise argparse.ArgumentTypeError(f"{v} is out of range (0 to {_U64_MAX})")
+    return v
+
+
+def _checked_integers(parser: argparse.ArgumentParser) -> None:
+    """Every ``type=int`` flag of every subcommand takes a non-negative count or seed, so that a
+    negative or huge value is a usage error, not an OverflowError from the native core."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sp in action.choices.values():
+                _checked_integers(sp)
+        elif action.type is int:
+            action.type = _count
+
+
+def _paths(args) -> tuple[dict, dict]:
+    """(outputs, inputs) of a parsed command line, flag -> path, for the overwrite check."""
+    import os
+
+    inputs = {}
+    model = getattr(args, "model", None)
+    if model and model not in frame.EXAMPLES:
+        inputs["MODEL"] = model
+    for flag, attr in (("MEAS", "meas"), ("--covariance", "covariance"), ("RESULT_A", "result_a"),
+                       ("RESULT_B", "result_b")):
+        if getattr(args, attr, None):
+            inputs[flag] = getattr(args, attr)
+    if getattr(args, "meas", None) and not getattr(args, "covariance", None):
+        inputs["MEAS's covariance file"] = sidecar_path(args.meas)
+    sensors = getattr(args, "sensors", None)
+    if sensors and os.path.exists(sensors):
+        inputs["--sensors"] = sensors
+    outputs = {}
+    if args.command != "reproduce":  # reproduce's --out is a directory of new files
+        for flag, attr in (("--out", "out"), ("--html", "html"), ("--adapted-model", "adapted_model")):
+            if getattr(args, attr, None):
+                outputs[flag] = getattr(args, attr)
+    if args.command == "simulate" and not args.no_reference:
+        outputs["--out's covariance file"] = sidecar_path(args.out)
+    return outputs, inputs
+
+
 def _command(sub, name: str, **kw) -> argparse.ArgumentParser:
     """A subcommand whose --help shows every default."""
     return sub.add_parser(name, formatter_class=argparse.ArgumentDefaultsHelpFormatter, **kw)
@@ -321,12 +388,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=1)
     s.add_argument("--fast", action="store_true", help="reduced run (fewer seeds and load-case counts)")
     s.set_defaults(func=_cmd_reproduce)
+    _checked_integers(p)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        refuse_overwrite(*_paths(args))  # before any work
         return args.func(args)
     except FlexjointError as e:
         print(f"flexjoint: error: {type(e).__name__}: {e}", file=sys.stderr)

@@ -42,36 +42,113 @@ def with_joint_model(model: Model, kind: str, parameters=None) -> Model:
     return Model.from_json(json.dumps(d), f"{model.name} ({kind})")
 
 
-def read_result(path_or_doc, model: Model | None = None) -> dict:
-    """A RESULT.json (path or parsed dict) as {joint id: (model, values in parameter order)};
-    with ``model``, every joint must exist there and carry the parameter count of its model."""
-    from .errors import JointError
+def _load_result_file(path) -> dict:
+    from .errors import FileError, FileFormatError
 
-    doc = path_or_doc
+    try:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except OSError as e:
+        raise FileError(f"cannot read result '{path}': {e.strerror or e}") from None
+    except UnicodeDecodeError as e:
+        raise FileFormatError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise FileFormatError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
+
+
+def _branches_for(kind: str, count: int) -> int | None:
+    """The branch count whose ``kind`` model has ``count`` parameters, if any."""
+    for n in range(2, 17):
+        if len(_core.parameter_names(kind, n)) == count:
+            return n
+    return None
+
+
+def read_result(path_or_doc, model: Model | None = None, source: str | None = None) -> dict:
+    """A RESULT.json (path or parsed dict) as {joint id: (model, values in parameter order)}.
+
+    Values are read **by parameter name** (``joints.ID.parameters.NAME.value``) and put in the
+    model's own parameter order; a missing or unexpected name, a missing key or a value that is
+    not a finite number is a :class:`FileFormatError` naming the file (``source``, or the path)
+    and the key. With ``model``, every joint must exist there; without it, the branch count is
+    the one whose parameter count matches."""
+    from .errors import FileFormatError, JointError
+
+    if isinstance(path_or_doc, dict):
+        doc, src = path_or_doc, source or "result"
+    else:
+        doc, src = _load_result_file(path_or_doc), source or str(path_or_doc)
+
+    def bad(where: str, what: str) -> FileFormatError:
+        return FileFormatError(f"{src}: {where}: {what}")
+
     if not isinstance(doc, dict):
-        with open(doc, encoding="utf-8") as f:
-            doc = json.load(f)
+        raise bad("top level", f"expected a JSON object, found {type(doc).__name__}")
+    if "joints" not in doc:
+        raise bad("top level", "missing key 'joints' (is this a RESULT.json of flexjoint identify?)")
+    joints = doc["joints"]
+    if not isinstance(joints, dict) or not joints:
+        raise bad("'joints'", "expected a non-empty object {joint id: {model, parameters}}")
+    info = None if model is None else {j["id"]: j for j in json.loads(model.info_json())["joints"]}
     out = {}
-    for jid, j in doc["joints"].items():
-        out[jid] = (j["model"], np.array([p["value"] for p in j["parameters"].values()]))
-    if model is not None:
-        info = {j["id"]: j for j in json.loads(model.info_json())["joints"]}
-        for jid, (kind, values) in out.items():
+    for jid, j in joints.items():
+        where = f"joints.{jid}"
+        if not isinstance(j, dict):
+            raise bad(where, f"expected an object, found {type(j).__name__}")
+        for key in ("model", "parameters"):
+            if key not in j:
+                raise bad(where, f"missing key '{key}'")
+        kind = j["model"]
+        if kind not in ("uncoupled", "coupled"):
+            raise bad(f"{where}.model", f"'{kind}' is not 'uncoupled' or 'coupled'")
+        params = j["parameters"]
+        if not isinstance(params, dict):
+            raise bad(f"{where}.parameters", f"expected an object {{name: {{value, std}}}}, found "
+                                              f"{type(params).__name__}")
+        if info is not None:
             if jid not in info:
-                raise JointError(f"result joint '{jid}' is not a joint of model '{model.name}' "
+                raise JointError(f"{src}: result joint '{jid}' is not a joint of model '{model.name}' "
                                  f"(joints: {', '.join(info)})")
-            expected = len(_core.parameter_names(kind, len(info[jid]["branches"])))
-            if len(values) != expected:
-                raise JointError(f"result joint '{jid}' ({kind}) has {len(values)} parameters, expected {expected}")
+            n = len(info[jid]["branches"])
+        else:
+            n = _branches_for(kind, len(params))
+            if n is None:
+                raise bad(f"{where}.parameters", f"{len(params)} parameters is no {kind} joint's count")
+        names = list(_core.parameter_names(kind, n))
+        missing = [nm for nm in names if nm not in params]
+        extra = [nm for nm in params if nm not in names]
+        if missing or extra:
+            raise bad(f"{where}.parameters", f"the {n}-branch {kind} joint has parameters {', '.join(names)}; "
+                      + (f"missing {', '.join(missing)}" if missing else "")
+                      + ("; " if missing and extra else "")
+                      + (f"unexpected {', '.join(map(str, extra))}" if extra else ""))
+        values = []
+        for nm in names:
+            p = params[nm]
+            if not isinstance(p, dict) or "value" not in p:
+                raise bad(f"{where}.parameters.{nm}", "missing key 'value'")
+            v = p["value"]
+            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+                raise bad(f"{where}.parameters.{nm}.value", f"{v!r} is not a finite number")
+            values.append(float(v))
+        out[jid] = (kind, np.array(values))
     return out
 
 
 def joint_level(result_complex, result_simple, n_branches: int, joint: str | None = None,
-                model: Model | None = None) -> dict:
+                model: Model | None = None, sources: tuple[str, str] | None = None) -> dict:
     """MDSE at joint level: one branch (the last) clamped so that the joint is statically
     determinate; the reduced (3n-3)x(3n-3) matrices of both models are compared."""
-    a, b = read_result(result_complex, model), read_result(result_simple, model)
+    from .errors import JointError
+
+    sa, sb = sources or (None, None)
+    a, b = read_result(result_complex, model, sa), read_result(result_simple, model, sb)
     jid = joint or next(iter(a))
+    for r, src in ((a, sa), (b, sb)):
+        if jid not in r:
+            raise JointError(f"{src or 'result'}: no joint '{jid}' (joints: {', '.join(r)})")
     Ka = _core.reduced_stiffness(a[jid][0], n_branches, a[jid][1])
     Kb = _core.reduced_stiffness(b[jid][0], n_branches, b[jid][1])
     m = mdse(Ka, Kb)
@@ -94,10 +171,21 @@ def loaded_dofs(model: Model, spec: str = "far-ends") -> list[int]:
     return out
 
 
-def assembly_level(model: Model, result_complex, result_simple, loaded: str = "far-ends") -> dict:
+def assembly_level(model: Model, result_complex, result_simple, loaded: str = "far-ends",
+                   sources: tuple[str, str] | None = None) -> dict:
     """MDSE at assembly level on the ``loaded`` DOFs: each identified joint model assembled with
     the rest of the structure, plus the energy of an infinitely flexible joint (K_J = 0)."""
-    a, b = read_result(result_complex, model), read_result(result_simple, model)
+    from .errors import JointError
+
+    sa, sb = sources or (None, None)
+    a, b = read_result(result_complex, model, sa), read_result(result_simple, model, sb)
+    for r, src in ((a, sa), (b, sb)):
+        missing = [j for j in model.joint_ids if j not in r]
+        if missing:
+            raise JointError(f"{src or 'result'}: no result for joint(s) {', '.join(missing)} of model "
+                             f"'{model.name}'")
+        if len({r[j][0] for j in r}) > 1:
+            raise JointError(f"{src or 'result'}: joints with different models; assembly level needs one")
     kinds = {a[j][0] for j in a}, {b[j][0] for j in b}
     ma = with_joint_model(model, kinds[0].pop(), [a[j][1] for j in model.joint_ids])
     mb = with_joint_model(model, kinds[1].pop(), [b[j][1] for j in model.joint_ids])

@@ -57,3 +57,12 @@ class IdentifiabilityError(FlexjointError):
 
 
 __all__ += ["IdentifiabilityError", "MeasurementError"]
+
+
+class NumericalError(FlexjointError, ArithmeticError):
+    """Finite inputs whose result is not representable: a value that overflows double
+    precision (named in the message), or a decomposition that does not converge. flexjoint
+    never writes NaN or infinity in its place."""
+
+
+__all__ += ["NumericalError"]

@@ -17,6 +17,7 @@ both are written."""
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -25,6 +26,7 @@ import time
 import numpy as np
 
 from . import _core, frame
+from ._files import atomic_write, write_json
 from .compare import assembly_level, joint_level, loaded_dofs, with_joint_model
 from .errors import IdentifiabilityError
 from .identify import deterministic, identify
@@ -118,15 +120,15 @@ class _Writer:
             md.append("| " + " | ".join(_fmt(v, f) for v, f in zip(r, fmt)) + " |")
         text = "\n".join(md) + "\n"
         path = os.path.join(self.out, f"{name}.md")
-        with open(path, "w", encoding="utf-8") as f:
-            f.write(text)
+        atomic_write(path, text)
         cpath = os.path.join(self.out, f"{name}.csv")
-        with open(cpath, "w", encoding="utf-8", newline="") as f:
-            f.write(f"# {title}\n# {self.meta}\n")
-            w = csv.writer(f, lineterminator="\n")
-            w.writerow(header)
-            for r in rows:
-                w.writerow([_csv_cell(v) for v in r])
+        buf = io.StringIO(newline="")
+        buf.write(f"# {title}\n# {self.meta}\n")
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(header)
+        for r in rows:
+            w.writerow([_csv_cell(v) for v in r])
+        atomic_write(cpath, buf.getvalue())
         self.sections.append(text)
         self.files += [path, cpath]
 
@@ -135,7 +137,9 @@ class _Writer:
 
     def figure(self, fig, name: str) -> str:
         path = os.path.join(self.out, f"{name}.png")
-        fig.savefig(path, dpi=130, bbox_inches="tight")
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=130, bbox_inches="tight")
+        atomic_write(path, png.getvalue())
         import matplotlib.pyplot as plt
 
         plt.close(fig)
@@ -145,8 +149,7 @@ class _Writer:
 
     def finish(self) -> str:
         path = os.path.join(self.out, f"{self.study}.md")
-        with open(path, "w", encoding="utf-8") as f:
-            f.write(f"# flexjoint reproduce {self.study}\n\n" + "\n".join(self.sections))
+        atomic_write(path, f"# flexjoint reproduce {self.study}\n\n" + "\n".join(self.sections))
         self.files.append(path)
         return path
 
@@ -705,8 +708,8 @@ def main(args) -> int:
     for f in res["files"]:
         print(f"wrote {f}")
     summary = os.path.join(args.out, f"{args.study}.json")
-    with open(summary, "w", encoding="utf-8") as f:
-        json.dump({k: v for k, v in res.items() if k != "files"}, f, indent=1, default=_json_default)
+    doc = json.loads(json.dumps({k: v for k, v in res.items() if k != "files"}, default=_json_default))
+    write_json(summary, doc)
     print(f"wrote {summary}")
     print(f"{args.study}: {res['seconds']:.1f} s")
     return 0

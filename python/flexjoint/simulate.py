@@ -9,7 +9,7 @@ import numpy as np
 from . import _core
 from ._core import Model
 
-__all__ = ["Measurements", "read_csv", "simulate", "write_csv"]
+__all__ = ["Measurements", "covariance_csv", "read_csv", "sidecar_path", "simulate", "write_csv"]
 
 HEADER = "case,node,branch,dof,value,sigma"
 
@@ -31,13 +31,10 @@ class Measurements:
         return read_csv(path, covariance)
 
     def to_csv(self) -> str:
-        """The readings as CSV text (the covariance, if any, is written by :func:`write_csv`)."""
-        out = [HEADER]
-        for case, node, branch, dof, value, sigma in self.rows:
-            b = "" if branch is None else str(branch)
-            sg = "" if sigma is None else repr(float(sigma))
-            out.append(f"{case},{node},{b},{dof},{float(value)!r},{sg}")
-        return "\n".join(out) + "\n"
+        """The readings as CSV text, by the one CSV writer (Rust, ``src/io/csv.rs``): a case
+        name the reader could not read back, or a non-finite value, is an error (the
+        covariance, if any, is written by :func:`write_csv`)."""
+        return _core.write_readings(list(self.rows))
 
 
 def simulate(model: Model, sensors="joint", *, parameters=None, noise: float = 0.05, absolute=None,
@@ -54,33 +51,85 @@ def simulate(model: Model, sensors="joint", *, parameters=None, noise: float = 0
     return Measurements(rows, V, exact)
 
 
+COV_TAG = "# flexjoint covariance V_m"
+
+
+def sidecar_path(path) -> str:
+    """``MEAS.cov.csv`` beside ``MEAS.csv`` (``MEAS.cov.csv`` for any other name too)."""
+    path = str(path)
+    return path[:-4] + ".cov.csv" if path.endswith(".csv") else path + ".cov.csv"
+
+
+def _read_bytes(path: str, what: str) -> bytes:
+    from .errors import FileError
+
+    try:
+        with open(path, "rb") as f:
+            return f.read()
+    except OSError as e:
+        raise FileError(f"cannot read {what} '{path}': {e.strerror or e}") from None
+
+
 def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
     """Read a measurement CSV (``case,node,branch,dof,value,sigma``; errors name the file and
     line) and its covariance: ``covariance="auto"`` uses ``MEAS.cov.csv`` beside ``MEAS.csv``
     when it exists (the dense V_m that ``simulate`` writes for the reference-point scheme, one
     row and column per reading, comma-separated), a path uses that file, ``None`` uses the
-    sigma column (diagonal V_m). When a covariance is used, its diagonal must agree with the
-    sigma column (relative 1e-6), so that a stale sidecar is not used silently."""
+    sigma column (diagonal V_m).
+
+    A covariance file written by flexjoint carries the SHA-256 of its readings file in its
+    header; a mismatch (a stale or half-replaced pair) is a :class:`FileFormatError`. In any
+    case its diagonal must agree with the sigma column (relative 1e-6)."""
+    import io
     import os
+    import re
 
-    from .errors import FileError, FileFormatError
+    from .errors import FileFormatError
 
-    rows = _core.read_readings(str(path))
+    path = str(path)
+    data = _read_bytes(path, "readings")  # read once: the checksum and the parse see the same bytes
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise FileFormatError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    rows = _core.parse_readings(text, path)
     if covariance == "auto":
-        sidecar = str(path)[:-4] + ".cov.csv" if str(path).endswith(".csv") else str(path) + ".cov.csv"
+        sidecar = sidecar_path(path)
         covariance = sidecar if os.path.exists(sidecar) else None
     V = None
     if covariance is not None:
+        covariance = str(covariance)
+        raw = _read_bytes(covariance, "covariance")
         try:
-            V = np.loadtxt(covariance, delimiter=",", ndmin=2)
-        except OSError as e:
-            raise FileError(f"cannot read covariance '{covariance}': {e}") from None
-        except ValueError as e:
+            ctext = raw.decode("utf-8")
+        except UnicodeDecodeError as e:
+            raise FileFormatError(f"{covariance}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+        m = re.search(r"readings sha256 ([0-9a-f]{64})", ctext.split("\n", 1)[0])
+        if ctext.startswith(COV_TAG) and m is None:
+            raise FileFormatError(f"{covariance}: the header line has no 'readings sha256 <64 hex digits>' "
+                                  "checksum (the file is damaged)")
+        if m is not None:
+            have = _sha256(data)
+            if m.group(1) != have:
+                raise FileFormatError(f"{covariance}: written for other readings than {path} (its header names "
+                                      f"sha256 {m.group(1)[:12]}..., {path} has {have[:12]}...): the pair is stale "
+                                      "or half-replaced; rerun simulate, delete the covariance file, or pass "
+                                      "--covariance")
+        try:
+            import warnings
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # an empty file is an error, not a warning
+                V = np.loadtxt(io.StringIO(ctext), delimiter=",", ndmin=2)
+        except (ValueError, UserWarning) as e:
             raise FileFormatError(f"{covariance}: not a comma-separated matrix of numbers ({e})") from None
         n = len(rows)
         if V.shape != (n, n):
             raise FileFormatError(f"{covariance}: covariance is {V.shape[0]}x{V.shape[1]}, but {path} has {n} "
                                   "readings (one row and column per reading)")
+        if not np.all(np.isfinite(V)):
+            i, j = np.argwhere(~np.isfinite(V))[0]
+            raise FileFormatError(f"{covariance}: entry ({i + 1}, {j + 1}) = {V[i, j]} is not finite")
         sig = np.array([np.nan if r[5] is None else r[5] for r in rows])
         have = ~np.isnan(sig)
         d = np.sqrt(np.clip(np.diag(V), 0, None))
@@ -89,12 +138,39 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
             raise FileFormatError(f"{covariance}: sqrt of the diagonal ({d[i]:.6g}) disagrees with the sigma of "
                                   f"reading {i + 1} of {path} ({sig[i]:.6g}); the covariance file is stale or "
                                   "belongs to other readings")
-    return Measurements(rows, V, source=str(path), covariance_source=covariance)
+    return Measurements(rows, V, source=path, covariance_source=covariance)
+
+
+def _sha256(data: bytes) -> str:
+    from ._files import sha256_bytes
+
+    return sha256_bytes(data)
+
+
+def covariance_csv(V, readings_csv: str, readings_name: str) -> str:
+    """The covariance sidecar text: a header naming the readings file and the SHA-256 of its
+    exact text, then V_m (17 significant digits); refuses a non-finite V_m."""
+    from .errors import NumericalError
+
+    V = np.asarray(V, dtype=float)
+    if not np.all(np.isfinite(V)):
+        i, j = np.argwhere(~np.isfinite(V))[0]
+        raise NumericalError(f"covariance V_m entry ({i + 1}, {j + 1}) is {V[i, j]}; refusing to write it")
+    head = (f"{COV_TAG} of {readings_name}, readings sha256 {_sha256(readings_csv.encode('utf-8'))}\n")
+    body = "".join(",".join(f"{x:.17e}" for x in row) + "\n" for row in V)
+    return head + body
 
 
 def write_csv(meas: Measurements, path: str, covariance: str | None = None) -> None:
-    """Write the readings CSV and, when ``covariance`` is a path and V_m is known, the dense V_m."""
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(meas.to_csv())
+    """Write the readings CSV and, when ``covariance`` is a path and V_m is known, the dense V_m
+    with the readings' checksum in its header. Both are written atomically (temporary file,
+    fsync, rename), the covariance first: a writer killed between the two leaves a pair whose
+    checksum does not match, which :func:`read_csv` refuses, never a silent mismatch."""
+    import os
+
+    from ._files import atomic_write
+
+    text = meas.to_csv()
     if covariance is not None and meas.V_m is not None:
-        np.savetxt(covariance, meas.V_m, delimiter=",", fmt="%.17e")
+        atomic_write(covariance, covariance_csv(meas.V_m, text, os.path.basename(str(path))))
+    atomic_write(path, text)
