@@ -503,8 +503,9 @@ def car(out: str, *, seed: int = 1, fast: bool = False) -> dict:
 
 
 def _doc(kind: str, values) -> dict:
-    return {"joints": {"J7": {"model": kind, "parameters": {f"p{i}": {"value": float(v)}
-                                                            for i, v in enumerate(values)}}}}
+    """A RESULT.json-shaped document of the cube's 3-branch joint J7 (values by name)."""
+    names = _core.parameter_names(kind, 3)
+    return {"joints": {"J7": {"model": kind, "parameters": {n: {"value": float(v)} for n, v in zip(names, values)}}}}
 
 
 def _exact_measurements(meas: Measurements) -> Measurements:
@@ -702,6 +703,19 @@ def run(study: str, out: str, *, seed: int = 1, fast: bool = False) -> dict:
     return STUDIES[study](out, seed=seed, fast=fast)
 
 
+def _missing_as_null(obj):
+    """The study tables mark a run that failed (or a paper value that is not given) with NaN;
+    in the JSON summary that mark is written as null, the JSON for 'no value'. Infinity is
+    not a mark and is left for the JSON writer to refuse."""
+    if isinstance(obj, float) and math.isnan(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _missing_as_null(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_missing_as_null(v) for v in obj]
+    return obj
+
+
 def main(args) -> int:
     """``flexjoint reproduce`` (argparse namespace with study, out, seed, fast)."""
     res = run(args.study, args.out, seed=args.seed, fast=args.fast)
@@ -709,7 +723,7 @@ def main(args) -> int:
         print(f"wrote {f}")
     summary = os.path.join(args.out, f"{args.study}.json")
     doc = json.loads(json.dumps({k: v for k, v in res.items() if k != "files"}, default=_json_default))
-    write_json(summary, doc)
+    write_json(summary, _missing_as_null(doc))
     print(f"wrote {summary}")
     print(f"{args.study}: {res['seconds']:.1f} s")
     return 0

@@ -71,8 +71,9 @@ def test_assembly_level_energies_order(tmp_path):
     from flexjoint.compare import assembly_level, loaded_dofs
 
     unc = fj._core.convert_parameters("coupled", 3, np.array(EXACT), "uncoupled")
-    ra = {"joints": {"J7": {"model": "coupled", "parameters": {f"p{i}": {"value": v} for i, v in enumerate(EXACT)}}}}
-    rb = {"joints": {"J7": {"model": "uncoupled", "parameters": {f"p{i}": {"value": v} for i, v in enumerate(unc)}}}}
+    cn, un = fj._core.parameter_names("coupled", 3), fj._core.parameter_names("uncoupled", 3)
+    ra = {"joints": {"J7": {"model": "coupled", "parameters": {n: {"value": v} for n, v in zip(cn, EXACT)}}}}
+    rb = {"joints": {"J7": {"model": "uncoupled", "parameters": {n: {"value": v} for n, v in zip(un, unc)}}}}
     out = assembly_level(cube, ra, rb)
     assert len(loaded_dofs(cube)) == 18
     assert out["energy_flexible"] > out["energy_complex"] > 0 and out["energy_flexible"] > out["energy_simple"]

@@ -83,7 +83,8 @@ def test_cli_simulate_identify_roundtrip(tmp_path):
     bad["joints"]["J7"]["parameters"].pop("kz31")
     (tmp_path / "bad.json").write_text(json.dumps(bad))
     r = _cli("compare", "cube", str(out_c), str(tmp_path / "bad.json"))
-    assert r.returncode == 2 and "JointError" in r.stderr and "expected 9" in r.stderr
+    assert r.returncode == 2 and "FileFormatError" in r.stderr and "missing kz31" in r.stderr
+    assert "bad.json" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_bad_measurements():

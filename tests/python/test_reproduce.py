@@ -95,7 +95,7 @@ def test_bias_via_cli(tmp_path):
     d0, d9 = res["data"]["1.0"], res["data"]["0.9"]
     i10, i20 = n.index(10), n.index(20)
     for d in (d0, d9):
-        assert math.isnan(d["value"][0]) and d["error"][0].startswith("IdentifiabilityError")
+        assert d["value"][0] is None and d["error"][0].startswith("IdentifiabilityError")  # null, not NaN
     err0 = [abs(v / 1e4 - 1) for v in d0["value"]]
     err9 = [abs(v / 1e4 - 1) for v in d9["value"]]
     # unbiased: consistent with the truth; about 5% std at 10 cases (section VI-A)
