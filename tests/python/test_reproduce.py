@@ -3,7 +3,6 @@ writes and the paper's claims it checks (MDSE energies, bias, deterministic vs p
 
 import csv
 import json
-import math
 
 import flexjoint as fj
 import numpy as np
@@ -96,8 +95,8 @@ def test_bias_via_cli(tmp_path):
     i10, i20 = n.index(10), n.index(20)
     for d in (d0, d9):
         assert d["value"][0] is None and d["error"][0].startswith("IdentifiabilityError")  # null, not NaN
-    err0 = [abs(v / 1e4 - 1) for v in d0["value"]]
-    err9 = [abs(v / 1e4 - 1) for v in d9["value"]]
+    err0 = [None if v is None else abs(v / 1e4 - 1) for v in d0["value"]]
+    err9 = [None if v is None else abs(v / 1e4 - 1) for v in d9["value"]]
     # unbiased: consistent with the truth; about 5% std at 10 cases (section VI-A)
     assert err0[i20] < 2.5 * d0["std"][i20] / 1e4
     assert 3 < 100 * d0["std"][i10] / d0["value"][i10] < 9
