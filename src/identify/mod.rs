@@ -216,19 +216,20 @@ impl<'a> Problem<'a> {
             layout,
             names,
         };
-        // Readings scaled by their standard deviations must be representable.
+        // Readings scaled by their standard deviations, and their squares (chi-square is a
+        // sum of them), must be representable.
         let yw = problem.whiten(Mat::<f64>::from_fn(n, 1, |i, _| problem.y[i]));
+        let mut sum = 0.0;
         for i in 0..n {
+            let r = &readings[i];
+            let sq = yw[(i, 0)] * yw[(i, 0)];
             crate::error::finite_or_overflow(
-                || {
-                    format!(
-                        "reading {i} ({}, case '{}') divided by its sigma",
-                        readings[i].label, readings[i].case
-                    )
-                },
-                yw[(i, 0)],
+                || format!("reading {i} ({}, case '{}') squared over its variance", r.label, r.case),
+                sq,
             )?;
+            sum += sq;
         }
+        crate::error::finite_or_overflow(|| "the sum of the readings squared over their variances".into(), sum)?;
         Ok(problem)
     }
 
