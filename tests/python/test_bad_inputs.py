@@ -328,10 +328,10 @@ CLI = [
     ("solve-over-model", ["solve", "{d}/cube.json", "--out", "{d}/cube.json"], "input MODEL"),
     ("compare-over-result", ["compare", "cube", "{d}/r.json", "{d}/r.json", "--out", "{d}/r.json"], "RESULT_A"),
     ("compare-not-json", ["compare", "cube", "{d}/meas.csv", "{d}/r.json"], "meas.csv: invalid JSON"),
-    ("compare-no-joints", ["compare", "cube", "{d}/empty.json", "{d}/r.json"], "empty.json: top level: missing key "
-                                                                              "'joints'"),
-    ("compare-no-value", ["compare", "cube", "{d}/novalue.json", "{d}/r.json"], "novalue.json: joints.J7.parameters."
-                                                                              "kx12: missing key 'value'"),
+    ("compare-no-joints", ["compare", "cube", "{d}/empty.json", "{d}/r.json"],
+     "empty.json: top level: missing key 'joints'"),
+    ("compare-no-value", ["compare", "cube", "{d}/novalue.json", "{d}/r.json"],
+     "novalue.json: joints.J7.parameters.kx12: missing key 'value'"),
     ("compare-extra-name", ["compare", "cube", "{d}/extra.json", "{d}/r.json"], "unexpected kq99"),
     ("compare-joints-list", ["compare", "cube", "{d}/jlist.json", "{d}/r.json"], "jlist.json: 'joints'"),
     ("compare-value-string", ["compare", "cube", "{d}/vstr.json", "{d}/r.json"], "kx12.value"),
@@ -384,7 +384,8 @@ def test_cli(case, cli_dir):
     _, argv, text = case
     argv = [a.replace("{d}", str(cli_dir)) for a in argv]
     before = _tree(cli_dir)
-    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", *argv], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", *argv], capture_output=True, text=True, timeout=120,
+                       check=False)
     assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
     assert "Traceback" not in r.stderr, r.stderr
     assert text in r.stderr, r.stderr

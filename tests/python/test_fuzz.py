@@ -100,7 +100,7 @@ def _run(fn, counts, label):
         counts["ok"] += 1
     except FlexjointError:
         counts["named"] += 1
-    except BaseException as e:  # PanicException derives from BaseException
+    except BaseException as e:  # noqa: BLE001 -- PanicException derives from BaseException
         pytest.fail(f"{label}: {type(e).__module__}.{type(e).__name__}: {e}")
 
 
