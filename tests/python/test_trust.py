@@ -225,7 +225,7 @@ def test_compare_reads_results_by_name_not_position(tmp_path):
 
 
 def test_compare_cli_names_the_file_and_key(tmp_path):
-    cube, cou, unc = _results(tmp_path)
+    _, cou, unc = _results(tmp_path)
     (tmp_path / "c.json").write_text(json.dumps(cou))
     del unc["joints"]["J7"]["model"]
     (tmp_path / "u.json").write_text(json.dumps(unc))
