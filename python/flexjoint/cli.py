@@ -114,7 +114,22 @@ def _cmd_simulate(args) -> int:
     cov = sidecar_path(args.out)
     write_csv(meas, args.out, covariance=cov if not args.no_reference else None)
     print(f"wrote {args.out} ({len(meas.rows)} readings)" + ("" if args.no_reference else f" and {cov}"))
+    if args.no_reference and _is_our_sidecar(cov):
+        import os
+
+        os.remove(cov)  # it described the readings just replaced
+        print(f"removed {cov}, the covariance of the readings {args.out} replaced")
     return 0
+
+
+def _is_our_sidecar(path: str) -> bool:
+    from .simulate import COV_TAG
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.readline().startswith(COV_TAG)
+    except (OSError, UnicodeDecodeError):
+        return False
 
 
 def _cmd_identify(args) -> int:
