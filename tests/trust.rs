@@ -384,3 +384,18 @@ fn sensor_labels_out_of_the_model_are_named() {
     let e = simulate(&s, &s.nominal_parameters(), &[l], &SimulateOptions::default()).unwrap_err();
     assert!(e.to_string().contains(&u64::MAX.to_string()), "{e}");
 }
+
+// ---- item 5: what serde_json does with non-finite floats ---------------------------------------
+
+#[test]
+fn serde_json_writes_null_for_non_finite_floats_so_values_are_checked_before() {
+    // serde_json does not refuse NaN or infinity: it writes `null` (docs/reliability.md), so a
+    // non-finite number must never reach it. The estimator's history is checked finite first.
+    assert_eq!(serde_json::to_string(&f64::NAN).unwrap(), "null");
+    assert_eq!(serde_json::to_string(&f64::INFINITY).unwrap(), "null");
+    let (s, truth, sim) = cube_data(6, 0);
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
+    let est = identify(&p, &truth, &Options::default()).unwrap();
+    let text = serde_json::to_string(&est.history).unwrap();
+    assert!(!text.contains("null"), "{text}");
+}
