@@ -307,6 +307,8 @@ fn two_joints_are_identified_together() {
         model: JointModelKind::Uncoupled,
         parameters: vec![2.0e4, 1.5e4, 3.0e4, 2.5e4, 1.2e4, 2.2e4, 1.8e4, 2.8e4, 1.6e4],
         rigid: vec![],
+        offsets: vec![],
+        kt: vec![],
     });
     m.sensors.clear();
     let s = Structure::build(&m).unwrap();

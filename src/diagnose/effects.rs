@@ -14,7 +14,7 @@
 #![allow(non_snake_case)]
 
 use super::Baseline;
-use crate::frame::element::{k_global, k_local_parts, shear_derivatives, Mat12};
+use crate::frame::element::{k_local_parts, shear_derivatives, Mat12};
 use crate::frame::model::JointModelKind;
 use crate::frame::DofLabel;
 use crate::joint::JointModel;
@@ -147,13 +147,13 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
         let mut cols = vec![];
         for p in &parts {
             let mut rhs = vec![];
-            add_matrix_action(&mut rhs, &e.dofs, &mat12_rows(&k_global(p, &e.lam)), U, 1.0);
+            add_matrix_action(&mut rhs, &e.dofs, &mat12_rows(&e.to_global(p)), U, 1.0);
             cols.push(rhs);
         }
         let mut scols = vec![];
         for d in &shear {
             let mut rhs = vec![];
-            add_matrix_action(&mut rhs, &e.dofs, &mat12_rows(&k_global(d, &e.lam)), U, 1.0);
+            add_matrix_action(&mut rhs, &e.dofs, &mat12_rows(&e.to_global(d)), U, 1.0);
             scols.push(rhs);
         }
         let entry = by_section

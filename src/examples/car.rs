@@ -273,6 +273,8 @@ pub fn car() -> Model {
         model: JointModelKind::Uncoupled,
         parameters: vec![1.15e5; 9],
         rigid: vec![],
+        offsets: vec![],
+        kt: vec![],
     });
     m.load_cases = far_end_loads(&FAR_ENDS, 20, 1000.0, 100.0, 2026);
     m.sensors = joint_sensor_sets(JOINT_NODE, &JOINT_BRANCHES, &FAR_ENDS);

@@ -66,6 +66,8 @@ pub fn cube() -> Model {
         model: JointModelKind::Uncoupled,
         parameters: vec![1.0e4; 9],
         rigid: vec![],
+        offsets: vec![],
+        kt: vec![],
     });
     m.load_cases = far_end_loads(&[6, 8, 3], 20, 100.0, 10.0, 1);
     m.sensors = joint_sensor_sets(7, &[6, 7, 11], &[6, 8, 3]);

@@ -90,6 +90,8 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
             model: JointModelKind::Uncoupled,
             parameters: vec![1e5; 3 * n * (n - 1) / 2],
             rigid: vec![],
+            offsets: vec![],
+            kt: vec![],
         });
         top_loads.push(node);
     }

@@ -25,7 +25,18 @@ pub struct ElementData {
     /// Principal frame (rows x, y', z').
     pub lam: Frame3,
     pub k_local: Mat12,
+    /// Rigid-link offsets (global, m) from each end node to the element's flexible end
+    /// (non-zero only for a branch of a joint with `offsets`).
+    pub offsets: [[f64; 3]; 2],
     pub K: Mat12,
+}
+
+impl ElementData {
+    /// A local 12x12 matrix (stiffness or its derivative) in global node DOFs:
+    /// Tᵀ(k_global) T with T the rigid links of [`ElementData::offsets`].
+    pub fn to_global(&self, k: &Mat12) -> Mat12 {
+        element::rigid_link(&element::k_global(k, &self.lam), &self.offsets)
+    }
 }
 
 /// One assembled joint: its parametrization and the global DOFs of its 3n rotations.
@@ -41,6 +52,9 @@ pub struct JointData {
     pub translations: [usize; 3],
     /// Nominal parameters from the model file.
     pub nominal: Vec<f64>,
+    /// Per branch, the global DOFs of its own end translations when the joint has
+    /// translational springs `kt` (else the joint node's translations).
+    pub branch_translations: Vec<[usize; 3]>,
 }
 
 /// The validated, numbered structure. Immutable once built.
@@ -57,6 +71,10 @@ pub struct Structure {
     pub elements: Vec<ElementData>,
     /// Springs to ground (global DOF, k).
     pub ground: Vec<(usize, f64)>,
+    /// Two-DOF springs (global DOF a, global DOF b, k): joint translational springs.
+    pub links: Vec<(usize, usize, f64)>,
+    /// Measurement model: global DOF -> (gain, bias) from `sensor_corrections`.
+    pub corrections: BTreeMap<usize, (f64, f64)>,
     pub joints: Vec<JointData>,
     /// Global load vectors, one column per load case (n_dofs x n_cases).
     pub F: Mat<f64>,
@@ -70,6 +88,43 @@ fn finite(what: impl Fn() -> String, v: f64) -> Result<(), FrameError> {
     } else {
         Err(FrameError::NonFinite { what: what(), value: v })
     }
+}
+
+/// A per-branch list of a joint (`offsets`, `kt`): empty, or one entry per branch, each
+/// component passing `ok`.
+fn check_per_branch(
+    j: &super::model::JointSpec,
+    field: &'static str,
+    v: &[[f64; 3]],
+    ok: impl Fn(f64) -> bool,
+    must: &'static str,
+) -> Result<(), JointError> {
+    if v.is_empty() {
+        return Ok(());
+    }
+    if v.len() != j.branches.len() {
+        return Err(JointError::PerBranchCount {
+            joint: j.id.clone(),
+            field,
+            expected: j.branches.len(),
+            got: v.len(),
+        });
+    }
+    for (b, row) in j.branches.iter().zip(v) {
+        for (c, &x) in row.iter().enumerate() {
+            if !ok(x) {
+                return Err(JointError::BadPerBranchValue {
+                    joint: j.id.clone(),
+                    field,
+                    branch: *b,
+                    component: ["x", "y", "z"][c],
+                    value: x,
+                    must,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 fn check_section(s: &Section) -> Result<(), FrameError> {
@@ -282,6 +337,8 @@ impl Structure {
             }
             let jm = JointModel::new(&j.id, j.model, j.branches.len(), &j.rigid)?;
             jm.check(&j.id, &j.parameters)?;
+            check_per_branch(j, "offsets", &j.offsets, |v| v.is_finite(), "finite")?;
+            check_per_branch(j, "kt", &j.kt, |v| v.is_finite() && v > 0.0, "positive and finite")?;
             joint_models.push(jm);
         }
 
@@ -290,15 +347,29 @@ impl Structure {
         let mut label_index: HashMap<DofLabel, usize> = HashMap::new();
         for n in &model.nodes {
             // Translations are shared; rotations are the node's own, or one set per branch.
-            let rotation_owners: Vec<Option<u64>> = match joint_at.get(&n.id) {
-                None => vec![None],
-                Some(&ji) => model.joints[ji].branches.iter().map(|&b| Some(b)).collect(),
+            // With translational springs each branch end also has its own translations.
+            let (rotation_owners, translation_owners): (Vec<Option<u64>>, Vec<Option<u64>>) = match joint_at.get(&n.id)
+            {
+                None => (vec![None], vec![None]),
+                Some(&ji) => {
+                    let j = &model.joints[ji];
+                    let b: Vec<Option<u64>> = j.branches.iter().map(|&b| Some(b)).collect();
+                    let t = if j.kt.is_empty() {
+                        vec![None]
+                    } else {
+                        std::iter::once(None).chain(b.iter().copied()).collect()
+                    };
+                    (b, t)
+                }
             };
-            let owned = Dof::ALL[..3].iter().map(|&dof| (None, dof)).chain(
-                rotation_owners
-                    .iter()
-                    .flat_map(|&b| Dof::ALL[3..].iter().map(move |&dof| (b, dof))),
-            );
+            let owned = translation_owners
+                .iter()
+                .flat_map(|&b| Dof::ALL[..3].iter().map(move |&dof| (b, dof)))
+                .chain(
+                    rotation_owners
+                        .iter()
+                        .flat_map(|&b| Dof::ALL[3..].iter().map(move |&dof| (b, dof))),
+                );
             for (branch, dof) in owned {
                 let l = DofLabel {
                     node: n.id,
@@ -374,14 +445,25 @@ impl Structure {
                 }]
             })
         };
-        let trans_dofs = |node: u64| -> [usize; 3] {
+        let has_kt = |node: u64| joint_at.get(&node).is_some_and(|&ji| !model.joints[ji].kt.is_empty());
+        let trans_dofs = |node: u64, elem: Option<u64>| -> [usize; 3] {
+            let branch = elem.filter(|_| has_kt(node));
             [0, 1, 2].map(|d| {
                 label_index[&DofLabel {
                     node,
-                    branch: None,
+                    branch,
                     dof: Dof::from_index(d),
                 }]
             })
+        };
+        // Rigid-link offset of element `e`'s end at `node` (zero unless a joint declares one).
+        let offset_of = |node: u64, e: u64| -> [f64; 3] {
+            joint_at
+                .get(&node)
+                .map(|&ji| &model.joints[ji])
+                .filter(|j| !j.offsets.is_empty())
+                .and_then(|j| j.branches.iter().position(|&b| b == e).map(|p| j.offsets[p]))
+                .unwrap_or([0.0; 3])
         };
 
         // Elements
@@ -389,20 +471,24 @@ impl Structure {
         for e in &model.elements {
             let sec = sections[e.section.as_str()];
             let p = element::principal(sec);
-            let (L, lam) = element::axes(node_xyz[&e.nodes[0]], node_xyz[&e.nodes[1]], e.orientation, p.alpha)
-                .map_err(|err| match err {
-                    AxesError::ZeroLength => FrameError::ZeroLength {
-                        element: e.id,
-                        a: e.nodes[0],
-                        b: e.nodes[1],
-                    },
-                    AxesError::OrientationParallel => FrameError::OrientationParallel { element: e.id },
-                })?;
+            let offsets = e.nodes.map(|n| offset_of(n, e.id));
+            let end = |i: usize| {
+                let x = node_xyz[&e.nodes[i]];
+                [x[0] + offsets[i][0], x[1] + offsets[i][1], x[2] + offsets[i][2]]
+            };
+            let (L, lam) = element::axes(end(0), end(1), e.orientation, p.alpha).map_err(|err| match err {
+                AxesError::ZeroLength => FrameError::ZeroLength {
+                    element: e.id,
+                    a: e.nodes[0],
+                    b: e.nodes[1],
+                },
+                AxesError::OrientationParallel => FrameError::OrientationParallel { element: e.id },
+            })?;
             let k_local = element::k_local(sec, L);
-            let K = element::k_global(&k_local, &lam);
+            let K = element::rigid_link(&element::k_global(&k_local, &lam), &offsets);
             let mut dofs = [0usize; 12];
             for (end, &n) in e.nodes.iter().enumerate() {
-                let t = trans_dofs(n);
+                let t = trans_dofs(n, Some(e.id));
                 let r = rot_dofs(n, Some(e.id));
                 dofs[6 * end..6 * end + 3].copy_from_slice(&t);
                 dofs[6 * end + 3..6 * end + 6].copy_from_slice(&r);
@@ -414,16 +500,26 @@ impl Structure {
                 L,
                 lam,
                 k_local,
+                offsets,
                 K,
             });
         }
 
         // Joints' global DOFs
         let mut joints = vec![];
+        let mut links = vec![];
         for (ji, j) in model.joints.iter().enumerate() {
             let mut dofs = vec![];
             for &b in &j.branches {
                 dofs.extend(rot_dofs(j.node, Some(b)));
+            }
+            let centre = trans_dofs(j.node, None);
+            let branch_translations: Vec<[usize; 3]> =
+                j.branches.iter().map(|&b| trans_dofs(j.node, Some(b))).collect();
+            for (bt, kt) in branch_translations.iter().zip(&j.kt) {
+                for c in 0..3 {
+                    links.push((centre[c], bt[c], kt[c]));
+                }
             }
             joints.push(JointData {
                 id: j.id.clone(),
@@ -431,8 +527,9 @@ impl Structure {
                 branches: j.branches.clone(),
                 model: joint_models[ji].clone(),
                 dofs,
-                translations: trans_dofs(j.node),
+                translations: centre,
                 nominal: j.parameters.clone(),
+                branch_translations,
             });
         }
 
@@ -444,6 +541,8 @@ impl Structure {
             free: vec![],
             elements,
             ground: vec![],
+            links,
+            corrections: BTreeMap::new(),
             joints,
             F: Mat::zeros(n_dofs, 0),
             case_names: vec![],
@@ -539,6 +638,25 @@ impl Structure {
         s.ground = ground;
         s.F = F;
         s.case_names = case_names;
+        for (i, c) in model.sensor_corrections.iter().enumerate() {
+            let what = format!("sensor correction {i}");
+            let g = s.dof_of(&what, &c.label())?;
+            if !(c.gain.is_finite() && c.gain > 0.0) {
+                return Err(FrameError::NonPositiveValue {
+                    what: format!("{what} ({}): gain", c.label()),
+                    value: c.gain,
+                }
+                .into());
+            }
+            finite(|| format!("{what} ({}): bias", c.label()), c.bias)?;
+            if s.corrections.insert(g, (c.gain, c.bias)).is_some() {
+                return Err(FrameError::DuplicateId {
+                    kind: "sensor correction for",
+                    id: c.label().to_string(),
+                }
+                .into());
+            }
+        }
         // Sensor sets must resolve too.
         for (name, set) in &model.sensors {
             for l in set {
@@ -560,7 +678,8 @@ impl Structure {
         self.case_names.len()
     }
 
-    /// Global DOF of a user label; a translation at a joint may name a branch (ignored).
+    /// Global DOF of a user label. A translation at a joint may name a branch: that
+    /// branch end's own translation when the joint has springs `kt`, else the joint's.
     pub fn dof_of(&self, what: &str, l: &DofLabel) -> Result<usize, FrameError> {
         let is_joint = self.joints.iter().any(|j| j.node == l.node);
         if !self.model.nodes.iter().any(|n| n.id == l.node) {
@@ -594,7 +713,11 @@ impl Structure {
                         branch: b,
                     });
                 }
-                DofLabel { branch: None, ..*l }
+                if j.branch_translations.first().is_some_and(|t| *t != j.translations) {
+                    *l
+                } else {
+                    DofLabel { branch: None, ..*l }
+                }
             }
             _ => *l,
         };
@@ -664,6 +787,9 @@ impl Structure {
         }
         for &(g, k) in &self.ground {
             t.push((g, g, k));
+        }
+        for &(a, b, k) in &self.links {
+            t.extend([(a, a, k), (b, b, k), (a, b, -k), (b, a, -k)]);
         }
         t
     }

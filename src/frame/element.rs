@@ -212,6 +212,44 @@ pub fn k_global(k: &Mat12, lam: &Frame3) -> Mat12 {
     K
 }
 
+/// Rigid links at the element ends: with e_i the offset (global) from end node i to the
+/// flexible end, the flexible end moves as u + θ × e_i = u − [e_i]× θ, so
+/// K_node = Tᵀ K T with T = diag(T_1, T_2), T_i = [[I, −[e_i]×], [0, I]]
+/// (Nastran's WA/WB offsets; OpenSees' rigidLink beam).
+#[allow(clippy::needless_range_loop)] // block-structured index algebra
+pub fn rigid_link(K: &Mat12, offsets: &[[f64; 3]; 2]) -> Mat12 {
+    if offsets.iter().all(|e| e.iter().all(|&x| x == 0.0)) {
+        return *K;
+    }
+    let mut T = [[0.0; 12]; 12];
+    for i in 0..12 {
+        T[i][i] = 1.0;
+    }
+    for (end, e) in offsets.iter().enumerate() {
+        let o = 6 * end;
+        // −[e]× in rows u, columns θ.
+        let S = [[0.0, -e[2], e[1]], [e[2], 0.0, -e[0]], [-e[1], e[0], 0.0]];
+        for a in 0..3 {
+            for b in 0..3 {
+                T[o + a][o + 3 + b] = -S[a][b];
+            }
+        }
+    }
+    let mut KT = [[0.0; 12]; 12];
+    for i in 0..12 {
+        for j in 0..12 {
+            KT[i][j] = (0..12).map(|m| K[i][m] * T[m][j]).sum();
+        }
+    }
+    let mut out = [[0.0; 12]; 12];
+    for i in 0..12 {
+        for j in 0..12 {
+            out[i][j] = (0..12).map(|m| T[m][i] * KT[m][j]).sum();
+        }
+    }
+    out
+}
+
 /// Rotate a 12-vector of global end displacements to the element's principal frame.
 pub fn to_local(u: &[f64; 12], lam: &Frame3) -> [f64; 12] {
     let mut out = [0.0; 12];

@@ -25,6 +25,8 @@ pub enum FrameError {
         property: &'static str,
         value: f64,
     },
+    #[error("{what} = {value} must be positive and finite")]
+    NonPositiveValue { what: String, value: f64 },
     #[error("{what}: value {value} is not finite")]
     NonFinite { what: String, value: f64 },
     #[error("element {element}: zero length (nodes {a} and {b} coincide)")]

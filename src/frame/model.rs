@@ -168,6 +168,15 @@ pub struct JointSpec {
     pub parameters: Vec<f64>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rigid: Vec<String>,
+    /// Rigid branch-end offsets (an effective rigid zone, beyond the paper's assumption 3):
+    /// per branch, the vector in global axes (m) from the joint centre to the end of the
+    /// branch element's flexible part; the branch end moves as u + θ_b × e_b. Empty: none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub offsets: Vec<[f64; 3]>,
+    /// Translational springs (global x, y, z; N/m) between the joint centre and each branch
+    /// end (relaxes the paper's assumption 1, rigid in translation). Empty: rigid.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub kt: Vec<[f64; 3]>,
 }
 
 /// A nodal force or moment. At a flexible joint a moment needs the branch it acts on.
@@ -208,6 +217,37 @@ pub struct Model {
     pub load_cases: Vec<LoadCase>,
     #[serde(default)]
     pub sensors: BTreeMap<String, Vec<DofLabel>>,
+    /// Measurement model: a channel with a correction reads gain · u + bias in every load case.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensor_corrections: Vec<SensorCorrection>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// One channel's calibration: the reading is `gain * u + bias` (u the model's response).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorCorrection {
+    pub node: u64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub branch: Option<u64>,
+    pub dof: Dof,
+    #[serde(default = "one")]
+    pub gain: f64,
+    #[serde(default)]
+    pub bias: f64,
+}
+
+impl SensorCorrection {
+    pub fn label(&self) -> DofLabel {
+        DofLabel {
+            node: self.node,
+            branch: self.branch,
+            dof: self.dof,
+        }
+    }
 }
 
 impl Model {
@@ -223,6 +263,7 @@ impl Model {
             joints: vec![],
             load_cases: vec![],
             sensors: BTreeMap::new(),
+            sensor_corrections: vec![],
         }
     }
 }

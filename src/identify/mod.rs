@@ -101,6 +101,7 @@ pub struct Problem<'a> {
     pub index: Vec<(usize, usize)>,
     /// Model load-case indices used, in order.
     pub cases: Vec<usize>,
+    /// Readings corrected by the model's measurement model ((y − bias)/gain).
     pub y: Vec<f64>,
     /// Lower Cholesky factor L of V_m = L Lᵀ.
     pub L: Mat<f64>,
@@ -187,10 +188,21 @@ impl<'a> Problem<'a> {
                 V
             }
         };
-        let L = dense_llt(V.as_ref())
+        let mut L = dense_llt(V.as_ref())
             .map_err(|e| IdentifyError::CovarianceNotPositiveDefinite { pivot: e.index })?
             .L()
             .to_owned();
+        // Measurement model y = g·u + b: fit u to (y − b)/g with covariance D⁻¹ V D⁻¹,
+        // D = diag(g), whose Cholesky factor is D⁻¹ L. χ² is unchanged by the change of variables.
+        let mut y: Vec<f64> = readings.iter().map(|r| r.value).collect();
+        for (i, g) in dofs.iter().enumerate() {
+            if let Some(&(gain, bias)) = s.corrections.get(g) {
+                y[i] = (y[i] - bias) / gain;
+                for j in 0..n {
+                    L[(i, j)] /= gain;
+                }
+            }
+        }
         let mut c = condense(s, &dofs)?;
         // Keep only the measured cases in F_R.
         let F_R = Mat::<f64>::from_fn(c.n_retained(), cases.len(), |a, j| c.F_R[(a, cases[j])]);
@@ -211,7 +223,7 @@ impl<'a> Problem<'a> {
             c,
             index,
             cases,
-            y: readings.iter().map(|r| r.value).collect(),
+            y,
             L,
             readings: readings.to_vec(),
             layout,

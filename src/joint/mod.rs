@@ -41,6 +41,22 @@ pub enum JointError {
     VacuousSpring { joint: String, name: String },
     #[error("joint '{joint}': rigid pairs are only defined for the uncoupled model")]
     RigidInCoupled { joint: String },
+    #[error("joint '{joint}': {field} has {got} entries, expected one per branch ({expected})")]
+    PerBranchCount {
+        joint: String,
+        field: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("joint '{joint}': {field} of branch {branch} component {component} = {value} must be {must}")]
+    BadPerBranchValue {
+        joint: String,
+        field: &'static str,
+        branch: u64,
+        component: &'static str,
+        value: f64,
+        must: &'static str,
+    },
     #[error("node {node} carries more than one joint ('{first}' and '{second}')")]
     TwoJointsAtNode { node: u64, first: String, second: String },
 }
