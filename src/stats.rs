@@ -74,6 +74,10 @@ pub fn gamma_q(a: f64, x: f64) -> f64 {
 
 /// P(χ²_k > x).
 pub fn chi2_sf(x: f64, k: usize) -> f64 {
+    if x.is_nan() {
+        // No evidence either way is not "p = 1": an undefined statistic stays undefined.
+        return f64::NAN;
+    }
     if k == 0 {
         return 1.0;
     }

@@ -1,5 +1,6 @@
-//! The diagnosis through the Rust API: a weakened member is found, located and fixed;
-//! a data set without a hidden effect is not flagged.
+//! The diagnosis through the Rust API: a weakened member is found, located and fixed by an
+//! exact refit (over several seeds); the adapted model, refitted by `identify`, reproduces
+//! the report's final χ²; a data set without a hidden effect is not flagged.
 
 use flexjoint::diagnose::{diagnose, DiagnoseOptions};
 use flexjoint::examples;
@@ -29,8 +30,7 @@ fn run(truth: &flexjoint::Model, seed: u64) -> flexjoint::diagnose::Report {
     diagnose(&nominal, &sim.readings, Some(sim.V_m), None, vec![], &opts).unwrap()
 }
 
-#[test]
-fn weakened_member_is_found_located_and_fixed() {
+fn weakened_cube() -> flexjoint::Model {
     let mut truth = examples::cube::cube();
     let mut sec = truth.sections[0].clone();
     sec.id = "weak".into();
@@ -38,18 +38,65 @@ fn weakened_member_is_found_located_and_fixed() {
     sec.G *= 0.75;
     truth.sections.push(sec);
     truth.elements[4].section = "weak".into(); // element 5 (5-6)
-    let rep = run(&truth, 3);
-    assert!(rep.gap_detected);
-    assert_eq!(rep.verdict.effect, "member_stiffness_error");
-    assert_eq!(rep.verdict.location.as_deref(), Some("element 5"));
-    // The first-order model h + (dh/dd) d matches a 25% softer member best near
-    // d = 1 - 1/0.75 = -1/3 for the bending factors (EA is barely observable here).
-    let step = &rep.shrinkage.steps[0];
-    for &d in &step.fitted_size[2..4] {
-        assert!((d + 1.0 / 3.0).abs() < 0.1, "{:?}", step.fitted_size);
+    truth
+}
+
+#[test]
+fn weakened_member_is_found_located_and_fixed() {
+    let truth = weakened_cube();
+    for seed in [3, 4, 5] {
+        let rep = run(&truth, seed);
+        assert!(rep.gap_detected);
+        assert_eq!(rep.verdict.effect, "member_stiffness_error", "seed {seed}: {:?}", rep.verdict);
+        assert_eq!(rep.verdict.location.as_deref(), Some("element 5"));
+        assert_eq!(rep.verdict.status, "identified");
+        // The exact refit on the model with the member's factors written in: E and G of the
+        // member are 0.75 of nominal, so both bending factors come out near 0.75 (EA and GJ are
+        // barely observable with these sensors).
+        let step = &rep.shrinkage.steps[0];
+        assert_eq!(step.method, "exact");
+        assert!(step.converged);
+        for f in &step.fitted[2..4] {
+            assert!((f.value - 0.75).abs() < 0.08, "seed {seed}: {:?}", step.fitted);
+        }
+        assert!(rep.shrinkage.p_value_final >= 0.05 / 3.0, "seed {seed}");
+        assert!(rep.shrinkage.share_of_excess_explained.unwrap() > 0.9);
     }
-    assert!(rep.shrinkage.chi2_final < 1.2 * rep.shrinkage.dof_final as f64);
-    assert!(rep.shrinkage.share_of_excess_explained > 0.9);
+}
+
+#[test]
+fn adapted_model_reproduces_the_final_chi2() {
+    use flexjoint::identify::{identify, Options, Problem};
+    let truth = weakened_cube();
+    let nominal = Structure::build(&examples::cube::cube()).unwrap();
+    let st = Structure::build(&truth).unwrap();
+    let sim = simulate(
+        &st,
+        &st.nominal_parameters(),
+        &nominal.sensor_set("away").unwrap(),
+        &SimulateOptions {
+            seed: 3,
+            cases: Some(20),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let opts = DiagnoseOptions {
+        draws: 300,
+        loo: false,
+        ..Default::default()
+    };
+    let rep = diagnose(&nominal, &sim.readings, Some(sim.V_m.clone()), None, vec![], &opts).unwrap();
+    let adapted = rep.adapted_model.clone().expect("an effect was adopted");
+    // Through the file format and back, then refitted from the adapted model's own joints.
+    let text = flexjoint::io::model_to_json(&adapted);
+    let back = flexjoint::io::model_from_json(&text, "adapted").unwrap();
+    assert_eq!(back, adapted);
+    let s = Structure::build(&back).unwrap();
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
+    let est = identify(&p, &s.nominal_parameters(), &Options::default()).unwrap();
+    let rel = (est.chi2 - rep.shrinkage.chi2_final).abs() / rep.shrinkage.chi2_final;
+    assert!(rel < 1e-6, "identify {} vs report {}", est.chi2, rep.shrinkage.chi2_final);
 }
 
 #[test]

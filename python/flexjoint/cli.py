@@ -181,20 +181,33 @@ def _cmd_diagnose(args) -> int:
     model = frame.load(args.model)
     meas = _load_measurements(args)
     rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo)
+    adapted = rep["adapted_model"]
     with open(args.out, "w", encoding="utf-8") as f:
-        json.dump(rep, f, indent=1)
+        json.dump({**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())}, f,
+                  indent=1, allow_nan=False)
     v = rep["verdict"]
     print(f"gap detected: {rep['gap_detected']} (chi2 {rep['chi2']:.1f} on {rep['dof']} dof, p = {rep['p_value']:.3g}; "
           f"screening p = {rep['screening_p_value']:.3g})")
+    for note in rep["notes"]:
+        print(f"note: {note}", file=sys.stderr)
     if v["effect"] == "unidentified":
         print(f"verdict: detected, not identified, localized near node(s) {v['localized_near']}")
     else:
         cl = v["cluster"]
-        print(f"verdict: {v['effect']}" + (f" (one of {cl})" if len(cl) > 1 else "")
+        what = {"identified": "", "partly_explained": f"partly explained ({100 * (v['share'] or 0):.0f}% of the excess) "
+                "by "}.get(v["status"], "")
+        print(f"verdict: {what}{v['effect']}" + (f" (one of {cl})" if len(cl) > 1 else "")
               + (f" at {v['location']}" if v.get("location") else ""))
     for s in rep["shrinkage"]["steps"]:
         print(f"  adopted {s['effect']} at {s['location']}: chi2 {s['chi2_before']:.1f} -> {s['chi2_after']:.1f} "
-              f"(score T {s['score_statistic']:.1f})")
+              f"(exact refit, LR p = {s['lr_p_value']:.3g})")
+    if args.adapted_model:
+        if adapted is None:
+            print("no effect adopted: no adapted model written", file=sys.stderr)
+        else:
+            with open(args.adapted_model, "w", encoding="utf-8") as f:
+                f.write(adapted.to_json())
+            print(f"wrote {args.adapted_model}")
     print(f"wrote {args.out}")
     if args.html:
         with open(args.html, "w", encoding="utf-8") as f:
@@ -307,6 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("meas")
     s.add_argument("--out", required=True, help="REPORT.json")
     s.add_argument("--html", help="also write a self-contained HTML report")
+    s.add_argument("--adapted-model", help="write the model with the adopted effects added (JSON model file)")
     s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")
     s.add_argument("--alpha", type=float, default=0.05)
     s.add_argument("--draws", type=int, default=2000, help="Monte Carlo draws for the calibration")

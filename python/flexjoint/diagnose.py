@@ -31,15 +31,21 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     Fits the joint parameters, tests every candidate effect of the library (or ``families``) by
     score tests calibrated by ``draws`` Monte Carlo draws, reports clusters of effects the design
     cannot separate, adopts significant effects one at a time (at most ``max_steps``) and reports
-    how far the misfit and the leave-one-load-case-out prediction error shrink. ``custom`` adds
-    user effects as ``[(name, dh_dd)]`` with one row per reading. Returns the report dict."""
+    how far the misfit and the leave-one-load-case-out prediction error shrink. The top candidates
+    are refitted exactly, on the model with the effect written in; ``report["adapted_model"]`` is
+    that model (a :class:`Model`, or None when nothing was adopted) and ``report["refits"]`` lists
+    every refit with its status. ``custom`` adds user effects as ``[(name, dh_dd)]`` with one row
+    per reading (screened only: they have no model change to refit). Returns the report dict."""
     init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     cust = None if custom is None else [(str(n), np.ascontiguousarray(np.atleast_2d(np.asarray(c, dtype=float).T).T))
                                         for n, c in custom]
     text = _core.diagnose(model, list(measurements.rows), V, init, alpha, draws, seed, max_steps,
                           cluster_threshold, loo, None if families is None else list(families), cust)
-    return json.loads(text)
+    rep = json.loads(text)
+    if rep["adapted_model"] is not None:
+        rep["adapted_model"] = Model.from_json(json.dumps(rep["adapted_model"]), f"{model.name} (adapted)")
+    return rep
 
 
 def _colour(x: float, lo: float, hi: float) -> str:
@@ -132,6 +138,8 @@ def report_html(model: Model, report: dict) -> str:
         verdict += f" at {html.escape(v['location'])}"
     if v["effect"] == "unidentified":
         verdict = "detected, not identified, localized near node(s) " + ", ".join(map(str, v["localized_near"]))
+    elif v.get("status") == "partly_explained":
+        verdict = f"partly explained ({100 * (v['share'] or 0):.0f}% of the excess misfit) by " + verdict
     sh = report["shrinkage"]
     parts = [
         ("<!doctype html><html><head><meta charset='utf-8'><title>flexjoint diagnosis</title><style>"
@@ -144,12 +152,13 @@ def report_html(model: Model, report: dict) -> str:
         f"<p><b>Verdict:</b> {verdict}</p>",
         (f"<p><b>Shrinkage:</b> chi2 {sh['chi2_initial']:.2f} &rarr; {sh['chi2_final']:.2f} on {sh['dof_final']} dof "
         f"(p = {sh['p_value_final']:.3g}, accepted: {sh['accepted']}); share of excess misfit explained: "
-        f"{100 * sh['share_of_excess_explained']:.1f}%.</p>"),
+        + ("n/a" if sh["share_of_excess_explained"] is None else f"{100 * sh['share_of_excess_explained']:.1f}%")
+        + ".</p>"),
         "<h2>Where: the frame coloured by the localization statistic</h2>", _frame_svg(model, report),
         "<h2>Residuals before and after</h2>", _residual_svg(report),
         "<h2>Adaptation steps</h2>",
-        _table([{**s, "loo_before": (s["loo_before"] or {}).get("normalized", ""),
-                 "loo_after": (s["loo_after"] or {}).get("normalized", "")} for s in sh["steps"]],
+        _table([{**s, "loo_before": (s["loo_before"] or {}).get("normalized"),
+                 "loo_after": (s["loo_after"] or {}).get("normalized")} for s in sh["steps"]],
                [("effect", "effect"), ("location", "location"), ("chi2_before", "chi2 before"),
                 ("chi2_after", "chi2 after"), ("score_statistic", "score T"),
                 ("share_of_excess_explained", "share explained"), ("loo_before", "LOO before (normalized)"),

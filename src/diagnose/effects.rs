@@ -92,10 +92,36 @@ impl Family {
     }
 }
 
+/// Where a candidate acts, in model terms (what [`super::transform`] needs to add it).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Site {
+    Global,
+    Element(u64),
+    Section(String),
+    /// Joint index in the structure.
+    Joint(usize),
+    /// Joint index and branch element id.
+    JointBranch(usize, u64),
+    /// A node that is not a joint (for a second flexible joint).
+    Node(u64),
+    /// The supported node.
+    Support(u64),
+    /// Every support together (one common compliance factor: a test-rig compliance).
+    AllSupports,
+    /// Load-case index in the structure.
+    Case(usize),
+    Channel(DofLabel),
+    /// Every channel of one kind together (rotations when true, translations when false).
+    ChannelGroup(bool),
+    /// A user effect: no model transformation, first-order only.
+    Custom,
+}
+
 /// One candidate: a family at a location with its raw sensitivities (readings x q).
 #[derive(Debug, Clone)]
 pub struct Candidate {
     pub family: Family,
+    pub site: Site,
     pub location: String,
     /// Nodes the candidate sits at (for localization and drawing).
     pub nodes: Vec<u64>,
@@ -106,8 +132,8 @@ pub struct Candidate {
 
 /// Per-element right-hand sides for one column: (global DOF, case) -> value.
 type Rhs = Vec<(usize, usize, f64)>;
-/// A structural candidate before solving: family, location, nodes, parameter names, columns.
-type StructCol = (Family, String, Vec<u64>, Vec<String>, Vec<Rhs>);
+/// A structural candidate before solving: family, site, location, nodes, parameter names, columns.
+type StructCol = (Family, Site, String, Vec<u64>, Vec<String>, Vec<Rhs>);
 /// Per section: member-stiffness columns, shear columns, nodes.
 type SectionCols = (Vec<Rhs>, Vec<Rhs>, Vec<u64>);
 
@@ -168,6 +194,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
         entry.2.extend(e.nodes);
         struct_cols.push((
             Family::MemberStiffnessError,
+            Site::Element(e.id),
             format!("element {}", e.id),
             e.nodes.to_vec(),
             part_names.iter().map(|x| x.to_string()).collect(),
@@ -176,6 +203,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
         // Euler-Bernoulli members only have Φ = 0 as baseline; the derivative applies either way.
         struct_cols.push((
             Family::ShearDeformation,
+            Site::Element(e.id),
             format!("element {}", e.id),
             e.nodes.to_vec(),
             vec!["phi_y".into(), "phi_z".into()],
@@ -188,6 +216,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
             nodes.dedup();
             struct_cols.push((
                 Family::MemberStiffnessError,
+                Site::Section(sec.to_string()),
                 format!("section {sec}"),
                 nodes.clone(),
                 part_names.iter().map(|x| x.to_string()).collect(),
@@ -195,6 +224,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
             ));
             struct_cols.push((
                 Family::ShearDeformation,
+                Site::Section(sec.to_string()),
                 format!("section {sec}"),
                 nodes,
                 vec!["phi_y".into(), "phi_z".into()],
@@ -274,6 +304,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
             }
             struct_cols.push((
                 Family::JointOffset,
+                Site::JointBranch(ji, bid),
                 format!("joint {} branch {bid}", j.id),
                 vec![j.node],
                 vec!["ex".into(), "ey".into(), "ez".into()],
@@ -282,6 +313,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
         }
         struct_cols.push((
             Family::JointTranslationalFlexibility,
+            Site::Joint(ji),
             format!("joint {}", j.id),
             vec![j.node],
             tnames,
@@ -313,6 +345,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
         }
         struct_cols.push((
             Family::JointCoupling,
+            Site::Joint(ji),
             format!("joint {}", j.id),
             vec![j.node],
             cnames,
@@ -338,7 +371,14 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
                 cols.push(c);
             }
         }
-        struct_cols.push((Family::SecondFlexibleJoint, format!("node {nd}"), vec![nd], names, cols));
+        struct_cols.push((
+            Family::SecondFlexibleJoint,
+            Site::Node(nd),
+            format!("node {nd}"),
+            vec![nd],
+            names,
+            cols,
+        ));
     }
     // Supports: compliance c at each fixed DOF (c = d / K_gg).
     let mut fixed_by_node: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
@@ -347,6 +387,8 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
             fixed_by_node.entry(s.labels[g].node).or_default().push(g);
         }
     }
+    let mut all_supports: Vec<Rhs> = vec![vec![]];
+    let mut supported = vec![];
     for (nd, gs) in &fixed_by_node {
         let mut cols = vec![];
         let mut names = vec![];
@@ -372,11 +414,14 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
                 }
             }
             names.push(s.labels[g].dof.name().to_string());
+            all_supports[0].extend(rhs.iter().copied());
             cols.push(rhs);
         }
         if !cols.is_empty() {
+            supported.push(*nd);
             struct_cols.push((
                 Family::SupportFlexibility,
+                Site::Support(*nd),
                 format!("support node {nd}"),
                 vec![*nd],
                 names,
@@ -384,11 +429,23 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
             ));
         }
     }
+    if supported.len() > 1 {
+        // One dimensionless compliance c for every fixed DOF (c / K_gg each).
+        struct_cols.push((
+            Family::SupportFlexibility,
+            Site::AllSupports,
+            "all supports".into(),
+            supported,
+            vec!["scale".into()],
+            all_supports,
+        ));
+    }
 
     let mut out: Vec<Candidate> = struct_cols
         .into_iter()
-        .map(|(family, location, nodes, names, cols)| Candidate {
+        .map(|(family, site, location, nodes, names, cols)| Candidate {
             family,
+            site,
             location,
             nodes,
             names,
@@ -400,6 +457,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
     let n = b.h.len();
     out.push(Candidate {
         family: Family::LoadScale,
+        site: Site::Global,
         location: "global".into(),
         nodes: vec![],
         names: vec!["scale".into()],
@@ -411,6 +469,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
     for &c in &cases {
         out.push(Candidate {
             family: Family::LoadError,
+            site: Site::Case(c),
             location: format!("case {}", s.case_names[c]),
             nodes: vec![],
             names: vec!["scale".into()],
@@ -425,6 +484,7 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
         let sig = (idx.iter().map(|&i| b.sigma[i] * b.sigma[i]).sum::<f64>() / idx.len() as f64).sqrt();
         out.push(Candidate {
             family: Family::SensorGain,
+            site: Site::Channel(*label),
             location: format!("sensor {label}"),
             nodes: vec![label.node],
             names: vec!["gain".into()],
@@ -432,11 +492,29 @@ pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
         });
         out.push(Candidate {
             family: Family::SensorBias,
+            site: Site::Channel(*label),
             location: format!("sensor {label}"),
             nodes: vec![label.node],
             names: vec!["bias_in_sigma".into()],
             C: Mat::from_fn(n, 1, |i, _| if idx.contains(&i) { sig } else { 0.0 }),
         });
+    }
+    // Gain of every rotation (or every translation) channel together: one instrument type.
+    for rot in [true, false] {
+        let idx: Vec<usize> = (0..n)
+            .filter(|&i| b.problem.readings[i].label.dof.is_rotation() == rot)
+            .collect();
+        let nch = channels.keys().filter(|l| l.dof.is_rotation() == rot).count();
+        if nch > 1 {
+            out.push(Candidate {
+                family: Family::SensorGain,
+                site: Site::ChannelGroup(rot),
+                location: format!("all {} sensors", if rot { "rotation" } else { "translation" }),
+                nodes: vec![],
+                names: vec!["gain".into()],
+                C: Mat::from_fn(n, 1, |i, _| if idx.contains(&i) { b.h[i] } else { 0.0 }),
+            });
+        }
     }
     out
 }

@@ -10,9 +10,15 @@
 //! 5. adaptation with the top effect, leave-one-case-out prediction ([`adapt`]).
 #![allow(non_snake_case)]
 
-pub mod adapt;
+pub mod adopt;
 pub mod effects;
+pub mod pool;
+pub mod refit;
 pub mod score;
+pub mod transform;
+pub mod verdict;
+
+use pool::{baseline_model, baseline_notes, refit_pool};
 
 use crate::analysis::{factor_restricted, postprocess};
 use crate::frame::Structure;
@@ -42,6 +48,20 @@ pub struct DiagnoseOptions {
     pub loo: bool,
     /// Restrict the library to these families (all when None).
     pub families: Option<Vec<Family>>,
+    /// Candidates refitted exactly: the best of each family in the top candidate's cluster,
+    /// the best `refit_top` overall, and each family's best when significant, at most this many.
+    pub max_refits: usize,
+    pub refit_top: usize,
+    /// Exact refits within this BIC of the best form the verdict's cluster (6: "strong
+    /// evidence" on Kass & Raftery's scale; closer than that the data cannot tell them apart).
+    pub cluster_bic: f64,
+    /// Identified only when the adapted fit passes the χ² test and its leave-one-case-out
+    /// normalized rms is at most this (1 is the noise level; parameter uncertainty adds a little).
+    pub loo_noise_level: f64,
+    /// Below identification, "partly explained" needs at least this share of the excess misfit.
+    pub partial_share: f64,
+    /// Ranking entries listed besides each family's best.
+    pub ranking_top: usize,
 }
 
 impl Default for DiagnoseOptions {
@@ -54,6 +74,12 @@ impl Default for DiagnoseOptions {
             cluster_threshold: 0.9,
             loo: true,
             families: None,
+            max_refits: 12,
+            refit_top: 5,
+            cluster_bic: 6.0,
+            loo_noise_level: 1.25,
+            partial_share: 0.5,
+            ranking_top: 25,
         }
     }
 }
@@ -136,21 +162,21 @@ pub struct RankEntry {
     pub location: String,
     pub nodes: Vec<u64>,
     pub parameters: Vec<String>,
-    pub statistic: f64,
+    pub statistic: Option<f64>,
     pub rank: usize,
     pub p_raw: f64,
-    pub log_p_raw: f64,
+    pub log_p_raw: Option<f64>,
     pub p_value: f64,
-    pub size: Vec<f64>,
-    pub size_std: Vec<f64>,
-    pub bic_change: f64,
-    pub log_bayes_factor: f64,
+    pub size: Vec<Option<f64>>,
+    pub size_std: Vec<Option<f64>>,
+    pub bic_change: Option<f64>,
+    pub log_bayes_factor: Option<f64>,
     pub prior_scale: f64,
     pub unabsorbed_share_min: f64,
     pub unabsorbed_share_max: f64,
     /// Bias the effect at its expected size would induce in the joint estimates, in units of
     /// their standard deviations.
-    pub joint_bias_in_std: Vec<f64>,
+    pub joint_bias_in_std: Vec<Option<f64>>,
     pub cluster: Vec<&'static str>,
     pub cluster_members: Vec<ClusterMember>,
 }
@@ -173,9 +199,9 @@ pub struct FamilySummary {
     pub best_location: Option<String>,
     pub p_value: f64,
     pub p_raw: f64,
-    pub log_p_raw: f64,
+    pub log_p_raw: Option<f64>,
     /// Joint score test over all of the family's columns.
-    pub family_statistic: f64,
+    pub family_statistic: Option<f64>,
     pub family_rank: usize,
     pub family_p_raw: f64,
 }
@@ -188,26 +214,27 @@ pub struct NotTestable {
 }
 
 #[derive(Debug, Clone, Serialize)]
-pub struct Loo {
-    pub normalized: f64,
-    pub translation_mm: f64,
-    pub rotation_mrad: f64,
-}
-
-#[derive(Debug, Clone, Serialize)]
 pub struct Step {
     pub effect: &'static str,
     pub location: String,
+    /// "exact": refitted on the model with the effect written in (finite differences in the
+    /// effect parameters, analytic in the joint parameters).
+    pub method: &'static str,
     pub chi2_before: f64,
     pub chi2_after: f64,
     pub chi2_drop: f64,
-    pub score_statistic: f64,
-    pub share_of_excess_explained: f64,
+    /// The screening's score statistic that predicted the drop.
+    pub score_statistic: Option<f64>,
+    pub share_of_excess_explained: Option<f64>,
     pub fitted_size: Vec<f64>,
-    pub joint_shift_in_std: BTreeMap<String, f64>,
-    pub loo_before: Option<Loo>,
-    pub loo_after: Option<Loo>,
+    pub fitted: Vec<adopt::Fitted>,
+    pub joint_shift_in_std: BTreeMap<String, Option<f64>>,
+    pub loo_before: Option<refit::HeldOut>,
+    pub loo_after: Option<refit::HeldOut>,
     pub p_value_after: f64,
+    pub lr_p_value: Option<f64>,
+    pub bic: Option<f64>,
+    pub converged: bool,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -218,13 +245,18 @@ pub struct Shrinkage {
     pub dof_final: usize,
     pub p_value_final: f64,
     pub accepted: bool,
-    pub share_of_excess_explained: f64,
+    pub share_of_excess_explained: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Verdict {
     /// Family name, "none" or "unidentified".
     pub effect: String,
+    /// "none", "identified" (the adapted fit passes the χ² test and predicts held-out cases
+    /// at the noise level), "partly_explained" (by `effect`, `share` of the excess misfit) or
+    /// "unidentified" (detected, not explained by the library; localized).
+    pub status: &'static str,
+    pub share: Option<f64>,
     pub cluster: Vec<&'static str>,
     pub location: Option<String>,
     pub localized_near: Vec<u64>,
@@ -241,9 +273,10 @@ pub struct Report {
     pub dof: usize,
     pub p_value: f64,
     pub screening_p_value: f64,
-    pub joint_parameters: BTreeMap<String, (f64, f64)>,
-    /// Joint estimates and standard deviations after adaptation (value, std).
-    pub joint_parameters_after: BTreeMap<String, (f64, f64)>,
+    pub joint_parameters: BTreeMap<String, (f64, Option<f64>)>,
+    /// Joint estimates and standard deviations after adaptation (value, std), by the
+    /// adapted model's names (a coupled or added joint has its own).
+    pub joint_parameters_after: BTreeMap<String, (f64, Option<f64>)>,
     pub readings: Vec<ReadingResidual>,
     pub per_sensor: Vec<GroupStat>,
     pub per_node: Vec<GroupStat>,
@@ -254,14 +287,29 @@ pub struct Report {
     pub not_testable: Vec<NotTestable>,
     pub verdict: Verdict,
     pub shrinkage: Shrinkage,
+    /// Every exact refit tried, with its status and reason when it failed.
+    pub refits: Vec<adopt::RefitRecord>,
+    /// The model with every adopted effect written in and its joints at the final estimate.
+    pub adapted_model: Option<crate::frame::model::Model>,
+    /// Findings about the baseline fit itself (a spring run to its bound, no convergence).
+    pub notes: Vec<String>,
+    /// Report fields whose value came out NaN or infinite and is written as null.
+    pub undefined: Vec<String>,
     pub monte_carlo_draws: usize,
 }
 
-fn finite(x: f64) -> f64 {
-    if x.is_finite() {
-        x
-    } else {
-        0.0
+/// Report fields that came out NaN or infinite: written as null and listed by name.
+#[derive(Default)]
+struct Undefined(std::cell::RefCell<Vec<String>>);
+
+impl Undefined {
+    fn check(&self, what: impl FnOnce() -> String, x: f64) -> Option<f64> {
+        if x.is_finite() {
+            Some(x)
+        } else {
+            self.0.borrow_mut().push(what());
+            None
+        }
     }
 }
 
@@ -292,6 +340,8 @@ pub fn diagnose(
     extra: Vec<Candidate>,
     opts: &DiagnoseOptions,
 ) -> Result<Report, Error> {
+    let undefined = Undefined::default();
+    let V_in = V_m.clone();
     let problem = Problem::new(s, readings, V_m)?;
     let init = initial.unwrap_or_else(|| s.nominal_parameters());
     let est = identify(&problem, &init, &Options::default())?;
@@ -327,7 +377,6 @@ pub fn diagnose(
     let sigma: Vec<f64> = (0..readings.len())
         .map(|i| (0..=i).map(|j| L[(i, j)] * L[(i, j)]).sum::<f64>().sqrt())
         .collect();
-    let V = L * L.transpose();
     // z = K⁻¹ e_g for each measured free DOF: the only solves the whole library needs.
     let mut measured_dofs: Vec<usize> = reading_dof
         .iter()
@@ -473,26 +522,30 @@ pub fn diagnose(
             best_location: best.map(|b| cands[b].location.clone()),
             p_value: best.map(|b| calib[b]).unwrap_or(1.0),
             p_raw: best.map(|b| scored[b].p_raw).unwrap_or(1.0),
-            log_p_raw: best.map(|b| finite(scored[b].log_p)).unwrap_or(0.0),
-            family_statistic: finite(fs),
+            log_p_raw: best.and_then(|b| undefined.check(|| format!("families.{}.log_p_raw", fam.name()), scored[b].log_p)),
+            family_statistic: undefined.check(|| format!("families.{}.family_statistic", fam.name()), fs),
             family_rank: fr,
             family_p_raw: fp,
         });
     }
     families.sort_by(|a, b| {
-        a.p_value
-            .total_cmp(&b.p_value)
-            .then(a.log_p_raw.total_cmp(&b.log_p_raw))
+        let lp = |x: &FamilySummary| x.log_p_raw.unwrap_or(f64::INFINITY);
+        a.p_value.total_cmp(&b.p_value).then(lp(a).total_cmp(&lp(b)))
     });
 
     // 4. Ranking with clusters.
     let scale_k = sc.clone();
-    let bias_in_std = |sc: &Scored, Cw: &Mat<f64>| -> Vec<f64> {
+    let bias_in_std = |sc: &Scored, Cw: &Mat<f64>, at: &str| -> Vec<Option<f64>> {
         use faer::linalg::solvers::SolveLstsq;
         let eff = Cw * Mat::<f64>::from_fn(sc.size.len(), 1, |i, _| sc.size[i]);
         let dk = Jw.col_piv_qr().solve_lstsq(&eff);
         (0..p)
-            .map(|j| finite(dk[(j, 0)] * scale_k[j] / base.est.std[j].max(1e-300)))
+            .map(|j| {
+                undefined.check(
+                    || format!("ranking.{at}.joint_bias_in_std[{j}]"),
+                    dk[(j, 0)] * scale_k[j] / base.est.std[j].max(1e-300),
+                )
+            })
             .collect()
     };
     let signature = |i: usize| -> Mat<f64> {
@@ -515,7 +568,7 @@ pub fn diagnose(
         (top(by_case), top(by_sensor))
     };
     let mut ranking = vec![];
-    let mut listed: Vec<usize> = order.iter().copied().take(25).collect();
+    let mut listed: Vec<usize> = order.iter().copied().take(opts.ranking_top).collect();
     for &b in best_of.values() {
         if !listed.contains(&b) {
             listed.push(b);
@@ -553,19 +606,33 @@ pub fn diagnose(
             location: c.location.clone(),
             nodes: c.nodes.clone(),
             parameters: c.names.clone(),
-            statistic: finite(sc.statistic),
+            statistic: undefined.check(|| format!("ranking.{}.statistic", c.location), sc.statistic),
             rank: sc.rank,
             p_raw: sc.p_raw,
-            log_p_raw: finite(sc.log_p),
+            log_p_raw: undefined.check(|| format!("ranking.{}.log_p_raw", c.location), sc.log_p),
             p_value: calib[i],
-            size: sc.size.iter().map(|&x| finite(x)).collect(),
-            size_std: sc.size_std.iter().map(|&x| finite(x)).collect(),
-            bic_change: finite(-sc.statistic + sc.rank as f64 * (n as f64).ln()),
-            log_bayes_factor: finite(sc.log_bayes_factor),
+            size: sc
+                .size
+                .iter()
+                .map(|&x| undefined.check(|| format!("ranking.{}.size", c.location), x))
+                .collect(),
+            size_std: sc
+                .size_std
+                .iter()
+                .map(|&x| undefined.check(|| format!("ranking.{}.size_std", c.location), x))
+                .collect(),
+            bic_change: undefined.check(
+                || format!("ranking.{}.bic_change", c.location),
+                -sc.statistic + sc.rank as f64 * (n as f64).ln(),
+            ),
+            log_bayes_factor: undefined.check(
+                || format!("ranking.{}.log_bayes_factor", c.location),
+                sc.log_bayes_factor,
+            ),
             prior_scale: c.family.prior_scale(),
             unabsorbed_share_min: sc.unabsorbed.first().copied().unwrap_or(0.0),
             unabsorbed_share_max: sc.unabsorbed.last().copied().unwrap_or(0.0),
-            joint_bias_in_std: bias_in_std(sc, &whitened[i]),
+            joint_bias_in_std: bias_in_std(sc, &whitened[i], &c.location),
             cluster,
             cluster_members: members,
         });
@@ -585,143 +652,94 @@ pub fn diagnose(
 
     let gap_detected = p_value.min(screening_p_value) < opts.alpha / 2.0;
 
-    // 5. Adaptation.
-    let excess0 = (chi2 - dof as f64).max(0.0);
-    let mut adopted: Vec<usize> = vec![];
-    let mut A = Mat::<f64>::zeros(n, 0);
-    let mut tau: Vec<f64> = vec![];
-    let mut steps = vec![];
-    let mut k_cur = base.est.values.clone();
-    let mut chi2_cur = chi2;
-    let mut cur_scored = scored.clone();
-    let mut cur_calib = calib.clone();
-    let mut r_final = r.clone();
-    let mut std_final = base.est.std.clone();
-    let loo_of = |A: &Mat<f64>, tau: &[f64], k: &[f64]| -> Option<Loo> {
-        if !opts.loo {
-            return None;
+    // 5. Exact adaptation on the model with each effect written in (adopt.rs).
+    let mut notes = baseline_notes(&base);
+    let base_model = baseline_model(&base);
+    let pool = refit_pool(&base, &cands, &scored, &calib, &order, &ranking, opts);
+    let adoption = if gap_detected {
+        let mut screening_cluster: BTreeMap<&'static str, Vec<&'static str>> = BTreeMap::new();
+        for r in &ranking {
+            screening_cluster.entry(r.effect).or_insert_with(|| r.cluster.clone());
         }
-        adapt::loo(&base.problem, readings, &V, A, tau, k)
-            .ok()
-            .map(|(nz, t, rr)| Loo {
-                normalized: nz,
-                translation_mm: 1e3 * t,
-                rotation_mrad: 1e3 * rr,
-            })
-    };
-    let mut loo_cur = if gap_detected { loo_of(&A, &tau, &k_cur) } else { None };
-    if gap_detected {
-        for _ in 0..opts.max_steps {
-            let dof_cur = n.saturating_sub(p + A.ncols());
-            if !steps.is_empty() && chi2_sf(chi2_cur, dof_cur) >= opts.alpha {
-                break;
-            }
-            let next = (0..cur_scored.len())
-                .filter(|&i| {
-                    cur_scored[i].status == Status::Testable
-                        && !adopted.contains(&i)
-                        && cur_calib[i] < opts.alpha
-                        // keep at least one degree of freedom for the χ² test after adopting it
-                        && p + A.ncols() + cands[i].C.ncols() < n
-                })
-                .min_by(|&a, &b| {
-                    cur_calib[a]
-                        .total_cmp(&cur_calib[b])
-                        .then(cur_scored[a].log_p.total_cmp(&cur_scored[b].log_p))
-                });
-            let Some(i) = next else { break };
-            let q0 = A.ncols();
-            let qi = cands[i].C.ncols();
-            let mut A2 = Mat::<f64>::zeros(n, q0 + qi);
-            A2.as_mut().submatrix_mut(0, 0, n, q0).copy_from(A.as_ref());
-            A2.as_mut().submatrix_mut(0, q0, n, qi).copy_from(cands[i].C.as_ref());
-            let mut tau2 = tau.clone();
-            // Weakly informative: 100x the prior scale only bounds directions the data barely see.
-            tau2.extend(std::iter::repeat_n(100.0 * cands[i].family.prior_scale(), qi));
-            let fitx = adapt::fit(&base.problem, &A2, &tau2, &k_cur, 50)?;
-            let loo_after = loo_of(&A2, &tau2, &fitx.k);
-            let dof_after = n.saturating_sub(p + A2.ncols());
-            let shift: BTreeMap<String, f64> = base
-                .est
-                .names
-                .iter()
-                .enumerate()
-                .map(|(j, nm)| {
-                    (
-                        nm.clone(),
-                        finite((fitx.k[j] - base.est.values[j]) / base.est.std[j].max(1e-300)),
-                    )
-                })
-                .collect();
-            steps.push(Step {
-                effect: cands[i].family.name(),
-                location: cands[i].location.clone(),
-                chi2_before: chi2_cur,
-                chi2_after: fitx.chi2,
-                chi2_drop: chi2_cur - fitx.chi2,
-                score_statistic: finite(cur_scored[i].statistic),
-                share_of_excess_explained: if excess0 > 0.0 {
-                    (chi2_cur - fitx.chi2) / excess0
-                } else {
-                    0.0
-                },
-                fitted_size: fitx.d[q0..].to_vec(),
-                joint_shift_in_std: shift,
-                loo_before: loo_cur.clone(),
-                loo_after: loo_after.clone(),
-                p_value_after: chi2_sf(fitx.chi2, dof_after),
-            });
-            if let Ok((sk, _)) = fitx.std(&base.problem, &A2, &tau2) {
-                std_final = sk;
-            }
-            adopted.push(i);
-            A = A2;
-            tau = tau2;
-            k_cur = fitx.k.clone();
-            chi2_cur = fitx.chi2;
-            loo_cur = loo_after;
-            // Re-screen at the adapted fit.
-            let (h1, J1) = base.problem.response_and_jacobian(&k_cur, true)?;
-            let raw = Mat::<f64>::from_fn(n, 1, |a, _| {
-                readings[a].value - h1[a] - (0..A.ncols()).map(|j| A[(a, j)] * fitx.d[j]).sum::<f64>()
-            });
-            let r1 = base.problem.whiten(raw);
-            r_final = r1.clone();
-            let sc1 = base.problem.scales(&k_cur);
-            let J1w = base.problem.whiten(J1.expect("jacobian"));
-            let Aw = base.problem.whiten(A.clone());
-            let X = Mat::<f64>::from_fn(n, p + A.ncols(), |a, j| {
-                if j < p {
-                    J1w[(a, j)] * sc1[j]
-                } else {
-                    Aw[(a, j - p)]
-                }
-            });
-            let Q1 = score::projector_basis(&X);
-            let (s1, null1) = screen(&Q1, &r1, opts.seed + steps.len() as u64);
-            cur_calib = s1
-                .iter()
-                .map(|x| {
-                    if x.status == Status::Testable {
-                        score::calibrated(x.p_raw, &null1)
-                    } else {
-                        1.0
-                    }
-                })
-                .collect();
-            cur_scored = s1;
-        }
-    }
-    let dof_final = n.saturating_sub(p + A.ncols());
-    let p_final = chi2_sf(chi2_cur, dof_final);
-    let share_total = if excess0 > 0.0 {
-        (chi2 - chi2_cur) / excess0
+        adopt::adopt(&base_model, &pool, readings, V_in.as_ref(), chi2, p, &screening_cluster, opts)
     } else {
-        0.0
+        adopt::Adoption {
+            refits: vec![],
+            adopted: vec![],
+            cluster: vec![],
+            fits: vec![],
+            loo_initial: None,
+            loo_after: vec![],
+        }
     };
+    let excess0 = (chi2 - dof as f64).max(0.0);
+    let share = |before: f64, after: f64| (excess0 > 0.0).then(|| (before - after) / excess0);
+    let mut steps = vec![];
+    let mut chi2_prev = chi2;
+    let mut est_prev = &base.est;
+    for (si, (&(pi, ri), f)) in adoption.adopted.iter().zip(&adoption.fits).enumerate() {
+        let rec = &adoption.refits[ri];
+        let e = &pool[pi];
+        let shift = est_prev
+            .names
+            .iter()
+            .enumerate()
+            .filter_map(|(j, nm)| {
+                let a = f.estimate.names.iter().position(|x| x == nm)?;
+                Some((
+                    nm.clone(),
+                    undefined.check(
+                        || format!("shrinkage.steps[{si}].joint_shift_in_std.{nm}"),
+                        (f.estimate.values[a] - est_prev.values[j]) / est_prev.std[j],
+                    ),
+                ))
+            })
+            .collect();
+        let score_statistic = cands
+            .iter()
+            .position(|c| c.family == e.family && c.site == e.site)
+            .and_then(|ci| undefined.check(|| format!("shrinkage.steps[{si}].score_statistic"), scored[ci].statistic));
+        steps.push(Step {
+            effect: e.family.name(),
+            location: e.location.clone(),
+            method: "exact",
+            chi2_before: chi2_prev,
+            chi2_after: f.chi2,
+            chi2_drop: chi2_prev - f.chi2,
+            score_statistic,
+            share_of_excess_explained: share(chi2_prev, f.chi2),
+            fitted_size: rec.fitted.iter().map(|x| x.value).collect(),
+            fitted: rec.fitted.clone(),
+            joint_shift_in_std: shift,
+            loo_before: if si == 0 {
+                adoption.loo_initial.clone()
+            } else {
+                adoption.loo_after[si - 1].clone()
+            },
+            loo_after: adoption.loo_after[si].clone(),
+            p_value_after: chi2_sf(f.chi2, f.dof),
+            lr_p_value: rec.lr_p_value,
+            bic: rec.bic,
+            converged: f.converged,
+        });
+        chi2_prev = f.chi2;
+        est_prev = &f.estimate;
+    }
+    let last = adoption.fits.last();
+    let chi2_cur = last.map(|f| f.chi2).unwrap_or(chi2);
+    let dof_final = last.map(|f| f.dof).unwrap_or(dof);
+    let p_final = chi2_sf(chi2_cur, dof_final);
+    let share_total = share(chi2, chi2_cur);
     let accepted = p_final >= opts.alpha;
+    let failed = adoption.refits.iter().filter(|r| r.status != "ok").count();
+    if failed > 0 {
+        notes.push(format!(
+            "{failed} of {} exact refits failed (see refits[].reason)",
+            adoption.refits.len()
+        ));
+    }
 
-    // Verdict.
+    // 6. Verdict.
     let mut node_rank: Vec<(u64, f64)> = {
         let mut m: BTreeMap<u64, (f64, usize)> = BTreeMap::new();
         for i in 0..n {
@@ -732,64 +750,63 @@ pub fn diagnose(
         m.into_iter().map(|(k, (s, c))| (k, s / c as f64)).collect()
     };
     node_rank.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let verdict = if !gap_detected {
-        Verdict {
-            effect: "none".into(),
-            cluster: vec![],
-            location: None,
-            localized_near: vec![],
-            adopted: vec![],
-        }
-    } else if let Some(&first) = adopted.first() {
-        let identified = accepted || share_total >= 0.7;
-        let entry = ranking
-            .iter()
-            .find(|e| e.effect == cands[first].family.name() && e.location == cands[first].location);
-        let cluster = entry
-            .map(|e| e.cluster.clone())
-            .unwrap_or_else(|| vec![cands[first].family.name()]);
-        let near = if cands[first].nodes.is_empty() {
-            node_rank.iter().take(2).map(|x| x.0).collect()
-        } else {
-            cands[first].nodes.clone()
-        };
-        Verdict {
-            effect: if identified {
-                cands[first].family.name().to_string()
-            } else {
-                "unidentified".into()
-            },
-            cluster: if identified { cluster } else { vec![] },
-            location: Some(cands[first].location.clone()),
-            localized_near: near,
-            adopted: adopted
-                .iter()
-                .map(|&i| format!("{} at {}", cands[i].family.name(), cands[i].location))
-                .collect(),
-        }
-    } else {
-        Verdict {
-            effect: "unidentified".into(),
-            cluster: vec![],
-            location: None,
-            localized_near: node_rank.iter().take(2).map(|x| x.0).collect(),
-            adopted: vec![],
-        }
-    };
+    let loo_final = adoption.loo_after.last().cloned().flatten();
+    let verdict = verdict::verdict(verdict::Inputs {
+        gap_detected,
+        pool: &pool,
+        adopted: &adoption.adopted,
+        cluster: &adoption.cluster,
+        accepted,
+        share_total,
+        loo_final: loo_final.as_ref(),
+        node_rank: &node_rank,
+        opts,
+    });
 
-    let joint_parameters_after = base
-        .est
-        .names
-        .iter()
-        .enumerate()
-        .map(|(j, nm)| (nm.clone(), (k_cur[j], finite(std_final[j]))))
-        .collect();
+    let (joint_parameters_after, adapted_model, r_final) = match last {
+        Some(f) => {
+            let jp = f
+                .estimate
+                .names
+                .iter()
+                .enumerate()
+                .map(|(j, nm)| {
+                    (
+                        nm.clone(),
+                        (
+                            f.estimate.values[j],
+                            undefined.check(|| format!("joint_parameters_after.{nm}"), f.estimate.std[j]),
+                        ),
+                    )
+                })
+                .collect();
+            (jp, Some(f.model.clone()), f.estimate.residuals.clone())
+        }
+        None => (
+            base.est
+                .names
+                .iter()
+                .enumerate()
+                .map(|(j, nm)| (nm.clone(), (base.est.values[j], Some(base.est.std[j]))))
+                .collect(),
+            None,
+            base.est.residuals.clone(),
+        ),
+    };
     let joint_parameters = base
         .est
         .names
         .iter()
         .enumerate()
-        .map(|(j, nm)| (nm.clone(), (finite(base.est.values[j]), finite(base.est.std[j]))))
+        .map(|(j, nm)| {
+            (
+                nm.clone(),
+                (
+                    base.est.values[j],
+                    undefined.check(|| format!("joint_parameters.{nm}"), base.est.std[j]),
+                ),
+            )
+        })
         .collect();
     let reading_rows = (0..n)
         .map(|i| ReadingResidual {
@@ -800,7 +817,7 @@ pub fn diagnose(
             residual: r[(i, 0)],
             standardized: w[i],
             redundancy: redundancy[i],
-            residual_after: r_final[(i, 0)],
+            residual_after: r_final[i],
         })
         .collect();
     Ok(Report {
@@ -829,8 +846,12 @@ pub fn diagnose(
             dof_final,
             p_value_final: p_final,
             accepted,
-            share_of_excess_explained: finite(share_total),
+            share_of_excess_explained: share_total,
         },
+        refits: adoption.refits,
+        adapted_model,
+        notes,
+        undefined: undefined.0.into_inner(),
         monte_carlo_draws: opts.draws,
     })
 }

@@ -48,6 +48,7 @@ pub fn to_py(e: Error) -> PyErr {
                 | FrameError::UnknownId { .. }
                 | FrameError::NonPositiveProperty { .. }
                 | FrameError::NonFinite { .. }
+                | FrameError::NonPositiveValue { .. }
                 | FrameError::ZeroLength { .. }
                 | FrameError::OrientationParallel { .. }
                 | FrameError::SameNodes { .. }
@@ -70,6 +71,8 @@ pub fn to_py(e: Error) -> PyErr {
                 | JointError::UnknownSpring { .. }
                 | JointError::RigidInCoupled { .. }
                 | JointError::VacuousSpring { .. }
+                | JointError::PerBranchCount { .. }
+                | JointError::BadPerBranchValue { .. }
                 | JointError::TwoJointsAtNode { .. } => raise("JointError", msg, &[]),
             },
             Error::Io(i) => match i {

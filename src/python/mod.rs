@@ -584,6 +584,7 @@ fn diagnose<'py>(
             )));
         }
         extra.push(Candidate {
+            site: crate::diagnose::effects::Site::Custom,
             family: Family::Custom,
             location: name.clone(),
             nodes: vec![],
@@ -599,6 +600,7 @@ fn diagnose<'py>(
         cluster_threshold,
         loo,
         families: fams,
+        ..Default::default()
     };
     let s = model.s.clone();
     let rep = py

@@ -1,0 +1,104 @@
+"""Grade the diagnosis on the independent blind generator (tests/python/independent/).
+
+    python tests/python/independent/generate.py --out DATA/main --set main --seed 1
+    python docs/scripts/independent_study.py DATA/main --out docs/independent_main.json
+
+The generator was written without reading the diagnosis code; the truths (truth.json) are read
+here only to grade. Scores, over the cases whose truth is detectable (lam >= 30) and in the
+library: top-1 (verdict.effect is the truth's family, or one of the two for two-effect truths),
+in-cluster (the truth's family is verdict.effect or in verdict.cluster), localization (a node of
+verdict.localized_near is a truth node, for truths that have nodes), gap closed
+((chi2_initial - chi2_final) / (chi2_initial - dof)). False alarms: gap_detected on 'none' cases.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import flexjoint as fj
+
+
+def grade(case: dict, rep: dict) -> dict:
+    fams = case.get("families") or [case["family"]]
+    v = rep["verdict"]
+    cluster = set(v.get("cluster") or []) | {v["effect"]}
+    sh = rep["shrinkage"]
+    excess = sh["chi2_initial"] - rep["dof"]
+    closed = (sh["chi2_initial"] - sh["chi2_final"]) / excess if excess > 0 else None
+    nodes = set(case.get("nodes") or [])
+    return {
+        "truth": "+".join(fams),
+        "verdict": v["effect"],
+        "status": v.get("status"),
+        "cluster": sorted(cluster),
+        "gap_detected": rep["gap_detected"],
+        "top1": v["effect"] in fams,
+        "in_cluster": any(f in cluster for f in fams),
+        "both_found": all(any(a.startswith(f + " at") for a in v.get("adopted") or []) for f in fams),
+        "localized": (bool(nodes & set(v.get("localized_near") or [])) if nodes else None),
+        "gap_closed": closed,
+        "adopted": v.get("adopted"),
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("data")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--draws", type=int, default=500)
+    a = ap.parse_args(argv)
+    data = Path(a.data)
+    truth = json.loads((data / "truth.json").read_text())["cases"]
+    rows = []
+    for cid, case in sorted(truth.items()):
+        model = fj.load(str(data / cid / "model.json"))
+        meas = fj.read_csv(str(data / cid / "meas.csv"))
+        t0 = time.perf_counter()
+        try:
+            rep = fj.diagnose(model, meas, draws=a.draws)
+            row = grade(case, rep)
+        except Exception as e:  # noqa: BLE001 - a failure is a result of the study, recorded
+            row = {"truth": case["family"], "error": f"{type(e).__name__}: {e}"}
+        row.update(case=cid, detectable=case.get("detectable"), noncentrality=case.get("noncentrality"),
+                   seconds=time.perf_counter() - t0)
+        rows.append(row)
+        print(cid, row.get("truth"), "->", row.get("verdict"), row.get("status"), row.get("cluster"),
+              row.get("error", ""), file=sys.stderr)
+    lib = [r for r in rows if r.get("detectable") and "error" not in r and r["truth"] not in ("none",)
+           and "out_of_library" not in r["truth"]]
+    single = [r for r in lib if "+" not in r["truth"]]
+    two = [r for r in lib if "+" in r["truth"]]
+    loc = [r for r in single if r.get("localized") is not None]
+    closed = [r["gap_closed"] for r in single if r.get("gap_closed") is not None]
+    clean = [r for r in rows if r["truth"] == "none" and "error" not in r]
+    ool = [r for r in rows if "out_of_library" in r["truth"] and r.get("detectable") and "error" not in r]
+    frac = (lambda xs, k: round(sum(bool(x[k]) for x in xs) / len(xs), 3) if xs else None)
+    summary = {
+        "cases": len(rows),
+        "errors": sum("error" in r for r in rows),
+        "detectable_single": len(single),
+        "top1": frac(single, "top1"),
+        "in_cluster": frac(single, "in_cluster"),
+        "localization": frac(loc, "localized"),
+        "median_gap_closed": round(statistics.median(closed), 3) if closed else None,
+        "two_effect_cases": len(two),
+        "two_effect_in_cluster": frac(two, "in_cluster"),
+        "two_effect_both_found": frac(two, "both_found"),
+        "clean_cases": len(clean),
+        "false_alarms": sum(r["gap_detected"] for r in clean),
+        "out_of_library_detectable": len(ool),
+        "out_of_library_unidentified": sum(r["verdict"] == "unidentified" for r in ool),
+        "seconds_total": round(sum(r["seconds"] for r in rows), 1),
+    }
+    Path(a.out).write_text(json.dumps({"summary": summary, "cases": rows}, indent=1))
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

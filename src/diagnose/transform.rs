@@ -1,0 +1,484 @@
+//! Effects as real model changes: `model + effect(site, θ) -> model'` (docs/diagnosis.md,
+//! "Exact adaptation"). Every family of the library is written in the model format itself
+//! (support springs, section properties, shear areas, joint `offsets` and `kt`, a coupled
+//! joint, a second joint, scaled loads, `sensor_corrections`), so that an adapted model is a
+//! plain model file that `identify` refits exactly.
+//!
+//! Each effect is parameterized so that the physical constraint holds at every trial point:
+//! stiffness factors, compliances and gains are exp(θ) (> 0 always); offsets and biases are
+//! linear. The references (K_gg, branch-end stiffness, element length, channel σ) come from
+//! the baseline structure, frozen when the effect is prepared, so that `apply` needs only the
+//! model.
+#![allow(non_snake_case)]
+
+use super::effects::{Candidate, Family, Site};
+use crate::frame::model::{Dof, DofLabel, GroundSpring, JointModelKind, JointSpec, Model, SensorCorrection};
+use crate::frame::Structure;
+use crate::io::Reading;
+use crate::joint::{self, JointModel};
+use serde::Serialize;
+
+/// How a parameter enters the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scale {
+    /// value = reference · exp(θ)
+    Log,
+    /// value = reference · θ
+    Linear,
+}
+
+/// One prepared effect: what changes, where, and its parameters θ with their bounds.
+#[derive(Debug, Clone)]
+pub struct Effect {
+    pub family: Family,
+    pub site: Site,
+    pub location: String,
+    /// Nodes the effect sits at (for localization).
+    pub nodes_at: Vec<u64>,
+    /// One name per θ, with the physical quantity it sets (`c_uz` compliance factor, ...).
+    pub names: Vec<String>,
+    pub scale: Vec<Scale>,
+    pub start: Vec<f64>,
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    /// Per θ: its reference magnitude (see [`Effect::physical`] for the units).
+    refs: Vec<f64>,
+    /// Per θ: the DOF or channel it acts on, where that is a label.
+    targets: Vec<DofLabel>,
+    /// Joint parameters a joint-model change starts from (coupling, second joint).
+    joint_start: Vec<f64>,
+}
+
+/// Why an effect of the library cannot be written as a model change here.
+pub type NotApplicable = String;
+
+fn ln_clamped(x: f64, lo: f64, hi: f64) -> f64 {
+    x.clamp(lo, hi).ln()
+}
+
+/// Sum of element diagonal stiffnesses at a global DOF (the local stiffness scale).
+fn k_diag(s: &Structure, g: usize) -> f64 {
+    s.elements
+        .iter()
+        .flat_map(|e| e.dofs.iter().enumerate().filter(move |(_, &d)| d == g).map(move |(a, _)| e.K[a][a]))
+        .sum()
+}
+
+fn element_data(s: &Structure, id: u64) -> Option<&crate::frame::assembly::ElementData> {
+    s.elements.iter().find(|e| e.id == id)
+}
+
+impl Effect {
+    /// Prepare the exact model change of a screened candidate. `size` is the screening's
+    /// first-order estimate of its dimensionless parameters (used for the start), `channels`
+    /// the measured channels with their rms σ.
+    pub fn prepare(
+        c: &Candidate,
+        size: &[f64],
+        s: &Structure,
+        channels: &[(DofLabel, f64)],
+    ) -> Result<Effect, NotApplicable> {
+        let mut e = Effect {
+            family: c.family,
+            site: c.site.clone(),
+            location: c.location.clone(),
+            nodes_at: c.nodes.clone(),
+            names: vec![],
+            scale: vec![],
+            start: vec![],
+            lower: vec![],
+            upper: vec![],
+            refs: vec![],
+            targets: vec![],
+            joint_start: vec![],
+        };
+        let d = |i: usize| size.get(i).copied().filter(|x| x.is_finite()).unwrap_or(0.0);
+        let max_d = size.iter().copied().filter(|x| x.is_finite()).fold(0.0f64, f64::max);
+        let dummy = DofLabel {
+            node: 0,
+            branch: None,
+            dof: Dof::Ux,
+        };
+        let push = |e: &mut Effect, name: String, sc: Scale, start: f64, lo: f64, hi: f64, r: f64, t: DofLabel| {
+            e.names.push(name);
+            e.scale.push(sc);
+            e.start.push(start.clamp(lo, hi));
+            e.lower.push(lo);
+            e.upper.push(hi);
+            e.refs.push(r);
+            e.targets.push(t);
+        };
+        match (&c.family, &c.site) {
+            (Family::SupportFlexibility, Site::Support(_)) | (Family::SupportFlexibility, Site::AllSupports) => {
+                let at = |g: usize| match &c.site {
+                    Site::Support(nd) => s.labels[g].node == *nd,
+                    _ => true,
+                };
+                // One target per (node, DOF): a fixed rotation at a joint holds every branch.
+                let mut seen = std::collections::HashSet::new();
+                let gs: Vec<usize> = (0..s.n_dofs())
+                    .filter(|&g| s.fixed[g] && at(g) && k_diag(s, g) > 0.0)
+                    .filter(|&g| seen.insert((s.labels[g].node, s.labels[g].dof)))
+                    .collect();
+                if gs.is_empty() {
+                    return Err("no fixed DOF with stiffness at this support".into());
+                }
+                if matches!(c.site, Site::AllSupports) {
+                    // One common factor: every fixed DOF gets compliance c / K_gg.
+                    let start = ln_clamped(max_d.max(0.05), 1e-6, 1e3);
+                    for &g in &gs {
+                        e.targets.push(s.labels[g]);
+                        e.refs.push(k_diag(s, g));
+                    }
+                    e.names.push("c_all".into());
+                    e.scale.push(Scale::Log);
+                    e.start.push(start);
+                    e.lower.push(1e-6f64.ln());
+                    e.upper.push(1e3f64.ln());
+                } else {
+                    for (i, &g) in gs.iter().enumerate() {
+                        let l = s.labels[g];
+                        let start = ln_clamped(d(i).max(0.05), 1e-6, 1e3);
+                        push(&mut e, format!("c_{}", l.dof), Scale::Log, start, 1e-6f64.ln(), 1e3f64.ln(), k_diag(s, g), l);
+                    }
+                }
+            }
+            (Family::MemberStiffnessError, Site::Element(_)) | (Family::MemberStiffnessError, Site::Section(_)) => {
+                for (i, nm) in ["EA", "GJ", "EIz", "EIy"].iter().enumerate() {
+                    let start = (1.0 + d(i).clamp(-0.6, 2.0)).ln();
+                    push(&mut e, format!("f_{nm}"), Scale::Log, start, 0.02f64.ln(), 50f64.ln(), 1.0, dummy);
+                }
+            }
+            (Family::ShearDeformation, Site::Element(_)) | (Family::ShearDeformation, Site::Section(_)) => {
+                let start = ln_clamped(max_d.max(0.02), 1e-4, 10.0);
+                for nm in ["phi_y", "phi_z"] {
+                    push(&mut e, nm.into(), Scale::Log, start, 1e-4f64.ln(), 10f64.ln(), 1.0, dummy);
+                }
+            }
+            (Family::JointTranslationalFlexibility, Site::Joint(ji)) => {
+                let j = &s.joints[*ji];
+                let mut i = 0;
+                for &b in &j.branches {
+                    let el = element_data(s, b).ok_or("branch element missing")?;
+                    let end = if el.nodes[0] == j.node { 0 } else { 1 };
+                    for (t, ax) in ["x", "y", "z"].iter().enumerate() {
+                        let kref = el.K[6 * end + t][6 * end + t];
+                        let start = ln_clamped(d(i).max(0.02), 1e-6, 1e3);
+                        let l = DofLabel {
+                            node: j.node,
+                            branch: Some(b),
+                            dof: Dof::from_index(t),
+                        };
+                        push(&mut e, format!("c_b{b}_{ax}"), Scale::Log, start, 1e-6f64.ln(), 1e3f64.ln(), kref, l);
+                        i += 1;
+                    }
+                }
+            }
+            (Family::JointOffset, Site::JointBranch(_, b)) => {
+                let el = element_data(s, *b).ok_or("branch element missing")?;
+                for (i, ax) in ["x", "y", "z"].iter().enumerate() {
+                    push(&mut e, format!("e_{ax}"), Scale::Linear, d(i).clamp(-0.3, 0.3), -0.45, 0.45, el.L, dummy);
+                }
+            }
+            (Family::JointCoupling, Site::Joint(ji)) => {
+                let j = &s.joints[*ji];
+                if j.model.kind != JointModelKind::Uncoupled {
+                    return Err("the joint is already coupled".into());
+                }
+                if !s.model.joints[*ji].rigid.is_empty() {
+                    return Err("a joint with rigid pairs has no coupled equivalent".into());
+                }
+            }
+            (Family::SecondFlexibleJoint, Site::Node(nd)) => {
+                let attached: Vec<&crate::frame::assembly::ElementData> =
+                    s.elements.iter().filter(|e| e.nodes.contains(nd)).collect();
+                if attached.len() > 4 {
+                    return Err(format!("{} members at the node: too many springs to refit", attached.len()));
+                }
+                // Start stiff (10x the members' 4EI/L): the fit softens what the data ask for.
+                let k0 = 10.0
+                    * attached
+                        .iter()
+                        .map(|el| {
+                            let end = if el.nodes[0] == *nd { 0 } else { 1 };
+                            (3..6).map(|r| el.K[6 * end + r][6 * end + r]).sum::<f64>() / 3.0
+                        })
+                        .sum::<f64>()
+                    / attached.len() as f64;
+                e.joint_start = vec![k0; JointModel::count(JointModelKind::Uncoupled, attached.len())];
+            }
+            (Family::LoadScale, Site::Global) | (Family::LoadError, Site::Case(_)) => {
+                let start = (1.0 + d(0).clamp(-0.5, 1.0)).ln();
+                push(&mut e, "f_load".into(), Scale::Log, start, 0.1f64.ln(), 10f64.ln(), 1.0, dummy);
+            }
+            (Family::SensorGain, Site::Channel(l)) => {
+                let start = (1.0 + d(0).clamp(-0.5, 1.0)).ln();
+                push(&mut e, "gain".into(), Scale::Log, start, 0.1f64.ln(), 10f64.ln(), 1.0, *l);
+            }
+            (Family::SensorGain, Site::ChannelGroup(rot)) => {
+                let start = (1.0 + d(0).clamp(-0.5, 1.0)).ln();
+                e.names.push("gain".into());
+                e.scale.push(Scale::Log);
+                e.start.push(start);
+                e.lower.push(0.1f64.ln());
+                e.upper.push(10f64.ln());
+                for (l, _) in channels.iter().filter(|(l, _)| l.dof.is_rotation() == *rot) {
+                    e.targets.push(*l);
+                    e.refs.push(1.0);
+                }
+            }
+            (Family::SensorBias, Site::Channel(l)) => {
+                let sig = channels.iter().find(|(c, _)| c == l).map(|x| x.1).ok_or("channel not measured")?;
+                push(&mut e, "bias_in_sigma".into(), Scale::Linear, d(0), -1e6, 1e6, sig, *l);
+            }
+            _ => return Err("no exact model change for this effect (first order only)".into()),
+        }
+        Ok(e)
+    }
+
+    pub fn nodes(&self) -> Vec<u64> {
+        self.nodes_at.clone()
+    }
+
+    pub fn n_params(&self) -> usize {
+        self.names.len()
+    }
+
+    fn value(&self, i: usize, theta: f64) -> f64 {
+        match self.scale[i] {
+            Scale::Log => theta.exp(),
+            Scale::Linear => theta,
+        }
+    }
+
+    /// θ in physical terms: (name, value, unit) — compliance factors are c·K_ref
+    /// (dimensionless, the reciprocal of the spring in units of the local stiffness).
+    pub fn physical(&self, theta: &[f64]) -> Vec<(String, f64, &'static str)> {
+        self.names
+            .iter()
+            .enumerate()
+            .map(|(i, nm)| {
+                let v = self.value(i, theta[i]);
+                match self.family {
+                    Family::JointOffset => (nm.clone(), v * self.refs[i], "m"),
+                    Family::SensorBias => (nm.clone(), v * self.refs[i], "reading units"),
+                    Family::SupportFlexibility | Family::JointTranslationalFlexibility => (nm.clone(), v, "K_ref/k"),
+                    _ => (nm.clone(), v, "1"),
+                }
+            })
+            .collect()
+    }
+
+    /// Whether the effect changes the joint parameter set (refit by `identify` alone).
+    pub fn changes_joints(&self) -> bool {
+        matches!(self.family, Family::JointCoupling | Family::SecondFlexibleJoint)
+    }
+
+    /// Write the effect at θ into `m` (built from the same baseline it was prepared on).
+    pub fn apply(&self, m: &mut Model, theta: &[f64]) -> Result<(), NotApplicable> {
+        match (&self.family, &self.site) {
+            (Family::SupportFlexibility, _) => {
+                for (i, (l, r)) in self.targets.iter().zip(&self.refs).enumerate() {
+                    let c = if self.names.len() == 1 { theta[0].exp() } else { theta[i].exp() };
+                    let sp = m.supports.iter_mut().find(|x| x.node == l.node).ok_or("support gone")?;
+                    sp.fixed.retain(|d| *d != l.dof);
+                    sp.springs.push(GroundSpring { dof: l.dof, k: r / c });
+                }
+            }
+            (Family::MemberStiffnessError, site) => {
+                let f: Vec<f64> = theta.iter().map(|t| t.exp()).collect();
+                let sec = own_section(m, site)?;
+                sec.A *= f[0];
+                sec.J *= f[1];
+                sec.Iz *= f[2];
+                sec.Iy *= f[3];
+                sec.Iyz *= (f[2] * f[3]).sqrt();
+            }
+            (Family::ShearDeformation, site) => {
+                let L = reference_length(m, site)?;
+                let sec = own_section(m, site)?;
+                // Φ = 12 E I / (G A_s L²) at the reference length: A_s = 12 E I / (G Φ L²).
+                let (py, pz) = (theta[0].exp(), theta[1].exp());
+                sec.Asy = Some(12.0 * sec.E * sec.Iz / (sec.G * py * L * L));
+                sec.Asz = Some(12.0 * sec.E * sec.Iy / (sec.G * pz * L * L));
+            }
+            (Family::JointTranslationalFlexibility, Site::Joint(ji)) => {
+                let j = &mut m.joints[*ji];
+                j.kt = vec![[0.0; 3]; j.branches.len()];
+                for (i, r) in self.refs.iter().enumerate() {
+                    j.kt[i / 3][i % 3] = r / theta[i].exp();
+                }
+            }
+            (Family::JointOffset, Site::JointBranch(ji, b)) => {
+                let j = &mut m.joints[*ji];
+                let pos = j.branches.iter().position(|x| x == b).ok_or("branch gone")?;
+                if j.offsets.is_empty() {
+                    j.offsets = vec![[0.0; 3]; j.branches.len()];
+                }
+                for a in 0..3 {
+                    j.offsets[pos][a] = theta[a] * self.refs[a];
+                }
+            }
+            (Family::JointCoupling, Site::Joint(ji)) => {
+                let j = &mut m.joints[*ji];
+                let n = j.branches.len();
+                let from = JointModel::new(&j.id, JointModelKind::Uncoupled, n, &[]).map_err(|e| e.to_string())?;
+                let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[]).map_err(|e| e.to_string())?;
+                j.parameters = joint::convert(&from, &j.parameters, &to);
+                j.model = JointModelKind::Coupled;
+            }
+            (Family::SecondFlexibleJoint, Site::Node(nd)) => {
+                let branches: Vec<u64> = m.elements.iter().filter(|e| e.nodes.contains(nd)).map(|e| e.id).collect();
+                let first = branches[0];
+                m.joints.push(JointSpec {
+                    id: format!("J@{nd}"),
+                    node: *nd,
+                    branches,
+                    model: JointModelKind::Uncoupled,
+                    parameters: self.joint_start.clone(),
+                    rigid: vec![],
+                    offsets: vec![],
+                    kt: vec![],
+                });
+                // Rotations at the new joint need a branch: they were the first member's.
+                let fix = |l: &mut DofLabel| {
+                    if l.node == *nd && l.dof.is_rotation() && l.branch.is_none() {
+                        l.branch = Some(first);
+                    }
+                };
+                for set in m.sensors.values_mut() {
+                    set.iter_mut().for_each(fix);
+                }
+                for lc in &mut m.load_cases {
+                    for ld in &mut lc.loads {
+                        if ld.node == *nd && ld.dof.is_rotation() && ld.branch.is_none() {
+                            ld.branch = Some(first);
+                        }
+                    }
+                }
+                for c in &mut m.sensor_corrections {
+                    if c.node == *nd && c.dof.is_rotation() && c.branch.is_none() {
+                        c.branch = Some(first);
+                    }
+                }
+            }
+            (Family::LoadScale, _) => {
+                for lc in &mut m.load_cases {
+                    lc.loads.iter_mut().for_each(|l| l.value *= theta[0].exp());
+                }
+            }
+            (Family::LoadError, Site::Case(c)) => {
+                let lc = m.load_cases.get_mut(*c).ok_or("load case gone")?;
+                lc.loads.iter_mut().for_each(|l| l.value *= theta[0].exp());
+            }
+            (Family::SensorGain, _) | (Family::SensorBias, _) => {
+                let gain = self.family == Family::SensorGain;
+                for (l, r) in self.targets.iter().zip(&self.refs) {
+                    let pos = match m.sensor_corrections.iter().position(|c| c.label() == *l) {
+                        Some(p) => p,
+                        None => {
+                            m.sensor_corrections.push(SensorCorrection {
+                                node: l.node,
+                                branch: l.branch,
+                                dof: l.dof,
+                                gain: 1.0,
+                                bias: 0.0,
+                            });
+                            m.sensor_corrections.len() - 1
+                        }
+                    };
+                    let sc = &mut m.sensor_corrections[pos];
+                    if gain {
+                        sc.gain *= theta[0].exp();
+                    } else {
+                        sc.bias += theta[0] * r;
+                    }
+                }
+            }
+            _ => return Err("no exact model change for this effect".into()),
+        }
+        Ok(())
+    }
+
+    /// Readings as the changed model names them (a new joint gives its rotations a branch).
+    pub fn relabel(&self, readings: &mut [Reading], m: &Model) {
+        if let (Family::SecondFlexibleJoint, Site::Node(nd)) = (&self.family, &self.site) {
+            let Some(j) = m.joints.iter().find(|j| j.node == *nd) else { return };
+            for r in readings.iter_mut() {
+                if r.label.node == *nd && r.label.dof.is_rotation() && r.label.branch.is_none() {
+                    r.label.branch = Some(j.branches[0]);
+                }
+            }
+        }
+    }
+}
+
+/// The section an element or section effect may change: a section's own entry, or a
+/// private copy for one element (so that its siblings keep the nominal properties).
+fn own_section<'m>(m: &'m mut Model, site: &Site) -> Result<&'m mut crate::frame::model::Section, NotApplicable> {
+    match site {
+        Site::Section(id) => m.sections.iter_mut().find(|s| s.id == *id).ok_or_else(|| "section gone".into()),
+        Site::Element(eid) => {
+            let el = m.elements.iter().position(|e| e.id == *eid).ok_or("element gone")?;
+            let own = format!("{}~e{eid}", m.elements[el].section);
+            if !m.sections.iter().any(|s| s.id == own) {
+                let mut copy = m
+                    .sections
+                    .iter()
+                    .find(|s| s.id == m.elements[el].section)
+                    .cloned()
+                    .ok_or("section gone")?;
+                copy.id = own.clone();
+                m.sections.push(copy);
+                m.elements[el].section = own.clone();
+            }
+            Ok(m.sections.iter_mut().find(|s| s.id == own).expect("just added"))
+        }
+        _ => Err("not a member or section".into()),
+    }
+}
+
+/// The length Φ refers to: the element's, or the median over the section's elements.
+fn reference_length(m: &Model, site: &Site) -> Result<f64, NotApplicable> {
+    let xyz = |id: u64| m.nodes.iter().find(|n| n.id == id).map(|n| n.xyz);
+    let len = |e: &crate::frame::model::Element| -> Option<f64> {
+        let (a, b) = (xyz(e.nodes[0])?, xyz(e.nodes[1])?);
+        Some(((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt())
+    };
+    let mut ls: Vec<f64> = match site {
+        Site::Element(eid) => m.elements.iter().filter(|e| e.id == *eid).filter_map(len).collect(),
+        Site::Section(id) => m
+            .elements
+            .iter()
+            .filter(|e| e.section == *id || e.section.starts_with(&format!("{id}~e")))
+            .filter_map(len)
+            .collect(),
+        _ => vec![],
+    };
+    if ls.is_empty() {
+        return Err("no element for the shear reference length".into());
+    }
+    ls.sort_by(f64::total_cmp);
+    Ok(ls[ls.len() / 2])
+}
+
+/// Several effects together, θ stacked in order: the adapted model is their composition.
+pub fn apply_all(base: &Model, effects: &[Effect], theta: &[f64]) -> Result<Model, NotApplicable> {
+    let mut m = base.clone();
+    let mut off = 0;
+    for e in effects {
+        e.apply(&mut m, &theta[off..off + e.n_params()])?;
+        off += e.n_params();
+    }
+    Ok(m)
+}
+
+/// Readings relabelled for every effect of the composition.
+pub fn relabel_all(effects: &[Effect], readings: &[Reading], m: &Model) -> Vec<Reading> {
+    let mut out = readings.to_vec();
+    for e in effects {
+        e.relabel(&mut out, m);
+    }
+    out
+}

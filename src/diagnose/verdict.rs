@@ -1,0 +1,88 @@
+//! Stage 6, the verdict from the exact refits: *identified* only when the adapted model
+//! passes the χ² test and predicts left-out load cases at the noise level; otherwise
+//! *partly explained* (with the share of the excess misfit) or *unidentified* (detected, not
+//! explained by the library), always with the localization.
+
+use super::refit::HeldOut;
+use super::transform::Effect;
+use super::{DiagnoseOptions, Verdict};
+
+pub struct Inputs<'a> {
+    pub gap_detected: bool,
+    pub pool: &'a [Effect],
+    /// (pool index, refit record index) per adopted effect.
+    pub adopted: &'a [(usize, usize)],
+    pub cluster: &'a [&'static str],
+    pub accepted: bool,
+    pub share_total: Option<f64>,
+    pub loo_final: Option<&'a HeldOut>,
+    /// Nodes by mean squared standardized residual, largest first.
+    pub node_rank: &'a [(u64, f64)],
+    pub opts: &'a DiagnoseOptions,
+}
+
+pub fn verdict(x: Inputs<'_>) -> Verdict {
+    let residual_nodes = || x.node_rank.iter().take(2).map(|n| n.0).collect::<Vec<_>>();
+    if !x.gap_detected {
+        return Verdict {
+            effect: "none".into(),
+            status: "none",
+            share: None,
+            cluster: vec![],
+            location: None,
+            localized_near: vec![],
+            adopted: vec![],
+        };
+    }
+    let Some(&(first, _)) = x.adopted.first() else {
+        return Verdict {
+            effect: "unidentified".into(),
+            status: "unidentified",
+            share: None,
+            cluster: vec![],
+            location: None,
+            localized_near: residual_nodes(),
+            adopted: vec![],
+        };
+    };
+    let e = &x.pool[first];
+    // Without held-out folds (loo = false) only the χ² test can decide.
+    let predicts = match x.loo_final.and_then(|l| l.normalized) {
+        Some(v) => v <= x.opts.loo_noise_level,
+        None => !x.opts.loo,
+    };
+    let share = x.share_total;
+    let status = if x.accepted && predicts {
+        "identified"
+    } else if share.is_some_and(|s| s >= x.opts.partial_share) {
+        "partly_explained"
+    } else {
+        "unidentified"
+    };
+    let near = {
+        let mut v: Vec<u64> = x.adopted.iter().flat_map(|&(pi, _)| x.pool[pi].nodes()).collect();
+        v.dedup();
+        if v.is_empty() {
+            residual_nodes()
+        } else {
+            v
+        }
+    };
+    Verdict {
+        effect: if status == "unidentified" {
+            "unidentified".into()
+        } else {
+            e.family.name().to_string()
+        },
+        status,
+        share,
+        cluster: x.cluster.to_vec(),
+        location: Some(e.location.clone()),
+        localized_near: near,
+        adopted: x
+            .adopted
+            .iter()
+            .map(|&(pi, _)| format!("{} at {}", x.pool[pi].family.name(), x.pool[pi].location))
+            .collect(),
+    }
+}
