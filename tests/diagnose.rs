@@ -47,7 +47,11 @@ fn weakened_member_is_found_located_and_fixed() {
     for seed in [3, 4, 5] {
         let rep = run(&truth, seed);
         assert!(rep.gap_detected);
-        assert_eq!(rep.verdict.effect, "member_stiffness_error", "seed {seed}: {:?}", rep.verdict);
+        assert_eq!(
+            rep.verdict.effect, "member_stiffness_error",
+            "seed {seed}: {:?}",
+            rep.verdict
+        );
         assert_eq!(rep.verdict.location.as_deref(), Some("element 5"));
         assert_eq!(rep.verdict.status, "identified");
         // The exact refit on the model with the member's factors written in: E and G of the
@@ -96,7 +100,12 @@ fn adapted_model_reproduces_the_final_chi2() {
     let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
     let est = identify(&p, &s.nominal_parameters(), &Options::default()).unwrap();
     let rel = (est.chi2 - rep.shrinkage.chi2_final).abs() / rep.shrinkage.chi2_final;
-    assert!(rel < 1e-6, "identify {} vs report {}", est.chi2, rep.shrinkage.chi2_final);
+    assert!(
+        rel < 1e-6,
+        "identify {} vs report {}",
+        est.chi2,
+        rep.shrinkage.chi2_final
+    );
 }
 
 #[test]

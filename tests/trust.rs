@@ -103,6 +103,8 @@ fn star(n: usize) -> flexjoint::Model {
         model: JointModelKind::Uncoupled,
         parameters: vec![1e4; JointModel::count(JointModelKind::Uncoupled, n).unwrap()],
         rigid: vec![],
+        offsets: vec![],
+        kt: vec![],
     }];
     m.load_cases = vec![LoadCase {
         name: "c1".into(),

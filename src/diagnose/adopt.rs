@@ -102,7 +102,11 @@ pub fn adopt(
         }
         let mut tried: Vec<(usize, usize, Refit)> = vec![];
         for (pi, e) in pool.iter().enumerate() {
-            if out.adopted.iter().any(|&(a, _)| pool[a].family == e.family && pool[a].site == e.site) {
+            if out
+                .adopted
+                .iter()
+                .any(|&(a, _)| pool[a].family == e.family && pool[a].site == e.site)
+            {
                 continue;
             }
             let mut all = effects.clone();

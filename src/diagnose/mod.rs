@@ -522,7 +522,8 @@ pub fn diagnose(
             best_location: best.map(|b| cands[b].location.clone()),
             p_value: best.map(|b| calib[b]).unwrap_or(1.0),
             p_raw: best.map(|b| scored[b].p_raw).unwrap_or(1.0),
-            log_p_raw: best.and_then(|b| undefined.check(|| format!("families.{}.log_p_raw", fam.name()), scored[b].log_p)),
+            log_p_raw: best
+                .and_then(|b| undefined.check(|| format!("families.{}.log_p_raw", fam.name()), scored[b].log_p)),
             family_statistic: undefined.check(|| format!("families.{}.family_statistic", fam.name()), fs),
             family_rank: fr,
             family_p_raw: fp,
@@ -661,7 +662,16 @@ pub fn diagnose(
         for r in &ranking {
             screening_cluster.entry(r.effect).or_insert_with(|| r.cluster.clone());
         }
-        adopt::adopt(&base_model, &pool, readings, V_in.as_ref(), chi2, p, &screening_cluster, opts)
+        adopt::adopt(
+            &base_model,
+            &pool,
+            readings,
+            V_in.as_ref(),
+            chi2,
+            p,
+            &screening_cluster,
+            opts,
+        )
     } else {
         adopt::Adoption {
             refits: vec![],
@@ -698,7 +708,12 @@ pub fn diagnose(
         let score_statistic = cands
             .iter()
             .position(|c| c.family == e.family && c.site == e.site)
-            .and_then(|ci| undefined.check(|| format!("shrinkage.steps[{si}].score_statistic"), scored[ci].statistic));
+            .and_then(|ci| {
+                undefined.check(
+                    || format!("shrinkage.steps[{si}].score_statistic"),
+                    scored[ci].statistic,
+                )
+            });
         steps.push(Step {
             effect: e.family.name(),
             location: e.location.clone(),

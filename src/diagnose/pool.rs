@@ -82,7 +82,10 @@ pub fn refit_pool(
         e.0 += b.sigma[i] * b.sigma[i];
         e.1 += 1;
     }
-    let channels: Vec<(DofLabel, f64)> = channels.into_iter().map(|(l, (s, n))| (l, (s / n as f64).sqrt())).collect();
+    let channels: Vec<(DofLabel, f64)> = channels
+        .into_iter()
+        .map(|(l, (s, n))| (l, (s / n as f64).sqrt()))
+        .collect();
     let best_of = |fam: &str| order.iter().copied().find(|&i| cands[i].family.name() == fam);
     let mut picks: Vec<usize> = vec![];
     let add = |i: usize, picks: &mut Vec<usize>| {
@@ -105,7 +108,11 @@ pub fn refit_pool(
             add(i, &mut picks);
         }
     }
-    picks.sort_by(|&a, &b| calib[a].total_cmp(&calib[b]).then(scored[a].log_p.total_cmp(&scored[b].log_p)));
+    picks.sort_by(|&a, &b| {
+        calib[a]
+            .total_cmp(&calib[b])
+            .then(scored[a].log_p.total_cmp(&scored[b].log_p))
+    });
     picks
         .into_iter()
         .filter_map(|i| Effect::prepare(&cands[i], &scored[i].size, b.s, &channels).ok())

@@ -138,7 +138,13 @@ impl Setup<'_> {
     }
 
     /// ∂r/∂θ by forward differences at fixed k (steps pointing into the box).
-    fn jacobian_theta(&self, theta: &[f64], k: &[Vec<f64>], r0: &[f64], opts: &RefitOptions) -> Result<Mat<f64>, Error> {
+    fn jacobian_theta(
+        &self,
+        theta: &[f64],
+        k: &[Vec<f64>],
+        r0: &[f64],
+        opts: &RefitOptions,
+    ) -> Result<Mat<f64>, Error> {
         let (lo, hi) = bounds(self.effects);
         let n = r0.len();
         let mut J = Mat::<f64>::zeros(n, theta.len());
@@ -238,7 +244,11 @@ pub fn refit(
         V,
     };
     let (lo, hi) = bounds(effects);
-    let mut theta: Vec<f64> = theta0.iter().zip(lo.iter().zip(&hi)).map(|(t, (l, h))| t.clamp(*l, *h)).collect();
+    let mut theta: Vec<f64> = theta0
+        .iter()
+        .zip(lo.iter().zip(&hi))
+        .map(|(t, (l, h))| t.clamp(*l, *h))
+        .collect();
     let mut cur = setup.profile(&theta, k0)?;
     let q = theta.len();
     let mut notes = vec![];
@@ -370,6 +380,9 @@ impl HeldOut {
     }
 }
 
+/// A held-out case's prediction: whitened residuals, raw residuals, and which are rotations.
+type Prediction = (Vec<f64>, Vec<f64>, Vec<bool>);
+
 /// Leave each load case out, refit (k, θ) on the rest, predict the case.
 pub fn held_out(
     base: &Model,
@@ -390,8 +403,16 @@ pub fn held_out(
         let keep: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case != case).collect();
         let held: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case == case).collect();
         let sub = |idx: &[usize]| idx.iter().map(|&i| readings[i].clone()).collect::<Vec<_>>();
-        let predict = || -> Result<(Vec<f64>, Vec<f64>, Vec<bool>), Error> {
-            let f = refit(base, effects, &fit.theta, Some(&k), &sub(&keep), sub_covariance(V, &keep).as_ref(), opts)?;
+        let predict = || -> Result<Prediction, Error> {
+            let f = refit(
+                base,
+                effects,
+                &fit.theta,
+                Some(&k),
+                &sub(&keep),
+                sub_covariance(V, &keep).as_ref(),
+                opts,
+            )?;
             let rd = relabel_all(effects, &sub(&held), &f.model);
             let s = Structure::build(&f.model)?;
             let prob = Problem::new(&s, &rd, sub_covariance(V, &held))?;

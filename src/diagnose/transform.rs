@@ -61,7 +61,13 @@ fn ln_clamped(x: f64, lo: f64, hi: f64) -> f64 {
 fn k_diag(s: &Structure, g: usize) -> f64 {
     s.elements
         .iter()
-        .flat_map(|e| e.dofs.iter().enumerate().filter(move |(_, &d)| d == g).map(move |(a, _)| e.K[a][a]))
+        .flat_map(|e| {
+            e.dofs
+                .iter()
+                .enumerate()
+                .filter(move |(_, &d)| d == g)
+                .map(move |(a, _)| e.K[a][a])
+        })
         .sum()
 }
 
@@ -140,20 +146,47 @@ impl Effect {
                     for (i, &g) in gs.iter().enumerate() {
                         let l = s.labels[g];
                         let start = ln_clamped(d(i).max(0.05), 1e-6, 1e3);
-                        push(&mut e, format!("c_{}", l.dof), Scale::Log, start, 1e-6f64.ln(), 1e3f64.ln(), k_diag(s, g), l);
+                        push(
+                            &mut e,
+                            format!("c_{}", l.dof),
+                            Scale::Log,
+                            start,
+                            1e-6f64.ln(),
+                            1e3f64.ln(),
+                            k_diag(s, g),
+                            l,
+                        );
                     }
                 }
             }
             (Family::MemberStiffnessError, Site::Element(_)) | (Family::MemberStiffnessError, Site::Section(_)) => {
                 for (i, nm) in ["EA", "GJ", "EIz", "EIy"].iter().enumerate() {
                     let start = (1.0 + d(i).clamp(-0.6, 2.0)).ln();
-                    push(&mut e, format!("f_{nm}"), Scale::Log, start, 0.02f64.ln(), 50f64.ln(), 1.0, dummy);
+                    push(
+                        &mut e,
+                        format!("f_{nm}"),
+                        Scale::Log,
+                        start,
+                        0.02f64.ln(),
+                        50f64.ln(),
+                        1.0,
+                        dummy,
+                    );
                 }
             }
             (Family::ShearDeformation, Site::Element(_)) | (Family::ShearDeformation, Site::Section(_)) => {
                 let start = ln_clamped(max_d.max(0.02), 1e-4, 10.0);
                 for nm in ["phi_y", "phi_z"] {
-                    push(&mut e, nm.into(), Scale::Log, start, 1e-4f64.ln(), 10f64.ln(), 1.0, dummy);
+                    push(
+                        &mut e,
+                        nm.into(),
+                        Scale::Log,
+                        start,
+                        1e-4f64.ln(),
+                        10f64.ln(),
+                        1.0,
+                        dummy,
+                    );
                 }
             }
             (Family::JointTranslationalFlexibility, Site::Joint(ji)) => {
@@ -170,7 +203,16 @@ impl Effect {
                             branch: Some(b),
                             dof: Dof::ALL[t],
                         };
-                        push(&mut e, format!("c_b{b}_{ax}"), Scale::Log, start, 1e-6f64.ln(), 1e3f64.ln(), kref, l);
+                        push(
+                            &mut e,
+                            format!("c_b{b}_{ax}"),
+                            Scale::Log,
+                            start,
+                            1e-6f64.ln(),
+                            1e3f64.ln(),
+                            kref,
+                            l,
+                        );
                         i += 1;
                     }
                 }
@@ -178,7 +220,16 @@ impl Effect {
             (Family::JointOffset, Site::JointBranch(_, b)) => {
                 let el = element_data(s, *b).ok_or("branch element missing")?;
                 for (i, ax) in ["x", "y", "z"].iter().enumerate() {
-                    push(&mut e, format!("e_{ax}"), Scale::Linear, d(i).clamp(-0.3, 0.3), -0.45, 0.45, el.L, dummy);
+                    push(
+                        &mut e,
+                        format!("e_{ax}"),
+                        Scale::Linear,
+                        d(i).clamp(-0.3, 0.3),
+                        -0.45,
+                        0.45,
+                        el.L,
+                        dummy,
+                    );
                 }
             }
             (Family::JointCoupling, Site::Joint(ji)) => {
@@ -194,7 +245,10 @@ impl Effect {
                 let attached: Vec<&crate::frame::assembly::ElementData> =
                     s.elements.iter().filter(|e| e.nodes.contains(nd)).collect();
                 if attached.len() > 4 {
-                    return Err(format!("{} members at the node: too many springs to refit", attached.len()));
+                    return Err(format!(
+                        "{} members at the node: too many springs to refit",
+                        attached.len()
+                    ));
                 }
                 // Start stiff (10x the members' 4EI/L): the fit softens what the data ask for.
                 let k0 = 10.0
@@ -212,11 +266,29 @@ impl Effect {
             }
             (Family::LoadScale, Site::Global) | (Family::LoadError, Site::Case(_)) => {
                 let start = (1.0 + d(0).clamp(-0.5, 1.0)).ln();
-                push(&mut e, "f_load".into(), Scale::Log, start, 0.1f64.ln(), 10f64.ln(), 1.0, dummy);
+                push(
+                    &mut e,
+                    "f_load".into(),
+                    Scale::Log,
+                    start,
+                    0.1f64.ln(),
+                    10f64.ln(),
+                    1.0,
+                    dummy,
+                );
             }
             (Family::SensorGain, Site::Channel(l)) => {
                 let start = (1.0 + d(0).clamp(-0.5, 1.0)).ln();
-                push(&mut e, "gain".into(), Scale::Log, start, 0.1f64.ln(), 10f64.ln(), 1.0, *l);
+                push(
+                    &mut e,
+                    "gain".into(),
+                    Scale::Log,
+                    start,
+                    0.1f64.ln(),
+                    10f64.ln(),
+                    1.0,
+                    *l,
+                );
             }
             (Family::SensorGain, Site::ChannelGroup(rot)) => {
                 let start = (1.0 + d(0).clamp(-0.5, 1.0)).ln();
@@ -231,7 +303,11 @@ impl Effect {
                 }
             }
             (Family::SensorBias, Site::Channel(l)) => {
-                let sig = channels.iter().find(|(c, _)| c == l).map(|x| x.1).ok_or("channel not measured")?;
+                let sig = channels
+                    .iter()
+                    .find(|(c, _)| c == l)
+                    .map(|x| x.1)
+                    .ok_or("channel not measured")?;
                 push(&mut e, "bias_in_sigma".into(), Scale::Linear, d(0), -1e6, 1e6, sig, *l);
             }
             _ => return Err("no exact model change for this effect (first order only)".into()),
@@ -282,7 +358,11 @@ impl Effect {
         match (&self.family, &self.site) {
             (Family::SupportFlexibility, _) => {
                 for (i, (l, r)) in self.targets.iter().zip(&self.refs).enumerate() {
-                    let c = if self.names.len() == 1 { theta[0].exp() } else { theta[i].exp() };
+                    let c = if self.names.len() == 1 {
+                        theta[0].exp()
+                    } else {
+                        theta[i].exp()
+                    };
                     let sp = m.supports.iter_mut().find(|x| x.node == l.node).ok_or("support gone")?;
                     sp.fixed.retain(|d| *d != l.dof);
                     sp.springs.push(GroundSpring { dof: l.dof, k: r / c });
@@ -318,8 +398,8 @@ impl Effect {
                 if j.offsets.is_empty() {
                     j.offsets = vec![[0.0; 3]; j.branches.len()];
                 }
-                for a in 0..3 {
-                    j.offsets[pos][a] = theta[a] * self.refs[a];
+                for (o, (t, r)) in j.offsets[pos].iter_mut().zip(theta.iter().zip(&self.refs)) {
+                    *o = t * r;
                 }
             }
             (Family::JointCoupling, Site::Joint(ji)) => {
@@ -331,7 +411,12 @@ impl Effect {
                 j.model = JointModelKind::Coupled;
             }
             (Family::SecondFlexibleJoint, Site::Node(nd)) => {
-                let branches: Vec<u64> = m.elements.iter().filter(|e| e.nodes.contains(nd)).map(|e| e.id).collect();
+                let branches: Vec<u64> = m
+                    .elements
+                    .iter()
+                    .filter(|e| e.nodes.contains(nd))
+                    .map(|e| e.id)
+                    .collect();
                 let first = branches[0];
                 m.joints.push(JointSpec {
                     id: format!("J@{nd}"),
@@ -406,7 +491,9 @@ impl Effect {
     /// Readings as the changed model names them (a new joint gives its rotations a branch).
     pub fn relabel(&self, readings: &mut [Reading], m: &Model) {
         if let (Family::SecondFlexibleJoint, Site::Node(nd)) = (&self.family, &self.site) {
-            let Some(j) = m.joints.iter().find(|j| j.node == *nd) else { return };
+            let Some(j) = m.joints.iter().find(|j| j.node == *nd) else {
+                return;
+            };
             for r in readings.iter_mut() {
                 if r.label.node == *nd && r.label.dof.is_rotation() && r.label.branch.is_none() {
                     r.label.branch = Some(j.branches[0]);
@@ -420,7 +507,11 @@ impl Effect {
 /// private copy for one element (so that its siblings keep the nominal properties).
 fn own_section<'m>(m: &'m mut Model, site: &Site) -> Result<&'m mut crate::frame::model::Section, NotApplicable> {
     match site {
-        Site::Section(id) => m.sections.iter_mut().find(|s| s.id == *id).ok_or_else(|| "section gone".into()),
+        Site::Section(id) => m
+            .sections
+            .iter_mut()
+            .find(|s| s.id == *id)
+            .ok_or_else(|| "section gone".into()),
         Site::Element(eid) => {
             let el = m.elements.iter().position(|e| e.id == *eid).ok_or("element gone")?;
             let own = format!("{}~e{eid}", m.elements[el].section);

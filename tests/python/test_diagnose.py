@@ -44,6 +44,7 @@ def test_in_cluster_accuracy_well_above_chance_and_gap_closes_on_held_out_cases(
             truth = blind.make_truth(NOMINAL, cls, rng)
             rep, _ = _diag(truth, int(rng.integers(1 << 30)))
             out = blind.outcome(truth, rep)
+            _check_refit_records(rep)
             hits += out["in_cluster"]
             total += 1
             steps = rep["shrinkage"]["steps"]
@@ -52,6 +53,37 @@ def test_in_cluster_accuracy_well_above_chance_and_gap_closes_on_held_out_cases(
                 closed += steps[-1]["loo_after"]["normalized"] < steps[0]["loo_before"]["normalized"]
     assert hits / total >= 0.7, (hits, total)
     assert adapted >= 20 and closed / adapted >= 0.8, (closed, adapted)
+
+
+def _check_refit_records(rep):
+    """Invariants of the exact adaptation: an adopted effect lowered chi2 by a refit that ran,
+    every failed refit says why, and the held-out folds are counted."""
+    for st in rep["shrinkage"]["steps"]:
+        assert st["method"] == "exact" and st["chi2_drop"] > 0, st
+        for key in ("loo_before", "loo_after"):
+            h = st[key]
+            if h is not None:
+                assert h["folds_used"] + h["folds_skipped"] == len(h["folds"])
+                assert all(f["reason"] for f in h["folds"] if not f["used"])
+    for r in rep["refits"]:
+        assert r["status"] in ("ok", "failed"), r
+        assert (r["status"] == "ok") == (r["chi2"] is not None)
+        assert r["status"] == "ok" or r["reason"], r
+    assert (rep["adapted_model"] is None) == (not rep["shrinkage"]["steps"])
+
+
+def test_adapted_model_refits_to_the_reported_chi2(tmp_path):
+    """The adapted model is a plain model file: written, read back and identified on the same
+    readings it reproduces the report's final chi2 to 1e-6 (three seeds)."""
+    rng = np.random.default_rng(77)
+    for seed in (11, 12, 13):
+        truth = blind.make_truth(NOMINAL, "support_flexibility", rng)
+        rep, meas = _diag(truth, seed, loo=False)
+        assert rep["shrinkage"]["steps"], rep["verdict"]
+        path = tmp_path / f"adapted{seed}.json"
+        path.write_text(rep["adapted_model"].to_json())
+        res = fj.identify(fj.load(str(path)), meas)
+        assert res["chi2"] == pytest.approx(rep["shrinkage"]["chi2_final"], rel=1e-6)
 
 
 def test_two_hidden_effects_are_both_adopted():
@@ -97,7 +129,7 @@ def test_report_schema_html_and_no_nan():
     for e in rep["ranking"]:
         assert {"effect", "location", "statistic", "p_value", "cluster"} <= set(e)
     assert {f["effect"] for f in rep["families"]} == set(blind_families())
-    json.dumps(rep, allow_nan=False)  # raises on NaN or infinity
+    json.dumps({**rep, "adapted_model": None}, allow_nan=False)  # raises on NaN or infinity
     assert rep["verdict"]["effect"] == "member_stiffness_error" and rep["verdict"]["location"] == truth.location
     page = fj.report_html(NOMINAL, rep)
     assert page.startswith("<!doctype html>") and page.count("<svg") == 2 and "member_stiffness_error" in page
@@ -126,7 +158,7 @@ def test_bad_input_and_not_testable():
     rep = fj.diagnose(NOMINAL, meas, draws=200, loo=False, families=["load_scale"],
                       custom=[("nothing", np.zeros((n, 1)))])
     assert any(e["location"] == "nothing" and "no sensitivity" in e["reason"] for e in rep["not_testable"])
-    json.dumps(rep, allow_nan=False)
+    json.dumps({**rep, "adapted_model": None}, allow_nan=False)
     car = fj.example("car")
     with pytest.raises(fj.ModelError):
         fj.diagnose(car, meas)  # measurements of another model: node 7 branch 6 is not a car DOF
