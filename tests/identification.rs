@@ -309,6 +309,7 @@ fn two_joints_are_identified_together() {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        known: false,
     });
     m.sensors.clear();
     let s = Structure::build(&m).unwrap();

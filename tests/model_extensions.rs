@@ -75,6 +75,7 @@ fn model(offset_b: f64, kt: Option<([f64; 3], [f64; 3])>, load: Dof) -> Model {
             vec![]
         },
         kt: kt.map(|(a, b)| vec![a, b]).unwrap_or_default(),
+        known: false,
     }];
     m.load_cases = vec![LoadCase {
         name: "P".into(),
@@ -309,4 +310,69 @@ fn sensor_corrections_enter_identification_exactly() {
     let p2 = Problem::new(&s, &readings, None).unwrap();
     let e2 = identify(&p2, &s.nominal_parameters(), &Options::default()).unwrap();
     assert!(e2.chi2 > e0.chi2 + 10.0, "{} vs {}", e2.chi2, e0.chi2);
+}
+
+#[test]
+fn a_known_joint_is_used_as_given_and_not_identified() {
+    use flexjoint::examples;
+    use flexjoint::identify::{identify, Options, Problem};
+    use flexjoint::simulate::{simulate, SimulateOptions};
+    // The cube with a second, known joint at node 6 (elements 5, 6, 10 meet there). Exact
+    // readings from that truth: identification recovers the unknown joint exactly, names only
+    // its parameters, and the known joint's springs enter the response as given.
+    let mut m = examples::cube::cube();
+    let s0 = Structure::build(&m).unwrap();
+    let branches: Vec<u64> = m
+        .elements
+        .iter()
+        .filter(|e| e.nodes.contains(&6))
+        .map(|e| e.id)
+        .collect();
+    assert_eq!(branches.len(), 3);
+    m.joints.push(JointSpec {
+        id: "K".into(),
+        node: 6,
+        branches,
+        model: JointModelKind::Uncoupled,
+        parameters: (0..9).map(|i| 2e4 + 1e3 * i as f64).collect(),
+        rigid: vec![],
+        offsets: vec![],
+        kt: vec![],
+        known: true,
+    });
+    // Labels at node 6 now need a branch; the 'away' sensors of the cube do not use node 6.
+    let sensors: Vec<DofLabel> = s0
+        .sensor_set("away")
+        .unwrap()
+        .into_iter()
+        .filter(|l| l.node != 6)
+        .collect();
+    m.sensors.clear();
+    m.load_cases.iter_mut().for_each(|c| c.loads.retain(|l| l.node != 6));
+    let s = Structure::build(&m).unwrap();
+    let sim = simulate(
+        &s,
+        &s.nominal_parameters(),
+        &sensors,
+        &SimulateOptions {
+            cases: Some(10),
+            reference: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut exact = sim.readings.clone();
+    for (r, v) in exact.iter_mut().zip(&sim.exact) {
+        r.value = *v;
+    }
+    let p = Problem::new(&s, &exact, None).unwrap();
+    assert_eq!(p.n_params(), 9);
+    assert!(p.names.iter().all(|n| n.starts_with("J7.")), "{:?}", p.names);
+    let mut start = s.nominal_parameters();
+    start[0].iter_mut().for_each(|k| *k *= 1.7);
+    let e = identify(&p, &start, &Options::default()).unwrap();
+    for (a, b) in e.values.iter().zip(&s.nominal_parameters()[0]) {
+        close(*a, *b, 1e-6);
+    }
+    assert!(e.chi2 < 1e-12, "{}", e.chi2);
 }

@@ -105,6 +105,7 @@ fn star(n: usize) -> flexjoint::Model {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        known: false,
     }];
     m.load_cases = vec![LoadCase {
         name: "c1".into(),

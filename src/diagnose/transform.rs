@@ -251,6 +251,9 @@ impl Effect {
                     ));
                 }
                 // Start stiff (10x the members' 4EI/L): the fit softens what the data ask for.
+                // One spring per plane, shared by every pair (the paper's cube: all springs
+                // equal): 3 parameters the design can usually determine, where 3·C(n,2)
+                // free springs mostly cannot.
                 let k0 = 10.0
                     * attached
                         .iter()
@@ -263,6 +266,18 @@ impl Effect {
                 let count = JointModel::count(JointModelKind::Uncoupled, attached.len())
                     .ok_or("too many members at the node for a joint")?;
                 e.joint_start = vec![k0; count];
+                for ax in ["x", "y", "z"] {
+                    push(
+                        &mut e,
+                        format!("k{ax}"),
+                        Scale::Log,
+                        0.0,
+                        1e-5f64.ln(),
+                        1e2f64.ln(),
+                        k0,
+                        dummy,
+                    );
+                }
             }
             (Family::LoadScale, Site::Global) | (Family::LoadError, Site::Case(_)) => {
                 let start = (1.0 + d(0).clamp(-0.5, 1.0)).ln();
@@ -342,15 +357,11 @@ impl Effect {
                     Family::JointOffset => (nm.clone(), v * self.refs[i], "m"),
                     Family::SensorBias => (nm.clone(), v * self.refs[i], "reading units"),
                     Family::SupportFlexibility | Family::JointTranslationalFlexibility => (nm.clone(), v, "K_ref/k"),
+                    Family::SecondFlexibleJoint => (nm.clone(), v * self.refs[i], "N·m/rad"),
                     _ => (nm.clone(), v, "1"),
                 }
             })
             .collect()
-    }
-
-    /// Whether the effect changes the joint parameter set (refit by `identify` alone).
-    pub fn changes_joints(&self) -> bool {
-        matches!(self.family, Family::JointCoupling | Family::SecondFlexibleJoint)
     }
 
     /// Write the effect at θ into `m` (built from the same baseline it was prepared on).
@@ -418,15 +429,20 @@ impl Effect {
                     .map(|e| e.id)
                     .collect();
                 let first = branches[0];
+                // Spring i acts in plane i mod 3 (names kx12, ky12, kz12, kx23, ...).
+                let parameters = (0..self.joint_start.len())
+                    .map(|i| self.refs[i % 3] * theta[i % 3].exp())
+                    .collect();
                 m.joints.push(JointSpec {
                     id: format!("J@{nd}"),
                     node: *nd,
                     branches,
                     model: JointModelKind::Uncoupled,
-                    parameters: self.joint_start.clone(),
+                    parameters,
                     rigid: vec![],
                     offsets: vec![],
                     kt: vec![],
+                    known: true,
                 });
                 // Rotations at the new joint need a branch: they were the first member's.
                 let fix = |l: &mut DofLabel| {

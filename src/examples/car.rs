@@ -275,6 +275,7 @@ pub fn car() -> Model {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        known: false,
     });
     m.load_cases = far_end_loads(&FAR_ENDS, 20, 1000.0, 100.0, 2026);
     m.sensors = joint_sensor_sets(JOINT_NODE, &JOINT_BRANCHES, &FAR_ENDS);

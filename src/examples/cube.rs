@@ -68,6 +68,7 @@ pub fn cube() -> Model {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        known: false,
     });
     m.load_cases = far_end_loads(&[6, 8, 3], 20, 100.0, 10.0, 1);
     m.sensors = joint_sensor_sets(7, &[6, 7, 11], &[6, 8, 3]);

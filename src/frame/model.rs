@@ -178,6 +178,10 @@ pub struct JointSpec {
     /// end (relaxes the paper's assumption 1, rigid in translation). Empty: rigid.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub kt: Vec<[f64; 3]>,
+    /// The parameters are known: used as given, not identified (a joint whose stiffness
+    /// comes from elsewhere, or one the diagnosis added with its own effect parameters).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub known: bool,
 }
 
 /// A nodal force or moment. At a flexible joint a moment needs the branch it acts on.

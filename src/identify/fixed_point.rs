@@ -58,7 +58,9 @@ pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRe
             X[(i, q)] = v;
         }
     }
-    let Y = &problem.c.F_R - &problem.c.K_R * &Um;
+    // Y = F_R − (K_R + K_J of the known joints) U_m: split(0) keeps only the known joints.
+    let K0 = problem.c.K_overall(problem.s, &problem.split(&vec![0.0; p]));
+    let Y = &problem.c.F_R - &K0 * &Um;
     let AY = llt.solve(Y.as_ref());
     let y = Mat::<f64>::from_fn(n, 1, |i, _| problem.gather(&AY)[i]);
     let Xw = problem.whiten(X);

@@ -210,7 +210,8 @@ impl<'a> Problem<'a> {
         let index = dofs.iter().zip(&case_of).map(|(g, &col)| (col, pos[g])).collect();
         let mut layout = vec![];
         let mut names = vec![];
-        for (ji, j) in s.joints.iter().enumerate() {
+        // Known joints keep their parameters (see `split`) and are not identified.
+        for (ji, j) in s.joints.iter().enumerate().filter(|(ji, _)| !s.model.joints[*ji].known) {
             for (pi, nm) in j.model.names.iter().enumerate() {
                 layout.push((ji, pi));
                 names.push(format!("{}.{}", j.id, nm));
@@ -252,9 +253,21 @@ impl<'a> Problem<'a> {
         self.y.len()
     }
 
-    /// Flat vector -> one vector per joint.
+    /// Flat vector -> one vector per joint (a known joint at its given parameters).
     pub fn split(&self, k: &[f64]) -> Vec<Vec<f64>> {
-        let mut out: Vec<Vec<f64>> = self.s.joints.iter().map(|j| vec![0.0; j.model.n_params()]).collect();
+        let mut out: Vec<Vec<f64>> = self
+            .s
+            .joints
+            .iter()
+            .zip(&self.s.model.joints)
+            .map(|(j, spec)| {
+                if spec.known {
+                    j.nominal.clone()
+                } else {
+                    vec![0.0; j.model.n_params()]
+                }
+            })
+            .collect();
         for (&(ji, pi), &v) in self.layout.iter().zip(k) {
             out[ji][pi] = v;
         }
