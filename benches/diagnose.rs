@@ -1,6 +1,8 @@
 //! Diagnosis on the car (20 load cases, `away` sensors): the whole screening of the effect
 //! library against the baseline identification alone, to show that screening costs a few
-//! baseline solves, not one refit per candidate. Figures in docs/benchmarks.md.
+//! baseline solves, not one refit per candidate; and the exact adaptation (every candidate of
+//! the refit pool refitted on the changed model) on data with a hidden softened member.
+//! Figures in docs/benchmarks.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexjoint::diagnose::{diagnose, DiagnoseOptions};
@@ -42,6 +44,72 @@ fn bench(c: &mut Criterion) {
             b.iter(|| diagnose(black_box(&s), &sim.readings, Some(sim.V_m.clone()), None, vec![], &opts).unwrap())
         });
     }
+    // A hidden effect: one member of the car 25% softer (E and G).
+    let mut truth = examples::by_name("car").unwrap();
+    let mut weak = truth.sections[0].clone();
+    weak.id = "weak".into();
+    weak.E *= 0.75;
+    weak.G *= 0.75;
+    truth.sections.push(weak);
+    truth.elements[20].section = "weak".into();
+    let st = Structure::build(&truth).unwrap();
+    let simw = simulate(
+        &st,
+        &st.nominal_parameters(),
+        &sens,
+        &SimulateOptions {
+            seed: 1,
+            cases: Some(20),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let screen_only = DiagnoseOptions {
+        draws: 200,
+        loo: false,
+        max_steps: 0,
+        ..Default::default()
+    };
+    let one_step = DiagnoseOptions {
+        max_steps: 1,
+        ..screen_only.clone()
+    };
+    let rep = diagnose(&s, &simw.readings, Some(simw.V_m.clone()), None, vec![], &one_step).unwrap();
+    println!(
+        "softened member: {} exact refits, verdict {} at {:?}",
+        rep.refits.len(),
+        rep.verdict.effect,
+        rep.verdict.location
+    );
+    g.bench_function("softened member: screening only, 200 draws", |b| {
+        b.iter(|| {
+            diagnose(
+                black_box(&s),
+                &simw.readings,
+                Some(simw.V_m.clone()),
+                None,
+                vec![],
+                &screen_only,
+            )
+            .unwrap()
+        })
+    });
+    g.bench_function(
+        "softened member: screening + exact refits of the pool, 200 draws",
+        |b| {
+            b.iter(|| {
+                diagnose(
+                    black_box(&s),
+                    &simw.readings,
+                    Some(simw.V_m.clone()),
+                    None,
+                    vec![],
+                    &one_step,
+                )
+                .unwrap()
+            })
+        },
+    );
     g.finish();
     let opts = DiagnoseOptions {
         draws: 200,

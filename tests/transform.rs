@@ -1,0 +1,307 @@
+//! The diagnosis' effects as model changes (`diagnose::transform`), each against a closed form
+//! on a cantilever of length L along x, clamped at node 1, tip load P (y) at node 2:
+//! δ = PL³/3EI + P/k_uy + PL·L/k_rz once the support's uy and rz become springs, δ/f for a
+//! bending factor f, and P(L − a)/EA axially with a rigid zone a (two-element cantilever with a
+//! stiff joint, as in tests/model_extensions.rs).
+#![allow(non_snake_case)]
+
+use faer::Mat;
+use flexjoint::analysis::solve;
+use flexjoint::diagnose::effects::{Candidate, Family, Site};
+use flexjoint::diagnose::transform::Effect;
+use flexjoint::frame::model::*;
+use flexjoint::Structure;
+
+const E: f64 = 200e9;
+const I: f64 = 2e-8;
+const A: f64 = 4e-4;
+const L: f64 = 1.2;
+const P: f64 = 40.0;
+
+fn cantilever(load: Dof) -> Model {
+    let mut m = Model::new("cantilever");
+    m.nodes = vec![
+        Node { id: 1, xyz: [0.0; 3] },
+        Node {
+            id: 2,
+            xyz: [L, 0.0, 0.0],
+        },
+    ];
+    m.sections = vec![Section {
+        id: "s".into(),
+        E,
+        G: 80e9,
+        A,
+        Iy: I,
+        Iz: I,
+        Iyz: 0.0,
+        J: 1e-8,
+        Asy: None,
+        Asz: None,
+    }];
+    m.elements = vec![Element {
+        id: 1,
+        nodes: [1, 2],
+        section: "s".into(),
+        orientation: None,
+    }];
+    m.supports = vec![Support {
+        node: 1,
+        fixed: Dof::ALL.to_vec(),
+        springs: vec![],
+    }];
+    m.load_cases = vec![LoadCase {
+        name: "P".into(),
+        loads: vec![Load {
+            node: 2,
+            branch: None,
+            dof: load,
+            value: P,
+        }],
+    }];
+    m
+}
+
+fn candidate(family: Family, site: Site, nodes: Vec<u64>) -> Candidate {
+    Candidate {
+        family,
+        site,
+        location: "test".into(),
+        nodes,
+        names: vec![],
+        C: Mat::zeros(0, 0),
+    }
+}
+
+fn tip(m: &Model, node: u64, dof: Dof) -> f64 {
+    let s = Structure::build(m).unwrap();
+    let sol = solve(&s, &s.nominal_parameters()).unwrap();
+    sol.U[(
+        s.dof_of(
+            "t",
+            &DofLabel {
+                node,
+                branch: None,
+                dof,
+            },
+        )
+        .unwrap(),
+        0,
+    )]
+}
+
+fn close(got: f64, want: f64) {
+    assert!((got - want).abs() <= 1e-9 * want.abs(), "got {got:e}, want {want:e}");
+}
+
+#[test]
+fn support_flexibility_turns_fixed_dofs_into_springs() {
+    let m = cantilever(Dof::Uy);
+    let s = Structure::build(&m).unwrap();
+    let e = Effect::prepare(
+        &candidate(Family::SupportFlexibility, Site::Support(1), vec![1]),
+        &[],
+        &s,
+        &[],
+    )
+    .unwrap();
+    assert_eq!(e.names, ["c_ux", "c_uy", "c_uz", "c_rx", "c_ry", "c_rz"]);
+    // c = 0.5 on every DOF: k = K_gg / 0.5, K_gg the element's own diagonal there.
+    let theta = vec![0.5f64.ln(); 6];
+    let mut m2 = m.clone();
+    e.apply(&mut m2, &theta).unwrap();
+    let k_uy = 12.0 * E * I / L.powi(3) / 0.5;
+    let k_rz = 4.0 * E * I / L / 0.5;
+    let want = P * L.powi(3) / (3.0 * E * I) + P / k_uy + P * L * L / k_rz;
+    close(tip(&m2, 2, Dof::Uy), want);
+    assert!(m2.supports[0].fixed.is_empty() && m2.supports[0].springs.len() == 6);
+}
+
+#[test]
+fn all_supports_share_one_compliance_factor() {
+    // Two cantilevers side by side, each clamped: the group effect softens both alike.
+    let mut m = cantilever(Dof::Uy);
+    m.nodes.extend([
+        Node {
+            id: 3,
+            xyz: [0.0, 0.0, 1.0],
+        },
+        Node {
+            id: 4,
+            xyz: [L, 0.0, 1.0],
+        },
+    ]);
+    m.elements.push(Element {
+        id: 2,
+        nodes: [3, 4],
+        section: "s".into(),
+        orientation: None,
+    });
+    m.supports.push(Support {
+        node: 3,
+        fixed: Dof::ALL.to_vec(),
+        springs: vec![],
+    });
+    m.load_cases[0].loads.push(Load {
+        node: 4,
+        branch: None,
+        dof: Dof::Uy,
+        value: P,
+    });
+    let s = Structure::build(&m).unwrap();
+    let e = Effect::prepare(
+        &candidate(Family::SupportFlexibility, Site::AllSupports, vec![1, 3]),
+        &[],
+        &s,
+        &[],
+    )
+    .unwrap();
+    assert_eq!(e.names, ["c_all"]);
+    let mut m2 = m.clone();
+    e.apply(&mut m2, &[0.25f64.ln()]).unwrap();
+    let k_uy = 12.0 * E * I / L.powi(3) / 0.25;
+    let k_rz = 4.0 * E * I / L / 0.25;
+    let want = P * L.powi(3) / (3.0 * E * I) + P / k_uy + P * L * L / k_rz;
+    close(tip(&m2, 2, Dof::Uy), want);
+    close(tip(&m2, 4, Dof::Uy), want);
+}
+
+#[test]
+fn member_factors_scale_the_section_of_one_member_only() {
+    let m = cantilever(Dof::Uy);
+    let s = Structure::build(&m).unwrap();
+    let e = Effect::prepare(
+        &candidate(Family::MemberStiffnessError, Site::Element(1), vec![1, 2]),
+        &[],
+        &s,
+        &[],
+    )
+    .unwrap();
+    assert_eq!(e.names, ["f_EA", "f_GJ", "f_EIz", "f_EIy"]);
+    let mut m2 = m.clone();
+    e.apply(&mut m2, &[0.0, 0.0, 0.6f64.ln(), 0.0]).unwrap();
+    close(tip(&m2, 2, Dof::Uy), P * L.powi(3) / (3.0 * E * I * 0.6));
+    // The member got its own section; the nominal one is untouched.
+    assert_eq!(m2.sections.len(), 2);
+    assert_eq!(m2.sections[0], m.sections[0]);
+}
+
+#[test]
+fn shear_deformation_sets_the_shear_areas_from_phi() {
+    let m = cantilever(Dof::Uy);
+    let s = Structure::build(&m).unwrap();
+    let e = Effect::prepare(
+        &candidate(Family::ShearDeformation, Site::Element(1), vec![1, 2]),
+        &[],
+        &s,
+        &[],
+    )
+    .unwrap();
+    let phi: f64 = 0.3;
+    let mut m2 = m.clone();
+    e.apply(&mut m2, &[phi.ln(), phi.ln()]).unwrap();
+    // Timoshenko cantilever: δ = PL³/3EI + PL/(G A_s), A_s = 12EI/(GΦL²).
+    let As = 12.0 * E * I / (80e9 * phi * L * L);
+    close(
+        tip(&m2, 2, Dof::Uy),
+        P * L.powi(3) / (3.0 * E * I) + P * L / (80e9 * As),
+    );
+}
+
+#[test]
+fn load_scale_and_sensor_gain_are_exact() {
+    let m = cantilever(Dof::Uy);
+    let s = Structure::build(&m).unwrap();
+    let e = Effect::prepare(&candidate(Family::LoadScale, Site::Global, vec![]), &[], &s, &[]).unwrap();
+    let mut m2 = m.clone();
+    e.apply(&mut m2, &[0.9f64.ln()]).unwrap();
+    close(tip(&m2, 2, Dof::Uy), 0.9 * tip(&m, 2, Dof::Uy));
+    let l = DofLabel {
+        node: 2,
+        branch: None,
+        dof: Dof::Uy,
+    };
+    let g = Effect::prepare(
+        &candidate(Family::SensorGain, Site::Channel(l), vec![2]),
+        &[],
+        &s,
+        &[(l, 1e-4)],
+    )
+    .unwrap();
+    let b = Effect::prepare(
+        &candidate(Family::SensorBias, Site::Channel(l), vec![2]),
+        &[],
+        &s,
+        &[(l, 1e-4)],
+    )
+    .unwrap();
+    let mut m3 = m.clone();
+    g.apply(&mut m3, &[1.1f64.ln()]).unwrap();
+    b.apply(&mut m3, &[3.0]).unwrap();
+    assert_eq!(m3.sensor_corrections.len(), 1);
+    assert!((m3.sensor_corrections[0].gain - 1.1).abs() < 1e-12);
+    assert!((m3.sensor_corrections[0].bias - 3e-4).abs() < 1e-15);
+}
+
+#[test]
+fn joint_offset_and_translational_springs_through_the_effect() {
+    // Two-element cantilever joined at node 2 by a stiff 2-branch joint (k_J = 1e9).
+    let kj = 1e9;
+    let L1 = 0.5;
+    let mut m = cantilever(Dof::Ux);
+    m.nodes = vec![
+        Node { id: 1, xyz: [0.0; 3] },
+        Node {
+            id: 2,
+            xyz: [L1, 0.0, 0.0],
+        },
+        Node {
+            id: 3,
+            xyz: [L, 0.0, 0.0],
+        },
+    ];
+    m.elements.push(Element {
+        id: 2,
+        nodes: [2, 3],
+        section: "s".into(),
+        orientation: None,
+    });
+    m.load_cases[0].loads[0].node = 3;
+    m.joints = vec![JointSpec {
+        id: "J".into(),
+        node: 2,
+        branches: vec![1, 2],
+        model: JointModelKind::Uncoupled,
+        parameters: vec![kj; 3],
+        rigid: vec![],
+        offsets: vec![],
+        kt: vec![],
+        known: false,
+    }];
+    let s = Structure::build(&m).unwrap();
+    let off = Effect::prepare(
+        &candidate(Family::JointOffset, Site::JointBranch(0, 2), vec![2]),
+        &[],
+        &s,
+        &[],
+    )
+    .unwrap();
+    // θ_x = a / L_b along the branch axis: a rigid zone a = 0.1 m of branch 2.
+    let a = 0.1;
+    let mut m2 = m.clone();
+    off.apply(&mut m2, &[a / (L - L1), 0.0, 0.0]).unwrap();
+    close(tip(&m2, 3, Dof::Ux), P * (L - a) / (E * A));
+    let kt = Effect::prepare(
+        &candidate(Family::JointTranslationalFlexibility, Site::Joint(0), vec![2]),
+        &[],
+        &s,
+        &[],
+    )
+    .unwrap();
+    assert_eq!(kt.n_params(), 6);
+    let mut m3 = m.clone();
+    kt.apply(&mut m3, &[1.0f64.ln(); 6]).unwrap();
+    // c = 1: each branch end's axial spring equals its element's own EA/L.
+    let want = P * L / (E * A) + P / (E * A / L1) + P / (E * A / (L - L1));
+    close(tip(&m3, 3, Dof::Ux), want);
+}
