@@ -95,7 +95,7 @@ fn adapted_model_reproduces_the_final_chi2() {
     // Through the file format and back, then refitted from the adapted model's own joints.
     let text = flexjoint::io::model_to_json(&adapted);
     let back = flexjoint::io::model_from_json(&text, "adapted").unwrap();
-    assert_eq!(back, adapted);
+    assert_eq!(back, adapted, "the model file round-trips exactly (serde_json float_roundtrip)");
     let s = Structure::build(&back).unwrap();
     let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
     let est = identify(&p, &s.nominal_parameters(), &Options::default()).unwrap();

@@ -76,11 +76,12 @@ struct Profile {
     Jk: Mat<f64>,
 }
 
-/// Write joint parameters into `m` where the shapes agree (an added joint keeps its start).
+/// Write joint parameters into `m` where the shapes agree (an added joint keeps its start; a
+/// known joint keeps what the effect parameters set).
 fn with_joints(mut m: Model, k: Option<&[Vec<f64>]>) -> Model {
     if let Some(k) = k {
         for (j, kv) in m.joints.iter_mut().zip(k) {
-            if kv.len() == j.parameters.len() {
+            if kv.len() == j.parameters.len() && !j.known {
                 j.parameters = kv.clone();
             }
         }
