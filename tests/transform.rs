@@ -304,4 +304,11 @@ fn joint_offset_and_translational_springs_through_the_effect() {
     // c = 1: each branch end's axial spring equals its element's own EA/L.
     let want = P * L / (E * A) + P / (E * A / L1) + P / (E * A / (L - L1));
     close(tip(&m3, 3, Dof::Ux), want);
+    // The nested variant, one factor per branch, gives the same springs for the same factors.
+    let coarse = kt.per_branch().unwrap();
+    assert_eq!(coarse.names, ["c_b1", "c_b2"]);
+    let mut m4 = m.clone();
+    coarse.apply(&mut m4, &[1.0f64.ln(); 2]).unwrap();
+    assert_eq!(m4.joints[0].kt, m3.joints[0].kt);
+    close(tip(&m4, 3, Dof::Ux), want);
 }

@@ -65,8 +65,9 @@ pub fn baseline_model(b: &Baseline<'_>) -> Model {
 
 /// Candidates to refit exactly, best screened first: every family of the top candidate's
 /// cluster at its best location, the `refit_top` best overall, and the best location of each
-/// family whose calibrated p is below α; at most `max_refits`. Effects with no exact model
-/// change (user effects) are left to the screening.
+/// family whose calibrated p is below α; at most `max_refits`, plus the one-factor-per-branch
+/// variant of a translational joint flexibility. Effects with no exact model change (user
+/// effects) are left to the screening.
 pub fn refit_pool(
     b: &Baseline<'_>,
     cands: &[Candidate],
@@ -113,9 +114,12 @@ pub fn refit_pool(
             .total_cmp(&calib[b])
             .then(scored[a].log_p.total_cmp(&scored[b].log_p))
     });
-    picks
+    let mut pool: Vec<Effect> = picks
         .into_iter()
         .filter_map(|i| Effect::prepare(&cands[i], &scored[i].size, b.s, &channels).ok())
         .take(opts.max_refits)
-        .collect()
+        .collect();
+    let coarse: Vec<Effect> = pool.iter().filter_map(Effect::per_branch).collect();
+    pool.extend(coarse);
+    pool
 }

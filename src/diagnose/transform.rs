@@ -48,6 +48,9 @@ pub struct Effect {
     targets: Vec<DofLabel>,
     /// Joint parameters a joint-model change starts from (coupling, second joint).
     joint_start: Vec<f64>,
+    /// Translational joint flexibility with one compliance factor per branch (the three
+    /// axes tied, each scaled by the member's own stiffness there) instead of one per axis.
+    per_branch: bool,
 }
 
 /// Why an effect of the library cannot be written as a model change here.
@@ -98,6 +101,7 @@ impl Effect {
             refs: vec![],
             targets: vec![],
             joint_start: vec![],
+            per_branch: false,
         };
         let d = |i: usize| size.get(i).copied().filter(|x| x.is_finite()).unwrap_or(0.0);
         let max_d = size.iter().copied().filter(|x| x.is_finite()).fold(0.0f64, f64::max);
@@ -330,6 +334,28 @@ impl Effect {
         Ok(e)
     }
 
+    /// The nested, coarser variant of a translational joint flexibility: one factor per
+    /// branch (3 parameters for a 3-branch joint where the full one has 9). Both are refitted;
+    /// BIC weighs the fit against the parameter count.
+    pub fn per_branch(&self) -> Option<Effect> {
+        if self.family != Family::JointTranslationalFlexibility || self.per_branch {
+            return None;
+        }
+        let mut e = self.clone();
+        e.per_branch = true;
+        e.location = format!("{} (one factor per branch)", self.location);
+        let nb = self.names.len() / 3;
+        let pick = |v: &[f64], f: fn(f64, f64) -> f64| -> Vec<f64> {
+            (0..nb).map(|b| f(f(v[3 * b], v[3 * b + 1]), v[3 * b + 2])).collect()
+        };
+        e.start = pick(&self.start, f64::max);
+        e.lower = pick(&self.lower, f64::min);
+        e.upper = pick(&self.upper, f64::max);
+        e.names = (0..nb).map(|b| self.names[3 * b].trim_end_matches("_x").to_string()).collect();
+        e.scale = vec![Scale::Log; nb];
+        Some(e)
+    }
+
     pub fn nodes(&self) -> Vec<u64> {
         self.nodes_at.clone()
     }
@@ -400,7 +426,8 @@ impl Effect {
                 let j = &mut m.joints[*ji];
                 j.kt = vec![[0.0; 3]; j.branches.len()];
                 for (i, r) in self.refs.iter().enumerate() {
-                    j.kt[i / 3][i % 3] = r / theta[i].exp();
+                    let t = if self.per_branch { theta[i / 3] } else { theta[i] };
+                    j.kt[i / 3][i % 3] = r / t.exp();
                 }
             }
             (Family::JointOffset, Site::JointBranch(ji, b)) => {
