@@ -95,7 +95,10 @@ fn adapted_model_reproduces_the_final_chi2() {
     // Through the file format and back, then refitted from the adapted model's own joints.
     let text = flexjoint::io::model_to_json(&adapted);
     let back = flexjoint::io::model_from_json(&text, "adapted").unwrap();
-    assert_eq!(back, adapted, "the model file round-trips exactly (serde_json float_roundtrip)");
+    assert_eq!(
+        back, adapted,
+        "the model file round-trips exactly (serde_json float_roundtrip)"
+    );
     let s = Structure::build(&back).unwrap();
     let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
     let est = identify(&p, &s.nominal_parameters(), &Options::default()).unwrap();
@@ -118,4 +121,45 @@ fn no_hidden_effect_is_not_flagged() {
     );
     assert_eq!(rep.verdict.effect, "none");
     assert!(rep.shrinkage.steps.is_empty());
+}
+
+#[test]
+fn options_are_checked_in_the_core() {
+    let s = Structure::build(&examples::cube::cube()).unwrap();
+    let sim = simulate(
+        &s,
+        &s.nominal_parameters(),
+        &s.sensor_set("joint").unwrap(),
+        &SimulateOptions {
+            cases: Some(5),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for (opts, what) in [
+        (
+            DiagnoseOptions {
+                draws: 0,
+                ..Default::default()
+            },
+            "draws = 0",
+        ),
+        (
+            DiagnoseOptions {
+                alpha: 1.5,
+                ..Default::default()
+            },
+            "alpha = 1.5",
+        ),
+        (
+            DiagnoseOptions {
+                partial_share: f64::NAN,
+                ..Default::default()
+            },
+            "partial_share = NaN",
+        ),
+    ] {
+        let e = diagnose(&s, &sim.readings, Some(sim.V_m.clone()), None, vec![], &opts).unwrap_err();
+        assert!(e.to_string().contains(what), "{e}");
+    }
 }

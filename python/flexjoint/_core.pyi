@@ -81,11 +81,12 @@ def reduced_stiffness(kind: str, n_branches: int, parameters: F64) -> F64: ...
 def convert_parameters(from_kind: str, n_branches: int, parameters: F64, to_kind: str) -> F64: ...
 def parameter_names(kind: str, n_branches: int) -> list[str]: ...
 def diagnose(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
-             initial: Sequence[F64] | None = None, alpha: float = 0.05, draws: int = 2000, seed: int = 0,
-             max_steps: int = 3, cluster_threshold: float = 0.9, loo: bool = True,
+             initial: Sequence[F64] | None = None, alpha: float = 0.05, draws: int | None = None,
+             seed: int | None = None, max_steps: int | None = None, cluster_threshold: float = 0.9, loo: bool = True,
              families: Sequence[str] | None = None,
              custom: Sequence[tuple[str, F64]] | None = None) -> str:
-    """The diagnosis report as JSON text."""
+    """The diagnosis report as JSON text (``adapted_model`` as a model object; ``None`` for
+    draws / seed / max_steps means the core's defaults: 2000, 0, 3)."""
 def read_readings(path: str) -> list[Row]:
     """Parse a readings CSV file; errors name the file and line."""
 def parse_readings(text: str, source: str = "<string>") -> list[Row]:

@@ -212,9 +212,7 @@ def _cmd_diagnose(args) -> int:
     meas = _load_measurements(args)
     rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo)
     adapted = rep["adapted_model"]
-    with open(args.out, "w", encoding="utf-8") as f:
-        json.dump({**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())}, f,
-                  indent=1, allow_nan=False)
+    write_json(args.out, {**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())})
     v = rep["verdict"]
     print(f"gap detected: {rep['gap_detected']} (chi2 {rep['chi2']:.1f} on {rep['dof']} dof, p = {rep['p_value']:.3g}; "
           f"screening p = {rep['screening_p_value']:.3g})")
@@ -235,13 +233,11 @@ def _cmd_diagnose(args) -> int:
         if adapted is None:
             print("no effect adopted: no adapted model written", file=sys.stderr)
         else:
-            with open(args.adapted_model, "w", encoding="utf-8") as f:
-                f.write(adapted.to_json())
+            atomic_write(args.adapted_model, adapted.to_json())
             print(f"wrote {args.adapted_model}")
     print(f"wrote {args.out}")
     if args.html:
-        with open(args.html, "w", encoding="utf-8") as f:
-            f.write(report_html(model, rep))
+        atomic_write(args.html, report_html(model, rep))
         print(f"wrote {args.html}")
     return 0
 

@@ -55,7 +55,7 @@ pub struct Adoption {
     /// (pool index, record index) of each adopted effect.
     pub adopted: Vec<(usize, usize)>,
     /// Families whose exact refits the data cannot tell apart from the first adopted one
-    /// (BIC within `cluster_bic`), best first.
+    /// (χ² within `cluster_chi2` of the adopted refit's), by BIC.
     pub cluster: Vec<&'static str>,
     pub fits: Vec<Refit>,
     pub loo_initial: Option<HeldOut>,
@@ -189,11 +189,14 @@ pub fn adopt(
             break;
         }
         if step == 0 {
-            let best_bic = out.refits[best].bic.unwrap();
+            // Fit, not parsimony, decides who cannot be told apart: an effect whose exact refit
+            // reaches the adopted one's χ² (within `cluster_chi2`) explains the data as well,
+            // whatever its parameter count; BIC only chose which of them the verdict names.
+            let best_chi2 = out.refits[best].chi2.unwrap();
             let mut fams: BTreeMap<&'static str, f64> = BTreeMap::new();
             for &(_, ri, _) in tried.iter().filter(|(_, ri, _)| ok(*ri)) {
-                let b = out.refits[ri].bic.unwrap();
-                if b <= best_bic + opts.cluster_bic {
+                let (c, b) = (out.refits[ri].chi2.unwrap(), out.refits[ri].bic.unwrap());
+                if c <= best_chi2 + opts.cluster_chi2 {
                     let e = fams.entry(out.refits[ri].effect).or_insert(b);
                     *e = e.min(b);
                 }

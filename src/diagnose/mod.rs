@@ -52,9 +52,10 @@ pub struct DiagnoseOptions {
     /// the best `refit_top` overall, and each family's best when significant, at most this many.
     pub max_refits: usize,
     pub refit_top: usize,
-    /// Exact refits within this BIC of the best form the verdict's cluster (6: "strong
-    /// evidence" on Kass & Raftery's scale; closer than that the data cannot tell them apart).
-    pub cluster_bic: f64,
+    /// Exact refits whose χ² is within this of the adopted refit's form the verdict's cluster
+    /// (6: a likelihood ratio e³ ≈ 20, "strong evidence" on Kass & Raftery's scale; closer than
+    /// that the data cannot tell them apart).
+    pub cluster_chi2: f64,
     /// Identified only when the adapted fit passes the χ² test and its leave-one-case-out
     /// normalized rms is at most this (1 is the noise level; parameter uncertainty adds a little).
     pub loo_noise_level: f64,
@@ -76,11 +77,45 @@ impl Default for DiagnoseOptions {
             families: None,
             max_refits: 12,
             refit_top: 5,
-            cluster_bic: 6.0,
+            cluster_chi2: 6.0,
             loo_noise_level: 1.25,
             partial_share: 0.5,
             ranking_top: 25,
         }
+    }
+}
+
+impl DiagnoseOptions {
+    /// The options' own checks, in the core so that a Rust caller gets the same errors.
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |m: String| Err(Error::InvalidArgument(m));
+        if !(self.alpha > 0.0 && self.alpha < 1.0) {
+            return bad(format!("alpha = {} must be in (0, 1)", self.alpha));
+        }
+        if self.draws < 100 {
+            return bad(format!(
+                "draws = {}: at least 100 Monte Carlo draws are needed",
+                self.draws
+            ));
+        }
+        if !(self.cluster_threshold > 0.0 && self.cluster_threshold <= 1.0) {
+            return bad(format!(
+                "cluster_threshold = {} must be in (0, 1]",
+                self.cluster_threshold
+            ));
+        }
+        for (what, v) in [
+            ("cluster_chi2", self.cluster_chi2),
+            ("loo_noise_level", self.loo_noise_level),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("{what} = {v} must be positive and finite"));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.partial_share) {
+            return bad(format!("partial_share = {} must be in [0, 1]", self.partial_share));
+        }
+        Ok(())
     }
 }
 
@@ -340,6 +375,7 @@ pub fn diagnose(
     extra: Vec<Candidate>,
     opts: &DiagnoseOptions,
 ) -> Result<Report, Error> {
+    opts.validate()?;
     let undefined = Undefined::default();
     let V_in = V_m.clone();
     let problem = Problem::new(s, readings, V_m)?;

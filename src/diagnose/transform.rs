@@ -351,7 +351,9 @@ impl Effect {
         e.start = pick(&self.start, f64::max);
         e.lower = pick(&self.lower, f64::min);
         e.upper = pick(&self.upper, f64::max);
-        e.names = (0..nb).map(|b| self.names[3 * b].trim_end_matches("_x").to_string()).collect();
+        e.names = (0..nb)
+            .map(|b| self.names[3 * b].trim_end_matches("_x").to_string())
+            .collect();
         e.scale = vec![Scale::Log; nb];
         Some(e)
     }

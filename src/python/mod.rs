@@ -703,7 +703,7 @@ fn deterministic<'py>(
 
 /// Sim-to-real gap diagnosis; returns the report as JSON text (docs/diagnosis.md).
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = 0.05, draws = 2000, seed = 0, max_steps = 3, cluster_threshold = 0.9, loo = true, families = None, custom = None))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = 0.05, draws = None, seed = None, max_steps = None, cluster_threshold = 0.9, loo = true, families = None, custom = None))]
 #[allow(clippy::too_many_arguments)]
 fn diagnose<'py>(
     py: Python<'py>,
@@ -712,23 +712,22 @@ fn diagnose<'py>(
     covariance: Option<PyReadonlyArray2<'py, f64>>,
     initial: Option<Vec<PyReadonlyArray1<'py, f64>>>,
     alpha: f64,
-    draws: usize,
-    seed: u64,
-    max_steps: usize,
+    draws: Option<&Bound<'py, PyAny>>,
+    seed: Option<&Bound<'py, PyAny>>,
+    max_steps: Option<&Bound<'py, PyAny>>,
     cluster_threshold: f64,
     loo: bool,
     families: Option<Vec<String>>,
     custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
 ) -> PyResult<String> {
     use crate::diagnose::effects::{Candidate, Family};
-    if !(alpha > 0.0 && alpha < 1.0) {
-        return Err(input_error(&format!("alpha = {alpha} must be in (0, 1)")));
-    }
-    if draws < 100 {
-        return Err(input_error(&format!(
-            "draws = {draws}: at least 100 Monte Carlo draws are needed"
-        )));
-    }
+    let defaults = crate::diagnose::DiagnoseOptions::default();
+    let draws = opt_usize(draws, "draws")?.unwrap_or(defaults.draws);
+    let seed = match seed {
+        Some(x) if !x.is_none() => uint_in(x, "seed")?,
+        _ => defaults.seed,
+    };
+    let max_steps = opt_usize(max_steps, "max_steps")?.unwrap_or(defaults.max_steps);
     let rows = readings_in(readings)?;
     let n = rows.len();
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;

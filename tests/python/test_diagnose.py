@@ -168,4 +168,6 @@ def test_bad_input_and_not_testable():
         fj.diagnose(NOMINAL, meas, custom=[("short", np.zeros((3, 1)))])
     with pytest.raises(fj.InputError, match="draws"):
         fj.diagnose(NOMINAL, meas, draws=5)
+    with pytest.raises(fj.InputError, match="draws = -5 must be a non-negative integer"):
+        fj.diagnose(NOMINAL, meas, draws=-5)
     assert math.isfinite(rep["chi2"])
