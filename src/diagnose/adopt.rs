@@ -33,7 +33,8 @@ pub struct RefitRecord {
     pub location: String,
     /// Effects already adopted and refitted together with this one.
     pub with: Vec<String>,
-    /// "ok", "failed" (the refit raised: see `reason`) or "not_applicable".
+    /// "ok", or "failed" (the refit raised: see `reason`). Candidates with no model change
+    /// never reach the pool (see `pool::refit_pool`).
     pub status: &'static str,
     pub reason: Option<String>,
     pub converged: Option<bool>,

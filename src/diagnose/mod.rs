@@ -814,51 +814,23 @@ pub fn diagnose(
         opts,
     });
 
-    let (joint_parameters_after, adapted_model, r_final) = match last {
-        Some(f) => {
-            let jp = f
-                .estimate
-                .names
-                .iter()
-                .enumerate()
-                .map(|(j, nm)| {
-                    (
-                        nm.clone(),
-                        (
-                            f.estimate.values[j],
-                            undefined.check(|| format!("joint_parameters_after.{nm}"), f.estimate.std[j]),
-                        ),
-                    )
-                })
-                .collect();
-            (jp, Some(f.model.clone()), f.estimate.residuals.clone())
-        }
-        None => (
-            base.est
-                .names
-                .iter()
-                .enumerate()
-                .map(|(j, nm)| (nm.clone(), (base.est.values[j], Some(base.est.std[j]))))
-                .collect(),
-            None,
-            base.est.residuals.clone(),
-        ),
+    // (value, std) per joint parameter, by name; an undefined std is null and listed.
+    let joint_table = |est: &Estimate, key: &str| -> BTreeMap<String, (f64, Option<f64>)> {
+        est.names
+            .iter()
+            .zip(est.values.iter().zip(&est.std))
+            .map(|(nm, (&v, &sd))| (nm.clone(), (v, undefined.check(|| format!("{key}.{nm}"), sd))))
+            .collect()
     };
-    let joint_parameters = base
-        .est
-        .names
-        .iter()
-        .enumerate()
-        .map(|(j, nm)| {
-            (
-                nm.clone(),
-                (
-                    base.est.values[j],
-                    undefined.check(|| format!("joint_parameters.{nm}"), base.est.std[j]),
-                ),
-            )
-        })
-        .collect();
+    let joint_parameters = joint_table(&base.est, "joint_parameters");
+    let (joint_parameters_after, adapted_model, r_final) = match last {
+        Some(f) => (
+            joint_table(&f.estimate, "joint_parameters_after"),
+            Some(f.model.clone()),
+            f.estimate.residuals.clone(),
+        ),
+        None => (joint_parameters.clone(), None, base.est.residuals.clone()),
+    };
     let reading_rows = (0..n)
         .map(|i| ReadingResidual {
             case: readings[i].case.clone(),
