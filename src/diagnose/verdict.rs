@@ -61,6 +61,7 @@ pub fn verdict(x: Inputs<'_>) -> Verdict {
     };
     let near = {
         let mut v: Vec<u64> = x.adopted.iter().flat_map(|&(pi, _)| x.pool[pi].nodes()).collect();
+        v.sort_unstable();
         v.dedup();
         if v.is_empty() {
             residual_nodes()
