@@ -396,3 +396,16 @@ fn tied_sensors_are_measured_once() {
         .to_string()
         .contains("floor_fraction"));
 }
+
+#[test]
+fn a_spring_at_its_bound_is_flagged() {
+    use flexjoint::identify::covariance::{at_bound, AT_BOUND};
+    let (s, truth, sim) = cube_joint_data(10);
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
+    let mut k = p.flatten(&truth);
+    assert!(at_bound(&p, &k).is_empty());
+    k[4] = 0.5 * AT_BOUND * 1e4;
+    assert_eq!(at_bound(&p, &k), vec![4]);
+    k[4] = 2.0 * AT_BOUND * 1e4;
+    assert!(at_bound(&p, &k).is_empty());
+}

@@ -22,7 +22,9 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     ``initial`` is one array per joint (the model's nominal parameters when omitted);
     ``schedule`` is ``"combined"`` (``fixed_point_steps`` fixed-point steps, then Newton),
     ``"newton"`` or ``"fixed-point"``. Returns values, std, covariance, correlation,
-    whitened residuals, chi2 and its dof, iterations, convergence, history and notes."""
+    whitened residuals, chi2 and its dof, iterations, convergence, history and notes, and
+    ``at_bound``: the parameters that ran to their lower bound (a finding; their std is not an
+    interior-point std, and RESULT.json withholds it)."""
     init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     r = _core.identify(model, list(measurements.rows), V, init, schedule, fixed_point_steps, max_iterations,
@@ -44,12 +46,15 @@ def result_json(model: Model, result: dict) -> dict:
     """The RESULT.json document of ``flexjoint identify``."""
     info = json.loads(model.info_json())
     joints = {}
+    bound = set(result.get("at_bound", []))
     for name, v, s in zip(result["names"], result["values"], result["std"]):
         jid, pname = name.split(".", 1)
         if jid not in joints:
             kind = next(j["model"] for j in info["joints"] if j["id"] == jid)
             joints[jid] = {"model": kind, "parameters": {}}
-        joints[jid]["parameters"][pname] = {"value": float(v), "std": float(s)}
+        # A parameter at its bound has no interior-point std: withheld, and flagged.
+        joints[jid]["parameters"][pname] = ({"value": float(v), "std": None, "at_bound": True} if name in bound
+                                            else {"value": float(v), "std": float(s)})
     return {
         "joints": joints,
         "parameter_order": list(result["names"]),
@@ -61,5 +66,6 @@ def result_json(model: Model, result: dict) -> dict:
         "converged": bool(result["converged"]),
         "condition": float(result["condition"]),
         "notes": list(result["notes"]),
+        "at_bound": sorted(bound),
         "history": result["history"],
     }

@@ -7,11 +7,8 @@ use super::effects::Candidate;
 use super::score::{Scored, Status};
 use super::transform::Effect;
 use super::{Baseline, DiagnoseOptions, RankEntry};
-use crate::frame::model::{DofLabel, JointModelKind, Model};
+use crate::frame::model::{DofLabel, Model};
 use std::collections::BTreeMap;
-
-/// A spring this far below the median of its joint has run to the positivity bound.
-const AT_BOUND: f64 = 1e-3;
 
 fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
@@ -19,8 +16,9 @@ fn median(v: &[f64]) -> f64 {
     s[s.len() / 2]
 }
 
-/// Findings about the baseline fit: no convergence, and springs run to their bound, which is
-/// itself a symptom of an unmodelled effect (the joint absorbs what the model lacks).
+/// Findings about the baseline fit: no convergence, and the estimator's own notes, among them
+/// springs run to their bound (a symptom of an unmodelled effect: the joint absorbs what the
+/// model lacks).
 pub fn baseline_notes(b: &Baseline<'_>) -> Vec<String> {
     let mut notes = vec![];
     if !b.est.converged {
@@ -28,21 +26,6 @@ pub fn baseline_notes(b: &Baseline<'_>) -> Vec<String> {
             "baseline: the joint fit did not converge in {} iterations",
             b.est.iterations
         ));
-    }
-    for (j, k) in b.s.joints.iter().zip(&b.params) {
-        if j.model.kind != JointModelKind::Uncoupled || k.is_empty() {
-            continue;
-        }
-        let med = median(k);
-        for (nm, &v) in j.model.names.iter().zip(k) {
-            if v < AT_BOUND * med {
-                notes.push(format!(
-                    "baseline: spring {}.{nm} = {v:.3e} ran to its lower bound (joint median {med:.3e}); \
-                     a symptom of an unmodelled effect, not a stiffness: the refits restart it at the median",
-                    j.id
-                ));
-            }
-        }
     }
     notes.extend(b.est.notes.iter().map(|n| format!("baseline: {n}")));
     notes
@@ -52,12 +35,12 @@ pub fn baseline_notes(b: &Baseline<'_>) -> Vec<String> {
 /// its bound restarted at its joint's median so that the refit can leave the bound.
 pub fn baseline_model(b: &Baseline<'_>) -> Model {
     let mut m = b.s.model.clone();
-    for ((spec, j), k) in m.joints.iter_mut().zip(&b.s.joints).zip(&b.params) {
-        let mut k = k.clone();
-        if j.model.kind == JointModelKind::Uncoupled && !k.is_empty() {
-            let med = median(&k);
-            k.iter_mut().filter(|v| **v < AT_BOUND * med).for_each(|v| *v = med);
-        }
+    let mut params = b.params.clone();
+    for &p in &b.est.at_bound {
+        let (ji, pi) = b.problem.layout[p];
+        params[ji][pi] = median(&b.params[ji]);
+    }
+    for (spec, k) in m.joints.iter_mut().zip(params) {
         spec.parameters = k;
     }
     m

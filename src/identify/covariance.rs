@@ -42,6 +42,33 @@ pub struct Estimate {
     /// Condition number of the scaled information matrix at the estimate.
     pub condition: f64,
     pub notes: Vec<String>,
+    /// Flat indices of parameters that ran to their lower bound ([`at_bound`]): a finding (an
+    /// unmodelled effect the joint absorbs), whose `std` is not an interior-point std.
+    pub at_bound: Vec<usize>,
+}
+
+/// An uncoupled spring this far below the median of its joint has run to the positivity bound.
+pub const AT_BOUND: f64 = 1e-3;
+
+/// Flat indices of the uncoupled springs at `k` below [`AT_BOUND`] times their joint's median.
+pub fn at_bound(problem: &Problem<'_>, k: &[f64]) -> Vec<usize> {
+    let params = problem.split(k);
+    let median = |v: &[f64]| {
+        let mut s = v.to_vec();
+        s.sort_by(f64::total_cmp);
+        s[s.len() / 2]
+    };
+    problem
+        .layout
+        .iter()
+        .enumerate()
+        .filter(|&(_, &(ji, pi))| {
+            let j = &problem.s.joints[ji];
+            j.model.kind == crate::frame::model::JointModelKind::Uncoupled
+                && params[ji][pi] < AT_BOUND * median(&params[ji])
+        })
+        .map(|(p, _)| p)
+        .collect()
 }
 
 /// Scaled information matrix D Jᵀ V_m⁻¹ J D (D = diag |k|) and the whitened Jacobian.
@@ -126,6 +153,15 @@ pub(crate) fn finish(
         }
     }
     crate::error::finite_or_overflow(|| "condition number of the information matrix".into(), condition)?;
+    let bound = at_bound(problem, &k);
+    let mut notes = notes;
+    for &j in &bound {
+        notes.push(format!(
+            "{} = {:.3e} ran to its lower bound (below {AT_BOUND:.0e} of its joint's median): a symptom of \
+             an unmodelled effect, not a stiffness; its std is not an interior-point std and is withheld",
+            problem.names[j], k[j]
+        ));
+    }
     Ok(Estimate {
         names: problem.names.clone(),
         values: k,
@@ -140,5 +176,6 @@ pub(crate) fn finish(
         history,
         condition,
         notes,
+        at_bound: bound,
     })
 }

@@ -660,6 +660,10 @@ fn identify<'py>(
     d.set_item("condition", est.condition)?;
     d.set_item("notes", est.notes.clone())?;
     d.set_item(
+        "at_bound",
+        est.at_bound.iter().map(|&j| est.names[j].clone()).collect::<Vec<_>>(),
+    )?;
+    d.set_item(
         "history",
         serde_json::to_string(&est.history).expect("history serializes"),
     )?;

@@ -133,3 +133,19 @@ def test_cli_reports_file_problems_with_file_and_line(tmp_path):
     assert r.returncode == 2 and "disagrees with the sigma" in r.stderr
     m = fj.read_csv(str(meas), covariance=None)
     assert m.V_m is None and len(m.rows) == 36
+
+
+def test_result_withholds_the_std_of_a_parameter_at_its_bound():
+    """RESULT.json: a parameter flagged at its bound has std null and at_bound true; the others keep
+    their std (the flag itself is computed in Rust, tests/identification.rs)."""
+    from flexjoint.identify import result_json
+
+    cube = fj.example("cube")
+    res = fj.identify(cube, fj.simulate(cube, "joint", cases=10, seed=3))
+    assert res["at_bound"] == []
+    res["at_bound"] = [res["names"][1]]
+    doc = result_json(cube, res)
+    p = doc["joints"]["J7"]["parameters"]
+    assert p["ky12"] == {"value": pytest.approx(res["values"][1]), "std": None, "at_bound": True}
+    assert p["kx12"]["std"] == pytest.approx(res["std"][0]) and "at_bound" not in p["kx12"]
+    assert doc["at_bound"] == ["J7.ky12"]
