@@ -4,10 +4,8 @@
 #![allow(non_snake_case)]
 
 use super::{IdentifyError, Problem};
-use crate::linalg::dense_llt;
 use crate::Error;
-use faer::linalg::solvers::Solve;
-use faer::{Mat, Side};
+use faer::Mat;
 use serde::Serialize;
 
 /// One iteration of the history.
@@ -71,37 +69,56 @@ pub fn at_bound(problem: &Problem<'_>, k: &[f64]) -> Vec<usize> {
         .collect()
 }
 
-/// Scaled information matrix D Jᵀ V_m⁻¹ J D (D = diag |k|) and the whitened Jacobian.
-/// (scaled information matrix, whitened Jacobian, model response at the readings)
-type Information = (Mat<f64>, Mat<f64>, Vec<f64>);
-
-pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Result<Information, Error> {
-    let (h, J) = problem.response_and_jacobian(k, true)?;
-    let Jw = problem.whiten(J.expect("requested"));
-    let p = k.len();
-    let sc = problem.scales(k);
-    let Js = Mat::<f64>::from_fn(Jw.nrows(), p, |i, j| Jw[(i, j)] * sc[j]);
-    Ok((Js.transpose() * &Js, Jw, h))
+/// The whitened, scaled Jacobian J_s = L⁻¹ (∂h/∂k) D (D = diag of the parameter scales) by its
+/// thin SVD J_s = U Σ Vᵀ, and the model response. The information matrix J_sᵀJ_s = V Σ² Vᵀ is
+/// never formed: its eigenvalues are σ², its inverse V Σ⁻² Vᵀ (Eq. 10), both accurate to the
+/// precision of J_s rather than of its square.
+struct Whitened {
+    /// Singular values of J_s.
+    sigma: Vec<f64>,
+    V: Mat<f64>,
+    h: Vec<f64>,
 }
 
-/// Refuse a design whose information matrix is numerically singular, naming the
-/// combination of parameters it cannot determine.
+fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
+    let (h, J) = problem.response_and_jacobian(k, true)?;
+    let Jw = problem.whiten(J.expect("requested"));
+    let sc = problem.scales(k);
+    let Js = Mat::<f64>::from_fn(Jw.nrows(), k.len(), |i, j| Jw[(i, j)] * sc[j]);
+    let svd = Js.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
+        combination: "(singular value decomposition of the Jacobian failed)".into(),
+        ratio: 0.0,
+    })?;
+    let S = svd.S().column_vector();
+    Ok(Whitened {
+        sigma: (0..S.nrows()).map(|i| S[i]).collect(),
+        V: svd.V().to_owned(),
+        h,
+    })
+}
+
+/// Refuse a design whose information matrix is numerically singular (eigenvalue ratio
+/// (σ_min/σ_max)² ≤ 1e-13), naming the combination of parameters it cannot determine (the
+/// right singular vector of σ_min). Returns the information matrix's condition number.
 pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> {
-    let (F, _, _) = information(problem, k)?;
-    let eig = F
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|_| IdentifyError::NotIdentifiable {
-            combination: "(eigen-decomposition failed)".into(),
-            ratio: 0.0,
-        })?;
-    let s = eig.S();
-    let p = k.len();
-    let (lo, hi) = (s[0], s[p - 1]);
-    let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
+    condition_of(problem, &whitened(problem, k)?)
+}
+
+fn condition_of(problem: &Problem<'_>, w: &Whitened) -> Result<f64, Error> {
+    let p = w.sigma.len();
+    let (imin, lo) = w
+        .sigma
+        .iter()
+        .copied()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("at least one parameter");
+    let hi = w.sigma.iter().copied().fold(0.0f64, f64::max);
+    let ratio = if hi > 0.0 { (lo / hi).powi(2) } else { 0.0 };
     if ratio.is_nan() || ratio <= 1e-13 {
-        let v = eig.U().col(0);
+        let v = w.V.col(imin);
         let mut terms: Vec<(f64, usize)> = (0..p).map(|i| (v[i], i)).filter(|(c, _)| c.abs() > 0.2).collect();
-        terms.sort_by(|a, b| b.0.abs().partial_cmp(&a.0.abs()).unwrap());
+        terms.sort_by(|a, b| b.0.abs().total_cmp(&a.0.abs()));
         let combination = terms
             .iter()
             .map(|(c, i)| format!("{:+.2}*{}", c, problem.names[*i]))
@@ -124,14 +141,16 @@ pub(crate) fn finish(
     iterations: usize,
     notes: Vec<String>,
 ) -> Result<Estimate, Error> {
-    let condition = check_identifiable(problem, &k)?;
-    let (F, _, h) = information(problem, &k)?;
+    let w = whitened(problem, &k)?;
+    let condition = condition_of(problem, &w)?;
+    let h = w.h.clone();
     let p = k.len();
-    let llt = dense_llt(F.as_ref()).map_err(|_| IdentifyError::NotIdentifiable {
-        combination: "(information matrix not positive definite)".into(),
-        ratio: 0.0,
-    })?;
-    let Vs = llt.solve(Mat::<f64>::identity(p, p).as_ref());
+    // Eq. (10) in scaled form: V_s = (J_sᵀ J_s)⁻¹ = V Σ⁻² Vᵀ.
+    let Vs = Mat::<f64>::from_fn(p, p, |i, j| {
+        (0..p)
+            .map(|a| w.V[(i, a)] * w.V[(j, a)] / (w.sigma[a] * w.sigma[a]))
+            .sum()
+    });
     let sc = problem.scales(&k);
     let covariance = Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * sc[i] * sc[j]);
     let std: Vec<f64> = (0..p).map(|i| covariance[(i, i)].sqrt()).collect();
