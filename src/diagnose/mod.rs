@@ -207,8 +207,9 @@ pub struct RankEntry {
     pub bic_change: Option<f64>,
     pub log_bayes_factor: Option<f64>,
     pub prior_scale: f64,
-    pub unabsorbed_share_min: f64,
-    pub unabsorbed_share_max: f64,
+    /// None when its decomposition failed (never a made-up 0).
+    pub unabsorbed_share_min: Option<f64>,
+    pub unabsorbed_share_max: Option<f64>,
     /// Bias the effect at its expected size would induce in the joint estimates, in units of
     /// their standard deviations.
     pub joint_bias_in_std: Vec<Option<f64>>,
@@ -667,8 +668,8 @@ pub fn diagnose(
                 sc.log_bayes_factor,
             ),
             prior_scale: c.family.prior_scale(),
-            unabsorbed_share_min: sc.unabsorbed.first().copied().unwrap_or(0.0),
-            unabsorbed_share_max: sc.unabsorbed.last().copied().unwrap_or(0.0),
+            unabsorbed_share_min: sc.unabsorbed.first().copied(),
+            unabsorbed_share_max: sc.unabsorbed.last().copied(),
             joint_bias_in_std: bias_in_std(sc, &whitened[i], &c.location),
             cluster,
             cluster_members: members,

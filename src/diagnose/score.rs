@@ -7,7 +7,7 @@
 
 use super::effects::Candidate;
 use crate::stats::{chi2_log_sf, chi2_sf};
-use faer::{Mat, Side};
+use faer::Mat;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -79,15 +79,20 @@ pub fn score(index: usize, Cw: &Mat<f64>, Q: &Mat<f64>, r: &Mat<f64>, prior: f64
     if cnorm.is_nan() || cnorm <= 0.0 || !cnorm.is_finite() {
         return empty(Status::NoSensitivity);
     }
-    let F = MC.transpose() * &MC;
-    let eig = F.self_adjoint_eigen(Side::Lower).expect("symmetric eigen");
-    let lam: Vec<f64> = (0..q).map(|i| eig.S()[i]).collect();
-    let V = eig.U();
+    // F = (MC)ᵀ(MC) = V Σ² Vᵀ from the thin SVD MC = U Σ Vᵀ (F is never formed); a
+    // decomposition that fails is reported as no usable sensitivity, not a panic.
+    let Ok(svd) = MC.thin_svd() else {
+        return empty(Status::NoSensitivity);
+    };
+    let sv = svd.S().column_vector();
+    let m = sv.nrows();
+    let lam: Vec<f64> = (0..m).map(|i| sv[i] * sv[i]).collect();
+    let V = svd.V();
+    let U = svd.U();
     // Rank relative to the unprojected signal: directions that keep less than 1e-8 of their
     // energy after projection are absorbed by the joint parameters.
-    let G = Cw.transpose() * Cw;
-    let gmax = (0..q).map(|i| G[(i, i)]).fold(0.0f64, f64::max);
-    let keep: Vec<usize> = (0..q).filter(|&i| lam[i] > 1e-8 * gmax).collect();
+    let gmax = (0..q).map(|j| Cw.col(j).squared_norm_l2()).fold(0.0f64, f64::max);
+    let keep: Vec<usize> = (0..m).filter(|&i| lam[i] > 1e-8 * gmax).collect();
     if keep.is_empty() {
         return empty(Status::Absorbed);
     }
@@ -106,27 +111,35 @@ pub fn score(index: usize, Cw: &Mat<f64>, Q: &Mat<f64>, r: &Mat<f64>, prior: f64
             size[i] += v[i] * vs / lam[k];
             size_var[i] += v[i] * v[i] / lam[k];
         }
-        let col = &MC * Mat::<f64>::from_fn(q, 1, |i, _| v[i]);
+        // MC v_k / σ_k = u_k: the orthonormal basis of the projected signal.
         for a in 0..n {
-            W[(row, a)] = col[(a, 0)] / lam[k].sqrt();
-            basis[(a, row)] = col[(a, 0)] / lam[k].sqrt();
+            W[(row, a)] = U[(a, k)];
+            basis[(a, row)] = U[(a, k)];
         }
         // Gaussian prior d ~ N(0, τ² I) on the linearized model: log marginal-likelihood ratio.
         let t2 = prior * prior;
         lbf += -0.5 * (1.0 + t2 * lam[k]).ln() + 0.5 * vs * vs / (lam[k] + 1.0 / t2);
     }
-    // Unabsorbed share: generalized eigenvalues of F against CᵀC (on CᵀC's range).
-    let ge = G.self_adjoint_eigen(Side::Lower).expect("symmetric eigen");
-    let gk: Vec<usize> = (0..q).filter(|&i| ge.S()[i] > 1e-12 * gmax).collect();
-    let P = Mat::<f64>::from_fn(q, gk.len(), |i, j| ge.U()[(i, gk[j])] / ge.S()[gk[j]].sqrt());
-    let H = P.transpose() * &F * &P;
-    let mut unabsorbed: Vec<f64> = H
-        .self_adjoint_eigenvalues(Side::Lower)
-        .expect("eigen")
-        .into_iter()
-        .map(|x| x.clamp(0.0, 1.0))
-        .collect();
-    unabsorbed.sort_by(|a, b| a.total_cmp(b));
+    // Unabsorbed share: generalized eigenvalues of F against CᵀC on CᵀC's range. With
+    // C = U_c Σ_c V_cᵀ and P = V_c Σ_c⁻¹ they are the squared singular values of (MC) P.
+    let unabsorbed = match Cw.thin_svd() {
+        Ok(c) => {
+            let cs = c.S().column_vector();
+            let gk: Vec<usize> = (0..cs.nrows()).filter(|&i| cs[i] * cs[i] > 1e-12 * gmax).collect();
+            let P = Mat::<f64>::from_fn(q, gk.len(), |i, j| c.V()[(i, gk[j])] / cs[gk[j]]);
+            let H = &MC * &P;
+            match H.thin_svd() {
+                Ok(h) => {
+                    let hs = h.S().column_vector();
+                    let mut u: Vec<f64> = (0..hs.nrows()).map(|i| (hs[i] * hs[i]).clamp(0.0, 1.0)).collect();
+                    u.sort_by(|a, b| a.total_cmp(b));
+                    u
+                }
+                Err(_) => vec![],
+            }
+        }
+        Err(_) => vec![],
+    };
     Scored {
         index,
         MC,
