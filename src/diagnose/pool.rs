@@ -8,13 +8,8 @@ use super::score::{Scored, Status};
 use super::transform::Effect;
 use super::{Baseline, DiagnoseOptions, RankEntry};
 use crate::frame::model::{DofLabel, Model};
+use crate::identify::covariance::joint_median;
 use std::collections::BTreeMap;
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    s[s.len() / 2]
-}
 
 /// Findings about the baseline fit: no convergence, and the estimator's own notes, among them
 /// springs run to their bound (a symptom of an unmodelled effect: the joint absorbs what the
@@ -38,7 +33,7 @@ pub fn baseline_model(b: &Baseline<'_>) -> Model {
     let mut params = b.params.clone();
     for &p in &b.est.at_bound {
         let (ji, pi) = b.problem.layout[p];
-        params[ji][pi] = median(&b.params[ji]);
+        params[ji][pi] = joint_median(&b.params[ji]);
     }
     for (spec, k) in m.joints.iter_mut().zip(params) {
         spec.parameters = k;

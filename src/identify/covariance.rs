@@ -48,14 +48,17 @@ pub struct Estimate {
 /// An uncoupled spring this far below the median of its joint has run to the positivity bound.
 pub const AT_BOUND: f64 = 1e-3;
 
+/// The median of one joint's parameters: the reference of [`AT_BOUND`] (and the value the
+/// diagnosis restarts a spring at its bound from).
+pub fn joint_median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
+}
+
 /// Flat indices of the uncoupled springs at `k` below [`AT_BOUND`] times their joint's median.
 pub fn at_bound(problem: &Problem<'_>, k: &[f64]) -> Vec<usize> {
     let params = problem.split(k);
-    let median = |v: &[f64]| {
-        let mut s = v.to_vec();
-        s.sort_by(f64::total_cmp);
-        s[s.len() / 2]
-    };
     problem
         .layout
         .iter()
@@ -63,7 +66,7 @@ pub fn at_bound(problem: &Problem<'_>, k: &[f64]) -> Vec<usize> {
         .filter(|&(_, &(ji, pi))| {
             let j = &problem.s.joints[ji];
             j.model.kind == crate::frame::model::JointModelKind::Uncoupled
-                && params[ji][pi] < AT_BOUND * median(&params[ji])
+                && params[ji][pi] < AT_BOUND * joint_median(&params[ji])
         })
         .map(|(p, _)| p)
         .collect()
