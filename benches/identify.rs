@@ -43,7 +43,7 @@ fn bench_identify(c: &mut Criterion) {
         let est = identify(&p, &nominal, &Options::default()).unwrap();
         assert!(est.converged, "{name}: identification did not converge");
         let k0 = p.flatten(&nominal);
-        let rec = gauss_newton::step(&p, &k0, 1).unwrap();
+        let rec = gauss_newton::step(&p, &k0, 1, true).unwrap();
         assert_eq!(rec.damping, 1.0, "{name}: first Gauss-Newton step was damped");
         eprintln!(
             "{label}: {} retained DOFs, {} parameters, {} iterations ({})",
@@ -66,7 +66,7 @@ fn bench_identify(c: &mut Criterion) {
             b.iter(|| identify(black_box(&p), &nominal, &Options::default()).unwrap())
         });
         g.bench_function(format!("{label}/one Gauss-Newton step"), |b| {
-            b.iter(|| gauss_newton::step(black_box(&p), &k0, 1).unwrap())
+            b.iter(|| gauss_newton::step(black_box(&p), &k0, 1, true).unwrap())
         });
     }
     g.finish();
@@ -86,14 +86,14 @@ fn bench_step_car10(c: &mut Criterion) {
     let sim = simulate(&s, &nominal, &s.sensor_set("joint").unwrap(), &opts).unwrap();
     let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
     let k0 = p.flatten(&nominal);
-    assert_eq!(gauss_newton::step(&p, &k0, 1).unwrap().damping, 1.0);
+    assert_eq!(gauss_newton::step(&p, &k0, 1, true).unwrap().damping, 1.0);
     c.bench_function(
         &format!(
             "identify/car (10 cases, {} readings, {} DOF)/one Gauss-Newton step",
             sim.readings.len(),
             s.n_dofs()
         ),
-        |b| b.iter(|| gauss_newton::step(black_box(&p), &k0, 1).unwrap()),
+        |b| b.iter(|| gauss_newton::step(black_box(&p), &k0, 1, true).unwrap()),
     );
 }
 

@@ -100,6 +100,44 @@ pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
     Ok(sol)
 }
 
+/// Displacement sensitivities ∂U/∂p = −K⁻¹ (∂K/∂p) U for parameters that enter K outside
+/// K_J (Eq. 11's ∂U/∂k for, e.g., a rigid-zone length): one factorization of K(k_J), one
+/// solve per parameter and load case. `dK[p]` holds global triplets; `U` is [`solve`]'s.
+/// Returns one n_dofs x n_cases matrix per parameter (fixed DOFs zero).
+pub fn sensitivities(
+    s: &Structure,
+    params: &[Vec<f64>],
+    U: &Mat<f64>,
+    dK: &[Vec<(usize, usize, f64)>],
+) -> Result<Vec<Mat<f64>>, Error> {
+    let mut t = s.structure_triplets();
+    t.extend(s.joint_triplets(params));
+    let n = s.n_free();
+    let llt = factor_restricted(s, n, &t, &s.free_index, &s.free)?;
+    let nc = U.ncols();
+    let mut out = Vec::with_capacity(dK.len());
+    for d in dK {
+        let mut rhs = Mat::<f64>::zeros(n, nc);
+        for &(i, j, v) in d {
+            if let Some(a) = s.free_index[i] {
+                for c in 0..nc {
+                    rhs[(a, c)] -= v * U[(j, c)];
+                }
+            }
+        }
+        let x = llt.solve(rhs.as_ref());
+        let mut dU = Mat::<f64>::zeros(s.n_dofs(), nc);
+        for (a, &g) in s.free.iter().enumerate() {
+            for c in 0..nc {
+                dU[(g, c)] = x[(a, c)];
+            }
+        }
+        check_finite_field(s, "displacement sensitivity", &dU)?;
+        out.push(dU);
+    }
+    Ok(out)
+}
+
 /// Every entry of an n_dofs x n_cases field finite, else an overflow naming DOF and case.
 fn check_finite_field(s: &Structure, what: &str, U: &Mat<f64>) -> Result<(), Error> {
     for c in 0..U.ncols() {

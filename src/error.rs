@@ -5,6 +5,7 @@ use crate::frame::FrameError;
 use crate::identify::IdentifyError;
 use crate::io::IoError;
 use crate::joint::JointError;
+use crate::simulate::SimulateError;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
@@ -18,6 +19,8 @@ pub enum Error {
     Identify(#[from] IdentifyError),
     #[error(transparent)]
     Compare(#[from] CompareError),
+    #[error(transparent)]
+    Simulate(#[from] SimulateError),
     #[error(transparent)]
     Numerical(#[from] NumericalError),
     #[error("invalid argument: {0}")]

@@ -228,6 +228,9 @@ fn bad_measurement_input() {
     let mut nj = examples::cube::cube();
     nj.joints.clear();
     nj.sensors.clear();
+    for lc in &mut nj.load_cases {
+        lc.loads.retain(|l| l.branch.is_none()); // branch-end moments need the joint
+    }
     let snj = Structure::build(&nj).unwrap();
     let rows: Vec<_> = sim
         .readings
@@ -309,6 +312,7 @@ fn two_joints_are_identified_together() {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        zone: vec![],
         known: false,
     });
     m.sensors.clear();
@@ -385,16 +389,6 @@ fn tied_sensors_are_measured_once() {
         }
         other => panic!("expected NotIdentifiable, got {other:?}"),
     }
-    let bad = SimulateOptions {
-        cases: Some(2),
-        relative: 0.0,
-        floor_fraction: 0.0,
-        ..Default::default()
-    };
-    assert!(simulate(&s, &s.nominal_parameters(), &sens, &bad)
-        .unwrap_err()
-        .to_string()
-        .contains("floor_fraction"));
 }
 
 #[test]

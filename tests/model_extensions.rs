@@ -75,6 +75,7 @@ fn model(offset_b: f64, kt: Option<([f64; 3], [f64; 3])>, load: Dof) -> Model {
             vec![]
         },
         kt: kt.map(|(a, b)| vec![a, b]).unwrap_or_default(),
+        zone: vec![],
         known: false,
     }];
     m.load_cases = vec![LoadCase {
@@ -338,6 +339,7 @@ fn a_known_joint_is_used_as_given_and_not_identified() {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        zone: vec![],
         known: true,
     });
     // Labels at node 6 now need a branch; the 'away' sensors of the cube do not use node 6.

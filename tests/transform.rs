@@ -276,6 +276,7 @@ fn joint_offset_and_translational_springs_through_the_effect() {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        zone: vec![],
         known: false,
     }];
     let s = Structure::build(&m).unwrap();

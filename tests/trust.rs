@@ -105,6 +105,7 @@ fn star(n: usize) -> flexjoint::Model {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        zone: vec![],
         known: false,
     }];
     m.load_cases = vec![LoadCase {
@@ -259,8 +260,10 @@ fn overflowing_loads_and_noise_are_numerical_errors() {
 #[test]
 fn deterministic_converged_means_the_square_system_is_solved() {
     // Over many seeds: whenever `converged` is reported, the selected readings are
-    // reproduced (h(k) = y to round-off) and every spring is within a factor 100 of the
-    // truth; and at least one seed stalls at a bound, which must not be called converged.
+    // reproduced (h(k) = y to round-off) and no spring is at its bound by the library's
+    // criterion (below AT_BOUND x the joint's median; a small interior spring is a genuine
+    // root of the noisy square system, the paper's case against the deterministic approach);
+    // and at least one seed stalls at a bound, which must not be called converged.
     let mut stalled = 0;
     let mut converged = 0;
     for seed in 0..40 {
@@ -279,10 +282,11 @@ fn deterministic_converged_means_the_square_system_is_solved() {
                 r2 <= 1e-12 * y2,
                 "seed {seed}: converged but residual {r2:e} (|y|^2 {y2:e})"
             );
-            for (v, t) in est.values.iter().zip(&truth[0]) {
+            let median = flexjoint::identify::covariance::joint_median(&est.values);
+            for v in &est.values {
                 assert!(
-                    *v > 1e-2 * t,
-                    "seed {seed}: converged with a spring {v:e} (truth {t:e})"
+                    *v > flexjoint::identify::covariance::AT_BOUND * median,
+                    "seed {seed}: converged with a spring {v:e} at its bound (median {median:e})"
                 );
             }
         } else {

@@ -107,10 +107,31 @@ def _load_measurements(args):
     return meas
 
 
+def _floor_arg(text: str):
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T or T,R (numbers), got '{text}'") from None
+    if len(v) not in (1, 2):
+        raise argparse.ArgumentTypeError(f"expected T or T,R, got '{text}'")
+    return (v[0], v[-1])
+
+
+def _average_arg(text: str):
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return (int(parts[0]), float(parts[1]))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N,SPACING (an integer and a length in m), got '{text}'") from None
+
+
 def _cmd_simulate(args) -> int:
     model = frame.load(args.model)
     meas = _simulate(model, _sensors(model, args.sensors), noise=args.noise, seed=args.seed, bias=args.bias,
-                        reference=not args.no_reference, cases=args.cases)
+                     reference=not args.no_reference, cases=args.cases, floor=args.floor,
+                     averaging=args.average)
     cov = sidecar_path(args.out)
     write_csv(meas, args.out, covariance=cov if not args.no_reference else None)
     print(f"wrote {args.out} ({len(meas.rows)} readings)" + ("" if args.no_reference else f" and {cov}"))
@@ -366,8 +387,14 @@ def build_parser() -> argparse.ArgumentParser:
     s = _command(sub, "simulate", help="simulate noisy measurements (section V)")
     s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
     s.add_argument("--noise", type=float, default=0.05,
-                   help="relative sigma; a floor of 1e-3 x the largest response of the same kind keeps zero "
-                        "responses from getting zero sigma, so --noise 0 still adds that floor")
+                   help="relative sigma, sigma = NOISE x |reading| (the paper's 5%%); 0 gives exact readings, "
+                        "weighted with sigma = 5%% x |reading|")
+    s.add_argument("--floor", type=_floor_arg, metavar="T[,R]",
+                   help="absolute floor on sigma: T for translations (m), R for rotations (rad; default T); "
+                        "needed when a reading is exactly 0")
+    s.add_argument("--average", type=_average_arg, metavar="N,SPACING",
+                   help="read each branch-end rotation as the mean of N stations SPACING m apart along the "
+                        "branch (section V)")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--bias", type=float, default=1.0, help="true loads = nominal x BIAS")
     s.add_argument("--sensors", default="joint", help="joint (the joint's DOFs) | all (the 'away' set: joint plus the branches' far ends) | "
@@ -390,7 +417,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("result_a", help="RESULT.json of the complex (coupled) model")
     s.add_argument("result_b", help="RESULT.json of the simple (uncoupled) model")
     s.add_argument("--level", default="joint", choices=["joint", "assembly"])
-    s.add_argument("--loaded", default="far-ends", help="assembly level: far-ends or a sensor-set name")
+    s.add_argument("--loaded", default="far-ends", help="assembly level: far-ends, free (every free DOF) or a sensor-set name")
     s.add_argument("--out", help="JSON file to write (printed when omitted)")
     s.set_defaults(func=_cmd_compare)
     s = _command(sub, "diagnose", help="diagnose the sim-to-real gap: where, which effect, how far it shrinks")
@@ -408,7 +435,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = _command(sub, "demo", help="run the main job on the bundled cube")
     s.set_defaults(func=_cmd_demo)
     s = _command(sub, "reproduce", help="reproduce the paper's tables and figures (sections VI-VII)")
-    s.add_argument("study", choices=["cube", "car", "bias", "coupling"])
+    from .reproduce import STUDIES
+
+    s.add_argument("study", choices=[*STUDIES, "all"], help="one study, or all of them with the ledger")
     s.add_argument("--out", required=True, help="directory for the Markdown/CSV tables and PNG plots")
     s.add_argument("--seed", type=int, default=1)
     s.add_argument("--fast", action="store_true", help="reduced run (fewer seeds and load-case counts)")

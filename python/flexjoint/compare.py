@@ -157,7 +157,10 @@ def joint_level(result_complex, result_simple, n_branches: int, joint: str | Non
 
 def loaded_dofs(model: Model, spec: str = "far-ends") -> list[int]:
     """Global DOFs loaded in the assembly-level comparison: ``far-ends`` = all six DOFs of the
-    far ends of every joint's branches; or a sensor-set name."""
+    far ends of every joint's branches; ``free`` = every free DOF, the joint's branch rotations
+    included (section VII: "among all possible loadings"); or a sensor-set name."""
+    if spec == "free":
+        return [g for g, fixed in enumerate(model.fixed) if not fixed]
     if spec != "far-ends":
         return [model.dof_index(n, d, b) for (n, b, d) in model.sensor_set(spec)]
     info = json.loads(model.info_json())
@@ -194,7 +197,8 @@ def assembly_level(model: Model, result_complex, result_simple, loaded: str = "f
     C0 = ma.flexibility(dofs, flexible_joints=True)
     m = _core.mdse_flexibility(Ca, Cb)
     labels = model.dof_labels()
-    names = [f"node{labels[g][0]}.{labels[g][2]}" for g in dofs]
+    names = [f"node{labels[g][0]}" + ("" if labels[g][1] is None else f".b{labels[g][1]}") + f".{labels[g][2]}"
+             for g in dofs]
     out = _summary(m, names, level="assembly")
     f = m["load"]
     out["energy_flexible"] = float(0.5 * f @ C0 @ f)

@@ -16,19 +16,21 @@ __all__ = ["deterministic", "identify", "result_json"]
 
 
 def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str = "combined",
-             fixed_point_steps: int = 3, max_iterations: int = 100, step_tol: float = 1e-9) -> dict:
+             fixed_point_steps: int = 3, max_iterations: int = 100, step_tol: float = 1e-9,
+             damped: bool = True) -> dict:
     """Estimate the joint parameters from ``measurements``.
 
     ``initial`` is one array per joint (the model's nominal parameters when omitted);
     ``schedule`` is ``"combined"`` (``fixed_point_steps`` fixed-point steps, then Newton),
-    ``"newton"`` or ``"fixed-point"``. Returns values, std, covariance, correlation,
+    ``"newton"`` or ``"fixed-point"``; ``damped=False`` takes every full Gauss-Newton step of Eq. 11
+    (as the paper writes it) instead of halving a step that raises the objective. Returns values, std, covariance, correlation,
     whitened residuals, chi2 and its dof, iterations, convergence, history and notes, and
     ``at_bound``: the parameters that ran to their lower bound (a finding; their std is not an
     interior-point std, and RESULT.json withholds it)."""
     init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     r = _core.identify(model, list(measurements.rows), V, init, schedule, fixed_point_steps, max_iterations,
-                       step_tol)
+                       step_tol, damped)
     r["history"] = json.loads(r["history"])
     return r
 

@@ -38,16 +38,28 @@ class Measurements:
 
 
 def simulate(model: Model, sensors="joint", *, parameters=None, noise: float = 0.05, absolute=None,
-             floor_fraction: float = 1e-3, seed: int = 0, bias: float = 1.0, reference: bool = True,
-             cases: int | None = None) -> Measurements:
+             floor=None, weight_relative: float = 0.05, seed: int = 0, bias: float = 1.0,
+             reference: bool = True, cases: int | None = None, averaging=None) -> Measurements:
     """Exact responses at ``sensors`` (a set name or ``(node, branch, dof)`` labels) with seeded
-    Gaussian noise: sigma = ``noise`` x |value| (floored at ``floor_fraction`` x the largest
-    response of the same kind) or ``absolute``; true loads = nominal x ``bias``; with
-    ``reference`` the rotations follow the paper's reference-point scheme (V_m non-diagonal)."""
+    Gaussian noise, the paper's section V / VI-A model: sigma = ``noise`` x |value| ("5% of the
+    respective translations or rotations"), or ``absolute`` for every reading.
+
+    ``floor``: an optional absolute floor on sigma, a float for both kinds or a pair
+    ``(translations in m, rotations in rad)``; without it a reading whose sigma would be 0 is a
+    :class:`MeasurementError` naming it. ``noise=0``: exact readings, weighted with sigma =
+    ``weight_relative`` x |value| (default 5%, the paper's level). True loads = nominal x
+    ``bias`` (Fig. 5); with ``reference`` the rotations follow the paper's reference-point
+    scheme (V_m non-diagonal). ``averaging=(points, spacing)``: each branch-end rotation is read
+    as the mean of ``points`` stations ``spacing`` m apart along the branch member, starting at
+    the branch end (section V's third error source; its noise is 1/sqrt(points) of one
+    station's)."""
     if isinstance(sensors, str):
         sensors = model.sensor_set(sensors)
-    rows, V, exact = _core.simulate(model, list(sensors), parameters, noise, absolute, floor_fraction, seed,
-                                    bias, reference, cases)
+    if floor is not None and not isinstance(floor, (tuple, list)):
+        floor = (floor, floor)
+    rows, V, exact = _core.simulate(model, list(sensors), parameters, noise, absolute,
+                                    None if floor is None else tuple(floor), weight_relative, seed, bias,
+                                    reference, cases, None if averaging is None else tuple(averaging))
     return Measurements(rows, V, exact)
 
 

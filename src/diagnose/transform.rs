@@ -471,6 +471,7 @@ impl Effect {
                     rigid: vec![],
                     offsets: vec![],
                     kt: vec![],
+                    zone: vec![],
                     known: true,
                 });
                 // Rotations at the new joint need a branch: they were the first member's.

@@ -13,8 +13,9 @@
 //! meet. Branch order: 1 = element 16 (front sill, far end node 11), 2 = element 19
 //! (B-pillar, far end node 15), 3 = element 17 (rear sill, far end node 13).
 
-use super::{far_end_loads, joint_sensor_sets};
+use super::joint_sensor_sets;
 use crate::frame::model::*;
+use crate::simulate::{joint_load_cases, Layout};
 
 /// One side of the body: (name, x, |y|, z) in metres; x rearwards from the front bumper,
 /// z up from the ground. The left copy has y = +|y|, the right copy y = -|y|.
@@ -275,9 +276,11 @@ pub fn car() -> Model {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        zone: vec![],
         known: false,
     });
-    m.load_cases = far_end_loads(&FAR_ENDS, 20, 1000.0, 100.0, 2026);
+    // Section VI-B does not say where the car's loads act; far from the joint, as first built.
+    m.load_cases = joint_load_cases(&m, "J1", Layout::Away, 20, 1000.0, 100.0, 2026).expect("J1 is the car's joint");
     m.sensors = joint_sensor_sets(JOINT_NODE, &JOINT_BRANCHES, &FAR_ENDS);
     m
 }

@@ -1,8 +1,9 @@
 //! The paper's cube (section VI-A, Fig. 3, Table 1): eight nodes, twelve 0.2 m members,
 //! node 1 clamped, a 3-branch uncoupled joint at node 7 with all nine springs 1e4 N·m.
 
-use super::{far_end_loads, joint_sensor_sets};
+use super::joint_sensor_sets;
 use crate::frame::model::*;
+use crate::simulate::{joint_load_cases, Layout};
 
 pub fn cube() -> Model {
     let mut m = Model::new("cube");
@@ -68,9 +69,13 @@ pub fn cube() -> Model {
         rigid: vec![],
         offsets: vec![],
         kt: vec![],
+        zone: vec![],
         known: false,
     });
-    m.load_cases = far_end_loads(&[6, 8, 3], 20, 100.0, 10.0, 1);
+    // Section VI: "the loads consist of forces and/or moments that are applied to the nodes
+    // corresponding to the ends of the beams that are attached to the joint": both ends of
+    // the three branch members (at the joint and at nodes 6, 8, 3).
+    m.load_cases = joint_load_cases(&m, "J7", Layout::Both, 20, 100.0, 10.0, 1).expect("J7 is the cube's joint");
     m.sensors = joint_sensor_sets(7, &[6, 7, 11], &[6, 8, 3]);
     m
 }

@@ -92,6 +92,7 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
             rigid: vec![],
             offsets: vec![],
             kt: vec![],
+            zone: vec![],
             known: false,
         });
         top_loads.push(node);

@@ -5,8 +5,7 @@ pub mod car;
 pub mod cube;
 pub mod lattice;
 
-use crate::frame::model::{Dof, DofLabel, Load, LoadCase, Model};
-use rand::{Rng, SeedableRng};
+use crate::frame::model::{Dof, DofLabel, Model};
 use std::collections::BTreeMap;
 
 /// Names of the bundled examples.
@@ -19,30 +18,6 @@ pub fn by_name(name: &str) -> Option<Model> {
         "car" => Some(car::car()),
         _ => None,
     }
-}
-
-/// `n` seeded load cases with forces in [-f, f] N and moments in [-m, m] N·m on every
-/// component at each of `nodes` (the far ends of the joint's branches, as in section VI).
-pub fn far_end_loads(nodes: &[u64], n: usize, f: f64, m: f64, seed: u64) -> Vec<LoadCase> {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    (0..n)
-        .map(|c| LoadCase {
-            name: format!("case{:02}", c + 1),
-            loads: nodes
-                .iter()
-                .flat_map(|&node| Dof::ALL.map(|dof| (node, dof)))
-                .map(|(node, dof)| {
-                    let s = if dof.is_rotation() { m } else { f };
-                    Load {
-                        node,
-                        branch: None,
-                        dof,
-                        value: rng.random_range(-s..s),
-                    }
-                })
-                .collect(),
-        })
-        .collect()
 }
 
 /// Sensor sets `joint` (the joint's 3 translations and 3 rotations per branch) and

@@ -90,6 +90,58 @@ fn finite(what: impl Fn() -> String, v: f64) -> Result<(), FrameError> {
     }
 }
 
+/// Unit vector along element `el` from its end at `node` towards its other end.
+pub fn member_axis(xyz: &HashMap<u64, [f64; 3]>, el: &super::model::Element, node: u64) -> [f64; 3] {
+    let (a, b) = if el.nodes[0] == node {
+        (el.nodes[0], el.nodes[1])
+    } else {
+        (el.nodes[1], el.nodes[0])
+    };
+    let (p, q) = (xyz[&a], xyz[&b]);
+    let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+    let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    [d[0] / n, d[1] / n, d[2] / n]
+}
+
+/// A joint's rigid zone: empty, or one finite length >= 0 per branch, shorter than the
+/// branch member, and not together with `offsets`.
+fn check_zone(
+    j: &super::model::JointSpec,
+    elements: &[super::model::Element],
+    xyz: &HashMap<u64, [f64; 3]>,
+) -> Result<(), JointError> {
+    if j.zone.is_empty() {
+        return Ok(());
+    }
+    if !j.offsets.is_empty() {
+        return Err(JointError::ZoneAndOffsets { joint: j.id.clone() });
+    }
+    if j.zone.len() != j.branches.len() {
+        return Err(JointError::PerBranchCount {
+            joint: j.id.clone(),
+            field: "zone",
+            expected: j.branches.len(),
+            got: j.zone.len(),
+        });
+    }
+    for (&b, &l) in j.branches.iter().zip(&j.zone) {
+        let el = elements.iter().find(|e| e.id == b).expect("branches checked first");
+        let (p, q) = (xyz[&el.nodes[0]], xyz[&el.nodes[1]]);
+        let len = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+        if !(l.is_finite() && l >= 0.0 && l < 0.9 * len) {
+            return Err(JointError::BadPerBranchValue {
+                joint: j.id.clone(),
+                field: "zone",
+                branch: b,
+                component: "length",
+                value: l,
+                must: "finite, >= 0 and shorter than 0.9 x the branch member",
+            });
+        }
+    }
+    Ok(())
+}
+
 /// A per-branch list of a joint (`offsets`, `kt`): empty, or one entry per branch, each
 /// component passing `ok`.
 fn check_per_branch(
@@ -370,6 +422,7 @@ impl Structure {
             jm.check(&j.id, &j.parameters)?;
             check_per_branch(j, "offsets", &j.offsets, |v| v.is_finite(), "finite")?;
             check_per_branch(j, "kt", &j.kt, |v| v.is_finite() && v > 0.0, "positive and finite")?;
+            check_zone(j, &model.elements, &node_xyz)?;
             joint_models.push(jm);
         }
 
@@ -487,14 +540,29 @@ impl Structure {
                 }]
             })
         };
-        // Rigid-link offset of element `e`'s end at `node` (zero unless a joint declares one).
+        // Rigid-link offset of element `e`'s end at `node` (zero unless a joint declares
+        // offsets or a rigid zone, which is an offset along the member axis).
         let offset_of = |node: u64, e: u64| -> [f64; 3] {
-            joint_at
-                .get(&node)
-                .map(|&ji| &model.joints[ji])
-                .filter(|j| !j.offsets.is_empty())
-                .and_then(|j| j.branches.iter().position(|&b| b == e).map(|p| j.offsets[p]))
-                .unwrap_or([0.0; 3])
+            let Some(j) = joint_at.get(&node).map(|&ji| &model.joints[ji]) else {
+                return [0.0; 3];
+            };
+            let Some(p) = j.branches.iter().position(|&b| b == e) else {
+                return [0.0; 3];
+            };
+            if !j.zone.is_empty() {
+                let el = model
+                    .elements
+                    .iter()
+                    .find(|x| x.id == e)
+                    .expect("a branch is an element");
+                let u = member_axis(&node_xyz, el, node);
+                return [j.zone[p] * u[0], j.zone[p] * u[1], j.zone[p] * u[2]];
+            }
+            if j.offsets.is_empty() {
+                [0.0; 3]
+            } else {
+                j.offsets[p]
+            }
         };
 
         // Elements

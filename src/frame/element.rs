@@ -129,6 +129,112 @@ pub fn shear_derivatives(sec: &Section, L: f64) -> [Mat12; 2] {
     out
 }
 
+/// dk/dL of [`k_local`] (principal frame), analytic: EA/L and GJ/L give −EA/L², −GJ/L²; a
+/// bending plane's entries 12c, 6Lc, (4+Φ)L²c, (2−Φ)L²c with c = EI/(L³(1+Φ)) and
+/// Φ = 12EI/(G As L²) (so dΦ/dL = −2Φ/L) are differentiated term by term. The rigid-zone
+/// joint model needs it: a zone of length ℓ shortens the flexible part to L − ℓ.
+pub fn k_local_dL(sec: &Section, L: f64) -> Mat12 {
+    let p = principal(sec);
+    let (E, G, A, J) = (sec.E, sec.G, sec.A, sec.J);
+    let mut k = [[0.0; 12]; 12];
+    let set = |k: &mut Mat12, i: usize, j: usize, v: f64| {
+        k[i][j] = v;
+        k[j][i] = v;
+    };
+    let ea = -E * A / (L * L);
+    set(&mut k, 0, 0, ea);
+    set(&mut k, 6, 6, ea);
+    set(&mut k, 0, 6, -ea);
+    let gj = -G * J / (L * L);
+    set(&mut k, 3, 3, gj);
+    set(&mut k, 9, 9, gj);
+    set(&mut k, 3, 9, -gj);
+    let planes = [
+        ([1usize, 5, 7, 11], 1.0, E * p.I1, sec.Asy),
+        ([2, 4, 8, 10], -1.0, E * p.I2, sec.Asz),
+    ];
+    for (d, sign, EI, As) in planes {
+        let phi = As.map_or(0.0, |As| 12.0 * EI / (G * As * L * L));
+        let dphi = -2.0 * phi / L;
+        let c = EI / (L * L * L * (1.0 + phi));
+        let dc = c * (-3.0 / L - dphi / (1.0 + phi));
+        let t = 12.0 * dc;
+        let cp = 6.0 * (c + L * dc);
+        let q = 2.0 * L * c + L * L * dc;
+        let same = dphi * L * L * c + (4.0 + phi) * q;
+        let opposite = -dphi * L * L * c + (2.0 - phi) * q;
+        let mut put = |i: usize, j: usize, v: f64| set(&mut k, d[i], d[j], v);
+        put(0, 0, t);
+        put(2, 2, t);
+        put(0, 2, -t);
+        put(0, 1, sign * cp);
+        put(0, 3, sign * cp);
+        put(1, 2, -sign * cp);
+        put(2, 3, -sign * cp);
+        put(1, 1, same);
+        put(3, 3, same);
+        put(1, 3, opposite);
+    }
+    k
+}
+
+/// d(Tᵀ K T)/dℓ for a rigid link e = ℓ u at end `end` (T = I + ℓ D, D the constant block
+/// −[u]× in rows u, columns θ of that end) and dK/dℓ = `dK` of the flexible part:
+/// Dᵀ K T + Tᵀ K D + Tᵀ dK T, everything global.
+pub fn rigid_link_dl(K: &Mat12, dK: &Mat12, offsets: &[[f64; 3]; 2], end: usize, u: [f64; 3]) -> Mat12 {
+    let link = |offs: &[[f64; 3]; 2]| -> Mat12 {
+        let mut T = [[0.0; 12]; 12];
+        for (i, row) in T.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        for (e_end, e) in offs.iter().enumerate() {
+            let o = 6 * e_end;
+            let S = [[0.0, -e[2], e[1]], [e[2], 0.0, -e[0]], [-e[1], e[0], 0.0]];
+            for a in 0..3 {
+                for b in 0..3 {
+                    T[o + a][o + 3 + b] = -S[a][b];
+                }
+            }
+        }
+        T
+    };
+    let T = link(offsets);
+    let mut unit = [[0.0; 3]; 2];
+    unit[end] = u;
+    let mut D = link(&unit);
+    for (i, row) in D.iter_mut().enumerate() {
+        row[i] -= 1.0;
+    }
+    let mul = |A: &Mat12, B: &Mat12| -> Mat12 {
+        let mut C = [[0.0; 12]; 12];
+        for i in 0..12 {
+            for j in 0..12 {
+                C[i][j] = (0..12).map(|m| A[i][m] * B[m][j]).sum();
+            }
+        }
+        C
+    };
+    let tr = |A: &Mat12| -> Mat12 {
+        let mut C = [[0.0; 12]; 12];
+        for i in 0..12 {
+            for j in 0..12 {
+                C[i][j] = A[j][i];
+            }
+        }
+        C
+    };
+    let a = mul(&tr(&D), &mul(K, &T));
+    let b = mul(&tr(&T), &mul(K, &D));
+    let c = mul(&tr(&T), &mul(dK, &T));
+    let mut out = [[0.0; 12]; 12];
+    for i in 0..12 {
+        for j in 0..12 {
+            out[i][j] = a[i][j] + b[i][j] + c[i][j];
+        }
+    }
+    out
+}
+
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
@@ -264,6 +370,31 @@ pub fn to_local(u: &[f64; 12], lam: &Frame3) -> [f64; 12] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn k_local_dl_matches_central_differences_with_and_without_shear() {
+        for shear in [None, Some(1.0e-4)] {
+            let sec = Section {
+                Asy: shear,
+                Asz: shear.map(|a| 2.0 * a),
+                ..sec(0.0)
+            };
+            let (L, h) = (0.7, 1e-5);
+            let d = k_local_dL(&sec, L);
+            let (kp, km) = (k_local(&sec, L + h), k_local(&sec, L - h));
+            let scale = k_local(&sec, L).iter().flatten().fold(0.0f64, |a, v| a.max(v.abs())) / L;
+            for i in 0..12 {
+                for j in 0..12 {
+                    let fd = (kp[i][j] - km[i][j]) / (2.0 * h);
+                    assert!(
+                        (d[i][j] - fd).abs() <= 1e-6 * scale,
+                        "{shear:?} [{i}][{j}]: {} vs {fd}",
+                        d[i][j]
+                    );
+                }
+            }
+        }
+    }
 
     fn sec(Iyz: f64) -> Section {
         Section {

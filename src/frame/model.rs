@@ -178,6 +178,12 @@ pub struct JointSpec {
     /// end (relaxes the paper's assumption 1, rigid in translation). Empty: rigid.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub kt: Vec<[f64; 3]>,
+    /// The rigid-zone joint model (docs/joint-models.md): per branch, the length (m) along
+    /// the branch member's axis from the joint centre to the start of its flexible part; the
+    /// zone is rigid, the springs act at its ends. Identified with the springs (unless the
+    /// joint is `known`). Empty: no zone. Excludes `offsets` (a zone is an axial offset).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub zone: Vec<f64>,
     /// The parameters are known: used as given, not identified (a joint whose stiffness
     /// comes from elsewhere, or one the diagnosis added with its own effect parameters).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]

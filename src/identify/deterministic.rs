@@ -72,7 +72,7 @@ pub fn deterministic(
     let mut iterations = 0;
     for it in 1..=opts.max_iterations {
         iterations = it;
-        let rec = step(&square, &k, it)?;
+        let rec = step(&square, &k, it, true)?;
         crate::error::finite_or_overflow(|| format!("deterministic residual at iteration {it}"), rec.objective)?;
         k = rec.values;
         if rec.damping == 0.0 {

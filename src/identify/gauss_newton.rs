@@ -67,13 +67,45 @@ pub(crate) fn damped_update(
     })
 }
 
-/// One Gauss-Newton iteration from `k`.
-pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRecord, Error> {
+/// The full step to `target` (the undamped Eq. 11), taken whatever the objective does; a
+/// target outside the admissible set is a stall (damping 0).
+fn full_update(problem: &Problem<'_>, k: &[f64], target: &[f64], f0: f64, iteration: usize) -> IterRecord {
+    let f = problem
+        .admissible(target)
+        .then(|| objective(problem, target).ok())
+        .flatten()
+        .filter(|f| f.is_finite());
+    match f {
+        Some(f) => IterRecord {
+            iteration,
+            method: "newton",
+            objective: f,
+            max_relative_step: problem.relative_step(k, target),
+            damping: 1.0,
+            values: target.to_vec(),
+        },
+        None => IterRecord {
+            iteration,
+            method: "newton",
+            objective: f0,
+            max_relative_step: 0.0,
+            damping: 0.0,
+            values: k.to_vec(),
+        },
+    }
+}
+
+/// One Gauss-Newton iteration from `k`, damped (halving) or as Eq. 11 writes it.
+pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize, damped: bool) -> Result<IterRecord, Error> {
     let (h, J) = problem.response_and_jacobian(k, true)?;
     let r = problem.whitened_residual(&h);
     let Jw = problem.whiten(J.expect("requested"));
     let scale = problem.scales(k);
     let dk = scaled_lstsq(&Jw, &r, &scale);
     let target: Vec<f64> = k.iter().zip(&dk).map(|(a, d)| a + d).collect();
-    damped_update(problem, k, &target, r.squared_norm_l2(), "newton", iteration)
+    if damped {
+        damped_update(problem, k, &target, r.squared_norm_l2(), "newton", iteration)
+    } else {
+        Ok(full_update(problem, k, &target, r.squared_norm_l2(), iteration))
+    }
 }

@@ -11,6 +11,7 @@ pub mod covariance;
 pub mod deterministic;
 pub mod fixed_point;
 pub mod gauss_newton;
+pub mod zone;
 
 use crate::condense::{condense, Condensed};
 use crate::frame::Structure;
@@ -57,6 +58,8 @@ pub enum IdentifyError {
     CovarianceNonFinite { row: usize, col: usize, value: f64 },
     #[error("the data cannot determine {combination} (information-matrix eigenvalue ratio {ratio:.2e})")]
     NotIdentifiable { combination: String, ratio: f64 },
+    #[error("no joint has a rigid zone to identify (give `zone` lengths, or use the joint model rigid-zone)")]
+    NoZone,
 }
 
 /// Iteration schedule (Fig. 2).
@@ -80,6 +83,10 @@ pub struct Options {
     pub step_tol: f64,
     /// ...or the relative change of the objective is below this.
     pub objective_tol: f64,
+    /// Halve a Gauss-Newton step that raises the objective or leaves the admissible set
+    /// (default). `false` runs Eq. 11 as the paper writes it: every full step is taken, and a
+    /// step to a non-positive spring ends the run without convergence.
+    pub damped: bool,
 }
 
 impl Default for Options {
@@ -90,6 +97,7 @@ impl Default for Options {
             max_iterations: 100,
             step_tol: 1e-9,
             objective_tol: 1e-14,
+            damped: true,
         }
     }
 }
@@ -458,7 +466,7 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         let rec = if it <= fp_steps {
             fixed_point::step(problem, &k, it)?
         } else {
-            gauss_newton::step(problem, &k, it)?
+            gauss_newton::step(problem, &k, it, opts.damped)?
         };
         let stalled = rec.damping == 0.0;
         let small_step = rec.max_relative_step < opts.step_tol && !stalled;
@@ -470,10 +478,17 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         history.push(rec);
         if stalled {
             // No admissible step lowers the objective: report it, do not call it converged.
-            notes.push(format!(
-                "iteration {it}: no admissible step lowers the objective (a parameter at the positivity \
-                 or definiteness boundary?); stopped without convergence"
-            ));
+            notes.push(if opts.damped || it <= fp_steps {
+                format!(
+                    "iteration {it}: no admissible step lowers the objective (a parameter at the positivity \
+                     or definiteness boundary?); stopped without convergence"
+                )
+            } else {
+                format!(
+                    "iteration {it}: the undamped Gauss-Newton step (Eq. 11) leaves the admissible set (a \
+                     non-positive spring or an indefinite joint matrix); stopped without convergence"
+                )
+            });
             converged = false;
             break;
         }

@@ -57,6 +57,8 @@ pub enum JointError {
         value: f64,
         must: &'static str,
     },
+    #[error("joint '{joint}': both a rigid zone and offsets are given (a zone is an offset along each member axis; give one)")]
+    ZoneAndOffsets { joint: String },
     #[error("node {node} carries more than one joint ('{first}' and '{second}')")]
     TwoJointsAtNode { node: u64, first: String, second: String },
     #[error("joint '{joint}': {count} branches is more than the {max} supported (a {model} joint of that size has {params} parameters)")]

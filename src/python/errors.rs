@@ -6,6 +6,7 @@ use crate::frame::FrameError;
 use crate::identify::IdentifyError;
 use crate::io::IoError;
 use crate::joint::JointError;
+use crate::simulate::SimulateError;
 use crate::{Error, NumericalError};
 use pyo3::prelude::*;
 
@@ -73,6 +74,7 @@ pub fn to_py(e: Error) -> PyErr {
                 | JointError::VacuousSpring { .. }
                 | JointError::PerBranchCount { .. }
                 | JointError::BadPerBranchValue { .. }
+                | JointError::ZoneAndOffsets { .. }
                 | JointError::TwoJointsAtNode { .. }
                 | JointError::TooManyBranches { .. } => raise("JointError", msg, &[]),
             },
@@ -84,6 +86,7 @@ pub fn to_py(e: Error) -> PyErr {
             Error::Identify(i) => match i {
                 IdentifyError::NotIdentifiable { .. } => raise("IdentifiabilityError", msg, &[]),
                 IdentifyError::NoReadings
+                | IdentifyError::NoZone
                 | IdentifyError::NoParameters
                 | IdentifyError::TooFewReadings { .. }
                 | IdentifyError::MissingSigma { .. }
@@ -101,6 +104,16 @@ pub fn to_py(e: Error) -> PyErr {
                 | CompareError::NotPositiveDefinite { .. }
                 | CompareError::NoLoadedDofs
                 | CompareError::Empty => raise("InputError", msg, &[]),
+            },
+            Error::Simulate(e) => match e {
+                SimulateError::ZeroSigma { .. } => raise("MeasurementError", msg, &[]),
+                SimulateError::UnknownJoint { .. } | SimulateError::UnknownBranch { .. } => {
+                    raise("ModelError", msg, &[])
+                }
+                SimulateError::BadOption { .. }
+                | SimulateError::TooManyCases { .. }
+                | SimulateError::UnknownLayout { .. }
+                | SimulateError::Averaging { .. } => raise("InputError", msg, &[]),
             },
             Error::Numerical(n) => match n {
                 NumericalError::Overflow { .. } | NumericalError::NoConvergence { .. } => {

@@ -248,6 +248,41 @@ impl PyModel {
         io::model_to_json(&self.s.model)
     }
 
+    /// The same model with `cases` seeded load cases in one of the layouts of section VI
+    /// (`at_joint`, `away`, `both`; `simulate::joint_load_cases`) replacing its own.
+    #[pyo3(signature = (layout, cases = None, joint = None, force = 100.0, moment = 10.0, seed = None))]
+    fn with_load_layout(
+        &self,
+        layout: &str,
+        cases: Option<&Bound<'_, PyAny>>,
+        joint: Option<String>,
+        force: f64,
+        moment: f64,
+        seed: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        use crate::simulate::{joint_load_cases, Layout};
+        let layout = Layout::parse(layout).map_err(|e| to_py(e.into()))?;
+        let n = opt_usize(cases, "cases")?.unwrap_or(20);
+        let seed = opt_uint_in(seed, "seed")?.unwrap_or(1);
+        let joint = match joint {
+            Some(j) => j,
+            None => match self.s.model.joints.as_slice() {
+                [j] => j.id.clone(),
+                js => {
+                    return Err(input_error(&format!(
+                        "with_load_layout: the model has {} joints; name one with joint=",
+                        js.len()
+                    )))
+                }
+            },
+        };
+        let mut m = self.s.model.clone();
+        m.load_cases = joint_load_cases(&m, &joint, layout, n, force, moment, seed).map_err(|e| to_py(e.into()))?;
+        Ok(PyModel {
+            s: Arc::new(Structure::build(&m).map_err(to_py)?),
+        })
+    }
+
     fn info_json(&self) -> String {
         serde_json::to_string(&self.s.info()).expect("Info serializes")
     }
@@ -554,7 +589,7 @@ fn readings_out(rows: &[io::Reading]) -> Vec<Row> {
 
 /// Simulated measurements (section V). Returns (rows, V_m, exact).
 #[pyfunction]
-#[pyo3(signature = (model, sensors, parameters = None, relative = 0.05, absolute = None, floor_fraction = 1e-3, seed = None, bias = 1.0, reference = true, cases = None))]
+#[pyo3(signature = (model, sensors, parameters = None, relative = 0.05, absolute = None, floor = None, weight_relative = 0.05, seed = None, bias = 1.0, reference = true, cases = None, averaging = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -563,11 +598,13 @@ fn simulate<'py>(
     parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
     relative: f64,
     absolute: Option<f64>,
-    floor_fraction: f64,
+    floor: Option<(f64, f64)>,
+    weight_relative: f64,
     seed: Option<Bound<'py, PyAny>>,
     bias: f64,
     reference: bool,
     cases: Option<Bound<'py, PyAny>>,
+    averaging: Option<(Bound<'py, PyAny>, f64)>,
 ) -> PyResult<Simulated<'py>> {
     let params = model.params_in(parameters)?;
     let labels = labels_arg(&sensors, "sensors")?;
@@ -576,14 +613,23 @@ fn simulate<'py>(
         None => None,
         Some(c) => Some(usize::try_from(c).map_err(|_| input_error(&format!("cases = {c} is too large")))?),
     };
+    let averaging = match averaging {
+        None => None,
+        Some((points, spacing)) => Some(crate::simulate::Averaging {
+            points: usize_in(&points, "averaging points")?,
+            spacing,
+        }),
+    };
     let opts = crate::simulate::SimulateOptions {
         relative,
         absolute,
-        floor_fraction,
+        floor: floor.map(|(t, r)| [t, r]),
+        weight_relative,
         seed,
         bias,
         reference,
         cases,
+        averaging,
     };
     let s = model.s.clone();
     let sim = py
@@ -598,7 +644,7 @@ fn simulate<'py>(
 
 /// Weighted least-squares identification (section IV). Returns a dict.
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = None, max_iterations = None, step_tol = 1e-9))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = None, max_iterations = None, step_tol = 1e-9, damped = true))]
 #[allow(clippy::too_many_arguments)]
 fn identify<'py>(
     py: Python<'py>,
@@ -610,6 +656,7 @@ fn identify<'py>(
     fixed_point_steps: Option<Bound<'py, PyAny>>,
     max_iterations: Option<Bound<'py, PyAny>>,
     step_tol: f64,
+    damped: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem, Schedule};
     let rows = rows_arg(&readings, "readings")?;
@@ -637,6 +684,7 @@ fn identify<'py>(
         fixed_point_steps,
         max_iterations,
         step_tol,
+        damped,
         ..Default::default()
     };
     let s = model.s.clone();

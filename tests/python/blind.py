@@ -149,11 +149,11 @@ def make_truth(nominal: fj.Model, cls: str, rng: np.random.Generator, scale: flo
             new_branches.append(next_el)
             next_node += 1
             next_el += 1
-        joint["branches"] = new_branches
+        old_branches, joint["branches"] = joint["branches"], new_branches
         for lc in d["load_cases"]:
             for ld in lc["loads"]:
                 if ld["node"] == jnode and ld.get("branch") is not None:
-                    ld["branch"] = new_branches[joint["branches"].index(ld["branch"])]
+                    ld["branch"] = new_branches[old_branches.index(ld["branch"])]
         mag = e_off
         loc = f"joint {joint['id']}"
     else:

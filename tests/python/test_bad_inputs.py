@@ -37,6 +37,14 @@ def data(tmp_path_factory):
 # Model JSON: (id, mutation of the parsed cube (or a function of the text), class, message text)
 
 
+def _zero_case_cube() -> str:
+    """The cube with one load case whose loads are all 0 (every reading of it is exactly 0)."""
+    cube = json.loads(fj.example("cube").to_json())
+    for load in cube["load_cases"][0]["loads"]:
+        load["value"] = 0.0
+    return json.dumps(cube)
+
+
 def _set(path, value):
     def f(m):
         o = m
@@ -430,7 +438,8 @@ PY = [
     ("simulate-sensor-set-unknown", lambda: fj.simulate(CUBE, "nope"), E.ModelError, "nope"),
     ("simulate-noise-overflow", lambda: fj.simulate(CUBE, noise=1e300), E.NumericalError, "simulated reading"),
     ("simulate-absolute-zero", lambda: fj.simulate(CUBE, absolute=0.0), E.InputError, "absolute noise"),
-    ("simulate-floor-zero", lambda: fj.simulate(CUBE, floor_fraction=0.0), E.InputError, "floor_fraction"),
+    ("simulate-floor-negative", lambda: fj.simulate(CUBE, floor=-1.0), E.InputError, "translation floor"),
+    ("simulate-zero-reading", lambda: fj.simulate(fj.Model.from_json(_zero_case_cube()), noise=0.05), E.MeasurementError, "sigma would be 0"),
     ("simulate-params-nan", lambda: fj.simulate(CUBE, parameters=[np.full(9, np.nan)]), E.InputError,
      "parameters[0][0]"),
     ("identify-node-negative", lambda: fj.identify(CUBE, _rows(node=-7)), E.InputError, "readings[1]: node"),

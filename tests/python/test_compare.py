@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 # Table 6 as printed (N*m), upper triangle row-major k11..k66, transcribed once in the package.
-from flexjoint.reproduce import COUPLED, EXACT, UNCOUPLED
+from flexjoint.reproduce.paper import COUPLED, EXACT, UNCOUPLED
 
 
 def sym(v):

@@ -10,7 +10,10 @@ import flexjoint as fj
 import numpy as np
 import pytest
 
-NOMINAL = fj.example("cube")
+# The own-generator study (tests/python/blind.py) was designed on loads far from the joint: the
+# cube with that layout (the bundled cube before issue 9, draw for draw). The independent data
+# (test_diagnose_independent.py) load the joint's branch ends directly.
+NOMINAL = fj.example("cube").with_load_layout("away", cases=20, seed=1)
 DRAWS = 500
 
 

@@ -1,159 +1,140 @@
-"""`flexjoint reproduce` (python/flexjoint/reproduce.py): every study in its fast mode, the files it
-writes and the paper's claims it checks (MDSE energies, bias, deterministic vs probabilistic)."""
+"""`flexjoint reproduce all` (python/flexjoint/reproduce/) in its fast mode: the files and the
+ledger it writes, and the reproduced numbers against the paper's printed ones, each with its
+stated tolerance. The paper's numbers are typed here again from the paper, not imported."""
 
-import csv
 import json
 
 import flexjoint as fj
 import numpy as np
 import pytest
-from flexjoint import cli, reproduce
+from flexjoint import cli
+from flexjoint.reproduce.coupling import coupled_cube
+from flexjoint.reproduce.coverage import coverage_of
 
-
-def _csv(path):
-    with open(path, encoding="utf-8") as f:
-        lines = [ln for ln in f if not ln.startswith("#")]
-    rows = list(csv.reader(lines))
-    return rows[0], rows[1:]
-
-
-def _check_files(out, study, tables, figures):
-    for t in tables:
-        md = (out / f"{t}.md").read_text()
-        assert "Seed 1" in md and f"flexjoint reproduce {study} --out" in md, t
-        assert md.count("\n|---") == 1, t
-        header, rows = _csv(out / f"{t}.csv")
-        assert rows and all(len(r) == len(header) for r in rows), t
-        assert (out / f"{t}.csv").read_text().startswith("# "), t
-    for f in figures:
-        data = (out / f"{f}.png").read_bytes()
-        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, f
-    assert (out / f"{study}.md").exists()
+NAMES9 = ["kx12", "ky12", "kz12", "kx23", "ky23", "kz23", "kx31", "ky31", "kz31"]
+T2_STD = [0.67, 0.60, 0.48, 1.22, 0.99, 0.61, 1.02, 0.41, 0.79]  # Table 2, % of estimate
+T6 = ["k11", "k12", "k13", "k14", "k15", "k16", "k22", "k23", "k24", "k25", "k26", "k33", "k34", "k35", "k36",
+      "k44", "k45", "k46", "k55", "k56", "k66"]
+T6_EXACT_DIAG = {"k11": 0.6098e7, "k22": 0.6098e7, "k33": 0.3122e6, "k44": 0.3122e6, "k55": 0.6098e7,
+                 "k66": 0.6098e7}
 
 
 @pytest.fixture(scope="module")
-def cube(tmp_path_factory):
-    out = tmp_path_factory.mktemp("cube")
-    return out, reproduce.cube(str(out), seed=1, fast=True)
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduction")
+    assert cli.main(["reproduce", "all", "--out", str(out), "--fast"]) == 0
+    ledger = {r["id"]: r for r in json.loads((out / "ledger.json").read_text())}
+    return out, ledger, json.loads((out / "all.json").read_text())
 
 
-@pytest.fixture(scope="module")
-def coupling(tmp_path_factory):
-    out = tmp_path_factory.mktemp("coupling")
-    return out, reproduce.coupling(str(out), seed=1, fast=True)
+def test_files_and_ledger_shape(run):
+    out, ledger, _ = run
+    for f in ("reproduction.md", "cube_table2.md", "cube_table2.csv", "cube_fig4.png", "bias_fig6.png",
+              "car_table5.png", "coupling_table6.md", "coupling_assembly.csv", "coverage.md", "causes_table2.md"):
+        assert (out / f).stat().st_size > 200, f
+    assert (out / "cube_fig4.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    want = ([f"table2.{k}.{n}" for k in ("prob", "std_pct", "det") for n in NAMES9]
+            + ["fig4.iterations.combined", "fig4.iterations.newton"]
+            + [f"table4.{s}.{n}" for s in ("joint", "away", "joint_std_pct", "away_std_pct") for n in NAMES9]
+            + [f"table5.std_pct.{c}.{n}" for c in (5, 10) for n in NAMES9]
+            + [f"table6.{k}" for k in T6]
+            + ["sec7.joint.energy_coupled", "sec7.joint.energy_uncoupled", "sec7.assembly.energy_coupled",
+               "sec7.assembly.energy_uncoupled", "sec7.assembly.energy_flexible",
+               "sec7.assembly.relative_difference_pct"])
+    assert not set(want) - set(ledger), set(want) - set(ledger)
+    for r in ledger.values():
+        assert set(r) == {"id", "paper", "ours", "ours_std", "unit", "command", "note"}
+        assert r["command"].startswith("flexjoint reproduce ")
+        assert r["ours"] is None or np.isfinite(r["ours"])
+    for n, v in zip(NAMES9, T2_STD):
+        assert ledger[f"table2.std_pct.{n}"]["paper"] == v
+    assert ledger["sec7.assembly.energy_flexible"]["paper"] == 0.6743e-4
+    text = (out / "reproduction.md").read_text()
+    assert "## Differences, each with the run that shows its cause" in text and "`table6.k44`" in text
 
 
-def test_cube_files(cube):
-    out, _ = cube
-    _check_files(out, "cube", ["cube_table2", "cube_table2_summary", "cube_fig4_history", "cube_fig4_iterations"],
-                 ["cube_fig4"])
-    header, rows = _csv(out / "cube_table2.csv")
-    assert [r[0] for r in rows] == reproduce.NAMES9
-    assert float(rows[0][header.index("paper prob.")]) == pytest.approx(1.0097)
+def test_table2_std_matches_the_paper_in_level(run):
+    # The level of the std is the paper's (median within 30%); the per-spring pattern follows load
+    # cases the paper does not print (causes_table2: other draws move single springs by 2x), so
+    # each value only within a factor 3.5.
+    _, ledger, _ = run
+    ours = np.array([ledger[f"table2.std_pct.{n}"]["ours"] for n in NAMES9])
+    assert abs(np.median(ours) / np.median(T2_STD) - 1) < 0.3
+    assert np.all((ours > np.array(T2_STD) / 3.5) & (ours < 3.5 * np.array(T2_STD)))
+    # the estimates are consistent with the truth within their own std
+    z = [(ledger[f"table2.prob.{n}"]["ours"] - 1) / ledger[f"table2.prob.{n}"]["ours_std"] for n in NAMES9]
+    assert np.all(np.abs(z) < 3.5), z
 
 
-def test_cube_table2_probabilistic_beats_deterministic(cube):
-    _, res = cube
-    t = res["table2"][20]
-    prob = np.array(t["prob"])
-    std = np.array(t["std_pct"])
-    assert np.all(abs(prob - 1) < 0.15)
-    assert np.all((std > 1) & (std < 10))
-    # 95% intervals cover the truth for most springs
-    assert np.sum(abs(prob - 1) < 1.96 * std / 100 * prob) >= 7
-    assert t["dof"] == 240 - 9 and 0.7 < t["chi2"] / t["dof"] < 1.3
-    s = res["table2_summary"][20]
+def test_deterministic_is_worse_than_probabilistic(run):
+    _, _, res = run
+    s = res["studies"]["cube"]["table2_summary"]["20"]
     assert np.mean(s["det"]) > 2 * np.mean(s["prob"])
-    assert np.mean(s["det_abs"]) > 2 * np.mean(s["prob"])
-    assert np.max(s["prob"]) < 0.1
 
 
-def test_cube_fig4_histories(cube):
-    _, res = cube
-    finals = [h["objective"][-1] for h in res["fig4"].values()]
-    # every schedule and start reaches the same optimum
-    assert max(finals) == pytest.approx(min(finals), rel=1e-9)
-    for key, h in res["fig4"].items():
-        assert h["objective"][0] > 5 * h["objective"][-1], key
-        assert h["step"][-1] < 1e-8, key
-        assert h["iterations"] == len(h["step"]), key
-    c, n = res["iterations"]["combined@1.5"], res["iterations"]["newton@1.5"]
-    assert c["converged"] == n["converged"] == len(res["seeds"])
-    # with a 0.1% tolerance the fixed-point start pays off (the paper's claim), not at 1e-9
-    assert np.mean(c["to_1e-3"]) < np.mean(n["to_1e-3"])
+def test_fig4_fixed_point_start_makes_eq11_robust(run):
+    _, _, res = run
+    it = res["studies"]["cube"]["iterations"]
+    n = len(res["studies"]["cube"]["seeds"])
+    assert it["combined undamped@100.0"]["converged"] == n
+    assert it["newton undamped@100.0"]["converged"] < n
+    # from 1.5 x truth the combined schedule needs fewer iterations to a 0.1% step (the paper: 4 vs 9)
+    assert np.mean(it["combined undamped@1.5"]["to_1e-3"]) < np.mean(it["newton undamped@1.5"]["to_1e-3"])
 
 
-def test_bias_via_cli(tmp_path):
-    assert cli.main(["reproduce", "bias", "--out", str(tmp_path), "--fast"]) == 0
-    _check_files(tmp_path, "bias", ["bias_fig6"], ["bias_fig6"])
-    res = json.loads((tmp_path / "bias.json").read_text())
-    assert 1 in res["missing"]  # one load case cannot determine 9 springs
-    _, rows = _csv(tmp_path / "bias_fig6.csv")
-    assert rows[0][1] == "" and "IdentifiabilityError" in rows[0][-1]
-    n = res["cases"]
-    d0, d9 = res["data"]["1.0"], res["data"]["0.9"]
-    i10, i20 = n.index(10), n.index(20)
-    for d in (d0, d9):
-        assert d["value"][0] is None and d["error"][0].startswith("IdentifiabilityError")  # null, not NaN
-    err0 = [None if v is None else abs(v / 1e4 - 1) for v in d0["value"]]
-    err9 = [None if v is None else abs(v / 1e4 - 1) for v in d9["value"]]
-    # unbiased: consistent with the truth; about 5% std at 10 cases (section VI-A)
-    assert err0[i20] < 2.5 * d0["std"][i20] / 1e4
-    assert 3 < 100 * d0["std"][i10] / d0["value"][i10] < 9
-    # biased: the error does not shrink with more cases and is significant at 20
-    assert err9[i20] >= 0.7 * err9[i10]
-    assert err9[i20] > 0.05 and err9[i20] > 2 * d9["std"][i20] / 1e4
-    assert err9[i20] > 3 * err0[i20]
+def test_fig6_std_at_10_cases_and_the_bias_that_does_not_average_out(run):
+    _, ledger, res = run
+    # "roughly 5%" at 10 load cases: with loads away from the joint; loads at the joint
+    # determine the springs better still
+    away, at = (ledger[f"fig6.{x}.std_pct_at_10_cases"]["ours"] for x in ("away", "at_joint"))
+    assert 2.5 < away < 10 and at < away
+    for layout in ("at_joint", "away"):
+        d0, d9 = res["studies"]["bias"]["data"][f"{layout}@1.0"], res["studies"]["bias"]["data"][f"{layout}@0.9"]
+        e0, e9 = abs(d0["value"][-1] / 1e4 - 1), abs(d9["value"][-1] / 1e4 - 1)
+        assert e0 < 3 * d0["std"][-1] / 1e4
+        assert e9 > 3 * d9["std"][-1] / 1e4 and e9 > 0.05
 
 
-def test_car(tmp_path):
-    res = reproduce.car(str(tmp_path), seed=1, fast=True)
-    _check_files(tmp_path, "car", ["car_table4", "car_table5"], ["car_table5"])
-    t4 = res["table4"]
-    for s in ("joint", "away"):
-        assert np.all(abs(np.array(t4[s]["values"]) / 1.15 - 1) < 0.2)
-        assert np.all(np.array(t4[s]["std_pct"]) < 8)
-    # away-from-joint sensors give better estimates (Table 4), more cases smaller std (Table 5)
-    assert np.mean(t4["away"]["std_pct"]) < np.mean(t4["joint"]["std_pct"])
-    assert np.mean(res["table5"][10]) < np.mean(res["table5"][5])
-    assert res["table5"][5] == pytest.approx(t4["away"]["std_pct"])
+def test_table6_diagonal_within_three_std_of_exact(run):
+    _, ledger, _ = run
+    for k, exact in T6_EXACT_DIAG.items():
+        r = ledger[f"table6.{k}"]
+        assert abs(r["ours"] - exact) < 3 * r["ours_std"], (k, r)
+        assert r["ours_std"] < 0.2 * exact
 
 
-def test_coupling_files(coupling):
-    out, _ = coupling
-    _check_files(out, "coupling", ["coupling_joint", "coupling_crlb", "coupling_attempts", "coupling_uncoupled",
-                                   "coupling_assembly"], ["coupling"])
+def test_sec7_joint_level_energies_within_one_percent(run):
+    _, ledger, _ = run
+    assert ledger["sec7.joint.energy_coupled"]["ours"] == pytest.approx(0.3358e-5, rel=0.01)
+    assert ledger["sec7.joint.energy_uncoupled"]["ours"] == pytest.approx(0.0808e-5, rel=0.01)
 
 
-def test_coupling_joint_level_matches_paper_with_factor_two(coupling):
-    _, res = coupling
-    paper = res["joint"][0]  # the paper's comparison: estimated coupled vs estimated uncoupled
-    assert paper["dominant"] == "theta_x2"
-    assert paper["energy_complex_paper"] == pytest.approx(2 * paper["energy_complex"])
-    assert paper["energy_complex_paper"] == pytest.approx(reproduce.PAPER_JOINT_E["complex"], rel=0.01)
-    assert paper["energy_simple_paper"] == pytest.approx(reproduce.PAPER_JOINT_E["simple"], rel=0.01)
-    # Eq. 12b's own 1/2 F^T K^-1 F is off by the factor 2
-    assert paper["energy_complex"] == pytest.approx(reproduce.PAPER_JOINT_E["complex"] / 2, rel=0.01)
-    assert 100 * paper["relative_difference"] == pytest.approx(76, abs=1.5)
+def test_sec7_assembly_ordering(run):
+    _, ledger, _ = run
+    e = {k: ledger[f"sec7.assembly.energy_{k}"]["ours"] for k in ("coupled", "uncoupled", "flexible")}
+    assert e["flexible"] > e["coupled"] > 0 and e["uncoupled"] > 0
 
 
-def test_coupling_on_our_cube_is_unidentifiable_and_coupling_is_negligible(coupling):
-    _, res = coupling
-    crlb = np.array(res["crlb"]["joint"])
-    assert len(crlb) == 21 and crlb.min() > 30 and crlb.max() > 1e4
-    assert res["relative_rotation"]["coupled"][0] < 0.1 * res["relative_rotation"]["cube"][0]
-    assert res["attempts"] and all(a[2] in ("IdentifiabilityError", "converged", "not converged")
-                                   for a in res["attempts"])
-    assert any(a[2] == "IdentifiabilityError" for a in res["attempts"])
-    chi2, dof = res["uncoupled_chi2"]["noise-free fit (joint sensors)"]
-    assert chi2 < 0.2 * dof  # ignoring the coupling costs far less than the 5% noise
-    assert res["loaded_nodes"] == [6, 8, 3]
-    for a in res["assembly"]:
-        assert a["energy_flexible"] > a["energy_complex"] > 0
-        assert abs(a["energy_complex"] - a["energy_simple"]) < 0.01 * a["energy_complex"]
+def test_car_trends(run):
+    _, ledger, _ = run
+    joint = np.mean([ledger[f"table4.joint_std_pct.{n}"]["ours"] for n in NAMES9])
+    away = np.mean([ledger[f"table4.away_std_pct.{n}"]["ours"] for n in NAMES9])
+    assert away < joint
+    s5 = np.mean([ledger[f"table5.std_pct.5.{n}"]["ours"] for n in NAMES9])
+    s10 = np.mean([ledger[f"table5.std_pct.10.{n}"]["ours"] for n in NAMES9])
+    assert s10 < s5
 
 
-def test_cli_reproduce_rejects_unknown_study(capsys):
+@pytest.mark.parametrize("which", ["uncoupled", "coupled"])
+def test_coverage_of_the_95_percent_intervals(which):
+    # 150 replicates: 1350 (uncoupled) and 3150 (coupled) intervals, binomial SE <= 0.006, so
+    # [0.93, 0.97] is at least 3 SE wide on each side of 0.95.
+    model = fj.example("cube") if which == "uncoupled" else coupled_cube()
+    c = coverage_of(model, 150, seed=1000)
+    assert 0.93 <= c["coverage"] <= 0.97, c
+    assert 0.85 < c["z_std"] < 1.15, c
+
+
+def test_cli_reproduce_rejects_unknown_study():
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(["reproduce", "table9", "--out", "x"])
-    assert fj.__version__

@@ -1,0 +1,91 @@
+"""Reproduce the paper's section VI (Tables 2, 4, 5, Figs. 4 and 6) and section VII (Table 6,
+MDSE energies) on the bundled examples, our numbers beside the paper's.
+
+One module per study, each writing Markdown and CSV tables and PNG plots into a directory and
+returning its key numbers and its ledger records (:mod:`.ledger`)::
+
+    cube       Table 2 and Fig. 4          car       Tables 4 and 5
+    bias       Fig. 6                      coupling  Table 6 and the section VII energies
+    coverage   calibration of Eq. 10       causes    the runs that explain the differences
+
+``flexjoint reproduce all --out DIR`` runs them all and writes ``DIR/ledger.json`` (one record
+per number printed in the paper's results) and ``DIR/reproduction.md``, the page
+``docs/reproduction.md`` is copied from. ``--fast`` runs a reduced version for the tests."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+from .._files import write_json
+from .bias import bias
+from .car import car
+from .causes import causes
+from .coupling import coupling
+from .coverage import coverage
+from .cube import cube
+from .document import document
+from .ledger import Ledger
+from .paper import NAMES9
+
+__all__ = ["NAMES9", "STUDIES", "Ledger", "bias", "car", "causes", "coupling", "coverage", "cube", "main", "run",
+           "run_all"]
+
+STUDIES = {"cube": cube, "bias": bias, "car": car, "coupling": coupling, "coverage": coverage, "causes": causes}
+
+
+def run(study: str, out: str, *, seed: int = 1, fast: bool = False) -> dict:
+    """Run one study into ``out``."""
+    return STUDIES[study](out, seed=seed, fast=fast)
+
+
+def run_all(out: str, *, seed: int = 1, fast: bool = False) -> dict:
+    """Every study into ``out``, then ``ledger.json`` and ``reproduction.md``."""
+    t0 = time.perf_counter()
+    results = {name: f(out, seed=seed, fast=fast) for name, f in STUDIES.items()}
+    led = Ledger()
+    for r in results.values():
+        if "ledger" in r:
+            led.extend(r["ledger"])
+    path = os.path.join(out, "ledger.json")
+    write_json(path, led.records)
+    doc = document(out, results, led, seed=seed, fast=fast)
+    files = [f for r in results.values() for f in r["files"]] + [path, doc]
+    return {"studies": results, "ledger": led, "files": files, "seconds": time.perf_counter() - t0}
+
+
+def _plain(obj):
+    """JSON-ready: arrays to lists, ledgers to records, a failed run's NaN to null."""
+    if isinstance(obj, Ledger):
+        return obj.records
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _plain(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and math.isnan(obj):
+        return None
+    return obj
+
+
+def main(args) -> int:
+    """``flexjoint reproduce`` (argparse namespace with study, out, seed, fast)."""
+    if args.study == "all":
+        res = run_all(args.out, seed=args.seed, fast=args.fast)
+    else:
+        res = run(args.study, args.out, seed=args.seed, fast=args.fast)
+    for f in res["files"]:
+        print(f"wrote {f}")
+    summary = os.path.join(args.out, f"{args.study}.json")
+    doc = {k: v for k, v in res.items() if k not in ("files",)}
+    write_json(summary, json.loads(json.dumps(_plain(doc))))
+    print(f"wrote {summary}")
+    print(f"{args.study}: {res['seconds']:.1f} s")
+    return 0

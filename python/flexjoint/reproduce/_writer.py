@@ -1,0 +1,108 @@
+"""Output of the studies: Markdown and CSV per table, PNG figures, one STUDY.md per study."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+
+import numpy as np
+
+from .. import _core
+from .._files import atomic_write
+
+
+def _fmt(v, spec: str) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    if isinstance(v, str):
+        return v
+    return format(v, spec) if spec else str(v)
+
+
+def _csv_cell(v):
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    if isinstance(v, (float, np.floating)):
+        return f"{float(v):.8g}"
+    return str(v)
+
+
+class Writer:
+    """Collects the tables of one study: TABLE.md / TABLE.csv per table and STUDY.md with all."""
+
+    def __init__(self, out: str, study: str, meta: str):
+        os.makedirs(out, exist_ok=True)
+        self.out, self.study, self.meta = out, study, meta
+        self.sections: list[str] = []
+        self.files: list[str] = []
+
+    def table(self, name, title, header, rows, fmt=None, note: str | None = None) -> None:
+        fmt = fmt or [""] * len(header)
+        md = [f"### {title}", "", self.meta, ""]
+        if note:
+            md += [note, ""]
+        md += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for r in rows:
+            md.append("| " + " | ".join(_fmt(v, f) for v, f in zip(r, fmt)) + " |")
+        text = "\n".join(md) + "\n"
+        path = os.path.join(self.out, f"{name}.md")
+        atomic_write(path, text)
+        cpath = os.path.join(self.out, f"{name}.csv")
+        buf = io.StringIO(newline="")
+        buf.write(f"# {title}\n# {self.meta}\n")
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(header)
+        for r in rows:
+            w.writerow([_csv_cell(v) for v in r])
+        atomic_write(cpath, buf.getvalue())
+        self.sections.append(text)
+        self.files += [path, cpath]
+
+    def text(self, text: str) -> None:
+        self.sections.append(text.rstrip() + "\n")
+
+    def figure(self, fig, name: str) -> str:
+        path = os.path.join(self.out, f"{name}.png")
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=130, bbox_inches="tight")
+        atomic_write(path, png.getvalue())
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+        self.files.append(path)
+        self.sections.append(f"![{name}]({name}.png)\n")
+        return path
+
+    def finish(self) -> str:
+        path = os.path.join(self.out, f"{self.study}.md")
+        atomic_write(path, f"# flexjoint reproduce {self.study}\n\n" + "\n".join(self.sections))
+        self.files.append(path)
+        return path
+
+
+def plt_():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def command(study: str, out: str, seed: int, fast: bool) -> str:
+    return f"flexjoint reproduce {study} --out {out} --seed {seed}" + (" --fast" if fast else "")
+
+
+def meta(study, out, seed, fast, extra="") -> str:
+    return (f"Seed {seed}; command: `{command(study, out, seed, fast)}`; flexjoint {_core.__version__}"
+            + (f"; {extra}" if extra else "") + ".")
+
+
+def start(model, factor):
+    return [factor * k for k in model.nominal_parameters()]
+
+
+def pct(std, value):
+    return 100.0 * float(std) / abs(float(value))

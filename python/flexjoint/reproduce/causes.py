@@ -1,0 +1,69 @@
+"""Runs that show the cause of each difference between our reproduction and the paper, or
+between this reproduction and the project's earlier one: each row changes one setting of the
+Table 2 run and reports what it does."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .. import frame
+from ..identify import identify
+from ..simulate import simulate
+from ._writer import Writer, command, meta, start
+from .paper import PAPER_T2_STD
+
+SETTINGS = (  # (id, what changes, simulate options, layout or (layout, draw seed))
+    ("paper", "the paper's setup (this reproduction)", {}, "both"),
+    ("floor", "an absolute floor of 1e-3 x the largest |reading| of each kind (the earlier default)", {"floor": "old"}, "both"),
+    ("away", "loads only away from the joint (the earlier bundled cube)", {}, "away"),
+    ("at_joint", "loads only at the joint", {}, "at_joint"),
+    ("draws2", "other load-case draws (seed 2 of the layout)", {}, ("both", 2)),
+    ("draws3", "other load-case draws (seed 3 of the layout)", {}, ("both", 3)),
+    ("avg3x1mm", "three stations 1 mm apart averaged per branch-end rotation (section V)", {"averaging": (3, 0.001)}, "both"),
+    ("avg3x5mm", "three stations 5 mm apart averaged per branch-end rotation", {"averaging": (3, 0.005)}, "both"),
+    ("avg5x5mm", "five stations 5 mm apart averaged per branch-end rotation", {"averaging": (5, 0.005)}, "both"),
+)
+
+
+def _old_floor(model, seed):
+    """The earlier default: sigma floored at 1e-3 x the largest |response| of the same kind."""
+    exact = simulate(model, "joint", noise=0.05, seed=seed, cases=20)
+    rot = np.array([r[3].startswith("r") for r in exact.rows])
+    ex = np.abs(exact.exact)
+    return (1e-3 * ex[~rot].max(), 1e-3 * ex[rot].max())
+
+
+def causes(out: str, *, seed: int = 1, fast: bool = False) -> dict:
+    t0 = time.perf_counter()
+    cube = frame.example("cube")
+    w = Writer(out, "causes", meta("causes", out, seed, fast, "Table 2's run (cube, joint sensors, 20 load "
+                                   "cases, 5% relative noise, reference-point rotations) with one setting changed"))
+    rows, res = [], {}
+    for key, label, kw, layout in SETTINGS:
+        layout, draws = layout if isinstance(layout, tuple) else (layout, 1)
+        model = cube if (layout, draws) == ("both", 1) else cube.with_load_layout(layout, cases=20, seed=draws)
+        kw = dict(kw)
+        if kw.get("floor") == "old":
+            kw["floor"] = _old_floor(model, seed)
+        meas = simulate(model, "joint", noise=0.05, seed=seed, cases=20, **kw)
+        r = identify(model, meas, initial=start(model, 1.5))
+        bound = set(r["at_bound"])
+        sd = np.array([math.nan if n in bound else 100 * s / v for n, s, v in zip(r["names"], r["std"], r["values"])])
+        err = 100 * np.abs(r["values"] / 1e4 - 1)
+        res[key] = {"label": label, "std_pct": sd.tolist(), "error_pct": err.tolist(), "chi2": r["chi2"], "dof": r["dof"]}
+        rows.append([label, float(np.nanmin(sd)), float(np.nanmedian(sd)), float(np.nanmax(sd)), float(err.max()),
+                     f"{r['chi2']:.1f} / {r['dof']}", ", ".join(bound) or "none"])
+    rows.append(["paper, Table 2", min(PAPER_T2_STD), float(np.median(PAPER_T2_STD)), max(PAPER_T2_STD),
+                 1.84, "", ""])
+    w.table("causes_table2", "What each setting does to Table 2's standard deviations",
+            ["setting", "std % min", "median", "max", "largest |error| %", "chi2 / dof", "springs at a bound"],
+            rows, ["", ".2f", ".2f", ".2f", ".2f", "", ""],
+            "Same seed and load-case draws in every row. The averaging rows read each branch-end rotation as the "
+            "mean of the stations (noise 1/sqrt(N) of one station's) while the model predicts the branch-end "
+            "rotation: the smaller std comes with a representation error that chi2 shows.")
+    w.finish()
+    return {"seed": seed, "rows": res, "command": command("causes", out, seed, fast), "files": w.files,
+            "seconds": time.perf_counter() - t0}

@@ -1,0 +1,292 @@
+//! The rigid-zone joint model (docs/joint-models.md): the joint's springs k (Eq. 2's K_J)
+//! and, per branch, the length ℓ of a rigid zone along the member axis, identified together
+//! by weighted least squares. ℓ enters K through the branch element (a rigid link of length
+//! ℓ and a flexible part shortened to L − ℓ), so the estimator is Gauss-Newton on (k, ℓ)
+//! (Eq. 11 with X = [∂U/∂k, ∂U/∂ℓ]), started from the paper's estimate of k at the initial
+//! zone; ∂U/∂ℓ = −K⁻¹ (∂K/∂ℓ) U with ∂K/∂ℓ analytic ([`element::rigid_link_dl`],
+//! [`element::k_local_dL`]). The covariance is Eq. 10's, from one thin SVD of the whitened,
+//! scaled Jacobian of all parameters.
+#![allow(non_snake_case)]
+
+use super::gauss_newton::scaled_lstsq;
+use super::{identify, IdentifyError, Options, Problem};
+use crate::frame::assembly::member_axis;
+use crate::frame::element;
+use crate::frame::model::Model;
+use crate::frame::Structure;
+use crate::io::Reading;
+use crate::Error;
+use faer::Mat;
+use std::collections::HashMap;
+
+/// A zone length may not exceed this fraction of its branch member.
+pub const MAX_ZONE_FRACTION: f64 = 0.45;
+
+/// The joint estimate with its zone lengths.
+#[derive(Debug, Clone)]
+pub struct ZoneEstimate {
+    /// `<joint>.<spring>` for the springs, then `<joint>.zone<branch>`.
+    pub names: Vec<String>,
+    pub values: Vec<f64>,
+    /// Eq. 10 standard deviations (None for a zone length at a bound, where it does not apply).
+    pub std: Vec<Option<f64>>,
+    pub correlation: Mat<f64>,
+    pub chi2: f64,
+    pub dof: usize,
+    pub iterations: usize,
+    pub converged: bool,
+    pub condition: f64,
+    pub notes: Vec<String>,
+    /// The model with k̂ and ℓ̂ written in.
+    pub model: Model,
+}
+
+/// (joint index, branch position, element id, member length) of every identified zone length.
+fn zone_layout(m: &Model) -> Vec<(usize, usize, u64, f64)> {
+    let xyz: HashMap<u64, [f64; 3]> = m.nodes.iter().map(|n| (n.id, n.xyz)).collect();
+    let mut out = vec![];
+    for (ji, j) in m.joints.iter().enumerate() {
+        if j.known || j.zone.is_empty() {
+            continue;
+        }
+        for (p, &b) in j.branches.iter().enumerate() {
+            let e = m.elements.iter().find(|e| e.id == b).expect("validated");
+            let (a, c) = (xyz[&e.nodes[0]], xyz[&e.nodes[1]]);
+            let L = ((c[0] - a[0]).powi(2) + (c[1] - a[1]).powi(2) + (c[2] - a[2]).powi(2)).sqrt();
+            out.push((ji, p, b, L));
+        }
+    }
+    out
+}
+
+fn with_zone(m: &Model, layout: &[(usize, usize, u64, f64)], z: &[f64]) -> Model {
+    let mut m = m.clone();
+    for (&(ji, p, _, _), &l) in layout.iter().zip(z) {
+        m.joints[ji].zone[p] = l;
+    }
+    m
+}
+
+/// ∂K/∂ℓ of each zone length as global triplets.
+fn dK_dzone(s: &Structure, layout: &[(usize, usize, u64, f64)]) -> Vec<Vec<(usize, usize, f64)>> {
+    let xyz: HashMap<u64, [f64; 3]> = s.model.nodes.iter().map(|n| (n.id, n.xyz)).collect();
+    layout
+        .iter()
+        .map(|&(ji, _, b, _)| {
+            let node = s.model.joints[ji].node;
+            let ed = s.elements.iter().find(|e| e.id == b).expect("assembled");
+            let spec = s.model.elements.iter().find(|e| e.id == b).expect("in the model");
+            let sec = s
+                .model
+                .sections
+                .iter()
+                .find(|x| x.id == spec.section)
+                .expect("validated");
+            let end = if ed.nodes[0] == node { 0 } else { 1 };
+            let u = member_axis(&xyz, spec, node);
+            let K_g = element::k_global(&ed.k_local, &ed.lam);
+            // The flexible length is L − ℓ: dk/dℓ = −dk/dL.
+            let mut dk = element::k_local_dL(sec, ed.L);
+            dk.iter_mut().flatten().for_each(|v| *v = -*v);
+            let dK_g = element::k_global(&dk, &ed.lam);
+            let dKe = element::rigid_link_dl(&K_g, &dK_g, &ed.offsets, end, u);
+            let mut t = vec![];
+            for (row, &gi) in dKe.iter().zip(&ed.dofs) {
+                for (&v, &gj) in row.iter().zip(&ed.dofs) {
+                    if v != 0.0 {
+                        t.push((gi, gj, v));
+                    }
+                }
+            }
+            t
+        })
+        .collect()
+}
+
+/// One evaluation at (k, ℓ): whitened residual and, on request, the whitened Jacobian
+/// [∂h/∂k, ∂h/∂ℓ] and the spring scales.
+struct Point {
+    r: Mat<f64>,
+    J: Option<Mat<f64>>,
+    scales: Vec<f64>,
+    chi2: f64,
+}
+
+fn evaluate(
+    m: &Model,
+    layout: &[(usize, usize, u64, f64)],
+    readings: &[Reading],
+    V: &Option<Mat<f64>>,
+    k: &[f64],
+    with_jacobian: bool,
+) -> Result<Point, Error> {
+    let s = Structure::build(m)?;
+    let problem = Problem::new(&s, readings, V.clone())?;
+    let (h, Jk) = problem.response_and_jacobian(k, with_jacobian)?;
+    let r = problem.whitened_residual(&h);
+    let chi2 = r.squared_norm_l2();
+    let scales = problem.scales(k);
+    let J = match Jk {
+        None => None,
+        Some(Jk) => {
+            let params = problem.split(k);
+            let U = crate::analysis::solve(&s, &params)?.U;
+            let dU = crate::analysis::sensitivities(&s, &params, &U, &dK_dzone(&s, layout))?;
+            let n = problem.n_readings();
+            let mut Jz = Mat::<f64>::zeros(n, layout.len());
+            for (i, rd) in problem.readings.iter().enumerate() {
+                let g = s.dof_of("reading", &rd.label)?;
+                let c = problem.cases[problem.index[i].0];
+                for (q, d) in dU.iter().enumerate() {
+                    Jz[(i, q)] = d[(g, c)];
+                }
+            }
+            let (Jkw, Jzw) = (problem.whiten(Jk), problem.whiten(Jz));
+            let p = Jkw.ncols();
+            Some(Mat::from_fn(n, p + layout.len(), |i, j| {
+                if j < p {
+                    Jkw[(i, j)]
+                } else {
+                    Jzw[(i, j - p)]
+                }
+            }))
+        }
+    };
+    Ok(Point { r, J, scales, chi2 })
+}
+
+/// Identify springs and zone lengths of every joint with a `zone` (not `known`), starting at
+/// the model's parameters and zones.
+pub fn identify_zone(
+    model: &Model,
+    readings: &[Reading],
+    V: Option<Mat<f64>>,
+    opts: &Options,
+) -> Result<ZoneEstimate, Error> {
+    let layout = zone_layout(model);
+    if layout.is_empty() {
+        return Err(IdentifyError::NoZone.into());
+    }
+    let s0 = Structure::build(model)?;
+    let p0 = Problem::new(&s0, readings, V.clone())?;
+    let start = identify(&p0, &s0.nominal_parameters(), opts)?;
+    let names_k = start.names.clone();
+    let nk = start.values.len();
+    let mut k = start.values.clone();
+    let mut z: Vec<f64> = layout.iter().map(|&(ji, p, _, _)| model.joints[ji].zone[p]).collect();
+    let hi: Vec<f64> = layout.iter().map(|l| MAX_ZONE_FRACTION * l.3).collect();
+    let mut m = with_zone(model, &layout, &z);
+    let mut cur = evaluate(&m, &layout, readings, &V, &k, true)?;
+    let (mut converged, mut iterations) = (false, 0);
+    let mut notes = start.notes.clone();
+    while iterations < opts.max_iterations {
+        iterations += 1;
+        let J = cur.J.as_ref().expect("requested");
+        let mut scale = cur.scales.clone();
+        scale.extend(layout.iter().zip(&z).map(|(l, &zl)| zl.max(0.01 * l.3)));
+        let d = scaled_lstsq(J, &cur.r, &scale);
+        let mut t = 1.0;
+        let mut accepted = None;
+        for _ in 0..30 {
+            let kt: Vec<f64> = (0..nk).map(|i| k[i] + t * d[i]).collect();
+            let zt: Vec<f64> = (0..z.len()).map(|q| (z[q] + t * d[nk + q]).clamp(0.0, hi[q])).collect();
+            let mt = with_zone(model, &layout, &zt);
+            if let Ok(p) = evaluate(&mt, &layout, readings, &V, &kt, false) {
+                if p.chi2.is_finite() && p.chi2 <= cur.chi2 * (1.0 + 1e-12) {
+                    accepted = Some((kt, zt, mt, p.chi2));
+                    break;
+                }
+            }
+            t *= 0.5;
+        }
+        let Some((kt, zt, mt, chi2)) = accepted else {
+            notes.push(format!(
+                "iteration {iterations}: no step lowers chi2; stopped without convergence"
+            ));
+            break;
+        };
+        let step = (0..nk)
+            .map(|i| (kt[i] - k[i]).abs() / scale[i])
+            .chain((0..z.len()).map(|q| (zt[q] - z[q]).abs() / scale[nk + q]))
+            .fold(0.0, f64::max);
+        let drop = cur.chi2 - chi2;
+        (k, z, m) = (kt, zt, mt);
+        cur = evaluate(&m, &layout, readings, &V, &k, true)?;
+        crate::error::finite_or_overflow(|| format!("chi-square at iteration {iterations}"), cur.chi2)?;
+        if step < opts.step_tol || drop <= 1e-12 * cur.chi2.max(1.0) {
+            converged = true;
+            break;
+        }
+    }
+    let (std, correlation, condition) = covariance(cur.J.as_ref().expect("requested"), &cur.scales, &layout, &z);
+    let at_bound: Vec<usize> = (0..z.len()).filter(|&q| z[q] <= 0.0 || z[q] >= hi[q]).collect();
+    let mut std = std;
+    for &q in &at_bound {
+        std[nk + q] = None;
+        notes.push(format!(
+            "zone of branch {} at its bound ({} m): its std is not an interior-point std",
+            layout[q].2, z[q]
+        ));
+    }
+    let mut names = names_k;
+    names.extend(
+        layout
+            .iter()
+            .map(|&(ji, _, b, _)| format!("{}.zone{b}", model.joints[ji].id)),
+    );
+    let mut fitted = m;
+    let s = Structure::build(&fitted)?;
+    let problem = Problem::new(&s, readings, V)?;
+    for (ji, kv) in problem.split(&k).into_iter().enumerate() {
+        if !fitted.joints[ji].known {
+            fitted.joints[ji].parameters = kv;
+        }
+    }
+    let mut values = k;
+    values.extend(&z);
+    let dof = readings.len().saturating_sub(values.len());
+    Ok(ZoneEstimate {
+        names,
+        values,
+        std,
+        correlation,
+        chi2: cur.chi2,
+        dof,
+        iterations,
+        converged,
+        condition,
+        notes,
+        model: fitted,
+    })
+}
+
+/// Eq. 10 for all parameters from the thin SVD of the whitened Jacobian scaled by its
+/// parameter scales: V_b = S W Σ⁻² Wᵀ S. Returns std, correlation, condition σ_max/σ_min.
+fn covariance(
+    J: &Mat<f64>,
+    kscales: &[f64],
+    layout: &[(usize, usize, u64, f64)],
+    z: &[f64],
+) -> (Vec<Option<f64>>, Mat<f64>, f64) {
+    let mut scale = kscales.to_vec();
+    scale.extend(layout.iter().zip(z).map(|(l, &zl)| zl.max(0.01 * l.3)));
+    let p = scale.len();
+    let Js = Mat::<f64>::from_fn(J.nrows(), p, |i, j| J[(i, j)] * scale[j]);
+    let svd = Js.thin_svd().expect("a finite Jacobian has an SVD");
+    let (W, sig) = (svd.V(), svd.S().column_vector());
+    let smax = (0..p).map(|i| sig[i]).fold(0.0, f64::max);
+    let smin = (0..p).map(|i| sig[i]).fold(f64::INFINITY, f64::min);
+    let Vb = Mat::<f64>::from_fn(p, p, |a, b| {
+        scale[a]
+            * scale[b]
+            * (0..p)
+                .filter(|&i| sig[i] > 0.0)
+                .map(|i| W[(a, i)] * W[(b, i)] / (sig[i] * sig[i]))
+                .sum::<f64>()
+    });
+    let std: Vec<Option<f64>> = (0..p)
+        .map(|a| Some(Vb[(a, a)].sqrt()).filter(|v| v.is_finite()))
+        .collect();
+    let corr = Mat::<f64>::from_fn(p, p, |a, b| Vb[(a, b)] / (Vb[(a, a)] * Vb[(b, b)]).sqrt());
+    (std, corr, smax / smin)
+}

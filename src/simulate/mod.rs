@@ -1,0 +1,408 @@
+//! Simulated measurements (paper section V): exact FE responses at a sensor set,
+//! contaminated with seeded Gaussian noise whose standard deviation is a fraction of each
+//! reading (section VI-A: "the standard deviations of the errors are 5% of the respective
+//! translations or rotations"); optional systematic force bias (true loads = nominal ×
+//! factor, Fig. 5), the reference-point scheme for rotations, averaged branch-end rotations
+//! (section V's third error source, [`averaging`]) and the load layouts of section VI
+//! ([`loads`]).
+#![allow(non_snake_case)]
+
+pub mod averaging;
+pub mod loads;
+
+pub use averaging::Averaging;
+pub use loads::{joint_load_cases, Layout};
+
+use crate::analysis::solve;
+use crate::frame::{DofLabel, Structure};
+use crate::io::Reading;
+use crate::Error;
+use faer::Mat;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// Why a simulation (or a load layout) cannot be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimulateError {
+    #[error("{name} = {value}: {why}")]
+    BadOption {
+        name: &'static str,
+        value: f64,
+        why: &'static str,
+    },
+    #[error("asked for {asked} load cases, the model has {have}")]
+    TooManyCases { asked: usize, have: usize },
+    #[error(
+        "{reading}: its sigma would be 0 (relative noise of an exact value of 0); give an absolute \
+         floor (floor=(translation, rotation), --floor) or absolute noise, or drop the sensor"
+    )]
+    ZeroSigma { reading: String },
+    #[error("unknown load layout '{name}' (expected one of at_joint, away, both)")]
+    UnknownLayout { name: String },
+    #[error("no joint '{joint}' in the model")]
+    UnknownJoint { joint: String },
+    #[error("joint '{joint}': branch element {element} is not in the model")]
+    UnknownBranch { joint: String, element: u64 },
+    #[error("averaged rotations along element {element}: {why}")]
+    Averaging { element: u64, why: String },
+}
+
+/// How readings are simulated. σ of a reading y is `relative`·|y| (the paper's model), or
+/// `absolute`, raised to `floor` when one is given; with `relative` = 0 the readings are
+/// exact and carry σ = `weight_relative`·|y| (raised to `floor`) for the weighting.
+#[derive(Debug, Clone)]
+pub struct SimulateOptions {
+    /// Relative standard deviation of the noise (paper: 0.05); 0 = exact readings.
+    pub relative: f64,
+    /// Absolute standard deviation for every reading (overrides `relative`).
+    pub absolute: Option<f64>,
+    /// Optional absolute floor on σ: [translations (m), rotations (rad)]. None: the paper's
+    /// purely relative σ, and a reading whose σ would be 0 is an error.
+    pub floor: Option<[f64; 2]>,
+    /// Relative σ written for the weighting when `relative` = 0 (exact readings).
+    pub weight_relative: f64,
+    pub seed: u64,
+    /// True loads = nominal × bias (1 = no bias; the paper uses 0.9).
+    pub bias: f64,
+    /// Reference-point scheme: per case and rotation component, the first rotation
+    /// sensor is measured absolutely and the others relative to it (V_m non-diagonal).
+    /// On by default, as in the paper: without it the rigid-body rotation of the joint
+    /// swamps the relative rotations that carry the information.
+    pub reference: bool,
+    /// Use only the first `cases` load cases (all when None).
+    pub cases: Option<usize>,
+    /// Branch-end rotations read as the average of several stations (section V).
+    pub averaging: Option<Averaging>,
+}
+
+impl Default for SimulateOptions {
+    fn default() -> Self {
+        SimulateOptions {
+            relative: 0.05,
+            absolute: None,
+            floor: None,
+            weight_relative: 0.05,
+            seed: 0,
+            bias: 1.0,
+            reference: true,
+            cases: None,
+            averaging: None,
+        }
+    }
+}
+
+impl SimulateOptions {
+    /// Every option in range, else a [`SimulateError::BadOption`] naming it.
+    pub fn validate(&self) -> Result<(), SimulateError> {
+        let bad = |name, value, why| Err(SimulateError::BadOption { name, value, why });
+        if !(self.relative.is_finite() && self.relative >= 0.0) {
+            return bad("relative noise", self.relative, "must be finite and >= 0");
+        }
+        if let Some(a) = self.absolute {
+            if !(a.is_finite() && a > 0.0) {
+                return bad("absolute noise", a, "must be finite and > 0");
+            }
+        }
+        if let Some(f) = self.floor {
+            for (name, v) in [("translation floor", f[0]), ("rotation floor", f[1])] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return bad(name, v, "must be finite and >= 0");
+                }
+            }
+        }
+        if !(self.weight_relative.is_finite() && self.weight_relative > 0.0) {
+            return bad("weight_relative", self.weight_relative, "must be finite and > 0");
+        }
+        if !(self.bias.is_finite() && self.bias > 0.0) {
+            return bad("force bias", self.bias, "must be finite and > 0");
+        }
+        if let Some(a) = &self.averaging {
+            a.validate()?;
+        }
+        Ok(())
+    }
+
+    /// σ of one reading of noise-free value `v`, averaged over `n` stations.
+    fn sigma(&self, v: f64, rotation: bool, n: usize) -> f64 {
+        let rel = if self.relative > 0.0 {
+            self.relative
+        } else {
+            self.weight_relative
+        };
+        let base = self.absolute.unwrap_or(rel * v.abs());
+        let base = self.floor.map_or(base, |f| base.max(f[rotation as usize]));
+        base / (n as f64).sqrt()
+    }
+
+    /// Whether noise is drawn (false: exact readings).
+    fn noisy(&self) -> bool {
+        self.absolute.is_some() || self.relative > 0.0
+    }
+}
+
+/// Simulated readings with their covariance V_m and the exact (noise-free) values.
+#[derive(Debug, Clone)]
+pub struct Simulated {
+    pub readings: Vec<Reading>,
+    pub V_m: Mat<f64>,
+    /// The noise-free readings (with averaging: the noise-free average of the stations).
+    pub exact: Vec<f64>,
+}
+
+/// Simulated readings of `sensors` under the model's load cases (section V).
+pub fn simulate(
+    s: &Structure,
+    params: &[Vec<f64>],
+    sensors: &[DofLabel],
+    opts: &SimulateOptions,
+) -> Result<Simulated, Error> {
+    opts.validate()?;
+    let ncase = opts.cases.unwrap_or(s.n_cases());
+    if ncase == 0 || ncase > s.n_cases() {
+        return Err(SimulateError::TooManyCases {
+            asked: ncase,
+            have: s.n_cases(),
+        }
+        .into());
+    }
+    let all: Vec<usize> = sensors
+        .iter()
+        .map(|l| s.dof_of("sensor", l))
+        .collect::<Result<_, _>>()?;
+    // Labels tied into one DOF by rigid joint springs measure the same thing: keep the first.
+    let mut seen = std::collections::HashSet::new();
+    let keep: Vec<usize> = (0..all.len()).filter(|&i| seen.insert(all[i])).collect();
+    let sensors: Vec<DofLabel> = keep.iter().map(|&i| sensors[i]).collect();
+    let dofs: Vec<usize> = keep.iter().map(|&i| all[i]).collect();
+    let U = solve(s, params)?.U;
+    let is_branch_end = |l: &DofLabel| l.branch.is_some() && l.dof.is_rotation();
+    let mut exact = vec![];
+    let mut meta = vec![];
+    let mut stations = vec![];
+    for c in 0..ncase {
+        for (l, &g) in sensors.iter().zip(&dofs) {
+            let (v, n) = match &opts.averaging {
+                Some(a) if is_branch_end(l) => (averaging::averaged_rotation(s, &U, c, l, a)?, a.points),
+                _ => (U[(g, c)], 1),
+            };
+            exact.push(opts.bias * v);
+            meta.push((c, *l));
+            stations.push(n);
+        }
+    }
+    let what = |i: usize| {
+        format!(
+            "simulated reading {i} ({}, case '{}')",
+            meta[i].1, s.case_names[meta[i].0]
+        )
+    };
+    let sig = |i: usize, v: f64| -> Result<f64, Error> {
+        let sd = opts.sigma(v, meta[i].1.dof.is_rotation(), stations[i]);
+        crate::error::finite_or_overflow(|| format!("{}: sigma", what(i)), sd)?;
+        if sd > 0.0 {
+            Ok(sd)
+        } else {
+            Err(SimulateError::ZeroSigma { reading: what(i) }.into())
+        }
+    };
+    let draw = if opts.noisy() { 1.0 } else { 0.0 };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
+    let mut z = || -> f64 { draw * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng) };
+    let n = exact.len();
+    let mut value = vec![0.0; n];
+    let mut V = Mat::<f64>::zeros(n, n);
+    let mut done = vec![false; n];
+    if opts.reference {
+        for c in 0..ncase {
+            for comp in [3usize, 4, 5] {
+                let group: Vec<usize> = (0..n)
+                    .filter(|&i| meta[i].0 == c && meta[i].1.dof.index() == comp)
+                    .collect();
+                let Some(&r) = group.first() else { continue };
+                let sr = sig(r, exact[r])?;
+                let ref_meas = exact[r] + sr * z();
+                for &i in &group {
+                    done[i] = true;
+                    for &j in &group {
+                        V[(i, j)] = sr * sr;
+                    }
+                    if i == r {
+                        value[i] = ref_meas;
+                    } else {
+                        let rel = exact[i] - exact[r];
+                        let si = sig(i, rel)?;
+                        value[i] = ref_meas + rel + si * z();
+                        V[(i, i)] += si * si;
+                    }
+                }
+            }
+        }
+    }
+    for i in 0..n {
+        if !done[i] {
+            let si = sig(i, exact[i])?;
+            value[i] = exact[i] + si * z();
+            V[(i, i)] = si * si;
+        }
+    }
+    for i in 0..n {
+        crate::error::finite_or_overflow(|| format!("{}: exact value", what(i)), exact[i])?;
+        crate::error::finite_or_overflow(|| format!("{}: noisy value", what(i)), value[i])?;
+        for j in 0..n {
+            crate::error::finite_or_overflow(|| format!("{}: covariance V_m[{i}][{j}]", what(i)), V[(i, j)])?;
+        }
+    }
+    let readings = (0..n)
+        .map(|i| Reading {
+            case: s.case_names[meta[i].0].clone(),
+            label: meta[i].1,
+            value: value[i],
+            sigma: Some(V[(i, i)].sqrt()),
+        })
+        .collect();
+    Ok(Simulated {
+        readings,
+        V_m: V,
+        exact,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube(zero_case: bool) -> Structure {
+        let mut m = crate::examples::cube::cube();
+        m.load_cases.truncate(3);
+        if zero_case {
+            for l in &mut m.load_cases[1].loads {
+                l.value = 0.0;
+            }
+        }
+        Structure::build(&m).unwrap()
+    }
+
+    fn joint_sensors(s: &Structure) -> Vec<DofLabel> {
+        s.sensor_set("joint").unwrap()
+    }
+
+    #[test]
+    fn relative_noise_has_the_papers_sigma_and_exact_readings_weight_at_five_percent() {
+        let s = cube(false);
+        let sens = joint_sensors(&s);
+        let p = s.nominal_parameters();
+        let opts = SimulateOptions {
+            reference: false,
+            ..Default::default()
+        };
+        let sim = simulate(&s, &p, &sens, &opts).unwrap();
+        for (r, e) in sim.readings.iter().zip(&sim.exact) {
+            let sd = r.sigma.unwrap();
+            assert!((sd - 0.05 * e.abs()).abs() <= 1e-15 * e.abs(), "{sd} vs {e}");
+        }
+        let exact = SimulateOptions {
+            relative: 0.0,
+            ..opts.clone()
+        };
+        let sim0 = simulate(&s, &p, &sens, &exact).unwrap();
+        for ((r, e), r5) in sim0.readings.iter().zip(&sim0.exact).zip(&sim.readings) {
+            assert_eq!(r.value, *e);
+            assert_eq!(r.sigma, r5.sigma);
+        }
+    }
+
+    #[test]
+    fn a_zero_reading_without_a_floor_is_named_and_a_floor_rescues_it() {
+        let s = cube(true);
+        let sens = joint_sensors(&s);
+        let p = s.nominal_parameters();
+        let e = simulate(&s, &p, &sens, &SimulateOptions::default()).unwrap_err();
+        match e {
+            Error::Simulate(SimulateError::ZeroSigma { reading }) => assert!(reading.contains("case02"), "{reading}"),
+            other => panic!("expected ZeroSigma, got {other:?}"),
+        }
+        let floored = SimulateOptions {
+            floor: Some([1e-9, 1e-9]),
+            ..Default::default()
+        };
+        let sim = simulate(&s, &p, &sens, &floored).unwrap();
+        let zero: Vec<_> = sim.readings.iter().filter(|r| r.case == "case02").collect();
+        assert!(zero.iter().all(|r| r.sigma.unwrap() >= 1e-9));
+        let bad = SimulateOptions {
+            floor: Some([-1.0, 0.0]),
+            ..Default::default()
+        };
+        assert!(matches!(
+            simulate(&s, &p, &sens, &bad),
+            Err(Error::Simulate(SimulateError::BadOption {
+                name: "translation floor",
+                ..
+            }))
+        ));
+    }
+
+    #[test]
+    fn averaging_divides_the_noise_by_the_root_of_the_stations_and_moves_the_mean() {
+        let s = cube(false);
+        let sens: Vec<DofLabel> = joint_sensors(&s).into_iter().filter(|l| l.branch.is_some()).collect();
+        let p = s.nominal_parameters();
+        let base = SimulateOptions {
+            reference: false,
+            ..Default::default()
+        };
+        let one = simulate(&s, &p, &sens, &base).unwrap();
+        let avg = Averaging {
+            points: 4,
+            spacing: 0.01,
+        };
+        let four = simulate(
+            &s,
+            &p,
+            &sens,
+            &SimulateOptions {
+                averaging: Some(avg),
+                ..base.clone()
+            },
+        )
+        .unwrap();
+        // One station is the branch end itself.
+        let same = simulate(
+            &s,
+            &p,
+            &sens,
+            &SimulateOptions {
+                averaging: Some(Averaging {
+                    points: 1,
+                    spacing: 0.01,
+                }),
+                ..base
+            },
+        )
+        .unwrap();
+        assert_eq!(same.exact, one.exact);
+        let mut moved = 0;
+        for ((a, b), r) in one.exact.iter().zip(&four.exact).zip(&four.readings) {
+            assert!((r.sigma.unwrap() - 0.05 * b.abs() / 2.0).abs() <= 1e-15 * b.abs());
+            moved += ((a - b).abs() > 1e-6 * a.abs()) as usize;
+        }
+        assert!(
+            moved > sens.len(),
+            "the stations' mean differs from the branch-end rotation"
+        );
+        let far = Averaging {
+            points: 30,
+            spacing: 0.01,
+        };
+        let e = simulate(
+            &s,
+            &p,
+            &sens,
+            &SimulateOptions {
+                averaging: Some(far),
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(e, Error::Simulate(SimulateError::Averaging { .. })), "{e:?}");
+    }
+}
