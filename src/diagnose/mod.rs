@@ -452,10 +452,7 @@ pub fn diagnose(
     let p = base.est.values.len();
 
     // 1. Detection.
-    let (_, J) = base.problem.response_and_jacobian(&base.est.values, true)?;
-    let sc = base.problem.scales(&base.est.values);
-    let Jw0 = base.problem.whiten(J.expect("jacobian"));
-    let Jw = Mat::<f64>::from_fn(n, p, |i, j| Jw0[(i, j)] * sc[j]);
+    let (_, Jw, sc) = crate::identify::covariance::whitened_scaled_jacobian(&base.problem, &base.est.values)?;
     let Q = score::projector_basis(&Jw);
     let r = Mat::<f64>::from_fn(n, 1, |i, _| base.est.residuals[i]);
     let chi2 = base.est.chi2;

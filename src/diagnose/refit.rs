@@ -113,10 +113,7 @@ impl Setup<'_> {
         let s = Structure::build(&m)?;
         let prob = Problem::new(&s, &rd, self.V.cloned())?;
         let est = identify(&prob, &s.nominal_parameters(), &Options::default())?;
-        let (_, J) = prob.response_and_jacobian(&est.values, true)?;
-        let sc = prob.scales(&est.values);
-        let Jw = prob.whiten(J.expect("requested"));
-        let Jk = Mat::<f64>::from_fn(Jw.nrows(), Jw.ncols(), |i, j| Jw[(i, j)] * sc[j]);
+        let (_, Jk, _) = crate::identify::covariance::whitened_scaled_jacobian(&prob, &est.values)?;
         for (j, kv) in m.joints.iter_mut().zip(prob.split(&est.values)) {
             j.parameters = kv;
         }

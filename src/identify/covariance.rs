@@ -83,11 +83,24 @@ struct Whitened {
     h: Vec<f64>,
 }
 
-fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
+/// Columns of `M` multiplied by `scale` (M D, D = diag(scale)).
+pub(crate) fn scale_columns(M: &Mat<f64>, scale: &[f64]) -> Mat<f64> {
+    Mat::<f64>::from_fn(M.nrows(), M.ncols(), |i, j| M[(i, j)] * scale[j])
+}
+
+/// The model response h(k), the whitened, scaled Jacobian J_s = L⁻¹ (∂h/∂k) D and the scales
+/// D = diag([`Problem::scales`]): the one place J is whitened and scaled (the covariance and
+/// identifiability check here, the diagnosis baseline and its refits all use it).
+pub fn whitened_scaled_jacobian(problem: &Problem<'_>, k: &[f64]) -> Result<(Vec<f64>, Mat<f64>, Vec<f64>), Error> {
     let (h, J) = problem.response_and_jacobian(k, true)?;
     let Jw = problem.whiten(J.expect("requested"));
     let sc = problem.scales(k);
-    let Js = Mat::<f64>::from_fn(Jw.nrows(), k.len(), |i, j| Jw[(i, j)] * sc[j]);
+    let Js = scale_columns(&Jw, &sc);
+    Ok((h, Js, sc))
+}
+
+fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
+    let (h, Js, _) = whitened_scaled_jacobian(problem, k)?;
     let svd = Js.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
         combination: "(singular value decomposition of the Jacobian failed)".into(),
         ratio: 0.0,

@@ -12,10 +12,13 @@ use faer::Mat;
 
 /// Weighted least-squares solve of Jw Δ = r with columns scaled by `scale`.
 pub(crate) fn scaled_lstsq(Jw: &Mat<f64>, r: &Mat<f64>, scale: &[f64]) -> Vec<f64> {
-    let p = Jw.ncols();
-    let Js = Mat::<f64>::from_fn(Jw.nrows(), p, |i, j| Jw[(i, j)] * scale[j]);
+    prescaled_lstsq(&super::covariance::scale_columns(Jw, scale), r, scale)
+}
+
+/// The same with the columns already scaled (`Js` = Jw D).
+fn prescaled_lstsq(Js: &Mat<f64>, r: &Mat<f64>, scale: &[f64]) -> Vec<f64> {
     let z = Js.col_piv_qr().solve_lstsq(r);
-    (0..p).map(|j| z[(j, 0)] * scale[j]).collect()
+    (0..Js.ncols()).map(|j| z[(j, 0)] * scale[j]).collect()
 }
 
 pub(crate) fn objective(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> {
@@ -69,11 +72,9 @@ pub(crate) fn damped_update(
 
 /// One Gauss-Newton iteration from `k`.
 pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRecord, Error> {
-    let (h, J) = problem.response_and_jacobian(k, true)?;
+    let (h, Js, scale) = super::covariance::whitened_scaled_jacobian(problem, k)?;
     let r = problem.whitened_residual(&h);
-    let Jw = problem.whiten(J.expect("requested"));
-    let scale = problem.scales(k);
-    let dk = scaled_lstsq(&Jw, &r, &scale);
+    let dk = prescaled_lstsq(&Js, &r, &scale);
     let target: Vec<f64> = k.iter().zip(&dk).map(|(a, d)| a + d).collect();
     damped_update(problem, k, &target, r.squared_norm_l2(), "newton", iteration)
 }
