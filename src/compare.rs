@@ -13,7 +13,6 @@ use crate::error::{all_finite, finite_or_overflow, NumericalError};
 use crate::frame::Structure;
 use crate::linalg::{dense_llt, dense_llt_checked};
 use crate::Error;
-use faer::linalg::solvers::Solve;
 use faer::{Mat, MatRef, Side};
 use serde::Serialize;
 
@@ -81,12 +80,27 @@ fn check_symmetric(which: &'static str, K: MatRef<'_, f64>, n: usize) -> Result<
     Ok(())
 }
 
-/// Flexibility C = K⁻¹ by factor-and-solve.
-fn flexibility(which: &'static str, K: MatRef<'_, f64>) -> Result<Mat<f64>, CompareError> {
+/// Flexibility C = K⁻¹ from the Cholesky factor K = L Lᵀ, with the factor's inverse L⁻¹.
+///
+/// Eq. (12) needs the flexibility itself: the MDSE load is the top eigenvector of the
+/// difference C_complex − C_simple, which no solve with a single load gives. It is formed as
+/// C = L⁻ᵀ L⁻¹ = (L⁻¹)ᵀ (L⁻¹) from one triangular inverse (not by solving K against the
+/// identity), so it is symmetric and positive semidefinite by construction, as a Gram
+/// matrix, with no symmetrization. L⁻¹ is returned too: the energies ½ FᵀK⁻¹F = ½ ‖L⁻¹F‖²
+/// are taken from it, not from C.
+fn flexibility(which: &'static str, K: MatRef<'_, f64>) -> Result<(Mat<f64>, Mat<f64>), CompareError> {
     let n = K.nrows();
     let llt = dense_llt(K).map_err(|e| CompareError::NotPositiveDefinite { which, pivot: e.index })?;
-    let C = llt.solve(Mat::<f64>::identity(n, n).as_ref());
-    Ok(Mat::from_fn(n, n, |i, j| 0.5 * (C[(i, j)] + C[(j, i)])))
+    let mut Linv = Mat::<f64>::zeros(n, n);
+    faer::linalg::triangular_inverse::invert_lower_triangular(Linv.as_mut(), llt.L(), faer::Par::Seq);
+    let C = Linv.transpose() * &Linv;
+    Ok((C, Linv))
+}
+
+/// ½ ‖L⁻¹ f‖² = ½ fᵀ K⁻¹ f for K = L Lᵀ.
+fn energy_from_factor_inverse(Linv: &Mat<f64>, load: &[f64]) -> f64 {
+    let f = Mat::<f64>::from_fn(load.len(), 1, |i, _| load[i]);
+    0.5 * (Linv * &f).squared_norm_l2()
 }
 
 /// MDSE on two stiffness matrices of the same DOFs.
@@ -97,8 +111,8 @@ pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mds
     }
     check_symmetric("complex stiffness", K_complex, n)?;
     check_symmetric("simple stiffness", K_simple, n)?;
-    let Cc = flexibility("complex stiffness", K_complex)?;
-    let Cs = flexibility("simple stiffness", K_simple)?;
+    let (Cc, Lc) = flexibility("complex stiffness", K_complex)?;
+    let (Cs, Ls) = flexibility("simple stiffness", K_simple)?;
     for (which, C) in [("complex", &Cc), ("simple", &Cs)] {
         for j in 0..n {
             for i in 0..n {
@@ -106,7 +120,20 @@ pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mds
             }
         }
     }
-    mdse_flexibility(&Cc, &Cs)
+    let (load, eigenvalue, dominant) = mdse_load(&Cc, &Cs)?;
+    Ok(Mdse {
+        energy_complex: finite_or_overflow(
+            || "energy of the complex model under the MDSE load".into(),
+            energy_from_factor_inverse(&Lc, &load),
+        )?,
+        energy_simple: finite_or_overflow(
+            || "energy of the simple model under the MDSE load".into(),
+            energy_from_factor_inverse(&Ls, &load),
+        )?,
+        load,
+        eigenvalue,
+        dominant,
+    })
 }
 
 /// MDSE on two flexibility matrices (symmetric, finite, same size; positive definite in
@@ -118,6 +145,26 @@ pub fn mdse_flexibility(Cc: &Mat<f64>, Cs: &Mat<f64>) -> Result<Mdse, Error> {
     }
     check_symmetric("complex flexibility", Cc.as_ref(), n)?;
     check_symmetric("simple flexibility", Cs.as_ref(), n)?;
+    let (load, eigenvalue, dominant) = mdse_load(Cc, Cs)?;
+    Ok(Mdse {
+        energy_complex: finite_or_overflow(
+            || "energy of the complex model under the MDSE load".into(),
+            energy(Cc, &load),
+        )?,
+        energy_simple: finite_or_overflow(
+            || "energy of the simple model under the MDSE load".into(),
+            energy(Cs, &load),
+        )?,
+        load,
+        eigenvalue,
+        dominant,
+    })
+}
+
+/// The MDSE load (unit norm, largest component positive), the largest eigenvalue of
+/// C_complex − C_simple and the load's dominant component.
+fn mdse_load(Cc: &Mat<f64>, Cs: &Mat<f64>) -> Result<(Vec<f64>, f64, usize), Error> {
+    let n = Cc.nrows();
     let D = Cc - Cs;
     for j in 0..n {
         for i in 0..n {
@@ -135,16 +182,8 @@ pub fn mdse_flexibility(Cc: &Mat<f64>, Cs: &Mat<f64>) -> Result<Mdse, Error> {
     let dominant = (0..n).max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs())).unwrap_or(0);
     let sign = if v[dominant] < 0.0 { -1.0 } else { 1.0 };
     let load: Vec<f64> = (0..n).map(|i| sign * v[i]).collect();
-    let f = Mat::<f64>::from_fn(n, 1, |i, _| load[i]);
     all_finite("MDSE load", &load)?;
-    let e = |C: &Mat<f64>| 0.5 * (f.transpose() * C * &f)[(0, 0)];
-    Ok(Mdse {
-        load,
-        eigenvalue: lam,
-        energy_complex: finite_or_overflow(|| "energy of the complex model under the MDSE load".into(), e(Cc))?,
-        energy_simple: finite_or_overflow(|| "energy of the simple model under the MDSE load".into(), e(Cs))?,
-        dominant,
-    })
+    Ok((load, lam, dominant))
 }
 
 /// Energy ½ Fᵀ C F of a load under a flexibility.
@@ -172,14 +211,16 @@ pub fn assembly_flexibility(s: &Structure, loaded: &[usize], params: Option<&[Ve
         .iter()
         .map(|g| c.retained.iter().position(|r| r == g).expect("retained"))
         .collect();
-    let mut E = Mat::<f64>::zeros(c.n_retained(), loaded.len());
+    // The flexibility at the loaded DOFs is the object of Eq. (12) (the MDSE load is an
+    // eigenvector of its difference), so it is formed, from the factor K = L Lᵀ:
+    // C = Eᵀ K⁻¹ E = YᵀY with Y = L⁻¹ E (E the unit columns of the loaded DOFs), one forward
+    // triangular solve instead of a full solve, and symmetric by construction.
+    let mut Y = Mat::<f64>::zeros(c.n_retained(), loaded.len());
     for (j, &p) in pos.iter().enumerate() {
-        E[(p, j)] = 1.0;
+        Y[(p, j)] = 1.0;
     }
-    let X = llt.solve(E.as_ref());
-    Ok(Mat::from_fn(loaded.len(), loaded.len(), |i, j| {
-        0.5 * (X[(pos[i], j)] + X[(pos[j], i)])
-    }))
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(llt.L(), Y.as_mut(), faer::Par::Seq);
+    Ok(Y.transpose() * &Y)
 }
 
 #[cfg(test)]
@@ -199,12 +240,21 @@ mod tests {
 
     #[test]
     fn extreme_matrices_are_named_errors_not_panics() {
-        let big = Mat::<f64>::from_fn(3, 3, |i, j| if i == j { 1e308 } else { 0.0 });
-        let tiny = Mat::<f64>::from_fn(3, 3, |i, j| if i == j { 1e-308 } else { 0.0 });
-        let e = mdse(big.as_ref(), tiny.as_ref()).unwrap_err();
-        assert!(matches!(e, Error::Numerical(_)), "{e}");
-        let e = mdse(tiny.as_ref(), big.as_ref()).unwrap_err();
-        assert!(matches!(e, Error::Numerical(_)), "{e}");
+        let diag = |d: f64| Mat::<f64>::from_fn(3, 3, |i, j| if i == j { d } else { 0.0 });
+        // K = 1e308 I and 1e-308 I: flexibilities 1e-308 I and 1e308 I are representable, and
+        // so is everything the comparison computes from them (closed form: λ = ±(1e308 − 1e-308)).
+        let m = mdse(diag(1e308).as_ref(), diag(1e-308).as_ref()).unwrap();
+        assert!((m.eigenvalue / -1e308 - 1.0).abs() < 1e-14, "{m:?}");
+        assert!((m.energy_simple / 0.5e308 - 1.0).abs() < 1e-14, "{m:?}");
+        let m = mdse(diag(1e-308).as_ref(), diag(1e308).as_ref()).unwrap();
+        assert!((m.eigenvalue / 1e308 - 1.0).abs() < 1e-14, "{m:?}");
+        assert!((m.energy_complex / 0.5e308 - 1.0).abs() < 1e-14, "{m:?}");
+        // K = 1e-320 I (subnormal, positive definite): its flexibility 1e320 overflows.
+        for (a, b) in [(diag(1e-320), diag(1.0)), (diag(1.0), diag(1e-320))] {
+            let e = mdse(a.as_ref(), b.as_ref()).unwrap_err();
+            assert!(matches!(e, Error::Numerical(_)), "{e}");
+            assert!(e.to_string().contains("flexibility K^-1"), "{e}");
+        }
     }
 
     #[test]

@@ -463,7 +463,9 @@ PY = [
     ("convert-n-negative", lambda: _core.convert_parameters("uncoupled", -1, np.ones(3), "coupled"), E.InputError,
      "n_branches"),
     ("convert-300", lambda: _core.convert_parameters("uncoupled", 300, np.ones(3), "coupled"), E.JointError, "300"),
-    ("mdse-huge-tiny", lambda: fj.mdse(np.eye(3) * 1e308, np.eye(3) * 1e-308), E.NumericalError, "flexibility K^-1"),
+    # (eye*1e308 vs eye*1e-308, issue 10 item 2, is representable and now answered correctly: src/compare.rs)
+    ("mdse-flexibility-overflows", lambda: fj.mdse(np.eye(3) * 1e-320, np.eye(3)), E.NumericalError,
+     "flexibility K^-1"),
     ("mdse-not-square", lambda: fj.mdse(np.ones((2, 3)), np.eye(2)), E.InputError, "complex stiffness matrix is 2x3"),
     ("mdse-asymmetric", lambda: fj.mdse(_sym(3, 0.5), np.eye(3)), E.InputError, "complex stiffness matrix is not sym"),
     ("mdse-empty", lambda: fj.mdse(np.zeros((0, 0)), np.zeros((0, 0))), E.InputError, "empty"),
