@@ -94,3 +94,7 @@ def parse_readings(text: str, source: str = "<string>") -> list[Row]:
 def write_readings(rows: Sequence[Row]) -> str:
     """Readings as CSV text (the one writer); refuses case names the reader could not read
     back and non-finite values."""
+def chi2_sf(x: float, k: int) -> float:
+    """P(chi2_k > x) (Rust ``stats::chi2_sf``)."""
+def chi2_log_sf(x: float, k: int) -> float:
+    """ln P(chi2_k > x), finite where the survival function underflows (Rust ``stats::chi2_log_sf``)."""

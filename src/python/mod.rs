@@ -893,6 +893,18 @@ fn parameter_names(kind: &str, n_branches: Bound<'_, PyAny>) -> PyResult<Vec<Str
     crate::joint::parameter_names("joint", kind_in(kind)?, n).map_err(|e| to_py(e.into()))
 }
 
+/// P(χ²_k > x) (`crate::stats::chi2_sf`), exposed for the SciPy grid test.
+#[pyfunction]
+fn chi2_sf(x: f64, k: Bound<'_, PyAny>) -> PyResult<f64> {
+    Ok(crate::stats::chi2_sf(x, usize_in(&k, "k")?))
+}
+
+/// ln P(χ²_k > x) (`crate::stats::chi2_log_sf`), exposed for the SciPy grid test.
+#[pyfunction]
+fn chi2_log_sf(x: f64, k: Bound<'_, PyAny>) -> PyResult<f64> {
+    Ok(crate::stats::chi2_log_sf(x, usize_in(&k, "k")?))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
@@ -909,6 +921,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reduced_stiffness, m)?)?;
     m.add_function(wrap_pyfunction!(convert_parameters, m)?)?;
     m.add_function(wrap_pyfunction!(parameter_names, m)?)?;
+    m.add_function(wrap_pyfunction!(chi2_sf, m)?)?;
+    m.add_function(wrap_pyfunction!(chi2_log_sf, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
