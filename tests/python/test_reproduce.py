@@ -43,13 +43,54 @@ def coupling(tmp_path_factory):
     return out, reproduce.coupling(str(out), seed=1, fast=True)
 
 
+# The paper's printed numbers, typed here from the paper (not imported from reproduce.py, so a
+# transcription error there fails): Table 2 (deterministic value, probabilistic value, std %,
+# in 1e4 N*m), Table 6 (upper triangles k11..k66 of the reduced joint matrices, N*m, branch 3
+# clamped) and the section VII joint-level energies under the MDSE load.
+PAPER_TABLE2 = {
+    "kx12": (1.2562, 1.0097, 0.67), "ky12": (0.9663, 1.0112, 0.60), "kz12": (0.9775, 1.0147, 0.48),
+    "kx23": (0.9726, 0.9982, 1.22), "ky23": (1.3021, 1.0076, 0.99), "kz23": (1.1297, 0.9978, 0.61),
+    "kx31": (0.9514, 0.9937, 1.02), "ky31": (0.9370, 0.9945, 0.41), "kz31": (0.9662, 1.0184, 0.79),
+}
+PAPER_T6_COUPLED = [0.6093e7, -0.7237e6, -0.7896e5, 0.3134e5, -0.1431e6, 0.2812e7, 0.6240e7, 0.7428e5,
+                    -0.4054e5, 0.7228e5, -0.1295e6, 0.3108e6, -0.9172e3, -0.2547e5, 0.1992e5, 0.3009e6,
+                    0.8608e5, 0.7609e5, 0.6006e7, -0.6980e6, 0.6032e7]
+PAPER_T6_UNCOUPLED = [0.166e7, 0, 0, -0.4847e6, 0, 0, 0.3281e7, 0, 0, -0.7254e6, 0, 0.4401e6, 0, 0, -0.1941e6,
+                      0.1328e7, 0, 0, 0.2553e7, 0, 0.2063e7]
+PAPER_JOINT_ENERGY = {"complex": 0.3358e-5, "simple": 0.0808e-5}  # N*m, section VII
+PAPER_JOINT_DIFFERENCE_PCT = 76
+
+
 def test_cube_files(cube):
     out, _ = cube
     _check_files(out, "cube", ["cube_table2", "cube_table2_summary", "cube_fig4_history", "cube_fig4_iterations"],
                  ["cube_fig4"])
     header, rows = _csv(out / "cube_table2.csv")
     assert [r[0] for r in rows] == reproduce.NAMES9
-    assert float(rows[0][header.index("paper prob.")]) == pytest.approx(1.0097)
+    cols = [header.index(c) for c in ("paper det.", "paper prob.", "paper std %")]
+    for r in rows:
+        assert tuple(float(r[c]) for c in cols) == PAPER_TABLE2[r[0]], r[0]
+
+
+def _sym(upper):
+    K = np.zeros((6, 6))
+    K[np.triu_indices(6)] = upper
+    return K + np.triu(K, 1).T
+
+
+def test_joint_level_mdse_of_table6_against_the_paper():
+    """Section VII from Table 6 as printed: the MDSE load is (practically) a unit moment in
+    theta_x2, and the energies F^T K^-1 F (= 2E, twice Eq. 12b's E, docs/reproduction.md) equal
+    the paper's 0.3358e-5 and 0.0808e-5 N*m within 1% (Table 6 is printed to 4 digits: the
+    inverse of the coupled matrix moves by ~0.7% within that rounding), a 76% difference
+    (within 1.5 points)."""
+    m = fj.mdse(_sym(PAPER_T6_COUPLED), _sym(PAPER_T6_UNCOUPLED))
+    f = np.array(m["load"])
+    assert np.argmax(abs(f)) == 3 and abs(f[3]) > 0.99  # theta_x2 (k44), order x1 y1 z1 x2 ...
+    assert 2 * m["energy_complex"] == pytest.approx(PAPER_JOINT_ENERGY["complex"], rel=0.01)
+    assert 2 * m["energy_simple"] == pytest.approx(PAPER_JOINT_ENERGY["simple"], rel=0.01)
+    diff = 100 * (m["energy_complex"] - m["energy_simple"]) / m["energy_complex"]
+    assert diff == pytest.approx(PAPER_JOINT_DIFFERENCE_PCT, abs=1.5)
 
 
 def test_cube_table2_probabilistic_beats_deterministic(cube):
@@ -130,11 +171,11 @@ def test_coupling_joint_level_matches_paper_with_factor_two(coupling):
     paper = res["joint"][0]  # the paper's comparison: estimated coupled vs estimated uncoupled
     assert paper["dominant"] == "theta_x2"
     assert paper["energy_complex_paper"] == pytest.approx(2 * paper["energy_complex"])
-    assert paper["energy_complex_paper"] == pytest.approx(reproduce.PAPER_JOINT_E["complex"], rel=0.01)
-    assert paper["energy_simple_paper"] == pytest.approx(reproduce.PAPER_JOINT_E["simple"], rel=0.01)
+    assert paper["energy_complex_paper"] == pytest.approx(PAPER_JOINT_ENERGY["complex"], rel=0.01)
+    assert paper["energy_simple_paper"] == pytest.approx(PAPER_JOINT_ENERGY["simple"], rel=0.01)
     # Eq. 12b's own 1/2 F^T K^-1 F is off by the factor 2
-    assert paper["energy_complex"] == pytest.approx(reproduce.PAPER_JOINT_E["complex"] / 2, rel=0.01)
-    assert 100 * paper["relative_difference"] == pytest.approx(76, abs=1.5)
+    assert paper["energy_complex"] == pytest.approx(PAPER_JOINT_ENERGY["complex"] / 2, rel=0.01)
+    assert 100 * paper["relative_difference"] == pytest.approx(PAPER_JOINT_DIFFERENCE_PCT, abs=1.5)
 
 
 def test_coupling_on_our_cube_is_unidentifiable_and_coupling_is_negligible(coupling):
@@ -142,8 +183,6 @@ def test_coupling_on_our_cube_is_unidentifiable_and_coupling_is_negligible(coupl
     crlb = np.array(res["crlb"]["joint"])
     assert len(crlb) == 21 and crlb.min() > 30 and crlb.max() > 1e4
     assert res["relative_rotation"]["coupled"][0] < 0.1 * res["relative_rotation"]["cube"][0]
-    assert res["attempts"] and all(a[2] in ("IdentifiabilityError", "converged", "not converged")
-                                   for a in res["attempts"])
     assert any(a[2] == "IdentifiabilityError" for a in res["attempts"])
     chi2, dof = res["uncoupled_chi2"]["noise-free fit (joint sensors)"]
     assert chi2 < 0.2 * dof  # ignoring the coupling costs far less than the 5% noise
@@ -154,6 +193,7 @@ def test_coupling_on_our_cube_is_unidentifiable_and_coupling_is_negligible(coupl
 
 
 def test_cli_reproduce_rejects_unknown_study(capsys):
-    with pytest.raises(SystemExit):
+    with pytest.raises(SystemExit) as e:
         cli.build_parser().parse_args(["reproduce", "table9", "--out", "x"])
-    assert fj.__version__
+    assert e.value.code == 2
+    assert "table9" in capsys.readouterr().err
