@@ -12,9 +12,8 @@ import sys
 from pathlib import Path
 
 import flexjoint as fj
+import openseespy.opensees  # noqa: F401  (the generator's peer: a test dependency, never skipped)
 import pytest
-
-pytest.importorskip("openseespy.opensees")
 
 GENERATOR = Path(__file__).parent / "independent" / "generate.py"
 

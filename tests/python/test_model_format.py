@@ -7,9 +7,8 @@ import re
 from pathlib import Path
 
 import flexjoint
+import jsonschema
 import pytest
-
-jsonschema = pytest.importorskip("jsonschema")
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "model-format.md"

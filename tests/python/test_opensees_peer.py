@@ -14,11 +14,12 @@ c = x/y/z.
 
 import json
 
+import flexjoint
 import numpy as np
-import pytest
 
-ops = pytest.importorskip("openseespy.opensees")
-flexjoint = pytest.importorskip("flexjoint")
+# Imported, never skipped: openseespy is a test dependency (the [test] extra, installed by
+# .ci/run), so a missing or broken peer solver fails the run instead of hiding it.
+import openseespy.opensees as ops
 
 N_CASES = 10
 RTOL = 1e-8

@@ -14,7 +14,6 @@ import math
 import numpy as np
 import pytest
 from flexjoint import _core
-
 from scipy import stats as scipy_stats  # a test dependency (the [test] extra): imported, never skipped
 from scipy.special import gammaln, log_ndtr, logsumexp
 

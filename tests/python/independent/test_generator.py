@@ -12,11 +12,10 @@ import json
 import os
 import sys
 
+import flexjoint as fj
 import numpy as np
+import openseespy.opensees  # noqa: F401  (a test dependency: a missing peer fails, never skips)
 import pytest
-
-pytest.importorskip("openseespy.opensees")
-fj = pytest.importorskip("flexjoint")
 
 sys.path.insert(0, os.path.dirname(__file__))
 import generate as gen
