@@ -1,6 +1,7 @@
 //! The diagnosis through the Rust API: a weakened member is found, located and fixed by an
 //! exact refit (over several seeds); the adapted model, refitted by `identify`, reproduces
-//! the report's final χ²; a data set without a hidden effect is not flagged.
+//! the report's final χ² (three seeds); data sets without a hidden effect are flagged no more
+//! often than the level allows (ten seeds).
 
 use flexjoint::diagnose::{diagnose, DiagnoseOptions};
 use flexjoint::examples;
@@ -74,53 +75,57 @@ fn adapted_model_reproduces_the_final_chi2() {
     let truth = weakened_cube();
     let nominal = Structure::build(&examples::cube::cube()).unwrap();
     let st = Structure::build(&truth).unwrap();
-    let sim = simulate(
-        &st,
-        &st.nominal_parameters(),
-        &nominal.sensor_set("away").unwrap(),
-        &SimulateOptions {
-            seed: 3,
-            cases: Some(20),
+    for seed in [3, 4, 5] {
+        let sim = simulate(
+            &st,
+            &st.nominal_parameters(),
+            &nominal.sensor_set("away").unwrap(),
+            &SimulateOptions {
+                seed,
+                cases: Some(20),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let opts = DiagnoseOptions {
+            draws: 300,
+            loo: false,
             ..Default::default()
-        },
-    )
-    .unwrap();
-    let opts = DiagnoseOptions {
-        draws: 300,
-        loo: false,
-        ..Default::default()
-    };
-    let rep = diagnose(&nominal, &sim.readings, Some(sim.V_m.clone()), None, vec![], &opts).unwrap();
-    let adapted = rep.adapted_model.clone().expect("an effect was adopted");
-    // Through the file format and back, then refitted from the adapted model's own joints.
-    let text = flexjoint::io::model_to_json(&adapted);
-    let back = flexjoint::io::model_from_json(&text, "adapted").unwrap();
-    assert_eq!(
-        back, adapted,
-        "the model file round-trips exactly (serde_json float_roundtrip)"
-    );
-    let s = Structure::build(&back).unwrap();
-    let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
-    let est = identify(&p, &s.nominal_parameters(), &Options::default()).unwrap();
-    let rel = (est.chi2 - rep.shrinkage.chi2_final).abs() / rep.shrinkage.chi2_final;
-    assert!(
-        rel < 1e-6,
-        "identify {} vs report {}",
-        est.chi2,
-        rep.shrinkage.chi2_final
-    );
+        };
+        let rep = diagnose(&nominal, &sim.readings, Some(sim.V_m.clone()), None, vec![], &opts).unwrap();
+        let adapted = rep.adapted_model.clone().expect("an effect was adopted");
+        // Through the file format and back, then refitted from the adapted model's own joints.
+        let text = flexjoint::io::model_to_json(&adapted);
+        let back = flexjoint::io::model_from_json(&text, "adapted").unwrap();
+        assert_eq!(
+            back, adapted,
+            "seed {seed}: the model file round-trips exactly (serde_json float_roundtrip)"
+        );
+        let s = Structure::build(&back).unwrap();
+        let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
+        let est = identify(&p, &s.nominal_parameters(), &Options::default()).unwrap();
+        let rel = (est.chi2 - rep.shrinkage.chi2_final).abs() / rep.shrinkage.chi2_final;
+        assert!(
+            rel < 1e-6,
+            "seed {seed}: identify {} vs report {}",
+            est.chi2,
+            rep.shrinkage.chi2_final
+        );
+    }
 }
 
 #[test]
-fn no_hidden_effect_is_not_flagged() {
-    let rep = run(&examples::cube::cube(), 8);
-    assert!(
-        !rep.gap_detected,
-        "chi2 {} on {}, screening p {}",
-        rep.chi2, rep.dof, rep.screening_p_value
-    );
-    assert_eq!(rep.verdict.effect, "none");
-    assert!(rep.shrinkage.steps.is_empty());
+fn no_hidden_effect_is_rarely_flagged() {
+    // Ten clean data sets (seeds 1..=10, not chosen), level alpha = 0.05: under a calibrated
+    // test the alarms are Binomial(10, 0.05), P(X >= 3) = 0.012, so at most 2 are allowed.
+    let mut alarms = vec![];
+    for seed in 1..=10 {
+        let rep = run(&examples::cube::cube(), seed);
+        if rep.gap_detected {
+            alarms.push((seed, rep.chi2, rep.dof, rep.screening_p_value));
+        }
+    }
+    assert!(alarms.len() <= 2, "alarms (seed, chi2, dof, screening p): {alarms:?}");
 }
 
 #[test]
