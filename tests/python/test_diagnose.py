@@ -1,6 +1,7 @@
 """The diagnosis on blind truths (tests/python/blind.py): false alarms near the nominal level,
 in-cluster accuracy well above chance, the gap closing on held-out load cases; the report's
-schema, HTML, and bad input. Seeds are fixed; tolerances are stated per test."""
+schema, HTML, and bad input. Seeds are fixed; tolerances are stated per test. (The grading on
+data this project's code did not generate is tests/python/test_diagnose_independent.py.)"""
 
 import json
 import math
@@ -21,15 +22,20 @@ def _diag(truth, seed, **kw):
 
 def test_false_alarms_near_the_nominal_level():
     """40 data sets without a hidden effect, alpha = 0.05. Under a calibrated test the number
-    of alarms is Binomial(40, 0.05): P(X >= 7) = 0.014, so at most 6 alarms are allowed."""
+    of alarms is Binomial(40, 0.05): P(X >= 7) = 0.014, so at most 6 alarms are allowed. And
+    the baseline chi-square p-values are uniform under the null (Kolmogorov-Smirnov against
+    U(0, 1), SciPy, rejected only below 0.001): a noise model that is off shows here first."""
+    from scipy import stats
+
     rng = np.random.default_rng(101)
-    alarms = 0
+    alarms, p_values = 0, []
     for _ in range(40):
         truth = blind.make_truth(NOMINAL, "none", rng)
         rep, _ = _diag(truth, int(rng.integers(1 << 30)), loo=False)
         alarms += rep["gap_detected"]
-        assert rep["verdict"]["effect"] in ("none", "unidentified") or rep["gap_detected"]
+        p_values.append(rep["p_value"])
     assert alarms <= 6
+    assert stats.kstest(p_values, "uniform").pvalue > 1e-3, sorted(p_values)
 
 
 def test_in_cluster_accuracy_well_above_chance_and_gap_closes_on_held_out_cases():
@@ -107,16 +113,21 @@ def test_singular_design_is_a_named_error():
 
 
 def test_confounded_effects_are_reported_as_a_cluster():
-    """A global load scale cannot be told from a global stiffness scale with these loads:
-    the verdict must name both ('one of')."""
+    """A global load scale cannot be told from a global stiffness scale: the verdict must name
+    both ('one of'). The cube has one section, so the section's stiffness factor scales every
+    member; K(s E, s k) U = F is K(E, k) U = F / s, and the joint springs k are fitted, so once
+    the springs' directions are projected out the two signals are exactly collinear: canonical
+    correlation 1 (to 1e-6), whatever the clustering threshold."""
     rng = np.random.default_rng(7)
     truth = blind.make_truth(NOMINAL, "load_scale", rng)
     rep, _ = _diag(truth, 11)
     assert rep["gap_detected"]
     cl = set(rep["verdict"]["cluster"])
     assert {"load_scale", "member_stiffness_error"} <= cl
-    top = rep["ranking"][0]
-    assert top["cluster_members"] and top["cluster_members"][0]["canonical_correlation"] >= 0.9
+    entry = next(e for e in rep["ranking"] if e["effect"] == "load_scale")
+    partner = next(m for m in entry["cluster_members"] if m["effect"] == "member_stiffness_error")
+    assert partner["location"] == "section table1"
+    assert partner["canonical_correlation"] == pytest.approx(1.0, abs=1e-6)
 
 
 def test_report_schema_html_and_no_nan():
