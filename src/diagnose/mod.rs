@@ -452,7 +452,8 @@ pub fn diagnose(
     let p = base.est.values.len();
 
     // 1. Detection.
-    let (_, Jw, sc) = crate::identify::covariance::whitened_scaled_jacobian(&base.problem, &base.est.values)?;
+    let crate::identify::covariance::WhitenedJacobian { Js: Jw, scales: sc, .. } =
+        crate::identify::covariance::whitened_scaled_jacobian(&base.problem, &base.est.values)?;
     let Q = score::projector_basis(&Jw);
     let r = Mat::<f64>::from_fn(n, 1, |i, _| base.est.residuals[i]);
     let chi2 = base.est.chi2;

@@ -113,7 +113,7 @@ impl Setup<'_> {
         let s = Structure::build(&m)?;
         let prob = Problem::new(&s, &rd, self.V.cloned())?;
         let est = identify(&prob, &s.nominal_parameters(), &Options::default())?;
-        let (_, Jk, _) = crate::identify::covariance::whitened_scaled_jacobian(&prob, &est.values)?;
+        let Jk = crate::identify::covariance::whitened_scaled_jacobian(&prob, &est.values)?.Js;
         for (j, kv) in m.joints.iter_mut().zip(prob.split(&est.values)) {
             j.parameters = kv;
         }

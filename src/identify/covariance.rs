@@ -91,16 +91,26 @@ pub(crate) fn scale_columns(M: &Mat<f64>, scale: &[f64]) -> Mat<f64> {
 /// The model response h(k), the whitened, scaled Jacobian J_s = L⁻¹ (∂h/∂k) D and the scales
 /// D = diag([`Problem::scales`]): the one place J is whitened and scaled (the covariance and
 /// identifiability check here, the diagnosis baseline and its refits all use it).
-pub fn whitened_scaled_jacobian(problem: &Problem<'_>, k: &[f64]) -> Result<(Vec<f64>, Mat<f64>, Vec<f64>), Error> {
+pub fn whitened_scaled_jacobian(problem: &Problem<'_>, k: &[f64]) -> Result<WhitenedJacobian, Error> {
     let (h, J) = problem.response_and_jacobian(k, true)?;
     let Jw = problem.whiten(J.expect("requested"));
-    let sc = problem.scales(k);
-    let Js = scale_columns(&Jw, &sc);
-    Ok((h, Js, sc))
+    let scales = problem.scales(k);
+    let Js = scale_columns(&Jw, &scales);
+    Ok(WhitenedJacobian { h, Js, scales })
+}
+
+/// What [`whitened_scaled_jacobian`] returns.
+pub struct WhitenedJacobian {
+    /// The model response h(k), in reading order.
+    pub h: Vec<f64>,
+    /// J_s = L⁻¹ (∂h/∂k) D.
+    pub Js: Mat<f64>,
+    /// The diagonal of D.
+    pub scales: Vec<f64>,
 }
 
 fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
-    let (h, Js, _) = whitened_scaled_jacobian(problem, k)?;
+    let WhitenedJacobian { h, Js, .. } = whitened_scaled_jacobian(problem, k)?;
     let svd = Js.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
         combination: "(singular value decomposition of the Jacobian failed)".into(),
         ratio: 0.0,

@@ -72,9 +72,9 @@ pub(crate) fn damped_update(
 
 /// One Gauss-Newton iteration from `k`.
 pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRecord, Error> {
-    let (h, Js, scale) = super::covariance::whitened_scaled_jacobian(problem, k)?;
-    let r = problem.whitened_residual(&h);
-    let dk = prescaled_lstsq(&Js, &r, &scale);
+    let w = super::covariance::whitened_scaled_jacobian(problem, k)?;
+    let r = problem.whitened_residual(&w.h);
+    let dk = prescaled_lstsq(&w.Js, &r, &w.scales);
     let target: Vec<f64> = k.iter().zip(&dk).map(|(a, d)| a + d).collect();
     damped_update(problem, k, &target, r.squared_norm_l2(), "newton", iteration)
 }
