@@ -103,6 +103,14 @@ fn dK_dzone(s: &Structure, layout: &[(usize, usize, u64, f64)]) -> Vec<Vec<(usiz
         .collect()
 }
 
+/// ∂U/∂ℓ of every identified zone length of `s`'s model at its parameters (one n_dofs x
+/// n_cases matrix per length, in the order of [`ZoneEstimate::names`]'s zone entries).
+pub fn dU_dzone(s: &Structure, params: &[Vec<f64>]) -> Result<Vec<Mat<f64>>, Error> {
+    let layout = zone_layout(&s.model);
+    let U = crate::analysis::solve(s, params)?.U;
+    crate::analysis::sensitivities(s, params, &U, &dK_dzone(s, &layout))
+}
+
 /// One evaluation at (k, ℓ): whitened residual and, on request, the whitened Jacobian
 /// [∂h/∂k, ∂h/∂ℓ] and the spring scales.
 struct Point {
