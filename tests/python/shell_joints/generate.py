@@ -29,7 +29,8 @@ AXES = ("x", "y", "z")
 NOISE = 0.05  # sigma = 5 % of |exact value|
 SIGMA_FLOOR_REL = 1e-6  # floor: 1e-6 x the largest |value| of the same kind in the file
 N_CASES = 16
-LEVELS = (4, 8, 16)  # shell elements across the narrowest tube wall (mid-line width)
+LEVELS = (4, 8, 16)  # shell elements across the narrowest tube wall (mid-line width); the
+# structures list their own levels (the corner joints converge more slowly: a fourth level)
 CONV_TOL = 0.01
 
 
@@ -78,6 +79,7 @@ def structures():
     return {
         "tjoint": {
             "kind": "T",
+            "levels": (4, 8, 16),
             "description": "T-joint: through chord 80x80x3 along x (x=-0.5..0.5 m), branch "
                            "50x50x2 along +y (to y=0.6 m) welded onto the chord's +y face; "
                            "chord end x=-0.5 clamped.",
@@ -89,6 +91,7 @@ def structures():
         },
         "knee": {
             "kind": "corner",
+            "levels": (4, 8, 16, 32),
             "description": "Mitred corner (knee) joint of two 60x60x2.5 tubes along +x (to 0.7 m, "
                            "clamped) and +y (to 0.6 m, free).",
             "arms": [
@@ -98,6 +101,7 @@ def structures():
         },
         "cubecorner": {
             "kind": "corner",
+            "levels": (4, 8, 16, 32),
             "description": "Cube-corner joint of three mutually perpendicular 50x50x2 tubes along "
                            "+x (to 0.6 m, clamped), +y (to 0.5 m) and +z (to 0.45 m), mitred into "
                            "one closed corner box.",
@@ -184,12 +188,28 @@ def _plates(struct):
     return plates, [sorted(b) for b in bps]
 
 
-def _grid(breaks, h):
+GRADE_CAP = 3.0  # element size grows to at most 3 h ...
+GRADE_LEN = 1.0  # ... at the rate h per (narrowest mid-line width) of distance from the core
+
+
+def _grid(breaks, h, core, glen):
+    """1-D grid through every breakpoint. Inside the core |s| <= core (the box where the tubes
+    meet) the spacing is h (at most); outside, along a tube's axis, it grows linearly with the
+    distance d from the core, h(d) = h min(GRADE_CAP, 1 + d / glen), points placed at equal
+    steps of the integral of 1/h(s)."""
     pts = [breaks[0]]
     for lo, hi in zip(breaks[:-1], breaks[1:]):
-        n = max(1, math.ceil((hi - lo) / h - 1e-9))
-        pts.extend(lo + (hi - lo) * np.arange(1, n + 1) / n)
-    pts[-1] = breaks[-1]
+        if lo >= core - 1e-12 or hi <= -core + 1e-12:
+            s = np.linspace(lo, hi, 2001)
+            d = np.abs(s) - core
+            w = 1.0 / (h * np.minimum(GRADE_CAP, 1.0 + np.maximum(d, 0.0) / glen))
+            cum = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(s))])
+            n = max(1, math.ceil(cum[-1] - 1e-9))
+            pts.extend(np.interp(cum[-1] * np.arange(1, n + 1) / n, cum, s))
+        else:
+            n = max(1, math.ceil((hi - lo) / h - 1e-9))
+            pts.extend(lo + (hi - lo) * np.arange(1, n + 1) / n)
+        pts[-1] = hi
     return np.array(pts)
 
 
@@ -199,7 +219,8 @@ def shell_mesh(struct, n_across):
     plates, bps = _plates(struct)
     bmin = min(a["tube"]["b_mid"] for a in struct["arms"])
     h = bmin / n_across
-    grids = [_grid(b, h) for b in bps]
+    core = max(a["tube"]["b_mid"] for a in struct["arms"]) / 2
+    grids = [_grid(b, h, core, GRADE_LEN * bmin) for b in bps]
 
     def idx(ax, v):
         i = int(np.argmin(np.abs(grids[ax] - v)))
@@ -475,16 +496,18 @@ def _kinds(labels):
 
 
 def rel_change(Ya, Yb, labels):
-    """max over load cases of ||Ya - Yb|| / ||Yb|| over the sensors of one kind; and the
-    largest component change relative to the component, over components >= 5 % of the case's
-    largest of that kind."""
+    """Per kind (translations, rotations): "norm", max over load cases of ||Ya - Yb|| / ||Yb||
+    over the sensors; "all_cases", the same over all cases at once (Frobenius); "component",
+    the largest change of one reading relative to the reading, over readings >= 5 % of the
+    case's largest of that kind."""
     out = {}
     for kind, msk in _kinds(labels).items():
         a, b = Ya[msk], Yb[msk]
         norm = np.linalg.norm(a - b, axis=0) / np.linalg.norm(b, axis=0)
         big = np.abs(b) >= 0.05 * np.abs(b).max(axis=0, keepdims=True)
         comp = np.abs(a - b)[big] / np.abs(b)[big]
-        out[kind] = {"norm": float(norm.max()), "component": float(comp.max())}
+        out[kind] = {"norm": float(norm.max()), "component": float(comp.max()),
+                     "all_cases": float(np.linalg.norm(a - b) / np.linalg.norm(b))}
     return out
 
 
@@ -551,7 +574,7 @@ def _round(o):
     return o
 
 
-def generate(out, seed=1, levels=LEVELS, names=None, n_cases=N_CASES, all_beam=False,
+def generate(out, seed=1, levels=None, names=None, n_cases=N_CASES, all_beam=False,
              element="ShellDKGQ", verbose=True):
     os.makedirs(out, exist_ok=True)
     structs = structures()
@@ -573,8 +596,9 @@ def generate(out, seed=1, levels=LEVELS, names=None, n_cases=N_CASES, all_beam=F
             conv = None
             chosen = None
         else:
-            conv, Ys, _ = convergence(struct, cases, levels, element, verbose)
-            chosen = levels[-1]
+            lv = tuple(levels or struct.get("levels", LEVELS))
+            conv, Ys, _ = convergence(struct, cases, lv, element, verbose)
+            chosen = lv[-1]
             Y = Ys[chosen]
         S = sigmas(labels, Y)
         noise_rng = np.random.default_rng([seed, si, 2])
@@ -657,8 +681,9 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--out", required=True)
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--levels", default=",".join(map(str, LEVELS)),
-                   help="elements across the narrowest wall, coarse to fine (data: the finest)")
+    p.add_argument("--levels", default=None,
+                   help="elements across the narrowest wall, coarse to fine, e.g. 4,8,16 (data: "
+                        "the finest); default: each structure's own levels")
     p.add_argument("--structures", default=None, help="comma-separated subset of "
                    + ",".join(structures()))
     p.add_argument("--cases", type=int, default=N_CASES)
@@ -666,7 +691,7 @@ def main(argv=None):
                    help="truth = the all-beam OpenSees model with a rigid joint (validation)")
     p.add_argument("--element", default="ShellDKGQ", choices=["ShellMITC4", "ShellDKGQ"])
     a = p.parse_args(argv)
-    levels = tuple(int(v) for v in a.levels.split(","))
+    levels = tuple(int(v) for v in a.levels.split(",")) if a.levels else None
     names = a.structures.split(",") if a.structures else None
     generate(a.out, a.seed, levels, names, a.cases, a.all_beam, a.element)
 
