@@ -27,12 +27,18 @@ fn a_zone_is_an_offset_along_each_member_axis() {
     let mut m = examples::cube::cube();
     m.joints[0].offsets = vec![[0.0, -ZONE[0], 0.0], [-ZONE[1], 0.0, 0.0], [0.0, 0.0, -ZONE[2]]];
     let offset = Structure::build(&m).unwrap();
-    let (a, b) = (solve(&zoned, &zoned.nominal_parameters()).unwrap().U, solve(&offset, &offset.nominal_parameters()).unwrap().U);
+    let (a, b) = (
+        solve(&zoned, &zoned.nominal_parameters()).unwrap().U,
+        solve(&offset, &offset.nominal_parameters()).unwrap().U,
+    );
     let scale = a.norm_max();
     assert!((&a - &b).norm_max() <= 1e-12 * scale);
     let mut both = cube_with_zone(&ZONE);
     both.joints[0].offsets = m.joints[0].offsets.clone();
-    assert!(Structure::build(&both).unwrap_err().to_string().contains("both a rigid zone and offsets"));
+    assert!(Structure::build(&both)
+        .unwrap_err()
+        .to_string()
+        .contains("both a rigid zone and offsets"));
     let too_long = cube_with_zone(&[0.19, 0.0, 0.0]);
     assert!(Structure::build(&too_long).unwrap_err().to_string().contains("zone"));
 }
@@ -54,14 +60,23 @@ fn zone_sensitivities_match_central_differences() {
         let fd = (at(h) - at(-h)) * (1.0 / (2.0 * h));
         let scale = fd.norm_max();
         assert!(scale > 0.0);
-        assert!((d - &fd).norm_max() <= 1e-6 * scale, "zone {q}: {} vs {}", (d - &fd).norm_max(), scale);
+        assert!(
+            (d - &fd).norm_max() <= 1e-6 * scale,
+            "zone {q}: {} vs {}",
+            (d - &fd).norm_max(),
+            scale
+        );
     }
 }
 
 fn readings(truth: &Model, relative: f64, seed: u64) -> flexjoint::simulate::Simulated {
     let s = Structure::build(truth).unwrap();
     let sens = s.sensor_set("away").unwrap();
-    let opts = SimulateOptions { relative, seed, ..Default::default() };
+    let opts = SimulateOptions {
+        relative,
+        seed,
+        ..Default::default()
+    };
     simulate(&s, &s.nominal_parameters(), &sens, &opts).unwrap()
 }
 
@@ -93,9 +108,9 @@ fn noisy_estimates_are_within_their_std_over_seeds() {
         let est = identify_zone(&start, &sim.readings, Some(sim.V_m.clone()), &Options::default()).unwrap();
         assert!(est.converged, "seed {seed}: {:?}", est.notes);
         let n = est.values.len();
-        for q in 0..3 {
+        for (q, truth) in ZONE.iter().enumerate() {
             let (v, sd) = (est.values[n - 3 + q], est.std[n - 3 + q].expect("interior"));
-            assert!((v - ZONE[q]).abs() < 3.0 * sd, "seed {seed} zone {q}: {v} ± {sd}");
+            assert!((v - truth).abs() < 3.0 * sd, "seed {seed} zone {q}: {v} ± {sd}");
         }
         assert!(est.chi2 < 1.5 * est.dof as f64);
     }
