@@ -22,7 +22,7 @@ from .errors import (
     NumericalError,
 )
 from .frame import EXAMPLES, example, info, load
-from .identify import deterministic, identify, result_json
+from .identify import deterministic, identify, identify_zone, result_json
 from .simulate import Measurements, read_csv, simulate, write_csv
 
 __all__ = [

@@ -159,7 +159,10 @@ def _cmd_identify(args) -> int:
 
     model = frame.load(args.model)
     info = frame.info(model)
-    if args.joint_model and any(j["model"] != args.joint_model for j in info["joints"]):
+    if args.joint_model == "rigid-zone":
+        model = with_joint_model(model, "rigid-zone")
+        print("note: a rigid zone (start: 0.25 x each branch member) is identified with the springs")
+    elif args.joint_model and any(j["model"] != args.joint_model for j in info["joints"]):
         model = with_joint_model(model, args.joint_model)
         print(f"note: joints identified with the {args.joint_model} model (the model file says "
               f"{sorted({j['model'] for j in info['joints']})}); initial parameters converted by least squares "
@@ -406,7 +409,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = _command(sub, "identify", help="identify joint parameters from measurements (section IV)")
     s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
     s.add_argument("meas")
-    s.add_argument("--joint-model", choices=["uncoupled", "coupled"])
+    s.add_argument("--joint-model", choices=["uncoupled", "coupled", "rigid-zone"],
+                   help="rigid-zone: the springs plus a rigid zone on every branch (docs/joint-models.md)")
     s.add_argument("--schedule", default="combined", choices=["combined", "newton", "fixed-point"])
     s.add_argument("--initial", type=float, default=1.0, help="start at nominal x FACTOR")
     s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")

@@ -27,10 +27,23 @@ def mdse(K_complex, K_simple) -> dict:
     return _core.mdse(a, b)
 
 
-def with_joint_model(model: Model, kind: str, parameters=None) -> Model:
-    """A copy of ``model`` with every joint switched to ``kind``; parameters converted by
-    least squares on the reduced joint stiffness unless given (one array per joint)."""
+ZONE_START = 0.25  # x the branch member's length: where the rigid-zone model starts
+
+
+def with_joint_model(model: Model, kind: str, parameters=None, zone=None) -> Model:
+    """A copy of ``model`` with every joint switched to ``kind``: ``uncoupled``, ``coupled``
+    (parameters converted by least squares on the reduced joint stiffness unless given, one
+    array per joint) or ``rigid-zone`` (the joint's springs kept, a rigid zone added on every
+    branch: ``zone`` lengths per joint, or ZONE_START x each branch member's length)."""
     d = json.loads(model.to_json())
+    if kind == "rigid-zone":
+        xyz = {n["id"]: np.array(n["xyz"], float) for n in d["nodes"]}
+        ends = {e["id"]: e["nodes"] for e in d["elements"]}
+        for j, jt in enumerate(d["joints"]):
+            jt.pop("offsets", None)
+            jt["zone"] = ([float(v) for v in zone[j]] if zone is not None else
+                          [ZONE_START * float(np.linalg.norm(xyz[ends[b][0]] - xyz[ends[b][1]])) for b in jt["branches"]])
+        return Model.from_json(json.dumps(d), f"{model.name} (rigid-zone)")
     for j, jt in enumerate(d["joints"]):
         if parameters is not None:
             jt["parameters"] = [float(v) for v in parameters[j]]

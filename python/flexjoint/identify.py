@@ -12,7 +12,7 @@ from . import _core
 from ._core import Model
 from .simulate import Measurements
 
-__all__ = ["deterministic", "identify", "result_json"]
+__all__ = ["deterministic", "has_zone", "identify", "identify_zone", "result_json"]
 
 
 def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str = "combined",
@@ -26,12 +26,42 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     (as the paper writes it) instead of halving a step that raises the objective. Returns values, std, covariance, correlation,
     whitened residuals, chi2 and its dof, iterations, convergence, history and notes, and
     ``at_bound``: the parameters that ran to their lower bound (a finding; their std is not an
-    interior-point std, and RESULT.json withholds it)."""
+    interior-point std, and RESULT.json withholds it).
+
+    A model whose joints carry a rigid ``zone`` (the rigid-zone joint model) is identified by
+    :func:`identify_zone` (springs and zone lengths together; ``initial`` and ``schedule`` do not
+    apply: it starts from the model's own values)."""
+    if has_zone(model):
+        return identify_zone(model, measurements, max_iterations=max_iterations)
     init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     r = _core.identify(model, list(measurements.rows), V, init, schedule, fixed_point_steps, max_iterations,
                        step_tol, damped)
     r["history"] = json.loads(r["history"])
+    return r
+
+
+def has_zone(model: Model) -> bool:
+    """Whether any joint of ``model`` has a rigid zone to identify (``zone`` given, not known)."""
+    return any(j.get("zone") and not j.get("known") for j in json.loads(model.to_json())["joints"])
+
+
+def identify_zone(model: Model, measurements: Measurements, *, max_iterations: int = 100) -> dict:
+    """The rigid-zone joint model (docs/joint-models.md; Rust ``identify::zone``): the springs and,
+    per branch, the rigid-zone length (``<joint>.zone<branch>``, m) identified together by
+    Gauss-Newton with analytic sensitivities, from the model's values. Returns names, values,
+    std (None where Eq. 10 does not apply: a length at its bound), covariance, correlation,
+    chi2, dof, iterations, convergence, condition, notes, at_bound, and ``model``: the model
+    with the estimates written in."""
+    V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
+    r = _core.identify_zone(model, list(measurements.rows), V, max_iterations)
+    sd = np.array([np.nan if s is None else s for s in r["std"]])
+    # Eq. 10's covariance from its std and correlation (entries of a withheld std stay NaN-free:
+    # they are zero and flagged in at_bound).
+    d = np.where(np.isnan(sd), 0.0, sd)
+    r["covariance"] = d[:, None] * np.asarray(r["correlation"]) * d[None, :]
+    r["std"] = d
+    r["history"] = []
     return r
 
 

@@ -8,7 +8,6 @@
 //! scaled Jacobian of all parameters.
 #![allow(non_snake_case)]
 
-use super::gauss_newton::scaled_lstsq;
 use super::{identify, IdentifyError, Options, Problem};
 use crate::frame::assembly::member_axis;
 use crate::frame::element;
@@ -16,11 +15,12 @@ use crate::frame::model::Model;
 use crate::frame::Structure;
 use crate::io::Reading;
 use crate::Error;
+use faer::linalg::solvers::SolveLstsq;
 use faer::Mat;
 use std::collections::HashMap;
 
 /// A zone length may not exceed this fraction of its branch member.
-pub const MAX_ZONE_FRACTION: f64 = 0.45;
+pub const MAX_ZONE_FRACTION: f64 = 0.85;
 
 /// The joint estimate with its zone lengths.
 #[derive(Debug, Clone)]
@@ -130,6 +130,7 @@ fn evaluate(
 ) -> Result<Point, Error> {
     let s = Structure::build(m)?;
     let problem = Problem::new(&s, readings, V.clone())?;
+    s.check_parameters(&problem.split(k))?;
     let (h, Jk) = problem.response_and_jacobian(k, with_jacobian)?;
     let r = problem.whitened_residual(&h);
     let chi2 = r.squared_norm_l2();
@@ -180,32 +181,56 @@ pub fn identify_zone(
     let start = identify(&p0, &s0.nominal_parameters(), opts)?;
     let names_k = start.names.clone();
     let nk = start.values.len();
+    // Uncoupled springs move multiplicatively (k e^{δ/k}: a Gauss-Newton step in ln k), so the
+    // positivity bound is never hit and a spring the start left near it can leave it.
+    let positive: Vec<bool> = p0
+        .layout
+        .iter()
+        .map(|&(ji, _)| model.joints[ji].model == crate::frame::model::JointModelKind::Uncoupled)
+        .collect();
     let mut k = start.values.clone();
     let mut z: Vec<f64> = layout.iter().map(|&(ji, p, _, _)| model.joints[ji].zone[p]).collect();
     let hi: Vec<f64> = layout.iter().map(|l| MAX_ZONE_FRACTION * l.3).collect();
     let mut m = with_zone(model, &layout, &z);
     let mut cur = evaluate(&m, &layout, readings, &V, &k, true)?;
     let (mut converged, mut iterations) = (false, 0);
+    let mut lambda = 1e-3;
     let mut notes = start.notes.clone();
     while iterations < opts.max_iterations {
         iterations += 1;
         let J = cur.J.as_ref().expect("requested");
-        let mut scale = cur.scales.clone();
+        // Springs scaled by themselves: the step is then one in ln k (see `positive`).
+        let mut scale: Vec<f64> = (0..nk)
+            .map(|i| if positive[i] { k[i] } else { cur.scales[i] })
+            .collect();
         scale.extend(layout.iter().zip(&z).map(|(l, &zl)| zl.max(0.01 * l.3)));
-        let d = scaled_lstsq(J, &cur.r, &scale);
-        let mut t = 1.0;
+        let Js = Mat::<f64>::from_fn(J.nrows(), J.ncols(), |i, j| J[(i, j)] * scale[j]);
         let mut accepted = None;
-        for _ in 0..30 {
-            let kt: Vec<f64> = (0..nk).map(|i| k[i] + t * d[i]).collect();
-            let zt: Vec<f64> = (0..z.len()).map(|q| (z[q] + t * d[nk + q]).clamp(0.0, hi[q])).collect();
+        for _ in 0..16 {
+            // Levenberg-Marquardt in the scaled parameters: a weak direction (a spring at its
+            // bound, a zone traded against a spring) gets a damped step instead of a huge one.
+            let zs = lm_step(&Js, &cur.r, lambda);
+            let kt: Vec<f64> = (0..nk)
+                .map(|i| {
+                    if positive[i] {
+                        k[i] * zs[i].clamp(-30.0, 30.0).exp()
+                    } else {
+                        k[i] + zs[i] * scale[i]
+                    }
+                })
+                .collect();
+            let zt: Vec<f64> = (0..z.len())
+                .map(|q| (z[q] + zs[nk + q] * scale[nk + q]).clamp(0.0, hi[q]))
+                .collect();
             let mt = with_zone(model, &layout, &zt);
-            if let Ok(p) = evaluate(&mt, &layout, readings, &V, &kt, false) {
-                if p.chi2.is_finite() && p.chi2 <= cur.chi2 * (1.0 + 1e-12) {
+            match evaluate(&mt, &layout, readings, &V, &kt, false) {
+                Ok(p) if p.chi2.is_finite() && p.chi2 < cur.chi2 => {
+                    lambda = (lambda / 3.0).max(1e-12);
                     accepted = Some((kt, zt, mt, p.chi2));
                     break;
                 }
+                _ => lambda *= 5.0,
             }
-            t *= 0.5;
         }
         let Some((kt, zt, mt, chi2)) = accepted else {
             notes.push(format!(
@@ -214,14 +239,14 @@ pub fn identify_zone(
             break;
         };
         let step = (0..nk)
-            .map(|i| (kt[i] - k[i]).abs() / scale[i])
+            .map(|i| (kt[i] - k[i]).abs() / k[i].abs().max(scale[i]))
             .chain((0..z.len()).map(|q| (zt[q] - z[q]).abs() / scale[nk + q]))
             .fold(0.0, f64::max);
         let drop = cur.chi2 - chi2;
         (k, z, m) = (kt, zt, mt);
         cur = evaluate(&m, &layout, readings, &V, &k, true)?;
         crate::error::finite_or_overflow(|| format!("chi-square at iteration {iterations}"), cur.chi2)?;
-        if step < opts.step_tol || drop <= 1e-12 * cur.chi2.max(1.0) {
+        if step < opts.step_tol || drop <= 1e-10 * cur.chi2.max(1.0) {
             converged = true;
             break;
         }
@@ -266,6 +291,25 @@ pub fn identify_zone(
         notes,
         model: fitted,
     })
+}
+
+/// Levenberg-Marquardt step of J z = r: least squares of [J; √λ D] z = [r; 0] by QR, D the
+/// column norms of J.
+fn lm_step(J: &Mat<f64>, r: &Mat<f64>, lambda: f64) -> Vec<f64> {
+    let (n, q) = (J.nrows(), J.ncols());
+    let D: Vec<f64> = (0..q).map(|j| J.col(j).norm_l2().max(f64::MIN_POSITIVE)).collect();
+    let A = Mat::<f64>::from_fn(n + q, q, |i, j| {
+        if i < n {
+            J[(i, j)]
+        } else if i - n == j {
+            lambda.sqrt() * D[j]
+        } else {
+            0.0
+        }
+    });
+    let b = Mat::<f64>::from_fn(n + q, 1, |i, _| if i < n { r[(i, 0)] } else { 0.0 });
+    let x = A.col_piv_qr().solve_lstsq(&b);
+    (0..q).map(|j| x[(j, 0)]).collect()
 }
 
 /// Eq. 10 for all parameters from the thin SVD of the whitened Jacobian scaled by its

@@ -718,6 +718,52 @@ fn identify<'py>(
     Ok(d)
 }
 
+/// The rigid-zone joint model (docs/joint-models.md): springs and zone lengths of every joint
+/// with a `zone`, identified together. Returns a dict (std None where Eq. 10 does not apply).
+#[pyfunction]
+#[pyo3(signature = (model, readings, covariance = None, max_iterations = None))]
+fn identify_zone<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    readings: Bound<'py, PyAny>,
+    covariance: Option<PyReadonlyArray2<'py, f64>>,
+    max_iterations: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let rows = rows_arg(&readings, "readings")?;
+    let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
+    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
+    let opts = crate::identify::Options {
+        max_iterations,
+        ..Default::default()
+    };
+    let m = model.s.model.clone();
+    let est = py
+        .detach(move || crate::identify::zone::identify_zone(&m, &rows, v_m, &opts))
+        .map_err(to_py)?;
+    let d = PyDict::new(py);
+    d.set_item("names", est.names.clone())?;
+    d.set_item("values", vec_out(py, est.values.clone()))?;
+    d.set_item("std", est.std.clone())?;
+    d.set_item("correlation", mat_out(py, &est.correlation))?;
+    d.set_item("chi2", est.chi2)?;
+    d.set_item("dof", est.dof)?;
+    d.set_item("iterations", est.iterations)?;
+    d.set_item("converged", est.converged)?;
+    d.set_item("condition", est.condition)?;
+    d.set_item("notes", est.notes.clone())?;
+    let at_bound: Vec<String> = est
+        .names
+        .iter()
+        .zip(&est.std)
+        .filter(|(_, s)| s.is_none())
+        .map(|(n, _)| n.clone())
+        .collect();
+    d.set_item("at_bound", at_bound)?;
+    let s = Structure::build(&est.model).map_err(to_py)?;
+    d.set_item("model", PyModel { s: Arc::new(s) })?;
+    Ok(d)
+}
+
 /// The deterministic approach (section VI-A): p selected readings, square Newton solve.
 #[pyfunction]
 #[pyo3(signature = (model, readings, covariance = None, initial = None, max_iterations = None))]
@@ -960,6 +1006,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add_function(wrap_pyfunction!(deterministic, m)?)?;
+    m.add_function(wrap_pyfunction!(identify_zone, m)?)?;
     m.add_function(wrap_pyfunction!(read_readings, m)?)?;
     m.add_function(wrap_pyfunction!(parse_readings, m)?)?;
     m.add_function(wrap_pyfunction!(write_readings, m)?)?;

@@ -1,0 +1,104 @@
+"""The three joint models on shell-modelled welded joints (docs/joint-models.md, issue 14).
+
+Data: tests/python/shell_joints/generate.py (an independent OpenSeesPy generator: square tubes
+with ShellDKGQ walls out to the end of the joint region, Timoshenko beams beyond; written
+without reading the identification code). For each structure and joint model: identify on the
+first FIT load cases of the noisy readings, report chi2/dof, the held-out error on the other
+cases (RMS of (y - h)/sigma, 1 = the noise level), the noise-free misfit (chi2/dof on the exact
+readings), and the identified zone lengths beside the shell region.
+
+    python tests/python/shell_joints/generate.py --out /work/shell-data --seed 1
+    python docs/scripts/joint_models_study.py /work/shell-data --out docs/joint_models_study.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+import flexjoint as fj
+import numpy as np
+
+FIT = 12
+MODELS = ("uncoupled", "coupled", "rigid-zone")
+
+
+def _split(meas: fj.Measurements, cases: list[str]):
+    keep = [i for i, r in enumerate(meas.rows) if r[0] in cases]
+    V = None if meas.V_m is None else meas.V_m[np.ix_(keep, keep)]
+    return fj.Measurements([meas.rows[i] for i in keep], V)
+
+
+def _held_out(model, meas: fj.Measurements) -> float:
+    U = fj.solve(model)["displacements"]
+    z = [(r[4] - U[model.dof_index(r[1], r[3], r[2]), model.case_names.index(r[0])]) / r[5] for r in meas.rows]
+    return float(np.sqrt(np.mean(np.square(z))))
+
+
+def _fit(model, kind: str, meas):
+    m = fj.with_joint_model(model, kind)
+    r = fj.identify(m, meas)
+    fitted = r["model"] if "model" in r else fj.with_joint_model(m, kind, [r["values"]])
+    return r, fitted
+
+
+def study(root: str) -> dict:
+    out = {}
+    for name in sorted(os.listdir(root)):
+        d = os.path.join(root, name)
+        if not os.path.isdir(d):
+            continue
+        model = fj.load(os.path.join(d, "model.json"))
+        truth = json.load(open(os.path.join(d, "truth.json")))
+        meas, exact = fj.read_csv(os.path.join(d, "meas.csv")), fj.read_csv(os.path.join(d, "exact.csv"))
+        cases = model.case_names
+        fit, hold = cases[:FIT], cases[FIT:]
+        res = {}
+        for kind in MODELS:
+            try:
+                r, fitted = _fit(model, kind, _split(meas, fit))
+                r0, _ = _fit(model, kind, _split(exact, fit))
+            except fj.FlexjointError as e:
+                res[kind] = {"error": f"{type(e).__name__}: {e}"}
+                continue
+            zones = {n: (float(v), None if s is None or not np.isfinite(s) else float(s))
+                     for n, v, s in zip(r["names"], r["values"], r["std"]) if ".zone" in n}
+            res[kind] = {"chi2_dof": r["chi2"] / r["dof"], "noise_free_chi2_dof": r0["chi2"] / r0["dof"],
+                         "held_out_rms": _held_out(fitted, _split(meas, hold)), "converged": bool(r["converged"]),
+                         "zones": zones, "notes": r["notes"][:4]}
+            if zones:
+                names = list(r["names"])
+                corr = np.asarray(r["correlation"])
+                res[kind]["largest_zone_spring_correlation"] = float(max(
+                    abs(corr[i, j]) for i, n in enumerate(names) if ".zone" in n
+                    for j, m in enumerate(names) if ".zone" not in m))
+        res["shell_region"] = {f"zone{a['joint_branch_element']}": a["shell_length_from_centre"] for a in truth["arms"]}
+        out[name] = res
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("root")
+    ap.add_argument("--out")
+    a = ap.parse_args()
+    res = study(a.root)
+    text = json.dumps(res, indent=1)
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(text + "\n")
+    for name, r in res.items():
+        print(name, "shell region", r["shell_region"])
+        for kind in MODELS:
+            x = r[kind]
+            if "error" in x:
+                print(f"  {kind:11s} {x['error'][:150]}")
+                continue
+            print(f"  {kind:11s} chi2/dof {x['chi2_dof']:9.2f}  noise-free {x['noise_free_chi2_dof']:9.2f}  held-out "
+                  f"{x['held_out_rms']:7.2f}  conv {x['converged']}  zones "
+                  + ", ".join(f"{k.split('.')[-1]}={v[0]:.4f}" for k, v in x["zones"].items()))
+
+
+if __name__ == "__main__":
+    main()
