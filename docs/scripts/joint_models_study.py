@@ -50,7 +50,8 @@ def study(root: str) -> dict:
         if not os.path.isdir(d):
             continue
         model = fj.load(os.path.join(d, "model.json"))
-        truth = json.load(open(os.path.join(d, "truth.json")))
+        with open(os.path.join(d, "truth.json"), encoding="utf-8") as f:
+            truth = json.load(f)
         meas, exact = fj.read_csv(os.path.join(d, "meas.csv")), fj.read_csv(os.path.join(d, "exact.csv"))
         cases = model.case_names
         fit, hold = cases[:FIT], cases[FIT:]

@@ -46,6 +46,7 @@ __all__ = [
     "diagnose",
     "example",
     "identify",
+    "identify_zone",
     "info",
     "load",
     "mdse",

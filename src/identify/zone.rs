@@ -206,10 +206,12 @@ pub fn identify_zone(
         scale.extend(layout.iter().zip(&z).map(|(l, &zl)| zl.max(0.01 * l.3)));
         let Js = Mat::<f64>::from_fn(J.nrows(), J.ncols(), |i, j| J[(i, j)] * scale[j]);
         let mut accepted = None;
+        let mut last_step = f64::INFINITY;
         for _ in 0..16 {
             // Levenberg-Marquardt in the scaled parameters: a weak direction (a spring at its
             // bound, a zone traded against a spring) gets a damped step instead of a huge one.
             let zs = lm_step(&Js, &cur.r, lambda);
+            last_step = zs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             let kt: Vec<f64> = (0..nk)
                 .map(|i| {
                     if positive[i] {
@@ -233,9 +235,14 @@ pub fn identify_zone(
             }
         }
         let Some((kt, zt, mt, chi2)) = accepted else {
-            notes.push(format!(
-                "iteration {iterations}: no step lowers chi2; stopped without convergence"
-            ));
+            // No step lowers χ²: a stationary point (possibly on a zone bound, reported below)
+            // when the last damped step was negligible, else a stall.
+            converged = last_step < opts.step_tol.sqrt();
+            if !converged {
+                notes.push(format!(
+                    "iteration {iterations}: no step lowers chi2; stopped without convergence"
+                ));
+            }
             break;
         };
         let step = (0..nk)

@@ -13,6 +13,7 @@ See README.md in this folder for every modelling choice and its limits.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import os
@@ -144,14 +145,14 @@ def _plates(struct):
     if kind in ("T", "straight"):
         ch = [a for a in arms if a["axis"] == 0]
         a0 = ch[0]["tube"]["b_mid"] / 2
-        xlo = -[a for a in ch if a["sign"] < 0][0]["Ls"]
-        xhi = [a for a in ch if a["sign"] > 0][0]["Ls"]
+        xlo = -next(a for a in ch if a["sign"] < 0)["Ls"]
+        xhi = next(a for a in ch if a["sign"] > 0)["Ls"]
         for k in (1, 2):
             other = 3 - k
             for s in (-1, 1):
                 plates.append((k, s * a0, {0: (xlo, xhi), other: (-a0, a0)}, ch[0]["tube"]["t"]))
         if kind == "T":
-            br = [a for a in arms if a["axis"] == 1][0]
+            br = next(a for a in arms if a["axis"] == 1)
             a1 = br["tube"]["b_mid"] / 2
             assert a1 < a0
             for k in (0, 2):
@@ -198,7 +199,7 @@ def _grid(breaks, h, core, glen):
     distance d from the core, h(d) = h min(GRADE_CAP, 1 + d / glen), points placed at equal
     steps of the integral of 1/h(s)."""
     pts = [breaks[0]]
-    for lo, hi in zip(breaks[:-1], breaks[1:]):
+    for lo, hi in itertools.pairwise(breaks):
         if lo >= core - 1e-12 or hi <= -core + 1e-12:
             s = np.linspace(lo, hi, 2001)
             d = np.abs(s) - core
@@ -379,12 +380,12 @@ def opensees_version():
     ops = _ops()
     try:
         v = ops.version()
-    except Exception:  # pragma: no cover
+    except (AttributeError, RuntimeError):  # pragma: no cover (older openseespy)
         v = None
     try:
         from importlib.metadata import version
         pv = version("openseespy")
-    except Exception:  # pragma: no cover
+    except ImportError:  # pragma: no cover (PackageNotFoundError is an ImportError)
         pv = None
     return {"opensees": v, "openseespy": pv}
 
@@ -526,7 +527,7 @@ def convergence(struct, cases, levels, element="ShellDKGQ", verbose=True):
             print(f"    n={n:3d} h={info['h'] * 1000:.2f} mm  {info['n_shell_elements']} shells  "
                   f"{info['seconds']:.1f} s", flush=True)
     table = []
-    for a, b in zip(levels[:-1], levels[1:]):
+    for a, b in itertools.pairwise(levels):
         ch = rel_change(Y[a], Y[b], labels)
         chj = rel_change(Y[a] - Yb, Y[b] - Yb, labels)
         table.append({"from": a, "to": b, "h_from": infos[a]["h"], "h_to": infos[b]["h"],
@@ -548,7 +549,7 @@ def convergence(struct, cases, levels, element="ShellDKGQ", verbose=True):
 
 def sigmas(labels, Y):
     S = NOISE * np.abs(Y)
-    for kind, msk in _kinds(labels).items():
+    for msk in _kinds(labels).values():
         floor = SIGMA_FLOOR_REL * np.abs(Y[msk]).max()
         S[msk] = np.maximum(S[msk], floor)
     return S
@@ -558,8 +559,7 @@ def write_csv(path, labels, cases, Y, S):
     with open(path, "w") as f:
         f.write("case,node,branch,dof,value,sigma\n")
         for c, case in enumerate(cases):
-            for r, (n, d) in enumerate(labels):
-                f.write(f"{case['name']},{n},,{d},{Y[r, c]:.17e},{S[r, c]:.17e}\n")
+            f.writelines(f"{case['name']},{n},,{d},{Y[r, c]:.17e},{S[r, c]:.17e}\n" for r, (n, d) in enumerate(labels))
 
 
 def _round(o):

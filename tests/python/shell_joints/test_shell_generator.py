@@ -21,10 +21,9 @@ import pytest
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
-import generate as g  # noqa: E402
-
-fj = pytest.importorskip("flexjoint")
-pytest.importorskip("openseespy.opensees")
+import flexjoint as fj
+import generate as g
+import openseespy.opensees  # noqa: F401  (a missing peer fails loudly)
 
 DATA = os.environ.get("SHELL_DATA", "/work/shell-data")
 STRUCTS = g.structures()

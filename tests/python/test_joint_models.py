@@ -1,0 +1,64 @@
+"""The rigid-zone joint model (issue 14, docs/joint-models.md) end to end: recovery on the cube
+through the command line, and the fit to an independently generated shell-modelled T-joint
+(tests/python/shell_joints/generate.py, coarse mesh) beside the paper's uncoupled model."""
+
+import json
+import os
+import subprocess
+import sys
+
+import flexjoint as fj
+import numpy as np
+import pytest
+
+HERE = os.path.dirname(__file__)
+ZONE = [0.02, 0.03, 0.015]
+
+
+def _cli(*argv):
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", *argv], check=False, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+def test_cli_identify_rigid_zone_recovers_the_zone_of_the_cube(tmp_path):
+    truth = fj.with_joint_model(fj.example("cube"), "rigid-zone", zone=[ZONE])
+    (tmp_path / "truth.json").write_text(truth.to_json())
+    _cli("simulate", str(tmp_path / "truth.json"), "--noise", "0", "--sensors", "all", "--out",
+         str(tmp_path / "meas.csv"))
+    _cli("identify", "cube", str(tmp_path / "meas.csv"), "--joint-model", "rigid-zone", "--out",
+         str(tmp_path / "result.json"))
+    res = json.loads((tmp_path / "result.json").read_text())
+    p = res["joints"]["J7"]["parameters"]
+    for b, z in zip((6, 7, 11), ZONE):
+        assert p[f"zone{b}"]["value"] == pytest.approx(z, rel=1e-5)
+    assert p["kx12"]["value"] == pytest.approx(1e4, rel=1e-5)
+    assert res["chi2"] < 1e-6
+
+
+@pytest.fixture(scope="module")
+def tjoint(tmp_path_factory):
+    out = tmp_path_factory.mktemp("shell")
+    subprocess.run([sys.executable, os.path.join(HERE, "shell_joints", "generate.py"), "--out", str(out),
+                    "--structures", "tjoint", "--levels", "4,8", "--seed", "1"], check=True, capture_output=True,
+                   timeout=900)
+    return out / "tjoint"
+
+
+def test_rigid_zone_explains_most_of_the_shell_t_joints_misfit(tjoint):
+    model = fj.load(str(tjoint / "model.json"))
+    meas = fj.read_csv(str(tjoint / "meas.csv"))
+    truth = json.loads((tjoint / "truth.json").read_text())
+    u = fj.identify(model, meas)
+    z = fj.identify(fj.with_joint_model(model, "rigid-zone"), meas)
+    # the paper's model misfits (chi2/dof far above 1); the zone removes most of it
+    assert u["chi2"] / u["dof"] > 50
+    assert z["chi2"] < 0.2 * u["chi2"]
+    # the effective zone of the through member reaches well into the shell region
+    shell = {f"J1.zone{a['joint_branch_element']}": a["shell_length_from_centre"] for a in truth["arms"]}
+    values = dict(zip(z["names"], z["values"]))
+    chord = next(n for n in shell if n.endswith("zone11"))
+    assert 0.5 * shell[chord] < values[chord] <= shell[chord]
+    assert all(0 <= values[n] <= shell[n] for n in shell)
+    assert np.isfinite(z["chi2"])
