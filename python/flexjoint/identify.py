@@ -55,12 +55,11 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     with the estimates written in."""
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     r = _core.identify_zone(model, list(measurements.rows), V, max_iterations)
+    # Eq. 10's covariance from its std and correlation. Where Eq. 10 does not apply (a zone length
+    # on its bound, listed in at_bound) std and the covariance row are NaN: not a number, never 0.
     sd = np.array([np.nan if s is None else s for s in r["std"]])
-    # Eq. 10's covariance from its std and correlation (entries of a withheld std stay NaN-free:
-    # they are zero and flagged in at_bound).
-    d = np.where(np.isnan(sd), 0.0, sd)
-    r["covariance"] = d[:, None] * np.asarray(r["correlation"]) * d[None, :]
-    r["std"] = d
+    r["covariance"] = sd[:, None] * np.asarray(r["correlation"]) * sd[None, :]
+    r["std"] = sd
     r["history"] = []
     return r
 
@@ -72,6 +71,25 @@ def deterministic(model: Model, measurements: Measurements, *, initial=None, max
     init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     return _core.deterministic(model, list(measurements.rows), V, init, max_iterations)
+
+
+def _nulls(M, withheld: set[int]) -> list:
+    """A matrix for JSON: the rows and columns of a withheld std (at_bound) are null where not a
+    number; any other non-finite entry is a NumericalError, never written."""
+    from .errors import NumericalError
+
+    M = np.asarray(M, dtype=float)
+    out = []
+    for i, row in enumerate(M):
+        out.append([])
+        for j, v in enumerate(row):
+            if np.isfinite(v):
+                out[-1].append(float(v))
+            elif i in withheld or j in withheld:
+                out[-1].append(None)
+            else:
+                raise NumericalError(f"covariance/correlation entry ({i + 1}, {j + 1}) is {v}")
+    return out
 
 
 def result_json(model: Model, result: dict) -> dict:
@@ -87,11 +105,12 @@ def result_json(model: Model, result: dict) -> dict:
         # A parameter at its bound has no interior-point std: withheld, and flagged.
         joints[jid]["parameters"][pname] = ({"value": float(v), "std": None, "at_bound": True} if name in bound
                                             else {"value": float(v), "std": float(s)})
+    withheld = {i for i, n in enumerate(result["names"]) if n in bound}
     return {
         "joints": joints,
         "parameter_order": list(result["names"]),
-        "covariance": np.asarray(result["covariance"]).tolist(),
-        "correlation": np.asarray(result["correlation"]).tolist(),
+        "covariance": _nulls(result["covariance"], withheld),
+        "correlation": _nulls(result["correlation"], withheld),
         "chi2": float(result["chi2"]),
         "dof": int(result["dof"]),
         "iterations": int(result["iterations"]),
