@@ -14,10 +14,10 @@
 use super::transform::{apply_all, relabel_all, Effect};
 use crate::frame::model::Model;
 use crate::frame::Structure;
+use crate::identify::gauss_newton::lm_step;
 use crate::identify::{identify, Estimate, Options, Problem};
 use crate::io::Reading;
 use crate::Error;
-use faer::linalg::solvers::SolveLstsq;
 use faer::Mat;
 use serde::Serialize;
 
@@ -169,33 +169,6 @@ fn bounds(effects: &[Effect]) -> (Vec<f64>, Vec<f64>) {
     )
 }
 
-/// Projected Levenberg-Marquardt step: least squares of [Jp; √λ D] δ = [−r; 0] by QR.
-fn lm_step(Jp: &Mat<f64>, r: &[f64], lambda: f64) -> Vec<f64> {
-    let (n, q) = (Jp.nrows(), Jp.ncols());
-    let D: Vec<f64> = (0..q)
-        .map(|j| {
-            let c = Jp.col(j).norm_l2();
-            if c > 0.0 {
-                c
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    let A = Mat::<f64>::from_fn(n + q, q, |i, j| {
-        if i < n {
-            Jp[(i, j)]
-        } else if i - n == j {
-            lambda.sqrt() * D[j]
-        } else {
-            0.0
-        }
-    });
-    let b = Mat::<f64>::from_fn(n + q, 1, |i, _| if i < n { -r[i] } else { 0.0 });
-    let x = A.col_piv_qr().solve_lstsq(&b);
-    (0..q).map(|j| x[(j, 0)]).collect()
-}
-
 /// Standard deviations of the θ columns from the SVD of X = [Jk, Jθ]:
 /// cov = V Σ⁻² Vᵀ, so std_j = ‖V_j,: / σ‖; None when X is rank deficient there.
 fn theta_std(Jk: &Mat<f64>, Jt: &Mat<f64>) -> Vec<Option<f64>> {
@@ -264,7 +237,8 @@ pub fn refit(
         let mut accepted = None;
         let mut last_step = f64::INFINITY;
         for _ in 0..12 {
-            let d = lm_step(&Jp, r0, lambda);
+            // Projected Levenberg-Marquardt: [Jp; √λ D] δ = [−r; 0].
+            let d = lm_step(&Jp, &r0.iter().map(|v| -v).collect::<Vec<_>>(), lambda);
             let t: Vec<f64> = (0..q).map(|j| (theta[j] + d[j]).clamp(lo[j], hi[j])).collect();
             last_step = (0..q).map(|j| (t[j] - theta[j]).abs()).fold(0.0, f64::max);
             if last_step == 0.0 {

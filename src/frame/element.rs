@@ -182,26 +182,10 @@ pub fn k_local_dL(sec: &Section, L: f64) -> Mat12 {
 /// −[u]× in rows u, columns θ of that end) and dK/dℓ = `dK` of the flexible part:
 /// Dᵀ K T + Tᵀ K D + Tᵀ dK T, everything global.
 pub fn rigid_link_dl(K: &Mat12, dK: &Mat12, offsets: &[[f64; 3]; 2], end: usize, u: [f64; 3]) -> Mat12 {
-    let link = |offs: &[[f64; 3]; 2]| -> Mat12 {
-        let mut T = [[0.0; 12]; 12];
-        for (i, row) in T.iter_mut().enumerate() {
-            row[i] = 1.0;
-        }
-        for (e_end, e) in offs.iter().enumerate() {
-            let o = 6 * e_end;
-            let S = [[0.0, -e[2], e[1]], [e[2], 0.0, -e[0]], [-e[1], e[0], 0.0]];
-            for a in 0..3 {
-                for b in 0..3 {
-                    T[o + a][o + 3 + b] = -S[a][b];
-                }
-            }
-        }
-        T
-    };
-    let T = link(offsets);
+    let T = link_matrix(offsets);
     let mut unit = [[0.0; 3]; 2];
     unit[end] = u;
-    let mut D = link(&unit);
+    let mut D = link_matrix(&unit);
     for (i, row) in D.iter_mut().enumerate() {
         row[i] -= 1.0;
     }
@@ -318,18 +302,11 @@ pub fn k_global(k: &Mat12, lam: &Frame3) -> Mat12 {
     K
 }
 
-/// Rigid links at the element ends: with e_i the offset (global) from end node i to the
-/// flexible end, the flexible end moves as u + θ × e_i = u − [e_i]× θ, so
-/// K_node = Tᵀ K T with T = diag(T_1, T_2), T_i = [[I, −[e_i]×], [0, I]]
-/// (Nastran's WA/WB offsets; OpenSees' rigidLink beam).
-#[allow(clippy::needless_range_loop)] // block-structured index algebra
-pub fn rigid_link(K: &Mat12, offsets: &[[f64; 3]; 2]) -> Mat12 {
-    if offsets.iter().all(|e| e.iter().all(|&x| x == 0.0)) {
-        return *K;
-    }
+/// T = diag(T_1, T_2), T_i = [[I, −[e_i]×], [0, I]]: the rigid links of [`rigid_link`].
+fn link_matrix(offsets: &[[f64; 3]; 2]) -> Mat12 {
     let mut T = [[0.0; 12]; 12];
-    for i in 0..12 {
-        T[i][i] = 1.0;
+    for (i, row) in T.iter_mut().enumerate() {
+        row[i] = 1.0;
     }
     for (end, e) in offsets.iter().enumerate() {
         let o = 6 * end;
@@ -341,6 +318,19 @@ pub fn rigid_link(K: &Mat12, offsets: &[[f64; 3]; 2]) -> Mat12 {
             }
         }
     }
+    T
+}
+
+/// Rigid links at the element ends: with e_i the offset (global) from end node i to the
+/// flexible end, the flexible end moves as u + θ × e_i = u − [e_i]× θ, so
+/// K_node = Tᵀ K T with T = diag(T_1, T_2), T_i = [[I, −[e_i]×], [0, I]]
+/// (Nastran's WA/WB offsets; OpenSees' rigidLink beam).
+#[allow(clippy::needless_range_loop)] // block-structured index algebra
+pub fn rigid_link(K: &Mat12, offsets: &[[f64; 3]; 2]) -> Mat12 {
+    if offsets.iter().all(|e| e.iter().all(|&x| x == 0.0)) {
+        return *K;
+    }
+    let T = link_matrix(offsets);
     let mut KT = [[0.0; 12]; 12];
     for i in 0..12 {
         for j in 0..12 {

@@ -8,6 +8,7 @@
 //! scaled Jacobian of all parameters.
 #![allow(non_snake_case)]
 
+use super::gauss_newton::lm_step;
 use super::{identify, IdentifyError, Options, Problem};
 use crate::frame::assembly::member_axis;
 use crate::frame::element;
@@ -15,7 +16,6 @@ use crate::frame::model::Model;
 use crate::frame::Structure;
 use crate::io::Reading;
 use crate::Error;
-use faer::linalg::solvers::SolveLstsq;
 use faer::Mat;
 use std::collections::HashMap;
 
@@ -210,7 +210,7 @@ pub fn identify_zone(
         for _ in 0..16 {
             // Levenberg-Marquardt in the scaled parameters: a weak direction (a spring at its
             // bound, a zone traded against a spring) gets a damped step instead of a huge one.
-            let zs = lm_step(&Js, &cur.r, lambda);
+            let zs = lm_step(&Js, &cur.r.col(0).iter().copied().collect::<Vec<_>>(), lambda);
             last_step = zs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             let kt: Vec<f64> = (0..nk)
                 .map(|i| {
@@ -298,25 +298,6 @@ pub fn identify_zone(
         notes,
         model: fitted,
     })
-}
-
-/// Levenberg-Marquardt step of J z = r: least squares of [J; √λ D] z = [r; 0] by QR, D the
-/// column norms of J.
-fn lm_step(J: &Mat<f64>, r: &Mat<f64>, lambda: f64) -> Vec<f64> {
-    let (n, q) = (J.nrows(), J.ncols());
-    let D: Vec<f64> = (0..q).map(|j| J.col(j).norm_l2().max(f64::MIN_POSITIVE)).collect();
-    let A = Mat::<f64>::from_fn(n + q, q, |i, j| {
-        if i < n {
-            J[(i, j)]
-        } else if i - n == j {
-            lambda.sqrt() * D[j]
-        } else {
-            0.0
-        }
-    });
-    let b = Mat::<f64>::from_fn(n + q, 1, |i, _| if i < n { r[(i, 0)] } else { 0.0 });
-    let x = A.col_piv_qr().solve_lstsq(&b);
-    (0..q).map(|j| x[(j, 0)]).collect()
 }
 
 /// Eq. 10 for all parameters from the thin SVD of the whitened Jacobian scaled by its
