@@ -2,7 +2,7 @@
 JSON, readings CSV, covariance sidecar, CLI flag, Python argument), the flexjoint exception class
 it must raise, and text its message must contain (the file or the field). CLI entries also
 check: exit code 2, no traceback, every input file unchanged (SHA-256 before and after).
-Diagnose is not covered here (it is being rewritten)."""
+The diagnosis' bad inputs are in test_diagnose.py."""
 
 from __future__ import annotations
 
