@@ -138,3 +138,11 @@ def test_coverage_of_the_95_percent_intervals(which):
 def test_cli_reproduce_rejects_unknown_study():
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(["reproduce", "table9", "--out", "x"])
+
+
+def test_sec7_coupling_matters_more_for_a_softer_joint(run):
+    # docs/reproduction.md's explanation of the assembly-level difference: scaling Table 6's
+    # joint down (softer relative to the members) makes the coupled/uncoupled difference grow
+    _, _, res = run
+    free = {r[0]: r for r in res["studies"]["coupling"]["scale"] if r[1] == "free"}
+    assert free[0.01][5] > 3 * free[1.0][5] > 0

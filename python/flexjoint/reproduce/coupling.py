@@ -120,6 +120,38 @@ def _assembly(w: Writer, cube_c, runs: dict) -> dict:
     return out
 
 
+SCALES = (1.0, 0.1, 0.01)
+
+
+def _scale_study(w: Writer, seed: int) -> list:
+    """What sets the size of the coupling effect at assembly level: the same identification with
+    the exact joint matrix scaled (a softer joint relative to the members), and the MDSE load on
+    every free DOF or only on the far ends of the branch members."""
+    rows = []
+    for f in SCALES:
+        cube_f = with_joint_model(frame.example("cube"), "coupled", [f * np.array(EXACT)])
+        r = _identify_both(cube_f, simulate(cube_f, "joint", noise=0.05, seed=seed, cases=20), "joint")
+        if "coupled" not in r:
+            rows.append([f, "", math.nan, math.nan, math.nan, math.nan, math.nan])
+            continue
+        for loaded in ("free", "far-ends"):
+            a = assembly_level(cube_f, _doc("coupled", r["coupled"]["values"]),
+                               _doc("uncoupled", r["uncoupled"]["values"]), loaded=loaded)
+            ec, es, ef = a["energy_complex_paper"], a["energy_simple_paper"], a["energy_flexible_paper"]
+            rows.append([f, loaded, ec, es, ef, 100 * (ec - es) / ec, 100 * (ec - es) / (ef - ec)])
+    pa = PAPER_ASSEMBLY_E
+    rows.append(["paper", "not stated", pa["complex"], pa["simple"], pa["flexible"],
+                 100 * (pa["complex"] - pa["simple"]) / pa["complex"],
+                 100 * (pa["complex"] - pa["simple"]) / (pa["flexible"] - pa["complex"])])
+    w.table("coupling_scale", "Section VII, assembly level: the joint's stiffness and where the MDSE load acts",
+            ["joint = factor x Table 6 exact", "MDSE load on", "2E coupled", "2E uncoupled", "2E flexible",
+             "(Ec-Es)/Ec %", "(Ec-Es)/(Ef-Ec) %"], rows, ["", "", ".4e", ".4e", ".4e", ".2f", ".1f"],
+            "Both models identified from the cube's readings as in Table 6 (20 cases, joint sensors, 5% noise). "
+            "Table 6's matrix is 6-115 x stiffer than the members' 4EI/L; a softer joint makes coupling matter "
+            "more, and a load that may act on the branch rotations makes the flexible joint far more flexible.")
+    return rows
+
+
 def coupling(out: str, *, seed: int = 1, fast: bool = False) -> dict:
     """Section VII on the coupled cube. ``fast``: joint sensors only."""
     t0 = time.perf_counter()
@@ -139,6 +171,7 @@ def coupling(out: str, *, seed: int = 1, fast: bool = False) -> dict:
             initial=with_joint_model(cube_c, "uncoupled").nominal_parameters())["chi2"]
     _write_table6(w, runs, names)
     asm = _assembly(w, cube_c, runs)
+    scale_rows = _scale_study(w, seed)
     w.finish()
     led = Ledger()
     c = runs["joint"].get("coupled")
@@ -169,5 +202,6 @@ def coupling(out: str, *, seed: int = 1, fast: bool = False) -> dict:
                         "uncoupled": {k: r["uncoupled"][k] for k in ("values", "std", "chi2", "dof")},
                         "noise_free_uncoupled_chi2": r["noise_free_uncoupled_chi2"]} for s, r in runs.items()},
            "assembly": {f"{s}: {label}": v for (s, label), v in asm.items()},
+           "scale": scale_rows,
            "ledger": led, "files": w.files, "seconds": time.perf_counter() - t0}
     return res

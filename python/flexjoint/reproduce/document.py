@@ -110,6 +110,9 @@ def _differences(res: dict, led: Ledger) -> list[str]:
             f"{cp['runs']['joint']['uncoupled']['chi2']:.0f} on {cp['runs']['joint']['uncoupled']['dof']} dof "
             f"(noise-free: {cp['runs']['joint']['noise_free_uncoupled_chi2']:.0f}), so these data do tell the two "
             "models apart.")
+    # coupling_scale rows: [factor, loaded, 2Ec, 2Es, 2Ef, difference %, gap share %]
+    free = [r for r in res["coupling"]["scale"] if r[1] == "free"]
+    far = [r for r in res["coupling"]["scale"] if r[1] == "far-ends"]
     a = led.get("sec7.assembly.relative_difference_pct")
     g = led.get("sec7.assembly.flexible_gap_share_pct")
     e = [led.get(f"sec7.assembly.energy_{k}") for k in ("coupled", "uncoupled", "flexible")]
@@ -117,8 +120,13 @@ def _differences(res: dict, led: Ledger) -> list[str]:
         f"**Section VII, assembly level**: 2E = {_f(e[0]['ours'])} / {_f(e[1]['ours'])} / {_f(e[2]['ours'])} N*m "
         f"(coupled / uncoupled / flexible) against the paper's 0.6154e-4 / 0.5928e-4 / 0.6743e-4; the coupled "
         f"and uncoupled assemblies differ by {_f(a['ours'], '.1f')}% ({_f(g['ours'], '.1f')}% of the gap to the "
-        f"flexible joint) against 3.7% and 38%. The load the paper applied is not stated; ours may act on "
-        f"every free DOF.")
+        f"flexible joint) against 3.7% and 38%. `coupling_scale` shows what sets these sizes: with the joint "
+        f"matrix scaled by {free[-1][0]:g} (softer relative to the members) the difference is "
+        f"{free[-1][5]:.1f}% with the load on every free DOF and {far[-1][6]:.0f}% of the flexible gap with "
+        f"the load on the far ends only, against {free[0][5]:.1f}% and {far[0][6]:.1f}% for Table 6's matrix: the "
+        "coupling effect grows as the joint softens, and the paper's small flexible gap (Ef only 10% above Ec) "
+        "points to a load away from the branch rotations. The paper states neither its load nor its structure "
+        "beyond Table 1, so the magnitudes are not reproduced.")
     out.append(
         "**Car (Tables 4-5)**: our car is our own body-in-white with the paper's counts and Table 3's sections "
         "(docs/car.md): the values cannot match draw for draw; the trend with the number of load cases and the "
