@@ -268,6 +268,27 @@ pub fn identify_zone(
             layout[q].2, z[q]
         ));
     }
+    // A spring that ran to its bound (identify::covariance::at_bound's criterion) is a finding,
+    // as in the plain estimate: no interior-point std.
+    for ji in 0..model.joints.len() {
+        let idx: Vec<usize> = (0..nk).filter(|&i| positive[i] && p0.layout[i].0 == ji).collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let median = super::covariance::joint_median(&idx.iter().map(|&i| k[i]).collect::<Vec<_>>());
+        for &i in &idx {
+            if k[i] < super::covariance::AT_BOUND * median {
+                std[i] = None;
+                notes.push(format!(
+                    "{} = {:e} ran to its lower bound (below {} of its joint's median): a symptom of an \
+                     unmodelled effect, not a stiffness; its std is withheld",
+                    names_k[i],
+                    k[i],
+                    super::covariance::AT_BOUND
+                ));
+            }
+        }
+    }
     let mut names = names_k;
     names.extend(
         layout
