@@ -11,19 +11,30 @@ The data-set checks use $SHELL_DATA (default /work/shell-data) and are skipped w
 """
 
 import csv
+import importlib.util
 import json
 import os
 import sys
 
+import flexjoint as fj
 import numpy as np
+import openseespy.opensees  # noqa: F401  (a missing peer fails loudly)
 import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
 
-import flexjoint as fj
-import generate as g
-import openseespy.opensees  # noqa: F401  (a missing peer fails loudly)
+
+def _load_generator():
+    """This folder's generate.py under its own module name: tests/python/independent has a
+    generate.py too, and a plain `import generate` would get whichever was imported first."""
+    spec = importlib.util.spec_from_file_location("shell_joints_generate", os.path.join(HERE, "generate.py"))
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+g = _load_generator()
 
 DATA = os.environ.get("SHELL_DATA", "/work/shell-data")
 STRUCTS = g.structures()
