@@ -90,6 +90,12 @@ fn finite(what: impl Fn() -> String, v: f64) -> Result<(), FrameError> {
     }
 }
 
+/// Distance between the end nodes of element `el`.
+pub fn member_length(xyz: &HashMap<u64, [f64; 3]>, el: &super::model::Element) -> f64 {
+    let (p, q) = (xyz[&el.nodes[0]], xyz[&el.nodes[1]]);
+    ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt()
+}
+
 /// Unit vector along element `el` from its end at `node` towards its other end.
 pub fn member_axis(xyz: &HashMap<u64, [f64; 3]>, el: &super::model::Element, node: u64) -> [f64; 3] {
     let (a, b) = if el.nodes[0] == node {
@@ -126,8 +132,7 @@ fn check_zone(
     }
     for (&b, &l) in j.branches.iter().zip(&j.zone) {
         let el = elements.iter().find(|e| e.id == b).expect("branches checked first");
-        let (p, q) = (xyz[&el.nodes[0]], xyz[&el.nodes[1]]);
-        let len = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+        let len = member_length(xyz, el);
         if !(l.is_finite() && l >= 0.0 && l < 0.9 * len) {
             return Err(JointError::BadPerBranchValue {
                 joint: j.id.clone(),
@@ -765,6 +770,13 @@ impl Structure {
             }
         }
         Ok(s)
+    }
+
+    /// The model element `id` and its section (None when there is no such element).
+    pub fn element_section(&self, id: u64) -> Option<(&super::model::Element, &super::model::Section)> {
+        let e = self.model.elements.iter().find(|e| e.id == id)?;
+        let sec = self.model.sections.iter().find(|x| x.id == e.section)?;
+        Some((e, sec))
     }
 
     pub fn n_dofs(&self) -> usize {

@@ -10,7 +10,7 @@
 
 use super::gauss_newton::lm_step;
 use super::{identify, IdentifyError, Options, Problem};
-use crate::frame::assembly::member_axis;
+use crate::frame::assembly::{member_axis, member_length};
 use crate::frame::element;
 use crate::frame::model::Model;
 use crate::frame::Structure;
@@ -51,9 +51,7 @@ fn zone_layout(m: &Model) -> Vec<(usize, usize, u64, f64)> {
         }
         for (p, &b) in j.branches.iter().enumerate() {
             let e = m.elements.iter().find(|e| e.id == b).expect("validated");
-            let (a, c) = (xyz[&e.nodes[0]], xyz[&e.nodes[1]]);
-            let L = ((c[0] - a[0]).powi(2) + (c[1] - a[1]).powi(2) + (c[2] - a[2]).powi(2)).sqrt();
-            out.push((ji, p, b, L));
+            out.push((ji, p, b, member_length(&xyz, e)));
         }
     }
     out
@@ -75,13 +73,7 @@ fn dK_dzone(s: &Structure, layout: &[(usize, usize, u64, f64)]) -> Vec<Vec<(usiz
         .map(|&(ji, _, b, _)| {
             let node = s.model.joints[ji].node;
             let ed = s.elements.iter().find(|e| e.id == b).expect("assembled");
-            let spec = s.model.elements.iter().find(|e| e.id == b).expect("in the model");
-            let sec = s
-                .model
-                .sections
-                .iter()
-                .find(|x| x.id == spec.section)
-                .expect("validated");
+            let (spec, sec) = s.element_section(b).expect("a branch is a model element");
             let end = if ed.nodes[0] == node { 0 } else { 1 };
             let u = member_axis(&xyz, spec, node);
             let K_g = element::k_global(&ed.k_local, &ed.lam);

@@ -79,18 +79,7 @@ pub fn averaged_rotation(
             "the branch has a rigid offset; stations along it are not interpolated".into(),
         ));
     }
-    let spec = s
-        .model
-        .elements
-        .iter()
-        .find(|m| m.id == b)
-        .expect("assembled from the model");
-    let sec = s
-        .model
-        .sections
-        .iter()
-        .find(|x| x.id == spec.section)
-        .expect("assembled from the model");
+    let (_, sec) = s.element_section(b).expect("a branch is a model element");
     if sec.Asy.is_some() || sec.Asz.is_some() {
         return Err(why(
             "its section has shear areas; the Euler-Bernoulli interpolation does not apply".into(),
