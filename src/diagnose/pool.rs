@@ -1,45 +1,14 @@
-//! From the screening to the exact stage: the baseline model the refits start from (with
-//! springs that ran to a bound released), the findings about the baseline fit, and the pool
-//! of candidates worth an exact refit.
+//! From the screening to the exact stage: the pool of candidates worth an exact refit.
 #![allow(non_snake_case)]
 
+use super::baseline::Baseline;
 use super::effects::Candidate;
+use super::report::RankEntry;
 use super::score::{Scored, Status};
 use super::transform::Effect;
-use super::{Baseline, DiagnoseOptions, RankEntry};
-use crate::frame::model::{DofLabel, Model};
-use crate::identify::covariance::joint_median;
+use super::DiagnoseOptions;
+use crate::frame::model::DofLabel;
 use std::collections::BTreeMap;
-
-/// Findings about the baseline fit: no convergence, and the estimator's own notes, among them
-/// springs run to their bound (a symptom of an unmodelled effect: the joint absorbs what the
-/// model lacks).
-pub fn baseline_notes(b: &Baseline<'_>) -> Vec<String> {
-    let mut notes = vec![];
-    if !b.est.converged {
-        notes.push(format!(
-            "baseline: the joint fit did not converge in {} iterations",
-            b.est.iterations
-        ));
-    }
-    notes.extend(b.est.notes.iter().map(|n| format!("baseline: {n}")));
-    notes
-}
-
-/// The model the exact refits start from: the joints at the baseline estimate, a spring at
-/// its bound restarted at its joint's median so that the refit can leave the bound.
-pub fn baseline_model(b: &Baseline<'_>) -> Model {
-    let mut m = b.s.model.clone();
-    let mut params = b.params.clone();
-    for &p in &b.est.at_bound {
-        let (ji, pi) = b.problem.layout[p];
-        params[ji][pi] = joint_median(&b.params[ji]);
-    }
-    for (spec, k) in m.joints.iter_mut().zip(params) {
-        spec.parameters = k;
-    }
-    m
-}
 
 /// Candidates to refit exactly, best screened first: every family of the top candidate's
 /// cluster at its best location, the `refit_top` best overall, and the best location of each

@@ -15,10 +15,11 @@ use super::transform::{apply_all, relabel_all, Effect};
 use crate::frame::model::Model;
 use crate::frame::Structure;
 use crate::identify::gauss_newton::lm_step;
-use crate::identify::{identify, Estimate, Options, Problem};
+use crate::identify::{covariance_factor, identify, Estimate, Options, Problem};
 use crate::io::Reading;
 use crate::Error;
 use faer::Mat;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Refit options (the same convergence rules as the joint fit: a relative χ² change or a step
@@ -32,6 +33,26 @@ pub struct RefitOptions {
     pub step_tol: f64,
     /// Forward-difference step in θ (times 1 + |θ|).
     pub fd_step: f64,
+}
+
+impl RefitOptions {
+    /// The options' own checks (in the core, so that a Rust caller gets the same errors).
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |m: String| Err(Error::InvalidArgument(m));
+        if self.max_iterations == 0 {
+            return bad("refit.max_iterations = 0: at least one iteration is needed".into());
+        }
+        for (what, v) in [
+            ("refit.chi2_tol", self.chi2_tol),
+            ("refit.step_tol", self.step_tol),
+            ("refit.fd_step", self.fd_step),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("{what} = {v} must be positive and finite"));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for RefitOptions {
@@ -97,7 +118,9 @@ struct Setup<'a> {
     base: &'a Model,
     effects: &'a [Effect],
     readings: &'a [Reading],
-    V: Option<&'a Mat<f64>>,
+    /// Cholesky factor of the readings' covariance: the readings are the same at every θ
+    /// (only relabelled), so V_m is checked and factored once per refit, not per evaluation.
+    L: Mat<f64>,
 }
 
 impl Setup<'_> {
@@ -111,7 +134,7 @@ impl Setup<'_> {
     fn profile(&self, theta: &[f64], k: Option<&[Vec<f64>]>) -> Result<Profile, Error> {
         let (mut m, rd) = self.model_at(theta, k)?;
         let s = Structure::build(&m)?;
-        let prob = Problem::new(&s, &rd, self.V.cloned())?;
+        let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
         let est = identify(&prob, &s.nominal_parameters(), &Options::default())?;
         let Jk = crate::identify::covariance::whitened_scaled_jacobian(&prob, &est.values)?.Js;
         for (j, kv) in m.joints.iter_mut().zip(prob.split(&est.values)) {
@@ -129,7 +152,7 @@ impl Setup<'_> {
     fn residual(&self, theta: &[f64], k: &[Vec<f64>]) -> Result<Vec<f64>, Error> {
         let (m, rd) = self.model_at(theta, Some(k))?;
         let s = Structure::build(&m)?;
-        let prob = Problem::new(&s, &rd, self.V.cloned())?;
+        let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
         let (h, _) = prob.response_and_jacobian(&prob.flatten(k), false)?;
         let r = prob.whitened_residual(&h);
         Ok((0..r.nrows()).map(|i| r[(i, 0)]).collect())
@@ -212,7 +235,7 @@ pub fn refit(
         base,
         effects,
         readings,
-        V,
+        L: covariance_factor(readings, V.cloned())?,
     };
     let (lo, hi) = bounds(effects);
     let mut theta: Vec<f64> = theta0
@@ -371,31 +394,38 @@ pub fn held_out(
     let k: Vec<Vec<f64>> = fit.model.joints.iter().map(|j| j.parameters.clone()).collect();
     let (mut ss, mut n, mut st, mut nt, mut sr, mut nr) = (0.0, 0usize, 0.0, 0usize, 0.0, 0usize);
     let mut folds = vec![];
-    for case in cases {
-        let keep: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case != case).collect();
-        let held: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case == case).collect();
-        let sub = |idx: &[usize]| idx.iter().map(|&i| readings[i].clone()).collect::<Vec<_>>();
-        let predict = || -> Result<Prediction, Error> {
-            let f = refit(
-                base,
-                effects,
-                &fit.theta,
-                Some(&k),
-                &sub(&keep),
-                sub_covariance(V, &keep).as_ref(),
-                opts,
-            )?;
-            let rd = relabel_all(effects, &sub(&held), &f.model);
-            let s = Structure::build(&f.model)?;
-            let prob = Problem::new(&s, &rd, sub_covariance(V, &held))?;
-            let kf = prob.flatten(&f.model.joints.iter().map(|j| j.parameters.clone()).collect::<Vec<_>>());
-            let (h, _) = prob.response_and_jacobian(&kf, false)?;
-            let r = prob.whitened_residual(&h);
-            let raw: Vec<f64> = (0..h.len()).map(|i| prob.y[i] - h[i]).collect();
-            let rot = rd.iter().map(|x| x.label.dof.is_rotation()).collect();
-            Ok(((0..r.nrows()).map(|i| r[(i, 0)]).collect(), raw, rot))
-        };
-        match predict() {
+    // Folds are independent refits: run them in parallel, account for them in case order.
+    let predictions: Vec<(&str, Result<Prediction, Error>)> = cases
+        .par_iter()
+        .map(|&case| {
+            let keep: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case != case).collect();
+            let held: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case == case).collect();
+            let sub = |idx: &[usize]| idx.iter().map(|&i| readings[i].clone()).collect::<Vec<_>>();
+            let predict = || -> Result<Prediction, Error> {
+                let f = refit(
+                    base,
+                    effects,
+                    &fit.theta,
+                    Some(&k),
+                    &sub(&keep),
+                    sub_covariance(V, &keep).as_ref(),
+                    opts,
+                )?;
+                let rd = relabel_all(effects, &sub(&held), &f.model);
+                let s = Structure::build(&f.model)?;
+                let prob = Problem::new(&s, &rd, sub_covariance(V, &held))?;
+                let kf = prob.flatten(&f.model.joints.iter().map(|j| j.parameters.clone()).collect::<Vec<_>>());
+                let (h, _) = prob.response_and_jacobian(&kf, false)?;
+                let r = prob.whitened_residual(&h);
+                let raw: Vec<f64> = (0..h.len()).map(|i| prob.y[i] - h[i]).collect();
+                let rot = rd.iter().map(|x| x.label.dof.is_rotation()).collect();
+                Ok(((0..r.nrows()).map(|i| r[(i, 0)]).collect(), raw, rot))
+            };
+            (case, predict())
+        })
+        .collect();
+    for (case, prediction) in predictions {
+        match prediction {
             Ok((w, raw, rot)) => {
                 let s2: f64 = w.iter().map(|x| x * x).sum();
                 ss += s2;

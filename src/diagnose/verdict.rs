@@ -4,8 +4,9 @@
 //! explained by the library), always with the localization.
 
 use super::refit::HeldOut;
+use super::report::Verdict;
 use super::transform::Effect;
-use super::{DiagnoseOptions, Verdict};
+use super::DiagnoseOptions;
 
 pub struct Inputs<'a> {
     pub gap_detected: bool,

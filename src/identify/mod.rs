@@ -125,10 +125,27 @@ impl<'a> Problem<'a> {
     /// Map readings to the structure, condense onto the measured plus joint DOFs, and
     /// factor V_m (`None`: diagonal from each reading's sigma).
     pub fn new(s: &'a Structure, readings: &[Reading], V_m: Option<Mat<f64>>) -> Result<Problem<'a>, Error> {
+        let L = covariance_factor(readings, V_m)?;
+        Problem::with_factor(s, readings, L)
+    }
+
+    /// As [`Problem::new`] with the Cholesky factor of V_m already computed by
+    /// [`covariance_factor`] for these readings: a caller that builds many problems on the
+    /// same readings (the diagnosis' refits, the zone estimator) factors V_m once.
+    pub fn with_factor(s: &'a Structure, readings: &[Reading], L: Mat<f64>) -> Result<Problem<'a>, Error> {
         if readings.is_empty() {
             return Err(IdentifyError::NoReadings.into());
         }
         let n = readings.len();
+        if L.nrows() != n || L.ncols() != n {
+            return Err(IdentifyError::CovarianceShape {
+                rows: L.nrows(),
+                cols: L.ncols(),
+                n,
+            }
+            .into());
+        }
+        let mut L = L;
         let mut dofs = vec![];
         let mut case_of = vec![];
         let mut cases: Vec<usize> = vec![];
@@ -168,36 +185,6 @@ impl<'a> Problem<'a> {
             dofs.push(g);
             case_of.push(col);
         }
-        let V = match V_m {
-            Some(V) => {
-                if V.nrows() != n || V.ncols() != n {
-                    return Err(IdentifyError::CovarianceShape {
-                        rows: V.nrows(),
-                        cols: V.ncols(),
-                        n,
-                    }
-                    .into());
-                }
-                check_covariance(V.as_ref())?;
-                V
-            }
-            None => {
-                let mut V = Mat::<f64>::zeros(n, n);
-                for (i, r) in readings.iter().enumerate() {
-                    let sg = r.sigma.ok_or_else(|| IdentifyError::MissingSigma {
-                        index: i,
-                        label: r.label.to_string(),
-                        case: r.case.clone(),
-                    })?;
-                    V[(i, i)] = sg * sg;
-                }
-                V
-            }
-        };
-        let mut L = dense_llt(V.as_ref())
-            .map_err(|e| IdentifyError::CovarianceNotPositiveDefinite { pivot: e.index, n })?
-            .L()
-            .to_owned();
         // Measurement model y = g·u + b: fit u to (y − b)/g with covariance D⁻¹ V D⁻¹,
         // D = diag(g), whose Cholesky factor is D⁻¹ L. χ² is unchanged by the change of variables.
         let mut y: Vec<f64> = readings.iter().map(|r| r.value).collect();
@@ -377,6 +364,46 @@ impl<'a> Problem<'a> {
         let r = Mat::<f64>::from_fn(self.n_readings(), 1, |i, _| self.y[i] - h[i]);
         self.whiten(r)
     }
+}
+
+/// The lower Cholesky factor L of the readings' covariance V_m = L Lᵀ (the whitening of
+/// Eq. 9's weighted least squares), after checking V_m's shape, finiteness and symmetry;
+/// `None` builds the diagonal from each reading's sigma.
+pub fn covariance_factor(readings: &[Reading], V_m: Option<Mat<f64>>) -> Result<Mat<f64>, Error> {
+    if readings.is_empty() {
+        return Err(IdentifyError::NoReadings.into());
+    }
+    let n = readings.len();
+    let V = match V_m {
+        Some(V) => {
+            if V.nrows() != n || V.ncols() != n {
+                return Err(IdentifyError::CovarianceShape {
+                    rows: V.nrows(),
+                    cols: V.ncols(),
+                    n,
+                }
+                .into());
+            }
+            check_covariance(V.as_ref())?;
+            V
+        }
+        None => {
+            let mut V = Mat::<f64>::zeros(n, n);
+            for (i, r) in readings.iter().enumerate() {
+                let sg = r.sigma.ok_or_else(|| IdentifyError::MissingSigma {
+                    index: i,
+                    label: r.label.to_string(),
+                    case: r.case.clone(),
+                })?;
+                V[(i, i)] = sg * sg;
+            }
+            V
+        }
+    };
+    Ok(dense_llt(V.as_ref())
+        .map_err(|e| IdentifyError::CovarianceNotPositiveDefinite { pivot: e.index, n })?
+        .L()
+        .to_owned())
 }
 
 /// A finite, symmetric V_m (a relative asymmetry above 1e-12 is refused, naming the

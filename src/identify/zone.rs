@@ -9,7 +9,7 @@
 #![allow(non_snake_case)]
 
 use super::gauss_newton::lm_step;
-use super::{identify, IdentifyError, Options, Problem};
+use super::{covariance_factor, identify, IdentifyError, Options, Problem};
 use crate::frame::assembly::{member_axis, member_length};
 use crate::frame::element;
 use crate::frame::model::Model;
@@ -116,12 +116,12 @@ fn evaluate(
     m: &Model,
     layout: &[(usize, usize, u64, f64)],
     readings: &[Reading],
-    V: &Option<Mat<f64>>,
+    L: &Mat<f64>,
     k: &[f64],
     with_jacobian: bool,
 ) -> Result<Point, Error> {
     let s = Structure::build(m)?;
-    let problem = Problem::new(&s, readings, V.clone())?;
+    let problem = Problem::with_factor(&s, readings, L.clone())?;
     s.check_parameters(&problem.split(k))?;
     let (h, Jk) = problem.response_and_jacobian(k, with_jacobian)?;
     let r = problem.whitened_residual(&h);
@@ -169,7 +169,9 @@ pub fn identify_zone(
         return Err(IdentifyError::NoZone.into());
     }
     let s0 = Structure::build(model)?;
-    let p0 = Problem::new(&s0, readings, V.clone())?;
+    // V_m is checked and factored once: every evaluation below has the same readings.
+    let L = covariance_factor(readings, V)?;
+    let p0 = Problem::with_factor(&s0, readings, L.clone())?;
     let start = identify(&p0, &s0.nominal_parameters(), opts)?;
     let names_k = start.names.clone();
     let nk = start.values.len();
@@ -184,7 +186,7 @@ pub fn identify_zone(
     let mut z: Vec<f64> = layout.iter().map(|&(ji, p, _, _)| model.joints[ji].zone[p]).collect();
     let hi: Vec<f64> = layout.iter().map(|l| MAX_ZONE_FRACTION * l.3).collect();
     let mut m = with_zone(model, &layout, &z);
-    let mut cur = evaluate(&m, &layout, readings, &V, &k, true)?;
+    let mut cur = evaluate(&m, &layout, readings, &L, &k, true)?;
     let (mut converged, mut iterations) = (false, 0);
     let mut lambda = 1e-3;
     let mut notes = start.notes.clone();
@@ -217,7 +219,7 @@ pub fn identify_zone(
                 .map(|q| (z[q] + zs[nk + q] * scale[nk + q]).clamp(0.0, hi[q]))
                 .collect();
             let mt = with_zone(model, &layout, &zt);
-            match evaluate(&mt, &layout, readings, &V, &kt, false) {
+            match evaluate(&mt, &layout, readings, &L, &kt, false) {
                 Ok(p) if p.chi2.is_finite() && p.chi2 < cur.chi2 => {
                     lambda = (lambda / 3.0).max(1e-12);
                     accepted = Some((kt, zt, mt, p.chi2));
@@ -243,7 +245,7 @@ pub fn identify_zone(
             .fold(0.0, f64::max);
         let drop = cur.chi2 - chi2;
         (k, z, m) = (kt, zt, mt);
-        cur = evaluate(&m, &layout, readings, &V, &k, true)?;
+        cur = evaluate(&m, &layout, readings, &L, &k, true)?;
         crate::error::finite_or_overflow(|| format!("chi-square at iteration {iterations}"), cur.chi2)?;
         if step < opts.step_tol || drop <= 1e-10 * cur.chi2.max(1.0) {
             converged = true;
@@ -289,7 +291,7 @@ pub fn identify_zone(
     );
     let mut fitted = m;
     let s = Structure::build(&fitted)?;
-    let problem = Problem::new(&s, readings, V)?;
+    let problem = Problem::with_factor(&s, readings, L)?;
     for (ji, kv) in problem.split(&k).into_iter().enumerate() {
         if !fitted.joints[ji].known {
             fitted.joints[ji].parameters = kv;

@@ -1,0 +1,394 @@
+//! Stage 5, exact adaptation: refit the screened candidates on the model with the effect
+//! really added ([`super::transform`], [`super::refit`]), rank them by the exact χ² drop and
+//! BIC, adopt the best while its likelihood-ratio test is significant (several effects at
+//! once are the normal case), and measure the leave-one-load-case-out error of every adopted
+//! model. Nothing is dropped: a refit that fails or cannot be written as a model change is a
+//! record with its reason.
+#![allow(non_snake_case)]
+
+use super::candidates::Library;
+use super::refit::{held_out, refit, HeldOut, Refit};
+use super::report::{Shrinkage, Step, Undefined};
+use super::screen::Screening;
+use super::transform::Effect;
+use super::DiagnoseOptions;
+use crate::frame::model::Model;
+use crate::identify::Estimate;
+use crate::io::Reading;
+use crate::stats::chi2_sf;
+use faer::Mat;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// One fitted effect parameter in physical terms.
+#[derive(Debug, Clone, Serialize)]
+pub struct Fitted {
+    pub name: String,
+    pub value: f64,
+    pub std: Option<f64>,
+    pub unit: &'static str,
+}
+
+/// One exact refit (of a candidate, with the effects adopted before it).
+#[derive(Debug, Clone, Serialize)]
+pub struct RefitRecord {
+    pub step: usize,
+    pub effect: &'static str,
+    pub location: String,
+    /// Effects already adopted and refitted together with this one.
+    pub with: Vec<String>,
+    /// "ok", or "failed" (the refit raised: see `reason`). Candidates with no model change
+    /// never reach the pool (see `pool::refit_pool`).
+    pub status: &'static str,
+    pub reason: Option<String>,
+    pub converged: Option<bool>,
+    pub iterations: Option<usize>,
+    pub chi2: Option<f64>,
+    pub chi2_drop: Option<f64>,
+    /// Parameters this effect adds (effect parameters plus any change of the joint's).
+    pub added_parameters: usize,
+    pub bic: Option<f64>,
+    /// Likelihood-ratio p-value of the drop, χ²(added_parameters).
+    pub lr_p_value: Option<f64>,
+    pub fitted: Vec<Fitted>,
+    pub notes: Vec<String>,
+}
+
+/// What the adaptation adopted, in order, with the final refit.
+pub struct Adoption {
+    pub refits: Vec<RefitRecord>,
+    /// (pool index, record index) of each adopted effect.
+    pub adopted: Vec<(usize, usize)>,
+    /// Families whose exact refits the data cannot tell apart from the first adopted one
+    /// (χ² within `cluster_chi2` of the adopted refit's), by BIC.
+    pub cluster: Vec<&'static str>,
+    pub fits: Vec<Refit>,
+    pub loo_initial: Option<HeldOut>,
+    pub loo_after: Vec<Option<HeldOut>>,
+}
+
+impl Adoption {
+    /// Nothing refitted (no gap detected).
+    pub fn none() -> Adoption {
+        Adoption {
+            refits: vec![],
+            adopted: vec![],
+            cluster: vec![],
+            fits: vec![],
+            loo_initial: None,
+            loo_after: vec![],
+        }
+    }
+}
+
+fn label(e: &Effect) -> String {
+    format!("{} at {}", e.family.name(), e.location)
+}
+
+/// The adopted state the next step's refits start from.
+struct State {
+    effects: Vec<Effect>,
+    theta: Vec<f64>,
+    k: Option<Vec<Vec<f64>>>,
+    chi2: f64,
+    /// Joint parameters of the current model.
+    p: usize,
+}
+
+/// The record of one refit of candidate `e` (with the adopted effects `with`).
+fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>, n: usize) -> RefitRecord {
+    let mut rec = RefitRecord {
+        step,
+        effect: e.family.name(),
+        location: e.location.clone(),
+        with: st.effects.iter().map(label).collect(),
+        status: "failed",
+        reason: None,
+        converged: None,
+        iterations: None,
+        chi2: None,
+        chi2_drop: None,
+        added_parameters: e.n_params(),
+        bic: None,
+        lr_p_value: None,
+        fitted: vec![],
+        notes: vec![],
+    };
+    let f = match res {
+        Err(err) => {
+            rec.reason = Some(err.to_string());
+            return rec;
+        }
+        Ok(f) => f,
+    };
+    let p_new = f.estimate.values.len();
+    // A coupled or added joint brings joint parameters of its own.
+    let added = e.n_params() + p_new.saturating_sub(st.p);
+    let q_total = f.theta.len() + p_new;
+    let drop = st.chi2 - f.chi2;
+    rec.status = "ok";
+    rec.converged = Some(f.converged);
+    rec.iterations = Some(f.iterations);
+    rec.chi2 = Some(f.chi2);
+    rec.chi2_drop = Some(drop);
+    rec.added_parameters = added;
+    rec.bic = Some(f.chi2 + q_total as f64 * (n as f64).ln());
+    rec.lr_p_value = Some(if added > 0 { chi2_sf(drop.max(0.0), added) } else { 1.0 });
+    let off = st.theta.len();
+    rec.fitted = e
+        .physical(&f.theta[off..])
+        .into_iter()
+        .zip(&f.theta_std[off..])
+        .enumerate()
+        .map(|(i, ((name, value, unit), sd))| Fitted {
+            std: sd.map(|s| match e.scale[i] {
+                // δ(exp θ) = exp θ · δθ; linear parameters carry their reference.
+                super::transform::Scale::Log => s * value,
+                super::transform::Scale::Linear => s * value.abs() / f.theta[off + i].abs().max(1e-300),
+            }),
+            name,
+            value,
+            unit,
+        })
+        .collect();
+    rec.notes = f.notes.clone();
+    rec
+}
+
+/// Refit every pool candidate not yet adopted together with the adopted effects. The refits
+/// are independent: they run in parallel and are recorded in pool order.
+fn refit_step(
+    step: usize,
+    base: &Model,
+    pool: &[Effect],
+    st: &State,
+    data: (&[Reading], Option<&Mat<f64>>),
+    out: &mut Adoption,
+    opts: &DiagnoseOptions,
+) -> Vec<(usize, usize, Refit)> {
+    let (readings, V) = data;
+    let jobs: Vec<(usize, Vec<Effect>, Vec<f64>)> = pool
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| {
+            !out.adopted
+                .iter()
+                .any(|&(a, _)| pool[a].family == e.family && pool[a].site == e.site)
+        })
+        .map(|(pi, e)| {
+            let mut all = st.effects.clone();
+            all.push(e.clone());
+            let mut t0 = st.theta.clone();
+            t0.extend(e.start.iter().copied());
+            (pi, all, t0)
+        })
+        .collect();
+    let results: Vec<_> = jobs
+        .par_iter()
+        .map(|(_, all, t0)| refit(base, all, t0, st.k.as_deref(), readings, V, &opts.refit))
+        .collect();
+    let mut tried = vec![];
+    for ((pi, _, _), res) in jobs.into_iter().zip(results) {
+        out.refits.push(record(step, &pool[pi], st, &res, readings.len()));
+        if let Ok(f) = res {
+            tried.push((pi, out.refits.len() - 1, f));
+        }
+    }
+    tried
+}
+
+/// The verdict's cluster: fit, not parsimony, decides who cannot be told apart — an effect
+/// whose exact refit reaches the adopted one's χ² (within `cluster_chi2`) explains the data
+/// as well, whatever its parameter count; BIC only orders them. A family the screening cannot
+/// separate from the best (canonical correlation) and whose exact refit failed is not
+/// excluded by the data: it stays in the cluster.
+fn exact_cluster(
+    out: &Adoption,
+    ok: &[usize],
+    best: usize,
+    screening_cluster: &BTreeMap<&'static str, Vec<&'static str>>,
+    opts: &DiagnoseOptions,
+) -> Vec<&'static str> {
+    let best_chi2 = out.refits[best].chi2.expect("an ok refit has chi2");
+    let mut fams: BTreeMap<&'static str, f64> = BTreeMap::new();
+    for &ri in ok {
+        let r = &out.refits[ri];
+        let (c, b) = (r.chi2.expect("ok"), r.bic.expect("ok"));
+        if c <= best_chi2 + opts.cluster_chi2 {
+            let e = fams.entry(r.effect).or_insert(b);
+            *e = e.min(b);
+        }
+    }
+    let mut v: Vec<(&'static str, f64)> = fams.into_iter().collect();
+    v.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let mut cluster: Vec<&'static str> = v.into_iter().map(|x| x.0).collect();
+    if let Some(sc) = screening_cluster.get(out.refits[best].effect) {
+        for fam in sc {
+            let refit_failed = out
+                .refits
+                .iter()
+                .any(|r| r.step == 0 && r.effect == *fam && r.status != "ok");
+            if refit_failed && !cluster.contains(fam) {
+                cluster.push(fam);
+            }
+        }
+    }
+    cluster
+}
+
+/// Run the adaptation over `pool` (prepared effects, in screening order) from the baseline
+/// model `base` (its joints at the baseline estimate, χ² `chi2_0` with `p_0` joint
+/// parameters). `screening_cluster` maps a family to the families its best screened location
+/// cannot be separated from at first order.
+#[allow(clippy::too_many_arguments)]
+pub fn adopt(
+    base: &Model,
+    pool: &[Effect],
+    readings: &[Reading],
+    V: Option<&Mat<f64>>,
+    chi2_0: f64,
+    p_0: usize,
+    screening_cluster: &BTreeMap<&'static str, Vec<&'static str>>,
+    opts: &DiagnoseOptions,
+) -> Adoption {
+    let n = readings.len();
+    let mut out = Adoption::none();
+    let mut st = State {
+        effects: vec![],
+        theta: vec![],
+        k: None,
+        chi2: chi2_0,
+        p: p_0,
+    };
+    for step in 0..opts.max_steps {
+        let dof_cur = n.saturating_sub(st.p + st.theta.len());
+        if step > 0 && chi2_sf(st.chi2, dof_cur) >= opts.alpha {
+            break;
+        }
+        let mut tried = refit_step(step, base, pool, &st, (readings, V), &mut out, opts);
+        // Best by BIC among refits that lower χ² (a refit that stopped without convergence
+        // still bounds what the effect can explain; its flag stays in the record).
+        let ok: Vec<usize> = tried
+            .iter()
+            .map(|x| x.1)
+            .filter(|&ri| out.refits[ri].chi2_drop.is_some_and(|d| d > 0.0))
+            .collect();
+        let bic = |ri: usize| out.refits[ri].bic.expect("an ok refit has a BIC");
+        let Some(best) = ok.iter().copied().min_by(|&a, &b| bic(a).total_cmp(&bic(b))) else {
+            break;
+        };
+        // Adopted only if significant after a Bonferroni correction over the refits tried.
+        let lr = out.refits[best].lr_p_value.unwrap_or(1.0);
+        if lr >= opts.alpha / tried.len().max(1) as f64 {
+            break;
+        }
+        if step == 0 {
+            out.cluster = exact_cluster(&out, &ok, best, screening_cluster, opts);
+        }
+        let pos = tried.iter().position(|x| x.1 == best).expect("best is tried");
+        let (pi, ri, f) = tried.swap_remove(pos);
+        st.effects.push(pool[pi].clone());
+        st.theta = f.theta.clone();
+        st.chi2 = f.chi2;
+        st.p = f.estimate.values.len();
+        st.k = Some(f.model.joints.iter().map(|j| j.parameters.clone()).collect());
+        out.adopted.push((pi, ri));
+        out.loo_after.push(
+            opts.loo
+                .then(|| held_out(base, &st.effects, &f, readings, V, &opts.refit)),
+        );
+        out.fits.push(f);
+    }
+    if opts.loo && !out.adopted.is_empty() {
+        out.loo_initial = Some(match refit(base, &[], &[], None, readings, V, &opts.refit) {
+            Ok(f) => held_out(base, &[], &f, readings, V, &opts.refit),
+            Err(e) => HeldOut::failed(&e.to_string()),
+        });
+    }
+    out
+}
+
+/// The shrinkage report from the adoption: one step per adopted effect, measured on the
+/// model with the effect written in (χ² before and after, share of the excess misfit, the
+/// joint parameters' shift, held-out errors before and after).
+pub fn shrinkage(
+    base: &Estimate,
+    lib: &Library,
+    scr: &Screening,
+    pool: &[Effect],
+    adoption: &Adoption,
+    opts: &DiagnoseOptions,
+    u: &Undefined,
+) -> Shrinkage {
+    let (chi2, dof) = (base.chi2, base.dof);
+    let excess0 = (chi2 - dof as f64).max(0.0);
+    let share = |before: f64, after: f64| (excess0 > 0.0).then(|| (before - after) / excess0);
+    let mut steps = vec![];
+    let (mut chi2_prev, mut est_prev) = (chi2, base);
+    for (si, (&(pi, ri), f)) in adoption.adopted.iter().zip(&adoption.fits).enumerate() {
+        let rec = &adoption.refits[ri];
+        let e = &pool[pi];
+        let shift = est_prev
+            .names
+            .iter()
+            .enumerate()
+            .filter_map(|(j, nm)| {
+                let a = f.estimate.names.iter().position(|x| x == nm)?;
+                let z = (f.estimate.values[a] - est_prev.values[j]) / est_prev.std[j];
+                Some((
+                    nm.clone(),
+                    u.check(|| format!("shrinkage.steps[{si}].joint_shift_in_std.{nm}"), z),
+                ))
+            })
+            .collect();
+        let score_statistic = lib
+            .cands
+            .iter()
+            .position(|c| c.family == e.family && c.site == e.site)
+            .and_then(|ci| {
+                u.check(
+                    || format!("shrinkage.steps[{si}].score_statistic"),
+                    scr.scored[ci].statistic,
+                )
+            });
+        steps.push(Step {
+            effect: e.family.name(),
+            location: e.location.clone(),
+            method: "exact",
+            chi2_before: chi2_prev,
+            chi2_after: f.chi2,
+            chi2_drop: chi2_prev - f.chi2,
+            score_statistic,
+            share_of_excess_explained: share(chi2_prev, f.chi2),
+            fitted_size: rec.fitted.iter().map(|x| x.value).collect(),
+            fitted: rec.fitted.clone(),
+            joint_shift_in_std: shift,
+            loo_before: if si == 0 {
+                adoption.loo_initial.clone()
+            } else {
+                adoption.loo_after[si - 1].clone()
+            },
+            loo_after: adoption.loo_after[si].clone(),
+            p_value_after: chi2_sf(f.chi2, f.dof),
+            lr_p_value: rec.lr_p_value,
+            bic: rec.bic,
+            converged: f.converged,
+        });
+        chi2_prev = f.chi2;
+        est_prev = &f.estimate;
+    }
+    let last = adoption.fits.last();
+    let chi2_final = last.map(|f| f.chi2).unwrap_or(chi2);
+    let dof_final = last.map(|f| f.dof).unwrap_or(dof);
+    let p_value_final = chi2_sf(chi2_final, dof_final);
+    Shrinkage {
+        steps,
+        chi2_initial: chi2,
+        chi2_final,
+        dof_final,
+        p_value_final,
+        accepted: p_value_final >= opts.alpha,
+        share_of_excess_explained: share(chi2, chi2_final),
+    }
+}

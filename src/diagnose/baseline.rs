@@ -1,0 +1,169 @@
+//! Stage 0, the baseline: the paper's estimate of the joint parameters (Eqs. 6-11) on the
+//! model as given, the full static solution at k̂ and K⁻¹ e_g at every measured DOF — one
+//! factorization that every candidate's sensitivity is then read from.
+#![allow(non_snake_case)]
+
+use crate::analysis::{factor_restricted, postprocess};
+use crate::frame::model::Model;
+use crate::frame::Structure;
+use crate::identify::covariance::joint_median;
+use crate::identify::{identify, Estimate, Options, Problem};
+use crate::io::Reading;
+use crate::Error;
+use faer::Mat;
+
+/// The fitted baseline everything is evaluated at.
+pub struct Baseline<'a> {
+    pub s: &'a Structure,
+    pub problem: Problem<'a>,
+    pub est: Estimate,
+    pub params: Vec<Vec<f64>>,
+    /// Full displacements at k̂, n_dofs x n_model_cases.
+    pub U: Mat<f64>,
+    pub reactions: Mat<f64>,
+    /// K⁻¹ e_g for every measured free DOF g (n_free x measured), from one factorization.
+    measured_inverse: Mat<f64>,
+    measured_dofs: Vec<usize>,
+    /// Per reading: its column in `measured_inverse` (None for a fixed DOF).
+    reading_slot: Vec<Option<usize>>,
+    pub h: Vec<f64>,
+    pub sigma: Vec<f64>,
+    pub reading_dof: Vec<usize>,
+    pub reading_case: Vec<usize>,
+}
+
+impl<'a> Baseline<'a> {
+    /// Fit the joint parameters from `initial` (the model's own when None) and solve the
+    /// structure at the estimate.
+    pub fn fit(
+        s: &'a Structure,
+        readings: &[Reading],
+        V_m: Option<Mat<f64>>,
+        initial: Option<Vec<Vec<f64>>>,
+    ) -> Result<Baseline<'a>, Error> {
+        let problem = Problem::new(s, readings, V_m)?;
+        let init = initial.unwrap_or_else(|| s.nominal_parameters());
+        let est = identify(&problem, &init, &Options::default())?;
+        let params = problem.split(&est.values);
+        // Full solution at k̂ (all model cases), one factorization reused for every candidate.
+        let mut t = s.structure_triplets();
+        t.extend(s.joint_triplets(&params));
+        let llt = factor_restricted(s, s.n_free(), &t, &s.free_index, &s.free)?;
+        let nc = s.n_cases();
+        let mut rhs = Mat::<f64>::from_fn(s.n_free(), nc, |a, c| s.F[(s.free[a], c)]);
+        llt.solve_in_place(rhs.as_mut());
+        let mut U = Mat::<f64>::zeros(s.n_dofs(), nc);
+        for (a, &g) in s.free.iter().enumerate() {
+            for c in 0..nc {
+                U[(g, c)] = rhs[(a, c)];
+            }
+        }
+        let sol = postprocess(s, &params, U);
+        let reading_dof: Vec<usize> = readings
+            .iter()
+            .map(|r| s.dof_of("reading", &r.label))
+            .collect::<Result<_, _>>()?;
+        let reading_case: Vec<usize> = problem.index.iter().map(|&(col, _)| problem.cases[col]).collect();
+        let h: Vec<f64> = reading_dof
+            .iter()
+            .zip(&reading_case)
+            .map(|(&g, &c)| sol.U[(g, c)])
+            .collect();
+        let L = &problem.L;
+        let sigma: Vec<f64> = (0..readings.len())
+            .map(|i| (0..=i).map(|j| L[(i, j)] * L[(i, j)]).sum::<f64>().sqrt())
+            .collect();
+        // z = K⁻¹ e_g for each measured free DOF: the only solves the whole library needs.
+        let mut measured_dofs: Vec<usize> = reading_dof
+            .iter()
+            .copied()
+            .filter(|&g| s.free_index[g].is_some())
+            .collect();
+        measured_dofs.sort_unstable();
+        measured_dofs.dedup();
+        let mut measured_inverse = Mat::<f64>::zeros(s.n_free(), measured_dofs.len());
+        for (d, &g) in measured_dofs.iter().enumerate() {
+            measured_inverse[(s.free_index[g].expect("measured DOFs are free"), d)] = 1.0;
+        }
+        if !measured_dofs.is_empty() {
+            llt.solve_in_place(measured_inverse.as_mut());
+        }
+        let reading_slot = reading_dof
+            .iter()
+            .map(|g| measured_dofs.binary_search(g).ok())
+            .collect();
+        Ok(Baseline {
+            s,
+            problem,
+            est,
+            params,
+            U: sol.U,
+            reactions: sol.reactions,
+            measured_inverse,
+            measured_dofs,
+            reading_slot,
+            h,
+            sigma,
+            reading_dof,
+            reading_case,
+        })
+    }
+
+    /// dh/dd for each column's right-hand sides (global DOF, case, value): the readings of
+    /// K⁻¹ rhs. K is symmetric, so a reading of K⁻¹ rhs is zᵀ rhs with z = K⁻¹ e_reading:
+    /// `measured_inverse` holds those z for the measured DOFs (one solve per measured DOF,
+    /// done once), and every candidate column then costs a sparse dot product, not a solve.
+    pub fn solve_columns(&self, cols: &[Vec<(usize, usize, f64)>]) -> Mat<f64> {
+        let s = self.s;
+        let nc = s.n_cases();
+        let nd = self.measured_dofs.len();
+        let mut out = Mat::<f64>::zeros(self.h.len(), cols.len());
+        let mut y = vec![0.0f64; nc * nd];
+        for (q, col) in cols.iter().enumerate() {
+            y.iter_mut().for_each(|v| *v = 0.0);
+            for &(g, c, v) in col {
+                if let Some(a) = s.free_index[g] {
+                    for d in 0..nd {
+                        y[c * nd + d] += self.measured_inverse[(a, d)] * v;
+                    }
+                }
+            }
+            for i in 0..self.h.len() {
+                if let Some(d) = self.reading_slot[i] {
+                    out[(i, q)] = y[self.reading_case[i] * nd + d];
+                }
+            }
+        }
+        out
+    }
+
+    /// Findings about the baseline fit: no convergence, and the estimator's own notes, among
+    /// them springs run to their bound (a symptom of an unmodelled effect: the joint absorbs
+    /// what the model lacks).
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = vec![];
+        if !self.est.converged {
+            notes.push(format!(
+                "baseline: the joint fit did not converge in {} iterations",
+                self.est.iterations
+            ));
+        }
+        notes.extend(self.est.notes.iter().map(|n| format!("baseline: {n}")));
+        notes
+    }
+
+    /// The model the exact refits start from: the joints at the baseline estimate, a spring
+    /// at its bound restarted at its joint's median so that the refit can leave the bound.
+    pub fn model(&self) -> Model {
+        let mut m = self.s.model.clone();
+        let mut params = self.params.clone();
+        for &p in &self.est.at_bound {
+            let (ji, pi) = self.problem.layout[p];
+            params[ji][pi] = joint_median(&self.params[ji]);
+        }
+        for (spec, k) in m.joints.iter_mut().zip(params) {
+            spec.parameters = k;
+        }
+        m
+    }
+}

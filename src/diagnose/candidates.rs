@@ -1,0 +1,469 @@
+//! Stage 2, the candidates: every effect of the library ([`super::effects`]) at every
+//! location of the model, with its analytic first-order sensitivity dh/dd at the fitted
+//! baseline, whitened for the score tests.
+//!
+//! Structural effects are stiffness perturbations or inserted compliances; their columns are
+//! right-hand sides on the full structure (−B U for ΔK = Σ d B, K_e e_i f_i for a compliance),
+//! read at the sensors through [`Baseline::solve_columns`] (one factorization for the whole
+//! library). Load, gain and bias effects act on h directly.
+#![allow(non_snake_case)]
+
+use super::baseline::Baseline;
+use super::effects::{Candidate, Family, Site};
+use crate::frame::assembly::ElementData;
+use crate::frame::element::{k_local_parts, shear_derivatives, Mat12};
+use crate::frame::model::JointModelKind;
+use crate::frame::DofLabel;
+use crate::joint::JointModel;
+use faer::Mat;
+use std::collections::{BTreeMap, HashMap};
+
+/// The library at the baseline: candidates and their whitened sensitivities L⁻¹ dh/dd.
+pub struct Library {
+    pub cands: Vec<Candidate>,
+    pub whitened: Vec<Mat<f64>>,
+}
+
+/// Enumerate the library, add the user's candidates, keep the requested families (user
+/// candidates always stay) and whiten every column.
+pub fn library(b: &Baseline<'_>, extra: Vec<Candidate>, families: Option<&[Family]>) -> Library {
+    let mut cands = enumerate(b);
+    cands.extend(extra);
+    if let Some(fams) = families {
+        cands.retain(|c| fams.contains(&c.family) || c.family == Family::Custom);
+    }
+    let whitened = cands.iter().map(|c| super::score::whiten(c, &b.problem)).collect();
+    Library { cands, whitened }
+}
+
+/// Per-element right-hand sides for one column: (global DOF, case, value).
+type Rhs = Vec<(usize, usize, f64)>;
+
+/// Per section: member-stiffness columns, shear columns, nodes (sums over its members).
+type SectionCols = (Vec<Rhs>, Vec<Rhs>, Vec<u64>);
+
+/// A structural candidate before its columns are read at the sensors.
+struct StructCol {
+    family: Family,
+    site: Site,
+    location: String,
+    nodes: Vec<u64>,
+    names: Vec<String>,
+    cols: Vec<Rhs>,
+}
+
+fn names(v: &[&str]) -> Vec<String> {
+    v.iter().map(|x| x.to_string()).collect()
+}
+
+/// rhs −= scale · B u_e for every case (the first-order right-hand side of ΔK = scale · B).
+fn add_matrix_action(rhs: &mut Rhs, dofs: &[usize], B: &[Vec<f64>], U: &Mat<f64>, scale: f64) {
+    for c in 0..U.ncols() {
+        for (a, &ga) in dofs.iter().enumerate() {
+            let v: f64 = dofs.iter().enumerate().map(|(b, &gb)| B[a][b] * U[(gb, c)]).sum();
+            if v != 0.0 {
+                rhs.push((ga, c, -scale * v));
+            }
+        }
+    }
+}
+
+fn mat12_rows(m: &Mat12) -> Vec<Vec<f64>> {
+    m.iter().map(|r| r.to_vec()).collect()
+}
+
+/// Enumerate the whole library for the baseline.
+pub fn enumerate(b: &Baseline<'_>) -> Vec<Candidate> {
+    let mut struct_cols = member_columns(b);
+    struct_cols.extend(joint_columns(b));
+    struct_cols.extend(second_joint_columns(b));
+    struct_cols.extend(support_columns(b));
+    let mut out: Vec<Candidate> = struct_cols
+        .into_iter()
+        .map(|x| Candidate {
+            C: b.solve_columns(&x.cols),
+            family: x.family,
+            site: x.site,
+            location: x.location,
+            nodes: x.nodes,
+            names: x.names,
+        })
+        .collect();
+    out.extend(direct_candidates(b));
+    out
+}
+
+/// Member stiffness (EA, GJ, EIz', EIy') and shear (Φy', Φz'), per member and per section.
+fn member_columns(b: &Baseline<'_>) -> Vec<StructCol> {
+    let s = b.s;
+    let U = &b.U;
+    let sections: HashMap<&str, &crate::frame::model::Section> =
+        s.model.sections.iter().map(|x| (x.id.as_str(), x)).collect();
+    let elem_section: HashMap<u64, &str> = s.model.elements.iter().map(|e| (e.id, e.section.as_str())).collect();
+    let part_names = ["EA", "GJ", "EIz", "EIy"];
+    let columns = |e: &ElementData, mats: &[Mat12]| -> Vec<Rhs> {
+        mats.iter()
+            .map(|p| {
+                let mut rhs = vec![];
+                add_matrix_action(&mut rhs, &e.dofs, &mat12_rows(&e.to_global(p)), U, 1.0);
+                rhs
+            })
+            .collect()
+    };
+    let mut out = vec![];
+    let mut by_section: BTreeMap<&str, SectionCols> = BTreeMap::new();
+    for e in &s.elements {
+        let sec = sections[elem_section[&e.id]];
+        let cols = columns(e, &k_local_parts(sec, e.L));
+        // Euler-Bernoulli members have Φ = 0 as baseline; the derivative applies either way.
+        let scols = columns(e, &shear_derivatives(sec, e.L));
+        let entry = by_section
+            .entry(elem_section[&e.id])
+            .or_insert_with(|| (vec![vec![]; 4], vec![vec![]; 2], vec![]));
+        for (q, c) in cols.iter().enumerate() {
+            entry.0[q].extend(c.iter().copied());
+        }
+        for (q, c) in scols.iter().enumerate() {
+            entry.1[q].extend(c.iter().copied());
+        }
+        entry.2.extend(e.nodes);
+        out.push(StructCol {
+            family: Family::MemberStiffnessError,
+            site: Site::Element(e.id),
+            location: format!("element {}", e.id),
+            nodes: e.nodes.to_vec(),
+            names: names(&part_names),
+            cols,
+        });
+        out.push(StructCol {
+            family: Family::ShearDeformation,
+            site: Site::Element(e.id),
+            location: format!("element {}", e.id),
+            nodes: e.nodes.to_vec(),
+            names: names(&["phi_y", "phi_z"]),
+            cols: scols,
+        });
+    }
+    if s.elements.len() > 1 {
+        for (sec, (cols, scols, mut nodes)) in by_section {
+            nodes.sort_unstable();
+            nodes.dedup();
+            out.push(StructCol {
+                family: Family::MemberStiffnessError,
+                site: Site::Section(sec.to_string()),
+                location: format!("section {sec}"),
+                nodes: nodes.clone(),
+                names: names(&part_names),
+                cols,
+            });
+            out.push(StructCol {
+                family: Family::ShearDeformation,
+                site: Site::Section(sec.to_string()),
+                location: format!("section {sec}"),
+                nodes,
+                names: names(&["phi_y", "phi_z"]),
+                cols: scols,
+            });
+        }
+    }
+    out
+}
+
+/// A compliance c inserted at element end DOFs (`end`, local components `dofs`), made
+/// dimensionless by the element's own diagonal stiffness there: dU/dc = K⁻¹ K_e e_i f_i / K_ii.
+fn end_compliance(e: &ElementData, U: &Mat<f64>, end: usize, dofs: std::ops::Range<usize>) -> Vec<Rhs> {
+    dofs.map(|t| {
+        let i = 6 * end + t;
+        let kref = e.K[i][i];
+        let mut rhs = vec![];
+        for c in 0..U.ncols() {
+            let f: f64 = (0..12).map(|j| e.K[i][j] * U[(e.dofs[j], c)]).sum();
+            for m in 0..12 {
+                let v = e.K[m][i] * f / kref;
+                if v != 0.0 {
+                    rhs.push((e.dofs[m], c, v));
+                }
+            }
+        }
+        rhs
+    })
+    .collect()
+}
+
+/// ∂K_e/∂e for an offset e of the branch end `end` along global axis `axis` (rigid link
+/// T = I + dT: u_end = u_node + θ_node × e), B = dTᵀ K_e + K_e dT.
+#[allow(clippy::needless_range_loop)] // 12x12 element algebra reads best with indices
+fn offset_derivative(e: &ElementData, end: usize, axis: usize) -> Vec<Vec<f64>> {
+    let u = [
+        (axis == 0) as u8 as f64,
+        (axis == 1) as u8 as f64,
+        (axis == 2) as u8 as f64,
+    ];
+    // [u]x, the cross-product matrix of the unit axis.
+    let ex = [[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]];
+    let mut dT = [[0.0f64; 12]; 12];
+    for t in 0..3 {
+        for r in 0..3 {
+            dT[6 * end + t][6 * end + 3 + r] = -ex[t][r];
+        }
+    }
+    let mut B = vec![vec![0.0; 12]; 12];
+    for a in 0..12 {
+        for bb in 0..12 {
+            B[a][bb] = (0..12).map(|m| dT[m][a] * e.K[m][bb] + e.K[a][m] * dT[m][bb]).sum();
+        }
+    }
+    B
+}
+
+/// The coupled model's terms between different rotation components, scaled by the joint's
+/// mean reduced stiffness (the uncoupled model lacks exactly these).
+fn coupling_columns(b: &Baseline<'_>, ji: usize) -> (Vec<String>, Vec<Rhs>) {
+    let j = &b.s.joints[ji];
+    let n = j.branches.len();
+    let cm = JointModel::new(&j.id, JointModelKind::Coupled, n, &[]).expect("a joint has n >= 2 branches");
+    let kref = {
+        let red = j.model.reduced(&b.params[ji]);
+        (0..red.nrows()).map(|i| red[(i, i)]).sum::<f64>() / red.nrows() as f64
+    };
+    let m = 3 * (n - 1);
+    let (mut cnames, mut ccols) = (vec![], vec![]);
+    let mut p = 0;
+    for i in 0..m {
+        for jj in i..m {
+            if i % 3 != jj % 3 {
+                let G = &cm.G[p];
+                let rows: Vec<Vec<f64>> = (0..3 * n).map(|a| (0..3 * n).map(|c| G[(a, c)]).collect()).collect();
+                let mut rhs = vec![];
+                add_matrix_action(&mut rhs, &j.dofs, &rows, &b.U, kref);
+                ccols.push(rhs);
+                cnames.push(cm.names[p].clone());
+            }
+            p += 1;
+        }
+    }
+    (cnames, ccols)
+}
+
+/// At each joint: translational flexibility of its branch ends, rigid offsets per branch,
+/// and the coupling terms.
+fn joint_columns(b: &Baseline<'_>) -> Vec<StructCol> {
+    let s = b.s;
+    let elem_by_id: HashMap<u64, &ElementData> = s.elements.iter().map(|e| (e.id, e)).collect();
+    let mut out = vec![];
+    for (ji, j) in s.joints.iter().enumerate() {
+        let (mut tnames, mut tcols) = (vec![], vec![]);
+        for &bid in &j.branches {
+            let e = elem_by_id[&bid];
+            let end = if e.nodes[0] == j.node { 0 } else { 1 };
+            for (t, c) in end_compliance(e, &b.U, end, 0..3).into_iter().enumerate() {
+                tnames.push(format!("branch {bid} {}", ["x", "y", "z"][t]));
+                tcols.push(c);
+            }
+            // Offset e = d L of the branch end (rigid link) along each global axis.
+            let ocols = (0..3)
+                .map(|axis| {
+                    let mut rhs = vec![];
+                    add_matrix_action(&mut rhs, &e.dofs, &offset_derivative(e, end, axis), &b.U, e.L);
+                    rhs
+                })
+                .collect();
+            out.push(StructCol {
+                family: Family::JointOffset,
+                site: Site::JointBranch(ji, bid),
+                location: format!("joint {} branch {bid}", j.id),
+                nodes: vec![j.node],
+                names: names(&["ex", "ey", "ez"]),
+                cols: ocols,
+            });
+        }
+        out.push(StructCol {
+            family: Family::JointTranslationalFlexibility,
+            site: Site::Joint(ji),
+            location: format!("joint {}", j.id),
+            nodes: vec![j.node],
+            names: tnames,
+            cols: tcols,
+        });
+        let (cnames, ccols) = coupling_columns(b, ji);
+        out.push(StructCol {
+            family: Family::JointCoupling,
+            site: Site::Joint(ji),
+            location: format!("joint {}", j.id),
+            nodes: vec![j.node],
+            names: cnames,
+            cols: ccols,
+        });
+    }
+    out
+}
+
+/// An unmodelled flexible joint at any other node joining two or more members: rotational
+/// compliances at each member end there.
+fn second_joint_columns(b: &Baseline<'_>) -> Vec<StructCol> {
+    let s = b.s;
+    let joint_nodes: Vec<u64> = s.joints.iter().map(|j| j.node).collect();
+    let mut at_node: BTreeMap<u64, Vec<(&ElementData, usize)>> = BTreeMap::new();
+    for e in &s.elements {
+        for (end, &nd) in e.nodes.iter().enumerate() {
+            at_node.entry(nd).or_default().push((e, end));
+        }
+    }
+    let mut out = vec![];
+    for (&nd, list) in &at_node {
+        if list.len() < 2 || joint_nodes.contains(&nd) {
+            continue;
+        }
+        let (mut cnames, mut cols) = (vec![], vec![]);
+        for (e, end) in list {
+            for (r, c) in end_compliance(e, &b.U, *end, 3..6).into_iter().enumerate() {
+                cnames.push(format!("element {} r{}", e.id, ["x", "y", "z"][r]));
+                cols.push(c);
+            }
+        }
+        out.push(StructCol {
+            family: Family::SecondFlexibleJoint,
+            site: Site::Node(nd),
+            location: format!("node {nd}"),
+            nodes: vec![nd],
+            names: cnames,
+            cols,
+        });
+    }
+    out
+}
+
+/// Supports: a compliance c at each fixed DOF g (c / K_gg, moving it by −c R_g), per node,
+/// and one common factor for every support together (a test-rig compliance).
+fn support_columns(b: &Baseline<'_>) -> Vec<StructCol> {
+    let s = b.s;
+    let mut fixed_by_node: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
+    for g in 0..s.n_dofs() {
+        if s.fixed[g] {
+            fixed_by_node.entry(s.labels[g].node).or_default().push(g);
+        }
+    }
+    let mut all_supports: Vec<Rhs> = vec![vec![]];
+    let mut supported = vec![];
+    let mut out = vec![];
+    for (nd, gs) in &fixed_by_node {
+        let (mut cnames, mut cols) = (vec![], vec![]);
+        for &g in gs {
+            let mut kgg = 0.0;
+            let mut col: Vec<(usize, f64)> = vec![];
+            for e in &s.elements {
+                if let Some(a) = e.dofs.iter().position(|&d| d == g) {
+                    kgg += e.K[a][a];
+                    col.extend((0..12).map(|m| (e.dofs[m], e.K[m][a])));
+                }
+            }
+            if kgg <= 0.0 {
+                continue;
+            }
+            let mut rhs = vec![];
+            for c in 0..b.U.ncols() {
+                let R = b.reactions[(g, c)];
+                rhs.extend(col.iter().map(|&(gm, v)| (gm, c, v * R / kgg)));
+            }
+            cnames.push(s.labels[g].dof.name().to_string());
+            all_supports[0].extend(rhs.iter().copied());
+            cols.push(rhs);
+        }
+        if !cols.is_empty() {
+            supported.push(*nd);
+            out.push(StructCol {
+                family: Family::SupportFlexibility,
+                site: Site::Support(*nd),
+                location: format!("support node {nd}"),
+                nodes: vec![*nd],
+                names: cnames,
+                cols,
+            });
+        }
+    }
+    if supported.len() > 1 {
+        out.push(StructCol {
+            family: Family::SupportFlexibility,
+            site: Site::AllSupports,
+            location: "all supports".into(),
+            nodes: supported,
+            names: names(&["scale"]),
+            cols: all_supports,
+        });
+    }
+    out
+}
+
+/// Effects on h itself: the global load scale, per-case load factors, per-channel gain and
+/// bias, and one gain for every rotation (or every translation) channel.
+fn direct_candidates(b: &Baseline<'_>) -> Vec<Candidate> {
+    let s = b.s;
+    let n = b.h.len();
+    let direct = |family, site, location: String, nodes, name: &str, C| Candidate {
+        family,
+        site,
+        location,
+        nodes,
+        names: names(&[name]),
+        C,
+    };
+    let where_h = |f: &dyn Fn(usize) -> bool| Mat::from_fn(n, 1, |i, _| if f(i) { b.h[i] } else { 0.0 });
+    let mut out = vec![direct(
+        Family::LoadScale,
+        Site::Global,
+        "global".into(),
+        vec![],
+        "scale",
+        Mat::from_fn(n, 1, |i, _| b.h[i]),
+    )];
+    let mut cases: Vec<usize> = b.reading_case.clone();
+    cases.sort_unstable();
+    cases.dedup();
+    for &c in &cases {
+        out.push(direct(
+            Family::LoadError,
+            Site::Case(c),
+            format!("case {}", s.case_names[c]),
+            vec![],
+            "scale",
+            where_h(&|i| b.reading_case[i] == c),
+        ));
+    }
+    let mut channels: BTreeMap<DofLabel, Vec<usize>> = BTreeMap::new();
+    for (i, r) in b.problem.readings.iter().enumerate() {
+        channels.entry(r.label).or_default().push(i);
+    }
+    for (label, idx) in &channels {
+        let sig = (idx.iter().map(|&i| b.sigma[i] * b.sigma[i]).sum::<f64>() / idx.len() as f64).sqrt();
+        out.push(direct(
+            Family::SensorGain,
+            Site::Channel(*label),
+            format!("sensor {label}"),
+            vec![label.node],
+            "gain",
+            where_h(&|i| idx.contains(&i)),
+        ));
+        out.push(direct(
+            Family::SensorBias,
+            Site::Channel(*label),
+            format!("sensor {label}"),
+            vec![label.node],
+            "bias_in_sigma",
+            Mat::from_fn(n, 1, |i, _| if idx.contains(&i) { sig } else { 0.0 }),
+        ));
+    }
+    for rot in [true, false] {
+        let nch = channels.keys().filter(|l| l.dof.is_rotation() == rot).count();
+        if nch > 1 {
+            out.push(direct(
+                Family::SensorGain,
+                Site::ChannelGroup(rot),
+                format!("all {} sensors", if rot { "rotation" } else { "translation" }),
+                vec![],
+                "gain",
+                where_h(&|i| b.problem.readings[i].label.dof.is_rotation() == rot),
+            ));
+        }
+    }
+    out
+}
