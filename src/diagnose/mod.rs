@@ -67,7 +67,9 @@ pub struct DiagnoseOptions {
     /// that the data cannot tell them apart).
     pub cluster_chi2: f64,
     /// Identified only when the adapted fit passes the χ² test and its leave-one-case-out
-    /// normalized rms is at most this (1 is the noise level; parameter uncertainty adds a little).
+    /// rms, normalized by each held-out case's predictive covariance (noise plus the
+    /// uncertainty of the parameters fitted without it), is at most this (1 is the noise
+    /// level: tests/held_out.rs).
     pub loo_noise_level: f64,
     /// Below identification, "partly explained" needs at least this share of the excess misfit.
     pub partial_share: f64,

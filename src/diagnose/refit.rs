@@ -72,6 +72,11 @@ pub struct Refit {
     pub theta: Vec<f64>,
     /// Standard deviations of θ from the full Jacobian (None where not determined).
     pub theta_std: Vec<Option<f64>>,
+    /// P = W Wᵀ, the covariance of (k/D, θ) from the full Jacobian (see `covariance_root`);
+    /// None when its SVD failed.
+    pub cov_root: Option<Mat<f64>>,
+    /// D: the scales of the joint parameters in `cov_root`'s coordinates.
+    pub k_scales: Vec<f64>,
     /// The paper's estimate on the adapted model at θ̂ (conditional on θ̂).
     pub estimate: Estimate,
     /// The adapted model: effects at θ̂, joint parameters at k̂.
@@ -93,8 +98,9 @@ struct Profile {
     model: Model,
     readings: Vec<Reading>,
     est: Estimate,
-    /// Whitened, scaled ∂r/∂k at k̂.
+    /// Whitened, scaled ∂h/∂k at k̂ and its column scales D.
     Jk: Mat<f64>,
+    scales: Vec<f64>,
 }
 
 /// Write joint parameters into `m` where the shapes agree (an added joint keeps its start; a
@@ -136,7 +142,7 @@ impl Setup<'_> {
         let s = Structure::build(&m)?;
         let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
         let est = identify(&prob, &s.nominal_parameters(), &Options::default())?;
-        let Jk = crate::identify::covariance::whitened_scaled_jacobian(&prob, &est.values)?.Js;
+        let wj = crate::identify::covariance::whitened_scaled_jacobian(&prob, &est.values)?;
         for (j, kv) in m.joints.iter_mut().zip(prob.split(&est.values)) {
             j.parameters = kv;
         }
@@ -144,7 +150,8 @@ impl Setup<'_> {
             model: m,
             readings: rd,
             est,
-            Jk,
+            Jk: wj.Js,
+            scales: wj.scales,
         })
     }
 
@@ -192,31 +199,32 @@ fn bounds(effects: &[Effect]) -> (Vec<f64>, Vec<f64>) {
     )
 }
 
-/// Standard deviations of the θ columns from the SVD of X = [Jk, Jθ]:
-/// cov = V Σ⁻² Vᵀ, so std_j = ‖V_j,: / σ‖; None when X is rank deficient there.
-fn theta_std(Jk: &Mat<f64>, Jt: &Mat<f64>) -> Vec<Option<f64>> {
+/// The parameter covariance of (k/D, θ) as P = W Wᵀ from the SVD of the full whitened
+/// Jacobian X = [Jk, Jθ] = U Σ Vᵀ: W = V Σ⁻¹ over the singular values above 1e-10 σ_max
+/// (no normal equations). Also returns, per column of X, whether it touches a direction the
+/// data do not determine (a null direction with a non-negligible component).
+fn covariance_root(Jk: &Mat<f64>, Jt: &Mat<f64>) -> Option<(Mat<f64>, Vec<bool>)> {
     let (n, p, q) = (Jk.nrows(), Jk.ncols(), Jt.ncols());
     let X = Mat::<f64>::from_fn(n, p + q, |i, j| if j < p { Jk[(i, j)] } else { Jt[(i, j - p)] });
-    let Ok(svd) = X.thin_svd() else {
-        return vec![None; q];
-    };
+    let svd = X.thin_svd().ok()?;
     let s = svd.S().column_vector();
     let V = svd.V();
     let smax = (0..s.nrows()).map(|i| s[i]).fold(0.0f64, f64::max);
+    let kept: Vec<usize> = (0..s.nrows()).filter(|&a| s[a] > 1e-10 * smax).collect();
+    let undetermined = (0..p + q)
+        .map(|j| (0..s.nrows()).any(|a| s[a] <= 1e-10 * smax && V[(j, a)].abs() > 1e-8))
+        .collect();
+    let W = Mat::<f64>::from_fn(p + q, kept.len(), |j, c| V[(j, kept[c])] / s[kept[c]]);
+    Some((W, undetermined))
+}
+
+/// Standard deviations of the θ columns: std_j = ‖W_{p+j,:}‖; None where not determined.
+fn theta_std(root: Option<&(Mat<f64>, Vec<bool>)>, p: usize, q: usize) -> Vec<Option<f64>> {
+    let Some((W, undetermined)) = root else {
+        return vec![None; q];
+    };
     (0..q)
-        .map(|j| {
-            let mut v = 0.0;
-            for a in 0..s.nrows() {
-                if s[a] <= 1e-10 * smax {
-                    if V[(p + j, a)].abs() > 1e-8 {
-                        return None;
-                    }
-                    continue;
-                }
-                v += (V[(p + j, a)] / s[a]).powi(2);
-            }
-            Some(v.sqrt())
-        })
+        .map(|j| (!undetermined[p + j]).then(|| (0..W.ncols()).map(|c| W[(p + j, c)].powi(2)).sum::<f64>().sqrt()))
         .collect()
 }
 
@@ -301,13 +309,13 @@ pub fn refit(
     if !cur.est.converged {
         notes.push("the joint fit at the final effect parameters did not converge".into());
     }
-    let std = if q > 0 {
-        let k = k_of(&cur);
-        let J = setup.jacobian_theta(&theta, &k, &cur.est.residuals, opts)?;
-        theta_std(&cur.Jk, &J)
+    let Jt = if q > 0 {
+        setup.jacobian_theta(&theta, &k_of(&cur), &cur.est.residuals, opts)?
     } else {
-        vec![]
+        Mat::<f64>::zeros(readings.len(), 0)
     };
+    let cov_root = covariance_root(&cur.Jk, &Jt);
+    let std = theta_std(cov_root.as_ref(), cur.Jk.ncols(), q);
     let names: Vec<&String> = effects.iter().flat_map(|e| e.names.iter()).collect();
     let at_bound: Vec<String> = (0..q)
         .filter(|&j| theta[j] <= lo[j] + 1e-9 || theta[j] >= hi[j] - 1e-9)
@@ -321,6 +329,8 @@ pub fn refit(
     Ok(Refit {
         theta,
         theta_std: std,
+        cov_root: cov_root.map(|x| x.0),
+        k_scales: cur.scales,
         chi2: cur.est.chi2,
         dof: n.saturating_sub(p + q),
         estimate: cur.est,
@@ -342,13 +352,20 @@ pub struct Fold {
     pub reason: Option<String>,
     /// Whitened rms of the held-out case's prediction error.
     pub rms: Option<f64>,
+    /// The same error normalized by its predictive covariance V_c + G P Gᵀ (noise plus the
+    /// uncertainty of the parameters fitted without the case): ≈ 1 for a correct model.
+    pub predictive_rms: Option<f64>,
 }
 
 /// Leave-one-load-case-out prediction error of a refit (its model and θ̂ as the start).
 #[derive(Debug, Clone, Serialize)]
 pub struct HeldOut {
-    /// √(Σ‖r_c‖² / n) over the folds used: ≈ 1 when the model predicts at the noise level.
+    /// √(Σ‖r_c‖² / n) over the folds used, r_c whitened by the noise alone.
     pub normalized: Option<f64>,
+    /// √(Σ r_cᵀ S_c⁻¹ r_c / n), S_c = I + G_c P G_cᵀ the whitened predictive covariance of
+    /// case c (P from the fit without it): ≈ 1 when the model predicts at the noise level,
+    /// whatever the design's leverage. None unless every used fold has it.
+    pub predictive: Option<f64>,
     pub translation_mm: Option<f64>,
     pub rotation_mrad: Option<f64>,
     pub folds_used: usize,
@@ -361,6 +378,7 @@ impl HeldOut {
     pub fn failed(reason: &str) -> HeldOut {
         HeldOut {
             normalized: None,
+            predictive: None,
             translation_mm: None,
             rotation_mrad: None,
             folds_used: 0,
@@ -370,13 +388,36 @@ impl HeldOut {
                 used: false,
                 reason: Some(reason.to_string()),
                 rms: None,
+                predictive_rms: None,
             }],
         }
     }
 }
 
-/// A held-out case's prediction: whitened residuals, raw residuals, and which are rotations.
-type Prediction = (Vec<f64>, Vec<f64>, Vec<bool>);
+/// A held-out case's prediction.
+struct Prediction {
+    /// Residuals whitened by the noise, raw residuals, and which are rotations.
+    w: Vec<f64>,
+    raw: Vec<f64>,
+    rotation: Vec<bool>,
+    /// r_cᵀ S_c⁻¹ r_c (None when the fold's parameter covariance is not available).
+    predictive: Option<f64>,
+}
+
+/// r ᵀ S⁻¹ r with S = I + (G W)(G W)ᵀ: the held-out residual against its predictive
+/// covariance, G the whitened sensitivities of the held-out readings to (k/D, θ).
+fn predictive_statistic(r: &[f64], G: &Mat<f64>, W: &Mat<f64>) -> Option<f64> {
+    if G.ncols() != W.nrows() {
+        return None;
+    }
+    let B = G * W;
+    let n = r.len();
+    let S = Mat::<f64>::from_fn(n, n, |i, j| (i == j) as u8 as f64) + &B * B.transpose();
+    let llt = crate::linalg::dense_llt(S.as_ref()).ok()?;
+    let mut z = Mat::<f64>::from_fn(n, 1, |i, _| r[i]);
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(llt.L(), z.as_mut(), faer::Par::Seq);
+    Some(z.squared_norm_l2())
+}
 
 /// Leave each load case out, refit (k, θ) on the rest, predict the case.
 pub fn held_out(
@@ -411,26 +452,57 @@ pub fn held_out(
                     sub_covariance(V, &keep).as_ref(),
                     opts,
                 )?;
-                let rd = relabel_all(effects, &sub(&held), &f.model);
+                let held_readings = sub(&held);
+                let rd = relabel_all(effects, &held_readings, &f.model);
                 let s = Structure::build(&f.model)?;
-                let prob = Problem::new(&s, &rd, sub_covariance(V, &held))?;
-                let kf = prob.flatten(&f.model.joints.iter().map(|j| j.parameters.clone()).collect::<Vec<_>>());
-                let (h, _) = prob.response_and_jacobian(&kf, false)?;
+                let L_held = covariance_factor(&held_readings, sub_covariance(V, &held))?;
+                let prob = Problem::with_factor(&s, &rd, L_held.clone())?;
+                let k_f: Vec<Vec<f64>> = f.model.joints.iter().map(|j| j.parameters.clone()).collect();
+                let (h, Jh) = prob.response_and_jacobian(&prob.flatten(&k_f), true)?;
                 let r = prob.whitened_residual(&h);
-                let raw: Vec<f64> = (0..h.len()).map(|i| prob.y[i] - h[i]).collect();
-                let rot = rd.iter().map(|x| x.label.dof.is_rotation()).collect();
-                Ok(((0..r.nrows()).map(|i| r[(i, 0)]).collect(), raw, rot))
+                let w: Vec<f64> = (0..r.nrows()).map(|i| r[(i, 0)]).collect();
+                // Sensitivities of the held-out readings to (k/D, θ) in the fit's own convention
+                // (X = [L⁻¹ J D, ∂r/∂θ]): analytic in k, forward differences in θ.
+                let predictive = match (&f.cov_root, Jh) {
+                    (Some(W), Some(Jh)) => {
+                        let Gk = prob.whiten(Jh);
+                        let held_setup = Setup {
+                            base,
+                            effects,
+                            readings: &held_readings,
+                            L: L_held,
+                        };
+                        let Gt = held_setup.jacobian_theta(&f.theta, &k_f, &w, opts)?;
+                        let (p, q) = (Gk.ncols(), Gt.ncols());
+                        let G = Mat::<f64>::from_fn(w.len(), p + q, |i, j| {
+                            if j < p {
+                                Gk[(i, j)] * f.k_scales.get(j).copied().unwrap_or(f64::NAN)
+                            } else {
+                                Gt[(i, j - p)]
+                            }
+                        });
+                        predictive_statistic(&w, &G, W)
+                    }
+                    _ => None,
+                };
+                Ok(Prediction {
+                    raw: (0..h.len()).map(|i| prob.y[i] - h[i]).collect(),
+                    rotation: rd.iter().map(|x| x.label.dof.is_rotation()).collect(),
+                    w,
+                    predictive,
+                })
             };
             (case, predict())
         })
         .collect();
+    let (mut sp, mut all_predictive) = (0.0, true);
     for (case, prediction) in predictions {
         match prediction {
-            Ok((w, raw, rot)) => {
-                let s2: f64 = w.iter().map(|x| x * x).sum();
+            Ok(pr) => {
+                let s2: f64 = pr.w.iter().map(|x| x * x).sum();
                 ss += s2;
-                n += w.len();
-                for (e, is_rot) in raw.iter().zip(rot) {
+                n += pr.w.len();
+                for (e, &is_rot) in pr.raw.iter().zip(&pr.rotation) {
                     if is_rot {
                         sr += e * e;
                         nr += 1;
@@ -439,11 +511,16 @@ pub fn held_out(
                         nt += 1;
                     }
                 }
+                match pr.predictive {
+                    Some(t) => sp += t,
+                    None => all_predictive = false,
+                }
                 folds.push(Fold {
                     case: case.to_string(),
                     used: true,
                     reason: None,
-                    rms: Some((s2 / w.len() as f64).sqrt()),
+                    rms: Some((s2 / pr.w.len() as f64).sqrt()),
+                    predictive_rms: pr.predictive.map(|t| (t / pr.w.len() as f64).sqrt()),
                 });
             }
             Err(e) => folds.push(Fold {
@@ -451,6 +528,7 @@ pub fn held_out(
                 used: false,
                 reason: Some(e.to_string()),
                 rms: None,
+                predictive_rms: None,
             }),
         }
     }
@@ -458,6 +536,7 @@ pub fn held_out(
     let used = folds.iter().filter(|f| f.used).count();
     HeldOut {
         normalized: rms(ss, n, 1.0),
+        predictive: if all_predictive { rms(sp, n, 1.0) } else { None },
         translation_mm: rms(st, nt, 1e3),
         rotation_mrad: rms(sr, nr, 1e3),
         folds_used: used,

@@ -47,8 +47,11 @@ pub fn verdict(x: Inputs<'_>) -> Verdict {
         };
     };
     let e = &x.pool[first];
-    // Without held-out folds (loo = false) only the χ² test can decide.
-    let predicts = match x.loo_final.and_then(|l| l.normalized) {
+    // Held-out error against its predictive covariance (noise plus the uncertainty of the
+    // parameters fitted without the case); where that is not available, against the noise
+    // alone, which is larger, so the test only gets stricter. Without folds (loo = false)
+    // only the χ² test can decide.
+    let predicts = match x.loo_final.and_then(|l| l.predictive.or(l.normalized)) {
         Some(v) => v <= x.opts.loo_noise_level,
         None => !x.opts.loo,
     };
