@@ -94,22 +94,31 @@ fn bench(c: &mut Criterion) {
             .unwrap()
         })
     });
-    g.bench_function(
-        "softened member: screening + exact refits of the pool, 200 draws",
-        |b| {
-            b.iter(|| {
-                diagnose(
-                    black_box(&s),
-                    &simw.readings,
-                    Some(simw.V_m.clone()),
-                    None,
-                    vec![],
-                    &one_step,
-                )
-                .unwrap()
-            })
-        },
-    );
+    // The refits of the pool are independent and run on rayon's pool: timed on one thread and
+    // on all of this machine's (the default).
+    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    for (label, pool) in [("1 thread", Some(&one_thread)), ("all threads", None)] {
+        let run = || {
+            diagnose(
+                black_box(&s),
+                &simw.readings,
+                Some(simw.V_m.clone()),
+                None,
+                vec![],
+                &one_step,
+            )
+            .unwrap()
+        };
+        g.bench_function(
+            format!("softened member: screening + exact refits of the pool, 200 draws, {label}"),
+            |b| {
+                b.iter(|| match pool {
+                    Some(p) => p.install(run),
+                    None => run(),
+                })
+            },
+        );
+    }
     g.finish();
     let opts = DiagnoseOptions {
         draws: 200,

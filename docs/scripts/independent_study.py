@@ -8,7 +8,10 @@ here only to grade. Scores, over the cases whose truth is detectable (lam >= 30)
 library: top-1 (verdict.effect is the truth's family, or one of the two for two-effect truths),
 in-cluster (the truth's family is verdict.effect or in verdict.cluster), localization (a node of
 verdict.localized_near is a truth node, for truths that have nodes), gap closed
-((chi2_initial - chi2_final) / (chi2_initial - dof)). False alarms: gap_detected on 'none' cases.
+((chi2_initial - chi2_final) / (chi2_initial - dof)) and its ratio to an oracle's: the same
+diagnosis told the truth's family (``families=[family]``), so that its exact refit adds the
+right effect at the best location of that family. False alarms: gap_detected on 'none' cases.
+Zero-drop adoptions: adopted steps whose exact chi2 drop is not positive (there must be none).
 """
 
 from __future__ import annotations
@@ -62,10 +65,17 @@ def main(argv=None) -> int:
         try:
             rep = fj.diagnose(model, meas, draws=a.draws)
             row = grade(case, rep)
+            row["zero_drop_adoptions"] = sum(s["chi2_drop"] <= 0 for s in rep["shrinkage"]["steps"])
+            fams = case.get("families") or [case["family"]]
+            if case.get("detectable") and len(fams) == 1 and fams[0] in fj.EFFECT_FAMILIES:
+                t1 = time.perf_counter()
+                oracle = grade(case, fj.diagnose(model, meas, draws=a.draws, families=fams))
+                row["oracle_gap_closed"] = oracle["gap_closed"]
+                row["oracle_seconds"] = time.perf_counter() - t1
         except Exception as e:  # noqa: BLE001 - a failure is a result of the study, recorded
             row = {"truth": case["family"], "error": f"{type(e).__name__}: {e}"}
         row.update(case=cid, detectable=case.get("detectable"), noncentrality=case.get("noncentrality"),
-                   seconds=time.perf_counter() - t0)
+                   seconds=time.perf_counter() - t0 - row.get("oracle_seconds", 0.0))
         rows.append(row)
         print(cid, row.get("truth"), "->", row.get("verdict"), row.get("status"), row.get("cluster"),
               row.get("error", ""), file=sys.stderr)
@@ -75,6 +85,10 @@ def main(argv=None) -> int:
     two = [r for r in lib if "+" in r["truth"]]
     loc = [r for r in single if r.get("localized") is not None]
     closed = [r["gap_closed"] for r in single if r.get("gap_closed") is not None]
+    # Ratio to the oracle where the oracle closes a gap at all (it may adopt nothing: then the
+    # family alone does not explain the data and the ratio is undefined, counted separately).
+    ratios = [r["gap_closed"] / r["oracle_gap_closed"] for r in single
+              if r.get("gap_closed") is not None and (r.get("oracle_gap_closed") or 0) > 0.05]
     clean = [r for r in rows if r["truth"] == "none" and "error" not in r]
     ool = [r for r in rows if "out_of_library" in r["truth"] and r.get("detectable") and "error" not in r]
     frac = (lambda xs, k: round(sum(bool(x[k]) for x in xs) / len(xs), 3) if xs else None)
@@ -86,6 +100,9 @@ def main(argv=None) -> int:
         "in_cluster": frac(single, "in_cluster"),
         "localization": frac(loc, "localized"),
         "median_gap_closed": round(statistics.median(closed), 3) if closed else None,
+        "median_gap_closed_vs_oracle": round(statistics.median(ratios), 3) if ratios else None,
+        "oracle_ratio_cases": len(ratios),
+        "zero_drop_adoptions": sum(r.get("zero_drop_adoptions", 0) for r in rows),
         "two_effect_cases": len(two),
         "two_effect_in_cluster": frac(two, "in_cluster"),
         "two_effect_both_found": frac(two, "both_found"),

@@ -8,6 +8,8 @@ from ._core import Condensed, Model, __version__
 from .analysis import responses_csv, solve
 from .compare import mdse, with_joint_model
 from .condense import condense
+from .diagnose import FAMILIES as EFFECT_FAMILIES
+from .diagnose import OPTIONS as DIAGNOSE_OPTIONS
 from .diagnose import diagnose, report_html
 from .errors import (
     FileError,
@@ -26,6 +28,8 @@ from .identify import deterministic, identify, identify_zone, result_json
 from .simulate import Measurements, read_csv, simulate, write_csv
 
 __all__ = [
+    "DIAGNOSE_OPTIONS",
+    "EFFECT_FAMILIES",
     "EXAMPLES",
     "Condensed",
     "FileError",

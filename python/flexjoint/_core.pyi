@@ -7,6 +7,8 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+EFFECT_FAMILIES: tuple[str, ...]
+DIAGNOSE_OPTIONS: tuple[str, ...]
 
 Label: TypeAlias = tuple[int, int | None, str]
 Row: TypeAlias = tuple[str, int, int | None, str, float, float | None]
@@ -90,7 +92,8 @@ def diagnose(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
              initial: Sequence[F64] | None = None, alpha: float = 0.05, draws: int | None = None,
              seed: int | None = None, max_steps: int | None = None, cluster_threshold: float = 0.9, loo: bool = True,
              families: Sequence[str] | None = None,
-             custom: Sequence[tuple[str, F64]] | None = None) -> str:
+             custom: Sequence[tuple[str, F64]] | None = None,
+             options: Sequence[tuple[str, float]] | None = None) -> str:
     """The diagnosis report as JSON text (``adapted_model`` as a model object; ``None`` for
     draws / seed / max_steps means the core's defaults: 2000, 0, 3)."""
 def read_readings(path: str) -> list[Row]:

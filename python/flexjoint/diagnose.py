@@ -14,18 +14,16 @@ from . import _core
 from ._core import Model
 from .simulate import Measurements
 
-__all__ = ["FAMILIES", "diagnose", "report_html"]
+__all__ = ["FAMILIES", "OPTIONS", "diagnose", "report_html"]
 
-FAMILIES = (
-    "joint_coupling", "joint_translational_flexibility", "joint_offset", "support_flexibility",
-    "member_stiffness_error", "shear_deformation", "load_scale", "load_error", "sensor_gain", "sensor_bias",
-    "second_flexible_joint",
-)
+# The effect families and the tunable options, as the Rust core names them (one source).
+FAMILIES: tuple[str, ...] = _core.EFFECT_FAMILIES
+OPTIONS: tuple[str, ...] = _core.DIAGNOSE_OPTIONS
 
 
 def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: float = 0.05, draws: int = 2000,
              seed: int = 0, max_steps: int = 3, cluster_threshold: float = 0.9, loo: bool = True,
-             families=None, custom=None) -> dict:
+             families=None, custom=None, **options: float) -> dict:
     """Diagnose the gap between ``model`` (nominal, as the user has it) and ``measurements``.
 
     Fits the joint parameters, tests every candidate effect of the library (or ``families``) by
@@ -35,13 +33,19 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     are refitted exactly, on the model with the effect written in; ``report["adapted_model"]`` is
     that model (a :class:`Model`, or None when nothing was adopted) and ``report["refits"]`` lists
     every refit with its status. ``custom`` adds user effects as ``[(name, dh_dd)]`` with one row
-    per reading (screened only: they have no model change to refit). Returns the report dict."""
+    per reading (screened only: they have no model change to refit). ``options`` sets the stages'
+    thresholds by name (``flexjoint.DIAGNOSE_OPTIONS``: ``max_refits``, ``refit_top``,
+    ``cluster_chi2``, ``loo_noise_level``, ``partial_share``, ``ranking_top`` and the refits'
+    ``refit_max_iterations``, ``refit_chi2_tol``, ``refit_step_tol``, ``refit_fd_step``; defaults
+    and meaning in docs/diagnosis.md); ``families`` names from ``flexjoint.EFFECT_FAMILIES``.
+    Returns the report dict."""
     init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     cust = None if custom is None else [(str(n), np.ascontiguousarray(np.atleast_2d(np.asarray(c, dtype=float).T).T))
                                         for n, c in custom]
     text = _core.diagnose(model, list(measurements.rows), V, init, alpha, draws, seed, max_steps,
-                          cluster_threshold, loo, None if families is None else list(families), cust)
+                          cluster_threshold, loo, None if families is None else list(families), cust,
+                          [(str(k), float(v)) for k, v in options.items()] or None)
     rep = json.loads(text)
     if rep["adapted_model"] is not None:
         rep["adapted_model"] = Model.from_json(json.dumps(rep["adapted_model"]), f"{model.name} (adapted)")

@@ -42,7 +42,7 @@ use faer::Mat;
 use refit::RefitOptions;
 use report::Undefined;
 
-/// Diagnosis options.
+/// Diagnosis options; every threshold of the stages is here, with its default.
 #[derive(Debug, Clone)]
 pub struct DiagnoseOptions {
     /// Significance level of detection and screening.
@@ -101,6 +101,54 @@ impl Default for DiagnoseOptions {
 }
 
 impl DiagnoseOptions {
+    /// The numeric options [`DiagnoseOptions::set`] knows, by name.
+    pub const TUNABLE: [&'static str; 10] = [
+        "max_refits",
+        "refit_top",
+        "cluster_chi2",
+        "loo_noise_level",
+        "partial_share",
+        "ranking_top",
+        "refit_max_iterations",
+        "refit_chi2_tol",
+        "refit_step_tol",
+        "refit_fd_step",
+    ];
+
+    /// Set one of the [`DiagnoseOptions::TUNABLE`] options by name (the bindings' and the
+    /// CLI's way in); counts must be whole non-negative numbers. [`DiagnoseOptions::validate`]
+    /// then checks the values.
+    pub fn set(&mut self, name: &str, v: f64) -> Result<(), Error> {
+        let count = |v: f64| -> Result<usize, Error> {
+            if v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v <= u32::MAX as f64 {
+                Ok(v as usize)
+            } else {
+                Err(Error::InvalidArgument(format!(
+                    "{name} = {v} must be a whole number >= 0"
+                )))
+            }
+        };
+        match name {
+            "max_refits" => self.max_refits = count(v)?,
+            "refit_top" => self.refit_top = count(v)?,
+            "ranking_top" => self.ranking_top = count(v)?,
+            "refit_max_iterations" => self.refit.max_iterations = count(v)?,
+            "cluster_chi2" => self.cluster_chi2 = v,
+            "loo_noise_level" => self.loo_noise_level = v,
+            "partial_share" => self.partial_share = v,
+            "refit_chi2_tol" => self.refit.chi2_tol = v,
+            "refit_step_tol" => self.refit.step_tol = v,
+            "refit_fd_step" => self.refit.fd_step = v,
+            _ => {
+                return Err(Error::InvalidArgument(format!(
+                    "unknown diagnosis option '{name}' (known: {})",
+                    Self::TUNABLE.join(", ")
+                )))
+            }
+        }
+        Ok(())
+    }
+
     /// The options' own checks, in the core so that a Rust caller gets the same errors.
     pub fn validate(&self) -> Result<(), Error> {
         let bad = |m: String| Err(Error::InvalidArgument(m));

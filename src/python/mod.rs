@@ -801,7 +801,7 @@ fn deterministic<'py>(
 
 /// Sim-to-real gap diagnosis; returns the report as JSON text (docs/diagnosis.md).
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = 0.05, draws = None, seed = None, max_steps = None, cluster_threshold = 0.9, loo = true, families = None, custom = None))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = 0.05, draws = None, seed = None, max_steps = None, cluster_threshold = 0.9, loo = true, families = None, custom = None, options = None))]
 #[allow(clippy::too_many_arguments)]
 fn diagnose<'py>(
     py: Python<'py>,
@@ -817,6 +817,7 @@ fn diagnose<'py>(
     loo: bool,
     families: Option<Vec<String>>,
     custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
+    options: Option<Vec<(String, f64)>>,
 ) -> PyResult<String> {
     use crate::diagnose::effects::{Candidate, Family};
     let defaults = crate::diagnose::DiagnoseOptions::default();
@@ -863,7 +864,7 @@ fn diagnose<'py>(
             C: cm,
         });
     }
-    let opts = crate::diagnose::DiagnoseOptions {
+    let mut opts = crate::diagnose::DiagnoseOptions {
         alpha,
         draws,
         seed,
@@ -873,6 +874,9 @@ fn diagnose<'py>(
         families: fams,
         ..Default::default()
     };
+    for (name, v) in options.unwrap_or_default() {
+        opts.set(&name, v).map_err(to_py)?;
+    }
     let s = model.s.clone();
     let rep = py
         .detach(move || crate::diagnose::diagnose(&s, &rows, v_m, init, extra, &opts))
@@ -1019,5 +1023,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(chi2_sf, m)?)?;
     m.add_function(wrap_pyfunction!(chi2_log_sf, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The one list of effect family names (Rust owns it) and the diagnosis' tunable options.
+    let families: Vec<&str> = crate::diagnose::effects::Family::ALL.iter().map(|f| f.name()).collect();
+    m.add("EFFECT_FAMILIES", pyo3::types::PyTuple::new(m.py(), families)?)?;
+    m.add(
+        "DIAGNOSE_OPTIONS",
+        pyo3::types::PyTuple::new(m.py(), crate::diagnose::DiagnoseOptions::TUNABLE)?,
+    )?;
     Ok(())
 }

@@ -185,3 +185,27 @@ def test_bad_input_and_not_testable():
     with pytest.raises(fj.InputError, match="draws = -5 must be a non-negative integer"):
         fj.diagnose(NOMINAL, meas, draws=-5)
     assert math.isfinite(rep["chi2"])
+
+
+def test_thresholds_are_options_of_the_core():
+    """The stages' thresholds are DiagnoseOptions, set by name and checked in the core; the
+    family names come from the core too (the report names the same families)."""
+    meas = fj.simulate(NOMINAL, "joint", cases=10, seed=1)
+    assert set(fj.DIAGNOSE_OPTIONS) >= {"max_refits", "cluster_chi2", "loo_noise_level", "refit_max_iterations"}
+    with pytest.raises(fj.InputError, match="unknown diagnosis option 'gremlins'.*max_refits"):
+        fj.diagnose(NOMINAL, meas, draws=200, gremlins=1)
+    with pytest.raises(fj.InputError, match="max_refits = 1.5 must be a whole number"):
+        fj.diagnose(NOMINAL, meas, draws=200, max_refits=1.5)
+    with pytest.raises(fj.InputError, match="partial_share = 2 must be in"):
+        fj.diagnose(NOMINAL, meas, draws=200, partial_share=2)
+    with pytest.raises(fj.InputError, match="refit.max_iterations = 0"):
+        fj.diagnose(NOMINAL, meas, draws=200, refit_max_iterations=0)
+    rep = fj.diagnose(NOMINAL, meas, draws=200, loo=False)
+    assert {f["effect"] for f in rep["families"]} <= set(fj.EFFECT_FAMILIES) | {"custom"}
+    # A weakened member with no refits allowed: detected, but nothing can be adopted.
+    truth = blind.make_truth(NOMINAL, "member_stiffness_error", np.random.default_rng(3))
+    m = blind.measure(NOMINAL, truth, 3)
+    none = fj.diagnose(NOMINAL, m, draws=200, loo=False, max_refits=0, refit_top=0)
+    assert none["gap_detected"]
+    assert none["refits"] == [] and none["verdict"]["adopted"] == []
+    assert none["verdict"]["status"] == "unidentified"
