@@ -7,13 +7,14 @@ figures equal F^T K^-1 F (twice that); both are reported (``*_paper`` keys)."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 
 from . import _core
 from ._core import Model
 
-__all__ = ["assembly_level", "joint_level", "loaded_dofs", "mdse", "read_result", "with_joint_model"]
+__all__ = ["assembly_level", "joint_level", "loaded_dofs", "mdse", "read_result", "read_zones", "with_joint_model"]
 
 DOF_NAMES = ("ux", "uy", "uz", "rx", "ry", "rz")
 
@@ -120,6 +121,8 @@ def read_result(path_or_doc, model: Model | None = None, source: str | None = No
         if not isinstance(params, dict):
             raise bad(f"{where}.parameters", f"expected an object {{name: {{value, std}}}}, found "
                                               f"{type(params).__name__}")
+        if info is None and any(_ZONE.fullmatch(str(nm)) for nm in params):
+            params = {nm: v for nm, v in params.items() if not _ZONE.fullmatch(str(nm))}
         if info is not None:
             if jid not in info:
                 raise JointError(f"{src}: result joint '{jid}' is not a joint of model '{model.name}' "
@@ -131,7 +134,8 @@ def read_result(path_or_doc, model: Model | None = None, source: str | None = No
                 raise bad(f"{where}.parameters", f"{len(params)} parameters is no {kind} joint's count")
         names = list(_core.parameter_names(kind, n))
         missing = [nm for nm in names if nm not in params]
-        extra = [nm for nm in params if nm not in names]
+        # Rigid-zone lengths (``zone<branch>``) are read by read_zones.
+        extra = [nm for nm in params if nm not in names and not _ZONE.fullmatch(str(nm))]
         if missing or extra:
             raise bad(f"{where}.parameters", f"the {n}-branch {kind} joint has parameters {', '.join(names)}; "
                       + (f"missing {', '.join(missing)}" if missing else "")
@@ -150,6 +154,43 @@ def read_result(path_or_doc, model: Model | None = None, source: str | None = No
     return out
 
 
+_ZONE = re.compile(r"zone(\d+)")
+
+
+def read_zones(path_or_doc, model: Model, source: str | None = None) -> dict:
+    """The rigid-zone lengths of a RESULT.json of ``identify --joint-model rigid-zone``, as
+    {joint id: [length per branch, in the model's branch order]} (m); empty when the result has
+    none. A joint with lengths for only some of its branches, or for a branch it does not have,
+    is a :class:`FileFormatError` naming the file and the key."""
+    from .errors import FileFormatError
+
+    doc = path_or_doc if isinstance(path_or_doc, dict) else _load_result_file(path_or_doc)
+    src = source or ("result" if isinstance(path_or_doc, dict) else str(path_or_doc))
+    read_result(doc, model, src)  # the same checks of the springs
+    branches = {j["id"]: j["branches"] for j in json.loads(model.info_json())["joints"]}
+    out = {}
+    for jid, j in doc["joints"].items():
+        zones = {int(m.group(1)): v for nm, v in j["parameters"].items() if (m := _ZONE.fullmatch(str(nm)))}
+        if not zones:
+            continue
+        where = f"{src}: joints.{jid}.parameters"
+        unknown = sorted(set(zones) - set(branches[jid]))
+        missing = [b for b in branches[jid] if b not in zones]
+        if unknown or missing:
+            raise FileFormatError(f"{where}: rigid-zone lengths are needed for every branch of the joint "
+                                  f"({', '.join(f'zone{b}' for b in branches[jid])})"
+                                  + (f"; missing {', '.join(f'zone{b}' for b in missing)}" if missing else "")
+                                  + (f"; unexpected {', '.join(f'zone{b}' for b in unknown)}" if unknown else ""))
+        vals = []
+        for b in branches[jid]:
+            v = zones[b].get("value") if isinstance(zones[b], dict) else None
+            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+                raise FileFormatError(f"{where}.zone{b}.value: {v!r} is not a finite number")
+            vals.append(float(v))
+        out[jid] = vals
+    return out
+
+
 def joint_level(result_complex, result_simple, n_branches: int, joint: str | None = None,
                 model: Model | None = None, sources: tuple[str, str] | None = None) -> dict:
     """MDSE at joint level: one branch (the last) clamped so that the joint is statically
@@ -158,6 +199,12 @@ def joint_level(result_complex, result_simple, n_branches: int, joint: str | Non
 
     sa, sb = sources or (None, None)
     a, b = read_result(result_complex, model, sa), read_result(result_simple, model, sb)
+    if model is not None:
+        for r, src in ((result_complex, sa), (result_simple, sb)):
+            if read_zones(r, model, src):
+                raise JointError(f"{src or 'result'}: a rigid-zone result changes the branch members as well as "
+                                 "the joint's springs, so its joint matrix alone is not comparable; compare at "
+                                 "assembly level (--level assembly)")
     jid = joint or next(iter(a))
     for r, src in ((a, sa), (b, sb)):
         if jid not in r:
@@ -190,7 +237,9 @@ def loaded_dofs(model: Model, spec: str = "far-ends") -> list[int]:
 def assembly_level(model: Model, result_complex, result_simple, loaded: str = "far-ends",
                    sources: tuple[str, str] | None = None) -> dict:
     """MDSE at assembly level on the ``loaded`` DOFs: each identified joint model assembled with
-    the rest of the structure, plus the energy of an infinitely flexible joint (K_J = 0)."""
+    the rest of the structure, plus the energy of an infinitely flexible joint (K_J = 0). Either
+    result may be a rigid-zone one (its zone lengths are written into its model): any two of the
+    three joint models compare here."""
     from .errors import JointError
 
     sa, sb = sources or (None, None)
@@ -203,8 +252,8 @@ def assembly_level(model: Model, result_complex, result_simple, loaded: str = "f
         if len({r[j][0] for j in r}) > 1:
             raise JointError(f"{src or 'result'}: joints with different models; assembly level needs one")
     kinds = {a[j][0] for j in a}, {b[j][0] for j in b}
-    ma = with_joint_model(model, kinds[0].pop(), [a[j][1] for j in model.joint_ids])
-    mb = with_joint_model(model, kinds[1].pop(), [b[j][1] for j in model.joint_ids])
+    ma = _with_result(model, kinds[0].pop(), a, read_zones(result_complex, model, sa))
+    mb = _with_result(model, kinds[1].pop(), b, read_zones(result_simple, model, sb))
     dofs = loaded_dofs(model, loaded)
     Ca, Cb = ma.flexibility(dofs), mb.flexibility(dofs)
     C0 = ma.flexibility(dofs, flexible_joints=True)
@@ -218,6 +267,17 @@ def assembly_level(model: Model, result_complex, result_simple, loaded: str = "f
     out["energy_flexible_paper"] = 2 * out["energy_flexible"]
     out["loaded_dofs"] = names
     return out
+
+
+def _with_result(model: Model, kind: str, result: dict, zones: dict) -> Model:
+    """``model`` with the result's joint model and springs, and its rigid zones if it has any."""
+    m = with_joint_model(model, kind, [result[j][1] for j in model.joint_ids])
+    if zones:
+        # The core checks the lengths (finite, >= 0, shorter than 0.9 x the member).
+        branches = [j["branches"] for j in json.loads(model.info_json())["joints"]]
+        m = with_joint_model(m, "rigid-zone", zone=[zones.get(j, [0.0] * len(b)) for j, b in
+                                                    zip(model.joint_ids, branches)])
+    return m
 
 
 def _summary(m: dict, names: list[str], **extra) -> dict:

@@ -62,3 +62,42 @@ def test_rigid_zone_explains_most_of_the_shell_t_joints_misfit(tjoint):
     assert 0.5 * shell[chord] < values[chord] <= shell[chord]
     assert all(0 <= values[n] <= shell[n] for n in shell)
     assert np.isfinite(z["chi2"])
+
+
+def test_compare_a_rigid_zone_result_with_the_paper_models(tmp_path):
+    """compare takes any two of the three joint models at assembly level; at joint level a zone
+    result is a named error (its members change too). The energies are those of the models with
+    the result's springs and zone lengths written in, computed here from their flexibilities."""
+    truth = fj.with_joint_model(fj.example("cube"), "rigid-zone", zone=[ZONE])
+    meas = fj.simulate(truth, truth.sensor_set("joint") + truth.sensor_set("away"), noise=0.0)
+    cube = fj.example("cube")
+    zone_doc = fj.result_json(fj.with_joint_model(cube, "rigid-zone"),
+                              fj.identify(fj.with_joint_model(cube, "rigid-zone"), meas))
+    unc_doc = fj.result_json(cube, fj.identify(cube, meas))
+    zpath, upath = tmp_path / "zone.json", tmp_path / "unc.json"
+    zpath.write_text(json.dumps(zone_doc))
+    upath.write_text(json.dumps(unc_doc))
+    zones = fj.compare.read_zones(zone_doc, cube)
+    assert zones["J7"] == pytest.approx(ZONE, rel=1e-5)
+    out = fj.compare.assembly_level(cube, zone_doc, unc_doc)
+    springs = [np.array([zone_doc["joints"]["J7"]["parameters"][n]["value"] for n in cube.joint_parameter_names(0)])]
+    mz = fj.with_joint_model(fj.with_joint_model(cube, "uncoupled", springs), "rigid-zone", zone=[zones["J7"]])
+    mu = fj.with_joint_model(cube, "uncoupled", [np.array([unc_doc["joints"]["J7"]["parameters"][n]["value"]
+                                                          for n in cube.joint_parameter_names(0)])])
+    dofs = fj.compare.loaded_dofs(cube, "far-ends")
+    f = np.array(out["load"])
+    assert out["energy_complex"] == pytest.approx(0.5 * f @ mz.flexibility(dofs) @ f, rel=1e-10)
+    assert out["energy_simple"] == pytest.approx(0.5 * f @ mu.flexibility(dofs) @ f, rel=1e-10)
+    # The zone's springs without the zone: a rigid zone only stiffens (C_zone <= C_springs).
+    no_zone = {**zone_doc, "joints": {"J7": {**zone_doc["joints"]["J7"], "parameters": {
+        k: v for k, v in zone_doc["joints"]["J7"]["parameters"].items() if not k.startswith("zone")}}}}
+    soft = fj.compare.assembly_level(cube, no_zone, zone_doc)
+    assert soft["eigenvalue"] > 0 and soft["energy_complex"] > soft["energy_simple"]
+    r = _cli("compare", "cube", str(zpath), str(upath), "--level", "assembly", "--out", str(tmp_path / "c.json"))
+    assert json.loads((tmp_path / "c.json").read_text())["energy_complex"] == pytest.approx(out["energy_complex"])
+    bad = subprocess.run([sys.executable, "-m", "flexjoint.cli", "compare", "cube", str(zpath), str(upath),
+                          "--level", "joint"], capture_output=True, text=True, timeout=600)
+    assert bad.returncode != 0 and "assembly level" in bad.stderr and "Traceback" not in bad.stderr
+    with pytest.raises(fj.FileFormatError, match="zone11"):
+        fj.compare.read_zones({"joints": {"J7": {**zone_doc["joints"]["J7"], "parameters": {
+            k: v for k, v in zone_doc["joints"]["J7"]["parameters"].items() if k != "zone11"}}}}, cube)
