@@ -23,7 +23,7 @@ OPTIONS: tuple[str, ...] = _core.DIAGNOSE_OPTIONS
 
 def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: float = 0.05, draws: int = 2000,
              seed: int = 0, max_steps: int = 3, cluster_threshold: float = 0.9, loo: bool = True,
-             families=None, custom=None, **options: float) -> dict:
+             families=None, custom=None, baseline: str = "model", **options: float) -> dict:
     """Diagnose the gap between ``model`` (nominal, as the user has it) and ``measurements``.
 
     Fits the joint parameters, tests every candidate effect of the library (or ``families``) by
@@ -38,7 +38,20 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     ``cluster_chi2``, ``loo_noise_level``, ``partial_share``, ``ranking_top`` and the refits'
     ``refit_max_iterations``, ``refit_chi2_tol``, ``refit_step_tol``, ``refit_fd_step``; defaults
     and meaning in docs/diagnosis.md); ``families`` names from ``flexjoint.EFFECT_FAMILIES``.
-    Returns the report dict."""
+
+    ``baseline="rigid-zone"`` diagnoses against the rigid-zone joint model (docs/joint-models.md):
+    the zone lengths and springs of every joint are identified first (:func:`identify_zone`, from
+    ``model``'s own zones or 0.25 x each branch member) and the zones are then **held at their
+    estimates** while the diagnosis refits the springs; their uncertainty is not propagated into
+    the screening (the report's ``notes`` and ``baseline`` say so and list the lengths). The
+    default, ``"model"``, uses the joint model written in ``model``. Returns the report dict."""
+    zone_notes = []
+    if baseline == "rigid-zone":
+        model, zone_notes, zone_fit = _rigid_zone_baseline(model, measurements)
+    elif baseline != "model":
+        from .errors import InputError
+
+        raise InputError(f"baseline = {baseline!r}: expected 'model' or 'rigid-zone'")
     init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     cust = None if custom is None else [(str(n), np.ascontiguousarray(np.atleast_2d(np.asarray(c, dtype=float).T).T))
@@ -47,9 +60,34 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
                           cluster_threshold, loo, None if families is None else list(families), cust,
                           [(str(k), float(v)) for k, v in options.items()] or None)
     rep = json.loads(text)
+    rep["baseline"] = {"joint_model": baseline}
+    if baseline == "rigid-zone":
+        rep["baseline"]["zone_fit"] = zone_fit
+        rep["notes"] = zone_notes + rep["notes"]
     if rep["adapted_model"] is not None:
         rep["adapted_model"] = Model.from_json(json.dumps(rep["adapted_model"]), f"{model.name} (adapted)")
     return rep
+
+
+def _rigid_zone_baseline(model: Model, measurements: Measurements):
+    """``model`` with its joints' rigid zones and springs identified (zones held from here on),
+    the notes saying so, and the zone fit's summary for the report."""
+    from .compare import with_joint_model
+    from .identify import identify_zone
+
+    d = json.loads(model.to_json())
+    start = model if all(j.get("zone") for j in d["joints"]) else with_joint_model(model, "rigid-zone")
+    fit = identify_zone(start, measurements)
+    zones = {n: float(v) for n, v in zip(fit["names"], fit["values"]) if ".zone" in n}
+    notes = [f"baseline: rigid-zone joint model; zone lengths identified first and held fixed: "
+             + ", ".join(f"{n} = {1e3 * v:.1f} mm" for n, v in zones.items())]
+    if not fit["converged"]:
+        notes.append("baseline: the rigid-zone fit did not meet its convergence test "
+                     f"({fit['iterations']} iterations); the zones are its last iterate")
+    notes += [f"baseline: {n}" for n in fit["notes"]]
+    summary = {"chi2": float(fit["chi2"]), "dof": int(fit["dof"]), "converged": bool(fit["converged"]),
+               "zones_m": zones, "at_bound": list(fit["at_bound"])}
+    return fit["model"], notes, summary
 
 
 def _colour(x: float, lo: float, hi: float) -> str:

@@ -101,3 +101,28 @@ def test_compare_a_rigid_zone_result_with_the_paper_models(tmp_path):
     with pytest.raises(fj.FileFormatError, match="zone11"):
         fj.compare.read_zones({"joints": {"J7": {**zone_doc["joints"]["J7"], "parameters": {
             k: v for k, v in zone_doc["joints"]["J7"]["parameters"].items() if k != "zone11"}}}}, cube)
+
+
+def test_diagnosis_with_a_rigid_zone_baseline():
+    """A cube whose joint has a rigid zone and whose member 5 is 30% softer (E and G). Against
+    the paper's joint model the diagnosis finds the zone itself (a joint offset at the joint);
+    against the rigid-zone baseline (zones identified first, then held) it finds the member."""
+    cube = fj.example("cube")
+    d = json.loads(fj.with_joint_model(cube, "rigid-zone", zone=[ZONE]).to_json())
+    weak = {**d["sections"][0], "id": "weak", "E": 0.7 * d["sections"][0]["E"], "G": 0.7 * d["sections"][0]["G"]}
+    d["sections"].append(weak)
+    d["elements"][4]["section"] = "weak"
+    truth = fj.Model.from_json(json.dumps(d), "zone + weak member")
+    sensors = cube.sensor_set("joint") + cube.sensor_set("away")
+    for seed in (1, 2):
+        meas = fj.simulate(truth, sensors, cases=20, seed=seed)
+        rep = fj.diagnose(cube, meas, draws=500, seed=seed, loo=False, baseline="rigid-zone")
+        assert rep["baseline"]["joint_model"] == "rigid-zone"
+        assert set(rep["baseline"]["zone_fit"]["zones_m"]) == {"J7.zone6", "J7.zone7", "J7.zone11"}
+        assert "held fixed" in rep["notes"][0]
+        v = rep["verdict"]
+        assert (v["effect"], v["location"]) == ("member_stiffness_error", "element 5"), v
+    plain = fj.diagnose(cube, meas, draws=500, seed=2, loo=False)
+    assert plain["gap_detected"] and plain["verdict"]["effect"] == "joint_offset", plain["verdict"]
+    with pytest.raises(fj.InputError, match="baseline"):
+        fj.diagnose(cube, meas, draws=200, baseline="shell")
