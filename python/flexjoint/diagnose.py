@@ -79,7 +79,7 @@ def _rigid_zone_baseline(model: Model, measurements: Measurements):
     start = model if all(j.get("zone") for j in d["joints"]) else with_joint_model(model, "rigid-zone")
     fit = identify_zone(start, measurements)
     zones = {n: float(v) for n, v in zip(fit["names"], fit["values"]) if ".zone" in n}
-    notes = [f"baseline: rigid-zone joint model; zone lengths identified first and held fixed: "
+    notes = ["baseline: rigid-zone joint model; zone lengths identified first and held fixed: "
              + ", ".join(f"{n} = {1e3 * v:.1f} mm" for n, v in zones.items())]
     if not fit["converged"]:
         notes.append("baseline: the rigid-zone fit did not meet its convergence test "
