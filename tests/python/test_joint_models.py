@@ -93,10 +93,10 @@ def test_compare_a_rigid_zone_result_with_the_paper_models(tmp_path):
         k: v for k, v in zone_doc["joints"]["J7"]["parameters"].items() if not k.startswith("zone")}}}}
     soft = fj.compare.assembly_level(cube, no_zone, zone_doc)
     assert soft["eigenvalue"] > 0 and soft["energy_complex"] > soft["energy_simple"]
-    r = _cli("compare", "cube", str(zpath), str(upath), "--level", "assembly", "--out", str(tmp_path / "c.json"))
+    _cli("compare", "cube", str(zpath), str(upath), "--level", "assembly", "--out", str(tmp_path / "c.json"))
     assert json.loads((tmp_path / "c.json").read_text())["energy_complex"] == pytest.approx(out["energy_complex"])
     bad = subprocess.run([sys.executable, "-m", "flexjoint.cli", "compare", "cube", str(zpath), str(upath),
-                          "--level", "joint"], capture_output=True, text=True, timeout=600)
+                          "--level", "joint"], check=False, capture_output=True, text=True, timeout=600)
     assert bad.returncode != 0 and "assembly level" in bad.stderr and "Traceback" not in bad.stderr
     with pytest.raises(fj.FileFormatError, match="zone11"):
         fj.compare.read_zones({"joints": {"J7": {**zone_doc["joints"]["J7"], "parameters": {
