@@ -168,3 +168,49 @@ fn options_are_checked_in_the_core() {
         assert!(e.to_string().contains(what), "{e}");
     }
 }
+
+/// A refit that cannot converge in its iteration budget says so in its record and its step;
+/// it is never reported as converged.
+#[test]
+fn a_refit_that_cannot_converge_is_reported() {
+    let truth = weakened_cube();
+    let nominal = Structure::build(&examples::cube::cube()).unwrap();
+    let st = Structure::build(&truth).unwrap();
+    let sens = nominal.sensor_set("away").unwrap();
+    let sim = simulate(
+        &st,
+        &st.nominal_parameters(),
+        &sens,
+        &SimulateOptions {
+            seed: 3,
+            cases: Some(20),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut opts = DiagnoseOptions {
+        draws: 500,
+        loo: false,
+        ..Default::default()
+    };
+    opts.set("refit_max_iterations", 1.0).unwrap();
+    let rep = diagnose(&nominal, &sim.readings, Some(sim.V_m), None, vec![], &opts).unwrap();
+    assert!(rep.gap_detected);
+    let stalled: Vec<_> = rep.refits.iter().filter(|r| r.converged == Some(false)).collect();
+    assert!(!stalled.is_empty(), "{:?}", rep.refits);
+    for r in &stalled {
+        assert!(
+            r.notes.iter().any(|n| n.contains("no convergence in 1 iterations")),
+            "{:?}",
+            r.notes
+        );
+    }
+    for step in &rep.shrinkage.steps {
+        let rec = rep
+            .refits
+            .iter()
+            .find(|r| r.effect == step.effect && r.location == step.location && r.chi2 == Some(step.chi2_after))
+            .unwrap();
+        assert_eq!(Some(step.converged), rec.converged);
+    }
+}

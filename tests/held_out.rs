@@ -55,3 +55,51 @@ fn held_out_error_of_a_correct_model_is_at_the_noise_level() {
         "held-out predictive mean square {mean_square} (tolerance {tol})"
     );
 }
+
+/// A fold that cannot be solved (left without enough readings to identify the joint) is
+/// skipped with its reason, counted, and the held-out error comes from the other folds only.
+#[test]
+fn a_fold_that_cannot_be_solved_is_counted_and_named() {
+    let model = examples::cube::cube();
+    let s = Structure::build(&model).unwrap();
+    let sens = s.sensor_set("away").unwrap();
+    let sim = simulate(
+        &s,
+        &s.nominal_parameters(),
+        &sens,
+        &SimulateOptions {
+            seed: 3,
+            cases: Some(3),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    // Keep every reading of the first two cases and two of the third: without the first two
+    // cases' readings a fold has 2 readings for 9 joint parameters.
+    let cases: Vec<String> = {
+        let mut c: Vec<String> = sim.readings.iter().map(|r| r.case.clone()).collect();
+        c.dedup();
+        c
+    };
+    let keep: Vec<usize> = (0..sim.readings.len())
+        .filter(|&i| {
+            let c = &sim.readings[i].case;
+            *c != cases[2] || sim.readings[..i].iter().filter(|r| r.case == cases[2]).count() < 2
+        })
+        .collect();
+    let rd: Vec<_> = keep.iter().map(|&i| sim.readings[i].clone()).collect();
+    let V = faer::Mat::<f64>::from_fn(keep.len(), keep.len(), |a, b| sim.V_m[(keep[a], keep[b])]);
+    let opts = RefitOptions::default();
+    let fit = refit(&model, &[], &[], None, &rd, Some(&V), &opts).unwrap();
+    let h = held_out(&model, &[], &fit, &rd, Some(&V), &opts);
+    assert_eq!(h.folds.len(), 3);
+    assert_eq!(h.folds_used + h.folds_skipped, 3);
+    assert!(h.folds_skipped >= 1, "{:?}", h.folds);
+    for f in h.folds.iter().filter(|f| !f.used) {
+        assert!(f.reason.as_deref().is_some_and(|r| !r.is_empty()), "{f:?}");
+        assert!(f.rms.is_none() && f.predictive_rms.is_none());
+    }
+    let used: Vec<f64> = h.folds.iter().filter_map(|f| f.rms).collect();
+    assert_eq!(used.len(), h.folds_used);
+    assert!(h.normalized.unwrap().is_finite());
+}

@@ -49,14 +49,31 @@ def grade(case: dict, rep: dict) -> dict:
     }
 
 
+def fair_answer(case: dict, verdict: str) -> bool | None:
+    """For an out-of-library truth: is the verdict one of the answers the generator's author
+    states as fair in the case's note ("fair answers: ...")? None when the note states none."""
+    note = " ".join(n.lower() for n in case.get("notes", []) if "fair answers:" in n.lower())
+    if not note:
+        return None
+    fair = note.split("fair answers:", 1)[1]
+    return verdict in ("unidentified", "none") and verdict in fair or (verdict in fj.EFFECT_FAMILIES and verdict in fair)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("data")
     ap.add_argument("--out", required=True)
     ap.add_argument("--draws", type=int, default=500)
+    ap.add_argument("--regrade", help="re-grade the rows of an earlier study JSON (no diagnosis run)")
     a = ap.parse_args(argv)
     data = Path(a.data)
     truth = json.loads((data / "truth.json").read_text())["cases"]
+    if a.regrade:
+        rows = json.loads(Path(a.regrade).read_text())["cases"]
+        for r in rows:
+            if "out_of_library" in r["truth"] and "error" not in r:
+                r["fair"] = fair_answer(truth[r["case"]], r["verdict"])
+        return summarize(rows, a.out)
     rows = []
     for cid, case in sorted(truth.items()):
         model = fj.load(str(data / cid / "model.json"))
@@ -65,6 +82,8 @@ def main(argv=None) -> int:
         try:
             rep = fj.diagnose(model, meas, draws=a.draws)
             row = grade(case, rep)
+            if "out_of_library" in row["truth"]:
+                row["fair"] = fair_answer(case, row["verdict"])
             row["zero_drop_adoptions"] = sum(s["chi2_drop"] <= 0 for s in rep["shrinkage"]["steps"])
             fams = case.get("families") or [case["family"]]
             if case.get("detectable") and len(fams) == 1 and fams[0] in fj.EFFECT_FAMILIES:
@@ -79,6 +98,10 @@ def main(argv=None) -> int:
         rows.append(row)
         print(cid, row.get("truth"), "->", row.get("verdict"), row.get("status"), row.get("cluster"),
               row.get("error", ""), file=sys.stderr)
+    return summarize(rows, a.out)
+
+
+def summarize(rows: list, out: str) -> int:
     lib = [r for r in rows if r.get("detectable") and "error" not in r and r["truth"] not in ("none",)
            and "out_of_library" not in r["truth"]]
     single = [r for r in lib if "+" not in r["truth"]]
@@ -110,9 +133,11 @@ def main(argv=None) -> int:
         "false_alarms": sum(r["gap_detected"] for r in clean),
         "out_of_library_detectable": len(ool),
         "out_of_library_unidentified": sum(r["verdict"] == "unidentified" for r in ool),
+        # The verdict is one the generator's author states as fair for that kind (its note).
+        "out_of_library_fair": sum(bool(r.get("fair")) for r in ool),
         "seconds_total": round(sum(r["seconds"] for r in rows), 1),
     }
-    Path(a.out).write_text(json.dumps({"summary": summary, "cases": rows}, indent=1))
+    Path(out).write_text(json.dumps({"summary": summary, "cases": rows}, indent=1))
     print(json.dumps(summary, indent=1))
     return 0
 
