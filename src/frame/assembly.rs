@@ -14,6 +14,9 @@ use crate::Error;
 use faer::Mat;
 use std::collections::{BTreeMap, HashMap, HashSet};
 
+/// The sensor-set name that means every sensor of the model ([`Structure::sensor_set`]).
+pub const ALL_SENSORS: &str = "all";
+
 /// One assembled element.
 #[derive(Debug, Clone)]
 pub struct ElementData {
@@ -841,16 +844,84 @@ impl Structure {
         })
     }
 
-    /// Global DOFs of a named sensor set.
+    /// The labels of a named sensor set. `"all"` (unless the model defines a set of that name)
+    /// is every label of every set, each once, in set-name order: for the bundled examples the
+    /// `away` set (the joint's DOFs plus the branches' far ends).
     pub fn sensor_set(&self, name: &str) -> Result<Vec<DofLabel>, FrameError> {
-        self.model
-            .sensors
-            .get(name)
-            .cloned()
-            .ok_or_else(|| FrameError::UnknownSensorSet {
-                name: name.into(),
-                known: self.model.sensors.keys().cloned().collect::<Vec<_>>().join(", "),
-            })
+        if let Some(set) = self.model.sensors.get(name) {
+            return Ok(set.clone());
+        }
+        if name == ALL_SENSORS && !self.model.sensors.is_empty() {
+            let mut seen = HashSet::new();
+            return Ok(self
+                .model
+                .sensors
+                .values()
+                .flatten()
+                .filter(|l| seen.insert(**l))
+                .copied()
+                .collect());
+        }
+        Err(FrameError::UnknownSensorSet {
+            name: name.into(),
+            known: self
+                .model
+                .sensors
+                .keys()
+                .cloned()
+                .chain([ALL_SENSORS.to_string()])
+                .collect::<Vec<_>>()
+                .join(", "),
+        })
+    }
+
+    /// One vector of parameters per joint from a flat vector: either in the estimator's order
+    /// (the `names` of an estimate: the parameters of every joint that is not `known`, joint by
+    /// joint; a known joint keeps its nominal values), or every joint's parameters in joint order.
+    /// Any other length is an [`Error::InvalidArgument`] naming both accepted lengths.
+    pub fn parameters_from_flat(&self, flat: &[f64]) -> Result<Vec<Vec<f64>>, Error> {
+        let known: Vec<bool> = self.model.joints.iter().map(|j| j.known).collect();
+        let identified: usize = self
+            .joints
+            .iter()
+            .zip(&known)
+            .filter(|(_, k)| !**k)
+            .map(|(j, _)| j.model.n_params())
+            .sum();
+        let every: usize = self.joints.iter().map(|j| j.model.n_params()).sum();
+        let with_known = if flat.len() == identified {
+            false
+        } else if flat.len() == every {
+            true
+        } else {
+            return Err(Error::InvalidArgument(format!(
+                "a flat parameter vector of {} values; expected {identified} (the identified parameters, in the \
+                 order of an estimate's names){}",
+                flat.len(),
+                if every != identified {
+                    format!(" or {every} (every joint's, in joint order)")
+                } else {
+                    String::new()
+                }
+            )));
+        };
+        let mut out = Vec::with_capacity(self.joints.len());
+        let mut at = 0;
+        for (j, &k) in self.joints.iter().zip(&known) {
+            if k && !with_known {
+                out.push(j.nominal.clone());
+            } else {
+                let n = j.model.n_params();
+                out.push(flat[at..at + n].to_vec());
+                at += n;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Index of a joint given by id.
+    pub fn joint_index(&self, id: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.id == id)
     }
 
     /// Mechanism error for a global DOF.

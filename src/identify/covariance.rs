@@ -43,6 +43,9 @@ pub struct Estimate {
     /// Flat indices of parameters that ran to their lower bound ([`at_bound`]): a finding (an
     /// unmodelled effect the joint absorbs), whose `std` is not an interior-point std.
     pub at_bound: Vec<usize>,
+    /// Flat indices of parameters in a poorly determined direction of the information matrix
+    /// ([`POORLY_DETERMINED`]; named in `notes`): their std is honest, and large.
+    pub poorly_determined: Vec<usize>,
 }
 
 /// An uncoupled spring this far below the median of its joint has run to the positivity bound.
@@ -124,14 +127,13 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
 }
 
 /// Refuse a design whose information matrix is numerically singular (eigenvalue ratio
-/// (σ_min/σ_max)² ≤ 1e-13), naming the combination of parameters it cannot determine (the
+/// (σ_min/σ_max)² ≤ [`NOT_IDENTIFIABLE`]), naming the combination of parameters it cannot determine (the
 /// right singular vector of σ_min). Returns the information matrix's condition number.
 pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> {
     condition_of(problem, &whitened(problem, k)?)
 }
 
 fn condition_of(problem: &Problem<'_>, w: &Whitened) -> Result<f64, Error> {
-    let p = w.sigma.len();
     let (imin, lo) = w
         .sigma
         .iter()
@@ -141,15 +143,8 @@ fn condition_of(problem: &Problem<'_>, w: &Whitened) -> Result<f64, Error> {
         .expect("at least one parameter");
     let hi = w.sigma.iter().copied().fold(0.0f64, f64::max);
     let ratio = if hi > 0.0 { (lo / hi).powi(2) } else { 0.0 };
-    if ratio.is_nan() || ratio <= 1e-13 {
-        let v = w.V.col(imin);
-        let mut terms: Vec<(f64, usize)> = (0..p).map(|i| (v[i], i)).filter(|(c, _)| c.abs() > 0.2).collect();
-        terms.sort_by(|a, b| b.0.abs().total_cmp(&a.0.abs()));
-        let combination = terms
-            .iter()
-            .map(|(c, i)| format!("{:+.2}*{}", c, problem.names[*i]))
-            .collect::<Vec<_>>()
-            .join(" ");
+    if ratio.is_nan() || ratio <= NOT_IDENTIFIABLE {
+        let (combination, _) = combination(problem, w, imin);
         return Err(IdentifyError::NotIdentifiable {
             combination: format!("the combination {combination} (changes relative to the parameter scales)"),
             ratio,
@@ -157,6 +152,67 @@ fn condition_of(problem: &Problem<'_>, w: &Whitened) -> Result<f64, Error> {
         .into());
     }
     Ok(1.0 / ratio)
+}
+
+/// The information matrix J_sᵀJ_s is numerically singular, and the design refused
+/// ([`check_identifiable`]), when its eigenvalue ratio λ_min/λ_max is at most this.
+pub const NOT_IDENTIFIABLE: f64 = 1e-13;
+
+/// A direction of the scaled information matrix J_sᵀJ_s whose eigenvalue λ = σ² gives a
+/// standard deviation 1/σ above this, in units of the parameter scales ([`Problem::scales`]:
+/// |k|, floored at 1e-2 of the joint's largest), is poorly determined: the data pin that
+/// combination to no better than half its own size. The same eigen-decomposition and the same
+/// naming of the combination as the identifiability check ([`check_identifiable`]), which
+/// refuses a direction whose eigenvalue ratio is at most [`NOT_IDENTIFIABLE`]; this flag is its
+/// soft form, on the eigenvalue itself, and is reported, not refused.
+pub const POORLY_DETERMINED: f64 = 0.5;
+
+/// The parameters of eigen-direction `a` with a component above 0.2 (flat indices), and the
+/// direction written as a combination of parameter names, largest first.
+fn combination(problem: &Problem<'_>, w: &Whitened, a: usize) -> (String, Vec<usize>) {
+    let v = w.V.col(a);
+    let mut terms: Vec<(f64, usize)> = (0..w.sigma.len())
+        .map(|i| (v[i], i))
+        .filter(|(c, _)| c.abs() > 0.2)
+        .collect();
+    terms.sort_by(|a, b| b.0.abs().total_cmp(&a.0.abs()));
+    let text = terms
+        .iter()
+        .map(|(c, i)| format!("{:+.2}*{}", c, problem.names[*i]))
+        .collect::<Vec<_>>()
+        .join(" ");
+    (text, terms.iter().map(|&(_, i)| i).collect())
+}
+
+/// Flat indices (sorted) of the parameters in a poorly determined direction
+/// ([`POORLY_DETERMINED`]), and a note naming them and the weakest combination (None when
+/// every direction is well determined).
+fn poorly_determined(problem: &Problem<'_>, w: &Whitened) -> (Vec<usize>, Option<String>) {
+    let mut flagged = std::collections::BTreeSet::new();
+    let mut weakest: Option<(f64, usize)> = None;
+    for (a, &s) in w.sigma.iter().enumerate() {
+        let sd = 1.0 / s;
+        if sd > POORLY_DETERMINED {
+            flagged.extend(combination(problem, w, a).1);
+            if weakest.is_none_or(|(b, _)| sd > b) {
+                weakest = Some((sd, a));
+            }
+        }
+    }
+    let Some((sd, a)) = weakest else { return (vec![], None) };
+    let hi = w.sigma.iter().copied().fold(0.0f64, f64::max);
+    let names: Vec<&str> = flagged.iter().map(|&i| problem.names[i].as_str()).collect();
+    let note = format!(
+        "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of the \
+         parameter scales); the weakest is {} with a std of {:.0}% (eigenvalue ratio {:.2e}): more load cases or \
+         sensors, or a simpler joint model",
+        names.join(", "),
+        100.0 * POORLY_DETERMINED,
+        combination(problem, w, a).0,
+        100.0 * sd,
+        (w.sigma[a] / hi).powi(2)
+    );
+    (flagged.into_iter().collect(), Some(note))
 }
 
 pub(crate) fn finish(
@@ -200,6 +256,8 @@ pub(crate) fn finish(
     crate::error::finite_or_overflow(|| "condition number of the information matrix".into(), condition)?;
     let bound = at_bound(problem, &k);
     let mut notes = notes;
+    let (poorly, note) = poorly_determined(problem, &w);
+    notes.extend(note);
     for &j in &bound {
         notes.push(format!(
             "{} = {:.3e} ran to its lower bound (below {AT_BOUND:.0e} of its joint's median): a symptom of \
@@ -222,5 +280,6 @@ pub(crate) fn finish(
         condition,
         notes,
         at_bound: bound,
+        poorly_determined: poorly,
     })
 }
