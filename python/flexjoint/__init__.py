@@ -1,12 +1,27 @@
 """flexjoint: identify the stiffness of flexible (welded) joints in space-frame FE models of
-car bodies from static measurements, with honest uncertainties.
+car bodies from static measurements, with honest uncertainties, compare joint models, and
+diagnose where and why the model and the data disagree.
+
+The main job::
+
+    import flexjoint as fj
+    cube = fj.example("cube")                     # or fj.load("model.json")
+    meas = fj.simulate(cube, "joint", noise=0.05, seed=1, cases=10)   # or fj.read_csv("meas.csv")
+    res = fj.identify(cube, meas)                 # names, values, std, covariance, chi2, notes
+
+Comparison of joint models (section VII): identify with both models
+(:func:`with_joint_model`), then :func:`joint_level` / :func:`assembly_level` on the two
+results (:func:`result_json` documents), or :func:`mdse` on two stiffness matrices.
+Diagnosis: :func:`diagnose`, :func:`report_html`.
 
 The package mirrors the Rust crate: :mod:`flexjoint.frame` (models), :mod:`flexjoint.analysis`
-(static solve), :mod:`flexjoint.condense` (static condensation), :mod:`flexjoint.errors`."""
+(static solve), :mod:`flexjoint.condense` (static condensation), :mod:`flexjoint.simulate`,
+:mod:`flexjoint.identify`, :mod:`flexjoint.compare`, :mod:`flexjoint.diagnose`,
+:mod:`flexjoint.errors`."""
 
 from ._core import Condensed, Model, __version__
 from .analysis import responses_csv, solve
-from .compare import mdse, with_joint_model
+from .compare import assembly_level, joint_level, mdse, with_joint_model
 from .condense import condense
 from .diagnose import diagnose, report_html
 from .errors import (
@@ -41,6 +56,7 @@ __all__ = [
     "ModelError",
     "NumericalError",
     "__version__",
+    "assembly_level",
     "condense",
     "deterministic",
     "diagnose",
@@ -48,6 +64,7 @@ __all__ = [
     "identify",
     "identify_zone",
     "info",
+    "joint_level",
     "load",
     "mdse",
     "read_csv",

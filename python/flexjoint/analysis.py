@@ -14,8 +14,9 @@ __all__ = ["responses_csv", "solve"]
 def solve(model: Model, parameters: Sequence[np.ndarray] | None = None) -> dict[str, np.ndarray]:
     """Displacements, reactions and strain energies for every load case (K(k_J) U = F, Eq. 1).
 
-    ``parameters`` holds one array per joint (nominal values when omitted)."""
-    params = None if parameters is None else [np.ascontiguousarray(p, dtype=float) for p in parameters]
+    ``parameters``: one array per joint, a mapping ``{joint id: array}``, or one flat array in
+    the order of an estimate's ``names`` (nominal values when omitted)."""
+    params = parameters  # per joint, by joint id, or flat: read by the core
     return model.solve(params)
 
 
@@ -24,5 +25,5 @@ def responses_csv(model: Model, parameters=None, sensors=None) -> str:
     (a sensor-set name or a list of ``(node, branch, dof)``), or at every DOF."""
     if isinstance(sensors, str):
         sensors = model.sensor_set(sensors)
-    params = None if parameters is None else [np.ascontiguousarray(p, dtype=float) for p in parameters]
+    params = parameters  # per joint, by joint id, or flat: read by the core
     return model.responses_csv(params, sensors)

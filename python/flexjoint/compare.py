@@ -55,20 +55,27 @@ def with_joint_model(model: Model, kind: str, parameters=None, zone=None) -> Mod
     return Model.from_json(json.dumps(d), f"{model.name} ({kind})")
 
 
-def _load_result_file(path) -> dict:
+def _load_result_file(path, role: str = "result") -> dict:
+    """A RESULT.json parsed; errors name ``role`` (RESULT_A, RESULT_B) and the file, and say what
+    the file looks like when it is not JSON."""
     from .errors import FileError, FileFormatError
 
     try:
         with open(path, encoding="utf-8") as f:
             text = f.read()
     except OSError as e:
-        raise FileError(f"cannot read result '{path}': {e.strerror or e}") from None
+        raise FileError(f"cannot read {role} '{path}': {e.strerror or e}") from None
     except UnicodeDecodeError as e:
         raise FileFormatError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     try:
         return json.loads(text)
     except json.JSONDecodeError as e:
-        raise FileFormatError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
+        from .simulate import HEADER
+
+        first = next((ln.strip() for ln in text.splitlines() if ln.strip() and not ln.startswith("#")), "")
+        looks = (" (it is a readings CSV)" if first.replace(" ", "") == HEADER else "")
+        raise FileFormatError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}; {role} must be "
+                              f"a RESULT.json written by `flexjoint identify`{looks}") from None
 
 
 def _branches_for(kind: str, count: int) -> int | None:
@@ -150,10 +157,14 @@ def read_result(path_or_doc, model: Model | None = None, source: str | None = No
     return out
 
 
-def joint_level(result_complex, result_simple, n_branches: int, joint: str | None = None,
+def joint_level(result_complex, result_simple, n_branches: int | None = None, joint: str | None = None,
                 model: Model | None = None, sources: tuple[str, str] | None = None) -> dict:
     """MDSE at joint level: one branch (the last) clamped so that the joint is statically
-    determinate; the reduced (3n-3)x(3n-3) matrices of both models are compared."""
+    determinate; the reduced (3n-3)x(3n-3) matrices of both models are compared.
+
+    The results are RESULT.json documents (:func:`~flexjoint.result_json`) or their paths, the
+    complex (coupled) one first; ``joint`` (an id) defaults to the first joint, ``n_branches`` to
+    that joint's branch count in ``model`` (or the count its parameters imply)."""
     from .errors import JointError
 
     sa, sb = sources or (None, None)
@@ -162,6 +173,11 @@ def joint_level(result_complex, result_simple, n_branches: int, joint: str | Non
     for r, src in ((a, sa), (b, sb)):
         if jid not in r:
             raise JointError(f"{src or 'result'}: no joint '{jid}' (joints: {', '.join(r)})")
+    if n_branches is None:
+        if model is not None:
+            n_branches = next(len(j["branches"]) for j in json.loads(model.info_json())["joints"] if j["id"] == jid)
+        else:
+            n_branches = _branches_for(a[jid][0], len(a[jid][1]))
     Ka = _core.reduced_stiffness(a[jid][0], n_branches, a[jid][1])
     Kb = _core.reduced_stiffness(b[jid][0], n_branches, b[jid][1])
     m = mdse(Ka, Kb)

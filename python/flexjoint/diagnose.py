@@ -35,14 +35,18 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     are refitted exactly, on the model with the effect written in; ``report["adapted_model"]`` is
     that model (a :class:`Model`, or None when nothing was adopted) and ``report["refits"]`` lists
     every refit with its status. ``custom`` adds user effects as ``[(name, dh_dd)]`` with one row
-    per reading (screened only: they have no model change to refit). Returns the report dict."""
-    init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
+    per reading (screened only: they have no model change to refit). ``initial``: as for
+    :func:`~flexjoint.identify` (per joint, by joint id, or flat). Returns the report dict (its
+    ``notes`` start with the measurements' own, such as :func:`read_csv`'s fallback to a diagonal
+    V_m)."""
+    init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     cust = None if custom is None else [(str(n), np.ascontiguousarray(np.atleast_2d(np.asarray(c, dtype=float).T).T))
                                         for n, c in custom]
     text = _core.diagnose(model, list(measurements.rows), V, init, alpha, draws, seed, max_steps,
                           cluster_threshold, loo, None if families is None else list(families), cust)
     rep = json.loads(text)
+    rep["notes"] = [*getattr(measurements, "notes", []), *rep["notes"]]
     if rep["adapted_model"] is not None:
         rep["adapted_model"] = Model.from_json(json.dumps(rep["adapted_model"]), f"{model.name} (adapted)")
     return rep
@@ -87,9 +91,13 @@ def _frame_svg(model: Model, report: dict, width: int = 520, height: int = 380) 
         if k in near:
             out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="11" fill="none" stroke="#d00" stroke-width="2"/>')
         out.append(f'<text x="{x + 7:.1f}" y="{y - 6:.1f}" font-size="9" fill="#333">{k}</text>')
-    out.append(f'<text x="8" y="{height - 10}" font-size="11">node colour: log10 mean of squared standardized '
-               'residuals (blue ~ 1, red = large); red ring: localized near</text></svg>')
+    out.append("</svg>")
     return "".join(out)
+
+
+# Under the frame picture, as HTML text (inside the SVG a long caption was clipped at its edge).
+FRAME_CAPTION = ("node colour: log10 mean of squared standardized residuals (blue ~ 1, red = large); "
+                 "red ring: localized near")
 
 
 def _residual_svg(report: dict, width: int = 760, height: int = 220) -> str:
@@ -154,7 +162,9 @@ def report_html(model: Model, report: dict) -> str:
         f"(p = {sh['p_value_final']:.3g}, accepted: {sh['accepted']}); share of excess misfit explained: "
         + ("n/a" if sh["share_of_excess_explained"] is None else f"{100 * sh['share_of_excess_explained']:.1f}%")
         + ".</p>"),
-        "<h2>Where: the frame coloured by the localization statistic</h2>", _frame_svg(model, report),
+        "<h2>Where: the frame coloured by the localization statistic</h2>",
+        (f"<figure style='margin:0'>{_frame_svg(model, report)}<figcaption style='font-size:12px'>"
+         f"{html.escape(FRAME_CAPTION)}</figcaption></figure>"),
         "<h2>Residuals before and after</h2>", _residual_svg(report),
         "<h2>Adaptation steps</h2>",
         _table([{**s, "loo_before": (s["loo_before"] or {}).get("normalized"),

@@ -3,20 +3,28 @@
 from __future__ import annotations
 
 import json
+import os
 from os import PathLike
 
+from . import _core
 from ._core import Model
 
 __all__ = ["EXAMPLES", "Model", "example", "info", "load"]
 
-EXAMPLES = ("cube", "car")
+EXAMPLES: tuple[str, ...] = tuple(_core.EXAMPLES)  # the bundled examples' names (Rust ``examples::NAMES``)
 
 
 def load(model: str | PathLike[str]) -> Model:
-    """A model from a file path, or a bundled example by name (``"cube"``, ``"car"``)."""
-    text = str(model)
+    """A model from a file path, or a bundled example by name (``"cube"``, ``"car"``). A name
+    that is neither is a :class:`~flexjoint.FileError` saying both."""
+    text = os.fspath(model)
     if text in EXAMPLES:
         return Model.example(text)
+    if not os.path.exists(text):
+        from .errors import FileError
+
+        raise FileError(f"cannot read model '{text}': no such file, and no bundled example of that name "
+                        f"(examples: {', '.join(EXAMPLES)})")
     return Model.load(text)
 
 

@@ -20,24 +20,31 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
              damped: bool = True) -> dict:
     """Estimate the joint parameters from ``measurements``.
 
-    ``initial`` is one array per joint (the model's nominal parameters when omitted);
-    ``schedule`` is ``"combined"`` (``fixed_point_steps`` fixed-point steps, then Newton),
+    ``initial`` is the start: one array per joint, a mapping ``{joint id: array}`` (other joints
+    at their nominal values), or one flat array in the order of ``names`` (so
+    ``initial=res["values"]`` restarts from an estimate); the model's nominal parameters when
+    omitted. ``schedule`` is ``"combined"`` (``fixed_point_steps`` fixed-point steps, then Newton),
     ``"newton"`` or ``"fixed-point"``; ``damped=False`` takes every full Gauss-Newton step of Eq. 11
-    (as the paper writes it) instead of halving a step that raises the objective. Returns values, std, covariance, correlation,
-    whitened residuals, chi2 and its dof, iterations, convergence, history and notes, and
-    ``at_bound``: the parameters that ran to their lower bound (a finding; their std is not an
-    interior-point std, and RESULT.json withholds it).
+    (as the paper writes it) instead of halving a step that raises the objective. Returns names,
+    values, std, covariance, correlation, whitened residuals, chi2 and its dof, iterations,
+    convergence, condition, history and notes (the measurements' own notes first, such as
+    :func:`read_csv`'s fallback to a diagonal V_m); ``at_bound``: the parameters that ran to their
+    lower bound (a finding; their std is not an interior-point std, and RESULT.json withholds it);
+    ``poorly_determined``: the parameters in a direction of the information matrix whose std
+    exceeds half the parameter scales (Rust ``identify::covariance::POORLY_DETERMINED``; named in
+    ``notes``): honest, large error bars, whatever ``converged`` says.
 
     A model whose joints carry a rigid ``zone`` (the rigid-zone joint model) is identified by
     :func:`identify_zone` (springs and zone lengths together; ``initial`` and ``schedule`` do not
     apply: it starts from the model's own values)."""
     if has_zone(model):
         return identify_zone(model, measurements, max_iterations=max_iterations)
-    init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
+    init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     r = _core.identify(model, list(measurements.rows), V, init, schedule, fixed_point_steps, max_iterations,
                        step_tol, damped)
     r["history"] = json.loads(r["history"])
+    r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
     return r
 
 
@@ -55,6 +62,8 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     with the estimates written in."""
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     r = _core.identify_zone(model, list(measurements.rows), V, max_iterations)
+    r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
+    r.setdefault("poorly_determined", [])
     # Eq. 10's covariance from its std and correlation. Where Eq. 10 does not apply (a zone length
     # on its bound, listed in at_bound) std and the covariance row are NaN: not a number, never 0.
     sd = np.array([np.nan if s is None else s for s in r["std"]])
@@ -67,8 +76,9 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
 def deterministic(model: Model, measurements: Measurements, *, initial=None, max_iterations: int = 100) -> dict:
     """The deterministic approach (section VI-A): as many readings as parameters, chosen as the
     most independent sensitivity rows at ``initial`` (QR with column pivoting), solved as a
-    square system. Returns values, the indices of the readings used, iterations, convergence."""
-    init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
+    square system (``initial`` in any of :func:`identify`'s shapes). Returns values, the indices of
+    the readings used, iterations, convergence."""
+    init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     return _core.deterministic(model, list(measurements.rows), V, init, max_iterations)
 
@@ -97,18 +107,23 @@ def result_json(model: Model, result: dict) -> dict:
     info = json.loads(model.info_json())
     joints = {}
     bound = set(result.get("at_bound", []))
+    poor = set(result.get("poorly_determined", []))
     for name, v, s in zip(result["names"], result["values"], result["std"]):
         jid, pname = name.split(".", 1)
         if jid not in joints:
             kind = next(j["model"] for j in info["joints"] if j["id"] == jid)
             joints[jid] = {"model": kind, "parameters": {}}
         # A parameter at its bound has no interior-point std: withheld, and flagged.
-        joints[jid]["parameters"][pname] = ({"value": float(v), "std": None, "at_bound": True} if name in bound
-                                            else {"value": float(v), "std": float(s)})
+        entry = ({"value": float(v), "std": None, "at_bound": True} if name in bound
+                 else {"value": float(v), "std": float(s)})
+        if name in poor:
+            entry["poorly_determined"] = True
+        joints[jid]["parameters"][pname] = entry
     withheld = {i for i, n in enumerate(result["names"]) if n in bound}
     return {
         "joints": joints,
-        "parameter_order": list(result["names"]),
+        "names": list(result["names"]),
+        "parameter_order": list(result["names"]),  # deprecated alias of "names" (kept for one release)
         "covariance": _nulls(result["covariance"], withheld),
         "correlation": _nulls(result["correlation"], withheld),
         "chi2": float(result["chi2"]),
@@ -118,5 +133,6 @@ def result_json(model: Model, result: dict) -> dict:
         "condition": float(result["condition"]),
         "notes": list(result["notes"]),
         "at_bound": sorted(bound),
+        "poorly_determined": [n for n in result["names"] if n in poor],
         "history": result["history"],
     }

@@ -187,25 +187,89 @@ pub struct PyModel {
     s: Arc<Structure>,
 }
 
-/// One array per joint, each checked finite; `what` names the argument in errors.
-fn vecs_in(ps: &[PyReadonlyArray1<'_, f64>], what: &str) -> PyResult<Vec<Vec<f64>>> {
-    ps.iter()
+/// One joint's parameters from any 1-D sequence of numbers (a float64 array is read as a view),
+/// each checked finite; `what` names the argument in errors.
+fn floats_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    if let Ok(a) = v.extract::<PyReadonlyArray1<'_, f64>>() {
+        return vec_in(&a, what);
+    }
+    let items = seq_in(v, what)?;
+    let mut out = Vec::with_capacity(items.len());
+    for (i, x) in items.iter().enumerate() {
+        let f = f64_in(x, &format!("{what}[{i}]"))?;
+        if !f.is_finite() {
+            return Err(input_error(&format!("{what}[{i}] = {f} is not finite")));
+        }
+        out.push(f);
+    }
+    Ok(out)
+}
+
+/// A joint given by id (`"J7"`) or by index (`0`).
+fn joint_index_in(s: &Structure, j: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
+    if let Ok(id) = j.extract::<String>() {
+        return s.joint_index(&id).ok_or_else(|| {
+            input_error(&format!(
+                "{what}: no joint '{id}' (joints: {})",
+                s.joints.iter().map(|j| j.id.as_str()).collect::<Vec<_>>().join(", ")
+            ))
+        });
+    }
+    if !j.hasattr("__index__").unwrap_or(false) {
+        return Err(input_error(&format!(
+            "{what} must be a joint id (a string) or a joint index, got {} {j}",
+            type_name(j)
+        )));
+    }
+    let i = usize_in(j, "joint index")?;
+    if i >= s.joints.len() {
+        return Err(input_error(&format!(
+            "joint index {i} out of range (model has {})",
+            s.joints.len()
+        )));
+    }
+    Ok(i)
+}
+
+/// Joint parameters from Python (the model's nominal ones when None), in any of three shapes:
+/// one array per joint; a mapping {joint id or index: array} (a joint not named keeps its
+/// nominal values); or one flat array of numbers, such as an estimate's `values`
+/// ([`Structure::parameters_from_flat`]). Every value is checked finite; `what` names the
+/// argument in errors. Counts and signs are checked by the core.
+fn params_arg(s: &Structure, v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<Vec<f64>>> {
+    let v = match v {
+        Some(v) if !v.is_none() => v,
+        _ => return Ok(s.nominal_parameters()),
+    };
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut out = s.nominal_parameters();
+        for (key, val) in d.iter() {
+            let j = joint_index_in(s, &key, what)?;
+            out[j] = floats_in(&val, &format!("{what}[{key:?}]"))?;
+        }
+        return Ok(out);
+    }
+    let items = seq_in(v, what)?;
+    let nested = |x: &Bound<'_, PyAny>| x.hasattr("__len__").unwrap_or(false);
+    if !items.is_empty() && !items.iter().any(nested) {
+        let flat = floats_in(v, what)?;
+        return s.parameters_from_flat(&flat).map_err(|e| {
+            let crate::Error::InvalidArgument(m) = &e else {
+                return to_py(e);
+            };
+            input_error(&format!("{what}: {m}, or one array per joint"))
+        });
+    }
+    items
+        .iter()
         .enumerate()
-        .map(|(j, p)| vec_in(p, &format!("{what}[{j}]")))
+        .map(|(j, p)| floats_in(p, &format!("{what}[{j}]")))
         .collect()
 }
 
-/// Joint parameters from Python, or the model's nominal ones when None.
-fn params_or_nominal(s: &Structure, parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>) -> PyResult<Vec<Vec<f64>>> {
-    match parameters {
-        None => Ok(s.nominal_parameters()),
-        Some(ps) => vecs_in(&ps, "parameters"),
-    }
-}
-
 impl PyModel {
-    fn params_in(&self, parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>) -> PyResult<Vec<Vec<f64>>> {
-        params_or_nominal(&self.s, parameters)
+    fn params_in(&self, parameters: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<Vec<f64>>> {
+        params_arg(&self.s, parameters, what)
     }
 }
 
@@ -387,12 +451,8 @@ impl PyModel {
     /// Full static solve. Returns a dict of arrays: displacements (n_dofs x n_cases),
     /// reactions, element_energy, joint_energy, ground_energy, total_energy.
     #[pyo3(signature = (parameters = None))]
-    fn solve<'py>(
-        &self,
-        py: Python<'py>,
-        parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let params = self.params_in(parameters)?;
+    fn solve<'py>(&self, py: Python<'py>, parameters: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+        let params = self.params_in(parameters.as_ref(), "parameters")?;
         let s = self.s.clone();
         let sol = py.detach(move || analysis::solve(&s, &params)).map_err(to_py)?;
         let d = PyDict::new(py);
@@ -410,10 +470,10 @@ impl PyModel {
     fn responses_csv(
         &self,
         py: Python<'_>,
-        parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>,
+        parameters: Option<Bound<'_, PyAny>>,
         sensors: Option<Bound<'_, PyAny>>,
     ) -> PyResult<String> {
-        let params = self.params_in(parameters)?;
+        let params = self.params_in(parameters.as_ref(), "parameters")?;
         let labels: Option<Vec<DofLabel>> = match sensors {
             Some(v) if !v.is_none() => Some(labels_arg(&v, "sensors")?),
             _ => None,
@@ -451,11 +511,11 @@ impl PyModel {
         &self,
         py: Python<'py>,
         loaded: Bound<'py, PyAny>,
-        parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+        parameters: Option<Bound<'py, PyAny>>,
         flexible_joints: bool,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let loaded = usizes_arg(&loaded, "loaded")?;
-        let params = self.params_in(parameters)?;
+        let params = self.params_in(parameters.as_ref(), "parameters")?;
         let s = self.s.clone();
         let flex = py
             .detach(move || {
@@ -480,14 +540,9 @@ impl PyModel {
 }
 
 impl PyModel {
+    /// A joint by id (`"J7"`) or index.
     fn joint(&self, j: &Bound<'_, PyAny>) -> PyResult<&crate::frame::assembly::JointData> {
-        let j = usize_in(j, "joint index")?;
-        self.s.joints.get(j).ok_or_else(|| {
-            input_error(&format!(
-                "joint index {j} out of range (model has {})",
-                self.s.joints.len()
-            ))
-        })
+        Ok(&self.s.joints[joint_index_in(&self.s, j, "joint")?])
     }
 }
 
@@ -522,9 +577,9 @@ impl PyCondensed {
     fn solve<'py>(
         &self,
         py: Python<'py>,
-        parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+        parameters: Option<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let params = params_or_nominal(&self.s, parameters)?;
+        let params = params_arg(&self.s, parameters.as_ref(), "parameters")?;
         let u = self.c.solve(&self.s, &params).map_err(to_py)?;
         Ok(mat_out(py, &u))
     }
@@ -595,7 +650,7 @@ fn simulate<'py>(
     py: Python<'py>,
     model: &PyModel,
     sensors: Bound<'py, PyAny>,
-    parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    parameters: Option<Bound<'py, PyAny>>,
     relative: f64,
     absolute: Option<f64>,
     floor: Option<(f64, f64)>,
@@ -606,7 +661,7 @@ fn simulate<'py>(
     cases: Option<Bound<'py, PyAny>>,
     averaging: Option<(Bound<'py, PyAny>, f64)>,
 ) -> PyResult<Simulated<'py>> {
-    let params = model.params_in(parameters)?;
+    let params = model.params_in(parameters.as_ref(), "parameters")?;
     let labels = labels_arg(&sensors, "sensors")?;
     let seed = opt_uint_in(seed.as_ref(), "seed")?.unwrap_or(0);
     let cases = match opt_uint_in(cases.as_ref(), "cases")? {
@@ -651,7 +706,7 @@ fn identify<'py>(
     model: &PyModel,
     readings: Bound<'py, PyAny>,
     covariance: Option<PyReadonlyArray2<'py, f64>>,
-    initial: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    initial: Option<Bound<'py, PyAny>>,
     schedule: &str,
     fixed_point_steps: Option<Bound<'py, PyAny>>,
     max_iterations: Option<Bound<'py, PyAny>>,
@@ -663,7 +718,7 @@ fn identify<'py>(
     let fixed_point_steps = opt_usize(fixed_point_steps.as_ref(), "fixed_point_steps")?.unwrap_or(3);
     let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
-    let init = model.params_in(initial)?;
+    let init = model.params_in(initial.as_ref(), "initial")?;
     let schedule = match schedule {
         "combined" => Schedule::Combined,
         "newton" => Schedule::Newton,
@@ -710,6 +765,13 @@ fn identify<'py>(
     d.set_item(
         "at_bound",
         est.at_bound.iter().map(|&j| est.names[j].clone()).collect::<Vec<_>>(),
+    )?;
+    d.set_item(
+        "poorly_determined",
+        est.poorly_determined
+            .iter()
+            .map(|&j| est.names[j].clone())
+            .collect::<Vec<_>>(),
     )?;
     d.set_item(
         "history",
@@ -772,14 +834,14 @@ fn deterministic<'py>(
     model: &PyModel,
     readings: Bound<'py, PyAny>,
     covariance: Option<PyReadonlyArray2<'py, f64>>,
-    initial: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    initial: Option<Bound<'py, PyAny>>,
     max_iterations: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem};
     let rows = rows_arg(&readings, "readings")?;
     let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
-    let init = model.params_in(initial)?;
+    let init = model.params_in(initial.as_ref(), "initial")?;
     let opts = Options {
         max_iterations,
         ..Default::default()
@@ -808,7 +870,7 @@ fn diagnose<'py>(
     model: &PyModel,
     readings: Vec<Row>,
     covariance: Option<PyReadonlyArray2<'py, f64>>,
-    initial: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    initial: Option<Bound<'py, PyAny>>,
     alpha: f64,
     draws: Option<&Bound<'py, PyAny>>,
     seed: Option<&Bound<'py, PyAny>>,
@@ -829,7 +891,10 @@ fn diagnose<'py>(
     let rows = readings_in(readings)?;
     let n = rows.len();
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
-    let init = initial.map(|ps| vecs_in(&ps, "initial")).transpose()?;
+    let init = match &initial {
+        Some(v) if !v.is_none() => Some(model.params_in(Some(v), "initial")?),
+        _ => None,
+    };
     let fams = families
         .map(|names| {
             names
@@ -1019,5 +1084,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(chi2_sf, m)?)?;
     m.add_function(wrap_pyfunction!(chi2_log_sf, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("EXAMPLES", examples::NAMES.to_vec())?;
+    m.add("ALL_SENSORS", crate::frame::assembly::ALL_SENSORS)?;
     Ok(())
 }
