@@ -1,32 +1,49 @@
-"""The ``flexjoint`` command line. MODEL is a model file or a bundled example's name."""
+"""The ``flexjoint`` command line. MODEL is a model file or a bundled example's name.
+
+Streams: stdout carries only the output a command is asked for (``info``'s report, the CSV or
+JSON of ``solve``, ``export``, ``identify``, ``compare`` and ``diagnose`` when ``--out`` is
+omitted, ``demo``'s walk-through), so that it can be piped (``| python -m json.tool``); every
+note, summary, progress line and ``wrote FILE`` goes to stderr."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 import numpy as np
 
-from . import analysis, frame
-from ._files import atomic_write, refuse_overwrite, write_json
+from . import __version__, analysis, frame
+from ._files import atomic_write, refuse_overwrite
 from .errors import FlexjointError
 from .identify import deterministic as _deterministic
 from .identify import identify as _identify
 from .identify import result_json
-from .simulate import read_csv, sidecar_path, write_csv
+from .simulate import is_own_sidecar, read_csv, sidecar_path, write_csv
 from .simulate import simulate as _simulate
+
+
+def _say(*parts) -> None:
+    """Human text (notes, summaries, ``wrote FILE``): stderr, never mixed with machine output."""
+    print(*parts, file=sys.stderr)
+
+
+def _emit(text: str, out: str | None, what: str) -> None:
+    """Machine output: to ``--out`` (atomically) when given, else to stdout."""
+    if out:
+        atomic_write(out, text)
+        _say(f"wrote {out}")
+    else:
+        sys.stdout.write(text)
+        sys.stdout.flush()
 
 
 def _cmd_info(args) -> int:
     model = frame.load(args.model)
     info = frame.info(model)
     if args.json:
-        out = {k: info[k] for k in ("nodes", "elements", "dofs", "load_cases")}
-        out["joints"] = [
-            {k: j[k] for k in ("id", "node", "branches", "model", "parameters")} for j in info["joints"]
-        ]
-        print(json.dumps(out))
+        print(json.dumps(info))  # the same document as flexjoint.info()
     else:
         print(f"model {info['name']}: {info['nodes']} nodes, {info['elements']} elements, "
               f"{info['dofs']} DOFs ({info['free_dofs']} free), {info['load_cases']} load cases")
@@ -40,36 +57,31 @@ def _cmd_info(args) -> int:
 
 def _cmd_solve(args) -> int:
     model = frame.load(args.model)
-    text = analysis.responses_csv(model, sensors=args.sensors)
-    if args.out:
-        atomic_write(args.out, text)
-        print(f"wrote {args.out}")
-    else:
-        sys.stdout.write(text)
+    sensors = None if args.sensors is None else _sensors(model, args.sensors)
+    _emit(analysis.responses_csv(model, sensors=sensors), args.out, "responses")
     return 0
 
 
 def _cmd_export(args) -> int:
     model = frame.example(args.name)
-    atomic_write(args.out, model.to_json())
-    print(f"wrote {args.out}")
+    _emit(model.to_json(), args.out, "model")
     return 0
 
 
 def _sensors(model, spec: str):
-    if spec == "joint":
-        return model.sensor_set("joint")
-    if spec == "all":
-        return model.sensor_set("away")
-    if spec in model.sensor_set_names():
-        return model.sensor_set(spec)
+    """--sensors: a sensor-set name of the model (``all``: every sensor of every set, the core's
+    alias) or a CSV file with the header node,branch,dof."""
     import os
 
-    from .errors import FileFormatError, InputError
+    from .errors import FileFormatError, InputError, ModelError
 
     if not os.path.exists(spec):
-        raise InputError(f"--sensors '{spec}' is neither a sensor set (joint, all, "
-                         f"{', '.join(model.sensor_set_names())}) nor a file")
+        try:
+            return model.sensor_set(spec)
+        except ModelError:
+            sets = ", ".join([*model.sensor_set_names(), "all"])
+            raise InputError(f"--sensors '{spec}' is neither a sensor set of model '{model.name}' ({sets}) "
+                             "nor a file") from None
     labels = []
     try:
         with open(spec, encoding="utf-8") as f:
@@ -97,14 +109,24 @@ def _sensors(model, spec: str):
 
 
 def _load_measurements(args):
-    """MEAS.csv with its covariance (--covariance, else MEAS.cov.csv when present), saying which."""
+    """MEAS.csv with its covariance (--covariance, else MEAS.cov.csv when present), saying which
+    (without one, the result's notes say V_m is diagonal: read_csv's note)."""
     meas = read_csv(args.meas, covariance=args.covariance or "auto")
     if meas.covariance_source:
-        print(f"note: covariance V_m from {meas.covariance_source}")
-    else:
-        print("note: no covariance file: V_m is diagonal from the sigma column (rotations measured "
-              "absolutely; with the reference-point scheme the error bars would be far smaller)")
+        _say(f"note: covariance V_m from {meas.covariance_source}")
     return meas
+
+
+def _positive_factor(text: str) -> float:
+    """argparse type of --initial: a positive finite factor."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"FACTOR must be a positive finite number (the start is nominal x "
+                                         f"FACTOR), got '{text}'")
+    return v
 
 
 def _floor_arg(text: str):
@@ -133,24 +155,12 @@ def _cmd_simulate(args) -> int:
                      reference=not args.no_reference, cases=args.cases, floor=args.floor,
                      averaging=args.average)
     cov = sidecar_path(args.out)
-    write_csv(meas, args.out, covariance=cov if not args.no_reference else None)
-    print(f"wrote {args.out} ({len(meas.rows)} readings)" + ("" if args.no_reference else f" and {cov}"))
-    if args.no_reference and _is_our_sidecar(cov):
-        import os
-
-        os.remove(cov)  # it described the readings just replaced
-        print(f"removed {cov}, the covariance of the readings {args.out} replaced")
+    stale = is_own_sidecar(cov)
+    written = write_csv(meas, args.out)  # the sidecar whenever V_m has off-diagonal terms
+    _say(f"wrote {args.out} ({len(meas.rows)} readings)" + (f" and {written}" if written else ""))
+    if not written and stale:
+        _say(f"removed {cov}, the covariance of the readings {args.out} replaced")
     return 0
-
-
-def _is_our_sidecar(path: str) -> bool:
-    from .simulate import COV_TAG
-
-    try:
-        with open(path, encoding="utf-8") as f:
-            return f.readline().startswith(COV_TAG)
-    except (OSError, UnicodeDecodeError):
-        return False
 
 
 def _cmd_identify(args) -> int:
@@ -161,108 +171,113 @@ def _cmd_identify(args) -> int:
     info = frame.info(model)
     if args.joint_model == "rigid-zone":
         model = with_joint_model(model, "rigid-zone")
-        print("note: a rigid zone (start: 0.25 x each branch member) is identified with the springs")
+        _say("note: a rigid zone (start: 0.25 x each branch member) is identified with the springs")
     elif args.joint_model and any(j["model"] != args.joint_model for j in info["joints"]):
         model = with_joint_model(model, args.joint_model)
-        print(f"note: joints identified with the {args.joint_model} model (the model file says "
-              f"{sorted({j['model'] for j in info['joints']})}); initial parameters converted by least squares "
-              "on the reduced joint stiffness")
+        _say(f"note: joints identified with the {args.joint_model} model (the model file says "
+             f"{sorted({j['model'] for j in info['joints']})}); initial parameters converted by least squares "
+             "on the reduced joint stiffness")
     meas = _load_measurements(args)
-    cov = meas.covariance_source
     initial = [k * args.initial for k in model.nominal_parameters()]
     res = _identify(model, meas, initial=initial, schedule=args.schedule)
     doc = result_json(model, res)
-    write_json(args.out, doc)
+    from ._files import dumps_json
+
     _print_result(doc)
-    print(f"wrote {args.out}" + (f" (covariance from {cov})" if cov else ""))
+    _emit(dumps_json(doc, "RESULT.json") + "\n", args.out, "result")
     return 0
 
 
 def _print_result(doc) -> None:
+    """The result as a table on stderr; a poorly determined parameter is marked with '!'."""
+    poor = set(doc.get("poorly_determined", []))
     for jid, j in doc["joints"].items():
-        print(f"joint {jid} ({j['model']} model):")
-        print(f"  {'parameter':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
+        _say(f"joint {jid} ({j['model']} model):")
+        _say(f"  {'parameter':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
         for name, p in j["parameters"].items():
+            if p["std"] is None:
+                _say(f"  {name:10s} {p['value']:14.6e} {'(at bound)':>12s}")
+                continue
             rel = f"{100 * p['std'] / abs(p['value']):7.2f}" if p["value"] != 0 else "      -"
-            print(f"  {name:10s} {p['value']:14.6e} {p['std']:12.4e} {rel}")
-    print(f"chi2 = {doc['chi2']:.2f} on {doc['dof']} dof, {doc['iterations']} iterations, "
-          f"converged: {doc['converged']}")
+            flag = "  !" if f"{jid}.{name}" in poor else ""
+            _say(f"  {name:10s} {p['value']:14.6e} {p['std']:12.4e} {rel}{flag}")
+    _say(f"chi2 = {doc['chi2']:.2f} on {doc['dof']} dof, {doc['iterations']} iterations, "
+         f"converged: {doc['converged']}, condition {doc['condition']:.2e}"
+         + (f"; {len(poor)} poorly determined (!)" if poor else ""))
     for n in doc["notes"]:
-        print(f"note: {n}")
+        _say(f"note: {n}")
 
 
 def _cmd_compare(args) -> int:
     from . import compare as cmp
+    from .errors import InputError, ModelError
 
     model = frame.load(args.model)
     info = frame.info(model)
     if not info["joints"]:
-        from .errors import ModelError
-
         raise ModelError(f"model '{args.model}' has no flexible joints: nothing to compare")
     paths = (args.result_a, args.result_b)
-    docs = [cmp._load_result_file(p) for p in paths]  # each file read once
+    docs = [cmp._load_result_file(p, role) for p, role in zip(paths, ("RESULT_A", "RESULT_B"))]  # each read once
     parsed = [cmp.read_result(d, model, source=p) for d, p in zip(docs, paths)]
     kinds = [next(iter(r.values()))[0] for r in parsed]
     if kinds == ["uncoupled", "coupled"]:
-        print("note: RESULT_A is uncoupled and RESULT_B coupled; the complex (coupled) model is expected first")
+        raise InputError(f"RESULT_A '{paths[0]}' is uncoupled and RESULT_B '{paths[1]}' coupled: the complex "
+                         "(coupled) model goes first; swap the two files")
     if args.level == "joint":
         jid = info["joints"][0]["id"]
         n = len(info["joints"][0]["branches"])
         out = cmp.joint_level(docs[0], docs[1], n, joint=jid, model=model, sources=paths)
     else:
         out = cmp.assembly_level(model, docs[0], docs[1], loaded=args.loaded, sources=paths)
-    print(f"MDSE ({out['level']} level): dominant component {out['dominant']}, eigenvalue {out['eigenvalue']:.4e}")
-    print(f"  energy (1/2 F^T K^-1 F, Eq. 12b): complex {out['energy_complex']:.4e}, simple {out['energy_simple']:.4e}"
-          f" N*m ({100 * out['relative_difference']:.1f}% difference)")
+    a, b = (f"{k} ({os.path.basename(p)})" for k, p in zip(kinds, paths))
+    _say(f"MDSE ({out['level']} level): dominant component {out['dominant']}, eigenvalue {out['eigenvalue']:.4e}")
+    _say(f"  energy (1/2 F^T K^-1 F, Eq. 12b): {a} {out['energy_complex']:.4e}, {b} {out['energy_simple']:.4e}"
+         f" N*m ({100 * out['relative_difference']:.1f}% difference)")
     if "energy_flexible" in out:
-        print(f"  infinitely flexible joint: {out['energy_flexible']:.4e} N*m")
+        _say(f"  infinitely flexible joint: {out['energy_flexible']:.4e} N*m")
     from ._files import dumps_json
 
-    text = dumps_json(out, "MDSE comparison")
-    if args.out:
-        atomic_write(args.out, text + "\n")
-        print(f"wrote {args.out}")
-    else:
-        print(text)
+    _emit(dumps_json(out, "MDSE comparison") + "\n", args.out, "comparison")
     return 0
 
 
 def _cmd_diagnose(args) -> int:
 
+    from ._files import dumps_json
     from .diagnose import diagnose, report_html
 
     model = frame.load(args.model)
     meas = _load_measurements(args)
     rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo)
     adapted = rep["adapted_model"]
-    write_json(args.out, {**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())})
+    text = dumps_json({**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())},
+                      "REPORT.json") + "\n"
     v = rep["verdict"]
-    print(f"gap detected: {rep['gap_detected']} (chi2 {rep['chi2']:.1f} on {rep['dof']} dof, p = {rep['p_value']:.3g}; "
-          f"screening p = {rep['screening_p_value']:.3g})")
+    _say(f"gap detected: {rep['gap_detected']} (chi2 {rep['chi2']:.1f} on {rep['dof']} dof, p = {rep['p_value']:.3g}; "
+         f"screening p = {rep['screening_p_value']:.3g})")
     for note in rep["notes"]:
-        print(f"note: {note}", file=sys.stderr)
+        _say(f"note: {note}")
     if v["effect"] == "unidentified":
-        print(f"verdict: detected, not identified, localized near node(s) {v['localized_near']}")
+        _say(f"verdict: detected, not identified, localized near node(s) {v['localized_near']}")
     else:
         cl = v["cluster"]
         what = {"identified": "", "partly_explained": f"partly explained ({100 * (v['share'] or 0):.0f}% of the excess) "
                 "by "}.get(v["status"], "")
-        print(f"verdict: {what}{v['effect']}" + (f" (one of {cl})" if len(cl) > 1 else "")
-              + (f" at {v['location']}" if v.get("location") else ""))
+        _say(f"verdict: {what}{v['effect']}" + (f" (one of {cl})" if len(cl) > 1 else "")
+             + (f" at {v['location']}" if v.get("location") else ""))
     for s in rep["shrinkage"]["steps"]:
-        print(f"  adopted {s['effect']} at {s['location']}: chi2 {s['chi2_before']:.1f} -> {s['chi2_after']:.1f} "
-              f"(exact refit, LR p = {s['lr_p_value']:.3g})")
+        _say(f"  adopted {s['effect']} at {s['location']}: chi2 {s['chi2_before']:.1f} -> {s['chi2_after']:.1f} "
+             f"(exact refit, LR p = {s['lr_p_value']:.3g})")
     if args.adapted_model:
         if adapted is None:
-            print("no effect adopted: no adapted model written", file=sys.stderr)
+            _say("no effect adopted: no adapted model written")
         else:
             atomic_write(args.adapted_model, adapted.to_json())
-            print(f"wrote {args.adapted_model}")
-    print(f"wrote {args.out}")
+            _say(f"wrote {args.adapted_model}")
     if args.html:
         atomic_write(args.html, report_html(model, rep))
-        print(f"wrote {args.html}")
+        _say(f"wrote {args.html}")
+    _emit(text, args.out, "report")
     return 0
 
 
@@ -301,12 +316,6 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        from .errors import InputError
-
-        raise InputError("reproduce draws its figures with matplotlib: pip install 'flexjoint[plot]'") from None
     from . import reproduce
 
     return reproduce.main(args)
@@ -364,31 +373,66 @@ def _paths(args) -> tuple[dict, dict]:
     return outputs, inputs
 
 
+class _Help(argparse.RawDescriptionHelpFormatter):
+    """--help shows a flag's default where it has one worth showing: not for a required flag,
+    a switch, a default of None, or a help text that already states it."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        d = action.default
+        if (action.required or d is None or d is False or d is argparse.SUPPRESS or "default" in text
+                or not action.option_strings):
+            return text
+        return text + " (default: %(default)s)"
+
+
 def _command(sub, name: str, **kw) -> argparse.ArgumentParser:
-    """A subcommand whose --help shows every default."""
-    return sub.add_parser(name, formatter_class=argparse.ArgumentDefaultsHelpFormatter, **kw)
+    return sub.add_parser(name, formatter_class=_Help, **kw)
+
+
+_MODEL_HELP = "model file (JSON) or bundled example: " + ", ".join(frame.EXAMPLES)
+
+_COMPARE_HOW = """the two RESULT.json files are written by identify with the two joint models, e.g.:
+  flexjoint simulate cube --out meas.csv
+  flexjoint identify cube meas.csv --joint-model coupled --out coupled.json
+  flexjoint identify cube meas.csv --joint-model uncoupled --out uncoupled.json
+  flexjoint compare cube coupled.json uncoupled.json --level joint
+The coupled (complex) result goes first; swapped files are an error."""
+
+_REPRODUCE_STUDIES = {
+    "cube": "Table 2 and Fig. 4 (the cube, section VI-A)",
+    "bias": "Fig. 6 (force bias)",
+    "car": "Tables 4 and 5 (the car, section VI-B)",
+    "coupling": "Table 6 and the section VII energies",
+    "coverage": "calibration of Eq. 10's uncertainty",
+    "causes": "the runs that explain the differences from the paper",
+    "all": "every study, then ledger.json and reproduction.md",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="flexjoint", description="flexjoint: identify flexible-joint stiffness in "
-                                "space-frame models from static measurements. MODEL is a model file or a bundled "
-                                "example's name (cube, car).")
-    sub = p.add_subparsers(dest="command", required=True)
-    s = _command(sub, "info", help="print model counts")
-    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
-    s.add_argument("--json", action="store_true", help="print a JSON object")
+    p = argparse.ArgumentParser(prog="flexjoint", formatter_class=_Help, description=(
+        "flexjoint: identify flexible-joint stiffness in space-frame models from static measurements. MODEL is "
+        f"a model file or a bundled example's name ({', '.join(frame.EXAMPLES)}). Output meant for programs (JSON, "
+        "CSV) goes to stdout or --out; notes and summaries go to stderr."))
+    p.add_argument("--version", action="version", version=f"flexjoint {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    s = _command(sub, "info", help="print a model's counts, joints and sensor sets")
+    s.add_argument("model", help=_MODEL_HELP)
+    s.add_argument("--json", action="store_true", help="print the same as a JSON object (flexjoint.info())")
     s.set_defaults(func=_cmd_info)
     s = _command(sub, "solve", help="static solve; write the responses CSV")
-    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
+    s.add_argument("model", help=_MODEL_HELP)
     s.add_argument("--out", help="CSV file to write (stdout when omitted)")
-    s.add_argument("--sensors", help="sensor-set name (every DOF when omitted)")
+    s.add_argument("--sensors", help="a sensor-set name (all: every sensor of the model) or a CSV file with the "
+                   "header node,branch,dof (every DOF when omitted)")
     s.set_defaults(func=_cmd_solve)
     s = _command(sub, "export", help="write a bundled example as a model file")
-    s.add_argument("name", choices=frame.EXAMPLES)
-    s.add_argument("--out", required=True)
+    s.add_argument("name", choices=frame.EXAMPLES, help="bundled example")
+    s.add_argument("--out", help="model file (JSON) to write (stdout when omitted)")
     s.set_defaults(func=_cmd_export)
     s = _command(sub, "simulate", help="simulate noisy measurements (section V)")
-    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
+    s.add_argument("model", help=_MODEL_HELP)
     s.add_argument("--noise", type=float, default=0.05,
                    help="relative sigma, sigma = NOISE x |reading| (the paper's 5%%); 0 gives exact readings, "
                         "weighted with sigma = 5%% x |reading|")
@@ -398,52 +442,70 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--average", type=_average_arg, metavar="N,SPACING",
                    help="read each branch-end rotation as the mean of N stations SPACING m apart along the "
                         "branch (section V)")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seed", type=int, default=0, help="seed of the noise")
     s.add_argument("--bias", type=float, default=1.0, help="true loads = nominal x BIAS")
-    s.add_argument("--sensors", default="joint", help="joint (the joint's DOFs) | all (the 'away' set: joint plus the branches' far ends) | "
-                        "a sensor-set name | a CSV file with the header node,branch,dof")
-    s.add_argument("--cases", type=int, help="use the first N load cases")
-    s.add_argument("--no-reference", action="store_true", help="measure every rotation absolutely")
-    s.add_argument("--out", required=True)
+    s.add_argument("--sensors", default="joint",
+                   help="a sensor-set name: joint (the joint's DOFs), all (every sensor of the model; for the "
+                        "bundled examples the 'away' set: the joint plus the branches' far ends), or another set "
+                        "of the model; or a CSV file with the header node,branch,dof")
+    s.add_argument("--cases", type=int, help="use the first N load cases (all of them when omitted)")
+    s.add_argument("--no-reference", action="store_true",
+                   help="measure every rotation absolutely (diagonal V_m: no covariance file is written)")
+    s.add_argument("--out", required=True, help="readings CSV to write; the covariance V_m goes to OUT.cov.csv "
+                   "beside it")
     s.set_defaults(func=_cmd_simulate)
     s = _command(sub, "identify", help="identify joint parameters from measurements (section IV)")
-    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
-    s.add_argument("meas")
+    s.add_argument("model", help=_MODEL_HELP)
+    s.add_argument("meas", help="readings CSV (case,node,branch,dof,value,sigma); MEAS.cov.csv beside it is read "
+                   "when present")
     s.add_argument("--joint-model", choices=["uncoupled", "coupled", "rigid-zone"],
-                   help="rigid-zone: the springs plus a rigid zone on every branch (docs/joint-models.md)")
-    s.add_argument("--schedule", default="combined", choices=["combined", "newton", "fixed-point"])
-    s.add_argument("--initial", type=float, default=1.0, help="start at nominal x FACTOR")
+                   help="identify with this joint model instead of the model file's: uncoupled (one spring per "
+                        "branch pair and axis) or coupled (a full symmetric matrix), the two inputs of compare; "
+                        "rigid-zone: the springs plus a rigid zone on every branch (docs/joint-models.md)")
+    s.add_argument("--schedule", default="combined", choices=["combined", "newton", "fixed-point"],
+                   help="combined: 3 fixed-point steps, then Gauss-Newton (the paper's)")
+    s.add_argument("--initial", type=_positive_factor, default=1.0, metavar="FACTOR",
+                   help="start at nominal x FACTOR")
     s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")
-    s.add_argument("--out", required=True)
+    s.add_argument("--out", help="RESULT.json to write (stdout when omitted)")
     s.set_defaults(func=_cmd_identify)
-    s = _command(sub, "compare", help="compare two identified joint models by the MDSE load (section VII)")
-    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
-    s.add_argument("result_a", help="RESULT.json of the complex (coupled) model")
-    s.add_argument("result_b", help="RESULT.json of the simple (uncoupled) model")
-    s.add_argument("--level", default="joint", choices=["joint", "assembly"])
-    s.add_argument("--loaded", default="far-ends", help="assembly level: far-ends, free (every free DOF) or a sensor-set name")
-    s.add_argument("--out", help="JSON file to write (printed when omitted)")
+    s = _command(sub, "compare", help="compare two identified joint models by the MDSE load (section VII)",
+                 epilog=_COMPARE_HOW)
+    s.add_argument("model", help=_MODEL_HELP)
+    s.add_argument("result_a", metavar="RESULT_A", help="RESULT.json of the complex (coupled) model: "
+                   "identify --joint-model coupled")
+    s.add_argument("result_b", metavar="RESULT_B", help="RESULT.json of the simple (uncoupled) model: "
+                   "identify --joint-model uncoupled")
+    s.add_argument("--level", default="joint", choices=["joint", "assembly"],
+                   help="joint: the joint alone, one branch clamped; assembly: each joint model in the structure")
+    s.add_argument("--loaded", default="far-ends",
+                   help="assembly level: far-ends, free (every free DOF) or a sensor-set name")
+    s.add_argument("--out", help="JSON file to write (stdout when omitted)")
     s.set_defaults(func=_cmd_compare)
     s = _command(sub, "diagnose", help="diagnose the sim-to-real gap: where, which effect, how far it shrinks")
-    s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
-    s.add_argument("meas")
-    s.add_argument("--out", required=True, help="REPORT.json")
+    s.add_argument("model", help=_MODEL_HELP)
+    s.add_argument("meas", help="readings CSV; MEAS.cov.csv beside it is read when present")
+    s.add_argument("--out", help="REPORT.json to write (stdout when omitted)")
     s.add_argument("--html", help="also write a self-contained HTML report")
     s.add_argument("--adapted-model", help="write the model with the adopted effects added (JSON model file)")
     s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")
-    s.add_argument("--alpha", type=float, default=0.05)
+    s.add_argument("--alpha", type=float, default=0.05, help="significance level of the gap and effect tests")
     s.add_argument("--draws", type=int, default=2000, help="Monte Carlo draws for the calibration")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws")
     s.add_argument("--no-loo", action="store_true", help="skip leave-one-load-case-out prediction")
     s.set_defaults(func=_cmd_diagnose)
-    s = _command(sub, "demo", help="run the main job on the bundled cube")
+    s = _command(sub, "demo", help="run the main job on the bundled cube (walk-through on stdout)")
     s.set_defaults(func=_cmd_demo)
-    s = _command(sub, "reproduce", help="reproduce the paper's tables and figures (sections VI-VII)")
     from .reproduce import STUDIES
 
-    s.add_argument("study", choices=[*STUDIES, "all"], help="one study, or all of them with the ledger")
+    assert set(_REPRODUCE_STUDIES) == {*STUDIES, "all"}
+    s = _command(sub, "reproduce", help="reproduce the paper's tables and figures (sections VI-VII)",
+                 epilog="studies:\n" + "\n".join(f"  {k:9s} {v}" for k, v in _REPRODUCE_STUDIES.items())
+                 + '\nfigures need matplotlib: pip install "flexjoint[plot]"; without it the tables are written')
+    s.add_argument("study", choices=list(_REPRODUCE_STUDIES), metavar="STUDY",
+                   help="one of: " + ", ".join(_REPRODUCE_STUDIES) + " (listed below)")
     s.add_argument("--out", required=True, help="directory for the Markdown/CSV tables and PNG plots")
-    s.add_argument("--seed", type=int, default=1)
+    s.add_argument("--seed", type=int, default=1, help="seed of the simulated measurements")
     s.add_argument("--fast", action="store_true", help="reduced run (fewer seeds and load-case counts)")
     s.set_defaults(func=_cmd_reproduce)
     _checked_integers(p)

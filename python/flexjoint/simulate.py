@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import _core
 from ._core import Model
 
-__all__ = ["Measurements", "covariance_csv", "read_csv", "sidecar_path", "simulate", "write_csv"]
+__all__ = ["Measurements", "covariance_csv", "is_own_sidecar", "read_csv", "sidecar_path", "simulate", "write_csv"]
 
 HEADER = "case,node,branch,dof,value,sigma"
 
@@ -24,6 +24,9 @@ class Measurements:
     exact: np.ndarray | None = None
     source: str | None = None
     covariance_source: str | None = None
+    #: What :func:`read_csv` had to assume (the diagonal V_m when no covariance file was found);
+    #: :func:`~flexjoint.identify` and :func:`~flexjoint.diagnose` copy these into their notes.
+    notes: list[str] = field(default_factory=list)
 
     @classmethod
     def from_csv(cls, path: str, covariance: str | None = "auto") -> Measurements:
@@ -105,9 +108,14 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
     except UnicodeDecodeError as e:
         raise FileFormatError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     rows = _core.parse_readings(text, path)
+    notes = []
     if covariance == "auto":
         sidecar = sidecar_path(path)
         covariance = sidecar if os.path.exists(sidecar) else None
+        if covariance is None:
+            notes.append(f"no covariance file {sidecar} beside {path}: V_m is diagonal from the sigma column "
+                         "(rotations taken as measured absolutely; readings of the reference-point scheme "
+                         "are correlated and need their covariance file)")
     V = None
     if covariance is not None:
         covariance = str(covariance)
@@ -150,7 +158,7 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
             raise FileFormatError(f"{covariance}: sqrt of the diagonal ({d[i]:.6g}) disagrees with the sigma of "
                                   f"reading {i + 1} of {path} ({sig[i]:.6g}); the covariance file is stale or "
                                   "belongs to other readings")
-    return Measurements(rows, V, source=path, covariance_source=covariance)
+    return Measurements(rows, V, source=path, covariance_source=covariance, notes=notes)
 
 
 def _sha256(data: bytes) -> str:
@@ -173,16 +181,47 @@ def covariance_csv(V, readings_csv: str, readings_name: str) -> str:
     return head + body
 
 
-def write_csv(meas: Measurements, path: str, covariance: str | None = None) -> None:
-    """Write the readings CSV and, when ``covariance`` is a path and V_m is known, the dense V_m
-    with the readings' checksum in its header. Both are written atomically (temporary file,
-    fsync, rename), the covariance first: a writer killed between the two leaves a pair whose
-    checksum does not match, which :func:`read_csv` refuses, never a silent mismatch."""
+def is_own_sidecar(path) -> bool:
+    """Whether ``path`` is a covariance file flexjoint wrote (its first line carries the tag)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.readline().startswith(COV_TAG)
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def write_csv(meas: Measurements, path: str, covariance: str | None = "auto") -> str | None:
+    """Write the readings CSV and its covariance sidecar; returns the sidecar's path (None when
+    none was written).
+
+    ``covariance="auto"`` (the default, what ``flexjoint simulate`` does) writes V_m to
+    ``MEAS.cov.csv`` beside ``MEAS.csv`` whenever it carries more than the sigma column (it has
+    off-diagonal terms, as the reference-point scheme's readings do), so that :func:`read_csv`
+    reads back the same V_m; when V_m is diagonal or unknown no sidecar is written and a stale
+    one flexjoint wrote there before is removed (it described other readings). A path writes
+    the sidecar there (when V_m is known); ``None`` writes none.
+
+    The sidecar carries the readings' checksum in its header. Both files are written atomically
+    (temporary file, fsync, rename), the covariance first: a writer killed between the two leaves
+    a pair whose checksum does not match, which :func:`read_csv` refuses, never a silent
+    mismatch."""
     import os
 
     from ._files import atomic_write
 
     text = meas.to_csv()
-    if covariance is not None and meas.V_m is not None:
-        atomic_write(covariance, covariance_csv(meas.V_m, text, os.path.basename(str(path))))
+    V = None if meas.V_m is None else np.asarray(meas.V_m, dtype=float)
+    if covariance == "auto":
+        sidecar = sidecar_path(path)
+        if V is None or not np.any(V - np.diag(np.diag(V))):
+            atomic_write(path, text)
+            if is_own_sidecar(sidecar):
+                os.remove(sidecar)
+            return None
+        covariance = sidecar
+    if covariance is not None and V is not None:
+        atomic_write(covariance, covariance_csv(V, text, os.path.basename(str(path))))
+        atomic_write(path, text)
+        return str(covariance)
     atomic_write(path, text)
+    return None

@@ -256,7 +256,8 @@ def test_cli_info_solve_export(tmp_path):
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
     assert info["dofs"] == 384 and info["nodes"] == 63 and info["elements"] == 115
-    assert set(info["joints"][0]) == {"id", "node", "branches", "model", "parameters"}
+    assert set(info["joints"][0]) == {"id", "node", "branches", "model", "parameters", "names"}
+    assert info == fj.info(fj.example("car"))  # the same document as the Python call
     out = tmp_path / "cube.json"
     assert _cli("export", "cube", "--out", str(out)).returncode == 0
     text = out.read_text()

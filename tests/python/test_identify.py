@@ -59,7 +59,7 @@ def test_cli_simulate_identify_roundtrip(tmp_path):
     r = _cli("identify", "cube", str(meas), "--initial", "1.5", "--out", str(out))
     assert r.returncode == 0, r.stderr
     doc = json.loads(out.read_text())
-    assert doc["parameter_order"][0] == "J7.kx12" and len(doc["covariance"]) == 9
+    assert doc["names"][0] == "J7.kx12" and len(doc["covariance"]) == 9
     p = doc["joints"]["J7"]["parameters"]
     assert doc["joints"]["J7"]["model"] == "uncoupled" and set(p) >= {"kx12", "kz31"}
     # estimates within 4 reported sigma of the truth, sigmas of a few percent
@@ -70,9 +70,9 @@ def test_cli_simulate_identify_roundtrip(tmp_path):
     out_c = tmp_path / "coupled.json"
     r = _cli("identify", "cube", str(meas), "--joint-model", "coupled", "--out", str(out_c))
     assert r.returncode == 0, r.stderr
-    assert "coupled model" in r.stdout
+    assert "coupled model" in r.stderr and r.stdout == ""
     doc_c = json.loads(out_c.read_text())
-    assert doc_c["joints"]["J7"]["model"] == "coupled" and len(doc_c["parameter_order"]) == 21
+    assert doc_c["joints"]["J7"]["model"] == "coupled" and len(doc_c["names"]) == 21
     cmp_out = tmp_path / "cmp.json"
     r = _cli("compare", "cube", str(out_c), str(out), "--level", "joint", "--out", str(cmp_out))
     assert r.returncode == 0, r.stderr

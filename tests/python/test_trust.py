@@ -154,7 +154,7 @@ def test_simulate_without_reference_removes_the_stale_sidecar(tmp_path):
     assert _cli("simulate", "cube", "--cases", 3, "--out", tmp_path / "m.csv").returncode == 0
     assert (tmp_path / "m.cov.csv").exists()
     r = _cli("simulate", "cube", "--cases", 3, "--no-reference", "--out", tmp_path / "m.csv")
-    assert r.returncode == 0 and "removed" in r.stdout, r.stderr
+    assert r.returncode == 0 and "removed" in r.stderr and r.stdout == "", r.stderr
     assert not (tmp_path / "m.cov.csv").exists()
     assert fj.read_csv(str(tmp_path / "m.csv")).covariance_source is None
     # a covariance file that flexjoint did not write is left alone (and checked on read)

@@ -1,0 +1,276 @@
+"""The user's surface (issue 11): streams of every CLI command, the covariance sidecar of
+write_csv, error messages that name the file or flag, shapes and names of parameters, poorly
+determined parameters, sensor sets, info, help, reproduce without matplotlib, the HTML caption,
+the top-level comparison API."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import flexjoint as fj
+import numpy as np
+import pytest
+from flexjoint import cli
+
+
+def _run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "flexjoint.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=600, check=False, cwd=cwd)
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    d = tmp_path_factory.mktemp("surface")
+    r = _run("simulate", "cube", "--noise", "0.05", "--seed", "1", "--cases", "10", "--out", d / "meas.csv")
+    assert r.returncode == 0, r.stderr
+    for kind in ("coupled", "uncoupled"):
+        r = _run("identify", "cube", d / "meas.csv", "--joint-model", kind, "--out", d / f"{kind}.json")
+        assert r.returncode == 0, r.stderr
+    return d
+
+
+# --- item 2: machine output on stdout (or --out), human text on stderr, every command ---------
+
+def test_every_command_keeps_stdout_for_machine_output(data, tmp_path):
+    d = data
+    r = _run("info", "cube", "--json")
+    assert r.returncode == 0 and json.loads(r.stdout)["name"] and r.stderr == ""
+    r = _run("info", "cube")
+    assert r.returncode == 0 and r.stdout.startswith("model ") and r.stderr == ""
+    r = _run("solve", "cube", "--sensors", "joint")
+    assert r.returncode == 0 and r.stdout.splitlines()[0] == "case,node,branch,dof,value,sigma" and r.stderr == ""
+    r = _run("solve", "cube", "--out", tmp_path / "resp.csv")
+    assert r.returncode == 0 and r.stdout == "" and "wrote" in r.stderr
+    r = _run("export", "cube")
+    assert r.returncode == 0 and json.loads(r.stdout)["format"] == "flexjoint.model/1"
+    r = _run("export", "car", "--out", tmp_path / "car.json")
+    assert r.returncode == 0 and r.stdout == "" and "wrote" in r.stderr
+    r = _run("simulate", "cube", "--cases", "3", "--out", tmp_path / "m.csv")
+    assert r.returncode == 0 and r.stdout == "" and "wrote" in r.stderr and "m.cov.csv" in r.stderr
+    # identify: RESULT.json on stdout without --out; the table and notes on stderr
+    r = _run("identify", "cube", d / "meas.csv")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["converged"] and "note: covariance V_m from" in r.stderr and "chi2 =" in r.stderr
+    r = _run("identify", "cube", d / "meas.csv", "--joint-model", "coupled", "--out", tmp_path / "c.json")
+    assert r.returncode == 0 and r.stdout == "" and "coupled model" in r.stderr and "poorly determined" in r.stderr
+    # compare piped into json.tool (the issue's reproduction)
+    cmd = (f"{sys.executable} -m flexjoint.cli compare cube {d / 'coupled.json'} {d / 'uncoupled.json'} | "
+           f"{sys.executable} -m json.tool")
+    p = subprocess.run(cmd, shell=True, capture_output=True, text=True, check=False, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["level"] == "joint" and "MDSE (joint level)" in p.stderr
+    r = _run("compare", "cube", d / "coupled.json", d / "uncoupled.json", "--level", "assembly", "--out",
+             tmp_path / "cmp.json")
+    assert r.returncode == 0 and r.stdout == "" and json.loads((tmp_path / "cmp.json").read_text())["level"] == \
+        "assembly"
+    r = _run("diagnose", "cube", d / "meas.csv", "--draws", "100", "--no-loo")
+    assert r.returncode == 0, r.stderr
+    assert "verdict" in json.loads(r.stdout) and "gap detected" in r.stderr
+    r = _run("demo")
+    assert r.returncode == 0 and "identification" in r.stdout
+    r = _run("reproduce", "cube", "--fast", "--out", tmp_path / "rep")
+    assert r.returncode == 0 and r.stdout == "" and "wrote" in r.stderr
+
+
+# --- item 1: write_csv writes the sidecar by default; read_csv notes the fallback -------------
+
+def test_write_csv_writes_the_covariance_by_default_and_reads_back_the_same_fit(tmp_path):
+    cube = fj.example("cube")
+    meas = fj.simulate(cube, "joint", noise=0.05, seed=1, cases=10)
+    assert fj.write_csv(meas, tmp_path / "m.csv") == str(tmp_path / "m.cov.csv")
+    back = fj.read_csv(str(tmp_path / "m.csv"))
+    assert back.covariance_source == str(tmp_path / "m.cov.csv") and back.notes == []
+    a, b = fj.identify(cube, meas), fj.identify(cube, back)
+    assert b["chi2"] == pytest.approx(a["chi2"], rel=1e-9)
+    assert np.allclose(b["std"], a["std"], rtol=1e-8)
+    # the same file as the CLI writes
+    r = _run("simulate", "cube", "--noise", "0.05", "--seed", "1", "--cases", "10", "--out", tmp_path / "c.csv")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "c.csv").read_text() == (tmp_path / "m.csv").read_text()
+    assert (tmp_path / "c.cov.csv").read_text().splitlines()[1:] == (tmp_path / "m.cov.csv").read_text().splitlines()[1:]
+    # no sidecar on request; then the reader notes its fallback, and identify carries the note
+    assert fj.write_csv(meas, tmp_path / "n.csv", covariance=None) is None
+    assert not (tmp_path / "n.cov.csv").exists()
+    diag = fj.read_csv(str(tmp_path / "n.csv"))
+    assert diag.V_m is None and len(diag.notes) == 1 and "n.cov.csv" in diag.notes[0] and "diagonal" in diag.notes[0]
+    res = fj.identify(cube, diag)
+    assert res["notes"][0] == diag.notes[0]
+    assert "diagonal" in fj.result_json(cube, res)["notes"][0]
+
+
+def test_write_csv_without_correlations_writes_no_sidecar_and_removes_its_own_stale_one(tmp_path):
+    cube = fj.example("cube")
+    fj.write_csv(fj.simulate(cube, "joint", cases=3), tmp_path / "m.csv")
+    assert (tmp_path / "m.cov.csv").exists()
+    absolute = fj.simulate(cube, "joint", cases=3, reference=False)  # diagonal V_m: the sigma column says it all
+    assert fj.write_csv(absolute, tmp_path / "m.csv") is None
+    assert not (tmp_path / "m.cov.csv").exists()
+    assert fj.read_csv(str(tmp_path / "m.csv")).V_m is None
+    (tmp_path / "m.cov.csv").write_text("1,0\n0,1\n")  # not flexjoint's: left alone
+    fj.write_csv(absolute, tmp_path / "m.csv")
+    assert (tmp_path / "m.cov.csv").read_text() == "1,0\n0,1\n"
+
+
+# --- item 4: errors that name the file, the flag, the examples ------------------------------
+
+def test_errors_name_the_file_the_flag_and_the_examples(data):
+    r = _run("compare", "cube", data / "meas.csv", data / "uncoupled.json")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "meas.csv" in r.stderr and "RESULT_A" in r.stderr and "readings CSV" in r.stderr
+    r = _run("info", "truck")
+    assert r.returncode == 2 and "'truck'" in r.stderr and "cube, car" in r.stderr
+    with pytest.raises(fj.FileError, match="examples: cube, car"):
+        fj.load("truck")
+    r = _run("identify", "cube", data / "meas.csv", "--initial", "0")
+    assert r.returncode == 2 and "--initial" in r.stderr and "positive" in r.stderr and "Traceback" not in r.stderr
+
+
+# --- item 8: shapes and names ------------------------------------------------------------------
+
+def test_initial_takes_the_flat_values_a_mapping_or_arrays_per_joint():
+    cube = fj.example("cube")
+    meas = fj.simulate(cube, "joint", seed=3, cases=10)
+    res = fj.identify(cube, meas)
+    again = fj.identify(cube, meas, initial=res["values"], schedule="newton")
+    assert again["iterations"] <= 2 and np.allclose(again["values"], res["values"], rtol=1e-6)
+    by_id = fj.identify(cube, meas, initial={"J7": 1.5 * cube.nominal_parameters()[0]})
+    assert np.allclose(by_id["values"], res["values"], rtol=1e-6)
+    assert np.allclose(fj.identify(cube, meas, initial=list(res["values"]))["values"], res["values"], rtol=1e-6)
+    with pytest.raises(fj.InputError, match="initial: a flat parameter vector of 4 values; expected 9"):
+        fj.identify(cube, meas, initial=res["values"][:4])
+    with pytest.raises(fj.InputError, match="no joint 'J9'"):
+        fj.identify(cube, meas, initial={"J9": np.ones(9)})
+    sol = fj.solve(cube, res["values"])
+    assert np.allclose(sol["displacements"], fj.solve(cube, [res["values"]])["displacements"])
+
+
+def test_joint_methods_take_the_joint_id_or_index():
+    cube = fj.example("cube")
+    assert cube.joint_parameter_names("J7") == cube.joint_parameter_names(0)
+    assert cube.joint_dofs("J7") == cube.joint_dofs(0)
+    assert np.array_equal(cube.joint_G("J7"), cube.joint_G(0))
+    k = cube.nominal_parameters()[0]
+    assert np.array_equal(cube.joint_stiffness("J7", k), cube.joint_stiffness(0, k))
+    with pytest.raises(fj.InputError, match="no joint 'J8' \\(joints: J7\\)"):
+        cube.joint_dofs("J8")
+    with pytest.raises(fj.InputError, match="joint id"):
+        cube.joint_dofs(1.5)
+
+
+def test_result_json_names_the_parameters_as_python_does(data):
+    doc = json.loads((data / "uncoupled.json").read_text())
+    res = fj.identify(fj.example("cube"), fj.read_csv(str(data / "meas.csv")))
+    assert doc["names"] == list(res["names"]) == doc["parameter_order"]  # the old key kept, an alias
+
+
+# --- item 9: poorly determined parameters are flagged ------------------------------------------
+
+def test_poorly_determined_parameters_are_flagged(data):
+    c = json.loads((data / "coupled.json").read_text())
+    u = json.loads((data / "uncoupled.json").read_text())
+    assert c["converged"] and c["poorly_determined"]
+    assert any(n.startswith("poorly determined") for n in c["notes"])
+    for name in c["poorly_determined"]:
+        jid, p = name.split(".")
+        assert c["joints"][jid]["parameters"][p]["poorly_determined"] is True
+    assert "J7.k11" not in c["poorly_determined"]  # a diagonal stiffness, well determined
+    assert u["poorly_determined"] == [] and not any("poorly" in n for n in u["notes"])
+    assert not any("poorly_determined" in p for p in u["joints"]["J7"]["parameters"].values())
+
+
+# --- item 5: the 'all' sensor set everywhere ----------------------------------------------------
+
+def test_sensors_all_works_in_solve_simulate_and_python(tmp_path):
+    cube = fj.example("cube")
+    assert cube.sensor_set("all") == cube.sensor_set("away")
+    assert len(fj.simulate(cube, "all", cases=2).rows) == 2 * len(cube.sensor_set("away"))
+    r = _run("solve", "cube", "--sensors", "all")
+    assert r.returncode == 0, r.stderr
+    assert len(r.stdout.splitlines()) == 1 + len(cube.case_names) * len(cube.sensor_set("away"))
+    r = _run("solve", "cube", "--sensors", "nope")
+    assert r.returncode == 2 and "joint" in r.stderr and "all" in r.stderr
+
+
+# --- item 6: info --json holds what the text and fj.info() hold --------------------------------
+
+def test_info_json_is_fj_info():
+    r = _run("info", "car", "--json")
+    assert json.loads(r.stdout) == fj.info(fj.example("car"))
+    doc = json.loads(r.stdout)
+    assert doc["name"] and doc["free_dofs"] > 0 and doc["sensor_sets"] and doc["joints"][0]["names"]
+
+
+# --- item 7: help and --version --------------------------------------------------------------
+
+def test_help_shows_real_defaults_once_and_every_argument_has_help():
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    for name, sp in sub.choices.items():
+        text = sp.format_help()
+        assert "(default: None)" not in text and "(default: False)" not in text, name
+        fmt = sp.formatter_class(prog="x")
+        for a in sp._actions:
+            assert a.help, (name, a.dest)
+            shown = fmt._get_help_string(a)
+            assert not ("default" in a.help and shown != a.help), (name, a.dest)  # never stated twice
+            if a.required:
+                assert "(default:" not in shown, (name, a.dest)
+    assert "(default: 0.05)" in sub.choices["simulate"].format_help()
+    rep = sub.choices["reproduce"].format_help()
+    assert all(s in rep for s in ("cube", "bias", "car", "coupling", "coverage", "causes", 'flexjoint[plot]'))
+    assert "identify cube meas.csv --joint-model coupled" in sub.choices["compare"].format_help()
+    r = _run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"flexjoint {fj.__version__}"
+
+
+# --- item 3: compare's inputs ------------------------------------------------------------------
+
+def test_compare_refuses_swapped_inputs_and_names_the_models(data):
+    r = _run("compare", "cube", data / "uncoupled.json", data / "coupled.json")
+    assert r.returncode == 2 and "swap" in r.stderr and "uncoupled.json" in r.stderr
+    r = _run("compare", "cube", data / "coupled.json", data / "uncoupled.json")
+    assert "coupled (coupled.json)" in r.stderr and "uncoupled (uncoupled.json)" in r.stderr
+    assert "complex" not in r.stderr.split("\n", 1)[1].split("N*m")[0].replace("1/2", "")
+
+
+# --- item 10: reproduce without matplotlib --------------------------------------------------
+
+def test_reproduce_without_matplotlib_writes_the_tables_and_says_how_to_get_figures(tmp_path):
+    code = ("import sys; sys.modules['matplotlib'] = None\n"
+            "from flexjoint import cli\n"
+            f"sys.exit(cli.main(['reproduce', 'cube', '--fast', '--out', {str(tmp_path)!r}]))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False, timeout=600)
+    assert r.returncode == 0, r.stderr
+    files = os.listdir(tmp_path)
+    assert "cube_table2.md" in files and "cube.json" in files and not any(f.endswith(".png") for f in files)
+    assert 'pip install "flexjoint[plot]"' in r.stderr
+    assert "cube_fig4.png` not drawn" in (tmp_path / "cube.md").read_text()
+
+
+# --- item 11: the frame picture's caption is text under it, not clipped inside the SVG -------------
+
+def test_report_caption_is_outside_the_svg():
+    from flexjoint.diagnose import FRAME_CAPTION, _frame_svg
+
+    cube = fj.example("cube")
+    rep = fj.diagnose(cube, fj.simulate(cube, "joint", seed=1, cases=5), draws=100, loo=False)
+    page = fj.report_html(cube, rep)
+    assert FRAME_CAPTION in page and FRAME_CAPTION not in _frame_svg(cube, rep)
+    assert page.index("</svg>") < page.index(FRAME_CAPTION)
+
+
+# --- item 12: comparison at the top level and in help(flexjoint) ---------------------------------
+
+def test_comparison_is_top_level_and_documented(data):
+    assert "joint_level" in fj.__all__ and "assembly_level" in fj.__all__
+    assert "comparison" in fj.__doc__.lower() or "compare" in fj.__doc__.lower()
+    cube = fj.example("cube")
+    a, b = (json.loads((data / f"{k}.json").read_text()) for k in ("coupled", "uncoupled"))
+    j = fj.joint_level(a, b, model=cube)
+    assert j["energy_complex"] > 0 and j["joint"] == "J7"
+    assert fj.joint_level(a, b, 3)["eigenvalue"] == j["eigenvalue"]
+    assert fj.assembly_level(cube, a, b)["level"] == "assembly"
