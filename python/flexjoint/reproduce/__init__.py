@@ -76,16 +76,23 @@ def _plain(obj):
 
 
 def main(args) -> int:
-    """``flexjoint reproduce`` (argparse namespace with study, out, seed, fast)."""
+    """``flexjoint reproduce`` (argparse namespace with study, out, seed, fast). Without
+    matplotlib the tables are written and the figures are not, which stderr says."""
+    import sys
+
+    from ._writer import NO_MATPLOTLIB, plt_
+
     if args.study == "all":
         res = run_all(args.out, seed=args.seed, fast=args.fast)
     else:
         res = run(args.study, args.out, seed=args.seed, fast=args.fast)
     for f in res["files"]:
-        print(f"wrote {f}")
+        print(f"wrote {f}", file=sys.stderr)
     summary = os.path.join(args.out, f"{args.study}.json")
     doc = {k: v for k, v in res.items() if k not in ("files",)}
     write_json(summary, json.loads(json.dumps(_plain(doc))))
-    print(f"wrote {summary}")
-    print(f"{args.study}: {res['seconds']:.1f} s")
+    print(f"wrote {summary}", file=sys.stderr)
+    if plt_() is None:
+        print(f"note: the figures were not drawn, only the tables: {NO_MATPLOTLIB}", file=sys.stderr)
+    print(f"{args.study}: {res['seconds']:.1f} s", file=sys.stderr)
     return 0

@@ -37,6 +37,7 @@ class Writer:
         self.out, self.study, self.meta = out, study, meta
         self.sections: list[str] = []
         self.files: list[str] = []
+        self.skipped: list[str] = []  # figures not drawn: matplotlib is not installed
 
     def table(self, name, title, header, rows, fmt=None, note: str | None = None) -> None:
         fmt = fmt or [""] * len(header)
@@ -63,6 +64,15 @@ class Writer:
     def text(self, text: str) -> None:
         self.sections.append(text.rstrip() + "\n")
 
+    def plotter(self, name: str):
+        """matplotlib.pyplot for figure ``name``, or None when matplotlib is not installed (the
+        figure is listed in ``skipped`` and STUDY.md says how to get it; the tables are written)."""
+        plt = plt_()
+        if plt is None:
+            self.skipped.append(name)
+            self.sections.append(f"Figure `{name}.png` not drawn: {NO_MATPLOTLIB}\n")
+        return plt
+
     def figure(self, fig, name: str) -> str:
         path = os.path.join(self.out, f"{name}.png")
         png = io.BytesIO()
@@ -82,8 +92,15 @@ class Writer:
         return path
 
 
+NO_MATPLOTLIB = 'matplotlib is not installed: pip install "flexjoint[plot]" (from a clone: pip install ".[plot]")'
+
+
 def plt_():
-    import matplotlib
+    """matplotlib.pyplot (Agg backend), or None when matplotlib is not installed."""
+    try:
+        import matplotlib
+    except ImportError:
+        return None
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

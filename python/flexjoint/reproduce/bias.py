@@ -14,7 +14,7 @@ from .. import frame
 from ..errors import IdentifiabilityError
 from ..identify import identify
 from ..simulate import simulate
-from ._writer import Writer, command, meta, pct, plt_, start
+from ._writer import Writer, command, meta, pct, start
 from .ledger import Ledger
 from .paper import CUBE_TRUTH, NAMES9
 
@@ -68,24 +68,25 @@ def bias(out: str, *, seed: int = 1, fast: bool = False) -> dict:
             "Truth 1.0000e4 N*m; 95% interval = estimate +/- 1.96 std. at_joint: forces at the joint node and "
             "moments on the three branch ends; away: forces and moments at the far ends of the branch members. "
             "A missing value (—): the estimator raised IdentifiabilityError (too few readings).")
-    plt = plt_()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.4), sharey=True)
-    for ax, layout in zip(axes, LAYOUTS):
-        for b, color, dx in ((1.0, "tab:blue", -0.12), (0.9, "tab:red", 0.12)):
-            d = data[(layout, b)]
-            n = np.array(d["n"], float)
-            v, s = np.array(d["value"]) / CUBE_TRUTH, np.array(d["std"]) / CUBE_TRUTH
-            ok = ~np.isnan(v)
-            ax.errorbar(n[ok] + dx, v[ok], yerr=1.96 * s[ok], fmt="o-", ms=4, capsize=3, color=color,
-                        label="no bias" if b == 1.0 else "force bias 0.9")
-        ax.axhline(1.0, color="0.4", lw=0.8, ls="--")
-        ax.set_ylim(0.4, 2.0)
-        ax.set(xlabel="number of load cases", title=f"loads {layout.replace('_', ' ')}")
-        ax.legend(fontsize=8)
-    axes[0].set_ylabel("k_z31 / 1e4 N*m (95% interval)")
-    fig.suptitle(f"Fig. 6 (ours): k_z31, cube, 5% noise, seed {seed}")
-    fig.tight_layout()
-    w.figure(fig, "bias_fig6")
+    plt = w.plotter("bias_fig6")
+    if plt is not None:
+        fig, axes = plt.subplots(1, 2, figsize=(12, 4.4), sharey=True)
+        for ax, layout in zip(axes, LAYOUTS):
+            for b, color, dx in ((1.0, "tab:blue", -0.12), (0.9, "tab:red", 0.12)):
+                d = data[(layout, b)]
+                n = np.array(d["n"], float)
+                v, s = np.array(d["value"]) / CUBE_TRUTH, np.array(d["std"]) / CUBE_TRUTH
+                ok = ~np.isnan(v)
+                ax.errorbar(n[ok] + dx, v[ok], yerr=1.96 * s[ok], fmt="o-", ms=4, capsize=3, color=color,
+                            label="no bias" if b == 1.0 else "force bias 0.9")
+            ax.axhline(1.0, color="0.4", lw=0.8, ls="--")
+            ax.set_ylim(0.4, 2.0)
+            ax.set(xlabel="number of load cases", title=f"loads {layout.replace('_', ' ')}")
+            ax.legend(fontsize=8)
+        axes[0].set_ylabel("k_z31 / 1e4 N*m (95% interval)")
+        fig.suptitle(f"Fig. 6 (ours): k_z31, cube, 5% noise, seed {seed}")
+        fig.tight_layout()
+        w.figure(fig, "bias_fig6")
     w.finish()
     led = Ledger()
     cmd = command("bias", out, seed, fast)

@@ -9,7 +9,7 @@ import time
 from .. import frame
 from ..identify import identify
 from ..simulate import simulate
-from ._writer import Writer, command, meta, pct, plt_, start
+from ._writer import Writer, command, meta, pct, start
 from .ledger import Ledger
 from .paper import (
     CAR_TRUTH,
@@ -68,18 +68,19 @@ def car(out: str, *, seed: int = 1, fast: bool = False) -> dict:
                 f"{n} cases: " + ", ".join(f"{v / 1e5:.4f}" for v in runs[('away', n)][0]["values"])
                 for n in ncases) + " (1e5 N*m).")
     std5 = {n: [pct(s, CAR_TRUTH) for s in runs[("away", n)][0]["std"]] for n in ncases}
-    plt = plt_()
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    for i, name in enumerate(NAMES9):
-        c = f"C{i}"
-        ax.plot(ncases, [std5[n][i] for n in ncases], "o-", color=c, ms=4, label=name)
-        ax.plot(PAPER_T5_CASES, PAPER_T5[i], "s:", color=c, ms=3, alpha=0.6)
-    ax.set(xlabel="number of load cases", ylabel="std (% of actual)",
-           title=f"Table 5 (ours solid, paper dotted): car, away sensors, seed {seed}")
-    ax.set_xticks(PAPER_T5_CASES)
-    ax.legend(fontsize=7, ncol=3)
-    fig.tight_layout()
-    w.figure(fig, "car_table5")
+    plt = w.plotter("car_table5")
+    if plt is not None:
+        fig, ax = plt.subplots(figsize=(7.5, 4.5))
+        for i, name in enumerate(NAMES9):
+            c = f"C{i}"
+            ax.plot(ncases, [std5[n][i] for n in ncases], "o-", color=c, ms=4, label=name)
+            ax.plot(PAPER_T5_CASES, PAPER_T5[i], "s:", color=c, ms=3, alpha=0.6)
+        ax.set(xlabel="number of load cases", ylabel="std (% of actual)",
+               title=f"Table 5 (ours solid, paper dotted): car, away sensors, seed {seed}")
+        ax.set_xticks(PAPER_T5_CASES)
+        ax.legend(fontsize=7, ncol=3)
+        fig.tight_layout()
+        w.figure(fig, "car_table5")
     w.finish()
     led = Ledger()
     cmd = command("car", out, seed, fast)

@@ -11,7 +11,7 @@ import numpy as np
 from .. import frame
 from ..identify import deterministic, identify
 from ..simulate import simulate
-from ._writer import Writer, command, meta, pct, plt_, start
+from ._writer import Writer, command, meta, pct, start
 from .ledger import Ledger
 from .paper import CUBE_TRUTH, NAMES9, PAPER_FIG4, PAPER_T2_DET, PAPER_T2_PROB, PAPER_T2_STD
 
@@ -151,7 +151,9 @@ def _write_counts(w: Writer, counts: dict, seeds) -> None:
 
 
 def _figure(w: Writer, hist: dict, seed: int) -> None:
-    plt = plt_()
+    plt = w.plotter("cube_fig4")
+    if plt is None:
+        return
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.4), sharey=True)
     colors = {1.5: "tab:blue", 0.1: "tab:green", 10.0: "tab:orange", 100.0: "tab:red"}
     for (f, sch, d), h in hist.items():
