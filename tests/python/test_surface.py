@@ -274,3 +274,16 @@ def test_comparison_is_top_level_and_documented(data):
     assert j["energy_complex"] > 0 and j["joint"] == "J7"
     assert fj.joint_level(a, b, 3)["eigenvalue"] == j["eigenvalue"]
     assert fj.assembly_level(cube, a, b)["level"] == "assembly"
+
+
+def test_readme_python_snippets_run(tmp_path, monkeypatch):
+    import re
+
+    readme = os.path.join(os.path.dirname(__file__), "..", "..", "README.md")
+    blocks = re.findall(r"```python\n(.*?)```", open(readme, encoding="utf-8").read(), re.S)
+    assert len(blocks) >= 2 and "joint_level" in blocks[1]
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {}
+    for b in blocks[:2]:  # the identification and the comparison (the diagnosis one is slow)
+        exec(compile(b, "README.md", "exec"), ns)
+    assert ns["res"]["converged"]
