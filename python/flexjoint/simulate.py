@@ -90,7 +90,9 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
     line) and its covariance: ``covariance="auto"`` uses ``MEAS.cov.csv`` beside ``MEAS.csv``
     when it exists (the dense V_m that ``simulate`` writes for the reference-point scheme, one
     row and column per reading, comma-separated), a path uses that file, ``None`` uses the
-    sigma column (diagonal V_m).
+    sigma column (diagonal V_m). When ``"auto"`` finds no such file, the fallback to the
+    diagonal V_m is recorded in ``Measurements.notes`` (and so in the notes of
+    :func:`~flexjoint.identify` and :func:`~flexjoint.diagnose`).
 
     A covariance file written by flexjoint carries the SHA-256 of its readings file in its
     header; a mismatch (a stale or half-replaced pair) is a :class:`FileFormatError`. In any
