@@ -28,6 +28,18 @@ pub fn input_error(msg: &str) -> PyErr {
     raise("InputError", msg.to_string(), &[])
 }
 
+/// The same exception class with `what: ` before its message (the argument it came from).
+pub fn prefixed(err: PyErr, what: &str) -> PyErr {
+    Python::attach(|py| {
+        let v = err.value(py);
+        let msg = v.str().map(|s| s.to_string()).unwrap_or_default();
+        match v.get_type().call1((format!("{what}: {msg}"),)) {
+            Ok(exc) => PyErr::from_value(exc),
+            Err(_) => err,
+        }
+    })
+}
+
 /// Map a core error to its Python exception class, with structured attributes.
 pub fn to_py(e: Error) -> PyErr {
     let msg = e.to_string();

@@ -9,7 +9,7 @@ use crate::condense::{condense, Condensed};
 use crate::frame::model::{Dof, DofLabel};
 use crate::{analysis, examples, io, Structure};
 use arrays::{mat_in, mat_out, mats_out, vec_in, vec_out};
-use errors::{input_error, to_py};
+use errors::{input_error, prefixed, to_py};
 use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -719,6 +719,10 @@ fn identify<'py>(
     let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let init = model.params_in(initial.as_ref(), "initial")?;
+    model
+        .s
+        .check_parameters(&init)
+        .map_err(|e| prefixed(to_py(e), "initial"))?;
     let schedule = match schedule {
         "combined" => Schedule::Combined,
         "newton" => Schedule::Newton,
@@ -842,6 +846,10 @@ fn deterministic<'py>(
     let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let init = model.params_in(initial.as_ref(), "initial")?;
+    model
+        .s
+        .check_parameters(&init)
+        .map_err(|e| prefixed(to_py(e), "initial"))?;
     let opts = Options {
         max_iterations,
         ..Default::default()

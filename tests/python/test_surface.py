@@ -287,3 +287,12 @@ def test_readme_python_snippets_run(tmp_path, monkeypatch):
     for b in blocks[:2]:  # the identification and the comparison (the diagnosis one is slow)
         exec(compile(b, "README.md", "exec"), ns)
     assert ns["res"]["converged"]
+
+
+def test_a_bad_start_names_the_initial_argument():
+    cube = fj.example("cube")
+    meas = fj.simulate(cube, "joint", cases=3)
+    with pytest.raises(fj.JointError, match="^initial: joint 'J7': parameter kx12 = 0"):
+        fj.identify(cube, meas, initial=[np.zeros(9)])
+    with pytest.raises(fj.JointError, match="^initial: "):
+        fj.deterministic(cube, meas, initial=np.zeros(9))
