@@ -42,7 +42,11 @@ fn poorly_determined_parameters_are_flagged_and_named() {
     let e = identify(&p, &sc.nominal_parameters(), &Options::default()).unwrap();
     assert!(e.converged);
     assert!(!e.poorly_determined.is_empty());
-    let note = e.notes.iter().find(|n| n.starts_with("poorly determined")).expect("a note");
+    let note = e
+        .notes
+        .iter()
+        .find(|n| n.starts_with("poorly determined"))
+        .expect("a note");
     for &i in &e.poorly_determined {
         assert!(note.contains(&e.names[i]), "{note}");
     }
@@ -78,7 +82,10 @@ fn flat_parameters_in_the_estimate_order_split_per_joint() {
     let flat: Vec<f64> = (1..=9).map(f64::from).collect();
     assert_eq!(s.parameters_from_flat(&flat).unwrap(), vec![flat.clone()]);
     let e = s.parameters_from_flat(&flat[..4]).unwrap_err();
-    assert!(matches!(e, Error::InvalidArgument(ref t) if t.contains("4 values") && t.contains("expected 9")), "{e}");
+    assert!(
+        matches!(e, Error::InvalidArgument(ref t) if t.contains("4 values") && t.contains("expected 9")),
+        "{e}"
+    );
     // a known joint keeps its nominal values unless every joint's parameters are given
     m.joints[0].known = true;
     let s = Structure::build(&m).unwrap();

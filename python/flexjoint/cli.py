@@ -29,7 +29,7 @@ def _say(*parts) -> None:
     print(*parts, file=sys.stderr)
 
 
-def _emit(text: str, out: str | None, what: str) -> None:
+def _emit(text: str, out: str | None) -> None:
     """Machine output: to ``--out`` (atomically) when given, else to stdout."""
     if out:
         atomic_write(out, text)
@@ -58,13 +58,13 @@ def _cmd_info(args) -> int:
 def _cmd_solve(args) -> int:
     model = frame.load(args.model)
     sensors = None if args.sensors is None else _sensors(model, args.sensors)
-    _emit(analysis.responses_csv(model, sensors=sensors), args.out, "responses")
+    _emit(analysis.responses_csv(model, sensors=sensors), args.out)
     return 0
 
 
 def _cmd_export(args) -> int:
     model = frame.example(args.name)
-    _emit(model.to_json(), args.out, "model")
+    _emit(model.to_json(), args.out)
     return 0
 
 
@@ -184,7 +184,7 @@ def _cmd_identify(args) -> int:
     from ._files import dumps_json
 
     _print_result(doc)
-    _emit(dumps_json(doc, "RESULT.json") + "\n", args.out, "result")
+    _emit(dumps_json(doc, "RESULT.json") + "\n", args.out)
     return 0
 
 
@@ -237,7 +237,7 @@ def _cmd_compare(args) -> int:
         _say(f"  infinitely flexible joint: {out['energy_flexible']:.4e} N*m")
     from ._files import dumps_json
 
-    _emit(dumps_json(out, "MDSE comparison") + "\n", args.out, "comparison")
+    _emit(dumps_json(out, "MDSE comparison") + "\n", args.out)
     return 0
 
 
@@ -277,7 +277,7 @@ def _cmd_diagnose(args) -> int:
     if args.html:
         atomic_write(args.html, report_html(model, rep))
         _say(f"wrote {args.html}")
-    _emit(text, args.out, "report")
+    _emit(text, args.out)
     return 0
 
 

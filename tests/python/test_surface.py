@@ -278,14 +278,15 @@ def test_comparison_is_top_level_and_documented(data):
 
 def test_readme_python_snippets_run(tmp_path, monkeypatch):
     import re
+    from pathlib import Path
 
-    readme = os.path.join(os.path.dirname(__file__), "..", "..", "README.md")
-    blocks = re.findall(r"```python\n(.*?)```", open(readme, encoding="utf-8").read(), re.S)
+    readme = Path(__file__).parents[2] / "README.md"
+    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(encoding="utf-8"), re.DOTALL)
     assert len(blocks) >= 2 and "joint_level" in blocks[1]
     monkeypatch.chdir(tmp_path)
     ns: dict = {}
     for b in blocks[:2]:  # the identification and the comparison (the diagnosis one is slow)
-        exec(compile(b, "README.md", "exec"), ns)
+        exec(compile(b, "README.md", "exec"), ns)  # noqa: S102 - the README's own code
     assert ns["res"]["converged"]
 
 
