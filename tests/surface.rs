@@ -73,6 +73,10 @@ fn the_all_sensor_set_is_every_sensor_of_the_model() {
     assert_eq!(s.sensor_set("all").unwrap(), s.sensor_set("joint").unwrap());
     let e = s.sensor_set("nope").unwrap_err().to_string();
     assert!(e.contains("joint, all"), "{e}");
+    m.sensors.clear();
+    let s = Structure::build(&m).unwrap();
+    let e = s.sensor_set("all").unwrap_err().to_string();
+    assert!(e.contains("no sensor sets"), "{e}");
 }
 
 #[test]

@@ -79,7 +79,10 @@ def _sensors(model, spec: str):
         try:
             return model.sensor_set(spec)
         except ModelError:
-            sets = ", ".join([*model.sensor_set_names(), "all"])
+            from ._core import ALL_SENSORS
+
+            names = model.sensor_set_names()
+            sets = ", ".join([*names, ALL_SENSORS]) if names else "it has none"
             raise InputError(f"--sensors '{spec}' is neither a sensor set of model '{model.name}' ({sets}) "
                              "nor a file") from None
     labels = []

@@ -33,20 +33,31 @@ ZONE_START = 0.25  # x the branch member's length: where the rigid-zone model st
 def with_joint_model(model: Model, kind: str, parameters=None, zone=None) -> Model:
     """A copy of ``model`` with every joint switched to ``kind``: ``uncoupled``, ``coupled``
     (parameters converted by least squares on the reduced joint stiffness unless given, one
-    array per joint) or ``rigid-zone`` (the joint's springs kept, a rigid zone added on every
-    branch: ``zone`` lengths per joint, or ZONE_START x each branch member's length)."""
+    array per joint or ``{joint id: array}``) or ``rigid-zone`` (the joint's springs kept, a
+    rigid zone added on every branch: ``zone`` lengths per joint or by joint id, or ZONE_START x
+    each branch member's length)."""
+    from collections.abc import Mapping
+
     d = json.loads(model.to_json())
+
+    def per_joint(values, j: int):
+        """The entry of joint ``j`` in a per-joint sequence or a {joint id: ...} mapping (None: not given)."""
+        if values is None:
+            return None
+        if isinstance(values, Mapping):
+            return values.get(d["joints"][j]["id"])
+        return values[j]
     if kind == "rigid-zone":
         xyz = {n["id"]: np.array(n["xyz"], float) for n in d["nodes"]}
         ends = {e["id"]: e["nodes"] for e in d["elements"]}
         for j, jt in enumerate(d["joints"]):
             jt.pop("offsets", None)
-            jt["zone"] = ([float(v) for v in zone[j]] if zone is not None else
+            jt["zone"] = ([float(v) for v in per_joint(zone, j)] if per_joint(zone, j) is not None else
                           [ZONE_START * float(np.linalg.norm(xyz[ends[b][0]] - xyz[ends[b][1]])) for b in jt["branches"]])
         return Model.from_json(json.dumps(d), f"{model.name} (rigid-zone)")
     for j, jt in enumerate(d["joints"]):
-        if parameters is not None:
-            jt["parameters"] = [float(v) for v in parameters[j]]
+        if per_joint(parameters, j) is not None:
+            jt["parameters"] = [float(v) for v in per_joint(parameters, j)]
         elif jt["model"] != kind:
             k = np.asarray(jt["parameters"], dtype=float)
             jt["parameters"] = _core.convert_parameters(jt["model"], len(jt["branches"]), k, kind).tolist()

@@ -862,16 +862,14 @@ impl Structure {
                 .copied()
                 .collect());
         }
+        let known: Vec<String> = self.model.sensors.keys().cloned().collect();
         Err(FrameError::UnknownSensorSet {
             name: name.into(),
-            known: self
-                .model
-                .sensors
-                .keys()
-                .cloned()
-                .chain([ALL_SENSORS.to_string()])
-                .collect::<Vec<_>>()
-                .join(", "),
+            known: if known.is_empty() {
+                "no sensor sets".into()
+            } else {
+                format!("{}, {ALL_SENSORS}", known.join(", "))
+            },
         })
     }
 

@@ -297,3 +297,11 @@ def test_a_bad_start_names_the_initial_argument():
         fj.identify(cube, meas, initial=[np.zeros(9)])
     with pytest.raises(fj.JointError, match="^initial: "):
         fj.deterministic(cube, meas, initial=np.zeros(9))
+
+
+def test_with_joint_model_takes_parameters_and_zones_by_joint_id():
+    cube = fj.example("cube")
+    k = cube.nominal_parameters()[0] * 2
+    assert np.array_equal(fj.with_joint_model(cube, "uncoupled", {"J7": k}).nominal_parameters()[0], k)
+    z = fj.with_joint_model(cube, "rigid-zone", zone={"J7": [0.01, 0.02, 0.03]})
+    assert json.loads(z.to_json())["joints"][0]["zone"] == [0.01, 0.02, 0.03]
