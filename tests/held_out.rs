@@ -88,10 +88,10 @@ fn a_fold_that_cannot_be_solved_is_counted_and_named() {
         })
         .collect();
     let rd: Vec<_> = keep.iter().map(|&i| sim.readings[i].clone()).collect();
-    let V = faer::Mat::<f64>::from_fn(keep.len(), keep.len(), |a, b| sim.V_m[(keep[a], keep[b])]);
+    let v_m = faer::Mat::<f64>::from_fn(keep.len(), keep.len(), |a, b| sim.V_m[(keep[a], keep[b])]);
     let opts = RefitOptions::default();
-    let fit = refit(&model, &[], &[], None, &rd, Some(&V), &opts).unwrap();
-    let h = held_out(&model, &[], &fit, &rd, Some(&V), &opts);
+    let fit = refit(&model, &[], &[], None, &rd, Some(&v_m), &opts).unwrap();
+    let h = held_out(&model, &[], &fit, &rd, Some(&v_m), &opts);
     assert_eq!(h.folds.len(), 3);
     assert_eq!(h.folds_used + h.folds_skipped, 3);
     assert!(h.folds_skipped >= 1, "{:?}", h.folds);

@@ -33,7 +33,8 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     are refitted exactly, on the model with the effect written in; ``report["adapted_model"]`` is
     that model (a :class:`Model`, or None when nothing was adopted) and ``report["refits"]`` lists
     every refit with its status. ``custom`` adds user effects as ``[(name, dh_dd)]`` with one row
-    per reading (screened only: they have no model change to refit). ``options`` sets the stages'
+    per reading (screened only: they have no model change to refit). ``initial``: as for
+    :func:`~flexjoint.identify` (per joint, by joint id, or flat). ``options`` sets the stages'
     thresholds by name (``flexjoint.DIAGNOSE_OPTIONS``: ``max_refits``, ``refit_top``,
     ``cluster_chi2``, ``loo_noise_level``, ``partial_share``, ``ranking_top`` and the refits'
     ``refit_max_iterations``, ``refit_chi2_tol``, ``refit_step_tol``, ``refit_fd_step``; defaults
@@ -44,7 +45,9 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     ``model``'s own zones or 0.25 x each branch member) and the zones are then **held at their
     estimates** while the diagnosis refits the springs; their uncertainty is not propagated into
     the screening (the report's ``notes`` and ``baseline`` say so and list the lengths). The
-    default, ``"model"``, uses the joint model written in ``model``. Returns the report dict."""
+    default, ``"model"``, uses the joint model written in ``model``. Returns the report dict (its
+    ``notes`` start with the measurements' own, such as :func:`read_csv`'s fallback to a diagonal
+    V_m)."""
     zone_notes = []
     if baseline == "rigid-zone":
         model, zone_notes, zone_fit = _rigid_zone_baseline(model, measurements)
@@ -52,7 +55,7 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
         from .errors import InputError
 
         raise InputError(f"baseline = {baseline!r}: expected 'model' or 'rigid-zone'")
-    init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
+    init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     cust = None if custom is None else [(str(n), np.ascontiguousarray(np.atleast_2d(np.asarray(c, dtype=float).T).T))
                                         for n, c in custom]
@@ -60,6 +63,7 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
                           cluster_threshold, loo, None if families is None else list(families), cust,
                           [(str(k), float(v)) for k, v in options.items()] or None)
     rep = json.loads(text)
+    rep["notes"] = [*getattr(measurements, "notes", []), *rep["notes"]]
     rep["baseline"] = {"joint_model": baseline}
     if baseline == "rigid-zone":
         rep["baseline"]["zone_fit"] = zone_fit
@@ -129,9 +133,13 @@ def _frame_svg(model: Model, report: dict, width: int = 520, height: int = 380) 
         if k in near:
             out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="11" fill="none" stroke="#d00" stroke-width="2"/>')
         out.append(f'<text x="{x + 7:.1f}" y="{y - 6:.1f}" font-size="9" fill="#333">{k}</text>')
-    out.append(f'<text x="8" y="{height - 10}" font-size="11">node colour: log10 mean of squared standardized '
-               'residuals (blue ~ 1, red = large); red ring: localized near</text></svg>')
+    out.append("</svg>")
     return "".join(out)
+
+
+# Under the frame picture, as HTML text (inside the SVG a long caption was clipped at its edge).
+FRAME_CAPTION = ("node colour: log10 mean of squared standardized residuals (blue ~ 1, red = large); "
+                 "red ring: localized near")
 
 
 def _residual_svg(report: dict, width: int = 760, height: int = 220) -> str:
@@ -196,7 +204,9 @@ def report_html(model: Model, report: dict) -> str:
         f"(p = {sh['p_value_final']:.3g}, accepted: {sh['accepted']}); share of excess misfit explained: "
         + ("n/a" if sh["share_of_excess_explained"] is None else f"{100 * sh['share_of_excess_explained']:.1f}%")
         + ".</p>"),
-        "<h2>Where: the frame coloured by the localization statistic</h2>", _frame_svg(model, report),
+        "<h2>Where: the frame coloured by the localization statistic</h2>",
+        (f"<figure style='margin:0'>{_frame_svg(model, report)}<figcaption style='font-size:12px'>"
+         f"{html.escape(FRAME_CAPTION)}</figcaption></figure>"),
         "<h2>Residuals before and after</h2>", _residual_svg(report),
         "<h2>Adaptation steps</h2>",
         _table([{**s, "loo_before": (s["loo_before"] or {}).get("predictive"),
