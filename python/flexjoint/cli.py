@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from . import __version__, analysis, frame
+from . import __version__, _core, analysis, frame
 from ._files import atomic_write, refuse_overwrite
 from .errors import FlexjointError
 from .identify import deterministic as _deterministic
@@ -244,6 +244,20 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+def _option(text: str) -> tuple[str, float]:
+    """One ``--option NAME=VALUE`` of ``diagnose`` (the core checks the name and the value)."""
+    from .errors import InputError
+
+    name, sep, value = text.partition("=")
+    try:
+        if not sep:
+            raise ValueError
+        return name.strip(), float(value)
+    except ValueError:
+        raise InputError(f"--option {text!r}: expected NAME=NUMBER (names: "
+                         f"{', '.join(_core.DIAGNOSE_OPTIONS)})") from None
+
+
 def _cmd_diagnose(args) -> int:
 
     from ._files import dumps_json
@@ -251,7 +265,9 @@ def _cmd_diagnose(args) -> int:
 
     model = frame.load(args.model)
     meas = _load_measurements(args)
-    rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo)
+    options = dict(_option(o) for o in args.option or [])
+    rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo,
+                   baseline=args.baseline, **options)
     adapted = rep["adapted_model"]
     text = dumps_json({**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())},
                       "REPORT.json") + "\n"
@@ -496,6 +512,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--draws", type=int, default=2000, help="Monte Carlo draws for the calibration")
     s.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws")
     s.add_argument("--no-loo", action="store_true", help="skip leave-one-load-case-out prediction")
+    s.add_argument("--baseline", choices=["model", "rigid-zone"], default="model",
+                   help="joint model to diagnose against: the model's own, or the rigid zone identified first "
+                        "and then held (docs/joint-models.md)")
+    s.add_argument("--option", action="append", metavar="NAME=VALUE",
+                   help="a threshold of the diagnosis by name (repeatable; names and defaults in "
+                        "docs/diagnosis.md: max_refits, refit_top, cluster_chi2, loo_noise_level, ...)")
     s.set_defaults(func=_cmd_diagnose)
     s = _command(sub, "demo", help="run the main job on the bundled cube (walk-through on stdout)")
     s.set_defaults(func=_cmd_demo)

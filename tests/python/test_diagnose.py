@@ -209,3 +209,27 @@ def test_thresholds_are_options_of_the_core():
     assert none["gap_detected"]
     assert none["refits"] == [] and none["verdict"]["adopted"] == []
     assert none["verdict"]["status"] == "unidentified"
+
+
+def test_cli_diagnose_options_and_baseline(tmp_path):
+    """`flexjoint diagnose --option NAME=VALUE` reaches the core's options (an unknown name is a
+    named error, exit 2) and `--baseline rigid-zone` diagnoses against the identified zone."""
+    import subprocess
+    import sys
+
+    meas = fj.simulate(fj.example("cube"), "all", cases=10, seed=1)  # the CLI's "cube"
+    fj.write_csv(meas, str(tmp_path / "m.csv"))
+
+    def cli(*argv):
+        return subprocess.run([sys.executable, "-m", "flexjoint.cli", "diagnose", "cube", str(tmp_path / "m.csv"),
+                               "--draws", "200", "--no-loo", *argv], check=False, capture_output=True, text=True,
+                              timeout=600)
+
+    ok = cli("--option", "max_refits=2", "--baseline", "rigid-zone", "--out", str(tmp_path / "r.json"))
+    assert ok.returncode == 0, ok.stderr
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["baseline"]["joint_model"] == "rigid-zone" and "held fixed" in " ".join(rep["notes"])
+    bad = cli("--option", "gremlins=1")
+    assert bad.returncode == 2 and "unknown diagnosis option 'gremlins'" in bad.stderr and "Traceback" not in bad.stderr
+    bad = cli("--option", "max_refits")
+    assert bad.returncode == 2 and "NAME=NUMBER" in bad.stderr
