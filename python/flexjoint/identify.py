@@ -58,12 +58,12 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     per branch, the rigid-zone length (``<joint>.zone<branch>``, m) identified together by
     Gauss-Newton with analytic sensitivities, from the model's values. Returns names, values,
     std (None where Eq. 10 does not apply: a length at its bound), covariance, correlation,
-    chi2, dof, iterations, convergence, condition, notes, at_bound, and ``model``: the model
-    with the estimates written in."""
+    chi2, dof, iterations, convergence, condition, notes, at_bound, ``poorly_determined`` (names
+    in a direction whose std exceeds half the parameter scales, the plain estimate's criterion;
+    zone lengths scaled by themselves) and ``model``: the model with the estimates written in."""
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     r = _core.identify_zone(model, list(measurements.rows), V, max_iterations)
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
-    r.setdefault("poorly_determined", [])
     # Eq. 10's covariance from its std and correlation. Where Eq. 10 does not apply (a zone length
     # on its bound, listed in at_bound) std and the covariance row are NaN: not a number, never 0.
     sd = np.array([np.nan if s is None else s for s in r["std"]])

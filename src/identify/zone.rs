@@ -37,6 +37,11 @@ pub struct ZoneEstimate {
     pub converged: bool,
     pub condition: f64,
     pub notes: Vec<String>,
+    /// Indices (into `names`) of the parameters in a direction of the information matrix
+    /// whose std exceeds [`super::covariance::POORLY_DETERMINED`] of the parameter scales
+    /// (the plain estimate's criterion; zone lengths scaled by themselves, at least 1 % of
+    /// the member): their std is honest, and large.
+    pub poorly_determined: Vec<usize>,
     /// The model with k̂ and ℓ̂ written in.
     pub model: Model,
 }
@@ -252,7 +257,12 @@ pub fn identify_zone(
             break;
         }
     }
-    let (std, correlation, condition) = covariance(cur.J.as_ref().expect("requested"), &cur.scales, &layout, &z);
+    let Covariance {
+        std,
+        correlation,
+        condition,
+        poorly_determined,
+    } = covariance(cur.J.as_ref().expect("requested"), &cur.scales, &layout, &z)?;
     let at_bound: Vec<usize> = (0..z.len()).filter(|&q| z[q] <= 0.0 || z[q] >= hi[q]).collect();
     let mut std = std;
     for &q in &at_bound {
@@ -300,6 +310,18 @@ pub fn identify_zone(
     let mut values = k;
     values.extend(&z);
     let dof = readings.len().saturating_sub(values.len());
+    if !poorly_determined.is_empty() {
+        notes.push(format!(
+            "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of the \
+             parameter scales): more load cases at the joint's branch ends, or sensors",
+            poorly_determined
+                .iter()
+                .map(|&i| names[i].as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+            100.0 * super::covariance::POORLY_DETERMINED
+        ));
+    }
     Ok(ZoneEstimate {
         names,
         values,
@@ -311,23 +333,37 @@ pub fn identify_zone(
         converged,
         condition,
         notes,
+        poorly_determined,
         model: fitted,
     })
 }
 
 /// Eq. 10 for all parameters from the thin SVD of the whitened Jacobian scaled by its
-/// parameter scales: V_b = S W Σ⁻² Wᵀ S. Returns std, correlation, condition σ_max/σ_min.
+/// parameter scales: V_b = S W Σ⁻² Wᵀ S.
+struct Covariance {
+    std: Vec<Option<f64>>,
+    correlation: Mat<f64>,
+    /// σ_max / σ_min.
+    condition: f64,
+    /// Parameters with a component above 0.2 in a direction whose std 1/σ exceeds
+    /// [`super::covariance::POORLY_DETERMINED`] (in the scaled parameters), sorted.
+    poorly_determined: Vec<usize>,
+}
+
 fn covariance(
     J: &Mat<f64>,
     kscales: &[f64],
     layout: &[(usize, usize, u64, f64)],
     z: &[f64],
-) -> (Vec<Option<f64>>, Mat<f64>, f64) {
+) -> Result<Covariance, Error> {
     let mut scale = kscales.to_vec();
     scale.extend(layout.iter().zip(z).map(|(l, &zl)| zl.max(0.01 * l.3)));
     let p = scale.len();
     let Js = Mat::<f64>::from_fn(J.nrows(), p, |i, j| J[(i, j)] * scale[j]);
-    let svd = Js.thin_svd().expect("a finite Jacobian has an SVD");
+    let svd = Js.thin_svd().map_err(|_| crate::error::NumericalError::NoConvergence {
+        what: "the zone fit's Jacobian".into(),
+        operation: "the SVD",
+    })?;
     let (W, sig) = (svd.V(), svd.S().column_vector());
     let smax = (0..p).map(|i| sig[i]).fold(0.0, f64::max);
     let smin = (0..p).map(|i| sig[i]).fold(f64::INFINITY, f64::min);
@@ -343,5 +379,16 @@ fn covariance(
         .map(|a| Some(Vb[(a, a)].sqrt()).filter(|v| v.is_finite()))
         .collect();
     let corr = Mat::<f64>::from_fn(p, p, |a, b| Vb[(a, b)] / (Vb[(a, a)] * Vb[(b, b)]).sqrt());
-    (std, corr, smax / smin)
+    let mut poorly = std::collections::BTreeSet::new();
+    for i in 0..p {
+        if 1.0 / sig[i] > super::covariance::POORLY_DETERMINED {
+            poorly.extend((0..p).filter(|&a| W[(a, i)].abs() > 0.2));
+        }
+    }
+    Ok(Covariance {
+        std,
+        correlation: corr,
+        condition: smax / smin,
+        poorly_determined: poorly.into_iter().collect(),
+    })
 }

@@ -825,6 +825,8 @@ fn identify_zone<'py>(
         .map(|(n, _)| n.clone())
         .collect();
     d.set_item("at_bound", at_bound)?;
+    let poorly: Vec<String> = est.poorly_determined.iter().map(|&i| est.names[i].clone()).collect();
+    d.set_item("poorly_determined", poorly)?;
     let s = Structure::build(&est.model).map_err(to_py)?;
     d.set_item("model", PyModel { s: Arc::new(s) })?;
     Ok(d)

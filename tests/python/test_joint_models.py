@@ -126,3 +126,21 @@ def test_diagnosis_with_a_rigid_zone_baseline():
     assert plain["gap_detected"] and plain["verdict"]["effect"] == "joint_offset", plain["verdict"]
     with pytest.raises(fj.InputError, match="baseline"):
         fj.diagnose(cube, meas, draws=200, baseline="shell")
+
+
+def test_rigid_zone_fit_flags_poorly_determined_parameters():
+    """The zone fit flags parameters in a weak direction of its information matrix by the plain
+    estimate's criterion: flagged with three load cases away from the joint, none with twenty
+    at and away from it; the flagged ones have the largest relative std."""
+    def fit(layout, cases, sensors):
+        cube = fj.example("cube").with_load_layout(layout, cases=cases, seed=1)
+        meas = fj.simulate(fj.with_joint_model(cube, "rigid-zone", zone=[ZONE]), sensors, seed=1)
+        return fj.identify(fj.with_joint_model(cube, "rigid-zone"), meas)
+
+    poor = fit("away", 3, "joint")
+    assert poor["poorly_determined"]
+    assert any(n.startswith("poorly determined") for n in poor["notes"])
+    rel = {n: s / abs(v) for n, v, s in zip(poor["names"], poor["values"], poor["std"]) if ".zone" not in n}
+    flagged = [rel[n] for n in poor["poorly_determined"] if n in rel]
+    assert min(flagged) > max(v for n, v in rel.items() if n not in poor["poorly_determined"])
+    assert fit("both", 20, "away")["poorly_determined"] == []
