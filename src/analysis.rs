@@ -4,7 +4,7 @@
 #![allow(non_snake_case)]
 
 use crate::frame::Structure;
-use crate::linalg::SparseLlt;
+use crate::linalg::{FactorError, SparseLlt};
 use crate::Error;
 use faer::Mat;
 
@@ -26,7 +26,8 @@ pub struct Solution {
 }
 
 /// Factor K restricted to the free DOFs of `dofs` (global numbers, `index` maps global to
-/// local or None), reporting a mechanism by node and DOF.
+/// local or None), reporting a mechanism by node and DOF. Ordered and threaded as
+/// `s.solver` says, the node-graph orderings grouping the DOFs of each node.
 pub(crate) fn factor_restricted(
     s: &Structure,
     n: usize,
@@ -53,8 +54,24 @@ pub(crate) fn factor_restricted(
     for t in &mut local {
         t.2 *= scale[t.0] * scale[t.1];
     }
-    let llt = SparseLlt::factor(n, &local).map_err(|e| Error::from(s.mechanism(local_to_global[e.index])))?;
+    let groups = node_groups(s, local_to_global);
+    let llt = SparseLlt::factor_with(n, &local, &s.solver, Some(&groups)).map_err(|e| match e {
+        FactorError::NotPositiveDefinite(e) => Error::from(s.mechanism(local_to_global[e.index])),
+        FactorError::Solver(e) => Error::from(e),
+    })?;
     Ok(SparseLlt::with_scaling(llt, scale))
+}
+
+/// The node of each local unknown, numbered densely (a joint node's branches share it).
+fn node_groups(s: &Structure, local_to_global: &[usize]) -> Vec<usize> {
+    let mut ids = std::collections::HashMap::new();
+    local_to_global
+        .iter()
+        .map(|&g| {
+            let k = ids.len();
+            *ids.entry(s.labels[g].node).or_insert(k)
+        })
+        .collect()
 }
 
 /// Solve K(k_J) U = F for every load case on the full structure.

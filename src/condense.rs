@@ -3,12 +3,13 @@
 //!
 //! K_R = K_RR − K_RC K_CC⁻¹ K_CR,   F_R = F_R − K_RC K_CC⁻¹ F_C
 //!
-//! with one sparse factorization of K_CC and all retained columns solved at once. Any
+//! with one sparse factorization of K_CC (ordered and threaded as `Structure::solver` says,
+//! [`crate::solver`]) and all retained columns solved at once. Any
 //! joint parameter vector is then solved on the small system (K_R + K_J) U_R = F_R (Eq. 4).
 #![allow(non_snake_case)]
 
 use crate::frame::{FrameError, Structure};
-use crate::linalg::dense_llt_checked;
+use crate::linalg::{dense_llt_checked, FactorStats};
 use crate::Error;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
@@ -34,6 +35,8 @@ pub struct Condensed {
     /// K_CC⁻¹ K_CR (n_c x r) and K_CC⁻¹ F_C (n_c x n_cases) to recover U_C.
     pub recover_X: Mat<f64>,
     pub recover_Y: Mat<f64>,
+    /// How K_CC was factored (ordering, fill nnz(L), times); None when nothing was condensed.
+    pub factor: Option<FactorStats>,
 }
 
 /// Condense onto `extra` (global DOFs, e.g. the measured ones) plus every free joint
@@ -105,8 +108,10 @@ pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
             F_R[(a, c)] = s.F[(g, c)];
         }
     }
+    let mut factor = None;
     let (recover_X, recover_Y) = if nc_dof > 0 {
         let llt = crate::analysis::factor_restricted(s, nc_dof, &t, &c_index, &condensed)?;
+        factor = Some(llt.stats.clone());
         let mut rhs = Mat::<f64>::zeros(nc_dof, r + ncase);
         rhs.as_mut().submatrix_mut(0, 0, nc_dof, r).copy_from(K_CR.as_ref());
         for (ci, &g) in condensed.iter().enumerate() {
@@ -153,6 +158,7 @@ pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
         condensed,
         recover_X,
         recover_Y,
+        factor,
     })
 }
 

@@ -6,6 +6,7 @@ use crate::identify::IdentifyError;
 use crate::io::IoError;
 use crate::joint::JointError;
 use crate::simulate::SimulateError;
+use crate::solver::SolverError;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
@@ -23,6 +24,8 @@ pub enum Error {
     Simulate(#[from] SimulateError),
     #[error(transparent)]
     Numerical(#[from] NumericalError),
+    #[error(transparent)]
+    Solver(#[from] SolverError),
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
 }

@@ -15,6 +15,7 @@ pub mod io;
 pub mod joint;
 mod linalg;
 pub mod simulate;
+pub mod solver;
 pub mod stats;
 
 #[cfg(feature = "python")]
@@ -22,4 +23,4 @@ mod python;
 
 pub use error::{Error, NumericalError, Result};
 pub use frame::{Dof, DofLabel, Model, Structure};
-pub use linalg::{asymmetry, is_positive_definite};
+pub use linalg::{asymmetry, is_positive_definite, FactorStats};

@@ -1,17 +1,27 @@
-//! Thin wrappers over faer: the sparse Cholesky factorization every solve goes through,
-//! and the small dense helpers (factor-and-solve, never explicit inverses).
+//! Thin wrappers over faer: the sparse Cholesky factorization every solve goes through
+//! (ordering and threads from [`crate::solver`], exact zeros dropped, symbolic analyses reused
+//! for a repeated pattern), and the small dense helpers (factor-and-solve, never explicit
+//! inverses). Dense work stays sequential: the systems after condensation are small.
 #![allow(non_snake_case)]
 
+use crate::solver::{NodeGraph, Ordering, SolverError, SolverOptions};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering};
-use faer::sparse::{SparseColMat, Triplet};
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+};
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, MatRef, Par, Side};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
-/// Sequential throughout: the systems after condensation are small, and faer is built
-/// without rayon to keep the build lean (see docs/benchmarks.md).
-fn par_for(_n: usize) -> Par {
-    Par::Seq
+/// faer (built with rayon for the sparse factorization) defaults every dense operation to
+/// rayon's pool; the dense systems here are small, so they run sequentially as before: set
+/// once, on the first [`crate::Structure::build`] (and when the Python module loads).
+pub(crate) fn dense_sequential() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| faer::set_global_parallelism(Par::Seq));
 }
 
 /// Failure of a Cholesky factorization, with the index (in the caller's numbering)
@@ -21,34 +31,239 @@ pub(crate) struct NotPositiveDefinite {
     pub index: usize,
 }
 
-/// Sparse LL^T of a symmetric positive definite matrix (lower triangle used), AMD ordering.
+/// Why a sparse factorization failed: a pivot, or the solver settings (threads, METIS).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum FactorError {
+    NotPositiveDefinite(NotPositiveDefinite),
+    Solver(SolverError),
+}
+
+/// How one sparse factorization went: sizes, the fill and where the time went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FactorStats {
+    /// Unknowns of the factored matrix.
+    pub n: usize,
+    /// Stored entries of its lower triangle (after dropping exact zeros).
+    pub nnz_lower: usize,
+    /// Off-diagonal entries of the lower triangle that summed to exactly 0.0 and were dropped.
+    pub zeros_dropped: usize,
+    /// Entries of the Cholesky factor L (lower triangle with the diagonal).
+    pub nnz_l: usize,
+    /// The ordering used (`auto` resolved).
+    pub ordering: Ordering,
+    /// Threads of the numeric factorization (1: sequential).
+    pub threads: usize,
+    /// Whether the symbolic analysis came from the cache (same pattern and ordering).
+    pub symbolic_reused: bool,
+    /// Seconds in ordering + symbolic analysis (≈ 0 when reused) and in the numeric factorization.
+    pub analyse_seconds: f64,
+    pub numeric_seconds: f64,
+}
+
+/// Sparse LL^T of a symmetric positive definite matrix (lower triangle used), ordered as
+/// the [`SolverOptions`] say.
 pub(crate) struct SparseLlt {
-    symbolic: SymbolicCholesky<usize>,
+    symbolic: Arc<SymbolicCholesky<usize>>,
     values: Vec<f64>,
     n: usize,
     /// Symmetric scaling D: the factor is of D A D, so A⁻¹ b = D (DAD)⁻¹ D b.
     scale: Option<Vec<f64>>,
+    pub stats: FactorStats,
+}
+
+/// The lower triangle of an n x n matrix in CSC form from triplets: duplicates summed, rows
+/// sorted, and off-diagonal entries that sum to exactly 0.0 dropped (cancelling couplings of
+/// a regular frame are ~15 % of K_CC and only add fill). Returns the count dropped.
+fn lower_csc(n: usize, triplets: &[(usize, usize, f64)]) -> (SparseColMat<usize, f64>, usize) {
+    let mut count = vec![0usize; n + 1];
+    for &(r, c, _) in triplets {
+        if r >= c {
+            count[c + 1] += 1;
+        }
+    }
+    for j in 0..n {
+        count[j + 1] += count[j];
+    }
+    let mut next = count.clone();
+    let mut slot = vec![(0usize, 0.0f64); count[n]];
+    for &(r, c, v) in triplets {
+        if r >= c {
+            slot[next[c]] = (r, v);
+            next[c] += 1;
+        }
+    }
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0usize);
+    let mut row_idx = Vec::with_capacity(slot.len());
+    let mut values = Vec::with_capacity(slot.len());
+    let mut dropped = 0;
+    for j in 0..n {
+        let col = &mut slot[count[j]..count[j + 1]];
+        col.sort_unstable_by_key(|e| e.0);
+        let mut k = 0;
+        while k < col.len() {
+            let r = col[k].0;
+            let mut v = 0.0;
+            while k < col.len() && col[k].0 == r {
+                v += col[k].1;
+                k += 1;
+            }
+            if v != 0.0 || r == j {
+                row_idx.push(r);
+                values.push(v);
+            } else {
+                dropped += 1;
+            }
+        }
+        col_ptr.push(row_idx.len());
+    }
+    let sym = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+    (SparseColMat::new(sym, values), dropped)
+}
+
+/// A symbolic analysis kept for reuse: the pattern and ordering it was made for.
+struct CachedSymbolic {
+    ordering: Ordering,
+    groups: Vec<usize>,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    symbolic: Arc<SymbolicCholesky<usize>>,
+}
+
+/// The most recent symbolic analyses (most recent first). Repeated factorizations of one
+/// pattern with new values — a refit's model rebuilds, load changes, a solve followed by its
+/// sensitivities — then skip the ordering and the symbolic factorization. Bounded in count.
+static SYMBOLIC_CACHE: Mutex<Vec<Arc<CachedSymbolic>>> = Mutex::new(Vec::new());
+const SYMBOLIC_CACHE_LEN: usize = 4;
+
+fn cached_symbolic(
+    ordering: Ordering,
+    groups: &[usize],
+    col_ptr: &[usize],
+    row_idx: &[usize],
+) -> Option<Arc<SymbolicCholesky<usize>>> {
+    let mut cache = SYMBOLIC_CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    let pos = cache
+        .iter()
+        .position(|c| c.ordering == ordering && c.col_ptr == col_ptr && c.row_idx == row_idx && c.groups == groups)?;
+    let hit = cache.remove(pos);
+    let symbolic = hit.symbolic.clone();
+    cache.insert(0, hit);
+    Some(symbolic)
+}
+
+pub(crate) fn clear_symbolic_cache() {
+    SYMBOLIC_CACHE.lock().unwrap_or_else(|e| e.into_inner()).clear();
+}
+
+fn remember_symbolic(entry: CachedSymbolic) {
+    let mut cache = SYMBOLIC_CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    cache.insert(0, Arc::new(entry));
+    cache.truncate(SYMBOLIC_CACHE_LEN);
+}
+
+/// Entries of the factor L a symbolic analysis stands for (lower triangle with the diagonal).
+fn factor_nnz(symbolic: &SymbolicCholesky<usize>) -> usize {
+    match symbolic.raw() {
+        SymbolicCholeskyRaw::Simplicial(s) => s.len_val(),
+        SymbolicCholeskyRaw::Supernodal(s) => {
+            let (begin, end, rows) = (s.supernode_begin(), s.supernode_end(), s.col_ptr_for_row_idx());
+            (0..s.n_supernodes())
+                .map(|k| {
+                    let w = end[k] - begin[k];
+                    w * (w + 1) / 2 + w * (rows[k + 1] - rows[k])
+                })
+                .sum()
+        }
+    }
+}
+
+/// Ordering and symbolic analysis of the pattern of `A` (lower CSC).
+fn analyse(
+    A: &SparseColMat<usize, f64>,
+    ordering: Ordering,
+    groups: &[usize],
+) -> Result<SymbolicCholesky<usize>, SolverError> {
+    let n = A.nrows();
+    let (col_ptr, row_idx) = (A.symbolic().col_ptr(), A.symbolic().row_idx());
+    let order = match ordering {
+        Ordering::Amd | Ordering::Auto => None,
+        Ordering::NodeAmd | Ordering::Metis => {
+            let g = NodeGraph::new(n, col_ptr, row_idx, groups);
+            let vertex_order = if ordering == Ordering::Metis {
+                g.metis_order()?
+            } else {
+                g.amd_order()
+            };
+            Some(g.expand(&vertex_order))
+        }
+    };
+    let symbolic = match &order {
+        None => factorize_symbolic_cholesky(A.symbolic(), Side::Lower, SymmetricOrdering::Amd, Default::default()),
+        Some(fwd) => {
+            let mut inv = vec![0usize; n];
+            for (k, &i) in fwd.iter().enumerate() {
+                inv[i] = k;
+            }
+            let perm = PermRef::new_checked(fwd, &inv, n);
+            factorize_symbolic_cholesky(
+                A.symbolic(),
+                Side::Lower,
+                SymmetricOrdering::Custom(perm),
+                Default::default(),
+            )
+        }
+    };
+    Ok(symbolic.expect("symbolic analysis of a square matrix"))
 }
 
 impl SparseLlt {
-    /// Factor an n x n matrix given as triplets (duplicates summed; only `row >= col` kept).
-    pub fn factor(n: usize, triplets: &[(usize, usize, f64)]) -> Result<Self, NotPositiveDefinite> {
-        let lower: Vec<Triplet<usize, usize, f64>> = triplets
-            .iter()
-            .filter(|t| t.0 >= t.1)
-            .map(|&(r, c, v)| Triplet::new(r, c, v))
-            .collect();
-        let A = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &lower)
-            .expect("triplet indices are in range by construction");
-        Self::factor_csc(&A)
+    /// Factor an n x n matrix given as triplets (duplicates summed; only `row >= col` kept)
+    /// with the default [`SolverOptions`] and no node grouping.
+    #[cfg(test)]
+    pub fn factor(n: usize, triplets: &[(usize, usize, f64)]) -> Result<Self, FactorError> {
+        Self::factor_with(n, triplets, &SolverOptions::default(), None)
     }
 
-    pub fn factor_csc(A: &SparseColMat<usize, f64>) -> Result<Self, NotPositiveDefinite> {
-        let n = A.nrows();
-        let symbolic =
-            factorize_symbolic_cholesky(A.symbolic(), Side::Lower, SymmetricOrdering::Amd, Default::default())
-                .expect("symbolic analysis of a square matrix");
-        let par = par_for(n);
+    /// Factor an n x n matrix given as triplets (duplicates summed, exact zeros dropped, only
+    /// `row >= col` kept). `groups[i]` is the node of unknown i for the node-graph orderings
+    /// (None: every unknown its own node).
+    pub fn factor_with(
+        n: usize,
+        triplets: &[(usize, usize, f64)],
+        opts: &SolverOptions,
+        groups: Option<&[usize]>,
+    ) -> Result<Self, FactorError> {
+        let (A, zeros_dropped) = lower_csc(n, triplets);
+        let ordering = opts.ordering.resolve(n);
+        let own: Vec<usize>;
+        let groups = match (ordering, groups) {
+            (Ordering::Amd, _) => &[][..],
+            (_, Some(g)) => g,
+            (_, None) => {
+                own = (0..n).collect();
+                &own
+            }
+        };
+        let par = opts.factor_par(n).map_err(FactorError::Solver)?;
+        let t0 = Instant::now();
+        let (col_ptr, row_idx) = (A.symbolic().col_ptr(), A.symbolic().row_idx());
+        let (symbolic, symbolic_reused) = match cached_symbolic(ordering, groups, col_ptr, row_idx) {
+            Some(s) => (s, true),
+            None => {
+                let s = Arc::new(analyse(&A, ordering, groups).map_err(FactorError::Solver)?);
+                remember_symbolic(CachedSymbolic {
+                    ordering,
+                    groups: groups.to_vec(),
+                    col_ptr: col_ptr.to_vec(),
+                    row_idx: row_idx.to_vec(),
+                    symbolic: s.clone(),
+                });
+                (s, false)
+            }
+        };
+        let analyse_seconds = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
         let mut values = vec![0.0; symbolic.len_val()];
         let mut mem = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
         let res = symbolic.factorize_numeric_llt(
@@ -60,24 +275,41 @@ impl SparseLlt {
             MemStack::new(&mut mem),
             Default::default(),
         );
+        let numeric_seconds = t1.elapsed().as_secs_f64();
         match res {
-            Ok(_) => Ok(SparseLlt {
-                symbolic,
-                values,
-                n,
-                scale: None,
-            }),
+            Ok(_) => {
+                let stats = FactorStats {
+                    n,
+                    nnz_lower: A.compute_nnz(),
+                    zeros_dropped,
+                    nnz_l: factor_nnz(&symbolic),
+                    ordering,
+                    threads: par.degree(),
+                    symbolic_reused,
+                    analyse_seconds,
+                    numeric_seconds,
+                };
+                Ok(SparseLlt {
+                    symbolic,
+                    values,
+                    n,
+                    scale: None,
+                    stats,
+                })
+            }
             Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
                 // faer 0.24 reports the simplicial failure 1-based (k + 1), the supernodal one 0-based.
                 let index = match symbolic.raw() {
-                    faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Simplicial(_) => index - 1,
-                    faer::sparse::linalg::cholesky::SymbolicCholeskyRaw::Supernodal(_) => index,
+                    SymbolicCholeskyRaw::Simplicial(_) => index - 1,
+                    SymbolicCholeskyRaw::Supernodal(_) => index,
                 };
                 let original = match symbolic.perm() {
                     Some(p) => p.arrays().0[index],
                     None => index,
                 };
-                Err(NotPositiveDefinite { index: original })
+                Err(FactorError::NotPositiveDefinite(NotPositiveDefinite {
+                    index: original,
+                }))
             }
         }
     }
@@ -107,8 +339,10 @@ impl SparseLlt {
         }
     }
 
+    /// Triangular solves: sequential (with rayon they measured slower, docs/benchmarks.md).
     fn solve_unscaled(&self, rhs: MatMut<'_, f64>) {
-        let par = par_for(self.n);
+        debug_assert_eq!(rhs.nrows(), self.n);
+        let par = Par::Seq;
         let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par));
         LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
     }
@@ -175,10 +409,16 @@ mod tests {
         let A = Mat::<f64>::from_fn(4, 4, |i, j| if i == j { d[i] } else { 0.0 });
         assert_eq!(dense_llt(A.as_ref()).unwrap_err().index, 2);
         let t: Vec<(usize, usize, f64)> = (0..4).map(|i| (i, i, d[i])).collect();
-        assert_eq!(SparseLlt::factor(4, &t).err().unwrap().index, 2);
+        assert_eq!(
+            SparseLlt::factor(4, &t).err().unwrap(),
+            FactorError::NotPositiveDefinite(NotPositiveDefinite { index: 2 })
+        );
         // the last row failing must not run off the end
         let t: Vec<(usize, usize, f64)> = (0..4).map(|i| (i, i, if i == 3 { -1.0 } else { 1.0 })).collect();
-        assert_eq!(SparseLlt::factor(4, &t).err().unwrap().index, 3);
+        assert_eq!(
+            SparseLlt::factor(4, &t).err().unwrap(),
+            FactorError::NotPositiveDefinite(NotPositiveDefinite { index: 3 })
+        );
         let near = Mat::<f64>::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 1.0 - 1e-15 });
         assert!(dense_llt_checked(near.as_ref()).is_err());
     }

@@ -20,13 +20,16 @@ from .errors import (
     MechanismError,
     ModelError,
     NumericalError,
+    SolverError,
 )
 from .frame import EXAMPLES, example, info, load
 from .identify import deterministic, identify, identify_zone, result_json
 from .simulate import Measurements, read_csv, simulate, write_csv
+from .solver import ORDERINGS, with_solver
 
 __all__ = [
     "EXAMPLES",
+    "ORDERINGS",
     "Condensed",
     "FileError",
     "FileFormatError",
@@ -40,6 +43,7 @@ __all__ = [
     "Model",
     "ModelError",
     "NumericalError",
+    "SolverError",
     "__version__",
     "condense",
     "deterministic",
@@ -57,5 +61,6 @@ __all__ = [
     "simulate",
     "solve",
     "with_joint_model",
+    "with_solver",
     "write_csv",
 ]

@@ -66,3 +66,14 @@ class NumericalError(FlexjointError, ArithmeticError):
 
 
 __all__ += ["NumericalError"]
+
+
+class SolverError(InputError):
+    """Bad sparse-solver settings: an unknown ``ordering`` name (the attribute names it) or a
+    thread count that is not a positive integer (the ``threads`` argument or
+    ``FLEXJOINT_THREADS``)."""
+
+    ordering: str | None = None
+
+
+__all__ += ["SolverError"]

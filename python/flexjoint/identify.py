@@ -11,13 +11,14 @@ import numpy as np
 from . import _core
 from ._core import Model
 from .simulate import Measurements
+from .solver import with_solver
 
 __all__ = ["deterministic", "has_zone", "identify", "identify_zone", "result_json"]
 
 
 def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str = "combined",
              fixed_point_steps: int = 3, max_iterations: int = 100, step_tol: float = 1e-9,
-             damped: bool = True) -> dict:
+             damped: bool = True, ordering: str | None = None, threads: int | None = None) -> dict:
     """Estimate the joint parameters from ``measurements``.
 
     ``initial`` is one array per joint (the model's nominal parameters when omitted);
@@ -30,7 +31,11 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
 
     A model whose joints carry a rigid ``zone`` (the rigid-zone joint model) is identified by
     :func:`identify_zone` (springs and zone lengths together; ``initial`` and ``schedule`` do not
-    apply: it starts from the model's own values)."""
+    apply: it starts from the model's own values).
+
+    ``ordering`` and ``threads``: the sparse factorization of the condensation
+    (:mod:`flexjoint.solver`)."""
+    model = with_solver(model, ordering, threads)
     if has_zone(model):
         return identify_zone(model, measurements, max_iterations=max_iterations)
     init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
@@ -64,10 +69,13 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     return r
 
 
-def deterministic(model: Model, measurements: Measurements, *, initial=None, max_iterations: int = 100) -> dict:
+def deterministic(model: Model, measurements: Measurements, *, initial=None, max_iterations: int = 100,
+                  ordering: str | None = None, threads: int | None = None) -> dict:
     """The deterministic approach (section VI-A): as many readings as parameters, chosen as the
     most independent sensitivity rows at ``initial`` (QR with column pivoting), solved as a
-    square system. Returns values, the indices of the readings used, iterations, convergence."""
+    square system. Returns values, the indices of the readings used, iterations, convergence.
+    ``ordering``, ``threads``: as in :func:`identify`."""
+    model = with_solver(model, ordering, threads)
     init = None if initial is None else [np.ascontiguousarray(k, dtype=float) for k in initial]
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     return _core.deterministic(model, list(measurements.rows), V, init, max_iterations)

@@ -39,7 +39,8 @@ class Measurements:
 
 def simulate(model: Model, sensors="joint", *, parameters=None, noise: float = 0.05, absolute=None,
              floor=None, weight_relative: float = 0.05, seed: int = 0, bias: float = 1.0,
-             reference: bool = True, cases: int | None = None, averaging=None) -> Measurements:
+             reference: bool = True, cases: int | None = None, averaging=None, ordering: str | None = None,
+             threads: int | None = None) -> Measurements:
     """Exact responses at ``sensors`` (a set name or ``(node, branch, dof)`` labels) with seeded
     Gaussian noise, the paper's section V / VI-A model: sigma = ``noise`` x |value| ("5% of the
     respective translations or rotations"), or ``absolute`` for every reading.
@@ -52,7 +53,11 @@ def simulate(model: Model, sensors="joint", *, parameters=None, noise: float = 0
     scheme (V_m non-diagonal). ``averaging=(points, spacing)``: each branch-end rotation is read
     as the mean of ``points`` stations ``spacing`` m apart along the branch member, starting at
     the branch end (section V's third error source; its noise is 1/sqrt(points) of one
-    station's)."""
+    station's). ``ordering``, ``threads``: the sparse factorization of the solve
+    (:mod:`flexjoint.solver`)."""
+    from .solver import with_solver
+
+    model = with_solver(model, ordering, threads)
     if isinstance(sensors, str):
         sensors = model.sensor_set(sensors)
     if floor is not None and not isinstance(floor, (tuple, list)):

@@ -79,6 +79,9 @@ pub struct Structure {
     /// Global load vectors, one column per load case (n_dofs x n_cases).
     pub F: Mat<f64>,
     pub case_names: Vec<String>,
+    /// How every sparse factorization of this structure is ordered and threaded
+    /// (default: `auto`, threads from `FLEXJOINT_THREADS`); see [`crate::solver`].
+    pub solver: crate::solver::SolverOptions,
     label_index: HashMap<DofLabel, usize>,
 }
 
@@ -278,6 +281,7 @@ impl Structure {
     /// Validate and number a model. Every id, property, geometry and joint is checked;
     /// the first problem found is returned as a named error.
     pub fn build(model: &Model) -> Result<Structure, Error> {
+        crate::linalg::dense_sequential();
         if model.format != super::model::MODEL_FORMAT {
             return Err(FrameError::Format {
                 found: model.format.clone(),
@@ -650,6 +654,7 @@ impl Structure {
             joints,
             F: Mat::zeros(n_dofs, 0),
             case_names: vec![],
+            solver: crate::solver::SolverOptions::default(),
             label_index,
         };
         // Supports: at a joint node a rotation support acts on every branch.

@@ -7,6 +7,7 @@ use crate::identify::IdentifyError;
 use crate::io::IoError;
 use crate::joint::JointError;
 use crate::simulate::SimulateError;
+use crate::solver::SolverError;
 use crate::{Error, NumericalError};
 use pyo3::prelude::*;
 
@@ -119,6 +120,15 @@ pub fn to_py(e: Error) -> PyErr {
                 NumericalError::Overflow { .. } | NumericalError::NoConvergence { .. } => {
                     raise("NumericalError", msg, &[])
                 }
+            },
+            Error::Solver(e) => match e {
+                SolverError::UnknownOrdering { name } => raise(
+                    "SolverError",
+                    msg,
+                    &[("ordering", obj(&|py| Ok(name.into_pyobject(py)?.into_any().unbind())))],
+                ),
+                SolverError::BadThreads { .. } | SolverError::BadThreadsEnv { .. } => raise("SolverError", msg, &[]),
+                SolverError::Metis { .. } => raise("NumericalError", msg, &[]),
             },
             Error::InvalidArgument(_) => raise("InputError", msg, &[]),
         }

@@ -203,6 +203,12 @@ fn params_or_nominal(s: &Structure, parameters: Option<Vec<PyReadonlyArray1<'_, 
     }
 }
 
+/// Build a structure with the GIL released (a 1e5-DOF lattice takes a fraction of a second).
+fn build_detached(py: Python<'_>, m: crate::Model) -> PyResult<PyModel> {
+    let s = py.detach(move || Structure::build(&m)).map_err(to_py)?;
+    Ok(PyModel { s: Arc::new(s) })
+}
+
 impl PyModel {
     fn params_in(&self, parameters: Option<Vec<PyReadonlyArray1<'_, f64>>>) -> PyResult<Vec<Vec<f64>>> {
         params_or_nominal(&self.s, parameters)
@@ -214,20 +220,16 @@ impl PyModel {
     /// Parse a model from JSON text (format flexjoint.model/1).
     #[staticmethod]
     #[pyo3(signature = (text, source = "<string>"))]
-    fn from_json(text: &str, source: &str) -> PyResult<Self> {
+    fn from_json(py: Python<'_>, text: &str, source: &str) -> PyResult<Self> {
         let m = io::model_from_json(text, source).map_err(to_py)?;
-        Ok(PyModel {
-            s: Arc::new(Structure::build(&m).map_err(to_py)?),
-        })
+        build_detached(py, m)
     }
 
     /// Read a model file (never modified).
     #[staticmethod]
-    fn load(path: &str) -> PyResult<Self> {
-        let m = io::read_model(path).map_err(to_py)?;
-        Ok(PyModel {
-            s: Arc::new(Structure::build(&m).map_err(to_py)?),
-        })
+    fn load(py: Python<'_>, path: &str) -> PyResult<Self> {
+        let m = py.detach(|| io::read_model(path)).map_err(to_py)?;
+        build_detached(py, m)
     }
 
     /// A bundled example by name ("cube", "car").
@@ -251,8 +253,10 @@ impl PyModel {
     /// The same model with `cases` seeded load cases in one of the layouts of section VI
     /// (`at_joint`, `away`, `both`; `simulate::joint_load_cases`) replacing its own.
     #[pyo3(signature = (layout, cases = None, joint = None, force = 100.0, moment = 10.0, seed = None))]
+    #[allow(clippy::too_many_arguments)]
     fn with_load_layout(
         &self,
+        py: Python<'_>,
         layout: &str,
         cases: Option<&Bound<'_, PyAny>>,
         joint: Option<String>,
@@ -278,8 +282,10 @@ impl PyModel {
         };
         let mut m = self.s.model.clone();
         m.load_cases = joint_load_cases(&m, &joint, layout, n, force, moment, seed).map_err(|e| to_py(e.into()))?;
+        let solver = self.s.solver;
+        let s = py.detach(move || Structure::build(&m)).map_err(to_py)?;
         Ok(PyModel {
-            s: Arc::new(Structure::build(&m).map_err(to_py)?),
+            s: Arc::new(s.with_solver(solver)),
         })
     }
 
@@ -465,6 +471,34 @@ impl PyModel {
         Ok(mat_out(py, &flex))
     }
 
+    /// The same model with other sparse-solver settings (`crate::solver`): `ordering` one of
+    /// auto, metis, amd, node-amd; `threads` of the numeric factorization. None keeps the
+    /// current setting. Every later factorization of the returned model uses them.
+    #[pyo3(signature = (ordering = None, threads = None))]
+    fn with_solver(&self, ordering: Option<&str>, threads: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let threads = match threads {
+            Some(t) if !t.is_none() => Some(usize_in(t, "threads")?),
+            _ => self.s.solver.threads,
+        };
+        let ordering = ordering.unwrap_or(self.s.solver.ordering.name());
+        let opts = crate::solver::SolverOptions {
+            parallel_above: self.s.solver.parallel_above,
+            ..crate::solver::SolverOptions::new(ordering, threads).map_err(|e| to_py(e.into()))?
+        };
+        if opts == self.s.solver {
+            return Ok(PyModel { s: self.s.clone() });
+        }
+        Ok(PyModel {
+            s: Arc::new((*self.s).clone().with_solver(opts)),
+        })
+    }
+
+    /// The sparse-solver settings: (ordering name, threads or None).
+    #[getter]
+    fn solver(&self) -> (String, Option<usize>) {
+        (self.s.solver.ordering.name().to_string(), self.s.solver.threads)
+    }
+
     fn __repr__(&self) -> String {
         let i = self.s.info();
         format!(
@@ -517,6 +551,24 @@ impl PyCondensed {
         mat_out(py, &self.c.F_R)
     }
 
+    /// How K_CC was factored: a dict (n, nnz_lower, zeros_dropped, nnz_l, ordering, threads,
+    /// symbolic_reused, analyse_seconds, numeric_seconds), or None when nothing was condensed.
+    #[getter]
+    fn factor<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(f) = &self.c.factor else { return Ok(None) };
+        let d = PyDict::new(py);
+        d.set_item("n", f.n)?;
+        d.set_item("nnz_lower", f.nnz_lower)?;
+        d.set_item("zeros_dropped", f.zeros_dropped)?;
+        d.set_item("nnz_l", f.nnz_l)?;
+        d.set_item("ordering", f.ordering.name())?;
+        d.set_item("threads", f.threads)?;
+        d.set_item("symbolic_reused", f.symbolic_reused)?;
+        d.set_item("analyse_seconds", f.analyse_seconds)?;
+        d.set_item("numeric_seconds", f.numeric_seconds)?;
+        Ok(Some(d))
+    }
+
     /// U_R (r x n_cases) for the given joint parameters (nominal when None).
     #[pyo3(signature = (parameters = None))]
     fn solve<'py>(
@@ -525,7 +577,8 @@ impl PyCondensed {
         parameters: Option<Vec<PyReadonlyArray1<'py, f64>>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let params = params_or_nominal(&self.s, parameters)?;
-        let u = self.c.solve(&self.s, &params).map_err(to_py)?;
+        let (s, c) = (self.s.clone(), self.c.clone());
+        let u = py.detach(move || c.solve(&s, &params)).map_err(to_py)?;
         Ok(mat_out(py, &u))
     }
 
@@ -540,7 +593,9 @@ impl PyCondensed {
                 self.c.n_retained()
             )));
         }
-        Ok(mat_out(py, &self.c.expand(&self.s, &u)))
+        let (s, c) = (self.s.clone(), self.c.clone());
+        let full = py.detach(move || c.expand(&s, &u));
+        Ok(mat_out(py, &full))
     }
 }
 
@@ -759,8 +814,7 @@ fn identify_zone<'py>(
         .map(|(n, _)| n.clone())
         .collect();
     d.set_item("at_bound", at_bound)?;
-    let s = Structure::build(&est.model).map_err(to_py)?;
-    d.set_item("model", PyModel { s: Arc::new(s) })?;
+    d.set_item("model", build_detached(py, est.model)?)?;
     Ok(d)
 }
 
@@ -922,7 +976,9 @@ fn mdse<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let a = mat_in(&K_complex, "K_complex")?;
     let b = mat_in(&K_simple, "K_simple")?;
-    let m = crate::compare::mdse(a.as_ref(), b.as_ref()).map_err(to_py)?;
+    let m = py
+        .detach(move || crate::compare::mdse(a.as_ref(), b.as_ref()))
+        .map_err(to_py)?;
     mdse_out(py, m)
 }
 
@@ -936,7 +992,10 @@ fn mdse_flexibility<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let a = mat_in(&C_complex, "C_complex")?;
     let b = mat_in(&C_simple, "C_simple")?;
-    mdse_out(py, crate::compare::mdse_flexibility(&a, &b).map_err(to_py)?)
+    let m = py
+        .detach(move || crate::compare::mdse_flexibility(&a, &b))
+        .map_err(to_py)?;
+    mdse_out(py, m)
 }
 
 fn mdse_out(py: Python<'_>, m: crate::compare::Mdse) -> PyResult<Bound<'_, PyDict>> {
@@ -1001,6 +1060,7 @@ fn chi2_log_sf(x: f64, k: Bound<'_, PyAny>) -> PyResult<f64> {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    crate::linalg::dense_sequential();
     m.add_class::<PyModel>()?;
     m.add_class::<PyCondensed>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
