@@ -422,4 +422,45 @@ mod tests {
         let near = Mat::<f64>::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 1.0 - 1e-15 });
         assert!(dense_llt_checked(near.as_ref()).is_err());
     }
+
+    #[test]
+    fn node_graph_orderings_are_node_contiguous_permutations_of_the_dofs() {
+        let s = crate::Structure::build(&crate::examples::lattice::lattice(5, 4, 4, 2)).unwrap();
+        let n = s.n_free();
+        let t: Vec<_> = s
+            .structure_triplets()
+            .into_iter()
+            .filter_map(|(i, j, v)| Some((s.free_index[i]?, s.free_index[j]?, v)))
+            .collect();
+        let mut ids = std::collections::HashMap::new();
+        let groups: Vec<usize> = s
+            .free
+            .iter()
+            .map(|&g| {
+                let k = ids.len();
+                *ids.entry(s.labels[g].node).or_insert(k)
+            })
+            .collect();
+        for o in [Ordering::NodeAmd, Ordering::Metis] {
+            let opts = SolverOptions {
+                ordering: o,
+                ..Default::default()
+            };
+            let llt = SparseLlt::factor_with(n, &t, &opts, Some(&groups)).unwrap();
+            let (fwd, inv) = llt.symbolic.perm().expect("a custom order").arrays();
+            assert!(crate::solver::is_permutation(fwd, n), "{o}");
+            assert!((0..n).all(|i| fwd[inv[i]] == i), "{o}");
+            // each node's DOFs are eliminated one after another
+            let mut seen = vec![false; ids.len()];
+            let mut prev = usize::MAX;
+            for &i in fwd {
+                if groups[i] != prev {
+                    assert!(!seen[groups[i]], "{o}: node split");
+                    seen[groups[i]] = true;
+                    prev = groups[i];
+                }
+            }
+            assert_eq!(llt.stats.ordering, o);
+        }
+    }
 }

@@ -18,7 +18,7 @@ use std::str::FromStr;
 
 /// Sizes (unknowns of the factored matrix) from which `auto` orders with METIS rather than
 /// AMD on the node graph (docs/benchmarks.md, "Ordering").
-pub const METIS_ABOVE: usize = 20_000;
+pub const METIS_ABOVE: usize = 15_000;
 
 /// Default size (unknowns) from which the numeric factorization runs on threads
 /// (docs/benchmarks.md, "Threads"); below it threads measured slower or no faster.

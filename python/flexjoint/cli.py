@@ -18,6 +18,19 @@ from .simulate import read_csv, sidecar_path, write_csv
 from .simulate import simulate as _simulate
 
 
+def _model(args):
+    """The command's model with its --ordering / --threads solver settings (validated in the core)."""
+    from .solver import with_solver
+
+    return with_solver(frame.load(args.model), getattr(args, "ordering", None), getattr(args, "threads", None))
+
+
+def _solver_args(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--ordering", help="sparse ordering: auto, metis, amd, node-amd (default auto; docs/benchmarks.md)")
+    s.add_argument("--threads", type=int, help="threads of the numeric factorization (default FLEXJOINT_THREADS, "
+                   "else every core; used from 3e4 unknowns)")
+
+
 def _cmd_info(args) -> int:
     model = frame.load(args.model)
     info = frame.info(model)
@@ -39,7 +52,7 @@ def _cmd_info(args) -> int:
 
 
 def _cmd_solve(args) -> int:
-    model = frame.load(args.model)
+    model = _model(args)
     text = analysis.responses_csv(model, sensors=args.sensors)
     if args.out:
         atomic_write(args.out, text)
@@ -128,7 +141,7 @@ def _average_arg(text: str):
 
 
 def _cmd_simulate(args) -> int:
-    model = frame.load(args.model)
+    model = _model(args)
     meas = _simulate(model, _sensors(model, args.sensors), noise=args.noise, seed=args.seed, bias=args.bias,
                      reference=not args.no_reference, cases=args.cases, floor=args.floor,
                      averaging=args.average)
@@ -157,7 +170,7 @@ def _cmd_identify(args) -> int:
 
     from .compare import with_joint_model
 
-    model = frame.load(args.model)
+    model = _model(args)
     info = frame.info(model)
     if args.joint_model == "rigid-zone":
         model = with_joint_model(model, "rigid-zone")
@@ -232,7 +245,7 @@ def _cmd_diagnose(args) -> int:
 
     from .diagnose import diagnose, report_html
 
-    model = frame.load(args.model)
+    model = _model(args)
     meas = _load_measurements(args)
     rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo)
     adapted = rep["adapted_model"]
@@ -382,6 +395,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
     s.add_argument("--out", help="CSV file to write (stdout when omitted)")
     s.add_argument("--sensors", help="sensor-set name (every DOF when omitted)")
+    _solver_args(s)
     s.set_defaults(func=_cmd_solve)
     s = _command(sub, "export", help="write a bundled example as a model file")
     s.add_argument("name", choices=frame.EXAMPLES)
@@ -405,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--cases", type=int, help="use the first N load cases")
     s.add_argument("--no-reference", action="store_true", help="measure every rotation absolutely")
     s.add_argument("--out", required=True)
+    _solver_args(s)
     s.set_defaults(func=_cmd_simulate)
     s = _command(sub, "identify", help="identify joint parameters from measurements (section IV)")
     s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
@@ -415,6 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--initial", type=float, default=1.0, help="start at nominal x FACTOR")
     s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")
     s.add_argument("--out", required=True)
+    _solver_args(s)
     s.set_defaults(func=_cmd_identify)
     s = _command(sub, "compare", help="compare two identified joint models by the MDSE load (section VII)")
     s.add_argument("model", help="model file (JSON) or bundled example: cube, car")
@@ -435,6 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--draws", type=int, default=2000, help="Monte Carlo draws for the calibration")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--no-loo", action="store_true", help="skip leave-one-load-case-out prediction")
+    _solver_args(s)
     s.set_defaults(func=_cmd_diagnose)
     s = _command(sub, "demo", help="run the main job on the bundled cube")
     s.set_defaults(func=_cmd_demo)
