@@ -31,8 +31,7 @@ def load(path: str):
     import scipy.io
     import scipy.sparse as sp
 
-    low = sp.csc_matrix(scipy.io.mmread(path))  # symmetric .mtx: mmread returns the full matrix
-    return sp.csc_matrix(low)
+    return sp.csc_matrix(scipy.io.mmread(path))  # a symmetric .mtx: mmread returns the full matrix
 
 
 def worker(path: str, threads: int) -> list[dict]:
@@ -103,7 +102,9 @@ def main() -> None:
             continue
         fj = os.path.join(a.dir, f"flexjoint_{n}.json")
         if os.path.exists(fj):
-            for r in json.load(open(fj)):
+            with open(fj) as f:
+                fj_rows = json.load(f)
+            for r in fj_rows:
                 rows.append({"n": n, "solver": f"flexjoint {r['ordering']}"
                              + (f"={r['resolved']}" if r["ordering"] == "auto" else ""),
                              "threads": r["threads"], "factor_s": r["analyse_s"] + r["numeric_s"],
@@ -114,12 +115,14 @@ def main() -> None:
                                  capture_output=True, text=True, check=True)
             rows.extend(json.loads(res.stdout.strip().splitlines()[-1]))
     print(f"{'n':>7} {'solver':<24} {'thr':>3} {'nnz(L)':>11} {'analyse':>8} {'numeric':>8} {'factor':>8}")
+    def sec(r, k):
+        return f"{r[k]:7.3f}s" if k in r else "       -"
+
     for r in rows:
-        def s(k):
-            return f"{r[k]:7.3f}s" if k in r else "       -"
-        print(f"{r['n']:>7} {r['solver']:<24} {r['threads']:>3} {r['nnz_l']:>11} {s('analyse_s')} "
-              f"{s('numeric_s')} {s('factor_s')}")
-    json.dump(rows, open(os.path.join(a.dir, "alternatives.json"), "w"), indent=1)
+        print(f"{r['n']:>7} {r['solver']:<24} {r['threads']:>3} {r['nnz_l']:>11} {sec(r, 'analyse_s')} "
+              f"{sec(r, 'numeric_s')} {sec(r, 'factor_s')}")
+    with open(os.path.join(a.dir, "alternatives.json"), "w") as f:
+        json.dump(rows, f, indent=1)
     best = {}
     for r in rows:
         if not r["solver"].startswith("flexjoint"):

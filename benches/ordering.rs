@@ -1,6 +1,6 @@
 //! One-shot comparison of the sparse orderings and threads on the condensation of the car and
-//! of lattice frames onto their joints (issue 12): per size and ordering, nnz(L), the ordering
-//! + symbolic time, the numeric factorization on 1 and 2 threads, and condense end to end; then
+//! of lattice frames onto their joints (issue 12): per size and ordering, nnz(L), the time of
+//! ordering and symbolic analysis, the numeric factorization on 1 and 2 threads, and condense end to end; then
 //! the symbolic reuse (a second condensation of the same pattern). Figures in
 //! docs/benchmarks.md ("Ordering and threads").
 //!
