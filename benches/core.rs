@@ -28,7 +28,27 @@ fn bench_car(c: &mut Criterion) {
             condense(&s, &retained_away(&s)).unwrap()
         })
     });
+    // A refit or a load change rebuilds the structure and condenses the same pattern again:
+    // the symbolic analysis is reused, unless the cache is cleared (the cold case).
+    c.bench_function("car/rebuild+condense, symbolic reused", |b| {
+        b.iter(|| condense(&Structure::build(black_box(&m)).unwrap(), &ret).unwrap())
+    });
+    c.bench_function("car/rebuild+condense, cold symbolic", |b| {
+        b.iter(|| {
+            flexjoint::solver::clear_symbolic_cache();
+            condense(&Structure::build(black_box(&m)).unwrap(), &ret).unwrap()
+        })
+    });
     let p = s.nominal_parameters();
+    c.bench_function("car/full solve, symbolic reused (20 cases)", |b| {
+        b.iter(|| analysis::solve(black_box(&s), &p).unwrap())
+    });
+    c.bench_function("car/full solve, cold symbolic (20 cases)", |b| {
+        b.iter(|| {
+            flexjoint::solver::clear_symbolic_cache();
+            analysis::solve(black_box(&s), &p).unwrap()
+        })
+    });
     c.bench_function("car/full solve (20 cases)", |b| {
         b.iter(|| analysis::solve(black_box(&s), &p).unwrap())
     });
