@@ -43,10 +43,14 @@ pub enum SolverError {
 /// The fill-reducing ordering of a sparse factorization (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Ordering {
+    /// `node-amd` below [`METIS_ABOVE`] unknowns, `metis` from there on.
     #[default]
     Auto,
+    /// METIS nested dissection of the node graph.
     Metis,
+    /// faer's AMD on the DOF graph (the ordering before issue 12).
     Amd,
+    /// faer's AMD on the node graph.
     NodeAmd,
 }
 
