@@ -37,15 +37,18 @@ from .errors import (
     MechanismError,
     ModelError,
     NumericalError,
+    SolverError,
 )
 from .frame import EXAMPLES, example, info, load
 from .identify import deterministic, identify, identify_zone, result_json
 from .simulate import Measurements, read_csv, simulate, write_csv
+from .solver import ORDERINGS, with_solver
 
 __all__ = [
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",
     "EXAMPLES",
+    "ORDERINGS",
     "Condensed",
     "FileError",
     "FileFormatError",
@@ -59,6 +62,7 @@ __all__ = [
     "Model",
     "ModelError",
     "NumericalError",
+    "SolverError",
     "__version__",
     "assembly_level",
     "condense",
@@ -78,5 +82,6 @@ __all__ = [
     "simulate",
     "solve",
     "with_joint_model",
+    "with_solver",
     "write_csv",
 ]

@@ -39,6 +39,19 @@ def _emit(text: str, out: str | None) -> None:
         sys.stdout.flush()
 
 
+def _model(args):
+    """The command's model with its --ordering / --threads solver settings (validated in the core)."""
+    from .solver import with_solver
+
+    return with_solver(frame.load(args.model), getattr(args, "ordering", None), getattr(args, "threads", None))
+
+
+def _solver_args(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--ordering", help="sparse ordering: auto, metis, amd, node-amd (default auto; docs/benchmarks.md)")
+    s.add_argument("--threads", type=int, help="threads of the numeric factorization (default FLEXJOINT_THREADS, "
+                   "else every core; used from 3e4 unknowns)")
+
+
 def _cmd_info(args) -> int:
     model = frame.load(args.model)
     info = frame.info(model)
@@ -56,7 +69,7 @@ def _cmd_info(args) -> int:
 
 
 def _cmd_solve(args) -> int:
-    model = frame.load(args.model)
+    model = _model(args)
     sensors = None if args.sensors is None else _sensors(model, args.sensors)
     _emit(analysis.responses_csv(model, sensors=sensors), args.out)
     return 0
@@ -153,7 +166,7 @@ def _average_arg(text: str):
 
 
 def _cmd_simulate(args) -> int:
-    model = frame.load(args.model)
+    model = _model(args)
     meas = _simulate(model, _sensors(model, args.sensors), noise=args.noise, seed=args.seed, bias=args.bias,
                      reference=not args.no_reference, cases=args.cases, floor=args.floor,
                      averaging=args.average)
@@ -170,7 +183,7 @@ def _cmd_identify(args) -> int:
 
     from .compare import with_joint_model
 
-    model = frame.load(args.model)
+    model = _model(args)
     info = frame.info(model)
     if args.joint_model == "rigid-zone":
         model = with_joint_model(model, "rigid-zone")
@@ -263,7 +276,7 @@ def _cmd_diagnose(args) -> int:
     from ._files import dumps_json
     from .diagnose import diagnose, report_html
 
-    model = frame.load(args.model)
+    model = _model(args)
     meas = _load_measurements(args)
     options = dict(_option(o) for o in args.option or [])
     rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo,
@@ -445,6 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="CSV file to write (stdout when omitted)")
     s.add_argument("--sensors", help="a sensor-set name (all: every sensor of the model) or a CSV file with the "
                    "header node,branch,dof (every DOF when omitted)")
+    _solver_args(s)
     s.set_defaults(func=_cmd_solve)
     s = _command(sub, "export", help="write a bundled example as a model file")
     s.add_argument("name", choices=frame.EXAMPLES, help="bundled example")
@@ -472,6 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="measure every rotation absolutely (diagonal V_m: no covariance file is written)")
     s.add_argument("--out", required=True, help="readings CSV to write; the covariance V_m goes to OUT.cov.csv "
                    "beside it")
+    _solver_args(s)
     s.set_defaults(func=_cmd_simulate)
     s = _command(sub, "identify", help="identify joint parameters from measurements (section IV)")
     s.add_argument("model", help=_MODEL_HELP)
@@ -487,6 +502,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start at nominal x FACTOR")
     s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")
     s.add_argument("--out", help="RESULT.json to write (stdout when omitted)")
+    _solver_args(s)
     s.set_defaults(func=_cmd_identify)
     s = _command(sub, "compare", help="compare two identified joint models by the MDSE load (section VII)",
                  epilog=_COMPARE_HOW)
@@ -518,6 +534,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--option", action="append", metavar="NAME=VALUE",
                    help="a threshold of the diagnosis by name (repeatable; names and defaults in "
                         "docs/diagnosis.md: max_refits, refit_top, cluster_chi2, loo_noise_level, ...)")
+    _solver_args(s)
     s.set_defaults(func=_cmd_diagnose)
     s = _command(sub, "demo", help="run the main job on the bundled cube (walk-through on stdout)")
     s.set_defaults(func=_cmd_demo)
