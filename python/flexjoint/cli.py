@@ -185,9 +185,12 @@ def _cmd_identify(args) -> int:
 
     model = _model(args)
     info = frame.info(model)
-    if args.joint_model == "rigid-zone":
+    if args.joint_model in ("rigid-zone", "rigid-zone-coupled"):
+        if args.joint_model == "rigid-zone-coupled":
+            model = with_joint_model(model, "coupled")
         model = with_joint_model(model, "rigid-zone")
-        _say("note: a rigid zone (start: 0.25 x each branch member) is identified with the springs")
+        springs = "coupled joint matrix" if args.joint_model == "rigid-zone-coupled" else "springs"
+        _say(f"note: a rigid zone (start: 0.25 x each branch member) is identified with the {springs}")
     elif args.joint_model and any(j["model"] != args.joint_model for j in info["joints"]):
         model = with_joint_model(model, args.joint_model)
         _say(f"note: joints identified with the {args.joint_model} model (the model file says "
@@ -492,10 +495,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("model", help=_MODEL_HELP)
     s.add_argument("meas", help="readings CSV (case,node,branch,dof,value,sigma); MEAS.cov.csv beside it is read "
                    "when present")
-    s.add_argument("--joint-model", choices=["uncoupled", "coupled", "rigid-zone"],
+    s.add_argument("--joint-model", choices=["uncoupled", "coupled", "rigid-zone", "rigid-zone-coupled"],
                    help="identify with this joint model instead of the model file's: uncoupled (one spring per "
                         "branch pair and axis) or coupled (a full symmetric matrix), the two inputs of compare; "
-                        "rigid-zone: the springs plus a rigid zone on every branch (docs/joint-models.md)")
+                        "rigid-zone: the model's springs plus a rigid zone on every branch; rigid-zone-coupled: "
+                        "the coupled matrix plus the zone (docs/joint-models.md)")
     s.add_argument("--schedule", default="combined", choices=["combined", "newton", "fixed-point"],
                    help="combined: 3 fixed-point steps, then Gauss-Newton (the paper's)")
     s.add_argument("--initial", type=_positive_factor, default=1.0, metavar="FACTOR",

@@ -144,3 +144,31 @@ def test_rigid_zone_fit_flags_poorly_determined_parameters():
     flagged = [rel[n] for n in poor["poorly_determined"] if n in rel]
     assert min(flagged) > max(v for n, v in rel.items() if n not in poor["poorly_determined"])
     assert fit("both", 20, "away")["poorly_determined"] == []
+
+
+def test_cli_identify_rigid_zone_with_a_coupled_joint(tmp_path):
+    """`--joint-model rigid-zone-coupled`: the coupled joint matrix and the zone together, recovered
+    from exact readings of a truth that has both (the coupled truth's off-diagonal terms nonzero)."""
+    cube = fj.example("cube")
+    coupled = fj.with_joint_model(cube, "coupled")
+    k = np.array(coupled.nominal_parameters()[0], dtype=float)
+    names = coupled.joint_parameter_names(0)
+    k_true = k.copy()
+    for i, n in enumerate(names):  # a coupling term: the cross term between two branch pairs' x
+        if n not in ("k11", "k22", "k33", "k44", "k55", "k66") and abs(k[i]) < 1e-9:
+            k_true[i] = 0.1 * float(np.median(np.abs(k[k != 0])))
+            break
+    truth = fj.with_joint_model(fj.with_joint_model(cube, "coupled", [k_true]), "rigid-zone", zone=[ZONE])
+    (tmp_path / "truth.json").write_text(truth.to_json())
+    _cli("simulate", str(tmp_path / "truth.json"), "--noise", "0", "--sensors", "all", "--out",
+         str(tmp_path / "meas.csv"))
+    _cli("identify", "cube", str(tmp_path / "meas.csv"), "--joint-model", "rigid-zone-coupled", "--out",
+         str(tmp_path / "result.json"))
+    res = json.loads((tmp_path / "result.json").read_text())
+    j = res["joints"]["J7"]
+    assert j["model"] == "coupled"
+    for b, z in zip((6, 7, 11), ZONE):
+        assert j["parameters"][f"zone{b}"]["value"] == pytest.approx(z, rel=1e-5)
+    got = np.array([j["parameters"][n]["value"] for n in names])
+    assert np.allclose(got, k_true, rtol=1e-5, atol=1e-6 * np.abs(k_true).max())
+    assert res["chi2"] < 1e-6
