@@ -192,6 +192,14 @@ pub fn diagnose(
     opts: &DiagnoseOptions,
 ) -> Result<Report, Error> {
     opts.validate()?;
+    // The refits build changed models: with this structure's solver settings.
+    let opts = &DiagnoseOptions {
+        refit: RefitOptions {
+            solver: s.solver,
+            ..opts.refit.clone()
+        },
+        ..opts.clone()
+    };
     let u = Undefined::default();
     let base = Baseline::fit(s, readings, V_m.clone(), initial)?;
     let det = detect::detect(&base, readings)?;

@@ -33,6 +33,9 @@ pub struct RefitOptions {
     pub step_tol: f64,
     /// Forward-difference step in θ (times 1 + |θ|).
     pub fd_step: f64,
+    /// Sparse-solver settings of every changed model the refit builds (the diagnosis passes
+    /// its structure's own, so a user's ordering and threads reach the refits).
+    pub solver: crate::solver::SolverOptions,
 }
 
 impl RefitOptions {
@@ -62,6 +65,7 @@ impl Default for RefitOptions {
             chi2_tol: 1e-9,
             step_tol: 1e-7,
             fd_step: 1e-6,
+            solver: crate::solver::SolverOptions::default(),
         }
     }
 }
@@ -127,6 +131,7 @@ struct Setup<'a> {
     /// Cholesky factor of the readings' covariance: the readings are the same at every θ
     /// (only relabelled), so V_m is checked and factored once per refit, not per evaluation.
     L: Mat<f64>,
+    solver: crate::solver::SolverOptions,
 }
 
 impl Setup<'_> {
@@ -139,7 +144,7 @@ impl Setup<'_> {
 
     fn profile(&self, theta: &[f64], k: Option<&[Vec<f64>]>) -> Result<Profile, Error> {
         let (mut m, rd) = self.model_at(theta, k)?;
-        let s = Structure::build(&m)?;
+        let s = Structure::build(&m)?.with_solver(self.solver);
         let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
         let est = identify(&prob, &s.nominal_parameters(), &Options::default())?;
         let wj = crate::identify::covariance::whitened_scaled_jacobian(&prob, &est.values)?;
@@ -158,7 +163,7 @@ impl Setup<'_> {
     /// Whitened residual at θ with the joint parameters held at `k`.
     fn residual(&self, theta: &[f64], k: &[Vec<f64>]) -> Result<Vec<f64>, Error> {
         let (m, rd) = self.model_at(theta, Some(k))?;
-        let s = Structure::build(&m)?;
+        let s = Structure::build(&m)?.with_solver(self.solver);
         let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
         let (h, _) = prob.response_and_jacobian(&prob.flatten(k), false)?;
         let r = prob.whitened_residual(&h);
@@ -244,6 +249,7 @@ pub fn refit(
         effects,
         readings,
         L: covariance_factor(readings, V.cloned())?,
+        solver: opts.solver,
     };
     let (lo, hi) = bounds(effects);
     let mut theta: Vec<f64> = theta0
@@ -454,7 +460,7 @@ pub fn held_out(
                 )?;
                 let held_readings = sub(&held);
                 let rd = relabel_all(effects, &held_readings, &f.model);
-                let s = Structure::build(&f.model)?;
+                let s = Structure::build(&f.model)?.with_solver(opts.solver);
                 let L_held = covariance_factor(&held_readings, sub_covariance(V, &held))?;
                 let prob = Problem::with_factor(&s, &rd, L_held.clone())?;
                 let k_f: Vec<Vec<f64>> = f.model.joints.iter().map(|j| j.parameters.clone()).collect();
@@ -471,6 +477,7 @@ pub fn held_out(
                             effects,
                             readings: &held_readings,
                             L: L_held,
+                            solver: opts.solver,
                         };
                         let Gt = held_setup.jacobian_theta(&f.theta, &k_f, &w, opts)?;
                         let (p, q) = (Gk.ncols(), Gt.ncols());
