@@ -76,8 +76,10 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_export(args) -> int:
-    model = frame.example(args.name)
-    _emit(model.to_json(), args.out)
+    from . import interop
+
+    model = frame.load(args.model)
+    _emit(interop.export(model, args.format, args.result), args.out)
     return 0
 
 
@@ -387,7 +389,7 @@ def _paths(args) -> tuple[dict, dict]:
     if model and model not in frame.EXAMPLES:
         inputs["MODEL"] = model
     for flag, attr in (("MEAS", "meas"), ("--covariance", "covariance"), ("RESULT_A", "result_a"),
-                       ("RESULT_B", "result_b")):
+                       ("RESULT_B", "result_b"), ("--result", "result")):
         if getattr(args, attr, None):
             inputs[flag] = getattr(args, attr)
     if getattr(args, "meas", None) and not getattr(args, "covariance", None):
@@ -460,9 +462,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "header node,branch,dof (every DOF when omitted)")
     _solver_args(s)
     s.set_defaults(func=_cmd_solve)
-    s = _command(sub, "export", help="write a bundled example as a model file")
-    s.add_argument("name", choices=frame.EXAMPLES, help="bundled example")
-    s.add_argument("--out", help="model file (JSON) to write (stdout when omitted)")
+    s = _command(sub, "export", help="write a model as a model file or an OpenSeesPy script (docs/interop.md)")
+    s.add_argument("model", help=_MODEL_HELP)
+    s.add_argument("--result", help="RESULT.json of identify: its joint models and parameters are written in")
+    s.add_argument("--format", default="json", choices=["json", "opensees"],
+                   help="json: the model file; opensees: a standalone OpenSeesPy script that solves every load "
+                        "case and writes the displacements CSV")
+    s.add_argument("--out", help="file to write (stdout when omitted)")
     s.set_defaults(func=_cmd_export)
     s = _command(sub, "simulate", help="simulate noisy measurements (section V)")
     s.add_argument("model", help=_MODEL_HELP)
