@@ -119,3 +119,18 @@ def test_refused_features_are_named_errors(tmp_path):
     r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "export", str(path), "--out", str(path)],
                        check=False, capture_output=True, text=True)
     assert r.returncode == 2 and "refusing to overwrite" in r.stderr
+
+
+def test_timoshenko_default_orientation_and_joint_support(tmp_path):
+    """ElasticTimoshenkoBeam for sections with Asy and Asz (Iy != Iz and Asy != Asz, so a swap of
+    the planes fails), the format's default orientation (key removed), and a support at the
+    joint node (a fixed and a sprung rotation act on every branch)."""
+    d = _cube_distinct()
+    for s in d["sections"]:
+        s["Iz"] = 2.0 * s["Iy"]
+        s["Asy"], s["Asz"] = 0.5 * s["A"], 0.7 * s["A"]
+    for e in d["elements"]:
+        e.pop("orientation", None)
+    d["supports"].append({"node": d["joints"][0]["node"], "fixed": ["rz"], "springs": [{"dof": "rx", "k": 1e4}]})
+    m = fj.Model.from_json(json.dumps(d))
+    _check(m, _run_script(interop.to_opensees(m), tmp_path))
