@@ -462,12 +462,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "header node,branch,dof (every DOF when omitted)")
     _solver_args(s)
     s.set_defaults(func=_cmd_solve)
-    s = _command(sub, "export", help="write a model as a model file or an OpenSeesPy script (docs/interop.md)")
+    s = _command(sub, "export", help="write a model as a model file, an OpenSeesPy script or a Nastran deck (docs/interop.md)")
     s.add_argument("model", help=_MODEL_HELP)
     s.add_argument("--result", help="RESULT.json of identify: its joint models and parameters are written in")
-    s.add_argument("--format", default="json", choices=["json", "opensees"],
+    s.add_argument("--format", default="json", choices=["json", "opensees", "bdf"],
                    help="json: the model file; opensees: a standalone OpenSeesPy script that solves every load "
-                        "case and writes the displacements CSV")
+                        "case and writes the displacements CSV; bdf: a Nastran bulk-data deck to INCLUDE "
+                        "(CELAS2 or GENEL joints)")
     s.add_argument("--out", help="file to write (stdout when omitted)")
     s.set_defaults(func=_cmd_export)
     s = _command(sub, "simulate", help="simulate noisy measurements (section V)")

@@ -1,0 +1,179 @@
+"""``flexjoint export --format bdf`` / ``flexjoint.interop.to_bdf``: the deck is parsed back by a
+small independent large-field reader (below; no pyNastran) and checked against the core:
+
+* the joint's springs: the stiffness the deck puts on the branch rotations (CELAS2 between the
+  branch GRIDs for the uncoupled model; GENEL [[K, -KS], [-S^T K, S^T K S]] for the coupled one)
+  equals ``Model.joint_stiffness`` (K_J), to 1e-11 relative to max |K_J| (16-character fields
+  carry 12 significant digits);
+* the loads: FORCE/MOMENT of each SID equal the core's load matrix ``Model.loads()`` at every
+  DOF, to 1e-11 relative;
+* the model's cards: one GRID per node plus one per extra joint branch, one CBAR per element on
+  the branch's own GRID at a joint, SPC1 on the clamped node."""
+
+import json
+import re
+import subprocess
+import sys
+
+import flexjoint as fj
+import numpy as np
+import pytest
+from flexjoint import interop
+
+RTOL = 1e-11
+DOFS = ("ux", "uy", "uz", "rx", "ry", "rz")
+
+
+def _real(text):
+    """A Nastran real: Python syntax, or a mantissa with an implicit exponent (1.5+3, -2.0-4)."""
+    t = text.strip()
+    m = re.fullmatch(r"([+-]?[0-9.]+)([+-][0-9]+)", t)
+    return float(f"{m.group(1)}e{m.group(2)}") if m else float(t)
+
+
+def read_deck(text):
+    """[(card name, [fields 2..]), ...] of a large-field deck, and its comment lines."""
+    cards, comments = [], []
+    for line in text.splitlines():
+        if line.startswith("$"):
+            comments.append(line)
+            continue
+        if not line.strip():
+            continue
+        head = line[:8].strip()
+        cells = [line[8 + 16 * i:8 + 16 * (i + 1)].strip() for i in range(4)]
+        if head == "*":
+            cards[-1][1].extend(cells)
+        else:
+            assert head.endswith("*"), line
+            cards.append((head[:-1], cells))
+    return cards, comments
+
+
+def _joint_grids(comments):
+    """{(joint id, branch number 1..n): GRID} from the deck's joint comments."""
+    out = {}
+    for c in comments:
+        m = re.fullmatch(r"\$ joint (\S+) node \d+ branch (\d+) element \d+: GRID (\d+)", c)
+        if m:
+            out[(m.group(1), int(m.group(2)))] = int(m.group(3))
+    return out
+
+
+def _joint_stiffness_from_deck(cards, grids, jid, n):
+    """The 3n x 3n stiffness the deck's CELAS2 and GENEL put on the joint's branch rotations."""
+    where = {(grids[(jid, b + 1)], 4 + c): 3 * b + c for b in range(n) for c in range(3)}
+    K = np.zeros((3 * n, 3 * n))
+    for name, f in cards:
+        if name == "CELAS2" and len(f) > 5 and f[4] and f[5]:
+            a, b = (int(f[2]), int(f[3])), (int(f[4]), int(f[5]))
+            if a in where and b in where:
+                k = _real(f[1])
+                i, j = where[a], where[b]
+                K[i, i] += k
+                K[j, j] += k
+                K[i, j] -= k
+                K[j, i] -= k
+        if name == "GENEL":
+            vals = [v for v in f[2:]]
+            iu, ik, is_ = vals.index("UD"), vals.index("K"), vals.index("S")
+            ui = [v for v in vals[:iu] if v]
+            ud = [v for v in vals[iu + 1:ik] if v]
+            kv = [_real(v) for v in vals[ik + 1:is_] if v]
+            sv = [_real(v) for v in vals[is_ + 1:] if v]
+            di = [where[(int(ui[2 * p]), int(ui[2 * p + 1]))] for p in range(len(ui) // 2)]
+            dd = [where[(int(ud[2 * p]), int(ud[2 * p + 1]))] for p in range(len(ud) // 2)]
+            m, nd = len(di), len(dd)
+            Kc = np.zeros((m, m))
+            it = iter(kv)
+            for j in range(m):
+                for i in range(j, m):
+                    Kc[i, j] = Kc[j, i] = next(it)
+            S = np.array(sv).reshape(m, nd)
+            full = np.block([[Kc, -Kc @ S], [-S.T @ Kc, S.T @ Kc @ S]])
+            idx = di + dd
+            K[np.ix_(idx, idx)] += full
+    return K
+
+
+def _distinct(example="cube"):
+    """The example with nine distinct springs, so that a mix-up of branch, pair or axis fails."""
+    d = json.loads(fj.example(example).to_json())
+    d["joints"][0]["parameters"] = [1e4 * (0.5 + 0.3 * i) for i in range(9)]
+    return fj.Model.from_json(json.dumps(d))
+
+
+@pytest.mark.parametrize("kind", ["uncoupled", "coupled"])
+@pytest.mark.parametrize("example", ["cube", "car"])
+def test_joint_stiffness_of_the_deck_is_K_J(example, kind):
+    base = _distinct(example)
+    m = fj.with_joint_model(base, kind)
+    if kind == "coupled":  # a full K_c with every coupling term non-zero
+        d = json.loads(m.to_json())
+        for jt in d["joints"]:
+            n = len(jt["branches"])
+            mm = 3 * n - 3
+            rng = np.random.default_rng(7)
+            a = rng.normal(size=(mm, mm))
+            kc = 1e4 * (a @ a.T / mm + np.eye(mm))
+            jt["parameters"] = [float(kc[i, j]) for i in range(mm) for j in range(i, mm)]
+        m = fj.Model.from_json(json.dumps(d))
+    cards, comments = read_deck(interop.to_bdf(m))
+    grids = _joint_grids(comments)
+    names = {c for c, _ in cards}
+    assert ("GENEL" in names) == (kind == "coupled")
+    for j, jid in enumerate(m.joint_ids):
+        n = len(json.loads(m.info_json())["joints"][j]["branches"])
+        KJ = np.asarray(m.joint_stiffness(j, m.nominal_parameters()[j]))
+        K = _joint_stiffness_from_deck(cards, grids, jid, n)
+        assert np.max(np.abs(K - KJ)) <= RTOL * np.max(np.abs(KJ)), np.max(np.abs(K - KJ))
+
+
+def test_model_cards_and_loads(tmp_path):
+    m = _distinct()
+    d = json.loads(m.to_json())
+    out = tmp_path / "cube.bdf"
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "export", "cube", "--format", "bdf", "--out",
+                        str(out)], check=False, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    cards, comments = read_deck(out.read_text())
+    grids = _joint_grids(comments)
+    jt = d["joints"][0]
+    n = len(jt["branches"])
+    count = {}
+    for c, _ in cards:
+        count[c] = count.get(c, 0) + 1
+    assert count["GRID"] == len(d["nodes"]) + n - 1
+    assert count["CBAR"] == len(d["elements"])
+    assert count["PBAR"] == count["MAT1"] == len(d["sections"])
+    grid_of_branch = {e: grids[(jt["id"], k + 1)] for k, e in enumerate(jt["branches"])}
+    for c, f in cards:
+        if c == "CBAR":
+            e = next(x for x in d["elements"] if x["id"] == int(f[0]))
+            want = [grid_of_branch[e["id"]] if nd == jt["node"] else nd for nd in e["nodes"]]
+            assert [int(f[2]), int(f[3])] == want
+    spc = [(f[1], int(f[2])) for c, f in cards if c == "SPC1"]
+    assert spc == [("123456", d["supports"][0]["node"])]
+    # Loads: deck vs the core's load matrix, DOF by DOF.
+    F = np.asarray(fj.example("cube").loads())
+    index = {lab: i for i, lab in enumerate(m.dof_labels())}
+    label_of_grid = {g: (jt["node"], jt["branches"][k - 1]) for (_, k), g in grids.items()}
+    G = np.zeros_like(F)
+    for c, f in cards:
+        if c in ("FORCE", "MOMENT"):
+            sid, g, scale = int(f[0]), int(f[1]), _real(f[3])
+            node, branch = label_of_grid.get(g, (g, None))
+            for q in range(3):
+                dof = DOFS[q + (3 if c == "MOMENT" else 0)]
+                b = branch if c == "MOMENT" and node == jt["node"] else None
+                G[index[(node, b, dof)], sid - 1] += scale * _real(f[4 + q])
+    assert np.max(np.abs(G - F)) <= RTOL * np.max(np.abs(F))
+
+
+def test_rigid_springs_refused():
+    d = json.loads(fj.example("cube").to_json())
+    d["joints"][0]["rigid"] = ["kx12"]
+    d["joints"][0]["parameters"] = d["joints"][0]["parameters"][1:]
+    m = fj.Model.from_json(json.dumps(d))
+    with pytest.raises(fj.JointError, match="rigid springs"):
+        interop.to_bdf(m)
