@@ -17,8 +17,10 @@ Diagnosis: :func:`diagnose`, :func:`report_html`.
 The package mirrors the Rust crate: :mod:`flexjoint.frame` (models), :mod:`flexjoint.analysis`
 (static solve), :mod:`flexjoint.condense` (static condensation), :mod:`flexjoint.simulate`,
 :mod:`flexjoint.identify`, :mod:`flexjoint.compare`, :mod:`flexjoint.diagnose`,
-:mod:`flexjoint.errors`."""
+:mod:`flexjoint.errors`; :mod:`flexjoint.interop` writes models out (OpenSeesPy script, Nastran
+deck; docs/interop.md)."""
 
+from . import interop as interop  # fj.interop.to_opensees / to_bdf (docs/interop.md)
 from ._core import Condensed, Model, __version__
 from .analysis import responses_csv, solve
 from .compare import assembly_level, joint_level, mdse, with_joint_model

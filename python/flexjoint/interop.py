@@ -14,8 +14,7 @@ import math
 
 import numpy as np
 
-from . import __version__
-from ._core import Model
+from ._core import Model, __version__
 from .errors import JointError, ModelError
 
 __all__ = ["FORMATS", "export", "to_bdf", "to_opensees", "with_result"]
