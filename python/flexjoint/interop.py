@@ -110,7 +110,8 @@ def to_opensees(model: Model, result=None) -> str:
     nodes of its two branches. ``offsets`` and ``zone`` become ``geomTransf -jntOffset`` rigid
     end offsets. Refused (:class:`JointError` / :class:`ModelError`, naming the joint or
     section): the coupled joint model, rigid springs (``rigid``), ``Iyz != 0`` and a shear area
-    on one plane only."""
+    on one plane only, and a Timoshenko section on a
+    branch with an offset or zone (OpenSees' ElasticTimoshenkoBeam ignores ``-jntOffset``)."""
     if result is not None:
         model = with_result(model, result)
     d = json.loads(model.to_json())
@@ -212,6 +213,10 @@ def to_opensees(model: Model, result=None) -> str:
         sec = sections[e["section"]]
         ends = [tag_of[(n, e["id"])] if n in joint_at else n for n in e["nodes"]]
         offs = [offset(n, e) for n in e["nodes"]]
+        if sec.get("Asy") is not None and any(v != 0.0 for o in offs for v in o):
+            raise ModelError(f"element {e['id']}: a Timoshenko section ({sec['id']}, with Asy/Asz) on a branch "
+                             "with a rigid offset or zone is not exported to OpenSees: its ElasticTimoshenkoBeam "
+                             "does not apply geomTransf -jntOffset (the OpenSees result differs by ~10%)")
         vec = _vecxz(e, xyz, offs)
         beams.append((e["id"], ends, sec, [float(v) for v in vec], offs))
 

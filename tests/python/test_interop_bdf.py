@@ -177,3 +177,136 @@ def test_rigid_springs_refused():
     m = fj.Model.from_json(json.dumps(d))
     with pytest.raises(fj.JointError, match="rigid springs"):
         interop.to_bdf(m)
+
+
+def _solve_deck_in_opensees(cards, case_sid):
+    """The deck interpreted by Nastran's definitions and solved in OpenSeesPy (uncoupled joints:
+    CELAS2 and RBE2 only): {GRID: 6 displacements} under load set ``case_sid``.
+
+    CBAR: v lies in the element's x-y plane (plane 1), so OpenSees' vecxz (in the x-z plane) is
+    x × v; I1 (plane 1, about z) is OpenSees' Iz and I2 its Iy; K1, K2 scale A to the shear
+    areas; WA/WB (OFFT GGG) are global rigid end offsets (-jntOffset). RBE2: GN independent,
+    CM on every GMi (equalDOF). CELAS2 between components C1 and C2 (basic = global axes), or to
+    ground when G2 is blank. SPC1: fix. FORCE/MOMENT: F·(N1, N2, N3) at G."""
+    import openseespy.opensees as ops
+
+    def ints(f, i):
+        return int(f[i]) if i < len(f) and f[i] else None
+
+    grids = {int(f[0]): [_real(v) for v in f[2:5]] for c, f in cards if c == "GRID"}
+    mats = {int(f[0]): (_real(f[1]), _real(f[2])) for c, f in cards if c == "MAT1"}
+    props = {int(f[0]): f for c, f in cards if c == "PBAR"}
+    ops.wipe()
+    ops.model("basic", "-ndm", 3, "-ndf", 6)
+    for g, p in grids.items():
+        ops.node(g, *p)
+    tag = max(grids) + 1
+    fix = {}
+    for c, f in cards:
+        if c == "SPC1":
+            for g in [int(v) for v in f[2:] if v]:
+                for comp in f[1]:
+                    fix.setdefault(g, [0] * 6)[int(comp) - 1] = 1
+    ele = 10 ** 6
+    for c, f in cards:
+        if c == "CBAR":
+            eid, pid, ga, gb = (int(v) for v in f[:4])
+            v = np.array([_real(x) for x in f[4:7]])
+            w = [(_real(x) if x else 0.0) for x in (f[10:16] + [""] * 6)[:6]] if len(f) > 10 else [0.0] * 6
+            a = np.array(grids[ga]) + w[:3]
+            b = np.array(grids[gb]) + w[3:]
+            x = (b - a) / np.linalg.norm(b - a)
+            vecxz = np.cross(x, v)
+            p = props[pid]
+            E, G = mats[int(p[1])]
+            A, I1, I2, J = (_real(p[i]) for i in (2, 3, 4, 5))
+            k1 = _real(p[16]) if len(p) > 16 and p[16] else None
+            k2 = _real(p[17]) if len(p) > 17 and p[17] else None
+            ops.geomTransf("Linear", eid, *vecxz, "-jntOffset", *w)
+            if k1 is None:
+                ops.element("elasticBeamColumn", eid, ga, gb, A, E, G, J, I2, I1, eid)
+            else:
+                ops.element("ElasticTimoshenkoBeam", eid, ga, gb, E, G, A, J, I2, I1, k1 * A, k2 * A, eid)
+        elif c == "CELAS2":
+            k, g1, c1, g2, c2 = _real(f[1]), int(f[2]), int(f[3]), ints(f, 4), ints(f, 5)
+            if g2 is None:
+                g2, c2 = tag, c1
+                ops.node(tag, *grids[g1])
+                fix[tag] = [1] * 6
+                tag += 1
+                g1, g2 = g2, g1
+            assert c1 == c2, "a spring between two different components is not used by flexjoint's writer"
+            ops.uniaxialMaterial("Elastic", ele, k)
+            ops.element("zeroLength", ele, g1, g2, "-mat", ele, "-dir", c1)
+            ele += 1
+    for g, flags in fix.items():
+        ops.fix(g, *flags)
+    for c, f in cards:
+        if c == "RBE2":
+            gn, cm = int(f[1]), [int(x) for x in f[2]]
+            for g in [int(v) for v in f[3:] if v]:
+                ops.equalDOF(gn, g, *cm)
+        elif c == "GENEL":
+            raise AssertionError("GENEL has no OpenSees peer here")
+    ops.timeSeries("Linear", 1)
+    ops.pattern("Plain", 1, 1)
+    for c, f in cards:
+        if c in ("FORCE", "MOMENT") and int(f[0]) == case_sid:
+            s = _real(f[3])
+            vals = [s * _real(x) for x in f[4:7]]
+            ops.load(int(f[1]), *(vals + [0.0] * 3 if c == "FORCE" else [0.0] * 3 + vals))
+    ops.system("FullGeneral")
+    ops.constraints("Transformation")
+    ops.numberer("RCM")
+    ops.algorithm("Linear")
+    ops.integrator("LoadControl", 1.0)
+    ops.analysis("Static")
+    assert ops.analyze(1) == 0
+    out = {g: np.array(ops.nodeDisp(g)) for g in grids}
+    ops.wipe()
+    return out
+
+
+def _peer_model(timoshenko):
+    """The cube with kt, default orientations on every other element, ground springs, and either
+    rigid offsets or Timoshenko sections (Iy != Iz, Asy != Asz): not both, because OpenSees'
+    ElasticTimoshenkoBeam ignores -jntOffset."""
+    d = json.loads(_distinct().to_json())
+    jt = d["joints"][0]
+    jt["kt"] = [[2e7, 3e7, 4e7], [5e7, 6e7, 7e7], [8e7, 9e7, 1e8]]
+    if timoshenko:
+        for s in d["sections"]:
+            s["Iz"] = 2.0 * s["Iy"]
+            s["Asy"], s["Asz"] = 0.5 * s["A"], 0.7 * s["A"]
+    else:
+        jt["offsets"] = [[0.01, -0.02, 0.005], [0.0, 0.015, -0.01], [-0.012, 0.0, 0.02]]
+    for e in d["elements"][::2]:
+        e.pop("orientation", None)
+    d["supports"].append({"node": d["nodes"][-1]["id"], "springs": [{"dof": "uz", "k": 3e5}, {"dof": "rx", "k": 2e4}]})
+    return fj.Model.from_json(json.dumps(d))
+
+
+@pytest.mark.parametrize("which", ["cube-offsets", "cube-timoshenko", "car"])
+def test_deck_solved_by_opensees_matches_flexjoint(which):
+    """The whole deck (uncoupled joint) read by Nastran's card definitions and solved in
+    OpenSeesPy gives flexjoint's displacements, to 1e-8 relative per load case (as the peer
+    test). Cube variants (:func:`_peer_model`): kt, default orientations, ground springs, and
+    offsets (WA/WB) or Timoshenko sections (K1, K2)."""
+    m = _distinct("car") if which == "car" else _peer_model(which == "cube-timoshenko")
+    cards, comments = read_deck(interop.to_bdf(m))
+    grids = _joint_grids(comments)
+    joints = {j["node"]: j for j in json.loads(m.info_json())["joints"]}
+    U = np.asarray(m.solve()["displacements"])
+    labels = m.dof_labels()
+    for k in range(min(U.shape[1], 6)):
+        disp = _solve_deck_in_opensees(cards, k + 1)
+        got = np.empty(len(labels))
+        for i, (node, branch, dof) in enumerate(labels):
+            g = node
+            if branch is not None and node in joints:
+                jt = joints[node]
+                g = grids[(jt["id"], jt["branches"].index(branch) + 1)]
+            got[i] = disp[g][DOFS.index(dof)]
+        scale = np.max(np.abs(got))
+        err = np.max(np.abs(U[:, k] - got))
+        assert scale > 0 and err <= 1e-8 * scale, f"case {k + 1}: relative {err / scale:.3e}"

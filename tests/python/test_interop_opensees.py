@@ -109,6 +109,10 @@ def test_refused_features_are_named_errors(tmp_path):
     d["sections"][0]["Iyz"] = 1e-10
     with pytest.raises(fj.ModelError, match="Iyz"):
         interop.to_opensees(fj.Model.from_json(json.dumps(d)))
+    d = _cube_distinct()
+    d["sections"][0]["Asy"] = d["sections"][0]["Asz"] = 2e-4
+    with pytest.raises(fj.ModelError, match="jntOffset"):
+        interop.to_opensees(fj.with_joint_model(fj.Model.from_json(json.dumps(d)), "rigid-zone"))
     path = tmp_path / "coupled.json"
     path.write_text(coupled.to_json())
     out = tmp_path / "x.py"
