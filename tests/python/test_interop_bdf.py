@@ -310,3 +310,33 @@ def test_deck_solved_by_opensees_matches_flexjoint(which):
         scale = np.max(np.abs(got))
         err = np.max(np.abs(U[:, k] - got))
         assert scale > 0 and err <= 1e-8 * scale, f"case {k + 1}: relative {err / scale:.3e}"
+
+
+def test_cli_bdf_with_a_coupled_result_and_bad_results(tmp_path):
+    """export --result of a coupled identification: the GENEL carries the identified K_c (its
+    stiffness is K_J of the identified parameters); a damaged or foreign result is a named error
+    (exit 2, no traceback, nothing written)."""
+    cube = fj.example("cube")
+    coupled = fj.with_joint_model(cube, "coupled")
+    meas = fj.simulate(cube, "joint", noise=0.05, seed=2, cases=12)
+    res = fj.identify(coupled, meas)
+    rpath = tmp_path / "coupled.json"
+    rpath.write_text(json.dumps(fj.result_json(coupled, res)))
+    out = tmp_path / "cube.bdf"
+    cmd = [sys.executable, "-m", "flexjoint.cli", "export", "cube", "--format", "bdf", "--out", str(out)]
+    r = subprocess.run([*cmd, "--result", str(rpath)], check=False, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    cards, comments = read_deck(out.read_text())
+    values = np.asarray(res["values"], dtype=float)
+    KJ = np.asarray(coupled.joint_stiffness(0, values))
+    K = _joint_stiffness_from_deck(cards, _joint_grids(comments), coupled.joint_ids[0], 3)
+    assert np.max(np.abs(K - KJ)) <= RTOL * np.max(np.abs(KJ))
+    assert np.max(np.abs(KJ - coupled.joint_stiffness(0, coupled.nominal_parameters()[0]))) > 1e-3 * np.max(np.abs(KJ))
+    out.unlink()
+    bad = tmp_path / "bad.json"
+    for text, err in (("{not json", "FileFormatError"), (json.dumps({"joints": {"J9": {"model": "uncoupled",
+                      "parameters": {}}}}), "JointError")):
+        bad.write_text(text)
+        r = subprocess.run([*cmd, "--result", str(bad)], check=False, capture_output=True, text=True)
+        assert r.returncode == 2 and err in r.stderr and "Traceback" not in r.stderr, r.stderr
+        assert not out.exists()
