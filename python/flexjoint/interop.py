@@ -245,7 +245,8 @@ def to_opensees(model: Model, result=None) -> str:
     out = []
     w = out.append
     w("#!/usr/bin/env python3")
-    w(f'"""OpenSeesPy model of the flexjoint model {d.get("name", "")!r}, written by flexjoint {__version__}')
+    w(f"# flexjoint model: {d.get('name', '')!r}")  # a comment: no name can end the docstring
+    w(f'"""OpenSeesPy model of a flexjoint model, written by flexjoint {__version__}')
     w("(flexjoint export --format opensees; docs/interop.md).")
     w("")
     w("Run: python THIS.py [OUT.csv]. Builds the model, solves each load case linear-statically and writes")

@@ -101,6 +101,14 @@ def test_rigid_zone(tmp_path):
     _check(m, _run_script(interop.to_opensees(m), tmp_path))
 
 
+def test_hostile_model_name(tmp_path):
+    """A model name with quotes, a docstring end and a line break cannot break the script."""
+    d = _cube_distinct()
+    d["name"] = 'a"""b\'\'\'c\nimport os; os._exit(3)'
+    m = fj.Model.from_json(json.dumps(d))
+    _check(m, _run_script(interop.to_opensees(m), tmp_path))
+
+
 def test_refused_features_are_named_errors(tmp_path):
     coupled = fj.with_joint_model(fj.example("cube"), "coupled")
     with pytest.raises(fj.JointError, match="coupled joint model"):
