@@ -83,6 +83,16 @@ def _cmd_export(args) -> int:
     return 0
 
 
+def _cmd_import(args) -> int:
+    from . import interop
+
+    model, notes = interop.from_bdf(args.deck)
+    for n in notes:
+        _say(f"note: {n}")
+    _emit(model.to_json(), args.out)
+    return 0
+
+
 def _sensors(model, spec: str):
     """--sensors: a sensor-set name of the model (``all``: every sensor of every set, the core's
     alias) or a CSV file with the header node,branch,dof."""
@@ -389,7 +399,7 @@ def _paths(args) -> tuple[dict, dict]:
     if model and model not in frame.EXAMPLES:
         inputs["MODEL"] = model
     for flag, attr in (("MEAS", "meas"), ("--covariance", "covariance"), ("RESULT_A", "result_a"),
-                       ("RESULT_B", "result_b"), ("--result", "result")):
+                       ("RESULT_B", "result_b"), ("--result", "result"), ("DECK.bdf", "deck")):
         if getattr(args, attr, None):
             inputs[flag] = getattr(args, attr)
     if getattr(args, "meas", None) and not getattr(args, "covariance", None):
@@ -471,6 +481,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "(CELAS2 or GENEL joints)")
     s.add_argument("--out", help="file to write (stdout when omitted)")
     s.set_defaults(func=_cmd_export)
+    s = _command(sub, "import", help="read a Nastran bulk-data deck into a model file (docs/interop.md)")
+    s.add_argument("deck", metavar="DECK.bdf", help="Nastran bulk data (the cards export --format bdf writes)")
+    s.add_argument("--out", help="model file (JSON) to write (stdout when omitted)")
+    s.set_defaults(func=_cmd_import)
     s = _command(sub, "simulate", help="simulate noisy measurements (section V)")
     s.add_argument("model", help=_MODEL_HELP)
     s.add_argument("--noise", type=float, default=0.05,

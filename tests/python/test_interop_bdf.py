@@ -340,3 +340,60 @@ def test_cli_bdf_with_a_coupled_result_and_bad_results(tmp_path):
         r = subprocess.run([*cmd, "--result", str(bad)], check=False, capture_output=True, text=True)
         assert r.returncode == 2 and err in r.stderr and "Traceback" not in r.stderr, r.stderr
         assert not out.exists()
+
+
+@pytest.mark.parametrize("which", ["cube", "car", "cube-coupled", "cube-offsets-springs"])
+def test_round_trip_bdf_import(which, tmp_path):
+    """model -> export --format bdf -> import -> the same model: node, element, joint and load
+    counts, DOF labels, joint parameters (1e-11: 12-digit fields) and every displacement of every
+    load case (1e-10 relative to the case's largest)."""
+    if which == "car":
+        m = _distinct("car")
+    elif which == "cube-coupled":
+        m = fj.with_joint_model(_distinct(), "coupled")
+    elif which == "cube-offsets-springs":
+        d = json.loads(_distinct().to_json())
+        d["joints"][0]["offsets"] = [[0.01, -0.02, 0.005], [0.0, 0.015, -0.01], [-0.012, 0.0, 0.02]]
+        d["supports"].append({"node": d["joints"][0]["node"], "fixed": ["rz"], "springs": [{"dof": "rx", "k": 2e4}]})
+        d["supports"].append({"node": 8, "springs": [{"dof": "uz", "k": 3e5}]})
+        m = fj.Model.from_json(json.dumps(d))
+    else:
+        m = _distinct()
+    deck = tmp_path / "m.bdf"
+    deck.write_text(interop.to_bdf(m))
+    out = tmp_path / "m.json"
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "import", str(deck), "--out", str(out)],
+                       check=False, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "note:" not in r.stderr  # every card of the exporter's deck is understood
+    m2 = fj.load(str(out))
+    a, b = json.loads(m.to_json()), json.loads(m2.to_json())
+    for key in ("nodes", "elements", "joints", "load_cases"):
+        assert len(a[key]) == len(b[key])
+    assert m.dof_labels() == m2.dof_labels()
+    assert m.case_names == m2.case_names
+    for p, q in zip(m.nominal_parameters(), m2.nominal_parameters()):
+        assert np.max(np.abs(p - q)) <= RTOL * np.max(np.abs(p))
+    U, U2 = np.asarray(m.solve()["displacements"]), np.asarray(m2.solve()["displacements"])
+    scale = np.max(np.abs(U), axis=0)
+    assert np.all(np.max(np.abs(U - U2), axis=0) <= 1e-10 * scale)
+
+
+def test_import_refuses_what_it_cannot_represent(tmp_path):
+    """kt joints (coincident GRIDs without an RBE2 star), coordinate systems and unknown cards."""
+    d = json.loads(_distinct().to_json())
+    d["joints"][0]["kt"] = [[2e7, 3e7, 4e7]] * 3
+    with pytest.raises(fj.FileFormatError, match="coincide but are not one joint"):
+        interop.from_bdf(interop.to_bdf(fj.Model.from_json(json.dumps(d))))
+    text = interop.to_bdf(_distinct())
+    bad = text.replace("GRID*   1                               0.0", "GRID*   1               5               0.0", 1)
+    assert bad != text
+    with pytest.raises(fj.FileFormatError, match="coordinate systems"):
+        interop.from_bdf(bad)
+    _, notes = interop.from_bdf(text + "CONM2   99      1               1.0\n")
+    assert notes == [f"not imported: CONM2 99 (line {len(text.splitlines()) + 1})"]
+    deck = tmp_path / "bad.bdf"
+    deck.write_text(bad)
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "import", str(deck)], check=False,
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "FileFormatError" in r.stderr and "Traceback" not in r.stderr
