@@ -397,3 +397,28 @@ def test_import_refuses_what_it_cannot_represent(tmp_path):
     r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "import", str(deck)], check=False,
                        capture_output=True, text=True)
     assert r.returncode == 2 and "FileFormatError" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_import_reads_free_field_and_small_field():
+    """The same deck re-written in free-field format (commas, continuation lines starting with
+    ``+``) and, for its GRID cards, small-field format imports to the same model."""
+    m = _distinct()
+    text = interop.to_bdf(m)
+    cards, comments = read_deck(text)
+    lines = [*comments]
+    for name, f in cards:
+        f = list(f)
+        while f and not f[-1]:
+            f.pop()
+        if name == "GRID" and all(len(x) <= 8 for x in f):
+            lines.append(name.ljust(8) + "".join(x.rjust(8) for x in f))
+            continue
+        first, rest = f[:8], f[8:]
+        lines.append(",".join([name, *first]))
+        for i in range(0, len(rest), 8):
+            lines.append(",".join(["+", *rest[i:i + 8]]))
+    m2, notes = interop.from_bdf("\n".join(lines) + "\n")
+    assert notes == []
+    assert m2.dof_labels() == m.dof_labels()
+    U, U2 = np.asarray(m.solve()["displacements"]), np.asarray(m2.solve()["displacements"])
+    assert np.max(np.abs(U - U2)) <= 1e-10 * np.max(np.abs(U))
