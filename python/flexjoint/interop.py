@@ -692,6 +692,11 @@ def from_bdf(path_or_text, source: str | None = None):
     def f(cells, i):
         return cells[i] if i < len(cells) else ""
 
+    def grid(g: int, w: str) -> int:
+        if g not in grids:
+            raise FileFormatError(f"{w}: GRID {g} is not in the deck")
+        return g
+
     grids, order, mats, props, bars, spc, elas, rbe2, genel, loads = {}, [], {}, {}, [], [], [], [], [], []
     for card, c, no in cards:
         w = at(card, no)
@@ -727,13 +732,13 @@ def from_bdf(path_or_text, source: str | None = None):
     bar_at = {}
     for c, w in bars:
         eid = _int_in(f(c, 0), w)
-        for g in (_int_in(f(c, 2), w), _int_in(f(c, 3), w)):
+        for g in (grid(_int_in(f(c, 2), w), w), grid(_int_in(f(c, 3), w), w)):
             bar_at.setdefault(g, []).append(eid)
     joint_grids = {}  # branch GRID -> (joint node, branch element)
     joints = []
     for c, w in rbe2:
-        gn, cm = _int_in(f(c, 1), w), f(c, 2)
-        gm = [_int_in(x, w) for x in c[3:] if x]
+        gn, cm = grid(_int_in(f(c, 1), w), w), f(c, 2)
+        gm = [grid(_int_in(x, w), w) for x in c[3:] if x]
         if cm != "123" or any(grids.get(g) != grids.get(gn) for g in gm):
             notes.append(f"not imported: RBE2 {f(c, 0)} (not a joint: CM {cm} or GRIDs not coincident)")
             continue
@@ -795,8 +800,12 @@ def from_bdf(path_or_text, source: str | None = None):
                                           "GRID, is not imported")
                 offsets[(joint_grids[g][0], eid)] = o
         a, b = np.array(grids[ga]) + wab[:3], np.array(grids[gb]) + wab[3:]
+        if not np.linalg.norm(b - a) > 0.0:
+            raise FileFormatError(f"{w}: CBAR {eid} has zero length")
         x = (b - a) / np.linalg.norm(b - a)
-        vecxz = np.cross(x, v)  # v lies in the x-y plane: x × v is local z, in the x-z plane
+        vecxz = np.cross(x, v)
+        if not np.linalg.norm(vecxz) > 0.0:
+            raise FileFormatError(f"{w}: CBAR {eid}: the orientation vector v is zero or parallel to the bar")  # v lies in the x-y plane: x × v is local z, in the x-z plane
         elements.append({"id": eid, "nodes": [gmap[ga], gmap[gb]], "section": sec_of[pid],
                          "orientation": [float(t) for t in vecxz]})
 
@@ -807,16 +816,20 @@ def from_bdf(path_or_text, source: str | None = None):
         gs = c[2:]
         if len(gs) >= 3 and gs[1].upper() == "THRU":
             gs = [str(g) for g in range(_int_in(gs[0], w), _int_in(gs[2], w) + 1)]
-        for g in (_int_in(x, w) for x in gs if x):
+        if not comps or any(ch not in "123456" for ch in comps):
+            raise FileFormatError(f"{w}: SPC1 components '{comps}' are not digits 1-6")
+        for g in (grid(_int_in(x, w), w) for x in gs if x):
             for comp in comps:
                 fixed.setdefault(g, set()).add(int(comp))
     springs, joint_springs = {}, []
     for c, w in elas:
-        k, g1, c1 = _real_in(f(c, 1), w), _int_in(f(c, 2), w), _int_in(f(c, 3), w)
+        k, g1, c1 = _real_in(f(c, 1), w), grid(_int_in(f(c, 2), w), w), _int_in(f(c, 3), w)
+        if not 1 <= c1 <= 6 or (f(c, 5) and not 1 <= _int_in(f(c, 5), w) <= 6):
+            raise FileFormatError(f"{w}: CELAS2 {f(c, 0)}: components must be 1-6")
         if not f(c, 4):
             springs.setdefault(g1, {}).setdefault(c1, []).append(k)
             continue
-        g2, c2 = _int_in(f(c, 4), w), _int_in(f(c, 5), w)
+        g2, c2 = grid(_int_in(f(c, 4), w), w), _int_in(f(c, 5), w)
         joint_springs.append((f(c, 0), k, g1, c1, g2, c2, w))
 
     def per_node(table, what, combine):
@@ -897,7 +910,7 @@ def from_bdf(path_or_text, source: str | None = None):
 
     cases = {}
     for card, c, w in loads:
-        sid, g, cid = _int_in(f(c, 0), w), _int_in(f(c, 1), w), f(c, 2)
+        sid, g, cid = _int_in(f(c, 0), w), grid(_int_in(f(c, 1), w), w), f(c, 2)
         if cid not in ("", "0"):
             raise FileFormatError(f"{w}: {card} in coordinate system {cid} is not imported")
         scale = _real_in(f(c, 3), w)

@@ -422,3 +422,26 @@ def test_import_reads_free_field_and_small_field():
     assert m2.dof_labels() == m.dof_labels()
     U, U2 = np.asarray(m.solve()["displacements"]), np.asarray(m2.solve()["displacements"])
     assert np.max(np.abs(U - U2)) <= 1e-10 * np.max(np.abs(U))
+
+
+def test_import_of_damaged_decks_gives_named_errors():
+    """Deleted lines and mangled fields of a deck: a model, or a flexjoint error, never another
+    exception (300 seeded damages)."""
+    text = interop.to_bdf(_distinct())
+    lines = text.splitlines()
+    rng = np.random.default_rng(11)
+    outcomes = {"model": 0, "error": 0}
+    for _ in range(300):
+        ls = list(lines)
+        i = int(rng.integers(len(ls)))
+        if rng.random() < 0.5:
+            del ls[i]
+        else:
+            col = int(rng.integers(8, max(9, len(ls[i]))))
+            ls[i] = ls[i][:col] + rng.choice(["x", "-1", "", "0", "1e999", "99999"]) + ls[i][col + 1:]
+        try:
+            interop.from_bdf("\n".join(ls) + "\n")
+            outcomes["model"] += 1
+        except fj.FlexjointError:
+            outcomes["error"] += 1
+    assert outcomes["error"] > 0 and outcomes["model"] > 0
