@@ -31,11 +31,13 @@ def with_result(model: Model, result) -> Model:
     malformed file a :class:`FileFormatError`."""
     from .compare import _with_result, read_result, read_zones
 
+    source = "result"
     if not isinstance(result, dict):
         from .compare import _load_result_file
 
+        source = str(result)
         result = _load_result_file(result, "--result")
-    res = read_result(result, model)
+    res = read_result(result, model, source=source)
     missing = [j for j in model.joint_ids if j not in res]
     if missing:
         raise JointError(f"the result has no parameters for joint(s) {', '.join(missing)} of model '{model.name}'")
@@ -43,7 +45,7 @@ def with_result(model: Model, result) -> Model:
     if len(kinds) != 1:
         raise JointError(f"the result mixes joint models ({', '.join(sorted(kinds))}); export takes one joint "
                          "model for every joint")
-    return _with_result(model, kinds.pop(), res, read_zones(result, model))
+    return _with_result(model, kinds.pop(), res, read_zones(result, model, source=source))
 
 
 def _f(x: float) -> str:

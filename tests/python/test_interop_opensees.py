@@ -146,3 +146,25 @@ def test_timoshenko_default_orientation_and_joint_support(tmp_path):
     d["supports"].append({"node": d["joints"][0]["node"], "fixed": ["rz"], "springs": [{"dof": "rx", "k": 1e4}]})
     m = fj.Model.from_json(json.dumps(d))
     _check(m, _run_script(interop.to_opensees(m), tmp_path))
+
+
+def test_cli_export_with_a_rigid_zone_result(tmp_path):
+    """--result of identify --joint-model rigid-zone: the zones and springs go into the script
+    (OpenSees equals flexjoint's solve of the model with that result), and the zone lengths are
+    the result's."""
+    meas = tmp_path / "m.csv"
+    res = tmp_path / "zone.json"
+    out = tmp_path / "zone_os.py"
+    cli = [sys.executable, "-m", "flexjoint.cli"]
+    for args in (["simulate", "cube", "--noise", "0.02", "--seed", "1", "--cases", "20", "--sensors", "all",
+                  "--out", str(meas)],
+                 ["identify", "cube", str(meas), "--joint-model", "rigid-zone", "--out", str(res)],
+                 ["export", "cube", "--result", str(res), "--format", "opensees", "--out", str(out)]):
+        r = subprocess.run(cli + args, check=False, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+    m = interop.with_result(fj.example("cube"), str(res))
+    doc = json.loads(res.read_text())["joints"]["J7"]["parameters"]
+    jt = json.loads(m.to_json())["joints"][0]
+    assert jt["zone"] == [doc[f"zone{b}"]["value"] for b in jt["branches"]]
+    assert jt["parameters"] == [doc[nm]["value"] for nm in m.joint_parameter_names(0)]
+    _check(m, _run_script(out.read_text(), tmp_path, "zone_os"))
