@@ -168,3 +168,16 @@ def test_cli_export_with_a_rigid_zone_result(tmp_path):
     assert jt["zone"] == [doc[f"zone{b}"]["value"] for b in jt["branches"]]
     assert jt["parameters"] == [doc[nm]["value"] for nm in m.joint_parameter_names(0)]
     _check(m, _run_script(out.read_text(), tmp_path, "zone_os"))
+
+
+def test_cli_export_json_with_result(tmp_path):
+    """export --result (JSON): the model file carries the result's parameters, read by name."""
+    cube = fj.example("cube")
+    res = fj.identify(cube, fj.simulate(cube, "joint", noise=0.05, seed=4, cases=10))
+    rpath = tmp_path / "r.json"
+    rpath.write_text(json.dumps(fj.result_json(cube, res)))
+    out = tmp_path / "m.json"
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "export", "cube", "--result", str(rpath), "--out",
+                        str(out)], check=False, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert fj.load(str(out)).nominal_parameters()[0].tolist() == np.asarray(res["values"], dtype=float).tolist()
