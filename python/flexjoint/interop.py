@@ -73,6 +73,17 @@ def _springs(model: Model, j: int, n: int):
     return out
 
 
+def _check_ids(d: dict, limit: int, what: str, extra: int) -> None:
+    """A :class:`ModelError` when a node or element id (or one of the ``extra`` ids the writer
+    adds above the largest) does not fit ``what``'s ids (at most ``limit``)."""
+    ids = [n["id"] for n in d["nodes"]] + [e["id"] for e in d["elements"]]
+    top = max(ids)
+    if top + extra > limit:
+        kind = "node" if top in {n["id"] for n in d["nodes"]} else "element"
+        raise ModelError(f"{kind} id {top} (with the {extra} ids the writer adds above it) exceeds {what}'s largest "
+                         f"id {limit}; renumber the model")
+
+
 def _end_offset(jt, e, node, xyz):
     """Rigid offset (global) of element ``e``'s end at joint ``jt``'s node: the joint's
     ``offsets`` entry, or its ``zone`` length along the member axis away from the node."""
@@ -118,6 +129,8 @@ def to_opensees(model: Model, result=None) -> str:
     if result is not None:
         model = with_result(model, result)
     d = json.loads(model.to_json())
+    n_extra = sum(len(j["branches"]) for j in d.get("joints", [])) + len(d["nodes"]) + 1
+    _check_ids(d, 2**31 - 1 - 10 * n_extra, "OpenSees (32-bit tags)", n_extra)
     xyz = {n["id"]: [float(x) for x in n["xyz"]] for n in d["nodes"]}
     sections = {s["id"]: s for s in d["sections"]}
     joints = d.get("joints", [])
@@ -460,6 +473,8 @@ def to_bdf(model: Model, result=None) -> str:
         if jt.get("rigid"):
             raise JointError(f"joint {jt['id']}: rigid springs ({', '.join(jt['rigid'])}) are not exported to "
                              "Nastran; give them a (large) stiffness instead")
+    n_extra = 20 * (len(d["nodes"]) + sum(len(j["branches"]) ** 2 for j in joints)) + 1
+    _check_ids(d, 99_999_999, "Nastran (8 digits)", n_extra)
     next_id = max([*xyz, *(e["id"] for e in d["elements"])]) + 1
     grid_of = {}
     grids = [(n["id"], xyz[n["id"]]) for n in d["nodes"]]

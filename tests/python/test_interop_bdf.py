@@ -445,3 +445,26 @@ def test_import_of_damaged_decks_gives_named_errors():
         except fj.FlexjointError:
             outcomes["error"] += 1
     assert outcomes["error"] > 0 and outcomes["model"] > 0
+
+
+def test_ids_beyond_nastran_and_opensees_are_refused():
+    d = json.loads(_distinct().to_json())
+    big = 10**12
+    for n in d["nodes"]:
+        if n["id"] == 8:
+            n["id"] = big
+    for e in d["elements"]:
+        e["nodes"] = [big if x == 8 else x for x in e["nodes"]]
+    for case in d["load_cases"]:
+        for ld in case["loads"]:
+            if ld["node"] == 8:
+                ld["node"] = big
+    for sets in d["sensors"].values():
+        for lab in sets:
+            if lab["node"] == 8:
+                lab["node"] = big
+    m = fj.Model.from_json(json.dumps(d))
+    with pytest.raises(fj.ModelError, match="Nastran"):
+        interop.to_bdf(m)
+    with pytest.raises(fj.ModelError, match="OpenSees"):
+        interop.to_opensees(m)
