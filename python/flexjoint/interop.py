@@ -73,6 +73,20 @@ def _springs(model: Model, j: int, n: int):
     return out
 
 
+def _label(text: str) -> str:
+    """An id in a deck comment: a JSON string without spaces (no id can end the comment line)."""
+    return json.dumps(text, ensure_ascii=True).replace(" ", "\\u0020")
+
+
+def _unlabel(text: str):
+    """The id of :func:`_label` (None when the comment is not one)."""
+    try:
+        v = json.loads(text)
+    except json.JSONDecodeError:
+        return None
+    return v if isinstance(v, str) else None
+
+
 def _check_ids(d: dict, limit: int, what: str, extra: int) -> None:
     """A :class:`ModelError` when a node or element id (or one of the ``extra`` ids the writer
     adds above the largest) does not fit ``what``'s ids (at most ``limit``)."""
@@ -292,7 +306,7 @@ def to_opensees(model: Model, result=None) -> str:
         w(f"    ({eid}, {ends[0]}, {ends[1]}, {_f(sec['E'])}, {_f(sec['G'])}, {_f(sec['A'])}, {_f(sec['J'])}, "
           f"{_f(sec['Iy'])}, {_f(sec['Iz'])}, {None if asy is None else _f(asy)}, "
           f"{None if asz is None else _f(asz)}, {_vec(vec)}, {_vec(offs[0])}, {_vec(offs[1])}),  "
-          f"# section {sec['id']}")
+          f"# section {sec['id']!r}")
     w("]")
     w("# zeroLength springs (global axes): (node i, node j, stiffnesses, OpenSees dofs 1-6)")
     w("SPRINGS = [")
@@ -488,9 +502,10 @@ def to_bdf(model: Model, result=None) -> str:
                 grid_of[(node, b)] = next_id
                 grids.append((next_id, xyz[node]))
                 next_id += 1
-            comments.append(f"$ joint {jt['id']} node {node} branch {k + 1} element {b}: GRID {grid_of[(node, b)]}")
+            comments.append(f"$ joint {_label(jt['id'])} node {node} branch {k + 1} element {b}: "
+                            f"GRID {grid_of[(node, b)]}")
         if kt:
-            comments.append(f"$ joint {jt['id']} node {node} centre: GRID {node}")
+            comments.append(f"$ joint {_label(jt['id'])} node {node} centre: GRID {node}")
 
     def eid():
         nonlocal next_id
@@ -508,7 +523,7 @@ def to_bdf(model: Model, result=None) -> str:
     mid = {}
     for i, s in enumerate(d["sections"], start=1):
         mid[s["id"]] = i
-        lines.append(f"$ section {s['id']}")
+        lines.append(f"$ section {_label(s['id'])}")
         lines += _card("MAT1", [i, float(s["E"]), float(s["G"])])
         k1 = None if s.get("Asy") is None else float(s["Asy"]) / float(s["A"])
         k2 = None if s.get("Asz") is None else float(s["Asz"]) / float(s["A"])
@@ -547,7 +562,7 @@ def to_bdf(model: Model, result=None) -> str:
         node, br, kt = jt["node"], jt["branches"], jt.get("kt") or []
         n = len(br)
         g = [grid_of[(node, b)] for b in br]
-        lines.append(f"$ joint {jt['id']} ({jt['model']}, {n} branches)")
+        lines.append(f"$ joint {_label(jt['id'])} ({jt['model']}, {n} branches)")
         if kt:
             for gb, k in zip(g, kt):
                 for c in range(3):
@@ -700,6 +715,12 @@ def from_bdf(path_or_text, source: str | None = None):
     names = {}
     for m in re.finditer(r"^\$\s+load case '([^'\n]*)': LOAD = (\d+)\s*$", text, re.MULTILINE):
         names[int(m.group(2))] = m.group(1)
+    # Names the exporter's comments give (joint ids, section ids), used when they fit the cards.
+    joint_names = {int(m.group(2)): _unlabel(m.group(1)) for m in
+                   re.finditer(r"^\$ joint (\S+) node (\d+) branch 1 element \d+: GRID \d+\s*$", text, re.MULTILINE)}
+    section_names = [_unlabel(x) for x in re.findall(r"^\$ section (\S+)\s*$", text, re.MULTILINE)]
+    if None in joint_names.values() or None in section_names:
+        joint_names, section_names = {}, []
     cards = _bdf_cards(text, src)
     notes = []
 
@@ -782,12 +803,13 @@ def from_bdf(path_or_text, source: str | None = None):
 
     nodes = [{"id": g, "xyz": grids[g]} for g in order if g not in joint_grids or joint_grids[g][0] == g]
     sections, sec_of = [], {}
+    use_names = sorted(props) == list(range(1, len(section_names) + 1)) and len(set(section_names)) == len(section_names)
     for pid, (c, w) in props.items():
         mid = _int_in(f(c, 1), w)
         if mid not in mats:
             raise FileFormatError(f"{w}: PBAR {pid} names MAT1 {mid}, which the deck does not have")
         E, G = mats[mid]
-        s = {"id": f"PBAR{pid}", "E": E, "G": G, "A": _real_in(f(c, 2), w), "Iy": _real_in(f(c, 4), w),
+        s = {"id": section_names[pid - 1] if use_names else f"PBAR{pid}", "E": E, "G": G, "A": _real_in(f(c, 2), w), "Iy": _real_in(f(c, 4), w),
              "Iz": _real_in(f(c, 3), w), "Iyz": _real_in(f(c, 18), w) if f(c, 18) else 0.0,
              "J": _real_in(f(c, 5), w)}
         if f(c, 16):
@@ -879,7 +901,7 @@ def from_bdf(path_or_text, source: str | None = None):
     jspecs = []
     for ji, jt in enumerate(joints):
         n = len(jt["grids"])
-        spec = {"id": f"J{jt['node']}", "node": jt["node"], "branches": jt["branches"]}
+        spec = {"id": joint_names.get(jt["node"], f"J{jt['node']}"), "node": jt["node"], "branches": jt["branches"]}
         gen = [(c, w) for c, w in genel if any(x and _int_in(x, w) in jt["grids"] for x in c[2:6:2])]
         if gen:
             c, w = gen[0]

@@ -56,7 +56,7 @@ def _joint_grids(comments):
     for c in comments:
         m = re.fullmatch(r"\$ joint (\S+) node \d+ branch (\d+) element \d+: GRID (\d+)", c)
         if m:
-            out[(m.group(1), int(m.group(2)))] = int(m.group(3))
+            out[(json.loads(m.group(1)), int(m.group(2)))] = int(m.group(3))
     return out
 
 
@@ -372,6 +372,8 @@ def test_round_trip_bdf_import(which, tmp_path):
         assert len(a[key]) == len(b[key])
     assert m.dof_labels() == m2.dof_labels()
     assert m.case_names == m2.case_names
+    assert m.joint_ids == m2.joint_ids  # from the exporter's comments
+    assert [s["id"] for s in a["sections"]] == [s["id"] for s in b["sections"]]
     for p, q in zip(m.nominal_parameters(), m2.nominal_parameters()):
         assert np.max(np.abs(p - q)) <= RTOL * np.max(np.abs(p))
     U, U2 = np.asarray(m.solve()["displacements"]), np.asarray(m2.solve()["displacements"])
@@ -445,6 +447,20 @@ def test_import_of_damaged_decks_gives_named_errors():
         except fj.FlexjointError:
             outcomes["error"] += 1
     assert outcomes["error"] > 0 and outcomes["model"] > 0
+
+
+def test_hostile_ids_round_trip():
+    """Section and joint ids with spaces, quotes and a line break stay in their comments."""
+    d = json.loads(_distinct().to_json())
+    d["sections"][0]["id"] = 'a b"\nGRID    99'
+    for e in d["elements"]:
+        e["section"] = d["sections"][0]["id"]
+    d["joints"][0]["id"] = "J 7\n$"
+    m = fj.Model.from_json(json.dumps(d))
+    m2, notes = interop.from_bdf(interop.to_bdf(m))
+    assert notes == []
+    assert m2.joint_ids == m.joint_ids
+    assert json.loads(m2.to_json())["sections"][0]["id"] == d["sections"][0]["id"]
 
 
 def test_ids_beyond_nastran_and_opensees_are_refused():

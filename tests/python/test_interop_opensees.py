@@ -102,9 +102,12 @@ def test_rigid_zone(tmp_path):
 
 
 def test_hostile_model_name(tmp_path):
-    """A model name with quotes, a docstring end and a line break cannot break the script."""
+    """A model name or section id with quotes, a docstring end and a line break cannot break the script."""
     d = _cube_distinct()
     d["name"] = 'a"""b\'\'\'c\nimport os; os._exit(3)'
+    d["sections"][0]["id"] = "s\nimport os; os._exit(4)"
+    for e in d["elements"]:
+        e["section"] = d["sections"][0]["id"]
     m = fj.Model.from_json(json.dumps(d))
     _check(m, _run_script(interop.to_opensees(m), tmp_path))
 
