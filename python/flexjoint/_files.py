@@ -1,6 +1,7 @@
 """The one place flexjoint writes files (every file the CLI and the package write goes through
 here): atomic replacement, JSON that cannot contain NaN or infinity, and the refusal to write
-over an input.
+over an input; and the one way it reads an input file's bytes or text (an unreadable file is a
+FileError, text that is not UTF-8 a FileFormatError, both naming the file).
 
 A write goes to a temporary file in the destination's own directory, is flushed and fsynced,
 and is renamed over the destination (``os.replace``, atomic on POSIX and Windows); the
@@ -18,9 +19,32 @@ import os
 import tempfile
 from collections.abc import Iterable, Mapping
 
-from .errors import FileError, InputError, NumericalError
+from .errors import FileError, FileFormatError, InputError, NumericalError
 
-__all__ = ["atomic_write", "dumps_json", "refuse_overwrite", "same_file", "sha256_bytes", "write_json"]
+__all__ = ["atomic_write", "decode_utf8", "dumps_json", "read_bytes", "read_text", "refuse_overwrite", "same_file",
+           "sha256_bytes", "write_json"]
+
+
+def read_bytes(path, what: str) -> bytes:
+    """The bytes of input file ``path``; ``what`` names it in the error (``readings``, ...)."""
+    try:
+        with open(path, "rb") as f:
+            return f.read()
+    except OSError as e:
+        raise FileError(f"cannot read {what} '{path}': {e.strerror or e}") from None
+
+
+def decode_utf8(data: bytes, path) -> str:
+    """``data`` (read from ``path``) as UTF-8 text, or a FileFormatError naming the file."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise FileFormatError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+
+
+def read_text(path, what: str) -> str:
+    """The UTF-8 text of input file ``path`` (errors as :func:`read_bytes`, :func:`decode_utf8`)."""
+    return decode_utf8(read_bytes(path, what), path)
 
 
 def _chunks(data) -> Iterable[bytes]:

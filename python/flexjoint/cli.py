@@ -111,11 +111,9 @@ def _sensors(model, spec: str):
             raise InputError(f"--sensors '{spec}' is neither a sensor set of model '{model.name}' ({sets}) "
                              "nor a file") from None
     labels = []
-    try:
-        with open(spec, encoding="utf-8") as f:
-            lines = list(enumerate(f, start=1))
-    except UnicodeDecodeError as e:
-        raise FileFormatError(f"{spec}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    from ._files import read_text
+
+    lines = list(enumerate(read_text(spec, "sensors file").splitlines(), start=1))
     body = [(i, ln.strip()) for i, ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
     if not body or [x.strip().lower() for x in body[0][1].split(",")] != ["node", "branch", "dof"]:
         raise FileFormatError(f"{spec}, line {body[0][0] if body else 1}: expected the header 'node,branch,dof'")

@@ -70,15 +70,10 @@ def with_joint_model(model: Model, kind: str, parameters=None, zone=None) -> Mod
 def _load_result_file(path, role: str = "result") -> dict:
     """A RESULT.json parsed; errors name ``role`` (RESULT_A, RESULT_B) and the file, and say what
     the file looks like when it is not JSON."""
-    from .errors import FileError, FileFormatError
+    from ._files import read_text
+    from .errors import FileFormatError
 
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except OSError as e:
-        raise FileError(f"cannot read {role} '{path}': {e.strerror or e}") from None
-    except UnicodeDecodeError as e:
-        raise FileFormatError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    text = read_text(path, role)
     try:
         return json.loads(text)
     except json.JSONDecodeError as e:

@@ -80,16 +80,6 @@ def sidecar_path(path) -> str:
     return path[:-4] + ".cov.csv" if path.endswith(".csv") else path + ".cov.csv"
 
 
-def _read_bytes(path: str, what: str) -> bytes:
-    from .errors import FileError
-
-    try:
-        with open(path, "rb") as f:
-            return f.read()
-    except OSError as e:
-        raise FileError(f"cannot read {what} '{path}': {e.strerror or e}") from None
-
-
 def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
     """Read a measurement CSV (``case,node,branch,dof,value,sigma``; errors name the file and
     line) and its covariance: ``covariance="auto"`` uses ``MEAS.cov.csv`` beside ``MEAS.csv``
@@ -106,14 +96,12 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
     import os
     import re
 
+    from ._files import decode_utf8, read_bytes
     from .errors import FileFormatError
 
     path = str(path)
-    data = _read_bytes(path, "readings")  # read once: the checksum and the parse see the same bytes
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise FileFormatError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    data = read_bytes(path, "readings")  # read once: the checksum and the parse see the same bytes
+    text = decode_utf8(data, path)
     rows = _core.parse_readings(text, path)
     notes = []
     if covariance == "auto":
@@ -126,11 +114,7 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
     V = None
     if covariance is not None:
         covariance = str(covariance)
-        raw = _read_bytes(covariance, "covariance")
-        try:
-            ctext = raw.decode("utf-8")
-        except UnicodeDecodeError as e:
-            raise FileFormatError(f"{covariance}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+        ctext = decode_utf8(read_bytes(covariance, "covariance"), covariance)
         m = re.search(r"readings sha256 ([0-9a-f]{64})", ctext.split("\n", 1)[0])
         if ctext.startswith(COV_TAG) and m is None:
             raise FileFormatError(f"{covariance}: the header line has no 'readings sha256 <64 hex digits>' "

@@ -90,16 +90,10 @@ def from_bdf(path_or_text, source: str | None = None):
     if isinstance(path_or_text, str) and "\n" in path_or_text:
         text, src = path_or_text, source or "deck"
     else:
-        from ..errors import FileError
+        from .._files import decode_utf8, read_bytes
 
         src = source or str(path_or_text)
-        try:
-            with open(path_or_text, encoding="utf-8") as f:
-                text = f.read()
-        except OSError as e:
-            raise FileError(f"cannot read '{src}': {e.strerror or e}") from None
-        except UnicodeDecodeError as e:
-            raise FileFormatError(f"{src}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+        text = decode_utf8(read_bytes(path_or_text, "Nastran deck"), src)
     import re
 
     names = {}
