@@ -18,7 +18,7 @@
 
 use flexjoint::diagnose::{baseline::Baseline, candidates, cluster, detect, diagnose, screen, DiagnoseOptions};
 use flexjoint::examples;
-use flexjoint::frame::model::{Dof, Load, LoadCase, Model};
+use flexjoint::frame::model::Model;
 use flexjoint::identify::{identify, Options, Problem};
 use flexjoint::simulate::{simulate, SimulateOptions, Simulated};
 use flexjoint::Structure;
@@ -26,42 +26,7 @@ use std::time::Instant;
 
 /// The lattice model of the benchmark (see the module doc).
 fn lattice_case(nx: usize, ny: usize, nz: usize) -> Model {
-    let mut m = examples::lattice::lattice(nx, ny, nz, 1);
-    let j = m.joints[0].clone();
-    let far: Vec<u64> = j
-        .branches
-        .iter()
-        .map(|b| {
-            let e = m.elements.iter().find(|e| e.id == *b).unwrap();
-            if e.nodes[0] == j.node {
-                e.nodes[1]
-            } else {
-                e.nodes[0]
-            }
-        })
-        .collect();
-    let xyz = |n: u64| m.nodes.iter().find(|x| x.id == n).unwrap().xyz;
-    let mut cases = vec![];
-    for &f in &far {
-        let (a, b) = (xyz(j.node), xyz(f));
-        let axis = (0..3)
-            .max_by(|&p, &q| (a[p] - b[p]).abs().total_cmp(&(a[q] - b[q]).abs()))
-            .unwrap();
-        for d in (0..3).filter(|&d| d != axis) {
-            cases.push(LoadCase {
-                name: format!("F{}-{f}", ["x", "y", "z"][d]),
-                loads: vec![Load {
-                    node: f,
-                    branch: None,
-                    dof: Dof::ALL[d],
-                    value: 1e3,
-                }],
-            });
-        }
-    }
-    m.load_cases = cases;
-    m.sensors = examples::joint_sensor_sets(j.node, &j.branches, &far);
-    m
+    examples::lattice::with_far_loads(nx, ny, nz)
 }
 
 fn data(s: &Structure) -> Simulated {

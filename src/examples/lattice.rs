@@ -111,3 +111,47 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
         .collect();
     m
 }
+
+/// The scale benchmarks' lattice (`benches/diagnose_scale.rs`, `benches/iteration_scale.rs`):
+/// [`lattice`] with one joint, one load case per far end of each branch and per axis across the
+/// branch (1 kN, 12 cases for the six branches), and the joint's sensor sets
+/// ([`super::joint_sensor_sets`]: `away` reads the joint's translations, the branch-end
+/// rotations and all six DOFs of the six far ends).
+pub fn with_far_loads(nx: usize, ny: usize, nz: usize) -> Model {
+    let mut m = lattice(nx, ny, nz, 1);
+    let j = m.joints[0].clone();
+    let far: Vec<u64> = j
+        .branches
+        .iter()
+        .map(|b| {
+            let e = m.elements.iter().find(|e| e.id == *b).expect("a branch is an element");
+            if e.nodes[0] == j.node {
+                e.nodes[1]
+            } else {
+                e.nodes[0]
+            }
+        })
+        .collect();
+    let xyz = |n: u64| m.nodes.iter().find(|x| x.id == n).expect("a lattice node").xyz;
+    let mut cases = vec![];
+    for &f in &far {
+        let (a, b) = (xyz(j.node), xyz(f));
+        let axis = (0..3)
+            .max_by(|&p, &q| (a[p] - b[p]).abs().total_cmp(&(a[q] - b[q]).abs()))
+            .expect("three axes");
+        for d in (0..3).filter(|&d| d != axis) {
+            cases.push(LoadCase {
+                name: format!("F{}-{f}", ["x", "y", "z"][d]),
+                loads: vec![Load {
+                    node: f,
+                    branch: None,
+                    dof: Dof::ALL[d],
+                    value: 1e3,
+                }],
+            });
+        }
+    }
+    m.load_cases = cases;
+    m.sensors = super::joint_sensor_sets(j.node, &j.branches, &far);
+    m
+}

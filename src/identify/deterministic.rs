@@ -39,7 +39,7 @@ pub fn deterministic(
         }
         .into());
     }
-    super::check_not_mechanism(problem.s, initial)?;
+    super::check_not_mechanism(problem, initial)?;
     let k0 = problem.flatten(initial);
     let (_, J) = problem.response_and_jacobian(&k0, true)?;
     let J = J.expect("requested");

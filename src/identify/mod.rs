@@ -450,11 +450,15 @@ pub fn check_covariance(V: faer::MatRef<'_, f64>) -> Result<(), IdentifyError> {
 }
 
 /// A model that is a mechanism (no supports, or only translations fixed) has a singular
-/// stiffness for every admissible joint parameter set: refuse it by the full static solve's
-/// own check (the same named [`crate::frame::FrameError::Mechanism`] as `solve`), before
-/// the condensed estimator could return round-off as an estimate.
-pub fn check_not_mechanism(s: &Structure, params: &[Vec<f64>]) -> Result<(), Error> {
-    crate::analysis::solve(s, params).map(|_| ())
+/// stiffness for every admissible joint parameter set: refuse it before the condensed
+/// estimator could return round-off as an estimate, with the same named
+/// [`crate::frame::FrameError::Mechanism`] as `solve`. The test runs on the condensed system
+/// (Eq. 4, r x r): K_CC does not depend on the joint parameters and was factored when the
+/// problem was set up, so K(k) is positive definite exactly when K_R + K_J(k) is (Schur
+/// complement), and its dense Cholesky with the relative pivot test says so in O(r³) instead
+/// of a second sparse factorization of the whole model.
+pub fn check_not_mechanism(problem: &Problem<'_>, params: &[Vec<f64>]) -> Result<(), Error> {
+    problem.c.solve(problem.s, params).map(|_| ())
 }
 
 /// Run the estimator from `initial` (one vector per joint) with `opts`.
@@ -471,7 +475,7 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         }
         .into());
     }
-    check_not_mechanism(problem.s, initial)?;
+    check_not_mechanism(problem, initial)?;
     let mut k = problem.flatten(initial);
     covariance::check_identifiable(problem, &k)?;
     let mut history = vec![];
