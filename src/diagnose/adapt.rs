@@ -1,7 +1,7 @@
 //! Stage 5, exact adaptation: refit the screened candidates on the model with the effect
-//! really added ([`super::transform`], [`super::refit`]), rank them by the exact χ² drop and
-//! BIC, adopt the best while its likelihood-ratio test is significant (several effects at
-//! once are the normal case), and measure the leave-one-load-case-out error of every adopted
+//! really added ([`super::transform`], [`super::refit`]), adopt, among the refits whose
+//! likelihood-ratio test is significant, the one with the smallest p (several effects at
+//! once are the normal case: repeat while the model fails the χ² test), and measure the leave-one-load-case-out error of every adopted
 //! model. Nothing is dropped: a refit that fails or cannot be written as a model change is a
 //! record with its reason.
 #![allow(non_snake_case)]
@@ -15,7 +15,7 @@ use super::DiagnoseOptions;
 use crate::frame::model::Model;
 use crate::identify::Estimate;
 use crate::io::Reading;
-use crate::stats::chi2_sf;
+use crate::stats::{chi2_log_sf, chi2_sf};
 use faer::Mat;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -54,6 +54,9 @@ pub struct RefitRecord {
     pub bic: Option<f64>,
     /// Likelihood-ratio p-value of the drop, χ²(added_parameters).
     pub lr_p_value: Option<f64>,
+    /// Its natural logarithm, accurate where the p-value underflows (drops of thousands):
+    /// the criterion that chooses among significant refits.
+    pub lr_log_p_value: Option<f64>,
     pub fitted: Vec<Fitted>,
     pub notes: Vec<String>,
 }
@@ -64,7 +67,7 @@ pub struct Adoption {
     /// (pool index, record index) of each adopted effect.
     pub adopted: Vec<(usize, usize)>,
     /// Families whose exact refits the data cannot tell apart from the first adopted one
-    /// (χ² within `cluster_chi2` of the adopted refit's), by BIC.
+    /// (χ² within `cluster_chi2` of the adopted refit's), strongest evidence first.
     pub cluster: Vec<&'static str>,
     pub fits: Vec<Refit>,
     pub loo_initial: Option<HeldOut>,
@@ -112,6 +115,7 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
         added_parameters: e.n_params(),
         bic: None,
         lr_p_value: None,
+        lr_log_p_value: None,
         fitted: vec![],
         notes: vec![],
     };
@@ -135,6 +139,11 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
     rec.added_parameters = added;
     rec.bic = Some(f.chi2 + q_total as f64 * (n as f64).ln());
     rec.lr_p_value = Some(if added > 0 { chi2_sf(drop.max(0.0), added) } else { 1.0 });
+    rec.lr_log_p_value = Some(if added > 0 {
+        chi2_log_sf(drop.max(0.0), added)
+    } else {
+        0.0
+    });
     let off = st.theta.len();
     rec.fitted = e
         .physical(&f.theta[off..])
@@ -198,9 +207,17 @@ fn refit_step(
     tried
 }
 
+/// Stronger evidence first: the smaller log p of the likelihood-ratio test, then the smaller
+/// BIC (p-values equal to the last bit are the same drop on the same parameter count).
+fn by_evidence(a: &RefitRecord, b: &RefitRecord) -> std::cmp::Ordering {
+    let key = |r: &RefitRecord| (r.lr_log_p_value.unwrap_or(0.0), r.bic.unwrap_or(f64::INFINITY));
+    let (ka, kb) = (key(a), key(b));
+    ka.0.total_cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+}
+
 /// The verdict's cluster: fit, not parsimony, decides who cannot be told apart — an effect
 /// whose exact refit reaches the adopted one's χ² (within `cluster_chi2`) explains the data
-/// as well, whatever its parameter count; BIC only orders them. A family the screening cannot
+/// as well, whatever its parameter count; [`by_evidence`] only orders them. A family the screening cannot
 /// separate from the best (canonical correlation) and whose exact refit failed is not
 /// excluded by the data: it stays in the cluster.
 fn exact_cluster(
@@ -211,17 +228,18 @@ fn exact_cluster(
     opts: &DiagnoseOptions,
 ) -> Vec<&'static str> {
     let best_chi2 = out.refits[best].chi2.expect("an ok refit has chi2");
-    let mut fams: BTreeMap<&'static str, f64> = BTreeMap::new();
+    let mut fams: BTreeMap<&'static str, &RefitRecord> = BTreeMap::new();
     for &ri in ok {
         let r = &out.refits[ri];
-        let (c, b) = (r.chi2.expect("ok"), r.bic.expect("ok"));
-        if c <= best_chi2 + opts.cluster_chi2 {
-            let e = fams.entry(r.effect).or_insert(b);
-            *e = e.min(b);
+        if r.chi2.expect("ok") <= best_chi2 + opts.cluster_chi2 {
+            let e = fams.entry(r.effect).or_insert(r);
+            if by_evidence(r, e).is_lt() {
+                *e = r;
+            }
         }
     }
-    let mut v: Vec<(&'static str, f64)> = fams.into_iter().collect();
-    v.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let mut v: Vec<(&'static str, &RefitRecord)> = fams.into_iter().collect();
+    v.sort_by(|a, b| by_evidence(a.1, b.1));
     let mut cluster: Vec<&'static str> = v.into_iter().map(|x| x.0).collect();
     if let Some(sc) = screening_cluster.get(out.refits[best].effect) {
         for fam in sc {
@@ -267,22 +285,31 @@ pub fn adopt(
             break;
         }
         let mut tried = refit_step(step, base, pool, &st, (readings, V), &mut out, opts);
-        // Best by BIC among refits that lower χ² (a refit that stopped without convergence
-        // still bounds what the effect can explain; its flag stays in the record).
+        // Significant refits only (the likelihood-ratio test of the drop, Bonferroni over the
+        // refits tried; a refit that stopped without convergence still bounds what the effect
+        // can explain, and its flag stays in the record). Among them the most significant
+        // drop is adopted: the exact counterpart of the screening's order by the score test's
+        // p. BIC, which charges ln n per parameter, would choose a one-parameter effect that
+        // explains a fifth of the excess over a 12-parameter coupling that explains all of it
+        // (docs/diagnosis.md, "Fourth pass").
+        let level = (opts.alpha / tried.len().max(1) as f64).ln();
         let ok: Vec<usize> = tried
             .iter()
             .map(|x| x.1)
             .filter(|&ri| out.refits[ri].chi2_drop.is_some_and(|d| d > 0.0))
             .collect();
-        let bic = |ri: usize| out.refits[ri].bic.expect("an ok refit has a BIC");
-        let Some(best) = ok.iter().copied().min_by(|&a, &b| bic(a).total_cmp(&bic(b))) else {
+        let significant: Vec<usize> = ok
+            .iter()
+            .copied()
+            .filter(|&ri| out.refits[ri].lr_log_p_value.is_some_and(|l| l < level))
+            .collect();
+        let Some(best) = significant
+            .iter()
+            .copied()
+            .min_by(|&a, &b| by_evidence(&out.refits[a], &out.refits[b]))
+        else {
             break;
         };
-        // Adopted only if significant after a Bonferroni correction over the refits tried.
-        let lr = out.refits[best].lr_p_value.unwrap_or(1.0);
-        if lr >= opts.alpha / tried.len().max(1) as f64 {
-            break;
-        }
         if step == 0 {
             out.cluster = exact_cluster(&out, &ok, best, screening_cluster, opts);
         }
