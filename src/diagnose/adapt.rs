@@ -207,6 +207,22 @@ fn refit_step(
     tried
 }
 
+/// The refit to adopt among `ok` (records that lowered χ²; a refit that stopped without
+/// convergence still bounds what the effect can explain, and its flag stays in the record):
+/// of those whose likelihood-ratio test is significant after a Bonferroni correction over the
+/// `tried` refits (p < α / tried), the one with the smallest p — the exact counterpart of the
+/// screening's order by the score test's p. BIC, which charges ln n per parameter, would
+/// choose a one-parameter effect that explains a tenth of the excess over a 12-parameter
+/// coupling that explains all of it (docs/diagnosis.md, "Fourth pass"). None: nothing is
+/// significant, and the adaptation stops.
+fn choose(refits: &[RefitRecord], ok: &[usize], tried: usize, alpha: f64) -> Option<usize> {
+    let level = (alpha / tried.max(1) as f64).ln();
+    ok.iter()
+        .copied()
+        .filter(|&ri| refits[ri].lr_log_p_value.is_some_and(|l| l < level))
+        .min_by(|&a, &b| by_evidence(&refits[a], &refits[b]))
+}
+
 /// Stronger evidence first: the smaller log p of the likelihood-ratio test, then the smaller
 /// BIC (p-values equal to the last bit are the same drop on the same parameter count).
 fn by_evidence(a: &RefitRecord, b: &RefitRecord) -> std::cmp::Ordering {
@@ -285,29 +301,12 @@ pub fn adopt(
             break;
         }
         let mut tried = refit_step(step, base, pool, &st, (readings, V), &mut out, opts);
-        // Significant refits only (the likelihood-ratio test of the drop, Bonferroni over the
-        // refits tried; a refit that stopped without convergence still bounds what the effect
-        // can explain, and its flag stays in the record). Among them the most significant
-        // drop is adopted: the exact counterpart of the screening's order by the score test's
-        // p. BIC, which charges ln n per parameter, would choose a one-parameter effect that
-        // explains a fifth of the excess over a 12-parameter coupling that explains all of it
-        // (docs/diagnosis.md, "Fourth pass").
-        let level = (opts.alpha / tried.len().max(1) as f64).ln();
         let ok: Vec<usize> = tried
             .iter()
             .map(|x| x.1)
             .filter(|&ri| out.refits[ri].chi2_drop.is_some_and(|d| d > 0.0))
             .collect();
-        let significant: Vec<usize> = ok
-            .iter()
-            .copied()
-            .filter(|&ri| out.refits[ri].lr_log_p_value.is_some_and(|l| l < level))
-            .collect();
-        let Some(best) = significant
-            .iter()
-            .copied()
-            .min_by(|&a, &b| by_evidence(&out.refits[a], &out.refits[b]))
-        else {
+        let Some(best) = choose(&out.refits, &ok, tried.len(), opts.alpha) else {
             break;
         };
         if step == 0 {
@@ -418,5 +417,64 @@ pub fn shrinkage(
         p_value_final,
         accepted: p_value_final >= opts.alpha,
         share_of_excess_explained: share(chi2, chi2_final),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A record with only what the choice reads, its p-values and BIC from the closed forms.
+    fn rec(drop: f64, q: usize, chi2_0: f64, n: usize) -> RefitRecord {
+        RefitRecord {
+            step: 0,
+            effect: "x",
+            location: String::new(),
+            variant: None,
+            with: vec![],
+            status: "ok",
+            reason: None,
+            converged: Some(true),
+            iterations: Some(1),
+            chi2: Some(chi2_0 - drop),
+            chi2_drop: Some(drop),
+            added_parameters: q,
+            bic: Some(chi2_0 - drop + q as f64 * (n as f64).ln()),
+            lr_p_value: Some(chi2_sf(drop, q)),
+            lr_log_p_value: Some(chi2_log_sf(drop, q)),
+            fitted: vec![],
+            notes: vec![],
+        }
+    }
+
+    /// Seed 17 hard h14's numbers (130 readings, χ² 146.9, six refits): a 12-parameter
+    /// coupling that drops χ² by 40.6 (p = 5e-5) is chosen over a one-parameter bias that
+    /// drops it by 4.2 (p = 0.04), which BIC prefers and which is not significant at α/6.
+    #[test]
+    fn the_most_significant_refit_is_chosen_not_the_best_bic() {
+        let (chi2_0, n) = (146.9, 130);
+        let refits = vec![rec(40.6, 12, chi2_0, n), rec(4.2, 1, chi2_0, n), rec(2.5, 1, chi2_0, n)];
+        assert!(
+            refits[1].bic < refits[0].bic,
+            "BIC prefers the bias: the case discriminates"
+        );
+        assert!(refits[0].lr_p_value.unwrap() < 0.05 / 6.0 && refits[1].lr_p_value.unwrap() > 0.05 / 6.0);
+        assert_eq!(choose(&refits, &[0, 1, 2], 6, 0.05), Some(0));
+        // Without the coupling nothing is significant: the adaptation stops.
+        assert_eq!(choose(&refits, &[1, 2], 6, 0.05), None);
+    }
+
+    /// Past underflow (drops of thousands) the log p still orders: the larger drop on the same
+    /// parameter count wins, and one parameter beats three for nearly the same drop.
+    #[test]
+    fn the_choice_orders_past_underflow() {
+        let refits = vec![
+            rec(3000.0, 3, 4000.0, 600),
+            rec(3010.0, 3, 4000.0, 600),
+            rec(3000.0, 1, 4000.0, 600),
+        ];
+        assert_eq!(refits[0].lr_p_value, Some(0.0), "the p-value itself underflows");
+        assert_eq!(choose(&refits, &[0, 1], 10, 0.05), Some(1));
+        assert_eq!(choose(&refits, &[0, 2], 10, 0.05), Some(2));
     }
 }
