@@ -4,7 +4,8 @@
 //! `cargo bench --bench iteration_scale -- [NXxNYxNZ ...] [--reps N]` (default: 6x6x5, 12x12x12,
 //! 26x26x25; the 4e5 row is `41x41x41`, about 8 GB: guard it with `prlimit`). Each lattice is
 //! `examples::lattice::with_far_loads` (one uncoupled 6-branch joint, 45 parameters, 12 load
-//! cases, the `away` sensors: 684 readings), simulated with 5 % noise (seed 1). Per size it
+//! cases, the `away` sensors: 684 readings), simulated with 5 % noise, σ floored at 1e-11 m and
+//! 1e-11 rad (seed 1). Per size it
 //! prints the build, the problem set-up (`Problem::new`: the readings mapped, one static
 //! condensation onto the joint and sensor DOFs with its sparse factorization, V_m's Cholesky),
 //! the identification on the set-up problem (fixed point + Gauss-Newton + covariance), and one
@@ -28,8 +29,14 @@ fn run(dims: [usize; 3], reps: usize) {
     let t_build = t.elapsed().as_secs_f64();
     let sensors = s.sensor_set("away").unwrap();
     let nominal = s.nominal_parameters();
+    // A σ floor of 1e-11 m and 1e-11 rad (the largest readings are ~1e-4): with the paper's
+    // purely relative σ, readings that are ~0 get σ ~0, and at 4e5 DOF the round-off of the
+    // sparse solves is then many σ (χ²/n = 12150 at the nominal parameters, and the design
+    // "not identifiable"). A floor of 1e-8 (1e-4 of the largest) removes so much of what
+    // the small readings say that the fits at 1e4 and 1e5 stop unconverged at 18-20 iterations.
     let opts = SimulateOptions {
         seed: 1,
+        floor: Some([1e-11, 1e-11]),
         ..Default::default()
     };
     let sim = simulate(&s, &nominal, &sensors, &opts).unwrap();
@@ -38,10 +45,30 @@ fn run(dims: [usize; 3], reps: usize) {
     let t_setup = t.elapsed().as_secs_f64();
     let f = p.c.factor.as_ref();
     let t_factor = f.map(|f| f.analyse_seconds + f.numeric_seconds).unwrap_or(0.0);
-    let t = Instant::now();
-    let est = identify(&p, &nominal, &Options::default()).unwrap();
-    let t_identify = t.elapsed().as_secs_f64();
     let k0 = p.flatten(&nominal);
+    // The data are simulated at the nominal parameters: χ²/n ≈ 1 there says the condensed
+    // response equals the full solve's; the Jacobian's column norms say what the design sees.
+    let (h, jac) = p.response_and_jacobian(&k0, true).unwrap();
+    let chi2 = p.whitened_residual(&h).squared_norm_l2();
+    let jac = p.whiten(jac.expect("asked for the Jacobian"));
+    let norms: Vec<f64> = (0..jac.ncols()).map(|c| jac.col(c).norm_l2()).collect();
+    let (lo, hi) = norms
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    eprintln!(
+        "{}x{}x{}: chi2/n at nominal {:.3}, whitened Jacobian column norms {lo:.3e}..{hi:.3e}, non-finite {}",
+        dims[0],
+        dims[1],
+        dims[2],
+        chi2 / h.len() as f64,
+        norms.iter().filter(|x| !x.is_finite()).count()
+    );
+    let t = Instant::now();
+    let est = match identify(&p, &nominal, &Options::default()) {
+        Ok(e) => e,
+        Err(e) => return eprintln!("identify failed: {e}"),
+    };
+    let t_identify = t.elapsed().as_secs_f64();
     let steps: Vec<f64> = (0..reps)
         .map(|i| {
             let t = Instant::now();
