@@ -75,18 +75,18 @@ def _zones(r) -> dict:
             for n, v, s in zip(r["names"], r["values"], r["std"]) if ".zone" in n or ".offset" in n}
 
 
-def study(root: str) -> dict:
+def study(root: str, n_fit: int = FIT, names: list[str] | None = None) -> dict:
     out = {}
     for name in sorted(os.listdir(root)):
         d = os.path.join(root, name)
-        if not os.path.isdir(d):
+        if not os.path.isdir(d) or (names and name not in names):
             continue
         model = fj.load(os.path.join(d, "model.json"))
         with open(os.path.join(d, "truth.json"), encoding="utf-8") as f:
             truth = json.load(f)
         meas, exact = fj.read_csv(os.path.join(d, "meas.csv")), fj.read_csv(os.path.join(d, "exact.csv"))
         cases = model.case_names
-        fit, hold = cases[:FIT], cases[FIT:]
+        fit, hold = cases[:n_fit], cases[n_fit:]
         res = {}
         for kind in MODELS:
             try:
@@ -130,8 +130,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("root")
     ap.add_argument("--out")
+    ap.add_argument("--fit", type=int, default=FIT, help="load cases to fit on (the rest are held out)")
+    ap.add_argument("--structures", help="comma-separated subset of the structures under ROOT")
     a = ap.parse_args()
-    res = study(a.root)
+    res = study(a.root, a.fit, a.structures.split(",") if a.structures else None)
     text = json.dumps(res, indent=1)
     if a.out:
         from flexjoint._files import atomic_write
