@@ -17,7 +17,7 @@ __all__ = ["deterministic", "has_zone", "identify", "identify_zone", "result_jso
 
 
 def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str = "combined",
-             fixed_point_steps: int = 3, max_iterations: int = 100, step_tol: float = 1e-9,
+             fixed_point_steps: int = 3, max_iterations: int | None = None, step_tol: float = 1e-9,
              damped: bool = True, ordering: str | None = None, threads: int | None = None,
              offsets: bool = False, kt: bool = False) -> dict:
     """Estimate the joint parameters from ``measurements``.
@@ -42,6 +42,9 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     offset vector per branch instead of a zone length) or ``kt`` (translational springs at the
     branch ends) is asked for: the extensions of the rigid-zone model (docs/joint-models.md).
 
+    ``max_iterations``: None is the estimator's own default (100 for the paper's estimator, 1000
+    for :func:`identify_zone`, Rust ``identify::zone::MAX_ITERATIONS``).
+
     ``ordering`` and ``threads``: the sparse factorization of the condensation
     (:mod:`flexjoint.solver`)."""
     model = with_solver(model, ordering, threads)
@@ -61,8 +64,8 @@ def has_zone(model: Model) -> bool:
     return any(j.get("zone") and not j.get("known") for j in json.loads(model.to_json())["joints"])
 
 
-def identify_zone(model: Model, measurements: Measurements, *, max_iterations: int = 100, offsets: bool = False,
-                  kt: bool = False) -> dict:
+def identify_zone(model: Model, measurements: Measurements, *, max_iterations: int | None = None,
+                  offsets: bool = False, kt: bool = False) -> dict:
     """The rigid-zone joint model (docs/joint-models.md; Rust ``identify::zone``): the springs and,
     per branch, the rigid-zone length (``<joint>.zone<branch>``, m) identified together by
     Levenberg-Marquardt with analytic sensitivities, from the model's values (zone lengths bounded
@@ -75,7 +78,8 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     is in ``at_bound``). ``converged``: the Gauss-Newton step on the parameters not held at a bound,
     without the numerically undetermined directions, predicts a chi2 reduction below 1e-10 of chi2,
     or a step lowered chi2 by at most 1e-10 of itself and predicted no more (MINPACK's ftol test;
-    docs/joint-models.md). Returns names, values,
+    docs/joint-models.md). ``max_iterations``: None is Rust ``identify::zone::MAX_ITERATIONS``
+    (1000: the shell joints' converging fits need 108-447). Returns names, values,
     std (None where Eq. 10 does not apply: a length at its bound), covariance, correlation,
     chi2, dof, iterations, convergence, condition, notes, at_bound, ``poorly_determined`` (names
     in a direction whose std exceeds half the parameter scales, the plain estimate's criterion;

@@ -855,7 +855,8 @@ fn identify_zone<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let rows = rows_arg(&readings, "readings")?;
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
-    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
+    let max_iterations =
+        opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(crate::identify::zone::MAX_ITERATIONS);
     let opts = crate::identify::Options {
         max_iterations,
         ..Default::default()

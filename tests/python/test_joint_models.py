@@ -353,3 +353,29 @@ def test_a_rigid_spring_stops_on_its_upper_bound():
     assert ZoneResidual(r, meas).hi[0] == pytest.approx(np.log(1e4 * ref))
     c = check_minimum(r, meas)
     assert c["relative_reduction"] < 1e-6 and c["max_move_in_std"] < 0.05, c
+
+
+def test_a_zone_to_the_interface_and_one_6n_joint_matrix_fit_the_shell_joints_exactly(knee, tjoint):
+    """The physics the rigid-zone models miss (docs/joint-models.md, "What the shell region is"):
+    the generator ties shells to beams by rigid links at each interface, so the shell region,
+    condensed, is one symmetric 6(n-1) x 6(n-1) compliance on the free interfaces. Fitted by linear
+    least squares (tests/python/full_joint_check.py: OpenSeesPy for the rigid-region beam model,
+    NumPy for the fit; none of flexjoint's code) to the noise-free readings of 12 load cases it
+    leaves round-off (chi2/dof < 1e-10), an unconstrained fit comes out symmetric (Betti) and
+    positive definite, the design has full rank, and the noisy fit and the held-out cases are at
+    the noise level (chi2 within 4 standard deviations of the chi-square distribution)."""
+    import full_joint_check as fjc
+
+    gen = fjc._generator()
+    for d in (knee, tjoint):
+        r = fjc.check(gen, str(d.parent), d.name, 12)
+        nf, noisy = r["noise_free"], r["noisy"]
+        assert r["clamped_arm_difference_rel"] < 1e-8, r
+        assert nf["rank"] == nf["design_columns"] == r["parameters"]
+        assert nf["chi2_dof"] < 1e-10, nf
+        assert nf["unconstrained_asymmetry"] < 1e-8 and nf["C_eigenvalues_min_max"][0] > 0, nf
+        # the rigid region alone is far off: the region's flexibility is what C carries
+        assert r["rigid_region_chi2_dof_noise_free"] > 100, r
+        assert abs(noisy["chi2_dof"] - 1) < 4 * np.sqrt(2 / noisy["dof"]), noisy
+        n_held = r["held_out_cases"] * len(gen.sensor_labels(gen.structures()[d.name]))
+        assert abs(noisy["held_out_rms_with_parameter_std"] ** 2 - 1) < 4 * np.sqrt(2 / n_held), noisy

@@ -52,6 +52,15 @@ pub struct ZoneEstimate {
     pub model: Model,
 }
 
+/// The default iteration limit of the zone fit (the Python binding's and the command line's;
+/// Rust callers set [`Options::max_iterations`]). Fits that do converge on the shell joints need
+/// 108 (the cube corner's zone, all three lengths on their bound) to 447 (the knee's coupled matrix
+/// with offsets, noise-free) iterations: their poorly determined directions (a zone traded against
+/// the coupled matrix, std 0.1-1 m on the knee) make curved valleys in which every
+/// Levenberg-Marquardt variant tried crawls, MINPACK's with its column scaling included
+/// (docs/joint-models.md, "Convergence"). The plain estimator's 100 stopped those fits unconverged.
+pub const MAX_ITERATIONS: usize = 1000;
+
 /// Converged, too, when an accepted Levenberg-Marquardt step lowered χ² by at most this fraction of
 /// χ², its linear model predicted no more, and the realized reduction is at most twice the predicted
 /// one (MINPACK's `ftol` test, Moré 1978): where the Gauss-Newton step's prediction lies in a
