@@ -23,8 +23,8 @@ from scipy.optimize import least_squares
 
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "tests", "python"))
-import joint_models_study as study  # noqa: E402
-from zone_minimum import ZoneResidual  # noqa: E402
+import joint_models_study as study
+from zone_minimum import ZoneResidual
 
 
 def compliance_residual(f: ZoneResidual):
@@ -36,8 +36,8 @@ def compliance_residual(f: ZoneResidual):
             blocks.setdefault(s[1], []).append(j)
     info = []
     x0 = f.x0.copy()
-    for ji, idx in blocks.items():
-        m = int(round((np.sqrt(8 * len(idx) + 1) - 1) / 2))
+    for idx in blocks.values():
+        m = round((np.sqrt(8 * len(idx) + 1) - 1) / 2)
         iu = np.triu_indices(m)
         ref = f.spec[idx[0]][3]
         K = np.zeros((m, m))

@@ -181,6 +181,7 @@ def check(gen, root, name, n_fit):
     F = gen.load_matrix(struct, cases)
     Y, S = read(os.path.join(root, name, "exact.csv"), labels, names)
     Ym, Sm = read(os.path.join(root, name, "meas.csv"), labels, names)
+    assert np.array_equal(S, Sm), "meas.csv and exact.csv carry different sigmas"
     G = rigid_region_responses(gen, struct)
     Yr = G @ F
     W, B, free = operators(gen, struct, F)

@@ -85,6 +85,9 @@ def test_the_extended_rigid_zone_fits_the_shell_knee_to_the_noise_level(knee):
         fj.identify(m, exact, offsets=True, kt=True)
     r0 = fj.identify(m, exact, **ext)
     assert r0["chi2"] / r0["dof"] < 0.01
+    # the zone fit's default iteration limit (1000, identify::zone::MAX_ITERATIONS) lets this fit
+    # converge; it needs more than the plain estimator's 100 (314 on this mesh)
+    assert r0["converged"] and r0["iterations"] > 100, (r0["iterations"], r0["notes"])
     r = fj.identify(m, _split(meas, fit), **ext)
     assert abs(r["chi2"] / r["dof"] - 1) < 4 * np.sqrt(2 / r["dof"]), r["chi2"] / r["dof"]
     held = _split(meas, model.case_names[12:])
@@ -379,3 +382,28 @@ def test_a_zone_to_the_interface_and_one_6n_joint_matrix_fit_the_shell_joints_ex
         assert abs(noisy["chi2_dof"] - 1) < 4 * np.sqrt(2 / noisy["dof"]), noisy
         n_held = r["held_out_cases"] * len(gen.sensor_labels(gen.structures()[d.name]))
         assert abs(noisy["held_out_rms_with_parameter_std"] ** 2 - 1) < 4 * np.sqrt(2 / n_held), noisy
+
+
+def test_more_load_cases_make_the_cubes_coupled_zone_identifiable_but_not_noise_level(tmp_path):
+    """Load design on the shell cube corner (n = 8, `--cases 32`; the first 16 cases are those of the
+    default data): the generator loads the two free far ends only, so 12 cases already span every
+    interface wrench, but with 12 the coupled matrix with a rigid zone is refused by the
+    identifiability check (noisy readings); with 24 the same fit is identified and converges, and
+    removes most of the uncoupled zone's misfit, but its chi2/dof stays far above the noise (noise-
+    free too: a model error, docs/joint-models.md, "Load design")."""
+    subprocess.run([sys.executable, os.path.join(HERE, "shell_joints", "generate.py"), "--out", str(tmp_path),
+                    "--structures", "cubecorner", "--levels", "4,8", "--cases", "32", "--seed", "1"], check=True,
+                   capture_output=True, timeout=900)
+    d = tmp_path / "cubecorner"
+    model = fj.load(str(d / "model.json"))
+    meas, exact = fj.read_csv(str(d / "meas.csv")), fj.read_csv(str(d / "exact.csv"))
+    m = fj.with_joint_model(fj.with_joint_model(model, "coupled"), "rigid-zone")
+    with pytest.raises(fj.IdentifiabilityError, match="cannot determine the combination"):
+        fj.identify(m, _split(meas, model.case_names[:12]))
+    r = fj.identify(m, _split(meas, model.case_names[:24]))
+    r0 = fj.identify(m, _split(exact, model.case_names[:24]))
+    u = fj.identify(fj.with_joint_model(model, "rigid-zone"), _split(meas, model.case_names[:24]))
+    assert r["converged"] and r0["converged"], (r["notes"], r0["notes"])
+    assert r["chi2"] < 0.01 * u["chi2"]
+    assert r["chi2"] / r["dof"] > 1 + 10 * np.sqrt(2 / r["dof"]), r["chi2"] / r["dof"]
+    assert r0["chi2"] / r0["dof"] > 1, r0["chi2"] / r0["dof"]
