@@ -68,6 +68,32 @@ def compliance_residual(f: ZoneResidual):
     return g, x0, to_f
 
 
+def compare(d: str, kind: str = "rigid-zone-coupled", start: int = 5, max_nfev: int = 4000) -> dict:
+    """The estimator to convergence, and MINPACK from its point after ``start`` iterations in both
+    parametrizations (the compliance one only with a coupled joint), on the first FIT cases of
+    ``d``'s noisy readings."""
+    model = fj.load(os.path.join(d, "model.json"))
+    meas = study._split(fj.read_csv(os.path.join(d, "meas.csv")), model.case_names[:study.FIT])
+    springs, _, offsets, kt = study.MODELS[kind]
+    m = fj.with_joint_model(fj.with_joint_model(model, springs), "rigid-zone")
+    r0 = fj.identify(m, meas, offsets=offsets, kt=kt, max_iterations=start)
+    rf = fj.identify(m, meas, offsets=offsets, kt=kt, max_iterations=5000)
+    out = {"structure": os.path.basename(os.path.normpath(d)), "kind": kind, "start_iterations": start,
+           "chi2_start": r0["chi2"], "estimator": {"chi2": rf["chi2"], "iterations": rf["iterations"],
+                                                   "converged": bool(rf["converged"])}}
+    f = ZoneResidual(r0, meas)
+    runs = {"stiffness": (f, f.x0)}
+    if any(s[0] == "coupled" for s in f.spec):
+        g, x0, _ = compliance_residual(f)
+        runs["compliance"] = (g, x0)
+    for tag, (g, x0) in runs.items():
+        sol = least_squares(g, x0, method="lm", jac="3-point", diff_step=1e-6, x_scale="jac", ftol=1e-12,
+                            xtol=1e-14, gtol=1e-14, max_nfev=max_nfev)
+        out[tag] = {"chi2": float(np.sum(sol.fun**2)), "nfev": int(sol.nfev), "status": int(sol.status),
+                    "iterations_about": int(sol.nfev // (2 * len(x0) + 1))}
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("dir")
@@ -76,24 +102,7 @@ def main():
     ap.add_argument("--max-nfev", type=int, default=4000)
     ap.add_argument("--out")
     a = ap.parse_args()
-    model = fj.load(os.path.join(a.dir, "model.json"))
-    meas = study._split(fj.read_csv(os.path.join(a.dir, "meas.csv")), model.case_names[:study.FIT])
-    springs, _, offsets, kt = study.MODELS[a.kind]
-    m = fj.with_joint_model(fj.with_joint_model(model, springs), "rigid-zone")
-    r0 = fj.identify(m, meas, offsets=offsets, kt=kt, max_iterations=a.start)
-    rf = fj.identify(m, meas, offsets=offsets, kt=kt, max_iterations=5000)
-    out = {"structure": os.path.basename(os.path.normpath(a.dir)), "kind": a.kind, "start_iterations": a.start,
-           "chi2_start": r0["chi2"], "estimator": {"chi2": rf["chi2"], "iterations": rf["iterations"],
-                                                   "converged": bool(rf["converged"])}}
-    f = ZoneResidual(r0, meas)
-    runs = {"stiffness": (f, f.x0, lambda x: x)}
-    if any(s[0] == "coupled" for s in f.spec):
-        runs["compliance"] = compliance_residual(f)
-    for tag, (g, x0, _to_f) in runs.items():
-        sol = least_squares(g, x0, method="lm", jac="3-point", diff_step=1e-6, x_scale="jac", ftol=1e-12,
-                            xtol=1e-14, gtol=1e-14, max_nfev=a.max_nfev)
-        out[tag] = {"chi2": float(np.sum(sol.fun**2)), "nfev": int(sol.nfev), "status": int(sol.status),
-                    "iterations_about": int(sol.nfev // (2 * len(x0) + 1))}
+    out = compare(a.dir, a.kind, a.start, a.max_nfev)
     print(json.dumps(out, indent=1))
     if a.out:
         from flexjoint._files import atomic_write
