@@ -171,6 +171,33 @@ def fit(B, W, R, S, sym=True):
     return C, chi2, int(rank), sv, X.shape[1]
 
 
+def fit_spd(B, W, R, S, C0):
+    """The positive definite C = L Lᵀ (L lower triangular) nearest the data: scipy's
+    Levenberg-Marquardt on L's entries, from the Cholesky factor of C0 with its eigenvalues
+    raised to at least 1e-6 of the largest (the admissible estimate the unconstrained one is not)."""
+    from scipy.optimize import least_squares
+
+    m = C0.shape[0]
+    w, V = np.linalg.eigh(0.5 * (C0 + C0.T))
+    w = np.maximum(w, 1e-6 * w.max())
+    il = np.tril_indices(m)
+    L0 = np.linalg.cholesky((V * w) @ V.T)
+    sc = float(np.abs(L0).max())
+
+    def C_of(x):
+        L = np.zeros((m, m))
+        L[il] = x * sc
+        return L @ L.T
+
+    def res(x):
+        return ((R - B @ C_of(x) @ W) / S).ravel()
+
+    sol = least_squares(res, L0[il] / sc, method="lm", x_scale="jac", ftol=1e-14, xtol=1e-14, gtol=1e-14,
+                        max_nfev=20000)
+    C = C_of(sol.x)
+    return C, float(np.sum(sol.fun**2))
+
+
 def check(gen, root, name, n_fit):
     struct = gen.structures()[name]
     with open(os.path.join(root, name, "model.json"), encoding="utf-8") as f:
@@ -210,6 +237,13 @@ def check(gen, root, name, n_fit):
                     "held_out_median_abs_z": float(np.median(np.abs(z))),
                     "held_out_rms_with_parameter_std": float(np.sqrt(np.mean(zt**2))),
                     "C_eigenvalues_min_max": [float(np.linalg.eigvalsh(C).min()), float(np.linalg.eigvalsh(C).max())]}
+        if tag == "noisy":
+            Cs, chi2s = fit_spd(B, W[:, fit_c], (YY - Yr)[:, fit_c], S[:, fit_c], C)
+            zs = ((Ym - Yr - B @ Cs @ W) / S)[:, hold]
+            out[tag]["spd"] = {"chi2_dof": chi2s / dof, "eigenvalue_min_rel": float(np.linalg.eigvalsh(Cs).min()
+                                                                                   / np.linalg.eigvalsh(Cs).max()),
+                               "held_out_rms_vs_noisy": float(np.sqrt(np.mean(zs**2))),
+                               "held_out_median_abs_z": float(np.median(np.abs(zs)))}
         if tag == "noise_free":
             Cu, chi2u, _, _, _ = fit(B, W[:, fit_c], (YY - Yr)[:, fit_c], S[:, fit_c], sym=False)
             out[tag]["unconstrained_asymmetry"] = float(np.linalg.norm(Cu - Cu.T) / np.linalg.norm(Cu))
@@ -240,6 +274,9 @@ def main():
                   f"(s_min/s_max)^2 {x['design_sv_ratio_min']:.2e}, held-out RMS {x['held_out_rms_vs_noisy']:.3f} (median |z| "
                   f"{x['held_out_median_abs_z']:.3f}; with the estimate's std {x['held_out_rms_with_parameter_std']:.3f}), "
                   f"eig(C) {x['C_eigenvalues_min_max'][0]:.3e}..{x['C_eigenvalues_min_max'][1]:.3e}")
+        x = r["noisy"]["spd"]
+        print(f"  noisy, C kept positive definite: chi2/dof {x['chi2_dof']:.4g}, eig min/max {x['eigenvalue_min_rel']:.1e}, "
+              f"held-out RMS {x['held_out_rms_vs_noisy']:.3f} (median |z| {x['held_out_median_abs_z']:.3f})")
         x = r["noise_free"]
         print(f"  unconstrained: asymmetry {x['unconstrained_asymmetry']:.2e}, chi2/dof {x['unconstrained_chi2_dof']:.3g}")
     if a.out:
