@@ -365,8 +365,9 @@ def test_a_zone_to_the_interface_and_one_6n_joint_matrix_fit_the_shell_joints_ex
     least squares (tests/python/full_joint_check.py: OpenSeesPy for the rigid-region beam model,
     NumPy for the fit; none of flexjoint's code) to the noise-free readings of 12 load cases it
     leaves round-off (chi2/dof < 1e-10), an unconstrained fit comes out symmetric (Betti) and
-    positive definite, the design has full rank, and the noisy fit and the held-out cases are at
-    the noise level (chi2 within 4 standard deviations of the chi-square distribution)."""
+    positive definite, the design has full rank, and the noisy fit (unconstrained, and kept
+    positive definite) and the held-out cases, counted with the estimate's own std, are at the
+    noise level (chi2 within 4 standard deviations of the chi-square distribution)."""
     import full_joint_check as fjc
 
     gen = fjc._generator()
@@ -380,6 +381,8 @@ def test_a_zone_to_the_interface_and_one_6n_joint_matrix_fit_the_shell_joints_ex
         # the rigid region alone is far off: the region's flexibility is what C carries
         assert r["rigid_region_chi2_dof_noise_free"] > 100, r
         assert abs(noisy["chi2_dof"] - 1) < 4 * np.sqrt(2 / noisy["dof"]), noisy
+        # kept positive definite (C = L L^T) it is still at the noise level
+        assert abs(noisy["spd"]["chi2_dof"] - 1) < 4 * np.sqrt(2 / noisy["dof"]), noisy["spd"]
         n_held = r["held_out_cases"] * len(gen.sensor_labels(gen.structures()[d.name]))
         assert abs(noisy["held_out_rms_with_parameter_std"] ** 2 - 1) < 4 * np.sqrt(2 / n_held), noisy
 
