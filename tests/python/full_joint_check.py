@@ -21,7 +21,8 @@ relative DOFs is invertible). So the readings are
 linear in the m(m+1)/2 entries of C (m = 6(n-1)), and C is determined iff the fit cases' W has
 rank m. This script fits C by weighted linear least squares (SVD) on the first FIT cases and reports
 chi2/dof (noisy, noise-free), the held-out RMS of (y - h)/sigma on the other cases, the rank and
-conditioning of the design, and C's symmetry and definiteness from an unconstrained fit.
+conditioning of the design, C's symmetry and definiteness from an unconstrained fit, and the noisy
+fit with C kept positive definite (C = L Lᵀ, ``fit_spd``).
 
     python tests/python/full_joint_check.py /work/shell-data --out docs/full_joint_check.json
 """
