@@ -49,9 +49,10 @@ def _generator():
     return mod
 
 
-def rigid_region_responses(gen, struct):
-    """Sensor responses (rows: gen.sensor_labels) to unit loads on every free-end DOF (columns
-    node by node, ux..rz) of the beam parts with a rigid joint region (OpenSees)."""
+def rigid_region_responses(gen, struct, loaded=None):
+    """Sensor responses (rows: gen.sensor_labels) to unit loads on the DOFs ``loaded`` ((node,
+    dof index) pairs; default every free-end DOF, node by node, ux..rz) of the beam parts with a
+    rigid joint region (OpenSees)."""
     ops = gen._ops()
     ops.wipe()
     ops.model("basic", "-ndm", 3, "-ndf", 6)
@@ -71,6 +72,17 @@ def rigid_region_responses(gen, struct):
         ops.rigidLink("beam", 1, 10 * i + 1)
         if arm["end"] == "clamp":
             ops.fix(10 * i + 3, 1, 1, 1, 1, 1, 1)
+    return _unit_load_responses(gen, struct, loaded)
+
+
+def shell_responses(gen, struct, loaded, n_across):
+    """The same for the generator's own shell truth (its ``build_opensees``, mesh ``n_across``)."""
+    gen.build_opensees(struct, "shell", n_across)
+    return _unit_load_responses(gen, struct, loaded)
+
+
+def _unit_load_responses(gen, struct, loaded):
+    ops = gen._ops()
     ops.constraints("Transformation")
     ops.numberer("RCM")
     ops.system("UmfPack")
@@ -80,7 +92,8 @@ def rigid_region_responses(gen, struct):
     ops.analysis("Static")
     ops.timeSeries("Constant", 1)
     labels = gen.sensor_labels(struct)
-    loaded = [(n, d) for n in gen.free_end_nodes(struct) for d in range(6)]
+    if loaded is None:
+        loaded = [(n, d) for n in gen.free_end_nodes(struct) for d in range(6)]
     G = np.zeros((len(labels), len(loaded)))
     for col, (n, d) in enumerate(loaded):
         ops.pattern("Plain", col + 1, 1)
@@ -88,13 +101,40 @@ def rigid_region_responses(gen, struct):
         f[d] = 1.0
         ops.load(n, *f)
         if ops.analyze(1) != 0:
-            raise RuntimeError("OpenSees analyze failed (rigid region)")
+            raise RuntimeError("OpenSees analyze failed")
         for r, (nn, dd) in enumerate(labels):
             G[r, col] = ops.nodeDisp(nn, DOFS.index(dd) + 1)
         ops.remove("loadPattern", col + 1)
         ops.reset()
     ops.wipe()
     return G
+
+
+def other_load_points(gen, root, name, C):
+    """Unit loads at the free arms' interface and mid-point nodes instead of their far ends (the
+    shell truth at the data's mesh and the rigid-region model, OpenSees): the largest relative
+    misfit of the region's C fitted to the far-end cases, max |(G - G_rigid) - B C W| / max |G|.
+    Round-off says such loads give the region nothing the far-end loads did not."""
+    struct = gen.structures()[name]
+    with open(os.path.join(root, name, "truth.json"), encoding="utf-8") as f:
+        n_across = json.load(f)["mesh_chosen"]["n_across"]
+    nodes, _ = gen.beam_layout(struct)
+    free = [i for i, a in enumerate(struct["arms"], start=1) if a["end"] == "free"]
+    loaded = [(10 * i + k, d) for i in free for k in (1, 2) for d in range(6)]
+    G = shell_responses(gen, struct, loaded, n_across)
+    Gr = rigid_region_responses(gen, struct, loaded)
+    W = np.zeros((6 * len(free), len(loaded)))
+    for col, (n, d) in enumerate(loaded):
+        q = free.index(n // 10)
+        f = np.zeros(6)
+        f[d] = 1.0
+        W[6 * q:6 * q + 3, col] = f[:3]
+        W[6 * q + 3:6 * q + 6, col] = f[3:] + _cross(nodes[n] - nodes[10 * (n // 10) + 1]) @ f[:3]
+    _, B, _ = operators(gen, struct, np.zeros((6 * len(free), 1)))
+    # per kind (translations, rotations), as the readings' sigmas are
+    tr = np.array([d.startswith("u") for _, d in gen.sensor_labels(struct)])
+    err = (G - Gr) - B @ C @ W
+    return float(max(np.abs(err[k]).max() / np.abs(G[k]).max() for k in (tr, ~tr)))
 
 
 def _cross(r):
@@ -199,7 +239,7 @@ def fit_spd(B, W, R, S, C0):
     return C, float(np.sum(sol.fun**2))
 
 
-def check(gen, root, name, n_fit):
+def check(gen, root, name, n_fit, other_loads=False):
     struct = gen.structures()[name]
     with open(os.path.join(root, name, "model.json"), encoding="utf-8") as f:
         model = json.load(f)
@@ -245,6 +285,8 @@ def check(gen, root, name, n_fit):
                                                                                    / np.linalg.eigvalsh(Cs).max()),
                                "held_out_rms_vs_noisy": float(np.sqrt(np.mean(zs**2))),
                                "held_out_median_abs_z": float(np.median(np.abs(zs)))}
+        if tag == "noise_free" and other_loads:
+            out[tag]["other_load_points_misfit_rel"] = other_load_points(gen, root, name, C)
         if tag == "noise_free":
             Cu, chi2u, _, _, _ = fit(B, W[:, fit_c], (YY - Yr)[:, fit_c], S[:, fit_c], sym=False)
             out[tag]["unconstrained_asymmetry"] = float(np.linalg.norm(Cu - Cu.T) / np.linalg.norm(Cu))
@@ -257,6 +299,8 @@ def main():
     ap.add_argument("root")
     ap.add_argument("--structures", default="tjoint,cubecorner,knee")
     ap.add_argument("--fit", type=int, default=12)
+    ap.add_argument("--other-loads", action="store_true",
+                    help="also load the interfaces and mid-points (one shell solve per DOF at the data's mesh)")
     ap.add_argument("--out")
     a = ap.parse_args()
     gen = _generator()
@@ -264,7 +308,7 @@ def main():
     for name in a.structures.split(","):
         if not os.path.isdir(os.path.join(a.root, name)):
             continue
-        r = check(gen, a.root, name, a.fit)
+        r = check(gen, a.root, name, a.fit, a.other_loads)
         res[name] = r
         print(f"{name}: m={r['m']} parameters={r['parameters']} clamped-arm diff {r['clamped_arm_difference_rel']:.1e} "
               f"rigid-region chi2/dof {r['rigid_region_chi2_dof_noise_free']:.3g}; load sv "
@@ -280,6 +324,9 @@ def main():
               f"held-out RMS {x['held_out_rms_vs_noisy']:.3f} (median |z| {x['held_out_median_abs_z']:.3f})")
         x = r["noise_free"]
         print(f"  unconstrained: asymmetry {x['unconstrained_asymmetry']:.2e}, chi2/dof {x['unconstrained_chi2_dof']:.3g}")
+        if "other_load_points_misfit_rel" in x:
+            print(f"  loads at the interfaces and mid-points, predicted by the far-end C: misfit "
+                  f"{x['other_load_points_misfit_rel']:.1e} of the largest response")
     if a.out:
         from flexjoint._files import atomic_write  # only to write the result
 

@@ -372,7 +372,11 @@ def test_a_zone_to_the_interface_and_one_6n_joint_matrix_fit_the_shell_joints_ex
 
     gen = fjc._generator()
     for d in (knee, tjoint):
-        r = fjc.check(gen, str(d.parent), d.name, 12)
+        # the knee also with unit loads at its free arm's interface and mid-point (the shell truth
+        # solved again): the far-end C predicts them to round-off, so such loads add nothing
+        r = fjc.check(gen, str(d.parent), d.name, 12, other_loads=d is knee)
+        if d is knee:
+            assert r["noise_free"]["other_load_points_misfit_rel"] < 1e-9, r["noise_free"]
         nf, noisy = r["noise_free"], r["noisy"]
         assert r["clamped_arm_difference_rel"] < 1e-8, r
         assert nf["rank"] == nf["design_columns"] == r["parameters"]
