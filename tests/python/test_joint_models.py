@@ -85,6 +85,9 @@ def test_the_extended_rigid_zone_fits_the_shell_knee_to_the_noise_level(knee):
         fj.identify(m, exact, offsets=True, kt=True)
     r0 = fj.identify(m, exact, **ext)
     assert r0["chi2"] / r0["dof"] < 0.01
+    # the zone fit's default iteration limit (1000, identify::zone::MAX_ITERATIONS) lets this fit
+    # converge; it needs more than the plain estimator's 100 (314 on this mesh)
+    assert r0["converged"] and r0["iterations"] > 100, (r0["iterations"], r0["notes"])
     r = fj.identify(m, _split(meas, fit), **ext)
     assert abs(r["chi2"] / r["dof"] - 1) < 4 * np.sqrt(2 / r["dof"]), r["chi2"] / r["dof"]
     held = _split(meas, model.case_names[12:])
@@ -353,3 +356,77 @@ def test_a_rigid_spring_stops_on_its_upper_bound():
     assert ZoneResidual(r, meas).hi[0] == pytest.approx(np.log(1e4 * ref))
     c = check_minimum(r, meas)
     assert c["relative_reduction"] < 1e-6 and c["max_move_in_std"] < 0.05, c
+
+
+def test_a_zone_to_the_interface_and_one_6n_joint_matrix_fit_the_shell_joints_exactly(knee, tjoint):
+    """The physics the rigid-zone models miss (docs/joint-models.md, "What the shell region is"):
+    the generator ties shells to beams by rigid links at each interface, so the shell region,
+    condensed, is one symmetric 6(n-1) x 6(n-1) compliance on the free interfaces. Fitted by linear
+    least squares (tests/python/full_joint_check.py: OpenSeesPy for the rigid-region beam model,
+    NumPy for the fit; none of flexjoint's code) to the noise-free readings of 12 load cases it
+    leaves round-off (chi2/dof < 1e-10), an unconstrained fit comes out symmetric (Betti) and
+    positive definite, the design has full rank, and the noisy fit (unconstrained, and kept
+    positive definite) and the held-out cases, counted with the estimate's own std, are at the
+    noise level (chi2 within 4 standard deviations of the chi-square distribution)."""
+    import full_joint_check as fjc
+
+    gen = fjc._generator()
+    for d in (knee, tjoint):
+        # the knee also with unit loads at its free arm's interface and mid-point (the shell truth
+        # solved again): the far-end C predicts them to round-off, so such loads add nothing
+        r = fjc.check(gen, str(d.parent), d.name, 12, other_loads=d is knee)
+        if d is knee:
+            assert r["noise_free"]["other_load_points_misfit_rel"] < 1e-9, r["noise_free"]
+        nf, noisy = r["noise_free"], r["noisy"]
+        assert r["clamped_arm_difference_rel"] < 1e-8, r
+        assert nf["rank"] == nf["design_columns"] == r["parameters"]
+        assert nf["chi2_dof"] < 1e-10, nf
+        assert nf["unconstrained_asymmetry"] < 1e-8 and nf["C_eigenvalues_min_max"][0] > 0, nf
+        # the rigid region alone is far off: the region's flexibility is what C carries
+        assert r["rigid_region_chi2_dof_noise_free"] > 100, r
+        assert abs(noisy["chi2_dof"] - 1) < 4 * np.sqrt(2 / noisy["dof"]), noisy
+        # kept positive definite (C = L L^T) it is still at the noise level
+        assert abs(noisy["spd"]["chi2_dof"] - 1) < 4 * np.sqrt(2 / noisy["dof"]), noisy["spd"]
+        n_held = r["held_out_cases"] * len(gen.sensor_labels(gen.structures()[d.name]))
+        assert abs(noisy["held_out_rms_with_parameter_std"] ** 2 - 1) < 4 * np.sqrt(2 / n_held), noisy
+
+
+def test_more_load_cases_make_the_cubes_coupled_zone_identifiable_but_not_noise_level(tmp_path):
+    """Load design on the shell cube corner (n = 8, `--cases 32`; the first 16 cases are those of the
+    default data): the generator loads the two free far ends only, so 12 cases already span every
+    interface wrench, but with 12 the coupled matrix with a rigid zone is refused by the
+    identifiability check (noisy readings); with 24 the same fit is identified and converges, and
+    removes most of the uncoupled zone's misfit, but its chi2/dof stays far above the noise (noise-
+    free too: a model error, docs/joint-models.md, "Load design")."""
+    subprocess.run([sys.executable, os.path.join(HERE, "shell_joints", "generate.py"), "--out", str(tmp_path),
+                    "--structures", "cubecorner", "--levels", "4,8", "--cases", "32", "--seed", "1"], check=True,
+                   capture_output=True, timeout=900)
+    d = tmp_path / "cubecorner"
+    model = fj.load(str(d / "model.json"))
+    meas, exact = fj.read_csv(str(d / "meas.csv")), fj.read_csv(str(d / "exact.csv"))
+    m = fj.with_joint_model(fj.with_joint_model(model, "coupled"), "rigid-zone")
+    with pytest.raises(fj.IdentifiabilityError, match="cannot determine the combination"):
+        fj.identify(m, _split(meas, model.case_names[:12]))
+    r = fj.identify(m, _split(meas, model.case_names[:24]))
+    r0 = fj.identify(m, _split(exact, model.case_names[:24]))
+    u = fj.identify(fj.with_joint_model(model, "rigid-zone"), _split(meas, model.case_names[:24]))
+    assert r["converged"] and r0["converged"], (r["notes"], r0["notes"])
+    assert r["chi2"] < 0.01 * u["chi2"]
+    assert r["chi2"] / r["dof"] > 1 + 10 * np.sqrt(2 / r["dof"]), r["chi2"] / r["dof"]
+    assert r0["chi2"] / r0["dof"] > 1, r0["chi2"] / r0["dof"]
+
+
+def test_the_knees_coupled_zone_fit_crawls_in_the_stiffness_entries_not_in_the_compliance(knee):
+    """Why the zone fit needs hundreds of iterations (docs/joint-models.md, "Iterations"): from the
+    estimator's point after 5 iterations, MINPACK's Levenberg-Marquardt (scipy, its own column
+    scaling, the independent check's residual) in the coupled matrix's entries does not reach the
+    estimator's converged chi2 in 600 evaluations (a crawl that is not the estimator's damping),
+    while in the entries of its compliance C = K^-1 it reaches it, or lower, in at most 100."""
+    sys.path.insert(0, os.path.join(HERE, "..", "..", "docs", "scripts"))
+    from zone_iterations import compare
+
+    out = compare(str(knee), "rigid-zone-coupled", start=5, max_nfev=600)
+    est = out["estimator"]
+    assert est["converged"] and est["iterations"] > 100, est
+    assert out["stiffness"]["chi2"] > est["chi2"] * (1 + 1e-6), out
+    assert out["compliance"]["nfev"] <= 100 and out["compliance"]["chi2"] <= est["chi2"] * (1 + 1e-9), out
