@@ -10,6 +10,7 @@ import blind
 import flexjoint as fj
 import numpy as np
 import pytest
+import scipy.stats
 
 # The own-generator study (tests/python/blind.py) was designed on loads far from the joint: the
 # cube with that layout (the bundled cube before issue 9, draw for draw). The independent data
@@ -78,7 +79,31 @@ def _check_refit_records(rep):
         assert r["status"] in ("ok", "failed"), r
         assert (r["status"] == "ok") == (r["chi2"] is not None)
         assert r["status"] == "ok" or r["reason"], r
+        if r["status"] == "ok" and r["added_parameters"] > 0 and 0 < r["chi2_drop"] < 1000:
+            # the likelihood-ratio log p against SciPy's chi2 (where its sf does not underflow)
+            want = scipy.stats.chi2.logsf(r["chi2_drop"], r["added_parameters"])
+            assert r["lr_log_p_value"] == pytest.approx(want, rel=1e-8, abs=1e-12), r
     assert (rep["adapted_model"] is None) == (not rep["shrinkage"]["steps"])
+    _check_adoption_rule(rep)
+
+
+def _check_adoption_rule(rep):
+    """The first adopted effect is, of the first step's refits whose likelihood-ratio p is below
+    alpha / (refits that ran), the one with the smallest p (docs/diagnosis.md, "Fourth pass");
+    with none of them significant nothing is adopted."""
+    alpha = rep["alpha"]
+    ran = [r for r in rep["refits"] if r["step"] == 0 and r["status"] == "ok"]
+    significant = [r for r in ran if r["chi2_drop"] > 0 and r["lr_log_p_value"] < math.log(alpha / len(ran))]
+    steps = rep["shrinkage"]["steps"]
+    if not ran:
+        return
+    if not significant:
+        assert not steps, steps
+        return
+    best = min(significant, key=lambda r: (r["lr_log_p_value"], r["bic"]))
+    assert steps, "a significant refit and nothing adopted"
+    got = (steps[0]["effect"], steps[0]["location"], steps[0]["variant"])
+    assert got == (best["effect"], best["location"], best["variant"]), (got, best)
 
 
 def test_adapted_model_refits_to_the_reported_chi2(tmp_path):
