@@ -407,3 +407,40 @@ fn second_joint_adds_a_rotational_spring_at_the_node_in_each_plane() {
     assert_eq!(a.joints, b.joints);
     close(tip(&a, 3, Dof::Rz), P * 2.0 * L / (E * I) + P / kz);
 }
+
+/// `Effect::null_start` is where the effect vanishes: applied there, each family leaves the
+/// tip displacement of the model without it unchanged, exactly for a factor, a load scale and
+/// a sensor-free change, to the bounds' 1e-6 compliance or 1e3-times-stiff springs otherwise.
+#[test]
+fn null_start_leaves_the_model_as_it_was() {
+    let check = |m: &Model, e: &Effect, node: u64, dof: Dof, rel: f64| {
+        let mut m2 = m.clone();
+        e.apply(&mut m2, &e.null_start()).unwrap();
+        let (got, want) = (tip(&m2, node, dof), tip(m, node, dof));
+        assert!(
+            (got - want).abs() <= rel * want.abs(),
+            "{}: {got:e} against {want:e}",
+            e.label()
+        );
+    };
+    let m = cantilever(Dof::Uy);
+    let s = Structure::build(&m).unwrap();
+    for (family, site, rel) in [
+        (Family::MemberStiffnessError, Site::Element(1), 1e-12),
+        (Family::LoadScale, Site::Global, 1e-12),
+        (Family::ShearDeformation, Site::Element(1), 1e-3),
+        (Family::SupportFlexibility, Site::Support(1), 1e-3),
+    ] {
+        let e = prepared(family, site, vec![1, 2], &s);
+        check(&m, &e, 2, Dof::Uy, rel);
+    }
+    // The second joint: its springs at the upper bound, 1e3 x the members' 4EI/L.
+    let m = two_member_cantilever();
+    let s = Structure::build(&m).unwrap();
+    let e = prepared(Family::SecondFlexibleJoint, Site::Node(2), vec![2], &s);
+    check(&m, &e, 3, Dof::Rz, 1e-3);
+    // The first-order start of a sizeable effect is not the null: the check can fail.
+    let mut moved = m.clone();
+    e.apply(&mut moved, &[0.0; 3]).unwrap();
+    assert!((tip(&moved, 3, Dof::Rz) - tip(&m, 3, Dof::Rz)).abs() > 1e-3 * tip(&m, 3, Dof::Rz).abs());
+}

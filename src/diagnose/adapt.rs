@@ -96,6 +96,9 @@ struct State {
     chi2: f64,
     /// Joint parameters of the current model.
     p: usize,
+    /// The baseline estimate as a second start of the first step's joint fits, when `base`
+    /// restarted a spring that ran to its bound ([`super::baseline::Baseline::model`]).
+    k_alt: Option<Vec<Vec<f64>>>,
 }
 
 /// The record of one refit of candidate `e` (with the adopted effects `with`).
@@ -165,6 +168,45 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
     rec
 }
 
+/// A refit from the first-order start that ends above the current model's χ² (or fails) is
+/// run again from the effect's null ([`Effect::null_start`]), where it starts at about that χ²,
+/// and the better of the two is kept, with a note. For an effect far beyond first order (a
+/// joint coupling at λ = 38,642 on the independent generator's hard seed 29) the first-order
+/// start lies so far off that 10 of 17 first-step refits ended above the baseline.
+fn restart_from_null(
+    first: Result<Refit, crate::Error>,
+    e: &Effect,
+    model: (&Model, &[Effect], &State),
+    data: (&[Reading], Option<&Mat<f64>>),
+    opts: &DiagnoseOptions,
+) -> Result<Refit, crate::Error> {
+    let (base, all, st) = model;
+    let (readings, V) = data;
+    if first.as_ref().is_ok_and(|f| f.chi2 <= st.chi2) || e.start.is_empty() {
+        return first;
+    }
+    let mut t0 = st.theta.clone();
+    t0.extend(e.null_start());
+    let alt = if st.k.is_none() { st.k_alt.as_deref() } else { None };
+    let second = refit(base, all, &t0, st.k.as_deref(), alt, readings, V, &opts.refit);
+    match (first, second) {
+        (Ok(a), Ok(mut b)) if b.chi2 < a.chi2 => {
+            b.notes.push(format!(
+                "restarted from the null effect: the first-order start ended at chi2 {:.6e}, above the model's {:.6e}",
+                a.chi2, st.chi2
+            ));
+            Ok(b)
+        }
+        (Err(why), Ok(mut b)) => {
+            b.notes.push(format!(
+                "restarted from the null effect: the first-order start failed ({why})"
+            ));
+            Ok(b)
+        }
+        (a, _) => a,
+    }
+}
+
 /// Refit every pool candidate not yet adopted together with the adopted effects. The refits
 /// are independent: they run in parallel and are recorded in pool order.
 fn refit_step(
@@ -195,7 +237,12 @@ fn refit_step(
         .collect();
     let results: Vec<_> = jobs
         .par_iter()
-        .map(|(_, all, t0)| refit(base, all, t0, st.k.as_deref(), readings, V, &opts.refit))
+        .map(|(pi, all, t0)| {
+            // At the first step the joints may also start at the baseline estimate itself.
+            let alt = if st.k.is_none() { st.k_alt.as_deref() } else { None };
+            let first = refit(base, all, t0, st.k.as_deref(), alt, readings, V, &opts.refit);
+            restart_from_null(first, &pool[*pi], (base, all, st), data, opts)
+        })
         .collect();
     let mut tried = vec![];
     for ((pi, _, _), res) in jobs.into_iter().zip(results) {
@@ -274,7 +321,8 @@ fn exact_cluster(
 /// Run the adaptation over `pool` (prepared effects, in screening order) from the baseline
 /// model `base` (its joints at the baseline estimate, χ² `chi2_0` with `p_0` joint
 /// parameters). `screening_cluster` maps a family to the families its best screened location
-/// cannot be separated from at first order.
+/// cannot be separated from at first order. `k_baseline`: the baseline estimate, when `base`
+/// restarted a spring at its bound (a second start of the first step's joint fits).
 #[allow(clippy::too_many_arguments)]
 pub fn adopt(
     base: &Model,
@@ -284,11 +332,13 @@ pub fn adopt(
     chi2_0: f64,
     p_0: usize,
     screening_cluster: &BTreeMap<&'static str, Vec<&'static str>>,
+    k_baseline: Option<&[Vec<f64>]>,
     opts: &DiagnoseOptions,
 ) -> Adoption {
     let n = readings.len();
     let mut out = Adoption::none();
     let mut st = State {
+        k_alt: k_baseline.map(|k| k.to_vec()),
         effects: vec![],
         theta: vec![],
         k: None,
@@ -327,10 +377,12 @@ pub fn adopt(
         out.fits.push(f);
     }
     if opts.loo && !out.adopted.is_empty() {
-        out.loo_initial = Some(match refit(base, &[], &[], None, readings, V, &opts.refit) {
-            Ok(f) => held_out(base, &[], &f, readings, V, &opts.refit),
-            Err(e) => HeldOut::failed(&e.to_string()),
-        });
+        out.loo_initial = Some(
+            match refit(base, &[], &[], None, st.k_alt.as_deref(), readings, V, &opts.refit) {
+                Ok(f) => held_out(base, &[], &f, readings, V, &opts.refit),
+                Err(e) => HeldOut::failed(&e.to_string()),
+            },
+        );
     }
     out
 }

@@ -253,7 +253,18 @@ pub fn diagnose(
     let adoption = if gap_detected {
         let clusters = cluster::screening_clusters(&ranking);
         let p = base.est.values.len();
-        adapt::adopt(&base_model, &pool, readings, V_m.as_ref(), det.chi2, p, &clusters, opts)
+        let k_baseline = (!base.est.at_bound.is_empty()).then_some(base.params.as_slice());
+        adapt::adopt(
+            &base_model,
+            &pool,
+            readings,
+            V_m.as_ref(),
+            det.chi2,
+            p,
+            &clusters,
+            k_baseline,
+            opts,
+        )
     } else {
         adapt::Adoption::none()
     };

@@ -234,12 +234,18 @@ fn theta_std(root: Option<&(Mat<f64>, Vec<bool>)>, p: usize, q: usize) -> Vec<Op
 }
 
 /// Refit (k, θ) of `effects` added to `base`, from θ = `theta0` and the joint parameters
-/// written in `base` (or `k0`, one vector per joint of the changed model).
+/// written in `base` (or `k0`, one vector per joint of the changed model). `k_alt`, when
+/// given, is a second start for the joints: the fit at `theta0` begins from whichever of the
+/// two gives the smaller χ² (the baseline estimate itself, where `base` has a spring that
+/// ran to its bound restarted at its joint's median: from there the joint fit can fall into a
+/// worse minimum, and every refit then ends above the baseline χ²).
+#[allow(clippy::too_many_arguments)]
 pub fn refit(
     base: &Model,
     effects: &[Effect],
     theta0: &[f64],
     k0: Option<&[Vec<f64>]>,
+    k_alt: Option<&[Vec<f64>]>,
     readings: &[Reading],
     V: Option<&Mat<f64>>,
     opts: &RefitOptions,
@@ -260,6 +266,15 @@ pub fn refit(
     let mut cur = setup.profile(&theta, k0)?;
     let q = theta.len();
     let mut notes = vec![];
+    if let Some(Ok(alt)) = k_alt.map(|ka| setup.profile(&theta, Some(ka))) {
+        if alt.est.chi2 < cur.est.chi2 {
+            notes.push(format!(
+                "joints started at the baseline estimate, springs on their bounds included (chi2 {:.6e} there against {:.6e} from the restarted springs)",
+                alt.est.chi2, cur.est.chi2
+            ));
+            cur = alt;
+        }
+    }
     let mut converged = q == 0 && cur.est.converged;
     let mut iterations = 0;
     let mut lambda = 1e-3;
@@ -454,6 +469,7 @@ pub fn held_out(
                     effects,
                     &fit.theta,
                     Some(&k),
+                    None,
                     &sub(&keep),
                     sub_covariance(V, &keep).as_ref(),
                     opts,

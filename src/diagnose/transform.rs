@@ -357,6 +357,23 @@ impl Effect {
         Ok(e)
     }
 
+    /// The effect's parameters where it (nearly) vanishes: a factor or a gain at 1, a bias, an
+    /// offset or a load error at 0, a compliance (support, translational joint spring) or a
+    /// shear parameter at its lower bound, a second joint's springs at their stiff upper bound.
+    /// The refit's second start, for when the first-order start ([`Effect::start`]) lies so far
+    /// off that the refit ends above the model without the effect.
+    pub fn null_start(&self) -> Vec<f64> {
+        (0..self.start.len())
+            .map(|i| match self.family {
+                Family::SupportFlexibility | Family::JointTranslationalFlexibility | Family::ShearDeformation => {
+                    self.lower[i]
+                }
+                Family::SecondFlexibleJoint => self.upper[i],
+                _ => 0.0f64.clamp(self.lower[i], self.upper[i]),
+            })
+            .collect()
+    }
+
     /// Every nested, coarser variant the refit pool adds beside the full effect: [`Effect::coarse`]
     /// and, for a member stiffness error, the one-plane factor of its dominant bending plane.
     pub fn coarser(&self) -> Vec<Effect> {

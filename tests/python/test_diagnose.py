@@ -83,6 +83,13 @@ def _check_refit_records(rep):
             # the likelihood-ratio log p against SciPy's chi2 (where its sf does not underflow)
             want = scipy.stats.chi2.logsf(r["chi2_drop"], r["added_parameters"])
             assert r["lr_log_p_value"] == pytest.approx(want, rel=1e-8, abs=1e-12), r
+    # A refit starts at the model without the effect when its first-order start ends above it
+    # (restart from the null effect; the joints also from the baseline estimate itself), and
+    # only accepts steps that lower chi2: none ends more than 1% above the baseline.
+    chi2_0 = rep["shrinkage"]["chi2_initial"]
+    for r in rep["refits"]:
+        if r["step"] == 0 and r["status"] == "ok":
+            assert r["chi2"] <= 1.01 * chi2_0, (r["effect"], r["location"], r["chi2"], chi2_0, r["notes"])
     assert (rep["adapted_model"] is None) == (not rep["shrinkage"]["steps"])
     _check_adoption_rule(rep)
 
