@@ -24,11 +24,6 @@ use flexjoint::simulate::{simulate, SimulateOptions, Simulated};
 use flexjoint::Structure;
 use std::time::Instant;
 
-/// The lattice model of the benchmark (see the module doc).
-fn lattice_case(nx: usize, ny: usize, nz: usize) -> Model {
-    examples::lattice::with_far_loads(nx, ny, nz)
-}
-
 fn data(s: &Structure) -> Simulated {
     let sens = s.sensor_set("away").unwrap();
     simulate(
@@ -207,7 +202,11 @@ fn main() {
         ("1e5", (26, 26, 25), 1),
     ] {
         if want(label) {
-            run(&format!("lattice {nx}x{ny}x{nz}"), &lattice_case(nx, ny, nz), r);
+            run(
+                &format!("lattice {nx}x{ny}x{nz}"),
+                &examples::lattice::with_far_loads(nx, ny, nz),
+                r,
+            );
         }
     }
 }

@@ -98,7 +98,19 @@ struct State {
     p: usize,
     /// The baseline estimate as a second start of the first step's joint fits, when `base`
     /// restarted a spring that ran to its bound ([`super::baseline::Baseline::model`]).
-    k_alt: Option<Vec<Vec<f64>>>,
+    k_baseline: Option<Vec<Vec<f64>>>,
+}
+
+impl State {
+    /// The second start of the joint fits: the baseline estimate, at the first step only
+    /// (later steps start from the adopted fit's joints, `k`).
+    fn k_alt(&self) -> Option<&[Vec<f64>]> {
+        if self.k.is_none() {
+            self.k_baseline.as_deref()
+        } else {
+            None
+        }
+    }
 }
 
 /// The record of one refit of candidate `e` (with the adopted effects `with`).
@@ -169,27 +181,23 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
 }
 
 /// A refit from the first-order start that ends above the current model's χ² (or fails) is
-/// run again from the effect's null ([`Effect::null_start`]), where it starts at about that χ²,
-/// and the better of the two is kept, with a note. For an effect far beyond first order (a
-/// joint coupling at λ = 38,642 on the independent generator's hard seed 29) the first-order
-/// start lies so far off that 10 of 17 first-step refits ended above the baseline.
+/// run again (`run`) from the effect's null ([`Effect::null_start`]), where it starts at
+/// about that χ², and the better of the two is kept, with a note. For an effect far beyond
+/// first order (a joint coupling at λ = 38,642 on the independent generator's hard seed 29)
+/// the first-order start lies so far off that 10 of 17 first-step refits ended above the
+/// baseline.
 fn restart_from_null(
     first: Result<Refit, crate::Error>,
     e: &Effect,
-    model: (&Model, &[Effect], &State),
-    data: (&[Reading], Option<&Mat<f64>>),
-    opts: &DiagnoseOptions,
+    st: &State,
+    run: impl Fn(&[f64]) -> Result<Refit, crate::Error>,
 ) -> Result<Refit, crate::Error> {
-    let (base, all, st) = model;
-    let (readings, V) = data;
     if first.as_ref().is_ok_and(|f| f.chi2 <= st.chi2) || e.start.is_empty() {
         return first;
     }
     let mut t0 = st.theta.clone();
     t0.extend(e.null_start());
-    let alt = if st.k.is_none() { st.k_alt.as_deref() } else { None };
-    let second = refit(base, all, &t0, st.k.as_deref(), alt, readings, V, &opts.refit);
-    match (first, second) {
+    match (first, run(&t0)) {
         (Ok(a), Ok(mut b)) if b.chi2 < a.chi2 => {
             b.notes.push(format!(
                 "restarted from the null effect: the first-order start ended at chi2 {:.6e}, above the model's {:.6e}",
@@ -238,10 +246,8 @@ fn refit_step(
     let results: Vec<_> = jobs
         .par_iter()
         .map(|(pi, all, t0)| {
-            // At the first step the joints may also start at the baseline estimate itself.
-            let alt = if st.k.is_none() { st.k_alt.as_deref() } else { None };
-            let first = refit(base, all, t0, st.k.as_deref(), alt, readings, V, &opts.refit);
-            restart_from_null(first, &pool[*pi], (base, all, st), data, opts)
+            let run = |t: &[f64]| refit(base, all, t, st.k.as_deref(), st.k_alt(), readings, V, &opts.refit);
+            restart_from_null(run(t0), &pool[*pi], st, run)
         })
         .collect();
     let mut tried = vec![];
@@ -338,7 +344,7 @@ pub fn adopt(
     let n = readings.len();
     let mut out = Adoption::none();
     let mut st = State {
-        k_alt: k_baseline.map(|k| k.to_vec()),
+        k_baseline: k_baseline.map(|k| k.to_vec()),
         effects: vec![],
         theta: vec![],
         k: None,
@@ -378,7 +384,7 @@ pub fn adopt(
     }
     if opts.loo && !out.adopted.is_empty() {
         out.loo_initial = Some(
-            match refit(base, &[], &[], None, st.k_alt.as_deref(), readings, V, &opts.refit) {
+            match refit(base, &[], &[], None, st.k_baseline.as_deref(), readings, V, &opts.refit) {
                 Ok(f) => held_out(base, &[], &f, readings, V, &opts.refit),
                 Err(e) => HeldOut::failed(&e.to_string()),
             },
