@@ -155,3 +155,35 @@ pub fn with_far_loads(nx: usize, ny: usize, nz: usize) -> Model {
     m.sensors = super::joint_sensor_sets(j.node, &j.branches, &far);
     m
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The six branches of the interior joint give 12 load cases, each 1 kN at a far end
+    /// across its branch, and `away` reads 57 labels: the joint's three translations, the six
+    /// branch-end rotations (18) and all six DOFs of the six far ends (36).
+    #[test]
+    fn far_loads_lattice_has_its_cases_and_sensors() {
+        let m = with_far_loads(6, 6, 5);
+        assert_eq!(m.joints.len(), 1);
+        assert_eq!(m.joints[0].branches.len(), 6);
+        assert_eq!(m.load_cases.len(), 12);
+        let j = &m.joints[0];
+        for lc in &m.load_cases {
+            let ld = &lc.loads[0];
+            assert_eq!((lc.loads.len(), ld.value), (1, 1e3));
+            // The load's node is a far end of a branch, and the load is across that branch.
+            let e = m
+                .elements
+                .iter()
+                .find(|e| j.branches.contains(&e.id) && e.nodes.contains(&ld.node) && ld.node != j.node)
+                .expect("loaded at a branch's far end");
+            let xyz = |n: u64| m.nodes.iter().find(|x| x.id == n).unwrap().xyz;
+            let (a, b) = (xyz(e.nodes[0]), xyz(e.nodes[1]));
+            let d = Dof::ALL.iter().position(|x| *x == ld.dof).unwrap();
+            assert!(d < 3 && (a[d] - b[d]).abs() < 1e-12, "{}: along the branch", lc.name);
+        }
+        assert_eq!(m.sensors["away"].len(), 57);
+    }
+}
