@@ -42,6 +42,7 @@ MODELS = {
     "rigid-zone-coupled+offsets": ("coupled", True, True, False),
     "rigid-zone+offsets+kt": ("uncoupled", True, True, True),
     "rigid-zone-coupled+offsets+kt": ("coupled", True, True, True),
+    "full": ("full", False, False, False),
 }
 
 
@@ -64,7 +65,7 @@ def _fit(model, kind: str, meas):
         m = fj.with_joint_model(m, "rigid-zone")
     # the zone fits' Levenberg-Marquardt crawls along the knee's and the cube's offset valleys: 1000
     # iterations (the knee's coupled + offsets fit converges at 259 noisy, 447 noise-free)
-    r = fj.identify(m, meas, offsets=offsets, kt=kt, max_iterations=MAX_ITERATIONS if zone or kt else 100)
+    r = fj.identify(m, meas, offsets=offsets, kt=kt, max_iterations=MAX_ITERATIONS if zone or kt else None)
     fitted = r["model"] if "model" in r else fj.with_joint_model(m, springs, [r["values"]])
     return r, fitted
 

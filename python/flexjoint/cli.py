@@ -213,6 +213,11 @@ def _cmd_identify(args) -> int:
         model = with_joint_model(model, "rigid-zone")
         springs = "coupled joint matrix" if args.joint_model == "rigid-zone-coupled" else "springs"
         _say(f"note: a rigid zone (start: 0.25 x each branch member) is identified with the {springs}")
+    elif args.joint_model == "full" and any(j["model"] != "full" for j in info["joints"]):
+        model = with_joint_model(model, "full")
+        _say("note: joints identified with the full model (a 6(n-1) x 6(n-1) matrix on the branches' far nodes, "
+             "the branch elements rigid); initial parameters: the stiffness of each joint's region as the model "
+             "file has it (docs/joint-models.md)")
     elif args.joint_model and any(j["model"] != args.joint_model for j in info["joints"]):
         model = with_joint_model(model, args.joint_model)
         _say(f"note: joints identified with the {args.joint_model} model (the model file says "
@@ -558,11 +563,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("model", help=_MODEL_HELP)
     s.add_argument("meas", help="readings CSV (case,node,branch,dof,value,sigma); MEAS.cov.csv beside it is read "
                    "when present")
-    s.add_argument("--joint-model", choices=["uncoupled", "coupled", "rigid-zone", "rigid-zone-coupled"],
+    s.add_argument("--joint-model", choices=["uncoupled", "coupled", "rigid-zone", "rigid-zone-coupled", "full"],
                    help="identify with this joint model instead of the model file's: uncoupled (one spring per "
                         "branch pair and axis) or coupled (a full symmetric matrix), the two inputs of compare; "
                         "rigid-zone: the model's springs plus a rigid zone on every branch; rigid-zone-coupled: "
-                        "the coupled matrix plus the zone (docs/joint-models.md)")
+                        "the coupled matrix plus the zone; full: one 6(n-1) x 6(n-1) matrix on the branches' far "
+                        "nodes, the branch elements rigid (docs/joint-models.md)")
     s.add_argument("--zone-offsets", action="store_true",
                    help="with a rigid zone: identify a full offset vector per branch (3 components) instead of a "
                         "length along the member axis (offset<branch>x|y|z in RESULT.json)")

@@ -34,11 +34,22 @@ ZONE_START = 0.25  # x the branch member's length: where the rigid-zone model st
 def with_joint_model(model: Model, kind: str, parameters=None, zone=None) -> Model:
     """A copy of ``model`` with every joint switched to ``kind``: ``uncoupled``, ``coupled``
     (parameters converted by least squares on the reduced joint stiffness unless given, one
-    array per joint or ``{joint id: array}``) or ``rigid-zone`` (the joint's springs kept, a
+    array per joint or ``{joint id: array}``), ``rigid-zone`` (the joint's springs kept, a
     rigid zone added on every branch: ``zone`` lengths per joint or by joint id, or ZONE_START x
-    each branch member's length)."""
+    each branch member's length) or ``full`` (the 6(n-1) x 6(n-1) joint on the branches' far
+    nodes; a joint that is not full yet starts at the stiffness of its region as the model has it,
+    ``Model.with_full_joints``, and ``parameters``, if given, then replace that)."""
     from collections.abc import Mapping
 
+    if kind == "full":
+        from .errors import InputError
+
+        if zone is not None:
+            raise InputError("with_joint_model(kind='full'): a full joint's region is rigid out to its branches' far "
+                             "nodes; zone= does not apply")
+        info = json.loads(model.info_json())["joints"]
+        if any(j["model"] != "full" for j in info):
+            model = model.with_full_joints()
     d = json.loads(model.to_json())
 
     def per_joint(values, j: int):

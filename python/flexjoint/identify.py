@@ -42,8 +42,13 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     offset vector per branch instead of a zone length) or ``kt`` (translational springs at the
     branch ends) is asked for: the extensions of the rigid-zone model (docs/joint-models.md).
 
-    ``max_iterations``: None is the estimator's own default (100 for the paper's estimator, 1000
-    for :func:`identify_zone`, Rust ``identify::zone::MAX_ITERATIONS``).
+    A model with a ``full`` joint (``with_joint_model(model, "full")``) is identified in the
+    joint's compliance, kept positive definite (Rust ``identify::compliance``; the fixed point
+    does not apply); the values, std and covariance are still of the stiffness entries.
+
+    ``max_iterations``: None is the estimator's own default (100 for the paper's estimator, 300
+    with a full joint, Rust ``identify::compliance::MAX_ITERATIONS``, 1000 for
+    :func:`identify_zone`, Rust ``identify::zone::MAX_ITERATIONS``).
 
     ``ordering`` and ``threads``: the sparse factorization of the condensation
     (:mod:`flexjoint.solver`)."""

@@ -388,7 +388,7 @@ fn offset_derivative(s: &Structure, e: &ElementData, end: usize, axis: usize) ->
 fn coupling_columns(b: &Baseline<'_>, ji: usize) -> (Vec<String>, Vec<Rhs>) {
     let j = &b.s.joints[ji];
     let n = j.branches.len();
-    let cm = JointModel::new(&j.id, JointModelKind::Coupled, n, &[]).expect("a joint has n >= 2 branches");
+    let cm = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).expect("a joint has n >= 2 branches");
     let kref = {
         let red = j.model.reduced(&b.params[ji]);
         (0..red.nrows()).map(|i| red[(i, i)]).sum::<f64>() / red.nrows() as f64

@@ -231,6 +231,7 @@ pub fn diagnose(
     opts: &DiagnoseOptions,
 ) -> Result<Report, Error> {
     opts.validate()?;
+    crate::joint::refuse_full(&s.model, "the diagnosis")?;
     // The refits build changed models: with this structure's solver settings.
     let opts = &DiagnoseOptions {
         refit: RefitOptions {

@@ -605,8 +605,8 @@ impl Effect {
             (Family::JointCoupling, Site::Joint(ji)) => {
                 let j = &mut m.joints[*ji];
                 let n = j.branches.len();
-                let from = JointModel::new(&j.id, JointModelKind::Uncoupled, n, &[]).map_err(|e| e.to_string())?;
-                let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[]).map_err(|e| e.to_string())?;
+                let from = JointModel::new(&j.id, JointModelKind::Uncoupled, n, &[], &[]).map_err(|e| e.to_string())?;
+                let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).map_err(|e| e.to_string())?;
                 j.parameters = joint::convert(&from, &j.parameters, &to);
                 j.model = JointModelKind::Coupled;
             }

@@ -42,14 +42,16 @@ impl ElementData {
     }
 }
 
-/// One assembled joint: its parametrization and the global DOFs of its 3n rotations.
+/// One assembled joint: its parametrization and the global DOFs of its 3n rotations (a
+/// full joint: of its branches' far nodes, 6n).
 #[derive(Debug, Clone)]
 pub struct JointData {
     pub id: String,
     pub node: u64,
     pub branches: Vec<u64>,
     pub model: JointModel,
-    /// Global DOF of rotation component c of branch b at index 3b + c.
+    /// Global DOF of rotation component c of branch b at index 3b + c (a full joint: DOF c
+    /// of branch b's far node at 6b + c).
     pub dofs: Vec<usize>,
     /// Global DOFs of the joint node's translations.
     pub translations: [usize; 3],
@@ -151,6 +153,46 @@ fn check_zone(
         }
     }
     Ok(())
+}
+
+/// The node of branch element `b` that is not the joint node `centre`.
+fn far_node(elements: &[super::model::Element], b: u64, centre: u64) -> u64 {
+    let el = elements.iter().find(|e| e.id == b).expect("branches checked first");
+    if el.nodes[0] == centre {
+        el.nodes[1]
+    } else {
+        el.nodes[0]
+    }
+}
+
+/// A full joint's arms, from its centre to each branch's far node (global, m), after
+/// refusing what a full joint does not take (its region is rigid: no zone, offsets, kt or
+/// rigid pairs).
+fn full_joint_arms(
+    j: &super::model::JointSpec,
+    elements: &[super::model::Element],
+    xyz: &HashMap<u64, [f64; 3]>,
+) -> Result<Vec<[f64; 3]>, JointError> {
+    let given: [(&'static str, bool); 4] = [
+        ("zone", !j.zone.is_empty()),
+        ("offsets", !j.offsets.is_empty()),
+        ("kt", !j.kt.is_empty()),
+        ("rigid", !j.rigid.is_empty()),
+    ];
+    if let Some((field, _)) = given.iter().find(|(_, g)| *g) {
+        return Err(JointError::NotForFull {
+            joint: j.id.clone(),
+            field,
+        });
+    }
+    let c = xyz[&j.node];
+    Ok(j.branches
+        .iter()
+        .map(|&b| {
+            let x = xyz[&far_node(elements, b, j.node)];
+            [x[0] - c[0], x[1] - c[1], x[2] - c[2]]
+        })
+        .collect())
 }
 
 /// A per-branch list of a joint (`offsets`, `kt`): empty, or one entry per branch, each
@@ -430,7 +472,12 @@ impl Structure {
                 }
                 .into());
             }
-            let jm = JointModel::new(&j.id, j.model, j.branches.len(), &j.rigid)?;
+            let arms = if j.model == JointModelKind::Full {
+                full_joint_arms(j, &model.elements, &node_xyz)?
+            } else {
+                vec![]
+            };
+            let jm = JointModel::new(&j.id, j.model, j.branches.len(), &j.rigid, &arms)?;
             jm.check(&j.id, &j.parameters)?;
             check_per_branch(j, "offsets", &j.offsets, |v| v.is_finite(), "finite")?;
             check_per_branch(j, "kt", &j.kt, |v| v.is_finite() && v > 0.0, "positive and finite")?;
@@ -438,10 +485,45 @@ impl Structure {
             joint_models.push(jm);
         }
 
+        // A full joint's branch elements are its rigid region: their far nodes must be
+        // nodes of their own, outside every joint.
+        let full_centre: HashMap<u64, usize> = model
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.model == JointModelKind::Full)
+            .map(|(ji, j)| (j.node, ji))
+            .collect();
+        let mut rigid_branch = HashSet::new();
+        for &ji in full_centre.values() {
+            let j = &model.joints[ji];
+            let mut far_seen = HashSet::new();
+            for &b in &j.branches {
+                let far = far_node(&model.elements, b, j.node);
+                let why = if joint_at.contains_key(&far) {
+                    Some("is a joint node")
+                } else if !far_seen.insert(far) {
+                    Some("is also another branch's far node")
+                } else {
+                    None
+                };
+                if let Some(why) = why {
+                    return Err(JointError::FullBranchEnd {
+                        joint: j.id.clone(),
+                        element: b,
+                        node: far,
+                        why,
+                    }
+                    .into());
+                }
+                rigid_branch.insert(b);
+            }
+        }
+
         // DOF numbering (before ties).
         let mut labels: Vec<DofLabel> = vec![];
         let mut label_index: HashMap<DofLabel, usize> = HashMap::new();
-        for n in &model.nodes {
+        for n in model.nodes.iter().filter(|n| !full_centre.contains_key(&n.id)) {
             // Translations are shared; rotations are the node's own, or one set per branch.
             // With translational springs each branch end also has its own translations.
             let (rotation_owners, translation_owners): (Vec<Option<u64>>, Vec<Option<u64>>) = match joint_at.get(&n.id)
@@ -579,7 +661,7 @@ impl Structure {
 
         // Elements
         let mut elements = vec![];
-        for e in &model.elements {
+        for e in model.elements.iter().filter(|e| !rigid_branch.contains(&e.id)) {
             let sec = sections[e.section.as_str()];
             let offsets = e.nodes.map(|n| offset_of(n, e.id));
             let x = e.nodes.map(|n| node_xyz[&n]);
@@ -615,6 +697,27 @@ impl Structure {
         let mut joints = vec![];
         let mut links = vec![];
         for (ji, j) in model.joints.iter().enumerate() {
+            if j.model == JointModelKind::Full {
+                // The six DOFs of each branch's far node; the centre has none, so the clamped
+                // (last) branch's far-node translations stand for it.
+                let far: Vec<u64> = j.branches.iter().map(|&b| far_node(&model.elements, b, j.node)).collect();
+                let dofs = far
+                    .iter()
+                    .flat_map(|&f| trans_dofs(f, None).into_iter().chain(rot_dofs(f, None)))
+                    .collect();
+                let branch_translations: Vec<[usize; 3]> = far.iter().map(|&f| trans_dofs(f, None)).collect();
+                joints.push(JointData {
+                    id: j.id.clone(),
+                    node: j.node,
+                    branches: j.branches.clone(),
+                    model: joint_models[ji].clone(),
+                    dofs,
+                    translations: *branch_translations.last().expect("a joint has branches"),
+                    nominal: j.parameters.clone(),
+                    branch_translations,
+                });
+                continue;
+            }
             let mut dofs = vec![];
             for &b in &j.branches {
                 dofs.extend(rot_dofs(j.node, Some(b)));
@@ -661,6 +764,14 @@ impl Structure {
         let st = &s;
         for s in &model.supports {
             let what = format!("support at node {}", s.node);
+            if let Some(&ji) = full_centre.get(&s.node) {
+                return Err(FrameError::InsideFullJoint {
+                    what,
+                    node: s.node,
+                    joint: model.joints[ji].id.clone(),
+                }
+                .into());
+            }
             let targets = |d: Dof| -> Result<Vec<usize>, FrameError> {
                 match joint_at.get(&s.node) {
                     Some(&ji) if d.is_rotation() => Ok(model.joints[ji]
@@ -823,6 +934,17 @@ impl Structure {
                 owner: what.into(),
                 kind: "node",
                 id: l.node.to_string(),
+            });
+        }
+        if let Some(j) = self
+            .joints
+            .iter()
+            .find(|j| j.node == l.node && j.model.kind == JointModelKind::Full)
+        {
+            return Err(FrameError::InsideFullJoint {
+                what: what.into(),
+                node: l.node,
+                joint: j.id.clone(),
             });
         }
         let key = match (is_joint, l.branch, l.dof.is_rotation()) {

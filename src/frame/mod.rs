@@ -4,6 +4,7 @@
 pub mod assembly;
 pub mod element;
 pub mod model;
+pub mod region;
 
 pub use assembly::Structure;
 pub use model::{Dof, DofLabel, Model};
@@ -58,6 +59,8 @@ pub enum FrameError {
     BadCaseName { name: String, reason: &'static str },
     #[error("{label} is a fixed DOF and cannot be {role}")]
     FixedDof { label: String, role: &'static str },
+    #[error("{what}: node {node} is the centre of the full joint '{joint}', inside its rigid region, and has no DOFs (use a branch's far node)")]
+    InsideFullJoint { what: String, node: u64, joint: String },
 }
 
 impl FrameError {

@@ -144,6 +144,9 @@ pub struct Support {
 pub enum JointModelKind {
     Uncoupled,
     Coupled,
+    /// Beyond the paper: one 6(n−1) x 6(n−1) matrix on all six relative DOFs of the
+    /// branches' far nodes, the branch elements rigid ([`crate::joint::full`]).
+    Full,
 }
 
 impl fmt::Display for JointModelKind {
@@ -151,6 +154,7 @@ impl fmt::Display for JointModelKind {
         f.write_str(match self {
             JointModelKind::Uncoupled => "uncoupled",
             JointModelKind::Coupled => "coupled",
+            JointModelKind::Full => "full",
         })
     }
 }

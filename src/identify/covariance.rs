@@ -84,6 +84,19 @@ struct Whitened {
     sigma: Vec<f64>,
     V: Mat<f64>,
     h: Vec<f64>,
+    /// With full joints, the coordinates T of J_s = L⁻¹ (∂h/∂k) T and their names
+    /// ([`super::compliance::coordinates`]); None: T = D, the parameters' own names.
+    coords: Option<(Mat<f64>, Vec<String>)>,
+    /// With full joints, the thin SVD (σ, V) of J_s with unit columns: what the
+    /// identifiability check judges.
+    equilibrated: Option<(Vec<f64>, Mat<f64>)>,
+}
+
+impl Whitened {
+    /// The names of J_s's columns.
+    fn names<'a>(&'a self, problem: &'a Problem<'_>) -> &'a [String] {
+        self.coords.as_ref().map_or(&problem.names, |(_, n)| n)
+    }
 }
 
 /// Columns of `M` multiplied by `scale` (M D, D = diag(scale)).
@@ -113,16 +126,52 @@ pub struct WhitenedJacobian {
 }
 
 fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
-    let WhitenedJacobian { h, Js, .. } = whitened_scaled_jacobian(problem, k)?;
+    let (h, Js, coords) = match super::compliance::coordinates(problem, k) {
+        // Full joints: the information matrix in their compliance entries.
+        Some((T, names)) => {
+            let (h, J) = problem.response_and_jacobian(k, true)?;
+            (h, problem.whiten(J.expect("requested")) * &T, Some((T, names)))
+        }
+        None => {
+            let WhitenedJacobian { h, Js, .. } = whitened_scaled_jacobian(problem, k)?;
+            (h, Js, None)
+        }
+    };
     let svd = Js.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
         combination: "(singular value decomposition of the Jacobian failed)".into(),
         ratio: 0.0,
     })?;
     let S = svd.S().column_vector();
+    // With full joints the refusal is judged on J_s with unit columns (equilibrated, which
+    // brings the condition number within a factor √p of the best diagonal scaling, van der
+    // Sluis): a full joint's entries span orders of magnitude that no parameter scale
+    // captures (its axial compliances are 1e-4 of its bending ones), and a scaling artefact is
+    // not a design that cannot determine its parameters.
+    let equilibrated = match &coords {
+        Some(_) => {
+            let norms: Vec<f64> = (0..Js.ncols()).map(|j| Js.col(j).norm_l2()).collect();
+            let E = Mat::<f64>::from_fn(Js.nrows(), Js.ncols(), |i, j| {
+                if norms[j] > 0.0 {
+                    Js[(i, j)] / norms[j]
+                } else {
+                    0.0
+                }
+            });
+            let svd = E.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
+                combination: "(singular value decomposition of the Jacobian failed)".into(),
+                ratio: 0.0,
+            })?;
+            let S = svd.S().column_vector();
+            Some(((0..S.nrows()).map(|i| S[i]).collect(), svd.V().to_owned()))
+        }
+        None => None,
+    };
     Ok(Whitened {
         sigma: (0..S.nrows()).map(|i| S[i]).collect(),
         V: svd.V().to_owned(),
         h,
+        coords,
+        equilibrated,
     })
 }
 
@@ -134,7 +183,10 @@ pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error
 }
 
 fn condition_of(problem: &Problem<'_>, w: &Whitened) -> Result<f64, Error> {
-    refuse_if_singular(&w.sigma, &w.V, &problem.names)
+    match &w.equilibrated {
+        Some((sigma, V)) => refuse_if_singular(sigma, V, w.names(problem)),
+        None => refuse_if_singular(&w.sigma, &w.V, w.names(problem)),
+    }
 }
 
 /// The check of [`check_identifiable`] on the thin SVD (`sigma`, `V`) of any scaled, whitened
@@ -176,7 +228,7 @@ pub const POORLY_DETERMINED: f64 = 0.5;
 /// The parameters of eigen-direction `a` with a component above 0.2 (flat indices), and the
 /// direction written as a combination of parameter names, largest first.
 fn combination(problem: &Problem<'_>, w: &Whitened, a: usize) -> (String, Vec<usize>) {
-    combination_of(&w.V, a, &problem.names)
+    combination_of(&w.V, a, w.names(problem))
 }
 
 /// [`combination`] for column `a` of any right-singular-vector matrix `V` (rows: `names`).
@@ -221,7 +273,7 @@ fn poorly_determined(problem: &Problem<'_>, w: &Whitened) -> (Vec<usize>, Option
     }
     let Some((sd, a)) = weakest else { return (vec![], None) };
     let hi = w.sigma.iter().copied().fold(0.0f64, f64::max);
-    let names: Vec<&str> = flagged.iter().map(|&i| problem.names[i].as_str()).collect();
+    let names: Vec<&str> = flagged.iter().map(|&i| w.names(problem)[i].as_str()).collect();
     let note = format!(
         "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of the \
          parameter scales); the weakest is {} with a std of {:.0}% (eigenvalue ratio {:.2e}): more load cases or \
@@ -253,8 +305,17 @@ pub(crate) fn finish(
             .map(|a| w.V[(i, a)] * w.V[(j, a)] / (w.sigma[a] * w.sigma[a]))
             .sum()
     });
-    let sc = problem.scales(&k);
-    let covariance = Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * sc[i] * sc[j]);
+    let covariance = match &w.coords {
+        // Cov_k = T V_s Tᵀ: carried from the compliance entries by ∂k/∂c.
+        Some((T, _)) => {
+            let C = T * &Vs * T.transpose();
+            Mat::<f64>::from_fn(p, p, |i, j| 0.5 * (C[(i, j)] + C[(j, i)]))
+        }
+        None => {
+            let sc = problem.scales(&k);
+            Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * sc[i] * sc[j])
+        }
+    };
     let std: Vec<f64> = (0..p).map(|i| covariance[(i, i)].sqrt()).collect();
     let correlation = Mat::<f64>::from_fn(p, p, |i, j| covariance[(i, j)] / (std[i] * std[j]));
     let r = problem.whitened_residual(&h);

@@ -7,6 +7,7 @@
 //! only dense work on the retained DOFs, independent of the size of the full model.
 #![allow(non_snake_case)]
 
+pub mod compliance;
 pub mod covariance;
 pub mod deterministic;
 pub mod fixed_point;
@@ -277,15 +278,32 @@ impl<'a> Problem<'a> {
 
     /// Parameter scales for conditioning and relative steps: |k_p|, floored at 1e-2 of the
     /// largest |k| of the same joint (coupled off-diagonal terms may pass through zero).
+    ///
+    /// A full joint's entries mix units (N/m, N, N·m/rad), so its scales are √(K_ii K_jj)
+    /// instead ([`crate::joint::full::entry_scales`]).
     pub fn scales(&self, k: &[f64]) -> Vec<f64> {
         let mut big = vec![0.0f64; self.s.joints.len()];
         for (&(ji, _), v) in self.layout.iter().zip(k) {
             big[ji] = big[ji].max(v.abs());
         }
+        let params = self.split(k);
+        let full: Vec<Option<Vec<f64>>> = self
+            .s
+            .joints
+            .iter()
+            .zip(&params)
+            .map(|(j, kj)| {
+                (j.model.kind == crate::frame::model::JointModelKind::Full)
+                    .then(|| crate::joint::full::entry_scales(j.model.n_branches, kj))
+            })
+            .collect();
         self.layout
             .iter()
             .zip(k)
-            .map(|(&(ji, _), v)| v.abs().max(1e-2 * big[ji]).max(1e-300))
+            .map(|(&(ji, pi), v)| match &full[ji] {
+                Some(sc) => sc[pi].max(1e-300),
+                None => v.abs().max(1e-2 * big[ji]).max(1e-300),
+            })
             .collect()
     }
 
@@ -478,6 +496,9 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     check_not_mechanism(problem, initial)?;
     let mut k = problem.flatten(initial);
     covariance::check_identifiable(problem, &k)?;
+    if compliance::applies(problem) {
+        return compliance::run(problem, k, opts, vec![]);
+    }
     let mut history = vec![];
     let mut notes = vec![];
     let fp_ok = fixed_point::applicable(problem);

@@ -23,17 +23,7 @@ pub fn names(n: usize) -> Vec<String> {
 
 /// K_c from its upper-triangle parameters.
 pub fn matrix(n: usize, k: &[f64]) -> Mat<f64> {
-    let m = 3 * (n - 1);
-    let mut K = Mat::<f64>::zeros(m, m);
-    let mut p = 0;
-    for i in 0..m {
-        for j in i..m {
-            K[(i, j)] = k[p];
-            K[(j, i)] = k[p];
-            p += 1;
-        }
-    }
-    K
+    super::symmetric_from_upper(3 * (n - 1), k)
 }
 
 /// Upper-triangle parameters of a symmetric K_c (the inverse of [`matrix`]).
@@ -82,6 +72,7 @@ pub(super) fn model(n: usize) -> JointModel {
     JointModel {
         kind: JointModelKind::Coupled,
         n_branches: n,
+        dofs_per_branch: 3,
         names: names(n),
         G,
         ties: vec![],

@@ -3,9 +3,12 @@
 //! rotates about the node. The joint stiffness on the 3n branch rotations
 //! [θx1 θy1 θz1 θx2 ... θzn] is linear in its parameters:
 //! K_J = Σ_i k_i G_i, the G_i being what identification differentiates against.
+//! The `full` joint ([`full`], beyond the paper) acts instead on the six DOFs of each branch
+//! element's far node (6n), with the branch elements rigid.
 #![allow(non_snake_case)]
 
 pub mod coupled;
+pub mod full;
 pub mod uncoupled;
 
 use crate::frame::model::JointModelKind;
@@ -61,6 +64,23 @@ pub enum JointError {
     ZoneAndOffsets { joint: String },
     #[error("node {node} carries more than one joint ('{first}' and '{second}')")]
     TwoJointsAtNode { node: u64, first: String, second: String },
+    #[error("joint '{joint}': a full joint's region is rigid out to its branches' far nodes, so it takes no {field} (the 6(n-1) x 6(n-1) matrix already holds every stiffness of the region)")]
+    NotForFull { joint: String, field: &'static str },
+    #[error("joint '{joint}': branch element {element}'s far node {node} {why}; a full joint needs each branch to end at a node of its own outside any joint (mesh a node where the joint region ends)")]
+    FullBranchEnd {
+        joint: String,
+        element: u64,
+        node: u64,
+        why: &'static str,
+    },
+    #[error("joint '{joint}' is a full joint, which {operation} does not take (not built: docs/joint-models.md, \"The full joint\")")]
+    FullUnsupported { joint: String, operation: &'static str },
+    #[error("joint '{joint}': no conversion between the {from} and {to} models without the joint's geometry (a full joint acts on its branches' far nodes; build one with full_from_region)")]
+    NoConversion {
+        joint: String,
+        from: JointModelKind,
+        to: JointModelKind,
+    },
     #[error("joint '{joint}': {count} branches is more than the {max} supported (a {model} joint of that size has {params} parameters)")]
     TooManyBranches {
         joint: String,
@@ -75,7 +95,19 @@ pub enum JointError {
 /// O(n⁴) memory (about 20 MB at n = 16). Welded car-body joints have 2 to 6 branches.
 pub const MAX_BRANCHES: usize = 16;
 
-/// Check a branch count against 2..=[`MAX_BRANCHES`] before anything is allocated.
+/// The largest full joint accepted: its G_i are 6n x 6n and there are 18(n−1)² of them,
+/// about 16 MB at n = 8.
+pub const MAX_FULL_BRANCHES: usize = 8;
+
+/// The branch limit of a model.
+pub fn max_branches(kind: JointModelKind) -> usize {
+    match kind {
+        JointModelKind::Full => MAX_FULL_BRANCHES,
+        _ => MAX_BRANCHES,
+    }
+}
+
+/// Check a branch count against 2..=[`max_branches`] before anything is allocated.
 pub fn check_branches(joint: &str, kind: JointModelKind, n: usize) -> Result<(), JointError> {
     if n < 2 {
         return Err(JointError::TooFewBranches {
@@ -83,11 +115,12 @@ pub fn check_branches(joint: &str, kind: JointModelKind, n: usize) -> Result<(),
             count: n,
         });
     }
-    if n > MAX_BRANCHES {
+    let max = max_branches(kind);
+    if n > max {
         return Err(JointError::TooManyBranches {
             joint: joint.into(),
             count: n,
-            max: MAX_BRANCHES,
+            max,
             model: kind,
             params: JointModel::count(kind, n).map_or("too many to count".into(), |c| c.to_string()),
         });
@@ -101,6 +134,7 @@ pub fn parameter_names(joint: &str, kind: JointModelKind, n: usize) -> Result<Ve
     Ok(match kind {
         JointModelKind::Uncoupled => uncoupled::names(n),
         JointModelKind::Coupled => coupled::names(n),
+        JointModelKind::Full => full::names(n),
     })
 }
 
@@ -133,7 +167,7 @@ fn check_against(joint: &str, kind: JointModelKind, n: usize, names: &[String], 
             }
             Ok(())
         }
-        JointModelKind::Coupled => {
+        JointModelKind::Coupled | JointModelKind::Full => {
             if let Some((i, &v)) = k.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                 return Err(JointError::NonPositiveSpring {
                     joint: joint.into(),
@@ -141,7 +175,7 @@ fn check_against(joint: &str, kind: JointModelKind, n: usize, names: &[String], 
                     value: v,
                 });
             }
-            let Kc = coupled::matrix(n, k);
+            let Kc = reduced_unchecked(kind, n, k);
             crate::linalg::dense_llt(Kc.as_ref())
                 .map(|_| ())
                 .map_err(|e| JointError::NotPositiveDefinite {
@@ -155,7 +189,7 @@ fn check_against(joint: &str, kind: JointModelKind, n: usize, names: &[String], 
 
 /// The reduced (branch n clamped) (3n-3)x(3n-3) stiffness of an n-branch joint without
 /// rigid pairs, built directly from the parameters (no G_i): for the coupled model it is
-/// K_c itself; for the uncoupled one each spring k_cab adds k to (a,a), (b,b) and −k to
+/// K_c itself (for the full one K_f, 6(n−1) x 6(n−1), at the joint centre); for the uncoupled one each spring k_cab adds k to (a,a), (b,b) and −k to
 /// (a,b), (b,a) of component c, dropping the rows of branch n.
 pub fn reduced_stiffness(joint: &str, kind: JointModelKind, n: usize, k: &[f64]) -> Result<Mat<f64>, JointError> {
     check_parameters(joint, kind, n, k)?;
@@ -166,6 +200,7 @@ fn reduced_unchecked(kind: JointModelKind, n: usize, k: &[f64]) -> Mat<f64> {
     let m = 3 * (n - 1);
     match kind {
         JointModelKind::Coupled => coupled::matrix(n, k),
+        JointModelKind::Full => full::matrix(n, k),
         JointModelKind::Uncoupled => {
             let mut K = Mat::<f64>::zeros(m, m);
             let mut idx = 0;
@@ -201,6 +236,13 @@ pub fn convert_parameters(
     to: JointModelKind,
 ) -> Result<Vec<f64>, JointError> {
     let target = reduced_stiffness(joint, from, n, k)?;
+    if (from == JointModelKind::Full) != (to == JointModelKind::Full) {
+        return Err(JointError::NoConversion {
+            joint: joint.into(),
+            from,
+            to,
+        });
+    }
     let p = JointModel::count(to, n).expect("branch count checked");
     Ok(fit_reduced(&target, to, n, p))
 }
@@ -229,11 +271,14 @@ fn fit_reduced(target: &Mat<f64>, to: JointModelKind, n: usize, p: usize) -> Vec
     out
 }
 
-/// The parametrization of one joint: names and G_i on its 3n branch rotations.
+/// The parametrization of one joint: names and G_i on its 3n branch rotations (a full
+/// joint: on the 6n DOFs of its branches' far nodes).
 #[derive(Debug, Clone)]
 pub struct JointModel {
     pub kind: JointModelKind,
     pub n_branches: usize,
+    /// 3 (the branch rotations) or 6 (a full joint: the far node's six DOFs).
+    pub dofs_per_branch: usize,
     /// Parameter names in order (`kx12`, ... or `k11`, `k12`, ...).
     pub names: Vec<String>,
     /// G_i, each 3n x 3n, symmetric, with K_J = Σ k_i G_i.
@@ -243,18 +288,36 @@ pub struct JointModel {
 }
 
 impl JointModel {
-    /// Build the parametrization; `rigid` lists uncoupled springs tied rigid.
-    pub fn new(joint: &str, kind: JointModelKind, n: usize, rigid: &[String]) -> Result<JointModel, JointError> {
+    /// Build the parametrization; `rigid` lists uncoupled springs tied rigid; `arms` (a
+    /// full joint only, else ignored) the vectors from the joint centre to each branch's far
+    /// node.
+    pub fn new(
+        joint: &str,
+        kind: JointModelKind,
+        n: usize,
+        rigid: &[String],
+        arms: &[[f64; 3]],
+    ) -> Result<JointModel, JointError> {
         check_branches(joint, kind, n)?;
+        if kind != JointModelKind::Uncoupled && !rigid.is_empty() {
+            return Err(JointError::RigidInCoupled { joint: joint.into() });
+        }
         match kind {
             JointModelKind::Uncoupled => uncoupled::model(joint, n, rigid),
-            JointModelKind::Coupled => {
-                if !rigid.is_empty() {
-                    return Err(JointError::RigidInCoupled { joint: joint.into() });
-                }
-                Ok(coupled::model(n))
-            }
+            JointModelKind::Coupled => Ok(coupled::model(n)),
+            JointModelKind::Full if arms.len() != n => Err(JointError::PerBranchCount {
+                joint: joint.into(),
+                field: "arms",
+                expected: n,
+                got: arms.len(),
+            }),
+            JointModelKind::Full => Ok(full::model(n, arms)),
         }
+    }
+
+    /// Number of joint DOFs: 3n, or 6n for a full joint.
+    pub fn n_dofs(&self) -> usize {
+        self.dofs_per_branch * self.n_branches
     }
 
     pub fn n_params(&self) -> usize {
@@ -274,12 +337,17 @@ impl JointModel {
                 .checked_mul(3)?
                 .checked_mul(n.checked_mul(3)? - 2)
                 .map(|v| v / 2),
+            JointModelKind::Full => {
+                let m = (n - 1).checked_mul(6)?;
+                m.checked_mul(m + 1).map(|v| v / 2)
+            }
         }
     }
 
-    /// K_J = Σ k_i G_i on the 3n branch rotations (the unconstrained joint, K_U).
+    /// K_J = Σ k_i G_i on the 3n branch rotations (the unconstrained joint, K_U; a full
+    /// joint: on its 6n far-node DOFs).
     pub fn stiffness(&self, k: &[f64]) -> Mat<f64> {
-        let m = 3 * self.n_branches;
+        let m = self.n_dofs();
         let mut K = Mat::<f64>::zeros(m, m);
         for (ki, G) in k.iter().zip(&self.G) {
             for j in 0..m {
@@ -292,8 +360,12 @@ impl JointModel {
     }
 
     /// The (3n-3)x(3n-3) stiffness on the rotations of branches 1..n-1 with branch n
-    /// clamped: the leading block of K_U (Table 6's form, for either model).
+    /// clamped: the leading block of K_U (Table 6's form, for either model); for a full
+    /// joint K_f itself (its far-node K_U's leading block is K_f carried along the arms).
     pub fn reduced(&self, k: &[f64]) -> Mat<f64> {
+        if self.kind == JointModelKind::Full {
+            return full::matrix(self.n_branches, k);
+        }
         let m = 3 * (self.n_branches - 1);
         self.stiffness(k).as_ref().submatrix(0, 0, m, m).to_owned()
     }
@@ -302,6 +374,31 @@ impl JointModel {
     /// symmetric positive definiteness (coupled matrix).
     pub fn check(&self, joint: &str, k: &[f64]) -> Result<(), JointError> {
         check_against(joint, self.kind, self.n_branches, &self.names, k)
+    }
+}
+
+/// The symmetric m x m matrix whose upper triangle, row-major, is `k`.
+pub(crate) fn symmetric_from_upper(m: usize, k: &[f64]) -> Mat<f64> {
+    let mut K = Mat::<f64>::zeros(m, m);
+    let mut p = 0;
+    for i in 0..m {
+        for j in i..m {
+            K[(i, j)] = k[p];
+            K[(j, i)] = k[p];
+            p += 1;
+        }
+    }
+    K
+}
+
+/// Refuse a model with a full joint where `operation` is not built for one.
+pub fn refuse_full(model: &crate::frame::Model, operation: &'static str) -> Result<(), JointError> {
+    match model.joints.iter().find(|j| j.model == JointModelKind::Full) {
+        Some(j) => Err(JointError::FullUnsupported {
+            joint: j.id.clone(),
+            operation,
+        }),
+        None => Ok(()),
     }
 }
 
@@ -317,7 +414,15 @@ pub(crate) fn pair_label(a: usize, b: usize, size: usize) -> String {
 /// Parameters of `to` that best reproduce the reduced (branch-n-clamped) stiffness of
 /// `from` at `k`, in the least-squares (Frobenius) sense; exact from uncoupled to coupled.
 /// Uncoupled results are floored at 1e-6 of the largest, to stay admissible.
+///
+/// Panics when exactly one of the two is a full joint (their reduced matrices differ in
+/// size); [`convert_parameters`] refuses that case with a named error.
 pub fn convert(from: &JointModel, k: &[f64], to: &JointModel) -> Vec<f64> {
+    assert_eq!(
+        from.kind == JointModelKind::Full,
+        to.kind == JointModelKind::Full,
+        "no conversion between a full joint and a paper model"
+    );
     let target = from.reduced(k);
     if to.ties.is_empty() {
         return fit_reduced(&target, to.kind, to.n_branches, to.n_params());

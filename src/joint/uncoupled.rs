@@ -74,6 +74,7 @@ pub(super) fn model(joint: &str, n: usize, rigid: &[String]) -> Result<JointMode
     Ok(JointModel {
         kind: JointModelKind::Uncoupled,
         n_branches: n,
+        dofs_per_branch: 3,
         names: names_out,
         G,
         ties,

@@ -72,7 +72,8 @@ pub fn to_py(e: Error) -> PyErr {
                 | FrameError::Empty
                 | FrameError::UnknownSensorSet { .. }
                 | FrameError::BadCaseName { .. }
-                | FrameError::FixedDof { .. } => raise("ModelError", msg, &[]),
+                | FrameError::FixedDof { .. }
+                | FrameError::InsideFullJoint { .. } => raise("ModelError", msg, &[]),
             },
             Error::Joint(j) => match j {
                 JointError::TooFewBranches { .. }
@@ -89,7 +90,11 @@ pub fn to_py(e: Error) -> PyErr {
                 | JointError::BadPerBranchValue { .. }
                 | JointError::ZoneAndOffsets { .. }
                 | JointError::TwoJointsAtNode { .. }
-                | JointError::TooManyBranches { .. } => raise("JointError", msg, &[]),
+                | JointError::TooManyBranches { .. }
+                | JointError::NotForFull { .. }
+                | JointError::FullBranchEnd { .. }
+                | JointError::NoConversion { .. }
+                | JointError::FullUnsupported { .. } => raise("JointError", msg, &[]),
             },
             Error::Io(i) => match i {
                 IoError::Read { .. } => raise("FileError", msg, &[]),

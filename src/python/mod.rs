@@ -314,6 +314,18 @@ impl PyModel {
         io::model_to_json(&self.s.model)
     }
 
+    /// The same model with every joint (or only `joint`) replaced by the full joint of its
+    /// region: the 6(n−1) x 6(n−1) stiffness that reproduces the branch elements and the
+    /// joint exactly, acting on the branches' far nodes (`frame::region::with_full_joints`).
+    #[pyo3(signature = (joint = None))]
+    fn with_full_joints(&self, py: Python<'_>, joint: Option<String>) -> PyResult<Self> {
+        let m = self.s.model.clone();
+        let out = py
+            .detach(move || crate::frame::region::with_full_joints(&m, joint.as_deref()))
+            .map_err(to_py)?;
+        build_detached(py, out)
+    }
+
     /// The same model with `cases` seeded load cases in one of the layouts of section VI
     /// (`at_joint`, `away`, `both`; `simulate::joint_load_cases`) replacing its own.
     #[pyo3(signature = (layout, cases = None, joint = None, force = 100.0, moment = 10.0, seed = None))]
@@ -771,7 +783,12 @@ fn identify<'py>(
     use crate::identify::{Options, Problem, Schedule};
     let rows = rows_arg(&readings, "readings")?;
     let fixed_point_steps = opt_usize(fixed_point_steps.as_ref(), "fixed_point_steps")?.unwrap_or(3);
-    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
+    let own_default = if model.s.joints.iter().any(|j| j.model.kind == crate::frame::model::JointModelKind::Full) {
+        crate::identify::compliance::MAX_ITERATIONS
+    } else {
+        Options::default().max_iterations
+    };
+    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(own_default);
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let init = model.params_in(initial.as_ref(), "initial")?;
     model
@@ -906,7 +923,12 @@ fn deterministic<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem};
     let rows = rows_arg(&readings, "readings")?;
-    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(100);
+    let own_default = if model.s.joints.iter().any(|j| j.model.kind == crate::frame::model::JointModelKind::Full) {
+        crate::identify::compliance::MAX_ITERATIONS
+    } else {
+        Options::default().max_iterations
+    };
+    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(own_default);
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let init = model.params_in(initial.as_ref(), "initial")?;
     model
@@ -1045,8 +1067,9 @@ fn kind_in(kind: &str) -> PyResult<crate::frame::model::JointModelKind> {
     match kind {
         "uncoupled" => Ok(crate::frame::model::JointModelKind::Uncoupled),
         "coupled" => Ok(crate::frame::model::JointModelKind::Coupled),
+        "full" => Ok(crate::frame::model::JointModelKind::Full),
         other => Err(input_error(&format!(
-            "joint model '{other}' is not 'uncoupled' or 'coupled'"
+            "joint model '{other}' is not 'uncoupled', 'coupled' or 'full'"
         ))),
     }
 }

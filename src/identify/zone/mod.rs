@@ -355,6 +355,7 @@ pub fn identify_zone_with(
     zm: &ZoneModel,
 ) -> Result<ZoneEstimate, Error> {
     Structure::build(model)?;
+    crate::joint::refuse_full(model, "the rigid-zone fit")?;
     let (m0, extras, x0) = params::layout(model, zm);
     if zm.offsets && !extras.iter().any(|x| matches!(x, Extra::Offset { .. })) {
         return Err(IdentifyError::NoOffsetsToIdentify.into());

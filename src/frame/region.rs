@@ -1,0 +1,154 @@
+//! A joint's region as a full joint ([`crate::joint::full`]): the stiffness of a joint's
+//! branch elements and its joint model (springs, zone, offsets, kt as the model has them),
+//! condensed onto the six DOFs of each branch's far node, K_region = K_ff − K_fi K_ii⁻¹ K_if
+//! (the static condensation of paper section III applied to the region alone), then
+//! expressed as the 6(n−1) x 6(n−1) K_f of a full joint. This is the full joint that
+//! reproduces the beam model exactly: the natural start for identifying one.
+#![allow(non_snake_case)]
+
+use super::model::{Dof, DofLabel, JointModelKind, Model};
+use super::{FrameError, Structure};
+use crate::joint::{coupled, full};
+use crate::linalg::dense_llt_checked;
+use crate::Error;
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use std::collections::HashMap;
+
+/// K_region of joint `ji` of `s` at its nominal parameters, on the 6n far-node DOFs
+/// [u_1 θ_1 ... u_n θ_n], and the arms from the joint centre to the far nodes.
+pub fn region_stiffness(s: &Structure, ji: usize) -> Result<(Mat<f64>, Vec<[f64; 3]>), Error> {
+    let j = &s.joints[ji];
+    let xyz = |id: u64| {
+        s.model
+            .nodes
+            .iter()
+            .find(|n| n.id == id)
+            .expect("an assembled node is in its model")
+            .xyz
+    };
+    let branch_elements: Vec<_> = j
+        .branches
+        .iter()
+        .map(|&b| s.elements.iter().find(|e| e.id == b).expect("a branch is assembled"))
+        .collect();
+    let far: Vec<u64> = branch_elements
+        .iter()
+        .map(|e| if e.nodes[0] == j.node { e.nodes[1] } else { e.nodes[0] })
+        .collect();
+    let c = xyz(j.node);
+    let arms: Vec<[f64; 3]> = far
+        .iter()
+        .map(|&f| {
+            let x = xyz(f);
+            [x[0] - c[0], x[1] - c[1], x[2] - c[2]]
+        })
+        .collect();
+    // Region DOFs: the far nodes' first, then every other DOF the region's pieces touch.
+    let mut index: HashMap<usize, usize> = HashMap::new();
+    let mut order = vec![];
+    let mut add = |g: usize, index: &mut HashMap<usize, usize>| {
+        index.entry(g).or_insert_with(|| {
+            order.push(g);
+            order.len() - 1
+        });
+    };
+    for &f in &far {
+        for d in Dof::ALL {
+            let l = DofLabel {
+                node: f,
+                branch: None,
+                dof: d,
+            };
+            add(s.dof_of("joint region", &l)?, &mut index);
+        }
+    }
+    let n_far = index.len();
+    let mut triplets = vec![];
+    for e in &branch_elements {
+        for a in 0..12 {
+            for b in 0..12 {
+                triplets.push((e.dofs[a], e.dofs[b], e.K[a][b]));
+            }
+        }
+    }
+    let KJ = j.model.stiffness(&j.nominal);
+    for a in 0..j.dofs.len() {
+        for b in 0..j.dofs.len() {
+            triplets.push((j.dofs[a], j.dofs[b], KJ[(a, b)]));
+        }
+    }
+    let own: Vec<usize> = j.translations.iter().chain(j.branch_translations.iter().flatten()).copied().collect();
+    for &(a, b, k) in s.links.iter().filter(|(a, b, _)| own.contains(a) && own.contains(b)) {
+        triplets.extend([(a, a, k), (b, b, k), (a, b, -k), (b, a, -k)]);
+    }
+    for &(a, b, _) in &triplets {
+        add(a, &mut index);
+        add(b, &mut index);
+    }
+    let q = index.len();
+    let mut K = Mat::<f64>::zeros(q, q);
+    for (a, b, v) in triplets {
+        K[(index[&a], index[&b])] += v;
+    }
+    let ni = q - n_far;
+    let K_ff = K.as_ref().submatrix(0, 0, n_far, n_far).to_owned();
+    if ni == 0 {
+        return Ok((K_ff, arms));
+    }
+    let K_if = K.as_ref().submatrix(n_far, 0, ni, n_far).to_owned();
+    let K_ii = K.as_ref().submatrix(n_far, n_far, ni, ni).to_owned();
+    let llt = dense_llt_checked(K_ii.as_ref()).map_err(|e| Error::from(s.mechanism(order[n_far + e.index])))?;
+    let X = llt.solve(K_if.as_ref());
+    let Kr = &K_ff - K_if.transpose() * &X;
+    Ok((Kr, arms))
+}
+
+/// The parameters (upper triangle of K_f) of the full joint equivalent to joint `ji`'s
+/// region in `s` (see the module doc).
+pub fn full_parameters(s: &Structure, ji: usize) -> Result<Vec<f64>, Error> {
+    let (K_region, arms) = region_stiffness(s, ji)?;
+    let Kf = full::from_region(K_region.as_ref(), &arms);
+    Ok(coupled::parameters(Kf.as_ref()))
+}
+
+/// A copy of `model` with every joint that is not already full replaced by the full joint
+/// of its region (springs, zone, offsets and kt folded into K_f), or only the joint `only`.
+/// Refused with a named error where the region is not free of supports, or where a full
+/// joint is not possible (a branch ending at another joint, a load or sensor at the centre:
+/// the converted model's build says which).
+pub fn with_full_joints(model: &Model, only: Option<&str>) -> Result<Model, Error> {
+    let s = Structure::build(model)?;
+    if let Some(id) = only.filter(|id| s.joint_index(id).is_none()) {
+        return Err(FrameError::UnknownId {
+            owner: "full-joint conversion".into(),
+            kind: "joint",
+            id: id.into(),
+        }
+        .into());
+    }
+    let mut out = model.clone();
+    for (ji, j) in model.joints.iter().enumerate() {
+        if j.model == JointModelKind::Full || only.is_some_and(|id| id != j.id) {
+            continue;
+        }
+        if model.supports.iter().any(|sp| sp.node == j.node) {
+            return Err(FrameError::InsideFullJoint {
+                what: format!("support at node {}", j.node),
+                node: j.node,
+                joint: j.id.clone(),
+            }
+            .into());
+        }
+        let k = full_parameters(&s, ji)?;
+        let jo = &mut out.joints[ji];
+        jo.model = JointModelKind::Full;
+        jo.parameters = k;
+        jo.rigid.clear();
+        jo.offsets.clear();
+        jo.kt.clear();
+        jo.zone.clear();
+    }
+    Structure::build(&out)?;
+    Ok(out)
+}

@@ -1,0 +1,484 @@
+//! Gauss-Newton for full joints in their compliance C_f = K_f⁻¹ (docs/joint-models.md,
+//! "The full joint"). A full joint's region carries each branch's wrench into the clamped
+//! branch, so for a tree-like structure the readings are linear in C_f (a far node moves by
+//! C_f times the wrench it carries, transported) and strongly nonlinear in K_f: on the shell
+//! T-joint with 5 % noise a Gauss-Newton step in K_f's entries (Eq. 11) raises χ² from
+//! 3.2e6 to 3.0e6 only, and the fixed point (Eqs. 6-8) diverges, where a step in C_f's
+//! entries lands at the minimum.
+//!
+//! The steps are Gauss-Newton steps (Eq. 11) with the Jacobian chained through
+//! dK_f = −K_f dC_f K_f (∂k_(a,b)/∂c_(i,j) = −(K_ai K_jb + K_aj K_ib), once for i = j), the
+//! unknowns being C_f's entries. With noise the unconstrained least-squares compliance need
+//! not be positive definite (on the shell T-joint its smallest eigenvalue is about −1e-2 of
+//! the largest: a direction of the region far stiffer than the readings can resolve), so C_f
+//! is kept above a floor F = C₀/[`STIFFER_LIMIT`] (C₀ the start's compliance) by a
+//! logarithmic barrier: each step minimizes χ² − μ ln det(C_f − F) to second order, which is
+//! the least-squares problem
+//!
+//!   [L⁻¹J; √(μ/2) M] δ ≈ [r; √(μ/2) vec I],   M δ = vec(Y^½ δC Y^½), Y = (C_f − F)⁻¹,
+//!
+//! solved by QR like every other step (no normal equations); the step is halved until C_f
+//! stays above F and the barrier objective falls. μ starts at 1e-3 χ²/m and falls tenfold
+//! each time a step predicts less than 1e-3 of μ; the estimate is within m μ of the
+//! constrained minimum when μ m ≤ 1e-12 χ² (m = 6(n−1)). Where it ends inside the set (every
+//! direction of C_f − F above 10 F), plain Gauss-Newton steps then polish it to the
+//! unconstrained minimum; where it ends on the floor, the note says so.
+//!
+//! Parameters of joints that are not full keep their own entries (no barrier). The estimate
+//! is reported in K_f's entries (the model's parameters); its covariance (Eq. 10) and the
+//! identifiability check are taken in the compliance entries ([`coordinates`]), where the
+//! information matrix is as well conditioned as the design (in K_f's entries a direction
+//! 1e6 times stiffer than the rest makes it numerically singular), and carried to K_f's
+//! entries by ∂k/∂c.
+#![allow(non_snake_case)]
+
+use super::covariance::{self, IterRecord};
+use super::gauss_newton::objective;
+use super::{Estimate, Options, Problem};
+use crate::frame::model::JointModelKind;
+use crate::joint::{coupled, full};
+use crate::Error;
+use faer::linalg::solvers::SolveLstsq;
+use faer::{Mat, Side};
+
+/// How much stiffer than the start any direction of a full joint may become
+/// (C_f ≥ C₀ / this, in the sense of quadratic forms).
+pub const STIFFER_LIMIT: f64 = 1e8;
+
+/// The iteration limit the bindings and the command line use for a model with a full joint
+/// (`max_iterations=None`): the barrier takes 47-72 steps on the shell joints
+/// (docs/joint-models.md), against the plain estimator's default of 100.
+pub const MAX_ITERATIONS: usize = 300;
+
+/// A barrier iteration that can no longer lower its objective counts as converged when the
+/// gap bound m μ (how far χ² can be above its minimum over the admissible set, for readings
+/// linear in C_f) is at most this fraction of max(χ², dof).
+pub const GAP_ON_STALL: f64 = 1e-5;
+
+/// One full joint in the flat parameter vector.
+struct FullBlock {
+    n: usize,
+    /// Flat positions of its parameters (upper triangle of K_f, row-major).
+    pos: Vec<usize>,
+    /// ε C₀, the lower bound of its compliance.
+    floor: Mat<f64>,
+}
+
+/// The upper-triangle pairs (i, j), i ≤ j, row-major: the order of a full joint's parameters
+/// and of its L entries (pair (i, j) is L_(j, i)).
+fn pairs(m: usize) -> Vec<(usize, usize)> {
+    (0..m).flat_map(|i| (i..m).map(move |j| (i, j))).collect()
+}
+
+/// The symmetric inverse of a symmetric positive definite matrix by its eigendecomposition
+/// (K_f and C_f are model parameters in their own right here, not steps in a solve); None
+/// when it is not positive definite (smallest eigenvalue at most 1e-14 of the largest).
+fn spd_inverse(A: &Mat<f64>) -> Option<Mat<f64>> {
+    let evd = A.self_adjoint_eigen(Side::Lower).ok()?;
+    let (Q, s) = (evd.U(), evd.S().column_vector());
+    let m = A.nrows();
+    let big = (0..m).map(|i| s[i]).fold(0.0f64, f64::max);
+    if !(0..m).all(|i| s[i] > 1e-14 * big && s[i].is_finite()) {
+        return None;
+    }
+    Some(Mat::<f64>::from_fn(m, m, |a, b| (0..m).map(|i| Q[(a, i)] * Q[(b, i)] / s[i]).sum()))
+}
+
+/// ∂k/∂c: q = (a, b), p = (i, j) upper-triangle pairs, from dK = −K dC K.
+fn dk_dc(K: &Mat<f64>) -> Mat<f64> {
+    let pr = pairs(K.nrows());
+    Mat::<f64>::from_fn(pr.len(), pr.len(), |q, p| {
+        let ((a, b), (i, j)) = (pr[q], pr[p]);
+        if i == j {
+            -K[(a, i)] * K[(i, b)]
+        } else {
+            -(K[(a, i)] * K[(j, b)] + K[(a, j)] * K[(i, b)])
+        }
+    })
+}
+
+/// A full joint's parameters of the flat vector `v`, as a vector.
+fn gather(pos: &[usize], v: &[f64]) -> Vec<f64> {
+    pos.iter().map(|&p| v[p]).collect()
+}
+
+/// The symmetric square root of an SPD matrix, None when it is not SPD.
+fn spd_sqrt(A: &Mat<f64>) -> Option<Mat<f64>> {
+    let evd = A.self_adjoint_eigen(Side::Lower).ok()?;
+    let (Q, s) = (evd.U(), evd.S().column_vector());
+    let m = A.nrows();
+    if !(0..m).all(|i| s[i] > 0.0 && s[i].is_finite()) {
+        return None;
+    }
+    Some(Mat::<f64>::from_fn(m, m, |a, b| (0..m).map(|i| Q[(a, i)] * Q[(b, i)] * s[i].sqrt()).sum()))
+}
+
+struct Layout {
+    blocks: Vec<FullBlock>,
+}
+
+impl Layout {
+    /// The full joints of `problem`, their floors from the start `k`.
+    fn of(problem: &Problem<'_>, k: &[f64]) -> Result<Layout, Error> {
+        let mut blocks: Vec<(usize, FullBlock)> = vec![];
+        for (flat, &(ji, _)) in problem.layout.iter().enumerate() {
+            let j = &problem.s.joints[ji];
+            if j.model.kind != JointModelKind::Full {
+                continue;
+            }
+            match blocks.iter_mut().find(|(x, _)| *x == ji) {
+                Some((_, b)) => b.pos.push(flat),
+                None => blocks.push((
+                    ji,
+                    FullBlock {
+                        n: j.model.n_branches,
+                        pos: vec![flat],
+                        floor: Mat::zeros(0, 0),
+                    },
+                )),
+            }
+        }
+        for (ji, b) in &mut blocks {
+            let C0 = spd_inverse(&full::matrix(b.n, &gather(&b.pos, k))).ok_or_else(|| {
+                crate::joint::JointError::NotPositiveDefinite {
+                    joint: problem.s.joints[*ji].id.clone(),
+                    pivot: 0,
+                    size: full::size(b.n),
+                }
+            })?;
+            b.floor = C0 * (1.0 / STIFFER_LIMIT);
+        }
+        Ok(Layout {
+            blocks: blocks.into_iter().map(|(_, b)| b).collect(),
+        })
+    }
+
+    /// C_f − F of a block at θ, None unless positive definite.
+    fn slack(b: &FullBlock, theta: &[f64]) -> Option<Mat<f64>> {
+        let X = &full::matrix(b.n, &gather(&b.pos, theta)) - &b.floor;
+        crate::linalg::dense_llt(X.as_ref()).ok().map(|_| X)
+    }
+
+    /// θ -> k (K_f = C_f⁻¹ for full joints, the same entries otherwise); None when a C_f is
+    /// not above its floor.
+    fn to_k(&self, theta: &[f64]) -> Option<Vec<f64>> {
+        let mut k = theta.to_vec();
+        for b in &self.blocks {
+            Self::slack(b, theta)?;
+            let K = spd_inverse(&full::matrix(b.n, &gather(&b.pos, theta)))?;
+            for (&p, v) in b.pos.iter().zip(coupled::parameters(K.as_ref())) {
+                k[p] = v;
+            }
+        }
+        Some(k)
+    }
+
+    /// k -> θ: C_f = K_f⁻¹ for every full joint.
+    fn to_theta(&self, k: &[f64]) -> Option<Vec<f64>> {
+        let mut theta = k.to_vec();
+        for b in &self.blocks {
+            let C = spd_inverse(&full::matrix(b.n, &gather(&b.pos, k)))?;
+            for (&p, v) in b.pos.iter().zip(coupled::parameters(C.as_ref())) {
+                theta[p] = v;
+            }
+        }
+        Some(theta)
+    }
+
+    /// ∂h/∂θ from ∂h/∂k: each full block's columns times ∂k/∂c.
+    fn chain(&self, J: &Mat<f64>, k: &[f64]) -> Mat<f64> {
+        let mut out = J.clone();
+        for b in &self.blocks {
+            let D = dk_dc(&full::matrix(b.n, &gather(&b.pos, k)));
+            let Jb = Mat::<f64>::from_fn(J.nrows(), b.pos.len(), |r, c| J[(r, b.pos[c])]);
+            let JD = &Jb * &D;
+            for (c, &p) in b.pos.iter().enumerate() {
+                for r in 0..J.nrows() {
+                    out[(r, p)] = JD[(r, c)];
+                }
+            }
+        }
+        out
+    }
+
+    /// −Σ ln det(C_f − F) over the blocks, None outside the set.
+    fn barrier(&self, theta: &[f64]) -> Option<f64> {
+        let mut v = 0.0;
+        for b in &self.blocks {
+            let X = Self::slack(b, theta)?;
+            let llt = crate::linalg::dense_llt(X.as_ref()).ok()?;
+            let L = llt.L();
+            v -= 2.0 * (0..X.nrows()).map(|i| L[(i, i)].ln()).sum::<f64>();
+        }
+        Some(v)
+    }
+
+    /// The barrier's rows of the step's least-squares problem: M (Σ m² x p) with
+    /// M δ = vec(Y^½ δC Y^½) per block, Y = (C_f − F)⁻¹, and the target vec I.
+    fn barrier_rows(&self, theta: &[f64], p: usize) -> Option<(Mat<f64>, Vec<f64>)> {
+        let rows: usize = self.blocks.iter().map(|b| full::size(b.n).pow(2)).sum();
+        let mut M = Mat::<f64>::zeros(rows, p);
+        let mut target = vec![0.0; rows];
+        let mut at = 0;
+        for b in &self.blocks {
+            let m = full::size(b.n);
+            let Yh = spd_sqrt(&spd_inverse(&Self::slack(b, theta)?)?)?;
+            for (c, (i, j)) in pairs(m).into_iter().enumerate() {
+                for a in 0..m {
+                    for bb in 0..m {
+                        let mut v = Yh[(a, i)] * Yh[(j, bb)];
+                        if i != j {
+                            v += Yh[(a, j)] * Yh[(i, bb)];
+                        }
+                        M[(at + a * m + bb, b.pos[c])] = v;
+                    }
+                }
+            }
+            for a in 0..m {
+                target[at + a * m + a] = 1.0;
+            }
+            at += m * m;
+        }
+        Some((M, target))
+    }
+
+    /// The smallest eigenvalue of F^-½ (C_f − F) F^-½ over the blocks (in units of the
+    /// floor: 0 = on it).
+    fn above_floor(&self, k: &[f64]) -> f64 {
+        let mut lo = f64::INFINITY;
+        for b in &self.blocks {
+            let Kf = full::matrix(b.n, &gather(&b.pos, k));
+            let Some(Lf) = crate::linalg::dense_llt(b.floor.as_ref()).ok().map(|l| l.L().to_owned()) else {
+                continue;
+            };
+            // eig(F^-½ C F^-½) = 1 / eig(Lfᵀ K_f Lf) with F = Lf Lfᵀ, C = K_f⁻¹.
+            let Mx = Lf.transpose() * &Kf * &Lf;
+            if let Ok(e) = Mx.self_adjoint_eigen(Side::Lower) {
+                let s = e.S().column_vector();
+                let hi = (0..s.nrows()).map(|i| s[i]).fold(0.0f64, f64::max);
+                lo = lo.min(1.0 / hi - 1.0);
+            }
+        }
+        lo
+    }
+}
+
+/// Whether the problem has a full joint to identify (then [`super::identify`] runs [`run`]).
+pub fn applies(problem: &Problem<'_>) -> bool {
+    problem
+        .layout
+        .iter()
+        .any(|&(ji, _)| problem.s.joints[ji].model.kind == JointModelKind::Full)
+}
+
+/// The coordinates of the information matrix for a problem with full joints
+/// ([`covariance`] uses them for the identifiability check, Eq. 10 and the poorly determined
+/// directions): T (p x p) with J_s = L⁻¹ (∂h/∂k) T, the parameter scales on the diagonal
+/// except for a full joint's block, ∂k/∂c diag(√(C_ii C_jj)) in its compliance entries c;
+/// and the names of those coordinates (a full joint's `c..` for its `k..`). None without
+/// a full joint.
+pub(crate) fn coordinates(problem: &Problem<'_>, k: &[f64]) -> Option<(Mat<f64>, Vec<String>)> {
+    if !applies(problem) {
+        return None;
+    }
+    let layout = Layout::of(problem, k).ok()?;
+    let sc = problem.scales(k);
+    let p = k.len();
+    let mut T = Mat::<f64>::from_fn(p, p, |i, j| if i == j { sc[i] } else { 0.0 });
+    let mut names = problem.names.clone();
+    for b in &layout.blocks {
+        let Kf = full::matrix(b.n, &gather(&b.pos, k));
+        let C = spd_inverse(&Kf)?;
+        let cs = full::entry_scales(b.n, &coupled::parameters(C.as_ref()));
+        let D = dk_dc(&Kf);
+        for (q, &pq) in b.pos.iter().enumerate() {
+            for (c, &pc) in b.pos.iter().enumerate() {
+                T[(pq, pc)] = D[(q, c)] * cs[c];
+            }
+            names[pq] = match names[pq].rsplit_once(".k") {
+                Some((joint, entry)) => format!("{joint}.c{entry}"),
+                None => names[pq].clone(),
+            };
+        }
+    }
+    Some((T, names))
+}
+
+/// χ² and k at θ, None where C_f leaves the admissible set or K is singular.
+fn chi2_at(problem: &Problem<'_>, layout: &Layout, theta: &[f64]) -> Option<(f64, Vec<f64>)> {
+    let k = layout.to_k(theta).filter(|k| problem.admissible(k))?;
+    let f = objective(problem, &k).ok().filter(|f| f.is_finite())?;
+    Some((f, k))
+}
+
+/// Column scales of the step's least-squares problem: √(C_ii C_jj) for a full joint's
+/// compliance entries, [`Problem::scales`] elsewhere.
+fn theta_scales(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]) -> Vec<f64> {
+    let mut sc = problem.scales(k);
+    for b in &layout.blocks {
+        for (&p, v) in b.pos.iter().zip(full::entry_scales(b.n, &gather(&b.pos, theta))) {
+            sc[p] = v.max(1e-300);
+        }
+    }
+    sc
+}
+
+/// One step of the barrier problem at weight μ (μ = 0: plain Gauss-Newton): the
+/// least-squares step of the module doc, halved until C_f stays above its floor and
+/// χ² + μ B falls. Returns the accepted (θ, k, χ², predicted decrease), or None.
+fn barrier_step(
+    problem: &Problem<'_>,
+    layout: &Layout,
+    theta: &[f64],
+    k: &[f64],
+    f: f64,
+    mu: f64,
+) -> Result<Option<(Vec<f64>, Vec<f64>, f64, f64)>, Error> {
+    let p = theta.len();
+    let (h, J) = problem.response_and_jacobian(k, true)?;
+    let Jw = problem.whiten(layout.chain(&J.expect("requested"), k));
+    let r = problem.whitened_residual(&h);
+    let n = Jw.nrows();
+    let (M, target) = if mu > 0.0 {
+        layout
+            .barrier_rows(theta, p)
+            .ok_or_else(|| Error::InvalidArgument("a full joint's compliance left its floor".into()))?
+    } else {
+        (Mat::zeros(0, p), vec![])
+    };
+    let w = (0.5 * mu).sqrt();
+    let sc = theta_scales(problem, layout, theta, k);
+    let A = Mat::<f64>::from_fn(n + M.nrows(), p, |i, j| {
+        sc[j] * if i < n { Jw[(i, j)] } else { w * M[(i - n, j)] }
+    });
+    let rhs = Mat::<f64>::from_fn(n + M.nrows(), 1, |i, _| if i < n { r[(i, 0)] } else { w * target[i - n] });
+    let z = A.col_piv_qr().solve_lstsq(&rhs);
+    let resid = &rhs - &A * &z;
+    let predicted = rhs.squared_norm_l2() - resid.squared_norm_l2();
+    let d: Vec<f64> = (0..p).map(|j| z[(j, 0)] * sc[j]).collect();
+    let phi = |f: f64, th: &[f64]| -> Option<f64> {
+        if mu > 0.0 {
+            layout.barrier(th).map(|b| f + mu * b)
+        } else {
+            Some(f)
+        }
+    };
+    let phi0 = phi(f, theta).expect("the current point is inside");
+    let mut t = 1.0;
+    for _ in 0..40 {
+        let cand: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + t * b).collect();
+        if let Some((fc, kc)) = chi2_at(problem, layout, &cand) {
+            if phi(fc, &cand).is_some_and(|v| v <= phi0) {
+                return Ok(Some((cand, kc, fc, predicted)));
+            }
+        }
+        t *= 0.5;
+    }
+    Ok(None)
+}
+
+/// Whether the bound C_f ≥ F is active at the estimate: the unconstrained Gauss-Newton step
+/// (μ = 0, no halving) from it leaves the admissible set.
+fn bound_active(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]) -> Result<bool, Error> {
+    let (h, J) = problem.response_and_jacobian(k, true)?;
+    let Jw = problem.whiten(layout.chain(&J.expect("requested"), k));
+    let r = problem.whitened_residual(&h);
+    let sc = theta_scales(problem, layout, theta, k);
+    let z = covariance::scale_columns(&Jw, &sc).col_piv_qr().solve_lstsq(&r);
+    let target: Vec<f64> = (0..theta.len()).map(|j| theta[j] + z[(j, 0)] * sc[j]).collect();
+    Ok(layout.blocks.iter().any(|b| Layout::slack(b, &target).is_none()))
+}
+
+/// The estimator for a problem with full joints, from `k` (checked admissible and
+/// identifiable by the caller): the barrier iteration of the module doc, then Eq. 10 at the
+/// estimate. `converged` means the barrier weight reached μ m ≤ 1e-12 max(χ², dof) with each
+/// level's step predicting less than 1e-3 μ (and, inside the set, the Gauss-Newton polish
+/// predicting less than 1e-12 of χ²).
+pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<String>) -> Result<Estimate, Error> {
+    if !opts.damped {
+        notes.push(
+            "damped=false does not apply to a full joint: its Gauss-Newton steps are halved to keep its \
+             compliance above its floor"
+                .into(),
+        );
+    }
+    if opts.schedule != super::Schedule::Newton {
+        notes.push("full joints: the fixed point (Eqs. 6-8) is not used; Gauss-Newton in the compliance instead".into());
+    }
+    let layout = Layout::of(problem, &k)?;
+    let bad_start = || Error::InvalidArgument("a full joint's start is not positive definite".into());
+    let mut theta = layout.to_theta(&k).ok_or_else(bad_start)?;
+    let (mut f, mut k) = chi2_at(problem, &layout, &theta).ok_or_else(bad_start)?;
+    let m_total: usize = layout.blocks.iter().map(|b| full::size(b.n)).sum();
+    let dof = problem.n_readings().saturating_sub(k.len()).max(1) as f64;
+    let mut mu = 1e-3 * f / m_total as f64;
+    let mut polishing = false;
+    let mut history: Vec<IterRecord> = vec![];
+    let mut converged = false;
+    let mut it = 0;
+    while it < opts.max_iterations {
+        it += 1;
+        let Some((cand, kc, fc, predicted)) = barrier_step(problem, &layout, &theta, &k, f, mu)? else {
+            // No step lowers the barrier objective: round-off near the floor, or a stall. The
+            // minimum of χ² over the set is below the current χ² by at most the gap m μ.
+            let gap = mu * m_total as f64;
+            if polishing || gap <= GAP_ON_STALL * f.max(dof) {
+                converged = true;
+                if !polishing {
+                    notes.push(format!(
+                        "iteration {it}: the full joint's barrier steps stopped at mu = {mu:.2e} (round-off); chi-square \
+                         is within {gap:.2e} of its minimum over the admissible set"
+                    ));
+                }
+            } else {
+                notes.push(format!(
+                    "iteration {it}: no step of the full joint's barrier problem (mu = {mu:.2e}) lowers it; stopped \
+                     without convergence (chi-square may be up to {gap:.2e} above its minimum over the admissible set)"
+                ));
+            }
+            break;
+        };
+        let step = (0..cand.len())
+            .map(|i| (cand[i] - theta[i]).abs() / theta[i].abs().max(1e-300))
+            .fold(0.0, f64::max);
+        history.push(IterRecord {
+            iteration: it,
+            method: if polishing { "newton (compliance)" } else { "newton (compliance, barrier)" },
+            objective: fc,
+            max_relative_step: step,
+            damping: mu,
+            values: kc.clone(),
+        });
+        let reduction = f - fc;
+        (theta, k, f) = (cand, kc, fc);
+        if polishing {
+            if predicted <= 1e-12 * f.max(1e-300) || reduction <= 1e-14 * f || step < opts.step_tol {
+                converged = true;
+                break;
+            }
+            continue;
+        }
+        if predicted <= 1e-3 * mu {
+            if mu * m_total as f64 <= 1e-12 * f.max(dof) {
+                if layout.above_floor(&k) > 10.0 {
+                    polishing = true;
+                    mu = 0.0;
+                } else {
+                    converged = true;
+                    break;
+                }
+            } else {
+                mu *= 0.1;
+            }
+        }
+    }
+    if bound_active(problem, &layout, &theta, &k)? {
+        notes.push(format!(
+            "a full joint's compliance ends against its bound (the unconstrained Gauss-Newton step from the estimate \
+             would take C_f below C_start/{STIFFER_LIMIT:.0e}, i.e. not positive definite): the readings cannot tell a \
+             direction of the joint region from rigid, and the std of the entries it spans is not an interior-point \
+             std"
+        ));
+    }
+    covariance::finish(problem, k, history, converged, it, notes)
+}
