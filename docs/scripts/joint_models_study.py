@@ -112,10 +112,10 @@ def study(root: str, n_fit: int = FIT, names: list[str] | None = None) -> dict:
                          "kt": {n: float(v) for n, v in zip(r["names"], r["values"]) if ".kt" in n},
                          "at_bound": list(r["at_bound"]), "notes": r["notes"][:6]}
             if zones:
-                names = list(r["names"])
+                pnames = list(r["names"])  # not `names`, the structures asked for
                 corr = np.asarray(r["correlation"])
-                geo = [i for i, n in enumerate(names) if ".zone" in n or ".offset" in n]
-                springs = [j for j, n in enumerate(names) if ".zone" not in n and ".offset" not in n and ".kt" not in n]
+                geo = [i for i, n in enumerate(pnames) if ".zone" in n or ".offset" in n]
+                springs = [j for j, n in enumerate(pnames) if ".zone" not in n and ".offset" not in n and ".kt" not in n]
                 res[kind]["largest_zone_spring_correlation"] = float(max(
                     abs(corr[i, j]) for i in geo for j in springs if np.isfinite(corr[i, j])))
         base = res.get("uncoupled", {}).get("noise_free_chi2_dof")

@@ -700,7 +700,11 @@ impl Structure {
             if j.model == JointModelKind::Full {
                 // The six DOFs of each branch's far node; the centre has none, so the clamped
                 // (last) branch's far-node translations stand for it.
-                let far: Vec<u64> = j.branches.iter().map(|&b| far_node(&model.elements, b, j.node)).collect();
+                let far: Vec<u64> = j
+                    .branches
+                    .iter()
+                    .map(|&b| far_node(&model.elements, b, j.node))
+                    .collect();
                 let dofs = far
                     .iter()
                     .flat_map(|&f| trans_dofs(f, None).into_iter().chain(rot_dofs(f, None)))

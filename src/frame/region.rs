@@ -78,7 +78,12 @@ pub fn region_stiffness(s: &Structure, ji: usize) -> Result<(Mat<f64>, Vec<[f64;
             triplets.push((j.dofs[a], j.dofs[b], KJ[(a, b)]));
         }
     }
-    let own: Vec<usize> = j.translations.iter().chain(j.branch_translations.iter().flatten()).copied().collect();
+    let own: Vec<usize> = j
+        .translations
+        .iter()
+        .chain(j.branch_translations.iter().flatten())
+        .copied()
+        .collect();
     for &(a, b, k) in s.links.iter().filter(|(a, b, _)| own.contains(a) && own.contains(b)) {
         triplets.extend([(a, a, k), (b, b, k), (a, b, -k), (b, a, -k)]);
     }

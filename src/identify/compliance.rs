@@ -12,14 +12,14 @@
 //! not be positive definite (on the shell T-joint its smallest eigenvalue is about −1e-2 of
 //! the largest: a direction of the region far stiffer than the readings can resolve), so C_f
 //! is kept above a floor F = C₀/[`STIFFER_LIMIT`] (C₀ the start's compliance) by a
-//! logarithmic barrier: each step minimizes χ² − μ ln det(C_f − F) to second order, which is
-//! the least-squares problem
+//! logarithmic barrier: each step minimizes χ² + μ B, B = tr(X₀⁻¹ X) − ln det X with
+//! X = C_f − F and X₀ its start, to second order, which is the least-squares problem
 //!
-//!   [L⁻¹J; √(μ/2) M] δ ≈ [r; √(μ/2) vec I],   M δ = vec(Y^½ δC Y^½), Y = (C_f − F)⁻¹,
+//!   [L⁻¹J; √(μ/2) M] δ ≈ [r; √(μ/2) vec(I − X^½ X₀⁻¹ X^½)],   M δ = vec(X^-½ δC X^-½),
 //!
 //! solved by QR like every other step (no normal equations); the step is halved until C_f
 //! stays above F and the barrier objective falls. μ starts at 1e-3 χ²/m and falls tenfold
-//! each time a step predicts less than 1e-3 of μ; the estimate is within m μ of the
+//! each time a step predicts less than [`CENTRED`] μ; the estimate is within m μ of the
 //! constrained minimum when μ m ≤ 1e-12 χ² (m = 6(n−1)). Where it ends inside the set (every
 //! direction of C_f − F above 10 F), plain Gauss-Newton steps then polish it to the
 //! unconstrained minimum; where it ends on the floor, the note says so.
@@ -50,6 +50,12 @@ pub const STIFFER_LIMIT: f64 = 1e8;
 /// (docs/joint-models.md), against the plain estimator's default of 100.
 pub const MAX_ITERATIONS: usize = 300;
 
+/// A barrier level ends (μ falls tenfold) when the step predicts a decrease of χ² + μ B of at
+/// most this times μ: a squared Newton decrement of the normalized problem χ²/μ + B of 1/4,
+/// close enough to the central path for the long-step barrier method (the suboptimality stays
+/// of order m μ); a tighter centring only costs iterations.
+pub const CENTRED: f64 = 0.25;
+
 /// A barrier iteration that can no longer lower its objective counts as converged when the
 /// gap bound m μ (how far χ² can be above its minimum over the admissible set, for readings
 /// linear in C_f) is at most this fraction of max(χ², dof).
@@ -60,8 +66,10 @@ struct FullBlock {
     n: usize,
     /// Flat positions of its parameters (upper triangle of K_f, row-major).
     pos: Vec<usize>,
-    /// ε C₀, the lower bound of its compliance.
+    /// F = ε C₀, the lower bound of its compliance.
     floor: Mat<f64>,
+    /// (C₀ − F)⁻¹, the reference of the barrier's linear term.
+    x0_inv: Mat<f64>,
 }
 
 /// The upper-triangle pairs (i, j), i ≤ j, row-major: the order of a full joint's parameters
@@ -81,7 +89,9 @@ fn spd_inverse(A: &Mat<f64>) -> Option<Mat<f64>> {
     if !(0..m).all(|i| s[i] > 1e-14 * big && s[i].is_finite()) {
         return None;
     }
-    Some(Mat::<f64>::from_fn(m, m, |a, b| (0..m).map(|i| Q[(a, i)] * Q[(b, i)] / s[i]).sum()))
+    Some(Mat::<f64>::from_fn(m, m, |a, b| {
+        (0..m).map(|i| Q[(a, i)] * Q[(b, i)] / s[i]).sum()
+    }))
 }
 
 /// ∂k/∂c: q = (a, b), p = (i, j) upper-triangle pairs, from dK = −K dC K.
@@ -110,7 +120,9 @@ fn spd_sqrt(A: &Mat<f64>) -> Option<Mat<f64>> {
     if !(0..m).all(|i| s[i] > 0.0 && s[i].is_finite()) {
         return None;
     }
-    Some(Mat::<f64>::from_fn(m, m, |a, b| (0..m).map(|i| Q[(a, i)] * Q[(b, i)] * s[i].sqrt()).sum()))
+    Some(Mat::<f64>::from_fn(m, m, |a, b| {
+        (0..m).map(|i| Q[(a, i)] * Q[(b, i)] * s[i].sqrt()).sum()
+    }))
 }
 
 struct Layout {
@@ -134,6 +146,7 @@ impl Layout {
                         n: j.model.n_branches,
                         pos: vec![flat],
                         floor: Mat::zeros(0, 0),
+                        x0_inv: Mat::zeros(0, 0),
                     },
                 )),
             }
@@ -146,7 +159,8 @@ impl Layout {
                     size: full::size(b.n),
                 }
             })?;
-            b.floor = C0 * (1.0 / STIFFER_LIMIT);
+            b.floor = &C0 * (1.0 / STIFFER_LIMIT);
+            b.x0_inv = spd_inverse(&(&C0 - &b.floor)).expect("C₀ − C₀/1e8 is positive definite");
         }
         Ok(Layout {
             blocks: blocks.into_iter().map(|(_, b)| b).collect(),
@@ -201,20 +215,29 @@ impl Layout {
         out
     }
 
-    /// −Σ ln det(C_f − F) over the blocks, None outside the set.
+    /// B = Σ [tr(X₀⁻¹ X) − ln det X] over the blocks, X = C_f − F, X₀ = C₀ − F; None
+    /// outside the set. The linear term keeps B bounded below where χ² is flat in a growing
+    /// compliance (a structure with loops carries its loads round a joint that gives way),
+    /// which −ln det X alone would reward without limit; B is smallest at the start.
     fn barrier(&self, theta: &[f64]) -> Option<f64> {
         let mut v = 0.0;
         for b in &self.blocks {
             let X = Self::slack(b, theta)?;
             let llt = crate::linalg::dense_llt(X.as_ref()).ok()?;
             let L = llt.L();
-            v -= 2.0 * (0..X.nrows()).map(|i| L[(i, i)].ln()).sum::<f64>();
+            let m = X.nrows();
+            v -= 2.0 * (0..m).map(|i| L[(i, i)].ln()).sum::<f64>();
+            v += (0..m)
+                .flat_map(|i| (0..m).map(move |j| (i, j)))
+                .map(|(i, j)| b.x0_inv[(i, j)] * X[(j, i)])
+                .sum::<f64>();
         }
         Some(v)
     }
 
     /// The barrier's rows of the step's least-squares problem: M (Σ m² x p) with
-    /// M δ = vec(Y^½ δC Y^½) per block, Y = (C_f − F)⁻¹, and the target vec I.
+    /// M δ = vec(Y^½ δC Y^½) per block, Y = X⁻¹, and the target vec(I − X^½ X₀⁻¹ X^½)
+    /// (B ≈ B₀ + ½‖M δ − target‖² − const to second order).
     fn barrier_rows(&self, theta: &[f64], p: usize) -> Option<(Mat<f64>, Vec<f64>)> {
         let rows: usize = self.blocks.iter().map(|b| full::size(b.n).pow(2)).sum();
         let mut M = Mat::<f64>::zeros(rows, p);
@@ -222,7 +245,10 @@ impl Layout {
         let mut at = 0;
         for b in &self.blocks {
             let m = full::size(b.n);
-            let Yh = spd_sqrt(&spd_inverse(&Self::slack(b, theta)?)?)?;
+            let X = Self::slack(b, theta)?;
+            let Xh = spd_sqrt(&X)?;
+            let Yh = spd_inverse(&Xh)?;
+            let G = &Xh * &b.x0_inv * &Xh;
             for (c, (i, j)) in pairs(m).into_iter().enumerate() {
                 for a in 0..m {
                     for bb in 0..m {
@@ -235,7 +261,9 @@ impl Layout {
                 }
             }
             for a in 0..m {
-                target[at + a * m + a] = 1.0;
+                for bb in 0..m {
+                    target[at + a * m + bb] = if a == bb { 1.0 } else { 0.0 } - G[(a, bb)];
+                }
             }
             at += m * m;
         }
@@ -248,7 +276,10 @@ impl Layout {
         let mut lo = f64::INFINITY;
         for b in &self.blocks {
             let Kf = full::matrix(b.n, &gather(&b.pos, k));
-            let Some(Lf) = crate::linalg::dense_llt(b.floor.as_ref()).ok().map(|l| l.L().to_owned()) else {
+            let Some(Lf) = crate::linalg::dense_llt(b.floor.as_ref())
+                .ok()
+                .map(|l| l.L().to_owned())
+            else {
                 continue;
             };
             // eig(F^-½ C F^-½) = 1 / eig(Lfᵀ K_f Lf) with F = Lf Lfᵀ, C = K_f⁻¹.
@@ -351,7 +382,11 @@ fn barrier_step(
     let A = Mat::<f64>::from_fn(n + M.nrows(), p, |i, j| {
         sc[j] * if i < n { Jw[(i, j)] } else { w * M[(i - n, j)] }
     });
-    let rhs = Mat::<f64>::from_fn(n + M.nrows(), 1, |i, _| if i < n { r[(i, 0)] } else { w * target[i - n] });
+    let rhs = Mat::<f64>::from_fn(
+        n + M.nrows(),
+        1,
+        |i, _| if i < n { r[(i, 0)] } else { w * target[i - n] },
+    );
     let z = A.col_piv_qr().solve_lstsq(&rhs);
     let resid = &rhs - &A * &z;
     let predicted = rhs.squared_norm_l2() - resid.squared_norm_l2();
@@ -403,7 +438,8 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
         );
     }
     if opts.schedule != super::Schedule::Newton {
-        notes.push("full joints: the fixed point (Eqs. 6-8) is not used; Gauss-Newton in the compliance instead".into());
+        notes
+            .push("full joints: the fixed point (Eqs. 6-8) is not used; Gauss-Newton in the compliance instead".into());
     }
     let layout = Layout::of(problem, &k)?;
     let bad_start = || Error::InvalidArgument("a full joint's start is not positive definite".into());
@@ -443,7 +479,11 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
             .fold(0.0, f64::max);
         history.push(IterRecord {
             iteration: it,
-            method: if polishing { "newton (compliance)" } else { "newton (compliance, barrier)" },
+            method: if polishing {
+                "newton (compliance)"
+            } else {
+                "newton (compliance, barrier)"
+            },
             objective: fc,
             max_relative_step: step,
             damping: mu,
@@ -458,7 +498,7 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
             }
             continue;
         }
-        if predicted <= 1e-3 * mu {
+        if predicted <= CENTRED * mu {
             if mu * m_total as f64 <= 1e-12 * f.max(dof) {
                 if layout.above_floor(&k) > 10.0 {
                     polishing = true;
@@ -481,4 +521,89 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
         ));
     }
     covariance::finish(problem, k, history, converged, it, notes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spd(m: usize, seed: u64) -> Mat<f64> {
+        let mut state = seed;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let X = Mat::<f64>::from_fn(m, m, |_, _| rnd());
+        &X * X.transpose() + Mat::<f64>::identity(m, m) * 0.5
+    }
+
+    /// ∂k/∂c against central differences of k(c) = vech((C)⁻¹), two sizes, three seeds.
+    #[test]
+    fn dk_dc_matches_central_differences() {
+        for (m, seed) in [(6, 1u64), (6, 2), (12, 3)] {
+            let C = spd(m, seed);
+            let c = coupled::parameters(C.as_ref());
+            let K = spd_inverse(&C).unwrap();
+            let D = dk_dc(&K);
+            let kof = |c: &[f64]| {
+                coupled::parameters(spd_inverse(&crate::joint::symmetric_from_upper(m, c)).unwrap().as_ref())
+            };
+            let h = 1e-6;
+            let mut worst = 0.0f64;
+            for p in 0..c.len() {
+                let (mut a, mut b) = (c.clone(), c.clone());
+                a[p] += h;
+                b[p] -= h;
+                let (ka, kb) = (kof(&a), kof(&b));
+                for q in 0..c.len() {
+                    let fd = (ka[q] - kb[q]) / (2.0 * h);
+                    worst = worst.max((fd - D[(q, p)]).abs() / (1.0 + D[(q, p)].abs()));
+                }
+            }
+            assert!(worst < 1e-6, "m = {m}: {worst}");
+        }
+    }
+
+    /// The barrier rows: B(θ + δ) − B(θ) = ½‖Mδ − t‖² − ½‖t‖² + O(δ³), checked at two step
+    /// sizes (the error must fall as the cube of the step), and B is smallest at the start.
+    #[test]
+    fn barrier_rows_are_its_second_order_model() {
+        let m = 6;
+        let C0 = spd(m, 5);
+        let floor = &C0 * (1.0 / STIFFER_LIMIT);
+        let x0_inv = spd_inverse(&(&C0 - &floor)).unwrap();
+        let p = m * (m + 1) / 2;
+        let layout = Layout {
+            blocks: vec![FullBlock {
+                n: 2,
+                pos: (0..p).collect(),
+                floor,
+                x0_inv,
+            }],
+        };
+        let C = &C0 + spd(m, 6) * 0.3;
+        let theta = coupled::parameters(C.as_ref());
+        let dir = coupled::parameters(spd(m, 7).as_ref());
+        let (M, t) = layout.barrier_rows(&theta, p).unwrap();
+        let err = |s: f64| {
+            let d: Vec<f64> = dir.iter().map(|v| v * s).collect();
+            let moved: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + b).collect();
+            let actual = layout.barrier(&moved).unwrap() - layout.barrier(&theta).unwrap();
+            let Md = &M * Mat::<f64>::from_fn(p, 1, |i, _| d[i]);
+            let model = 0.5
+                * (0..t.len())
+                    .map(|i| (Md[(i, 0)] - t[i]).powi(2) - t[i] * t[i])
+                    .sum::<f64>();
+            (actual - model).abs()
+        };
+        let (e1, e2) = (err(1e-2), err(5e-3));
+        assert!(
+            e2 < 0.2 * e1 && e2 > 0.0,
+            "errors {e1:.3e} {e2:.3e} do not fall as the cube"
+        );
+        let start = coupled::parameters(C0.as_ref());
+        assert!(layout.barrier(&start).unwrap() < layout.barrier(&theta).unwrap());
+    }
 }

@@ -186,7 +186,11 @@ mod tests {
         for (b, r) in arms.iter().enumerate() {
             let x = *r; // far node, centre at the origin
             let d = [x[0] - c[0], x[1] - c[1], x[2] - c[2]];
-            let wxd = [w[1] * d[2] - w[2] * d[1], w[2] * d[0] - w[0] * d[2], w[0] * d[1] - w[1] * d[0]];
+            let wxd = [
+                w[1] * d[2] - w[2] * d[1],
+                w[2] * d[0] - w[0] * d[2],
+                w[0] * d[1] - w[1] * d[0],
+            ];
             for i in 0..3 {
                 v[(6 * b + i, 0)] = u0[i] + wxd[i];
                 v[(6 * b + 3 + i, 0)] = w[i];
@@ -206,7 +210,9 @@ mod tests {
         let m = 12;
         let mut state = 7u64;
         let mut rnd = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
         let X = Mat::<f64>::from_fn(m, m, |_, _| rnd());

@@ -783,7 +783,12 @@ fn identify<'py>(
     use crate::identify::{Options, Problem, Schedule};
     let rows = rows_arg(&readings, "readings")?;
     let fixed_point_steps = opt_usize(fixed_point_steps.as_ref(), "fixed_point_steps")?.unwrap_or(3);
-    let own_default = if model.s.joints.iter().any(|j| j.model.kind == crate::frame::model::JointModelKind::Full) {
+    let own_default = if model
+        .s
+        .joints
+        .iter()
+        .any(|j| j.model.kind == crate::frame::model::JointModelKind::Full)
+    {
         crate::identify::compliance::MAX_ITERATIONS
     } else {
         Options::default().max_iterations
@@ -923,7 +928,12 @@ fn deterministic<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem};
     let rows = rows_arg(&readings, "readings")?;
-    let own_default = if model.s.joints.iter().any(|j| j.model.kind == crate::frame::model::JointModelKind::Full) {
+    let own_default = if model
+        .s
+        .joints
+        .iter()
+        .any(|j| j.model.kind == crate::frame::model::JointModelKind::Full)
+    {
         crate::identify::compliance::MAX_ITERATIONS
     } else {
         Options::default().max_iterations

@@ -430,3 +430,70 @@ def test_the_knees_coupled_zone_fit_crawls_in_the_stiffness_entries_not_in_the_c
     assert est["converged"] and est["iterations"] > 100, est
     assert out["stiffness"]["chi2"] > est["chi2"] * (1 + 1e-6), out
     assert out["compliance"]["nfev"] <= 100 and out["compliance"]["chi2"] <= est["chi2"] * (1 + 1e-9), out
+
+
+def test_the_full_joint_fits_the_shell_joints_as_the_independent_check_does(knee, tjoint):
+    """The full joint (docs/joint-models.md, "The full joint") is the model the independent check
+    above fits with NumPy: flexjoint's estimator, from the region of the beam model, must reach
+    what that check reaches on the same readings. Noise-free: round-off (chi2/dof < 1e-12), and
+    converged. Noisy (12 of the 16 cases fitted): the check's minimum over positive definite
+    compliances (its `spd` fit, scipy on C = L L^T) to 1e-3 of chi2, never below its
+    unconstrained minimum, and the same held-out error (within 2 %)."""
+    import full_joint_check as fjc
+
+    gen = fjc._generator()
+    for d in (knee, tjoint):
+        ref = fjc.check(gen, str(d.parent), d.name, 12)
+        model = fj.with_joint_model(fj.load(str(d / "model.json")), "full")
+        meas, exact = fj.read_csv(str(d / "meas.csv")), fj.read_csv(str(d / "exact.csv"))
+        fit, hold = model.case_names[:12], model.case_names[12:]
+        r0 = fj.identify(model, _split(exact, fit))
+        assert r0["converged"] and r0["chi2"] / r0["dof"] < 1e-12, (d.name, r0["chi2"], r0["notes"])
+        r = fj.identify(model, _split(meas, fit))
+        assert r["converged"], (d.name, r["notes"])
+        assert r["dof"] == ref["noisy"]["dof"]
+        spd = ref["noisy"]["spd"]["chi2_dof"] * r["dof"]
+        assert abs(r["chi2"] - spd) <= 1e-3 * spd, (d.name, r["chi2"], spd)
+        assert r["chi2"] >= ref["noisy"]["chi2"] * (1 - 1e-9), (d.name, r["chi2"], ref["noisy"]["chi2"])
+        fitted = fj.with_joint_model(model, "full", [r["values"]])
+        held = _split(meas, hold)
+        U = fj.solve(fitted)["displacements"]
+        z = [(row[4] - U[fitted.dof_index(row[1], row[3], row[2]), fitted.case_names.index(row[0])]) / row[5]
+             for row in held.rows]
+        rms = float(np.sqrt(np.mean(np.square(z))))
+        assert rms == pytest.approx(ref["noisy"]["spd"]["held_out_rms_vs_noisy"], rel=0.02), d.name
+        # the paper's model on the same readings is far off (the knee's is not even identifiable)
+        if d is tjoint:
+            base = fj.identify(fj.load(str(d / "model.json")), _split(meas, fit))
+            assert base["chi2"] / base["dof"] > 100
+
+
+def test_cli_identify_full_joint(tjoint, tmp_path):
+    out = tmp_path / "full.json"
+    r = _cli("identify", str(tjoint / "model.json"), str(tjoint / "meas.csv"), "--joint-model", "full",
+             "--out", str(out))
+    assert "full model" in r.stderr
+    res = json.loads(out.read_text())
+    assert res["joints"]["J1"]["model"] == "full"
+    assert len(res["joints"]["J1"]["parameters"]) == 78
+    assert res["converged"] and res["chi2"] / res["dof"] < 1.5
+
+
+def test_what_the_full_joint_does_not_take_is_named():
+    cube = fj.example("cube")
+    # the cube loads and measures its joint's node, which is inside a full joint's region
+    with pytest.raises(fj.ModelError, match="centre of the full joint 'J7'"):
+        fj.with_joint_model(cube, "full")
+    with pytest.raises(fj.InputError, match="zone= does not apply"):
+        fj.with_joint_model(cube, "full", zone=[[0.01, 0.01, 0.01]])
+    d = json.loads(cube.to_json())
+    d["load_cases"] = json.loads(cube.with_load_layout("away", cases=8).to_json())["load_cases"]
+    d["sensors"] = {"far": [{"node": n, "dof": c} for n in (2, 3, 4, 5, 6, 8) for c in
+                            ("ux", "uy", "uz", "rx", "ry", "rz")]}
+    full = fj.with_joint_model(fj.Model.from_json(json.dumps(d)), "full")
+    assert json.loads(full.info_json())["joints"][0]["model"] == "full"
+    meas = fj.simulate(full, sensors="far", noise=0.05, seed=1)
+    with pytest.raises(fj.JointError, match="full joint, which the diagnosis does not take"):
+        fj.diagnose(full, meas)
+    with pytest.raises(fj.JointError, match="full joint, which the rigid-zone fit does not take"):
+        fj.identify(full, meas, kt=True)

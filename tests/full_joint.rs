@@ -1,0 +1,286 @@
+//! The full joint (docs/joint-models.md, "The full joint"): a joint's region as one
+//! 6(n−1) x 6(n−1) matrix on its branches' far nodes. Its region conversion reproduces the
+//! beam model exactly, its estimator recovers a full joint from exact readings of a
+//! structure with loops (the cube), and the inputs it does not take are named errors.
+#![allow(non_snake_case)]
+
+use flexjoint::analysis::solve;
+use flexjoint::examples;
+use flexjoint::frame::model::{Dof, DofLabel, JointModelKind, Load, LoadCase, Model};
+use flexjoint::frame::region::{full_parameters, region_stiffness, with_full_joints};
+use flexjoint::identify::{identify, Options, Problem};
+use flexjoint::joint::{convert_parameters, full, JointError};
+use flexjoint::simulate::{joint_load_cases, simulate, Layout, SimulateOptions};
+use flexjoint::{Error, Structure};
+
+/// The paper's cube with loads on the far nodes of the joint's branches only (nodes 6, 8, 3;
+/// node 7, the joint, is inside a full joint's region) and one sensor set of every DOF of
+/// every other node.
+fn cube_away(cases: usize, seed: u64) -> Model {
+    let mut m = examples::cube::cube();
+    m.load_cases = joint_load_cases(&m, "J7", Layout::Away, cases, 100.0, 10.0, seed).unwrap();
+    let labels: Vec<DofLabel> = (1..=8u64)
+        .filter(|&n| n != 7 && n != 1)
+        .flat_map(|node| {
+            Dof::ALL.into_iter().map(move |dof| DofLabel {
+                node,
+                branch: None,
+                dof,
+            })
+        })
+        .collect();
+    m.sensors = [("far".to_string(), labels)].into_iter().collect();
+    m
+}
+
+#[test]
+fn the_region_as_a_full_joint_reproduces_the_beam_model() {
+    let beams = cube_away(6, 3);
+    let s = Structure::build(&beams).unwrap();
+    let U = solve(&s, &s.nominal_parameters()).unwrap().U;
+    let fm = with_full_joints(&beams, None).unwrap();
+    assert_eq!(fm.joints[0].model, JointModelKind::Full);
+    assert_eq!(fm.joints[0].parameters.len(), 78);
+    let f = Structure::build(&fm).unwrap();
+    let Uf = solve(&f, &f.nominal_parameters()).unwrap().U;
+    let scale = U.norm_max();
+    let mut compared = 0;
+    for node in (1..=8u64).filter(|&n| n != 7) {
+        for dof in Dof::ALL {
+            let l = DofLabel {
+                node,
+                branch: None,
+                dof,
+            };
+            let (a, b) = (s.dof_of("t", &l).unwrap(), f.dof_of("t", &l).unwrap());
+            for c in 0..s.n_cases() {
+                assert!(
+                    (U[(a, c)] - Uf[(b, c)]).abs() <= 1e-10 * scale,
+                    "{l} case {c}: {} vs {}",
+                    U[(a, c)],
+                    Uf[(b, c)]
+                );
+                compared += 1;
+            }
+        }
+    }
+    assert_eq!(compared, 7 * 6 * 6);
+    // The region has no support, so it is exactly (T R)ᵀ K_f (T R).
+    let (K_region, arms) = region_stiffness(&s, 0).unwrap();
+    let Kf = full::matrix(3, &full_parameters(&s, 0).unwrap());
+    assert!(full::region_residual(K_region.as_ref(), Kf.as_ref(), &arms) < 1e-12);
+    assert_eq!(arms[0], [0.0, -0.2, 0.0]); // element 6, node 7 (0.2, 0.2, 0.2) to node 6 (0.2, 0, 0.2)
+}
+
+/// A full joint that is not the beams' region: the cube's region with a rigid zone and
+/// softer springs, converted.
+fn cube_full_truth() -> (Model, Vec<f64>) {
+    let mut m = cube_away(20, 5);
+    m.joints[0].zone = vec![0.02, 0.03, 0.015];
+    m.joints[0].parameters = m.joints[0].parameters.iter().map(|k| 0.3 * k).collect();
+    let t = with_full_joints(&m, None).unwrap();
+    let k = t.joints[0].parameters.clone();
+    (t, k)
+}
+
+#[test]
+fn exact_readings_recover_a_full_joint_in_a_structure_with_loops() {
+    let (truth_model, truth) = cube_full_truth();
+    let s = Structure::build(&truth_model).unwrap();
+    let sensors = s.sensor_set("far").unwrap();
+    let sim = simulate(
+        &s,
+        &[truth.clone()],
+        &sensors,
+        &SimulateOptions {
+            relative: 0.0,
+            weight_relative: 0.05,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    // Start: the region of the plain cube (no zone, the paper's springs), 1e4 N·m/rad.
+    let start = with_full_joints(&cube_away(20, 5), None).unwrap().joints[0]
+        .parameters
+        .clone();
+    let p = Problem::new(&s, &sim.readings, None).unwrap();
+    let est = identify(&p, &[start.clone()], &Options::default()).unwrap();
+    assert!(est.converged, "{:?}", est.notes);
+    assert!(
+        est.chi2 / (est.dof as f64) < 1e-12,
+        "chi2/dof {}",
+        est.chi2 / est.dof as f64
+    );
+    let sc_true = full::entry_scales(3, &truth);
+    let worst = truth
+        .iter()
+        .zip(&est.values)
+        .zip(&sc_true)
+        .map(|((t, e), s)| (t - e).abs() / s)
+        .fold(0.0, f64::max);
+    let moved = truth
+        .iter()
+        .zip(&start)
+        .zip(&sc_true)
+        .map(|((t, e), s)| (t - e).abs() / s)
+        .fold(0.0, f64::max);
+    assert!(moved > 0.1, "the start is the truth ({moved})");
+    assert!(worst < 1e-6, "largest error {worst} of sqrt(K_ii K_jj)");
+    // Eq. 10 in the stiffness entries: symmetric, finite, positive on the diagonal.
+    assert!(est.std.iter().all(|v| v.is_finite() && *v > 0.0));
+}
+
+/// A T-joint of square tubes (the shell generator's ladder-frame T as a beam model): a chord
+/// along x clamped at x = −0.5, a branch along +y; the joint's branch elements end at the
+/// interfaces 0.16 m (chord) and 0.14 m (branch) from the centre; 16 load cases on all six
+/// DOFs of the interfaces, every DOF of every other node measured.
+fn tee(zone: Option<[f64; 3]>, k: f64) -> Model {
+    let node = |id: u64, x: f64, y: f64| serde_json::json!({"id": id, "xyz": [x, y, 0.0]});
+    let el = |id: u64, a: u64, b: u64, sec: &str| serde_json::json!({"id": id, "nodes": [a, b], "section": sec, "orientation": [0.0, 0.0, 1.0]});
+    let shs = |id: &str, a: f64, i: f64| {
+        serde_json::json!({"id": id, "E": 2.1e11, "G": 8.08e10, "A": a, "Iy": i, "Iz": i, "J": 1.5 * i,
+                           "Asy": 0.42 * a, "Asz": 0.42 * a})
+    };
+    let measured: Vec<u64> = vec![11, 12, 21, 22, 23, 31, 32, 33];
+    let mut joint = serde_json::json!({"id": "J1", "node": 1, "branches": [11, 21, 31], "model": "uncoupled",
+                                       "parameters": vec![k; 9]});
+    if let Some(z) = zone {
+        joint["zone"] = serde_json::json!(z);
+    }
+    let text = serde_json::json!({
+        "format": "flexjoint.model/1", "name": "tee",
+        "nodes": [node(1, 0.0, 0.0), node(11, -0.16, 0.0), node(12, -0.33, 0.0), node(13, -0.5, 0.0),
+                  node(21, 0.16, 0.0), node(22, 0.33, 0.0), node(23, 0.5, 0.0),
+                  node(31, 0.0, 0.14), node(32, 0.0, 0.37), node(33, 0.0, 0.6)],
+        "sections": [shs("chord", 9.24e-4, 9.13e-7), shs("branch", 3.84e-4, 1.47e-7)],
+        "elements": [el(11, 1, 11, "chord"), el(12, 11, 12, "chord"), el(13, 12, 13, "chord"),
+                     el(21, 1, 21, "chord"), el(22, 21, 22, "chord"), el(23, 22, 23, "chord"),
+                     el(31, 1, 31, "branch"), el(32, 31, 32, "branch"), el(33, 32, 33, "branch")],
+        "supports": [{"node": 13, "fixed": ["ux", "uy", "uz", "rx", "ry", "rz"]}],
+        "joints": [joint],
+        "load_cases": [],
+        "sensors": {"far": measured.iter().flat_map(|&n| ["ux", "uy", "uz", "rx", "ry", "rz"]
+            .map(|d| serde_json::json!({"node": n, "dof": d}))).collect::<Vec<_>>()},
+    })
+    .to_string();
+    let mut m = flexjoint::io::model_from_json(&text, "tee").unwrap();
+    m.load_cases = joint_load_cases(&m, "J1", Layout::Away, 16, 300.0, 30.0, 4).unwrap();
+    m
+}
+
+/// Over three noise draws (5 %), the estimate's χ²/dof is where a correct model's must be,
+/// and the true K_f lies within 3 std of the estimate for nearly every entry.
+#[test]
+fn noisy_readings_fit_to_the_noise_level_with_honest_std() {
+    let truth_model = with_full_joints(&tee(Some([0.06, 0.05, 0.04]), 3e4), None).unwrap();
+    let truth = truth_model.joints[0].parameters.clone();
+    let s = Structure::build(&truth_model).unwrap();
+    let sensors = s.sensor_set("far").unwrap();
+    let start = with_full_joints(&tee(None, 1e5), None).unwrap().joints[0]
+        .parameters
+        .clone();
+    for seed in [1u64, 2, 3] {
+        let sim = simulate(
+            &s,
+            &[truth.clone()],
+            &sensors,
+            &SimulateOptions {
+                relative: 0.05,
+                seed,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let p = Problem::new(&s, &sim.readings, None).unwrap();
+        let est = identify(&p, &[start.clone()], &Options::default()).unwrap();
+        let dof = est.dof as f64;
+        let r = est.chi2 / dof;
+        // χ²_dof has std √(2/dof); 4 std either side.
+        assert!(
+            (r - 1.0).abs() < 4.0 * (2.0 / dof).sqrt(),
+            "seed {seed}: chi2/dof {r}, {:?}",
+            est.notes
+        );
+        let within = truth
+            .iter()
+            .zip(&est.values)
+            .zip(&est.std)
+            .filter(|((t, e), sd)| (*t - *e).abs() <= 3.0 * *sd)
+            .count();
+        assert!(
+            within as f64 >= 0.95 * truth.len() as f64,
+            "seed {seed}: {within} of {} within 3 std",
+            truth.len()
+        );
+    }
+}
+
+#[test]
+fn what_a_full_joint_does_not_take_is_a_named_error() {
+    let full_cube = with_full_joints(&cube_away(6, 1), None).unwrap();
+    // kt (or a zone, offsets, rigid pairs) on a full joint.
+    let mut m = full_cube.clone();
+    m.joints[0].kt = vec![[1e8; 3]; 3];
+    assert!(matches!(
+        Structure::build(&m).unwrap_err(),
+        Error::Joint(JointError::NotForFull { field: "kt", .. })
+    ));
+    // A load at the centre, inside the rigid region.
+    let mut m = full_cube.clone();
+    m.load_cases.push(LoadCase {
+        name: "centre".into(),
+        loads: vec![Load {
+            node: 7,
+            branch: None,
+            dof: Dof::Ux,
+            value: 1.0,
+        }],
+    });
+    let e = Structure::build(&m).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            Error::Frame(flexjoint::frame::FrameError::InsideFullJoint { node: 7, .. })
+        ),
+        "{e}"
+    );
+    // The original cube loads and measures node 7: its conversion says so.
+    let e = with_full_joints(&examples::cube::cube(), None).unwrap_err();
+    assert!(e.to_string().contains("centre of the full joint 'J7'"), "{e}");
+    // A branch whose far node is another joint's node.
+    let mut m = cube_away(6, 1);
+    m.joints[0].model = JointModelKind::Full;
+    m.joints[0].parameters = full_cube.joints[0].parameters.clone();
+    let mut second = m.joints[0].clone();
+    second.id = "J6".into();
+    second.node = 6;
+    second.model = JointModelKind::Uncoupled;
+    second.branches = m
+        .elements
+        .iter()
+        .filter(|e| e.nodes.contains(&6))
+        .map(|e| e.id)
+        .collect();
+    second.parameters = vec![1e4; 3 * second.branches.len() * (second.branches.len() - 1) / 2];
+    m.joints.push(second);
+    assert!(matches!(
+        Structure::build(&m).unwrap_err(),
+        Error::Joint(JointError::FullBranchEnd { node: 6, .. })
+    ));
+    // No conversion without geometry, and no diagnosis yet.
+    assert!(matches!(
+        convert_parameters("J", JointModelKind::Uncoupled, 3, &[1e4; 9], JointModelKind::Full),
+        Err(JointError::NoConversion { .. })
+    ));
+    assert!(matches!(
+        flexjoint::joint::refuse_full(&full_cube, "the diagnosis"),
+        Err(JointError::FullUnsupported { .. })
+    ));
+    let e = with_full_joints(&cube_away(6, 1), Some("J9")).unwrap_err();
+    assert!(e.to_string().contains("J9"), "{e}");
+    // A full joint of more branches than MAX_FULL_BRANCHES is refused before allocation.
+    assert!(matches!(
+        flexjoint::joint::check_branches("J", JointModelKind::Full, flexjoint::joint::MAX_FULL_BRANCHES + 1),
+        Err(JointError::TooManyBranches { .. })
+    ));
+}
