@@ -38,12 +38,16 @@ use super::{Estimate, Options, Problem};
 use crate::frame::model::JointModelKind;
 use crate::joint::{coupled, full};
 use crate::Error;
-use faer::linalg::solvers::SolveLstsq;
+use faer::linalg::solvers::{Solve, SolveLstsq};
 use faer::{Mat, Side};
 
 /// How much stiffer than the start any direction of a full joint may become
 /// (C_f ≥ C₀ / this, in the sense of quadratic forms).
 pub const STIFFER_LIMIT: f64 = 1e8;
+
+/// Steps at one barrier weight after which a level that does not centre (its predictions
+/// round-off) ends the fit, when the gap bound is within [`GAP_ON_STALL`].
+pub const LEVEL_STEPS: usize = 20;
 
 /// The iteration limit the bindings and the command line use for a model with a full joint
 /// (`max_iterations=None`): the barrier takes 47-72 steps on the shell joints
@@ -63,6 +67,8 @@ pub const GAP_ON_STALL: f64 = 1e-5;
 
 /// One full joint in the flat parameter vector.
 struct FullBlock {
+    /// Its joint's index in the structure.
+    joint: usize,
     n: usize,
     /// Flat positions of its parameters (upper triangle of K_f, row-major).
     pos: Vec<usize>,
@@ -143,6 +149,7 @@ impl Layout {
                 None => blocks.push((
                     ji,
                     FullBlock {
+                        joint: ji,
                         n: j.model.n_branches,
                         pos: vec![flat],
                         floor: Mat::zeros(0, 0),
@@ -197,22 +204,6 @@ impl Layout {
             }
         }
         Some(theta)
-    }
-
-    /// ∂h/∂θ from ∂h/∂k: each full block's columns times ∂k/∂c.
-    fn chain(&self, J: &Mat<f64>, k: &[f64]) -> Mat<f64> {
-        let mut out = J.clone();
-        for b in &self.blocks {
-            let D = dk_dc(&full::matrix(b.n, &gather(&b.pos, k)));
-            let Jb = Mat::<f64>::from_fn(J.nrows(), b.pos.len(), |r, c| J[(r, b.pos[c])]);
-            let JD = &Jb * &D;
-            for (c, &p) in b.pos.iter().enumerate() {
-                for r in 0..J.nrows() {
-                    out[(r, p)] = JD[(r, c)];
-                }
-            }
-        }
-        out
     }
 
     /// B = Σ [tr(X₀⁻¹ X) − ln det X] over the blocks, X = C_f − F, X₀ = C₀ − F; None
@@ -302,37 +293,104 @@ pub fn applies(problem: &Problem<'_>) -> bool {
         .any(|&(ji, _)| problem.s.joints[ji].model.kind == JointModelKind::Full)
 }
 
-/// The coordinates of the information matrix for a problem with full joints
-/// ([`covariance`] uses them for the identifiability check, Eq. 10 and the poorly determined
-/// directions): T (p x p) with J_s = L⁻¹ (∂h/∂k) T, the parameter scales on the diagonal
-/// except for a full joint's block, ∂k/∂c diag(√(C_ii C_jj)) in its compliance entries c;
-/// and the names of those coordinates (a full joint's `c..` for its `k..`). None without
-/// a full joint.
-pub(crate) fn coordinates(problem: &Problem<'_>, k: &[f64]) -> Option<(Mat<f64>, Vec<String>)> {
+/// The information matrix's coordinates for a problem with full joints ([`covariance`] uses
+/// them for the identifiability check, Eq. 10 and the poorly determined directions): the
+/// response h, the whitened, scaled Jacobian J_s = L⁻¹ (∂h/∂θ) D_θ in the compliance entries of
+/// the full joints (scaled by √(C_ii C_jj)) and the parameters' own entries elsewhere (scaled by
+/// [`Problem::scales`]), T = ∂k/∂θ D_θ (so Cov_k = T (J_sᵀ J_s)⁻¹ Tᵀ), and the coordinates'
+/// names (a full joint's `c..` for its `k..`). None without a full joint.
+pub(crate) type Information = (Vec<f64>, Mat<f64>, Mat<f64>, Vec<String>);
+
+pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Option<Result<Information, Error>> {
     if !applies(problem) {
         return None;
     }
-    let layout = Layout::of(problem, k).ok()?;
-    let sc = problem.scales(k);
-    let p = k.len();
-    let mut T = Mat::<f64>::from_fn(p, p, |i, j| if i == j { sc[i] } else { 0.0 });
-    let mut names = problem.names.clone();
-    for b in &layout.blocks {
-        let Kf = full::matrix(b.n, &gather(&b.pos, k));
-        let C = spd_inverse(&Kf)?;
-        let cs = full::entry_scales(b.n, &coupled::parameters(C.as_ref()));
-        let D = dk_dc(&Kf);
-        for (q, &pq) in b.pos.iter().enumerate() {
-            for (c, &pc) in b.pos.iter().enumerate() {
-                T[(pq, pc)] = D[(q, c)] * cs[c];
+    Some((|| {
+        let layout = Layout::of(problem, k)?;
+        let theta = layout
+            .to_theta(k)
+            .ok_or_else(|| Error::InvalidArgument("a full joint's stiffness is not positive definite".into()))?;
+        let sc = theta_scales(problem, &layout, &theta, k);
+        let (h, J) = response_and_jacobian(problem, &layout, k)?;
+        let Js = covariance::scale_columns(&problem.whiten(J), &sc);
+        let p = k.len();
+        let ks = problem.scales(k);
+        let mut T = Mat::<f64>::from_fn(p, p, |i, j| if i == j { ks[i] } else { 0.0 });
+        let mut names = problem.names.clone();
+        for b in &layout.blocks {
+            let D = dk_dc(&full::matrix(b.n, &gather(&b.pos, k)));
+            for (q, &pq) in b.pos.iter().enumerate() {
+                for (c, &pc) in b.pos.iter().enumerate() {
+                    T[(pq, pc)] = D[(q, c)] * sc[pc];
+                }
+                if let Some((joint, entry)) = names[pq].rsplit_once(".k") {
+                    names[pq] = format!("{joint}.c{entry}");
+                }
             }
-            names[pq] = match names[pq].rsplit_once(".k") {
-                Some((joint, entry)) => format!("{joint}.c{entry}"),
-                None => names[pq].clone(),
-            };
+        }
+        Ok((h, Js, T, names))
+    })())
+}
+
+/// h(k) and ∂h/∂θ, unwhitened (θ: C_f's entries for full joints, k elsewhere, whose columns
+/// are Eq. 11's). For a full joint dU/dc_(i,j) = K⁻¹ Aᵀ K_f (E_ij + E_ji) K_f A U
+/// (dK_f = −K_f dC_f K_f, A = T R), formed from the joint's wrenches Φ = K_f A U and
+/// P = Aᵀ K_f: chaining Eq. 11's ∂h/∂k through ∂k/∂c instead multiplies columns of order 1/k²
+/// by entries of order k² and loses the stiff directions to cancellation (on the shell knee
+/// the Gauss-Newton step from the estimate then ended 5 % of χ² above it, at a positive
+/// definite point, where the unconstrained minimum is not positive definite).
+fn response_and_jacobian(problem: &Problem<'_>, layout: &Layout, k: &[f64]) -> Result<(Vec<f64>, Mat<f64>), Error> {
+    let params = problem.split(k);
+    let K = problem.c.K_overall(problem.s, &params);
+    let llt = crate::linalg::dense_llt_checked(K.as_ref())
+        .map_err(|e| Error::from(problem.s.mechanism(problem.c.retained[e.index])))?;
+    let U = llt.solve(problem.c.F_R.as_ref());
+    let h = problem.gather(&U);
+    let p = k.len();
+    let mut J = Mat::<f64>::zeros(problem.n_readings(), p);
+    let mut in_block = vec![false; p];
+    for b in &layout.blocks {
+        for &q in &b.pos {
+            in_block[q] = true;
         }
     }
-    Some((T, names))
+    for q in (0..p).filter(|&q| !in_block[q]) {
+        let dU = llt.solve(problem.G_times(q, &U).as_ref());
+        for (i, v) in problem.gather(&dU).into_iter().enumerate() {
+            J[(i, q)] = -v;
+        }
+    }
+    let nc = U.ncols();
+    for b in &layout.blocks {
+        let dofs = &problem.c.joints[b.joint].dofs;
+        let A = problem.s.joints[b.joint]
+            .model
+            .relative_map
+            .as_ref()
+            .expect("a full joint carries its T R");
+        let UJ = Mat::<f64>::from_fn(dofs.len(), nc, |a, c| dofs[a].map_or(0.0, |r| U[(r, c)]));
+        let Kf = full::matrix(b.n, &gather(&b.pos, k));
+        let Phi = &Kf * (A * &UJ);
+        let P = A.transpose() * &Kf;
+        for (&q, (i, j)) in b.pos.iter().zip(pairs(full::size(b.n))) {
+            let mut rhs = Mat::<f64>::zeros(U.nrows(), nc);
+            for (a, ra) in dofs.iter().enumerate() {
+                let Some(ra) = *ra else { continue };
+                for c in 0..nc {
+                    let mut v = P[(a, i)] * Phi[(j, c)];
+                    if i != j {
+                        v += P[(a, j)] * Phi[(i, c)];
+                    }
+                    rhs[(ra, c)] += v;
+                }
+            }
+            let dU = llt.solve(rhs.as_ref());
+            for (r, v) in problem.gather(&dU).into_iter().enumerate() {
+                J[(r, q)] = v;
+            }
+        }
+    }
+    Ok((h, J))
 }
 
 /// χ² and k at θ, None where C_f leaves the admissible set or K is singular.
@@ -366,8 +424,8 @@ fn barrier_step(
     mu: f64,
 ) -> Result<Option<(Vec<f64>, Vec<f64>, f64, f64)>, Error> {
     let p = theta.len();
-    let (h, J) = problem.response_and_jacobian(k, true)?;
-    let Jw = problem.whiten(layout.chain(&J.expect("requested"), k));
+    let (h, J) = response_and_jacobian(problem, layout, k)?;
+    let Jw = problem.whiten(J);
     let r = problem.whitened_residual(&h);
     let n = Jw.nrows();
     let (M, target) = if mu > 0.0 {
@@ -415,8 +473,8 @@ fn barrier_step(
 /// Whether the bound C_f ≥ F is active at the estimate: the unconstrained Gauss-Newton step
 /// (μ = 0, no halving) from it leaves the admissible set.
 fn bound_active(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]) -> Result<bool, Error> {
-    let (h, J) = problem.response_and_jacobian(k, true)?;
-    let Jw = problem.whiten(layout.chain(&J.expect("requested"), k));
+    let (h, J) = response_and_jacobian(problem, layout, k)?;
+    let Jw = problem.whiten(J);
     let r = problem.whitened_residual(&h);
     let sc = theta_scales(problem, layout, theta, k);
     let z = covariance::scale_columns(&Jw, &sc).col_piv_qr().solve_lstsq(&r);
@@ -449,6 +507,7 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
     let dof = problem.n_readings().saturating_sub(k.len()).max(1) as f64;
     let mut mu = 1e-3 * f / m_total as f64;
     let mut polishing = false;
+    let mut level_steps = 0;
     let mut history: Vec<IterRecord> = vec![];
     let mut converged = false;
     let mut it = 0;
@@ -498,8 +557,21 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
             }
             continue;
         }
+        level_steps += 1;
+        let gap = mu * m_total as f64;
+        if predicted > CENTRED * mu && level_steps >= LEVEL_STEPS && gap <= GAP_ON_STALL * f.max(dof) {
+            // The level does not centre in LEVEL_STEPS steps (its predictions are round-off) and
+            // the gap bound is already small: as a stall at that gap.
+            converged = true;
+            notes.push(format!(
+                "iteration {it}: the full joint's barrier steps stopped centring at mu = {mu:.2e} (round-off); \
+                 chi-square is within {gap:.2e} of its minimum over the admissible set"
+            ));
+            break;
+        }
         if predicted <= CENTRED * mu {
-            if mu * m_total as f64 <= 1e-12 * f.max(dof) {
+            level_steps = 0;
+            if gap <= 1e-12 * f.max(dof) {
                 if layout.above_floor(&k) > 10.0 {
                     polishing = true;
                     mu = 0.0;
@@ -577,6 +649,7 @@ mod tests {
         let p = m * (m + 1) / 2;
         let layout = Layout {
             blocks: vec![FullBlock {
+                joint: 0,
                 n: 2,
                 pos: (0..p).collect(),
                 floor,

@@ -84,8 +84,8 @@ struct Whitened {
     sigma: Vec<f64>,
     V: Mat<f64>,
     h: Vec<f64>,
-    /// With full joints, the coordinates T of J_s = L⁻¹ (∂h/∂k) T and their names
-    /// ([`super::compliance::coordinates`]); None: T = D, the parameters' own names.
+    /// With full joints, T = ∂k/∂θ D_θ of J_s = L⁻¹ (∂h/∂θ) D_θ and the coordinates' names
+    /// ([`super::compliance::information`]); None: T = D, the parameters' own names.
     coords: Option<(Mat<f64>, Vec<String>)>,
     /// With full joints, the thin SVD (σ, V) of J_s with unit columns: what the
     /// identifiability check judges.
@@ -126,11 +126,11 @@ pub struct WhitenedJacobian {
 }
 
 fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
-    let (h, Js, coords) = match super::compliance::coordinates(problem, k) {
+    let (h, Js, coords) = match super::compliance::information(problem, k) {
         // Full joints: the information matrix in their compliance entries.
-        Some((T, names)) => {
-            let (h, J) = problem.response_and_jacobian(k, true)?;
-            (h, problem.whiten(J.expect("requested")) * &T, Some((T, names)))
+        Some(info) => {
+            let (h, Js, T, names) = info?;
+            (h, Js, Some((T, names)))
         }
         None => {
             let WhitenedJacobian { h, Js, .. } = whitened_scaled_jacobian(problem, k)?;

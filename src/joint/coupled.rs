@@ -76,6 +76,7 @@ pub(super) fn model(n: usize) -> JointModel {
         names: names(n),
         G,
         ties: vec![],
+        relative_map: None,
     }
 }
 

@@ -119,6 +119,7 @@ pub(super) fn model(n: usize, arms: &[[f64; 3]]) -> JointModel {
         names: names(n),
         G,
         ties: vec![],
+        relative_map: Some(A),
     }
 }
 

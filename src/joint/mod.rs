@@ -34,7 +34,7 @@ pub enum JointError {
     },
     #[error("joint '{joint}': parameter {name} = {value} must be positive and finite")]
     NonPositiveSpring { joint: String, name: String, value: f64 },
-    #[error("joint '{joint}': coupled stiffness matrix is not positive definite (pivot {pivot} of {size})")]
+    #[error("joint '{joint}': the joint's stiffness matrix (coupled or full) is not positive definite (pivot {pivot} of {size})")]
     NotPositiveDefinite { joint: String, pivot: usize, size: usize },
     #[error("joint '{joint}': unknown spring '{name}' in rigid list (springs: {known})")]
     UnknownSpring { joint: String, name: String, known: String },
@@ -285,6 +285,8 @@ pub struct JointModel {
     pub G: Vec<Mat<f64>>,
     /// Rotation ties (branch a, branch b, component) from rigid uncoupled springs.
     pub ties: Vec<(usize, usize, usize)>,
+    /// A full joint's T R (6(n−1) x 6n, [`full::relative_map`]): K_U = (T R)ᵀ K_f (T R).
+    pub relative_map: Option<Mat<f64>>,
 }
 
 impl JointModel {

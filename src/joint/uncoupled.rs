@@ -78,6 +78,7 @@ pub(super) fn model(joint: &str, n: usize, rigid: &[String]) -> Result<JointMode
         names: names_out,
         G,
         ties,
+        relative_map: None,
     })
 }
 
