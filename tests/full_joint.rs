@@ -90,7 +90,7 @@ fn exact_readings_recover_a_full_joint_in_a_structure_with_loops() {
     let sensors = s.sensor_set("far").unwrap();
     let sim = simulate(
         &s,
-        &[truth.clone()],
+        std::slice::from_ref(&truth),
         &sensors,
         &SimulateOptions {
             relative: 0.0,
@@ -104,7 +104,7 @@ fn exact_readings_recover_a_full_joint_in_a_structure_with_loops() {
         .parameters
         .clone();
     let p = Problem::new(&s, &sim.readings, None).unwrap();
-    let est = identify(&p, &[start.clone()], &Options::default()).unwrap();
+    let est = identify(&p, std::slice::from_ref(&start), &Options::default()).unwrap();
     assert!(est.converged, "{:?}", est.notes);
     assert!(
         est.chi2 / (est.dof as f64) < 1e-12,
@@ -182,7 +182,7 @@ fn noisy_readings_fit_to_the_noise_level_with_honest_std() {
     for seed in [1u64, 2, 3] {
         let sim = simulate(
             &s,
-            &[truth.clone()],
+            std::slice::from_ref(&truth),
             &sensors,
             &SimulateOptions {
                 relative: 0.05,
@@ -192,7 +192,7 @@ fn noisy_readings_fit_to_the_noise_level_with_honest_std() {
         )
         .unwrap();
         let p = Problem::new(&s, &sim.readings, None).unwrap();
-        let est = identify(&p, &[start.clone()], &Options::default()).unwrap();
+        let est = identify(&p, std::slice::from_ref(&start), &Options::default()).unwrap();
         let dof = est.dof as f64;
         let r = est.chi2 / dof;
         // χ²_dof has std √(2/dof); 4 std either side.

@@ -68,6 +68,7 @@ fn noise_free_data_recover_the_truth_for_both_models() {
                 let K2 = Mat::<f64>::from_fn(6, 6, |i, j| if i == j { 1.5 * K[(i, j)] } else { 0.8 * K[(i, j)] });
                 vec![coupled::parameters(K2.as_ref())]
             }
+            JointModelKind::Full => unreachable!("the two paper models only (the full joint: tests/full_joint.rs)"),
         };
         for schedule in [Schedule::Combined, Schedule::Newton] {
             let est = identify(

@@ -60,10 +60,11 @@ fn rigid_rotation_of_a_joint_stores_no_energy() {
     let mut rng = rand::rngs::StdRng::seed_from_u64(7);
     for n in 2..=4 {
         for kind in [JointModelKind::Uncoupled, JointModelKind::Coupled] {
-            let jm = JointModel::new("j", kind, n, &[]).unwrap();
+            let jm = JointModel::new("j", kind, n, &[], &[]).unwrap();
             let k: Vec<f64> = match kind {
                 JointModelKind::Uncoupled => (0..jm.n_params()).map(|_| rng.random_range(1e3..1e5)).collect(),
                 JointModelKind::Coupled => coupled::parameters(random_spd(3 * (n - 1), &mut rng).as_ref()),
+                JointModelKind::Full => unreachable!("rotations only (the full joint: joint::full::tests)"),
             };
             jm.check("j", &k).unwrap();
             let K = jm.stiffness(&k);
@@ -84,13 +85,13 @@ fn rigid_rotation_of_a_joint_stores_no_energy() {
 fn parameter_counts() {
     for (n, unc, cou) in [(2, 3, 6), (3, 9, 21), (4, 18, 45)] {
         assert_eq!(
-            JointModel::new("j", JointModelKind::Uncoupled, n, &[])
+            JointModel::new("j", JointModelKind::Uncoupled, n, &[], &[])
                 .unwrap()
                 .n_params(),
             unc
         );
         assert_eq!(
-            JointModel::new("j", JointModelKind::Coupled, n, &[])
+            JointModel::new("j", JointModelKind::Coupled, n, &[], &[])
                 .unwrap()
                 .n_params(),
             cou
@@ -98,7 +99,7 @@ fn parameter_counts() {
         assert_eq!(JointModel::count(JointModelKind::Uncoupled, n), Some(unc));
         assert_eq!(JointModel::count(JointModelKind::Coupled, n), Some(cou));
     }
-    let r = JointModel::new("j", JointModelKind::Uncoupled, 3, &["kx23".into()]).unwrap();
+    let r = JointModel::new("j", JointModelKind::Uncoupled, 3, &["kx23".into()], &[]).unwrap();
     assert_eq!(r.n_params(), 8);
     assert!(!r.names.contains(&"kx23".to_string()));
 }
@@ -110,6 +111,11 @@ fn random_params(s: &Structure, rng: &mut impl Rng) -> Vec<Vec<f64>> {
             JointModelKind::Uncoupled => j.nominal.iter().map(|v| v * rng.random_range(0.2..5.0)).collect(),
             JointModelKind::Coupled => {
                 let mut K = random_spd(3 * (j.branches.len() - 1), rng);
+                K *= faer::Scale(1e5);
+                coupled::parameters(K.as_ref())
+            }
+            JointModelKind::Full => {
+                let mut K = random_spd(6 * (j.branches.len() - 1), rng);
                 K *= faer::Scale(1e5);
                 coupled::parameters(K.as_ref())
             }

@@ -42,7 +42,7 @@ fn counts_and_dof_indices_do_not_panic() {
 fn absurd_branch_counts_are_refused_before_any_allocation() {
     for kind in [JointModelKind::Uncoupled, JointModelKind::Coupled] {
         for n in [MAX_BRANCHES + 1, 200, 1 << 20, usize::MAX] {
-            let e = JointModel::new("big", kind, n, &[]).unwrap_err();
+            let e = JointModel::new("big", kind, n, &[], &[]).unwrap_err();
             assert!(
                 matches!(e, JointError::TooManyBranches { count, .. } if count == n),
                 "{e}"
@@ -131,7 +131,7 @@ fn names_reduced_stiffness_and_conversion_without_G_match_the_G_based_model() {
     };
     for n in 2..=6 {
         for kind in [JointModelKind::Uncoupled, JointModelKind::Coupled] {
-            let jm = JointModel::new("j", kind, n, &[]).unwrap();
+            let jm = JointModel::new("j", kind, n, &[], &[]).unwrap();
             assert_eq!(joint::parameter_names("j", kind, n).unwrap(), jm.names);
             let k: Vec<f64> = match kind {
                 JointModelKind::Uncoupled => (0..jm.n_params()).map(|_| rnd()).collect(),
@@ -147,6 +147,7 @@ fn names_reduced_stiffness_and_conversion_without_G_match_the_G_based_model() {
                     });
                     joint::coupled::parameters(Kc.as_ref())
                 }
+                JointModelKind::Full => unreachable!("the loop runs the paper's two models"),
             };
             let direct = joint::reduced_stiffness("j", kind, n, &k).unwrap();
             let via_g = jm.reduced(&k);
@@ -160,7 +161,7 @@ fn names_reduced_stiffness_and_conversion_without_G_match_the_G_based_model() {
                 }
             }
             for to in [JointModelKind::Uncoupled, JointModelKind::Coupled] {
-                let jt = JointModel::new("j", to, n, &[]).unwrap();
+                let jt = JointModel::new("j", to, n, &[], &[]).unwrap();
                 let a = joint::convert_parameters("j", kind, n, &k, to).unwrap();
                 let b = joint::convert(&jm, &k, &jt);
                 assert_eq!(a.len(), b.len());

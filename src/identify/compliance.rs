@@ -412,9 +412,18 @@ fn theta_scales(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]
     sc
 }
 
+/// An accepted barrier step: the new θ and k, χ² there, and the decrease of χ² + μ B the
+/// step's quadratic model predicted.
+struct Accepted {
+    theta: Vec<f64>,
+    k: Vec<f64>,
+    chi2: f64,
+    predicted: f64,
+}
+
 /// One step of the barrier problem at weight μ (μ = 0: plain Gauss-Newton): the
 /// least-squares step of the module doc, halved until C_f stays above its floor and
-/// χ² + μ B falls. Returns the accepted (θ, k, χ², predicted decrease), or None.
+/// χ² + μ B falls; None when no halving does.
 fn barrier_step(
     problem: &Problem<'_>,
     layout: &Layout,
@@ -422,7 +431,7 @@ fn barrier_step(
     k: &[f64],
     f: f64,
     mu: f64,
-) -> Result<Option<(Vec<f64>, Vec<f64>, f64, f64)>, Error> {
+) -> Result<Option<Accepted>, Error> {
     let p = theta.len();
     let (h, J) = response_and_jacobian(problem, layout, k)?;
     let Jw = problem.whiten(J);
@@ -462,7 +471,12 @@ fn barrier_step(
         let cand: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + t * b).collect();
         if let Some((fc, kc)) = chi2_at(problem, layout, &cand) {
             if phi(fc, &cand).is_some_and(|v| v <= phi0) {
-                return Ok(Some((cand, kc, fc, predicted)));
+                return Ok(Some(Accepted {
+                    theta: cand,
+                    k: kc,
+                    chi2: fc,
+                    predicted,
+                }));
             }
         }
         t *= 0.5;
@@ -513,7 +527,13 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
     let mut it = 0;
     while it < opts.max_iterations {
         it += 1;
-        let Some((cand, kc, fc, predicted)) = barrier_step(problem, &layout, &theta, &k, f, mu)? else {
+        let Some(Accepted {
+            theta: cand,
+            k: kc,
+            chi2: fc,
+            predicted,
+        }) = barrier_step(problem, &layout, &theta, &k, f, mu)?
+        else {
             // No step lowers the barrier objective: round-off near the floor, or a stall. The
             // minimum of χ² over the set is below the current χ² by at most the gap m μ.
             let gap = mu * m_total as f64;
