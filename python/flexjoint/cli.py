@@ -286,6 +286,8 @@ def _cmd_compare(args) -> int:
          f" N*m ({100 * out['relative_difference']:.1f}% difference)")
     if "energy_flexible" in out:
         _say(f"  infinitely flexible joint: {out['energy_flexible']:.4e} N*m")
+    elif "energy_flexible_note" in out:
+        _say(f"  {out['energy_flexible_note']}")
     from ._files import dumps_json
 
     _emit(dumps_json(out, "MDSE comparison") + "\n", args.out)

@@ -98,8 +98,14 @@ def _load_result_file(path, role: str = "result") -> dict:
 
 def _branches_for(kind: str, count: int) -> int | None:
     """The branch count whose ``kind`` model has ``count`` parameters, if any."""
+    from .errors import JointError
+
     for n in range(2, 17):
-        if len(_core.parameter_names(kind, n)) == count:
+        try:
+            names = _core.parameter_names(kind, n)
+        except JointError:  # beyond the model's branch limit
+            break
+        if len(names) == count:
             return n
     return None
 
@@ -139,8 +145,8 @@ def read_result(path_or_doc, model: Model | None = None, source: str | None = No
             if key not in j:
                 raise bad(where, f"missing key '{key}'")
         kind = j["model"]
-        if kind not in ("uncoupled", "coupled"):
-            raise bad(f"{where}.model", f"'{kind}' is not 'uncoupled' or 'coupled'")
+        if kind not in ("uncoupled", "coupled", "full"):
+            raise bad(f"{where}.model", f"'{kind}' is not 'uncoupled', 'coupled' or 'full'")
         params = j["parameters"]
         if not isinstance(params, dict):
             raise bad(f"{where}.parameters", f"expected an object {{name: {{value, std}}}}, found "
@@ -237,6 +243,10 @@ def joint_level(result_complex, result_simple, n_branches: int | None = None, jo
     for r, src in ((a, sa), (b, sb)):
         if jid not in r:
             raise JointError(f"{src or 'result'}: no joint '{jid}' (joints: {', '.join(r)})")
+        if r[jid][0] == "full":
+            raise JointError(f"{src or 'result'}: joint '{jid}' is a full joint, whose 6(n-1) x 6(n-1) matrix acts "
+                             "on its branches' far nodes, not on the branch rotations the joint level compares; "
+                             "compare at assembly level (--level assembly)")
     if n_branches is None:
         if model is not None:
             n_branches = next(len(j["branches"]) for j in json.loads(model.info_json())["joints"] if j["id"] == jid)
@@ -271,8 +281,10 @@ def assembly_level(model: Model, result_complex, result_simple, loaded: str = "f
                    sources: tuple[str, str] | None = None) -> dict:
     """MDSE at assembly level on the ``loaded`` DOFs: each identified joint model assembled with
     the rest of the structure, plus the energy of an infinitely flexible joint (K_J = 0). Either
-    result may be a rigid-zone one (its zone lengths are written into its model): any two of the
-    three joint models compare here."""
+    result may be a rigid-zone one (its zone lengths are written into its model) or a full one
+    (``--joint-model full``: the loaded DOFs are matched by label, and the infinitely flexible
+    joint's energy, ``energy_flexible``, is the paper model's, absent when both are full): any two
+    of the four joint models compare here."""
     from .errors import JointError
 
     sa, sb = sources or (None, None)
@@ -285,19 +297,36 @@ def assembly_level(model: Model, result_complex, result_simple, loaded: str = "f
         if len({r[j][0] for j in r}) > 1:
             raise JointError(f"{src or 'result'}: joints with different models; assembly level needs one")
     kinds = {a[j][0] for j in a}, {b[j][0] for j in b}
-    ma = _with_result(model, kinds[0].pop(), a, read_zones(result_complex, model, sa))
-    mb = _with_result(model, kinds[1].pop(), b, read_zones(result_simple, model, sb))
-    dofs = loaded_dofs(model, loaded)
-    Ca, Cb = ma.flexibility(dofs), mb.flexibility(dofs)
-    C0 = ma.flexibility(dofs, flexible_joints=True)
-    m = _core.mdse_flexibility(Ca, Cb)
+    ka, kb = kinds[0].pop(), kinds[1].pop()
+    ma = _with_result(model, ka, a, read_zones(result_complex, model, sa))
+    mb = _with_result(model, kb, b, read_zones(result_simple, model, sb))
     labels = model.dof_labels()
-    names = [f"node{labels[g][0]}" + ("" if labels[g][1] is None else f".b{labels[g][1]}") + f".{labels[g][2]}"
-             for g in dofs]
+    loaded_labels = [labels[g] for g in loaded_dofs(model, loaded)]
+
+    def at(m: Model) -> list[int]:
+        # by label: a full joint's model numbers its DOFs differently (its centre has none, and a
+        # load there is a named ModelError)
+        return [m.dof_index(n, d, b) for (n, b, d) in loaded_labels]
+
+    Ca, Cb = ma.flexibility(at(ma)), mb.flexibility(at(mb))
+    m = _core.mdse_flexibility(Ca, Cb)
+    names = [f"node{n}" + ("" if b is None else f".b{b}") + f".{d}" for (n, b, d) in loaded_labels]
     out = _summary(m, names, level="assembly")
     f = m["load"]
-    out["energy_flexible"] = float(0.5 * f @ C0 @ f)
-    out["energy_flexible_paper"] = 2 * out["energy_flexible"]
+    # the paper's infinitely flexible joint (K_J = 0: its branch rotations free); a full joint
+    # with K_f = 0 would free its whole region, so it is taken from a paper model when there is one
+    paper = next((mm for mm, k in ((ma, ka), (mb, kb)) if k != "full"), None)
+    if paper is not None:
+        from .errors import MechanismError
+
+        try:
+            C0 = paper.flexibility(at(paper), flexible_joints=True)
+        except MechanismError as e:
+            # a tree (the shell joints): with K_J = 0 a branch hangs free, so that energy is infinite
+            out["energy_flexible_note"] = f"no infinitely flexible joint energy: {e}"
+        else:
+            out["energy_flexible"] = float(0.5 * f @ C0 @ f)
+            out["energy_flexible_paper"] = 2 * out["energy_flexible"]
     out["loaded_dofs"] = names
     return out
 

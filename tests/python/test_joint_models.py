@@ -497,3 +497,38 @@ def test_what_the_full_joint_does_not_take_is_named():
         fj.diagnose(full, meas)
     with pytest.raises(fj.JointError, match="full joint, which the rigid-zone fit does not take"):
         fj.identify(full, meas, kt=True)
+
+
+def test_compare_a_full_result_with_the_paper_model_at_assembly_level(tjoint):
+    """Assembly-level MDSE between a full and an uncoupled result on the shell T-joint: the
+    loaded DOFs (the branches' far nodes) are matched by label in the two models, and both
+    energies equal 1/2 f^T C f with each model's flexibility computed here from unit-load solves
+    (one load case per loaded DOF, fj.solve), not by the comparison's own flexibility call. The
+    joint level refuses a full result by name, and the tree's infinitely flexible joint (a
+    mechanism) is reported as such instead of an energy."""
+    model = fj.load(str(tjoint / "model.json"))
+    meas = fj.read_csv(str(tjoint / "meas.csv"))
+    full = fj.with_joint_model(model, "full")
+    ra = fj.result_json(full, fj.identify(full, meas))
+    rb = fj.result_json(model, fj.identify(model, meas))
+    out = fj.compare.assembly_level(model, ra, rb)
+    assert "energy_flexible" not in out and "mechanism" in out["energy_flexible_note"]
+
+    def flexibility(m, labels):
+        d = json.loads(m.to_json())
+        d["load_cases"] = [{"name": f"u{i}", "loads": [{"node": n, "dof": dof, "value": 1.0}]}
+                           for i, (n, dof) in enumerate(labels)]
+        mm = fj.Model.from_json(json.dumps(d))
+        U = fj.solve(mm)["displacements"]
+        return np.array([[U[mm.dof_index(n, dof), c] for c in range(len(labels))] for (n, dof) in labels])
+
+    labels = [(int(s.split(".")[0][4:]), s.split(".")[1]) for s in out["loaded_dofs"]]
+    f = np.asarray(out["load"])
+    ka = [ra["joints"]["J1"]["parameters"][nm]["value"] for nm in full.joint_parameter_names(0)]
+    kb = [rb["joints"]["J1"]["parameters"][nm]["value"] for nm in model.joint_parameter_names(0)]
+    Ca = flexibility(fj.with_joint_model(full, "full", [ka]), labels)
+    Cb = flexibility(fj.with_joint_model(model, "uncoupled", [kb]), labels)
+    assert out["energy_complex"] == pytest.approx(0.5 * f @ Ca @ f, rel=1e-8)
+    assert out["energy_simple"] == pytest.approx(0.5 * f @ Cb @ f, rel=1e-8)
+    with pytest.raises(fj.JointError, match="full joint"):
+        fj.compare.joint_level(ra, rb, model=model)
