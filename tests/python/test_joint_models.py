@@ -497,6 +497,12 @@ def test_what_the_full_joint_does_not_take_is_named():
         fj.diagnose(full, meas)
     with pytest.raises(fj.JointError, match="full joint, which the rigid-zone fit does not take"):
         fj.identify(full, meas, kt=True)
+    from flexjoint.interop import to_bdf, to_opensees
+
+    with pytest.raises(fj.JointError, match="full joint model is not exported to Nastran"):
+        to_bdf(full)
+    with pytest.raises(fj.JointError, match="the full joint model has no exact OpenSees element"):
+        to_opensees(full)
 
 
 def test_compare_a_full_result_with_the_paper_model_at_assembly_level(tjoint):

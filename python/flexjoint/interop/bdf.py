@@ -86,12 +86,16 @@ def to_bdf(model: Model, result=None) -> str:
     (C = 4, 5, 6, global axes) of its two branch GRIDs; a coupled joint is a GENEL with
     independent DOFs the rotations of branches 1..n-1, dependent DOFs those of branch n,
     K = K_c (the core's K_J on branches 1..n-1) and S the stacked 3x3 identities (a rigid
-    rotation of the joint). Refused (:class:`JointError`): rigid springs (``rigid``)."""
+    rotation of the joint). Refused (:class:`JointError`): rigid springs (``rigid``) and the full
+    joint model."""
     if result is not None:
         model = with_result(model, result)
     d = json.loads(model.to_json())
     joints = d.get("joints", [])
     for jt in joints:
+        if jt["model"] == "full":
+            raise JointError(f"joint {jt['id']}: the full joint model is not exported to Nastran (it would be a GENEL "
+                             "on its branches' far nodes, with its branch elements left out; not built)")
         if jt.get("rigid"):
             raise JointError(f"joint {jt['id']}: rigid springs ({', '.join(jt['rigid'])}) are not exported to "
                              "Nastran; give them a (large) stiffness instead")
