@@ -276,6 +276,36 @@ fn what_a_full_joint_does_not_take_is_a_named_error() {
         flexjoint::joint::refuse_full(&full_cube, "the diagnosis"),
         Err(JointError::FullUnsupported { .. })
     ));
+    // The region of a joint that is already full is its K_f: refused, not a panic.
+    let fs = Structure::build(&full_cube).unwrap();
+    assert!(matches!(
+        region_stiffness(&fs, 0),
+        Err(Error::Joint(JointError::FullUnsupported { .. }))
+    ));
+    // A start whose stiffness spans 1e15 (positive definite, but its compliance cannot be
+    // formed) is refused by name.
+    let m = 12;
+    let diag: Vec<f64> = (0..m).map(|i| if i == 0 { 1e19 } else { 1e4 }).collect();
+    let start: Vec<f64> = (0..m)
+        .flat_map(|i| (i..m).map(move |j| (i, j)))
+        .map(|(i, j)| if i == j { diag[i] } else { 0.0 })
+        .collect();
+    let sim_model = with_full_joints(&cube_away(20, 5), None).unwrap();
+    let ss = Structure::build(&sim_model).unwrap();
+    let sim = simulate(
+        &ss,
+        &ss.nominal_parameters(),
+        &ss.sensor_set("far").unwrap(),
+        &SimulateOptions {
+            relative: 0.05,
+            seed: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let p = Problem::new(&ss, &sim.readings, None).unwrap();
+    let e = identify(&p, &[start], &Options::default()).unwrap_err();
+    assert!(e.to_string().contains("too ill-conditioned"), "{e}");
     let e = with_full_joints(&cube_away(6, 1), Some("J9")).unwrap_err();
     assert!(e.to_string().contains("J9"), "{e}");
     // A full joint of more branches than MAX_FULL_BRANCHES is refused before allocation.

@@ -16,9 +16,18 @@ use faer::Mat;
 use std::collections::HashMap;
 
 /// K_region of joint `ji` of `s` at its nominal parameters, on the 6n far-node DOFs
-/// [u_1 θ_1 ... u_n θ_n], and the arms from the joint centre to the far nodes.
+/// [u_1 θ_1 ... u_n θ_n], and the arms from the joint centre to the far nodes. A joint that is
+/// already full is refused (`JointError::FullUnsupported`).
 pub fn region_stiffness(s: &Structure, ji: usize) -> Result<(Mat<f64>, Vec<[f64; 3]>), Error> {
     let j = &s.joints[ji];
+    if j.model.kind == JointModelKind::Full {
+        // Its branch elements are not assembled: the region is its K_f already.
+        return Err(crate::joint::JointError::FullUnsupported {
+            joint: j.id.clone(),
+            operation: "the region condensation",
+        }
+        .into());
+    }
     let xyz = |id: u64| {
         s.model
             .nodes

@@ -135,6 +135,16 @@ struct Layout {
     blocks: Vec<FullBlock>,
 }
 
+/// A start K_f that passes the joint's positive-definiteness check but whose eigenvalues
+/// span more than 1e14, so that its compliance cannot be formed to working accuracy.
+fn ill_conditioned_start(problem: &Problem<'_>, ji: usize) -> Error {
+    Error::InvalidArgument(format!(
+        "full joint '{}': the start's stiffness matrix is too ill-conditioned to invert (eigenvalues spanning more \
+         than 1e14); start from the joint's region (Model.with_full_joints) or a better scaled matrix",
+        problem.s.joints[ji].id
+    ))
+}
+
 impl Layout {
     /// The full joints of `problem`, their floors from the start `k`.
     fn of(problem: &Problem<'_>, k: &[f64]) -> Result<Layout, Error> {
@@ -159,15 +169,10 @@ impl Layout {
             }
         }
         for (ji, b) in &mut blocks {
-            let C0 = spd_inverse(&full::matrix(b.n, &gather(&b.pos, k))).ok_or_else(|| {
-                crate::joint::JointError::NotPositiveDefinite {
-                    joint: problem.s.joints[*ji].id.clone(),
-                    pivot: 0,
-                    size: full::size(b.n),
-                }
-            })?;
+            let C0 = spd_inverse(&full::matrix(b.n, &gather(&b.pos, k)))
+                .ok_or_else(|| ill_conditioned_start(problem, *ji))?;
             b.floor = &C0 * (1.0 / STIFFER_LIMIT);
-            b.x0_inv = spd_inverse(&(&C0 - &b.floor)).expect("C₀ − C₀/1e8 is positive definite");
+            b.x0_inv = spd_inverse(&(&C0 - &b.floor)).ok_or_else(|| ill_conditioned_start(problem, *ji))?;
         }
         Ok(Layout {
             blocks: blocks.into_iter().map(|(_, b)| b).collect(),
@@ -465,7 +470,10 @@ fn barrier_step(
             Some(f)
         }
     };
-    let phi0 = phi(f, theta).expect("the current point is inside");
+    let Some(phi0) = phi(f, theta) else {
+        // The current point is inside by construction; round-off at the floor is a stall.
+        return Ok(None);
+    };
     let mut t = 1.0;
     for _ in 0..40 {
         let cand: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + t * b).collect();
