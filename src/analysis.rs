@@ -15,7 +15,8 @@ pub struct Solution {
     pub U: Mat<f64>,
     /// Support reactions (fixed DOFs and springs to ground), n_dofs x n_cases.
     pub reactions: Mat<f64>,
-    /// ½ u_eᵀ K_e u_e, n_elements x n_cases.
+    /// ½ u_eᵀ K_e u_e, one row per model element in the model's order x n_cases (a full
+    /// joint's branch elements, its rigid region, store none: 0).
     pub element_energy: Mat<f64>,
     /// ½ θᵀ K_J θ, n_joints x n_cases.
     pub joint_energy: Mat<f64>,
@@ -210,8 +211,13 @@ pub fn postprocess(s: &Structure, params: &[Vec<f64>], U: Mat<f64>) -> Solution 
     let n = s.n_dofs();
     let nc = U.ncols();
     let mut internal = Mat::<f64>::zeros(n, nc);
-    let mut element_energy = Mat::<f64>::zeros(s.elements.len(), nc);
-    for (ei, e) in s.elements.iter().enumerate() {
+    // One row per model element, in the model's order: a full joint's branch elements are its
+    // rigid region, are not assembled, and store no energy (their rows stay 0).
+    let row: std::collections::HashMap<u64, usize> =
+        s.model.elements.iter().enumerate().map(|(i, e)| (e.id, i)).collect();
+    let mut element_energy = Mat::<f64>::zeros(s.model.elements.len(), nc);
+    for e in &s.elements {
+        let ei = row[&e.id];
         for c in 0..nc {
             let mut en = 0.0;
             for i in 0..12 {

@@ -65,6 +65,29 @@ fn the_region_as_a_full_joint_reproduces_the_beam_model() {
         }
     }
     assert_eq!(compared, 7 * 6 * 6);
+    // Energies: one row per model element (the rigid branches store none), and the total is the
+    // beam model's (the region's energy is now the joint's).
+    let (sol, solf) = (
+        solve(&s, &s.nominal_parameters()).unwrap(),
+        solve(&f, &f.nominal_parameters()).unwrap(),
+    );
+    assert_eq!(solf.element_energy.nrows(), beams.elements.len());
+    for (i, e) in beams.elements.iter().enumerate() {
+        if [6, 7, 11].contains(&e.id) {
+            assert_eq!(solf.element_energy[(i, 0)], 0.0);
+        } else {
+            let (a, b) = (sol.element_energy[(i, 0)], solf.element_energy[(i, 0)]);
+            assert!(
+                (a - b).abs() <= 1e-9 * a.abs().max(1e-300),
+                "element {}: {a} vs {b}",
+                e.id
+            );
+        }
+    }
+    for c in 0..s.n_cases() {
+        let (a, b) = (sol.total_energy[c], solf.total_energy[c]);
+        assert!((a - b).abs() <= 1e-9 * a.abs(), "case {c}: {a} vs {b}");
+    }
     // The region has no support, so it is exactly (T R)ᵀ K_f (T R).
     let (K_region, arms) = region_stiffness(&s, 0).unwrap();
     let Kf = full::matrix(3, &full_parameters(&s, 0).unwrap());
@@ -168,18 +191,61 @@ fn tee(zone: Option<[f64; 3]>, k: f64) -> Model {
     m
 }
 
-/// Over three noise draws (5 %), the estimate's χ²/dof is where a correct model's must be,
-/// and the true K_f lies within 3 std of the estimate for nearly every entry.
+/// vech(K_f⁻¹) of a full joint's parameters (12 x 12), by NumPy-free Gauss-Jordan here: the
+/// test's own inverse, not the estimator's.
+fn compliance_of(k: &[f64]) -> Vec<f64> {
+    let m = 12;
+    let mut a = vec![vec![0.0; 2 * m]; m];
+    let mut p = 0;
+    for i in 0..m {
+        for j in i..m {
+            a[i][j] = k[p];
+            a[j][i] = k[p];
+            p += 1;
+        }
+        a[i][m + i] = 1.0;
+    }
+    for c in 0..m {
+        let piv = (c..m).max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs())).unwrap();
+        a.swap(c, piv);
+        let d = a[c][c];
+        for v in a[c].iter_mut() {
+            *v /= d;
+        }
+        for r in 0..m {
+            if r != c {
+                let f = a[r][c];
+                let row = a[c].clone();
+                for (x, y) in a[r].iter_mut().zip(row) {
+                    *x -= f * y;
+                }
+            }
+        }
+    }
+    (0..m)
+        .flat_map(|i| (i..m).map(move |j| (i, j)))
+        .map(|(i, j)| 0.5 * (a[i][m + j] + a[j][m + i]))
+        .collect()
+}
+
+/// Over eight noise draws (5 %): the estimate's χ²/dof is where a correct model's must be
+/// (4 std of the χ² distribution), the compliance entries' std (`information_coordinates`)
+/// are honest (the mean of ((truth − estimate)/std)² over all seeds and entries within
+/// 0.7-1.4; a std off by 1.5x moves it to 0.44 or 2.25), and the stiffness entries' std are
+/// conservative, never overconfident (that mean at most 1.5; it is far below 1 where a
+/// direction of the region is nearly rigid, docs/joint-models.md).
 #[test]
 fn noisy_readings_fit_to_the_noise_level_with_honest_std() {
     let truth_model = with_full_joints(&tee(Some([0.06, 0.05, 0.04]), 3e4), None).unwrap();
     let truth = truth_model.joints[0].parameters.clone();
+    let truth_c = compliance_of(&truth);
     let s = Structure::build(&truth_model).unwrap();
     let sensors = s.sensor_set("far").unwrap();
     let start = with_full_joints(&tee(None, 1e5), None).unwrap().joints[0]
         .parameters
         .clone();
-    for seed in [1u64, 2, 3] {
+    let (mut zc2, mut zk2) = (vec![], vec![]);
+    for seed in 1u64..=8 {
         let sim = simulate(
             &s,
             std::slice::from_ref(&truth),
@@ -193,26 +259,38 @@ fn noisy_readings_fit_to_the_noise_level_with_honest_std() {
         .unwrap();
         let p = Problem::new(&s, &sim.readings, None).unwrap();
         let est = identify(&p, std::slice::from_ref(&start), &Options::default()).unwrap();
+        assert!(est.converged, "seed {seed}: {:?}", est.notes);
         let dof = est.dof as f64;
         let r = est.chi2 / dof;
-        // χ²_dof has std √(2/dof); 4 std either side.
         assert!(
             (r - 1.0).abs() < 4.0 * (2.0 / dof).sqrt(),
             "seed {seed}: chi2/dof {r}, {:?}",
             est.notes
         );
-        let within = truth
-            .iter()
-            .zip(&est.values)
-            .zip(&est.std)
-            .filter(|((t, e), sd)| (*t - *e).abs() <= 3.0 * *sd)
-            .count();
-        assert!(
-            within as f64 >= 0.95 * truth.len() as f64,
-            "seed {seed}: {within} of {} within 3 std",
-            truth.len()
+        let ic = est
+            .information_coordinates
+            .as_ref()
+            .expect("a full joint reports its compliance");
+        assert_eq!(ic.names[0], "J1.c1_1");
+        zc2.extend(
+            truth_c
+                .iter()
+                .zip(&ic.values)
+                .zip(&ic.std)
+                .map(|((t, e), sd)| ((t - e) / sd).powi(2)),
+        );
+        zk2.extend(
+            truth
+                .iter()
+                .zip(&est.values)
+                .zip(&est.std)
+                .map(|((t, e), sd)| ((t - e) / sd).powi(2)),
         );
     }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (mc, mk) = (mean(&zc2), mean(&zk2));
+    assert!((0.7..1.4).contains(&mc), "compliance: mean z^2 = {mc}");
+    assert!(mk <= 1.5, "stiffness: mean z^2 = {mk}");
 }
 
 #[test]

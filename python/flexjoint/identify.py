@@ -44,7 +44,11 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
 
     A model with a ``full`` joint (``with_joint_model(model, "full")``) is identified in the
     joint's compliance, kept positive definite (Rust ``identify::compliance``; the fixed point
-    does not apply); the values, std and covariance are still of the stiffness entries.
+    does not apply); the values, std and covariance are still of the stiffness entries, and
+    ``compliance`` holds the compliance entries C_f = K_f^-1 (``J.c..``, every other parameter
+    as itself) with their covariance: the honest uncertainties of a full joint (the stiffness
+    std is their first-order map, conservative by orders of magnitude where a direction of the
+    region is nearly rigid).
 
     ``max_iterations``: None is the estimator's own default (100 for the paper's estimator, 300
     with a full joint, Rust ``identify::compliance::MAX_ITERATIONS``, 1000 for
@@ -165,4 +169,9 @@ def result_json(model: Model, result: dict) -> dict:
         "at_bound": sorted(bound),
         "poorly_determined": [n for n in result["names"] if n in poor],
         "history": result["history"],
+        # with full joints: their compliance entries C_f = K_f^-1 with the honest std
+        # (docs/joint-models.md, "The full joint"); "std" above is the first-order map of these
+        **({"compliance": {n: {"value": float(v), "std": float(s)} for n, v, s in
+                           zip(result["compliance"]["names"], result["compliance"]["values"],
+                               result["compliance"]["std"])}} if "compliance" in result else {}),
     }

@@ -46,7 +46,8 @@ use faer::{Mat, Side};
 pub const STIFFER_LIMIT: f64 = 1e8;
 
 /// Steps at one barrier weight after which a level that does not centre (its predictions
-/// round-off) ends the fit, when the gap bound is within [`GAP_ON_STALL`].
+/// round-off) ends the fit, when the gap estimate and the prediction are within
+/// [`GAP_ON_STALL`].
 pub const LEVEL_STEPS: usize = 20;
 
 /// The iteration limit the bindings and the command line use for a model with a full joint
@@ -54,15 +55,19 @@ pub const LEVEL_STEPS: usize = 20;
 /// (docs/joint-models.md), against the plain estimator's default of 100.
 pub const MAX_ITERATIONS: usize = 300;
 
+/// The polishing Gauss-Newton steps (inside the set, μ = 0) end, converged, when a step
+/// predicts at most this fraction of max(χ², dof).
+pub const POLISHED: f64 = 1e-12;
+
 /// A barrier level ends (μ falls tenfold) when the step predicts a decrease of χ² + μ B of at
 /// most this times μ: a squared Newton decrement of the normalized problem χ²/μ + B of 1/4,
 /// close enough to the central path for the long-step barrier method (the suboptimality stays
 /// of order m μ); a tighter centring only costs iterations.
 pub const CENTRED: f64 = 0.25;
 
-/// A barrier iteration that can no longer lower its objective counts as converged when the
-/// gap bound m μ (how far χ² can be above its minimum over the admissible set, for readings
-/// linear in C_f) is at most this fraction of max(χ², dof).
+/// A barrier iteration that can no longer lower its objective counts as converged when both
+/// the gap estimate ([`Layout::gap`]: how far χ² is above its minimum over the admissible set)
+/// and the decrease its step predicts are at most this fraction of max(χ², dof).
 pub const GAP_ON_STALL: f64 = 1e-5;
 
 /// One full joint in the flat parameter vector.
@@ -231,6 +236,26 @@ impl Layout {
         Some(v)
     }
 
+    /// The barrier's estimate of how far χ² is above its minimum over the admissible set:
+    /// μ Σ (m + tr(X₀⁻¹ X)). At the barrier minimizer, for χ² convex in C_f (readings linear in
+    /// it: a tree-like region), χ² − χ²* ≤ μ (m + tr(X₀⁻¹ X*)); the current X stands in for the
+    /// unknown X*, so this is an estimate, not a bound, and with loops not even that.
+    fn gap(&self, theta: &[f64], mu: f64) -> f64 {
+        let mut g = 0.0;
+        for b in &self.blocks {
+            let Some(X) = Self::slack(b, theta) else {
+                return f64::INFINITY;
+            };
+            let m = X.nrows();
+            let tr: f64 = (0..m)
+                .flat_map(|i| (0..m).map(move |j| (i, j)))
+                .map(|(i, j)| b.x0_inv[(i, j)] * X[(j, i)])
+                .sum();
+            g += m as f64 + tr;
+        }
+        mu * g
+    }
+
     /// The barrier's rows of the step's least-squares problem: M (Σ m² x p) with
     /// M δ = vec(Y^½ δC Y^½) per block, Y = X⁻¹, and the target vec(I − X^½ X₀⁻¹ X^½)
     /// (B ≈ B₀ + ½‖M δ − target‖² − const to second order).
@@ -304,7 +329,15 @@ pub fn applies(problem: &Problem<'_>) -> bool {
 /// the full joints (scaled by √(C_ii C_jj)) and the parameters' own entries elsewhere (scaled by
 /// [`Problem::scales`]), T = ∂k/∂θ D_θ (so Cov_k = T (J_sᵀ J_s)⁻¹ Tᵀ), and the coordinates'
 /// names (a full joint's `c..` for its `k..`). None without a full joint.
-pub(crate) type Information = (Vec<f64>, Mat<f64>, Mat<f64>, Vec<String>);
+pub(crate) struct Information {
+    pub h: Vec<f64>,
+    pub Js: Mat<f64>,
+    pub T: Mat<f64>,
+    pub names: Vec<String>,
+    /// θ and its scales D_θ (the diagonal of J_s's column scaling).
+    pub theta: Vec<f64>,
+    pub scales: Vec<f64>,
+}
 
 pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Option<Result<Information, Error>> {
     if !applies(problem) {
@@ -333,7 +366,14 @@ pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Option<Result<Inf
                 }
             }
         }
-        Ok((h, Js, T, names))
+        Ok(Information {
+            h,
+            Js,
+            T,
+            names,
+            theta,
+            scales: sc,
+        })
     })())
 }
 
@@ -417,18 +457,17 @@ fn theta_scales(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]
     sc
 }
 
-/// An accepted barrier step: the new θ and k, χ² there, and the decrease of χ² + μ B the
-/// step's quadratic model predicted.
+/// An accepted barrier step: the new θ and k, and χ² there.
 struct Accepted {
     theta: Vec<f64>,
     k: Vec<f64>,
     chi2: f64,
-    predicted: f64,
 }
 
 /// One step of the barrier problem at weight μ (μ = 0: plain Gauss-Newton): the
 /// least-squares step of the module doc, halved until C_f stays above its floor and
-/// χ² + μ B falls; None when no halving does.
+/// χ² + μ B falls strictly (None when no halving does), and the decrease its quadratic model
+/// predicted.
 fn barrier_step(
     problem: &Problem<'_>,
     layout: &Layout,
@@ -436,7 +475,7 @@ fn barrier_step(
     k: &[f64],
     f: f64,
     mu: f64,
-) -> Result<Option<Accepted>, Error> {
+) -> Result<(Option<Accepted>, f64), Error> {
     let p = theta.len();
     let (h, J) = response_and_jacobian(problem, layout, k)?;
     let Jw = problem.whiten(J);
@@ -472,24 +511,25 @@ fn barrier_step(
     };
     let Some(phi0) = phi(f, theta) else {
         // The current point is inside by construction; round-off at the floor is a stall.
-        return Ok(None);
+        return Ok((None, predicted));
     };
     let mut t = 1.0;
     for _ in 0..40 {
         let cand: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + t * b).collect();
         if let Some((fc, kc)) = chi2_at(problem, layout, &cand) {
-            if phi(fc, &cand).is_some_and(|v| v <= phi0) {
-                return Ok(Some(Accepted {
+            // A strict decrease only: a step that changes nothing is a stall, not progress.
+            if phi(fc, &cand).is_some_and(|v| v < phi0) {
+                let step = Accepted {
                     theta: cand,
                     k: kc,
                     chi2: fc,
-                    predicted,
-                }));
+                };
+                return Ok((Some(step), predicted));
             }
         }
         t *= 0.5;
     }
-    Ok(None)
+    Ok((None, predicted))
 }
 
 /// Whether the bound C_f ≥ F is active at the estimate: the unconstrained Gauss-Newton step
@@ -535,29 +575,38 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
     let mut it = 0;
     while it < opts.max_iterations {
         it += 1;
+        let (accepted, predicted) = barrier_step(problem, &layout, &theta, &k, f, mu)?;
+        let gap = layout.gap(&theta, mu);
+        let scale = f.max(dof);
         let Some(Accepted {
             theta: cand,
             k: kc,
             chi2: fc,
-            predicted,
-        }) = barrier_step(problem, &layout, &theta, &k, f, mu)?
+        }) = accepted
         else {
-            // No step lowers the barrier objective: round-off near the floor, or a stall. The
-            // minimum of χ² over the set is below the current χ² by at most the gap m μ.
-            let gap = mu * m_total as f64;
-            if polishing || gap <= GAP_ON_STALL * f.max(dof) {
-                converged = true;
-                if !polishing {
+            // No step lowers the objective strictly: at its minimum to round-off, or a stall.
+            if polishing {
+                converged = predicted <= POLISHED * scale;
+                if !converged {
                     notes.push(format!(
-                        "iteration {it}: the full joint's barrier steps stopped at mu = {mu:.2e} (round-off); chi-square \
-                         is within {gap:.2e} of its minimum over the admissible set"
+                        "iteration {it}: no Gauss-Newton step in the full joint's compliance lowers chi-square, though \
+                         one predicts {predicted:.2e}; stopped without convergence"
                     ));
                 }
             } else {
-                notes.push(format!(
-                    "iteration {it}: no step of the full joint's barrier problem (mu = {mu:.2e}) lowers it; stopped \
-                     without convergence (chi-square may be up to {gap:.2e} above its minimum over the admissible set)"
-                ));
+                converged = gap <= GAP_ON_STALL * scale && predicted <= GAP_ON_STALL * scale;
+                notes.push(if converged {
+                    format!(
+                        "iteration {it}: the full joint's barrier steps stopped at mu = {mu:.2e} (round-off); chi-square \
+                         is within about {gap:.2e} of its minimum over the admissible set"
+                    )
+                } else {
+                    format!(
+                        "iteration {it}: no step of the full joint's barrier problem (mu = {mu:.2e}) lowers it, one \
+                         predicting {predicted:.2e}; stopped without convergence (chi-square may be about {gap:.2e} \
+                         above its minimum over the admissible set)"
+                    )
+                });
             }
             break;
         };
@@ -576,30 +625,32 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
             damping: mu,
             values: kc.clone(),
         });
-        let reduction = f - fc;
         (theta, k, f) = (cand, kc, fc);
         if polishing {
-            if predicted <= 1e-12 * f.max(1e-300) || reduction <= 1e-14 * f || step < opts.step_tol {
+            if predicted <= POLISHED * scale || step < opts.step_tol {
                 converged = true;
                 break;
             }
             continue;
         }
         level_steps += 1;
-        let gap = mu * m_total as f64;
-        if predicted > CENTRED * mu && level_steps >= LEVEL_STEPS && gap <= GAP_ON_STALL * f.max(dof) {
+        if predicted > CENTRED * mu
+            && level_steps >= LEVEL_STEPS
+            && gap <= GAP_ON_STALL * scale
+            && predicted <= GAP_ON_STALL * scale
+        {
             // The level does not centre in LEVEL_STEPS steps (its predictions are round-off) and
             // the gap bound is already small: as a stall at that gap.
             converged = true;
             notes.push(format!(
                 "iteration {it}: the full joint's barrier steps stopped centring at mu = {mu:.2e} (round-off); \
-                 chi-square is within {gap:.2e} of its minimum over the admissible set"
+                 chi-square is within about {gap:.2e} of its minimum over the admissible set"
             ));
             break;
         }
         if predicted <= CENTRED * mu {
             level_steps = 0;
-            if gap <= 1e-12 * f.max(dof) {
+            if gap <= 1e-12 * scale {
                 if layout.above_floor(&k) > 10.0 {
                     polishing = true;
                     mu = 0.0;

@@ -46,6 +46,22 @@ pub struct Estimate {
     /// Flat indices of parameters in a poorly determined direction of the information matrix
     /// ([`POORLY_DETERMINED`]; named in `notes`): their std is honest, and large.
     pub poorly_determined: Vec<usize>,
+    /// With full joints, the estimate in the coordinates its covariance is taken in: each full
+    /// joint's compliance entries C_f = K_f⁻¹ (`J.c..`), every other parameter as itself, with
+    /// Eq. 10's covariance there. For a full joint these are the honest uncertainties: `std`
+    /// of its stiffness entries comes from them by the first-order map ∂k/∂c, which is
+    /// conservative, by orders of magnitude where a direction of the region is nearly rigid
+    /// (docs/joint-models.md, "The full joint"). None without a full joint.
+    pub information_coordinates: Option<InformationCoordinates>,
+}
+
+/// An estimate in its information coordinates ([`Estimate::information_coordinates`]).
+#[derive(Debug, Clone)]
+pub struct InformationCoordinates {
+    pub names: Vec<String>,
+    pub values: Vec<f64>,
+    pub std: Vec<f64>,
+    pub covariance: Mat<f64>,
 }
 
 /// An uncoupled spring this far below the median of its joint has run to the positivity bound.
@@ -84,18 +100,43 @@ struct Whitened {
     sigma: Vec<f64>,
     V: Mat<f64>,
     h: Vec<f64>,
-    /// With full joints, T = ∂k/∂θ D_θ of J_s = L⁻¹ (∂h/∂θ) D_θ and the coordinates' names
-    /// ([`super::compliance::information`]); None: T = D, the parameters' own names.
-    coords: Option<(Mat<f64>, Vec<String>)>,
+    /// With full joints, the coordinates of J_s ([`super::compliance::information`]); None:
+    /// the parameters themselves, scaled by D.
+    coords: Option<Coordinates>,
     /// With full joints, the thin SVD (σ, V) of J_s with unit columns: what the
     /// identifiability check judges.
     equilibrated: Option<(Vec<f64>, Mat<f64>)>,
 }
 
+/// The information coordinates θ with full joints: T = ∂k/∂θ D_θ of J_s = L⁻¹ (∂h/∂θ) D_θ,
+/// the coordinates' names, θ and D_θ.
+struct Coordinates {
+    T: Mat<f64>,
+    names: Vec<String>,
+    theta: Vec<f64>,
+    scales: Vec<f64>,
+}
+
 impl Whitened {
     /// The names of J_s's columns.
     fn names<'a>(&'a self, problem: &'a Problem<'_>) -> &'a [String] {
-        self.coords.as_ref().map_or(&problem.names, |(_, n)| n)
+        self.coords.as_ref().map_or(&problem.names, |c| &c.names)
+    }
+
+    /// The right singular vectors as directions of the parameters themselves: V, or with full
+    /// joints T V with unit columns (a direction of the compliance entries is the change T v of
+    /// the stiffness entries, which the report names).
+    fn parameter_directions(&self) -> std::borrow::Cow<'_, Mat<f64>> {
+        match &self.coords {
+            None => std::borrow::Cow::Borrowed(&self.V),
+            Some(c) => {
+                let TV = &c.T * &self.V;
+                let norms: Vec<f64> = (0..TV.ncols()).map(|j| TV.col(j).norm_l2().max(1e-300)).collect();
+                std::borrow::Cow::Owned(Mat::<f64>::from_fn(TV.nrows(), TV.ncols(), |i, j| {
+                    TV[(i, j)] / norms[j]
+                }))
+            }
+        }
     }
 }
 
@@ -129,8 +170,14 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
     let (h, Js, coords) = match super::compliance::information(problem, k) {
         // Full joints: the information matrix in their compliance entries.
         Some(info) => {
-            let (h, Js, T, names) = info?;
-            (h, Js, Some((T, names)))
+            let info = info?;
+            let coords = Coordinates {
+                T: info.T,
+                names: info.names,
+                theta: info.theta,
+                scales: info.scales,
+            };
+            (info.h, info.Js, Some(coords))
         }
         None => {
             let WhitenedJacobian { h, Js, .. } = whitened_scaled_jacobian(problem, k)?;
@@ -228,7 +275,7 @@ pub const POORLY_DETERMINED: f64 = 0.5;
 /// The parameters of eigen-direction `a` with a component above 0.2 (flat indices), and the
 /// direction written as a combination of parameter names, largest first.
 fn combination(problem: &Problem<'_>, w: &Whitened, a: usize) -> (String, Vec<usize>) {
-    combination_of(&w.V, a, w.names(problem))
+    combination_of(&w.parameter_directions(), a, &problem.names)
 }
 
 /// [`combination`] for column `a` of any right-singular-vector matrix `V` (rows: `names`).
@@ -263,7 +310,7 @@ pub(crate) fn poorly_determined_indices(sigma: &[f64], V: &Mat<f64>) -> Vec<usiz
 /// ([`POORLY_DETERMINED`]), and a note naming them and the weakest combination (None when
 /// every direction is well determined).
 fn poorly_determined(problem: &Problem<'_>, w: &Whitened) -> (Vec<usize>, Option<String>) {
-    let flagged = poorly_determined_indices(&w.sigma, &w.V);
+    let flagged = poorly_determined_indices(&w.sigma, &w.parameter_directions());
     let mut weakest: Option<(f64, usize)> = None;
     for (a, &s) in w.sigma.iter().enumerate() {
         let sd = 1.0 / s;
@@ -273,7 +320,7 @@ fn poorly_determined(problem: &Problem<'_>, w: &Whitened) -> (Vec<usize>, Option
     }
     let Some((sd, a)) = weakest else { return (vec![], None) };
     let hi = w.sigma.iter().copied().fold(0.0f64, f64::max);
-    let names: Vec<&str> = flagged.iter().map(|&i| w.names(problem)[i].as_str()).collect();
+    let names: Vec<&str> = flagged.iter().map(|&i| problem.names[i].as_str()).collect();
     let note = format!(
         "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of the \
          parameter scales); the weakest is {} with a std of {:.0}% (eigenvalue ratio {:.2e}): more load cases or \
@@ -307,8 +354,8 @@ pub(crate) fn finish(
     });
     let covariance = match &w.coords {
         // Cov_k = T V_s Tᵀ: carried from the compliance entries by ∂k/∂c.
-        Some((T, _)) => {
-            let C = T * &Vs * T.transpose();
+        Some(c) => {
+            let C = &c.T * &Vs * c.T.transpose();
             Mat::<f64>::from_fn(p, p, |i, j| 0.5 * (C[(i, j)] + C[(j, i)]))
         }
         None => {
@@ -346,7 +393,17 @@ pub(crate) fn finish(
             problem.names[j], k[j]
         ));
     }
+    let information_coordinates = w.coords.as_ref().map(|c| {
+        let cov = Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * c.scales[i] * c.scales[j]);
+        InformationCoordinates {
+            names: c.names.clone(),
+            values: c.theta.clone(),
+            std: (0..p).map(|i| cov[(i, i)].sqrt()).collect(),
+            covariance: cov,
+        }
+    });
     Ok(Estimate {
+        information_coordinates,
         names: problem.names.clone(),
         values: k,
         covariance,

@@ -858,6 +858,15 @@ fn identify<'py>(
         "history",
         serde_json::to_string(&est.history).expect("history serializes"),
     )?;
+    if let Some(ic) = &est.information_coordinates {
+        // With full joints: the compliance entries and their (honest) covariance.
+        let c = PyDict::new(py);
+        c.set_item("names", ic.names.clone())?;
+        c.set_item("values", vec_out(py, ic.values.clone()))?;
+        c.set_item("std", vec_out(py, ic.std.clone()))?;
+        c.set_item("covariance", mat_out(py, &ic.covariance))?;
+        d.set_item("compliance", c)?;
+    }
     Ok(d)
 }
 

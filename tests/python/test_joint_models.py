@@ -451,6 +451,9 @@ def test_the_full_joint_fits_the_shell_joints_as_the_independent_check_does(knee
         assert r0["converged"] and r0["chi2"] / r0["dof"] < 1e-12, (d.name, r0["chi2"], r0["notes"])
         r = fj.identify(model, _split(meas, fit))
         assert r["converged"], (d.name, r["notes"])
+        # the unconstrained minimum is not positive definite (the check's finding): the note says
+        # the estimate is against the bound
+        assert any("ends against its bound" in n for n in r["notes"]), (d.name, r["notes"])
         assert r["dof"] == ref["noisy"]["dof"]
         spd = ref["noisy"]["spd"]["chi2_dof"] * r["dof"]
         assert abs(r["chi2"] - spd) <= 1e-3 * spd, (d.name, r["chi2"], spd)
@@ -462,6 +465,14 @@ def test_the_full_joint_fits_the_shell_joints_as_the_independent_check_does(knee
              for row in held.rows]
         rms = float(np.sqrt(np.mean(np.square(z))))
         assert rms == pytest.approx(ref["noisy"]["spd"]["held_out_rms_vs_noisy"], rel=0.02), d.name
+        # the conversion reproduces the beam model: same chi2 at the start, to 1e-10
+        def chi2(m, rows):
+            U = fj.solve(m)["displacements"]
+            return float(sum(((row[4] - U[m.dof_index(row[1], row[3], row[2]), m.case_names.index(row[0])]) / row[5])
+                             ** 2 for row in rows))
+
+        beams = fj.load(str(d / "model.json"))
+        assert chi2(model, meas.rows) == pytest.approx(chi2(beams, meas.rows), rel=1e-10)
         # the paper's model on the same readings is far off (the knee's is not even identifiable)
         if d is tjoint:
             base = fj.identify(fj.load(str(d / "model.json")), _split(meas, fit))
@@ -477,6 +488,8 @@ def test_cli_identify_full_joint(tjoint, tmp_path):
     assert res["joints"]["J1"]["model"] == "full"
     assert len(res["joints"]["J1"]["parameters"]) == 78
     assert res["converged"] and res["chi2"] / res["dof"] < 1.5
+    # the compliance entries with their std (the honest uncertainties of a full joint)
+    assert len(res["compliance"]) == 78 and res["compliance"]["J1.c1_1"]["std"] > 0
 
 
 def test_what_the_full_joint_does_not_take_is_named():
