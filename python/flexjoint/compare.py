@@ -333,6 +333,12 @@ def assembly_level(model: Model, result_complex, result_simple, loaded: str = "f
 
 def _with_result(model: Model, kind: str, result: dict, zones: dict) -> Model:
     """``model`` with the result's joint model and springs, and its rigid zones if it has any."""
+    if kind == "full":
+        # only flexibilities are needed: loads and sensors at a joint's centre (inside a full
+        # joint's region) must not stop the conversion
+        d = json.loads(model.to_json())
+        d["load_cases"], d["sensors"] = [], {}
+        model = Model.from_json(json.dumps(d), model.name)
     m = with_joint_model(model, kind, [result[j][1] for j in model.joint_ids])
     if zones:
         # The core checks the lengths (finite, >= 0, shorter than 0.9 x the member).

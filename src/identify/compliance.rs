@@ -34,7 +34,7 @@
 
 use super::covariance::{self, IterRecord};
 use super::gauss_newton::objective;
-use super::{Estimate, Options, Problem};
+use super::{Estimate, IdentifyError, Options, Problem};
 use crate::frame::model::JointModelKind;
 use crate::joint::{coupled, full};
 use crate::Error;
@@ -143,11 +143,22 @@ struct Layout {
 /// A start K_f that passes the joint's positive-definiteness check but whose eigenvalues
 /// span more than 1e14, so that its compliance cannot be formed to working accuracy.
 fn ill_conditioned_start(problem: &Problem<'_>, ji: usize) -> Error {
-    Error::InvalidArgument(format!(
-        "full joint '{}': the start's stiffness matrix is too ill-conditioned to invert (eigenvalues spanning more \
-         than 1e14); start from the joint's region (Model.with_full_joints) or a better scaled matrix",
-        problem.s.joints[ji].id
-    ))
+    IdentifyError::FullJointStart {
+        joints: problem.s.joints[ji].id.clone(),
+        reason: "its stiffness matrix is too ill-conditioned to invert (eigenvalues spanning more than 1e14); start \
+                 from the joint's region (Model.with_full_joints) or a better scaled matrix",
+    }
+    .into()
+}
+
+/// The ids of the full joints being identified, for errors that concern them all.
+fn full_ids(problem: &Problem<'_>, layout: &Layout) -> String {
+    layout
+        .blocks
+        .iter()
+        .map(|b| problem.s.joints[b.joint].id.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 impl Layout {
@@ -345,9 +356,10 @@ pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Option<Result<Inf
     }
     Some((|| {
         let layout = Layout::of(problem, k)?;
-        let theta = layout
-            .to_theta(k)
-            .ok_or_else(|| Error::InvalidArgument("a full joint's stiffness is not positive definite".into()))?;
+        let theta = layout.to_theta(k).ok_or_else(|| IdentifyError::FullJointStart {
+            joints: full_ids(problem, &layout),
+            reason: "the stiffness matrix at the estimate cannot be inverted to its compliance",
+        })?;
         let sc = theta_scales(problem, &layout, &theta, k);
         let (h, J) = response_and_jacobian(problem, &layout, k)?;
         let Js = covariance::scale_columns(&problem.whiten(J), &sc);
@@ -482,9 +494,12 @@ fn barrier_step(
     let r = problem.whitened_residual(&h);
     let n = Jw.nrows();
     let (M, target) = if mu > 0.0 {
-        layout
-            .barrier_rows(theta, p)
-            .ok_or_else(|| Error::InvalidArgument("a full joint's compliance left its floor".into()))?
+        match layout.barrier_rows(theta, p) {
+            Some(rows) => rows,
+            // The current point is inside by construction; round-off at the floor is a stall
+            // (an infinite prediction: never counted as converged).
+            None => return Ok((None, f64::INFINITY)),
+        }
     } else {
         (Mat::zeros(0, p), vec![])
     };
@@ -562,7 +577,10 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
             .push("full joints: the fixed point (Eqs. 6-8) is not used; Gauss-Newton in the compliance instead".into());
     }
     let layout = Layout::of(problem, &k)?;
-    let bad_start = || Error::InvalidArgument("a full joint's start is not positive definite".into());
+    let bad_start = || IdentifyError::FullJointStart {
+        joints: full_ids(problem, &layout),
+        reason: "its compliance cannot be formed, or the model has no finite chi-square there",
+    };
     let mut theta = layout.to_theta(&k).ok_or_else(bad_start)?;
     let (mut f, mut k) = chi2_at(problem, &layout, &theta).ok_or_else(bad_start)?;
     let m_total: usize = layout.blocks.iter().map(|b| full::size(b.n)).sum();

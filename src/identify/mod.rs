@@ -63,6 +63,8 @@ pub enum IdentifyError {
     NoZone,
     #[error("offsets are to be identified, but no joint has a rigid zone or offsets to start from (use the joint model rigid-zone)")]
     NoOffsetsToIdentify,
+    #[error("full joint(s) {joints}: cannot start the fit: {reason}")]
+    FullJointStart { joints: String, reason: &'static str },
 }
 
 /// Iteration schedule (Fig. 2).

@@ -75,7 +75,7 @@ pub enum JointError {
     },
     #[error("joint '{joint}' is a full joint, which {operation} does not take (not built: docs/joint-models.md, \"The full joint\")")]
     FullUnsupported { joint: String, operation: &'static str },
-    #[error("joint '{joint}': no conversion between the {from} and {to} models without the joint's geometry (a full joint acts on its branches' far nodes; build one with full_from_region)")]
+    #[error("joint '{joint}': no conversion between the {from} and {to} models without the joint's geometry (a full joint acts on its branches' far nodes; convert a model with frame::region::with_full_joints, in Python Model.with_full_joints)")]
     NoConversion {
         joint: String,
         from: JointModelKind,

@@ -103,6 +103,7 @@ pub fn to_py(e: Error) -> PyErr {
             },
             Error::Identify(i) => match i {
                 IdentifyError::NotIdentifiable { .. } => raise("IdentifiabilityError", msg, &[]),
+                IdentifyError::FullJointStart { .. } => raise("InputError", msg, &[]),
                 IdentifyError::NoReadings
                 | IdentifyError::NoZone
                 | IdentifyError::NoOffsetsToIdentify

@@ -500,7 +500,7 @@ def test_what_the_full_joint_does_not_take_is_named():
     with pytest.raises(fj.InputError, match="zone= does not apply"):
         fj.with_joint_model(cube, "full", zone=[[0.01, 0.01, 0.01]])
     d = json.loads(cube.to_json())
-    d["load_cases"] = json.loads(cube.with_load_layout("away", cases=8).to_json())["load_cases"]
+    d["load_cases"] = json.loads(cube.with_load_layout("away", cases=20).to_json())["load_cases"]
     d["sensors"] = {"far": [{"node": n, "dof": c} for n in (2, 3, 4, 5, 6, 8) for c in
                             ("ux", "uy", "uz", "rx", "ry", "rz")]}
     full = fj.with_joint_model(fj.Model.from_json(json.dumps(d)), "full")
@@ -510,6 +510,15 @@ def test_what_the_full_joint_does_not_take_is_named():
         fj.diagnose(full, meas)
     with pytest.raises(fj.JointError, match="full joint, which the rigid-zone fit does not take"):
         fj.identify(full, meas, kt=True)
+    # compare converts for flexibilities only: the bundled cube, which loads and measures node 7,
+    # compares a full result with an uncoupled one at assembly level
+    # (exact readings: from these away-only loads a noisy fit of the cube's full joint is often refused at
+    # its estimate, docs/joint-models.md)
+    exact = fj.simulate(full, sensors="far", noise=0.0)
+    ra = fj.result_json(full, fj.identify(full, exact))
+    rb = fj.result_json(cube, fj.identify(cube, exact))
+    out = fj.compare.assembly_level(cube, ra, rb)
+    assert out["energy_complex"] > 0 and out["energy_simple"] > 0 and len(out["loaded_dofs"]) == 18
     from flexjoint.interop import to_bdf, to_opensees
 
     with pytest.raises(fj.JointError, match="full joint model is not exported to Nastran"):

@@ -41,6 +41,10 @@ def to_opensees(model: Model, result=None) -> str:
 def _refuse(d: dict) -> None:
     """What OpenSees' elements cannot carry exactly: a named error."""
     for jt in d.get("joints", []):
+        if jt["model"] == "full":
+            raise JointError(f"joint {jt['id']}: the full joint model has no exact OpenSees element (a full matrix "
+                             "on the 6n DOFs of its branches' far nodes) and no Nastran export either; identify "
+                             "the uncoupled model to export")
         if jt["model"] != "uncoupled":
             raise JointError(f"joint {jt['id']}: the {jt['model']} joint model has no exact OpenSees element "
                              "(a full matrix on 3n rotations); export it with --format bdf (GENEL) or identify "
