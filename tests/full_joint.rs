@@ -193,6 +193,7 @@ fn tee(zone: Option<[f64; 3]>, k: f64) -> Model {
 
 /// vech(K_f⁻¹) of a full joint's parameters (12 x 12), by NumPy-free Gauss-Jordan here: the
 /// test's own inverse, not the estimator's.
+#[allow(clippy::needless_range_loop)] // an index-for-index Gauss-Jordan reads best
 fn compliance_of(k: &[f64]) -> Vec<f64> {
     let m = 12;
     let mut a = vec![vec![0.0; 2 * m]; m];

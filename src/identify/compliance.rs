@@ -18,18 +18,20 @@
 //!   [L⁻¹J; √(μ/2) M] δ ≈ [r; √(μ/2) vec(I − X^½ X₀⁻¹ X^½)],   M δ = vec(X^-½ δC X^-½),
 //!
 //! solved by QR like every other step (no normal equations); the step is halved until C_f
-//! stays above F and the barrier objective falls. μ starts at 1e-3 χ²/m and falls tenfold
-//! each time a step predicts less than [`CENTRED`] μ; the estimate is within m μ of the
-//! constrained minimum when μ m ≤ 1e-12 χ² (m = 6(n−1)). Where it ends inside the set (every
-//! direction of C_f − F above 10 F), plain Gauss-Newton steps then polish it to the
-//! unconstrained minimum; where it ends on the floor, the note says so.
+//! stays above F and the barrier objective falls strictly. μ starts at 1e-3 χ²/m and falls
+//! tenfold each time a step predicts less than [`CENTRED`] μ, until the estimated distance to
+//! the constrained minimum (`Layout::gap`, m = 6(n−1)) is 1e-12 of max(χ², dof). Where it
+//! ends inside the set (every direction of C_f − F above 10 F), plain Gauss-Newton steps then
+//! polish it to the unconstrained minimum; where the bound is active, the note says so.
 //!
 //! Parameters of joints that are not full keep their own entries (no barrier). The estimate
 //! is reported in K_f's entries (the model's parameters); its covariance (Eq. 10) and the
-//! identifiability check are taken in the compliance entries ([`coordinates`]), where the
-//! information matrix is as well conditioned as the design (in K_f's entries a direction
-//! 1e6 times stiffer than the rest makes it numerically singular), and carried to K_f's
-//! entries by ∂k/∂c.
+//! identifiability check are taken in the compliance entries (`information`), where the
+//! information matrix is as well conditioned as the design (in K_f's entries it was
+//! numerically singular at every noisy shell estimate), and carried to K_f's entries by ∂k/∂c;
+//! the compliance entries' own estimate and covariance are reported too
+//! (`Estimate::information_coordinates`): they are the honest ones. Inverses of C_f and K_f
+//! go through the eigendecomposition, which refuses eigenvalue spreads above 1e14.
 #![allow(non_snake_case)]
 
 use super::covariance::{self, IterRecord};
@@ -51,8 +53,8 @@ pub const STIFFER_LIMIT: f64 = 1e8;
 pub const LEVEL_STEPS: usize = 20;
 
 /// The iteration limit the bindings and the command line use for a model with a full joint
-/// (`max_iterations=None`): the barrier takes 47-72 steps on the shell joints
-/// (docs/joint-models.md), against the plain estimator's default of 100.
+/// (`max_iterations=None`): the barrier takes 22 (noise-free) to 36 (noisy) steps on the
+/// shell joints (docs/joint-models.md); the Rust `Options` default stays 100.
 pub const MAX_ITERATIONS: usize = 300;
 
 /// The polishing Gauss-Newton steps (inside the set, μ = 0) end, converged, when a step
@@ -66,7 +68,7 @@ pub const POLISHED: f64 = 1e-12;
 pub const CENTRED: f64 = 0.25;
 
 /// A barrier iteration that can no longer lower its objective counts as converged when both
-/// the gap estimate ([`Layout::gap`]: how far χ² is above its minimum over the admissible set)
+/// the gap estimate (`Layout::gap`: how far χ² is above its minimum over the admissible set)
 /// and the decrease its step predicts are at most this fraction of max(χ², dof).
 pub const GAP_ON_STALL: f64 = 1e-5;
 
@@ -561,9 +563,10 @@ fn bound_active(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]
 
 /// The estimator for a problem with full joints, from `k` (checked admissible and
 /// identifiable by the caller): the barrier iteration of the module doc, then Eq. 10 at the
-/// estimate. `converged` means the barrier weight reached μ m ≤ 1e-12 max(χ², dof) with each
-/// level's step predicting less than 1e-3 μ (and, inside the set, the Gauss-Newton polish
-/// predicting less than 1e-12 of χ²).
+/// estimate. `converged` means the gap estimate (`Layout::gap`) reached 1e-12 max(χ², dof)
+/// with each level centred (a step predicting at most [`CENTRED`] μ), then, inside the set, a
+/// polishing step predicting at most [`POLISHED`] of it; or a stall with both the gap estimate
+/// and the prediction within [`GAP_ON_STALL`].
 pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<String>) -> Result<Estimate, Error> {
     if !opts.damped {
         notes.push(
