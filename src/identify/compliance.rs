@@ -561,6 +561,37 @@ fn bound_active(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]
     Ok(layout.blocks.iter().any(|b| Layout::slack(b, &target).is_none()))
 }
 
+/// When no step lowers the objective strictly (at its minimum to round-off, or a stall):
+/// whether that counts as converged, and the note that says which. Polishing: converged when
+/// the step predicts at most [`POLISHED`] of `scale` = max(χ², dof); in the barrier, when the
+/// gap estimate and the prediction are both within [`GAP_ON_STALL`] of it.
+fn stalled(it: usize, polishing: bool, predicted: f64, gap: f64, mu: f64, scale: f64) -> (bool, Option<String>) {
+    if polishing {
+        let done = predicted <= POLISHED * scale;
+        let note = (!done).then(|| {
+            format!(
+                "iteration {it}: no Gauss-Newton step in the full joint's compliance lowers chi-square, though one \
+                 predicts {predicted:.2e}; stopped without convergence"
+            )
+        });
+        return (done, note);
+    }
+    let done = gap <= GAP_ON_STALL * scale && predicted <= GAP_ON_STALL * scale;
+    let note = if done {
+        format!(
+            "iteration {it}: the full joint's barrier steps stopped at mu = {mu:.2e} (round-off); chi-square is \
+             within about {gap:.2e} of its minimum over the admissible set"
+        )
+    } else {
+        format!(
+            "iteration {it}: no step of the full joint's barrier problem (mu = {mu:.2e}) lowers it, one predicting \
+             {predicted:.2e}; stopped without convergence (chi-square may be about {gap:.2e} above its minimum over \
+             the admissible set)"
+        )
+    };
+    (done, Some(note))
+}
+
 /// The estimator for a problem with full joints, from `k` (checked admissible and
 /// identifiable by the caller): the barrier iteration of the module doc, then Eq. 10 at the
 /// estimate. `converged` means the gap estimate (`Layout::gap`) reached 1e-12 max(χ², dof)
@@ -605,30 +636,9 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
             chi2: fc,
         }) = accepted
         else {
-            // No step lowers the objective strictly: at its minimum to round-off, or a stall.
-            if polishing {
-                converged = predicted <= POLISHED * scale;
-                if !converged {
-                    notes.push(format!(
-                        "iteration {it}: no Gauss-Newton step in the full joint's compliance lowers chi-square, though \
-                         one predicts {predicted:.2e}; stopped without convergence"
-                    ));
-                }
-            } else {
-                converged = gap <= GAP_ON_STALL * scale && predicted <= GAP_ON_STALL * scale;
-                notes.push(if converged {
-                    format!(
-                        "iteration {it}: the full joint's barrier steps stopped at mu = {mu:.2e} (round-off); chi-square \
-                         is within about {gap:.2e} of its minimum over the admissible set"
-                    )
-                } else {
-                    format!(
-                        "iteration {it}: no step of the full joint's barrier problem (mu = {mu:.2e}) lowers it, one \
-                         predicting {predicted:.2e}; stopped without convergence (chi-square may be about {gap:.2e} \
-                         above its minimum over the admissible set)"
-                    )
-                });
-            }
+            let (done, note) = stalled(it, polishing, predicted, gap, mu, scale);
+            converged = done;
+            notes.extend(note);
             break;
         };
         let step = (0..cand.len())
