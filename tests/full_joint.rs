@@ -232,7 +232,8 @@ fn compliance_of(k: &[f64]) -> Vec<f64> {
 /// Over eight noise draws (5 %): the estimate's χ²/dof is where a correct model's must be
 /// (4 std of the χ² distribution), the compliance entries' std (`information_coordinates`)
 /// are honest (the mean of ((truth − estimate)/std)² over all seeds and entries within
-/// 0.7-1.4; a std off by 1.5x moves it to 0.44 or 2.25), and the stiffness entries' std are
+/// 0.6-1.4: over 24 seeds its per-seed value has a spread of 0.37, so 8 seeds give 0.13 and the
+/// band is 3 of those; a std off by 1.5x moves it to 0.44 or 2.25), and the stiffness entries' std are
 /// conservative, never overconfident (that mean at most 1.5; it is far below 1 where a
 /// direction of the region is nearly rigid, docs/joint-models.md).
 #[test]
@@ -290,7 +291,7 @@ fn noisy_readings_fit_to_the_noise_level_with_honest_std() {
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let (mc, mk) = (mean(&zc2), mean(&zk2));
-    assert!((0.7..1.4).contains(&mc), "compliance: mean z^2 = {mc}");
+    assert!((0.6..1.4).contains(&mc), "compliance: mean z^2 = {mc}");
     assert!(mk <= 1.5, "stiffness: mean z^2 = {mk}");
 }
 
