@@ -255,6 +255,14 @@ def _print_result(doc) -> None:
     _say(f"chi2 = {doc['chi2']:.2f} on {doc['dof']} dof, {doc['iterations']} iterations, "
          f"converged: {doc['converged']}, condition {doc['condition']:.2e}"
          + (f"; {len(poor)} poorly determined (!)" if poor else ""))
+    if "compliance" in doc:
+        # a full joint: the compliance entries carry the honest uncertainties
+        _say("compliance entries (C_f = K_f^-1; their std are the honest ones, the stiffness std above their "
+             "conservative first-order map; all of them are under 'compliance' in the RESULT.json):")
+        _say(f"  {'entry':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
+        for name, p in doc["compliance"].items():
+            rel = f"{100 * p['std'] / abs(p['value']):7.2f}" if p["value"] != 0 else "      -"
+            _say(f"  {name:10s} {p['value']:14.6e} {p['std']:12.4e} {rel}")
     for n in doc["notes"]:
         _say(f"note: {n}")
 
@@ -271,9 +279,11 @@ def _cmd_compare(args) -> int:
     docs = [cmp._load_result_file(p, role) for p, role in zip(paths, ("RESULT_A", "RESULT_B"))]  # each read once
     parsed = [cmp.read_result(d, model, source=p) for d, p in zip(docs, paths)]
     kinds = [next(iter(r.values()))[0] for r in parsed]
-    if kinds == ["uncoupled", "coupled"]:
-        raise InputError(f"RESULT_A '{paths[0]}' is uncoupled and RESULT_B '{paths[1]}' coupled: the complex "
-                         "(coupled) model goes first; swap the two files")
+    # the more complex model goes first: uncoupled < coupled < full
+    rank = {"uncoupled": 0, "coupled": 1, "full": 2}
+    if rank[kinds[0]] < rank[kinds[1]]:
+        raise InputError(f"RESULT_A '{paths[0]}' is {kinds[0]} and RESULT_B '{paths[1]}' {kinds[1]}: the complex "
+                         f"({kinds[1]}) model goes first; swap the two files")
     if args.level == "joint":
         jid = info["joints"][0]["id"]
         n = len(info["joints"][0]["branches"])

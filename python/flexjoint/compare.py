@@ -51,6 +51,12 @@ def with_joint_model(model: Model, kind: str, parameters=None, zone=None) -> Mod
         if any(j["model"] != "full" for j in info):
             model = model.with_full_joints()
     d = json.loads(model.to_json())
+    full = [j["id"] for j in d["joints"] if j["model"] == "full"]
+    if full and kind != "full":
+        from .errors import JointError
+
+        raise JointError(f"joint '{full[0]}' is a full joint, whose matrix acts on its branches' far nodes: there is "
+                         f"no conversion to the {kind} model (start the {kind} model from the beam model instead)")
 
     def per_joint(values, j: int):
         """The entry of joint ``j`` in a per-joint sequence or a {joint id: ...} mapping (None: not given)."""
@@ -298,8 +304,8 @@ def assembly_level(model: Model, result_complex, result_simple, loaded: str = "f
             raise JointError(f"{src or 'result'}: joints with different models; assembly level needs one")
     kinds = {a[j][0] for j in a}, {b[j][0] for j in b}
     ka, kb = kinds[0].pop(), kinds[1].pop()
-    ma = _with_result(model, ka, a, read_zones(result_complex, model, sa))
-    mb = _with_result(model, kb, b, read_zones(result_simple, model, sb))
+    ma = _with_result(_for_flexibility(model, ka), ka, a, read_zones(result_complex, model, sa))
+    mb = _with_result(_for_flexibility(model, kb), kb, b, read_zones(result_simple, model, sb))
     labels = model.dof_labels()
     loaded_labels = [labels[g] for g in loaded_dofs(model, loaded)]
 
@@ -331,14 +337,19 @@ def assembly_level(model: Model, result_complex, result_simple, loaded: str = "f
     return out
 
 
+def _for_flexibility(model: Model, kind: str) -> Model:
+    """``model`` as the comparison needs it: for a full result without its load cases and
+    sensors (only flexibilities are computed, and loads or sensors at a joint's centre, inside
+    a full joint's region, would stop the conversion); unchanged otherwise."""
+    if kind != "full":
+        return model
+    d = json.loads(model.to_json())
+    d["load_cases"], d["sensors"] = [], {}
+    return Model.from_json(json.dumps(d), model.name)
+
+
 def _with_result(model: Model, kind: str, result: dict, zones: dict) -> Model:
     """``model`` with the result's joint model and springs, and its rigid zones if it has any."""
-    if kind == "full":
-        # only flexibilities are needed: loads and sensors at a joint's centre (inside a full
-        # joint's region) must not stop the conversion
-        d = json.loads(model.to_json())
-        d["load_cases"], d["sensors"] = [], {}
-        model = Model.from_json(json.dumps(d), model.name)
     m = with_joint_model(model, kind, [result[j][1] for j in model.joint_ids])
     if zones:
         # The core checks the lengths (finite, >= 0, shorter than 0.9 x the member).

@@ -85,7 +85,13 @@ def _rigid_zone_baseline(model: Model, measurements: Measurements):
     from .compare import with_joint_model
     from .identify import identify_zone
 
+    from .errors import JointError
+
     d = json.loads(model.to_json())
+    full = [j["id"] for j in d["joints"] if j["model"] == "full"]
+    if full:
+        raise JointError(f"joint '{full[0]}' is a full joint, which the diagnosis (and its rigid-zone baseline) "
+                         "does not take (not built: docs/joint-models.md, \"The full joint\")")
     start = model if all(j.get("zone") for j in d["joints"]) else with_joint_model(model, "rigid-zone")
     fit = identify_zone(start, measurements)
     zones = {n: float(v) for n, v in zip(fit["names"], fit["values"]) if ".zone" in n}

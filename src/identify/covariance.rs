@@ -231,7 +231,18 @@ pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error
 
 fn condition_of(problem: &Problem<'_>, w: &Whitened) -> Result<f64, Error> {
     match &w.equilibrated {
-        Some((sigma, V)) => refuse_if_singular(sigma, V, w.names(problem)),
+        Some((sigma, V)) => refuse_if_singular(sigma, V, w.names(problem)).map_err(|e| match e {
+            Error::Identify(IdentifyError::NotIdentifiable { combination, ratio }) => IdentifyError::NotIdentifiable {
+                combination: format!(
+                    "{combination}; a full joint needs load cases whose wrenches on its region span all 6(n-1) \
+                     relative directions (at least 6(n-1) independent cases: 12 for three branches), and \
+                     sensors that see them"
+                ),
+                ratio,
+            }
+            .into(),
+            other => other,
+        }),
         None => refuse_if_singular(&w.sigma, &w.V, w.names(problem)),
     }
 }

@@ -490,6 +490,18 @@ def test_cli_identify_full_joint(tjoint, tmp_path):
     assert res["converged"] and res["chi2"] / res["dof"] < 1.5
     # the compliance entries with their std (the honest uncertainties of a full joint)
     assert len(res["compliance"]) == 78 and res["compliance"]["J1.c1_1"]["std"] > 0
+    assert "compliance entries" in r.stderr
+    # exporting the fitted model keeps its load cases and sensors
+    _cli("export", str(tjoint / "model.json"), "--result", str(out), "--format", "json", "--out",
+         str(tmp_path / "fitted.json"))
+    fitted = json.loads((tmp_path / "fitted.json").read_text())
+    assert fitted["joints"][0]["model"] == "full" and len(fitted["load_cases"]) == 16 and fitted["sensors"]
+    # compare: the complex (full) model goes first; swapped files are refused by name
+    unc = tmp_path / "unc.json"
+    _cli("identify", str(tjoint / "model.json"), str(tjoint / "meas.csv"), "--out", str(unc))
+    swapped = subprocess.run([sys.executable, "-m", "flexjoint.cli", "compare", str(tjoint / "model.json"), str(unc),
+                              str(out), "--level", "assembly"], capture_output=True, text=True, timeout=600)
+    assert swapped.returncode == 2 and "swap" in swapped.stderr and "full" in swapped.stderr
 
 
 def test_what_the_full_joint_does_not_take_is_named():
@@ -508,6 +520,10 @@ def test_what_the_full_joint_does_not_take_is_named():
     meas = fj.simulate(full, sensors="far", noise=0.05, seed=1)
     with pytest.raises(fj.JointError, match="full joint, which the diagnosis does not take"):
         fj.diagnose(full, meas)
+    with pytest.raises(fj.JointError, match="'J7' is a full joint, which the diagnosis"):
+        fj.diagnose(full, meas, baseline="rigid-zone")
+    with pytest.raises(fj.JointError, match="'J7' is a full joint.*no conversion to the uncoupled model"):
+        fj.with_joint_model(full, "uncoupled")
     with pytest.raises(fj.JointError, match="full joint, which the rigid-zone fit does not take"):
         fj.identify(full, meas, kt=True)
     # compare converts for flexibilities only: the bundled cube, which loads and measures node 7,
