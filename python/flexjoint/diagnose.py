@@ -83,9 +83,8 @@ def _rigid_zone_baseline(model: Model, measurements: Measurements):
     """``model`` with its joints' rigid zones and springs identified (zones held from here on),
     the notes saying so, and the zone fit's summary for the report."""
     from .compare import with_joint_model
-    from .identify import identify_zone
-
     from .errors import JointError
+    from .identify import identify_zone
 
     d = json.loads(model.to_json())
     full = [j["id"] for j in d["joints"] if j["model"] == "full"]

@@ -500,7 +500,8 @@ def test_cli_identify_full_joint(tjoint, tmp_path):
     unc = tmp_path / "unc.json"
     _cli("identify", str(tjoint / "model.json"), str(tjoint / "meas.csv"), "--out", str(unc))
     swapped = subprocess.run([sys.executable, "-m", "flexjoint.cli", "compare", str(tjoint / "model.json"), str(unc),
-                              str(out), "--level", "assembly"], capture_output=True, text=True, timeout=600)
+                              str(out), "--level", "assembly"], check=False, capture_output=True, text=True,
+                             timeout=600)
     assert swapped.returncode == 2 and "swap" in swapped.stderr and "full" in swapped.stderr
 
 
