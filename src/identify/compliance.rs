@@ -694,15 +694,25 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
             }
         }
     }
-    if bound_active(problem, &layout, &theta, &k)? {
+    let active = bound_active(problem, &layout, &theta, &k)?;
+    if active {
         notes.push(format!(
             "a full joint's compliance ends against its bound (the unconstrained Gauss-Newton step from the estimate \
              would take C_f below C_start/{STIFFER_LIMIT:.0e}, i.e. not positive definite): the readings cannot tell a \
-             direction of the joint region from rigid, and the std of the entries it spans is not an interior-point \
-             std"
+             direction of the joint region from rigid; its stiffness entries, which that direction spans, are listed \
+             at their bound (no interior-point std), and the compliance entries carry the uncertainty"
         ));
     }
-    covariance::finish(problem, k, history, converged, it, notes)
+    let mut est = covariance::finish(problem, k, history, converged, it, notes)?;
+    if active {
+        // The stiffness of a nearly rigid direction is unbounded above and every entry of K_f
+        // carries it: no interior-point std for any of them (the compliance's are reported).
+        est.at_bound
+            .extend(layout.blocks.iter().flat_map(|b| b.pos.iter().copied()));
+        est.at_bound.sort_unstable();
+        est.at_bound.dedup();
+    }
+    Ok(est)
 }
 
 #[cfg(test)]

@@ -491,6 +491,9 @@ def test_cli_identify_full_joint(tjoint, tmp_path):
     # the compliance entries with their std (the honest uncertainties of a full joint)
     assert len(res["compliance"]) == 78 and res["compliance"]["J1.c1_1"]["std"] > 0
     assert "compliance entries" in r.stderr
+    # the bound is active on these readings: the stiffness std are withheld, the compliance's kept
+    assert any("ends against its bound" in n for n in res["notes"])
+    assert len(res["at_bound"]) == 78 and res["joints"]["J1"]["parameters"]["k1_1"]["std"] is None
     # exporting the fitted model keeps its load cases and sensors
     _cli("export", str(tjoint / "model.json"), "--result", str(out), "--format", "json", "--out",
          str(tmp_path / "fitted.json"))
