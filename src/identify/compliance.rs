@@ -38,7 +38,7 @@ use super::covariance::{self, IterRecord};
 use super::gauss_newton::objective;
 use super::{Estimate, IdentifyError, Options, Problem};
 use crate::frame::model::JointModelKind;
-use crate::joint::{coupled, full};
+use crate::joint::{coupled, full, upper_pairs};
 use crate::Error;
 use faer::linalg::solvers::{Solve, SolveLstsq};
 use faer::{Mat, Side};
@@ -85,12 +85,6 @@ struct FullBlock {
     x0_inv: Mat<f64>,
 }
 
-/// The upper-triangle pairs (i, j), i ≤ j, row-major: the order of a full joint's parameters
-/// and of its L entries (pair (i, j) is L_(j, i)).
-fn pairs(m: usize) -> Vec<(usize, usize)> {
-    (0..m).flat_map(|i| (i..m).map(move |j| (i, j))).collect()
-}
-
 /// The symmetric inverse of a symmetric positive definite matrix by its eigendecomposition
 /// (K_f and C_f are model parameters in their own right here, not steps in a solve); None
 /// when it is not positive definite (smallest eigenvalue at most 1e-14 of the largest).
@@ -109,7 +103,7 @@ fn spd_inverse(A: &Mat<f64>) -> Option<Mat<f64>> {
 
 /// ∂k/∂c: q = (a, b), p = (i, j) upper-triangle pairs, from dK = −K dC K.
 fn dk_dc(K: &Mat<f64>) -> Mat<f64> {
-    let pr = pairs(K.nrows());
+    let pr = upper_pairs(K.nrows());
     Mat::<f64>::from_fn(pr.len(), pr.len(), |q, p| {
         let ((a, b), (i, j)) = (pr[q], pr[p]);
         if i == j {
@@ -283,7 +277,7 @@ impl Layout {
             let Xh = spd_sqrt(&X)?;
             let Yh = spd_inverse(&Xh)?;
             let G = &Xh * &b.x0_inv * &Xh;
-            for (c, (i, j)) in pairs(m).into_iter().enumerate() {
+            for (c, (i, j)) in upper_pairs(m).into_iter().enumerate() {
                 for a in 0..m {
                     for bb in 0..m {
                         let mut v = Yh[(a, i)] * Yh[(j, bb)];
@@ -431,7 +425,7 @@ fn response_and_jacobian(problem: &Problem<'_>, layout: &Layout, k: &[f64]) -> R
         let Kf = full::matrix(b.n, &gather(&b.pos, k));
         let Phi = &Kf * (A * &UJ);
         let P = A.transpose() * &Kf;
-        for (&q, (i, j)) in b.pos.iter().zip(pairs(full::size(b.n))) {
+        for (&q, (i, j)) in b.pos.iter().zip(upper_pairs(full::size(b.n))) {
             let mut rhs = Mat::<f64>::zeros(U.nrows(), nc);
             for (a, ra) in dofs.iter().enumerate() {
                 let Some(ra) = *ra else { continue };

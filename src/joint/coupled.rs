@@ -5,20 +5,13 @@
 //! Parameters are the upper triangle of K_c, row-major: `k11, k12, ..., k66` (Table 6).
 #![allow(non_snake_case)]
 
-use super::{pair_label, JointModel};
+use super::JointModel;
 use crate::frame::model::JointModelKind;
 use faer::Mat;
 
 /// Parameter names for an n-branch joint.
 pub fn names(n: usize) -> Vec<String> {
-    let m = 3 * (n - 1);
-    let mut out = vec![];
-    for i in 0..m {
-        for j in i..m {
-            out.push(format!("k{}", pair_label(i + 1, j + 1, m)));
-        }
-    }
-    out
+    super::upper_names(3 * (n - 1))
 }
 
 /// K_c from its upper-triangle parameters.
@@ -50,25 +43,8 @@ pub fn relative_map(n: usize) -> Mat<f64> {
 }
 
 pub(super) fn model(n: usize) -> JointModel {
-    let m = 3 * (n - 1);
-    let T = relative_map(n);
-    let mut G = vec![];
-    for i in 0..m {
-        for j in i..m {
-            // G = Tᵀ (E_ij + E_ji) T (E_ii once on the diagonal).
-            let mut g = Mat::<f64>::zeros(3 * n, 3 * n);
-            for a in 0..3 * n {
-                for b in 0..3 * n {
-                    let mut v = T[(i, a)] * T[(j, b)];
-                    if i != j {
-                        v += T[(j, a)] * T[(i, b)];
-                    }
-                    g[(a, b)] = v;
-                }
-            }
-            G.push(g);
-        }
-    }
+    // G = Tᵀ (E_ij + E_ji) T (E_ii once on the diagonal).
+    let G = super::congruence_basis(&relative_map(n));
     JointModel {
         kind: JointModelKind::Coupled,
         n_branches: n,

@@ -18,7 +18,7 @@
 //! branch elements (a node where the region ends, e.g. a shell model's interface).
 #![allow(non_snake_case)]
 
-use super::{pair_label, symmetric_from_upper, JointModel};
+use super::{symmetric_from_upper, JointModel};
 use crate::frame::model::JointModelKind;
 use faer::{Mat, MatRef};
 
@@ -30,14 +30,7 @@ pub fn size(n: usize) -> usize {
 /// Parameter names for an n-branch joint: `k<i><j>` (`k<i>_<j>` from 10 rows on) over
 /// the rows [ux uy uz rx ry rz] of branch 1, then branch 2, ... (branch n is the reference).
 pub fn names(n: usize) -> Vec<String> {
-    let m = size(n);
-    let mut out = vec![];
-    for i in 0..m {
-        for j in i..m {
-            out.push(format!("k{}", pair_label(i + 1, j + 1, m)));
-        }
-    }
-    out
+    super::upper_names(size(n))
 }
 
 /// K_f from its upper-triangle parameters.
@@ -50,14 +43,10 @@ pub fn matrix(n: usize, k: &[f64]) -> Mat<f64> {
 /// and an SPD matrix's off-diagonal entries are bounded by exactly this.
 pub fn entry_scales(n: usize, k: &[f64]) -> Vec<f64> {
     let K = matrix(n, k);
-    let m = size(n);
-    let mut out = Vec::with_capacity(k.len());
-    for i in 0..m {
-        for j in i..m {
-            out.push((K[(i, i)] * K[(j, j)]).abs().sqrt());
-        }
-    }
-    out
+    super::upper_pairs(size(n))
+        .into_iter()
+        .map(|(i, j)| (K[(i, i)] * K[(j, j)]).abs().sqrt())
+        .collect()
 }
 
 /// The skew matrix [a]× with [a]× b = a × b.
@@ -94,24 +83,8 @@ pub fn relative_map(arms: &[[f64; 3]]) -> Mat<f64> {
 
 /// The parametrization: G_i = (T R)ᵀ (E_ij + E_ji) (T R) on the 6n far-node DOFs.
 pub(super) fn model(n: usize, arms: &[[f64; 3]]) -> JointModel {
-    let m = size(n);
     let A = relative_map(arms);
-    let mut G = vec![];
-    for i in 0..m {
-        for j in i..m {
-            let mut g = Mat::<f64>::zeros(6 * n, 6 * n);
-            for a in 0..6 * n {
-                for b in 0..6 * n {
-                    let mut v = A[(i, a)] * A[(j, b)];
-                    if i != j {
-                        v += A[(j, a)] * A[(i, b)];
-                    }
-                    g[(a, b)] = v;
-                }
-            }
-            G.push(g);
-        }
-    }
+    let G = super::congruence_basis(&A);
     JointModel {
         kind: JointModelKind::Full,
         n_branches: n,

@@ -379,6 +379,40 @@ impl JointModel {
     }
 }
 
+/// The upper-triangle index pairs (i, j), i ≤ j, of an m x m matrix, row-major: the order of
+/// a coupled or full joint's parameters.
+pub(crate) fn upper_pairs(m: usize) -> Vec<(usize, usize)> {
+    (0..m).flat_map(|i| (i..m).map(move |j| (i, j))).collect()
+}
+
+/// Parameter names `k<i><j>` (`k<i>_<j>` from 10 rows on) of an m x m symmetric matrix's upper
+/// triangle, row-major (the coupled joint's Table 6 names, and the full joint's).
+pub(crate) fn upper_names(m: usize) -> Vec<String> {
+    upper_pairs(m)
+        .into_iter()
+        .map(|(i, j)| format!("k{}", pair_label(i + 1, j + 1, m)))
+        .collect()
+}
+
+/// G_(i,j) = Aᵀ (E_ij + E_ji) A (E_ii once on the diagonal) for every upper-triangle pair of
+/// the rows of `A`: the basis of K_U = Aᵀ K A, linear in K's upper triangle (the coupled
+/// joint with A = T, the full joint with A = T R).
+pub(crate) fn congruence_basis(A: &Mat<f64>) -> Vec<Mat<f64>> {
+    let q = A.ncols();
+    upper_pairs(A.nrows())
+        .into_iter()
+        .map(|(i, j)| {
+            Mat::<f64>::from_fn(q, q, |a, b| {
+                let mut v = A[(i, a)] * A[(j, b)];
+                if i != j {
+                    v += A[(j, a)] * A[(i, b)];
+                }
+                v
+            })
+        })
+        .collect()
+}
+
 /// The symmetric m x m matrix whose upper triangle, row-major, is `k`.
 pub(crate) fn symmetric_from_upper(m: usize, k: &[f64]) -> Mat<f64> {
     let mut K = Mat::<f64>::zeros(m, m);
