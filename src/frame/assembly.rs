@@ -156,7 +156,7 @@ fn check_zone(
 }
 
 /// The node of branch element `b` that is not the joint node `centre`.
-fn far_node(elements: &[super::model::Element], b: u64, centre: u64) -> u64 {
+pub(super) fn far_node(elements: &[super::model::Element], b: u64, centre: u64) -> u64 {
     let el = elements.iter().find(|e| e.id == b).expect("branches checked first");
     if el.nodes[0] == centre {
         el.nodes[1]
@@ -185,14 +185,23 @@ fn full_joint_arms(
             field,
         });
     }
+    Ok(branch_arms(j, elements, xyz))
+}
+
+/// The vectors (global, m) from joint `j`'s node to each of its branches' far nodes.
+pub(super) fn branch_arms(
+    j: &super::model::JointSpec,
+    elements: &[super::model::Element],
+    xyz: &HashMap<u64, [f64; 3]>,
+) -> Vec<[f64; 3]> {
     let c = xyz[&j.node];
-    Ok(j.branches
+    j.branches
         .iter()
         .map(|&b| {
             let x = xyz[&far_node(elements, b, j.node)];
             [x[0] - c[0], x[1] - c[1], x[2] - c[2]]
         })
-        .collect())
+        .collect()
 }
 
 /// A per-branch list of a joint (`offsets`, `kt`): empty, or one entry per branch, each
@@ -697,7 +706,7 @@ impl Structure {
         let mut joints = vec![];
         let mut links = vec![];
         for (ji, j) in model.joints.iter().enumerate() {
-            if j.model == JointModelKind::Full {
+            let (dofs, translations, branch_translations) = if j.model == JointModelKind::Full {
                 // The six DOFs of each branch's far node; the centre has none, so the clamped
                 // (last) branch's far-node translations stand for it.
                 let far: Vec<u64> = j
@@ -709,38 +718,26 @@ impl Structure {
                     .iter()
                     .flat_map(|&f| trans_dofs(f, None).into_iter().chain(rot_dofs(f, None)))
                     .collect();
-                let branch_translations: Vec<[usize; 3]> = far.iter().map(|&f| trans_dofs(f, None)).collect();
-                joints.push(JointData {
-                    id: j.id.clone(),
-                    node: j.node,
-                    branches: j.branches.clone(),
-                    model: joint_models[ji].clone(),
-                    dofs,
-                    translations: *branch_translations.last().expect("a joint has branches"),
-                    nominal: j.parameters.clone(),
-                    branch_translations,
-                });
-                continue;
-            }
-            let mut dofs = vec![];
-            for &b in &j.branches {
-                dofs.extend(rot_dofs(j.node, Some(b)));
-            }
-            let centre = trans_dofs(j.node, None);
-            let branch_translations: Vec<[usize; 3]> =
-                j.branches.iter().map(|&b| trans_dofs(j.node, Some(b))).collect();
-            for (bt, kt) in branch_translations.iter().zip(&j.kt) {
-                for c in 0..3 {
-                    links.push((centre[c], bt[c], kt[c]));
+                let bt: Vec<[usize; 3]> = far.iter().map(|&f| trans_dofs(f, None)).collect();
+                (dofs, *bt.last().expect("a joint has branches"), bt)
+            } else {
+                let dofs = j.branches.iter().flat_map(|&b| rot_dofs(j.node, Some(b))).collect();
+                let centre = trans_dofs(j.node, None);
+                let bt: Vec<[usize; 3]> = j.branches.iter().map(|&b| trans_dofs(j.node, Some(b))).collect();
+                for (t, kt) in bt.iter().zip(&j.kt) {
+                    for c in 0..3 {
+                        links.push((centre[c], t[c], kt[c]));
+                    }
                 }
-            }
+                (dofs, centre, bt)
+            };
             joints.push(JointData {
                 id: j.id.clone(),
                 node: j.node,
                 branches: j.branches.clone(),
                 model: joint_models[ji].clone(),
                 dofs,
-                translations: centre,
+                translations,
                 nominal: j.parameters.clone(),
                 branch_translations,
             });

@@ -7,7 +7,7 @@
 #![allow(non_snake_case)]
 
 use super::model::{Dof, DofLabel, JointModelKind, Model};
-use super::{FrameError, Structure};
+use super::{assembly, FrameError, Structure};
 use crate::joint::{coupled, full};
 use crate::linalg::dense_llt_checked;
 use crate::Error;
@@ -28,30 +28,18 @@ pub fn region_stiffness(s: &Structure, ji: usize) -> Result<(Mat<f64>, Vec<[f64;
         }
         .into());
     }
-    let xyz = |id: u64| {
-        s.model
-            .nodes
-            .iter()
-            .find(|n| n.id == id)
-            .expect("an assembled node is in its model")
-            .xyz
-    };
+    let spec = &s.model.joints[ji];
+    let xyz: HashMap<u64, [f64; 3]> = s.model.nodes.iter().map(|n| (n.id, n.xyz)).collect();
+    let arms = assembly::branch_arms(spec, &s.model.elements, &xyz);
+    let far: Vec<u64> = j
+        .branches
+        .iter()
+        .map(|&b| assembly::far_node(&s.model.elements, b, j.node))
+        .collect();
     let branch_elements: Vec<_> = j
         .branches
         .iter()
         .map(|&b| s.elements.iter().find(|e| e.id == b).expect("a branch is assembled"))
-        .collect();
-    let far: Vec<u64> = branch_elements
-        .iter()
-        .map(|e| if e.nodes[0] == j.node { e.nodes[1] } else { e.nodes[0] })
-        .collect();
-    let c = xyz(j.node);
-    let arms: Vec<[f64; 3]> = far
-        .iter()
-        .map(|&f| {
-            let x = xyz(f);
-            [x[0] - c[0], x[1] - c[1], x[2] - c[2]]
-        })
         .collect();
     // Region DOFs: the far nodes' first, then every other DOF the region's pieces touch.
     let mut index: HashMap<usize, usize> = HashMap::new();
