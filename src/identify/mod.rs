@@ -15,6 +15,7 @@ pub mod gauss_newton;
 pub mod zone;
 
 use crate::condense::{condense, Condensed};
+use crate::frame::model::JointModelKind;
 use crate::frame::Structure;
 use crate::io::Reading;
 use crate::linalg::{dense_llt, dense_llt_checked};
@@ -104,6 +105,17 @@ impl Default for Options {
             objective_tol: 1e-14,
             damped: true,
         }
+    }
+}
+
+/// The iteration limit when the caller gives none (the bindings, the command line): the
+/// compliance estimator's [`compliance::MAX_ITERATIONS`] for a model with a full joint, else
+/// [`Options::default`]'s.
+pub fn default_max_iterations(s: &Structure) -> usize {
+    if s.joints.iter().any(|j| j.model.kind == JointModelKind::Full) {
+        compliance::MAX_ITERATIONS
+    } else {
+        Options::default().max_iterations
     }
 }
 
@@ -363,22 +375,34 @@ impl<'a> Problem<'a> {
     /// Model response h(k) (reading order), the Jacobian dh/dk (Eq. 11,
     /// dU/dk_p = −K⁻¹ G_p U, no finite differences), both unwhitened.
     pub fn response_and_jacobian(&self, k: &[f64], with_jacobian: bool) -> Result<(Vec<f64>, Option<Mat<f64>>), Error> {
-        let params = self.split(k);
-        let K = self.c.K_overall(self.s, &params);
-        let llt = dense_llt_checked(K.as_ref()).map_err(|e| Error::from(self.s.mechanism(self.c.retained[e.index])))?;
-        let U = llt.solve(self.c.F_R.as_ref());
+        let (llt, U) = self.factor_and_solve(k)?;
         let h = self.gather(&U);
         if !with_jacobian {
             return Ok((h, None));
         }
         let mut J = Mat::<f64>::zeros(self.n_readings(), self.n_params());
         for p in 0..self.n_params() {
-            let dU = llt.solve(self.G_times(p, &U).as_ref());
-            for (i, v) in self.gather(&dU).into_iter().enumerate() {
-                J[(i, p)] = -v;
-            }
+            self.set_dh_dk(&mut J, p, &llt, &U);
         }
         Ok((h, Some(J)))
+    }
+
+    /// K_R + K_J(k) factored (a singular one is the named mechanism) and U_R for every load
+    /// case (Eq. 4).
+    pub(crate) fn factor_and_solve(&self, k: &[f64]) -> Result<(faer::linalg::solvers::Llt<f64>, Mat<f64>), Error> {
+        let params = self.split(k);
+        let K = self.c.K_overall(self.s, &params);
+        let llt = dense_llt_checked(K.as_ref()).map_err(|e| Error::from(self.s.mechanism(self.c.retained[e.index])))?;
+        let U = llt.solve(self.c.F_R.as_ref());
+        Ok((llt, U))
+    }
+
+    /// Column `p` of J = dh/dk from the factored K and U: −K⁻¹ G_p U in reading order (Eq. 11).
+    pub(crate) fn set_dh_dk(&self, J: &mut Mat<f64>, p: usize, llt: &faer::linalg::solvers::Llt<f64>, U: &Mat<f64>) {
+        let dU = llt.solve(self.G_times(p, U).as_ref());
+        for (i, v) in self.gather(&dU).into_iter().enumerate() {
+            J[(i, p)] = -v;
+        }
     }
 
     /// Whitened residual r = L⁻¹(y − h).

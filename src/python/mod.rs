@@ -783,17 +783,8 @@ fn identify<'py>(
     use crate::identify::{Options, Problem, Schedule};
     let rows = rows_arg(&readings, "readings")?;
     let fixed_point_steps = opt_usize(fixed_point_steps.as_ref(), "fixed_point_steps")?.unwrap_or(3);
-    let own_default = if model
-        .s
-        .joints
-        .iter()
-        .any(|j| j.model.kind == crate::frame::model::JointModelKind::Full)
-    {
-        crate::identify::compliance::MAX_ITERATIONS
-    } else {
-        Options::default().max_iterations
-    };
-    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(own_default);
+    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?
+        .unwrap_or_else(|| crate::identify::default_max_iterations(&model.s));
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let init = model.params_in(initial.as_ref(), "initial")?;
     model
@@ -937,17 +928,8 @@ fn deterministic<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem};
     let rows = rows_arg(&readings, "readings")?;
-    let own_default = if model
-        .s
-        .joints
-        .iter()
-        .any(|j| j.model.kind == crate::frame::model::JointModelKind::Full)
-    {
-        crate::identify::compliance::MAX_ITERATIONS
-    } else {
-        Options::default().max_iterations
-    };
-    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(own_default);
+    let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?
+        .unwrap_or_else(|| crate::identify::default_max_iterations(&model.s));
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let init = model.params_in(initial.as_ref(), "initial")?;
     model
