@@ -398,6 +398,16 @@ pub fn asymmetry(A: MatRef<'_, f64>) -> f64 {
     }
 }
 
+/// A random symmetric positive definite m x m matrix X Xᵀ + shift I (X uniform on
+/// [−0.5, 0.5), seeded): the unit tests' stand-in for a joint matrix.
+#[cfg(test)]
+pub(crate) fn random_spd(m: usize, seed: u64, shift: f64) -> Mat<f64> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let X = Mat::<f64>::from_fn(m, m, |_, _| rng.random_range(-0.5..0.5));
+    &X * X.transpose() + Mat::<f64>::identity(m, m) * shift
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -393,11 +393,7 @@ pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Option<Result<Inf
 /// the Gauss-Newton step from the estimate then ended 5 % of χ² above it, at a positive
 /// definite point, where the unconstrained minimum is not positive definite).
 fn response_and_jacobian(problem: &Problem<'_>, layout: &Layout, k: &[f64]) -> Result<(Vec<f64>, Mat<f64>), Error> {
-    let params = problem.split(k);
-    let K = problem.c.K_overall(problem.s, &params);
-    let llt = crate::linalg::dense_llt_checked(K.as_ref())
-        .map_err(|e| Error::from(problem.s.mechanism(problem.c.retained[e.index])))?;
-    let U = llt.solve(problem.c.F_R.as_ref());
+    let (llt, U) = problem.factor_and_solve(k)?;
     let h = problem.gather(&U);
     let p = k.len();
     let mut J = Mat::<f64>::zeros(problem.n_readings(), p);
@@ -408,10 +404,7 @@ fn response_and_jacobian(problem: &Problem<'_>, layout: &Layout, k: &[f64]) -> R
         }
     }
     for q in (0..p).filter(|&q| !in_block[q]) {
-        let dU = llt.solve(problem.G_times(q, &U).as_ref());
-        for (i, v) in problem.gather(&dU).into_iter().enumerate() {
-            J[(i, q)] = -v;
-        }
+        problem.set_dh_dk(&mut J, q, &llt, &U);
     }
     let nc = U.ncols();
     for b in &layout.blocks {
@@ -714,15 +707,7 @@ mod tests {
     use super::*;
 
     fn spd(m: usize, seed: u64) -> Mat<f64> {
-        let mut state = seed;
-        let mut rnd = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
-        let X = Mat::<f64>::from_fn(m, m, |_, _| rnd());
-        &X * X.transpose() + Mat::<f64>::identity(m, m) * 0.5
+        crate::linalg::random_spd(m, seed, 0.5)
     }
 
     /// ∂k/∂c against central differences of k(c) = vech((C)⁻¹), two sizes, three seeds.

@@ -181,16 +181,7 @@ mod tests {
     #[test]
     fn from_region_inverts_the_expansion() {
         let arms = arms();
-        let m = 12;
-        let mut state = 7u64;
-        let mut rnd = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
-        let X = Mat::<f64>::from_fn(m, m, |_, _| rnd());
-        let Kf = &X * X.transpose() + Mat::<f64>::identity(m, m);
+        let Kf = crate::linalg::random_spd(12, 7, 1.0);
         let k = super::super::coupled::parameters(Kf.as_ref());
         let jm = model(3, &arms);
         let KU = jm.stiffness(&k);
