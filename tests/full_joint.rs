@@ -238,6 +238,28 @@ fn compliance_of(k: &[f64]) -> Vec<f64> {
 /// direction of the region is nearly rigid, docs/joint-models.md).
 #[test]
 fn noisy_readings_fit_to_the_noise_level_with_honest_std() {
+    let (mc, mk) = noisy_tee_fits(1..=8);
+    assert!((0.6..1.4).contains(&mc), "compliance: mean z^2 = {mc}");
+    assert!(mk <= 1.5, "stiffness: mean z^2 = {mk}");
+}
+
+/// The 24-seed figures docs/joint-models.md quotes (compliance 1.03, stiffness 0.15), with
+/// the band 3 spreads of a 24-seed mean wide:
+/// `cargo test --release --test full_joint -- --ignored --nocapture`.
+#[test]
+#[ignore = "the docs' 24-seed measurement; the 8-seed test above runs in CI"]
+fn twenty_four_seeds_of_the_std_honesty_measurement() {
+    let (mc, mk) = noisy_tee_fits(1..=24);
+    eprintln!("24 seeds: mean ((truth - estimate)/std)^2 compliance {mc:.3}, stiffness {mk:.3}");
+    assert!((0.77..1.23).contains(&mc), "compliance: mean z^2 = {mc}");
+    assert!(mk <= 1.5, "stiffness: mean z^2 = {mk}");
+}
+
+/// The beam tee's full joint fitted from 5 %-noise readings of each seed (each fit must
+/// converge with χ²/dof within 4 std of the χ² distribution), and the mean of
+/// ((truth − estimate)/std)² over seeds and entries: of the compliance entries, of the stiffness
+/// entries.
+fn noisy_tee_fits(seeds: std::ops::RangeInclusive<u64>) -> (f64, f64) {
     let truth_model = with_full_joints(&tee(Some([0.06, 0.05, 0.04]), 3e4), None).unwrap();
     let truth = truth_model.joints[0].parameters.clone();
     let truth_c = compliance_of(&truth);
@@ -247,7 +269,7 @@ fn noisy_readings_fit_to_the_noise_level_with_honest_std() {
         .parameters
         .clone();
     let (mut zc2, mut zk2) = (vec![], vec![]);
-    for seed in 1u64..=8 {
+    for seed in seeds {
         let sim = simulate(
             &s,
             std::slice::from_ref(&truth),
@@ -290,9 +312,7 @@ fn noisy_readings_fit_to_the_noise_level_with_honest_std() {
         );
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let (mc, mk) = (mean(&zc2), mean(&zk2));
-    assert!((0.6..1.4).contains(&mc), "compliance: mean z^2 = {mc}");
-    assert!(mk <= 1.5, "stiffness: mean z^2 = {mk}");
+    (mean(&zc2), mean(&zk2))
 }
 
 #[test]
