@@ -98,7 +98,8 @@ def simulate(model: Model, sensors: Sequence[Label], parameters: Params | None =
 def identify(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
              initial: Params | None = None, schedule: str = "combined",
              fixed_point_steps: int | None = None, max_iterations: int | None = None,
-             step_tol: float = 1e-9, damped: bool = True) -> dict: ...
+             step_tol: float = 1e-9, damped: bool = True, prior_factor: float | None = None,
+             restarts: int | None = None) -> dict: ...
 def identify_zone(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
                   max_iterations: int | None = None, offsets: bool = False, kt: bool = False) -> dict: ...
 def deterministic(model: Model, readings: Sequence[Row], covariance: F64 | None = None,

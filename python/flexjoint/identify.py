@@ -10,6 +10,7 @@ import numpy as np
 
 from . import _core
 from ._core import Model
+from .errors import InputError
 from .simulate import Measurements
 from .solver import with_solver
 
@@ -19,19 +20,34 @@ __all__ = ["deterministic", "has_zone", "identify", "identify_zone", "result_jso
 def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str = "combined",
              fixed_point_steps: int = 3, max_iterations: int | None = None, step_tol: float = 1e-9,
              damped: bool = True, ordering: str | None = None, threads: int | None = None,
-             offsets: bool = False, kt: bool = False) -> dict:
+             offsets: bool = False, kt: bool = False, prior: dict | None = None,
+             restarts: int | None = None) -> dict:
     """Estimate the joint parameters from ``measurements``.
 
     ``initial`` is the start: one array per joint, a mapping ``{joint id: array}`` (other joints
     at their nominal values), or one flat array in the order of ``names`` (so
     ``initial=res["values"]`` restarts from an estimate); the model's nominal parameters when
     omitted. ``schedule`` is ``"combined"`` (``fixed_point_steps`` fixed-point steps, then Newton),
-    ``"newton"`` or ``"fixed-point"``; ``damped=False`` takes every full Gauss-Newton step of Eq. 11
-    (as the paper writes it) instead of halving a step that raises the objective. Returns names,
-    values, std, covariance, correlation, whitened residuals, chi2 and its dof, iterations,
-    convergence, condition, history and notes (the measurements' own notes first, such as
-    :func:`read_csv`'s fallback to a diagonal V_m); ``at_bound``: the parameters that ran to their
-    lower bound (a finding; their std is not an interior-point std, and RESULT.json withholds it);
+    ``"newton"`` or ``"fixed-point"``. The combined and Newton schedules finish with the bounded
+    trust-region driver (Rust ``identify::fit``: Levenberg-Marquardt in ln k, each spring boxed
+    within a factor 1e6 of its nominal value, gain-ratio acceptance), restarted up to
+    ``restarts`` times (default 4) along directions whose std of ln k exceeds 1, the lowest end
+    kept; ``converged`` is true only where first-order optimality is certified (``stop_reason``
+    ``"first-order"``; else ``"max-iterations"`` or ``"stalled"``, and ``optimality``, the projected
+    gradient of chi2). ``damped=False`` runs Eq. 11 as the paper writes it (every full
+    Gauss-Newton step) and ``"fixed-point"`` the fixed point alone, both without the driver
+    (``stop_reason`` None).
+
+    ``prior={"factor": F}``: a log-normal prior on each uncoupled spring around the model's
+    nominal value, std of ln k = ln F (F > 1): the maximum a-posteriori estimate, with the
+    posterior covariance in ``std`` and ``covariance``; ``chi2`` stays the readings' part.
+
+    Returns names, values, std, covariance, correlation, whitened residuals, chi2 and its dof (the
+    readings less the free parameters), iterations, convergence, condition, history and notes (the
+    measurements' own notes first, such as :func:`read_csv`'s fallback to a diagonal V_m);
+    ``at_bound``: the parameters held at their bound by the driver (not determined by this test:
+    chi2 keeps falling towards a hinge or a rigid joint; their std and covariance rows are NaN and
+    RESULT.json withholds them);
     ``poorly_determined``: the parameters in a direction of the information matrix whose std
     exceeds half the parameter scales (Rust ``identify::covariance::POORLY_DETERMINED``; named in
     ``notes``): honest, large error bars, whatever ``converged`` says.
@@ -62,10 +78,22 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
     r = _core.identify(model, list(measurements.rows), V, init, schedule, fixed_point_steps, max_iterations,
-                       step_tol, damped)
+                       step_tol, damped, _prior_factor(prior), restarts)
     r["history"] = json.loads(r["history"])
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
     return r
+
+
+def _prior_factor(prior) -> float | None:
+    """The factor of ``prior={"factor": F}`` (None: no prior); its range is checked by the core."""
+    if prior is None:
+        return None
+    if not isinstance(prior, dict) or set(prior) != {"factor"}:
+        raise InputError(f"prior must be a dict {{'factor': F}}, got {prior!r}")
+    try:
+        return float(prior["factor"])
+    except (TypeError, ValueError):
+        raise InputError(f"prior factor must be a number, got {prior['factor']!r}") from None
 
 
 def has_zone(model: Model) -> bool:

@@ -53,6 +53,16 @@ pub struct Estimate {
     /// conservative, by orders of magnitude where a direction of the region is nearly rigid
     /// (docs/joint-models.md, "The full joint"). None without a full joint.
     pub information_coordinates: Option<InformationCoordinates>,
+    /// Why the trust-region driver stopped (None for the paper's iterations without it:
+    /// `Schedule::FixedPoint`, undamped Eq. 11, the full joint's compliance estimator).
+    pub stop: Option<super::fit::StopReason>,
+    /// ‖P(∇χ²)‖∞ at the estimate, in the driver's coordinates (None as for `stop`).
+    pub optimality: Option<f64>,
+    /// Restarts of the driver along poorly determined directions ([`super::RESTART_SD`]).
+    pub restarts: usize,
+    /// Flat indices of free parameters in a direction that carries no information at all
+    /// (eigenvalue ratio at most [`NOT_IDENTIFIABLE`] at the estimate): std withheld (NaN).
+    pub not_determined: Vec<usize>,
 }
 
 /// An estimate in its information coordinates ([`Estimate::information_coordinates`]).
@@ -430,5 +440,198 @@ pub(crate) fn finish(
         notes,
         at_bound: bound,
         poorly_determined: poorly,
+        stop: None,
+        optimality: None,
+        restarts: 0,
+        not_determined: vec![],
     })
+}
+
+/// The estimate at the end of the trust-region driver ([`super::fit::minimize`]), in the
+/// driver's coordinates x (ln k for a spring): Eq. 10's covariance V_x = (A_Fᵀ A_F)⁻¹ = V Σ⁻² Vᵀ
+/// from the thin SVD of the whitened Jacobian A_F of the free coordinates (with a prior: its
+/// rows stacked below, so V_x is the posterior covariance), carried to k by ∂k/∂x. A coordinate
+/// held at its bound has no interior-point std: its std and covariance row are NaN (not a
+/// number, never a made-up one), it is named in `at_bound`, and χ²'s degrees of freedom count
+/// the free parameters only (n − p_free).
+pub(crate) fn finish_fit(
+    problem: &Problem<'_>,
+    res: &super::fit::JointResidual<'_, '_>,
+    end: super::fit::Outcome,
+    history: Vec<IterRecord>,
+    iterations: usize,
+    restarts: usize,
+    mut notes: Vec<String>,
+) -> Result<Estimate, Error> {
+    use super::fit::Residual;
+    let k = res.to_k(&end.x);
+    let (r, A) = res
+        .evaluate(&end.x, true)?
+        .ok_or_else(|| Error::InvalidArgument("the estimate is not admissible on re-evaluation".into()))?;
+    let A = A.expect("requested");
+    let p = k.len();
+    let n = problem.n_readings();
+    let free: Vec<usize> = (0..p).filter(|&j| !end.held[j]).collect();
+    let q = free.len();
+    let Af = Mat::<f64>::from_fn(A.nrows(), q, |i, j| A[(i, free[j])]);
+    let (sigma, V) = if q > 0 {
+        let svd = Af.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
+            combination: "(singular value decomposition of the Jacobian failed)".into(),
+            ratio: 0.0,
+        })?;
+        let S = svd.S().column_vector();
+        // V's rows scattered to the full parameter index (zero rows for held coordinates), so
+        // the combinations are named by parameter.
+        let mut V = Mat::<f64>::zeros(p, q);
+        for (j, &f) in free.iter().enumerate() {
+            for a in 0..q {
+                V[(f, a)] = svd.V()[(j, a)];
+            }
+        }
+        ((0..S.nrows()).map(|i| S[i]).collect::<Vec<f64>>(), V)
+    } else {
+        (vec![], Mat::<f64>::zeros(p, 0))
+    };
+    // Directions whose eigenvalue ratio is at most NOT_IDENTIFIABLE carry no information at
+    // all (a spring that went so stiff or so soft that the readings no longer see it, before
+    // reaching its bound): they are reported as not determined, and the covariance is the
+    // pseudo-inverse on the others; a parameter with a component above 0.2 in such a direction
+    // has its std withheld, like one held at its bound.
+    let hi = sigma.iter().copied().fold(0.0f64, f64::max);
+    let null: Vec<usize> = (0..sigma.len())
+        .filter(|&a| !(hi > 0.0 && (sigma[a] / hi).powi(2) > NOT_IDENTIFIABLE))
+        .collect();
+    let mut not_determined: Vec<usize> = (0..p)
+        .filter(|&i| null.iter().any(|&a| V[(i, a)].abs() > 0.2))
+        .collect();
+    not_determined.sort_unstable();
+    let lo = (0..sigma.len())
+        .filter(|a| !null.contains(a))
+        .map(|a| sigma[a])
+        .fold(f64::INFINITY, f64::min);
+    let condition = if lo.is_finite() && lo > 0.0 { (hi / lo).powi(2) } else { 1.0 };
+    let withheld = |i: usize| end.held[i] || not_determined.contains(&i);
+    let dkdx = res.dk_dx(&k);
+    let mut covariance = Mat::<f64>::from_fn(p, p, |i, j| {
+        if withheld(i) || withheld(j) {
+            f64::NAN
+        } else {
+            dkdx[i]
+                * dkdx[j]
+                * (0..q)
+                    .filter(|a| !null.contains(a))
+                    .map(|a| V[(i, a)] * V[(j, a)] / (sigma[a] * sigma[a]))
+                    .sum::<f64>()
+        }
+    });
+    for i in 0..p {
+        for j in 0..i {
+            let v = 0.5 * (covariance[(i, j)] + covariance[(j, i)]);
+            covariance[(i, j)] = v;
+            covariance[(j, i)] = v;
+        }
+    }
+    for &a in &null {
+        notes.push(format!(
+            "not determined by this test: the combination {} (eigenvalue ratio {:.2e}, below {NOT_IDENTIFIABLE:.0e}); \
+             the std of the parameters in it is withheld",
+            combination_of(&V, a, &problem.names).0,
+            if hi > 0.0 { (sigma[a] / hi).powi(2) } else { 0.0 }
+        ));
+    }
+    let std: Vec<f64> = (0..p).map(|i| covariance[(i, i)].sqrt()).collect();
+    let correlation = Mat::<f64>::from_fn(p, p, |i, j| covariance[(i, j)] / (std[i] * std[j]));
+    let residuals: Vec<f64> = r[..n].to_vec();
+    let chi2: f64 = residuals.iter().map(|v| v * v).sum();
+    crate::error::finite_or_overflow(|| "chi-square of the estimate".into(), chi2)?;
+    crate::error::all_finite("estimated parameters", &k)?;
+    let kept: Vec<usize> = (0..p).filter(|&i| !withheld(i)).collect();
+    let kept_std: Vec<f64> = kept.iter().map(|&j| std[j]).collect();
+    crate::error::all_finite("standard deviations of the estimates", &kept_std)?;
+    crate::error::all_finite("whitened residuals", &residuals)?;
+    for &j in &kept {
+        for &i in &kept {
+            crate::error::finite_or_overflow(|| format!("covariance of the estimates ({i}, {j})"), covariance[(i, j)])?;
+        }
+    }
+    crate::error::finite_or_overflow(|| "condition number of the information matrix".into(), condition)?;
+    let poorly = poorly_determined_indices(&sigma, &V);
+    if let Some(note) = poorly_note(problem, &sigma, &V, &poorly, res.prior.is_some()) {
+        notes.push(note);
+    }
+    let bound: Vec<usize> = (0..p).filter(|&j| end.held[j]).collect();
+    let (lo, hi) = res.bounds();
+    for &j in &bound {
+        let side = if end.x[j] >= hi[j] - 1e-9 * (1.0 + hi[j].abs()) {
+            "upper (the joint rigid to this test)"
+        } else if end.x[j] <= lo[j] + 1e-9 * (1.0 + lo[j].abs()) {
+            "lower (the joint a hinge to this test)"
+        } else {
+            "a"
+        };
+        notes.push(format!(
+            "{} = {:.3e} is held at its {side} bound ({:.0e} times the nominal value either way): not determined by \
+             this test, which keeps improving towards that limit; its std is withheld and chi-square's degrees of \
+             freedom count the {q} free parameters",
+            problem.names[j],
+            k[j],
+            super::fit::SPRING_BOUND_FACTOR
+        ));
+    }
+    if let Some(prior) = res.prior {
+        let prior_part: f64 = r[n..].iter().map(|v| v * v).sum();
+        notes.push(format!(
+            "maximum a-posteriori estimate: log-normal prior on each spring around its nominal value (factor {}, \
+             std of ln k {:.3}); std and covariance are posterior; the prior's rows add {prior_part:.3} to the \
+             objective (chi2 {chi2:.3} is the readings' part alone)",
+            prior.factor,
+            prior.sigma_ln()
+        ));
+    }
+    Ok(Estimate {
+        not_determined,
+        information_coordinates: None,
+        names: problem.names.clone(),
+        values: k,
+        covariance,
+        std,
+        correlation,
+        residuals,
+        chi2,
+        dof: n - q,
+        iterations,
+        converged: end.reason.converged(),
+        history,
+        condition,
+        notes,
+        at_bound: bound,
+        poorly_determined: poorly,
+        stop: Some(end.reason),
+        optimality: Some(end.optimality),
+        restarts,
+    })
+}
+
+/// The note naming the poorly determined parameters and the weakest combination, for the
+/// driver's SVD (`V` rows by parameter).
+fn poorly_note(problem: &Problem<'_>, sigma: &[f64], V: &Mat<f64>, flagged: &[usize], prior: bool) -> Option<String> {
+    let (sd, a) = sigma
+        .iter()
+        .enumerate()
+        .map(|(a, &s)| (1.0 / s, a))
+        .filter(|&(sd, _)| sd > POORLY_DETERMINED)
+        .max_by(|x, y| x.0.total_cmp(&y.0))?;
+    let hi = sigma.iter().copied().fold(0.0f64, f64::max);
+    let names: Vec<&str> = flagged.iter().map(|&i| problem.names[i].as_str()).collect();
+    Some(format!(
+        "poorly determined{}: {} (each in a direction whose std exceeds {:.0}% of the parameter); the weakest is {} \
+         with a std of {:.0}% (eigenvalue ratio {:.2e}): more load cases or sensors where they see it, a prior, or a \
+         simpler joint model",
+        if prior { " even with the prior" } else { "" },
+        names.join(", "),
+        100.0 * POORLY_DETERMINED,
+        combination_of(V, a, &problem.names).0,
+        100.0 * sd,
+        (sigma[a] / hi).powi(2)
+    ))
 }

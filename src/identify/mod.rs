@@ -10,6 +10,7 @@
 pub mod compliance;
 pub mod covariance;
 pub mod deterministic;
+pub mod fit;
 pub mod fixed_point;
 pub mod gauss_newton;
 pub mod zone;
@@ -66,6 +67,12 @@ pub enum IdentifyError {
     NoOffsetsToIdentify,
     #[error("full joint(s) {joints}: cannot start the fit: {reason}")]
     FullJointStart { joints: String, reason: &'static str },
+    #[error("estimator option {option} = {value}: must be {expected}")]
+    InvalidOption {
+        option: &'static str,
+        value: String,
+        expected: &'static str,
+    },
 }
 
 /// Iteration schedule (Fig. 2).
@@ -93,6 +100,15 @@ pub struct Options {
     /// (default). `false` runs Eq. 11 as the paper writes it: every full step is taken, and a
     /// step to a non-positive spring ends the run without convergence.
     pub damped: bool,
+    /// A log-normal prior on every uncoupled spring around the model's nominal value
+    /// ([`fit::Prior`]): the maximum a-posteriori estimate and its posterior covariance.
+    pub prior: Option<fit::Prior>,
+    /// The trust-region driver's certificate ([`fit::DriverOptions`]): projected gradient...
+    pub gradient_tol: f64,
+    /// ...and predicted decrease, both relative to max(1, χ²).
+    pub decrease_tol: f64,
+    /// Restarts along poorly determined directions after the first run ([`RESTART_SD`]).
+    pub restarts: usize,
 }
 
 impl Default for Options {
@@ -104,9 +120,52 @@ impl Default for Options {
             step_tol: 1e-9,
             objective_tol: 1e-14,
             damped: true,
+            prior: None,
+            gradient_tol: fit::DriverOptions::default().gradient_tol,
+            decrease_tol: fit::DriverOptions::default().decrease_tol,
+            restarts: 6,
         }
     }
 }
+
+impl Options {
+    /// Every option in its domain: positive finite tolerances, a positive iteration budget, a
+    /// prior factor above 1. The core's check: a Rust caller gets the errors a Python one does.
+    pub fn validate(&self) -> Result<(), IdentifyError> {
+        for (option, v) in [("step_tol", self.step_tol), ("objective_tol", self.objective_tol)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(IdentifyError::InvalidOption {
+                    option,
+                    value: v.to_string(),
+                    expected: "positive and finite",
+                });
+            }
+        }
+        self.driver().validate()?;
+        if let Some(p) = &self.prior {
+            p.validate()?;
+        }
+        Ok(())
+    }
+
+    /// The trust-region driver's options.
+    pub fn driver(&self) -> fit::DriverOptions {
+        fit::DriverOptions {
+            max_iterations: self.max_iterations,
+            gradient_tol: self.gradient_tol,
+            decrease_tol: self.decrease_tol,
+        }
+    }
+}
+
+/// A free direction of the estimate whose std in the estimator's coordinates (ln k for a
+/// spring) exceeds this is restarted along: χ² is too flat there for the first run's end to be
+/// trusted as the global minimum along it.
+pub const RESTART_SD: f64 = 1.0;
+
+/// How far a restart starts along a poorly determined direction, in the estimator's
+/// coordinates (ln k: a factor e² ≈ 7.4), or two prior std with a prior.
+pub const RESTART_STEP: f64 = 2.0;
 
 /// The iteration limit when the caller gives none (the bindings, the command line): the
 /// compliance estimator's [`compliance::MAX_ITERATIONS`] for a model with a full joint, else
@@ -506,7 +565,15 @@ pub fn check_not_mechanism(problem: &Problem<'_>, params: &[Vec<f64>]) -> Result
 }
 
 /// Run the estimator from `initial` (one vector per joint) with `opts`.
+///
+/// The combined schedule (the paper's, Fig. 2) runs `fixed_point_steps` fixed-point
+/// iterations (Eqs. 6-10) where every retained DOF is measured, then finishes with the
+/// bounded trust-region driver ([`fit::minimize`]) from the best point so far, and restarts it
+/// along poorly determined directions ([`RESTART_SD`]). `Schedule::Newton` runs the driver
+/// alone. `Schedule::FixedPoint` and `damped: false` (Eq. 11 undamped, as the paper writes it)
+/// run the paper's iterations without the driver.
 pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> Result<Estimate, Error> {
+    opts.validate()?;
     problem.s.check_parameters(initial)?;
     let p = problem.n_params();
     if p == 0 {
@@ -520,11 +587,144 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         .into());
     }
     check_not_mechanism(problem, initial)?;
-    let mut k = problem.flatten(initial);
+    let k = problem.flatten(initial);
     covariance::check_identifiable(problem, &k)?;
     if compliance::applies(problem) {
         return compliance::run(problem, k, opts, vec![]);
     }
+    if opts.schedule == Schedule::FixedPoint || !opts.damped {
+        return paper_iterations(problem, k, opts);
+    }
+    let mut history = vec![];
+    let mut notes = vec![];
+    let mut k = k;
+    if opts.schedule == Schedule::Combined && opts.fixed_point_steps > 0 {
+        match fixed_point::applicable(problem) {
+            Ok(()) => k = fixed_point_stage(problem, k, opts, &mut history)?,
+            Err(why) => notes.push(format!("fixed-point step skipped: {why}; ran the trust-region driver instead")),
+        }
+    }
+    drive(problem, k, opts, history, notes)
+}
+
+/// The first stage: up to `fixed_point_steps` fixed-point iterations, stopped early when they
+/// settle; returns the best point seen (the fixed point is not a descent method).
+fn fixed_point_stage(
+    problem: &Problem<'_>,
+    k: Vec<f64>,
+    opts: &Options,
+    history: &mut Vec<covariance::IterRecord>,
+) -> Result<Vec<f64>, Error> {
+    let mut best = (gauss_newton::objective(problem, &k)?, k.clone());
+    let mut k = k;
+    for it in 1..=opts.fixed_point_steps.min(opts.max_iterations) {
+        let rec = fixed_point::step(problem, &k, it)?;
+        crate::error::finite_or_overflow(|| format!("chi-square at iteration {it}"), rec.objective)?;
+        crate::error::all_finite(&format!("parameters at iteration {it}"), &rec.values)?;
+        let settled = rec.damping == 0.0 || rec.max_relative_step < opts.step_tol;
+        k = rec.values.clone();
+        if rec.objective < best.0 {
+            best = (rec.objective, k.clone());
+        }
+        history.push(rec);
+        if settled {
+            break;
+        }
+    }
+    Ok(best.1)
+}
+
+/// The driver from `k`, restarts along poorly determined directions, and the estimate at the
+/// best end point.
+fn drive(
+    problem: &Problem<'_>,
+    k: Vec<f64>,
+    opts: &Options,
+    mut history: Vec<covariance::IterRecord>,
+    mut notes: Vec<String>,
+) -> Result<Estimate, Error> {
+    let res = fit::JointResidual::new(problem, &k, opts.prior);
+    let values = |x: &[f64]| res.to_k(x);
+    let dopts = opts.driver();
+    let first = fit::minimize(&res, &res.to_x(&k), &dopts, history.len(), &values)?;
+    let mut iterations = history.len() + first.iterations;
+    history.extend(first.history.iter().cloned());
+    let mut best = first;
+    let mut restarts = 0;
+    let step = RESTART_STEP * opts.prior.map_or(1.0, |p| p.sigma_ln());
+    for x0 in restart_points(&res, &best, step, opts.restarts)? {
+        restarts += 1;
+        let run = fit::minimize(&res, &x0, &dopts, iterations, &values)?;
+        iterations += run.iterations;
+        // Keep the lower end point; a tie (to round-off) keeps the certified one.
+        let tie = 1e-12 * best.objective.max(1.0);
+        let better = run.objective < best.objective - tie
+            || (run.objective <= best.objective + tie && run.reason.converged() && !best.reason.converged());
+        if better {
+            history.extend(run.history.iter().cloned());
+            best = run;
+        }
+    }
+    if restarts > 0 {
+        notes.push(format!(
+            "{restarts} restart(s) of the trust-region driver along poorly determined directions (std of ln k above \
+             {RESTART_SD}); the lowest end point is kept"
+        ));
+    }
+    if !best.reason.converged() {
+        notes.push(format!("not converged: {}", best.reason.describe()));
+    }
+    covariance::finish_fit(problem, &res, best, history, iterations, restarts, notes)
+}
+
+/// Where to restart the driver from its end point `end`, at most `max` points: first, if any
+/// coordinate is held at a bound, the end point with those coordinates back at the box's centre
+/// (the nominal value: a bound reached early may be a basin the data do not prefer); then ± `step`
+/// along the weakest free directions whose std exceeds [`RESTART_SD`], weakest first.
+fn restart_points(
+    res: &fit::JointResidual<'_, '_>,
+    end: &fit::Outcome,
+    step: f64,
+    max: usize,
+) -> Result<Vec<Vec<f64>>, Error> {
+    use fit::Residual;
+    let mut points = vec![];
+    if end.held.iter().any(|&h| h) {
+        points.push(
+            (0..end.x.len())
+                .map(|j| if end.held[j] { res.centre[j] } else { end.x[j] })
+                .collect(),
+        );
+    }
+    let Some((_, Some(A))) = res.evaluate(&end.x, true)? else { return Ok(points) };
+    let free: Vec<usize> = (0..A.ncols()).filter(|&j| !end.held[j]).collect();
+    if !free.is_empty() {
+        let Af = Mat::<f64>::from_fn(A.nrows(), free.len(), |i, j| A[(i, free[j])]);
+        if let Ok(svd) = Af.thin_svd() {
+            let S = svd.S().column_vector();
+            let mut weak: Vec<(f64, usize)> = (0..S.nrows())
+                .map(|a| (S[a], a))
+                .filter(|&(s, _)| !(s > 0.0) || 1.0 / s > RESTART_SD)
+                .collect();
+            weak.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (_, a) in weak {
+                for sign in [1.0, -1.0] {
+                    let mut x = end.x.clone();
+                    for (j, &f) in free.iter().enumerate() {
+                        x[f] += sign * step * svd.V()[(j, a)];
+                    }
+                    points.push(x);
+                }
+            }
+        }
+    }
+    points.truncate(max);
+    Ok(points)
+}
+
+/// The paper's iterations as it writes them: fixed point (Eqs. 6-10), then Gauss-Newton
+/// (Eq. 11), undamped when `damped` is false; no driver, no restarts.
+fn paper_iterations(problem: &Problem<'_>, mut k: Vec<f64>, opts: &Options) -> Result<Estimate, Error> {
     let mut history = vec![];
     let mut notes = vec![];
     let fp_ok = fixed_point::applicable(problem);

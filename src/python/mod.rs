@@ -766,7 +766,7 @@ fn simulate<'py>(
 
 /// Weighted least-squares identification (section IV). Returns a dict.
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = None, max_iterations = None, step_tol = 1e-9, damped = true))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = None, max_iterations = None, step_tol = 1e-9, damped = true, prior_factor = None, restarts = None))]
 #[allow(clippy::too_many_arguments)]
 fn identify<'py>(
     py: Python<'py>,
@@ -779,8 +779,11 @@ fn identify<'py>(
     max_iterations: Option<Bound<'py, PyAny>>,
     step_tol: f64,
     damped: bool,
+    prior_factor: Option<f64>,
+    restarts: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem, Schedule};
+    let restarts = opt_usize(restarts.as_ref(), "restarts")?.unwrap_or(Options::default().restarts);
     let rows = rows_arg(&readings, "readings")?;
     let fixed_point_steps = opt_usize(fixed_point_steps.as_ref(), "fixed_point_steps")?.unwrap_or(3);
     let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?
@@ -801,19 +804,17 @@ fn identify<'py>(
             )))
         }
     };
-    if !(step_tol.is_finite() && step_tol > 0.0) {
-        return Err(input_error(&format!(
-            "step_tol = {step_tol} must be positive and finite"
-        )));
-    }
     let opts = Options {
         schedule,
         fixed_point_steps,
         max_iterations,
         step_tol,
         damped,
+        prior: prior_factor.map(|factor| crate::identify::fit::Prior { factor }),
+        restarts,
         ..Default::default()
     };
+    opts.validate().map_err(|e| to_py(e.into()))?;
     let s = model.s.clone();
     let est = py
         .detach(move || -> crate::Result<_> {
@@ -832,6 +833,16 @@ fn identify<'py>(
     d.set_item("dof", est.dof)?;
     d.set_item("iterations", est.iterations)?;
     d.set_item("converged", est.converged)?;
+    d.set_item(
+        "stop_reason",
+        est.stop.map(|r| serde_json::to_value(r).expect("serializes").as_str().unwrap_or("").to_string()),
+    )?;
+    d.set_item("optimality", est.optimality)?;
+    d.set_item("restarts", est.restarts)?;
+    d.set_item(
+        "not_determined",
+        est.not_determined.iter().map(|&j| est.names[j].clone()).collect::<Vec<_>>(),
+    )?;
     d.set_item("condition", est.condition)?;
     d.set_item("notes", est.notes.clone())?;
     d.set_item(

@@ -1,0 +1,651 @@
+//! The estimator driver: a bounded trust-region (Levenberg-Marquardt) minimization of the
+//! whitened misfit χ²(x) = ‖r(x)‖² (Eq. 9 weighted by V_m⁻¹) in the estimator's own
+//! coordinates x, with a certificate of first-order optimality.
+//!
+//! The paper finishes with plain Gauss-Newton (Eq. 11). On a test that determines every spring
+//! (the paper's layouts: rotations measured at the joint's branch ends) that is enough. On a rig
+//! laid out as a test engineer lays one out (translational gauges away from the joint, a few
+//! inclinometers) several springs are poorly determined, χ² is flat or curved the wrong way
+//! along them, and a Gauss-Newton step halved until it lowers χ² stalls short of the minimum.
+//! This driver is the globally convergent alternative (Moré 1978, MINPACK `lmder`; bounds as
+//! in Coleman & Li's reflective trust region, here by projection):
+//!
+//! * coordinates: x = ln k for a positive spring (a factor is a step, the positivity bound is
+//!   at −∞ and the box [ln k_nom − ln B, ln k_nom + ln B] holds a spring that the data would
+//!   send to a hinge or to rigid), x = k / s for a coupled matrix entry (admissibility, a
+//!   positive definite joint matrix, is checked at every trial point);
+//! * step: min ‖A_F s − r‖² + λ ‖D_F s‖² on the free coordinates F (those not held at a bound
+//!   by a gradient pointing outward), by QR of the stacked matrix — no normal equations; the
+//!   trial point is projected onto the box;
+//! * acceptance: the gain ratio ρ = (χ²(x) − χ²(x+s)) / (χ²(x) − ‖r − A s‖²) of the projected
+//!   step; λ follows Nielsen's update (shrinks by up to 3 on a good step, doubles and doubles
+//!   again on a rejected one);
+//! * certificate: converged only when the projected gradient ‖P(2 Aᵀr)‖∞ and the decrease the
+//!   undamped Gauss-Newton step on F predicts are both below their tolerances. A run that ends
+//!   otherwise says why ([`StopReason`]).
+//!
+//! A prior (a log-normal around the nominal spring, σ_ln = ln F) enters as one extra whitened
+//! row per spring, (ln k_nom − ln k)/ln F: the maximum a-posteriori estimate is a least-squares
+//! problem of the same kind.
+#![allow(non_snake_case)]
+
+use super::covariance::IterRecord;
+use super::Problem;
+use crate::frame::model::JointModelKind;
+use crate::Error;
+use faer::linalg::solvers::SolveLstsq;
+use faer::Mat;
+use serde::Serialize;
+
+/// A whitened least-squares problem in the estimator's coordinates x: the residual r(x) and
+/// A(x) = −∂r/∂x, the box bounds on x. The driver minimizes ‖r‖² over the box.
+pub trait Residual {
+    fn n_params(&self) -> usize;
+    /// (lower, upper) bounds on x (±∞ where there is none).
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>);
+    /// r(x) and, when asked, A(x) = −∂r/∂x; `Ok(None)` where x is not admissible (a joint
+    /// matrix not positive definite, a mechanism): the driver rejects such a trial point.
+    fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<(Vec<f64>, Option<Mat<f64>>)>, Error>;
+}
+
+/// Why the driver stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopReason {
+    /// First-order optimality certified: the projected gradient and the decrease the
+    /// Gauss-Newton step predicts are both below tolerance.
+    FirstOrder,
+    /// The iteration budget ran out before the certificate held.
+    MaxIterations,
+    /// No trial step lowers χ² although the certificate does not hold (λ beyond 1e16).
+    Stalled,
+}
+
+impl StopReason {
+    pub fn converged(self) -> bool {
+        self == StopReason::FirstOrder
+    }
+
+    /// The reason in words, for notes.
+    pub fn describe(self) -> &'static str {
+        match self {
+            StopReason::FirstOrder => "first-order optimality certified (projected gradient and predicted decrease below tolerance)",
+            StopReason::MaxIterations => "the iteration limit was reached before first-order optimality was certified",
+            StopReason::Stalled => "no step lowers the objective although first-order optimality is not certified",
+        }
+    }
+}
+
+/// Options of the driver, validated by [`DriverOptions::validate`].
+#[derive(Debug, Clone)]
+pub struct DriverOptions {
+    pub max_iterations: usize,
+    /// Certificate: ‖P(∇χ²)‖∞ ≤ `gradient_tol` · max(1, χ²) ...
+    pub gradient_tol: f64,
+    /// ... and the undamped Gauss-Newton step predicts a decrease of χ² of at most
+    /// `decrease_tol` · max(1, χ²).
+    pub decrease_tol: f64,
+}
+
+impl Default for DriverOptions {
+    fn default() -> Self {
+        DriverOptions {
+            max_iterations: 200,
+            gradient_tol: 1e-7,
+            decrease_tol: 1e-10,
+        }
+    }
+}
+
+impl DriverOptions {
+    /// Every tolerance positive and finite, a positive iteration budget.
+    pub fn validate(&self) -> Result<(), super::IdentifyError> {
+        for (name, v) in [("gradient_tol", self.gradient_tol), ("decrease_tol", self.decrease_tol)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(super::IdentifyError::InvalidOption {
+                    option: name,
+                    value: v.to_string(),
+                    expected: "positive and finite",
+                });
+            }
+        }
+        if self.max_iterations == 0 {
+            return Err(super::IdentifyError::InvalidOption {
+                option: "max_iterations",
+                value: "0".into(),
+                expected: "at least 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What one run of [`minimize`] ends with.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub x: Vec<f64>,
+    /// ‖r(x)‖² (with a prior: data and prior rows).
+    pub objective: f64,
+    pub iterations: usize,
+    pub reason: StopReason,
+    /// Per coordinate: held at a bound at the end (on the bound, gradient pointing outward).
+    pub held: Vec<bool>,
+    /// ‖P(∇χ²)‖∞ at the end.
+    pub optimality: f64,
+    /// The decrease the undamped Gauss-Newton step on the free coordinates predicts at the end.
+    pub predicted_decrease: f64,
+    pub history: Vec<IterRecord>,
+}
+
+/// A coordinate this close to a bound (in x: for ln k a relative change of 1e-7) is on it: a
+/// step of that size changes χ² by less than its round-off, so without snapping, a coordinate
+/// a hair inside the box stalls the driver with an outward gradient it cannot follow.
+pub const ON_BOUND: f64 = 1e-7;
+
+/// x with every coordinate within [`ON_BOUND`] of a bound moved onto it.
+fn snap(x: &mut [f64], lo: &[f64], hi: &[f64]) {
+    for i in 0..x.len() {
+        if x[i] <= lo[i] + ON_BOUND {
+            x[i] = lo[i];
+        } else if x[i] >= hi[i] - ON_BOUND {
+            x[i] = hi[i];
+        }
+    }
+}
+
+/// Coordinates held at a bound: on it, with the descent direction Aᵀr pointing out of the box
+/// (or not into it).
+fn held_at_bounds(x: &[f64], g: &[f64], lo: &[f64], hi: &[f64]) -> Vec<bool> {
+    (0..x.len())
+        .map(|i| (x[i] <= lo[i] && g[i] <= 0.0) || (x[i] >= hi[i] && g[i] >= 0.0))
+        .collect()
+}
+
+/// The initial trust-region radius ‖s‖∞ in x (ln k: a factor e per step at first), and its
+/// largest value.
+const RADIUS: (f64, f64) = (2.0, 32.0);
+
+/// Least squares of [A_F; √λ D_F] s = [r; 0] by QR with column pivoting, zeros on the held
+/// coordinates (λ = 0: the Gauss-Newton step).
+fn lm_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, held: &[bool]) -> Vec<f64> {
+    let free: Vec<usize> = (0..A.ncols()).filter(|&j| !held[j]).collect();
+    let mut s = vec![0.0; A.ncols()];
+    if free.is_empty() {
+        return s;
+    }
+    let (n, q) = (A.nrows(), free.len());
+    let extra = if lambda > 0.0 { q } else { 0 };
+    let M = Mat::<f64>::from_fn(n + extra, q, |i, j| {
+        if i < n {
+            A[(i, free[j])]
+        } else if i - n == j {
+            lambda.sqrt() * D[free[j]]
+        } else {
+            0.0
+        }
+    });
+    let rhs = Mat::<f64>::from_fn(n + extra, 1, |i, _| if i < n { r[i] } else { 0.0 });
+    let z = M.col_piv_qr().solve_lstsq(&rhs);
+    for (j, &f) in free.iter().enumerate() {
+        s[f] = z[(j, 0)];
+    }
+    s
+}
+
+/// ‖r‖² − ‖r − A s‖²: the decrease the linear model predicts for step s.
+fn predicted(A: &Mat<f64>, r: &[f64], s: &[f64]) -> f64 {
+    let mut before = 0.0;
+    let mut after = 0.0;
+    for (i, &ri) in r.iter().enumerate() {
+        let As: f64 = (0..s.len()).map(|j| A[(i, j)] * s[j]).sum();
+        before += ri * ri;
+        after += (ri - As) * (ri - As);
+    }
+    before - after
+}
+
+fn sq(r: &[f64]) -> f64 {
+    r.iter().map(|v| v * v).sum()
+}
+
+/// The descent direction Aᵀr (half the negative gradient of ‖r‖²).
+fn descent(A: &Mat<f64>, r: &[f64]) -> Vec<f64> {
+    (0..A.ncols())
+        .map(|j| (0..r.len()).map(|i| A[(i, j)] * r[i]).sum())
+        .collect()
+}
+
+/// The first-order state at x: held coordinates, ‖P(∇χ²)‖∞, and the Gauss-Newton decrease.
+fn first_order(A: &Mat<f64>, r: &[f64], x: &[f64], lo: &[f64], hi: &[f64]) -> (Vec<bool>, f64, f64) {
+    let g = descent(A, r);
+    let held = held_at_bounds(x, &g, lo, hi);
+    let optimality = (0..g.len())
+        .filter(|&j| !held[j])
+        .map(|j| 2.0 * g[j].abs())
+        .fold(0.0, f64::max);
+    let ones = vec![1.0; x.len()];
+    let gn = lm_step(A, r, &ones, 0.0, &held);
+    // The GN step projected onto the box: a step the bounds forbid is not a predicted decrease.
+    let s: Vec<f64> = (0..x.len()).map(|j| (x[j] + gn[j]).clamp(lo[j], hi[j]) - x[j]).collect();
+    (held, optimality, predicted(A, r, &s).max(0.0))
+}
+
+/// Minimize ‖r(x)‖² over the box from `x0` (projected onto it). `method` names the records of
+/// the history, numbered from `first_iteration`; `values` maps x to the recorded parameters.
+pub fn minimize(
+    res: &dyn Residual,
+    x0: &[f64],
+    opts: &DriverOptions,
+    first_iteration: usize,
+    values: &dyn Fn(&[f64]) -> Vec<f64>,
+) -> Result<Outcome, Error> {
+    let (lo, hi) = res.bounds();
+    let mut x: Vec<f64> = x0.iter().enumerate().map(|(i, v)| v.clamp(lo[i], hi[i])).collect();
+    snap(&mut x, &lo, &hi);
+    let (mut r, A) = res.evaluate(&x, true)?.ok_or_else(|| {
+        Error::InvalidArgument("the estimator's start is not admissible (a joint matrix not positive definite)".into())
+    })?;
+    let mut A = A.expect("requested");
+    let mut f = sq(&r);
+    // x is dimensionless and already scaled (ln k: a unit is a factor e; a coupled entry over
+    // its scale), so the damping is isotropic, D = I. MINPACK's D (the largest column norms so
+    // far) would not do here: the column of a spring heading for rigid or hinge decays like
+    // e^(−|x|), and damping scaled by its early norm all but freezes it.
+    let D = vec![1.0; x.len()];
+    let mut lambda = 1e-3 * column_norms(&A).iter().fold(0.0f64, |m, c| m.max(c * c));
+    let lambda_scale = lambda.max(1e-300) / 1e-3;
+    let mut nu = 2.0;
+    let mut radius = RADIUS.0;
+    let mut history = vec![];
+    let mut reason = StopReason::MaxIterations;
+    let mut it = 0;
+    let mut state = first_order(&A, &r, &x, &lo, &hi);
+    while it < opts.max_iterations {
+        let scale = f.max(1.0);
+        if state.1 <= opts.gradient_tol * scale && state.2 <= opts.decrease_tol * scale {
+            reason = StopReason::FirstOrder;
+            break;
+        }
+        it += 1;
+        let mut accepted = false;
+        while lambda <= 1e16 * lambda_scale && radius >= 1e-12 {
+            let mut step = lm_step(&A, &r, &D, lambda, &state.0);
+            // The radius keeps the first steps of a flat problem from shooting a poorly
+            // determined spring to a bound in one Gauss-Newton step (a basin the data do not
+            // choose): the LM step is shortened to ‖s‖∞ ≤ radius, still a descent direction.
+            let len = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let limited = len > radius;
+            if limited {
+                step.iter_mut().for_each(|v| *v *= radius / len);
+            }
+            let mut xt: Vec<f64> = (0..x.len()).map(|j| (x[j] + step[j]).clamp(lo[j], hi[j])).collect();
+            snap(&mut xt, &lo, &hi);
+            let s: Vec<f64> = (0..x.len()).map(|j| xt[j] - x[j]).collect();
+            let pred = predicted(&A, &r, &s);
+            let trial = if pred > 0.0 && s.iter().any(|v| *v != 0.0) {
+                res.evaluate(&xt, false)?.map(|(rt, _)| rt)
+            } else {
+                None
+            };
+            let rho = trial.as_ref().map_or(f64::NEG_INFINITY, |rt| (f - sq(rt)) / pred);
+            if rho > 1e-4 {
+                let (rn, An) = res.evaluate(&xt, true)?.ok_or_else(|| {
+                    Error::InvalidArgument("an accepted point became inadmissible on re-evaluation".into())
+                })?;
+                let fn_ = sq(&rn);
+                crate::error::finite_or_overflow(|| format!("chi-square at iteration {}", first_iteration + it), fn_)?;
+                crate::error::all_finite(&format!("parameters at iteration {}", first_iteration + it), &xt)?;
+                let max_relative_step = s.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                x = xt;
+                r = rn;
+                A = An.expect("requested");
+                f = fn_;
+                lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                nu = 2.0;
+                if rho > 0.75 && limited {
+                    radius = (2.0 * radius).min(RADIUS.1);
+                } else if rho < 0.25 {
+                    radius *= 0.5;
+                }
+                history.push(IterRecord {
+                    iteration: first_iteration + it,
+                    method: "trust-region",
+                    objective: f,
+                    max_relative_step,
+                    damping: 1.0,
+                    values: values(&x),
+                });
+                accepted = true;
+                break;
+            }
+            // A rejected step: more damping, and a shorter limit where the limit bit.
+            if limited {
+                radius *= 0.5;
+            } else {
+                lambda *= nu;
+                nu *= 2.0;
+            }
+        }
+        state = first_order(&A, &r, &x, &lo, &hi);
+        if !accepted {
+            let scale = f.max(1.0);
+            reason = if state.1 <= opts.gradient_tol * scale && state.2 <= opts.decrease_tol * scale {
+                StopReason::FirstOrder
+            } else {
+                StopReason::Stalled
+            };
+            break;
+        }
+    }
+    if reason == StopReason::MaxIterations {
+        let scale = f.max(1.0);
+        if state.1 <= opts.gradient_tol * scale && state.2 <= opts.decrease_tol * scale {
+            reason = StopReason::FirstOrder;
+        }
+    }
+    Ok(Outcome {
+        x,
+        objective: f,
+        iterations: it,
+        reason,
+        held: state.0,
+        optimality: state.1,
+        predicted_decrease: state.2,
+        history,
+    })
+}
+
+/// Column norms of A, 1 for a zero column.
+fn column_norms(A: &Mat<f64>) -> Vec<f64> {
+    (0..A.ncols())
+        .map(|j| {
+            let c = A.col(j).norm_l2();
+            if c > 0.0 {
+                c
+            } else {
+                1.0
+            }
+        })
+        .collect()
+}
+
+/// How a joint parameter is represented in the estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Coordinate {
+    /// x = ln k (a positive spring).
+    Log,
+    /// x = k / scale (a coupled matrix entry, of either sign).
+    Linear { scale: f64 },
+}
+
+/// A log-normal prior on every positive spring: ln k ~ N(ln k_nom, (ln factor)²).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prior {
+    pub factor: f64,
+}
+
+impl Prior {
+    /// σ of ln k.
+    pub fn sigma_ln(&self) -> f64 {
+        self.factor.ln()
+    }
+
+    pub fn validate(&self) -> Result<(), super::IdentifyError> {
+        if !(self.factor.is_finite() && self.factor > 1.0) {
+            return Err(super::IdentifyError::InvalidOption {
+                option: "prior factor",
+                value: self.factor.to_string(),
+                expected: "finite and above 1 (the prior's std of ln k is ln F)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The default box of a spring in ln k: a factor [`SPRING_BOUND_FACTOR`] either side of the
+/// model's nominal value. Beyond it the joint is a hinge or rigid to any static test of the
+/// frame, and χ² no longer changes.
+pub const SPRING_BOUND_FACTOR: f64 = 1e6;
+
+/// Eq. 9's whitened residual of the joint parameters in the estimator's coordinates, with an
+/// optional prior's rows: the [`Residual`] of [`super::identify`].
+pub struct JointResidual<'p, 'a> {
+    pub problem: &'p Problem<'a>,
+    pub coords: Vec<Coordinate>,
+    /// ln k_nom (for [`Coordinate::Log`]), the centre of the box and of the prior.
+    pub centre: Vec<f64>,
+    pub prior: Option<Prior>,
+}
+
+impl<'p, 'a> JointResidual<'p, 'a> {
+    /// Log coordinates for the uncoupled joints' springs, linear ones (scaled by the start's
+    /// parameter scales) for coupled matrix entries.
+    pub fn new(problem: &'p Problem<'a>, start: &[f64], prior: Option<Prior>) -> JointResidual<'p, 'a> {
+        let scales = problem.scales(start);
+        let nominal = problem.flatten(&problem.s.nominal_parameters());
+        let coords: Vec<Coordinate> = problem
+            .layout
+            .iter()
+            .zip(&scales)
+            .map(|(&(ji, _), &sc)| match problem.s.joints[ji].model.kind {
+                JointModelKind::Uncoupled => Coordinate::Log,
+                _ => Coordinate::Linear { scale: sc },
+            })
+            .collect();
+        let centre = coords
+            .iter()
+            .zip(&nominal)
+            .map(|(c, &k)| match c {
+                Coordinate::Log => k.ln(),
+                Coordinate::Linear { scale } => k / scale,
+            })
+            .collect();
+        JointResidual {
+            problem,
+            coords,
+            centre,
+            prior,
+        }
+    }
+
+    pub fn to_x(&self, k: &[f64]) -> Vec<f64> {
+        self.coords
+            .iter()
+            .zip(k)
+            .map(|(c, &v)| match c {
+                Coordinate::Log => v.ln(),
+                Coordinate::Linear { scale } => v / scale,
+            })
+            .collect()
+    }
+
+    pub fn to_k(&self, x: &[f64]) -> Vec<f64> {
+        self.coords
+            .iter()
+            .zip(x)
+            .map(|(c, &v)| match c {
+                Coordinate::Log => v.exp(),
+                Coordinate::Linear { scale } => v * scale,
+            })
+            .collect()
+    }
+
+    /// ∂k/∂x: k for a log coordinate, the scale for a linear one.
+    pub fn dk_dx(&self, k: &[f64]) -> Vec<f64> {
+        self.coords
+            .iter()
+            .zip(k)
+            .map(|(c, &v)| match c {
+                Coordinate::Log => v,
+                Coordinate::Linear { scale } => *scale,
+            })
+            .collect()
+    }
+
+    /// Number of prior rows (one per log coordinate, with a prior).
+    pub fn n_prior_rows(&self) -> usize {
+        match self.prior {
+            Some(_) => self.coords.iter().filter(|c| **c == Coordinate::Log).count(),
+            None => 0,
+        }
+    }
+
+    /// The prior's whitened rows at x: ((x_nom − x)/σ_ln for each log coordinate), and which
+    /// coordinate each row belongs to.
+    fn prior_rows(&self, x: &[f64]) -> Vec<(usize, f64)> {
+        let Some(prior) = self.prior else { return vec![] };
+        let s = prior.sigma_ln();
+        (0..x.len())
+            .filter(|&j| self.coords[j] == Coordinate::Log)
+            .map(|j| (j, (self.centre[j] - x[j]) / s))
+            .collect()
+    }
+}
+
+impl Residual for JointResidual<'_, '_> {
+    fn n_params(&self) -> usize {
+        self.coords.len()
+    }
+
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let b = SPRING_BOUND_FACTOR.ln();
+        self.coords
+            .iter()
+            .zip(&self.centre)
+            .map(|(c, &m)| match c {
+                Coordinate::Log => (m - b, m + b),
+                Coordinate::Linear { .. } => (f64::NEG_INFINITY, f64::INFINITY),
+            })
+            .unzip()
+    }
+
+    fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<(Vec<f64>, Option<Mat<f64>>)>, Error> {
+        let k = self.to_k(x);
+        if !k.iter().all(|v| v.is_finite()) || !self.problem.admissible(&k) {
+            return Ok(None);
+        }
+        let (h, J) = match self.problem.response_and_jacobian(&k, jacobian) {
+            Ok(v) => v,
+            // A trial point where K_R + K_J is singular is not admissible.
+            Err(Error::Frame(crate::frame::FrameError::Mechanism { .. })) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        let rw = self.problem.whitened_residual(&h);
+        let prior = self.prior_rows(x);
+        let n = rw.nrows();
+        let mut r: Vec<f64> = (0..n).map(|i| rw[(i, 0)]).collect();
+        r.extend(prior.iter().map(|&(_, v)| v));
+        if !r.iter().all(|v| v.is_finite()) {
+            return Ok(None);
+        }
+        let A = J.map(|J| {
+            let Jw = self.problem.whiten(J);
+            let d = self.dk_dx(&k);
+            let s = self.prior.map_or(1.0, |p| p.sigma_ln());
+            Mat::<f64>::from_fn(n + prior.len(), x.len(), |i, j| {
+                if i < n {
+                    Jw[(i, j)] * d[j]
+                } else if prior[i - n].0 == j {
+                    1.0 / s
+                } else {
+                    0.0
+                }
+            })
+        });
+        Ok(Some((r, A)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rosenbrock as least squares, r = (10 (x₁ − x₀²), 1 − x₀), with a box.
+    struct Rosenbrock {
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+    }
+
+    impl Residual for Rosenbrock {
+        fn n_params(&self) -> usize {
+            2
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (self.lo.clone(), self.hi.clone())
+        }
+        fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<(Vec<f64>, Option<Mat<f64>>)>, Error> {
+            let r = vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]];
+            // A = −∂r/∂x.
+            let A = jacobian.then(|| {
+                let mut A = Mat::<f64>::zeros(2, 2);
+                A[(0, 0)] = 20.0 * x[0];
+                A[(0, 1)] = -10.0;
+                A[(1, 0)] = 1.0;
+                A
+            });
+            Ok(Some((r, A)))
+        }
+    }
+
+    fn run(lo: [f64; 2], hi: [f64; 2], x0: [f64; 2]) -> Outcome {
+        let p = Rosenbrock {
+            lo: lo.to_vec(),
+            hi: hi.to_vec(),
+        };
+        minimize(&p, &x0, &DriverOptions::default(), 0, &|x| x.to_vec()).unwrap()
+    }
+
+    #[test]
+    fn unconstrained_minimum_from_the_classic_start() {
+        // Closed form: the minimum is (1, 1) with χ² = 0; plain Gauss-Newton from (−1.2, 1)
+        // needs damping to get there.
+        let o = run([-10.0, -10.0], [10.0, 10.0], [-1.2, 1.0]);
+        assert_eq!(o.reason, StopReason::FirstOrder, "{o:?}");
+        assert!((o.x[0] - 1.0).abs() < 1e-8 && (o.x[1] - 1.0).abs() < 1e-8, "{:?}", o.x);
+        assert!(o.held.iter().all(|h| !h));
+    }
+
+    #[test]
+    fn a_bound_is_held_with_the_constrained_minimum() {
+        // x₀ ≤ 0.5: the constrained minimum is x₀ = 0.5, x₁ = x₀² = 0.25 (χ² = 0.25), with
+        // x₀ held at its upper bound by a gradient pointing out of the box.
+        let o = run([-10.0, -10.0], [0.5, 10.0], [-1.2, 1.0]);
+        assert_eq!(o.reason, StopReason::FirstOrder, "{o:?}");
+        assert!((o.x[0] - 0.5).abs() < 1e-12, "{:?}", o.x);
+        assert!((o.x[1] - 0.25).abs() < 1e-8, "{:?}", o.x);
+        assert!((o.objective - 0.25).abs() < 1e-10);
+        assert_eq!(o.held, vec![true, false]);
+    }
+
+    #[test]
+    fn an_exhausted_budget_is_not_convergence() {
+        let p = Rosenbrock {
+            lo: vec![-10.0; 2],
+            hi: vec![10.0; 2],
+        };
+        let opts = DriverOptions {
+            max_iterations: 2,
+            ..Default::default()
+        };
+        let o = minimize(&p, &[-1.2, 1.0], &opts, 0, &|x| x.to_vec()).unwrap();
+        assert_eq!(o.reason, StopReason::MaxIterations);
+        assert!(!o.reason.converged());
+    }
+
+    #[test]
+    fn options_are_validated() {
+        let bad = DriverOptions {
+            gradient_tol: f64::NAN,
+            ..Default::default()
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(super::super::IdentifyError::InvalidOption {
+                option: "gradient_tol",
+                ..
+            })
+        ));
+        assert!(Prior { factor: 1.0 }.validate().is_err());
+        assert!(Prior { factor: 2.0 }.validate().is_ok());
+    }
+}
