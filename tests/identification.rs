@@ -253,7 +253,7 @@ fn bad_measurement_input() {
 }
 
 #[test]
-fn unmeasured_joint_dof_falls_back_to_newton_and_says_so() {
+fn unmeasured_joint_dof_falls_back_to_the_driver_and_says_so() {
     let (s, truth, sim) = cube_joint_data(10);
     let keep: Vec<usize> = (0..sim.readings.len())
         .filter(|&i| !(sim.readings[i].label.branch == Some(11) && sim.readings[i].label.dof == flexjoint::Dof::Rz))
@@ -263,7 +263,7 @@ fn unmeasured_joint_dof_falls_back_to_newton_and_says_so() {
     let e = identify(&p, &truth, &Options::default()).unwrap();
     assert!(e.converged);
     assert!(e.notes.iter().any(|n| n.contains("not measured")), "{:?}", e.notes);
-    assert!(e.history.iter().all(|h| h.method == "newton"));
+    assert!(e.history.iter().all(|h| h.method == "trust-region"));
 }
 
 #[test]

@@ -9,7 +9,8 @@ Gauss-Newton, relative step tolerance 1e-9).
 * one Gauss-Newton step (Eq. 11) on the condensed system, from the nominal parameters. The
   reference times ``gauss_newton_step`` directly. flexjoint does not expose one step to Python,
   so its step is estimated as the difference of ``identify(schedule="newton",
-  max_iterations=2)`` and ``max_iterations=1`` (both undamped here); the same difference is
+  max_iterations=2, damped=False)`` and ``max_iterations=1`` (the paper's undamped Eq. 11, not the
+  trust-region driver); the same difference is
   timed for the reference, to show it estimates its direct step. The car with 10 cases has the
   cube's condensed size (12 retained DOFs, 120 readings, 9 parameters) on a 7x larger model.
 """
@@ -55,7 +56,7 @@ def test_scipy_identify(benchmark, name, cases):
 def test_flexjoint_newton_iterations(benchmark, name, cases, iterations):
     d = data(name, cases)
     benchmark.group = f"Gauss-Newton step: {name}, {cases} cases"
-    res = benchmark(fj.identify, d.model, d.meas, schedule="newton", max_iterations=iterations)
+    res = benchmark(fj.identify, d.model, d.meas, schedule="newton", max_iterations=iterations, damped=False)
     assert [h["damping"] for h in res["history"]] == [1.0] * iterations
 
 

@@ -230,6 +230,8 @@ def _cmd_identify(args) -> int:
                        ("kt", "translational springs at the branch ends")):
         if ext[flag]:
             _say(f"note: {what} identified with the joint")
+    if args.prior_factor is not None:
+        ext["prior"] = {"factor": args.prior_factor}
     res = _identify(model, meas, initial=initial, schedule=args.schedule, **ext)
     doc = result_json(model, res)
     from ._files import dumps_json
@@ -247,7 +249,8 @@ def _print_result(doc) -> None:
         _say(f"  {'parameter':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
         for name, p in j["parameters"].items():
             if p["std"] is None:
-                _say(f"  {name:10s} {p['value']:14.6e} {'(at bound)':>12s}")
+                why = "(at bound)" if p.get("at_bound") else "(not seen)"
+                _say(f"  {name:10s} {p['value']:14.6e} {why:>12s}")
                 continue
             rel = f"{100 * p['std'] / abs(p['value']):7.2f}" if p["value"] != 0 else "      -"
             flag = "  !" if f"{jid}.{name}" in poor else ""
@@ -588,7 +591,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="identify translational springs between the joint centre and each branch end too "
                         "(kt<branch>x|y|z, N/m; from the model's kt, else EA/L of the branch member)")
     s.add_argument("--schedule", default="combined", choices=["combined", "newton", "fixed-point"],
-                   help="combined: 3 fixed-point steps, then Gauss-Newton (the paper's)")
+                   help="combined: 3 fixed-point steps (the paper's), then the bounded trust-region driver; "
+                        "newton: the driver alone; fixed-point: the fixed point alone")
+    s.add_argument("--prior-factor", type=float, default=None, metavar="F",
+                   help="log-normal prior on each uncoupled spring around its nominal value, std of ln k = ln F "
+                        "(F > 1): the maximum a-posteriori estimate with its posterior covariance")
     s.add_argument("--initial", type=_positive_factor, default=1.0, metavar="FACTOR",
                    help="start at nominal x FACTOR")
     s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")

@@ -31,10 +31,14 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     ``"newton"`` or ``"fixed-point"``. The combined and Newton schedules finish with the bounded
     trust-region driver (Rust ``identify::fit``: Levenberg-Marquardt in ln k, each spring boxed
     within a factor 1e6 of its nominal value, gain-ratio acceptance), restarted up to
-    ``restarts`` times (default 4) along directions whose std of ln k exceeds 1, the lowest end
-    kept; ``converged`` is true only where first-order optimality is certified (``stop_reason``
-    ``"first-order"``; else ``"max-iterations"`` or ``"stalled"``, and ``optimality``, the projected
-    gradient of chi2). ``damped=False`` runs Eq. 11 as the paper writes it (every full
+    ``restarts`` times (default 2: once with the springs that ended at a bound or beyond a factor
+    20 of nominal put back at their nominal value, then ± along the weakest directions whose std of
+    ln k exceeds 1), the lowest end kept; ``converged``
+    is true only where first-order optimality is certified (``stop_reason`` ``"first-order"``: the
+    scaled projected gradient ``optimality``, max_j |A_j' r| / (max(|A_j|, 1) max(|r|, 1)) over the free
+    columns A_j of the whitened Jacobian in ln k, is at most 1e-6, and the undamped Gauss-Newton step predicts a
+    decrease of chi2 of at most 1e-10 max(1, chi2)); else ``"max-iterations"`` or ``"stalled"``
+    with a note. ``damped=False`` runs Eq. 11 as the paper writes it (every full
     Gauss-Newton step) and ``"fixed-point"`` the fixed point alone, both without the driver
     (``stop_reason`` None).
 
@@ -74,6 +78,9 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     (:mod:`flexjoint.solver`)."""
     model = with_solver(model, ordering, threads)
     if has_zone(model) or offsets or kt:
+        if prior is not None:
+            raise InputError("prior: the rigid-zone estimator (identify_zone) takes no prior; a prior applies to "
+                             "the uncoupled springs of identify")
         return identify_zone(model, measurements, max_iterations=max_iterations, offsets=offsets, kt=kt)
     init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
     V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
@@ -146,8 +153,8 @@ def deterministic(model: Model, measurements: Measurements, *, initial=None, max
 
 
 def _nulls(M, withheld: set[int]) -> list:
-    """A matrix for JSON: the rows and columns of a withheld std (at_bound) are null where not a
-    number; any other non-finite entry is a NumericalError, never written."""
+    """A matrix for JSON: the rows and columns of a withheld std (at_bound, not_determined) are
+    null where not a number; any other non-finite entry is a NumericalError, never written."""
     from .errors import NumericalError
 
     M = np.asarray(M, dtype=float)
@@ -169,6 +176,7 @@ def result_json(model: Model, result: dict) -> dict:
     info = json.loads(model.info_json())
     joints = {}
     bound = set(result.get("at_bound", []))
+    undetermined = set(result.get("not_determined", []))
     poor = set(result.get("poorly_determined", []))
     for name, v, s in zip(result["names"], result["values"], result["std"]):
         jid, pname = name.split(".", 1)
@@ -176,12 +184,17 @@ def result_json(model: Model, result: dict) -> dict:
             kind = next(j["model"] for j in info["joints"] if j["id"] == jid)
             joints[jid] = {"model": kind, "parameters": {}}
         # A parameter at its bound has no interior-point std: withheld, and flagged.
-        entry = ({"value": float(v), "std": None, "at_bound": True} if name in bound
-                 else {"value": float(v), "std": float(s)})
+        # One in a direction the readings do not see at all (not_determined): withheld too.
+        if name in bound:
+            entry = {"value": float(v), "std": None, "at_bound": True}
+        elif name in undetermined:
+            entry = {"value": float(v), "std": None, "not_determined": True}
+        else:
+            entry = {"value": float(v), "std": float(s)}
         if name in poor:
             entry["poorly_determined"] = True
         joints[jid]["parameters"][pname] = entry
-    withheld = {i for i, n in enumerate(result["names"]) if n in bound}
+    withheld = {i for i, n in enumerate(result["names"]) if n in bound or n in undetermined}
     return {
         "joints": joints,
         "names": list(result["names"]),
@@ -195,7 +208,10 @@ def result_json(model: Model, result: dict) -> dict:
         "condition": float(result["condition"]),
         "notes": list(result["notes"]),
         "at_bound": sorted(bound),
+        "not_determined": sorted(undetermined),
         "poorly_determined": [n for n in result["names"] if n in poor],
+        **({"stop_reason": result["stop_reason"], "optimality": result["optimality"],
+            "restarts": int(result["restarts"])} if result.get("stop_reason") is not None else {}),
         "history": result["history"],
         # with full joints: their compliance entries C_f = K_f^-1 with the honest std
         # (docs/joint-models.md, "The full joint"); "std" above is the first-order map of these

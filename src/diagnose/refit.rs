@@ -146,7 +146,13 @@ impl Setup<'_> {
         let (mut m, rd) = self.model_at(theta, k)?;
         let s = Structure::build(&m)?.with_solver(self.solver);
         let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
-        let est = identify(&prob, &s.nominal_parameters(), &Options::default())?;
+        // Warm-started from the current joints at every trial θ: the driver's restarts (a global
+        // search for the baseline) would multiply the cost of every profile point.
+        let inner = Options {
+            restarts: 0,
+            ..Options::default()
+        };
+        let est = identify(&prob, &s.nominal_parameters(), &inner)?;
         let wj = crate::identify::covariance::whitened_scaled_jacobian(&prob, &est.values)?;
         for (j, kv) in m.joints.iter_mut().zip(prob.split(&est.values)) {
             j.parameters = kv;

@@ -56,7 +56,8 @@ pub struct Estimate {
     /// Why the trust-region driver stopped (None for the paper's iterations without it:
     /// `Schedule::FixedPoint`, undamped Eq. 11, the full joint's compliance estimator).
     pub stop: Option<super::fit::StopReason>,
-    /// ‖P(∇χ²)‖∞ at the estimate, in the driver's coordinates (None as for `stop`).
+    /// The scaled projected gradient at the estimate ([`super::fit::Outcome::optimality`]; None
+    /// as for `stop`).
     pub optimality: Option<f64>,
     /// Restarts of the driver along poorly determined directions ([`super::RESTART_SD`]).
     pub restarts: usize,

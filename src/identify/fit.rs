@@ -20,7 +20,8 @@
 //! * acceptance: the gain ratio ρ = (χ²(x) − χ²(x+s)) / (χ²(x) − ‖r − A s‖²) of the projected
 //!   step; λ follows Nielsen's update (shrinks by up to 3 on a good step, doubles and doubles
 //!   again on a rejected one);
-//! * certificate: converged only when the projected gradient ‖P(2 Aᵀr)‖∞ and the decrease the
+//! * certificate: converged only when the projected gradient (scaled: the cosine between r and
+//!   each free column of A, MINPACK's gtol test, for columns of norm above 1) and the decrease the
 //!   undamped Gauss-Newton step on F predicts are both below their tolerances. A run that ends
 //!   otherwise says why ([`StopReason`]).
 //!
@@ -80,7 +81,8 @@ impl StopReason {
 #[derive(Debug, Clone)]
 pub struct DriverOptions {
     pub max_iterations: usize,
-    /// Certificate: ‖P(∇χ²)‖∞ ≤ `gradient_tol` · max(1, χ²) ...
+    /// Certificate: the scaled projected gradient max_j |A_jᵀ r| / (max(‖A_j‖, 1) max(‖r‖, 1)) over the
+    /// free coordinates at most `gradient_tol` (MINPACK's gtol cosine for seen columns) ...
     pub gradient_tol: f64,
     /// ... and the undamped Gauss-Newton step predicts a decrease of χ² of at most
     /// `decrease_tol` · max(1, χ²).
@@ -91,14 +93,14 @@ impl Default for DriverOptions {
     fn default() -> Self {
         DriverOptions {
             max_iterations: 200,
-            gradient_tol: 1e-7,
+            gradient_tol: 1e-6,
             decrease_tol: 1e-10,
         }
     }
 }
 
 impl DriverOptions {
-    /// Every tolerance positive and finite, a positive iteration budget.
+    /// Every tolerance positive and finite (`max_iterations` 0 is the estimate at the start).
     pub fn validate(&self) -> Result<(), super::IdentifyError> {
         for (name, v) in [("gradient_tol", self.gradient_tol), ("decrease_tol", self.decrease_tol)] {
             if !(v.is_finite() && v > 0.0) {
@@ -108,13 +110,6 @@ impl DriverOptions {
                     expected: "positive and finite",
                 });
             }
-        }
-        if self.max_iterations == 0 {
-            return Err(super::IdentifyError::InvalidOption {
-                option: "max_iterations",
-                value: "0".into(),
-                expected: "at least 1",
-            });
         }
         Ok(())
     }
@@ -130,7 +125,8 @@ pub struct Outcome {
     pub reason: StopReason,
     /// Per coordinate: held at a bound at the end (on the bound, gradient pointing outward).
     pub held: Vec<bool>,
-    /// ‖P(∇χ²)‖∞ at the end.
+    /// The scaled projected gradient at the end (max_j |A_jᵀ r| / (max(‖A_j‖, 1) max(‖r‖, 1)),
+    /// free j).
     pub optimality: f64,
     /// The decrease the undamped Gauss-Newton step on the free coordinates predicts at the end.
     pub predicted_decrease: f64,
@@ -215,19 +211,37 @@ fn descent(A: &Mat<f64>, r: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// The first-order state at x: held coordinates, ‖P(∇χ²)‖∞, and the Gauss-Newton decrease.
+/// The first-order state at x: held coordinates; the optimality, max over the free coordinates
+/// of |A_jᵀ r| / (max(‖A_j‖, 1) max(‖r‖, 1)) (MINPACK's gradient test, the cosine between the residual
+/// and a column, for the columns of well-determined coordinates, where it is immune to the
+/// round-off that their large columns amplify; the gradient relative to ‖r‖ for the others); and the decrease the undamped Gauss-Newton step on the free coordinates,
+/// projected onto the box, predicts (the Newton decrement, invariant to the coordinates).
 fn first_order(A: &Mat<f64>, r: &[f64], x: &[f64], lo: &[f64], hi: &[f64]) -> (Vec<bool>, f64, f64) {
     let g = descent(A, r);
     let held = held_at_bounds(x, &g, lo, hi);
+    // ‖r‖ floored at 1 (one σ): with exact readings r is round-off and its direction
+    // meaningless, so there the test is on the gradient itself.
+    let rn = sq(r).sqrt().max(1.0);
     let optimality = (0..g.len())
         .filter(|&j| !held[j])
-        .map(|j| 2.0 * g[j].abs())
+        .map(|j| {
+            // A column below 1 (the whitened residual moves less than one σ per unit of x: a
+            // direction the data barely see) is measured absolutely: its cosine can be large
+            // while the decrease it offers is far below round-off.
+            g[j].abs() / (A.col(j).norm_l2().max(1.0) * rn)
+        })
         .fold(0.0, f64::max);
     let ones = vec![1.0; x.len()];
     let gn = lm_step(A, r, &ones, 0.0, &held);
     // The GN step projected onto the box: a step the bounds forbid is not a predicted decrease.
     let s: Vec<f64> = (0..x.len()).map(|j| (x[j] + gn[j]).clamp(lo[j], hi[j]) - x[j]).collect();
     (held, optimality, predicted(A, r, &s).max(0.0))
+}
+
+/// Whether the certificate holds at the state (`optimality`, `predicted decrease`) with
+/// objective `f`.
+fn certified(state: &(Vec<bool>, f64, f64), f: f64, opts: &DriverOptions) -> bool {
+    state.1 <= opts.gradient_tol && state.2 <= opts.decrease_tol * f.max(1.0)
 }
 
 /// Minimize ‖r(x)‖² over the box from `x0` (projected onto it). `method` names the records of
@@ -261,8 +275,7 @@ pub fn minimize(
     let mut it = 0;
     let mut state = first_order(&A, &r, &x, &lo, &hi);
     while it < opts.max_iterations {
-        let scale = f.max(1.0);
-        if state.1 <= opts.gradient_tol * scale && state.2 <= opts.decrease_tol * scale {
+        if certified(&state, f, opts) {
             reason = StopReason::FirstOrder;
             break;
         }
@@ -328,8 +341,7 @@ pub fn minimize(
         }
         state = first_order(&A, &r, &x, &lo, &hi);
         if !accepted {
-            let scale = f.max(1.0);
-            reason = if state.1 <= opts.gradient_tol * scale && state.2 <= opts.decrease_tol * scale {
+            reason = if certified(&state, f, opts) {
                 StopReason::FirstOrder
             } else {
                 StopReason::Stalled
@@ -337,11 +349,8 @@ pub fn minimize(
             break;
         }
     }
-    if reason == StopReason::MaxIterations {
-        let scale = f.max(1.0);
-        if state.1 <= opts.gradient_tol * scale && state.2 <= opts.decrease_tol * scale {
-            reason = StopReason::FirstOrder;
-        }
+    if reason == StopReason::MaxIterations && certified(&state, f, opts) {
+        reason = StopReason::FirstOrder;
     }
     Ok(Outcome {
         x,

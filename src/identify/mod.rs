@@ -123,14 +123,15 @@ impl Default for Options {
             prior: None,
             gradient_tol: fit::DriverOptions::default().gradient_tol,
             decrease_tol: fit::DriverOptions::default().decrease_tol,
-            restarts: 6,
+            restarts: 2,
         }
     }
 }
 
 impl Options {
-    /// Every option in its domain: positive finite tolerances, a positive iteration budget, a
-    /// prior factor above 1. The core's check: a Rust caller gets the errors a Python one does.
+    /// Every option in its domain: positive finite tolerances, a prior factor above 1
+    /// (`max_iterations` 0 is the estimate at the start). The core's check: a Rust caller gets
+    /// the errors a Python one does.
     pub fn validate(&self) -> Result<(), IdentifyError> {
         for (option, v) in [("step_tol", self.step_tol), ("objective_tol", self.objective_tol)] {
             if !(v.is_finite() && v > 0.0) {
@@ -162,6 +163,10 @@ impl Options {
 /// spring) exceeds this is restarted along: χ² is too flat there for the first run's end to be
 /// trusted as the global minimum along it.
 pub const RESTART_SD: f64 = 1.0;
+
+/// A coordinate that ends farther than this from the nominal value (in ln k: a factor 20) is put
+/// back at the nominal value by the first restart ([`restart_points`]).
+pub const RESTART_FAR: f64 = 3.0;
 
 /// How far a restart starts along a poorly determined direction, in the estimator's
 /// coordinates (ln k: a factor e² ≈ 7.4), or two prior std with a prior.
@@ -590,7 +595,23 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     let k = problem.flatten(initial);
     covariance::check_identifiable(problem, &k)?;
     if compliance::applies(problem) {
+        if let Some(p) = &opts.prior {
+            return Err(IdentifyError::InvalidOption {
+                option: "prior",
+                value: format!("factor {}", p.factor),
+                expected: "absent with a full joint (its compliance estimator takes no prior)",
+            }
+            .into());
+        }
         return compliance::run(problem, k, opts, vec![]);
+    }
+    if opts.prior.is_some() && (opts.schedule == Schedule::FixedPoint || !opts.damped) {
+        return Err(IdentifyError::InvalidOption {
+            option: "prior",
+            value: format!("with schedule {:?}, damped {}", opts.schedule, opts.damped),
+            expected: "used with the trust-region driver (the combined or Newton schedule, damped)",
+        }
+        .into());
     }
     if opts.schedule == Schedule::FixedPoint || !opts.damped {
         return paper_iterations(problem, k, opts);
@@ -652,7 +673,9 @@ fn drive(
     let mut best = first;
     let mut restarts = 0;
     let step = RESTART_STEP * opts.prior.map_or(1.0, |p| p.sigma_ln());
-    for x0 in restart_points(&res, &best, step, opts.restarts)? {
+    // No restarts without iterations: a restart's start is not an estimate.
+    let max_restarts = if opts.max_iterations == 0 { 0 } else { opts.restarts };
+    for x0 in restart_points(&res, &best, step, max_restarts)? {
         restarts += 1;
         let run = fit::minimize(&res, &x0, &dopts, iterations, &values)?;
         iterations += run.iterations;
@@ -678,8 +701,10 @@ fn drive(
 }
 
 /// Where to restart the driver from its end point `end`, at most `max` points: first, if any
-/// coordinate is held at a bound, the end point with those coordinates back at the box's centre
-/// (the nominal value: a bound reached early may be a basin the data do not prefer); then ± `step`
+/// coordinate is held at a bound or ended beyond [`RESTART_FAR`] from the box's centre, the end
+/// point with those coordinates mirrored about the centre, and with them back at the centre (the
+/// nominal value: a spring that ran towards a hinge or rigid early may sit in a basin the data do
+/// not prefer); then ± `step`
 /// along the weakest free directions whose std exceeds [`RESTART_SD`], weakest first.
 fn restart_points(
     res: &fit::JointResidual<'_, '_>,
@@ -689,10 +714,26 @@ fn restart_points(
 ) -> Result<Vec<Vec<f64>>, Error> {
     use fit::Residual;
     let mut points = vec![];
-    if end.held.iter().any(|&h| h) {
+    let far = |j: usize| end.held[j] || (end.x[j] - res.centre[j]).abs() > RESTART_FAR;
+    if (0..end.x.len()).any(far) {
+        // The far coordinates on the other side of the nominal value (a spring that went rigid
+        // tried as a hinge, and the other way round: the tails of χ² are flat both ways, and
+        // which one the first run took is the start's accident), then back at the nominal value.
+        let (lo, hi) = res.bounds();
         points.push(
             (0..end.x.len())
-                .map(|j| if end.held[j] { res.centre[j] } else { end.x[j] })
+                .map(|j| {
+                    if far(j) {
+                        (2.0 * res.centre[j] - end.x[j]).clamp(lo[j], hi[j])
+                    } else {
+                        end.x[j]
+                    }
+                })
+                .collect(),
+        );
+        points.push(
+            (0..end.x.len())
+                .map(|j| if far(j) { res.centre[j] } else { end.x[j] })
                 .collect(),
         );
     }

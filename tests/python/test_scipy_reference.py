@@ -125,34 +125,37 @@ def test_condensed_K_R_and_F_R_match(pair):
 
 @pytest.mark.parametrize("name, cases", [("cube", 10), ("car", 20)])
 def test_identification_matches(name, cases):
-    """Same simulated data (seed 1), same schedule: the estimates, their standard deviations and
-    chi-square agree to 1e-6 relative (the iteration count may differ by the last, round-off
-    sized step)."""
+    """Same simulated data (seed 1), the paper's layout: the reference's fixed point + damped
+    Gauss-Newton and flexjoint's fixed point + trust-region driver reach the same minimum: the
+    estimates, their standard deviations and chi-square agree to 1e-6 relative. (The iteration
+    counts differ: the driver's Levenberg-Marquardt steps are not the reference's halved
+    Gauss-Newton steps, and it stops on a certificate, not on a small step.)"""
     m = fj.example(name)
     meas = fj.simulate(m, "joint", seed=1, cases=cases)
     got = fj.identify(m, meas)
     pr = ref.Problem(ref.structure_from_model(m), meas.rows, meas.V_m)
     want = ref.identify(pr)
-    assert got["converged"] and want["converged"]
-    assert abs(got["iterations"] - want["iterations"]) <= 1
+    assert got["converged"] and want["converged"] and got["stop_reason"] == "first-order"
     np.testing.assert_allclose(want["values"], got["values"], rtol=1e-6)
     np.testing.assert_allclose(want["std"], got["std"], rtol=1e-6)
     np.testing.assert_allclose(want["covariance"], got["covariance"], rtol=1e-6,
                                atol=1e-9 * np.abs(got["covariance"]).max())
     assert want["chi2"] == pytest.approx(got["chi2"], rel=1e-6)
     assert want["dof"] == got["dof"]
-    # Both take the paper's path: 3 fixed-point steps, then Gauss-Newton.
-    assert [h["method"] for h in want["history"][:4]] == [h["method"] for h in got["history"][:4]]
-    assert [h["method"] for h in got["history"][:4]] == ["fixed-point"] * 3 + ["newton"]
+    # Both start on the paper's path: 3 fixed-point steps, then the reference's Gauss-Newton and
+    # flexjoint's trust-region driver.
+    assert [h["method"] for h in want["history"][:4]] == ["fixed-point"] * 3 + ["newton"]
+    assert [h["method"] for h in got["history"][:4]] == ["fixed-point"] * 3 + ["trust-region"]
 
 
 @pytest.mark.parametrize("name, cases", [("cube", 10), ("car", 20)])
 def test_one_gauss_newton_step_matches(name, cases):
-    """One Newton step from the nominal values (schedule "newton", max_iterations=1): the
-    step the per-iteration benchmarks time."""
+    """One Gauss-Newton step of Eq. 11 from the nominal values (schedule "newton",
+    max_iterations=1, damped=False: the paper's step, without the trust-region driver): the step
+    the per-iteration benchmarks time."""
     m = fj.example(name)
     meas = fj.simulate(m, "joint", seed=1, cases=cases)
-    got = fj.identify(m, meas, schedule="newton", max_iterations=1)
+    got = fj.identify(m, meas, schedule="newton", max_iterations=1, damped=False)
     pr = ref.Problem(ref.structure_from_model(m), meas.rows, meas.V_m)
     k0 = pr.flatten(m.nominal_parameters())
     rec = ref.gauss_newton_step(pr, k0)

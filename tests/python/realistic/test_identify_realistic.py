@@ -1,0 +1,128 @@
+"""fj.identify on realistic rig layouts of the car (issue 22), graded against the independent
+SciPy maximum-likelihood fit of this folder's generator (`generate.ml_fit`: `least_squares`,
+method "trf", in ln k within ln k_nom ± ln 1e6, nominal + 4 random starts). The generator was
+written without reading the estimator; the seeds below are the first ones of each rig, not
+chosen by outcome.
+
+On these layouts most of J1's nine springs are poorly determined or not determined at all
+(translational gauges away from the joint, 1-3 inclinometers): the regime where the paper's
+damped Gauss-Newton stopped short of the minimum in every redraw."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import flexjoint as fj
+import numpy as np
+import pytest
+
+_spec = importlib.util.spec_from_file_location("realistic_generate", Path(__file__).with_name("generate.py"))
+gen = importlib.util.module_from_spec(_spec)
+sys.modules["realistic_generate"] = gen
+_spec.loader.exec_module(gen)
+
+SEEDS = [("torsion", s) for s in range(3)] + [("bending", s) for s in range(3)]
+
+
+def _fit(rig, seed, **kw):
+    case = gen.draw(seed, rig=rig)
+    return case, fj.identify(case.nominal, case.readings, **kw)
+
+
+@pytest.mark.parametrize("rig, seed", SEEDS)
+def test_identify_reaches_the_maximum_likelihood_fit(rig, seed):
+    """chi2 within 0.01 of SciPy's best (or below), and `converged` certified: the scaled
+    projected gradient at most 1e-6."""
+    case, r = _fit(rig, seed)
+    ref = gen.ml_fit(case, starts=4)
+    assert r["chi2"] <= ref["chi2"] + 0.01, (r["chi2"], ref["chi2"], r["notes"])
+    assert r["converged"] and r["stop_reason"] == "first-order", r["notes"]
+    assert r["optimality"] <= 1e-6
+
+
+def test_held_springs_withhold_their_std_and_free_the_dof():
+    """A spring held at its bound (a factor 1e6 from nominal) has no std (NaN, never a number made
+    up), is said to be not determined by this test (not an unmodelled effect), and chi2's degrees
+    of freedom count the free parameters only. Over the six layouts of SEEDS, most hold some."""
+    with_held = 0
+    for rig, seed in SEEDS:
+        case, r = _fit(rig, seed)
+        names = list(r["names"])
+        held = [names.index(n) for n in r["at_bound"]]
+        assert r["dof"] == case.n_readings - (len(names) - len(held))
+        assert not any("unmodelled" in n for n in r["notes"])
+        free = [i for i in range(len(names)) if i not in held and names[i] not in r["not_determined"]]
+        assert np.all(np.isfinite(np.asarray(r["std"])[free]))
+        if not held:
+            continue
+        with_held += 1
+        for i in held:
+            assert np.isnan(r["std"][i]) and np.isnan(r["covariance"][i]).all()
+            ratio = r["values"][i] / case.nominal_parameters[i]
+            assert ratio == pytest.approx(1e6, rel=1e-6) or ratio == pytest.approx(1e-6, rel=1e-6)
+        assert any("not determined by this test" in n for n in r["notes"])
+        doc = fj.result_json(case.nominal, r)
+        for n in r["at_bound"]:
+            jid, p = n.split(".", 1)
+            assert doc["joints"][jid]["parameters"][p]["std"] is None
+    assert with_held >= 3, with_held
+
+
+def test_the_prior_gives_the_map_estimate_of_an_independent_fit():
+    """With prior={"factor": F}: the MAP estimate equals SciPy's minimum of the data chi2 plus the
+    prior rows ((ln k − ln k_nom)/ln F), and its posterior std equals the SVD of the stacked
+    whitened Jacobian (independent finite differences)."""
+    from scipy.optimize import least_squares
+
+    case = gen.draw(0, rig="torsion")
+    F = 2.0
+    r = fj.identify(case.nominal, case.readings, prior={"factor": F})
+    y, s = gen.readings_vector(case)
+    x0 = np.log(case.nominal_parameters)
+
+    def resid(x):
+        return np.concatenate([(y - gen.responses(case, np.exp(x))) / s, (x0 - x) / np.log(F)])
+
+    ref = least_squares(resid, x0, method="trf", jac="3-point", xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    x_ref = ref.x
+    assert r["converged"] and not r["at_bound"]
+    np.testing.assert_allclose(np.log(r["values"]), x_ref, atol=2e-3)
+    chi2_data = float(np.sum(((y - gen.responses(case, np.exp(x_ref))) / s) ** 2))
+    assert r["chi2"] == pytest.approx(chi2_data, abs=1e-3)
+    _, sv, Vt = np.linalg.svd(ref.jac, full_matrices=False)
+    sd_ref = np.sqrt(np.sum((Vt.T / sv) ** 2, axis=1))
+    np.testing.assert_allclose(np.asarray(r["std"]) / np.asarray(r["values"]), sd_ref, rtol=2e-2)
+
+
+def test_posterior_intervals_cover_truths_drawn_from_the_prior():
+    """Truths drawn from the prior itself (ln k ~ N(ln k_nom, ln² F)), readings simulated on one
+    rig layout, MAP fit: the 95 % posterior intervals of ln k cover the truth in 0.95 of
+    parameters. 60 redraws x 9 springs; the band 0.92-0.98 is about ±3 binomial sd of 540
+    intervals (they are correlated within a redraw, so the band is not tighter)."""
+    case = gen.draw(1, rig="bending")
+    F = 2.0
+    rng = np.random.default_rng(2026)
+    k_nom = np.asarray(case.nominal_parameters)
+    sensors = case.nominal.sensor_set("rig")
+    hits = []
+    for i in range(60):
+        k = k_nom * np.exp(rng.normal(0.0, np.log(F), k_nom.size))
+        meas = fj.simulate(case.nominal, sensors, parameters=[k], noise=0.01, floor=(1e-5, 1e-5), seed=100 + i,
+                           reference=False)
+        r = fj.identify(case.nominal, meas, prior={"factor": F})
+        assert r["converged"], r["notes"]
+        sd = np.asarray(r["std"]) / np.asarray(r["values"])
+        hits.extend(np.abs(np.log(r["values"]) - np.log(k)) <= 1.96 * sd)
+    coverage = float(np.mean(hits))
+    assert 0.92 <= coverage <= 0.98, coverage
+
+
+def test_bad_priors_are_named_errors():
+    case = gen.draw(0, rig="torsion")
+    for bad in ({"factor": 1.0}, {"factor": -2.0}, {"factor": float("nan")}):
+        with pytest.raises(fj.InputError, match="prior factor"):
+            fj.identify(case.nominal, case.readings, prior=bad)
+    with pytest.raises(fj.InputError, match="prior"):
+        fj.identify(case.nominal, case.readings, prior={"F": 2.0})
+    with pytest.raises(fj.InputError, match="prior"):
+        fj.identify(case.nominal, case.readings, prior={"factor": 2.0}, damped=False)
