@@ -47,11 +47,14 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     posterior covariance in ``std`` and ``covariance``; ``chi2`` stays the readings' part.
 
     Returns names, values, std, covariance, correlation, whitened residuals, chi2 and its dof (the
-    readings less the free parameters), iterations, convergence, condition, history and notes (the
-    measurements' own notes first, such as :func:`read_csv`'s fallback to a diagonal V_m);
+    readings less the parameters the fit determines: the rank of the free columns), iterations,
+    convergence, condition, history and notes (the measurements' own notes first, such as
+    :func:`read_csv`'s fallback to a diagonal V_m);
     ``at_bound``: the parameters held at their bound by the driver (not determined by this test:
     chi2 keeps falling towards a hinge or a rigid joint; their std and covariance rows are NaN and
-    RESULT.json withholds them);
+    RESULT.json withholds them); ``not_determined``: the parameters in a combination the readings
+    do not see at all (eigenvalue ratio at most 1e-13, named in ``notes``; std NaN, withheld);
+    ``stop_reason``, ``optimality``, ``restarts`` (above);
     ``poorly_determined``: the parameters in a direction of the information matrix whose std
     exceeds half the parameter scales (Rust ``identify::covariance::POORLY_DETERMINED``; named in
     ``notes``): honest, large error bars, whatever ``converged`` says.

@@ -44,7 +44,13 @@ impl<'a> Baseline<'a> {
     ) -> Result<Baseline<'a>, Error> {
         let problem = Problem::new(s, readings, V_m)?;
         let init = initial.unwrap_or_else(|| s.nominal_parameters());
-        let est = identify(&problem, &init, &Options::default())?;
+        // A clean test that cannot see some combination is diagnosed on what it can see: the
+        // baseline names the rest (`not_determined`) instead of refusing.
+        let opts = Options {
+            refuse_undetermined: false,
+            ..Options::default()
+        };
+        let est = identify(&problem, &init, &opts)?;
         let params = problem.split(&est.values);
         // Full solution at k̂ (all model cases), one factorization reused for every candidate.
         let mut t = s.structure_triplets();

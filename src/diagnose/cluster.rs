@@ -34,7 +34,8 @@ fn bias_in_std(
         .map(|j| {
             u.check(
                 || format!("ranking.{at}.joint_bias_in_std[{j}]"),
-                dk[(j, 0)] * det.scales[j] / b.est.std[j].max(1e-300),
+                // A std withheld (NaN: held at a bound, not determined) leaves the bias undefined.
+                dk[(j, 0)] * det.scales[j] / b.est.std[j],
             )
         })
         .collect()

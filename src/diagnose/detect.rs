@@ -36,7 +36,13 @@ pub struct Detection {
 
 pub fn detect(b: &Baseline<'_>, readings: &[Reading]) -> Result<Detection, Error> {
     let n = readings.len();
-    let WhitenedJacobian { Js: Jw, scales, .. } = whitened_scaled_jacobian(&b.problem, &b.est.values)?;
+    let WhitenedJacobian { Js: mut Jw, scales, .. } = whitened_scaled_jacobian(&b.problem, &b.est.values)?;
+    // The tangent space of the free parameters: a spring held at its bound, or in a direction
+    // the readings do not see, is not fitted, so its column is not projected out (the residual
+    // keeps the component the bound prevents, and so do the Monte Carlo draws).
+    for j in b.est.at_bound.iter().chain(&b.est.not_determined) {
+        Jw.col_mut(*j).fill(0.0);
+    }
     let Q = score::projector_basis(&Jw);
     let r = Mat::<f64>::from_fn(n, 1, |i, _| b.est.residuals[i]);
     // A reading the fit reproduces exactly has redundancy 0: floored so w stays finite.

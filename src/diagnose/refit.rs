@@ -150,6 +150,7 @@ impl Setup<'_> {
         // search for the baseline) would multiply the cost of every profile point.
         let inner = Options {
             restarts: 0,
+            refuse_undetermined: false,
             ..Options::default()
         };
         let est = identify(&prob, &s.nominal_parameters(), &inner)?;

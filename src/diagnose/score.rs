@@ -48,10 +48,18 @@ pub enum Status {
     Absorbed,
 }
 
-/// Q of a thin QR of Jw (n x p): M x = x − Q Qᵀ x.
+/// An orthonormal basis Q of the column space of Jw (n x p): M x = x − Q Qᵀ x.
 pub fn projector_basis(Jw: &Mat<f64>) -> Mat<f64> {
-    let qr = Jw.qr();
-    qr.compute_thin_Q()
+    // The left singular vectors of the directions the fit moves in: a zero column (a parameter
+    // not fitted) or a numerically null combination (eigenvalue ratio at most
+    // NOT_IDENTIFIABLE) spans nothing, where a plain QR would give it an arbitrary direction.
+    let Ok(svd) = Jw.thin_svd() else { return Jw.qr().compute_thin_Q() };
+    let S = svd.S().column_vector();
+    let hi = (0..S.nrows()).map(|i| S[i]).fold(0.0f64, f64::max);
+    let keep: Vec<usize> = (0..S.nrows())
+        .filter(|&i| hi > 0.0 && (S[i] / hi).powi(2) > crate::identify::covariance::NOT_IDENTIFIABLE)
+        .collect();
+    Mat::<f64>::from_fn(Jw.nrows(), keep.len(), |i, a| svd.U()[(i, keep[a])])
 }
 
 pub fn project(Q: &Mat<f64>, X: &Mat<f64>) -> Mat<f64> {

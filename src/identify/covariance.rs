@@ -454,7 +454,8 @@ pub(crate) fn finish(
 /// rows stacked below, so V_x is the posterior covariance), carried to k by ∂k/∂x. A coordinate
 /// held at its bound has no interior-point std: its std and covariance row are NaN (not a
 /// number, never a made-up one), it is named in `at_bound`, and χ²'s degrees of freedom count
-/// the free parameters only (n − p_free).
+/// the directions the fit determines only (n − rank of the free columns; the rank leaves out
+/// the directions of [`Estimate::not_determined`]).
 pub(crate) fn finish_fit(
     problem: &Problem<'_>,
     res: &super::fit::JointResidual<'_, '_>,
@@ -573,7 +574,7 @@ pub(crate) fn finish_fit(
         notes.push(format!(
             "{} = {:.3e} is held at its {side} bound ({:.0e} times the nominal value either way): not determined by \
              this test, which keeps improving towards that limit; its std is withheld and chi-square's degrees of \
-             freedom count the {q} free parameters",
+             freedom count the free parameters only",
             problem.names[j],
             k[j],
             super::fit::SPRING_BOUND_FACTOR
@@ -599,7 +600,8 @@ pub(crate) fn finish_fit(
         correlation,
         residuals,
         chi2,
-        dof: n - q,
+        // Counted on the rank: a direction the readings do not see is not fitted.
+        dof: n - (q - null.len()),
         iterations,
         converged: end.reason.converged(),
         history,

@@ -170,7 +170,10 @@ fn lm_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, held: &[bool]) -> Ve
         return s;
     }
     let (n, q) = (A.nrows(), free.len());
-    let extra = if lambda > 0.0 { q } else { 0 };
+    if lambda <= 0.0 {
+        return gauss_newton_step(A, r, &free);
+    }
+    let extra = q;
     let M = Mat::<f64>::from_fn(n + extra, q, |i, j| {
         if i < n {
             A[(i, free[j])]
@@ -184,6 +187,27 @@ fn lm_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, held: &[bool]) -> Ve
     let z = M.col_piv_qr().solve_lstsq(&rhs);
     for (j, &f) in free.iter().enumerate() {
         s[f] = z[(j, 0)];
+    }
+    s
+}
+
+/// The Gauss-Newton step on the `free` columns by the thin SVD of A_F, directions with an
+/// eigenvalue ratio at most [`super::covariance::NOT_IDENTIFIABLE`] left out (a column of zeros,
+/// a combination the readings do not see: a pivoted QR would divide by round-off there).
+fn gauss_newton_step(A: &Mat<f64>, r: &[f64], free: &[usize]) -> Vec<f64> {
+    let mut s = vec![0.0; A.ncols()];
+    let Af = Mat::<f64>::from_fn(A.nrows(), free.len(), |i, j| A[(i, free[j])]);
+    let Ok(svd) = Af.thin_svd() else { return s };
+    let S = svd.S().column_vector();
+    let hi = (0..S.nrows()).map(|a| S[a]).fold(0.0f64, f64::max);
+    for a in 0..S.nrows() {
+        if !(hi > 0.0 && (S[a] / hi).powi(2) > super::covariance::NOT_IDENTIFIABLE) {
+            continue;
+        }
+        let c: f64 = (0..r.len()).map(|i| svd.U()[(i, a)] * r[i]).sum::<f64>() / S[a];
+        for (j, &f) in free.iter().enumerate() {
+            s[f] += c * svd.V()[(j, a)];
+        }
     }
     s
 }

@@ -109,6 +109,11 @@ pub struct Options {
     pub decrease_tol: f64,
     /// Restarts along poorly determined directions after the first run ([`RESTART_SD`]).
     pub restarts: usize,
+    /// Refuse a design whose information matrix at the start is numerically singular
+    /// ([`covariance::check_identifiable`]; the default). `false` (the diagnosis' baseline) fits
+    /// what the readings determine and names the rest in `not_determined`; it needs the driver
+    /// (the combined or Newton schedule, damped).
+    pub refuse_undetermined: bool,
 }
 
 impl Default for Options {
@@ -124,6 +129,7 @@ impl Default for Options {
             gradient_tol: fit::DriverOptions::default().gradient_tol,
             decrease_tol: fit::DriverOptions::default().decrease_tol,
             restarts: 2,
+            refuse_undetermined: true,
         }
     }
 }
@@ -593,7 +599,10 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     }
     check_not_mechanism(problem, initial)?;
     let k = problem.flatten(initial);
-    covariance::check_identifiable(problem, &k)?;
+    let driver = opts.damped && opts.schedule != Schedule::FixedPoint && !compliance::applies(problem);
+    if opts.refuse_undetermined || !driver {
+        covariance::check_identifiable(problem, &k)?;
+    }
     if compliance::applies(problem) {
         if let Some(p) = &opts.prior {
             return Err(IdentifyError::InvalidOption {

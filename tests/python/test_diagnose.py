@@ -140,11 +140,18 @@ def test_two_hidden_effects_are_both_adopted():
     assert both >= 4, both
 
 
-def test_singular_design_is_a_named_error():
-    """One load case cannot determine nine springs: the baseline fit raises, naming them."""
+def test_singular_design_is_diagnosed_on_what_it_determines():
+    """One load case cannot determine nine springs: identify refuses the design, naming them;
+    the diagnosis answers on what the readings determine (issue 22: a clean case never raises),
+    names the combinations they do not, and counts chi2's degrees of freedom on the rank."""
     one = fj.simulate(NOMINAL, "joint", cases=1, seed=2)
     with pytest.raises(fj.IdentifiabilityError, match="J7"):
-        fj.diagnose(NOMINAL, one, draws=200)
+        fj.identify(NOMINAL, one)
+    rep = fj.diagnose(NOMINAL, one, draws=200)
+    undetermined = [n for n in rep["notes"] if "not determined by this test" in n]
+    assert undetermined and all("J7" in n for n in undetermined)
+    assert rep["dof"] == len(one.rows) - (9 - len(undetermined))
+    assert not rep["gap_detected"]
 
 
 def test_confounded_effects_are_reported_as_a_cluster():
