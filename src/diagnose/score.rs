@@ -53,7 +53,9 @@ pub fn projector_basis(Jw: &Mat<f64>) -> Mat<f64> {
     // The left singular vectors of the directions the fit moves in: a zero column (a parameter
     // not fitted) or a numerically null combination (eigenvalue ratio at most
     // NOT_IDENTIFIABLE) spans nothing, where a plain QR would give it an arbitrary direction.
-    let Ok(svd) = Jw.thin_svd() else { return Jw.qr().compute_thin_Q() };
+    let Ok(svd) = Jw.thin_svd() else {
+        return Jw.qr().compute_thin_Q();
+    };
     let S = svd.S().column_vector();
     let hi = (0..S.nrows()).map(|i| S[i]).fold(0.0f64, f64::max);
     let keep: Vec<usize> = (0..S.nrows())

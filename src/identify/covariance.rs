@@ -501,7 +501,7 @@ pub(crate) fn finish_fit(
     // has its std withheld, like one held at its bound.
     let hi = sigma.iter().copied().fold(0.0f64, f64::max);
     let null: Vec<usize> = (0..sigma.len())
-        .filter(|&a| !(hi > 0.0 && (sigma[a] / hi).powi(2) > NOT_IDENTIFIABLE))
+        .filter(|&a| hi <= 0.0 || (sigma[a] / hi).powi(2) <= NOT_IDENTIFIABLE || sigma[a].is_nan())
         .collect();
     let mut not_determined: Vec<usize> = (0..p)
         .filter(|&i| null.iter().any(|&a| V[(i, a)].abs() > 0.2))
@@ -511,7 +511,11 @@ pub(crate) fn finish_fit(
         .filter(|a| !null.contains(a))
         .map(|a| sigma[a])
         .fold(f64::INFINITY, f64::min);
-    let condition = if lo.is_finite() && lo > 0.0 { (hi / lo).powi(2) } else { 1.0 };
+    let condition = if lo.is_finite() && lo > 0.0 {
+        (hi / lo).powi(2)
+    } else {
+        1.0
+    };
     let withheld = |i: usize| end.held[i] || not_determined.contains(&i);
     let dkdx = res.dk_dx(&k);
     let mut covariance = Mat::<f64>::from_fn(p, p, |i, j| {

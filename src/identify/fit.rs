@@ -38,6 +38,9 @@ use faer::linalg::solvers::SolveLstsq;
 use faer::Mat;
 use serde::Serialize;
 
+/// What [`Residual::evaluate`] returns at an admissible point: r(x) and, when asked, A(x).
+pub type Evaluation = (Vec<f64>, Option<Mat<f64>>);
+
 /// A whitened least-squares problem in the estimator's coordinates x: the residual r(x) and
 /// A(x) = −∂r/∂x, the box bounds on x. The driver minimizes ‖r‖² over the box.
 pub trait Residual {
@@ -46,7 +49,7 @@ pub trait Residual {
     fn bounds(&self) -> (Vec<f64>, Vec<f64>);
     /// r(x) and, when asked, A(x) = −∂r/∂x; `Ok(None)` where x is not admissible (a joint
     /// matrix not positive definite, a mechanism): the driver rejects such a trial point.
-    fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<(Vec<f64>, Option<Mat<f64>>)>, Error>;
+    fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error>;
 }
 
 /// Why the driver stopped.
@@ -70,7 +73,9 @@ impl StopReason {
     /// The reason in words, for notes.
     pub fn describe(self) -> &'static str {
         match self {
-            StopReason::FirstOrder => "first-order optimality certified (projected gradient and predicted decrease below tolerance)",
+            StopReason::FirstOrder => {
+                "first-order optimality certified (projected gradient and predicted decrease below tolerance)"
+            }
             StopReason::MaxIterations => "the iteration limit was reached before first-order optimality was certified",
             StopReason::Stalled => "no step lowers the objective although first-order optimality is not certified",
         }
@@ -258,7 +263,9 @@ fn first_order(A: &Mat<f64>, r: &[f64], x: &[f64], lo: &[f64], hi: &[f64]) -> (V
     let ones = vec![1.0; x.len()];
     let gn = lm_step(A, r, &ones, 0.0, &held);
     // The GN step projected onto the box: a step the bounds forbid is not a predicted decrease.
-    let s: Vec<f64> = (0..x.len()).map(|j| (x[j] + gn[j]).clamp(lo[j], hi[j]) - x[j]).collect();
+    let s: Vec<f64> = (0..x.len())
+        .map(|j| (x[j] + gn[j]).clamp(lo[j], hi[j]) - x[j])
+        .collect();
     (held, optimality, predicted(A, r, &s).max(0.0))
 }
 
@@ -319,20 +326,19 @@ pub fn minimize(
             snap(&mut xt, &lo, &hi);
             let s: Vec<f64> = (0..x.len()).map(|j| xt[j] - x[j]).collect();
             let pred = predicted(&A, &r, &s);
+            // The trial is evaluated with its Jacobian: most trials are accepted, and the
+            // factorization of K_R + K_J at x + s is then reused instead of repeated.
             let trial = if pred > 0.0 && s.iter().any(|v| *v != 0.0) {
-                res.evaluate(&xt, false)?.map(|(rt, _)| rt)
+                res.evaluate(&xt, true)?
             } else {
                 None
             };
-            let rho = trial.as_ref().map_or(f64::NEG_INFINITY, |rt| (f - sq(rt)) / pred);
-            if rho > 1e-4 {
-                let (rn, An) = res.evaluate(&xt, true)?.ok_or_else(|| {
-                    Error::InvalidArgument("an accepted point became inadmissible on re-evaluation".into())
-                })?;
+            let rho = trial.as_ref().map_or(f64::NEG_INFINITY, |(rt, _)| (f - sq(rt)) / pred);
+            if let (true, Some((rn, An))) = (rho > 1e-4, trial) {
                 let fn_ = sq(&rn);
                 crate::error::finite_or_overflow(|| format!("chi-square at iteration {}", first_iteration + it), fn_)?;
                 crate::error::all_finite(&format!("parameters at iteration {}", first_iteration + it), &xt)?;
-                let max_relative_step = s.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let max_relative_step = (0..x.len()).map(|j| (xt[j] - x[j]).abs()).fold(0.0f64, f64::max);
                 x = xt;
                 r = rn;
                 A = An.expect("requested");
@@ -552,7 +558,7 @@ impl Residual for JointResidual<'_, '_> {
             .unzip()
     }
 
-    fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<(Vec<f64>, Option<Mat<f64>>)>, Error> {
+    fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error> {
         let k = self.to_k(x);
         if !k.iter().all(|v| v.is_finite()) || !self.problem.admissible(&k) {
             return Ok(None);
@@ -606,7 +612,7 @@ mod tests {
         fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
             (self.lo.clone(), self.hi.clone())
         }
-        fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<(Vec<f64>, Option<Mat<f64>>)>, Error> {
+        fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error> {
             let r = vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]];
             // A = −∂r/∂x.
             let A = jacobian.then(|| {

@@ -631,7 +631,9 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     if opts.schedule == Schedule::Combined && opts.fixed_point_steps > 0 {
         match fixed_point::applicable(problem) {
             Ok(()) => k = fixed_point_stage(problem, k, opts, &mut history)?,
-            Err(why) => notes.push(format!("fixed-point step skipped: {why}; ran the trust-region driver instead")),
+            Err(why) => notes.push(format!(
+                "fixed-point step skipped: {why}; ran the trust-region driver instead"
+            )),
         }
     }
     drive(problem, k, opts, history, notes)
@@ -711,7 +713,8 @@ fn drive(
 
 /// Where to restart the driver from its end point `end`, at most `max` points: first, if any
 /// coordinate is held at a bound or ended beyond [`RESTART_FAR`] from the box's centre, the end
-/// point with those coordinates mirrored about the centre, and with them back at the centre (the
+/// point with the far ones that are not held mirrored about the centre (all far ones when every
+/// one is held), and with all far ones back at the centre (the
 /// nominal value: a spring that ran towards a hinge or rigid early may sit in a basin the data do
 /// not prefer); then ± `step`
 /// along the weakest free directions whose std exceeds [`RESTART_SD`], weakest first.
@@ -728,11 +731,16 @@ fn restart_points(
         // The far coordinates on the other side of the nominal value (a spring that went rigid
         // tried as a hinge, and the other way round: the tails of χ² are flat both ways, and
         // which one the first run took is the start's accident), then back at the nominal value.
+        // A held coordinate is confirmed at its bound by a gradient pointing out; a far one that
+        // is not held sits where χ² is flat, on a side the start chose: those are mirrored
+        // (all far ones where none is free).
         let (lo, hi) = res.bounds();
+        let free_far = (0..end.x.len()).any(|j| far(j) && !end.held[j]);
+        let flip = |j: usize| far(j) && (!free_far || !end.held[j]);
         points.push(
             (0..end.x.len())
                 .map(|j| {
-                    if far(j) {
+                    if flip(j) {
                         (2.0 * res.centre[j] - end.x[j]).clamp(lo[j], hi[j])
                     } else {
                         end.x[j]
@@ -746,7 +754,9 @@ fn restart_points(
                 .collect(),
         );
     }
-    let Some((_, Some(A))) = res.evaluate(&end.x, true)? else { return Ok(points) };
+    let Some((_, Some(A))) = res.evaluate(&end.x, true)? else {
+        return Ok(points);
+    };
     let free: Vec<usize> = (0..A.ncols()).filter(|&j| !end.held[j]).collect();
     if !free.is_empty() {
         let Af = Mat::<f64>::from_fn(A.nrows(), free.len(), |i, j| A[(i, free[j])]);
@@ -754,7 +764,7 @@ fn restart_points(
             let S = svd.S().column_vector();
             let mut weak: Vec<(f64, usize)> = (0..S.nrows())
                 .map(|a| (S[a], a))
-                .filter(|&(s, _)| !(s > 0.0) || 1.0 / s > RESTART_SD)
+                .filter(|&(s, _)| s.is_nan() || s <= 0.0 || 1.0 / s > RESTART_SD)
                 .collect();
             weak.sort_by(|a, b| a.0.total_cmp(&b.0));
             for (_, a) in weak {

@@ -835,13 +835,22 @@ fn identify<'py>(
     d.set_item("converged", est.converged)?;
     d.set_item(
         "stop_reason",
-        est.stop.map(|r| serde_json::to_value(r).expect("serializes").as_str().unwrap_or("").to_string()),
+        est.stop.map(|r| {
+            serde_json::to_value(r)
+                .expect("serializes")
+                .as_str()
+                .unwrap_or("")
+                .to_string()
+        }),
     )?;
     d.set_item("optimality", est.optimality)?;
     d.set_item("restarts", est.restarts)?;
     d.set_item(
         "not_determined",
-        est.not_determined.iter().map(|&j| est.names[j].clone()).collect::<Vec<_>>(),
+        est.not_determined
+            .iter()
+            .map(|&j| est.names[j].clone())
+            .collect::<Vec<_>>(),
     )?;
     d.set_item("condition", est.condition)?;
     d.set_item("notes", est.notes.clone())?;
