@@ -146,3 +146,194 @@ def test_a_directory_is_a_named_error(tmp_path):
         atomic_write(tmp_path, "x")
     r = _cli("export", "cube", "--out", tmp_path)
     assert r.returncode == 2 and "FileError" in r.stderr and "Traceback" not in r.stderr
+
+
+# ---- items 2 and 3: reproduce writes only its own files, as a set ------------------------------
+
+
+def _fake_study(tag="run", fail=False):
+    """A study as reproduce's modules write one (a table and STUDY.md through the Writer), in
+    milliseconds: the output-directory logic is the same whatever the study computes."""
+    from flexjoint.reproduce._writer import Writer, command, meta
+
+    def study(out, *, seed=1, fast=False):
+        w = Writer(out, "cube", meta("cube", out, seed, fast))
+        w.table("cube_table2", "Table 2", ["a", "b"], [[1.0, tag]])
+        if fail:
+            raise KeyboardInterrupt("killed mid-study")
+        w.finish()
+        return {"seed": seed, "command": command("cube", out, seed, fast), "files": w.files, "seconds": 0.0}
+
+    return study
+
+
+@pytest.fixture
+def fake_cube(monkeypatch):
+    from flexjoint import reproduce
+
+    def use(**kw):
+        monkeypatch.setitem(reproduce.STUDIES, "cube", _fake_study(**kw))
+
+    use()
+    return use
+
+
+def _reproduce(out, study="cube"):
+    from flexjoint import cli
+
+    return cli.main(["reproduce", study, "--out", str(out), "--fast"])
+
+
+def test_reproduce_refuses_a_directory_of_the_users_files(tmp_path, fake_cube, capsys):
+    mine = {"cube.json": '{"mine": true}\n', "cube.md": "my notes\n"}
+    for name, text in mine.items():
+        (tmp_path / name).write_text(text)
+    assert _reproduce(tmp_path) == 2
+    err = capsys.readouterr().err
+    assert "InputError" in err and "not written by flexjoint reproduce" in err and "cube.json" in err
+    assert {p.name: p.read_text() for p in tmp_path.iterdir()} == mine  # nothing written, nothing left
+
+
+def test_reproduce_refuses_through_a_symlinked_directory(tmp_path, fake_cube, capsys):
+    (tmp_path / "project").mkdir()
+    (tmp_path / "project" / "cube.md").write_text("my notes\n")
+    (tmp_path / "link").symlink_to(tmp_path / "project")
+    assert _reproduce(tmp_path / "link") == 2
+    assert "InputError" in capsys.readouterr().err
+    assert sorted(os.listdir(tmp_path / "project")) == ["cube.md"]
+
+
+def test_reproduce_new_directory_gets_its_files_and_a_manifest(tmp_path, fake_cube, capsys):
+    import json
+
+    out = tmp_path / "new" / "dir"
+    assert _reproduce(out) == 0
+    names = sorted(os.listdir(out))
+    assert names == ["cube.json", "cube.md", "cube_table2.csv", "cube_table2.md", "flexjoint-manifest.json"]
+    man = json.loads((out / "flexjoint-manifest.json").read_text())
+    assert man["complete"] is True and sorted(man["files"]) == names[:-1]
+    assert f"--out {out} " in (out / "cube_table2.md").read_text()  # the command names --out, not the staging
+    assert str(out) in json.loads((out / "cube.json").read_text())["command"]
+    assert f"wrote {out / 'cube.md'}" in capsys.readouterr().err
+    # a rerun into its own directory replaces its own files; a file of the user's beside them stays
+    (out / "notes.txt").write_text("mine\n")
+    fake_cube(tag="second")
+    assert _reproduce(out) == 0
+    assert "second" in (out / "cube_table2.csv").read_text() and (out / "notes.txt").read_text() == "mine\n"
+
+
+def test_reproduce_never_replaces_an_edited_or_foreign_file_of_its_directory(tmp_path, fake_cube, capsys):
+    out = tmp_path / "r"
+    assert _reproduce(out) == 0
+    (out / "cube.md").write_text("edited by hand\n")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    fake_cube(tag="second")
+    assert _reproduce(out) == 2
+    assert "cube.md (changed since flexjoint reproduce wrote it)" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing moved in, no staging left
+
+
+def test_reproduce_out_errors_are_named(tmp_path, fake_cube, capsys):
+    (tmp_path / "afile").write_text("x\n")
+    for out, words in ((tmp_path / "afile", "is a file"), (tmp_path / "afile" / "sub", "cannot create"),
+                       ("", "expected a directory path")):
+        assert _reproduce(out) == 2
+        err = capsys.readouterr().err
+        assert words in err and "Traceback" not in err and ("InputError" in err or "FileError" in err), err
+
+
+def test_reproduce_unwritable_directory_is_a_file_error(tmp_path, fake_cube):
+    if os.geteuid() == 0:
+        pytest.skip("root writes into a read-only directory")
+    ro = tmp_path / "ro"
+    ro.mkdir(mode=0o500)
+    try:
+        r = _cli("reproduce", "cube", "--out", ro / "sub", "--fast", timeout=120)
+    finally:
+        ro.chmod(0o700)
+    assert r.returncode == 2 and "FileError" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_a_killed_reproduce_leaves_the_directory_as_it_was(tmp_path, fake_cube):
+    out = tmp_path / "r"
+    assert _reproduce(out) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    fake_cube(tag="second", fail=True)  # dies after writing its first table
+    with pytest.raises(KeyboardInterrupt):
+        _reproduce(out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no mixed set, no temporary file
+
+
+def test_a_staging_directory_left_by_sigkill_is_removed_by_the_next_run(tmp_path, fake_cube):
+    out = tmp_path / "r"
+    assert _reproduce(out) == 0
+    stale = out / ".flexjoint-reproduce-dead.tmp"
+    stale.mkdir()
+    (stale / "cube.md").write_text("half a run\n")
+    assert _reproduce(out) == 0
+    assert not stale.exists()
+
+
+def test_an_interrupted_move_is_said_and_completed(tmp_path, fake_cube, capsys, monkeypatch):
+    import json
+
+    from flexjoint.reproduce import _outdir
+
+    out = tmp_path / "r"
+    assert _reproduce(out) == 0
+    real = os.replace
+    moved = []
+
+    def dies_after_two(src, dst):  # killed after moving two of the staged files into out
+        if os.path.dirname(dst) == str(out) and ".flexjoint-reproduce-" in src:
+            if len(moved) == 2:
+                raise KeyboardInterrupt("SIGKILL")
+            moved.append(dst)
+        real(src, dst)
+
+    fake_cube(tag="second")
+    monkeypatch.setattr(_outdir.os, "replace", dies_after_two)
+    with pytest.raises(KeyboardInterrupt):
+        _reproduce(out)
+    monkeypatch.setattr(_outdir.os, "replace", real)
+    assert json.loads((out / "flexjoint-manifest.json").read_text())["complete"] is False  # the set says so
+    capsys.readouterr()
+    fake_cube(tag="third")
+    assert _reproduce(out) == 0
+    assert "interrupted while moving its files in" in capsys.readouterr().err
+    assert all("third" in (out / n).read_text() for n in ("cube_table2.csv", "cube_table2.md"))
+    assert json.loads((out / "flexjoint-manifest.json").read_text())["complete"] is True
+
+
+def test_a_second_reproduce_on_the_same_directory_is_refused(tmp_path, fake_cube, capsys):
+    from flexjoint._files import WriterLock
+    from flexjoint.reproduce._outdir import LOCK
+
+    out = tmp_path / "r"
+    out.mkdir()
+    with WriterLock(str(out / LOCK), lambda who: RuntimeError(who)):  # another run holds the directory
+        assert _reproduce(out) == 2
+    assert "being written by another flexjoint reproduce" in capsys.readouterr().err
+    assert os.listdir(out) == []
+    assert _reproduce(out) == 0  # released: the next run proceeds
+
+
+def test_concurrent_reproduce_runs_never_mix_their_files(tmp_path):
+    """Four real `reproduce cube --fast` processes on one directory: one writes it, the others are
+    refused (or run after it); every file is one run's and the manifest matches the files."""
+    import hashlib
+    import json
+
+    out = tmp_path / "r"
+    procs = [subprocess.Popen([sys.executable, "-m", "flexjoint.cli", "reproduce", "coverage", "--out", str(out),
+                               "--fast", "--seed", str(s)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for s in (1, 2, 3, 4)]
+    results = [(p.wait(timeout=600), p.stderr.read()) for p in procs]
+    assert any(rc == 0 for rc, _ in results), results
+    for rc, err in results:
+        assert rc == 0 or ("being written by another flexjoint reproduce" in err and "Traceback" not in err), err
+    man = json.loads((out / "flexjoint-manifest.json").read_text())
+    assert man["complete"] is True
+    for name, digest in man["files"].items():
+        assert hashlib.sha256((out / name).read_bytes()).hexdigest() == digest, name
+    assert not [n for n in os.listdir(out) if n.endswith((".tmp", ".lock"))]

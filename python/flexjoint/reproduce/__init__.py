@@ -22,6 +22,8 @@ import time
 import numpy as np
 
 from .._files import write_json
+from ._outdir import OutputSet as _OutputSet
+from ._writer import SHOWN
 from .bias import bias
 from .car import car
 from .causes import causes
@@ -39,23 +41,55 @@ STUDIES = {"cube": cube, "bias": bias, "car": car, "coupling": coupling, "covera
 
 
 def run(study: str, out: str, *, seed: int = 1, fast: bool = False) -> dict:
-    """Run one study into ``out``."""
-    return STUDIES[study](out, seed=seed, fast=fast)
+    """Run one study (or ``"all"``: :func:`run_all`) into the directory ``out``: new, empty, or
+    written by reproduce before (:mod:`._outdir`); its files are moved in, as a set, when the
+    study has finished."""
+    if study not in STUDIES and study != "all":
+        from ..errors import InputError
+
+        raise InputError(f"study {study!r}: expected one of {', '.join(STUDIES)} or 'all'")
+    with _OutputSet(out) as d:
+        res = _run(study, d, seed, fast)
+        d.commit()
+    return res
 
 
 def run_all(out: str, *, seed: int = 1, fast: bool = False) -> dict:
-    """Every study into ``out``, then ``ledger.json`` and ``reproduction.md``."""
-    t0 = time.perf_counter()
-    results = {name: f(out, seed=seed, fast=fast) for name, f in STUDIES.items()}
-    led = Ledger()
-    for r in results.values():
-        if "ledger" in r:
-            led.extend(r["ledger"])
-    path = os.path.join(out, "ledger.json")
-    write_json(path, led.records)
-    doc = document(out, results, led, seed=seed, fast=fast)
-    files = [f for r in results.values() for f in r["files"]] + [path, doc]
-    return {"studies": results, "ledger": led, "files": files, "seconds": time.perf_counter() - t0}
+    """Every study into ``out``, then ``ledger.json`` and ``reproduction.md`` (as :func:`run`)."""
+    return run("all", out, seed=seed, fast=fast)
+
+
+def _run(study: str, d, seed: int, fast: bool) -> dict:
+    """``study`` (or ``"all"``) written into the staging directory of ``d`` (an output set)."""
+    SHOWN[d.staging] = d.out
+    try:
+        if study != "all":
+            return _final(d, STUDIES[study](d.staging, seed=seed, fast=fast))
+        out = d.staging
+        t0 = time.perf_counter()
+        results = {name: f(out, seed=seed, fast=fast) for name, f in STUDIES.items()}
+        led = Ledger()
+        for r in results.values():
+            if "ledger" in r:
+                led.extend(r["ledger"])
+        path = os.path.join(out, "ledger.json")
+        write_json(path, led.records)
+        doc = document(out, results, led, seed=seed, fast=fast)
+        files = [f for r in results.values() for f in r["files"]] + [path, doc]
+        return _final(d, {"studies": results, "ledger": led, "files": files, "seconds": time.perf_counter() - t0})
+    finally:
+        SHOWN.pop(d.staging, None)
+
+
+def _final(d, obj):
+    """``obj`` with every path into the staging directory replaced by its path in ``out``."""
+    if isinstance(obj, dict):
+        return {k: _final(d, v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_final(d, v) for v in obj]
+    if isinstance(obj, str) and obj.startswith(d.staging):
+        return d.final(obj)
+    return obj
 
 
 def _plain(obj):
@@ -82,16 +116,16 @@ def main(args) -> int:
 
     from ._writer import NO_MATPLOTLIB, plt_
 
-    if args.study == "all":
-        res = run_all(args.out, seed=args.seed, fast=args.fast)
-    else:
-        res = run(args.study, args.out, seed=args.seed, fast=args.fast)
-    for f in res["files"]:
+    with _OutputSet(args.out) as d:
+        res = _run(args.study, d, args.seed, args.fast)
+        doc = {k: v for k, v in res.items() if k not in ("files",)}
+        write_json(os.path.join(d.staging, f"{args.study}.json"), json.loads(json.dumps(_plain(doc))))
+        notes = d.notes
+        files = d.commit()
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    for f in files:
         print(f"wrote {f}", file=sys.stderr)
-    summary = os.path.join(args.out, f"{args.study}.json")
-    doc = {k: v for k, v in res.items() if k not in ("files",)}
-    write_json(summary, json.loads(json.dumps(_plain(doc))))
-    print(f"wrote {summary}", file=sys.stderr)
     if plt_() is None:
         print(f"note: the figures were not drawn, only the tables: {NO_MATPLOTLIB}", file=sys.stderr)
     print(f"{args.study}: {res['seconds']:.1f} s", file=sys.stderr)

@@ -108,8 +108,11 @@ def plt_():
     return plt
 
 
+SHOWN: dict[str, str] = {}  # a run's staging directory -> the --out it is for (what the commands say)
+
+
 def command(study: str, out: str, seed: int, fast: bool) -> str:
-    return f"flexjoint reproduce {study} --out {out} --seed {seed}" + (" --fast" if fast else "")
+    return f"flexjoint reproduce {study} --out {SHOWN.get(out, out)} --seed {seed}" + (" --fast" if fast else "")
 
 
 def meta(study, out, seed, fast, extra="") -> str:
