@@ -337,3 +337,121 @@ def test_concurrent_reproduce_runs_never_mix_their_files(tmp_path):
     for name, digest in man["files"].items():
         assert hashlib.sha256((out / name).read_bytes()).hexdigest() == digest, name
     assert not [n for n in os.listdir(out) if n.endswith((".tmp", ".lock"))]
+
+
+# ---- item 4: a study's results file: one writer, duplicates flagged, no header-only file -------
+
+COVERAGE = """\
+kind = "coverage"
+output = "rows.jsonl"
+seeds = {{ start = 1, count = {n} }}
+
+[model]
+source = "cube"
+
+[simulate]
+noise = {noise}
+cases = 6
+"""
+
+
+def _spec(tmp_path, n=8, noise="0.05", name="spec.toml"):
+    p = tmp_path / name
+    p.write_text(COVERAGE.format(n=n, noise=noise))
+    return str(p)
+
+
+def test_a_second_study_on_the_same_output_is_refused(tmp_path):
+    import flexjoint as fj
+    from flexjoint.studies.store import Lock
+
+    path = _spec(tmp_path, n=2)
+    with Lock(str(tmp_path / "rows.jsonl")):  # another run holds the results file
+        with pytest.raises(fj.StudyError, match=rf"being written by another flexjoint study \(process {os.getpid()}\)"
+                           ) as e:
+            fj.study(path, scheduler="sync")
+        assert e.value.where == "output"
+    assert not (tmp_path / "rows.jsonl").exists()
+    assert fj.study(path, scheduler="sync")["computed"]  # released: the next run proceeds
+    assert sorted(os.listdir(tmp_path)) == ["rows.jsonl", "spec.toml"]  # the lock file is gone
+
+
+def test_concurrent_studies_write_one_row_per_task(tmp_path):
+    """Eight `flexjoint study` processes on one spec at once (issue 25 saw 26 rows for 8 tasks):
+    each task has exactly one row; a run that found the file locked says so by name."""
+    import flexjoint as fj
+
+    path = _spec(tmp_path, n=8)
+    procs = [subprocess.Popen([sys.executable, "-m", "flexjoint.cli", "study", path, "--scheduler", "sync"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(8)]
+    results = [(p.wait(timeout=600), p.stderr.read()) for p in procs]
+    for rc, err in results:
+        assert rc == 0 or ("StudyError" in err and "being written by another flexjoint study" in err), err
+    assert any(rc == 0 for rc, _ in results)
+    doc = fj.read_study(tmp_path / "rows.jsonl")
+    assert len(doc["rows"]) == 8 and doc["duplicates"] == [] and doc["notes"] == []
+    assert len({r["key"] for r in doc["rows"]}) == 8
+
+
+def test_read_study_flags_duplicate_rows(tmp_path):
+    import flexjoint as fj
+
+    path = _spec(tmp_path, n=3)
+    fj.study(path, scheduler="sync")
+    out = tmp_path / "rows.jsonl"
+    lines = out.read_bytes().split(b"\n")
+    out.write_bytes(b"\n".join([*lines[:3], lines[1], *lines[3:]]))  # the first row again, as line 4
+    doc = fj.read_study(out)
+    key = doc["rows"][0]["key"]
+    assert doc["duplicates"] == [key]
+    assert any(f"the row of task {key} appears 2 times (lines 2, 4)" in n for n in doc["notes"])
+    res = fj.study(path, scheduler="sync")  # a resume keeps the first and says so
+    assert res["computed"] == [] and any("appears 2 times" in n for n in res["notes"])
+
+
+def test_a_failed_study_leaves_no_header_only_file(tmp_path):
+    import flexjoint as fj
+
+    bad = _spec(tmp_path, n=2, noise="-1.0")
+    with pytest.raises(fj.StudyError, match="refused for its settings"):
+        fj.study(bad, scheduler="sync")
+    assert not (tmp_path / "rows.jsonl").exists()  # it failed before its first row: no file
+    good = _spec(tmp_path, n=2)  # the corrected spec, same output
+    assert len(fj.study(good, scheduler="sync")["computed"]) == 2
+
+
+def test_a_header_only_file_of_another_spec_is_replaced(tmp_path):
+    """Left by a failed run of an earlier version: a header and no rows holds no results."""
+    import flexjoint as fj
+    from flexjoint.studies import store
+
+    good = _spec(tmp_path, n=2)
+    (tmp_path / "rows.jsonl").write_text(store.header_line({"flexjoint_study": 1, "fingerprint_sha256": "0" * 64,
+                                                            "fingerprint": {"kind": "coverage"}}))
+    res = fj.study(good, scheduler="sync")
+    assert len(res["computed"]) == 2 and any("held a header and no rows" in n for n in res["notes"])
+    assert len(fj.read_study(tmp_path / "rows.jsonl")["rows"]) == 2
+
+
+@pytest.mark.parametrize("seeds, where", [("{ count = 1000000000000 }", "seeds.count"),
+                                          ("{ start = 5, count = 1000001 }", "seeds.count")])
+def test_a_huge_seed_range_is_a_study_error(tmp_path, seeds, where):
+    import flexjoint as fj
+    from flexjoint.studies import load_spec
+
+    p = tmp_path / "s.toml"
+    p.write_text(COVERAGE.format(n=1, noise="0.05").replace("seeds = { start = 1, count = 1 }", f"seeds = {seeds}"))
+    with pytest.raises(fj.StudyError, match="at most 1000000 seeds") as e:
+        load_spec(str(p))
+    assert e.value.where == where
+
+
+def test_too_many_tasks_of_a_sweep_is_a_study_error(tmp_path):
+    import flexjoint as fj
+    from flexjoint.studies import load_spec
+
+    doc = {"kind": "sweep", "output": "a.jsonl", "seeds": {"count": 600_000}, "model": {"source": "cube"},
+           "sweep": {"noise": [0.01, 0.02]}}
+    with pytest.raises(fj.StudyError, match=r"2 sweep points x 600000 seeds = 1200000 tasks") as e:
+        load_spec(doc, base=str(tmp_path))
+    assert e.value.where == "seeds"

@@ -16,9 +16,14 @@ __all__ = ["KINDS", "Spec", "load_spec", "read_study", "study"]
 
 
 def read_study(path) -> dict:
-    """The header, the rows (in file order) and the notes (a torn last row, dropped) of a study
-    results file; the file is not modified."""
+    """The header, the rows (in file order), the keys of the tasks with more than one row
+    (``duplicates``; a results file is written by one run at a time, so a duplicate means a
+    file put together by hand or by an earlier version without the lock) and the notes (a torn
+    last row, dropped; each duplicate, with its lines: the first row is the one a resume keeps)
+    of a study results file; the file is not modified."""
     import os
+    from collections import Counter
 
     header, rows, notes, _ = _read(os.fspath(path))
-    return {"header": header, "rows": rows, "notes": notes}
+    counts = Counter(r["key"] for r in rows)
+    return {"header": header, "rows": rows, "duplicates": [k for k, n in counts.items() if n > 1], "notes": notes}

@@ -5,7 +5,8 @@ append each finished row, summarize.
 Resilience comes from two facts: every task is seeded and idempotent (so the scheduler may run
 a task again on another worker when its worker dies, and a rerun of the study skips every task
 whose row is already in the file), and only the driver writes the file, one complete fsynced
-line per row (:mod:`.store`)."""
+line per row (:mod:`.store`), holding the results file's lock for the whole run (a second run on
+the same output is refused, :class:`.store.Lock`)."""
 
 from __future__ import annotations
 
@@ -54,6 +55,11 @@ def study(spec, *, scheduler: str | None = None, workers: int | None = None, pro
     refuse_overwrite({"output": s.output}, s.inputs)
     header = {"flexjoint_study": FORMAT, "kind": s.kind, "spec": s.path, "tasks": len(s.tasks),
               "fingerprint_sha256": fingerprint_sha256(s.fingerprint), "fingerprint": s.fingerprint}
+    with store.Lock(s.output):  # one writer: a second run on this output is refused
+        return _study(s, header, scheduler, workers, chunk, progress, t0)
+
+
+def _study(s: Spec, header: dict, scheduler, workers, chunk, progress, t0) -> dict:
     done, notes, end = _resume(s, header)
     todo = [(k, t) for k, t in zip(s.keys, s.tasks) if k not in done]
     computed = []
@@ -97,6 +103,10 @@ def _resume(s: Spec, header: dict) -> tuple[dict, list[str], int | None]:
     if not os.path.exists(s.output):
         return {}, [], None
     old, rows, notes, end = store.read(s.output)
+    if not rows and old.get("fingerprint_sha256") != header["fingerprint_sha256"]:
+        # a header without rows (left by a failed run of an earlier version): no results to keep
+        notes.append(f"{s.output} held a header and no rows (of another spec): replaced")
+        return {}, notes, None
     if old.get("fingerprint_sha256") != header["fingerprint_sha256"]:
         fp = old.get("fingerprint") or {}
         diff = sorted(k for k in {*fp, *s.fingerprint} if fp.get(k) != s.fingerprint.get(k))

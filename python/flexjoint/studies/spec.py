@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import os
 import tomllib
 from dataclasses import dataclass, field
@@ -18,6 +19,7 @@ from ..errors import FileFormatError, StudyError
 FORMAT = 1  # the study file's format number (its header's "flexjoint_study")
 KINDS = ("coverage", "sweep", "diagnosis")
 _U64_MAX = 2**64 - 1
+MAX_TASKS = 1_000_000  # tasks of one study (seeds x sweep points or cases): each is a row, held in memory
 
 # Each table's keys and the TOML types they accept (checked before anything runs). A float key
 # takes a TOML integer too (noise = 0 is a float).
@@ -196,6 +198,9 @@ def _seeds(v, where: str) -> list[int]:
         if count < 1 or start < 0 or start + count - 1 > _U64_MAX:
             raise StudyError(f"{where}: seeds = {v!r}: count must be at least 1 and the seeds within 0 to "
                              f"{_U64_MAX}", where="seeds")
+        if count > MAX_TASKS:
+            raise StudyError(f"{where}: seeds.count = {count}: at most {MAX_TASKS} seeds (a study holds one row per "
+                             "task; split a larger study into several specs with seeds.start)", where="seeds.count")
         return list(range(start, start + count))
     if not v:
         raise StudyError(f"{where}: seeds = []: list at least one seed", where="seeds")
@@ -223,6 +228,7 @@ def _resolve(s: Spec) -> None:
     if s.kind == "diagnosis":
         cases_dir = os.path.join(s.base, s.settings["diagnosis"]["cases"])
         cases = _case_dirs(cases_dir, s.where)
+        _check_task_count(s, len(cases), "cases")
         s.tasks = [{"case": c, "seed": seed} for c in cases for seed in s.seeds]
         s.context = {"kind": s.kind, "cases_dir": cases_dir, "settings": s.settings}
         files = {c: _case_digest(cases_dir, c) for c in cases}
@@ -234,6 +240,7 @@ def _resolve(s: Spec) -> None:
         model_text = _model_text(source, s.base, s.where)
         if source not in _examples():
             s.inputs["[model] source"] = os.path.join(s.base, source)
+        _check_task_count(s, math.prod(len(v) for _, v in s.axes), "sweep points")
         points = [dict(zip([k for k, _ in s.axes], combo)) for combo in itertools.product(*[v for _, v in s.axes])]
         s.tasks = [{**p, "seed": seed} for p in points for seed in s.seeds]
         s.context = {"kind": s.kind, "model": model_text, "settings": s.settings}
@@ -241,6 +248,13 @@ def _resolve(s: Spec) -> None:
                          "model_sha256": sha256_bytes(model_text.encode("utf-8"))}
     s.fingerprint["flexjoint"] = __version__
     s.keys = [task_key(t) for t in s.tasks]
+
+
+def _check_task_count(s: Spec, n: int, what: str) -> None:
+    """A StudyError before the task list is built when it would exceed :data:`MAX_TASKS`."""
+    if n * len(s.seeds) > MAX_TASKS:
+        raise StudyError(f"{s.where}: {n} {what} x {len(s.seeds)} seeds = {n * len(s.seeds)} tasks: at most "
+                         f"{MAX_TASKS} (split the study into several specs)", where="seeds")
 
 
 def _examples() -> tuple[str, ...]:
