@@ -20,7 +20,7 @@ from .errors import FlexjointError
 from .identify import deterministic as _deterministic
 from .identify import identify as _identify
 from .identify import result_json
-from .simulate import is_own_sidecar, read_csv, sidecar_path, write_csv
+from .simulate import is_own_sidecar, read_csv, refuse_over_sidecar, sidecar_path, write_csv
 from .simulate import simulate as _simulate
 
 
@@ -188,6 +188,7 @@ def _average_arg(text: str):
 
 
 def _cmd_simulate(args) -> int:
+    refuse_over_sidecar(args.out)  # before any work
     model = _model(args)
     meas = _simulate(model, _sensors(model, args.sensors), noise=args.noise, seed=args.seed, bias=args.bias,
                      reference=not args.no_reference, cases=args.cases, floor=args.floor,

@@ -181,6 +181,23 @@ def is_own_sidecar(path) -> bool:
         return False
 
 
+def refuse_over_sidecar(path) -> None:
+    """An InputError when the readings' ``path`` is a covariance file flexjoint wrote (another
+    readings file's ``MEAS.cov.csv``): writing readings there would silently take the covariance
+    away from the readings it belongs to."""
+    from .errors import InputError
+
+    if is_own_sidecar(path):
+        try:
+            with open(path, encoding="utf-8") as f:
+                of = f.readline()[len(COV_TAG):].split(",")[0].strip()
+        except (OSError, UnicodeDecodeError):
+            of = ""
+        of = of.removeprefix("of ")
+        raise InputError(f"'{path}' is the covariance file of the readings '{of or 'another readings file'}': "
+                         "refusing to write readings over it (choose another output path)")
+
+
 def write_csv(meas: Measurements, path: str, covariance: str | None = "auto") -> str | None:
     """Write the readings CSV and its covariance sidecar; returns the sidecar's path (None when
     none was written).
@@ -190,7 +207,8 @@ def write_csv(meas: Measurements, path: str, covariance: str | None = "auto") ->
     off-diagonal terms, as the reference-point scheme's readings do), so that :func:`read_csv`
     reads back the same V_m; when V_m is diagonal or unknown no sidecar is written and a stale
     one flexjoint wrote there before is removed (it described other readings). A path writes
-    the sidecar there (when V_m is known); ``None`` writes none.
+    the sidecar there (when V_m is known); ``None`` writes none. A ``path`` that is a
+    covariance file flexjoint wrote (another readings file's sidecar) is an InputError.
 
     The sidecar carries the readings' checksum in its header. Both files are written atomically
     (temporary file, fsync, rename), the covariance first: a writer killed between the two leaves
@@ -200,6 +218,7 @@ def write_csv(meas: Measurements, path: str, covariance: str | None = "auto") ->
 
     from ._files import atomic_write
 
+    refuse_over_sidecar(path)
     text = meas.to_csv()
     V = None if meas.V_m is None else np.asarray(meas.V_m, dtype=float)
     if covariance == "auto":

@@ -455,3 +455,31 @@ def test_too_many_tasks_of_a_sweep_is_a_study_error(tmp_path):
     with pytest.raises(fj.StudyError, match=r"2 sweep points x 600000 seeds = 1200000 tasks") as e:
         load_spec(doc, base=str(tmp_path))
     assert e.value.where == "seeds"
+
+
+# ---- item 5: simulate --out over another readings file's covariance sidecar -------------------
+
+
+def test_simulate_refuses_to_write_readings_over_a_covariance_file(tmp_path):
+    r = _cli("simulate", "cube", "--cases", 3, "--out", tmp_path / "meas.csv")
+    assert r.returncode == 0, r.stderr
+    cov = tmp_path / "meas.cov.csv"
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert cov.name in before
+    r = _cli("simulate", "cube", "--cases", 3, "--seed", 2, "--out", cov)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "InputError" in r.stderr and "is the covariance file of the readings 'meas.csv'" in r.stderr
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_write_csv_refuses_a_covariance_file_as_readings(tmp_path):
+    import flexjoint as fj
+    from flexjoint.errors import InputError
+
+    cube = fj.example("cube")
+    fj.write_csv(fj.simulate(cube, seed=1, cases=3), str(tmp_path / "m.csv"))
+    before = (tmp_path / "m.cov.csv").read_bytes()
+    with pytest.raises(InputError, match="covariance file of the readings 'm.csv'"):
+        fj.write_csv(fj.simulate(cube, seed=2, cases=3), str(tmp_path / "m.cov.csv"))
+    assert (tmp_path / "m.cov.csv").read_bytes() == before
+    fj.read_csv(str(tmp_path / "m.csv"))  # the pair is still good
