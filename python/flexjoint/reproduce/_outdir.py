@@ -49,9 +49,9 @@ def _ours(name: str) -> bool:
     return name in (MANIFEST, LOCK) or (name.startswith(STAGING) and name.endswith(".tmp"))
 
 
-def _directory(out) -> str:
-    """``out`` checked and created: a named error for an empty path, a file, a path under a file
-    or a directory that cannot be created."""
+def _directory(out) -> tuple[str, bool]:
+    """``out`` checked and created (and whether it was created now): a named error for an empty
+    path, a file, a path under a file or a directory that cannot be created."""
     if not isinstance(out, str | os.PathLike):
         raise InputError(f"--out {out!r}: expected a directory path")
     out = os.fspath(out)
@@ -59,11 +59,12 @@ def _directory(out) -> str:
         raise InputError("--out '': expected a directory path")
     if os.path.lexists(out) and not os.path.isdir(out):
         raise InputError(f"--out '{out}' is a file, not a directory: choose a new or empty directory")
+    created = not os.path.lexists(out)
     try:
         os.makedirs(out, exist_ok=True)
     except OSError as e:
         raise FileError(f"--out '{out}': cannot create the directory: {e.strerror or e}") from None
-    return out
+    return out, created
 
 
 class OutputSet:
@@ -71,7 +72,8 @@ class OutputSet:
     clean exit :meth:`commit` moves the files in (else the staging directory is removed)."""
 
     def __init__(self, out):
-        self.out = _directory(out)
+        self.out, self._created = _directory(out)
+        self._committed = False
         self.lock = WriterLock(os.path.join(self.out, LOCK), lambda who: InputError(
             f"--out '{self.out}' is being written by another flexjoint reproduce{who}: one run per directory at a "
             "time (wait for it, or choose another --out)"))
@@ -92,10 +94,10 @@ class OutputSet:
                     shutil.rmtree(os.path.join(self.out, n), ignore_errors=True)
             self.staging = tempfile.mkdtemp(prefix=STAGING, suffix=".tmp", dir=self.out)
         except OSError as e:
-            self.lock.release()
+            self.close()
             raise FileError(f"--out '{self.out}': {e.strerror or e}") from None
         except BaseException:
-            self.lock.release()
+            self.close()
             raise
 
     def final(self, path: str) -> str:
@@ -132,6 +134,7 @@ class OutputSet:
             os.replace(os.path.join(self.staging, name), os.path.join(self.out, name))
         fsync_directory(self.out)
         self._write_manifest(merged, complete=True, run=sorted(files))
+        self._committed = True
         return [os.path.join(self.out, n) for n in files]
 
     def _write_manifest(self, files: dict, *, complete: bool, run: list[str]) -> None:
@@ -140,9 +143,15 @@ class OutputSet:
         atomic_write(os.path.join(self.out, MANIFEST), dumps_json(doc, MANIFEST) + "\n")
 
     def close(self) -> None:
-        with contextlib.suppress(OSError):
-            shutil.rmtree(self.staging, ignore_errors=True)
+        """Remove the staging directory, release the lock, and remove ``out`` again when this
+        run created it and leaves it empty (a run that failed)."""
+        staging = getattr(self, "staging", None)
+        if staging:
+            shutil.rmtree(staging, ignore_errors=True)
         self.lock.release()
+        if self._created and not self._committed:
+            with contextlib.suppress(OSError):
+                os.rmdir(self.out)  # only if empty
 
     def __enter__(self):
         return self
