@@ -91,6 +91,8 @@ def _cmd_import(args) -> int:
     for spec in args.joint or []:
         gid, _, k = spec.partition(":")
         try:
+            if int(gid) < 0:
+                raise ValueError
             joints[int(gid)] = float(k) if k else None
         except ValueError:
             raise InputError(f"--joint '{spec}': expected GRID or GRID:K (an integer GRID id, a stiffness)") from None
@@ -98,6 +100,11 @@ def _cmd_import(args) -> int:
             if args.joint_k is None:
                 raise InputError(f"--joint {spec}: give the springs' start value as GRID:K or with --joint-k")
             joints[int(gid)] = args.joint_k
+            flag = f"--joint-k {args.joint_k:g} (for --joint {spec})"
+        else:
+            flag = f"--joint {spec}"
+        if not (0 < joints[int(gid)] < float("inf")):
+            raise InputError(f"{flag}: the springs' start stiffness must be a positive finite number (N m/rad)")
     model, notes = interop.from_bdf(args.deck, joints=joints, ignore=[c.upper() for c in args.ignore or []])
     for n in notes:
         _say(f"note: {n}")

@@ -7,6 +7,7 @@ figures equal F^T K^-1 F (twice that); both are reported (``*_paper`` keys)."""
 from __future__ import annotations
 
 import json
+import os
 import re
 
 import numpy as np
@@ -84,6 +85,11 @@ def with_joint_model(model: Model, kind: str, parameters=None, zone=None) -> Mod
     return Model.from_json(json.dumps(d), f"{model.name} ({kind})")
 
 
+def is_path(x) -> bool:
+    """Whether a result argument is a file path (else it is a parsed RESULT.json document)."""
+    return isinstance(x, str | bytes | os.PathLike)
+
+
 def _load_result_file(path, role: str = "result") -> dict:
     """A RESULT.json parsed; errors name ``role`` (RESULT_A, RESULT_B) and the file, and say what
     the file looks like when it is not JSON."""
@@ -126,7 +132,7 @@ def read_result(path_or_doc, model: Model | None = None, source: str | None = No
     the one whose parameter count matches."""
     from .errors import FileFormatError, JointError
 
-    if isinstance(path_or_doc, dict):
+    if not is_path(path_or_doc):  # a parsed document (checked below: a JSON array is no result)
         doc, src = path_or_doc, source or "result"
     else:
         doc, src = _load_result_file(path_or_doc), source or str(path_or_doc)
@@ -200,8 +206,8 @@ def read_zones(path_or_doc, model: Model, source: str | None = None) -> dict:
     is a :class:`FileFormatError` naming the file and the key."""
     from .errors import FileFormatError
 
-    doc = path_or_doc if isinstance(path_or_doc, dict) else _load_result_file(path_or_doc)
-    src = source or ("result" if isinstance(path_or_doc, dict) else str(path_or_doc))
+    doc = _load_result_file(path_or_doc) if is_path(path_or_doc) else path_or_doc
+    src = source or (str(path_or_doc) if is_path(path_or_doc) else "result")
     read_result(doc, model, src)  # the same checks of the springs
     branches = {j["id"]: j["branches"] for j in json.loads(model.info_json())["joints"]}
     out = {}

@@ -17,6 +17,11 @@ EXAMPLES: tuple[str, ...] = tuple(_core.EXAMPLES)  # the bundled examples' names
 def load(model: str | PathLike[str]) -> Model:
     """A model from a file path, or a bundled example by name (``"cube"``, ``"car"``). A name
     that is neither is a :class:`~flexjoint.FileError` saying both."""
+    if not isinstance(model, str | os.PathLike):
+        from .errors import InputError
+
+        raise InputError(f"model: expected a model file path or a bundled example's name ({', '.join(EXAMPLES)}), "
+                         f"got {type(model).__name__}")
     text = os.fspath(model)
     if text in EXAMPLES:
         return Model.example(text)

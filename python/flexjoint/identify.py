@@ -10,7 +10,7 @@ import numpy as np
 
 from . import _core
 from ._core import Model
-from .simulate import Measurements
+from .simulate import Measurements, measurements_in
 from .solver import with_solver
 
 __all__ = ["deterministic", "has_zone", "identify", "identify_zone", "result_json"]
@@ -60,8 +60,8 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     if has_zone(model) or offsets or kt:
         return identify_zone(model, measurements, max_iterations=max_iterations, offsets=offsets, kt=kt)
     init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
-    V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
-    r = _core.identify(model, list(measurements.rows), V, init, schedule, fixed_point_steps, max_iterations,
+    rows, V = measurements_in(measurements)
+    r = _core.identify(model, rows, V, init, schedule, fixed_point_steps, max_iterations,
                        step_tol, damped)
     r["history"] = json.loads(r["history"])
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
@@ -93,8 +93,8 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     chi2, dof, iterations, convergence, condition, notes, at_bound, ``poorly_determined`` (names
     in a direction whose std exceeds half the parameter scales, the plain estimate's criterion;
     zone lengths scaled by themselves) and ``model``: the model with the estimates written in."""
-    V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
-    r = _core.identify_zone(model, list(measurements.rows), V, max_iterations, offsets, kt)
+    rows, V = measurements_in(measurements)
+    r = _core.identify_zone(model, rows, V, max_iterations, offsets, kt)
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
     # Eq. 10's covariance from its std and correlation. Where Eq. 10 does not apply (a zone length
     # on its bound, listed in at_bound) std and the covariance row are NaN: not a number, never 0.
@@ -113,8 +113,39 @@ def deterministic(model: Model, measurements: Measurements, *, initial=None, max
     the readings used, iterations, convergence. ``ordering``, ``threads``: as in :func:`identify`."""
     model = with_solver(model, ordering, threads)
     init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
-    V = None if measurements.V_m is None else np.ascontiguousarray(measurements.V_m, dtype=float)
-    return _core.deterministic(model, list(measurements.rows), V, init, max_iterations)
+    rows, V = measurements_in(measurements)
+    return _core.deterministic(model, rows, V, init, max_iterations)
+
+
+_RESULT_KEYS = ("names", "values", "std", "covariance", "correlation", "chi2", "dof", "iterations", "converged",
+                "condition", "notes", "history")
+
+
+def _result_in(model, result) -> dict:
+    """``model``'s info after checking that ``result`` is identify's dict for it."""
+    from collections.abc import Mapping
+
+    from .errors import InputError, JointError
+
+    if not isinstance(model, Model):
+        raise InputError(f"model: expected a flexjoint.Model, got {type(model).__name__}")
+    if not isinstance(result, Mapping):
+        raise InputError(f"result: expected the dict flexjoint.identify returns, got {type(result).__name__}")
+    missing = [k for k in _RESULT_KEYS if k not in result]
+    if missing:
+        raise InputError(f"result: missing key(s) {', '.join(missing)} (expected the dict flexjoint.identify "
+                         "returns)")
+    info = json.loads(model.info_json())
+    ids = [j["id"] for j in info["joints"]]
+    names = [str(n) for n in result["names"]]
+    if not len(result["values"]) == len(result["std"]) == len(names):
+        raise InputError(f"result: {len(names)} names, {len(result['values'])} values and {len(result['std'])} std "
+                         "(one of each per parameter)")
+    for n in names:
+        if n.split(".", 1)[0] not in ids or "." not in n:
+            raise JointError(f"result: parameter '{n}' is not a parameter of a joint of model '{model.name}' "
+                             f"(joints: {', '.join(ids) or 'none'})")
+    return info
 
 
 def _nulls(M, withheld: set[int]) -> list:
@@ -137,8 +168,9 @@ def _nulls(M, withheld: set[int]) -> list:
 
 
 def result_json(model: Model, result: dict) -> dict:
-    """The RESULT.json document of ``flexjoint identify``."""
-    info = json.loads(model.info_json())
+    """The RESULT.json document of ``flexjoint identify`` (``result``: the dict
+    :func:`identify` returned for ``model``; anything else is an InputError naming the argument)."""
+    info = _result_in(model, result)
     joints = {}
     bound = set(result.get("at_bound", []))
     poor = set(result.get("poorly_determined", []))

@@ -74,6 +74,18 @@ def simulate(model: Model, sensors="joint", *, parameters=None, noise: float = 0
 COV_TAG = "# flexjoint covariance V_m"
 
 
+def measurements_in(measurements, what: str = "measurements") -> tuple[list, np.ndarray | None]:
+    """The readings and the dense V_m (None: diagonal) of a :class:`Measurements` argument, for
+    the core; anything else is a :class:`~flexjoint.MeasurementError` naming the argument."""
+    if not isinstance(measurements, Measurements):
+        from .errors import MeasurementError
+
+        raise MeasurementError(f"{what}: expected flexjoint.Measurements (from flexjoint.simulate or "
+                               f"flexjoint.read_csv), got {type(measurements).__name__}")
+    V = measurements.V_m
+    return list(measurements.rows), None if V is None else np.ascontiguousarray(V, dtype=float)
+
+
 def sidecar_path(path) -> str:
     """``MEAS.cov.csv`` beside ``MEAS.csv`` (``MEAS.cov.csv`` for any other name too)."""
     path = str(path)

@@ -973,7 +973,7 @@ fn diagnose<'py>(
     loo: bool,
     families: Option<Vec<String>>,
     custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
-    options: Option<Vec<(String, f64)>>,
+    options: Option<Vec<(String, Bound<'py, PyAny>)>>,
 ) -> PyResult<String> {
     use crate::diagnose::effects::{Candidate, Family};
     let defaults = crate::diagnose::DiagnoseOptions::default();
@@ -1034,6 +1034,7 @@ fn diagnose<'py>(
         ..Default::default()
     };
     for (name, v) in options.unwrap_or_default() {
+        let v = f64_in(&v, &format!("option {name}"))?;
         opts.set(&name, v).map_err(to_py)?;
     }
     let s = model.s.clone();

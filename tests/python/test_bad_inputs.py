@@ -12,6 +12,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import flexjoint as fj
 import numpy as np
@@ -348,6 +349,22 @@ CLI = [
     ("diagnose-html-over-model", ["diagnose", "{d}/cube.json", "{d}/meas.csv", "--out", "{d}/rep.json",
                                   "--html", "{d}/cube.json"], "input MODEL"),
     ("diagnose-out-over-meas", ["diagnose", "cube", "{d}/meas.csv", "--out", "{d}/meas.csv"], "input MEAS"),
+    # issue 25 item 13: each a package error naming the argument, never a builtin error's traceback
+    ("export-result-array", ["export", "cube", "--result", "{d}/array.json"],
+     "array.json: top level: expected a JSON object, found list"),
+    ("export-result-array-bdf", ["export", "cube", "--format", "bdf", "--result", "{d}/array.json"],
+     "expected a JSON object, found list"),
+    ("import-joint-k-zero", ["import", "{d}/frame.bdf", "--joint", "2", "--joint-k", "0"], "--joint-k 0"),
+    ("import-joint-zero", ["import", "{d}/frame.bdf", "--joint", "2:0"], "--joint 2:0"),
+    ("import-joint-negative-grid", ["import", "{d}/frame.bdf", "--joint=-2:5"], "--joint '-2:5'"),
+    ("reproduce-out-a-file", ["reproduce", "coverage", "--fast", "--out", "{d}/cube.json"], "is a file"),
+    ("reproduce-out-under-a-file", ["reproduce", "coverage", "--fast", "--out", "{d}/cube.json/sub"],
+     "cannot create the directory"),
+    ("reproduce-out-empty", ["reproduce", "coverage", "--fast", "--out", ""], "expected a directory path"),
+    ("reproduce-out-users-directory", ["reproduce", "coverage", "--fast", "--out", "{d}"],
+     "not written by flexjoint reproduce"),
+    ("simulate-out-over-a-sidecar", ["simulate", "cube", "--out", "{d}/meas.cov.csv"],
+     "is the covariance file of the readings 'meas.csv'"),
 ]
 
 
@@ -376,6 +393,8 @@ def cli_dir(data):
     vs = copy.deepcopy(good)
     vs["joints"]["J7"]["parameters"]["kx12"]["value"] = "1e4"
     (d / "vstr.json").write_text(json.dumps(vs))
+    (d / "array.json").write_text("[1, 2]\n")
+    (d / "frame.bdf").write_text(DECK)
     return d
 
 
@@ -402,11 +421,26 @@ def test_cli(case, cli_dir):
     assert not (set(after) - set(before)), f"files written by a failed command: {set(after) - set(before)}"
 
 
+def test_cli_unreachable_scheduler_is_a_study_error(tmp_path):
+    """issue 25 item 13: an address no scheduler answers is a StudyError naming it (after Dask's
+    connect timeout, cut to 2 s here by its environment variable), not a bare OSError."""
+    pytest.importorskip("distributed")
+    spec = tmp_path / "s.toml"
+    spec.write_text('kind = "coverage"\noutput = "r.jsonl"\nseeds = [1]\n[model]\nsource = "cube"\n')
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "study", str(spec), "--scheduler", "tcp://127.0.0.1:9"],
+                       capture_output=True, text=True, timeout=120, check=False, env=env)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "StudyError: scheduler = 'tcp://127.0.0.1:9': cannot connect to the Dask scheduler" in r.stderr
+    assert sorted(os.listdir(tmp_path)) == ["s.toml"]  # no results file, no lock left
+
+
 # ---------------------------------------------------------------------------------------------
 # Python arguments: (id, call, class, message text).
 
 CUBE = fj.example("cube")
 ROW = ("case01", 7, None, "ux", 1e-4, 1e-5)
+DECK = Path(__file__).resolve().parents[2].joinpath("docs", "examples", "frame.bdf").read_text(encoding="utf-8")
 
 
 def _rows(**change):
@@ -502,6 +536,33 @@ PY = [
     ("read-csv-missing", lambda: fj.read_csv("/nonexistent/m.csv"), E.FileError, "/nonexistent/m.csv"),
     ("load-missing", lambda: fj.load("/nonexistent/model.json"), E.FileError, "/nonexistent/model.json"),
     ("example-unknown", lambda: fj.example("truck"), E.InputError, "truck"),
+    # issue 25 item 13: a package error naming the argument, never TypeError / AttributeError / KeyError
+    ("load-int", lambda: fj.load(123), E.InputError, "model: expected a model file path"),
+    ("study-none", lambda: fj.study(None), E.StudyError, "spec: expected a SPEC.toml path or a parsed mapping"),
+    ("study-progress", lambda: fj.study({"kind": "coverage", "output": "x.jsonl", "seeds": [1],
+                                         "model": {"source": "cube"}}, progress=3, scheduler="sync"),
+     E.StudyError, "progress = 3"),
+    ("result-json-empty", lambda: fj.result_json(CUBE, {}), E.InputError, "result: missing key(s) names"),
+    ("result-json-list", lambda: fj.result_json(CUBE, [1]), E.InputError, "result: expected the dict"),
+    ("result-json-model", lambda: fj.result_json("cube", {}), E.InputError, "model: expected a flexjoint.Model"),
+    ("export-result-list", lambda: fj.interop.export(CUBE, "json", [1]), E.FileFormatError,
+     "expected a JSON object, found list"),
+    ("from-bdf-none", lambda: fj.interop.from_bdf(None), E.InputError, "path_or_text: expected"),
+    ("from-bdf-source", lambda: fj.interop.from_bdf(DECK, source=5), E.InputError, "source = 5"),
+    ("from-bdf-joints-list", lambda: fj.interop.from_bdf(DECK, joints=[2]), E.InputError, "joints = [2]"),
+    ("from-bdf-joints-zero", lambda: fj.interop.from_bdf(DECK, joints={2: 0.0}), E.InputError, "joints[2] = 0.0"),
+    ("from-bdf-joints-text", lambda: fj.interop.from_bdf(DECK, joints={2: "5e4"}), E.InputError, "joints[2] = '5e4'"),
+    ("from-bdf-joints-key", lambda: fj.interop.from_bdf(DECK, joints={"a": 1.0}), E.InputError, "key 'a'"),
+    ("from-bdf-ignore-str", lambda: fj.interop.from_bdf(DECK, ignore="CQUAD4"), E.InputError, "ignore = 'CQUAD4'"),
+    ("from-bdf-ignore-int", lambda: fj.interop.from_bdf(DECK, ignore=5), E.InputError, "ignore = 5"),
+    ("from-bdf-ignore-item", lambda: fj.interop.from_bdf(DECK, ignore=[5]), E.InputError, "ignore: 5"),
+    ("diagnose-option-text", lambda: fj.diagnose(CUBE, _rows(), max_refits="abc"), E.InputError,
+     "option max_refits must be a number"),
+    ("identify-not-measurements", lambda: fj.identify(CUBE, [1, 2, 3]), E.MeasurementError,
+     "measurements: expected flexjoint.Measurements"),
+    ("deterministic-not-measurements", lambda: fj.deterministic(CUBE, None), E.MeasurementError,
+     "got NoneType"),
+    ("diagnose-not-measurements", lambda: fj.diagnose(CUBE, "meas.csv"), E.MeasurementError, "got str"),
 ]
 
 

@@ -95,10 +95,10 @@ def with_result(model: Model, result) -> Model:
     document of ``flexjoint identify``), and its rigid zones if it has any. The result is read
     by name (``compare.read_result``): a joint it does not know is a :class:`JointError`, a
     malformed file a :class:`FileFormatError`."""
-    from ..compare import _with_result, read_result, read_zones
+    from ..compare import _with_result, is_path, read_result, read_zones
 
     source = "result"
-    if not isinstance(result, dict):
+    if is_path(result):
         from ..compare import _load_result_file
 
         source = str(result)

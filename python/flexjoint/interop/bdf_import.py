@@ -58,6 +58,40 @@ class Deck:
         return [c for c in self.cards if c.name in names]
 
 
+def _arguments(path_or_text, source, joints, ignore) -> tuple[dict[int, float], set[str]]:
+    """from_bdf's arguments checked, each bad one an InputError naming it: ``joints`` as
+    {GRID id: positive finite start stiffness}, ``ignore`` as a set of card names."""
+    import math
+    import numbers
+    from collections.abc import Iterable, Mapping
+
+    from ..errors import InputError
+
+    if not isinstance(path_or_text, str | os.PathLike):
+        raise InputError(f"path_or_text: expected a deck's path or its text, got {type(path_or_text).__name__}")
+    if source is not None and not isinstance(source, str):
+        raise InputError(f"source = {source!r}: expected a string (the name errors give the deck) or None")
+    if joints is None:
+        joints = {}
+    if not isinstance(joints, Mapping):
+        raise InputError(f"joints = {joints!r}: expected a mapping {{GRID id: start stiffness}}")
+    named = {}
+    for g, k in joints.items():
+        if isinstance(g, bool) or not isinstance(g, numbers.Integral) or g < 0:
+            raise InputError(f"joints: key {g!r} is not a GRID id (a non-negative integer)")
+        if isinstance(k, bool) or not isinstance(k, numbers.Real) or not (math.isfinite(k) and k > 0):
+            raise InputError(f"joints[{g}] = {k!r}: the start stiffness of the springs must be a positive finite "
+                             "number (N m/rad)")
+        named[int(g)] = float(k)
+    if isinstance(ignore, str) or not isinstance(ignore, Iterable):
+        raise InputError(f"ignore = {ignore!r}: expected a list of card names (e.g. ['CQUAD4'])")
+    ignore = list(ignore)
+    bad = next((c for c in ignore if not isinstance(c, str)), None)
+    if bad is not None:
+        raise InputError(f"ignore: {bad!r} is not a card name (a string such as 'CQUAD4')")
+    return named, {c.upper() for c in ignore}
+
+
 def _read(path_or_text, source):
     if isinstance(path_or_text, str) and "\n" in path_or_text:
         return path_or_text, source or "deck"
@@ -171,6 +205,7 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
     would otherwise refuse (e.g. ``["CQUAD4"]``): they are left out and listed in ``notes``.
     What is read and how: docs/interop.md, "Import"; every card not imported is in ``notes``
     by card, id and line, and what the model cannot represent is a named error."""
+    joints, ignore = _arguments(path_or_text, source, joints, ignore)
     text, src = _read(path_or_text, source)
     cards = read_cards(text, src)
     systems = Systems(cards)
@@ -190,7 +225,7 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
         for k in range(0, len(c.fields), 4):
             if c.s(k):
                 pelas[c.int(k)] = c.real(k + 1)
-    found = find_joints(deck, bar_at, {int(g): k for g, k in (joints or {}).items()}, pbush, pelas, notes)
+    found = find_joints(deck, bar_at, joints, pbush, pelas, notes)
     gmap = {g: g for g in xyz}
     branch_of = {}
     for jt in found:
@@ -214,7 +249,7 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
     doc = {"format": "flexjoint.model/1", "name": os.path.basename(src) if src != "deck" else "deck",
            "nodes": nodes, "sections": [sections[p] for p in sorted(sections)], "elements": elements,
            "supports": supports, "joints": specs, "load_cases": cases}
-    _leftovers(deck, set(ignore))
+    _leftovers(deck, ignore)
     _uncoupled_parameters(doc, found, src)
     return Model.from_json(json.dumps(doc), src), notes
 

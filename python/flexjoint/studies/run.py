@@ -47,6 +47,9 @@ def study(spec, *, scheduler: str | None = None, workers: int | None = None, pro
     if scheduler not in (None, "local", "sync") and not str(scheduler).startswith(("tcp://", "tls://", "inproc://")):
         raise StudyError(f"scheduler = {scheduler!r}: expected 'local', 'sync' or a scheduler address "
                          "(tcp://host:8786)", where="scheduler")
+    if progress is not None and not callable(progress):
+        raise StudyError(f"progress = {progress!r}: expected a callable (given each new row) or None",
+                         where="progress")
     for name, v in (("workers", workers), ("chunk", chunk)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise StudyError(f"{name} = {v!r}: expected a positive integer", where=name)
@@ -143,7 +146,12 @@ def _run(s: Spec, todo, accept, scheduler, workers, chunk) -> str:
     else:
         address, used = scheduler, str(scheduler)
     try:
-        with distributed.Client(address) as client:
+        try:
+            client = distributed.Client(address)
+        except OSError as e:  # unreachable or refused (after Dask's connect timeout, 30 s by default)
+            raise StudyError(f"scheduler = {used!r}: cannot connect to the Dask scheduler: {e} (is it running? "
+                             "--scheduler local or sync run without one)", where="scheduler") from None
+        with client:
             if not todo:
                 return used
             # The shared context (the model's text) as a task of its own, not scattered data: a

@@ -11,6 +11,7 @@ import json
 import math
 import os
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from .._files import decode_utf8, read_bytes, sha256_bytes
@@ -68,9 +69,14 @@ class Spec:
 def load_spec(spec, *, base: str | None = None) -> Spec:
     """A :class:`Spec` from a TOML file path or an already parsed mapping (``base``: the
     directory relative paths are taken from; the file's own directory, or the current one)."""
-    if isinstance(spec, dict):
-        path, doc = None, spec
+    if base is not None and not isinstance(base, str | os.PathLike):
+        raise StudyError(f"base = {base!r}: expected a directory path", where="base")
+    if isinstance(spec, Mapping):
+        path, doc = None, dict(spec)
         base = os.path.abspath(base or os.getcwd())
+    elif not isinstance(spec, str | os.PathLike):
+        raise StudyError(f"spec: expected a SPEC.toml path or a parsed mapping, got {type(spec).__name__}",
+                         where="spec")
     else:
         path = os.fspath(spec)
         text = decode_utf8(read_bytes(path, "study spec"), path)
