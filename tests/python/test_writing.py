@@ -264,6 +264,13 @@ def test_a_killed_reproduce_leaves_the_directory_as_it_was(tmp_path, fake_cube):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no mixed set, no temporary file
 
 
+def test_a_failed_reproduce_into_a_new_directory_leaves_none(tmp_path, fake_cube):
+    fake_cube(fail=True)
+    with pytest.raises(KeyboardInterrupt):
+        _reproduce(tmp_path / "new")
+    assert os.listdir(tmp_path) == []
+
+
 def test_a_staging_directory_left_by_sigkill_is_removed_by_the_next_run(tmp_path, fake_cube):
     out = tmp_path / "r"
     assert _reproduce(out) == 0
