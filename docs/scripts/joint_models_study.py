@@ -113,7 +113,7 @@ def study(root: str, n_fit: int = FIT, names: list[str] | None = None) -> dict:
                          "at_bound": list(r["at_bound"]), "notes": r["notes"][:6]}
             if zones:
                 pnames = list(r["names"])  # not `names`, the structures asked for
-                corr = np.asarray(r["correlation"])
+                corr = np.asarray(r["correlation"], dtype=float)  # None (withheld) as NaN, skipped below
                 geo = [i for i, n in enumerate(pnames) if ".zone" in n or ".offset" in n]
                 springs = [j for j, n in enumerate(pnames) if ".zone" not in n and ".offset" not in n and ".kt" not in n]
                 res[kind]["largest_zone_spring_correlation"] = float(max(

@@ -89,17 +89,25 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     or a step lowered chi2 by at most 1e-10 of itself and predicted no more (MINPACK's ftol test;
     docs/joint-models.md). ``max_iterations``: None is Rust ``identify::zone::MAX_ITERATIONS``
     (1000: the shell joints' converging fits need 108-447). Returns names, values,
-    std (None where Eq. 10 does not apply: a length at its bound), covariance, correlation,
-    chi2, dof, iterations, convergence, condition, notes, at_bound, ``poorly_determined`` (names
+    std (None where Eq. 10 does not apply: a parameter at its bound), covariance and correlation
+    (lists of rows, None in a withheld parameter's row and column where undefined: no NaN),
+    chi2, dof, iterations, convergence, condition, notes (those of the springs-alone start that
+    carry over say so; every note on a bound or a withheld std is about this estimate),
+    at_bound, ``poorly_determined`` (names
     in a direction whose std exceeds half the parameter scales, the plain estimate's criterion;
     zone lengths scaled by themselves) and ``model``: the model with the estimates written in."""
     rows, V = measurements_in(measurements)
     r = _core.identify_zone(model, rows, V, max_iterations, offsets, kt)
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
-    # Eq. 10's covariance from its std and correlation. Where Eq. 10 does not apply (a zone length
-    # on its bound, listed in at_bound) std and the covariance row are NaN: not a number, never 0.
-    sd = np.array([np.nan if s is None else s for s in r["std"]])
-    r["covariance"] = sd[:, None] * np.asarray(r["correlation"]) * sd[None, :]
+    # Eq. 10's covariance from its std and correlation. Where Eq. 10 does not apply (a parameter
+    # on its bound, listed in at_bound) std, the covariance row and column and any correlation
+    # entry not defined there are None, as RESULT.json has them (null): never NaN, never 0.
+    sd = [None if s is None else float(s) for s in r["std"]]
+    withheld = {i for i, s in enumerate(sd) if s is None}
+    corr = np.asarray(r["correlation"], dtype=float)
+    r["covariance"] = [[None if i in withheld or j in withheld else sd[i] * float(corr[i, j]) * sd[j]
+                        for j in range(len(sd))] for i in range(len(sd))]
+    r["correlation"] = _nulls(corr, withheld)
     r["std"] = sd
     r["history"] = []
     return r

@@ -40,6 +40,10 @@ pub struct Estimate {
     /// Condition number of the scaled information matrix at the estimate.
     pub condition: f64,
     pub notes: Vec<String>,
+    /// How many of `notes`, from the first, are about the iteration (its steps and stops); the
+    /// others describe the estimate itself (poorly determined, at a bound) and hold for this
+    /// point only: [`Estimate::iteration_notes`].
+    pub n_iteration_notes: usize,
     /// Flat indices of parameters that ran to their lower bound ([`at_bound`]): a finding (an
     /// unmodelled effect the joint absorbs), whose `std` is not an interior-point std.
     pub at_bound: Vec<usize>,
@@ -394,6 +398,7 @@ pub(crate) fn finish(
     }
     crate::error::finite_or_overflow(|| "condition number of the information matrix".into(), condition)?;
     let bound = at_bound(problem, &k);
+    let n_iteration_notes = notes.len();
     let mut notes = notes;
     let (poorly, note) = poorly_determined(problem, &w);
     notes.extend(note);
@@ -428,7 +433,17 @@ pub(crate) fn finish(
         history,
         condition,
         notes,
+        n_iteration_notes,
         at_bound: bound,
         poorly_determined: poorly,
     })
+}
+
+impl Estimate {
+    /// The notes about the iteration that reached this estimate, without the ones about the
+    /// estimate itself (a spring at its lower bound, a poorly determined direction): what a fit
+    /// that starts from this estimate may carry over, since those hold at this point only.
+    pub fn iteration_notes(&self) -> &[String] {
+        &self.notes[..self.n_iteration_notes]
+    }
 }

@@ -328,6 +328,42 @@ def test_converged_rigid_zone_fits_of_the_shell_t_joint_are_at_a_minimum(tjoint)
     assert {"zone", "offsets"} <= set(seen)
 
 
+def _nan_free(obj, where="result") -> list[str]:
+    """The places in a result (dicts, lists, arrays, floats) that hold NaN or infinity."""
+    if isinstance(obj, float | np.floating):
+        return [] if np.isfinite(obj) else [where]
+    if isinstance(obj, np.ndarray):
+        return [] if obj.dtype.kind not in "fc" or np.isfinite(obj).all() else [where]
+    if isinstance(obj, dict):
+        return [p for k, v in obj.items() for p in _nan_free(v, f"{where}.{k}")]
+    if isinstance(obj, list | tuple):
+        return [p for i, v in enumerate(obj) for p in _nan_free(v, f"{where}[{i}]")]
+    return []
+
+
+def test_rigid_zone_notes_match_the_result():
+    """issue 25 item 14: the springs alone, at the initial zones (0.25 L), run J7.ky31 to its lower
+    bound; the zone fit then gives it a value and a std. The result's notes no longer say it ran
+    to its bound with its std withheld: that note is the start's, and says so; every note on a
+    bound names a parameter of at_bound; the result holds no NaN."""
+    cube = fj.example("cube")
+    truth = fj.with_joint_model(cube, "rigid-zone", zone=[[0.02, 0.03, 0.025]])
+    meas = fj.simulate(truth, "all", noise=0.05, seed=1)
+    model = fj.with_joint_model(cube, "rigid-zone")
+    r = fj.identify(model, meas)
+    i = r["names"].index("J7.ky31")
+    assert "J7.ky31" not in r["at_bound"] and r["std"][i] > 0
+    own = [n for n in r["notes"] if not n.startswith("start (the springs alone")]
+    for n in own:
+        if "bound" in n or "withheld" in n:
+            assert n.split(" ")[0] in r["at_bound"], n
+    assert not [n for n in own if "J7.ky31" in n]
+    start = [n for n in r["notes"] if n.startswith("start (the springs alone") and "J7.ky31" in n]
+    assert len(start) == 1 and "this fit starts from those values" in start[0], r["notes"]
+    assert fj.result_json(model, r)["joints"]["J7"]["parameters"]["ky31"]["std"] == pytest.approx(r["std"][i])
+    assert _nan_free(r) == []
+
+
 def test_a_rigid_spring_stops_on_its_upper_bound():
     """A truth whose spring kx12 is practically rigid (1e12 N m/rad): the rigid-zone fit runs it to
     the upper bound, 1e4 x the largest E I / L of the joint's branch members (computed here from the
@@ -351,7 +387,8 @@ def test_a_rigid_spring_stops_on_its_upper_bound():
     ref = max(sec["E"] * max(sec["Iy"], sec["Iz"]) / np.linalg.norm(xyz[els[b]["nodes"][1]] - xyz[els[b]["nodes"][0]])
               for b in d["joints"][0]["branches"])
     assert r["values"][0] == pytest.approx(1e4 * ref, rel=1e-12)
-    assert "J7.kx12" in r["at_bound"] and np.isnan(r["std"][0])
+    assert "J7.kx12" in r["at_bound"] and r["std"][0] is None  # withheld: None, never NaN (issue 25 item 14)
+    assert all(x is None for x in r["covariance"][0]) and _nan_free(r) == []
     assert r["converged"], r["notes"]
     assert ZoneResidual(r, meas).hi[0] == pytest.approx(np.log(1e4 * ref))
     c = check_minimum(r, meas)

@@ -437,7 +437,27 @@ pub fn identify_zone_with(
     let r_of = |p: &Point| p.r.col(0).iter().copied().collect::<Vec<_>>();
     let (mut converged, mut iterations) = (false, 0);
     let mut lambda = 1e-3;
-    let mut notes = start.notes.clone();
+    // The start's notes on its own point (a spring at its lower bound, std withheld; a poorly
+    // determined direction) do not hold for the estimate this fit ends at, which `finish`
+    // describes itself: only the notes of the start's iteration are carried over, as such, and
+    // the springs the start left at their lower bound are named as where this fit started.
+    let mut notes: Vec<String> = start
+        .iteration_notes()
+        .iter()
+        .map(|n| format!("start (the springs alone, at the initial zones): {n}"))
+        .collect();
+    if !start.at_bound.is_empty() {
+        notes.push(format!(
+            "start (the springs alone, at the initial zones): {} ran to the lower bound there; this fit starts from \
+             those values",
+            start
+                .at_bound
+                .iter()
+                .map(|&j| start.names[j].as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
     let y_w: f64 = {
         let yw = p0.whiten(Mat::<f64>::from_fn(readings.len(), 1, |i, _| p0.y[i]));
         yw.squared_norm_l2()
