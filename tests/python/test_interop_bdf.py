@@ -489,3 +489,27 @@ def test_ids_beyond_nastran_and_opensees_are_refused():
         interop.to_bdf(m)
     with pytest.raises(fj.ModelError, match="OpenSees"):
         interop.to_opensees(m)
+
+
+def test_every_real_written_has_a_decimal_point():
+    """issue 25 item 9: Nastran reads a real only with a decimal point: 4e-09 (in every cube deck)
+    is written 4.e-09, and a value that needs Nastran's implicit exponent keeps its point too. Every
+    real field of every exported deck has one, and each reads back to the same float."""
+    from flexjoint.interop.bdf import _f16
+
+    assert _f16(4e-09) == "4.e-09" and _f16(1e300) == "1.e+300" and _f16(-2e-05) == "-2.e-05"
+    rng = np.random.default_rng(25)
+    values = [4e-09, 1e22, 5e-324, -1e-300, 0.1, 3.0, *(rng.standard_normal(200) * 10.0 ** rng.integers(-300, 300, 200))]
+    for x in values:
+        t = _f16(x)
+        assert len(t) <= 16 and "." in t, (x, t)
+        back = float(re.sub(r"(?<=[0-9.])([+-])(?=\d+$)", r"e\1", t))  # Nastran's implicit exponent
+        assert back == x or abs(back - x) <= 1e-9 * abs(x), (x, t)  # 16 characters: >= 10 digits
+    for name in ("cube", "car"):
+        deck = interop.to_bdf(fj.example(name))
+        for line in deck.splitlines():
+            if line.startswith("$") or not line[:1].strip():
+                continue
+            for f in (line[8 + 16 * i: 24 + 16 * i].strip() for i in range(4)):
+                if re.fullmatch(r"[+-]?\d+[eE+-]\d+|[+-]?\d+e[+-]?\d+", f):
+                    raise AssertionError(f"{name}: real without a decimal point {f!r} in {line!r}")

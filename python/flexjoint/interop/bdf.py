@@ -15,17 +15,21 @@ from ._common import DOFS, _check_ids, _end_offset, _label, _springs, _vecxz, wi
 def _f16(x: float) -> str:
     """A real in at most 16 characters (a Nastran large field), with as many digits as fit:
     Python's shortest repr when it fits, else the mantissa with Nastran's implicit exponent
-    (``-1.2345678901+5``)."""
+    (``-1.2345678901+5``); always with a decimal point, which a Nastran real needs (``4.e-09``,
+    never ``4e-09``)."""
     x = float(x)
     if not math.isfinite(x):
         from ..errors import NumericalError
 
         raise NumericalError(f"refusing to write a non-finite value ({x}) to a Nastran deck")
     r = repr(x)
+    if "e" in r and "." not in r:  # a Nastran real has a decimal point: 4e-09 -> 4.e-09
+        r = r.replace("e", ".e")
     if len(r) <= 16 and ("e" in r or "." in r):
         return r
     for p in range(15, -1, -1):
         m, ex = f"{x:.{p}e}".split("e")
+        m = m if "." in m else m + "."
         t = f"{m}{'-' if int(ex) < 0 else '+'}{abs(int(ex))}"
         if len(t) <= 16:
             return t
