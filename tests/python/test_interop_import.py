@@ -482,3 +482,24 @@ def test_damaged_foreign_decks_give_named_errors():
         except fj.FlexjointError:
             outcomes["error"] += 1
     assert outcomes["error"] > 0 and outcomes["model"] > 0
+
+
+def test_mat1_nu_out_of_range_and_spc1_thru_ranges():
+    """issue 25 item 11: MAT1 with NU = -1 (G = E / (2 (1 + NU)) divides by zero) is a
+    FileFormatError naming the card, not a ZeroDivisionError; SPC1 G1 THRU G2 expands to the
+    deck's GRIDs in the range, so 1 THRU 99999999 is as quick as 1 THRU 1 (it built 1e8 ids), and
+    a range that holds no GRID, or runs backwards, is named."""
+    for nu in ("-1.", "-2.", ".6"):
+        with pytest.raises(fj.FileFormatError, match=rf"\(MAT1 1\): NU = {nu} is outside \(-1, 0.5\]"):
+            interop.from_bdf(FRAME.replace("MAT1           1  2.1+11              .3", f"MAT1,1,2.1+11,,{nu}"))
+    card = "SPC1           1  123456       1"
+    want = json.loads(interop.from_bdf(FRAME)[0].to_json())["supports"]
+    one = json.loads(interop.from_bdf(FRAME.replace(card, "SPC1,1,123456,1,THRU,1"))[0].to_json())["supports"]
+    assert one == want
+    m, _ = interop.from_bdf(FRAME.replace(card, "SPC1,1,123,1,THRU,99999999"))  # every GRID's translations
+    assert [(s["node"], s["fixed"]) for s in json.loads(m.to_json())["supports"]] == [
+        (1, ["ux", "uy", "uz"]), (2, ["ux", "uy", "uz"]), (3, ["ux", "uy", "uz"])]  # 12, 22 are joint 2's
+    with pytest.raises(fj.FileFormatError, match="23 THRU 99999999 holds no GRID of the deck"):
+        interop.from_bdf(FRAME.replace(card, "SPC1,1,123456,23,THRU,99999999"))
+    with pytest.raises(fj.FileFormatError, match="5 THRU 2 is an empty range"):
+        interop.from_bdf(FRAME.replace(card, "SPC1,1,123456,5,THRU,2"))

@@ -311,7 +311,14 @@ def _spc_cards(ctx: _Context, spc_set):
         if c.name == "SPC1":
             gs = [x for x in c.fields[2:] if x]
             if len(gs) == 3 and gs[1].upper() == "THRU":
-                gs = [str(g) for g in range(c.int(2), c.int(4) + 1)]
+                lo, hi = c.int(2), c.int(4)
+                if hi < lo:
+                    raise c.error(f"{lo} THRU {hi} is an empty range")
+                # the GRIDs of the deck in the range (not the range itself: 1 THRU 99999999 is
+                # a few GRIDs, not 1e8 ids), in the deck's order
+                gs = [str(g) for g in deck.order if lo <= g <= hi]
+                if not gs:
+                    raise c.error(f"{lo} THRU {hi} holds no GRID of the deck")
             items = [(x, c.s(1)) for x in gs]
         else:
             items = []

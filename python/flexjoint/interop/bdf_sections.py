@@ -20,6 +20,8 @@ def mat1(c: Card) -> tuple[float, float]:
     E, G, nu = (c.real(i) if c.s(i) else None for i in (1, 2, 3))
     if E is not None and G is not None:
         return E, G
+    if nu is not None and not -1.0 < nu <= 0.5:
+        raise c.error(f"NU = {c.s(3)} is outside (-1, 0.5], the range of an isotropic material")
     if E is not None and nu is not None:
         return E, E / (2.0 * (1.0 + nu))
     if G is not None and nu is not None:
