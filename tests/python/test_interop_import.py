@@ -503,3 +503,26 @@ def test_mat1_nu_out_of_range_and_spc1_thru_ranges():
         interop.from_bdf(FRAME.replace(card, "SPC1,1,123456,23,THRU,99999999"))
     with pytest.raises(fj.FileFormatError, match="5 THRU 2 is an empty range"):
         interop.from_bdf(FRAME.replace(card, "SPC1,1,123456,5,THRU,2"))
+
+
+def test_duplicate_ids_are_named_with_both_lines():
+    """issue 25 item 10: a second PBARL, MAT1 or PBUSH of an id (the last one won, with only a
+    "not imported" note), an element id used twice, or a repeated CBUSH line (counted twice) is a
+    FileFormatError naming both lines, as a GRID defined twice already was."""
+    import pathlib
+
+    deck = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "examples" / "frame.bdf").read_text()
+    lines = deck.splitlines()
+    interop.from_bdf(deck)  # the deck itself imports
+
+    def at(prefix):
+        return next(i for i, ln in enumerate(lines) if ln.startswith(prefix)) + 1  # 1-based line
+
+    for card, text in (("MAT1", "MAT1,1,1.e+11,,.3"), ("PBUSH", "PBUSH,50,K,0.,0.,0.,1.,1.,1."),
+                       ("PBARL", "PBARL,10,1,,BAR\n,.1,.1"), ("CBAR", "CBAR,41,10,1,2,1.,0.,0."),
+                       ("CBUSH", next(ln for ln in lines if ln.startswith("CBUSH")))):
+        first = at(card if card != "CBAR" else "CBUSH")
+        bad = deck.replace("ENDDATA", text + "\nENDDATA")
+        with pytest.raises(fj.FileFormatError, match=rf"line \d+: {card} \d+ has the id of the \w+ \d+ at line "
+                                                       rf"{first}: an? [A-Za-z ]*id is defined twice"):
+            interop.from_bdf(bad)

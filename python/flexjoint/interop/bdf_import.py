@@ -92,6 +92,39 @@ def _arguments(path_or_text, source, joints, ignore) -> tuple[dict[int, float], 
     return named, {c.upper() for c in ignore}
 
 
+# Ids that must be unique, per namespace the import reads: Nastran's element ids are unique over
+# every element type; the bar properties share the importer's one table (as do PBUSH and PELAS
+# theirs), and so do the materials. GRID and coordinate-system ids are checked where they are read.
+_ID_SPACES = (("element", ("CBAR", "CBEAM", "CBUSH", "CELAS1", "CELAS2", "RBE2", "GENEL")),
+              ("bar property", ("PBAR", "PBARL", "PBEAM")), ("PBUSH", ("PBUSH",)), ("PELAS", ("PELAS",)),
+              ("material", ("MAT1",)))
+
+
+def _unique_ids(cards) -> None:
+    """A FileFormatError naming both lines when an id of an imported card is defined twice (the
+    last one would otherwise win silently, or a repeated element line count twice)."""
+    from ..errors import FileFormatError
+
+    for what, names in _ID_SPACES:
+        seen = {}
+        for c in cards:
+            if c.name not in names:
+                continue
+            slots = range(0, len(c.fields), 4) if c.name == "PELAS" else (0,)  # PELAS: two per card
+            for k in slots:
+                if not c.s(k):
+                    continue
+                try:
+                    key = int(c.s(k))
+                except ValueError:  # not an integer: named where the field is read
+                    continue
+                if key in seen and not (seen[key] is c):
+                    first = seen[key]
+                    raise FileFormatError(f"{c.source}, line {c.line}: {c.name} {key} has the id of the {first.name} "
+                                          f"{key} at line {first.line}: a {what} id is defined twice")
+                seen[key] = c
+
+
 def _read(path_or_text, source):
     if isinstance(path_or_text, str) and "\n" in path_or_text:
         return path_or_text, source or "deck"
@@ -208,6 +241,7 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
     joints, ignore = _arguments(path_or_text, source, joints, ignore)
     text, src = _read(path_or_text, source)
     cards = read_cards(text, src)
+    _unique_ids(cards)
     systems = Systems(cards)
     xyz, order, cd, ps = grids(cards, systems)
     deck = Deck(src, cards, systems, xyz, order, cd, ps, text)
