@@ -526,3 +526,36 @@ def test_duplicate_ids_are_named_with_both_lines():
         with pytest.raises(fj.FileFormatError, match=rf"line \d+: {card} \d+ has the id of the \w+ \d+ at line "
                                                        rf"{first}: an? [A-Za-z ]*id is defined twice"):
             interop.from_bdf(bad)
+
+
+def test_pbar_blank_fields_are_nastrans_default_alike():
+    """issue 25 item 11: a blank PBAR I2 was "'' is not a real number" while a blank J was taken
+    as 0.0 and then refused by the model: now A, I1, I2 and J alike are Nastran's default 0.0 when
+    blank, and 0 (given or blank) or a negative value is refused naming the PBAR field."""
+    good = "PBAR,1,1,1.e-3,2.e-8,3.e-8,5.e-8"
+    base = FRAME.replace("PBARL          1       1            TUBE\n+           .025    .020\n", good + "\n")
+    interop.from_bdf(base)
+    for name, card in (("A", "PBAR,1,1,,2.e-8,3.e-8,5.e-8"), ("I1", "PBAR,1,1,1.e-3,,3.e-8,5.e-8"),
+                       ("I2", "PBAR,1,1,1.e-3,2.e-8,,5.e-8"), ("J", "PBAR,1,1,1.e-3,2.e-8,3.e-8,")):
+        with pytest.raises(fj.FileFormatError, match=rf"\(PBAR 1\): {name} is blank \(Nastran's default 0.0\)"):
+            interop.from_bdf(base.replace(good, card))
+    with pytest.raises(fj.FileFormatError, match=r"\(PBAR 1\): J = -1.: flexjoint's beams need"):
+        interop.from_bdf(base.replace(good, "PBAR,1,1,1.e-3,2.e-8,3.e-8,-1."))
+
+
+def test_spoint_and_refused_cards_are_named_for_what_they_are():
+    """issue 25 item 11: an SPOINT where a GRID is needed was "GRID 100 is not in the deck"; a FORCE
+    at a GRID that only a refused RBAR holds was blamed ("on no imported element") instead of the
+    RBAR. Now the SPOINT is named as one (listed or in a THRU range), and the RBAR is refused first;
+    with --ignore RBAR the load's own error stands."""
+    for spoint in ("SPOINT,100", "SPOINT,99,THRU,101"):
+        for card in ("CELAS2,77,1.e5,3,4,100", "SPC1,1,1,100", "FORCE,10,100,0,1.,1.,0.,0."):
+            with pytest.raises(fj.FileFormatError, match=r"100 is a scalar point \(SPOINT, line \d+\), which is not "
+                                                          "imported: flexjoint needs a GRID here"):
+                interop.from_bdf(FRAME.replace("ENDDATA", f"{spoint}\n{card}\nENDDATA"))
+    deck = FRAME.replace("ENDDATA", "GRID,50,,2.,2.,2.\nRBAR,90,3,50,123456\nFORCE,10,50,0,1.,1.,0.,0.\nENDDATA")
+    with pytest.raises(fj.FileFormatError, match=r"are not imported: RBAR 90 \(line \d+\)") as e:
+        interop.from_bdf(deck)
+    assert "FORCE" not in str(e.value)
+    with pytest.raises(fj.FileFormatError, match=r"\(FORCE 10\): FORCE at GRID 50, which is on no imported element"):
+        interop.from_bdf(deck, ignore=["RBAR"])

@@ -4,6 +4,7 @@ bars, joints (bdf_joints), supports, loads, and the leftover cards (refused or n
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -48,8 +49,26 @@ class Deck:
 
     def grid(self, g: int, c: Card) -> int:
         if g not in self.xyz:
+            sp = self.spoint(g)
+            if sp is not None:
+                raise c.error(f"{g} is a scalar point (SPOINT, line {sp.line}), which is not imported: flexjoint "
+                              "needs a GRID here")
             raise c.error(f"GRID {g} is not in the deck")
         return g
+
+    def spoint(self, g: int) -> Card | None:
+        """The SPOINT card that defines scalar point ``g`` (ids listed, or ``ID1 THRU ID2``), if any."""
+        for c in self.of("SPOINT"):
+            fs = [x.strip() for x in c.fields if x.strip()]
+            for i, x in enumerate(fs):
+                if x.upper() == "THRU" and 0 < i < len(fs) - 1:
+                    with contextlib.suppress(ValueError):
+                        if int(fs[i - 1]) <= g <= int(fs[i + 1]):
+                            return c
+                with contextlib.suppress(ValueError):
+                    if int(x) == g:
+                        return c
+        return None
 
     def rotation_cd(self, g: int, where: str) -> np.ndarray:
         return self.systems.rotation(self.cd.get(g, 0), where)
@@ -278,6 +297,7 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
     load_sets, spc_set = case_control(text)
     ctx = _Context(deck, found, gmap, set(dropped), branch_of)
     supports = _supports(ctx, spc_set)
+    _leftovers(deck, ignore, before_loads=True)  # a refused element or constraint first, not a load on it
     cases = _loads(ctx, load_sets)
     specs = _joint_specs(text, found, offsets)
     doc = {"format": "flexjoint.model/1", "name": os.path.basename(src) if src != "deck" else "deck",
@@ -563,17 +583,23 @@ def _uncoupled_parameters(doc, found, src):
                                            _springs(model, ji, len(jt.branches))]
 
 
-def _leftovers(deck: Deck, ignore: set):
-    """Every card not imported: refused when it changes the response (unless ignored), else noted."""
+_LOADS_READ = {"FORCE", "MOMENT", "LOAD"}  # the cards _loads reads (used only after it)
+
+
+def _leftovers(deck: Deck, ignore: set, before_loads: bool = False):
+    """Every card not imported: refused when it changes the response (unless ignored), else noted.
+    ``before_loads``: the check before the loads are read, of every card but those the loads use,
+    refusing only (no notes): a load at a GRID only a refused card (an RBAR) holds is then blamed
+    on that card, not on the load."""
     from ..errors import FileFormatError
 
     bad = []
     for c in deck.cards:
-        if c.used:
+        if c.used or (before_loads and c.name in _LOADS_READ):
             continue
         if changes_response(c.name) and c.name not in ignore:
             bad.append(c)
-        else:
+        elif not before_loads:
             tag = "ignored (as asked)" if c.name in ignore else "not imported"
             deck.notes.append(f"{tag}: {c.name} {c.s(0)} (line {c.line})")
     if bad:

@@ -125,8 +125,16 @@ def _section(E, G, A, I1, I2, I12, J, k1=None, k2=None) -> dict:
 
 def pbar(c: Card, E: float, G: float) -> dict:
     """PBAR: A, I1 -> Iz, I2 -> Iy, J, I12 -> Iyz; K1, K2 -> Asy = K1 A, Asz = K2 A (blank or 0:
-    no shear flexibility, as Nastran)."""
-    return _section(E, G, c.real(2), c.real(3), c.real(4), c.real(18, 0.0), c.real(5, 0.0),
+    no shear flexibility, as Nastran). A blank A, I1, I2 or J is Nastran's default 0.0, alike for
+    all four; flexjoint's beam needs each positive, so 0 (given or blank) is refused naming the
+    field."""
+    vals = {}
+    for name, i in (("A", 2), ("I1", 3), ("I2", 4), ("J", 5)):
+        vals[name] = c.real(i, 0.0)
+        if not vals[name] > 0:
+            given = f"= {c.s(i)}" if c.s(i) else "is blank (Nastran's default 0.0)"
+            raise c.error(f"{name} {given}: flexjoint's beams need A, I1, I2 and J above 0")
+    return _section(E, G, vals["A"], vals["I1"], vals["I2"], c.real(18, 0.0), vals["J"],
                     c.real(16, 0.0), c.real(17, 0.0))
 
 
