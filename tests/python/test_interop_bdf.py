@@ -20,6 +20,9 @@ import numpy as np
 import pytest
 from flexjoint import interop
 
+# The exporter writes bulk data only (no case control): the import applies every SPC set and says so.
+BULK_ONLY_SPC = "no case control: every SPC/SPC1 set of the deck is applied (1)"
+
 RTOL = 1e-11
 DOFS = ("ux", "uy", "uz", "rx", "ry", "rz")
 
@@ -365,7 +368,9 @@ def test_round_trip_bdf_import(which, tmp_path):
     r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "import", str(deck), "--out", str(out)],
                        check=False, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert "note:" not in r.stderr  # every card of the exporter's deck is understood
+    # every card of the exporter's deck is understood; the one note says which SPC sets a deck
+    # without case control (bulk data to INCLUDE) was given: all (issue 25 item 8)
+    assert [ln for ln in r.stderr.splitlines() if ln.startswith("note:")] == [f"note: {BULK_ONLY_SPC}"], r.stderr
     m2 = fj.load(str(out))
     a, b = json.loads(m.to_json()), json.loads(m2.to_json())
     for key in ("nodes", "elements", "joints", "load_cases"):
@@ -388,7 +393,7 @@ def test_import_refuses_what_it_cannot_represent(tmp_path):
     d["joints"][0]["kt"] = [[2e7, 3e7, 4e7], [5e7, 6e7, 7e7], [8e7, 9e7, 1e8]]
     m = fj.Model.from_json(json.dumps(d))
     m2, notes = interop.from_bdf(interop.to_bdf(m))
-    assert notes == [] and m2.dof_labels() == m.dof_labels()
+    assert notes == [BULK_ONLY_SPC] and m2.dof_labels() == m.dof_labels()
     assert json.loads(m2.to_json())["joints"][0]["kt"] == d["joints"][0]["kt"]
     U, U2 = np.asarray(m.solve()["displacements"]), np.asarray(m2.solve()["displacements"])
     assert np.max(np.abs(U - U2)) <= 1e-10 * np.max(np.abs(U))
@@ -398,7 +403,7 @@ def test_import_refuses_what_it_cannot_represent(tmp_path):
     with pytest.raises(fj.FileFormatError, match="coordinate system 5 is not in the deck"):
         interop.from_bdf(bad)
     _, notes = interop.from_bdf(text + "CONM2   99      1               1.0\n")
-    assert notes == [f"not imported: CONM2 99 (line {len(text.splitlines()) + 1})"]
+    assert notes == [BULK_ONLY_SPC, f"not imported: CONM2 99 (line {len(text.splitlines()) + 1})"]
     deck = tmp_path / "bad.bdf"
     deck.write_text(bad)
     r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "import", str(deck)], check=False,
@@ -425,7 +430,7 @@ def test_import_reads_free_field_and_small_field():
         for i in range(0, len(rest), 8):
             lines.append(",".join(["+", *rest[i:i + 8]]))
     m2, notes = interop.from_bdf("\n".join(lines) + "\n")
-    assert notes == []
+    assert notes == [BULK_ONLY_SPC]
     assert m2.dof_labels() == m.dof_labels()
     U, U2 = np.asarray(m.solve()["displacements"]), np.asarray(m2.solve()["displacements"])
     assert np.max(np.abs(U - U2)) <= 1e-10 * np.max(np.abs(U))
@@ -463,7 +468,7 @@ def test_hostile_ids_round_trip():
     d["joints"][0]["id"] = "J 7\n$"
     m = fj.Model.from_json(json.dumps(d))
     m2, notes = interop.from_bdf(interop.to_bdf(m))
-    assert notes == []
+    assert notes == [BULK_ONLY_SPC]
     assert m2.joint_ids == m.joint_ids
     assert json.loads(m2.to_json())["sections"][0]["id"] == d["sections"][0]["id"]
 

@@ -66,7 +66,7 @@ class Writer:
         xyz = {n["id"]: np.array(n["xyz"], dtype=float) for n in d["nodes"]}
         jt = d["joints"][0]
         held = {s["node"] for s in d["supports"]} | {jt["node"]}
-        lines = ["SOL 101", "CEND"]
+        lines = ["SOL 101", "CEND", "SPC = 1"]  # the supports' set, selected as Nastran needs it
         lines += [f"SUBCASE {k}\n  LOAD = {k}" for k in range(1, len(d["load_cases"]) + 1)]
         lines = lines if case_control else []
         lines += ["BEGIN BULK", *self.cords()]
@@ -327,7 +327,8 @@ ENDDATA
                                 joints={2: 5e4})
     d = json.loads(m.to_json())
     assert d["joints"][0]["branches"] == [1, 2, 3] and d["joints"][0]["parameters"] == [5e4] * 9
-    assert notes == ["joint at GRID 2 (named): 3 branches, every spring at the start value 50000.0"]
+    assert notes == ["joint at GRID 2 (named): 3 branches, every spring at the start value 50000.0",
+                     "no case control: every SPC/SPC1 set of the deck is applied (1)"]
     with pytest.raises(fj.FileFormatError, match="a moment at a joint acts on one branch"):
         interop.from_bdf(text, joints={2: 5e4})
     with pytest.raises(fj.FileFormatError, match="line 8 .*CBAR 1.*offset at GRID 1"):
@@ -559,3 +560,27 @@ def test_spoint_and_refused_cards_are_named_for_what_they_are():
     assert "FORCE" not in str(e.value)
     with pytest.raises(fj.FileFormatError, match=r"\(FORCE 10\): FORCE at GRID 50, which is on no imported element"):
         interop.from_bdf(deck, ignore=["RBAR"])
+
+
+def test_spc_sets_follow_the_case_control():
+    """issue 25 item 8: a deck with case control and no `SPC =` had every SPC set applied, clamping
+    GRIDs Nastran leaves free, without a note. As Nastran now: the selected set only, none when
+    none is selected (each set noted as not applied); a bulk-data-only deck (no case control)
+    has every set applied, and a note names them."""
+    two = FRAME.replace("ENDDATA", "SPC1,2,123,3\nENDDATA")
+    cc = "SOL 101\nCEND\nSUBCASE 1\n  LOAD = 10\n"
+
+    def imported(text):
+        m, notes = interop.from_bdf(text)
+        return {s["node"]: s["fixed"] for s in json.loads(m.to_json())["supports"]}, notes
+
+    sup, notes = imported(two)
+    assert sup == {1: list(DOFS), 3: ["ux", "uy", "uz"]}
+    assert "no case control: every SPC/SPC1 set of the deck is applied (1, 2)" in notes
+    sup, notes = imported(cc + two)
+    assert sup == {}
+    assert [n for n in notes if "SPC" in n] == [
+        f"SPC1 {k} (line {ln}): not applied: the case control selects no SPC set (SPC = n), as Nastran"
+        for k, ln in ((1, 24), (2, 27))]
+    sup, notes = imported(cc.replace("CEND", "CEND\nSPC = 2") + two)
+    assert sup == {3: ["ux", "uy", "uz"]} and "SPC1 1 (line 25): not in the selected SPC set 2" in notes

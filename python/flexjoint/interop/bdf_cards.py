@@ -134,15 +134,17 @@ def read_cards(text: str, source: str) -> list[Card]:
     return cards
 
 
-def case_control(text: str) -> tuple[list[int], int | None]:
-    """The load sets (``LOAD = n``, in subcase order, each once) and the SPC set (``SPC = n``,
-    one for the whole deck or None) of the case control (the lines before ``BEGIN BULK``)."""
+def case_control(text: str) -> tuple[list[int], int | None, bool]:
+    """The load sets (``LOAD = n``, in subcase order, each once), the SPC set (``SPC = n``, one
+    for the whole deck or None) of the case control (the lines before ``BEGIN BULK``), and
+    whether the deck has one (any line before ``BEGIN BULK`` that is not blank or a comment)."""
     from ..errors import FileFormatError
 
     lines = text.splitlines()
     end = next((i for i, ln in enumerate(lines) if ln.strip().upper().startswith("BEGIN BULK")), None)
     if end is None:
-        return [], None
+        return [], None, False
+    present = any(ln.split("$", 1)[0].strip() for ln in lines[:end])
     loads, spcs = [], set()
     for ln in lines[:end]:
         m = re.fullmatch(r"\s*(LOAD|SPC)\s*=\s*(\d+)\s*", ln.split("$", 1)[0].upper())
@@ -154,4 +156,4 @@ def case_control(text: str) -> tuple[list[int], int | None]:
     if len(spcs) > 1:
         raise FileFormatError(f"the case control selects {len(spcs)} SPC sets ({sorted(spcs)}); flexjoint's "
                               "model has one set of supports")
-    return loads, (spcs.pop() if spcs else None)
+    return loads, (spcs.pop() if spcs else None), present

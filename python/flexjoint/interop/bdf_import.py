@@ -294,9 +294,9 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
                      f"{', '.join(map(str, dropped[:20]))}{' ...' if len(dropped) > 20 else ''}")
     _check_coincident(deck, nodes)
     elements, offsets = _elements(deck, bars, gmap, sections, branch_of)
-    load_sets, spc_set = case_control(text)
+    load_sets, spc_set, has_case_control = case_control(text)
     ctx = _Context(deck, found, gmap, set(dropped), branch_of)
-    supports = _supports(ctx, spc_set)
+    supports = _supports(ctx, spc_set, has_case_control)
     _leftovers(deck, ignore, before_loads=True)  # a refused element or constraint first, not a load on it
     cases = _loads(ctx, load_sets)
     specs = _joint_specs(text, found, offsets)
@@ -342,9 +342,12 @@ class _Context:
         return next((jt for jt in self.joints if g in jt.grids or g in jt.centre), None)
 
 
-def _spc_cards(ctx: _Context, spc_set):
-    """{GRID: components} of the selected SPC set (all SPC/SPC1 when the deck selects none) and
-    the GRIDs' PS; enforced displacements refused."""
+def _spc_cards(ctx: _Context, spc_set, has_case_control: bool = False):
+    """{GRID: components} of the SPC sets applied and the GRIDs' PS; enforced displacements
+    refused. As Nastran: the set the case control selects (``SPC = n``, with its SPCADD), and
+    none when a deck with case control selects none (each set is then noted as not applied).
+    A bulk-data-only deck (no case control: an INCLUDE file, the exporter's) has no selection
+    to follow: every set is applied, and a note names them."""
     deck = ctx.deck
     sets = None
     if spc_set is not None:
@@ -352,15 +355,23 @@ def _spc_cards(ctx: _Context, spc_set):
         for c in deck.of("SPCADD"):
             if c.int(0) == spc_set:
                 sets |= {c.int(i) for i in range(1, len(c.fields)) if c.s(i)}
+    elif has_case_control:
+        sets = set()
     for c in deck.of("SPCADD"):
         c.used = True
-        if spc_set is None:
-            deck.notes.append(f"SPCADD {c.s(0)}: every SPC/SPC1 set is applied (the deck selects no SPC set)")
+        if spc_set is None and has_case_control:
+            deck.notes.append(f"SPCADD {c.s(0)} (line {c.line}): not applied: the case control selects no SPC set "
+                              "(SPC = n), as Nastran")
+    ids = sorted({c.int(0) for c in deck.of("SPC", "SPC1")})
+    if spc_set is None and ids and not has_case_control:
+        deck.notes.append(f"no case control: every SPC/SPC1 set of the deck is applied ({', '.join(map(str, ids))})")
     fixed = {g: set(v) for g, v in deck.ps.items()}
     for c in deck.of("SPC", "SPC1"):
         c.used = True
         if sets is not None and c.int(0) not in sets:
-            deck.notes.append(f"{c.name} {c.s(0)} (line {c.line}): not in the selected SPC set {spc_set}")
+            why = (f"not in the selected SPC set {spc_set}" if spc_set is not None else
+                   "not applied: the case control selects no SPC set (SPC = n), as Nastran")
+            deck.notes.append(f"{c.name} {c.s(0)} (line {c.line}): {why}")
             continue
         if c.name == "SPC1":
             gs = [x for x in c.fields[2:] if x]
@@ -419,13 +430,13 @@ def _grounded(ctx: _Context):
     return springs
 
 
-def _supports(ctx: _Context, spc_set) -> list:
+def _supports(ctx: _Context, spc_set, has_case_control: bool = False) -> list:
     """The model's supports: SPC/SPC1/PS fixed components and grounded springs, at a joint on
     its node (a rotation on every branch GRID the same)."""
     from ..errors import FileFormatError
 
     deck = ctx.deck
-    fixed, springs = _spc_cards(ctx, spc_set), _grounded(ctx)
+    fixed, springs = _spc_cards(ctx, spc_set, has_case_control), _grounded(ctx)
     out = {}
     for table, kind in ((fixed, "fixed"), (springs, "springs")):
         for g, comps in table.items():
