@@ -584,3 +584,26 @@ def test_spc_sets_follow_the_case_control():
         for k, ln in ((1, 24), (2, 27))]
     sup, notes = imported(cc.replace("CEND", "CEND\nSPC = 2") + two)
     assert sup == {3: ["ux", "uy", "uz"]} and "SPC1 1 (line 25): not in the selected SPC set 2" in notes
+
+
+def test_pbar_i12_with_k1_k2_as_nastran():
+    """issue 25 item 7: Nastran ignores a PBAR's K1 and K2 when I12 is not 0 (the bar is then
+    shear-rigid); the import applied them anyway. Read as Nastran does (noted); and the exporter
+    refuses by name a section it would write so (Iyz with shear areas), since the deck would not
+    solve the model."""
+    good = "PBAR,1,1,1.e-3,2.e-8,3.e-8,5.e-8"
+    base = FRAME.replace("PBARL          1       1            TUBE\n+           .025    .020\n", good + "\n")
+    card = "PBAR,1,1,1.e-3,2.e-8,3.e-8,5.e-8\n,,,,,,,,\n,.8,.7,1.e-9"  # K1 K2 I12 in fields 17-19
+    m, notes = interop.from_bdf(base.replace(good, card))
+    s = next(x for x in json.loads(m.to_json())["sections"] if x["Iyz"] == 1e-9)
+    assert "Asy" not in s and "Asz" not in s
+    assert any(n.startswith("PBAR 1 (line") and "ignored, as Nastran ignores them when I12 is not 0" in n for n in notes)
+    m, notes = interop.from_bdf(base.replace(good, card.replace("1.e-9", "")))  # I12 = 0: K1, K2 apply
+    s = json.loads(m.to_json())["sections"][0]
+    assert s["Asy"] == pytest.approx(0.8e-3) and s["Asz"] == pytest.approx(0.7e-3)
+    d = json.loads(fj.example("cube").to_json())
+    d["sections"][0].update({"Iyz": 1e-9, "Asy": 0.5 * d["sections"][0]["A"]})
+    with pytest.raises(fj.InputError, match=rf"section '{d['sections'][0]['id']}': Iyz = 1e-09 with shear areas"):
+        interop.to_bdf(fj.Model.from_json(json.dumps(d)))
+    del d["sections"][0]["Asy"]
+    assert "1.e-09" in interop.to_bdf(fj.Model.from_json(json.dumps(d)))  # Iyz alone is written as I12

@@ -169,6 +169,12 @@ def _section_cards(d: dict, lines: list) -> dict:
         k1 = None if s.get("Asy") is None else float(s["Asy"]) / float(s["A"])
         k2 = None if s.get("Asz") is None else float(s["Asz"]) / float(s["A"])
         i12 = float(s.get("Iyz", 0.0))
+        if i12 != 0.0 and (k1 or k2):
+            from ..errors import InputError
+
+            raise InputError(f"section '{s['id']}': Iyz = {i12:g} with shear areas (Asy/Asz): Nastran ignores a "
+                             "PBAR's K1 and K2 when I12 is not 0, so the deck would solve a shear-rigid bar; export "
+                             "the section without Asy/Asz, or with Iyz = 0")
         # Nastran's plane 1 is the element x-y plane: I1 = Izz (flexjoint Iz), I2 = Iyy (flexjoint Iy).
         lines += _card("PBAR", [i, i, float(s["A"]), float(s["Iz"]), float(s["Iy"]), float(s["J"]), None, None,
                                 *[None] * 8, k1, k2, i12 if i12 != 0.0 else None])

@@ -171,7 +171,7 @@ def _sections(deck: Deck, pids, notes):
             raise c.error(f"{c.name} {pid} names MAT1 {mid}, which the deck does not have")
         mats[mid].used = True
         E, G = sec.mat1(mats[mid])
-        s = (sec.pbar(c, E, G) if c.name == "PBAR" else sec.pbarl(c, E, G, notes) if c.name == "PBARL"
+        s = (sec.pbar(c, E, G, notes) if c.name == "PBAR" else sec.pbarl(c, E, G, notes) if c.name == "PBARL"
              else sec.pbeam(c, E, G, notes))
         s["id"] = names[pid - 1] if use_names else f"{c.name}{pid}"
         out[pid] = s

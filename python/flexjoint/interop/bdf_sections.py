@@ -123,19 +123,24 @@ def _section(E, G, A, I1, I2, I12, J, k1=None, k2=None) -> dict:
     return s
 
 
-def pbar(c: Card, E: float, G: float) -> dict:
+def pbar(c: Card, E: float, G: float, notes: list | None = None) -> dict:
     """PBAR: A, I1 -> Iz, I2 -> Iy, J, I12 -> Iyz; K1, K2 -> Asy = K1 A, Asz = K2 A (blank or 0:
-    no shear flexibility, as Nastran). A blank A, I1, I2 or J is Nastran's default 0.0, alike for
-    all four; flexjoint's beam needs each positive, so 0 (given or blank) is refused naming the
-    field."""
+    no shear flexibility, as Nastran; and with I12 not 0, where Nastran ignores K1 and K2, noted).
+    A blank A, I1, I2 or J is Nastran's default 0.0, alike for all four; flexjoint's beam needs
+    each positive, so 0 (given or blank) is refused naming the field."""
     vals = {}
     for name, i in (("A", 2), ("I1", 3), ("I2", 4), ("J", 5)):
         vals[name] = c.real(i, 0.0)
         if not vals[name] > 0:
             given = f"= {c.s(i)}" if c.s(i) else "is blank (Nastran's default 0.0)"
             raise c.error(f"{name} {given}: flexjoint's beams need A, I1, I2 and J above 0")
-    return _section(E, G, vals["A"], vals["I1"], vals["I2"], c.real(18, 0.0), vals["J"],
-                    c.real(16, 0.0), c.real(17, 0.0))
+    i12, k1, k2 = c.real(18, 0.0), c.real(16, 0.0), c.real(17, 0.0)
+    if i12 != 0.0 and (k1 or k2):
+        if notes is not None:
+            notes.append(f"PBAR {c.s(0)} (line {c.line}): K1 = {c.s(16) or 0}, K2 = {c.s(17) or 0} ignored, as Nastran "
+                         "ignores them when I12 is not 0: imported shear-rigid")
+        k1 = k2 = 0.0
+    return _section(E, G, vals["A"], vals["I1"], vals["I2"], i12, vals["J"], k1, k2)
 
 
 def pbarl(c: Card, E: float, G: float, notes: list) -> dict:
