@@ -518,3 +518,53 @@ def test_every_real_written_has_a_decimal_point():
             for f in (line[8 + 16 * i: 24 + 16 * i].strip() for i in range(4)):
                 if re.fullmatch(r"[+-]?\d+[eE+-]\d+|[+-]?\d+e[+-]?\d+", f):
                     raise AssertionError(f"{name}: real without a decimal point {f!r} in {line!r}")
+
+
+def _genel_lists(fields):
+    """The UI, UD, K and S lists of a GENEL's fields (2..) as pyNastran reads them: UI from field
+    4, UD from two fields after "UD", K and S from the field after their keyword, each list up to
+    the first blank field or keyword (pyNastran's _read_genel_fields_until_char_blank)."""
+    up = [f.upper() for f in fields]
+
+    def run(i):
+        out = []
+        for f in up[i:]:
+            if not f or f in ("UD", "K", "Z", "S"):
+                break
+            out.append(f)
+        return out
+
+    return run(2), run(up.index("UD") + 2), run(up.index("K") + 1), run(up.index("S") + 1)
+
+
+def test_genel_follows_the_reference_layout():
+    """issue 25 item 6: the GENEL's UD list started one field early ("UD" then UD1; the layout has
+    a blank field after "UD"), which pyNastran cannot read ("cannot reshape array of size 5 into
+    shape (2,2)") and the reader accepted too. The writer follows the reference layout, read here
+    by pyNastran's rules (tests/python/test_pynastran_peer.py reads it with pyNastran itself); the
+    reader follows it as well and refuses the old layout by name."""
+    from flexjoint.interop.bdf_cards import read_cards
+
+    m = fj.with_joint_model(fj.example("cube"), "coupled")
+    text = interop.to_bdf(m)
+    (genel,) = [c for c in read_cards(text, "deck") if c.name == "GENEL"]
+    f = genel.fields
+    assert f[1] == "" and f[f.index("UD") + 1] == ""
+    ui, ud, k, s = _genel_lists(f)
+    assert len(ui) == 12 and len(ud) == 6 and len(k) == 6 * 7 // 2 and len(s) == 6 * 3
+    assert [int(x) for x in ud[1::2]] == [4, 5, 6]
+    m2, _ = interop.from_bdf(text)
+    K = np.asarray(m.joint_stiffness(0, m.nominal_parameters()[0]))
+    K2 = np.asarray(m2.joint_stiffness(0, m2.nominal_parameters()[0]))
+    assert np.max(np.abs(K2 - K)) <= 1e-12 * np.max(np.abs(K))
+    # the old layout: UD1 right after "UD" (the blank moved to the end of that logical line)
+    i = f.index("UD")
+    old = [*f[:i + 1], *f[i + 2:i + 8], "", *f[i + 8:]]
+    lines = ["GENEL," + ",".join(old[:8])] + ["+," + ",".join(old[j:j + 8]) for j in range(8, len(old), 8)]
+    start = text.index("GENEL*")
+    end = text.index("\n", text.index("\n*       S") + 1)
+    end = next(k for k in range(end, len(text)) if text[k] == "\n" and not text[k + 1:].startswith("*"))
+    bad = text[:start] + "\n".join(lines) + text[end:]
+    with pytest.raises(fj.FileFormatError, match=r"GENEL 16: the field after UD must be blank .* export the deck "
+                                                  "again"):
+        interop.from_bdf(bad)

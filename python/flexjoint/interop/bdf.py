@@ -69,7 +69,8 @@ def _card(name: str, fields) -> list[str]:
 
 def _logical(fields: list, keyword_fields: list) -> list:
     """``fields`` then, aligned at the start of a new logical (8-field) line, ``keyword_fields``
-    (GENEL's UD / K / S blocks start in field 2 of a continuation)."""
+    (GENEL's UD / K / S blocks start in field 2 of a continuation; UD is followed by a blank
+    field, K and S by their first value)."""
     n = len(fields) + 1  # fields used so far, with the card name
     pad = (-(n - 1)) % 8
     return fields + [None] * pad + keyword_fields
@@ -244,7 +245,8 @@ def _genel(model: Model, ji: int, jt: dict, g: list, eid: int) -> list:
     Kc = KJ[:m, :m]
     ui = [v for b in range(n - 1) for c in range(3) for v in (g[b], 4 + c)]
     fields = [eid, None, *ui]
-    fields = _logical(fields, ["UD", *[v for c in range(3) for v in (g[n - 1], 4 + c)]])
+    # the reference layout (MSC QRG): "UD", a blank field, then UD1 CD1 ...
+    fields = _logical(fields, ["UD", None, *[v for c in range(3) for v in (g[n - 1], 4 + c)]])
     fields = _logical(fields, ["K", *[float(Kc[i, j]) for j in range(m) for i in range(j, m)]])
     S = np.tile(np.eye(3), (n - 1, 1))
     fields = _logical(fields, ["S", *[float(v) for v in S.ravel()]])

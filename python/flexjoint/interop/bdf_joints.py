@@ -100,8 +100,17 @@ def _genel_dofs(c: Card):
         raise c.error(f"GENEL {c.s(0)}: expected the UD and K blocks (the Z flexibility form is not "
                       "imported)") from None
     is_ = vals.index("S") if "S" in vals else len(vals)
+    # The reference layout (MSC QRG, and pyNastran's reader): field 3 blank, UI1 in field 4;
+    # "UD", a blank field, then UD1. An earlier flexjoint export put UD1 right after "UD", which
+    # Nastran and pyNastran misread: refused by name, never read either way.
+    if c.s(1):
+        raise c.error(f"GENEL {c.s(0)}: field 3 must be blank (UI1 is in field 4), found '{c.s(1)}'")
+    if c.s(3 + iu):
+        raise c.error(f"GENEL {c.s(0)}: the field after UD must be blank (UD1 starts two fields after UD, "
+                      f"the reference layout), found '{c.s(3 + iu)}': the layout of decks exported by flexjoint "
+                      "before issue 25, which Nastran and pyNastran misread; export the deck again")
     ui = [x for x in c.fields[2:2 + iu] if x]
-    ud = [x for x in c.fields[3 + iu:2 + ik] if x]
+    ud = [x for x in c.fields[4 + iu:2 + ik] if x]
     if len(ui) % 2 or len(ud) % 2:
         raise c.error(f"GENEL {c.s(0)}: UI and UD must be (GRID, component) pairs")
     pairs = [[(int_in(p[2 * q], c.where), int_in(p[2 * q + 1], c.where)) for q in range(len(p) // 2)]
