@@ -607,3 +607,23 @@ def test_pbar_i12_with_k1_k2_as_nastran():
         interop.to_bdf(fj.Model.from_json(json.dumps(d)))
     del d["sections"][0]["Asy"]
     assert "1.e-09" in interop.to_bdf(fj.Model.from_json(json.dumps(d)))  # Iyz alone is written as I12
+
+
+def test_pbeaml_constant_sections():
+    """issue 25 item 12: PBEAML (7 of the 56 public decks) was refused. A constant PBEAML of the
+    PBARL types is imported as the PBARL of the same dimensions (shear-rigid, noted); its end-B
+    station may repeat end A's dimensions or leave them blank; a tapered one is refused by name."""
+    beam = "PBEAM          2       1   4.0-4   2.0-8   3.0-8      0.   5.0-8"
+    tube = FRAME.replace(beam, "PBARL,2,1,,TUBE\n,.03,.02")
+    want = json.loads(interop.from_bdf(tube)[0].to_json())["sections"]
+    for card in ("PBEAML,2,1,,TUBE\n,.03,.02", "PBEAML,2,1,,TUBE\n,.03,.02,0.,NO,1.,.03,.02,0.",
+                 "PBEAML,2,1,,TUBE\n,.03,.02,0.,NO,1.,,"):
+        m, notes = interop.from_bdf(FRAME.replace(beam, card))
+        got = json.loads(m.to_json())["sections"]
+        assert [{k: v for k, v in s.items() if k != "id"} for s in got] == [
+            {k: v for k, v in s.items() if k != "id"} for s in want], card
+        assert any(n.startswith("PBEAML 2 (TUBE): imported shear-rigid") for n in notes)
+    with pytest.raises(fj.FileFormatError, match=r"PBEAML 2 is tapered \(station X/XB = 1.: DIMs \[0.04, 0.02\]"):
+        interop.from_bdf(FRAME.replace(beam, "PBEAML,2,1,,TUBE\n,.03,.02,0.,NO,1.,.04,.02,0."))
+    with pytest.raises(fj.FileFormatError, match="PBEAML type 'HEXA' is not imported"):
+        interop.from_bdf(FRAME.replace(beam, "PBEAML,2,1,,HEXA\n,.03,.02,.01"))

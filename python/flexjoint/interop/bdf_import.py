@@ -115,7 +115,7 @@ def _arguments(path_or_text, source, joints, ignore) -> tuple[dict[int, float], 
 # every element type; the bar properties share the importer's one table (as do PBUSH and PELAS
 # theirs), and so do the materials. GRID and coordinate-system ids are checked where they are read.
 _ID_SPACES = (("element", ("CBAR", "CBEAM", "CBUSH", "CELAS1", "CELAS2", "RBE2", "GENEL")),
-              ("bar property", ("PBAR", "PBARL", "PBEAM")), ("PBUSH", ("PBUSH",)), ("PELAS", ("PELAS",)),
+              ("bar property", ("PBAR", "PBARL", "PBEAM", "PBEAML")), ("PBUSH", ("PBUSH",)), ("PELAS", ("PELAS",)),
               ("material", ("MAT1",)))
 
 
@@ -154,9 +154,9 @@ def _read(path_or_text, source):
 
 
 def _sections(deck: Deck, pids, notes):
-    """{PID: section dict with id} for the properties the bars use (PBAR, PBARL, PBEAM on MAT1)."""
+    """{PID: section dict with id} for the properties the bars use (PBAR, PBARL, PBEAM, PBEAML on MAT1)."""
     names = [_unlabel(x) for x in re.findall(r"^\$ section (\S+)\s*$", deck.text, re.MULTILINE)]
-    props = {c.int(0): c for c in deck.of("PBAR", "PBARL", "PBEAM")}
+    props = {c.int(0): c for c in deck.of("PBAR", "PBARL", "PBEAM", "PBEAML")}
     mats = {c.int(0): c for c in deck.of("MAT1")}
     use_names = (None not in names and sorted(props) == list(range(1, len(names) + 1))
                  and len(set(names)) == len(names))
@@ -171,8 +171,8 @@ def _sections(deck: Deck, pids, notes):
             raise c.error(f"{c.name} {pid} names MAT1 {mid}, which the deck does not have")
         mats[mid].used = True
         E, G = sec.mat1(mats[mid])
-        s = (sec.pbar(c, E, G, notes) if c.name == "PBAR" else sec.pbarl(c, E, G, notes) if c.name == "PBARL"
-             else sec.pbeam(c, E, G, notes))
+        read = {"PBAR": sec.pbar, "PBARL": sec.pbarl, "PBEAM": sec.pbeam, "PBEAML": sec.pbeaml}[c.name]
+        s = read(c, E, G, notes)
         s["id"] = names[pid - 1] if use_names else f"{c.name}{pid}"
         out[pid] = s
     return out
@@ -313,7 +313,7 @@ def _missing_property(deck, pid):
 
     other = [c.name for c in deck.cards if c.name.startswith("P") and c.s(0) == str(pid)]
     what = f" (it is a {other[0]}, which is not imported)" if other else ""
-    return FileFormatError(f"{deck.source}: property {pid} of a CBAR/CBEAM is not a PBAR, PBARL or PBEAM of the "
+    return FileFormatError(f"{deck.source}: property {pid} of a CBAR/CBEAM is not a PBAR, PBARL, PBEAM or PBEAML of the "
                            f"deck{what}")
 
 

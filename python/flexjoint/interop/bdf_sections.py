@@ -157,6 +157,33 @@ def pbarl(c: Card, E: float, G: float, notes: list) -> dict:
     return _section(E, G, p["A"], p["I1"], p["I2"], p["I12"], p["J"])
 
 
+def pbeaml(c: Card, E: float, G: float, notes: list) -> dict:
+    """A constant PBEAML of one of the types of :data:`DIMS` (the PBARL figures): end A's DIMs,
+    shear-rigid (noted, as a PBARL). Its stations (SO, X/XB, DIM1 ... DIMn, NSM each; a blank DIM
+    is end A's) must repeat end A's dimensions: a tapered PBEAML is refused."""
+    kind = c.s(3).upper()
+    if kind not in DIMS:
+        raise c.error(f"PBEAML type '{c.s(3)}' is not imported (types: {', '.join(DIMS)})")
+    if c.s(2) not in ("", "MSCBML0"):
+        raise c.error(f"PBEAML GROUP '{c.s(2)}' is not imported (only the standard MSCBML0 sections)")
+    n = DIMS[kind]
+    end_a = [c.real(8 + i) for i in range(n)]
+    i = 8 + n + 1  # after NSM(A): the stations, n + 3 fields each
+    while i < len(c.fields) and any(c.s(j) for j in range(i, min(i + n + 3, len(c.fields)))):
+        if c.s(i).upper() not in ("", *_SO):
+            raise c.error(f"PBEAML {c.s(0)}: '{c.s(i)}' is not a stress-output flag SO (YES or NO) where a station "
+                          "starts")
+        dims = [c.real(i + 2 + k) if c.s(i + 2 + k) else end_a[k] for k in range(n)]
+        if any(not math.isclose(v, a, rel_tol=1e-12, abs_tol=0.0) for v, a in zip(dims, end_a)):
+            raise c.error(f"PBEAML {c.s(0)} is tapered (station X/XB = {c.s(i + 1)}: DIMs {dims} against end A's "
+                          f"{end_a}); only a constant PBEAML is imported")
+        i += n + 3
+    p = pbarl_properties(kind, end_a, c.where)
+    notes.append(f"PBEAML {c.s(0)} ({kind}): imported shear-rigid (Nastran also derives shear factors for "
+                 "a PBEAML; flexjoint's section gets none)")
+    return _section(E, G, p["A"], p["I1"], p["I2"], p["I12"], p["J"])
+
+
 _SO = ("YES", "YESA", "NO")
 
 
