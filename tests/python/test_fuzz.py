@@ -190,3 +190,101 @@ def test_fuzz_readings_csv(tmp_path):
     assert counts["ok"] + counts["named"] == N
     assert counts["ok"] > 0 and counts["named"] > N // 4, counts
     print(f"readings CSV: {N} mutations ({n_identify} identified), {counts}")
+
+
+def test_fuzz_study_spec(tmp_path):
+    """issue 25: the study spec too. Seeded structural mutations of a sweep and a diagnosis spec
+    (values replaced by odd ones, scaled, deleted, duplicated) go through ``load_spec``: a checked
+    Spec of at most ``MAX_TASKS`` tasks whose output ends in .jsonl, or a flexjoint error (a
+    StudyError naming the key, mostly), never another exception."""
+    from flexjoint.studies import load_spec
+    from flexjoint.studies.spec import MAX_TASKS
+
+    (tmp_path / "cases" / "c1").mkdir(parents=True)
+    cube = fj.example("cube")
+    (tmp_path / "cases" / "c1" / "model.json").write_text(cube.to_json())
+    fj.write_csv(fj.simulate(cube, seed=1, cases=3), str(tmp_path / "cases" / "c1" / "meas.csv"))
+    bases = [
+        {"kind": "sweep", "output": "s.jsonl", "seeds": {"start": 1, "count": 3},
+         "model": {"source": "cube", "joint_model": "coupled"}, "simulate": {"noise": 0.05, "cases": 6},
+         "identify": {"initial": 1.5, "schedule": "newton"}, "sweep": {"noise": [0.01, 0.02], "cases": [5, 10]}},
+        {"kind": "diagnosis", "output": "d.jsonl", "seeds": [0, 1],
+         "diagnosis": {"cases": "cases", "draws": 50, "alpha": 0.05, "families": ["joint_offset"],
+                       "options": {"max_refits": 2}}},
+    ]
+    rng = random.Random(SEED + 25)
+    counts = {"ok": 0, "named": 0}
+    n = max(200, N // 4)
+    for i in range(n):
+        base = bases[i % 2]
+        try:
+            mutated = json.loads(_mutate_json(base, json.dumps(base), rng))
+        except ValueError:  # a text-level mutation: not a mapping to give load_spec
+            continue
+
+        def run(mutated=mutated):
+            s = load_spec(mutated, base=str(tmp_path))
+            assert len(s.tasks) == len(s.keys) <= MAX_TASKS and s.output.endswith(".jsonl")
+            assert len(set(s.keys)) == len(s.keys)
+
+        _run(run, counts, f"spec mutation {i} (seed {SEED + 25}): {json.dumps(mutated)[:300]}")
+    assert counts["ok"] > 0 and counts["named"] > n // 4, counts
+    print(f"study spec: {n} mutations ({sum(counts.values())} mappings), {counts}")
+
+
+_TOKENS = ["", "x", "-1", "0", "0.", "1e999", "99999999", "THRU", "UD", "K", "S", "1.+400", "-0.", "1.5", "*",
+           "+", ",", "123456", "7", "nan", "inf", "2.-3"]
+
+
+def _mutate_deck(lines: list[str], rng: random.Random) -> str:
+    out = list(lines)
+    for _ in range(rng.choice((1, 1, 2, 3))):
+        i = rng.randrange(len(out))
+        r = rng.random()
+        if r < 0.25:
+            del out[i]
+        elif r < 0.4:
+            out.insert(i, out[i])  # a repeated card line
+        elif r < 0.5:
+            j = rng.randrange(len(out))
+            out[i], out[j] = out[j], out[i]
+        else:  # one field replaced, in the line's own format (free field, small or large field)
+            ln = out[i]
+            if "," in ln:
+                f = ln.split(",")
+                f[rng.randrange(len(f))] = rng.choice(_TOKENS)
+                out[i] = ",".join(f)
+            else:
+                w = 16 if ln[:8].rstrip().endswith("*") or ln.startswith("*") else 8
+                k = rng.randrange(max(1, (len(ln) - 8) // w + 1))
+                s = 8 + k * w
+                out[i] = ln[:s] + rng.choice(_TOKENS).rjust(w)[:w] + ln[s + w:]
+    return "\n".join(out) + "\n"
+
+
+def test_fuzz_nastran_decks():
+    """issue 25: the deck reader too. Seeded mutations (lines deleted, repeated, swapped; a field
+    replaced by an odd token in the line's own format) of the exported coupled cube and the docs'
+    frame.bdf go through ``interop.from_bdf``, then solve: a model whose every number is finite,
+    or a flexjoint error, never another exception."""
+    from pathlib import Path
+
+    from flexjoint import interop
+
+    frame = (Path(__file__).resolve().parents[2] / "docs" / "examples" / "frame.bdf").read_text()
+    decks = [interop.to_bdf(fj.with_joint_model(fj.example("cube"), "coupled")).splitlines(), frame.splitlines()]
+    rng = random.Random(SEED + 6)
+    counts = {"ok": 0, "named": 0}
+    n = max(200, N // 16)
+    for i in range(n):
+        text = _mutate_deck(decks[i % 2], rng)
+
+        def run(text=text):
+            m, notes = interop.from_bdf(text)
+            assert all(isinstance(x, str) for x in notes)
+            for k, v in fj.solve(m).items():
+                assert _finite(v), k
+
+        _run(run, counts, f"deck mutation {i} (seed {SEED + 6})")
+    assert counts["ok"] > 0 and counts["named"] > n // 4, counts
+    print(f"Nastran decks: {n} mutations, {counts}")
