@@ -627,3 +627,26 @@ def test_pbeaml_constant_sections():
         interop.from_bdf(FRAME.replace(beam, "PBEAML,2,1,,TUBE\n,.03,.02,0.,NO,1.,.04,.02,0."))
     with pytest.raises(fj.FileFormatError, match="PBEAML type 'HEXA' is not imported"):
         interop.from_bdf(FRAME.replace(beam, "PBEAML,2,1,,HEXA\n,.03,.02,.01"))
+
+
+def test_rbe2_cm_123456_is_a_rigid_joint():
+    """issue 25 item 12: an RBE2 with CM 123456 over coincident GRIDs (a rigid joint, 2 of the
+    public decks) was refused. It is one node now (noted): the model equals the deck with the bars
+    on one GRID, displacement for displacement; mixed with springs, or named as a joint, refused."""
+    rbe2 = "RBE2          40       2     123      12"
+    stars = ("CBUSH         31       7       2      22                               0\n"
+             "CBUSH         32       8      12      22                               0\n")
+    rigid = FRAME.replace(rbe2, "RBE2          40       2  123456      12").replace(stars, "")
+    m, notes = interop.from_bdf(rigid)
+    assert "rigid joint: GRIDs 2, 12 tied by RBE2 40 (CM 123456) are one node, 2" in notes
+    one = FRAME.replace(rbe2 + "\n", "").replace(stars, "").replace(
+        "CBEAM          2       2      12       3       9", "CBEAM          2       2       2       3       9").replace(
+        "MOMENT        10      12", "MOMENT        10       2")
+    ref, _ = interop.from_bdf(one)
+    assert json.loads(m.to_json())["joints"] == [] and m.dof_labels() == ref.dof_labels()
+    U, Ur = np.asarray(fj.solve(m)["displacements"]), np.asarray(fj.solve(ref)["displacements"])
+    assert np.max(np.abs(U - Ur)) <= 1e-12 * np.max(np.abs(Ur))
+    with pytest.raises(fj.FileFormatError, match=r"tied rigidly by RBE2 40 \(CM 123456\) and joined by CBUSH 31"):
+        interop.from_bdf(FRAME.replace(rbe2, "RBE2          40       2  123456      12"))
+    with pytest.raises(fj.FileFormatError, match="GRID 12 is named as a joint but is tied rigidly"):
+        interop.from_bdf(rigid, joints={12: 5e4})

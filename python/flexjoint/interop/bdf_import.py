@@ -46,6 +46,7 @@ class Deck:
     ps: dict
     text: str = ""
     notes: list = field(default_factory=list)
+    merged: dict = field(default_factory=dict)  # GRID -> the node of its rigid joint (RBE2 CM 123456)
 
     def grid(self, g: int, c: Card) -> int:
         if g not in self.xyz:
@@ -280,6 +281,7 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
                 pelas[c.int(k)] = c.real(k + 1)
     found = find_joints(deck, bar_at, joints, pbush, pelas, notes)
     gmap = {g: g for g in xyz}
+    gmap.update(deck.merged)
     branch_of = {}
     for jt in found:
         for g in jt.grids + jt.centre:

@@ -302,6 +302,24 @@ def find_joints(deck, bar_at, named: dict, pbush: dict, pelas: dict, notes: list
     for root in dict.fromkeys(_find(parent, g) for g in deck.order if g in parent):
         gs = [g for g in deck.order if g in parent and _find(parent, g) == root]
         mem = [(c, cg) for c, cg in members if _find(parent, cg[0]) == root]
+        rigid = [c for c, _ in mem if c.name == "RBE2" and sorted(c.s(2)) == list("123456")]
+        if rigid:
+            # RBE2 CM 123456 over coincident GRIDs: a rigid joint, i.e. one node (no parameters)
+            other = [c for c, _ in mem if c not in rigid]
+            if other:
+                raise FileFormatError(f"{deck.source}: GRIDs {gs} are tied rigidly by RBE2 {rigid[0].s(0)} (CM 123456) "
+                                      f"and joined by {', '.join(f'{c.name} {c.s(0)}' for c in other)} too: a rigid "
+                                      "joint has no springs")
+            for g in gs:
+                if g in named:
+                    raise FileFormatError(f"{deck.source}: GRID {g} is named as a joint but is tied rigidly by RBE2 "
+                                          f"{rigid[0].s(0)} (CM 123456)")
+                deck.merged[g] = gs[0]
+            for c in rigid:
+                c.used = True
+            notes.append(f"rigid joint: GRIDs {', '.join(map(str, gs))} tied by RBE2 "
+                         f"{', '.join(c.s(0) for c in rigid)} (CM 123456) are one node, {gs[0]}")
+            continue
         for g in gs:
             if g in named:
                 raise FileFormatError(f"{deck.source}: GRID {g} is named as a joint but is already one (with "
