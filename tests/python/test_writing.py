@@ -254,6 +254,34 @@ def test_reproduce_unwritable_directory_is_a_file_error(tmp_path, fake_cube):
     assert r.returncode == 2 and "FileError" in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
+def test_reproduce_permission_denied_is_a_file_error(tmp_path, fake_cube, monkeypatch, capsys):
+    """The unwritable case as root sees it too: the directory's creation, or its lock file's,
+    refused with EACCES (simulated) is a FileError naming --out, not a PermissionError."""
+    from flexjoint._files import os as files_os
+    from flexjoint.reproduce import _outdir
+
+    def denied(*a, **kw):
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
+
+    monkeypatch.setattr(_outdir.os, "makedirs", denied)
+    assert _reproduce(tmp_path / "new") == 2
+    err = capsys.readouterr().err
+    assert "FileError: --out" in err and "cannot create the directory" in err and "Traceback" not in err
+    monkeypatch.undo()
+    real_open = files_os.open
+
+    def no_lock(path, *a, **kw):
+        if str(path).endswith(".lock"):
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
+        return real_open(path, *a, **kw)
+
+    monkeypatch.setattr(files_os, "open", no_lock)
+    assert _reproduce(tmp_path / "d") == 2
+    err = capsys.readouterr().err
+    assert "FileError: cannot create the lock file" in err and "Traceback" not in err
+    assert os.listdir(tmp_path) == []  # the directory it had created is removed again
+
+
 def test_a_killed_reproduce_leaves_the_directory_as_it_was(tmp_path, fake_cube):
     out = tmp_path / "r"
     assert _reproduce(out) == 0

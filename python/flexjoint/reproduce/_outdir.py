@@ -74,9 +74,15 @@ class OutputSet:
     def __init__(self, out):
         self.out, self._created = _directory(out)
         self._committed = False
-        self.lock = WriterLock(os.path.join(self.out, LOCK), lambda who: InputError(
-            f"--out '{self.out}' is being written by another flexjoint reproduce{who}: one run per directory at a "
-            "time (wait for it, or choose another --out)"))
+        try:
+            self.lock = WriterLock(os.path.join(self.out, LOCK), lambda who: InputError(
+                f"--out '{self.out}' is being written by another flexjoint reproduce{who}: one run per directory at "
+                "a time (wait for it, or choose another --out)"))
+        except BaseException:
+            if self._created:
+                with contextlib.suppress(OSError):
+                    os.rmdir(self.out)
+            raise
         try:
             self.notes: list[str] = []
             self.manifest = _manifest(self.out)
