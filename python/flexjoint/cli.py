@@ -20,7 +20,7 @@ from .errors import FlexjointError
 from .identify import deterministic as _deterministic
 from .identify import identify as _identify
 from .identify import result_json
-from .simulate import is_own_sidecar, read_csv, sidecar_path, write_csv
+from .simulate import is_own_sidecar, read_csv, refuse_over_sidecar, sidecar_path, write_csv
 from .simulate import simulate as _simulate
 
 
@@ -91,6 +91,8 @@ def _cmd_import(args) -> int:
     for spec in args.joint or []:
         gid, _, k = spec.partition(":")
         try:
+            if int(gid) < 0:
+                raise ValueError
             joints[int(gid)] = float(k) if k else None
         except ValueError:
             raise InputError(f"--joint '{spec}': expected GRID or GRID:K (an integer GRID id, a stiffness)") from None
@@ -98,6 +100,11 @@ def _cmd_import(args) -> int:
             if args.joint_k is None:
                 raise InputError(f"--joint {spec}: give the springs' start value as GRID:K or with --joint-k")
             joints[int(gid)] = args.joint_k
+            flag = f"--joint-k {args.joint_k:g} (for --joint {spec})"
+        else:
+            flag = f"--joint {spec}"
+        if not (0 < joints[int(gid)] < float("inf")):
+            raise InputError(f"{flag}: the springs' start stiffness must be a positive finite number (N m/rad)")
     model, notes = interop.from_bdf(args.deck, joints=joints, ignore=[c.upper() for c in args.ignore or []])
     for n in notes:
         _say(f"note: {n}")
@@ -188,6 +195,7 @@ def _average_arg(text: str):
 
 
 def _cmd_simulate(args) -> int:
+    refuse_over_sidecar(args.out)  # before any work
     model = _model(args)
     meas = _simulate(model, _sensors(model, args.sensors), noise=args.noise, seed=args.seed, bias=args.bias,
                      reference=not args.no_reference, cases=args.cases, floor=args.floor,

@@ -74,6 +74,18 @@ def simulate(model: Model, sensors="joint", *, parameters=None, noise: float = 0
 COV_TAG = "# flexjoint covariance V_m"
 
 
+def measurements_in(measurements, what: str = "measurements") -> tuple[list, np.ndarray | None]:
+    """The readings and the dense V_m (None: diagonal) of a :class:`Measurements` argument, for
+    the core; anything else is a :class:`~flexjoint.MeasurementError` naming the argument."""
+    if not isinstance(measurements, Measurements):
+        from .errors import MeasurementError
+
+        raise MeasurementError(f"{what}: expected flexjoint.Measurements (from flexjoint.simulate or "
+                               f"flexjoint.read_csv), got {type(measurements).__name__}")
+    V = measurements.V_m
+    return list(measurements.rows), None if V is None else np.ascontiguousarray(V, dtype=float)
+
+
 def sidecar_path(path) -> str:
     """``MEAS.cov.csv`` beside ``MEAS.csv`` (``MEAS.cov.csv`` for any other name too)."""
     path = str(path)
@@ -181,6 +193,23 @@ def is_own_sidecar(path) -> bool:
         return False
 
 
+def refuse_over_sidecar(path) -> None:
+    """An InputError when the readings' ``path`` is a covariance file flexjoint wrote (another
+    readings file's ``MEAS.cov.csv``): writing readings there would silently take the covariance
+    away from the readings it belongs to."""
+    from .errors import InputError
+
+    if is_own_sidecar(path):
+        try:
+            with open(path, encoding="utf-8") as f:
+                of = f.readline()[len(COV_TAG):].split(",")[0].strip()
+        except (OSError, UnicodeDecodeError):
+            of = ""
+        of = of.removeprefix("of ")
+        raise InputError(f"'{path}' is the covariance file of the readings '{of or 'another readings file'}': "
+                         "refusing to write readings over it (choose another output path)")
+
+
 def write_csv(meas: Measurements, path: str, covariance: str | None = "auto") -> str | None:
     """Write the readings CSV and its covariance sidecar; returns the sidecar's path (None when
     none was written).
@@ -190,7 +219,8 @@ def write_csv(meas: Measurements, path: str, covariance: str | None = "auto") ->
     off-diagonal terms, as the reference-point scheme's readings do), so that :func:`read_csv`
     reads back the same V_m; when V_m is diagonal or unknown no sidecar is written and a stale
     one flexjoint wrote there before is removed (it described other readings). A path writes
-    the sidecar there (when V_m is known); ``None`` writes none.
+    the sidecar there (when V_m is known); ``None`` writes none. A ``path`` that is a
+    covariance file flexjoint wrote (another readings file's sidecar) is an InputError.
 
     The sidecar carries the readings' checksum in its header. Both files are written atomically
     (temporary file, fsync, rename), the covariance first: a writer killed between the two leaves
@@ -200,6 +230,7 @@ def write_csv(meas: Measurements, path: str, covariance: str | None = "auto") ->
 
     from ._files import atomic_write
 
+    refuse_over_sidecar(path)
     text = meas.to_csv()
     V = None if meas.V_m is None else np.asarray(meas.V_m, dtype=float)
     if covariance == "auto":

@@ -40,6 +40,10 @@ pub struct Estimate {
     /// Condition number of the scaled information matrix at the estimate.
     pub condition: f64,
     pub notes: Vec<String>,
+    /// How many of `notes`, from the first, are about the iteration (its steps and stops); the
+    /// others describe the estimate itself (poorly determined, at a bound) and hold for this
+    /// point only: [`Estimate::iteration_notes`].
+    pub n_iteration_notes: usize,
     /// Flat indices of parameters that ran to their lower bound ([`at_bound`]): a finding (an
     /// unmodelled effect the joint absorbs), whose `std` is not an interior-point std.
     pub at_bound: Vec<usize>,
@@ -405,6 +409,7 @@ pub(crate) fn finish(
     }
     crate::error::finite_or_overflow(|| "condition number of the information matrix".into(), condition)?;
     let bound = at_bound(problem, &k);
+    let n_iteration_notes = notes.len();
     let mut notes = notes;
     let (poorly, note) = poorly_determined(problem, &w);
     notes.extend(note);
@@ -439,6 +444,7 @@ pub(crate) fn finish(
         history,
         condition,
         notes,
+        n_iteration_notes,
         at_bound: bound,
         poorly_determined: poorly,
         stop: None,
@@ -466,6 +472,8 @@ pub(crate) fn finish_fit(
     mut notes: Vec<String>,
 ) -> Result<Estimate, Error> {
     use super::fit::Residual;
+    // The notes given are about the iteration; the ones added here are about the estimate.
+    let n_iteration_notes = notes.len();
     let k = res.to_k(&end.x);
     let (r, A) = res
         .evaluate(&end.x, true)?
@@ -596,6 +604,7 @@ pub(crate) fn finish_fit(
     }
     Ok(Estimate {
         not_determined,
+        n_iteration_notes,
         information_coordinates: None,
         names: problem.names.clone(),
         values: k,
@@ -641,4 +650,13 @@ fn poorly_note(problem: &Problem<'_>, sigma: &[f64], V: &Mat<f64>, flagged: &[us
         100.0 * sd,
         (sigma[a] / hi).powi(2)
     ))
+}
+
+impl Estimate {
+    /// The notes about the iteration that reached this estimate, without the ones about the
+    /// estimate itself (a spring at its lower bound, a poorly determined direction): what a fit
+    /// that starts from this estimate may carry over, since those hold at this point only.
+    pub fn iteration_notes(&self) -> &[String] {
+        &self.notes[..self.n_iteration_notes]
+    }
 }

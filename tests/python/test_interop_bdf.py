@@ -20,6 +20,9 @@ import numpy as np
 import pytest
 from flexjoint import interop
 
+# The exporter writes bulk data only (no case control): the import applies every SPC set and says so.
+BULK_ONLY_SPC = "no case control: every SPC/SPC1 set of the deck is applied (1)"
+
 RTOL = 1e-11
 DOFS = ("ux", "uy", "uz", "rx", "ry", "rz")
 
@@ -365,7 +368,9 @@ def test_round_trip_bdf_import(which, tmp_path):
     r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "import", str(deck), "--out", str(out)],
                        check=False, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert "note:" not in r.stderr  # every card of the exporter's deck is understood
+    # every card of the exporter's deck is understood; the one note says which SPC sets a deck
+    # without case control (bulk data to INCLUDE) was given: all (issue 25 item 8)
+    assert [ln for ln in r.stderr.splitlines() if ln.startswith("note:")] == [f"note: {BULK_ONLY_SPC}"], r.stderr
     m2 = fj.load(str(out))
     a, b = json.loads(m.to_json()), json.loads(m2.to_json())
     for key in ("nodes", "elements", "joints", "load_cases"):
@@ -388,7 +393,7 @@ def test_import_refuses_what_it_cannot_represent(tmp_path):
     d["joints"][0]["kt"] = [[2e7, 3e7, 4e7], [5e7, 6e7, 7e7], [8e7, 9e7, 1e8]]
     m = fj.Model.from_json(json.dumps(d))
     m2, notes = interop.from_bdf(interop.to_bdf(m))
-    assert notes == [] and m2.dof_labels() == m.dof_labels()
+    assert notes == [BULK_ONLY_SPC] and m2.dof_labels() == m.dof_labels()
     assert json.loads(m2.to_json())["joints"][0]["kt"] == d["joints"][0]["kt"]
     U, U2 = np.asarray(m.solve()["displacements"]), np.asarray(m2.solve()["displacements"])
     assert np.max(np.abs(U - U2)) <= 1e-10 * np.max(np.abs(U))
@@ -398,7 +403,7 @@ def test_import_refuses_what_it_cannot_represent(tmp_path):
     with pytest.raises(fj.FileFormatError, match="coordinate system 5 is not in the deck"):
         interop.from_bdf(bad)
     _, notes = interop.from_bdf(text + "CONM2   99      1               1.0\n")
-    assert notes == [f"not imported: CONM2 99 (line {len(text.splitlines()) + 1})"]
+    assert notes == [BULK_ONLY_SPC, f"not imported: CONM2 99 (line {len(text.splitlines()) + 1})"]
     deck = tmp_path / "bad.bdf"
     deck.write_text(bad)
     r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "import", str(deck)], check=False,
@@ -425,7 +430,7 @@ def test_import_reads_free_field_and_small_field():
         for i in range(0, len(rest), 8):
             lines.append(",".join(["+", *rest[i:i + 8]]))
     m2, notes = interop.from_bdf("\n".join(lines) + "\n")
-    assert notes == []
+    assert notes == [BULK_ONLY_SPC]
     assert m2.dof_labels() == m.dof_labels()
     U, U2 = np.asarray(m.solve()["displacements"]), np.asarray(m2.solve()["displacements"])
     assert np.max(np.abs(U - U2)) <= 1e-10 * np.max(np.abs(U))
@@ -463,7 +468,7 @@ def test_hostile_ids_round_trip():
     d["joints"][0]["id"] = "J 7\n$"
     m = fj.Model.from_json(json.dumps(d))
     m2, notes = interop.from_bdf(interop.to_bdf(m))
-    assert notes == []
+    assert notes == [BULK_ONLY_SPC]
     assert m2.joint_ids == m.joint_ids
     assert json.loads(m2.to_json())["sections"][0]["id"] == d["sections"][0]["id"]
 
@@ -489,3 +494,77 @@ def test_ids_beyond_nastran_and_opensees_are_refused():
         interop.to_bdf(m)
     with pytest.raises(fj.ModelError, match="OpenSees"):
         interop.to_opensees(m)
+
+
+def test_every_real_written_has_a_decimal_point():
+    """issue 25 item 9: Nastran reads a real only with a decimal point: 4e-09 (in every cube deck)
+    is written 4.e-09, and a value that needs Nastran's implicit exponent keeps its point too. Every
+    real field of every exported deck has one, and each reads back to the same float."""
+    from flexjoint.interop.bdf import _f16
+
+    assert _f16(4e-09) == "4.e-09" and _f16(1e300) == "1.e+300" and _f16(-2e-05) == "-2.e-05"
+    rng = np.random.default_rng(25)
+    values = [4e-09, 1e22, 5e-324, -1e-300, 0.1, 3.0, *(rng.standard_normal(200) * 10.0 ** rng.integers(-300, 300, 200))]
+    for x in values:
+        t = _f16(x)
+        assert len(t) <= 16 and "." in t, (x, t)
+        back = float(re.sub(r"(?<=[0-9.])([+-])(?=\d+$)", r"e\1", t))  # Nastran's implicit exponent
+        assert back == x or abs(back - x) <= 1e-9 * abs(x), (x, t)  # 16 characters: >= 10 digits
+    for name in ("cube", "car"):
+        deck = interop.to_bdf(fj.example(name))
+        for line in deck.splitlines():
+            if line.startswith("$") or not line[:1].strip():
+                continue
+            for f in (line[8 + 16 * i: 24 + 16 * i].strip() for i in range(4)):
+                if re.fullmatch(r"[+-]?\d+[eE+-]\d+|[+-]?\d+e[+-]?\d+", f):
+                    raise AssertionError(f"{name}: real without a decimal point {f!r} in {line!r}")
+
+
+def _genel_lists(fields):
+    """The UI, UD, K and S lists of a GENEL's fields (2..) as pyNastran reads them: UI from field
+    4, UD from two fields after "UD", K and S from the field after their keyword, each list up to
+    the first blank field or keyword (pyNastran's _read_genel_fields_until_char_blank)."""
+    up = [f.upper() for f in fields]
+
+    def run(i):
+        out = []
+        for f in up[i:]:
+            if not f or f in ("UD", "K", "Z", "S"):
+                break
+            out.append(f)
+        return out
+
+    return run(2), run(up.index("UD") + 2), run(up.index("K") + 1), run(up.index("S") + 1)
+
+
+def test_genel_follows_the_reference_layout():
+    """issue 25 item 6: the GENEL's UD list started one field early ("UD" then UD1; the layout has
+    a blank field after "UD"), which pyNastran cannot read ("cannot reshape array of size 5 into
+    shape (2,2)") and the reader accepted too. The writer follows the reference layout, read here
+    by pyNastran's rules (tests/python/test_pynastran_peer.py reads it with pyNastran itself); the
+    reader follows it as well and refuses the old layout by name."""
+    from flexjoint.interop.bdf_cards import read_cards
+
+    m = fj.with_joint_model(fj.example("cube"), "coupled")
+    text = interop.to_bdf(m)
+    (genel,) = [c for c in read_cards(text, "deck") if c.name == "GENEL"]
+    f = genel.fields
+    assert f[1] == "" and f[f.index("UD") + 1] == ""
+    ui, ud, k, s = _genel_lists(f)
+    assert len(ui) == 12 and len(ud) == 6 and len(k) == 6 * 7 // 2 and len(s) == 6 * 3
+    assert [int(x) for x in ud[1::2]] == [4, 5, 6]
+    m2, _ = interop.from_bdf(text)
+    K = np.asarray(m.joint_stiffness(0, m.nominal_parameters()[0]))
+    K2 = np.asarray(m2.joint_stiffness(0, m2.nominal_parameters()[0]))
+    assert np.max(np.abs(K2 - K)) <= 1e-12 * np.max(np.abs(K))
+    # the old layout: UD1 right after "UD" (the blank moved to the end of that logical line)
+    i = f.index("UD")
+    old = [*f[:i + 1], *f[i + 2:i + 8], "", *f[i + 8:]]
+    lines = ["GENEL," + ",".join(old[:8])] + ["+," + ",".join(old[j:j + 8]) for j in range(8, len(old), 8)]
+    start = text.index("GENEL*")
+    end = text.index("\n", text.index("\n*       S") + 1)
+    end = next(k for k in range(end, len(text)) if text[k] == "\n" and not text[k + 1:].startswith("*"))
+    bad = text[:start] + "\n".join(lines) + text[end:]
+    with pytest.raises(fj.FileFormatError, match=r"GENEL 16: the field after UD must be blank .* export the deck "
+                                                  "again"):
+        interop.from_bdf(bad)

@@ -66,7 +66,7 @@ class Writer:
         xyz = {n["id"]: np.array(n["xyz"], dtype=float) for n in d["nodes"]}
         jt = d["joints"][0]
         held = {s["node"] for s in d["supports"]} | {jt["node"]}
-        lines = ["SOL 101", "CEND"]
+        lines = ["SOL 101", "CEND", "SPC = 1"]  # the supports' set, selected as Nastran needs it
         lines += [f"SUBCASE {k}\n  LOAD = {k}" for k in range(1, len(d["load_cases"]) + 1)]
         lines = lines if case_control else []
         lines += ["BEGIN BULK", *self.cords()]
@@ -327,7 +327,8 @@ ENDDATA
                                 joints={2: 5e4})
     d = json.loads(m.to_json())
     assert d["joints"][0]["branches"] == [1, 2, 3] and d["joints"][0]["parameters"] == [5e4] * 9
-    assert notes == ["joint at GRID 2 (named): 3 branches, every spring at the start value 50000.0"]
+    assert notes == ["joint at GRID 2 (named): 3 branches, every spring at the start value 50000.0",
+                     "no case control: every SPC/SPC1 set of the deck is applied (1)"]
     with pytest.raises(fj.FileFormatError, match="a moment at a joint acts on one branch"):
         interop.from_bdf(text, joints={2: 5e4})
     with pytest.raises(fj.FileFormatError, match="line 8 .*CBAR 1.*offset at GRID 1"):
@@ -482,3 +483,170 @@ def test_damaged_foreign_decks_give_named_errors():
         except fj.FlexjointError:
             outcomes["error"] += 1
     assert outcomes["error"] > 0 and outcomes["model"] > 0
+
+
+def test_mat1_nu_out_of_range_and_spc1_thru_ranges():
+    """issue 25 item 11: MAT1 with NU = -1 (G = E / (2 (1 + NU)) divides by zero) is a
+    FileFormatError naming the card, not a ZeroDivisionError; SPC1 G1 THRU G2 expands to the
+    deck's GRIDs in the range, so 1 THRU 99999999 is as quick as 1 THRU 1 (it built 1e8 ids), and
+    a range that holds no GRID, or runs backwards, is named."""
+    for nu in ("-1.", "-2.", ".6"):
+        with pytest.raises(fj.FileFormatError, match=rf"\(MAT1 1\): NU = {nu} is outside \(-1, 0.5\]"):
+            interop.from_bdf(FRAME.replace("MAT1           1  2.1+11              .3", f"MAT1,1,2.1+11,,{nu}"))
+    card = "SPC1           1  123456       1"
+    want = json.loads(interop.from_bdf(FRAME)[0].to_json())["supports"]
+    one = json.loads(interop.from_bdf(FRAME.replace(card, "SPC1,1,123456,1,THRU,1"))[0].to_json())["supports"]
+    assert one == want
+    m, _ = interop.from_bdf(FRAME.replace(card, "SPC1,1,123,1,THRU,99999999"))  # every GRID's translations
+    assert [(s["node"], s["fixed"]) for s in json.loads(m.to_json())["supports"]] == [
+        (1, ["ux", "uy", "uz"]), (2, ["ux", "uy", "uz"]), (3, ["ux", "uy", "uz"])]  # 12, 22 are joint 2's
+    with pytest.raises(fj.FileFormatError, match="23 THRU 99999999 holds no GRID of the deck"):
+        interop.from_bdf(FRAME.replace(card, "SPC1,1,123456,23,THRU,99999999"))
+    with pytest.raises(fj.FileFormatError, match="5 THRU 2 is an empty range"):
+        interop.from_bdf(FRAME.replace(card, "SPC1,1,123456,5,THRU,2"))
+
+
+def test_duplicate_ids_are_named_with_both_lines():
+    """issue 25 item 10: a second PBARL, MAT1 or PBUSH of an id (the last one won, with only a
+    "not imported" note), an element id used twice, or a repeated CBUSH line (counted twice) is a
+    FileFormatError naming both lines, as a GRID defined twice already was."""
+    import pathlib
+
+    deck = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "examples" / "frame.bdf").read_text()
+    lines = deck.splitlines()
+    interop.from_bdf(deck)  # the deck itself imports
+
+    def at(prefix):
+        return next(i for i, ln in enumerate(lines) if ln.startswith(prefix)) + 1  # 1-based line
+
+    for card, text in (("MAT1", "MAT1,1,1.e+11,,.3"), ("PBUSH", "PBUSH,50,K,0.,0.,0.,1.,1.,1."),
+                       ("PBARL", "PBARL,10,1,,BAR\n,.1,.1"), ("CBAR", "CBAR,41,10,1,2,1.,0.,0."),
+                       ("CBUSH", next(ln for ln in lines if ln.startswith("CBUSH")))):
+        first = at(card if card != "CBAR" else "CBUSH")
+        bad = deck.replace("ENDDATA", text + "\nENDDATA")
+        with pytest.raises(fj.FileFormatError, match=rf"line \d+: {card} \d+ has the id of the \w+ \d+ at line "
+                                                       rf"{first}: an? [A-Za-z ]*id is defined twice"):
+            interop.from_bdf(bad)
+
+
+def test_pbar_blank_fields_are_nastrans_default_alike():
+    """issue 25 item 11: a blank PBAR I2 was "'' is not a real number" while a blank J was taken
+    as 0.0 and then refused by the model: now A, I1, I2 and J alike are Nastran's default 0.0 when
+    blank, and 0 (given or blank) or a negative value is refused naming the PBAR field."""
+    good = "PBAR,1,1,1.e-3,2.e-8,3.e-8,5.e-8"
+    base = FRAME.replace("PBARL          1       1            TUBE\n+           .025    .020\n", good + "\n")
+    interop.from_bdf(base)
+    for name, card in (("A", "PBAR,1,1,,2.e-8,3.e-8,5.e-8"), ("I1", "PBAR,1,1,1.e-3,,3.e-8,5.e-8"),
+                       ("I2", "PBAR,1,1,1.e-3,2.e-8,,5.e-8"), ("J", "PBAR,1,1,1.e-3,2.e-8,3.e-8,")):
+        with pytest.raises(fj.FileFormatError, match=rf"\(PBAR 1\): {name} is blank \(Nastran's default 0.0\)"):
+            interop.from_bdf(base.replace(good, card))
+    with pytest.raises(fj.FileFormatError, match=r"\(PBAR 1\): J = -1.: flexjoint's beams need"):
+        interop.from_bdf(base.replace(good, "PBAR,1,1,1.e-3,2.e-8,3.e-8,-1."))
+
+
+def test_spoint_and_refused_cards_are_named_for_what_they_are():
+    """issue 25 item 11: an SPOINT where a GRID is needed was "GRID 100 is not in the deck"; a FORCE
+    at a GRID that only a refused RBAR holds was blamed ("on no imported element") instead of the
+    RBAR. Now the SPOINT is named as one (listed or in a THRU range), and the RBAR is refused first;
+    with --ignore RBAR the load's own error stands."""
+    for spoint in ("SPOINT,100", "SPOINT,99,THRU,101"):
+        for card in ("CELAS2,77,1.e5,3,4,100", "SPC1,1,1,100", "FORCE,10,100,0,1.,1.,0.,0."):
+            with pytest.raises(fj.FileFormatError, match=r"100 is a scalar point \(SPOINT, line \d+\), which is not "
+                                                          "imported: flexjoint needs a GRID here"):
+                interop.from_bdf(FRAME.replace("ENDDATA", f"{spoint}\n{card}\nENDDATA"))
+    deck = FRAME.replace("ENDDATA", "GRID,50,,2.,2.,2.\nRBAR,90,3,50,123456\nFORCE,10,50,0,1.,1.,0.,0.\nENDDATA")
+    with pytest.raises(fj.FileFormatError, match=r"are not imported: RBAR 90 \(line \d+\)") as e:
+        interop.from_bdf(deck)
+    assert "FORCE" not in str(e.value)
+    with pytest.raises(fj.FileFormatError, match=r"\(FORCE 10\): FORCE at GRID 50, which is on no imported element"):
+        interop.from_bdf(deck, ignore=["RBAR"])
+
+
+def test_spc_sets_follow_the_case_control():
+    """issue 25 item 8: a deck with case control and no `SPC =` had every SPC set applied, clamping
+    GRIDs Nastran leaves free, without a note. As Nastran now: the selected set only, none when
+    none is selected (each set noted as not applied); a bulk-data-only deck (no case control)
+    has every set applied, and a note names them."""
+    two = FRAME.replace("ENDDATA", "SPC1,2,123,3\nENDDATA")
+    cc = "SOL 101\nCEND\nSUBCASE 1\n  LOAD = 10\n"
+
+    def imported(text):
+        m, notes = interop.from_bdf(text)
+        return {s["node"]: s["fixed"] for s in json.loads(m.to_json())["supports"]}, notes
+
+    sup, notes = imported(two)
+    assert sup == {1: list(DOFS), 3: ["ux", "uy", "uz"]}
+    assert "no case control: every SPC/SPC1 set of the deck is applied (1, 2)" in notes
+    sup, notes = imported(cc + two)
+    assert sup == {}
+    assert [n for n in notes if "SPC" in n] == [
+        f"SPC1 {k} (line {ln}): not applied: the case control selects no SPC set (SPC = n), as Nastran"
+        for k, ln in ((1, 24), (2, 27))]
+    sup, notes = imported(cc.replace("CEND", "CEND\nSPC = 2") + two)
+    assert sup == {3: ["ux", "uy", "uz"]} and "SPC1 1 (line 25): not in the selected SPC set 2" in notes
+
+
+def test_pbar_i12_with_k1_k2_as_nastran():
+    """issue 25 item 7: Nastran ignores a PBAR's K1 and K2 when I12 is not 0 (the bar is then
+    shear-rigid); the import applied them anyway. Read as Nastran does (noted); and the exporter
+    refuses by name a section it would write so (Iyz with shear areas), since the deck would not
+    solve the model."""
+    good = "PBAR,1,1,1.e-3,2.e-8,3.e-8,5.e-8"
+    base = FRAME.replace("PBARL          1       1            TUBE\n+           .025    .020\n", good + "\n")
+    card = "PBAR,1,1,1.e-3,2.e-8,3.e-8,5.e-8\n,,,,,,,,\n,.8,.7,1.e-9"  # K1 K2 I12 in fields 17-19
+    m, notes = interop.from_bdf(base.replace(good, card))
+    s = next(x for x in json.loads(m.to_json())["sections"] if x["Iyz"] == 1e-9)
+    assert "Asy" not in s and "Asz" not in s
+    assert any(n.startswith("PBAR 1 (line") and "ignored, as Nastran ignores them when I12 is not 0" in n for n in notes)
+    m, notes = interop.from_bdf(base.replace(good, card.replace("1.e-9", "")))  # I12 = 0: K1, K2 apply
+    s = json.loads(m.to_json())["sections"][0]
+    assert s["Asy"] == pytest.approx(0.8e-3) and s["Asz"] == pytest.approx(0.7e-3)
+    d = json.loads(fj.example("cube").to_json())
+    d["sections"][0].update({"Iyz": 1e-9, "Asy": 0.5 * d["sections"][0]["A"]})
+    with pytest.raises(fj.InputError, match=rf"section '{d['sections'][0]['id']}': Iyz = 1e-09 with shear areas"):
+        interop.to_bdf(fj.Model.from_json(json.dumps(d)))
+    del d["sections"][0]["Asy"]
+    assert "1.e-09" in interop.to_bdf(fj.Model.from_json(json.dumps(d)))  # Iyz alone is written as I12
+
+
+def test_pbeaml_constant_sections():
+    """issue 25 item 12: PBEAML (7 of the 56 public decks) was refused. A constant PBEAML of the
+    PBARL types is imported as the PBARL of the same dimensions (shear-rigid, noted); its end-B
+    station may repeat end A's dimensions or leave them blank; a tapered one is refused by name."""
+    beam = "PBEAM          2       1   4.0-4   2.0-8   3.0-8      0.   5.0-8"
+    tube = FRAME.replace(beam, "PBARL,2,1,,TUBE\n,.03,.02")
+    want = json.loads(interop.from_bdf(tube)[0].to_json())["sections"]
+    for card in ("PBEAML,2,1,,TUBE\n,.03,.02", "PBEAML,2,1,,TUBE\n,.03,.02,0.,NO,1.,.03,.02,0.",
+                 "PBEAML,2,1,,TUBE\n,.03,.02,0.,NO,1.,,"):
+        m, notes = interop.from_bdf(FRAME.replace(beam, card))
+        got = json.loads(m.to_json())["sections"]
+        assert [{k: v for k, v in s.items() if k != "id"} for s in got] == [
+            {k: v for k, v in s.items() if k != "id"} for s in want], card
+        assert any(n.startswith("PBEAML 2 (TUBE): imported shear-rigid") for n in notes)
+    with pytest.raises(fj.FileFormatError, match=r"PBEAML 2 is tapered \(station X/XB = 1.: DIMs \[0.04, 0.02\]"):
+        interop.from_bdf(FRAME.replace(beam, "PBEAML,2,1,,TUBE\n,.03,.02,0.,NO,1.,.04,.02,0."))
+    with pytest.raises(fj.FileFormatError, match="PBEAML type 'HEXA' is not imported"):
+        interop.from_bdf(FRAME.replace(beam, "PBEAML,2,1,,HEXA\n,.03,.02,.01"))
+
+
+def test_rbe2_cm_123456_is_a_rigid_joint():
+    """issue 25 item 12: an RBE2 with CM 123456 over coincident GRIDs (a rigid joint, 2 of the
+    public decks) was refused. It is one node now (noted): the model equals the deck with the bars
+    on one GRID, displacement for displacement; mixed with springs, or named as a joint, refused."""
+    rbe2 = "RBE2          40       2     123      12"
+    stars = ("CBUSH         31       7       2      22                               0\n"
+             "CBUSH         32       8      12      22                               0\n")
+    rigid = FRAME.replace(rbe2, "RBE2          40       2  123456      12").replace(stars, "")
+    m, notes = interop.from_bdf(rigid)
+    assert "rigid joint: GRIDs 2, 12 tied by RBE2 40 (CM 123456) are one node, 2" in notes
+    one = FRAME.replace(rbe2 + "\n", "").replace(stars, "").replace(
+        "CBEAM          2       2      12       3       9", "CBEAM          2       2       2       3       9").replace(
+        "MOMENT        10      12", "MOMENT        10       2")
+    ref, _ = interop.from_bdf(one)
+    assert json.loads(m.to_json())["joints"] == [] and m.dof_labels() == ref.dof_labels()
+    U, Ur = np.asarray(fj.solve(m)["displacements"]), np.asarray(fj.solve(ref)["displacements"])
+    assert np.max(np.abs(U - Ur)) <= 1e-12 * np.max(np.abs(Ur))
+    with pytest.raises(fj.FileFormatError, match=r"tied rigidly by RBE2 40 \(CM 123456\) and joined by CBUSH 31"):
+        interop.from_bdf(FRAME.replace(rbe2, "RBE2          40       2  123456      12"))
+    with pytest.raises(fj.FileFormatError, match="GRID 12 is named as a joint but is tied rigidly"):
+        interop.from_bdf(rigid, joints={12: 5e4})

@@ -15,17 +15,21 @@ from ._common import DOFS, _check_ids, _end_offset, _label, _springs, _vecxz, wi
 def _f16(x: float) -> str:
     """A real in at most 16 characters (a Nastran large field), with as many digits as fit:
     Python's shortest repr when it fits, else the mantissa with Nastran's implicit exponent
-    (``-1.2345678901+5``)."""
+    (``-1.2345678901+5``); always with a decimal point, which a Nastran real needs (``4.e-09``,
+    never ``4e-09``)."""
     x = float(x)
     if not math.isfinite(x):
         from ..errors import NumericalError
 
         raise NumericalError(f"refusing to write a non-finite value ({x}) to a Nastran deck")
     r = repr(x)
+    if "e" in r and "." not in r:  # a Nastran real has a decimal point: 4e-09 -> 4.e-09
+        r = r.replace("e", ".e")
     if len(r) <= 16 and ("e" in r or "." in r):
         return r
     for p in range(15, -1, -1):
         m, ex = f"{x:.{p}e}".split("e")
+        m = m if "." in m else m + "."
         t = f"{m}{'-' if int(ex) < 0 else '+'}{abs(int(ex))}"
         if len(t) <= 16:
             return t
@@ -65,7 +69,8 @@ def _card(name: str, fields) -> list[str]:
 
 def _logical(fields: list, keyword_fields: list) -> list:
     """``fields`` then, aligned at the start of a new logical (8-field) line, ``keyword_fields``
-    (GENEL's UD / K / S blocks start in field 2 of a continuation)."""
+    (GENEL's UD / K / S blocks start in field 2 of a continuation; UD is followed by a blank
+    field, K and S by their first value)."""
     n = len(fields) + 1  # fields used so far, with the card name
     pad = (-(n - 1)) % 8
     return fields + [None] * pad + keyword_fields
@@ -165,6 +170,12 @@ def _section_cards(d: dict, lines: list) -> dict:
         k1 = None if s.get("Asy") is None else float(s["Asy"]) / float(s["A"])
         k2 = None if s.get("Asz") is None else float(s["Asz"]) / float(s["A"])
         i12 = float(s.get("Iyz", 0.0))
+        if i12 != 0.0 and (k1 or k2):
+            from ..errors import InputError
+
+            raise InputError(f"section '{s['id']}': Iyz = {i12:g} with shear areas (Asy/Asz): Nastran ignores a "
+                             "PBAR's K1 and K2 when I12 is not 0, so the deck would solve a shear-rigid bar; export "
+                             "the section without Asy/Asz, or with Iyz = 0")
         # Nastran's plane 1 is the element x-y plane: I1 = Izz (flexjoint Iz), I2 = Iyy (flexjoint Iy).
         lines += _card("PBAR", [i, i, float(s["A"]), float(s["Iz"]), float(s["Iy"]), float(s["J"]), None, None,
                                 *[None] * 8, k1, k2, i12 if i12 != 0.0 else None])
@@ -234,7 +245,8 @@ def _genel(model: Model, ji: int, jt: dict, g: list, eid: int) -> list:
     Kc = KJ[:m, :m]
     ui = [v for b in range(n - 1) for c in range(3) for v in (g[b], 4 + c)]
     fields = [eid, None, *ui]
-    fields = _logical(fields, ["UD", *[v for c in range(3) for v in (g[n - 1], 4 + c)]])
+    # the reference layout (MSC QRG): "UD", a blank field, then UD1 CD1 ...
+    fields = _logical(fields, ["UD", None, *[v for c in range(3) for v in (g[n - 1], 4 + c)]])
     fields = _logical(fields, ["K", *[float(Kc[i, j]) for j in range(m) for i in range(j, m)]])
     S = np.tile(np.eye(3), (n - 1, 1))
     fields = _logical(fields, ["S", *[float(v) for v in S.ravel()]])

@@ -4,6 +4,7 @@ bars, joints (bdf_joints), supports, loads, and the leftover cards (refused or n
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -45,17 +46,103 @@ class Deck:
     ps: dict
     text: str = ""
     notes: list = field(default_factory=list)
+    merged: dict = field(default_factory=dict)  # GRID -> the node of its rigid joint (RBE2 CM 123456)
 
     def grid(self, g: int, c: Card) -> int:
         if g not in self.xyz:
+            sp = self.spoint(g)
+            if sp is not None:
+                raise c.error(f"{g} is a scalar point (SPOINT, line {sp.line}), which is not imported: flexjoint "
+                              "needs a GRID here")
             raise c.error(f"GRID {g} is not in the deck")
         return g
+
+    def spoint(self, g: int) -> Card | None:
+        """The SPOINT card that defines scalar point ``g`` (ids listed, or ``ID1 THRU ID2``), if any."""
+        for c in self.of("SPOINT"):
+            fs = [x.strip() for x in c.fields if x.strip()]
+            for i, x in enumerate(fs):
+                if x.upper() == "THRU" and 0 < i < len(fs) - 1:
+                    with contextlib.suppress(ValueError):
+                        if int(fs[i - 1]) <= g <= int(fs[i + 1]):
+                            return c
+                with contextlib.suppress(ValueError):
+                    if int(x) == g:
+                        return c
+        return None
 
     def rotation_cd(self, g: int, where: str) -> np.ndarray:
         return self.systems.rotation(self.cd.get(g, 0), where)
 
     def of(self, *names):
         return [c for c in self.cards if c.name in names]
+
+
+def _arguments(path_or_text, source, joints, ignore) -> tuple[dict[int, float], set[str]]:
+    """from_bdf's arguments checked, each bad one an InputError naming it: ``joints`` as
+    {GRID id: positive finite start stiffness}, ``ignore`` as a set of card names."""
+    import math
+    import numbers
+    from collections.abc import Iterable, Mapping
+
+    from ..errors import InputError
+
+    if not isinstance(path_or_text, str | os.PathLike):
+        raise InputError(f"path_or_text: expected a deck's path or its text, got {type(path_or_text).__name__}")
+    if source is not None and not isinstance(source, str):
+        raise InputError(f"source = {source!r}: expected a string (the name errors give the deck) or None")
+    if joints is None:
+        joints = {}
+    if not isinstance(joints, Mapping):
+        raise InputError(f"joints = {joints!r}: expected a mapping {{GRID id: start stiffness}}")
+    named = {}
+    for g, k in joints.items():
+        if isinstance(g, bool) or not isinstance(g, numbers.Integral) or g < 0:
+            raise InputError(f"joints: key {g!r} is not a GRID id (a non-negative integer)")
+        if isinstance(k, bool) or not isinstance(k, numbers.Real) or not (math.isfinite(k) and k > 0):
+            raise InputError(f"joints[{g}] = {k!r}: the start stiffness of the springs must be a positive finite "
+                             "number (N m/rad)")
+        named[int(g)] = float(k)
+    if isinstance(ignore, str) or not isinstance(ignore, Iterable):
+        raise InputError(f"ignore = {ignore!r}: expected a list of card names (e.g. ['CQUAD4'])")
+    ignore = list(ignore)
+    bad = next((c for c in ignore if not isinstance(c, str)), None)
+    if bad is not None:
+        raise InputError(f"ignore: {bad!r} is not a card name (a string such as 'CQUAD4')")
+    return named, {c.upper() for c in ignore}
+
+
+# Ids that must be unique, per namespace the import reads: Nastran's element ids are unique over
+# every element type; the bar properties share the importer's one table (as do PBUSH and PELAS
+# theirs), and so do the materials. GRID and coordinate-system ids are checked where they are read.
+_ID_SPACES = (("element", ("CBAR", "CBEAM", "CBUSH", "CELAS1", "CELAS2", "RBE2", "GENEL")),
+              ("bar property", ("PBAR", "PBARL", "PBEAM", "PBEAML")), ("PBUSH", ("PBUSH",)), ("PELAS", ("PELAS",)),
+              ("material", ("MAT1",)))
+
+
+def _unique_ids(cards) -> None:
+    """A FileFormatError naming both lines when an id of an imported card is defined twice (the
+    last one would otherwise win silently, or a repeated element line count twice)."""
+    from ..errors import FileFormatError
+
+    for what, names in _ID_SPACES:
+        seen = {}
+        for c in cards:
+            if c.name not in names:
+                continue
+            slots = range(0, len(c.fields), 4) if c.name == "PELAS" else (0,)  # PELAS: two per card
+            for k in slots:
+                if not c.s(k):
+                    continue
+                try:
+                    key = int(c.s(k))
+                except ValueError:  # not an integer: named where the field is read
+                    continue
+                if key in seen and not (seen[key] is c):
+                    first = seen[key]
+                    raise FileFormatError(f"{c.source}, line {c.line}: {c.name} {key} has the id of the {first.name} "
+                                          f"{key} at line {first.line}: a {what} id is defined twice")
+                seen[key] = c
 
 
 def _read(path_or_text, source):
@@ -68,9 +155,9 @@ def _read(path_or_text, source):
 
 
 def _sections(deck: Deck, pids, notes):
-    """{PID: section dict with id} for the properties the bars use (PBAR, PBARL, PBEAM on MAT1)."""
+    """{PID: section dict with id} for the properties the bars use (PBAR, PBARL, PBEAM, PBEAML on MAT1)."""
     names = [_unlabel(x) for x in re.findall(r"^\$ section (\S+)\s*$", deck.text, re.MULTILINE)]
-    props = {c.int(0): c for c in deck.of("PBAR", "PBARL", "PBEAM")}
+    props = {c.int(0): c for c in deck.of("PBAR", "PBARL", "PBEAM", "PBEAML")}
     mats = {c.int(0): c for c in deck.of("MAT1")}
     use_names = (None not in names and sorted(props) == list(range(1, len(names) + 1))
                  and len(set(names)) == len(names))
@@ -85,8 +172,8 @@ def _sections(deck: Deck, pids, notes):
             raise c.error(f"{c.name} {pid} names MAT1 {mid}, which the deck does not have")
         mats[mid].used = True
         E, G = sec.mat1(mats[mid])
-        s = (sec.pbar(c, E, G) if c.name == "PBAR" else sec.pbarl(c, E, G, notes) if c.name == "PBARL"
-             else sec.pbeam(c, E, G, notes))
+        read = {"PBAR": sec.pbar, "PBARL": sec.pbarl, "PBEAM": sec.pbeam, "PBEAML": sec.pbeaml}[c.name]
+        s = read(c, E, G, notes)
         s["id"] = names[pid - 1] if use_names else f"{c.name}{pid}"
         out[pid] = s
     return out
@@ -171,8 +258,10 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
     would otherwise refuse (e.g. ``["CQUAD4"]``): they are left out and listed in ``notes``.
     What is read and how: docs/interop.md, "Import"; every card not imported is in ``notes``
     by card, id and line, and what the model cannot represent is a named error."""
+    joints, ignore = _arguments(path_or_text, source, joints, ignore)
     text, src = _read(path_or_text, source)
     cards = read_cards(text, src)
+    _unique_ids(cards)
     systems = Systems(cards)
     xyz, order, cd, ps = grids(cards, systems)
     deck = Deck(src, cards, systems, xyz, order, cd, ps, text)
@@ -190,8 +279,9 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
         for k in range(0, len(c.fields), 4):
             if c.s(k):
                 pelas[c.int(k)] = c.real(k + 1)
-    found = find_joints(deck, bar_at, {int(g): k for g, k in (joints or {}).items()}, pbush, pelas, notes)
+    found = find_joints(deck, bar_at, joints, pbush, pelas, notes)
     gmap = {g: g for g in xyz}
+    gmap.update(deck.merged)
     branch_of = {}
     for jt in found:
         for g in jt.grids + jt.centre:
@@ -206,15 +296,16 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
                      f"{', '.join(map(str, dropped[:20]))}{' ...' if len(dropped) > 20 else ''}")
     _check_coincident(deck, nodes)
     elements, offsets = _elements(deck, bars, gmap, sections, branch_of)
-    load_sets, spc_set = case_control(text)
+    load_sets, spc_set, has_case_control = case_control(text)
     ctx = _Context(deck, found, gmap, set(dropped), branch_of)
-    supports = _supports(ctx, spc_set)
+    supports = _supports(ctx, spc_set, has_case_control)
+    _leftovers(deck, ignore, before_loads=True)  # a refused element or constraint first, not a load on it
     cases = _loads(ctx, load_sets)
     specs = _joint_specs(text, found, offsets)
     doc = {"format": "flexjoint.model/1", "name": os.path.basename(src) if src != "deck" else "deck",
            "nodes": nodes, "sections": [sections[p] for p in sorted(sections)], "elements": elements,
            "supports": supports, "joints": specs, "load_cases": cases}
-    _leftovers(deck, set(ignore))
+    _leftovers(deck, ignore)
     _uncoupled_parameters(doc, found, src)
     return Model.from_json(json.dumps(doc), src), notes
 
@@ -224,7 +315,7 @@ def _missing_property(deck, pid):
 
     other = [c.name for c in deck.cards if c.name.startswith("P") and c.s(0) == str(pid)]
     what = f" (it is a {other[0]}, which is not imported)" if other else ""
-    return FileFormatError(f"{deck.source}: property {pid} of a CBAR/CBEAM is not a PBAR, PBARL or PBEAM of the "
+    return FileFormatError(f"{deck.source}: property {pid} of a CBAR/CBEAM is not a PBAR, PBARL, PBEAM or PBEAML of the "
                            f"deck{what}")
 
 
@@ -253,9 +344,12 @@ class _Context:
         return next((jt for jt in self.joints if g in jt.grids or g in jt.centre), None)
 
 
-def _spc_cards(ctx: _Context, spc_set):
-    """{GRID: components} of the selected SPC set (all SPC/SPC1 when the deck selects none) and
-    the GRIDs' PS; enforced displacements refused."""
+def _spc_cards(ctx: _Context, spc_set, has_case_control: bool = False):
+    """{GRID: components} of the SPC sets applied and the GRIDs' PS; enforced displacements
+    refused. As Nastran: the set the case control selects (``SPC = n``, with its SPCADD), and
+    none when a deck with case control selects none (each set is then noted as not applied).
+    A bulk-data-only deck (no case control: an INCLUDE file, the exporter's) has no selection
+    to follow: every set is applied, and a note names them."""
     deck = ctx.deck
     sets = None
     if spc_set is not None:
@@ -263,20 +357,35 @@ def _spc_cards(ctx: _Context, spc_set):
         for c in deck.of("SPCADD"):
             if c.int(0) == spc_set:
                 sets |= {c.int(i) for i in range(1, len(c.fields)) if c.s(i)}
+    elif has_case_control:
+        sets = set()
     for c in deck.of("SPCADD"):
         c.used = True
-        if spc_set is None:
-            deck.notes.append(f"SPCADD {c.s(0)}: every SPC/SPC1 set is applied (the deck selects no SPC set)")
+        if spc_set is None and has_case_control:
+            deck.notes.append(f"SPCADD {c.s(0)} (line {c.line}): not applied: the case control selects no SPC set "
+                              "(SPC = n), as Nastran")
+    ids = sorted({c.int(0) for c in deck.of("SPC", "SPC1")})
+    if spc_set is None and ids and not has_case_control:
+        deck.notes.append(f"no case control: every SPC/SPC1 set of the deck is applied ({', '.join(map(str, ids))})")
     fixed = {g: set(v) for g, v in deck.ps.items()}
     for c in deck.of("SPC", "SPC1"):
         c.used = True
         if sets is not None and c.int(0) not in sets:
-            deck.notes.append(f"{c.name} {c.s(0)} (line {c.line}): not in the selected SPC set {spc_set}")
+            why = (f"not in the selected SPC set {spc_set}" if spc_set is not None else
+                   "not applied: the case control selects no SPC set (SPC = n), as Nastran")
+            deck.notes.append(f"{c.name} {c.s(0)} (line {c.line}): {why}")
             continue
         if c.name == "SPC1":
             gs = [x for x in c.fields[2:] if x]
             if len(gs) == 3 and gs[1].upper() == "THRU":
-                gs = [str(g) for g in range(c.int(2), c.int(4) + 1)]
+                lo, hi = c.int(2), c.int(4)
+                if hi < lo:
+                    raise c.error(f"{lo} THRU {hi} is an empty range")
+                # the GRIDs of the deck in the range (not the range itself: 1 THRU 99999999 is
+                # a few GRIDs, not 1e8 ids), in the deck's order
+                gs = [str(g) for g in deck.order if lo <= g <= hi]
+                if not gs:
+                    raise c.error(f"{lo} THRU {hi} holds no GRID of the deck")
             items = [(x, c.s(1)) for x in gs]
         else:
             items = []
@@ -323,13 +432,13 @@ def _grounded(ctx: _Context):
     return springs
 
 
-def _supports(ctx: _Context, spc_set) -> list:
+def _supports(ctx: _Context, spc_set, has_case_control: bool = False) -> list:
     """The model's supports: SPC/SPC1/PS fixed components and grounded springs, at a joint on
     its node (a rotation on every branch GRID the same)."""
     from ..errors import FileFormatError
 
     deck = ctx.deck
-    fixed, springs = _spc_cards(ctx, spc_set), _grounded(ctx)
+    fixed, springs = _spc_cards(ctx, spc_set, has_case_control), _grounded(ctx)
     out = {}
     for table, kind in ((fixed, "fixed"), (springs, "springs")):
         for g, comps in table.items():
@@ -487,17 +596,23 @@ def _uncoupled_parameters(doc, found, src):
                                            _springs(model, ji, len(jt.branches))]
 
 
-def _leftovers(deck: Deck, ignore: set):
-    """Every card not imported: refused when it changes the response (unless ignored), else noted."""
+_LOADS_READ = {"FORCE", "MOMENT", "LOAD"}  # the cards _loads reads (used only after it)
+
+
+def _leftovers(deck: Deck, ignore: set, before_loads: bool = False):
+    """Every card not imported: refused when it changes the response (unless ignored), else noted.
+    ``before_loads``: the check before the loads are read, of every card but those the loads use,
+    refusing only (no notes): a load at a GRID only a refused card (an RBAR) holds is then blamed
+    on that card, not on the load."""
     from ..errors import FileFormatError
 
     bad = []
     for c in deck.cards:
-        if c.used:
+        if c.used or (before_loads and c.name in _LOADS_READ):
             continue
         if changes_response(c.name) and c.name not in ignore:
             bad.append(c)
-        else:
+        elif not before_loads:
             tag = "ignored (as asked)" if c.name in ignore else "not imported"
             deck.notes.append(f"{tag}: {c.name} {c.s(0)} (line {c.line})")
     if bad:

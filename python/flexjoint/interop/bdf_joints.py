@@ -100,8 +100,17 @@ def _genel_dofs(c: Card):
         raise c.error(f"GENEL {c.s(0)}: expected the UD and K blocks (the Z flexibility form is not "
                       "imported)") from None
     is_ = vals.index("S") if "S" in vals else len(vals)
+    # The reference layout (MSC QRG, and pyNastran's reader): field 3 blank, UI1 in field 4;
+    # "UD", a blank field, then UD1. An earlier flexjoint export put UD1 right after "UD", which
+    # Nastran and pyNastran misread: refused by name, never read either way.
+    if c.s(1):
+        raise c.error(f"GENEL {c.s(0)}: field 3 must be blank (UI1 is in field 4), found '{c.s(1)}'")
+    if c.s(3 + iu):
+        raise c.error(f"GENEL {c.s(0)}: the field after UD must be blank (UD1 starts two fields after UD, "
+                      f"the reference layout), found '{c.s(3 + iu)}': the layout of decks exported by flexjoint "
+                      "before issue 25, which Nastran and pyNastran misread; export the deck again")
     ui = [x for x in c.fields[2:2 + iu] if x]
-    ud = [x for x in c.fields[3 + iu:2 + ik] if x]
+    ud = [x for x in c.fields[4 + iu:2 + ik] if x]
     if len(ui) % 2 or len(ud) % 2:
         raise c.error(f"GENEL {c.s(0)}: UI and UD must be (GRID, component) pairs")
     pairs = [[(int_in(p[2 * q], c.where), int_in(p[2 * q + 1], c.where)) for q in range(len(p) // 2)]
@@ -293,6 +302,24 @@ def find_joints(deck, bar_at, named: dict, pbush: dict, pelas: dict, notes: list
     for root in dict.fromkeys(_find(parent, g) for g in deck.order if g in parent):
         gs = [g for g in deck.order if g in parent and _find(parent, g) == root]
         mem = [(c, cg) for c, cg in members if _find(parent, cg[0]) == root]
+        rigid = [c for c, _ in mem if c.name == "RBE2" and sorted(c.s(2)) == list("123456")]
+        if rigid:
+            # RBE2 CM 123456 over coincident GRIDs: a rigid joint, i.e. one node (no parameters)
+            other = [c for c, _ in mem if c not in rigid]
+            if other:
+                raise FileFormatError(f"{deck.source}: GRIDs {gs} are tied rigidly by RBE2 {rigid[0].s(0)} (CM 123456) "
+                                      f"and joined by {', '.join(f'{c.name} {c.s(0)}' for c in other)} too: a rigid "
+                                      "joint has no springs")
+            for g in gs:
+                if g in named:
+                    raise FileFormatError(f"{deck.source}: GRID {g} is named as a joint but is tied rigidly by RBE2 "
+                                          f"{rigid[0].s(0)} (CM 123456)")
+                deck.merged[g] = gs[0]
+            for c in rigid:
+                c.used = True
+            notes.append(f"rigid joint: GRIDs {', '.join(map(str, gs))} tied by RBE2 "
+                         f"{', '.join(c.s(0) for c in rigid)} (CM 123456) are one node, {gs[0]}")
+            continue
         for g in gs:
             if g in named:
                 raise FileFormatError(f"{deck.source}: GRID {g} is named as a joint but is already one (with "

@@ -20,6 +20,8 @@ def mat1(c: Card) -> tuple[float, float]:
     E, G, nu = (c.real(i) if c.s(i) else None for i in (1, 2, 3))
     if E is not None and G is not None:
         return E, G
+    if nu is not None and not -1.0 < nu <= 0.5:
+        raise c.error(f"NU = {c.s(3)} is outside (-1, 0.5], the range of an isotropic material")
     if E is not None and nu is not None:
         return E, E / (2.0 * (1.0 + nu))
     if G is not None and nu is not None:
@@ -121,11 +123,24 @@ def _section(E, G, A, I1, I2, I12, J, k1=None, k2=None) -> dict:
     return s
 
 
-def pbar(c: Card, E: float, G: float) -> dict:
+def pbar(c: Card, E: float, G: float, notes: list | None = None) -> dict:
     """PBAR: A, I1 -> Iz, I2 -> Iy, J, I12 -> Iyz; K1, K2 -> Asy = K1 A, Asz = K2 A (blank or 0:
-    no shear flexibility, as Nastran)."""
-    return _section(E, G, c.real(2), c.real(3), c.real(4), c.real(18, 0.0), c.real(5, 0.0),
-                    c.real(16, 0.0), c.real(17, 0.0))
+    no shear flexibility, as Nastran; and with I12 not 0, where Nastran ignores K1 and K2, noted).
+    A blank A, I1, I2 or J is Nastran's default 0.0, alike for all four; flexjoint's beam needs
+    each positive, so 0 (given or blank) is refused naming the field."""
+    vals = {}
+    for name, i in (("A", 2), ("I1", 3), ("I2", 4), ("J", 5)):
+        vals[name] = c.real(i, 0.0)
+        if not vals[name] > 0:
+            given = f"= {c.s(i)}" if c.s(i) else "is blank (Nastran's default 0.0)"
+            raise c.error(f"{name} {given}: flexjoint's beams need A, I1, I2 and J above 0")
+    i12, k1, k2 = c.real(18, 0.0), c.real(16, 0.0), c.real(17, 0.0)
+    if i12 != 0.0 and (k1 or k2):
+        if notes is not None:
+            notes.append(f"PBAR {c.s(0)} (line {c.line}): K1 = {c.s(16) or 0}, K2 = {c.s(17) or 0} ignored, as Nastran "
+                         "ignores them when I12 is not 0: imported shear-rigid")
+        k1 = k2 = 0.0
+    return _section(E, G, vals["A"], vals["I1"], vals["I2"], i12, vals["J"], k1, k2)
 
 
 def pbarl(c: Card, E: float, G: float, notes: list) -> dict:
@@ -139,6 +154,33 @@ def pbarl(c: Card, E: float, G: float, notes: list) -> dict:
     p = pbarl_properties(kind, d, c.where)
     notes.append(f"PBARL {c.s(0)} ({kind}): imported shear-rigid (Nastran also derives shear factors for "
                  "a PBARL; flexjoint's section gets none)")
+    return _section(E, G, p["A"], p["I1"], p["I2"], p["I12"], p["J"])
+
+
+def pbeaml(c: Card, E: float, G: float, notes: list) -> dict:
+    """A constant PBEAML of one of the types of :data:`DIMS` (the PBARL figures): end A's DIMs,
+    shear-rigid (noted, as a PBARL). Its stations (SO, X/XB, DIM1 ... DIMn, NSM each; a blank DIM
+    is end A's) must repeat end A's dimensions: a tapered PBEAML is refused."""
+    kind = c.s(3).upper()
+    if kind not in DIMS:
+        raise c.error(f"PBEAML type '{c.s(3)}' is not imported (types: {', '.join(DIMS)})")
+    if c.s(2) not in ("", "MSCBML0"):
+        raise c.error(f"PBEAML GROUP '{c.s(2)}' is not imported (only the standard MSCBML0 sections)")
+    n = DIMS[kind]
+    end_a = [c.real(8 + i) for i in range(n)]
+    i = 8 + n + 1  # after NSM(A): the stations, n + 3 fields each
+    while i < len(c.fields) and any(c.s(j) for j in range(i, min(i + n + 3, len(c.fields)))):
+        if c.s(i).upper() not in ("", *_SO):
+            raise c.error(f"PBEAML {c.s(0)}: '{c.s(i)}' is not a stress-output flag SO (YES or NO) where a station "
+                          "starts")
+        dims = [c.real(i + 2 + k) if c.s(i + 2 + k) else end_a[k] for k in range(n)]
+        if any(not math.isclose(v, a, rel_tol=1e-12, abs_tol=0.0) for v, a in zip(dims, end_a)):
+            raise c.error(f"PBEAML {c.s(0)} is tapered (station X/XB = {c.s(i + 1)}: DIMs {dims} against end A's "
+                          f"{end_a}); only a constant PBEAML is imported")
+        i += n + 3
+    p = pbarl_properties(kind, end_a, c.where)
+    notes.append(f"PBEAML {c.s(0)} ({kind}): imported shear-rigid (Nastran also derives shear factors for "
+                 "a PBEAML; flexjoint's section gets none)")
     return _section(E, G, p["A"], p["I1"], p["I2"], p["I12"], p["J"])
 
 

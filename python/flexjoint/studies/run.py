@@ -5,7 +5,8 @@ append each finished row, summarize.
 Resilience comes from two facts: every task is seeded and idempotent (so the scheduler may run
 a task again on another worker when its worker dies, and a rerun of the study skips every task
 whose row is already in the file), and only the driver writes the file, one complete fsynced
-line per row (:mod:`.store`)."""
+line per row (:mod:`.store`), holding the results file's lock for the whole run (a second run on
+the same output is refused, :class:`.store.Lock`)."""
 
 from __future__ import annotations
 
@@ -46,6 +47,9 @@ def study(spec, *, scheduler: str | None = None, workers: int | None = None, pro
     if scheduler not in (None, "local", "sync") and not str(scheduler).startswith(("tcp://", "tls://", "inproc://")):
         raise StudyError(f"scheduler = {scheduler!r}: expected 'local', 'sync' or a scheduler address "
                          "(tcp://host:8786)", where="scheduler")
+    if progress is not None and not callable(progress):
+        raise StudyError(f"progress = {progress!r}: expected a callable (given each new row) or None",
+                         where="progress")
     for name, v in (("workers", workers), ("chunk", chunk)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise StudyError(f"{name} = {v!r}: expected a positive integer", where=name)
@@ -54,6 +58,11 @@ def study(spec, *, scheduler: str | None = None, workers: int | None = None, pro
     refuse_overwrite({"output": s.output}, s.inputs)
     header = {"flexjoint_study": FORMAT, "kind": s.kind, "spec": s.path, "tasks": len(s.tasks),
               "fingerprint_sha256": fingerprint_sha256(s.fingerprint), "fingerprint": s.fingerprint}
+    with store.Lock(s.output):  # one writer: a second run on this output is refused
+        return _study(s, header, scheduler, workers, chunk, progress, t0)
+
+
+def _study(s: Spec, header: dict, scheduler, workers, chunk, progress, t0) -> dict:
     done, notes, end = _resume(s, header)
     todo = [(k, t) for k, t in zip(s.keys, s.tasks) if k not in done]
     computed = []
@@ -97,6 +106,10 @@ def _resume(s: Spec, header: dict) -> tuple[dict, list[str], int | None]:
     if not os.path.exists(s.output):
         return {}, [], None
     old, rows, notes, end = store.read(s.output)
+    if not rows and old.get("fingerprint_sha256") != header["fingerprint_sha256"]:
+        # a header without rows (left by a failed run of an earlier version): no results to keep
+        notes.append(f"{s.output} held a header and no rows (of another spec): replaced")
+        return {}, notes, None
     if old.get("fingerprint_sha256") != header["fingerprint_sha256"]:
         fp = old.get("fingerprint") or {}
         diff = sorted(k for k in {*fp, *s.fingerprint} if fp.get(k) != s.fingerprint.get(k))
@@ -133,7 +146,12 @@ def _run(s: Spec, todo, accept, scheduler, workers, chunk) -> str:
     else:
         address, used = scheduler, str(scheduler)
     try:
-        with distributed.Client(address) as client:
+        try:
+            client = distributed.Client(address)
+        except OSError as e:  # unreachable or refused (after Dask's connect timeout, 30 s by default)
+            raise StudyError(f"scheduler = {used!r}: cannot connect to the Dask scheduler: {e} (is it running? "
+                             "--scheduler local or sync run without one)", where="scheduler") from None
+        with client:
             if not todo:
                 return used
             # The shared context (the model's text) as a task of its own, not scattered data: a
