@@ -1,0 +1,156 @@
+//! The trust-region driver through the Rust API (`identify::fit`, docs/estimator.md): options
+//! validated in the core, a certified stop on the paper's layout, the prior's closed-form
+//! limits, and a design that cannot see a spring diagnosed instead of refused.
+
+use flexjoint::examples;
+use flexjoint::identify::fit::{Prior, StopReason};
+use flexjoint::identify::{identify, IdentifyError, Options, Problem, Schedule};
+use flexjoint::simulate::{simulate, SimulateOptions};
+use flexjoint::{Error, Structure};
+
+fn cube_readings(cases: usize, seed: u64) -> (Structure, flexjoint::simulate::Simulated) {
+    let s = Structure::build(&examples::cube::cube()).unwrap();
+    let opts = SimulateOptions {
+        cases: Some(cases),
+        seed,
+        ..Default::default()
+    };
+    let sim = simulate(&s, &s.nominal_parameters(), &s.sensor_set("joint").unwrap(), &opts).unwrap();
+    (s, sim)
+}
+
+#[test]
+fn bad_options_are_named_errors_in_the_core() {
+    let (s, sim) = cube_readings(10, 0);
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
+    let start = s.nominal_parameters();
+    let cases: [(Options, &str); 5] = [
+        (
+            Options {
+                step_tol: f64::NAN,
+                ..Default::default()
+            },
+            "step_tol",
+        ),
+        (
+            Options {
+                gradient_tol: -1.0,
+                ..Default::default()
+            },
+            "gradient_tol",
+        ),
+        (
+            Options {
+                decrease_tol: f64::INFINITY,
+                ..Default::default()
+            },
+            "decrease_tol",
+        ),
+        (
+            Options {
+                prior: Some(Prior { factor: 0.5 }),
+                ..Default::default()
+            },
+            "prior factor",
+        ),
+        (
+            Options {
+                prior: Some(Prior { factor: 2.0 }),
+                damped: false,
+                ..Default::default()
+            },
+            "prior",
+        ),
+    ];
+    for (opts, name) in cases {
+        match identify(&p, &start, &opts) {
+            Err(Error::Identify(IdentifyError::InvalidOption { option, .. })) => assert_eq!(option, name),
+            other => panic!("{name}: expected InvalidOption, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn the_paper_layout_stops_certified_over_seeds() {
+    for seed in 0..4 {
+        let (s, sim) = cube_readings(10, seed);
+        let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
+        let e = identify(&p, &s.nominal_parameters(), &Options::default()).unwrap();
+        assert!(e.converged, "seed {seed}: {:?}", e.notes);
+        assert_eq!(e.stop, Some(StopReason::FirstOrder));
+        assert!(e.optimality.unwrap() <= 1e-6);
+        // Every spring determined on this layout: nothing held, nothing withheld, dof = n − p.
+        assert!(e.at_bound.is_empty() && e.not_determined.is_empty());
+        assert_eq!(e.dof, p.n_readings() - p.n_params());
+        // The paper's iterations (damped Gauss-Newton) reach the same minimum to 1e-8.
+        let paper = identify(
+            &p,
+            &s.nominal_parameters(),
+            &Options {
+                schedule: Schedule::Combined,
+                damped: false,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(
+            (paper.chi2 - e.chi2).abs() <= 1e-8 * e.chi2,
+            "{} vs {}",
+            paper.chi2,
+            e.chi2
+        );
+        assert!(paper.stop.is_none());
+    }
+}
+
+#[test]
+fn a_tight_prior_returns_the_nominal_springs_with_the_prior_std() {
+    // Closed-form limit: as ln F -> 0 the prior rows dominate, so the MAP estimate tends to the
+    // nominal springs and the posterior std of ln k to ln F (to first order in the data's
+    // information over the prior's, here below 1e-6 of it).
+    let (s, sim) = cube_readings(10, 1);
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
+    let factor = 1.0 + 1e-7;
+    let e = identify(
+        &p,
+        &s.nominal_parameters(),
+        &Options {
+            prior: Some(Prior { factor }),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let nominal = p.flatten(&s.nominal_parameters());
+    for (j, (&v, &k)) in e.values.iter().zip(&nominal).enumerate() {
+        let sd = e.std[j] / v;
+        assert!(((v - k) / k).abs() < 1e-6, "{j}: {v} vs {k}");
+        assert!((sd / factor.ln() - 1.0).abs() < 1e-2, "{j}: {sd} vs {}", factor.ln());
+    }
+}
+
+#[test]
+fn a_design_blind_to_some_springs_is_refused_by_identify_and_fitted_by_the_diagnosis_baseline() {
+    // One load case on the cube: 12 readings cannot determine nine springs (rank 6).
+    let (s, sim) = cube_readings(1, 2);
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
+    assert!(matches!(
+        identify(&p, &s.nominal_parameters(), &Options::default()),
+        Err(Error::Identify(IdentifyError::NotIdentifiable { .. }))
+    ));
+    let e = identify(
+        &p,
+        &s.nominal_parameters(),
+        &Options {
+            refuse_undetermined: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(!e.not_determined.is_empty());
+    for &j in &e.not_determined {
+        assert!(e.std[j].is_nan(), "a withheld std is not a number, never a made-up one");
+    }
+    // χ²'s degrees of freedom counted on the rank (below the nine parameters).
+    assert!(e.dof > p.n_readings() - p.n_params() && e.dof < p.n_readings());
+    assert!(e.notes.iter().any(|n| n.contains("not determined by this test")));
+}
