@@ -126,3 +126,28 @@ def test_bad_priors_are_named_errors():
         fj.identify(case.nominal, case.readings, prior={"F": 2.0})
     with pytest.raises(fj.InputError, match="prior"):
         fj.identify(case.nominal, case.readings, prior={"factor": 2.0}, damped=False)
+
+
+def test_the_command_line_takes_a_prior_and_writes_the_stop_reason(tmp_path):
+    """`flexjoint identify MODEL MEAS --prior-factor F`: the same MAP estimate as the API, and
+    RESULT.json carries stop_reason and the withheld std as null."""
+    import json
+    import subprocess
+
+    case = gen.draw(0, rig="torsion")
+    gen.write(case, str(tmp_path))
+    out = tmp_path / "result.json"
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "identify", str(tmp_path / "model.json"),
+                        str(tmp_path / "readings.csv"), "--prior-factor", "2", "--out", str(out)],
+                       capture_output=True, text=True, check=False, timeout=300)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    api = fj.identify(case.nominal, fj.read_csv(str(tmp_path / "readings.csv")), prior={"factor": 2.0})
+    assert doc["stop_reason"] == api["stop_reason"] == "first-order"
+    got = [doc["joints"]["J1"]["parameters"][n.split(".", 1)[1]]["value"] for n in api["names"]]
+    np.testing.assert_allclose(got, api["values"], rtol=1e-12)
+    assert any("maximum a-posteriori" in n for n in doc["notes"])
+    plain = fj.result_json(case.nominal, fj.identify(case.nominal, case.readings))
+    for n in plain["at_bound"] + plain["not_determined"]:
+        jid, p = n.split(".", 1)
+        assert plain["joints"][jid]["parameters"][p]["std"] is None
