@@ -275,8 +275,8 @@ fn certified(state: &(Vec<bool>, f64, f64), f: f64, opts: &DriverOptions) -> boo
     state.1 <= opts.gradient_tol && state.2 <= opts.decrease_tol * f.max(1.0)
 }
 
-/// Minimize ‖r(x)‖² over the box from `x0` (projected onto it). `method` names the records of
-/// the history, numbered from `first_iteration`; `values` maps x to the recorded parameters.
+/// Minimize ‖r(x)‖² over the box from `x0` (projected onto it). The history's records are
+/// numbered from `first_iteration`; `values` maps x to the recorded parameters.
 pub fn minimize(
     res: &dyn Residual,
     x0: &[f64],
