@@ -55,8 +55,9 @@ fn a_fold_that_cannot_be_solved_is_counted_and_named() {
     let s = Structure::build(&model).unwrap();
     let sens = s.sensor_set("away").unwrap();
     let sim = common::readings(&s, &sens, 3, Some(3));
-    // Keep every reading of the first two cases and two of the third: without the first two
-    // cases' readings a fold has 2 readings for 9 joint parameters.
+    // Keep every reading of the first case and two of each other: the fold without the first
+    // case has 4 readings for 9 joint parameters. (A fold whose design is merely singular is
+    // no longer skipped: the refit's baseline fits what it determines, issue 22.)
     let cases: Vec<String> = {
         let mut c: Vec<String> = sim.readings.iter().map(|r| r.case.clone()).collect();
         c.dedup();
@@ -65,7 +66,7 @@ fn a_fold_that_cannot_be_solved_is_counted_and_named() {
     let keep: Vec<usize> = (0..sim.readings.len())
         .filter(|&i| {
             let c = &sim.readings[i].case;
-            *c != cases[2] || sim.readings[..i].iter().filter(|r| r.case == cases[2]).count() < 2
+            *c == cases[0] || sim.readings[..i].iter().filter(|r| r.case == *c).count() < 2
         })
         .collect();
     let rd: Vec<_> = keep.iter().map(|&i| sim.readings[i].clone()).collect();

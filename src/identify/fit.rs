@@ -637,10 +637,13 @@ mod tests {
     #[test]
     fn unconstrained_minimum_from_the_classic_start() {
         // Closed form: the minimum is (1, 1) with χ² = 0; plain Gauss-Newton from (−1.2, 1)
-        // needs damping to get there.
+        // needs damping to get there. The certificate stops where the Gauss-Newton step
+        // predicts at most 1e-10 more (with χ² below 1, an absolute 1e-10): along the valley's
+        // smallest curvature (about 0.4) that is within 2e-5 of the minimum.
         let o = run([-10.0, -10.0], [10.0, 10.0], [-1.2, 1.0]);
         assert_eq!(o.reason, StopReason::FirstOrder, "{o:?}");
-        assert!((o.x[0] - 1.0).abs() < 1e-8 && (o.x[1] - 1.0).abs() < 1e-8, "{:?}", o.x);
+        assert!(o.objective < 1e-10, "{}", o.objective);
+        assert!((o.x[0] - 1.0).abs() < 2e-5 && (o.x[1] - 1.0).abs() < 2e-5, "{:?}", o.x);
         assert!(o.held.iter().all(|h| !h));
     }
 
