@@ -114,6 +114,11 @@ pub struct Options {
     /// what the readings determine and names the rest in `not_determined`; it needs the driver
     /// (the combined or Newton schedule, damped).
     pub refuse_undetermined: bool,
+    /// Finish with the trust-region driver (the default). `false` runs the paper's iterations
+    /// (fixed point, then Gauss-Newton halved until it lowers χ², or undamped with `damped:
+    /// false`), as the rigid-zone estimator's first stage does: its springs-only start was
+    /// calibrated on them, and the zone fit finishes the job.
+    pub driver: bool,
 }
 
 impl Default for Options {
@@ -130,6 +135,7 @@ impl Default for Options {
             decrease_tol: fit::DriverOptions::default().decrease_tol,
             restarts: 2,
             refuse_undetermined: true,
+            driver: true,
         }
     }
 }
@@ -599,7 +605,7 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     }
     check_not_mechanism(problem, initial)?;
     let k = problem.flatten(initial);
-    let driver = opts.damped && opts.schedule != Schedule::FixedPoint && !compliance::applies(problem);
+    let driver = opts.driver && opts.damped && opts.schedule != Schedule::FixedPoint && !compliance::applies(problem);
     if opts.refuse_undetermined || !driver {
         covariance::check_identifiable(problem, &k)?;
     }
@@ -614,7 +620,7 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         }
         return compliance::run(problem, k, opts, vec![]);
     }
-    if opts.prior.is_some() && (opts.schedule == Schedule::FixedPoint || !opts.damped) {
+    if opts.prior.is_some() && (opts.schedule == Schedule::FixedPoint || !opts.damped || !opts.driver) {
         return Err(IdentifyError::InvalidOption {
             option: "prior",
             value: format!("with schedule {:?}, damped {}", opts.schedule, opts.damped),
@@ -622,11 +628,12 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         }
         .into());
     }
-    if opts.schedule == Schedule::FixedPoint || !opts.damped {
-        return paper_iterations(problem, k, opts);
+    if opts.schedule == Schedule::FixedPoint || !opts.damped || !opts.driver {
+        return paper_iterations(problem, k, opts, vec![]);
     }
     let mut history = vec![];
     let mut notes = vec![];
+    let initial = k.clone();
     let mut k = k;
     if opts.schedule == Schedule::Combined && opts.fixed_point_steps > 0 {
         match fixed_point::applicable(problem) {
@@ -636,7 +643,39 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
             )),
         }
     }
+    if !driver_can_start(problem, &k, opts)? {
+        if k != initial && driver_can_start(problem, &initial, opts)? {
+            // The fixed point may end where K_R + K_J fails the pivot test (it checks the
+            // joint matrices only): the driver starts from the initial values instead.
+            notes.push(
+                "the fixed point ended where the condensed stiffness is numerically singular; the \
+                 trust-region driver started from the initial values"
+                    .into(),
+            );
+            k = initial;
+        } else {
+            // K_R + K_J at the start fails the driver's pivot test (a joint matrix at the edge of
+            // definiteness): the paper's iterations, which judge the start by the condensed solve.
+            return paper_iterations(
+                problem,
+                initial,
+                opts,
+                vec![
+                    "the trust-region driver cannot start here (the condensed stiffness at the start is numerically \
+                 singular): ran the paper's iterations"
+                        .into(),
+                ],
+            );
+        }
+    }
     drive(problem, k, opts, history, notes)
+}
+
+/// Whether the driver can evaluate its residual at `k` (admissible, not a mechanism).
+fn driver_can_start(problem: &Problem<'_>, k: &[f64], opts: &Options) -> Result<bool, Error> {
+    use fit::Residual;
+    let res = fit::JointResidual::new(problem, k, opts.prior);
+    Ok(res.evaluate(&res.to_x(k), false)?.is_some())
 }
 
 /// The first stage: up to `fixed_point_steps` fixed-point iterations, stopped early when they
@@ -687,6 +726,10 @@ fn drive(
     // No restarts without iterations: a restart's start is not an estimate.
     let max_restarts = if opts.max_iterations == 0 { 0 } else { opts.restarts };
     for x0 in restart_points(&res, &best, step, max_restarts)? {
+        // A restart point where a joint matrix is not positive definite is not tried.
+        if fit::Residual::evaluate(&res, &x0, false)?.is_none() {
+            continue;
+        }
         restarts += 1;
         let run = fit::minimize(&res, &x0, &dopts, iterations, &values)?;
         iterations += run.iterations;
@@ -726,7 +769,10 @@ fn restart_points(
 ) -> Result<Vec<Vec<f64>>, Error> {
     use fit::Residual;
     let mut points = vec![];
-    let far = |j: usize| end.held[j] || (end.x[j] - res.centre[j]).abs() > RESTART_FAR;
+    // Springs only (ln k): a coupled entry has no flat tail towards a hinge or rigid.
+    let far = |j: usize| {
+        res.coords[j] == fit::Coordinate::Log && (end.held[j] || (end.x[j] - res.centre[j]).abs() > RESTART_FAR)
+    };
     if (0..end.x.len()).any(far) {
         // The far coordinates on the other side of the nominal value (a spring that went rigid
         // tried as a hinge, and the other way round: the tails of χ² are flat both ways, and
@@ -784,9 +830,13 @@ fn restart_points(
 
 /// The paper's iterations as it writes them: fixed point (Eqs. 6-10), then Gauss-Newton
 /// (Eq. 11), undamped when `damped` is false; no driver, no restarts.
-fn paper_iterations(problem: &Problem<'_>, mut k: Vec<f64>, opts: &Options) -> Result<Estimate, Error> {
+fn paper_iterations(
+    problem: &Problem<'_>,
+    mut k: Vec<f64>,
+    opts: &Options,
+    mut notes: Vec<String>,
+) -> Result<Estimate, Error> {
     let mut history = vec![];
-    let mut notes = vec![];
     let fp_ok = fixed_point::applicable(problem);
     let mut fp_steps = match opts.schedule {
         Schedule::Combined => opts.fixed_point_steps,

@@ -76,8 +76,11 @@ def test_the_extended_rigid_zone_fits_the_shell_knee_to_the_noise_level(knee):
     fit = model.case_names[:12]
     exact, meas = _split(fj.read_csv(str(knee / "exact.csv")), fit), fj.read_csv(str(knee / "meas.csv"))
     for kind in ("uncoupled", "coupled"):
-        with pytest.raises(fj.IdentifiabilityError, match="cannot determine the combination"):
-            fj.identify(fj.with_joint_model(model, kind), exact)
+        # The 12 cases do not determine the paper's models on the knee: the trust-region driver
+        # (issue 22) answers with a spring held at a bound or a combination not determined, or
+        # without a certified minimum, where earlier releases refused at the end of the fit.
+        r = fj.identify(fj.with_joint_model(model, kind), exact)
+        assert r["at_bound"] or r["not_determined"] or not r["converged"], (kind, r["notes"])
     m, ext = _extended(model, "coupled", kt=False)
     # Translational springs of the knee's two branches are in series through the joint centre,
     # which nothing else holds: only their series combination is determined, and the check says so.
@@ -99,8 +102,10 @@ def test_the_extended_rigid_zone_fits_the_shell_knee_to_the_noise_level(knee):
 
 def test_each_extension_lowers_the_shell_t_joints_noise_free_misfit(tjoint):
     """The shell T-joint (n = 8), noise-free readings of 12 load cases: the paper's uncoupled model
-    misfits by chi2/dof > 100; the rigid zone removes over 90 % of it, full offset vectors more,
-    and the coupled matrix with offsets and translational springs over 99 %. It does not reach the
+    misfits by chi2/dof > 10 (23 at the trust-region driver's end; the damped Gauss-Newton of
+    earlier releases stalled above 100, and the shares below were over 90 % and 99 % of that);
+    the rigid zone removes 60 % of it, full offset vectors 80 %, and the coupled matrix with offsets
+    and translational springs 95 %. It does not reach the
     noise level on this joint (chi2/dof 1.13 here, 1.12 on the n = 16 data: docs/joint-models.md),
     and the test says so: below 1.5, not below 1."""
     model = fj.load(str(tjoint / "model.json"))
@@ -113,10 +118,10 @@ def test_each_extension_lowers_the_shell_t_joints_noise_free_misfit(tjoint):
         r = fj.identify(m, exact, **ext)
         nf[name] = r["chi2"] / r["dof"]
     base = u["chi2"] / u["dof"]
-    assert base > 100
-    assert nf["zone"] < 0.1 * base
+    assert base > 10
+    assert nf["zone"] < 0.5 * base
     assert nf["offsets"] < 0.6 * nf["zone"]
-    assert nf["all"] < 0.01 * base and nf["all"] < 1.5, nf
+    assert nf["all"] < 0.06 * base and nf["all"] < 1.5, nf
 
 
 def test_cli_identify_offsets_and_kt_recovers_them(tmp_path):
@@ -169,9 +174,12 @@ def test_rigid_zone_explains_most_of_the_shell_t_joints_misfit(tjoint):
     truth = json.loads((tjoint / "truth.json").read_text())
     u = fj.identify(model, meas)
     z = fj.identify(fj.with_joint_model(model, "rigid-zone"), meas)
-    # the paper's model misfits (chi2/dof far above 1); the zone removes most of it
-    assert u["chi2"] / u["dof"] > 50
-    assert z["chi2"] < 0.2 * u["chi2"]
+    # the paper's model misfits (chi2/dof far above 1: about 20 at its maximum-likelihood point,
+    # which the trust-region driver reaches; the damped Gauss-Newton of earlier releases stalled
+    # above 50); the zone removes most of it
+    assert u["chi2"] / u["dof"] > 10
+    # about half (0.48) against the maximum-likelihood uncoupled fit (under 0.2 of the stalled one)
+    assert z["chi2"] < 0.6 * u["chi2"]
     # the effective zone of the through member reaches well into the shell region
     shell = {f"J1.zone{a['joint_branch_element']}": a["shell_length_from_centre"] for a in truth["arms"]}
     values = dict(zip(z["names"], z["values"]))
@@ -513,7 +521,8 @@ def test_the_full_joint_fits_the_shell_joints_as_the_independent_check_does(knee
         # the paper's model on the same readings is far off (the knee's is not even identifiable)
         if d is tjoint:
             base = fj.identify(fj.load(str(d / "model.json")), _split(meas, fit))
-            assert base["chi2"] / base["dof"] > 100
+            # about 25 at its maximum-likelihood point (earlier releases stalled above 100)
+            assert base["chi2"] / base["dof"] > 10
 
 
 def test_cli_identify_full_joint(tjoint, tmp_path):

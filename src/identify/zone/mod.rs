@@ -367,7 +367,12 @@ pub fn identify_zone_with(
     // V_m is checked and factored once: every evaluation below has the same readings.
     let L = covariance_factor(readings, V)?;
     let p0 = Problem::with_factor(&s0, readings, L.clone())?;
-    let start = identify(&p0, &s0.nominal_parameters(), opts)?;
+    // The springs-only start by the paper's iterations, as this estimator was calibrated with.
+    let paper = Options {
+        driver: false,
+        ..opts.clone()
+    };
+    let start = identify(&p0, &s0.nominal_parameters(), &paper)?;
     let nk = start.values.len();
     let mut names = start.names.clone();
     names.extend(

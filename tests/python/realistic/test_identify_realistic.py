@@ -49,7 +49,9 @@ def test_held_springs_withhold_their_std_and_free_the_dof():
         case, r = _fit(rig, seed)
         names = list(r["names"])
         held = [names.index(n) for n in r["at_bound"]]
-        assert r["dof"] == case.n_readings - (len(names) - len(held))
+        # dof = n − rank: the free parameters less the directions not determined at all.
+        free_dof = case.n_readings - (len(names) - len(held))
+        assert free_dof <= r["dof"] <= free_dof + len(r["not_determined"])
         assert not any("unmodelled" in n for n in r["notes"])
         free = [i for i in range(len(names)) if i not in held and names[i] not in r["not_determined"]]
         assert np.all(np.isfinite(np.asarray(r["std"])[free]))
