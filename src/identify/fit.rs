@@ -178,8 +178,7 @@ fn lm_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, held: &[bool]) -> Ve
     if lambda <= 0.0 {
         return gauss_newton_step(A, r, &free);
     }
-    let extra = q;
-    let M = Mat::<f64>::from_fn(n + extra, q, |i, j| {
+    let M = Mat::<f64>::from_fn(n + q, q, |i, j| {
         if i < n {
             A[(i, free[j])]
         } else if i - n == j {
@@ -188,7 +187,7 @@ fn lm_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, held: &[bool]) -> Ve
             0.0
         }
     });
-    let rhs = Mat::<f64>::from_fn(n + extra, 1, |i, _| if i < n { r[i] } else { 0.0 });
+    let rhs = Mat::<f64>::from_fn(n + q, 1, |i, _| if i < n { r[i] } else { 0.0 });
     let z = M.col_piv_qr().solve_lstsq(&rhs);
     for (j, &f) in free.iter().enumerate() {
         s[f] = z[(j, 0)];
