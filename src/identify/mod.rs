@@ -184,6 +184,19 @@ pub const RESTART_FAR: f64 = 3.0;
 /// coordinates (ln k: a factor e² ≈ 7.4), or two prior std with a prior.
 pub const RESTART_STEP: f64 = 2.0;
 
+/// A restart first runs to a loose stop — the scaled projected gradient at most
+/// [`RESTART_SCOUT_GRADIENT`] and a predicted Gauss-Newton decrease of at most
+/// [`RESTART_SCOUT_DECREASE`] · max(1, χ²) — and is finished to the certificate only if it ends
+/// below the best point so far. A restart that ends in the first run's basin (most do) is then
+/// dropped without the walk along the flat tails that the certificate needs, which was most of
+/// the restarts' iterations (72 → 41 per call on the realistic car layouts, docs/benchmarks.md).
+/// A looser gradient (1e-3) stopped a restart before it left a flat start in 1 of the 4 of 481
+/// redraws where restarts matter, 0.044 short of the full restarts' χ².
+pub const RESTART_SCOUT_GRADIENT: f64 = 1e-4;
+
+/// See [`RESTART_SCOUT_GRADIENT`].
+pub const RESTART_SCOUT_DECREASE: f64 = 1e-5;
+
 /// The iteration limit when the caller gives none (the bindings, the command line): the
 /// compliance estimator's [`compliance::MAX_ITERATIONS`] for a model with a full joint, else
 /// [`Options::default`]'s.
@@ -717,6 +730,11 @@ fn drive(
     let res = fit::JointResidual::new(problem, &k, opts.prior);
     let values = |x: &[f64]| res.to_k(x);
     let dopts = opts.driver();
+    let scout_opts = fit::DriverOptions {
+        gradient_tol: RESTART_SCOUT_GRADIENT.max(opts.gradient_tol),
+        decrease_tol: RESTART_SCOUT_DECREASE.max(opts.decrease_tol),
+        ..dopts.clone()
+    };
     let first = fit::minimize(&res, &res.to_x(&k), &dopts, history.len(), &values)?;
     let mut iterations = history.len() + first.iterations;
     history.extend(first.history.iter().cloned());
@@ -731,13 +749,21 @@ fn drive(
             continue;
         }
         restarts += 1;
-        let run = fit::minimize(&res, &x0, &dopts, iterations, &values)?;
+        let scout = fit::minimize(&res, &x0, &scout_opts, iterations, &values)?;
+        iterations += scout.iterations;
+        let tie = 1e-12 * best.objective.max(1.0);
+        if scout.objective >= best.objective - tie
+            && (best.reason.converged() || scout.objective > best.objective + tie)
+        {
+            continue;
+        }
+        let run = fit::minimize(&res, &scout.x, &dopts, iterations, &values)?;
         iterations += run.iterations;
         // Keep the lower end point; a tie (to round-off) keeps the certified one.
-        let tie = 1e-12 * best.objective.max(1.0);
         let better = run.objective < best.objective - tie
             || (run.objective <= best.objective + tie && run.reason.converged() && !best.reason.converged());
         if better {
+            history.extend(scout.history.iter().cloned());
             history.extend(run.history.iter().cloned());
             best = run;
         }
