@@ -44,7 +44,7 @@ from .errors import (
     SolverError,
     StudyError,
 )
-from .frame import EXAMPLES, example, info, load
+from .frame import EXAMPLES, example, info, load, with_joints
 from .identify import deterministic, identify, identify_zone, result_json
 from .simulate import Measurements, read_csv, simulate, write_csv
 from .solver import ORDERINGS, with_solver
@@ -92,6 +92,7 @@ __all__ = [
     "solve",
     "study",
     "with_joint_model",
+    "with_joints",
     "with_solver",
     "write_csv",
 ]

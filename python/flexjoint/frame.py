@@ -9,7 +9,7 @@ from os import PathLike
 from . import _core
 from ._core import Model
 
-__all__ = ["EXAMPLES", "Model", "example", "info", "load"]
+__all__ = ["EXAMPLES", "Model", "example", "info", "load", "with_joints"]
 
 EXAMPLES: tuple[str, ...] = tuple(_core.EXAMPLES)  # the bundled examples' names (Rust ``examples::NAMES``)
 
@@ -41,3 +41,14 @@ def example(name: str) -> Model:
 def info(model: Model) -> dict:
     """Counts of a model: nodes, elements, dofs (all, before supports), load cases, joints."""
     return json.loads(model.info_json())
+
+
+def with_joints(model: Model, nodes="all", *, stiffness: float | None = None) -> Model:
+    """A copy of ``model`` with an uncoupled flexible joint (paper Eq. 3) at every node that
+    joins three or more members (``nodes="all"``: those not supported, not a joint already and
+    with no rotation load or sensor) or at the listed node ids; every spring at ``stiffness``
+    (N m/rad), by default the median of the model's identified uncoupled springs. Joint ids are
+    ``J<node>``. Identify such a model with a prior (``identify(..., prior={"factor": 2})``):
+    a static test does not determine a thousand springs on its own. A node that cannot carry a
+    joint is a :class:`JointError` that says why (Rust ``joint::select::with_joints``)."""
+    return model.with_joints(nodes, stiffness)

@@ -454,6 +454,23 @@ pub(crate) fn finish(
     })
 }
 
+/// χ²'s degrees of freedom at the estimate. Without a prior, n less the rank of the free
+/// columns: a direction the readings do not see is not fitted. With a prior (whose rows are
+/// stacked below the readings' in `U`, the left singular vectors of the free columns), n less
+/// the effective number of parameters the readings fit, tr(H) over the readings' rows of the
+/// hat matrix H = U Uᵀ (Spiegelhalter et al.'s p_D, rounded): a spring the prior holds costs no
+/// degree of freedom, and a test with fewer readings than springs keeps its dof ≥ 0.
+fn degrees_of_freedom(n: usize, rank: usize, prior: bool, U: &Mat<f64>, null: &[usize]) -> usize {
+    if !prior {
+        return n.saturating_sub(rank);
+    }
+    let leverage: f64 = (0..U.ncols())
+        .filter(|a| !null.contains(a))
+        .map(|a| (0..n).map(|i| U[(i, a)] * U[(i, a)]).sum::<f64>())
+        .sum();
+    n.saturating_sub(leverage.round() as usize)
+}
+
 /// The estimate at the end of the trust-region driver ([`super::fit::minimize`]), in the
 /// driver's coordinates x (ln k for a spring): Eq. 10's covariance V_x = (A_Fᵀ A_F)⁻¹ = V Σ⁻² Vᵀ
 /// from the thin SVD of the whitened Jacobian A_F of the free coordinates (with a prior: its
@@ -484,7 +501,7 @@ pub(crate) fn finish_fit(
     let free: Vec<usize> = (0..p).filter(|&j| !end.held[j]).collect();
     let q = free.len();
     let Af = Mat::<f64>::from_fn(A.nrows(), q, |i, j| A[(i, free[j])]);
-    let (sigma, V) = if q > 0 {
+    let (sigma, V, U) = if q > 0 {
         let svd = Af.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
             combination: "(singular value decomposition of the Jacobian failed)".into(),
             ratio: 0.0,
@@ -498,9 +515,13 @@ pub(crate) fn finish_fit(
                 V[(f, a)] = svd.V()[(j, a)];
             }
         }
-        ((0..S.nrows()).map(|i| S[i]).collect::<Vec<f64>>(), V)
+        (
+            (0..S.nrows()).map(|i| S[i]).collect::<Vec<f64>>(),
+            V,
+            svd.U().to_owned(),
+        )
     } else {
-        (vec![], Mat::<f64>::zeros(p, 0))
+        (vec![], Mat::<f64>::zeros(p, 0), Mat::<f64>::zeros(A.nrows(), 0))
     };
     // Directions whose eigenvalue ratio is at most NOT_IDENTIFIABLE carry no information at
     // all (a spring that went so stiff or so soft that the readings no longer see it, before
@@ -613,8 +634,7 @@ pub(crate) fn finish_fit(
         correlation,
         residuals,
         chi2,
-        // Counted on the rank: a direction the readings do not see is not fitted.
-        dof: n - (q - null.len()),
+        dof: degrees_of_freedom(n, q - null.len(), res.prior.is_some(), &U, &null),
         iterations,
         converged: end.reason.converged(),
         history,

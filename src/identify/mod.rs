@@ -609,7 +609,9 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     if p == 0 {
         return Err(IdentifyError::NoParameters.into());
     }
-    if problem.n_readings() <= p {
+    // With a prior its rows determine every spring: fewer readings than springs is a
+    // maximum a-posteriori fit, not an error.
+    if opts.prior.is_none() && problem.n_readings() <= p {
         return Err(IdentifyError::TooFewReadings {
             readings: problem.n_readings(),
             parameters: p,
@@ -619,7 +621,7 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     check_not_mechanism(problem, initial)?;
     let k = problem.flatten(initial);
     let driver = opts.driver && opts.damped && opts.schedule != Schedule::FixedPoint && !compliance::applies(problem);
-    if opts.refuse_undetermined || !driver {
+    if opts.prior.is_none() && (opts.refuse_undetermined || !driver) {
         covariance::check_identifiable(problem, &k)?;
     }
     if compliance::applies(problem) {
@@ -648,7 +650,15 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     let mut notes = vec![];
     let initial = k.clone();
     let mut k = k;
-    if opts.schedule == Schedule::Combined && opts.fixed_point_steps > 0 {
+    if opts.schedule == Schedule::Combined && opts.fixed_point_steps > 0 && problem.n_readings() <= p {
+        // Eq. 11 is a least-squares solve in the springs: with fewer readings than springs
+        // (possible only with a prior) it has no unique solution.
+        notes.push(format!(
+            "fixed-point step skipped: {} readings for {p} parameters (the prior determines the rest); ran the \
+             trust-region driver instead",
+            problem.n_readings()
+        ));
+    } else if opts.schedule == Schedule::Combined && opts.fixed_point_steps > 0 {
         match fixed_point::applicable(problem) {
             Ok(()) => k = fixed_point_stage(problem, k, opts, &mut history)?,
             Err(why) => notes.push(format!(

@@ -9,6 +9,7 @@
 
 pub mod coupled;
 pub mod full;
+pub mod select;
 pub mod uncoupled;
 
 use crate::frame::model::JointModelKind;
@@ -81,6 +82,12 @@ pub enum JointError {
         from: JointModelKind,
         to: JointModelKind,
     },
+    #[error("with_joints: node {node} {reason}")]
+    NotJointable { node: u64, reason: String },
+    #[error("with_joints: no node of the model can carry a new joint (each joins fewer than three members, is supported, is a joint already, or carries a rotation load or sensor)")]
+    NoJointableNode,
+    #[error("with_joints: the model has no identified uncoupled joint to take the nominal spring stiffness from; give the stiffness")]
+    NoNominalStiffness,
     #[error("joint '{joint}': {count} branches is more than the {max} supported (a {model} joint of that size has {params} parameters)")]
     TooManyBranches {
         joint: String,

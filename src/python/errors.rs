@@ -94,7 +94,10 @@ pub fn to_py(e: Error) -> PyErr {
                 | JointError::NotForFull { .. }
                 | JointError::FullBranchEnd { .. }
                 | JointError::NoConversion { .. }
-                | JointError::FullUnsupported { .. } => raise("JointError", msg, &[]),
+                | JointError::FullUnsupported { .. }
+                | JointError::NotJointable { .. }
+                | JointError::NoJointableNode
+                | JointError::NoNominalStiffness => raise("JointError", msg, &[]),
             },
             Error::Io(i) => match i {
                 IoError::Read { .. } => raise("FileError", msg, &[]),

@@ -326,6 +326,33 @@ impl PyModel {
         build_detached(py, out)
     }
 
+    /// The same model with an uncoupled joint at every node joining three or more members
+    /// (`nodes = "all"`) or at the listed nodes, every spring at `stiffness` or at the median
+    /// of the model's identified uncoupled springs (`joint::select::with_joints`).
+    #[pyo3(signature = (nodes = None, stiffness = None))]
+    fn with_joints(&self, py: Python<'_>, nodes: Option<&Bound<'_, PyAny>>, stiffness: Option<f64>) -> PyResult<Self> {
+        use crate::joint::select::{with_joints, Selection};
+        let selection = match nodes {
+            None => Selection::All,
+            Some(v) => match v.extract::<String>() {
+                Ok(s) if s == "all" => Selection::All,
+                Ok(s) => {
+                    return Err(input_error(&format!(
+                        "with_joints: nodes = '{s}': expected \"all\" or a list of node ids"
+                    )))
+                }
+                Err(_) => Selection::Nodes(v.extract::<Vec<u64>>().map_err(|_| {
+                    input_error("with_joints: nodes must be \"all\" or a list of node ids (whole numbers >= 0)")
+                })?),
+            },
+        };
+        let m = self.s.model.clone();
+        let out = py
+            .detach(move || with_joints(&m, &selection, stiffness))
+            .map_err(to_py)?;
+        build_detached(py, out)
+    }
+
     /// The same model with `cases` seeded load cases in one of the layouts of section VI
     /// (`at_joint`, `away`, `both`; `simulate::joint_load_cases`) replacing its own.
     #[pyo3(signature = (layout, cases = None, joint = None, force = 100.0, moment = 10.0, seed = None))]
