@@ -469,11 +469,65 @@ impl<'a> Problem<'a> {
         if !with_jacobian {
             return Ok((h, None));
         }
+        let measured = self.measured_retained();
+        if measured.len() < self.n_params() {
+            return Ok((h, Some(self.jacobian_adjoint(&llt, &U, &measured))));
+        }
         let mut J = Mat::<f64>::zeros(self.n_readings(), self.n_params());
         for p in 0..self.n_params() {
             self.set_dh_dk(&mut J, p, &llt, &U);
         }
         Ok((h, Some(J)))
+    }
+
+    /// The retained indices the readings measure, sorted, each once.
+    fn measured_retained(&self) -> Vec<usize> {
+        let mut m: Vec<usize> = self.index.iter().map(|&(_, a)| a).collect();
+        m.sort_unstable();
+        m.dedup();
+        m
+    }
+
+    /// Eq. 11's Jacobian by the adjoint: K is symmetric, so the reading at retained DOF a of
+    /// −K⁻¹ G_p u is −z_aᵀ G_p u with z_a = K⁻¹ e_a. One solve per measured DOF instead of one
+    /// per parameter and load case, and G_p touches only its joint's 3n DOFs: a model with
+    /// hundreds of joints (`joint::select::with_joints`) and a few dozen gauges costs a few
+    /// dozen solves per Jacobian. Used where fewer DOFs are measured than parameters; the
+    /// forward form ([`Problem::set_dh_dk`]) elsewhere.
+    fn jacobian_adjoint(&self, llt: &faer::linalg::solvers::Llt<f64>, U: &Mat<f64>, measured: &[usize]) -> Mat<f64> {
+        let mut Z = Mat::<f64>::zeros(U.nrows(), measured.len());
+        for (c, &a) in measured.iter().enumerate() {
+            Z[(a, c)] = 1.0;
+        }
+        llt.solve_in_place(Z.as_mut());
+        let slot: Vec<usize> = self
+            .index
+            .iter()
+            .map(|&(_, a)| {
+                measured
+                    .binary_search(&a)
+                    .expect("measured_retained holds every reading's DOF")
+            })
+            .collect();
+        let mut J = Mat::<f64>::zeros(self.n_readings(), self.n_params());
+        for p in 0..self.n_params() {
+            let (dofs, G) = self.G_retained(p);
+            let idx: Vec<(usize, usize)> = dofs.iter().enumerate().filter_map(|(l, d)| d.map(|r| (l, r))).collect();
+            for (i, &(col, _)) in self.index.iter().enumerate() {
+                let c = slot[i];
+                let mut v = 0.0;
+                for &(la, ra) in &idx {
+                    let z = Z[(ra, c)];
+                    if z == 0.0 {
+                        continue;
+                    }
+                    let gu: f64 = idx.iter().map(|&(lb, rb)| G[(la, lb)] * U[(rb, col)]).sum();
+                    v += z * gu;
+                }
+                J[(i, p)] = -v;
+            }
+        }
+        J
     }
 
     /// K_R + K_J(k) factored (a singular one is the named mechanism) and U_R for every load
@@ -930,4 +984,56 @@ fn paper_iterations(
         }
     }
     covariance::finish(problem, k, history, converged, it, notes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::joint::select::{with_joints, Selection};
+    use crate::simulate::{simulate, SimulateOptions};
+
+    /// The adjoint Jacobian (used where fewer DOFs are measured than parameters) equals the
+    /// forward one, column by column, to round-off scaled by the column's size.
+    #[test]
+    fn adjoint_and_forward_jacobians_agree() {
+        let car = crate::examples::by_name("car").expect("bundled");
+        let m = with_joints(&car, &Selection::All, None).expect("car");
+        let s = Structure::build(&m).expect("builds");
+        let sensors: Vec<_> = s.sensor_set("away").expect("set").into_iter().take(8).collect();
+        let k: Vec<Vec<f64>> = s
+            .nominal_parameters()
+            .iter()
+            .enumerate()
+            .map(|(j, v)| {
+                v.iter()
+                    .enumerate()
+                    .map(|(i, x)| x * (1.0 + 0.3 * ((i + 3 * j) % 5) as f64))
+                    .collect()
+            })
+            .collect();
+        let sim = simulate(&s, &k, &sensors, &SimulateOptions::default()).expect("simulates");
+        let problem = Problem::new(&s, &sim.readings, Some(sim.V_m)).expect("problem");
+        let flat = problem.flatten(&k);
+        let measured = problem.measured_retained();
+        assert!(measured.len() < problem.n_params(), "the adjoint path is the one taken");
+        let (h, J) = problem.response_and_jacobian(&flat, true).expect("evaluates");
+        let J = J.expect("requested");
+        let (llt, U) = problem.factor_and_solve(&flat).expect("factors");
+        assert_eq!(h, problem.gather(&U));
+        let mut F = Mat::<f64>::zeros(problem.n_readings(), problem.n_params());
+        for p in 0..problem.n_params() {
+            problem.set_dh_dk(&mut F, p, &llt, &U);
+        }
+        for p in 0..problem.n_params() {
+            let scale = (0..F.nrows()).map(|i| F[(i, p)].abs()).fold(0.0f64, f64::max);
+            for i in 0..F.nrows() {
+                assert!(
+                    (J[(i, p)] - F[(i, p)]).abs() <= 1e-9 * scale + 1e-300,
+                    "parameter {p} reading {i}: {} vs {}",
+                    J[(i, p)],
+                    F[(i, p)]
+                );
+            }
+        }
+    }
 }
