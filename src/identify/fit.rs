@@ -50,6 +50,12 @@ pub trait Residual {
     /// r(x) and, when asked, A(x) = −∂r/∂x; `Ok(None)` where x is not admissible (a joint
     /// matrix not positive definite, a mechanism): the driver rejects such a trial point.
     fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error>;
+    /// When r's trailing rows are one prior row per coordinate (row n_d + t acting on column
+    /// `cols[t]` alone, every column once), those columns; the driver then solves its steps in
+    /// the readings' dimension ([`prior_block_step`]). None by default.
+    fn prior_block(&self) -> Option<Vec<usize>> {
+        None
+    }
 }
 
 /// Why the driver stopped.
@@ -168,13 +174,16 @@ const RADIUS: (f64, f64) = (2.0, 32.0);
 
 /// Least squares of [A_F; √λ D_F] s = [r; 0] by QR with column pivoting, zeros on the held
 /// coordinates (λ = 0: the Gauss-Newton step).
-fn lm_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, held: &[bool]) -> Vec<f64> {
+fn lm_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, held: &[bool], block: Option<&[usize]>) -> Vec<f64> {
     let free: Vec<usize> = (0..A.ncols()).filter(|&j| !held[j]).collect();
     let mut s = vec![0.0; A.ncols()];
     if free.is_empty() {
         return s;
     }
     let (n, q) = (A.nrows(), free.len());
+    if let Some(cols) = block.filter(|c| c.len() == A.ncols() && n - c.len() < q) {
+        return prior_block_step(A, r, D, lambda, &free, cols);
+    }
     if lambda <= 0.0 {
         return gauss_newton_step(A, r, &free);
     }
@@ -191,6 +200,73 @@ fn lm_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, held: &[bool]) -> Ve
     let z = M.col_piv_qr().solve_lstsq(&rhs);
     for (j, &f) in free.iter().enumerate() {
         s[f] = z[(j, 0)];
+    }
+    s
+}
+
+/// The LM step (Gauss-Newton at λ = 0) when A = [A_d; P] with P one prior row per column
+/// (c_j at column j, residual r_p): minimize ‖A_d s − r_d‖² + ‖C s − r_p‖² + λ‖D s‖² over the
+/// free columns. The two diagonal terms are one, ‖E s − t‖² + const with E = √(c² + λ D²) and
+/// t = c r_p / E; with u = E s and B = A_d E⁻¹ the step is u = t + Bᵀ w, w the least-squares
+/// solution of [Bᵀ; I] w ≈ [0; r_d − B t] (the push-through identity, by QR): an
+/// (q + n_d) x n_d problem where the stacked one is (n_d + 2q) x q. With hundreds of springs and
+/// a few dozen readings (`joint::select::with_joints`) that is the difference between seconds
+/// and milliseconds per step. E ≥ c > 0, so no direction needs the SVD's truncation.
+fn prior_block_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, free: &[usize], cols: &[usize]) -> Vec<f64> {
+    let nd = A.nrows() - cols.len();
+    let mut row_of = vec![0usize; A.ncols()];
+    for (t, &j) in cols.iter().enumerate() {
+        row_of[j] = nd + t;
+    }
+    let q = free.len();
+    let c: Vec<f64> = free.iter().map(|&j| A[(row_of[j], j)]).collect();
+    let d: Vec<f64> = free.iter().map(|&j| lambda.sqrt() * D[j]).collect();
+    let e: Vec<f64> = (0..q).map(|a| (c[a] * c[a] + d[a] * d[a]).sqrt()).collect();
+    let B = Mat::<f64>::from_fn(nd, q, |i, a| A[(i, free[a])] / e[a]);
+    let M = Mat::<f64>::from_fn(q + nd, nd, |i, k| {
+        if i < q {
+            B[(k, i)]
+        } else if i - q == k {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    let qr = M.qr();
+    // One solve for right-hand sides (data rows, prior rows, damping rows) of the stacked problem.
+    let solve = |rd: &[f64], rp: &[f64], rl: &[f64]| -> Vec<f64> {
+        let t: Vec<f64> = (0..q).map(|a| (c[a] * rp[a] + d[a] * rl[a]) / e[a]).collect();
+        let rhs = Mat::<f64>::from_fn(q + nd, 1, |i, _| {
+            if i < q {
+                0.0
+            } else {
+                let k = i - q;
+                rd[k] - (0..q).map(|a| B[(k, a)] * t[a]).sum::<f64>()
+            }
+        });
+        let w = qr.solve_lstsq(&rhs);
+        (0..q)
+            .map(|a| (t[a] + (0..nd).map(|k| B[(k, a)] * w[(k, 0)]).sum::<f64>()) / e[a])
+            .collect()
+    };
+    let rd: Vec<f64> = r[..nd].to_vec();
+    let rp: Vec<f64> = free.iter().map(|&j| r[row_of[j]]).collect();
+    let mut z = solve(&rd, &rp, &vec![0.0; q]);
+    // u = t + Bᵀw cancels to a small step near the optimum (t is O(the prior residual)), so
+    // the step is refined on the stacked problem's own residual, computed directly: two
+    // rounds of iterative refinement restore the accuracy of the stacked QR.
+    for _ in 0..2 {
+        let ed: Vec<f64> = (0..nd)
+            .map(|i| rd[i] - (0..q).map(|a| A[(i, free[a])] * z[a]).sum::<f64>())
+            .collect();
+        let ep: Vec<f64> = (0..q).map(|a| rp[a] - c[a] * z[a]).collect();
+        let el: Vec<f64> = (0..q).map(|a| -d[a] * z[a]).collect();
+        let dz = solve(&ed, &ep, &el);
+        z.iter_mut().zip(&dz).for_each(|(v, dv)| *v += dv);
+    }
+    let mut s = vec![0.0; A.ncols()];
+    for (a, &j) in free.iter().enumerate() {
+        s[j] = z[a];
     }
     s
 }
@@ -244,7 +320,14 @@ fn descent(A: &Mat<f64>, r: &[f64]) -> Vec<f64> {
 /// and a column, for the columns of well-determined coordinates, where it is immune to the
 /// round-off that their large columns amplify; the gradient relative to ‖r‖ for the others); and the decrease the undamped Gauss-Newton step on the free coordinates,
 /// projected onto the box, predicts (the Newton decrement, invariant to the coordinates).
-fn first_order(A: &Mat<f64>, r: &[f64], x: &[f64], lo: &[f64], hi: &[f64]) -> (Vec<bool>, f64, f64) {
+fn first_order(
+    A: &Mat<f64>,
+    r: &[f64],
+    x: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    block: Option<&[usize]>,
+) -> (Vec<bool>, f64, f64) {
     let g = descent(A, r);
     let held = held_at_bounds(x, &g, lo, hi);
     // ‖r‖ floored at 1 (one σ): with exact readings r is round-off and its direction
@@ -260,7 +343,7 @@ fn first_order(A: &Mat<f64>, r: &[f64], x: &[f64], lo: &[f64], hi: &[f64]) -> (V
         })
         .fold(0.0, f64::max);
     let ones = vec![1.0; x.len()];
-    let gn = lm_step(A, r, &ones, 0.0, &held);
+    let gn = lm_step(A, r, &ones, 0.0, &held, block);
     // The GN step projected onto the box: a step the bounds forbid is not a predicted decrease.
     let s: Vec<f64> = (0..x.len())
         .map(|j| (x[j] + gn[j]).clamp(lo[j], hi[j]) - x[j])
@@ -303,7 +386,8 @@ pub fn minimize(
     let mut history = vec![];
     let mut reason = StopReason::MaxIterations;
     let mut it = 0;
-    let mut state = first_order(&A, &r, &x, &lo, &hi);
+    let block = res.prior_block();
+    let mut state = first_order(&A, &r, &x, &lo, &hi, block.as_deref());
     while it < opts.max_iterations {
         if certified(&state, f, opts) {
             reason = StopReason::FirstOrder;
@@ -312,7 +396,7 @@ pub fn minimize(
         it += 1;
         let mut accepted = false;
         while lambda <= 1e16 * lambda_scale && radius >= 1e-12 {
-            let mut step = lm_step(&A, &r, &D, lambda, &state.0);
+            let mut step = lm_step(&A, &r, &D, lambda, &state.0, block.as_deref());
             // The radius keeps the first steps of a flat problem from shooting a poorly
             // determined spring to a bound in one Gauss-Newton step (a basin the data do not
             // choose): the LM step is shortened to ‖s‖∞ ≤ radius, still a descent direction.
@@ -368,7 +452,7 @@ pub fn minimize(
                 nu *= 2.0;
             }
         }
-        state = first_order(&A, &r, &x, &lo, &hi);
+        state = first_order(&A, &r, &x, &lo, &hi, block.as_deref());
         if !accepted {
             reason = if certified(&state, f, opts) {
                 StopReason::FirstOrder
@@ -545,6 +629,12 @@ impl Residual for JointResidual<'_, '_> {
         self.coords.len()
     }
 
+    /// With a prior on every coordinate (all springs), its rows are the block, in order.
+    fn prior_block(&self) -> Option<Vec<usize>> {
+        (self.prior.is_some() && self.coords.iter().all(|c| *c == Coordinate::Log))
+            .then(|| (0..self.coords.len()).collect())
+    }
+
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
         let b = SPRING_BOUND_FACTOR.ln();
         self.coords
@@ -596,6 +686,58 @@ impl Residual for JointResidual<'_, '_> {
 
 #[cfg(test)]
 mod tests {
+
+    /// The prior-block step equals the stacked least-squares step (pivoted QR of
+    /// [A_d; C; √λ D]) on a wide problem (more free columns than readings), for λ = 0 and λ > 0,
+    /// with a held column left out.
+    #[test]
+    fn prior_block_step_is_the_stacked_least_squares_step() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        for seed in 0..4u64 {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+            let (nd, p) = (5usize, 12usize);
+            let mut g = || -> f64 { StandardNormal.sample(&mut rng) };
+            let c: Vec<f64> = (0..p).map(|_| 0.5 + g().abs()).collect();
+            let A = Mat::<f64>::from_fn(nd + p, p, |i, j| {
+                if i < nd {
+                    3.0 * g()
+                } else if i - nd == j {
+                    c[j]
+                } else {
+                    0.0
+                }
+            });
+            let r: Vec<f64> = (0..nd + p).map(|_| g()).collect();
+            let D: Vec<f64> = (0..p).map(|_| 0.5 + g().abs()).collect();
+            let mut held = vec![false; p];
+            held[(seed as usize) % p] = true;
+            let cols: Vec<usize> = (0..p).collect();
+            for lambda in [0.0, 0.3, 40.0] {
+                let fast = lm_step(&A, &r, &D, lambda, &held, Some(&cols));
+                let free: Vec<usize> = (0..p).filter(|&j| !held[j]).collect();
+                let q = free.len();
+                let M = Mat::<f64>::from_fn(nd + p + q, q, |i, a| {
+                    if i < nd + p {
+                        A[(i, free[a])]
+                    } else if i - nd - p == a {
+                        lambda.sqrt() * D[free[a]]
+                    } else {
+                        0.0
+                    }
+                });
+                let rhs = Mat::<f64>::from_fn(nd + p + q, 1, |i, _| if i < nd + p { r[i] } else { 0.0 });
+                let z = M.col_piv_qr().solve_lstsq(&rhs);
+                for (a, &j) in free.iter().enumerate() {
+                    assert!(
+                        (fast[j] - z[(a, 0)]).abs() <= 1e-10 * (1.0 + z[(a, 0)].abs()),
+                        "seed {seed} λ {lambda} column {j}"
+                    );
+                }
+                assert_eq!(fast[(seed as usize) % p], 0.0, "a held column does not move");
+            }
+        }
+    }
     use super::*;
 
     /// Rosenbrock as least squares, r = (10 (x₁ − x₀²), 1 − x₀), with a box.
