@@ -1,6 +1,7 @@
 //! The crate-level error: one variant per module's error enum.
 
 use crate::compare::CompareError;
+use crate::design::DesignError;
 use crate::frame::FrameError;
 use crate::identify::IdentifyError;
 use crate::io::IoError;
@@ -22,6 +23,8 @@ pub enum Error {
     Compare(#[from] CompareError),
     #[error(transparent)]
     Simulate(#[from] SimulateError),
+    #[error(transparent)]
+    Design(#[from] DesignError),
     #[error(transparent)]
     Numerical(#[from] NumericalError),
     #[error(transparent)]

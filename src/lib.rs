@@ -6,6 +6,7 @@
 pub mod analysis;
 pub mod compare;
 pub mod condense;
+pub mod design;
 pub mod diagnose;
 pub mod error;
 pub mod examples;

@@ -29,7 +29,9 @@ from .condense import condense
 from .diagnose import FAMILIES as EFFECT_FAMILIES
 from .diagnose import OPTIONS as DIAGNOSE_OPTIONS
 from .diagnose import diagnose, report_html
+from .design import design, design_information, designed_model
 from .errors import (
+    DesignError,
     FileError,
     FileFormatError,
     FlexjointError,
@@ -56,6 +58,7 @@ __all__ = [
     "EXAMPLES",
     "ORDERINGS",
     "Condensed",
+    "DesignError",
     "FileError",
     "FileFormatError",
     "FlexjointError",
@@ -74,6 +77,9 @@ __all__ = [
     "__version__",
     "assembly_level",
     "condense",
+    "design",
+    "design_information",
+    "designed_model",
     "deterministic",
     "diagnose",
     "example",

@@ -209,6 +209,35 @@ def _cmd_simulate(args) -> int:
     return 0
 
 
+def _cmd_design(args) -> int:
+    from .design import design, designed_model
+
+    model = _model(args)
+
+    def read_json(path):
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+
+    candidates = read_json(args.candidates) if args.candidates else None
+    compare = read_json(args.compare) if args.compare else None
+    plan = design(model, args.sensors, args.inclinometers, args.cases, goal=args.goal, criterion=args.criterion,
+                  candidates=candidates, noise=args.noise, floor=args.floor, target=args.target, compare=compare)
+    if args.model_out:
+        atomic_write(args.model_out, designed_model(model, plan).to_json())
+        _say(f"wrote {args.model_out}: the model with the plan's {len(plan['cases'])} load cases and sensor set "
+             f"'design'; run the test with: flexjoint simulate {args.model_out} --sensors design --noise "
+             f"{args.noise} --floor {args.floor[0]},{args.floor[1]} --no-reference --out MEAS.csv")
+    fig = plan["figures"]
+    _say(f"design: {len(plan['channels'])} channels, cases {', '.join(plan['cases'])}; worst predicted std of "
+         f"ln k {fig['worst_std']} (target {plan['target']}: {'met' if plan['target_met'] else 'missed'})")
+    for note in plan["notes"]:
+        _say(f"  {note}")
+    if plan.get("compare"):
+        _say(f"compared layout: worst predicted std of ln k {plan['compare']['worst_std']}")
+    _emit(json.dumps(plan, indent=1) + "\n", args.out)
+    return 0
+
+
 def _cmd_identify(args) -> int:
 
     from .compare import with_joint_model
@@ -465,7 +494,8 @@ def _paths(args) -> tuple[dict, dict]:
     if model and model not in frame.EXAMPLES:
         inputs["MODEL"] = model
     for flag, attr in (("SPEC.toml", "spec"), ("MEAS", "meas"), ("--covariance", "covariance"), ("RESULT_A", "result_a"),
-                       ("RESULT_B", "result_b"), ("--result", "result"), ("DECK.bdf", "deck")):
+                       ("RESULT_B", "result_b"), ("--result", "result"), ("DECK.bdf", "deck"),
+                       ("--candidates", "candidates"), ("--compare", "compare")):
         if getattr(args, attr, None):
             inputs[flag] = getattr(args, attr)
     if getattr(args, "meas", None) and not getattr(args, "covariance", None):
@@ -475,7 +505,8 @@ def _paths(args) -> tuple[dict, dict]:
         inputs["--sensors"] = sensors
     outputs = {}
     if args.command != "reproduce":  # reproduce's --out is a directory of new files
-        for flag, attr in (("--out", "out"), ("--html", "html"), ("--adapted-model", "adapted_model")):
+        for flag, attr in (("--out", "out"), ("--html", "html"), ("--adapted-model", "adapted_model"),
+                           ("--model-out", "model_out")):
             if getattr(args, attr, None):
                 outputs[flag] = getattr(args, attr)
     if args.command == "simulate" and not args.no_reference:
@@ -642,6 +673,32 @@ def build_parser() -> argparse.ArgumentParser:
                         "docs/diagnosis.md: max_refits, refit_top, cluster_chi2, loo_noise_level, ...)")
     _solver_args(s)
     s.set_defaults(func=_cmd_diagnose)
+    s = _command(sub, "design", help="design a static test: where to put the gauges and inclinometers, which "
+                 "load cases to run (docs/design.md)")
+    s.add_argument("model", help=_MODEL_HELP)
+    s.add_argument("--candidates", metavar="C.json", help="candidate channels, cases and fixed channels (JSON: "
+                   "channels, cases, fixed; default: every unsupported node translation, every joint branch "
+                   "rotation, the model's load cases)")
+    s.add_argument("--sensors", type=int, default=30, help="gauges (translations) to place")
+    s.add_argument("--inclinometers", type=int, default=3, help="inclinometers (rotations) to place")
+    s.add_argument("--cases", type=int, default=6, help="load cases to run")
+    s.add_argument("--goal", default="identify", choices=["identify", "discriminate", "both"],
+                   help="identify: the joint springs (only this goal is built)")
+    s.add_argument("--criterion", default="D", choices=["D", "A", "E"],
+                   help="D: ln det of the Fisher information of ln k; A: its trace of the inverse; E: its "
+                        "smallest eigenvalue")
+    s.add_argument("--noise", type=float, default=0.05, help="relative sigma of a reading, as simulate --noise")
+    s.add_argument("--floor", type=_floor_arg, default=(1e-6, 1e-5), metavar="T[,R]",
+                   help="absolute floor on sigma: T for translations (m), R for rotations (rad) "
+                        "(default: 1e-6,1e-5)")
+    s.add_argument("--target", type=float, default=0.1, help="target on every spring's predicted std of ln k")
+    s.add_argument("--compare", metavar="LAYOUT.json", help="a layout (JSON: channels, cases) evaluated beside "
+                   "the design")
+    s.add_argument("--out", help="PLAN.json to write (stdout when omitted)")
+    s.add_argument("--model-out", metavar="PLAN.model.json", help="also write the model with the chosen load "
+                   "cases and a sensor set 'design'")
+    _solver_args(s)
+    s.set_defaults(func=_cmd_design)
     s = _command(sub, "demo", help="run the main job on the bundled cube (walk-through on stdout)")
     s.set_defaults(func=_cmd_demo)
     s = _command(sub, "study", help="run a study (coverage, sweep, diagnosis) from a SPEC.toml on Dask "

@@ -96,3 +96,11 @@ class MissingDependencyError(FlexjointError, ImportError):
 
 
 __all__ += ["MissingDependencyError", "StudyError"]
+
+
+class DesignError(InputError):
+    """Invalid test-design candidates: an unknown node, a supported DOF, a channel or load case
+    listed twice or not in the model (the message names which candidate)."""
+
+
+__all__ += ["DesignError"]

@@ -2,6 +2,7 @@
 //! `flexjoint/errors.py` (bad input subclasses `ValueError`). Exhaustive by construction.
 
 use crate::compare::CompareError;
+use crate::design::DesignError;
 use crate::frame::FrameError;
 use crate::identify::IdentifyError;
 use crate::io::IoError;
@@ -136,6 +137,21 @@ pub fn to_py(e: Error) -> PyErr {
                 | SimulateError::TooManyCases { .. }
                 | SimulateError::UnknownLayout { .. }
                 | SimulateError::Averaging { .. } => raise("InputError", msg, &[]),
+            },
+            Error::Design(d) => match d {
+                DesignError::UnknownNode { .. }
+                | DesignError::SupportedDof { .. }
+                | DesignError::InvalidChannel { .. }
+                | DesignError::DuplicateChannel { .. }
+                | DesignError::UnknownCase { .. }
+                | DesignError::DuplicateCase { .. }
+                | DesignError::NoCandidates { .. } => raise("DesignError", msg, &[]),
+                DesignError::BudgetTooLarge { .. }
+                | DesignError::BadOption { .. }
+                | DesignError::GoalNotBuilt { .. }
+                | DesignError::BadRequest { .. } => raise("InputError", msg, &[]),
+                DesignError::ZeroSigma { .. } => raise("MeasurementError", msg, &[]),
+                DesignError::NoParameters => raise("MeasurementError", msg, &[]),
             },
             Error::Numerical(n) => match n {
                 NumericalError::Overflow { .. } | NumericalError::NoConvergence { .. } => {

@@ -3,6 +3,7 @@
 //! them and adds conveniences.
 
 mod arrays;
+mod design;
 mod errors;
 
 use crate::condense::{condense, Condensed};
@@ -1209,6 +1210,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(parameter_names, m)?)?;
     m.add_function(wrap_pyfunction!(chi2_sf, m)?)?;
     m.add_function(wrap_pyfunction!(chi2_log_sf, m)?)?;
+    m.add_function(wrap_pyfunction!(design::design, m)?)?;
+    m.add_function(wrap_pyfunction!(design::design_information, m)?)?;
+    m.add_function(wrap_pyfunction!(design::designed_model, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     // The one list of effect family names (Rust owns it) and the diagnosis' tunable options.
     let families: Vec<&str> = crate::diagnose::effects::Family::ALL.iter().map(|f| f.name()).collect();

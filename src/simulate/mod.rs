@@ -123,7 +123,7 @@ impl SimulateOptions {
     }
 
     /// σ of one reading of noise-free value `v`, averaged over `n` stations.
-    fn sigma(&self, v: f64, rotation: bool, n: usize) -> f64 {
+    pub(crate) fn sigma(&self, v: f64, rotation: bool, n: usize) -> f64 {
         let rel = if self.relative > 0.0 {
             self.relative
         } else {

@@ -1,0 +1,76 @@
+"""Test design (Rust module ``design``; docs/design.md): where to put the gauges and
+inclinometers, and which load cases to run, so that a static test identifies the joint springs.
+Thin: the request goes to the core as JSON, the plan comes back as a dict."""
+
+from __future__ import annotations
+
+import json
+
+from . import _core
+from ._core import Model
+
+__all__ = ["design", "design_information", "designed_model"]
+
+
+def _labels(channels) -> list[dict]:
+    """(node, branch, dof) tuples or dicts -> the core's label objects."""
+    out = []
+    for c in channels:
+        if isinstance(c, dict):
+            out.append(c)
+        else:
+            node, branch, dof = c
+            out.append({"node": node, "dof": dof} if branch is None else {"node": node, "branch": branch, "dof": dof})
+    return out
+
+
+def _request(sensors, inclinometers, cases, *, goal="identify", criterion="D", candidates=None, noise=0.05,
+             floor=(1e-6, 1e-5), target=0.1, compare=None, search_budget=True) -> str:
+    cand = {}
+    if candidates is not None:
+        for key in ("channels", "fixed"):
+            if candidates.get(key) is not None:
+                cand[key] = _labels(candidates[key])
+        if candidates.get("cases") is not None:
+            cand["cases"] = list(candidates["cases"])
+    if floor is not None and not isinstance(floor, (tuple, list)):
+        floor = (floor, floor)
+    req = {"candidates": cand, "budget": {"gauges": sensors, "inclinometers": inclinometers, "cases": cases},
+           "goal": goal, "criterion": criterion, "target": target, "search_budget": search_budget,
+           "noise": {"relative": noise, "floor": None if floor is None else list(floor)}}
+    if compare is not None:
+        req["compare"] = {"channels": _labels(compare["channels"]), "cases": list(compare["cases"])}
+    return json.dumps(req)
+
+
+def design(model: Model, sensors: int = 30, inclinometers: int = 3, cases: int = 6, *, goal: str = "identify",
+           criterion: str = "D", candidates: dict | None = None, noise: float = 0.05, floor=(1e-6, 1e-5),
+           target: float = 0.1, compare: dict | None = None, search_budget: bool = True) -> dict:
+    """The test design for a budget of ``sensors`` gauges (translations), ``inclinometers``
+    (rotations) and ``cases`` load cases, chosen from ``candidates`` (a dict with optional
+    ``channels``, ``cases``, ``fixed``; default: every unsupported node translation, every joint
+    branch rotation, the model's load cases). ``criterion``: "D" (ln det of the Fisher
+    information of ln k), "A" or "E". Noise as :func:`~flexjoint.simulate` draws it: sigma =
+    max(``noise`` x |nominal reading|, ``floor``), ``floor`` = (translations m, rotations rad).
+    ``compare``: a layout ``{"channels": [...], "cases": [...]}`` evaluated beside the design.
+    Returns the plan (docs/design.md): ``channels``, ``cases``, ``figures`` (predicted ``std``
+    per spring in ln k, ``worst_std``, ``log_det``, ``poorly_determined``), ``target_met``,
+    ``smallest_budget``. Only ``goal="identify"`` is built; the others raise InputError."""
+    return json.loads(_core.design(model, _request(sensors, inclinometers, cases, goal=goal, criterion=criterion,
+                                                   candidates=candidates, noise=noise, floor=floor, target=target,
+                                                   compare=compare, search_budget=search_budget)))
+
+
+def design_information(model: Model, *, candidates: dict | None = None, noise: float = 0.05,
+                       floor=(1e-6, 1e-5)) -> dict:
+    """The candidates' whitened sensitivity rows a = d(reading)/d(ln k) / sigma at the nominal model:
+    ``rows`` (cases x channels x parameters), ``sigma`` and ``response`` (cases x channels),
+    ``names``, ``channels``, ``cases``. The Fisher information of a layout is the sum of a a^T over
+    its (channel, case) pairs."""
+    return _core.design_information(model, _request(0, 0, 1, candidates=candidates, noise=noise, floor=floor))
+
+
+def designed_model(model: Model, plan: dict) -> Model:
+    """``model`` with the plan's load cases only and a sensor set ``design`` of its channels:
+    ``simulate(m, "design", noise=..., floor=..., reference=False)`` runs the designed test."""
+    return _core.designed_model(model, json.dumps(plan))

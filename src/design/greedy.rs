@@ -1,0 +1,295 @@
+//! Stage 3: the optimal layout. Criteria on the Fisher information I of the joint parameters
+//! in ln k ([`super::information`]), each as a score to maximize:
+//!
+//! * D: ln det I (the volume of the confidence ellipsoid, Wald's / Kiefer's D-optimality);
+//! * A: −tr I⁻¹ (minus the sum of the parameters' variances);
+//! * E: λ_min(I) (the variance of the worst determined combination is 1/λ_min).
+//!
+//! I is carried as its lower Cholesky factor L (I = L Lᵀ), started at √ε·1 ([`RIDGE`]: a flat
+//! prior of sd 1e4 in ln k, so that the score of a layout that does not yet determine every
+//! parameter is finite and still rewards the rank it adds), and a (channel, case) row a is
+//! added by the rank-one update L Lᵀ + a aᵀ ([`chol_update`]). Greedy selection adds the
+//! channel (all its rows over the chosen cases) that raises the score most; Fedorov exchange
+//! then swaps a chosen channel for an unchosen one of the same kind while a swap raises the
+//! score; load cases are chosen the same way with the channels fixed, alternating with the
+//! channels until neither changes.
+#![allow(non_snake_case)]
+
+use super::candidates::ChannelKind;
+use super::information::Information;
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+/// The information matrix starts at RIDGE·1: the flat prior of sd RIDGE^(-1/2) = 1e4 in ln k.
+pub const RIDGE: f64 = 1e-8;
+
+/// An exchange is taken only when it raises the score by more than this (relative to
+/// max(1, |score|)): round-off cannot make the exchange cycle.
+pub const EXCHANGE_TOL: f64 = 1e-10;
+
+/// Alternations of cases and channels at most (each raises the score or stops).
+pub const MAX_ROUNDS: usize = 50;
+
+/// The optimality criterion (module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Criterion {
+    #[default]
+    D,
+    A,
+    E,
+}
+
+/// How many gauges (translations), inclinometers (rotations) and load cases the test has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Budget {
+    pub gauges: usize,
+    pub inclinometers: usize,
+    pub cases: usize,
+}
+
+impl Budget {
+    fn of(&self, kind: ChannelKind) -> usize {
+        match kind {
+            ChannelKind::Gauge => self.gauges,
+            ChannelKind::Inclinometer => self.inclinometers,
+        }
+    }
+}
+
+/// A layout: selectable channel indices (the fixed ones are always in) and candidate cases.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Selection {
+    pub channels: Vec<usize>,
+    pub cases: Vec<usize>,
+}
+
+/// L ← chol(L Lᵀ + x xᵀ) in place by Givens-like rotations (the LINPACK dchud recurrence);
+/// `x` is overwritten. O(p²), and as accurate as L itself (the information is never formed).
+pub fn chol_update(L: &mut Mat<f64>, x: &mut [f64]) {
+    let p = L.nrows();
+    for k in 0..p {
+        let lkk = L[(k, k)];
+        let r = lkk.hypot(x[k]);
+        let (c, s) = (r / lkk, x[k] / lkk);
+        L[(k, k)] = r;
+        for i in k + 1..p {
+            L[(i, k)] = (L[(i, k)] + s * x[i]) / c;
+            x[i] = c * x[i] - s * L[(i, k)];
+        }
+    }
+}
+
+/// The criterion's score of I = L Lᵀ (larger is better).
+pub fn score(L: &Mat<f64>, criterion: Criterion) -> f64 {
+    let p = L.nrows();
+    match criterion {
+        Criterion::D => (0..p).map(|i| 2.0 * L[(i, i)].ln()).sum(),
+        Criterion::A => {
+            // tr I⁻¹ = ‖L⁻¹‖_F²: one triangular solve against the identity.
+            let mut X = Mat::<f64>::identity(p, p);
+            faer::linalg::triangular_solve::solve_lower_triangular_in_place(L.as_ref(), X.as_mut(), faer::Par::Seq);
+            -X.squared_norm_l2()
+        }
+        Criterion::E => {
+            // λ_min(L Lᵀ) = σ_min(L)², without forming L Lᵀ.
+            let sv = L.singular_values().unwrap_or_default();
+            sv.iter().copied().fold(f64::INFINITY, f64::min).powi(2)
+        }
+    }
+}
+
+/// L of RIDGE·1 + Σ a aᵀ over `channels` (selectable and fixed indices) x `cases`.
+pub fn factor_of(inf: &Information, channels: &[usize], cases: &[usize]) -> Mat<f64> {
+    let p = inf.n_params();
+    let mut L = Mat::<f64>::identity(p, p) * faer::Scale(RIDGE.sqrt());
+    add_rows(&mut L, inf, channels, cases);
+    L
+}
+
+fn add_rows(L: &mut Mat<f64>, inf: &Information, channels: &[usize], cases: &[usize]) {
+    for &c in cases {
+        for &i in channels {
+            chol_update(L, &mut inf.row(i, c));
+        }
+    }
+}
+
+fn fixed(inf: &Information) -> Vec<usize> {
+    (inf.n_channels() - inf.n_fixed..inf.n_channels()).collect()
+}
+
+fn with_fixed(inf: &Information, channels: &[usize]) -> Vec<usize> {
+    channels.iter().copied().chain(fixed(inf)).collect()
+}
+
+/// The score of a layout (its fixed channels included).
+pub fn value(inf: &Information, sel: &Selection, criterion: Criterion) -> f64 {
+    score(&factor_of(inf, &with_fixed(inf, &sel.channels), &sel.cases), criterion)
+}
+
+/// The score of L with `channel`'s rows over `cases` added.
+fn score_with(L: &Mat<f64>, inf: &Information, channel: usize, cases: &[usize], criterion: Criterion) -> f64 {
+    let mut M = L.clone();
+    add_rows(&mut M, inf, &[channel], cases);
+    score(&M, criterion)
+}
+
+/// Greedy channels for fixed `cases`: each step adds the channel, of a kind whose budget is
+/// not yet spent, that raises the score most.
+pub fn greedy_channels(inf: &Information, cases: &[usize], budget: &Budget, criterion: Criterion) -> Vec<usize> {
+    let mut L = factor_of(inf, &fixed(inf), cases);
+    let mut chosen: Vec<usize> = vec![];
+    let n_sel = inf.n_channels() - inf.n_fixed;
+    loop {
+        let left = |k: ChannelKind| budget.of(k) > chosen.iter().filter(|&&i| inf.kind(i) == k).count();
+        let best = (0..n_sel)
+            .filter(|i| !chosen.contains(i) && left(inf.kind(*i)))
+            .map(|i| (i, score_with(&L, inf, i, cases, criterion)))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((i, _)) = best else { break };
+        add_rows(&mut L, inf, &[i], cases);
+        chosen.push(i);
+    }
+    chosen
+}
+
+fn improves(new: f64, old: f64) -> bool {
+    new > old + EXCHANGE_TOL * old.abs().max(1.0)
+}
+
+/// Fedorov exchange of channels for fixed cases: the best swap of a chosen channel for an
+/// unchosen one of the same kind, while it raises the score. Returns the number of swaps.
+pub fn exchange_channels(inf: &Information, chosen: &mut [usize], cases: &[usize], criterion: Criterion) -> usize {
+    let n_sel = inf.n_channels() - inf.n_fixed;
+    let mut swaps = 0;
+    loop {
+        let current = score(&factor_of(inf, &with_fixed(inf, chosen), cases), criterion);
+        let mut best = (current, None);
+        for pos in 0..chosen.len() {
+            let others: Vec<usize> = with_fixed(inf, chosen).into_iter().filter(|&i| i != chosen[pos]).collect();
+            // The factor without chosen[pos], rebuilt rather than downdated: a downdate loses
+            // accuracy where the removed rows carry most of the information.
+            let L = factor_of(inf, &others, cases);
+            let kind = inf.kind(chosen[pos]);
+            for c in (0..n_sel).filter(|c| !chosen.contains(c) && inf.kind(*c) == kind) {
+                let v = score_with(&L, inf, c, cases, criterion);
+                if improves(v, best.0) {
+                    best = (v, Some((pos, c)));
+                }
+            }
+        }
+        match best.1 {
+            Some((pos, c)) => {
+                chosen[pos] = c;
+                swaps += 1;
+            }
+            None => return swaps,
+        }
+    }
+}
+
+/// Greedy load cases for fixed channels (all candidates at the start): each step adds the case
+/// whose rows over `channels` raise the score most.
+pub fn greedy_cases(inf: &Information, channels: &[usize], n: usize, criterion: Criterion) -> Vec<usize> {
+    let channels = with_fixed(inf, channels);
+    let p = inf.n_params();
+    let mut L = Mat::<f64>::identity(p, p) * faer::Scale(RIDGE.sqrt());
+    let mut chosen: Vec<usize> = vec![];
+    while chosen.len() < n {
+        let best = (0..inf.cases.len())
+            .filter(|c| !chosen.contains(c))
+            .map(|c| {
+                let mut M = L.clone();
+                add_rows(&mut M, inf, &channels, &[c]);
+                (c, score(&M, criterion))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((c, _)) = best else { break };
+        add_rows(&mut L, inf, &channels, &[c]);
+        chosen.push(c);
+    }
+    chosen
+}
+
+/// Fedorov exchange of load cases for fixed channels. Returns the number of swaps.
+pub fn exchange_cases(inf: &Information, channels: &[usize], chosen: &mut [usize], criterion: Criterion) -> usize {
+    let channels = with_fixed(inf, channels);
+    let mut swaps = 0;
+    loop {
+        let current = score(&factor_of(inf, &channels, chosen), criterion);
+        let mut best = (current, None);
+        for pos in 0..chosen.len() {
+            let others: Vec<usize> = chosen.iter().copied().filter(|&c| c != chosen[pos]).collect();
+            let L = factor_of(inf, &channels, &others);
+            for c in (0..inf.cases.len()).filter(|c| !chosen.contains(c)) {
+                let mut M = L.clone();
+                add_rows(&mut M, inf, &channels, &[c]);
+                let v = score(&M, criterion);
+                if improves(v, best.0) {
+                    best = (v, Some((pos, c)));
+                }
+            }
+        }
+        match best.1 {
+            Some((pos, c)) => {
+                chosen[pos] = c;
+                swaps += 1;
+            }
+            None => return swaps,
+        }
+    }
+}
+
+/// The layout: cases greedy with every candidate channel, then channels greedy and exchanged,
+/// then cases and channels exchanged in turn until neither changes (each exchange raises the
+/// score, so the alternation ends; [`MAX_ROUNDS`] bounds it all the same).
+pub fn optimize(inf: &Information, budget: &Budget, criterion: Criterion) -> (Selection, usize) {
+    let all: Vec<usize> = (0..inf.n_channels() - inf.n_fixed).collect();
+    let mut cases = greedy_cases(inf, &all, budget.cases, criterion);
+    let mut channels = greedy_channels(inf, &cases, budget, criterion);
+    exchange_channels(inf, &mut channels, &cases, criterion);
+    let mut rounds = 0;
+    while rounds < MAX_ROUNDS {
+        rounds += 1;
+        let moved = exchange_cases(inf, &channels, &mut cases, criterion)
+            + exchange_channels(inf, &mut channels, &cases, criterion);
+        if moved == 0 {
+            break;
+        }
+    }
+    channels.sort_unstable();
+    cases.sort_unstable();
+    (Selection { channels, cases }, rounds)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rank_one_updates_give_the_cholesky_factor_of_the_sum() {
+        // I = 2·1 + Σ_r a_r a_rᵀ for three fixed rows; compare with nalgebra's factor.
+        let rows = [[1.0, -2.0, 0.5], [0.0, 3.0, 1.0], [4.0, 0.25, -1.0]];
+        let mut L = Mat::<f64>::identity(3, 3) * faer::Scale(2f64.sqrt());
+        let mut m = nalgebra::DMatrix::<f64>::identity(3, 3) * 2.0;
+        for r in rows {
+            chol_update(&mut L, &mut r.clone());
+            let a = nalgebra::DVector::from_row_slice(&r);
+            m += &a * a.transpose();
+        }
+        let l = m.clone().cholesky().unwrap().l();
+        for i in 0..3 {
+            for j in 0..3 {
+                let want = if j <= i { l[(i, j)] } else { 0.0 };
+                assert!((L[(i, j)] - want).abs() <= 1e-13, "L[{i}][{j}] = {} vs {want}", L[(i, j)]);
+            }
+        }
+        let det: f64 = m.determinant();
+        assert!((score(&L, Criterion::D) - det.ln()).abs() <= 1e-12);
+        let inv = m.clone().try_inverse().unwrap();
+        assert!((score(&L, Criterion::A) + inv.trace()).abs() <= 1e-12);
+        let lmin = m.symmetric_eigenvalues().min();
+        assert!((score(&L, Criterion::E) - lmin).abs() <= 1e-12 * lmin.abs().max(1.0));
+    }
+}

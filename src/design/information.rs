@@ -1,0 +1,207 @@
+//! Stage 2: the whitened sensitivity rows of every candidate (channel, load case) pair.
+//!
+//! For channel i read in case c, the row is a_{i,c} = g_i (∂u_i,c/∂x) / σ_{i,c}, x = ln k (for an
+//! uncoupled spring; a coupled entry is scaled by its parameter scale, [`Problem::scales`]),
+//! g_i the channel's gain, and σ_{i,c} the simulate noise model ([`crate::simulate`]: σ =
+//! max(rel·|u|, floor), the floor per translation/rotation) at the nominal response u. A layout
+//! reading channels S in cases C has the Fisher information I = Σ_{i∈S, c∈C} a_{i,c} a_{i,c}ᵀ,
+//! the information matrix of Eq. 10 that identify inverts for its covariance.
+//!
+//! The sensitivities come from the estimator's own condensed problem ([`Problem`]: one
+//! condensation onto every candidate DOF, then Eq. 11, ∂U/∂k_p = −K⁻¹ G_p U, on the small
+//! system for every candidate case at once).
+#![allow(non_snake_case)]
+
+use super::candidates::{ChannelKind, Validated};
+use super::DesignError;
+use crate::frame::model::DofLabel;
+use crate::frame::Structure;
+use crate::identify::Problem;
+use crate::io::Reading;
+use crate::simulate::SimulateOptions;
+use crate::Error;
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+/// The noise model of the designed test: σ = max(`relative`·|u|, floor), as `simulate` draws
+/// it (its `--noise` and `--floor`), rotations without the reference-point scheme (each
+/// inclinometer reads its own rotation: `simulate --no-reference`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Noise {
+    pub relative: f64,
+    /// [translations (m), rotations (rad)]; None: purely relative.
+    pub floor: Option<[f64; 2]>,
+}
+
+impl Default for Noise {
+    /// The paper's 5 %, with floors of 1 µm and 10 µrad (a dial gauge's and a precision
+    /// inclinometer's resolution): without one a reading whose nominal value is 0 would carry
+    /// infinite weight.
+    fn default() -> Self {
+        Noise {
+            relative: 0.05,
+            floor: Some([1e-6, 1e-5]),
+        }
+    }
+}
+
+impl Noise {
+    fn options(&self) -> Result<SimulateOptions, DesignError> {
+        let opts = SimulateOptions {
+            relative: self.relative,
+            floor: self.floor,
+            reference: false,
+            ..Default::default()
+        };
+        opts.validate().map_err(|e| DesignError::BadOption {
+            name: "noise",
+            value: format!("{self:?}"),
+            why: match e {
+                crate::simulate::SimulateError::BadOption { why, .. } => why,
+                _ => "out of range",
+            },
+        })?;
+        if self.relative == 0.0 && self.floor.is_none() {
+            return Err(DesignError::BadOption {
+                name: "noise",
+                value: "relative 0 without a floor".into(),
+                why: "a test needs a noise level: give a relative level or a floor",
+            });
+        }
+        Ok(opts)
+    }
+}
+
+/// The candidates' whitened sensitivity rows at the nominal model.
+#[derive(Debug, Clone)]
+pub struct Information {
+    /// Joint parameter names `<joint>.<name>` (the columns of every row).
+    pub names: Vec<String>,
+    /// Candidate channels: the selectable ones, then `n_fixed` fixed ones.
+    pub channels: Vec<DofLabel>,
+    pub n_fixed: usize,
+    /// Candidate load-case names.
+    pub cases: Vec<String>,
+    /// Per candidate case, a channels x parameters matrix of rows a_{i,c}.
+    pub rows: Vec<Mat<f64>>,
+    /// Per case and channel: the nominal reading u and its σ.
+    pub response: Vec<Vec<f64>>,
+    pub sigma: Vec<Vec<f64>>,
+}
+
+impl Information {
+    pub fn n_channels(&self) -> usize {
+        self.channels.len()
+    }
+
+    pub fn n_params(&self) -> usize {
+        self.names.len()
+    }
+
+    pub fn kind(&self, i: usize) -> ChannelKind {
+        ChannelKind::of(&self.channels[i])
+    }
+
+    /// Row a_{i,c} of channel `i` in candidate case `c`.
+    pub fn row(&self, i: usize, c: usize) -> Vec<f64> {
+        (0..self.n_params()).map(|p| self.rows[c][(i, p)]).collect()
+    }
+
+    /// The stacked whitened Jacobian of a layout, one row per (case, channel), cases outer.
+    pub fn stacked(&self, channels: &[usize], cases: &[usize]) -> Mat<f64> {
+        let pairs: Vec<(usize, usize)> = cases.iter().flat_map(|&c| channels.iter().map(move |&i| (c, i))).collect();
+        Mat::from_fn(pairs.len(), self.n_params(), |r, p| {
+            let (c, i) = pairs[r];
+            self.rows[c][(i, p)]
+        })
+    }
+}
+
+/// The rows of every candidate (channel, case) pair at the nominal parameters.
+pub fn information(s: &Structure, cand: &Validated, noise: &Noise) -> Result<Information, Error> {
+    let opts = noise.options()?;
+    let problem = candidate_problem(s, cand)?;
+    if problem.n_params() == 0 {
+        return Err(DesignError::NoParameters.into());
+    }
+    let k = problem.flatten(&s.nominal_parameters());
+    let scales = problem.scales(&k);
+    let (llt, U) = problem.factor_and_solve(&k)?;
+    // ∂U/∂x_p = −K⁻¹ G_p U D_pp for every case at once (Eq. 11 on the condensed system).
+    let dU: Vec<Mat<f64>> = (0..problem.n_params())
+        .map(|p| llt.solve(problem.G_times(p, &U).as_ref()))
+        .collect();
+    let (nch, ncase, np) = (cand.channels.len(), cand.cases.len(), problem.n_params());
+    let mut rows = vec![Mat::<f64>::zeros(nch, np); ncase];
+    let mut response = vec![vec![0.0; nch]; ncase];
+    let mut sigma = vec![vec![0.0; nch]; ncase];
+    for i in 0..nch {
+        let a = problem.index[i].1;
+        let gain = s.corrections.get(&cand.dofs[i]).map_or(1.0, |c| c.0);
+        let rotation = cand.channels[i].dof.is_rotation();
+        for c in 0..ncase {
+            let u = U[(a, c)];
+            let sd = opts.sigma(u, rotation, 1);
+            if !(sd > 0.0 && sd.is_finite()) {
+                return Err(DesignError::ZeroSigma {
+                    channel: cand.channels[i].to_string(),
+                    case: s.case_names[cand.cases[c]].clone(),
+                }
+                .into());
+            }
+            response[c][i] = u;
+            sigma[c][i] = sd;
+            for p in 0..np {
+                rows[c][(i, p)] = -gain * dU[p][(a, c)] * scales[p] / sd;
+            }
+        }
+    }
+    for (c, m) in rows.iter().enumerate() {
+        for i in 0..nch {
+            let row: Vec<f64> = (0..np).map(|p| m[(i, p)]).collect();
+            crate::error::all_finite(&format!("design row of {} in case {c}", cand.channels[i]), &row)?;
+        }
+    }
+    Ok(Information {
+        names: problem.names.clone(),
+        channels: cand.channels.clone(),
+        n_fixed: cand.n_fixed,
+        cases: cand.cases.iter().map(|&c| s.case_names[c].clone()).collect(),
+        rows,
+        response,
+        sigma,
+    })
+}
+
+/// The estimator's problem condensed onto every candidate DOF, with every candidate case as a
+/// column of its loads: each channel read once in the first case, the first channel once in
+/// each other case (the readings' values and σ are placeholders: only the condensation, the
+/// reading-to-DOF map and the case columns are used).
+fn candidate_problem<'a>(s: &'a Structure, cand: &Validated) -> Result<Problem<'a>, Error> {
+    let case = |c: usize| s.case_names[cand.cases[c]].clone();
+    let mut readings: Vec<Reading> = cand
+        .channels
+        .iter()
+        .map(|l| Reading {
+            case: case(0),
+            label: *l,
+            value: 0.0,
+            sigma: Some(1.0),
+        })
+        .collect();
+    for c in 1..cand.cases.len() {
+        readings.push(Reading {
+            case: case(c),
+            label: cand.channels[0],
+            value: 0.0,
+            sigma: Some(1.0),
+        });
+    }
+    let n = readings.len();
+    let L = Mat::<f64>::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.0 });
+    let problem = Problem::with_factor(s, &readings, L)?;
+    debug_assert_eq!(problem.cases, cand.cases, "cases appear in candidate order");
+    Ok(problem)
+}

@@ -1,0 +1,342 @@
+//! Stage 4: the plan, a serializable test design (`flexjoint design --out PLAN.json`), and the
+//! same figures for a given layout (`--compare LAYOUT.json`).
+//!
+//! A layout's figures come from the thin SVD of its stacked whitened Jacobian J = U Σ Vᵀ (rows
+//! a_{i,c} of [`super::information`]): the predicted covariance of x = ln k is V Σ⁻² Vᵀ (Eq. 10,
+//! never formed as an inverse of JᵀJ), std_p = (Σ_j V_pj² / σ_j²)^½, ln det I = 2 Σ ln σ_j, and
+//! a right singular vector with 1/σ_j > [`POORLY_DETERMINED`] is a combination the test pins to
+//! no better than half its size (the estimator's own threshold).
+#![allow(non_snake_case)]
+
+use super::candidates::{Candidates, ChannelKind};
+use super::greedy::{self, Budget, Criterion, Selection};
+use super::information::{information, Information, Noise};
+use super::DesignError;
+use crate::frame::model::DofLabel;
+use crate::frame::{Model, Structure};
+use crate::identify::covariance::{NOT_IDENTIFIABLE, POORLY_DETERMINED};
+use crate::Error;
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+/// The plan format's name and version.
+pub const FORMAT: &str = "flexjoint-design-plan/1";
+
+/// The default target on every spring's predicted std in ln k (issue 23: 0.1, ≈ 10 %).
+pub const TARGET_STD: f64 = 0.1;
+
+/// At most this many larger budgets are tried in the search for one that meets the target.
+pub const MAX_BUDGET_TRIES: usize = 40;
+
+fn default_target() -> f64 {
+    TARGET_STD
+}
+
+fn default_goal() -> String {
+    "identify".into()
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// What `fj.design` and `flexjoint design` ask for.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Request {
+    #[serde(default)]
+    pub candidates: Candidates,
+    pub budget: Budget,
+    /// identify | discriminate | both (only identify is built).
+    #[serde(default = "default_goal")]
+    pub goal: String,
+    #[serde(default)]
+    pub criterion: Criterion,
+    #[serde(default)]
+    pub noise: Noise,
+    #[serde(default = "default_target")]
+    pub target: f64,
+    /// A layout to evaluate beside the design (`--compare`).
+    #[serde(default)]
+    pub compare: Option<Layout>,
+    /// Search larger budgets for the smallest that meets `target` when this one does not.
+    #[serde(default = "yes")]
+    pub search_budget: bool,
+}
+
+/// A layout given by name: channels and load cases (the `--compare` file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Layout {
+    pub channels: Vec<DofLabel>,
+    pub cases: Vec<String>,
+}
+
+/// One chosen channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannedChannel {
+    #[serde(flatten)]
+    pub label: DofLabel,
+    pub kind: ChannelKind,
+    /// A channel the rig already has (outside the budget).
+    pub fixed: bool,
+}
+
+/// A combination of parameters that the layout determines poorly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Combination {
+    /// Its predicted std in ln k (1/σ_j).
+    pub std: f64,
+    /// Unit direction over the parameters, entries below 0.05 in magnitude left out.
+    pub direction: Vec<(String, f64)>,
+}
+
+/// The predicted figures of one layout.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Figures {
+    pub names: Vec<String>,
+    /// Predicted std of each parameter in ln k; None where the layout does not determine it.
+    pub std: Vec<Option<f64>>,
+    pub worst_std: Option<f64>,
+    /// ln det I; None when I is singular.
+    pub log_det: Option<f64>,
+    pub poorly_determined: Vec<Combination>,
+    pub readings: usize,
+}
+
+/// The test design.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub format: String,
+    pub goal: String,
+    pub criterion: Criterion,
+    pub noise: Noise,
+    pub budget: Budget,
+    pub candidate_channels: usize,
+    pub candidate_cases: usize,
+    pub channels: Vec<PlannedChannel>,
+    pub cases: Vec<String>,
+    pub figures: Figures,
+    pub target: f64,
+    pub target_met: bool,
+    /// When the budget misses the target: the smallest budget found that meets it (gauges
+    /// first, then inclinometers, then cases), None when none of the candidates' does.
+    pub smallest_budget: Option<Budget>,
+    pub compare: Option<Figures>,
+    pub notes: Vec<String>,
+}
+
+/// The figures of a stacked whitened Jacobian `J` whose columns are `names` (module doc).
+pub fn figures(J: &Mat<f64>, names: &[String]) -> Result<Figures, Error> {
+    let p = names.len();
+    // Pad to at least p rows so the thin SVD has p singular values (the missing ones are 0).
+    let Jp = Mat::<f64>::from_fn(J.nrows().max(p), p, |i, j| if i < J.nrows() { J[(i, j)] } else { 0.0 });
+    let svd = Jp.thin_svd().map_err(|_| crate::NumericalError::NoConvergence {
+        what: "design figures".into(),
+        operation: "singular value decomposition",
+    })?;
+    let s: Vec<f64> = (0..p).map(|j| svd.S()[j]).collect();
+    let V = svd.V();
+    let smax = s.iter().copied().fold(0.0f64, f64::max);
+    let null = |j: usize| s[j] <= 0.0 || (s[j] / smax).powi(2) <= NOT_IDENTIFIABLE;
+    let std: Vec<Option<f64>> = (0..p)
+        .map(|i| {
+            let mut var = 0.0;
+            for j in 0..p {
+                if null(j) {
+                    if V[(i, j)].abs() > 1e-8 {
+                        return None;
+                    }
+                } else {
+                    var += (V[(i, j)] / s[j]).powi(2);
+                }
+            }
+            Some(var.sqrt())
+        })
+        .collect();
+    let worst_std = std.iter().try_fold(0.0f64, |m, v| v.map(|v| m.max(v)));
+    let log_det = (!(0..p).any(null)).then(|| s.iter().map(|v| 2.0 * v.ln()).sum());
+    let poorly_determined = (0..p)
+        .filter(|&j| null(j) || 1.0 / s[j] > POORLY_DETERMINED)
+        .map(|j| Combination {
+            std: if null(j) { f64::MAX } else { 1.0 / s[j] },
+            direction: (0..p)
+                .filter(|&i| V[(i, j)].abs() >= 0.05)
+                .map(|i| (names[i].clone(), V[(i, j)]))
+                .collect(),
+        })
+        .collect();
+    Ok(Figures {
+        names: names.to_vec(),
+        std,
+        worst_std,
+        log_det,
+        poorly_determined,
+        readings: J.nrows(),
+    })
+}
+
+/// The figures of a selection of the candidates.
+pub fn selection_figures(inf: &Information, sel: &Selection) -> Result<Figures, Error> {
+    let channels: Vec<usize> = sel.channels.iter().copied().chain(inf.n_channels() - inf.n_fixed..inf.n_channels()).collect();
+    figures(&inf.stacked(&channels, &sel.cases), &inf.names)
+}
+
+/// The figures of a given layout (`--compare`), under the same noise model.
+pub fn evaluate(s: &Structure, layout: &Layout, noise: &Noise) -> Result<Figures, Error> {
+    let cand = Candidates {
+        channels: Some(layout.channels.clone()),
+        cases: Some(layout.cases.clone()),
+        fixed: vec![],
+    }
+    .validate(s)?;
+    let inf = information(s, &cand, noise)?;
+    let all: Vec<usize> = (0..inf.n_channels()).collect();
+    let cases: Vec<usize> = (0..inf.cases.len()).collect();
+    figures(&inf.stacked(&all, &cases), &inf.names)
+}
+
+fn check_request(req: &Request, inf: &Information) -> Result<(), DesignError> {
+    if req.goal != "identify" {
+        return match req.goal.as_str() {
+            "discriminate" | "both" => Err(DesignError::GoalNotBuilt { goal: req.goal.clone() }),
+            other => Err(DesignError::BadOption {
+                name: "goal",
+                value: other.into(),
+                why: "must be identify, discriminate or both",
+            }),
+        };
+    }
+    if !(req.target.is_finite() && req.target > 0.0) {
+        return Err(DesignError::BadOption {
+            name: "target",
+            value: req.target.to_string(),
+            why: "must be positive and finite",
+        });
+    }
+    let count = |k: ChannelKind| (0..inf.n_channels() - inf.n_fixed).filter(|&i| inf.kind(i) == k).count();
+    let b = &req.budget;
+    for (what, asked, have) in [
+        ("gauges", b.gauges, count(ChannelKind::Gauge)),
+        ("inclinometers", b.inclinometers, count(ChannelKind::Inclinometer)),
+        ("load cases", b.cases, inf.cases.len()),
+    ] {
+        if asked > have {
+            return Err(DesignError::BudgetTooLarge { what, asked, have });
+        }
+    }
+    if b.cases == 0 {
+        return Err(DesignError::BadOption {
+            name: "budget.cases",
+            value: "0".into(),
+            why: "a test needs at least one load case",
+        });
+    }
+    Ok(())
+}
+
+/// Design the test (module doc of [`super`]): validate, compute the candidates' rows, optimize,
+/// and report the layout's figures; with `compare`, the given layout's too.
+pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
+    let cand = req.candidates.validate(s)?;
+    let inf = information(s, &cand, &req.noise)?;
+    check_request(req, &inf)?;
+    let (sel, rounds) = greedy::optimize(&inf, &req.budget, req.criterion);
+    let figs = selection_figures(&inf, &sel)?;
+    let met = |f: &Figures| f.worst_std.is_some_and(|w| w <= req.target);
+    let target_met = met(&figs);
+    let mut notes = vec![format!(
+        "greedy, then exchange; {rounds} alternation(s) of cases and channels; criterion {:?}",
+        req.criterion
+    )];
+    let smallest_budget = if target_met || !req.search_budget {
+        None
+    } else {
+        let found = smallest_budget(&inf, req, &met)?;
+        notes.push(match &found {
+            Some(b) => format!(
+                "the budget misses the target std {}: the smallest found that meets it is {} gauges, {} inclinometers, {} cases",
+                req.target, b.gauges, b.inclinometers, b.cases
+            ),
+            None => format!("no budget within the candidates meets the target std {}", req.target),
+        });
+        found
+    };
+    let compare = req.compare.as_ref().map(|l| evaluate(s, l, &req.noise)).transpose()?;
+    let channels = sel
+        .channels
+        .iter()
+        .map(|&i| (i, false))
+        .chain((inf.n_channels() - inf.n_fixed..inf.n_channels()).map(|i| (i, true)))
+        .map(|(i, fixed)| PlannedChannel {
+            label: inf.channels[i],
+            kind: inf.kind(i),
+            fixed,
+        })
+        .collect();
+    Ok(Plan {
+        format: FORMAT.into(),
+        goal: req.goal.clone(),
+        criterion: req.criterion,
+        noise: req.noise,
+        budget: req.budget,
+        candidate_channels: inf.n_channels() - inf.n_fixed,
+        candidate_cases: inf.cases.len(),
+        channels,
+        cases: sel.cases.iter().map(|&c| inf.cases[c].clone()).collect(),
+        figures: figs,
+        target: req.target,
+        target_met,
+        smallest_budget,
+        compare,
+        notes,
+    })
+}
+
+/// Larger budgets in turn (gauges in steps of a fifth of the budget, then inclinometers one by
+/// one, then cases one by one, each up to its candidates), the first whose design meets the
+/// target; at most [`MAX_BUDGET_TRIES`] designs.
+fn smallest_budget(inf: &Information, req: &Request, met: &dyn Fn(&Figures) -> bool) -> Result<Option<Budget>, Error> {
+    let count = |k: ChannelKind| (0..inf.n_channels() - inf.n_fixed).filter(|&i| inf.kind(i) == k).count();
+    let (ng, ni, nc) = (count(ChannelKind::Gauge), count(ChannelKind::Inclinometer), inf.cases.len());
+    let mut b = req.budget;
+    let step = (b.gauges / 5).max(1);
+    for _ in 0..MAX_BUDGET_TRIES {
+        if b.gauges < ng {
+            b.gauges = (b.gauges + step).min(ng);
+        } else if b.inclinometers < ni {
+            b.inclinometers += 1;
+        } else if b.cases < nc {
+            b.cases += 1;
+        } else {
+            return Ok(None);
+        }
+        let (sel, _) = greedy::optimize(inf, &b, req.criterion);
+        if met(&selection_figures(inf, &sel)?) {
+            return Ok(Some(b));
+        }
+    }
+    Ok(None)
+}
+
+/// The model with the plan's load cases only (in the plan's order) and a sensor set `design`
+/// of its channels: `flexjoint simulate PLAN.model.json --sensors design` runs the test.
+pub fn designed_model(model: &Model, plan: &Plan) -> Result<Model, DesignError> {
+    let mut m = model.clone();
+    let mut cases = vec![];
+    for (index, name) in plan.cases.iter().enumerate() {
+        let c = model
+            .load_cases
+            .iter()
+            .find(|c| &c.name == name)
+            .ok_or_else(|| DesignError::UnknownCase {
+                index,
+                case: name.clone(),
+            })?;
+        cases.push(c.clone());
+    }
+    m.load_cases = cases;
+    m.sensors
+        .insert("design".into(), plan.channels.iter().map(|c| c.label).collect());
+    Ok(m)
+}
