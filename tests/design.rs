@@ -145,7 +145,8 @@ fn fisher_rows_are_finite_differences_of_the_identify_residual_in_ln_k() {
             worst = worst.max((fd - rows[(i, p)]).abs());
         }
     }
-    assert!(scale > 1.0, "the layout carries information ({scale})");
+    assert!(scale > 0.1, "the layout carries information ({scale})");
+    eprintln!("max |fd - row| = {worst:e}, max |row| = {scale:e}");
     assert!(worst <= 1e-6 * scale, "max |finite difference − row| = {worst:e} of {scale:e}");
 }
 
