@@ -45,7 +45,9 @@ fn for_each_subset(n: usize, k: usize, f: &mut dyn FnMut(&[usize])) {
     let mut idx: Vec<usize> = (0..k).collect();
     loop {
         f(&idx);
-        let Some(i) = (0..k).rev().find(|&i| idx[i] < n - k + i) else { return };
+        let Some(i) = (0..k).rev().find(|&i| idx[i] < n - k + i) else {
+            return;
+        };
         idx[i] += 1;
         for j in i + 1..k {
             idx[j] = idx[j - 1] + 1;
@@ -83,7 +85,11 @@ fn greedy_and_exchange_reach_the_exhaustive_optimum_of_6_of_20_cube_channels() {
     // (1 − 1/e) of the optimum (Nemhauser, Wolsey and Fisher 1978).
     let base = inf.n_params() as f64 * RIDGE.ln();
     let bound = (1.0 - (-1.0f64).exp()) * (best.0 - base);
-    assert!(vg - base >= bound, "greedy {vg} below the (1-1/e) bound ({} + {base})", bound);
+    assert!(
+        vg - base >= bound,
+        "greedy {vg} below the (1-1/e) bound ({} + {base})",
+        bound
+    );
     let mut sorted = x.clone();
     sorted.sort_unstable();
     assert!(
@@ -147,7 +153,10 @@ fn fisher_rows_are_finite_differences_of_the_identify_residual_in_ln_k() {
     }
     assert!(scale > 0.1, "the layout carries information ({scale})");
     eprintln!("max |fd - row| = {worst:e}, max |row| = {scale:e}");
-    assert!(worst <= 1e-6 * scale, "max |finite difference − row| = {worst:e} of {scale:e}");
+    assert!(
+        worst <= 1e-6 * scale,
+        "max |finite difference − row| = {worst:e} of {scale:e}"
+    );
 }
 
 fn request(budget: Budget) -> Request {
@@ -183,7 +192,10 @@ fn invalid_candidates_are_named_errors() {
     let e = err_of(&s, with(vec![label(7, None, Dof::Rx)]));
     assert!(matches!(e, DesignError::InvalidChannel { index: 0, .. }), "{e:?}");
     let e = err_of(&s, with(vec![label(2, None, Dof::Ux), label(2, None, Dof::Ux)]));
-    assert!(matches!(e, DesignError::DuplicateChannel { index: 1, first: 0, .. }), "{e:?}");
+    assert!(
+        matches!(e, DesignError::DuplicateChannel { index: 1, first: 0, .. }),
+        "{e:?}"
+    );
     let e = err_of(
         &s,
         Candidates {

@@ -684,9 +684,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--cases", type=int, default=6, help="load cases to run")
     s.add_argument("--goal", default="identify", choices=["identify", "discriminate", "both"],
                    help="identify: the joint springs (only this goal is built)")
-    s.add_argument("--criterion", default="D", choices=["D", "A", "E"],
+    s.add_argument("--criterion", default="D", choices=["D", "A", "E", "MV"],
                    help="D: ln det of the Fisher information of ln k; A: its trace of the inverse; E: its "
-                        "smallest eigenvalue")
+                        "smallest eigenvalue; MV: its largest diagonal entry of the inverse (the worst spring)")
     s.add_argument("--noise", type=float, default=0.05, help="relative sigma of a reading, as simulate --noise")
     s.add_argument("--floor", type=_floor_arg, default=(1e-6, 1e-5), metavar="T[,R]",
                    help="absolute floor on sigma: T for translations (m), R for rotations (rad) "

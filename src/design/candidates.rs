@@ -79,13 +79,27 @@ impl Candidates {
         };
         for n in &s.model.nodes {
             for dof in [Dof::Ux, Dof::Uy, Dof::Uz] {
-                push(DofLabel { node: n.id, branch: None, dof }, &mut out);
+                push(
+                    DofLabel {
+                        node: n.id,
+                        branch: None,
+                        dof,
+                    },
+                    &mut out,
+                );
             }
         }
         for j in &s.joints {
             for &b in &j.branches {
                 for dof in [Dof::Rx, Dof::Ry, Dof::Rz] {
-                    push(DofLabel { node: j.node, branch: Some(b), dof }, &mut out);
+                    push(
+                        DofLabel {
+                            node: j.node,
+                            branch: Some(b),
+                            dof,
+                        },
+                        &mut out,
+                    );
                 }
             }
         }
@@ -164,14 +178,16 @@ fn channel_dof(s: &Structure, index: usize, l: &DofLabel) -> Result<usize, Desig
     if !s.model.nodes.iter().any(|n| n.id == l.node) {
         return Err(DesignError::UnknownNode { index, node: l.node });
     }
-    let g = s.dof_of("candidate channel", l).map_err(|e| DesignError::InvalidChannel {
-        index,
-        label: l.to_string(),
-        reason: match e {
-            FrameError::BranchRequired { .. } => "a rotation at a joint node needs its branch".into(),
-            other => other.to_string(),
-        },
-    })?;
+    let g = s
+        .dof_of("candidate channel", l)
+        .map_err(|e| DesignError::InvalidChannel {
+            index,
+            label: l.to_string(),
+            reason: match e {
+                FrameError::BranchRequired { .. } => "a rotation at a joint node needs its branch".into(),
+                other => other.to_string(),
+            },
+        })?;
     if s.fixed[g] {
         return Err(DesignError::SupportedDof {
             index,

@@ -3,7 +3,9 @@
 //!
 //! * D: ln det I (the volume of the confidence ellipsoid, Wald's / Kiefer's D-optimality);
 //! * A: −tr I⁻¹ (minus the sum of the parameters' variances);
-//! * E: λ_min(I) (the variance of the worst determined combination is 1/λ_min).
+//! * E: λ_min(I) (the variance of the worst determined combination is 1/λ_min);
+//! * MV: −max_p (I⁻¹)_pp (minus the largest single variance: the worst spring's std², the
+//!   minimax-variance criterion).
 //!
 //! I is carried as its lower Cholesky factor L (I = L Lᵀ), started at √ε·1 ([`RIDGE`]: a flat
 //! prior of sd 1e4 in ln k, so that the score of a layout that does not yet determine every
@@ -37,6 +39,7 @@ pub enum Criterion {
     D,
     A,
     E,
+    MV,
 }
 
 /// How many gauges (translations), inclinometers (rotations) and load cases the test has.
@@ -85,11 +88,11 @@ pub fn score(L: &Mat<f64>, criterion: Criterion) -> f64 {
     let p = L.nrows();
     match criterion {
         Criterion::D => (0..p).map(|i| 2.0 * L[(i, i)].ln()).sum(),
-        Criterion::A => {
-            // tr I⁻¹ = ‖L⁻¹‖_F²: one triangular solve against the identity.
-            let mut X = Mat::<f64>::identity(p, p);
-            faer::linalg::triangular_solve::solve_lower_triangular_in_place(L.as_ref(), X.as_mut(), faer::Par::Seq);
-            -X.squared_norm_l2()
+        Criterion::A => -l_inverse(L).squared_norm_l2(),
+        Criterion::MV => {
+            // (I⁻¹)_pp = (L⁻ᵀ L⁻¹)_pp = ‖column p of L⁻¹‖².
+            let X = l_inverse(L);
+            -(0..p).map(|j| X.col(j).squared_norm_l2()).fold(0.0, f64::max)
         }
         Criterion::E => {
             // λ_min(L Lᵀ) = σ_min(L)², without forming L Lᵀ.
@@ -97,6 +100,14 @@ pub fn score(L: &Mat<f64>, criterion: Criterion) -> f64 {
             sv.iter().copied().fold(f64::INFINITY, f64::min).powi(2)
         }
     }
+}
+
+/// L⁻¹ by one triangular solve against the identity (tr I⁻¹ = ‖L⁻¹‖_F²).
+fn l_inverse(L: &Mat<f64>) -> Mat<f64> {
+    let p = L.nrows();
+    let mut X = Mat::<f64>::identity(p, p);
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(L.as_ref(), X.as_mut(), faer::Par::Seq);
+    X
 }
 
 /// L of RIDGE·1 + Σ a aᵀ over `channels` (selectable and fixed indices) x `cases`.
@@ -167,7 +178,10 @@ pub fn exchange_channels(inf: &Information, chosen: &mut [usize], cases: &[usize
         let current = score(&factor_of(inf, &with_fixed(inf, chosen), cases), criterion);
         let mut best = (current, None);
         for pos in 0..chosen.len() {
-            let others: Vec<usize> = with_fixed(inf, chosen).into_iter().filter(|&i| i != chosen[pos]).collect();
+            let others: Vec<usize> = with_fixed(inf, chosen)
+                .into_iter()
+                .filter(|&i| i != chosen[pos])
+                .collect();
             // The factor without chosen[pos], rebuilt rather than downdated: a downdate loses
             // accuracy where the removed rows carry most of the information.
             let L = factor_of(inf, &others, cases);
@@ -282,7 +296,11 @@ mod tests {
         for i in 0..3 {
             for j in 0..3 {
                 let want = if j <= i { l[(i, j)] } else { 0.0 };
-                assert!((L[(i, j)] - want).abs() <= 1e-13, "L[{i}][{j}] = {} vs {want}", L[(i, j)]);
+                assert!(
+                    (L[(i, j)] - want).abs() <= 1e-13,
+                    "L[{i}][{j}] = {} vs {want}",
+                    L[(i, j)]
+                );
             }
         }
         let det: f64 = m.determinant();

@@ -111,7 +111,10 @@ impl Information {
 
     /// The stacked whitened Jacobian of a layout, one row per (case, channel), cases outer.
     pub fn stacked(&self, channels: &[usize], cases: &[usize]) -> Mat<f64> {
-        let pairs: Vec<(usize, usize)> = cases.iter().flat_map(|&c| channels.iter().map(move |&i| (c, i))).collect();
+        let pairs: Vec<(usize, usize)> = cases
+            .iter()
+            .flat_map(|&c| channels.iter().map(move |&i| (c, i)))
+            .collect();
         Mat::from_fn(pairs.len(), self.n_params(), |r, p| {
             let (c, i) = pairs[r];
             self.rows[c][(i, p)]

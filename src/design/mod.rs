@@ -31,7 +31,11 @@ pub enum DesignError {
     #[error("candidate channel {index} ({label}) is a supported DOF: its displacement is 0 by definition")]
     SupportedDof { index: usize, label: String },
     #[error("candidate channel {index} ({label}): {reason}")]
-    InvalidChannel { index: usize, label: String, reason: String },
+    InvalidChannel {
+        index: usize,
+        label: String,
+        reason: String,
+    },
     #[error("candidate channel {index} ({label}) measures the same DOF as candidate channel {first}")]
     DuplicateChannel { index: usize, label: String, first: usize },
     #[error("candidate load case {index}: '{case}' is not a load case of the model")]
@@ -41,9 +45,17 @@ pub enum DesignError {
     #[error("no candidate {what}: the design has nothing to choose from")]
     NoCandidates { what: &'static str },
     #[error("budget of {asked} {what}, but only {have} candidate {what}")]
-    BudgetTooLarge { what: &'static str, asked: usize, have: usize },
+    BudgetTooLarge {
+        what: &'static str,
+        asked: usize,
+        have: usize,
+    },
     #[error("design option {name} = {value}: {why}")]
-    BadOption { name: &'static str, value: String, why: &'static str },
+    BadOption {
+        name: &'static str,
+        value: String,
+        why: &'static str,
+    },
     #[error(
         "{channel} in case '{case}': its sigma would be 0 (relative noise of a nominal reading of 0); \
          give an absolute floor"

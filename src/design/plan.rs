@@ -25,8 +25,8 @@ pub const FORMAT: &str = "flexjoint-design-plan/1";
 /// The default target on every spring's predicted std in ln k (issue 23: 0.1, ≈ 10 %).
 pub const TARGET_STD: f64 = 0.1;
 
-/// At most this many larger budgets are tried in the search for one that meets the target.
-pub const MAX_BUDGET_TRIES: usize = 40;
+/// At most this many bisection steps in the search for the smallest budget that meets the target.
+pub const MAX_BUDGET_TRIES: usize = 20;
 
 fn default_target() -> f64 {
     TARGET_STD
@@ -119,8 +119,11 @@ pub struct Plan {
     pub figures: Figures,
     pub target: f64,
     pub target_met: bool,
-    /// When the budget misses the target: the smallest budget found that meets it (gauges
-    /// first, then inclinometers, then cases), None when none of the candidates' does.
+    /// The worst std with every candidate channel read in every candidate case: no layout of
+    /// these candidates can do better (the information only grows with readings).
+    pub bound_worst_std: Option<f64>,
+    /// When the budget misses the target: the smallest budget found that meets it (the given
+    /// budget scaled up in proportion), None when no layout of the candidates does.
     pub smallest_budget: Option<Budget>,
     pub compare: Option<Figures>,
     pub notes: Vec<String>,
@@ -178,7 +181,12 @@ pub fn figures(J: &Mat<f64>, names: &[String]) -> Result<Figures, Error> {
 
 /// The figures of a selection of the candidates.
 pub fn selection_figures(inf: &Information, sel: &Selection) -> Result<Figures, Error> {
-    let channels: Vec<usize> = sel.channels.iter().copied().chain(inf.n_channels() - inf.n_fixed..inf.n_channels()).collect();
+    let channels: Vec<usize> = sel
+        .channels
+        .iter()
+        .copied()
+        .chain(inf.n_channels() - inf.n_fixed..inf.n_channels())
+        .collect();
     figures(&inf.stacked(&channels, &sel.cases), &inf.names)
 }
 
@@ -214,7 +222,11 @@ fn check_request(req: &Request, inf: &Information) -> Result<(), DesignError> {
             why: "must be positive and finite",
         });
     }
-    let count = |k: ChannelKind| (0..inf.n_channels() - inf.n_fixed).filter(|&i| inf.kind(i) == k).count();
+    let count = |k: ChannelKind| {
+        (0..inf.n_channels() - inf.n_fixed)
+            .filter(|&i| inf.kind(i) == k)
+            .count()
+    };
     let b = &req.budget;
     for (what, asked, have) in [
         ("gauges", b.gauges, count(ChannelKind::Gauge)),
@@ -245,6 +257,11 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
     let figs = selection_figures(&inf, &sel)?;
     let met = |f: &Figures| f.worst_std.is_some_and(|w| w <= req.target);
     let target_met = met(&figs);
+    let every = Selection {
+        channels: (0..inf.n_channels() - inf.n_fixed).collect(),
+        cases: (0..inf.cases.len()).collect(),
+    };
+    let bound_worst_std = selection_figures(&inf, &every)?.worst_std;
     let mut notes = vec![format!(
         "greedy, then exchange; {rounds} alternation(s) of cases and channels; criterion {:?}",
         req.criterion
@@ -258,7 +275,11 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
                 "the budget misses the target std {}: the smallest found that meets it is {} gauges, {} inclinometers, {} cases",
                 req.target, b.gauges, b.inclinometers, b.cases
             ),
-            None => format!("no budget within the candidates meets the target std {}", req.target),
+            None => format!(
+                "no layout of these candidates meets the target std {}: even every candidate channel in every \
+                 candidate case misses it (more candidate load cases or channels are needed)",
+                req.target
+            ),
         });
         found
     };
@@ -287,36 +308,83 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
         figures: figs,
         target: req.target,
         target_met,
+        bound_worst_std,
         smallest_budget,
         compare,
         notes,
     })
 }
 
-/// Larger budgets in turn (gauges in steps of a fifth of the budget, then inclinometers one by
-/// one, then cases one by one, each up to its candidates), the first whose design meets the
-/// target; at most [`MAX_BUDGET_TRIES`] designs.
+/// The smallest budget found that meets the target, along the proportional scaling b(t) =
+/// min(candidates, ⌈t·budget⌉) of the given budget (each kind and the cases scaled by the same
+/// t ≥ 1), by bisection on t; None when even every candidate channel in every candidate case
+/// misses it (adding readings never raises a std: I only grows in the Loewner order, so then no
+/// layout of these candidates can meet it), or b(t) at its largest does.
 fn smallest_budget(inf: &Information, req: &Request, met: &dyn Fn(&Figures) -> bool) -> Result<Option<Budget>, Error> {
-    let count = |k: ChannelKind| (0..inf.n_channels() - inf.n_fixed).filter(|&i| inf.kind(i) == k).count();
-    let (ng, ni, nc) = (count(ChannelKind::Gauge), count(ChannelKind::Inclinometer), inf.cases.len());
-    let mut b = req.budget;
-    let step = (b.gauges / 5).max(1);
-    for _ in 0..MAX_BUDGET_TRIES {
-        if b.gauges < ng {
-            b.gauges = (b.gauges + step).min(ng);
-        } else if b.inclinometers < ni {
-            b.inclinometers += 1;
-        } else if b.cases < nc {
-            b.cases += 1;
-        } else {
-            return Ok(None);
+    let count = |k: ChannelKind| {
+        (0..inf.n_channels() - inf.n_fixed)
+            .filter(|&i| inf.kind(i) == k)
+            .count()
+    };
+    let full = [
+        count(ChannelKind::Gauge),
+        count(ChannelKind::Inclinometer),
+        inf.cases.len(),
+    ];
+    let every = Selection {
+        channels: (0..inf.n_channels() - inf.n_fixed).collect(),
+        cases: (0..inf.cases.len()).collect(),
+    };
+    if !met(&selection_figures(inf, &every)?) {
+        return Ok(None);
+    }
+    let b = req.budget;
+    let given = [b.gauges, b.inclinometers, b.cases];
+    let scaled = |t: f64| {
+        let v: Vec<usize> = (0..3)
+            .map(|i| full[i].min((given[i] as f64 * t).ceil() as usize))
+            .collect();
+        Budget {
+            gauges: v[0],
+            inclinometers: v[1],
+            cases: v[2],
         }
-        let (sel, _) = greedy::optimize(inf, &b, req.criterion);
-        if met(&selection_figures(inf, &sel)?) {
-            return Ok(Some(b));
+    };
+    let meets = |b: &Budget| -> Result<bool, Error> {
+        Ok(met(&selection_figures(
+            inf,
+            &greedy::optimize(inf, b, req.criterion).0,
+        )?))
+    };
+    let t_max = (0..3)
+        .filter(|&i| given[i] > 0)
+        .map(|i| full[i] as f64 / given[i] as f64)
+        .fold(1.0, f64::max);
+    if !meets(&scaled(t_max))? {
+        return Ok(None);
+    }
+    let (mut lo, mut hi) = (1.0, t_max);
+    for _ in 0..MAX_BUDGET_TRIES {
+        if scaled(lo) == scaled(hi)
+            || (0..3).all(|i| {
+                let (a, z) = (scaled(lo), scaled(hi));
+                let (a, z) = (
+                    [a.gauges, a.inclinometers, a.cases],
+                    [z.gauges, z.inclinometers, z.cases],
+                );
+                z[i] <= a[i] + 1
+            })
+        {
+            break;
+        }
+        let mid = 0.5 * (lo + hi);
+        if meets(&scaled(mid))? {
+            hi = mid;
+        } else {
+            lo = mid;
         }
     }
-    Ok(None)
+    Ok(Some(scaled(hi)))
 }
 
 /// The model with the plan's load cases only (in the plan's order) and a sensor set `design`

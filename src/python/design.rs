@@ -54,8 +54,14 @@ pub fn design_information<'py>(py: Python<'py>, model: &PyModel, request: &str) 
 /// The model with the plan's load cases and a sensor set `design` (plan as JSON text).
 #[pyfunction]
 pub fn designed_model(py: Python<'_>, model: &PyModel, plan: &str) -> PyResult<PyModel> {
-    let plan: Plan =
-        serde_json::from_str(plan).map_err(|e| to_py(DesignError::BadRequest { reason: format!("plan: {e}") }.into()))?;
+    let plan: Plan = serde_json::from_str(plan).map_err(|e| {
+        to_py(
+            DesignError::BadRequest {
+                reason: format!("plan: {e}"),
+            }
+            .into(),
+        )
+    })?;
     let m = core::plan::designed_model(&model.s.model, &plan).map_err(|e| to_py(e.into()))?;
     build_detached(py, m)
 }
