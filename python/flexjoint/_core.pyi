@@ -131,11 +131,8 @@ def chi2_log_sf(x: float, k: int) -> float:
 def design(model: Model, request: str) -> str:
     """The test design of ``request`` (JSON: candidates, budget, goal, criterion, noise, target,
     compare) on ``model``: the plan as JSON text (Rust ``design::design``)."""
-    ...
 def design_information(model: Model, request: str) -> dict:
     """The candidates' whitened sensitivity rows of ``request`` (its candidates and noise): names,
     channels, n_fixed, cases, rows (cases x channels x parameters), sigma, response."""
-    ...
 def designed_model(model: Model, plan: str) -> Model:
     """``model`` with the plan's (JSON text) load cases and a sensor set ``design``."""
-    ...

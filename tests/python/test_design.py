@@ -15,7 +15,7 @@ from flexjoint import cli
 CAR = fj.example("car")
 CUBE = fj.example("cube")
 NOISE, FLOOR = 0.05, (1e-6, 1e-5)
-BUDGET = dict(sensors=30, inclinometers=3, cases=6)
+BUDGET = {"sensors": 30, "inclinometers": 3, "cases": 6}
 
 
 def _key(label):
@@ -164,7 +164,7 @@ def _qr_pivoting(rows, cases, budget, rotation):
 
 @pytest.mark.parametrize("which", ["car_design", "car_own_cases"])
 def test_d_optimal_log_det_beats_effective_independence_and_qr_pivoting_on_the_car(which, request):
-    plan, info, channels, cases = request.getfixturevalue(which)
+    _, info, channels, cases = request.getfixturevalue(which)
     rows = info["rows"]
     rotation = np.array([c[2].startswith("r") for c in info["channels"]])
     ours = _log_det(_stack(rows, channels, cases))
@@ -172,8 +172,8 @@ def test_d_optimal_log_det_beats_effective_independence_and_qr_pivoting_on_the_c
     qr = _log_det(_stack(rows, _qr_pivoting(rows, cases, BUDGET, rotation), cases))
     p = rows.shape[2]
     # Factors on det I^(1/p): the geometric mean of the information's eigenvalues.
-    print(f"{which}: log det: design {ours:.3f}, EfI {efi:.3f} (factor {math.exp((ours - efi) / p):.3g}), "
-          f"QR {qr:.3f} (factor {math.exp((ours - qr) / p):.3g})")
+    print(f"{which}: log det: design {ours:.3f}, EfI {efi:.3f} (factor {math.exp((ours - efi) / p):.5f}), "
+          f"QR {qr:.3f} (factor {math.exp((ours - qr) / p):.4g})")
     assert ours > efi and ours > qr
 
 
