@@ -17,8 +17,14 @@ import numpy as np
 NOISE, FLOOR = 0.05, (1e-6, 1e-5)
 
 
+# The candidate loads of tests/python/test_design.py: 50 cases of the "both" layout at the car's
+# magnitudes (with the car's own 20 cases no layout reaches a worst std of 0.1).
+def _car():
+    return fj.example("car").with_load_layout("both", cases=50, force=1000.0, moment=100.0)
+
+
 def coverage(seeds: int) -> dict:
-    car = fj.example("car")
+    car = _car()
     plan = fj.design(car, 30, 3, 6, noise=NOISE, floor=FLOOR)
     predicted = np.asarray(plan["figures"]["std"])
     model = fj.designed_model(car, plan)
@@ -47,10 +53,9 @@ def coverage(seeds: int) -> dict:
 
 
 def speed() -> dict:
-    """The car with 50 candidate load cases (the car's own generator, 50 instead of 20) and
-    every unsupported node DOF (translations and rotations) plus the branch rotations as
+    """The car with 50 candidate load cases and every unsupported node DOF (translations and rotations) plus the branch rotations as
     candidates."""
-    car = fj.example("car").with_load_layout("away", cases=50)
+    car = _car()
     channels = []
     for node in (n["id"] for n in json.loads(car.to_json())["nodes"]):
         for dof in ("ux", "uy", "uz", "rx", "ry", "rz"):
@@ -58,7 +63,7 @@ def speed() -> dict:
     ok = []
     for c in channels:
         try:
-            fj.design_information(car, candidates={"channels": [c], "cases": car.case_names()[:1]})
+            fj.design_information(car, candidates={"channels": [c], "cases": car.case_names[:1]})
             ok.append(c)
         except fj.FlexjointError:
             pass  # supported DOFs and rotations at the joint node (they need a branch)
