@@ -13,7 +13,7 @@
 //! added by the rank-one update L Lᵀ + a aᵀ ([`chol_update`]). Greedy selection adds the
 //! channel (all its rows over the chosen cases) that raises the score most; Fedorov exchange
 //! then swaps a chosen channel for an unchosen one of the same kind while a swap raises the
-//! score; load cases are chosen the same way with the channels fixed, alternating with the
+//! score (Cook and Nachtsheim's modified Fedorov exchange); load cases are chosen the same way with the channels fixed, alternating with the
 //! channels until neither changes.
 #![allow(non_snake_case)]
 
@@ -95,9 +95,12 @@ pub fn score(L: &Mat<f64>, criterion: Criterion) -> f64 {
             -(0..p).map(|j| X.col(j).squared_norm_l2()).fold(0.0, f64::max)
         }
         Criterion::E => {
-            // λ_min(L Lᵀ) = σ_min(L)², without forming L Lᵀ.
-            let sv = L.singular_values().unwrap_or_default();
-            sv.iter().copied().fold(f64::INFINITY, f64::min).powi(2)
+            // λ_min(L Lᵀ) = σ_min(L)², without forming L Lᵀ; a failed SVD scores worst, so that
+            // it is never chosen.
+            match L.singular_values() {
+                Ok(sv) if !sv.is_empty() => sv.iter().copied().fold(f64::INFINITY, f64::min).powi(2),
+                _ => f64::NEG_INFINITY,
+            }
         }
     }
 }
@@ -139,11 +142,31 @@ pub fn value(inf: &Information, sel: &Selection, criterion: Criterion) -> f64 {
     score(&factor_of(inf, &with_fixed(inf, &sel.channels), &sel.cases), criterion)
 }
 
-/// The score of L with `channel`'s rows over `cases` added.
+/// The score of L with `channel`'s rows over `cases` added. For D by the determinant lemma,
+/// ln det(I + AᵀA) = ln det I + ln det(1 + WᵀW), W = L⁻¹Aᵀ (one triangular solve, p²m, and an
+/// m x m Cholesky, without copying L); the other criteria by rank-one updates of a copy of L.
 fn score_with(L: &Mat<f64>, inf: &Information, channel: usize, cases: &[usize], criterion: Criterion) -> f64 {
+    if criterion == Criterion::D {
+        return score(L, Criterion::D) + d_gain(L, inf, channel, cases);
+    }
     let mut M = L.clone();
     add_rows(&mut M, inf, &[channel], cases);
     score(&M, criterion)
+}
+
+/// ln det(1 + WᵀW), W = L⁻¹Aᵀ, A the rows of `channel` over `cases` (the D gain of adding them).
+fn d_gain(L: &Mat<f64>, inf: &Information, channel: usize, cases: &[usize]) -> f64 {
+    let (p, m) = (inf.n_params(), cases.len());
+    let mut W = Mat::<f64>::from_fn(p, m, |q, j| inf.rows[cases[j]][(channel, q)]);
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(L.as_ref(), W.as_mut(), faer::Par::Seq);
+    let G = Mat::<f64>::from_fn(m, m, |a, b| {
+        W.col(a).transpose() * W.col(b) + if a == b { 1.0 } else { 0.0 }
+    });
+    // G ⪰ 1, so its Cholesky exists; a failure is round-off on a huge W and scores worst.
+    match crate::linalg::dense_llt(G.as_ref()) {
+        Ok(llt) => (0..m).map(|i| 2.0 * llt.L()[(i, i)].ln()).sum(),
+        Err(_) => f64::NEG_INFINITY,
+    }
 }
 
 /// Greedy channels for fixed `cases`: each step adds the channel, of a kind whose budget is
@@ -169,15 +192,16 @@ fn improves(new: f64, old: f64) -> bool {
     new > old + EXCHANGE_TOL * old.abs().max(1.0)
 }
 
-/// Fedorov exchange of channels for fixed cases: the best swap of a chosen channel for an
-/// unchosen one of the same kind, while it raises the score. Returns the number of swaps.
+/// Fedorov exchange of channels for fixed cases, in Cook and Nachtsheim's modified form: for each
+/// chosen channel in turn, the best swap for an unchosen one of the same kind is made at once if
+/// it raises the score; passes repeat until no swap improves. Returns the number of swaps.
 pub fn exchange_channels(inf: &Information, chosen: &mut [usize], cases: &[usize], criterion: Criterion) -> usize {
     let n_sel = inf.n_channels() - inf.n_fixed;
     let mut swaps = 0;
     loop {
-        let current = score(&factor_of(inf, &with_fixed(inf, chosen), cases), criterion);
-        let mut best = (current, None);
+        let before = swaps;
         for pos in 0..chosen.len() {
+            let current = score(&factor_of(inf, &with_fixed(inf, chosen), cases), criterion);
             let others: Vec<usize> = with_fixed(inf, chosen)
                 .into_iter()
                 .filter(|&i| i != chosen[pos])
@@ -186,19 +210,19 @@ pub fn exchange_channels(inf: &Information, chosen: &mut [usize], cases: &[usize
             // accuracy where the removed rows carry most of the information.
             let L = factor_of(inf, &others, cases);
             let kind = inf.kind(chosen[pos]);
-            for c in (0..n_sel).filter(|c| !chosen.contains(c) && inf.kind(*c) == kind) {
-                let v = score_with(&L, inf, c, cases, criterion);
-                if improves(v, best.0) {
-                    best = (v, Some((pos, c)));
+            let best = (0..n_sel)
+                .filter(|c| !chosen.contains(c) && inf.kind(*c) == kind)
+                .map(|c| (c, score_with(&L, inf, c, cases, criterion)))
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((c, v)) = best {
+                if improves(v, current) {
+                    chosen[pos] = c;
+                    swaps += 1;
                 }
             }
         }
-        match best.1 {
-            Some((pos, c)) => {
-                chosen[pos] = c;
-                swaps += 1;
-            }
-            None => return swaps,
+        if swaps == before {
+            return swaps;
         }
     }
 }
@@ -307,6 +331,27 @@ mod tests {
         assert!((score(&L, Criterion::D) - det.ln()).abs() <= 1e-12);
         let inv = m.clone().try_inverse().unwrap();
         assert!((score(&L, Criterion::A) + inv.trace()).abs() <= 1e-12);
+        // The determinant lemma's D gain equals ln det after the rank-one updates.
+        let inf = Information {
+            names: vec!["a".into(), "b".into(), "c".into()],
+            channels: vec![],
+            n_fixed: 0,
+            cases: vec!["one".into(), "two".into()],
+            rows: vec![
+                Mat::from_fn(1, 3, |_, j| rows[0][j]),
+                Mat::from_fn(1, 3, |_, j| rows[1][j]),
+            ],
+            response: vec![],
+            sigma: vec![],
+        };
+        let mut M = L.clone();
+        add_rows(&mut M, &inf, &[0], &[0, 1]);
+        let lemma = score(&L, Criterion::D) + d_gain(&L, &inf, 0, &[0, 1]);
+        assert!(
+            (lemma - score(&M, Criterion::D)).abs() <= 1e-12,
+            "{lemma} vs {}",
+            score(&M, Criterion::D)
+        );
         let lmin = m.symmetric_eigenvalues().min();
         assert!((score(&L, Criterion::E) - lmin).abs() <= 1e-12 * lmin.abs().max(1.0));
     }
