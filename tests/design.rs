@@ -187,6 +187,12 @@ fn invalid_candidates_are_named_errors() {
             label: "node 1 uz".into()
         }
     );
+    let many = Structure::build(&flexjoint::examples::lattice::lattice(20, 20, 6, 1)).unwrap();
+    let e = err_of(&many, Candidates::default());
+    assert!(
+        matches!(e, DesignError::TooManyCandidates { count, max: 5000 } if count > 5000),
+        "{e:?}"
+    );
     let e = err_of(&s, with(vec![label(999, None, Dof::Ux)]));
     assert_eq!(e, DesignError::UnknownNode { index: 0, node: 999 });
     let e = err_of(&s, with(vec![label(7, None, Dof::Rx)]));

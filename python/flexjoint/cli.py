@@ -501,7 +501,7 @@ def _paths(args) -> tuple[dict, dict]:
     if getattr(args, "meas", None) and not getattr(args, "covariance", None):
         inputs["MEAS's covariance file"] = sidecar_path(args.meas)
     sensors = getattr(args, "sensors", None)
-    if sensors and os.path.exists(sensors):
+    if isinstance(sensors, str) and os.path.exists(sensors):  # design's --sensors is a count
         inputs["--sensors"] = sensors
     outputs = {}
     if args.command != "reproduce":  # reproduce's --out is a directory of new files

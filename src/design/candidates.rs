@@ -10,6 +10,12 @@ use crate::frame::model::{Dof, DofLabel};
 use crate::frame::{FrameError, Structure};
 use serde::{Deserialize, Serialize};
 
+/// At most this many candidate channels (fixed ones included): the rows condense the structure
+/// onto every candidate DOF (a dense r x r stiffness) and map the readings through a dense
+/// whitening of the same size, 2 x 0.2 GB at this count; more is
+/// [`DesignError::TooManyCandidates`] before anything is allocated.
+pub const MAX_CANDIDATE_CHANNELS: usize = 5000;
+
 /// What a channel is, and which budget it counts against.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -120,6 +126,12 @@ impl Candidates {
         let channels = self.channels.clone().unwrap_or_else(|| Self::default_channels(s));
         let n_fixed = self.fixed.len();
         let all: Vec<DofLabel> = channels.iter().chain(&self.fixed).copied().collect();
+        if all.len() > MAX_CANDIDATE_CHANNELS {
+            return Err(DesignError::TooManyCandidates {
+                count: all.len(),
+                max: MAX_CANDIDATE_CHANNELS,
+            });
+        }
         let mut dofs = Vec::with_capacity(all.len());
         let mut first = std::collections::HashMap::new();
         for (index, l) in all.iter().enumerate() {

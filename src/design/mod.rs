@@ -42,6 +42,11 @@ pub enum DesignError {
     UnknownCase { index: usize, case: String },
     #[error("candidate load case {index}: '{case}' is listed twice")]
     DuplicateCase { index: usize, case: String },
+    #[error(
+        "{count} candidate channels: at most {max} (the candidates' rows need a dense condensed \
+         stiffness and whitening of that size; give a candidates file with fewer channels)"
+    )]
+    TooManyCandidates { count: usize, max: usize },
     #[error("no candidate {what}: the design has nothing to choose from")]
     NoCandidates { what: &'static str },
     #[error("budget of {asked} {what}, but only {have} candidate {what}")]

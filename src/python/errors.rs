@@ -147,6 +147,7 @@ pub fn to_py(e: Error) -> PyErr {
                 | DesignError::DuplicateCase { .. }
                 | DesignError::NoCandidates { .. } => raise("DesignError", msg, &[]),
                 DesignError::BudgetTooLarge { .. }
+                | DesignError::TooManyCandidates { .. }
                 | DesignError::BadOption { .. }
                 | DesignError::GoalNotBuilt { .. }
                 | DesignError::BadRequest { .. } => raise("InputError", msg, &[]),

@@ -221,6 +221,17 @@ def test_invalid_candidates_are_named_errors_from_python():
         fj.design(CUBE, 2, 2, 2, criterion="Z")
 
 
+def test_the_cli_names_a_bad_candidates_file(tmp_path, capsys):
+    bad = tmp_path / "c.json"
+    bad.write_text(json.dumps({"channels": [{"node": 1, "dof": "uz"}]}))
+    assert cli.main(["design", "cube", "--candidates", str(bad), "--sensors", "1", "--inclinometers", "0",
+                     "--cases", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "DesignError" in err and "candidate channel 0 (node 1 uz) is a supported DOF" in err
+    with pytest.raises(fj.InputError, match="design request: plan"):
+        fj.designed_model(CUBE, {"channels": []})
+
+
 def test_the_cli_writes_a_plan_and_a_model_that_simulate_runs(tmp_path, capsys):
     plan_path, model_path = tmp_path / "plan.json", tmp_path / "plan.model.json"
     layout = {"channels": [{"node": 7, "branch": b, "dof": d} for b in (6, 7, 11) for d in ("rx", "ry", "rz")]
