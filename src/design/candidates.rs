@@ -27,6 +27,7 @@ pub enum ChannelKind {
 }
 
 impl ChannelKind {
+    /// A rotation is read by an inclinometer, a translation by a gauge.
     pub fn of(l: &DofLabel) -> ChannelKind {
         if l.dof.is_rotation() {
             ChannelKind::Inclinometer
@@ -61,10 +62,12 @@ pub struct Validated {
 }
 
 impl Validated {
+    /// The channels the design may choose (the fixed ones are always in).
     pub fn n_selectable(&self) -> usize {
         self.channels.len() - self.n_fixed
     }
 
+    /// The kind of channel `i`.
     pub fn kind(&self, i: usize) -> ChannelKind {
         ChannelKind::of(&self.channels[i])
     }

@@ -92,14 +92,17 @@ pub struct Information {
 }
 
 impl Information {
+    /// Candidate channels, fixed ones included.
     pub fn n_channels(&self) -> usize {
         self.channels.len()
     }
 
+    /// Joint parameters p (the length of every row).
     pub fn n_params(&self) -> usize {
         self.names.len()
     }
 
+    /// The kind of channel `i` (which budget it counts against).
     pub fn kind(&self, i: usize) -> ChannelKind {
         ChannelKind::of(&self.channels[i])
     }

@@ -85,8 +85,8 @@ pub struct PlannedChannel {
 /// A combination of parameters that the layout determines poorly.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Combination {
-    /// Its predicted std in ln k (1/σ_j).
-    pub std: f64,
+    /// Its predicted std in ln k (1/σ_j); None where the layout carries no information on it.
+    pub std: Option<f64>,
     /// Unit direction over the parameters, entries below 0.05 in magnitude left out.
     pub direction: Vec<(String, f64)>,
 }
@@ -162,7 +162,7 @@ pub fn figures(J: &Mat<f64>, names: &[String]) -> Result<Figures, Error> {
     let poorly_determined = (0..p)
         .filter(|&j| null(j) || 1.0 / s[j] > POORLY_DETERMINED)
         .map(|j| Combination {
-            std: if null(j) { f64::MAX } else { 1.0 / s[j] },
+            std: (!null(j)).then(|| 1.0 / s[j]),
             direction: (0..p)
                 .filter(|&i| V[(i, j)].abs() >= 0.05)
                 .map(|i| (names[i].clone(), V[(i, j)]))

@@ -255,3 +255,19 @@ def test_the_cli_writes_a_plan_and_a_model_that_simulate_runs(tmp_path, capsys):
     assert {r[0] for r in meas.rows} == set(plan["cases"])
     res = fj.identify(fj.load(str(model_path)), meas)
     assert len(res["values"]) == 9
+
+
+def test_a_budget_that_cannot_determine_the_springs_lists_the_combinations_it_leaves():
+    """Two gauges in one case: two readings for nine springs. NumPy's rank of the layout's rows
+    is 2, so seven directions carry no information: std and log det are null, and the plan
+    lists at least those seven combinations."""
+    plan = fj.design(CUBE, 2, 0, 1, search_budget=False)
+    info = fj.design_information(CUBE)
+    index = {_key(c): i for i, c in enumerate(info["channels"])}
+    A = _stack(info["rows"], [index[_plan_key(c)] for c in plan["channels"]], [info["cases"].index(plan["cases"][0])])
+    rank = np.linalg.matrix_rank(A)
+    fig = plan["figures"]
+    assert rank == 2 and fig["worst_std"] is None and fig["log_det"] is None
+    nulls = [c for c in fig["poorly_determined"] if c["std"] is None]
+    assert len(nulls) == A.shape[1] - rank
+    assert all(c["direction"] for c in nulls)
