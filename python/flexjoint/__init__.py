@@ -26,10 +26,12 @@ from ._core import Condensed, Model, __version__
 from .analysis import responses_csv, solve
 from .compare import assembly_level, joint_level, mdse, with_joint_model
 from .condense import condense
+from .design import design, design_information, designed_model
 from .diagnose import FAMILIES as EFFECT_FAMILIES
 from .diagnose import OPTIONS as DIAGNOSE_OPTIONS
 from .diagnose import diagnose, report_html
 from .errors import (
+    DesignError,
     FileError,
     FileFormatError,
     FlexjointError,
@@ -56,6 +58,7 @@ __all__ = [
     "EXAMPLES",
     "ORDERINGS",
     "Condensed",
+    "DesignError",
     "FileError",
     "FileFormatError",
     "FlexjointError",
@@ -74,6 +77,9 @@ __all__ = [
     "__version__",
     "assembly_level",
     "condense",
+    "design",
+    "design_information",
+    "designed_model",
     "deterministic",
     "diagnose",
     "example",
