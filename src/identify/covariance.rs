@@ -680,3 +680,34 @@ impl Estimate {
         &self.notes[..self.n_iteration_notes]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With a prior, χ²'s dof is n − p_D, p_D = tr(A_d (A_dᵀA_d + I/σ²)⁻¹ A_dᵀ) = Σ λ/(λ + 1/σ²)
+    /// over the eigenvalues λ of A_dᵀA_d (computed here by nalgebra's symmetric eigensolver,
+    /// independently of the SVD the estimator uses); without one, n − rank.
+    #[test]
+    fn prior_dof_is_the_readings_share_of_the_hat_matrix_trace() {
+        let (n, p, sigma) = (6usize, 9usize, 0.7f64);
+        let a = |i: usize, j: usize| ((i * 7 + j * 3) % 11) as f64 / 3.0 - 1.5 + if i == j { 2.0 } else { 0.0 };
+        let stacked = Mat::<f64>::from_fn(n + p, p, |i, j| {
+            if i < n {
+                a(i, j)
+            } else if i - n == j {
+                1.0 / sigma
+            } else {
+                0.0
+            }
+        });
+        let U = stacked.thin_svd().expect("svd").U().to_owned();
+        let Ad = nalgebra::DMatrix::<f64>::from_fn(n, p, a);
+        let eig = nalgebra::SymmetricEigen::new(Ad.transpose() * &Ad);
+        let p_d: f64 = eig.eigenvalues.iter().map(|l| l / (l + 1.0 / (sigma * sigma))).sum();
+        assert!(p_d > 1.0 && p_d < n as f64, "a case where rounding matters: {p_d}");
+        assert_eq!(degrees_of_freedom(n, p, true, &U, &[]), n - p_d.round() as usize);
+        assert_eq!(degrees_of_freedom(20, 9, false, &U, &[]), 11);
+        assert_eq!(degrees_of_freedom(6, 9, false, &U, &[]), 0, "never below zero");
+    }
+}
