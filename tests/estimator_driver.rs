@@ -154,3 +154,28 @@ fn a_design_blind_to_some_springs_is_refused_by_identify_and_fitted_by_the_diagn
     assert!(e.dof > p.n_readings() - p.n_params() && e.dof < p.n_readings());
     assert!(e.notes.iter().any(|n| n.contains("not determined by this test")));
 }
+
+/// A reading's sigma and value are checked in the core: a Rust caller gets the named error the
+/// CSV reader would give, not a silently squared negative sigma or a NaN χ².
+#[test]
+fn bad_sigma_and_non_finite_readings_are_named_errors_in_the_core() {
+    let s = Structure::build(&examples::cube::cube()).expect("cube");
+    let sensors = s.sensor_set("joint").expect("set");
+    let sim = simulate(&s, &s.nominal_parameters(), &sensors, &SimulateOptions::default()).expect("simulates");
+    for bad in [-1.0, 0.0, f64::NAN, f64::INFINITY] {
+        let mut readings = sim.readings.clone();
+        readings[3].sigma = Some(bad);
+        let e = Problem::new(&s, &readings, None).unwrap_err();
+        assert!(
+            matches!(e, Error::Identify(IdentifyError::BadSigma { index: 3, .. })),
+            "sigma {bad}: {e}"
+        );
+    }
+    let mut readings = sim.readings.clone();
+    readings[5].value = f64::NAN;
+    let e = Problem::new(&s, &readings, Some(sim.V_m.clone())).unwrap_err();
+    assert!(
+        matches!(e, Error::Identify(IdentifyError::NonFiniteReading { index: 5, .. })),
+        "{e}"
+    );
+}

@@ -41,6 +41,20 @@ pub enum IdentifyError {
     TooFewReadings { readings: usize, parameters: usize },
     #[error("reading {index} ({label}, case '{case}') has no sigma and no covariance matrix was given")]
     MissingSigma { index: usize, label: String, case: String },
+    #[error("reading {index}: {label} in case '{case}' has sigma = {value}; a standard deviation must be positive and finite")]
+    BadSigma {
+        index: usize,
+        label: String,
+        case: String,
+        value: f64,
+    },
+    #[error("reading {index}: {label} in case '{case}' has the non-finite value {value}")]
+    NonFiniteReading {
+        index: usize,
+        label: String,
+        case: String,
+        value: f64,
+    },
     #[error("reading {index}: load case '{case}' is not in the model")]
     UnknownCase { index: usize, case: String },
     #[error("reading {index}: {label} in case '{case}' is measured twice")]
@@ -293,6 +307,16 @@ impl<'a> Problem<'a> {
         }
         // Measurement model y = g·u + b: fit u to (y − b)/g with covariance D⁻¹ V D⁻¹,
         // D = diag(g), whose Cholesky factor is D⁻¹ L. χ² is unchanged by the change of variables.
+        // Checked here, in the core, so that a Rust caller gets the error the CSV reader gives.
+        if let Some((i, r)) = readings.iter().enumerate().find(|(_, r)| !r.value.is_finite()) {
+            return Err(IdentifyError::NonFiniteReading {
+                index: i,
+                label: r.label.to_string(),
+                case: r.case.clone(),
+                value: r.value,
+            }
+            .into());
+        }
         let mut y: Vec<f64> = readings.iter().map(|r| r.value).collect();
         for (i, g) in dofs.iter().enumerate() {
             if let Some(&(gain, bias)) = s.corrections.get(g) {
@@ -584,6 +608,15 @@ pub fn covariance_factor(readings: &[Reading], V_m: Option<Mat<f64>>) -> Result<
                     label: r.label.to_string(),
                     case: r.case.clone(),
                 })?;
+                if !(sg.is_finite() && sg > 0.0) {
+                    return Err(IdentifyError::BadSigma {
+                        index: i,
+                        label: r.label.to_string(),
+                        case: r.case.clone(),
+                        value: sg,
+                    }
+                    .into());
+                }
                 V[(i, i)] = sg * sg;
             }
             V

@@ -116,6 +116,8 @@ pub fn to_py(e: Error) -> PyErr {
                 | IdentifyError::NoParameters
                 | IdentifyError::TooFewReadings { .. }
                 | IdentifyError::MissingSigma { .. }
+                | IdentifyError::BadSigma { .. }
+                | IdentifyError::NonFiniteReading { .. }
                 | IdentifyError::UnknownCase { .. }
                 | IdentifyError::DuplicateReading { .. }
                 | IdentifyError::CovarianceShape { .. }
