@@ -408,6 +408,10 @@ pub fn canonical_correlation(a: &Scored, b: &Scored) -> f64 {
         return 0.0;
     }
     let X = a.basis.transpose() * &b.basis;
-    let s = X.singular_values().expect("svd");
+    // An SVD that does not converge (a basis with non-finite entries) leaves the correlation
+    // undefined: NaN, which never reaches the cluster threshold, rather than a panic.
+    let Ok(s) = X.singular_values() else {
+        return f64::NAN;
+    };
     s.iter().copied().fold(0.0f64, f64::max).min(1.0)
 }
