@@ -42,9 +42,10 @@ def read_bytes(path, what: str) -> bytes:
 
 
 def decode_utf8(data: bytes, path) -> str:
-    """``data`` (read from ``path``) as UTF-8 text, or a FileFormatError naming the file."""
+    """``data`` (read from ``path``) as UTF-8 text, or a FileFormatError naming the file. A
+    byte-order mark at the start (what spreadsheet programs write) is dropped."""
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as e:
         raise FileFormatError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
 

@@ -332,13 +332,19 @@ def _option(text: str) -> tuple[str, float]:
 def _cmd_diagnose(args) -> int:
 
     from ._files import dumps_json
-    from .diagnose import diagnose, report_html
+    from .diagnose import diagnose
+    from .report_page import report
 
     model = _model(args)
     meas = _load_measurements(args)
     options = dict(_option(o) for o in args.option or [])
     rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo,
                    baseline=args.baseline, **options)
+    if os.path.isfile(args.model):  # a model file (not a bundled example's name): its name and bytes' hash
+        from ._files import read_bytes, sha256_bytes
+
+        rep["provenance"]["model"].update(file=args.model, sha256=sha256_bytes(read_bytes(args.model, "model")),
+                                          hash_of="file bytes")
     adapted = rep["adapted_model"]
     text = dumps_json({**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())},
                       "REPORT.json") + "\n"
@@ -365,7 +371,7 @@ def _cmd_diagnose(args) -> int:
             atomic_write(args.adapted_model, adapted.to_json())
             _say(f"wrote {args.adapted_model}")
     if args.html:
-        atomic_write(args.html, report_html(model, rep))
+        report(model, rep, args.html)
         _say(f"wrote {args.html}")
     _emit(text, args.out)
     return 0

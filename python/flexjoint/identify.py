@@ -25,9 +25,10 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     """Estimate the joint parameters from ``measurements``.
 
     ``initial`` is the start: one array per joint, a mapping ``{joint id: array}`` (other joints
-    at their nominal values), or one flat array in the order of ``names`` (so
-    ``initial=res["values"]`` restarts from an estimate); the model's nominal parameters when
-    omitted. ``schedule`` is ``"combined"`` (``fixed_point_steps`` fixed-point steps, then Newton),
+    at their nominal values), one flat array in the order of ``names`` (so
+    ``initial=res["values"]`` restarts from an estimate), or a positive number, a factor on the
+    nominal parameters (as the CLI's ``--initial`` and the studies take it); the model's nominal
+    parameters when omitted. ``schedule`` is ``"combined"`` (``fixed_point_steps`` fixed-point steps, then Newton),
     ``"newton"`` or ``"fixed-point"``. The combined and Newton schedules finish with the bounded
     trust-region driver (Rust ``identify::fit``: Levenberg-Marquardt in ln k, each spring boxed
     within a factor 1e6 of its nominal value, gain-ratio acceptance), restarted up to
@@ -85,13 +86,27 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
             raise InputError("prior: the rigid-zone estimator (identify_zone) takes no prior; a prior applies to "
                              "the uncoupled springs of identify")
         return identify_zone(model, measurements, max_iterations=max_iterations, offsets=offsets, kt=kt)
-    init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
+    init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
     rows, V = measurements_in(measurements)
     r = _core.identify(model, rows, V, init, schedule, fixed_point_steps, max_iterations,
                        step_tol, damped, _prior_factor(prior), restarts)
     r["history"] = json.loads(r["history"])
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
     return r
+
+
+def initial_start(model: Model, initial):
+    """``initial`` as the core reads it: a real number is a factor on the nominal parameters
+    (positive and finite, else an :class:`InputError`); anything else is passed on."""
+    import math
+    import numbers
+
+    if isinstance(initial, numbers.Real) and not isinstance(initial, bool):
+        f = float(initial)
+        if not (math.isfinite(f) and f > 0):
+            raise InputError(f"initial = {initial!r}: a factor on the nominal parameters must be positive and finite")
+        return [f * np.asarray(k, dtype=float) for k in model.nominal_parameters()]
+    return initial
 
 
 def _prior_factor(prior) -> float | None:
@@ -158,7 +173,7 @@ def deterministic(model: Model, measurements: Measurements, *, initial=None, max
     square system (``initial`` in any of :func:`identify`'s shapes). Returns values, the indices of
     the readings used, iterations, convergence. ``ordering``, ``threads``: as in :func:`identify`."""
     model = with_solver(model, ordering, threads)
-    init = initial  # per joint, by joint id, or flat (an estimate's values): read by the core
+    init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
     rows, V = measurements_in(measurements)
     return _core.deterministic(model, rows, V, init, max_iterations)
 

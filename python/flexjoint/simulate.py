@@ -24,9 +24,22 @@ class Measurements:
     exact: np.ndarray | None = None
     source: str | None = None
     covariance_source: str | None = None
+    #: SHA-256 of the readings file's bytes (and of the covariance file's) as :func:`read_csv`
+    #: read them; None for readings made in memory.
+    sha256: str | None = None
+    covariance_sha256: str | None = None
     #: What :func:`read_csv` had to assume (the diagonal V_m when no covariance file was found);
     #: :func:`~flexjoint.identify` and :func:`~flexjoint.diagnose` copy these into their notes.
     notes: list[str] = field(default_factory=list)
+
+    def __repr__(self) -> str:
+        """One line: counts, cases, sensors, the covariance, the source (not every reading)."""
+        cases = {r[0] for r in self.rows}
+        sensors = {(r[1], r[2], r[3]) for r in self.rows}
+        cov = "diagonal V_m" if self.V_m is None else "full V_m"
+        src = f", source={self.source!r}" if self.source else ""
+        return (f"Measurements({len(self.rows)} readings, {len(cases)} load cases, {len(sensors)} sensors, "
+                f"{cov}{', exact values' if self.exact is not None else ''}{src})")
 
     @classmethod
     def from_csv(cls, path: str, covariance: str | None = "auto") -> Measurements:
@@ -126,7 +139,9 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
     V = None
     if covariance is not None:
         covariance = str(covariance)
-        ctext = decode_utf8(read_bytes(covariance, "covariance"), covariance)
+        cdata = read_bytes(covariance, "covariance")
+        cov_digest = _sha256(cdata)
+        ctext = decode_utf8(cdata, covariance)
         m = re.search(r"readings sha256 ([0-9a-f]{64})", ctext.split("\n", 1)[0])
         if ctext.startswith(COV_TAG) and m is None:
             raise FileFormatError(f"{covariance}: the header line has no 'readings sha256 <64 hex digits>' "
@@ -161,7 +176,8 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
             raise FileFormatError(f"{covariance}: sqrt of the diagonal ({d[i]:.6g}) disagrees with the sigma of "
                                   f"reading {i + 1} of {path} ({sig[i]:.6g}); the covariance file is stale or "
                                   "belongs to other readings")
-    return Measurements(rows, V, source=path, covariance_source=covariance, notes=notes)
+    return Measurements(rows, V, source=path, covariance_source=covariance, notes=notes, sha256=_sha256(data),
+                        covariance_sha256=None if covariance is None else cov_digest)
 
 
 def _sha256(data: bytes) -> str:

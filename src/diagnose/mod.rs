@@ -29,6 +29,7 @@ pub mod score;
 pub mod screen;
 pub mod transform;
 pub mod verdict;
+pub mod view;
 
 pub use report::{
     ClusterMember, FamilySummary, GroupStat, LeftOut, NotTestable, RankEntry, ReadingResidual, Report, Shrinkage, Step,
@@ -291,14 +292,21 @@ pub fn diagnose(
     });
 
     let joint_parameters = u.joint_table(&base.est, "joint_parameters");
+    let joint_flags = view::joint_flags(&base.est);
     let last = adoption.fits.last();
-    let (joint_parameters_after, adapted_model, r_final) = match last {
+    let (joint_parameters_after, joint_flags_after, adapted_model, r_final) = match last {
         Some(f) => (
             u.joint_table(&f.estimate, "joint_parameters_after"),
+            view::joint_flags(&f.estimate),
             Some(f.model.clone()),
             f.estimate.residuals.clone(),
         ),
-        None => (joint_parameters.clone(), None, base.est.residuals.clone()),
+        None => (
+            joint_parameters.clone(),
+            joint_flags.clone(),
+            None,
+            base.est.residuals.clone(),
+        ),
     };
     let reading_rows = readings
         .iter()
@@ -312,10 +320,14 @@ pub fn diagnose(
             standardized: det.w[i],
             redundancy: det.redundancy[i],
             residual_after: r_final[i],
+            measured: rd.value,
+            model: base.h[i],
+            sigma: base.sigma[i],
         })
         .collect();
     let [per_sensor, per_node, per_case, per_type] = det.groups();
     let not_testable = cluster::not_testable(&lib, &scr);
+    let view = view::view(&base, &lib, &scr, &pool, &adoption);
     Ok(Report {
         format: "flexjoint.diagnosis/1",
         gap_detected,
@@ -326,6 +338,8 @@ pub fn diagnose(
         screening_p_value: scr.p_value,
         joint_parameters,
         joint_parameters_after,
+        joint_flags,
+        joint_flags_after,
         readings: reading_rows,
         per_sensor,
         per_node,
@@ -343,5 +357,6 @@ pub fn diagnose(
         notes,
         undefined: u.into_inner(),
         monte_carlo_draws: opts.draws,
+        view,
     })
 }

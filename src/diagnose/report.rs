@@ -20,6 +20,11 @@ pub struct ReadingResidual {
     pub redundancy: f64,
     /// Whitened residual after adaptation (equal to `residual` when nothing was adopted).
     pub residual_after: f64,
+    /// The reading as measured, the model's value at the baseline estimate, and the
+    /// reading's standard deviation (√ of V_m's diagonal).
+    pub measured: f64,
+    pub model: f64,
+    pub sigma: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -172,6 +177,10 @@ pub struct Report {
     /// Joint estimates and standard deviations after adaptation (value, std), by the
     /// adapted model's names (a coupled or added joint has its own).
     pub joint_parameters_after: BTreeMap<String, (f64, Option<f64>)>,
+    /// Per joint parameter, before and after adaptation: `at_bound`, `poorly_determined`,
+    /// `not_determined` (an empty list for a well-determined interior estimate).
+    pub joint_flags: BTreeMap<String, Vec<&'static str>>,
+    pub joint_flags_after: BTreeMap<String, Vec<&'static str>>,
     pub readings: Vec<ReadingResidual>,
     pub per_sensor: Vec<GroupStat>,
     pub per_node: Vec<GroupStat>,
@@ -194,6 +203,9 @@ pub struct Report {
     /// Report fields whose value came out NaN or infinite and is written as null.
     pub undefined: Vec<String>,
     pub monte_carlo_draws: usize,
+    /// What the report page draws (members' localization statistic, adopted sites, deflected
+    /// shapes): [`super::view`].
+    pub view: super::view::View,
 }
 
 /// Report fields that came out NaN or infinite: written as null and listed by name.

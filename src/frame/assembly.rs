@@ -878,10 +878,15 @@ impl Structure {
                 .into());
             }
         }
-        // Sensor sets must resolve too.
+        // Sensor sets must resolve too, except a label inside a full joint's rigid region: a set
+        // the readings do not use may keep it (the bundled examples' `joint` and `away` sets
+        // read the joint's centre), and [`Structure::sensor_set`] refuses it when it is used.
         for (name, set) in &model.sensors {
             for l in set {
-                s.dof_of(&format!("sensor set '{name}'"), l)?;
+                match s.dof_of(&format!("sensor set '{name}'"), l) {
+                    Ok(_) | Err(FrameError::InsideFullJoint { .. }) => {}
+                    Err(e) => return Err(e.into()),
+                }
             }
         }
         Ok(s)
@@ -990,7 +995,17 @@ impl Structure {
     /// The labels of a named sensor set. `"all"` (unless the model defines a set of that name)
     /// is every label of every set, each once, in set-name order: for the bundled examples the
     /// `away` set (the joint's DOFs plus the branches' far ends).
+    /// A label of the set inside a full joint's rigid region is refused here, when the set is
+    /// used ([`FrameError::InsideFullJoint`]).
     pub fn sensor_set(&self, name: &str) -> Result<Vec<DofLabel>, FrameError> {
+        let set = self.sensor_set_labels(name)?;
+        for l in &set {
+            self.dof_of(&format!("sensor set '{name}'"), l)?;
+        }
+        Ok(set)
+    }
+
+    fn sensor_set_labels(&self, name: &str) -> Result<Vec<DofLabel>, FrameError> {
         if let Some(set) = self.model.sensors.get(name) {
             return Ok(set.clone());
         }

@@ -17,8 +17,10 @@ pub struct Reading {
     pub sigma: Option<f64>,
 }
 
-/// Parse CSV text. Blank lines and lines starting with '#' are skipped.
+/// Parse CSV text. Blank lines and lines starting with '#' are skipped; a UTF-8 byte-order
+/// mark at the start (what spreadsheet programs write) is ignored.
 pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Error> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err = |line: usize, message: String| -> Error {
         IoError::Csv {
             source_name: source_name.into(),
