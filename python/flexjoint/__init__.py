@@ -12,7 +12,7 @@ The main job::
 Comparison of joint models (section VII): identify with both models
 (:func:`with_joint_model`), then :func:`joint_level` / :func:`assembly_level` on the two
 results (:func:`result_json` documents), or :func:`mdse` on two stiffness matrices.
-Diagnosis: :func:`diagnose`, :func:`report_html`.
+Diagnosis: :func:`diagnose`, :func:`report` (the HTML report page; :func:`report_html` the same, as text).
 
 The package mirrors the Rust crate: :mod:`flexjoint.frame` (models), :mod:`flexjoint.analysis`
 (static solve), :mod:`flexjoint.condense` (static condensation), :mod:`flexjoint.simulate`,
@@ -46,6 +46,7 @@ from .errors import (
 )
 from .frame import EXAMPLES, example, info, load
 from .identify import deterministic, identify, identify_zone, result_json
+from .report_page import report
 from .simulate import Measurements, read_csv, simulate, write_csv
 from .solver import ORDERINGS, with_solver
 from .studies import read_study, study  # studies on Dask (docs/studies.md); dask itself is imported on use
@@ -85,6 +86,7 @@ __all__ = [
     "mdse",
     "read_csv",
     "read_study",
+    "report",
     "report_html",
     "responses_csv",
     "result_json",

@@ -47,7 +47,7 @@ def _num(x: Any, digits: int = 4) -> str:
     """A number at a readable precision (None: "n/a")."""
     if x is None:
         return "n/a"
-    if isinstance(x, bool) or isinstance(x, int):
+    if isinstance(x, (bool, int)):
         return str(x)
     x = float(x)
     if x == 0:
@@ -151,8 +151,8 @@ def _residual_svg(report: dict, width: int = 1000, height: int = 240) -> str:
     n = max(len(rd), 1)
     mid, half = height / 2, height / 2 - 14
     bw = max((width - 40) / n / len(series), 0.5)
-    out = [f'<svg id="fj-residuals" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width} {height}" '
-           f'width="100%" preserveAspectRatio="none" role="img">']
+    out = [(f'<svg id="fj-residuals" xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width} {height}" '
+           f'width="100%" preserveAspectRatio="none" role="img">')]
     for lvl in (-2, 0, 2):
         y = mid - half * lvl / m
         out.append(f'<line x1="30" x2="{width}" y1="{y:.1f}" y2="{y:.1f}" stroke="#999" '
@@ -211,7 +211,7 @@ def _provenance(report: dict, model: Model) -> str:
         src = p.get(key)
         if not src:
             continue
-        name = src.get("file") or src.get("name") or "&mdash;"
+        name = src.get("file") or src.get("name") or "in memory (no file)"
         rows.append([what, html.escape(str(name)), f"<code>{html.escape(src.get('sha256') or 'n/a')}</code>"])
     tab = _table(["input", "file or name", "SHA-256"], rows) if rows else ""
     opts = p.get("options") or {}
@@ -229,7 +229,8 @@ def _view_data(report: dict) -> dict:
           "nodes": sorted({n for a in view["adopted"] for n in a["nodes"]})}
     return {
         "nodes": [{"id": n, "xyz": x} for n, x in zip(view["nodes"], view["xyz"])],
-        "elements": view["members"],
+        "elements": [{"id": m["element"], "nodes": m["nodes"], "statistic": m["statistic"], "rank": m["rank"],
+                      "p_value": m["p_value"]} for m in view["members"]],
         "joints": view["joints"],
         "supports": view["supports"],
         "readings": [{"case": r["case"], "node": r["node"], "dof": r["dof"], "measured": r["measured"]}
@@ -303,7 +304,8 @@ def report(model: Model, report: dict, path: str | os.PathLike[str] | None = Non
     shape_opts = [("none", "none"), ("before", "model, baseline estimate"), ("measured", "measured (and model)")]
     if adapted and any(s["after"] for s in data["shapes"]):
         shape_opts[2:2] = [("after", "adapted model"), ("both", "model before and after")]
-    shapes = "".join(f"<option value='{k}'>{t}</option>" for k, t in shape_opts)
+    default = "both" if len(shape_opts) > 3 else "measured"
+    shapes = "".join(f"<option value='{k}'{' selected' if k == default else ''}>{t}</option>" for k, t in shape_opts)
     hl = data["highlight"]
     where = "; ".join(
         f"{html.escape(a['label'])}" + (f" (load case {html.escape(a['case'])})" if a.get("case") else "")
@@ -329,9 +331,9 @@ def report(model: Model, report: dict, path: str | os.PathLike[str] | None = Non
         "<span style='color:#1b6fd0'>adapted model</span>, black: measured translations where read."
         + (f" {html.escape(omitted)}." if omitted else "") + "</p>")
     parts = [
-        "<!doctype html><html lang='en'><head><meta charset='utf-8'>"
+        ("<!doctype html><html lang='en'><head><meta charset='utf-8'>"
         "<meta name='viewport' content='width=device-width, initial-scale=1'>"
-        f"<title>flexjoint diagnosis: {html.escape(model.name)}</title><style>{_CSS}</style></head><body>",
+        f"<title>flexjoint diagnosis: {html.escape(model.name)}</title><style>{_CSS}</style></head><body>"),
         f"<h1>flexjoint diagnosis: {html.escape(model.name)}</h1>",
         f"<section id='fj-answer' class='answer {'gap' if gap else 'none'}'>{''.join(lines)}</section>",
         "<h2>Where: the structure</h2>", view_html,

@@ -14,6 +14,7 @@
   const hi = [0, 1, 2].map((k) => Math.max(...D.nodes.map((n) => n.xyz[k])));
   const centre = lo.map((v, k) => (v + hi[k]) / 2);
   const span = Math.max(...hi.map((v, k) => v - lo[k]), 1e-9);
+  const radius = Math.max(Math.hypot(...hi.map((v, k) => v - lo[k])) / 2, 1e-9);
   const view = { yaw: -0.7, pitch: 0.45, zoom: 1, px: 0, py: 0 };
   const hl = new Set(D.highlight.elements);
   const hlNodes = new Set(D.highlight.nodes);
@@ -41,7 +42,7 @@
     const x = p[0] - centre[0], y = p[1] - centre[1], z = p[2] - centre[2];
     const cy = Math.cos(view.yaw), sy = Math.sin(view.yaw), cp = Math.cos(view.pitch), sp = Math.sin(view.pitch);
     const x1 = cy * x - sy * y, y1 = sy * x + cy * y;
-    const s = view.zoom * 0.8 * Math.min(W, H) / span;
+    const s = view.zoom * 0.46 * Math.min(W, H) / radius;
     return [W / 2 + view.px + s * x1, H / 2 + view.py - s * (z * cp - y1 * sp), z * sp + y1 * cp];
   }
 
@@ -90,8 +91,8 @@
     const members = D.elements.map((e) => [e, P.get(e.nodes[0]), P.get(e.nodes[1])]);
     members.sort((a, b) => (a[1][2] + a[2][2]) - (b[1][2] + b[2][2]));
     for (const [e, a, b] of members) {
-      if (hl.has(e.id)) { line(a, b, "#000", 9); line(a, b, "#ff2da0", 6); }
-      line(a, b, colour(e.statistic), hl.has(e.id) ? 2.5 : 3, e.statistic === null ? [4, 3] : null);
+      if (hl.has(e.id)) { line(a, b, "#000", 13); line(a, b, "#ff2da0", 10); }
+      line(a, b, colour(e.statistic), 3, e.statistic === null ? [4, 3] : null);
     }
     const sh = shape();
     const mode = shapeSel.value;
@@ -111,7 +112,7 @@
     for (const j of D.joints) marker(P.get(j.node), "joint", "#c00000");
     const sensed = new Set(D.readings.filter((r) => !sh || r.case === sh.case).map((r) => r.node));
     for (const n of sensed) if (P.has(n)) marker(P.get(n), "sensor", "#0a7d2c");
-    for (const n of hlNodes) if (P.has(n)) marker(P.get(n), "ring", "#ff2da0");
+    for (const n of hlNodes) if (P.has(n)) marker(P.get(n), "ring", "#e0007a");
     for (const l of (D.loads[caseSel.value] || [])) {
       const p = P.get(l.node);
       if (!p) continue;
