@@ -321,9 +321,9 @@ def report(model: Model, report: dict, path: str | os.PathLike[str] | None = Non
         "<div id='fj-hover' class='small'>&nbsp;</div>"
         "<div class='legend'><canvas id='fj-legend' width='320' height='12'></canvas><div id='fj-legend-ticks'></div></div>"
         "<p class='small'>Member colour: the localization statistic, the score statistic T of a stiffness error "
-        "of that member at the baseline (log scale; grey dashed: not screened). "
-        "<span style='color:#ff2da0'>&#9632;</span> adopted effect"
-        + (f": {where}" if where else " (none)") + ". "
+        "of that member at the baseline (log scale, its top at least 30; grey dashed: not screened). "
+        + (f"<span style='color:#ff2da0'>&#9632;</span> adopted effect: {where}. " if where else "")
+        + 
         "<span style='color:#c00000'>&#9671;</span> joint, &#9650; support, "
         "<span style='color:#0a7d2c'>&#9632;</span> sensor node, <span style='color:#7a3db8'>&mdash;&#9679;</span> "
         "load of the case shown. Deflected shapes are drawn exaggerated (dashed): "

@@ -19,9 +19,11 @@
   const hl = new Set(D.highlight.elements);
   const hlNodes = new Set(D.highlight.nodes);
 
-  // Viridis at five stops: the localization statistic T on a log scale, 0 .. max T.
+  // Viridis at five stops: the localization statistic T on a log scale, 0 .. max T, the top at
+  // least 30 (beyond the 1e-5 tail of chi2(4)), so that members of a test without a gap do not
+  // look hot.
   const STOPS = [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
-  const tmax = Math.max(1, ...D.elements.map((e) => e.statistic || 0));
+  const tmax = Math.max(30, ...D.elements.map((e) => e.statistic || 0));
   function colour(t) {
     if (t === null || t === undefined) return "#b8b8b8";
     const u = Math.min(Math.max(Math.log1p(t) / Math.log1p(tmax), 0), 1) * (STOPS.length - 1);
