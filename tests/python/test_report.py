@@ -28,7 +28,7 @@ def _page(kind, tmp_path):
 
 
 def _data(page):
-    m = re.search(r"<script type='application/json' id='fj-data'>(.*?)</script>", page, re.S)
+    m = re.search(r"<script type='application/json' id='fj-data'>(.*?)</script>", page, re.DOTALL)
     return json.loads(m.group(1).replace("<\\/", "</"))
 
 
@@ -53,7 +53,7 @@ def test_the_page_has_the_issues_content_in_its_order(kind, tmp_path):
     # Self-contained: nothing fetched at view time.
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", page)
     # No empty table anywhere.
-    for body in re.findall(r"<tbody>(.*?)</tbody>", page, re.S):
+    for body in re.findall(r"<tbody>(.*?)</tbody>", page, re.DOTALL):
         assert "<tr>" in body
 
 
@@ -90,7 +90,7 @@ def test_a_report_without_a_gap_shows_no_adaptation(tmp_path):
 @pytest.mark.parametrize("kind", ["identified", "partly_explained"])
 def test_joint_and_effect_tables_hold_the_reports_numbers(kind, tmp_path):
     rep, page = _page(kind, tmp_path)
-    table = re.search(r'id="fj-joints">(.*?)</table>', page, re.S).group(1)
+    table = re.search(r'id="fj-joints">(.*?)</table>', page, re.DOTALL).group(1)
     rows = re.findall(r"<tr><td>(.*?)</td>(.*?)</tr>", table)
     assert [r[0] for r in rows] == list(rep["joint_parameters"])
     for name, rest in rows:
@@ -172,7 +172,7 @@ def test_provenance_names_the_files_their_hashes_version_options_and_date(tmp_pa
     html = tmp_path / "rep.html"
     r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "diagnose", str(model), str(csv), "--draws", "200",
                         "--no-loo", "--out", str(tmp_path / "rep.json"), "--html", str(html)],
-                       capture_output=True, text=True)
+                       check=False, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     page = html.read_text(encoding="utf-8")
     assert str(model) in page and hashlib.sha256(model.read_bytes()).hexdigest() in page

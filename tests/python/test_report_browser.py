@@ -36,7 +36,7 @@ def _chromium(*args, timeout=120):
              "--window-size=1400,2400"]
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         flags.append("--no-sandbox")  # chromium refuses to run as root with its sandbox
-    return subprocess.run([CHROMIUM, *flags, *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([CHROMIUM, *flags, *args], check=False, capture_output=True, text=True, timeout=timeout)
 
 
 def _attr(tag: str, name: str):
@@ -65,7 +65,7 @@ def test_the_report_in_headless_chromium(kind, tmp_path):
     verdict = re.search(r'<p class="verdict" id="fj-verdict" data-status="([a-z_]+)">', dom)
     assert verdict and verdict.group(1) == rep["verdict"]["status"]
     assert re.search(r'<section id="fj-answer"', dom)
-    joints = re.search(r'<table class="joints" id="fj-joints">.*?<tbody>(.*?)</tbody>', dom, re.S)
+    joints = re.search(r'<table class="joints" id="fj-joints">.*?<tbody>(.*?)</tbody>', dom, re.DOTALL)
     assert joints and joints.group(1).count("<tr>") == len(rep["joint_parameters"])
 
     canvas = re.search(r'<canvas id="fj-view"[^>]*>', dom).group(0)
