@@ -121,7 +121,12 @@ fn site(s: &Structure, model: &Model, e: &Effect) -> AdoptedSite {
         Site::Element(id) => ("element", vec![*id], e.nodes(), None, None),
         Site::Section(sec) => (
             "section",
-            model.elements.iter().filter(|x| &x.section == sec).map(|x| x.id).collect(),
+            model
+                .elements
+                .iter()
+                .filter(|x| &x.section == sec)
+                .map(|x| x.id)
+                .collect(),
             e.nodes(),
             None,
             None,
@@ -138,7 +143,14 @@ fn site(s: &Structure, model: &Model, e: &Effect) -> AdoptedSite {
             vec![],
             vec![],
             None,
-            Some(if *rot { "all rotation channels" } else { "all translation channels" }.to_string()),
+            Some(
+                if *rot {
+                    "all rotation channels"
+                } else {
+                    "all translation channels"
+                }
+                .to_string(),
+            ),
         ),
         Site::Custom => none("global"),
     };
@@ -175,10 +187,7 @@ fn translations(s: &Structure, nodes: &[u64], U: &faer::Mat<f64>) -> Vec<(String
         .iter()
         .enumerate()
         .map(|(c, name)| {
-            let rows = dofs
-                .iter()
-                .map(|d| d.map(|g| g.map_or(0.0, |g| U[(g, c)])))
-                .collect();
+            let rows = dofs.iter().map(|d| d.map(|g| g.map_or(0.0, |g| U[(g, c)]))).collect();
             (name.clone(), rows)
         })
         .collect()
@@ -216,7 +225,11 @@ pub fn view(b: &Baseline<'_>, lib: &Library, scr: &Screening, pool: &[Effect], a
             }
         })
         .collect();
-    let adopted = adoption.adopted.iter().map(|&(pi, _)| site(s, model, &pool[pi])).collect();
+    let adopted = adoption
+        .adopted
+        .iter()
+        .map(|&(pi, _)| site(s, model, &pool[pi]))
+        .collect();
     let nodes: Vec<u64> = model.nodes.iter().map(|n| n.id).collect();
     let mut out = View {
         members,
