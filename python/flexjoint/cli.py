@@ -253,7 +253,7 @@ def _print_result(doc) -> None:
     """The result as a table on stderr; a poorly determined parameter is marked with '!'."""
     poor = set(doc.get("poorly_determined", []))
     for jid, j in doc["joints"].items():
-        _say(f"joint {jid} ({j['model']} model):")
+        _say(f"joint {jid} ({j.get('label', j['model'])} model):")
         _say(f"  {'parameter':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
         for name, p in j["parameters"].items():
             if p["std"] is None:
@@ -290,6 +290,9 @@ def _cmd_compare(args) -> int:
     docs = [cmp._load_result_file(p, role) for p, role in zip(paths, ("RESULT_A", "RESULT_B"))]  # each read once
     parsed = [cmp.read_result(d, model, source=p) for d, p in zip(docs, paths)]
     kinds = [next(iter(r.values()))[0] for r in parsed]
+    from .identify import joint_model_label
+
+    labels = [joint_model_label(next(iter(d["joints"].values()))) for d in docs]
     # the more complex model goes first: uncoupled < coupled < full
     rank = {"uncoupled": 0, "coupled": 1, "full": 2}
     if rank[kinds[0]] < rank[kinds[1]]:
@@ -301,7 +304,7 @@ def _cmd_compare(args) -> int:
         out = cmp.joint_level(docs[0], docs[1], n, joint=jid, model=model, sources=paths)
     else:
         out = cmp.assembly_level(model, docs[0], docs[1], loaded=args.loaded, sources=paths)
-    a, b = (f"{k} ({os.path.basename(p)})" for k, p in zip(kinds, paths))
+    a, b = (f"{k} ({os.path.basename(p)})" for k, p in zip(labels, paths))
     _say(f"MDSE ({out['level']} level): dominant component {out['dominant']}, eigenvalue {out['eigenvalue']:.4e}")
     _say(f"  energy (1/2 F^T K^-1 F, Eq. 12b): {a} {out['energy_complex']:.4e}, {b} {out['energy_simple']:.4e}"
          f" N*m ({100 * out['relative_difference']:.1f}% difference)")

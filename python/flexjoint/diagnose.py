@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _core
 from ._core import Model
-from .simulate import Measurements, measurements_in
+from .simulate import Measurements, measurements_in, naming_lines
 
 __all__ = ["FAMILIES", "OPTIONS", "diagnose", "report_html"]
 
@@ -67,9 +67,10 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     rows, V = measurements_in(measurements)
     cust = None if custom is None else [(str(n), np.ascontiguousarray(np.atleast_2d(np.asarray(c, dtype=float).T).T))
                                         for n, c in custom]
-    text = _core.diagnose(model, rows, V, init, alpha, draws, seed, max_steps,
-                          cluster_threshold, loo, None if families is None else list(families), cust,
-                          [(str(k), v) for k, v in options.items()] or None)  # each value checked by the core
+    with naming_lines(measurements):
+        text = _core.diagnose(model, rows, V, init, alpha, draws, seed, max_steps,
+                              cluster_threshold, loo, None if families is None else list(families), cust,
+                              [(str(k), v) for k, v in options.items()] or None)  # each value checked by the core
     rep = json.loads(text)
     rep["notes"] = [*getattr(measurements, "notes", []), *rep["notes"]]
     rep["baseline"] = {"joint_model": baseline}

@@ -11,7 +11,7 @@ import numpy as np
 from . import _core
 from ._core import Model
 from .errors import InputError
-from .simulate import Measurements, measurements_in
+from .simulate import Measurements, measurements_in, naming_lines
 from .solver import with_solver
 
 __all__ = ["deterministic", "has_zone", "identify", "identify_zone", "result_json"]
@@ -88,8 +88,9 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
         return identify_zone(model, measurements, max_iterations=max_iterations, offsets=offsets, kt=kt)
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
     rows, V = measurements_in(measurements)
-    r = _core.identify(model, rows, V, init, schedule, fixed_point_steps, max_iterations,
-                       step_tol, damped, _prior_factor(prior), restarts)
+    with naming_lines(measurements):
+        r = _core.identify(model, rows, V, init, schedule, fixed_point_steps, max_iterations,
+                           step_tol, damped, _prior_factor(prior), restarts)
     r["history"] = json.loads(r["history"])
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
     return r
@@ -150,7 +151,8 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     in a direction whose std exceeds half the parameter scales, the plain estimate's criterion;
     zone lengths scaled by themselves) and ``model``: the model with the estimates written in."""
     rows, V = measurements_in(measurements)
-    r = _core.identify_zone(model, rows, V, max_iterations, offsets, kt)
+    with naming_lines(measurements):
+        r = _core.identify_zone(model, rows, V, max_iterations, offsets, kt)
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
     # Eq. 10's covariance from its std and correlation. Where Eq. 10 does not apply (a parameter
     # on its bound, listed in at_bound) std, the covariance row and column and any correlation
@@ -175,7 +177,8 @@ def deterministic(model: Model, measurements: Measurements, *, initial=None, max
     model = with_solver(model, ordering, threads)
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
     rows, V = measurements_in(measurements)
-    return _core.deterministic(model, rows, V, init, max_iterations)
+    with naming_lines(measurements):
+        return _core.deterministic(model, rows, V, init, max_iterations)
 
 
 _RESULT_KEYS = ("names", "values", "std", "covariance", "correlation", "chi2", "dof", "iterations", "converged",
@@ -228,6 +231,17 @@ def _nulls(M, withheld: set[int]) -> list:
     return out
 
 
+def joint_model_label(joint: dict) -> str:
+    """The joint model of one ``joints`` entry of a RESULT.json, as ``--joint-model`` names it:
+    its ``model`` (``uncoupled``, ``coupled``, ``full``), or ``rigid-zone`` /
+    ``rigid-zone-coupled`` when the result holds zone lengths (the springs' or matrix's model is
+    still ``model``)."""
+    base = joint["model"]
+    if any(k.startswith("zone") for k in joint.get("parameters", {})):
+        return "rigid-zone" if base == "uncoupled" else f"rigid-zone-{base}"
+    return base
+
+
 def result_json(model: Model, result: dict) -> dict:
     """The RESULT.json document of ``flexjoint identify`` (``result``: the dict
     :func:`identify` returned for ``model``; anything else is an InputError naming the argument)."""
@@ -252,6 +266,8 @@ def result_json(model: Model, result: dict) -> dict:
         if name in poor:
             entry["poorly_determined"] = True
         joints[jid]["parameters"][pname] = entry
+    for j in joints.values():
+        j["label"] = joint_model_label(j)
     withheld = {i for i, n in enumerate(result["names"]) if n in bound or n in undetermined}
     return {
         "joints": joints,

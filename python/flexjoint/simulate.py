@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +30,9 @@ class Measurements:
     #: read them; None for readings made in memory.
     sha256: str | None = None
     covariance_sha256: str | None = None
+    #: The CSV line of each reading, as :func:`read_csv` read them (errors about a reading name
+    #: the file and its line: :func:`naming_lines`); None for readings made in memory.
+    lines: list[int] | None = None
     #: What :func:`read_csv` had to assume (the diagonal V_m when no covariance file was found);
     #: :func:`~flexjoint.identify` and :func:`~flexjoint.diagnose` copy these into their notes.
     notes: list[str] = field(default_factory=list)
@@ -97,6 +102,24 @@ def measurements_in(measurements, what: str = "measurements") -> tuple[list, np.
                                f"flexjoint.read_csv), got {type(measurements).__name__}")
     V = measurements.V_m
     return list(measurements.rows), None if V is None else np.ascontiguousarray(V, dtype=float)
+
+
+@contextlib.contextmanager
+def naming_lines(measurements):
+    """Re-raise an input error about ``reading N`` (the core's numbering, from 0) with the
+    readings file and the CSV line of that reading in front, when the readings came from a file."""
+    from .errors import InputError
+
+    try:
+        yield
+    except InputError as e:
+        msg = str(e)
+        m = re.match(r"reading (\d+)\b", msg)
+        lines = getattr(measurements, "lines", None)
+        src = getattr(measurements, "source", None)
+        if m is None or not lines or not src or int(m.group(1)) >= len(lines):
+            raise
+        raise type(e)(f"{src}, line {lines[int(m.group(1))]}: {msg}") from None
 
 
 def sidecar_path(path) -> str:
@@ -176,7 +199,10 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
             raise FileFormatError(f"{covariance}: sqrt of the diagonal ({d[i]:.6g}) disagrees with the sigma of "
                                   f"reading {i + 1} of {path} ({sig[i]:.6g}); the covariance file is stale or "
                                   "belongs to other readings")
+    # The readings' lines, by the core's rule (blank lines and '#' comments skipped, then the header).
+    lines = [i + 1 for i, ln in enumerate(text.split("\n")) if ln.strip() and not ln.lstrip().startswith("#")][1:]
     return Measurements(rows, V, source=path, covariance_source=covariance, notes=notes, sha256=_sha256(data),
+                        lines=lines if len(lines) == len(rows) else None,
                         covariance_sha256=None if covariance is None else cov_digest)
 
 

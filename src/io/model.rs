@@ -33,10 +33,18 @@ pub fn model_from_json(text: &str, source_name: &str) -> Result<Model, Error> {
             source_name: source_name.into(),
             line: e.line(),
             column: e.column(),
-            message: e.to_string(),
+            message: json_message(&e),
         }
         .into()
     })
+}
+
+/// serde_json's message without its trailing " at line L column C" (the error says the position
+/// once, in front).
+pub fn json_message(e: &serde_json::Error) -> String {
+    let full = e.to_string();
+    let tail = format!(" at line {} column {}", e.line(), e.column());
+    full.strip_suffix(&tail).unwrap_or(&full).to_string()
 }
 
 /// Read a model file (read-only).
