@@ -2,6 +2,7 @@
 the code before that issue."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -123,3 +124,44 @@ def test_a_json_error_says_its_position_once(tmp_path):
     with pytest.raises(fj.FileFormatError) as e:
         fj.load(str(path))
     assert str(e.value).count("line 3") == 1 and "column 12" in str(e.value)
+
+
+def test_reproduce_all_writes_each_file_once(tmp_path, monkeypatch):
+    """Every study's file is written once (the coverage table was named as its study, so
+    `coverage.md` was written as the table and again as the study's page)."""
+    import collections
+
+    import flexjoint.reproduce as reproduce
+    import flexjoint.reproduce._writer as writer
+    import flexjoint.reproduce.document as document
+
+    seen = collections.Counter()
+    real = writer.atomic_write
+
+    def counting(path, data):
+        seen[os.path.basename(str(path))] += 1
+        return real(path, data)
+
+    monkeypatch.setattr(writer, "atomic_write", counting)
+    monkeypatch.setattr(document, "atomic_write", counting, raising=False)
+    res = reproduce.run_all(str(tmp_path / "out"), fast=True)
+    assert len(seen) > 20 and max(seen.values()) == 1, sorted(p for p, n in seen.items() if n > 1)
+    files = [os.path.basename(f) for r in res["studies"].values() for f in r["files"]]
+    assert len(files) == len(set(files)), sorted(f for f in files if files.count(f) > 1)
+
+
+def test_a_fully_resumed_study_starts_no_cluster(tmp_path, monkeypatch):
+    import distributed
+    from test_study import COVERAGE, write
+
+    spec = write(tmp_path, COVERAGE.format(n=4))
+    first = fj.study(spec, scheduler="sync")
+
+    def refuse(*a, **k):
+        raise AssertionError("a Dask cluster was started (or connected to) with nothing to run")
+
+    monkeypatch.setattr(distributed, "LocalCluster", refuse)
+    monkeypatch.setattr(distributed, "Client", refuse)
+    again = fj.study(spec, workers=2)
+    assert again["skipped"] == again["tasks"] == 4 and again["computed"] == [] and again["rows"] == first["rows"]
+    assert again["scheduler"].startswith("none")

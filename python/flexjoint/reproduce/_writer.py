@@ -40,6 +40,8 @@ class Writer:
         self.skipped: list[str] = []  # figures not drawn: matplotlib is not installed
 
     def table(self, name, title, header, rows, fmt=None, note: str | None = None) -> None:
+        if name == self.study:  # NAME.md would be written again by finish(), the study's own page
+            raise ValueError(f"table {name!r}: a table may not be named as its study (its .md is the study's page)")
         fmt = fmt or [""] * len(header)
         md = [f"### {title}", "", self.meta, ""]
         if note:

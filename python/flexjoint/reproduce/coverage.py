@@ -42,7 +42,7 @@ def coverage(out: str, *, seed: int = 1, fast: bool = False) -> dict:
            "coupled": coverage_of(coupled_cube(), n, seed)}
     rows = [[k, v["replicates"], v["intervals"], v["coverage"], min(v["per_parameter"]), max(v["per_parameter"]),
              v["z_std"]] for k, v in res.items()]
-    w.table("coverage", "Coverage of the 95% intervals (Monte Carlo)",
+    w.table("coverage_intervals", "Coverage of the 95% intervals (Monte Carlo)",
             ["joint model", "replicates", "intervals", "coverage", "lowest per parameter", "highest", "std of z"],
             rows, ["", "", "", ".3f", ".3f", ".3f", ".3f"],
             "z = (estimate - truth)/std; a calibrated std gives coverage 0.95 and std of z 1. Uncoupled: the "

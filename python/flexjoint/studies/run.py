@@ -131,6 +131,8 @@ def _run(s: Spec, todo, accept, scheduler, workers, chunk) -> str:
         for key, task in todo:
             accept(key, task, run_task(s.context, task))
         return "sync"
+    if not todo:  # every row resumed: nothing to run, so no cluster is started or connected to
+        return "none (every task's row was already in the output)"
     distributed = _import_dask()
     from distributed.scheduler import KilledWorker
 
