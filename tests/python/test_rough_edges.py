@@ -131,9 +131,9 @@ def test_reproduce_all_writes_each_file_once(tmp_path, monkeypatch):
     `coverage.md` was written as the table and again as the study's page)."""
     import collections
 
-    import flexjoint.reproduce as reproduce
     import flexjoint.reproduce._writer as writer
-    import flexjoint.reproduce.document as document
+    from flexjoint import reproduce
+    from flexjoint.reproduce import document
 
     seen = collections.Counter()
     real = writer.atomic_write
