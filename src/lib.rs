@@ -2,6 +2,27 @@
 //! models from static measurements (Probabilistic System Identification of Two Flexible
 //! Joint Models). Data flows one way:
 //! [`frame::Model`] -> [`frame::Structure`] -> [`condense::Condensed`] -> estimator -> report.
+//!
+//! Simulate a test of the bundled cube and identify its joint springs with their standard
+//! deviations (the README's Rust example; `cargo test --doc` runs it):
+//!
+//! ```
+//! use flexjoint::identify::{identify, Options, Problem};
+//! use flexjoint::simulate::{simulate, SimulateOptions};
+//! use flexjoint::{examples, Structure};
+//!
+//! let s = Structure::build(&examples::cube::cube())?;
+//! let sensors = s.sensor_set("joint")?;
+//! let opts = SimulateOptions { cases: Some(10), seed: 1, ..Default::default() };
+//! let sim = simulate(&s, &s.nominal_parameters(), &sensors, &opts)?; // 5 % noise, section V
+//! let problem = Problem::new(&s, &sim.readings, Some(sim.V_m.clone()))?;
+//! let est = identify(&problem, &s.nominal_parameters(), &Options::default())?;
+//! assert!(est.converged);
+//! for ((name, k), sd) in est.names.iter().zip(&est.values).zip(&est.std) {
+//!     assert!((k - 1e4).abs() < 5.0 * sd, "{name} = {k:.4e} +- {sd:.2e}"); // truth: 1e4 N m/rad
+//! }
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 
 pub mod analysis;
 pub mod compare;
@@ -20,6 +41,11 @@ pub mod stats;
 
 #[cfg(feature = "python")]
 mod python;
+
+/// The README's Rust examples, run by `cargo test --doc` (its `sh` and `python` blocks are not Rust).
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
 
 pub use error::{Error, NumericalError, Result};
 pub use frame::{Dof, DofLabel, Model, Structure};

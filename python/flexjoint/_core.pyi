@@ -1,10 +1,15 @@
 """Type stubs for the native module ``flexjoint._core`` (hand-written)."""
 
 from collections.abc import Mapping, Sequence
-from typing import TypeAlias
+from typing import TypeAlias, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = ["Model", "Condensed", "simulate", "identify", "deterministic", "identify_zone", "read_readings",
+           "parse_readings", "write_readings", "diagnose", "mdse", "mdse_flexibility", "reduced_stiffness",
+           "convert_parameters", "parameter_names", "chi2_sf", "chi2_log_sf", "__version__", "EFFECT_FAMILIES",
+           "DIAGNOSE_OPTIONS", "EXAMPLES", "ALL_SENSORS"]
 
 __version__: str
 EFFECT_FAMILIES: tuple[str, ...]
@@ -24,6 +29,7 @@ EXAMPLES: list[str]
 ALL_SENSORS: str
 """The sensor-set name meaning every sensor of the model ("all")."""
 
+@final
 class Model:
     """A validated frame model with its DOF numbering (immutable)."""
 
@@ -73,6 +79,20 @@ class Model:
     def flexibility(self, loaded: Sequence[int], parameters: Params | None = None,
                     flexible_joints: bool = False) -> F64: ...
 
+class FactorInfo(TypedDict):
+    """How K_CC was factored (``Condensed.factor``)."""
+
+    n: int
+    nnz_lower: int
+    zeros_dropped: int
+    nnz_l: int
+    ordering: str
+    threads: int
+    symbolic_reused: bool
+    analyse_seconds: float
+    numeric_seconds: float
+
+@final
 class Condensed:
     """K_R, F_R of the structure without joints on the retained DOFs (section III)."""
 
@@ -83,7 +103,7 @@ class Condensed:
     @property
     def F_R(self) -> F64: ...
     @property
-    def factor(self) -> dict | None:
+    def factor(self) -> FactorInfo | None:
         """How K_CC was factored: n, nnz_lower, zeros_dropped, nnz_l, ordering, threads,
         symbolic_reused, analyse_seconds, numeric_seconds (None when nothing was condensed)."""
     def solve(self, parameters: Params | None = None) -> F64: ...
