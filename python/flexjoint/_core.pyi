@@ -6,10 +6,30 @@ from typing import TypeAlias, TypedDict, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Model", "Condensed", "simulate", "identify", "deterministic", "identify_zone", "read_readings",
-           "parse_readings", "write_readings", "diagnose", "mdse", "mdse_flexibility", "reduced_stiffness",
-           "convert_parameters", "parameter_names", "chi2_sf", "chi2_log_sf", "__version__", "EFFECT_FAMILIES",
-           "DIAGNOSE_OPTIONS", "EXAMPLES", "ALL_SENSORS"]
+__all__ = [
+    "ALL_SENSORS",
+    "DIAGNOSE_OPTIONS",
+    "EFFECT_FAMILIES",
+    "EXAMPLES",
+    "Condensed",
+    "Model",
+    "__version__",
+    "chi2_log_sf",
+    "chi2_sf",
+    "convert_parameters",
+    "deterministic",
+    "diagnose",
+    "identify",
+    "identify_zone",
+    "mdse",
+    "mdse_flexibility",
+    "parameter_names",
+    "parse_readings",
+    "read_readings",
+    "reduced_stiffness",
+    "simulate",
+    "write_readings",
+]
 
 __version__: str
 EFFECT_FAMILIES: tuple[str, ...]

@@ -15,7 +15,7 @@ PRELUDE = "import flexjoint as fj\n\nmodel = fj.example(\"car\")\n"
 
 
 def readme_examples() -> str:
-    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(encoding="utf-8"), re.S)
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(encoding="utf-8"), re.DOTALL)
     assert len(blocks) >= 4
     return PRELUDE + "\n".join(blocks)
 
