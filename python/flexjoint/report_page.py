@@ -186,11 +186,17 @@ def _ranking(report: dict) -> str:
             "correlation): a first-order, design-only grouping. The answer box's \"cannot tell them apart\" is "
             "different: families whose <i>exact refits</i> reach a \u03c7\u00b2 within "
             "cluster_chi2 of the adopted one's.</p>")
-    fam = [[html.escape(_words(f["effect"])), str(f["testable"]), html.escape(f["best_location"] or "&mdash;"),
-            _num(f["p_value"], 3)] for f in report["families"]]
+    def whole(f):  # the whole-family test, or why it was not computed
+        if f.get("family_statistic_not_computed"):
+            return ["not computed", "&mdash;"]
+        return [_num(f["family_statistic"]), "&mdash;" if f["family_rank"] is None else str(f["family_rank"])]
+
+    fam = [[html.escape(_words(f["effect"])), str(f["testable"]), html.escape(f["best_location"] or "\u2014"),
+            _num(f["p_value"], 3), *whole(f)] for f in report["families"]]
     body = (expl + _table(["effect", "location", "T", "rank", "calibrated p", "BIC change", "unabsorbed share (min)",
                            "first-order look-alikes"], rows, "ranking")
-            + "<h3>Families</h3>" + _table(["family", "testable locations", "best location", "calibrated p"], fam))
+            + "<h3>Families</h3>"
+            + _table(["family", "testable locations", "best location", "calibrated p", "whole-family T", "rank"], fam))
     out = [_details(f"Ranking of the screened candidates ({len(rows)}) and the families", body)] if rows else []
     if report["not_testable"]:
         nt = [[html.escape(_words(x["effect"])), html.escape(x["location"]), html.escape(x["reason"])]

@@ -185,7 +185,8 @@ def test_report_schema_html_and_no_nan():
     json.dumps({**rep, "adapted_model": None}, allow_nan=False)  # raises on NaN or infinity
     assert rep["verdict"]["effect"] == "member_stiffness_error" and rep["verdict"]["location"] == truth.location
     page = fj.report_html(NOMINAL, rep)
-    assert page.startswith("<!doctype html>") and page.count("<svg") == 2 and "member_stiffness_error" in page
+    assert page.startswith("<!doctype html>") and page.count("<svg") == 1 and page.count("<canvas id='fj-view'") == 1
+    assert "member stiffness error at element" in page
 
 
 def blind_families():
@@ -274,7 +275,7 @@ def test_whole_family_statistic_is_an_option():
 
     def strip(rep):
         return json.dumps({**rep, "families": [{k: v for k, v in f.items() if k not in keys} for f in rep["families"]],
-                           "adapted_model": None}, sort_keys=True, default=str)
+                           "adapted_model": None, "provenance": None}, sort_keys=True, default=str)
 
     assert strip(off) == strip(on)
     assert "not computed" in fj.report_html(NOMINAL, off)

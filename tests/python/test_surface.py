@@ -253,14 +253,13 @@ def test_reproduce_without_matplotlib_writes_the_tables_and_says_how_to_get_figu
 
 # --- item 11: the frame picture's caption is text under it, not clipped inside the SVG -------------
 
-def test_report_caption_is_outside_the_svg():
-    from flexjoint.diagnose import FRAME_CAPTION, _frame_svg
-
+def test_report_caption_is_html_text_after_the_view():
+    """The 3-D view's caption (colour meaning, markers) is HTML text under the canvas, not drawn
+    into it (the old SVG clipped a long caption at its edge)."""
     cube = fj.example("cube")
     rep = fj.diagnose(cube, fj.simulate(cube, "joint", seed=1, cases=5), draws=100, loo=False)
     page = fj.report_html(cube, rep)
-    assert FRAME_CAPTION in page and FRAME_CAPTION not in _frame_svg(cube, rep)
-    assert page.index("</svg>") < page.index(FRAME_CAPTION)
+    assert page.index("<canvas id='fj-view'") < page.index("Member colour: the localization statistic")
 
 
 # --- item 12: comparison at the top level and in help(flexjoint) ---------------------------------
