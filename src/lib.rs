@@ -35,6 +35,7 @@ pub mod identify;
 pub mod io;
 pub mod joint;
 mod linalg;
+pub mod progress;
 pub mod simulate;
 pub mod solver;
 pub mod stats;

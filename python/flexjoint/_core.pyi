@@ -1,6 +1,6 @@
 """Type stubs for the native module ``flexjoint._core`` (hand-written)."""
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TypeAlias, TypedDict, final
 
 import numpy as np
@@ -154,7 +154,8 @@ def diagnose(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
              seed: int | None = None, max_steps: int | None = None, cluster_threshold: float = 0.9, loo: bool = True,
              families: Sequence[str] | None = None,
              custom: Sequence[tuple[str, F64]] | None = None,
-             options: Sequence[tuple[str, float]] | None = None) -> str:
+             options: Sequence[tuple[str, float]] | None = None,
+             progress: Callable[[str, int, int], object] | None = None) -> str:
     """The diagnosis report as JSON text (``adapted_model`` as a model object; ``None`` for
     draws / seed / max_steps means the core's defaults: 2000, 0, 3)."""
 def read_readings(path: str) -> list[Row]:

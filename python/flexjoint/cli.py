@@ -342,7 +342,7 @@ def _cmd_diagnose(args) -> int:
     meas = _load_measurements(args)
     options = dict(_option(o) for o in args.option or [])
     rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo,
-                   baseline=args.baseline, **options)
+                   baseline=args.baseline, progress=True, **options)
     if os.path.isfile(args.model):  # a model file (not a bundled example's name): its name and bytes' hash
         from ._files import read_bytes, sha256_bytes
 

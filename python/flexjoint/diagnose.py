@@ -23,7 +23,7 @@ OPTIONS: tuple[str, ...] = _core.DIAGNOSE_OPTIONS
 
 def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: float = 0.05, draws: int = 2000,
              seed: int = 0, max_steps: int = 3, cluster_threshold: float = 0.9, loo: bool = True,
-             families=None, custom=None, baseline: str = "model", **options: float) -> dict:
+             families=None, custom=None, baseline: str = "model", progress=None, **options: float) -> dict:
     """Diagnose the gap between ``model`` (nominal, as the user has it) and ``measurements``.
 
     Fits the joint parameters, tests every candidate effect of the library (or ``families``) by
@@ -46,6 +46,12 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     ``family_statistic_not_computed``; 0 never computes it); defaults and meaning in
     docs/diagnosis.md); ``families`` names from ``flexjoint.EFFECT_FAMILIES``.
 
+    ``progress``: None (nothing reported), True (a progress bar on stderr when it is a terminal,
+    plain lines otherwise; what ``flexjoint diagnose`` shows), or a callable
+    ``progress(stage, done, total)`` called as the work proceeds, from the core's worker threads
+    (stages ``"baseline fit"``, ``"screening"``, ``"exact refits, step N"`` once per refit,
+    ``"held-out folds"`` once per fold); an exception it raises is raised when the diagnosis ends.
+
     ``baseline="rigid-zone"`` diagnoses against the rigid-zone joint model (docs/joint-models.md):
     the zone lengths and springs of every joint are identified first (:func:`identify_zone`, from
     ``model``'s own zones or 0.25 x each branch member) and the zones are then **held at their
@@ -67,10 +73,14 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     rows, V = measurements_in(measurements)
     cust = None if custom is None else [(str(n), np.ascontiguousarray(np.atleast_2d(np.asarray(c, dtype=float).T).T))
                                         for n, c in custom]
+    from ._progress import resolve
+
+    report_progress = resolve(progress, "diagnose")
     with naming_lines(measurements):
         text = _core.diagnose(model, rows, V, init, alpha, draws, seed, max_steps,
                               cluster_threshold, loo, None if families is None else list(families), cust,
-                              [(str(k), v) for k, v in options.items()] or None)  # each value checked by the core
+                              [(str(k), v) for k, v in options.items()] or None,  # each value checked by the core
+                              report_progress)
     rep = json.loads(text)
     rep["notes"] = [*getattr(measurements, "notes", []), *rep["notes"]]
     rep["baseline"] = {"joint_model": baseline}

@@ -243,11 +243,17 @@ fn refit_step(
             (pi, all, t0)
         })
         .collect();
+    let counter = opts
+        .refit
+        .progress
+        .counter(format!("exact refits, step {}", step + 1), jobs.len());
     let results: Vec<_> = jobs
         .par_iter()
         .map(|(pi, all, t0)| {
             let run = |t: &[f64]| refit(base, all, t, st.k.as_deref(), st.k_alt(), readings, V, &opts.refit);
-            restart_from_null(run(t0), &pool[*pi], st, run)
+            let out = restart_from_null(run(t0), &pool[*pi], st, run);
+            counter.tick();
+            out
         })
         .collect();
     let mut tried = vec![];

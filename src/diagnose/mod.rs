@@ -83,7 +83,9 @@ pub struct DiagnoseOptions {
     pub partial_share: f64,
     /// Ranking entries listed besides each family's best.
     pub ranking_top: usize,
-    /// Iterations, tolerances and the finite-difference step of every exact refit.
+    /// Iterations, tolerances and the finite-difference step of every exact refit, and the
+    /// diagnosis' progress callback (`refit.progress`: stages "baseline fit", "screening",
+    /// "exact refits, step N" per refit, "held-out folds" per fold; [`crate::progress`]).
     pub refit: RefitOptions,
     /// Sensitivity floor of the library (candidates::library): a candidate whose whitened
     /// signal at its prior scale, τ‖L⁻¹C‖_F, is below it is left out of the screening (the
@@ -242,10 +244,15 @@ pub fn diagnose(
         ..opts.clone()
     };
     let u = Undefined::default();
+    let progress = &opts.refit.progress;
+    progress.report("baseline fit", 0, 1);
     let base = Baseline::fit(s, readings, V_m.clone(), initial)?;
+    progress.report("baseline fit", 1, 1);
     let det = detect::detect(&base, readings)?;
+    progress.report("screening", 0, 1);
     let lib = candidates::library(&base, extra, opts.families.as_deref(), opts.min_sensitivity);
     let scr = screen::screen(&lib, &det, opts, &u);
+    progress.report("screening", 1, 1);
     let ranking = cluster::rank(&base, &lib, &det, &scr, opts, &u);
     let gap_detected = det.p_value.min(scr.p_value) < opts.alpha / 2.0;
 

@@ -36,6 +36,8 @@ pub struct RefitOptions {
     /// Sparse-solver settings of every changed model the refit builds (the diagnosis passes
     /// its structure's own, so a user's ordering and threads reach the refits).
     pub solver: crate::solver::SolverOptions,
+    /// Progress of the held-out folds (stage "held-out folds"); none by default.
+    pub progress: crate::progress::Progress,
 }
 
 impl RefitOptions {
@@ -66,6 +68,7 @@ impl Default for RefitOptions {
             step_tol: 1e-7,
             fd_step: 1e-6,
             solver: crate::solver::SolverOptions::default(),
+            progress: crate::progress::Progress::default(),
         }
     }
 }
@@ -464,6 +467,7 @@ pub fn held_out(
     let (mut ss, mut n, mut st, mut nt, mut sr, mut nr) = (0.0, 0usize, 0.0, 0usize, 0.0, 0usize);
     let mut folds = vec![];
     // Folds are independent refits: run them in parallel, account for them in case order.
+    let counter = opts.progress.counter("held-out folds", cases.len());
     let predictions: Vec<(&str, Result<Prediction, Error>)> = cases
         .par_iter()
         .map(|&case| {
@@ -522,7 +526,9 @@ pub fn held_out(
                     predictive,
                 })
             };
-            (case, predict())
+            let out = (case, predict());
+            counter.tick();
+            out
         })
         .collect();
     let (mut sp, mut all_predictive) = (0.0, true);

@@ -977,7 +977,7 @@ fn deterministic<'py>(
 
 /// Sim-to-real gap diagnosis; returns the report as JSON text (docs/diagnosis.md).
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = 0.05, draws = None, seed = None, max_steps = None, cluster_threshold = 0.9, loo = true, families = None, custom = None, options = None))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = 0.05, draws = None, seed = None, max_steps = None, cluster_threshold = 0.9, loo = true, families = None, custom = None, options = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 fn diagnose<'py>(
     py: Python<'py>,
@@ -994,6 +994,7 @@ fn diagnose<'py>(
     families: Option<Vec<String>>,
     custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
     options: Option<Vec<(String, Bound<'py, PyAny>)>>,
+    progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<String> {
     use crate::diagnose::effects::{Candidate, Family};
     let defaults = crate::diagnose::DiagnoseOptions::default();
@@ -1057,10 +1058,35 @@ fn diagnose<'py>(
         let v = f64_in(&v, &format!("option {name}"))?;
         opts.set(&name, v).map_err(to_py)?;
     }
+    // progress(stage, done, total), called with the GIL from whichever thread finished a unit;
+    // the first exception it raises stops further calls and is raised when the diagnosis ends.
+    let callback_error: std::sync::Arc<std::sync::Mutex<Option<PyErr>>> = Default::default();
+    if let Some(cb) = progress.filter(|p| !p.is_none()) {
+        if !cb.is_callable() {
+            return Err(input_error(
+                "progress: expected a callable progress(stage, done, total)",
+            ));
+        }
+        let cb = cb.unbind();
+        let err = callback_error.clone();
+        opts.refit.progress = crate::progress::Progress::new(move |stage, done, total| {
+            Python::attach(|py| {
+                let mut e = err.lock().unwrap_or_else(|p| p.into_inner());
+                if e.is_none() {
+                    if let Err(x) = cb.call1(py, (stage, done, total)) {
+                        *e = Some(x);
+                    }
+                }
+            })
+        });
+    }
     let s = model.s.clone();
     let rep = py
         .detach(move || crate::diagnose::diagnose(&s, &rows, v_m, init, extra, &opts))
         .map_err(to_py)?;
+    if let Some(e) = callback_error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+        return Err(e);
+    }
     Ok(serde_json::to_string(&rep).expect("report serializes"))
 }
 

@@ -40,26 +40,29 @@ __all__ = ["NAMES9", "STUDIES", "Ledger", "bias", "car", "causes", "coupling", "
 STUDIES = {"cube": cube, "bias": bias, "car": car, "coupling": coupling, "coverage": coverage, "causes": causes}
 
 
-def run(study: str, out: str, *, seed: int = 1, fast: bool = False) -> dict:
+def run(study: str, out: str, *, seed: int = 1, fast: bool = False, progress=None) -> dict:
     """Run one study (or ``"all"``: :func:`run_all`) into the directory ``out``: new, empty, or
     written by reproduce before (:mod:`._outdir`); its files are moved in, as a set, when the
-    study has finished."""
+    study has finished. ``progress``: as for :func:`flexjoint.diagnose` (stage ``"studies"``, one
+    unit per study of ``"all"``)."""
     if study not in STUDIES and study != "all":
         from ..errors import InputError
 
         raise InputError(f"study {study!r}: expected one of {', '.join(STUDIES)} or 'all'")
+    from .._progress import resolve
+
     with _OutputSet(out) as d:
-        res = _run(study, d, seed, fast)
+        res = _run(study, d, seed, fast, resolve(progress, "reproduce"))
         d.commit()
     return res
 
 
-def run_all(out: str, *, seed: int = 1, fast: bool = False) -> dict:
+def run_all(out: str, *, seed: int = 1, fast: bool = False, progress=None) -> dict:
     """Every study into ``out``, then ``ledger.json`` and ``reproduction.md`` (as :func:`run`)."""
-    return run("all", out, seed=seed, fast=fast)
+    return run("all", out, seed=seed, fast=fast, progress=progress)
 
 
-def _run(study: str, d, seed: int, fast: bool) -> dict:
+def _run(study: str, d, seed: int, fast: bool, progress=None) -> dict:
     """``study`` (or ``"all"``) written into the staging directory of ``d`` (an output set)."""
     SHOWN[d.staging] = d.out
     try:
@@ -67,7 +70,13 @@ def _run(study: str, d, seed: int, fast: bool) -> dict:
             return _final(d, STUDIES[study](d.staging, seed=seed, fast=fast))
         out = d.staging
         t0 = time.perf_counter()
-        results = {name: f(out, seed=seed, fast=fast) for name, f in STUDIES.items()}
+        results = {}
+        for i, (name, f) in enumerate(STUDIES.items()):
+            if progress is not None:
+                progress("studies", i, len(STUDIES))
+            results[name] = f(out, seed=seed, fast=fast)
+        if progress is not None:
+            progress("studies", len(STUDIES), len(STUDIES))
         led = Ledger()
         for r in results.values():
             if "ledger" in r:
@@ -114,10 +123,11 @@ def main(args) -> int:
     matplotlib the tables are written and the figures are not, which stderr says."""
     import sys
 
+    from .._progress import stderr_reporter
     from ._writer import NO_MATPLOTLIB, plt_
 
     with _OutputSet(args.out) as d:
-        res = _run(args.study, d, args.seed, args.fast)
+        res = _run(args.study, d, args.seed, args.fast, stderr_reporter("reproduce"))
         doc = {k: v for k, v in res.items() if k not in ("files",)}
         write_json(os.path.join(d.staging, f"{args.study}.json"), json.loads(json.dumps(_plain(doc))))
         notes = d.notes
