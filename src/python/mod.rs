@@ -1071,11 +1071,14 @@ fn diagnose<'py>(
         let err = callback_error.clone();
         opts.refit.progress = crate::progress::Progress::new(move |stage, done, total| {
             Python::attach(|py| {
-                let mut e = err.lock().unwrap_or_else(|p| p.into_inner());
-                if e.is_none() {
-                    if let Err(x) = cb.call1(py, (stage, done, total)) {
-                        *e = Some(x);
-                    }
+                // The lock is never held across the call: the callback may release the GIL
+                // (writing to stderr does), and another thread would then wait on the lock
+                // holding the GIL.
+                if err.lock().unwrap_or_else(|p| p.into_inner()).is_some() {
+                    return;
+                }
+                if let Err(x) = cb.call1(py, (stage, done, total)) {
+                    err.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(x);
                 }
             })
         });

@@ -231,7 +231,9 @@ def test_diagnosis_study_over_a_directory(tmp_path):
     spec2 = write(tmp_path, Path(spec).read_text().replace("diag.jsonl", "diag2.jsonl"), "spec2.toml")
     res2 = fj.study(spec2, scheduler="sync")
     assert res2["rows"][:2] == res["rows"]
-    assert res2["rows"][2]["result"]["error"].startswith("ModelError: reading 0: unknown node id 999") and res2["summary"]["errors"] == 1
+    err = res2["rows"][2]["result"]["error"]  # the readings file and its line named (issue 26)
+    assert err.startswith("ModelError: ") and err.endswith("c2/meas.csv, line 2: reading 0: unknown node id 999")
+    assert res2["summary"]["errors"] == 1
 
 
 # ---- the command line, and the package without Dask ----
