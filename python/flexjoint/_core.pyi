@@ -1,10 +1,35 @@
 """Type stubs for the native module ``flexjoint._core`` (hand-written)."""
 
-from collections.abc import Mapping, Sequence
-from typing import TypeAlias
+from collections.abc import Callable, Mapping, Sequence
+from typing import TypeAlias, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "ALL_SENSORS",
+    "DIAGNOSE_OPTIONS",
+    "EFFECT_FAMILIES",
+    "EXAMPLES",
+    "Condensed",
+    "Model",
+    "__version__",
+    "chi2_log_sf",
+    "chi2_sf",
+    "convert_parameters",
+    "deterministic",
+    "diagnose",
+    "identify",
+    "identify_zone",
+    "mdse",
+    "mdse_flexibility",
+    "parameter_names",
+    "parse_readings",
+    "read_readings",
+    "reduced_stiffness",
+    "simulate",
+    "write_readings",
+]
 
 __version__: str
 EFFECT_FAMILIES: tuple[str, ...]
@@ -24,6 +49,7 @@ EXAMPLES: list[str]
 ALL_SENSORS: str
 """The sensor-set name meaning every sensor of the model ("all")."""
 
+@final
 class Model:
     """A validated frame model with its DOF numbering (immutable)."""
 
@@ -74,6 +100,20 @@ class Model:
     def flexibility(self, loaded: Sequence[int], parameters: Params | None = None,
                     flexible_joints: bool = False) -> F64: ...
 
+class FactorInfo(TypedDict):
+    """How K_CC was factored (``Condensed.factor``)."""
+
+    n: int
+    nnz_lower: int
+    zeros_dropped: int
+    nnz_l: int
+    ordering: str
+    threads: int
+    symbolic_reused: bool
+    analyse_seconds: float
+    numeric_seconds: float
+
+@final
 class Condensed:
     """K_R, F_R of the structure without joints on the retained DOFs (section III)."""
 
@@ -84,7 +124,7 @@ class Condensed:
     @property
     def F_R(self) -> F64: ...
     @property
-    def factor(self) -> dict | None:
+    def factor(self) -> FactorInfo | None:
         """How K_CC was factored: n, nnz_lower, zeros_dropped, nnz_l, ordering, threads,
         symbolic_reused, analyse_seconds, numeric_seconds (None when nothing was condensed)."""
     def solve(self, parameters: Params | None = None) -> F64: ...
@@ -115,7 +155,8 @@ def diagnose(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
              seed: int | None = None, max_steps: int | None = None, cluster_threshold: float = 0.9, loo: bool = True,
              families: Sequence[str] | None = None,
              custom: Sequence[tuple[str, F64]] | None = None,
-             options: Sequence[tuple[str, float]] | None = None) -> str:
+             options: Sequence[tuple[str, float]] | None = None,
+             progress: Callable[[str, int, int], object] | None = None) -> str:
     """The diagnosis report as JSON text (``adapted_model`` as a model object; ``None`` for
     draws / seed / max_steps means the core's defaults: 2000, 0, 3)."""
 def read_readings(path: str) -> list[Row]:

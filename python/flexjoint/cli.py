@@ -282,7 +282,7 @@ def _print_result(doc) -> None:
     """The result as a table on stderr; a poorly determined parameter is marked with '!'."""
     poor = set(doc.get("poorly_determined", []))
     for jid, j in doc["joints"].items():
-        _say(f"joint {jid} ({j['model']} model):")
+        _say(f"joint {jid} ({j.get('label', j['model'])} model):")
         _say(f"  {'parameter':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
         for name, p in j["parameters"].items():
             if p["std"] is None:
@@ -319,6 +319,9 @@ def _cmd_compare(args) -> int:
     docs = [cmp._load_result_file(p, role) for p, role in zip(paths, ("RESULT_A", "RESULT_B"))]  # each read once
     parsed = [cmp.read_result(d, model, source=p) for d, p in zip(docs, paths)]
     kinds = [next(iter(r.values()))[0] for r in parsed]
+    from .identify import joint_model_label
+
+    labels = [joint_model_label(next(iter(d["joints"].values()))) for d in docs]
     # the more complex model goes first: uncoupled < coupled < full
     rank = {"uncoupled": 0, "coupled": 1, "full": 2}
     if rank[kinds[0]] < rank[kinds[1]]:
@@ -330,7 +333,7 @@ def _cmd_compare(args) -> int:
         out = cmp.joint_level(docs[0], docs[1], n, joint=jid, model=model, sources=paths)
     else:
         out = cmp.assembly_level(model, docs[0], docs[1], loaded=args.loaded, sources=paths)
-    a, b = (f"{k} ({os.path.basename(p)})" for k, p in zip(kinds, paths))
+    a, b = (f"{k} ({os.path.basename(p)})" for k, p in zip(labels, paths))
     _say(f"MDSE ({out['level']} level): dominant component {out['dominant']}, eigenvalue {out['eigenvalue']:.4e}")
     _say(f"  energy (1/2 F^T K^-1 F, Eq. 12b): {a} {out['energy_complex']:.4e}, {b} {out['energy_simple']:.4e}"
          f" N*m ({100 * out['relative_difference']:.1f}% difference)")
@@ -361,13 +364,19 @@ def _option(text: str) -> tuple[str, float]:
 def _cmd_diagnose(args) -> int:
 
     from ._files import dumps_json
-    from .diagnose import diagnose, report_html
+    from .diagnose import diagnose
+    from .report_page import report
 
     model = _model(args)
     meas = _load_measurements(args)
     options = dict(_option(o) for o in args.option or [])
     rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo,
-                   baseline=args.baseline, **options)
+                   baseline=args.baseline, progress=True, **options)
+    if os.path.isfile(args.model):  # a model file (not a bundled example's name): its name and bytes' hash
+        from ._files import read_bytes, sha256_bytes
+
+        rep["provenance"]["model"].update(file=args.model, sha256=sha256_bytes(read_bytes(args.model, "model")),
+                                          hash_of="file bytes")
     adapted = rep["adapted_model"]
     text = dumps_json({**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())},
                       "REPORT.json") + "\n"
@@ -394,7 +403,7 @@ def _cmd_diagnose(args) -> int:
             atomic_write(args.adapted_model, adapted.to_json())
             _say(f"wrote {args.adapted_model}")
     if args.html:
-        atomic_write(args.html, report_html(model, rep))
+        report(model, rep, args.html)
         _say(f"wrote {args.html}")
     _emit(text, args.out)
     return 0

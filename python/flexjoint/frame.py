@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from os import PathLike
 
 from . import _core
@@ -43,7 +44,7 @@ def info(model: Model) -> dict:
     return json.loads(model.info_json())
 
 
-def with_joints(model: Model, nodes="all", *, stiffness: float | None = None) -> Model:
+def with_joints(model: Model, nodes: str | Sequence[int] = "all", *, stiffness: float | None = None) -> Model:
     """A copy of ``model`` with an uncoupled flexible joint (paper Eq. 3) at every node that
     joins three or more members (``nodes="all"``: those not supported, not a joint already and
     with no rotation load or sensor) or at the listed node ids; every spring at ``stiffness``

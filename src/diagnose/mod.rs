@@ -29,6 +29,7 @@ pub mod score;
 pub mod screen;
 pub mod transform;
 pub mod verdict;
+pub mod view;
 
 pub use report::{
     ClusterMember, FamilySummary, GroupStat, LeftOut, NotTestable, RankEntry, ReadingResidual, Report, Shrinkage, Step,
@@ -82,7 +83,9 @@ pub struct DiagnoseOptions {
     pub partial_share: f64,
     /// Ranking entries listed besides each family's best.
     pub ranking_top: usize,
-    /// Iterations, tolerances and the finite-difference step of every exact refit.
+    /// Iterations, tolerances and the finite-difference step of every exact refit, and the
+    /// diagnosis' progress callback (`refit.progress`: stages "baseline fit", "screening",
+    /// "exact refits, step N" per refit, "held-out folds" per fold; [`crate::progress`]).
     pub refit: RefitOptions,
     /// Sensitivity floor of the library (candidates::library): a candidate whose whitened
     /// signal at its prior scale, τ‖L⁻¹C‖_F, is below it is left out of the screening (the
@@ -241,10 +244,15 @@ pub fn diagnose(
         ..opts.clone()
     };
     let u = Undefined::default();
+    let progress = &opts.refit.progress;
+    progress.report("baseline fit", 0, 1);
     let base = Baseline::fit(s, readings, V_m.clone(), initial)?;
+    progress.report("baseline fit", 1, 1);
     let det = detect::detect(&base, readings)?;
+    progress.report("screening", 0, 1);
     let lib = candidates::library(&base, extra, opts.families.as_deref(), opts.min_sensitivity);
     let scr = screen::screen(&lib, &det, opts, &u);
+    progress.report("screening", 1, 1);
     let ranking = cluster::rank(&base, &lib, &det, &scr, opts, &u);
     let gap_detected = det.p_value.min(scr.p_value) < opts.alpha / 2.0;
 
@@ -291,14 +299,21 @@ pub fn diagnose(
     });
 
     let joint_parameters = u.joint_table(&base.est, "joint_parameters");
+    let joint_flags = view::joint_flags(&base.est);
     let last = adoption.fits.last();
-    let (joint_parameters_after, adapted_model, r_final) = match last {
+    let (joint_parameters_after, joint_flags_after, adapted_model, r_final) = match last {
         Some(f) => (
             u.joint_table(&f.estimate, "joint_parameters_after"),
+            view::joint_flags(&f.estimate),
             Some(f.model.clone()),
             f.estimate.residuals.clone(),
         ),
-        None => (joint_parameters.clone(), None, base.est.residuals.clone()),
+        None => (
+            joint_parameters.clone(),
+            joint_flags.clone(),
+            None,
+            base.est.residuals.clone(),
+        ),
     };
     let reading_rows = readings
         .iter()
@@ -312,10 +327,14 @@ pub fn diagnose(
             standardized: det.w[i],
             redundancy: det.redundancy[i],
             residual_after: r_final[i],
+            measured: rd.value,
+            model: base.h[i],
+            sigma: base.sigma[i],
         })
         .collect();
     let [per_sensor, per_node, per_case, per_type] = det.groups();
     let not_testable = cluster::not_testable(&lib, &scr);
+    let view = view::view(&base, &lib, &scr, &pool, &adoption);
     Ok(Report {
         format: "flexjoint.diagnosis/1",
         gap_detected,
@@ -326,6 +345,8 @@ pub fn diagnose(
         screening_p_value: scr.p_value,
         joint_parameters,
         joint_parameters_after,
+        joint_flags,
+        joint_flags_after,
         readings: reading_rows,
         per_sensor,
         per_node,
@@ -343,5 +364,6 @@ pub fn diagnose(
         notes,
         undefined: u.into_inner(),
         monte_carlo_draws: opts.draws,
+        view,
     })
 }
