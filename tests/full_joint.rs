@@ -414,3 +414,115 @@ fn what_a_full_joint_does_not_take_is_a_named_error() {
         Err(JointError::TooManyBranches { .. })
     ));
 }
+
+/// Two branches, the second's far node clamped, nothing else at the first's far node: the
+/// joint alone carries a load at branch 1's end at the centre, so that K_f d = f with d the
+/// centre motion of branch 1 (src/joint/full.rs) — the closed form behind the paper's layout
+/// on a full joint (issue 24): rotations and loads at (centre, branch) are the far node's.
+fn two_branch_full(k: &[f64], loads: Vec<Load>) -> Model {
+    let text = serde_json::json!({
+        "format": "flexjoint.model/1", "name": "two",
+        "nodes": [{"id": 1, "xyz": [0.0, 0.0, 0.0]}, {"id": 2, "xyz": [0.3, 0.1, 0.0]},
+                  {"id": 3, "xyz": [-0.4, 0.0, 0.2]}],
+        "sections": [{"id": "s", "E": 2.1e11, "G": 8.08e10, "A": 1e-3, "Iy": 1e-6, "Iz": 1e-6, "J": 1.5e-6}],
+        "elements": [{"id": 11, "nodes": [1, 2], "section": "s", "orientation": [0.0, 0.0, 1.0]},
+                     {"id": 12, "nodes": [1, 3], "section": "s", "orientation": [0.0, 1.0, 0.0]}],
+        "supports": [{"node": 3, "fixed": ["ux", "uy", "uz", "rx", "ry", "rz"]}],
+        "joints": [{"id": "J", "node": 1, "branches": [11, 12], "model": "full", "parameters": k}],
+        "load_cases": [], "sensors": {},
+    })
+    .to_string();
+    let mut m = flexjoint::io::model_from_json(&text, "two").unwrap();
+    m.load_cases = vec![LoadCase {
+        name: "c".into(),
+        loads,
+    }];
+    m
+}
+
+#[test]
+fn rotations_and_loads_at_a_branch_end_are_the_far_nodes_through_the_rigid_arm() {
+    // An SPD K_f (6 x 6): B Bᵀ + 6 I scaled to N/m, N, N·m/rad by D.
+    let d: [f64; 6] = [1e7, 2e7, 1.5e7, 3e4, 2e4, 4e4];
+    let b: Vec<f64> = (0..36).map(|i| ((i * 7 % 11) as f64 - 5.0) / 5.0).collect();
+    let mut K = [[0.0; 6]; 6];
+    for r in 0..6 {
+        for c in 0..6 {
+            let bb: f64 = (0..6).map(|t| b[6 * r + t] * b[6 * c + t]).sum();
+            K[r][c] = (bb + if r == c { 6.0 } else { 0.0 }) * (d[r] * d[c]).sqrt();
+        }
+    }
+    let k: Vec<f64> = (0..6)
+        .flat_map(|r| (r..6).map(move |c| (r, c)))
+        .map(|(r, c)| K[r][c])
+        .collect();
+    let (fy, mz) = (100.0, 7.0);
+    let at = |dof: Dof, value: f64| Load {
+        node: 1,
+        branch: Some(11),
+        dof,
+        value,
+    };
+    let m = two_branch_full(&k, vec![at(Dof::Uy, fy), at(Dof::Rz, mz)]);
+    let s = Structure::build(&m).unwrap();
+    let U = solve(&s, &s.nominal_parameters()).unwrap().U;
+    // d = K_f⁻¹ f by the test's own Gauss-Jordan on the 6 x 6.
+    let f = [0.0, fy, 0.0, 0.0, 0.0, mz];
+    let mut a: Vec<Vec<f64>> = (0..6).map(|r| K[r].iter().copied().chain([f[r]]).collect()).collect();
+    for p in 0..6 {
+        let piv = a[p][p];
+        let row = a[p].clone();
+        for (r, ar) in a.iter_mut().enumerate() {
+            if r != p {
+                let t = ar[p] / piv;
+                ar.iter_mut().zip(&row).for_each(|(x, y)| *x -= t * y);
+            }
+        }
+    }
+    let dvec: Vec<f64> = (0..6).map(|r| a[r][6] / a[r][r]).collect();
+    let label = |node: u64, branch: Option<u64>, dof: Dof| DofLabel { node, branch, dof };
+    // θ_b at the centre = θ of the far node, read through the branch-end label.
+    for r in 0..3 {
+        let g = s.dof_of("t", &label(1, Some(11), Dof::ALL[3 + r])).unwrap();
+        assert_eq!(g, s.dof_of("t", &label(2, None, Dof::ALL[3 + r])).unwrap());
+        let want = dvec[3 + r];
+        assert!(
+            (U[(g, 0)] - want).abs()
+                <= 1e-10
+                    * want
+                        .abs()
+                        .max(1e-3 * dvec[3..].iter().fold(0.0f64, |x, y| x.max(y.abs()))),
+            "r{r}: {} vs {want}",
+            U[(g, 0)]
+        );
+    }
+    // The far node's translation u_far = d_u − a × θ, a = x_far − x_centre.
+    let arm = [0.3, 0.1, 0.0];
+    let th = [dvec[3], dvec[4], dvec[5]];
+    let cross = [
+        arm[1] * th[2] - arm[2] * th[1],
+        arm[2] * th[0] - arm[0] * th[2],
+        arm[0] * th[1] - arm[1] * th[0],
+    ];
+    let umax = dvec[..3].iter().fold(0.0f64, |x, y| x.max(y.abs()));
+    for t in 0..3 {
+        let g = s.dof_of("t", &label(2, None, Dof::ALL[t])).unwrap();
+        let want = dvec[t] - cross[t];
+        assert!((U[(g, 0)] - want).abs() <= 1e-9 * umax, "u{t}: {} vs {want}", U[(g, 0)]);
+    }
+    // A translation at the branch end is no one DOF: a named error naming the far node.
+    let e = s.dof_of("reading 0", &label(1, Some(11), Dof::Ux)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            flexjoint::frame::FrameError::FullJointBranchTranslation { far: 2, branch: 11, .. }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("far node 2"), "{e}");
+    // A branch that is not the joint's is named as such.
+    assert!(matches!(
+        s.dof_of("t", &label(1, Some(99), Dof::Rx)).unwrap_err(),
+        flexjoint::frame::FrameError::NotABranch { branch: 99, .. }
+    ));
+}

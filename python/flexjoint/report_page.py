@@ -28,6 +28,7 @@ _FAMILY_WORDS = {
     "sensor_gain": "sensor gain error",
     "sensor_bias": "sensor bias",
     "second_flexible_joint": "second flexible joint",
+    "joint_region": "joint region",
     "custom": "user effect",
 }
 

@@ -453,6 +453,9 @@ fn joint_columns(b: &Baseline<'_>) -> Vec<StructCol> {
             cols: tcols,
         });
         let (cnames, ccols) = coupling_columns(b, ji);
+        if let Some(region) = region_column(b, ji, &elem_by_id, (&cnames, &ccols)) {
+            out.push(region);
+        }
         out.push(StructCol {
             family: Family::JointCoupling,
             site: Site::Joint(ji),
@@ -463,6 +466,52 @@ fn joint_columns(b: &Baseline<'_>) -> Vec<StructCol> {
         });
     }
     out
+}
+
+/// The joint region as a cause (issue 24): a rigid zone of length ℓ_b = d_b L_b along every
+/// branch's axis from the joint centre (the offset derivative in the direction of the member,
+/// per branch length) and, where the joint is uncoupled without rigid pairs, the coupled
+/// model's terms as well: the joint model of a welded region, first order at d = 0. None for
+/// a joint whose model already has its region (offsets or zones given).
+fn region_column(
+    b: &Baseline<'_>,
+    ji: usize,
+    elem_by_id: &HashMap<u64, &ElementData>,
+    coupling: (&[String], &[Rhs]),
+) -> Option<StructCol> {
+    let s = b.s;
+    let j = &s.joints[ji];
+    let spec = &s.model.joints[ji];
+    if !spec.offsets.is_empty() || !spec.zone.is_empty() {
+        return None;
+    }
+    let (mut names, mut cols) = (vec![], vec![]);
+    for &bid in &j.branches {
+        let e = elem_by_id[&bid];
+        let end = if e.nodes[0] == j.node { 0 } else { 1 };
+        // The member's unit axis pointing away from the joint: λ's first row runs end 0 -> 1.
+        let sign = if end == 0 { 1.0 } else { -1.0 };
+        let dir = [sign * e.lam[0][0], sign * e.lam[0][1], sign * e.lam[0][2]];
+        let d = s
+            .offset_derivative(e, end, dir, 1e-6 * e.L)
+            .expect("the assembled element has valid axes, and a step of 1e-6 L keeps them");
+        let mut rhs = vec![];
+        add_matrix_action(&mut rhs, &e.dofs, &mat12_rows(&d), &b.U, e.L);
+        names.push(format!("zone_b{bid}"));
+        cols.push(rhs);
+    }
+    if j.model.kind == JointModelKind::Uncoupled && spec.rigid.is_empty() {
+        names.extend(coupling.0.iter().cloned());
+        cols.extend(coupling.1.iter().cloned());
+    }
+    Some(StructCol {
+        family: Family::JointRegion,
+        site: Site::Joint(ji),
+        location: format!("joint {}", j.id),
+        nodes: vec![j.node],
+        names,
+        cols,
+    })
 }
 
 /// An unmodelled flexible joint at any other node joining two or more members: rotational

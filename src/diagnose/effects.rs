@@ -33,12 +33,16 @@ pub enum Family {
     SensorGain,
     SensorBias,
     SecondFlexibleJoint,
+    /// The joint model itself: the joint region has an extent (a rigid zone of length ℓ_b on
+    /// every branch) and couples its branches (the coupled model), as a welded thin-walled
+    /// region does (issue 24; docs/diagnosis.md, "The joint region as a cause").
+    JointRegion,
     /// A user-supplied effect.
     Custom,
 }
 
 impl Family {
-    pub const ALL: [Family; 11] = [
+    pub const ALL: [Family; 12] = [
         Family::JointCoupling,
         Family::JointTranslationalFlexibility,
         Family::JointOffset,
@@ -50,6 +54,7 @@ impl Family {
         Family::SensorGain,
         Family::SensorBias,
         Family::SecondFlexibleJoint,
+        Family::JointRegion,
     ];
 
     pub fn name(self) -> &'static str {
@@ -65,6 +70,7 @@ impl Family {
             Family::SensorGain => "sensor_gain",
             Family::SensorBias => "sensor_bias",
             Family::SecondFlexibleJoint => "second_flexible_joint",
+            Family::JointRegion => "joint_region",
             Family::Custom => "custom",
         }
     }
@@ -98,6 +104,9 @@ impl Family {
             Family::SensorGain => 0.05,
             Family::SensorBias => 1.0,
             Family::SecondFlexibleJoint => 0.1,
+            // Zone length per branch length and coupling terms per the joint's mean stiffness:
+            // a welded region reaches 1-3 tube depths, 0.1-0.3 of a car-body member.
+            Family::JointRegion => 0.2,
             Family::Custom => 1.0,
         }
     }

@@ -14,6 +14,7 @@
 use super::effects::{Candidate, Family, Site};
 use crate::frame::model::{Dof, DofLabel, GroundSpring, JointModelKind, JointSpec, Model, SensorCorrection};
 use crate::frame::Structure;
+use crate::identify::zone::MAX_ZONE_FRACTION;
 use crate::io::Reading;
 use crate::joint::{self, JointModel};
 use serde::Serialize;
@@ -74,6 +75,9 @@ enum Variant {
     /// A second joint with one spring factor for all three planes (each plane's spring its
     /// reference times the same factor) instead of one per plane.
     OneSpring,
+    /// The joint region with its zones only: the springs keep the joint's own model
+    /// (uncoupled) where the full effect makes it coupled.
+    ZoneOnly,
 }
 
 /// Why an effect of the library cannot be written as a model change here.
@@ -306,6 +310,34 @@ impl Effect {
                     );
                 }
             }
+            (Family::JointRegion, Site::Joint(ji)) => {
+                let j = &s.joints[*ji];
+                let spec = &s.model.joints[*ji];
+                if j.model.kind == JointModelKind::Full {
+                    return Err("the full joint models its region already".into());
+                }
+                if !spec.offsets.is_empty() || !spec.zone.is_empty() {
+                    return Err("the joint's model has its region already (offsets or zone)".into());
+                }
+                // One zone length per branch, ℓ_b = θ_b L_b along the member from the centre,
+                // bounded as the rigid-zone estimator bounds it.
+                for (i, &b) in j.branches.iter().enumerate() {
+                    let el = element_data(s, b).ok_or("branch element missing")?;
+                    push(
+                        &mut e,
+                        format!("zone_b{b}"),
+                        Scale::Linear,
+                        d(i).clamp(0.0, 0.5),
+                        0.0,
+                        MAX_ZONE_FRACTION,
+                        el.L,
+                        dummy,
+                    );
+                }
+                if j.model.kind != JointModelKind::Uncoupled || !spec.rigid.is_empty() {
+                    e.variant = Variant::ZoneOnly;
+                }
+            }
             (Family::LoadScale, Site::Global) | (Family::LoadError, Site::Case(_)) => {
                 let start = (1.0 + d(0).clamp(-0.5, 1.0)).ln();
                 push(
@@ -402,6 +434,10 @@ impl Effect {
             Family::JointTranslationalFlexibility => Some(self.per_branch()),
             Family::MemberStiffnessError => Some(self.modulus()),
             Family::SecondFlexibleJoint => Some(self.one_spring()),
+            Family::JointRegion => Some(Effect {
+                variant: Variant::ZoneOnly,
+                ..self.clone()
+            }),
             Family::SupportFlexibility if matches!(self.site, Site::Support(_)) && self.names.len() > 1 => {
                 Some(self.one_factor())
             }
@@ -489,6 +525,7 @@ impl Effect {
             Variant::OnePlane(2) => Some("EI_z only"),
             Variant::OnePlane(_) => Some("EI_y only"),
             Variant::OneSpring => Some("one spring for every plane"),
+            Variant::ZoneOnly => Some("zones only, springs uncoupled"),
         }
     }
 
@@ -524,7 +561,7 @@ impl Effect {
             .map(|(i, nm)| {
                 let v = self.value(i, theta[i]);
                 match self.family {
-                    Family::JointOffset => (nm.clone(), v * self.refs[i], "m"),
+                    Family::JointOffset | Family::JointRegion => (nm.clone(), v * self.refs[i], "m"),
                     Family::SensorBias => (nm.clone(), v * self.refs[i], "reading units"),
                     Family::SupportFlexibility | Family::JointTranslationalFlexibility => (nm.clone(), v, "K_ref/k"),
                     Family::SecondFlexibleJoint => (nm.clone(), v * self.refs[i], "N·m/rad"),
@@ -609,6 +646,23 @@ impl Effect {
                 let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).map_err(|e| e.to_string())?;
                 j.parameters = joint::convert(&from, &j.parameters, &to);
                 j.model = JointModelKind::Coupled;
+            }
+            (Family::JointRegion, Site::Joint(ji)) => {
+                let axes = branch_axes(m, *ji)?;
+                let j = &mut m.joints[*ji];
+                j.offsets = axes
+                    .iter()
+                    .zip(theta.iter().zip(&self.refs))
+                    .map(|(u, (t, r))| u.map(|x| x * t * r))
+                    .collect();
+                if self.variant == Variant::Full {
+                    let n = j.branches.len();
+                    let from =
+                        JointModel::new(&j.id, JointModelKind::Uncoupled, n, &[], &[]).map_err(|e| e.to_string())?;
+                    let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).map_err(|e| e.to_string())?;
+                    j.parameters = joint::convert(&from, &j.parameters, &to);
+                    j.model = JointModelKind::Coupled;
+                }
             }
             (Family::SecondFlexibleJoint, Site::Node(nd)) => {
                 let branches: Vec<u64> = m
@@ -736,6 +790,29 @@ fn own_section<'m>(m: &'m mut Model, site: &Site) -> Result<&'m mut crate::frame
         }
         _ => Err("not a member or section".into()),
     }
+}
+
+/// The unit axis of each branch member of joint `ji`, pointing away from the joint centre
+/// (a zone of length ℓ is the offset ℓ u: docs/joint-models.md).
+fn branch_axes(m: &Model, ji: usize) -> Result<Vec<[f64; 3]>, NotApplicable> {
+    let j = &m.joints[ji];
+    let xyz = |id: u64| m.nodes.iter().find(|n| n.id == id).map(|n| n.xyz);
+    let centre = xyz(j.node).ok_or("joint node gone")?;
+    j.branches
+        .iter()
+        .map(|b| {
+            let el = m.elements.iter().find(|e| e.id == *b).ok_or("branch element gone")?;
+            let far = if el.nodes[0] == j.node {
+                el.nodes[1]
+            } else {
+                el.nodes[0]
+            };
+            let x = xyz(far).ok_or("branch node gone")?;
+            let a = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
+            let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            Ok(a.map(|c| c / l))
+        })
+        .collect()
 }
 
 /// The length Φ refers to: the element's, or the median over the section's elements.

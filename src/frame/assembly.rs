@@ -847,9 +847,13 @@ impl Structure {
                     branch: ld.branch,
                     dof: ld.dof,
                 };
-                let g = s.dof_of(&what, &l)?;
-                F[(g, c)] += ld.value;
-                crate::error::finite_or_overflow(|| format!("{what}: the loads on {} summed", s.labels[g]), F[(g, c)])?;
+                for (g, v) in s.load_targets(&what, &l, ld.value)? {
+                    F[(g, c)] += v;
+                    crate::error::finite_or_overflow(
+                        || format!("{what}: the loads on {} summed", s.labels[g]),
+                        F[(g, c)],
+                    )?;
+                }
             }
         }
 
@@ -884,7 +888,8 @@ impl Structure {
         for (name, set) in &model.sensors {
             for l in set {
                 match s.dof_of(&format!("sensor set '{name}'"), l) {
-                    Ok(_) | Err(FrameError::InsideFullJoint { .. }) => {}
+                    Ok(_) | Err(FrameError::InsideFullJoint { .. } | FrameError::FullJointBranchTranslation { .. }) => {
+                    }
                     Err(e) => return Err(e.into()),
                 }
             }
@@ -931,6 +936,60 @@ impl Structure {
         self.case_names.len()
     }
 
+    /// Where a load `value` on label `l` acts: its own DOF; or, for a force on a branch end at
+    /// a full joint's centre, carried rigidly to the branch's far node (issue 24): the force F
+    /// there and the moment (x_centre − x_far) × F = −a_b × F, the transpose of the arm's
+    /// kinematics u_b = u_far + a_b × θ_far.
+    fn load_targets(&self, what: &str, l: &DofLabel, value: f64) -> Result<Vec<(usize, f64)>, FrameError> {
+        let Some((far, a)) = self.full_branch(l).filter(|_| !l.dof.is_rotation()) else {
+            return Ok(vec![(self.dof_of(what, l)?, value)]);
+        };
+        let at = |dof: Dof| {
+            self.dof_of(
+                what,
+                &DofLabel {
+                    node: far,
+                    branch: None,
+                    dof,
+                },
+            )
+        };
+        let t = l.dof as usize;
+        let mut f = [0.0; 3];
+        f[t] = value;
+        let m = [
+            -(a[1] * f[2] - a[2] * f[1]),
+            -(a[2] * f[0] - a[0] * f[2]),
+            -(a[0] * f[1] - a[1] * f[0]),
+        ];
+        let mut out = vec![(at(l.dof)?, value)];
+        for (r, mr) in m.into_iter().enumerate() {
+            if mr != 0.0 {
+                out.push((at(Dof::ALL[3 + r])?, mr));
+            }
+        }
+        Ok(out)
+    }
+
+    /// For a label at (the centre of a full joint, one of its branches b): b's far node and
+    /// the arm a_b = x_far − x_centre. The branch end at the centre moves rigidly with the far
+    /// node, u_b = u_far + a_b × θ_far and θ_b = θ_far (src/joint/full.rs).
+    pub fn full_branch(&self, l: &DofLabel) -> Option<(u64, [f64; 3])> {
+        let b = l.branch?;
+        let j = self
+            .joints
+            .iter()
+            .find(|j| j.node == l.node && j.model.kind == JointModelKind::Full)?;
+        if !j.branches.contains(&b) {
+            return None;
+        }
+        let e = self.model.elements.iter().find(|e| e.id == b)?;
+        let far = if e.nodes[0] == l.node { e.nodes[1] } else { e.nodes[0] };
+        let xyz = |id: u64| self.model.nodes.iter().find(|n| n.id == id).map(|n| n.xyz);
+        let (x0, xf) = (xyz(l.node)?, xyz(far)?);
+        Some((far, [xf[0] - x0[0], xf[1] - x0[1], xf[2] - x0[2]]))
+    }
+
     /// Global DOF of a user label. A translation at a joint may name a branch: that
     /// branch end's own translation when the joint has springs `kt`, else the joint's.
     pub fn dof_of(&self, what: &str, l: &DofLabel) -> Result<usize, FrameError> {
@@ -947,11 +1006,36 @@ impl Structure {
             .iter()
             .find(|j| j.node == l.node && j.model.kind == JointModelKind::Full)
         {
-            return Err(FrameError::InsideFullJoint {
-                what: what.into(),
-                node: l.node,
-                joint: j.id.clone(),
-            });
+            // A branch end at the centre moves with its far node, the arm being rigid
+            // (issue 24): θ_b = θ_far exactly, so a rotation there is the far node's.
+            return match (l.branch, self.full_branch(l)) {
+                (Some(b), None) => Err(FrameError::NotABranch {
+                    what: what.into(),
+                    node: l.node,
+                    branch: b,
+                }),
+                (Some(_), Some((far, _))) if l.dof.is_rotation() => self.dof_of(
+                    what,
+                    &DofLabel {
+                        node: far,
+                        branch: None,
+                        dof: l.dof,
+                    },
+                ),
+                (Some(b), Some((far, _))) => Err(FrameError::FullJointBranchTranslation {
+                    what: what.into(),
+                    node: l.node,
+                    branch: b,
+                    far,
+                    joint: j.id.clone(),
+                    label: l.to_string(),
+                }),
+                (None, _) => Err(FrameError::InsideFullJoint {
+                    what: what.into(),
+                    node: l.node,
+                    joint: j.id.clone(),
+                }),
+            };
         }
         let key = match (is_joint, l.branch, l.dof.is_rotation()) {
             (false, Some(b), _) => {

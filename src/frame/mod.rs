@@ -61,6 +61,15 @@ pub enum FrameError {
     FixedDof { label: String, role: &'static str },
     #[error("{what}: node {node} is the centre of the full joint '{joint}', inside its rigid region, and has no DOFs (use a branch's far node)")]
     InsideFullJoint { what: String, node: u64, joint: String },
+    #[error("{what}: {label} is the translation of branch {branch}'s end at the centre of the full joint '{joint}' (node {node}), u_far + a × θ_far of its far node {far}, not one DOF: measure the far node's translations (rotations and loads at the branch end are carried to the far node)")]
+    FullJointBranchTranslation {
+        what: String,
+        node: u64,
+        branch: u64,
+        far: u64,
+        joint: String,
+        label: String,
+    },
 }
 
 impl FrameError {

@@ -74,7 +74,8 @@ pub fn to_py(e: Error) -> PyErr {
                 | FrameError::UnknownSensorSet { .. }
                 | FrameError::BadCaseName { .. }
                 | FrameError::FixedDof { .. }
-                | FrameError::InsideFullJoint { .. } => raise("ModelError", msg, &[]),
+                | FrameError::InsideFullJoint { .. }
+                | FrameError::FullJointBranchTranslation { .. } => raise("ModelError", msg, &[]),
             },
             Error::Joint(j) => match j {
                 JointError::TooFewBranches { .. }
