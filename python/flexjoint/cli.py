@@ -243,6 +243,10 @@ def _cmd_identify(args) -> int:
     from .compare import with_joint_model
 
     model = _model(args)
+    if args.region_length is not None:
+        model = model.with_region_length(args.region_length)
+        _say(f"note: each joint's region ends {args.region_length:g} m from its node on every branch (an "
+             "interface node inserted there, the branch element split)")
     info = frame.info(model)
     if args.joint_model in ("rigid-zone", "rigid-zone-coupled"):
         if args.joint_model == "rigid-zone-coupled":
@@ -632,6 +636,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "rigid-zone: the model's springs plus a rigid zone on every branch; rigid-zone-coupled: "
                         "the coupled matrix plus the zone; full: one 6(n-1) x 6(n-1) matrix on the branches' far "
                         "nodes, the branch elements rigid (docs/joint-models.md)")
+    s.add_argument("--region-length", type=float, metavar="L",
+                   help="end each joint's region L m from its node on every branch: an interface node is inserted "
+                        "there and the branch element split, so that a model whose branch elements are whole "
+                        "members can use --joint-model full or a rigid zone (docs/joint-models.md)")
     s.add_argument("--zone-offsets", action="store_true",
                    help="with a rigid zone: identify a full offset vector per branch (3 components) instead of a "
                         "length along the member axis (offset<branch>x|y|z in RESULT.json)")

@@ -32,15 +32,22 @@ def mdse(K_complex, K_simple) -> dict:
 ZONE_START = 0.25  # x the branch member's length: where the rigid-zone model starts
 
 
-def with_joint_model(model: Model, kind: str, parameters=None, zone=None) -> Model:
+def with_joint_model(model: Model, kind: str, parameters=None, zone=None, region_length=None) -> Model:
     """A copy of ``model`` with every joint switched to ``kind``: ``uncoupled``, ``coupled``
     (parameters converted by least squares on the reduced joint stiffness unless given, one
     array per joint or ``{joint id: array}``), ``rigid-zone`` (the joint's springs kept, a
     rigid zone added on every branch: ``zone`` lengths per joint or by joint id, or ZONE_START x
     each branch member's length) or ``full`` (the 6(n-1) x 6(n-1) joint on the branches' far
     nodes; a joint that is not full yet starts at the stiffness of its region as the model has it,
-    ``Model.with_full_joints``, and ``parameters``, if given, then replace that)."""
+    ``Model.with_full_joints``, and ``parameters``, if given, then replace that).
+
+    ``region_length`` (m; one for every branch, or one per branch): first end each joint's
+    region that far from the joint node, inserting the interface node on every branch
+    (``Model.with_region_length``), for a model whose branch elements are whole members."""
     from collections.abc import Mapping
+
+    if region_length is not None:
+        model = model.with_region_length(region_length)
 
     if kind == "full":
         from .errors import InputError

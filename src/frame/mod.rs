@@ -59,8 +59,21 @@ pub enum FrameError {
     BadCaseName { name: String, reason: &'static str },
     #[error("{label} is a fixed DOF and cannot be {role}")]
     FixedDof { label: String, role: &'static str },
-    #[error("{what}: node {node} is the centre of the full joint '{joint}', inside its rigid region, and has no DOFs (use a branch's far node)")]
+    #[error("{what}: node {node} is the centre of the full joint '{joint}', inside its rigid region, and has no DOFs (use a branch's far node, or name a branch: a rotation or a load at a branch end is carried to its far node)")]
     InsideFullJoint { what: String, node: u64, joint: String },
+    #[error("region length {length} m on branch {branch} of joint '{joint}' must be positive and shorter than the branch element ({member} m)")]
+    RegionLength {
+        joint: String,
+        branch: u64,
+        length: f64,
+        member: f64,
+    },
+    #[error("joint '{joint}': {given} region lengths for {branches} branches (give one for every branch, or one per branch)")]
+    RegionLengthCount {
+        joint: String,
+        given: usize,
+        branches: usize,
+    },
     #[error("{what}: {label} is the translation of branch {branch}'s end at the centre of the full joint '{joint}' (node {node}), u_far + a × θ_far of its far node {far}, not one DOF: measure the far node's translations (rotations and loads at the branch end are carried to the far node)")]
     FullJointBranchTranslation {
         what: String,

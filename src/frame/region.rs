@@ -154,3 +154,95 @@ pub fn with_full_joints(model: &Model, only: Option<&str>) -> Result<Model, Erro
     Structure::build(&out)?;
     Ok(out)
 }
+
+/// A copy of `model` in which the joint region of every joint (or only the joint `only`)
+/// ends at `lengths` from the joint node along each branch (issue 24): one length for every
+/// branch, or one per branch in the joint's branch order. On each branch element a node is
+/// inserted at that distance (the region's interface) and the element split there: the part
+/// from the joint node keeps the element's id (so the joint's branches, readings and loads
+/// that name it stay valid) and becomes the region's, the rest is a new element of the same
+/// section and orientation. A model whose branch elements are whole members can then use the
+/// full joint or a rigid zone without editing its mesh. Lengths must be positive and
+/// shorter than their branch element (a named error says which is not).
+pub fn with_region_length(model: &Model, only: Option<&str>, lengths: &[f64]) -> Result<Model, Error> {
+    Structure::build(model)?;
+    if let Some(id) = only.filter(|id| !model.joints.iter().any(|j| j.id == *id)) {
+        return Err(FrameError::UnknownId {
+            owner: "region length".into(),
+            kind: "joint",
+            id: id.into(),
+        }
+        .into());
+    }
+    let mut out = model.clone();
+    let mut next_node = model.nodes.iter().map(|n| n.id).max().unwrap_or(0) + 1;
+    let mut next_element = model.elements.iter().map(|e| e.id).max().unwrap_or(0) + 1;
+    for j in model.joints.iter().filter(|j| only.is_none_or(|id| id == j.id)) {
+        if lengths.len() != 1 && lengths.len() != j.branches.len() {
+            return Err(FrameError::RegionLengthCount {
+                joint: j.id.clone(),
+                given: lengths.len(),
+                branches: j.branches.len(),
+            }
+            .into());
+        }
+        let x0 = node_xyz(&out, j.node);
+        for (bi, &b) in j.branches.iter().enumerate() {
+            let l = if lengths.len() == 1 { lengths[0] } else { lengths[bi] };
+            let ei = out
+                .elements
+                .iter()
+                .position(|e| e.id == b)
+                .expect("a built model's branch exists");
+            let el = out.elements[ei].clone();
+            let far = if el.nodes[0] == j.node {
+                el.nodes[1]
+            } else {
+                el.nodes[0]
+            };
+            let xf = node_xyz(&out, far);
+            let a = [xf[0] - x0[0], xf[1] - x0[1], xf[2] - x0[2]];
+            let member = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            // A region reaching (nearly) the far node would leave a zero-length element.
+            if !(l.is_finite() && l > 0.0 && l < (1.0 - 1e-9) * member) {
+                return Err(FrameError::RegionLength {
+                    joint: j.id.clone(),
+                    branch: b,
+                    length: l,
+                    member,
+                }
+                .into());
+            }
+            let t = l / member;
+            let node = next_node;
+            next_node += 1;
+            out.nodes.push(super::model::Node {
+                id: node,
+                xyz: [x0[0] + t * a[0], x0[1] + t * a[1], x0[2] + t * a[2]],
+            });
+            // Keep each piece's local x running as the member's did.
+            let (inner, outer) = if el.nodes[0] == j.node {
+                ([j.node, node], [node, far])
+            } else {
+                ([node, j.node], [far, node])
+            };
+            out.elements[ei].nodes = inner;
+            out.elements.push(super::model::Element {
+                id: next_element,
+                nodes: outer,
+                ..el
+            });
+            next_element += 1;
+        }
+    }
+    Structure::build(&out)?;
+    Ok(out)
+}
+
+fn node_xyz(m: &Model, id: u64) -> [f64; 3] {
+    m.nodes
+        .iter()
+        .find(|n| n.id == id)
+        .expect("a built model's node exists")
+        .xyz
+}

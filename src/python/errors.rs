@@ -75,7 +75,9 @@ pub fn to_py(e: Error) -> PyErr {
                 | FrameError::BadCaseName { .. }
                 | FrameError::FixedDof { .. }
                 | FrameError::InsideFullJoint { .. }
-                | FrameError::FullJointBranchTranslation { .. } => raise("ModelError", msg, &[]),
+                | FrameError::FullJointBranchTranslation { .. }
+                | FrameError::RegionLength { .. }
+                | FrameError::RegionLengthCount { .. } => raise("ModelError", msg, &[]),
             },
             Error::Joint(j) => match j {
                 JointError::TooFewBranches { .. }

@@ -327,6 +327,27 @@ impl PyModel {
         build_detached(py, out)
     }
 
+    /// The same model with each joint's region (or only `joint`'s) ending at `length` from the
+    /// joint node on every branch (a float, or one per branch in branch order): a node is
+    /// inserted there and the branch element split (`frame::region::with_region_length`).
+    #[pyo3(signature = (length, joint = None))]
+    fn with_region_length(&self, py: Python<'_>, length: &Bound<'_, PyAny>, joint: Option<String>) -> PyResult<Self> {
+        let lengths: Vec<f64> = match length.extract::<f64>() {
+            Ok(v) => vec![v],
+            Err(_) => length.extract::<Vec<f64>>().map_err(|_| {
+                errors::input_error(&format!(
+                    "with_region_length: length must be a number or a sequence of numbers (one per branch), not {}",
+                    length.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+                ))
+            })?,
+        };
+        let m = self.s.model.clone();
+        let out = py
+            .detach(move || crate::frame::region::with_region_length(&m, joint.as_deref(), &lengths))
+            .map_err(to_py)?;
+        build_detached(py, out)
+    }
+
     /// The same model with an uncoupled joint at every node joining three or more members
     /// (`nodes = "all"`) or at the listed nodes, every spring at `stiffness` or at the median
     /// of the model's identified uncoupled springs (`joint::select::with_joints`).
