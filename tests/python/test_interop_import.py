@@ -650,3 +650,245 @@ def test_rbe2_cm_123456_is_a_rigid_joint():
         interop.from_bdf(FRAME.replace(rbe2, "RBE2          40       2  123456      12"))
     with pytest.raises(fj.FileFormatError, match="GRID 12 is named as a joint but is tied rigidly"):
         interop.from_bdf(rigid, joints={12: 5e4})
+
+
+# --- issue 25 item 12, the rest: CBUSH with a length, MAT1 rules, OFFT O, GRAV ------------------
+
+E_, I_, A_, J_, G_ = 2.0e11, 2.0e-8, 4.0e-4, 5.0e-8, 8.0e10
+
+
+def _bush_deck(x_or_cid, s="", k=(1.1e6, 2.2e6, 3.3e6, 4.4e4, 5.5e4, 6.6e4), load="FORCE,1,4,,1.0,0.,1.,0."):
+    """A cantilever of two bars (GRID 1 clamped at x = 0 to GRID 2 at x = 1; GRID 3 at x = 1.2 to
+    the tip GRID 4 at x = 2.2) joined by a CBUSH from GRID 2 to GRID 3 (a spring with a length)."""
+    return f"""SOL 101
+CEND
+SPC = 1
+SUBCASE 1
+  LOAD = 1
+BEGIN BULK
+GRID,1,,0.,0.,0.
+GRID,2,,1.,0.,0.
+GRID,3,,1.2,0.,0.
+GRID,4,,2.2,0.,0.
+MAT1,1,{E_!r},{G_!r}
+PBAR,1,1,{A_!r},{I_!r},{I_!r},{J_!r}
+CBAR,1,1,1,2,0.,0.,1.
+CBAR,2,1,3,4,0.,0.,1.
+PBUSH,7,K,{','.join(map(repr, k))}
+CBUSH,5,7,2,3,{x_or_cid}
+,{s}
+SPC1,1,123456,1
+{load}
+ENDDATA
+"""
+
+
+def _tip(P, k_t, k_r, s):
+    """Closed form: tip deflection (x = 2.2) of the cantilever of _bush_deck under a tip force P
+    normal to it, the spring (translation k_t, rotation k_r about the normal of the bending
+    plane) at x_S = 1 + 0.2 s on rigid links to x = 1 and x = 1.2; EI of each bar 1 m long."""
+    EI, xs = E_ * I_, 1.0 + 0.2 * s
+    M1 = P * 1.2  # the moment at x = 1 (statically determinate: V = P, M = P (2.2 - x))
+    v1, t1 = P / (3 * EI) + M1 / (2 * EI), P / (2 * EI) + M1 / EI
+    vs, ts = v1 + (xs - 1.0) * t1 + P / k_t, t1 + P * (2.2 - xs) / k_r
+    v12 = vs + (1.2 - xs) * ts
+    return v12 + ts * 1.0 + P / (3 * EI)
+
+
+@pytest.mark.parametrize("orient, s, axes", [
+    ("0.,1.,0.", "", "basic"),       # v along y: the element axes are the basic ones
+    ("0.,0.,1.", "0.25", "swapped"),  # v along z: element y = basic z, element z = -basic y
+    (",,,0", "0.8", "basic"),          # CID 0
+])
+def test_cbush_with_a_length_against_the_closed_form(orient, s, axes):
+    """issue 25 item 12: a CBUSH between non-coincident GRIDs (3 of the public decks) was refused.
+    It is a two-branch joint at its spring location S (S = 0.5 by default) with the bars on rigid
+    links to it, as Nastran's CBUSH; the tip deflections under a force along basic y and z equal the
+    closed form with the K of the element axis each acts on (so a wrong S, a wrong axis or a missing
+    rigid link would show)."""
+    k = (1.1e6, 2.2e6, 3.3e6, 4.4e4, 5.5e4, 6.6e4)
+    sv = float(s) if s else 0.5
+    deck = _bush_deck(orient, s, k, "FORCE,1,4,,1.0,0.,1.,0.\nFORCE,2,4,,1.0,0.,0.,1.")
+    deck = deck.replace("  LOAD = 1", "  LOAD = 1\nSUBCASE 2\n  LOAD = 2")
+    m, notes = interop.from_bdf(deck)
+    d = json.loads(m.to_json())
+    (jt,) = d["joints"]
+    xs = 1.0 + 0.2 * sv
+    assert jt["node"] == 2 and jt["branches"] == [1, 2]
+    assert next(n["xyz"] for n in d["nodes"] if n["id"] == 2) == pytest.approx([xs, 0.0, 0.0], abs=1e-15)
+    assert np.allclose(jt["offsets"], [[1.0 - xs, 0, 0], [1.2 - xs, 0, 0]], rtol=0, atol=1e-15)
+    assert any(n.startswith("CBUSH 5 (line ") and "a joint at its spring location" in n for n in notes)
+    U = np.asarray(m.solve()["displacements"])
+    ky, kz, kry, krz = (k[1], k[2], k[4], k[5]) if axes == "basic" else (k[2], k[1], k[5], k[4])
+    uy, uz = m.dof_index(4, "uy"), m.dof_index(4, "uz")
+    assert U[uy, 0] == pytest.approx(_tip(1.0, ky, krz, sv), rel=1e-10)
+    assert U[uz, 1] == pytest.approx(_tip(1.0, kz, kry, sv), rel=1e-10)
+
+
+def test_cbush_with_a_length_axial_and_torsion():
+    """Axial force and torque at the tip: u = P (L1 + L2) / EA + P / K1, θ = T (L1 + L2) / GJ + T / K4."""
+    k = (1.1e6, 2.2e6, 3.3e6, 4.4e4, 5.5e4, 6.6e4)
+    deck = _bush_deck("0.,1.,0.", "", k, "FORCE,1,4,,1.0,1.,0.,0.\nMOMENT,1,4,,1.0,1.,0.,0.")
+    m, _ = interop.from_bdf(deck)
+    U = np.asarray(m.solve()["displacements"])
+    assert U[m.dof_index(4, "ux"), 0] == pytest.approx(2.0 / (E_ * A_) + 1.0 / k[0], rel=1e-10)
+    assert U[m.dof_index(4, "rx"), 0] == pytest.approx(2.0 / (G_ * J_) + 1.0 / k[3], rel=1e-10)
+
+
+def test_cbush_with_a_length_refusals():
+    """What is not imported is named: OCID >= 0, no axes with K2/K3/K5/K6, a load or support at an
+    end GRID, an end GRID with two bars, a translational stiffness off the basic axes."""
+    with pytest.raises(fj.FileFormatError, match=r"CBUSH 5: OCID 3 .* is not imported"):
+        interop.from_bdf(_bush_deck("0.,1.,0.", ".5,3,0.,0.,0."))
+    with pytest.raises(fj.FileFormatError, match="neither CID nor GO/X1-X3: only its axis GA-GB"):
+        interop.from_bdf(_bush_deck(""))
+    # K1 and K4 alone along GA-GB (Nastran allows it): the bar beyond is free across it, a mechanism
+    with pytest.raises(fj.FileFormatError, match="CBUSH 5: no translational stiffness along basic axis y"):
+        interop.from_bdf(_bush_deck("", k=(1e6, 0.0, 0.0, 1e4, 0.0, 0.0), load="FORCE,1,4,,1.0,1.,0.,0."))
+    with pytest.raises(fj.FileFormatError, match=r"FORCE at GRID 3, an end of CBUSH 5 \(line \d+\) with a length"):
+        interop.from_bdf(_bush_deck("0.,1.,0.", load="FORCE,1,3,,1.0,0.,1.,0."))
+    with pytest.raises(fj.FileFormatError, match="fixed at GRID 2, an end of CBUSH 5"):
+        interop.from_bdf(_bush_deck("0.,1.,0.").replace("SPC1,1,123456,1", "SPC1,1,123456,1,2"))
+    two = _bush_deck("0.,1.,0.").replace("CBAR,2,1,3,4,0.,0.,1.", "CBAR,2,1,3,4,0.,0.,1.\nCBAR,3,1,3,4,0.,1.,0.")
+    with pytest.raises(fj.FileFormatError, match="GRID 3 carries 2 bars"):
+        interop.from_bdf(two)
+    rotated = _bush_deck(",,,9").replace("ENDDATA", "CORD2R,9,,0.,0.,0.,0.,1.,1.\n,1.,0.,0.\nENDDATA")
+    with pytest.raises(fj.FileFormatError, match="K1-K3 on the element axes is not along the basic axes"):
+        interop.from_bdf(rotated)
+    same = _bush_deck(",,,9", k=(2e6, 2e6, 2e6, 4.4e4, 5.5e4, 6.6e4)).replace(
+        "ENDDATA", "CORD2R,9,,0.,0.,0.,0.,1.,1.\n,1.,0.,0.\nENDDATA")
+    m, _ = interop.from_bdf(same)  # equal K1-K3: isotropic, any axes; rotations coupled
+    assert json.loads(m.to_json())["joints"][0]["model"] == "coupled"
+
+
+def test_cbush_with_a_length_rotated_axes_against_numpy():
+    """A CBUSH with a length on a rotated CID (isotropic K1-K3, distinct K4-K6): the stiffness the
+    import gives on the tip DOFs equals an independent NumPy assembly of Nastran's definition (the
+    two bars, the spring R diag(K) Rᵀ at S on rigid links T to GRIDs 2 and 3)."""
+    k = (2e6, 2e6, 2e6, 4.4e4, 5.5e4, 6.6e4)
+    deck = _bush_deck(",,,9", ".3", k, "FORCE,1,4,,1.0,0.3,-1.,0.7\nMOMENT,1,4,,1.0,0.5,0.2,-0.4")
+    deck = deck.replace("ENDDATA", "CORD2R,9,,0.,0.,0.,0.,1.,1.\n,1.,0.,0.\nENDDATA")
+    m, _ = interop.from_bdf(deck)
+    U = np.asarray(m.solve()["displacements"])[:, 0]
+
+    def beam(x0, x1):  # 12 x 12 Euler-Bernoulli stiffness along the basic x axis
+        L = x1 - x0
+        K = np.zeros((12, 12))
+        ea, gj, ei = E_ * A_ / L, G_ * J_ / L, E_ * I_
+        for i, j, v in ((0, 6, ea), (3, 9, gj)):
+            K[np.ix_([i, j], [i, j])] += v * np.array([[1, -1], [-1, 1]])
+        for (u, t, sg) in ((1, 5, 1), (2, 4, -1)):
+            idx = [u, t, u + 6, t + 6]
+            kb = ei / L**3 * np.array([[12, 6 * L, -12, 6 * L], [6 * L, 4 * L * L, -6 * L, 2 * L * L],
+                                       [-12, -6 * L, 12, -6 * L], [6 * L, 2 * L * L, -6 * L, 4 * L * L]])
+            sgn = np.diag([1, sg, 1, sg])
+            K[np.ix_(idx, idx)] += sgn @ kb @ sgn
+        return K
+
+    n = 4 * 6
+    K = np.zeros((n, n))
+    for a, b, x0, x1 in ((0, 1, 0.0, 1.0), (2, 3, 1.2, 2.2)):
+        idx = [*range(6 * a, 6 * a + 6), *range(6 * b, 6 * b + 6)]
+        K[np.ix_(idx, idx)] += beam(x0, x1)
+    z = np.array([0.0, 1.0, 1.0]) / math.sqrt(2)
+    x = np.array([1.0, 0.0, 0.0])
+    x = x - (x @ z) * z
+    x /= np.linalg.norm(x)
+    R = np.column_stack([x, np.cross(z, x), z])
+    kb = np.zeros((6, 6))
+    kb[:3, :3] = R @ np.diag(k[:3]) @ R.T
+    kb[3:, 3:] = R @ np.diag(k[3:]) @ R.T
+    S = np.array([1.0 + 0.2 * 0.3, 0.0, 0.0])
+
+    def link(p):  # displacement at S of a rigid link from GRID at p: u_S = u + θ × (S - p)
+        r = S - p
+        T = np.eye(6)
+        T[:3, 3:] = -np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        return T
+
+    T = np.hstack([link(np.array([1.0, 0, 0])), -link(np.array([1.2, 0, 0]))])
+    idx = [*range(6, 12), *range(12, 18)]
+    K[np.ix_(idx, idx)] += T.T @ kb @ T
+    F = np.zeros(n)
+    F[18:24] = [0.3, -1.0, 0.7, 0.5, 0.2, -0.4]
+    free = list(range(6, n))
+    u = np.zeros(n)
+    u[free] = np.linalg.solve(K[np.ix_(free, free)], F[free])
+    got = np.array([U[m.dof_index(4, d)] for d in DOFS])
+    assert np.max(np.abs(got - u[18:24])) <= 1e-10 * np.max(np.abs(u[18:24]))
+
+
+def test_mat1_by_nastrans_rules():
+    """issue 25 item 12: MAT1 with two of E, G, NU takes the third by Nastran's rules (E and G as
+    given; E, NU: G = E / 2(1 + NU); G, NU: E = 2(1 + NU) G); E alone (Nastran: G = 0) and G alone
+    (E = 0), a given E or G of 0, are refused naming the rule, not as a beam with G = 0."""
+    base = "MAT1           1  2.1+11              .3"
+    for card, (E, G) in (("MAT1,1,2.1+11,8.+10", (2.1e11, 8e10)), ("MAT1,1,2.1+11,,.3", (2.1e11, 2.1e11 / 2.6)),
+                         ("MAT1,1,,8.+10,.25", (2e11, 8e10)), ("MAT1,1,2.1+11,8.+10,.4", (2.1e11, 8e10))):
+        s = json.loads(interop.from_bdf(FRAME.replace(base, card))[0].to_json())["sections"][0]
+        assert (s["E"], s["G"]) == pytest.approx((E, G), rel=1e-15), card
+    with pytest.raises(fj.FileFormatError, match=r"MAT1 1 gives E only: Nastran then sets G = 0 and NU = 0"):
+        interop.from_bdf(FRAME.replace(base, "MAT1,1,2.1+11"))
+    with pytest.raises(fj.FileFormatError, match=r"MAT1 1 gives G only: Nastran then sets E = 0"):
+        interop.from_bdf(FRAME.replace(base, "MAT1,1,,8.+10"))
+    with pytest.raises(fj.FileFormatError, match=r"MAT1 1: G = 0\.: flexjoint's beams need E and G above 0"):
+        interop.from_bdf(FRAME.replace(base, "MAT1,1,2.1+11,0.,.3"))
+
+
+OFFT = """BEGIN BULK
+GRID,1,,0.,0.,0.
+GRID,2,,1.,0.,0.
+GRID,12,,1.,0.,0.
+GRID,3,,1.,2.,0.
+MAT1,1,2.0+11,8.0+10
+PBAR,1,1,1.0-4,1.0-8,2.0-8,3.0-8
+CBAR,1,1,1,2,0.,1.,1.,{offt}
+,,,,,,{wb}
+CBAR,2,1,12,3,0.,0.,1.
+RBE2,40,2,123,12
+CELAS2,41,1.e5,2,4,12,4
+CELAS2,42,2.e5,2,5,12,5
+CELAS2,43,3.e5,2,6,12,6
+SPC1,1,123456,1,3
+FORCE,1,2,,1.0,0.,1.,1.
+ENDDATA
+"""
+
+
+def test_offt_offsets_in_the_offset_system():
+    """issue 25 item 12: OFFT ?O? (offsets in the offset system: x from GA to GB through the grid
+    points, v in the x-y plane, z = x × v; E the obsolete letter for O) was refused. The offset of
+    CBAR 1 (x = basic x, v = (0, 1, 1): y = (0, 1, 1)/√2, z = (0, -1, 1)/√2) is imported as the
+    same offset given in the basic system (OFFT GGB) would be."""
+    wb = np.array([0.01, 0.02, -0.03])
+    y, z = np.array([0.0, 1.0, 1.0]) / math.sqrt(2), np.array([0.0, -1.0, 1.0]) / math.sqrt(2)
+    basic = wb[0] * np.array([1.0, 0, 0]) + wb[1] * y + wb[2] * z
+    want, _ = interop.from_bdf(OFFT.format(offt="GGB", wb=",".join(map(repr, basic.tolist()))))
+    for offt in ("GGO", "BGO", "GGE"):
+        got, _ = interop.from_bdf(OFFT.format(offt=offt, wb=",".join(map(repr, wb.tolist()))))
+        g, w = json.loads(got.to_json())["joints"][0], json.loads(want.to_json())["joints"][0]
+        assert np.allclose(g["offsets"], w["offsets"], rtol=0, atol=1e-15), offt
+        assert np.allclose(got.solve()["displacements"], want.solve()["displacements"], rtol=1e-12, atol=0)
+    with pytest.raises(fj.FileFormatError, match="OFFT GGX is not an offset code"):
+        interop.from_bdf(OFFT.format(offt="GGX", wb="0.,0.,0."))
+
+
+def test_grav_refused_with_the_reason():
+    """issue 25 item 12: a GRAV load set (3 of the public decks load only by gravity) is refused
+    naming it and why (the model has no masses); with --ignore GRAV, a case of gravity alone is left
+    out and a LOAD's GRAV part dropped, each noted."""
+    deck = FRAME.replace("BEGIN BULK", "SOL 101\nCEND\nSPC = 1\nSUBCASE 1\n  LOAD = 10\nSUBCASE 2\n"
+                                       "  LOAD = 20\nSUBCASE 3\n  LOAD = 30\nBEGIN BULK").replace(
+        "ENDDATA", "GRAV,20,,9.81,0.,0.,-1.\nLOAD,30,1.,1.,10,2.,20\nENDDATA")
+    with pytest.raises(fj.FileFormatError, match=r"LOAD = 20, 30 are gravity \(GRAV 20\): a gravity load is not "
+                                                 r"imported: it is the deck's masses"):
+        interop.from_bdf(deck)
+    m, notes = interop.from_bdf(deck, ignore=["GRAV"])
+    assert m.case_names == ["sid10", "sid30"]
+    assert "case control LOAD = 20: no load case: gravity only (GRAV ignored, as asked)" in notes
+    assert any(n.startswith("LOAD 30 (line") and "its GRAV set 20 left out" in n for n in notes)
+    L = np.asarray(m.loads())
+    assert np.array_equal(L[:, 1], L[:, 0])  # LOAD 30 = 1.0 x set 10 (its GRAV part dropped)
+    only = FRAME.replace("ENDDATA", "GRAV,20,,9.81,0.,0.,-1.\nENDDATA")
+    with pytest.raises(fj.FileFormatError, match=r"GRAV set\(s\) 20 \(GRAV 20\): a gravity load is not imported"):
+        interop.from_bdf(only)

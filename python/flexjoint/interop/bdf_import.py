@@ -201,11 +201,9 @@ def _bars(deck: Deck) -> list[Bar]:
         offt = c.s(7).upper() or "GGG"
         if c.name == "CBEAM" and c.s(7) and not c.s(7).isalpha():
             raise c.error(f"CBEAM {eid}: BIT (field 9) is not imported")
-        if len(offt) != 3 or offt[0] not in "GB" or any(x not in "GBO" for x in offt[1:]):
+        if len(offt) != 3 or offt[0] not in "GB" or any(x not in "GBOE" for x in offt[1:]):
             raise c.error(f"{c.name} {eid}: OFFT {offt} is not an offset code")
-        if "O" in offt[1:]:
-            raise c.error(f"{c.name} {eid}: OFFT {offt}: offsets in the element system are not imported (give "
-                          "them in the GRID's or the basic system: G or B)")
+        offt = offt[0] + offt[1:].replace("E", "O")  # E: the obsolete letter for O
         if c.s(8) or c.s(9):
             raise c.error(f"{c.name} {eid}: pin flags PA/PB are not imported")
         if c.name == "CBEAM" and (c.s(16) or c.s(17)):
@@ -220,16 +218,40 @@ def _bars(deck: Deck) -> list[Bar]:
         w = []
         for end, g in enumerate((ga, gb)):
             o = np.array([c.real(i, 0.0) for i in range(10 + 3 * end, 13 + 3 * end)])
-            w.append(deck.rotation_cd(g, c.where) @ o if offt[1 + end] == "G" else o)
+            if offt[1 + end] == "G":
+                o = deck.rotation_cd(g, c.where) @ o
+            elif offt[1 + end] == "O" and np.any(o != 0.0):
+                o = _offset_system(deck, c, ga, gb, v) @ o
+            w.append(o)
         out.append(Bar(c, eid, pid, ga, gb, v, w))
     return out
 
 
-def _elements(deck: Deck, bars, gmap, sections, branch_of):
-    """The model's elements and the joints' offsets {(joint node, element): offset}."""
+def _offset_system(deck: Deck, c: Card, ga: int, gb: int, v: np.ndarray) -> np.ndarray:
+    """The offset system of OFFT ``?O?`` (MSC QRG, CBAR remark 8; pyNastran reads it alike): x from
+    GA to GB through the grid points (not the offset ends), y in the plane of x and v, z = x × v;
+    the columns of the result its axes in the basic system."""
+    x = np.array(deck.xyz[gb]) - np.array(deck.xyz[ga])
+    if not np.linalg.norm(x) > 0.0:
+        raise c.error(f"{c.name} {c.s(0)}: OFFT {c.s(7)}: offsets in the offset system need GA and GB apart "
+                      "(its x axis runs from GA to GB)")
+    x = x / np.linalg.norm(x)
+    z = np.cross(x, v)
+    if not np.linalg.norm(z) > 1e-12 * np.linalg.norm(v):
+        raise c.error(f"{c.name} {c.s(0)}: the orientation vector v is zero or parallel to GA-GB")
+    z = z / np.linalg.norm(z)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _elements(deck: Deck, bars, gmap, sections, branch_of, shift=None):
+    """The model's elements and the joints' offsets {(joint node, element): offset}; ``shift``:
+    {GRID: X(GRID) − S} of the ends of a CBUSH with a length (its rigid links), added to WA/WB."""
     elements, offsets = [], {}
+    shift = shift or {}
     for b in bars:
         for g, o in zip((b.ga, b.gb), b.w):
+            if g in shift:
+                o = o + shift[g]
             if np.any(o != 0.0):
                 if g not in branch_of:
                     raise b.card.error(f"{b.card.name} {b.eid}: an offset at GRID {g}, which is not a joint "
@@ -289,17 +311,20 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
         for g, e in zip(jt.grids, jt.branches):
             branch_of[g] = e
     on_bars = {gmap[g] for g in bar_at} | {jt.node for jt in found}
-    nodes = [{"id": g, "xyz": xyz[g]} for g in order if gmap[g] == g and g in on_bars]
+    located = {jt.node: jt.location for jt in found if jt.location is not None}  # CBUSH with a length
+    shift = {g: v for jt in found for g, v in jt.shift.items()}
+    nodes = [{"id": g, "xyz": located.get(g, xyz[g])} for g in order if gmap[g] == g and g in on_bars]
     dropped = [g for g in order if gmap[g] == g and g not in on_bars]
     if dropped:
         notes.append(f"{len(dropped)} GRID(s) on no imported element left out: "
                      f"{', '.join(map(str, dropped[:20]))}{' ...' if len(dropped) > 20 else ''}")
     _check_coincident(deck, nodes)
-    elements, offsets = _elements(deck, bars, gmap, sections, branch_of)
+    elements, offsets = _elements(deck, bars, gmap, sections, branch_of, shift)
     load_sets, spc_set, has_case_control = case_control(text)
     ctx = _Context(deck, found, gmap, set(dropped), branch_of)
     supports = _supports(ctx, spc_set, has_case_control)
-    _leftovers(deck, ignore, before_loads=True)  # a refused element or constraint first, not a load on it
+    _leftovers(deck, ignore | {"GRAV"}, before_loads=True)  # a refused element or constraint first, not a load on it
+    _gravity(deck, ignore, load_sets)
     cases = _loads(ctx, load_sets)
     specs = _joint_specs(text, found, offsets)
     doc = {"format": "flexjoint.model/1", "name": os.path.basename(src) if src != "deck" else "deck",
@@ -455,6 +480,10 @@ def _supports(ctx: _Context, spc_set, has_case_control: bool = False) -> list:
                                               f"CD system {deck.cd[g]} is not the basic one: only all three "
                                               "components of a kind alike are imported")
             jt = ctx.joint_at(g)
+            if jt is not None and jt.location is not None:
+                raise FileFormatError(f"{deck.source}: {kind} at GRID {g}, an end of CBUSH {jt.card.s(0)} (line "
+                                      f"{jt.card.line}) with a length: not imported (the GRID is the end of a bar "
+                                      "on a rigid link to the spring, no longer a node of the model)")
             for comp in comps:
                 if jt is not None and comp >= 4:
                     if g in jt.centre:
@@ -508,17 +537,28 @@ def _loads(ctx: _Context, selected: list) -> list:
 
     deck = ctx.deck
     base = _load_vectors(ctx)
+    gravity = {c.int(0) for c in deck.of("GRAV")}  # here only when ignored (_gravity)
     combos = {}
     for c in deck.of("LOAD"):
         c.used = True
         s = c.real(1)
         parts = [(c.real(i), c.int(i + 1)) for i in range(2, len(c.fields) - 1, 2) if c.s(i)]
         for _, lid in parts:
-            if lid not in base:
+            if lid in gravity and lid not in base:
+                deck.notes.append(f"LOAD {c.s(0)} (line {c.line}): its GRAV set {lid} left out (GRAV ignored, as asked)")
+            elif lid not in base:
                 raise c.error(f"LOAD {c.s(0)} combines set {lid}, which has no FORCE or MOMENT")
+        parts = [(si, lid) for si, lid in parts if lid in base]
+        if not parts:
+            deck.notes.append(f"LOAD {c.s(0)} (line {c.line}): no load case: it combines only GRAV sets (ignored)")
+            continue
         combos[c.int(0)] = [(s * si, lid) for si, lid in parts]
     if selected:
-        sids = selected
+        gone = [sid for sid in selected if sid not in combos and sid not in base and (
+            sid in gravity or any(c.int(0) == sid for c in deck.of("LOAD")))]
+        for sid in gone:
+            deck.notes.append(f"case control LOAD = {sid}: no load case: gravity only (GRAV ignored, as asked)")
+        sids = [sid for sid in selected if sid not in gone]
     else:
         inner = {lid for parts in combos.values() for _, lid in parts}
         sids = sorted(set(combos) | (set(base) - inner))
@@ -537,6 +577,28 @@ def _loads(ctx: _Context, selected: list) -> list:
     return out
 
 
+def _gravity(deck: Deck, ignore: set, selected: list) -> None:
+    """GRAV cards refused with the reason (a gravity load is the masses times g, and flexjoint's
+    model has no masses: its loads are nodal forces and moments), unless ignored; ignored, a
+    GRAV set the case control selects, or one a LOAD combines, is named when the loads are read."""
+    from ..errors import FileFormatError
+
+    gravs = deck.of("GRAV")
+    if not gravs or "GRAV" in ignore:
+        return
+    sets = sorted({c.int(0) for c in gravs})
+    combos = {c.int(0): [c.int(i + 1) for i in range(2, len(c.fields) - 1, 2) if c.s(i)] for c in deck.of("LOAD")}
+    chosen = [sid for sid in selected if sid in sets or set(combos.get(sid, [])) & set(sets)]
+    c = gravs[0]
+    what = (f"the case control's LOAD = {', '.join(map(str, chosen))} {'is' if len(chosen) == 1 else 'are'} gravity"
+            if chosen else f"GRAV set(s) {', '.join(map(str, sets))}")
+    raise FileFormatError(f"{deck.source}, line {c.line}: {what} (GRAV {c.s(0)}): a gravity load is not imported: "
+                          "it is the deck's masses (CONM2, material densities) times the acceleration, and "
+                          "flexjoint's model has no masses (its load cases are nodal FORCE and MOMENT). Give "
+                          "the weights as FORCE cards, or pass --ignore GRAV (ignore=['GRAV']) to leave the "
+                          "gravity out")
+
+
 def _one_load(ctx: _Context, g, comp, val, c: Card) -> dict:
     if g in ctx.dropped:
         raise c.error(f"{c.name} at GRID {g}, which is on no imported element")
@@ -544,6 +606,10 @@ def _one_load(ctx: _Context, g, comp, val, c: Card) -> dict:
     jt = ctx.joint_at(g)
     if jt is None:
         return ld
+    if jt.location is not None:
+        raise c.error(f"{c.name} at GRID {g}, an end of CBUSH {jt.card.s(0)} (line {jt.card.line}) with a length: not "
+                      "imported (the GRID is the end of a bar on a rigid link to the spring, no longer a node of "
+                      "the model; a load there would need its moment about the spring location)")
     if comp >= 4:
         if g not in ctx.branch_of or len(jt.grids) == 1:
             raise c.error(f"MOMENT at joint GRID {g}: a moment at a joint acts on one branch; put it on the "

@@ -31,6 +31,9 @@ class Joint:
     coupled: bool = False
     free_rotation_centre: bool = False  # the centre carries no rotational stiffness (kt decks)
     start: float | None = None     # a user-named GRID: every spring at this value
+    location: list | None = None   # a CBUSH with a length: the joint node at its spring location S
+    shift: dict = field(default_factory=dict)  # its branch GRID -> X(GRID) - S (the rigid link)
+    card: Card | None = None       # that CBUSH
 
 
 def _find(parent, g):
@@ -346,6 +349,8 @@ def find_joints(deck, bar_at, named: dict, pbush: dict, pelas: dict, notes: list
             notes.append(f"joint at GRID {node}: the springs couple components or miss a branch pair; imported "
                          "as the coupled model (K_c = K_J on branches 1..n-1)")
         out.append(Joint(node, order, [bar_at[g][0] for g in order], centre, kt, KJ, coupled, free))
+    taken = {g for jt in out for g in jt.grids + jt.centre}
+    out += bush_joints(deck, bar_at, pbush, named, taken, notes)
     for g, k in named.items():
         if g not in deck.xyz:
             raise FileFormatError(f"{deck.source}: the joint GRID {g} is not in the deck")
@@ -354,4 +359,97 @@ def find_joints(deck, bar_at, named: dict, pbush: dict, pelas: dict, notes: list
                                   "joint has at least two branches")
         out.append(Joint(g, [g], list(bar_at[g]), start=float(k)))
         notes.append(f"joint at GRID {g} (named): {len(bar_at[g])} branches, every spring at the start value {k}")
+    return out
+
+
+def _bush_axes(deck, c: Card, ga: int, gb: int, k: list) -> np.ndarray:
+    """The element axes (columns, basic system) of a CBUSH between non-coincident GRIDs, as
+    Nastran (CBUSH remarks 3-5): CID (>= 0) gives them and overrides GO/X; else x runs from GA to
+    GB and v (X1-X3 in GA's CD system, or GA -> GO) lies in the x-y plane; with neither, only the
+    axis GA-GB is defined, which Nastran allows for K1 and K4 alone."""
+    a, b = np.array(deck.xyz[ga]), np.array(deck.xyz[gb])
+    x = (b - a) / np.linalg.norm(b - a)
+    if c.s(7):
+        return deck.systems.rotation(c.int(7), c.where)
+    if any(c.s(i) for i in (4, 5, 6)):
+        if is_int_field(c.s(4)) and not c.s(5) and not c.s(6):
+            v = np.array(deck.xyz[deck.grid(c.int(4), c)]) - a
+        else:
+            v = deck.rotation_cd(ga, c.where) @ np.array([c.real(i, 0.0) for i in (4, 5, 6)])
+        z = np.cross(x, v)
+        if not np.linalg.norm(z) > 1e-12 * np.linalg.norm(v):
+            raise c.error(f"CBUSH {c.s(0)}: the orientation vector is zero or parallel to GA-GB")
+    else:
+        if any(k[i] for i in (1, 2, 4, 5)):
+            raise c.error(f"CBUSH {c.s(0)} between non-coincident GRIDs {ga} and {gb} with neither CID nor GO/X1-X3: "
+                          "only its axis GA-GB is defined, which Nastran allows for K1 and K4 alone; PBUSH "
+                          f"{c.s(1)} gives K2, K3, K5 or K6 too")
+        z = np.cross(x, np.eye(3)[int(np.argmin(np.abs(x)))])  # any normal: K2, K3, K5, K6 are 0
+    z = z / np.linalg.norm(z)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def bush_joints(deck, bar_at, pbush: dict, named: dict, taken: set, notes: list) -> list[Joint]:
+    """Each CBUSH between non-coincident GRIDs (a spring with a length) as a two-branch joint
+    whose node is at the spring location S = GA + s (GB − GA) (s = field S, default 0.5; OCID
+    -1 or blank), the bar on GA and the bar on GB its branches, each joined to the node by a rigid
+    link (the joint's offsets X(GA) − S, X(GB) − S): Nastran's CBUSH, whose spring acts at S on
+    rigid links to GA and GB. Rotations: K4-K6 on the element axes (_bush_axes) between the two
+    branches (uncoupled when the axes are the basic ones, else coupled); translations: K1-K3
+    through the joint's ``kt`` (2 K on each branch, in series K; the element axes' translational
+    stiffness must then be diagonal in the basic system). The node's id is GA's (noted). Refused
+    by name: OCID >= 0, S outside [0, 1], an end GRID that is not one bar's end (none, several,
+    another joint, a named joint, both ends of one bar), and, found later, a load or support at
+    an end GRID (it acts on the bar end, which is no longer a node)."""
+    out, seen = [], {}
+    for c in deck.of("CBUSH"):
+        if not c.s(3) or c.int(3) == 0:
+            continue  # grounded: a support
+        ga, gb = deck.grid(c.int(2), c), deck.grid(c.int(3), c)
+        if _coincident(deck.xyz, [ga, gb]):
+            continue
+        c.used = True
+        eid = c.s(0)
+        k = _pbush_k(c, pbush)
+        if c.s(9) and c.int(9) != -1:
+            raise c.error(f"CBUSH {eid}: OCID {c.s(9)} (a spring location S1-S3 off the line GA-GB) is not imported; "
+                          "only a location S on GA-GB (OCID -1 or blank)")
+        s = c.real(8, 0.5)
+        if not 0.0 <= s <= 1.0:
+            raise c.error(f"CBUSH {eid}: S = {c.s(8)} is outside [0, 1]")
+        for g in (ga, gb):
+            if g in seen:
+                raise c.error(f"CBUSH {eid}: GRID {g} is an end of CBUSH {seen[g]} too; a chain of springs with "
+                              "lengths is not imported")
+            seen[g] = eid
+            if g in taken or g in named:
+                raise c.error(f"CBUSH {eid} has a length, and its GRID {g} is a joint already")
+            nb = len(bar_at.get(g, []))
+            if nb != 1:
+                raise c.error(f"CBUSH {eid} between non-coincident GRIDs {ga} and {gb}: GRID {g} carries {nb} bars; "
+                              "a CBUSH with a length is imported as a joint between one bar on each end (its "
+                              "rigid links are the bars' offsets)")
+        if bar_at[ga][0] == bar_at[gb][0]:
+            raise c.error(f"CBUSH {eid}: GRIDs {ga} and {gb} are the two ends of one bar ({bar_at[ga][0]})")
+        R = _bush_axes(deck, c, ga, gb, k)
+        Kt, Kr = R @ np.diag(k[:3]) @ R.T, R @ np.diag(k[3:]) @ R.T
+        scale = max(np.max(np.abs(Kt)), 1e-300)
+        if np.max(np.abs(Kt - np.diag(np.diag(Kt)))) > 1e-12 * scale:
+            raise c.error(f"CBUSH {eid}: its translational stiffness K1-K3 on the element axes is not along the "
+                          "basic axes; flexjoint's joint translations (kt) are springs per basic axis")
+        kt = np.diag(Kt)
+        if not np.all(kt > 0.0):
+            raise c.error(f"CBUSH {eid}: no translational stiffness along basic axis "
+                          f"{'xyz'[int(np.argmin(kt))]} (PBUSH {c.s(1)}: K1-K3 = {k[:3]}); flexjoint's joint "
+                          "translations are tied or sprung, never free")
+        a, b = np.array(deck.xyz[ga]), np.array(deck.xyz[gb])
+        S = a + s * (b - a)
+        KJ = np.block([[Kr, -Kr], [-Kr, Kr]])
+        coupled = uncoupled_springs(KJ, 2) is None
+        out.append(Joint(ga, [ga, gb], [bar_at[ga][0], bar_at[gb][0]], [], [[2.0 * float(t) for t in kt]] * 2, KJ,
+                         coupled, location=[float(t) for t in S], shift={ga: a - S, gb: b - S}, card=c))
+        notes.append(f"CBUSH {eid} (line {c.line}) between GRIDs {ga} and {gb}: a joint at its spring location "
+                     f"S = {s} ({', '.join(f'{t:.6g}' for t in S)}), node {ga}, bars {bar_at[ga][0]} and "
+                     f"{bar_at[gb][0]} on rigid links to it; translations K1-K3 as kt = 2K per branch (in series "
+                     f"K); {'coupled' if coupled else 'uncoupled'} rotational springs")
     return out

@@ -16,17 +16,30 @@ from .bdf_cards import Card
 
 
 def mat1(c: Card) -> tuple[float, float]:
-    """(E, G) of a MAT1: two of E, G, nu given, the third from G = E / (2 (1 + nu))."""
+    """(E, G) of a MAT1 by Nastran's rules (MSC QRG, MAT1 remark 3): E and G given: used as given
+    (NU = E/2G − 1, which a beam does not use; so with all three given); E and NU: G = E/2(1 + NU);
+    G and NU: E = 2(1 + NU) G. E alone (Nastran: G = 0, NU = 0) or G alone (E = 0) gives a beam
+    without torsional or without axial and bending stiffness, refused by name, as is a given E or
+    G that is not above 0 and an NU outside (−1, 0.5]."""
     E, G, nu = (c.real(i) if c.s(i) else None for i in (1, 2, 3))
-    if E is not None and G is not None:
-        return E, G
+    for name, val, i in (("E", E, 1), ("G", G, 2)):
+        if val is not None and not val > 0.0:
+            raise c.error(f"MAT1 {c.s(0)}: {name} = {c.s(i)}: flexjoint's beams need E and G above 0")
     if nu is not None and not -1.0 < nu <= 0.5:
         raise c.error(f"NU = {c.s(3)} is outside (-1, 0.5], the range of an isotropic material")
+    if E is not None and G is not None:
+        return E, G
     if E is not None and nu is not None:
         return E, E / (2.0 * (1.0 + nu))
     if G is not None and nu is not None:
         return 2.0 * G * (1.0 + nu), G
-    raise c.error("MAT1 needs two of E, G and NU")
+    if E is not None:
+        raise c.error(f"MAT1 {c.s(0)} gives E only: Nastran then sets G = 0 and NU = 0 (MAT1 remark 3), a beam "
+                      "without torsional (or shear) stiffness, which flexjoint's beam cannot be; give G or NU")
+    if G is not None:
+        raise c.error(f"MAT1 {c.s(0)} gives G only: Nastran then sets E = 0 and NU = 0, a beam without axial or "
+                      "bending stiffness, which flexjoint's beam cannot be; give E or NU")
+    raise c.error(f"MAT1 {c.s(0)} gives none of E, G and NU (Nastran needs E or G)")
 
 
 def _rectangles(rects):
