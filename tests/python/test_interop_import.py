@@ -892,3 +892,20 @@ def test_grav_refused_with_the_reason():
     only = FRAME.replace("ENDDATA", "GRAV,20,,9.81,0.,0.,-1.\nENDDATA")
     with pytest.raises(fj.FileFormatError, match=r"GRAV set\(s\) 20 \(GRAV 20\): a gravity load is not imported"):
         interop.from_bdf(only)
+
+
+def test_blank_pid_is_the_eid_and_mat1_all_three():
+    """A blank PID on CBAR/CBEAM/CBUSH is the element id, as Nastran (public decks use it; it was
+    "'' is not an integer"); MAT1 with E, G and an NU that disagrees with them (as a public deck's
+    16.76): E and G as given (Nastran's beams use them), noted, not refused."""
+    base = FRAME.replace("PBARL          1       1            TUBE", "PBARL,1,1,,TUBE")
+    want = json.loads(interop.from_bdf(base)[0].to_json())
+    blank = base.replace("PBARL,1,1,,TUBE", "PBARL,5,1,,TUBE").replace(
+        "CBAR           1       1       1       2", "CBAR,5,,1,2,0.,0.,1.\n$").replace(
+        "PBUSH          8", "PBUSH         32").replace("CBUSH         32       8", "CBUSH         32        ")
+    got = json.loads(interop.from_bdf(blank)[0].to_json())
+    assert got["joints"][0]["parameters"] == want["joints"][0]["parameters"]
+    assert sorted(s["A"] for s in got["sections"]) == sorted(s["A"] for s in want["sections"])
+    m, notes = interop.from_bdf(FRAME.replace("MAT1           1  2.1+11              .3", "MAT1,1,2.1+11,8.+10,16.7586"))
+    assert json.loads(m.to_json())["sections"][0]["G"] == 8e10
+    assert any(n.startswith("MAT1 1 (line") and "E and G used as given" in n for n in notes)

@@ -171,7 +171,7 @@ def _sections(deck: Deck, pids, notes):
         if mid not in mats:
             raise c.error(f"{c.name} {pid} names MAT1 {mid}, which the deck does not have")
         mats[mid].used = True
-        E, G = sec.mat1(mats[mid])
+        E, G = sec.mat1(mats[mid], notes)
         read = {"PBAR": sec.pbar, "PBARL": sec.pbarl, "PBEAM": sec.pbeam, "PBEAML": sec.pbeaml}[c.name]
         s = read(c, E, G, notes)
         s["id"] = names[pid - 1] if use_names else f"{c.name}{pid}"
@@ -197,7 +197,8 @@ def _bars(deck: Deck) -> list[Bar]:
     out = []
     for c in deck.of("CBAR", "CBEAM"):
         c.used = True
-        eid, pid, ga, gb = c.int(0), c.int(1), deck.grid(c.int(2), c), deck.grid(c.int(3), c)
+        eid = c.int(0)
+        pid, ga, gb = c.int(1, eid), deck.grid(c.int(2), c), deck.grid(c.int(3), c)  # PID blank: EID (Nastran)
         offt = c.s(7).upper() or "GGG"
         if c.name == "CBEAM" and c.s(7) and not c.s(7).isalpha():
             raise c.error(f"CBEAM {eid}: BIT (field 9) is not imported")

@@ -50,7 +50,7 @@ def _coincident(xyz, gs) -> bool:
 
 
 def _pbush_k(c: Card, pbush: dict) -> list[float]:
-    pid = c.int(1)
+    pid = c.int(1, c.int(0))  # blank: the EID, as Nastran
     if pid not in pbush:
         raise c.error(f"CBUSH {c.s(0)} names PBUSH {pid}, which the deck does not have")
     p = pbush[pid]
@@ -182,7 +182,7 @@ def _assemble(deck, members, gs, pbush, pelas):
         elif c.name == "CELAS2":
             _add_spring(Kr, Kt, index, deck, c, c.real(1), c.int(2), c.int(3, 0), c.int(4), c.int(5, 0))
         elif c.name == "CELAS1":
-            pid = c.int(1)
+            pid = c.int(1, c.int(0))  # blank: the EID, as Nastran
             if pid not in pelas:
                 raise c.error(f"CELAS1 {c.s(0)} names PELAS {pid}, which the deck does not have")
             _add_spring(Kr, Kt, index, deck, c, pelas[pid], c.int(2), c.int(3, 0), c.int(4), c.int(5, 0))

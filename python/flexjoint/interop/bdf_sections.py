@@ -15,20 +15,24 @@ import numpy as np
 from .bdf_cards import Card
 
 
-def mat1(c: Card) -> tuple[float, float]:
+def mat1(c: Card, notes: list | None = None) -> tuple[float, float]:
     """(E, G) of a MAT1 by Nastran's rules (MSC QRG, MAT1 remark 3): E and G given: used as given
     (NU = E/2G − 1, which a beam does not use; so with all three given); E and NU: G = E/2(1 + NU);
     G and NU: E = 2(1 + NU) G. E alone (Nastran: G = 0, NU = 0) or G alone (E = 0) gives a beam
     without torsional or without axial and bending stiffness, refused by name, as is a given E or
-    G that is not above 0 and an NU outside (−1, 0.5]."""
+    G that is not above 0 and an NU outside (−1, 0.5] that would set E or G. With all three given
+    and E ≠ 2(1 + NU) G by more than 1 % (Nastran warns), E and G are used as given, noted."""
     E, G, nu = (c.real(i) if c.s(i) else None for i in (1, 2, 3))
     for name, val, i in (("E", E, 1), ("G", G, 2)):
         if val is not None and not val > 0.0:
             raise c.error(f"MAT1 {c.s(0)}: {name} = {c.s(i)}: flexjoint's beams need E and G above 0")
+    if E is not None and G is not None:
+        if nu is not None and abs(1.0 - E / (2.0 * (1.0 + nu) * G)) > 0.01 and notes is not None:
+            notes.append(f"MAT1 {c.s(0)} (line {c.line}): E, G and NU = {c.s(3)} disagree (E ≠ 2(1 + NU) G by more than "
+                         "1 %; Nastran warns): E and G used as given, as Nastran's beams use them")
+        return E, G
     if nu is not None and not -1.0 < nu <= 0.5:
         raise c.error(f"NU = {c.s(3)} is outside (-1, 0.5], the range of an isotropic material")
-    if E is not None and G is not None:
-        return E, G
     if E is not None and nu is not None:
         return E, E / (2.0 * (1.0 + nu))
     if G is not None and nu is not None:
