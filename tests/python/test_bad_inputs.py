@@ -566,6 +566,89 @@ PY = [
 ]
 
 
+# ---------------------------------------------------------------------------------------------
+# Nastran decks (issue 25 item 12, the rest): a CBUSH with a length, OFFT, MAT1, GRAV; (id, deck
+# text edit of BUSH, class, message text). Each a FileFormatError naming the card and its line.
+
+BUSH = """SOL 101
+CEND
+SPC = 1
+SUBCASE 1
+  LOAD = 1
+BEGIN BULK
+GRID,1,,0.,0.,0.
+GRID,2,,1.,0.,0.
+GRID,3,,1.2,0.,0.
+GRID,4,,2.2,0.,0.
+MAT1,1,2.+11,8.+10
+PBAR,1,1,4.-4,2.-8,2.-8,5.-8
+CBAR,1,1,1,2,0.,0.,1.
+CBAR,2,1,3,4,0.,0.,1.
+PBUSH,7,K,1.+6,2.+6,3.+6,4.+4,5.+4,6.+4
+CBUSH,5,7,2,3,0.,1.,0.
+SPC1,1,123456,1
+FORCE,1,4,,1.0,0.,1.,0.
+ENDDATA
+"""
+
+
+def _edit(old, new):
+    assert old in BUSH, old
+    return BUSH.replace(old, new)
+
+
+DECKS = [
+    ("cbush-ocid", _edit("CBUSH,5,7,2,3,0.,1.,0.", "CBUSH,5,7,2,3,0.,1.,0.\n,.5,0,.1,0.,0."), "CBUSH 5: OCID 0"),
+    ("cbush-s-above-1", _edit("CBUSH,5,7,2,3,0.,1.,0.", "CBUSH,5,7,2,3,0.,1.,0.\n,1.5"), "S = 1.5 is outside [0, 1]"),
+    ("cbush-s-negative", _edit("CBUSH,5,7,2,3,0.,1.,0.", "CBUSH,5,7,2,3,0.,1.,0.\n,-.1"), "S = -.1 is outside"),
+    ("cbush-no-axes", _edit("CBUSH,5,7,2,3,0.,1.,0.", "CBUSH,5,7,2,3"), "neither CID nor GO/X1-X3"),
+    ("cbush-v-parallel", _edit("CBUSH,5,7,2,3,0.,1.,0.", "CBUSH,5,7,2,3,1.,0.,0."), "parallel to GA-GB"),
+    ("cbush-g0-missing", _edit("CBUSH,5,7,2,3,0.,1.,0.", "CBUSH,5,7,2,3,99"), "GRID 99 is not in the deck"),
+    ("cbush-cid-missing", _edit("CBUSH,5,7,2,3,0.,1.,0.", "CBUSH,5,7,2,3,,,,8"), "coordinate system 8 is not in"),
+    ("cbush-no-translation", _edit("PBUSH,7,K,1.+6,2.+6,3.+6", "PBUSH,7,K,1.+6,0.,3.+6"),
+     "no translational stiffness along basic axis y"),
+    ("cbush-pbush-missing", _edit("CBUSH,5,7,", "CBUSH,5,8,"), "names PBUSH 8, which the deck does not have"),
+    ("cbush-end-no-bar", _edit("CBAR,2,1,3,4,0.,0.,1.", "CBAR,2,1,4,1,0.,0.,1."), "GRID 3 carries 0 bars"),
+    ("cbush-both-ends-one-bar", _edit("CBAR,2,1,3,4,0.,0.,1.", "CBAR,2,1,3,4,0.,0.,1.\nCBAR,3,1,2,3,0.,0.,1."),
+     "GRID 2 carries 2 bars"),
+    ("cbush-chain", _edit("CBUSH,5,7,2,3,0.,1.,0.", "CBUSH,5,7,2,3,0.,1.,0.\nCBUSH,6,7,3,4,0.,1.,0."),
+     "GRID 3 is an end of CBUSH 5 too"),
+    ("cbush-force-at-end", _edit("FORCE,1,4,", "FORCE,1,2,"), "FORCE at GRID 2, an end of CBUSH 5"),
+    ("cbush-spc-at-end", _edit("SPC1,1,123456,1", "SPC1,1,123456,1,3"), "fixed at GRID 3, an end of CBUSH 5"),
+    ("offt-letter", _edit("CBAR,1,1,1,2,0.,0.,1.", "CBAR,1,1,1,2,0.,0.,1.,GGX"), "OFFT GGX is not an offset code"),
+    ("offt-first-o", _edit("CBAR,1,1,1,2,0.,0.,1.", "CBAR,1,1,1,2,0.,0.,1.,OGG"), "OFFT OGG is not an offset code"),
+    ("offt-o-off-joint", _edit("CBAR,1,1,1,2,0.,0.,1.", "CBAR,1,1,1,2,0.,0.,1.,GOG\n,,,.1,0.,0."),
+     "an offset at GRID 1, which is not a joint GRID"),
+    ("mat1-e-only", _edit("MAT1,1,2.+11,8.+10", "MAT1,1,2.+11"), "gives E only: Nastran then sets G = 0"),
+    ("mat1-g-only", _edit("MAT1,1,2.+11,8.+10", "MAT1,1,,8.+10"), "gives G only: Nastran then sets E = 0"),
+    ("mat1-none", _edit("MAT1,1,2.+11,8.+10", "MAT1,1,,,,7800."), "gives none of E, G and NU"),
+    ("mat1-g-zero", _edit("MAT1,1,2.+11,8.+10", "MAT1,1,2.+11,0."), "G = 0.: flexjoint's beams need E and G above 0"),
+    ("mat1-e-negative", _edit("MAT1,1,2.+11,8.+10", "MAT1,1,-2.+11,,.3"), "E = -2.+11"),
+    ("mat1-nu-half-plus", _edit("MAT1,1,2.+11,8.+10", "MAT1,1,2.+11,,.51"), "NU = .51 is outside (-1, 0.5]"),
+    ("grav-selected", _edit("FORCE,1,4,,1.0,0.,1.,0.", "GRAV,1,,9.81,0.,0.,-1."),
+     "LOAD = 1 is gravity (GRAV 1): a gravity load is not imported"),
+    ("grav-in-load", _edit("FORCE,1,4,,1.0,0.,1.,0.", "FORCE,2,4,,1.0,0.,1.,0.\nGRAV,3,,9.81,0.,0.,-1.\n"
+                                                   "LOAD,1,1.,1.,2,1.,3"), "LOAD = 1 is gravity (GRAV 3)"),
+    ("grav-unselected", _edit("FORCE,1,4,,1.0,0.,1.,0.", "FORCE,1,4,,1.0,0.,1.,0.\nGRAV,9,,9.81,0.,0.,-1."),
+     "GRAV set(s) 9 (GRAV 9): a gravity load is not imported"),
+]
+
+
+@pytest.mark.parametrize("case", DECKS, ids=[c[0] for c in DECKS])
+def test_nastran_deck(case):
+    _, text, want = case
+    with pytest.raises(E.FileFormatError) as exc:
+        fj.interop.from_bdf(text)
+    assert want in str(exc.value), str(exc.value)
+    assert "line" in str(exc.value), str(exc.value)
+
+
+def test_nastran_deck_base_imports():
+    """The catalogue's base deck itself imports (so each entry's error is its edit's)."""
+    m, _ = fj.interop.from_bdf(BUSH)
+    assert m.joint_ids == ["J2"]
+
+
 @pytest.mark.parametrize("case", PY, ids=[c[0] for c in PY])
 def test_python_argument(case):
     _, call, cls, text = case
@@ -575,5 +658,5 @@ def test_python_argument(case):
 
 
 def test_catalogue_size():
-    n = len(MODEL) + len(CSV) + len(COV) + len(CLI) + len(PY)
+    n = len(MODEL) + len(CSV) + len(COV) + len(CLI) + len(PY) + len(DECKS)
     assert n >= 100 and min(len(MODEL), len(CSV), len(COV), len(CLI), len(PY)) >= 10, n

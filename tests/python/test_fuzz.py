@@ -242,7 +242,35 @@ def test_fuzz_study_spec(tmp_path):
 
 
 _TOKENS = ["", "x", "-1", "0", "0.", "1e999", "99999999", "THRU", "UD", "K", "S", "1.+400", "-0.", "1.5", "*",
-           "+", ",", "123456", "7", "nan", "inf", "2.-3"]
+           "+", ",", "123456", "7", "nan", "inf", "2.-3", "GOO", "BOG", "GEE", ".25", "GRAV"]
+
+# issue 25 item 12: a CBUSH with a length (a joint at its spring location S), OFFT GOG (offset in
+# the offset system) at its branch GRID, MAT1 from E and NU, small-field and free-field lines.
+BUSH = """SOL 101
+CEND
+SPC = 1
+SUBCASE 1
+  LOAD = 1
+SUBCASE 2
+  LOAD = 2
+BEGIN BULK
+GRID,1,,0.,0.,0.
+GRID,2,,1.,0.,0.
+GRID,3,,1.2,0.,0.
+GRID,4,,2.2,0.,0.
+MAT1           1   2.+11              .3
+PBAR,1,1,4.-4,2.-8,2.-8,5.-8
+CBAR,1,1,1,2,0.,0.,1.
+CBAR           2       1       3       4      0.      1.      1.     GOG
+                              .1      0.    .05
+PBUSH,7,K,1.+6,2.+6,3.+6,4.+4,5.+4,6.+4
+CBUSH          5       7       2       3      0.      1.      0.
+             .25
+SPC1,1,123456,1
+FORCE,1,4,,1.0,0.,1.,0.
+MOMENT,2,4,,1.0,1.,0.,.5
+ENDDATA
+"""
 
 
 def _mutate_deck(lines: list[str], rng: random.Random) -> str:
@@ -273,20 +301,21 @@ def _mutate_deck(lines: list[str], rng: random.Random) -> str:
 
 def test_fuzz_nastran_decks():
     """issue 25: the deck reader too. Seeded mutations (lines deleted, repeated, swapped; a field
-    replaced by an odd token in the line's own format) of the exported coupled cube and the docs'
-    frame.bdf go through ``interop.from_bdf``, then solve: a model whose every number is finite,
+    replaced by an odd token in the line's own format) of the exported coupled cube, the docs'
+    frame.bdf and a deck of a CBUSH with a length and an OFFT GOG offset (BUSH) go through ``interop.from_bdf``, then solve: a model whose every number is finite,
     or a flexjoint error, never another exception."""
     from pathlib import Path
 
     from flexjoint import interop
 
     frame = (Path(__file__).resolve().parents[2] / "docs" / "examples" / "frame.bdf").read_text()
-    decks = [interop.to_bdf(fj.with_joint_model(fj.example("cube"), "coupled")).splitlines(), frame.splitlines()]
+    decks = [interop.to_bdf(fj.with_joint_model(fj.example("cube"), "coupled")).splitlines(), frame.splitlines(),
+             BUSH.splitlines()]
     rng = random.Random(SEED + 6)
     counts = {"ok": 0, "named": 0}
     n = max(200, N // 16)
     for i in range(n):
-        text = _mutate_deck(decks[i % 2], rng)
+        text = _mutate_deck(decks[i % 3], rng)
 
         def run(text=text):
             m, notes = interop.from_bdf(text)
