@@ -527,7 +527,9 @@ def compare_one(root, doc):
     # plain node, in both models
     d = json.loads(model.to_json())
     joint_nodes = {j["node"] for j in d["joints"]}
-    plain = sorted({g for _, g, _ in dofs} & {n["id"] for n in d["nodes"]} - joint_nodes)
+    held = {int(g) for g, c in doc["spc"].items() if len(c) == 6} | {int(g) for g, c in doc.get("ps", {}).items()
+                                                                   if len(set(c)) == 6}
+    plain = sorted({g for _, g, _ in dofs} & {n["id"] for n in d["nodes"]} - joint_nodes - held)
     xyz = np.array([n["xyz"] for n in d["nodes"]])
     size = float(np.max(np.ptp(xyz, axis=0))) or 1.0
     probe_fj, probe_os = [], []
