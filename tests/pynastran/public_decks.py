@@ -592,7 +592,8 @@ def compare(root, out, table):
                         if r.get("os") == "compared" else r.get("os", ""))
                 fjs = "imported"
             else:
-                fjs = f"refused: {r['why'][:200]}".replace("|", "/").replace("\n", " ")
+                why = r["why"].replace(os.path.join(root, ""), "").replace(r["deck"], "the deck")
+                fjs = f"{r['flexjoint']}: {why[:220]}{'…' if len(why) > 220 else ''}".replace("|", "/").replace("\n", " ")
                 what = ""
             f.write(f"| {r['deck']} | {fjs} | {what} |\n")
     bad = [r for r in rows if r["flexjoint"] == "TRACEBACK" or

@@ -909,3 +909,16 @@ def test_blank_pid_is_the_eid_and_mat1_all_three():
     m, notes = interop.from_bdf(FRAME.replace("MAT1           1  2.1+11              .3", "MAT1,1,2.1+11,8.+10,16.7586"))
     assert json.loads(m.to_json())["sections"][0]["G"] == 8e10
     assert any(n.startswith("MAT1 1 (line") and "E and G used as given" in n for n in notes)
+
+
+def test_inertia_relief_refused_with_the_reason():
+    """PARAM INREL -1/-2 (a public deck, pyNastran's inrel_test) was only noted "not imported":
+    Nastran's solution is then the loads balanced by the masses' inertia, not the supported
+    structure's. Refused with the reason; --ignore INREL solves it without (noted as asked)."""
+    deck = FRAME.replace("BEGIN BULK", "BEGIN BULK\nPARAM,INREL,-2")
+    with pytest.raises(fj.FileFormatError, match=r"line 3 \(PARAM INREL\): PARAM INREL -2: inertia relief is not"):
+        interop.from_bdf(deck)
+    m, notes = interop.from_bdf(deck, ignore=["INREL"])
+    assert "ignored (as asked): PARAM INREL (line 3)" in notes
+    assert np.array_equal(_K(m), _K(interop.from_bdf(FRAME)[0]))
+    interop.from_bdf(FRAME.replace("BEGIN BULK", "BEGIN BULK\nPARAM,INREL,0"))  # 0: no inertia relief

@@ -326,6 +326,7 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
     supports = _supports(ctx, spc_set, has_case_control)
     _leftovers(deck, ignore | {"GRAV"}, before_loads=True)  # a refused element or constraint first, not a load on it
     _gravity(deck, ignore, load_sets)
+    _inertia_relief(deck, ignore)
     cases = _loads(ctx, load_sets)
     specs = _joint_specs(text, found, offsets)
     doc = {"format": "flexjoint.model/1", "name": os.path.basename(src) if src != "deck" else "deck",
@@ -578,6 +579,21 @@ def _loads(ctx: _Context, selected: list) -> list:
     return out
 
 
+def _inertia_relief(deck: Deck, ignore: set) -> None:
+    """PARAM INREL -1 or -2 (inertia relief) refused with the reason, unless ``INREL`` is ignored:
+    Nastran then balances the loads by the masses' inertia (SUPORT, or automatically), so its
+    static solution is not the supported structure's under the loads, which is what flexjoint
+    solves."""
+    from ..errors import FileFormatError
+
+    for c in deck.of("PARAM"):
+        if c.s(0).upper() == "INREL" and c.s(1) not in ("", "0") and "INREL" not in ignore:
+            raise FileFormatError(f"{c.where}: PARAM INREL {c.s(1)}: inertia relief is not imported: Nastran then "
+                                  "balances the loads by the inertia of the deck's masses, and flexjoint's model has "
+                                  "no masses (it solves the supported structure under the loads alone). Pass "
+                                  "--ignore INREL (ignore=['INREL']) to solve it without inertia relief")
+
+
 def _gravity(deck: Deck, ignore: set, selected: list) -> None:
     """GRAV cards refused with the reason (a gravity load is the masses times g, and flexjoint's
     model has no masses: its loads are nodal forces and moments), unless ignored; ignored, a
@@ -680,7 +696,8 @@ def _leftovers(deck: Deck, ignore: set, before_loads: bool = False):
         if changes_response(c.name) and c.name not in ignore:
             bad.append(c)
         elif not before_loads:
-            tag = "ignored (as asked)" if c.name in ignore else "not imported"
+            asked = c.name in ignore or (c.name == "PARAM" and c.s(0).upper() in ignore)
+            tag = "ignored (as asked)" if asked else "not imported"
             deck.notes.append(f"{tag}: {c.name} {c.s(0)} (line {c.line})")
     if bad:
         first = ", ".join(f"{c.name} {c.s(0)} (line {c.line})" for c in bad[:10])
