@@ -922,3 +922,15 @@ def test_inertia_relief_refused_with_the_reason():
     assert "ignored (as asked): PARAM INREL (line 3)" in notes
     assert np.array_equal(_K(m), _K(interop.from_bdf(FRAME)[0]))
     interop.from_bdf(FRAME.replace("BEGIN BULK", "BEGIN BULK\nPARAM,INREL,0"))  # 0: no inertia relief
+
+
+def test_cbush_with_a_length_round_trips_through_the_exporter():
+    """The imported joint (kt, offsets, node at S) exported to a deck and imported again: the same
+    DOFs and displacements (to 1e-10)."""
+    import test_fuzz
+
+    m, _ = interop.from_bdf(test_fuzz.BUSH)
+    back, _ = interop.from_bdf(interop.to_bdf(m))
+    assert back.dof_labels() == m.dof_labels()
+    U, Ub = np.asarray(m.solve()["displacements"]), np.asarray(back.solve()["displacements"])
+    assert np.max(np.abs(U - Ub)) <= 1e-10 * np.max(np.abs(U))
