@@ -240,7 +240,11 @@ def parse_one(path):
         Rcd = {nid: (_R(n.cd_ref) if n.cd else np.eye(3)) for nid, n in model.nodes.items()}
         out["nodes"] = xyz
         out["cd"] = {nid: R.tolist() for nid, R in Rcd.items() if not np.allclose(R, np.eye(3), atol=0, rtol=0)}
-        out["ps"] = {nid: str(n.ps) for nid, n in model.nodes.items() if n.ps}
+        gset = model.grdset  # pyNastran keeps GRDSET's PS in ps_ref only, and its CP not at all
+        if gset is not None and gset.cp:
+            raise NotImplementedError(f"GRDSET CP {gset.cp}")
+        ps_default = str(gset.ps) if gset is not None and gset.ps else ""
+        out["ps"] = {nid: str(n.ps or ps_default) for nid, n in model.nodes.items() if n.ps or ps_default}
         bars, bush, elas, rbe2, other = [], [], [], [], []
         for e in model.elements.values():
             if e.type in ("CBAR", "CBEAM"):

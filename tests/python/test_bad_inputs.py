@@ -631,6 +631,8 @@ DECKS = [
                                                    "LOAD,1,1.,1.,2,1.,3"), "LOAD = 1 is gravity (GRAV 3)"),
     ("grav-unselected", _edit("FORCE,1,4,,1.0,0.,1.,0.", "FORCE,1,4,,1.0,0.,1.,0.\nGRAV,9,,9.81,0.,0.,-1."),
      "GRAV set(s) 9 (GRAV 9): a gravity load is not imported"),
+    ("grdset-seid", _edit("BEGIN BULK", "BEGIN BULK\nGRDSET,,,,,,,,3"), "GRDSET: SEID 3: superelements"),
+    ("grdset-ps", _edit("BEGIN BULK", "BEGIN BULK\nGRDSET,,,,,,,7"), "(with GRDSET, line 7): GRID 1: PS '7'"),
     ("param-inrel", _edit("BEGIN BULK", "BEGIN BULK\nPARAM,INREL,-1"), "PARAM INREL -1: inertia relief is not imported"),
 ]
 

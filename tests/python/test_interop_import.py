@@ -934,3 +934,39 @@ def test_cbush_with_a_length_round_trips_through_the_exporter():
     assert back.dof_labels() == m.dof_labels()
     U, Ub = np.asarray(m.solve()["displacements"]), np.asarray(back.solve()["displacements"])
     assert np.max(np.abs(U - Ub)) <= 1e-10 * np.max(np.abs(U))
+
+
+def test_grdset_defaults_as_nastran():
+    """GRDSET (12 of the public frame decks) was only noted "not imported": its PS, CD and CP are
+    every GRID's whose field is blank (pyNastran's euler_column deck holds 345 on every GRID by it,
+    and was a mechanism without). A GRID's own value, 0 too, stands; SEID and a second GRDSET are
+    refused by name."""
+    text = """BEGIN BULK
+GRDSET,,7,,,,,6
+CORD2R,7,,0.,0.,0.,0.,0.,1.
+,0.,1.,0.
+GRID,1,0,0.,0.,0.,0,123456
+GRID,2,,1.,0.,0.
+GRID,3,,2.,0.,0.,0
+MAT1,1,2.0+11,8.0+10
+PBAR,1,1,1.0-4,1.0-8,2.0-8,3.0-8
+CBAR,1,1,1,2,0.,0.,1.
+CBAR,2,1,2,3,0.,0.,1.
+FORCE,1,3,,1.0,0.,1.,1.
+ENDDATA
+"""
+    m, notes = interop.from_bdf(text)
+    d = json.loads(m.to_json())
+    # CORD2R 7: z = basic z, x = basic y: GRID 2 at CP 7 (1, 0, 0) is basic (0, 1, 0); GRID 1 has CP 0
+    assert {n["id"]: n["xyz"] for n in d["nodes"]} == {1: [0.0, 0.0, 0.0], 2: [0.0, 1.0, 0.0], 3: [0.0, 2.0, 0.0]}
+    fixed = {s["node"]: s["fixed"] for s in d["supports"]}
+    assert fixed == {1: ["ux", "uy", "uz", "rx", "ry", "rz"], 2: ["rz"], 3: ["rz"]}  # GRDSET's PS 6
+    assert not any("GRDSET" in n for n in notes)
+    cd = interop.from_bdf(text.replace("GRDSET,,7,,,,,6", "GRDSET,,7,,,,7,456"))[0]
+    assert {s["node"]: s["fixed"] for s in json.loads(cd.to_json())["supports"]}[2] == ["rx", "ry", "rz"]
+    with pytest.raises(fj.FileFormatError, match=r"fixed on components \[6\] of GRID 2, whose CD system 7"):
+        interop.from_bdf(text.replace("GRDSET,,7,,,,,6", "GRDSET,,7,,,,7,6"))  # a rotated CD, one rotation
+    with pytest.raises(fj.FileFormatError, match=r"GRDSET: SEID 2: superelements are not imported"):
+        interop.from_bdf(text.replace("GRDSET,,7,,,,,6", "GRDSET,,7,,,,,6,2"))
+    with pytest.raises(fj.FileFormatError, match=r"a second GRDSET \(the first at line 2\)"):
+        interop.from_bdf(text.replace("GRDSET,,7,,,,,6", "GRDSET,,7,,,,,6\nGRDSET,,,,,,,5"))

@@ -63,6 +63,16 @@ def grids(cards: list[Card], systems: Systems):
     from ..errors import FileFormatError
 
     xyz, order, cd, ps = {}, [], {}, {}
+    # GRDSET: the CP, CD and PS of every GRID whose field is blank (an explicit value, 0 too, is
+    # the GRID's own), as Nastran; a superelement id (SEID) is refused
+    sets = [c for c in cards if c.name == "GRDSET"]
+    if len(sets) > 1:
+        raise FileFormatError(f"{sets[1].where}: a second GRDSET (the first at line {sets[0].line})")
+    gs = sets[0] if sets else None
+    if gs is not None:
+        gs.used = True
+        if gs.s(7) and gs.int(7) != 0:
+            raise gs.error(f"GRDSET: SEID {gs.s(7)}: superelements are not imported")
     for c in cards:
         if c.name != "GRID":
             continue
@@ -70,14 +80,19 @@ def grids(cards: list[Card], systems: Systems):
         g = c.int(0)
         if g in xyz:
             raise FileFormatError(f"{c.where}: GRID {g} is defined twice")
-        o, R = systems.frame(c.int(1, 0), c.where)
+        if c.s(7) and c.int(7) != 0:
+            raise c.error(f"GRID {g}: SEID {c.s(7)}: superelements are not imported")
+        src = {k: (c if c.s(k) or gs is None else gs) for k in (1, 5, 6)}  # the field's card
+        where = c.where if all(v is c for v in src.values()) else f"{c.where} (with GRDSET, line {gs.line})"
+        o, R = systems.frame(src[1].int(1, 0), where)
         xyz[g] = [float(v) for v in o + R @ np.array([c.real(k, 0.0) for k in (2, 3, 4)])]
         order.append(g)
-        if c.int(5, 0) != 0:
-            cd[g] = c.int(5)
-            systems.frame(cd[g], c.where)
-        if c.s(6):
-            if any(ch not in "123456" for ch in c.s(6)):
-                raise c.error(f"GRID {g}: PS '{c.s(6)}' is not digits 1-6")
-            ps[g] = {int(ch) for ch in c.s(6)}
+        if src[5].int(5, 0) != 0:
+            cd[g] = src[5].int(5)
+            systems.frame(cd[g], where)
+        p = src[6].s(6)
+        if p and p != "0":
+            if any(ch not in "123456" for ch in p):
+                raise FileFormatError(f"{where}: GRID {g}: PS '{p}' is not digits 1-6")
+            ps[g] = {int(ch) for ch in p}
     return xyz, order, cd, ps
