@@ -633,6 +633,8 @@ DECKS = [
      "GRAV set(s) 9 (GRAV 9): a gravity load is not imported"),
     ("grdset-seid", _edit("BEGIN BULK", "BEGIN BULK\nGRDSET,,,,,,,,3"), "GRDSET: SEID 3: superelements"),
     ("grdset-ps", _edit("BEGIN BULK", "BEGIN BULK\nGRDSET,,,,,,,7"), "(with GRDSET, line 7): GRID 1: PS '7'"),
+    ("baror", _edit("BEGIN BULK", "BEGIN BULK\nBAROR,,2,,,0.,0.,1."), "BAROR  (line 7)"),
+    ("suport", _edit("SPC1,1,123456,1", "SPC1,1,123456,1\nSUPORT,4,2"), "SUPORT 4 (line"),
     ("param-inrel", _edit("BEGIN BULK", "BEGIN BULK\nPARAM,INREL,-1"), "PARAM INREL -1: inertia relief is not imported"),
 ]
 

@@ -25,7 +25,10 @@ from .bdf_joints import find_joints
 _RESPONSE = {"RBAR", "RBAR1", "RBE1", "RBE2", "RBE3", "RROD", "RSPLINE", "RTRPLT", "RTRPLT1", "RJOINT",
              "MPC", "MPCADD", "GENEL", "FORCE1", "FORCE2", "MOMENT1", "MOMENT2", "PLOAD", "PLOAD1", "PLOAD2",
              "PLOAD4", "PLOADX1", "GRAV", "ACCEL", "ACCEL1", "RFORCE", "SPCD", "SLOAD", "TEMP", "TEMPD",
-             "TEMPP1", "DEFORM", "LSEQ"}
+             "TEMPP1", "DEFORM", "LSEQ",
+             # defaults of CBAR/CBEAM fields (PID, v, OFFT) left blank, and SUPORT's reference DOFs
+             # (held in a static solution, balanced with INREL): each changes the model when dropped
+             "BAROR", "BEAMOR", "SUPORT", "SUPORT1"}
 _NOT_ELEMENTS = ("CORD", "CONM", "CMASS", "CDAMP", "CVISC")
 
 
@@ -324,9 +327,9 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
     load_sets, spc_set, has_case_control = case_control(text)
     ctx = _Context(deck, found, gmap, set(dropped), branch_of)
     supports = _supports(ctx, spc_set, has_case_control)
+    _inertia_relief(deck, ignore)  # before SUPORT's refusal: the reason is the inertia relief
     _leftovers(deck, ignore | {"GRAV"}, before_loads=True)  # a refused element or constraint first, not a load on it
     _gravity(deck, ignore, load_sets)
-    _inertia_relief(deck, ignore)
     cases = _loads(ctx, load_sets)
     specs = _joint_specs(text, found, offsets)
     doc = {"format": "flexjoint.model/1", "name": os.path.basename(src) if src != "deck" else "deck",
