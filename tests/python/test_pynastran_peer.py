@@ -70,4 +70,4 @@ def test_new_cards_against_opensees_from_pynastrans_parse(tmp_path):
     assert set(rows) == set(decks)
     for name, row in rows.items():
         assert row["flexjoint"] == "imported" and row["os"] == "compared", row
-        assert row["max_rel"] <= 1e-8, row
+        assert row["max_rel"] <= 1e-8 and row["probe_rel"] <= 1e-8, row
