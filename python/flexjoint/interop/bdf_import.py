@@ -25,7 +25,10 @@ from .bdf_joints import find_joints
 _RESPONSE = {"RBAR", "RBAR1", "RBE1", "RBE2", "RBE3", "RROD", "RSPLINE", "RTRPLT", "RTRPLT1", "RJOINT",
              "MPC", "MPCADD", "GENEL", "FORCE1", "FORCE2", "MOMENT1", "MOMENT2", "PLOAD", "PLOAD1", "PLOAD2",
              "PLOAD4", "PLOADX1", "GRAV", "ACCEL", "ACCEL1", "RFORCE", "SPCD", "SLOAD", "TEMP", "TEMPD",
-             "TEMPP1", "DEFORM", "LSEQ"}
+             "TEMPP1", "DEFORM", "LSEQ",
+             # defaults of CBAR/CBEAM fields (PID, v, OFFT) left blank, and SUPORT's reference DOFs
+             # (held in a static solution, balanced with INREL): each changes the model when dropped
+             "BAROR", "BEAMOR", "SUPORT", "SUPORT1"}
 _NOT_ELEMENTS = ("CORD", "CONM", "CMASS", "CDAMP", "CVISC")
 
 
@@ -171,7 +174,7 @@ def _sections(deck: Deck, pids, notes):
         if mid not in mats:
             raise c.error(f"{c.name} {pid} names MAT1 {mid}, which the deck does not have")
         mats[mid].used = True
-        E, G = sec.mat1(mats[mid])
+        E, G = sec.mat1(mats[mid], notes)
         read = {"PBAR": sec.pbar, "PBARL": sec.pbarl, "PBEAM": sec.pbeam, "PBEAML": sec.pbeaml}[c.name]
         s = read(c, E, G, notes)
         s["id"] = names[pid - 1] if use_names else f"{c.name}{pid}"
@@ -197,15 +200,14 @@ def _bars(deck: Deck) -> list[Bar]:
     out = []
     for c in deck.of("CBAR", "CBEAM"):
         c.used = True
-        eid, pid, ga, gb = c.int(0), c.int(1), deck.grid(c.int(2), c), deck.grid(c.int(3), c)
+        eid = c.int(0)
+        pid, ga, gb = c.int(1, eid), deck.grid(c.int(2), c), deck.grid(c.int(3), c)  # PID blank: EID (Nastran)
         offt = c.s(7).upper() or "GGG"
         if c.name == "CBEAM" and c.s(7) and not c.s(7).isalpha():
             raise c.error(f"CBEAM {eid}: BIT (field 9) is not imported")
-        if len(offt) != 3 or offt[0] not in "GB" or any(x not in "GBO" for x in offt[1:]):
+        if len(offt) != 3 or offt[0] not in "GB" or any(x not in "GBOE" for x in offt[1:]):
             raise c.error(f"{c.name} {eid}: OFFT {offt} is not an offset code")
-        if "O" in offt[1:]:
-            raise c.error(f"{c.name} {eid}: OFFT {offt}: offsets in the element system are not imported (give "
-                          "them in the GRID's or the basic system: G or B)")
+        offt = offt[0] + offt[1:].replace("E", "O")  # E: the obsolete letter for O
         if c.s(8) or c.s(9):
             raise c.error(f"{c.name} {eid}: pin flags PA/PB are not imported")
         if c.name == "CBEAM" and (c.s(16) or c.s(17)):
@@ -220,16 +222,40 @@ def _bars(deck: Deck) -> list[Bar]:
         w = []
         for end, g in enumerate((ga, gb)):
             o = np.array([c.real(i, 0.0) for i in range(10 + 3 * end, 13 + 3 * end)])
-            w.append(deck.rotation_cd(g, c.where) @ o if offt[1 + end] == "G" else o)
+            if offt[1 + end] == "G":
+                o = deck.rotation_cd(g, c.where) @ o
+            elif offt[1 + end] == "O" and np.any(o != 0.0):
+                o = _offset_system(deck, c, ga, gb, v) @ o
+            w.append(o)
         out.append(Bar(c, eid, pid, ga, gb, v, w))
     return out
 
 
-def _elements(deck: Deck, bars, gmap, sections, branch_of):
-    """The model's elements and the joints' offsets {(joint node, element): offset}."""
+def _offset_system(deck: Deck, c: Card, ga: int, gb: int, v: np.ndarray) -> np.ndarray:
+    """The offset system of OFFT ``?O?`` (MSC QRG, CBAR remark 8; pyNastran reads it alike): x from
+    GA to GB through the grid points (not the offset ends), y in the plane of x and v, z = x × v;
+    the columns of the result its axes in the basic system."""
+    x = np.array(deck.xyz[gb]) - np.array(deck.xyz[ga])
+    if not np.linalg.norm(x) > 0.0:
+        raise c.error(f"{c.name} {c.s(0)}: OFFT {c.s(7)}: offsets in the offset system need GA and GB apart "
+                      "(its x axis runs from GA to GB)")
+    x = x / np.linalg.norm(x)
+    z = np.cross(x, v)
+    if not np.linalg.norm(z) > 1e-12 * np.linalg.norm(v):
+        raise c.error(f"{c.name} {c.s(0)}: the orientation vector v is zero or parallel to GA-GB")
+    z = z / np.linalg.norm(z)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _elements(deck: Deck, bars, gmap, sections, branch_of, shift=None):
+    """The model's elements and the joints' offsets {(joint node, element): offset}; ``shift``:
+    {GRID: X(GRID) − S} of the ends of a CBUSH with a length (its rigid links), added to WA/WB."""
     elements, offsets = [], {}
+    shift = shift or {}
     for b in bars:
         for g, o in zip((b.ga, b.gb), b.w):
+            if g in shift:
+                o = o + shift[g]
             if np.any(o != 0.0):
                 if g not in branch_of:
                     raise b.card.error(f"{b.card.name} {b.eid}: an offset at GRID {g}, which is not a joint "
@@ -289,17 +315,21 @@ def from_bdf(path_or_text, source: str | None = None, joints: dict[int, float] |
         for g, e in zip(jt.grids, jt.branches):
             branch_of[g] = e
     on_bars = {gmap[g] for g in bar_at} | {jt.node for jt in found}
-    nodes = [{"id": g, "xyz": xyz[g]} for g in order if gmap[g] == g and g in on_bars]
+    located = {jt.node: jt.location for jt in found if jt.location is not None}  # CBUSH with a length
+    shift = {g: v for jt in found for g, v in jt.shift.items()}
+    nodes = [{"id": g, "xyz": located.get(g, xyz[g])} for g in order if gmap[g] == g and g in on_bars]
     dropped = [g for g in order if gmap[g] == g and g not in on_bars]
     if dropped:
         notes.append(f"{len(dropped)} GRID(s) on no imported element left out: "
                      f"{', '.join(map(str, dropped[:20]))}{' ...' if len(dropped) > 20 else ''}")
     _check_coincident(deck, nodes)
-    elements, offsets = _elements(deck, bars, gmap, sections, branch_of)
+    elements, offsets = _elements(deck, bars, gmap, sections, branch_of, shift)
     load_sets, spc_set, has_case_control = case_control(text)
     ctx = _Context(deck, found, gmap, set(dropped), branch_of)
     supports = _supports(ctx, spc_set, has_case_control)
-    _leftovers(deck, ignore, before_loads=True)  # a refused element or constraint first, not a load on it
+    _inertia_relief(deck, ignore)  # before SUPORT's refusal: the reason is the inertia relief
+    _leftovers(deck, ignore | {"GRAV"}, before_loads=True)  # a refused element or constraint first, not a load on it
+    _gravity(deck, ignore, load_sets)
     cases = _loads(ctx, load_sets)
     specs = _joint_specs(text, found, offsets)
     doc = {"format": "flexjoint.model/1", "name": os.path.basename(src) if src != "deck" else "deck",
@@ -455,6 +485,10 @@ def _supports(ctx: _Context, spc_set, has_case_control: bool = False) -> list:
                                               f"CD system {deck.cd[g]} is not the basic one: only all three "
                                               "components of a kind alike are imported")
             jt = ctx.joint_at(g)
+            if jt is not None and jt.location is not None:
+                raise FileFormatError(f"{deck.source}: {kind} at GRID {g}, an end of CBUSH {jt.card.s(0)} (line "
+                                      f"{jt.card.line}) with a length: not imported (the GRID is the end of a bar "
+                                      "on a rigid link to the spring, no longer a node of the model)")
             for comp in comps:
                 if jt is not None and comp >= 4:
                     if g in jt.centre:
@@ -508,17 +542,28 @@ def _loads(ctx: _Context, selected: list) -> list:
 
     deck = ctx.deck
     base = _load_vectors(ctx)
+    gravity = {c.int(0) for c in deck.of("GRAV")}  # here only when ignored (_gravity)
     combos = {}
     for c in deck.of("LOAD"):
         c.used = True
         s = c.real(1)
         parts = [(c.real(i), c.int(i + 1)) for i in range(2, len(c.fields) - 1, 2) if c.s(i)]
         for _, lid in parts:
-            if lid not in base:
+            if lid in gravity and lid not in base:
+                deck.notes.append(f"LOAD {c.s(0)} (line {c.line}): its GRAV set {lid} left out (GRAV ignored, as asked)")
+            elif lid not in base:
                 raise c.error(f"LOAD {c.s(0)} combines set {lid}, which has no FORCE or MOMENT")
+        parts = [(si, lid) for si, lid in parts if lid in base]
+        if not parts:
+            deck.notes.append(f"LOAD {c.s(0)} (line {c.line}): no load case: it combines only GRAV sets (ignored)")
+            continue
         combos[c.int(0)] = [(s * si, lid) for si, lid in parts]
     if selected:
-        sids = selected
+        gone = [sid for sid in selected if sid not in combos and sid not in base and (
+            sid in gravity or any(c.int(0) == sid for c in deck.of("LOAD")))]
+        for sid in gone:
+            deck.notes.append(f"case control LOAD = {sid}: no load case: gravity only (GRAV ignored, as asked)")
+        sids = [sid for sid in selected if sid not in gone]
     else:
         inner = {lid for parts in combos.values() for _, lid in parts}
         sids = sorted(set(combos) | (set(base) - inner))
@@ -537,6 +582,43 @@ def _loads(ctx: _Context, selected: list) -> list:
     return out
 
 
+def _inertia_relief(deck: Deck, ignore: set) -> None:
+    """PARAM INREL -1 or -2 (inertia relief) refused with the reason, unless ``INREL`` is ignored:
+    Nastran then balances the loads by the masses' inertia (SUPORT, or automatically), so its
+    static solution is not the supported structure's under the loads, which is what flexjoint
+    solves."""
+    from ..errors import FileFormatError
+
+    for c in deck.of("PARAM"):
+        if c.s(0).upper() == "INREL" and c.s(1) not in ("", "0") and "INREL" not in ignore:
+            raise FileFormatError(f"{c.where}: PARAM INREL {c.s(1)}: inertia relief is not imported: Nastran then "
+                                  "balances the loads by the inertia of the deck's masses, and flexjoint's model has "
+                                  "no masses (it solves the supported structure under the loads alone). Pass "
+                                  "--ignore INREL (ignore=['INREL']) to solve it without inertia relief")
+
+
+def _gravity(deck: Deck, ignore: set, selected: list) -> None:
+    """GRAV cards refused with the reason (a gravity load is the masses times g, and flexjoint's
+    model has no masses: its loads are nodal forces and moments), unless ignored; ignored, a
+    GRAV set the case control selects, or one a LOAD combines, is named when the loads are read."""
+    from ..errors import FileFormatError
+
+    gravs = deck.of("GRAV")
+    if not gravs or "GRAV" in ignore:
+        return
+    sets = sorted({c.int(0) for c in gravs})
+    combos = {c.int(0): [c.int(i + 1) for i in range(2, len(c.fields) - 1, 2) if c.s(i)] for c in deck.of("LOAD")}
+    chosen = [sid for sid in selected if sid in sets or set(combos.get(sid, [])) & set(sets)]
+    c = gravs[0]
+    what = (f"the case control's LOAD = {', '.join(map(str, chosen))} {'is' if len(chosen) == 1 else 'are'} gravity"
+            if chosen else f"GRAV set(s) {', '.join(map(str, sets))}")
+    raise FileFormatError(f"{deck.source}, line {c.line}: {what} (GRAV {c.s(0)}): a gravity load is not imported: "
+                          "it is the deck's masses (CONM2, material densities) times the acceleration, and "
+                          "flexjoint's model has no masses (its load cases are nodal FORCE and MOMENT). Give "
+                          "the weights as FORCE cards, or pass --ignore GRAV (ignore=['GRAV']) to leave the "
+                          "gravity out")
+
+
 def _one_load(ctx: _Context, g, comp, val, c: Card) -> dict:
     if g in ctx.dropped:
         raise c.error(f"{c.name} at GRID {g}, which is on no imported element")
@@ -544,6 +626,10 @@ def _one_load(ctx: _Context, g, comp, val, c: Card) -> dict:
     jt = ctx.joint_at(g)
     if jt is None:
         return ld
+    if jt.location is not None:
+        raise c.error(f"{c.name} at GRID {g}, an end of CBUSH {jt.card.s(0)} (line {jt.card.line}) with a length: not "
+                      "imported (the GRID is the end of a bar on a rigid link to the spring, no longer a node of "
+                      "the model; a load there would need its moment about the spring location)")
     if comp >= 4:
         if g not in ctx.branch_of or len(jt.grids) == 1:
             raise c.error(f"MOMENT at joint GRID {g}: a moment at a joint acts on one branch; put it on the "
@@ -613,7 +699,8 @@ def _leftovers(deck: Deck, ignore: set, before_loads: bool = False):
         if changes_response(c.name) and c.name not in ignore:
             bad.append(c)
         elif not before_loads:
-            tag = "ignored (as asked)" if c.name in ignore else "not imported"
+            asked = c.name in ignore or (c.name == "PARAM" and c.s(0).upper() in ignore)
+            tag = "ignored (as asked)" if asked else "not imported"
             deck.notes.append(f"{tag}: {c.name} {c.s(0)} (line {c.line})")
     if bad:
         first = ", ".join(f"{c.name} {c.s(0)} (line {c.line})" for c in bad[:10])
