@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 __all__ = [
     "ALL_SENSORS",
+    "ZONE_START",
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",
     "EXAMPLES",
@@ -50,6 +51,7 @@ array in the order of an estimate's ``names`` (``res["values"]``)."""
 EXAMPLES: list[str]
 """Names of the bundled examples."""
 ALL_SENSORS: str
+ZONE_START: float
 """The sensor-set name meaning every sensor of the model ("all")."""
 
 @final

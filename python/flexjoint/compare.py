@@ -29,7 +29,7 @@ def mdse(K_complex, K_simple) -> dict:
     return _core.mdse(a, b)
 
 
-ZONE_START = 0.25  # x the branch member's length: where the rigid-zone model starts
+ZONE_START = _core.ZONE_START  # x the branch member's length: where the rigid-zone model starts (Rust owns it)
 
 
 def with_joint_model(model: Model, kind: str, parameters=None, zone=None, region_length=None) -> Model:

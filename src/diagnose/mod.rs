@@ -113,7 +113,7 @@ impl Default for DiagnoseOptions {
             cluster_threshold: 0.9,
             loo: true,
             families: None,
-            max_refits: 12,
+            max_refits: 14,
             refit_top: 5,
             one_sided_locations: 8,
             cluster_chi2: 6.0,

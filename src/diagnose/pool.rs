@@ -17,7 +17,8 @@ use std::collections::BTreeMap;
 
 /// Candidates to refit exactly, best screened first: every family of the top candidate's
 /// cluster at its best location, the `refit_top` best overall, and the best location of each
-/// family whose calibrated p is below α; at most `max_refits`, plus the nested, coarser
+/// family whose calibrated p is below α; at most `max_refits` (each family's first pick before
+/// any family's second location), plus the nested, coarser
 /// variants of each effect that has them ([`Effect::coarser`]). A family's best location is its
 /// best-screened one, or, for a one-sided family ([`Family::one_sided`]), the one of its
 /// `one_sided_locations` best screened with the largest sign-constrained drop against the
@@ -100,6 +101,15 @@ pub fn refit_pool(
             .total_cmp(&calib[b])
             .then(scored[a].log_p.total_cmp(&scored[b].log_p))
     });
+    // Where `max_refits` cuts, every family's first pick goes before a second location of any
+    // family: with the p-values at their Monte Carlo floor (a large gap), the raw order put
+    // three locations of one family ahead of the joint region on the shell knee, which then
+    // was never refitted.
+    let mut seen = std::collections::HashSet::new();
+    let first: Vec<bool> = picks.iter().map(|&i| seen.insert(cands[i].family)).collect();
+    let mut keyed: Vec<(bool, usize)> = first.into_iter().zip(picks).map(|(f, i)| (!f, i)).collect();
+    keyed.sort_by_key(|x| x.0);
+    let picks: Vec<usize> = keyed.into_iter().map(|x| x.1).collect();
     let mut pool: Vec<Effect> = picks
         .into_iter()
         .filter_map(|i| Effect::prepare(&cands[i], &scored[i].size, b.s, &channels).ok())

@@ -14,7 +14,7 @@
 use super::effects::{Candidate, Family, Site};
 use crate::frame::model::{Dof, DofLabel, GroundSpring, JointModelKind, JointSpec, Model, SensorCorrection};
 use crate::frame::Structure;
-use crate::identify::zone::MAX_ZONE_FRACTION;
+use crate::identify::zone::{MAX_ZONE_FRACTION, ZONE_START};
 use crate::io::Reading;
 use crate::joint::{self, JointModel};
 use serde::Serialize;
@@ -78,6 +78,11 @@ enum Variant {
     /// The joint region with its zones only: the springs keep the joint's own model
     /// (uncoupled) where the full effect makes it coupled.
     ZoneOnly,
+    /// The joint region as a full joint (src/joint/full.rs): its branch elements and springs
+    /// condensed into one 6(n−1) x 6(n−1) matrix on the far nodes, every entry refitted (no θ:
+    /// the matrix is the joint's parameters). It spans the zones and the coupling and fits the
+    /// shell-modelled joints of docs/joint-models.md to the noise level.
+    FullJoint,
 }
 
 /// Why an effect of the library cannot be written as a model change here.
@@ -327,7 +332,9 @@ impl Effect {
                         &mut e,
                         format!("zone_b{b}"),
                         Scale::Linear,
-                        d(i).clamp(0.0, 0.5),
+                        // A positive first-order size where there is one, else the
+                        // rigid-zone estimator's start ([`ZONE_START`]).
+                        if d(i) > 0.02 { d(i).min(0.5) } else { ZONE_START },
                         0.0,
                         MAX_ZONE_FRACTION,
                         el.L,
@@ -410,6 +417,19 @@ impl Effect {
     /// and, for a member stiffness error, the one-plane factor of its dominant bending plane.
     pub fn coarser(&self) -> Vec<Effect> {
         let mut out: Vec<Effect> = self.coarse().into_iter().collect();
+        if self.family == Family::JointRegion && self.variant != Variant::FullJoint {
+            out.push(Effect {
+                variant: Variant::FullJoint,
+                names: vec![],
+                scale: vec![],
+                start: vec![],
+                lower: vec![],
+                upper: vec![],
+                refs: vec![],
+                targets: vec![],
+                ..self.clone()
+            });
+        }
         if self.family == Family::MemberStiffnessError && self.variant == Variant::Full {
             let part = if self.start[2].abs() >= self.start[3].abs() {
                 2
@@ -526,6 +546,7 @@ impl Effect {
             Variant::OnePlane(_) => Some("EI_y only"),
             Variant::OneSpring => Some("one spring for every plane"),
             Variant::ZoneOnly => Some("zones only, springs uncoupled"),
+            Variant::FullJoint => Some("the full joint of the region"),
         }
     }
 
@@ -646,6 +667,10 @@ impl Effect {
                 let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).map_err(|e| e.to_string())?;
                 j.parameters = joint::convert(&from, &j.parameters, &to);
                 j.model = JointModelKind::Coupled;
+            }
+            (Family::JointRegion, Site::Joint(ji)) if self.variant == Variant::FullJoint => {
+                let id = m.joints[*ji].id.clone();
+                *m = crate::frame::region::with_full_joints(m, Some(&id)).map_err(|e| e.to_string())?;
             }
             (Family::JointRegion, Site::Joint(ji)) => {
                 let axes = branch_axes(m, *ji)?;

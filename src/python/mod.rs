@@ -1300,5 +1300,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add("EXAMPLES", examples::NAMES.to_vec())?;
     m.add("ALL_SENSORS", crate::frame::assembly::ALL_SENSORS)?;
+    m.add("ZONE_START", crate::identify::zone::ZONE_START)?;
     Ok(())
 }

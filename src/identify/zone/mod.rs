@@ -22,7 +22,7 @@ use crate::io::Reading;
 use crate::Error;
 use faer::linalg::solvers::SolveLstsq;
 use faer::Mat;
-pub use params::{Extra, ZoneModel, MAX_ZONE_FRACTION};
+pub use params::{Extra, ZoneModel, MAX_ZONE_FRACTION, ZONE_START};
 
 /// The joint estimate with its zone lengths (or offsets) and translational springs.
 #[derive(Debug, Clone)]

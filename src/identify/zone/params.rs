@@ -15,6 +15,13 @@ use std::collections::HashMap;
 /// A zone length may not exceed this fraction of its branch member.
 pub const MAX_ZONE_FRACTION: f64 = 0.85;
 
+/// Where a rigid zone starts when nothing says otherwise, as a fraction of its branch member
+/// (`with_joint_model(m, "rigid-zone")`, the diagnosis' `joint_region` refit): well inside
+/// the bounds, since from a zone of 0 the descent can lead out of the feasible side (measured
+/// on the shell T-joint: the refit from 0 stops on the bound at χ² 1.12e4, from 0.25 it finds
+/// the zones of docs/joint-models.md).
+pub const ZONE_START: f64 = 0.25;
+
 /// Start of an identified translational spring that the model does not give: the branch
 /// member's axial stiffness EA/L, the same order as the member it joins (neither rigid nor
 /// loose, so the data can move it either way in ln kt).
