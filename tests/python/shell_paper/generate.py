@@ -125,7 +125,7 @@ def structures():
                   "tube": cube_t, "branches": [6, 7, 11],
                   # local +x -> global -x: member 7 (7-8); +y -> -y: member 6; +z -> -z: 11
                   "arms": [(0, 1, 7, 0.05), (1, 1, 6, 0.05), (2, 1, 11, 0.05)]},
-        "levels": (4, 8, 16),
+        "levels": (4, 8, 16, 32),
         "E_member": 1, "F0": 100.0, "M0": 10.0,
         "rig": {"translations": [2, 3, 4, 5, 6, 8], "inclinometers": [(7, 6, "rz"), (7, 11, "rx"), (8, None, "ry")]},
     }
@@ -173,7 +173,7 @@ def structures():
         "joint": {"node": 3, "kind": "corner", "R": _R((1, 0, 0), (0, 0, -1), (0, 1, 0)),
                   "tube": col, "branches": [2, 6],
                   "arms": [(0, 1, 6, 0.19), (1, 1, 2, 0.19)]},
-        "levels": (4, 8, 16),
+        "levels": (4, 8, 16, 32),
         "E_member": 3, "F0": 500.0, "M0": 50.0,
         "rig": {"translations": [2, 5, 6], "inclinometers": [(3, 2, "ry"), (6, None, "ry")]},
     }
@@ -686,7 +686,7 @@ def unit_responses(S, mode, n_across=8, springs=None, e_scale=None):
                                  if springs is not None else [])
     ops.constraints("Transformation")
     ops.numberer("RCM")
-    ops.system("UmfPack")
+    ops.system("SparseGEN")  # SuperLU: factorised once (UmfPack refactorises every step here)
     ops.test("NormDispIncr", 1e-12, 10)
     ops.algorithm("Linear", "-factorOnce")
     ops.integrator("LoadControl", 1.0)
@@ -835,3 +835,205 @@ def write_case(out, cid, S, name, variant, layout, seed, si, Rtruth, truth_doc, 
         json.dump(_clean(doc), f, indent=1)
     return {"case": cid, "structure": name, "variant": variant, "layout": layout, "seed": seed,
             "expected": expected, "primary": expected[0] if expected else "none"}
+
+
+# ---------------------------------------------------------------------------------------------
+# Driver
+# ---------------------------------------------------------------------------------------------
+
+STRUCTURE_ORDER = ("cube", "ladder", "twostorey", "car")
+
+
+def all_structures(names=None):
+    S = structures()
+    if names is None or "car" in names:
+        add_car(S)
+    return {n: S[n] for n in STRUCTURE_ORDER if n in S and (names is None or n in names)}
+
+
+def true_springs(S, seed, si):
+    """The control truths' joint: the uncoupled joint with springs nominal x exp(0.5 N(0,1))."""
+    k, nk = nominal_springs(S)
+    return k * np.exp(0.5 * np.random.default_rng([seed, si, 5]).standard_normal(nk))
+
+
+def geometry_doc(S):
+    J = S["joint"]
+    doc = {"joint_node": J["node"], "kind": J["kind"], "local_to_global_R": J["R"],
+           "spot_welds": bool(J.get("spot_welds")), "spot_rule": J.get("spot_rule"),
+           "branches": []}
+    for b in branch_info(S):
+        doc["branches"].append({
+            "member": b["member"], "far_node": b["far"], "direction": b["dir"],
+            "member_length": b["L"], "region_length": b["Ls"],
+            "interface_node_iface_variant": b["iface"], "interface_xyz": b["X_iface"],
+            "inside_element_iface_variant": IFACE_BASE + b["member"]})
+    doc["sections"] = S["sections"]
+    return doc
+
+
+def generate(out, seed=1, names=None, levels=None, n_seeds=3, verbose=True):
+    t_start = time.time()
+    os.makedirs(out, exist_ok=True)
+    structs = all_structures(names)
+    manifest, conv_all = [], {}
+    for name, S in structs.items():
+        si = STRUCTURE_ORDER.index(name)
+        t0 = time.time()
+        if verbose:
+            print(f"{name}:", flush=True)
+        lv = tuple(levels or S["levels"])
+        labels = layouts(S)["paper_away"] + [lab for lab in layouts(S)["rig"]
+                                             if lab not in layouts(S)["paper_away"]]
+        _, F = make_cases(S, np.random.default_rng([seed, si, 1]), N_CASES)
+        Rb = unit_responses(S, "beam")
+        k_nom, _ = nominal_springs(S)
+        Rn = unit_responses(S, "beam", springs=[k_nom] * nominal_springs(S)[1])
+        Yb = readings_matrix(S, Rb, labels) @ F
+        Yn = readings_matrix(S, Rn, labels) @ F
+        Rsh, Y, meshes = {}, {}, {}
+        for n in lv:
+            Rsh[n] = unit_responses(S, "shell", n)
+            Y[n] = readings_matrix(S, Rsh[n], labels) @ F
+            info = Rsh[n]["info"]
+            info["response_norms"] = {k: float(np.linalg.norm(Y[n][m])) for k, m in _kinds(labels).items()}
+            meshes[str(n)] = info
+            if verbose:
+                print(f"    n={n:3d} h={info['h'] * 1000:.2f} mm  {info['n_shell_elements']} shells  "
+                      f"{info['seconds']:.1f} s", flush=True)
+        table = []
+        for a, b in itertools.pairwise(lv):
+            ch = rel_change(Y[a], Y[b], labels)
+            chj = rel_change(Y[a] - Yb, Y[b] - Yb, labels)
+            table.append({"from": a, "to": b, "response_change": ch, "joint_part_change": chj,
+                          "criterion": max(v["norm"] for v in ch.values())})
+        fin = lv[-1]
+        gap = {"vs_rigid_beam": rel_change(Y[fin], Yb, labels),
+               "vs_nominal_springs": rel_change(Y[fin], Yn, labels)}
+        conv = {"levels": list(lv), "meshes": meshes, "table": table, "threshold": CONV_TOL,
+                "criterion": "max over load cases of ||Y_h - Y_h/2|| / ||Y_h/2|| over the readings "
+                             "of paper_away + rig, translations and rotations separately",
+                "converged": bool(table and table[-1]["criterion"] < CONV_TOL),
+                "data_mesh": fin, "shell_vs_beam_gap": gap}
+        conv_all[name] = conv
+        if verbose:
+            for row in table:
+                print(f"    {row['from']}->{row['to']}: {row['criterion'] * 100:.3f} %  joint part "
+                      f"{max(v['norm'] for v in row['joint_part_change'].values()) * 100:.2f} %")
+            print(f"    gap vs rigid beam: {gap['vs_rigid_beam']}")
+        em = S["E_member"]
+        assert em not in S["joint"]["branches"]
+        ks = true_springs(S, seed, si)
+        R_shellE = unit_responses(S, "shell", fin, e_scale=(em, E_FACTOR))
+        R_beam = unit_responses(S, "beam", springs=ks)
+        R_beamE = unit_responses(S, "beam", springs=ks, e_scale=(em, E_FACTOR))
+        geo = geometry_doc(S)
+        ver = opensees_version()
+        shell_doc = {
+            "cause": "the joint region is a welded shell region; no other effect",
+            "truth_model": "OpenSees: ShellDKGQ shells (ElasticMembranePlateSection) in the joint "
+                           "region, ElasticTimoshenkoBeam elsewhere, rigidLink beam from each "
+                           "interface node to its section's shell edge nodes"
+                           + ("; pillar joined to the sill by spot welds only (square patches "
+                              "tied by equalDOF)" if S["joint"].get("spot_welds") else
+                              "; continuous weld (shared nodes)"),
+            "geometry": geo, "mesh": {"n_across": fin, **meshes[str(fin)]},
+            "convergence": conv, "opensees": ver,
+            "joint_readings": "(joint node, branch b): rotation = the rigid-link master (interface "
+                              "node) of branch b; translation = that section's translation carried "
+                              "rigidly to the joint centre, u_I + theta_I x (P - X_I)",
+        }
+        beam_doc = {
+            "cause": "the joint region is the beam model's own: all-beam OpenSees model "
+                     "(ElasticTimoshenkoBeam) with the uncoupled joint at the joint node "
+                     "(zeroLength rotational springs between per-branch nodes, translations "
+                     "tied by equalDOF); true springs = nominal x exp(0.5 N(0,1)), "
+                     f"numpy default_rng([seed, {si}, 5])",
+            "true_springs": ks, "nominal_spring": k_nom, "geometry": geo, "opensees": ver,
+            "joint_readings": "(joint node, branch b): branch b's end at the joint node",
+        }
+        ecause = f"member_stiffness_error@element {em}"
+        edoc = {"member_scaled": em, "factor_E_and_G": E_FACTOR}
+        seeds = [seed + q for q in range(n_seeds)]
+        for sd in seeds:
+            for variant in ("iface", "coarse"):
+                for layout in ("paper", "paper_away", "rig"):
+                    manifest.append(write_case(out, f"{name}/{variant}-{layout}-s{sd}", S, name, variant,
+                                               layout, sd, si, Rsh[fin], shell_doc, ["joint_region"]))
+        sd = seed
+        ctl = [("none", "iface", "paper_away", R_beam, beam_doc, ["none"], 1.0),
+               ("none", "coarse", "paper_away", R_beam, beam_doc, ["none"], 1.0),
+               ("none", "coarse", "paper", R_beam, beam_doc, ["none"], 1.0),
+               ("beam-E", "coarse", "paper_away", R_beamE, {**beam_doc, "added_effect": edoc}, [ecause], 1.0),
+               ("beam-loadscale", "coarse", "paper_away", R_beam,
+                {**beam_doc, "added_effect": {"load_scale": LOAD_SCALE}}, ["load_scale"], LOAD_SCALE),
+               ("shell-E", "coarse", "paper_away", R_shellE, {**shell_doc, "added_effect": edoc},
+                ["joint_region", ecause], 1.0),
+               ("shell-E", "iface", "paper_away", R_shellE, {**shell_doc, "added_effect": edoc},
+                ["joint_region", ecause], 1.0),
+               ("shell-loadscale", "coarse", "paper_away", Rsh[fin],
+                {**shell_doc, "added_effect": {"load_scale": LOAD_SCALE}}, ["joint_region", "load_scale"],
+                LOAD_SCALE)]
+        for tag, variant, layout, R, doc, exp, ls in ctl:
+            manifest.append(write_case(out, f"{name}/control-{tag}-{variant}-{layout}-s{sd}", S, name,
+                                       variant, layout, sd, si, R, doc, exp, load_scale=ls))
+        conv["seconds_structure"] = time.time() - t0
+        if verbose:
+            print(f"    {name}: {time.time() - t0:.0f} s", flush=True)
+        cpath = os.path.join(out, "convergence.json")
+        old = {}
+        if os.path.exists(cpath):
+            with open(cpath) as f:
+                old = json.load(f)
+        with open(cpath, "w") as f:
+            json.dump(_clean({**old, **conv_all}), f, indent=1)
+        write_manifest(out, structs, manifest, seed)
+    check_files(out, manifest)
+    if verbose:
+        print(f"total {time.time() - t_start:.0f} s, {len(manifest)} cases")
+    return manifest
+
+
+def write_manifest(out, structs, manifest, seed):
+    """manifest.json: every case with its expected causes (cases of other structures kept)."""
+    path = os.path.join(out, "manifest.json")
+    old = []
+    if os.path.exists(path):
+        with open(path) as f:
+            old = [c for c in json.load(f)["cases"] if c["structure"] not in structs]
+    with open(path, "w") as f:
+        json.dump(_clean({"format": "shell_paper.manifest/1", "seed": seed,
+                          "labels": {"joint_region": "the joint region (a welded shell region) is what "
+                                                     "the beam model's joint lacks",
+                                     "none": "no gap: the truth is the beam model with other springs",
+                                     "member_stiffness_error@element N": f"E and G of element N x {E_FACTOR}",
+                                     "load_scale": f"every applied load x {LOAD_SCALE} (a load-cell scale)"},
+                          "cases": old + manifest}), f, indent=1)
+
+
+def check_files(out, manifest):
+    """The written files load with flexjoint (only a format check)."""
+    import flexjoint as fj
+    for c in manifest:
+        d = os.path.join(out, c["case"])
+        fj.load(os.path.join(d, "model.json"))
+        for f in ("exact.csv", "meas.csv", "meas_1pct.csv"):
+            fj.read_csv(os.path.join(d, f))
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", required=True)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--seeds", type=int, default=3, help="seeds per structure: seed, seed+1, ...")
+    p.add_argument("--structures", default=None, help="comma-separated subset of " + ",".join(STRUCTURE_ORDER))
+    p.add_argument("--levels", default=None, help="mesh levels (elements across the narrowest wall), "
+                   "coarse to fine; data at the finest")
+    a = p.parse_args(argv)
+    names = a.structures.split(",") if a.structures else None
+    levels = tuple(int(v) for v in a.levels.split(",")) if a.levels else None
+    generate(a.out, a.seed, names, levels, a.seeds)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
