@@ -180,6 +180,18 @@ def structures():
     return out
 
 
+def straight_control(tube, Ls=0.15, L=0.6, vecxz=(0.0, 0.0, 1.0)):
+    """A straight tube along x, clamped at x = -L, free at x = +L, with a shell region
+    |x| <= Ls around node 2: what the shell tube and its rigid-link couplings do alone."""
+    return {"description": "straight control tube", "nodes": {1: (-L, 0, 0), 2: (0, 0, 0), 3: (L, 0, 0)},
+            "sections": [tube], "members": [(1, 1, 2, tube["id"], list(vecxz)), (2, 2, 3, tube["id"], list(vecxz))],
+            "supports": {1: list(DOFS)},
+            "joint": {"node": 2, "kind": "straight", "R": _R((1, 0, 0), (0, 1, 0), (0, 0, 1)),
+                      "chord": tube, "branches": [1, 2], "arms": [(0, -1, 1, Ls), (0, 1, 2, Ls)]},
+            "levels": (4, 8), "E_member": None, "F0": 1.0, "M0": 1.0,
+            "rig": {"translations": [3], "inclinometers": []}}
+
+
 def add_car(out):
     """The bundled car (flexjoint's example), joint J1 at node 12 (left B-pillar foot): the sill
     (through chord along x) and the B-pillar (+z). Its one section is replaced by the thin-walled
@@ -269,22 +281,27 @@ def joint_plates(S):
                 third = 3 - m - k
                 for s in (-1, 1):
                     plates.append((k, s * a, {m: (a, L), third: (-a, a)}, t, 0))
-    elif J["kind"] == "T":
-        ch, br = J["chord"], J["branch_tube"]
+    elif J["kind"] in ("T", "straight"):
+        ch = J["chord"]
         arms = J["arms"]
         cm = next(m for m in arms if m[0] == 0)
-        bm = next(m for m in arms if m[0] == 1)
         c = _local_half_widths(ch, 0, R, vec[cm[2]])  # {1: cy, 2: cz}
-        b = _local_half_widths(br, 1, R, vec[bm[2]])  # {0: bx, 2: bz}
-        cy, cz, bx, bz = c[1], c[2], b[0], b[2]
-        assert bz <= cz + 1e-15
+        cy, cz = c[1], c[2]
         xlo = -next(m for m in arms if m[0] == 0 and m[1] < 0)[3]
         xhi = next(m for m in arms if m[0] == 0 and m[1] > 0)[3]
-        Lb = bm[3]
-        t0, t1 = ch["t"], br["t"]
+        t0 = ch["t"]
         for s in (-1, 1):
             plates.append((1, s * cy, {0: (xlo, xhi), 2: (-cz, cz)}, t0, 0))
             plates.append((2, s * cz, {0: (xlo, xhi), 1: (-cy, cy)}, t0, 0))
+        if J["kind"] == "straight":  # control: a straight tube, no branch
+            return plates, extra, spots
+        br = J["branch_tube"]
+        bm = next(m for m in arms if m[0] == 1)
+        b = _local_half_widths(br, 1, R, vec[bm[2]])  # {0: bx, 2: bz}
+        bx, bz = b[0], b[2]
+        assert bz <= cz + 1e-15
+        Lb = bm[3]
+        t1 = br["t"]
         spot = J.get("spot_welds", False)
         p = 1 if spot else 0
         for s in (-1, 1):

@@ -153,6 +153,24 @@ def test_spot_welded_car_region_connected_and_reciprocal():
     assert np.abs(Cs - Cs.T).max() < 1e-7 * np.abs(Cs).max()
 
 
+@pytest.mark.parametrize("tube", ["cube", "car"])
+def test_straight_shell_tube_reproduces_beam_section(tube):
+    """A straight tube with a shell region |x| <= 0.15 m (the cube's square tube, the car's
+    rectangular one): the free-end flexibility (axial, two shear+bending, torsion, two bending)
+    equals the Timoshenko beam's within 1 % at n = 4 (torsion of the rectangular tube: 1.5 %,
+    observed -1.09 %: the rigid links stop its warping); this checks A, Iy, Iz, J (Bredt), the
+    shear areas and the rigid-link coupling."""
+    S0 = g.all_structures([tube])[tube]
+    S = g.straight_control(S0["sections"][0])
+    Rs = g.unit_responses(S, "shell", 4)
+    Rb = g.unit_responses(S, "beam")
+    lab = [(3, None, d) for d in g.DOFS]
+    d = np.diag(g.readings_matrix(S, Rs, lab)) / np.diag(g.readings_matrix(S, Rb, lab)) - 1
+    tol = np.full(6, 0.01)
+    tol[3] = 0.015 if tube == "car" else 0.01
+    assert np.all(np.abs(d) < tol), d
+
+
 def _rows(path):
     with open(path) as f:
         return list(csv.DictReader(f))
