@@ -851,7 +851,21 @@ def write_case(out, cid, S, name, variant, layout, seed, si, Rtruth, truth_doc, 
     with open(os.path.join(d, "truth.json"), "w") as f:
         json.dump(_clean(doc), f, indent=1)
     return {"case": cid, "structure": name, "variant": variant, "layout": layout, "seed": seed,
-            "expected": expected, "primary": expected[0] if expected else "none"}
+            "expected": expected, "primary": expected[0] if expected else "none",
+            "equivalent": equivalents(S, expected)}
+
+
+def equivalents(S, expected):
+    """Explanations the data cannot tell from an expected one (exactly, by linearity)."""
+    out = []
+    if "load_scale" in expected:
+        secs = sorted({s["id"] for s in S["sections"]})
+        out.append(f"every member's E and G and the joint springs x 1/{LOAD_SCALE} (supports are "
+                   "rigid fixes, so this is exactly the load scale)")
+        if len({s["E"] for s in S["sections"]}) == 1:
+            out.append("a global modulus scale (" + ", ".join(f"section {x}" for x in secs)
+                       + f") x 1/{LOAD_SCALE}, with the joint springs refitted")
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1025,6 +1039,8 @@ def write_manifest(out, structs, manifest, seed):
                                      "none": "no gap: the truth is the beam model with other springs",
                                      "member_stiffness_error@element N": f"E and G of element N x {E_FACTOR}",
                                      "load_scale": f"every applied load x {LOAD_SCALE} (a load-cell scale)"},
+                          "equivalent": "per case: explanations exactly equivalent to an expected one "
+                                        "(a diagnosis should hold them in its cluster)",
                           "cases": old + manifest}), f, indent=1)
 
 
