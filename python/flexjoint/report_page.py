@@ -85,6 +85,27 @@ def verdict_sentence(report: dict) -> str:
     return f"{head} \u2014 {_STATUS_WORDS[v['status']]}; explains {_pct(v.get('share'))} of the excess misfit"
 
 
+def _cluster_lines(report: dict) -> list[str]:
+    """Why each other family is in the verdict's cluster, and where the readings of the two
+    differ most (the first-order signatures' separating load cases and sensors of the ranking)."""
+    v = report["verdict"]
+    reasons = v.get("cluster_reasons") or []
+    if not reasons:
+        return []
+    entry = next((r for r in report.get("ranking", []) if r["effect"] == v["effect"]), None)
+    seps = {m["effect"]: m for m in (entry or {}).get("cluster_members", [])}
+    items = []
+    for why in reasons:
+        fam = why.split(":", 1)[0]
+        m = seps.get(fam)
+        sep = ""
+        if m and (m.get("separating_sensors") or m.get("separating_cases")):
+            sep = (f" To separate them, their readings differ most at {', '.join(m.get('separating_sensors') or [])}"
+                   f" in load case(s) {', '.join(m.get('separating_cases') or [])}.")
+        items.append(f"<li>{html.escape(why + '.' + sep)}</li>")
+    return ['<ul class="cluster" id="fj-cluster">' + "".join(items) + "</ul>"]
+
+
 def _table(head: list[str], rows: list[list[str]], cls: str = "", ident: str = "") -> str:
     """An HTML table of already formatted (and escaped) cells."""
     h = "".join(f"<th>{c}</th>" for c in head)
@@ -293,6 +314,7 @@ def report(model: Model, report: dict, path: str | os.PathLike[str] | None = Non
             f"screening p = {_num(report['screening_p_value'], 3)}; \u03b1 = {report['alpha']}")
     lines = [f"<p><b>{'Gap detected' if gap else 'No gap detected'}</b> ({test}).</p>",
              f'<p class="verdict" id="fj-verdict" data-status="{v["status"]}">{html.escape(verdict_sentence(report))}</p>']
+    lines += _cluster_lines(report)
     if adapted:
         loo = [(s.get("loo_before") or {}).get("predictive") for s in sh["steps"][:1]] + \
               [(sh["steps"][-1].get("loo_after") or {}).get("predictive")]

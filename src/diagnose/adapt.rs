@@ -7,6 +7,7 @@
 #![allow(non_snake_case)]
 
 use super::candidates::Library;
+use super::cluster::ScreeningClusters;
 use super::refit::{held_out, refit, HeldOut, Refit};
 use super::report::{Shrinkage, Step, Undefined};
 use super::screen::Screening;
@@ -69,6 +70,8 @@ pub struct Adoption {
     /// Families whose exact refits the data cannot tell apart from the first adopted one
     /// (χ² within `cluster_chi2` of the adopted refit's), strongest evidence first.
     pub cluster: Vec<&'static str>,
+    /// Why each family of `cluster` other than the adopted one is there.
+    pub cluster_reasons: Vec<String>,
     pub fits: Vec<Refit>,
     pub loo_initial: Option<HeldOut>,
     pub loo_after: Vec<Option<HeldOut>>,
@@ -81,6 +84,7 @@ impl Adoption {
             refits: vec![],
             adopted: vec![],
             cluster: vec![],
+            cluster_reasons: vec![],
             fits: vec![],
             loo_initial: None,
             loo_after: vec![],
@@ -299,9 +303,9 @@ fn exact_cluster(
     out: &Adoption,
     ok: &[usize],
     best: usize,
-    screening_cluster: &BTreeMap<&'static str, Vec<&'static str>>,
+    screening_cluster: &ScreeningClusters,
     opts: &DiagnoseOptions,
-) -> Vec<&'static str> {
+) -> (Vec<&'static str>, Vec<String>) {
     let best_chi2 = out.refits[best].chi2.expect("an ok refit has chi2");
     let mut fams: BTreeMap<&'static str, &RefitRecord> = BTreeMap::new();
     for &ri in ok {
@@ -315,19 +319,45 @@ fn exact_cluster(
     }
     let mut v: Vec<(&'static str, &RefitRecord)> = fams.into_iter().collect();
     v.sort_by(|a, b| by_evidence(a.1, b.1));
+    let adopted = out.refits[best].effect;
+    let mut reasons = vec![];
+    for (fam, r) in &v {
+        if *fam != adopted {
+            reasons.push(format!(
+                "{fam}: its exact refit ({}) reaches χ² {:.2}, within {} of the adopted {adopted}'s {best_chi2:.2}",
+                r.location,
+                r.chi2.expect("ok"),
+                opts.cluster_chi2
+            ));
+        }
+    }
     let mut cluster: Vec<&'static str> = v.into_iter().map(|x| x.0).collect();
-    if let Some(sc) = screening_cluster.get(out.refits[best].effect) {
-        for fam in sc {
+    if let Some(sc) = screening_cluster.get(adopted) {
+        for &(fam, rho) in sc {
+            if cluster.contains(&fam) {
+                continue;
+            }
             let refit_failed = out
                 .refits
                 .iter()
-                .any(|r| r.step == 0 && r.effect == *fam && r.status != "ok");
-            if refit_failed && !cluster.contains(fam) {
+                .any(|r| r.step == 0 && r.effect == fam && r.status != "ok");
+            let angle = rho.clamp(-1.0, 1.0).acos().to_degrees();
+            if rho >= opts.collinear_correlation {
                 cluster.push(fam);
+                reasons.push(format!(
+                    "{fam}: to first order collinear with {adopted} after the joint parameters are projected out \
+                     (canonical correlation {rho:.4}, principal angle {angle:.1}°): this test cannot tell them apart"
+                ));
+            } else if refit_failed {
+                cluster.push(fam);
+                reasons.push(format!(
+                    "{fam}: its exact refit failed, and to first order it is close to {adopted} (canonical \
+                     correlation {rho:.4}, principal angle {angle:.1}°)"
+                ));
             }
         }
     }
-    cluster
+    (cluster, reasons)
 }
 
 /// Run the adaptation over `pool` (prepared effects, in screening order) from the baseline
@@ -343,7 +373,7 @@ pub fn adopt(
     V: Option<&Mat<f64>>,
     chi2_0: f64,
     p_0: usize,
-    screening_cluster: &BTreeMap<&'static str, Vec<&'static str>>,
+    screening_cluster: &ScreeningClusters,
     k_baseline: Option<&[Vec<f64>]>,
     opts: &DiagnoseOptions,
 ) -> Adoption {
@@ -372,7 +402,7 @@ pub fn adopt(
             break;
         };
         if step == 0 {
-            out.cluster = exact_cluster(&out, &ok, best, screening_cluster, opts);
+            (out.cluster, out.cluster_reasons) = exact_cluster(&out, &ok, best, screening_cluster, opts);
         }
         let pos = tried.iter().position(|x| x.1 == best).expect("best is tried");
         let (pi, ri, f) = tried.swap_remove(pos);

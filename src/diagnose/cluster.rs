@@ -148,11 +148,20 @@ pub fn not_testable(lib: &Library, scr: &Screening) -> Vec<NotTestable> {
         .collect()
 }
 
-/// Per family, the first-order cluster of its first (best) ranking entry.
-pub fn screening_clusters(ranking: &[RankEntry]) -> BTreeMap<&'static str, Vec<&'static str>> {
-    let mut out: BTreeMap<&'static str, Vec<&'static str>> = BTreeMap::new();
+/// Per family, the first-order cluster of its first (best) ranking entry: each other family
+/// with the canonical correlation of their best locations.
+pub type ScreeningClusters = BTreeMap<&'static str, Vec<(&'static str, f64)>>;
+
+/// The [`ScreeningClusters`] of the ranking.
+pub fn screening_clusters(ranking: &[RankEntry]) -> ScreeningClusters {
+    let mut out = ScreeningClusters::new();
     for r in ranking {
-        out.entry(r.effect).or_insert_with(|| r.cluster.clone());
+        out.entry(r.effect).or_insert_with(|| {
+            r.cluster_members
+                .iter()
+                .map(|m| (m.effect, m.canonical_correlation))
+                .collect()
+        });
     }
     out
 }

@@ -74,6 +74,13 @@ pub struct DiagnoseOptions {
     /// (6: a likelihood ratio e³ ≈ 20, "strong evidence" on Kass & Raftery's scale; closer than
     /// that the data cannot tell them apart).
     pub cluster_chi2: f64,
+    /// A family whose best screened location's whitened sensitivity, the joint parameters
+    /// projected out, has a canonical correlation of at least this with the adopted family's
+    /// (the cosine of their smallest principal angle; 0.99: 8.1°) is in the verdict's cluster
+    /// whatever its exact refit reached: to first order the test cannot tell them apart, and
+    /// a refit that ends higher may only have stopped in another minimum or lack a parameter
+    /// (issue 24, "honest clusters").
+    pub collinear_correlation: f64,
     /// Identified only when the adapted fit passes the χ² test and its leave-one-case-out
     /// rms, normalized by each held-out case's predictive covariance (noise plus the
     /// uncertainty of the parameters fitted without it), is at most this (1 is the noise
@@ -117,6 +124,7 @@ impl Default for DiagnoseOptions {
             refit_top: 5,
             one_sided_locations: 8,
             cluster_chi2: 6.0,
+            collinear_correlation: 0.99,
             loo_noise_level: 1.25,
             partial_share: 0.5,
             ranking_top: 25,
@@ -129,11 +137,12 @@ impl Default for DiagnoseOptions {
 
 impl DiagnoseOptions {
     /// The numeric options [`DiagnoseOptions::set`] knows, by name.
-    pub const TUNABLE: [&'static str; 13] = [
+    pub const TUNABLE: [&'static str; 14] = [
         "max_refits",
         "refit_top",
         "one_sided_locations",
         "cluster_chi2",
+        "collinear_correlation",
         "loo_noise_level",
         "partial_share",
         "ranking_top",
@@ -166,6 +175,7 @@ impl DiagnoseOptions {
             "family_statistic_max_columns" => self.family_statistic_max_columns = count(v)?,
             "refit_max_iterations" => self.refit.max_iterations = count(v)?,
             "cluster_chi2" => self.cluster_chi2 = v,
+            "collinear_correlation" => self.collinear_correlation = v,
             "loo_noise_level" => self.loo_noise_level = v,
             "partial_share" => self.partial_share = v,
             "refit_chi2_tol" => self.refit.chi2_tol = v,
@@ -198,6 +208,12 @@ impl DiagnoseOptions {
             return bad(format!(
                 "cluster_threshold = {} must be in (0, 1]",
                 self.cluster_threshold
+            ));
+        }
+        if !(self.collinear_correlation > 0.0 && self.collinear_correlation <= 1.0) {
+            return bad(format!(
+                "collinear_correlation = {} must be in (0, 1]",
+                self.collinear_correlation
             ));
         }
         for (what, v) in [
@@ -291,6 +307,7 @@ pub fn diagnose(
         pool: &pool,
         adopted: &adoption.adopted,
         cluster: &adoption.cluster,
+        cluster_reasons: &adoption.cluster_reasons,
         accepted: shrinkage.accepted,
         share_total: shrinkage.share_of_excess_explained,
         loo_final: loo_final.as_ref(),

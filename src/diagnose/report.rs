@@ -156,6 +156,10 @@ pub struct Verdict {
     pub status: &'static str,
     pub share: Option<f64>,
     pub cluster: Vec<&'static str>,
+    /// Why each family of the cluster other than the verdict's is there: an exact refit as
+    /// good (within `cluster_chi2`), or first-order collinearity (`collinear_correlation`,
+    /// with the principal angle), or a failed refit of a first-order neighbour.
+    pub cluster_reasons: Vec<String>,
     pub location: Option<String>,
     /// The adopted effect's coarse parameterization, if any ("modulus only", ...).
     pub variant: Option<&'static str>,

@@ -1,0 +1,66 @@
+"""The joint region as a cause and honest clusters (issue 24 items 2 and 3).
+
+Truths made here from the paper's cube with a model change the diagnosis does not see: rigid
+zones on the joint's branches (the joint model is what is wrong), or every load scaled (with the
+cube's one section this is, to first order, exactly a modulus error of every member: the two must
+share the cluster)."""
+
+import json
+
+import flexjoint as fj
+import pytest
+
+
+def _zone_truth(fraction: float) -> fj.Model:
+    cube = fj.example("cube")
+    d = json.loads(cube.to_json())
+    j = d["joints"][0]
+    xyz = {n["id"]: n["xyz"] for n in d["nodes"]}
+    ends = {e["id"]: e["nodes"] for e in d["elements"]}
+    c = xyz[j["node"]]
+    offs = []
+    for b in j["branches"]:
+        far = ends[b][1] if ends[b][0] == j["node"] else ends[b][0]
+        offs.append([fraction * (xyz[far][i] - c[i]) for i in range(3)])
+    j["offsets"] = offs
+    return fj.Model.from_json(json.dumps(d))
+
+
+@pytest.mark.parametrize("seed", [11, 12, 13])
+def test_rigid_zones_in_the_truth_are_named_the_joint_region(seed):
+    truth = _zone_truth(0.15)
+    meas = fj.simulate(truth, "joint", noise=0.05, seed=seed, cases=10)
+    rep = fj.diagnose(fj.example("cube"), meas, seed=seed, draws=500)
+    v = rep["verdict"]
+    assert rep["gap_detected"]
+    assert v["effect"] == "joint_region" and v["location"] == "joint J7", v
+    assert v["status"] in ("identified", "partly_explained")
+    adopted = next(r for r in rep["refits"] if r["step"] == 0 and r["effect"] == "joint_region"
+                   and r["variant"] == v["variant"])
+    # The zones of the truth are 0.15 m on each 1 m branch: a zones fit recovers them.
+    if v["variant"] is None:
+        for p in adopted["fitted"]:
+            assert p["name"].startswith("zone_b") and p["unit"] == "m"
+            assert p["value"] == pytest.approx(0.15, abs=0.03), adopted["fitted"]
+
+
+def test_a_load_scale_shares_the_cluster_with_a_modulus_error_of_the_one_section():
+    cube = fj.example("cube")
+    meas = fj.simulate(cube, "joint", noise=0.05, seed=5, cases=10, bias=0.85)
+    rep = fj.diagnose(cube, meas, seed=5, draws=500)
+    v = rep["verdict"]
+    assert rep["gap_detected"]
+    assert {"load_scale", "member_stiffness_error"} <= set(v["cluster"]), v
+    why = " ".join(v["cluster_reasons"])
+    assert "principal angle" in why or "within" in why, why
+    page = fj.report(cube, rep)
+    assert 'id="fj-cluster"' in page and "cannot tell them apart" in page
+
+
+def test_collinear_correlation_is_an_option_checked_in_the_core():
+    cube = fj.example("cube")
+    meas = fj.simulate(cube, "joint", noise=0.05, seed=1, cases=4)
+    with pytest.raises(fj.InputError, match="collinear_correlation = 1.5 must be in"):
+        fj.diagnose(cube, meas, draws=200, collinear_correlation=1.5)
+    assert "collinear_correlation" in fj.DIAGNOSE_OPTIONS
+    assert "joint_region" in fj.EFFECT_FAMILIES
