@@ -8,10 +8,10 @@ import numpy.typing as npt
 
 __all__ = [
     "ALL_SENSORS",
-    "ZONE_START",
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",
     "EXAMPLES",
+    "ZONE_START",
     "Condensed",
     "Model",
     "__version__",
