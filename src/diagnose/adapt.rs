@@ -333,7 +333,7 @@ fn exact_cluster(
     }
     let mut cluster: Vec<&'static str> = v.into_iter().map(|x| x.0).collect();
     if let Some(sc) = screening_cluster.get(adopted) {
-        for &(fam, rho) in sc {
+        for &(fam, rho, cos) in sc {
             if cluster.contains(&fam) {
                 continue;
             }
@@ -342,11 +342,20 @@ fn exact_cluster(
                 .iter()
                 .any(|r| r.step == 0 && r.effect == fam && r.status != "ok");
             let angle = rho.clamp(-1.0, 1.0).acos().to_degrees();
-            if rho >= opts.collinear_correlation {
+            // Either way round: the adopted family's fitted change in this one's span, or this
+            // one's (its own best entry's) in the adopted one's.
+            let back = screening_cluster
+                .get(fam)
+                .and_then(|v| v.iter().find(|x| x.0 == adopted))
+                .map_or(0.0, |x| x.2);
+            let cos = if back > cos { back } else { cos };
+            if cos >= opts.collinear_correlation {
+                let off = cos.clamp(-1.0, 1.0).acos().to_degrees();
                 cluster.push(fam);
                 reasons.push(format!(
-                    "{fam}: to first order collinear with {adopted} after the joint parameters are projected out \
-                     (canonical correlation {rho:.4}, principal angle {angle:.1}°): this test cannot tell them apart"
+                    "{fam}: to first order one reproduces the other's fitted change after the joint parameters \
+                     are projected out ({off:.1}° from its span; canonical correlation {rho:.4}, principal angle \
+                     {angle:.1}°): this test cannot tell {fam} and {adopted} apart"
                 ));
             } else if refit_failed {
                 cluster.push(fam);

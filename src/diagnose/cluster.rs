@@ -101,6 +101,7 @@ pub fn rank(
                         effect: fam.name(),
                         location: lib.cands[j].location.clone(),
                         canonical_correlation: rho,
+                        signature_cosine: score::signature_cosine(sc, &scr.scored[j]),
                         separating_cases: cs,
                         separating_sensors: ss,
                     });
@@ -149,8 +150,9 @@ pub fn not_testable(lib: &Library, scr: &Screening) -> Vec<NotTestable> {
 }
 
 /// Per family, the first-order cluster of its first (best) ranking entry: each other family
-/// with the canonical correlation of their best locations.
-pub type ScreeningClusters = BTreeMap<&'static str, Vec<(&'static str, f64)>>;
+/// with the canonical correlation of their best locations and how far it reproduces the
+/// entry's fitted change ([`score::signature_cosine`]).
+pub type ScreeningClusters = BTreeMap<&'static str, Vec<(&'static str, f64, f64)>>;
 
 /// The [`ScreeningClusters`] of the ranking.
 pub fn screening_clusters(ranking: &[RankEntry]) -> ScreeningClusters {
@@ -159,7 +161,7 @@ pub fn screening_clusters(ranking: &[RankEntry]) -> ScreeningClusters {
         out.entry(r.effect).or_insert_with(|| {
             r.cluster_members
                 .iter()
-                .map(|m| (m.effect, m.canonical_correlation))
+                .map(|m| (m.effect, m.canonical_correlation, m.signature_cosine))
                 .collect()
         });
     }

@@ -74,12 +74,15 @@ pub struct DiagnoseOptions {
     /// (6: a likelihood ratio e³ ≈ 20, "strong evidence" on Kass & Raftery's scale; closer than
     /// that the data cannot tell them apart).
     pub cluster_chi2: f64,
-    /// A family whose best screened location's whitened sensitivity, the joint parameters
-    /// projected out, has a canonical correlation of at least this with the adopted family's
-    /// (the cosine of their smallest principal angle; 0.99: 8.1°) is in the verdict's cluster
-    /// whatever its exact refit reached: to first order the test cannot tell them apart, and
-    /// a refit that ends higher may only have stopped in another minimum or lack a parameter
-    /// (issue 24, "honest clusters").
+    /// A family of the adopted family's first-order cluster whose best screened location's
+    /// whitened sensitivities, the joint parameters projected out, reproduce the adopted one's
+    /// fitted change, or the other way round, to a cosine of at least this
+    /// ([`score::signature_cosine`]; 0.99: 8.1°) is
+    /// in the verdict's cluster whatever its exact refit reached: to first order the test
+    /// cannot tell them apart, and a refit that ends higher may only have stopped in another
+    /// minimum or lack a parameter (issue 24, "honest clusters"). The canonical correlation
+    /// alone is not the test: one direction of two many-parameter families reaches 0.99
+    /// easily (a member's modulus and a second joint at its end node on the cube).
     pub collinear_correlation: f64,
     /// Identified only when the adapted fit passes the χ² test and its leave-one-case-out
     /// rms, normalized by each held-out case's predictive covariance (noise plus the

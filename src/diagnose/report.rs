@@ -67,6 +67,8 @@ pub struct ClusterMember {
     pub effect: &'static str,
     pub location: String,
     pub canonical_correlation: f64,
+    /// How far this family reproduces the entry's fitted change ([`super::score::signature_cosine`]).
+    pub signature_cosine: f64,
     /// Load cases and sensors where the two effects' fitted signatures differ most.
     pub separating_cases: Vec<String>,
     pub separating_sensors: Vec<String>,

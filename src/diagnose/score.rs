@@ -403,6 +403,24 @@ pub fn calibrated(p: f64, null_sorted: &[f64]) -> f64 {
 }
 
 /// Largest canonical correlation between two projected candidates.
+/// How far `b` can reproduce `a`'s fitted change: the cosine of the angle between a's
+/// fitted signature s = M C d̂ (the joint parameters projected out) and the column space of
+/// b's, ‖basis_bᵀ s‖ / ‖s‖ (1: b's sensitivities span exactly what a does to the readings).
+/// Stricter than [`canonical_correlation`], which any one direction of two many-parameter
+/// families can reach; NaN when either is undefined.
+pub fn signature_cosine(a: &Scored, b: &Scored) -> f64 {
+    if a.rank == 0 || b.rank == 0 || a.MC.nrows() != b.basis.nrows() || a.size.len() != a.MC.ncols() {
+        return 0.0;
+    }
+    let d = Mat::<f64>::from_fn(a.size.len(), 1, |i, _| a.size[i]);
+    let sig = &a.MC * d;
+    let norm = sig.norm_l2();
+    if norm.is_nan() || norm <= 0.0 {
+        return f64::NAN;
+    }
+    ((b.basis.transpose() * &sig).norm_l2() / norm).min(1.0)
+}
+
 pub fn canonical_correlation(a: &Scored, b: &Scored) -> f64 {
     if a.rank == 0 || b.rank == 0 {
         return 0.0;

@@ -64,3 +64,15 @@ def test_collinear_correlation_is_an_option_checked_in_the_core():
         fj.diagnose(cube, meas, draws=200, collinear_correlation=1.5)
     assert "collinear_correlation" in fj.DIAGNOSE_OPTIONS
     assert "joint_region" in fj.EFFECT_FAMILIES
+
+
+def test_the_detailed_joint_of_the_report_cases_is_the_joint_region():
+    """The report cases' detailed (shell-like) joint (tests/python/blind.py, written without the
+    diagnosis' code) is partly explained by a joint offset without the family, identified with it."""
+    import numpy as np
+    import report_cases as rc
+
+    truth = rc.blind.make_truth(rc.NOMINAL, "detailed_joint", np.random.default_rng(1))
+    meas = rc.blind.measure(rc.NOMINAL, truth, 11)
+    v = fj.diagnose(rc.NOMINAL, meas, draws=300, seed=11, max_steps=1)["verdict"]
+    assert v["effect"] == "joint_region" and v["status"] == "identified", v
