@@ -8,6 +8,7 @@
 
 use super::candidates::Library;
 use super::cluster::ScreeningClusters;
+use super::effects::{Family, Site};
 use super::refit::{held_out, refit, HeldOut, Refit};
 use super::report::{Shrinkage, Step, Undefined};
 use super::screen::Screening;
@@ -360,13 +361,34 @@ fn exact_cluster(
             } else if refit_failed {
                 cluster.push(fam);
                 reasons.push(format!(
-                    "{fam}: its exact refit failed, and to first order it is close to {adopted} (canonical \
+                    "{fam}: an exact refit of it failed (refits[].reason), and to first order it is close to {adopted} (canonical \
                      correlation {rho:.4}, principal angle {angle:.1}°)"
                 ));
             }
         }
     }
     (cluster, reasons)
+}
+
+/// When the adopted effect changes a member that is a joint's branch element (its stiffness
+/// or shear), the joint region explains it as well: the full joint of the region condenses the
+/// branch elements, so it reproduces any change of them exactly (issue 24: a shell-modelled
+/// joint region was named a branch member's stiffness error, and a test engineer would change
+/// a section that is right). The reason, or None.
+fn inside_a_joint_region(base: &Model, e: &Effect) -> Option<String> {
+    if !matches!(e.family, Family::MemberStiffnessError | Family::ShearDeformation) {
+        return None;
+    }
+    let Site::Element(id) = e.site else {
+        return None;
+    };
+    let j = base.joints.iter().find(|j| j.branches.contains(&id))?;
+    Some(format!(
+        "joint_region: element {id} is a branch element of joint {}, inside its region: the full joint of the \
+         region reproduces any change of it exactly, so this test cannot tell a stiffness error of the element \
+         from the joint region's",
+        j.id
+    ))
 }
 
 /// Run the adaptation over `pool` (prepared effects, in screening order) from the baseline
@@ -410,10 +432,16 @@ pub fn adopt(
         let Some(best) = choose(&out.refits, &ok, tried.len(), opts.alpha) else {
             break;
         };
+        let pos = tried.iter().position(|x| x.1 == best).expect("best is tried");
         if step == 0 {
             (out.cluster, out.cluster_reasons) = exact_cluster(&out, &ok, best, screening_cluster, opts);
+            if let Some(why) = inside_a_joint_region(base, &pool[tried[pos].0]) {
+                if !out.cluster.contains(&Family::JointRegion.name()) {
+                    out.cluster.push(Family::JointRegion.name());
+                    out.cluster_reasons.push(why);
+                }
+            }
         }
-        let pos = tried.iter().position(|x| x.1 == best).expect("best is tried");
         let (pi, ri, f) = tried.swap_remove(pos);
         st.effects.push(pool[pi].clone());
         st.theta = f.theta.clone();

@@ -76,3 +76,21 @@ def test_the_detailed_joint_of_the_report_cases_is_the_joint_region():
     meas = rc.blind.measure(rc.NOMINAL, truth, 11)
     v = fj.diagnose(rc.NOMINAL, meas, draws=300, seed=11, max_steps=1)["verdict"]
     assert v["effect"] == "joint_region" and v["status"] == "identified", v
+
+
+def test_a_branch_member_named_keeps_the_joint_region_in_the_cluster():
+    """A modulus error of a joint's branch element: the full joint of the region reproduces it
+    exactly, so whichever the verdict names, the other is in the cluster with its reason."""
+    cube = fj.example("cube")
+    d = json.loads(cube.to_json())
+    sec = next(e["section"] for e in d["elements"] if e["id"] == 6)
+    own = dict(next(s for s in d["sections"] if s["id"] == sec), id="weak")
+    own["E"] *= 0.8
+    d["sections"].append(own)
+    next(e for e in d["elements"] if e["id"] == 6)["section"] = "weak"
+    truth = fj.Model.from_json(json.dumps(d))
+    meas = fj.simulate(truth, "joint", noise=0.05, seed=21, cases=10)
+    v = fj.diagnose(cube, meas, seed=21, draws=500)["verdict"]
+    assert {"member_stiffness_error", "joint_region"} <= set(v["cluster"]), v
+    assert any(r.startswith("joint_region: ") or r.startswith("member_stiffness_error: ")
+               for r in v["cluster_reasons"]), v
