@@ -92,5 +92,4 @@ def test_a_branch_member_named_keeps_the_joint_region_in_the_cluster():
     meas = fj.simulate(truth, "joint", noise=0.05, seed=21, cases=10)
     v = fj.diagnose(cube, meas, seed=21, draws=500)["verdict"]
     assert {"member_stiffness_error", "joint_region"} <= set(v["cluster"]), v
-    assert any(r.startswith("joint_region: ") or r.startswith("member_stiffness_error: ")
-               for r in v["cluster_reasons"]), v
+    assert any(r.startswith(("joint_region: ", "member_stiffness_error: ")) for r in v["cluster_reasons"]), v
