@@ -230,9 +230,10 @@ def test_compare_a_rigid_zone_result_with_the_paper_models(tmp_path):
 
 def test_diagnosis_with_a_rigid_zone_baseline():
     """A cube whose joint has a rigid zone and whose member 5 is 30% softer (E and G). Against
-    the paper's joint model the diagnosis puts the gap at the joint (the library has no
-    three-branch zone: its exact refits prefer the coupled joint, then add a branch offset);
-    against the rigid-zone baseline (zones identified first, then held) it finds the member."""
+    the paper's joint model the diagnosis names the joint region (its `joint_region` family:
+    zones on the three branches with the coupled model; before it the refits preferred the
+    coupled joint, then added a branch offset); against the rigid-zone baseline (zones
+    identified first, then held) it finds the member."""
     cube = fj.example("cube")
     d = json.loads(fj.with_joint_model(cube, "rigid-zone", zone=[ZONE]).to_json())
     weak = {**d["sections"][0], "id": "weak", "E": 0.7 * d["sections"][0]["E"], "G": 0.7 * d["sections"][0]["G"]}
@@ -250,9 +251,9 @@ def test_diagnosis_with_a_rigid_zone_baseline():
         assert (v["effect"], v["location"]) == ("member_stiffness_error", "element 5"), v
     plain = fj.diagnose(cube, meas, draws=500, seed=2, loo=False)
     v = plain["verdict"]
-    assert plain["gap_detected"] and v["effect"] in ("joint_coupling", "joint_offset"), v
+    assert plain["gap_detected"] and v["effect"] == "joint_region", v
     assert v["location"] == "joint J7" and 7 in v["localized_near"], v
-    assert any(a.startswith("joint_offset at joint J7") for a in v["adopted"]), v
+    assert v["adopted"][0].startswith("joint_region at joint J7"), v
     with pytest.raises(fj.InputError, match="baseline"):
         fj.diagnose(cube, meas, draws=200, baseline="shell")
 
