@@ -1,0 +1,153 @@
+"""The joint region graded on the independent shell-paper data (tests/python/shell_paper).
+
+    python tests/python/shell_paper/generate.py --out DATA --seed 10
+    python benches/python/shell_paper.py diagnose DATA --out grade.jsonl   # fj.diagnose per case
+    python benches/python/shell_paper.py summary grade.jsonl                # top-1, in-cluster, cluster size
+    python benches/python/shell_paper.py full DATA CASE ...                  # the full joint's chi2/dof
+
+`diagnose` takes every control case and, of the shell truths, the first seed's (one per
+structure, variant and layout). A translation read at (joint node, branch) repeats the uncoupled
+joint's one translation per branch: the first branch's is kept, as the joint's. `full` drops the
+joint's translations (a full joint's branch-end translation is not one DOF) and gives the
+whole-member (`coarse`) models the true region lengths of truth.json."""
+
+import argparse
+import csv
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+from collections import defaultdict
+
+import flexjoint as fj
+
+
+def _load(path: str):
+    with open(path) as f:
+        return json.load(f)
+
+
+def _lines(path: str) -> list[dict]:
+    with open(path) as f:
+        return [json.loads(x) for x in f if x.strip()]
+
+
+def _readings(d: str, joint_nodes: set[int], drop_joint_translations: bool) -> fj.Measurements:
+    with open(f"{d}/meas.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    keep, seen = [], set()
+    for r in rows:
+        if r["dof"].startswith("u") and int(r["node"]) in joint_nodes:
+            if drop_joint_translations:
+                continue
+            key = (r["case"], r["node"], r["dof"])
+            if r["branch"]:
+                if key in seen:
+                    continue
+                seen.add(key)
+                r = dict(r, branch="")
+        keep.append(r)
+    with tempfile.TemporaryDirectory() as td:
+        p = os.path.join(td, "m.csv")
+        with open(p, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+            w.writeheader()
+            w.writerows(keep)
+        return fj.read_csv(p)
+
+
+def diagnose(root: str, out: str) -> None:
+    cases = _load(f"{root}/manifest.json")["cases"]
+    first = min(c["seed"] for c in cases)
+    done = {r["case"] for r in _lines(out)} if os.path.exists(out) else set()
+    with open(out, "a") as f:
+        for c in cases:
+            if c["case"] in done or ("control" not in c["case"] and c["seed"] != first):
+                continue
+            d = f"{root}/{c['case']}"
+            model = fj.load(f"{d}/model.json")
+            joints = {j["node"] for j in json.loads(model.info_json())["joints"]}
+            rec = {k: c.get(k) for k in ("case", "expected", "primary", "equivalent", "layout")}
+            t = time.time()
+            try:
+                rep = fj.diagnose(model, _readings(d, joints, False), seed=1)
+                v = rep["verdict"]
+                steps = rep["shrinkage"]["steps"]
+                rec.update(effect=v["effect"], status=v["status"], location=v.get("location"),
+                           variant=v.get("variant"), cluster=v["cluster"], share=v.get("share"),
+                           chi2=rep["chi2"], dof=rep["dof"], chi2_after=steps[0]["chi2_after"] if steps else None)
+            except fj.FlexjointError as e:
+                rec["error"] = f"{type(e).__name__}: {e}"
+            rec["seconds"] = round(time.time() - t, 1)
+            f.write(json.dumps(rec) + "\n")
+            f.flush()
+            print(rec["case"], rec.get("effect"), rec.get("status"), rec.get("cluster"), rec.get("error", ""), flush=True)
+
+
+def summary(path: str) -> None:
+    def fam(label: str) -> str:
+        return label.split("@")[0]
+
+    groups = defaultdict(list)
+    for r in _lines(path):
+        if "error" in r:
+            groups["errors"].append((False, False, 0, r))
+            continue
+        want = {fam(e) for e in r["expected"]} | {fam(e) for e in r.get("equivalent") or []}
+        if r["primary"] == "none":
+            top1 = inside = r["effect"] == "none"
+        else:
+            top1 = r["effect"] in want
+            inside = top1 or bool(want & set(r["cluster"]))
+        layout = "rig" if (r.get("layout") or r["case"].split("-")[1]) == "rig" else "paper"
+        groups[(fam(r["primary"]), layout)].append((top1, inside, len(r["cluster"]), r))
+    for key, v in sorted(groups.items(), key=str):
+        n = len(v)
+        print(f"{key}: n {n}, top-1 {sum(x[0] for x in v) / n:.2f}, in-cluster {sum(x[1] for x in v) / n:.2f}, "
+              f"median cluster size {statistics.median(x[2] for x in v)}")
+        for x in v:
+            if not x[1]:
+                r = x[3]
+                print(f"    missed {r['case']}: {r.get('effect')} {r.get('status')} {r.get('cluster')} {r.get('error', '')}")
+
+
+def full(root: str, cases: list[str]) -> None:
+    for case in cases:
+        d = f"{root}/{case}"
+        model = fj.load(f"{d}/model.json")
+        truth = _load(f"{d}/truth.json")
+        meas = _readings(d, {truth["geometry"]["joint_node"]}, True)
+        lengths = [b["region_length"] for b in truth["geometry"]["branches"]] if truth["variant"] == "coarse" else None
+        try:
+            res = fj.identify(fj.with_joint_model(model, "full", region_length=lengths), meas)
+            print(f"{case}: chi2 {res['chi2']:.1f} on {res['dof']} dof, chi2/dof {res['chi2'] / res['dof']:.3f}, "
+                  f"converged {res['converged']}")
+        except fj.FlexjointError as e:
+            print(f"{case}: {type(e).__name__}: {str(e)[:160]}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    a = sub.add_parser("diagnose")
+    a.add_argument("data")
+    a.add_argument("--out", required=True)
+    a = sub.add_parser("summary")
+    a.add_argument("results")
+    a = sub.add_parser("full")
+    a.add_argument("data")
+    a.add_argument("cases", nargs="+")
+    args = ap.parse_args(argv)
+    if args.cmd == "diagnose":
+        diagnose(args.data, args.out)
+    elif args.cmd == "summary":
+        summary(args.results)
+    else:
+        full(args.data, args.cases)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
