@@ -12,6 +12,7 @@
 #![allow(non_snake_case)]
 
 use super::effects::{Candidate, Family, Site};
+use crate::frame::assembly::branch_arms;
 use crate::frame::model::{Dof, DofLabel, GroundSpring, JointModelKind, JointSpec, Model, SensorCorrection};
 use crate::frame::Structure;
 use crate::identify::zone::{MAX_ZONE_FRACTION, ZONE_START};
@@ -660,20 +661,13 @@ impl Effect {
                     *o = t * r;
                 }
             }
-            (Family::JointCoupling, Site::Joint(ji)) => {
-                let j = &mut m.joints[*ji];
-                let n = j.branches.len();
-                let from = JointModel::new(&j.id, JointModelKind::Uncoupled, n, &[], &[]).map_err(|e| e.to_string())?;
-                let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).map_err(|e| e.to_string())?;
-                j.parameters = joint::convert(&from, &j.parameters, &to);
-                j.model = JointModelKind::Coupled;
-            }
+            (Family::JointCoupling, Site::Joint(ji)) => to_coupled(&mut m.joints[*ji])?,
             (Family::JointRegion, Site::Joint(ji)) if self.variant == Variant::FullJoint => {
                 let id = m.joints[*ji].id.clone();
                 *m = crate::frame::region::with_full_joints(m, Some(&id)).map_err(|e| e.to_string())?;
             }
             (Family::JointRegion, Site::Joint(ji)) => {
-                let axes = branch_axes(m, *ji)?;
+                let axes = branch_axes(m, *ji);
                 let j = &mut m.joints[*ji];
                 j.offsets = axes
                     .iter()
@@ -681,12 +675,7 @@ impl Effect {
                     .map(|(u, (t, r))| u.map(|x| x * t * r))
                     .collect();
                 if self.variant == Variant::Full {
-                    let n = j.branches.len();
-                    let from =
-                        JointModel::new(&j.id, JointModelKind::Uncoupled, n, &[], &[]).map_err(|e| e.to_string())?;
-                    let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).map_err(|e| e.to_string())?;
-                    j.parameters = joint::convert(&from, &j.parameters, &to);
-                    j.model = JointModelKind::Coupled;
+                    to_coupled(j)?;
                 }
             }
             (Family::SecondFlexibleJoint, Site::Node(nd)) => {
@@ -818,26 +807,27 @@ fn own_section<'m>(m: &'m mut Model, site: &Site) -> Result<&'m mut crate::frame
 }
 
 /// The unit axis of each branch member of joint `ji`, pointing away from the joint centre
-/// (a zone of length ℓ is the offset ℓ u: docs/joint-models.md).
-fn branch_axes(m: &Model, ji: usize) -> Result<Vec<[f64; 3]>, NotApplicable> {
-    let j = &m.joints[ji];
-    let xyz = |id: u64| m.nodes.iter().find(|n| n.id == id).map(|n| n.xyz);
-    let centre = xyz(j.node).ok_or("joint node gone")?;
-    j.branches
-        .iter()
-        .map(|b| {
-            let el = m.elements.iter().find(|e| e.id == *b).ok_or("branch element gone")?;
-            let far = if el.nodes[0] == j.node {
-                el.nodes[1]
-            } else {
-                el.nodes[0]
-            };
-            let x = xyz(far).ok_or("branch node gone")?;
-            let a = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
+/// (a zone of length ℓ is the offset ℓ u: docs/joint-models.md): the branch arms, normalized.
+fn branch_axes(m: &Model, ji: usize) -> Vec<[f64; 3]> {
+    let xyz: std::collections::HashMap<u64, [f64; 3]> = m.nodes.iter().map(|n| (n.id, n.xyz)).collect();
+    branch_arms(&m.joints[ji], &m.elements, &xyz)
+        .into_iter()
+        .map(|a| {
             let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-            Ok(a.map(|c| c / l))
+            a.map(|c| c / l)
         })
         .collect()
+}
+
+/// Joint `j` as the coupled model, its springs converted by least squares on the reduced
+/// joint stiffness (`joint::convert`).
+fn to_coupled(j: &mut JointSpec) -> Result<(), NotApplicable> {
+    let n = j.branches.len();
+    let from = JointModel::new(&j.id, JointModelKind::Uncoupled, n, &[], &[]).map_err(|e| e.to_string())?;
+    let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).map_err(|e| e.to_string())?;
+    j.parameters = joint::convert(&from, &j.parameters, &to);
+    j.model = JointModelKind::Coupled;
+    Ok(())
 }
 
 /// The length Φ refers to: the element's, or the median over the section's elements.

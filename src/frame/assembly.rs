@@ -156,7 +156,8 @@ fn check_zone(
 }
 
 /// The node of branch element `b` that is not the joint node `centre`.
-pub(super) fn far_node(elements: &[super::model::Element], b: u64, centre: u64) -> u64 {
+/// The node of branch element `b` that is not the joint's `centre` (the element must exist).
+pub fn far_node(elements: &[super::model::Element], b: u64, centre: u64) -> u64 {
     let el = elements.iter().find(|e| e.id == b).expect("branches checked first");
     if el.nodes[0] == centre {
         el.nodes[1]
@@ -189,7 +190,7 @@ fn full_joint_arms(
 }
 
 /// The vectors (global, m) from joint `j`'s node to each of its branches' far nodes.
-pub(super) fn branch_arms(
+pub fn branch_arms(
     j: &super::model::JointSpec,
     elements: &[super::model::Element],
     xyz: &HashMap<u64, [f64; 3]>,
@@ -983,8 +984,7 @@ impl Structure {
         if !j.branches.contains(&b) {
             return None;
         }
-        let e = self.model.elements.iter().find(|e| e.id == b)?;
-        let far = if e.nodes[0] == l.node { e.nodes[1] } else { e.nodes[0] };
+        let far = far_node(&self.model.elements, b, l.node);
         let xyz = |id: u64| self.model.nodes.iter().find(|n| n.id == id).map(|n| n.xyz);
         let (x0, xf) = (xyz(l.node)?, xyz(far)?);
         Some((far, [xf[0] - x0[0], xf[1] - x0[1], xf[2] - x0[2]]))
