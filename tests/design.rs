@@ -238,10 +238,16 @@ fn invalid_candidates_are_named_errors() {
         inclinometers: 2,
         cases: 2,
     });
-    r.goal = "discriminate".into();
+    r.goal = "separate".into();
     assert!(matches!(
         design::design(&s, &r).unwrap_err(),
-        Error::Design(DesignError::GoalNotBuilt { .. })
+        Error::Design(DesignError::BadOption { name: "goal", .. })
+    ));
+    r.goal = "discriminate".into();
+    r.alpha = 0.0;
+    assert!(matches!(
+        design::design(&s, &r).unwrap_err(),
+        Error::Design(DesignError::BadOption { name: "alpha", .. })
     ));
 }
 

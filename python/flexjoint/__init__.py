@@ -26,7 +26,7 @@ from ._core import Condensed, Model, __version__
 from .analysis import responses_csv, solve
 from .compare import assembly_level, joint_level, mdse, with_joint_model
 from .condense import condense
-from .design import design, design_information, designed_model
+from .design import design, design_effects, design_information, designed_model
 from .diagnose import FAMILIES as EFFECT_FAMILIES
 from .diagnose import OPTIONS as DIAGNOSE_OPTIONS
 from .diagnose import diagnose, report_html
@@ -79,6 +79,7 @@ __all__ = [
     "assembly_level",
     "condense",
     "design",
+    "design_effects",
     "design_information",
     "designed_model",
     "deterministic",

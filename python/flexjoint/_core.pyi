@@ -19,6 +19,7 @@ __all__ = [
     "chi2_sf",
     "convert_parameters",
     "design",
+    "design_effects",
     "design_information",
     "designed_model",
     "deterministic",
@@ -177,8 +178,12 @@ def chi2_sf(x: float, k: int) -> float:
 def chi2_log_sf(x: float, k: int) -> float:
     """ln P(chi2_k > x), finite where the survival function underflows (Rust ``stats::chi2_log_sf``)."""
 def design(model: Model, request: str) -> str:
-    """The test design of ``request`` (JSON: candidates, budget, goal, criterion, noise, target,
-    compare) on ``model``: the plan as JSON text (Rust ``design::design``)."""
+    """The test design of ``request`` (JSON: candidates, budget, goal, alpha, criterion, noise,
+    target, compare) on ``model``: the plan as JSON text (Rust ``design::design``)."""
+def design_effects(model: Model, request: str) -> dict:
+    """The discrimination's effect columns of ``request`` (its candidates and noise): families,
+    locations, q (parameters per family), columns (cases x channels x sum q), in the order of
+    ``design_information``'s rows (Rust ``design::discriminate::effects``)."""
 def design_information(model: Model, request: str) -> dict:
     """The candidates' whitened sensitivity rows of ``request`` (its candidates and noise): names,
     channels, n_fixed, cases, rows (cases x channels x parameters), sigma, response."""

@@ -221,7 +221,8 @@ def _cmd_design(args) -> int:
     candidates = read_json(args.candidates) if args.candidates else None
     compare = read_json(args.compare) if args.compare else None
     plan = design(model, args.sensors, args.inclinometers, args.cases, goal=args.goal, criterion=args.criterion,
-                  candidates=candidates, noise=args.noise, floor=args.floor, target=args.target, compare=compare)
+                  candidates=candidates, noise=args.noise, floor=args.floor, target=args.target, compare=compare,
+                  alpha=args.alpha)
     if args.model_out:
         atomic_write(args.model_out, designed_model(model, plan).to_json())
         _say(f"wrote {args.model_out}: the model with the plan's {len(plan['cases'])} load cases and sensor set "
@@ -230,10 +231,22 @@ def _cmd_design(args) -> int:
     fig = plan["figures"]
     _say(f"design: {len(plan['channels'])} channels, cases {', '.join(plan['cases'])}; worst predicted std of "
          f"ln k {fig['worst_std']} (target {plan['target']}: {'met' if plan['target_met'] else 'missed'})")
+    disc = fig.get("discrimination")
+    if disc:
+        worst = " / ".join(disc["worst_pair"]) if disc["worst_pair"] else "none"
+        _say(f"  families told apart: smallest separation {disc['min_separation']} ({worst}; separable from "
+             f"{disc['threshold']:.2f}); {len(disc['unseparated'])} pair(s) below it, {len(disc['inseparable'])} "
+             "that no layout of the candidates separates")
+        for x in disc["inseparable"]:
+            _say(f"    {x['families'][0]} / {x['families'][1]}: {x['reason']}")
     for note in plan["notes"]:
         _say(f"  {note}")
     if plan.get("compare"):
         _say(f"compared layout: worst predicted std of ln k {plan['compare']['worst_std']}")
+        cd = plan["compare"].get("discrimination")
+        if cd:
+            _say(f"  smallest separation {cd['min_separation']}; {len(cd['unseparated'])} pair(s) below "
+                 f"{cd['threshold']:.2f}")
     _emit(json.dumps(plan, indent=1) + "\n", args.out)
     return 0
 
@@ -700,7 +713,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--inclinometers", type=int, default=3, help="inclinometers (rotations) to place")
     s.add_argument("--cases", type=int, default=6, help="load cases to run")
     s.add_argument("--goal", default="identify", choices=["identify", "discriminate", "both"],
-                   help="identify: the joint springs (only this goal is built)")
+                   help="identify: the joint springs; discriminate: tell the diagnosis' effect families apart "
+                        "(maximin separation with the joints refitted); both: the compound of the two")
+    s.add_argument("--alpha", type=float, default=0.05, help="level at which two families count as separable "
+                   "(discriminate, both)")
     s.add_argument("--criterion", default="D", choices=["D", "A", "E", "MV"],
                    help="D: ln det of the Fisher information of ln k; A: its trace of the inverse; E: its "
                         "smallest eigenvalue; MV: its largest diagonal entry of the inverse (the worst spring)")

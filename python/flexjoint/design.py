@@ -9,7 +9,7 @@ import json
 from . import _core
 from ._core import Model
 
-__all__ = ["design", "design_information", "designed_model"]
+__all__ = ["design", "design_effects", "design_information", "designed_model"]
 
 
 def _labels(channels) -> list[dict]:
@@ -25,7 +25,7 @@ def _labels(channels) -> list[dict]:
 
 
 def _request(sensors, inclinometers, cases, *, goal="identify", criterion="D", candidates=None, noise=0.05,
-             floor=(1e-6, 1e-5), target=0.1, compare=None, search_budget=True) -> str:
+             floor=(1e-6, 1e-5), target=0.1, compare=None, search_budget=True, alpha=0.05) -> str:
     cand = {}
     if candidates is not None:
         for key in ("channels", "fixed"):
@@ -36,7 +36,7 @@ def _request(sensors, inclinometers, cases, *, goal="identify", criterion="D", c
     if floor is not None and not isinstance(floor, (tuple, list)):
         floor = (floor, floor)
     req = {"candidates": cand, "budget": {"gauges": sensors, "inclinometers": inclinometers, "cases": cases},
-           "goal": goal, "criterion": criterion, "target": target, "search_budget": search_budget,
+           "goal": goal, "alpha": alpha, "criterion": criterion, "target": target, "search_budget": search_budget,
            "noise": {"relative": noise, "floor": None if floor is None else list(floor)}}
     if compare is not None:
         req["compare"] = {"channels": _labels(compare["channels"]), "cases": list(compare["cases"])}
@@ -45,7 +45,8 @@ def _request(sensors, inclinometers, cases, *, goal="identify", criterion="D", c
 
 def design(model: Model, sensors: int = 30, inclinometers: int = 3, cases: int = 6, *, goal: str = "identify",
            criterion: str = "D", candidates: dict | None = None, noise: float = 0.05, floor=(1e-6, 1e-5),
-           target: float = 0.1, compare: dict | None = None, search_budget: bool = True) -> dict:
+           target: float = 0.1, compare: dict | None = None, search_budget: bool = True,
+           alpha: float = 0.05) -> dict:
     """The test design for a budget of ``sensors`` gauges (translations), ``inclinometers``
     (rotations) and ``cases`` load cases, chosen from ``candidates`` (a dict with optional
     ``channels``, ``cases``, ``fixed``; default: every unsupported node translation, every joint
@@ -55,10 +56,17 @@ def design(model: Model, sensors: int = 30, inclinometers: int = 3, cases: int =
     ``compare``: a layout ``{"channels": [...], "cases": [...]}`` evaluated beside the design.
     Returns the plan (docs/design.md): ``channels``, ``cases``, ``figures`` (predicted ``std``
     per spring in ln k, ``worst_std``, ``log_det``, ``poorly_determined``), ``target_met``,
-    ``smallest_budget``. Only ``goal="identify"`` is built; the others raise InputError."""
+    ``smallest_budget``.
+
+    ``goal``: "identify" (the criterion on the joint parameters), "discriminate" (the layout under
+    which the diagnosis' effect families are told apart best: the smallest pairwise separation,
+    with the joints refitted, maximized; docs/design.md) or "both" (the compound of the two).
+    With those, ``figures["discrimination"]`` holds each family's representative, the
+    noncentrality matrix, the worst pair, the pairs this layout leaves below the level ``alpha``
+    and the pairs no layout of the candidates separates, with the reason."""
     return json.loads(_core.design(model, _request(sensors, inclinometers, cases, goal=goal, criterion=criterion,
                                                    candidates=candidates, noise=noise, floor=floor, target=target,
-                                                   compare=compare, search_budget=search_budget)))
+                                                   compare=compare, search_budget=search_budget, alpha=alpha)))
 
 
 def design_information(model: Model, *, candidates: dict | None = None, noise: float = 0.05,
@@ -68,6 +76,15 @@ def design_information(model: Model, *, candidates: dict | None = None, noise: f
     ``names``, ``channels``, ``cases``. The Fisher information of a layout is the sum of a a^T over
     its (channel, case) pairs."""
     return _core.design_information(model, _request(0, 0, 1, candidates=candidates, noise=noise, floor=floor))
+
+
+def design_effects(model: Model, *, candidates: dict | None = None, noise: float = 0.05,
+                   floor=(1e-6, 1e-5)) -> dict:
+    """The discrimination's effect columns at the nominal model: for each family of the
+    diagnosis' library its candidate nearest a joint (``families``, ``locations``, ``q``
+    parameters each) and ``columns`` (cases x channels x sum q), the whitened sensitivity of a
+    one-prior-sd effect, in the order of :func:`design_information`'s rows."""
+    return _core.design_effects(model, _request(0, 0, 1, candidates=candidates, noise=noise, floor=floor))
 
 
 def designed_model(model: Model, plan: dict) -> Model:

@@ -133,7 +133,7 @@ fn fixed(inf: &Information) -> Vec<usize> {
     (inf.n_channels() - inf.n_fixed..inf.n_channels()).collect()
 }
 
-fn with_fixed(inf: &Information, channels: &[usize]) -> Vec<usize> {
+pub(crate) fn with_fixed(inf: &Information, channels: &[usize]) -> Vec<usize> {
     channels.iter().copied().chain(fixed(inf)).collect()
 }
 

@@ -8,12 +8,13 @@
 //!    so that a layout's Fisher information is I = Σ a aᵀ over its (channel, case) pairs.
 //! 3. [`greedy`]: the D-optimal (or A-, E-optimal) layout by greedy selection with rank-one
 //!    updates of the Cholesky factor of I, then Fedorov exchange, alternating channels and cases.
-//! 4. [`plan`]: the serializable result, and the same figures for a given layout.
-//!
-//! The discrimination goal of the issue (T-optimal separation of effect families) is not built:
-//! [`DesignError::GoalNotBuilt`] says so.
+//! 4. [`discriminate`]: the goals `discriminate` and `both`: a layout under which the effect
+//!    families of the diagnosis are told apart (T-optimal, maximin over pairs of families, with
+//!    the joint parameters refitted), exchanged from the D-optimal one.
+//! 5. [`plan`]: the serializable result, and the same figures for a given layout.
 
 pub mod candidates;
+pub mod discriminate;
 pub mod greedy;
 pub mod information;
 pub mod plan;
@@ -68,8 +69,6 @@ pub enum DesignError {
     ZeroSigma { channel: String, case: String },
     #[error("the model has no joint parameters to identify")]
     NoParameters,
-    #[error("the design goal '{goal}' is not built yet (only 'identify' is)")]
-    GoalNotBuilt { goal: String },
     #[error("design request: {reason}")]
     BadRequest { reason: String },
 }

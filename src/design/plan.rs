@@ -9,6 +9,7 @@
 #![allow(non_snake_case)]
 
 use super::candidates::{Candidates, ChannelKind};
+use super::discriminate::{self, Discrimination, Discriminator};
 use super::greedy::{self, Budget, Criterion, Selection};
 use super::information::{information, Information, Noise};
 use super::DesignError;
@@ -40,6 +41,10 @@ fn yes() -> bool {
     true
 }
 
+fn default_alpha() -> f64 {
+    discriminate::DEFAULT_ALPHA
+}
+
 /// What `fj.design` and `flexjoint design` ask for.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -47,9 +52,13 @@ pub struct Request {
     #[serde(default)]
     pub candidates: Candidates,
     pub budget: Budget,
-    /// identify | discriminate | both (only identify is built).
+    /// identify (D-, A-, E- or MV-optimal for the joint parameters) | discriminate (T-optimal
+    /// separation of the effect families, [`discriminate`]) | both (the compound DT criterion).
     #[serde(default = "default_goal")]
     pub goal: String,
+    /// The level at which a pair of families counts as separable (discriminate, both).
+    #[serde(default = "default_alpha")]
+    pub alpha: f64,
     #[serde(default)]
     pub criterion: Criterion,
     #[serde(default)]
@@ -102,6 +111,9 @@ pub struct Figures {
     pub log_det: Option<f64>,
     pub poorly_determined: Vec<Combination>,
     pub readings: usize,
+    /// How well the layout tells the effect families apart (goals discriminate and both).
+    #[serde(default)]
+    pub discrimination: Option<Discrimination>,
 }
 
 /// The test design.
@@ -176,6 +188,7 @@ pub fn figures(J: &Mat<f64>, names: &[String]) -> Result<Figures, Error> {
         log_det,
         poorly_determined,
         readings: J.nrows(),
+        discrimination: None,
     })
 }
 
@@ -205,15 +218,19 @@ pub fn evaluate(s: &Structure, layout: &Layout, noise: &Noise) -> Result<Figures
 }
 
 fn check_request(req: &Request, inf: &Information) -> Result<(), DesignError> {
-    if req.goal != "identify" {
-        return match req.goal.as_str() {
-            "discriminate" | "both" => Err(DesignError::GoalNotBuilt { goal: req.goal.clone() }),
-            other => Err(DesignError::BadOption {
-                name: "goal",
-                value: other.into(),
-                why: "must be identify, discriminate or both",
-            }),
-        };
+    if !["identify", "discriminate", "both"].contains(&req.goal.as_str()) {
+        return Err(DesignError::BadOption {
+            name: "goal",
+            value: req.goal.clone(),
+            why: "must be identify, discriminate or both",
+        });
+    }
+    if !(req.alpha > 0.0 && req.alpha < 1.0) {
+        return Err(DesignError::BadOption {
+            name: "alpha",
+            value: req.alpha.to_string(),
+            why: "must lie in (0, 1)",
+        });
     }
     if !(req.target.is_finite() && req.target > 0.0) {
         return Err(DesignError::BadOption {
@@ -253,8 +270,32 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
     let cand = req.candidates.validate(s)?;
     let inf = information(s, &cand, &req.noise)?;
     check_request(req, &inf)?;
-    let (sel, rounds) = greedy::optimize(&inf, &req.budget, req.criterion);
-    let figs = selection_figures(&inf, &sel)?;
+    let (mut sel, rounds) = greedy::optimize(&inf, &req.budget, req.criterion);
+    let mut notes = vec![format!(
+        "greedy, then exchange; {rounds} alternation(s) of cases and channels; criterion {:?}",
+        req.criterion
+    )];
+    let discrimination = if req.goal == "identify" {
+        None
+    } else {
+        let eff = discriminate::effects(s, &cand, &inf)?;
+        let d = Discriminator::new(&inf, &eff, req.alpha);
+        let swaps = d.exchange(&mut sel, req.goal == "both");
+        notes.push(format!(
+            "goal {}: {swaps} exchange(s) from the {:?}-optimal layout; families separated: {}",
+            req.goal,
+            req.criterion,
+            eff.families.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
+        ));
+        let figures = d.figures(&sel.channels, &sel.cases);
+        let compare = req
+            .compare
+            .as_ref()
+            .map(|l| compare_discrimination(s, &inf, &d, l, req))
+            .transpose()?;
+        Some((figures, compare))
+    };
+    let mut figs = selection_figures(&inf, &sel)?;
     let met = |f: &Figures| f.worst_std.is_some_and(|w| w <= req.target);
     let target_met = met(&figs);
     let every = Selection {
@@ -262,10 +303,6 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
         cases: (0..inf.cases.len()).collect(),
     };
     let bound_worst_std = selection_figures(&inf, &every)?.worst_std;
-    let mut notes = vec![format!(
-        "greedy, then exchange; {rounds} alternation(s) of cases and channels; criterion {:?}",
-        req.criterion
-    )];
     let smallest_budget = if target_met || !req.search_budget {
         None
     } else {
@@ -283,7 +320,13 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
         });
         found
     };
-    let compare = req.compare.as_ref().map(|l| evaluate(s, l, &req.noise)).transpose()?;
+    let mut compare = req.compare.as_ref().map(|l| evaluate(s, l, &req.noise)).transpose()?;
+    if let Some((designed, compared)) = discrimination {
+        figs.discrimination = Some(designed);
+        if let (Some(c), Some(d)) = (compare.as_mut(), compared) {
+            c.discrimination = Some(d);
+        }
+    }
     let channels = sel
         .channels
         .iter()
@@ -313,6 +356,45 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
         compare,
         notes,
     })
+}
+
+/// The discrimination figures of a given layout: on the design's candidates where the layout's
+/// channels and cases are among them (so that its pairs are judged against the same bound),
+/// else on the layout alone (then its own bound).
+fn compare_discrimination(
+    s: &Structure,
+    inf: &Information,
+    d: &Discriminator<'_>,
+    layout: &Layout,
+    req: &Request,
+) -> Result<Discrimination, Error> {
+    let channels: Option<Vec<usize>> = layout
+        .channels
+        .iter()
+        .map(|l| inf.channels.iter().position(|c| c == l))
+        .collect();
+    let cases: Option<Vec<usize>> = layout
+        .cases
+        .iter()
+        .map(|n| inf.cases.iter().position(|c| c == n))
+        .collect();
+    if let (Some(ch), Some(cs)) = (channels, cases) {
+        // Fixed channels are always read: leave them out of the selectable list.
+        let ch: Vec<usize> = ch.into_iter().filter(|&i| i < inf.n_channels() - inf.n_fixed).collect();
+        return Ok(d.figures(&ch, &cs));
+    }
+    let own = Candidates {
+        channels: Some(layout.channels.clone()),
+        cases: Some(layout.cases.clone()),
+        fixed: vec![],
+    }
+    .validate(s)?;
+    let own_inf = information(s, &own, &req.noise)?;
+    let eff = discriminate::effects(s, &own, &own_inf)?;
+    let own_d = Discriminator::new(&own_inf, &eff, req.alpha);
+    let all: Vec<usize> = (0..own_inf.n_channels()).collect();
+    let cases: Vec<usize> = (0..own_inf.cases.len()).collect();
+    Ok(own_d.figures(&all, &cases))
 }
 
 /// The smallest budget found that meets the target, along the proportional scaling b(t) =

@@ -5,7 +5,7 @@
 
 use crate::analysis::{factor_restricted, postprocess};
 use crate::frame::model::Model;
-use crate::frame::Structure;
+use crate::frame::{DofLabel, Structure};
 use crate::identify::covariance::joint_median;
 use crate::identify::{identify, Estimate, Options, Problem};
 use crate::io::Reading;
@@ -27,6 +27,10 @@ pub struct Baseline<'a> {
     measured_dofs: Vec<usize>,
     /// Per reading: its column in `measured_inverse` (None for a fixed DOF).
     reading_slot: Vec<Option<usize>>,
+    /// Per row of every sensitivity column: the reading's label, its model value at k̂, its
+    /// σ, global DOF and model case. The rows are the readings', or the pairs given to
+    /// [`Baseline::read_at`].
+    pub labels: Vec<DofLabel>,
     pub h: Vec<f64>,
     pub sigma: Vec<f64>,
     pub reading_dof: Vec<usize>,
@@ -51,6 +55,31 @@ impl<'a> Baseline<'a> {
             ..Options::default()
         };
         let est = identify(&problem, &init, &opts)?;
+        Baseline::solved(s, problem, est, readings)
+    }
+
+    /// The baseline at the model's nominal joint parameters, without a fit (`max_iterations`
+    /// 0: the estimate at the start): what the test design evaluates a layout at before any
+    /// reading exists ([`crate::design::discriminate`]).
+    pub fn nominal(s: &'a Structure, readings: &[Reading]) -> Result<Baseline<'a>, Error> {
+        let problem = Problem::new(s, readings, None)?;
+        let opts = Options {
+            refuse_undetermined: false,
+            max_iterations: 0,
+            restarts: 0,
+            ..Options::default()
+        };
+        let est = identify(&problem, &s.nominal_parameters(), &opts)?;
+        Baseline::solved(s, problem, est, readings)
+    }
+
+    /// The full solution at the estimate and K⁻¹ e_g at every measured DOF.
+    fn solved(
+        s: &'a Structure,
+        problem: Problem<'a>,
+        est: Estimate,
+        readings: &[Reading],
+    ) -> Result<Baseline<'a>, Error> {
         let params = problem.split(&est.values);
         // Full solution at k̂ (all model cases), one factorization reused for every candidate.
         let mut t = s.structure_triplets();
@@ -110,6 +139,7 @@ impl<'a> Baseline<'a> {
             measured_inverse,
             measured_dofs,
             reading_slot,
+            labels: readings.iter().map(|r| r.label).collect(),
             h,
             sigma,
             reading_dof,
@@ -144,6 +174,38 @@ impl<'a> Baseline<'a> {
             }
         }
         out
+    }
+
+    /// The same baseline with its sensitivity rows moved to other (channel, model case) pairs,
+    /// each channel one of the measured DOFs (so that K⁻¹ e_g is at hand), with σ per pair:
+    /// the candidates' columns are then read at every pair of a test design, not only at the
+    /// readings. `problem` and `est` stay those of the readings.
+    pub fn read_at(mut self, pairs: &[(DofLabel, usize)], sigma: Vec<f64>) -> Result<Baseline<'a>, Error> {
+        let mut slots = Vec::with_capacity(pairs.len());
+        let mut dofs = Vec::with_capacity(pairs.len());
+        for (label, _) in pairs {
+            let g = self.s.dof_of("design channel", label)?;
+            slots.push(
+                self.measured_dofs
+                    .binary_search(&g)
+                    .ok()
+                    .filter(|_| self.s.free_index[g].is_some()),
+            );
+            dofs.push(g);
+        }
+        if let Some(i) = (0..pairs.len()).find(|&i| slots[i].is_none() && self.s.free_index[dofs[i]].is_some()) {
+            return Err(Error::InvalidArgument(format!(
+                "pair {i} ({}): its DOF is not among the baseline's readings",
+                pairs[i].0
+            )));
+        }
+        self.h = pairs.iter().zip(&dofs).map(|(&(_, c), &g)| self.U[(g, c)]).collect();
+        self.labels = pairs.iter().map(|p| p.0).collect();
+        self.reading_case = pairs.iter().map(|p| p.1).collect();
+        self.reading_dof = dofs;
+        self.reading_slot = slots;
+        self.sigma = sigma;
+        Ok(self)
     }
 
     /// Findings about the baseline fit: no convergence, and the estimator's own notes, among

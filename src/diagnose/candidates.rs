@@ -662,8 +662,8 @@ fn direct_candidates(b: &Baseline<'_>) -> Vec<Candidate> {
         ));
     }
     let mut channels: BTreeMap<DofLabel, Vec<usize>> = BTreeMap::new();
-    for (i, r) in b.problem.readings.iter().enumerate() {
-        channels.entry(r.label).or_default().push(i);
+    for (i, label) in b.labels.iter().enumerate() {
+        channels.entry(*label).or_default().push(i);
     }
     for (label, idx) in &channels {
         let sig = (idx.iter().map(|&i| b.sigma[i] * b.sigma[i]).sum::<f64>() / idx.len() as f64).sqrt();
@@ -693,7 +693,7 @@ fn direct_candidates(b: &Baseline<'_>) -> Vec<Candidate> {
                 format!("all {} sensors", if rot { "rotation" } else { "translation" }),
                 vec![],
                 "gain",
-                where_h(&|i| b.problem.readings[i].label.dof.is_rotation() == rot),
+                where_h(&|i| b.labels[i].dof.is_rotation() == rot),
             ));
         }
     }

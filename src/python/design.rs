@@ -51,6 +51,36 @@ pub fn design_information<'py>(py: Python<'py>, model: &PyModel, request: &str) 
     Ok(d)
 }
 
+/// The discrimination's effect columns of `request` (its candidates and noise): a dict of
+/// families, locations, q (parameters per family) and columns (cases x channels x sum q: the
+/// whitened sensitivity of each family's one-prior-sd effect, families side by side), in the
+/// order of `design_information`'s rows. The tests recompute the separations from it.
+#[pyfunction]
+pub fn design_effects<'py>(py: Python<'py>, model: &PyModel, request: &str) -> PyResult<Bound<'py, PyDict>> {
+    let req = request_in(request)?;
+    let s = model.s.clone();
+    let eff = py
+        .detach(move || -> crate::Result<_> {
+            let cand = req.candidates.validate(&s)?;
+            let inf = core::information::information(&s, &cand, &req.noise)?;
+            core::discriminate::effects(&s, &cand, &inf)
+        })
+        .map_err(to_py)?;
+    let d = PyDict::new(py);
+    let families: Vec<&str> = eff.families.iter().map(|f| f.name()).collect();
+    d.set_item("families", families)?;
+    d.set_item("locations", eff.locations.clone())?;
+    d.set_item("q", eff.q.clone())?;
+    let (nc, nch, nq) = (
+        eff.cols.len(),
+        eff.cols.first().map_or(0, |m| m.nrows()),
+        eff.q.iter().sum::<usize>(),
+    );
+    let cols = Array3::from_shape_fn((nc, nch, nq), |(c, i, j)| eff.cols[c][(i, j)]);
+    d.set_item("columns", cols.into_pyarray(py))?;
+    Ok(d)
+}
+
 /// The model with the plan's load cases and a sensor set `design` (plan as JSON text).
 #[pyfunction]
 pub fn designed_model(py: Python<'_>, model: &PyModel, plan: &str) -> PyResult<PyModel> {

@@ -157,7 +157,6 @@ pub fn to_py(e: Error) -> PyErr {
                 DesignError::BudgetTooLarge { .. }
                 | DesignError::TooManyCandidates { .. }
                 | DesignError::BadOption { .. }
-                | DesignError::GoalNotBuilt { .. }
                 | DesignError::BadRequest { .. } => raise("InputError", msg, &[]),
                 DesignError::ZeroSigma { .. } => raise("MeasurementError", msg, &[]),
                 DesignError::NoParameters => raise("MeasurementError", msg, &[]),

@@ -1289,6 +1289,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(chi2_log_sf, m)?)?;
     m.add_function(wrap_pyfunction!(design::design, m)?)?;
     m.add_function(wrap_pyfunction!(design::design_information, m)?)?;
+    m.add_function(wrap_pyfunction!(design::design_effects, m)?)?;
     m.add_function(wrap_pyfunction!(design::designed_model, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     // The one list of effect family names (Rust owns it) and the diagnosis' tunable options.

@@ -215,8 +215,10 @@ def test_invalid_candidates_are_named_errors_from_python():
         fj.design(CUBE, 1, 0, 1, candidates={"cases": ["nope"]})
     with pytest.raises(fj.InputError, match="only 9 candidate inclinometers"):
         fj.design(CUBE, 2, 10, 2)
-    with pytest.raises(fj.InputError, match="not built"):
-        fj.design(CUBE, 2, 2, 2, goal="discriminate")
+    with pytest.raises(fj.InputError, match="goal = separate: must be identify, discriminate or both"):
+        fj.design(CUBE, 2, 2, 2, goal="separate")
+    with pytest.raises(fj.InputError, match="alpha = 1.5"):
+        fj.design(CUBE, 2, 2, 2, goal="discriminate", alpha=1.5)
     with pytest.raises(fj.InputError, match="design request"):
         fj.design(CUBE, 2, 2, 2, criterion="Z")
 
@@ -271,3 +273,102 @@ def test_a_budget_that_cannot_determine_the_springs_lists_the_combinations_it_le
     nulls = [c for c in fig["poorly_determined"] if c["std"] is None]
     assert len(nulls) == A.shape[1] - rank
     assert all(c["direction"] for c in nulls)
+
+
+# --- the discriminate goal (src/design/discriminate.rs) ---------------------------------------------
+
+
+RIDGE = 1e-8  # the design's flat prior of sd 1e4 on every coefficient (docs/design.md)
+
+
+def _residual_sq(A, B):
+    """B's part that A cannot explain, with the design's ridge: the least-squares residual of
+    [A, B] with the rows sqrt(RIDGE) * I appended, min_b ||B - A b||^2 + RIDGE (||b||^2 + q), by
+    NumPy's least squares (SVD)."""
+    a, q = A.shape[1], B.shape[1]
+    Aa = np.vstack([A, np.sqrt(RIDGE) * np.eye(a), np.zeros((q, a))])
+    Ba = np.vstack([B, np.zeros((a, q)), np.sqrt(RIDGE) * np.eye(q)])
+    coef, *_ = np.linalg.lstsq(Aa, Ba, rcond=None)
+    return float(((Ba - Aa @ coef) ** 2).sum())
+
+
+def _separations(model, plan, candidates=None):
+    """delta(f -> g) recomputed in NumPy from the exported rows and effect columns on the plan's layout."""
+    inf = fj.design_information(model, candidates=candidates, noise=NOISE, floor=FLOOR)
+    eff = fj.design_effects(model, candidates=candidates, noise=NOISE, floor=FLOOR)
+    index = {_key(c): i for i, c in enumerate(inf["channels"])}
+    chans = [index[_plan_key(c)] for c in plan["channels"]]
+    cases = [inf["cases"].index(c) for c in plan["cases"]]
+    J = _stack(inf["rows"], chans, cases)
+    C = _stack(eff["columns"], chans, cases)
+    off = np.concatenate([[0], np.cumsum(eff["q"])])
+    block = [C[:, off[f]:off[f + 1]] for f in range(len(eff["q"]))]
+    n = len(block)
+    delta = np.array([[_residual_sq(J if f == g else np.hstack([J, block[g]]), block[f]) for g in range(n)]
+                      for f in range(n)])
+    return eff, delta
+
+
+@pytest.mark.parametrize("goal", ["discriminate", "both"])
+def test_the_separations_match_numpy_least_squares_on_the_designed_layout(goal):
+    plan = fj.design(CUBE, 12, 3, 3, goal=goal, noise=NOISE, floor=FLOOR, search_budget=False)
+    d = plan["figures"]["discrimination"]
+    eff, delta = _separations(CUBE, plan)
+    assert d["families"] == eff["families"] and len(d["families"]) >= 8
+    got = np.array(d["noncentrality"])
+    np.testing.assert_allclose(got, delta, rtol=1e-7, atol=1e-9)
+    sep = np.minimum(delta, delta.T)
+    names = d["families"]
+    inseparable = {tuple(x["families"]) for x in d["inseparable"]}
+    pairs = [(f, g) for f in range(len(names)) for g in range(f + 1, len(names))
+             if (names[f], names[g]) not in inseparable]
+    worst = min(pairs, key=lambda p: sep[p])
+    assert d["min_separation"] == pytest.approx(sep[worst], rel=1e-6, abs=1e-6)
+    assert set(d["worst_pair"]) == {names[worst[0]], names[worst[1]]}
+    assert d["threshold"] == pytest.approx(scipy.stats.chi2.ppf(0.95, 1), rel=1e-9)
+    below = {tuple(x) for x in d["unseparated"]}
+    assert below == {(names[f], names[g]) for f, g in pairs if sep[f, g] < d["threshold"]}
+
+
+def test_the_discriminating_layout_separates_better_than_the_d_optimal_one():
+    """The exchange starts from the D-optimal layout and only takes swaps that raise the maximin."""
+    d_opt = fj.design(CAR, goal="identify", noise=NOISE, floor=FLOOR, search_budget=False, **BUDGET)
+    plan = fj.design(CAR, goal="discriminate", noise=NOISE, floor=FLOOR, search_budget=False,
+                     compare={"channels": [_plan_key(c) for c in d_opt["channels"]], "cases": d_opt["cases"]},
+                     **BUDGET)
+    mine, theirs = plan["figures"]["discrimination"], plan["compare"]["discrimination"]
+    print(f"car: smallest separation {theirs['min_separation']:.3f} (D-optimal) -> {mine['min_separation']:.3f}; "
+          f"pairs below {mine['threshold']:.2f}: {len(theirs['unseparated'])} -> {len(mine['unseparated'])}")
+    assert mine["min_separation"] >= theirs["min_separation"]
+    assert mine["inseparable"] == theirs["inseparable"]
+    # The D-optimal layout's own figures, recomputed: the compare path is the same evaluation.
+    _, delta = _separations(CAR, {"channels": d_opt["channels"], "cases": d_opt["cases"]})
+    np.testing.assert_allclose(np.array(theirs["noncentrality"]), delta, rtol=1e-6, atol=1e-6)
+
+
+def test_a_common_gauge_gain_and_the_load_scale_cannot_be_told_apart_by_gauges_alone():
+    """With translations only, every reading is linear in the loads and in the gauges' common gain
+    alike: the two columns are equal (h itself), so no layout separates them, and the plan says so."""
+    inf = fj.design_information(CUBE)
+    gauges = [c for c in inf["channels"] if c[2].startswith("u")]
+    only = fj.design(CUBE, 12, 0, 3, goal="discriminate", candidates={"channels": gauges}, search_budget=False)
+    pair = [x for x in only["figures"]["discrimination"]["inseparable"]
+            if set(x["families"]) == {"load_scale", "sensor_gain"}]
+    assert len(pair) == 1 and pair[0]["bound"] < 1e-6 and min(pair[0]["absorbed"]) > 0.999
+    assert "nested" in pair[0]["reason"]
+    # With inclinometers the load scale moves rotations the gauges' gain does not: separable.
+    both = fj.design(CUBE, 12, 3, 3, goal="discriminate", search_budget=False)
+    d = both["figures"]["discrimination"]
+    assert not any(set(x["families"]) == {"load_scale", "sensor_gain"} for x in d["inseparable"])
+    f, g = d["families"].index("load_scale"), d["families"].index("sensor_gain")
+    nc = np.array(d["noncentrality"])
+    assert min(nc[f, g], nc[g, f]) > 0
+
+
+def test_the_cli_prints_the_families_a_design_cannot_separate(tmp_path, capsys):
+    out = tmp_path / "plan.json"
+    assert cli.main(["design", "cube", "--sensors", "12", "--inclinometers", "3", "--cases", "3", "--goal",
+                     "discriminate", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "families told apart: smallest separation" in err and "nested" in err
+    assert json.loads(out.read_text())["figures"]["discrimination"]["families"][0] == "joint_coupling"
