@@ -114,3 +114,39 @@ fn the_discriminating_plan_reports_every_pair_once_and_its_worst_pair() {
     req.goal = "identify".into();
     assert!(design::design(&s, &req).unwrap().figures.discrimination.is_none());
 }
+
+#[test]
+fn with_gauges_only_an_inclinometer_separates_the_gauges_gain_from_the_load_scale() {
+    // Closed form: with translations only, the load scale and the common gain of every gauge
+    // have the same column (the response h itself), so their separation is 0; a rotation read
+    // in the same cases moves with the load scale and not with the gauges' gain.
+    use flexjoint::design::discriminate::Discriminator;
+    use flexjoint::diagnose::effects::Family;
+    let s = cube();
+    let cand = Candidates {
+        channels: None,
+        cases: Some(s.case_names[..3].to_vec()),
+        fixed: vec![],
+    }
+    .validate(&s)
+    .unwrap();
+    let inf = information(&s, &cand, &Noise::default()).unwrap();
+    let eff = effects(&s, &cand, &inf).unwrap();
+    let at = |f: Family| eff.families.iter().position(|x| *x == f).unwrap();
+    let (f, g) = (at(Family::LoadScale), at(Family::SensorGain));
+    let d = Discriminator::new(&inf, &eff, 0.05);
+    let gauges: Vec<usize> = (0..inf.n_channels())
+        .filter(|&i| !inf.channels[i].dof.is_rotation())
+        .take(12)
+        .collect();
+    let cases: Vec<usize> = (0..3).collect();
+    let a = d.best_additions(f, g, &gauges, &cases);
+    assert!(a.now < 1e-6, "separation with gauges only: {}", a.now);
+    let (c, with) = a.channel.expect("a channel to add");
+    assert!(inf.channels[c].dof.is_rotation(), "{}", inf.channels[c]);
+    // Far above the ridge-level separation of exactly collinear columns.
+    assert!(with > 1e-2, "with {}: {with}", inf.channels[c]);
+    assert!(d.separable(f, g));
+    // No other case of these candidates (all three are read): nothing to add.
+    assert!(a.case.is_none());
+}

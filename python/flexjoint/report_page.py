@@ -103,7 +103,27 @@ def _cluster_lines(report: dict) -> list[str]:
             sep = (f" To separate them, their readings differ most at {', '.join(m.get('separating_sensors') or [])}"
                    f" in load case(s) {', '.join(m.get('separating_cases') or [])}.")
         items.append(f"<li>{html.escape(why + '.' + sep)}</li>")
+    items += [f'<li class="separator">{html.escape(_separator_words(x))}</li>' for x in v.get("separators") or []]
     return ['<ul class="cluster" id="fj-cluster">' + "".join(items) + "</ul>"]
+
+
+def _separator_words(x: dict) -> str:
+    """What would tell the adopted family from another of its cluster (the core's
+    ``verdict.separators``, src/diagnose/separate.rs), in words."""
+    a, b = (_words(f) for f in x["families"])
+    now, thr = x["now"], x["threshold"]
+    if not x["separable"]:
+        return (f"No added gauge, inclinometer or load case of the model tells {a} from {b} apart: with the joints "
+                f"refitted their readings move alike (separation {now:.3g} now, separable from {thr:.2f}).")
+    adds = []
+    if x.get("channel") is not None:
+        adds.append(f"reading {x['channel']} in every load case of the test (separation {x['with_channel']:.3g})")
+    if x.get("case") is not None:
+        adds.append(f"running load case {x['case']} (separation {x['with_case']:.3g})")
+    if not adds:
+        return f"To tell {a} from {b}: this test separates them at {now:.3g} (from {thr:.2f})."
+    return (f"To tell {a} from {b} (separation {now:.3g} now, separable from {thr:.2f}), add "
+            + " or ".join(adds) + ".")
 
 
 def _table(head: list[str], rows: list[list[str]], cls: str = "", ident: str = "") -> str:

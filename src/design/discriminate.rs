@@ -108,9 +108,28 @@ fn wanted(c: &Candidate) -> bool {
         }
 }
 
+/// Which candidate of the library stands for each family.
+pub enum Representatives<'r> {
+    /// Of every family of [`FAMILIES`], its candidate nearest a joint (the test design).
+    NearestJoint,
+    /// These (family, location) candidates, in this order (the diagnosis' cluster).
+    Given(&'r [(Family, String)]),
+}
+
 /// The representatives at the nominal model: the library enumerated on a baseline without a
 /// fit ([`Baseline::nominal`]) whose rows are moved to every candidate (channel, case) pair.
 pub fn effects(s: &Structure, cand: &Validated, inf: &Information) -> Result<Effects, Error> {
+    effects_at(s, cand, inf, &s.nominal_parameters(), Representatives::NearestJoint)
+}
+
+/// As [`effects`] at given joint parameters and representatives.
+pub fn effects_at(
+    s: &Structure,
+    cand: &Validated,
+    inf: &Information,
+    params: &[Vec<f64>],
+    which: Representatives<'_>,
+) -> Result<Effects, Error> {
     let (nch, ncase) = (inf.n_channels(), inf.cases.len());
     // Every channel once (so that K⁻¹ e_g is at hand for each), the first in each other case.
     let reading = |i: usize, c: usize| Reading {
@@ -128,24 +147,11 @@ pub fn effects(s: &Structure, cand: &Validated, inf: &Information) -> Result<Eff
         .map(|(c, i)| (inf.channels[i], cand.cases[c]))
         .collect();
     let sigma: Vec<f64> = (0..ncase).flat_map(|c| inf.sigma[c].iter().copied()).collect();
-    let b = Baseline::nominal(s, &readings)?.read_at(&pairs, sigma.clone())?;
-    let xyz: HashMap<u64, [f64; 3]> = s.model.nodes.iter().map(|n| (n.id, n.xyz)).collect();
-    let joints: Vec<[f64; 3]> = s.joints.iter().filter_map(|j| xyz.get(&j.node).copied()).collect();
-    let mut best: HashMap<Family, (f64, usize, Candidate)> = HashMap::new();
-    enumerate(&b, &mut |c: Candidate| {
-        if !wanted(&c) || c.C.ncols() == 0 {
-            return;
-        }
-        let (d, n) = nearness(&xyz, &joints, &c);
-        let better = best.get(&c.family).is_none_or(|(d0, n0, _)| (d, n) < (*d0, *n0));
-        if better {
-            best.insert(c.family, (d, n, c));
-        }
-    });
-    let chosen: Vec<(Family, Candidate)> = FAMILIES
-        .iter()
-        .filter_map(|f| best.remove(f).map(|(_, _, c)| (*f, c)))
-        .collect();
+    let b = Baseline::at(s, &readings, params)?.read_at(&pairs, sigma.clone())?;
+    let chosen = match which {
+        Representatives::NearestJoint => nearest_joint(s, &b),
+        Representatives::Given(list) => given(&b, list)?,
+    };
     let q: Vec<usize> = chosen.iter().map(|(_, c)| c.C.ncols()).collect();
     let offsets: Vec<usize> = q.iter().scan(0, |o, &v| Some(std::mem::replace(o, *o + v))).collect();
     let total: usize = q.iter().sum();
@@ -172,6 +178,45 @@ pub fn effects(s: &Structure, cand: &Validated, inf: &Information) -> Result<Eff
         offsets,
         cols,
     })
+}
+
+fn nearest_joint(s: &Structure, b: &Baseline<'_>) -> Vec<(Family, Candidate)> {
+    let xyz: HashMap<u64, [f64; 3]> = s.model.nodes.iter().map(|n| (n.id, n.xyz)).collect();
+    let joints: Vec<[f64; 3]> = s.joints.iter().filter_map(|j| xyz.get(&j.node).copied()).collect();
+    let mut best: HashMap<Family, (f64, usize, Candidate)> = HashMap::new();
+    enumerate(b, &mut |c: Candidate| {
+        if !wanted(&c) || c.C.ncols() == 0 {
+            return;
+        }
+        let (d, n) = nearness(&xyz, &joints, &c);
+        let better = best.get(&c.family).is_none_or(|(d0, n0, _)| (d, n) < (*d0, *n0));
+        if better {
+            best.insert(c.family, (d, n, c));
+        }
+    });
+    FAMILIES
+        .iter()
+        .filter_map(|f| best.remove(f).map(|(_, _, c)| (*f, c)))
+        .collect()
+}
+
+fn given(b: &Baseline<'_>, list: &[(Family, String)]) -> Result<Vec<(Family, Candidate)>, Error> {
+    let mut found: Vec<Option<Candidate>> = vec![None; list.len()];
+    enumerate(b, &mut |c: Candidate| {
+        if let Some(i) = list.iter().position(|(f, l)| *f == c.family && *l == c.location) {
+            if found[i].is_none() {
+                found[i] = Some(c);
+            }
+        }
+    });
+    list.iter()
+        .zip(found)
+        .map(|((f, l), c)| {
+            c.map(|c| (*f, c)).ok_or_else(|| {
+                Error::InvalidArgument(format!("no candidate of family {} at {l} in the library", f.name()))
+            })
+        })
+        .collect()
 }
 
 /// The running factors of one layout: the Cholesky factor of [J, C_g, C_f] for every ordered
@@ -310,6 +355,16 @@ pub struct Discrimination {
     /// Pairs no layout of the candidates separates (every candidate channel in every candidate
     /// case), with the reason.
     pub inseparable: Vec<Inseparable>,
+}
+
+/// What one added channel or case does for a pair ([`Discriminator::best_additions`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Additions {
+    pub now: f64,
+    /// (candidate channel, separation with it).
+    pub channel: Option<(usize, f64)>,
+    /// (candidate case, separation with it).
+    pub case: Option<(usize, f64)>,
 }
 
 /// A pair of families that no layout of the candidates tells apart.
@@ -482,6 +537,38 @@ impl<'e> Discriminator<'e> {
             worst_pair: worst.map(|(_, f, g)| [fam[f].name().to_string(), fam[g].name().to_string()]),
             unseparated,
             inseparable: self.inseparable.clone(),
+        }
+    }
+
+    /// Whether every candidate together separates families `f` and `g`.
+    pub fn separable(&self, f: usize, g: usize) -> bool {
+        self.pairs.contains(&(f.min(g), f.max(g)))
+    }
+
+    /// For families `f` and `g` on the layout (`channels` in `cases`): their separation now,
+    /// and the one candidate channel (read in every case of the layout) and the one candidate
+    /// case (read at every channel of the layout) whose addition raises it most, each with the
+    /// separation it reaches (what the diagnosis suggests for an inseparable cluster).
+    pub fn best_additions(&self, f: usize, g: usize, channels: &[usize], cases: &[usize]) -> Additions {
+        let base = self.factors(channels, cases);
+        let sep = |fac: &Factors| separation(&fac.deltas(self.eff), f, g);
+        let best =
+            |it: &mut dyn Iterator<Item = (usize, f64)>| it.max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)));
+        let n_sel = self.inf.n_channels() - self.inf.n_fixed;
+        let channel = best(
+            &mut (0..n_sel)
+                .filter(|c| !channels.contains(c))
+                .map(|c| (c, sep(&base.with(self, &[c], cases)))),
+        );
+        let case = best(
+            &mut (0..self.inf.cases.len())
+                .filter(|c| !cases.contains(c))
+                .map(|c| (c, sep(&base.with(self, channels, &[c])))),
+        );
+        Additions {
+            now: sep(&base),
+            channel,
+            case,
         }
     }
 

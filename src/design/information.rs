@@ -127,12 +127,23 @@ impl Information {
 
 /// The rows of every candidate (channel, case) pair at the nominal parameters.
 pub fn information(s: &Structure, cand: &Validated, noise: &Noise) -> Result<Information, Error> {
+    information_at(s, cand, noise, &s.nominal_parameters())
+}
+
+/// The rows at given joint parameters (the diagnosis asks at its fitted baseline).
+pub fn information_at(
+    s: &Structure,
+    cand: &Validated,
+    noise: &Noise,
+    params: &[Vec<f64>],
+) -> Result<Information, Error> {
     let opts = noise.options()?;
     let problem = candidate_problem(s, cand)?;
     if problem.n_params() == 0 {
         return Err(DesignError::NoParameters.into());
     }
-    let k = problem.flatten(&s.nominal_parameters());
+    s.check_parameters(params)?;
+    let k = problem.flatten(params);
     let scales = problem.scales(&k);
     let (llt, U) = problem.factor_and_solve(&k)?;
     // ∂U/∂x_p = −K⁻¹ G_p U D_pp for every case at once (Eq. 11 on the condensed system).

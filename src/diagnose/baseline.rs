@@ -62,6 +62,11 @@ impl<'a> Baseline<'a> {
     /// 0: the estimate at the start): what the test design evaluates a layout at before any
     /// reading exists ([`crate::design::discriminate`]).
     pub fn nominal(s: &'a Structure, readings: &[Reading]) -> Result<Baseline<'a>, Error> {
+        Baseline::at(s, readings, &s.nominal_parameters())
+    }
+
+    /// The baseline at given joint parameters, without a fit (as [`Baseline::nominal`]).
+    pub fn at(s: &'a Structure, readings: &[Reading], params: &[Vec<f64>]) -> Result<Baseline<'a>, Error> {
         let problem = Problem::new(s, readings, None)?;
         let opts = Options {
             refuse_undetermined: false,
@@ -69,7 +74,7 @@ impl<'a> Baseline<'a> {
             restarts: 0,
             ..Options::default()
         };
-        let est = identify(&problem, &s.nominal_parameters(), &opts)?;
+        let est = identify(&problem, params, &opts)?;
         Baseline::solved(s, problem, est, readings)
     }
 

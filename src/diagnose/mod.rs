@@ -27,6 +27,7 @@ pub mod refit;
 pub mod report;
 pub mod score;
 pub mod screen;
+pub mod separate;
 pub mod transform;
 pub mod verdict;
 pub mod view;
@@ -111,6 +112,10 @@ pub struct DiagnoseOptions {
     /// the refit pool and the verdict read the per-location tests. A family not tested whole
     /// has a null statistic, rank and p, and the reason in `family_statistic_not_computed`.
     pub family_statistic_max_columns: usize,
+    /// Name, for the adopted effect and each other family of the verdict's cluster, the one
+    /// added channel or load case that would separate them best ([`separate`]); 0 in
+    /// [`DiagnoseOptions::set`] switches it off.
+    pub separators: bool,
 }
 
 impl Default for DiagnoseOptions {
@@ -134,13 +139,14 @@ impl Default for DiagnoseOptions {
             refit: RefitOptions::default(),
             min_sensitivity: 0.1,
             family_statistic_max_columns: 100,
+            separators: true,
         }
     }
 }
 
 impl DiagnoseOptions {
     /// The numeric options [`DiagnoseOptions::set`] knows, by name.
-    pub const TUNABLE: [&'static str; 14] = [
+    pub const TUNABLE: [&'static str; 15] = [
         "max_refits",
         "refit_top",
         "one_sided_locations",
@@ -155,6 +161,7 @@ impl DiagnoseOptions {
         "refit_fd_step",
         "min_sensitivity",
         "family_statistic_max_columns",
+        "separators",
     ];
 
     /// Set one of the [`DiagnoseOptions::TUNABLE`] options by name (the bindings' and the
@@ -185,6 +192,13 @@ impl DiagnoseOptions {
             "refit_step_tol" => self.refit.step_tol = v,
             "refit_fd_step" => self.refit.fd_step = v,
             "min_sensitivity" => self.min_sensitivity = v,
+            "separators" => {
+                self.separators = match count(v)? {
+                    0 => false,
+                    1 => true,
+                    _ => return Err(Error::InvalidArgument(format!("separators = {v} must be 0 or 1"))),
+                }
+            }
             _ => {
                 return Err(Error::InvalidArgument(format!(
                     "unknown diagnosis option '{name}' (known: {})",
@@ -318,6 +332,15 @@ pub fn diagnose(
         opts,
     });
 
+    let mut verdict = verdict;
+    if verdict.cluster.iter().any(|f| *f != verdict.effect) && opts.separators {
+        progress.report("separating channels", 0, 1);
+        match separate::separators(&base, &adoption, &pool, opts.alpha) {
+            Ok(v) => verdict.separators = v,
+            Err(e) => notes.push(format!("what would separate the cluster was not computed: {e}")),
+        }
+        progress.report("separating channels", 1, 1);
+    }
     let joint_parameters = u.joint_table(&base.est, "joint_parameters");
     let joint_flags = view::joint_flags(&base.est);
     let last = adoption.fits.last();

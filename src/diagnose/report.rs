@@ -167,6 +167,9 @@ pub struct Verdict {
     pub variant: Option<&'static str>,
     pub localized_near: Vec<u64>,
     pub adopted: Vec<String>,
+    /// For the adopted effect and each other family of the cluster: the one added channel or
+    /// load case that would tell them apart best ([`super::separate`]).
+    pub separators: Vec<super::separate::Separator>,
 }
 
 /// The diagnosis report (JSON schema in docs/diagnosis.md).

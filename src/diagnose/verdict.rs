@@ -36,6 +36,7 @@ pub fn verdict(x: Inputs<'_>) -> Verdict {
             variant: None,
             localized_near: vec![],
             adopted: vec![],
+            separators: vec![],
         };
     }
     let Some(&(first, _)) = x.adopted.first() else {
@@ -49,6 +50,7 @@ pub fn verdict(x: Inputs<'_>) -> Verdict {
             variant: None,
             localized_near: residual_nodes(),
             adopted: vec![],
+            separators: vec![],
         };
     };
     let e = &x.pool[first];
@@ -92,5 +94,6 @@ pub fn verdict(x: Inputs<'_>) -> Verdict {
         variant: e.variant(),
         localized_near: near,
         adopted: x.adopted.iter().map(|&(pi, _)| x.pool[pi].label()).collect(),
+        separators: vec![],
     }
 }

@@ -184,3 +184,19 @@ def test_bad_input_is_a_named_error(tmp_path):
     _, _, rep = rc.case("no_gap")
     with pytest.raises(fj.FileError):
         fj.report(rc.NOMINAL, rep, tmp_path / "no such dir" / "r.html")
+
+
+def test_the_cluster_says_what_would_separate_it(tmp_path):
+    """The cube has one section: a global load scale and that section's stiffness factor differ only
+    through the joint springs, which the refit absorbs, so no added gauge, inclinometer or load case
+    separates them (src/diagnose/separate.rs); the report and its page say so."""
+    rep, page = _page("cluster", tmp_path)
+    seps = rep["verdict"]["separators"]
+    assert [tuple(x["families"]) for x in seps] == [("load_scale", "member_stiffness_error")]
+    x = seps[0]
+    assert not x["separable"] and x["now"] < 1e-6 and x["threshold"] == pytest.approx(3.841458820694124)
+    assert x["with_channel"] is not None and x["with_channel"] < x["threshold"]
+    assert "No added gauge, inclinometer or load case of the model tells load scale error from member " \
+           "stiffness error apart" in page
+    _, _, ident = rc.case("identified")
+    assert ident["verdict"]["separators"] == []
