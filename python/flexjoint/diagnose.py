@@ -43,7 +43,9 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     out are counted per family in ``report["left_out"]``), and ``family_statistic_max_columns``
     (100: the whole-family test ``report["families"][i]["family_statistic"]`` is computed for
     families of at most that many stacked columns, otherwise null with the reason in
-    ``family_statistic_not_computed``; 0 never computes it); defaults and meaning in
+    ``family_statistic_not_computed``; 0 never computes it), and ``separators`` (1: for each
+    pair of the verdict's cluster, the added channel or load case that would separate them,
+    ``report["verdict"]["separators"]``; 0 skips it); defaults and meaning in
     docs/diagnosis.md); ``families`` names from ``flexjoint.EFFECT_FAMILIES``.
 
     ``progress``: None (nothing reported), True (a progress bar on stderr when it is a terminal,

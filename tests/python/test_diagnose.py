@@ -303,3 +303,10 @@ def test_cli_diagnose_options_and_baseline(tmp_path):
     assert bad.returncode == 2 and "unknown diagnosis option 'gremlins'" in bad.stderr and "Traceback" not in bad.stderr
     bad = cli("--option", "max_refits")
     assert bad.returncode == 2 and "NAME=NUMBER" in bad.stderr
+
+
+def test_the_separators_option_is_named_and_checked():
+    assert "separators" in fj.DIAGNOSE_OPTIONS
+    meas = fj.simulate(NOMINAL, "away", noise=0.05, seed=3)
+    with pytest.raises(fj.InputError, match="separators = 2 must be 0 or 1"):
+        fj.diagnose(NOMINAL, meas, draws=100, separators=2)
