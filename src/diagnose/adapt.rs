@@ -61,6 +61,35 @@ pub struct RefitRecord {
     pub lr_log_p_value: Option<f64>,
     pub fitted: Vec<Fitted>,
     pub notes: Vec<String>,
+    /// Vuong's statistic of this refit against the adopted one of its step (positive: the
+    /// adopted fits better; [`vuong`]), where the cluster was decided; null otherwise.
+    pub vuong_z: Option<f64>,
+    /// The whitened residuals at the refit (the pointwise log-likelihoods of [`vuong`]).
+    #[serde(skip)]
+    pub residuals: Option<Vec<f64>>,
+}
+
+/// Vuong's test of two non-nested fits to the same n readings (Vuong 1989, Econometrica 57):
+/// with the whitened residuals r_a (the adopted) and r_b, the pointwise log-likelihood ratios
+/// l_i = ½(r_b,i² − r_a,i²) sum to LR = ½(χ²_b − χ²_a); with Schwarz's correction for the
+/// parameter counts, LR_c = LR − ½(q_a − q_b) ln n, and ω² the variance of the l_i,
+/// z = LR_c / (√n ω) is standard normal when the two are equally close to the truth. Large z:
+/// the adopted one fits significantly better. None where the two fits predict the readings
+/// alike (ω² at round-off: no test can tell them apart).
+pub fn vuong(r_a: &[f64], r_b: &[f64], q_a: usize, q_b: usize) -> Option<f64> {
+    let n = r_a.len();
+    if n != r_b.len() || n < 2 {
+        return None;
+    }
+    let l: Vec<f64> = r_a.iter().zip(r_b).map(|(a, b)| 0.5 * (b * b - a * a)).collect();
+    let mean = l.iter().sum::<f64>() / n as f64;
+    let var = l.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+    let scale = r_a.iter().chain(r_b).map(|v| v * v).fold(0.0, f64::max).max(1.0);
+    if var <= (1e-12 * scale).powi(2) {
+        return None;
+    }
+    let lr = l.iter().sum::<f64>() - 0.5 * (q_a as f64 - q_b as f64) * (n as f64).ln();
+    Some(lr / ((n as f64).sqrt() * var.sqrt()))
 }
 
 /// What the adaptation adopted, in order, with the final refit.
@@ -138,6 +167,8 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
         lr_log_p_value: None,
         fitted: vec![],
         notes: vec![],
+        vuong_z: None,
+        residuals: None,
     };
     let f = match res {
         Err(err) => {
@@ -182,6 +213,7 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
         })
         .collect();
     rec.notes = f.notes.clone();
+    rec.residuals = Some(f.estimate.residuals.clone());
     rec
 }
 
@@ -287,6 +319,26 @@ fn choose(refits: &[RefitRecord], ok: &[usize], tried: usize, alpha: f64) -> Opt
         .min_by(|&a, &b| by_evidence(&refits[a], &refits[b]))
 }
 
+/// The standard normal quantile z_{1−α} by bisection on the survival function (χ²₁ of z²).
+pub fn normal_quantile(alpha: f64) -> f64 {
+    let (mut lo, mut hi) = (-40.0f64, 40.0f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        // P(Z > mid) = ½ P(χ²₁ > mid²) for mid ≥ 0, 1 − that below.
+        let tail = if mid >= 0.0 {
+            0.5 * chi2_sf(mid * mid, 1)
+        } else {
+            1.0 - 0.5 * chi2_sf(mid * mid, 1)
+        };
+        if tail > alpha {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// Stronger evidence first: the smaller log p of the likelihood-ratio test, then the smaller
 /// BIC (p-values equal to the last bit are the same drop on the same parameter count).
 fn by_evidence(a: &RefitRecord, b: &RefitRecord) -> std::cmp::Ordering {
@@ -308,30 +360,49 @@ fn exact_cluster(
     opts: &DiagnoseOptions,
 ) -> (Vec<&'static str>, Vec<String>) {
     let best_chi2 = out.refits[best].chi2.expect("an ok refit has chi2");
-    let mut fams: BTreeMap<&'static str, &RefitRecord> = BTreeMap::new();
+    let z_level = opts.cluster_alpha.map(normal_quantile);
+    let z_of = |r: &RefitRecord| match (&out.refits[best].residuals, &r.residuals) {
+        (Some(a), Some(b)) => vuong(a, b, out.refits[best].added_parameters, r.added_parameters),
+        _ => None,
+    };
+    let mut fams: BTreeMap<&'static str, (&RefitRecord, Option<f64>)> = BTreeMap::new();
     for &ri in ok {
         let r = &out.refits[ri];
-        if r.chi2.expect("ok") <= best_chi2 + opts.cluster_chi2 {
-            let e = fams.entry(r.effect).or_insert(r);
-            if by_evidence(r, e).is_lt() {
-                *e = r;
+        let z = z_of(r);
+        let close = r.chi2.expect("ok") <= best_chi2 + opts.cluster_chi2;
+        // Not significantly worse by Vuong's one-sided test (or predicting the readings alike).
+        let not_worse = z_level.is_some_and(|zl| z.is_none_or(|z| z < zl));
+        if close || not_worse {
+            let e = fams.entry(r.effect).or_insert((r, z));
+            if by_evidence(r, e.0).is_lt() {
+                *e = (r, z);
             }
         }
     }
-    let mut v: Vec<(&'static str, &RefitRecord)> = fams.into_iter().collect();
-    v.sort_by(|a, b| by_evidence(a.1, b.1));
+    let mut v: Vec<(&'static str, (&RefitRecord, Option<f64>))> = fams.into_iter().collect();
+    v.sort_by(|a, b| by_evidence(a.1 .0, b.1 .0));
     let adopted = out.refits[best].effect;
     let mut reasons = vec![];
-    for (fam, r) in &v {
+    for (fam, (r, z)) in &v {
         if *fam != adopted {
-            reasons.push(format!(
-                "{fam}: its exact refit ({}) reaches χ² {:.2}, within {} of the adopted {adopted}'s {best_chi2:.2}",
-                r.location,
-                r.chi2.expect("ok"),
-                opts.cluster_chi2
-            ));
+            let chi2 = r.chi2.expect("ok");
+            reasons.push(if chi2 <= best_chi2 + opts.cluster_chi2 {
+                format!(
+                    "{fam}: its exact refit ({}) reaches χ² {chi2:.2}, within {} of the adopted {adopted}'s {best_chi2:.2}",
+                    r.location, opts.cluster_chi2
+                )
+            } else {
+                format!(
+                    "{fam}: its exact refit ({}) reaches χ² {chi2:.2} against the adopted {adopted}'s {best_chi2:.2}, \
+                     not significantly worse by Vuong's test of the two non-nested refits ({}; one-sided level {})",
+                    r.location,
+                    z.map_or("they predict the readings alike".to_string(), |z| format!("z = {z:.2}")),
+                    opts.cluster_alpha.unwrap_or(0.0)
+                )
+            });
         }
     }
+    let v: Vec<(&'static str, &RefitRecord)> = v.into_iter().map(|(f, (r, _))| (f, r)).collect();
     let mut cluster: Vec<&'static str> = v.into_iter().map(|x| x.0).collect();
     if let Some(sc) = screening_cluster.get(adopted) {
         for &(fam, rho, cos) in sc {
@@ -435,6 +506,16 @@ pub fn adopt(
         let pos = tried.iter().position(|x| x.1 == best).expect("best is tried");
         if step == 0 {
             (out.cluster, out.cluster_reasons) = exact_cluster(&out, &ok, best, screening_cluster, opts);
+            let adopted = (out.refits[best].residuals.clone(), out.refits[best].added_parameters);
+            for &ri in &ok {
+                if let (Some(a), Some(b)) = (&adopted.0, &out.refits[ri].residuals) {
+                    out.refits[ri].vuong_z = if ri == best {
+                        None
+                    } else {
+                        vuong(a, b, adopted.1, out.refits[ri].added_parameters)
+                    };
+                }
+            }
             if let Some(why) = inside_a_joint_region(base, &pool[tried[pos].0]) {
                 if !out.cluster.contains(&Family::JointRegion.name()) {
                     out.cluster.push(Family::JointRegion.name());
@@ -556,6 +637,22 @@ mod tests {
     use super::*;
 
     /// A record with only what the choice reads, its p-values and BIC from the closed forms.
+    #[test]
+    fn vuongs_statistic_and_the_normal_quantile_match_hand_values() {
+        // l = ½(b² − a²) = [−½, ½, ½, ½]: LR = 1, ω² = 3/16, z = 1 / (2 · √(3/16)) = 2/√3.
+        let (a, b) = ([1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 1.0, 1.0]);
+        let z = vuong(&a, &b, 1, 1).unwrap();
+        assert!((z - 2.0 / 3f64.sqrt()).abs() < 1e-12, "{z}");
+        // Schwarz's correction for one more parameter in the adopted fit: LR − ½ ln 4.
+        let z = vuong(&a, &b, 2, 1).unwrap();
+        assert!((z - (1.0 - 0.5 * 4f64.ln()) / (2.0 * (3.0f64 / 16.0).sqrt())).abs() < 1e-12);
+        // Equal fits: no test.
+        assert!(vuong(&a, &a, 1, 1).is_none());
+        // z_{0.95} and z_{0.975} from the tables.
+        assert!((normal_quantile(0.05) - 1.6448536269514722).abs() < 1e-9);
+        assert!((normal_quantile(0.025) - 1.959963984540054).abs() < 1e-9);
+    }
+
     fn rec(drop: f64, q: usize, chi2_0: f64, n: usize) -> RefitRecord {
         RefitRecord {
             step: 0,
@@ -575,6 +672,8 @@ mod tests {
             lr_log_p_value: Some(chi2_log_sf(drop, q)),
             fitted: vec![],
             notes: vec![],
+            vuong_z: None,
+            residuals: None,
         }
     }
 

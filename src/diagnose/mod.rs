@@ -75,6 +75,10 @@ pub struct DiagnoseOptions {
     /// (6: a likelihood ratio e³ ≈ 20, "strong evidence" on Kass & Raftery's scale; closer than
     /// that the data cannot tell them apart).
     pub cluster_chi2: f64,
+    /// Beyond `cluster_chi2`: an exact refit that Vuong's one-sided test of the two non-nested
+    /// refits does not find significantly worse than the adopted one at this level is in the
+    /// cluster too ([`adapt::vuong`]; None, 0 in [`DiagnoseOptions::set`]: the χ² rule alone).
+    pub cluster_alpha: Option<f64>,
     /// A family of the adopted family's first-order cluster whose best screened location's
     /// whitened sensitivities, the joint parameters projected out, reproduce the adopted one's
     /// fitted change, or the other way round, to a cosine of at least this
@@ -132,6 +136,7 @@ impl Default for DiagnoseOptions {
             refit_top: 5,
             one_sided_locations: 8,
             cluster_chi2: 6.0,
+            cluster_alpha: Some(0.05),
             collinear_correlation: 0.99,
             loo_noise_level: 1.25,
             partial_share: 0.5,
@@ -146,11 +151,12 @@ impl Default for DiagnoseOptions {
 
 impl DiagnoseOptions {
     /// The numeric options [`DiagnoseOptions::set`] knows, by name.
-    pub const TUNABLE: [&'static str; 15] = [
+    pub const TUNABLE: [&'static str; 16] = [
         "max_refits",
         "refit_top",
         "one_sided_locations",
         "cluster_chi2",
+        "cluster_alpha",
         "collinear_correlation",
         "loo_noise_level",
         "partial_share",
@@ -185,6 +191,7 @@ impl DiagnoseOptions {
             "family_statistic_max_columns" => self.family_statistic_max_columns = count(v)?,
             "refit_max_iterations" => self.refit.max_iterations = count(v)?,
             "cluster_chi2" => self.cluster_chi2 = v,
+            "cluster_alpha" => self.cluster_alpha = (v != 0.0).then_some(v),
             "collinear_correlation" => self.collinear_correlation = v,
             "loo_noise_level" => self.loo_noise_level = v,
             "partial_share" => self.partial_share = v,
@@ -226,6 +233,11 @@ impl DiagnoseOptions {
                 "cluster_threshold = {} must be in (0, 1]",
                 self.cluster_threshold
             ));
+        }
+        if let Some(a) = self.cluster_alpha {
+            if !(a > 0.0 && a < 1.0) {
+                return bad(format!("cluster_alpha = {a} must be in (0, 1), or 0 for the χ² rule alone"));
+            }
         }
         if !(self.collinear_correlation > 0.0 && self.collinear_correlation <= 1.0) {
             return bad(format!(
