@@ -236,7 +236,9 @@ impl DiagnoseOptions {
         }
         if let Some(a) = self.cluster_alpha {
             if !(a > 0.0 && a < 1.0) {
-                return bad(format!("cluster_alpha = {a} must be in (0, 1), or 0 for the χ² rule alone"));
+                return bad(format!(
+                    "cluster_alpha = {a} must be in (0, 1), or 0 for the χ² rule alone"
+                ));
             }
         }
         if !(self.collinear_correlation > 0.0 && self.collinear_correlation <= 1.0) {
