@@ -1,0 +1,48 @@
+"""The cluster rule with and without Vuong's test (docs/diagnosis.md): the detectable truths of a
+``design_discrimination.py`` results file (the engineer's layouts), diagnosed with
+``cluster_alpha`` 0 (the fixed chi2 rule) and 0.05.
+
+    python benches/python/cluster_rule.py results.jsonl rule.jsonl
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import flexjoint as fj
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import design_discrimination as dd  # noqa: E402
+
+
+def main(argv: list[str]) -> int:
+    src, dst = argv
+    rows = [json.loads(x) for x in Path(src).read_text().splitlines() if x.strip()]
+    done = []
+    with open(dst, "w", encoding="utf-8") as out:
+        for r in rows:
+            if (r["engineer"]["noncentrality"] or 0) < dd.DETECTABLE:
+                continue
+            case = dd.gen.draw(r["seed"], rig="any", effect=r["effect"])
+            eng = [{"node": n, "dof": d} for n, d in case.layout["gauges"] + case.layout["inclinometers"]]
+            truth = dd._with_set(case.truth_model, "layout", eng)
+            meas = fj.simulate(truth, "layout", noise=dd.NOISE, floor=dd.FLOOR, reference=False, seed=1000 + r["seed"])
+            rec = {"seed": r["seed"], "effect": r["effect"], "want": dd.FAMILY[r["effect"]]}
+            for a in (0, 0.05):
+                v = fj.diagnose(case.nominal, meas, draws=500, seed=1000 + r["seed"], cluster_alpha=a)["verdict"]
+                rec[str(a)] = {"effect": v["effect"], "cluster": v["cluster"]}
+            out.write(json.dumps(rec) + "\n")
+            done.append(rec)
+    for a in ("0", "0.05"):
+        top1 = sum(x["want"] == x[a]["effect"] for x in done)
+        inc = sum(x["want"] == x[a]["effect"] or x["want"] in x[a]["cluster"] for x in done)
+        sizes = sorted(len(x[a]["cluster"]) for x in done)
+        print(f"cluster_alpha {a}: n {len(done)}, top-1 {top1}, in-cluster {inc}, "
+              f"median cluster {sizes[len(sizes) // 2] if sizes else None}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
