@@ -14,7 +14,7 @@ from pathlib import Path
 import flexjoint as fj
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import design_discrimination as dd  # noqa: E402
+import design_discrimination as dd
 
 
 def main(argv: list[str]) -> int:
