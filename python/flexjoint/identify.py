@@ -154,15 +154,13 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     with naming_lines(measurements):
         r = _core.identify_zone(model, rows, V, max_iterations, offsets, kt)
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
-    # Eq. 10's covariance from its std and correlation. Where Eq. 10 does not apply (a parameter
-    # on its bound, listed in at_bound) std, the covariance row and column and any correlation
-    # entry not defined there are None, as RESULT.json has them (null): never NaN, never 0.
+    # Eq. 10's covariance comes from the core, None in the rows and columns of a parameter where
+    # Eq. 10 does not apply (on its bound, listed in at_bound), as RESULT.json has them (null):
+    # never NaN, never 0; any other non-finite entry is a NumericalError.
     sd = [None if s is None else float(s) for s in r["std"]]
     withheld = {i for i, s in enumerate(sd) if s is None}
-    corr = np.asarray(r["correlation"], dtype=float)
-    r["covariance"] = [[None if i in withheld or j in withheld else sd[i] * float(corr[i, j]) * sd[j]
-                        for j in range(len(sd))] for i in range(len(sd))]
-    r["correlation"] = _nulls(corr, withheld)
+    r["covariance"] = _nulls(r["covariance"], withheld)
+    r["correlation"] = _nulls(r["correlation"], withheld)
     r["std"] = sd
     r["history"] = []
     return r

@@ -963,6 +963,17 @@ fn identify_zone<'py>(
     d.set_item("names", est.names.clone())?;
     d.set_item("values", vec_out(py, est.values.clone()))?;
     d.set_item("std", est.std.clone())?;
+    // Eq. 10's covariance from the core; None in the rows and columns of a withheld std (a
+    // parameter at its bound), where it is not an interior-point covariance.
+    let n = est.std.len();
+    let covariance: Vec<Vec<Option<f64>>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| (est.std[i].is_some() && est.std[j].is_some()).then(|| est.covariance[(i, j)]))
+                .collect()
+        })
+        .collect();
+    d.set_item("covariance", covariance)?;
     d.set_item("correlation", mat_out(py, &est.correlation))?;
     d.set_item("chi2", est.chi2)?;
     d.set_item("dof", est.dof)?;

@@ -627,3 +627,35 @@ def test_compare_a_full_result_with_the_paper_model_at_assembly_level(tjoint):
     assert out["energy_simple"] == pytest.approx(0.5 * f @ Cb @ f, rel=1e-8)
     with pytest.raises(fj.JointError, match="full joint"):
         fj.compare.joint_level(ra, rb, model=model)
+
+
+def test_the_rigid_zone_covariance_is_eq10_of_an_independent_jacobian():
+    """The zone fit's covariance comes from the core (issue 22: no longer rebuilt in Python from
+    std x correlation): Eq. 10, V = (J^T J)^-1 in the parameters' units, checked against the thin
+    SVD of a central-difference Jacobian of the independent residual of zone_minimum.py (fj.solve
+    alone) in ln k and l / L, mapped back by dk = k d(ln k), dl = L d(l/L). Withheld rows and
+    columns (a parameter at its bound) are None; every other entry agrees to 1e-5 of
+    sqrt(V_ii V_jj)."""
+    from zone_minimum import ZoneResidual
+
+    cube = fj.example("cube")
+    truth = fj.with_joint_model(cube, "rigid-zone", zone=[[0.02, 0.03, 0.025]])
+    meas = fj.simulate(truth, "all", noise=0.05, seed=1)
+    r = fj.identify(fj.with_joint_model(cube, "rigid-zone"), meas)
+    f = ZoneResidual(r, meas)
+    x0, h = f.x0, 1e-6
+    J = np.column_stack([(f(x0 + h * e) - f(x0 - h * e)) / (2 * h) for e in np.eye(len(x0))])
+    _, s, vt = np.linalg.svd(J, full_matrices=False)
+    cov_x = (vt.T / s**2) @ vt
+    d = np.array([np.exp(x) if kind == "lnk" else b for (kind, _, _, b, _), x in zip(f.spec, x0)])
+    ref = d[:, None] * cov_x * d[None, :]
+    withheld = {i for i, s_ in enumerate(r["std"]) if s_ is None}
+    assert not {i for i, n in enumerate(r["names"]) if ".zone" in n} & withheld
+    for i, row in enumerate(r["covariance"]):
+        for j, v in enumerate(row):
+            if i in withheld or j in withheld:
+                assert v is None
+            else:
+                assert abs(v - ref[i, j]) <= 1e-5 * np.sqrt(ref[i, i] * ref[j, j]), (r["names"][i], r["names"][j])
+    assert np.allclose([r["std"][i] for i in range(len(d)) if i not in withheld],
+                       [np.sqrt(ref[i, i]) for i in range(len(d)) if i not in withheld], rtol=1e-5)

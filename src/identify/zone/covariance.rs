@@ -9,6 +9,8 @@ use faer::Mat;
 
 /// V_b = S W Σ⁻² Wᵀ S with J S = U Σ Wᵀ (S = diag of the scales).
 pub(super) struct Covariance {
+    /// V_b of all parameters.
+    pub covariance: Mat<f64>,
     pub std: Vec<Option<f64>>,
     pub correlation: Mat<f64>,
     /// σ_max / σ_min.
@@ -63,6 +65,7 @@ pub(super) fn covariance(J: &Mat<f64>, scale: &[f64]) -> Result<Covariance, Erro
         .collect();
     let correlation = Mat::<f64>::from_fn(p, p, |a, b| Vb[(a, b)] / (Vb[(a, a)] * Vb[(b, b)]).sqrt());
     Ok(Covariance {
+        covariance: Vb,
         std,
         correlation,
         condition: smax / smin,

@@ -33,6 +33,10 @@ pub struct ZoneEstimate {
     pub values: Vec<f64>,
     /// Eq. 10 standard deviations (None for a parameter at a bound, where it does not apply).
     pub std: Vec<Option<f64>>,
+    /// Eq. 10's V_b = S W Σ⁻² Wᵀ S of all parameters (S the parameter scales, J S = U Σ Wᵀ). The
+    /// rows and columns of a parameter whose `std` is None (at a bound) are not an
+    /// interior-point covariance: the bindings write them as None.
+    pub covariance: Mat<f64>,
     pub correlation: Mat<f64>,
     pub chi2: f64,
     pub dof: usize,
@@ -591,6 +595,7 @@ fn finish(
     let mut scale: Vec<f64> = cur.scales.clone();
     scale.extend(extras.iter().zip(&theta[nk..]).map(|(x, &v)| x.scale(v)));
     let covariance::Covariance {
+        covariance,
         mut std,
         correlation,
         condition,
@@ -663,6 +668,7 @@ fn finish(
         names,
         values: theta,
         std,
+        covariance,
         correlation,
         chi2: cur.chi2,
         dof,
