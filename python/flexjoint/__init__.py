@@ -27,6 +27,7 @@ from .analysis import responses_csv, solve
 from .compare import assembly_level, joint_level, mdse, with_joint_model
 from .condense import condense
 from .design import design, design_effects, design_information, designed_model
+from .design_page import design_page
 from .diagnose import FAMILIES as EFFECT_FAMILIES
 from .diagnose import OPTIONS as DIAGNOSE_OPTIONS
 from .diagnose import diagnose, report_html
@@ -81,6 +82,7 @@ __all__ = [
     "design",
     "design_effects",
     "design_information",
+    "design_page",
     "designed_model",
     "deterministic",
     "diagnose",

@@ -228,6 +228,11 @@ def _cmd_design(args) -> int:
         _say(f"wrote {args.model_out}: the model with the plan's {len(plan['cases'])} load cases and sensor set "
              f"'design'; run the test with: flexjoint simulate {args.model_out} --sensors design --noise "
              f"{args.noise} --floor {args.floor[0]},{args.floor[1]} --no-reference --out MEAS.csv")
+    if args.html:
+        from .design_page import design_page
+
+        design_page(model, plan, args.html)
+        _say(f"wrote {args.html}: the plan as a page (structure with the chosen channels, std per spring)")
     fig = plan["figures"]
     _say(f"design: {len(plan['channels'])} channels, cases {', '.join(plan['cases'])}; worst predicted std of "
          f"ln k {fig['worst_std']} (target {plan['target']}: {'met' if plan['target_met'] else 'missed'})")
@@ -730,6 +735,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="PLAN.json to write (stdout when omitted)")
     s.add_argument("--model-out", metavar="PLAN.model.json", help="also write the model with the chosen load "
                    "cases and a sensor set 'design'")
+    s.add_argument("--html", metavar="PLAN.html", help="also write the plan as a self-contained HTML page")
     _solver_args(s)
     s.set_defaults(func=_cmd_design)
     s = _command(sub, "demo", help="run the main job on the bundled cube (walk-through on stdout)")

@@ -4,6 +4,7 @@ exported sensitivity rows; simulating the designed test and identifying; named e
 
 import json
 import math
+import re
 
 import flexjoint as fj
 import numpy as np
@@ -372,3 +373,26 @@ def test_the_cli_prints_the_families_a_design_cannot_separate(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "families told apart: smallest separation" in err and "nested" in err
     assert json.loads(out.read_text())["figures"]["discrimination"]["families"][0] == "joint_coupling"
+
+
+def test_the_plan_page_shows_the_plans_channels_std_and_separations(tmp_path):
+    plan = fj.design(CUBE, 12, 3, 3, goal="both", search_budget=False)
+    page = fj.design_page(CUBE, plan, tmp_path / "plan.html")
+    assert (tmp_path / "plan.html").read_text(encoding="utf-8") == page
+    chans = re.search(r'id="fj-channels">(.*?)</table>', page, re.DOTALL).group(1)
+    assert len(re.findall(r"<tr><td>", chans)) == len(plan["channels"])
+    std = re.search(r'id="fj-std">(.*?)</table>', page, re.DOTALL).group(1)
+    names = re.findall(r"<tr><td>(.*?)</td>", std)
+    assert names == plan["figures"]["names"]
+    sep = re.search(r'id="fj-separation">(.*?)</table>', page, re.DOTALL).group(1)
+    assert len(re.findall(r"<tr><td>", sep)) == len(plan["figures"]["discrimination"]["families"])
+    assert "http://" not in page and "https://" not in page  # self-contained
+    with pytest.raises(fj.InputError, match="expected the dict fj.design returns"):
+        fj.design_page(CUBE, {"format": "x"})
+
+
+def test_the_cli_writes_the_plan_page(tmp_path):
+    out = tmp_path / "p.html"
+    assert cli.main(["design", "cube", "--sensors", "6", "--inclinometers", "2", "--cases", "2", "--html",
+                     str(out), "--out", str(tmp_path / "p.json")]) == 0
+    assert "flexjoint test design: cube" in out.read_text(encoding="utf-8")

@@ -7,6 +7,7 @@ pixels). Screenshots are written to the test's temporary directory (the artefact
 in docs/report/ are described in docs/diagnosis.md, "The report page"); with
 FLEXJOINT_REPORT_SCREENSHOTS=DIR they are also copied there."""
 
+import json
 import os
 import re
 import shutil
@@ -93,3 +94,24 @@ def test_the_report_in_headless_chromium(kind, tmp_path):
     if keep:
         os.makedirs(keep, exist_ok=True)
         shutil.copy(shot, keep)
+
+
+def test_the_design_page_in_headless_chromium(tmp_path):
+    """The plan page (python/flexjoint/design_page.py) runs the report's view script without an
+    error and draws every member."""
+    model = fj.example("cube")
+    plan = fj.design(model, 12, 3, 3, goal="discriminate", search_budget=False)
+    page = fj.design_page(model, plan)
+    probe = page.replace("<head>", "<head>" + PRELUDE, 1).replace("</body>", POSTLUDE + "</body>", 1)
+    path = tmp_path / "plan.html"
+    path.write_text(probe, encoding="utf-8")
+    r = _chromium("--dump-dom", path.as_uri())
+    assert r.returncode == 0, r.stderr[-2000:]
+    html_tag = re.search(r"<html[^>]*>", r.stdout).group(0)
+    assert _attr(html_tag, "data-errors") is None, _attr(html_tag, "data-errors")
+    canvas = re.search(r"<canvas[^>]*id=\"fj-view\"[^>]*>", r.stdout).group(0)
+    drawn = json.loads(model.to_json())["elements"]
+    assert _attr(canvas, "data-drawn-members") == str(len(drawn))
+    assert int(_attr(canvas, "data-inked")) > 1000
+    shot = _chromium("--screenshot=" + str(tmp_path / "plan.png"), path.as_uri())
+    assert shot.returncode == 0 and (tmp_path / "plan.png").stat().st_size > 0
