@@ -64,11 +64,11 @@ def _discrimination(d: dict) -> str:
     rows = [[f"{html.escape(f)} <span class='small'>({html.escape(d['locations'][i])})</span>"]
             + [_num(v, 3) for v in d["noncentrality"][i]] for i, f in enumerate(fam)]
     worst = " / ".join(d["worst_pair"]) if d["worst_pair"] else "none"
-    out = [f"<p>Smallest separation {_num(d['min_separation'], 3)} ({html.escape(worst)}); separable from "
+    out = [(f"<p>Smallest separation {_num(d['min_separation'], 3)} ({html.escape(worst)}); separable from "
            f"{d['threshold']:.2f} (\u03c7\u00b2\u2081 at \u03b1 = {d['alpha']}). Pairs this layout leaves below it: "
-           f"{html.escape(', '.join(' / '.join(p) for p in d['unseparated']) or 'none')}.</p>",
-           "<p class='small'>Entry (f, g): the expected noncentrality a one-prior-sd effect of f leaves after the "
-           "best refit of g with the joints refitted; the diagonal: f's own detectability.</p>",
+           f"{html.escape(', '.join(' / '.join(p) for p in d['unseparated']) or 'none')}.</p>"),
+           ("<p class='small'>Entry (f, g): the expected noncentrality a one-prior-sd effect of f leaves after the "
+           "best refit of g with the joints refitted; the diagonal: f's own detectability.</p>"),
            _table(head, rows, ident="fj-separation")]
     if d["inseparable"]:
         out.append("<p>No layout of the candidates separates:</p><ul id='fj-inseparable'>" + "".join(
@@ -106,9 +106,9 @@ def design_page(model: Model, plan: dict, path: str | os.PathLike[str] | None = 
             "<span style='color:#c00000'>&#9671;</span> joint, &#9650; support, "
             "<span style='color:#7a3db8'>&mdash;&#9679;</span> load of the case shown.</p>")
     parts = [
-        "<!doctype html><html lang='en'><head><meta charset='utf-8'>"
+        ("<!doctype html><html lang='en'><head><meta charset='utf-8'>"
         "<meta name='viewport' content='width=device-width, initial-scale=1'>"
-        f"<title>flexjoint test design: {html.escape(model.name)}</title><style>{_CSS}</style></head><body>",
+        f"<title>flexjoint test design: {html.escape(model.name)}</title><style>{_CSS}</style></head><body>"),
         f"<h1>flexjoint test design: {html.escape(model.name)}</h1>",
         f"<section id='fj-answer' class='answer none'>{summary}</section>",
         "<h2>Where: the structure</h2>", view,
