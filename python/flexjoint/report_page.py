@@ -113,8 +113,11 @@ def _separator_words(x: dict) -> str:
     a, b = (_words(f) for f in x["families"])
     now, thr = x["now"], x["threshold"]
     if not x["separable"]:
-        return (f"No added gauge, inclinometer or load case of the model tells {a} from {b} apart: with the joints "
-                f"refitted their readings move alike (separation {now:.3g} now, separable from {thr:.2f}).")
+        why = x.get("reason") or "with the joints refitted their readings move alike"
+        return (f"No added gauge, inclinometer or load case of the model tells {a} from {b} apart "
+                f"(separation {now:.3g} now, separable from {thr:.2f}): {why}.")
+    if now >= thr:
+        return f"This test already separates {a} from {b} (separation {now:.3g}, from {thr:.2f})."
     adds = []
     if x.get("channel") is not None:
         adds.append(f"reading {x['channel']} in every load case of the test (separation {x['with_channel']:.3g})")

@@ -545,6 +545,12 @@ impl<'e> Discriminator<'e> {
         self.pairs.contains(&(f.min(g), f.max(g)))
     }
 
+    /// Why no layout of the candidates separates `f` and `g` (None when some does).
+    pub fn why_not(&self, f: usize, g: usize) -> Option<&Inseparable> {
+        let (a, b) = (self.eff.families[f.min(g)].name(), self.eff.families[f.max(g)].name());
+        self.inseparable.iter().find(|x| x.families == [a, b])
+    }
+
     /// For families `f` and `g` on the layout (`channels` in `cases`): their separation now,
     /// and the one candidate channel (read in every case of the layout) and the one candidate
     /// case (read at every channel of the layout) whose addition raises it most, each with the

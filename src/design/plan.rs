@@ -293,6 +293,17 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
             .as_ref()
             .map(|l| compare_discrimination(s, &inf, &d, l, req))
             .transpose()?;
+        let compare = compare.map(|(c, own)| {
+            if own {
+                notes.push(
+                    "the compared layout's channels or cases are not all among the candidates: its \
+                     discrimination is judged against itself, so its `inseparable` lists the pairs it does not \
+                     separate"
+                        .into(),
+                );
+            }
+            c
+        });
         Some((figures, compare))
     };
     let mut figs = selection_figures(&inf, &sel)?;
@@ -360,14 +371,14 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
 
 /// The discrimination figures of a given layout: on the design's candidates where the layout's
 /// channels and cases are among them (so that its pairs are judged against the same bound),
-/// else on the layout alone (then its own bound).
+/// else on the layout alone (then its own bound; `true` says so).
 fn compare_discrimination(
     s: &Structure,
     inf: &Information,
     d: &Discriminator<'_>,
     layout: &Layout,
     req: &Request,
-) -> Result<Discrimination, Error> {
+) -> Result<(Discrimination, bool), Error> {
     let channels: Option<Vec<usize>> = layout
         .channels
         .iter()
@@ -381,7 +392,7 @@ fn compare_discrimination(
     if let (Some(ch), Some(cs)) = (channels, cases) {
         // Fixed channels are always read: leave them out of the selectable list.
         let ch: Vec<usize> = ch.into_iter().filter(|&i| i < inf.n_channels() - inf.n_fixed).collect();
-        return Ok(d.figures(&ch, &cs));
+        return Ok((d.figures(&ch, &cs), false));
     }
     let own = Candidates {
         channels: Some(layout.channels.clone()),
@@ -394,7 +405,7 @@ fn compare_discrimination(
     let own_d = Discriminator::new(&own_inf, &eff, req.alpha);
     let all: Vec<usize> = (0..own_inf.n_channels()).collect();
     let cases: Vec<usize> = (0..own_inf.cases.len()).collect();
-    Ok(own_d.figures(&all, &cases))
+    Ok((own_d.figures(&all, &cases), true))
 }
 
 /// The smallest budget found that meets the target, along the proportional scaling b(t) =

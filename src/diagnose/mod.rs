@@ -78,6 +78,9 @@ pub struct DiagnoseOptions {
     /// Beyond `cluster_chi2`: an exact refit that Vuong's one-sided test of the two non-nested
     /// refits does not find significantly worse than the adopted one at this level is in the
     /// cluster too ([`adapt::vuong`]; None, 0 in [`DiagnoseOptions::set`]: the χ² rule alone).
+    /// Off by default: the test's variance is that of the pointwise log-likelihood ratios, so a
+    /// refit whose extra misfit sits in one or two readings is never significantly worse, however
+    /// large (docs/diagnosis.md).
     pub cluster_alpha: Option<f64>,
     /// A family of the adopted family's first-order cluster whose best screened location's
     /// whitened sensitivities, the joint parameters projected out, reproduce the adopted one's
@@ -136,7 +139,7 @@ impl Default for DiagnoseOptions {
             refit_top: 5,
             one_sided_locations: 8,
             cluster_chi2: 6.0,
-            cluster_alpha: Some(0.05),
+            cluster_alpha: None,
             collinear_correlation: 0.99,
             loo_noise_level: 1.25,
             partial_share: 0.5,

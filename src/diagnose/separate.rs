@@ -43,8 +43,11 @@ pub struct Separator {
     pub case: Option<String>,
     pub with_case: Option<f64>,
     /// Whether every candidate channel in every load case of the model together separates them
-    /// (false: no test of these candidates can; the two are nested or collinear).
+    /// (false: no test of these candidates can).
     pub separable: bool,
+    /// Why not, where `separable` is false: nested, not detectable, or too close (the test
+    /// design's [`crate::design::discriminate::Inseparable::reason`]).
+    pub reason: Option<String>,
 }
 
 /// The noise model of the module doc, from the test's readings.
@@ -180,6 +183,7 @@ pub fn separators(b: &Baseline<'_>, adoption: &Adoption, pool: &[Effect], alpha:
                 case: a.case.map(|(c, _)| inf.cases[c].clone()),
                 with_case: a.case.map(|x| x.1),
                 separable: d.separable(0, g),
+                reason: d.why_not(0, g).map(|x| x.reason.clone()),
             }
         })
         .collect())

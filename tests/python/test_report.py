@@ -6,6 +6,7 @@ a gap, provenance, self-containment and bad input. The same pages in a real brow
 test_report_browser.py."""
 
 import hashlib
+import html
 import json
 import re
 import subprocess
@@ -198,5 +199,7 @@ def test_the_cluster_says_what_would_separate_it(tmp_path):
     assert x["with_channel"] is not None and x["with_channel"] < x["threshold"]
     assert "No added gauge, inclinometer or load case of the model tells load scale error from member " \
            "stiffness error apart" in page
+    # The design's reason for it, said on the page.
+    assert x["reason"] and html.escape(x["reason"]) in page
     _, _, ident = rc.case("identified")
     assert ident["verdict"]["separators"] == []
