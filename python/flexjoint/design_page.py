@@ -10,10 +10,9 @@ from __future__ import annotations
 import html
 import json
 import os
-from importlib import resources
 
 from ._core import Model
-from .report_page import _CSS, _table
+from .report_page import _CSS, _table, finish_page
 
 __all__ = ["design_page"]
 
@@ -119,13 +118,4 @@ def design_page(model: Model, plan: dict, path: str | os.PathLike[str] | None = 
     if f.get("discrimination"):
         parts += ["<h2>Telling the causes of a gap apart</h2>", _discrimination(f["discrimination"])]
     parts += ["<h2>Notes</h2><ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in plan["notes"]) + "</ul>"]
-    js = resources.files("flexjoint").joinpath("report_view.js").read_text(encoding="utf-8")
-    payload = json.dumps(data, allow_nan=False).replace("</", "<\\/")
-    parts += [f"<script type='application/json' id='fj-data'>{payload}</script>", f"<script>{js}</script>",
-              "</body></html>"]
-    page = "\n".join(parts)
-    if path is not None:
-        from ._files import atomic_write
-
-        atomic_write(path, page)
-    return page
+    return finish_page(parts, data, path)

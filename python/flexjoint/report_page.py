@@ -403,10 +403,16 @@ def report(model: Model, report: dict, path: str | os.PathLike[str] | None = Non
     if report["ranking"] or report["not_testable"] or report.get("left_out"):
         parts += ["<h2>Screening</h2>", _ranking(report)]
     parts += ["<h2>Provenance</h2>", _provenance(report, model)]
+    return finish_page(parts, data, path)
+
+
+def finish_page(parts: list[str], data: dict, path: str | os.PathLike[str] | None) -> str:
+    """Close a page that carries the 3-D view: its data as JSON and ``report_view.js`` inlined,
+    written atomically to ``path`` when given (the report's and the design plan's pages)."""
     js = resources.files("flexjoint").joinpath("report_view.js").read_text(encoding="utf-8")
     payload = json.dumps(data, allow_nan=False).replace("</", "<\\/")
-    parts += [f"<script type='application/json' id='fj-data'>{payload}</script>", f"<script>{js}</script>",
-              "</body></html>"]
+    parts = [*parts, f"<script type='application/json' id='fj-data'>{payload}</script>", f"<script>{js}</script>",
+             "</body></html>"]
     page = "\n".join(parts)
     if path is not None:
         from ._files import atomic_write

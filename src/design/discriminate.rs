@@ -540,6 +540,11 @@ impl<'e> Discriminator<'e> {
         }
     }
 
+    /// χ²₁,₁₋α at this discriminator's α: separable from there.
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
     /// Whether every candidate together separates families `f` and `g`.
     pub fn separable(&self, f: usize, g: usize) -> bool {
         self.pairs.contains(&(f.min(g), f.max(g)))

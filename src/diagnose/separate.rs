@@ -169,7 +169,7 @@ pub fn separators(b: &Baseline<'_>, adoption: &Adoption, pool: &[Effect], alpha:
     let mut cases: Vec<usize> = b.reading_case.clone();
     cases.sort_unstable();
     cases.dedup();
-    let threshold = crate::design::discriminate::threshold(alpha);
+    let threshold = d.threshold();
     Ok((1..reps.len())
         .map(|g| {
             let a = d.best_additions(0, g, &layout, &cases);
