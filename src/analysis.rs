@@ -281,17 +281,17 @@ pub fn responses(
             &all
         }
     };
-    let dofs: Vec<usize> = labels
+    let dofs: Vec<crate::frame::Readout> = labels
         .iter()
-        .map(|l| s.dof_of("responses", l))
+        .map(|l| s.readout("responses", l))
         .collect::<Result<_, _>>()?;
     let mut out = vec![];
     for (c, name) in s.case_names.iter().enumerate() {
-        for (l, &g) in labels.iter().zip(&dofs) {
+        for (l, g) in labels.iter().zip(&dofs) {
             out.push(crate::io::Reading {
                 case: name.clone(),
                 label: *l,
-                value: U[(g, c)],
+                value: g.eval(|d| U[(d, c)]),
                 sigma: None,
             });
         }

@@ -510,7 +510,18 @@ fn rotations_and_loads_at_a_branch_end_are_the_far_nodes_through_the_rigid_arm()
         let want = dvec[t] - cross[t];
         assert!((U[(g, 0)] - want).abs() <= 1e-9 * umax, "u{t}: {} vs {want}", U[(g, 0)]);
     }
-    // A translation at the branch end is no one DOF: a named error naming the far node.
+    // A translation at the branch end is read as u_far + a × θ_far: the closed form's d_u.
+    let ends: Vec<DofLabel> = (0..3).map(|t| label(1, Some(11), Dof::ALL[t])).collect();
+    let read = flexjoint::analysis::responses(&s, &U, Some(&ends)).unwrap();
+    for t in 0..3 {
+        let want = dvec[t];
+        assert!(
+            (read[t].value - want).abs() <= 1e-9 * umax,
+            "branch-end u{t}: {} vs {want}",
+            read[t].value
+        );
+    }
+    // It is no one DOF: where one DOF is needed, a named error naming the far node.
     let e = s.dof_of("reading 0", &label(1, Some(11), Dof::Ux)).unwrap_err();
     assert!(
         matches!(

@@ -155,11 +155,11 @@ pub fn information_at(
     let mut response = vec![vec![0.0; nch]; ncase];
     let mut sigma = vec![vec![0.0; nch]; ncase];
     for i in 0..nch {
-        let a = problem.index[i].1;
+        let a = &problem.index[i].1;
         let gain = s.corrections.get(&cand.dofs[i]).map_or(1.0, |c| c.0);
         let rotation = cand.channels[i].dof.is_rotation();
         for c in 0..ncase {
-            let u = U[(a, c)];
+            let u = a.eval(|r| U[(r, c)]);
             let sd = opts.sigma(u, rotation, 1);
             if !(sd > 0.0 && sd.is_finite()) {
                 return Err(DesignError::ZeroSigma {
@@ -171,7 +171,7 @@ pub fn information_at(
             response[c][i] = u;
             sigma[c][i] = sd;
             for p in 0..np {
-                rows[c][(i, p)] = -gain * dU[p][(a, c)] * scales[p] / sd;
+                rows[c][(i, p)] = -gain * a.eval(|r| dU[p][(r, c)]) * scales[p] / sd;
             }
         }
     }

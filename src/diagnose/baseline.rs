@@ -5,7 +5,7 @@
 
 use crate::analysis::{factor_restricted, postprocess};
 use crate::frame::model::Model;
-use crate::frame::{DofLabel, Structure};
+use crate::frame::{DofLabel, Readout, Structure};
 use crate::identify::covariance::joint_median;
 use crate::identify::{identify, Estimate, Options, Problem};
 use crate::io::Reading;
@@ -25,16 +25,26 @@ pub struct Baseline<'a> {
     /// free DOF for all measured DOFs are contiguous), from one factorization.
     measured_inverse: Mat<f64>,
     measured_dofs: Vec<usize>,
-    /// Per reading: its column in `measured_inverse` (None for a fixed DOF).
-    reading_slot: Vec<Option<usize>>,
+    /// Per reading: its terms as (column in `measured_inverse`, coefficient), the fixed DOFs'
+    /// (zero) left out: one term but at a full joint's branch end ([`Readout`]).
+    reading_slot: Vec<Vec<(usize, f64)>>,
     /// Per row of every sensitivity column: the reading's label, its model value at k̂, its
-    /// σ, global DOF and model case. The rows are the readings', or the pairs given to
+    /// σ, what it reads (global DOFs) and model case. The rows are the readings', or the pairs given to
     /// [`Baseline::read_at`].
     pub labels: Vec<DofLabel>,
     pub h: Vec<f64>,
     pub sigma: Vec<f64>,
-    pub reading_dof: Vec<usize>,
+    pub reading_dof: Vec<Readout>,
     pub reading_case: Vec<usize>,
+}
+
+/// A readout's terms as (column of `measured_inverse`, coefficient); the terms on DOFs that
+/// are not measured free DOFs (fixed: zero) are left out.
+fn slots_of(g: &Readout, measured_dofs: &[usize]) -> Vec<(usize, f64)> {
+    g.terms
+        .iter()
+        .filter_map(|&(d, c)| measured_dofs.binary_search(&d).ok().map(|slot| (slot, c)))
+        .collect()
 }
 
 impl<'a> Baseline<'a> {
@@ -100,15 +110,15 @@ impl<'a> Baseline<'a> {
             }
         }
         let sol = postprocess(s, &params, U);
-        let reading_dof: Vec<usize> = readings
+        let reading_dof: Vec<Readout> = readings
             .iter()
-            .map(|r| s.dof_of("reading", &r.label))
+            .map(|r| s.readout("reading", &r.label))
             .collect::<Result<_, _>>()?;
-        let reading_case: Vec<usize> = problem.index.iter().map(|&(col, _)| problem.cases[col]).collect();
+        let reading_case: Vec<usize> = problem.index.iter().map(|(col, _)| problem.cases[*col]).collect();
         let h: Vec<f64> = reading_dof
             .iter()
             .zip(&reading_case)
-            .map(|(&g, &c)| sol.U[(g, c)])
+            .map(|(g, &c)| g.eval(|d| sol.U[(d, c)]))
             .collect();
         let L = &problem.L;
         let sigma: Vec<f64> = (0..readings.len())
@@ -117,7 +127,7 @@ impl<'a> Baseline<'a> {
         // z = K⁻¹ e_g for each measured free DOF: the only solves the whole library needs.
         let mut measured_dofs: Vec<usize> = reading_dof
             .iter()
-            .copied()
+            .flat_map(|g| g.terms.iter().map(|&(d, _)| d))
             .filter(|&g| s.free_index[g].is_some())
             .collect();
         measured_dofs.sort_unstable();
@@ -130,10 +140,7 @@ impl<'a> Baseline<'a> {
             llt.solve_in_place(measured_inverse.as_mut());
         }
         let measured_inverse = measured_inverse.transpose().to_owned();
-        let reading_slot = reading_dof
-            .iter()
-            .map(|g| measured_dofs.binary_search(g).ok())
-            .collect();
+        let reading_slot = reading_dof.iter().map(|g| slots_of(g, &measured_dofs)).collect();
         Ok(Baseline {
             s,
             problem,
@@ -173,9 +180,8 @@ impl<'a> Baseline<'a> {
                 }
             }
             for i in 0..self.h.len() {
-                if let Some(d) = self.reading_slot[i] {
-                    out[(i, q)] = y[self.reading_case[i] * nd + d];
-                }
+                let at = self.reading_case[i] * nd;
+                out[(i, q)] = self.reading_slot[i].iter().map(|&(d, c)| c * y[at + d]).sum();
             }
         }
         out
@@ -186,25 +192,34 @@ impl<'a> Baseline<'a> {
     /// the candidates' columns are then read at every pair of a test design, not only at the
     /// readings. `problem` and `est` stay those of the readings.
     pub fn read_at(mut self, pairs: &[(DofLabel, usize)], sigma: Vec<f64>) -> Result<Baseline<'a>, Error> {
-        let mut slots = Vec::with_capacity(pairs.len());
-        let mut dofs = Vec::with_capacity(pairs.len());
-        for (label, _) in pairs {
-            let g = self.s.dof_of("design channel", label)?;
-            slots.push(
-                self.measured_dofs
-                    .binary_search(&g)
-                    .ok()
-                    .filter(|_| self.s.free_index[g].is_some()),
-            );
-            dofs.push(g);
-        }
-        if let Some(i) = (0..pairs.len()).find(|&i| slots[i].is_none() && self.s.free_index[dofs[i]].is_some()) {
+        if sigma.len() != pairs.len() {
             return Err(Error::InvalidArgument(format!(
-                "pair {i} ({}): its DOF is not among the baseline's readings",
-                pairs[i].0
+                "{} sigmas for {} (channel, case) pairs: give one per pair",
+                sigma.len(),
+                pairs.len()
             )));
         }
-        self.h = pairs.iter().zip(&dofs).map(|(&(_, c), &g)| self.U[(g, c)]).collect();
+        let mut slots = Vec::with_capacity(pairs.len());
+        let mut dofs = Vec::with_capacity(pairs.len());
+        for (i, (label, _)) in pairs.iter().enumerate() {
+            let g = self.s.readout("design channel", label)?;
+            let missing = g
+                .terms
+                .iter()
+                .any(|&(d, _)| self.s.free_index[d].is_some() && self.measured_dofs.binary_search(&d).is_err());
+            if missing {
+                return Err(Error::InvalidArgument(format!(
+                    "pair {i} ({label}): its DOF is not among the baseline's readings"
+                )));
+            }
+            slots.push(slots_of(&g, &self.measured_dofs));
+            dofs.push(g);
+        }
+        self.h = pairs
+            .iter()
+            .zip(&dofs)
+            .map(|(&(_, c), g)| g.eval(|d| self.U[(d, c)]))
+            .collect();
         self.labels = pairs.iter().map(|p| p.0).collect();
         self.reading_case = pairs.iter().map(|p| p.1).collect();
         self.reading_dof = dofs;

@@ -888,9 +888,8 @@ impl Structure {
         // read the joint's centre), and [`Structure::sensor_set`] refuses it when it is used.
         for (name, set) in &model.sensors {
             for l in set {
-                match s.dof_of(&format!("sensor set '{name}'"), l) {
-                    Ok(_) | Err(FrameError::InsideFullJoint { .. } | FrameError::FullJointBranchTranslation { .. }) => {
-                    }
+                match s.readout(&format!("sensor set '{name}'"), l) {
+                    Ok(_) | Err(FrameError::InsideFullJoint { .. } | FrameError::FixedDof { .. }) => {}
                     Err(e) => return Err(e.into()),
                 }
             }
@@ -1084,7 +1083,7 @@ impl Structure {
     pub fn sensor_set(&self, name: &str) -> Result<Vec<DofLabel>, FrameError> {
         let set = self.sensor_set_labels(name)?;
         for l in &set {
-            self.dof_of(&format!("sensor set '{name}'"), l)?;
+            self.readout(&format!("sensor set '{name}'"), l)?;
         }
         Ok(set)
     }

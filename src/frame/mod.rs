@@ -4,10 +4,12 @@
 pub mod assembly;
 pub mod element;
 pub mod model;
+pub mod readout;
 pub mod region;
 
 pub use assembly::Structure;
 pub use model::{Dof, DofLabel, Model};
+pub use readout::Readout;
 
 /// Errors in the frame model: ids, properties, geometry, supports, loads, singularity.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -74,7 +76,7 @@ pub enum FrameError {
         given: usize,
         branches: usize,
     },
-    #[error("{what}: {label} is the translation of branch {branch}'s end at the centre of the full joint '{joint}' (node {node}), u_far + a × θ_far of its far node {far}, not one DOF: measure the far node's translations (rotations and loads at the branch end are carried to the far node)")]
+    #[error("{what}: {label} is the translation of branch {branch}'s end at the centre of the full joint '{joint}' (node {node}), u_far + a × θ_far of its far node {far}, not one DOF: readings and loads there are read as that combination, but {what} needs one DOF (use the far node's translations)")]
     FullJointBranchTranslation {
         what: String,
         node: u64,

@@ -18,8 +18,14 @@ use faer::Mat;
 pub fn applicable(problem: &Problem<'_>) -> Result<(), String> {
     let r = problem.c.n_retained();
     let mut have = vec![vec![false; r]; problem.cases.len()];
-    for &(col, a) in &problem.index {
-        have[col][a] = true;
+    for (i, (col, rd)) in problem.index.iter().enumerate() {
+        let Some(a) = rd.as_single() else {
+            return Err(format!(
+                "reading {i} ({}) is a combination of DOFs, not one retained DOF",
+                problem.readings[i].label
+            ));
+        };
+        have[*col][a] = true;
     }
     for (col, h) in have.iter().enumerate() {
         if let Some(a) = h.iter().position(|x| !x) {
@@ -33,18 +39,23 @@ pub fn applicable(problem: &Problem<'_>) -> Result<(), String> {
     Ok(())
 }
 
-/// Measured U_m as a retained x cases matrix (requires [`applicable`]).
-fn measured(problem: &Problem<'_>) -> Mat<f64> {
+/// Measured U_m as a retained x cases matrix, where [`applicable`] holds.
+fn measured(problem: &Problem<'_>) -> Result<Mat<f64>, Error> {
+    applicable(problem).map_err(|reason| super::IdentifyError::FixedPointNotApplicable { reason })?;
     let mut U = Mat::<f64>::zeros(problem.c.n_retained(), problem.cases.len());
-    for (&(col, a), &v) in problem.index.iter().zip(&problem.y) {
-        U[(a, col)] = v;
+    for ((col, rd), &v) in problem.index.iter().zip(&problem.y) {
+        for &(a, _) in &rd.terms {
+            // `applicable`: one term, coefficient 1.
+            U[(a, *col)] = v;
+        }
     }
-    U
+    Ok(U)
 }
 
-/// One fixed-point iteration from `k`.
+/// One fixed-point iteration from `k` ([`super::IdentifyError::FixedPointNotApplicable`]
+/// where [`applicable`] does not hold).
 pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRecord, Error> {
-    let Um = measured(problem);
+    let Um = measured(problem)?;
     let params = problem.split(k);
     let K = problem.c.K_overall(problem.s, &params);
     let llt =

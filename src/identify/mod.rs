@@ -17,7 +17,7 @@ pub mod zone;
 
 use crate::condense::{condense, Condensed};
 use crate::frame::model::JointModelKind;
-use crate::frame::Structure;
+use crate::frame::{Readout, Structure};
 use crate::io::Reading;
 use crate::linalg::{dense_llt, dense_llt_checked};
 use crate::Error;
@@ -81,6 +81,8 @@ pub enum IdentifyError {
     NoOffsetsToIdentify,
     #[error("full joint(s) {joints}: cannot start the fit: {reason}")]
     FullJointStart { joints: String, reason: &'static str },
+    #[error("the fixed point (Eqs. 6-8) needs every retained DOF measured in every case: {reason}")]
+    FixedPointNotApplicable { reason: String },
     #[error("estimator option {option} = {value}: must be {expected}")]
     InvalidOption {
         option: &'static str,
@@ -227,8 +229,10 @@ pub fn default_max_iterations(s: &Structure) -> usize {
 pub struct Problem<'a> {
     pub s: &'a Structure,
     pub c: Condensed,
-    /// Per reading: (column in `cases`, retained index).
-    pub index: Vec<(usize, usize)>,
+    /// Per reading: (column in `cases`, what it reads over the retained DOFs): one retained
+    /// index with coefficient 1, or a combination for a translation at a full joint's branch
+    /// end ([`crate::frame::Readout`]).
+    pub index: Vec<(usize, Readout)>,
     /// Model load-case indices used, in order.
     pub cases: Vec<usize>,
     /// Readings corrected by the model's measurement model ((y − bias)/gain).
@@ -271,10 +275,10 @@ impl<'a> Problem<'a> {
         let mut cases: Vec<usize> = vec![];
         let mut seen = std::collections::HashSet::new();
         for (i, r) in readings.iter().enumerate() {
-            let g = s.dof_of(&format!("reading {i}"), &r.label)?;
-            if s.fixed[g] {
+            let g = s.readout(&format!("reading {i}"), &r.label)?;
+            if let Some(&(d, _)) = g.terms.iter().find(|&&(d, _)| s.fixed[d]) {
                 return Err(crate::frame::FrameError::FixedDof {
-                    label: r.label.to_string(),
+                    label: s.labels[d].to_string(),
                     role: "measured",
                 }
                 .into());
@@ -287,7 +291,7 @@ impl<'a> Problem<'a> {
                     index: i,
                     case: r.case.clone(),
                 })?;
-            if !seen.insert((ci, g)) {
+            if !seen.insert((ci, g.key())) {
                 return Err(IdentifyError::DuplicateReading {
                     index: i,
                     label: r.label.to_string(),
@@ -319,20 +323,27 @@ impl<'a> Problem<'a> {
         }
         let mut y: Vec<f64> = readings.iter().map(|r| r.value).collect();
         for (i, g) in dofs.iter().enumerate() {
-            if let Some(&(gain, bias)) = s.corrections.get(g) {
+            // A correction belongs to a label that is one DOF (a combination cannot carry one:
+            // the model's corrections are resolved by `Structure::dof_of`).
+            if let Some(&(gain, bias)) = g.as_single().and_then(|g| s.corrections.get(&g)) {
                 y[i] = (y[i] - bias) / gain;
                 for j in 0..n {
                     L[(i, j)] /= gain;
                 }
             }
         }
-        let mut c = condense(s, &dofs)?;
+        let measured: Vec<usize> = dofs.iter().flat_map(|g| g.terms.iter().map(|&(d, _)| d)).collect();
+        let mut c = condense(s, &measured)?;
         // Keep only the measured cases in F_R.
         let F_R = Mat::<f64>::from_fn(c.n_retained(), cases.len(), |a, j| c.F_R[(a, cases[j])]);
         c.F_R = F_R;
         let pos: std::collections::HashMap<usize, usize> =
             c.retained.iter().enumerate().map(|(a, &g)| (g, a)).collect();
-        let index = dofs.iter().zip(&case_of).map(|(g, &col)| (col, pos[g])).collect();
+        let index = dofs
+            .iter()
+            .zip(&case_of)
+            .map(|(g, &col)| (col, g.renumber(|d| pos[&d])))
+            .collect();
         let mut layout = vec![];
         let mut names = vec![];
         // Known joints keep their parameters (see `split`) and are not identified.
@@ -457,7 +468,7 @@ impl<'a> Problem<'a> {
 
     /// Gather a retained x cases matrix into reading order.
     pub fn gather(&self, U: &Mat<f64>) -> Vec<f64> {
-        self.index.iter().map(|&(col, a)| U[(a, col)]).collect()
+        self.index.iter().map(|(col, r)| r.eval(|a| U[(a, *col)])).collect()
     }
 
     /// G_p scattered onto retained DOFs, as (retained indices, 3n x 3n block).
@@ -506,7 +517,11 @@ impl<'a> Problem<'a> {
 
     /// The retained indices the readings measure, sorted, each once.
     fn measured_retained(&self) -> Vec<usize> {
-        let mut m: Vec<usize> = self.index.iter().map(|&(_, a)| a).collect();
+        let mut m: Vec<usize> = self
+            .index
+            .iter()
+            .flat_map(|(_, r)| r.terms.iter().map(|&(a, _)| a))
+            .collect();
         m.sort_unstable();
         m.dedup();
         m
@@ -524,28 +539,34 @@ impl<'a> Problem<'a> {
             Z[(a, c)] = 1.0;
         }
         llt.solve_in_place(Z.as_mut());
-        let slot: Vec<usize> = self
+        // Each reading's terms as (column of Z, coefficient): a combination reads Σ c z_a.
+        let slots: Vec<Vec<(usize, f64)>> = self
             .index
             .iter()
-            .map(|&(_, a)| {
-                measured
-                    .binary_search(&a)
-                    .expect("measured_retained holds every reading's DOF")
+            .map(|(_, r)| {
+                r.terms
+                    .iter()
+                    .map(|&(a, c)| {
+                        let slot = measured
+                            .binary_search(&a)
+                            .expect("measured_retained holds every reading's DOF");
+                        (slot, c)
+                    })
+                    .collect()
             })
             .collect();
         let mut J = Mat::<f64>::zeros(self.n_readings(), self.n_params());
         for p in 0..self.n_params() {
             let (dofs, G) = self.G_retained(p);
             let idx: Vec<(usize, usize)> = dofs.iter().enumerate().filter_map(|(l, d)| d.map(|r| (l, r))).collect();
-            for (i, &(col, _)) in self.index.iter().enumerate() {
-                let c = slot[i];
+            for (i, (col, _)) in self.index.iter().enumerate() {
                 let mut v = 0.0;
                 for &(la, ra) in &idx {
-                    let z = Z[(ra, c)];
+                    let z: f64 = slots[i].iter().map(|&(slot, c)| c * Z[(ra, slot)]).sum();
                     if z == 0.0 {
                         continue;
                     }
-                    let gu: f64 = idx.iter().map(|&(lb, rb)| G[(la, lb)] * U[(rb, col)]).sum();
+                    let gu: f64 = idx.iter().map(|&(lb, rb)| G[(la, lb)] * U[(rb, *col)]).sum();
                     v += z * gu;
                 }
                 J[(i, p)] = -v;

@@ -110,9 +110,9 @@ pub fn to_py(e: Error) -> PyErr {
             },
             Error::Identify(i) => match i {
                 IdentifyError::NotIdentifiable { .. } => raise("IdentifiabilityError", msg, &[]),
-                IdentifyError::FullJointStart { .. } | IdentifyError::InvalidOption { .. } => {
-                    raise("InputError", msg, &[])
-                }
+                IdentifyError::FullJointStart { .. }
+                | IdentifyError::InvalidOption { .. }
+                | IdentifyError::FixedPointNotApplicable { .. } => raise("InputError", msg, &[]),
                 IdentifyError::NoReadings
                 | IdentifyError::NoZone
                 | IdentifyError::NoOffsetsToIdentify

@@ -165,25 +165,25 @@ pub fn simulate(
         }
         .into());
     }
-    let all: Vec<usize> = sensors
+    let all: Vec<crate::frame::Readout> = sensors
         .iter()
-        .map(|l| s.dof_of("sensor", l))
+        .map(|l| s.readout("sensor", l))
         .collect::<Result<_, _>>()?;
     // Labels tied into one DOF by rigid joint springs measure the same thing: keep the first.
     let mut seen = std::collections::HashSet::new();
-    let keep: Vec<usize> = (0..all.len()).filter(|&i| seen.insert(all[i])).collect();
+    let keep: Vec<usize> = (0..all.len()).filter(|&i| seen.insert(all[i].key())).collect();
     let sensors: Vec<DofLabel> = keep.iter().map(|&i| sensors[i]).collect();
-    let dofs: Vec<usize> = keep.iter().map(|&i| all[i]).collect();
+    let dofs: Vec<&crate::frame::Readout> = keep.iter().map(|&i| &all[i]).collect();
     let U = solve(s, params)?.U;
     let is_branch_end = |l: &DofLabel| l.branch.is_some() && l.dof.is_rotation();
     let mut exact = vec![];
     let mut meta = vec![];
     let mut stations = vec![];
     for c in 0..ncase {
-        for (l, &g) in sensors.iter().zip(&dofs) {
+        for (l, g) in sensors.iter().zip(&dofs) {
             let (v, n) = match &opts.averaging {
                 Some(a) if is_branch_end(l) => (averaging::averaged_rotation(s, &U, c, l, a)?, a.points),
-                _ => (U[(g, c)], 1),
+                _ => (g.eval(|d| U[(d, c)]), 1),
             };
             exact.push(opts.bias * v);
             meta.push((c, *l));

@@ -131,10 +131,10 @@ fn evaluate(
             let n = problem.n_readings();
             let mut Jx = Mat::<f64>::zeros(n, extras.len());
             for (i, rd) in problem.readings.iter().enumerate() {
-                let g = s.dof_of("reading", &rd.label)?;
+                let g = s.readout("reading", &rd.label)?;
                 let c = problem.cases[problem.index[i].0];
                 for (q, d) in dU.iter().enumerate() {
-                    Jx[(i, q)] = d[(g, c)];
+                    Jx[(i, q)] = g.eval(|r| d[(r, c)]);
                 }
             }
             let (Jkw, Jxw) = (problem.whiten(Jk), problem.whiten(Jx));
