@@ -663,7 +663,16 @@ impl Effect {
             }
             (Family::JointCoupling, Site::Joint(ji)) => to_coupled(&mut m.joints[*ji])?,
             (Family::JointRegion, Site::Joint(ji)) if self.variant == Variant::FullJoint => {
-                let id = m.joints[*ji].id.clone();
+                let (id, node) = (m.joints[*ji].id.clone(), m.joints[*ji].node);
+                // The full joint's centre has no DOFs: a force there (on the uncoupled joint's
+                // one translation, which every branch end shares) acts at the first branch's
+                // end, as the readings there are read ([`Effect::relabel`]).
+                let first = m.joints[*ji].branches.first().copied();
+                for load in m.load_cases.iter_mut().flat_map(|c| c.loads.iter_mut()) {
+                    if load.node == node && load.branch.is_none() && !load.dof.is_rotation() {
+                        load.branch = first;
+                    }
+                }
                 *m = crate::frame::region::with_full_joints(m, Some(&id)).map_err(|e| e.to_string())?;
             }
             (Family::JointRegion, Site::Joint(ji)) => {
@@ -762,8 +771,21 @@ impl Effect {
         Ok(())
     }
 
-    /// Readings as the changed model names them (a new joint gives its rotations a branch).
+    /// Readings as the changed model names them: a new joint gives its rotations a branch; the
+    /// joint region as a full joint, whose centre has no DOFs, reads a translation at the centre
+    /// (the uncoupled joint's one translation, which every branch end shares) at its first
+    /// branch's end, u_far + a × θ_far ([`crate::frame::Readout`]).
     pub fn relabel(&self, readings: &mut [Reading], m: &Model) {
+        if let (Family::JointRegion, Site::Joint(ji), Variant::FullJoint) = (&self.family, &self.site, self.variant) {
+            let Some(j) = m.joints.get(*ji) else {
+                return;
+            };
+            for r in readings.iter_mut() {
+                if r.label.node == j.node && !r.label.dof.is_rotation() && r.label.branch.is_none() {
+                    r.label.branch = j.branches.first().copied();
+                }
+            }
+        }
         if let (Family::SecondFlexibleJoint, Site::Node(nd)) = (&self.family, &self.site) {
             let Some(j) = m.joints.iter().find(|j| j.node == *nd) else {
                 return;
