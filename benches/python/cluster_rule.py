@@ -1,8 +1,9 @@
-"""The cluster rule with and without Vuong's test (docs/diagnosis.md): the detectable truths of a
-``design_discrimination.py`` results file (the engineer's layouts), diagnosed with
-``cluster_alpha`` 0 (the fixed chi2 rule) and 0.05.
+"""The cluster rule with and without the non-nested tests (docs/diagnosis.md): the detectable
+truths of a ``design_discrimination.py`` results file (the engineer's layouts), diagnosed with the
+fixed chi2 rule alone (``chi2``), with Vuong's test at 0.05 (``vuong``: ``cluster_alpha``) and
+with Cox's bootstrap test at 0.05 (``cox``: ``cluster_bootstrap``).
 
-    python benches/python/cluster_rule.py results.jsonl rule.jsonl
+    python benches/python/cluster_rule.py results.jsonl rule.jsonl [chi2 vuong cox]
 """
 
 from __future__ import annotations
@@ -16,9 +17,12 @@ import flexjoint as fj
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import design_discrimination as dd
 
+RULES = {"chi2": {}, "vuong": {"cluster_alpha": 0.05}, "cox": {"cluster_bootstrap": 0.05}}
+
 
 def main(argv: list[str]) -> int:
-    src, dst = argv
+    src, dst, *rules = argv
+    rules = rules or list(RULES)
     rows = [json.loads(x) for x in Path(src).read_text().splitlines() if x.strip()]
     done = []
     with open(dst, "w", encoding="utf-8") as out:
@@ -30,16 +34,16 @@ def main(argv: list[str]) -> int:
             truth = dd._with_set(case.truth_model, "layout", eng)
             meas = fj.simulate(truth, "layout", noise=dd.NOISE, floor=dd.FLOOR, reference=False, seed=1000 + r["seed"])
             rec = {"seed": r["seed"], "effect": r["effect"], "want": dd.FAMILY[r["effect"]]}
-            for a in (0, 0.05):
-                v = fj.diagnose(case.nominal, meas, draws=500, seed=1000 + r["seed"], cluster_alpha=a)["verdict"]
-                rec[str(a)] = {"effect": v["effect"], "cluster": v["cluster"]}
+            for a in rules:
+                v = fj.diagnose(case.nominal, meas, draws=500, seed=1000 + r["seed"], **RULES[a])["verdict"]
+                rec[a] = {"effect": v["effect"], "cluster": v["cluster"]}
             out.write(json.dumps(rec) + "\n")
             done.append(rec)
-    for a in ("0", "0.05"):
+    for a in rules:
         top1 = sum(x["want"] == x[a]["effect"] for x in done)
         inc = sum(x["want"] == x[a]["effect"] or x["want"] in x[a]["cluster"] for x in done)
         sizes = sorted(len(x[a]["cluster"]) for x in done)
-        print(f"cluster_alpha {a}: n {len(done)}, top-1 {top1}, in-cluster {inc}, "
+        print(f"{a}: n {len(done)}, top-1 {top1}, in-cluster {inc}, "
               f"median cluster {sizes[len(sizes) // 2] if sizes else None}")
     return 0
 

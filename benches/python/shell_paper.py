@@ -6,10 +6,13 @@
     python benches/python/shell_paper.py full DATA CASE ...                  # the full joint's chi2/dof
 
 `diagnose` takes every control case and, of the shell truths, the first seed's (one per
-structure, variant and layout). A translation read at (joint node, branch) repeats the uncoupled
-joint's one translation per branch: the first branch's is kept, as the joint's. `full` drops the
-joint's translations (a full joint's branch-end translation is not one DOF) and gives the
-whole-member (`coarse`) models the true region lengths of truth.json."""
+structure, variant and layout). A translation read at (joint node, branch b) is the joint's
+centre point carried rigidly from branch b's interface (the generator's README): the uncoupled
+joint has one translation, so the first branch's is kept, as the joint's (the diagnosis' full
+joint of the region reads it at that branch's end again). `full` keeps every branch's
+translation with its branch (a full joint reads u_far + a_b x theta_far there, the generator's
+definition; `--drop-translations`: without them, as before readings could be combinations of
+DOFs) and gives the whole-member (`coarse`) models the true region lengths of truth.json."""
 
 import argparse
 import csv
@@ -34,13 +37,15 @@ def _lines(path: str) -> list[dict]:
         return [json.loads(x) for x in f if x.strip()]
 
 
-def _readings(d: str, joint_nodes: set[int], drop_joint_translations: bool) -> fj.Measurements:
+def _readings(d: str, joint_nodes: set[int], translations: str) -> fj.Measurements:
+    """The case's readings; the joint's translations `first` (the first branch's, as the
+    joint's), `each` (every branch's, with its branch) or `drop`."""
     with open(f"{d}/meas.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     keep, seen = [], set()
     for r in rows:
-        if r["dof"].startswith("u") and int(r["node"]) in joint_nodes:
-            if drop_joint_translations:
+        if r["dof"].startswith("u") and int(r["node"]) in joint_nodes and translations != "each":
+            if translations == "drop":
                 continue
             key = (r["case"], r["node"], r["dof"])
             if r["branch"]:
@@ -72,7 +77,7 @@ def diagnose(root: str, out: str) -> None:
             rec = {k: c.get(k) for k in ("case", "expected", "primary", "equivalent", "layout")}
             t = time.time()
             try:
-                rep = fj.diagnose(model, _readings(d, joints, False), seed=1)
+                rep = fj.diagnose(model, _readings(d, joints, "first"), seed=1)
                 v = rep["verdict"]
                 steps = rep["shrinkage"]["steps"]
                 rec.update(effect=v["effect"], status=v["status"], location=v.get("location"),
@@ -113,12 +118,12 @@ def summary(path: str) -> None:
                 print(f"    missed {r['case']}: {r.get('effect')} {r.get('status')} {r.get('cluster')} {r.get('error', '')}")
 
 
-def full(root: str, cases: list[str]) -> None:
+def full(root: str, cases: list[str], drop_translations: bool) -> None:
     for case in cases:
         d = f"{root}/{case}"
         model = fj.load(f"{d}/model.json")
         truth = _load(f"{d}/truth.json")
-        meas = _readings(d, {truth["geometry"]["joint_node"]}, True)
+        meas = _readings(d, {truth["geometry"]["joint_node"]}, "drop" if drop_translations else "each")
         lengths = [b["region_length"] for b in truth["geometry"]["branches"]] if truth["variant"] == "coarse" else None
         try:
             res = fj.identify(fj.with_joint_model(model, "full", region_length=lengths), meas)
@@ -139,13 +144,15 @@ def main(argv=None) -> int:
     a = sub.add_parser("full")
     a.add_argument("data")
     a.add_argument("cases", nargs="+")
+    a.add_argument("--drop-translations", action="store_true",
+                   help="leave out the joint's translations (a full joint reads them at each branch's end)")
     args = ap.parse_args(argv)
     if args.cmd == "diagnose":
         diagnose(args.data, args.out)
     elif args.cmd == "summary":
         summary(args.results)
     else:
-        full(args.data, args.cases)
+        full(args.data, args.cases, args.drop_translations)
     return 0
 
 

@@ -67,6 +67,13 @@ pub struct RefitRecord {
     /// The whitened residuals at the refit (the pointwise log-likelihoods of [`vuong`]).
     #[serde(skip)]
     pub residuals: Option<Vec<f64>>,
+    /// Cox's bootstrap p-value of this refit against the adopted one of the first step
+    /// ([`super::cox`]: small, this refit falls behind by more than the noise would put it
+    /// there were it the truth), where `cluster_bootstrap` is set; null otherwise.
+    pub cox_p: Option<f64>,
+    /// An orthonormal basis of the refit's whitened Jacobian (its tangent space, [`super::cox`]).
+    #[serde(skip)]
+    pub tangent: Option<faer::Mat<f64>>,
 }
 
 /// Vuong's test of two non-nested fits to the same n readings (Vuong 1989, Econometrica 57):
@@ -169,6 +176,8 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
         notes: vec![],
         vuong_z: None,
         residuals: None,
+        cox_p: None,
+        tangent: None,
     };
     let f = match res {
         Err(err) => {
@@ -214,6 +223,7 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
         .collect();
     rec.notes = f.notes.clone();
     rec.residuals = Some(f.estimate.residuals.clone());
+    rec.tangent = f.tangent.clone();
     rec
 }
 
@@ -347,6 +357,21 @@ fn by_evidence(a: &RefitRecord, b: &RefitRecord) -> std::cmp::Ordering {
     ka.0.total_cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
 }
 
+/// Cox's bootstrap p-value ([`super::cox::bootstrap_p`]) of every ok refit of the first step
+/// against the adopted one, `draws` draws each, seeded from the diagnosis' seed and the refit's
+/// index (reproducible, independent between refits).
+fn cox_against(refits: &mut [RefitRecord], ok: &[usize], best: usize, opts: &DiagnoseOptions) {
+    let (Some(ra), Some(Qa)) = (refits[best].residuals.clone(), refits[best].tangent.clone()) else {
+        return;
+    };
+    for &ri in ok.iter().filter(|&&ri| ri != best) {
+        if let (Some(rb), Some(Qb)) = (&refits[ri].residuals, &refits[ri].tangent) {
+            let seed = opts.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(ri as u64);
+            refits[ri].cox_p = super::cox::bootstrap_p(&ra, &Qa, rb, Qb, opts.draws, seed);
+        }
+    }
+}
+
 /// The verdict's cluster: fit, not parsimony, decides who cannot be told apart — an effect
 /// whose exact refit reaches the adopted one's χ² (within `cluster_chi2`) explains the data
 /// as well, whatever its parameter count; [`by_evidence`] only orders them. A family the screening cannot
@@ -372,7 +397,11 @@ fn exact_cluster(
         let close = r.chi2.expect("ok") <= best_chi2 + opts.cluster_chi2;
         // Not significantly worse by Vuong's one-sided test (or predicting the readings alike).
         let not_worse = z_level.is_some_and(|zl| z.is_none_or(|z| z < zl));
-        if close || not_worse {
+        // Not rejected by Cox's bootstrap under this refit's own model.
+        let not_rejected = opts
+            .cluster_bootstrap
+            .is_some_and(|level| ri != best && r.cox_p.is_some_and(|p| p > level));
+        if close || not_worse || not_rejected {
             let e = fams.entry(r.effect).or_insert((r, z));
             if by_evidence(r, e.0).is_lt() {
                 *e = (r, z);
@@ -386,10 +415,18 @@ fn exact_cluster(
     for (fam, (r, z)) in &v {
         if *fam != adopted {
             let chi2 = r.chi2.expect("ok");
+            let cox = opts.cluster_bootstrap.zip(r.cox_p).filter(|(level, p)| p > level);
             reasons.push(if chi2 <= best_chi2 + opts.cluster_chi2 {
                 format!(
                     "{fam}: its exact refit ({}) reaches χ² {chi2:.2}, within {} of the adopted {adopted}'s {best_chi2:.2}",
                     r.location, opts.cluster_chi2
+                )
+            } else if let Some((level, p)) = cox {
+                format!(
+                    "{fam}: its exact refit ({}) reaches χ² {chi2:.2} against the adopted {adopted}'s {best_chi2:.2}, \
+                     no more than the noise would leave were {fam} the truth (Cox's test by a parametric bootstrap \
+                     under its refit: p = {p:.3} > {level})",
+                    r.location
                 )
             } else {
                 format!(
@@ -505,6 +542,9 @@ pub fn adopt(
         };
         let pos = tried.iter().position(|x| x.1 == best).expect("best is tried");
         if step == 0 {
+            if opts.cluster_bootstrap.is_some() {
+                cox_against(&mut out.refits, &ok, best, opts);
+            }
             (out.cluster, out.cluster_reasons) = exact_cluster(&out, &ok, best, screening_cluster, opts);
             let adopted = (out.refits[best].residuals.clone(), out.refits[best].added_parameters);
             for &ri in &ok {
@@ -674,6 +714,8 @@ mod tests {
             notes: vec![],
             vuong_z: None,
             residuals: None,
+            cox_p: None,
+            tangent: None,
         }
     }
 

@@ -19,6 +19,7 @@ pub mod adapt;
 pub mod baseline;
 pub mod candidates;
 pub mod cluster;
+pub mod cox;
 pub mod detect;
 pub mod effects;
 pub mod one_sided;
@@ -82,6 +83,11 @@ pub struct DiagnoseOptions {
     /// refit whose extra misfit sits in one or two readings is never significantly worse, however
     /// large (docs/diagnosis.md).
     pub cluster_alpha: Option<f64>,
+    /// Beyond `cluster_chi2`: an exact refit that Cox's test of non-nested refits, by a
+    /// parametric bootstrap under that refit's own model ([`cox`]; `draws` draws), does not
+    /// reject at this level is in the cluster too (None, 0 in [`DiagnoseOptions::set`]: off,
+    /// the default; docs/diagnosis.md gives its measured effect).
+    pub cluster_bootstrap: Option<f64>,
     /// A family of the adopted family's first-order cluster whose best screened location's
     /// whitened sensitivities, the joint parameters projected out, reproduce the adopted one's
     /// fitted change, or the other way round, to a cosine of at least this
@@ -140,6 +146,7 @@ impl Default for DiagnoseOptions {
             one_sided_locations: 8,
             cluster_chi2: 6.0,
             cluster_alpha: None,
+            cluster_bootstrap: None,
             collinear_correlation: 0.99,
             loo_noise_level: 1.25,
             partial_share: 0.5,
@@ -154,12 +161,13 @@ impl Default for DiagnoseOptions {
 
 impl DiagnoseOptions {
     /// The numeric options [`DiagnoseOptions::set`] knows, by name.
-    pub const TUNABLE: [&'static str; 16] = [
+    pub const TUNABLE: [&'static str; 17] = [
         "max_refits",
         "refit_top",
         "one_sided_locations",
         "cluster_chi2",
         "cluster_alpha",
+        "cluster_bootstrap",
         "collinear_correlation",
         "loo_noise_level",
         "partial_share",
@@ -195,6 +203,7 @@ impl DiagnoseOptions {
             "refit_max_iterations" => self.refit.max_iterations = count(v)?,
             "cluster_chi2" => self.cluster_chi2 = v,
             "cluster_alpha" => self.cluster_alpha = (v != 0.0).then_some(v),
+            "cluster_bootstrap" => self.cluster_bootstrap = (v != 0.0).then_some(v),
             "collinear_correlation" => self.collinear_correlation = v,
             "loo_noise_level" => self.loo_noise_level = v,
             "partial_share" => self.partial_share = v,
@@ -237,11 +246,14 @@ impl DiagnoseOptions {
                 self.cluster_threshold
             ));
         }
-        if let Some(a) = self.cluster_alpha {
-            if !(a > 0.0 && a < 1.0) {
-                return bad(format!(
-                    "cluster_alpha = {a} must be in (0, 1), or 0 for the χ² rule alone"
-                ));
+        for (what, level) in [
+            ("cluster_alpha", self.cluster_alpha),
+            ("cluster_bootstrap", self.cluster_bootstrap),
+        ] {
+            if let Some(a) = level {
+                if !(a > 0.0 && a < 1.0) {
+                    return bad(format!("{what} = {a} must be in (0, 1), or 0 for the χ² rule alone"));
+                }
             }
         }
         if !(self.collinear_correlation > 0.0 && self.collinear_correlation <= 1.0) {

@@ -84,6 +84,10 @@ pub struct Refit {
     pub cov_root: Option<Mat<f64>>,
     /// D: the scales of the joint parameters in `cov_root`'s coordinates.
     pub k_scales: Vec<f64>,
+    /// An orthonormal basis of the whitened Jacobian's column space at the refit (the left
+    /// singular vectors of `covariance_root`'s kept singular values): its tangent space, for
+    /// Cox's test of non-nested refits ([`super::cox`]). None when the SVD failed.
+    pub tangent: Option<Mat<f64>>,
     /// The paper's estimate on the adapted model at θ̂ (conditional on θ̂).
     pub estimate: Estimate,
     /// The adapted model: effects at θ̂, joint parameters at k̂.
@@ -217,8 +221,9 @@ fn bounds(effects: &[Effect]) -> (Vec<f64>, Vec<f64>) {
 /// The parameter covariance of (k/D, θ) as P = W Wᵀ from the SVD of the full whitened
 /// Jacobian X = [Jk, Jθ] = U Σ Vᵀ: W = V Σ⁻¹ over the singular values above 1e-10 σ_max
 /// (no normal equations). Also returns, per column of X, whether it touches a direction the
-/// data do not determine (a null direction with a non-negligible component).
-fn covariance_root(Jk: &Mat<f64>, Jt: &Mat<f64>) -> Option<(Mat<f64>, Vec<bool>)> {
+/// data do not determine (a null direction with a non-negligible component), and the kept
+/// columns of U (an orthonormal basis of X's column space).
+fn covariance_root(Jk: &Mat<f64>, Jt: &Mat<f64>) -> Option<(Mat<f64>, Vec<bool>, Mat<f64>)> {
     let (n, p, q) = (Jk.nrows(), Jk.ncols(), Jt.ncols());
     let X = Mat::<f64>::from_fn(n, p + q, |i, j| if j < p { Jk[(i, j)] } else { Jt[(i, j - p)] });
     let svd = X.thin_svd().ok()?;
@@ -230,12 +235,14 @@ fn covariance_root(Jk: &Mat<f64>, Jt: &Mat<f64>) -> Option<(Mat<f64>, Vec<bool>)
         .map(|j| (0..s.nrows()).any(|a| s[a] <= 1e-10 * smax && V[(j, a)].abs() > 1e-8))
         .collect();
     let W = Mat::<f64>::from_fn(p + q, kept.len(), |j, c| V[(j, kept[c])] / s[kept[c]]);
-    Some((W, undetermined))
+    let U = svd.U();
+    let basis = Mat::<f64>::from_fn(n, kept.len(), |i, c| U[(i, kept[c])]);
+    Some((W, undetermined, basis))
 }
 
 /// Standard deviations of the θ columns: std_j = ‖W_{p+j,:}‖; None where not determined.
-fn theta_std(root: Option<&(Mat<f64>, Vec<bool>)>, p: usize, q: usize) -> Vec<Option<f64>> {
-    let Some((W, undetermined)) = root else {
+fn theta_std(root: Option<&(Mat<f64>, Vec<bool>, Mat<f64>)>, p: usize, q: usize) -> Vec<Option<f64>> {
+    let Some((W, undetermined, _)) = root else {
         return vec![None; q];
     };
     (0..q)
@@ -347,6 +354,10 @@ pub fn refit(
     };
     let cov_root = covariance_root(&cur.Jk, &Jt);
     let std = theta_std(cov_root.as_ref(), cur.Jk.ncols(), q);
+    let (cov_root, tangent) = match cov_root {
+        Some((W, _, basis)) => (Some(W), Some(basis)),
+        None => (None, None),
+    };
     let names: Vec<&String> = effects.iter().flat_map(|e| e.names.iter()).collect();
     let at_bound: Vec<String> = (0..q)
         .filter(|&j| theta[j] <= lo[j] + 1e-9 || theta[j] >= hi[j] - 1e-9)
@@ -360,8 +371,9 @@ pub fn refit(
     Ok(Refit {
         theta,
         theta_std: std,
-        cov_root: cov_root.map(|x| x.0),
+        cov_root,
         k_scales: cur.scales,
+        tangent,
         chi2: cur.est.chi2,
         dof: n.saturating_sub(p + q),
         estimate: cur.est,
