@@ -162,11 +162,26 @@ pub fn separators(b: &Baseline<'_>, adoption: &Adoption, pool: &[Effect], alpha:
     let inf = information_at(s, &cand, &noise_of(b), &b.params)?;
     let eff = effects_at(s, &cand, &inf, &b.params, Representatives::Given(&reps))?;
     let d = Discriminator::new(&inf, &eff, alpha);
+    // The test as the design sees it: every channel and case of it, or no answer (a test
+    // judged without one of its channels would understate what it already separates).
     let layout: Vec<usize> = test_channels
         .iter()
-        .filter_map(|l| inf.channels.iter().position(|c| c == l))
-        .collect();
-    let mut cases: Vec<usize> = b.reading_case.clone();
+        .map(|l| {
+            inf.channels.iter().position(|c| c == l).ok_or_else(|| {
+                Error::InvalidArgument(format!("the test's channel {l} is not one the test design can place"))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut cases: Vec<usize> = b
+        .reading_case
+        .iter()
+        .map(|&c| {
+            let name = &s.case_names[c];
+            inf.cases.iter().position(|x| x == name).ok_or_else(|| {
+                Error::InvalidArgument(format!("the test's load case '{name}' is not among the design's cases"))
+            })
+        })
+        .collect::<Result<_, _>>()?;
     cases.sort_unstable();
     cases.dedup();
     let threshold = d.threshold();
