@@ -67,9 +67,9 @@ pub struct RefitRecord {
     /// The whitened residuals at the refit (the pointwise log-likelihoods of [`vuong`]).
     #[serde(skip)]
     pub residuals: Option<Vec<f64>>,
-    /// Cox's bootstrap p-value of this refit against the adopted one of the first step
-    /// ([`super::cox`]: small, this refit falls behind by more than the noise would put it
-    /// there were it the truth), where `cluster_bootstrap` is set; null otherwise.
+    /// Cox's bootstrap p-value of this refit among the first step's ok refits ([`super::cox`]:
+    /// small, it falls behind the best by more than the noise would put it there were it the
+    /// truth), where `cluster_bootstrap` is set; null otherwise and for the adopted refit.
     pub cox_p: Option<f64>,
     /// An orthonormal basis of the refit's whitened Jacobian (its tangent space, [`super::cox`]).
     #[serde(skip)]
@@ -358,17 +358,29 @@ fn by_evidence(a: &RefitRecord, b: &RefitRecord) -> std::cmp::Ordering {
 }
 
 /// Cox's bootstrap p-value ([`super::cox::bootstrap_p`]) of every ok refit of the first step
-/// against the adopted one, `draws` draws each, seeded from the diagnosis' seed and the refit's
-/// index (reproducible, independent between refits).
+/// but the adopted one, among all of them, `draws` draws each, seeded from the diagnosis' seed
+/// and the refit's index (reproducible, independent between refits).
 fn cox_against(refits: &mut [RefitRecord], ok: &[usize], best: usize, opts: &DiagnoseOptions) {
-    let (Some(ra), Some(Qa)) = (refits[best].residuals.clone(), refits[best].tangent.clone()) else {
-        return;
+    let p: Vec<(usize, Option<f64>)> = {
+        let (with, fits): (Vec<usize>, Vec<super::cox::Fitted<'_>>) = ok
+            .iter()
+            .filter_map(|&ri| {
+                let r = refits[ri].residuals.as_deref()?;
+                let Q = refits[ri].tangent.as_ref()?;
+                Some((ri, super::cox::Fitted { r, Q }))
+            })
+            .unzip();
+        with.iter()
+            .enumerate()
+            .filter(|&(_, &ri)| ri != best)
+            .map(|(b, &ri)| {
+                let seed = opts.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(ri as u64);
+                (ri, super::cox::bootstrap_p(b, &fits, opts.draws, seed))
+            })
+            .collect()
     };
-    for &ri in ok.iter().filter(|&&ri| ri != best) {
-        if let (Some(rb), Some(Qb)) = (&refits[ri].residuals, &refits[ri].tangent) {
-            let seed = opts.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(ri as u64);
-            refits[ri].cox_p = super::cox::bootstrap_p(&ra, &Qa, rb, Qb, opts.draws, seed);
-        }
+    for (ri, v) in p {
+        refits[ri].cox_p = v;
     }
 }
 
