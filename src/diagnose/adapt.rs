@@ -370,7 +370,8 @@ fn cox_against(refits: &mut [RefitRecord], ok: &[usize], best: usize, opts: &Dia
                 Some((ri, super::cox::Fitted { r, Q }))
             })
             .unzip();
-        with.iter()
+        // Independent per refit (own seed): in parallel, as the refits themselves are.
+        with.par_iter()
             .enumerate()
             .filter(|&(_, &ri)| ri != best)
             .map(|(b, &ri)| {

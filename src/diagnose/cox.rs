@@ -44,7 +44,10 @@ pub fn bootstrap_p(b: usize, fits: &[Fitted<'_>], draws: usize, seed: u64) -> Op
     let chi2 = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
     let best = fits.iter().map(|f| chi2(f.r)).fold(f64::INFINITY, f64::min);
     let observed = chi2(rb) - best;
-    let d: Vec<Vec<f64>> = fits.iter().map(|f| f.r.iter().zip(rb).map(|(c, b)| c - b).collect()).collect();
+    let d: Vec<Vec<f64>> = fits
+        .iter()
+        .map(|f| f.r.iter().zip(rb).map(|(c, b)| c - b).collect())
+        .collect();
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     // Draws in blocks, so that each Q_cᵀ (d_c + E) is one matrix product.
     const BLOCK: usize = 256;
@@ -130,7 +133,10 @@ mod tests {
             let q = (1 + exceed) as f64 / (draws + 1) as f64;
             // Two independent estimates of one probability: 4 binomial standard errors.
             let se = (q.max(p) * (1.0 - q.min(p)) / draws as f64).sqrt();
-            assert!((p - q).abs() <= 4.0 * se + 2.0 / draws as f64, "model {b}: {p} vs {q} (se {se})");
+            assert!(
+                (p - q).abs() <= 4.0 * se + 2.0 / draws as f64,
+                "model {b}: {p} vs {q} (se {se})"
+            );
         }
     }
 

@@ -85,8 +85,9 @@ pub struct DiagnoseOptions {
     pub cluster_alpha: Option<f64>,
     /// Beyond `cluster_chi2`: an exact refit that Cox's test of non-nested refits, by a
     /// parametric bootstrap under that refit's own model ([`cox`]; `draws` draws), does not
-    /// reject at this level is in the cluster too (None, 0 in [`DiagnoseOptions::set`]: off,
-    /// the default; docs/diagnosis.md gives its measured effect).
+    /// reject at this level is in the cluster too (default 0.05, the diagnosis' `alpha`; None,
+    /// 0 in [`DiagnoseOptions::set`]: off, the χ² rule alone; docs/diagnosis.md gives its
+    /// measured effect).
     pub cluster_bootstrap: Option<f64>,
     /// A family of the adopted family's first-order cluster whose best screened location's
     /// whitened sensitivities, the joint parameters projected out, reproduce the adopted one's
@@ -146,7 +147,7 @@ impl Default for DiagnoseOptions {
             one_sided_locations: 8,
             cluster_chi2: 6.0,
             cluster_alpha: None,
-            cluster_bootstrap: None,
+            cluster_bootstrap: Some(0.05),
             collinear_correlation: 0.99,
             loo_noise_level: 1.25,
             partial_share: 0.5,

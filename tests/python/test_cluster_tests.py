@@ -1,5 +1,6 @@
 """The verdict's cluster beyond the chi2 rule (docs/diagnosis.md, "the cluster"): Vuong's test
-(`cluster_alpha`) and Cox's parametric bootstrap (`cluster_bootstrap`), both off by default.
+(`cluster_alpha`, off by default) and Cox's parametric bootstrap (`cluster_bootstrap`, 0.05 by
+default).
 Each adds families to the chi2 rule's cluster, never removes one; each reports its statistic
 per first-step refit; bad levels are named errors from the core."""
 
@@ -13,17 +14,20 @@ def zone_case():
     truth = _zone_truth(0.15)
     meas = fj.simulate(truth, "joint", noise=0.05, seed=11, cases=10)
     cube = fj.example("cube")
-    return cube, meas, fj.diagnose(cube, meas, seed=11, draws=500)
+    # The chi2 rule alone: both tests off.
+    return cube, meas, fj.diagnose(cube, meas, seed=11, draws=500, cluster_bootstrap=0)
 
 
 def _ok_first(rep):
     return [r for r in rep["refits"] if r["step"] == 0 and r["status"] == "ok"]
 
 
-def test_off_by_default(zone_case):
-    _, _, rep = zone_case
+def test_off_when_zero_on_by_default(zone_case):
+    cube, meas, rep = zone_case
     assert all(r["cox_p"] is None for r in rep["refits"])
     assert {"cluster_alpha", "cluster_bootstrap"} <= set(fj.DIAGNOSE_OPTIONS)
+    on = fj.diagnose(cube, meas, seed=11, draws=500)
+    assert any(r["cox_p"] is not None for r in on["refits"])
 
 
 @pytest.mark.parametrize("option", ["cluster_bootstrap", "cluster_alpha"])
