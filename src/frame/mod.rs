@@ -2,6 +2,8 @@
 //! validated, numbered, assembled structure ([`assembly`]) that every later step uses.
 
 pub mod assembly;
+// The phases of `Structure::build` (validation, numbering, assembly).
+mod build;
 pub mod element;
 pub mod model;
 pub mod readout;
