@@ -431,8 +431,9 @@ fn full_joint_regions(
         .map(|(ji, j)| (j.node, ji))
         .collect();
     let mut rigid_branch = HashSet::new();
-    for &ji in full_centre.values() {
-        let j = &model.joints[ji];
+    // In file order (not the map's), so that of two bad full joints the same one is named
+    // every run.
+    for j in model.joints.iter().filter(|j| j.model == JointModelKind::Full) {
         let mut far_seen = HashSet::new();
         for &b in &j.branches {
             let far = far_node(&model.elements, b, j.node);
