@@ -1,8 +1,9 @@
 //! Bindings of the test design ([`crate::design`]): the request and the plan cross as JSON
 //! text (the plan is a file format), the candidates' rows as a NumPy array.
 
+use super::args::{label_out, Label};
 use super::errors::to_py;
-use super::{build_detached, label_out, Label, PyModel};
+use super::model::{build_detached, PyModel};
 use crate::design::{self as core, DesignError, Plan, Request};
 use numpy::ndarray::{Array2, Array3};
 use numpy::IntoPyArray;

@@ -1,0 +1,128 @@
+//! Binding of the sim-to-real gap diagnosis ([`crate::diagnose`]): its options, custom
+//! effects and the progress callback in; the report out as JSON text.
+
+use super::args::{f64_in, opt_usize, uint_in};
+use super::arrays::mat_in;
+use super::errors::{input_error, to_py};
+use super::measurements::{readings_in, Row};
+use super::model::PyModel;
+use numpy::PyReadonlyArray2;
+use pyo3::prelude::*;
+
+/// Sim-to-real gap diagnosis; returns the report as JSON text (docs/diagnosis.md).
+#[pyfunction]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = 0.05, draws = None, seed = None, max_steps = None, cluster_threshold = 0.9, loo = true, families = None, custom = None, options = None, progress = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn diagnose<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    readings: Vec<Row>,
+    covariance: Option<PyReadonlyArray2<'py, f64>>,
+    initial: Option<Bound<'py, PyAny>>,
+    alpha: f64,
+    draws: Option<&Bound<'py, PyAny>>,
+    seed: Option<&Bound<'py, PyAny>>,
+    max_steps: Option<&Bound<'py, PyAny>>,
+    cluster_threshold: f64,
+    loo: bool,
+    families: Option<Vec<String>>,
+    custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
+    options: Option<Vec<(String, Bound<'py, PyAny>)>>,
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<String> {
+    use crate::diagnose::effects::{Candidate, Family};
+    let defaults = crate::diagnose::DiagnoseOptions::default();
+    let draws = opt_usize(draws, "draws")?.unwrap_or(defaults.draws);
+    let seed = match seed {
+        Some(x) if !x.is_none() => uint_in(x, "seed")?,
+        _ => defaults.seed,
+    };
+    let max_steps = opt_usize(max_steps, "max_steps")?.unwrap_or(defaults.max_steps);
+    let rows = readings_in(readings)?;
+    let n = rows.len();
+    let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
+    let init = match &initial {
+        Some(v) if !v.is_none() => Some(model.params_in(Some(v), "initial")?),
+        _ => None,
+    };
+    let fams = families
+        .map(|names| {
+            names
+                .iter()
+                .map(|nm| {
+                    Family::ALL.iter().copied().find(|f| f.name() == nm).ok_or_else(|| {
+                        input_error(&format!(
+                            "unknown effect family '{nm}' (known: {})",
+                            Family::ALL.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
+                        ))
+                    })
+                })
+                .collect::<PyResult<Vec<_>>>()
+        })
+        .transpose()?;
+    let mut extra = vec![];
+    for (name, c) in custom.unwrap_or_default() {
+        let cm = mat_in(&c, &format!("custom effect '{name}'"))?;
+        if cm.nrows() != n {
+            return Err(input_error(&format!(
+                "custom effect '{name}' has {} rows, expected one per reading ({n})",
+                cm.nrows()
+            )));
+        }
+        extra.push(Candidate {
+            site: crate::diagnose::effects::Site::Custom,
+            family: Family::Custom,
+            location: name.clone(),
+            nodes: vec![],
+            names: (0..cm.ncols()).map(|j| format!("{name}[{j}]")).collect(),
+            C: cm,
+        });
+    }
+    let mut opts = crate::diagnose::DiagnoseOptions {
+        alpha,
+        draws,
+        seed,
+        max_steps,
+        cluster_threshold,
+        loo,
+        families: fams,
+        ..Default::default()
+    };
+    for (name, v) in options.unwrap_or_default() {
+        let v = f64_in(&v, &format!("option {name}"))?;
+        opts.set(&name, v).map_err(to_py)?;
+    }
+    // progress(stage, done, total), called with the GIL from whichever thread finished a unit;
+    // the first exception it raises stops further calls and is raised when the diagnosis ends.
+    let callback_error: std::sync::Arc<std::sync::Mutex<Option<PyErr>>> = Default::default();
+    if let Some(cb) = progress.filter(|p| !p.is_none()) {
+        if !cb.is_callable() {
+            return Err(input_error(
+                "progress: expected a callable progress(stage, done, total)",
+            ));
+        }
+        let cb = cb.unbind();
+        let err = callback_error.clone();
+        opts.refit.progress = crate::progress::Progress::new(move |stage, done, total| {
+            Python::attach(|py| {
+                // The lock is never held across the call: the callback may release the GIL
+                // (writing to stderr does), and another thread would then wait on the lock
+                // holding the GIL.
+                if err.lock().unwrap_or_else(|p| p.into_inner()).is_some() {
+                    return;
+                }
+                if let Err(x) = cb.call1(py, (stage, done, total)) {
+                    err.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(x);
+                }
+            })
+        });
+    }
+    let s = model.s.clone();
+    let rep = py
+        .detach(move || crate::diagnose::diagnose(&s, &rows, v_m, init, extra, &opts))
+        .map_err(to_py)?;
+    if let Some(e) = callback_error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+        return Err(e);
+    }
+    Ok(serde_json::to_string(&rep).expect("report serializes"))
+}

@@ -1,0 +1,172 @@
+//! Readings across the boundary: the `(case, node, branch, dof, value, sigma)` rows in and
+//! out, the readings CSV (read, parse, write) and simulated measurements (`simulate`).
+
+use super::args::{f64_in, label_arg, label_in, labels_arg, opt_uint_in, seq_in, str_in, usize_in};
+use super::arrays::{mat_out, vec_out};
+use super::errors::{input_error, to_py};
+use super::model::PyModel;
+use crate::io;
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+
+pub(super) type Row = (String, u64, Option<u64>, String, f64, Option<f64>);
+/// (rows, V_m, exact values)
+type Simulated<'py> = (Vec<Row>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
+/// Readings `(case, node, branch, dof, value, sigma)` from any sequence of 6-item
+/// sequences, each field checked and named.
+pub(super) fn rows_arg(v: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<io::Reading>> {
+    seq_in(v, what)?
+        .iter()
+        .enumerate()
+        .map(|(i, row)| {
+            let w = format!("{what}[{i}]");
+            let f = seq_in(row, &w)?;
+            if f.len() != 6 {
+                return Err(input_error(&format!(
+                    "{w} must be (case, node, branch, dof, value, sigma), got {} items",
+                    f.len()
+                )));
+            }
+            let case = str_in(&f[0], &format!("{w}: case"))?;
+            let label = label_arg(
+                &pyo3::types::PyTuple::new(row.py(), [&f[1], &f[2], &f[3]])?.into_any(),
+                &w,
+            )?;
+            let value = f64_in(&f[4], &format!("{w}: value"))?;
+            if !value.is_finite() {
+                return Err(input_error(&format!("{w}: value {value} is not finite")));
+            }
+            let sigma = if f[5].is_none() {
+                None
+            } else {
+                let sg = f64_in(&f[5], &format!("{w}: sigma"))?;
+                if !(sg.is_finite() && sg > 0.0) {
+                    return Err(input_error(&format!("{w}: sigma {sg} must be positive and finite")));
+                }
+                Some(sg)
+            };
+            Ok(io::Reading {
+                case,
+                label,
+                value,
+                sigma,
+            })
+        })
+        .collect()
+}
+
+pub(super) fn readings_in(rows: Vec<Row>) -> PyResult<Vec<io::Reading>> {
+    rows.into_iter()
+        .enumerate()
+        .map(|(i, (case, node, branch, dof, value, sigma))| {
+            if !value.is_finite() {
+                return Err(input_error(&format!("reading {i}: value {value} is not finite")));
+            }
+            if let Some(sg) = sigma {
+                if !(sg.is_finite() && sg > 0.0) {
+                    return Err(input_error(&format!(
+                        "reading {i}: sigma {sg} must be positive and finite"
+                    )));
+                }
+            }
+            Ok(io::Reading {
+                case,
+                label: label_in(&(node, branch, dof))?,
+                value,
+                sigma,
+            })
+        })
+        .collect()
+}
+
+fn readings_out(rows: &[io::Reading]) -> Vec<Row> {
+    rows.iter()
+        .map(|r| {
+            (
+                r.case.clone(),
+                r.label.node,
+                r.label.branch,
+                r.label.dof.name().to_string(),
+                r.value,
+                r.sigma,
+            )
+        })
+        .collect()
+}
+
+/// Simulated measurements (section V). Returns (rows, V_m, exact).
+#[pyfunction]
+#[pyo3(signature = (model, sensors, parameters = None, relative = 0.05, absolute = None, floor = None, weight_relative = 0.05, seed = None, bias = 1.0, reference = true, cases = None, averaging = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    sensors: Bound<'py, PyAny>,
+    parameters: Option<Bound<'py, PyAny>>,
+    relative: f64,
+    absolute: Option<f64>,
+    floor: Option<(f64, f64)>,
+    weight_relative: f64,
+    seed: Option<Bound<'py, PyAny>>,
+    bias: f64,
+    reference: bool,
+    cases: Option<Bound<'py, PyAny>>,
+    averaging: Option<(Bound<'py, PyAny>, f64)>,
+) -> PyResult<Simulated<'py>> {
+    let params = model.params_in(parameters.as_ref(), "parameters")?;
+    let labels = labels_arg(&sensors, "sensors")?;
+    let seed = opt_uint_in(seed.as_ref(), "seed")?.unwrap_or(0);
+    let cases = match opt_uint_in(cases.as_ref(), "cases")? {
+        None => None,
+        Some(c) => Some(usize::try_from(c).map_err(|_| input_error(&format!("cases = {c} is too large")))?),
+    };
+    let averaging = match averaging {
+        None => None,
+        Some((points, spacing)) => Some(crate::simulate::Averaging {
+            points: usize_in(&points, "averaging points")?,
+            spacing,
+        }),
+    };
+    let opts = crate::simulate::SimulateOptions {
+        relative,
+        absolute,
+        floor: floor.map(|(t, r)| [t, r]),
+        weight_relative,
+        seed,
+        bias,
+        reference,
+        cases,
+        averaging,
+    };
+    let s = model.s.clone();
+    let sim = py
+        .detach(move || crate::simulate::simulate(&s, &params, &labels, &opts))
+        .map_err(to_py)?;
+    Ok((
+        readings_out(&sim.readings),
+        mat_out(py, &sim.V_m),
+        vec_out(py, sim.exact),
+    ))
+}
+
+/// Parse a readings CSV file (`case,node,branch,dof,value,sigma`) with file and line in errors.
+#[pyfunction]
+pub fn read_readings(path: &str) -> PyResult<Vec<Row>> {
+    Ok(readings_out(&io::read_readings(path).map_err(to_py)?))
+}
+
+/// Parse readings CSV text; `source` names it in errors.
+#[pyfunction]
+#[pyo3(signature = (text, source = "<string>"))]
+pub fn parse_readings(text: &str, source: &str) -> PyResult<Vec<Row>> {
+    Ok(readings_out(&io::parse_readings(text, source).map_err(to_py)?))
+}
+
+/// Readings as CSV text (the one writer, `src/io/csv.rs`): refuses case names the reader
+/// could not read back and values that are not finite.
+#[pyfunction]
+pub fn write_readings(rows: Bound<'_, PyAny>) -> PyResult<String> {
+    let rows = rows_arg(&rows, "readings")?;
+    io::write_readings(&rows).map_err(|e| to_py(e.into()))
+}

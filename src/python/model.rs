@@ -1,0 +1,353 @@
+//! The `Model` class: construction (JSON, files, bundled examples), the transformations that
+//! return a new model (full joints, region length, joints, load layout, solver settings), and
+//! its DOF, sensor and joint queries. Its analysis methods run the functions of `analysis.rs`.
+
+use super::analysis::{self, PyCondensed};
+use super::args::{joint_index_in, label_in, label_out, opt_uint_in, opt_usize, params_arg, uint_in, usize_in, Label};
+use super::arrays::{mat_out, mats_out, vec_in, vec_out};
+use super::errors::{self, input_error, to_py};
+use crate::{examples, io, Structure};
+use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::Arc;
+
+/// A validated frame model with its DOF numbering (immutable).
+#[pyclass(name = "Model", module = "flexjoint._core", frozen)]
+pub struct PyModel {
+    pub(super) s: Arc<Structure>,
+}
+
+/// Build a structure with the GIL released (a 1e5-DOF lattice takes a fraction of a second).
+pub(super) fn build_detached(py: Python<'_>, m: crate::Model) -> PyResult<PyModel> {
+    let s = py.detach(move || Structure::build(&m)).map_err(to_py)?;
+    Ok(PyModel { s: Arc::new(s) })
+}
+
+impl PyModel {
+    pub(super) fn params_in(&self, parameters: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<Vec<f64>>> {
+        params_arg(&self.s, parameters, what)
+    }
+}
+
+#[pymethods]
+impl PyModel {
+    /// Parse a model from JSON text (format flexjoint.model/1).
+    #[staticmethod]
+    #[pyo3(signature = (text, source = "<string>"))]
+    fn from_json(py: Python<'_>, text: &str, source: &str) -> PyResult<Self> {
+        let m = io::model_from_json(text, source).map_err(to_py)?;
+        build_detached(py, m)
+    }
+
+    /// Read a model file (never modified).
+    #[staticmethod]
+    fn load(py: Python<'_>, path: &str) -> PyResult<Self> {
+        let m = py.detach(|| io::read_model(path)).map_err(to_py)?;
+        build_detached(py, m)
+    }
+
+    /// A bundled example by name ("cube", "car").
+    #[staticmethod]
+    fn example(name: &str) -> PyResult<Self> {
+        let m = examples::by_name(name).ok_or_else(|| {
+            input_error(&format!(
+                "unknown example '{name}' (available: {})",
+                examples::NAMES.join(", ")
+            ))
+        })?;
+        Ok(PyModel {
+            s: Arc::new(Structure::build(&m).map_err(to_py)?),
+        })
+    }
+
+    fn to_json(&self) -> String {
+        io::model_to_json(&self.s.model)
+    }
+
+    /// The same model with every joint (or only `joint`) replaced by the full joint of its
+    /// region: the 6(n−1) x 6(n−1) stiffness that reproduces the branch elements and the
+    /// joint exactly, acting on the branches' far nodes (`frame::region::with_full_joints`).
+    #[pyo3(signature = (joint = None))]
+    fn with_full_joints(&self, py: Python<'_>, joint: Option<String>) -> PyResult<Self> {
+        let m = self.s.model.clone();
+        let out = py
+            .detach(move || crate::frame::region::with_full_joints(&m, joint.as_deref()))
+            .map_err(to_py)?;
+        build_detached(py, out)
+    }
+
+    /// The same model with each joint's region (or only `joint`'s) ending at `length` from the
+    /// joint node on every branch (a float, or one per branch in branch order): a node is
+    /// inserted there and the branch element split (`frame::region::with_region_length`).
+    #[pyo3(signature = (length, joint = None))]
+    fn with_region_length(&self, py: Python<'_>, length: &Bound<'_, PyAny>, joint: Option<String>) -> PyResult<Self> {
+        let lengths: Vec<f64> = match length.extract::<f64>() {
+            Ok(v) => vec![v],
+            Err(_) => length.extract::<Vec<f64>>().map_err(|_| {
+                errors::input_error(&format!(
+                    "with_region_length: length must be a number or a sequence of numbers (one per branch), not {}",
+                    length.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+                ))
+            })?,
+        };
+        let m = self.s.model.clone();
+        let out = py
+            .detach(move || crate::frame::region::with_region_length(&m, joint.as_deref(), &lengths))
+            .map_err(to_py)?;
+        build_detached(py, out)
+    }
+
+    /// The same model with an uncoupled joint at every node joining three or more members
+    /// (`nodes = "all"`) or at the listed nodes, every spring at `stiffness` or at the median
+    /// of the model's identified uncoupled springs (`joint::select::with_joints`).
+    #[pyo3(signature = (nodes = None, stiffness = None))]
+    fn with_joints(&self, py: Python<'_>, nodes: Option<&Bound<'_, PyAny>>, stiffness: Option<f64>) -> PyResult<Self> {
+        use crate::joint::select::{with_joints, Selection};
+        let selection = match nodes {
+            None => Selection::All,
+            Some(v) => match v.extract::<String>() {
+                Ok(s) if s == "all" => Selection::All,
+                Ok(s) => {
+                    return Err(input_error(&format!(
+                        "with_joints: nodes = '{s}': expected \"all\" or a list of node ids"
+                    )))
+                }
+                Err(_) => Selection::Nodes(v.extract::<Vec<u64>>().map_err(|_| {
+                    input_error("with_joints: nodes must be \"all\" or a list of node ids (whole numbers >= 0)")
+                })?),
+            },
+        };
+        let m = self.s.model.clone();
+        let out = py
+            .detach(move || with_joints(&m, &selection, stiffness))
+            .map_err(to_py)?;
+        build_detached(py, out)
+    }
+
+    /// The same model with `cases` seeded load cases in one of the layouts of section VI
+    /// (`at_joint`, `away`, `both`; `simulate::joint_load_cases`) replacing its own.
+    #[pyo3(signature = (layout, cases = None, joint = None, force = 100.0, moment = 10.0, seed = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn with_load_layout(
+        &self,
+        py: Python<'_>,
+        layout: &str,
+        cases: Option<&Bound<'_, PyAny>>,
+        joint: Option<String>,
+        force: f64,
+        moment: f64,
+        seed: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        use crate::simulate::{joint_load_cases, Layout};
+        let layout = Layout::parse(layout).map_err(|e| to_py(e.into()))?;
+        let n = opt_usize(cases, "cases")?.unwrap_or(20);
+        let seed = opt_uint_in(seed, "seed")?.unwrap_or(1);
+        let joint = match joint {
+            Some(j) => j,
+            None => match self.s.model.joints.as_slice() {
+                [j] => j.id.clone(),
+                js => {
+                    return Err(input_error(&format!(
+                        "with_load_layout: the model has {} joints; name one with joint=",
+                        js.len()
+                    )))
+                }
+            },
+        };
+        let mut m = self.s.model.clone();
+        m.load_cases = joint_load_cases(&m, &joint, layout, n, force, moment, seed).map_err(|e| to_py(e.into()))?;
+        let solver = self.s.solver;
+        let s = py.detach(move || Structure::build(&m)).map_err(to_py)?;
+        Ok(PyModel {
+            s: Arc::new(s.with_solver(solver)),
+        })
+    }
+
+    fn info_json(&self) -> String {
+        serde_json::to_string(&self.s.info()).expect("Info serializes")
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.s.model.name.clone()
+    }
+
+    #[getter]
+    fn n_dofs(&self) -> usize {
+        self.s.n_dofs()
+    }
+
+    #[getter]
+    fn n_free(&self) -> usize {
+        self.s.n_free()
+    }
+
+    #[getter]
+    fn case_names(&self) -> Vec<String> {
+        self.s.case_names.clone()
+    }
+
+    #[getter]
+    fn joint_ids(&self) -> Vec<String> {
+        self.s.joints.iter().map(|j| j.id.clone()).collect()
+    }
+
+    #[getter]
+    fn fixed(&self) -> Vec<bool> {
+        self.s.fixed.clone()
+    }
+
+    /// (node, branch or None, dof) of every global DOF, in global order.
+    fn dof_labels(&self) -> Vec<Label> {
+        self.s.labels.iter().map(label_out).collect()
+    }
+
+    /// Global index of a DOF.
+    #[pyo3(signature = (node, dof, branch = None))]
+    fn dof_index(&self, node: &Bound<'_, PyAny>, dof: String, branch: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
+        let node = uint_in(node, "dof_index: node")?;
+        let branch = opt_uint_in(branch, "dof_index: branch")?;
+        let l = label_in(&(node, branch, dof))?;
+        self.s.dof_of("dof_index", &l).map_err(|e| to_py(e.into()))
+    }
+
+    /// Labels of a named sensor set.
+    fn sensor_set(&self, name: &str) -> PyResult<Vec<Label>> {
+        Ok(self
+            .s
+            .sensor_set(name)
+            .map_err(|e| to_py(e.into()))?
+            .iter()
+            .map(label_out)
+            .collect())
+    }
+
+    fn sensor_set_names(&self) -> Vec<String> {
+        self.s.model.sensors.keys().cloned().collect()
+    }
+
+    fn nominal_parameters<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
+        self.s.joints.iter().map(|j| vec_out(py, j.nominal.clone())).collect()
+    }
+
+    fn joint_parameter_names(&self, joint: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
+        Ok(self.joint(joint)?.model.names.clone())
+    }
+
+    /// G_i of joint `joint` as an array (p, 3n, 3n): K_J = Σ k_i G_i.
+    #[allow(non_snake_case)]
+    fn joint_G<'py>(&self, py: Python<'py>, joint: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let j = self.joint(joint)?;
+        Ok(mats_out(py, &j.model.G, j.dofs.len()))
+    }
+
+    /// Global DOFs of the joint's 3n branch rotations.
+    fn joint_dofs(&self, joint: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+        Ok(self.joint(joint)?.dofs.clone())
+    }
+
+    /// Joint stiffness K_J (3n x 3n) at the given parameters.
+    fn joint_stiffness<'py>(
+        &self,
+        py: Python<'py>,
+        joint: &Bound<'py, PyAny>,
+        parameters: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let j = self.joint(joint)?;
+        let k = vec_in(&parameters, "parameters")?;
+        j.model.check(&j.id, &k).map_err(|e| to_py(e.into()))?;
+        Ok(mat_out(py, &j.model.stiffness(&k)))
+    }
+
+    /// Global load matrix (n_dofs x n_cases).
+    fn loads<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        mat_out(py, &self.s.F)
+    }
+
+    /// Full static solve. Returns a dict of arrays: displacements (n_dofs x n_cases),
+    /// reactions, element_energy, joint_energy, ground_energy, total_energy.
+    #[pyo3(signature = (parameters = None))]
+    fn solve<'py>(&self, py: Python<'py>, parameters: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+        analysis::solve(self, py, parameters)
+    }
+
+    /// Responses CSV text at `sensors` (labels) or every DOF.
+    #[pyo3(signature = (parameters = None, sensors = None))]
+    fn responses_csv(
+        &self,
+        py: Python<'_>,
+        parameters: Option<Bound<'_, PyAny>>,
+        sensors: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<String> {
+        analysis::responses_csv(self, py, parameters, sensors)
+    }
+
+    /// Condense the structure without its joints onto `retained` (global DOFs) plus
+    /// every joint rotation.
+    #[pyo3(signature = (retained = None))]
+    fn condense(&self, py: Python<'_>, retained: Option<Bound<'_, PyAny>>) -> PyResult<PyCondensed> {
+        analysis::condense(self, py, retained)
+    }
+
+    /// Flexibility (K⁻¹ restricted to `loaded` global DOFs) with the given joint
+    /// parameters, or with infinitely flexible joints (K_J = 0) when `flexible_joints`.
+    #[pyo3(signature = (loaded, parameters = None, flexible_joints = false))]
+    fn flexibility<'py>(
+        &self,
+        py: Python<'py>,
+        loaded: Bound<'py, PyAny>,
+        parameters: Option<Bound<'py, PyAny>>,
+        flexible_joints: bool,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        analysis::flexibility(self, py, loaded, parameters, flexible_joints)
+    }
+
+    /// The same model with other sparse-solver settings (`crate::solver`): `ordering` one of
+    /// auto, metis, amd, node-amd; `threads` of the numeric factorization. None keeps the
+    /// current setting. Every later factorization of the returned model uses them.
+    #[pyo3(signature = (ordering = None, threads = None))]
+    fn with_solver(&self, ordering: Option<&str>, threads: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let threads = match threads {
+            Some(t) if !t.is_none() => Some(usize_in(t, "threads")?),
+            _ => self.s.solver.threads,
+        };
+        let ordering = ordering.unwrap_or(self.s.solver.ordering.name());
+        let opts = crate::solver::SolverOptions {
+            parallel_above: self.s.solver.parallel_above,
+            ..crate::solver::SolverOptions::new(ordering, threads).map_err(|e| to_py(e.into()))?
+        };
+        if opts == self.s.solver {
+            return Ok(PyModel { s: self.s.clone() });
+        }
+        Ok(PyModel {
+            s: Arc::new((*self.s).clone().with_solver(opts)),
+        })
+    }
+
+    /// The sparse-solver settings: (ordering name, threads or None).
+    #[getter]
+    fn solver(&self) -> (String, Option<usize>) {
+        (self.s.solver.ordering.name().to_string(), self.s.solver.threads)
+    }
+
+    fn __repr__(&self) -> String {
+        let i = self.s.info();
+        format!(
+            "Model('{}', nodes={}, elements={}, dofs={}, load_cases={}, joints={})",
+            i.name,
+            i.nodes,
+            i.elements,
+            i.dofs,
+            i.load_cases,
+            i.joints.len()
+        )
+    }
+}
+
+impl PyModel {
+    /// A joint by id (`"J7"`) or index.
+    fn joint(&self, j: &Bound<'_, PyAny>) -> PyResult<&crate::frame::assembly::JointData> {
+        Ok(&self.s.joints[joint_index_in(&self.s, j, "joint")?])
+    }
+}
