@@ -76,5 +76,14 @@ def test_full_joint_reads_rotations_at_the_branch_ends_as_the_far_nodes():
     b = fj.simulate(full, at_far, noise=0.0)
     assert len(a.rows) == len(b.rows) == 6 * 9
     np.testing.assert_array_equal([r[4] for r in a.rows], [r[4] for r in b.rows])
-    with pytest.raises(fj.ModelError, match="translation of branch"):
-        fj.simulate(full, [(j["node"], j["branches"][0], "ux")], noise=0.0)
+    # A translation there is the far node's moved rigidly, u_far + a x theta_far (NumPy here).
+    b0 = j["branches"][0]
+    xyz = {n["id"]: np.array(n["xyz"]) for n in d["nodes"]}
+    u_end = fj.simulate(full, [(j["node"], b0, t) for t in ("ux", "uy", "uz")], noise=0.0).rows
+    u_far = fj.simulate(full, [(far[b0], None, t) for t in ("ux", "uy", "uz", "rx", "ry", "rz")], noise=0.0).rows
+    arm = xyz[far[b0]] - xyz[j["node"]]
+    for c in range(6):
+        far_c = np.array([r[4] for r in u_far[6 * c:6 * c + 6]])
+        want = far_c[:3] + np.cross(arm, far_c[3:])
+        got = np.array([r[4] for r in u_end[3 * c:3 * c + 3]])
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
