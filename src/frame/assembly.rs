@@ -8,7 +8,7 @@
 #![allow(non_snake_case)]
 
 use super::element::{self, Frame3, Mat12};
-use super::model::{Dof, DofLabel, JointModelKind, Model};
+use super::model::{DofLabel, JointModelKind, Model};
 use super::FrameError;
 use crate::joint::JointModel;
 use crate::Error;
@@ -212,34 +212,10 @@ impl Structure {
     /// there and the moment (x_centre − x_far) × F = −a_b × F, the transpose of the arm's
     /// kinematics u_b = u_far + a_b × θ_far.
     pub(super) fn load_targets(&self, what: &str, l: &DofLabel, value: f64) -> Result<Vec<(usize, f64)>, FrameError> {
-        let Some((far, a)) = self.full_branch(l).filter(|_| !l.dof.is_rotation()) else {
-            return Ok(vec![(self.dof_of(what, l)?, value)]);
-        };
-        let at = |dof: Dof| {
-            self.dof_of(
-                what,
-                &DofLabel {
-                    node: far,
-                    branch: None,
-                    dof,
-                },
-            )
-        };
-        let t = l.dof as usize;
-        let mut f = [0.0; 3];
-        f[t] = value;
-        let m = [
-            -(a[1] * f[2] - a[2] * f[1]),
-            -(a[2] * f[0] - a[0] * f[2]),
-            -(a[0] * f[1] - a[1] * f[0]),
-        ];
-        let mut out = vec![(at(l.dof)?, value)];
-        for (r, mr) in m.into_iter().enumerate() {
-            if mr != 0.0 {
-                out.push((at(Dof::ALL[3 + r])?, mr));
-            }
-        }
-        Ok(out)
+        Ok(match self.branch_end_terms(what, l)? {
+            Some(terms) => terms.into_iter().map(|(g, c)| (g, c * value)).collect(),
+            None => vec![(self.dof_of(what, l)?, value)],
+        })
     }
 
     /// For a label at (the centre of a full joint, one of its branches b): b's far node and

@@ -60,13 +60,13 @@ fn cross_row(a: [f64; 3], t: usize) -> [f64; 3] {
 }
 
 impl Structure {
-    /// What the label `l` reads ([`Readout`]): its DOF ([`Structure::dof_of`]), or, for a
-    /// translation at a full joint's branch end, u_far + a_b × θ_far of the branch's far node
-    /// (module doc). Terms on a supported DOF of the far node are zero and dropped; a branch
-    /// end whose far node is supported in every DOF the sum needs is [`FrameError::FixedDof`].
-    pub fn readout(&self, what: &str, l: &DofLabel) -> Result<Readout, FrameError> {
+    /// For a translation at a full joint's branch end, u_far + a_b × θ_far as (far-node DOF,
+    /// coefficient), zero coefficients left out; None for every other label. A reading there
+    /// is these terms, and a load there acts through the same terms (its transpose:
+    /// [`Structure::load_targets`] scales them by the force), so that the two cannot disagree.
+    pub(super) fn branch_end_terms(&self, what: &str, l: &DofLabel) -> Result<Option<Vec<(usize, f64)>>, FrameError> {
         let Some((far, arm)) = self.full_branch(l).filter(|_| !l.dof.is_rotation()) else {
-            return Ok(Readout::single(self.dof_of(what, l)?));
+            return Ok(None);
         };
         let at = |dof: Dof| {
             self.dof_of(
@@ -85,6 +85,17 @@ impl Structure {
                 terms.push((at(Dof::ALL[3 + r])?, c));
             }
         }
+        Ok(Some(terms))
+    }
+
+    /// What the label `l` reads ([`Readout`]): its DOF ([`Structure::dof_of`]), or, for a
+    /// translation at a full joint's branch end, u_far + a_b × θ_far of the branch's far node
+    /// (module doc). Terms on a supported DOF of the far node are zero and dropped; a branch
+    /// end whose far node is supported in every DOF the sum needs is [`FrameError::FixedDof`].
+    pub fn readout(&self, what: &str, l: &DofLabel) -> Result<Readout, FrameError> {
+        let Some(mut terms) = self.branch_end_terms(what, l)? else {
+            return Ok(Readout::single(self.dof_of(what, l)?));
+        };
         terms.retain(|&(g, _)| !self.fixed[g]);
         if terms.is_empty() {
             return Err(FrameError::FixedDof {
