@@ -162,7 +162,9 @@ fn a_refit_that_cannot_converge_is_reported() {
     assert!(!stalled.is_empty(), "{:?}", rep.refits);
     for r in &stalled {
         assert!(
-            r.notes.iter().any(|n| n.contains("no convergence in 1 iterations")),
+            r.notes
+                .iter()
+                .any(|n| n.contains("after 1 iterations: the iteration limit was reached")),
             "{:?}",
             r.notes
         );

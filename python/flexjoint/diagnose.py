@@ -38,7 +38,7 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     thresholds by name (``flexjoint.DIAGNOSE_OPTIONS``: ``max_refits``, ``refit_top``,
     ``one_sided_locations`` (8: of a compliance family's best-screened locations, the refit
     takes the one with the largest sign-constrained drop), ``cluster_chi2``, ``loo_noise_level``, ``partial_share``, ``ranking_top`` and the refits'
-    ``refit_max_iterations``, ``refit_chi2_tol``, ``refit_step_tol``, ``refit_fd_step``, and the
+    ``refit_max_iterations``, ``refit_gradient_tol``, ``refit_decrease_tol``, ``refit_fd_step``, and the
     library's sensitivity floor ``min_sensitivity`` (0.1; 0 keeps every candidate, the ones left
     out are counted per family in ``report["left_out"]``), and ``family_statistic_max_columns``
     (100: the whole-family test ``report["families"][i]["family_statistic"]`` is computed for

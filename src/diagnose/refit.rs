@@ -4,7 +4,8 @@
 //!
 //! Variable projection (Golub & Pereyra 1973): for each θ the joint parameters are the
 //! paper's estimator on model'(θ) (fixed point + Gauss-Newton, Eqs. 6-11, analytic in k);
-//! θ moves by Levenberg-Marquardt on the profiled residual, whose Jacobian is Kaufman's
+//! θ moves by the estimator's bounded trust-region driver ([`crate::identify::fit::minimize`],
+//! with its certificate of first-order optimality) on the profiled residual, whose Jacobian is Kaufman's
 //! (I − QQᵀ) ∂r/∂θ with Q an orthonormal basis of the whitened ∂r/∂k, and ∂r/∂θ by forward
 //! differences of the exact response (each costs one model build and condensation). Every
 //! step solves a least-squares problem by QR; the covariance comes from the SVD of the full
@@ -14,23 +15,27 @@
 use super::transform::{apply_all, relabel_all, Effect};
 use crate::frame::model::Model;
 use crate::frame::Structure;
-use crate::identify::gauss_newton::lm_step;
+use crate::identify::fit::{minimize, DriverOptions, Evaluation, Residual};
 use crate::identify::{covariance_factor, identify, Estimate, Options, Problem};
 use crate::io::Reading;
 use crate::Error;
 use faer::Mat;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::cell::RefCell;
 
-/// Refit options (the same convergence rules as the joint fit: a relative χ² change or a step
-/// below tolerance; a stall is reported, not called converged).
+/// Refit options. θ moves by the estimator's own bounded trust-region driver
+/// ([`crate::identify::fit::minimize`]) with its certificate: converged only where the scaled
+/// projected gradient and the decrease the Gauss-Newton step predicts are both below tolerance
+/// (and the joint fit at the end is itself converged); a stall is reported, not called converged.
 #[derive(Debug, Clone)]
 pub struct RefitOptions {
     pub max_iterations: usize,
-    /// Converged when χ² falls by less than this fraction in an accepted step...
-    pub chi2_tol: f64,
-    /// ...or the largest step in θ is below this.
-    pub step_tol: f64,
+    /// The certificate's projected-gradient tolerance ([`DriverOptions::gradient_tol`])...
+    pub gradient_tol: f64,
+    /// ...and its predicted-decrease tolerance, relative to max(1, χ²)
+    /// ([`DriverOptions::decrease_tol`]).
+    pub decrease_tol: f64,
     /// Forward-difference step in θ (times 1 + |θ|).
     pub fd_step: f64,
     /// Sparse-solver settings of every changed model the refit builds (the diagnosis passes
@@ -48,8 +53,8 @@ impl RefitOptions {
             return bad("refit.max_iterations = 0: at least one iteration is needed".into());
         }
         for (what, v) in [
-            ("refit.chi2_tol", self.chi2_tol),
-            ("refit.step_tol", self.step_tol),
+            ("refit.gradient_tol", self.gradient_tol),
+            ("refit.decrease_tol", self.decrease_tol),
             ("refit.fd_step", self.fd_step),
         ] {
             if !(v.is_finite() && v > 0.0) {
@@ -64,8 +69,8 @@ impl Default for RefitOptions {
     fn default() -> Self {
         RefitOptions {
             max_iterations: 30,
-            chi2_tol: 1e-9,
-            step_tol: 1e-7,
+            gradient_tol: DriverOptions::default().gradient_tol,
+            decrease_tol: DriverOptions::default().decrease_tol,
             fd_step: 1e-6,
             solver: crate::solver::SolverOptions::default(),
             progress: crate::progress::Progress::default(),
@@ -211,6 +216,69 @@ impl Setup<'_> {
     }
 }
 
+/// The profiled problem in θ alone, for the estimator's driver: r(θ) is the whitened residual
+/// with the joint parameters refitted at θ (variable projection), A(θ) = −(I − Q Qᵀ) ∂r/∂θ
+/// (Kaufman's Jacobian, Q an orthonormal basis of the whitened ∂r/∂k at the refitted joints;
+/// ∂r/∂θ by forward differences at fixed k).
+struct Profiled<'s, 'a> {
+    setup: &'s Setup<'a>,
+    opts: &'s RefitOptions,
+    bounds: (Vec<f64>, Vec<f64>),
+    /// The lowest-χ² profile evaluated so far and its θ: its joint parameters warm-start the
+    /// next trial's joint fit (a cold start at every trial would multiply the cost and could
+    /// change basin between neighbouring θ).
+    best: RefCell<(Vec<f64>, Profile)>,
+}
+
+impl Residual for Profiled<'_, '_> {
+    fn n_params(&self) -> usize {
+        self.bounds.0.len()
+    }
+
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.bounds.clone()
+    }
+
+    fn evaluate(&self, theta: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error> {
+        let fresh = {
+            let best = self.best.borrow();
+            if best.0 == theta {
+                None
+            } else {
+                let k: Vec<Vec<f64>> = best.1.model.joints.iter().map(|j| j.parameters.clone()).collect();
+                // A θ at which the changed model cannot be built or its joints not fitted (a
+                // mechanism, a failed joint fit) is not admissible: the driver rejects the trial.
+                match self.setup.profile(theta, Some(&k)) {
+                    Ok(p) => Some(p),
+                    Err(_) => return Ok(None),
+                }
+            }
+        };
+        let with = |p: &Profile| -> Result<Evaluation, Error> {
+            let r = p.est.residuals.clone();
+            if !jacobian {
+                return Ok((r, None));
+            }
+            let k: Vec<Vec<f64>> = p.model.joints.iter().map(|j| j.parameters.clone()).collect();
+            let J = self.setup.jacobian_theta(theta, &k, &r, self.opts)?;
+            let Qk = p.Jk.qr().compute_thin_Q();
+            let Jp = &J - &Qk * (Qk.transpose() * &J);
+            Ok((r, Some(-Jp)))
+        };
+        match fresh {
+            None => with(&self.best.borrow().1).map(Some),
+            Some(p) => {
+                let out = with(&p)?;
+                let mut best = self.best.borrow_mut();
+                if p.est.chi2 < best.1.est.chi2 {
+                    *best = (theta.to_vec(), p);
+                }
+                Ok(Some(out))
+            }
+        }
+    }
+}
+
 fn bounds(effects: &[Effect]) -> (Vec<f64>, Vec<f64>) {
     (
         effects.iter().flat_map(|e| e.lower.iter().copied()).collect(),
@@ -292,57 +360,41 @@ pub fn refit(
             cur = alt;
         }
     }
-    let mut converged = q == 0 && cur.est.converged;
-    let mut iterations = 0;
-    let mut lambda = 1e-3;
     let k_of = |p: &Profile| -> Vec<Vec<f64>> { p.model.joints.iter().map(|j| j.parameters.clone()).collect() };
-    while q > 0 && iterations < opts.max_iterations {
-        iterations += 1;
-        let k = k_of(&cur);
-        let r0 = &cur.est.residuals;
-        let J = setup.jacobian_theta(&theta, &k, r0, opts)?;
-        let Qk = cur.Jk.qr().compute_thin_Q();
-        let Jp = &J - &Qk * (Qk.transpose() * &J);
-        let mut accepted = None;
-        let mut last_step = f64::INFINITY;
-        for _ in 0..12 {
-            // Projected Levenberg-Marquardt: [Jp; √λ D] δ = [−r; 0].
-            let d = lm_step(&Jp, &r0.iter().map(|v| -v).collect::<Vec<_>>(), lambda);
-            let t: Vec<f64> = (0..q).map(|j| (theta[j] + d[j]).clamp(lo[j], hi[j])).collect();
-            last_step = (0..q).map(|j| (t[j] - theta[j]).abs()).fold(0.0, f64::max);
-            if last_step == 0.0 {
-                break;
-            }
-            match setup.profile(&t, Some(&k)) {
-                Ok(p) if p.est.chi2 < cur.est.chi2 => {
-                    lambda = (lambda / 3.0).max(1e-12);
-                    accepted = Some((t, p));
-                    break;
-                }
-                _ => lambda *= 5.0,
-            }
-        }
-        let Some((t, p)) = accepted else {
-            // No step lowers χ²: a stationary point when the last trial step was negligible.
-            converged = last_step < opts.step_tol.sqrt() && cur.est.converged;
-            if !converged {
-                notes.push(format!(
-                    "iteration {iterations}: no step in the effect parameters lowers chi2; stopped without convergence"
-                ));
-            }
-            break;
+    let (mut converged, mut iterations) = (q == 0 && cur.est.converged, 0);
+    if q > 0 {
+        let profiled = Profiled {
+            setup: &setup,
+            opts,
+            bounds: (lo.clone(), hi.clone()),
+            best: RefCell::new((theta.clone(), cur)),
         };
-        let drop = cur.est.chi2 - p.est.chi2;
-        let step = (0..q).map(|j| (t[j] - theta[j]).abs()).fold(0.0, f64::max);
-        theta = t;
-        cur = p;
-        if drop <= opts.chi2_tol * cur.est.chi2.max(1.0) || step < opts.step_tol {
-            converged = cur.est.converged;
-            break;
+        let driver = DriverOptions {
+            max_iterations: opts.max_iterations,
+            gradient_tol: opts.gradient_tol,
+            decrease_tol: opts.decrease_tol,
+        };
+        let out = minimize(&profiled, &theta, &driver, 0, &|t: &[f64]| t.to_vec())?;
+        let (best_theta, best) = profiled.best.into_inner();
+        // The driver ends at its last accepted point; a rejected trial may have gone lower by
+        // less than the gain ratio accepts, so the profile at the end is re-evaluated unless it
+        // is the lowest one kept.
+        cur = if best_theta == out.x {
+            best
+        } else {
+            let k = k_of(&best);
+            setup.profile(&out.x, Some(&k))?
+        };
+        theta = out.x;
+        iterations = out.iterations;
+        converged = out.reason.converged() && cur.est.converged;
+        if !out.reason.converged() {
+            notes.push(format!(
+                "effect parameters after {iterations} iterations: {} (scaled projected gradient {:.1e})",
+                out.reason.describe(),
+                out.optimality
+            ));
         }
-    }
-    if q > 0 && iterations >= opts.max_iterations && !converged {
-        notes.push(format!("no convergence in {} iterations", opts.max_iterations));
     }
     if !cur.est.converged {
         notes.push("the joint fit at the final effect parameters did not converge".into());

@@ -110,32 +110,3 @@ pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize, damped: bool) ->
         Ok(full_update(problem, k, &target, r.squared_norm_l2(), iteration))
     }
 }
-
-/// Levenberg-Marquardt step: least squares of [J; √λ D] x = [b; 0] by QR, D the column norms
-/// of J (1 for a zero column). Used where Gauss-Newton alone overshoots: the rigid-zone
-/// estimate and the diagnosis' exact refits.
-pub(crate) fn lm_step(J: &Mat<f64>, b: &[f64], lambda: f64) -> Vec<f64> {
-    let (n, q) = (J.nrows(), J.ncols());
-    let D: Vec<f64> = (0..q)
-        .map(|j| {
-            let c = J.col(j).norm_l2();
-            if c > 0.0 {
-                c
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    let A = Mat::<f64>::from_fn(n + q, q, |i, j| {
-        if i < n {
-            J[(i, j)]
-        } else if i - n == j {
-            lambda.sqrt() * D[j]
-        } else {
-            0.0
-        }
-    });
-    let rhs = Mat::<f64>::from_fn(n + q, 1, |i, _| if i < n { b[i] } else { 0.0 });
-    let x = A.col_piv_qr().solve_lstsq(&rhs);
-    (0..q).map(|j| x[(j, 0)]).collect()
-}
