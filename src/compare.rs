@@ -18,6 +18,7 @@ use serde::Serialize;
 
 /// Errors of the comparison.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum CompareError {
     #[error("{which} matrix is {rows}x{cols}; both must be square and of the same size ({n}x{n})")]
     Shape {

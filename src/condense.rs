@@ -60,9 +60,12 @@ pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
     }
     for &g in extra {
         if g >= n_dofs {
-            return Err(Error::InvalidArgument(format!(
-                "retained DOF {g} out of range (n_dofs = {n_dofs})"
-            )));
+            return Err(FrameError::DofOutOfRange {
+                dof: g,
+                n_dofs,
+                role: "retained",
+            }
+            .into());
         }
         if s.fixed[g] {
             return Err(FrameError::FixedDof {

@@ -2,6 +2,7 @@
 
 use crate::compare::CompareError;
 use crate::design::DesignError;
+use crate::diagnose::DiagnoseError;
 use crate::frame::FrameError;
 use crate::identify::IdentifyError;
 use crate::io::IoError;
@@ -10,6 +11,7 @@ use crate::simulate::SimulateError;
 use crate::solver::SolverError;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     #[error(transparent)]
     Frame(#[from] FrameError),
@@ -29,14 +31,15 @@ pub enum Error {
     Numerical(#[from] NumericalError),
     #[error(transparent)]
     Solver(#[from] SolverError),
-    #[error("invalid argument: {0}")]
-    InvalidArgument(String),
+    #[error(transparent)]
+    Diagnose(#[from] DiagnoseError),
 }
 
 /// A computation whose inputs are finite but whose result is not representable: values
 /// that overflow double precision, or a decomposition that does not converge. Never
 /// replaced by a number: a NaN or infinity never reaches a result or a file.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum NumericalError {
     #[error("numerical overflow: {what} is {value} (the inputs are too large or too small for double precision)")]
     Overflow { what: String, value: f64 },

@@ -29,6 +29,7 @@ pub const THREADS_ENV: &str = "FLEXJOINT_THREADS";
 
 /// Errors of the solver settings.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SolverError {
     #[error("unknown ordering '{name}' (known: auto, metis, amd, node-amd)")]
     UnknownOrdering { name: String },
@@ -42,6 +43,7 @@ pub enum SolverError {
 
 /// The fill-reducing ordering of a sparse factorization (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
 pub enum Ordering {
     /// `node-amd` below [`METIS_ABOVE`] unknowns, `metis` from there on.
     #[default]

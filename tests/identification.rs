@@ -69,6 +69,7 @@ fn noise_free_data_recover_the_truth_for_both_models() {
                 vec![coupled::parameters(K2.as_ref())]
             }
             JointModelKind::Full => unreachable!("the two paper models only (the full joint: tests/full_joint.rs)"),
+            _ => unreachable!("the two paper models only"),
         };
         for schedule in [Schedule::Combined, Schedule::Newton] {
             let est = identify(

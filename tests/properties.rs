@@ -65,6 +65,7 @@ fn rigid_rotation_of_a_joint_stores_no_energy() {
                 JointModelKind::Uncoupled => (0..jm.n_params()).map(|_| rng.random_range(1e3..1e5)).collect(),
                 JointModelKind::Coupled => coupled::parameters(random_spd(3 * (n - 1), &mut rng).as_ref()),
                 JointModelKind::Full => unreachable!("rotations only (the full joint: joint::full::tests)"),
+                _ => unreachable!("the uncoupled and coupled models only"),
             };
             jm.check("j", &k).unwrap();
             let K = jm.stiffness(&k);
@@ -119,6 +120,7 @@ fn random_params(s: &Structure, rng: &mut impl Rng) -> Vec<Vec<f64>> {
                 K *= faer::Scale(1e5);
                 coupled::parameters(K.as_ref())
             }
+            kind => unimplemented!("no random parameters for a {kind:?} joint"),
         })
         .collect()
 }

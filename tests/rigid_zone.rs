@@ -161,6 +161,7 @@ fn offset_and_kt_sensitivities_match_central_differences() {
             Extra::Offset { branch, c, dir, .. } => (branch, c, 1e-6, Some(dir)),
             Extra::Kt { branch, c, .. } => (branch, c, 1e-4 * m.joints[0].kt[branch][c], None),
             Extra::Zone { .. } => unreachable!("the model has offsets, not a zone"),
+            _ => unreachable!("offsets and translational springs only"),
         };
         let at = |dv: f64| {
             let mut m = cube_with_offsets_and_kt();

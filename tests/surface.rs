@@ -3,6 +3,7 @@
 
 use flexjoint::examples;
 use flexjoint::frame::model::JointModelKind;
+use flexjoint::frame::FrameError;
 use flexjoint::identify::covariance::POORLY_DETERMINED;
 use flexjoint::identify::{identify, Options, Problem};
 use flexjoint::simulate::{simulate, SimulateOptions};
@@ -87,7 +88,15 @@ fn flat_parameters_in_the_estimate_order_split_per_joint() {
     assert_eq!(s.parameters_from_flat(&flat).unwrap(), vec![flat.clone()]);
     let e = s.parameters_from_flat(&flat[..4]).unwrap_err();
     assert!(
-        matches!(e, Error::InvalidArgument(ref t) if t.contains("4 values") && t.contains("expected 9")),
+        matches!(
+            e,
+            Error::Frame(FrameError::FlatParameterCount {
+                given: 4,
+                identified: 9,
+                every: 9
+            })
+        ) && e.to_string().contains("4 values")
+            && e.to_string().contains("expected 9"),
         "{e}"
     );
     // a known joint keeps its nominal values unless every joint's parameters are given

@@ -147,7 +147,7 @@ fn names_reduced_stiffness_and_conversion_without_G_match_the_G_based_model() {
                     });
                     joint::coupled::parameters(Kc.as_ref())
                 }
-                JointModelKind::Full => unreachable!("the loop runs the paper's two models"),
+                _ => unreachable!("the loop runs the paper's two models"),
             };
             let direct = joint::reduced_stiffness("j", kind, n, &k).unwrap();
             let via_g = jm.reduced(&k);

@@ -19,6 +19,7 @@ pub const MAX_CANDIDATE_CHANNELS: usize = 5000;
 /// What a channel is, and which budget it counts against.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
 pub enum ChannelKind {
     /// A translation (displacement gauge): counts against the gauge budget.
     Gauge,

@@ -34,6 +34,7 @@
 use super::candidates::Validated;
 use super::greedy::{self, chol_update, Selection, EXCHANGE_TOL, MAX_ROUNDS, RIDGE};
 use super::information::Information;
+use super::DesignError;
 use crate::diagnose::baseline::Baseline;
 use crate::diagnose::candidates::enumerate;
 use crate::diagnose::effects::{Candidate, Family, Site};
@@ -109,6 +110,7 @@ fn wanted(c: &Candidate) -> bool {
 }
 
 /// Which candidate of the library stands for each family.
+#[non_exhaustive]
 pub enum Representatives<'r> {
     /// Of every family of [`FAMILIES`], its candidate nearest a joint (the test design).
     NearestJoint,
@@ -213,7 +215,11 @@ fn given(b: &Baseline<'_>, list: &[(Family, String)]) -> Result<Vec<(Family, Can
         .zip(found)
         .map(|((f, l), c)| {
             c.map(|c| (*f, c)).ok_or_else(|| {
-                Error::InvalidArgument(format!("no candidate of family {} at {l} in the library", f.name()))
+                DesignError::UnknownCandidate {
+                    family: f.name(),
+                    location: l.clone(),
+                }
+                .into()
             })
         })
         .collect()

@@ -34,6 +34,7 @@ pub const MAX_ROUNDS: usize = 50;
 
 /// The optimality criterion (module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[non_exhaustive]
 pub enum Criterion {
     #[default]
     D,

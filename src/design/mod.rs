@@ -26,6 +26,7 @@ pub use plan::{design, evaluate, Layout, Plan, Request};
 
 /// Why a design cannot be made: each names what is wrong and where.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum DesignError {
     #[error("candidate channel {index}: node {node} is not in the model")]
     UnknownNode { index: usize, node: u64 },
@@ -71,4 +72,8 @@ pub enum DesignError {
     NoParameters,
     #[error("design request: {reason}")]
     BadRequest { reason: String },
+    /// A discrimination design's effect (family, location) that the diagnosis' library does not
+    /// hold at the baseline.
+    #[error("no candidate of family {family} at {location} in the library")]
+    UnknownCandidate { family: &'static str, location: String },
 }

@@ -148,7 +148,7 @@ pub fn figures(J: &Mat<f64>, names: &[String]) -> Result<Figures, Error> {
     let Jp = Mat::<f64>::from_fn(J.nrows().max(p), p, |i, j| if i < J.nrows() { J[(i, j)] } else { 0.0 });
     let svd = Jp.thin_svd().map_err(|_| crate::NumericalError::NoConvergence {
         what: "design figures".into(),
-        operation: "singular value decomposition",
+        operation: "the SVD",
     })?;
     let s: Vec<f64> = (0..p).map(|j| svd.S()[j]).collect();
     let V = svd.V();

@@ -3,6 +3,7 @@
 //! factorization that every candidate's sensitivity is then read from.
 #![allow(non_snake_case)]
 
+use super::DiagnoseError;
 use crate::analysis::{factor_restricted, postprocess};
 use crate::frame::model::Model;
 use crate::frame::{DofLabel, Readout, Structure};
@@ -193,11 +194,11 @@ impl<'a> Baseline<'a> {
     /// readings. `problem` and `est` stay those of the readings.
     pub fn read_at(mut self, pairs: &[(DofLabel, usize)], sigma: Vec<f64>) -> Result<Baseline<'a>, Error> {
         if sigma.len() != pairs.len() {
-            return Err(Error::InvalidArgument(format!(
-                "{} sigmas for {} (channel, case) pairs: give one per pair",
-                sigma.len(),
-                pairs.len()
-            )));
+            return Err(DiagnoseError::SigmaCount {
+                sigmas: sigma.len(),
+                pairs: pairs.len(),
+            }
+            .into());
         }
         let mut slots = Vec::with_capacity(pairs.len());
         let mut dofs = Vec::with_capacity(pairs.len());
@@ -208,9 +209,11 @@ impl<'a> Baseline<'a> {
                 .iter()
                 .any(|&(d, _)| self.s.free_index[d].is_some() && self.measured_dofs.binary_search(&d).is_err());
             if missing {
-                return Err(Error::InvalidArgument(format!(
-                    "pair {i} ({label}): its DOF is not among the baseline's readings"
-                )));
+                return Err(DiagnoseError::UnreadChannel {
+                    index: i,
+                    label: *label,
+                }
+                .into());
             }
             slots.push(slots_of(&g, &self.measured_dofs));
             dofs.push(g);

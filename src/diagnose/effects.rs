@@ -21,6 +21,7 @@ use serde::Serialize;
 /// Effect families, named as in the report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Family {
     JointCoupling,
     JointTranslationalFlexibility,
@@ -114,6 +115,7 @@ impl Family {
 
 /// Where a candidate acts, in model terms (what [`super::transform`] needs to add it).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Site {
     Global,
     Element(u64),

@@ -22,6 +22,7 @@ pub mod cluster;
 pub mod cox;
 pub mod detect;
 pub mod effects;
+pub mod error;
 pub mod one_sided;
 pub mod pool;
 pub mod refit;
@@ -33,6 +34,7 @@ pub mod transform;
 pub mod verdict;
 pub mod view;
 
+pub use error::DiagnoseError;
 pub use report::{
     ClusterMember, FamilySummary, GroupStat, LeftOut, NotTestable, RankEntry, ReadingResidual, Report, Shrinkage, Step,
     Verdict,
@@ -186,16 +188,17 @@ impl DiagnoseOptions {
     /// CLI's way in); counts must be whole non-negative numbers. [`DiagnoseOptions::validate`]
     /// then checks the values.
     pub fn set(&mut self, name: &str, v: f64) -> Result<(), Error> {
+        let Some(&option) = Self::TUNABLE.iter().find(|&&t| t == name) else {
+            return Err(DiagnoseError::UnknownOption { name: name.to_string() }.into());
+        };
         let count = |v: f64| -> Result<usize, Error> {
             if v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v <= u32::MAX as f64 {
                 Ok(v as usize)
             } else {
-                Err(Error::InvalidArgument(format!(
-                    "{name} = {v} must be a whole number >= 0"
-                )))
+                Err(invalid(option, v, "a whole number >= 0"))
             }
         };
-        match name {
+        match option {
             "max_refits" => self.max_refits = count(v)?,
             "refit_top" => self.refit_top = count(v)?,
             "one_sided_locations" => self.one_sided_locations = count(v)?,
@@ -216,36 +219,24 @@ impl DiagnoseOptions {
                 self.separators = match count(v)? {
                     0 => false,
                     1 => true,
-                    _ => return Err(Error::InvalidArgument(format!("separators = {v} must be 0 or 1"))),
+                    _ => return Err(invalid(option, v, "0 or 1")),
                 }
             }
-            _ => {
-                return Err(Error::InvalidArgument(format!(
-                    "unknown diagnosis option '{name}' (known: {})",
-                    Self::TUNABLE.join(", ")
-                )))
-            }
+            _ => unreachable!("every name of TUNABLE has an arm: {option}"),
         }
         Ok(())
     }
 
     /// The options' own checks, in the core so that a Rust caller gets the same errors.
     pub fn validate(&self) -> Result<(), Error> {
-        let bad = |m: String| Err(Error::InvalidArgument(m));
         if !(self.alpha > 0.0 && self.alpha < 1.0) {
-            return bad(format!("alpha = {} must be in (0, 1)", self.alpha));
+            return Err(invalid("alpha", self.alpha, "in (0, 1)"));
         }
         if self.draws < 100 {
-            return bad(format!(
-                "draws = {}: at least 100 Monte Carlo draws are needed",
-                self.draws
-            ));
+            return Err(invalid("draws", self.draws, "at least 100 (Monte Carlo draws)"));
         }
         if !(self.cluster_threshold > 0.0 && self.cluster_threshold <= 1.0) {
-            return bad(format!(
-                "cluster_threshold = {} must be in (0, 1]",
-                self.cluster_threshold
-            ));
+            return Err(invalid("cluster_threshold", self.cluster_threshold, "in (0, 1]"));
         }
         for (what, level) in [
             ("cluster_alpha", self.cluster_alpha),
@@ -253,14 +244,15 @@ impl DiagnoseOptions {
         ] {
             if let Some(a) = level {
                 if !(a > 0.0 && a < 1.0) {
-                    return bad(format!("{what} = {a} must be in (0, 1), or 0 for the χ² rule alone"));
+                    return Err(invalid(what, a, "in (0, 1), or 0 for the χ² rule alone"));
                 }
             }
         }
         if !(self.collinear_correlation > 0.0 && self.collinear_correlation <= 1.0) {
-            return bad(format!(
-                "collinear_correlation = {} must be in (0, 1]",
-                self.collinear_correlation
+            return Err(invalid(
+                "collinear_correlation",
+                self.collinear_correlation,
+                "in (0, 1]",
             ));
         }
         for (what, v) in [
@@ -268,23 +260,34 @@ impl DiagnoseOptions {
             ("loo_noise_level", self.loo_noise_level),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return bad(format!("{what} = {v} must be positive and finite"));
+                return Err(invalid(what, v, "positive and finite"));
             }
         }
         if self.one_sided_locations == 0 {
-            return bad("one_sided_locations = 0: at least one location is compared".into());
-        }
-        if !(self.min_sensitivity.is_finite() && self.min_sensitivity >= 0.0) {
-            return bad(format!(
-                "min_sensitivity = {} must be finite and >= 0",
-                self.min_sensitivity
+            return Err(invalid(
+                "one_sided_locations",
+                0,
+                "at least 1 (at least one location is compared)",
             ));
         }
+        if !(self.min_sensitivity.is_finite() && self.min_sensitivity >= 0.0) {
+            return Err(invalid("min_sensitivity", self.min_sensitivity, "finite and >= 0"));
+        }
         if !(0.0..=1.0).contains(&self.partial_share) {
-            return bad(format!("partial_share = {} must be in [0, 1]", self.partial_share));
+            return Err(invalid("partial_share", self.partial_share, "in [0, 1]"));
         }
         self.refit.validate()
     }
+}
+
+/// [`DiagnoseError::InvalidOption`] as the crate's error.
+pub(crate) fn invalid(option: &'static str, value: impl std::fmt::Display, expected: &'static str) -> Error {
+    DiagnoseError::InvalidOption {
+        option,
+        value: value.to_string(),
+        expected,
+    }
+    .into()
 }
 
 /// Run the diagnosis. `extra` adds user-defined candidates (family `Custom`).

@@ -11,6 +11,7 @@
 //! whitened Jacobian [∂r/∂k · D, ∂r/∂θ].
 #![allow(non_snake_case)]
 
+use super::invalid;
 use super::transform::{apply_all, relabel_all, Effect};
 use crate::frame::model::Model;
 use crate::frame::Structure;
@@ -43,9 +44,12 @@ pub struct RefitOptions {
 impl RefitOptions {
     /// The options' own checks (in the core, so that a Rust caller gets the same errors).
     pub fn validate(&self) -> Result<(), Error> {
-        let bad = |m: String| Err(Error::InvalidArgument(m));
         if self.max_iterations == 0 {
-            return bad("refit.max_iterations = 0: at least one iteration is needed".into());
+            return Err(invalid(
+                "refit.max_iterations",
+                0,
+                "at least 1 (at least one iteration is needed)",
+            ));
         }
         for (what, v) in [
             ("refit.chi2_tol", self.chi2_tol),
@@ -53,7 +57,7 @@ impl RefitOptions {
             ("refit.fd_step", self.fd_step),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return bad(format!("{what} = {v} must be positive and finite"));
+                return Err(invalid(what, v, "positive and finite"));
             }
         }
         Ok(())
@@ -143,7 +147,7 @@ struct Setup<'a> {
 
 impl Setup<'_> {
     fn model_at(&self, theta: &[f64], k: Option<&[Vec<f64>]>) -> Result<(Model, Vec<Reading>), Error> {
-        let m = apply_all(self.base, self.effects, theta).map_err(Error::InvalidArgument)?;
+        let m = apply_all(self.base, self.effects, theta)?;
         let m = with_joints(m, k);
         let rd = relabel_all(self.effects, self.readings, &m);
         Ok((m, rd))

@@ -40,6 +40,7 @@ pub struct Scored {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Status {
     Testable,
     /// No sensitivity at the given sensors.

@@ -18,6 +18,7 @@
 use super::adapt::Adoption;
 use super::baseline::Baseline;
 use super::effects::Family;
+use super::error::DiagnoseError;
 use super::transform::Effect;
 use crate::design::candidates::Candidates;
 use crate::design::discriminate::{effects_at, Discriminator, Representatives};
@@ -167,9 +168,10 @@ pub fn separators(b: &Baseline<'_>, adoption: &Adoption, pool: &[Effect], alpha:
     let layout: Vec<usize> = test_channels
         .iter()
         .map(|l| {
-            inf.channels.iter().position(|c| c == l).ok_or_else(|| {
-                Error::InvalidArgument(format!("the test's channel {l} is not one the test design can place"))
-            })
+            inf.channels
+                .iter()
+                .position(|c| c == l)
+                .ok_or(DiagnoseError::TestChannel { label: *l })
         })
         .collect::<Result<_, _>>()?;
     let mut cases: Vec<usize> = b
@@ -177,9 +179,10 @@ pub fn separators(b: &Baseline<'_>, adoption: &Adoption, pool: &[Effect], alpha:
         .iter()
         .map(|&c| {
             let name = &s.case_names[c];
-            inf.cases.iter().position(|x| x == name).ok_or_else(|| {
-                Error::InvalidArgument(format!("the test's load case '{name}' is not among the design's cases"))
-            })
+            inf.cases
+                .iter()
+                .position(|x| x == name)
+                .ok_or_else(|| DiagnoseError::TestCase { case: name.clone() })
         })
         .collect::<Result<_, _>>()?;
     cases.sort_unstable();

@@ -12,6 +12,7 @@
 #![allow(non_snake_case)]
 
 use super::effects::{Candidate, Family, Site};
+use super::error::DiagnoseError;
 use crate::frame::assembly::branch_arms;
 use crate::frame::model::{Dof, DofLabel, GroundSpring, JointModelKind, JointSpec, Model, SensorCorrection};
 use crate::frame::Structure;
@@ -23,6 +24,7 @@ use serde::Serialize;
 /// How a parameter enters the model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Scale {
     /// value = reference · exp(θ)
     Log,
@@ -86,8 +88,9 @@ enum Variant {
     FullJoint,
 }
 
-/// Why an effect of the library cannot be written as a model change here.
-pub type NotApplicable = String;
+/// Why an effect of the library cannot be written as a model change here (the `reason` of
+/// [`DiagnoseError::NotApplicable`], which names the effect).
+type Reason = String;
 
 fn ln_clamped(x: f64, lo: f64, hi: f64) -> f64 {
     x.clamp(lo, hi).ln()
@@ -120,7 +123,20 @@ impl Effect {
         size: &[f64],
         s: &Structure,
         channels: &[(DofLabel, f64)],
-    ) -> Result<Effect, NotApplicable> {
+    ) -> Result<Effect, DiagnoseError> {
+        Self::prepare_change(c, size, s, channels).map_err(|reason| DiagnoseError::NotApplicable {
+            family: c.family,
+            location: c.location.clone(),
+            reason,
+        })
+    }
+
+    fn prepare_change(
+        c: &Candidate,
+        size: &[f64],
+        s: &Structure,
+        channels: &[(DofLabel, f64)],
+    ) -> Result<Effect, Reason> {
         let mut e = Effect {
             family: c.family,
             site: c.site.clone(),
@@ -594,7 +610,16 @@ impl Effect {
     }
 
     /// Write the effect at θ into `m` (built from the same baseline it was prepared on).
-    pub fn apply(&self, m: &mut Model, theta: &[f64]) -> Result<(), NotApplicable> {
+    pub fn apply(&self, m: &mut Model, theta: &[f64]) -> Result<(), DiagnoseError> {
+        self.apply_change(m, theta)
+            .map_err(|reason| DiagnoseError::NotApplicable {
+                family: self.family,
+                location: self.location.clone(),
+                reason,
+            })
+    }
+
+    fn apply_change(&self, m: &mut Model, theta: &[f64]) -> Result<(), Reason> {
         match (&self.family, &self.site) {
             (Family::SupportFlexibility, _) => {
                 for (i, (l, r)) in self.targets.iter().zip(&self.refs).enumerate() {
@@ -801,7 +826,7 @@ impl Effect {
 
 /// The section an element or section effect may change: a section's own entry, or a
 /// private copy for one element (so that its siblings keep the nominal properties).
-fn own_section<'m>(m: &'m mut Model, site: &Site) -> Result<&'m mut crate::frame::model::Section, NotApplicable> {
+fn own_section<'m>(m: &'m mut Model, site: &Site) -> Result<&'m mut crate::frame::model::Section, Reason> {
     match site {
         Site::Section(id) => m
             .sections
@@ -843,7 +868,7 @@ fn branch_axes(m: &Model, ji: usize) -> Vec<[f64; 3]> {
 
 /// Joint `j` as the coupled model, its springs converted by least squares on the reduced
 /// joint stiffness (`joint::convert`).
-fn to_coupled(j: &mut JointSpec) -> Result<(), NotApplicable> {
+fn to_coupled(j: &mut JointSpec) -> Result<(), Reason> {
     let n = j.branches.len();
     let from = JointModel::new(&j.id, JointModelKind::Uncoupled, n, &[], &[]).map_err(|e| e.to_string())?;
     let to = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).map_err(|e| e.to_string())?;
@@ -853,7 +878,7 @@ fn to_coupled(j: &mut JointSpec) -> Result<(), NotApplicable> {
 }
 
 /// The length Φ refers to: the element's, or the median over the section's elements.
-fn reference_length(m: &Model, site: &Site) -> Result<f64, NotApplicable> {
+fn reference_length(m: &Model, site: &Site) -> Result<f64, Reason> {
     let xyz = |id: u64| m.nodes.iter().find(|n| n.id == id).map(|n| n.xyz);
     let len = |e: &crate::frame::model::Element| -> Option<f64> {
         let (a, b) = (xyz(e.nodes[0])?, xyz(e.nodes[1])?);
@@ -877,7 +902,7 @@ fn reference_length(m: &Model, site: &Site) -> Result<f64, NotApplicable> {
 }
 
 /// Several effects together, θ stacked in order: the adapted model is their composition.
-pub fn apply_all(base: &Model, effects: &[Effect], theta: &[f64]) -> Result<Model, NotApplicable> {
+pub fn apply_all(base: &Model, effects: &[Effect], theta: &[f64]) -> Result<Model, DiagnoseError> {
     let mut m = base.clone();
     let mut off = 0;
     for e in effects {

@@ -364,7 +364,7 @@ impl Structure {
     /// One vector of parameters per joint from a flat vector: either in the estimator's order
     /// (the `names` of an estimate: the parameters of every joint that is not `known`, joint by
     /// joint; a known joint keeps its nominal values), or every joint's parameters in joint order.
-    /// Any other length is an [`Error::InvalidArgument`] naming both accepted lengths.
+    /// Any other length is a [`FrameError::FlatParameterCount`] naming both accepted lengths.
     pub fn parameters_from_flat(&self, flat: &[f64]) -> Result<Vec<Vec<f64>>, Error> {
         let known: Vec<bool> = self.model.joints.iter().map(|j| j.known).collect();
         let identified: usize = self
@@ -380,16 +380,12 @@ impl Structure {
         } else if flat.len() == every {
             true
         } else {
-            return Err(Error::InvalidArgument(format!(
-                "a flat parameter vector of {} values; expected {identified} (the identified parameters, in the \
-                 order of an estimate's names){}",
-                flat.len(),
-                if every != identified {
-                    format!(" or {every} (every joint's, in joint order)")
-                } else {
-                    String::new()
-                }
-            )));
+            return Err(FrameError::FlatParameterCount {
+                given: flat.len(),
+                identified,
+                every,
+            }
+            .into());
         };
         let mut out = Vec::with_capacity(self.joints.len());
         let mut at = 0;
@@ -429,11 +425,11 @@ impl Structure {
     /// Check a full parameter set (one vector per joint).
     pub fn check_parameters(&self, params: &[Vec<f64>]) -> Result<(), Error> {
         if params.len() != self.joints.len() {
-            return Err(crate::Error::InvalidArgument(format!(
-                "expected parameters for {} joint(s), got {}",
-                self.joints.len(),
-                params.len()
-            )));
+            return Err(FrameError::JointParameterSets {
+                joints: self.joints.len(),
+                given: params.len(),
+            }
+            .into());
         }
         for (j, k) in self.joints.iter().zip(params) {
             j.model.check(&j.id, k)?;

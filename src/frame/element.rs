@@ -211,6 +211,7 @@ fn frame3(lam: &Frame3) -> Matrix3<f64> {
 
 /// Why local axes could not be built.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub enum AxesError {
     ZeroLength,
     OrientationParallel,

@@ -15,6 +15,7 @@ pub use readout::Readout;
 
 /// Errors in the frame model: ids, properties, geometry, supports, loads, singularity.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum FrameError {
     #[error("duplicate {kind} id {id}")]
     DuplicateId { kind: &'static str, id: String },
@@ -87,6 +88,37 @@ pub enum FrameError {
         joint: String,
         label: String,
     },
+    /// [`Structure::parameters_from_flat`]: a length that is neither the identified
+    /// parameters' nor every joint's.
+    #[error(
+        "a flat parameter vector of {given} values; expected {identified} (the identified parameters, in the \
+         order of an estimate's names){}",
+        or_every(*identified, *every)
+    )]
+    FlatParameterCount {
+        given: usize,
+        identified: usize,
+        every: usize,
+    },
+    /// [`Structure::check_parameters`]: not one parameter vector per joint.
+    #[error("expected parameters for {joints} joint(s), got {given}")]
+    JointParameterSets { joints: usize, given: usize },
+    /// A global DOF number beyond the structure's DOFs ([`crate::condense::condense`]).
+    #[error("{role} DOF {dof} out of range (n_dofs = {n_dofs})")]
+    DofOutOfRange {
+        dof: usize,
+        n_dofs: usize,
+        role: &'static str,
+    },
+}
+
+/// The second length [`FrameError::FlatParameterCount`] accepts, when it differs.
+fn or_every(identified: usize, every: usize) -> String {
+    if every != identified {
+        format!(" or {every} (every joint's, in joint order)")
+    } else {
+        String::new()
+    }
 }
 
 impl FrameError {

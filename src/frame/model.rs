@@ -141,6 +141,7 @@ pub struct Support {
 /// Which joint model a flexible joint uses (paper section II).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[non_exhaustive]
 pub enum JointModelKind {
     Uncoupled,
     Coupled,

@@ -4,7 +4,7 @@
 #![allow(non_snake_case)]
 
 use super::{IdentifyError, Problem};
-use crate::Error;
+use crate::{Error, NumericalError};
 use faer::Mat;
 use serde::Serialize;
 
@@ -199,9 +199,9 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
             (h, Js, None)
         }
     };
-    let svd = Js.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
-        combination: "(singular value decomposition of the Jacobian failed)".into(),
-        ratio: 0.0,
+    let svd = Js.thin_svd().map_err(|_| NumericalError::NoConvergence {
+        what: "the identifiability check's whitened Jacobian".into(),
+        operation: "the SVD",
     })?;
     let S = svd.S().column_vector();
     // With full joints the refusal is judged on J_s with unit columns (equilibrated, which
@@ -219,9 +219,9 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
                     0.0
                 }
             });
-            let svd = E.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
-                combination: "(singular value decomposition of the Jacobian failed)".into(),
-                ratio: 0.0,
+            let svd = E.thin_svd().map_err(|_| NumericalError::NoConvergence {
+                what: "the identifiability check's equilibrated Jacobian".into(),
+                operation: "the SVD",
             })?;
             let S = svd.S().column_vector();
             Some(((0..S.nrows()).map(|i| S[i]).collect(), svd.V().to_owned()))
@@ -492,9 +492,7 @@ pub(crate) fn finish_fit(
     // The notes given are about the iteration; the ones added here are about the estimate.
     let n_iteration_notes = notes.len();
     let k = res.to_k(&end.x);
-    let (r, A) = res
-        .evaluate(&end.x, true)?
-        .ok_or_else(|| Error::InvalidArgument("the estimate is not admissible on re-evaluation".into()))?;
+    let (r, A) = res.evaluate(&end.x, true)?.ok_or(IdentifyError::InadmissibleEstimate)?;
     let A = A.expect("requested");
     let p = k.len();
     let n = problem.n_readings();
@@ -502,9 +500,9 @@ pub(crate) fn finish_fit(
     let q = free.len();
     let Af = Mat::<f64>::from_fn(A.nrows(), q, |i, j| A[(i, free[j])]);
     let (sigma, V, U) = if q > 0 {
-        let svd = Af.thin_svd().map_err(|_| IdentifyError::NotIdentifiable {
-            combination: "(singular value decomposition of the Jacobian failed)".into(),
-            ratio: 0.0,
+        let svd = Af.thin_svd().map_err(|_| NumericalError::NoConvergence {
+            what: "the covariance's whitened Jacobian".into(),
+            operation: "the SVD",
         })?;
         let S = svd.S().column_vector();
         // V's rows scattered to the full parameter index (zero rows for held coordinates), so

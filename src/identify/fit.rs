@@ -61,6 +61,7 @@ pub trait Residual {
 /// Why the driver stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
 pub enum StopReason {
     /// First-order optimality certified: the projected gradient and the decrease the
     /// Gauss-Newton step predicts are both below tolerance.
@@ -369,9 +370,7 @@ pub fn minimize(
     let (lo, hi) = res.bounds();
     let mut x: Vec<f64> = x0.iter().enumerate().map(|(i, v)| v.clamp(lo[i], hi[i])).collect();
     snap(&mut x, &lo, &hi);
-    let (mut r, A) = res.evaluate(&x, true)?.ok_or_else(|| {
-        Error::InvalidArgument("the estimator's start is not admissible (a joint matrix not positive definite)".into())
-    })?;
+    let (mut r, A) = res.evaluate(&x, true)?.ok_or(super::IdentifyError::InadmissibleStart)?;
     let mut A = A.expect("requested");
     let mut f = sq(&r);
     // x is dimensionless and already scaled (ln k: a unit is a factor e; a coupled entry over
@@ -493,6 +492,7 @@ fn column_norms(A: &Mat<f64>) -> Vec<f64> {
 
 /// How a joint parameter is represented in the estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub enum Coordinate {
     /// x = ln k (a positive spring).
     Log,

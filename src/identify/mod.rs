@@ -30,6 +30,7 @@ pub use deterministic::{deterministic, DeterministicEstimate};
 
 /// Errors of the estimator and its inputs.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum IdentifyError {
     #[error("no readings given")]
     NoReadings,
@@ -89,11 +90,18 @@ pub enum IdentifyError {
         value: String,
         expected: &'static str,
     },
+    /// The driver's start leaves the admissible set ([`fit::minimize`]).
+    #[error("the estimator's start is not admissible (a joint matrix not positive definite)")]
+    InadmissibleStart,
+    /// The end point of a run is not admissible when evaluated again for its covariance.
+    #[error("the estimate is not admissible on re-evaluation")]
+    InadmissibleEstimate,
 }
 
 /// Iteration schedule (Fig. 2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
 pub enum Schedule {
     /// `fixed_point_steps` fixed-point iterations, then Gauss-Newton (the paper's choice).
     Combined,

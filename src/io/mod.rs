@@ -10,6 +10,7 @@ pub use model::{model_from_json, model_to_json, read_model};
 
 /// Errors reading or writing files.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum IoError {
     #[error("cannot read '{path}': {message}")]
     Read { path: String, message: String },

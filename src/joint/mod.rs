@@ -17,6 +17,7 @@ use faer::Mat;
 
 /// Errors in a joint's definition or parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum JointError {
     #[error("joint '{joint}': needs at least 2 branches, has {count}")]
     TooFewBranches { joint: String, count: usize },

@@ -13,6 +13,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 /// Which nodes [`with_joints`] makes flexible joints.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Selection {
     /// Every node joining three or more members that can carry a joint: not supported, not
     /// already a joint, and with no rotation load or rotation sensor (a rotation at a joint

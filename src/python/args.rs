@@ -199,11 +199,11 @@ pub(super) fn params_arg(s: &Structure, v: Option<&Bound<'_, PyAny>>, what: &str
     let nested = |x: &Bound<'_, PyAny>| x.hasattr("__len__").unwrap_or(false);
     if !items.is_empty() && !items.iter().any(nested) {
         let flat = floats_in(v, what)?;
-        return s.parameters_from_flat(&flat).map_err(|e| {
-            let crate::Error::InvalidArgument(m) = &e else {
-                return to_py(e);
-            };
-            input_error(&format!("{what}: {m}, or one array per joint"))
+        return s.parameters_from_flat(&flat).map_err(|e| match e {
+            crate::Error::Frame(crate::frame::FrameError::FlatParameterCount { .. }) => {
+                input_error(&format!("{what}: {e}, or one array per joint"))
+            }
+            e => to_py(e),
         });
     }
     items

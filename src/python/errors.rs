@@ -3,6 +3,7 @@
 
 use crate::compare::CompareError;
 use crate::design::DesignError;
+use crate::diagnose::DiagnoseError;
 use crate::frame::FrameError;
 use crate::identify::IdentifyError;
 use crate::io::IoError;
@@ -78,6 +79,9 @@ pub fn to_py(e: Error) -> PyErr {
                 | FrameError::FullJointBranchTranslation { .. }
                 | FrameError::RegionLength { .. }
                 | FrameError::RegionLengthCount { .. } => raise("ModelError", msg, &[]),
+                FrameError::FlatParameterCount { .. }
+                | FrameError::JointParameterSets { .. }
+                | FrameError::DofOutOfRange { .. } => raise("InputError", msg, &[]),
             },
             Error::Joint(j) => match j {
                 JointError::TooFewBranches { .. }
@@ -112,7 +116,9 @@ pub fn to_py(e: Error) -> PyErr {
                 IdentifyError::NotIdentifiable { .. } => raise("IdentifiabilityError", msg, &[]),
                 IdentifyError::FullJointStart { .. }
                 | IdentifyError::InvalidOption { .. }
-                | IdentifyError::FixedPointNotApplicable { .. } => raise("InputError", msg, &[]),
+                | IdentifyError::FixedPointNotApplicable { .. }
+                | IdentifyError::InadmissibleStart
+                | IdentifyError::InadmissibleEstimate => raise("InputError", msg, &[]),
                 IdentifyError::NoReadings
                 | IdentifyError::NoZone
                 | IdentifyError::NoOffsetsToIdentify
@@ -157,7 +163,8 @@ pub fn to_py(e: Error) -> PyErr {
                 DesignError::BudgetTooLarge { .. }
                 | DesignError::TooManyCandidates { .. }
                 | DesignError::BadOption { .. }
-                | DesignError::BadRequest { .. } => raise("InputError", msg, &[]),
+                | DesignError::BadRequest { .. }
+                | DesignError::UnknownCandidate { .. } => raise("InputError", msg, &[]),
                 DesignError::ZeroSigma { .. } => raise("MeasurementError", msg, &[]),
                 DesignError::NoParameters => raise("MeasurementError", msg, &[]),
             },
@@ -175,7 +182,15 @@ pub fn to_py(e: Error) -> PyErr {
                 SolverError::BadThreads { .. } | SolverError::BadThreadsEnv { .. } => raise("SolverError", msg, &[]),
                 SolverError::Metis { .. } => raise("NumericalError", msg, &[]),
             },
-            Error::InvalidArgument(_) => raise("InputError", msg, &[]),
+            Error::Diagnose(d) => match d {
+                DiagnoseError::UnknownOption { .. }
+                | DiagnoseError::InvalidOption { .. }
+                | DiagnoseError::SigmaCount { .. }
+                | DiagnoseError::UnreadChannel { .. }
+                | DiagnoseError::TestChannel { .. }
+                | DiagnoseError::TestCase { .. }
+                | DiagnoseError::NotApplicable { .. } => raise("InputError", msg, &[]),
+            },
         }
     })
 }

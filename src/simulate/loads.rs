@@ -9,6 +9,7 @@ use rand::{Rng, SeedableRng};
 
 /// Where the seeded loads of [`joint_load_cases`] act.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Layout {
     /// At the joint: the three forces at the joint node and the three moments on each
     /// branch end (the branch-end rotation DOFs the joint springs connect).

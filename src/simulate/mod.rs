@@ -23,6 +23,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 /// Why a simulation (or a load layout) cannot be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SimulateError {
     #[error("{name} = {value}: {why}")]
     BadOption {

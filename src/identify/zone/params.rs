@@ -72,6 +72,7 @@ pub struct ZoneModel {
 
 /// One identified parameter besides the springs.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub enum Extra {
     /// Zone length of branch `branch` (position) of joint `joint`: bounded to [0, MAX L].
     Zone {
