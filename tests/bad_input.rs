@@ -175,3 +175,21 @@ fn a_spring_between_tied_rotations_is_refused() {
     m.joints[0].parameters = vec![1e4; 7];
     assert!(matches!(build_err(&m), Error::Joint(JointError::VacuousSpring { ref name, .. }) if name == "kx31"));
 }
+
+#[test]
+fn parameter_sets_and_dof_numbers_out_of_range_are_named() {
+    let s = Structure::build(&cube()).unwrap();
+    let e = s.check_parameters(&[]).unwrap_err();
+    assert!(
+        matches!(e, Error::Frame(FrameError::JointParameterSets { joints: 1, given: 0 })),
+        "{e:?}"
+    );
+    assert_eq!(e.to_string(), "expected parameters for 1 joint(s), got 0");
+    let n = s.n_dofs();
+    let e = flexjoint::condense::condense(&s, &[n]).err().unwrap();
+    assert!(
+        matches!(e, Error::Frame(FrameError::DofOutOfRange { dof, n_dofs, role: "retained" }) if dof == n && n_dofs == n),
+        "{e:?}"
+    );
+    assert_eq!(e.to_string(), format!("retained DOF {n} out of range (n_dofs = {n})"));
+}

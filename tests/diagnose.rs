@@ -5,9 +5,11 @@
 
 mod common;
 
-use flexjoint::diagnose::{diagnose, DiagnoseOptions};
+use flexjoint::diagnose::baseline::Baseline;
+use flexjoint::diagnose::refit::RefitOptions;
+use flexjoint::diagnose::{diagnose, DiagnoseError, DiagnoseOptions};
 use flexjoint::examples;
-use flexjoint::Structure;
+use flexjoint::{DofLabel, Error, Structure};
 
 fn run(truth: &flexjoint::Model, seed: u64) -> flexjoint::diagnose::Report {
     let nominal = Structure::build(&examples::cube::cube()).unwrap();
@@ -137,8 +139,140 @@ fn options_are_checked_in_the_core() {
         ),
     ] {
         let e = diagnose(&s, &sim.readings, Some(sim.V_m.clone()), None, vec![], &opts).unwrap_err();
+        assert!(
+            matches!(e, Error::Diagnose(DiagnoseError::InvalidOption { .. })),
+            "{e:?}"
+        );
         assert!(e.to_string().contains(what), "{e}");
     }
+}
+
+/// An option set by name is one of `TUNABLE` or a named error listing them; a value outside
+/// its domain is `InvalidOption` naming the option and the value, from `set` and from the
+/// checks of `validate` (the refit's options too).
+#[test]
+fn option_errors_name_the_option_and_the_value() {
+    let mut o = DiagnoseOptions::default();
+    let e = o.set("gremlins", 1.0).unwrap_err();
+    assert!(
+        matches!(&e, Error::Diagnose(DiagnoseError::UnknownOption { name }) if name == "gremlins"),
+        "{e:?}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.contains("'gremlins'") && msg.contains("max_refits") && msg.contains("separators"),
+        "{msg}"
+    );
+    for (name, v, text) in [
+        ("max_refits", 1.5, "max_refits = 1.5 must be a whole number >= 0"),
+        (
+            "refit_max_iterations",
+            -1.0,
+            "refit_max_iterations = -1 must be a whole number >= 0",
+        ),
+        (
+            "family_statistic_max_columns",
+            f64::NAN,
+            "family_statistic_max_columns = NaN must be",
+        ),
+        ("separators", 2.0, "separators = 2 must be 0 or 1"),
+    ] {
+        let e = o.set(name, v).unwrap_err();
+        assert!(
+            matches!(&e, Error::Diagnose(DiagnoseError::InvalidOption { option, value, .. })
+                if *option == name && *value == v.to_string()),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains(text), "{e}");
+    }
+    let refit = |r: RefitOptions| DiagnoseOptions {
+        refit: r,
+        ..Default::default()
+    };
+    for (opts, option, value) in [
+        (
+            DiagnoseOptions {
+                draws: 50,
+                ..Default::default()
+            },
+            "draws",
+            "50",
+        ),
+        (
+            DiagnoseOptions {
+                cluster_alpha: Some(1.5),
+                ..Default::default()
+            },
+            "cluster_alpha",
+            "1.5",
+        ),
+        (
+            DiagnoseOptions {
+                one_sided_locations: 0,
+                ..Default::default()
+            },
+            "one_sided_locations",
+            "0",
+        ),
+        (
+            refit(RefitOptions {
+                max_iterations: 0,
+                ..Default::default()
+            }),
+            "refit.max_iterations",
+            "0",
+        ),
+        (
+            refit(RefitOptions {
+                fd_step: -1e-6,
+                ..Default::default()
+            }),
+            "refit.fd_step",
+            "-0.000001",
+        ),
+    ] {
+        let e = opts.validate().unwrap_err();
+        assert!(
+            matches!(&e, Error::Diagnose(DiagnoseError::InvalidOption { option: o, value: v, .. })
+                if *o == option && v == value),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string().starts_with(&format!("{option} = {value} must be ")),
+            "{e}"
+        );
+    }
+    assert!(DiagnoseOptions::default().validate().is_ok());
+}
+
+/// A test design read at the baseline needs one σ per (channel, case) pair, and each pair's
+/// channel among the DOFs the baseline reads: otherwise a named error saying which.
+#[test]
+fn a_design_read_at_the_baseline_names_a_missing_sigma_or_an_unread_channel() {
+    let s = Structure::build(&examples::cube::cube()).unwrap();
+    let sim = common::readings(&s, &s.sensor_set("joint").unwrap(), 0, Some(5));
+    let base = || Baseline::nominal(&s, &sim.readings).unwrap();
+    let pairs = [(sim.readings[0].label, 0), (sim.readings[1].label, 1)];
+    let e = base().read_at(&pairs, vec![1.0]).err().unwrap();
+    assert!(
+        matches!(e, Error::Diagnose(DiagnoseError::SigmaCount { sigmas: 1, pairs: 2 })),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("1 sigmas for 2 (channel, case) pairs"), "{e}");
+    assert!(base().read_at(&pairs, vec![1.0, 1.0]).is_ok());
+    let read: Vec<DofLabel> = sim.readings.iter().map(|r| r.label).collect();
+    let unread = (0..s.n_dofs())
+        .map(|g| s.labels[g])
+        .zip(&s.fixed)
+        .find(|(l, &fixed)| !fixed && l.branch.is_none() && !read.contains(l))
+        .map(|(l, _)| l)
+        .expect("a free DOF the joint set does not read");
+    let e = base().read_at(&[pairs[0], (unread, 0)], vec![1.0, 1.0]).err().unwrap();
+    assert!(
+        matches!(e, Error::Diagnose(DiagnoseError::UnreadChannel { index: 1, label }) if label == unread),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains(&format!("pair 1 ({unread})")), "{e}");
 }
 
 /// A refit that cannot converge in its iteration budget says so in its record and its step;

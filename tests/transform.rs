@@ -8,7 +8,8 @@
 use faer::Mat;
 use flexjoint::analysis::solve;
 use flexjoint::diagnose::effects::{Candidate, Family, Site};
-use flexjoint::diagnose::transform::Effect;
+use flexjoint::diagnose::transform::{apply_all, Effect};
+use flexjoint::diagnose::DiagnoseError;
 use flexjoint::frame::model::*;
 use flexjoint::Structure;
 
@@ -443,4 +444,40 @@ fn null_start_leaves_the_model_as_it_was() {
     let mut moved = m.clone();
     e.apply(&mut moved, &[0.0; 3]).unwrap();
     assert!((tip(&moved, 3, Dof::Rz) - tip(&m, 3, Dof::Rz)).abs() > 1e-3 * tip(&m, 3, Dof::Rz).abs());
+}
+
+/// An effect with no exact model change (a first-order-only family), or one whose site the
+/// model it is applied to no longer has, is `NotApplicable`, naming the family, the location
+/// and why.
+#[test]
+fn an_effect_without_a_model_change_is_a_named_error() {
+    let m = cantilever(Dof::Uy);
+    let s = Structure::build(&m).unwrap();
+    let e = Effect::prepare(&candidate(Family::Custom, Site::Custom, vec![]), &[], &s, &[]).unwrap_err();
+    assert!(
+        matches!(&e, DiagnoseError::NotApplicable { family: Family::Custom, location, reason }
+            if location == "test" && reason.contains("first order only")),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "custom at test: no exact model change for this effect (first order only)"
+    );
+    // Prepared on the cantilever, applied to a model without its support.
+    let support = prepared(Family::SupportFlexibility, Site::Support(1), vec![1], &s);
+    let mut free = m.clone();
+    free.supports.clear();
+    let theta = vec![0.0; support.n_params()];
+    let e = apply_all(&free, std::slice::from_ref(&support), &theta).unwrap_err();
+    assert!(
+        matches!(&e, DiagnoseError::NotApplicable { family: Family::SupportFlexibility, reason, .. }
+            if reason == "support gone"),
+        "{e:?}"
+    );
+    assert_eq!(e.to_string(), "support_flexibility at test: support gone");
+    let as_crate: flexjoint::Error = e.into();
+    assert!(matches!(
+        as_crate,
+        flexjoint::Error::Diagnose(DiagnoseError::NotApplicable { .. })
+    ));
 }

@@ -232,10 +232,14 @@ def test_thresholds_are_options_of_the_core():
     family names come from the core too (the report names the same families)."""
     meas = fj.simulate(NOMINAL, "joint", cases=10, seed=1)
     assert set(fj.DIAGNOSE_OPTIONS) >= {"max_refits", "cluster_chi2", "loo_noise_level", "refit_max_iterations"}
-    with pytest.raises(fj.InputError, match="unknown diagnosis option 'gremlins'.*max_refits"):
+    with pytest.raises(fj.InputError, match="unknown diagnosis option 'gremlins'.*max_refits") as unknown:
         fj.diagnose(NOMINAL, meas, draws=200, gremlins=1)
-    with pytest.raises(fj.InputError, match="max_refits = 1.5 must be a whole number"):
+    with pytest.raises(fj.InputError, match="max_refits = 1.5 must be a whole number") as invalid:
         fj.diagnose(NOMINAL, meas, draws=200, max_refits=1.5)
+    with pytest.raises(fj.InputError, match=r"cluster_alpha = 1.5 must be in \(0, 1\)") as level:
+        fj.diagnose(NOMINAL, meas, draws=200, cluster_alpha=1.5)
+    # The core's DiagnoseError (unknown option, invalid option) is raised as InputError itself.
+    assert {type(e.value) for e in (unknown, invalid, level)} == {fj.InputError}
     with pytest.raises(fj.InputError, match="partial_share = 2 must be in"):
         fj.diagnose(NOMINAL, meas, draws=200, partial_share=2)
     with pytest.raises(fj.InputError, match="refit.max_iterations = 0"):
