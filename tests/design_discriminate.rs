@@ -150,3 +150,35 @@ fn with_gauges_only_an_inclinometer_separates_the_gauges_gain_from_the_load_scal
     // No other case of these candidates (all three are read): nothing to add.
     assert!(a.case.is_none());
 }
+
+/// A representative the library does not hold at the baseline is a named error.
+#[test]
+fn a_given_representative_not_in_the_library_is_named() {
+    use flexjoint::design::discriminate::{effects_at, Representatives};
+    use flexjoint::design::DesignError;
+    use flexjoint::diagnose::effects::Family;
+    use flexjoint::Error;
+    let s = cube();
+    let all = Candidates::default_channels(&s);
+    let cand = Candidates {
+        channels: Some(all[..24].to_vec()),
+        cases: Some(s.case_names[..3].to_vec()),
+        fixed: vec![],
+    }
+    .validate(&s)
+    .unwrap();
+    let inf = information(&s, &cand, &Noise::default()).unwrap();
+    let list = [(Family::LoadScale, "nowhere".to_string())];
+    let e = effects_at(&s, &cand, &inf, &s.nominal_parameters(), Representatives::Given(&list))
+        .err()
+        .unwrap();
+    assert!(
+        matches!(&e, Error::Design(DesignError::UnknownCandidate { family: "load_scale", location })
+            if location == "nowhere"),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "no candidate of family load_scale at nowhere in the library"
+    );
+}
