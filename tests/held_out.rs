@@ -6,7 +6,7 @@
 
 mod common;
 
-use flexjoint::diagnose::refit::{held_out, refit, RefitOptions};
+use flexjoint::diagnose::refit::{held_out, refit, JointStarts, RefitOptions};
 use flexjoint::examples;
 use flexjoint::Structure;
 
@@ -19,7 +19,16 @@ fn held_out_error_of_a_correct_model_is_at_the_noise_level() {
     let (mut sum, mut count) = (0.0, 0usize);
     for seed in 1..=6u64 {
         let sim = common::readings(&s, &sens, seed, Some(12));
-        let fit = refit(&model, &[], &[], None, None, &sim.readings, Some(&sim.V_m), &opts).unwrap();
+        let fit = refit(
+            &model,
+            &[],
+            &[],
+            JointStarts::default(),
+            &sim.readings,
+            Some(&sim.V_m),
+            &opts,
+        )
+        .unwrap();
         let h = held_out(&model, &[], &fit, &sim.readings, Some(&sim.V_m), &opts);
         assert_eq!(h.folds_skipped, 0, "seed {seed}: {:?}", h.folds);
         let (pred, noise) = (h.predictive.unwrap(), h.normalized.unwrap());
@@ -72,7 +81,7 @@ fn a_fold_that_cannot_be_solved_is_counted_and_named() {
     let rd: Vec<_> = keep.iter().map(|&i| sim.readings[i].clone()).collect();
     let v_m = faer::Mat::<f64>::from_fn(keep.len(), keep.len(), |a, b| sim.V_m[(keep[a], keep[b])]);
     let opts = RefitOptions::default();
-    let fit = refit(&model, &[], &[], None, None, &rd, Some(&v_m), &opts).unwrap();
+    let fit = refit(&model, &[], &[], JointStarts::default(), &rd, Some(&v_m), &opts).unwrap();
     let h = held_out(&model, &[], &fit, &rd, Some(&v_m), &opts);
     assert_eq!(h.folds.len(), 3);
     assert_eq!(h.folds_used + h.folds_skipped, 3);

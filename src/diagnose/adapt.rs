@@ -9,7 +9,7 @@
 use super::candidates::Library;
 use super::cluster::ScreeningClusters;
 use super::effects::{Family, Site};
-use super::refit::{held_out, refit, HeldOut, Refit};
+use super::refit::{held_out, refit, HeldOut, JointStarts, Refit};
 use super::report::{Shrinkage, Step, Undefined};
 use super::screen::Screening;
 use super::transform::Effect;
@@ -140,6 +140,8 @@ struct State {
     /// The baseline estimate as a second start of the first step's joint fits, when `base`
     /// restarted a spring that ran to its bound ([`super::baseline::Baseline::model`]).
     k_baseline: Option<Vec<Vec<f64>>>,
+    /// The model's nominal joint parameters: every refit's polish ([`JointStarts::nominal`]).
+    k_nominal: Option<Vec<Vec<f64>>>,
 }
 
 impl State {
@@ -150,6 +152,15 @@ impl State {
             self.k_baseline.as_deref()
         } else {
             None
+        }
+    }
+
+    /// The joint starts of this step's refits.
+    fn starts(&self) -> JointStarts<'_> {
+        JointStarts {
+            k0: self.k.as_deref(),
+            alt: self.k_alt(),
+            nominal: self.k_nominal.as_deref(),
         }
     }
 }
@@ -297,7 +308,7 @@ fn refit_step(
     let results: Vec<_> = jobs
         .par_iter()
         .map(|(pi, all, t0)| {
-            let run = |t: &[f64]| refit(base, all, t, st.k.as_deref(), st.k_alt(), readings, V, &opts.refit);
+            let run = |t: &[f64]| refit(base, all, t, st.starts(), readings, V, &opts.refit);
             let out = restart_from_null(run(t0), &pool[*pi], st, run);
             counter.tick();
             out
@@ -515,8 +526,9 @@ fn inside_a_joint_region(base: &Model, e: &Effect) -> Option<String> {
 /// Run the adaptation over `pool` (prepared effects, in screening order) from the baseline
 /// model `base` (its joints at the baseline estimate, χ² `chi2_0` with `p_0` joint
 /// parameters). `screening_cluster` maps a family to the families its best screened location
-/// cannot be separated from at first order. `k_baseline`: the baseline estimate, when `base`
-/// restarted a spring at its bound (a second start of the first step's joint fits).
+/// cannot be separated from at first order. `starts.alt`: the baseline estimate, when `base`
+/// restarted a spring at its bound (a second start of the first step's joint fits);
+/// `starts.nominal`: the model's nominal joint parameters (the refits' polish).
 #[allow(clippy::too_many_arguments)]
 pub fn adopt(
     base: &Model,
@@ -526,13 +538,14 @@ pub fn adopt(
     chi2_0: f64,
     p_0: usize,
     screening_cluster: &ScreeningClusters,
-    k_baseline: Option<&[Vec<f64>]>,
+    starts: JointStarts<'_>,
     opts: &DiagnoseOptions,
 ) -> Adoption {
     let n = readings.len();
     let mut out = Adoption::none();
     let mut st = State {
-        k_baseline: k_baseline.map(|k| k.to_vec()),
+        k_baseline: starts.alt.map(|k| k.to_vec()),
+        k_nominal: starts.nominal.map(|k| k.to_vec()),
         effects: vec![],
         theta: vec![],
         k: None,
@@ -590,12 +603,14 @@ pub fn adopt(
         out.fits.push(f);
     }
     if opts.loo && !out.adopted.is_empty() {
-        out.loo_initial = Some(
-            match refit(base, &[], &[], None, st.k_baseline.as_deref(), readings, V, &opts.refit) {
-                Ok(f) => held_out(base, &[], &f, readings, V, &opts.refit),
-                Err(e) => HeldOut::failed(&e.to_string()),
-            },
-        );
+        let starts = JointStarts {
+            alt: st.k_baseline.as_deref(),
+            ..JointStarts::default()
+        };
+        out.loo_initial = Some(match refit(base, &[], &[], starts, readings, V, &opts.refit) {
+            Ok(f) => held_out(base, &[], &f, readings, V, &opts.refit),
+            Err(e) => HeldOut::failed(&e.to_string()),
+        });
     }
     out
 }

@@ -328,7 +328,12 @@ pub fn diagnose(
     let adoption = if gap_detected {
         let clusters = cluster::screening_clusters(&ranking);
         let p = base.est.values.len();
-        let k_baseline = (!base.est.at_bound.is_empty()).then_some(base.params.as_slice());
+        let nominal = s.nominal_parameters();
+        let starts = refit::JointStarts {
+            k0: None,
+            alt: (!base.est.at_bound.is_empty()).then_some(base.params.as_slice()),
+            nominal: Some(&nominal),
+        };
         adapt::adopt(
             &base_model,
             &pool,
@@ -337,7 +342,7 @@ pub fn diagnose(
             det.chi2,
             p,
             &clusters,
-            k_baseline,
+            starts,
             opts,
         )
     } else {

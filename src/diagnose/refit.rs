@@ -158,14 +158,20 @@ impl Setup<'_> {
         Ok((m, rd))
     }
 
+    /// The joint fit on model'(θ) from the joints `k` (None: those written in `base`), with
+    /// `restarts` of the estimator's restarts relative to them.
     fn profile(&self, theta: &[f64], k: Option<&[Vec<f64>]>) -> Result<Profile, Error> {
+        // Warm-started from the current joints at every trial θ: the driver's restarts (a global
+        // search for the baseline) would multiply the cost of every profile point.
+        self.profile_with(theta, k, 0)
+    }
+
+    fn profile_with(&self, theta: &[f64], k: Option<&[Vec<f64>]>, restarts: usize) -> Result<Profile, Error> {
         let (mut m, rd) = self.model_at(theta, k)?;
         let s = Structure::build(&m)?.with_solver(self.solver);
         let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
-        // Warm-started from the current joints at every trial θ: the driver's restarts (a global
-        // search for the baseline) would multiply the cost of every profile point.
         let inner = Options {
-            restarts: 0,
+            restarts,
             refuse_undetermined: false,
             ..Options::default()
         };
@@ -322,19 +328,83 @@ fn theta_std(root: Option<&(Mat<f64>, Vec<bool>, Mat<f64>)>, p: usize, q: usize)
         .collect()
 }
 
-/// Refit (k, θ) of `effects` added to `base`, from θ = `theta0` and the joint parameters
-/// written in `base` (or `k0`, one vector per joint of the changed model). `k_alt`, when
-/// given, is a second start for the joints: the fit at `theta0` begins from whichever of the
-/// two gives the smaller χ² (the baseline estimate itself, where `base` has a spring that
-/// ran to its bound restarted at its joint's median: from there the joint fit can fall into a
-/// worse minimum, and every refit then ends above the baseline χ²).
-#[allow(clippy::too_many_arguments)]
+/// Rounds of the refit's polish: the joint fit at θ̂ from the nominal springs with restarts,
+/// then θ on from there when it ended lower ([`JointStarts::nominal`]).
+const POLISH_ROUNDS: usize = 2;
+
+/// A polish is taken when it lowers χ² by more than this fraction of max(1, χ²) (below it the
+/// two basins are one to the driver's tolerance).
+const POLISH_GAIN: f64 = 1e-9;
+
+fn joints_of(p: &Profile) -> Vec<Vec<f64>> {
+    p.model.joints.iter().map(|j| j.parameters.clone()).collect()
+}
+
+/// Where one run of the θ driver ended.
+struct Run {
+    theta: Vec<f64>,
+    profile: Profile,
+    iterations: usize,
+    reason: crate::identify::fit::StopReason,
+    optimality: f64,
+}
+
+/// θ by the estimator's driver on the profiled residual from (`theta`, its profile `at`).
+fn drive(setup: &Setup<'_>, theta: Vec<f64>, at: Profile, opts: &RefitOptions) -> Result<Run, Error> {
+    let profiled = Profiled {
+        setup,
+        opts,
+        bounds: bounds(setup.effects),
+        best: RefCell::new((theta.clone(), at)),
+    };
+    let driver = DriverOptions {
+        max_iterations: opts.max_iterations,
+        gradient_tol: opts.gradient_tol,
+        decrease_tol: opts.decrease_tol,
+    };
+    let out = minimize(&profiled, &theta, &driver, 0, &|t: &[f64]| t.to_vec())?;
+    let (best_theta, best) = profiled.best.into_inner();
+    // The driver ends at its last accepted point; a rejected trial may have gone lower by
+    // less than the gain ratio accepts, so the profile at the end is re-evaluated unless it
+    // is the lowest one kept.
+    let profile = if best_theta == out.x {
+        best
+    } else {
+        setup.profile(&out.x, Some(&joints_of(&best)))?
+    };
+    Ok(Run {
+        theta: out.x,
+        profile,
+        iterations: out.iterations,
+        reason: out.reason,
+        optimality: out.optimality,
+    })
+}
+
+/// Where the joint fits of a refit start.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct JointStarts<'a> {
+    /// The joints at θ0, one vector per joint of the changed model (None: those written in
+    /// `base`).
+    pub k0: Option<&'a [Vec<f64>]>,
+    /// A second start at θ0, kept when its fit ends lower (the baseline estimate itself,
+    /// where `base` has a spring that ran to its bound restarted at its joint's median: from
+    /// there the joint fit can fall into a worse minimum, and every refit then ends above the
+    /// baseline χ²).
+    pub alt: Option<&'a [Vec<f64>]>,
+    /// The model's nominal joint parameters: at θ̂ the joint fit is run again from them with
+    /// the estimator's restarts, and when it ends lower θ moves on from there (at most
+    /// [`POLISH_ROUNDS`] times). None: no polish.
+    pub nominal: Option<&'a [Vec<f64>]>,
+}
+
+/// Refit (k, θ) of `effects` added to `base`, from θ = `theta0` and the joints of `starts`
+/// ([`JointStarts`]).
 pub fn refit(
     base: &Model,
     effects: &[Effect],
     theta0: &[f64],
-    k0: Option<&[Vec<f64>]>,
-    k_alt: Option<&[Vec<f64>]>,
+    starts: JointStarts<'_>,
     readings: &[Reading],
     V: Option<&Mat<f64>>,
     opts: &RefitOptions,
@@ -352,10 +422,10 @@ pub fn refit(
         .zip(lo.iter().zip(&hi))
         .map(|(t, (l, h))| t.clamp(*l, *h))
         .collect();
-    let mut cur = setup.profile(&theta, k0)?;
+    let mut cur = setup.profile(&theta, starts.k0)?;
     let q = theta.len();
     let mut notes = vec![];
-    if let Some(Ok(alt)) = k_alt.map(|ka| setup.profile(&theta, Some(ka))) {
+    if let Some(Ok(alt)) = starts.alt.map(|ka| setup.profile(&theta, Some(ka))) {
         if alt.est.chi2 < cur.est.chi2 {
             notes.push(format!(
                 "joints started at the baseline estimate, springs on their bounds included (chi2 {:.6e} there against {:.6e} from the restarted springs)",
@@ -364,47 +434,46 @@ pub fn refit(
             cur = alt;
         }
     }
-    let k_of = |p: &Profile| -> Vec<Vec<f64>> { p.model.joints.iter().map(|j| j.parameters.clone()).collect() };
     let (mut converged, mut iterations) = (q == 0 && cur.est.converged, 0);
     if q > 0 {
-        let profiled = Profiled {
-            setup: &setup,
-            opts,
-            bounds: (lo.clone(), hi.clone()),
-            best: RefCell::new((theta.clone(), cur)),
-        };
-        let driver = DriverOptions {
-            max_iterations: opts.max_iterations,
-            gradient_tol: opts.gradient_tol,
-            decrease_tol: opts.decrease_tol,
-        };
-        let out = minimize(&profiled, &theta, &driver, 0, &|t: &[f64]| t.to_vec())?;
-        let (best_theta, best) = profiled.best.into_inner();
-        // The driver ends at its last accepted point; a rejected trial may have gone lower by
-        // less than the gain ratio accepts, so the profile at the end is re-evaluated unless it
-        // is the lowest one kept.
-        cur = if best_theta == out.x {
-            best
-        } else {
-            let k = k_of(&best);
-            setup.profile(&out.x, Some(&k))?
-        };
-        theta = out.x;
-        iterations = out.iterations;
-        converged = out.reason.converged() && cur.est.converged;
-        if !out.reason.converged() {
+        let mut run = drive(&setup, theta, cur, opts)?;
+        // The warm-started joint fits follow one basin of the poorly determined springs from
+        // θ0 to θ̂; the joint fit at θ̂ from the nominal springs, with the estimator's restarts
+        // (the baseline's own search), can end in a lower one. Then θ moves on from there.
+        for _ in 0..POLISH_ROUNDS {
+            let Some(nominal) = starts.nominal else { break };
+            let Ok(cold) = setup.profile_with(&run.theta, Some(nominal), Options::default().restarts) else {
+                break;
+            };
+            // Both χ² are finite (the driver refuses an overflow).
+            if cold.est.chi2 >= run.profile.est.chi2 - POLISH_GAIN * run.profile.est.chi2.max(1.0) {
+                break;
+            }
+            notes.push(format!(
+                "the joint fit at the effect parameters reached, from the nominal springs with restarts, ended lower (chi2 {:.6e} against {:.6e}); the refit went on from there",
+                cold.est.chi2, run.profile.est.chi2
+            ));
+            let before = run.iterations;
+            run = drive(&setup, run.theta, cold, opts)?;
+            run.iterations += before;
+        }
+        iterations = run.iterations;
+        converged = run.reason.converged() && run.profile.est.converged;
+        if !run.reason.converged() {
             notes.push(format!(
                 "effect parameters after {iterations} iterations: {} (scaled projected gradient {:.1e})",
-                out.reason.describe(),
-                out.optimality
+                run.reason.describe(),
+                run.optimality
             ));
         }
+        theta = run.theta;
+        cur = run.profile;
     }
     if !cur.est.converged {
         notes.push("the joint fit at the final effect parameters did not converge".into());
     }
     let Jt = if q > 0 {
-        setup.jacobian_theta(&theta, &k_of(&cur), &cur.est.residuals, opts)?
+        setup.jacobian_theta(&theta, &joints_of(&cur), &cur.est.residuals, opts)?
     } else {
         Mat::<f64>::zeros(readings.len(), 0)
     };
@@ -543,12 +612,17 @@ pub fn held_out(
             let held: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case == case).collect();
             let sub = |idx: &[usize]| idx.iter().map(|&i| readings[i].clone()).collect::<Vec<_>>();
             let predict = || -> Result<Prediction, Error> {
+                // Each fold starts from the fit's own joints, without the polish: the fold
+                // measures the fit's prediction, not a second search.
+                let starts = JointStarts {
+                    k0: Some(&k),
+                    ..JointStarts::default()
+                };
                 let f = refit(
                     base,
                     effects,
                     &fit.theta,
-                    Some(&k),
-                    None,
+                    starts,
                     &sub(&keep),
                     sub_covariance(V, &keep).as_ref(),
                     opts,
