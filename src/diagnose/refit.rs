@@ -16,14 +16,13 @@ use super::invalid;
 use super::transform::{apply_all, relabel_all, Effect};
 use crate::frame::model::Model;
 use crate::frame::Structure;
-use crate::identify::fit::{minimize, DriverOptions, Evaluation, Residual};
+use crate::identify::fit::{minimize, DriverOptions, Evaluation, JointResidual, Residual};
 use crate::identify::{covariance_factor, identify, Estimate, Options, Problem};
 use crate::io::Reading;
 use crate::Error;
 use faer::Mat;
 use rayon::prelude::*;
 use serde::Serialize;
-use std::cell::RefCell;
 
 /// Refit options. θ moves by the estimator's own bounded trust-region driver
 /// ([`crate::identify::fit::minimize`]) with its certificate: converged only where the scaled
@@ -226,21 +225,77 @@ impl Setup<'_> {
     }
 }
 
-/// The profiled problem in θ alone, for the estimator's driver: r(θ) is the whitened residual
-/// with the joint parameters refitted at θ (variable projection), A(θ) = −(I − Q Qᵀ) ∂r/∂θ
-/// (Kaufman's Jacobian, Q an orthonormal basis of the whitened ∂r/∂k at the refitted joints;
-/// ∂r/∂θ by forward differences at fixed k).
-struct Profiled<'s, 'a> {
+/// The refit as one least-squares problem for the estimator's driver: x = (x_k, θ), x_k the
+/// joint parameters in the joint fit's own coordinates ([`JointResidual`]: ln k for a spring,
+/// in the box ln k_ref ± ln [`crate::identify::fit::SPRING_BOUND_FACTOR`]; k / s for a coupled
+/// entry), θ the effect parameters in their bounds. r(x) is the whitened residual of model'(θ)
+/// with joints k; A = −∂r/∂x is analytic in x_k (Eq. 11's sensitivities) and by forward
+/// differences of the exact response in θ (one model build and condensation per column).
+struct Joint<'s, 'a> {
     setup: &'s Setup<'a>,
     opts: &'s RefitOptions,
+    /// The joints that fix the coordinates: the box's centre and the coupled entries' scales.
+    k_ref: Vec<Vec<f64>>,
+    n_k: usize,
     bounds: (Vec<f64>, Vec<f64>),
-    /// The lowest-χ² profile evaluated so far and its θ: its joint parameters warm-start the
-    /// next trial's joint fit (a cold start at every trial would multiply the cost and could
-    /// change basin between neighbouring θ).
-    best: RefCell<(Vec<f64>, Profile)>,
 }
 
-impl Residual for Profiled<'_, '_> {
+impl<'s, 'a> Joint<'s, 'a> {
+    fn new(setup: &'s Setup<'a>, opts: &'s RefitOptions, theta: &[f64], k_ref: Vec<Vec<f64>>) -> Result<Self, Error> {
+        let (m, rd) = setup.model_at(theta, Some(&k_ref))?;
+        let s = Structure::build(&m)?.with_solver(setup.solver);
+        let prob = Problem::with_factor(&s, &rd, setup.L.clone())?;
+        let (mut lo, mut hi) = JointResidual::new(&prob, &prob.flatten(&k_ref), None).bounds();
+        let n_k = lo.len();
+        let (tlo, thi) = bounds(setup.effects);
+        lo.extend(tlo);
+        hi.extend(thi);
+        Ok(Joint {
+            setup,
+            opts,
+            k_ref,
+            n_k,
+            bounds: (lo, hi),
+        })
+    }
+
+    /// The problem of model'(θ) with the reference joints written in (its nominal parameters
+    /// fix [`JointResidual`]'s coordinates); None where the model cannot be built.
+    fn problem_at(&self, theta: &[f64]) -> Result<Option<(Structure, Vec<Reading>)>, Error> {
+        let Ok((m, rd)) = self.setup.model_at(theta, Some(&self.k_ref)) else {
+            return Ok(None);
+        };
+        match Structure::build(&m) {
+            Ok(s) => Ok(Some((s.with_solver(self.setup.solver), rd))),
+            Err(_) => Ok(None),
+        }
+    }
+
+    /// x at (k, θ).
+    fn to_x(&self, k: &[Vec<f64>], theta: &[f64]) -> Result<Vec<f64>, Error> {
+        let (s, rd) = self
+            .problem_at(theta)?
+            .ok_or(crate::identify::IdentifyError::InadmissibleStart)?;
+        let prob = Problem::with_factor(&s, &rd, self.setup.L.clone())?;
+        let jr = JointResidual::new(&prob, &prob.flatten(&self.k_ref), None);
+        let mut x = jr.to_x(&prob.flatten(k));
+        x.extend_from_slice(theta);
+        Ok(x)
+    }
+
+    /// (k, θ) at x, k per joint.
+    fn split(&self, x: &[f64]) -> Result<(Vec<Vec<f64>>, Vec<f64>), Error> {
+        let (xk, theta) = x.split_at(self.n_k);
+        let (s, rd) = self
+            .problem_at(theta)?
+            .ok_or(crate::identify::IdentifyError::InadmissibleEstimate)?;
+        let prob = Problem::with_factor(&s, &rd, self.setup.L.clone())?;
+        let jr = JointResidual::new(&prob, &prob.flatten(&self.k_ref), None);
+        Ok((prob.split(&jr.to_k(xk)), theta.to_vec()))
+    }
+}
+
+impl Residual for Joint<'_, '_> {
     fn n_params(&self) -> usize {
         self.bounds.0.len()
     }
@@ -249,43 +304,35 @@ impl Residual for Profiled<'_, '_> {
         self.bounds.clone()
     }
 
-    fn evaluate(&self, theta: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error> {
-        let fresh = {
-            let best = self.best.borrow();
-            if best.0 == theta {
-                None
+    fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error> {
+        let (xk, theta) = x.split_at(self.n_k);
+        // A θ at which the changed model cannot be built (a mechanism) is not admissible: the
+        // driver rejects the trial.
+        let Some((s, rd)) = self.problem_at(theta)? else {
+            return Ok(None);
+        };
+        let prob = Problem::with_factor(&s, &rd, self.setup.L.clone())?;
+        let jr = JointResidual::new(&prob, &prob.flatten(&self.k_ref), None);
+        let Some((r, Ak)) = jr.evaluate(xk, jacobian)? else {
+            return Ok(None);
+        };
+        let Some(Ak) = Ak else {
+            return Ok(Some((r, None)));
+        };
+        let k = prob.split(&jr.to_k(xk));
+        // A forward-difference point the model cannot take is a trial the driver rejects.
+        let Ok(Jt) = self.setup.jacobian_theta(theta, &k, &r, self.opts) else {
+            return Ok(None);
+        };
+        let n_k = self.n_k;
+        let A = Mat::<f64>::from_fn(r.len(), x.len(), |i, j| {
+            if j < n_k {
+                Ak[(i, j)]
             } else {
-                let k: Vec<Vec<f64>> = best.1.model.joints.iter().map(|j| j.parameters.clone()).collect();
-                // A θ at which the changed model cannot be built or its joints not fitted (a
-                // mechanism, a failed joint fit) is not admissible: the driver rejects the trial.
-                match self.setup.profile(theta, Some(&k)) {
-                    Ok(p) => Some(p),
-                    Err(_) => return Ok(None),
-                }
+                -Jt[(i, j - n_k)]
             }
-        };
-        let with = |p: &Profile| -> Result<Evaluation, Error> {
-            let r = p.est.residuals.clone();
-            if !jacobian {
-                return Ok((r, None));
-            }
-            let k: Vec<Vec<f64>> = p.model.joints.iter().map(|j| j.parameters.clone()).collect();
-            let J = self.setup.jacobian_theta(theta, &k, &r, self.opts)?;
-            let Qk = p.Jk.qr().compute_thin_Q();
-            let Jp = &J - &Qk * (Qk.transpose() * &J);
-            Ok((r, Some(-Jp)))
-        };
-        match fresh {
-            None => with(&self.best.borrow().1).map(Some),
-            Some(p) => {
-                let out = with(&p)?;
-                let mut best = self.best.borrow_mut();
-                if p.est.chi2 < best.1.est.chi2 {
-                    *best = (theta.to_vec(), p);
-                }
-                Ok(Some(out))
-            }
-        }
+        });
+        Ok(Some((r, Some(A))))
     }
 }
 
@@ -349,31 +396,28 @@ struct Run {
     optimality: f64,
 }
 
-/// θ by the estimator's driver on the profiled residual from (`theta`, its profile `at`).
-fn drive(setup: &Setup<'_>, theta: Vec<f64>, at: Profile, opts: &RefitOptions) -> Result<Run, Error> {
-    let profiled = Profiled {
-        setup,
-        opts,
-        bounds: bounds(setup.effects),
-        best: RefCell::new((theta.clone(), at)),
-    };
+/// (k, θ) by the estimator's driver from (`theta`, the joint fit `at` there), the
+/// coordinates fixed by `k_ref`; the joint fit at the end is the profile there (warm-started
+/// at the driver's k: its estimate, covariance and sensitivities).
+fn drive(
+    setup: &Setup<'_>,
+    theta: Vec<f64>,
+    at: Profile,
+    k_ref: &[Vec<f64>],
+    opts: &RefitOptions,
+) -> Result<Run, Error> {
+    let joint = Joint::new(setup, opts, &theta, k_ref.to_vec())?;
     let driver = DriverOptions {
         max_iterations: opts.max_iterations,
         gradient_tol: opts.gradient_tol,
         decrease_tol: opts.decrease_tol,
     };
-    let out = minimize(&profiled, &theta, &driver, 0, &|t: &[f64]| t.to_vec())?;
-    let (best_theta, best) = profiled.best.into_inner();
-    // The driver ends at its last accepted point; a rejected trial may have gone lower by
-    // less than the gain ratio accepts, so the profile at the end is re-evaluated unless it
-    // is the lowest one kept.
-    let profile = if best_theta == out.x {
-        best
-    } else {
-        setup.profile(&out.x, Some(&joints_of(&best)))?
-    };
+    let x0 = joint.to_x(&joints_of(&at), &theta)?;
+    let out = minimize(&joint, &x0, &driver, 0, &|x: &[f64]| x.to_vec())?;
+    let (k, theta) = joint.split(&out.x)?;
+    let profile = setup.profile(&theta, Some(&k))?;
     Ok(Run {
-        theta: out.x,
+        theta,
         profile,
         iterations: out.iterations,
         reason: out.reason,
@@ -436,7 +480,17 @@ pub fn refit(
     }
     let (mut converged, mut iterations) = (q == 0 && cur.est.converged, 0);
     if q > 0 {
-        let mut run = drive(&setup, theta, cur, opts)?;
+        // The coordinates' reference: the nominal springs where given (the box of `identify`
+        // itself), else the joints at the start.
+        let k_ref: Vec<Vec<f64>> = joints_of(&cur)
+            .into_iter()
+            .enumerate()
+            .map(|(j, k)| match starts.nominal.and_then(|n| n.get(j)) {
+                Some(n) if n.len() == k.len() => n.clone(),
+                _ => k,
+            })
+            .collect();
+        let mut run = drive(&setup, theta, cur, &k_ref, opts)?;
         // The warm-started joint fits follow one basin of the poorly determined springs from
         // θ0 to θ̂; the joint fit at θ̂ from the nominal springs, with the estimator's restarts
         // (the baseline's own search), can end in a lower one. Then θ moves on from there.
@@ -454,7 +508,7 @@ pub fn refit(
                 cold.est.chi2, run.profile.est.chi2
             ));
             let before = run.iterations;
-            run = drive(&setup, run.theta, cold, opts)?;
+            run = drive(&setup, run.theta, cold, &k_ref, opts)?;
             run.iterations += before;
         }
         iterations = run.iterations;
