@@ -23,6 +23,7 @@ use crate::Error;
 use faer::Mat;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::cell::RefCell;
 
 /// Refit options. θ moves by the estimator's own bounded trust-region driver
 /// ([`crate::identify::fit::minimize`]) with its certificate: converged only where the scaled
@@ -325,14 +326,81 @@ impl Residual for Joint<'_, '_> {
             return Ok(None);
         };
         let n_k = self.n_k;
-        let A = Mat::<f64>::from_fn(r.len(), x.len(), |i, j| {
-            if j < n_k {
-                Ak[(i, j)]
-            } else {
-                -Jt[(i, j - n_k)]
-            }
-        });
+        let A = Mat::<f64>::from_fn(
+            r.len(),
+            x.len(),
+            |i, j| {
+                if j < n_k {
+                    Ak[(i, j)]
+                } else {
+                    -Jt[(i, j - n_k)]
+                }
+            },
+        );
         Ok(Some((r, Some(A))))
+    }
+}
+
+/// The profiled problem in θ alone, for the estimator's driver: r(θ) is the whitened residual
+/// with the joint parameters refitted at θ (variable projection), A(θ) = −(I − Q Qᵀ) ∂r/∂θ
+/// (Kaufman's Jacobian, Q an orthonormal basis of the whitened ∂r/∂k at the refitted joints;
+/// ∂r/∂θ by forward differences at fixed k).
+struct Profiled<'s, 'a> {
+    setup: &'s Setup<'a>,
+    opts: &'s RefitOptions,
+    bounds: (Vec<f64>, Vec<f64>),
+    /// The lowest-χ² profile evaluated so far and its θ: its joint parameters warm-start the
+    /// next trial's joint fit (a cold start at every trial would multiply the cost and could
+    /// change basin between neighbouring θ).
+    best: RefCell<(Vec<f64>, Profile)>,
+}
+
+impl Residual for Profiled<'_, '_> {
+    fn n_params(&self) -> usize {
+        self.bounds.0.len()
+    }
+
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        self.bounds.clone()
+    }
+
+    fn evaluate(&self, theta: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error> {
+        let fresh = {
+            let best = self.best.borrow();
+            if best.0 == theta {
+                None
+            } else {
+                let k: Vec<Vec<f64>> = best.1.model.joints.iter().map(|j| j.parameters.clone()).collect();
+                // A θ at which the changed model cannot be built or its joints not fitted (a
+                // mechanism, a failed joint fit) is not admissible: the driver rejects the trial.
+                match self.setup.profile(theta, Some(&k)) {
+                    Ok(p) => Some(p),
+                    Err(_) => return Ok(None),
+                }
+            }
+        };
+        let with = |p: &Profile| -> Result<Evaluation, Error> {
+            let r = p.est.residuals.clone();
+            if !jacobian {
+                return Ok((r, None));
+            }
+            let k: Vec<Vec<f64>> = p.model.joints.iter().map(|j| j.parameters.clone()).collect();
+            let J = self.setup.jacobian_theta(theta, &k, &r, self.opts)?;
+            let Qk = p.Jk.qr().compute_thin_Q();
+            let Jp = &J - &Qk * (Qk.transpose() * &J);
+            Ok((r, Some(-Jp)))
+        };
+        match fresh {
+            None => with(&self.best.borrow().1).map(Some),
+            Some(p) => {
+                let out = with(&p)?;
+                let mut best = self.best.borrow_mut();
+                if p.est.chi2 < best.1.est.chi2 {
+                    *best = (theta.to_vec(), p);
+                }
+                Ok(Some(out))
+            }
+        }
     }
 }
 
@@ -394,6 +462,41 @@ struct Run {
     iterations: usize,
     reason: crate::identify::fit::StopReason,
     optimality: f64,
+}
+
+/// The first stage: θ by the estimator's driver on the profiled residual from (`theta`, its
+/// profile `at`). The joint fit at each trial is only as accurate as its own tolerance, so near
+/// the optimum the gain ratio is noise and this stage may stop without its certificate; the
+/// joint stage ([`drive`]) finishes from its end.
+fn drive_profiled(setup: &Setup<'_>, theta: Vec<f64>, at: Profile, opts: &RefitOptions) -> Result<Run, Error> {
+    let profiled = Profiled {
+        setup,
+        opts,
+        bounds: bounds(setup.effects),
+        best: RefCell::new((theta.clone(), at)),
+    };
+    let driver = DriverOptions {
+        max_iterations: opts.max_iterations,
+        gradient_tol: opts.gradient_tol,
+        decrease_tol: opts.decrease_tol,
+    };
+    let out = minimize(&profiled, &theta, &driver, 0, &|t: &[f64]| t.to_vec())?;
+    let (best_theta, best) = profiled.best.into_inner();
+    // The driver ends at its last accepted point; a rejected trial may have gone lower by
+    // less than the gain ratio accepts, so the profile at the end is re-evaluated unless it
+    // is the lowest one kept.
+    let profile = if best_theta == out.x {
+        best
+    } else {
+        setup.profile(&out.x, Some(&joints_of(&best)))?
+    };
+    Ok(Run {
+        theta: out.x,
+        profile,
+        iterations: out.iterations,
+        reason: out.reason,
+        optimality: out.optimality,
+    })
 }
 
 /// (k, θ) by the estimator's driver from (`theta`, the joint fit `at` there), the
@@ -490,7 +593,11 @@ pub fn refit(
                 _ => k,
             })
             .collect();
-        let mut run = drive(&setup, theta, cur, &k_ref, opts)?;
+        // Variable projection first (each trial's joints refitted: robust far from the
+        // optimum), then (k, θ) together to the certificate.
+        let first = drive_profiled(&setup, theta, cur, opts)?;
+        let mut run = drive(&setup, first.theta, first.profile, &k_ref, opts)?;
+        run.iterations += first.iterations;
         // The warm-started joint fits follow one basin of the poorly determined springs from
         // θ0 to θ̂; the joint fit at θ̂ from the nominal springs, with the estimator's restarts
         // (the baseline's own search), can end in a lower one. Then θ moves on from there.
