@@ -23,7 +23,7 @@
 //! test at level α rejects the wrong family with probability ½.
 //!
 //! Each δ is the trailing block of a Cholesky factor updated row by row (the R of the QR of
-//! [J, C_g, C_f], [`greedy::chol_update`]): ‖P⊥_[A] B‖_F² = ‖L₂₂‖_F², no normal equations. The
+//! [J, C_g, C_f], [`greedy::chol_update`]): ‖P⊥_\[A\] B‖_F² = ‖L₂₂‖_F², no normal equations. The
 //! factors start at √RIDGE·1 as the identify goal's do.
 //!
 //! The goal `both` maximizes Atkinson's compound DT criterion ½ ln det I / p + ½ ln min s.
@@ -69,7 +69,7 @@ pub const FAMILIES: [Family; 10] = [
 /// nested (one explains whatever the other does: the sensitivities are collinear).
 pub const NESTED: f64 = 0.99;
 
-/// Swap candidates scored in full per position of the exchange ([`Discriminator::screen`]).
+/// Swap candidates scored in full per position of the exchange (`Discriminator::screen`).
 pub const SCREENED: usize = 16;
 
 /// One representative effect per family, read at every candidate pair.

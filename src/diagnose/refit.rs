@@ -2,14 +2,25 @@
 //! minimize χ²(k, θ) = ‖L⁻¹(y − h(model'(θ), k))‖² over the joint parameters k and the effect
 //! parameters θ of [`super::transform`], on the transformed model itself.
 //!
-//! Variable projection (Golub & Pereyra 1973): for each θ the joint parameters are the
-//! paper's estimator on model'(θ) (fixed point + Gauss-Newton, Eqs. 6-11, analytic in k);
-//! θ moves by the estimator's bounded trust-region driver ([`crate::identify::fit::minimize`],
-//! with its certificate of first-order optimality) on the profiled residual, whose Jacobian is Kaufman's
-//! (I − QQᵀ) ∂r/∂θ with Q an orthonormal basis of the whitened ∂r/∂k, and ∂r/∂θ by forward
-//! differences of the exact response (each costs one model build and condensation). Every
-//! step solves a least-squares problem by QR; the covariance comes from the SVD of the full
-//! whitened Jacobian [∂r/∂k · D, ∂r/∂θ].
+//! Both stages run on the estimator's one bounded trust-region driver
+//! ([`crate::identify::fit::minimize`], with its certificate of first-order optimality):
+//!
+//! 1. **Variable projection** (Golub & Pereyra 1973; `Profiled`): for each θ the joint
+//!    parameters are the paper's estimator on model'(θ) (Eqs. 6-11, analytic in k, warm-started);
+//!    θ moves on the profiled residual, whose Jacobian is Kaufman's (I − QQᵀ) ∂r/∂θ with Q an
+//!    orthonormal basis of the whitened ∂r/∂k. Robust far from the optimum; near it the joint
+//!    fit's own tolerance makes the gain ratio noise, so this stage may stop uncertified.
+//! 2. **(k, θ) together** (`Joint`): the driver from the first stage's end, in the joint fit's
+//!    coordinates (ln k in its box) and θ, to the certificate.
+//! 3. **Polish**: the joint fit at θ̂ from the nominal springs with the estimator's restarts;
+//!    where it ends lower (the warm starts followed a basin of the poorly determined springs
+//!    that the baseline's distortion chose), stage 2 goes on from there.
+//!
+//! ∂r/∂θ is by forward differences of the exact response at fixed k (each column one model
+//! build and condensation). Every step solves a least-squares problem by QR; the covariance
+//! comes from the SVD of the full whitened Jacobian [∂r/∂k · D, ∂r/∂θ]. Checked against an
+//! independent SciPy fit of (ln k, θ) on realistic rig layouts
+//! (`tests/python/realistic/test_refit_reference.py`).
 #![allow(non_snake_case)]
 
 use super::invalid;
@@ -31,6 +42,7 @@ use std::cell::RefCell;
 /// (and the joint fit at the end is itself converged); a stall is reported, not called converged.
 #[derive(Debug, Clone)]
 pub struct RefitOptions {
+    /// The driver's iteration limit, per stage (variable projection; (k, θ) together).
     pub max_iterations: usize,
     /// The certificate's projected-gradient tolerance ([`DriverOptions::gradient_tol`])...
     pub gradient_tol: f64,
@@ -541,7 +553,7 @@ pub struct JointStarts<'a> {
     pub alt: Option<&'a [Vec<f64>]>,
     /// The model's nominal joint parameters: at θ̂ the joint fit is run again from them with
     /// the estimator's restarts, and when it ends lower θ moves on from there (at most
-    /// [`POLISH_ROUNDS`] times). None: no polish.
+    /// two times). None: no polish.
     pub nominal: Option<&'a [Vec<f64>]>,
 }
 

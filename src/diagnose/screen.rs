@@ -52,7 +52,7 @@ impl Screening {
 /// family. The library is scored in parts of `SCORE_PART` candidates, each part's bases added to
 /// the Monte Carlo calibration ([`score::NullMinP`]) and then released: of every candidate the
 /// screening keeps its small results only, and the basis and M C of the candidates the ranking
-/// reads ([`fill_ranked`]).
+/// reads (`fill_ranked`).
 pub fn screen(lib: &Library, det: &Detection, opts: &DiagnoseOptions, undefined: &Undefined) -> Screening {
     let n = det.n();
     let mut timings = Timings::default();

@@ -180,7 +180,7 @@ pub fn k_local_dL(sec: &Section, L: f64) -> Mat12 {
 }
 
 /// d(Tᵀ K T)/dℓ for a rigid link e = ℓ u at end `end` (T = I + ℓ D, D the constant block
-/// −[u]× in rows u, columns θ of that end) and dK/dℓ = `dK` of the flexible part:
+/// −\[u\]× in rows u, columns θ of that end) and dK/dℓ = `dK` of the flexible part:
 /// Dᵀ K T + Tᵀ K D + Tᵀ dK T, everything global.
 pub fn rigid_link_dl(K: &Mat12, dK: &Mat12, offsets: &[[f64; 3]; 2], end: usize, u: [f64; 3]) -> Mat12 {
     let (K, dK) = (m12(K), m12(dK));
@@ -261,7 +261,7 @@ pub fn k_global(k: &Mat12, lam: &Frame3) -> Mat12 {
     array12(&K)
 }
 
-/// T = diag(T_1, T_2), T_i = [[I, −[e_i]×], [0, I]]: the rigid links of [`rigid_link`].
+/// T = diag(T_1, T_2), T_i = \[\[I, −\[e_i\]×\], \[0, I\]\]: the rigid links of [`rigid_link`].
 fn link_matrix(offsets: &[[f64; 3]; 2]) -> M12 {
     let mut T = M12::identity();
     for (end, e) in offsets.iter().enumerate() {
@@ -274,8 +274,8 @@ fn link_matrix(offsets: &[[f64; 3]; 2]) -> M12 {
 }
 
 /// Rigid links at the element ends: with e_i the offset (global) from end node i to the
-/// flexible end, the flexible end moves as u + θ × e_i = u − [e_i]× θ, so
-/// K_node = Tᵀ K T with T = diag(T_1, T_2), T_i = [[I, −[e_i]×], [0, I]]
+/// flexible end, the flexible end moves as u + θ × e_i = u − \[e_i\]× θ, so
+/// K_node = Tᵀ K T with T = diag(T_1, T_2), T_i = `[[I, −[e_i]×], [0, I]]`
 /// (Nastran's WA/WB offsets; OpenSees' rigidLink beam).
 pub fn rigid_link(K: &Mat12, offsets: &[[f64; 3]; 2]) -> Mat12 {
     if offsets.iter().all(|e| e.iter().all(|&x| x == 0.0)) {

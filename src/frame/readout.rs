@@ -1,4 +1,4 @@
-//! What a reading reads: a linear functional of the DOFs, y = Σ_t c_t u[g_t].
+//! What a reading reads: a linear functional of the DOFs, y = Σ_t c_t u\[g_t\].
 //!
 //! Every label but one is one DOF with c = 1. The exception is a translation at a full
 //! joint's branch end (issue 24): the branch's arm from the joint's centre to its far node is
@@ -11,7 +11,7 @@
 use super::model::{Dof, DofLabel};
 use super::{FrameError, Structure};
 
-/// A reading as Σ_t c_t u[g_t]. The indices are global DOFs from [`Structure::readout`], or
+/// A reading as Σ_t c_t u\[g_t\]. The indices are global DOFs from [`Structure::readout`], or
 /// retained indices inside [`crate::identify::Problem`] (the same functional, renumbered).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Readout {

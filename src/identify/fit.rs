@@ -52,7 +52,7 @@ pub trait Residual {
     fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error>;
     /// When r's trailing rows are one prior row per coordinate (row n_d + t acting on column
     /// `cols[t]` alone, every column once), those columns; the driver then solves its steps in
-    /// the readings' dimension ([`prior_block_step`]). None by default.
+    /// the readings' dimension (`prior_block_step`). None by default.
     fn prior_block(&self) -> Option<Vec<usize>> {
         None
     }

@@ -201,7 +201,7 @@ impl Options {
 pub const RESTART_SD: f64 = 1.0;
 
 /// A coordinate that ends farther than this from the nominal value (in ln k: a factor 20) is put
-/// back at the nominal value by the first restart ([`restart_points`]).
+/// back at the nominal value by the first restart (`restart_points`).
 pub const RESTART_FAR: f64 = 3.0;
 
 /// How far a restart starts along a poorly determined direction, in the estimator's
