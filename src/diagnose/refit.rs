@@ -467,6 +467,12 @@ fn joints_of(p: &Profile) -> Vec<Vec<f64>> {
     p.model.joints.iter().map(|j| j.parameters.clone()).collect()
 }
 
+/// Stage 1's stop ([`DriverOptions`]): the scaled projected gradient at most this...
+const STAGE1_GRADIENT_TOL: f64 = 1e-3;
+
+/// ...and the predicted decrease at most this fraction of max(1, χ²).
+const STAGE1_DECREASE_TOL: f64 = 1e-6;
+
 /// Where one run of the θ driver ended.
 struct Run {
     theta: Vec<f64>,
@@ -487,10 +493,12 @@ fn drive_profiled(setup: &Setup<'_>, theta: Vec<f64>, at: Profile, opts: &RefitO
         bounds: bounds(setup.effects),
         best: RefCell::new((theta.clone(), at)),
     };
+    // Its end is only a start for stage 2: stopped once the Gauss-Newton step predicts less
+    // than the profile's own noise (the joint fit's tolerance), not at stage 2's certificate.
     let driver = DriverOptions {
         max_iterations: opts.max_iterations,
-        gradient_tol: opts.gradient_tol,
-        decrease_tol: opts.decrease_tol,
+        gradient_tol: STAGE1_GRADIENT_TOL.max(opts.gradient_tol),
+        decrease_tol: STAGE1_DECREASE_TOL.max(opts.decrease_tol),
     };
     let out = minimize(&profiled, &theta, &driver, 0, &|t: &[f64]| t.to_vec())?;
     let (best_theta, best) = profiled.best.into_inner();
