@@ -53,7 +53,8 @@ fn weakened_member_is_found_located_and_fixed() {
         // barely observable with these sensors).
         let step = &rep.shrinkage.steps[0];
         assert_eq!(step.method, "exact");
-        assert!(step.converged);
+        let rec = rep.refits.iter().find(|r| r.chi2 == Some(step.chi2_after)).unwrap();
+        assert!(step.converged, "seed {seed}: {:?} {:?}", rec.iterations, rec.notes);
         for f in &step.fitted[2..4] {
             assert!((f.value - 0.75).abs() < 0.08, "seed {seed}: {:?}", step.fitted);
         }
@@ -298,7 +299,7 @@ fn a_refit_that_cannot_converge_is_reported() {
         assert!(
             r.notes
                 .iter()
-                .any(|n| n.contains("after 1 iterations: the iteration limit was reached")),
+                .any(|n| n.contains("effect parameters after") && n.contains("first-order optimality")),
             "{:?}",
             r.notes
         );

@@ -85,7 +85,7 @@ impl Default for RefitOptions {
     fn default() -> Self {
         RefitOptions {
             max_iterations: 30,
-            gradient_tol: DriverOptions::default().gradient_tol,
+            gradient_tol: GRADIENT_TOL,
             decrease_tol: DriverOptions::default().decrease_tol,
             fd_step: 1e-6,
             solver: crate::solver::SolverOptions::default(),
@@ -466,6 +466,12 @@ const POLISH_GAIN: f64 = 1e-9;
 fn joints_of(p: &Profile) -> Vec<Vec<f64>> {
     p.model.joints.iter().map(|j| j.parameters.clone()).collect()
 }
+
+/// The refit's default certificate on the projected gradient: ten times the driver's own
+/// (1e-6), because the θ columns of the Jacobian are forward differences with a relative step
+/// of `fd_step` = 1e-6, accurate to about that much; a certificate at 1e-6 would test the
+/// difference's truncation error (the cube's member refit stalled at 2.1e-6 on it).
+pub const GRADIENT_TOL: f64 = 1e-5;
 
 /// Stage 1's stop ([`DriverOptions`]): the scaled projected gradient at most this...
 const STAGE1_GRADIENT_TOL: f64 = 1e-3;
