@@ -57,7 +57,7 @@ def _reference(case, starts: int, seed: int) -> float:
     return best
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", range(4))
 def test_load_scale_refit_reaches_the_reference_fit(seed):
     case = gen.draw(seed, rig="any", effect="load_scale")
     rep = fj.diagnose(case.nominal, case.readings, families=["load_scale"], loo=False, draws=200,
