@@ -118,7 +118,9 @@ pub struct Refit {
     pub chi2: f64,
     /// Readings − joint parameters − effect parameters.
     pub dof: usize,
+    /// The driver certified first-order optimality in (k, θ) and the joint fit at θ̂ converged.
     pub converged: bool,
+    /// The driver's iterations, both stages and the polish's together.
     pub iterations: usize,
     /// θ components that ended on a bound (names).
     pub at_bound: Vec<String>,
