@@ -107,3 +107,30 @@ fn flat_parameters_in_the_estimate_order_split_per_joint() {
     assert_eq!(s.joint_index("J7"), Some(0));
     assert_eq!(s.joint_index("J8"), None);
 }
+
+/// Names are parsed in the core (issue 27): every schedule and joint model reads back from its
+/// own name, and an unknown name is a named error saying which names there are.
+#[test]
+fn schedule_and_joint_model_names_are_parsed_in_the_core() {
+    use flexjoint::identify::{IdentifyError, Schedule};
+    use flexjoint::joint::JointError;
+    for s in Schedule::ALL {
+        assert_eq!(s.name().parse::<Schedule>().unwrap(), s);
+    }
+    assert_eq!("fixed_point".parse::<Schedule>().unwrap(), Schedule::FixedPoint);
+    let e = "gauss".parse::<Schedule>().unwrap_err();
+    assert!(
+        matches!(&e, IdentifyError::UnknownSchedule { name } if name == "gauss"),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("combined, newton, fixed-point"), "{e}");
+    for k in JointModelKind::ALL {
+        assert_eq!(k.to_string().parse::<JointModelKind>().unwrap(), k);
+    }
+    let e = "rigid".parse::<JointModelKind>().unwrap_err();
+    assert!(
+        matches!(&e, JointError::UnknownModel { name } if name == "rigid"),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("'uncoupled', 'coupled' or 'full'"), "{e}");
+}

@@ -11,6 +11,8 @@ __all__ = [
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",
     "EXAMPLES",
+    "JOINT_MODELS",
+    "SCHEDULES",
     "ZONE_START",
     "Condensed",
     "Model",
@@ -39,6 +41,8 @@ __all__ = [
 __version__: str
 EFFECT_FAMILIES: tuple[str, ...]
 DIAGNOSE_OPTIONS: tuple[str, ...]
+SCHEDULES: tuple[str, ...]
+JOINT_MODELS: tuple[str, ...]
 
 Label: TypeAlias = tuple[int, int | None, str]
 Row: TypeAlias = tuple[str, int, int | None, str, float, float | None]

@@ -664,7 +664,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--zone-kt", action="store_true",
                    help="identify translational springs between the joint centre and each branch end too "
                         "(kt<branch>x|y|z, N/m; from the model's kt, else EA/L of the branch member)")
-    s.add_argument("--schedule", default="combined", choices=["combined", "newton", "fixed-point"],
+    s.add_argument("--schedule", default="combined", choices=list(_core.SCHEDULES),
                    help="combined: 3 fixed-point steps (the paper's), then the bounded trust-region driver; "
                         "newton: the driver alone; fixed-point: the fixed point alone")
     s.add_argument("--prior-factor", type=float, default=None, metavar="F",

@@ -164,7 +164,7 @@ def read_result(path_or_doc, model: Model | None = None, source: str | None = No
             if key not in j:
                 raise bad(where, f"missing key '{key}'")
         kind = j["model"]
-        if kind not in ("uncoupled", "coupled", "full"):
+        if kind not in _core.JOINT_MODELS:
             raise bad(f"{where}.model", f"'{kind}' is not 'uncoupled', 'coupled' or 'full'")
         params = j["parameters"]
         if not isinstance(params, dict):

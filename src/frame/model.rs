@@ -150,6 +150,23 @@ pub enum JointModelKind {
     Full,
 }
 
+impl JointModelKind {
+    /// Every joint model, in the order the documentation lists them.
+    pub const ALL: [JointModelKind; 3] = [JointModelKind::Uncoupled, JointModelKind::Coupled, JointModelKind::Full];
+}
+
+impl std::str::FromStr for JointModelKind {
+    type Err = crate::joint::JointError;
+    /// The model's name as the model format and the bindings spell it (`uncoupled`,
+    /// `coupled`, `full`).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        JointModelKind::ALL
+            .into_iter()
+            .find(|k| k.to_string() == s)
+            .ok_or_else(|| crate::joint::JointError::UnknownModel { name: s.to_string() })
+    }
+}
+
 impl fmt::Display for JointModelKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {

@@ -84,6 +84,8 @@ pub enum IdentifyError {
     FullJointStart { joints: String, reason: &'static str },
     #[error("the fixed point (Eqs. 6-8) needs every retained DOF measured in every case: {reason}")]
     FixedPointNotApplicable { reason: String },
+    #[error("schedule '{name}' is not one of combined, newton, fixed-point")]
+    UnknownSchedule { name: String },
     #[error("estimator option {option} = {value}: must be {expected}")]
     InvalidOption {
         option: &'static str,
@@ -107,6 +109,32 @@ pub enum Schedule {
     Combined,
     Newton,
     FixedPoint,
+}
+
+impl Schedule {
+    /// Every schedule, in the order the documentation lists them.
+    pub const ALL: [Schedule; 3] = [Schedule::Combined, Schedule::Newton, Schedule::FixedPoint];
+
+    /// The name the bindings and the command line use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Schedule::Combined => "combined",
+            Schedule::Newton => "newton",
+            Schedule::FixedPoint => "fixed-point",
+        }
+    }
+}
+
+impl std::str::FromStr for Schedule {
+    type Err = IdentifyError;
+    /// [`Schedule::name`]; `fixed_point` is accepted for `fixed-point`.
+    fn from_str(s: &str) -> Result<Self, IdentifyError> {
+        let name = if s == "fixed_point" { "fixed-point" } else { s };
+        Schedule::ALL
+            .into_iter()
+            .find(|x| x.name() == name)
+            .ok_or_else(|| IdentifyError::UnknownSchedule { name: s.to_string() })
+    }
 }
 
 /// Estimator options with the paper's defaults.

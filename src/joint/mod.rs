@@ -89,6 +89,8 @@ pub enum JointError {
     NoJointableNode,
     #[error("with_joints: the model has no identified uncoupled joint to take the nominal spring stiffness from; give the stiffness")]
     NoNominalStiffness,
+    #[error("joint model '{name}' is not 'uncoupled', 'coupled' or 'full'")]
+    UnknownModel { name: String },
     #[error("joint '{joint}': {count} branches is more than the {max} supported (a {model} joint of that size has {params} parameters)")]
     TooManyBranches {
         joint: String,

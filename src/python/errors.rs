@@ -106,6 +106,8 @@ pub fn to_py(e: Error) -> PyErr {
                 | JointError::NotJointable { .. }
                 | JointError::NoJointableNode
                 | JointError::NoNominalStiffness => raise("JointError", msg, &[]),
+                // A name given as an argument, not a property of a joint.
+                JointError::UnknownModel { .. } => raise("InputError", msg, &[]),
             },
             Error::Io(i) => match i {
                 IoError::Read { .. } => raise("FileError", msg, &[]),
@@ -116,6 +118,7 @@ pub fn to_py(e: Error) -> PyErr {
                 IdentifyError::NotIdentifiable { .. } => raise("IdentifiabilityError", msg, &[]),
                 IdentifyError::FullJointStart { .. }
                 | IdentifyError::InvalidOption { .. }
+                | IdentifyError::UnknownSchedule { .. }
                 | IdentifyError::FixedPointNotApplicable { .. }
                 | IdentifyError::InadmissibleStart
                 | IdentifyError::InadmissibleEstimate => raise("InputError", msg, &[]),

@@ -4,7 +4,7 @@
 
 use super::args::opt_usize;
 use super::arrays::{mat_in, mat_out, vec_out};
-use super::errors::{input_error, prefixed, to_py};
+use super::errors::{prefixed, to_py};
 use super::measurements::rows_arg;
 use super::model::{build_detached, PyModel};
 use numpy::PyReadonlyArray2;
@@ -41,16 +41,9 @@ pub fn identify<'py>(
         .s
         .check_parameters(&init)
         .map_err(|e| prefixed(to_py(e), "initial"))?;
-    let schedule = match schedule {
-        "combined" => Schedule::Combined,
-        "newton" => Schedule::Newton,
-        "fixed-point" | "fixed_point" => Schedule::FixedPoint,
-        other => {
-            return Err(input_error(&format!(
-                "schedule '{other}' is not one of combined, newton, fixed-point"
-            )))
-        }
-    };
+    let schedule: Schedule = schedule
+        .parse()
+        .map_err(|e: crate::identify::IdentifyError| to_py(e.into()))?;
     let opts = Options {
         schedule,
         fixed_point_steps,

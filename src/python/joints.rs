@@ -3,19 +3,12 @@
 
 use super::args::usize_in;
 use super::arrays::{mat_out, vec_in, vec_out};
-use super::errors::{input_error, to_py};
+use super::errors::to_py;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 fn kind_in(kind: &str) -> PyResult<crate::frame::model::JointModelKind> {
-    match kind {
-        "uncoupled" => Ok(crate::frame::model::JointModelKind::Uncoupled),
-        "coupled" => Ok(crate::frame::model::JointModelKind::Coupled),
-        "full" => Ok(crate::frame::model::JointModelKind::Full),
-        other => Err(input_error(&format!(
-            "joint model '{other}' is not 'uncoupled', 'coupled' or 'full'"
-        ))),
-    }
+    kind.parse().map_err(|e: crate::joint::JointError| to_py(e.into()))
 }
 
 /// Reduced (branch n clamped) joint stiffness of an n-branch joint (Table 6's form),

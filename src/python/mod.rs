@@ -70,6 +70,14 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "DIAGNOSE_OPTIONS",
         pyo3::types::PyTuple::new(m.py(), crate::diagnose::DiagnoseOptions::TUNABLE)?,
     )?;
+    // The estimator's schedules and the joint models, by the names the core parses.
+    let schedules: Vec<&str> = crate::identify::Schedule::ALL.iter().map(|s| s.name()).collect();
+    m.add("SCHEDULES", pyo3::types::PyTuple::new(m.py(), schedules)?)?;
+    let kinds: Vec<String> = crate::frame::model::JointModelKind::ALL
+        .iter()
+        .map(|k| k.to_string())
+        .collect();
+    m.add("JOINT_MODELS", pyo3::types::PyTuple::new(m.py(), kinds)?)?;
     m.add("EXAMPLES", examples::NAMES.to_vec())?;
     m.add("ALL_SENSORS", crate::frame::assembly::ALL_SENSORS)?;
     m.add("ZONE_START", crate::identify::zone::ZONE_START)?;

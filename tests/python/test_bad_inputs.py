@@ -496,6 +496,8 @@ PY = [
     ("deterministic-max-iterations-negative", lambda: fj.deterministic(CUBE, _rows(), max_iterations=-2),
      E.InputError, "max_iterations"),
     ("parameter-names-200", lambda: _core.parameter_names("uncoupled", 200), E.JointError, "200 branches"),
+    ("parameter-names-kind", lambda: _core.parameter_names("rigid", 3), E.InputError,
+     "joint model 'rigid' is not 'uncoupled', 'coupled' or 'full'"),
     ("parameter-names-huge", lambda: _core.parameter_names("coupled", 2**62), E.JointError, "branches"),
     ("parameter-names-zero", lambda: _core.parameter_names("coupled", 0), E.JointError, "at least 2"),
     ("parameter-names-negative", lambda: _core.parameter_names("coupled", -3), E.InputError, "n_branches = -3"),

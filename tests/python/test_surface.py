@@ -304,3 +304,18 @@ def test_with_joint_model_takes_parameters_and_zones_by_joint_id():
     assert np.array_equal(fj.with_joint_model(cube, "uncoupled", {"J7": k}).nominal_parameters()[0], k)
     z = fj.with_joint_model(cube, "rigid-zone", zone={"J7": [0.01, 0.02, 0.03]})
     assert json.loads(z.to_json())["joints"][0]["zone"] == [0.01, 0.02, 0.03]
+
+
+def test_the_core_owns_the_schedule_and_joint_model_names():
+    """issue 27: the names come from Rust (``_core.SCHEDULES``, ``_core.JOINT_MODELS``); each is
+    accepted where it is used, by the estimator, the CLI and the joint-model functions."""
+    from flexjoint import _core
+
+    meas = fj.simulate(fj.example("cube"), "joint", seed=2, cases=3)
+    for name in _core.SCHEDULES:
+        r = fj.identify(fj.example("cube"), meas, schedule=name)
+        assert np.isfinite(r["chi2"]), name
+    assert cli.build_parser().parse_args(["identify", "cube", "m.csv", "--schedule", _core.SCHEDULES[-1],
+                                          "--out", "r.json"]).schedule == _core.SCHEDULES[-1]
+    for kind in _core.JOINT_MODELS:
+        assert len(_core.parameter_names(kind, 3)) > 0, kind
