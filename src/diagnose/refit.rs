@@ -286,13 +286,18 @@ impl<'s, 'a> Joint<'s, 'a> {
         }
     }
 
+    /// The joint fit's residual on `prob`, its coordinates fixed by the reference joints.
+    fn residual<'p>(&self, prob: &'p Problem<'a>) -> JointResidual<'p, 'a> {
+        JointResidual::new(prob, &prob.flatten(&self.k_ref), None)
+    }
+
     /// x at (k, θ).
     fn to_x(&self, k: &[Vec<f64>], theta: &[f64]) -> Result<Vec<f64>, Error> {
         let (s, rd) = self
             .problem_at(theta)?
             .ok_or(crate::identify::IdentifyError::InadmissibleStart)?;
         let prob = Problem::with_factor(&s, &rd, self.setup.L.clone())?;
-        let jr = JointResidual::new(&prob, &prob.flatten(&self.k_ref), None);
+        let jr = self.residual(&prob);
         let mut x = jr.to_x(&prob.flatten(k));
         x.extend_from_slice(theta);
         Ok(x)
@@ -305,7 +310,7 @@ impl<'s, 'a> Joint<'s, 'a> {
             .problem_at(theta)?
             .ok_or(crate::identify::IdentifyError::InadmissibleEstimate)?;
         let prob = Problem::with_factor(&s, &rd, self.setup.L.clone())?;
-        let jr = JointResidual::new(&prob, &prob.flatten(&self.k_ref), None);
+        let jr = self.residual(&prob);
         Ok((prob.split(&jr.to_k(xk)), theta.to_vec()))
     }
 }
@@ -327,7 +332,7 @@ impl Residual for Joint<'_, '_> {
             return Ok(None);
         };
         let prob = Problem::with_factor(&s, &rd, self.setup.L.clone())?;
-        let jr = JointResidual::new(&prob, &prob.flatten(&self.k_ref), None);
+        let jr = self.residual(&prob);
         let Some((r, Ak)) = jr.evaluate(xk, jacobian)? else {
             return Ok(None);
         };
@@ -384,7 +389,7 @@ impl Residual for Profiled<'_, '_> {
             if best.0 == theta {
                 None
             } else {
-                let k: Vec<Vec<f64>> = best.1.model.joints.iter().map(|j| j.parameters.clone()).collect();
+                let k = joints_of(&best.1);
                 // A θ at which the changed model cannot be built or its joints not fitted (a
                 // mechanism, a failed joint fit) is not admissible: the driver rejects the trial.
                 match self.setup.profile(theta, Some(&k)) {
@@ -398,7 +403,7 @@ impl Residual for Profiled<'_, '_> {
             if !jacobian {
                 return Ok((r, None));
             }
-            let k: Vec<Vec<f64>> = p.model.joints.iter().map(|j| j.parameters.clone()).collect();
+            let k = joints_of(p);
             let J = self.setup.jacobian_theta(theta, &k, &r, self.opts)?;
             let Qk = p.Jk.qr().compute_thin_Q();
             let Jp = &J - &Qk * (Qk.transpose() * &J);
