@@ -88,7 +88,7 @@ struct FullBlock {
 /// The symmetric inverse of a symmetric positive definite matrix by its eigendecomposition
 /// (K_f and C_f are model parameters in their own right here, not steps in a solve); None
 /// when it is not positive definite (smallest eigenvalue at most 1e-14 of the largest).
-fn spd_inverse(A: &Mat<f64>) -> Option<Mat<f64>> {
+pub(crate) fn spd_inverse(A: &Mat<f64>) -> Option<Mat<f64>> {
     let evd = A.self_adjoint_eigen(Side::Lower).ok()?;
     let (Q, s) = (evd.U(), evd.S().column_vector());
     let m = A.nrows();
@@ -102,7 +102,7 @@ fn spd_inverse(A: &Mat<f64>) -> Option<Mat<f64>> {
 }
 
 /// ∂k/∂c: q = (a, b), p = (i, j) upper-triangle pairs, from dK = −K dC K.
-fn dk_dc(K: &Mat<f64>) -> Mat<f64> {
+pub(crate) fn dk_dc(K: &Mat<f64>) -> Mat<f64> {
     let pr = upper_pairs(K.nrows());
     Mat::<f64>::from_fn(pr.len(), pr.len(), |q, p| {
         let ((a, b), (i, j)) = (pr[q], pr[p]);
@@ -406,37 +406,57 @@ fn response_and_jacobian(problem: &Problem<'_>, layout: &Layout, k: &[f64]) -> R
     for q in (0..p).filter(|&q| !in_block[q]) {
         problem.set_dh_dk(&mut J, q, &llt, &U);
     }
-    let nc = U.ncols();
     for b in &layout.blocks {
-        let dofs = &problem.c.joints[b.joint].dofs;
         let A = problem.s.joints[b.joint]
             .model
             .relative_map
             .as_ref()
             .expect("a full joint carries its T R");
-        let UJ = Mat::<f64>::from_fn(dofs.len(), nc, |a, c| dofs[a].map_or(0.0, |r| U[(r, c)]));
         let Kf = full::matrix(b.n, &gather(&b.pos, k));
-        let Phi = &Kf * (A * &UJ);
-        let P = A.transpose() * &Kf;
-        for (&q, (i, j)) in b.pos.iter().zip(upper_pairs(full::size(b.n))) {
-            let mut rhs = Mat::<f64>::zeros(U.nrows(), nc);
-            for (a, ra) in dofs.iter().enumerate() {
-                let Some(ra) = *ra else { continue };
-                for c in 0..nc {
-                    let mut v = P[(a, i)] * Phi[(j, c)];
-                    if i != j {
-                        v += P[(a, j)] * Phi[(i, c)];
-                    }
-                    rhs[(ra, c)] += v;
-                }
-            }
-            let dU = llt.solve(rhs.as_ref());
-            for (r, v) in problem.gather(&dU).into_iter().enumerate() {
-                J[(r, q)] = v;
-            }
-        }
+        set_dh_dc(problem, &llt, &U, b.joint, A, &Kf, &b.pos, &mut J);
     }
     Ok((h, J))
+}
+
+/// ∂h/∂c of the entries of one joint's compliance C_b = K_b⁻¹, where the joint's stiffness on
+/// its DOFs is K_U = Aᵀ K_b A (a full joint: A = T R; a coupled one: A = T): dK_b = −K_b dC_b K_b
+/// gives dU/dc_(i,j) = K⁻¹ Aᵀ K_b (E_ij + E_ji) K_b A U, formed from the joint's wrenches
+/// Φ = K_b A U and P = Aᵀ K_b, one solve per entry; written (unwhitened) into J's columns `pos`
+/// (the upper triangle of C_b, row-major). Formed directly, not as ∂h/∂k ∂k/∂c: see
+/// [`response_and_jacobian`] for the cancellation that avoids.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn set_dh_dc(
+    problem: &Problem<'_>,
+    llt: &faer::linalg::solvers::Llt<f64>,
+    U: &Mat<f64>,
+    joint: usize,
+    A: &Mat<f64>,
+    Kb: &Mat<f64>,
+    pos: &[usize],
+    J: &mut Mat<f64>,
+) {
+    let nc = U.ncols();
+    let dofs = &problem.c.joints[joint].dofs;
+    let UJ = Mat::<f64>::from_fn(dofs.len(), nc, |a, c| dofs[a].map_or(0.0, |r| U[(r, c)]));
+    let Phi = Kb * (A * &UJ);
+    let P = A.transpose() * Kb;
+    for (&q, (i, j)) in pos.iter().zip(upper_pairs(Kb.nrows())) {
+        let mut rhs = Mat::<f64>::zeros(U.nrows(), nc);
+        for (a, ra) in dofs.iter().enumerate() {
+            let Some(ra) = *ra else { continue };
+            for c in 0..nc {
+                let mut v = P[(a, i)] * Phi[(j, c)];
+                if i != j {
+                    v += P[(a, j)] * Phi[(i, c)];
+                }
+                rhs[(ra, c)] += v;
+            }
+        }
+        let dU = llt.solve(rhs.as_ref());
+        for (r, v) in problem.gather(&dU).into_iter().enumerate() {
+            J[(r, q)] = v;
+        }
+    }
 }
 
 /// χ² and k at θ, None where C_f leaves the admissible set or K is singular.

@@ -205,6 +205,39 @@ fn lm_step(A: &Mat<f64>, r: &[f64], D: &[f64], lambda: f64, held: &[bool], block
     s
 }
 
+/// [`lm_step`] with the bounds' active set completed: a coordinate on a bound whose step points
+/// out of the box is held too and the step recomputed, until none is left. The gradient alone
+/// ([`held_at_bounds`]) does not settle it: with correlated coordinates the step of one on its
+/// bound can point outwards although its own gradient points inwards, and projecting that step
+/// onto the bound afterwards leaves the others' part of it, which assumed the held one moves: a
+/// step that predicts no decrease (the shell T-joint's coupled zone fit stalled so, with the
+/// projected gradient at 5e-2).
+#[allow(clippy::too_many_arguments)]
+fn active_step(
+    A: &Mat<f64>,
+    r: &[f64],
+    D: &[f64],
+    lambda: f64,
+    held: &[bool],
+    block: Option<&[usize]>,
+    (x, lo, hi): (&[f64], &[f64], &[f64]),
+) -> Vec<f64> {
+    let mut held = held.to_vec();
+    loop {
+        let s = lm_step(A, r, D, lambda, &held, block);
+        let mut more = false;
+        for j in 0..s.len() {
+            if !held[j] && ((x[j] <= lo[j] && s[j] < 0.0) || (x[j] >= hi[j] && s[j] > 0.0)) {
+                held[j] = true;
+                more = true;
+            }
+        }
+        if !more {
+            return s;
+        }
+    }
+}
+
 /// The LM step (Gauss-Newton at λ = 0) when A = [A_d; P] with P one prior row per column
 /// (c_j at column j, residual r_p): minimize ‖A_d s − r_d‖² + ‖C s − r_p‖² + λ‖D s‖² over the
 /// free columns. The two diagonal terms are one, ‖E s − t‖² + const with E = √(c² + λ D²) and
@@ -344,7 +377,7 @@ fn first_order(
         })
         .fold(0.0, f64::max);
     let ones = vec![1.0; x.len()];
-    let gn = lm_step(A, r, &ones, 0.0, &held, block);
+    let gn = active_step(A, r, &ones, 0.0, &held, block, (x, lo, hi));
     // The GN step projected onto the box: a step the bounds forbid is not a predicted decrease.
     let s: Vec<f64> = (0..x.len())
         .map(|j| (x[j] + gn[j]).clamp(lo[j], hi[j]) - x[j])
@@ -395,7 +428,7 @@ pub fn minimize(
         it += 1;
         let mut accepted = false;
         while lambda <= 1e16 * lambda_scale && radius >= 1e-12 {
-            let mut step = lm_step(&A, &r, &D, lambda, &state.0, block.as_deref());
+            let mut step = active_step(&A, &r, &D, lambda, &state.0, block.as_deref(), (&x, &lo, &hi));
             // The radius keeps the first steps of a flat problem from shooting a poorly
             // determined spring to a bound in one Gauss-Newton step (a basin the data do not
             // choose): the LM step is shortened to ‖s‖∞ ≤ radius, still a descent direction.

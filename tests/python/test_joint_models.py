@@ -462,20 +462,23 @@ def test_more_load_cases_make_the_cubes_coupled_zone_identifiable_but_not_noise_
     assert r0["chi2"] / r0["dof"] > 1, r0["chi2"] / r0["dof"]
 
 
-def test_the_knees_coupled_zone_fit_crawls_in_the_stiffness_entries_not_in_the_compliance(knee):
-    """Why the zone fit needs hundreds of iterations (docs/joint-models.md, "Iterations"): from the
-    estimator's point after 5 iterations, MINPACK's Levenberg-Marquardt (scipy, its own column
-    scaling, the independent check's residual) in the coupled matrix's entries does not reach the
-    estimator's converged chi2 in 600 evaluations (a crawl that is not the estimator's damping),
-    while in the entries of its compliance C = K^-1 it reaches it, or lower, in at most 100."""
+def test_the_knees_coupled_zone_fit_reaches_the_minimum_that_the_compliance_finds(knee):
+    """Why the zone fit represents a coupled matrix by its compliance (docs/joint-models.md,
+    "Iterations"): from the estimator's point after 5 iterations, MINPACK's Levenberg-Marquardt
+    (scipy, its own column scaling, the independent check's residual) in the coupled matrix's
+    entries does not reach the estimator's converged chi2 in 600 evaluations (a crawl that is the
+    parametrization's, not the damping's), while in the entries of its compliance C = K^-1 it gets
+    there in at most 100. The estimator, in the compliance's Cholesky factor, ends at that chi2 or
+    below (before this stop, in K_c's entries, it ended 8e-8 of chi2 above it)."""
     sys.path.insert(0, os.path.join(HERE, "..", "..", "docs", "scripts"))
     from zone_iterations import compare
 
     out = compare(str(knee), "rigid-zone-coupled", start=5, max_nfev=600)
     est = out["estimator"]
-    assert est["converged"] and est["iterations"] > 100, est
+    assert est["converged"], est
     assert out["stiffness"]["chi2"] > est["chi2"] * (1 + 1e-6), out
-    assert out["compliance"]["nfev"] <= 100 and out["compliance"]["chi2"] <= est["chi2"] * (1 + 1e-9), out
+    assert out["compliance"]["nfev"] <= 100, out
+    assert est["chi2"] <= out["compliance"]["chi2"] * (1 + 1e-9), out
 
 
 def test_the_full_joint_fits_the_shell_joints_as_the_independent_check_does(knee, tjoint):

@@ -3,24 +3,26 @@
 //! a full offset vector e), optionally with translational springs kt, identified together by
 //! weighted least squares. ℓ and e enter K through the branch element (a rigid link and a
 //! flexible part between the link's end and the far node), kt through the two-DOF springs
-//! between the joint centre and each branch end, so the estimator is Levenberg-Marquardt on
-//! (k, ℓ | e, kt) (Eq. 11 with X = [∂U/∂k, ∂U/∂p], ∂U/∂p = −K⁻¹ (∂K/∂p) U, [`params::dK`]),
-//! started from the paper's estimate of k at the initial zone. Zone lengths are bounded
-//! (a projected step with the active bounds held, convergence by the first-order test on the
-//! free parameters); the covariance is Eq. 10's, from one thin SVD of the whitened, scaled
-//! Jacobian of all parameters.
+//! between the joint centre and each branch end, so the estimator is weighted least squares on
+//! (k, ℓ | e, kt) (Eq. 9; Eq. 11's Jacobian with X = [∂U/∂k, ∂U/∂p], ∂U/∂p = −K⁻¹ (∂K/∂p) U,
+//! [`params::dK`]), started from the paper's estimate of k at the initial zone and finished by
+//! the estimator's one driver ([`fit::minimize`]) through `ZoneResidual`'s coordinates (springs
+//! in ln k, lengths scaled, both boxed; a coupled matrix in its compliance's Cholesky factor,
+//! `zone/coupled.rs`). The covariance is Eq. 10's, from one thin SVD of the whitened, scaled Jacobian
+//! of all parameters.
 #![allow(non_snake_case)]
 
+mod coupled;
 mod covariance;
 pub mod params;
 
-use super::covariance::NOT_IDENTIFIABLE;
+use super::fit::{self, Evaluation, Residual};
 use super::{covariance_factor, identify, IdentifyError, Options, Problem};
 use crate::frame::model::{JointModelKind, Model};
 use crate::frame::Structure;
 use crate::io::Reading;
 use crate::Error;
-use faer::linalg::solvers::SolveLstsq;
+use coupled::CoupledBlock;
 use faer::Mat;
 pub use params::{Extra, ZoneModel, MAX_ZONE_FRACTION, ZONE_START};
 
@@ -41,9 +43,10 @@ pub struct ZoneEstimate {
     pub chi2: f64,
     pub dof: usize,
     pub iterations: usize,
-    /// The first-order test holds at the end (the Gauss-Newton step on the parameters not held
-    /// at a bound, without the numerically undetermined directions, predicts a χ² reduction below
-    /// [`STATIONARY`] (relative) of χ²), or the relative-reduction test [`FTOL`] held.
+    /// The driver's certificate holds at the end ([`fit::StopReason::FirstOrder`]: projected
+    /// gradient and predicted decrease below [`Options::gradient_tol`] and
+    /// [`Options::decrease_tol`]), or it stalled at the round-off floor
+    /// ([`ROUND_OFF_DECREASE`]); the notes say which, or why not.
     pub converged: bool,
     pub condition: f64,
     pub notes: Vec<String>,
@@ -57,28 +60,21 @@ pub struct ZoneEstimate {
 }
 
 /// The default iteration limit of the zone fit (the Python binding's and the command line's;
-/// Rust callers set [`Options::max_iterations`]). Fits that do converge on the shell joints need
-/// 108 (the cube corner's zone, all three lengths on their bound) to 447 (the knee's coupled matrix
-/// with offsets, noise-free) iterations: their poorly determined directions (a zone traded against
-/// the coupled matrix, std 0.1-1 m on the knee) make curved valleys in which every
-/// Levenberg-Marquardt variant tried crawls, MINPACK's with its column scaling included
-/// (docs/joint-models.md, "Convergence"). The plain estimator's 100 stopped those fits unconverged.
+/// Rust callers set [`Options::max_iterations`]). Fits on the shell joints need 11 to 320
+/// iterations on the driver (docs/joint-models.md, "On the driver"): their poorly determined
+/// directions (a zone traded against the coupled matrix, std 0.1-1 m on the knee) make curved
+/// valleys. The plain estimator's 100 would stop some of them unconverged.
 pub const MAX_ITERATIONS: usize = 1000;
 
-/// Converged, too, when an accepted Levenberg-Marquardt step lowered χ² by at most this fraction of
-/// χ², its linear model predicted no more, and the realized reduction is at most twice the predicted
-/// one (MINPACK's `ftol` test, Moré 1978): where the Gauss-Newton step's prediction lies in a
-/// direction its linear model does not describe (a nearly degenerate pair of springs, in ln k a
-/// curved valley), the first-order test cannot be met, while no step lowers χ² by more.
-pub const FTOL: f64 = 1e-10;
-
-/// Converged when the Gauss-Newton step on the free parameters predicts a χ² reduction at
-/// most this fraction of χ² (or [`STATIONARY_ABS`], in χ² units, for a fit to exact readings):
-/// a stationary point, on the bounds where a zone length is held there.
-pub const STATIONARY: f64 = 1e-10;
-/// The absolute floor of [`STATIONARY`]: a predicted χ² reduction of 1e-12 moves the
-/// parameters by about 1e-6 of their std.
-pub const STATIONARY_ABS: f64 = 1e-12;
+/// A stall of the driver (no step lowers χ², [`fit::StopReason::Stalled`]) where the
+/// Gauss-Newton step predicts a decrease of at most this fraction of max(1, χ²) is convergence
+/// at the round-off floor of χ². The zone fit's residual comes from a structure rebuilt at every
+/// trial point (a zone length moves the branch element's end); on the shell joints, whose
+/// coupled matrices hold directions near rigid, steps that the linear model credits with 1e-10
+/// of χ² are not realized, and the driver stops with the projected gradient at 1e-6 to 1e-5
+/// (docs/joint-models.md, "Convergence"). Every fit said to converge so is checked against an
+/// independent optimizer (tests/python/zone_minimum.py): it lowers χ² by less than 1e-6 of itself.
+pub const ROUND_OFF_DECREASE: f64 = 1e-9;
 
 /// ∂U/∂p of every zone length of `s`'s model at its parameters (one n_dofs x n_cases matrix
 /// per length, in the order of [`ZoneEstimate::names`]'s zone entries).
@@ -96,8 +92,32 @@ pub fn dU_dextra(s: &Structure, params: &[Vec<f64>], zm: &ZoneModel) -> Result<(
     Ok((extras, dU))
 }
 
+/// h(k) and ∂h/∂θ (unwhitened) with θ = k except for the joints of `blocks`, whose columns are
+/// ∂h/∂c of their compliance's entries ([`super::compliance::set_dh_dc`], A = T).
+fn response_and_compliance_jacobian(
+    problem: &Problem<'_>,
+    k: &[f64],
+    blocks: &[CoupledBlock],
+) -> Result<(Vec<f64>, Mat<f64>), Error> {
+    let (llt, U) = problem.factor_and_solve(k)?;
+    let h = problem.gather(&U);
+    let mut J = Mat::<f64>::zeros(problem.n_readings(), k.len());
+    let mut in_block = vec![false; k.len()];
+    blocks.iter().flat_map(|b| &b.pos).for_each(|&q| in_block[q] = true);
+    for q in (0..k.len()).filter(|&q| !in_block[q]) {
+        problem.set_dh_dk(&mut J, q, &llt, &U);
+    }
+    for b in blocks {
+        let Kc = crate::joint::coupled::matrix(b.branches, &b.pos.iter().map(|&q| k[q]).collect::<Vec<_>>());
+        let T = crate::joint::coupled::relative_map(b.branches);
+        super::compliance::set_dh_dc(problem, &llt, &U, b.joint, &T, &Kc, &b.pos, &mut J);
+    }
+    Ok((h, J))
+}
+
 /// One evaluation at (k, p): whitened residual and, on request, the whitened Jacobian
-/// [∂h/∂k, ∂h/∂p] and the spring scales.
+/// [∂h/∂k, ∂h/∂p] (with `compliance`, those joints' columns in their compliance's entries) and
+/// the spring scales (None where k is not admissible: a joint matrix not positive definite).
 struct Point {
     r: Mat<f64>,
     J: Option<Mat<f64>>,
@@ -105,6 +125,7 @@ struct Point {
     chi2: f64,
 }
 
+#[allow(clippy::too_many_arguments)]
 fn evaluate(
     m0: &Model,
     extras: &[Extra],
@@ -113,12 +134,20 @@ fn evaluate(
     k: &[f64],
     x: &[f64],
     with_jacobian: bool,
-) -> Result<Point, Error> {
+    compliance: &[CoupledBlock],
+) -> Result<Option<Point>, Error> {
     let m = params::apply(m0, extras, x);
     let s = Structure::build(&m)?;
     let problem = Problem::with_factor(&s, readings, L.clone())?;
-    s.check_parameters(&problem.split(k))?;
-    let (h, Jk) = problem.response_and_jacobian(k, with_jacobian)?;
+    if !problem.admissible(k) {
+        return Ok(None);
+    }
+    let (h, Jk) = if with_jacobian && !compliance.is_empty() {
+        let (h, J) = response_and_compliance_jacobian(&problem, k, compliance)?;
+        (h, Some(J))
+    } else {
+        problem.response_and_jacobian(k, with_jacobian)?
+    };
     let r = problem.whitened_residual(&h);
     let chi2 = r.squared_norm_l2();
     let scales = problem.scales(k);
@@ -148,7 +177,7 @@ fn evaluate(
             }))
         }
     };
-    Ok(Point { r, J, scales, chi2 })
+    Ok(Some(Point { r, J, scales, chi2 }))
 }
 
 /// Identify springs and zone lengths of every joint with a `zone` (not `known`), starting at
@@ -162,188 +191,237 @@ pub fn identify_zone(
     identify_zone_with(model, readings, V, opts, &ZoneModel::default())
 }
 
-/// The parameter vector's bookkeeping: which entries step in ln p, which are bounded.
-struct Kinds {
-    /// Steps multiplicatively (uncoupled springs, translational springs).
-    positive: Vec<bool>,
-    /// Bounds of a zone length or a translational spring ([`Extra::bounds`]), None for the rest.
-    bounds: Vec<Option<(f64, f64)>>,
+/// How one parameter of the rigid-zone fit is represented in the driver's coordinates x.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum ZoneCoordinate {
+    /// x = ln p: an uncoupled rotational spring or a translational spring (a factor is a step,
+    /// positivity is never at stake).
+    Log,
+    /// x = p / s, s its scale at the start: a zone length or an offset component.
+    Linear { scale: f64 },
+    /// An entry of a coupled joint's compliance factor ([`coupled::CoupledBlock`]): the
+    /// joint's entries are set together from x.
+    Compliance,
 }
 
-impl Kinds {
-    fn at_lower(&self, j: usize, v: f64) -> bool {
-        self.bounds[j].is_some_and(|(lo, _)| v <= lo)
+/// Eq. 9's whitened residual of the rigid-zone model in the driver's coordinates
+/// ([`crate::identify::fit::Residual`]): the springs first (the plain estimator's layout), then
+/// the extra parameters in [`params::layout`]'s order, each as [`ZoneCoordinate`] says. Boxes: an
+/// uncoupled rotational spring within [`params::SPRING_RANGE`] of its joint's bending reference,
+/// a zone length, an axial offset and a translational spring within [`Extra::bounds`]; a
+/// coupled joint's compliance has none (positive definiteness is checked at every trial point).
+struct ZoneResidual<'a> {
+    m0: &'a Model,
+    extras: &'a [Extra],
+    readings: &'a [Reading],
+    L: &'a Mat<f64>,
+    /// The number of springs (the leading coordinates).
+    nk: usize,
+    coords: Vec<ZoneCoordinate>,
+    blocks: Vec<CoupledBlock>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl<'a> ZoneResidual<'a> {
+    /// The coordinates of `p0`'s springs (at `k`, whose compliance sets a coupled joint's
+    /// scales) and of `extras` (at their start values `x`).
+    fn new(
+        m0: &'a Model,
+        extras: &'a [Extra],
+        readings: &'a [Reading],
+        L: &'a Mat<f64>,
+        p0: &Problem<'_>,
+        k: &[f64],
+        x: &[f64],
+    ) -> Result<ZoneResidual<'a>, Error> {
+        let nk = p0.layout.len();
+        let (mut coords, mut lo, mut hi) = (vec![], vec![], vec![]);
+        let mut blocks = vec![];
+        for (j, &(ji, _)) in p0.layout.iter().enumerate() {
+            if m0.joints[ji].model == JointModelKind::Uncoupled {
+                let r = params::bending_reference(m0, ji);
+                coords.push(ZoneCoordinate::Log);
+                lo.push((r / params::SPRING_RANGE).ln());
+                hi.push((r * params::SPRING_RANGE).ln());
+                continue;
+            }
+            coords.push(ZoneCoordinate::Compliance);
+            if j > 0 && p0.layout[j - 1].0 == ji {
+                continue;
+            }
+            let pos: Vec<usize> = (j..nk).filter(|&i| p0.layout[i].0 == ji).collect();
+            let r = params::bending_reference(m0, ji);
+            let block = CoupledBlock::new(ji, m0.joints[ji].branches.len(), pos, k, r)
+                .ok_or(IdentifyError::InadmissibleStart)?;
+            for (l, h) in block.bounds() {
+                lo.push(l);
+                hi.push(h);
+            }
+            blocks.push(block);
+        }
+        for (e, &v) in extras.iter().zip(x) {
+            let (l, h) = e.bounds().unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+            if e.positive() {
+                coords.push(ZoneCoordinate::Log);
+                lo.push(l.ln());
+                hi.push(h.ln());
+            } else {
+                let scale = e.scale(v);
+                coords.push(ZoneCoordinate::Linear { scale });
+                lo.push(l / scale);
+                hi.push(h / scale);
+            }
+        }
+        Ok(ZoneResidual {
+            m0,
+            extras,
+            readings,
+            L,
+            nk,
+            coords,
+            blocks,
+            lo,
+            hi,
+        })
     }
 
-    fn at_upper(&self, j: usize, v: f64) -> bool {
-        self.bounds[j].is_some_and(|(_, hi)| v >= hi)
+    /// The parameters θ (springs, then the extras) at x; None where a coupled joint's
+    /// compliance is not positive definite.
+    fn to_theta(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let mut theta: Vec<f64> = self
+            .coords
+            .iter()
+            .zip(x)
+            .map(|(c, &v)| match c {
+                ZoneCoordinate::Log => v.exp(),
+                ZoneCoordinate::Linear { scale } => v * scale,
+                ZoneCoordinate::Compliance => f64::NAN,
+            })
+            .collect();
+        for b in &self.blocks {
+            for (&p, v) in b.pos.iter().zip(b.to_k(x)?) {
+                theta[p] = v;
+            }
+        }
+        theta.iter().all(|v| v.is_finite()).then_some(theta)
     }
 
-    /// θ moved by the scaled step δ: θ e^δ for a positive parameter (a step in ln θ, so the
-    /// bound θ > 0 is never reached), θ + δ s otherwise, then projected onto its bounds.
-    fn moved(&self, theta: &[f64], scale: &[f64], d: &[f64]) -> Vec<f64> {
-        (0..theta.len())
-            .map(|j| {
-                let v = if self.positive[j] {
-                    theta[j] * d[j].clamp(-30.0, 30.0).exp()
-                } else {
-                    theta[j] + d[j] * scale[j]
+    /// x at the parameters θ, projected onto the box (the paper's start may have run a spring
+    /// past it, towards 0 or rigid: the fit then starts on the bound); None where a coupled
+    /// joint's matrix is not positive definite.
+    fn to_x(&self, theta: &[f64]) -> Option<Vec<f64>> {
+        let mut x: Vec<f64> = self
+            .coords
+            .iter()
+            .zip(theta)
+            .enumerate()
+            .map(|(j, (c, &v))| {
+                let x = match c {
+                    ZoneCoordinate::Log => v.ln(),
+                    ZoneCoordinate::Linear { scale } => v / scale,
+                    ZoneCoordinate::Compliance => 0.0,
                 };
-                self.bounds[j].map_or(v, |(lo, hi)| v.clamp(lo, hi))
+                x.clamp(self.lo[j], self.hi[j])
+            })
+            .collect();
+        for b in &self.blocks {
+            for (&p, v) in b.pos.iter().zip(b.to_x(theta)?) {
+                x[p] = v;
+            }
+        }
+        Some(x)
+    }
+
+    /// Whether parameter j is on a bound of its box at x (a coupled joint's entries never are:
+    /// their factor's bounds are named by [`ZoneResidual::bound_notes`]).
+    fn at_bound(&self, x: &[f64], j: usize) -> bool {
+        self.coords[j] != ZoneCoordinate::Compliance && (x[j] <= self.lo[j] || x[j] >= self.hi[j])
+    }
+
+    /// A note for each coupled joint whose compliance factor has a diagonal on its bound at x.
+    fn bound_notes(&self, x: &[f64]) -> Vec<String> {
+        self.blocks
+            .iter()
+            .filter(|b| b.on_bound(x))
+            .map(|b| {
+                format!(
+                    "{}: a direction of the coupled matrix is at its rigid or soft limit (a diagonal of its \
+                     compliance's Cholesky factor a factor {:e} from the start, its bound): the matrix's std there \
+                     are not interior-point std",
+                    self.m0.joints[b.joint].id,
+                    params::SPRING_RANGE
+                )
             })
             .collect()
     }
-}
 
-/// A scaled Jacobian column this small against the largest carries no information: its
-/// parameter (a spring that ran towards zero in ln k, whose column k ∂h/∂k vanishes with it)
-/// is held. Left in, the Marquardt damping λ‖J_j‖² of such a column vanishes too, and the
-/// least-squares solve returns round-off for it that spoils every other component of the step.
-pub const NEGLIGIBLE_COLUMN: f64 = 1e-10;
-
-/// The parameters held this iteration: a zone length on a bound whose χ² gradient points out
-/// of the admissible interval (g = J_sᵀ r > 0 raises θ, so at the upper bound it is held when
-/// g > 0, at the lower when g < 0), and a parameter whose column is negligible
-/// ([`NEGLIGIBLE_COLUMN`]).
-fn held(kinds: &Kinds, theta: &[f64], Js: &Mat<f64>, r: &[f64]) -> Vec<bool> {
-    let norms: Vec<f64> = (0..Js.ncols()).map(|j| Js.col(j).norm_l2()).collect();
-    let big = norms.iter().copied().fold(0.0, f64::max);
-    (0..theta.len())
-        .map(|j| {
-            let g: f64 = (0..Js.nrows()).map(|i| Js[(i, j)] * r[i]).sum();
-            (kinds.at_upper(j, theta[j]) && g > 0.0)
-                || (kinds.at_lower(j, theta[j]) && g < 0.0)
-                || norms[j].is_nan()
-                || norms[j] <= NEGLIGIBLE_COLUMN * big
-        })
-        .collect()
-}
-
-/// Columns of `Js` not held.
-fn free_columns(Js: &Mat<f64>, hold: &[bool]) -> (Mat<f64>, Vec<usize>) {
-    let free: Vec<usize> = (0..Js.ncols()).filter(|&j| !hold[j]).collect();
-    (Mat::from_fn(Js.nrows(), free.len(), |i, a| Js[(i, free[a])]), free)
-}
-
-/// The free parameters and Levenberg's step on them (`lambda` = 0: the Gauss-Newton step) with
-/// the bounds' active set: first the parameters [`held`] (a bound whose χ² gradient points
-/// outwards, a negligible column); then, until none is left, every free parameter on a bound
-/// whose step points out of its interval is held too and the step recomputed. The gradient
-/// alone does not settle it: with correlated parameters the step of one on its bound can point
-/// outwards although its own gradient points inwards, and projecting that step onto the bound
-/// afterwards leaves a step that realizes almost none of the reduction it predicts (the shell
-/// cube corner's 100 iterations of 1e-7 of χ² each, docs/joint-models.md, "Convergence").
-fn active_step(
-    kinds: &Kinds,
-    theta: &[f64],
-    Js: &Mat<f64>,
-    r: &[f64],
-    lambda: f64,
-) -> (Mat<f64>, Vec<usize>, Vec<f64>) {
-    let mut hold = held(kinds, theta, Js, r);
-    loop {
-        let (Jf, free) = free_columns(Js, &hold);
-        let df = if free.is_empty() {
-            vec![]
-        } else if lambda == 0.0 {
-            truncated_gauss_newton(&Jf, r).0
-        } else {
-            levenberg_step(&Jf, r, lambda)
+    /// [`evaluate`] at x.
+    fn point(&self, x: &[f64], jacobian: bool) -> Result<Option<Point>, Error> {
+        let Some(theta) = self.to_theta(x) else {
+            return Ok(None);
         };
-        let mut more = false;
-        for (a, &j) in free.iter().enumerate() {
-            if (kinds.at_upper(j, theta[j]) && df[a] > 0.0) || (kinds.at_lower(j, theta[j]) && df[a] < 0.0) {
-                hold[j] = true;
-                more = true;
-            }
+        let (k, p) = theta.split_at(self.nk);
+        evaluate(
+            self.m0,
+            self.extras,
+            self.readings,
+            self.L,
+            k,
+            p,
+            jacobian,
+            &self.blocks,
+        )
+    }
+
+    /// [`evaluate`] at x with the Jacobian in θ (the coupled joints' columns in their
+    /// stiffness entries, as the covariance reports them).
+    fn point_in_theta(&self, x: &[f64]) -> Result<Option<Point>, Error> {
+        let Some(theta) = self.to_theta(x) else {
+            return Ok(None);
+        };
+        let (k, p) = theta.split_at(self.nk);
+        evaluate(self.m0, self.extras, self.readings, self.L, k, p, true, &[])
+    }
+
+    /// A = −∂r/∂x from the whitened J of [`ZoneResidual::point`] (∂h/∂p for a log or linear
+    /// coordinate, ∂h/∂c for a coupled joint's compliance entries): J times ∂(p or c)/∂x.
+    fn chain(&self, J: &Mat<f64>, x: &[f64], theta: &[f64]) -> Mat<f64> {
+        let mut A = Mat::<f64>::from_fn(J.nrows(), J.ncols(), |i, j| match self.coords[j] {
+            ZoneCoordinate::Log => J[(i, j)] * theta[j],
+            ZoneCoordinate::Linear { scale } => J[(i, j)] * scale,
+            ZoneCoordinate::Compliance => 0.0,
+        });
+        for b in &self.blocks {
+            b.chain(J, x, &mut A);
         }
-        if !more {
-            return (Jf, free, df);
-        }
+        A
     }
 }
 
-/// The Gauss-Newton step on the columns `Jf` from their thin SVD, without the directions the
-/// data do not determine numerically ((σ/σ_max)² at most the identifiability check's
-/// [`NOT_IDENTIFIABLE`], the ratio at which a design is refused), and how many were dropped. In
-/// such a direction the least-squares solution is round-off of the Jacobian's weak columns: on
-/// the shell T-joint's coupled fit a predicted reduction of 1.7e3 of χ² = 4.4e3 lay in a
-/// direction with (σ/σ_max)² below 1e-15, which no Levenberg step (λ down to 1e-15) realizes.
-fn truncated_gauss_newton(Jf: &Mat<f64>, r: &[f64]) -> (Vec<f64>, usize) {
-    let q = Jf.ncols();
-    let Ok(svd) = Jf.thin_svd() else {
-        return (levenberg_step(Jf, r, 0.0), 0);
-    };
-    let (U, S, V) = (svd.U(), svd.S().column_vector(), svd.V());
-    let smax = (0..q).map(|i| S[i]).fold(0.0, f64::max);
-    let mut d = vec![0.0; q];
-    let mut dropped = 0;
-    for i in 0..q {
-        if smax == 0.0 || (S[i] / smax).powi(2) <= NOT_IDENTIFIABLE {
-            dropped += 1;
-            continue;
-        }
-        let c: f64 = (0..Jf.nrows()).map(|a| U[(a, i)] * r[a]).sum::<f64>() / S[i];
-        for (j, dj) in d.iter_mut().enumerate() {
-            *dj += V[(j, i)] * c;
-        }
+impl Residual for ZoneResidual<'_> {
+    fn n_params(&self) -> usize {
+        self.coords.len()
     }
-    (d, dropped)
-}
 
-/// The χ² reduction the Gauss-Newton step on the free parameters predicts, ‖J_f δ‖² with δ the
-/// [`truncated_gauss_newton`] solution of J_f δ = r on [`active_step`]'s free set: zero exactly
-/// at a stationary point of χ² on the face of the bounds that is held (the first-order, KKT,
-/// condition of the bounded problem), in the directions the data determine.
-fn predicted_reduction(kinds: &Kinds, theta: &[f64], Js: &Mat<f64>, r: &[f64]) -> f64 {
-    let (Jf, _, d) = active_step(kinds, theta, Js, r, 0.0);
-    (0..Jf.nrows())
-        .map(|i| (0..Jf.ncols()).map(|a| Jf[(i, a)] * d[a]).sum::<f64>().powi(2))
-        .sum()
-}
-
-/// How many directions of the free Jacobian [`truncated_gauss_newton`] leaves out at θ.
-fn undetermined_directions(kinds: &Kinds, theta: &[f64], Js: &Mat<f64>, r: &[f64]) -> usize {
-    let (Jf, free, _) = active_step(kinds, theta, Js, r, 0.0);
-    if free.is_empty() {
-        0
-    } else {
-        truncated_gauss_newton(&Jf, r).1
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.lo.clone(), self.hi.clone())
     }
-}
 
-/// The χ² reduction the linear model predicts for the step `d` on the columns `Jf`:
-/// ‖r‖² − ‖r − J_f d‖².
-fn step_reduction(Jf: &Mat<f64>, r: &[f64], d: &[f64]) -> f64 {
-    (0..Jf.nrows())
-        .map(|i| {
-            let jd: f64 = (0..Jf.ncols()).map(|a| Jf[(i, a)] * d[a]).sum();
-            r[i] * r[i] - (r[i] - jd).powi(2)
-        })
-        .sum()
-}
-
-/// Levenberg's step in the scaled parameters: least squares of [J; √μ I] x = [b; 0] by QR,
-/// μ = λ max_j ‖J_j‖². The damping is the same for every scaled parameter (a step in ln k, or
-/// in a length over its scale): Marquardt's column-norm damping would leave a weak column's
-/// step undamped (its damping vanishes with its norm), and a weak ln k or ln kt column then
-/// takes steps of e^±30 whatever λ is.
-fn levenberg_step(J: &Mat<f64>, b: &[f64], lambda: f64) -> Vec<f64> {
-    let (n, q) = (J.nrows(), J.ncols());
-    let big = (0..q).map(|j| J.col(j).squared_norm_l2()).fold(0.0, f64::max);
-    let mu = (lambda * big).sqrt();
-    let A = Mat::<f64>::from_fn(n + q, q, |i, j| {
-        if i < n {
-            J[(i, j)]
-        } else if i - n == j {
-            mu
-        } else {
-            0.0
-        }
-    });
-    let rhs = Mat::<f64>::from_fn(n + q, 1, |i, _| if i < n { b[i] } else { 0.0 });
-    let x = A.col_piv_qr().solve_lstsq(&rhs);
-    (0..q).map(|j| x[(j, 0)]).collect()
+    /// r = L⁻¹ (y − h(θ(x))) and A = −∂r/∂x = J ∂θ/∂x. A trial point whose model cannot be
+    /// built or solved (a joint matrix not positive definite, a mechanism) is not admissible.
+    fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error> {
+        let p = match self.point(x, jacobian) {
+            Ok(Some(p)) => p,
+            Ok(None) | Err(Error::Frame(_) | Error::Joint(_)) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        let r: Vec<f64> = p.r.col(0).iter().copied().collect();
+        let Some(theta) = self.to_theta(x).filter(|_| r.iter().all(|v| v.is_finite())) else {
+            return Ok(None);
+        };
+        Ok(Some((r, p.J.map(|J| self.chain(&J, x, &theta)))))
+    }
 }
 
 /// Identify springs and, per branch, zone lengths (or offset vectors) and translational
@@ -391,61 +469,25 @@ pub fn identify_zone_with(
         }
         .into());
     }
-    // Uncoupled springs move multiplicatively (k e^{δ}: a step in ln k), so the positivity
-    // bound is never hit and a spring the start left near it can leave it.
-    let kinds = Kinds {
-        positive: p0
-            .layout
-            .iter()
-            .map(|&(ji, _)| model.joints[ji].model == JointModelKind::Uncoupled)
-            .chain(extras.iter().map(Extra::positive))
-            .collect(),
-        // Uncoupled rotational springs within SPRING_RANGE of their joint's bending reference
-        // (params::SPRING_RANGE); the coupled matrix's entries have no box.
-        bounds: p0
-            .layout
-            .iter()
-            .map(|&(ji, _)| {
-                (model.joints[ji].model == JointModelKind::Uncoupled).then(|| {
-                    let r = params::bending_reference(&m0, ji);
-                    (r / params::SPRING_RANGE, r * params::SPRING_RANGE)
-                })
-            })
-            .chain(extras.iter().map(Extra::bounds))
-            .collect(),
-    };
-    // The paper's estimate may have run a spring past the bounds (towards 0 or rigid): it starts on them.
-    let mut theta: Vec<f64> = start
-        .values
-        .iter()
-        .chain(&x0)
-        .enumerate()
-        .map(|(j, &v)| kinds.bounds[j].map_or(v, |(lo, hi)| v.clamp(lo, hi)))
-        .collect();
-    let eval = |theta: &[f64], jac: bool| evaluate(&m0, &extras, readings, &L, &theta[..nk], &theta[nk..], jac);
-    let scales_of = |theta: &[f64], p: &Point| -> Vec<f64> {
-        (0..theta.len())
-            .map(|j| match j {
-                j if j < nk && kinds.positive[j] => theta[j],
-                j if j < nk => p.scales[j],
-                j => extras[j - nk].scale(theta[j]),
-            })
-            .collect()
-    };
+    // The springs-only start's springs and the extras' start values, in the driver's
+    // coordinates (onto the box: the paper's estimate may have run a spring past it).
+    let res = ZoneResidual::new(&m0, &extras, readings, &L, &p0, &start.values, &x0)?;
+    let theta0: Vec<f64> = start.values.iter().chain(&x0).copied().collect();
+    let x_start = res.to_x(&theta0).ok_or(IdentifyError::InadmissibleStart)?;
     // The design's identifiability, checked as the plain estimator checks it: at the model's
     // own values (the springs' start, before a spring can run to its bound, where its ln-scaled
     // column vanishes without the design being at fault), every parameter by its scale.
     {
         let k_nom = p0.flatten(&s0.nominal_parameters());
-        let at = evaluate(&m0, &extras, readings, &L, &k_nom, &x0, true)?;
+        let at =
+            evaluate(&m0, &extras, readings, &L, &k_nom, &x0, true, &[])?.ok_or(IdentifyError::InadmissibleStart)?;
         let mut scale = at.scales.clone();
         scale.extend(extras.iter().zip(&x0).map(|(x, &v)| x.scale(v)));
         covariance::check_identifiable(at.J.as_ref().expect("requested"), &scale, &names)?;
     }
-    let mut cur = eval(&theta, true)?;
-    let r_of = |p: &Point| p.r.col(0).iter().copied().collect::<Vec<_>>();
-    let (mut converged, mut iterations) = (false, 0);
-    let mut lambda = 1e-3;
+    // The start evaluated with its errors: a model that cannot be built there is the caller's
+    // to hear of, where a trial point's is only rejected.
+    res.point(&x_start, false)?.ok_or(IdentifyError::InadmissibleStart)?;
     // The start's notes on its own point (a spring at its lower bound, std withheld; a poorly
     // determined direction) do not hold for the estimate this fit ends at, which `finish`
     // describes itself: only the notes of the start's iteration are carried over, as such, and
@@ -467,112 +509,89 @@ pub fn identify_zone_with(
                 .join(", ")
         ));
     }
-    let y_w: f64 = {
-        let yw = p0.whiten(Mat::<f64>::from_fn(readings.len(), 1, |i, _| p0.y[i]));
-        yw.squared_norm_l2()
+    // The estimator's one driver (identify::fit), on everything together.
+    let dopts = opts.driver();
+    dopts.validate()?;
+    let (res, out, iterations, recentred) = drive(res, x_start, &dopts, &p0, &x0)?;
+    if recentred > 0 {
+        notes.push(format!(
+            "the coupled joints' coordinates were re-centred {recentred} time(s) (every {RECENTRE_EVERY} iterations)"
+        ));
+    }
+    let round_off =
+        out.reason == fit::StopReason::Stalled && out.predicted_decrease <= ROUND_OFF_DECREASE * out.objective.max(1.0);
+    let converged = out.reason.converged() || round_off;
+    if round_off {
+        notes.push(format!(
+            "converged at the round-off floor of chi2 after {} iterations: no step lowers chi2, and the Gauss-Newton \
+             step predicts a decrease of {:.3e}, at most {ROUND_OFF_DECREASE:e} of chi2 (projected gradient {:.3e})",
+            iterations, out.predicted_decrease, out.optimality
+        ));
+    } else if !converged {
+        notes.push(format!(
+            "not converged after {} iterations: {} (projected gradient {:.3e}, predicted decrease {:.3e})",
+            iterations,
+            out.reason.describe(),
+            out.optimality,
+            out.predicted_decrease
+        ));
+    }
+    notes.extend(res.bound_notes(&out.x));
+    let cur = res.point_in_theta(&out.x)?.ok_or(IdentifyError::InadmissibleEstimate)?;
+    let bounded = Bookkeeping {
+        positive: res.coords.iter().map(|c| *c == ZoneCoordinate::Log).collect(),
+        at_bound: (0..out.x.len()).map(|j| res.at_bound(&out.x, j)).collect(),
     };
-    let stationary = |p: &Point, theta: &[f64]| -> bool {
-        let J = p.J.as_ref().expect("requested");
-        let scale = scales_of(theta, p);
-        let Js = Mat::<f64>::from_fn(J.nrows(), J.ncols(), |i, j| J[(i, j)] * scale[j]);
-        let r = r_of(p);
-        let pr = predicted_reduction(&kinds, theta, &Js, &r);
-        pr <= STATIONARY * p.chi2 || pr <= STATIONARY_ABS || p.chi2 <= 1e-24 * y_w
-    };
-    while iterations < opts.max_iterations {
-        if stationary(&cur, &theta) {
-            converged = true;
-            break;
-        }
-        iterations += 1;
-        let J = cur.J.as_ref().expect("requested");
-        // Springs scaled by themselves: the step is then one in ln k (see `kinds.positive`).
-        let scale = scales_of(&theta, &cur);
-        let Js = Mat::<f64>::from_fn(J.nrows(), J.ncols(), |i, j| J[(i, j)] * scale[j]);
-        let r = r_of(&cur);
-        // A zone length on its bound whose gradient points outwards is held for this step:
-        // projecting the full step instead would turn the other parameters' part of it (which
-        // assumes the held one moves) into a step that need not lower χ².
-        let mut accepted = None;
-        for _ in 0..30 {
-            // Levenberg-Marquardt in the scaled parameters: a weak direction (a spring at its
-            // bound, a zone traded against a spring) gets a damped step instead of a huge one.
-            let (Jf, free, df) = active_step(&kinds, &theta, &Js, &r, lambda);
-            let mut d = vec![0.0; theta.len()];
-            for (a, &j) in free.iter().enumerate() {
-                d[j] = df[a];
-            }
-            let trial = kinds.moved(&theta, &scale, &d);
-            match eval(&trial, false) {
-                Ok(p) if p.chi2.is_finite() && p.chi2 < cur.chi2 => {
-                    let predicted = step_reduction(&Jf, &r, &df);
-                    let actual = cur.chi2 - p.chi2;
-                    // The gain ratio sets the damping (Moré's rule): a step that realizes
-                    // little of its predicted reduction was taken where the linear model does
-                    // not hold, and the next one is shorter.
-                    let rho = actual / predicted;
-                    if rho > 0.75 {
-                        lambda = (lambda / 3.0).max(1e-15);
-                    } else if rho < 0.25 {
-                        lambda *= 2.0;
-                    }
-                    accepted = Some((trial, actual, predicted));
-                    break;
-                }
-                _ => lambda *= 5.0,
-            }
-        }
-        let Some((trial, actual, predicted)) = accepted else {
-            // No step lowers χ² although the first-order test failed above: a stall.
-            notes.push(format!(
-                "iteration {iterations}: no step lowers chi2 although the Gauss-Newton step predicts a reduction of \
-                 {:.3e} (chi2 {:.6e}); stopped without convergence",
-                predicted_reduction(&kinds, &theta, &Js, &r),
-                cur.chi2
-            ));
-            break;
-        };
-        // MINPACK's relative-reduction test: the step lowered χ² by at most FTOL of itself, it
-        // predicted no more, and its linear model held (ratio at most 2): no step within the
-        // region where the model is valid lowers χ² by more.
-        if actual <= FTOL * cur.chi2 && predicted <= FTOL * cur.chi2 && actual <= 2.0 * predicted {
-            theta = trial;
-            cur = eval(&theta, true)?;
-            converged = true;
-            notes.push(format!(
-                "converged by the relative-reduction test at iteration {iterations}: the last step lowered chi2 by \
-                 {actual:.3e} and predicted {predicted:.3e} (at most {FTOL:e} of chi2)"
-            ));
-            break;
-        }
-        theta = trial;
-        cur = eval(&theta, true)?;
-        crate::error::finite_or_overflow(|| format!("chi-square at iteration {iterations}"), cur.chi2)?;
-    }
-    if !converged && iterations >= opts.max_iterations {
-        converged = stationary(&cur, &theta);
-        if !converged {
-            notes.push(format!(
-                "{iterations} iterations (max_iterations) without meeting the first-order test; stopped without \
-                 convergence"
-            ));
-        }
-    }
-    {
-        let J = cur.J.as_ref().expect("requested");
-        let scale = scales_of(&theta, &cur);
-        let Js = Mat::<f64>::from_fn(J.nrows(), J.ncols(), |i, j| J[(i, j)] * scale[j]);
-        let n = undetermined_directions(&kinds, &theta, &Js, &r_of(&cur));
-        if n > 0 {
-            notes.push(format!(
-                "{n} direction(s) of the free parameters numerically undetermined at the estimate ((sigma/sigma_max)^2 \
-                 <= {NOT_IDENTIFIABLE:e}, the identifiability check's ratio): the first-order test is on the others"
-            ));
-        }
-    }
+    let theta = res.to_theta(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
     finish(
-        model, m0, extras, names, theta, cur, kinds, nk, converged, iterations, notes, readings, L,
+        model, m0, extras, names, theta, cur, bounded, nk, converged, iterations, notes, readings, L,
     )
+}
+
+/// How many iterations the driver runs before a coupled joint's coordinates are re-centred
+/// (`coupled::CoupledBlock`: its eigenvectors taken again at the current point, so that a
+/// direction running rigid stays one coordinate, whose bound then holds it).
+pub const RECENTRE_EVERY: usize = 100;
+
+/// The driver from `x` within `opts.max_iterations`, in runs of [`RECENTRE_EVERY`] iterations
+/// with the coupled joints re-centred between them (one run when there are none): the last
+/// run's residual and outcome, the iterations in all, and the re-centrings.
+fn drive<'a>(
+    mut res: ZoneResidual<'a>,
+    mut x: Vec<f64>,
+    opts: &fit::DriverOptions,
+    p0: &Problem<'_>,
+    x0: &[f64],
+) -> Result<(ZoneResidual<'a>, fit::Outcome, usize, usize), Error> {
+    let (mut iterations, mut recentred) = (0, 0);
+    loop {
+        let budget = opts.max_iterations - iterations;
+        let run = fit::DriverOptions {
+            max_iterations: if res.blocks.is_empty() {
+                budget
+            } else {
+                budget.min(RECENTRE_EVERY)
+            },
+            ..opts.clone()
+        };
+        // The zone estimate keeps no iteration history: none is recorded.
+        let out = fit::minimize(&res, &x, &run, iterations, &|_| Vec::new())?;
+        iterations += out.iterations;
+        if out.reason != fit::StopReason::MaxIterations || iterations >= opts.max_iterations {
+            return Ok((res, out, iterations, recentred));
+        }
+        let theta = res.to_theta(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
+        res = ZoneResidual::new(res.m0, res.extras, res.readings, res.L, p0, &theta[..res.nk], x0)?;
+        x = res.to_x(&theta).ok_or(IdentifyError::InadmissibleEstimate)?;
+        recentred += 1;
+    }
+}
+
+/// Per parameter at the end of the fit: whether it is positive (a spring, in ln p) and whether
+/// it is on a bound of its box.
+struct Bookkeeping {
+    positive: Vec<bool>,
+    at_bound: Vec<bool>,
 }
 
 /// Covariance, bounds, notes and the fitted model at the final point.
@@ -584,7 +603,7 @@ fn finish(
     names: Vec<String>,
     theta: Vec<f64>,
     cur: Point,
-    kinds: Kinds,
+    bounded: Bookkeeping,
     nk: usize,
     converged: bool,
     iterations: usize,
@@ -602,7 +621,7 @@ fn finish(
         poorly_determined,
     } = covariance::covariance(cur.J.as_ref().expect("requested"), &scale)?;
     for j in 0..theta.len() {
-        if kinds.at_lower(j, theta[j]) || kinds.at_upper(j, theta[j]) {
+        if bounded.at_bound[j] {
             std[j] = None;
             notes.push(format!(
                 "{} at its bound ({}): its std is not an interior-point std",
@@ -618,7 +637,7 @@ fn finish(
     for ji in 0..model.joints.len() {
         for translational in [false, true] {
             let idx: Vec<usize> = (0..theta.len())
-                .filter(|&j| kinds.positive[j])
+                .filter(|&j| bounded.positive[j])
                 .filter(|&j| {
                     if j < nk {
                         !translational && p0.layout[j].0 == ji
@@ -719,7 +738,9 @@ mod tests {
             }
             let (m0, extras, x0) = params::layout(&start, &zm);
             let k: Vec<f64> = (0..9).map(|i| 1e4 * (1.0 + 0.1 * i as f64)).collect();
-            let p = evaluate(&m0, &extras, &sim.readings, &L, &k, &x0, true).unwrap();
+            let p = evaluate(&m0, &extras, &sim.readings, &L, &k, &x0, true, &[])
+                .unwrap()
+                .unwrap();
             let J = p.J.unwrap();
             let theta: Vec<f64> = k.iter().chain(&x0).copied().collect();
             for j in 0..theta.len() {
@@ -732,7 +753,8 @@ mod tests {
                 let at = |d: f64| {
                     let mut t = theta.clone();
                     t[j] += d;
-                    evaluate(&m0, &extras, &sim.readings, &L, &t[..9], &t[9..], false)
+                    evaluate(&m0, &extras, &sim.readings, &L, &t[..9], &t[9..], false, &[])
+                        .unwrap()
                         .unwrap()
                         .r
                 };
