@@ -41,7 +41,7 @@ pub enum Error {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum NumericalError {
-    #[error("numerical overflow: {what} is {value} (the inputs are too large or too small for double precision)")]
+    #[error("numerical overflow: {what} is {} (the inputs are too large or too small for double precision)", crate::util::num(.value))]
     Overflow { what: String, value: f64 },
     #[error("{what}: {operation} did not converge (the matrices are too badly scaled)")]
     NoConvergence { what: String, operation: &'static str },

@@ -40,6 +40,7 @@ pub mod progress;
 pub mod simulate;
 pub mod solver;
 pub mod stats;
+pub mod util;
 
 #[cfg(feature = "python")]
 mod python;

@@ -16,6 +16,7 @@ use super::DesignError;
 use crate::frame::model::DofLabel;
 use crate::frame::{Model, Structure};
 use crate::identify::covariance::{NOT_IDENTIFIABLE, POORLY_DETERMINED};
+use crate::util::num;
 use crate::Error;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
@@ -235,7 +236,7 @@ fn check_request(req: &Request, inf: &Information) -> Result<(), DesignError> {
     if !(req.target.is_finite() && req.target > 0.0) {
         return Err(DesignError::BadOption {
             name: "target",
-            value: req.target.to_string(),
+            value: num(req.target).to_string(),
             why: "must be positive and finite",
         });
     }
@@ -321,12 +322,12 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
         notes.push(match &found {
             Some(b) => format!(
                 "the budget misses the target std {}: the smallest found that meets it is {} gauges, {} inclinometers, {} cases",
-                req.target, b.gauges, b.inclinometers, b.cases
+                num(req.target), b.gauges, b.inclinometers, b.cases
             ),
             None => format!(
                 "no layout of these candidates meets the target std {}: even every candidate channel in every \
                  candidate case misses it (more candidate load cases or channels are needed)",
-                req.target
+                num(req.target)
             ),
         });
         found

@@ -443,14 +443,15 @@ fn exact_cluster(
             reasons.push(if chi2 <= best_chi2 + opts.cluster_chi2 {
                 format!(
                     "{fam}: its exact refit ({}) reaches χ² {chi2:.2}, within {} of the adopted {adopted}'s {best_chi2:.2}",
-                    r.location, opts.cluster_chi2
+                    r.location, crate::util::num(opts.cluster_chi2)
                 )
             } else if let Some((level, p)) = cox {
                 format!(
                     "{fam}: its exact refit ({}) reaches χ² {chi2:.2} against the adopted {adopted}'s {best_chi2:.2}, \
                      no more than the noise would leave were {fam} the truth (Cox's test by a parametric bootstrap \
-                     under its refit: p = {p:.3} > {level})",
-                    r.location
+                     under its refit: p = {p:.3} > {})",
+                    r.location,
+                    crate::util::num(level)
                 )
             } else {
                 format!(
@@ -458,7 +459,7 @@ fn exact_cluster(
                      not significantly worse by Vuong's test of the two non-nested refits ({}; one-sided level {})",
                     r.location,
                     z.map_or("they predict the readings alike".to_string(), |z| format!("z = {z:.2}")),
-                    opts.cluster_alpha.unwrap_or(0.0)
+                    crate::util::num(opts.cluster_alpha.unwrap_or(0.0))
                 )
             });
         }

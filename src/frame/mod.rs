@@ -25,13 +25,13 @@ pub enum FrameError {
         kind: &'static str,
         id: String,
     },
-    #[error("section '{section}': {property} = {value} must be positive and finite")]
+    #[error("section '{section}': {property} = {} must be positive and finite", crate::util::num(.value))]
     NonPositiveProperty {
         section: String,
         property: &'static str,
         value: f64,
     },
-    #[error("{what} = {value} must be positive and finite")]
+    #[error("{what} = {} must be positive and finite", crate::util::num(.value))]
     NonPositiveValue { what: String, value: f64 },
     #[error("{what}: value {value} is not finite")]
     NonFinite { what: String, value: f64 },

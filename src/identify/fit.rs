@@ -118,7 +118,7 @@ impl DriverOptions {
             if !(v.is_finite() && v > 0.0) {
                 return Err(super::IdentifyError::InvalidOption {
                     option: name,
-                    value: v.to_string(),
+                    value: crate::util::num(v).to_string(),
                     expected: "positive and finite",
                 });
             }

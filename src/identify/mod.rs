@@ -42,7 +42,7 @@ pub enum IdentifyError {
     TooFewReadings { readings: usize, parameters: usize },
     #[error("reading {index} ({label}, case '{case}') has no sigma and no covariance matrix was given")]
     MissingSigma { index: usize, label: String, case: String },
-    #[error("reading {index}: {label} in case '{case}' has sigma = {value}; a standard deviation must be positive and finite")]
+    #[error("reading {index}: {label} in case '{case}' has sigma = {}; a standard deviation must be positive and finite", crate::util::num(.value))]
     BadSigma {
         index: usize,
         label: String,
@@ -201,7 +201,7 @@ impl Options {
             if !(v.is_finite() && v > 0.0) {
                 return Err(IdentifyError::InvalidOption {
                     option,
-                    value: v.to_string(),
+                    value: crate::util::num(v).to_string(),
                     expected: "positive and finite",
                 });
             }

@@ -34,7 +34,7 @@ pub enum JointError {
         expected: usize,
         got: usize,
     },
-    #[error("joint '{joint}': parameter {name} = {value} must be positive and finite")]
+    #[error("joint '{joint}': parameter {name} = {} must be positive and finite", crate::util::num(.value))]
     NonPositiveSpring { joint: String, name: String, value: f64 },
     #[error("joint '{joint}': the joint's stiffness matrix (coupled or full) is not positive definite (pivot {pivot} of {size})")]
     NotPositiveDefinite { joint: String, pivot: usize, size: usize },
@@ -53,7 +53,7 @@ pub enum JointError {
         expected: usize,
         got: usize,
     },
-    #[error("joint '{joint}': {field} of branch {branch} component {component} = {value} must be {must}")]
+    #[error("joint '{joint}': {field} of branch {branch} component {component} = {} must be {must}", crate::util::num(.value))]
     BadPerBranchValue {
         joint: String,
         field: &'static str,

@@ -165,3 +165,26 @@ def test_a_fully_resumed_study_starts_no_cluster(tmp_path, monkeypatch):
     again = fj.study(spec, workers=2)
     assert again["skipped"] == again["tasks"] == 4 and again["computed"] == [] and again["rows"] == first["rows"]
     assert again["scheduler"].startswith("none")
+
+
+def test_numbers_in_notes_and_errors_at_a_sensible_precision():
+    """Notes and error messages print a float to five significant digits (Rust
+    `flexjoint::util::num`: `1.0308e12`, `0.0123`), not Rust's every digit in plain decimals
+    (`1030802499999.9999`, `0.00000000000000000001`)."""
+    cube = fj.example("cube").with_load_layout("away", cases=8, seed=1)
+    # a note: the design's target that no layout meets
+    plan = fj.design(cube, 6, 0, 3, target=1e-20)
+    note = next(n for n in plan["notes"] if "target std" in n)
+    assert "target std 1e-20:" in note and "0.0000" not in note, note
+    # error messages: an estimator tolerance, a joint spring, a section's property
+    meas = fj.simulate(cube, "away", seed=1)
+    with pytest.raises(fj.FlexjointError, match=r"step_tol = -1e-20: must be positive"):
+        fj.identify(cube, meas, step_tol=-1e-20)
+    d = json.loads(cube.to_json())
+    d["joints"][0]["parameters"][0] = -1030802499999.9999
+    with pytest.raises(fj.FlexjointError, match=r"= -1\.0308e12 must be positive and finite"):
+        fj.Model.from_json(json.dumps(d)).solve()
+    d = json.loads(cube.to_json())
+    d["sections"][0]["E"] = -0.012345678
+    with pytest.raises(fj.FlexjointError, match=r"E = -0\.012346 must be positive and finite"):
+        fj.Model.from_json(json.dumps(d)).solve()
