@@ -290,3 +290,29 @@ fn the_plan_meets_its_own_figures_and_the_designed_model_runs_it() {
         assert!(own >= of_d - 1e-9 * of_d.abs(), "{crit:?}: {own} < D layout's {of_d}");
     }
 }
+
+#[test]
+fn design_with_progress_reports_its_passes_and_designs_the_same_plan() {
+    use std::sync::{Arc, Mutex};
+    let s = cube();
+    let req = request(Budget {
+        gauges: 6,
+        inclinometers: 3,
+        cases: 4,
+    });
+    let seen = Arc::new(Mutex::new(vec![]));
+    let s2 = seen.clone();
+    let progress = flexjoint::progress::Progress::new(move |st, d, t| s2.lock().unwrap().push((st.to_string(), d, t)));
+    let with = design::design_with(&s, &req, &progress).unwrap();
+    assert_eq!(with, design::design(&s, &req).unwrap());
+    let seen = seen.lock().unwrap().clone();
+    assert_eq!(
+        seen[..2],
+        [("candidate rows".into(), 0, 1), ("candidate rows".into(), 1, 1)]
+    );
+    let passes: Vec<_> = seen.iter().filter(|x| x.0 == greedy::PASSES).collect();
+    let total = 3 + greedy::MAX_ROUNDS;
+    assert!(passes.iter().all(|x| x.2 == total));
+    assert_eq!((passes[0].1, passes[passes.len() - 1].1), (0, total));
+    assert!(passes.windows(2).all(|w| w[0].1 < w[1].1), "{passes:?}");
+}

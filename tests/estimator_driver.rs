@@ -179,3 +179,44 @@ fn bad_sigma_and_non_finite_readings_are_named_errors_in_the_core() {
         "{e}"
     );
 }
+
+/// The driver's progress (`Options::progress`): its first run, then one unit per restart point,
+/// counted as the estimate counts its restarts, and the same estimate as without it.
+#[test]
+fn the_progress_reports_the_first_run_and_each_restart() {
+    use std::sync::{Arc, Mutex};
+    let s = Structure::build(&examples::cube::cube()).unwrap();
+    let mut truth = s.nominal_parameters();
+    truth[0][0] *= 1e4; // a spring far from its start: the fit runs it far, and restarts
+    let opts = SimulateOptions {
+        relative: 0.3,
+        seed: 1,
+        ..Default::default()
+    };
+    let sim = simulate(&s, &truth, &s.sensor_set("joint").unwrap(), &opts).unwrap();
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
+    let seen = Arc::new(Mutex::new(vec![]));
+    let s2 = seen.clone();
+    let progress = flexjoint::progress::Progress::new(move |st, d, t| s2.lock().unwrap().push((st.to_string(), d, t)));
+    let with = identify(
+        &p,
+        &s.nominal_parameters(),
+        &Options {
+            progress,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let plain = identify(&p, &s.nominal_parameters(), &Options::default()).unwrap();
+    assert_eq!((with.values.clone(), with.chi2), (plain.values, plain.chi2));
+    let seen = seen.lock().unwrap().clone();
+    let driver = ("trust-region driver".to_string(), 0, 1);
+    assert_eq!(seen[..2], [driver.clone(), (driver.0, 1, 1)]);
+    let restarts = &seen[2..];
+    let n = restarts[0].2;
+    assert!(with.restarts > 0 && with.restarts <= n && n <= Options::default().restarts);
+    assert_eq!(
+        restarts.iter().map(|x| (x.0.as_str(), x.1, x.2)).collect::<Vec<_>>(),
+        (0..=n).map(|d| ("restarts", d, n)).collect::<Vec<_>>()
+    );
+}

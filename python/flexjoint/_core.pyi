@@ -151,7 +151,10 @@ def identify(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
              initial: Params | None = None, schedule: str = "combined",
              fixed_point_steps: int | None = None, max_iterations: int | None = None,
              step_tol: float = 1e-9, damped: bool = True, prior_factor: float | None = None,
-             restarts: int | None = None) -> dict: ...
+             restarts: int | None = None,
+             progress: Callable[[str, int, int], object] | None = None) -> dict:
+    """Weighted least-squares identification; ``progress(stage, done, total)`` is called for the
+    trust-region driver's first run and its restarts (stages "trust-region driver", "restarts")."""
 def identify_zone(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
                   max_iterations: int | None = None, offsets: bool = False, kt: bool = False) -> dict: ...
 def deterministic(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
@@ -181,9 +184,10 @@ def chi2_sf(x: float, k: int) -> float:
     """P(chi2_k > x) (Rust ``stats::chi2_sf``)."""
 def chi2_log_sf(x: float, k: int) -> float:
     """ln P(chi2_k > x), finite where the survival function underflows (Rust ``stats::chi2_log_sf``)."""
-def design(model: Model, request: str) -> str:
+def design(model: Model, request: str, progress: Callable[[str, int, int], object] | None = None) -> str:
     """The test design of ``request`` (JSON: candidates, budget, goal, alpha, criterion, noise,
-    target, compare) on ``model``: the plan as JSON text (Rust ``design::design``)."""
+    target, compare) on ``model``: the plan as JSON text (Rust ``design::design_with``);
+    ``progress(stage, done, total)`` is called as its stages and passes proceed."""
 def design_effects(model: Model, request: str) -> dict:
     """The discrimination's effect columns of ``request`` (its candidates and noise): families,
     locations, q (parameters per family), columns (cases x channels x sum q), in the order of

@@ -1,4 +1,4 @@
-"""Progress of long work (``diagnose``, ``reproduce all``): a ``progress(stage, done, total)``
+"""Progress of long work (``identify``, ``design``, ``diagnose``, ``reproduce all``): a ``progress(stage, done, total)``
 callback. :func:`stderr_reporter` is the command line's: a progress bar on stderr when stderr is a
 terminal (tqdm when it is installed, else one line rewritten in place), plain lines otherwise
 (a stage's start and end); never anything on stdout."""
@@ -52,7 +52,9 @@ def stderr_reporter(what: str, stream: TextIO | None = None) -> ProgressFn:
             close()
             state["stage"] = stage
             if tty and tqdm is not None:
-                state["bar"] = tqdm(total=total, desc=f"{what}: {stage}", file=out, leave=True)
+                cols, rows = _size(out)
+                state["bar"] = tqdm(total=total, desc=f"{what}: {stage}", file=out, leave=True,
+                                    ncols=None if cols > 0 else 80, nrows=None if rows > 0 else 24)
             state["tenth"] = -1
         if state["bar"] is not None:
             state["bar"].n = done
@@ -71,3 +73,16 @@ def stderr_reporter(what: str, stream: TextIO | None = None) -> ProgressFn:
             state["stage"] = None
 
     return report
+
+
+def _size(out) -> tuple[int, int]:
+    """The terminal's columns and rows, 0 where it tells none (a pseudo-terminal whose size was
+    never set, as ``docker run -t`` and some CI runners give): tqdm would draw a bar 0 columns
+    wide there, and hide every bar on a terminal of 0 rows."""
+    import os
+
+    try:
+        size = os.get_terminal_size(out.fileno())
+    except (AttributeError, OSError, ValueError):
+        return 0, 0
+    return size.columns, size.lines

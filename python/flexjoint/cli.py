@@ -222,7 +222,7 @@ def _cmd_design(args) -> int:
     compare = read_json(args.compare) if args.compare else None
     plan = design(model, args.sensors, args.inclinometers, args.cases, goal=args.goal, criterion=args.criterion,
                   candidates=candidates, noise=args.noise, floor=args.floor, target=args.target, compare=compare,
-                  alpha=args.alpha)
+                  alpha=args.alpha, progress=True)
     if args.model_out:
         atomic_write(args.model_out, designed_model(model, plan).to_json())
         _say(f"wrote {args.model_out}: the model with the plan's {len(plan['cases'])} load cases and sensor set "
@@ -291,7 +291,7 @@ def _cmd_identify(args) -> int:
             _say(f"note: {what} identified with the joint")
     if args.prior_factor is not None:
         ext["prior"] = {"factor": args.prior_factor}
-    res = _identify(model, meas, initial=initial, schedule=args.schedule, **ext)
+    res = _identify(model, meas, initial=initial, schedule=args.schedule, progress=True, **ext)
     doc = result_json(model, res)
     from ._files import dumps_json
 

@@ -46,7 +46,7 @@ def _request(sensors, inclinometers, cases, *, goal="identify", criterion="D", c
 def design(model: Model, sensors: int = 30, inclinometers: int = 3, cases: int = 6, *, goal: str = "identify",
            criterion: str = "D", candidates: dict | None = None, noise: float = 0.05, floor=(1e-6, 1e-5),
            target: float = 0.1, compare: dict | None = None, search_budget: bool = True,
-           alpha: float = 0.05) -> dict:
+           alpha: float = 0.05, progress=None) -> dict:
     """The test design for a budget of ``sensors`` gauges (translations), ``inclinometers``
     (rotations) and ``cases`` load cases, chosen from ``candidates`` (a dict with optional
     ``channels``, ``cases``, ``fixed``; default: every unsupported node translation, every joint
@@ -63,10 +63,22 @@ def design(model: Model, sensors: int = 30, inclinometers: int = 3, cases: int =
     with the joints refitted, maximized; docs/design.md) or "both" (the compound of the two).
     With those, ``figures["discrimination"]`` holds each family's representative, the
     noncentrality matrix, the worst pair, the pairs this layout leaves below the level ``alpha``
-    and the pairs no layout of the candidates separates, with the reason."""
-    return json.loads(_core.design(model, _request(sensors, inclinometers, cases, goal=goal, criterion=criterion,
-                                                   candidates=candidates, noise=noise, floor=floor, target=target,
-                                                   compare=compare, search_budget=search_budget, alpha=alpha)))
+    and the pairs no layout of the candidates separates, with the reason.
+
+    ``progress``: None (nothing reported), True (a progress bar on stderr when it is a terminal,
+    plain lines otherwise; what ``flexjoint design`` shows), or a callable
+    ``progress(stage, done, total)``: stages ``"candidate rows"`` (0 then 1 of 1), ``"greedy and
+    exchange passes"`` (the greedy cases, the greedy channels, their exchange, then each
+    alternation of cases and channels, of at most 53: all done when it settles), with goal
+    "discriminate" or "both" ``"effect columns"`` and ``"discrimination exchange passes"`` (of at
+    most 50), and, when the budget misses the target, ``"smallest budget search"`` (the layouts
+    tried, of at most 21); an exception it raises is raised when the design ends."""
+    from ._progress import resolve
+
+    report_progress = resolve(progress, "design")
+    req = _request(sensors, inclinometers, cases, goal=goal, criterion=criterion, candidates=candidates, noise=noise,
+                   floor=floor, target=target, compare=compare, search_budget=search_budget, alpha=alpha)
+    return json.loads(_core.design(model, req, report_progress))
 
 
 def design_information(model: Model, *, candidates: dict | None = None, noise: float = 0.05,

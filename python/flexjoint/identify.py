@@ -21,7 +21,7 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
              fixed_point_steps: int = 3, max_iterations: int | None = None, step_tol: float = 1e-9,
              damped: bool = True, ordering: str | None = None, threads: int | None = None,
              offsets: bool = False, kt: bool = False, prior: dict | None = None,
-             restarts: int | None = None) -> dict:
+             restarts: int | None = None, progress=None) -> dict:
     """Estimate the joint parameters from ``measurements``.
 
     ``initial`` is the start: one array per joint, a mapping ``{joint id: array}`` (other joints
@@ -79,7 +79,18 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     :func:`identify_zone`, Rust ``identify::zone::MAX_ITERATIONS``).
 
     ``ordering`` and ``threads``: the sparse factorization of the condensation
-    (:mod:`flexjoint.solver`)."""
+    (:mod:`flexjoint.solver`).
+
+    ``progress``: None (nothing reported), True (a progress bar on stderr when it is a terminal,
+    plain lines otherwise; what ``flexjoint identify`` shows), or a callable
+    ``progress(stage, done, total)``: the trust-region driver's first run (stage
+    ``"trust-region driver"``, 0 then 1 of 1) and its restarts (``"restarts"``, done of the
+    restart points found, when there are any); an exception it raises is raised when the fit
+    ends. The paper's iterations (``damped=False``, ``"fixed-point"``), the full joint's
+    compliance estimator and :func:`identify_zone` have no restarts and report nothing."""
+    from ._progress import resolve
+
+    report_progress = resolve(progress, "identify")
     model = with_solver(model, ordering, threads)
     if has_zone(model) or offsets or kt:
         if prior is not None:
@@ -90,7 +101,7 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
         r = _core.identify(model, rows, V, init, schedule, fixed_point_steps, max_iterations,
-                           step_tol, damped, _prior_factor(prior), restarts)
+                           step_tol, damped, _prior_factor(prior), restarts, report_progress)
     r["history"] = json.loads(r["history"])
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
     return r

@@ -72,6 +72,9 @@ pub const NESTED: f64 = 0.99;
 /// Swap candidates scored in full per position of the exchange (`Discriminator::screen`).
 pub const SCREENED: usize = 16;
 
+/// The progress stage of [`Discriminator::exchange_with`].
+pub const EXCHANGE_PASSES: &str = "discrimination exchange passes";
+
 /// One representative effect per family, read at every candidate pair.
 pub struct Effects {
     pub families: Vec<Family>,
@@ -592,14 +595,23 @@ impl<'e> Discriminator<'e> {
     /// Fedorov exchange from `start` (channels of the same kind swapped, then cases), while the
     /// criterion of the goal rises; [`MAX_ROUNDS`] passes at most. Returns the swaps made.
     pub fn exchange(&self, sel: &mut Selection, both: bool) -> usize {
+        self.exchange_with(sel, both, &crate::progress::Progress::default())
+    }
+
+    /// [`Discriminator::exchange`], reporting each pass to `progress` as stage
+    /// [`EXCHANGE_PASSES`], of at most [`MAX_ROUNDS`] (all done when the exchange settles).
+    pub fn exchange_with(&self, sel: &mut Selection, both: bool, progress: &crate::progress::Progress) -> usize {
         let mut swaps = 0;
-        for _ in 0..MAX_ROUNDS {
+        progress.report(EXCHANGE_PASSES, 0, MAX_ROUNDS);
+        for pass in 1..=MAX_ROUNDS {
             let moved = self.exchange_channels(sel, both) + self.exchange_cases(sel, both);
             swaps += moved;
             if moved == 0 {
                 break;
             }
+            progress.report(EXCHANGE_PASSES, pass, MAX_ROUNDS);
         }
+        progress.report(EXCHANGE_PASSES, MAX_ROUNDS, MAX_ROUNDS);
         sel.channels.sort_unstable();
         sel.cases.sort_unstable();
         swaps

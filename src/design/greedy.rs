@@ -19,6 +19,7 @@
 
 use super::candidates::ChannelKind;
 use super::information::Information;
+use crate::progress::Progress;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 
@@ -31,6 +32,9 @@ pub const EXCHANGE_TOL: f64 = 1e-10;
 
 /// Alternations of cases and channels at most (each raises the score or stops).
 pub const MAX_ROUNDS: usize = 50;
+
+/// The progress stage of [`optimize_with`].
+pub const PASSES: &str = "greedy and exchange passes";
 
 /// The optimality criterion (module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -284,10 +288,27 @@ pub fn exchange_cases(inf: &Information, channels: &[usize], chosen: &mut [usize
 /// then cases and channels exchanged in turn until neither changes (each exchange raises the
 /// score, so the alternation ends; [`MAX_ROUNDS`] bounds it all the same).
 pub fn optimize(inf: &Information, budget: &Budget, criterion: Criterion) -> (Selection, usize) {
+    optimize_with(inf, budget, criterion, &Progress::default())
+}
+
+/// [`optimize`], reporting its passes to `progress` as stage [`PASSES`]: the greedy cases, the
+/// greedy channels, their exchange, then each alternation, of at most 3 + [`MAX_ROUNDS`]
+/// (reported as all done when the alternation settles earlier).
+pub fn optimize_with(
+    inf: &Information,
+    budget: &Budget,
+    criterion: Criterion,
+    progress: &Progress,
+) -> (Selection, usize) {
+    let total = 3 + MAX_ROUNDS;
+    progress.report(PASSES, 0, total);
     let all: Vec<usize> = (0..inf.n_channels() - inf.n_fixed).collect();
     let mut cases = greedy_cases(inf, &all, budget.cases, criterion);
+    progress.report(PASSES, 1, total);
     let mut channels = greedy_channels(inf, &cases, budget, criterion);
+    progress.report(PASSES, 2, total);
     exchange_channels(inf, &mut channels, &cases, criterion);
+    progress.report(PASSES, 3, total);
     let mut rounds = 0;
     while rounds < MAX_ROUNDS {
         rounds += 1;
@@ -296,7 +317,9 @@ pub fn optimize(inf: &Information, budget: &Budget, criterion: Criterion) -> (Se
         if moved == 0 {
             break;
         }
+        progress.report(PASSES, 3 + rounds, total);
     }
+    progress.report(PASSES, total, total);
     channels.sort_unstable();
     cases.sort_unstable();
     (Selection { channels, cases }, rounds)

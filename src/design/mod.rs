@@ -22,7 +22,7 @@ pub mod plan;
 pub use candidates::{Candidates, ChannelKind};
 pub use greedy::{Budget, Criterion};
 pub use information::{Information, Noise};
-pub use plan::{design, evaluate, Layout, Plan, Request};
+pub use plan::{design, design_with, evaluate, Layout, Plan, Request};
 
 /// Why a design cannot be made: each names what is wrong and where.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -16,6 +16,7 @@ use super::DesignError;
 use crate::frame::model::DofLabel;
 use crate::frame::{Model, Structure};
 use crate::identify::covariance::{NOT_IDENTIFIABLE, POORLY_DETERMINED};
+use crate::progress::Progress;
 use crate::util::num;
 use crate::Error;
 use faer::Mat;
@@ -29,6 +30,10 @@ pub const TARGET_STD: f64 = 0.1;
 
 /// At most this many bisection steps in the search for the smallest budget that meets the target.
 pub const MAX_BUDGET_TRIES: usize = 20;
+
+/// The progress stage of the search for the smallest budget ([`design_with`]): the layouts
+/// optimized, of at most 1 + [`MAX_BUDGET_TRIES`].
+pub const BUDGET_SEARCH: &str = "smallest budget search";
 
 fn default_target() -> f64 {
     TARGET_STD
@@ -268,10 +273,21 @@ fn check_request(req: &Request, inf: &Information) -> Result<(), DesignError> {
 /// Design the test (module doc of [`super`]): validate, compute the candidates' rows, optimize,
 /// and report the layout's figures; with `compare`, the given layout's too.
 pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
+    design_with(s, req, &Progress::default())
+}
+
+/// [`design`], reporting its stages to `progress` ([`crate::progress`]): "candidate rows" (0
+/// then 1 of 1), the greedy and exchange passes ([`greedy::PASSES`], [`greedy::optimize_with`]),
+/// with goal discriminate or both "effect columns" (0 then 1 of 1) and the discrimination's
+/// exchange passes ([`discriminate::EXCHANGE_PASSES`]), and, when the budget misses the
+/// target, the layouts tried in the search for the smallest budget ([`BUDGET_SEARCH`]).
+pub fn design_with(s: &Structure, req: &Request, progress: &Progress) -> Result<Plan, Error> {
     let cand = req.candidates.validate(s)?;
+    progress.report("candidate rows", 0, 1);
     let inf = information(s, &cand, &req.noise)?;
+    progress.report("candidate rows", 1, 1);
     check_request(req, &inf)?;
-    let (mut sel, rounds) = greedy::optimize(&inf, &req.budget, req.criterion);
+    let (mut sel, rounds) = greedy::optimize_with(&inf, &req.budget, req.criterion, progress);
     let mut notes = vec![format!(
         "greedy, then exchange; {rounds} alternation(s) of cases and channels; criterion {:?}",
         req.criterion
@@ -279,9 +295,11 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
     let discrimination = if req.goal == "identify" {
         None
     } else {
+        progress.report("effect columns", 0, 1);
         let eff = discriminate::effects(s, &cand, &inf)?;
+        progress.report("effect columns", 1, 1);
         let d = Discriminator::new(&inf, &eff, req.alpha);
-        let swaps = d.exchange(&mut sel, req.goal == "both");
+        let swaps = d.exchange_with(&mut sel, req.goal == "both", progress);
         notes.push(format!(
             "goal {}: {swaps} exchange(s) from the {:?}-optimal layout; families separated: {}",
             req.goal,
@@ -318,7 +336,7 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
     let smallest_budget = if target_met || !req.search_budget {
         None
     } else {
-        let found = smallest_budget(&inf, req, &met)?;
+        let found = smallest_budget(&inf, req, &met, progress)?;
         notes.push(match &found {
             Some(b) => format!(
                 "the budget misses the target std {}: the smallest found that meets it is {} gauges, {} inclinometers, {} cases",
@@ -414,7 +432,30 @@ fn compare_discrimination(
 /// t ≥ 1), by bisection on t; None when even every candidate channel in every candidate case
 /// misses it (adding readings never raises a std: I only grows in the Loewner order, so then no
 /// layout of these candidates can meet it), or b(t) at its largest does.
-fn smallest_budget(inf: &Information, req: &Request, met: &dyn Fn(&Figures) -> bool) -> Result<Option<Budget>, Error> {
+fn smallest_budget(
+    inf: &Information,
+    req: &Request,
+    met: &dyn Fn(&Figures) -> bool,
+    progress: &Progress,
+) -> Result<Option<Budget>, Error> {
+    // The layouts optimized: the largest budget, then the bisection's.
+    let total = 1 + MAX_BUDGET_TRIES;
+    let tried = std::cell::Cell::new(0);
+    progress.report(BUDGET_SEARCH, 0, total);
+    let result = smallest_budget_search(inf, req, met, &|| {
+        tried.set(tried.get() + 1);
+        progress.report(BUDGET_SEARCH, tried.get(), total);
+    });
+    progress.report(BUDGET_SEARCH, total, total);
+    result
+}
+
+fn smallest_budget_search(
+    inf: &Information,
+    req: &Request,
+    met: &dyn Fn(&Figures) -> bool,
+    tick: &dyn Fn(),
+) -> Result<Option<Budget>, Error> {
     let count = |k: ChannelKind| {
         (0..inf.n_channels() - inf.n_fixed)
             .filter(|&i| inf.kind(i) == k)
@@ -445,10 +486,9 @@ fn smallest_budget(inf: &Information, req: &Request, met: &dyn Fn(&Figures) -> b
         }
     };
     let meets = |b: &Budget| -> Result<bool, Error> {
-        Ok(met(&selection_figures(
-            inf,
-            &greedy::optimize(inf, b, req.criterion).0,
-        )?))
+        let sel = greedy::optimize(inf, b, req.criterion).0;
+        tick();
+        Ok(met(&selection_figures(inf, &sel)?))
     };
     let t_max = (0..3)
         .filter(|&i| given[i] > 0)

@@ -171,6 +171,11 @@ pub struct Options {
     /// false`), as the rigid-zone estimator's first stage does: its springs-only start was
     /// calibrated on them, and the zone fit finishes the job.
     pub driver: bool,
+    /// The driver's progress ([`crate::progress`]): stage "trust-region driver" (0 then 1 of 1:
+    /// the first run) and, when there are restart points, "restarts" (done of the points found,
+    /// each tried or skipped). None by default: nothing reported and nothing spent. The other
+    /// estimators (the paper's iterations, the compliance and rigid-zone ones) report nothing.
+    pub progress: crate::progress::Progress,
 }
 
 impl Default for Options {
@@ -188,6 +193,7 @@ impl Default for Options {
             restarts: 2,
             refuse_undetermined: true,
             driver: true,
+            progress: crate::progress::Progress::default(),
         }
     }
 }
@@ -889,7 +895,10 @@ fn drive(
         decrease_tol: RESTART_SCOUT_DECREASE.max(opts.decrease_tol),
         ..dopts.clone()
     };
+    let progress = &opts.progress;
+    progress.report("trust-region driver", 0, 1);
     let first = fit::minimize(&res, &res.to_x(&k), &dopts, history.len(), &values)?;
+    progress.report("trust-region driver", 1, 1);
     let mut iterations = history.len() + first.iterations;
     history.extend(first.history.iter().cloned());
     let mut best = first;
@@ -897,7 +906,10 @@ fn drive(
     let step = RESTART_STEP * opts.prior.map_or(1.0, |p| p.sigma_ln());
     // No restarts without iterations: a restart's start is not an estimate.
     let max_restarts = if opts.max_iterations == 0 { 0 } else { opts.restarts };
-    for x0 in restart_points(&res, &best, step, max_restarts)? {
+    let points = restart_points(&res, &best, step, max_restarts)?;
+    let n_points = points.len();
+    for (i, x0) in points.into_iter().enumerate() {
+        progress.report("restarts", i, n_points);
         // A restart point where a joint matrix is not positive definite is not tried.
         if fit::Residual::evaluate(&res, &x0, false)?.is_none() {
             continue;
@@ -921,6 +933,9 @@ fn drive(
             history.extend(run.history.iter().cloned());
             best = run;
         }
+    }
+    if n_points > 0 {
+        progress.report("restarts", n_points, n_points);
     }
     if restarts > 0 {
         notes.push(format!(

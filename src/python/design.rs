@@ -14,12 +14,22 @@ fn request_in(text: &str) -> PyResult<Request> {
     serde_json::from_str(text).map_err(|e| to_py(DesignError::BadRequest { reason: e.to_string() }.into()))
 }
 
-/// The test design of `request` (JSON of [`Request`]) on `model`: the plan as JSON text.
+/// The test design of `request` (JSON of [`Request`]) on `model`: the plan as JSON text;
+/// `progress(stage, done, total)` is called as its stages proceed ([`core::design_with`]).
 #[pyfunction]
-pub fn design(py: Python<'_>, model: &PyModel, request: &str) -> PyResult<String> {
+#[pyo3(signature = (model, request, progress = None))]
+pub fn design<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    request: &str,
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<String> {
+    let callback = super::progress::Callback::new(progress)?;
     let req = request_in(request)?;
     let s = model.s.clone();
-    let plan = py.detach(move || core::design(&s, &req)).map_err(to_py)?;
+    let p = callback.progress.clone();
+    let plan = py.detach(move || core::design_with(&s, &req, &p)).map_err(to_py)?;
+    callback.finish()?;
     Ok(serde_json::to_string(&plan).expect("a plan serializes"))
 }
 

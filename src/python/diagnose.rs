@@ -92,37 +92,12 @@ pub fn diagnose<'py>(
         let v = f64_in(&v, &format!("option {name}"))?;
         opts.set(&name, v).map_err(to_py)?;
     }
-    // progress(stage, done, total), called with the GIL from whichever thread finished a unit;
-    // the first exception it raises stops further calls and is raised when the diagnosis ends.
-    let callback_error: std::sync::Arc<std::sync::Mutex<Option<PyErr>>> = Default::default();
-    if let Some(cb) = progress.filter(|p| !p.is_none()) {
-        if !cb.is_callable() {
-            return Err(input_error(
-                "progress: expected a callable progress(stage, done, total)",
-            ));
-        }
-        let cb = cb.unbind();
-        let err = callback_error.clone();
-        opts.refit.progress = crate::progress::Progress::new(move |stage, done, total| {
-            Python::attach(|py| {
-                // The lock is never held across the call: the callback may release the GIL
-                // (writing to stderr does), and another thread would then wait on the lock
-                // holding the GIL.
-                if err.lock().unwrap_or_else(|p| p.into_inner()).is_some() {
-                    return;
-                }
-                if let Err(x) = cb.call1(py, (stage, done, total)) {
-                    err.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(x);
-                }
-            })
-        });
-    }
+    let callback = super::progress::Callback::new(progress)?;
+    opts.refit.progress = callback.progress.clone();
     let s = model.s.clone();
     let rep = py
         .detach(move || crate::diagnose::diagnose(&s, &rows, v_m, init, extra, &opts))
         .map_err(to_py)?;
-    if let Some(e) = callback_error.lock().unwrap_or_else(|p| p.into_inner()).take() {
-        return Err(e);
-    }
+    callback.finish()?;
     Ok(serde_json::to_string(&rep).expect("report serializes"))
 }

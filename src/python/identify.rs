@@ -13,7 +13,7 @@ use pyo3::types::PyDict;
 
 /// Weighted least-squares identification (section IV). Returns a dict.
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = None, max_iterations = None, step_tol = 1e-9, damped = true, prior_factor = None, restarts = None))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = None, max_iterations = None, step_tol = 1e-9, damped = true, prior_factor = None, restarts = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
@@ -28,8 +28,10 @@ pub fn identify<'py>(
     damped: bool,
     prior_factor: Option<f64>,
     restarts: Option<Bound<'py, PyAny>>,
+    progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem, Schedule};
+    let callback = super::progress::Callback::new(progress)?;
     let restarts = opt_usize(restarts.as_ref(), "restarts")?.unwrap_or(Options::default().restarts);
     let rows = rows_arg(&readings, "readings")?;
     let fixed_point_steps = opt_usize(fixed_point_steps.as_ref(), "fixed_point_steps")?.unwrap_or(3);
@@ -52,6 +54,7 @@ pub fn identify<'py>(
         damped,
         prior: prior_factor.map(|factor| crate::identify::fit::Prior { factor }),
         restarts,
+        progress: callback.progress.clone(),
         ..Default::default()
     };
     opts.validate().map_err(|e| to_py(e.into()))?;
@@ -62,6 +65,7 @@ pub fn identify<'py>(
             crate::identify::identify(&p, &init, &opts)
         })
         .map_err(to_py)?;
+    callback.finish()?;
     let d = PyDict::new(py);
     d.set_item("names", est.names.clone())?;
     d.set_item("values", vec_out(py, est.values.clone()))?;

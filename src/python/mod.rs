@@ -18,6 +18,8 @@
 //! - `stats.rs`: `chi2_sf`, `chi2_log_sf`.
 //! - `args.rs`: Python arguments to core values (integers, sequences, DOF labels, joint
 //!   parameters), shared by all of the above.
+//! - `progress.rs`: a Python `progress(stage, done, total)` callable as the core's progress
+//!   (`identify`, `diagnose`, `design`).
 //! - `arrays.rs`: faer matrices to and from NumPy arrays.
 //! - `errors.rs`: core errors to the Python exception classes.
 //!
@@ -33,6 +35,7 @@ mod identify;
 mod joints;
 mod measurements;
 mod model;
+mod progress;
 mod stats;
 
 use crate::examples;

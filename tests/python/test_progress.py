@@ -1,7 +1,9 @@
 """Progress of long work (issue 26, item 3): `fj.diagnose(progress=...)` reports its stages from
-the core (its refits and held-out folds counted as the report counts them), an exception in the
-callback is raised, and the command line shows progress on stderr only (plain lines when stderr
-is not a terminal), never on stdout. (The terminal's tqdm bar is not tested here.)"""
+the core (its refits and held-out folds counted as the report counts them), `fj.identify` its
+driver's first run and restarts (counted as the result counts them), `fj.design` its stages and
+passes (counted as the plan's notes count them); an exception in the callback is raised, and the
+command line shows progress on stderr only (plain lines when stderr is not a terminal), never on
+stdout. (The terminal's bar: tests/python/test_progress_tty.py.)"""
 
 import json
 import subprocess
@@ -65,3 +67,95 @@ def test_cli_progress_is_plain_lines_on_stderr_and_nothing_on_stdout(tmp_path):
     n = done[0].rsplit("/", 1)[1]
     assert done[0].endswith(f": 0/{n}") and done[-1].endswith(f": {n}/{n}") and int(n) > 0
     assert "\r" not in r.stderr
+
+
+def _stiff_truth_readings():
+    """Readings of a cube whose first spring is 1e4 x nominal: the fit runs it far from its start,
+    so the driver restarts."""
+    params = [k.copy() for k in CUBE.nominal_parameters()]
+    params[0][0] *= 1e4
+    return fj.simulate(CUBE, "away", parameters=params, noise=0.3, seed=1)
+
+
+def test_identify_reports_its_first_run_and_each_restart():
+    meas = _stiff_truth_readings()
+    for restarts in (1, 2):
+        calls = []
+        r = fj.identify(CUBE, meas, restarts=restarts, progress=lambda *a, seen=calls: seen.append(a))
+        assert calls[:2] == [("trust-region driver", 0, 1), ("trust-region driver", 1, 1)]
+        rs = calls[2:]
+        assert rs and all(c[0] == "restarts" for c in rs)
+        n = rs[0][2]
+        # one unit per restart point found (at most `restarts`, each tried or skipped), in order
+        assert [c[1] for c in rs] == list(range(n + 1)) and all(c[2] == n for c in rs)
+        assert r["restarts"] <= n <= restarts and r["restarts"] > 0
+        # the progress does not change the estimate
+        plain = fj.identify(CUBE, meas, restarts=restarts)
+        assert list(plain["values"]) == list(r["values"]) and plain["chi2"] == r["chi2"]
+    calls = []
+    r = fj.identify(CUBE, meas, restarts=0, progress=lambda *a: calls.append(a))
+    assert r["restarts"] == 0 and [c[0] for c in calls] == ["trust-region driver"] * 2
+
+
+def test_identify_and_design_raise_a_failing_callback_and_refuse_a_bad_one():
+    meas = _stiff_truth_readings()
+
+    def boom(stage, done, total):
+        raise RuntimeError(f"stop at {stage}")
+
+    with pytest.raises(RuntimeError, match="stop at trust-region driver"):
+        fj.identify(CUBE, meas, progress=boom)
+    with pytest.raises(RuntimeError, match="stop at candidate rows"):
+        fj.design(CUBE, 6, 0, 3, progress=boom)
+    for f in (lambda p: fj.identify(CUBE, meas, progress=p), lambda p: fj.design(CUBE, 6, 0, 3, progress=p)):
+        with pytest.raises(fj.InputError, match="progress: expected None, True or a callable"):
+            f(3)
+
+
+def _passes(calls, stage):
+    return [c for c in calls if c[0] == stage]
+
+
+def test_design_reports_its_stages_and_passes():
+    calls = []
+    # a target a larger budget meets: the search for the smallest budget bisects
+    plan = fj.design(CUBE, 6, 0, 3, target=100, progress=lambda *a: calls.append(a))
+    assert not plan["target_met"] and plan["smallest_budget"] is not None
+    order = [c[0] for i, c in enumerate(calls) if i == 0 or calls[i - 1][0] != c[0]]
+    assert order == ["candidate rows", "greedy and exchange passes", "smallest budget search"]
+    assert _passes(calls, "candidate rows") == [("candidate rows", 0, 1), ("candidate rows", 1, 1)]
+    passes = _passes(calls, "greedy and exchange passes")
+    total = passes[0][2]
+    # greedy cases, greedy channels, their exchange, then each alternation that moved something;
+    # the last (settled) alternation ends the stage at its bound
+    rounds = int(plan["notes"][0].split("; ")[1].split()[0])
+    assert [c[1] for c in passes] == [*range(3 + rounds), total] and all(c[2] == total for c in passes)
+    search = _passes(calls, "smallest budget search")
+    # the largest budget, then each bisection step, one unit per layout optimized
+    assert search[-1][1] == search[-1][2] and len(search) >= 4
+    assert [c[1] for c in search[:-1]] == list(range(len(search) - 1))
+    calls = []
+    plan = fj.design(CUBE, 6, 0, 3, goal="discriminate", progress=lambda *a: calls.append(a))
+    order = [c[0] for i, c in enumerate(calls) if i == 0 or calls[i - 1][0] != c[0]]
+    assert order[:4] == ["candidate rows", "greedy and exchange passes", "effect columns",
+                         "discrimination exchange passes"]
+    ex = _passes(calls, "discrimination exchange passes")
+    assert ex[0][1] == 0 and ex[-1][1] == ex[-1][2] and [c[1] for c in ex[:-1]] == list(range(len(ex) - 1))
+
+
+def test_cli_identify_and_design_show_progress_on_stderr_only(tmp_path):
+    model = tmp_path / "cube.json"
+    model.write_text(CUBE.to_json(), encoding="utf-8")
+    fj.write_csv(_stiff_truth_readings(), tmp_path / "meas.csv")
+    for argv, first, last in (
+            (["identify", str(model), str(tmp_path / "meas.csv")], "identify: trust-region driver: 0/1",
+             "identify: restarts: 2/2"),
+            (["design", str(model), "--sensors", "6", "--inclinometers", "0", "--cases", "3"],
+             "design: candidate rows: 0/1", "design: greedy and exchange passes: 53/53")):
+        r = subprocess.run([sys.executable, "-m", "flexjoint.cli", *argv], check=False, capture_output=True,
+                           text=True)
+        assert r.returncode == 0, r.stderr
+        json.loads(r.stdout)  # stdout is the result and nothing else
+        lines = r.stderr.splitlines()
+        assert first in lines and last in lines, r.stderr
+        assert "\r" not in r.stderr
