@@ -1,7 +1,7 @@
 """Type stubs for the native module ``flexjoint._core`` (hand-written)."""
 
 from collections.abc import Callable, Mapping, Sequence
-from typing import TypeAlias, TypedDict, final
+from typing import Any, NotRequired, TypeAlias, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -123,6 +123,168 @@ class FactorInfo(TypedDict):
     symbolic_reused: bool
     analyse_seconds: float
     numeric_seconds: float
+
+# The dict results of the package's functions (stub only, no runtime object: import them under
+# ``typing.TYPE_CHECKING``, ``from flexjoint._core import IdentifyResult``). A number that may be
+# withheld is ``None`` where the docstrings say so; nested parts not spelled out are plain dicts.
+
+class ComplianceEntries(TypedDict):
+    """``identify(...)["compliance"]`` with full joints: the compliance entries C_f = K_f^-1."""
+
+    names: list[str]
+    values: F64
+    std: F64
+    covariance: F64
+
+class IdentifyResult(TypedDict):
+    """:func:`flexjoint.identify`'s result. The rigid-zone estimator (:func:`flexjoint.identify_zone`)
+    gives ``std``, ``covariance`` and ``correlation`` as lists with None where Eq. 10 does not
+    apply, ``model`` and no ``residuals``, ``stop_reason``, ``optimality``, ``restarts``,
+    ``not_determined``."""
+
+    names: list[str]
+    values: F64
+    std: F64 | list[float | None]
+    covariance: F64 | list[list[float | None]]
+    correlation: F64 | list[list[float | None]]
+    residuals: NotRequired[F64]
+    chi2: float
+    dof: int
+    iterations: int
+    converged: bool
+    stop_reason: NotRequired[str | None]
+    optimality: NotRequired[float | None]
+    restarts: NotRequired[int]
+    not_determined: NotRequired[list[str]]
+    condition: float
+    notes: list[str]
+    at_bound: list[str]
+    poorly_determined: list[str]
+    history: list[dict[str, Any]]
+    compliance: NotRequired[ComplianceEntries]
+    model: NotRequired[Model]
+
+class ParameterEntry(TypedDict):
+    """One parameter of a RESULT.json joint: its value and std (None where withheld)."""
+
+    value: float
+    std: float | None
+    at_bound: NotRequired[bool]
+    not_determined: NotRequired[bool]
+    poorly_determined: NotRequired[bool]
+
+class ResultJoint(TypedDict):
+    """One joint of a RESULT.json: its model, label and parameters by name."""
+
+    model: str
+    label: str
+    parameters: dict[str, ParameterEntry]
+
+class ResultDocument(TypedDict):
+    """The RESULT.json document (:func:`flexjoint.result_json`, :func:`flexjoint.read_result`)."""
+
+    joints: dict[str, ResultJoint]
+    names: list[str]
+    parameter_order: list[str]
+    covariance: list[list[float | None]]
+    correlation: list[list[float | None]]
+    chi2: float
+    dof: int
+    iterations: int
+    converged: bool
+    condition: float
+    notes: list[str]
+    at_bound: list[str]
+    not_determined: list[str]
+    poorly_determined: list[str]
+    stop_reason: NotRequired[str]
+    optimality: NotRequired[float | None]
+    restarts: NotRequired[int]
+    history: list[dict[str, Any]]
+    compliance: NotRequired[dict[str, dict[str, float]]]
+
+class Verdict(TypedDict):
+    """``diagnose(...)["verdict"]`` (docs/diagnosis.md)."""
+
+    effect: str
+    status: str
+    share: float | None
+    cluster: list[str]
+    cluster_reasons: list[str]
+    location: str | None
+    variant: str | None
+    localized_near: list[int]
+    adopted: list[str]
+    separators: list[dict[str, Any]]
+
+class Shrinkage(TypedDict):
+    """``diagnose(...)["shrinkage"]``: how far the gap shrinks as effects are adopted."""
+
+    steps: list[dict[str, Any]]
+    chi2_initial: float
+    chi2_final: float
+    dof_final: int
+    p_value_final: float
+    accepted: bool
+    share_of_excess_explained: float | None
+
+class DiagnosisReport(TypedDict):
+    """:func:`flexjoint.diagnose`'s report (docs/diagnosis.md, "The report"); a number that came
+    out undefined is None and named in ``undefined``."""
+
+    format: str
+    gap_detected: bool
+    alpha: float
+    chi2: float
+    dof: int
+    p_value: float
+    screening_p_value: float
+    joint_parameters: dict[str, list[float | None]]
+    joint_parameters_after: dict[str, list[float | None]]
+    joint_flags: dict[str, list[str]]
+    joint_flags_after: dict[str, list[str]]
+    readings: list[dict[str, Any]]
+    per_sensor: list[dict[str, Any]]
+    per_node: list[dict[str, Any]]
+    per_case: list[dict[str, Any]]
+    per_type: list[dict[str, Any]]
+    families: list[dict[str, Any]]
+    ranking: list[dict[str, Any]]
+    not_testable: list[dict[str, Any]]
+    min_sensitivity: float
+    left_out: list[dict[str, Any]]
+    verdict: Verdict
+    shrinkage: Shrinkage
+    refits: list[dict[str, Any]]
+    adapted_model: Model | None
+    notes: list[str]
+    undefined: list[str]
+    monte_carlo_draws: int
+    view: dict[str, Any]
+    baseline: dict[str, Any]
+    provenance: dict[str, Any]
+
+class MdseLevel(TypedDict):
+    """:func:`flexjoint.joint_level` and :func:`flexjoint.assembly_level`'s result (section VII):
+    the MDSE load and the strain energies; ``joint`` at the joint level, ``energy_flexible*`` (or
+    ``energy_flexible_note``, why not) and ``loaded_dofs`` at the assembly level."""
+
+    level: str
+    joint: NotRequired[str]
+    load: list[float]
+    dof_names: list[str]
+    dominant: str
+    eigenvalue: float
+    energy_complex: float
+    energy_simple: float
+    energy_complex_paper: float
+    energy_simple_paper: float
+    relative_difference: float
+    energy_flexible: NotRequired[float]
+    energy_flexible_paper: NotRequired[float]
+    energy_flexible_note: NotRequired[str]
+    loaded_dofs: NotRequired[list[str]]
+
 
 @final
 class Condensed:

@@ -9,11 +9,15 @@ from __future__ import annotations
 import json
 import os
 import re
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _core
 from ._core import Model
+
+if TYPE_CHECKING:
+    from ._core import MdseLevel
 
 __all__ = ["assembly_level", "joint_level", "loaded_dofs", "mdse", "read_result", "read_zones", "with_joint_model"]
 
@@ -241,7 +245,7 @@ def read_zones(path_or_doc, model: Model, source: str | None = None) -> dict:
 
 
 def joint_level(result_complex, result_simple, n_branches: int | None = None, joint: str | None = None,
-                model: Model | None = None, sources: tuple[str, str] | None = None) -> dict:
+                model: Model | None = None, sources: tuple[str, str] | None = None) -> MdseLevel:
     """MDSE at joint level: one branch (the last) clamped so that the joint is statically
     determinate; the reduced (3n-3)x(3n-3) matrices of both models are compared.
 
@@ -297,7 +301,7 @@ def loaded_dofs(model: Model, spec: str = "far-ends") -> list[int]:
 
 
 def assembly_level(model: Model, result_complex, result_simple, loaded: str = "far-ends",
-                   sources: tuple[str, str] | None = None) -> dict:
+                   sources: tuple[str, str] | None = None) -> MdseLevel:
     """MDSE at assembly level on the ``loaded`` DOFs: each identified joint model assembled with
     the rest of the structure, plus the energy of an infinitely flexible joint (K_J = 0). Either
     result may be a rigid-zone one (its zone lengths are written into its model) or a full one

@@ -7,12 +7,17 @@ from __future__ import annotations
 import datetime
 import hashlib
 import json
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from . import _core
 from ._core import Model
 from .simulate import Measurements, measurements_in, naming_lines
+
+if TYPE_CHECKING:
+    from ._core import DiagnosisReport
 
 __all__ = ["FAMILIES", "OPTIONS", "diagnose", "report_html"]
 
@@ -23,7 +28,8 @@ OPTIONS: tuple[str, ...] = _core.DIAGNOSE_OPTIONS
 
 def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: float = 0.05, draws: int = 2000,
              seed: int = 0, max_steps: int = 3, cluster_threshold: float = 0.9, loo: bool = True,
-             families=None, custom=None, baseline: str = "model", progress=None, **options: float) -> dict:
+             families=None, custom=None, baseline: str = "model", progress=None,
+             **options: float) -> DiagnosisReport:
     """Diagnose the gap between ``model`` (nominal, as the user has it) and ``measurements``.
 
     Fits the joint parameters, tests every candidate effect of the library (or ``families``) by
@@ -152,7 +158,7 @@ def _rigid_zone_baseline(model: Model, measurements: Measurements):
     return fit["model"], notes, summary
 
 
-def report_html(model: Model, report: dict) -> str:
+def report_html(model: Model, report: Mapping[str, Any]) -> str:
     """The report page (same as :func:`flexjoint.report` without a path)."""
     from .report_page import report as page
 

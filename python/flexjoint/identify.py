@@ -5,6 +5,8 @@ covariance of the estimates (Eq. 10)."""
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -14,6 +16,9 @@ from .errors import InputError
 from .simulate import Measurements, measurements_in, naming_lines
 from .solver import with_solver
 
+if TYPE_CHECKING:
+    from ._core import IdentifyResult, ResultDocument
+
 __all__ = ["deterministic", "has_zone", "identify", "identify_zone", "result_json"]
 
 
@@ -21,7 +26,7 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
              fixed_point_steps: int = 3, max_iterations: int | None = None, step_tol: float = 1e-9,
              damped: bool = True, ordering: str | None = None, threads: int | None = None,
              offsets: bool = False, kt: bool = False, prior: dict | None = None,
-             restarts: int | None = None, progress=None) -> dict:
+             restarts: int | None = None, progress=None) -> IdentifyResult:
     """Estimate the joint parameters from ``measurements``.
 
     ``initial`` is the start: one array per joint, a mapping ``{joint id: array}`` (other joints
@@ -139,7 +144,7 @@ def has_zone(model: Model) -> bool:
 
 
 def identify_zone(model: Model, measurements: Measurements, *, max_iterations: int | None = None,
-                  offsets: bool = False, kt: bool = False) -> dict:
+                  offsets: bool = False, kt: bool = False) -> IdentifyResult:
     """The rigid-zone joint model (docs/joint-models.md; Rust ``identify::zone``): the springs and,
     per branch, the rigid-zone length (``<joint>.zone<branch>``, m) identified together by
     Levenberg-Marquardt with analytic sensitivities, from the model's values (zone lengths bounded
@@ -194,7 +199,7 @@ _RESULT_KEYS = ("names", "values", "std", "covariance", "correlation", "chi2", "
                 "condition", "notes", "history")
 
 
-def _result_in(model, result) -> dict:
+def _result_in(model, result: Mapping[str, Any]) -> dict:
     """``model``'s info after checking that ``result`` is identify's dict for it."""
     from collections.abc import Mapping
 
@@ -251,7 +256,7 @@ def joint_model_label(joint: dict) -> str:
     return base
 
 
-def result_json(model: Model, result: dict) -> dict:
+def result_json(model: Model, result: Mapping[str, Any]) -> ResultDocument:
     """The RESULT.json document of ``flexjoint identify`` (``result``: the dict
     :func:`identify` returned for ``model``; anything else is an InputError naming the argument)."""
     info = _result_in(model, result)

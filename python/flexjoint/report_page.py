@@ -9,6 +9,7 @@ from __future__ import annotations
 import html
 import json
 import os
+from collections.abc import Mapping
 from importlib import resources
 from typing import Any
 
@@ -314,7 +315,7 @@ body{margin:0;max-width:none}}
 """
 
 
-def report(model: Model, report: dict, path: str | os.PathLike[str] | None = None) -> str:
+def report(model: Model, report: Mapping[str, Any], path: str | os.PathLike[str] | None = None) -> str:
     """The diagnosis report of :func:`~flexjoint.diagnose` as one self-contained HTML page (no
     network at view time; readable on screen and printed), in this order: the answer box (gap or
     none with χ², p, α; the verdict with its status and cluster in words; how far the gap
