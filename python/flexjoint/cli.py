@@ -209,6 +209,11 @@ def _cmd_simulate(args) -> int:
     return 0
 
 
+def _g(x) -> str:
+    """A number of a summary line at five significant digits (None as "none")."""
+    return "none" if x is None else f"{x:.5g}"
+
+
 def _cmd_design(args) -> int:
     from .design import design, designed_model
 
@@ -235,11 +240,11 @@ def _cmd_design(args) -> int:
         _say(f"wrote {args.html}: the plan as a page (structure with the chosen channels, std per spring)")
     fig = plan["figures"]
     _say(f"design: {len(plan['channels'])} channels, cases {', '.join(plan['cases'])}; worst predicted std of "
-         f"ln k {fig['worst_std']} (target {plan['target']}: {'met' if plan['target_met'] else 'missed'})")
+         f"ln k {_g(fig['worst_std'])} (target {_g(plan['target'])}: {'met' if plan['target_met'] else 'missed'})")
     disc = fig.get("discrimination")
     if disc:
         worst = " / ".join(disc["worst_pair"]) if disc["worst_pair"] else "none"
-        _say(f"  families told apart: smallest separation {disc['min_separation']} ({worst}; separable from "
+        _say(f"  families told apart: smallest separation {_g(disc['min_separation'])} ({worst}; separable from "
              f"{disc['threshold']:.2f}); {len(disc['unseparated'])} pair(s) below it, {len(disc['inseparable'])} "
              "that no layout of the candidates separates")
         for x in disc["inseparable"]:
@@ -247,10 +252,10 @@ def _cmd_design(args) -> int:
     for note in plan["notes"]:
         _say(f"  {note}")
     if plan.get("compare"):
-        _say(f"compared layout: worst predicted std of ln k {plan['compare']['worst_std']}")
+        _say(f"compared layout: worst predicted std of ln k {_g(plan['compare']['worst_std'])}")
         cd = plan["compare"].get("discrimination")
         if cd:
-            _say(f"  smallest separation {cd['min_separation']}; {len(cd['unseparated'])} pair(s) below "
+            _say(f"  smallest separation {_g(cd['min_separation'])}; {len(cd['unseparated'])} pair(s) below "
                  f"{cd['threshold']:.2f}")
     _emit(json.dumps(plan, indent=1) + "\n", args.out)
     return 0

@@ -188,3 +188,9 @@ def test_numbers_in_notes_and_errors_at_a_sensible_precision():
     d["sections"][0]["E"] = -0.012345678
     with pytest.raises(fj.FlexjointError, match=r"E = -0\.012346 must be positive and finite"):
         fj.Model.from_json(json.dumps(d)).solve()
+    # the command line's design summary: five significant digits too
+    r = _cli("design", "cube", "--sensors", "6", "--inclinometers", "0", "--cases", "3")
+    assert r.returncode == 0, r.stderr
+    worst = json.loads(r.stdout)["figures"]["worst_std"]
+    assert f"worst predicted std of ln k {worst:.5g} (target 0.1: missed)" in r.stderr, r.stderr
+    assert f"{worst:.5g}" != repr(worst)  # the plan's number has more digits than the summary shows
