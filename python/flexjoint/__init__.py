@@ -28,6 +28,7 @@ from .compare import assembly_level, joint_level, mdse, with_joint_model
 from .condense import condense
 from .design import design, design_effects, design_information, designed_model
 from .design_page import design_page
+from .diagnose import DEFAULTS as DIAGNOSE_DEFAULTS
 from .diagnose import FAMILIES as EFFECT_FAMILIES
 from .diagnose import OPTIONS as DIAGNOSE_OPTIONS
 from .diagnose import diagnose, report_html
@@ -55,6 +56,7 @@ from .solver import ORDERINGS, with_solver
 from .studies import read_study, study  # studies on Dask (docs/studies.md); dask itself is imported on use
 
 __all__ = [
+    "DIAGNOSE_DEFAULTS",
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",
     "EXAMPLES",

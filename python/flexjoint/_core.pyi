@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 __all__ = [
     "ALL_SENSORS",
+    "DIAGNOSE_DEFAULTS",
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",
     "EXAMPLES",
@@ -41,6 +42,7 @@ __all__ = [
 __version__: str
 EFFECT_FAMILIES: tuple[str, ...]
 DIAGNOSE_OPTIONS: tuple[str, ...]
+DIAGNOSE_DEFAULTS: dict[str, float | int | bool]
 SCHEDULES: tuple[str, ...]
 JOINT_MODELS: tuple[str, ...]
 
@@ -327,8 +329,9 @@ def reduced_stiffness(kind: str, n_branches: int, parameters: F64) -> F64: ...
 def convert_parameters(from_kind: str, n_branches: int, parameters: F64, to_kind: str) -> F64: ...
 def parameter_names(kind: str, n_branches: int) -> list[str]: ...
 def diagnose(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
-             initial: Params | None = None, alpha: float = 0.05, draws: int | None = None,
-             seed: int | None = None, max_steps: int | None = None, cluster_threshold: float = 0.9, loo: bool = True,
+             initial: Params | None = None, alpha: float | None = None, draws: int | None = None,
+             seed: int | None = None, max_steps: int | None = None, cluster_threshold: float | None = None,
+             loo: bool | None = None,
              families: Sequence[str] | None = None,
              custom: Sequence[tuple[str, F64]] | None = None,
              options: Sequence[tuple[str, float]] | None = None,

@@ -397,7 +397,7 @@ def _cmd_diagnose(args) -> int:
     model = _model(args)
     meas = _load_measurements(args)
     options = dict(_option(o) for o in args.option or [])
-    rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=not args.no_loo,
+    rep = diagnose(model, meas, alpha=args.alpha, draws=args.draws, seed=args.seed, loo=False if args.no_loo else None,
                    baseline=args.baseline, progress=True, **options)
     if os.path.isfile(args.model):  # a model file (not a bundled example's name): its name and bytes' hash
         from ._files import read_bytes, sha256_bytes
@@ -701,9 +701,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--html", help="also write a self-contained HTML report")
     s.add_argument("--adapted-model", help="write the model with the adopted effects added (JSON model file)")
     s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")
-    s.add_argument("--alpha", type=float, default=0.05, help="significance level of the gap and effect tests")
-    s.add_argument("--draws", type=int, default=2000, help="Monte Carlo draws for the calibration")
-    s.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo draws")
+    dd = _core.DIAGNOSE_DEFAULTS  # the core's defaults, stated once (None passes them through)
+    s.add_argument("--alpha", type=float, help=f"significance level of the gap and effect tests (default {dd['alpha']})")
+    s.add_argument("--draws", type=int, help=f"Monte Carlo draws for the calibration (default {dd['draws']})")
+    s.add_argument("--seed", type=int, help=f"seed of the Monte Carlo draws (default {dd['seed']})")
     s.add_argument("--no-loo", action="store_true", help="skip leave-one-load-case-out prediction")
     s.add_argument("--baseline", choices=["model", "rigid-zone"], default="model",
                    help="joint model to diagnose against: the model's own, or the rigid zone identified first "

@@ -24,13 +24,18 @@ __all__ = ["FAMILIES", "OPTIONS", "diagnose", "report_html"]
 # The effect families and the tunable options, as the Rust core names them (one source).
 FAMILIES: tuple[str, ...] = _core.EFFECT_FAMILIES
 OPTIONS: tuple[str, ...] = _core.DIAGNOSE_OPTIONS
+DEFAULTS: dict = _core.DIAGNOSE_DEFAULTS
 
 
-def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: float = 0.05, draws: int = 2000,
-             seed: int = 0, max_steps: int = 3, cluster_threshold: float = 0.9, loo: bool = True,
+def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: float | None = None,
+             draws: int | None = None, seed: int | None = None, max_steps: int | None = None,
+             cluster_threshold: float | None = None, loo: bool | None = None,
              families=None, custom=None, baseline: str = "model", progress=None,
              **options: float) -> DiagnosisReport:
     """Diagnose the gap between ``model`` (nominal, as the user has it) and ``measurements``.
+
+    ``alpha``, ``draws``, ``seed``, ``max_steps``, ``cluster_threshold`` and ``loo``: None is the
+    core's default (``flexjoint.DIAGNOSE_DEFAULTS``: 0.05, 2000, 0, 3, 0.9, True).
 
     Fits the joint parameters, tests every candidate effect of the library (or ``families``) by
     score tests calibrated by ``draws`` Monte Carlo draws, reports clusters of effects the design
@@ -92,9 +97,10 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     rep = json.loads(text)
     rep["notes"] = [*getattr(measurements, "notes", []), *rep["notes"]]
     rep["baseline"] = {"joint_model": baseline}
+    given = {"alpha": alpha, "draws": draws, "seed": seed, "max_steps": max_steps,
+             "cluster_threshold": cluster_threshold, "loo": loo}
     rep["provenance"] = _provenance(model, measurements, {
-        "alpha": alpha, "draws": draws, "seed": seed, "max_steps": max_steps, "cluster_threshold": cluster_threshold,
-        "loo": loo, "families": None if families is None else list(families), "custom": len(custom or []),
+        **{k: DEFAULTS[k] if v is None else v for k, v in given.items()}, "families": None if families is None else list(families), "custom": len(custom or []),
         "baseline": baseline, "initial": "model" if initial is None else "given", **options})
     if baseline == "rigid-zone":
         rep["baseline"]["zone_fit"] = zone_fit

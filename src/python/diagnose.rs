@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 
 /// Sim-to-real gap diagnosis; returns the report as JSON text (docs/diagnosis.md).
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = 0.05, draws = None, seed = None, max_steps = None, cluster_threshold = 0.9, loo = true, families = None, custom = None, options = None, progress = None))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = None, draws = None, seed = None, max_steps = None, cluster_threshold = None, loo = None, families = None, custom = None, options = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn diagnose<'py>(
     py: Python<'py>,
@@ -19,19 +19,29 @@ pub fn diagnose<'py>(
     readings: Vec<Row>,
     covariance: Option<PyReadonlyArray2<'py, f64>>,
     initial: Option<Bound<'py, PyAny>>,
-    alpha: f64,
+    alpha: Option<&Bound<'py, PyAny>>,
     draws: Option<&Bound<'py, PyAny>>,
     seed: Option<&Bound<'py, PyAny>>,
     max_steps: Option<&Bound<'py, PyAny>>,
-    cluster_threshold: f64,
-    loo: bool,
+    cluster_threshold: Option<&Bound<'py, PyAny>>,
+    loo: Option<bool>,
     families: Option<Vec<String>>,
     custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
     options: Option<Vec<(String, Bound<'py, PyAny>)>>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<String> {
     use crate::diagnose::effects::{Candidate, Family};
+    // None is the core's default (DiagnoseOptions::default, exported as DIAGNOSE_DEFAULTS).
     let defaults = crate::diagnose::DiagnoseOptions::default();
+    let float_or = |v: Option<&Bound<'py, PyAny>>, name: &str, d: f64| -> PyResult<f64> {
+        match v {
+            Some(x) if !x.is_none() => f64_in(x, name),
+            _ => Ok(d),
+        }
+    };
+    let alpha = float_or(alpha, "alpha", defaults.alpha)?;
+    let cluster_threshold = float_or(cluster_threshold, "cluster_threshold", defaults.cluster_threshold)?;
+    let loo = loo.unwrap_or(defaults.loo);
     let draws = opt_usize(draws, "draws")?.unwrap_or(defaults.draws);
     let seed = match seed {
         Some(x) if !x.is_none() => uint_in(x, "seed")?,

@@ -73,6 +73,19 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "DIAGNOSE_OPTIONS",
         pyo3::types::PyTuple::new(m.py(), crate::diagnose::DiagnoseOptions::TUNABLE)?,
     )?;
+    // The diagnosis' defaults, stated once in the core (DiagnoseOptions::default): the Python
+    // wrapper and the command line pass None and show these.
+    {
+        let d = crate::diagnose::DiagnoseOptions::default();
+        let defaults = pyo3::types::PyDict::new(m.py());
+        defaults.set_item("alpha", d.alpha)?;
+        defaults.set_item("draws", d.draws)?;
+        defaults.set_item("seed", d.seed)?;
+        defaults.set_item("max_steps", d.max_steps)?;
+        defaults.set_item("cluster_threshold", d.cluster_threshold)?;
+        defaults.set_item("loo", d.loo)?;
+        m.add("DIAGNOSE_DEFAULTS", defaults)?;
+    }
     // The estimator's schedules and the joint models, by the names the core parses.
     let schedules: Vec<&str> = crate::identify::Schedule::ALL.iter().map(|s| s.name()).collect();
     m.add("SCHEDULES", pyo3::types::PyTuple::new(m.py(), schedules)?)?;

@@ -319,3 +319,31 @@ def test_the_core_owns_the_schedule_and_joint_model_names():
                                           "--out", "r.json"]).schedule == _core.SCHEDULES[-1]
     for kind in _core.JOINT_MODELS:
         assert len(_core.parameter_names(kind, 3)) > 0, kind
+
+
+def test_the_core_owns_the_diagnosis_defaults():
+    """issue 27: the diagnosis' defaults are stated once, in Rust (``DiagnoseOptions::default``,
+    exported as ``fj.DIAGNOSE_DEFAULTS``): the Python function and the command line pass None
+    through, the CLI's help shows the core's values, and the report's provenance records the
+    values the core used, given or not."""
+    import inspect
+
+    from flexjoint import _core
+
+    d = fj.DIAGNOSE_DEFAULTS
+    assert d is _core.DIAGNOSE_DEFAULTS
+    assert set(d) == {"alpha", "draws", "seed", "max_steps", "cluster_threshold", "loo"}
+    sig = inspect.signature(fj.diagnose).parameters
+    assert all(sig[k].default is None for k in d), {k: sig[k].default for k in d}
+    sub = next(a for a in cli.build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    text = " ".join(sub.choices["diagnose"].format_help().split())
+    assert f"(default {d['alpha']})" in text and f"(default {d['draws']})" in text, text
+    cube = fj.example("cube")
+    meas = fj.simulate(cube, "joint", seed=3, cases=4)
+    rep = fj.diagnose(cube, meas, draws=100, loo=False, families=["load_scale"], separators=0)
+    used = rep["provenance"]["options"]
+    assert used["draws"] == 100 and used["loo"] is False
+    assert (used["alpha"], used["seed"], used["max_steps"], used["cluster_threshold"]) == (
+        d["alpha"], d["seed"], d["max_steps"], d["cluster_threshold"])
+    with pytest.raises(fj.InputError, match="alpha must be a number"):
+        fj.diagnose(cube, meas, alpha="high", draws=100, loo=False)
