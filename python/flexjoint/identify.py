@@ -182,12 +182,14 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     return r
 
 
-def deterministic(model: Model, measurements: Measurements, *, initial=None, max_iterations: int = 100,
+def deterministic(model: Model, measurements: Measurements, *, initial=None, max_iterations: int | None = None,
                   ordering: str | None = None, threads: int | None = None) -> dict:
     """The deterministic approach (section VI-A): as many readings as parameters, chosen as the
     most independent sensitivity rows at ``initial`` (QR with column pivoting), solved as a
     square system (``initial`` in any of :func:`identify`'s shapes). Returns values, the indices of
-    the readings used, iterations, convergence. ``ordering``, ``threads``: as in :func:`identify`."""
+    the readings used, iterations, convergence. ``ordering``, ``threads``: as in :func:`identify`.
+    ``max_iterations``: None is the core's default (Rust ``identify::default_max_iterations``:
+    100, or 300 for a model with a full joint)."""
     model = with_solver(model, ordering, threads)
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
     rows, V = measurements_in(measurements)

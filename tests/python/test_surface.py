@@ -347,3 +347,16 @@ def test_the_core_owns_the_diagnosis_defaults():
         d["alpha"], d["seed"], d["max_steps"], d["cluster_threshold"])
     with pytest.raises(fj.InputError, match="alpha must be a number"):
         fj.diagnose(cube, meas, alpha="high", draws=100, loo=False)
+
+
+def test_deterministic_takes_the_cores_iteration_limit():
+    """issue 27: ``fj.deterministic(max_iterations=None)`` is the core's limit
+    (``identify::default_max_iterations``: 100, 300 with a full joint), no longer a Python 100
+    that overrode the full joint's 300; on the cube it is the same fit as an explicit 100."""
+    import inspect
+
+    assert inspect.signature(fj.deterministic).parameters["max_iterations"].default is None
+    cube = fj.example("cube")
+    meas = fj.simulate(cube, "joint", seed=4, cases=4)
+    a, b = fj.deterministic(cube, meas), fj.deterministic(cube, meas, max_iterations=100)
+    assert a["iterations"] == b["iterations"] and np.array_equal(a["values"], b["values"])
