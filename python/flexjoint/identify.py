@@ -154,11 +154,12 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     springs between the joint centre and each branch end too (``<joint>.kt<branch>x|y|z``, N/m,
     identified in ln kt; from the model's ``kt``, else EA/L of the branch member). Uncoupled rotational springs are
     bounded to [1e-4, 1e4] x the largest E I / L of the joint's branch members (a spring on a bound
-    is in ``at_bound``). ``converged``: the Gauss-Newton step on the parameters not held at a bound,
-    without the numerically undetermined directions, predicts a chi2 reduction below 1e-10 of chi2,
-    or a step lowered chi2 by at most 1e-10 of itself and predicted no more (MINPACK's ftol test;
-    docs/joint-models.md). ``max_iterations``: None is Rust ``identify::zone::MAX_ITERATIONS``
-    (1000: the shell joints' converging fits need 108-447). Returns names, values,
+    is in ``at_bound``). A coupled matrix is fitted in its compliance's Cholesky factor. The fit runs
+    on the estimator's one driver (``identify::fit``); ``converged``: its certificate holds
+    (projected gradient and predicted decrease below tolerance) or it stalled at the round-off
+    floor (no step lowers chi2 and the Gauss-Newton step predicts at most 1e-9 of it), the notes
+    say which, or why not (docs/joint-models.md). ``max_iterations``: None is Rust
+    ``identify::zone::MAX_ITERATIONS`` (1000: the shell joints' fits need 11-320). Returns names, values,
     std (None where Eq. 10 does not apply: a parameter at its bound), covariance and correlation
     (lists of rows, None in a withheld parameter's row and column where undefined: no NaN),
     chi2, dof, iterations, convergence, condition, notes (those of the springs-alone start that
