@@ -271,3 +271,43 @@ fn a_zone_held_on_its_bound_converges_with_its_std_withheld() {
         assert!(est.std[10].is_some() && est.std[11].is_some());
     }
 }
+
+/// The coupled joint with rigid zones (its matrix fitted in the compliance's Cholesky factor,
+/// `identify::zone`): from exact readings and a start 50 % stiff with zones of 1 cm, the truth's
+/// coupled matrix (the cube's nine springs of 1e4 as a coupled K_c, Eq. 3's conversion) and its
+/// zone lengths are recovered, and the fit says it converged.
+#[test]
+fn a_coupled_matrix_and_its_zones_are_recovered_from_exact_readings() {
+    use flexjoint::frame::model::JointModelKind;
+    let coupled = |z: &[f64], factor: f64| {
+        let mut m = cube_with_zone(z);
+        let k: Vec<f64> = m.joints[0].parameters.iter().map(|v| v * factor).collect();
+        let n = m.joints[0].branches.len();
+        m.joints[0].parameters =
+            flexjoint::joint::convert_parameters("J7", JointModelKind::Uncoupled, n, &k, JointModelKind::Coupled)
+                .unwrap();
+        m.joints[0].model = JointModelKind::Coupled;
+        m
+    };
+    let truth = coupled(&ZONE, 1.0);
+    let sim = readings(&truth, 0.0, 1);
+    let est = identify_zone(
+        &coupled(&[0.01; 3], 1.5),
+        &sim.readings,
+        Some(sim.V_m.clone()),
+        &Options::default(),
+    )
+    .unwrap();
+    assert!(est.converged, "{:?}", est.notes);
+    let k_true = &truth.joints[0].parameters;
+    let big = k_true.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (i, v) in est.values.iter().enumerate() {
+        let (t, tol) = if i < k_true.len() {
+            (k_true[i], 1e-5 * big)
+        } else {
+            (ZONE[i - k_true.len()], 1e-5 * ZONE[i - k_true.len()])
+        };
+        assert!((v - t).abs() <= tol, "{}: {v} vs {t}", est.names[i]);
+    }
+    assert!(est.chi2 < 1e-8, "{}", est.chi2);
+}

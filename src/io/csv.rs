@@ -1,6 +1,22 @@
 //! Readings (measurements or computed responses) as CSV rows
 //! `case,node,branch,dof,value,sigma`; `branch` is the branch element id for a rotation
 //! at a flexible joint and empty otherwise; `sigma` is empty where not given.
+//!
+//! Written and read back, simulated readings are the same readings, to the last bit:
+//!
+//! ```
+//! use flexjoint::io::csv::{parse_readings, write_readings};
+//! use flexjoint::simulate::{simulate, SimulateOptions};
+//! use flexjoint::{examples, Structure};
+//!
+//! let s = Structure::build(&examples::cube::cube())?;
+//! let opts = SimulateOptions { cases: Some(2), seed: 7, ..Default::default() };
+//! let sim = simulate(&s, &s.nominal_parameters(), &s.sensor_set("joint")?, &opts)?;
+//! let text = write_readings(&sim.readings)?;
+//! assert!(text.starts_with(flexjoint::io::csv::HEADER));
+//! assert_eq!(parse_readings(&text, "readings.csv")?, sim.readings);
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 
 use super::IoError;
 use crate::frame::model::{Dof, DofLabel};

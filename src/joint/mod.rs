@@ -5,6 +5,26 @@
 //! K_J = Σ_i k_i G_i, the G_i being what identification differentiates against.
 //! The `full` joint ([`full`], beyond the paper) acts instead on the six DOFs of each branch
 //! element's far node (6n), with the branch elements rigid.
+//!
+//! The cube's corner joint (three branches, nine uncoupled springs, Eq. 2): K_J is symmetric,
+//! and a rigid rotation of the whole joint (every branch end turned alike) stores no energy,
+//! while turning one branch against the others does (closed forms of Eq. 2):
+//!
+//! ```
+//! use flexjoint::{examples, Structure};
+//!
+//! let s = Structure::build(&examples::cube::cube())?;
+//! let joint = &s.joints[0].model;
+//! assert_eq!((joint.n_branches, joint.n_params()), (3, 9));
+//! let k: Vec<f64> = (1..=9).map(|i| 1e4 * i as f64).collect();
+//! let K = joint.stiffness(&k);
+//! assert!((0..9).all(|a| (0..9).all(|b| K[(a, b)] == K[(b, a)])));
+//! let rigid = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0]; // θx of all three branches
+//! let energy = |v: &[f64]| (0..9).map(|a| (0..9).map(|b| v[a] * K[(a, b)] * v[b]).sum::<f64>()).sum::<f64>();
+//! assert!(energy(&rigid).abs() < 1e-9 * K.norm_max());
+//! assert!(energy(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]) > 0.0);
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 #![allow(non_snake_case)]
 
 pub mod coupled;
