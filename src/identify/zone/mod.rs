@@ -247,18 +247,23 @@ impl<'a> ZoneResidual<'a> {
                 continue;
             }
             coords.push(ZoneCoordinate::Compliance);
-            if j > 0 && p0.layout[j - 1].0 == ji {
+            // The block's bounds are set below, by position.
+            lo.push(f64::NEG_INFINITY);
+            hi.push(f64::INFINITY);
+            if blocks.iter().any(|b: &CoupledBlock| b.joint == ji) {
                 continue;
             }
             let pos: Vec<usize> = (j..nk).filter(|&i| p0.layout[i].0 == ji).collect();
             let r = params::bending_reference(m0, ji);
             let block = CoupledBlock::new(ji, m0.joints[ji].branches.len(), pos, k, r)
                 .ok_or(IdentifyError::InadmissibleStart)?;
-            for (l, h) in block.bounds() {
-                lo.push(l);
-                hi.push(h);
-            }
             blocks.push(block);
+        }
+        for b in &blocks {
+            for (&p, (l, h)) in b.pos.iter().zip(b.bounds()) {
+                lo[p] = l;
+                hi[p] = h;
+            }
         }
         for (e, &v) in extras.iter().zip(x) {
             let (l, h) = e.bounds().unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
