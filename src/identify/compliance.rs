@@ -102,7 +102,7 @@ pub(crate) fn spd_inverse(A: &Mat<f64>) -> Option<Mat<f64>> {
 }
 
 /// ∂k/∂c: q = (a, b), p = (i, j) upper-triangle pairs, from dK = −K dC K.
-pub(crate) fn dk_dc(K: &Mat<f64>) -> Mat<f64> {
+fn dk_dc(K: &Mat<f64>) -> Mat<f64> {
     let pr = upper_pairs(K.nrows());
     Mat::<f64>::from_fn(pr.len(), pr.len(), |q, p| {
         let ((a, b), (i, j)) = (pr[q], pr[p]);
@@ -393,27 +393,54 @@ pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Option<Result<Inf
 /// the Gauss-Newton step from the estimate then ended 5 % of χ² above it, at a positive
 /// definite point, where the unconstrained minimum is not positive definite).
 fn response_and_jacobian(problem: &Problem<'_>, layout: &Layout, k: &[f64]) -> Result<(Vec<f64>, Mat<f64>), Error> {
+    let joints: Vec<CompliantJoint<'_>> = layout
+        .blocks
+        .iter()
+        .map(|b| CompliantJoint {
+            joint: b.joint,
+            A: problem.s.joints[b.joint]
+                .model
+                .relative_map
+                .as_ref()
+                .expect("a full joint carries its T R"),
+            Kb: full::matrix(b.n, &gather(&b.pos, k)),
+            pos: &b.pos,
+        })
+        .collect();
+    response_and_compliance_jacobian(problem, k, &joints)
+}
+
+/// A joint whose Jacobian columns are taken in its compliance's entries
+/// ([`response_and_compliance_jacobian`]): its index, A with K_U = Aᵀ K_b A on its DOFs, K_b
+/// at the point, and the positions of its entries in the parameter vector.
+pub(crate) struct CompliantJoint<'a> {
+    pub joint: usize,
+    pub A: &'a Mat<f64>,
+    pub Kb: Mat<f64>,
+    pub pos: &'a [usize],
+}
+
+/// h(k) and ∂h/∂θ (unwhitened): Eq. 11's columns ∂h/∂k, except for the entries of `joints`,
+/// whose columns are ∂h/∂c of their compliance ([`set_dh_dc`]). The full joint's estimator and
+/// the rigid-zone fit's coupled joints share it.
+pub(crate) fn response_and_compliance_jacobian(
+    problem: &Problem<'_>,
+    k: &[f64],
+    joints: &[CompliantJoint<'_>],
+) -> Result<(Vec<f64>, Mat<f64>), Error> {
     let (llt, U) = problem.factor_and_solve(k)?;
     let h = problem.gather(&U);
     let p = k.len();
     let mut J = Mat::<f64>::zeros(problem.n_readings(), p);
     let mut in_block = vec![false; p];
-    for b in &layout.blocks {
-        for &q in &b.pos {
-            in_block[q] = true;
-        }
+    for &q in joints.iter().flat_map(|b| b.pos) {
+        in_block[q] = true;
     }
     for q in (0..p).filter(|&q| !in_block[q]) {
         problem.set_dh_dk(&mut J, q, &llt, &U);
     }
-    for b in &layout.blocks {
-        let A = problem.s.joints[b.joint]
-            .model
-            .relative_map
-            .as_ref()
-            .expect("a full joint carries its T R");
-        let Kf = full::matrix(b.n, &gather(&b.pos, k));
-        set_dh_dc(problem, &llt, &U, b.joint, A, &Kf, &b.pos, &mut J);
+    for b in joints {
+        set_dh_dc(problem, &llt, &U, b.joint, b.A, &b.Kb, b.pos, &mut J);
     }
     Ok((h, J))
 }
@@ -425,7 +452,7 @@ fn response_and_jacobian(problem: &Problem<'_>, layout: &Layout, k: &[f64]) -> R
 /// (the upper triangle of C_b, row-major). Formed directly, not as ∂h/∂k ∂k/∂c: see
 /// [`response_and_jacobian`] for the cancellation that avoids.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn set_dh_dc(
+fn set_dh_dc(
     problem: &Problem<'_>,
     llt: &faer::linalg::solvers::Llt<f64>,
     U: &Mat<f64>,

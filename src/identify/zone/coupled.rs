@@ -52,12 +52,18 @@ fn cholesky(C: &Mat<f64>) -> Option<Mat<f64>> {
     Some(M)
 }
 
+/// C = K_c⁻¹ of the coupled joint (`branches` branches) whose entries sit at `pos` of `k`; None
+/// where K_c is not positive definite.
+fn compliance_at(branches: usize, pos: &[usize], k: &[f64]) -> Option<Mat<f64>> {
+    let K = crate::joint::coupled::matrix(branches, &pos.iter().map(|&p| k[p]).collect::<Vec<_>>());
+    crate::identify::compliance::spd_inverse(&K)
+}
+
 impl CoupledBlock {
     /// The block of joint `joint` (bending reference `r`) with its reference at the parameters
     /// `pos` of `k`; None if its K_c is not positive definite there.
     pub fn new(joint: usize, branches: usize, pos: Vec<usize>, k: &[f64], r: f64) -> Option<CoupledBlock> {
-        let K = crate::joint::coupled::matrix(branches, &pos.iter().map(|&p| k[p]).collect::<Vec<_>>());
-        let C = crate::identify::compliance::spd_inverse(&K)?;
+        let C = compliance_at(branches, &pos, k)?;
         let evd = C.self_adjoint_eigen(faer::Side::Lower).ok()?;
         let m = C.nrows();
         let lambda: Vec<f64> = (0..m).map(|i| evd.S().column_vector()[i]).collect();
@@ -80,8 +86,7 @@ impl CoupledBlock {
 
     /// Its x from the parameters k; None if K_c is not positive definite.
     pub fn to_x(&self, k: &[f64]) -> Option<Vec<f64>> {
-        let K = crate::joint::coupled::matrix(self.branches, &self.pos.iter().map(|&p| k[p]).collect::<Vec<_>>());
-        let C = crate::identify::compliance::spd_inverse(&K)?;
+        let C = compliance_at(self.branches, &self.pos, k)?;
         let M = cholesky(&(self.Q.transpose() * &C * &self.Q))?;
         let pairs = crate::joint::upper_pairs(M.nrows());
         Some(

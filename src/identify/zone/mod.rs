@@ -92,27 +92,28 @@ pub fn dU_dextra(s: &Structure, params: &[Vec<f64>], zm: &ZoneModel) -> Result<(
     Ok((extras, dU))
 }
 
-/// h(k) and ∂h/∂θ (unwhitened) with θ = k except for the joints of `blocks`, whose columns are
-/// ∂h/∂c of their compliance's entries ([`super::compliance::set_dh_dc`], A = T).
+/// h(k) and ∂h/∂θ (unwhitened) with θ = k except for the coupled joints of `blocks`, whose
+/// columns are ∂h/∂c of their compliance's entries (A = T, the coupled joint's relative map).
 fn response_and_compliance_jacobian(
     problem: &Problem<'_>,
     k: &[f64],
     blocks: &[CoupledBlock],
 ) -> Result<(Vec<f64>, Mat<f64>), Error> {
-    let (llt, U) = problem.factor_and_solve(k)?;
-    let h = problem.gather(&U);
-    let mut J = Mat::<f64>::zeros(problem.n_readings(), k.len());
-    let mut in_block = vec![false; k.len()];
-    blocks.iter().flat_map(|b| &b.pos).for_each(|&q| in_block[q] = true);
-    for q in (0..k.len()).filter(|&q| !in_block[q]) {
-        problem.set_dh_dk(&mut J, q, &llt, &U);
-    }
-    for b in blocks {
-        let Kc = crate::joint::coupled::matrix(b.branches, &b.pos.iter().map(|&q| k[q]).collect::<Vec<_>>());
-        let T = crate::joint::coupled::relative_map(b.branches);
-        super::compliance::set_dh_dc(problem, &llt, &U, b.joint, &T, &Kc, &b.pos, &mut J);
-    }
-    Ok((h, J))
+    let T: Vec<Mat<f64>> = blocks
+        .iter()
+        .map(|b| crate::joint::coupled::relative_map(b.branches))
+        .collect();
+    let joints: Vec<super::compliance::CompliantJoint<'_>> = blocks
+        .iter()
+        .zip(&T)
+        .map(|(b, T)| super::compliance::CompliantJoint {
+            joint: b.joint,
+            A: T,
+            Kb: crate::joint::coupled::matrix(b.branches, &b.pos.iter().map(|&q| k[q]).collect::<Vec<_>>()),
+            pos: &b.pos,
+        })
+        .collect();
+    super::compliance::response_and_compliance_jacobian(problem, k, &joints)
 }
 
 /// One evaluation at (k, p): whitened residual and, on request, the whitened Jacobian
@@ -361,32 +362,13 @@ impl<'a> ZoneResidual<'a> {
             .collect()
     }
 
-    /// [`evaluate`] at x.
-    fn point(&self, x: &[f64], jacobian: bool) -> Result<Option<Point>, Error> {
-        let Some(theta) = self.to_theta(x) else {
-            return Ok(None);
-        };
+    /// [`evaluate`] at the parameters θ; with `in_compliance`, the coupled joints' columns in
+    /// their compliance's entries (what [`ZoneResidual::chain`] takes), else in their stiffness
+    /// entries (as the covariance reports them).
+    fn point(&self, theta: &[f64], jacobian: bool, in_compliance: bool) -> Result<Option<Point>, Error> {
         let (k, p) = theta.split_at(self.nk);
-        evaluate(
-            self.m0,
-            self.extras,
-            self.readings,
-            self.L,
-            k,
-            p,
-            jacobian,
-            &self.blocks,
-        )
-    }
-
-    /// [`evaluate`] at x with the Jacobian in θ (the coupled joints' columns in their
-    /// stiffness entries, as the covariance reports them).
-    fn point_in_theta(&self, x: &[f64]) -> Result<Option<Point>, Error> {
-        let Some(theta) = self.to_theta(x) else {
-            return Ok(None);
-        };
-        let (k, p) = theta.split_at(self.nk);
-        evaluate(self.m0, self.extras, self.readings, self.L, k, p, true, &[])
+        let blocks: &[CoupledBlock] = if in_compliance { &self.blocks } else { &[] };
+        evaluate(self.m0, self.extras, self.readings, self.L, k, p, jacobian, blocks)
     }
 
     /// A = −∂r/∂x from the whitened J of [`ZoneResidual::point`] (∂h/∂p for a log or linear
@@ -416,15 +398,18 @@ impl Residual for ZoneResidual<'_> {
     /// r = L⁻¹ (y − h(θ(x))) and A = −∂r/∂x = J ∂θ/∂x. A trial point whose model cannot be
     /// built or solved (a joint matrix not positive definite, a mechanism) is not admissible.
     fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error> {
-        let p = match self.point(x, jacobian) {
+        let Some(theta) = self.to_theta(x) else {
+            return Ok(None);
+        };
+        let p = match self.point(&theta, jacobian, true) {
             Ok(Some(p)) => p,
             Ok(None) | Err(Error::Frame(_) | Error::Joint(_)) => return Ok(None),
             Err(e) => return Err(e),
         };
         let r: Vec<f64> = p.r.col(0).iter().copied().collect();
-        let Some(theta) = self.to_theta(x).filter(|_| r.iter().all(|v| v.is_finite())) else {
+        if !r.iter().all(|v| v.is_finite()) {
             return Ok(None);
-        };
+        }
         Ok(Some((r, p.J.map(|J| self.chain(&J, x, &theta)))))
     }
 }
@@ -492,7 +477,9 @@ pub fn identify_zone_with(
     }
     // The start evaluated with its errors: a model that cannot be built there is the caller's
     // to hear of, where a trial point's is only rejected.
-    res.point(&x_start, false)?.ok_or(IdentifyError::InadmissibleStart)?;
+    let theta_start = res.to_theta(&x_start).ok_or(IdentifyError::InadmissibleStart)?;
+    res.point(&theta_start, false, true)?
+        .ok_or(IdentifyError::InadmissibleStart)?;
     // The start's notes on its own point (a spring at its lower bound, std withheld; a poorly
     // determined direction) do not hold for the estimate this fit ends at, which `finish`
     // describes itself: only the notes of the start's iteration are carried over, as such, and
@@ -542,12 +529,14 @@ pub fn identify_zone_with(
         ));
     }
     notes.extend(res.bound_notes(&out.x));
-    let cur = res.point_in_theta(&out.x)?.ok_or(IdentifyError::InadmissibleEstimate)?;
+    let theta = res.to_theta(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
+    let cur = res
+        .point(&theta, true, false)?
+        .ok_or(IdentifyError::InadmissibleEstimate)?;
     let bounded = Bookkeeping {
         positive: res.coords.iter().map(|c| *c == ZoneCoordinate::Log).collect(),
         at_bound: (0..out.x.len()).map(|j| res.at_bound(&out.x, j)).collect(),
     };
-    let theta = res.to_theta(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
     finish(
         model, m0, extras, names, theta, cur, bounded, nk, converged, iterations, notes, readings, L,
     )
