@@ -26,6 +26,7 @@ from ._core import Condensed, Model, __version__
 from .analysis import responses_csv, solve
 from .compare import assembly_level, joint_level, mdse, with_joint_model
 from .condense import condense
+from .design import DEFAULTS as DESIGN_DEFAULTS
 from .design import design, design_effects, design_information, designed_model
 from .design_page import design_page
 from .diagnose import DEFAULTS as DIAGNOSE_DEFAULTS
@@ -56,6 +57,7 @@ from .solver import ORDERINGS, with_solver
 from .studies import read_study, study  # studies on Dask (docs/studies.md); dask itself is imported on use
 
 __all__ = [
+    "DESIGN_DEFAULTS",
     "DIAGNOSE_DEFAULTS",
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",

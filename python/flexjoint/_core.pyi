@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 __all__ = [
     "ALL_SENSORS",
+    "DESIGN_DEFAULTS",
     "DIAGNOSE_DEFAULTS",
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",
@@ -42,6 +43,7 @@ __all__ = [
 __version__: str
 EFFECT_FAMILIES: tuple[str, ...]
 DIAGNOSE_OPTIONS: tuple[str, ...]
+DESIGN_DEFAULTS: dict[str, float | int | bool | str | tuple[float, float] | None]
 DIAGNOSE_DEFAULTS: dict[str, float | int | bool]
 SCHEDULES: tuple[str, ...]
 JOINT_MODELS: tuple[str, ...]

@@ -720,22 +720,27 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--candidates", metavar="C.json", help="candidate channels, cases and fixed channels (JSON: "
                    "channels, cases, fixed; default: every unsupported node translation, every joint branch "
                    "rotation, the model's load cases)")
-    s.add_argument("--sensors", type=int, default=30, help="gauges (translations) to place")
-    s.add_argument("--inclinometers", type=int, default=3, help="inclinometers (rotations) to place")
-    s.add_argument("--cases", type=int, default=6, help="load cases to run")
-    s.add_argument("--goal", default="identify", choices=["identify", "discriminate", "both"],
+    dd = _core.DESIGN_DEFAULTS  # the core's defaults, stated once
+    s.add_argument("--sensors", type=int, default=dd["sensors"], help="gauges (translations) to place (default: "
+                   f"{dd['sensors']})")
+    s.add_argument("--inclinometers", type=int, default=dd["inclinometers"], help="inclinometers (rotations) to "
+                   f"place (default: {dd['inclinometers']})")
+    s.add_argument("--cases", type=int, default=dd["cases"], help=f"load cases to run (default: {dd['cases']})")
+    s.add_argument("--goal", default=dd["goal"], choices=["identify", "discriminate", "both"],
                    help="identify: the joint springs; discriminate: tell the diagnosis' effect families apart "
                         "(maximin separation with the joints refitted); both: the compound of the two")
-    s.add_argument("--alpha", type=float, default=0.05, help="level at which two families count as separable "
-                   "(discriminate, both)")
-    s.add_argument("--criterion", default="D", choices=["D", "A", "E", "MV"],
+    s.add_argument("--alpha", type=float, default=dd["alpha"], help="level at which two families count as "
+                   f"separable (discriminate, both; default: {dd['alpha']})")
+    s.add_argument("--criterion", default=dd["criterion"], choices=["D", "A", "E", "MV"],
                    help="D: ln det of the Fisher information of ln k; A: its trace of the inverse; E: its "
                         "smallest eigenvalue; MV: its largest diagonal entry of the inverse (the worst spring)")
-    s.add_argument("--noise", type=float, default=0.05, help="relative sigma of a reading, as simulate --noise")
-    s.add_argument("--floor", type=_floor_arg, default=(1e-6, 1e-5), metavar="T[,R]",
+    s.add_argument("--noise", type=float, default=dd["noise"], help="relative sigma of a reading, as simulate "
+                   f"--noise (default: {dd['noise']})")
+    s.add_argument("--floor", type=_floor_arg, default=dd["floor"], metavar="T[,R]",
                    help="absolute floor on sigma: T for translations (m), R for rotations (rad) "
-                        "(default: 1e-6,1e-5)")
-    s.add_argument("--target", type=float, default=0.1, help="target on every spring's predicted std of ln k")
+                        f"(default: {','.join(map(str, dd['floor']))})")
+    s.add_argument("--target", type=float, default=dd["target"], help="target on every spring's predicted std of "
+                   f"ln k (default: {dd['target']})")
     s.add_argument("--compare", metavar="LAYOUT.json", help="a layout (JSON: channels, cases) evaluated beside "
                    "the design")
     s.add_argument("--out", help="PLAN.json to write (stdout when omitted)")

@@ -9,7 +9,12 @@ import json
 from . import _core
 from ._core import Model
 
-__all__ = ["design", "design_effects", "design_information", "designed_model"]
+__all__ = ["DEFAULTS", "design", "design_effects", "design_information", "designed_model"]
+
+#: The design's defaults, stated once in the core (Rust ``design::Request::default``): the
+#: signatures below and ``flexjoint design --help`` show these.
+DEFAULTS: dict = _core.DESIGN_DEFAULTS
+_D = DEFAULTS
 
 
 def _labels(channels) -> list[dict]:
@@ -24,8 +29,9 @@ def _labels(channels) -> list[dict]:
     return out
 
 
-def _request(sensors, inclinometers, cases, *, goal="identify", criterion="D", candidates=None, noise=0.05,
-             floor=(1e-6, 1e-5), target=0.1, compare=None, search_budget=True, alpha=0.05) -> str:
+def _request(sensors, inclinometers, cases, *, goal=_D["goal"], criterion=_D["criterion"], candidates=None,
+             noise=_D["noise"], floor=_D["floor"], target=_D["target"], compare=None,
+             search_budget=_D["search_budget"], alpha=_D["alpha"]) -> str:
     cand = {}
     if candidates is not None:
         for key in ("channels", "fixed"):
@@ -43,10 +49,11 @@ def _request(sensors, inclinometers, cases, *, goal="identify", criterion="D", c
     return json.dumps(req)
 
 
-def design(model: Model, sensors: int = 30, inclinometers: int = 3, cases: int = 6, *, goal: str = "identify",
-           criterion: str = "D", candidates: dict | None = None, noise: float = 0.05, floor=(1e-6, 1e-5),
-           target: float = 0.1, compare: dict | None = None, search_budget: bool = True,
-           alpha: float = 0.05, progress=None) -> dict:
+def design(model: Model, sensors: int = _D["sensors"], inclinometers: int = _D["inclinometers"],
+           cases: int = _D["cases"], *, goal: str = _D["goal"], criterion: str = _D["criterion"],
+           candidates: dict | None = None, noise: float = _D["noise"], floor=_D["floor"],
+           target: float = _D["target"], compare: dict | None = None, search_budget: bool = _D["search_budget"],
+           alpha: float = _D["alpha"], progress=None) -> dict:
     """The test design for a budget of ``sensors`` gauges (translations), ``inclinometers``
     (rotations) and ``cases`` load cases, chosen from ``candidates`` (a dict with optional
     ``channels``, ``cases``, ``fixed``; default: every unsupported node translation, every joint
@@ -56,7 +63,9 @@ def design(model: Model, sensors: int = 30, inclinometers: int = 3, cases: int =
     ``compare``: a layout ``{"channels": [...], "cases": [...]}`` evaluated beside the design.
     Returns the plan (docs/design.md): ``channels``, ``cases``, ``figures`` (predicted ``std``
     per spring in ln k, ``worst_std``, ``log_det``, ``poorly_determined``), ``target_met``,
-    ``smallest_budget``.
+    ``smallest_budget``. The defaults are the core's (:data:`DEFAULTS`, ``flexjoint.DESIGN_DEFAULTS``):
+    30 gauges, 3 inclinometers, 6 cases, goal "identify", criterion "D", noise 0.05, floor (1e-6, 1e-5),
+    target 0.1, alpha 0.05.
 
     ``goal``: "identify" (the criterion on the joint parameters), "discriminate" (the layout under
     which the diagnosis' effect families are told apart best: the smallest pairwise separation,
@@ -81,8 +90,8 @@ def design(model: Model, sensors: int = 30, inclinometers: int = 3, cases: int =
     return json.loads(_core.design(model, req, report_progress))
 
 
-def design_information(model: Model, *, candidates: dict | None = None, noise: float = 0.05,
-                       floor=(1e-6, 1e-5)) -> dict:
+def design_information(model: Model, *, candidates: dict | None = None, noise: float = _D["noise"],
+                       floor=_D["floor"]) -> dict:
     """The candidates' whitened sensitivity rows a = d(reading)/d(ln k) / sigma at the nominal model:
     ``rows`` (cases x channels x parameters), ``sigma`` and ``response`` (cases x channels),
     ``names``, ``channels``, ``cases``. The Fisher information of a layout is the sum of a a^T over
@@ -90,8 +99,8 @@ def design_information(model: Model, *, candidates: dict | None = None, noise: f
     return _core.design_information(model, _request(0, 0, 1, candidates=candidates, noise=noise, floor=floor))
 
 
-def design_effects(model: Model, *, candidates: dict | None = None, noise: float = 0.05,
-                   floor=(1e-6, 1e-5)) -> dict:
+def design_effects(model: Model, *, candidates: dict | None = None, noise: float = _D["noise"],
+                   floor=_D["floor"]) -> dict:
     """The discrimination's effect columns at the nominal model: for each family of the
     diagnosis' library its candidate nearest a joint (``families``, ``locations``, ``q``
     parameters each) and ``columns`` (cases x channels x sum q), the whitened sensitivity of a

@@ -56,6 +56,18 @@ pub struct Budget {
     pub cases: usize,
 }
 
+impl Default for Budget {
+    /// A car-body rig's usual budget (docs/design.md; issue 22's rigs have 20-40 gauges, 1-3
+    /// inclinometers, 2-6 load cases): 30 gauges, 3 inclinometers, 6 cases.
+    fn default() -> Self {
+        Budget {
+            gauges: 30,
+            inclinometers: 3,
+            cases: 6,
+        }
+    }
+}
+
 impl Budget {
     fn of(&self, kind: ChannelKind) -> usize {
         match kind {

@@ -30,9 +30,21 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Noise {
+    #[serde(default = "default_relative")]
     pub relative: f64,
-    /// [translations (m), rotations (rad)]; None: purely relative.
+    /// [translations (m), rotations (rad)]; None (JSON null): purely relative. Absent: the
+    /// default's.
+    #[serde(default = "default_floor")]
     pub floor: Option<[f64; 2]>,
+}
+
+// Per field, so that a request that sets one keeps the other's default (one source: Default).
+fn default_relative() -> f64 {
+    Noise::default().relative
+}
+
+fn default_floor() -> Option<[f64; 2]> {
+    Noise::default().floor
 }
 
 impl Default for Noise {

@@ -57,6 +57,7 @@ fn default_alpha() -> f64 {
 pub struct Request {
     #[serde(default)]
     pub candidates: Candidates,
+    #[serde(default)]
     pub budget: Budget,
     /// identify (D-, A-, E- or MV-optimal for the joint parameters) | discriminate (T-optimal
     /// separation of the effect families, [`discriminate`]) | both (the compound DT criterion).
@@ -77,6 +78,27 @@ pub struct Request {
     /// Search larger budgets for the smallest that meets `target` when this one does not.
     #[serde(default = "yes")]
     pub search_budget: bool,
+}
+
+impl Default for Request {
+    /// Every field's default, the ones a request (JSON) that omits it gets: the default
+    /// candidates and budget, goal identify, alpha [`discriminate::DEFAULT_ALPHA`], criterion D,
+    /// the default noise, target [`TARGET_STD`], the budget search on. The bindings export it
+    /// (`flexjoint.DESIGN_DEFAULTS`), so that the Python signatures and the command line show
+    /// these values and state none of their own.
+    fn default() -> Self {
+        Request {
+            candidates: Candidates::default(),
+            budget: Budget::default(),
+            goal: default_goal(),
+            alpha: default_alpha(),
+            criterion: Criterion::default(),
+            noise: Noise::default(),
+            target: default_target(),
+            compare: None,
+            search_budget: yes(),
+        }
+    }
 }
 
 /// A layout given by name: channels and load cases (the `--compare` file).
@@ -541,4 +563,28 @@ pub fn designed_model(model: &Model, plan: &Plan) -> Result<Model, DesignError> 
     m.sensors
         .insert("design".into(), plan.channels.iter().map(|c| c.label).collect());
     Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The serde defaults of an omitted field and `Request::default()` are one source: an empty
+    /// request reads as the default; a noise that sets only `relative` keeps the default floor,
+    /// and an explicit null floor is purely relative.
+    #[test]
+    fn an_empty_request_is_the_default_and_noise_keeps_its_floor() {
+        let empty: Request = serde_json::from_str("{}").unwrap();
+        assert_eq!(
+            serde_json::to_value(&empty).unwrap(),
+            serde_json::to_value(Request::default()).unwrap()
+        );
+        let r: Request = serde_json::from_str(r#"{"noise": {"relative": 0.1}}"#).unwrap();
+        assert_eq!(r.noise.relative, 0.1);
+        assert_eq!(r.noise.floor, Noise::default().floor);
+        assert!(r.noise.floor.is_some());
+        let r: Request = serde_json::from_str(r#"{"noise": {"relative": 0.1, "floor": null}}"#).unwrap();
+        assert_eq!(r.noise.floor, None);
+        assert_eq!(r.budget, Budget::default());
+    }
 }

@@ -86,6 +86,26 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         defaults.set_item("loo", d.loo)?;
         m.add("DIAGNOSE_DEFAULTS", defaults)?;
     }
+    // The test design's defaults, stated once in the core (design::Request::default): the
+    // Python signatures and the command line show these.
+    {
+        let d = crate::design::plan::Request::default();
+        let defaults = pyo3::types::PyDict::new(m.py());
+        defaults.set_item("sensors", d.budget.gauges)?;
+        defaults.set_item("inclinometers", d.budget.inclinometers)?;
+        defaults.set_item("cases", d.budget.cases)?;
+        defaults.set_item("goal", d.goal)?;
+        // By its serde name (the request's spelling).
+        let criterion =
+            serde_json::to_value(d.criterion).map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+        defaults.set_item("criterion", criterion.as_str().unwrap_or_default())?;
+        defaults.set_item("alpha", d.alpha)?;
+        defaults.set_item("noise", d.noise.relative)?;
+        defaults.set_item("floor", d.noise.floor.map(|f| (f[0], f[1])))?;
+        defaults.set_item("target", d.target)?;
+        defaults.set_item("search_budget", d.search_budget)?;
+        m.add("DESIGN_DEFAULTS", defaults)?;
+    }
     // The estimator's schedules and the joint models, by the names the core parses.
     let schedules: Vec<&str> = crate::identify::Schedule::ALL.iter().map(|s| s.name()).collect();
     m.add("SCHEDULES", pyo3::types::PyTuple::new(m.py(), schedules)?)?;

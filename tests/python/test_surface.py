@@ -349,6 +349,39 @@ def test_the_core_owns_the_diagnosis_defaults():
         fj.diagnose(cube, meas, alpha="high", draws=100, loo=False)
 
 
+def test_the_core_owns_the_design_defaults():
+    """issue 27: the test design's defaults are stated once, in Rust (``design::Request::default``,
+    whose serde defaults a Rust test ties to it), exported as ``fj.DESIGN_DEFAULTS``: the Python
+    signatures take their defaults from it, the command line's help shows them, and a design
+    with every default is the design of the core's defaults given explicitly."""
+    import inspect
+
+    from flexjoint import _core
+
+    d = fj.DESIGN_DEFAULTS
+    assert d is _core.DESIGN_DEFAULTS
+    assert set(d) == {"sensors", "inclinometers", "cases", "goal", "criterion", "alpha", "noise", "floor", "target",
+                      "search_budget"}
+    assert (d["sensors"], d["inclinometers"], d["cases"], d["goal"], d["criterion"]) == (30, 3, 6, "identify", "D")
+    assert (d["alpha"], d["noise"], tuple(d["floor"]), d["target"]) == (0.05, 0.05, (1e-6, 1e-5), 0.1)
+    sig = inspect.signature(fj.design).parameters
+    assert all(sig[k].default == d[k] for k in d), {k: (sig[k].default, d[k]) for k in d}
+    for f in (fj.design_information, fj.design_effects):
+        p = inspect.signature(f).parameters
+        assert (p["noise"].default, p["floor"].default) == (d["noise"], d["floor"])
+    sub = next(a for a in cli.build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    text = " ".join(sub.choices["design"].format_help().split())
+    for k in ("sensors", "inclinometers", "cases", "alpha", "noise", "target"):
+        assert f"(default: {d[k]})" in text, (k, text)
+    assert "(default: 1e-06,1e-05)" in text, text
+    cube = fj.example("cube")
+    implicit = fj.design(cube, 6, 1, 2, search_budget=False)
+    explicit = fj.design(cube, 6, 1, 2, goal="identify", criterion="D", noise=0.05, floor=(1e-6, 1e-5), target=0.1,
+                         alpha=0.05, search_budget=False)
+    assert implicit["channels"] == explicit["channels"] and implicit["cases"] == explicit["cases"]
+    assert implicit["figures"] == explicit["figures"]
+
+
 def test_deterministic_takes_the_cores_iteration_limit():
     """issue 27: ``fj.deterministic(max_iterations=None)`` is the core's limit
     (``identify::default_max_iterations``: 100, 300 with a full joint), no longer a Python 100
