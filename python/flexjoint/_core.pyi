@@ -15,6 +15,7 @@ __all__ = [
     "EXAMPLES",
     "JOINT_MODELS",
     "SCHEDULES",
+    "ZONE_PROGRESS_STAGE",
     "ZONE_START",
     "Condensed",
     "Model",
@@ -60,6 +61,7 @@ array in the order of an estimate's ``names`` (``res["values"]``)."""
 EXAMPLES: list[str]
 """Names of the bundled examples."""
 ALL_SENSORS: str
+ZONE_PROGRESS_STAGE: str
 ZONE_START: float
 """The sensor-set name meaning every sensor of the model ("all")."""
 
@@ -322,7 +324,8 @@ def identify(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
     """Weighted least-squares identification; ``progress(stage, done, total)`` is called for the
     trust-region driver's first run and its restarts (stages "trust-region driver", "restarts")."""
 def identify_zone(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
-                  max_iterations: int | None = None, offsets: bool = False, kt: bool = False) -> dict: ...
+                  max_iterations: int | None = None, offsets: bool = False, kt: bool = False,
+                  progress: Callable[[str, int, int], object] | None = None) -> dict: ...
 def deterministic(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
                   initial: Params | None = None, max_iterations: int | None = None) -> dict: ...
 def mdse(K_complex: F64, K_simple: F64) -> dict: ...

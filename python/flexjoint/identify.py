@@ -91,8 +91,9 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     ``progress(stage, done, total)``: the trust-region driver's first run (stage
     ``"trust-region driver"``, 0 then 1 of 1) and its restarts (``"restarts"``, done of the
     restart points found, when there are any); an exception it raises is raised when the fit
-    ends. The paper's iterations (``damped=False``, ``"fixed-point"``), the full joint's
-    compliance estimator and :func:`identify_zone` have no restarts and report nothing."""
+    ends. :func:`identify_zone` reports its own stage (see there). The paper's iterations
+    (``damped=False``, ``"fixed-point"``) and the full joint's compliance estimator report
+    nothing."""
     from ._progress import resolve
 
     report_progress = resolve(progress, "identify")
@@ -101,7 +102,8 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
         if prior is not None:
             raise InputError("prior: the rigid-zone estimator (identify_zone) takes no prior; a prior applies to "
                              "the uncoupled springs of identify")
-        return identify_zone(model, measurements, max_iterations=max_iterations, offsets=offsets, kt=kt)
+        return identify_zone(model, measurements, max_iterations=max_iterations, offsets=offsets, kt=kt,
+                             progress=progress)
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
@@ -144,7 +146,7 @@ def has_zone(model: Model) -> bool:
 
 
 def identify_zone(model: Model, measurements: Measurements, *, max_iterations: int | None = None,
-                  offsets: bool = False, kt: bool = False) -> IdentifyResult:
+                  offsets: bool = False, kt: bool = False, progress=None) -> IdentifyResult:
     """The rigid-zone joint model (docs/joint-models.md; Rust ``identify::zone``): the springs and,
     per branch, the rigid-zone length (``<joint>.zone<branch>``, m) identified together by
     Levenberg-Marquardt with analytic sensitivities, from the model's values (zone lengths bounded
@@ -166,10 +168,17 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     carry over say so; every note on a bound or a withheld std is about this estimate),
     at_bound, ``poorly_determined`` (names
     in a direction whose std exceeds half the parameter scales, the plain estimate's criterion;
-    zone lengths scaled by themselves) and ``model``: the model with the estimates written in."""
+    zone lengths scaled by themselves) and ``model``: the model with the estimates written in.
+
+    ``progress``: as in :func:`identify`; the stage is ``"rigid-zone fit iterations"`` (Rust
+    ``identify::zone::PROGRESS_STAGE``): the driver's iterations done of ``max_iterations``, at the
+    start, every 100 iterations and as all done when the fit ends, converged or not."""
+    from ._progress import resolve
+
+    report_progress = resolve(progress, "identify_zone")
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
-        r = _core.identify_zone(model, rows, V, max_iterations, offsets, kt)
+        r = _core.identify_zone(model, rows, V, max_iterations, offsets, kt, report_progress)
     r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
     # Eq. 10's covariance comes from the core, None in the rows and columns of a parameter where
     # Eq. 10 does not apply (on its bound, listed in at_bound), as RESULT.json has them (null):

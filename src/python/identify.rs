@@ -129,7 +129,8 @@ pub fn identify<'py>(
 /// with a `zone` (or, with `offsets`, full offset vectors; with `kt`, translational springs),
 /// identified together. Returns a dict (std None where Eq. 10 does not apply).
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, max_iterations = None, offsets = false, kt = false))]
+#[pyo3(signature = (model, readings, covariance = None, max_iterations = None, offsets = false, kt = false, progress = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn identify_zone<'py>(
     py: Python<'py>,
     model: &PyModel,
@@ -138,13 +139,16 @@ pub fn identify_zone<'py>(
     max_iterations: Option<Bound<'py, PyAny>>,
     offsets: bool,
     kt: bool,
+    progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let callback = super::progress::Callback::new(progress)?;
     let rows = rows_arg(&readings, "readings")?;
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let max_iterations =
         opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(crate::identify::zone::MAX_ITERATIONS);
     let opts = crate::identify::Options {
         max_iterations,
+        progress: callback.progress.clone(),
         ..Default::default()
     };
     let m = model.s.model.clone();
@@ -154,6 +158,7 @@ pub fn identify_zone<'py>(
             crate::identify::zone::identify_zone_with(&m, &rows, v_m, &opts, &zm)
         })
         .map_err(to_py)?;
+    callback.finish()?;
     let d = PyDict::new(py);
     d.set_item("names", est.names.clone())?;
     d.set_item("values", vec_out(py, est.values.clone()))?;

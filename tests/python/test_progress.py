@@ -112,6 +112,39 @@ def test_identify_and_design_raise_a_failing_callback_and_refuse_a_bad_one():
             f(3)
 
 
+def test_the_zone_fit_reports_its_iterations_and_raises_a_failing_callback():
+    """The rigid-zone fit (issue 26's leftover): its driver's iterations done of the budget, at the
+    start, after each run of 100 and as all done at the end (converged or not), counted as the
+    result counts them; through fj.identify as well; a failing callback is raised."""
+    from flexjoint import _core
+
+    truth = fj.with_joint_model(fj.example("cube"), "rigid-zone", zone=[[0.02, 0.03, 0.015]])
+    meas = fj.simulate(truth, "all", seed=1, noise=0.02)
+    start = fj.with_joint_model(fj.example("cube"), "rigid-zone")
+    for budget, call in ((1000, lambda p: fj.identify_zone(start, meas, progress=p)),
+                         (150, lambda p: fj.identify(start, meas, max_iterations=150, progress=p))):
+        calls: list = []
+        r = call(lambda *a, calls=calls: calls.append(a))
+        assert {c[0] for c in calls} == {_core.ZONE_PROGRESS_STAGE}
+        done = [c[1] for c in calls]
+        assert calls[0] == (_core.ZONE_PROGRESS_STAGE, 0, budget) and calls[-1][1:] == (budget, budget)
+        assert all(c[2] == budget for c in calls) and done == sorted(done)
+        # one report per completed run of 100 before the last
+        assert done[1:-1] == list(range(100, 100 * len(done[1:-1]) + 1, 100))
+        assert r["iterations"] <= budget and len(done) == 2 + (r["iterations"] - 1) // 100
+    calls = []
+    short = fj.identify_zone(start, meas, max_iterations=3, progress=lambda *a: calls.append(a))
+    assert not short["converged"] and calls == [(_core.ZONE_PROGRESS_STAGE, 0, 3), (_core.ZONE_PROGRESS_STAGE, 3, 3)]
+
+    def boom(stage, done, total):
+        raise RuntimeError(f"stop at {stage}")
+
+    with pytest.raises(RuntimeError, match="stop at rigid-zone fit iterations"):
+        fj.identify_zone(start, meas, progress=boom)
+    with pytest.raises(fj.InputError, match="progress: expected None, True or a callable"):
+        fj.identify_zone(start, meas, progress=3)
+
+
 def _passes(calls, stage):
     return [c for c in calls if c[0] == stage]
 

@@ -442,6 +442,7 @@ pub fn identify_zone_with(
     // The springs-only start by the paper's iterations, as this estimator was calibrated with.
     let paper = Options {
         driver: false,
+        progress: Default::default(),
         ..opts.clone()
     };
     let start = identify(&p0, &s0.nominal_parameters(), &paper)?;
@@ -504,7 +505,7 @@ pub fn identify_zone_with(
     // The estimator's one driver (identify::fit), on everything together.
     let dopts = opts.driver();
     dopts.validate()?;
-    let (res, out, iterations, recentred) = drive(res, x_start, &dopts, &p0, &x0)?;
+    let (res, out, iterations, recentred) = drive(res, x_start, &dopts, &p0, &x0, &opts.progress)?;
     if recentred > 0 {
         notes.push(format!(
             "the coupled joints' coordinates were re-centred {recentred} time(s) (every {RECENTRE_EVERY} iterations)"
@@ -547,6 +548,12 @@ pub fn identify_zone_with(
 /// direction running rigid stays one coordinate, whose bound then holds it).
 pub const RECENTRE_EVERY: usize = 100;
 
+/// The progress stage of the zone fit ([`Options::progress`]): the driver's iterations done of
+/// the budget [`Options::max_iterations`], reported at the start, after each run of
+/// [`RECENTRE_EVERY`] iterations, and as all done when the fit ends (converged or not). The
+/// springs-alone start before it (the paper's iterations) reports nothing.
+pub const PROGRESS_STAGE: &str = "rigid-zone fit iterations";
+
 /// The driver from `x` within `opts.max_iterations`, in runs of [`RECENTRE_EVERY`] iterations
 /// with the coupled joints re-centred between them (one run when there are none): the last
 /// run's residual and outcome, the iterations in all, and the re-centrings.
@@ -556,8 +563,10 @@ fn drive<'a>(
     opts: &fit::DriverOptions,
     p0: &Problem<'_>,
     x0: &[f64],
+    progress: &crate::progress::Progress,
 ) -> Result<(ZoneResidual<'a>, fit::Outcome, usize, usize), Error> {
     let (mut iterations, mut recentred) = (0, 0);
+    progress.report(PROGRESS_STAGE, 0, opts.max_iterations);
     loop {
         let budget = opts.max_iterations - iterations;
         let run = fit::DriverOptions {
@@ -572,8 +581,11 @@ fn drive<'a>(
         let out = fit::minimize(&res, &x, &run, iterations, &|_| Vec::new())?;
         iterations += out.iterations;
         if out.reason != fit::StopReason::MaxIterations || iterations >= opts.max_iterations {
+            // The stage ends here, converged or not: all of the budget is done.
+            progress.report(PROGRESS_STAGE, opts.max_iterations, opts.max_iterations);
             return Ok((res, out, iterations, recentred));
         }
+        progress.report(PROGRESS_STAGE, iterations, opts.max_iterations);
         let theta = res.to_theta(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
         res = ZoneResidual::new(res.m0, res.extras, res.readings, res.L, p0, &theta[..res.nk], x0)?;
         x = res.to_x(&theta).ok_or(IdentifyError::InadmissibleEstimate)?;
