@@ -167,7 +167,14 @@ fn exact_branch_end_readings_recover_a_full_joint() {
         .iter()
         .any(|r| !r.label.dof.is_rotation() && r.label.branch.is_some()));
     let p = Problem::new(&s, &sim.readings, None).unwrap();
-    let est = identify(&p, std::slice::from_ref(&nominal), &Options::default()).unwrap();
+    // Exact readings and a direction whose std is 50 times the entries' scale: the default
+    // certificate (a predicted decrease of at most 1e-10) leaves about 1e-5 of that scale; two
+    // more Gauss-Newton steps reach round-off.
+    let opts = Options {
+        decrease_tol: 1e-18,
+        ..Options::default()
+    };
+    let est = identify(&p, std::slice::from_ref(&nominal), &opts).unwrap();
     assert!(est.converged, "{:?}", est.notes);
     assert!(
         est.chi2 / (est.dof as f64) < 1e-12,

@@ -283,6 +283,7 @@ fn noisy_tee_fits(seeds: std::ops::RangeInclusive<u64>) -> (f64, f64) {
         .unwrap();
         let p = Problem::new(&s, &sim.readings, None).unwrap();
         let est = identify(&p, std::slice::from_ref(&start), &Options::default()).unwrap();
+        for h in &est.history { eprintln!("DBG {} {:.10e} {:.3e}", h.iteration, h.objective, h.max_relative_step); }
         assert!(est.converged, "seed {seed}: {:?}", est.notes);
         let dof = est.dof as f64;
         let r = est.chi2 / dof;

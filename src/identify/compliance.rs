@@ -1,30 +1,24 @@
-//! Gauss-Newton for full joints in their compliance C_f = K_f⁻¹ (docs/joint-models.md,
-//! "The full joint"). A full joint's region carries each branch's wrench into the clamped
-//! branch, so for a tree-like structure the readings are linear in C_f (a far node moves by
-//! C_f times the wrench it carries, transported) and strongly nonlinear in K_f: on the shell
-//! T-joint with 5 % noise a Gauss-Newton step in K_f's entries (Eq. 11) raises χ² from
-//! 3.2e6 to 3.0e6 only, and the fixed point (Eqs. 6-8) diverges, where a step in C_f's
-//! entries lands at the minimum.
+//! The full joint's estimator in the joint's compliance C_f = K_f⁻¹ (docs/joint-models.md,
+//! "The full joint"), on the estimator's one driver ([`super::fit::minimize`]). A full joint's
+//! region carries each branch's wrench into the clamped branch, so for a tree-like structure
+//! the readings are linear in C_f (a far node moves by C_f times the wrench it carries,
+//! transported) and strongly nonlinear in K_f: on the shell T-joint with 5 % noise a
+//! Gauss-Newton step in K_f's entries (Eq. 11) raises χ² from 3.2e6 to 3.0e6 only, and the fixed
+//! point (Eqs. 6-8) diverges, where a step in C_f lands at the minimum.
 //!
-//! The steps are Gauss-Newton steps (Eq. 11) with the Jacobian chained through
-//! dK_f = −K_f dC_f K_f (∂k_(a,b)/∂c_(i,j) = −(K_ai K_jb + K_aj K_ib), once for i = j), the
-//! unknowns being C_f's entries. With noise the unconstrained least-squares compliance need
-//! not be positive definite (on the shell T-joint its smallest eigenvalue is about −1e-2 of
-//! the largest: a direction of the region far stiffer than the readings can resolve), so C_f
-//! is kept above a floor F = C₀/[`STIFFER_LIMIT`] (C₀ the start's compliance) by a
-//! logarithmic barrier: each step minimizes χ² + μ B, B = tr(X₀⁻¹ X) − ln det X with
-//! X = C_f − F and X₀ its start, to second order, which is the least-squares problem
+//! The coordinates ([`FullResidual`]): each full joint's compliance in its Cholesky factor in
+//! the eigenvectors of a reference point ([`super::factor::ComplianceFactor`]), whose
+//! log-diagonal is boxed a factor [`STIFFER_LIMIT`] either side of the start's compliance along
+//! each direction; the other joints' parameters as the plain estimator has them (ln k, boxed).
+//! With noise the unconstrained least-squares compliance need not be positive definite (on the
+//! shell T-joint its smallest eigenvalue is about −1e-2 of the largest: a direction of the
+//! region far stiffer than the readings can resolve); in the factor that direction is one
+//! coordinate running to its lower bound, which the driver holds, and the note says so. The fit
+//! re-centres (a new reference at the current point) every [`RECENTRE_EVERY`] iterations, so that
+//! a direction that turns during the fit stays one coordinate.
 //!
-//!   [L⁻¹J; √(μ/2) M] δ ≈ [r; √(μ/2) vec(I − X^½ X₀⁻¹ X^½)],   M δ = vec(X^-½ δC X^-½),
-//!
-//! solved by QR like every other step (no normal equations); the step is halved until C_f
-//! stays above F and the barrier objective falls strictly. μ starts at 1e-3 χ²/m and falls
-//! tenfold each time a step predicts less than [`CENTRED`] μ, until the estimated distance to
-//! the constrained minimum (`Layout::gap`, m = 6(n−1)) is 1e-12 of max(χ², dof). Where it
-//! ends inside the set (every direction of C_f − F above 10 F), plain Gauss-Newton steps then
-//! polish it to the unconstrained minimum; where the bound is active, the note says so.
-//!
-//! Parameters of joints that are not full keep their own entries (no barrier). The estimate
+//! The Jacobian columns are ∂h/∂c, formed directly ([`set_dh_dc`]), and chained to the factor's
+//! coordinates. Parameters of joints that are not full keep their own coordinates. The estimate
 //! is reported in K_f's entries (the model's parameters); its covariance (Eq. 10) and the
 //! identifiability check are taken in the compliance entries (`information`), where the
 //! information matrix is as well conditioned as the design (in K_f's entries it was
@@ -35,42 +29,26 @@
 #![allow(non_snake_case)]
 
 use super::covariance::{self, IterRecord};
-use super::gauss_newton::objective;
+use super::factor::ComplianceFactor;
+use super::fit;
 use super::{Estimate, IdentifyError, Options, Problem};
 use crate::frame::model::JointModelKind;
 use crate::joint::{coupled, full, upper_pairs};
 use crate::Error;
-use faer::linalg::solvers::{Solve, SolveLstsq};
+use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
-/// How much stiffer than the start any direction of a full joint may become
-/// (C_f ≥ C₀ / this, in the sense of quadratic forms).
+/// How much stiffer or softer than the start any direction of a full joint's compliance may
+/// become in the fit: the box of each log-diagonal of its factor
+/// ([`super::factor::ComplianceFactor::full`]). A direction on the stiff side of the box is,
+/// to the readings, rigid.
 pub const STIFFER_LIMIT: f64 = 1e8;
 
-/// Steps at one barrier weight after which a level that does not centre (its predictions
-/// round-off) ends the fit, when the gap estimate and the prediction are within
-/// [`GAP_ON_STALL`].
-pub const LEVEL_STEPS: usize = 20;
-
 /// The iteration limit the bindings and the command line use for a model with a full joint
-/// (`max_iterations=None`): the barrier takes 22 (noise-free) to 36 (noisy) steps on the
-/// shell joints (docs/joint-models.md); the Rust `Options` default stays 100.
+/// (`max_iterations=None`); the Rust `Options` default stays 100.
 pub const MAX_ITERATIONS: usize = 300;
 
-/// The polishing Gauss-Newton steps (inside the set, μ = 0) end, converged, when a step
-/// predicts at most this fraction of max(χ², dof).
-pub const POLISHED: f64 = 1e-12;
-
-/// A barrier level ends (μ falls tenfold) when the step predicts a decrease of χ² + μ B of at
-/// most this times μ: a squared Newton decrement of the normalized problem χ²/μ + B of 1/4,
-/// close enough to the central path for the long-step barrier method (the suboptimality stays
-/// of order m μ); a tighter centring only costs iterations.
-pub const CENTRED: f64 = 0.25;
-
-/// A barrier iteration that can no longer lower its objective counts as converged when both
-/// the gap estimate (`Layout::gap`: how far χ² is above its minimum over the admissible set)
-/// and the decrease its step predicts are at most this fraction of max(χ², dof).
-pub const GAP_ON_STALL: f64 = 1e-5;
+pub use super::factor::RECENTRE_EVERY;
 
 /// One full joint in the flat parameter vector.
 struct FullBlock {
@@ -79,10 +57,6 @@ struct FullBlock {
     n: usize,
     /// Flat positions of its parameters (upper triangle of K_f, row-major).
     pos: Vec<usize>,
-    /// F = ε C₀, the lower bound of its compliance.
-    floor: Mat<f64>,
-    /// (C₀ − F)⁻¹, the reference of the barrier's linear term.
-    x0_inv: Mat<f64>,
 }
 
 /// The symmetric inverse of a symmetric positive definite matrix by its eigendecomposition
@@ -119,19 +93,6 @@ fn gather(pos: &[usize], v: &[f64]) -> Vec<f64> {
     pos.iter().map(|&p| v[p]).collect()
 }
 
-/// The symmetric square root of an SPD matrix, None when it is not SPD.
-fn spd_sqrt(A: &Mat<f64>) -> Option<Mat<f64>> {
-    let evd = A.self_adjoint_eigen(Side::Lower).ok()?;
-    let (Q, s) = (evd.U(), evd.S().column_vector());
-    let m = A.nrows();
-    if !(0..m).all(|i| s[i] > 0.0 && s[i].is_finite()) {
-        return None;
-    }
-    Some(Mat::<f64>::from_fn(m, m, |a, b| {
-        (0..m).map(|i| Q[(a, i)] * Q[(b, i)] * s[i].sqrt()).sum()
-    }))
-}
-
 struct Layout {
     blocks: Vec<FullBlock>,
 }
@@ -158,57 +119,24 @@ fn full_ids(problem: &Problem<'_>, layout: &Layout) -> String {
 }
 
 impl Layout {
-    /// The full joints of `problem`, their floors from the start `k`.
-    fn of(problem: &Problem<'_>, k: &[f64]) -> Result<Layout, Error> {
-        let mut blocks: Vec<(usize, FullBlock)> = vec![];
+    /// The full joints of `problem`.
+    fn of(problem: &Problem<'_>) -> Layout {
+        let mut blocks: Vec<FullBlock> = vec![];
         for (flat, &(ji, _)) in problem.layout.iter().enumerate() {
             let j = &problem.s.joints[ji];
             if j.model.kind != JointModelKind::Full {
                 continue;
             }
-            match blocks.iter_mut().find(|(x, _)| *x == ji) {
-                Some((_, b)) => b.pos.push(flat),
-                None => blocks.push((
-                    ji,
-                    FullBlock {
-                        joint: ji,
-                        n: j.model.n_branches,
-                        pos: vec![flat],
-                        floor: Mat::zeros(0, 0),
-                        x0_inv: Mat::zeros(0, 0),
-                    },
-                )),
+            match blocks.iter_mut().find(|b| b.joint == ji) {
+                Some(b) => b.pos.push(flat),
+                None => blocks.push(FullBlock {
+                    joint: ji,
+                    n: j.model.n_branches,
+                    pos: vec![flat],
+                }),
             }
         }
-        for (ji, b) in &mut blocks {
-            let C0 = spd_inverse(&full::matrix(b.n, &gather(&b.pos, k)))
-                .ok_or_else(|| ill_conditioned_start(problem, *ji))?;
-            b.floor = &C0 * (1.0 / STIFFER_LIMIT);
-            b.x0_inv = spd_inverse(&(&C0 - &b.floor)).ok_or_else(|| ill_conditioned_start(problem, *ji))?;
-        }
-        Ok(Layout {
-            blocks: blocks.into_iter().map(|(_, b)| b).collect(),
-        })
-    }
-
-    /// C_f − F of a block at θ, None unless positive definite.
-    fn slack(b: &FullBlock, theta: &[f64]) -> Option<Mat<f64>> {
-        let X = &full::matrix(b.n, &gather(&b.pos, theta)) - &b.floor;
-        crate::linalg::dense_llt(X.as_ref()).ok().map(|_| X)
-    }
-
-    /// θ -> k (K_f = C_f⁻¹ for full joints, the same entries otherwise); None when a C_f is
-    /// not above its floor.
-    fn to_k(&self, theta: &[f64]) -> Option<Vec<f64>> {
-        let mut k = theta.to_vec();
-        for b in &self.blocks {
-            Self::slack(b, theta)?;
-            let K = spd_inverse(&full::matrix(b.n, &gather(&b.pos, theta)))?;
-            for (&p, v) in b.pos.iter().zip(coupled::parameters(K.as_ref())) {
-                k[p] = v;
-            }
-        }
-        Some(k)
+        Layout { blocks }
     }
 
     /// k -> θ: C_f = K_f⁻¹ for every full joint.
@@ -221,104 +149,6 @@ impl Layout {
             }
         }
         Some(theta)
-    }
-
-    /// B = Σ [tr(X₀⁻¹ X) − ln det X] over the blocks, X = C_f − F, X₀ = C₀ − F; None
-    /// outside the set. The linear term keeps B bounded below where χ² is flat in a growing
-    /// compliance (a structure with loops carries its loads round a joint that gives way),
-    /// which −ln det X alone would reward without limit; B is smallest at the start.
-    fn barrier(&self, theta: &[f64]) -> Option<f64> {
-        let mut v = 0.0;
-        for b in &self.blocks {
-            let X = Self::slack(b, theta)?;
-            let llt = crate::linalg::dense_llt(X.as_ref()).ok()?;
-            let L = llt.L();
-            let m = X.nrows();
-            v -= 2.0 * (0..m).map(|i| L[(i, i)].ln()).sum::<f64>();
-            v += (0..m)
-                .flat_map(|i| (0..m).map(move |j| (i, j)))
-                .map(|(i, j)| b.x0_inv[(i, j)] * X[(j, i)])
-                .sum::<f64>();
-        }
-        Some(v)
-    }
-
-    /// The barrier's estimate of how far χ² is above its minimum over the admissible set:
-    /// μ Σ (m + tr(X₀⁻¹ X)). At the barrier minimizer, for χ² convex in C_f (readings linear in
-    /// it: a tree-like region), χ² − χ²* ≤ μ (m + tr(X₀⁻¹ X*)); the current X stands in for the
-    /// unknown X*, so this is an estimate, not a bound, and with loops not even that.
-    fn gap(&self, theta: &[f64], mu: f64) -> f64 {
-        let mut g = 0.0;
-        for b in &self.blocks {
-            let Some(X) = Self::slack(b, theta) else {
-                return f64::INFINITY;
-            };
-            let m = X.nrows();
-            let tr: f64 = (0..m)
-                .flat_map(|i| (0..m).map(move |j| (i, j)))
-                .map(|(i, j)| b.x0_inv[(i, j)] * X[(j, i)])
-                .sum();
-            g += m as f64 + tr;
-        }
-        mu * g
-    }
-
-    /// The barrier's rows of the step's least-squares problem: M (Σ m² x p) with
-    /// M δ = vec(Y^½ δC Y^½) per block, Y = X⁻¹, and the target vec(I − X^½ X₀⁻¹ X^½)
-    /// (B ≈ B₀ + ½‖M δ − target‖² − const to second order).
-    fn barrier_rows(&self, theta: &[f64], p: usize) -> Option<(Mat<f64>, Vec<f64>)> {
-        let rows: usize = self.blocks.iter().map(|b| full::size(b.n).pow(2)).sum();
-        let mut M = Mat::<f64>::zeros(rows, p);
-        let mut target = vec![0.0; rows];
-        let mut at = 0;
-        for b in &self.blocks {
-            let m = full::size(b.n);
-            let X = Self::slack(b, theta)?;
-            let Xh = spd_sqrt(&X)?;
-            let Yh = spd_inverse(&Xh)?;
-            let G = &Xh * &b.x0_inv * &Xh;
-            for (c, (i, j)) in upper_pairs(m).into_iter().enumerate() {
-                for a in 0..m {
-                    for bb in 0..m {
-                        let mut v = Yh[(a, i)] * Yh[(j, bb)];
-                        if i != j {
-                            v += Yh[(a, j)] * Yh[(i, bb)];
-                        }
-                        M[(at + a * m + bb, b.pos[c])] = v;
-                    }
-                }
-            }
-            for a in 0..m {
-                for bb in 0..m {
-                    target[at + a * m + bb] = if a == bb { 1.0 } else { 0.0 } - G[(a, bb)];
-                }
-            }
-            at += m * m;
-        }
-        Some((M, target))
-    }
-
-    /// The smallest eigenvalue of F^-½ (C_f − F) F^-½ over the blocks (in units of the
-    /// floor: 0 = on it).
-    fn above_floor(&self, k: &[f64]) -> f64 {
-        let mut lo = f64::INFINITY;
-        for b in &self.blocks {
-            let Kf = full::matrix(b.n, &gather(&b.pos, k));
-            let Some(Lf) = crate::linalg::dense_llt(b.floor.as_ref())
-                .ok()
-                .map(|l| l.L().to_owned())
-            else {
-                continue;
-            };
-            // eig(F^-½ C F^-½) = 1 / eig(Lfᵀ K_f Lf) with F = Lf Lfᵀ, C = K_f⁻¹.
-            let Mx = Lf.transpose() * &Kf * &Lf;
-            if let Ok(e) = Mx.self_adjoint_eigen(Side::Lower) {
-                let s = e.S().column_vector();
-                let hi = (0..s.nrows()).map(|i| s[i]).fold(0.0f64, f64::max);
-                lo = lo.min(1.0 / hi - 1.0);
-            }
-        }
-        lo
     }
 }
 
@@ -351,7 +181,10 @@ pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Option<Result<Inf
         return None;
     }
     Some((|| {
-        let layout = Layout::of(problem, k)?;
+        let layout = Layout::of(problem);
+        for b in &layout.blocks {
+            spd_inverse(&full::matrix(b.n, &gather(&b.pos, k))).ok_or_else(|| ill_conditioned_start(problem, b.joint))?;
+        }
         let theta = layout.to_theta(k).ok_or_else(|| IdentifyError::FullJointStart {
             joints: full_ids(problem, &layout),
             reason: "the stiffness matrix at the estimate cannot be inverted to its compliance",
@@ -486,13 +319,6 @@ fn set_dh_dc(
     }
 }
 
-/// χ² and k at θ, None where C_f leaves the admissible set or K is singular.
-fn chi2_at(problem: &Problem<'_>, layout: &Layout, theta: &[f64]) -> Option<(f64, Vec<f64>)> {
-    let k = layout.to_k(theta).filter(|k| problem.admissible(k))?;
-    let f = objective(problem, &k).ok().filter(|f| f.is_finite())?;
-    Some((f, k))
-}
-
 /// Column scales of the step's least-squares problem: √(C_ii C_jj) for a full joint's
 /// compliance entries, [`Problem::scales`] elsewhere.
 fn theta_scales(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]) -> Vec<f64> {
@@ -505,244 +331,310 @@ fn theta_scales(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]
     sc
 }
 
-/// An accepted barrier step: the new θ and k, and χ² there.
-struct Accepted {
-    theta: Vec<f64>,
-    k: Vec<f64>,
-    chi2: f64,
+/// How a full joint's compliance is represented in the driver ([`FullResidual`]).
+enum Coordinates {
+    /// C_f's entries over their scale √(C_ii C_jj) at the stage's start (by flat position):
+    /// the readings are linear in them (a tree-like region), so the driver's Gauss-Newton steps
+    /// land at an interior minimum in a few steps. Admissible while C_f − F is positive
+    /// definite, F = C_s/[`STIFFER_LIMIT`] (C_s the start's compliance).
+    Entries(Vec<f64>),
+    /// The compliance's Cholesky factor in a reference's eigenvectors
+    /// ([`ComplianceFactor::full`]), boxed: where the minimum lies on the edge of the positive
+    /// definite cone, the direction that runs rigid is one coordinate on its bound.
+    Factor(Vec<ComplianceFactor>),
 }
 
-/// One step of the barrier problem at weight μ (μ = 0: plain Gauss-Newton): the
-/// least-squares step of the module doc, halved until C_f stays above its floor and
-/// χ² + μ B falls strictly (None when no halving does), and the decrease its quadratic model
-/// predicted.
-fn barrier_step(
-    problem: &Problem<'_>,
-    layout: &Layout,
-    theta: &[f64],
-    k: &[f64],
-    f: f64,
-    mu: f64,
-) -> Result<(Option<Accepted>, f64), Error> {
-    let p = theta.len();
-    let (h, J) = response_and_jacobian(problem, layout, k)?;
-    let Jw = problem.whiten(J);
-    let r = problem.whitened_residual(&h);
-    let n = Jw.nrows();
-    let (M, target) = if mu > 0.0 {
-        match layout.barrier_rows(theta, p) {
-            Some(rows) => rows,
-            // The current point is inside by construction; round-off at the floor is a stall
-            // (an infinite prediction: never counted as converged).
-            None => return Ok((None, f64::INFINITY)),
-        }
-    } else {
-        (Mat::zeros(0, p), vec![])
-    };
-    let w = (0.5 * mu).sqrt();
-    let sc = theta_scales(problem, layout, theta, k);
-    let A = Mat::<f64>::from_fn(n + M.nrows(), p, |i, j| {
-        sc[j] * if i < n { Jw[(i, j)] } else { w * M[(i - n, j)] }
-    });
-    let rhs = Mat::<f64>::from_fn(
-        n + M.nrows(),
-        1,
-        |i, _| if i < n { r[(i, 0)] } else { w * target[i - n] },
-    );
-    let z = A.col_piv_qr().solve_lstsq(&rhs);
-    let resid = &rhs - &A * &z;
-    let predicted = rhs.squared_norm_l2() - resid.squared_norm_l2();
-    let d: Vec<f64> = (0..p).map(|j| z[(j, 0)] * sc[j]).collect();
-    let phi = |f: f64, th: &[f64]| -> Option<f64> {
-        if mu > 0.0 {
-            layout.barrier(th).map(|b| f + mu * b)
+/// Eq. 9's whitened residual of a problem with full joints in the driver's coordinates
+/// ([`super::fit::Residual`]): each full joint's compliance as [`Coordinates`] says, every
+/// other parameter as [`fit::JointResidual`] has it.
+struct FullResidual<'p, 'a> {
+    rest: fit::JointResidual<'p, 'a>,
+    layout: Layout,
+    coords: Coordinates,
+    /// The start's compliance of each block (the floor's and the boxes' reference).
+    starts: Vec<Mat<f64>>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl<'p, 'a> FullResidual<'p, 'a> {
+    /// The coordinates at `k` (the stage's reference point) in the entries (`factor` false)
+    /// or the factor, with the floor and boxes of the full joints from `starts` (their
+    /// compliance at the fit's start; None: at `k`).
+    fn new(problem: &'p Problem<'a>, k: &[f64], starts: Option<Vec<Mat<f64>>>, factor: bool) -> Result<Self, Error> {
+        let layout = Layout::of(problem);
+        let starts = match starts {
+            Some(s) => s,
+            None => layout
+                .blocks
+                .iter()
+                .map(|b| {
+                    spd_inverse(&full::matrix(b.n, &gather(&b.pos, k)))
+                        .ok_or_else(|| ill_conditioned_start(problem, b.joint))
+                })
+                .collect::<Result<_, _>>()?,
+        };
+        let rest = fit::JointResidual::new(problem, k, None);
+        let (mut lo, mut hi) = fit::Residual::bounds(&rest);
+        let coords = if factor {
+            let mut blocks = vec![];
+            for (b, C) in layout.blocks.iter().zip(&starts) {
+                let f = ComplianceFactor::full(b.joint, b.n, b.pos.clone(), k, C, STIFFER_LIMIT)
+                    .ok_or_else(|| ill_conditioned_start(problem, b.joint))?;
+                for (&p, (l, h)) in f.pos.iter().zip(f.bounds()) {
+                    (lo[p], hi[p]) = (l, h);
+                }
+                blocks.push(f);
+            }
+            Coordinates::Factor(blocks)
         } else {
-            Some(f)
-        }
-    };
-    let Some(phi0) = phi(f, theta) else {
-        // The current point is inside by construction; round-off at the floor is a stall.
-        return Ok((None, predicted));
-    };
-    let mut t = 1.0;
-    for _ in 0..40 {
-        let cand: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + t * b).collect();
-        if let Some((fc, kc)) = chi2_at(problem, layout, &cand) {
-            // A strict decrease only: a step that changes nothing is a stall, not progress.
-            if phi(fc, &cand).is_some_and(|v| v < phi0) {
-                let step = Accepted {
-                    theta: cand,
-                    k: kc,
-                    chi2: fc,
-                };
-                return Ok((Some(step), predicted));
+            let theta = layout
+                .to_theta(k)
+                .ok_or_else(|| ill_conditioned_start(problem, layout.blocks[0].joint))?;
+            Coordinates::Entries(theta_scales(problem, &layout, &theta, k))
+        };
+        Ok(FullResidual {
+            rest,
+            layout,
+            coords,
+            starts,
+            lo,
+            hi,
+        })
+    }
+
+    /// The parameters at x; None where a compliance is numerically singular or (entries) not
+    /// above its floor.
+    fn to_k(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let mut k = self.rest.to_k(x);
+        match &self.coords {
+            Coordinates::Factor(blocks) => {
+                for b in blocks {
+                    for (&p, v) in b.pos.iter().zip(b.to_k(x)?) {
+                        k[p] = v;
+                    }
+                }
+            }
+            Coordinates::Entries(sc) => {
+                for (b, C0) in self.layout.blocks.iter().zip(&self.starts) {
+                    let c: Vec<f64> = b.pos.iter().map(|&p| x[p] * sc[p]).collect();
+                    let C = full::matrix(b.n, &c);
+                    crate::linalg::dense_llt((&C - C0 * (1.0 / STIFFER_LIMIT)).as_ref()).ok()?;
+                    let K = spd_inverse(&C)?;
+                    for (&p, v) in b.pos.iter().zip(coupled::parameters(K.as_ref())) {
+                        k[p] = v;
+                    }
+                }
             }
         }
-        t *= 0.5;
+        k.iter().all(|v| v.is_finite()).then_some(k)
     }
-    Ok((None, predicted))
+
+    /// x at the parameters k, projected onto the box; None where a K_f is not positive definite.
+    fn to_x(&self, k: &[f64]) -> Option<Vec<f64>> {
+        let mut x: Vec<f64> = self.rest.to_x(k);
+        match &self.coords {
+            Coordinates::Factor(blocks) => {
+                for b in blocks {
+                    for (&p, v) in b.pos.iter().zip(b.to_x(k)?) {
+                        x[p] = v;
+                    }
+                }
+            }
+            Coordinates::Entries(sc) => {
+                let theta = self.layout.to_theta(k)?;
+                for &p in self.layout.blocks.iter().flat_map(|b| &b.pos) {
+                    x[p] = theta[p] / sc[p];
+                }
+            }
+        }
+        Some((0..x.len()).map(|j| x[j].clamp(self.lo[j], self.hi[j])).collect())
+    }
+
+    /// Whether a full joint's factor has a diagonal on the stiff (lower: C's direction small)
+    /// or the soft bound at x (never, in the entries).
+    fn on_bound(&self, x: &[f64]) -> (bool, bool) {
+        let (mut stiff, mut soft) = (false, false);
+        if let Coordinates::Factor(blocks) = &self.coords {
+            for b in blocks {
+                for (&p, (l, h)) in b.pos.iter().zip(b.bounds()) {
+                    stiff |= x[p] <= l;
+                    soft |= x[p] >= h;
+                }
+            }
+        }
+        (stiff, soft)
+    }
 }
 
-/// Whether the bound C_f ≥ F is active at the estimate: the unconstrained Gauss-Newton step
-/// (μ = 0, no halving) from it leaves the admissible set.
-fn bound_active(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]) -> Result<bool, Error> {
-    let (h, J) = response_and_jacobian(problem, layout, k)?;
-    let Jw = problem.whiten(J);
-    let r = problem.whitened_residual(&h);
-    let sc = theta_scales(problem, layout, theta, k);
-    let z = covariance::scale_columns(&Jw, &sc).col_piv_qr().solve_lstsq(&r);
-    let target: Vec<f64> = (0..theta.len()).map(|j| theta[j] + z[(j, 0)] * sc[j]).collect();
-    Ok(layout.blocks.iter().any(|b| Layout::slack(b, &target).is_none()))
-}
+impl fit::Residual for FullResidual<'_, '_> {
+    fn n_params(&self) -> usize {
+        self.lo.len()
+    }
 
-/// When no step lowers the objective strictly (at its minimum to round-off, or a stall):
-/// whether that counts as converged, and the note that says which. Polishing: converged when
-/// the step predicts at most [`POLISHED`] of `scale` = max(χ², dof); in the barrier, when the
-/// gap estimate and the prediction are both within [`GAP_ON_STALL`] of it.
-fn stalled(it: usize, polishing: bool, predicted: f64, gap: f64, mu: f64, scale: f64) -> (bool, Option<String>) {
-    if polishing {
-        let done = predicted <= POLISHED * scale;
-        let note = (!done).then(|| {
-            format!(
-                "iteration {it}: no Gauss-Newton step in the full joint's compliance lowers chi-square, though one \
-                 predicts {predicted:.2e}; stopped without convergence"
-            )
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.lo.clone(), self.hi.clone())
+    }
+
+    /// r = L⁻¹ (y − h(k(x))) and A = −∂r/∂x: the joints' columns of Eq. 11 times ∂k/∂x, the
+    /// full joints' columns ∂h/∂c times ∂c/∂x. A trial point where K is singular (a mechanism)
+    /// or a joint matrix is not positive definite is not admissible.
+    fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<fit::Evaluation>, Error> {
+        let problem = self.rest.problem;
+        let Some(k) = self.to_k(x).filter(|k| problem.admissible(k)) else {
+            return Ok(None);
+        };
+        let evaluated = if jacobian {
+            response_and_jacobian(problem, &self.layout, &k).map(|(h, J)| (h, Some(J)))
+        } else {
+            problem.response_and_jacobian(&k, false)
+        };
+        let (h, J) = match evaluated {
+            Ok(v) => v,
+            Err(Error::Frame(crate::frame::FrameError::Mechanism { .. })) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        let rw = problem.whitened_residual(&h);
+        let r: Vec<f64> = (0..rw.nrows()).map(|i| rw[(i, 0)]).collect();
+        if !r.iter().all(|v| v.is_finite()) {
+            return Ok(None);
+        }
+        let A = J.map(|J| {
+            let Jw = problem.whiten(J);
+            let mut d = self.rest.dk_dx(&k);
+            if let Coordinates::Entries(sc) = &self.coords {
+                for &p in self.layout.blocks.iter().flat_map(|b| &b.pos) {
+                    d[p] = sc[p];
+                }
+            }
+            let mut A = Mat::<f64>::from_fn(Jw.nrows(), Jw.ncols(), |i, j| Jw[(i, j)] * d[j]);
+            if let Coordinates::Factor(blocks) = &self.coords {
+                for b in blocks {
+                    b.chain(&Jw, x, &mut A);
+                }
+            }
+            A
         });
-        return (done, note);
+        Ok(Some((r, A)))
     }
-    let done = gap <= GAP_ON_STALL * scale && predicted <= GAP_ON_STALL * scale;
-    let note = if done {
-        format!(
-            "iteration {it}: the full joint's barrier steps stopped at mu = {mu:.2e} (round-off); chi-square is \
-             within about {gap:.2e} of its minimum over the admissible set"
-        )
-    } else {
-        format!(
-            "iteration {it}: no step of the full joint's barrier problem (mu = {mu:.2e}) lowers it, one predicting \
-             {predicted:.2e}; stopped without convergence (chi-square may be about {gap:.2e} above its minimum over \
-             the admissible set)"
-        )
+}
+
+/// One stage of the driver from `k` within `budget` iterations (numbered from `first`): in
+/// the entries, one run; in the factor, runs of [`RECENTRE_EVERY`] iterations re-centred
+/// between them. The last run's residual and outcome, its history, the iterations and the
+/// re-centrings.
+#[allow(clippy::type_complexity)]
+fn stage<'p, 'a>(
+    problem: &'p Problem<'a>,
+    k: &[f64],
+    starts: Option<Vec<Mat<f64>>>,
+    factor: bool,
+    dopts: &fit::DriverOptions,
+    first: usize,
+) -> Result<(FullResidual<'p, 'a>, fit::Outcome, Vec<IterRecord>, usize, usize), Error> {
+    let mut res = FullResidual::new(problem, k, starts, factor)?;
+    let mut x = res.to_x(k).ok_or(IdentifyError::InadmissibleStart)?;
+    let (mut iterations, mut recentred, mut history) = (0, 0, vec![]);
+    loop {
+        let budget = dopts.max_iterations - iterations;
+        let run = fit::DriverOptions {
+            max_iterations: if factor { budget.min(RECENTRE_EVERY) } else { budget },
+            ..dopts.clone()
+        };
+        let values = |x: &[f64]| res.to_k(x).unwrap_or_default();
+        let out = fit::minimize(&res, &x, &run, first + iterations, &values)?;
+        iterations += out.iterations;
+        history.extend(out.history.iter().cloned());
+        if out.reason != fit::StopReason::MaxIterations || iterations >= dopts.max_iterations {
+            return Ok((res, out, history, iterations, recentred));
+        }
+        let k = res.to_k(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
+        res = FullResidual::new(problem, &k, Some(res.starts), true)?;
+        x = res.to_x(&k).ok_or(IdentifyError::InadmissibleEstimate)?;
+        recentred += 1;
+    }
+}
+
+/// The driver from `k`: first in the compliance's entries; where that does not end certified
+/// (a minimum on the edge of the positive definite cone stalls it there), on from its end
+/// point in the factor. The residual and outcome it ends with, the history, the iterations in
+/// all, the re-centrings, and the iteration after which the factor stage began (if it ran).
+#[allow(clippy::type_complexity)]
+fn drive<'p, 'a>(
+    problem: &'p Problem<'a>,
+    k: &[f64],
+    opts: &Options,
+) -> Result<(FullResidual<'p, 'a>, fit::Outcome, Vec<IterRecord>, usize, usize, Option<usize>), Error> {
+    let dopts = opts.driver();
+    dopts.validate()?;
+    let (res, out, mut history, iterations, _) = stage(problem, k, None, false, &dopts, 0)?;
+    eprintln!("DBGS stage1 {:?} opt {:.3e} pred {:.3e} f {:.10e}", out.reason, out.optimality, out.predicted_decrease, out.objective);
+    if out.reason.converged() || iterations >= dopts.max_iterations {
+        return Ok((res, out, history, iterations, 0, None));
+    }
+    let k = res.to_k(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
+    let rest = fit::DriverOptions {
+        max_iterations: dopts.max_iterations - iterations,
+        ..dopts.clone()
     };
-    (done, Some(note))
+    let (res, out, h, more, recentred) = stage(problem, &k, Some(res.starts), true, &rest, iterations)?;
+    history.extend(h);
+    Ok((res, out, history, iterations + more, recentred, Some(iterations)))
 }
 
 /// The estimator for a problem with full joints, from `k` (checked admissible and
-/// identifiable by the caller): the barrier iteration of the module doc, then Eq. 10 at the
-/// estimate. `converged` means the gap estimate (`Layout::gap`) reached 1e-12 max(χ², dof)
-/// with each level centred (a step predicting at most [`CENTRED`] μ), then, inside the set, a
-/// polishing step predicting at most [`POLISHED`] of it; or a stall with both the gap estimate
-/// and the prediction within [`GAP_ON_STALL`].
+/// identifiable by the caller): the driver in the compliance factor ([`FullResidual`]), then
+/// Eq. 10 at the estimate. `converged` is the driver's certificate (projected gradient and
+/// predicted decrease below [`Options::gradient_tol`] and [`Options::decrease_tol`]), or a
+/// stall at the round-off floor of χ² ([`fit::ROUND_OFF_DECREASE`]); the notes say which.
 pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<String>) -> Result<Estimate, Error> {
     if !opts.damped {
         notes.push(
-            "damped=false does not apply to a full joint: its Gauss-Newton steps are halved to keep its \
-             compliance above its floor"
+            "damped=false does not apply to a full joint: it is fitted by the trust-region driver in its compliance"
                 .into(),
         );
     }
     if opts.schedule != super::Schedule::Newton {
-        notes
-            .push("full joints: the fixed point (Eqs. 6-8) is not used; Gauss-Newton in the compliance instead".into());
+        notes.push(
+            "full joints: the fixed point (Eqs. 6-8) is not used; the trust-region driver in the compliance instead"
+                .into(),
+        );
     }
-    let layout = Layout::of(problem, &k)?;
-    let bad_start = || IdentifyError::FullJointStart {
-        joints: full_ids(problem, &layout),
-        reason: "its compliance cannot be formed, or the model has no finite chi-square there",
-    };
-    let mut theta = layout.to_theta(&k).ok_or_else(bad_start)?;
-    let (mut f, mut k) = chi2_at(problem, &layout, &theta).ok_or_else(bad_start)?;
-    let m_total: usize = layout.blocks.iter().map(|b| full::size(b.n)).sum();
-    let dof = problem.n_readings().saturating_sub(k.len()).max(1) as f64;
-    let mut mu = 1e-3 * f / m_total as f64;
-    let mut polishing = false;
-    let mut level_steps = 0;
-    let mut history: Vec<IterRecord> = vec![];
-    let mut converged = false;
-    let mut it = 0;
-    while it < opts.max_iterations {
-        it += 1;
-        let (accepted, predicted) = barrier_step(problem, &layout, &theta, &k, f, mu)?;
-        let gap = layout.gap(&theta, mu);
-        let scale = f.max(dof);
-        let Some(Accepted {
-            theta: cand,
-            k: kc,
-            chi2: fc,
-        }) = accepted
-        else {
-            let (done, note) = stalled(it, polishing, predicted, gap, mu, scale);
-            converged = done;
-            notes.extend(note);
-            break;
-        };
-        let step = (0..cand.len())
-            .map(|i| (cand[i] - theta[i]).abs() / theta[i].abs().max(1e-300))
-            .fold(0.0, f64::max);
-        history.push(IterRecord {
-            iteration: it,
-            method: if polishing {
-                "newton (compliance)"
-            } else {
-                "newton (compliance, barrier)"
-            },
-            objective: fc,
-            max_relative_step: step,
-            damping: mu,
-            values: kc.clone(),
-        });
-        (theta, k, f) = (cand, kc, fc);
-        if polishing {
-            if predicted <= POLISHED * scale || step < opts.step_tol {
-                converged = true;
-                break;
-            }
-            continue;
-        }
-        level_steps += 1;
-        if predicted > CENTRED * mu
-            && level_steps >= LEVEL_STEPS
-            && gap <= GAP_ON_STALL * scale
-            && predicted <= GAP_ON_STALL * scale
-        {
-            // The level does not centre in LEVEL_STEPS steps (its predictions are round-off) and
-            // the gap bound is already small: as a stall at that gap.
-            converged = true;
-            notes.push(format!(
-                "iteration {it}: the full joint's barrier steps stopped centring at mu = {mu:.2e} (round-off); \
-                 chi-square is within about {gap:.2e} of its minimum over the admissible set"
-            ));
-            break;
-        }
-        if predicted <= CENTRED * mu {
-            level_steps = 0;
-            if gap <= 1e-12 * scale {
-                if layout.above_floor(&k) > 10.0 {
-                    polishing = true;
-                    mu = 0.0;
-                } else {
-                    converged = true;
-                    break;
-                }
-            } else {
-                mu *= 0.1;
-            }
-        }
-    }
-    let active = bound_active(problem, &layout, &theta, &k)?;
-    if active {
+    let (res, out, history, iterations, recentred, factored) = drive(problem, &k, opts)?;
+    if let Some(at) = factored {
         notes.push(format!(
-            "a full joint's compliance ends against its bound (the unconstrained Gauss-Newton step from the estimate \
-             would take C_f below C_start/{STIFFER_LIMIT:.0e}, i.e. not positive definite): the readings cannot tell a \
+            "the fit in the full joints' compliance entries stopped at the edge of the positive definite cone; it went on in their Cholesky factor from there (after iteration {at})"
+        ));
+    }
+    if recentred > 0 {
+        notes.push(format!(
+            "the full joints' coordinates were re-centred {recentred} time(s) (every {RECENTRE_EVERY} iterations)"
+        ));
+    }
+    let converged = fit::converged_or_round_off(&out, iterations, &mut notes);
+    let k = res.to_k(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
+    let (stiff, soft) = res.on_bound(&out.x);
+    if stiff {
+        notes.push(format!(
+            "a full joint's compliance ends against its bound (a direction of it {STIFFER_LIMIT:.0e} times stiffer than \
+             at the start, its box; the unconstrained minimum is not positive definite): the readings cannot tell a \
              direction of the joint region from rigid; its stiffness entries, which that direction spans, are listed \
              at their bound (no interior-point std), and the compliance entries carry the uncertainty"
         ));
     }
-    let mut est = covariance::finish(problem, k, history, converged, it, notes)?;
-    if active {
+    if soft {
+        notes.push(format!(
+            "a full joint's compliance ends against its bound (a direction of it {STIFFER_LIMIT:.0e} times softer than \
+             at the start, its box): the readings cannot tell a direction of the joint region from a hinge; its \
+             stiffness entries are listed at their bound (no interior-point std)"
+        ));
+    }
+    let mut est = covariance::finish(problem, k, history, converged, iterations, notes)?;
+    if stiff || soft {
         // The stiffness of a nearly rigid direction is unbounded above and every entry of K_f
         // carries it: no interior-point std for any of them (the compliance's are reported).
         est.at_bound
-            .extend(layout.blocks.iter().flat_map(|b| b.pos.iter().copied()));
+            .extend(res.layout.blocks.iter().flat_map(|b| b.pos.iter().copied()));
         est.at_bound.sort_unstable();
         est.at_bound.dedup();
     }
@@ -782,47 +674,5 @@ mod tests {
             }
             assert!(worst < 1e-6, "m = {m}: {worst}");
         }
-    }
-
-    /// The barrier rows: B(θ + δ) − B(θ) = ½‖Mδ − t‖² − ½‖t‖² + O(δ³), checked at two step
-    /// sizes (the error must fall as the cube of the step), and B is smallest at the start.
-    #[test]
-    fn barrier_rows_are_its_second_order_model() {
-        let m = 6;
-        let C0 = spd(m, 5);
-        let floor = &C0 * (1.0 / STIFFER_LIMIT);
-        let x0_inv = spd_inverse(&(&C0 - &floor)).unwrap();
-        let p = m * (m + 1) / 2;
-        let layout = Layout {
-            blocks: vec![FullBlock {
-                joint: 0,
-                n: 2,
-                pos: (0..p).collect(),
-                floor,
-                x0_inv,
-            }],
-        };
-        let C = &C0 + spd(m, 6) * 0.3;
-        let theta = coupled::parameters(C.as_ref());
-        let dir = coupled::parameters(spd(m, 7).as_ref());
-        let (M, t) = layout.barrier_rows(&theta, p).unwrap();
-        let err = |s: f64| {
-            let d: Vec<f64> = dir.iter().map(|v| v * s).collect();
-            let moved: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + b).collect();
-            let actual = layout.barrier(&moved).unwrap() - layout.barrier(&theta).unwrap();
-            let Md = &M * Mat::<f64>::from_fn(p, 1, |i, _| d[i]);
-            let model = 0.5
-                * (0..t.len())
-                    .map(|i| (Md[(i, 0)] - t[i]).powi(2) - t[i] * t[i])
-                    .sum::<f64>();
-            (actual - model).abs()
-        };
-        let (e1, e2) = (err(1e-2), err(5e-3));
-        assert!(
-            e2 < 0.2 * e1 && e2 > 0.0,
-            "errors {e1:.3e} {e2:.3e} do not fall as the cube"
-        );
-        let start = coupled::parameters(C0.as_ref());
-        assert!(layout.barrier(&start).unwrap() < layout.barrier(&theta).unwrap());
     }
 }

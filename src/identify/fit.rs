@@ -509,6 +509,42 @@ pub fn minimize(
     })
 }
 
+/// A stall of the driver (no step lowers χ², [`StopReason::Stalled`]) where the Gauss-Newton
+/// step predicts a decrease of at most this fraction of max(1, χ²) is convergence at the
+/// round-off floor of χ², for the estimators whose joint matrices are fitted in their
+/// compliance's factor (the rigid-zone fit, the full joint: [`converged_or_round_off`]). On the
+/// shell joints, whose matrices hold directions near rigid, steps that the linear model credits
+/// with 1e-10 of χ² are not realized (the zone fit's residual also comes from a structure
+/// rebuilt at every trial point), and the driver stops with the projected gradient at 1e-6 to
+/// 1e-5 (docs/joint-models.md, "Convergence"). Every fit said to converge so is checked against
+/// an independent optimizer (tests/python/zone_minimum.py, full_joint_check.py): it lowers χ² by
+/// less than 1e-6 of itself.
+pub const ROUND_OFF_DECREASE: f64 = 1e-9;
+
+/// Whether a run of [`minimize`] that took `iterations` in all converged: the certificate, or
+/// a stall at the round-off floor ([`ROUND_OFF_DECREASE`]); the note that says which (or why
+/// not) is pushed onto `notes`.
+pub fn converged_or_round_off(out: &Outcome, iterations: usize, notes: &mut Vec<String>) -> bool {
+    let round_off =
+        out.reason == StopReason::Stalled && out.predicted_decrease <= ROUND_OFF_DECREASE * out.objective.max(1.0);
+    if round_off {
+        notes.push(format!(
+            "converged at the round-off floor of chi2 after {} iterations: no step lowers chi2, and the Gauss-Newton \
+             step predicts a decrease of {:.3e}, at most {ROUND_OFF_DECREASE:e} of chi2 (projected gradient {:.3e})",
+            iterations, out.predicted_decrease, out.optimality
+        ));
+    } else if !out.reason.converged() {
+        notes.push(format!(
+            "not converged after {} iterations: {} (projected gradient {:.3e}, predicted decrease {:.3e})",
+            iterations,
+            out.reason.describe(),
+            out.optimality,
+            out.predicted_decrease
+        ));
+    }
+    out.reason.converged() || round_off
+}
+
 /// Column norms of A, 1 for a zero column.
 fn column_norms(A: &Mat<f64>) -> Vec<f64> {
     (0..A.ncols())

@@ -10,6 +10,7 @@
 pub mod compliance;
 pub mod covariance;
 pub mod deterministic;
+mod factor;
 pub mod fit;
 pub mod fixed_point;
 pub mod gauss_newton;

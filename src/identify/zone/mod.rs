@@ -8,21 +8,20 @@
 //! [`params::dK`]), started from the paper's estimate of k at the initial zone and finished by
 //! the estimator's one driver ([`fit::minimize`]) through `ZoneResidual`'s coordinates (springs
 //! in ln k, lengths scaled, both boxed; a coupled matrix in its compliance's Cholesky factor,
-//! `zone/coupled.rs`). The covariance is Eq. 10's, from one thin SVD of the whitened, scaled Jacobian
+//! `identify/factor.rs`). The covariance is Eq. 10's, from one thin SVD of the whitened, scaled Jacobian
 //! of all parameters.
 #![allow(non_snake_case)]
 
-mod coupled;
 mod covariance;
 pub mod params;
 
+use super::factor::ComplianceFactor;
 use super::fit::{self, Evaluation, Residual};
 use super::{covariance_factor, identify, IdentifyError, Options, Problem};
 use crate::frame::model::{JointModelKind, Model};
 use crate::frame::Structure;
 use crate::io::Reading;
 use crate::Error;
-use coupled::CoupledBlock;
 use faer::Mat;
 pub use params::{Extra, ZoneModel, MAX_ZONE_FRACTION, ZONE_START};
 
@@ -66,15 +65,7 @@ pub struct ZoneEstimate {
 /// valleys. The plain estimator's 100 would stop some of them unconverged.
 pub const MAX_ITERATIONS: usize = 1000;
 
-/// A stall of the driver (no step lowers χ², [`fit::StopReason::Stalled`]) where the
-/// Gauss-Newton step predicts a decrease of at most this fraction of max(1, χ²) is convergence
-/// at the round-off floor of χ². The zone fit's residual comes from a structure rebuilt at every
-/// trial point (a zone length moves the branch element's end); on the shell joints, whose
-/// coupled matrices hold directions near rigid, steps that the linear model credits with 1e-10
-/// of χ² are not realized, and the driver stops with the projected gradient at 1e-6 to 1e-5
-/// (docs/joint-models.md, "Convergence"). Every fit said to converge so is checked against an
-/// independent optimizer (tests/python/zone_minimum.py): it lowers χ² by less than 1e-6 of itself.
-pub const ROUND_OFF_DECREASE: f64 = 1e-9;
+pub use super::fit::ROUND_OFF_DECREASE;
 
 /// ∂U/∂p of every zone length of `s`'s model at its parameters (one n_dofs x n_cases matrix
 /// per length, in the order of [`ZoneEstimate::names`]'s zone entries).
@@ -97,7 +88,7 @@ pub fn dU_dextra(s: &Structure, params: &[Vec<f64>], zm: &ZoneModel) -> Result<(
 fn response_and_compliance_jacobian(
     problem: &Problem<'_>,
     k: &[f64],
-    blocks: &[CoupledBlock],
+    blocks: &[ComplianceFactor],
 ) -> Result<(Vec<f64>, Mat<f64>), Error> {
     let T: Vec<Mat<f64>> = blocks
         .iter()
@@ -109,7 +100,7 @@ fn response_and_compliance_jacobian(
         .map(|(b, T)| super::compliance::CompliantJoint {
             joint: b.joint,
             A: T,
-            Kb: crate::joint::coupled::matrix(b.branches, &b.pos.iter().map(|&q| k[q]).collect::<Vec<_>>()),
+            Kb: b.stiffness(k),
             pos: &b.pos,
         })
         .collect();
@@ -135,7 +126,7 @@ fn evaluate(
     k: &[f64],
     x: &[f64],
     with_jacobian: bool,
-    compliance: &[CoupledBlock],
+    compliance: &[ComplianceFactor],
 ) -> Result<Option<Point>, Error> {
     let m = params::apply(m0, extras, x);
     let s = Structure::build(&m)?;
@@ -200,7 +191,7 @@ enum ZoneCoordinate {
     Log,
     /// x = p / s, s its scale at the start: a zone length or an offset component.
     Linear { scale: f64 },
-    /// An entry of a coupled joint's compliance factor ([`coupled::CoupledBlock`]): the
+    /// An entry of a coupled joint's compliance factor ([`super::factor::ComplianceFactor`]): the
     /// joint's entries are set together from x.
     Compliance,
 }
@@ -219,7 +210,7 @@ struct ZoneResidual<'a> {
     /// The number of springs (the leading coordinates).
     nk: usize,
     coords: Vec<ZoneCoordinate>,
-    blocks: Vec<CoupledBlock>,
+    blocks: Vec<ComplianceFactor>,
     lo: Vec<f64>,
     hi: Vec<f64>,
 }
@@ -251,12 +242,12 @@ impl<'a> ZoneResidual<'a> {
             // The block's bounds are set below, by position.
             lo.push(f64::NEG_INFINITY);
             hi.push(f64::INFINITY);
-            if blocks.iter().any(|b: &CoupledBlock| b.joint == ji) {
+            if blocks.iter().any(|b: &ComplianceFactor| b.joint == ji) {
                 continue;
             }
             let pos: Vec<usize> = (j..nk).filter(|&i| p0.layout[i].0 == ji).collect();
             let r = params::bending_reference(m0, ji);
-            let block = CoupledBlock::new(ji, m0.joints[ji].branches.len(), pos, k, r)
+            let block = ComplianceFactor::coupled(ji, m0.joints[ji].branches.len(), pos, k, r, params::SPRING_RANGE)
                 .ok_or(IdentifyError::InadmissibleStart)?;
             blocks.push(block);
         }
@@ -367,7 +358,7 @@ impl<'a> ZoneResidual<'a> {
     /// entries (as the covariance reports them).
     fn point(&self, theta: &[f64], jacobian: bool, in_compliance: bool) -> Result<Option<Point>, Error> {
         let (k, p) = theta.split_at(self.nk);
-        let blocks: &[CoupledBlock] = if in_compliance { &self.blocks } else { &[] };
+        let blocks: &[ComplianceFactor] = if in_compliance { &self.blocks } else { &[] };
         evaluate(self.m0, self.extras, self.readings, self.L, k, p, jacobian, blocks)
     }
 
@@ -511,24 +502,7 @@ pub fn identify_zone_with(
             "the coupled joints' coordinates were re-centred {recentred} time(s) (every {RECENTRE_EVERY} iterations)"
         ));
     }
-    let round_off =
-        out.reason == fit::StopReason::Stalled && out.predicted_decrease <= ROUND_OFF_DECREASE * out.objective.max(1.0);
-    let converged = out.reason.converged() || round_off;
-    if round_off {
-        notes.push(format!(
-            "converged at the round-off floor of chi2 after {} iterations: no step lowers chi2, and the Gauss-Newton \
-             step predicts a decrease of {:.3e}, at most {ROUND_OFF_DECREASE:e} of chi2 (projected gradient {:.3e})",
-            iterations, out.predicted_decrease, out.optimality
-        ));
-    } else if !converged {
-        notes.push(format!(
-            "not converged after {} iterations: {} (projected gradient {:.3e}, predicted decrease {:.3e})",
-            iterations,
-            out.reason.describe(),
-            out.optimality,
-            out.predicted_decrease
-        ));
-    }
+    let converged = fit::converged_or_round_off(&out, iterations, &mut notes);
     notes.extend(res.bound_notes(&out.x));
     let theta = res.to_theta(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
     let cur = res
@@ -543,10 +517,7 @@ pub fn identify_zone_with(
     )
 }
 
-/// How many iterations the driver runs before a coupled joint's coordinates are re-centred
-/// (`coupled::CoupledBlock`: its eigenvectors taken again at the current point, so that a
-/// direction running rigid stays one coordinate, whose bound then holds it).
-pub const RECENTRE_EVERY: usize = 100;
+pub use super::factor::RECENTRE_EVERY;
 
 /// The progress stage of the zone fit ([`Options::progress`]): the driver's iterations done of
 /// the budget [`Options::max_iterations`], reported at the start, after each run of
