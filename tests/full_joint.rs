@@ -127,7 +127,14 @@ fn exact_readings_recover_a_full_joint_in_a_structure_with_loops() {
         .parameters
         .clone();
     let p = Problem::new(&s, &sim.readings, None).unwrap();
-    let est = identify(&p, std::slice::from_ref(&start), &Options::default()).unwrap();
+    // Exact readings: the default certificate (a predicted decrease of at most 1e-10) leaves a
+    // few 1e-6 of the entries' scale in the poorly determined directions; a tighter one
+    // reaches round-off.
+    let opts = Options {
+        decrease_tol: 1e-18,
+        ..Options::default()
+    };
+    let est = identify(&p, std::slice::from_ref(&start), &opts).unwrap();
     assert!(est.converged, "{:?}", est.notes);
     assert!(
         est.chi2 / (est.dof as f64) < 1e-12,
@@ -282,8 +289,12 @@ fn noisy_tee_fits(seeds: std::ops::RangeInclusive<u64>) -> (f64, f64) {
         )
         .unwrap();
         let p = Problem::new(&s, &sim.readings, None).unwrap();
-        let est = identify(&p, std::slice::from_ref(&start), &Options::default()).unwrap();
-        for h in &est.history { eprintln!("DBG {} {:.10e} {:.3e}", h.iteration, h.objective, h.max_relative_step); }
+        // The iteration limit the bindings use for a full joint (compliance::MAX_ITERATIONS).
+        let opts = Options {
+            max_iterations: flexjoint::identify::default_max_iterations(&s),
+            ..Options::default()
+        };
+        let est = identify(&p, std::slice::from_ref(&start), &opts).unwrap();
         assert!(est.converged, "seed {seed}: {:?}", est.notes);
         let dof = est.dof as f64;
         let r = est.chi2 / dof;

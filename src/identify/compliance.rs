@@ -28,15 +28,16 @@
 //! go through the eigendecomposition, which refuses eigenvalue spreads above 1e14.
 #![allow(non_snake_case)]
 
-use super::covariance::{self, IterRecord};
+use super::covariance;
 use super::factor::ComplianceFactor;
 use super::fit;
 use super::{Estimate, IdentifyError, Options, Problem};
 use crate::frame::model::JointModelKind;
 use crate::joint::{coupled, full, upper_pairs};
 use crate::Error;
-use faer::linalg::solvers::Solve;
+use faer::linalg::solvers::{Solve, SolveLstsq};
 use faer::{Mat, Side};
+use std::cell::RefCell;
 
 /// How much stiffer or softer than the start any direction of a full joint's compliance may
 /// become in the fit: the box of each log-diagonal of its factor
@@ -44,11 +45,17 @@ use faer::{Mat, Side};
 /// to the readings, rigid.
 pub const STIFFER_LIMIT: f64 = 1e8;
 
+/// The round-off floor of a stall of the full joint's fit ([`fit::converged_or_below`]), a
+/// fraction of χ²: the relative round-off of χ² grows with the condition of K, and a direction
+/// of the region allowed [`STIFFER_LIMIT`] times stiffer than at the start raises it by up to
+/// that: 1e-16 x 1e8. Measured: the stalls on the shell T-joint end with the Gauss-Newton step
+/// predicting 1.6e-10 to 1.2e-9 of χ², within 1.4e-7 of χ² of the independent fit over positive
+/// definite compliances (tests/python/full_joint_check.py).
+pub const ROUND_OFF_DECREASE: f64 = 1e-8;
+
 /// The iteration limit the bindings and the command line use for a model with a full joint
 /// (`max_iterations=None`); the Rust `Options` default stays 100.
 pub const MAX_ITERATIONS: usize = 300;
-
-pub use super::factor::RECENTRE_EVERY;
 
 /// One full joint in the flat parameter vector.
 struct FullBlock {
@@ -183,7 +190,8 @@ pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Option<Result<Inf
     Some((|| {
         let layout = Layout::of(problem);
         for b in &layout.blocks {
-            spd_inverse(&full::matrix(b.n, &gather(&b.pos, k))).ok_or_else(|| ill_conditioned_start(problem, b.joint))?;
+            spd_inverse(&full::matrix(b.n, &gather(&b.pos, k)))
+                .ok_or_else(|| ill_conditioned_start(problem, b.joint))?;
         }
         let theta = layout.to_theta(k).ok_or_else(|| IdentifyError::FullJointStart {
             joints: full_ids(problem, &layout),
@@ -331,100 +339,80 @@ fn theta_scales(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]
     sc
 }
 
-/// How a full joint's compliance is represented in the driver ([`FullResidual`]).
-enum Coordinates {
-    /// C_f's entries over their scale √(C_ii C_jj) at the stage's start (by flat position):
-    /// the readings are linear in them (a tree-like region), so the driver's Gauss-Newton steps
-    /// land at an interior minimum in a few steps. Admissible while C_f − F is positive
-    /// definite, F = C_s/[`STIFFER_LIMIT`] (C_s the start's compliance).
-    Entries(Vec<f64>),
-    /// The compliance's Cholesky factor in a reference's eigenvectors
-    /// ([`ComplianceFactor::full`]), boxed: where the minimum lies on the edge of the positive
-    /// definite cone, the direction that runs rigid is one coordinate on its bound.
-    Factor(Vec<ComplianceFactor>),
-}
-
 /// Eq. 9's whitened residual of a problem with full joints in the driver's coordinates
-/// ([`super::fit::Residual`]): each full joint's compliance as [`Coordinates`] says, every
-/// other parameter as [`fit::JointResidual`] has it.
+/// ([`super::fit::Residual`]): each full joint's compliance in its Cholesky factor
+/// ([`ComplianceFactor::full`]), re-centred after every accepted step
+/// ([`fit::Residual::recentre`]), every other parameter as [`fit::JointResidual`] has it.
+///
+/// Why re-centred at every step: the box bounds the factor's diagonal, and only near the
+/// reference (M nearly diagonal) does that bound the compliance's spectrum; further off, the
+/// unbounded entries below the diagonal can take C_f to singular, where every trial point is
+/// inadmissible and the driver stalls (measured on the beam tee: 4.3e-3 of χ² above the
+/// minimum, and 4 of 8 seeds unconverged with re-centring every 100 iterations). At the
+/// reference dC = Q (dM M + M dMᵀ) Qᵀ is an invertible linear change of C's entries, so a
+/// step there is the Gauss-Newton step in C_f (in which a tree-like region's readings are
+/// linear), and a direction running rigid is one diagonal coordinate meeting its bound.
 struct FullResidual<'p, 'a> {
     rest: fit::JointResidual<'p, 'a>,
     layout: Layout,
-    coords: Coordinates,
-    /// The start's compliance of each block (the floor's and the boxes' reference).
+    /// The factors at the current reference (changed by `recentre`).
+    blocks: RefCell<Vec<ComplianceFactor>>,
+    /// The start's compliance of each block (the boxes' reference, kept when re-centring).
     starts: Vec<Mat<f64>>,
-    lo: Vec<f64>,
-    hi: Vec<f64>,
+    bounds: RefCell<(Vec<f64>, Vec<f64>)>,
 }
 
 impl<'p, 'a> FullResidual<'p, 'a> {
-    /// The coordinates at `k` (the stage's reference point) in the entries (`factor` false)
-    /// or the factor, with the floor and boxes of the full joints from `starts` (their
-    /// compliance at the fit's start; None: at `k`).
-    fn new(problem: &'p Problem<'a>, k: &[f64], starts: Option<Vec<Mat<f64>>>, factor: bool) -> Result<Self, Error> {
+    /// The coordinates with their reference at `k`, the fit's start.
+    fn new(problem: &'p Problem<'a>, k: &[f64]) -> Result<Self, Error> {
         let layout = Layout::of(problem);
-        let starts = match starts {
-            Some(s) => s,
-            None => layout
-                .blocks
-                .iter()
-                .map(|b| {
-                    spd_inverse(&full::matrix(b.n, &gather(&b.pos, k)))
-                        .ok_or_else(|| ill_conditioned_start(problem, b.joint))
-                })
-                .collect::<Result<_, _>>()?,
-        };
+        let starts = layout
+            .blocks
+            .iter()
+            .map(|b| {
+                spd_inverse(&full::matrix(b.n, &gather(&b.pos, k)))
+                    .ok_or_else(|| ill_conditioned_start(problem, b.joint))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let rest = fit::JointResidual::new(problem, k, None);
-        let (mut lo, mut hi) = fit::Residual::bounds(&rest);
-        let coords = if factor {
-            let mut blocks = vec![];
-            for (b, C) in layout.blocks.iter().zip(&starts) {
-                let f = ComplianceFactor::full(b.joint, b.n, b.pos.clone(), k, C, STIFFER_LIMIT)
-                    .ok_or_else(|| ill_conditioned_start(problem, b.joint))?;
-                for (&p, (l, h)) in f.pos.iter().zip(f.bounds()) {
-                    (lo[p], hi[p]) = (l, h);
-                }
-                blocks.push(f);
-            }
-            Coordinates::Factor(blocks)
-        } else {
-            let theta = layout
-                .to_theta(k)
-                .ok_or_else(|| ill_conditioned_start(problem, layout.blocks[0].joint))?;
-            Coordinates::Entries(theta_scales(problem, &layout, &theta, k))
-        };
-        Ok(FullResidual {
+        let bounds = fit::Residual::bounds(&rest);
+        let res = FullResidual {
             rest,
             layout,
-            coords,
+            blocks: RefCell::new(vec![]),
             starts,
-            lo,
-            hi,
-        })
+            bounds: RefCell::new(bounds),
+        };
+        if !res.refer_to(k) {
+            return Err(ill_conditioned_start(problem, res.layout.blocks[0].joint));
+        }
+        Ok(res)
     }
 
-    /// The parameters at x; None where a compliance is numerically singular or (entries) not
-    /// above its floor.
+    /// Take the factors' reference at `k` (and their boxes from the start); false where a K_f is
+    /// not positive definite there.
+    fn refer_to(&self, k: &[f64]) -> bool {
+        let mut blocks = vec![];
+        let mut bounds = self.bounds.borrow_mut();
+        for (b, C) in self.layout.blocks.iter().zip(&self.starts) {
+            let Some(f) = ComplianceFactor::full(b.joint, b.n, b.pos.clone(), k, C, STIFFER_LIMIT) else {
+                return false;
+            };
+            for (&p, (l, h)) in f.pos.iter().zip(f.bounds()) {
+                (bounds.0[p], bounds.1[p]) = (l, h);
+            }
+            blocks.push(f);
+        }
+        *self.blocks.borrow_mut() = blocks;
+        true
+    }
+
+    /// The parameters at x; None where a compliance is numerically singular.
     fn to_k(&self, x: &[f64]) -> Option<Vec<f64>> {
         let mut k = self.rest.to_k(x);
-        match &self.coords {
-            Coordinates::Factor(blocks) => {
-                for b in blocks {
-                    for (&p, v) in b.pos.iter().zip(b.to_k(x)?) {
-                        k[p] = v;
-                    }
-                }
-            }
-            Coordinates::Entries(sc) => {
-                for (b, C0) in self.layout.blocks.iter().zip(&self.starts) {
-                    let c: Vec<f64> = b.pos.iter().map(|&p| x[p] * sc[p]).collect();
-                    let C = full::matrix(b.n, &c);
-                    crate::linalg::dense_llt((&C - C0 * (1.0 / STIFFER_LIMIT)).as_ref()).ok()?;
-                    let K = spd_inverse(&C)?;
-                    for (&p, v) in b.pos.iter().zip(coupled::parameters(K.as_ref())) {
-                        k[p] = v;
-                    }
-                }
+        for b in self.blocks.borrow().iter() {
+            for (&p, v) in b.pos.iter().zip(b.to_k(x)?) {
+                k[p] = v;
             }
         }
         k.iter().all(|v| v.is_finite()).then_some(k)
@@ -433,34 +421,23 @@ impl<'p, 'a> FullResidual<'p, 'a> {
     /// x at the parameters k, projected onto the box; None where a K_f is not positive definite.
     fn to_x(&self, k: &[f64]) -> Option<Vec<f64>> {
         let mut x: Vec<f64> = self.rest.to_x(k);
-        match &self.coords {
-            Coordinates::Factor(blocks) => {
-                for b in blocks {
-                    for (&p, v) in b.pos.iter().zip(b.to_x(k)?) {
-                        x[p] = v;
-                    }
-                }
-            }
-            Coordinates::Entries(sc) => {
-                let theta = self.layout.to_theta(k)?;
-                for &p in self.layout.blocks.iter().flat_map(|b| &b.pos) {
-                    x[p] = theta[p] / sc[p];
-                }
+        for b in self.blocks.borrow().iter() {
+            for (&p, v) in b.pos.iter().zip(b.to_x(k)?) {
+                x[p] = v;
             }
         }
-        Some((0..x.len()).map(|j| x[j].clamp(self.lo[j], self.hi[j])).collect())
+        let (lo, hi) = &*self.bounds.borrow();
+        Some((0..x.len()).map(|j| x[j].clamp(lo[j], hi[j])).collect())
     }
 
     /// Whether a full joint's factor has a diagonal on the stiff (lower: C's direction small)
-    /// or the soft bound at x (never, in the entries).
+    /// or the soft bound at x.
     fn on_bound(&self, x: &[f64]) -> (bool, bool) {
         let (mut stiff, mut soft) = (false, false);
-        if let Coordinates::Factor(blocks) = &self.coords {
-            for b in blocks {
-                for (&p, (l, h)) in b.pos.iter().zip(b.bounds()) {
-                    stiff |= x[p] <= l;
-                    soft |= x[p] >= h;
-                }
+        for b in self.blocks.borrow().iter() {
+            for (&p, (l, h)) in b.pos.iter().zip(b.bounds()) {
+                stiff |= x[p] <= l;
+                soft |= x[p] >= h;
             }
         }
         (stiff, soft)
@@ -469,16 +446,16 @@ impl<'p, 'a> FullResidual<'p, 'a> {
 
 impl fit::Residual for FullResidual<'_, '_> {
     fn n_params(&self) -> usize {
-        self.lo.len()
+        self.bounds.borrow().0.len()
     }
 
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        (self.lo.clone(), self.hi.clone())
+        self.bounds.borrow().clone()
     }
 
     /// r = L⁻¹ (y − h(k(x))) and A = −∂r/∂x: the joints' columns of Eq. 11 times ∂k/∂x, the
-    /// full joints' columns ∂h/∂c times ∂c/∂x. A trial point where K is singular (a mechanism)
-    /// or a joint matrix is not positive definite is not admissible.
+    /// full joints' columns ∂h/∂c chained to their factor. A trial point where K is singular
+    /// (a mechanism) or a joint matrix is not positive definite is not admissible.
     fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<fit::Evaluation>, Error> {
         let problem = self.rest.problem;
         let Some(k) = self.to_k(x).filter(|k| problem.admissible(k)) else {
@@ -501,85 +478,48 @@ impl fit::Residual for FullResidual<'_, '_> {
         }
         let A = J.map(|J| {
             let Jw = problem.whiten(J);
-            let mut d = self.rest.dk_dx(&k);
-            if let Coordinates::Entries(sc) = &self.coords {
-                for &p in self.layout.blocks.iter().flat_map(|b| &b.pos) {
-                    d[p] = sc[p];
-                }
-            }
+            let d = self.rest.dk_dx(&k);
             let mut A = Mat::<f64>::from_fn(Jw.nrows(), Jw.ncols(), |i, j| Jw[(i, j)] * d[j]);
-            if let Coordinates::Factor(blocks) = &self.coords {
-                for b in blocks {
-                    b.chain(&Jw, x, &mut A);
-                }
+            for b in self.blocks.borrow().iter() {
+                b.chain(&Jw, x, &mut A);
             }
             A
         });
         Ok(Some((r, A)))
     }
-}
 
-/// One stage of the driver from `k` within `budget` iterations (numbered from `first`): in
-/// the entries, one run; in the factor, runs of [`RECENTRE_EVERY`] iterations re-centred
-/// between them. The last run's residual and outcome, its history, the iterations and the
-/// re-centrings.
-#[allow(clippy::type_complexity)]
-fn stage<'p, 'a>(
-    problem: &'p Problem<'a>,
-    k: &[f64],
-    starts: Option<Vec<Mat<f64>>>,
-    factor: bool,
-    dopts: &fit::DriverOptions,
-    first: usize,
-) -> Result<(FullResidual<'p, 'a>, fit::Outcome, Vec<IterRecord>, usize, usize), Error> {
-    let mut res = FullResidual::new(problem, k, starts, factor)?;
-    let mut x = res.to_x(k).ok_or(IdentifyError::InadmissibleStart)?;
-    let (mut iterations, mut recentred, mut history) = (0, 0, vec![]);
-    loop {
-        let budget = dopts.max_iterations - iterations;
-        let run = fit::DriverOptions {
-            max_iterations: if factor { budget.min(RECENTRE_EVERY) } else { budget },
-            ..dopts.clone()
-        };
-        let values = |x: &[f64]| res.to_k(x).unwrap_or_default();
-        let out = fit::minimize(&res, &x, &run, first + iterations, &values)?;
-        iterations += out.iterations;
-        history.extend(out.history.iter().cloned());
-        if out.reason != fit::StopReason::MaxIterations || iterations >= dopts.max_iterations {
-            return Ok((res, out, history, iterations, recentred));
+    /// The factors' reference taken again at x (their boxes still the start's).
+    fn recentre(&self, x: &[f64]) -> Result<Option<Vec<f64>>, Error> {
+        let k = self.to_k(x).ok_or(IdentifyError::InadmissibleEstimate)?;
+        let old = std::mem::take(&mut *self.blocks.borrow_mut());
+        if !self.refer_to(&k) {
+            // Not positive definite to working accuracy at the new reference: keep the old one.
+            *self.blocks.borrow_mut() = old;
+            return Ok(None);
         }
-        let k = res.to_k(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
-        res = FullResidual::new(problem, &k, Some(res.starts), true)?;
-        x = res.to_x(&k).ok_or(IdentifyError::InadmissibleEstimate)?;
-        recentred += 1;
+        Ok(self.to_x(&k))
     }
 }
 
-/// The driver from `k`: first in the compliance's entries; where that does not end certified
-/// (a minimum on the edge of the positive definite cone stalls it there), on from its end
-/// point in the factor. The residual and outcome it ends with, the history, the iterations in
-/// all, the re-centrings, and the iteration after which the factor stage began (if it ran).
-#[allow(clippy::type_complexity)]
-fn drive<'p, 'a>(
-    problem: &'p Problem<'a>,
+/// Whether the unconstrained Gauss-Newton step in the compliance's entries from the estimate
+/// `k` takes a full joint's C_f below its floor C_s/[`STIFFER_LIMIT`] (C_s the start's).
+fn unconstrained_step_leaves_the_cone(
+    problem: &Problem<'_>,
+    res: &FullResidual<'_, '_>,
     k: &[f64],
-    opts: &Options,
-) -> Result<(FullResidual<'p, 'a>, fit::Outcome, Vec<IterRecord>, usize, usize, Option<usize>), Error> {
-    let dopts = opts.driver();
-    dopts.validate()?;
-    let (res, out, mut history, iterations, _) = stage(problem, k, None, false, &dopts, 0)?;
-    eprintln!("DBGS stage1 {:?} opt {:.3e} pred {:.3e} f {:.10e}", out.reason, out.optimality, out.predicted_decrease, out.objective);
-    if out.reason.converged() || iterations >= dopts.max_iterations {
-        return Ok((res, out, history, iterations, 0, None));
-    }
-    let k = res.to_k(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
-    let rest = fit::DriverOptions {
-        max_iterations: dopts.max_iterations - iterations,
-        ..dopts.clone()
-    };
-    let (res, out, h, more, recentred) = stage(problem, &k, Some(res.starts), true, &rest, iterations)?;
-    history.extend(h);
-    Ok((res, out, history, iterations + more, recentred, Some(iterations)))
+) -> Result<bool, Error> {
+    let layout = &res.layout;
+    let (h, J) = response_and_jacobian(problem, layout, k)?;
+    let Jw = problem.whiten(J);
+    let r = problem.whitened_residual(&h);
+    let theta = layout.to_theta(k).ok_or(IdentifyError::InadmissibleEstimate)?;
+    let sc = theta_scales(problem, layout, &theta, k);
+    let z = covariance::scale_columns(&Jw, &sc).col_piv_qr().solve_lstsq(&r);
+    Ok(layout.blocks.iter().zip(&res.starts).any(|(b, C_s)| {
+        let c: Vec<f64> = b.pos.iter().map(|&p| theta[p] + z[(p, 0)] * sc[p]).collect();
+        let slack = &full::matrix(b.n, &c) - C_s * (1.0 / STIFFER_LIMIT);
+        crate::linalg::dense_llt(slack.as_ref()).is_err()
+    }))
 }
 
 /// The estimator for a problem with full joints, from `k` (checked admissible and
@@ -600,24 +540,26 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
                 .into(),
         );
     }
-    let (res, out, history, iterations, recentred, factored) = drive(problem, &k, opts)?;
-    if let Some(at) = factored {
-        notes.push(format!(
-            "the fit in the full joints' compliance entries stopped at the edge of the positive definite cone; it went on in their Cholesky factor from there (after iteration {at})"
-        ));
-    }
-    if recentred > 0 {
-        notes.push(format!(
-            "the full joints' coordinates were re-centred {recentred} time(s) (every {RECENTRE_EVERY} iterations)"
-        ));
-    }
-    let converged = fit::converged_or_round_off(&out, iterations, &mut notes);
+    let dopts = opts.driver();
+    dopts.validate()?;
+    let res = FullResidual::new(problem, &k)?;
+    let x0 = res
+        .to_x(&k)
+        .ok_or_else(|| ill_conditioned_start(problem, res.layout.blocks[0].joint))?;
+    let values = |x: &[f64]| res.to_k(x).unwrap_or_default();
+    let out = fit::minimize(&res, &x0, &dopts, 0, &values)?;
+    let (history, iterations) = (out.history.clone(), out.iterations);
+    let converged = fit::converged_or_below(&out, iterations, ROUND_OFF_DECREASE, &mut notes);
     let k = res.to_k(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
-    let (stiff, soft) = res.on_bound(&out.x);
+    let (_, soft) = res.on_bound(&out.x);
+    // The minimum over positive definite compliances lies on the edge of the cone (a direction
+    // of the region the readings cannot tell from rigid) when the unconstrained Gauss-Newton
+    // step from it leaves the cone, whether or not the factor's diagonal reached its box.
+    let stiff = res.on_bound(&out.x).0 || unconstrained_step_leaves_the_cone(problem, &res, &k)?;
     if stiff {
         notes.push(format!(
-            "a full joint's compliance ends against its bound (a direction of it {STIFFER_LIMIT:.0e} times stiffer than \
-             at the start, its box; the unconstrained minimum is not positive definite): the readings cannot tell a \
+            "a full joint's compliance ends against its bound (the unconstrained Gauss-Newton step from the estimate \
+             would take C_f below C_start/{STIFFER_LIMIT:.0e}, i.e. not positive definite): the readings cannot tell a \
              direction of the joint region from rigid; its stiffness entries, which that direction spans, are listed \
              at their bound (no interior-point std), and the compliance entries carry the uncertainty"
         ));

@@ -71,8 +71,14 @@ pub(crate) struct ComplianceFactor {
     Q: Mat<f64>,
     /// √λ_b at the reference, the scale of M_(b,a) below the diagonal.
     scale: Vec<f64>,
-    /// The box of each ln M_aa, by a.
+    /// The box of each diagonal coordinate, by a.
     bounds: Vec<(f64, f64)>,
+    /// The diagonal coordinates: ln M_aa (a coupled joint of the zone fit), or M_aa²/λ_a, the
+    /// compliance along the reference's direction a over its value there (a full joint: linear
+    /// in C at the reference, so that with the reference taken at every step the fit's steps are
+    /// Gauss-Newton steps in C, whose readings are linear in it, and a direction running rigid
+    /// meets its bound at a finite distance instead of down an exponential tail).
+    square: bool,
 }
 
 /// The lower Cholesky factor of a symmetric positive definite matrix; None if it is not.
@@ -131,6 +137,7 @@ impl ComplianceFactor {
                 .map(|&(_, b)| lambda[b].sqrt())
                 .collect(),
             bounds,
+            square: matrix == Matrix::Full,
         }
     }
 
@@ -162,7 +169,6 @@ impl ComplianceFactor {
         range: f64,
     ) -> Option<Self> {
         let (Q, lambda) = reference(Matrix::Full, branches, &pos, k)?;
-        let half = 0.5 * range.ln();
         let bounds = (0..lambda.len())
             .map(|a| {
                 let q = Q.col(a);
@@ -170,10 +176,10 @@ impl ComplianceFactor {
                     .flat_map(|i| (0..q.nrows()).map(move |j| (i, j)))
                     .map(|(i, j)| q[i] * C_start[(i, j)] * q[j])
                     .sum();
-                (0.5 * rho.ln() - half, 0.5 * rho.ln() + half)
+                (rho / (range * lambda[a]), rho * range / lambda[a])
             })
             .collect::<Vec<_>>();
-        if !bounds.iter().all(|(l, h)| l.is_finite() && h.is_finite()) {
+        if !bounds.iter().all(|&(l, h)| l > 0.0 && h.is_finite()) {
             return None;
         }
         Some(Self::with_reference(
@@ -201,7 +207,15 @@ impl ComplianceFactor {
             pairs
                 .iter()
                 .zip(&self.scale)
-                .map(|(&(a, b), s)| if a == b { M[(a, a)].ln() } else { M[(b, a)] / s })
+                .map(|(&(a, b), s)| {
+                    if a != b {
+                        M[(b, a)] / s
+                    } else if self.square {
+                        M[(a, a)] * M[(a, a)] / (s * s)
+                    } else {
+                        M[(a, a)].ln()
+                    }
+                })
                 .collect(),
         )
     }
@@ -211,7 +225,14 @@ impl ComplianceFactor {
         let m = self.matrix.size(self.branches);
         let mut M = Mat::<f64>::zeros(m, m);
         for ((&(a, b), s), &p) in upper_pairs(m).iter().zip(&self.scale).zip(&self.pos) {
-            M[(b, a)] = if a == b { x[p].exp() } else { x[p] * s };
+            M[(b, a)] = if a != b {
+                x[p] * s
+            } else if self.square {
+                // Inside its box x > 0; outside it (a trial the driver projects back) no factor.
+                x[p].max(0.0).sqrt() * s
+            } else {
+                x[p].exp()
+            };
         }
         M
     }
@@ -256,7 +277,14 @@ impl ComplianceFactor {
         for (t, &(a, b)) in pairs.iter().enumerate() {
             // The coordinate of M_(p, q) = M_(b, a).
             let (p, q) = (b, a);
-            let dx = if p == q { M[(p, p)] } else { self.scale[t] };
+            let dx = if p != q {
+                self.scale[t]
+            } else if self.square {
+                // M_pp = s √x: ∂M_pp/∂x = s² / (2 M_pp).
+                self.scale[t] * self.scale[t] / (2.0 * M[(p, p)])
+            } else {
+                M[(p, p)]
+            };
             let d: Vec<f64> = pairs
                 .iter()
                 .map(|&(u, v)| Q[(u, p)] * G[(v, q)] + Q[(v, p)] * G[(u, q)])

@@ -56,6 +56,13 @@ pub trait Residual {
     fn prior_block(&self) -> Option<Vec<usize>> {
         None
     }
+    /// After an accepted step to x: the same point in coordinates taken again there (a new
+    /// chart, as a compliance factor's reference: [`super::compliance`]), or None to keep them.
+    /// The driver then takes the bounds again and evaluates r and A in the new coordinates;
+    /// its damping and radius carry over. None by default.
+    fn recentre(&self, _x: &[f64]) -> Result<Option<Vec<f64>>, Error> {
+        Ok(None)
+    }
 }
 
 /// Why the driver stopped.
@@ -400,7 +407,7 @@ pub fn minimize(
     first_iteration: usize,
     values: &dyn Fn(&[f64]) -> Vec<f64>,
 ) -> Result<Outcome, Error> {
-    let (lo, hi) = res.bounds();
+    let (mut lo, mut hi) = res.bounds();
     let mut x: Vec<f64> = x0.iter().enumerate().map(|(i, v)| v.clamp(lo[i], hi[i])).collect();
     snap(&mut x, &lo, &hi);
     let (mut r, A) = res.evaluate(&x, true)?.ok_or(super::IdentifyError::InadmissibleStart)?;
@@ -458,6 +465,16 @@ pub fn minimize(
                 r = rn;
                 A = An.expect("requested");
                 f = fn_;
+                if let Some(xn) = res.recentre(&x)? {
+                    (lo, hi) = res.bounds();
+                    x = xn;
+                    snap(&mut x, &lo, &hi);
+                    let (rn, An) = res
+                        .evaluate(&x, true)?
+                        .ok_or(super::IdentifyError::InadmissibleEstimate)?;
+                    f = sq(&rn);
+                    (r, A) = (rn, An.expect("requested"));
+                }
                 lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
                 if rho > 0.75 && limited {
@@ -525,12 +542,16 @@ pub const ROUND_OFF_DECREASE: f64 = 1e-9;
 /// a stall at the round-off floor ([`ROUND_OFF_DECREASE`]); the note that says which (or why
 /// not) is pushed onto `notes`.
 pub fn converged_or_round_off(out: &Outcome, iterations: usize, notes: &mut Vec<String>) -> bool {
-    let round_off =
-        out.reason == StopReason::Stalled && out.predicted_decrease <= ROUND_OFF_DECREASE * out.objective.max(1.0);
+    converged_or_below(out, iterations, ROUND_OFF_DECREASE, notes)
+}
+
+/// [`converged_or_round_off`] with the round-off floor `floor` (a fraction of max(1, χ²)).
+pub fn converged_or_below(out: &Outcome, iterations: usize, floor: f64, notes: &mut Vec<String>) -> bool {
+    let round_off = out.reason == StopReason::Stalled && out.predicted_decrease <= floor * out.objective.max(1.0);
     if round_off {
         notes.push(format!(
             "converged at the round-off floor of chi2 after {} iterations: no step lowers chi2, and the Gauss-Newton \
-             step predicts a decrease of {:.3e}, at most {ROUND_OFF_DECREASE:e} of chi2 (projected gradient {:.3e})",
+             step predicts a decrease of {:.3e}, at most {floor:e} of chi2 (projected gradient {:.3e})",
             iterations, out.predicted_decrease, out.optimality
         ));
     } else if !out.reason.converged() {
