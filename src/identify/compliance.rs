@@ -6,18 +6,24 @@
 //! Gauss-Newton step in K_f's entries (Eq. 11) raises χ² from 3.2e6 to 3.0e6 only, and the fixed
 //! point (Eqs. 6-8) diverges, where a step in C_f lands at the minimum.
 //!
-//! The coordinates ([`FullResidual`]): each full joint's compliance in its Cholesky factor in
-//! the eigenvectors of a reference point ([`super::factor::ComplianceFactor`]), whose
-//! log-diagonal is boxed a factor [`STIFFER_LIMIT`] either side of the start's compliance along
-//! each direction; the other joints' parameters as the plain estimator has them (ln k, boxed).
-//! With noise the unconstrained least-squares compliance need not be positive definite (on the
-//! shell T-joint its smallest eigenvalue is about −1e-2 of the largest: a direction of the
-//! region far stiffer than the readings can resolve); in the factor that direction is one
-//! coordinate running to its lower bound, which the driver holds, and the note says so. The fit
-//! re-centres (a new reference at the current point) every [`RECENTRE_EVERY`] iterations, so that
-//! a direction that turns during the fit stays one coordinate.
+//! The coordinates (`FullResidual`): each full joint's compliance in its Cholesky factor in
+//! the eigenvectors of a reference point (`identify/factor.rs`), taken
+//! again after every accepted step ([`fit::Residual::recentre`]); the factor's diagonal in
+//! units of the compliance along each direction, boxed a factor [`STIFFER_LIMIT`] either side
+//! of the start's; the other joints' parameters as the plain estimator has them (ln k, boxed).
+//! At the reference the factor is an invertible linear change of C_f's entries, so each step is
+//! a Gauss-Newton step in C_f, and every trial point is positive definite. With noise the
+//! unconstrained least-squares compliance need not be positive definite (on the shell T-joint
+//! its smallest eigenvalue is about −1e-2 of the largest: a direction of the region far stiffer
+//! than the readings can resolve): the fit then ends on the edge of the cone, and the note says
+//! so (the unconstrained Gauss-Newton step from the estimate leaves it). `converged` is the
+//! driver's certificate, or a stall at the round-off floor [`ROUND_OFF_DECREASE`].
 //!
-//! The Jacobian columns are ∂h/∂c, formed directly ([`set_dh_dc`]), and chained to the factor's
+//! Measured against the barrier method this replaces (docs/joint-models.md, "The full joint"):
+//! on the beam tee's 8 noisy seeds the same χ² or up to 8e-4 above it (1.1e-6 of χ²), in 29-115
+//! iterations where the barrier took 13-31; on the shell T-joint 2.7e-4 below it.
+//!
+//! The Jacobian columns are ∂h/∂c, formed directly (`set_dh_dc`), and chained to the factor's
 //! coordinates. Parameters of joints that are not full keep their own coordinates. The estimate
 //! is reported in K_f's entries (the model's parameters); its covariance (Eq. 10) and the
 //! identifiability check are taken in the compliance entries (`information`), where the
@@ -41,7 +47,7 @@ use std::cell::RefCell;
 
 /// How much stiffer or softer than the start any direction of a full joint's compliance may
 /// become in the fit: the box of each log-diagonal of its factor
-/// ([`super::factor::ComplianceFactor::full`]). A direction on the stiff side of the box is,
+/// (`identify/factor.rs`). A direction on the stiff side of the box is,
 /// to the readings, rigid.
 pub const STIFFER_LIMIT: f64 = 1e8;
 
@@ -523,7 +529,7 @@ fn unconstrained_step_leaves_the_cone(
 }
 
 /// The estimator for a problem with full joints, from `k` (checked admissible and
-/// identifiable by the caller): the driver in the compliance factor ([`FullResidual`]), then
+/// identifiable by the caller): the driver in the compliance factor (`FullResidual`), then
 /// Eq. 10 at the estimate. `converged` is the driver's certificate (projected gradient and
 /// predicted decrease below [`Options::gradient_tol`] and [`Options::decrease_tol`]), or a
 /// stall at the round-off floor of χ² ([`fit::ROUND_OFF_DECREASE`]); the notes say which.

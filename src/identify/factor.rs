@@ -27,8 +27,8 @@ use faer::Mat;
 
 /// How many iterations the driver runs before a factor's reference is taken again at the
 /// current point (re-centring: its eigenvectors anew, so that a direction running rigid stays
-/// one coordinate, whose bound then holds it). The rigid-zone fit and the full joint's estimator
-/// both run so.
+/// one coordinate, whose bound then holds it): the rigid-zone fit's coupled joints. (The full
+/// joint's estimator takes its reference again after every accepted step instead.)
 pub const RECENTRE_EVERY: usize = 100;
 
 /// Which joint matrix a block holds (it sets K_b's size and how its entries are laid out).
