@@ -4,9 +4,16 @@
 //! sigma-scaled sensitivity rows are the most independent at the initial guess (QR with column
 //! pivoting on Jᵀ, the classic subset selection of Golub & Van Loan, *Matrix
 //! Computations*, §5.4.6), so that the square system is as well conditioned as the data allow.
+//!
+//! The square system is solved on the estimator's one driver ([`super::fit::minimize`], the
+//! springs in ln k within their box, as `identify` has them) by minimizing its residual,
+//! each reading weighted by its own σ: at a root the residual is 0, and the driver's
+//! Levenberg-Marquardt steps are Newton's steps there. `converged` means solved (the selected
+//! readings reproduced to round-off); a spring that runs to its box instead (the square
+//! system's root lies beyond it: the paper's case against the approach) is a stall.
 #![allow(non_snake_case)]
 
-use super::gauss_newton::step;
+use super::fit::{self, Residual};
 use super::{IdentifyError, Options, Problem};
 use crate::io::Reading;
 use crate::Error;
@@ -53,37 +60,39 @@ pub fn deterministic(
     let qr = Jt.col_piv_qr();
     let mut selected: Vec<usize> = qr.P().arrays().0[..p].to_vec();
     selected.sort_unstable();
+    // Each selected reading with its own σ, uncorrelated: a root does not depend on the
+    // weights, and in σ units the driver's tolerances mean what they mean for `identify`.
     let rows: Vec<Reading> = selected
         .iter()
         .map(|&i| Reading {
-            sigma: Some(1.0),
+            sigma: Some(sigma[i]),
             ..problem.readings[i].clone()
         })
         .collect();
     let square = Problem::new(problem.s, &rows, None)?;
     super::covariance::check_identifiable(&square, &k0)?;
-    // Converged means solved: the square system h(k) = y holds to round-off. A step of
-    // zero because no admissible step lowers the residual (damping 0: a spring driven to
-    // its positivity bound) is a stall, not convergence.
-    let y2: f64 = square.y.iter().map(|v| v * v).sum();
-    let solved = |objective: f64| objective <= 1e-16 * y2;
-    let mut k = k0;
-    let mut converged = false;
-    let mut iterations = 0;
-    for it in 1..=opts.max_iterations {
-        iterations = it;
-        let rec = step(&square, &k, it, true)?;
-        crate::error::finite_or_overflow(|| format!("deterministic residual at iteration {it}"), rec.objective)?;
-        k = rec.values;
-        if rec.damping == 0.0 {
-            converged = solved(rec.objective);
-            break;
-        }
-        if rec.max_relative_step < opts.step_tol || rec.objective == 0.0 {
-            converged = solved(rec.objective);
-            break;
-        }
-    }
+    let res = fit::JointResidual::new(&square, &k0, None);
+    let dopts = fit::DriverOptions {
+        // Solved is the stop: the certificate's decrease test is left to round-off (the driver
+        // stalls there, or at a bound), within the iteration limit.
+        decrease_tol: f64::MIN_POSITIVE,
+        ..opts.driver()
+    };
+    dopts.validate()?;
+    let out = fit::minimize(&res, &res.to_x(&k0), &dopts, 0, &|_| Vec::new())?;
+    crate::error::finite_or_overflow(|| "deterministic residual".to_string(), out.objective)?;
+    // Converged means solved: the square system h(k) = y holds to round-off (whitened).
+    let (r, _) = res
+        .evaluate(&out.x, false)?
+        .ok_or(IdentifyError::InadmissibleEstimate)?;
+    let yw2: f64 = square
+        .y
+        .iter()
+        .zip(&rows)
+        .map(|(y, rd)| (y / rd.sigma.unwrap_or(1.0)).powi(2))
+        .sum();
+    let converged = r.iter().map(|v| v * v).sum::<f64>() <= 1e-16 * yw2;
+    let (k, iterations) = (res.to_k(&out.x), out.iterations);
     Ok(DeterministicEstimate {
         values: k,
         selected,
