@@ -301,24 +301,47 @@ impl ComplianceFactor {
 mod tests {
     use super::*;
 
-    /// to_x and to_k are inverse; the chain rule matches central differences of C(x) contracted
-    /// with a random Jc (h linear in c: h = Jc c).
+    /// For a coupled joint (ln M_aa on the diagonal) and a full one (M_aa²/λ_a): to_x and to_k
+    /// are inverse; the chain rule matches central differences of C(x) contracted with a random
+    /// Jc (h linear in c: h = Jc c), at the reference and away from it; a full joint's box is a
+    /// factor `range` either side of its start along each direction (x_aa = 1 at the start).
     #[test]
     fn coordinates_round_trip_and_the_chain_matches_differences() {
         use rand::SeedableRng;
         use rand_distr::{Distribution, StandardNormal};
-        for seed in 0..3u64 {
+        for (matrix, seed) in [
+            (Matrix::Coupled, 0u64),
+            (Matrix::Coupled, 1),
+            (Matrix::Coupled, 2),
+            (Matrix::Full, 3),
+            (Matrix::Full, 4),
+        ] {
             let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
             let mut g = || -> f64 { StandardNormal.sample(&mut rng) };
-            let m = 6;
+            let m = matrix.size(3);
             let B = Mat::<f64>::from_fn(m, m, |_, _| g());
             let K = &B * B.transpose() + Mat::<f64>::from_fn(m, m, |i, j| if i == j { 0.5 } else { 0.0 });
             let k = crate::joint::coupled::parameters(K.as_ref());
             let n = k.len();
             let pos: Vec<usize> = (0..n).collect();
-            let blk = ComplianceFactor::coupled(0, 3, pos.clone(), &k, 1.0, 1e4).unwrap();
-            let x = blk.to_x(&k).unwrap();
-            let back = blk.to_k(&x).unwrap();
+            let blk = match matrix {
+                Matrix::Coupled => ComplianceFactor::coupled(0, 3, pos.clone(), &k, 1.0, 1e4).unwrap(),
+                Matrix::Full => {
+                    let C = super::super::compliance::spd_inverse(&K).unwrap();
+                    let f = ComplianceFactor::full(0, 3, pos.clone(), &k, &C, 1e8).unwrap();
+                    let x = f.to_x(&k).unwrap();
+                    for (&(a, b), (l, h)) in upper_pairs(m).iter().zip(f.bounds()) {
+                        if a == b {
+                            let t = upper_pairs(m).iter().position(|&q| q == (a, a)).unwrap();
+                            assert!((x[t] - 1.0).abs() < 1e-9, "seed {seed}: x_aa {}", x[t]);
+                            assert!((l / 1e-8 - 1.0).abs() < 1e-6 && (h / 1e8 - 1.0).abs() < 1e-6, "{l} {h}");
+                        }
+                    }
+                    f
+                }
+            };
+            let x0 = blk.to_x(&k).unwrap();
+            let back = blk.to_k(&x0).unwrap();
             for (a, b) in k.iter().zip(&back) {
                 assert!((a - b).abs() <= 1e-9 * K.norm_max(), "seed {seed}: {a} vs {b}");
             }
@@ -331,21 +354,25 @@ mod tests {
                 let c = c_of(x);
                 (0..4).map(|i| (0..n).map(|j| Jc[(i, j)] * c[j]).sum()).collect()
             };
-            let mut A = Mat::<f64>::zeros(4, n);
-            blk.chain(&Jc, &x, &mut A);
-            for j in 0..n {
-                let e = 1e-6;
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[j] += e;
-                xm[j] -= e;
-                let (hp, hm) = (h_of(&xp), h_of(&xm));
-                for i in 0..4 {
-                    let fd = (hp[i] - hm[i]) / (2.0 * e);
-                    assert!(
-                        (fd - A[(i, j)]).abs() <= 1e-6 * (1.0 + fd.abs()),
-                        "seed {seed} ({i}, {j}): {fd} vs {}",
-                        A[(i, j)]
-                    );
+            // At the reference, and at a point 5 % away from it in every coordinate.
+            let away: Vec<f64> = x0.iter().map(|v| v + 0.05 * g() * v.abs().max(0.1)).collect();
+            for x in [x0.clone(), away] {
+                let mut A = Mat::<f64>::zeros(4, n);
+                blk.chain(&Jc, &x, &mut A);
+                for j in 0..n {
+                    let e = 1e-6;
+                    let (mut xp, mut xm) = (x.clone(), x.clone());
+                    xp[j] += e;
+                    xm[j] -= e;
+                    let (hp, hm) = (h_of(&xp), h_of(&xm));
+                    for i in 0..4 {
+                        let fd = (hp[i] - hm[i]) / (2.0 * e);
+                        assert!(
+                            (fd - A[(i, j)]).abs() <= 1e-6 * (1.0 + fd.abs()),
+                            "{matrix:?} seed {seed} ({i}, {j}): {fd} vs {}",
+                            A[(i, j)]
+                        );
+                    }
                 }
             }
         }

@@ -528,8 +528,8 @@ pub fn minimize(
 
 /// A stall of the driver (no step lowers χ², [`StopReason::Stalled`]) where the Gauss-Newton
 /// step predicts a decrease of at most this fraction of max(1, χ²) is convergence at the
-/// round-off floor of χ², for the estimators whose joint matrices are fitted in their
-/// compliance's factor (the rigid-zone fit, the full joint: [`converged_or_round_off`]). On the
+/// round-off floor of χ², for the rigid-zone fit ([`converged_or_round_off`]; the full joint's
+/// estimator has its own, `compliance::ROUND_OFF_DECREASE`, through [`converged_or_below`]). On the
 /// shell joints, whose matrices hold directions near rigid, steps that the linear model credits
 /// with 1e-10 of χ² are not realized (the zone fit's residual also comes from a structure
 /// rebuilt at every trial point), and the driver stops with the projected gradient at 1e-6 to
