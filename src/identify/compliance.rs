@@ -578,6 +578,7 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
         ));
     }
     let mut est = covariance::finish(problem, k, history, converged, iterations, notes)?;
+    (est.stop, est.optimality) = (Some(out.reason), Some(out.optimality));
     if stiff || soft {
         // The stiffness of a nearly rigid direction is unbounded above and every entry of K_f
         // carries it: no interior-point std for any of them (the compliance's are reported).

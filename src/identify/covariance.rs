@@ -58,7 +58,7 @@ pub struct Estimate {
     /// (docs/joint-models.md, "The full joint"). None without a full joint.
     pub information_coordinates: Option<InformationCoordinates>,
     /// Why the trust-region driver stopped (None for the paper's iterations without it:
-    /// `Schedule::FixedPoint`, undamped Eq. 11, the full joint's compliance estimator).
+    /// `Schedule::FixedPoint`, undamped Eq. 11).
     pub stop: Option<super::fit::StopReason>,
     /// The scaled projected gradient at the estimate ([`super::fit::Outcome::optimality`]; None
     /// as for `stop`).
