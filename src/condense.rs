@@ -6,6 +6,30 @@
 //! with one sparse factorization of K_CC (ordered and threaded as `Structure::solver` says,
 //! [`crate::solver`]) and all retained columns solved at once. Any
 //! joint parameter vector is then solved on the small system (K_R + K_J) U_R = F_R (Eq. 4).
+//!
+//! Condensed onto one DOF, a cantilever's tip deflection, K_R is the tip's stiffness 3 E I / L³
+//! (every other DOF free to follow, unloaded), and U_R is the full solve's there:
+//!
+//! ```
+//! use flexjoint::{analysis, condense::condense, io, Dof, DofLabel, Structure};
+//!
+//! let json = r#"{"format": "flexjoint.model/1",
+//!   "nodes": [{"id": 1, "xyz": [0, 0, 0]}, {"id": 2, "xyz": [0.4, 0, 0]}, {"id": 3, "xyz": [1, 0, 0]}],
+//!   "sections": [{"id": "s", "E": 2e11, "G": 8e10, "A": 1e-3, "Iy": 2e-7, "Iz": 3e-7, "J": 4e-7}],
+//!   "elements": [{"id": 1, "nodes": [1, 2], "section": "s"}, {"id": 2, "nodes": [2, 3], "section": "s"}],
+//!   "supports": [{"node": 1, "fixed": ["ux", "uy", "uz", "rx", "ry", "rz"]}],
+//!   "load_cases": [{"name": "tip", "loads": [{"node": 3, "dof": "uz", "value": -1000}]}]}"#;
+//! let s = Structure::build(&io::model_from_json(json, "cantilever")?)?;
+//! let tip = s.dof_of("tip", &DofLabel { node: 3, branch: None, dof: Dof::Uz })?;
+//! let c = condense(&s, &[tip])?;
+//! let EI = 2e11 * 2e-7;
+//! assert_eq!(c.retained, vec![tip]);
+//! assert!((c.K_R[(0, 0)] - 3.0 * EI).abs() < 1e-9 * EI); // L = 1 m
+//! let U_R = c.solve(&s, &s.nominal_parameters())?;
+//! let U = analysis::solve(&s, &s.nominal_parameters())?.U;
+//! assert!((U_R[(0, 0)] - U[(tip, 0)]).abs() < 1e-12 * U[(tip, 0)].abs());
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 #![allow(non_snake_case)]
 
 use crate::frame::{FrameError, Structure};

@@ -1,5 +1,28 @@
 //! The frame: model description ([`model`]), the 12-DOF element ([`element`]), and the
 //! validated, numbered, assembled structure ([`assembly`]) that every later step uses.
+//!
+//! A cantilever of two elements, clamped at node 1 and loaded by P at its tip: the
+//! Euler-Bernoulli closed forms (exact for the element's cubic shape functions under end
+//! loads) are the tip deflection P L³/(3 E I) and rotation P L²/(2 E I):
+//!
+//! ```
+//! use flexjoint::{analysis, io, Dof, DofLabel, Structure};
+//!
+//! let json = r#"{"format": "flexjoint.model/1",
+//!   "nodes": [{"id": 1, "xyz": [0, 0, 0]}, {"id": 2, "xyz": [0.5, 0, 0]}, {"id": 3, "xyz": [1, 0, 0]}],
+//!   "sections": [{"id": "s", "E": 2e11, "G": 8e10, "A": 1e-3, "Iy": 2e-7, "Iz": 3e-7, "J": 4e-7}],
+//!   "elements": [{"id": 1, "nodes": [1, 2], "section": "s"}, {"id": 2, "nodes": [2, 3], "section": "s"}],
+//!   "supports": [{"node": 1, "fixed": ["ux", "uy", "uz", "rx", "ry", "rz"]}],
+//!   "load_cases": [{"name": "tip", "loads": [{"node": 3, "dof": "uz", "value": -1000}]}]}"#;
+//! let s = Structure::build(&io::model_from_json(json, "cantilever")?)?;
+//! let U = analysis::solve(&s, &s.nominal_parameters())?.U;
+//! let at = |dof| s.dof_of("tip", &DofLabel { node: 3, branch: None, dof }).map(|g| U[(g, 0)]);
+//! let (P, L, EI): (f64, f64, f64) = (-1000.0, 1.0, 2e11 * 2e-7); // bending in x-z: about local y
+//! assert!((at(Dof::Uz)? - P * L.powi(3) / (3.0 * EI)).abs() < 1e-9 * (P / EI).abs());
+//! // a downward tip load turns the tip about +y (right-hand rule): θy = −P L² / (2 E I)
+//! assert!((at(Dof::Ry)? + P * L.powi(2) / (2.0 * EI)).abs() < 1e-9 * (P / EI).abs());
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 
 pub mod assembly;
 // The phases of `Structure::build` (validation, numbering, assembly).
