@@ -6,6 +6,24 @@
 //! Note on the paper's printed energies: its joint-level figures (0.3358e-5 and
 //! 0.0808e-5 N·m from the Table 6 matrices) equal Fᵀ K⁻¹ F for the unit MDSE load, i.e.
 //! twice Eq. (12b); we report both (docs/reproduction.md).
+//!
+//! Two diagonal stiffnesses, the simple model twice as stiff: C_complex − C_simple =
+//! diag(1/2, 1/8), so the MDSE load is the first unit vector, λ = 1/2, and the energies are
+//! ½ · 1 and ½ · ½:
+//!
+//! ```
+//! use faer::Mat;
+//! use flexjoint::compare::mdse;
+//!
+//! let K_complex = Mat::<f64>::from_fn(2, 2, |i, j| if i == j { [1.0, 4.0][i] } else { 0.0 });
+//! let K_simple = &K_complex * 2.0;
+//! let m = mdse(K_complex.as_ref(), K_simple.as_ref())?;
+//! assert!((m.eigenvalue - 0.5).abs() < 1e-14 && m.dominant == 0);
+//! assert!((m.load[0] - 1.0).abs() < 1e-14 && m.load[1].abs() < 1e-14);
+//! assert!((m.energy_complex - 0.5).abs() < 1e-14 && (m.energy_simple - 0.25).abs() < 1e-14);
+//! assert!((m.energy_complex - m.energy_simple - m.eigenvalue / 2.0).abs() < 1e-14); // ΔE = λ/2
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 #![allow(non_snake_case)]
 
 use crate::condense::condense;

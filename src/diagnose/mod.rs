@@ -13,6 +13,24 @@
 //! 6. [`verdict`]: identified, partly explained or unidentified, with the localization;
 //!
 //! assembled into a [`Report`] ([`report`]).
+//!
+//! A test of the cube whose loads were all 20 % larger than the model says (a load-cell scale,
+//! simulated as a force bias): the gap is detected, and the verdict names the load scale:
+//!
+//! ```
+//! use flexjoint::diagnose::{diagnose, DiagnoseOptions};
+//! use flexjoint::simulate::{simulate, SimulateOptions};
+//! use flexjoint::{examples, Structure};
+//!
+//! let s = Structure::build(&examples::cube::cube())?;
+//! let opts = SimulateOptions { bias: 1.2, cases: Some(8), seed: 3, ..Default::default() };
+//! let sim = simulate(&s, &s.nominal_parameters(), &s.sensor_set("away")?, &opts)?;
+//! let dopts = DiagnoseOptions { draws: 200, loo: false, ..Default::default() };
+//! let report = diagnose(&s, &sim.readings, Some(sim.V_m.clone()), None, vec![], &dopts)?;
+//! assert!(report.gap_detected && report.p_value < 1e-6, "p = {}", report.p_value);
+//! assert_eq!(report.verdict.effect, "load_scale", "{:?}", report.verdict);
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 #![allow(non_snake_case)]
 
 pub mod adapt;

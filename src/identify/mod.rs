@@ -5,6 +5,29 @@
 //!
 //! Everything works on the condensed system: after [`Problem::new`] an iteration costs
 //! only dense work on the retained DOFs, independent of the size of the full model.
+//!
+//! On exact readings (σ written as 5 % for the weighting) of a cube whose joint has one spring
+//! twice as stiff as the others, the estimator, started at the nominal 1e4 N·m/rad, recovers
+//! every spring to round-off and certifies its convergence:
+//!
+//! ```
+//! use flexjoint::identify::{identify, Options, Problem};
+//! use flexjoint::simulate::{simulate, SimulateOptions};
+//! use flexjoint::{examples, Structure};
+//!
+//! let s = Structure::build(&examples::cube::cube())?;
+//! let mut truth = s.nominal_parameters();
+//! truth[0][4] = 2e4;
+//! let opts = SimulateOptions { relative: 0.0, cases: Some(6), ..Default::default() };
+//! let sim = simulate(&s, &truth, &s.sensor_set("joint")?, &opts)?;
+//! let problem = Problem::new(&s, &sim.readings, Some(sim.V_m.clone()))?;
+//! let est = identify(&problem, &s.nominal_parameters(), &Options::default())?;
+//! assert!(est.converged && est.chi2 < 1e-8, "chi2 {}", est.chi2);
+//! for (k, t) in est.values.iter().zip(&truth[0]) {
+//!     assert!((k - t).abs() < 1e-6 * t, "{k} vs {t}");
+//! }
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 #![allow(non_snake_case)]
 
 pub mod compliance;

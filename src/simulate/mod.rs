@@ -5,6 +5,28 @@
 //! factor, Fig. 5), the reference-point scheme for rotations, averaged branch-end rotations
 //! (section V's third error source, [`averaging`]) and the load layouts of section VI
 //! ([`loads`]).
+//!
+//! Every translation and rotation of the cube under its 20 load cases, 5 % noise, each reading
+//! measured absolutely: each σ is 5 % of the exact reading, and the normalized errors
+//! (y − y_exact)/σ have mean square 1 (within 4 standard errors of it, √(2/n) each):
+//!
+//! ```
+//! use flexjoint::simulate::{simulate, SimulateOptions};
+//! use flexjoint::{examples, Structure};
+//!
+//! let s = Structure::build(&examples::cube::cube())?;
+//! let opts = SimulateOptions { reference: false, seed: 7, ..Default::default() };
+//! let sim = simulate(&s, &s.nominal_parameters(), &s.sensor_set("all")?, &opts)?;
+//! let n = sim.readings.len() as f64;
+//! let mut z2 = 0.0;
+//! for (r, exact) in sim.readings.iter().zip(&sim.exact) {
+//!     let sigma = r.sigma.expect("a simulated reading carries its sigma");
+//!     assert!((sigma - 0.05 * exact.abs()).abs() <= 1e-12 * sigma);
+//!     z2 += ((r.value - exact) / sigma).powi(2) / n;
+//! }
+//! assert!((z2 - 1.0).abs() < 4.0 * (2.0 / n).sqrt(), "mean square {z2} over {n} readings");
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 #![allow(non_snake_case)]
 
 pub mod averaging;
