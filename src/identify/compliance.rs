@@ -366,7 +366,12 @@ struct FullResidual<'p, 'a> {
     /// The start's compliance of each block (the boxes' reference, kept when re-centring).
     starts: Vec<Mat<f64>>,
     bounds: RefCell<(Vec<f64>, Vec<f64>)>,
+    /// The last evaluation with a Jacobian.
+    last: RefCell<Option<LastJacobian>>,
 }
+
+/// An evaluation's x, k and whitened ∂h/∂(k | c) (the full joints' columns in their compliance).
+type LastJacobian = (Vec<f64>, Vec<f64>, Mat<f64>);
 
 impl<'p, 'a> FullResidual<'p, 'a> {
     /// The coordinates with their reference at `k`, the fit's start.
@@ -388,6 +393,7 @@ impl<'p, 'a> FullResidual<'p, 'a> {
             blocks: RefCell::new(vec![]),
             starts,
             bounds: RefCell::new(bounds),
+            last: RefCell::new(None),
         };
         if !res.refer_to(k) {
             return Err(ill_conditioned_start(problem, res.layout.blocks[0].joint));
@@ -434,6 +440,17 @@ impl<'p, 'a> FullResidual<'p, 'a> {
         }
         let (lo, hi) = &*self.bounds.borrow();
         Some((0..x.len()).map(|j| x[j].clamp(lo[j], hi[j])).collect())
+    }
+
+    /// A = −∂r/∂x from the whitened Jacobian `Jw` at k (Eq. 11's columns, ∂h/∂c for the full
+    /// joints): times ∂k/∂x for the other joints' coordinates, chained to the factors at x.
+    fn chain(&self, Jw: &Mat<f64>, k: &[f64], x: &[f64]) -> Mat<f64> {
+        let d = self.rest.dk_dx(k);
+        let mut A = Mat::<f64>::from_fn(Jw.nrows(), Jw.ncols(), |i, j| Jw[(i, j)] * d[j]);
+        for b in self.blocks.borrow().iter() {
+            b.chain(Jw, x, &mut A);
+        }
+        A
     }
 
     /// Whether a full joint's factor has a diagonal on the stiff (lower: C's direction small)
@@ -484,18 +501,17 @@ impl fit::Residual for FullResidual<'_, '_> {
         }
         let A = J.map(|J| {
             let Jw = problem.whiten(J);
-            let d = self.rest.dk_dx(&k);
-            let mut A = Mat::<f64>::from_fn(Jw.nrows(), Jw.ncols(), |i, j| Jw[(i, j)] * d[j]);
-            for b in self.blocks.borrow().iter() {
-                b.chain(&Jw, x, &mut A);
-            }
+            let A = self.chain(&Jw, &k, x);
+            // Kept for `recentre`, which re-expresses it at the new reference without a solve.
+            *self.last.borrow_mut() = Some((x.to_vec(), k, Jw));
             A
         });
         Ok(Some((r, A)))
     }
 
-    /// The factors' reference taken again at x (their boxes still the start's).
-    fn recentre(&self, x: &[f64]) -> Result<Option<Vec<f64>>, Error> {
+    /// The factors' reference taken again at x (their boxes still the start's), and A there
+    /// from the last evaluation's ∂h/∂c when that was at x (the same point: no new solve).
+    fn recentre(&self, x: &[f64]) -> Result<Option<fit::Recentred>, Error> {
         let k = self.to_k(x).ok_or(IdentifyError::InadmissibleEstimate)?;
         let old = std::mem::take(&mut *self.blocks.borrow_mut());
         if !self.refer_to(&k) {
@@ -503,7 +519,14 @@ impl fit::Residual for FullResidual<'_, '_> {
             *self.blocks.borrow_mut() = old;
             return Ok(None);
         }
-        Ok(self.to_x(&k))
+        let Some(xn) = self.to_x(&k) else {
+            return Ok(None);
+        };
+        let A = match &*self.last.borrow() {
+            Some((at, k_at, Jw)) if at.as_slice() == x => Some(self.chain(Jw, k_at, &xn)),
+            _ => None,
+        };
+        Ok(Some((xn, A)))
     }
 }
 

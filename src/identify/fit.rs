@@ -57,13 +57,18 @@ pub trait Residual {
         None
     }
     /// After an accepted step to x: the same point in coordinates taken again there (a new
-    /// chart, as a compliance factor's reference: [`super::compliance`]), or None to keep them.
-    /// The driver then takes the bounds again and evaluates r and A in the new coordinates;
-    /// its damping and radius carry over. None by default.
-    fn recentre(&self, _x: &[f64]) -> Result<Option<Vec<f64>>, Error> {
+    /// chart, as a compliance factor's reference: [`super::compliance`]), with A there when the
+    /// residual can form it without a new evaluation; or None to keep the coordinates. The
+    /// driver then takes the bounds again (and evaluates r and A in the new coordinates unless
+    /// given A); its damping and radius carry over. None by default.
+    fn recentre(&self, _x: &[f64]) -> Result<Option<Recentred>, Error> {
         Ok(None)
     }
 }
+
+/// What [`Residual::recentre`] returns: x in the new coordinates, and A = −∂r/∂x there if
+/// formed (r is unchanged: the point is the same).
+pub type Recentred = (Vec<f64>, Option<Mat<f64>>);
 
 /// Why the driver stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -465,15 +470,21 @@ pub fn minimize(
                 r = rn;
                 A = An.expect("requested");
                 f = fn_;
-                if let Some(xn) = res.recentre(&x)? {
+                if let Some((xn, An)) = res.recentre(&x)? {
                     (lo, hi) = res.bounds();
-                    x = xn;
+                    x = xn.clone();
                     snap(&mut x, &lo, &hi);
-                    let (rn, An) = res
-                        .evaluate(&x, true)?
-                        .ok_or(super::IdentifyError::InadmissibleEstimate)?;
-                    f = sq(&rn);
-                    (r, A) = (rn, An.expect("requested"));
+                    match An {
+                        // The same point, and snapping moved nothing: r stands, A is given.
+                        Some(An) if x == xn => A = An,
+                        _ => {
+                            let (rn, An) = res
+                                .evaluate(&x, true)?
+                                .ok_or(super::IdentifyError::InadmissibleEstimate)?;
+                            f = sq(&rn);
+                            (r, A) = (rn, An.expect("requested"));
+                        }
+                    }
                 }
                 lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
