@@ -63,9 +63,8 @@ def design(model: Model, sensors: int = _D["sensors"], inclinometers: int = _D["
     ``compare``: a layout ``{"channels": [...], "cases": [...]}`` evaluated beside the design.
     Returns the plan (docs/design.md): ``channels``, ``cases``, ``figures`` (predicted ``std``
     per spring in ln k, ``worst_std``, ``log_det``, ``poorly_determined``), ``target_met``,
-    ``smallest_budget``. The defaults are the core's (:data:`DEFAULTS`, ``flexjoint.DESIGN_DEFAULTS``):
-    30 gauges, 3 inclinometers, 6 cases, goal "identify", criterion "D", noise 0.05, floor (1e-6, 1e-5),
-    target 0.1, alpha 0.05.
+    ``smallest_budget``. The defaults are the core's (:data:`DEFAULTS`, ``flexjoint.DESIGN_DEFAULTS``;
+    Rust ``design::Request::default``), shown by the signature.
 
     ``goal``: "identify" (the criterion on the joint parameters), "discriminate" (the layout under
     which the diagnosis' effect families are told apart best: the smallest pairwise separation,

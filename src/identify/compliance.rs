@@ -46,9 +46,9 @@ use faer::{Mat, Side};
 use std::cell::RefCell;
 
 /// How much stiffer or softer than the start any direction of a full joint's compliance may
-/// become in the fit: the box of each log-diagonal of its factor
-/// (`identify/factor.rs`). A direction on the stiff side of the box is,
-/// to the readings, rigid.
+/// become in the fit: the box of each diagonal coordinate of its factor (`identify/factor.rs`:
+/// M_aa² within a factor this either side of the start's compliance along the reference's
+/// direction a). A direction on the stiff side of the box is, to the readings, rigid.
 pub const STIFFER_LIMIT: f64 = 1e8;
 
 /// The round-off floor of a stall of the full joint's fit ([`fit::converged_or_below`]), a
@@ -405,7 +405,9 @@ impl<'p, 'a> FullResidual<'p, 'a> {
     /// not positive definite there.
     fn refer_to(&self, k: &[f64]) -> bool {
         let mut blocks = vec![];
-        let mut bounds = self.bounds.borrow_mut();
+        // Written only when every block has its new reference: a failure leaves the old chart
+        // whole (its blocks and its bounds).
+        let mut bounds = self.bounds.borrow().clone();
         for (b, C) in self.layout.blocks.iter().zip(&self.starts) {
             let Some(f) = ComplianceFactor::full(b.joint, b.n, b.pos.clone(), k, C, STIFFER_LIMIT) else {
                 return false;
@@ -416,6 +418,7 @@ impl<'p, 'a> FullResidual<'p, 'a> {
             blocks.push(f);
         }
         *self.blocks.borrow_mut() = blocks;
+        *self.bounds.borrow_mut() = bounds;
         true
     }
 
@@ -432,14 +435,20 @@ impl<'p, 'a> FullResidual<'p, 'a> {
 
     /// x at the parameters k, projected onto the box; None where a K_f is not positive definite.
     fn to_x(&self, k: &[f64]) -> Option<Vec<f64>> {
+        let x = self.to_x_unclamped(k)?;
+        let (lo, hi) = &*self.bounds.borrow();
+        Some((0..x.len()).map(|j| x[j].clamp(lo[j], hi[j])).collect())
+    }
+
+    /// x at the parameters k, not projected: the same point exactly (to round-off).
+    fn to_x_unclamped(&self, k: &[f64]) -> Option<Vec<f64>> {
         let mut x: Vec<f64> = self.rest.to_x(k);
         for b in self.blocks.borrow().iter() {
             for (&p, v) in b.pos.iter().zip(b.to_x(k)?) {
                 x[p] = v;
             }
         }
-        let (lo, hi) = &*self.bounds.borrow();
-        Some((0..x.len()).map(|j| x[j].clamp(lo[j], hi[j])).collect())
+        Some(x)
     }
 
     /// A = −∂r/∂x from the whitened Jacobian `Jw` at k (Eq. 11's columns, ∂h/∂c for the full
@@ -510,20 +519,35 @@ impl fit::Residual for FullResidual<'_, '_> {
     }
 
     /// The factors' reference taken again at x (their boxes still the start's), and A there
-    /// from the last evaluation's ∂h/∂c when that was at x (the same point: no new solve).
+    /// from the last evaluation's ∂h/∂c when that was at x and the point need not move (no
+    /// new solve). The new chart's box can exclude the point (a direction held on its bound
+    /// turns, and the start's compliance along it changes at first order where the point's
+    /// changes at second): x is then projected onto the box, a different point, and A is left
+    /// to the driver's evaluation there.
     fn recentre(&self, x: &[f64]) -> Result<Option<fit::Recentred>, Error> {
         let k = self.to_k(x).ok_or(IdentifyError::InadmissibleEstimate)?;
-        let old = std::mem::take(&mut *self.blocks.borrow_mut());
+        let old = (self.blocks.borrow().clone(), self.bounds.borrow().clone());
+        let restore = |old: (Vec<ComplianceFactor>, (Vec<f64>, Vec<f64>))| {
+            *self.blocks.borrow_mut() = old.0;
+            *self.bounds.borrow_mut() = old.1;
+        };
         if !self.refer_to(&k) {
-            // Not positive definite to working accuracy at the new reference: keep the old one.
-            *self.blocks.borrow_mut() = old;
+            // Not positive definite to working accuracy at the new reference: keep the old chart.
+            restore(old);
             return Ok(None);
         }
-        let Some(xn) = self.to_x(&k) else {
+        let Some(exact) = self.to_x_unclamped(&k) else {
+            restore(old);
             return Ok(None);
         };
+        let xn = {
+            let (lo, hi) = &*self.bounds.borrow();
+            (0..exact.len())
+                .map(|j| exact[j].clamp(lo[j], hi[j]))
+                .collect::<Vec<_>>()
+        };
         let A = match &*self.last.borrow() {
-            Some((at, k_at, Jw)) if at.as_slice() == x => Some(self.chain(Jw, k_at, &xn)),
+            Some((at, k_at, Jw)) if at.as_slice() == x && xn == exact => Some(self.chain(Jw, k_at, &xn)),
             _ => None,
         };
         Ok(Some((xn, A)))
@@ -555,7 +579,8 @@ fn unconstrained_step_leaves_the_cone(
 /// identifiable by the caller): the driver in the compliance factor (`FullResidual`), then
 /// Eq. 10 at the estimate. `converged` is the driver's certificate (projected gradient and
 /// predicted decrease below [`Options::gradient_tol`] and [`Options::decrease_tol`]), or a
-/// stall at the round-off floor of χ² ([`fit::ROUND_OFF_DECREASE`]); the notes say which.
+/// stall at the round-off floor of χ² ([`ROUND_OFF_DECREASE`], this module's); the notes say
+/// which.
 pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<String>) -> Result<Estimate, Error> {
     if !opts.damped {
         notes.push(

@@ -1,25 +1,28 @@
 //! A joint matrix in its compliance's Cholesky factor, the coordinates in which the estimator's
 //! driver ([`super::fit`]) fits a coupled joint of the rigid-zone model and a full joint: the
 //! compliance C = K_b⁻¹ in the eigenvectors Q₀ of a reference point (the start, or where the
-//! fit re-centres), C = Q₀ M Mᵀ Q₀ᵀ, with x = ln M_ii on the diagonal and x = M_ij / √λ_i below
-//! it (λ the eigenvalues of C at the reference, where M = diag(√λ)).
+//! fit re-centres), C = Q₀ M Mᵀ Q₀ᵀ, with x = M_ij / √λ_i below the diagonal (λ the eigenvalues
+//! of C at the reference, where M = diag(√λ)) and on it x = ln M_ii (a coupled joint) or
+//! x = M_ii²/λ_i (a full joint; 1 at the reference).
 //!
 //! Why not K_b's entries (the plain estimator's coordinates): on the shell joints the data
 //! want one combination of the joint rigid, K_b's eigenvalue in that direction runs towards
 //! infinity and the fit crawls after it (720 iterations on the shell T-joint). In C's entries
 //! the valley is straight (docs/joint-models.md, "Iterations"), but the same direction is C's
 //! eigenvalue running to 0, the edge of the positive definite cone, where every trial step is
-//! inadmissible and the driver stalls. In the factor's log-diagonal every x is admissible, and
-//! in the reference's eigenvectors the rigid limit of a direction is one coordinate's bound, as
-//! an uncoupled spring's is. A direction that turns during the fit is met by re-centring (a new
-//! reference at the end point). The box of each ln M_aa:
-//! * a coupled joint of the zone fit ([`ComplianceFactor::coupled`]): ln M_aa² within
+//! inadmissible and the driver stalls. In the factor every x inside its box is admissible
+//! (ln M_ii: every x; M_ii²/λ_i: the box keeps it positive), and in the reference's
+//! eigenvectors the rigid limit of a direction is one coordinate's bound, as an uncoupled
+//! spring's is. A direction that turns during the fit is met by re-centring (a new reference at
+//! the end point). The box of each diagonal coordinate:
+//! * a coupled joint of the zone fit ([`ComplianceFactor::coupled`]): M_aa² within
 //!   [1/(r R), R/r] (r the joint's bending reference, R its range), i.e. K_c's eigenvalue there
 //!   within [r/R, r R];
 //! * a full joint ([`ComplianceFactor::full`]), whose translational and rotational directions
 //!   have no common reference: M_aa² within [ρ_a/R, ρ_a R], ρ_a = q_aᵀ C_s q_a the compliance
 //!   of the fit's start C_s along the reference's a-th eigenvector (at the start itself, its
-//!   eigenvalue), so that the box stays the start's when the fit re-centres.
+//!   eigenvalue), so that the box stays the start's when the fit re-centres. (M_aa² is the
+//!   compliance along q_a at the reference; away from it, the Cholesky pivot.)
 #![allow(non_snake_case)]
 
 use crate::joint::{coupled, full, upper_pairs};
@@ -58,6 +61,7 @@ impl Matrix {
 }
 
 /// One joint's block of the parameter vector.
+#[derive(Clone)]
 pub(crate) struct ComplianceFactor {
     /// Its joint's index.
     pub joint: usize,
@@ -73,9 +77,9 @@ pub(crate) struct ComplianceFactor {
     scale: Vec<f64>,
     /// The box of each diagonal coordinate, by a.
     bounds: Vec<(f64, f64)>,
-    /// The diagonal coordinates: ln M_aa (a coupled joint of the zone fit), or M_aa²/λ_a, the
-    /// compliance along the reference's direction a over its value there (a full joint: linear
-    /// in C at the reference, so that with the reference taken at every step the fit's steps are
+    /// The diagonal coordinates: ln M_aa (a coupled joint of the zone fit), or M_aa²/λ_a (a
+    /// full joint; at the reference, the compliance along its direction a over its value there:
+    /// linear in C at the reference, so that with the reference taken at every step the fit's steps are
     /// Gauss-Newton steps in C, whose readings are linear in it, and a direction running rigid
     /// meets its bound at a finite distance instead of down an exponential tail).
     square: bool,
@@ -245,7 +249,7 @@ impl ComplianceFactor {
         Some(coupled::parameters(K.as_ref()))
     }
 
-    /// Bounds of its coordinates: each ln M_aa in its box, the rest free.
+    /// Bounds of its coordinates: each diagonal coordinate in its box, the rest free.
     pub fn bounds(&self) -> Vec<(f64, f64)> {
         upper_pairs(self.matrix.size(self.branches))
             .iter()

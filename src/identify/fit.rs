@@ -66,8 +66,9 @@ pub trait Residual {
     }
 }
 
-/// What [`Residual::recentre`] returns: x in the new coordinates, and A = −∂r/∂x there if
-/// formed (r is unchanged: the point is the same).
+/// What [`Residual::recentre`] returns: x in the new coordinates (within the new bounds), and
+/// A = −∂r/∂x there if formed, which the residual may give only when x is the same point as
+/// before (r unchanged); where the new bounds moved it, None, and the driver evaluates there.
 pub type Recentred = (Vec<f64>, Option<Mat<f64>>);
 
 /// Why the driver stopped.
@@ -472,7 +473,7 @@ pub fn minimize(
                 f = fn_;
                 if let Some((xn, An)) = res.recentre(&x)? {
                     (lo, hi) = res.bounds();
-                    x = xn.clone();
+                    x = (0..xn.len()).map(|j| xn[j].clamp(lo[j], hi[j])).collect();
                     snap(&mut x, &lo, &hi);
                     match An {
                         // The same point, and snapping moved nothing: r stands, A is given.
