@@ -20,8 +20,9 @@
 //! driver's certificate, or a stall at the round-off floor [`ROUND_OFF_DECREASE`].
 //!
 //! Measured against the barrier method this replaces (docs/joint-models.md, "The full joint"):
-//! on the beam tee's 8 noisy seeds the same χ² or up to 8e-4 above it (1.1e-6 of χ²), in 29-115
-//! iterations where the barrier took 13-31; on the shell T-joint 2.7e-4 below it.
+//! on the beam tee's 8 noisy seeds the same χ² or up to 8.2e-4 above it (1.1e-6 of χ²), in
+//! 29-116 iterations where the barrier took 13-31; on the 16-case shell T-joint 1.3e-4 below it,
+//! in 19 times the barrier's time (docs/benchmarks.md).
 //!
 //! The Jacobian columns are ∂h/∂c, formed directly (`set_dh_dc`), and chained to the factor's
 //! coordinates. Parameters of joints that are not full keep their own coordinates. The estimate
@@ -121,16 +122,6 @@ fn ill_conditioned_start(problem: &Problem<'_>, ji: usize) -> Error {
     .into()
 }
 
-/// The ids of the full joints being identified, for errors that concern them all.
-fn full_ids(problem: &Problem<'_>, layout: &Layout) -> String {
-    layout
-        .blocks
-        .iter()
-        .map(|b| problem.s.joints[b.joint].id.as_str())
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
 impl Layout {
     /// The full joints of `problem`.
     fn of(problem: &Problem<'_>) -> Layout {
@@ -152,16 +143,17 @@ impl Layout {
         Layout { blocks }
     }
 
-    /// k -> θ: C_f = K_f⁻¹ for every full joint.
-    fn to_theta(&self, k: &[f64]) -> Option<Vec<f64>> {
+    /// k -> θ: C_f = K_f⁻¹ for every full joint; the index of the first joint whose K_f cannot
+    /// be inverted to working accuracy, if one cannot.
+    fn to_theta(&self, k: &[f64]) -> Result<Vec<f64>, usize> {
         let mut theta = k.to_vec();
         for b in &self.blocks {
-            let C = spd_inverse(&full::matrix(b.n, &gather(&b.pos, k)))?;
+            let C = spd_inverse(&full::matrix(b.n, &gather(&b.pos, k))).ok_or(b.joint)?;
             for (&p, v) in b.pos.iter().zip(coupled::parameters(C.as_ref())) {
                 theta[p] = v;
             }
         }
-        Some(theta)
+        Ok(theta)
     }
 }
 
@@ -195,14 +187,7 @@ pub(crate) fn information(problem: &Problem<'_>, k: &[f64]) -> Option<Result<Inf
     }
     Some((|| {
         let layout = Layout::of(problem);
-        for b in &layout.blocks {
-            spd_inverse(&full::matrix(b.n, &gather(&b.pos, k)))
-                .ok_or_else(|| ill_conditioned_start(problem, b.joint))?;
-        }
-        let theta = layout.to_theta(k).ok_or_else(|| IdentifyError::FullJointStart {
-            joints: full_ids(problem, &layout),
-            reason: "the stiffness matrix at the estimate cannot be inverted to its compliance",
-        })?;
+        let theta = layout.to_theta(k).map_err(|ji| ill_conditioned_start(problem, ji))?;
         let sc = theta_scales(problem, &layout, &theta, k);
         let (h, J) = response_and_jacobian(problem, &layout, k)?;
         let Js = covariance::scale_columns(&problem.whiten(J), &sc);
@@ -361,13 +346,26 @@ fn theta_scales(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]
 struct FullResidual<'p, 'a> {
     rest: fit::JointResidual<'p, 'a>,
     layout: Layout,
-    /// The factors at the current reference (changed by `recentre`).
-    blocks: RefCell<Vec<ComplianceFactor>>,
+    /// The coordinates at the current reference (replaced whole by `recentre`).
+    chart: RefCell<Chart>,
     /// The start's compliance of each block (the boxes' reference, kept when re-centring).
     starts: Vec<Mat<f64>>,
-    bounds: RefCell<(Vec<f64>, Vec<f64>)>,
     /// The last evaluation with a Jacobian.
     last: RefCell<Option<LastJacobian>>,
+}
+
+/// The full joints' factors at one reference and the bounds of every coordinate with them.
+struct Chart {
+    blocks: Vec<ComplianceFactor>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl Chart {
+    /// x projected onto the box.
+    fn clamp(&self, x: &[f64]) -> Vec<f64> {
+        (0..x.len()).map(|j| x[j].clamp(self.lo[j], self.hi[j])).collect()
+    }
 }
 
 /// An evaluation's x, k and whitened ∂h/∂(k | c) (the full joints' columns in their compliance).
@@ -386,46 +384,43 @@ impl<'p, 'a> FullResidual<'p, 'a> {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let rest = fit::JointResidual::new(problem, k, None);
-        let bounds = fit::Residual::bounds(&rest);
-        let res = FullResidual {
+        let (lo, hi) = fit::Residual::bounds(&rest);
+        let mut res = FullResidual {
             rest,
             layout,
-            blocks: RefCell::new(vec![]),
+            chart: RefCell::new(Chart { blocks: vec![], lo, hi }),
             starts,
-            bounds: RefCell::new(bounds),
             last: RefCell::new(None),
         };
-        if !res.refer_to(k) {
-            return Err(ill_conditioned_start(problem, res.layout.blocks[0].joint));
-        }
+        let chart = res
+            .chart_at(k)
+            .ok_or_else(|| ill_conditioned_start(problem, res.layout.blocks[0].joint))?;
+        *res.chart.get_mut() = chart;
         Ok(res)
     }
 
-    /// Take the factors' reference at `k` (and their boxes from the start); false where a K_f is
-    /// not positive definite there.
-    fn refer_to(&self, k: &[f64]) -> bool {
+    /// The chart with its reference at `k` (the boxes from the start); None where a K_f is not
+    /// positive definite there.
+    fn chart_at(&self, k: &[f64]) -> Option<Chart> {
+        let (mut lo, mut hi) = {
+            let c = self.chart.borrow();
+            (c.lo.clone(), c.hi.clone())
+        };
         let mut blocks = vec![];
-        // Written only when every block has its new reference: a failure leaves the old chart
-        // whole (its blocks and its bounds).
-        let mut bounds = self.bounds.borrow().clone();
         for (b, C) in self.layout.blocks.iter().zip(&self.starts) {
-            let Some(f) = ComplianceFactor::full(b.joint, b.n, b.pos.clone(), k, C, STIFFER_LIMIT) else {
-                return false;
-            };
+            let f = ComplianceFactor::full(b.joint, b.n, b.pos.clone(), k, C, STIFFER_LIMIT)?;
             for (&p, (l, h)) in f.pos.iter().zip(f.bounds()) {
-                (bounds.0[p], bounds.1[p]) = (l, h);
+                (lo[p], hi[p]) = (l, h);
             }
             blocks.push(f);
         }
-        *self.blocks.borrow_mut() = blocks;
-        *self.bounds.borrow_mut() = bounds;
-        true
+        Some(Chart { blocks, lo, hi })
     }
 
     /// The parameters at x; None where a compliance is numerically singular.
     fn to_k(&self, x: &[f64]) -> Option<Vec<f64>> {
         let mut k = self.rest.to_k(x);
-        for b in self.blocks.borrow().iter() {
+        for b in &self.chart.borrow().blocks {
             for (&p, v) in b.pos.iter().zip(b.to_k(x)?) {
                 k[p] = v;
             }
@@ -433,17 +428,11 @@ impl<'p, 'a> FullResidual<'p, 'a> {
         k.iter().all(|v| v.is_finite()).then_some(k)
     }
 
-    /// x at the parameters k, projected onto the box; None where a K_f is not positive definite.
-    fn to_x(&self, k: &[f64]) -> Option<Vec<f64>> {
-        let x = self.to_x_unclamped(k)?;
-        let (lo, hi) = &*self.bounds.borrow();
-        Some((0..x.len()).map(|j| x[j].clamp(lo[j], hi[j])).collect())
-    }
-
-    /// x at the parameters k, not projected: the same point exactly (to round-off).
-    fn to_x_unclamped(&self, k: &[f64]) -> Option<Vec<f64>> {
+    /// x at the parameters k in `chart`, not projected onto its box (the same point, to
+    /// round-off); None where a K_f is not positive definite.
+    fn x_in(&self, chart: &Chart, k: &[f64]) -> Option<Vec<f64>> {
         let mut x: Vec<f64> = self.rest.to_x(k);
-        for b in self.blocks.borrow().iter() {
+        for b in &chart.blocks {
             for (&p, v) in b.pos.iter().zip(b.to_x(k)?) {
                 x[p] = v;
             }
@@ -451,12 +440,18 @@ impl<'p, 'a> FullResidual<'p, 'a> {
         Some(x)
     }
 
+    /// x at the parameters k, projected onto the box; None where a K_f is not positive definite.
+    fn to_x(&self, k: &[f64]) -> Option<Vec<f64>> {
+        let chart = self.chart.borrow();
+        Some(chart.clamp(&self.x_in(&chart, k)?))
+    }
+
     /// A = −∂r/∂x from the whitened Jacobian `Jw` at k (Eq. 11's columns, ∂h/∂c for the full
-    /// joints): times ∂k/∂x for the other joints' coordinates, chained to the factors at x.
-    fn chain(&self, Jw: &Mat<f64>, k: &[f64], x: &[f64]) -> Mat<f64> {
+    /// joints): times ∂k/∂x for the other joints' coordinates, chained to `chart`'s factors at x.
+    fn chain(&self, chart: &Chart, Jw: &Mat<f64>, k: &[f64], x: &[f64]) -> Mat<f64> {
         let d = self.rest.dk_dx(k);
         let mut A = Mat::<f64>::from_fn(Jw.nrows(), Jw.ncols(), |i, j| Jw[(i, j)] * d[j]);
-        for b in self.blocks.borrow().iter() {
+        for b in &chart.blocks {
             b.chain(Jw, x, &mut A);
         }
         A
@@ -466,7 +461,7 @@ impl<'p, 'a> FullResidual<'p, 'a> {
     /// or the soft bound at x.
     fn on_bound(&self, x: &[f64]) -> (bool, bool) {
         let (mut stiff, mut soft) = (false, false);
-        for b in self.blocks.borrow().iter() {
+        for b in &self.chart.borrow().blocks {
             for (&p, (l, h)) in b.pos.iter().zip(b.bounds()) {
                 stiff |= x[p] <= l;
                 soft |= x[p] >= h;
@@ -478,11 +473,12 @@ impl<'p, 'a> FullResidual<'p, 'a> {
 
 impl fit::Residual for FullResidual<'_, '_> {
     fn n_params(&self) -> usize {
-        self.bounds.borrow().0.len()
+        self.chart.borrow().lo.len()
     }
 
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        self.bounds.borrow().clone()
+        let c = self.chart.borrow();
+        (c.lo.clone(), c.hi.clone())
     }
 
     /// r = L⁻¹ (y − h(k(x))) and A = −∂r/∂x: the joints' columns of Eq. 11 times ∂k/∂x, the
@@ -510,7 +506,7 @@ impl fit::Residual for FullResidual<'_, '_> {
         }
         let A = J.map(|J| {
             let Jw = problem.whiten(J);
-            let A = self.chain(&Jw, &k, x);
+            let A = self.chain(&self.chart.borrow(), &Jw, &k, x);
             // Kept for `recentre`, which re-expresses it at the new reference without a solve.
             *self.last.borrow_mut() = Some((x.to_vec(), k, Jw));
             A
@@ -523,33 +519,22 @@ impl fit::Residual for FullResidual<'_, '_> {
     /// new solve). The new chart's box can exclude the point (a direction held on its bound
     /// turns, and the start's compliance along it changes at first order where the point's
     /// changes at second): x is then projected onto the box, a different point, and A is left
-    /// to the driver's evaluation there.
+    /// to the driver's evaluation there. The chart is replaced only when all of it is formed.
     fn recentre(&self, x: &[f64]) -> Result<Option<fit::Recentred>, Error> {
         let k = self.to_k(x).ok_or(IdentifyError::InadmissibleEstimate)?;
-        let old = (self.blocks.borrow().clone(), self.bounds.borrow().clone());
-        let restore = |old: (Vec<ComplianceFactor>, (Vec<f64>, Vec<f64>))| {
-            *self.blocks.borrow_mut() = old.0;
-            *self.bounds.borrow_mut() = old.1;
-        };
-        if !self.refer_to(&k) {
-            // Not positive definite to working accuracy at the new reference: keep the old chart.
-            restore(old);
-            return Ok(None);
-        }
-        let Some(exact) = self.to_x_unclamped(&k) else {
-            restore(old);
+        // Not positive definite to working accuracy at the new reference: keep the old chart.
+        let Some(chart) = self.chart_at(&k) else {
             return Ok(None);
         };
-        let xn = {
-            let (lo, hi) = &*self.bounds.borrow();
-            (0..exact.len())
-                .map(|j| exact[j].clamp(lo[j], hi[j]))
-                .collect::<Vec<_>>()
+        let Some(exact) = self.x_in(&chart, &k) else {
+            return Ok(None);
         };
+        let xn = chart.clamp(&exact);
         let A = match &*self.last.borrow() {
-            Some((at, k_at, Jw)) if at.as_slice() == x && xn == exact => Some(self.chain(Jw, k_at, &xn)),
+            Some((at, k_at, Jw)) if at.as_slice() == x && xn == exact => Some(self.chain(&chart, Jw, k_at, &xn)),
             _ => None,
         };
+        *self.chart.borrow_mut() = chart;
         Ok(Some((xn, A)))
     }
 }
@@ -565,7 +550,7 @@ fn unconstrained_step_leaves_the_cone(
     let (h, J) = response_and_jacobian(problem, layout, k)?;
     let Jw = problem.whiten(J);
     let r = problem.whitened_residual(&h);
-    let theta = layout.to_theta(k).ok_or(IdentifyError::InadmissibleEstimate)?;
+    let theta = layout.to_theta(k).map_err(|_| IdentifyError::InadmissibleEstimate)?;
     let sc = theta_scales(problem, layout, &theta, k);
     let z = covariance::scale_columns(&Jw, &sc).col_piv_qr().solve_lstsq(&r);
     Ok(layout.blocks.iter().zip(&res.starts).any(|(b, C_s)| {
