@@ -296,6 +296,8 @@ fn noisy_tee_fits(seeds: std::ops::RangeInclusive<u64>) -> (f64, f64) {
         };
         let est = identify(&p, std::slice::from_ref(&start), &opts).unwrap();
         assert!(est.converged, "seed {seed}: {:?}", est.notes);
+        // The figures docs/joint-models.md quotes (shown with --nocapture).
+        eprintln!("seed {seed}: chi2 {:.8} in {} iterations", est.chi2, est.iterations);
         let dof = est.dof as f64;
         let r = est.chi2 / dof;
         assert!(
