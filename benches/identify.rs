@@ -50,7 +50,7 @@ fn bench_identify(c: &mut Criterion) {
             p.c.n_retained(),
             p.n_params(),
             est.iterations,
-            est.history.iter().map(|h| h.method).collect::<Vec<_>>().join(", ")
+            est.history.iter().map(|h| &*h.method).collect::<Vec<_>>().join(", ")
         );
 
         g.bench_function(format!("{label}/end to end (Problem::new + identify)"), |b| {

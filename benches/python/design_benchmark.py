@@ -37,7 +37,7 @@ def coverage(seeds: int) -> dict:
         converged += bool(res["converged"])
         x = np.log(res["values"])
         xs.append(x)
-        rel = np.asarray(res["std"]) / np.asarray(res["values"])
+        rel = np.asarray(res["std"], dtype=float) / np.asarray(res["values"])
         covered += int((np.abs(x - truth) <= 1.96 * rel).sum())
     xs = np.array(xs)
     observed = xs.std(axis=0, ddof=1)

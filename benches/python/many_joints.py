@@ -51,7 +51,7 @@ def main() -> int:
             certified += bool(r["converged"])
             reasons[r["stop_reason"]] = reasons.get(r["stop_reason"], 0) + 1
             truth = np.concatenate(k)
-            sd = np.asarray(r["std"]) / np.asarray(r["values"])
+            sd = np.asarray(r["std"], dtype=float) / np.asarray(r["values"])
             hits.extend(np.abs(np.log(r["values"]) - np.log(truth)) <= 1.96 * sd)
             print(f"layout {layout} redraw {i}: {len(meas.rows)} readings, {truth.size} springs, "
                   f"{times[-1]:.2f} s, {r['stop_reason']}, coverage so far {np.mean(hits):.4f}", flush=True)

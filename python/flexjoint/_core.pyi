@@ -37,6 +37,7 @@ __all__ = [
     "parse_readings",
     "read_readings",
     "reduced_stiffness",
+    "result_json",
     "simulate",
     "write_readings",
 ]
@@ -143,26 +144,27 @@ class ComplianceEntries(TypedDict):
     covariance: F64
 
 class IdentifyResult(TypedDict):
-    """:func:`flexjoint.identify`'s result. The rigid-zone estimator (:func:`flexjoint.identify_zone`)
-    gives ``std``, ``covariance`` and ``correlation`` as lists with None where Eq. 10 does not
-    apply, ``model`` and no ``residuals``, ``stop_reason``, ``optimality``, ``restarts``,
-    ``not_determined``."""
+    """The estimators' one result (Rust ``identify::Fit``): :func:`flexjoint.identify`'s and
+    :func:`flexjoint.identify_zone`'s (``estimator`` says which; only the latter has ``model``).
+    A withheld std (the parameters of ``at_bound`` and ``not_determined``) is None in ``std`` and
+    in its row and column of ``covariance`` and ``correlation`` (no NaN in any result)."""
 
+    estimator: str
     names: list[str]
     values: F64
-    std: F64 | list[float | None]
-    covariance: F64 | list[list[float | None]]
-    correlation: F64 | list[list[float | None]]
-    residuals: NotRequired[F64]
+    std: list[float | None]
+    covariance: list[list[float | None]]
+    correlation: list[list[float | None]]
+    residuals: F64
     chi2: float
     dof: int
     iterations: int
     converged: bool
-    stop_reason: NotRequired[str | None]
-    optimality: NotRequired[float | None]
-    restarts: NotRequired[int]
-    not_determined: NotRequired[list[str]]
-    condition: float
+    stop_reason: str | None
+    optimality: float | None
+    restarts: int
+    not_determined: list[str]
+    condition: float | None
     notes: list[str]
     at_bound: list[str]
     poorly_determined: list[str]
@@ -189,6 +191,7 @@ class ResultJoint(TypedDict):
 class ResultDocument(TypedDict):
     """The RESULT.json document (:func:`flexjoint.result_json`, :func:`flexjoint.read_result`)."""
 
+    estimator: str
     joints: dict[str, ResultJoint]
     names: list[str]
     parameter_order: list[str]
@@ -198,7 +201,7 @@ class ResultDocument(TypedDict):
     dof: int
     iterations: int
     converged: bool
-    condition: float
+    condition: float | None
     notes: list[str]
     at_bound: list[str]
     not_determined: list[str]
@@ -320,12 +323,18 @@ def identify(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
              fixed_point_steps: int | None = None, max_iterations: int | None = None,
              step_tol: float = 1e-9, damped: bool = True, prior_factor: float | None = None,
              restarts: int | None = None,
-             progress: Callable[[str, int, int], object] | None = None) -> dict:
+             progress: Callable[[str, int, int], object] | None = None,
+             notes: Sequence[str] | None = None) -> IdentifyResult:
     """Weighted least-squares identification; ``progress(stage, done, total)`` is called for the
-    trust-region driver's first run and its restarts (stages "trust-region driver", "restarts")."""
+    trust-region driver's first run and its restarts (stages "trust-region driver", "restarts");
+    ``notes`` (the readings' own) come first in the result's notes."""
 def identify_zone(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
                   max_iterations: int | None = None, offsets: bool = False, kt: bool = False,
-                  progress: Callable[[str, int, int], object] | None = None) -> dict: ...
+                  progress: Callable[[str, int, int], object] | None = None,
+                  notes: Sequence[str] | None = None) -> IdentifyResult: ...
+def result_json(model: object, result: object) -> str:
+    """The RESULT.json document of an estimator's result dict, as JSON text (Rust
+    ``identify::Fit::document``)."""
 def deterministic(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
                   initial: Params | None = None, max_iterations: int | None = None) -> dict: ...
 def mdse(K_complex: F64, K_simple: F64) -> dict: ...

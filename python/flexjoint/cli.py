@@ -320,7 +320,8 @@ def _print_result(doc) -> None:
             flag = "  !" if f"{jid}.{name}" in poor else ""
             _say(f"  {name:10s} {p['value']:14.6e} {p['std']:12.4e} {rel}{flag}")
     _say(f"chi2 = {doc['chi2']:.2f} on {doc['dof']} dof, {doc['iterations']} iterations, "
-         f"converged: {doc['converged']}, condition {doc['condition']:.2e}"
+         f"converged: {doc['converged']}, condition "
+         + (f"{doc['condition']:.2e}" if doc["condition"] is not None else "infinite (singular information)")
          + (f"; {len(poor)} poorly determined (!)" if poor else ""))
     if "compliance" in doc:
         # a full joint: the compliance entries carry the honest uncertainties

@@ -52,14 +52,18 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     nominal value, std of ln k = ln F (F > 1): the maximum a-posteriori estimate, with the
     posterior covariance in ``std`` and ``covariance``; ``chi2`` stays the readings' part.
 
-    Returns names, values, std, covariance, correlation, whitened residuals, chi2 and its dof (the
+    Returns the estimators' one result (Rust ``identify::Fit``, the same keys from
+    :func:`identify_zone`): ``estimator`` (``"weighted-least-squares"``), names, values, std,
+    covariance, correlation, whitened residuals, chi2 and its dof (the
     readings less the parameters the fit determines: the rank of the free columns), iterations,
-    convergence, condition, history and notes (the measurements' own notes first, such as
-    :func:`read_csv`'s fallback to a diagonal V_m);
+    convergence, condition (None where the information matrix is singular), history and notes
+    (the measurements' own notes first, such as :func:`read_csv`'s fallback to a diagonal V_m);
     ``at_bound``: the parameters held at their bound by the driver (not determined by this test:
-    chi2 keeps falling towards a hinge or a rigid joint; their std and covariance rows are NaN and
-    RESULT.json withholds them); ``not_determined``: the parameters in a combination the readings
-    do not see at all (eigenvalue ratio at most 1e-13, named in ``notes``; std NaN, withheld);
+    chi2 keeps falling towards a hinge or a rigid joint); ``not_determined``: the parameters in a
+    combination the readings do not see at all (eigenvalue ratio at most 1e-13, named in
+    ``notes``). The std of both is withheld by the core: None in ``std`` and in their rows and
+    columns of ``covariance`` and ``correlation``, which are lists (null in RESULT.json,
+    :func:`result_json`; ``np.asarray(r["std"], dtype=float)`` reads a withheld one as NaN);
     ``stop_reason``, ``optimality``, ``restarts`` (above);
     ``poorly_determined``: the parameters in a direction of the information matrix whose std
     exceeds half the parameter scales (Rust ``identify::covariance::POORLY_DETERMINED``; named in
@@ -107,11 +111,14 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
-        r = _core.identify(model, rows, V, init, schedule, fixed_point_steps, max_iterations,
-                           step_tol, damped, _prior_factor(prior), restarts, report_progress)
-    r["history"] = json.loads(r["history"])
-    r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
-    return r
+        return _core.identify(model, rows, V, init, schedule, fixed_point_steps, max_iterations, step_tol, damped,
+                              _prior_factor(prior), restarts, report_progress, _notes(measurements))
+
+
+def _notes(measurements) -> list[str]:
+    """The readings' own notes (such as :func:`read_csv`'s fallback to a diagonal V_m), which the
+    core puts first in the result's notes."""
+    return [str(n) for n in getattr(measurements, "notes", [])]
 
 
 def initial_start(model: Model, initial):
@@ -161,14 +168,15 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     (projected gradient and predicted decrease below tolerance) or it stalled at the round-off
     floor (no step lowers chi2 and the Gauss-Newton step predicts at most 1e-9 of it), the notes
     say which, or why not (docs/joint-models.md). ``max_iterations``: None is Rust
-    ``identify::zone::MAX_ITERATIONS`` (1000: the shell joints' fits need 11-320). Returns names, values,
-    std (None where Eq. 10 does not apply: a parameter at its bound), covariance and correlation
-    (lists of rows, None in a withheld parameter's row and column where undefined: no NaN),
-    chi2, dof, iterations, convergence, condition, notes (those of the springs-alone start that
-    carry over say so; every note on a bound or a withheld std is about this estimate),
-    at_bound, ``poorly_determined`` (names
-    in a direction whose std exceeds half the parameter scales, the plain estimate's criterion;
-    zone lengths scaled by themselves) and ``model``: the model with the estimates written in.
+    ``identify::zone::MAX_ITERATIONS`` (1000: the shell joints' fits need 11-320). Returns the
+    same result as :func:`identify` (one core type, Rust ``identify::Fit``; ``estimator``
+    ``"rigid-zone"``): std None where Eq. 10 does not apply (a parameter at its bound, every one
+    named in ``at_bound``), None in its row and column of covariance and correlation; notes (those
+    of the springs-alone start that carry over say so; every note on a bound or a withheld std is
+    about this estimate); ``poorly_determined`` (names in a direction whose std exceeds half the
+    parameter scales, the plain estimate's criterion; zone lengths scaled by themselves);
+    ``stop_reason`` and ``optimality`` of the driver; no ``history`` (empty) and no restarts; and
+    ``model``: the model with the estimates written in.
 
     ``progress``: as in :func:`identify`; the stage is ``"rigid-zone fit iterations"`` (Rust
     ``identify::zone::PROGRESS_STAGE``): the driver's iterations done of ``max_iterations``, at the
@@ -178,18 +186,7 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     report_progress = resolve(progress, "identify_zone")
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
-        r = _core.identify_zone(model, rows, V, max_iterations, offsets, kt, report_progress)
-    r["notes"] = [*getattr(measurements, "notes", []), *r["notes"]]
-    # Eq. 10's covariance comes from the core, None in the rows and columns of a parameter where
-    # Eq. 10 does not apply (on its bound, listed in at_bound), as RESULT.json has them (null):
-    # never NaN, never 0; any other non-finite entry is a NumericalError.
-    sd = [None if s is None else float(s) for s in r["std"]]
-    withheld = {i for i, s in enumerate(sd) if s is None}
-    r["covariance"] = _nulls(r["covariance"], withheld)
-    r["correlation"] = _nulls(r["correlation"], withheld)
-    r["std"] = sd
-    r["history"] = []
-    return r
+        return _core.identify_zone(model, rows, V, max_iterations, offsets, kt, report_progress, _notes(measurements))
 
 
 def deterministic(model: Model, measurements: Measurements, *, initial=None, max_iterations: int | None = None,
@@ -207,56 +204,6 @@ def deterministic(model: Model, measurements: Measurements, *, initial=None, max
         return _core.deterministic(model, rows, V, init, max_iterations)
 
 
-_RESULT_KEYS = ("names", "values", "std", "covariance", "correlation", "chi2", "dof", "iterations", "converged",
-                "condition", "notes", "history")
-
-
-def _result_in(model, result: Mapping[str, Any]) -> dict:
-    """``model``'s info after checking that ``result`` is identify's dict for it."""
-    from collections.abc import Mapping
-
-    from .errors import InputError, JointError
-
-    if not isinstance(model, Model):
-        raise InputError(f"model: expected a flexjoint.Model, got {type(model).__name__}")
-    if not isinstance(result, Mapping):
-        raise InputError(f"result: expected the dict flexjoint.identify returns, got {type(result).__name__}")
-    missing = [k for k in _RESULT_KEYS if k not in result]
-    if missing:
-        raise InputError(f"result: missing key(s) {', '.join(missing)} (expected the dict flexjoint.identify "
-                         "returns)")
-    info = json.loads(model.info_json())
-    ids = [j["id"] for j in info["joints"]]
-    names = [str(n) for n in result["names"]]
-    if not len(result["values"]) == len(result["std"]) == len(names):
-        raise InputError(f"result: {len(names)} names, {len(result['values'])} values and {len(result['std'])} std "
-                         "(one of each per parameter)")
-    for n in names:
-        if n.split(".", 1)[0] not in ids or "." not in n:
-            raise JointError(f"result: parameter '{n}' is not a parameter of a joint of model '{model.name}' "
-                             f"(joints: {', '.join(ids) or 'none'})")
-    return info
-
-
-def _nulls(M, withheld: set[int]) -> list:
-    """A matrix for JSON: the rows and columns of a withheld std (at_bound, not_determined) are
-    null where not a number; any other non-finite entry is a NumericalError, never written."""
-    from .errors import NumericalError
-
-    M = np.asarray(M, dtype=float)
-    out = []
-    for i, row in enumerate(M):
-        out.append([])
-        for j, v in enumerate(row):
-            if np.isfinite(v):
-                out[-1].append(float(v))
-            elif i in withheld or j in withheld:
-                out[-1].append(None)
-            else:
-                raise NumericalError(f"covariance/correlation entry ({i + 1}, {j + 1}) is {v}")
-    return out
-
-
 def joint_model_label(joint: dict) -> str:
     """The joint model of one ``joints`` entry of a RESULT.json, as ``--joint-model`` names it:
     its ``model`` (``uncoupled``, ``coupled``, ``full``), or ``rigid-zone`` /
@@ -269,53 +216,11 @@ def joint_model_label(joint: dict) -> str:
 
 
 def result_json(model: Model, result: Mapping[str, Any]) -> ResultDocument:
-    """The RESULT.json document of ``flexjoint identify`` (``result``: the dict
-    :func:`identify` returned for ``model``; anything else is an InputError naming the argument)."""
-    info = _result_in(model, result)
-    joints = {}
-    bound = set(result.get("at_bound", []))
-    undetermined = set(result.get("not_determined", []))
-    poor = set(result.get("poorly_determined", []))
-    for name, v, s in zip(result["names"], result["values"], result["std"]):
-        jid, pname = name.split(".", 1)
-        if jid not in joints:
-            kind = next(j["model"] for j in info["joints"] if j["id"] == jid)
-            joints[jid] = {"model": kind, "parameters": {}}
-        # A parameter at its bound has no interior-point std: withheld, and flagged.
-        # One in a direction the readings do not see at all (not_determined): withheld too.
-        if name in bound:
-            entry = {"value": float(v), "std": None, "at_bound": True}
-        elif name in undetermined:
-            entry = {"value": float(v), "std": None, "not_determined": True}
-        else:
-            entry = {"value": float(v), "std": float(s)}
-        if name in poor:
-            entry["poorly_determined"] = True
-        joints[jid]["parameters"][pname] = entry
-    for j in joints.values():
-        j["label"] = joint_model_label(j)
-    withheld = {i for i, n in enumerate(result["names"]) if n in bound or n in undetermined}
-    return {
-        "joints": joints,
-        "names": list(result["names"]),
-        "parameter_order": list(result["names"]),  # deprecated alias of "names" (kept for one release)
-        "covariance": _nulls(result["covariance"], withheld),
-        "correlation": _nulls(result["correlation"], withheld),
-        "chi2": float(result["chi2"]),
-        "dof": int(result["dof"]),
-        "iterations": int(result["iterations"]),
-        "converged": bool(result["converged"]),
-        "condition": float(result["condition"]),
-        "notes": list(result["notes"]),
-        "at_bound": sorted(bound),
-        "not_determined": sorted(undetermined),
-        "poorly_determined": [n for n in result["names"] if n in poor],
-        **({"stop_reason": result["stop_reason"], "optimality": result["optimality"],
-            "restarts": int(result["restarts"])} if result.get("stop_reason") is not None else {}),
-        "history": result["history"],
-        # with full joints: their compliance entries C_f = K_f^-1 with the honest std
-        # (docs/joint-models.md, "The full joint"); "std" above is the first-order map of these
-        **({"compliance": {n: {"value": float(v), "std": float(s)} for n, v, s in
-                           zip(result["compliance"]["names"], result["compliance"]["values"],
-                               result["compliance"]["std"])}} if "compliance" in result else {}),
-    }
+    """The RESULT.json document of ``flexjoint identify`` (``result``: the dict :func:`identify` or
+    :func:`identify_zone` returned for ``model``), built by the core (Rust
+    ``identify::Fit::document``): each joint's parameters by name with value and std, a withheld
+    std (``at_bound``, ``not_determined``) as null and flagged, the covariance and correlation
+    with null in a withheld parameter's row and column. A ``result`` that is not such a dict (a
+    missing key, parts of different lengths, a NaN std not withheld, a parameter of a joint
+    ``model`` does not have) is an :class:`InputError` or :class:`JointError` naming what."""
+    return json.loads(_core.result_json(model, result))

@@ -6,13 +6,14 @@
 use super::{IdentifyError, Problem};
 use crate::{Error, NumericalError};
 use faer::Mat;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One iteration of the history.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IterRecord {
     pub iteration: usize,
-    pub method: &'static str,
+    /// `fixed-point`, `newton`, `trust-region` (or the diagnosis' `exact`).
+    pub method: std::borrow::Cow<'static, str>,
     /// Weighted residual sum of squares (chi-square) after the step.
     pub objective: f64,
     pub max_relative_step: f64,

@@ -72,7 +72,7 @@ pub trait Residual {
 pub type Recentred = (Vec<f64>, Option<Mat<f64>>);
 
 /// Why the driver stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 #[non_exhaustive]
 pub enum StopReason {
@@ -496,7 +496,7 @@ pub fn minimize(
                 }
                 history.push(IterRecord {
                     iteration: first_iteration + it,
-                    method: "trust-region",
+                    method: "trust-region".into(),
                     objective: f,
                     max_relative_step,
                     damping: 1.0,

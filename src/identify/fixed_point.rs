@@ -92,7 +92,7 @@ pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRe
             let max_relative_step = problem.relative_step(k, &cand);
             return Ok(IterRecord {
                 iteration,
-                method: "fixed-point",
+                method: "fixed-point".into(),
                 objective: f,
                 max_relative_step,
                 damping: t,

@@ -49,7 +49,7 @@ pub(crate) fn damped_update(
                 let max_relative_step = problem.relative_step(k, &cand);
                 return Ok(IterRecord {
                     iteration,
-                    method,
+                    method: method.into(),
                     objective: f,
                     max_relative_step,
                     damping: t,
@@ -62,7 +62,7 @@ pub(crate) fn damped_update(
     // No acceptable step: stay, reporting a zero step (the caller stops).
     Ok(IterRecord {
         iteration,
-        method,
+        method: method.into(),
         objective: f0,
         max_relative_step: 0.0,
         damping: 0.0,
@@ -81,7 +81,7 @@ fn full_update(problem: &Problem<'_>, k: &[f64], target: &[f64], f0: f64, iterat
     match f {
         Some(f) => IterRecord {
             iteration,
-            method: "newton",
+            method: "newton".into(),
             objective: f,
             max_relative_step: problem.relative_step(k, target),
             damping: 1.0,
@@ -89,7 +89,7 @@ fn full_update(problem: &Problem<'_>, k: &[f64], target: &[f64], f0: f64, iterat
         },
         None => IterRecord {
             iteration,
-            method: "newton",
+            method: "newton".into(),
             objective: f0,
             max_relative_step: 0.0,
             damping: 0.0,

@@ -37,6 +37,7 @@ mod factor;
 pub mod fit;
 pub mod fixed_point;
 pub mod gauss_newton;
+pub mod result;
 pub mod zone;
 
 use crate::condense::{condense, Condensed};
@@ -51,6 +52,7 @@ use serde::Serialize;
 
 pub use covariance::Estimate;
 pub use deterministic::{deterministic, DeterministicEstimate};
+pub use result::{Document, Estimator, Fit};
 
 /// Errors of the estimator and its inputs.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -122,6 +124,47 @@ pub enum IdentifyError {
     /// The end point of a run is not admissible when evaluated again for its covariance.
     #[error("the estimate is not admissible on re-evaluation")]
     InadmissibleEstimate,
+    /// A [`result::Fit`] (such as one read back from Python) whose parts disagree in length.
+    #[error("result: {names} names, {values} values and {std} std (one of each per parameter)")]
+    ResultShape { names: usize, values: usize, std: usize },
+    /// A [`result::Fit`] matrix that is not one row and column per parameter.
+    #[error("result: {matrix} is {rows}x{cols}, expected {n}x{n} (one row and column per parameter)")]
+    ResultMatrixShape {
+        matrix: &'static str,
+        rows: usize,
+        cols: usize,
+        n: usize,
+    },
+    /// A name in one of a [`result::Fit`]'s lists that is not one of its parameters.
+    #[error("result: {list} names '{name}', which is not one of the result's parameters")]
+    ResultUnknownName { list: &'static str, name: String },
+    /// A [`result::Fit`] std withheld (None) for a parameter neither at a bound nor undetermined.
+    #[error("result: the std of {name} is withheld, but {name} is neither in at_bound nor in not_determined")]
+    ResultStdWithheld { name: String },
+    /// A [`result::Fit`] covariance or correlation entry withheld (None) outside the rows and
+    /// columns of a withheld std.
+    #[error("result: {matrix} entry ({row}, {col}) is withheld, but neither parameter's std is")]
+    ResultEntryWithheld {
+        matrix: &'static str,
+        row: usize,
+        col: usize,
+    },
+    /// A [`result::Fit`] read back from something that is not an object.
+    #[error("result: expected the dict flexjoint.identify returns (a JSON object), got {found}")]
+    ResultNotObject { found: &'static str },
+    /// A [`result::Fit`] read back without one of [`result::REQUIRED_KEYS`].
+    #[error("result: missing key(s) {keys} (expected the dict flexjoint.identify returns)")]
+    ResultMissingKeys { keys: String },
+    /// A [`result::Fit`] read back with a key of the wrong type.
+    #[error("result: {reason}")]
+    ResultFormat { reason: String },
+    /// A [`result::Fit`] parameter of a joint the model does not have ([`result::Fit::document`]).
+    #[error("result: parameter '{name}' is not a parameter of a joint of model '{model}' (joints: {joints})")]
+    ResultUnknownParameter {
+        name: String,
+        model: String,
+        joints: String,
+    },
 }
 
 /// Iteration schedule (Fig. 2).

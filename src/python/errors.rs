@@ -121,7 +121,16 @@ pub fn to_py(e: Error) -> PyErr {
                 | IdentifyError::UnknownSchedule { .. }
                 | IdentifyError::FixedPointNotApplicable { .. }
                 | IdentifyError::InadmissibleStart
-                | IdentifyError::InadmissibleEstimate => raise("InputError", msg, &[]),
+                | IdentifyError::InadmissibleEstimate
+                | IdentifyError::ResultShape { .. }
+                | IdentifyError::ResultMatrixShape { .. }
+                | IdentifyError::ResultUnknownName { .. }
+                | IdentifyError::ResultStdWithheld { .. }
+                | IdentifyError::ResultEntryWithheld { .. }
+                | IdentifyError::ResultNotObject { .. }
+                | IdentifyError::ResultMissingKeys { .. }
+                | IdentifyError::ResultFormat { .. } => raise("InputError", msg, &[]),
+                IdentifyError::ResultUnknownParameter { .. } => raise("JointError", msg, &[]),
                 IdentifyError::NoReadings
                 | IdentifyError::NoZone
                 | IdentifyError::NoOffsetsToIdentify

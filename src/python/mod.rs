@@ -31,6 +31,7 @@ mod arrays;
 mod design;
 mod diagnose;
 mod errors;
+mod fit;
 mod identify;
 mod joints;
 mod measurements;
@@ -50,6 +51,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     m.add_function(wrap_pyfunction!(identify::deterministic, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify_zone, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::result_json, m)?)?;
     m.add_function(wrap_pyfunction!(measurements::read_readings, m)?)?;
     m.add_function(wrap_pyfunction!(measurements::parse_readings, m)?)?;
     m.add_function(wrap_pyfunction!(measurements::write_readings, m)?)?;

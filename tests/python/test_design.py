@@ -197,7 +197,7 @@ def test_simulating_the_designed_test_and_identifying_matches_the_predicted_cova
         x = np.log(res["values"])
         w = (vt @ (x - truth)) * s
         d2 += float(w @ w)
-        rel = np.asarray(res["std"]) / np.asarray(res["values"])
+        rel = np.asarray(res["std"], dtype=float) / np.asarray(res["values"])
         covered += int((np.abs(x - truth) <= 1.96 * rel).sum())
         n += x.size
     dof = seeds * A.shape[1]

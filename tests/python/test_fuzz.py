@@ -183,14 +183,15 @@ def test_fuzz_readings_csv(tmp_path):
                 doc = fj.result_json(cube, res)
                 json.loads(dumps_json(doc, "result"))  # refuses NaN / infinity
                 # A std the estimate withholds (held at a bound, not determined: named in
-                # at_bound / not_determined) is NaN, its covariance row and column too; nothing
-                # else may be non-finite.
+                # at_bound / not_determined) is None, its covariance row and column too; nothing
+                # else may be None or non-finite.
                 withheld = [i for i, n in enumerate(res["names"])
                             if n in res["at_bound"] or n in res.get("not_determined", [])]
                 keep = [i for i in range(len(res["names"])) if i not in withheld]
-                assert all(np.isnan(res["std"][i]) for i in withheld)
-                assert _finite(np.asarray(res["std"])[keep]), "std"
-                assert _finite(np.asarray(res["covariance"])[np.ix_(keep, keep)]), "covariance"
+                assert all(res["std"][i] is None for i in withheld)
+                assert all(all(v is None for v in res["covariance"][i]) for i in withheld)
+                assert _finite(np.asarray([res["std"][i] for i in keep], dtype=float)), "std"
+                assert _finite(np.asarray(res["covariance"], dtype=float)[np.ix_(keep, keep)]), "covariance"
                 for k in ("values", "residuals"):
                     assert _finite(res[k]), k
                 assert math.isfinite(res["chi2"])

@@ -126,5 +126,13 @@ def start(model, factor):
     return [factor * k for k in model.nominal_parameters()]
 
 
+def std_of(result):
+    """An estimator result's ``std`` as a float array for the tables: a withheld std (None, a
+    parameter in ``at_bound`` or ``not_determined``) as NaN, which the tables print as such."""
+    import numpy as np
+
+    return np.array([np.nan if s is None else float(s) for s in result["std"]])
+
+
 def pct(std, value):
     return 100.0 * float(std) / abs(float(value))

@@ -14,7 +14,7 @@ from .. import frame
 from ..errors import IdentifiabilityError
 from ..identify import identify
 from ..simulate import simulate
-from ._writer import Writer, command, meta, pct, start
+from ._writer import Writer, command, meta, pct, start, std_of
 from .ledger import Ledger
 from .paper import CUBE_TRUTH, NAMES9
 
@@ -31,7 +31,7 @@ def _curve(model, ns, seed: int, b: float) -> dict:
         try:
             r = identify(model, meas, initial=start(model, 1.5))
             d["value"].append(float(r["values"][j]))
-            d["std"].append(float(r["std"][j]))
+            d["std"].append(float(std_of(r)[j]))
             d["error"].append("")
         except IdentifiabilityError as e:
             d["value"].append(math.nan)

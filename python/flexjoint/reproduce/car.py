@@ -9,7 +9,7 @@ import time
 from .. import frame
 from ..identify import identify
 from ..simulate import simulate
-from ._writer import Writer, command, meta, pct, start
+from ._writer import Writer, command, meta, pct, start, std_of
 from .ledger import Ledger
 from .paper import (
     CAR_TRUTH,
@@ -39,8 +39,8 @@ def car(out: str, *, seed: int = 1, fast: bool = False) -> dict:
     rows = []
     for i, n in enumerate(NAMES9):
         rj, ra = runs[("joint", 5)][0], runs[("away", 5)][0]
-        rows.append([n, rj["values"][i] / 1e5, pct(rj["std"][i], CAR_TRUTH), PAPER_T4_JOINT[i],
-                     PAPER_T4_JOINT_STD[i], ra["values"][i] / 1e5, pct(ra["std"][i], CAR_TRUTH),
+        rows.append([n, rj["values"][i] / 1e5, pct(std_of(rj)[i], CAR_TRUTH), PAPER_T4_JOINT[i],
+                     PAPER_T4_JOINT_STD[i], ra["values"][i] / 1e5, pct(std_of(ra)[i], CAR_TRUTH),
                      PAPER_T4_AWAY[i], PAPER_T4_AWAY_STD[i]])
     rj, ra = runs[("joint", 5)][0], runs[("away", 5)][0]
     w.table("car_table4", "Table 4: car, 5 load cases, joint-only vs away sensors (ours vs paper)",
@@ -59,7 +59,7 @@ def car(out: str, *, seed: int = 1, fast: bool = False) -> dict:
         row = [name]
         for n in ncases:
             r = runs[("away", n)][0]
-            row += [pct(r["std"][i], CAR_TRUTH), PAPER_T5[i][PAPER_T5_CASES.index(n)]]
+            row += [pct(std_of(r)[i], CAR_TRUTH), PAPER_T5[i][PAPER_T5_CASES.index(n)]]
         rows.append(row)
     header = ["parameter"] + [x for n in ncases for x in (f"ours {n} cases", f"paper {n}")]
     w.table("car_table5", "Table 5: car, away sensors, std % of actual vs number of load cases", header, rows,
@@ -67,7 +67,7 @@ def car(out: str, *, seed: int = 1, fast: bool = False) -> dict:
             "Values of the same runs: " + "; ".join(
                 f"{n} cases: " + ", ".join(f"{v / 1e5:.4f}" for v in runs[('away', n)][0]["values"])
                 for n in ncases) + " (1e5 N*m).")
-    std5 = {n: [pct(s, CAR_TRUTH) for s in runs[("away", n)][0]["std"]] for n in ncases}
+    std5 = {n: [pct(s, CAR_TRUTH) for s in std_of(runs[("away", n)][0])] for n in ncases}
     plt = w.plotter("car_table5")
     if plt is not None:
         fig, ax = plt.subplots(figsize=(7.5, 4.5))
@@ -87,9 +87,9 @@ def car(out: str, *, seed: int = 1, fast: bool = False) -> dict:
     for sens, vals, stds in (("joint", PAPER_T4_JOINT, PAPER_T4_JOINT_STD), ("away", PAPER_T4_AWAY, PAPER_T4_AWAY_STD)):
         r = runs[(sens, 5)][0]
         for i, name in enumerate(NAMES9):
-            led.add(f"table4.{sens}.{name}", vals[i], r["values"][i] / 1e5, ours_std=r["std"][i] / 1e5,
+            led.add(f"table4.{sens}.{name}", vals[i], r["values"][i] / 1e5, ours_std=std_of(r)[i] / 1e5,
                     unit="1e5 N*m", command=cmd, note="5 load cases; our own car (docs/car.md), truth 1.15")
-            led.add(f"table4.{sens}_std_pct.{name}", stds[i], pct(r["std"][i], CAR_TRUTH), unit="% of actual",
+            led.add(f"table4.{sens}_std_pct.{name}", stds[i], pct(std_of(r)[i], CAR_TRUTH), unit="% of actual",
                     command=cmd, note="5 load cases")
     for n in ncases:
         for i, name in enumerate(NAMES9):
@@ -97,6 +97,6 @@ def car(out: str, *, seed: int = 1, fast: bool = False) -> dict:
                     unit="% of actual", command=cmd, note=f"away sensors, {n} load cases")
     return {"seed": seed, "cases": ncases, "ledger": led,
             "table4": {s: {"values": (runs[(s, 5)][0]["values"] / 1e5).tolist(),
-                           "std_pct": [pct(x, CAR_TRUTH) for x in runs[(s, 5)][0]["std"]]}
+                           "std_pct": [pct(x, CAR_TRUTH) for x in std_of(runs[(s, 5)][0])]}
                        for s in ("joint", "away")},
             "table5": std5, "files": w.files, "seconds": time.perf_counter() - t0}

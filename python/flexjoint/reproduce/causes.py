@@ -51,7 +51,7 @@ def causes(out: str, *, seed: int = 1, fast: bool = False) -> dict:
         meas = simulate(model, "joint", noise=0.05, seed=seed, cases=20, **kw)
         r = identify(model, meas, initial=start(model, 1.5))
         bound = set(r["at_bound"])
-        sd = np.array([math.nan if n in bound else 100 * s / v for n, s, v in zip(r["names"], r["std"], r["values"])])
+        sd = np.array([math.nan if n in bound or s is None else 100 * s / v for n, s, v in zip(r["names"], r["std"], r["values"])])
         err = 100 * np.abs(r["values"] / 1e4 - 1)
         res[key] = {"label": label, "std_pct": sd.tolist(), "error_pct": err.tolist(), "chi2": r["chi2"], "dof": r["dof"]}
         rows.append([label, float(np.nanmin(sd)), float(np.nanmedian(sd)), float(np.nanmax(sd)), float(err.max()),
@@ -80,7 +80,7 @@ def _draw_spread(cube, w: Writer, *, seed: int, n_draws: int) -> dict:
         meas = simulate(model, "joint", noise=0.05, seed=seed, cases=20)
         r = identify(model, meas, initial=start(model, 1.5))
         bound = set(r["at_bound"])
-        stds.append([math.nan if n in bound else 100 * s / v for n, s, v in zip(r["names"], r["std"], r["values"])])
+        stds.append([math.nan if n in bound or s is None else 100 * s / v for n, s, v in zip(r["names"], r["std"], r["values"])])
     sd = np.array(stds)  # draws x 9
     paper = np.array(PAPER_T2_STD)
     within = np.abs(sd / paper - 1) <= 0.3

@@ -14,7 +14,7 @@ from ..compare import assembly_level, joint_level, with_joint_model
 from ..errors import IdentifiabilityError
 from ..identify import identify
 from ..simulate import Measurements, simulate
-from ._writer import Writer, command, meta, pct
+from ._writer import Writer, command, meta, pct, std_of
 from .ledger import Ledger
 from .paper import COUPLED, EXACT, PAPER_ASSEMBLY_E, PAPER_JOINT_E, UNCOUPLED
 
@@ -78,7 +78,7 @@ def _write_table6(w: Writer, runs: dict, names) -> None:
             if c is None:
                 row += [math.nan, math.nan, math.nan]
             else:
-                row += [c["values"][i], pct(c["std"][i], c["values"][i]), (c["values"][i] - EXACT[i]) / c["std"][i]]
+                row += [c["values"][i], pct(std_of(c)[i], c["values"][i]), (c["values"][i] - EXACT[i]) / std_of(c)[i]]
     for s, r in runs.items():
         header += [f"ours uncoupled ({s}), as 6x6"]
         K = _core.convert_parameters("uncoupled", 3, r["uncoupled"]["values"], "coupled")
@@ -177,7 +177,7 @@ def coupling(out: str, *, seed: int = 1, fast: bool = False) -> dict:
     c = runs["joint"].get("coupled")
     for i, n in enumerate(names):
         led.add(f"table6.{n}", COUPLED[i], None if c is None else c["values"][i],
-                ours_std=None if c is None else c["std"][i], unit="N*m", command=cmd,
+                ours_std=None if c is None else std_of(c)[i], unit="N*m", command=cmd,
                 note=f"coupled estimate, joint sensors, 20 cases; exact {EXACT[i]:.4e}")
     led.add("sec7.joint.energy_coupled", PAPER_JOINT_E["complex"], jl["energy_complex_paper"], unit="N*m",
             command=cmd, note="2E = F^T K^-1 F of Table 6's printed coupled estimate, branch 3 clamped")

@@ -11,7 +11,7 @@ import numpy as np
 from .. import frame
 from ..identify import identify
 from ..simulate import simulate
-from ._writer import Writer, command, meta
+from ._writer import Writer, command, meta, std_of
 from .coupling import coupled_cube
 from .ledger import Ledger
 
@@ -24,7 +24,7 @@ def coverage_of(model, replicates: int, seed: int, cases: int = 20) -> dict:
     for s in range(seed, seed + replicates):
         meas = simulate(model, "joint", noise=0.05, seed=s, cases=cases)
         r = identify(model, meas)
-        e = (r["values"] - truth) / r["std"]
+        e = (r["values"] - truth) / std_of(r)
         z.append(e)
         hits.append(np.abs(e) <= 1.959964)
     hits, z = np.array(hits), np.array(z)

@@ -11,7 +11,7 @@ import numpy as np
 from .. import frame
 from ..identify import deterministic, identify
 from ..simulate import simulate
-from ._writer import Writer, command, meta, pct, start
+from ._writer import Writer, command, meta, pct, start, std_of
 from .ledger import Ledger
 from .paper import CUBE_TRUTH, NAMES9, PAPER_FIG4, PAPER_T2_DET, PAPER_T2_PROB, PAPER_T2_STD
 
@@ -33,8 +33,8 @@ def _table2(model, seed: int, nc: int) -> dict:
     d = deterministic(model, meas, initial=start(model, START))
     meas_abs = simulate(model, "joint", noise=0.05, seed=seed, cases=nc, reference=False)
     da = deterministic(model, meas_abs, initial=start(model, START))
-    return {"prob": (r["values"] / CUBE_TRUTH).tolist(), "std": (r["std"] / CUBE_TRUTH).tolist(),
-            "std_pct": [pct(s, v) for s, v in zip(r["std"], r["values"])],
+    return {"prob": (r["values"] / CUBE_TRUTH).tolist(), "std": (std_of(r) / CUBE_TRUTH).tolist(),
+            "std_pct": [pct(s, v) for s, v in zip(std_of(r), r["values"])],
             "det": (d["values"] / CUBE_TRUTH).tolist(), "det_abs": (da["values"] / CUBE_TRUTH).tolist(),
             "chi2": r["chi2"], "dof": r["dof"], "readings": len(meas.rows), "det_selected": d["selected"]}
 

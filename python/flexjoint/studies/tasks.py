@@ -80,7 +80,7 @@ def _identification(context: dict, task: dict) -> dict:
     initial = [np.asarray(k) * opt["identify"]["initial"] for k in model.nominal_parameters()]
     r = identify(model, meas, initial=initial, schedule=opt["identify"].get("schedule", "combined"))
     bound = set(r["at_bound"])
-    std = [None if n in bound else float(s) for n, s in zip(r["names"], r["std"])]
+    std = [None if n in bound or s is None else float(s) for n, s in zip(r["names"], r["std"])]
     z = [None if s is None else float((v - t) / s) for v, t, s in zip(r["values"], truth, std)]
     return {
         "names": list(r["names"]),

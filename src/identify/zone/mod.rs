@@ -47,6 +47,12 @@ pub struct ZoneEstimate {
     /// [`Options::decrease_tol`]), or it stalled at the round-off floor
     /// ([`ROUND_OFF_DECREASE`]); the notes say which, or why not.
     pub converged: bool,
+    /// Why the driver stopped.
+    pub stop: fit::StopReason,
+    /// The scaled projected gradient at the estimate ([`fit::Outcome::optimality`]).
+    pub optimality: f64,
+    /// Whitened residuals L⁻¹(y − h(θ̂)), one per reading.
+    pub residuals: Vec<f64>,
     pub condition: f64,
     pub notes: Vec<String>,
     /// Indices (into `names`) of the parameters in a direction of the information matrix
@@ -512,8 +518,14 @@ pub fn identify_zone_with(
         positive: res.coords.iter().map(|c| *c == ZoneCoordinate::Log).collect(),
         at_bound: (0..out.x.len()).map(|j| res.at_bound(&out.x, j)).collect(),
     };
+    let run = Run {
+        converged,
+        stop: out.reason,
+        optimality: out.optimality,
+        iterations,
+    };
     finish(
-        model, m0, extras, names, theta, cur, bounded, nk, converged, iterations, notes, readings, L,
+        model, m0, extras, names, theta, cur, bounded, nk, run, notes, readings, L,
     )
 }
 
@@ -571,6 +583,14 @@ struct Bookkeeping {
     at_bound: Vec<bool>,
 }
 
+/// How the driver's run ended.
+struct Run {
+    converged: bool,
+    stop: fit::StopReason,
+    optimality: f64,
+    iterations: usize,
+}
+
 /// Covariance, bounds, notes and the fitted model at the final point.
 #[allow(clippy::too_many_arguments)]
 fn finish(
@@ -582,8 +602,7 @@ fn finish(
     cur: Point,
     bounded: Bookkeeping,
     nk: usize,
-    converged: bool,
-    iterations: usize,
+    run: Run,
     mut notes: Vec<String>,
     readings: &[Reading],
     L: Mat<f64>,
@@ -668,8 +687,11 @@ fn finish(
         correlation,
         chi2: cur.chi2,
         dof,
-        iterations,
-        converged,
+        iterations: run.iterations,
+        converged: run.converged,
+        stop: run.stop,
+        optimality: run.optimality,
+        residuals: cur.r.col(0).iter().copied().collect(),
         condition,
         notes,
         poorly_determined,

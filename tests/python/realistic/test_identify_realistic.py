@@ -56,12 +56,12 @@ def test_held_springs_withhold_their_std_and_free_the_dof():
         assert free_dof <= r["dof"] <= free_dof + len(r["not_determined"])
         assert not any("unmodelled" in n for n in r["notes"])
         free = [i for i in range(len(names)) if i not in held and names[i] not in r["not_determined"]]
-        assert np.all(np.isfinite(np.asarray(r["std"])[free]))
+        assert all(r["std"][i] is not None and np.isfinite(r["std"][i]) for i in free)
         if not held:
             continue
         with_held += 1
         for i in held:
-            assert np.isnan(r["std"][i]) and np.isnan(r["covariance"][i]).all()
+            assert r["std"][i] is None and all(v is None for v in r["covariance"][i])  # withheld, never NaN
             ratio = r["values"][i] / case.nominal_parameters[i]
             assert ratio == pytest.approx(1e6, rel=1e-6) or ratio == pytest.approx(1e-6, rel=1e-6)
         assert any("not determined by this test" in n for n in r["notes"])
@@ -95,7 +95,7 @@ def test_the_prior_gives_the_map_estimate_of_an_independent_fit():
     assert r["chi2"] == pytest.approx(chi2_data, abs=1e-3)
     _, sv, Vt = np.linalg.svd(ref.jac, full_matrices=False)
     sd_ref = np.sqrt(np.sum((Vt.T / sv) ** 2, axis=1))
-    np.testing.assert_allclose(np.asarray(r["std"]) / np.asarray(r["values"]), sd_ref, rtol=2e-2)
+    np.testing.assert_allclose(np.asarray(r["std"], dtype=float) / np.asarray(r["values"]), sd_ref, rtol=2e-2)
 
 
 def test_posterior_intervals_cover_truths_drawn_from_the_prior():
@@ -115,7 +115,7 @@ def test_posterior_intervals_cover_truths_drawn_from_the_prior():
                            reference=False)
         r = fj.identify(case.nominal, meas, prior={"factor": F})
         assert r["converged"], r["notes"]
-        sd = np.asarray(r["std"]) / np.asarray(r["values"])
+        sd = np.asarray(r["std"], dtype=float) / np.asarray(r["values"])
         hits.extend(np.abs(np.log(r["values"]) - np.log(k)) <= 1.96 * sd)
     coverage = float(np.mean(hits))
     assert 0.92 <= coverage <= 0.98, coverage

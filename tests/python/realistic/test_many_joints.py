@@ -103,6 +103,6 @@ def test_map_with_more_springs_than_readings_is_scipys_map():
     # The same minimum of the MAP objective (ours no higher), and the same point where the
     # posterior is narrow; a direction the posterior leaves wide may differ by a fraction of it.
     assert ours <= objective + 1e-3, (ours, objective)
-    sd = np.asarray(r["std"]) / np.asarray(r["values"])
+    sd = np.asarray(r["std"], dtype=float) / np.asarray(r["values"])
     dx = np.abs(np.log(r["values"]) - ref.x)
     assert np.all(dx <= 0.05 * sd + 1e-3), float(np.max(dx / sd))

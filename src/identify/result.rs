@@ -1,0 +1,593 @@
+//! The one result of the estimators: [`Fit`], what [`super::identify`] (section IV's weighted
+//! least squares, Eqs. 6-11, with Eq. 10's covariance) and [`super::zone::identify_zone`] (the
+//! rigid-zone model) report, in one serializable shape, and [`Document`], the RESULT.json of
+//! `flexjoint identify` built from it.
+//!
+//! A standard deviation Eq. 10 does not give is withheld, in one way everywhere: `None` in
+//! [`Fit::std`] and in its parameter's row and column of [`Fit::covariance`] and
+//! [`Fit::correlation`] (`null` in JSON, NaN in the Python arrays), the parameter named in
+//! [`Fit::at_bound`] (held on its bound: not an interior point) or [`Fit::not_determined`] (a
+//! combination the readings do not see at all). Every other entry is finite: a non-finite one is a
+//! [`crate::error::NumericalError`], never written out.
+#![allow(non_snake_case)]
+
+use super::covariance::{Estimate, IterRecord};
+use super::fit::StopReason;
+use super::zone::ZoneEstimate;
+use super::IdentifyError;
+use crate::frame::model::{JointModelKind, Model};
+use crate::Error;
+use faer::Mat;
+use serde::ser::SerializeMap;
+use serde::{Deserialize, Serialize, Serializer};
+use std::collections::BTreeSet;
+
+/// Which estimator produced a [`Fit`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum Estimator {
+    /// [`super::identify`]: the joint parameters by weighted least squares (Eqs. 6-11), full
+    /// joints in their compliance.
+    WeightedLeastSquares,
+    /// [`super::zone::identify_zone`]: the springs with the rigid zones (or offsets and
+    /// translational springs) of the joints.
+    RigidZone,
+}
+
+/// With full joints, the estimate in the coordinates its covariance is taken in
+/// ([`super::covariance::InformationCoordinates`]): the honest uncertainties of a full joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ComplianceEntries {
+    pub names: Vec<String>,
+    pub values: Vec<f64>,
+    pub std: Vec<f64>,
+    pub covariance: Vec<Vec<f64>>,
+}
+
+/// An estimate with its uncertainty (Eq. 10) and how the fit ended: the result of every
+/// estimator (see the module doc for the rule of a withheld std).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Fit {
+    pub estimator: Estimator,
+    /// Parameter names `<joint id>.<name>`.
+    pub names: Vec<String>,
+    pub values: Vec<f64>,
+    /// Eq. 10's standard deviations; None where withheld.
+    pub std: Vec<Option<f64>>,
+    /// Eq. 10's V_b; None in a withheld parameter's row and column.
+    pub covariance: Vec<Vec<Option<f64>>>,
+    pub correlation: Vec<Vec<Option<f64>>>,
+    /// Whitened residuals L⁻¹(y − h(θ̂)), one per reading.
+    pub residuals: Vec<f64>,
+    /// The readings' weighted residual sum of squares (without a prior's part).
+    pub chi2: f64,
+    /// Readings less the parameters the fit determines.
+    pub dof: usize,
+    pub iterations: usize,
+    /// The driver's certificate holds ([`StopReason::FirstOrder`]), or the estimator's own
+    /// criterion for the paper's iterations; the notes say why not.
+    pub converged: bool,
+    /// Why the trust-region driver stopped (None: the paper's iterations without it).
+    pub stop_reason: Option<StopReason>,
+    /// The scaled projected gradient at the estimate ([`super::fit::Outcome::optimality`]).
+    pub optimality: Option<f64>,
+    /// Restarts of the driver along poorly determined directions.
+    pub restarts: usize,
+    /// Condition number of the scaled information matrix; None where it is singular.
+    pub condition: Option<f64>,
+    pub notes: Vec<String>,
+    /// Parameters held on their bound: std withheld.
+    pub at_bound: Vec<String>,
+    /// Parameters in a combination the readings do not see: std withheld.
+    pub not_determined: Vec<String>,
+    /// Parameters in a direction whose std exceeds [`super::covariance::POORLY_DETERMINED`] of
+    /// the parameter scales: honest, large std.
+    pub poorly_determined: Vec<String>,
+    pub history: Vec<IterRecord>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compliance: Option<ComplianceEntries>,
+}
+
+/// `M` with the rows and columns of `withheld` as None; any other entry must be finite.
+fn withhold(M: &Mat<f64>, withheld: &BTreeSet<usize>, what: &str) -> Result<Vec<Vec<Option<f64>>>, Error> {
+    (0..M.nrows())
+        .map(|i| {
+            (0..M.ncols())
+                .map(|j| {
+                    if withheld.contains(&i) || withheld.contains(&j) {
+                        return Ok(None);
+                    }
+                    crate::error::finite_or_overflow(|| format!("{what}[{i}][{j}]"), M[(i, j)])
+                        .map(Some)
+                        .map_err(Error::from)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn names_of(names: &[String], idx: &[usize]) -> Vec<String> {
+    idx.iter().map(|&i| names[i].clone()).collect()
+}
+
+impl TryFrom<&Estimate> for Fit {
+    type Error = Error;
+
+    /// The estimate of [`super::identify`]; withheld: [`Estimate::at_bound`] and
+    /// [`Estimate::not_determined`] (their std is NaN there).
+    fn try_from(e: &Estimate) -> Result<Fit, Error> {
+        let withheld: BTreeSet<usize> = e.at_bound.iter().chain(&e.not_determined).copied().collect();
+        let std = (0..e.std.len())
+            .map(|i| {
+                if withheld.contains(&i) {
+                    return Ok(None);
+                }
+                crate::error::finite_or_overflow(|| format!("the std of {}", e.names[i]), e.std[i])
+                    .map(Some)
+                    .map_err(Error::from)
+            })
+            .collect::<Result<_, Error>>()?;
+        let compliance = e.information_coordinates.as_ref().map(|c| ComplianceEntries {
+            names: c.names.clone(),
+            values: c.values.clone(),
+            std: c.std.clone(),
+            covariance: (0..c.covariance.nrows())
+                .map(|i| (0..c.covariance.ncols()).map(|j| c.covariance[(i, j)]).collect())
+                .collect(),
+        });
+        let fit = Fit {
+            estimator: Estimator::WeightedLeastSquares,
+            names: e.names.clone(),
+            values: e.values.clone(),
+            std,
+            covariance: withhold(&e.covariance, &withheld, "the covariance")?,
+            correlation: withhold(&e.correlation, &withheld, "the correlation")?,
+            residuals: e.residuals.clone(),
+            chi2: e.chi2,
+            dof: e.dof,
+            iterations: e.iterations,
+            converged: e.converged,
+            stop_reason: e.stop,
+            optimality: e.optimality,
+            restarts: e.restarts,
+            condition: Some(e.condition).filter(|c| c.is_finite()),
+            notes: e.notes.clone(),
+            at_bound: names_of(&e.names, &e.at_bound),
+            not_determined: names_of(&e.names, &e.not_determined),
+            poorly_determined: names_of(&e.names, &e.poorly_determined),
+            history: e.history.clone(),
+            compliance,
+        };
+        fit.validate()?;
+        Ok(fit)
+    }
+}
+
+impl TryFrom<&ZoneEstimate> for Fit {
+    type Error = Error;
+
+    /// The estimate of [`super::zone::identify_zone`]; withheld: every parameter whose std is
+    /// None (on its box's bound, or a spring run to its lower bound), all in `at_bound`.
+    fn try_from(e: &ZoneEstimate) -> Result<Fit, Error> {
+        let withheld: BTreeSet<usize> = (0..e.std.len()).filter(|&i| e.std[i].is_none()).collect();
+        let fit = Fit {
+            estimator: Estimator::RigidZone,
+            names: e.names.clone(),
+            values: e.values.clone(),
+            std: e.std.clone(),
+            covariance: withhold(&e.covariance, &withheld, "the covariance")?,
+            correlation: withhold(&e.correlation, &withheld, "the correlation")?,
+            residuals: e.residuals.clone(),
+            chi2: e.chi2,
+            dof: e.dof,
+            iterations: e.iterations,
+            converged: e.converged,
+            stop_reason: Some(e.stop),
+            optimality: Some(e.optimality),
+            restarts: 0,
+            condition: Some(e.condition).filter(|c| c.is_finite()),
+            notes: e.notes.clone(),
+            at_bound: withheld.iter().map(|&i| e.names[i].clone()).collect(),
+            not_determined: vec![],
+            poorly_determined: names_of(&e.names, &e.poorly_determined),
+            history: vec![],
+            compliance: None,
+        };
+        fit.validate()?;
+        Ok(fit)
+    }
+}
+
+/// The keys a [`Fit`] read back must have ([`Fit::from_value`]); the others default (no
+/// bounds, no driver, no compliance).
+pub const REQUIRED_KEYS: [&str; 12] = [
+    "names",
+    "values",
+    "std",
+    "covariance",
+    "correlation",
+    "chi2",
+    "dof",
+    "iterations",
+    "converged",
+    "condition",
+    "notes",
+    "history",
+];
+
+/// The parts of a [`Fit`] read back ([`Fit::from_value`]) that a fit need not carry.
+#[derive(Deserialize)]
+struct Read {
+    #[serde(default = "weighted_least_squares")]
+    estimator: Estimator,
+    names: Vec<String>,
+    values: Vec<f64>,
+    std: Vec<Option<f64>>,
+    covariance: Vec<Vec<Option<f64>>>,
+    correlation: Vec<Vec<Option<f64>>>,
+    #[serde(default)]
+    residuals: Vec<f64>,
+    chi2: f64,
+    dof: usize,
+    iterations: usize,
+    converged: bool,
+    #[serde(default)]
+    stop_reason: Option<StopReason>,
+    #[serde(default)]
+    optimality: Option<f64>,
+    #[serde(default)]
+    restarts: usize,
+    condition: Option<f64>,
+    notes: Vec<String>,
+    #[serde(default)]
+    at_bound: Vec<String>,
+    #[serde(default)]
+    not_determined: Vec<String>,
+    #[serde(default)]
+    poorly_determined: Vec<String>,
+    history: Vec<IterRecord>,
+    #[serde(default)]
+    compliance: Option<ComplianceEntries>,
+}
+
+fn weighted_least_squares() -> Estimator {
+    Estimator::WeightedLeastSquares
+}
+
+impl Fit {
+    /// A fit read back from its JSON value (what [`Fit`] serializes to, NaN written as null:
+    /// a withheld std), with [`REQUIRED_KEYS`] and [`Fit::validate`] checked; any other key
+    /// is ignored. The parameters named in `at_bound` and `not_determined` have their std
+    /// withheld, whatever the value holds there.
+    pub fn from_value(v: serde_json::Value) -> Result<Fit, Error> {
+        let serde_json::Value::Object(map) = &v else {
+            return Err(IdentifyError::ResultNotObject { found: json_kind(&v) }.into());
+        };
+        let missing: Vec<&str> = REQUIRED_KEYS
+            .iter()
+            .copied()
+            .filter(|k| !map.contains_key(*k))
+            .collect();
+        if !missing.is_empty() {
+            return Err(IdentifyError::ResultMissingKeys {
+                keys: missing.join(", "),
+            }
+            .into());
+        }
+        let r: Read = serde_json::from_value(v).map_err(|e| IdentifyError::ResultFormat { reason: e.to_string() })?;
+        let mut fit = Fit {
+            estimator: r.estimator,
+            names: r.names,
+            values: r.values,
+            std: r.std,
+            covariance: r.covariance,
+            correlation: r.correlation,
+            residuals: r.residuals,
+            chi2: r.chi2,
+            dof: r.dof,
+            iterations: r.iterations,
+            converged: r.converged,
+            stop_reason: r.stop_reason,
+            optimality: r.optimality,
+            restarts: r.restarts,
+            condition: r.condition,
+            notes: r.notes,
+            at_bound: r.at_bound,
+            not_determined: r.not_determined,
+            poorly_determined: r.poorly_determined,
+            history: r.history,
+            compliance: r.compliance,
+        };
+        fit.withhold_listed();
+        fit.validate()?;
+        Ok(fit)
+    }
+
+    /// The std, covariance and correlation of the parameters named in `at_bound` and
+    /// `not_determined` set to None (withheld, whatever was there: those lists are what says
+    /// a std does not apply).
+    fn withhold_listed(&mut self) {
+        let withheld: BTreeSet<usize> = (0..self.names.len())
+            .filter(|&i| self.at_bound.contains(&self.names[i]) || self.not_determined.contains(&self.names[i]))
+            .collect();
+        for &i in &withheld {
+            if let Some(s) = self.std.get_mut(i) {
+                *s = None;
+            }
+            for M in [&mut self.covariance, &mut self.correlation] {
+                if let Some(row) = M.get_mut(i) {
+                    row.iter_mut().for_each(|v| *v = None);
+                }
+                for row in M.iter_mut() {
+                    if let Some(v) = row.get_mut(i) {
+                        *v = None;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether the parts agree: one value and one std per name, square matrices of that
+    /// size, every std withheld exactly for the names of `at_bound` and `not_determined`, and
+    /// every number finite (what a result read back, such as a Python dict, must hold too).
+    pub fn validate(&self) -> Result<(), Error> {
+        let n = self.names.len();
+        if self.values.len() != n || self.std.len() != n {
+            return Err(IdentifyError::ResultShape {
+                names: n,
+                values: self.values.len(),
+                std: self.std.len(),
+            }
+            .into());
+        }
+        for (what, M) in [("covariance", &self.covariance), ("correlation", &self.correlation)] {
+            if M.len() != n || M.iter().any(|r| r.len() != n) {
+                return Err(IdentifyError::ResultMatrixShape {
+                    matrix: what,
+                    rows: M.len(),
+                    cols: M.iter().map(Vec::len).find(|&c| c != n).unwrap_or(n),
+                    n,
+                }
+                .into());
+            }
+        }
+        for (list, names) in [
+            ("at_bound", &self.at_bound),
+            ("not_determined", &self.not_determined),
+            ("poorly_determined", &self.poorly_determined),
+        ] {
+            if let Some(name) = names.iter().find(|m| !self.names.contains(m)) {
+                return Err(IdentifyError::ResultUnknownName {
+                    list,
+                    name: name.clone(),
+                }
+                .into());
+            }
+        }
+        let withheld: BTreeSet<usize> = (0..n)
+            .filter(|&i| self.at_bound.contains(&self.names[i]) || self.not_determined.contains(&self.names[i]))
+            .collect();
+        for i in 0..n {
+            crate::error::finite_or_overflow(|| format!("the value of {}", self.names[i]), self.values[i])?;
+            match self.std[i] {
+                Some(s) => {
+                    crate::error::finite_or_overflow(|| format!("the std of {}", self.names[i]), s)?;
+                }
+                None if withheld.contains(&i) => {}
+                None => {
+                    return Err(IdentifyError::ResultStdWithheld {
+                        name: self.names[i].clone(),
+                    }
+                    .into())
+                }
+            }
+        }
+        for (what, M) in [("covariance", &self.covariance), ("correlation", &self.correlation)] {
+            for (i, row) in M.iter().enumerate() {
+                for (j, v) in row.iter().enumerate() {
+                    match v {
+                        Some(x) => {
+                            crate::error::finite_or_overflow(|| format!("the {what}[{i}][{j}]"), *x)?;
+                        }
+                        None if withheld.contains(&i) || withheld.contains(&j) => {}
+                        None => {
+                            return Err(IdentifyError::ResultEntryWithheld {
+                                matrix: what,
+                                row: i,
+                                col: j,
+                            }
+                            .into())
+                        }
+                    }
+                }
+            }
+        }
+        crate::error::finite_or_overflow(|| "chi2".into(), self.chi2)?;
+        crate::error::all_finite("the residuals", &self.residuals)?;
+        if let Some(c) = &self.compliance {
+            crate::error::all_finite("the compliance values", &c.values)?;
+            crate::error::all_finite("the compliance std", &c.std)?;
+        }
+        Ok(())
+    }
+
+    /// The RESULT.json document of this fit of `model` ([`Document`]); a parameter whose
+    /// joint `model` does not have is an error naming it.
+    pub fn document(&self, model: &Model) -> Result<Document, Error> {
+        self.validate()?;
+        let mut joints: Vec<(String, DocumentJoint)> = vec![];
+        for (i, name) in self.names.iter().enumerate() {
+            let (jid, pname) = name.split_once('.').unwrap_or((name, ""));
+            let Some(joint) = model.joints.iter().find(|j| j.id == jid).filter(|_| !pname.is_empty()) else {
+                return Err(IdentifyError::ResultUnknownParameter {
+                    name: name.clone(),
+                    model: model.name.clone(),
+                    joints: model
+                        .joints
+                        .iter()
+                        .map(|j| j.id.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                }
+                .into());
+            };
+            if !joints.iter().any(|(id, _)| id == jid) {
+                joints.push((
+                    jid.to_string(),
+                    DocumentJoint {
+                        model: joint.model,
+                        label: String::new(),
+                        parameters: Ordered(vec![]),
+                    },
+                ));
+            }
+            let entry = ParameterEntry {
+                value: self.values[i],
+                std: self.std[i],
+                at_bound: self.at_bound.contains(name).then_some(true),
+                not_determined: self.not_determined.contains(name).then_some(true),
+                poorly_determined: self.poorly_determined.contains(name).then_some(true),
+            };
+            let j = &mut joints.iter_mut().find(|(id, _)| id == jid).expect("pushed above").1;
+            j.parameters.0.push((pname.to_string(), entry));
+        }
+        for (_, j) in &mut joints {
+            j.label = label(j.model, j.parameters.0.iter().any(|(p, _)| p.starts_with("zone")));
+        }
+        let sorted = |v: &[String]| {
+            let mut v = v.to_vec();
+            v.sort();
+            v
+        };
+        let driven = self.stop_reason.is_some();
+        Ok(Document {
+            estimator: self.estimator,
+            joints: Ordered(joints),
+            names: self.names.clone(),
+            parameter_order: self.names.clone(),
+            covariance: self.covariance.clone(),
+            correlation: self.correlation.clone(),
+            chi2: self.chi2,
+            dof: self.dof,
+            iterations: self.iterations,
+            converged: self.converged,
+            condition: self.condition,
+            notes: self.notes.clone(),
+            at_bound: sorted(&self.at_bound),
+            not_determined: sorted(&self.not_determined),
+            poorly_determined: self.poorly_determined.clone(),
+            stop_reason: self.stop_reason,
+            optimality: if driven { Some(self.optimality) } else { None },
+            restarts: driven.then_some(self.restarts),
+            history: self.history.clone(),
+            compliance: self.compliance.as_ref().map(|c| {
+                Ordered(
+                    c.names
+                        .iter()
+                        .zip(c.values.iter().zip(&c.std))
+                        .map(|(n, (&value, &std))| (n.clone(), ComplianceEntry { value, std }))
+                        .collect(),
+                )
+            }),
+        })
+    }
+}
+
+/// What kind of JSON value `v` is, for an error.
+fn json_kind(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "a list",
+        serde_json::Value::Object(_) => "an object",
+    }
+}
+
+/// A joint's model as `--joint-model` names it: its `model`, or `rigid-zone` /
+/// `rigid-zone-<model>` when the result holds zone lengths.
+fn label(model: JointModelKind, zone: bool) -> String {
+    match (zone, model) {
+        (false, m) => m.to_string(),
+        (true, JointModelKind::Uncoupled) => "rigid-zone".into(),
+        (true, m) => format!("rigid-zone-{m}"),
+    }
+}
+
+/// Pairs written as a JSON object in their order (the model's joints and parameters).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ordered<V>(pub Vec<(String, V)>);
+
+impl<V: Serialize> Serialize for Ordered<V> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+/// The RESULT.json of `flexjoint identify` ([`Fit::document`]): the fit by joint and parameter
+/// name, with the flags of a withheld or poorly determined std beside each value.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Document {
+    pub estimator: Estimator,
+    pub joints: Ordered<DocumentJoint>,
+    pub names: Vec<String>,
+    /// Deprecated alias of `names` (kept for one release).
+    pub parameter_order: Vec<String>,
+    pub covariance: Vec<Vec<Option<f64>>>,
+    pub correlation: Vec<Vec<Option<f64>>>,
+    pub chi2: f64,
+    pub dof: usize,
+    pub iterations: usize,
+    pub converged: bool,
+    pub condition: Option<f64>,
+    pub notes: Vec<String>,
+    pub at_bound: Vec<String>,
+    pub not_determined: Vec<String>,
+    pub poorly_determined: Vec<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop_reason: Option<StopReason>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimality: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub restarts: Option<usize>,
+    pub history: Vec<IterRecord>,
+    /// With full joints: their compliance entries C_f = K_f⁻¹ with the honest std
+    /// (docs/joint-models.md, "The full joint"); `std` above is the first-order map of these.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compliance: Option<Ordered<ComplianceEntry>>,
+}
+
+/// One joint of a [`Document`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DocumentJoint {
+    pub model: JointModelKind,
+    /// The joint model as `--joint-model` names it ([`label`]).
+    pub label: String,
+    pub parameters: Ordered<ParameterEntry>,
+}
+
+/// One parameter of a [`DocumentJoint`]: its value, its std (None where withheld) and flags.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ParameterEntry {
+    pub value: f64,
+    pub std: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub at_bound: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub not_determined: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub poorly_determined: Option<bool>,
+}
+
+/// A compliance entry of a [`Document`]: value and std.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ComplianceEntry {
+    pub value: f64,
+    pub std: f64,
+}
