@@ -58,64 +58,158 @@ pub use result::{Document, Estimator, Fit};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum IdentifyError {
+    /// No readings at all.
     #[error("no readings given")]
     NoReadings,
+    /// A model without a flexible joint (nothing to identify).
     #[error("the model has no flexible joints: there are no parameters to identify")]
     NoParameters,
+    /// No more readings than parameters (Eq. 9 needs redundancy).
     #[error(
         "{readings} readings for {parameters} parameters: the probabilistic method needs more readings than parameters"
     )]
-    TooFewReadings { readings: usize, parameters: usize },
+    TooFewReadings {
+        /// How many readings were given.
+        readings: usize,
+        /// How many parameters the model has to identify.
+        parameters: usize,
+    },
+    /// A reading without σ, and no V_m to weight it.
     #[error("reading {index} ({label}, case '{case}') has no sigma and no covariance matrix was given")]
-    MissingSigma { index: usize, label: String, case: String },
+    MissingSigma {
+        /// The reading's position in the readings given (from 0).
+        index: usize,
+        /// The reading's node and DOF.
+        label: String,
+        /// Its load case's name.
+        case: String,
+    },
+    /// A reading whose σ is not positive and finite.
     #[error("reading {index}: {label} in case '{case}' has sigma = {}; a standard deviation must be positive and finite", crate::util::num(.value))]
     BadSigma {
+        /// The reading's position in the readings given (from 0).
         index: usize,
+        /// The reading's node and DOF.
         label: String,
+        /// Its load case's name.
         case: String,
+        /// The σ given.
         value: f64,
     },
+    /// A reading whose value is NaN or infinite.
     #[error("reading {index}: {label} in case '{case}' has the non-finite value {value}")]
     NonFiniteReading {
+        /// The reading's position in the readings given (from 0).
         index: usize,
+        /// The reading's node and DOF.
         label: String,
+        /// Its load case's name.
         case: String,
+        /// The value given.
         value: f64,
     },
+    /// A reading of a load case the model does not have.
     #[error("reading {index}: load case '{case}' is not in the model")]
-    UnknownCase { index: usize, case: String },
+    UnknownCase {
+        /// The reading's position in the readings given (from 0).
+        index: usize,
+        /// Its load case's name.
+        case: String,
+    },
+    /// The same DOF read twice in one case.
     #[error("reading {index}: {label} in case '{case}' is measured twice")]
-    DuplicateReading { index: usize, label: String, case: String },
+    DuplicateReading {
+        /// The reading's position in the readings given (from 0).
+        index: usize,
+        /// The reading's node and DOF.
+        label: String,
+        /// Its load case's name.
+        case: String,
+    },
+    /// A V_m that is not one row and column per reading.
     #[error("covariance matrix is {rows}x{cols}, expected {n}x{n} (one row per reading)")]
-    CovarianceShape { rows: usize, cols: usize, n: usize },
+    CovarianceShape {
+        /// Rows of V_m given.
+        rows: usize,
+        /// Columns of V_m given.
+        cols: usize,
+        /// The number of readings.
+        n: usize,
+    },
+    /// A V_m that is not positive definite.
     #[error("covariance matrix V_m is not positive definite (pivot {pivot} of {n})")]
-    CovarianceNotPositiveDefinite { pivot: usize, n: usize },
+    CovarianceNotPositiveDefinite {
+        /// The Cholesky pivot at which V_m stopped being positive definite.
+        pivot: usize,
+        /// The size of V_m.
+        n: usize,
+    },
+    /// A V_m that is not symmetric.
     #[error("covariance matrix V_m is not symmetric: V[{row}][{col}] = {upper:e} but V[{col}][{row}] = {lower:e} (relative asymmetry {asymmetry:.2e})")]
     CovarianceNotSymmetric {
+        /// Row of the upper entry.
         row: usize,
+        /// Column of the upper entry.
         col: usize,
+        /// V[row][col].
         upper: f64,
+        /// V[col][row].
         lower: f64,
+        /// |upper − lower| relative to the larger of the two.
         asymmetry: f64,
     },
+    /// A V_m with a NaN or infinite entry.
     #[error("covariance matrix V_m has a non-finite entry V[{row}][{col}] = {value}")]
-    CovarianceNonFinite { row: usize, col: usize, value: f64 },
+    CovarianceNonFinite {
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+        /// The entry.
+        value: f64,
+    },
+    /// A design whose information matrix is numerically singular (Eq. 10 cannot be formed).
     #[error("the data cannot determine {combination} (information-matrix eigenvalue ratio {ratio:.2e})")]
-    NotIdentifiable { combination: String, ratio: f64 },
+    NotIdentifiable {
+        /// The combination of parameters the data cannot determine (the weakest eigenvector).
+        combination: String,
+        /// The smallest over the largest eigenvalue of the scaled information matrix.
+        ratio: f64,
+    },
+    /// The rigid-zone fit asked of a model without a zone, offsets or kt to identify.
     #[error("no joint has a rigid zone, offsets or translational springs to identify (give `zone` lengths, or use the joint model rigid-zone)")]
     NoZone,
+    /// Offsets to identify, but no joint with a zone or offsets to start from.
     #[error("offsets are to be identified, but no joint has a rigid zone or offsets to start from (use the joint model rigid-zone)")]
     NoOffsetsToIdentify,
+    /// A full joint's compliance fit cannot start.
     #[error("full joint(s) {joints}: cannot start the fit: {reason}")]
-    FullJointStart { joints: String, reason: &'static str },
+    FullJointStart {
+        /// The full joints concerned, by id.
+        joints: String,
+        /// Why the fit cannot start.
+        reason: &'static str,
+    },
+    /// The fixed point (Eqs. 6-8) asked of readings that do not measure every retained DOF in every case.
     #[error("the fixed point (Eqs. 6-8) needs every retained DOF measured in every case: {reason}")]
-    FixedPointNotApplicable { reason: String },
+    FixedPointNotApplicable {
+        /// Which DOF or case is missing.
+        reason: String,
+    },
+    /// A schedule name that is not one of [`Schedule::ALL`].
     #[error("schedule '{name}' is not one of combined, newton, fixed-point")]
-    UnknownSchedule { name: String },
+    UnknownSchedule {
+        /// The name given.
+        name: String,
+    },
+    /// An estimator option out of its range.
     #[error("estimator option {option} = {value}: must be {expected}")]
     InvalidOption {
+        /// The option's name.
         option: &'static str,
+        /// The value given.
         value: String,
+        /// The range it must be in.
         expected: &'static str,
     },
     /// The driver's start leaves the admissible set ([`fit::minimize`]).
@@ -126,43 +220,77 @@ pub enum IdentifyError {
     InadmissibleEstimate,
     /// A [`result::Fit`] (such as one read back from Python) whose parts disagree in length.
     #[error("result: {names} names, {values} values and {std} std (one of each per parameter)")]
-    ResultShape { names: usize, values: usize, std: usize },
+    ResultShape {
+        /// Names in the result.
+        names: usize,
+        /// Values in the result.
+        values: usize,
+        /// Standard deviations in the result.
+        std: usize,
+    },
     /// A [`result::Fit`] matrix that is not one row and column per parameter.
     #[error("result: {matrix} is {rows}x{cols}, expected {n}x{n} (one row and column per parameter)")]
     ResultMatrixShape {
+        /// `covariance` or `correlation`.
         matrix: &'static str,
+        /// Its rows.
         rows: usize,
+        /// Its columns (of the first row of another length).
         cols: usize,
+        /// The number of parameters.
         n: usize,
     },
     /// A name in one of a [`result::Fit`]'s lists that is not one of its parameters.
     #[error("result: {list} names '{name}', which is not one of the result's parameters")]
-    ResultUnknownName { list: &'static str, name: String },
+    ResultUnknownName {
+        /// `at_bound`, `not_determined` or `poorly_determined`.
+        list: &'static str,
+        /// The name that is not a parameter.
+        name: String,
+    },
     /// A [`result::Fit`] std withheld (None) for a parameter neither at a bound nor undetermined.
     #[error("result: the std of {name} is withheld, but {name} is neither in at_bound nor in not_determined")]
-    ResultStdWithheld { name: String },
+    ResultStdWithheld {
+        /// The parameter.
+        name: String,
+    },
     /// A [`result::Fit`] covariance or correlation entry withheld (None) outside the rows and
     /// columns of a withheld std.
     #[error("result: {matrix} entry ({row}, {col}) is withheld, but neither parameter's std is")]
     ResultEntryWithheld {
+        /// `covariance` or `correlation`.
         matrix: &'static str,
+        /// Row of the entry.
         row: usize,
+        /// Column of the entry.
         col: usize,
     },
     /// A [`result::Fit`] read back from something that is not an object.
     #[error("result: expected the dict flexjoint.identify returns (a JSON object), got {found}")]
-    ResultNotObject { found: &'static str },
+    ResultNotObject {
+        /// What was given instead (a list, a number, ...).
+        found: &'static str,
+    },
     /// A [`result::Fit`] read back without one of [`result::REQUIRED_KEYS`].
     #[error("result: missing key(s) {keys} (expected the dict flexjoint.identify returns)")]
-    ResultMissingKeys { keys: String },
+    ResultMissingKeys {
+        /// The missing keys, comma-separated.
+        keys: String,
+    },
     /// A [`result::Fit`] read back with a key of the wrong type.
     #[error("result: {reason}")]
-    ResultFormat { reason: String },
+    ResultFormat {
+        /// What the reader found wrong.
+        reason: String,
+    },
     /// A [`result::Fit`] parameter of a joint the model does not have ([`result::Fit::document`]).
     #[error("result: parameter '{name}' is not a parameter of a joint of model '{model}' (joints: {joints})")]
     ResultUnknownParameter {
+        /// The parameter's name.
         name: String,
+        /// The model's name.
         model: String,
+        /// The model's joints, comma-separated.
         joints: String,
     },
 }
@@ -174,7 +302,9 @@ pub enum IdentifyError {
 pub enum Schedule {
     /// `fixed_point_steps` fixed-point iterations, then Gauss-Newton (the paper's choice).
     Combined,
+    /// Gauss-Newton (Eq. 11) from the start.
     Newton,
+    /// The fixed point (Eqs. 6-8) alone, without the driver.
     FixedPoint,
 }
 
@@ -207,9 +337,11 @@ impl std::str::FromStr for Schedule {
 /// Estimator options with the paper's defaults.
 #[derive(Debug, Clone)]
 pub struct Options {
+    /// The paper's first stage ([`Schedule`]; default [`Schedule::Combined`]).
     pub schedule: Schedule,
     /// Fixed-point steps before switching to Newton in the combined schedule (paper: 3).
     pub fixed_point_steps: usize,
+    /// The iteration budget ([`default_max_iterations`]).
     pub max_iterations: usize,
     /// Converged when every relative parameter step is below this...
     pub step_tol: f64,
@@ -336,7 +468,9 @@ pub fn default_max_iterations(s: &Structure) -> usize {
 /// Readings mapped onto a condensed system, with their whitening factor.
 #[derive(Debug)]
 pub struct Problem<'a> {
+    /// The structure the readings are of.
     pub s: &'a Structure,
+    /// Its condensation onto the measured and joint DOFs (Eqs. 3-5).
     pub c: Condensed,
     /// Per reading: (column in `cases`, what it reads over the retained DOFs): one retained
     /// index with coefficient 1, or a combination for a translation at a full joint's branch
@@ -348,9 +482,11 @@ pub struct Problem<'a> {
     pub y: Vec<f64>,
     /// Lower Cholesky factor L of V_m = L Lᵀ.
     pub L: Mat<f64>,
+    /// The readings, as given.
     pub readings: Vec<Reading>,
     /// Flat parameter layout: (joint, local parameter index).
     pub layout: Vec<(usize, usize)>,
+    /// Parameter names `<joint id>.<name>`, in `layout`'s order.
     pub names: Vec<String>,
 }
 
@@ -490,10 +626,12 @@ impl<'a> Problem<'a> {
         Ok(problem)
     }
 
+    /// The number of parameters (the length of `layout`).
     pub fn n_params(&self) -> usize {
         self.layout.len()
     }
 
+    /// The number of readings.
     pub fn n_readings(&self) -> usize {
         self.y.len()
     }
@@ -519,6 +657,8 @@ impl<'a> Problem<'a> {
         out
     }
 
+    /// The flat parameter vector (in `layout`'s order) of per-joint parameters: the inverse
+    /// of [`Problem::split`] on the joints that are identified.
     pub fn flatten(&self, params: &[Vec<f64>]) -> Vec<f64> {
         self.layout.iter().map(|&(ji, pi)| params[ji][pi]).collect()
     }

@@ -39,9 +39,14 @@ pub enum Estimator {
 /// ([`super::covariance::InformationCoordinates`]): the honest uncertainties of a full joint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ComplianceEntries {
+    /// `<joint>.c<i><j>` for a full joint's compliance entries C_f = K_f⁻¹ (upper triangle,
+    /// row-major), every other parameter's own name.
     pub names: Vec<String>,
+    /// The entries at the estimate (a compliance entry in the inverse units of its stiffness).
     pub values: Vec<f64>,
+    /// Eq. 10's standard deviations in these coordinates.
     pub std: Vec<f64>,
+    /// Eq. 10's covariance in these coordinates.
     pub covariance: Vec<Vec<f64>>,
 }
 
@@ -49,14 +54,18 @@ pub struct ComplianceEntries {
 /// estimator (see the module doc for the rule of a withheld std).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Fit {
+    /// The estimator that produced it.
     pub estimator: Estimator,
     /// Parameter names `<joint id>.<name>`.
     pub names: Vec<String>,
+    /// The estimates (a rotational spring in N·m/rad, a zone length or offset in m, a
+    /// translational spring in N/m), in the order of `names`.
     pub values: Vec<f64>,
     /// Eq. 10's standard deviations; None where withheld.
     pub std: Vec<Option<f64>>,
     /// Eq. 10's V_b; None in a withheld parameter's row and column.
     pub covariance: Vec<Vec<Option<f64>>>,
+    /// The correlation matrix of V_b; None where `covariance` is.
     pub correlation: Vec<Vec<Option<f64>>>,
     /// Whitened residuals L⁻¹(y − h(θ̂)), one per reading.
     pub residuals: Vec<f64>,
@@ -64,6 +73,8 @@ pub struct Fit {
     pub chi2: f64,
     /// Readings less the parameters the fit determines.
     pub dof: usize,
+    /// Iterations of the estimator in all (the paper's first stage, the driver and its
+    /// restarts).
     pub iterations: usize,
     /// The driver's certificate holds ([`StopReason::FirstOrder`]), or the estimator's own
     /// criterion for the paper's iterations; the notes say why not.
@@ -76,6 +87,8 @@ pub struct Fit {
     pub restarts: usize,
     /// Condition number of the scaled information matrix; None where it is singular.
     pub condition: Option<f64>,
+    /// What the user should know about the iteration and the estimate, the readings' own
+    /// notes first where the caller gave them.
     pub notes: Vec<String>,
     /// Parameters held on their bound: std withheld.
     pub at_bound: Vec<String>,
@@ -84,7 +97,9 @@ pub struct Fit {
     /// Parameters in a direction whose std exceeds [`super::covariance::POORLY_DETERMINED`] of
     /// the parameter scales: honest, large std.
     pub poorly_determined: Vec<String>,
+    /// One record per iteration (empty for the rigid-zone fit, which keeps none).
     pub history: Vec<IterRecord>,
+    /// With full joints, the estimate in their compliance entries (None without one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub compliance: Option<ComplianceEntries>,
 }
@@ -534,28 +549,46 @@ impl<V: Serialize> Serialize for Ordered<V> {
 /// name, with the flags of a withheld or poorly determined std beside each value.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Document {
+    /// The estimator that produced the fit.
     pub estimator: Estimator,
+    /// Each joint of the fit, by id, in the order of its parameters in `names`.
     pub joints: Ordered<DocumentJoint>,
+    /// [`Fit::names`].
     pub names: Vec<String>,
     /// Deprecated alias of `names` (kept for one release).
     pub parameter_order: Vec<String>,
+    /// [`Fit::covariance`] (null where withheld).
     pub covariance: Vec<Vec<Option<f64>>>,
+    /// [`Fit::correlation`] (null where withheld).
     pub correlation: Vec<Vec<Option<f64>>>,
+    /// [`Fit::chi2`].
     pub chi2: f64,
+    /// [`Fit::dof`].
     pub dof: usize,
+    /// [`Fit::iterations`].
     pub iterations: usize,
+    /// [`Fit::converged`].
     pub converged: bool,
+    /// [`Fit::condition`] (null where the information matrix is singular).
     pub condition: Option<f64>,
+    /// [`Fit::notes`].
     pub notes: Vec<String>,
+    /// [`Fit::at_bound`], sorted.
     pub at_bound: Vec<String>,
+    /// [`Fit::not_determined`], sorted.
     pub not_determined: Vec<String>,
+    /// [`Fit::poorly_determined`].
     pub poorly_determined: Vec<String>,
+    /// [`Fit::stop_reason`]; absent for the paper's iterations without the driver.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stop_reason: Option<StopReason>,
+    /// [`Fit::optimality`], present (possibly null) where `stop_reason` is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub optimality: Option<Option<f64>>,
+    /// [`Fit::restarts`], present where `stop_reason` is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub restarts: Option<usize>,
+    /// [`Fit::history`].
     pub history: Vec<IterRecord>,
     /// With full joints: their compliance entries C_f = K_f⁻¹ with the honest std
     /// (docs/joint-models.md, "The full joint"); `std` above is the first-order map of these.
@@ -566,21 +599,29 @@ pub struct Document {
 /// One joint of a [`Document`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DocumentJoint {
+    /// The joint's model (its springs' or matrix's).
     pub model: JointModelKind,
-    /// The joint model as `--joint-model` names it ([`label`]).
+    /// The joint model as `--joint-model` names it: `model`, or `rigid-zone` /
+    /// `rigid-zone-<model>` when the fit holds zone lengths.
     pub label: String,
+    /// Its parameters by name (without the joint id), in the fit's order.
     pub parameters: Ordered<ParameterEntry>,
 }
 
 /// One parameter of a [`DocumentJoint`]: its value, its std (None where withheld) and flags.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ParameterEntry {
+    /// The estimate.
     pub value: f64,
+    /// Its Eq. 10 std; None (null) where withheld.
     pub std: Option<f64>,
+    /// `true` where the parameter is in [`Fit::at_bound`]; absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub at_bound: Option<bool>,
+    /// `true` where the parameter is in [`Fit::not_determined`]; absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub not_determined: Option<bool>,
+    /// `true` where the parameter is in [`Fit::poorly_determined`]; absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub poorly_determined: Option<bool>,
 }
@@ -588,6 +629,8 @@ pub struct ParameterEntry {
 /// A compliance entry of a [`Document`]: value and std.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ComplianceEntry {
+    /// The entry at the estimate.
     pub value: f64,
+    /// Its Eq. 10 std in the compliance coordinates.
     pub std: f64,
 }
