@@ -1,6 +1,7 @@
 //! The estimators' one result (`identify::Fit`, issue 22 item 1): both estimators give it, it
 //! survives its JSON form exactly, a withheld std is withheld one way (None, null), a result
 //! whose parts disagree is a named error, and RESULT.json is built from it by the core.
+#![allow(non_snake_case)]
 
 use flexjoint::examples;
 use flexjoint::frame::Structure;

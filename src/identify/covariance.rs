@@ -497,75 +497,16 @@ pub(crate) fn finish_fit(
     let A = A.expect("requested");
     let p = k.len();
     let n = problem.n_readings();
-    let free: Vec<usize> = (0..p).filter(|&j| !end.held[j]).collect();
-    let q = free.len();
-    let Af = Mat::<f64>::from_fn(A.nrows(), q, |i, j| A[(i, free[j])]);
-    let (sigma, V, U) = if q > 0 {
-        let svd = Af.thin_svd().map_err(|_| NumericalError::NoConvergence {
-            what: "the covariance's whitened Jacobian".into(),
-            operation: "the SVD",
-        })?;
-        let S = svd.S().column_vector();
-        // V's rows scattered to the full parameter index (zero rows for held coordinates), so
-        // the combinations are named by parameter.
-        let mut V = Mat::<f64>::zeros(p, q);
-        for (j, &f) in free.iter().enumerate() {
-            for a in 0..q {
-                V[(f, a)] = svd.V()[(j, a)];
-            }
-        }
-        (
-            (0..S.nrows()).map(|i| S[i]).collect::<Vec<f64>>(),
-            V,
-            svd.U().to_owned(),
-        )
-    } else {
-        (vec![], Mat::<f64>::zeros(p, 0), Mat::<f64>::zeros(A.nrows(), 0))
-    };
-    // Directions whose eigenvalue ratio is at most NOT_IDENTIFIABLE carry no information at
-    // all (a spring that went so stiff or so soft that the readings no longer see it, before
-    // reaching its bound): they are reported as not determined, and the covariance is the
-    // pseudo-inverse on the others; a parameter with a component above 0.2 in such a direction
-    // has its std withheld, like one held at its bound.
-    let hi = sigma.iter().copied().fold(0.0f64, f64::max);
-    let null: Vec<usize> = (0..sigma.len())
-        .filter(|&a| hi <= 0.0 || (sigma[a] / hi).powi(2) <= NOT_IDENTIFIABLE || sigma[a].is_nan())
-        .collect();
-    let mut not_determined: Vec<usize> = (0..p)
-        .filter(|&i| null.iter().any(|&a| V[(i, a)].abs() > 0.2))
-        .collect();
-    not_determined.sort_unstable();
-    let lo = (0..sigma.len())
-        .filter(|a| !null.contains(a))
-        .map(|a| sigma[a])
-        .fold(f64::INFINITY, f64::min);
-    let condition = if lo.is_finite() && lo > 0.0 {
-        (hi / lo).powi(2)
-    } else {
-        1.0
-    };
-    let withheld = |i: usize| end.held[i] || not_determined.contains(&i);
-    let dkdx = res.dk_dx(&k);
-    let mut covariance = Mat::<f64>::from_fn(p, p, |i, j| {
-        if withheld(i) || withheld(j) {
-            f64::NAN
-        } else {
-            dkdx[i]
-                * dkdx[j]
-                * (0..q)
-                    .filter(|a| !null.contains(a))
-                    .map(|a| V[(i, a)] * V[(j, a)] / (sigma[a] * sigma[a]))
-                    .sum::<f64>()
-        }
-    });
-    for i in 0..p {
-        for j in 0..i {
-            let v = 0.5 * (covariance[(i, j)] + covariance[(j, i)]);
-            covariance[(i, j)] = v;
-            covariance[(j, i)] = v;
-        }
-    }
+    let FreeSvd { sigma, V, U, q } = free_svd(&A, &end.held)?;
+    let Undetermined {
+        null,
+        not_determined,
+        condition,
+    } = undetermined(&sigma, &V);
+    let withheld: Vec<bool> = (0..p).map(|i| end.held[i] || not_determined.contains(&i)).collect();
+    let covariance = driver_covariance(&sigma, &V, &null, &res.dk_dx(&k), &withheld);
     for &a in &null {
+        let hi = sigma.iter().copied().fold(0.0f64, f64::max);
         notes.push(format!(
             "not determined by this test: the combination {} (eigenvalue ratio {:.2e}, below {NOT_IDENTIFIABLE:.0e}); \
              the std of the parameters in it is withheld",
@@ -577,41 +518,13 @@ pub(crate) fn finish_fit(
     let correlation = Mat::<f64>::from_fn(p, p, |i, j| covariance[(i, j)] / (std[i] * std[j]));
     let residuals: Vec<f64> = r[..n].to_vec();
     let chi2: f64 = residuals.iter().map(|v| v * v).sum();
-    crate::error::finite_or_overflow(|| "chi-square of the estimate".into(), chi2)?;
-    crate::error::all_finite("estimated parameters", &k)?;
-    let kept: Vec<usize> = (0..p).filter(|&i| !withheld(i)).collect();
-    let kept_std: Vec<f64> = kept.iter().map(|&j| std[j]).collect();
-    crate::error::all_finite("standard deviations of the estimates", &kept_std)?;
-    crate::error::all_finite("whitened residuals", &residuals)?;
-    for &j in &kept {
-        for &i in &kept {
-            crate::error::finite_or_overflow(|| format!("covariance of the estimates ({i}, {j})"), covariance[(i, j)])?;
-        }
-    }
-    crate::error::finite_or_overflow(|| "condition number of the information matrix".into(), condition)?;
+    check_finite(&k, &std, &covariance, &residuals, &withheld, chi2, condition)?;
     let poorly = poorly_determined_indices(&sigma, &V);
     if let Some(note) = poorly_note(problem, &sigma, &V, &poorly, res.prior.is_some()) {
         notes.push(note);
     }
     let bound: Vec<usize> = (0..p).filter(|&j| end.held[j]).collect();
-    let (lo, hi) = res.bounds();
-    for &j in &bound {
-        let side = if end.x[j] >= hi[j] - 1e-9 * (1.0 + hi[j].abs()) {
-            "upper (the joint rigid to this test)"
-        } else if end.x[j] <= lo[j] + 1e-9 * (1.0 + lo[j].abs()) {
-            "lower (the joint a hinge to this test)"
-        } else {
-            "a"
-        };
-        notes.push(format!(
-            "{} = {:.3e} is held at its {side} bound ({:.0e} times the nominal value either way): not determined by \
-             this test, which keeps improving towards that limit; its std is withheld and chi-square's degrees of \
-             freedom count the free parameters only",
-            problem.names[j],
-            k[j],
-            super::fit::SPRING_BOUND_FACTOR
-        ));
-    }
+    notes.extend(held_notes(problem, res, &end.x, &k, &bound));
     if let Some(prior) = res.prior {
         let prior_part: f64 = r[n..].iter().map(|v| v * v).sum();
         notes.push(format!(
@@ -645,6 +558,173 @@ pub(crate) fn finish_fit(
         optimality: Some(end.optimality),
         restarts,
     })
+}
+
+/// The thin SVD A_F = U Σ Vᵀ of the free columns of A (those not `held`), with V's rows
+/// scattered to the full parameter index (zero rows for held coordinates, so that the
+/// combinations are named by parameter), and q the number of free columns.
+struct FreeSvd {
+    sigma: Vec<f64>,
+    V: Mat<f64>,
+    U: Mat<f64>,
+    q: usize,
+}
+
+fn free_svd(A: &Mat<f64>, held: &[bool]) -> Result<FreeSvd, Error> {
+    let p = held.len();
+    let free: Vec<usize> = (0..p).filter(|&j| !held[j]).collect();
+    let q = free.len();
+    if q == 0 {
+        return Ok(FreeSvd {
+            sigma: vec![],
+            V: Mat::<f64>::zeros(p, 0),
+            U: Mat::<f64>::zeros(A.nrows(), 0),
+            q,
+        });
+    }
+    let Af = Mat::<f64>::from_fn(A.nrows(), q, |i, j| A[(i, free[j])]);
+    let svd = Af.thin_svd().map_err(|_| NumericalError::NoConvergence {
+        what: "the covariance's whitened Jacobian".into(),
+        operation: "the SVD",
+    })?;
+    let S = svd.S().column_vector();
+    let mut V = Mat::<f64>::zeros(p, q);
+    for (j, &f) in free.iter().enumerate() {
+        for a in 0..q {
+            V[(f, a)] = svd.V()[(j, a)];
+        }
+    }
+    Ok(FreeSvd {
+        sigma: (0..S.nrows()).map(|i| S[i]).collect(),
+        V,
+        U: svd.U().to_owned(),
+        q,
+    })
+}
+
+/// The directions of the free SVD that carry no information at all and what follows from
+/// them ([`undetermined`]).
+struct Undetermined {
+    /// Indices of the singular directions whose eigenvalue ratio is at most
+    /// [`NOT_IDENTIFIABLE`].
+    null: Vec<usize>,
+    /// Parameters with a component above 0.2 in one of them, sorted.
+    not_determined: Vec<usize>,
+    /// The condition number of the information matrix on the other directions.
+    condition: f64,
+}
+
+/// Directions whose eigenvalue ratio is at most NOT_IDENTIFIABLE carry no information at all (a
+/// spring that went so stiff or so soft that the readings no longer see it, before reaching its
+/// bound): they are reported as not determined, and the covariance is the pseudo-inverse on the
+/// others; a parameter with a component above 0.2 in such a direction has its std withheld,
+/// like one held at its bound.
+fn undetermined(sigma: &[f64], V: &Mat<f64>) -> Undetermined {
+    let hi = sigma.iter().copied().fold(0.0f64, f64::max);
+    let null: Vec<usize> = (0..sigma.len())
+        .filter(|&a| hi <= 0.0 || (sigma[a] / hi).powi(2) <= NOT_IDENTIFIABLE || sigma[a].is_nan())
+        .collect();
+    let mut not_determined: Vec<usize> = (0..V.nrows())
+        .filter(|&i| null.iter().any(|&a| V[(i, a)].abs() > 0.2))
+        .collect();
+    not_determined.sort_unstable();
+    let lo = (0..sigma.len())
+        .filter(|a| !null.contains(a))
+        .map(|a| sigma[a])
+        .fold(f64::INFINITY, f64::min);
+    let condition = if lo.is_finite() && lo > 0.0 {
+        (hi / lo).powi(2)
+    } else {
+        1.0
+    };
+    Undetermined {
+        null,
+        not_determined,
+        condition,
+    }
+}
+
+/// Eq. 10 in k: V_k = diag(∂k/∂x) V Σ⁻² Vᵀ diag(∂k/∂x) on the directions not in `null`,
+/// symmetrized; NaN in the rows and columns of a `withheld` parameter.
+fn driver_covariance(sigma: &[f64], V: &Mat<f64>, null: &[usize], dkdx: &[f64], withheld: &[bool]) -> Mat<f64> {
+    let p = V.nrows();
+    let mut covariance = Mat::<f64>::from_fn(p, p, |i, j| {
+        if withheld[i] || withheld[j] {
+            f64::NAN
+        } else {
+            dkdx[i]
+                * dkdx[j]
+                * (0..V.ncols())
+                    .filter(|a| !null.contains(a))
+                    .map(|a| V[(i, a)] * V[(j, a)] / (sigma[a] * sigma[a]))
+                    .sum::<f64>()
+        }
+    });
+    for i in 0..p {
+        for j in 0..i {
+            let v = 0.5 * (covariance[(i, j)] + covariance[(j, i)]);
+            covariance[(i, j)] = v;
+            covariance[(j, i)] = v;
+        }
+    }
+    covariance
+}
+
+/// Every number of the estimate that is not withheld must be finite.
+fn check_finite(
+    k: &[f64],
+    std: &[f64],
+    covariance: &Mat<f64>,
+    residuals: &[f64],
+    withheld: &[bool],
+    chi2: f64,
+    condition: f64,
+) -> Result<(), Error> {
+    crate::error::finite_or_overflow(|| "chi-square of the estimate".into(), chi2)?;
+    crate::error::all_finite("estimated parameters", k)?;
+    let kept: Vec<usize> = (0..k.len()).filter(|&i| !withheld[i]).collect();
+    let kept_std: Vec<f64> = kept.iter().map(|&j| std[j]).collect();
+    crate::error::all_finite("standard deviations of the estimates", &kept_std)?;
+    crate::error::all_finite("whitened residuals", residuals)?;
+    for &j in &kept {
+        for &i in &kept {
+            crate::error::finite_or_overflow(|| format!("covariance of the estimates ({i}, {j})"), covariance[(i, j)])?;
+        }
+    }
+    crate::error::finite_or_overflow(|| "condition number of the information matrix".into(), condition)?;
+    Ok(())
+}
+
+/// A note for each parameter `bound` held at its bound by the driver, naming the side.
+fn held_notes(
+    problem: &Problem<'_>,
+    res: &super::fit::JointResidual<'_, '_>,
+    x: &[f64],
+    k: &[f64],
+    bound: &[usize],
+) -> Vec<String> {
+    use super::fit::Residual;
+    let (lo, hi) = res.bounds();
+    bound
+        .iter()
+        .map(|&j| {
+            let side = if x[j] >= hi[j] - 1e-9 * (1.0 + hi[j].abs()) {
+                "upper (the joint rigid to this test)"
+            } else if x[j] <= lo[j] + 1e-9 * (1.0 + lo[j].abs()) {
+                "lower (the joint a hinge to this test)"
+            } else {
+                "a"
+            };
+            format!(
+                "{} = {:.3e} is held at its {side} bound ({:.0e} times the nominal value either way): not determined \
+                 by this test, which keeps improving towards that limit; its std is withheld and chi-square's degrees \
+                 of freedom count the free parameters only",
+                problem.names[j],
+                k[j],
+                super::fit::SPRING_BOUND_FACTOR
+            )
+        })
+        .collect()
 }
 
 /// The note naming the poorly determined parameters and the weakest combination, for the

@@ -514,69 +514,8 @@ impl<'a> Problem<'a> {
             }
             .into());
         }
-        let mut L = L;
-        let mut dofs = vec![];
-        let mut case_of = vec![];
-        let mut cases: Vec<usize> = vec![];
-        let mut seen = std::collections::HashSet::new();
-        for (i, r) in readings.iter().enumerate() {
-            let g = s.readout(&format!("reading {i}"), &r.label)?;
-            if let Some(&(d, _)) = g.terms.iter().find(|&&(d, _)| s.fixed[d]) {
-                return Err(crate::frame::FrameError::FixedDof {
-                    label: s.labels[d].to_string(),
-                    role: "measured",
-                }
-                .into());
-            }
-            let ci = s
-                .case_names
-                .iter()
-                .position(|c| *c == r.case)
-                .ok_or_else(|| IdentifyError::UnknownCase {
-                    index: i,
-                    case: r.case.clone(),
-                })?;
-            if !seen.insert((ci, g.key())) {
-                return Err(IdentifyError::DuplicateReading {
-                    index: i,
-                    label: r.label.to_string(),
-                    case: r.case.clone(),
-                }
-                .into());
-            }
-            let col = match cases.iter().position(|&c| c == ci) {
-                Some(p) => p,
-                None => {
-                    cases.push(ci);
-                    cases.len() - 1
-                }
-            };
-            dofs.push(g);
-            case_of.push(col);
-        }
-        // Measurement model y = g·u + b: fit u to (y − b)/g with covariance D⁻¹ V D⁻¹,
-        // D = diag(g), whose Cholesky factor is D⁻¹ L. χ² is unchanged by the change of variables.
-        // Checked here, in the core, so that a Rust caller gets the error the CSV reader gives.
-        if let Some((i, r)) = readings.iter().enumerate().find(|(_, r)| !r.value.is_finite()) {
-            return Err(IdentifyError::NonFiniteReading {
-                index: i,
-                label: r.label.to_string(),
-                case: r.case.clone(),
-                value: r.value,
-            }
-            .into());
-        }
-        let mut y: Vec<f64> = readings.iter().map(|r| r.value).collect();
-        for (i, g) in dofs.iter().enumerate() {
-            // A correction belongs to a label that is one DOF (a combination cannot carry one:
-            // the model's corrections are resolved by `Structure::dof_of`).
-            if let Some(&(gain, bias)) = g.as_single().and_then(|g| s.corrections.get(&g)) {
-                y[i] = (y[i] - bias) / gain;
-                for j in 0..n {
-                    L[(i, j)] /= gain;
-                }
-            }
-        }
+        let Mapped { dofs, case_of, cases } = map_readings(s, readings)?;
+        let (y, L) = corrected(s, readings, &dofs, L)?;
         let measured: Vec<usize> = dofs.iter().flat_map(|g| g.terms.iter().map(|&(d, _)| d)).collect();
         let mut c = condense(s, &measured)?;
         // Keep only the measured cases in F_R.
@@ -589,15 +528,7 @@ impl<'a> Problem<'a> {
             .zip(&case_of)
             .map(|(g, &col)| (col, g.renumber(|d| pos[&d])))
             .collect();
-        let mut layout = vec![];
-        let mut names = vec![];
-        // Known joints keep their parameters (see `split`) and are not identified.
-        for (ji, j) in s.joints.iter().enumerate().filter(|(ji, _)| !s.model.joints[*ji].known) {
-            for (pi, nm) in j.model.names.iter().enumerate() {
-                layout.push((ji, pi));
-                names.push(format!("{}.{}", j.id, nm));
-            }
-        }
+        let (layout, names) = parameter_layout(s);
         let problem = Problem {
             s,
             c,
@@ -609,12 +540,17 @@ impl<'a> Problem<'a> {
             layout,
             names,
         };
-        // Readings scaled by their standard deviations, and their squares (chi-square is a
-        // sum of them), must be representable.
-        let yw = problem.whiten(Mat::<f64>::from_fn(n, 1, |i, _| problem.y[i]));
+        problem.check_representable()?;
+        Ok(problem)
+    }
+
+    /// Readings scaled by their standard deviations, and their squares (chi-square is a sum
+    /// of them), must be representable.
+    fn check_representable(&self) -> Result<(), Error> {
+        let n = self.readings.len();
+        let yw = self.whiten(Mat::<f64>::from_fn(n, 1, |i, _| self.y[i]));
         let mut sum = 0.0;
-        for i in 0..n {
-            let r = &readings[i];
+        for (i, r) in self.readings.iter().enumerate() {
             let sq = yw[(i, 0)] * yw[(i, 0)];
             crate::error::finite_or_overflow(
                 || format!("reading {i} ({}, case '{}') squared over its variance", r.label, r.case),
@@ -623,7 +559,7 @@ impl<'a> Problem<'a> {
             sum += sq;
         }
         crate::error::finite_or_overflow(|| "the sum of the readings squared over their variances".into(), sum)?;
-        Ok(problem)
+        Ok(())
     }
 
     /// The number of parameters (the length of `layout`).
@@ -847,6 +783,105 @@ impl<'a> Problem<'a> {
         let r = Mat::<f64>::from_fn(self.n_readings(), 1, |i, _| self.y[i] - h[i]);
         self.whiten(r)
     }
+}
+
+/// What [`map_readings`] finds: per reading its readout over the structure's DOFs and its
+/// column in `cases`, and the model load-case indices read, in order of first reading.
+struct Mapped {
+    dofs: Vec<Readout>,
+    case_of: Vec<usize>,
+    cases: Vec<usize>,
+}
+
+/// Each reading's DOFs and load case, checked: a label the structure cannot read, a supported
+/// DOF, an unknown case or a DOF read twice in one case is an error naming the reading.
+fn map_readings(s: &Structure, readings: &[Reading]) -> Result<Mapped, Error> {
+    let (mut dofs, mut case_of, mut cases) = (vec![], vec![], vec![]);
+    let mut seen = std::collections::HashSet::new();
+    for (i, r) in readings.iter().enumerate() {
+        let g = s.readout(&format!("reading {i}"), &r.label)?;
+        if let Some(&(d, _)) = g.terms.iter().find(|&&(d, _)| s.fixed[d]) {
+            return Err(crate::frame::FrameError::FixedDof {
+                label: s.labels[d].to_string(),
+                role: "measured",
+            }
+            .into());
+        }
+        let ci = s
+            .case_names
+            .iter()
+            .position(|c| *c == r.case)
+            .ok_or_else(|| IdentifyError::UnknownCase {
+                index: i,
+                case: r.case.clone(),
+            })?;
+        if !seen.insert((ci, g.key())) {
+            return Err(IdentifyError::DuplicateReading {
+                index: i,
+                label: r.label.to_string(),
+                case: r.case.clone(),
+            }
+            .into());
+        }
+        let col = match cases.iter().position(|&c| c == ci) {
+            Some(p) => p,
+            None => {
+                cases.push(ci);
+                cases.len() - 1
+            }
+        };
+        dofs.push(g);
+        case_of.push(col);
+    }
+    Ok(Mapped { dofs, case_of, cases })
+}
+
+/// The readings through the model's measurement model y = g·u + b: (y − b)/g, with the factor
+/// D⁻¹ L of their covariance D⁻¹ V D⁻¹ (D = diag(g)); χ² is unchanged by the change of
+/// variables. A non-finite reading is an error, checked here in the core so that a Rust caller
+/// gets the error the CSV reader gives.
+fn corrected(
+    s: &Structure,
+    readings: &[Reading],
+    dofs: &[Readout],
+    mut L: Mat<f64>,
+) -> Result<(Vec<f64>, Mat<f64>), Error> {
+    if let Some((i, r)) = readings.iter().enumerate().find(|(_, r)| !r.value.is_finite()) {
+        return Err(IdentifyError::NonFiniteReading {
+            index: i,
+            label: r.label.to_string(),
+            case: r.case.clone(),
+            value: r.value,
+        }
+        .into());
+    }
+    let n = readings.len();
+    let mut y: Vec<f64> = readings.iter().map(|r| r.value).collect();
+    for (i, g) in dofs.iter().enumerate() {
+        // A correction belongs to a label that is one DOF (a combination cannot carry one:
+        // the model's corrections are resolved by `Structure::dof_of`).
+        if let Some(&(gain, bias)) = g.as_single().and_then(|g| s.corrections.get(&g)) {
+            y[i] = (y[i] - bias) / gain;
+            for j in 0..n {
+                L[(i, j)] /= gain;
+            }
+        }
+    }
+    Ok((y, L))
+}
+
+/// The flat parameter layout (joint, local parameter index) and names `<joint id>.<name>` of
+/// the joints identified: known joints keep their parameters (see [`Problem::split`]).
+fn parameter_layout(s: &Structure) -> (Vec<(usize, usize)>, Vec<String>) {
+    let mut layout = vec![];
+    let mut names = vec![];
+    for (ji, j) in s.joints.iter().enumerate().filter(|(ji, _)| !s.model.joints[*ji].known) {
+        for (pi, nm) in j.model.names.iter().enumerate() {
+            layout.push((ji, pi));
+            names.push(format!("{}.{}", j.id, nm));
+        }
+    }
+    (layout, names)
 }
 
 /// The lower Cholesky factor L of the readings' covariance V_m = L Lᵀ (the whitening of

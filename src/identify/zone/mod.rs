@@ -462,43 +462,21 @@ pub fn identify_zone_with(
     let res = ZoneResidual::new(&m0, &extras, readings, &L, &p0, &start.values, &x0)?;
     let theta0: Vec<f64> = start.values.iter().chain(&x0).copied().collect();
     let x_start = res.to_x(&theta0).ok_or(IdentifyError::InadmissibleStart)?;
-    // The design's identifiability, checked as the plain estimator checks it: at the model's
-    // own values (the springs' start, before a spring can run to its bound, where its ln-scaled
-    // column vanishes without the design being at fault), every parameter by its scale.
-    {
-        let k_nom = p0.flatten(&s0.nominal_parameters());
-        let at =
-            evaluate(&m0, &extras, readings, &L, &k_nom, &x0, true, &[])?.ok_or(IdentifyError::InadmissibleStart)?;
-        let mut scale = at.scales.clone();
-        scale.extend(extras.iter().zip(&x0).map(|(x, &v)| x.scale(v)));
-        covariance::check_identifiable(at.J.as_ref().expect("requested"), &scale, &names)?;
-    }
+    check_design(
+        &m0,
+        &extras,
+        readings,
+        &L,
+        &p0.flatten(&s0.nominal_parameters()),
+        &x0,
+        &names,
+    )?;
     // The start evaluated with its errors: a model that cannot be built there is the caller's
     // to hear of, where a trial point's is only rejected.
     let theta_start = res.to_theta(&x_start).ok_or(IdentifyError::InadmissibleStart)?;
     res.point(&theta_start, false, true)?
         .ok_or(IdentifyError::InadmissibleStart)?;
-    // The start's notes on its own point (a spring at its lower bound, std withheld; a poorly
-    // determined direction) do not hold for the estimate this fit ends at, which `finish`
-    // describes itself: only the notes of the start's iteration are carried over, as such, and
-    // the springs the start left at their lower bound are named as where this fit started.
-    let mut notes: Vec<String> = start
-        .iteration_notes()
-        .iter()
-        .map(|n| format!("start (the springs alone, at the initial zones): {n}"))
-        .collect();
-    if !start.at_bound.is_empty() {
-        notes.push(format!(
-            "start (the springs alone, at the initial zones): {} ran to the lower bound there; this fit starts from \
-             those values",
-            start
-                .at_bound
-                .iter()
-                .map(|&j| start.names[j].as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
-    }
+    let mut notes = start_notes(&start);
     // The estimator's one driver (identify::fit), on everything together.
     let dopts = opts.driver();
     dopts.validate()?;
@@ -527,6 +505,49 @@ pub fn identify_zone_with(
     finish(
         model, m0, extras, names, theta, cur, bounded, nk, run, notes, readings, L,
     )
+}
+
+/// The design's identifiability, checked as the plain estimator checks it: at the model's own
+/// values `k_nom` and `x0` (the springs' start, before a spring can run to its bound, where its
+/// ln-scaled column vanishes without the design being at fault), every parameter by its scale.
+fn check_design(
+    m0: &Model,
+    extras: &[Extra],
+    readings: &[Reading],
+    L: &Mat<f64>,
+    k_nom: &[f64],
+    x0: &[f64],
+    names: &[String],
+) -> Result<(), Error> {
+    let at = evaluate(m0, extras, readings, L, k_nom, x0, true, &[])?.ok_or(IdentifyError::InadmissibleStart)?;
+    let mut scale = at.scales.clone();
+    scale.extend(extras.iter().zip(x0).map(|(x, &v)| x.scale(v)));
+    covariance::check_identifiable(at.J.as_ref().expect("requested"), &scale, names)
+}
+
+/// The springs-alone start's notes that carry over: its iteration's, as such, and the springs
+/// it left at their lower bound, named as where this fit started. (Its notes on its own point, a
+/// spring's std withheld or a poorly determined direction, do not hold for the estimate this
+/// fit ends at, which `finish` describes itself.)
+fn start_notes(start: &super::Estimate) -> Vec<String> {
+    let mut notes: Vec<String> = start
+        .iteration_notes()
+        .iter()
+        .map(|n| format!("start (the springs alone, at the initial zones): {n}"))
+        .collect();
+    if !start.at_bound.is_empty() {
+        notes.push(format!(
+            "start (the springs alone, at the initial zones): {} ran to the lower bound there; this fit starts from \
+             those values",
+            start
+                .at_bound
+                .iter()
+                .map(|&j| start.names[j].as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    notes
 }
 
 pub use super::factor::RECENTRE_EVERY;
