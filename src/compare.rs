@@ -12,8 +12,8 @@
 //! ½ · 1 and ½ · ½:
 //!
 //! ```
-//! use faer::Mat;
 //! use flexjoint::compare::mdse;
+//! use flexjoint::faer::Mat;
 //!
 //! let K_complex = Mat::<f64>::from_fn(2, 2, |i, j| if i == j { [1.0, 4.0][i] } else { 0.0 });
 //! let K_simple = &K_complex * 2.0;

@@ -51,5 +51,8 @@ mod python;
 pub struct ReadmeDoctests;
 
 pub use error::{Error, NumericalError, Result};
+/// The dense and sparse algebra the API takes and returns (`faer::Mat`, `MatRef`): use
+/// `flexjoint::faer` for the version this crate was built with.
+pub use faer;
 pub use frame::{Dof, DofLabel, Model, Structure};
 pub use linalg::{asymmetry, is_positive_definite, FactorStats};

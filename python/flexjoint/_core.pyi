@@ -349,8 +349,8 @@ def diagnose(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
              families: Sequence[str] | None = None,
              custom: Sequence[tuple[str, F64]] | None = None,
              options: Sequence[tuple[str, float]] | None = None,
-             progress: Callable[[str, int, int], object] | None = None) -> str:
-    """The diagnosis report as JSON text (``adapted_model`` as a model object; ``None`` for
+             progress: Callable[[str, int, int], object] | None = None) -> dict[str, Any]:
+    """The diagnosis report as a dict (``adapted_model`` as the model's JSON value; ``None`` for
     draws / seed / max_steps means the core's defaults: 2000, 0, 3)."""
 def read_readings(path: str) -> list[Row]:
     """Parse a readings CSV file; errors name the file and line."""
@@ -363,9 +363,9 @@ def chi2_sf(x: float, k: int) -> float:
     """P(chi2_k > x) (Rust ``stats::chi2_sf``)."""
 def chi2_log_sf(x: float, k: int) -> float:
     """ln P(chi2_k > x), finite where the survival function underflows (Rust ``stats::chi2_log_sf``)."""
-def design(model: Model, request: str, progress: Callable[[str, int, int], object] | None = None) -> str:
+def design(model: Model, request: str, progress: Callable[[str, int, int], object] | None = None) -> dict[str, Any]:
     """The test design of ``request`` (JSON: candidates, budget, goal, alpha, criterion, noise,
-    target, compare) on ``model``: the plan as JSON text (Rust ``design::design_with``);
+    target, compare) on ``model``: the plan as a dict (Rust ``design::design_with``);
     ``progress(stage, done, total)`` is called as its stages and passes proceed."""
 def design_effects(model: Model, request: str) -> dict:
     """The discrimination's effect columns of ``request`` (its candidates and noise): families,

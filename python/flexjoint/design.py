@@ -86,7 +86,7 @@ def design(model: Model, sensors: int = _D["sensors"], inclinometers: int = _D["
     report_progress = resolve(progress, "design")
     req = _request(sensors, inclinometers, cases, goal=goal, criterion=criterion, candidates=candidates, noise=noise,
                    floor=floor, target=target, compare=compare, search_budget=search_budget, alpha=alpha)
-    return json.loads(_core.design(model, req, report_progress))
+    return _core.design(model, req, report_progress)
 
 
 def design_information(model: Model, *, candidates: dict | None = None, noise: float = _D["noise"],

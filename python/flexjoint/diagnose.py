@@ -90,11 +90,10 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
 
     report_progress = resolve(progress, "diagnose")
     with naming_lines(measurements):
-        text = _core.diagnose(model, rows, V, init, alpha, draws, seed, max_steps,
+        rep = _core.diagnose(model, rows, V, init, alpha, draws, seed, max_steps,
                               cluster_threshold, loo, None if families is None else list(families), cust,
                               [(str(k), v) for k, v in options.items()] or None,  # each value checked by the core
                               report_progress)
-    rep = json.loads(text)
     rep["notes"] = [*getattr(measurements, "notes", []), *rep["notes"]]
     rep["baseline"] = {"joint_model": baseline}
     given = {"alpha": alpha, "draws": draws, "seed": seed, "max_steps": max_steps,

@@ -14,7 +14,7 @@ fn request_in(text: &str) -> PyResult<Request> {
     serde_json::from_str(text).map_err(|e| to_py(DesignError::BadRequest { reason: e.to_string() }.into()))
 }
 
-/// The test design of `request` (JSON of [`Request`]) on `model`: the plan as JSON text;
+/// The test design of `request` (JSON of [`Request`]) on `model`: the plan as a dict;
 /// `progress(stage, done, total)` is called as its stages proceed ([`core::design_with`]).
 #[pyfunction]
 #[pyo3(signature = (model, request, progress = None))]
@@ -23,14 +23,14 @@ pub fn design<'py>(
     model: &PyModel,
     request: &str,
     progress: Option<Bound<'py, PyAny>>,
-) -> PyResult<String> {
+) -> PyResult<Bound<'py, PyAny>> {
     let callback = super::progress::Callback::new(progress)?;
     let req = request_in(request)?;
     let s = model.s.clone();
     let p = callback.progress.clone();
     let plan = py.detach(move || core::design_with(&s, &req, &p)).map_err(to_py)?;
     callback.finish()?;
-    Ok(serde_json::to_string(&plan).expect("a plan serializes"))
+    super::values::serde_out(py, &plan, "the test plan")
 }
 
 /// The candidates' whitened sensitivity rows of `request` (its candidates and noise): a dict

@@ -1,5 +1,6 @@
 //! Binding of the sim-to-real gap diagnosis ([`crate::diagnose`]): its options, custom
-//! effects and the progress callback in; the report out as JSON text.
+//! effects and the progress callback in; the report out as Python objects
+//! ([`super::values::serde_out`]).
 
 use super::args::{f64_in, opt_usize, uint_in};
 use super::arrays::mat_in;
@@ -9,7 +10,7 @@ use super::model::PyModel;
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 
-/// Sim-to-real gap diagnosis; returns the report as JSON text (docs/diagnosis.md).
+/// Sim-to-real gap diagnosis; returns the report as a dict (docs/diagnosis.md).
 #[pyfunction]
 #[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = None, draws = None, seed = None, max_steps = None, cluster_threshold = None, loo = None, families = None, custom = None, options = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
@@ -29,7 +30,7 @@ pub fn diagnose<'py>(
     custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
     options: Option<Vec<(String, Bound<'py, PyAny>)>>,
     progress: Option<Bound<'py, PyAny>>,
-) -> PyResult<String> {
+) -> PyResult<Bound<'py, PyAny>> {
     use crate::diagnose::effects::{Candidate, Family};
     // None is the core's default (DiagnoseOptions::default, exported as DIAGNOSE_DEFAULTS).
     let defaults = crate::diagnose::DiagnoseOptions::default();
@@ -109,5 +110,5 @@ pub fn diagnose<'py>(
         .detach(move || crate::diagnose::diagnose(&s, &rows, v_m, init, extra, &opts))
         .map_err(to_py)?;
     callback.finish()?;
-    Ok(serde_json::to_string(&rep).expect("report serializes"))
+    super::values::serde_out(py, &rep, "the diagnosis report")
 }

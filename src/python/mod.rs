@@ -38,6 +38,7 @@ mod measurements;
 mod model;
 mod progress;
 mod stats;
+mod values;
 
 use crate::examples;
 use pyo3::prelude::*;
