@@ -151,9 +151,9 @@ pub enum IdentifyError {
         row: usize,
         /// Column of the upper entry.
         col: usize,
-        /// V[row][col].
+        /// `V[row][col]`.
         upper: f64,
-        /// V[col][row].
+        /// `V[col][row]`.
         lower: f64,
         /// |upper − lower| relative to the larger of the two.
         asymmetry: f64,
