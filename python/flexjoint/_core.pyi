@@ -10,6 +10,7 @@ __all__ = [
     "ALL_SENSORS",
     "DESIGN_DEFAULTS",
     "DIAGNOSE_DEFAULTS",
+    "FULL_JOINT_PROGRESS_STAGE",
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",
     "EXAMPLES",
@@ -63,6 +64,7 @@ EXAMPLES: list[str]
 """Names of the bundled examples."""
 ALL_SENSORS: str
 ZONE_PROGRESS_STAGE: str
+FULL_JOINT_PROGRESS_STAGE: str
 ZONE_START: float
 """The sensor-set name meaning every sensor of the model ("all")."""
 

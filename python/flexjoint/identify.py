@@ -95,9 +95,11 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     ``progress(stage, done, total)``: the trust-region driver's first run (stage
     ``"trust-region driver"``, 0 then 1 of 1) and its restarts (``"restarts"``, done of the
     restart points found, when there are any); an exception it raises is raised when the fit
-    ends. :func:`identify_zone` reports its own stage (see there). The paper's iterations
-    (``damped=False``, ``"fixed-point"``) and the full joint's compliance estimator report
-    nothing."""
+    ends. :func:`identify_zone` reports its own stage (see there); the full joint's compliance
+    estimator reports ``"full-joint fit iterations"`` (Rust ``identify::compliance::PROGRESS_STAGE``):
+    the driver's iterations done of ``max_iterations`` at the start, every 10 iterations and as all
+    done when the fit ends, converged or not. The paper's iterations (``damped=False``,
+    ``"fixed-point"``) report nothing."""
     from ._progress import resolve
 
     report_progress = resolve(progress, "identify")

@@ -512,6 +512,7 @@ fn drive_profiled(setup: &Setup<'_>, theta: Vec<f64>, at: Profile, opts: &RefitO
         max_iterations: opts.max_iterations,
         gradient_tol: STAGE1_GRADIENT_TOL.max(opts.gradient_tol),
         decrease_tol: STAGE1_DECREASE_TOL.max(opts.decrease_tol),
+        progress: None,
     };
     let out = minimize(&profiled, &theta, &driver, 0, &|t: &[f64]| t.to_vec())?;
     let (best_theta, best) = profiled.best.into_inner();
@@ -547,6 +548,7 @@ fn drive(
         max_iterations: opts.max_iterations,
         gradient_tol: opts.gradient_tol,
         decrease_tol: opts.decrease_tol,
+        progress: None,
     };
     let x0 = joint.to_x(&joints_of(&at), &theta)?;
     let out = minimize(&joint, &x0, &driver, 0, &|x: &[f64]| x.to_vec())?;

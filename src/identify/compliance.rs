@@ -52,6 +52,11 @@ use std::cell::RefCell;
 /// direction a). A direction on the stiff side of the box is, to the readings, rigid.
 pub const STIFFER_LIMIT: f64 = 1e8;
 
+/// The progress stage of the full joint's compliance fit ([`super::Options::progress`]): the
+/// driver's iterations done of [`super::Options::max_iterations`], reported at the start, every
+/// [`fit::PROGRESS_EVERY`] iterations and as all done when the fit ends, converged or not.
+pub const PROGRESS_STAGE: &str = "full-joint fit iterations";
+
 /// The round-off floor of a stall of the full joint's fit ([`fit::converged_or_below`]), a
 /// fraction of χ²: the relative round-off of χ² grows with the condition of K, and a direction
 /// of the region allowed [`STIFFER_LIMIT`] times stiffer than at the start raises it by up to
@@ -579,7 +584,10 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
                 .into(),
         );
     }
-    let dopts = opts.driver();
+    let dopts = fit::DriverOptions {
+        progress: Some((opts.progress.clone(), PROGRESS_STAGE)),
+        ..opts.driver()
+    };
     dopts.validate()?;
     let res = FullResidual::new(problem, &k)?;
     let x0 = res

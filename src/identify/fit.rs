@@ -112,7 +112,15 @@ pub struct DriverOptions {
     /// ... and the undamped Gauss-Newton step predicts a decrease of χ² of at most
     /// `decrease_tol` · max(1, χ²).
     pub decrease_tol: f64,
+    /// Where to report the iterations (None: nothing reported): the progress callback and the
+    /// stage's name; `(stage, done, max_iterations)` at the start, every
+    /// [`PROGRESS_EVERY`] iterations, and as all done at the end, converged or not.
+    pub progress: Option<(crate::progress::Progress, &'static str)>,
 }
+
+/// How many of the driver's iterations pass between two progress reports
+/// ([`DriverOptions::progress`]).
+pub const PROGRESS_EVERY: usize = 10;
 
 impl Default for DriverOptions {
     fn default() -> Self {
@@ -120,6 +128,16 @@ impl Default for DriverOptions {
             max_iterations: 200,
             gradient_tol: 1e-6,
             decrease_tol: 1e-10,
+            progress: None,
+        }
+    }
+}
+
+impl DriverOptions {
+    /// Report `done` of `max_iterations` iterations where [`DriverOptions::progress`] asks.
+    fn report(&self, done: usize) {
+        if let Some((p, stage)) = &self.progress {
+            p.report(stage, done, self.max_iterations);
         }
     }
 }
@@ -433,6 +451,7 @@ pub fn minimize(
     let mut it = 0;
     let block = res.prior_block();
     let mut state = first_order(&A, &r, &x, &lo, &hi, block.as_deref());
+    opts.report(0);
     while it < opts.max_iterations {
         if certified(&state, f, opts) {
             reason = StopReason::FirstOrder;
@@ -503,6 +522,9 @@ pub fn minimize(
                     values: values(&x),
                 });
                 accepted = true;
+                if it % PROGRESS_EVERY == 0 {
+                    opts.report(it);
+                }
                 break;
             }
             // A rejected step: more damping, and a shorter limit where the limit bit.
@@ -526,6 +548,8 @@ pub fn minimize(
     if reason == StopReason::MaxIterations && certified(&state, f, opts) {
         reason = StopReason::FirstOrder;
     }
+    // The stage ends here, converged or not: all of the budget is done.
+    opts.report(opts.max_iterations);
     Ok(Outcome {
         x,
         objective: f,

@@ -424,6 +424,7 @@ impl Options {
             max_iterations: self.max_iterations,
             gradient_tol: self.gradient_tol,
             decrease_tol: self.decrease_tol,
+            progress: None,
         }
     }
 }

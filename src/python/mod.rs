@@ -121,5 +121,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ALL_SENSORS", crate::frame::assembly::ALL_SENSORS)?;
     m.add("ZONE_START", crate::identify::zone::ZONE_START)?;
     m.add("ZONE_PROGRESS_STAGE", crate::identify::zone::PROGRESS_STAGE)?;
+    m.add("FULL_JOINT_PROGRESS_STAGE", crate::identify::compliance::PROGRESS_STAGE)?;
     Ok(())
 }

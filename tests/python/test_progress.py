@@ -192,3 +192,35 @@ def test_cli_identify_and_design_show_progress_on_stderr_only(tmp_path):
         lines = r.stderr.splitlines()
         assert first in lines and last in lines, r.stderr
         assert "\r" not in r.stderr
+
+
+def test_the_full_joint_fit_reports_its_iterations():
+    """The full joint's compliance fit (issue 22's leftover): its driver's iterations done of the
+    budget, at the start, every 10 accepted iterations and as all done at the end, counted as
+    the result counts them; a failing callback is raised."""
+    from flexjoint import _core
+
+    cube = fj.example("cube")
+    d = json.loads(cube.to_json())
+    d["load_cases"] = json.loads(cube.with_load_layout("away", cases=20).to_json())["load_cases"]
+    d["sensors"] = {"far": [{"node": n, "dof": c} for n in (2, 3, 4, 5, 6, 8) for c in
+                            ("ux", "uy", "uz", "rx", "ry", "rz")]}
+    full = fj.with_joint_model(fj.Model.from_json(json.dumps(d)), "full")
+    exact = fj.simulate(full, sensors="far", noise=0.0)
+    stage = _core.FULL_JOINT_PROGRESS_STAGE
+    for budget in (300, 15):
+        calls: list = []
+        r = fj.identify(full, exact, initial=1.5, max_iterations=budget, progress=lambda *a, c=calls: c.append(a))
+        assert {c[0] for c in calls} == {stage} and all(c[2] == budget for c in calls)
+        done = [c[1] for c in calls]
+        assert done[0] == 0 and done[-1] == budget and done == sorted(done)
+        # one report per 10 iterations done before the end
+        assert done[1:-1] == list(range(10, 10 * len(done[1:-1]) + 1, 10))
+        assert len(done[1:-1]) == r["iterations"] // 10
+    assert r["iterations"] == 15 and not r["converged"]  # the budget ran out: reported as all done
+
+    def boom(stage, done, total):
+        raise RuntimeError(f"stop at {stage}")
+
+    with pytest.raises(RuntimeError, match="stop at full-joint fit iterations"):
+        fj.identify(full, exact, initial=1.5, progress=boom)
