@@ -39,84 +39,214 @@ use faer::Mat;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum JointError {
+    /// A joint with fewer than two branches.
     #[error("joint '{joint}': needs at least 2 branches, has {count}")]
-    TooFewBranches { joint: String, count: usize },
+    TooFewBranches {
+        /// The joint's id.
+        joint: String,
+        /// The number of branches given.
+        count: usize,
+    },
+    /// A branch element that does not end at the joint's node.
     #[error("joint '{joint}': branch element {element} is not attached to node {node}")]
-    BranchNotAttached { joint: String, element: u64, node: u64 },
+    BranchNotAttached {
+        /// The joint's id.
+        joint: String,
+        /// The branch element's id.
+        element: u64,
+        /// The joint's node.
+        node: u64,
+    },
+    /// The same branch element listed twice.
     #[error("joint '{joint}': branch element {element} is listed twice")]
-    DuplicateBranch { joint: String, element: u64 },
+    DuplicateBranch {
+        /// The joint's id.
+        joint: String,
+        /// The element listed twice.
+        element: u64,
+    },
+    /// An element at the joint's node that is not one of its branches.
     #[error("joint '{joint}': element {element} is attached to joint node {node} but is not one of its branches")]
-    UnlistedElement { joint: String, element: u64, node: u64 },
+    UnlistedElement {
+        /// The joint's id.
+        joint: String,
+        /// The unlisted element's id.
+        element: u64,
+        /// The joint's node.
+        node: u64,
+    },
+    /// The number of parameters given does not match the joint model.
     #[error("joint '{joint}' ({model}): expected {expected} parameters, got {got}")]
     ParameterCount {
+        /// The joint's id.
         joint: String,
+        /// The joint's model.
         model: JointModelKind,
+        /// The number of parameters the model has.
         expected: usize,
+        /// The number given.
         got: usize,
     },
+    /// A spring stiffness that is zero, negative or not finite.
     #[error("joint '{joint}': parameter {name} = {} must be positive and finite", crate::util::num(.value))]
-    NonPositiveSpring { joint: String, name: String, value: f64 },
+    NonPositiveSpring {
+        /// The joint's id.
+        joint: String,
+        /// The parameter's name.
+        name: String,
+        /// The value given (N·m/rad).
+        value: f64,
+    },
+    /// A coupled or full joint's stiffness matrix whose Cholesky factorization fails.
     #[error("joint '{joint}': the joint's stiffness matrix (coupled or full) is not positive definite (pivot {pivot} of {size})")]
-    NotPositiveDefinite { joint: String, pivot: usize, size: usize },
+    NotPositiveDefinite {
+        /// The joint's id.
+        joint: String,
+        /// Index of the pivot that failed.
+        pivot: usize,
+        /// Order of the matrix factored.
+        size: usize,
+    },
+    /// A name in a joint's rigid list that is none of its springs.
     #[error("joint '{joint}': unknown spring '{name}' in rigid list (springs: {known})")]
-    UnknownSpring { joint: String, name: String, known: String },
+    UnknownSpring {
+        /// The joint's id.
+        joint: String,
+        /// The name given.
+        name: String,
+        /// The joint's spring names, listed.
+        known: String,
+    },
+    /// A spring between two rotations the rigid springs already tie together.
     #[error(
         "joint '{joint}': spring {name} joins two rotations that the rigid springs already tie; declare it rigid too"
     )]
-    VacuousSpring { joint: String, name: String },
+    VacuousSpring {
+        /// The joint's id.
+        joint: String,
+        /// The spring's name.
+        name: String,
+    },
+    /// Rigid springs given for a model other than the uncoupled one.
     #[error("joint '{joint}': rigid pairs are only defined for the uncoupled model")]
-    RigidInCoupled { joint: String },
+    RigidInCoupled {
+        /// The joint's id.
+        joint: String,
+    },
+    /// A per-branch field with a number of entries other than the joint's branch count.
     #[error("joint '{joint}': {field} has {got} entries, expected one per branch ({expected})")]
     PerBranchCount {
+        /// The joint's id.
         joint: String,
+        /// The field (`kt`, `offsets`, `zone`, `arms`, ...).
         field: &'static str,
+        /// The joint's branch count.
         expected: usize,
+        /// The number of entries given.
         got: usize,
     },
+    /// A per-branch value that breaks its constraint.
     #[error("joint '{joint}': {field} of branch {branch} component {component} = {} must be {must}", crate::util::num(.value))]
     BadPerBranchValue {
+        /// The joint's id.
         joint: String,
+        /// The field (`kt`, `offsets`, `zone`, ...).
         field: &'static str,
+        /// The branch element's id.
         branch: u64,
+        /// The component (`x`, `y`, `z`, or `length` for a zone).
         component: &'static str,
+        /// The value given (the field's unit: m for offsets and zones).
         value: f64,
+        /// What the value must be.
         must: &'static str,
     },
+    /// Both a rigid zone and offsets given for one joint.
     #[error("joint '{joint}': both a rigid zone and offsets are given (a zone is an offset along each member axis; give one)")]
-    ZoneAndOffsets { joint: String },
+    ZoneAndOffsets {
+        /// The joint's id.
+        joint: String,
+    },
+    /// Two joints at one node.
     #[error("node {node} carries more than one joint ('{first}' and '{second}')")]
-    TwoJointsAtNode { node: u64, first: String, second: String },
+    TwoJointsAtNode {
+        /// The node.
+        node: u64,
+        /// The first joint's id.
+        first: String,
+        /// The second joint's id.
+        second: String,
+    },
+    /// A field that a full joint does not take.
     #[error("joint '{joint}': a full joint's region is rigid out to its branches' far nodes, so it takes no {field} (the 6(n-1) x 6(n-1) matrix already holds every stiffness of the region)")]
-    NotForFull { joint: String, field: &'static str },
+    NotForFull {
+        /// The joint's id.
+        joint: String,
+        /// The field given.
+        field: &'static str,
+    },
+    /// A full joint's branch whose far node cannot carry the region's boundary.
     #[error("joint '{joint}': branch element {element}'s far node {node} {why}; a full joint needs each branch to end at a node of its own outside any joint (mesh a node where the joint region ends)")]
     FullBranchEnd {
+        /// The joint's id.
         joint: String,
+        /// The branch element's id.
         element: u64,
+        /// The branch element's far node.
         node: u64,
+        /// What is wrong with that node.
         why: &'static str,
     },
+    /// An operation that does not take full joints.
     #[error("joint '{joint}' is a full joint, which {operation} does not take (not built: docs/joint-models.md, \"The full joint\")")]
-    FullUnsupported { joint: String, operation: &'static str },
+    FullUnsupported {
+        /// The joint's id.
+        joint: String,
+        /// The operation refused.
+        operation: &'static str,
+    },
+    /// A model conversion that needs the joint's geometry (to or from the full model).
     #[error("joint '{joint}': no conversion between the {from} and {to} models without the joint's geometry (a full joint acts on its branches' far nodes; convert a model with frame::region::with_full_joints, in Python Model.with_full_joints)")]
     NoConversion {
+        /// The joint's id.
         joint: String,
+        /// The joint's model.
         from: JointModelKind,
+        /// The model asked for.
         to: JointModelKind,
     },
+    /// A node that `with_joints` cannot turn into a joint.
     #[error("with_joints: node {node} {reason}")]
-    NotJointable { node: u64, reason: String },
+    NotJointable {
+        /// The node asked for.
+        node: u64,
+        /// Why it cannot carry a joint.
+        reason: String,
+    },
+    /// `with_joints` found no node that can carry a new joint.
     #[error("with_joints: no node of the model can carry a new joint (each joins fewer than three members, is supported, is a joint already, or carries a rotation load or sensor)")]
     NoJointableNode,
+    /// `with_joints` found no identified uncoupled joint to take the nominal spring stiffness from.
     #[error("with_joints: the model has no identified uncoupled joint to take the nominal spring stiffness from; give the stiffness")]
     NoNominalStiffness,
+    /// A joint model name other than `uncoupled`, `coupled` or `full`.
     #[error("joint model '{name}' is not 'uncoupled', 'coupled' or 'full'")]
-    UnknownModel { name: String },
+    UnknownModel {
+        /// The name given.
+        name: String,
+    },
+    /// A joint with more branches than its model's limit ([`max_branches`]).
     #[error("joint '{joint}': {count} branches is more than the {max} supported (a {model} joint of that size has {params} parameters)")]
     TooManyBranches {
+        /// The joint's id.
         joint: String,
+        /// The number of branches.
         count: usize,
+        /// The model's branch limit.
         max: usize,
+        /// The joint's model.
         model: JointModelKind,
+        /// The model's parameter count at that size, written out (or "too many to count").
         params: String,
     },
 }
@@ -305,7 +435,9 @@ fn fit_reduced(target: &Mat<f64>, to: JointModelKind, n: usize, p: usize) -> Vec
 /// joint: on the 6n DOFs of its branches' far nodes).
 #[derive(Debug, Clone)]
 pub struct JointModel {
+    /// The joint model: uncoupled (paper Eq. 2), coupled or full.
     pub kind: JointModelKind,
+    /// Number of branches n.
     pub n_branches: usize,
     /// 3 (the branch rotations) or 6 (a full joint: the far node's six DOFs).
     pub dofs_per_branch: usize,
@@ -352,6 +484,7 @@ impl JointModel {
         self.dofs_per_branch * self.n_branches
     }
 
+    /// Number of parameters k_i (the length of `G` and `names`).
     pub fn n_params(&self) -> usize {
         self.G.len()
     }
