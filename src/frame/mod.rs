@@ -40,75 +40,201 @@ pub use readout::Readout;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum FrameError {
+    /// Two items of one kind with the same id.
     #[error("duplicate {kind} id {id}")]
-    DuplicateId { kind: &'static str, id: String },
-    #[error("{owner}: unknown {kind} id {id}")]
-    UnknownId {
-        owner: String,
+    DuplicateId {
+        /// What kind of item (`node`, `section`, `element`, `joint`, `load case`, ...).
         kind: &'static str,
+        /// The repeated id.
         id: String,
     },
+    /// A reference to an id that the model does not define.
+    #[error("{owner}: unknown {kind} id {id}")]
+    UnknownId {
+        /// The item holding the reference.
+        owner: String,
+        /// What kind of item the reference names.
+        kind: &'static str,
+        /// The unknown id.
+        id: String,
+    },
+    /// A section property (E, G, A, Iy, Iz, J, ...) that is zero, negative or not finite.
     #[error("section '{section}': {property} = {} must be positive and finite", crate::util::num(.value))]
     NonPositiveProperty {
+        /// The section's id.
         section: String,
+        /// The property's name.
         property: &'static str,
+        /// The value given (N/m² for E and G, m² for A, m⁴ for the inertias).
         value: f64,
     },
+    /// A value that must be positive and finite and is not.
     #[error("{what} = {} must be positive and finite", crate::util::num(.value))]
-    NonPositiveValue { what: String, value: f64 },
+    NonPositiveValue {
+        /// What the value is, and where.
+        what: String,
+        /// The value given.
+        value: f64,
+    },
+    /// A value that is not finite.
     #[error("{what}: value {value} is not finite")]
-    NonFinite { what: String, value: f64 },
+    NonFinite {
+        /// What the value is, and where.
+        what: String,
+        /// The value given.
+        value: f64,
+    },
+    /// An element whose two end nodes are at the same point.
     #[error("element {element}: zero length (nodes {a} and {b} coincide)")]
-    ZeroLength { element: u64, a: u64, b: u64 },
+    ZeroLength {
+        /// The element's id.
+        element: u64,
+        /// Its first node.
+        a: u64,
+        /// Its second node.
+        b: u64,
+    },
+    /// An element whose orientation vector is parallel to its axis, so that its local y and z axes
+    /// are undefined.
     #[error("element {element}: orientation vector is parallel to the element axis")]
-    OrientationParallel { element: u64 },
+    OrientationParallel {
+        /// The element's id.
+        element: u64,
+    },
+    /// An element with both ends on one node.
     #[error("element {element}: both ends on node {node}")]
-    SameNodes { element: u64, node: u64 },
+    SameNodes {
+        /// The element's id.
+        element: u64,
+        /// The node.
+        node: u64,
+    },
+    /// A DOF label at a flexible joint's node without the branch its rotation belongs to.
     #[error("{what}: {label} needs a branch (node {node} is a flexible joint)")]
-    BranchRequired { what: String, label: String, node: u64 },
+    BranchRequired {
+        /// Where the label was given (a load, sensor, ...).
+        what: String,
+        /// The label.
+        label: String,
+        /// The joint's node.
+        node: u64,
+    },
+    /// A branch given in a DOF label at a node that is not a flexible joint.
     #[error("{what}: node {node} is not a flexible joint, a branch ({branch}) is not allowed")]
-    BranchNotAllowed { what: String, node: u64, branch: u64 },
+    BranchNotAllowed {
+        /// Where the label was given.
+        what: String,
+        /// The node.
+        node: u64,
+        /// The branch element given.
+        branch: u64,
+    },
+    /// A branch in a DOF label that is not a branch of the joint at that node.
     #[error("{what}: element {branch} is not a branch of the joint at node {node}")]
-    NotABranch { what: String, node: u64, branch: u64 },
+    NotABranch {
+        /// Where the label was given.
+        what: String,
+        /// The joint's node.
+        node: u64,
+        /// The element given as the branch.
+        branch: u64,
+    },
+    /// A model without nodes.
     #[error("the model has no nodes")]
     Empty,
+    /// A model file whose `format` is not the supported one.
     #[error("model format '{found}' is not supported (expected '{expected}')")]
-    Format { found: String, expected: &'static str },
+    Format {
+        /// The format given.
+        found: String,
+        /// The format expected.
+        expected: &'static str,
+    },
+    /// A DOF that nothing restrains: the stiffness matrix K is singular there.
     #[error("mechanism: {label} is unrestrained (the stiffness matrix is singular there)")]
     Mechanism {
+        /// The DOF's label, written out.
         label: String,
+        /// The DOF's node.
         node: u64,
+        /// The branch of a joint rotation; None for a node DOF.
         branch: Option<u64>,
+        /// Which of the six DOFs.
         dof: model::Dof,
     },
+    /// A sensor set name the model does not define.
     #[error("unknown sensor set '{name}' (model has: {known})")]
-    UnknownSensorSet { name: String, known: String },
+    UnknownSensorSet {
+        /// The name asked for.
+        name: String,
+        /// The model's sensor sets, listed.
+        known: String,
+    },
+    /// A load case name that the readings CSV could not carry.
     #[error("load case name {name:?} {reason}: the readings CSV could not carry it (rename the load case)")]
-    BadCaseName { name: String, reason: &'static str },
+    BadCaseName {
+        /// The load case's name.
+        name: String,
+        /// What is wrong with it.
+        reason: &'static str,
+    },
+    /// A fixed (supported) DOF used where only a free DOF can be (measured, retained, ...).
     #[error("{label} is a fixed DOF and cannot be {role}")]
-    FixedDof { label: String, role: &'static str },
+    FixedDof {
+        /// The DOF's label.
+        label: String,
+        /// What it was to be.
+        role: &'static str,
+    },
+    /// A node at the centre of a full joint (inside its rigid region, without DOFs) used as a node
+    /// with DOFs.
     #[error("{what}: node {node} is the centre of the full joint '{joint}', inside its rigid region, and has no DOFs (use a branch's far node, or name a branch: a rotation or a load at a branch end is carried to its far node)")]
-    InsideFullJoint { what: String, node: u64, joint: String },
+    InsideFullJoint {
+        /// Where the node was given.
+        what: String,
+        /// The joint's centre node.
+        node: u64,
+        /// The full joint's id.
+        joint: String,
+    },
+    /// A region length on a joint branch that is not positive or not shorter than the branch
+    /// element.
     #[error("region length {length} m on branch {branch} of joint '{joint}' must be positive and shorter than the branch element ({member} m)")]
     RegionLength {
+        /// The joint's id.
         joint: String,
+        /// The branch element's id.
         branch: u64,
+        /// The length given (m).
         length: f64,
+        /// The branch element's length (m).
         member: f64,
     },
+    /// A number of region lengths that is neither one nor one per branch.
     #[error("joint '{joint}': {given} region lengths for {branches} branches (give one for every branch, or one per branch)")]
     RegionLengthCount {
+        /// The joint's id.
         joint: String,
+        /// The number of lengths given.
         given: usize,
+        /// The joint's number of branches.
         branches: usize,
     },
+    /// A branch-end translation at a full joint's centre used where a single DOF is needed: it is
+    /// the combination u_far + a × θ_far of the branch's far node.
     #[error("{what}: {label} is the translation of branch {branch}'s end at the centre of the full joint '{joint}' (node {node}), u_far + a × θ_far of its far node {far}, not one DOF: readings and loads there are read as that combination, but {what} needs one DOF (use the far node's translations)")]
     FullJointBranchTranslation {
+        /// Where it was used.
         what: String,
+        /// The full joint's centre node.
         node: u64,
+        /// The branch element's id.
         branch: u64,
+        /// The branch element's far node.
         far: u64,
+        /// The full joint's id.
         joint: String,
+        /// The DOF's label.
         label: String,
     },
     /// [`Structure::parameters_from_flat`]: a length that is neither the identified
@@ -119,18 +245,29 @@ pub enum FrameError {
         or_every(*identified, *every)
     )]
     FlatParameterCount {
+        /// The number of values given.
         given: usize,
+        /// The number of identified parameters.
         identified: usize,
+        /// The number of parameters of every joint together.
         every: usize,
     },
     /// [`Structure::check_parameters`]: not one parameter vector per joint.
     #[error("expected parameters for {joints} joint(s), got {given}")]
-    JointParameterSets { joints: usize, given: usize },
+    JointParameterSets {
+        /// The number of joints.
+        joints: usize,
+        /// The number of parameter vectors given.
+        given: usize,
+    },
     /// A global DOF number beyond the structure's DOFs ([`crate::condense::condense`]).
     #[error("{role} DOF {dof} out of range (n_dofs = {n_dofs})")]
     DofOutOfRange {
+        /// The DOF number given (0-based).
         dof: usize,
+        /// The structure's number of DOFs.
         n_dofs: usize,
+        /// What the DOF was to be (e.g. `retained`).
         role: &'static str,
     },
 }
