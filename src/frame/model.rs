@@ -14,15 +14,22 @@ pub const MODEL_FORMAT: &str = "flexjoint.model/1";
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Dof {
+    /// Translation along global x (m).
     Ux,
+    /// Translation along global y (m).
     Uy,
+    /// Translation along global z (m).
     Uz,
+    /// Rotation about global x (rad).
     Rx,
+    /// Rotation about global y (rad).
     Ry,
+    /// Rotation about global z (rad).
     Rz,
 }
 
 impl Dof {
+    /// The six DOFs in index order.
     pub const ALL: [Dof; 6] = [Dof::Ux, Dof::Uy, Dof::Uz, Dof::Rx, Dof::Ry, Dof::Rz];
 
     /// 0..6 in the order ux, uy, uz, rx, ry, rz.
@@ -35,14 +42,17 @@ impl Dof {
         Dof::ALL.get(i).copied()
     }
 
+    /// Whether this is a rotation (rx, ry, rz) rather than a translation.
     pub fn is_rotation(self) -> bool {
         self.index() >= 3
     }
 
+    /// The DOF's name as the model format and the readings CSV write it (`ux` ... `rz`).
     pub fn name(self) -> &'static str {
         ["ux", "uy", "uz", "rx", "ry", "rz"][self.index()]
     }
 
+    /// The DOF named `s` (trimmed, case-insensitive); `None` for anything else.
     pub fn parse(s: &str) -> Option<Dof> {
         Dof::ALL
             .iter()
@@ -61,9 +71,13 @@ impl fmt::Display for Dof {
 /// branch element whose end rotation is meant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct DofLabel {
+    /// The node's id.
     pub node: u64,
+    /// The branch element whose end rotation is meant, at a flexible joint; None at any other node
+    /// (and for a joint's translations, which its branches share).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub branch: Option<u64>,
+    /// Which of the node's six DOFs.
     pub dof: Dof,
 }
 
@@ -76,10 +90,13 @@ impl fmt::Display for DofLabel {
     }
 }
 
+/// A node of the frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Node {
+    /// The node's id (unique among nodes).
     pub id: u64,
+    /// The node's position in global coordinates (m).
     pub xyz: [f64; 3],
 }
 
@@ -90,17 +107,29 @@ pub struct Node {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Section {
+    /// The section's id, referenced by elements.
     pub id: String,
+    /// Young's modulus E (N/m²).
     pub E: f64,
+    /// Shear modulus G (N/m²).
     pub G: f64,
+    /// Cross-section area A (m²).
     pub A: f64,
+    /// Second moment of area Iy = ∫z² dA about the local y axis (m⁴).
     pub Iy: f64,
+    /// Second moment of area Iz = ∫y² dA about the local z axis (m⁴).
     pub Iz: f64,
+    /// Product of inertia Iyz = ∫yz dA (m⁴); 0 (the default) when y and z are principal axes.
     #[serde(default)]
     pub Iyz: f64,
+    /// Torsion constant J (m⁴).
     pub J: f64,
+    /// Shear area for shear along the first principal axis (m²); None: no shear deformation
+    /// (Euler-Bernoulli).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub Asy: Option<f64>,
+    /// Shear area for shear along the second principal axis (m²); None: no shear deformation
+    /// (Euler-Bernoulli).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub Asz: Option<f64>,
 }
@@ -111,9 +140,13 @@ pub struct Section {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Element {
+    /// The element's id (unique among elements).
     pub id: u64,
+    /// The element's end nodes [i, j]; local x runs from i to j.
     pub nodes: [u64; 2],
+    /// The id of the element's section.
     pub section: String,
+    /// A vector in the local x-z plane (global axes); None: the default above.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub orientation: Option<[f64; 3]>,
 }
@@ -122,7 +155,9 @@ pub struct Element {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GroundSpring {
+    /// The DOF the spring acts on.
     pub dof: Dof,
+    /// The spring's stiffness (N/m for a translation, N·m/rad for a rotation).
     pub k: f64,
 }
 
@@ -131,9 +166,12 @@ pub struct GroundSpring {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Support {
+    /// The supported node.
     pub node: u64,
+    /// The DOFs held fixed.
     #[serde(default)]
     pub fixed: Vec<Dof>,
+    /// Springs to ground on DOFs not fixed.
     #[serde(default)]
     pub springs: Vec<GroundSpring>,
 }
@@ -143,7 +181,11 @@ pub struct Support {
 #[serde(rename_all = "lowercase")]
 #[non_exhaustive]
 pub enum JointModelKind {
+    /// The paper's uncoupled model (section II-A): 3·C(n,2) torsional springs, each on the
+    /// difference of one rotation component of two branches.
     Uncoupled,
+    /// The paper's coupled model (section II-B): a symmetric (3n−3) x (3n−3) stiffness on the
+    /// branch rotations relative to the last branch.
     Coupled,
     /// Beyond the paper: one 6(n−1) x 6(n−1) matrix on all six relative DOFs of the
     /// branches' far nodes, the branch elements rigid ([`crate::joint::full`]).
@@ -184,11 +226,17 @@ impl fmt::Display for JointModelKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointSpec {
+    /// The joint's id (unique among joints).
     pub id: String,
+    /// The joint's node (its centre).
     pub node: u64,
+    /// The branch element ids, in the order the joint's parameters refer to (branch 1, 2, ...).
     pub branches: Vec<u64>,
+    /// The joint model.
     pub model: JointModelKind,
+    /// Nominal stiffnesses, one per parameter of the model in its order (N·m/rad).
     pub parameters: Vec<f64>,
+    /// Uncoupled springs taken as rigid (removed, their two rotations tied); empty: none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rigid: Vec<String>,
     /// Rigid branch-end offsets (an effective rigid zone, beyond the paper's assumption 3):
@@ -216,17 +264,25 @@ pub struct JointSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Load {
+    /// The loaded node.
     pub node: u64,
+    /// At a flexible joint, the branch element a moment acts on; None for a force or a moment at
+    /// any other node.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub branch: Option<u64>,
+    /// The DOF loaded.
     pub dof: Dof,
+    /// The force (N) or moment (N·m).
     pub value: f64,
 }
 
+/// A named load case: the loads applied together.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LoadCase {
+    /// The load case's name (unique; a readings CSV refers to it).
     pub name: String,
+    /// The loads of the case.
     pub loads: Vec<Load>,
 }
 
@@ -234,20 +290,30 @@ pub struct LoadCase {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Model {
+    /// The format tag, [`MODEL_FORMAT`].
     pub format: String,
+    /// The model's name.
     #[serde(default)]
     pub name: String,
+    /// A free-text description; empty: none.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
+    /// The nodes.
     pub nodes: Vec<Node>,
+    /// The sections.
     pub sections: Vec<Section>,
+    /// The elements.
     pub elements: Vec<Element>,
+    /// The supports (none by default).
     #[serde(default)]
     pub supports: Vec<Support>,
+    /// The flexible joints (none by default).
     #[serde(default)]
     pub joints: Vec<JointSpec>,
+    /// The load cases.
     #[serde(default)]
     pub load_cases: Vec<LoadCase>,
+    /// Sensor sets: name to the DOFs it measures.
     #[serde(default)]
     pub sensors: BTreeMap<String, Vec<DofLabel>>,
     /// Measurement model: a channel with a correction reads gain · u + bias in every load case.
@@ -263,17 +329,23 @@ fn one() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorCorrection {
+    /// The channel's node.
     pub node: u64,
+    /// The branch element of a joint rotation; None for a node DOF.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub branch: Option<u64>,
+    /// The channel's DOF.
     pub dof: Dof,
+    /// Gain (dimensionless; 1 by default).
     #[serde(default = "one")]
     pub gain: f64,
+    /// Bias, in the reading's unit (m or rad; 0 by default).
     #[serde(default)]
     pub bias: f64,
 }
 
 impl SensorCorrection {
+    /// The DOF label of the corrected channel.
     pub fn label(&self) -> DofLabel {
         DofLabel {
             node: self.node,
@@ -284,6 +356,7 @@ impl SensorCorrection {
 }
 
 impl Model {
+    /// An empty model named `name`, in the current [`MODEL_FORMAT`].
     pub fn new(name: &str) -> Model {
         Model {
             format: MODEL_FORMAT.to_string(),
