@@ -124,12 +124,12 @@ pub struct Section {
     pub Iyz: f64,
     /// Torsion constant J (m⁴).
     pub J: f64,
-    /// Shear area for shear along the first principal axis (m²); None: no shear deformation
-    /// (Euler-Bernoulli).
+    /// Shear area A_sy for shear along local y (the first principal axis) (m²); None: no
+    /// shear deformation in that plane (Euler-Bernoulli).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub Asy: Option<f64>,
-    /// Shear area for shear along the second principal axis (m²); None: no shear deformation
-    /// (Euler-Bernoulli).
+    /// Shear area A_sz for shear along local z (the second principal axis) (m²); None: no
+    /// shear deformation in that plane (Euler-Bernoulli).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub Asz: Option<f64>,
 }
@@ -234,7 +234,8 @@ pub struct JointSpec {
     pub branches: Vec<u64>,
     /// The joint model.
     pub model: JointModelKind,
-    /// Nominal stiffnesses, one per parameter of the model in its order (N·m/rad).
+    /// Nominal stiffnesses, one per parameter of the model in its order (N·m/rad for the
+    /// rotational springs of the uncoupled and coupled models).
     pub parameters: Vec<f64>,
     /// Uncoupled springs taken as rigid (removed, their two rotations tied); empty: none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
