@@ -21,17 +21,24 @@ pub const ALL_SENSORS: &str = "all";
 /// One assembled element.
 #[derive(Debug, Clone)]
 pub struct ElementData {
+    /// The element's id.
     pub id: u64,
+    /// Its end nodes [i, j] from the model.
     pub nodes: [u64; 2],
     /// Global DOF numbers of its 12 end DOFs.
     pub dofs: [usize; 12],
+    /// Length L of the flexible part (m): between the offset end points.
     pub L: f64,
     /// Principal frame (rows x, y', z').
     pub lam: Frame3,
+    /// The 12x12 local stiffness k_local in the principal frame `lam` (Euler-Bernoulli, or
+    /// Timoshenko with shear areas).
     pub k_local: Mat12,
     /// Rigid-link offsets (global, m) from each end node to the element's flexible end
     /// (non-zero only for a branch of a joint with `offsets`).
     pub offsets: [[f64; 3]; 2],
+    /// The 12x12 global stiffness on the end nodes' DOFs, Tᵀ (λᵀ k_local λ) T (T the rigid links of
+    /// `offsets`).
     pub K: Mat12,
 }
 
@@ -47,9 +54,13 @@ impl ElementData {
 /// full joint: of its branches' far nodes, 6n).
 #[derive(Debug, Clone)]
 pub struct JointData {
+    /// The joint's id.
     pub id: String,
+    /// The joint's node.
     pub node: u64,
+    /// The branch element ids, in parameter order.
     pub branches: Vec<u64>,
+    /// The joint's parametrization (names and G_i, K_J = Σ k_i G_i).
     pub model: JointModel,
     /// Global DOF of rotation component c of branch b at index 3b + c (a full joint: DOF c
     /// of branch b's far node at 6b + c).
@@ -66,14 +77,17 @@ pub struct JointData {
 /// The validated, numbered structure. Immutable once built.
 #[derive(Debug, Clone)]
 pub struct Structure {
+    /// The model the structure was built from.
     pub model: Model,
     /// One label per global DOF (for tied DOFs, the first branch's label).
     pub labels: Vec<DofLabel>,
+    /// Per global DOF, whether it is fixed by a support.
     pub fixed: Vec<bool>,
     /// Global DOF -> index among free DOFs.
     pub free_index: Vec<Option<usize>>,
     /// Free DOFs in order.
     pub free: Vec<usize>,
+    /// The assembled elements, in model order.
     pub elements: Vec<ElementData>,
     /// Springs to ground (global DOF, k).
     pub ground: Vec<(usize, f64)>,
@@ -81,9 +95,11 @@ pub struct Structure {
     pub links: Vec<(usize, usize, f64)>,
     /// Measurement model: global DOF -> (gain, bias) from `sensor_corrections`.
     pub corrections: BTreeMap<usize, (f64, f64)>,
+    /// The assembled joints, in model order.
     pub joints: Vec<JointData>,
     /// Global load vectors, one column per load case (n_dofs x n_cases).
     pub F: Mat<f64>,
+    /// The load cases' names, in the column order of `F`.
     pub case_names: Vec<String>,
     /// How every sparse factorization of this structure is ordered and threaded
     /// (default: `auto`, threads from `FLEXJOINT_THREADS`); see [`crate::solver`].
@@ -195,14 +211,17 @@ impl Structure {
         Some((e, sec))
     }
 
+    /// Number of global DOFs, fixed ones included.
     pub fn n_dofs(&self) -> usize {
         self.labels.len()
     }
 
+    /// Number of free DOFs.
     pub fn n_free(&self) -> usize {
         self.free.len()
     }
 
+    /// Number of load cases.
     pub fn n_cases(&self) -> usize {
         self.case_names.len()
     }
@@ -503,24 +522,40 @@ impl Structure {
     }
 }
 
+/// One joint of [`Info`].
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct JointInfo {
+    /// The joint's id.
     pub id: String,
+    /// The joint's node.
     pub node: u64,
+    /// The branch element ids.
     pub branches: Vec<u64>,
+    /// The joint model.
     pub model: JointModelKind,
+    /// Number of joint parameters.
     pub parameters: usize,
+    /// The parameter names, in order.
     pub names: Vec<String>,
 }
 
+/// Summary counts of a structure (the `flexjoint info` payload, [`Structure::info`]).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Info {
+    /// The model's name.
     pub name: String,
+    /// Number of nodes.
     pub nodes: usize,
+    /// Number of elements.
     pub elements: usize,
+    /// Number of global DOFs (fixed ones included).
     pub dofs: usize,
+    /// Number of free DOFs.
     pub free_dofs: usize,
+    /// Number of load cases.
     pub load_cases: usize,
+    /// One entry per joint.
     pub joints: Vec<JointInfo>,
+    /// Sensor set name to its number of DOFs.
     pub sensor_sets: BTreeMap<String, usize>,
 }
