@@ -55,8 +55,11 @@ fn default_alpha() -> f64 {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Request {
+    /// The channels and load cases the design may choose from (default: every unsupported node
+    /// translation and joint branch rotation, every load case).
     #[serde(default)]
     pub candidates: Candidates,
+    /// How many channels and load cases the test may use.
     #[serde(default)]
     pub budget: Budget,
     /// identify (D-, A-, E- or MV-optimal for the joint parameters) | discriminate (T-optimal
@@ -66,10 +69,13 @@ pub struct Request {
     /// The level at which a pair of families counts as separable (discriminate, both).
     #[serde(default = "default_alpha")]
     pub alpha: f64,
+    /// The optimality criterion of the goal identify (default D).
     #[serde(default)]
     pub criterion: Criterion,
+    /// The noise model that gives each reading's σ.
     #[serde(default)]
     pub noise: Noise,
+    /// The target on every spring's predicted std in ln k (default [`TARGET_STD`], ≈ 10 %).
     #[serde(default = "default_target")]
     pub target: f64,
     /// A layout to evaluate beside the design (`--compare`).
@@ -105,15 +111,19 @@ impl Default for Request {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Layout {
+    /// The channels read, as DOF labels.
     pub channels: Vec<DofLabel>,
+    /// The load cases run, by name.
     pub cases: Vec<String>,
 }
 
 /// One chosen channel.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlannedChannel {
+    /// The channel's DOF.
     #[serde(flatten)]
     pub label: DofLabel,
+    /// A gauge (translation) or an inclinometer (rotation).
     pub kind: ChannelKind,
     /// A channel the rig already has (outside the budget).
     pub fixed: bool,
@@ -131,13 +141,18 @@ pub struct Combination {
 /// The predicted figures of one layout.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Figures {
+    /// The parameter names, in the order of `std`.
     pub names: Vec<String>,
     /// Predicted std of each parameter in ln k; None where the layout does not determine it.
     pub std: Vec<Option<f64>>,
+    /// The largest entry of `std` (in ln k); None when some parameter is not determined.
     pub worst_std: Option<f64>,
     /// ln det I; None when I is singular.
     pub log_det: Option<f64>,
+    /// Right singular vectors with 1/σ_j above [`POORLY_DETERMINED`] or in the null space:
+    /// combinations the layout pins to no better than half their size.
     pub poorly_determined: Vec<Combination>,
+    /// Number of readings: (channel, load case) pairs, the rows of J.
     pub readings: usize,
     /// How well the layout tells the effect families apart (goals discriminate and both).
     #[serde(default)]
@@ -147,17 +162,29 @@ pub struct Figures {
 /// The test design.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
+    /// The plan format's name and version, [`FORMAT`].
     pub format: String,
+    /// The goal designed for: `identify`, `discriminate` or `both`.
     pub goal: String,
+    /// The criterion used.
     pub criterion: Criterion,
+    /// The noise model used.
     pub noise: Noise,
+    /// The budget given.
     pub budget: Budget,
+    /// Number of candidate channels (the rig's fixed ones included).
     pub candidate_channels: usize,
+    /// Number of candidate load cases.
     pub candidate_cases: usize,
+    /// The chosen channels, the rig's fixed ones included.
     pub channels: Vec<PlannedChannel>,
+    /// The chosen load cases.
     pub cases: Vec<String>,
+    /// The predicted figures of the chosen layout.
     pub figures: Figures,
+    /// The target on the worst predicted std in ln k.
     pub target: f64,
+    /// Whether the chosen layout's worst std meets `target`.
     pub target_met: bool,
     /// The worst std with every candidate channel read in every candidate case: no layout of
     /// these candidates can do better (the information only grows with readings).
@@ -165,7 +192,9 @@ pub struct Plan {
     /// When the budget misses the target: the smallest budget found that meets it (the given
     /// budget scaled up in proportion), None when no layout of the candidates does.
     pub smallest_budget: Option<Budget>,
+    /// The figures of the `compare` layout under the same noise model; None without one.
     pub compare: Option<Figures>,
+    /// How the design was made (passes, exchanges, the budget search) and what to know about it.
     pub notes: Vec<String>,
 }
 
