@@ -47,27 +47,61 @@ use rand_distr::{Distribution, StandardNormal};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimulateError {
+    /// A simulation option out of its range.
     #[error("{name} = {value}: {why}")]
     BadOption {
+        /// The option's name.
         name: &'static str,
+        /// The value given.
         value: f64,
+        /// What it must be.
         why: &'static str,
     },
+    /// More load cases asked for than the model has.
     #[error("asked for {asked} load cases, the model has {have}")]
-    TooManyCases { asked: usize, have: usize },
+    TooManyCases {
+        /// The number asked for.
+        asked: usize,
+        /// The model's number of load cases.
+        have: usize,
+    },
+    /// A reading whose σ would be 0 (relative noise on an exact value of 0, no floor).
     #[error(
         "{reading}: its sigma would be 0 (relative noise of an exact value of 0); give an absolute \
          floor (floor=(translation, rotation), --floor) or absolute noise, or drop the sensor"
     )]
-    ZeroSigma { reading: String },
+    ZeroSigma {
+        /// The reading's label.
+        reading: String,
+    },
+    /// A load layout name other than `at_joint`, `away` or `both`.
     #[error("unknown load layout '{name}' (expected one of at_joint, away, both)")]
-    UnknownLayout { name: String },
+    UnknownLayout {
+        /// The name given.
+        name: String,
+    },
+    /// A joint id that the model does not have.
     #[error("no joint '{joint}' in the model")]
-    UnknownJoint { joint: String },
+    UnknownJoint {
+        /// The id given.
+        joint: String,
+    },
+    /// A branch element of a joint that the model does not have.
     #[error("joint '{joint}': branch element {element} is not in the model")]
-    UnknownBranch { joint: String, element: u64 },
+    UnknownBranch {
+        /// The joint's id.
+        joint: String,
+        /// The element id given.
+        element: u64,
+    },
+    /// Averaged rotations that cannot be read along a branch element.
     #[error("averaged rotations along element {element}: {why}")]
-    Averaging { element: u64, why: String },
+    Averaging {
+        /// The branch element's id.
+        element: u64,
+        /// Why not.
+        why: String,
+    },
 }
 
 /// How readings are simulated. σ of a reading y is `relative`·|y| (the paper's model), or
@@ -84,6 +118,8 @@ pub struct SimulateOptions {
     pub floor: Option<[f64; 2]>,
     /// Relative σ written for the weighting when `relative` = 0 (exact readings).
     pub weight_relative: f64,
+    /// Seed of the random number generator (StdRng) that draws the noise: the same seed gives the
+    /// same readings.
     pub seed: u64,
     /// True loads = nominal × bias (1 = no bias; the paper uses 0.9).
     pub bias: f64,
@@ -166,7 +202,9 @@ impl SimulateOptions {
 /// Simulated readings with their covariance V_m and the exact (noise-free) values.
 #[derive(Debug, Clone)]
 pub struct Simulated {
+    /// The readings with their σ: load case by load case, the sensors in their order within each.
     pub readings: Vec<Reading>,
+    /// Their covariance V_m (non-diagonal with the reference-point scheme).
     pub V_m: Mat<f64>,
     /// The noise-free readings (with averaging: the noise-free average of the stations).
     pub exact: Vec<f64>,
