@@ -23,16 +23,30 @@ use serde::Serialize;
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Family {
+    /// Coupling terms between different rotation components of a joint (the coupled model's
+    /// off-diagonal terms), per mean diagonal of the joint's reduced stiffness.
     JointCoupling,
+    /// Translational compliance of each branch end of a joint in x, y, z, times the element's own
+    /// stiffness there.
     JointTranslationalFlexibility,
+    /// Eccentricity of one branch end of a joint (a rigid link), per branch length.
     JointOffset,
+    /// Compliance of each fixed DOF of a supported node, times the structure's stiffness there.
     SupportFlexibility,
+    /// Relative errors of a member's or a section's EA, GJ, EI about z' and EI about y'.
     MemberStiffnessError,
+    /// Timoshenko shear flexibility of a member or section: Φ = 12EI/(G A_s L²) in both planes.
     ShearDeformation,
+    /// Relative scale of all loads.
     LoadScale,
+    /// Relative scale of one load case.
     LoadError,
+    /// Relative gain of one channel (or group of channels), constant over load cases.
     SensorGain,
+    /// Offset of one channel, in units of the channel's rms σ.
     SensorBias,
+    /// Rotational compliance of each member end at a node that is not a joint, times the element's
+    /// stiffness there: a flexible joint the model lacks.
     SecondFlexibleJoint,
     /// The joint model itself: the joint region has an extent (a rigid zone of length ℓ_b on
     /// every branch) and couples its branches (the coupled model), as a welded thin-walled
@@ -43,6 +57,7 @@ pub enum Family {
 }
 
 impl Family {
+    /// Every family of the library (all but [`Family::Custom`]), in report order.
     pub const ALL: [Family; 12] = [
         Family::JointCoupling,
         Family::JointTranslationalFlexibility,
@@ -58,6 +73,7 @@ impl Family {
         Family::JointRegion,
     ];
 
+    /// The family's name in the report (snake case, `joint_coupling` ...).
     pub fn name(self) -> &'static str {
         match self {
             Family::JointCoupling => "joint_coupling",
@@ -117,8 +133,11 @@ impl Family {
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub enum Site {
+    /// The whole model (load scale).
     Global,
+    /// One member (element id).
     Element(u64),
+    /// One section (its id): every member of it.
     Section(String),
     /// Joint index in the structure.
     Joint(usize),
@@ -132,6 +151,7 @@ pub enum Site {
     AllSupports,
     /// Load-case index in the structure.
     Case(usize),
+    /// One channel (node, branch, DOF).
     Channel(DofLabel),
     /// Every channel of one kind together (rotations when true, translations when false).
     ChannelGroup(bool),
@@ -142,11 +162,15 @@ pub enum Site {
 /// One candidate: a family at a location with its raw sensitivities (readings x q).
 #[derive(Debug, Clone)]
 pub struct Candidate {
+    /// The effect family.
     pub family: Family,
+    /// Where it acts, in model terms.
     pub site: Site,
+    /// The location label of the report.
     pub location: String,
     /// Nodes the candidate sits at (for localization and drawing).
     pub nodes: Vec<u64>,
+    /// The names of its parameters d, one per column of `C`.
     pub names: Vec<String>,
     /// dh/dd, one row per reading, unwhitened.
     pub C: Mat<f64>,

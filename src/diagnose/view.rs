@@ -24,12 +24,16 @@ pub const MAX_SHAPE_NODE_CASES: usize = 200_000;
 /// error of that member (`member_stiffness_error` at it), with its calibrated p.
 #[derive(Debug, Clone, Serialize)]
 pub struct MemberStat {
+    /// The member's element id.
     pub element: u64,
+    /// Its end nodes.
     pub nodes: [u64; 2],
     /// Null where the member's candidate was not screened (left out by `min_sensitivity`,
     /// not testable, or that family not in the library).
     pub statistic: Option<f64>,
+    /// Rank of the member's score test; None where not screened.
     pub rank: Option<usize>,
+    /// Calibrated p of the member's score test; None where not screened.
     pub p_value: Option<f64>,
 }
 
@@ -38,6 +42,7 @@ pub struct MemberStat {
 pub struct AdoptedSite {
     /// As `verdict.adopted` names it.
     pub label: String,
+    /// Family name of the adopted effect.
     pub effect: &'static str,
     /// "element", "section", "joint", "branch", "node", "support", "supports", "case",
     /// "sensor", "sensors" or "global".
@@ -56,37 +61,52 @@ pub struct AdoptedSite {
 /// estimate and on the adapted model (null when nothing was adopted or it could not be solved).
 #[derive(Debug, Clone, Serialize)]
 pub struct Shape {
+    /// The load case.
     pub case: String,
+    /// Node translations (m) at the baseline estimate, one [ux, uy, uz] per node.
     pub before: Vec<[f64; 3]>,
+    /// Node translations (m) on the adapted model; None when nothing was adopted or it could not be
+    /// solved.
     pub after: Option<Vec<[f64; 3]>>,
 }
 
 /// A joint's place, for its marker.
 #[derive(Debug, Clone, Serialize)]
 pub struct JointMark {
+    /// The joint's id.
     pub id: String,
+    /// The joint's node.
     pub node: u64,
 }
 
 /// The loads of one load case, as the diagnosed model has them.
 #[derive(Debug, Clone, Serialize)]
 pub struct CaseLoads {
+    /// The load case's name.
     pub case: String,
+    /// Its loads.
     pub loads: Vec<crate::frame::model::Load>,
 }
 
+/// What the report page draws ([`super::report::Report::view`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct View {
+    /// Each member with its localization statistic.
     pub members: Vec<MemberStat>,
+    /// Where each adopted effect sits, in adoption order.
     pub adopted: Vec<AdoptedSite>,
     /// Node ids, the order of every shape's rows and of `xyz`.
     pub nodes: Vec<u64>,
     /// The diagnosed model's geometry and marks: node coordinates, joints, supported nodes and
     /// the loads of every case.
     pub xyz: Vec<[f64; 3]>,
+    /// The joints, for their markers.
     pub joints: Vec<JointMark>,
+    /// The supported nodes.
     pub supports: Vec<u64>,
+    /// The loads of every load case.
     pub loads: Vec<CaseLoads>,
+    /// The deflected shapes, one per load case (empty when omitted: `shapes_omitted`).
     pub shapes: Vec<Shape>,
     /// Why `shapes` is empty, when it is.
     pub shapes_omitted: Option<String>,
@@ -193,6 +213,9 @@ fn translations(s: &Structure, nodes: &[u64], U: &faer::Mat<f64>) -> Vec<(String
         .collect()
 }
 
+/// The report page's [`View`] of a diagnosis: member statistics from the screening, the adopted
+/// effects' sites, the model's geometry and marks, and the deflected shapes at the baseline and on
+/// the adapted model (omitted past [`MAX_SHAPE_NODE_CASES`]).
 pub fn view(b: &Baseline<'_>, lib: &Library, scr: &Screening, pool: &[Effect], adoption: &Adoption) -> View {
     let s = b.s;
     let model = &s.model;
