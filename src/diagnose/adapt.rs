@@ -26,17 +26,26 @@ use std::collections::BTreeMap;
 /// One fitted effect parameter in physical terms.
 #[derive(Debug, Clone, Serialize)]
 pub struct Fitted {
+    /// The parameter's name.
     pub name: String,
+    /// Its fitted value in physical terms (a factor, a compliance ratio, m, N·m/rad, reading units:
+    /// see `unit`).
     pub value: f64,
+    /// Its standard deviation in the same unit; None where not determined.
     pub std: Option<f64>,
+    /// The unit of `value` and `std` ("1" for a dimensionless factor, "m", "N·m/rad", "K_ref/k",
+    /// "reading units").
     pub unit: &'static str,
 }
 
 /// One exact refit (of a candidate, with the effects adopted before it).
 #[derive(Debug, Clone, Serialize)]
 pub struct RefitRecord {
+    /// The adoption step it was tried at (0-based).
     pub step: usize,
+    /// Family name of the refitted effect.
     pub effect: &'static str,
+    /// Location label of the refitted effect.
     pub location: String,
     /// The family's coarse, nested parameterization this refit used, if any
     /// ("one factor per branch", "modulus only"); null for the full one.
@@ -46,20 +55,29 @@ pub struct RefitRecord {
     /// "ok", or "failed" (the refit raised: see `reason`). Candidates with no model change
     /// never reach the pool (see `pool::refit_pool`).
     pub status: &'static str,
+    /// Why the refit failed; None when it is ok.
     pub reason: Option<String>,
+    /// Whether the refit was certified converged; None when it failed.
     pub converged: Option<bool>,
+    /// Iterations the refit took; None when it failed.
     pub iterations: Option<usize>,
+    /// χ² of the refit; None when it failed.
     pub chi2: Option<f64>,
+    /// χ² drop from the step's model without this effect; None when it failed.
     pub chi2_drop: Option<f64>,
     /// Parameters this effect adds (effect parameters plus any change of the joint's).
     pub added_parameters: usize,
+    /// BIC = χ² + (p + q) ln n of the refit (all its joint and effect parameters); None when it
+    /// failed.
     pub bic: Option<f64>,
     /// Likelihood-ratio p-value of the drop, χ²(added_parameters).
     pub lr_p_value: Option<f64>,
     /// Its natural logarithm, accurate where the p-value underflows (drops of thousands):
     /// the criterion that chooses among significant refits.
     pub lr_log_p_value: Option<f64>,
+    /// The fitted effect parameters in physical terms (empty when it failed).
     pub fitted: Vec<Fitted>,
+    /// Findings about this refit (a rerun from the effect's null, a polish that ended lower, ...).
     pub notes: Vec<String>,
     /// Vuong's statistic of this refit against the adopted one of its step (positive: the
     /// adopted fits better; [`vuong`]), where the cluster was decided; null otherwise.
@@ -101,6 +119,7 @@ pub fn vuong(r_a: &[f64], r_b: &[f64], q_a: usize, q_b: usize) -> Option<f64> {
 
 /// What the adaptation adopted, in order, with the final refit.
 pub struct Adoption {
+    /// Every exact refit tried, in order.
     pub refits: Vec<RefitRecord>,
     /// (pool index, record index) of each adopted effect.
     pub adopted: Vec<(usize, usize)>,
@@ -109,8 +128,12 @@ pub struct Adoption {
     pub cluster: Vec<&'static str>,
     /// Why each family of `cluster` other than the adopted one is there.
     pub cluster_reasons: Vec<String>,
+    /// The refit of each adopted step, in order (the last is the final model).
     pub fits: Vec<Refit>,
+    /// Held-out error of the baseline model refitted without any effect; None without leave-one-out
+    /// or adoption.
     pub loo_initial: Option<HeldOut>,
+    /// Held-out error after each adopted step; None where leave-one-out is off.
     pub loo_after: Vec<Option<HeldOut>>,
 }
 
