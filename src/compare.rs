@@ -38,25 +38,48 @@ use serde::Serialize;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum CompareError {
+    /// A matrix that is not square or not the size of the other.
     #[error("{which} matrix is {rows}x{cols}; both must be square and of the same size ({n}x{n})")]
     Shape {
+        /// Which matrix (e.g. `complex stiffness`, `simple stiffness`).
         which: &'static str,
+        /// Its number of rows.
         rows: usize,
+        /// Its number of columns.
         cols: usize,
+        /// The size expected.
         n: usize,
     },
+    /// A matrix with an infinite or NaN entry.
     #[error("{which} matrix has a non-finite entry at ({row}, {col})")]
     NonFinite {
+        /// Which matrix.
         which: &'static str,
+        /// The entry's row (0-based).
         row: usize,
+        /// The entry's column (0-based).
         col: usize,
     },
+    /// A matrix whose relative asymmetry exceeds 1e-10.
     #[error("{which} matrix is not symmetric (relative asymmetry {asymmetry:.2e})")]
-    NotSymmetric { which: &'static str, asymmetry: f64 },
+    NotSymmetric {
+        /// Which matrix.
+        which: &'static str,
+        /// Its relative asymmetry (`linalg::asymmetry`).
+        asymmetry: f64,
+    },
+    /// A stiffness matrix whose Cholesky factorization fails.
     #[error("{which} stiffness matrix is not positive definite (pivot {pivot})")]
-    NotPositiveDefinite { which: &'static str, pivot: usize },
+    NotPositiveDefinite {
+        /// Which matrix.
+        which: &'static str,
+        /// Index of the pivot that failed.
+        pivot: usize,
+    },
+    /// An assembly-level comparison without loaded DOFs.
     #[error("no loaded DOFs given for the assembly-level comparison")]
     NoLoadedDofs,
+    /// Two 0x0 matrices.
     #[error("empty matrices (0x0): nothing to compare")]
     Empty,
 }
@@ -68,8 +91,9 @@ pub struct Mdse {
     pub load: Vec<f64>,
     /// Largest eigenvalue of C_complex − C_simple (= 2 ΔE).
     pub eigenvalue: f64,
-    /// ½ Fᵀ C F for each model (Eqs. 12b-12c).
+    /// ½ Fᵀ C F for the complex model (Eqs. 12b-12c).
     pub energy_complex: f64,
+    /// ½ Fᵀ C F for the simple model (as `energy_complex`).
     pub energy_simple: f64,
     /// Index of the load's dominant component.
     pub dominant: usize,
