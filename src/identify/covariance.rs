@@ -11,14 +11,18 @@ use serde::{Deserialize, Serialize};
 /// One iteration of the history.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IterRecord {
+    /// The iteration's number (counting from the first of the estimate's iterations).
     pub iteration: usize,
     /// `fixed-point`, `newton`, `trust-region` (or the diagnosis' `exact`).
     pub method: std::borrow::Cow<'static, str>,
     /// Weighted residual sum of squares (chi-square) after the step.
     pub objective: f64,
+    /// The largest step of a parameter relative to its scale (the largest change of ln k in the
+    /// trust-region driver's coordinates).
     pub max_relative_step: f64,
     /// Step fraction taken (1 = full step).
     pub damping: f64,
+    /// The parameters after the step, in `Estimate::names` order.
     pub values: Vec<f64>,
 }
 
@@ -27,19 +31,32 @@ pub struct IterRecord {
 pub struct Estimate {
     /// Parameter names `<joint id>.<name>`.
     pub names: Vec<String>,
+    /// The estimated parameters k̂ in `names` order (N·m/rad for the rotational springs).
     pub values: Vec<f64>,
+    /// Covariance V_b = (Jᵀ V_m⁻¹ J)⁻¹ of the estimates (Eq. 10).
     pub covariance: Mat<f64>,
+    /// Standard deviation of each estimate, √ of V_b's diagonal (the parameter's unit); NaN where
+    /// withheld (`not_determined`).
     pub std: Vec<f64>,
+    /// Correlation matrix of the estimates, from V_b.
     pub correlation: Mat<f64>,
     /// Whitened residuals L⁻¹(y − h(k̂)).
     pub residuals: Vec<f64>,
+    /// χ² = ‖L⁻¹(y − h(k̂))‖², the weighted residual sum of squares at the estimate.
     pub chi2: f64,
+    /// Degrees of freedom n − p: readings minus free parameters.
     pub dof: usize,
+    /// Number of iterations taken.
     pub iterations: usize,
+    /// Whether the iteration met its convergence test (for the trust-region driver, its
+    /// certificate).
     pub converged: bool,
+    /// One record per iteration.
     pub history: Vec<IterRecord>,
     /// Condition number of the scaled information matrix at the estimate.
     pub condition: f64,
+    /// Findings about the iteration and the estimate (`n_iteration_notes` of them about the
+    /// iteration first).
     pub notes: Vec<String>,
     /// How many of `notes`, from the first, are about the iteration (its steps and stops); the
     /// others describe the estimate itself (poorly determined, at a bound) and hold for this
@@ -74,9 +91,13 @@ pub struct Estimate {
 /// An estimate in its information coordinates ([`Estimate::information_coordinates`]).
 #[derive(Debug, Clone)]
 pub struct InformationCoordinates {
+    /// The parameter names in these coordinates (a full joint's compliance entries `J.c..`).
     pub names: Vec<String>,
+    /// The values in these coordinates.
     pub values: Vec<f64>,
+    /// Their standard deviations, from `covariance`.
     pub std: Vec<f64>,
+    /// Eq. 10's covariance in these coordinates.
     pub covariance: Mat<f64>,
 }
 

@@ -12,21 +12,42 @@ pub use model::{model_from_json, model_to_json, read_model};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum IoError {
+    /// A file that cannot be read.
     #[error("cannot read '{path}': {message}")]
-    Read { path: String, message: String },
-    #[error("cannot write reading {row} as CSV: {message}")]
-    CsvWrite { row: usize, message: String },
-    #[error("{source_name}: invalid model JSON at line {line}, column {column}: {message}")]
-    Json {
-        source_name: String,
-        line: usize,
-        column: usize,
+    Read {
+        /// The file's path.
+        path: String,
+        /// The operating system's message.
         message: String,
     },
+    /// A reading that cannot be written as CSV.
+    #[error("cannot write reading {row} as CSV: {message}")]
+    CsvWrite {
+        /// The reading's index (0-based) in the readings given.
+        row: usize,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A model JSON that does not parse or does not match the model format.
+    #[error("{source_name}: invalid model JSON at line {line}, column {column}: {message}")]
+    Json {
+        /// Where the JSON came from (a file name).
+        source_name: String,
+        /// The line of the error (1-based, as serde_json counts).
+        line: usize,
+        /// The column of the error (1-based).
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A readings CSV that does not parse.
     #[error("{source_name}, line {line}: {message}")]
     Csv {
+        /// Where the CSV came from (a file name).
         source_name: String,
+        /// The line of the error.
         line: usize,
+        /// What is wrong.
         message: String,
     },
 }

@@ -76,9 +76,13 @@ pub struct ZoneModel {
 pub enum Extra {
     /// Zone length of branch `branch` (position) of joint `joint`: bounded to [0, MAX L].
     Zone {
+        /// Index of the joint among the model's joints.
         joint: usize,
+        /// The branch's position in the joint's branch list (0-based).
         branch: usize,
+        /// The branch element's id.
         element: u64,
+        /// The branch member's length L (m), the reference of the bounds.
         length: f64,
     },
     /// Component `c` of branch `branch`'s rigid offset e = Σ θ_c d_c in the member's axes:
@@ -86,18 +90,28 @@ pub enum Extra {
     /// zone length), c = 1, 2 across it (d_1, d_2 the element's local y and z from its node
     /// positions; free). Scaled by the member length.
     Offset {
+        /// Index of the joint among the model's joints.
         joint: usize,
+        /// The branch's position in the joint's branch list (0-based).
         branch: usize,
+        /// The branch element's id.
         element: u64,
+        /// The component: 0 along the member axis, 1 and 2 across it.
         c: usize,
+        /// The branch member's length L (m), the reference of the bounds and scale.
         length: f64,
+        /// The unit direction d_c of the component, in global axes.
         dir: [f64; 3],
     },
     /// Component `c` of branch `branch`'s translational spring (positive; steps in ln kt).
     Kt {
+        /// Index of the joint among the model's joints.
         joint: usize,
+        /// The branch's position in the joint's branch list (0-based).
         branch: usize,
+        /// The branch element's id.
         element: u64,
+        /// The component: global x, y or z (0, 1, 2).
         c: usize,
         /// EA/L of the branch member (N/m), the reference of the bounds.
         axial: f64,
@@ -105,6 +119,7 @@ pub enum Extra {
 }
 
 impl Extra {
+    /// Index of the parameter's joint among the model's joints.
     pub fn joint(&self) -> usize {
         match *self {
             Extra::Zone { joint, .. } | Extra::Offset { joint, .. } | Extra::Kt { joint, .. } => joint,
