@@ -44,6 +44,7 @@ pub type Evaluation = (Vec<f64>, Option<Mat<f64>>);
 /// A whitened least-squares problem in the estimator's coordinates x: the residual r(x) and
 /// A(x) = −∂r/∂x, the box bounds on x. The driver minimizes ‖r‖² over the box.
 pub trait Residual {
+    /// Number of coordinates x (the problem's free parameters).
     fn n_params(&self) -> usize;
     /// (lower, upper) bounds on x (±∞ where there is none).
     fn bounds(&self) -> (Vec<f64>, Vec<f64>);
@@ -86,6 +87,7 @@ pub enum StopReason {
 }
 
 impl StopReason {
+    /// Whether the stop is a certified first-order optimum ([`StopReason::FirstOrder`]).
     pub fn converged(self) -> bool {
         self == StopReason::FirstOrder
     }
@@ -105,6 +107,7 @@ impl StopReason {
 /// Options of the driver, validated by [`DriverOptions::validate`].
 #[derive(Debug, Clone)]
 pub struct DriverOptions {
+    /// The iteration budget of one run (0 returns the start as the estimate).
     pub max_iterations: usize,
     /// Certificate: the scaled projected gradient max_j |A_jᵀ r| / (max(‖A_j‖, 1) max(‖r‖, 1)) over the
     /// free coordinates at most `gradient_tol` (MINPACK's gtol cosine for seen columns) ...
@@ -143,10 +146,14 @@ impl DriverOptions {
 /// What one run of [`minimize`] ends with.
 #[derive(Debug, Clone)]
 pub struct Outcome {
+    /// The coordinates x at the end.
     pub x: Vec<f64>,
     /// ‖r(x)‖² (with a prior: data and prior rows).
     pub objective: f64,
+    /// Number of iterations taken (each tries damped steps until one is accepted or the driver
+    /// stops).
     pub iterations: usize,
+    /// Why the driver stopped.
     pub reason: StopReason,
     /// Per coordinate: held at a bound at the end (on the bound, gradient pointing outward).
     pub held: Vec<bool>,
@@ -155,6 +162,7 @@ pub struct Outcome {
     pub optimality: f64,
     /// The decrease the undamped Gauss-Newton step on the free coordinates predicts at the end.
     pub predicted_decrease: f64,
+    /// One record per accepted step.
     pub history: Vec<IterRecord>,
 }
 
@@ -599,12 +607,17 @@ pub enum Coordinate {
     /// x = ln k (a positive spring).
     Log,
     /// x = k / scale (a coupled matrix entry, of either sign).
-    Linear { scale: f64 },
+    Linear {
+        /// The scale of k in this coordinate (the parameter scale at the start, in k's unit).
+        scale: f64,
+    },
 }
 
 /// A log-normal prior on every positive spring: ln k ~ N(ln k_nom, (ln factor)²).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Prior {
+    /// The prior's factor F > 1: ln k has std ln F about ln k_nom (k within a factor F either side
+    /// at one σ).
     pub factor: f64,
 }
 
@@ -614,6 +627,7 @@ impl Prior {
         self.factor.ln()
     }
 
+    /// The factor finite and above 1, else [`super::IdentifyError::InvalidOption`].
     pub fn validate(&self) -> Result<(), super::IdentifyError> {
         if !(self.factor.is_finite() && self.factor > 1.0) {
             return Err(super::IdentifyError::InvalidOption {
@@ -634,10 +648,14 @@ pub const SPRING_BOUND_FACTOR: f64 = 1e6;
 /// Eq. 9's whitened residual of the joint parameters in the estimator's coordinates, with an
 /// optional prior's rows: the [`Residual`] of [`super::identify`].
 pub struct JointResidual<'p, 'a> {
+    /// The identification problem whose readings and joints the residual is of.
     pub problem: &'p Problem<'a>,
+    /// Per parameter, how it is represented in x (log for uncoupled springs, linear for coupled
+    /// matrix entries).
     pub coords: Vec<Coordinate>,
     /// ln k_nom (for [`Coordinate::Log`]), the centre of the box and of the prior.
     pub centre: Vec<f64>,
+    /// The prior whose rows are appended to the residual; None: the readings only.
     pub prior: Option<Prior>,
 }
 
@@ -672,6 +690,7 @@ impl<'p, 'a> JointResidual<'p, 'a> {
         }
     }
 
+    /// The coordinates x of parameters k.
     pub fn to_x(&self, k: &[f64]) -> Vec<f64> {
         self.coords
             .iter()
@@ -683,6 +702,7 @@ impl<'p, 'a> JointResidual<'p, 'a> {
             .collect()
     }
 
+    /// The parameters k at coordinates x.
     pub fn to_k(&self, x: &[f64]) -> Vec<f64> {
         self.coords
             .iter()
