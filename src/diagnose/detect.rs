@@ -18,22 +18,34 @@ use std::collections::BTreeMap;
 pub struct Detection {
     /// Whitened, scaled Jacobian J_s = L⁻¹ J D at k̂ and its column scales D.
     pub Jw: Mat<f64>,
+    /// The column scales D of `Jw` (one per joint parameter).
     pub scales: Vec<f64>,
     /// Orthonormal basis of the columns of J_s: M x = x − Q Qᵀ x.
     pub Q: Mat<f64>,
     /// Whitened residual at k̂ (n x 1).
     pub r: Mat<f64>,
+    /// χ² of the baseline fit.
     pub chi2: f64,
+    /// Degrees of freedom n − p of the baseline fit.
     pub dof: usize,
+    /// p-value of the global χ² test.
     pub p_value: f64,
+    /// Per reading, its redundancy M_ii (floored at 1e-12).
     pub redundancy: Vec<f64>,
+    /// Per reading, its standardized residual w_i = r_i/√M_ii.
     pub w: Vec<f64>,
+    /// Per reading, its sensor key (the DOF label written out).
     pub key_sensor: Vec<String>,
+    /// Per reading, its node key (`node <id>`).
     pub key_node: Vec<String>,
+    /// Per reading, its load case.
     pub key_case: Vec<String>,
+    /// Per reading, its type (`translation` or `rotation`).
     pub key_type: Vec<String>,
 }
 
+/// Detection at the baseline: the χ² test and the standardized residuals of `readings` (a spring at
+/// its bound or not determined is not projected out).
 pub fn detect(b: &Baseline<'_>, readings: &[Reading]) -> Result<Detection, Error> {
     let n = readings.len();
     let WhitenedJacobian { Js: mut Jw, scales, .. } = whitened_scaled_jacobian(&b.problem, &b.est.values)?;
@@ -75,6 +87,7 @@ pub fn detect(b: &Baseline<'_>, readings: &[Reading]) -> Result<Detection, Error
 }
 
 impl Detection {
+    /// Number of readings n.
     pub fn n(&self) -> usize {
         self.w.len()
     }

@@ -13,19 +13,24 @@ use rand_distr::{Distribution, StandardNormal};
 /// Projected, whitened candidate with its score-test quantities.
 #[derive(Debug, Clone)]
 pub struct Scored {
+    /// The candidate's index in the library.
     pub index: usize,
     /// M C (n x q) for the candidates the ranking reads it for (`ranking_top` best and each
     /// family's best, filled by [`super::screen::screen`]); 0 x q for every other one (and
     /// always as [`score`] returns it): the projections of a large library are gigabytes, and
     /// no later stage reads the others. [`project`] of the whitened columns recomputes it.
     pub MC: Mat<f64>,
+    /// rank F, the number of directions kept: the test's degrees of freedom.
     pub rank: usize,
+    /// Score statistic T = sᵀF⁺s.
     pub statistic: f64,
+    /// Uncalibrated p of T against χ²(rank).
     pub p_raw: f64,
     /// ln p_raw, finite where p_raw underflows (used to break ties at the calibration floor).
     pub log_p: f64,
     /// F⁺ s (expected size) and the standard deviations from F⁺.
     pub size: Vec<f64>,
+    /// Standard deviation of each entry of `size`, √ of F⁺'s diagonal.
     pub size_std: Vec<f64>,
     /// Eigenvalues of (CᵀC)⁻¹F: share of each direction the joint parameters cannot absorb.
     pub unabsorbed: Vec<f64>,
@@ -34,14 +39,20 @@ pub struct Scored {
     /// [`super::screen::screen`], only the candidates the ranking reads keep it (as `MC`);
     /// every other one has a 0 x 0 basis (read by the Monte Carlo calibration while scored).
     pub basis: Mat<f64>,
+    /// Log Bayes factor of the effect under the Gaussian prior d ~ N(0, τ²) on the linearized
+    /// model.
     pub log_bayes_factor: f64,
+    /// Whether the candidate could be tested.
     pub status: Status,
 }
 
+/// Whether a candidate can be score-tested with the design.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Status {
+    /// The candidate has sensitivity that the joint parameters do not entirely absorb: its test is
+    /// computed.
     Testable,
     /// No sensitivity at the given sensors.
     NoSensitivity,
@@ -65,6 +76,7 @@ pub fn projector_basis(Jw: &Mat<f64>) -> Mat<f64> {
     Mat::<f64>::from_fn(Jw.nrows(), keep.len(), |i, a| svd.U()[(i, keep[a])])
 }
 
+/// The part of the columns of X orthogonal to the orthonormal Q: M X = X − Q (Qᵀ X).
 pub fn project(Q: &Mat<f64>, X: &Mat<f64>) -> Mat<f64> {
     X - Q * (Q.transpose() * X)
 }
@@ -223,6 +235,8 @@ pub struct NullMinP {
 }
 
 impl NullMinP {
+    /// The null residuals r* = M z of `draws` standard normal z (seeded by `seed`), with M from the
+    /// basis Q of the n readings' fitted directions.
     pub fn new(Q: &Mat<f64>, n: usize, draws: usize, seed: u64) -> NullMinP {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let Z = Mat::<f64>::from_fn(n, draws, |_, _| StandardNormal.sample(&mut rng));
@@ -422,6 +436,8 @@ pub fn signature_cosine(a: &Scored, b: &Scored) -> f64 {
     ((b.basis.transpose() * &sig).norm_l2() / norm).min(1.0)
 }
 
+/// Canonical correlation of two candidates' projected signals: the largest singular value of the
+/// product of their orthonormal bases (0 when either has rank 0).
 pub fn canonical_correlation(a: &Scored, b: &Scored) -> f64 {
     if a.rank == 0 || b.rank == 0 {
         return 0.0;
