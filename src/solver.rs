@@ -31,14 +31,32 @@ pub const THREADS_ENV: &str = "FLEXJOINT_THREADS";
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SolverError {
+    /// An ordering name other than `auto`, `metis`, `amd`, `node-amd`.
     #[error("unknown ordering '{name}' (known: auto, metis, amd, node-amd)")]
-    UnknownOrdering { name: String },
+    UnknownOrdering {
+        /// The name given.
+        name: String,
+    },
+    /// A thread count of 0.
     #[error("threads = {value} is not a thread count (a positive integer)")]
-    BadThreads { value: usize },
+    BadThreads {
+        /// The value given.
+        value: usize,
+    },
+    /// A `FLEXJOINT_THREADS` value that is not a positive integer.
     #[error("environment variable FLEXJOINT_THREADS = '{value}' is not a thread count (a positive integer)")]
-    BadThreadsEnv { value: String },
+    BadThreadsEnv {
+        /// The variable's value.
+        value: String,
+    },
+    /// METIS failed to order a graph.
     #[error("METIS_NodeND failed on a graph of {vertices} vertices (status {status})")]
-    Metis { vertices: usize, status: i32 },
+    Metis {
+        /// The graph's number of vertices.
+        vertices: usize,
+        /// The status METIS returned.
+        status: i32,
+    },
 }
 
 /// The fill-reducing ordering of a sparse factorization (see the module docs).
@@ -99,6 +117,7 @@ impl FromStr for Ordering {
 /// Settings of every sparse factorization of a structure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SolverOptions {
+    /// The fill-reducing ordering (default [`Ordering::Auto`]).
     pub ordering: Ordering,
     /// Threads of the numeric factorization: None reads `FLEXJOINT_THREADS`, else uses every
     /// thread of rayon's pool; 1 is sequential. Solves stay sequential (threads measured
