@@ -97,6 +97,8 @@ impl Default for RefitOptions {
 /// The result of one exact refit.
 #[derive(Debug, Clone)]
 pub struct Refit {
+    /// The fitted effect parameters θ̂, in the estimator's coordinates (log or linear per
+    /// `Effect::scale`).
     pub theta: Vec<f64>,
     /// Standard deviations of θ from the full Jacobian (None where not determined).
     pub theta_std: Vec<Option<f64>>,
@@ -115,6 +117,7 @@ pub struct Refit {
     pub model: Model,
     /// The readings as the adapted model names them.
     pub readings: Vec<Reading>,
+    /// χ² of the refit.
     pub chi2: f64,
     /// Readings − joint parameters − effect parameters.
     pub dof: usize,
@@ -124,6 +127,7 @@ pub struct Refit {
     pub iterations: usize,
     /// θ components that ended on a bound (names).
     pub at_bound: Vec<String>,
+    /// Findings about the refit (reruns, the polish, bounds).
     pub notes: Vec<String>,
 }
 
@@ -708,7 +712,9 @@ pub fn refit(
 /// One leave-one-load-case-out fold.
 #[derive(Debug, Clone, Serialize)]
 pub struct Fold {
+    /// The held-out load case.
     pub case: String,
+    /// Whether the fold's refit and prediction succeeded (else see `reason`).
     pub used: bool,
     /// Why the fold was skipped (its refit or prediction failed).
     pub reason: Option<String>,
@@ -728,10 +734,17 @@ pub struct HeldOut {
     /// case c (P from the fit without it): ≈ 1 when the model predicts at the noise level,
     /// whatever the design's leverage. None unless every used fold has it.
     pub predictive: Option<f64>,
+    /// Rms of the raw (unwhitened) prediction errors of the held-out translations (mm); None
+    /// without translation readings.
     pub translation_mm: Option<f64>,
+    /// Rms of the raw prediction errors of the held-out rotations (mrad); None without rotation
+    /// readings.
     pub rotation_mrad: Option<f64>,
+    /// Number of folds used.
     pub folds_used: usize,
+    /// Number of folds skipped (failed).
     pub folds_skipped: usize,
+    /// Each fold, one per load case.
     pub folds: Vec<Fold>,
 }
 

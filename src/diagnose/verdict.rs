@@ -8,21 +8,33 @@ use super::report::Verdict;
 use super::transform::Effect;
 use super::DiagnoseOptions;
 
+/// What the verdict is decided from: the detection, the adoption and its held-out error.
 pub struct Inputs<'a> {
+    /// Whether a gap was detected (else the verdict is `none`).
     pub gap_detected: bool,
+    /// The refit pool the adopted indices refer to.
     pub pool: &'a [Effect],
     /// (pool index, refit record index) per adopted effect.
     pub adopted: &'a [(usize, usize)],
+    /// Families the data cannot tell apart from the first adopted one, strongest evidence first.
     pub cluster: &'a [&'static str],
+    /// Why each family of `cluster` other than the adopted one is there.
     pub cluster_reasons: &'a [String],
+    /// Whether the final fit passes the χ² test at α.
     pub accepted: bool,
+    /// Share of the excess misfit explained by all adopted effects; None when there is none.
     pub share_total: Option<f64>,
+    /// The held-out error of the final adopted model; None without leave-one-out or adoption.
     pub loo_final: Option<&'a HeldOut>,
     /// Nodes by mean squared standardized residual, largest first.
     pub node_rank: &'a [(u64, f64)],
+    /// The diagnosis options (`loo_noise_level`, `partial_share`, ...).
     pub opts: &'a DiagnoseOptions,
 }
 
+/// The [`Verdict`]: `none` without a gap, `identified` when the adapted model passes the χ² test
+/// and predicts held-out cases at the noise level, else `partly_explained` or `unidentified`,
+/// localized.
 pub fn verdict(x: Inputs<'_>) -> Verdict {
     let residual_nodes = || x.node_rank.iter().take(2).map(|n| n.0).collect::<Vec<_>>();
     if !x.gap_detected {
