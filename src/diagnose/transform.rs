@@ -35,16 +35,23 @@ pub enum Scale {
 /// One prepared effect: what changes, where, and its parameters θ with their bounds.
 #[derive(Debug, Clone)]
 pub struct Effect {
+    /// The effect family.
     pub family: Family,
+    /// Where it acts, in model terms.
     pub site: Site,
+    /// The location label of the report.
     pub location: String,
     /// Nodes the effect sits at (for localization).
     pub nodes_at: Vec<u64>,
     /// One name per θ, with the physical quantity it sets (`c_uz` compliance factor, ...).
     pub names: Vec<String>,
+    /// Per θ, how it sets its value: log or linear in its reference.
     pub scale: Vec<Scale>,
+    /// Per θ, the start of the refit (from the first-order estimate, clamped into the bounds).
     pub start: Vec<f64>,
+    /// Per θ, its lower bound.
     pub lower: Vec<f64>,
+    /// Per θ, its upper bound.
     pub upper: Vec<f64>,
     /// Per θ: its reference magnitude (see [`Effect::physical`] for the units).
     refs: Vec<f64>,
@@ -575,10 +582,12 @@ impl Effect {
         }
     }
 
+    /// The nodes the effect sits at (for localization).
     pub fn nodes(&self) -> Vec<u64> {
         self.nodes_at.clone()
     }
 
+    /// Number of effect parameters θ.
     pub fn n_params(&self) -> usize {
         self.names.len()
     }

@@ -7,6 +7,7 @@
 use super::model::Section;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
+/// A 12x12 element matrix in the DOF order of the module doc, row-major.
 pub type Mat12 = [[f64; 12]; 12];
 
 /// Direction cosines: rows are the element's bending (principal) axes x, y', z' in global
@@ -18,7 +19,9 @@ pub type Frame3 = [[f64; 3]; 3];
 pub struct Principal {
     /// Angle from local y to principal y' about local x.
     pub alpha: f64,
+    /// I1 = ∫y'² dA, the principal moment for bending about z' (m⁴).
     pub I1: f64,
+    /// I2 = ∫z'² dA, the principal moment for bending about y' (m⁴).
     pub I2: f64,
 }
 
@@ -213,7 +216,9 @@ fn frame3(lam: &Frame3) -> Matrix3<f64> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub enum AxesError {
+    /// The two end nodes coincide.
     ZeroLength,
+    /// The orientation vector is parallel to the element axis.
     OrientationParallel,
 }
 
@@ -290,9 +295,13 @@ pub fn rigid_link(K: &Mat12, offsets: &[[f64; 3]; 2]) -> Mat12 {
 /// offset end points, as OpenSees' `-jntOffset` and Nastran's WA/WB do), its local stiffness
 /// and the global 12x12 matrix on the node DOFs, Tᵀ (λᵀ k λ) T.
 pub struct OffsetElement {
+    /// Length of the flexible part, between the offset end points (m).
     pub L: f64,
+    /// Its principal frame (rows x, y', z' in global coordinates).
     pub lam: Frame3,
+    /// Its local 12x12 stiffness in that frame.
     pub k_local: Mat12,
+    /// The global 12x12 matrix on the node DOFs, Tᵀ (λᵀ k_local λ) T.
     pub K: Mat12,
 }
 
