@@ -77,7 +77,9 @@ pub const EXCHANGE_PASSES: &str = "discrimination exchange passes";
 
 /// One representative effect per family, read at every candidate pair.
 pub struct Effects {
+    /// The families, one representative effect each.
     pub families: Vec<Family>,
+    /// Each representative's location label, in `families` order.
     pub locations: Vec<String>,
     /// Parameters of each family's representative, and its first column in `cols`.
     pub q: Vec<usize>,
@@ -349,7 +351,9 @@ impl Factors {
 pub struct Discrimination {
     /// Families and the representative's location, in the order of the matrix.
     pub families: Vec<String>,
+    /// Each representative's location label, in `families` order.
     pub locations: Vec<String>,
+    /// The level α of the separation test.
     pub alpha: f64,
     /// χ²₁,₁₋α: a pair is separable when both directions reach it.
     pub threshold: f64,
@@ -358,6 +362,7 @@ pub struct Discrimination {
     /// The smallest s(f, g) over the pairs that every candidate together can separate, and that
     /// pair; None when no pair qualifies.
     pub min_separation: Option<f64>,
+    /// The pair of families with `min_separation`; None when no pair qualifies.
     pub worst_pair: Option<[String; 2]>,
     /// Pairs this layout leaves below the threshold.
     pub unseparated: Vec<[String; 2]>,
@@ -369,6 +374,7 @@ pub struct Discrimination {
 /// What one added channel or case does for a pair ([`Discriminator::best_additions`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Additions {
+    /// The pair's separation s(f, g) with the layout as it is.
     pub now: f64,
     /// (candidate channel, separation with it).
     pub channel: Option<(usize, f64)>,
@@ -379,12 +385,14 @@ pub struct Additions {
 /// A pair of families that no layout of the candidates tells apart.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Inseparable {
+    /// The two families' names.
     pub families: [String; 2],
     /// s(f, g) with every candidate channel in every candidate case.
     pub bound: f64,
     /// The share of each one's signal beyond the joints, 1 − δ(f→g)/δ(f→∅), that the other's
     /// refit absorbs (1: the sensitivities are collinear once the joints are refitted).
     pub absorbed: [f64; 2],
+    /// Why no layout separates them, in words.
     pub reason: String,
 }
 
@@ -418,6 +426,8 @@ fn separation(d: &HashMap<(usize, Option<usize>), f64>, f: usize, g: usize) -> f
 }
 
 impl<'e> Discriminator<'e> {
+    /// The discriminator of the effects `eff` on the candidates `inf` at level `alpha`: the pairs
+    /// that every candidate together separates (the maximin's pairs) and the inseparable others.
     pub fn new(inf: &'e Information, eff: &'e Effects, alpha: f64) -> Discriminator<'e> {
         let t = threshold(alpha);
         let mut all = Factors::new(inf, eff);

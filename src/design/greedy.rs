@@ -40,10 +40,14 @@ pub const PASSES: &str = "greedy and exchange passes";
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[non_exhaustive]
 pub enum Criterion {
+    /// D-optimal: maximize ln det I (the default).
     #[default]
     D,
+    /// A-optimal: maximize −tr I⁻¹.
     A,
+    /// E-optimal: maximize λ_min(I).
     E,
+    /// Minimax variance: maximize −max_p (I⁻¹)_pp.
     MV,
 }
 
@@ -51,8 +55,11 @@ pub enum Criterion {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Budget {
+    /// Number of displacement gauges (translation channels) beyond the rig's fixed ones.
     pub gauges: usize,
+    /// Number of inclinometers (rotation channels) beyond the rig's fixed ones.
     pub inclinometers: usize,
+    /// Number of load cases.
     pub cases: usize,
 }
 
@@ -80,7 +87,9 @@ impl Budget {
 /// A layout: selectable channel indices (the fixed ones are always in) and candidate cases.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct Selection {
+    /// Indices of the chosen selectable channels among the candidates.
     pub channels: Vec<usize>,
+    /// Indices of the chosen load cases among the candidates.
     pub cases: Vec<usize>,
 }
 

@@ -15,12 +15,17 @@ use faer::Mat;
 
 /// The fitted baseline everything is evaluated at.
 pub struct Baseline<'a> {
+    /// The structure diagnosed.
     pub s: &'a Structure,
+    /// The identification problem of the readings on it.
     pub problem: Problem<'a>,
+    /// The baseline estimate k̂ (the paper's estimator).
     pub est: Estimate,
+    /// k̂ split per joint (one parameter vector per joint, in joint order).
     pub params: Vec<Vec<f64>>,
     /// Full displacements at k̂, n_dofs x n_model_cases.
     pub U: Mat<f64>,
+    /// Support reactions at k̂ (fixed DOFs and springs to ground), n_dofs x n_model_cases (N, N·m).
     pub reactions: Mat<f64>,
     /// (K⁻¹ e_g)ᵀ for every measured free DOF g (measured x n_free, so that the values of one
     /// free DOF for all measured DOFs are contiguous), from one factorization.
@@ -33,9 +38,13 @@ pub struct Baseline<'a> {
     /// σ, what it reads (global DOFs) and model case. The rows are the readings', or the pairs given to
     /// [`Baseline::read_at`].
     pub labels: Vec<DofLabel>,
+    /// Per row, the model value at k̂ (m or rad).
     pub h: Vec<f64>,
+    /// Per row, the reading's σ (m or rad).
     pub sigma: Vec<f64>,
+    /// Per row, what it reads in global DOFs.
     pub reading_dof: Vec<Readout>,
+    /// Per row, its load case's index in the structure.
     pub reading_case: Vec<usize>,
 }
 

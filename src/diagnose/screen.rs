@@ -14,7 +14,10 @@ use faer::Mat;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 
+/// What the screening finds: every candidate's score test, its calibrated p and the family
+/// summaries.
 pub struct Screening {
+    /// Every candidate's score test, in library order.
     pub scored: Vec<Scored>,
     /// Family-wise calibrated p per candidate (1 for an untestable one).
     pub calib: Vec<f64>,
@@ -22,6 +25,7 @@ pub struct Screening {
     pub order: Vec<usize>,
     /// The best calibrated p (the screening's own detection).
     pub p_value: f64,
+    /// Per family, its screening summary.
     pub families: Vec<FamilySummary>,
     /// Each family's best testable candidate.
     pub best_of: BTreeMap<Family, usize>,
@@ -33,8 +37,11 @@ pub struct Screening {
 /// calibration and the whole-family statistics.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Timings {
+    /// Seconds in the per-candidate score tests.
     pub scores: f64,
+    /// Seconds in the Monte Carlo calibration.
     pub monte_carlo: f64,
+    /// Seconds in the whole-family statistics.
     pub families: f64,
 }
 

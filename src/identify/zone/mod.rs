@@ -31,6 +31,8 @@ pub struct ZoneEstimate {
     /// `<joint>.<spring>` for the springs, then the extra parameters in [`params::layout`]'s
     /// order: `<joint>.zone<branch>`, `<joint>.offset<branch><x|y|z>`, `<joint>.kt<branch><x|y|z>`.
     pub names: Vec<String>,
+    /// The estimates in `names` order (springs in N·m/rad, zone lengths and offsets in m, kt in
+    /// N/m).
     pub values: Vec<f64>,
     /// Eq. 10 standard deviations (None for a parameter at a bound, where it does not apply).
     pub std: Vec<Option<f64>>,
@@ -38,9 +40,13 @@ pub struct ZoneEstimate {
     /// rows and columns of a parameter whose `std` is None (at a bound) are not an
     /// interior-point covariance: the bindings write them as None.
     pub covariance: Mat<f64>,
+    /// Correlation matrix of the estimates, from `covariance`.
     pub correlation: Mat<f64>,
+    /// χ² = ‖L⁻¹(y − h(θ̂))‖² at the estimate.
     pub chi2: f64,
+    /// Degrees of freedom: readings minus parameters.
     pub dof: usize,
+    /// The driver's iterations.
     pub iterations: usize,
     /// The driver's certificate holds at the end ([`fit::StopReason::FirstOrder`]: projected
     /// gradient and predicted decrease below [`Options::gradient_tol`] and
@@ -53,7 +59,9 @@ pub struct ZoneEstimate {
     pub optimality: f64,
     /// Whitened residuals L⁻¹(y − h(θ̂)), one per reading.
     pub residuals: Vec<f64>,
+    /// Condition number σ_max/σ_min of the scaled whitened Jacobian J S at the estimate.
     pub condition: f64,
+    /// Findings about the fit (how it stopped, parameters at a bound or poorly determined).
     pub notes: Vec<String>,
     /// Indices (into `names`) of the parameters in a direction of the information matrix
     /// whose std exceeds [`super::covariance::POORLY_DETERMINED`] of the parameter scales
