@@ -41,6 +41,8 @@ use faer::Mat;
 /// One joint's rotations in retained numbering (None where the rotation is fixed).
 #[derive(Debug, Clone)]
 pub struct CondensedJoint {
+    /// Per joint DOF (the order of `JointData::dofs`), its index among the retained DOFs;
+    /// None where the rotation is fixed.
     pub dofs: Vec<Option<usize>>,
 }
 
@@ -53,11 +55,13 @@ pub struct Condensed {
     pub K_R: Mat<f64>,
     /// Reduced loads, r x n_cases.
     pub F_R: Mat<f64>,
+    /// One per joint of the structure, in joint order.
     pub joints: Vec<CondensedJoint>,
     /// Condensed (eliminated) free global DOFs.
     pub condensed: Vec<usize>,
-    /// K_CC⁻¹ K_CR (n_c x r) and K_CC⁻¹ F_C (n_c x n_cases) to recover U_C.
+    /// K_CC⁻¹ K_CR (n_c x r), to recover U_C = Y − X U_R.
     pub recover_X: Mat<f64>,
+    /// K_CC⁻¹ F_C (n_c x n_cases), to recover U_C = Y − X U_R.
     pub recover_Y: Mat<f64>,
     /// How K_CC was factored (ordering, fill nnz(L), times); None when nothing was condensed.
     pub factor: Option<FactorStats>,
@@ -190,6 +194,7 @@ pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
 }
 
 impl Condensed {
+    /// Number r of retained DOFs.
     pub fn n_retained(&self) -> usize {
         self.retained.len()
     }

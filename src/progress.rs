@@ -26,6 +26,7 @@ impl fmt::Debug for Progress {
 }
 
 impl Progress {
+    /// Progress reported to `f(stage, done, total)` (called from any thread).
     pub fn new(f: impl Fn(&str, usize, usize) + Send + Sync + 'static) -> Progress {
         Progress(Some(Arc::new(f)))
     }
@@ -51,6 +52,7 @@ impl Progress {
     }
 }
 
+/// A count of done units of one stage ([`Progress::counter`]).
 pub struct Counter<'a> {
     progress: &'a Progress,
     stage: String,
@@ -59,6 +61,7 @@ pub struct Counter<'a> {
 }
 
 impl Counter<'_> {
+    /// One more unit done: reports the new count.
     pub fn tick(&self) {
         let d = self.done.fetch_add(1, Ordering::Relaxed) + 1;
         self.progress.report(&self.stage, d, self.total);

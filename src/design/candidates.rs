@@ -43,10 +43,13 @@ impl ChannelKind {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Candidates {
+    /// The selectable channels; None: [`Candidates::default_channels`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub channels: Option<Vec<DofLabel>>,
+    /// The candidate load cases by name; None: every load case of the model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cases: Option<Vec<String>>,
+    /// Channels the rig already has: in every layout, outside the budget (empty by default).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub fixed: Vec<DofLabel>,
 }
@@ -56,7 +59,9 @@ pub struct Candidates {
 pub struct Validated {
     /// Selectable channels, then the fixed ones (`n_fixed` of them, at the end).
     pub channels: Vec<DofLabel>,
+    /// Per channel, its global DOF.
     pub dofs: Vec<usize>,
+    /// Number of fixed channels, at the end of `channels`.
     pub n_fixed: usize,
     /// Model load-case indices.
     pub cases: Vec<usize>,

@@ -21,10 +21,15 @@ use crate::Error;
 /// The deterministic estimate and the readings it used.
 #[derive(Debug, Clone)]
 pub struct DeterministicEstimate {
+    /// The parameters k solving h(k) = y on the selected readings (N·m/rad for the rotational
+    /// springs).
     pub values: Vec<f64>,
     /// Indices into the readings given.
     pub selected: Vec<usize>,
+    /// The driver's iterations.
     pub iterations: usize,
+    /// Whether the square system is solved: the selected readings reproduced to round-off (a spring
+    /// run to its box is not).
     pub converged: bool,
 }
 

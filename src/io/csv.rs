@@ -22,14 +22,19 @@ use super::IoError;
 use crate::frame::model::{Dof, DofLabel};
 use crate::Error;
 
+/// The readings CSV's header line.
 pub const HEADER: &str = "case,node,branch,dof,value,sigma";
 
 /// One reading: a value at a DOF in a load case, with its standard deviation if known.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reading {
+    /// The load case's name.
     pub case: String,
+    /// The DOF read.
     pub label: DofLabel,
+    /// The value read (m for a translation, rad for a rotation).
     pub value: f64,
+    /// Its standard deviation (same unit); None when the file gives none.
     pub sigma: Option<f64>,
 }
 

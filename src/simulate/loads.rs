@@ -21,8 +21,10 @@ pub enum Layout {
 }
 
 impl Layout {
+    /// The layouts' names, in the order of the variants.
     pub const NAMES: [&'static str; 3] = ["at_joint", "away", "both"];
 
+    /// The layout's name (`at_joint`, `away`, `both`).
     pub fn name(self) -> &'static str {
         match self {
             Layout::AtJoint => "at_joint",
@@ -31,6 +33,7 @@ impl Layout {
         }
     }
 
+    /// The layout named `s`, else [`SimulateError::UnknownLayout`].
     pub fn parse(s: &str) -> Result<Layout, SimulateError> {
         match s {
             "at_joint" => Ok(Layout::AtJoint),
