@@ -141,9 +141,11 @@ pub const CROSS_MEMBERS: [(&str, &str); 31] = [
     ("WT.L", "WT.R"),   // 115 rear shock-tower brace
 ];
 
-/// The joint node, its branches in order (front sill, B-pillar, rear sill) and their far ends.
+/// The joint node (J1, the left B-pillar-to-sill junction).
 pub const JOINT_NODE: u64 = 12;
+/// The joint's branch elements, in parameter order: front sill, B-pillar, rear sill.
 pub const JOINT_BRANCHES: [u64; 3] = [16, 19, 17];
+/// The far-end nodes of those branches, in the same order.
 pub const FAR_ENDS: [u64; 3] = [11, 15, 13];
 /// Supports: (node, fixed DOFs). Front rails at the front wheel centres (x = 0.8),
 /// rear rails at the rear wheel centres (x = 3.6).
@@ -188,6 +190,9 @@ fn orientation(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     }
 }
 
+/// The car model: 63 nodes, 115 members, joint J1 at [`JOINT_NODE`] (nine springs of 1.15e5
+/// N·m/rad), the four wheel-centre supports, 20 seeded load cases away from the joint
+/// (`Layout::Away`) and the joint's sensor sets.
 pub fn car() -> Model {
     let mut m = Model::new("car");
     m.description = "Body-in-white space-frame stick model of a sedan (after the paper's section VI-B, \

@@ -5,6 +5,8 @@ use super::joint_sensor_sets;
 use crate::frame::model::*;
 use crate::simulate::{joint_load_cases, Layout};
 
+/// The cube model: geometry, section, the clamp at node 1, joint J7 (nine springs of 1e4 N·m/rad),
+/// 20 seeded load cases at and away from the joint (`Layout::Both`) and the joint's sensor sets.
 pub fn cube() -> Model {
     let mut m = Model::new("cube");
     m.description = "Cube frame of the paper's section VI-A: 0.2 m members, node 1 clamped, \
