@@ -55,8 +55,9 @@ pub struct FactorStats {
     pub threads: usize,
     /// Whether the symbolic analysis came from the cache (same pattern and ordering).
     pub symbolic_reused: bool,
-    /// Seconds in ordering + symbolic analysis (≈ 0 when reused) and in the numeric factorization.
+    /// Seconds in ordering + symbolic analysis (≈ 0 when reused).
     pub analyse_seconds: f64,
+    /// Seconds in the numeric factorization.
     pub numeric_seconds: f64,
 }
 

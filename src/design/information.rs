@@ -30,6 +30,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Noise {
+    /// Relative σ as a fraction of the nominal reading's magnitude (default 0.05, the paper's 5 %).
     #[serde(default = "default_relative")]
     pub relative: f64,
     /// [translations (m), rotations (rad)]; None (JSON null): purely relative. Absent: the
@@ -93,13 +94,15 @@ pub struct Information {
     pub names: Vec<String>,
     /// Candidate channels: the selectable ones, then `n_fixed` fixed ones.
     pub channels: Vec<DofLabel>,
+    /// Number of fixed channels (the rig's own), at the end of `channels`.
     pub n_fixed: usize,
     /// Candidate load-case names.
     pub cases: Vec<String>,
     /// Per candidate case, a channels x parameters matrix of rows a_{i,c}.
     pub rows: Vec<Mat<f64>>,
-    /// Per case and channel: the nominal reading u and its σ.
+    /// Per case and channel: the nominal reading u (m or rad).
     pub response: Vec<Vec<f64>>,
+    /// Per case and channel: the reading's σ (m or rad).
     pub sigma: Vec<Vec<f64>>,
 }
 

@@ -25,6 +25,7 @@ pub struct Library {
     /// later stage reads it, and on a 1e5-DOF model the raw copy of the library is gigabytes
     /// (C = L · `whitened[i]` where it is ever needed; [`enumerate`] hands them out whole).
     pub cands: Vec<Candidate>,
+    /// Per candidate, its whitened sensitivity L⁻¹ C (readings x q).
     pub whitened: Vec<Mat<f64>>,
     /// Candidates left out by [`Library`]'s sensitivity floor, per family (families with none
     /// left out are not listed).
@@ -38,7 +39,9 @@ pub struct Library {
 /// standard deviation moves the readings by less than the floor, in units of the noise.
 #[derive(Debug, Clone)]
 pub struct Dropped {
+    /// The family.
     pub family: Family,
+    /// Number of its candidates left out.
     pub count: usize,
     /// The largest τ‖L⁻¹ C‖_F among them, or an upper bound of it where the cheap bound already
     /// decided (see [`library`]); always below the floor.

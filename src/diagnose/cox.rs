@@ -29,7 +29,9 @@ use rand_distr::{Distribution, StandardNormal};
 /// basis of its whitened Jacobian's column space.
 #[derive(Debug, Clone, Copy)]
 pub struct Fitted<'a> {
+    /// The refit's whitened residual at its optimum, one per reading.
     pub r: &'a [f64],
+    /// An orthonormal basis of the refit's whitened Jacobian's column space (readings x rank).
     pub Q: &'a Mat<f64>,
 }
 

@@ -74,6 +74,8 @@ pub struct DiagnoseOptions {
     pub alpha: f64,
     /// Monte Carlo draws for the family-wise calibration.
     pub draws: usize,
+    /// Seed of the Monte Carlo calibration's draws and of Cox's bootstrap (the same seed gives the
+    /// same report).
     pub seed: u64,
     /// Most effects adopted in the adaptation loop.
     pub max_steps: usize,
@@ -86,6 +88,8 @@ pub struct DiagnoseOptions {
     /// Candidates refitted exactly: the best of each family in the top candidate's cluster,
     /// the best `refit_top` overall, and each family's best when significant, at most this many.
     pub max_refits: usize,
+    /// How many of the best screened candidates are refitted exactly whatever their family (default
+    /// 5).
     pub refit_top: usize,
     /// For a family whose parameters can move one way only (compliances: [`Family::one_sided`]),
     /// the refit pool takes, of its best `one_sided_locations` screened locations, the one with

@@ -32,6 +32,7 @@ use serde::Serialize;
 pub struct Separator {
     /// The adopted effect's family, then the other's.
     pub families: [&'static str; 2],
+    /// The two families' locations, in the same order.
     pub locations: [String; 2],
     /// χ²₁,₁₋α: separable from there.
     pub threshold: f64,
@@ -39,9 +40,11 @@ pub struct Separator {
     pub now: f64,
     /// The best added channel and the separation with it.
     pub channel: Option<String>,
+    /// The separation s(f, g) with `channel` added; None without a candidate channel.
     pub with_channel: Option<f64>,
     /// The best added load case (a case of the model the test did not run) and the separation.
     pub case: Option<String>,
+    /// The separation s(f, g) with `case` added; None without a candidate case.
     pub with_case: Option<f64>,
     /// Whether every candidate channel in every load case of the model together separates them
     /// (false: no test of these candidates can).

@@ -15,6 +15,7 @@ use super::{FrameError, Structure};
 /// retained indices inside [`crate::identify::Problem`] (the same functional, renumbered).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Readout {
+    /// The terms (DOF index g_t, coefficient c_t) of the sum.
     pub terms: Vec<(usize, f64)>,
 }
 

@@ -21,6 +21,7 @@ pub struct Averaging {
 }
 
 impl Averaging {
+    /// At least one station and a finite, positive spacing, else [`SimulateError::BadOption`].
     pub fn validate(&self) -> Result<(), SimulateError> {
         if self.points == 0 {
             return Err(SimulateError::BadOption {
