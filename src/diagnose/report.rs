@@ -209,9 +209,10 @@ pub struct Step {
     pub loo_after: Option<HeldOut>,
     /// p-value of this step's refit's χ² test (χ² on its dof).
     pub p_value_after: f64,
-    /// Likelihood-ratio p of the refit's χ² drop against χ²(added parameters); None when undefined.
+    /// Likelihood-ratio p of the refit's χ² drop against χ²(added parameters) (the refit
+    /// record's `lr_p_value`).
     pub lr_p_value: Option<f64>,
-    /// BIC of the refit; None when undefined.
+    /// BIC of the refit (the refit record's `bic`).
     pub bic: Option<f64>,
     /// Whether the refit's driver certified first-order optimality and the joint fit at the end
     /// converged.
@@ -257,12 +258,12 @@ pub struct Verdict {
     /// good (within `cluster_chi2`), or first-order collinearity (`collinear_correlation`,
     /// with the principal angle), or a failed refit of a first-order neighbour.
     pub cluster_reasons: Vec<String>,
-    /// Location label of the adopted effect; None when nothing was adopted.
+    /// Location label of the first adopted effect; None when nothing was adopted.
     pub location: Option<String>,
     /// The adopted effect's coarse parameterization, if any ("modulus only", ...).
     pub variant: Option<&'static str>,
-    /// Node ids the gap is localized near (the adopted candidate's nodes, or the largest
-    /// residuals).
+    /// Node ids the gap is localized near: the adopted effects' nodes, or, without them, the two
+    /// nodes with the largest mean squared standardized residual (empty without a gap).
     pub localized_near: Vec<u64>,
     /// Labels of every adopted effect, in order of adoption.
     pub adopted: Vec<String>,
