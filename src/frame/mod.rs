@@ -58,14 +58,16 @@ pub enum FrameError {
         /// The unknown id.
         id: String,
     },
-    /// A section property (E, G, A, Iy, Iz, J, ...) that is zero, negative or not finite.
+    /// A section property (E, G, A, Iy, Iz, J, a shear area, or Iy·Iz − Iyz²) that is zero,
+    /// negative or not finite.
     #[error("section '{section}': {property} = {} must be positive and finite", crate::util::num(.value))]
     NonPositiveProperty {
         /// The section's id.
         section: String,
         /// The property's name.
         property: &'static str,
-        /// The value given (N/m² for E and G, m² for A, m⁴ for the inertias).
+        /// The value (N/m² for E and G, m² for A and the shear areas, m⁴ for Iy, Iz and J, m⁸ for
+        /// Iy·Iz − Iyz²).
         value: f64,
     },
     /// A value that must be positive and finite and is not.
