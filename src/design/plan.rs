@@ -172,7 +172,7 @@ pub struct Plan {
     pub noise: Noise,
     /// The budget given.
     pub budget: Budget,
-    /// Number of candidate channels (the rig's fixed ones included).
+    /// Number of selectable candidate channels (the rig's fixed ones not counted).
     pub candidate_channels: usize,
     /// Number of candidate load cases.
     pub candidate_cases: usize,
