@@ -74,8 +74,7 @@ pub struct DiagnoseOptions {
     pub alpha: f64,
     /// Monte Carlo draws for the family-wise calibration.
     pub draws: usize,
-    /// Seed of the Monte Carlo calibration's draws and of Cox's bootstrap (the same seed gives the
-    /// same report).
+    /// Seed of the Monte Carlo calibration's draws and of Cox's bootstrap.
     pub seed: u64,
     /// Most effects adopted in the adaptation loop.
     pub max_steps: usize,

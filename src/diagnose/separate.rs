@@ -40,11 +40,12 @@ pub struct Separator {
     pub now: f64,
     /// The best added channel and the separation with it.
     pub channel: Option<String>,
-    /// The separation s(f, g) with `channel` added; None without a candidate channel.
+    /// The separation s(f, g) with `channel` added; None when no candidate channel is left to add.
     pub with_channel: Option<f64>,
     /// The best added load case (a case of the model the test did not run) and the separation.
     pub case: Option<String>,
-    /// The separation s(f, g) with `case` added; None without a candidate case.
+    /// The separation s(f, g) with `case` added; None when no load case of the model is left to
+    /// add.
     pub with_case: Option<f64>,
     /// Whether every candidate channel in every load case of the model together separates them
     /// (false: no test of these candidates can).
