@@ -44,14 +44,15 @@ pub struct Estimate {
     pub residuals: Vec<f64>,
     /// χ² = ‖L⁻¹(y − h(k̂))‖², the weighted residual sum of squares at the estimate.
     pub chi2: f64,
-    /// Degrees of freedom n − p: readings minus free parameters.
+    /// Degrees of freedom of χ²: n readings less the parameters fitted (the rank of the free
+    /// columns; with a prior, the effective number the readings fit).
     pub dof: usize,
     /// Number of iterations taken.
     pub iterations: usize,
-    /// Whether the iteration met its convergence test (for the trust-region driver, its
-    /// certificate).
+    /// Whether the iteration converged (for the trust-region driver: its certificate, or a stall
+    /// at the round-off floor; `stop` and `notes` say which).
     pub converged: bool,
-    /// One record per iteration.
+    /// The iteration history, one record per accepted step.
     pub history: Vec<IterRecord>,
     /// Condition number of the scaled information matrix at the estimate.
     pub condition: f64,

@@ -44,7 +44,7 @@ pub type Evaluation = (Vec<f64>, Option<Mat<f64>>);
 /// A whitened least-squares problem in the estimator's coordinates x: the residual r(x) and
 /// A(x) = −∂r/∂x, the box bounds on x. The driver minimizes ‖r‖² over the box.
 pub trait Residual {
-    /// Number of coordinates x (the problem's free parameters).
+    /// Number of coordinates x.
     fn n_params(&self) -> usize;
     /// (lower, upper) bounds on x (±∞ where there is none).
     fn bounds(&self) -> (Vec<f64>, Vec<f64>);
@@ -650,8 +650,8 @@ pub const SPRING_BOUND_FACTOR: f64 = 1e6;
 pub struct JointResidual<'p, 'a> {
     /// The identification problem whose readings and joints the residual is of.
     pub problem: &'p Problem<'a>,
-    /// Per parameter, how it is represented in x (log for uncoupled springs, linear for coupled
-    /// matrix entries).
+    /// Per parameter, how it is represented in x (log for uncoupled springs, linear for the
+    /// other models' matrix entries).
     pub coords: Vec<Coordinate>,
     /// ln k_nom (for [`Coordinate::Log`]), the centre of the box and of the prior.
     pub centre: Vec<f64>,

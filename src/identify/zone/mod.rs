@@ -44,7 +44,7 @@ pub struct ZoneEstimate {
     pub correlation: Mat<f64>,
     /// χ² = ‖L⁻¹(y − h(θ̂))‖² at the estimate.
     pub chi2: f64,
-    /// Degrees of freedom: readings minus parameters.
+    /// Degrees of freedom: readings minus parameters (springs and extras).
     pub dof: usize,
     /// The driver's iterations.
     pub iterations: usize,
