@@ -168,10 +168,10 @@ pub struct GroundSpring {
 pub struct Support {
     /// The supported node.
     pub node: u64,
-    /// The DOFs held fixed.
+    /// The DOFs held fixed (none by default).
     #[serde(default)]
     pub fixed: Vec<Dof>,
-    /// Springs to ground on DOFs not fixed.
+    /// Springs to ground at the node (none by default).
     #[serde(default)]
     pub springs: Vec<GroundSpring>,
 }
