@@ -5,8 +5,8 @@
 use crate::frame::model::*;
 
 /// The lattice of nx x ny x nz nodes with up to `n_joints` joints `J1`, `J2`, ... (a node drawn
-/// twice gets one), each with springs of 1e5 N·m/rad, and four load cases of 1 kN at a top node.
-/// Needs nx, ny, nz of at least 3 (interior nodes).
+/// twice gets one), each with springs of 1e5 N·m/rad, and four load cases of 1 kN (along x, y, z,
+/// x) at the top-layer node (nx/2, ny/2). Needs nx, ny, nz of at least 3 (interior nodes).
 pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
     let mut m = Model::new(&format!("lattice-{nx}x{ny}x{nz}"));
     let id = |i: usize, j: usize, k: usize| (1 + i + nx * (j + ny * k)) as u64;
