@@ -26,7 +26,7 @@ pub struct Detection {
     pub r: Mat<f64>,
     /// χ² of the baseline fit.
     pub chi2: f64,
-    /// Degrees of freedom n − p of the baseline fit.
+    /// Degrees of freedom of the baseline fit's χ² (readings less the parameters fitted).
     pub dof: usize,
     /// p-value of the global χ² test.
     pub p_value: f64,
