@@ -68,7 +68,7 @@ pub enum DesignError {
     /// A candidate load case that the model does not have.
     #[error("candidate load case {index}: '{case}' is not a load case of the model")]
     UnknownCase {
-        /// The case's index (0-based) among the candidate cases.
+        /// The case's index (0-based) among the candidate cases (or a plan's cases).
         index: usize,
         /// The name given.
         case: String,
