@@ -132,7 +132,7 @@ pub enum DesignError {
     /// A model without joint parameters to identify.
     #[error("the model has no joint parameters to identify")]
     NoParameters,
-    /// A design request that is malformed.
+    /// A design request (or plan) given as JSON that does not parse as one.
     #[error("design request: {reason}")]
     BadRequest {
         /// What is wrong with it.
