@@ -45,7 +45,7 @@ pub enum IoError {
     Csv {
         /// Where the CSV came from (a file name).
         source_name: String,
-        /// The line of the error.
+        /// The line of the error (1-based).
         line: usize,
         /// What is wrong.
         message: String,
