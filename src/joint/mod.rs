@@ -138,7 +138,7 @@ pub enum JointError {
     PerBranchCount {
         /// The joint's id.
         joint: String,
-        /// The field (`kt`, `offsets`, `zone`, `arms`, ...).
+        /// The field (`offsets`, `kt`, `zone`, or a full joint's `arms`).
         field: &'static str,
         /// The joint's branch count.
         expected: usize,
@@ -150,13 +150,13 @@ pub enum JointError {
     BadPerBranchValue {
         /// The joint's id.
         joint: String,
-        /// The field (`kt`, `offsets`, `zone`, ...).
+        /// The field (`offsets`, `kt` or `zone`).
         field: &'static str,
         /// The branch element's id.
         branch: u64,
         /// The component (`x`, `y`, `z`, or `length` for a zone).
         component: &'static str,
-        /// The value given (the field's unit: m for offsets and zones).
+        /// The value given (m for offsets and zones, N/m for kt).
         value: f64,
         /// What the value must be.
         must: &'static str,
