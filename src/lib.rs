@@ -23,6 +23,9 @@
 //! }
 //! # Ok::<(), flexjoint::Error>(())
 //! ```
+// Every public item is documented (checked here, so that `cargo build` and clippy fail on a
+// new undocumented one).
+#![deny(missing_docs)]
 
 pub mod analysis;
 pub mod compare;

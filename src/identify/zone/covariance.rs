@@ -13,7 +13,8 @@ pub(super) struct Covariance {
     pub covariance: Mat<f64>,
     pub std: Vec<Option<f64>>,
     pub correlation: Mat<f64>,
-    /// σ_max / σ_min.
+    /// (σ_max / σ_min)²: the condition number of the scaled information matrix (JS)ᵀ(JS), as
+    /// the plain estimator reports it.
     pub condition: f64,
     /// Parameters with a component above 0.2 in a direction whose std 1/σ exceeds
     /// [`crate::identify::covariance::POORLY_DETERMINED`] (in the scaled parameters), sorted.
@@ -68,7 +69,7 @@ pub(super) fn covariance(J: &Mat<f64>, scale: &[f64]) -> Result<Covariance, Erro
         covariance: Vb,
         std,
         correlation,
-        condition: smax / smin,
+        condition: (smax / smin).powi(2),
         poorly_determined: poorly_determined_indices(&sig, &W),
     })
 }

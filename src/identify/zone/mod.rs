@@ -59,7 +59,9 @@ pub struct ZoneEstimate {
     pub optimality: f64,
     /// Whitened residuals L⁻¹(y − h(θ̂)), one per reading.
     pub residuals: Vec<f64>,
-    /// Condition number σ_max/σ_min of the scaled whitened Jacobian J S at the estimate.
+    /// Condition number (σ_max/σ_min)² of the scaled information matrix (J S)ᵀ(J S) at the
+    /// estimate (σ the singular values of the scaled whitened Jacobian J S), as
+    /// [`super::Estimate::condition`].
     pub condition: f64,
     /// Findings about the fit (how it stopped, parameters at a bound or poorly determined).
     pub notes: Vec<String>,
