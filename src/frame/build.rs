@@ -829,7 +829,7 @@ fn supports(
         }
         for spring in &sp.springs {
             if !(spring.k.is_finite() && spring.k > 0.0) {
-                return Err(FrameError::NonFinite {
+                return Err(FrameError::NonPositiveValue {
                     what: format!("{what}: spring on {}", spring.dof),
                     value: spring.k,
                 }

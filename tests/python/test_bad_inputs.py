@@ -116,7 +116,7 @@ MODEL = [
     ("support-unknown-node", _set(["supports", 0, "node"], 999), E.ModelError, "support at node 999"),
     ("support-bad-dof", _set(["supports", 0, "fixed"], ["uq"]), E.FileFormatError, "uq"),
     ("support-spring-negative", _set(["supports", 0, "springs"], [{"dof": "ux", "k": -1.0}]), E.ModelError,
-     "support at node 1: spring on ux"),
+     "support at node 1: spring on ux = -1 must be positive and finite"),
     ("no-supports", _set(["supports"], []), E.MechanismError, "mechanism"),
     ("translations-only", _set(["supports", 0, "fixed"], ["ux", "uy", "uz"]), E.MechanismError, "mechanism"),
     ("joint-unknown-node", _set(["joints", 0, "node"], 999), E.ModelError, "joint 'J7': unknown node id 999"),
