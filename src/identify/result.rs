@@ -447,16 +447,20 @@ impl Fit {
                 }
                 .into());
             };
-            if !joints.iter().any(|(id, _)| id == jid) {
-                joints.push((
-                    jid.to_string(),
-                    DocumentJoint {
-                        model: joint.model,
-                        label: String::new(),
-                        parameters: Ordered(vec![]),
-                    },
-                ));
-            }
+            let at = match joints.iter().position(|(id, _)| id == jid) {
+                Some(at) => at,
+                None => {
+                    joints.push((
+                        jid.to_string(),
+                        DocumentJoint {
+                            model: joint.model,
+                            label: String::new(),
+                            parameters: Ordered(vec![]),
+                        },
+                    ));
+                    joints.len() - 1
+                }
+            };
             let entry = ParameterEntry {
                 value: self.values[i],
                 std: self.std[i],
@@ -464,8 +468,7 @@ impl Fit {
                 not_determined: self.not_determined.contains(name).then_some(true),
                 poorly_determined: self.poorly_determined.contains(name).then_some(true),
             };
-            let j = &mut joints.iter_mut().find(|(id, _)| id == jid).expect("pushed above").1;
-            j.parameters.0.push((pname.to_string(), entry));
+            joints[at].1.parameters.0.push((pname.to_string(), entry));
         }
         for (_, j) in &mut joints {
             j.label = label(j.model, j.parameters.0.iter().any(|(p, _)| p.starts_with("zone")));
