@@ -1,7 +1,8 @@
 //! flexjoint: identification of flexible-joint stiffness in space-frame finite-element
 //! models from static measurements (Probabilistic System Identification of Two Flexible
 //! Joint Models). Data flows one way:
-//! [`frame::Model`] -> [`frame::Structure`] -> [`condense::Condensed`] -> estimator -> report.
+//! [`frame::Model`] -> [`frame::Structure`] -> [`condense::Condensed`] -> estimator
+//! ([`identify::Fit`], the estimators' one result) -> report.
 //!
 //! Simulate a test of the bundled cube and identify its joint springs with their standard
 //! deviations (the README's Rust example; `cargo test --doc` runs it):

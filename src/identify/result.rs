@@ -9,6 +9,30 @@
 //! [`Fit::at_bound`] (held on its bound: not an interior point) or [`Fit::not_determined`] (a
 //! combination the readings do not see at all). Every other entry is finite: a non-finite one is a
 //! [`crate::error::NumericalError`], never written out.
+//!
+//! The cube's joint identified from simulated readings at its branch ends, its result as a
+//! [`Fit`], read back from its JSON form unchanged, and its RESULT.json document:
+//!
+//! ```
+//! use flexjoint::identify::{identify, Fit, Options, Problem};
+//! use flexjoint::simulate::{simulate, SimulateOptions};
+//! use flexjoint::{examples, Structure};
+//!
+//! let cube = examples::cube::cube();
+//! let s = Structure::build(&cube)?;
+//! let opts = SimulateOptions { cases: Some(10), seed: 2, ..Default::default() };
+//! let sim = simulate(&s, &s.nominal_parameters(), &s.sensor_set("joint")?, &opts)?;
+//! let problem = Problem::new(&s, &sim.readings, Some(sim.V_m.clone()))?;
+//! let fit = Fit::try_from(&identify(&problem, &s.nominal_parameters(), &Options::default())?)?;
+//! assert!(fit.converged && fit.at_bound.is_empty() && fit.std.iter().all(Option::is_some));
+//! let back = Fit::from_value(serde_json::to_value(&fit).unwrap())?;
+//! assert_eq!(back, fit);
+//! let doc = fit.document(&cube)?;
+//! let (joint, parameters) = (&doc.joints.0[0].0, &doc.joints.0[0].1.parameters.0);
+//! assert_eq!((joint.as_str(), parameters.len()), ("J7", 9));
+//! assert_eq!(parameters[0].1.value, fit.values[0]);
+//! # Ok::<(), flexjoint::Error>(())
+//! ```
 #![allow(non_snake_case)]
 
 use super::covariance::{Estimate, IterRecord};
