@@ -79,6 +79,7 @@ pub struct ComplianceEntries {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Fit {
     /// The estimator that produced it.
+    #[serde(default = "weighted_least_squares")]
     pub estimator: Estimator,
     /// Parameter names `<joint id>.<name>`.
     pub names: Vec<String>,
@@ -92,6 +93,7 @@ pub struct Fit {
     /// The correlation matrix of V_b; None where `covariance` is.
     pub correlation: Vec<Vec<Option<f64>>>,
     /// Whitened residuals L⁻¹(y − h(θ̂)), one per reading.
+    #[serde(default)]
     pub residuals: Vec<f64>,
     /// The readings' weighted residual sum of squares (without a prior's part).
     pub chi2: f64,
@@ -104,10 +106,13 @@ pub struct Fit {
     /// criterion for the paper's iterations; the notes say why not.
     pub converged: bool,
     /// Why the trust-region driver stopped (None: the paper's iterations without it).
+    #[serde(default)]
     pub stop_reason: Option<StopReason>,
     /// The scaled projected gradient at the estimate ([`super::fit::Outcome::optimality`]).
+    #[serde(default)]
     pub optimality: Option<f64>,
     /// Restarts of the driver along poorly determined directions.
+    #[serde(default)]
     pub restarts: usize,
     /// Condition number of the scaled information matrix; None where it is singular.
     pub condition: Option<f64>,
@@ -115,11 +120,14 @@ pub struct Fit {
     /// notes first where the caller gave them.
     pub notes: Vec<String>,
     /// Parameters held on their bound: std withheld.
+    #[serde(default)]
     pub at_bound: Vec<String>,
     /// Parameters in a combination the readings do not see: std withheld.
+    #[serde(default)]
     pub not_determined: Vec<String>,
     /// Parameters in a direction whose std exceeds [`super::covariance::POORLY_DETERMINED`] of
     /// the parameter scales: honest, large std.
+    #[serde(default)]
     pub poorly_determined: Vec<String>,
     /// One record per iteration (empty for the rigid-zone fit, which keeps none).
     pub history: Vec<IterRecord>,
@@ -239,7 +247,7 @@ impl TryFrom<&ZoneEstimate> for Fit {
 }
 
 /// The keys a [`Fit`] read back must have ([`Fit::from_value`]); the others default (no
-/// bounds, no driver, no compliance).
+/// bounds, no driver, no compliance: the `#[serde(default)]` fields of [`Fit`]).
 pub const REQUIRED_KEYS: [&str; 12] = [
     "names",
     "values",
@@ -255,41 +263,7 @@ pub const REQUIRED_KEYS: [&str; 12] = [
     "history",
 ];
 
-/// The parts of a [`Fit`] read back ([`Fit::from_value`]) that a fit need not carry.
-#[derive(Deserialize)]
-struct Read {
-    #[serde(default = "weighted_least_squares")]
-    estimator: Estimator,
-    names: Vec<String>,
-    values: Vec<f64>,
-    std: Vec<Option<f64>>,
-    covariance: Vec<Vec<Option<f64>>>,
-    correlation: Vec<Vec<Option<f64>>>,
-    #[serde(default)]
-    residuals: Vec<f64>,
-    chi2: f64,
-    dof: usize,
-    iterations: usize,
-    converged: bool,
-    #[serde(default)]
-    stop_reason: Option<StopReason>,
-    #[serde(default)]
-    optimality: Option<f64>,
-    #[serde(default)]
-    restarts: usize,
-    condition: Option<f64>,
-    notes: Vec<String>,
-    #[serde(default)]
-    at_bound: Vec<String>,
-    #[serde(default)]
-    not_determined: Vec<String>,
-    #[serde(default)]
-    poorly_determined: Vec<String>,
-    history: Vec<IterRecord>,
-    #[serde(default)]
-    compliance: Option<ComplianceEntries>,
-}
-
+/// A [`Fit`] read back without `estimator` is the plain estimator's.
 fn weighted_least_squares() -> Estimator {
     Estimator::WeightedLeastSquares
 }
@@ -314,30 +288,8 @@ impl Fit {
             }
             .into());
         }
-        let r: Read = serde_json::from_value(v).map_err(|e| IdentifyError::ResultFormat { reason: e.to_string() })?;
-        let mut fit = Fit {
-            estimator: r.estimator,
-            names: r.names,
-            values: r.values,
-            std: r.std,
-            covariance: r.covariance,
-            correlation: r.correlation,
-            residuals: r.residuals,
-            chi2: r.chi2,
-            dof: r.dof,
-            iterations: r.iterations,
-            converged: r.converged,
-            stop_reason: r.stop_reason,
-            optimality: r.optimality,
-            restarts: r.restarts,
-            condition: r.condition,
-            notes: r.notes,
-            at_bound: r.at_bound,
-            not_determined: r.not_determined,
-            poorly_determined: r.poorly_determined,
-            history: r.history,
-            compliance: r.compliance,
-        };
+        let mut fit: Fit =
+            serde_json::from_value(v).map_err(|e| IdentifyError::ResultFormat { reason: e.to_string() })?;
         fit.withhold_listed();
         fit.validate()?;
         Ok(fit)

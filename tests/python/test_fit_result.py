@@ -12,19 +12,7 @@ import flexjoint as fj
 import numpy as np
 import pytest
 from flexjoint import errors as E
-
-
-def _nan_free(obj, where="result") -> list[str]:
-    """The places in a result (dicts, lists, arrays, floats) that hold NaN or infinity."""
-    if isinstance(obj, float | np.floating):
-        return [] if math.isfinite(obj) else [where]
-    if isinstance(obj, np.ndarray):
-        return [] if obj.dtype.kind not in "fc" or np.isfinite(obj).all() else [where]
-    if isinstance(obj, dict):
-        return [p for k, v in obj.items() for p in _nan_free(v, f"{where}.{k}")]
-    if isinstance(obj, list | tuple):
-        return [p for i, v in enumerate(obj) for p in _nan_free(v, f"{where}[{i}]")]
-    return []
+from test_joint_models import _nan_free  # the places in a result that hold NaN or infinity
 
 
 @pytest.fixture(scope="module")
