@@ -203,3 +203,24 @@ def test_the_cluster_says_what_would_separate_it(tmp_path):
     assert x["reason"] and html.escape(x["reason"]) in page
     _, _, ident = rc.case("identified")
     assert ident["verdict"]["separators"] == []
+
+
+def test_the_left_out_and_not_testable_candidates_are_listed(tmp_path):
+    """Issue 26 item 1: the screening section lists the candidates left out (below
+    ``min_sensitivity``) and those the design cannot test (a custom effect with no sensitivity),
+    each with its reason and collapsed like the ranking; none of the four report kinds has them."""
+    _, meas, _ = rc.case("identified")
+    n = len(meas.rows)
+    rep = fj.diagnose(rc.NOMINAL, meas, draws=200, seed=5, loo=False, min_sensitivity=30.0,
+                      custom=[("nothing", np.zeros((n, 1)))])
+    assert rep["not_testable"] and rep["left_out"]
+    page = fj.report(rc.NOMINAL, rep, tmp_path / "r.html")
+    nt = re.search(r"<details><summary>Not testable with this design \((\d+)\)</summary>(.*?)</details>", page, re.DOTALL)
+    assert nt and int(nt.group(1)) == len(rep["not_testable"])
+    assert "nothing" in nt.group(2) and html.escape("no sensitivity at the given sensors") in nt.group(2)
+    lo = re.search(r"<details><summary>Left out: invisible to the sensors \(min_sensitivity = 30\.0\)</summary>(.*?)</details>",
+                   page, re.DOTALL)
+    assert lo, "left-out section missing"
+    counts = [int(c) for c in re.findall(r"<tr><td>[^<]*</td><td>(\d+)</td>", lo.group(1))]
+    assert counts == [x["count"] for x in rep["left_out"]]
+    assert html.escape(rep["left_out"][0]["reason"]) in lo.group(1)
