@@ -10,11 +10,10 @@
 
 use super::baseline::Baseline;
 use super::effects::{Candidate, Family, Site};
+use super::family::{joint_coupling, joint_region, member, second_joint, shear, support};
 use crate::frame::assembly::{ElementData, Structure};
 use crate::frame::element::{k_local_parts, shear_derivatives, Mat12};
-use crate::frame::model::JointModelKind;
 use crate::frame::DofLabel;
-use crate::joint::JointModel;
 use faer::Mat;
 use std::collections::{BTreeMap, HashMap};
 
@@ -212,30 +211,30 @@ fn whitening_bound(b: &Baseline<'_>) -> f64 {
 }
 
 /// Where the enumeration hands each candidate, one at a time.
-type Sink<'s> = &'s mut dyn FnMut(Candidate);
+pub(super) type Sink<'s> = &'s mut dyn FnMut(Candidate);
 
 /// Per-element right-hand sides for one column: (global DOF, case, value).
-type Rhs = Vec<(usize, usize, f64)>;
+pub(super) type Rhs = Vec<(usize, usize, f64)>;
 
 /// Per section: member-stiffness and shear sensitivities, nodes (sums over its members).
 type SectionCols = (Mat<f64>, Mat<f64>, Vec<u64>);
 
 /// A structural candidate before its columns are read at the sensors.
-struct StructCol {
-    family: Family,
-    site: Site,
-    location: String,
-    nodes: Vec<u64>,
-    names: Vec<String>,
-    cols: Vec<Rhs>,
+pub(super) struct StructCol {
+    pub family: Family,
+    pub site: Site,
+    pub location: String,
+    pub nodes: Vec<u64>,
+    pub names: Vec<String>,
+    pub cols: Vec<Rhs>,
 }
 
-fn names(v: &[&str]) -> Vec<String> {
+pub(super) fn names(v: &[&str]) -> Vec<String> {
     v.iter().map(|x| x.to_string()).collect()
 }
 
 /// rhs −= scale · B u_e for every case (the first-order right-hand side of ΔK = scale · B).
-fn add_matrix_action(rhs: &mut Rhs, dofs: &[usize], B: &[Vec<f64>], U: &Mat<f64>, scale: f64) {
+pub(super) fn add_matrix_action(rhs: &mut Rhs, dofs: &[usize], B: &[Vec<f64>], U: &Mat<f64>, scale: f64) {
     for c in 0..U.ncols() {
         for (a, &ga) in dofs.iter().enumerate() {
             let v: f64 = dofs.iter().enumerate().map(|(b, &gb)| B[a][b] * U[(gb, c)]).sum();
@@ -246,7 +245,7 @@ fn add_matrix_action(rhs: &mut Rhs, dofs: &[usize], B: &[Vec<f64>], U: &Mat<f64>
     }
 }
 
-fn mat12_rows(m: &Mat12) -> Vec<Vec<f64>> {
+pub(super) fn mat12_rows(m: &Mat12) -> Vec<Vec<f64>> {
     m.iter().map(|r| r.to_vec()).collect()
 }
 
@@ -257,8 +256,8 @@ pub fn enumerate(b: &Baseline<'_>, sink: Sink<'_>) {
     for x in joint_columns(b) {
         emit(b, sink, x);
     }
-    second_joint_columns(b, sink);
-    for x in support_columns(b) {
+    second_joint::columns(b, sink);
+    for x in support::columns(b) {
         emit(b, sink, x);
     }
     for c in direct_candidates(b) {
@@ -267,7 +266,7 @@ pub fn enumerate(b: &Baseline<'_>, sink: Sink<'_>) {
 }
 
 /// Read a structural candidate's columns at the sensors and hand it on.
-fn emit(b: &Baseline<'_>, sink: Sink<'_>, x: StructCol) {
+pub(super) fn emit(b: &Baseline<'_>, sink: Sink<'_>, x: StructCol) {
     sink(Candidate {
         C: b.solve_columns(&x.cols),
         family: x.family,
@@ -287,7 +286,7 @@ fn member_columns(b: &Baseline<'_>, sink: Sink<'_>) {
     let sections: HashMap<&str, &crate::frame::model::Section> =
         s.model.sections.iter().map(|x| (x.id.as_str(), x)).collect();
     let elem_section: HashMap<u64, &str> = s.model.elements.iter().map(|e| (e.id, e.section.as_str())).collect();
-    let part_names = ["EA", "GJ", "EIz", "EIy"];
+    let part_names = member::PARTS;
     let columns = |e: &ElementData, mats: &[Mat12]| -> Vec<Rhs> {
         mats.iter()
             .map(|p| {
@@ -323,7 +322,7 @@ fn member_columns(b: &Baseline<'_>, sink: Sink<'_>) {
             site: Site::Element(e.id),
             location: format!("element {}", e.id),
             nodes: e.nodes.to_vec(),
-            names: names(&["phi_y", "phi_z"]),
+            names: names(&shear::PARTS),
             C: S,
         });
     }
@@ -344,7 +343,7 @@ fn member_columns(b: &Baseline<'_>, sink: Sink<'_>) {
                 site: Site::Section(sec.to_string()),
                 location: format!("section {sec}"),
                 nodes,
-                names: names(&["phi_y", "phi_z"]),
+                names: names(&shear::PARTS),
                 C: S,
             });
         }
@@ -353,7 +352,7 @@ fn member_columns(b: &Baseline<'_>, sink: Sink<'_>) {
 
 /// A compliance c inserted at element end DOFs (`end`, local components `dofs`), made
 /// dimensionless by the element's own diagonal stiffness there: dU/dc = K⁻¹ K_e e_i f_i / K_ii.
-fn end_compliance(e: &ElementData, U: &Mat<f64>, end: usize, dofs: std::ops::Range<usize>) -> Vec<Rhs> {
+pub(super) fn end_compliance(e: &ElementData, U: &Mat<f64>, end: usize, dofs: std::ops::Range<usize>) -> Vec<Rhs> {
     dofs.map(|t| {
         let i = 6 * end + t;
         let kref = e.K[i][i];
@@ -384,35 +383,6 @@ fn offset_derivative(s: &Structure, e: &ElementData, end: usize, axis: usize) ->
         .offset_derivative(e, end, dir, 1e-6 * e.L)
         .expect("the assembled element has valid axes, and a step of 1e-6 L keeps them");
     mat12_rows(&d)
-}
-
-/// The coupled model's terms between different rotation components, scaled by the joint's
-/// mean reduced stiffness (the uncoupled model lacks exactly these).
-fn coupling_columns(b: &Baseline<'_>, ji: usize) -> (Vec<String>, Vec<Rhs>) {
-    let j = &b.s.joints[ji];
-    let n = j.branches.len();
-    let cm = JointModel::new(&j.id, JointModelKind::Coupled, n, &[], &[]).expect("a joint has n >= 2 branches");
-    let kref = {
-        let red = j.model.reduced(&b.params[ji]);
-        (0..red.nrows()).map(|i| red[(i, i)]).sum::<f64>() / red.nrows() as f64
-    };
-    let m = 3 * (n - 1);
-    let (mut cnames, mut ccols) = (vec![], vec![]);
-    let mut p = 0;
-    for i in 0..m {
-        for jj in i..m {
-            if i % 3 != jj % 3 {
-                let G = &cm.G[p];
-                let rows: Vec<Vec<f64>> = (0..3 * n).map(|a| (0..3 * n).map(|c| G[(a, c)]).collect()).collect();
-                let mut rhs = vec![];
-                add_matrix_action(&mut rhs, &j.dofs, &rows, &b.U, kref);
-                ccols.push(rhs);
-                cnames.push(cm.names[p].clone());
-            }
-            p += 1;
-        }
-    }
-    (cnames, ccols)
 }
 
 /// At each joint: translational flexibility of its branch ends, rigid offsets per branch,
@@ -455,8 +425,8 @@ fn joint_columns(b: &Baseline<'_>) -> Vec<StructCol> {
             names: tnames,
             cols: tcols,
         });
-        let (cnames, ccols) = coupling_columns(b, ji);
-        if let Some(region) = region_column(b, ji, &elem_by_id, (&cnames, &ccols)) {
+        let (cnames, ccols) = joint_coupling::columns(b, ji);
+        if let Some(region) = joint_region::column(b, ji, &elem_by_id, (&cnames, &ccols)) {
             out.push(region);
         }
         out.push(StructCol {
@@ -466,164 +436,6 @@ fn joint_columns(b: &Baseline<'_>) -> Vec<StructCol> {
             nodes: vec![j.node],
             names: cnames,
             cols: ccols,
-        });
-    }
-    out
-}
-
-/// The joint region as a cause (issue 24): a rigid zone of length ℓ_b = d_b L_b along every
-/// branch's axis from the joint centre (the offset derivative in the direction of the member,
-/// per branch length) and, where the joint is uncoupled without rigid pairs, the coupled
-/// model's terms as well: the joint model of a welded region, first order at d = 0. None for
-/// a joint whose model already has its region (offsets or zones given).
-fn region_column(
-    b: &Baseline<'_>,
-    ji: usize,
-    elem_by_id: &HashMap<u64, &ElementData>,
-    coupling: (&[String], &[Rhs]),
-) -> Option<StructCol> {
-    let s = b.s;
-    let j = &s.joints[ji];
-    let spec = &s.model.joints[ji];
-    if !spec.offsets.is_empty() || !spec.zone.is_empty() {
-        return None;
-    }
-    let (mut names, mut cols) = (vec![], vec![]);
-    for &bid in &j.branches {
-        let e = elem_by_id[&bid];
-        let end = if e.nodes[0] == j.node { 0 } else { 1 };
-        // The member's unit axis pointing away from the joint: λ's first row runs end 0 -> 1.
-        let sign = if end == 0 { 1.0 } else { -1.0 };
-        let dir = [sign * e.lam[0][0], sign * e.lam[0][1], sign * e.lam[0][2]];
-        let d = s
-            .offset_derivative(e, end, dir, 1e-6 * e.L)
-            .expect("the assembled element has valid axes, and a step of 1e-6 L keeps them");
-        let mut rhs = vec![];
-        add_matrix_action(&mut rhs, &e.dofs, &mat12_rows(&d), &b.U, e.L);
-        names.push(format!("zone_b{bid}"));
-        cols.push(rhs);
-    }
-    if j.model.kind == JointModelKind::Uncoupled && spec.rigid.is_empty() {
-        names.extend(coupling.0.iter().cloned());
-        cols.extend(coupling.1.iter().cloned());
-    }
-    Some(StructCol {
-        family: Family::JointRegion,
-        site: Site::Joint(ji),
-        location: format!("joint {}", j.id),
-        nodes: vec![j.node],
-        names,
-        cols,
-    })
-}
-
-/// An unmodelled flexible joint at any other node joining two or more members: rotational
-/// compliances at each member end there.
-fn second_joint_columns(b: &Baseline<'_>, sink: Sink<'_>) {
-    let s = b.s;
-    let joint_nodes: Vec<u64> = s.joints.iter().map(|j| j.node).collect();
-    let mut at_node: BTreeMap<u64, Vec<(&ElementData, usize)>> = BTreeMap::new();
-    for e in &s.elements {
-        for (end, &nd) in e.nodes.iter().enumerate() {
-            at_node.entry(nd).or_default().push((e, end));
-        }
-    }
-    // A support that holds a node's rotations holds the new joint's branch rotations too in
-    // the exact model change (`transform`), which then changes nothing: member-end
-    // flexibility there is support flexibility, screened as such.
-    let held: std::collections::BTreeSet<u64> = (0..s.n_dofs())
-        .filter(|&g| s.fixed[g] && s.labels[g].dof.is_rotation())
-        .map(|g| s.labels[g].node)
-        .collect();
-    for (&nd, list) in &at_node {
-        if list.len() < 2 || joint_nodes.contains(&nd) || held.contains(&nd) {
-            continue;
-        }
-        let (mut cnames, mut cols) = (vec![], vec![]);
-        for (e, end) in list {
-            for (r, c) in end_compliance(e, &b.U, *end, 3..6).into_iter().enumerate() {
-                cnames.push(format!("element {} r{}", e.id, ["x", "y", "z"][r]));
-                cols.push(c);
-            }
-        }
-        emit(
-            b,
-            sink,
-            StructCol {
-                family: Family::SecondFlexibleJoint,
-                site: Site::Node(nd),
-                location: format!("node {nd}"),
-                nodes: vec![nd],
-                names: cnames,
-                cols,
-            },
-        );
-    }
-}
-
-/// Supports: a compliance c at each fixed DOF g (c / K_gg, moving it by −c R_g), per node,
-/// and one common factor for every support together (a test-rig compliance).
-fn support_columns(b: &Baseline<'_>) -> Vec<StructCol> {
-    let s = b.s;
-    let mut fixed_by_node: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
-    for g in 0..s.n_dofs() {
-        if s.fixed[g] {
-            fixed_by_node.entry(s.labels[g].node).or_default().push(g);
-        }
-    }
-    // Elements by DOF, for the fixed DOFs only (each fixed DOF looks at its own elements).
-    let mut elems_at: HashMap<usize, Vec<(&ElementData, usize)>> = HashMap::new();
-    for e in &s.elements {
-        for (a, &g) in e.dofs.iter().enumerate() {
-            if s.fixed[g] {
-                elems_at.entry(g).or_default().push((e, a));
-            }
-        }
-    }
-    let mut all_supports: Vec<Rhs> = vec![vec![]];
-    let mut supported = vec![];
-    let mut out = vec![];
-    for (nd, gs) in &fixed_by_node {
-        let (mut cnames, mut cols) = (vec![], vec![]);
-        for &g in gs {
-            let mut kgg = 0.0;
-            let mut col: Vec<(usize, f64)> = vec![];
-            for &(e, a) in elems_at.get(&g).map(|v| v.as_slice()).unwrap_or(&[]) {
-                kgg += e.K[a][a];
-                col.extend((0..12).map(|m| (e.dofs[m], e.K[m][a])));
-            }
-            if kgg <= 0.0 {
-                continue;
-            }
-            let mut rhs = vec![];
-            for c in 0..b.U.ncols() {
-                let R = b.reactions[(g, c)];
-                rhs.extend(col.iter().map(|&(gm, v)| (gm, c, v * R / kgg)));
-            }
-            cnames.push(s.labels[g].dof.name().to_string());
-            all_supports[0].extend(rhs.iter().copied());
-            cols.push(rhs);
-        }
-        if !cols.is_empty() {
-            supported.push(*nd);
-            out.push(StructCol {
-                family: Family::SupportFlexibility,
-                site: Site::Support(*nd),
-                location: format!("support node {nd}"),
-                nodes: vec![*nd],
-                names: cnames,
-                cols,
-            });
-        }
-    }
-    if supported.len() > 1 {
-        out.push(StructCol {
-            family: Family::SupportFlexibility,
-            site: Site::AllSupports,
-            location: "all supports".into(),
-            nodes: supported,
-            names: names(&["scale"]),
-            cols: all_supports,
         });
     }
     out

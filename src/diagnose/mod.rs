@@ -41,6 +41,7 @@ pub mod cox;
 pub mod detect;
 pub mod effects;
 pub mod error;
+mod family;
 pub mod one_sided;
 pub mod pool;
 pub mod refit;
