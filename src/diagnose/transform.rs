@@ -140,142 +140,46 @@ impl Effect {
         Ok(e)
     }
 
-    /// The effect's parameters where it (nearly) vanishes: a factor or a gain at 1, a bias, an
-    /// offset or a load error at 0, a compliance (support, translational joint spring) or a
-    /// shear parameter at its lower bound, a second joint's springs at their stiff upper bound.
-    /// The refit's second start, for when the first-order start ([`Effect::start`]) lies so far
-    /// off that the refit ends above the model without the effect.
+    /// The effect's parameters where it (nearly) vanishes ([`family::Change::null`]): a factor
+    /// or a gain at 1, a bias, an offset or a load error at 0, a compliance (support,
+    /// translational joint spring) or a shear parameter at its lower bound, a second joint's
+    /// springs at their stiff upper bound. The refit's second start, for when the first-order
+    /// start ([`Effect::start`]) lies so far off that the refit ends above the model without
+    /// the effect.
     pub fn null_start(&self) -> Vec<f64> {
+        let change = family::change(self.family);
         (0..self.start.len())
-            .map(|i| match self.family {
-                Family::SupportFlexibility | Family::JointTranslationalFlexibility | Family::ShearDeformation => {
-                    self.lower[i]
-                }
-                Family::SecondFlexibleJoint => self.upper[i],
-                _ => 0.0f64.clamp(self.lower[i], self.upper[i]),
+            .map(|i| match change {
+                Some(c) => c.null(self, i),
+                None => family::vanishing(self, i),
             })
             .collect()
     }
 
     /// Every nested, coarser variant the refit pool adds beside the full effect: [`Effect::coarse`]
-    /// and, for a member stiffness error, the one-plane factor of its dominant bending plane.
+    /// and the family's other nested ones ([`family::Change::nested`]: for a member stiffness
+    /// error the one-plane factor of its dominant bending plane, for the joint region the full
+    /// joint of the region).
     pub fn coarser(&self) -> Vec<Effect> {
         let mut out: Vec<Effect> = self.coarse().into_iter().collect();
-        if self.family == Family::JointRegion && self.variant != Variant::FullJoint {
-            out.push(Effect {
-                variant: Variant::FullJoint,
-                names: vec![],
-                scale: vec![],
-                start: vec![],
-                lower: vec![],
-                upper: vec![],
-                refs: vec![],
-                targets: vec![],
-                ..self.clone()
-            });
-        }
-        if self.family == Family::MemberStiffnessError && self.variant == Variant::Full {
-            let part = if self.start[2].abs() >= self.start[3].abs() {
-                2
-            } else {
-                3
-            };
-            out.push(self.one_plane(part));
+        if let Some(change) = family::change(self.family) {
+            out.extend(change.nested(self));
         }
         out
     }
 
-    /// The nested, coarser variant of the family's effect, if it has one: a translational
-    /// joint flexibility with one factor per branch (3 parameters for a 3-branch joint where
-    /// the full one has 9), a member stiffness error as one factor on the modulus (1 where the
-    /// full one has 4), a support's flexibility as one factor (1 where the full one has one per
-    /// fixed DOF), a second joint with one spring factor for every plane (1 where it has 3).
+    /// The nested, coarser variant of the family's effect, if it has one
+    /// ([`family::Change::coarse`]): a translational joint flexibility with one factor per
+    /// branch (3 parameters for a 3-branch joint where the full one has 9), a member stiffness
+    /// error as one factor on the modulus (1 where the full one has 4), a support's flexibility
+    /// as one factor (1 where the full one has one per fixed DOF), a second joint with one
+    /// spring factor for every plane (1 where it has 3), the joint region with its zones only.
+    /// None for a variant that is already a coarse one.
     pub fn coarse(&self) -> Option<Effect> {
         if self.variant != Variant::Full {
             return None;
         }
-        match self.family {
-            Family::JointTranslationalFlexibility => Some(self.per_branch()),
-            Family::MemberStiffnessError => Some(self.modulus()),
-            Family::SecondFlexibleJoint => Some(self.one_spring()),
-            Family::JointRegion => Some(Effect {
-                variant: Variant::ZoneOnly,
-                ..self.clone()
-            }),
-            Family::SupportFlexibility if matches!(self.site, Site::Support(_)) && self.names.len() > 1 => {
-                Some(self.one_factor())
-            }
-            _ => None,
-        }
-    }
-
-    fn one_factor(&self) -> Effect {
-        let mut e = self.clone();
-        e.variant = Variant::OneFactor;
-        // `apply` reads θ_0 for every target when there is one name (targets and refs stay).
-        e.start = vec![self.start.iter().sum::<f64>() / self.start.len() as f64];
-        e.lower = vec![self.lower.iter().copied().fold(f64::INFINITY, f64::min)];
-        e.upper = vec![self.upper.iter().copied().fold(f64::NEG_INFINITY, f64::max)];
-        e.names = vec!["c_support".into()];
-        e.scale = vec![Scale::Log];
-        e
-    }
-
-    fn per_branch(&self) -> Effect {
-        let mut e = self.clone();
-        e.variant = Variant::PerBranch;
-        let nb = self.names.len() / 3;
-        let pick = |v: &[f64], f: fn(f64, f64) -> f64| -> Vec<f64> {
-            (0..nb).map(|b| f(f(v[3 * b], v[3 * b + 1]), v[3 * b + 2])).collect()
-        };
-        e.start = pick(&self.start, f64::max);
-        e.lower = pick(&self.lower, f64::min);
-        e.upper = pick(&self.upper, f64::max);
-        e.names = (0..nb)
-            .map(|b| self.names[3 * b].trim_end_matches("_x").to_string())
-            .collect();
-        e.scale = vec![Scale::Log; nb];
-        e
-    }
-
-    fn modulus(&self) -> Effect {
-        let mut e = self.clone();
-        e.variant = Variant::Modulus;
-        // Parts 0, 2, 3 are EA, EIz, EIy: the ones E scales.
-        let bending = [self.start[0], self.start[2], self.start[3]];
-        e.start = vec![bending.iter().sum::<f64>() / 3.0];
-        e.lower = vec![self.lower[0]];
-        e.upper = vec![self.upper[0]];
-        e.names = vec!["f_E".into()];
-        e.scale = vec![Scale::Log];
-        e.refs = vec![1.0];
-        e.targets = vec![self.targets[0]];
-        e
-    }
-
-    fn one_spring(&self) -> Effect {
-        let mut e = self.clone();
-        e.variant = Variant::OneSpring;
-        // `apply` reads θ_0 for every plane when there is one name (refs stay per plane).
-        e.start = vec![self.start.iter().sum::<f64>() / self.start.len() as f64];
-        e.lower = vec![self.lower[0]];
-        e.upper = vec![self.upper[0]];
-        e.names = vec!["k".into()];
-        e.scale = vec![Scale::Log];
-        e
-    }
-
-    fn one_plane(&self, part: usize) -> Effect {
-        let mut e = self.clone();
-        e.variant = Variant::OnePlane(part);
-        e.start = vec![self.start[part]];
-        e.lower = vec![self.lower[part]];
-        e.upper = vec![self.upper[part]];
-        e.names = vec![if part == 2 { "f_EIz" } else { "f_EIy" }.into()];
-        e.scale = vec![Scale::Log];
-        e.refs = vec![1.0];
-        e.targets = vec![self.targets[part]];
-        e
+        family::change(self.family).and_then(|c| c.coarse(self))
     }
 
     /// The coarse variant's name (None for the family's full parameterization); the
@@ -327,13 +231,11 @@ impl Effect {
             .enumerate()
             .map(|(i, nm)| {
                 let v = self.value(i, theta[i]);
-                match self.family {
-                    Family::JointOffset | Family::JointRegion => (nm.clone(), v * self.refs[i], "m"),
-                    Family::SensorBias => (nm.clone(), v * self.refs[i], "reading units"),
-                    Family::SupportFlexibility | Family::JointTranslationalFlexibility => (nm.clone(), v, "K_ref/k"),
-                    Family::SecondFlexibleJoint => (nm.clone(), v * self.refs[i], "N·m/rad"),
-                    _ => (nm.clone(), v, "1"),
-                }
+                let (value, unit) = match family::change(self.family) {
+                    Some(c) => c.physical(self, i, v),
+                    None => (v, "1"),
+                };
+                (nm.clone(), value, unit)
             })
             .collect()
     }

@@ -45,4 +45,8 @@ impl Change for JointOffset {
         }
         Ok(())
     }
+
+    fn physical(&self, e: &Effect, i: usize, v: f64) -> (f64, &'static str) {
+        (v * e.refs[i], "m")
+    }
 }

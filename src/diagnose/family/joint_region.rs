@@ -103,6 +103,37 @@ impl Change for JointRegion {
             }
         }
     }
+
+    /// The zones only, the springs keeping the joint's own (uncoupled) model.
+    fn coarse(&self, e: &Effect) -> Option<Effect> {
+        Some(Effect {
+            variant: Variant::ZoneOnly,
+            ..e.clone()
+        })
+    }
+
+    /// The full joint of the region (no θ: its matrix is the joint's parameters), beside the
+    /// zones, unless `e` is that already.
+    fn nested(&self, e: &Effect) -> Vec<Effect> {
+        if e.variant == Variant::FullJoint {
+            return vec![];
+        }
+        vec![Effect {
+            variant: Variant::FullJoint,
+            names: vec![],
+            scale: vec![],
+            start: vec![],
+            lower: vec![],
+            upper: vec![],
+            refs: vec![],
+            targets: vec![],
+            ..e.clone()
+        }]
+    }
+
+    fn physical(&self, e: &Effect, i: usize, v: f64) -> (f64, &'static str) {
+        (v * e.refs[i], "m")
+    }
 }
 
 /// The unit axis of each branch member of joint `ji`, pointing away from the joint centre

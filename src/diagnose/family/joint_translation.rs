@@ -61,4 +61,37 @@ impl Change for JointTranslation {
         }
         Ok(())
     }
+
+    /// A compliance at its lower bound: the branch end rigid.
+    fn null(&self, e: &Effect, i: usize) -> f64 {
+        e.lower[i]
+    }
+
+    /// One compliance factor per branch, the three axes tied.
+    fn coarse(&self, e: &Effect) -> Option<Effect> {
+        Some(per_branch(e))
+    }
+
+    fn physical(&self, _e: &Effect, _i: usize, v: f64) -> (f64, &'static str) {
+        (v, "K_ref/k")
+    }
+}
+
+/// The translational flexibility with one factor per branch (each axis scaled by the member's
+/// own stiffness there) instead of one per axis.
+fn per_branch(full: &Effect) -> Effect {
+    let mut e = full.clone();
+    e.variant = Variant::PerBranch;
+    let nb = full.names.len() / 3;
+    let pick = |v: &[f64], f: fn(f64, f64) -> f64| -> Vec<f64> {
+        (0..nb).map(|b| f(f(v[3 * b], v[3 * b + 1]), v[3 * b + 2])).collect()
+    };
+    e.start = pick(&full.start, f64::max);
+    e.lower = pick(&full.lower, f64::min);
+    e.upper = pick(&full.upper, f64::max);
+    e.names = (0..nb)
+        .map(|b| full.names[3 * b].trim_end_matches("_x").to_string())
+        .collect();
+    e.scale = vec![Scale::Log; nb];
+    e
 }

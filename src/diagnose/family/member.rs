@@ -62,4 +62,50 @@ impl Change for Member {
         }
         Ok(())
     }
+
+    /// One factor on the modulus.
+    fn coarse(&self, e: &Effect) -> Option<Effect> {
+        Some(modulus(e))
+    }
+
+    /// One factor in the dominant bending plane (by the first-order size), beside the modulus.
+    fn nested(&self, e: &Effect) -> Vec<Effect> {
+        if e.variant != Variant::Full {
+            return vec![];
+        }
+        let part = if e.start[2].abs() >= e.start[3].abs() { 2 } else { 3 };
+        vec![one_plane(e, part)]
+    }
+}
+
+/// A member stiffness error as one factor on the member's Young's modulus (EA, EI_y, EI_z
+/// together; GJ, which the model takes from G, unchanged).
+fn modulus(full: &Effect) -> Effect {
+    let mut e = full.clone();
+    e.variant = Variant::Modulus;
+    // Parts 0, 2, 3 are EA, EIz, EIy: the ones E scales.
+    let bending = [full.start[0], full.start[2], full.start[3]];
+    e.start = vec![bending.iter().sum::<f64>() / 3.0];
+    e.lower = vec![full.lower[0]];
+    e.upper = vec![full.upper[0]];
+    e.names = vec!["f_E".into()];
+    e.scale = vec![Scale::Log];
+    e.refs = vec![1.0];
+    e.targets = vec![full.targets[0]];
+    e
+}
+
+/// A member stiffness error in one bending plane only: one factor on I_z (part 2) or on I_y
+/// (part 3).
+fn one_plane(full: &Effect, part: usize) -> Effect {
+    let mut e = full.clone();
+    e.variant = Variant::OnePlane(part);
+    e.start = vec![full.start[part]];
+    e.lower = vec![full.lower[part]];
+    e.upper = vec![full.upper[part]];
+    e.names = vec![if part == 2 { "f_EIz" } else { "f_EIy" }.into()];
+    e.scale = vec![Scale::Log];
+    e.refs = vec![1.0];
+    e.targets = vec![full.targets[part]];
+    e
 }

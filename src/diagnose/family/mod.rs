@@ -91,6 +91,35 @@ pub(super) trait Change: Sync {
 
     /// Rename readings as the changed model `m` names their DOFs (most changes rename none).
     fn relabel(&self, _e: &Effect, _readings: &mut [Reading], _m: &Model) {}
+
+    /// Parameter `i` where the effect (nearly) vanishes: the refit's second start (default: a
+    /// factor at 1, an offset or a bias at 0, clamped into its bounds).
+    fn null(&self, e: &Effect, i: usize) -> f64 {
+        vanishing(e, i)
+    }
+
+    /// The family's nested, coarser variant of the full effect `e` (default: none).
+    fn coarse(&self, _e: &Effect) -> Option<Effect> {
+        None
+    }
+
+    /// The family's other nested variants of `e` the refit pool adds beside `coarse` (default:
+    /// none).
+    fn nested(&self, _e: &Effect) -> Vec<Effect> {
+        vec![]
+    }
+
+    /// Parameter `i` at value `v` (exp θ or θ by its scale) in physical terms: (value, unit).
+    /// Default: the dimensionless factor itself.
+    fn physical(&self, _e: &Effect, _i: usize, v: f64) -> (f64, &'static str) {
+        (v, "1")
+    }
+}
+
+/// θ_i = 0 clamped into its bounds: a factor or a gain at 1, an offset, a bias or a load error
+/// at 0 (the default of [`Change::null`], and the custom columns').
+pub(super) fn vanishing(e: &Effect, i: usize) -> f64 {
+    0.0f64.clamp(e.lower[i], e.upper[i])
 }
 
 /// The exact change of a family; None for the user's custom columns, which are first order only.

@@ -7,7 +7,7 @@ use super::{Change, Prepare, Reason, NO_TARGET};
 use crate::diagnose::baseline::Baseline;
 use crate::diagnose::candidates::{emit, end_compliance, Sink, StructCol};
 use crate::diagnose::effects::{Family, Site};
-use crate::diagnose::transform::{Effect, Scale};
+use crate::diagnose::transform::{Effect, Scale, Variant};
 use crate::frame::assembly::ElementData;
 use crate::frame::model::{DofLabel, JointModelKind, JointSpec, Model};
 use crate::io::Reading;
@@ -124,6 +124,20 @@ impl Change for SecondJoint {
             }
         }
     }
+
+    /// The springs at their stiff upper bound: the node as rigid as the baseline has it.
+    fn null(&self, e: &Effect, i: usize) -> f64 {
+        e.upper[i]
+    }
+
+    /// One spring factor for every plane.
+    fn coarse(&self, e: &Effect) -> Option<Effect> {
+        Some(one_spring(e))
+    }
+
+    fn physical(&self, e: &Effect, i: usize, v: f64) -> (f64, &'static str) {
+        (v * e.refs[i], "N·m/rad")
+    }
 }
 
 /// An unmodelled flexible joint at any other node joining two or more members: rotational
@@ -168,4 +182,18 @@ pub(in crate::diagnose) fn columns(b: &Baseline<'_>, sink: Sink<'_>) {
             },
         );
     }
+}
+
+/// A second joint with one spring factor for all three planes (each plane's spring its
+/// reference times the same factor) instead of one per plane.
+fn one_spring(full: &Effect) -> Effect {
+    let mut e = full.clone();
+    e.variant = Variant::OneSpring;
+    // `apply` reads θ_0 for every plane when there is one name (refs stay per plane).
+    e.start = vec![full.start.iter().sum::<f64>() / full.start.len() as f64];
+    e.lower = vec![full.lower[0]];
+    e.upper = vec![full.upper[0]];
+    e.names = vec!["k".into()];
+    e.scale = vec![Scale::Log];
+    e
 }

@@ -32,4 +32,8 @@ impl Change for SensorBias {
         }
         Ok(())
     }
+
+    fn physical(&self, e: &Effect, i: usize, v: f64) -> (f64, &'static str) {
+        (v * e.refs[i], "reading units")
+    }
 }

@@ -35,6 +35,11 @@ impl Change for Shear {
         sec.Asz = Some(12.0 * sec.E * sec.Iy / (sec.G * pz * L * L));
         Ok(())
     }
+
+    /// Φ at its lower bound: Euler-Bernoulli members, as the baseline has them.
+    fn null(&self, e: &Effect, i: usize) -> f64 {
+        e.lower[i]
+    }
 }
 
 /// The length Φ refers to: the element's, or the median over the section's elements.

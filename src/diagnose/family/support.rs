@@ -7,7 +7,7 @@ use super::{k_diag, ln_clamped, Change, Prepare, Reason};
 use crate::diagnose::baseline::Baseline;
 use crate::diagnose::candidates::{names, Rhs, StructCol};
 use crate::diagnose::effects::{Family, Site};
-use crate::diagnose::transform::{Effect, Scale};
+use crate::diagnose::transform::{Effect, Scale, Variant};
 use crate::frame::assembly::ElementData;
 use crate::frame::model::{GroundSpring, Model};
 use std::collections::{BTreeMap, HashMap};
@@ -77,6 +77,20 @@ impl Change for Support {
         }
         Ok(())
     }
+
+    /// A compliance at its lower bound: the support rigid.
+    fn null(&self, e: &Effect, i: usize) -> f64 {
+        e.lower[i]
+    }
+
+    /// One factor for all of a support node's fixed DOFs (where it has more than one).
+    fn coarse(&self, e: &Effect) -> Option<Effect> {
+        (matches!(e.site, Site::Support(_)) && e.names.len() > 1).then(|| one_factor(e))
+    }
+
+    fn physical(&self, _e: &Effect, _i: usize, v: f64) -> (f64, &'static str) {
+        (v, "K_ref/k")
+    }
 }
 
 /// Supports: a compliance c at each fixed DOF g (c / K_gg, moving it by −c R_g), per node,
@@ -145,4 +159,17 @@ pub(in crate::diagnose) fn columns(b: &Baseline<'_>) -> Vec<StructCol> {
         });
     }
     out
+}
+
+/// A support's flexibility as one compliance factor for all its fixed DOFs.
+fn one_factor(full: &Effect) -> Effect {
+    let mut e = full.clone();
+    e.variant = Variant::OneFactor;
+    // `apply` reads θ_0 for every target when there is one name (targets and refs stay).
+    e.start = vec![full.start.iter().sum::<f64>() / full.start.len() as f64];
+    e.lower = vec![full.lower.iter().copied().fold(f64::INFINITY, f64::min)];
+    e.upper = vec![full.upper.iter().copied().fold(f64::NEG_INFINITY, f64::max)];
+    e.names = vec!["c_support".into()];
+    e.scale = vec![Scale::Log];
+    e
 }
