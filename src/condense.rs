@@ -69,70 +69,16 @@ pub struct Condensed {
 
 /// Condense onto `extra` (global DOFs, e.g. the measured ones) plus every free joint
 /// rotation. Fixed DOFs in `extra` are an error: they have no unknown to retain.
+///
+/// The static condensation of the paper's section III (the reduced stiffness matrix that replaces
+/// Eq. 2's): with the free DOFs split into retained R and condensed C,
+/// K_R = K_RR − K_RC K_CC⁻¹ K_CR and F_R = F_R − K_RC K_CC⁻¹ F_C.
 pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
-    let n_dofs = s.n_dofs();
-    let mut is_ret = vec![false; n_dofs];
-    let mut retained = vec![];
-    let add = |g: usize, is_ret: &mut Vec<bool>, retained: &mut Vec<usize>| {
-        if !is_ret[g] {
-            is_ret[g] = true;
-            retained.push(g);
-        }
-    };
-    for j in &s.joints {
-        for &g in j.dofs.iter() {
-            if !s.fixed[g] {
-                add(g, &mut is_ret, &mut retained);
-            }
-        }
-    }
-    for &g in extra {
-        if g >= n_dofs {
-            return Err(FrameError::DofOutOfRange {
-                dof: g,
-                n_dofs,
-                role: "retained",
-            }
-            .into());
-        }
-        if s.fixed[g] {
-            return Err(FrameError::FixedDof {
-                label: s.labels[g].to_string(),
-                role: "retained",
-            }
-            .into());
-        }
-        add(g, &mut is_ret, &mut retained);
-    }
-    let r = retained.len();
-    let mut r_index = vec![None; n_dofs];
-    for (a, &g) in retained.iter().enumerate() {
-        r_index[g] = Some(a);
-    }
-    let mut c_index = vec![None; n_dofs];
-    let mut condensed = vec![];
-    for &g in &s.free {
-        if !is_ret[g] {
-            c_index[g] = Some(condensed.len());
-            condensed.push(g);
-        }
-    }
-    let nc_dof = condensed.len();
-    let ncase = s.n_cases();
+    let retained = retained_dofs(s, extra)?;
+    let p = Partition::new(s, &retained);
+    let (r, nc_dof, ncase) = (retained.len(), p.condensed.len(), s.n_cases());
     let t = s.structure_triplets();
-    let mut K_R = Mat::<f64>::zeros(r, r);
-    let mut K_CR = Mat::<f64>::zeros(nc_dof, r);
-    let mut cr_entries = vec![];
-    for &(i, j, v) in &t {
-        match (r_index[i], r_index[j], c_index[i]) {
-            (Some(a), Some(b), _) => K_R[(a, b)] += v,
-            (None, Some(b), Some(ci)) => {
-                K_CR[(ci, b)] += v;
-                cr_entries.push((ci, b, v));
-            }
-            _ => {}
-        }
-    }
+    let (mut K_R, K_CR, cr_entries) = p.blocks(&t, r);
     let mut F_R = Mat::<f64>::zeros(r, ncase);
     for (a, &g) in retained.iter().enumerate() {
         for c in 0..ncase {
@@ -141,11 +87,11 @@ pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
     }
     let mut factor = None;
     let (recover_X, recover_Y) = if nc_dof > 0 {
-        let llt = crate::analysis::factor_restricted(s, nc_dof, &t, &c_index, &condensed)?;
+        let llt = crate::analysis::factor_restricted(s, nc_dof, &t, &p.c_index, &p.condensed)?;
         factor = Some(llt.stats.clone());
         let mut rhs = Mat::<f64>::zeros(nc_dof, r + ncase);
         rhs.as_mut().submatrix_mut(0, 0, nc_dof, r).copy_from(K_CR.as_ref());
-        for (ci, &g) in condensed.iter().enumerate() {
+        for (ci, &g) in p.condensed.iter().enumerate() {
             for c in 0..ncase {
                 rhs[(ci, r + c)] = s.F[(g, c)];
             }
@@ -166,19 +112,12 @@ pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
     } else {
         (Mat::zeros(0, r), Mat::zeros(0, ncase))
     };
-    // Symmetrize away round-off.
-    for a in 0..r {
-        for b in 0..a {
-            let m = 0.5 * (K_R[(a, b)] + K_R[(b, a)]);
-            K_R[(a, b)] = m;
-            K_R[(b, a)] = m;
-        }
-    }
+    symmetrize(&mut K_R);
     let joints = s
         .joints
         .iter()
         .map(|j| CondensedJoint {
-            dofs: j.dofs.iter().map(|&g| r_index[g]).collect(),
+            dofs: j.dofs.iter().map(|&g| p.r_index[g]).collect(),
         })
         .collect();
     Ok(Condensed {
@@ -186,11 +125,112 @@ pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
         K_R,
         F_R,
         joints,
-        condensed,
+        condensed: p.condensed,
         recover_X,
         recover_Y,
         factor,
     })
+}
+
+/// The retained DOFs in order: every free joint DOF, then `extra` (each once); an `extra` DOF
+/// out of range or fixed is a named error.
+fn retained_dofs(s: &Structure, extra: &[usize]) -> Result<Vec<usize>, Error> {
+    let n_dofs = s.n_dofs();
+    let mut is_ret = vec![false; n_dofs];
+    let mut retained = vec![];
+    let mut add = |g: usize| {
+        if !is_ret[g] {
+            is_ret[g] = true;
+            retained.push(g);
+        }
+    };
+    for j in &s.joints {
+        for &g in j.dofs.iter() {
+            if !s.fixed[g] {
+                add(g);
+            }
+        }
+    }
+    for &g in extra {
+        if g >= n_dofs {
+            return Err(FrameError::DofOutOfRange {
+                dof: g,
+                n_dofs,
+                role: "retained",
+            }
+            .into());
+        }
+        if s.fixed[g] {
+            return Err(FrameError::FixedDof {
+                label: s.labels[g].to_string(),
+                role: "retained",
+            }
+            .into());
+        }
+        add(g);
+    }
+    Ok(retained)
+}
+
+/// The free DOFs split into retained (R) and condensed (C), each global DOF's index in its part.
+struct Partition {
+    r_index: Vec<Option<usize>>,
+    c_index: Vec<Option<usize>>,
+    condensed: Vec<usize>,
+}
+
+impl Partition {
+    fn new(s: &Structure, retained: &[usize]) -> Partition {
+        let n_dofs = s.n_dofs();
+        let mut r_index = vec![None; n_dofs];
+        for (a, &g) in retained.iter().enumerate() {
+            r_index[g] = Some(a);
+        }
+        let mut c_index = vec![None; n_dofs];
+        let mut condensed = vec![];
+        for &g in &s.free {
+            if r_index[g].is_none() {
+                c_index[g] = Some(condensed.len());
+                condensed.push(g);
+            }
+        }
+        Partition {
+            r_index,
+            c_index,
+            condensed,
+        }
+    }
+
+    /// K_RR and K_CR (dense) from the structure's triplets `t`, with K_CR's entries as a list
+    /// (the Schur complement's update reads only those).
+    #[allow(clippy::type_complexity)]
+    fn blocks(&self, t: &[(usize, usize, f64)], r: usize) -> (Mat<f64>, Mat<f64>, Vec<(usize, usize, f64)>) {
+        let mut K_R = Mat::<f64>::zeros(r, r);
+        let mut K_CR = Mat::<f64>::zeros(self.condensed.len(), r);
+        let mut cr_entries = vec![];
+        for &(i, j, v) in t {
+            match (self.r_index[i], self.r_index[j], self.c_index[i]) {
+                (Some(a), Some(b), _) => K_R[(a, b)] += v,
+                (None, Some(b), Some(ci)) => {
+                    K_CR[(ci, b)] += v;
+                    cr_entries.push((ci, b, v));
+                }
+                _ => {}
+            }
+        }
+        (K_R, K_CR, cr_entries)
+    }
+}
+
+/// Symmetrize away round-off: each pair of mirrored entries set to their mean.
+fn symmetrize(K: &mut Mat<f64>) {
+    for a in 0..K.nrows() {
+        for b in 0..a {
+            let m = 0.5 * (K[(a, b)] + K[(b, a)]);
+            K[(a, b)] = m;
+            K[(b, a)] = m;
+        }
+    }
 }
 
 impl Condensed {

@@ -67,6 +67,7 @@ use effects::{Candidate, Family};
 use faer::Mat;
 use refit::RefitOptions;
 use report::Undefined;
+use std::collections::BTreeMap;
 
 /// Diagnosis options; every threshold of the stages is here, with its default.
 #[derive(Debug, Clone)]
@@ -324,13 +325,7 @@ pub fn diagnose(
     opts.validate()?;
     crate::joint::refuse_full(&s.model, "the diagnosis")?;
     // The refits build changed models: with this structure's solver settings.
-    let opts = &DiagnoseOptions {
-        refit: RefitOptions {
-            solver: s.solver,
-            ..opts.refit.clone()
-        },
-        ..opts.clone()
-    };
+    let opts = &with_solver(opts, s);
     let u = Undefined::default();
     let progress = &opts.refit.progress;
     progress.report("baseline fit", 0, 1);
@@ -345,39 +340,14 @@ pub fn diagnose(
     let gap_detected = det.p_value.min(scr.p_value) < opts.alpha / 2.0;
 
     let mut notes = base.notes();
-    let base_model = base.model();
     let pool = pool::refit_pool(&base, &lib, &scr, &det, &ranking, opts);
     let adoption = if gap_detected {
-        let clusters = cluster::screening_clusters(&ranking);
-        let p = base.est.values.len();
-        let nominal = s.nominal_parameters();
-        let starts = refit::JointStarts {
-            k0: None,
-            alt: (!base.est.at_bound.is_empty()).then_some(base.params.as_slice()),
-            nominal: Some(&nominal),
-        };
-        adapt::adopt(
-            &base_model,
-            &pool,
-            readings,
-            V_m.as_ref(),
-            det.chi2,
-            p,
-            &clusters,
-            starts,
-            opts,
-        )
+        adopt_effects(&base, &det, &ranking, &pool, readings, V_m.as_ref(), opts)
     } else {
         adapt::Adoption::none()
     };
     let shrinkage = adapt::shrinkage(&base.est, &lib, &scr, &pool, &adoption, opts, &u);
-    let failed = adoption.refits.iter().filter(|r| r.status != "ok").count();
-    if failed > 0 {
-        notes.push(format!(
-            "{failed} of {} exact refits failed (see refits[].reason)",
-            adoption.refits.len()
-        ));
-    }
+    note_failed_refits(&adoption, &mut notes);
     let loo_final = adoption.loo_after.last().cloned().flatten();
     let verdict = verdict::verdict(verdict::Inputs {
         gap_detected,
@@ -401,24 +371,143 @@ pub fn diagnose(
         }
         progress.report("separating channels", 1, 1);
     }
-    let joint_parameters = u.joint_table(&base.est, "joint_parameters");
-    let joint_flags = view::joint_flags(&base.est);
-    let last = adoption.fits.last();
-    let (joint_parameters_after, joint_flags_after, adapted_model, r_final) = match last {
-        Some(f) => (
-            u.joint_table(&f.estimate, "joint_parameters_after"),
-            view::joint_flags(&f.estimate),
-            Some(f.model.clone()),
-            f.estimate.residuals.clone(),
-        ),
-        None => (
-            joint_parameters.clone(),
-            joint_flags.clone(),
-            None,
-            base.est.residuals.clone(),
-        ),
+    let joints = JointTables::of(&u, &base, &adoption);
+    let reading_rows = reading_residuals(readings, &base, &det, &joints.r_final);
+    let [per_sensor, per_node, per_case, per_type] = det.groups();
+    let not_testable = cluster::not_testable(&lib, &scr);
+    let view = view::view(&base, &lib, &scr, &pool, &adoption);
+    Ok(Report {
+        format: "flexjoint.diagnosis/1",
+        gap_detected,
+        alpha: opts.alpha,
+        chi2: det.chi2,
+        dof: det.dof,
+        p_value: det.p_value,
+        screening_p_value: scr.p_value,
+        joint_parameters: joints.before,
+        joint_parameters_after: joints.after,
+        joint_flags: joints.flags,
+        joint_flags_after: joints.flags_after,
+        readings: reading_rows,
+        per_sensor,
+        per_node,
+        per_case,
+        per_type,
+        families: scr.families,
+        not_testable,
+        min_sensitivity: lib.min_sensitivity,
+        left_out: lib.left_out(),
+        ranking,
+        verdict,
+        shrinkage,
+        refits: adoption.refits,
+        adapted_model: joints.adapted_model,
+        notes,
+        undefined: u.into_inner(),
+        monte_carlo_draws: opts.draws,
+        view,
+    })
+}
+
+/// The options with the structure's solver settings for the refits' changed models.
+fn with_solver(opts: &DiagnoseOptions, s: &Structure) -> DiagnoseOptions {
+    DiagnoseOptions {
+        refit: RefitOptions {
+            solver: s.solver,
+            ..opts.refit.clone()
+        },
+        ..opts.clone()
+    }
+}
+
+/// Stage 4, where a gap is detected: adopt effects from the refit pool ([`adapt::adopt`]),
+/// the refits starting from the baseline's springs (and from its unbounded alternative where
+/// some ended on a bound) and from the model's nominal ones.
+fn adopt_effects(
+    base: &Baseline<'_>,
+    det: &detect::Detection,
+    ranking: &[RankEntry],
+    pool: &[transform::Effect],
+    readings: &[Reading],
+    V_m: Option<&Mat<f64>>,
+    opts: &DiagnoseOptions,
+) -> adapt::Adoption {
+    let clusters = cluster::screening_clusters(ranking);
+    let nominal = base.s.nominal_parameters();
+    let starts = refit::JointStarts {
+        k0: None,
+        alt: (!base.est.at_bound.is_empty()).then_some(base.params.as_slice()),
+        nominal: Some(&nominal),
     };
-    let reading_rows = readings
+    adapt::adopt(
+        &base.model(),
+        pool,
+        readings,
+        V_m,
+        det.chi2,
+        base.est.values.len(),
+        &clusters,
+        starts,
+        opts,
+    )
+}
+
+/// A note counting the exact refits that failed, where any did.
+fn note_failed_refits(adoption: &adapt::Adoption, notes: &mut Vec<String>) {
+    let failed = adoption.refits.iter().filter(|r| r.status != "ok").count();
+    if failed > 0 {
+        notes.push(format!(
+            "{failed} of {} exact refits failed (see refits[].reason)",
+            adoption.refits.len()
+        ));
+    }
+}
+
+/// The joint parameters before and after adaptation with their flags, the adapted model and
+/// its whitened residuals (the baseline's where nothing was adopted).
+struct JointTables {
+    before: BTreeMap<String, (f64, Option<f64>)>,
+    after: BTreeMap<String, (f64, Option<f64>)>,
+    flags: BTreeMap<String, Vec<&'static str>>,
+    flags_after: BTreeMap<String, Vec<&'static str>>,
+    adapted_model: Option<crate::frame::model::Model>,
+    r_final: Vec<f64>,
+}
+
+impl JointTables {
+    fn of(u: &Undefined, base: &Baseline<'_>, adoption: &adapt::Adoption) -> JointTables {
+        let before = u.joint_table(&base.est, "joint_parameters");
+        let flags = view::joint_flags(&base.est);
+        match adoption.fits.last() {
+            Some(f) => JointTables {
+                after: u.joint_table(&f.estimate, "joint_parameters_after"),
+                flags_after: view::joint_flags(&f.estimate),
+                adapted_model: Some(f.model.clone()),
+                r_final: f.estimate.residuals.clone(),
+                before,
+                flags,
+            },
+            None => JointTables {
+                after: before.clone(),
+                flags_after: flags.clone(),
+                adapted_model: None,
+                r_final: base.est.residuals.clone(),
+                before,
+                flags,
+            },
+        }
+    }
+}
+
+/// One row per reading: its residual and standardized residual at the baseline, its
+/// redundancy, and its whitened residual after adaptation (`r_final`).
+fn reading_residuals(
+    readings: &[Reading],
+    base: &Baseline<'_>,
+    det: &detect::Detection,
+    r_final: &[f64],
+) -> Vec<ReadingResidual> {
+    readings
         .iter()
         .enumerate()
         .map(|(i, rd)| ReadingResidual {
@@ -434,39 +523,5 @@ pub fn diagnose(
             model: base.h[i],
             sigma: base.sigma[i],
         })
-        .collect();
-    let [per_sensor, per_node, per_case, per_type] = det.groups();
-    let not_testable = cluster::not_testable(&lib, &scr);
-    let view = view::view(&base, &lib, &scr, &pool, &adoption);
-    Ok(Report {
-        format: "flexjoint.diagnosis/1",
-        gap_detected,
-        alpha: opts.alpha,
-        chi2: det.chi2,
-        dof: det.dof,
-        p_value: det.p_value,
-        screening_p_value: scr.p_value,
-        joint_parameters,
-        joint_parameters_after,
-        joint_flags,
-        joint_flags_after,
-        readings: reading_rows,
-        per_sensor,
-        per_node,
-        per_case,
-        per_type,
-        families: scr.families,
-        not_testable,
-        min_sensitivity: lib.min_sensitivity,
-        left_out: lib.left_out(),
-        ranking,
-        verdict,
-        shrinkage,
-        refits: adoption.refits,
-        adapted_model,
-        notes,
-        undefined: u.into_inner(),
-        monte_carlo_draws: opts.draws,
-        view,
-    })
+        .collect()
 }

@@ -608,55 +608,12 @@ pub fn refit(
         .zip(lo.iter().zip(&hi))
         .map(|(t, (l, h))| t.clamp(*l, *h))
         .collect();
-    let mut cur = setup.profile(&theta, starts.k0)?;
-    let q = theta.len();
     let mut notes = vec![];
-    if let Some(Ok(alt)) = starts.alt.map(|ka| setup.profile(&theta, Some(ka))) {
-        if alt.est.chi2 < cur.est.chi2 {
-            notes.push(format!(
-                "joints started at the baseline estimate, springs on their bounds included (chi2 {:.6e} there against {:.6e} from the restarted springs)",
-                alt.est.chi2, cur.est.chi2
-            ));
-            cur = alt;
-        }
-    }
+    let mut cur = start_profile(&setup, &theta, starts, &mut notes)?;
+    let q = theta.len();
     let (mut converged, mut iterations) = (q == 0 && cur.est.converged, 0);
     if q > 0 {
-        // The coordinates' reference: the nominal springs where given (the box of `identify`
-        // itself), else the joints at the start.
-        let k_ref: Vec<Vec<f64>> = joints_of(&cur)
-            .into_iter()
-            .enumerate()
-            .map(|(j, k)| match starts.nominal.and_then(|n| n.get(j)) {
-                Some(n) if n.len() == k.len() => n.clone(),
-                _ => k,
-            })
-            .collect();
-        // Variable projection first (each trial's joints refitted: robust far from the
-        // optimum), then (k, θ) together to the certificate.
-        let first = drive_profiled(&setup, theta, cur, opts)?;
-        let mut run = drive(&setup, first.theta, first.profile, &k_ref, opts)?;
-        run.iterations += first.iterations;
-        // The warm-started joint fits follow one basin of the poorly determined springs from
-        // θ0 to θ̂; the joint fit at θ̂ from the nominal springs, with the estimator's restarts
-        // (the baseline's own search), can end in a lower one. Then θ moves on from there.
-        for _ in 0..POLISH_ROUNDS {
-            let Some(nominal) = starts.nominal else { break };
-            let Ok(cold) = setup.profile_with(&run.theta, Some(nominal), Options::default().restarts) else {
-                break;
-            };
-            // Both χ² are finite (the driver refuses an overflow).
-            if cold.est.chi2 >= run.profile.est.chi2 - POLISH_GAIN * run.profile.est.chi2.max(1.0) {
-                break;
-            }
-            notes.push(format!(
-                "the joint fit at the effect parameters reached, from the nominal springs with restarts, ended lower (chi2 {:.6e} against {:.6e}); the refit went on from there",
-                cold.est.chi2, run.profile.est.chi2
-            ));
-            let before = run.iterations;
-            run = drive(&setup, run.theta, cold, &k_ref, opts)?;
-            run.iterations += before;
-        }
+        let run = drive_to_certificate(&setup, theta, cur, starts, opts, &mut notes)?;
         iterations = run.iterations;
         converged = run.reason.converged() && run.profile.est.converged;
         if !run.reason.converged() {
@@ -672,10 +629,94 @@ pub fn refit(
     if !cur.est.converged {
         notes.push("the joint fit at the final effect parameters did not converge".into());
     }
+    finish(&setup, theta, cur, (&lo, &hi), converged, iterations, notes, opts)
+}
+
+/// The joint fit at θ0 from the joints of `starts`, or from its second start where that ends
+/// lower (said in a note).
+fn start_profile(
+    setup: &Setup<'_>,
+    theta: &[f64],
+    starts: JointStarts<'_>,
+    notes: &mut Vec<String>,
+) -> Result<Profile, Error> {
+    let cur = setup.profile(theta, starts.k0)?;
+    if let Some(Ok(alt)) = starts.alt.map(|ka| setup.profile(theta, Some(ka))) {
+        if alt.est.chi2 < cur.est.chi2 {
+            notes.push(format!(
+                "joints started at the baseline estimate, springs on their bounds included (chi2 {:.6e} there against {:.6e} from the restarted springs)",
+                alt.est.chi2, cur.est.chi2
+            ));
+            return Ok(alt);
+        }
+    }
+    Ok(cur)
+}
+
+/// Variable projection first (each trial's joints refitted: robust far from the optimum),
+/// then (k, θ) together to the certificate, then the polish from the nominal springs.
+fn drive_to_certificate(
+    setup: &Setup<'_>,
+    theta: Vec<f64>,
+    cur: Profile,
+    starts: JointStarts<'_>,
+    opts: &RefitOptions,
+    notes: &mut Vec<String>,
+) -> Result<Run, Error> {
+    // The coordinates' reference: the nominal springs where given (the box of `identify`
+    // itself), else the joints at the start.
+    let k_ref: Vec<Vec<f64>> = joints_of(&cur)
+        .into_iter()
+        .enumerate()
+        .map(|(j, k)| match starts.nominal.and_then(|n| n.get(j)) {
+            Some(n) if n.len() == k.len() => n.clone(),
+            _ => k,
+        })
+        .collect();
+    let first = drive_profiled(setup, theta, cur, opts)?;
+    let mut run = drive(setup, first.theta, first.profile, &k_ref, opts)?;
+    run.iterations += first.iterations;
+    // The warm-started joint fits follow one basin of the poorly determined springs from
+    // θ0 to θ̂; the joint fit at θ̂ from the nominal springs, with the estimator's restarts
+    // (the baseline's own search), can end in a lower one. Then θ moves on from there.
+    for _ in 0..POLISH_ROUNDS {
+        let Some(nominal) = starts.nominal else { break };
+        let Ok(cold) = setup.profile_with(&run.theta, Some(nominal), Options::default().restarts) else {
+            break;
+        };
+        // Both χ² are finite (the driver refuses an overflow).
+        if cold.est.chi2 >= run.profile.est.chi2 - POLISH_GAIN * run.profile.est.chi2.max(1.0) {
+            break;
+        }
+        notes.push(format!(
+            "the joint fit at the effect parameters reached, from the nominal springs with restarts, ended lower (chi2 {:.6e} against {:.6e}); the refit went on from there",
+            cold.est.chi2, run.profile.est.chi2
+        ));
+        let before = run.iterations;
+        run = drive(setup, run.theta, cold, &k_ref, opts)?;
+        run.iterations += before;
+    }
+    Ok(run)
+}
+
+/// The refit at its end point: θ's standard deviations and covariance root from the joint
+/// Jacobian [∂r/∂k D, ∂r/∂θ], the parameters at their bounds (noted), the residual dof.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    setup: &Setup<'_>,
+    theta: Vec<f64>,
+    cur: Profile,
+    (lo, hi): (&[f64], &[f64]),
+    converged: bool,
+    iterations: usize,
+    mut notes: Vec<String>,
+    opts: &RefitOptions,
+) -> Result<Refit, Error> {
+    let (q, n) = (theta.len(), setup.readings.len());
     let Jt = if q > 0 {
         setup.jacobian_theta(&theta, &joints_of(&cur), &cur.est.residuals, opts)?
     } else {
-        Mat::<f64>::zeros(readings.len(), 0)
+        Mat::<f64>::zeros(n, 0)
     };
     let cov_root = covariance_root(&cur.Jk, &Jt);
     let std = theta_std(cov_root.as_ref(), cur.Jk.ncols(), q);
@@ -683,7 +724,7 @@ pub fn refit(
         Some((W, _, basis)) => (Some(W), Some(basis)),
         None => (None, None),
     };
-    let names: Vec<&String> = effects.iter().flat_map(|e| e.names.iter()).collect();
+    let names: Vec<&String> = setup.effects.iter().flat_map(|e| e.names.iter()).collect();
     let at_bound: Vec<String> = (0..q)
         .filter(|&j| theta[j] <= lo[j] + 1e-9 || theta[j] >= hi[j] - 1e-9)
         .map(|j| names[j].clone())
@@ -691,7 +732,6 @@ pub fn refit(
     if !at_bound.is_empty() {
         notes.push(format!("effect parameters at their bounds: {}", at_bound.join(", ")));
     }
-    let n = readings.len();
     let p = cur.est.values.len();
     Ok(Refit {
         theta,
@@ -810,78 +850,119 @@ pub fn held_out(
     cases.sort_unstable();
     cases.dedup();
     let k: Vec<Vec<f64>> = fit.model.joints.iter().map(|j| j.parameters.clone()).collect();
-    let (mut ss, mut n, mut st, mut nt, mut sr, mut nr) = (0.0, 0usize, 0.0, 0usize, 0.0, 0usize);
-    let mut folds = vec![];
+    let fold = Folds {
+        base,
+        effects,
+        fit,
+        k: &k,
+        readings,
+        V,
+        opts,
+    };
     // Folds are independent refits: run them in parallel, account for them in case order.
     let counter = opts.progress.counter("held-out folds", cases.len());
     let predictions: Vec<(&str, Result<Prediction, Error>)> = cases
         .par_iter()
         .map(|&case| {
-            let keep: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case != case).collect();
-            let held: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case == case).collect();
-            let sub = |idx: &[usize]| idx.iter().map(|&i| readings[i].clone()).collect::<Vec<_>>();
-            let predict = || -> Result<Prediction, Error> {
-                // Each fold starts from the fit's own joints, without the polish: the fold
-                // measures the fit's prediction, not a second search.
-                let starts = JointStarts {
-                    k0: Some(&k),
-                    ..JointStarts::default()
-                };
-                let f = refit(
-                    base,
-                    effects,
-                    &fit.theta,
-                    starts,
-                    &sub(&keep),
-                    sub_covariance(V, &keep).as_ref(),
-                    opts,
-                )?;
-                let held_readings = sub(&held);
-                let rd = relabel_all(effects, &held_readings, &f.model);
-                let s = Structure::build(&f.model)?.with_solver(opts.solver);
-                let L_held = covariance_factor(&held_readings, sub_covariance(V, &held))?;
-                let prob = Problem::with_factor(&s, &rd, L_held.clone())?;
-                let k_f: Vec<Vec<f64>> = f.model.joints.iter().map(|j| j.parameters.clone()).collect();
-                let (h, Jh) = prob.response_and_jacobian(&prob.flatten(&k_f), true)?;
-                let r = prob.whitened_residual(&h);
-                let w: Vec<f64> = (0..r.nrows()).map(|i| r[(i, 0)]).collect();
-                // Sensitivities of the held-out readings to (k/D, θ) in the fit's own convention
-                // (X = [L⁻¹ J D, ∂r/∂θ]): analytic in k, forward differences in θ.
-                let predictive = match (&f.cov_root, Jh) {
-                    (Some(W), Some(Jh)) => {
-                        let Gk = prob.whiten(Jh);
-                        let held_setup = Setup {
-                            base,
-                            effects,
-                            readings: &held_readings,
-                            L: L_held,
-                            solver: opts.solver,
-                        };
-                        let Gt = held_setup.jacobian_theta(&f.theta, &k_f, &w, opts)?;
-                        let (p, q) = (Gk.ncols(), Gt.ncols());
-                        let G = Mat::<f64>::from_fn(w.len(), p + q, |i, j| {
-                            if j < p {
-                                Gk[(i, j)] * f.k_scales.get(j).copied().unwrap_or(f64::NAN)
-                            } else {
-                                Gt[(i, j - p)]
-                            }
-                        });
-                        predictive_statistic(&w, &G, W)
-                    }
-                    _ => None,
-                };
-                Ok(Prediction {
-                    raw: (0..h.len()).map(|i| prob.y[i] - h[i]).collect(),
-                    rotation: rd.iter().map(|x| x.label.dof.is_rotation()).collect(),
-                    w,
-                    predictive,
-                })
-            };
-            let out = (case, predict());
+            let out = (case, fold.predict(case));
             counter.tick();
             out
         })
         .collect();
+    summarize(predictions)
+}
+
+/// What every leave-one-case-out fold of a refit reads.
+struct Folds<'a> {
+    base: &'a Model,
+    effects: &'a [Effect],
+    fit: &'a Refit,
+    /// The fit's own joints: each fold starts from them.
+    k: &'a [Vec<f64>],
+    readings: &'a [Reading],
+    V: Option<&'a Mat<f64>>,
+    opts: &'a RefitOptions,
+}
+
+impl Folds<'_> {
+    /// Refit (k, θ) without `case`'s readings and predict them.
+    fn predict(&self, case: &str) -> Result<Prediction, Error> {
+        let (readings, V, opts) = (self.readings, self.V, self.opts);
+        let keep: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case != case).collect();
+        let held: Vec<usize> = (0..readings.len()).filter(|&i| readings[i].case == case).collect();
+        let sub = |idx: &[usize]| idx.iter().map(|&i| readings[i].clone()).collect::<Vec<_>>();
+        // Each fold starts from the fit's own joints, without the polish: the fold
+        // measures the fit's prediction, not a second search.
+        let starts = JointStarts {
+            k0: Some(self.k),
+            ..JointStarts::default()
+        };
+        let f = refit(
+            self.base,
+            self.effects,
+            &self.fit.theta,
+            starts,
+            &sub(&keep),
+            sub_covariance(V, &keep).as_ref(),
+            opts,
+        )?;
+        let held_readings = sub(&held);
+        let rd = relabel_all(self.effects, &held_readings, &f.model);
+        let s = Structure::build(&f.model)?.with_solver(opts.solver);
+        let L_held = covariance_factor(&held_readings, sub_covariance(V, &held))?;
+        let prob = Problem::with_factor(&s, &rd, L_held.clone())?;
+        let k_f: Vec<Vec<f64>> = f.model.joints.iter().map(|j| j.parameters.clone()).collect();
+        let (h, Jh) = prob.response_and_jacobian(&prob.flatten(&k_f), true)?;
+        let r = prob.whitened_residual(&h);
+        let w: Vec<f64> = (0..r.nrows()).map(|i| r[(i, 0)]).collect();
+        let predictive = match (&f.cov_root, Jh) {
+            (Some(W), Some(Jh)) => {
+                let held_setup = Setup {
+                    base: self.base,
+                    effects: self.effects,
+                    readings: &held_readings,
+                    L: L_held,
+                    solver: opts.solver,
+                };
+                let G = held_sensitivities(&held_setup, &f, &prob.whiten(Jh), &k_f, &w, opts)?;
+                predictive_statistic(&w, &G, W)
+            }
+            _ => None,
+        };
+        Ok(Prediction {
+            raw: (0..h.len()).map(|i| prob.y[i] - h[i]).collect(),
+            rotation: rd.iter().map(|x| x.label.dof.is_rotation()).collect(),
+            w,
+            predictive,
+        })
+    }
+}
+
+/// Sensitivities of the held-out readings to (k/D, θ) in the fold fit's own convention
+/// (X = [L⁻¹ J D, ∂r/∂θ]): analytic in k (`Gk`, whitened), forward differences in θ.
+fn held_sensitivities(
+    held: &Setup<'_>,
+    f: &Refit,
+    Gk: &Mat<f64>,
+    k_f: &[Vec<f64>],
+    w: &[f64],
+    opts: &RefitOptions,
+) -> Result<Mat<f64>, Error> {
+    let Gt = held.jacobian_theta(&f.theta, k_f, w, opts)?;
+    let (p, q) = (Gk.ncols(), Gt.ncols());
+    Ok(Mat::<f64>::from_fn(w.len(), p + q, |i, j| {
+        if j < p {
+            Gk[(i, j)] * f.k_scales.get(j).copied().unwrap_or(f64::NAN)
+        } else {
+            Gt[(i, j - p)]
+        }
+    }))
+}
+
+/// The held-out errors of every fold, pooled (whitened, and raw per translation and rotation).
+fn summarize(predictions: Vec<(&str, Result<Prediction, Error>)>) -> HeldOut {
+    let (mut ss, mut n, mut st, mut nt, mut sr, mut nr) = (0.0, 0usize, 0.0, 0usize, 0.0, 0usize);
+    let mut folds = vec![];
     let (mut sp, mut all_predictive) = (0.0, true);
     for (case, prediction) in predictions {
         match prediction {

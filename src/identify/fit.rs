@@ -439,113 +439,36 @@ pub fn minimize(
     first_iteration: usize,
     values: &dyn Fn(&[f64]) -> Vec<f64>,
 ) -> Result<Outcome, Error> {
-    let (mut lo, mut hi) = res.bounds();
-    let mut x: Vec<f64> = x0.iter().enumerate().map(|(i, v)| v.clamp(lo[i], hi[i])).collect();
-    snap(&mut x, &lo, &hi);
-    let (mut r, A) = res.evaluate(&x, true)?.ok_or(super::IdentifyError::InadmissibleStart)?;
-    let mut A = A.expect("requested");
-    let mut f = sq(&r);
-    // x is dimensionless and already scaled (ln k: a unit is a factor e; a coupled entry over
-    // its scale), so the damping is isotropic, D = I. MINPACK's D (the largest column norms so
-    // far) would not do here: the column of a spring heading for rigid or hinge decays like
-    // e^(−|x|), and damping scaled by its early norm all but freezes it.
-    let D = vec![1.0; x.len()];
-    let mut lambda = 1e-3 * column_norms(&A).iter().fold(0.0f64, |m, c| m.max(c * c));
-    let lambda_scale = lambda.max(1e-300) / 1e-3;
-    let mut nu = 2.0;
-    let mut radius = RADIUS.0;
+    let mut lm = Lm::start(res, x0)?;
     let mut history = vec![];
     let mut reason = StopReason::MaxIterations;
     let mut it = 0;
     let block = res.prior_block();
-    let mut state = first_order(&A, &r, &x, &lo, &hi, block.as_deref());
+    let mut state = lm.first_order(block.as_deref());
     opts.report(0);
     while it < opts.max_iterations {
-        if certified(&state, f, opts) {
+        if certified(&state, lm.f, opts) {
             reason = StopReason::FirstOrder;
             break;
         }
         it += 1;
-        let mut accepted = false;
-        while lambda <= 1e16 * lambda_scale && radius >= 1e-12 {
-            let mut step = active_step(&A, &r, &D, lambda, &state.0, block.as_deref(), (&x, &lo, &hi));
-            // The radius keeps the first steps of a flat problem from shooting a poorly
-            // determined spring to a bound in one Gauss-Newton step (a basin the data do not
-            // choose): the LM step is shortened to ‖s‖∞ ≤ radius, still a descent direction.
-            let len = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let limited = len > radius;
-            if limited {
-                step.iter_mut().for_each(|v| *v *= radius / len);
-            }
-            let mut xt: Vec<f64> = (0..x.len()).map(|j| (x[j] + step[j]).clamp(lo[j], hi[j])).collect();
-            snap(&mut xt, &lo, &hi);
-            let s: Vec<f64> = (0..x.len()).map(|j| xt[j] - x[j]).collect();
-            let pred = predicted(&A, &r, &s);
-            // The trial is evaluated with its Jacobian: most trials are accepted, and the
-            // factorization of K_R + K_J at x + s is then reused instead of repeated.
-            let trial = if pred > 0.0 && s.iter().any(|v| *v != 0.0) {
-                res.evaluate(&xt, true)?
-            } else {
-                None
-            };
-            let rho = trial.as_ref().map_or(f64::NEG_INFINITY, |(rt, _)| (f - sq(rt)) / pred);
-            if let (true, Some((rn, An))) = (rho > 1e-4, trial) {
-                let fn_ = sq(&rn);
-                crate::error::finite_or_overflow(|| format!("chi-square at iteration {}", first_iteration + it), fn_)?;
-                crate::error::all_finite(&format!("parameters at iteration {}", first_iteration + it), &xt)?;
-                let max_relative_step = (0..x.len()).map(|j| (xt[j] - x[j]).abs()).fold(0.0f64, f64::max);
-                x = xt;
-                r = rn;
-                A = An.expect("requested");
-                f = fn_;
-                if let Some((xn, An)) = res.recentre(&x)? {
-                    (lo, hi) = res.bounds();
-                    x = (0..xn.len()).map(|j| xn[j].clamp(lo[j], hi[j])).collect();
-                    snap(&mut x, &lo, &hi);
-                    match An {
-                        // The same point, and snapping moved nothing: r stands, A is given.
-                        Some(An) if x == xn => A = An,
-                        _ => {
-                            let (rn, An) = res
-                                .evaluate(&x, true)?
-                                .ok_or(super::IdentifyError::InadmissibleEstimate)?;
-                            f = sq(&rn);
-                            (r, A) = (rn, An.expect("requested"));
-                        }
-                    }
-                }
-                lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
-                nu = 2.0;
-                if rho > 0.75 && limited {
-                    radius = (2.0 * radius).min(RADIUS.1);
-                } else if rho < 0.25 {
-                    radius *= 0.5;
-                }
-                history.push(IterRecord {
-                    iteration: first_iteration + it,
-                    method: "trust-region".into(),
-                    objective: f,
-                    max_relative_step,
-                    damping: 1.0,
-                    values: values(&x),
-                });
-                accepted = true;
-                if it % PROGRESS_EVERY == 0 {
-                    opts.report(it);
-                }
-                break;
-            }
-            // A rejected step: more damping, and a shorter limit where the limit bit.
-            if limited {
-                radius *= 0.5;
-            } else {
-                lambda *= nu;
-                nu *= 2.0;
+        let accepted = lm.iterate(res, &state.0, block.as_deref(), first_iteration + it)?;
+        if accepted {
+            history.push(IterRecord {
+                iteration: first_iteration + it,
+                method: "trust-region".into(),
+                objective: lm.f,
+                max_relative_step: lm.last_step,
+                damping: 1.0,
+                values: values(&lm.x),
+            });
+            if it % PROGRESS_EVERY == 0 {
+                opts.report(it);
             }
         }
-        state = first_order(&A, &r, &x, &lo, &hi, block.as_deref());
+        state = lm.first_order(block.as_deref());
         if !accepted {
-            reason = if certified(&state, f, opts) {
+            reason = if certified(&state, lm.f, opts) {
                 StopReason::FirstOrder
             } else {
                 StopReason::Stalled
@@ -553,14 +476,14 @@ pub fn minimize(
             break;
         }
     }
-    if reason == StopReason::MaxIterations && certified(&state, f, opts) {
+    if reason == StopReason::MaxIterations && certified(&state, lm.f, opts) {
         reason = StopReason::FirstOrder;
     }
     // The stage ends here, converged or not: all of the budget is done.
     opts.report(opts.max_iterations);
     Ok(Outcome {
-        x,
-        objective: f,
+        x: lm.x,
+        objective: lm.f,
         iterations: it,
         reason,
         held: state.0,
@@ -568,6 +491,164 @@ pub fn minimize(
         predicted_decrease: state.2,
         history,
     })
+}
+
+/// The driver's state between iterations: the point in its box, its residual, Jacobian and
+/// objective, the Levenberg-Marquardt damping (λ, and ν, its growth on rejection) and the
+/// trust radius on ‖s‖∞.
+struct Lm {
+    x: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    r: Vec<f64>,
+    A: Mat<f64>,
+    f: f64,
+    lambda: f64,
+    /// λ's scale at the start: the damping gives up 1e16 above it.
+    lambda_scale: f64,
+    nu: f64,
+    radius: f64,
+    /// The largest coordinate change of the last accepted step.
+    last_step: f64,
+}
+
+impl Lm {
+    /// The start: `x0` projected onto the box and evaluated with its Jacobian, λ at 1e-3 of
+    /// the largest squared column norm.
+    fn start(res: &dyn Residual, x0: &[f64]) -> Result<Lm, Error> {
+        let (lo, hi) = res.bounds();
+        let mut x: Vec<f64> = x0.iter().enumerate().map(|(i, v)| v.clamp(lo[i], hi[i])).collect();
+        snap(&mut x, &lo, &hi);
+        let (r, A) = res.evaluate(&x, true)?.ok_or(super::IdentifyError::InadmissibleStart)?;
+        let A = A.expect("requested");
+        let f = sq(&r);
+        let lambda = 1e-3 * column_norms(&A).iter().fold(0.0f64, |m, c| m.max(c * c));
+        Ok(Lm {
+            x,
+            lo,
+            hi,
+            r,
+            A,
+            f,
+            lambda,
+            lambda_scale: lambda.max(1e-300) / 1e-3,
+            nu: 2.0,
+            radius: RADIUS.0,
+            last_step: 0.0,
+        })
+    }
+
+    /// The held set, the projected gradient and the predicted decrease at the current point.
+    fn first_order(&self, block: Option<&[usize]>) -> (Vec<bool>, f64, f64) {
+        first_order(&self.A, &self.r, &self.x, &self.lo, &self.hi, block)
+    }
+
+    /// One iteration: trial steps, more damped or shorter after each rejection, until one is
+    /// accepted (true) or the damping and the radius are exhausted (false).
+    fn iterate(
+        &mut self,
+        res: &dyn Residual,
+        held: &[bool],
+        block: Option<&[usize]>,
+        iteration: usize,
+    ) -> Result<bool, Error> {
+        // x is dimensionless and already scaled (ln k: a unit is a factor e; a coupled entry
+        // over its scale), so the damping is isotropic, D = I. MINPACK's D (the largest column
+        // norms so far) would not do here: the column of a spring heading for rigid or hinge
+        // decays like e^(−|x|), and damping scaled by its early norm all but freezes it.
+        let D = vec![1.0; self.x.len()];
+        while self.lambda <= 1e16 * self.lambda_scale && self.radius >= 1e-12 {
+            let (xt, limited) = self.trial_point(&D, held, block);
+            let s: Vec<f64> = (0..self.x.len()).map(|j| xt[j] - self.x[j]).collect();
+            let pred = predicted(&self.A, &self.r, &s);
+            // The trial is evaluated with its Jacobian: most trials are accepted, and the
+            // factorization of K_R + K_J at x + s is then reused instead of repeated.
+            let trial = if pred > 0.0 && s.iter().any(|v| *v != 0.0) {
+                res.evaluate(&xt, true)?
+            } else {
+                None
+            };
+            let rho = trial
+                .as_ref()
+                .map_or(f64::NEG_INFINITY, |(rt, _)| (self.f - sq(rt)) / pred);
+            if let (true, Some(trial)) = (rho > 1e-4, trial) {
+                self.accept(res, xt, trial, iteration)?;
+                self.update_damping(rho, limited);
+                return Ok(true);
+            }
+            // A rejected step: more damping, and a shorter limit where the limit bit.
+            if limited {
+                self.radius *= 0.5;
+            } else {
+                self.lambda *= self.nu;
+                self.nu *= 2.0;
+            }
+        }
+        Ok(false)
+    }
+
+    /// The LM step with the held coordinates, within the radius, projected onto the box; and
+    /// whether the radius shortened it.
+    fn trial_point(&self, D: &[f64], held: &[bool], block: Option<&[usize]>) -> (Vec<f64>, bool) {
+        let (x, lo, hi) = (&self.x, &self.lo, &self.hi);
+        let mut step = active_step(&self.A, &self.r, D, self.lambda, held, block, (x, lo, hi));
+        // The radius keeps the first steps of a flat problem from shooting a poorly
+        // determined spring to a bound in one Gauss-Newton step (a basin the data do not
+        // choose): the LM step is shortened to ‖s‖∞ ≤ radius, still a descent direction.
+        let len = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let limited = len > self.radius;
+        if limited {
+            step.iter_mut().for_each(|v| *v *= self.radius / len);
+        }
+        let mut xt: Vec<f64> = (0..x.len()).map(|j| (x[j] + step[j]).clamp(lo[j], hi[j])).collect();
+        snap(&mut xt, lo, hi);
+        (xt, limited)
+    }
+
+    /// Move to the accepted trial point (after checking that it is finite), then let the
+    /// residual re-centre its coordinates there.
+    fn accept(&mut self, res: &dyn Residual, xt: Vec<f64>, trial: Evaluation, iteration: usize) -> Result<(), Error> {
+        let (rn, An) = trial;
+        let fn_ = sq(&rn);
+        crate::error::finite_or_overflow(|| format!("chi-square at iteration {iteration}"), fn_)?;
+        crate::error::all_finite(&format!("parameters at iteration {iteration}"), &xt)?;
+        self.last_step = (0..self.x.len())
+            .map(|j| (xt[j] - self.x[j]).abs())
+            .fold(0.0f64, f64::max);
+        self.x = xt;
+        self.r = rn;
+        self.A = An.expect("requested");
+        self.f = fn_;
+        if let Some((xn, An)) = res.recentre(&self.x)? {
+            (self.lo, self.hi) = res.bounds();
+            self.x = (0..xn.len()).map(|j| xn[j].clamp(self.lo[j], self.hi[j])).collect();
+            snap(&mut self.x, &self.lo, &self.hi);
+            match An {
+                // The same point, and snapping moved nothing: r stands, A is given.
+                Some(An) if self.x == xn => self.A = An,
+                _ => {
+                    let (rn, An) = res
+                        .evaluate(&self.x, true)?
+                        .ok_or(super::IdentifyError::InadmissibleEstimate)?;
+                    self.f = sq(&rn);
+                    (self.r, self.A) = (rn, An.expect("requested"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// After an accepted step of gain ratio ρ: Nielsen's damping update, and the radius
+    /// doubled after a good step the radius shortened, halved after a poor one.
+    fn update_damping(&mut self, rho: f64, limited: bool) {
+        self.lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+        self.nu = 2.0;
+        if rho > 0.75 && limited {
+            self.radius = (2.0 * self.radius).min(RADIUS.1);
+        } else if rho < 0.25 {
+            self.radius *= 0.5;
+        }
+    }
 }
 
 /// A stall of the driver (no step lowers χ², [`StopReason::Stalled`]) where the Gauss-Newton
