@@ -346,35 +346,9 @@ pub fn design_with(s: &Structure, req: &Request, progress: &Progress) -> Result<
     let discrimination = if req.goal == "identify" {
         None
     } else {
-        progress.report("effect columns", 0, 1);
-        let eff = discriminate::effects(s, &cand, &inf)?;
-        progress.report("effect columns", 1, 1);
-        let d = Discriminator::new(&inf, &eff, req.alpha);
-        let swaps = d.exchange_with(&mut sel, req.goal == "both", progress);
-        notes.push(format!(
-            "goal {}: {swaps} exchange(s) from the {:?}-optimal layout; families separated: {}",
-            req.goal,
-            req.criterion,
-            eff.families.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
-        ));
-        let figures = d.figures(&sel.channels, &sel.cases);
-        let compare = req
-            .compare
-            .as_ref()
-            .map(|l| compare_discrimination(s, &inf, &d, l, req))
-            .transpose()?;
-        let compare = compare.map(|(c, own)| {
-            if own {
-                notes.push(
-                    "the compared layout's channels or cases are not all among the candidates: its \
-                     discrimination is judged against itself, so its `inseparable` lists the pairs it does not \
-                     separate"
-                        .into(),
-                );
-            }
-            c
-        });
-        Some((figures, compare))
+        Some(discriminate_layout(
+            s, &cand, &inf, req, &mut sel, &mut notes, progress,
+        )?)
     };
     let mut figs = selection_figures(&inf, &sel)?;
     let met = |f: &Figures| f.worst_std.is_some_and(|w| w <= req.target);
@@ -387,19 +361,7 @@ pub fn design_with(s: &Structure, req: &Request, progress: &Progress) -> Result<
     let smallest_budget = if target_met || !req.search_budget {
         None
     } else {
-        let found = smallest_budget(&inf, req, &met, progress)?;
-        notes.push(match &found {
-            Some(b) => format!(
-                "the budget misses the target std {}: the smallest found that meets it is {} gauges, {} inclinometers, {} cases",
-                num(req.target), b.gauges, b.inclinometers, b.cases
-            ),
-            None => format!(
-                "no layout of these candidates meets the target std {}: even every candidate channel in every \
-                 candidate case misses it (more candidate load cases or channels are needed)",
-                num(req.target)
-            ),
-        });
-        found
+        search_budget(&inf, req, &met, &mut notes, progress)?
     };
     let mut compare = req.compare.as_ref().map(|l| evaluate(s, l, &req.noise)).transpose()?;
     if let Some((designed, compared)) = discrimination {
@@ -437,6 +399,75 @@ pub fn design_with(s: &Structure, req: &Request, progress: &Progress) -> Result<
         compare,
         notes,
     })
+}
+
+/// The discriminate and both goals: the D-optimal layout `sel` exchanged for the families'
+/// separation (Atkinson-Fedorov's T criterion, maximin over pairs; with "both", the DT
+/// compound), its figures, and the compared layout's (noted where it is judged against itself).
+#[allow(clippy::type_complexity)]
+fn discriminate_layout(
+    s: &Structure,
+    cand: &super::candidates::Validated,
+    inf: &Information,
+    req: &Request,
+    sel: &mut Selection,
+    notes: &mut Vec<String>,
+    progress: &Progress,
+) -> Result<(Discrimination, Option<Discrimination>), Error> {
+    progress.report("effect columns", 0, 1);
+    let eff = discriminate::effects(s, cand, inf)?;
+    progress.report("effect columns", 1, 1);
+    let d = Discriminator::new(inf, &eff, req.alpha);
+    let swaps = d.exchange_with(sel, req.goal == "both", progress);
+    notes.push(format!(
+        "goal {}: {swaps} exchange(s) from the {:?}-optimal layout; families separated: {}",
+        req.goal,
+        req.criterion,
+        eff.families.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
+    ));
+    let figures = d.figures(&sel.channels, &sel.cases);
+    let compare = req
+        .compare
+        .as_ref()
+        .map(|l| compare_discrimination(s, inf, &d, l, req))
+        .transpose()?;
+    let compare = compare.map(|(c, own)| {
+        if own {
+            notes.push(
+                "the compared layout's channels or cases are not all among the candidates: its \
+                 discrimination is judged against itself, so its `inseparable` lists the pairs it does not \
+                 separate"
+                    .into(),
+            );
+        }
+        c
+    });
+    Ok((figures, compare))
+}
+
+/// Where the budget misses the target std: the smallest budget found that meets it
+/// ([`smallest_budget`]), or None where even every candidate in every case misses it; a note
+/// says which.
+fn search_budget(
+    inf: &Information,
+    req: &Request,
+    met: &dyn Fn(&Figures) -> bool,
+    notes: &mut Vec<String>,
+    progress: &Progress,
+) -> Result<Option<Budget>, Error> {
+    let found = smallest_budget(inf, req, met, progress)?;
+    notes.push(match &found {
+        Some(b) => format!(
+            "the budget misses the target std {}: the smallest found that meets it is {} gauges, {} inclinometers, {} cases",
+            num(req.target), b.gauges, b.inclinometers, b.cases
+        ),
+        None => format!(
+            "no layout of these candidates meets the target std {}: even every candidate channel in every \
+             candidate case misses it (more candidate load cases or channels are needed)",
+            num(req.target)
+        ),
+    });
+    Ok(found)
 }
 
 /// The discrimination figures of a given layout: on the design's candidates where the layout's

@@ -458,72 +458,102 @@ fn exact_cluster(
     let mut v: Vec<(&'static str, (&RefitRecord, Option<f64>))> = fams.into_iter().collect();
     v.sort_by(|a, b| by_evidence(a.1 .0, b.1 .0));
     let adopted = out.refits[best].effect;
-    let mut reasons = vec![];
-    for (fam, (r, z)) in &v {
-        if *fam != adopted {
-            let chi2 = r.chi2.expect("ok");
-            let cox = opts.cluster_bootstrap.zip(r.cox_p).filter(|(level, p)| p > level);
-            reasons.push(if chi2 <= best_chi2 + opts.cluster_chi2 {
-                format!(
-                    "{fam}: its exact refit ({}) reaches χ² {chi2:.2}, within {} of the adopted {adopted}'s {best_chi2:.2}",
-                    r.location, crate::util::num(opts.cluster_chi2)
-                )
-            } else if let Some((level, p)) = cox {
-                format!(
-                    "{fam}: its exact refit ({}) reaches χ² {chi2:.2} against the adopted {adopted}'s {best_chi2:.2}, \
-                     no more than the noise would leave were {fam} the truth (Cox's test by a parametric bootstrap \
-                     under its refit: p = {p:.3} > {})",
-                    r.location,
-                    crate::util::num(level)
-                )
-            } else {
-                format!(
-                    "{fam}: its exact refit ({}) reaches χ² {chi2:.2} against the adopted {adopted}'s {best_chi2:.2}, \
-                     not significantly worse by Vuong's test of the two non-nested refits ({}; one-sided level {})",
-                    r.location,
-                    z.map_or("they predict the readings alike".to_string(), |z| format!("z = {z:.2}")),
-                    crate::util::num(opts.cluster_alpha.unwrap_or(0.0))
-                )
-            });
-        }
-    }
+    let mut reasons: Vec<String> = v
+        .iter()
+        .filter(|(fam, _)| *fam != adopted)
+        .map(|(fam, (r, z))| refit_reason(fam, r, *z, adopted, best_chi2, opts))
+        .collect();
     let v: Vec<(&'static str, &RefitRecord)> = v.into_iter().map(|(f, (r, _))| (f, r)).collect();
     let mut cluster: Vec<&'static str> = v.into_iter().map(|x| x.0).collect();
-    if let Some(sc) = screening_cluster.get(adopted) {
-        for &(fam, rho, cos) in sc {
-            if cluster.contains(&fam) {
-                continue;
-            }
-            let refit_failed = out
-                .refits
-                .iter()
-                .any(|r| r.step == 0 && r.effect == fam && r.status != "ok");
-            let angle = rho.clamp(-1.0, 1.0).acos().to_degrees();
-            // Either way round: the adopted family's fitted change in this one's span, or this
-            // one's (its own best entry's) in the adopted one's.
-            let back = screening_cluster
-                .get(fam)
-                .and_then(|v| v.iter().find(|x| x.0 == adopted))
-                .map_or(0.0, |x| x.2);
-            let cos = if back > cos { back } else { cos };
-            if cos >= opts.collinear_correlation {
-                let off = cos.clamp(-1.0, 1.0).acos().to_degrees();
-                cluster.push(fam);
-                reasons.push(format!(
-                    "{fam}: to first order one reproduces the other's fitted change after the joint parameters \
-                     are projected out ({off:.1}° from its span; canonical correlation {rho:.4}, principal angle \
-                     {angle:.1}°): this test cannot tell {fam} and {adopted} apart"
-                ));
-            } else if refit_failed {
-                cluster.push(fam);
-                reasons.push(format!(
-                    "{fam}: an exact refit of it failed (refits[].reason), and to first order it is close to {adopted} (canonical \
-                     correlation {rho:.4}, principal angle {angle:.1}°)"
-                ));
-            }
+    first_order_neighbours(out, adopted, screening_cluster, opts, &mut cluster, &mut reasons);
+    (cluster, reasons)
+}
+
+/// Why family `fam`'s exact refit `r` (Vuong's z where computed) is in the cluster of the
+/// adopted family's refit of χ² `best_chi2`: within `cluster_chi2` of it, not rejected by Cox's
+/// bootstrap, or not significantly worse by Vuong's test.
+fn refit_reason(
+    fam: &str,
+    r: &RefitRecord,
+    z: Option<f64>,
+    adopted: &str,
+    best_chi2: f64,
+    opts: &DiagnoseOptions,
+) -> String {
+    let chi2 = r.chi2.expect("ok");
+    let cox = opts.cluster_bootstrap.zip(r.cox_p).filter(|(level, p)| p > level);
+    if chi2 <= best_chi2 + opts.cluster_chi2 {
+        format!(
+            "{fam}: its exact refit ({}) reaches χ² {chi2:.2}, within {} of the adopted {adopted}'s {best_chi2:.2}",
+            r.location,
+            crate::util::num(opts.cluster_chi2)
+        )
+    } else if let Some((level, p)) = cox {
+        format!(
+            "{fam}: its exact refit ({}) reaches χ² {chi2:.2} against the adopted {adopted}'s {best_chi2:.2}, \
+             no more than the noise would leave were {fam} the truth (Cox's test by a parametric bootstrap \
+             under its refit: p = {p:.3} > {})",
+            r.location,
+            crate::util::num(level)
+        )
+    } else {
+        format!(
+            "{fam}: its exact refit ({}) reaches χ² {chi2:.2} against the adopted {adopted}'s {best_chi2:.2}, \
+             not significantly worse by Vuong's test of the two non-nested refits ({}; one-sided level {})",
+            r.location,
+            z.map_or("they predict the readings alike".to_string(), |z| format!("z = {z:.2}")),
+            crate::util::num(opts.cluster_alpha.unwrap_or(0.0))
+        )
+    }
+}
+
+/// The screening's first-order neighbours of the adopted family added to the cluster, with
+/// their reasons: a family whose whitened span reproduces the adopted one's fitted change (or
+/// the other way round) to `collinear_correlation` after the joint parameters are projected
+/// out, or one whose exact refit failed and that is close to the adopted one to first order.
+fn first_order_neighbours(
+    out: &Adoption,
+    adopted: &'static str,
+    screening_cluster: &ScreeningClusters,
+    opts: &DiagnoseOptions,
+    cluster: &mut Vec<&'static str>,
+    reasons: &mut Vec<String>,
+) {
+    let Some(sc) = screening_cluster.get(adopted) else {
+        return;
+    };
+    for &(fam, rho, cos) in sc {
+        if cluster.contains(&fam) {
+            continue;
+        }
+        let refit_failed = out
+            .refits
+            .iter()
+            .any(|r| r.step == 0 && r.effect == fam && r.status != "ok");
+        let angle = rho.clamp(-1.0, 1.0).acos().to_degrees();
+        // Either way round: the adopted family's fitted change in this one's span, or this
+        // one's (its own best entry's) in the adopted one's.
+        let back = screening_cluster
+            .get(fam)
+            .and_then(|v| v.iter().find(|x| x.0 == adopted))
+            .map_or(0.0, |x| x.2);
+        let cos = if back > cos { back } else { cos };
+        if cos >= opts.collinear_correlation {
+            let off = cos.clamp(-1.0, 1.0).acos().to_degrees();
+            cluster.push(fam);
+            reasons.push(format!(
+                "{fam}: to first order one reproduces the other's fitted change after the joint parameters \
+                 are projected out ({off:.1}° from its span; canonical correlation {rho:.4}, principal angle \
+                 {angle:.1}°): this test cannot tell {fam} and {adopted} apart"
+            ));
+        } else if refit_failed {
+            cluster.push(fam);
+            reasons.push(format!(
+                "{fam}: an exact refit of it failed (refits[].reason), and to first order it is close to {adopted} (canonical \
+                 correlation {rho:.4}, principal angle {angle:.1}°)"
+            ));
         }
     }
-    (cluster, reasons)
 }
 
 /// When the adopted effect changes a member that is a joint's branch element (its stiffness

@@ -226,97 +226,16 @@ pub fn simulate(
         }
         .into());
     }
-    let all: Vec<crate::frame::Readout> = sensors
-        .iter()
-        .map(|l| s.readout("sensor", l))
-        .collect::<Result<_, _>>()?;
-    // Labels tied into one DOF by rigid joint springs measure the same thing: keep the first.
-    let mut seen = std::collections::HashSet::new();
-    let keep: Vec<usize> = (0..all.len()).filter(|&i| seen.insert(all[i].key())).collect();
-    let sensors: Vec<DofLabel> = keep.iter().map(|&i| sensors[i]).collect();
-    let dofs: Vec<&crate::frame::Readout> = keep.iter().map(|&i| &all[i]).collect();
+    let (sensors, dofs) = distinct_sensors(s, sensors)?;
     let U = solve(s, params)?.U;
-    let is_branch_end = |l: &DofLabel| l.branch.is_some() && l.dof.is_rotation();
-    let mut exact = vec![];
-    let mut meta = vec![];
-    let mut stations = vec![];
-    for c in 0..ncase {
-        for (l, g) in sensors.iter().zip(&dofs) {
-            let (v, n) = match &opts.averaging {
-                Some(a) if is_branch_end(l) => (averaging::averaged_rotation(s, &U, c, l, a)?, a.points),
-                _ => (g.eval(|d| U[(d, c)]), 1),
-            };
-            exact.push(opts.bias * v);
-            meta.push((c, *l));
-            stations.push(n);
-        }
-    }
-    let what = |i: usize| {
-        format!(
-            "simulated reading {i} ({}, case '{}')",
-            meta[i].1, s.case_names[meta[i].0]
-        )
-    };
-    let sig = |i: usize, v: f64| -> Result<f64, Error> {
-        let sd = opts.sigma(v, meta[i].1.dof.is_rotation(), stations[i]);
-        crate::error::finite_or_overflow(|| format!("{}: sigma", what(i)), sd)?;
-        if sd > 0.0 {
-            Ok(sd)
-        } else {
-            Err(SimulateError::ZeroSigma { reading: what(i) }.into())
-        }
-    };
-    let draw = if opts.noisy() { 1.0 } else { 0.0 };
-    let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
-    let mut z = || -> f64 { draw * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng) };
-    let n = exact.len();
-    let mut value = vec![0.0; n];
-    let mut V = Mat::<f64>::zeros(n, n);
-    let mut done = vec![false; n];
-    if opts.reference {
-        for c in 0..ncase {
-            for comp in [3usize, 4, 5] {
-                let group: Vec<usize> = (0..n)
-                    .filter(|&i| meta[i].0 == c && meta[i].1.dof.index() == comp)
-                    .collect();
-                let Some(&r) = group.first() else { continue };
-                let sr = sig(r, exact[r])?;
-                let ref_meas = exact[r] + sr * z();
-                for &i in &group {
-                    done[i] = true;
-                    for &j in &group {
-                        V[(i, j)] = sr * sr;
-                    }
-                    if i == r {
-                        value[i] = ref_meas;
-                    } else {
-                        let rel = exact[i] - exact[r];
-                        let si = sig(i, rel)?;
-                        value[i] = ref_meas + rel + si * z();
-                        V[(i, i)] += si * si;
-                    }
-                }
-            }
-        }
-    }
-    for i in 0..n {
-        if !done[i] {
-            let si = sig(i, exact[i])?;
-            value[i] = exact[i] + si * z();
-            V[(i, i)] = si * si;
-        }
-    }
-    for i in 0..n {
-        crate::error::finite_or_overflow(|| format!("{}: exact value", what(i)), exact[i])?;
-        crate::error::finite_or_overflow(|| format!("{}: noisy value", what(i)), value[i])?;
-        for j in 0..n {
-            crate::error::finite_or_overflow(|| format!("{}: covariance V_m[{i}][{j}]", what(i)), V[(i, j)])?;
-        }
-    }
+    let exact = Exact::read(s, &U, &sensors, &dofs, ncase, opts)?;
+    let (value, V) = exact.draw(ncase, opts)?;
+    exact.check_finite(&value, &V)?;
+    let n = value.len();
     let readings = (0..n)
         .map(|i| Reading {
-            case: s.case_names[meta[i].0].clone(),
-            label: meta[i].1,
+            case: s.case_names[exact.meta[i].0].clone(),
+            label: exact.meta[i].1,
             value: value[i],
             sigma: Some(V[(i, i)].sqrt()),
         })
@@ -324,8 +243,147 @@ pub fn simulate(
     Ok(Simulated {
         readings,
         V_m: V,
-        exact,
+        exact: exact.values,
     })
+}
+
+/// The sensors with their readouts, where labels tied into one DOF by rigid joint springs
+/// measure the same thing: the first of them is kept.
+fn distinct_sensors(s: &Structure, sensors: &[DofLabel]) -> Result<(Vec<DofLabel>, Vec<crate::frame::Readout>), Error> {
+    let all: Vec<crate::frame::Readout> = sensors
+        .iter()
+        .map(|l| s.readout("sensor", l))
+        .collect::<Result<_, _>>()?;
+    let mut seen = std::collections::HashSet::new();
+    let keep: Vec<usize> = (0..all.len()).filter(|&i| seen.insert(all[i].key())).collect();
+    Ok((
+        keep.iter().map(|&i| sensors[i]).collect(),
+        keep.iter().map(|&i| all[i].clone()).collect(),
+    ))
+}
+
+/// The noise-free readings, case by case and sensor by sensor, with each one's (case, label)
+/// and its number of averaged stations.
+struct Exact<'s> {
+    s: &'s Structure,
+    opts: &'s SimulateOptions,
+    values: Vec<f64>,
+    meta: Vec<(usize, DofLabel)>,
+    stations: Vec<usize>,
+}
+
+impl<'s> Exact<'s> {
+    /// Read every sensor in each of the first `ncase` cases of the solution U (force bias and
+    /// branch-end averaging applied).
+    fn read(
+        s: &'s Structure,
+        U: &Mat<f64>,
+        sensors: &[DofLabel],
+        dofs: &[crate::frame::Readout],
+        ncase: usize,
+        opts: &'s SimulateOptions,
+    ) -> Result<Exact<'s>, Error> {
+        let is_branch_end = |l: &DofLabel| l.branch.is_some() && l.dof.is_rotation();
+        let (mut values, mut meta, mut stations) = (vec![], vec![], vec![]);
+        for c in 0..ncase {
+            for (l, g) in sensors.iter().zip(dofs) {
+                let (v, n) = match &opts.averaging {
+                    Some(a) if is_branch_end(l) => (averaging::averaged_rotation(s, U, c, l, a)?, a.points),
+                    _ => (g.eval(|d| U[(d, c)]), 1),
+                };
+                values.push(opts.bias * v);
+                meta.push((c, *l));
+                stations.push(n);
+            }
+        }
+        Ok(Exact {
+            s,
+            opts,
+            values,
+            meta,
+            stations,
+        })
+    }
+
+    /// What reading `i` is, for errors.
+    fn what(&self, i: usize) -> String {
+        format!(
+            "simulated reading {i} ({}, case '{}')",
+            self.meta[i].1, self.s.case_names[self.meta[i].0]
+        )
+    }
+
+    /// The σ of reading `i` at value `v` (positive and finite, else a named error).
+    fn sigma(&self, i: usize, v: f64) -> Result<f64, Error> {
+        let sd = self.opts.sigma(v, self.meta[i].1.dof.is_rotation(), self.stations[i]);
+        crate::error::finite_or_overflow(|| format!("{}: sigma", self.what(i)), sd)?;
+        if sd > 0.0 {
+            Ok(sd)
+        } else {
+            Err(SimulateError::ZeroSigma { reading: self.what(i) }.into())
+        }
+    }
+
+    /// The noisy readings and their covariance V_m: with the reference-point scheme, each
+    /// case's rotations about one axis share the first one's error (and its variance); every
+    /// other reading has an independent error. One seeded stream, drawn in reading order.
+    fn draw(&self, ncase: usize, opts: &SimulateOptions) -> Result<(Vec<f64>, Mat<f64>), Error> {
+        let exact = &self.values;
+        let draw = if opts.noisy() { 1.0 } else { 0.0 };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(opts.seed);
+        let mut z = || -> f64 { draw * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng) };
+        let n = exact.len();
+        let mut value = vec![0.0; n];
+        let mut V = Mat::<f64>::zeros(n, n);
+        let mut done = vec![false; n];
+        if opts.reference {
+            for c in 0..ncase {
+                for comp in [3usize, 4, 5] {
+                    let group: Vec<usize> = (0..n)
+                        .filter(|&i| self.meta[i].0 == c && self.meta[i].1.dof.index() == comp)
+                        .collect();
+                    let Some(&r) = group.first() else { continue };
+                    let sr = self.sigma(r, exact[r])?;
+                    let ref_meas = exact[r] + sr * z();
+                    for &i in &group {
+                        done[i] = true;
+                        for &j in &group {
+                            V[(i, j)] = sr * sr;
+                        }
+                        if i == r {
+                            value[i] = ref_meas;
+                        } else {
+                            let rel = exact[i] - exact[r];
+                            let si = self.sigma(i, rel)?;
+                            value[i] = ref_meas + rel + si * z();
+                            V[(i, i)] += si * si;
+                        }
+                    }
+                }
+            }
+        }
+        for i in 0..n {
+            if !done[i] {
+                let si = self.sigma(i, exact[i])?;
+                value[i] = exact[i] + si * z();
+                V[(i, i)] = si * si;
+            }
+        }
+        Ok((value, V))
+    }
+
+    /// Every exact value, noisy value and covariance entry finite (an overflow is named).
+    fn check_finite(&self, value: &[f64], V: &Mat<f64>) -> Result<(), Error> {
+        let n = value.len();
+        for i in 0..n {
+            crate::error::finite_or_overflow(|| format!("{}: exact value", self.what(i)), self.values[i])?;
+            crate::error::finite_or_overflow(|| format!("{}: noisy value", self.what(i)), value[i])?;
+            for j in 0..n {
+                crate::error::finite_or_overflow(|| format!("{}: covariance V_m[{i}][{j}]", self.what(i)), V[(i, j)])?;
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -647,50 +647,17 @@ fn finish(
         condition,
         poorly_determined,
     } = covariance::covariance(cur.J.as_ref().expect("requested"), &scale)?;
-    for j in 0..theta.len() {
-        if bounded.at_bound[j] {
-            std[j] = None;
-            notes.push(format!(
-                "{} at its bound ({}): its std is not an interior-point std",
-                names[j], theta[j]
-            ));
-        }
-    }
-    // A spring (rotational or translational) that ran to its lower bound (the plain estimate's
-    // criterion, below 1e-3 of the median of its kind at its joint) is a finding: no
-    // interior-point std.
     let s0 = Structure::build(&m0)?;
     let p0 = Problem::with_factor(&s0, readings, L)?;
-    for ji in 0..model.joints.len() {
-        for translational in [false, true] {
-            let idx: Vec<usize> = (0..theta.len())
-                .filter(|&j| bounded.positive[j])
-                .filter(|&j| {
-                    if j < nk {
-                        !translational && p0.layout[j].0 == ji
-                    } else {
-                        translational && extras[j - nk].joint() == ji
-                    }
-                })
-                .collect();
-            if idx.is_empty() {
-                continue;
-            }
-            let median = super::covariance::joint_median(&idx.iter().map(|&i| theta[i]).collect::<Vec<_>>());
-            for &i in &idx {
-                if theta[i] < super::covariance::AT_BOUND * median && std[i].is_some() {
-                    std[i] = None;
-                    notes.push(format!(
-                        "{} = {:e} ran to its lower bound (below {} of its joint's median): a symptom of an \
-                         unmodelled effect, not a stiffness; its std is withheld",
-                        names[i],
-                        theta[i],
-                        super::covariance::AT_BOUND
-                    ));
-                }
-            }
-        }
-    }
+    let held = Held {
+        names: &names,
+        theta: &theta,
+        bounded: &bounded,
+        extras: &extras,
+        p0: &p0,
+        nk,
+    };
+    held.withhold(&mut std, &mut notes, model.joints.len());
     let mut fitted = params::apply(&m0, &extras, &theta[nk..]);
     for (ji, kv) in p0.split(&theta[..nk]).into_iter().enumerate() {
         if !fitted.joints[ji].known {
@@ -699,16 +666,7 @@ fn finish(
     }
     let dof = readings.len().saturating_sub(theta.len());
     if !poorly_determined.is_empty() {
-        notes.push(format!(
-            "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of the \
-             parameter scales): more load cases at the joint's branch ends, or sensors",
-            poorly_determined
-                .iter()
-                .map(|&i| names[i].as_str())
-                .collect::<Vec<_>>()
-                .join(", "),
-            100.0 * super::covariance::POORLY_DETERMINED
-        ));
+        notes.push(poorly_determined_note(&names, &poorly_determined));
     }
     Ok(ZoneEstimate {
         names,
@@ -728,6 +686,81 @@ fn finish(
         poorly_determined,
         model: fitted,
     })
+}
+
+/// What decides which std the zone estimate withholds.
+struct Held<'a> {
+    names: &'a [String],
+    theta: &'a [f64],
+    bounded: &'a Bookkeeping,
+    extras: &'a [Extra],
+    /// The problem of the model at the start, for the springs' joints.
+    p0: &'a Problem<'a>,
+    /// Number of joint parameters (the extras follow them in θ).
+    nk: usize,
+}
+
+impl Held<'_> {
+    /// Withhold (None, with a note) the std of every parameter at its bound, and of every spring
+    /// (rotational or translational) that ran to its lower bound: the plain estimate's
+    /// criterion, below [`super::covariance::AT_BOUND`] of the median of its kind at its joint, a
+    /// finding with no interior-point std.
+    fn withhold(&self, std: &mut [Option<f64>], notes: &mut Vec<String>, n_joints: usize) {
+        let (names, theta, nk) = (self.names, self.theta, self.nk);
+        for j in 0..theta.len() {
+            if self.bounded.at_bound[j] {
+                std[j] = None;
+                notes.push(format!(
+                    "{} at its bound ({}): its std is not an interior-point std",
+                    names[j], theta[j]
+                ));
+            }
+        }
+        for ji in 0..n_joints {
+            for translational in [false, true] {
+                let idx: Vec<usize> = (0..theta.len())
+                    .filter(|&j| self.bounded.positive[j])
+                    .filter(|&j| {
+                        if j < nk {
+                            !translational && self.p0.layout[j].0 == ji
+                        } else {
+                            translational && self.extras[j - nk].joint() == ji
+                        }
+                    })
+                    .collect();
+                if idx.is_empty() {
+                    continue;
+                }
+                let median = super::covariance::joint_median(&idx.iter().map(|&i| theta[i]).collect::<Vec<_>>());
+                for &i in &idx {
+                    if theta[i] < super::covariance::AT_BOUND * median && std[i].is_some() {
+                        std[i] = None;
+                        notes.push(format!(
+                            "{} = {:e} ran to its lower bound (below {} of its joint's median): a symptom of an \
+                             unmodelled effect, not a stiffness; its std is withheld",
+                            names[i],
+                            theta[i],
+                            super::covariance::AT_BOUND
+                        ));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The note naming the poorly determined parameters.
+fn poorly_determined_note(names: &[String], poorly_determined: &[usize]) -> String {
+    format!(
+        "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of the \
+         parameter scales): more load cases at the joint's branch ends, or sensors",
+        poorly_determined
+            .iter()
+            .map(|&i| names[i].as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        100.0 * super::covariance::POORLY_DETERMINED
+    )
 }
 
 #[cfg(test)]
