@@ -31,6 +31,8 @@ pub mod element;
 pub mod model;
 pub mod readout;
 pub mod region;
+#[cfg(feature = "schema")]
+pub mod schema;
 
 pub use assembly::Structure;
 pub use model::{Dof, DofLabel, Model};

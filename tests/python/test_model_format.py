@@ -12,8 +12,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "model-format.md"
-SCHEMA = ROOT / "docs" / "model.schema.json"
-PACKAGED_SCHEMA = ROOT / "python" / "flexjoint" / "model.schema.json"
+# The one copy: the package resource, generated from the Rust types (tests/model_schema.rs).
+SCHEMA = ROOT / "python" / "flexjoint" / "model.schema.json"
 
 
 @pytest.fixture(scope="module")
@@ -32,10 +32,6 @@ def doc_example() -> str:
 
 def errors(validator, doc) -> list[str]:
     return [e.message for e in validator.iter_errors(doc)]
-
-
-def test_schema_copies_identical():
-    assert SCHEMA.read_bytes() == PACKAGED_SCHEMA.read_bytes()
 
 
 def test_packaged_schema_is_a_package_resource():
