@@ -2,7 +2,7 @@
 //! (flexjoint::frame::schema), byte for byte. This test is the CI check; with
 //! FLEXJOINT_BLESS_SCHEMA=1 it rewrites the file instead.
 
-use flexjoint::frame::schema::model_schema_text;
+use flexjoint::frame::schema::{model_schema_text, COUNTED_BRANCHES};
 use std::path::{Path, PathBuf};
 
 const BLESS: &str = "FLEXJOINT_BLESS_SCHEMA=1 cargo test --test model_schema";
@@ -58,4 +58,10 @@ fn generated_schema_has_the_files_header() {
         flexjoint::frame::model::MODEL_FORMAT
     );
     assert!(model_schema_text().ends_with("}\n"));
+    // The Model doc comment (the schema's description) names the bound of the count rules.
+    let bound = format!("joints of up to {COUNTED_BRANCHES} branches");
+    assert!(
+        schema["description"].as_str().unwrap().contains(&bound),
+        "the description does not say '{bound}'"
+    );
 }

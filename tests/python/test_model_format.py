@@ -110,6 +110,16 @@ INVALID = {
     "zero ground spring": mutate(["supports", 0, "springs"], [{"dof": "uz", "k": 0.0}]),
     "load without value": mutate(["load_cases", 0, "loads"], [{"node": 3, "dof": "uz"}]),
     "load case without loads": mutate(["load_cases"], [{"name": "c"}]),
+    # Constraints the generated schema carries from schemars attributes in src/frame/model.rs.
+    "unknown key in a node": mutate(["nodes", 0, "label"], "a"),
+    "unknown key in a dof label": mutate(["sensors", "joint", 0, "brnach"], 1),
+    "missing section J": mutate(["sections", 0, "J"], delete=True),
+    "node id above u64": mutate(["nodes", 0, "id"], 2**64),
+    "zero orientation": mutate(["elements", 1, "orientation"], [0.0, 0.0, 0.0]),
+    "repeated fixed dof": mutate(["supports", 0, "fixed"], ["ux", "ux"]),
+    "non-positive kt": mutate(["joints", 0, "kt"], [[1.0e6, 1.0e6, 0.0], [1.0e6, 1.0e6, 1.0e6]]),
+    "negative zone": mutate(["joints", 0, "zone"], [-0.01, 0.0]),
+    "zero correction gain": mutate(["sensor_corrections"], [{"node": 3, "dof": "uz", "gain": 0.0}]),
 }
 
 
