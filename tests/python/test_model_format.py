@@ -12,8 +12,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "model-format.md"
-SCHEMA = ROOT / "docs" / "model.schema.json"
-PACKAGED_SCHEMA = ROOT / "python" / "flexjoint" / "model.schema.json"
+# The one copy: the package resource, generated from the Rust types (tests/model_schema.rs).
+SCHEMA = ROOT / "python" / "flexjoint" / "model.schema.json"
 
 
 @pytest.fixture(scope="module")
@@ -32,10 +32,6 @@ def doc_example() -> str:
 
 def errors(validator, doc) -> list[str]:
     return [e.message for e in validator.iter_errors(doc)]
-
-
-def test_schema_copies_identical():
-    assert SCHEMA.read_bytes() == PACKAGED_SCHEMA.read_bytes()
 
 
 def test_packaged_schema_is_a_package_resource():
@@ -114,6 +110,16 @@ INVALID = {
     "zero ground spring": mutate(["supports", 0, "springs"], [{"dof": "uz", "k": 0.0}]),
     "load without value": mutate(["load_cases", 0, "loads"], [{"node": 3, "dof": "uz"}]),
     "load case without loads": mutate(["load_cases"], [{"name": "c"}]),
+    # Constraints the generated schema carries from schemars attributes in src/frame/model.rs.
+    "unknown key in a node": mutate(["nodes", 0, "label"], "a"),
+    "unknown key in a dof label": mutate(["sensors", "joint", 0, "brnach"], 1),
+    "missing section J": mutate(["sections", 0, "J"], delete=True),
+    "node id above u64": mutate(["nodes", 0, "id"], 2**64),
+    "zero orientation": mutate(["elements", 1, "orientation"], [0.0, 0.0, 0.0]),
+    "repeated fixed dof": mutate(["supports", 0, "fixed"], ["ux", "ux"]),
+    "non-positive kt": mutate(["joints", 0, "kt"], [[1.0e6, 1.0e6, 0.0], [1.0e6, 1.0e6, 1.0e6]]),
+    "negative zone": mutate(["joints", 0, "zone"], [-0.01, 0.0]),
+    "zero correction gain": mutate(["sensor_corrections"], [{"node": 3, "dof": "uz", "gain": 0.0}]),
 }
 
 
