@@ -286,8 +286,9 @@ pub struct JointSpec {
     )]
     pub rigid: Vec<String>,
     /// Rigid branch-end offsets (an effective rigid zone, beyond the paper's assumption 3):
-    /// per branch, the vector in global axes (m) from the joint centre to the end of the
-    /// branch element's flexible part; the branch end moves as u + θ_b × e_b. Empty: none.
+    /// per branch, the vector e_b in global axes (m) from the joint centre to the start of the
+    /// branch element's flexible part (its joint-side end, where the element now begins); the
+    /// branch end moves as u + θ_b × e_b. Empty: none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     #[cfg_attr(feature = "schema", schemars(!skip_serializing_if))]
     pub offsets: Vec<[f64; 3]>,
