@@ -18,7 +18,7 @@ fn main() {
     let t_solve = t.elapsed();
     println!(
         "lattice 26x26x25: {} DOF ({} free), {} joints, {} retained; build {:.3} s, condense {:.3} s, full solve ({} cases) {:.3} s; max |u| {:.3e}",
-        s.n_dofs(), s.n_free(), s.joints.len(), c.n_retained(), t_build.as_secs_f64(), t_cond.as_secs_f64(), s.n_cases(), t_solve.as_secs_f64(),
+        s.n_dofs(), s.n_free(), s.joints().len(), c.n_retained(), t_build.as_secs_f64(), t_cond.as_secs_f64(), s.n_cases(), t_solve.as_secs_f64(),
         sol.U.norm_max()
     );
 }

@@ -22,14 +22,14 @@ use std::time::Instant;
 
 fn kcc_lower(s: &Structure) -> (usize, Vec<(usize, usize, f64)>) {
     let mut retained = vec![false; s.n_dofs()];
-    for j in &s.joints {
+    for j in s.joints() {
         for &g in &j.dofs {
             retained[g] = true;
         }
     }
     let mut index = vec![None; s.n_dofs()];
     let mut n = 0;
-    for &g in &s.free {
+    for &g in s.free() {
         if !retained[g] {
             index[g] = Some(n);
             n += 1;

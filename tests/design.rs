@@ -20,7 +20,7 @@ fn cube_information(s: &Structure) -> Information {
     let all = Candidates::default_channels(s);
     let cand = Candidates {
         channels: Some(all[..20].to_vec()),
-        cases: Some(s.case_names[..3].to_vec()),
+        cases: Some(s.case_names()[..3].to_vec()),
         fixed: vec![],
     };
     information(s, &cand.validate(s).unwrap(), &Noise::default()).unwrap()
@@ -273,7 +273,7 @@ fn the_plan_meets_its_own_figures_and_the_designed_model_runs_it() {
         let (a, b) = (a.unwrap(), b.unwrap());
         assert!((a - b).abs() <= 1e-9 * a, "{a} vs {b}");
     }
-    let m = design::plan::designed_model(&s.model, &plan).unwrap();
+    let m = design::plan::designed_model(s.model(), &plan).unwrap();
     let names: Vec<&str> = m.load_cases.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names, plan.cases.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(m.sensors["design"], layout.channels);

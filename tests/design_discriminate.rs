@@ -22,7 +22,7 @@ fn the_columns_at_the_pairs_are_the_librarys_on_readings_at_those_pairs() {
     let all = Candidates::default_channels(&s);
     let cand = Candidates {
         channels: Some(all[..24].to_vec()),
-        cases: Some(s.case_names[..3].to_vec()),
+        cases: Some(s.case_names()[..3].to_vec()),
         fixed: vec![],
     }
     .validate(&s)
@@ -125,7 +125,7 @@ fn with_gauges_only_an_inclinometer_separates_the_gauges_gain_from_the_load_scal
     let s = cube();
     let cand = Candidates {
         channels: None,
-        cases: Some(s.case_names[..3].to_vec()),
+        cases: Some(s.case_names()[..3].to_vec()),
         fixed: vec![],
     }
     .validate(&s)
@@ -162,7 +162,7 @@ fn a_given_representative_not_in_the_library_is_named() {
     let all = Candidates::default_channels(&s);
     let cand = Candidates {
         channels: Some(all[..24].to_vec()),
-        cases: Some(s.case_names[..3].to_vec()),
+        cases: Some(s.case_names()[..3].to_vec()),
         fixed: vec![],
     }
     .validate(&s)

@@ -263,8 +263,8 @@ fn a_design_read_at_the_baseline_names_a_missing_sigma_or_an_unread_channel() {
     assert!(base().read_at(&pairs, vec![1.0, 1.0]).is_ok());
     let read: Vec<DofLabel> = sim.readings.iter().map(|r| r.label).collect();
     let unread = (0..s.n_dofs())
-        .map(|g| s.labels[g])
-        .zip(&s.fixed)
+        .map(|g| s.labels()[g])
+        .zip(s.fixed())
         .find(|(l, &fixed)| !fixed && l.branch.is_none() && !read.contains(l))
         .map(|(l, _)| l)
         .expect("a free DOF the joint set does not read");

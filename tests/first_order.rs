@@ -28,7 +28,7 @@ fn predict(m: &Model, params: &[Vec<f64>], readings: &[Reading]) -> Vec<f64> {
     readings
         .iter()
         .map(|r| {
-            let c = s.model.load_cases.iter().position(|lc| lc.name == r.case).unwrap();
+            let c = s.model().load_cases.iter().position(|lc| lc.name == r.case).unwrap();
             sol.U[(s.dof_of("reading", &r.label).unwrap(), c)]
         })
         .collect()
@@ -65,7 +65,7 @@ fn fitted(s: &Structure) -> (flexjoint::simulate::Simulated, Baseline<'_>, Model
     let sens = s.sensor_set("away").unwrap();
     let sim = common::readings(s, &sens, 1, Some(6));
     let b = Baseline::fit(s, &sim.readings, Some(sim.V_m.clone()), None).unwrap();
-    let mut base = s.model.clone();
+    let mut base = s.model().clone();
     for (j, p) in base.joints.iter_mut().zip(&b.params) {
         j.parameters = p.clone();
     }
@@ -126,7 +126,7 @@ fn the_second_joints_tied_columns_are_the_derivatives_of_its_model_change() {
         // first order there (noted in docs/diagnosis.md). The tie is checked at the unloaded
         // nodes. (Clamped nodes are not offered: `candidates` leaves them to the supports.)
         let loaded = s
-            .model
+            .model()
             .load_cases
             .iter()
             .any(|lc| lc.loads.iter().any(|l| l.node == nd));

@@ -106,7 +106,7 @@ fn parameter_counts() {
 }
 
 fn random_params(s: &Structure, rng: &mut impl Rng) -> Vec<Vec<f64>> {
-    s.joints
+    s.joints()
         .iter()
         .map(|j| match j.model.kind {
             JointModelKind::Uncoupled => j.nominal.iter().map(|v| v * rng.random_range(0.2..5.0)).collect(),

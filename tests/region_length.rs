@@ -54,9 +54,9 @@ fn splitting_the_branches_leaves_the_cube_unchanged() {
     let scale = Ua.norm_max();
     let mut compared = 0;
     for g in 0..a.n_dofs() {
-        let h = b.dof_of("t", &a.labels[g]).unwrap();
+        let h = b.dof_of("t", &a.labels()[g]).unwrap();
         for c in 0..a.n_cases() {
-            assert!((Ua[(g, c)] - Ub[(h, c)]).abs() <= 1e-10 * scale, "{}", a.labels[g]);
+            assert!((Ua[(g, c)] - Ub[(h, c)]).abs() <= 1e-10 * scale, "{}", a.labels()[g]);
             compared += 1;
         }
     }

@@ -46,7 +46,7 @@ fn every_ordering_gives_the_amd_solution() {
         let base = Structure::build(&m).unwrap();
         let p = base.nominal_parameters();
         let amd = base.clone().with_solver(SolverOptions::new("amd", Some(1)).unwrap());
-        let ret: Vec<usize> = base.free.iter().copied().step_by(7).take(12).collect();
+        let ret: Vec<usize> = base.free().iter().copied().step_by(7).take(12).collect();
         let c0 = condense(&amd, &ret).unwrap();
         let u0 = solve(&amd, &p).unwrap().U;
         for o in [Ordering::Metis, Ordering::NodeAmd, Ordering::Auto] {

@@ -10,7 +10,7 @@
 //! the baseline structure, frozen when the effect is prepared, so that `apply` needs only the
 //! model.
 //!
-//! What each family changes is written in its own module ([`super::family`]); this module
+//! What each family changes is written in its own module (`src/diagnose/family/`); this module
 //! holds what every effect shares: its parameters, the nested coarser variants, the physical
 //! reading of θ and the composition of several effects.
 #![allow(non_snake_case)]
@@ -140,7 +140,7 @@ impl Effect {
         Ok(e)
     }
 
-    /// The effect's parameters where it (nearly) vanishes ([`family::Change::null`]): a factor
+    /// The effect's parameters where it (nearly) vanishes (`family::Change::null`): a factor
     /// or a gain at 1, a bias, an offset or a load error at 0, a compliance (support,
     /// translational joint spring) or a shear parameter at its lower bound, a second joint's
     /// springs at their stiff upper bound. The refit's second start, for when the first-order
@@ -157,7 +157,7 @@ impl Effect {
     }
 
     /// Every nested, coarser variant the refit pool adds beside the full effect: [`Effect::coarse`]
-    /// and the family's other nested ones ([`family::Change::nested`]: for a member stiffness
+    /// and the family's other nested ones (`family::Change::nested`: for a member stiffness
     /// error the one-plane factor of its dominant bending plane, for the joint region the full
     /// joint of the region).
     pub fn coarser(&self) -> Vec<Effect> {
@@ -169,7 +169,7 @@ impl Effect {
     }
 
     /// The nested, coarser variant of the family's effect, if it has one
-    /// ([`family::Change::coarse`]): a translational joint flexibility with one factor per
+    /// (`family::Change::coarse`): a translational joint flexibility with one factor per
     /// branch (3 parameters for a 3-branch joint where the full one has 9), a member stiffness
     /// error as one factor on the modulus (1 where the full one has 4), a support's flexibility
     /// as one factor (1 where the full one has one per fixed DOF), a second joint with one
@@ -256,7 +256,7 @@ impl Effect {
             .apply(self, m, theta)
     }
 
-    /// Readings as the changed model names them ([`family::Change::relabel`]): a new joint
+    /// Readings as the changed model names them (`family::Change::relabel`): a new joint
     /// gives its rotations a branch; the joint region as a full joint, whose centre has no
     /// DOFs, reads a translation at the centre at its first branch's end.
     pub fn relabel(&self, readings: &mut [Reading], m: &Model) {

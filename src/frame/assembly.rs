@@ -74,37 +74,109 @@ pub struct JointData {
     pub branch_translations: Vec<[usize; 3]>,
 }
 
-/// The validated, numbered structure. Immutable once built.
+/// The validated, numbered structure. Immutable once built: its parts are read through the
+/// accessors below (the crate itself reads the fields).
 #[derive(Debug, Clone)]
 pub struct Structure {
     /// The model the structure was built from.
-    pub model: Model,
+    pub(crate) model: Model,
     /// One label per global DOF (for tied DOFs, the first branch's label).
-    pub labels: Vec<DofLabel>,
+    pub(crate) labels: Vec<DofLabel>,
     /// Per global DOF, whether it is fixed by a support.
-    pub fixed: Vec<bool>,
+    pub(crate) fixed: Vec<bool>,
     /// Global DOF -> index among free DOFs.
-    pub free_index: Vec<Option<usize>>,
+    pub(crate) free_index: Vec<Option<usize>>,
     /// Free DOFs in order.
-    pub free: Vec<usize>,
+    pub(crate) free: Vec<usize>,
     /// The assembled elements, in model order.
-    pub elements: Vec<ElementData>,
+    pub(crate) elements: Vec<ElementData>,
     /// Springs to ground (global DOF, k).
-    pub ground: Vec<(usize, f64)>,
+    pub(crate) ground: Vec<(usize, f64)>,
     /// Two-DOF springs (global DOF a, global DOF b, k): joint translational springs.
-    pub links: Vec<(usize, usize, f64)>,
+    pub(crate) links: Vec<(usize, usize, f64)>,
     /// Measurement model: global DOF -> (gain, bias) from `sensor_corrections`.
-    pub corrections: BTreeMap<usize, (f64, f64)>,
+    pub(crate) corrections: BTreeMap<usize, (f64, f64)>,
     /// The assembled joints, in model order.
-    pub joints: Vec<JointData>,
+    pub(crate) joints: Vec<JointData>,
     /// Global load vectors, one column per load case (n_dofs x n_cases).
-    pub F: Mat<f64>,
+    pub(crate) F: Mat<f64>,
     /// The load cases' names, in the column order of `F`.
-    pub case_names: Vec<String>,
+    pub(crate) case_names: Vec<String>,
     /// How every sparse factorization of this structure is ordered and threaded
     /// (default: `auto`, threads from `FLEXJOINT_THREADS`); see [`crate::solver`].
-    pub solver: crate::solver::SolverOptions,
+    pub(crate) solver: crate::solver::SolverOptions,
     pub(super) label_index: HashMap<DofLabel, usize>,
+}
+
+/// Read access to a built structure (it is immutable: [`Structure::build`] is the only way to
+/// make one, [`Structure::with_solver`] the only way to change its solver settings).
+impl Structure {
+    /// The model the structure was built from.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// One label per global DOF (for tied DOFs, the first branch's label).
+    pub fn labels(&self) -> &[DofLabel] {
+        &self.labels
+    }
+
+    /// Per global DOF, whether it is fixed by a support.
+    pub fn fixed(&self) -> &[bool] {
+        &self.fixed
+    }
+
+    /// Global DOF -> index among free DOFs (None for a fixed DOF).
+    pub fn free_index(&self) -> &[Option<usize>] {
+        &self.free_index
+    }
+
+    /// The free DOFs in order.
+    pub fn free(&self) -> &[usize] {
+        &self.free
+    }
+
+    /// The assembled elements, in model order.
+    pub fn elements(&self) -> &[ElementData] {
+        &self.elements
+    }
+
+    /// Springs to ground (global DOF, k).
+    pub fn ground(&self) -> &[(usize, f64)] {
+        &self.ground
+    }
+
+    /// Two-DOF springs (global DOF a, global DOF b, k): joint translational springs.
+    pub fn links(&self) -> &[(usize, usize, f64)] {
+        &self.links
+    }
+
+    /// Measurement model: global DOF -> (gain, bias) from `sensor_corrections`.
+    pub fn corrections(&self) -> &BTreeMap<usize, (f64, f64)> {
+        &self.corrections
+    }
+
+    /// The assembled joints, in model order.
+    pub fn joints(&self) -> &[JointData] {
+        &self.joints
+    }
+
+    /// Global load vectors, one column per load case (n_dofs x n_cases).
+    #[allow(non_snake_case)]
+    pub fn F(&self) -> faer::MatRef<'_, f64> {
+        self.F.as_ref()
+    }
+
+    /// The load cases' names, in the column order of [`Structure::F`].
+    pub fn case_names(&self) -> &[String] {
+        &self.case_names
+    }
+
+    /// How every sparse factorization of this structure is ordered and threaded
+    /// (default: `auto`, threads from `FLEXJOINT_THREADS`); see [`crate::solver`].
+    pub fn solver(&self) -> crate::solver::SolverOptions {
+        self.solver
+    }
 }
 
 /// Distance between the end nodes of element `el`.

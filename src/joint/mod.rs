@@ -14,7 +14,7 @@
 //! use flexjoint::{examples, Structure};
 //!
 //! let s = Structure::build(&examples::cube::cube())?;
-//! let joint = &s.joints[0].model;
+//! let joint = &s.joints()[0].model;
 //! assert_eq!((joint.n_branches, joint.n_params()), (3, 9));
 //! let k: Vec<f64> = (1..=9).map(|i| 1e4 * i as f64).collect();
 //! let K = joint.stiffness(&k);
