@@ -13,6 +13,8 @@ use std::collections::HashMap;
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let m = examples::lattice::lattice(26, 26, 25, 6);
     let s = Structure::build(&m).unwrap();
     eprintln!("lattice: {} DOF, {} elements", s.n_dofs(), m.elements.len());

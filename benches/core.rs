@@ -13,6 +13,8 @@ fn retained_away(s: &Structure) -> Vec<usize> {
 }
 
 fn bench_car(c: &mut Criterion) {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let m = examples::by_name("car").unwrap();
     c.bench_function("car/build (validate+number+element matrices)", |b| {
         b.iter(|| Structure::build(black_box(&m)).unwrap())
@@ -28,15 +30,16 @@ fn bench_car(c: &mut Criterion) {
             condense(&s, &retained_away(&s)).unwrap()
         })
     });
-    // A refit or a load change rebuilds the structure and condenses the same pattern again:
-    // the symbolic analysis is reused, unless the cache is cleared (the cold case).
+    // A refit or a load change rebuilds the structure with the first one's solver context and
+    // condenses the same pattern again: the symbolic analysis is reused, unless the cache is
+    // cleared (the cold case).
     c.bench_function("car/rebuild+condense, symbolic reused", |b| {
-        b.iter(|| condense(&Structure::build(black_box(&m)).unwrap(), &ret).unwrap())
+        b.iter(|| condense(&Structure::build(black_box(&m)).unwrap().with_solver(s.solver()), &ret).unwrap())
     });
     c.bench_function("car/rebuild+condense, cold symbolic", |b| {
         b.iter(|| {
-            flexjoint::solver::clear_symbolic_cache();
-            condense(&Structure::build(black_box(&m)).unwrap(), &ret).unwrap()
+            s.solver().clear_symbolic_cache();
+            condense(&Structure::build(black_box(&m)).unwrap().with_solver(s.solver()), &ret).unwrap()
         })
     });
     let p = s.nominal_parameters();
@@ -45,7 +48,7 @@ fn bench_car(c: &mut Criterion) {
     });
     c.bench_function("car/full solve, cold symbolic (20 cases)", |b| {
         b.iter(|| {
-            flexjoint::solver::clear_symbolic_cache();
+            s.solver().clear_symbolic_cache();
             analysis::solve(black_box(&s), &p).unwrap()
         })
     });
@@ -59,6 +62,8 @@ fn bench_car(c: &mut Criterion) {
 }
 
 fn bench_lattice(c: &mut Criterion) {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let mut g = c.benchmark_group("lattice");
     g.sample_size(10);
     for (nx, ny, nz) in [(12, 12, 12), (18, 18, 17)] {

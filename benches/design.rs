@@ -8,6 +8,8 @@ use flexjoint::{examples, Structure};
 use std::time::Instant;
 
 fn main() {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     for (nx, ny, nz) in [(8, 8, 6), (12, 12, 8)] {
         let s = Structure::build(&examples::lattice::with_far_loads(nx, ny, nz)).unwrap();
         let req: Request = serde_json::from_value(serde_json::json!({

@@ -12,6 +12,8 @@ use flexjoint::{examples, Structure};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let s = Structure::build(&examples::by_name("car").unwrap()).unwrap();
     let sens = s.sensor_set("away").unwrap();
     let sim = simulate(

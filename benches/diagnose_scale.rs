@@ -176,6 +176,8 @@ fn car_report(path: &str) {
 }
 
 fn main() {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
     if let Some(i) = args.iter().position(|a| a == "--car-report") {
         car_report(&args[i + 1]);

@@ -19,6 +19,8 @@ use std::hint::black_box;
 const CASES: [(&str, usize); 2] = [("cube", 10), ("car", 20)];
 
 fn bench_identify(c: &mut Criterion) {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let mut g = c.benchmark_group("identify");
     for (name, ncase) in CASES {
         let m = examples::by_name(name).unwrap();
@@ -75,6 +77,8 @@ fn bench_identify(c: &mut Criterion) {
 /// One Gauss-Newton step of the car with 10 cases: the cube's condensed size (12 retained DOFs,
 /// 120 readings, 9 parameters) on a 7x larger model.
 fn bench_step_car10(c: &mut Criterion) {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let m = examples::by_name("car").unwrap();
     let s = Structure::build(&m).unwrap();
     let nominal = s.nominal_parameters();
@@ -99,6 +103,8 @@ fn bench_step_car10(c: &mut Criterion) {
 
 /// The Rust side of the Python call-overhead benches (benches/python/test_bench_overhead.py).
 fn bench_car_solve(c: &mut Criterion) {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let m = examples::by_name("car").unwrap();
     let s = Structure::build(&m).unwrap();
     let p = s.nominal_parameters();

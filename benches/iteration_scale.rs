@@ -100,6 +100,8 @@ fn parse(a: &str) -> Option<[usize; 3]> {
 }
 
 fn main() {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
     let mut reps = 20;
     let mut sizes = vec![];

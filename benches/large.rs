@@ -6,6 +6,8 @@ use flexjoint::{analysis, examples, Structure};
 use std::time::Instant;
 
 fn main() {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let m = examples::lattice::lattice(26, 26, 25, 6);
     let t = Instant::now();
     let s = Structure::build(&m).unwrap();

@@ -66,6 +66,8 @@ fn dump(dir: &str, s: &Structure, rows: &[String]) {
 }
 
 fn main() {
+    // As the figures in docs/benchmarks.md were taken (and as the Python module runs).
+    flexjoint::solver::dense_sequential();
     let mut max_dof = 110_000usize;
     let mut dump_dir = None;
     let mut only_lattice: Option<(usize, usize, usize)> = None;
@@ -152,10 +154,12 @@ fn main() {
         for &ordering in &orderings {
             for &threads in &thread_counts {
                 // 2 threads only where the size makes them run (parallel_above), else same as 1.
+                // The base structure's context: the 2-thread row reuses the 1-thread row's analysis.
                 let opts = SolverOptions {
                     ordering,
                     threads: Some(threads),
                     parallel_above: if threads == 2 { 0 } else { usize::MAX },
+                    ..base.solver()
                 };
                 if threads == 2 && n_free < 5_000 {
                     continue;
@@ -164,7 +168,7 @@ fn main() {
                 // The 1-thread row is timed cold; the 2-thread row reuses its symbolic analysis
                 // (threads do not change it) and is there for the numeric time.
                 if threads == 1 || !thread_counts.contains(&1) {
-                    flexjoint::solver::clear_symbolic_cache();
+                    s.solver().clear_symbolic_cache();
                 }
                 let t = Instant::now();
                 let c = condense(&s, &[]).unwrap();
@@ -205,14 +209,14 @@ fn main() {
             }
             continue;
         }
-        // Symbolic reuse: a rebuilt structure with the same pattern (as a refit or a load
-        // change makes), condensed twice with the default options.
-        flexjoint::solver::clear_symbolic_cache();
+        // Symbolic reuse: a structure rebuilt with the same pattern and the first one's solver
+        // context (as a refit or a load change makes), condensed twice with the default options.
+        s.solver().clear_symbolic_cache();
         let t = Instant::now();
         let c1 = condense(&s, &[]).unwrap();
         let t1 = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let c2 = condense(&Structure::build(m).unwrap(), &[]).unwrap();
+        let c2 = condense(&Structure::build(m).unwrap().with_solver(s.solver()), &[]).unwrap();
         let t2 = t.elapsed().as_secs_f64();
         let (f1, f2) = (c1.factor.unwrap(), c2.factor.unwrap());
         println!(

@@ -17,8 +17,10 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// faer (built with rayon for the sparse factorization) defaults every dense operation to
-/// rayon's pool; the dense systems here are small, so they run sequentially as before: set
-/// once, on the first [`crate::Structure::build`] (and when the Python module loads).
+/// rayon's pool; the dense systems here are small, so the Python module runs them
+/// sequentially (its own copy of faer: set when the module loads). A Rust caller's process is
+/// its own: the library sets nothing there ([`crate::solver::dense_sequential`] does it on
+/// request).
 pub(crate) fn dense_sequential() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| faer::set_global_parallelism(Par::Seq));
@@ -131,36 +133,54 @@ struct CachedSymbolic {
     symbolic: Arc<SymbolicCholesky<usize>>,
 }
 
-/// The most recent symbolic analyses (most recent first). Repeated factorizations of one
-/// pattern with new values — a refit's model rebuilds, load changes, a solve followed by its
-/// sensitivities — then skip the ordering and the symbolic factorization. Bounded in count.
-static SYMBOLIC_CACHE: Mutex<Vec<Arc<CachedSymbolic>>> = Mutex::new(Vec::new());
+/// The symbolic analyses one solver context keeps for reuse (most recent first): repeated
+/// factorizations of one pattern with new values — a refit's model rebuilds, load changes, a
+/// solve followed by its sensitivities — then skip the ordering and the symbolic
+/// factorization. Bounded in count. Each [`SolverOptions`] holds one, shared by its clones (a
+/// structure's, and every structure built with them: [`crate::Structure::with_solver`]); the
+/// library keeps no cache of its own.
+#[derive(Default)]
+pub(crate) struct SymbolicCache {
+    entries: Mutex<Vec<Arc<CachedSymbolic>>>,
+}
+
 const SYMBOLIC_CACHE_LEN: usize = 4;
 
-fn cached_symbolic(
-    ordering: Ordering,
-    groups: &[usize],
-    col_ptr: &[usize],
-    row_idx: &[usize],
-) -> Option<Arc<SymbolicCholesky<usize>>> {
-    let mut cache = SYMBOLIC_CACHE.lock().unwrap_or_else(|e| e.into_inner());
-    let pos = cache
-        .iter()
-        .position(|c| c.ordering == ordering && c.col_ptr == col_ptr && c.row_idx == row_idx && c.groups == groups)?;
-    let hit = cache.remove(pos);
-    let symbolic = hit.symbolic.clone();
-    cache.insert(0, hit);
-    Some(symbolic)
+impl std::fmt::Debug for SymbolicCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.entries.lock().map_or(0, |e| e.len());
+        write!(f, "SymbolicCache({n} analyses)")
+    }
 }
 
-pub(crate) fn clear_symbolic_cache() {
-    SYMBOLIC_CACHE.lock().unwrap_or_else(|e| e.into_inner()).clear();
-}
+impl SymbolicCache {
+    fn lookup(
+        &self,
+        ordering: Ordering,
+        groups: &[usize],
+        col_ptr: &[usize],
+        row_idx: &[usize],
+    ) -> Option<Arc<SymbolicCholesky<usize>>> {
+        let mut cache = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        let pos = cache.iter().position(|c| {
+            c.ordering == ordering && c.col_ptr == col_ptr && c.row_idx == row_idx && c.groups == groups
+        })?;
+        let hit = cache.remove(pos);
+        let symbolic = hit.symbolic.clone();
+        cache.insert(0, hit);
+        Some(symbolic)
+    }
 
-fn remember_symbolic(entry: CachedSymbolic) {
-    let mut cache = SYMBOLIC_CACHE.lock().unwrap_or_else(|e| e.into_inner());
-    cache.insert(0, Arc::new(entry));
-    cache.truncate(SYMBOLIC_CACHE_LEN);
+    /// Forget every kept analysis.
+    pub(crate) fn clear(&self) {
+        self.entries.lock().unwrap_or_else(|e| e.into_inner()).clear();
+    }
+
+    fn remember(&self, entry: CachedSymbolic) {
+        let mut cache = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        cache.insert(0, Arc::new(entry));
+        cache.truncate(SYMBOLIC_CACHE_LEN);
+    }
 }
 
 /// Entries of the factor L a symbolic analysis stands for (lower triangle with the diagonal).
@@ -249,11 +269,12 @@ impl SparseLlt {
         let par = opts.factor_par(n).map_err(FactorError::Solver)?;
         let t0 = Instant::now();
         let (col_ptr, row_idx) = (A.symbolic().col_ptr(), A.symbolic().row_idx());
-        let (symbolic, symbolic_reused) = match cached_symbolic(ordering, groups, col_ptr, row_idx) {
+        let cache = opts.symbolic_cache();
+        let (symbolic, symbolic_reused) = match cache.lookup(ordering, groups, col_ptr, row_idx) {
             Some(s) => (s, true),
             None => {
                 let s = Arc::new(analyse(&A, ordering, groups).map_err(FactorError::Solver)?);
-                remember_symbolic(CachedSymbolic {
+                cache.remember(CachedSymbolic {
                     ordering,
                     groups: groups.to_vec(),
                     col_ptr: col_ptr.to_vec(),

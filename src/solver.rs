@@ -13,8 +13,10 @@
 //!   measured on the lattice benchmarks, docs/benchmarks.md).
 #![allow(non_snake_case)]
 
+use crate::linalg::SymbolicCache;
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 /// Sizes (unknowns of the factored matrix) from which `auto` orders with METIS rather than
 /// AMD on the node graph (docs/benchmarks.md, "Ordering").
@@ -114,8 +116,11 @@ impl FromStr for Ordering {
     }
 }
 
-/// Settings of every sparse factorization of a structure.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Settings of every sparse factorization of a structure, and the [`SolverContext`] they run in
+/// (shared by every clone of the options, so a structure's refits and rebuilt models reuse its
+/// orderings; the library keeps no process-wide cache). Two options are equal when their
+/// settings are.
+#[derive(Debug, Clone)]
 pub struct SolverOptions {
     /// The fill-reducing ordering (default [`Ordering::Auto`]).
     pub ordering: Ordering,
@@ -125,7 +130,37 @@ pub struct SolverOptions {
     pub threads: Option<usize>,
     /// Matrices with fewer unknowns are factored sequentially whatever `threads` says.
     pub parallel_above: usize,
+    /// The context the factorizations run in (a new, empty one per [`SolverOptions::default`];
+    /// clones of the options share it).
+    pub context: SolverContext,
 }
+
+/// A solver context the caller can hold: the symbolic analyses (ordering and symbolic
+/// factorization of a sparsity pattern) kept for reuse by every factorization run with it, at
+/// most a few, most recent first. Clones share it; a new one is empty. The library keeps none
+/// of its own: a structure gets a fresh context when it is built, and every structure built
+/// with its options ([`crate::Structure::with_solver`]: a refit's changed models, a rebuilt
+/// model) shares that one.
+#[derive(Debug, Clone, Default)]
+pub struct SolverContext {
+    cache: Arc<SymbolicCache>,
+}
+
+impl SolverContext {
+    /// Forget every kept symbolic analysis: the next factorization of each pattern orders and
+    /// analyses it again (benchmarks time cold factorizations with it).
+    pub fn clear(&self) {
+        self.cache.clear();
+    }
+}
+
+impl PartialEq for SolverOptions {
+    fn eq(&self, other: &Self) -> bool {
+        (self.ordering, self.threads, self.parallel_above) == (other.ordering, other.threads, other.parallel_above)
+    }
+}
+
+impl Eq for SolverOptions {}
 
 impl Default for SolverOptions {
     fn default() -> Self {
@@ -133,11 +168,22 @@ impl Default for SolverOptions {
             ordering: Ordering::Auto,
             threads: None,
             parallel_above: PARALLEL_ABOVE,
+            context: SolverContext::default(),
         }
     }
 }
 
 impl SolverOptions {
+    /// Forget every symbolic analysis of these options' context ([`SolverContext::clear`]).
+    pub fn clear_symbolic_cache(&self) {
+        self.context.clear();
+    }
+
+    /// The context's cache of symbolic analyses.
+    pub(crate) fn symbolic_cache(&self) -> &SymbolicCache {
+        &self.context.cache
+    }
+
     /// Validated options from an ordering name and an optional thread count.
     pub fn new(ordering: &str, threads: Option<usize>) -> Result<Self, SolverError> {
         if threads == Some(0) {
@@ -315,9 +361,13 @@ pub(crate) fn amd_of_pattern(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> 
     perm
 }
 
-/// Forget every kept symbolic analysis (benchmarks time cold factorizations with it).
-pub fn clear_symbolic_cache() {
-    crate::linalg::clear_symbolic_cache();
+/// Run faer's dense operations sequentially in this process (`faer::set_global_parallelism`
+/// to `Par::Seq`): the dense systems after condensation are small, and rayon's pool costs
+/// more than it saves there (the Python module does this when it loads). The library never
+/// sets faer's process-wide parallelism itself; the sparse factorizations take their threads
+/// from [`SolverOptions`] whatever this says.
+pub fn dense_sequential() {
+    crate::linalg::dense_sequential();
 }
 
 /// Whether `p` is a permutation of 0..n.

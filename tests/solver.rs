@@ -83,11 +83,13 @@ fn threads_give_the_sequential_solution() {
                 ordering: o,
                 threads: Some(1),
                 parallel_above: 0,
+                ..Default::default()
             });
             let par = base.clone().with_solver(SolverOptions {
                 ordering: o,
                 threads: Some(2),
                 parallel_above: 0,
+                ..Default::default()
             });
             let (c1, c2) = (condense(&seq, &[]).unwrap(), condense(&par, &[]).unwrap());
             assert_eq!(c1.factor.as_ref().unwrap().threads, 1);

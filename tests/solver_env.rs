@@ -2,7 +2,7 @@
 //! `FLEXJOINT_THREADS` and the reuse of symbolic analyses across rebuilt structures.
 
 use flexjoint::condense::condense;
-use flexjoint::solver::{clear_symbolic_cache, SolverError, SolverOptions};
+use flexjoint::solver::{SolverError, SolverOptions};
 use flexjoint::{examples, Error, Structure};
 
 #[test]
@@ -30,13 +30,18 @@ fn threads_from_the_environment_and_symbolic_reuse() {
     }
     std::env::remove_var("FLEXJOINT_THREADS");
 
-    // A rebuilt structure (what a refit or a load change makes) reuses the symbolic analysis,
-    // with bitwise the same result.
-    clear_symbolic_cache();
+    // A structure rebuilt with the first one's solver context (what a refit or a load change
+    // makes) reuses the symbolic analysis, with bitwise the same result; one built afresh has a
+    // context of its own (the library keeps no process-wide cache), and so does the first one
+    // after its cache is cleared.
+    s.solver().clear_symbolic_cache();
     let c1 = condense(&s, &[]).unwrap();
-    let c2 = condense(&Structure::build(&m).unwrap(), &[]).unwrap();
+    let c2 = condense(&Structure::build(&m).unwrap().with_solver(s.solver()), &[]).unwrap();
+    let fresh = condense(&Structure::build(&m).unwrap(), &[]).unwrap();
     assert!(!c1.factor.as_ref().unwrap().symbolic_reused);
     assert!(c2.factor.as_ref().unwrap().symbolic_reused);
+    assert!(!fresh.factor.as_ref().unwrap().symbolic_reused);
+    assert_eq!(fresh.K_R, c1.K_R);
     assert_eq!(c1.K_R, c2.K_R);
     // another ordering is another analysis
     let s3 = s.clone().with_solver(SolverOptions::new("amd", None).unwrap());

@@ -413,7 +413,7 @@ pub fn diagnose(
 fn with_solver(opts: &DiagnoseOptions, s: &Structure) -> DiagnoseOptions {
     DiagnoseOptions {
         refit: RefitOptions {
-            solver: s.solver,
+            solver: s.solver.clone(),
             ..opts.refit.clone()
         },
         ..opts.clone()

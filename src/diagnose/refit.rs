@@ -186,7 +186,7 @@ impl Setup<'_> {
 
     fn profile_with(&self, theta: &[f64], k: Option<&[Vec<f64>]>, restarts: usize) -> Result<Profile, Error> {
         let (mut m, rd) = self.model_at(theta, k)?;
-        let s = Structure::build(&m)?.with_solver(self.solver);
+        let s = Structure::build(&m)?.with_solver(self.solver.clone());
         let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
         let inner = Options {
             restarts,
@@ -210,7 +210,7 @@ impl Setup<'_> {
     /// Whitened residual at θ with the joint parameters held at `k`.
     fn residual(&self, theta: &[f64], k: &[Vec<f64>]) -> Result<Vec<f64>, Error> {
         let (m, rd) = self.model_at(theta, Some(k))?;
-        let s = Structure::build(&m)?.with_solver(self.solver);
+        let s = Structure::build(&m)?.with_solver(self.solver.clone());
         let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
         let (h, _) = prob.response_and_jacobian(&prob.flatten(k), false)?;
         let r = prob.whitened_residual(&h);
@@ -262,7 +262,7 @@ struct Joint<'s, 'a> {
 impl<'s, 'a> Joint<'s, 'a> {
     fn new(setup: &'s Setup<'a>, opts: &'s RefitOptions, theta: &[f64], k_ref: Vec<Vec<f64>>) -> Result<Self, Error> {
         let (m, rd) = setup.model_at(theta, Some(&k_ref))?;
-        let s = Structure::build(&m)?.with_solver(setup.solver);
+        let s = Structure::build(&m)?.with_solver(setup.solver.clone());
         let prob = Problem::with_factor(&s, &rd, setup.L.clone())?;
         let (mut lo, mut hi) = JointResidual::new(&prob, &prob.flatten(&k_ref), None).bounds();
         let n_k = lo.len();
@@ -285,7 +285,7 @@ impl<'s, 'a> Joint<'s, 'a> {
             return Ok(None);
         };
         match Structure::build(&m) {
-            Ok(s) => Ok(Some((s.with_solver(self.setup.solver), rd))),
+            Ok(s) => Ok(Some((s.with_solver(self.setup.solver.clone()), rd))),
             Err(_) => Ok(None),
         }
     }
@@ -600,7 +600,7 @@ pub fn refit(
         effects,
         readings,
         L: covariance_factor(readings, V.cloned())?,
-        solver: opts.solver,
+        solver: opts.solver.clone(),
     };
     let (lo, hi) = bounds(effects);
     let mut theta: Vec<f64> = theta0
@@ -908,7 +908,7 @@ impl Folds<'_> {
         )?;
         let held_readings = sub(&held);
         let rd = relabel_all(self.effects, &held_readings, &f.model);
-        let s = Structure::build(&f.model)?.with_solver(opts.solver);
+        let s = Structure::build(&f.model)?.with_solver(opts.solver.clone());
         let L_held = covariance_factor(&held_readings, sub_covariance(V, &held))?;
         let prob = Problem::with_factor(&s, &rd, L_held.clone())?;
         let k_f: Vec<Vec<f64>> = f.model.joints.iter().map(|j| j.parameters.clone()).collect();
@@ -922,7 +922,7 @@ impl Folds<'_> {
                     effects: self.effects,
                     readings: &held_readings,
                     L: L_held,
-                    solver: opts.solver,
+                    solver: opts.solver.clone(),
                 };
                 let G = held_sensitivities(&held_setup, &f, &prob.whiten(Jh), &k_f, &w, opts)?;
                 predictive_statistic(&w, &G, W)

@@ -292,7 +292,7 @@ pub fn view(b: &Baseline<'_>, lib: &Library, scr: &Screening, pool: &[Effect], a
     let before = translations(s, nodes, &b.U);
     let after = adoption.fits.last().and_then(|f| {
         let mut s2 = Structure::build(&f.model).ok()?;
-        s2.solver = s.solver;
+        s2.solver = s.solver.clone();
         let sol = solve(&s2, &s2.nominal_parameters()).ok()?;
         Some(translations(&s2, nodes, &sol.U))
     });

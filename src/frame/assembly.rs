@@ -175,7 +175,7 @@ impl Structure {
     /// How every sparse factorization of this structure is ordered and threaded
     /// (default: `auto`, threads from `FLEXJOINT_THREADS`); see [`crate::solver`].
     pub fn solver(&self) -> crate::solver::SolverOptions {
-        self.solver
+        self.solver.clone()
     }
 }
 

@@ -21,7 +21,6 @@ impl Structure {
     /// Validate and number a model. Every id, property, geometry and joint is checked;
     /// the first problem found is returned as a named error.
     pub fn build(model: &Model) -> Result<Structure, Error> {
-        crate::linalg::dense_sequential();
         // The model's own ids, properties and joints, in file order.
         check_format(model)?;
         let node_xyz = node_coordinates(model)?;

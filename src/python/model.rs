@@ -157,7 +157,7 @@ impl PyModel {
         };
         let mut m = self.s.model.clone();
         m.load_cases = joint_load_cases(&m, &joint, layout, n, force, moment, seed).map_err(|e| to_py(e.into()))?;
-        let solver = self.s.solver;
+        let solver = self.s.solver.clone();
         let s = py.detach(move || Structure::build(&m)).map_err(to_py)?;
         Ok(PyModel {
             s: Arc::new(s.with_solver(solver)),

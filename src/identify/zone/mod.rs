@@ -21,6 +21,7 @@ use super::{covariance_factor, identify, IdentifyError, Options, Problem};
 use crate::frame::model::{JointModelKind, Model};
 use crate::frame::Structure;
 use crate::io::Reading;
+use crate::solver::SolverOptions;
 use crate::Error;
 use faer::Mat;
 pub use params::{Extra, ZoneModel, MAX_ZONE_FRACTION, ZONE_START};
@@ -143,9 +144,12 @@ fn evaluate(
     x: &[f64],
     with_jacobian: bool,
     compliance: &[ComplianceFactor],
+    solver: &SolverOptions,
 ) -> Result<Option<Point>, Error> {
     let m = params::apply(m0, extras, x);
-    let s = Structure::build(&m)?;
+    // With the start structure's solver context: every trial point has the same pattern, so its
+    // symbolic analysis is reused.
+    let s = Structure::build(&m)?.with_solver(solver.clone());
     let problem = Problem::with_factor(&s, readings, L.clone())?;
     if !problem.admissible(k) {
         return Ok(None);
@@ -229,6 +233,8 @@ struct ZoneResidual<'a> {
     blocks: Vec<ComplianceFactor>,
     lo: Vec<f64>,
     hi: Vec<f64>,
+    /// The start structure's solver settings and context, for every trial point's structure.
+    solver: SolverOptions,
 }
 
 impl<'a> ZoneResidual<'a> {
@@ -296,6 +302,7 @@ impl<'a> ZoneResidual<'a> {
             blocks,
             lo,
             hi,
+            solver: p0.s.solver.clone(),
         })
     }
 
@@ -375,7 +382,17 @@ impl<'a> ZoneResidual<'a> {
     fn point(&self, theta: &[f64], jacobian: bool, in_compliance: bool) -> Result<Option<Point>, Error> {
         let (k, p) = theta.split_at(self.nk);
         let blocks: &[ComplianceFactor] = if in_compliance { &self.blocks } else { &[] };
-        evaluate(self.m0, self.extras, self.readings, self.L, k, p, jacobian, blocks)
+        evaluate(
+            self.m0,
+            self.extras,
+            self.readings,
+            self.L,
+            k,
+            p,
+            jacobian,
+            blocks,
+            &self.solver,
+        )
     }
 
     /// A = −∂r/∂x from the whitened J of [`ZoneResidual::point`] (∂h/∂p for a log or linear
@@ -480,6 +497,7 @@ pub fn identify_zone_with(
         &p0.flatten(&s0.nominal_parameters()),
         &x0,
         &names,
+        &s0.solver,
     )?;
     // The start evaluated with its errors: a model that cannot be built there is the caller's
     // to hear of, where a trial point's is only rejected.
@@ -512,14 +530,16 @@ pub fn identify_zone_with(
         optimality: out.optimality,
         iterations,
     };
+    let solver = res.solver.clone();
     finish(
-        model, m0, extras, names, theta, cur, bounded, nk, run, notes, readings, L,
+        model, m0, extras, names, theta, cur, bounded, nk, run, notes, readings, L, &solver,
     )
 }
 
 /// The design's identifiability, checked as the plain estimator checks it: at the model's own
 /// values `k_nom` and `x0` (the springs' start, before a spring can run to its bound, where its
 /// ln-scaled column vanishes without the design being at fault), every parameter by its scale.
+#[allow(clippy::too_many_arguments)]
 fn check_design(
     m0: &Model,
     extras: &[Extra],
@@ -528,8 +548,10 @@ fn check_design(
     k_nom: &[f64],
     x0: &[f64],
     names: &[String],
+    solver: &SolverOptions,
 ) -> Result<(), Error> {
-    let at = evaluate(m0, extras, readings, L, k_nom, x0, true, &[])?.ok_or(IdentifyError::InadmissibleStart)?;
+    let at =
+        evaluate(m0, extras, readings, L, k_nom, x0, true, &[], solver)?.ok_or(IdentifyError::InadmissibleStart)?;
     let mut scale = at.scales.clone();
     scale.extend(extras.iter().zip(x0).map(|(x, &v)| x.scale(v)));
     covariance::check_identifiable(at.J.as_ref().expect("requested"), &scale, names)
@@ -637,6 +659,7 @@ fn finish(
     mut notes: Vec<String>,
     readings: &[Reading],
     L: Mat<f64>,
+    solver: &SolverOptions,
 ) -> Result<ZoneEstimate, Error> {
     let mut scale: Vec<f64> = cur.scales.clone();
     scale.extend(extras.iter().zip(&theta[nk..]).map(|(x, &v)| x.scale(v)));
@@ -647,7 +670,7 @@ fn finish(
         condition,
         poorly_determined,
     } = covariance::covariance(cur.J.as_ref().expect("requested"), &scale)?;
-    let s0 = Structure::build(&m0)?;
+    let s0 = Structure::build(&m0)?.with_solver(solver.clone());
     let p0 = Problem::with_factor(&s0, readings, L)?;
     let held = Held {
         names: &names,
@@ -801,9 +824,19 @@ mod tests {
             }
             let (m0, extras, x0) = params::layout(&start, &zm);
             let k: Vec<f64> = (0..9).map(|i| 1e4 * (1.0 + 0.1 * i as f64)).collect();
-            let p = evaluate(&m0, &extras, &sim.readings, &L, &k, &x0, true, &[])
-                .unwrap()
-                .unwrap();
+            let p = evaluate(
+                &m0,
+                &extras,
+                &sim.readings,
+                &L,
+                &k,
+                &x0,
+                true,
+                &[],
+                &SolverOptions::default(),
+            )
+            .unwrap()
+            .unwrap();
             let J = p.J.unwrap();
             let theta: Vec<f64> = k.iter().chain(&x0).copied().collect();
             for j in 0..theta.len() {
@@ -816,10 +849,20 @@ mod tests {
                 let at = |d: f64| {
                     let mut t = theta.clone();
                     t[j] += d;
-                    evaluate(&m0, &extras, &sim.readings, &L, &t[..9], &t[9..], false, &[])
-                        .unwrap()
-                        .unwrap()
-                        .r
+                    evaluate(
+                        &m0,
+                        &extras,
+                        &sim.readings,
+                        &L,
+                        &t[..9],
+                        &t[9..],
+                        false,
+                        &[],
+                        &SolverOptions::default(),
+                    )
+                    .unwrap()
+                    .unwrap()
+                    .r
                 };
                 let fd = (at(-h) - at(h)) * (1.0 / (2.0 * h));
                 let col = Mat::<f64>::from_fn(J.nrows(), 1, |i, _| J[(i, j)]);
