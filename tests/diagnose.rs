@@ -7,6 +7,7 @@ mod common;
 
 use flexjoint::diagnose::baseline::Baseline;
 use flexjoint::diagnose::refit::RefitOptions;
+use flexjoint::diagnose::report::VerdictStatus;
 use flexjoint::diagnose::{diagnose, DiagnoseError, DiagnoseOptions};
 use flexjoint::examples;
 use flexjoint::{DofLabel, Error, Structure};
@@ -47,7 +48,8 @@ fn weakened_member_is_found_located_and_fixed() {
             rep.verdict
         );
         assert_eq!(rep.verdict.location.as_deref(), Some("element 5"));
-        assert_eq!(rep.verdict.status, "identified");
+        assert_eq!(rep.verdict.status, VerdictStatus::Identified);
+        assert_eq!(rep.verdict.status.name(), "identified");
         // The exact refit on the model with the member's factors written in: E and G of the
         // member are 0.75 of nominal, so both bending factors come out near 0.75 (EA and GJ are
         // barely observable with these sensors).

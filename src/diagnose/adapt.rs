@@ -38,6 +38,17 @@ pub struct Fitted {
     pub unit: &'static str,
 }
 
+/// Whether an exact refit ran.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum RefitStatus {
+    /// The refit ran (converged or not: see `converged`).
+    Ok,
+    /// The refit raised an error (see `reason`).
+    Failed,
+}
+
 /// One exact refit (of a candidate, with the effects adopted before it).
 #[derive(Debug, Clone, Serialize)]
 pub struct RefitRecord {
@@ -52,9 +63,9 @@ pub struct RefitRecord {
     pub variant: Option<&'static str>,
     /// Effects already adopted and refitted together with this one.
     pub with: Vec<String>,
-    /// "ok", or "failed" (the refit raised: see `reason`). Candidates with no model change
-    /// never reach the pool (see `pool::refit_pool`).
-    pub status: &'static str,
+    /// Whether the refit ran ([`RefitStatus`]; JSON "ok" or "failed": see `reason`).
+    /// Candidates with no model change never reach the pool (see `pool::refit_pool`).
+    pub status: RefitStatus,
     /// Why the refit failed; None when it is ok.
     pub reason: Option<String>,
     /// Whether the refit was certified converged; None when it failed.
@@ -196,7 +207,7 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
         location: e.location.clone(),
         variant: e.variant(),
         with: st.effects.iter().map(Effect::label).collect(),
-        status: "failed",
+        status: RefitStatus::Failed,
         reason: None,
         converged: None,
         iterations: None,
@@ -225,7 +236,7 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
     let added = e.n_params() + p_new.saturating_sub(st.p);
     let q_total = f.theta.len() + p_new;
     let drop = st.chi2 - f.chi2;
-    rec.status = "ok";
+    rec.status = RefitStatus::Ok;
     rec.converged = Some(f.converged);
     rec.iterations = Some(f.iterations);
     rec.chi2 = Some(f.chi2);
@@ -529,7 +540,7 @@ fn first_order_neighbours(
         let refit_failed = out
             .refits
             .iter()
-            .any(|r| r.step == 0 && r.effect == fam && r.status != "ok");
+            .any(|r| r.step == 0 && r.effect == fam && r.status != RefitStatus::Ok);
         let angle = rho.clamp(-1.0, 1.0).acos().to_degrees();
         // Either way round: the adopted family's fitted change in this one's span, or this
         // one's (its own best entry's) in the adopted one's.
@@ -782,7 +793,7 @@ mod tests {
             location: String::new(),
             variant: None,
             with: vec![],
-            status: "ok",
+            status: RefitStatus::Ok,
             reason: None,
             converged: Some(true),
             iterations: Some(1),

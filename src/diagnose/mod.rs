@@ -454,7 +454,11 @@ fn adopt_effects(
 
 /// A note counting the exact refits that failed, where any did.
 fn note_failed_refits(adoption: &adapt::Adoption, notes: &mut Vec<String>) {
-    let failed = adoption.refits.iter().filter(|r| r.status != "ok").count();
+    let failed = adoption
+        .refits
+        .iter()
+        .filter(|r| r.status != adapt::RefitStatus::Ok)
+        .count();
     if failed > 0 {
         notes.push(format!(
             "{failed} of {} exact refits failed (see refits[].reason)",

@@ -239,16 +239,43 @@ pub struct Shrinkage {
     pub share_of_excess_explained: Option<f64>,
 }
 
+/// How far the verdict explains the gap.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum VerdictStatus {
+    /// No gap detected.
+    None,
+    /// The adapted fit passes the χ² test and predicts held-out cases at the noise level.
+    Identified,
+    /// The verdict's effect explains `share` of the excess misfit, at least
+    /// `partial_share`, but the adapted fit fails the χ² test or the held-out cases.
+    PartlyExplained,
+    /// Detected, not explained by the library (localized only).
+    Unidentified,
+}
+
+impl VerdictStatus {
+    /// The status's name (as the report's JSON writes it).
+    pub fn name(self) -> &'static str {
+        match self {
+            VerdictStatus::None => "none",
+            VerdictStatus::Identified => "identified",
+            VerdictStatus::PartlyExplained => "partly_explained",
+            VerdictStatus::Unidentified => "unidentified",
+        }
+    }
+}
+
 /// The diagnosis's answer: which effect, how well it explains the gap, and what cannot be told
 /// apart from it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Verdict {
     /// Family name, "none" or "unidentified".
     pub effect: String,
-    /// "none", "identified" (the adapted fit passes the χ² test and predicts held-out cases
-    /// at the noise level), "partly_explained" (by `effect`, `share` of the excess misfit) or
-    /// "unidentified" (detected, not explained by the library; localized).
-    pub status: &'static str,
+    /// How far the verdict's effect explains the gap ([`VerdictStatus`]; JSON: its snake_case
+    /// name).
+    pub status: VerdictStatus,
     /// Share of the excess misfit explained by the adopted effects; None when nothing was adopted
     /// or there is no excess.
     pub share: Option<f64>,

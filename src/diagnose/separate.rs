@@ -117,7 +117,7 @@ fn location_of(fam: &str, adoption: &Adoption, pool: &[Effect]) -> Option<String
     adoption
         .refits
         .iter()
-        .filter(|r| r.step == 0 && r.effect == fam && r.status == "ok" && r.chi2.is_some())
+        .filter(|r| r.step == 0 && r.effect == fam && r.status == super::adapt::RefitStatus::Ok && r.chi2.is_some())
         .min_by(|a, b| {
             a.chi2
                 .unwrap_or(f64::INFINITY)

@@ -4,7 +4,7 @@
 //! explained by the library), always with the localization.
 
 use super::refit::HeldOut;
-use super::report::Verdict;
+use super::report::{Verdict, VerdictStatus};
 use super::transform::Effect;
 use super::DiagnoseOptions;
 
@@ -40,7 +40,7 @@ pub fn verdict(x: Inputs<'_>) -> Verdict {
     if !x.gap_detected {
         return Verdict {
             effect: "none".into(),
-            status: "none",
+            status: VerdictStatus::None,
             share: None,
             cluster: vec![],
             cluster_reasons: vec![],
@@ -54,7 +54,7 @@ pub fn verdict(x: Inputs<'_>) -> Verdict {
     let Some(&(first, _)) = x.adopted.first() else {
         return Verdict {
             effect: "unidentified".into(),
-            status: "unidentified",
+            status: VerdictStatus::Unidentified,
             share: None,
             cluster: vec![],
             cluster_reasons: vec![],
@@ -76,11 +76,11 @@ pub fn verdict(x: Inputs<'_>) -> Verdict {
     };
     let share = x.share_total;
     let status = if x.accepted && predicts {
-        "identified"
+        VerdictStatus::Identified
     } else if share.is_some_and(|s| s >= x.opts.partial_share) {
-        "partly_explained"
+        VerdictStatus::PartlyExplained
     } else {
-        "unidentified"
+        VerdictStatus::Unidentified
     };
     let near = {
         let mut v: Vec<u64> = x.adopted.iter().flat_map(|&(pi, _)| x.pool[pi].nodes()).collect();
@@ -93,7 +93,7 @@ pub fn verdict(x: Inputs<'_>) -> Verdict {
         }
     };
     Verdict {
-        effect: if status == "unidentified" {
+        effect: if status == VerdictStatus::Unidentified {
             "unidentified".into()
         } else {
             e.family.name().to_string()
