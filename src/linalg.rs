@@ -16,16 +16,6 @@ use faer::{Conj, Mat, MatMut, MatRef, Par, Side};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-/// faer (built with rayon for the sparse factorization) defaults every dense operation to
-/// rayon's pool; the dense systems here are small, so the Python module runs them
-/// sequentially (its own copy of faer: set when the module loads). A Rust caller's process is
-/// its own: the library sets nothing there ([`crate::solver::dense_sequential`] does it on
-/// request).
-pub(crate) fn dense_sequential() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| faer::set_global_parallelism(Par::Seq));
-}
-
 /// Failure of a Cholesky factorization, with the index (in the caller's numbering)
 /// of the pivot that was not positive.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -367,7 +367,8 @@ pub(crate) fn amd_of_pattern(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> 
 /// sets faer's process-wide parallelism itself; the sparse factorizations take their threads
 /// from [`SolverOptions`] whatever this says.
 pub fn dense_sequential() {
-    crate::linalg::dense_sequential();
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| faer::set_global_parallelism(faer::Par::Seq));
 }
 
 /// Whether `p` is a permutation of 0..n.

@@ -45,7 +45,8 @@ use pyo3::prelude::*;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    crate::linalg::dense_sequential();
+    // The extension's own copy of faer: sequential dense work, as the benchmarks measure it.
+    crate::solver::dense_sequential();
     m.add_class::<model::PyModel>()?;
     m.add_class::<analysis::PyCondensed>()?;
     m.add_function(wrap_pyfunction!(measurements::simulate, m)?)?;

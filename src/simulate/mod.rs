@@ -255,11 +255,12 @@ fn distinct_sensors(s: &Structure, sensors: &[DofLabel]) -> Result<(Vec<DofLabel
         .map(|l| s.readout("sensor", l))
         .collect::<Result<_, _>>()?;
     let mut seen = std::collections::HashSet::new();
-    let keep: Vec<usize> = (0..all.len()).filter(|&i| seen.insert(all[i].key())).collect();
-    Ok((
-        keep.iter().map(|&i| sensors[i]).collect(),
-        keep.iter().map(|&i| all[i].clone()).collect(),
-    ))
+    Ok(sensors
+        .iter()
+        .zip(all)
+        .filter(|(_, g)| seen.insert(g.key()))
+        .map(|(l, g)| (*l, g))
+        .unzip())
 }
 
 /// The noise-free readings, case by case and sensor by sensor, with each one's (case, label)

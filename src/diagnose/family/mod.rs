@@ -156,6 +156,30 @@ impl Effect {
     }
 }
 
+impl Effect {
+    /// Append one parameter θ that acts on several targets at once, each with its reference
+    /// magnitude (`apply` reads θ_0 for every target): its name, scale, start (clamped into its
+    /// bounds) and bounds.
+    pub(super) fn push_shared_param(
+        &mut self,
+        name: &str,
+        sc: Scale,
+        start: f64,
+        (lo, hi): (f64, f64),
+        targets: impl IntoIterator<Item = (DofLabel, f64)>,
+    ) {
+        self.names.push(name.into());
+        self.scale.push(sc);
+        self.start.push(start.clamp(lo, hi));
+        self.lower.push(lo);
+        self.upper.push(hi);
+        for (t, r) in targets {
+            self.targets.push(t);
+            self.refs.push(r);
+        }
+    }
+}
+
 /// ln of `x` clamped into [lo, hi].
 pub(super) fn ln_clamped(x: f64, lo: f64, hi: f64) -> f64 {
     x.clamp(lo, hi).ln()

@@ -18,17 +18,16 @@ impl Change for SensorGain {
             Site::Channel(l) => {
                 e.push_param("gain".into(), Scale::Log, start, 0.1f64.ln(), 10f64.ln(), 1.0, *l);
             }
-            Site::ChannelGroup(rot) => {
-                e.names.push("gain".into());
-                e.scale.push(Scale::Log);
-                e.start.push(start);
-                e.lower.push(0.1f64.ln());
-                e.upper.push(10f64.ln());
-                for (l, _) in p.channels.iter().filter(|(l, _)| l.dof.is_rotation() == *rot) {
-                    e.targets.push(*l);
-                    e.refs.push(1.0);
-                }
-            }
+            Site::ChannelGroup(rot) => e.push_shared_param(
+                "gain",
+                Scale::Log,
+                start,
+                (0.1f64.ln(), 10f64.ln()),
+                p.channels
+                    .iter()
+                    .filter(|(l, _)| l.dof.is_rotation() == *rot)
+                    .map(|(l, _)| (*l, 1.0)),
+            ),
             _ => return Err(super::NOT_PREPARABLE.into()),
         }
         Ok(())

@@ -37,15 +37,13 @@ impl Change for Support {
         if matches!(c.site, Site::AllSupports) {
             // One common factor: every fixed DOF gets compliance c / K_gg.
             let start = ln_clamped(p.max_d().max(0.05), 1e-6, 1e3);
-            for &g in &gs {
-                e.targets.push(s.labels[g]);
-                e.refs.push(k_diag(s, g));
-            }
-            e.names.push("c_all".into());
-            e.scale.push(Scale::Log);
-            e.start.push(start);
-            e.lower.push(1e-6f64.ln());
-            e.upper.push(1e3f64.ln());
+            e.push_shared_param(
+                "c_all",
+                Scale::Log,
+                start,
+                (1e-6f64.ln(), 1e3f64.ln()),
+                gs.iter().map(|&g| (s.labels[g], k_diag(s, g))),
+            );
         } else {
             for (i, &g) in gs.iter().enumerate() {
                 let l = s.labels[g];
