@@ -197,7 +197,12 @@ fn a_branch_end_whose_far_node_is_clamped_reads_nothing_and_is_named() {
     // The cube's joint J7 with a branch whose far node is supported in every DOF.
     let mut m = cube_full(1, 4);
     let j = m.joints[0].clone();
-    let far = flexjoint::frame::assembly::far_node(&m.elements, j.branches[0], j.node);
+    let far = m
+        .elements
+        .iter()
+        .find(|e| e.id == j.branches[0])
+        .unwrap()
+        .far_end(j.node);
     m.supports.push(flexjoint::frame::model::Support {
         node: far,
         fixed: Dof::ALL.to_vec(),

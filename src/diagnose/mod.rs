@@ -340,7 +340,8 @@ pub fn diagnose(
     let gap_detected = det.p_value.min(scr.p_value) < opts.alpha / 2.0;
 
     let mut notes = base.notes();
-    let pool = pool::refit_pool(&base, &lib, &scr, &det, &ranking, opts);
+    let (pool, pool_notes) = pool::refit_pool(&base, &lib, &scr, &det, &ranking, opts);
+    notes.extend(pool_notes);
     let adoption = if gap_detected {
         adopt_effects(&base, &det, &ranking, &pool, readings, V_m.as_ref(), opts)
     } else {

@@ -22,7 +22,9 @@ use std::collections::BTreeMap;
 /// variants of each effect that has them ([`Effect::coarser`]). A family's best location is its
 /// best-screened one, or, for a one-sided family ([`Family::one_sided`]), the one of its
 /// `one_sided_locations` best screened with the largest sign-constrained drop against the
-/// detection's whitened residual. Effects with no exact model change (user effects) are left to the screening.
+/// detection's whitened residual. Effects with no exact model change (user effects) are left to
+/// the screening; a pick whose model change cannot be prepared at its location is left out too,
+/// and named in the returned notes (one line each, for the diagnosis' notes).
 ///
 /// [`Family::one_sided`]: super::effects::Family::one_sided
 pub fn refit_pool(
@@ -32,7 +34,7 @@ pub fn refit_pool(
     det: &Detection,
     ranking: &[RankEntry],
     opts: &DiagnoseOptions,
-) -> Vec<Effect> {
+) -> (Vec<Effect>, Vec<String>) {
     let (cands, scored, calib, order) = (&lib.cands, &scr.scored, &scr.calib, &scr.order);
     let r = &det.r;
     // M C of a candidate: the screening keeps it for the ranked ones only (`screen`).
@@ -110,12 +112,21 @@ pub fn refit_pool(
     let mut keyed: Vec<(bool, usize)> = first.into_iter().zip(picks).map(|(f, i)| (!f, i)).collect();
     keyed.sort_by_key(|x| x.0);
     let picks: Vec<usize> = keyed.into_iter().map(|x| x.1).collect();
-    let mut pool: Vec<Effect> = picks
+    let mut pool: Vec<Effect> = vec![];
+    let mut notes = vec![];
+    for i in picks
         .into_iter()
-        .filter_map(|i| Effect::prepare(&cands[i], &scored[i].size, b.s, &channels).ok())
-        .take(opts.max_refits)
-        .collect();
+        .filter(|&i| super::family::change(cands[i].family).is_some())
+    {
+        if pool.len() == opts.max_refits {
+            break;
+        }
+        match Effect::prepare(&cands[i], &scored[i].size, b.s, &channels) {
+            Ok(e) => pool.push(e),
+            Err(e) => notes.push(format!("not refitted (left to its screening rank): {e}")),
+        }
+    }
     let coarse: Vec<Effect> = pool.iter().flat_map(Effect::coarser).collect();
     pool.extend(coarse);
-    pool
+    (pool, notes)
 }

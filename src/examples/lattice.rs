@@ -20,43 +20,8 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
             }
         }
     }
-    m.sections.push(Section {
-        id: "tube".into(),
-        E: 2.1e11,
-        G: 8.1e10,
-        A: 3e-4,
-        Iy: 2e-7,
-        Iz: 3e-7,
-        Iyz: 0.0,
-        J: 4e-7,
-        Asy: None,
-        Asz: None,
-    });
-    let mut eid = 0u64;
-    let mut add = |m: &mut Model, a: u64, b: u64, o: [f64; 3]| {
-        eid += 1;
-        m.elements.push(Element {
-            id: eid,
-            nodes: [a, b],
-            section: "tube".into(),
-            orientation: Some(o),
-        });
-    };
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                if i + 1 < nx {
-                    add(&mut m, id(i, j, k), id(i + 1, j, k), [0.0, 0.0, 1.0]);
-                }
-                if j + 1 < ny {
-                    add(&mut m, id(i, j, k), id(i, j + 1, k), [0.0, 0.0, 1.0]);
-                }
-                if k + 1 < nz {
-                    add(&mut m, id(i, j, k), id(i, j, k + 1), [1.0, 0.0, 0.0]);
-                }
-            }
-        }
-    }
+    m.sections.push(tube());
+    m.elements = members([nx, ny, nz], id);
     for j in 0..ny {
         for i in 0..nx {
             m.supports.push(Support {
@@ -66,40 +31,7 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
             });
         }
     }
-    // Joints spread along the grid diagonal, at interior nodes.
-    let mut top_loads = vec![];
-    for q in 0..n_joints {
-        let t = (q + 1) as f64 / (n_joints + 1) as f64;
-        let (i, j, k) = (
-            1 + ((nx - 2) as f64 * t) as usize % (nx - 2),
-            1 + ((ny - 2) as f64 * t) as usize % (ny - 2),
-            1 + ((nz - 2) as f64 * t) as usize % (nz - 2),
-        );
-        let node = id(i, j, k);
-        if m.joints.iter().any(|jn| jn.node == node) {
-            continue;
-        }
-        let branches: Vec<u64> = m
-            .elements
-            .iter()
-            .filter(|e| e.nodes.contains(&node))
-            .map(|e| e.id)
-            .collect();
-        let n = branches.len();
-        m.joints.push(JointSpec {
-            id: format!("J{}", q + 1),
-            node,
-            branches,
-            model: JointModelKind::Uncoupled,
-            parameters: vec![1e5; 3 * n * (n - 1) / 2],
-            rigid: vec![],
-            offsets: vec![],
-            kt: vec![],
-            zone: vec![],
-            known: false,
-        });
-        top_loads.push(node);
-    }
+    add_diagonal_joints(&mut m, [nx, ny, nz], n_joints, id);
     let top = id(nx / 2, ny / 2, nz - 1);
     m.load_cases = (0..4)
         .map(|c| LoadCase {
@@ -113,6 +45,85 @@ pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
         })
         .collect();
     m
+}
+
+/// The lattice's one section, a small steel tube.
+fn tube() -> Section {
+    Section {
+        id: "tube".into(),
+        E: 2.1e11,
+        G: 8.1e10,
+        A: 3e-4,
+        Iy: 2e-7,
+        Iz: 3e-7,
+        Iyz: 0.0,
+        J: 4e-7,
+        Asy: None,
+        Asz: None,
+    }
+}
+
+/// The beams between grid neighbours along x, y and z, numbered from 1 node by node; local
+/// z along global Z for the horizontal ones, along global X for the vertical ones.
+fn members(n: [usize; 3], id: impl Fn(usize, usize, usize) -> u64) -> Vec<Element> {
+    let mut elements = vec![];
+    let mut add = |a: u64, b: u64, o: [f64; 3]| {
+        elements.push(Element {
+            id: elements.len() as u64 + 1,
+            nodes: [a, b],
+            section: "tube".into(),
+            orientation: Some(o),
+        });
+    };
+    for k in 0..n[2] {
+        for j in 0..n[1] {
+            for i in 0..n[0] {
+                if i + 1 < n[0] {
+                    add(id(i, j, k), id(i + 1, j, k), [0.0, 0.0, 1.0]);
+                }
+                if j + 1 < n[1] {
+                    add(id(i, j, k), id(i, j + 1, k), [0.0, 0.0, 1.0]);
+                }
+                if k + 1 < n[2] {
+                    add(id(i, j, k), id(i, j, k + 1), [1.0, 0.0, 0.0]);
+                }
+            }
+        }
+    }
+    elements
+}
+
+/// Up to `n_joints` uncoupled joints `J1`, `J2`, ... spread along the grid diagonal at
+/// interior nodes (a node drawn twice gets one), every attached member a branch, springs of
+/// 1e5 N·m/rad.
+fn add_diagonal_joints(m: &mut Model, n: [usize; 3], n_joints: usize, id: impl Fn(usize, usize, usize) -> u64) {
+    for q in 0..n_joints {
+        let t = (q + 1) as f64 / (n_joints + 1) as f64;
+        let [i, j, k] = n.map(|nd| 1 + ((nd - 2) as f64 * t) as usize % (nd - 2));
+        let node = id(i, j, k);
+        if m.joints.iter().any(|jn| jn.node == node) {
+            continue;
+        }
+        let branches: Vec<u64> = m
+            .elements
+            .iter()
+            .filter(|e| e.nodes.contains(&node))
+            .map(|e| e.id)
+            .collect();
+        let b = branches.len();
+        m.joints.push(JointSpec {
+            id: format!("J{}", q + 1),
+            node,
+            branches,
+            model: JointModelKind::Uncoupled,
+            parameters: vec![1e5; 3 * b * (b - 1) / 2],
+            rigid: vec![],
+            offsets: vec![],
+            kt: vec![],
+            zone: vec![],
+            known: false,
+        });
+    }
 }
 
 /// The scale benchmarks' lattice (`benches/diagnose_scale.rs`, `benches/iteration_scale.rs`):

@@ -60,6 +60,10 @@ pub struct JointData {
     pub node: u64,
     /// The branch element ids, in parameter order.
     pub branches: Vec<u64>,
+    /// Per branch, its far node: the branch element's end that is not the joint's node.
+    pub far: Vec<u64>,
+    /// Per branch, the arm from the joint's node to the far node (global, m).
+    pub arms: Vec<[f64; 3]>,
     /// The joint's parametrization (names and G_i, K_J = Σ k_i G_i).
     pub model: JointModel,
     /// Global DOF of rotation component c of branch b at index 3b + c (a full joint: DOF c
@@ -198,28 +202,39 @@ pub fn member_axis(xyz: &HashMap<u64, [f64; 3]>, el: &super::model::Element, nod
     [d[0] / n, d[1] / n, d[2] / n]
 }
 
-/// The node of branch element `b` that is not the joint's `centre` (the element must exist).
-pub fn far_node(elements: &[super::model::Element], b: u64, centre: u64) -> u64 {
-    let el = elements.iter().find(|e| e.id == b).expect("branches checked first");
-    if el.nodes[0] == centre {
-        el.nodes[1]
-    } else {
-        el.nodes[0]
-    }
-}
-
-/// The vectors (global, m) from joint `j`'s node to each of its branches' far nodes.
+/// The vectors (global, m) from joint `j`'s node to each of its branches' far nodes, in a
+/// model that need not be built (a built structure has them: [`JointData::arms`]).
+///
+/// # Errors
+///
+/// [`FrameError::UnknownId`] when a branch is not among `elements` or a node is not in `xyz`.
 pub fn branch_arms(
     j: &super::model::JointSpec,
     elements: &[super::model::Element],
     xyz: &HashMap<u64, [f64; 3]>,
-) -> Vec<[f64; 3]> {
-    let c = xyz[&j.node];
+) -> Result<Vec<[f64; 3]>, FrameError> {
+    let owner = || format!("joint '{}'", j.id);
+    let at = |n: u64| {
+        xyz.get(&n).ok_or_else(|| FrameError::UnknownId {
+            owner: owner(),
+            kind: "node",
+            id: n.to_string(),
+        })
+    };
+    let c = at(j.node)?;
     j.branches
         .iter()
         .map(|&b| {
-            let x = xyz[&far_node(elements, b, j.node)];
-            [x[0] - c[0], x[1] - c[1], x[2] - c[2]]
+            let el = elements
+                .iter()
+                .find(|e| e.id == b)
+                .ok_or_else(|| FrameError::UnknownId {
+                    owner: owner(),
+                    kind: "element",
+                    id: b.to_string(),
+                })?;
+            let x = at(el.far_end(j.node))?;
+            Ok([x[0] - c[0], x[1] - c[1], x[2] - c[2]])
         })
         .collect()
 }
@@ -261,17 +276,23 @@ impl Structure {
     /// ([`element::offset_element_derivative`]: the rigid link, flexible length and axes
     /// together). Used by the diagnosis' offset columns and the zone estimator's offsets.
     pub fn offset_derivative(&self, ed: &ElementData, end: usize, dir: [f64; 3], h: f64) -> Result<Mat12, FrameError> {
-        let (el, sec) = self
-            .element_section(ed.id)
-            .expect("an assembled element is in its model");
-        let x = ed.nodes.map(|n| {
-            self.model
+        // `ed` may come from another structure: its element and nodes are looked up.
+        let unknown = |kind: &'static str, id: u64| FrameError::UnknownId {
+            owner: "the structure".into(),
+            kind,
+            id: id.to_string(),
+        };
+        let (el, sec) = self.element_section(ed.id).ok_or_else(|| unknown("element", ed.id))?;
+        let mut x = [[0.0; 3]; 2];
+        for (xi, &n) in x.iter_mut().zip(&ed.nodes) {
+            *xi = self
+                .model
                 .nodes
                 .iter()
-                .find(|x| x.id == n)
-                .expect("an assembled node is in its model")
-                .xyz
-        });
+                .find(|p| p.id == n)
+                .ok_or_else(|| unknown("node", n))?
+                .xyz;
+        }
         element::offset_element_derivative(sec, x, el.orientation, &ed.offsets, end, dir, h)
             .map_err(|err| FrameError::from_axes(err, ed.id, ed.nodes))
     }
@@ -318,13 +339,8 @@ impl Structure {
             .joints
             .iter()
             .find(|j| j.node == l.node && j.model.kind == JointModelKind::Full)?;
-        if !j.branches.contains(&b) {
-            return None;
-        }
-        let far = far_node(&self.model.elements, b, l.node);
-        let xyz = |id: u64| self.model.nodes.iter().find(|n| n.id == id).map(|n| n.xyz);
-        let (x0, xf) = (xyz(l.node)?, xyz(far)?);
-        Some((far, [xf[0] - x0[0], xf[1] - x0[1], xf[2] - x0[2]]))
+        let p = j.branches.iter().position(|&x| x == b)?;
+        Some((j.far[p], j.arms[p]))
     }
 
     /// Global DOF of a user label. A translation at a joint may name a branch: that

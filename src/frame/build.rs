@@ -8,7 +8,7 @@
 //! may index without checking again.
 #![allow(non_snake_case)]
 
-use super::assembly::{check_case_name, far_node, member_axis, member_length, ElementData, JointData, Structure};
+use super::assembly::{check_case_name, member_axis, member_length, ElementData, JointData, Structure};
 use super::element;
 use super::model::{Dof, DofLabel, Element, JointModelKind, JointSpec, Model, Section};
 use super::FrameError;
@@ -22,29 +22,22 @@ impl Structure {
     /// the first problem found is returned as a named error.
     pub fn build(model: &Model) -> Result<Structure, Error> {
         // The model's own ids, properties and joints, in file order.
-        check_format(model)?;
-        let node_xyz = node_coordinates(model)?;
-        let sections = section_table(model)?;
-        let (elem_ids, attached) = check_elements(model, &node_xyz, &sections)?;
-        let (joint_at, joint_models) = check_joints(model, &node_xyz, &elem_ids, &attached)?;
-        let (full_centre, rigid_branch) = full_joint_regions(model, &joint_at)?;
+        let v = Validated::check(model)?;
         // One DOF per label, then the rigid springs' ties merged.
-        let (labels, label_index) = number_dofs(model, &joint_at, &full_centre);
-        let mut dsu = rigid_ties(model, &joint_models, &label_index, labels.len());
-        check_vacuous_springs(model, &joint_models, &label_index, &mut dsu)?;
+        let (labels, label_index) = number_dofs(&v);
+        let mut dsu = rigid_ties(&v, &label_index, labels.len());
+        check_vacuous_springs(&v, &label_index, &mut dsu)?;
         let (labels, label_index) = renumber_tied(dsu, labels, label_index);
         // Elements and joints on the global DOFs.
         let numbering = Numbering {
-            model,
-            node_xyz: &node_xyz,
-            joint_at: &joint_at,
+            v: &v,
             label_index: &label_index,
         };
-        let elements = assemble_elements(model, &sections, &rigid_branch, &numbering)?;
-        let (joints, links) = assemble_joints(model, joint_models, &numbering);
+        let elements = assemble_elements(&numbering)?;
+        let (joints, links) = assemble_joints(&numbering);
         // What the model says about those DOFs: supports, loads, corrections, sensor sets.
         let mut s = numbered_structure(model, labels, label_index, elements, joints, links);
-        let (fixed, ground) = supports(&s, &joint_at, &full_centre)?;
+        let (fixed, ground) = supports(&s, &v)?;
         let (free_index, free) = free_numbering(&fixed);
         let (case_names, F) = load_vectors(&s)?;
         s.fixed = fixed;
@@ -56,6 +49,63 @@ impl Structure {
         s.corrections = sensor_corrections(&s)?;
         check_sensor_sets(&s)?;
         Ok(s)
+    }
+}
+
+/// A model whose format, ids, references, properties and joints have been checked, with
+/// the tables the later phases read: every reference resolved (an element's section, a
+/// joint's branch elements), so that numbering and assembly index these tables instead of
+/// searching the model and trusting the search. Only [`Validated::check`] makes one.
+struct Validated<'m> {
+    model: &'m Model,
+    /// Node id -> coordinates.
+    node_xyz: HashMap<u64, [f64; 3]>,
+    /// Per element of `model.elements`, its section.
+    sections: Vec<&'m Section>,
+    /// Joint node -> index of its joint in `model.joints`.
+    joint_at: HashMap<u64, usize>,
+    /// Per joint of `model.joints`, its parametrization and branch elements.
+    joints: Vec<ValidJoint<'m>>,
+    /// Full joint centre node -> joint index (the centre has no DOFs).
+    full_centre: HashMap<u64, usize>,
+    /// The full joints' branch elements (their rigid region: not assembled as elements).
+    rigid_branch: HashSet<u64>,
+}
+
+/// One checked joint: its spec, its parametrization, and its branch elements in branch
+/// order (at least two: [`JointModel::new`] refuses fewer).
+struct ValidJoint<'m> {
+    spec: &'m JointSpec,
+    model: JointModel,
+    branches: Vec<&'m Element>,
+    /// The last branch: a full joint's clamped one, whose far node stands for the centre.
+    clamped: &'m Element,
+}
+
+impl<'m> Validated<'m> {
+    /// The checking phases, in the order that fixes which error a bad model reports first:
+    /// format, nodes, sections, elements, joints, full joints' regions.
+    fn check(model: &'m Model) -> Result<Self, Error> {
+        check_format(model)?;
+        let node_xyz = node_coordinates(model)?;
+        let section_of = section_table(model)?;
+        let (element_of, sections, attached) = check_elements(model, &node_xyz, &section_of)?;
+        let (joint_at, joints) = check_joints(model, &node_xyz, &element_of, &attached)?;
+        let (full_centre, rigid_branch) = full_joint_regions(model, &joint_at, &joints)?;
+        Ok(Validated {
+            model,
+            node_xyz,
+            sections,
+            joint_at,
+            joints,
+            full_centre,
+            rigid_branch,
+        })
+    }
+
+    /// The joint at `node`, if any.
+    fn joint_at(&self, node: u64) -> Option<&ValidJoint<'m>> {
+        self.joint_at.get(&node).map(|&ji| &self.joints[ji])
     }
 }
 
@@ -163,19 +213,21 @@ fn check_section(s: &Section) -> Result<(), FrameError> {
 }
 
 /// The elements' ids and references: unique ids, two distinct known end nodes, a known
-/// section, a finite orientation vector. Returns the element ids and, per node, the
-/// elements attached to it (a joint's branches are checked against these). The geometry
-/// (zero length, orientation parallel to the axis) is checked when the element is built.
+/// section, a finite orientation vector. Returns element id -> element, each element's
+/// section (in file order) and, per node, the elements attached to it (a joint's branches
+/// are checked against these). The geometry (zero length, orientation parallel to the
+/// axis) is checked when the element is built.
 #[allow(clippy::type_complexity)]
-fn check_elements(
-    model: &Model,
+fn check_elements<'m>(
+    model: &'m Model,
     node_xyz: &HashMap<u64, [f64; 3]>,
-    sections: &HashMap<&str, &Section>,
-) -> Result<(HashSet<u64>, HashMap<u64, Vec<u64>>), Error> {
-    let mut elem_ids = HashSet::new();
+    section_of: &HashMap<&str, &'m Section>,
+) -> Result<(HashMap<u64, &'m Element>, Vec<&'m Section>, HashMap<u64, Vec<u64>>), Error> {
+    let mut element_of = HashMap::new();
+    let mut sections = Vec::with_capacity(model.elements.len());
     let mut attached: HashMap<u64, Vec<u64>> = HashMap::new();
     for e in &model.elements {
-        if !elem_ids.insert(e.id) {
+        if element_of.insert(e.id, e).is_some() {
             return Err(FrameError::DuplicateId {
                 kind: "element",
                 id: e.id.to_string(),
@@ -199,14 +251,15 @@ fn check_elements(
             }
             .into());
         }
-        if !sections.contains_key(e.section.as_str()) {
+        let Some(&section) = section_of.get(e.section.as_str()) else {
             return Err(FrameError::UnknownId {
                 owner: format!("element {}", e.id),
                 kind: "section",
                 id: e.section.clone(),
             }
             .into());
-        }
+        };
+        sections.push(section);
         if let Some(v) = e.orientation {
             for x in v {
                 finite(|| format!("element {} orientation", e.id), x)?;
@@ -216,21 +269,22 @@ fn check_elements(
             attached.entry(n).or_default().push(e.id);
         }
     }
-    Ok((elem_ids, attached))
+    Ok((element_of, sections, attached))
 }
 
 /// The joints, in file order: a unique id, a known node with at most one joint, its
 /// branches ([`check_branches`]), then its parametrization ([`joint_model`]). Returns
-/// joint node -> joint index, and each joint's model.
-fn check_joints(
-    model: &Model,
+/// joint node -> joint index, and each joint checked.
+#[allow(clippy::type_complexity)]
+fn check_joints<'m>(
+    model: &'m Model,
     node_xyz: &HashMap<u64, [f64; 3]>,
-    elem_ids: &HashSet<u64>,
+    element_of: &HashMap<u64, &'m Element>,
     attached: &HashMap<u64, Vec<u64>>,
-) -> Result<(HashMap<u64, usize>, Vec<JointModel>), Error> {
+) -> Result<(HashMap<u64, usize>, Vec<ValidJoint<'m>>), Error> {
     let mut joint_at: HashMap<u64, usize> = HashMap::new();
     let mut joint_ids = HashSet::new();
-    let mut joint_models = vec![];
+    let mut joints = vec![];
     for (ji, j) in model.joints.iter().enumerate() {
         if !joint_ids.insert(j.id.clone()) {
             return Err(FrameError::DuplicateId {
@@ -256,26 +310,47 @@ fn check_joints(
             .into());
         }
         joint_at.insert(j.node, ji);
-        check_branches(j, elem_ids, attached.get(&j.node).map_or(&[], Vec::as_slice))?;
-        joint_models.push(joint_model(j, &model.elements, node_xyz)?);
+        let branches = check_branches(j, element_of, attached.get(&j.node).map_or(&[], Vec::as_slice))?;
+        let jm = joint_model(j, &branches, node_xyz)?;
+        // JointModel::new has refused fewer than two branches; the error is named anyway.
+        let Some(&clamped) = branches.last() else {
+            return Err(JointError::TooFewBranches {
+                joint: j.id.clone(),
+                count: 0,
+            }
+            .into());
+        };
+        joints.push(ValidJoint {
+            spec: j,
+            model: jm,
+            branches,
+            clamped,
+        });
     }
-    Ok((joint_at, joint_models))
+    Ok((joint_at, joints))
 }
 
 /// A joint's branches are exactly the elements attached to its node (`here`), each listed
 /// once: the joint replaces the node's rotations by one set per branch, so an element left
-/// out would have no rotation DOFs to attach to.
-fn check_branches(j: &JointSpec, elem_ids: &HashSet<u64>, here: &[u64]) -> Result<(), Error> {
+/// out would have no rotation DOFs to attach to. Returns the branch elements, in branch
+/// order.
+fn check_branches<'m>(
+    j: &JointSpec,
+    element_of: &HashMap<u64, &'m Element>,
+    here: &[u64],
+) -> Result<Vec<&'m Element>, Error> {
     let mut seen = HashSet::new();
+    let mut branches = Vec::with_capacity(j.branches.len());
     for &b in &j.branches {
-        if !elem_ids.contains(&b) {
+        let Some(&el) = element_of.get(&b) else {
             return Err(FrameError::UnknownId {
                 owner: format!("joint '{}'", j.id),
                 kind: "element",
                 id: b.to_string(),
             }
             .into());
-        }
+        };
+        branches.push(el);
         if !here.contains(&b) {
             return Err(JointError::BranchNotAttached {
                 joint: j.id.clone(),
@@ -300,15 +375,15 @@ fn check_branches(j: &JointSpec, elem_ids: &HashSet<u64>, here: &[u64]) -> Resul
         }
         .into());
     }
-    Ok(())
+    Ok(branches)
 }
 
 /// A joint's parametrization ([`JointModel`]: its springs, rigid ties, and for a full joint
 /// the arms to the far nodes) with its nominal parameters checked, and its per-branch
 /// fields (`offsets`, `kt`, `zone`) checked against its branches.
-fn joint_model(j: &JointSpec, elements: &[Element], node_xyz: &HashMap<u64, [f64; 3]>) -> Result<JointModel, Error> {
+fn joint_model(j: &JointSpec, branches: &[&Element], node_xyz: &HashMap<u64, [f64; 3]>) -> Result<JointModel, Error> {
     let arms = if j.model == JointModelKind::Full {
-        full_joint_arms(j, elements, node_xyz)?
+        full_joint_arms(j, branches, node_xyz)?
     } else {
         vec![]
     };
@@ -316,7 +391,7 @@ fn joint_model(j: &JointSpec, elements: &[Element], node_xyz: &HashMap<u64, [f64
     jm.check(&j.id, &j.parameters)?;
     check_per_branch(j, "offsets", &j.offsets, |v| v.is_finite(), "finite")?;
     check_per_branch(j, "kt", &j.kt, |v| v.is_finite() && v > 0.0, "positive and finite")?;
-    check_zone(j, elements, node_xyz)?;
+    check_zone(j, branches, node_xyz)?;
     Ok(jm)
 }
 
@@ -325,7 +400,7 @@ fn joint_model(j: &JointSpec, elements: &[Element], node_xyz: &HashMap<u64, [f64
 /// rigid pairs).
 fn full_joint_arms(
     j: &JointSpec,
-    elements: &[Element],
+    branches: &[&Element],
     xyz: &HashMap<u64, [f64; 3]>,
 ) -> Result<Vec<[f64; 3]>, JointError> {
     let given: [(&'static str, bool); 4] = [
@@ -340,7 +415,14 @@ fn full_joint_arms(
             field,
         });
     }
-    Ok(super::assembly::branch_arms(j, elements, xyz))
+    let c = xyz[&j.node];
+    Ok(branches
+        .iter()
+        .map(|el| {
+            let x = xyz[&el.far_end(j.node)];
+            [x[0] - c[0], x[1] - c[1], x[2] - c[2]]
+        })
+        .collect())
 }
 
 /// A per-branch list of a joint (`offsets`, `kt`): empty, or one entry per branch, each
@@ -382,7 +464,7 @@ fn check_per_branch(
 
 /// A joint's rigid zone: empty, or one finite length >= 0 per branch, shorter than the
 /// branch member, and not together with `offsets`.
-fn check_zone(j: &JointSpec, elements: &[Element], xyz: &HashMap<u64, [f64; 3]>) -> Result<(), JointError> {
+fn check_zone(j: &JointSpec, branches: &[&Element], xyz: &HashMap<u64, [f64; 3]>) -> Result<(), JointError> {
     if j.zone.is_empty() {
         return Ok(());
     }
@@ -397,8 +479,8 @@ fn check_zone(j: &JointSpec, elements: &[Element], xyz: &HashMap<u64, [f64; 3]>)
             got: j.zone.len(),
         });
     }
-    for (&b, &l) in j.branches.iter().zip(&j.zone) {
-        let el = elements.iter().find(|e| e.id == b).expect("branches checked first");
+    for (el, &l) in branches.iter().zip(&j.zone) {
+        let b = el.id;
         let len = member_length(xyz, el);
         if !(l.is_finite() && l >= 0.0 && l < 0.9 * len) {
             return Err(JointError::BadPerBranchValue {
@@ -421,6 +503,7 @@ fn check_zone(j: &JointSpec, elements: &[Element], xyz: &HashMap<u64, [f64; 3]>)
 fn full_joint_regions(
     model: &Model,
     joint_at: &HashMap<u64, usize>,
+    joints: &[ValidJoint],
 ) -> Result<(HashMap<u64, usize>, HashSet<u64>), Error> {
     let full_centre: HashMap<u64, usize> = model
         .joints
@@ -432,10 +515,11 @@ fn full_joint_regions(
     let mut rigid_branch = HashSet::new();
     // In file order (not the map's), so that of two bad full joints the same one is named
     // every run.
-    for j in model.joints.iter().filter(|j| j.model == JointModelKind::Full) {
+    for vj in joints.iter().filter(|vj| vj.spec.model == JointModelKind::Full) {
+        let j = vj.spec;
         let mut far_seen = HashSet::new();
-        for &b in &j.branches {
-            let far = far_node(&model.elements, b, j.node);
+        for el in &vj.branches {
+            let (b, far) = (el.id, el.far_end(j.node));
             let why = if joint_at.contains_key(&far) {
                 Some("is a joint node")
             } else if !far_seen.insert(far) {
@@ -460,15 +544,11 @@ fn full_joint_regions(
 
 /// One DOF per label, node by node in file order (a full joint's centre has none): the
 /// node's translations, then its rotations ([`dof_owners`]). Ties are not yet merged.
-fn number_dofs(
-    model: &Model,
-    joint_at: &HashMap<u64, usize>,
-    full_centre: &HashMap<u64, usize>,
-) -> (Vec<DofLabel>, HashMap<DofLabel, usize>) {
+fn number_dofs(v: &Validated) -> (Vec<DofLabel>, HashMap<DofLabel, usize>) {
     let mut labels: Vec<DofLabel> = vec![];
     let mut label_index: HashMap<DofLabel, usize> = HashMap::new();
-    for n in model.nodes.iter().filter(|n| !full_centre.contains_key(&n.id)) {
-        let (rotation_owners, translation_owners) = dof_owners(model, joint_at, n.id);
+    for n in v.model.nodes.iter().filter(|n| !v.full_centre.contains_key(&n.id)) {
+        let (rotation_owners, translation_owners) = dof_owners(v, n.id);
         let owned = translation_owners
             .iter()
             .flat_map(|&b| Dof::ALL[..3].iter().map(move |&dof| (b, dof)))
@@ -494,11 +574,11 @@ fn number_dofs(
 /// b's end). Translations are shared; rotations are the node's own, or one set per branch
 /// at a joint. With translational springs each branch end also has its own translations.
 #[allow(clippy::type_complexity)]
-fn dof_owners(model: &Model, joint_at: &HashMap<u64, usize>, node: u64) -> (Vec<Option<u64>>, Vec<Option<u64>>) {
-    match joint_at.get(&node) {
+fn dof_owners(v: &Validated, node: u64) -> (Vec<Option<u64>>, Vec<Option<u64>>) {
+    match v.joint_at(node) {
         None => (vec![None], vec![None]),
-        Some(&ji) => {
-            let j = &model.joints[ji];
+        Some(vj) => {
+            let j = vj.spec;
             let b: Vec<Option<u64>> = j.branches.iter().map(|&b| Some(b)).collect();
             let t = if j.kt.is_empty() {
                 vec![None]
@@ -532,10 +612,11 @@ impl Dsu {
 
 /// The branch rotations that rigid uncoupled springs tie into one DOF, merged into sets
 /// over the `n` labels: a rigid spring is removed and its two rotations become one.
-fn rigid_ties(model: &Model, joint_models: &[JointModel], label_index: &HashMap<DofLabel, usize>, n: usize) -> Dsu {
+fn rigid_ties(v: &Validated, label_index: &HashMap<DofLabel, usize>, n: usize) -> Dsu {
     let mut dsu = Dsu((0..n).collect());
-    for (ji, j) in model.joints.iter().enumerate() {
-        for &(a, b, c) in &joint_models[ji].ties {
+    for vj in &v.joints {
+        let j = vj.spec;
+        for &(a, b, c) in &vj.model.ties {
             let la = DofLabel {
                 node: j.node,
                 branch: Some(j.branches[a]),
@@ -554,14 +635,9 @@ fn rigid_ties(model: &Model, joint_models: &[JointModel], label_index: &HashMap<
 
 /// A spring whose two rotations the ties have already joined would do nothing (its
 /// stiffness could not be identified): refused.
-fn check_vacuous_springs(
-    model: &Model,
-    joint_models: &[JointModel],
-    label_index: &HashMap<DofLabel, usize>,
-    dsu: &mut Dsu,
-) -> Result<(), Error> {
-    for (ji, j) in model.joints.iter().enumerate() {
-        let jm = &joint_models[ji];
+fn check_vacuous_springs(v: &Validated, label_index: &HashMap<DofLabel, usize>, dsu: &mut Dsu) -> Result<(), Error> {
+    for vj in &v.joints {
+        let (j, jm) = (vj.spec, &vj.model);
         if jm.kind != JointModelKind::Uncoupled {
             continue;
         }
@@ -610,10 +686,7 @@ fn renumber_tied(
 
 /// The global DOF numbers of an element end or a joint, once the labels are numbered.
 struct Numbering<'a> {
-    model: &'a Model,
-    node_xyz: &'a HashMap<u64, [f64; 3]>,
-    /// Joint node -> index of its joint in `model.joints`.
-    joint_at: &'a HashMap<u64, usize>,
+    v: &'a Validated<'a>,
     label_index: &'a HashMap<DofLabel, usize>,
 }
 
@@ -621,7 +694,7 @@ impl Numbering<'_> {
     /// The rotations at `node` of element `elem`'s end: the branch's own at a joint, else
     /// the node's.
     fn rotations(&self, node: u64, elem: Option<u64>) -> [usize; 3] {
-        let branch = elem.filter(|_| self.joint_at.contains_key(&node));
+        let branch = elem.filter(|_| self.v.joint_at.contains_key(&node));
         [3, 4, 5].map(|d| {
             self.label_index[&DofLabel {
                 node,
@@ -634,8 +707,8 @@ impl Numbering<'_> {
     /// The translations at `node` of element `elem`'s end: the branch end's own at a joint
     /// with translational springs `kt`, else the node's.
     fn translations(&self, node: u64, elem: Option<u64>) -> [usize; 3] {
-        let joint = self.joint_at.get(&node).map(|&ji| &self.model.joints[ji]);
-        let branch = elem.filter(|_| joint.is_some_and(|j| !j.kt.is_empty()));
+        let joint = self.v.joint_at(node);
+        let branch = elem.filter(|_| joint.is_some_and(|vj| !vj.spec.kt.is_empty()));
         [0, 1, 2].map(|d| {
             self.label_index[&DofLabel {
                 node,
@@ -647,21 +720,15 @@ impl Numbering<'_> {
 
     /// Rigid-link offset of element `e`'s end at `node` (zero unless a joint declares
     /// offsets or a rigid zone, which is an offset along the member axis).
-    fn offset(&self, node: u64, e: u64) -> [f64; 3] {
-        let Some(j) = self.joint_at.get(&node).map(|&ji| &self.model.joints[ji]) else {
+    fn offset(&self, node: u64, el: &Element) -> [f64; 3] {
+        let Some(j) = self.v.joint_at(node).map(|vj| vj.spec) else {
             return [0.0; 3];
         };
-        let Some(p) = j.branches.iter().position(|&b| b == e) else {
+        let Some(p) = j.branches.iter().position(|&b| b == el.id) else {
             return [0.0; 3];
         };
         if !j.zone.is_empty() {
-            let el = self
-                .model
-                .elements
-                .iter()
-                .find(|x| x.id == e)
-                .expect("a branch is an element");
-            let u = member_axis(self.node_xyz, el, node);
+            let u = member_axis(&self.v.node_xyz, el, node);
             return [j.zone[p] * u[0], j.zone[p] * u[1], j.zone[p] * u[2]];
         }
         if j.offsets.is_empty() {
@@ -675,17 +742,15 @@ impl Numbering<'_> {
 /// Every element but a full joint's rigid branches, in file order: its stiffness in global
 /// node DOFs through its end offsets ([`element::offset_element`], which refuses a zero
 /// length or an orientation parallel to the axis) and its 12 global DOFs.
-fn assemble_elements(
-    model: &Model,
-    sections: &HashMap<&str, &Section>,
-    rigid_branch: &HashSet<u64>,
-    numbering: &Numbering,
-) -> Result<Vec<ElementData>, Error> {
+fn assemble_elements(numbering: &Numbering) -> Result<Vec<ElementData>, Error> {
+    let v = numbering.v;
     let mut elements = vec![];
-    for e in model.elements.iter().filter(|e| !rigid_branch.contains(&e.id)) {
-        let sec = sections[e.section.as_str()];
-        let offsets = e.nodes.map(|n| numbering.offset(n, e.id));
-        let x = e.nodes.map(|n| numbering.node_xyz[&n]);
+    for (e, sec) in v.model.elements.iter().zip(&v.sections) {
+        if v.rigid_branch.contains(&e.id) {
+            continue;
+        }
+        let offsets = e.nodes.map(|n| numbering.offset(n, e));
+        let x = e.nodes.map(|n| v.node_xyz[&n]);
         let element::OffsetElement { L, lam, k_local, K } = element::offset_element(sec, x, e.orientation, &offsets)
             .map_err(|err| FrameError::from_axes(err, e.id, e.nodes))?;
         let mut dofs = [0usize; 12];
@@ -711,22 +776,15 @@ fn assemble_elements(
 
 /// Every joint on its global DOFs ([`JointData`]), in file order, and the two-DOF links of
 /// the joints' translational springs `kt` (centre to branch end, per component).
-fn assemble_joints(
-    model: &Model,
-    joint_models: Vec<JointModel>,
-    numbering: &Numbering,
-) -> (Vec<JointData>, Vec<(usize, usize, f64)>) {
+fn assemble_joints(numbering: &Numbering) -> (Vec<JointData>, Vec<(usize, usize, f64)>) {
     let mut joints = vec![];
     let mut links = vec![];
-    for (j, jm) in model.joints.iter().zip(joint_models) {
+    for vj in &numbering.v.joints {
+        let j = vj.spec;
+        let far: Vec<u64> = vj.branches.iter().map(|el| el.far_end(j.node)).collect();
         let (dofs, translations, branch_translations) = if j.model == JointModelKind::Full {
             // The six DOFs of each branch's far node; the centre has none, so the clamped
             // (last) branch's far-node translations stand for it.
-            let far: Vec<u64> = j
-                .branches
-                .iter()
-                .map(|&b| far_node(&model.elements, b, j.node))
-                .collect();
             let dofs = far
                 .iter()
                 .flat_map(|&f| {
@@ -737,7 +795,8 @@ fn assemble_joints(
                 })
                 .collect();
             let bt: Vec<[usize; 3]> = far.iter().map(|&f| numbering.translations(f, None)).collect();
-            (dofs, *bt.last().expect("a joint has branches"), bt)
+            let clamped = numbering.translations(vj.clamped.far_end(j.node), None);
+            (dofs, clamped, bt)
         } else {
             let dofs = j
                 .branches
@@ -757,11 +816,21 @@ fn assemble_joints(
             }
             (dofs, centre, bt)
         };
+        let c = numbering.v.node_xyz[&j.node];
+        let arms = far
+            .iter()
+            .map(|f| {
+                let x = numbering.v.node_xyz[f];
+                [x[0] - c[0], x[1] - c[1], x[2] - c[2]]
+            })
+            .collect();
         joints.push(JointData {
             id: j.id.clone(),
             node: j.node,
             branches: j.branches.clone(),
-            model: jm,
+            far,
+            arms,
+            model: vj.model.clone(),
             dofs,
             translations,
             nominal: j.parameters.clone(),
@@ -803,17 +872,13 @@ fn numbered_structure(
 /// The supports: the fixed DOFs, and the springs to ground (global DOF, k; k positive and
 /// finite). A full joint's centre has no DOFs to support.
 #[allow(clippy::type_complexity)]
-fn supports(
-    s: &Structure,
-    joint_at: &HashMap<u64, usize>,
-    full_centre: &HashMap<u64, usize>,
-) -> Result<(Vec<bool>, Vec<(usize, f64)>), Error> {
+fn supports(s: &Structure, v: &Validated) -> Result<(Vec<bool>, Vec<(usize, f64)>), Error> {
     let model = &s.model;
     let mut fixed = vec![false; s.n_dofs()];
     let mut ground = vec![];
     for sp in &model.supports {
         let what = format!("support at node {}", sp.node);
-        if let Some(&ji) = full_centre.get(&sp.node) {
+        if let Some(&ji) = v.full_centre.get(&sp.node) {
             return Err(FrameError::InsideFullJoint {
                 what,
                 node: sp.node,
@@ -822,7 +887,7 @@ fn supports(
             .into());
         }
         for &d in &sp.fixed {
-            for g in support_targets(s, joint_at, &what, sp.node, d)? {
+            for g in support_targets(s, v, &what, sp.node, d)? {
                 fixed[g] = true;
             }
         }
@@ -834,7 +899,7 @@ fn supports(
                 }
                 .into());
             }
-            for g in support_targets(s, joint_at, &what, sp.node, spring.dof)? {
+            for g in support_targets(s, v, &what, sp.node, spring.dof)? {
                 ground.push((g, spring.k));
             }
         }
@@ -844,15 +909,10 @@ fn supports(
 
 /// The global DOFs a support on `dof` of `node` acts on: at a joint node a rotation
 /// support acts on every branch (a support names no branch); else the label's own DOF.
-fn support_targets(
-    s: &Structure,
-    joint_at: &HashMap<u64, usize>,
-    what: &str,
-    node: u64,
-    dof: Dof,
-) -> Result<Vec<usize>, FrameError> {
-    match joint_at.get(&node) {
-        Some(&ji) if dof.is_rotation() => Ok(s.model.joints[ji]
+fn support_targets(s: &Structure, v: &Validated, what: &str, node: u64, dof: Dof) -> Result<Vec<usize>, FrameError> {
+    match v.joint_at(node) {
+        Some(vj) if dof.is_rotation() => Ok(vj
+            .spec
             .branches
             .iter()
             .map(|&b| {

@@ -430,6 +430,18 @@ impl SensorCorrection {
     }
 }
 
+impl Element {
+    /// The end node that is not `node`: a joint branch's far node when `node` is the
+    /// joint's (an element's two end nodes are distinct in a valid model).
+    pub fn far_end(&self, node: u64) -> u64 {
+        if self.nodes[0] == node {
+            self.nodes[1]
+        } else {
+            self.nodes[0]
+        }
+    }
+}
+
 impl Model {
     /// An empty model named `name`, in the current [`MODEL_FORMAT`].
     pub fn new(name: &str) -> Model {

@@ -7,7 +7,7 @@
 #![allow(non_snake_case)]
 
 use super::model::{Dof, DofLabel, JointModelKind, Model};
-use super::{assembly, FrameError, Structure};
+use super::{FrameError, Structure};
 use crate::joint::{coupled, full};
 use crate::linalg::dense_llt_checked;
 use crate::Error;
@@ -28,14 +28,7 @@ pub fn region_stiffness(s: &Structure, ji: usize) -> Result<(Mat<f64>, Vec<[f64;
         }
         .into());
     }
-    let spec = &s.model.joints[ji];
-    let xyz: HashMap<u64, [f64; 3]> = s.model.nodes.iter().map(|n| (n.id, n.xyz)).collect();
-    let arms = assembly::branch_arms(spec, &s.model.elements, &xyz);
-    let far: Vec<u64> = j
-        .branches
-        .iter()
-        .map(|&b| assembly::far_node(&s.model.elements, b, j.node))
-        .collect();
+    let (arms, far) = (j.arms.clone(), &j.far);
     let branch_elements: Vec<_> = j
         .branches
         .iter()
@@ -50,7 +43,7 @@ pub fn region_stiffness(s: &Structure, ji: usize) -> Result<(Mat<f64>, Vec<[f64;
             order.len() - 1
         });
     };
-    for &f in &far {
+    for &f in far {
         for d in Dof::ALL {
             let l = DofLabel {
                 node: f,

@@ -104,11 +104,11 @@ pub fn identify_zone<'py>(
         progress: callback.progress.clone(),
         ..Default::default()
     };
-    let m = model.s.model.clone();
+    let s = model.s.clone();
     let est = py
         .detach(move || {
             let zm = crate::identify::zone::ZoneModel { offsets, kt };
-            crate::identify::zone::identify_zone_with(&m, &rows, v_m, &opts, &zm)
+            crate::identify::zone::identify_zone_on(&s, &rows, v_m, &opts, &zm)
         })
         .map_err(to_py)?;
     callback.finish()?;

@@ -74,7 +74,7 @@ impl Change for JointRegion {
             *m = crate::frame::region::with_full_joints(m, Some(&id)).map_err(|e| e.to_string())?;
             return Ok(());
         }
-        let axes = branch_axes(m, ji);
+        let axes = branch_axes(m, ji).map_err(|e| e.to_string())?;
         let j = &mut m.joints[ji];
         j.offsets = axes
             .iter()
@@ -138,15 +138,15 @@ impl Change for JointRegion {
 
 /// The unit axis of each branch member of joint `ji`, pointing away from the joint centre
 /// (a zone of length ℓ is the offset ℓ u: docs/joint-models.md): the branch arms, normalized.
-fn branch_axes(m: &Model, ji: usize) -> Vec<[f64; 3]> {
+fn branch_axes(m: &Model, ji: usize) -> Result<Vec<[f64; 3]>, crate::frame::FrameError> {
     let xyz: HashMap<u64, [f64; 3]> = m.nodes.iter().map(|n| (n.id, n.xyz)).collect();
-    branch_arms(&m.joints[ji], &m.elements, &xyz)
+    Ok(branch_arms(&m.joints[ji], &m.elements, &xyz)?
         .into_iter()
         .map(|a| {
             let l = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
             a.map(|c| c / l)
         })
-        .collect()
+        .collect())
 }
 
 /// The region's first-order column at joint `ji`: a rigid zone of length ℓ_b = d_b L_b along

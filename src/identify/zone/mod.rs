@@ -450,7 +450,19 @@ pub fn identify_zone_with(
     opts: &Options,
     zm: &ZoneModel,
 ) -> Result<ZoneEstimate, Error> {
-    Structure::build(model)?;
+    identify_zone_on(&Structure::build(model)?, readings, V, opts, zm)
+}
+
+/// [`identify_zone_with`] on a built structure: every structure of the fit (the start's, each
+/// trial point's) solves with `s`'s solver settings and context ([`Structure::with_solver`]).
+pub fn identify_zone_on(
+    s: &Structure,
+    readings: &[Reading],
+    V: Option<Mat<f64>>,
+    opts: &Options,
+    zm: &ZoneModel,
+) -> Result<ZoneEstimate, Error> {
+    let model = s.model();
     crate::joint::refuse_full(model, "the rigid-zone fit")?;
     let (m0, extras, x0) = params::layout(model, zm);
     if zm.offsets && !extras.iter().any(|x| matches!(x, Extra::Offset { .. })) {
@@ -459,7 +471,7 @@ pub fn identify_zone_with(
     if extras.is_empty() {
         return Err(IdentifyError::NoZone.into());
     }
-    let s0 = Structure::build(&m0)?;
+    let s0 = Structure::build(&m0)?.with_solver(s.solver());
     // V_m is checked and factored once: every evaluation below has the same readings.
     let L = covariance_factor(readings, V)?;
     let p0 = Problem::with_factor(&s0, readings, L.clone())?;

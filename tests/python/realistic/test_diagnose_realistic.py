@@ -33,3 +33,19 @@ def test_a_design_blind_to_a_combination_is_diagnosed_not_refused():
     rep = fj.diagnose(case.nominal, case.readings, draws=300)
     assert any("not determined by this test" in n for n in rep["notes"])
     assert rep["dof"] > len(case.readings.rows) - 9
+
+
+def test_a_pick_that_cannot_be_refitted_is_named_not_dropped():
+    # A gauge bias on the car (seed 4101): the screening's best second flexible joint sits at
+    # node 23, where six members meet (counted here from the model file) and the family's
+    # exact change has too many springs to refit. The pick is named in the notes and absent
+    # from the refits, where it used to vanish silently.
+    case = gen.draw(4101, rig="any", effect="gauge_bias")
+    model = __import__("json").loads(case.nominal.to_json())
+    members = sum(23 in e["nodes"] for e in model["elements"])
+    assert members == 6
+    rep = fj.diagnose(case.nominal, case.readings, draws=300, seed=3)
+    named = [n for n in rep["notes"] if n.startswith("not refitted") and "second_flexible_joint at node 23" in n]
+    assert len(named) == 1, rep["notes"]
+    assert "too many springs" in named[0]
+    assert not any(r["effect"] == "second_flexible_joint" and r["location"] == "node 23" for r in rep["refits"])
