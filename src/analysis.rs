@@ -76,6 +76,17 @@ fn node_groups(s: &Structure, local_to_global: &[usize]) -> Vec<usize> {
 }
 
 /// Solve K(k_J) U = F for every load case on the full structure.
+///
+/// # Errors
+///
+/// - The errors of [`Structure::check_parameters`](crate::Structure::check_parameters) when
+///   `params` is not one valid parameter vector per joint.
+/// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when K(k_J) is singular
+///   on the free DOFs (a free DOF without stiffness, a failed pivot, or a residual showing
+///   the solve is not accurate).
+/// - [`Error::Solver`](crate::Error::Solver) when the sparse factorization fails otherwise.
+/// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a displacement,
+///   reaction or energy is not finite.
 pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
     s.check_parameters(params)?;
     let mut t = s.structure_triplets();
@@ -122,6 +133,16 @@ pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
 /// K_J (Eq. 11's ∂U/∂k for, e.g., a rigid-zone length): one factorization of K(k_J), one
 /// solve per parameter and load case. `dK[p]` holds global triplets; `U` is [`solve`]'s.
 /// Returns one n_dofs x n_cases matrix per parameter (fixed DOFs zero).
+///
+/// # Errors
+///
+/// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when K(k_J) is singular
+///   on the free DOFs, and [`Error::Solver`](crate::Error::Solver) when the sparse
+///   factorization fails otherwise.
+/// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a sensitivity is not
+///   finite.
+///
+/// `params` is not checked here (unlike [`solve`]).
 pub fn sensitivities(
     s: &Structure,
     params: &[Vec<f64>],
@@ -268,6 +289,12 @@ pub fn postprocess(s: &Structure, params: &[Vec<f64>], U: Mat<f64>) -> Solution 
 }
 
 /// Readings of `U` (n_dofs x n_cases) at `labels` (every DOF when None), case-major.
+///
+/// # Errors
+///
+/// The [`FrameError`](crate::frame::FrameError) of
+/// [`Structure::readout`](crate::Structure::readout) for a label that is not a DOF of the
+/// structure (unknown node, not a branch, supported DOF).
 pub fn responses(
     s: &Structure,
     U: &Mat<f64>,

@@ -147,6 +147,17 @@ fn energy_from_factor_inverse(Linv: &Mat<f64>, load: &[f64]) -> f64 {
 }
 
 /// MDSE on two stiffness matrices of the same DOFs.
+///
+/// # Errors
+///
+/// - [`CompareError::Empty`] for 0x0 matrices.
+/// - [`CompareError::Shape`], [`CompareError::NonFinite`] or [`CompareError::NotSymmetric`]
+///   when a matrix is not square of the same size, not finite or not symmetric.
+/// - [`CompareError::NotPositiveDefinite`] when a stiffness matrix has no Cholesky factor.
+/// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a flexibility entry,
+///   C_complex − C_simple, the MDSE load or an energy is not finite, and
+///   [`NumericalError::NoConvergence`](crate::NumericalError::NoConvergence) when the
+///   eigen-decomposition does not converge.
 pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mdse, Error> {
     let n = K_complex.nrows();
     if n == 0 {
@@ -181,6 +192,16 @@ pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mds
 
 /// MDSE on two flexibility matrices (symmetric, finite, same size; positive definite in
 /// any meaningful use).
+///
+/// # Errors
+///
+/// - [`CompareError::Empty`] for 0x0 matrices.
+/// - [`CompareError::Shape`], [`CompareError::NonFinite`] or [`CompareError::NotSymmetric`]
+///   when a matrix is not square of the same size, not finite or not symmetric.
+/// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when C_complex − C_simple,
+///   the MDSE load or an energy is not finite, and
+///   [`NumericalError::NoConvergence`](crate::NumericalError::NoConvergence) when the
+///   eigen-decomposition does not converge.
 pub fn mdse_flexibility(Cc: &Mat<f64>, Cs: &Mat<f64>) -> Result<Mdse, Error> {
     let n = Cc.nrows();
     if n == 0 {
@@ -237,6 +258,23 @@ pub fn energy(C: &Mat<f64>, load: &[f64]) -> f64 {
 
 /// Flexibility of a structure at `loaded` global DOFs with the given joint parameters
 /// (`None`: infinitely flexible joints, K_J = 0), through the condensed system.
+///
+/// # Errors
+///
+/// - [`CompareError::NoLoadedDofs`] when `loaded` is empty.
+/// - The errors of [`condense`]: a `loaded` DOF out of range
+///   ([`FrameError::DofOutOfRange`](crate::frame::FrameError::DofOutOfRange)) or supported
+///   ([`FrameError::FixedDof`](crate::frame::FrameError::FixedDof)), or a mechanism in the
+///   condensed DOFs.
+/// - The errors of [`Structure::check_parameters`](crate::Structure::check_parameters) for
+///   invalid `params`.
+/// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when the condensed
+///   stiffness has no Cholesky factor (with `None`, whenever the joints carry a load path).
+///
+/// # Panics
+///
+/// If a `loaded` DOF is not among the retained DOFs of the condensation; [`condense`]
+/// retains every `extra` DOF it accepts, so this does not happen.
 pub fn assembly_flexibility(s: &Structure, loaded: &[usize], params: Option<&[Vec<f64>]>) -> Result<Mat<f64>, Error> {
     if loaded.is_empty() {
         return Err(CompareError::NoLoadedDofs.into());

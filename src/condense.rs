@@ -73,6 +73,14 @@ pub struct Condensed {
 /// The static condensation of the paper's section III (the reduced stiffness matrix that replaces
 /// Eq. 2's): with the free DOFs split into retained R and condensed C,
 /// K_R = K_RR − K_RC K_CC⁻¹ K_CR and F_R = F_R − K_RC K_CC⁻¹ F_C.
+///
+/// # Errors
+///
+/// - [`FrameError::DofOutOfRange`](crate::frame::FrameError::DofOutOfRange) or
+///   [`FrameError::FixedDof`](crate::frame::FrameError::FixedDof) for an `extra` DOF out of
+///   range or supported.
+/// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when K_CC is singular,
+///   and [`Error::Solver`](crate::Error::Solver) when its sparse factorization fails otherwise.
 pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
     let retained = retained_dofs(s, extra)?;
     let p = Partition::new(s, &retained);
@@ -266,6 +274,13 @@ impl Condensed {
     }
 
     /// U_R for every load case: (K_R + K_J) U_R = F_R.
+    ///
+    /// # Errors
+    ///
+    /// - The errors of [`Structure::check_parameters`](crate::Structure::check_parameters) for
+    ///   invalid `params`.
+    /// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when K_R + K_J has no
+    ///   Cholesky factor.
     pub fn solve(&self, s: &Structure, params: &[Vec<f64>]) -> Result<Mat<f64>, Error> {
         s.check_parameters(params)?;
         self.solve_unchecked(s, params)

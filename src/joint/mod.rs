@@ -268,6 +268,11 @@ pub fn max_branches(kind: JointModelKind) -> usize {
 }
 
 /// Check a branch count against 2..=[`max_branches`] before anything is allocated.
+///
+/// # Errors
+///
+/// [`JointError::TooFewBranches`] when `n < 2`, [`JointError::TooManyBranches`] when `n`
+/// exceeds [`max_branches`].
 pub fn check_branches(joint: &str, kind: JointModelKind, n: usize) -> Result<(), JointError> {
     if n < 2 {
         return Err(JointError::TooFewBranches {
@@ -289,6 +294,10 @@ pub fn check_branches(joint: &str, kind: JointModelKind, n: usize) -> Result<(),
 }
 
 /// Parameter names of an n-branch joint without rigid pairs, without building any G_i.
+///
+/// # Errors
+///
+/// The errors of [`check_branches`] for a branch count out of range.
 pub fn parameter_names(joint: &str, kind: JointModelKind, n: usize) -> Result<Vec<String>, JointError> {
     check_branches(joint, kind, n)?;
     Ok(match kind {
@@ -300,6 +309,15 @@ pub fn parameter_names(joint: &str, kind: JointModelKind, n: usize) -> Result<Ve
 
 /// Check a parameter vector of an n-branch joint without rigid pairs: count, finiteness,
 /// positivity (uncoupled), symmetric positive definiteness (coupled).
+///
+/// # Errors
+///
+/// - The errors of [`check_branches`] for a branch count out of range.
+/// - [`JointError::ParameterCount`] when `k` does not have one entry per parameter.
+/// - [`JointError::NonPositiveSpring`] for a non-finite entry, or an uncoupled spring that is
+///   not positive.
+/// - [`JointError::NotPositiveDefinite`] when a coupled or full joint's matrix is not
+///   positive definite.
 pub fn check_parameters(joint: &str, kind: JointModelKind, n: usize, k: &[f64]) -> Result<(), JointError> {
     let names = parameter_names(joint, kind, n)?;
     check_against(joint, kind, n, &names, k)
@@ -351,6 +369,11 @@ fn check_against(joint: &str, kind: JointModelKind, n: usize, names: &[String], 
 /// rigid pairs, built directly from the parameters (no G_i): for the coupled model it is
 /// K_c itself (for the full one K_f, 6(n−1) x 6(n−1), at the joint centre); for the uncoupled one each spring k_cab adds k to (a,a), (b,b) and −k to
 /// (a,b), (b,a) of component c, dropping the rows of branch n.
+///
+/// # Errors
+///
+/// The errors of [`check_parameters`] for a branch count or parameter vector that is not
+/// valid.
 pub fn reduced_stiffness(joint: &str, kind: JointModelKind, n: usize, k: &[f64]) -> Result<Mat<f64>, JointError> {
     check_parameters(joint, kind, n, k)?;
     Ok(reduced_unchecked(kind, n, k))
@@ -388,6 +411,16 @@ fn reduced_unchecked(kind: JointModelKind, n: usize, k: &[f64]) -> Mat<f64> {
 
 /// Convert the parameters `k` of an n-branch `from` joint into the `to` model by least
 /// squares on the reduced stiffness (see [`convert`]), without building any G_i.
+///
+/// # Errors
+///
+/// - The errors of [`check_parameters`] for `from`, `n` and `k`.
+/// - [`JointError::NoConversion`] when exactly one of `from` and `to` is a full joint.
+///
+/// # Panics
+///
+/// If the parameter count of `to` with `n` branches does not fit in a `usize`; `n` is
+/// checked to be in 2..=[`max_branches`] first, so this does not happen.
 pub fn convert_parameters(
     joint: &str,
     from: JointModelKind,
@@ -455,6 +488,14 @@ impl JointModel {
     /// Build the parametrization; `rigid` lists uncoupled springs tied rigid; `arms` (a
     /// full joint only, else ignored) the vectors from the joint centre to each branch's far
     /// node.
+    ///
+    /// # Errors
+    ///
+    /// - The errors of [`check_branches`] for a branch count out of range.
+    /// - [`JointError::RigidInCoupled`] when `rigid` is not empty for a coupled or full joint.
+    /// - [`JointError::UnknownSpring`] when `rigid` names a spring the uncoupled joint does not
+    ///   have.
+    /// - [`JointError::PerBranchCount`] when a full joint's `arms` does not have `n` entries.
     pub fn new(
         joint: &str,
         kind: JointModelKind,
@@ -537,6 +578,14 @@ impl JointModel {
 
     /// Check a parameter vector: count, finiteness, positivity (uncoupled springs),
     /// symmetric positive definiteness (coupled matrix).
+    ///
+    /// # Errors
+    ///
+    /// - [`JointError::ParameterCount`] when `k` does not have one entry per parameter.
+    /// - [`JointError::NonPositiveSpring`] for a non-finite entry, or an uncoupled spring that is
+    ///   not positive.
+    /// - [`JointError::NotPositiveDefinite`] when a coupled or full joint's matrix is not
+    ///   positive definite.
     pub fn check(&self, joint: &str, k: &[f64]) -> Result<(), JointError> {
         check_against(joint, self.kind, self.n_branches, &self.names, k)
     }
@@ -591,6 +640,10 @@ pub(crate) fn symmetric_from_upper(m: usize, k: &[f64]) -> Mat<f64> {
 }
 
 /// Refuse a model with a full joint where `operation` is not built for one.
+///
+/// # Errors
+///
+/// [`JointError::FullUnsupported`] naming the first full joint of `model`.
 pub fn refuse_full(model: &crate::frame::Model, operation: &'static str) -> Result<(), JointError> {
     match model.joints.iter().find(|j| j.model == JointModelKind::Full) {
         Some(j) => Err(JointError::FullUnsupported {
@@ -616,6 +669,10 @@ pub(crate) fn pair_label(a: usize, b: usize, size: usize) -> String {
 ///
 /// Panics when exactly one of the two is a full joint (their reduced matrices differ in
 /// size); [`convert_parameters`] refuses that case with a named error.
+///
+/// # Panics
+///
+/// When exactly one of `from` and `to` is a full joint.
 pub fn convert(from: &JointModel, k: &[f64], to: &JointModel) -> Vec<f64> {
     assert_eq!(
         from.kind == JointModelKind::Full,

@@ -29,6 +29,17 @@ pub enum Selection {
 /// of the model's identified uncoupled joints. Joint ids are `J<node>` (suffixed where the
 /// model already uses that id). The copy is built before it is returned, so every error of
 /// the model's own checks comes out here.
+///
+/// # Errors
+///
+/// - [`JointError::NoNominalStiffness`] when `stiffness` is None and the model has no
+///   identified uncoupled joint to take the median of.
+/// - [`FrameError::NonPositiveValue`] when the stiffness is not finite and positive.
+/// - [`FrameError::UnknownId`] for a listed node that is not in the model, and
+///   [`JointError::NotJointable`] for one listed twice or that cannot carry a joint.
+/// - [`JointError::NoJointableNode`] when no node is selected.
+/// - [`JointError::TooFewBranches`] for a selected node with fewer than two members.
+/// - The errors of [`Structure::build`] on the copy.
 pub fn with_joints(model: &Model, selection: &Selection, stiffness: Option<f64>) -> Result<Model, Error> {
     let k0 = match stiffness {
         Some(k) => k,
