@@ -131,6 +131,18 @@ impl Candidates {
     }
 
     /// Check every channel (a known node, a free DOF, each DOF once) and every case.
+    ///
+    /// # Errors
+    ///
+    /// - [`DesignError::TooManyCandidates`] when the channels and fixed channels together exceed
+    ///   [`MAX_CANDIDATE_CHANNELS`](crate::design::MAX_CANDIDATE_CHANNELS).
+    /// - [`DesignError::UnknownNode`], [`DesignError::InvalidChannel`] or
+    ///   [`DesignError::SupportedDof`] for a channel that is not a free DOF of `s`, and
+    ///   [`DesignError::DuplicateChannel`] for a DOF given twice.
+    /// - [`DesignError::NoCandidates`] when there is no candidate channel (only fixed ones) or no
+    ///   load case.
+    /// - [`DesignError::UnknownCase`] or [`DesignError::DuplicateCase`] for a load case not in
+    ///   `s` or given twice.
     pub fn validate(&self, s: &Structure) -> Result<Validated, DesignError> {
         let channels = self.channels.clone().unwrap_or_else(|| Self::default_channels(s));
         let n_fixed = self.fixed.len();

@@ -125,11 +125,23 @@ pub enum Representatives<'r> {
 
 /// The representatives at the nominal model: the library enumerated on a baseline without a
 /// fit ([`Baseline::nominal`]) whose rows are moved to every candidate (channel, case) pair.
+///
+/// # Errors
+///
+/// The errors of [`effects_at`] at the nominal parameters.
 pub fn effects(s: &Structure, cand: &Validated, inf: &Information) -> Result<Effects, Error> {
     effects_at(s, cand, inf, &s.nominal_parameters(), Representatives::NearestJoint)
 }
 
 /// As [`effects`] at given joint parameters and representatives.
+///
+/// # Errors
+///
+/// - The errors of [`Baseline::at`] and [`Baseline::read_at`] at `params`.
+/// - [`DesignError::UnknownCandidate`](crate::design::DesignError::UnknownCandidate) for a
+///   `Representatives::Given` candidate the library does not have.
+/// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a discrimination
+///   column is not finite.
 pub fn effects_at(
     s: &Structure,
     cand: &Validated,

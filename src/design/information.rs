@@ -141,11 +141,27 @@ impl Information {
 }
 
 /// The rows of every candidate (channel, case) pair at the nominal parameters.
+///
+/// # Errors
+///
+/// The errors of [`information_at`] at the nominal parameters.
 pub fn information(s: &Structure, cand: &Validated, noise: &Noise) -> Result<Information, Error> {
     information_at(s, cand, noise, &s.nominal_parameters())
 }
 
 /// The rows at given joint parameters (the diagnosis asks at its fitted baseline).
+///
+/// # Errors
+///
+/// - [`DesignError::BadOption`] for a noise model that is not valid.
+/// - The errors of condensing the estimator's problem onto the candidate DOFs (a mechanism,
+///   a solver failure).
+/// - [`DesignError::NoParameters`] when the structure has no parameter to identify.
+/// - The errors of [`Structure::check_parameters`](crate::Structure::check_parameters) for
+///   invalid `params`.
+/// - [`DesignError::ZeroSigma`] when the noise model gives a reading a σ that is not finite
+///   and positive.
+/// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a row is not finite.
 pub fn information_at(
     s: &Structure,
     cand: &Validated,

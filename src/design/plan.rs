@@ -199,6 +199,11 @@ pub struct Plan {
 }
 
 /// The figures of a stacked whitened Jacobian `J` whose columns are `names` (module doc).
+///
+/// # Errors
+///
+/// [`NumericalError::NoConvergence`](crate::NumericalError::NoConvergence) when the SVD of
+/// `J` does not converge.
 pub fn figures(J: &Mat<f64>, names: &[String]) -> Result<Figures, Error> {
     let p = names.len();
     // Pad to at least p rows so the thin SVD has p singular values (the missing ones are 0).
@@ -250,6 +255,10 @@ pub fn figures(J: &Mat<f64>, names: &[String]) -> Result<Figures, Error> {
 }
 
 /// The figures of a selection of the candidates.
+///
+/// # Errors
+///
+/// The errors of [`figures`].
 pub fn selection_figures(inf: &Information, sel: &Selection) -> Result<Figures, Error> {
     let channels: Vec<usize> = sel
         .channels
@@ -261,6 +270,11 @@ pub fn selection_figures(inf: &Information, sel: &Selection) -> Result<Figures, 
 }
 
 /// The figures of a given layout (`--compare`), under the same noise model.
+///
+/// # Errors
+///
+/// The errors of [`Candidates::validate`] on the layout's channels and cases, of
+/// [`information`] and of [`figures`].
 pub fn evaluate(s: &Structure, layout: &Layout, noise: &Noise) -> Result<Figures, Error> {
     let cand = Candidates {
         channels: Some(layout.channels.clone()),
@@ -323,6 +337,10 @@ fn check_request(req: &Request, inf: &Information) -> Result<(), DesignError> {
 
 /// Design the test (module doc of [`super`]): validate, compute the candidates' rows, optimize,
 /// and report the layout's figures; with `compare`, the given layout's too.
+///
+/// # Errors
+///
+/// The errors of [`design_with`].
 pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
     design_with(s, req, &Progress::default())
 }
@@ -332,6 +350,15 @@ pub fn design(s: &Structure, req: &Request) -> Result<Plan, Error> {
 /// with goal discriminate or both "effect columns" (0 then 1 of 1) and the discrimination's
 /// exchange passes ([`discriminate::EXCHANGE_PASSES`]), and, when the budget misses the
 /// target, the layouts tried in the search for the smallest budget ([`BUDGET_SEARCH`]).
+///
+/// # Errors
+///
+/// - The errors of [`Candidates::validate`] on `req.candidates` and of [`information`].
+/// - [`DesignError::BadOption`] for a goal, `alpha`, target or other request field out of
+///   range.
+/// - With goal discriminate or both, the errors of [`discriminate::effects`].
+/// - The errors of [`figures`], of the budget search when it runs, and with `compare`, those
+///   of [`evaluate`] on that layout.
 pub fn design_with(s: &Structure, req: &Request, progress: &Progress) -> Result<Plan, Error> {
     let cand = req.candidates.validate(s)?;
     progress.report("candidate rows", 0, 1);
@@ -605,6 +632,10 @@ fn smallest_budget_search(
 
 /// The model with the plan's load cases only (in the plan's order) and a sensor set `design`
 /// of its channels: `flexjoint simulate PLAN.model.json --sensors design` runs the test.
+///
+/// # Errors
+///
+/// [`DesignError::UnknownCase`] for a plan case that is not a load case of `model`.
 pub fn designed_model(model: &Model, plan: &Plan) -> Result<Model, DesignError> {
     let mut m = model.clone();
     let mut cases = vec![];
