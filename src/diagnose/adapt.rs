@@ -594,6 +594,11 @@ fn inside_a_joint_region(base: &Model, e: &Effect) -> Option<String> {
 /// cannot be separated from at first order. `starts.alt`: the baseline estimate, when `base`
 /// restarted a spring at its bound (a second start of the first step's joint fits);
 /// `starts.nominal`: the model's nominal joint parameters (the refits' polish).
+///
+/// # Panics
+///
+/// If the chosen refit is not among the step's tried refits; `choose` picks from the tried
+/// refits only, so this does not happen.
 #[allow(clippy::too_many_arguments)]
 pub fn adopt(
     base: &Model,

@@ -60,6 +60,11 @@ fn slots_of(g: &Readout, measured_dofs: &[usize]) -> Vec<(usize, f64)> {
 impl<'a> Baseline<'a> {
     /// Fit the joint parameters from `initial` (the model's own when None) and solve the
     /// structure at the estimate.
+    ///
+    /// # Errors
+    ///
+    /// The errors of [`Problem::new`] on `readings` and `V_m`, of [`identify`] from the start,
+    /// and of solving the structure at the estimate (a mechanism, a solver failure).
     pub fn fit(
         s: &'a Structure,
         readings: &[Reading],
@@ -81,11 +86,21 @@ impl<'a> Baseline<'a> {
     /// The baseline at the model's nominal joint parameters, without a fit (`max_iterations`
     /// 0: the estimate at the start): what the test design evaluates a layout at before any
     /// reading exists ([`crate::design::discriminate`]).
+    ///
+    /// # Errors
+    ///
+    /// The errors of [`Baseline::at`] at the nominal parameters.
     pub fn nominal(s: &'a Structure, readings: &[Reading]) -> Result<Baseline<'a>, Error> {
         Baseline::at(s, readings, &s.nominal_parameters())
     }
 
     /// The baseline at given joint parameters, without a fit (as [`Baseline::nominal`]).
+    ///
+    /// # Errors
+    ///
+    /// The errors of [`Problem::new`] on `readings`, of [`identify`] at `params` (an invalid
+    /// parameter set among them), and of solving the structure there (a mechanism, a solver
+    /// failure).
     pub fn at(s: &'a Structure, readings: &[Reading], params: &[Vec<f64>]) -> Result<Baseline<'a>, Error> {
         let problem = Problem::new(s, readings, None)?;
         let opts = Options {
@@ -201,6 +216,15 @@ impl<'a> Baseline<'a> {
     /// each channel one of the measured DOFs (so that K⁻¹ e_g is at hand), with σ per pair:
     /// the candidates' columns are then read at every pair of a test design, not only at the
     /// readings. `problem` and `est` stay those of the readings.
+    ///
+    /// # Errors
+    ///
+    /// - [`DiagnoseError::SigmaCount`] when `sigma` does not have one entry per pair.
+    /// - The [`FrameError`](crate::frame::FrameError) of
+    ///   [`Structure::readout`](crate::Structure::readout) for a channel that is not a DOF of the
+    ///   structure.
+    /// - [`DiagnoseError::UnreadChannel`] for a channel that reads a free DOF no reading
+    ///   measures.
     pub fn read_at(mut self, pairs: &[(DofLabel, usize)], sigma: Vec<f64>) -> Result<Baseline<'a>, Error> {
         if sigma.len() != pairs.len() {
             return Err(DiagnoseError::SigmaCount {

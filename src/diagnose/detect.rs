@@ -46,6 +46,10 @@ pub struct Detection {
 
 /// Detection at the baseline: the χ² test and the standardized residuals of `readings` (a spring at
 /// its bound or not determined is not projected out).
+///
+/// # Errors
+///
+/// The errors of [`whitened_scaled_jacobian`] at the baseline estimate.
 pub fn detect(b: &Baseline<'_>, readings: &[Reading]) -> Result<Detection, Error> {
     let n = readings.len();
     let WhitenedJacobian { Js: mut Jw, scales, .. } = whitened_scaled_jacobian(&b.problem, &b.est.values)?;

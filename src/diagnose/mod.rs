@@ -210,6 +210,12 @@ impl DiagnoseOptions {
     /// Set one of the [`DiagnoseOptions::TUNABLE`] options by name (the bindings' and the
     /// CLI's way in); counts must be whole non-negative numbers. [`DiagnoseOptions::validate`]
     /// then checks the values.
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::UnknownOption`] when `name` is not in [`DiagnoseOptions::TUNABLE`], and
+    /// [`DiagnoseError::InvalidOption`] when a count is not a whole number in 0..=`u32::MAX`
+    /// (or, for `separators`, not 0 or 1).
     pub fn set(&mut self, name: &str, v: f64) -> Result<(), Error> {
         let Some(&option) = Self::TUNABLE.iter().find(|&&t| t == name) else {
             return Err(DiagnoseError::UnknownOption { name: name.to_string() }.into());
@@ -251,6 +257,10 @@ impl DiagnoseOptions {
     }
 
     /// The options' own checks, in the core so that a Rust caller gets the same errors.
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::InvalidOption`] naming the first option out of its range.
     pub fn validate(&self) -> Result<(), Error> {
         if !(self.alpha > 0.0 && self.alpha < 1.0) {
             return Err(invalid("alpha", self.alpha, "in (0, 1)"));
@@ -314,6 +324,17 @@ pub(crate) fn invalid(option: &'static str, value: impl std::fmt::Display, expec
 }
 
 /// Run the diagnosis. `extra` adds user-defined candidates (family `Custom`).
+///
+/// # Errors
+///
+/// - The errors of [`DiagnoseOptions::validate`].
+/// - [`JointError::FullUnsupported`](crate::joint::JointError::FullUnsupported) when the
+///   model has a full joint.
+/// - The errors of the baseline fit ([`Baseline::fit`]) and of the detection at it
+///   ([`detect::detect`]).
+///
+/// A failed refit or a failed computation of the separators is a note of the report, not an
+/// error.
 pub fn diagnose(
     s: &Structure,
     readings: &[Reading],

@@ -60,6 +60,11 @@ pub struct RefitOptions {
 
 impl RefitOptions {
     /// The options' own checks (in the core, so that a Rust caller gets the same errors).
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::InvalidOption`](crate::diagnose::DiagnoseError::InvalidOption) when
+    /// `max_iterations` is 0 or a tolerance or step is not positive and finite.
     pub fn validate(&self) -> Result<(), Error> {
         if self.max_iterations == 0 {
             return Err(invalid(
@@ -586,6 +591,12 @@ pub struct JointStarts<'a> {
 
 /// Refit (k, θ) of `effects` added to `base`, from θ = `theta0` and the joints of `starts`
 /// ([`JointStarts`]).
+///
+/// # Errors
+///
+/// The errors of [`covariance_factor`] on `readings` and `V`, and of building, fitting and
+/// solving the changed models on the way (an effect that cannot be applied, a model that does
+/// not build, a joint fit or solve that fails).
 pub fn refit(
     base: &Model,
     effects: &[Effect],

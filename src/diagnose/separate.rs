@@ -128,6 +128,13 @@ fn location_of(fam: &str, adoption: &Adoption, pool: &[Effect]) -> Option<String
 }
 
 /// The separators of the verdict's cluster (module doc); empty without a cluster.
+///
+/// # Errors
+///
+/// - The errors of [`Candidates::validate`], [`information_at`] and [`effects_at`] on the
+///   layout of the nearest and the test's channels.
+/// - [`DiagnoseError::TestChannel`] or [`DiagnoseError::TestCase`] for a channel or case of
+///   the test that the layout does not have.
 pub fn separators(b: &Baseline<'_>, adoption: &Adoption, pool: &[Effect], alpha: f64) -> Result<Vec<Separator>, Error> {
     let Some(&(first, _)) = adoption.adopted.first() else {
         return Ok(vec![]);

@@ -101,6 +101,12 @@ impl Effect {
     /// Prepare the exact model change of a screened candidate. `size` is the screening's
     /// first-order estimate of its dimensionless parameters (used for the start), `channels`
     /// the measured channels with their rms σ.
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::NotApplicable`](crate::diagnose::DiagnoseError::NotApplicable) with the
+    /// reason when the candidate's family has no exact change or the change cannot be prepared
+    /// on `s`.
     pub fn prepare(
         c: &Candidate,
         size: &[f64],
@@ -241,6 +247,11 @@ impl Effect {
     }
 
     /// Write the effect at θ into `m` (built from the same baseline it was prepared on).
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::NotApplicable`](crate::diagnose::DiagnoseError::NotApplicable) with the
+    /// reason when the family has no exact change or the change cannot be written into `m`.
     pub fn apply(&self, m: &mut Model, theta: &[f64]) -> Result<(), DiagnoseError> {
         self.apply_change(m, theta)
             .map_err(|reason| DiagnoseError::NotApplicable {
@@ -267,6 +278,14 @@ impl Effect {
 }
 
 /// Several effects together, θ stacked in order: the adapted model is their composition.
+///
+/// # Errors
+///
+/// The first error of [`Effect::apply`].
+///
+/// # Panics
+///
+/// If `theta` has fewer entries than the effects' parameters together.
 pub fn apply_all(base: &Model, effects: &[Effect], theta: &[f64]) -> Result<Model, DiagnoseError> {
     let mut m = base.clone();
     let mut off = 0;
