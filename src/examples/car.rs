@@ -193,6 +193,12 @@ fn orientation(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// The car model: 63 nodes, 115 members, joint J1 at [`JOINT_NODE`] (nine springs of 1.15e5
 /// N·m/rad), the four wheel-centre supports, 20 seeded load cases away from the joint
 /// (`Layout::Away`) and the joint's sensor sets.
+///
+/// # Panics
+///
+/// If [`joint_load_cases`](crate::simulate::loads::joint_load_cases) refuses the built model
+/// (no joint `J1`, or a branch that is not one of its elements); the model built here always
+/// has both, and the load options are valid constants, so this does not happen.
 pub fn car() -> Model {
     let mut m = Model::new("car");
     m.description = "Body-in-white space-frame stick model of a sedan (after the paper's section VI-B, \

@@ -7,6 +7,12 @@ use crate::simulate::{joint_load_cases, Layout};
 
 /// The cube model: geometry, section, the clamp at node 1, joint J7 (nine springs of 1e4 N·m/rad),
 /// 20 seeded load cases at and away from the joint (`Layout::Both`) and the joint's sensor sets.
+///
+/// # Panics
+///
+/// If [`joint_load_cases`](crate::simulate::loads::joint_load_cases) refuses the built model
+/// (no joint `J7`, or a branch that is not one of its elements); the model built here always
+/// has both, and the load options are valid constants, so this does not happen.
 pub fn cube() -> Model {
     let mut m = Model::new("cube");
     m.description = "Cube frame of the paper's section VI-A: 0.2 m members, node 1 clamped, \

@@ -22,6 +22,10 @@ pub struct Averaging {
 
 impl Averaging {
     /// At least one station and a finite, positive spacing, else [`SimulateError::BadOption`].
+    ///
+    /// # Errors
+    ///
+    /// [`SimulateError::BadOption`] when `points` is 0 or `spacing` is not finite and positive.
     pub fn validate(&self) -> Result<(), SimulateError> {
         if self.points == 0 {
             return Err(SimulateError::BadOption {
@@ -61,6 +65,19 @@ fn local_rotation(u: &[f64; 12], L: f64, xi: f64) -> [f64; 3] {
 
 /// The noise-free averaged reading of `label` (a branch-end rotation) in load case column
 /// `case` of the displacements `U`, and the number of stations averaged.
+///
+/// # Errors
+///
+/// [`SimulateError::Averaging`] when the branch has a rigid offset, its section has shear
+/// areas, or the stations do not fit inside the member.
+///
+/// # Panics
+///
+/// If `label` has no branch or is not a rotation, or its branch is not an element of `s`;
+/// [`simulate`](super::simulate) calls it only for a branch-end rotation that
+/// [`Structure::readout`] has accepted, whose branch is an element of the model. With
+/// `avg.points` 0 (refused by [`Averaging::validate`]) the station count underflows, a panic
+/// when overflow checks are on.
 pub fn averaged_rotation(
     s: &Structure,
     U: &Mat<f64>,

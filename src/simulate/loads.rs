@@ -34,6 +34,10 @@ impl Layout {
     }
 
     /// The layout named `s`, else [`SimulateError::UnknownLayout`].
+    ///
+    /// # Errors
+    ///
+    /// [`SimulateError::UnknownLayout`] for any other name.
     pub fn parse(s: &str) -> Result<Layout, SimulateError> {
         match s {
             "at_joint" => Ok(Layout::AtJoint),
@@ -87,6 +91,14 @@ fn load_points(model: &Model, joint: &str, layout: Layout) -> Result<Vec<LoadPoi
 /// `n` seeded load cases (`case01`, ...) of independent uniform loads, forces in
 /// [−`force`, `force`] N and moments in [−`moment`, `moment`] N·m, at the load points of
 /// `layout` for joint `joint`.
+///
+/// # Errors
+///
+/// - [`SimulateError::BadOption`] when `force` or `moment` is not finite and positive, or
+///   `n` is 0.
+/// - [`SimulateError::UnknownJoint`] when `model` has no joint `joint`, and
+///   [`SimulateError::UnknownBranch`] when one of its branches is not an element of `model`
+///   (`Layout::AtJoint` does not look at the branches).
 pub fn joint_load_cases(
     model: &Model,
     joint: &str,

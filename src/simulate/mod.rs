@@ -152,6 +152,11 @@ impl Default for SimulateOptions {
 
 impl SimulateOptions {
     /// Every option in range, else a [`SimulateError::BadOption`] naming it.
+    ///
+    /// # Errors
+    ///
+    /// [`SimulateError::BadOption`] naming the first noise option out of range, or the errors of
+    /// [`Averaging::validate`] for the averaging.
     pub fn validate(&self) -> Result<(), SimulateError> {
         let bad = |name, value, why| Err(SimulateError::BadOption { name, value, why });
         if !(self.relative.is_finite() && self.relative >= 0.0) {
@@ -211,6 +216,19 @@ pub struct Simulated {
 }
 
 /// Simulated readings of `sensors` under the model's load cases (section V).
+///
+/// # Errors
+///
+/// - The errors of [`SimulateOptions::validate`].
+/// - [`SimulateError::TooManyCases`] when the number of cases asked is 0 or more than the
+///   model has.
+/// - The [`FrameError`](crate::frame::FrameError) of [`Structure::readout`] for a sensor that
+///   is not a DOF of the structure.
+/// - The errors of [`solve`] at `params`.
+/// - The errors of [`averaging::averaged_rotation`] for an averaged branch-end rotation.
+/// - [`SimulateError::ZeroSigma`] for a reading whose σ is zero, and
+///   [`NumericalError::Overflow`](crate::NumericalError::Overflow) for a σ, value or
+///   covariance entry that is not finite.
 pub fn simulate(
     s: &Structure,
     params: &[Vec<f64>],
