@@ -71,6 +71,10 @@ pub enum NumericalError {
 }
 
 /// `Ok(v)` when `v` is finite, else [`NumericalError::Overflow`] naming `what`.
+///
+/// # Errors
+///
+/// [`NumericalError::Overflow`] naming `what` when `v` is infinite or NaN.
 pub fn finite_or_overflow(what: impl FnOnce() -> String, v: f64) -> Result<f64, NumericalError> {
     if v.is_finite() {
         Ok(v)
@@ -80,6 +84,11 @@ pub fn finite_or_overflow(what: impl FnOnce() -> String, v: f64) -> Result<f64, 
 }
 
 /// The first non-finite entry of `values`, as an overflow of `what[index]`.
+///
+/// # Errors
+///
+/// [`NumericalError::Overflow`] naming `what[index]` of the first entry that is infinite or
+/// NaN.
 pub fn all_finite(what: &str, values: &[f64]) -> Result<(), NumericalError> {
     match values.iter().position(|v| !v.is_finite()) {
         None => Ok(()),

@@ -185,6 +185,11 @@ impl SolverOptions {
     }
 
     /// Validated options from an ordering name and an optional thread count.
+    ///
+    /// # Errors
+    ///
+    /// [`SolverError::BadThreads`] when `threads` is `Some(0)`, [`SolverError::UnknownOrdering`]
+    /// when `ordering` is not a known ordering name.
     pub fn new(ordering: &str, threads: Option<usize>) -> Result<Self, SolverError> {
         if threads == Some(0) {
             return Err(SolverError::BadThreads { value: 0 });
@@ -197,6 +202,12 @@ impl SolverOptions {
     }
 
     /// The thread count in force: `threads`, else `FLEXJOINT_THREADS`, else 0 (rayon's pool).
+    ///
+    /// # Errors
+    ///
+    /// [`SolverError::BadThreads`] when `threads` is `Some(0)`, and
+    /// [`SolverError::BadThreadsEnv`] when `threads` is None and [`THREADS_ENV`] is set (as valid
+    /// Unicode) to anything but a positive integer.
     pub fn thread_count(&self) -> Result<usize, SolverError> {
         match self.threads {
             Some(0) => Err(SolverError::BadThreads { value: 0 }),

@@ -224,6 +224,12 @@ pub enum AxesError {
 
 /// The element's length and principal frame. `vecxz` lies in the local x-z plane;
 /// local y = vecxz × x, z = x × y, then y', z' are rotated by the principal angle.
+///
+/// # Errors
+///
+/// [`AxesError::ZeroLength`] when the two ends coincide (relative to their distance from the
+/// origin), [`AxesError::OrientationParallel`] when `vecxz` (or the default orientation) is
+/// parallel to the element axis.
 pub fn axes(xi: [f64; 3], xj: [f64; 3], vecxz: Option<[f64; 3]>, alpha: f64) -> Result<(f64, Frame3), AxesError> {
     let (xi, xj) = (Vector3::from(xi), Vector3::from(xj));
     let d = xj - xi;
@@ -306,6 +312,10 @@ pub struct OffsetElement {
 }
 
 /// Build an [`OffsetElement`] (the assembly's element matrix).
+///
+/// # Errors
+///
+/// The errors of [`axes`] between the offset ends.
 pub fn offset_element(
     sec: &Section,
     x: [[f64; 3]; 2],
@@ -330,6 +340,10 @@ pub fn offset_element(
 /// link, the flexible length and the member's axes — so the derivative is taken of the
 /// element's own matrix rather than written term by term; the truncation error is
 /// O(h²/L²) of K, the rounding error O(ε L/h).
+///
+/// # Errors
+///
+/// The errors of [`offset_element`] at either shifted offset.
 pub fn offset_element_derivative(
     sec: &Section,
     x: [[f64; 3]; 2],

@@ -93,6 +93,13 @@ impl Structure {
     /// translation at a full joint's branch end, u_far + a_b × θ_far of the branch's far node
     /// (module doc). Terms on a supported DOF of the far node are zero and dropped; a branch
     /// end whose far node is supported in every DOF the sum needs is [`FrameError::FixedDof`].
+    ///
+    /// # Errors
+    ///
+    /// - [`FrameError::UnknownId`] for a node that is not in the model, and the other errors of
+    ///   [`Structure::dof_of`] for a label that names no DOF of the structure.
+    /// - [`FrameError::FixedDof`] for a branch-end translation whose far node is supported in
+    ///   every DOF the sum needs.
     pub fn readout(&self, what: &str, l: &DofLabel) -> Result<Readout, FrameError> {
         let Some(mut terms) = self.branch_end_terms(what, l)? else {
             return Ok(Readout::single(self.dof_of(what, l)?));

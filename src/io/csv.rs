@@ -40,6 +40,13 @@ pub struct Reading {
 
 /// Parse CSV text. Blank lines and lines starting with '#' are skipped; a UTF-8 byte-order
 /// mark at the start (what spreadsheet programs write) is ignored.
+///
+/// # Errors
+///
+/// [`IoError::Csv`] with the line for an empty file, a header other than the expected one, a
+/// row without six fields, a node, branch, DOF, value or sigma that does not parse, a value
+/// that is not finite, a sigma that is not positive and finite, or a load case name that is
+/// empty or could not be read back.
 pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Error> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err = |line: usize, message: String| -> Error {
@@ -117,6 +124,10 @@ pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Err
 }
 
 /// Read a CSV file (read-only).
+///
+/// # Errors
+///
+/// [`IoError::Read`] when the file cannot be read, else the errors of [`parse_readings`].
 pub fn read_readings(path: &str) -> Result<Vec<Reading>, Error> {
     let text = std::fs::read_to_string(path).map_err(|e| IoError::Read {
         path: path.into(),
@@ -129,6 +140,11 @@ pub fn read_readings(path: &str) -> Result<Vec<Reading>, Error> {
 /// CSV writer: a case name the reader could not read back (see
 /// [`crate::frame::assembly::check_case_name`]), or a value or sigma that is not finite
 /// (or a sigma not positive), is refused rather than written.
+///
+/// # Errors
+///
+/// [`IoError::CsvWrite`] with the row for a case name the reader could not read back, a
+/// value that is not finite, or a sigma that is not positive and finite.
 pub fn write_readings(rows: &[Reading]) -> Result<String, IoError> {
     let mut s = String::from(HEADER);
     s.push('\n');

@@ -6,6 +6,12 @@ use crate::frame::FrameError;
 use crate::Error;
 
 /// Parse a model from JSON text; `source_name` names it in errors.
+///
+/// # Errors
+///
+/// - [`FrameError::Format`](crate::frame::FrameError::Format) when the JSON has a `format`
+///   other than the model format, or none.
+/// - [`IoError::Json`] with the line and column when the text is not JSON or not a model.
 pub fn model_from_json(text: &str, source_name: &str) -> Result<Model, Error> {
     // Check the format tag first, so a wrong version reads as such rather than as a
     // missing field.
@@ -48,6 +54,10 @@ pub fn json_message(e: &serde_json::Error) -> String {
 }
 
 /// Read a model file (read-only).
+///
+/// # Errors
+///
+/// [`IoError::Read`] when the file cannot be read, else the errors of [`model_from_json`].
 pub fn read_model(path: &str) -> Result<Model, Error> {
     let text = std::fs::read_to_string(path).map_err(|e| IoError::Read {
         path: path.into(),
@@ -57,6 +67,11 @@ pub fn read_model(path: &str) -> Result<Model, Error> {
 }
 
 /// Pretty JSON of a model.
+///
+/// # Panics
+///
+/// If serde_json refuses to serialize the model; a `Model`'s maps have string keys, so this
+/// does not happen.
 pub fn model_to_json(model: &Model) -> String {
     serde_json::to_string_pretty(model).expect("a Model always serializes")
 }
