@@ -571,6 +571,16 @@ fn unconstrained_step_leaves_the_cone(
 /// predicted decrease below [`Options::gradient_tol`] and [`Options::decrease_tol`]), or a
 /// stall at the round-off floor of χ² ([`ROUND_OFF_DECREASE`], this module's); the notes say
 /// which.
+///
+/// # Errors
+///
+/// - [`IdentifyError::InvalidOption`] for a tolerance of `opts` that is not positive and
+///   finite.
+/// - The errors of setting up the compliance residual at `k`, and
+///   [`IdentifyError::FullJointStart`] when a full joint's start has no compliance factor.
+/// - The errors of [`fit::minimize`].
+/// - [`IdentifyError::InadmissibleEstimate`] when the end point is not admissible, and the
+///   errors of the covariance at the estimate.
 pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<String>) -> Result<Estimate, Error> {
     if !opts.damped {
         notes.push(

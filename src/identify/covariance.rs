@@ -186,6 +186,15 @@ pub(crate) fn scale_columns(M: &Mat<f64>, scale: &[f64]) -> Mat<f64> {
 /// The model response h(k), the whitened, scaled Jacobian J_s = L⁻¹ (∂h/∂k) D and the scales
 /// D = diag([`Problem::scales`]): the one place J is whitened and scaled (the covariance and
 /// identifiability check here, the diagnosis baseline and its refits all use it).
+///
+/// # Errors
+///
+/// The errors of [`Problem::response_and_jacobian`] at `k` (a mechanism among them).
+///
+/// # Panics
+///
+/// If [`Problem::response_and_jacobian`] returns no Jacobian when asked for one; it always
+/// does, so this does not happen.
 pub fn whitened_scaled_jacobian(problem: &Problem<'_>, k: &[f64]) -> Result<WhitenedJacobian, Error> {
     let (h, J) = problem.response_and_jacobian(k, true)?;
     let Jw = problem.whiten(J.expect("requested"));
@@ -263,6 +272,15 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
 /// Refuse a design whose information matrix is numerically singular (eigenvalue ratio
 /// (σ_min/σ_max)² ≤ [`NOT_IDENTIFIABLE`]), naming the combination of parameters it cannot determine (the
 /// right singular vector of σ_min). Returns the information matrix's condition number.
+///
+/// # Errors
+///
+/// - The errors of the whitened Jacobian at `k` ([`whitened_scaled_jacobian`], or the full
+///   joints' information matrix).
+/// - [`NumericalError::NoConvergence`](crate::NumericalError::NoConvergence) when its SVD
+///   does not converge.
+/// - [`IdentifyError::NotIdentifiable`] naming the combination when the eigenvalue ratio is at
+///   most [`NOT_IDENTIFIABLE`] (or NaN).
 pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> {
     condition_of(problem, &whitened(problem, k)?)
 }

@@ -34,6 +34,25 @@ pub struct DeterministicEstimate {
 }
 
 /// Solve the square system on p selected readings of `problem`.
+///
+/// # Errors
+///
+/// - The errors of [`Structure::check_parameters`](crate::Structure::check_parameters) for
+///   invalid `initial`.
+/// - [`IdentifyError::NoParameters`] when there is no parameter, and
+///   [`IdentifyError::TooFewReadings`] when there are fewer readings than parameters.
+/// - The errors of [`check_not_mechanism`](super::check_not_mechanism), of
+///   [`Problem::new`] on the selected readings and of
+///   [`check_identifiable`](super::covariance::check_identifiable) on their square system.
+/// - [`IdentifyError::InvalidOption`] for a tolerance of `opts` out of range, the errors of
+///   [`fit::minimize`], [`IdentifyError::InadmissibleEstimate`] when its end point is not
+///   admissible, and [`NumericalError::Overflow`](crate::NumericalError::Overflow) when the
+///   residual is not finite.
+///
+/// # Panics
+///
+/// If [`Problem::response_and_jacobian`] returns no Jacobian when asked for one; it always
+/// does, so this does not happen.
 pub fn deterministic(
     problem: &Problem<'_>,
     initial: &[Vec<f64>],

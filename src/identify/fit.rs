@@ -50,6 +50,11 @@ pub trait Residual {
     fn bounds(&self) -> (Vec<f64>, Vec<f64>);
     /// r(x) and, when asked, A(x) = −∂r/∂x; `Ok(None)` where x is not admissible (a joint
     /// matrix not positive definite, a mechanism): the driver rejects such a trial point.
+    ///
+    /// # Errors
+    ///
+    /// An implementation returns `Err` for a failure that is not an inadmissible point (a value
+    /// that is not finite, a solve that fails); the driver passes it on.
     fn evaluate(&self, x: &[f64], jacobian: bool) -> Result<Option<Evaluation>, Error>;
     /// When r's trailing rows are one prior row per coordinate (row n_d + t acting on column
     /// `cols[t]` alone, every column once), those columns; the driver then solves its steps in
@@ -62,6 +67,11 @@ pub trait Residual {
     /// residual can form it without a new evaluation; or None to keep the coordinates. The
     /// driver then takes the bounds again (and evaluates r and A in the new coordinates unless
     /// given A); its damping and radius carry over. None by default.
+    ///
+    /// # Errors
+    ///
+    /// An implementation returns `Err` when the new coordinates cannot be formed; the default
+    /// never does.
     fn recentre(&self, _x: &[f64]) -> Result<Option<Recentred>, Error> {
         Ok(None)
     }
@@ -147,6 +157,11 @@ impl DriverOptions {
 
 impl DriverOptions {
     /// Every tolerance positive and finite (`max_iterations` 0 is the estimate at the start).
+    ///
+    /// # Errors
+    ///
+    /// [`IdentifyError::InvalidOption`](super::IdentifyError::InvalidOption) naming the first
+    /// tolerance that is not positive and finite.
     pub fn validate(&self) -> Result<(), super::IdentifyError> {
         for (name, v) in [("gradient_tol", self.gradient_tol), ("decrease_tol", self.decrease_tol)] {
             if !(v.is_finite() && v > 0.0) {
@@ -432,6 +447,16 @@ fn certified(state: &(Vec<bool>, f64, f64), f: f64, opts: &DriverOptions) -> boo
 
 /// Minimize ‖r(x)‖² over the box from `x0` (projected onto it). The history's records are
 /// numbered from `first_iteration`; `values` maps x to the recorded parameters.
+///
+/// # Errors
+///
+/// - [`IdentifyError::InadmissibleStart`](super::IdentifyError::InadmissibleStart) when `res`
+///   is not admissible at the projected start.
+/// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when χ² or the parameters
+///   of an accepted step are not finite.
+/// - [`IdentifyError::InadmissibleEstimate`](super::IdentifyError::InadmissibleEstimate) when
+///   an accepted point is not admissible on re-evaluation.
+/// - The errors of [`Residual::evaluate`] and [`Residual::recentre`].
 pub fn minimize(
     res: &dyn Residual,
     x0: &[f64],
@@ -733,6 +758,11 @@ impl Prior {
     }
 
     /// The factor finite and above 1, else [`super::IdentifyError::InvalidOption`].
+    ///
+    /// # Errors
+    ///
+    /// [`IdentifyError::InvalidOption`](super::IdentifyError::InvalidOption) when the factor is
+    /// not finite or not above 1.
     pub fn validate(&self) -> Result<(), super::IdentifyError> {
         if !(self.factor.is_finite() && self.factor > 1.0) {
             return Err(super::IdentifyError::InvalidOption {

@@ -15,6 +15,11 @@ use faer::linalg::solvers::Solve;
 use faer::Mat;
 
 /// Ok when every retained DOF (measured plus joint) is measured in every case.
+///
+/// # Errors
+///
+/// The reason, as text, when a reading is a combination of DOFs rather than one retained
+/// DOF, or a retained DOF is not measured in some case.
 pub fn applicable(problem: &Problem<'_>) -> Result<(), String> {
     let r = problem.c.n_retained();
     let mut have = vec![vec![false; r]; problem.cases.len()];
@@ -54,6 +59,14 @@ fn measured(problem: &Problem<'_>) -> Result<Mat<f64>, Error> {
 
 /// One fixed-point iteration from `k` ([`super::IdentifyError::FixedPointNotApplicable`]
 /// where [`applicable`] does not hold).
+///
+/// # Errors
+///
+/// - [`IdentifyError::FixedPointNotApplicable`](super::IdentifyError::FixedPointNotApplicable)
+///   where [`applicable`] does not hold.
+/// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when K_R + K_J(k) has no
+///   Cholesky factor.
+/// - The errors of the objective at `k` ([`Problem::response_and_jacobian`]).
 pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize) -> Result<IterRecord, Error> {
     let Um = measured(problem)?;
     let params = problem.split(k);

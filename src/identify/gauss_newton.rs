@@ -99,6 +99,11 @@ fn full_update(problem: &Problem<'_>, k: &[f64], target: &[f64], f0: f64, iterat
 }
 
 /// One Gauss-Newton iteration from `k`, damped (halving) or as Eq. 11 writes it.
+///
+/// # Errors
+///
+/// The errors of [`whitened_scaled_jacobian`](super::covariance::whitened_scaled_jacobian)
+/// at `k` (a mechanism among them).
 pub fn step(problem: &Problem<'_>, k: &[f64], iteration: usize, damped: bool) -> Result<IterRecord, Error> {
     let w = super::covariance::whitened_scaled_jacobian(problem, k)?;
     let r = problem.whitened_residual(&w.h);

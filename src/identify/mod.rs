@@ -401,6 +401,12 @@ impl Options {
     /// Every option in its domain: positive finite tolerances, a prior factor above 1
     /// (`max_iterations` 0 is the estimate at the start). The core's check: a Rust caller gets
     /// the errors a Python one does.
+    ///
+    /// # Errors
+    ///
+    /// [`IdentifyError::InvalidOption`] naming the first option out of its domain: a tolerance
+    /// of the options or of the driver that is not positive and finite, or a prior factor that is
+    /// not finite and above 1.
     pub fn validate(&self) -> Result<(), IdentifyError> {
         for (option, v) in [("step_tol", self.step_tol), ("objective_tol", self.objective_tol)] {
             if !(v.is_finite() && v > 0.0) {
@@ -494,6 +500,10 @@ pub struct Problem<'a> {
 impl<'a> Problem<'a> {
     /// Map readings to the structure, condense onto the measured plus joint DOFs, and
     /// factor V_m (`None`: diagonal from each reading's sigma).
+    ///
+    /// # Errors
+    ///
+    /// The errors of [`covariance_factor`] and of [`Problem::with_factor`].
     pub fn new(s: &'a Structure, readings: &[Reading], V_m: Option<Mat<f64>>) -> Result<Problem<'a>, Error> {
         let L = covariance_factor(readings, V_m)?;
         Problem::with_factor(s, readings, L)
@@ -502,6 +512,22 @@ impl<'a> Problem<'a> {
     /// As [`Problem::new`] with the Cholesky factor of V_m already computed by
     /// [`covariance_factor`] for these readings: a caller that builds many problems on the
     /// same readings (the diagnosis' refits, the zone estimator) factors V_m once.
+    ///
+    /// # Errors
+    ///
+    /// - [`IdentifyError::NoReadings`] when `readings` is empty, and
+    ///   [`IdentifyError::CovarianceShape`] when `L` is not n x n.
+    /// - The [`FrameError`](crate::frame::FrameError) of
+    ///   [`Structure::readout`](crate::Structure::readout) for a reading that is not a DOF of the
+    ///   structure, and [`FrameError::FixedDof`](crate::frame::FrameError::FixedDof) for one that
+    ///   reads only supported DOFs.
+    /// - [`IdentifyError::UnknownCase`] for a load case the model does not have, and
+    ///   [`IdentifyError::DuplicateReading`] for a (case, label) read twice.
+    /// - [`IdentifyError::NonFiniteReading`] for a reading whose value, corrected by the model's
+    ///   measurement model, is not finite.
+    /// - The errors of [`condense`](crate::condense::condense) onto the measured and joint DOFs.
+    /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a whitened reading,
+    ///   its square or χ² at zero response is not representable.
     pub fn with_factor(s: &'a Structure, readings: &[Reading], L: Mat<f64>) -> Result<Problem<'a>, Error> {
         if readings.is_empty() {
             return Err(IdentifyError::NoReadings.into());
@@ -684,6 +710,11 @@ impl<'a> Problem<'a> {
 
     /// Model response h(k) (reading order), the Jacobian dh/dk (Eq. 11,
     /// dU/dk_p = −K⁻¹ G_p U, no finite differences), both unwhitened.
+    ///
+    /// # Errors
+    ///
+    /// [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when K_R + K_J(k) has no
+    /// Cholesky factor.
     pub fn response_and_jacobian(&self, k: &[f64], with_jacobian: bool) -> Result<(Vec<f64>, Option<Mat<f64>>), Error> {
         let (llt, U) = self.factor_and_solve(k)?;
         let h = self.gather(&U);
@@ -888,6 +919,15 @@ fn parameter_layout(s: &Structure) -> (Vec<(usize, usize)>, Vec<String>) {
 /// The lower Cholesky factor L of the readings' covariance V_m = L Lᵀ (the whitening of
 /// Eq. 9's weighted least squares), after checking V_m's shape, finiteness and symmetry;
 /// `None` builds the diagonal from each reading's sigma.
+///
+/// # Errors
+///
+/// - [`IdentifyError::NoReadings`] when `readings` is empty.
+/// - With `V_m`: [`IdentifyError::CovarianceShape`] when it is not n x n, and the errors of
+///   [`check_covariance`].
+/// - Without: [`IdentifyError::MissingSigma`] for a reading without sigma, and
+///   [`IdentifyError::BadSigma`] for one that is not positive and finite.
+/// - [`IdentifyError::CovarianceNotPositiveDefinite`] when V_m has no Cholesky factor.
 pub fn covariance_factor(readings: &[Reading], V_m: Option<Mat<f64>>) -> Result<Mat<f64>, Error> {
     if readings.is_empty() {
         return Err(IdentifyError::NoReadings.into());
@@ -936,6 +976,12 @@ pub fn covariance_factor(readings: &[Reading], V_m: Option<Mat<f64>>) -> Result<
 
 /// A finite, symmetric V_m (a relative asymmetry above 1e-12 is refused, naming the
 /// worst entry pair); positive definiteness is checked by its Cholesky factor.
+///
+/// # Errors
+///
+/// [`IdentifyError::CovarianceNonFinite`] for an entry that is not finite, and
+/// [`IdentifyError::CovarianceNotSymmetric`] naming the worst pair when the relative
+/// asymmetry exceeds 1e-12.
 pub fn check_covariance(V: faer::MatRef<'_, f64>) -> Result<(), IdentifyError> {
     let n = V.nrows();
     let mut scale = 0.0f64;
@@ -983,6 +1029,11 @@ pub fn check_covariance(V: faer::MatRef<'_, f64>) -> Result<(), IdentifyError> {
 /// problem was set up, so K(k) is positive definite exactly when K_R + K_J(k) is (Schur
 /// complement), and its dense Cholesky with the relative pivot test says so in O(r³) instead
 /// of a second sparse factorization of the whole model.
+///
+/// # Errors
+///
+/// The errors of [`Condensed::solve`](crate::condense::Condensed::solve): invalid `params`,
+/// or [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism).
 pub fn check_not_mechanism(problem: &Problem<'_>, params: &[Vec<f64>]) -> Result<(), Error> {
     problem.c.solve(problem.s, params).map(|_| ())
 }
@@ -995,6 +1046,21 @@ pub fn check_not_mechanism(problem: &Problem<'_>, params: &[Vec<f64>]) -> Result
 /// along poorly determined directions ([`RESTART_SD`]). `Schedule::Newton` runs the driver
 /// alone. `Schedule::FixedPoint` and `damped: false` (Eq. 11 undamped, as the paper writes it)
 /// run the paper's iterations without the driver.
+///
+/// # Errors
+///
+/// - The errors of [`Options::validate`] and of
+///   [`Structure::check_parameters`](crate::Structure::check_parameters) for `initial`.
+/// - [`IdentifyError::NoParameters`] when there is no parameter, and
+///   [`IdentifyError::TooFewReadings`] when, without a prior, there are no more readings than
+///   parameters.
+/// - The errors of [`check_not_mechanism`], and
+///   [`IdentifyError::NotIdentifiable`] ([`covariance::check_identifiable`]) when the check
+///   applies (no prior, and `refuse_undetermined` or no driver).
+/// - [`IdentifyError::InvalidOption`] for a prior with a full joint, or a prior without the
+///   damped trust-region driver.
+/// - The errors of the iterations and the driver on the way (a mechanism, a value that is not
+///   finite, an inadmissible start or estimate, a fixed point that does not apply).
 pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> Result<Estimate, Error> {
     opts.validate()?;
     problem.s.check_parameters(initial)?;

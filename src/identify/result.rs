@@ -273,6 +273,13 @@ impl Fit {
     /// a withheld std), with [`REQUIRED_KEYS`] and [`Fit::validate`] checked; any other key
     /// is ignored. The parameters named in `at_bound` and `not_determined` have their std
     /// withheld, whatever the value holds there.
+    ///
+    /// # Errors
+    ///
+    /// - [`IdentifyError::ResultNotObject`] when `v` is not a JSON object, and
+    ///   [`IdentifyError::ResultMissingKeys`] when it lacks one of [`REQUIRED_KEYS`].
+    /// - [`IdentifyError::ResultFormat`] when a field does not have its type.
+    /// - The errors of [`Fit::validate`].
     pub fn from_value(v: serde_json::Value) -> Result<Fit, Error> {
         let serde_json::Value::Object(map) = &v else {
             return Err(IdentifyError::ResultNotObject { found: json_kind(&v) }.into());
@@ -322,6 +329,17 @@ impl Fit {
     /// Whether the parts agree: one value and one std per name, square matrices of that
     /// size, every std withheld exactly for the names of `at_bound` and `not_determined`, and
     /// every number finite (what a result read back, such as a Python dict, must hold too).
+    ///
+    /// # Errors
+    ///
+    /// - [`IdentifyError::ResultShape`] or [`IdentifyError::ResultMatrixShape`] when a vector or
+    ///   matrix does not have one entry per name.
+    /// - [`IdentifyError::ResultUnknownName`] for a name in `at_bound` or `not_determined` that is
+    ///   not a parameter.
+    /// - [`IdentifyError::ResultStdWithheld`] or [`IdentifyError::ResultEntryWithheld`] when a
+    ///   std or matrix entry is withheld where it should not be.
+    /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) for a value, std, matrix
+    ///   entry, χ², residual or compliance number that is not finite.
     pub fn validate(&self) -> Result<(), Error> {
         let n = self.names.len();
         if self.values.len() != n || self.std.len() != n {
@@ -405,6 +423,11 @@ impl Fit {
 
     /// The RESULT.json document of this fit of `model` ([`Document`]); a parameter whose
     /// joint `model` does not have is an error naming it.
+    ///
+    /// # Errors
+    ///
+    /// The errors of [`Fit::validate`], and [`IdentifyError::ResultUnknownParameter`] for a
+    /// parameter whose joint `model` does not have.
     pub fn document(&self, model: &Model) -> Result<Document, Error> {
         self.validate()?;
         let mut joints: Vec<(String, DocumentJoint)> = vec![];

@@ -86,6 +86,10 @@ pub use super::fit::ROUND_OFF_DECREASE;
 
 /// ∂U/∂p of every zone length of `s`'s model at its parameters (one n_dofs x n_cases matrix
 /// per length, in the order of [`ZoneEstimate::names`]'s zone entries).
+///
+/// # Errors
+///
+/// The errors of [`dU_dextra`].
 pub fn dU_dzone(s: &Structure, params: &[Vec<f64>]) -> Result<Vec<Mat<f64>>, Error> {
     Ok(dU_dextra(s, params, &ZoneModel::default())?.1)
 }
@@ -93,6 +97,11 @@ pub fn dU_dzone(s: &Structure, params: &[Vec<f64>]) -> Result<Vec<Mat<f64>>, Err
 /// ∂U/∂p of every extra parameter of `s`'s model with the extensions `zm` (the model must
 /// already carry them: its `offsets` for `zm.offsets`, its `kt` for `zm.kt`): the parameters
 /// and one n_dofs x n_cases matrix each.
+///
+/// # Errors
+///
+/// The errors of [`solve`](crate::analysis::solve) at `params`, of
+/// [`sensitivities`](crate::analysis::sensitivities), and of [`params::dK`].
 pub fn dU_dextra(s: &Structure, params: &[Vec<f64>], zm: &ZoneModel) -> Result<(Vec<Extra>, Vec<Mat<f64>>), Error> {
     let (_, extras, _) = params::layout(&s.model, zm);
     let U = crate::analysis::solve(s, params)?.U;
@@ -194,6 +203,10 @@ fn evaluate(
 
 /// Identify springs and zone lengths of every joint with a `zone` (not `known`), starting at
 /// the model's parameters and zones ([`identify_zone_with`] without extensions).
+///
+/// # Errors
+///
+/// The errors of [`identify_zone_with`].
 pub fn identify_zone(
     model: &Model,
     readings: &[Reading],
@@ -443,6 +456,21 @@ impl Residual for ZoneResidual<'_> {
 /// paper's estimate of the springs first (fixed point, then Gauss-Newton), then
 /// Levenberg-Marquardt on everything together (springs in ln k, zone lengths bounded to
 /// [0, [`MAX_ZONE_FRACTION`] L] by a projected step with the active bounds held).
+///
+/// # Errors
+///
+/// - The errors of [`Structure::build`] on `model` and on the start model.
+/// - [`JointError::FullUnsupported`](crate::joint::JointError::FullUnsupported) when the
+///   model has a full joint.
+/// - [`IdentifyError::NoOffsetsToIdentify`] or [`IdentifyError::NoZone`] when there is no
+///   offset or no extra parameter to identify.
+/// - The errors of [`covariance_factor`], [`Problem::with_factor`] and the paper's estimate
+///   of the springs ([`identify`]).
+/// - [`IdentifyError::TooFewReadings`] when there are no more readings than parameters.
+/// - [`IdentifyError::InadmissibleStart`] or [`IdentifyError::InadmissibleEstimate`] when
+///   the start or the end point is not admissible, [`IdentifyError::InvalidOption`] for a
+///   driver tolerance out of range, and the errors of the driver and of the covariance at the
+///   estimate.
 pub fn identify_zone_with(
     model: &Model,
     readings: &[Reading],

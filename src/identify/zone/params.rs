@@ -44,6 +44,11 @@ pub const SPRING_RANGE: f64 = 1e4;
 /// The reference of a joint's rotational-spring bounds: the largest bending stiffness
 /// E max(I_y, I_z) / L of its branch members (N·m/rad), the order of a spring that is as stiff
 /// as the member it joins.
+///
+/// # Panics
+///
+/// If `ji` is not a joint index of `model`, or a branch element or its section is not in
+/// `model`; a model that [`Structure::build`] accepts has them all.
 pub fn bending_reference(model: &Model, ji: usize) -> f64 {
     let xyz: HashMap<u64, [f64; 3]> = model.nodes.iter().map(|n| (n.id, n.xyz)).collect();
     model.joints[ji]
@@ -168,6 +173,11 @@ impl Extra {
 /// zones (or, with `zm.offsets`, its zones as offsets ℓ u and its offsets), and with `zm.kt`
 /// its translational springs (EA/L of each branch member where it has none). Joints that are
 /// `known` keep everything.
+///
+/// # Panics
+///
+/// If a branch element of a joint, or an element's section, is not in `model`; a model that
+/// [`Structure::build`] accepts has them all.
 pub fn layout(model: &Model, zm: &ZoneModel) -> (Model, Vec<Extra>, Vec<f64>) {
     let mut m = model.clone();
     let xyz: HashMap<u64, [f64; 3]> = m.nodes.iter().map(|n| (n.id, n.xyz)).collect();
@@ -288,6 +298,17 @@ pub type Triplets = Vec<(usize, usize, f64)>;
 ///   by central differences at the element (step 1e-6 of the member length; the element's
 ///   frame Λ turns with e, which has no short analytic form); the solve stays analytic;
 /// - translational spring kt_c: analytic, the two-DOF spring's [[1, −1], [−1, 1]].
+///
+/// # Errors
+///
+/// [`FrameError::ZeroLength`](crate::frame::FrameError::ZeroLength) or
+/// [`FrameError::OrientationParallel`](crate::frame::FrameError::OrientationParallel) when an
+/// offset shifted by the difference step leaves a branch element without axes.
+///
+/// # Panics
+///
+/// If the branch element of an extra is not an element of `s`; the extras of
+/// [`layout`] on the model `s` was built from always are.
 pub fn dK(s: &Structure, extras: &[Extra]) -> Result<Vec<Triplets>, Error> {
     let xyz: HashMap<u64, [f64; 3]> = s.model.nodes.iter().map(|n| (n.id, n.xyz)).collect();
     extras
