@@ -269,7 +269,7 @@ pub fn energy(C: &Mat<f64>, load: &[f64]) -> f64 {
 /// - The errors of [`Structure::check_parameters`](crate::Structure::check_parameters) for
 ///   invalid `params`.
 /// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when the condensed
-///   stiffness has no Cholesky factor (with `None`, whenever the joints carry a load path).
+///   stiffness (K_R alone with `None`) has no Cholesky factor.
 ///
 /// # Panics
 ///

@@ -523,11 +523,10 @@ impl<'a> Problem<'a> {
     ///   reads only supported DOFs.
     /// - [`IdentifyError::UnknownCase`] for a load case the model does not have, and
     ///   [`IdentifyError::DuplicateReading`] for a (case, label) read twice.
-    /// - [`IdentifyError::NonFiniteReading`] for a reading whose value, corrected by the model's
-    ///   measurement model, is not finite.
+    /// - [`IdentifyError::NonFiniteReading`] for a reading whose value is not finite.
     /// - The errors of [`condense`](crate::condense::condense) onto the measured and joint DOFs.
-    /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a whitened reading,
-    ///   its square or χ² at zero response is not representable.
+    /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a corrected reading
+    ///   squared over its variance, or their sum, is not finite.
     pub fn with_factor(s: &'a Structure, readings: &[Reading], L: Mat<f64>) -> Result<Problem<'a>, Error> {
         if readings.is_empty() {
             return Err(IdentifyError::NoReadings.into());
