@@ -84,7 +84,7 @@ fn node_groups(s: &Structure, local_to_global: &[usize]) -> Vec<usize> {
 /// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when K(k_J) is singular
 ///   on the free DOFs (a free DOF without stiffness, a failed pivot, or a residual showing
 ///   the solve is not accurate).
-/// - [`Error::Solver`](crate::Error::Solver) when the sparse factorization fails otherwise.
+/// - [`Error::Solver`] when the sparse factorization fails otherwise.
 /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a displacement,
 ///   reaction or energy is not finite.
 pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
@@ -137,7 +137,7 @@ pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
 /// # Errors
 ///
 /// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when K(k_J) is singular
-///   on the free DOFs, and [`Error::Solver`](crate::Error::Solver) when the sparse
+///   on the free DOFs, and [`Error::Solver`] when the sparse
 ///   factorization fails otherwise.
 /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a sensitivity is not
 ///   finite.

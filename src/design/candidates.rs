@@ -135,7 +135,7 @@ impl Candidates {
     /// # Errors
     ///
     /// - [`DesignError::TooManyCandidates`] when the channels and fixed channels together exceed
-    ///   [`MAX_CANDIDATE_CHANNELS`](crate::design::MAX_CANDIDATE_CHANNELS).
+    ///   [`MAX_CANDIDATE_CHANNELS`].
     /// - [`DesignError::UnknownNode`], [`DesignError::InvalidChannel`] or
     ///   [`DesignError::SupportedDof`] for a channel that is not a free DOF of `s`, and
     ///   [`DesignError::DuplicateChannel`] for a DOF given twice.

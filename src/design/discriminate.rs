@@ -138,7 +138,7 @@ pub fn effects(s: &Structure, cand: &Validated, inf: &Information) -> Result<Eff
 /// # Errors
 ///
 /// - The errors of [`Baseline::at`] and [`Baseline::read_at`] at `params`.
-/// - [`DesignError::UnknownCandidate`](crate::design::DesignError::UnknownCandidate) for a
+/// - [`DesignError::UnknownCandidate`] for a
 ///   `Representatives::Given` candidate the library does not have.
 /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a discrimination
 ///   column is not finite.

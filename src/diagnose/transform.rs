@@ -104,7 +104,7 @@ impl Effect {
     ///
     /// # Errors
     ///
-    /// [`DiagnoseError::NotApplicable`](crate::diagnose::DiagnoseError::NotApplicable) with the
+    /// [`DiagnoseError::NotApplicable`] with the
     /// reason when the candidate's family has no exact change or the change cannot be prepared
     /// on `s`.
     pub fn prepare(
@@ -250,7 +250,7 @@ impl Effect {
     ///
     /// # Errors
     ///
-    /// [`DiagnoseError::NotApplicable`](crate::diagnose::DiagnoseError::NotApplicable) with the
+    /// [`DiagnoseError::NotApplicable`] with the
     /// reason when the family has no exact change or the change cannot be written into `m`.
     pub fn apply(&self, m: &mut Model, theta: &[f64]) -> Result<(), DiagnoseError> {
         self.apply_change(m, theta)

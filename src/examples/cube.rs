@@ -10,7 +10,7 @@ use crate::simulate::{joint_load_cases, Layout};
 ///
 /// # Panics
 ///
-/// If [`joint_load_cases`](crate::simulate::loads::joint_load_cases) refuses the built model
+/// If [`joint_load_cases`] refuses the built model
 /// (no joint `J7`, or a branch that is not one of its elements); the model built here always
 /// has both, and the load options are valid constants, so this does not happen.
 pub fn cube() -> Model {

@@ -524,7 +524,7 @@ impl<'a> Problem<'a> {
     /// - [`IdentifyError::UnknownCase`] for a load case the model does not have, and
     ///   [`IdentifyError::DuplicateReading`] for a (case, label) read twice.
     /// - [`IdentifyError::NonFiniteReading`] for a reading whose value is not finite.
-    /// - The errors of [`condense`](crate::condense::condense) onto the measured and joint DOFs.
+    /// - The errors of [`condense`] onto the measured and joint DOFs.
     /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a corrected reading
     ///   squared over its variance, or their sum, is not finite.
     pub fn with_factor(s: &'a Structure, readings: &[Reading], L: Mat<f64>) -> Result<Problem<'a>, Error> {

@@ -9,7 +9,7 @@ use crate::Error;
 ///
 /// # Errors
 ///
-/// - [`FrameError::Format`](crate::frame::FrameError::Format) when the JSON has a `format`
+/// - [`FrameError::Format`] when the JSON has a `format`
 ///   other than the model format, or none.
 /// - [`IoError::Json`] with the line and column when the text is not JSON or not a model.
 pub fn model_from_json(text: &str, source_name: &str) -> Result<Model, Error> {
