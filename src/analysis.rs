@@ -293,8 +293,9 @@ pub fn postprocess(s: &Structure, params: &[Vec<f64>], U: Mat<f64>) -> Solution 
 /// # Errors
 ///
 /// The [`FrameError`](crate::frame::FrameError) of
-/// [`Structure::readout`](crate::Structure::readout) for a label that is not a DOF of the
-/// structure (unknown node, not a branch, supported DOF).
+/// [`Structure::readout`](crate::Structure::readout) for a label it cannot read (an unknown
+/// node, a branch missing or not allowed, a full joint's centre, a branch end whose far node
+/// is supported).
 pub fn responses(
     s: &Structure,
     U: &Mat<f64>,

@@ -455,7 +455,7 @@ fn certified(state: &(Vec<bool>, f64, f64), f: f64, opts: &DriverOptions) -> boo
 /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when χ² or the parameters
 ///   of an accepted step are not finite.
 /// - [`IdentifyError::InadmissibleEstimate`](super::IdentifyError::InadmissibleEstimate) when
-///   an accepted point is not admissible on re-evaluation.
+///   an accepted point, re-centred by [`Residual::recentre`], is not admissible there.
 /// - The errors of [`Residual::evaluate`] and [`Residual::recentre`].
 pub fn minimize(
     res: &dyn Residual,

@@ -520,7 +520,7 @@ impl<'a> Problem<'a> {
     /// - The [`FrameError`](crate::frame::FrameError) of
     ///   [`Structure::readout`](crate::Structure::readout) for a reading that is not a DOF of the
     ///   structure, and [`FrameError::FixedDof`](crate::frame::FrameError::FixedDof) for one that
-    ///   reads only supported DOFs.
+    ///   reads a supported DOF.
     /// - [`IdentifyError::UnknownCase`] for a load case the model does not have, and
     ///   [`IdentifyError::DuplicateReading`] for a (case, label) read twice.
     /// - [`IdentifyError::NonFiniteReading`] for a reading whose value is not finite.

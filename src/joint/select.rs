@@ -38,7 +38,8 @@ pub enum Selection {
 /// - [`FrameError::UnknownId`] for a listed node that is not in the model, and
 ///   [`JointError::NotJointable`] for one listed twice or that cannot carry a joint.
 /// - [`JointError::NoJointableNode`] when no node is selected.
-/// - [`JointError::TooFewBranches`] for a selected node with fewer than two members.
+/// - [`JointError::TooFewBranches`] for a selected node with fewer than two members (which
+///   the checks above already refuse).
 /// - The errors of [`Structure::build`] on the copy.
 pub fn with_joints(model: &Model, selection: &Selection, stiffness: Option<f64>) -> Result<Model, Error> {
     let k0 = match stiffness {
