@@ -137,8 +137,7 @@ pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
 /// # Errors
 ///
 /// - [`FrameError::Mechanism`](crate::frame::FrameError::Mechanism) when K(k_J) is singular
-///   on the free DOFs, and [`Error::Solver`] when the sparse
-///   factorization fails otherwise.
+///   on the free DOFs, and [`Error::Solver`] when the sparse factorization fails otherwise.
 /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a sensitivity is not
 ///   finite.
 ///

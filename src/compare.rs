@@ -154,9 +154,8 @@ fn energy_from_factor_inverse(Linv: &Mat<f64>, load: &[f64]) -> f64 {
 /// - [`CompareError::Shape`], [`CompareError::NonFinite`] or [`CompareError::NotSymmetric`]
 ///   when a matrix is not square of the same size, not finite or not symmetric.
 /// - [`CompareError::NotPositiveDefinite`] when a stiffness matrix has no Cholesky factor.
-/// - [`NumericalError::Overflow`] when a flexibility entry,
-///   C_complex − C_simple, the MDSE load or an energy is not finite, and
-///   [`NumericalError::NoConvergence`] when the
+/// - [`NumericalError::Overflow`] when a flexibility entry, C_complex − C_simple, the MDSE
+///   load or an energy is not finite, and [`NumericalError::NoConvergence`] when the
 ///   eigen-decomposition does not converge.
 pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mdse, Error> {
     let n = K_complex.nrows();
@@ -198,10 +197,9 @@ pub fn mdse(K_complex: MatRef<'_, f64>, K_simple: MatRef<'_, f64>) -> Result<Mds
 /// - [`CompareError::Empty`] for 0x0 matrices.
 /// - [`CompareError::Shape`], [`CompareError::NonFinite`] or [`CompareError::NotSymmetric`]
 ///   when a matrix is not square of the same size, not finite or not symmetric.
-/// - [`NumericalError::Overflow`] when C_complex − C_simple,
-///   the MDSE load or an energy is not finite, and
-///   [`NumericalError::NoConvergence`] when the
-///   eigen-decomposition does not converge.
+/// - [`NumericalError::Overflow`] when C_complex − C_simple, the MDSE load or an energy is
+///   not finite, and [`NumericalError::NoConvergence`] when the eigen-decomposition does not
+///   converge.
 pub fn mdse_flexibility(Cc: &Mat<f64>, Cs: &Mat<f64>) -> Result<Mdse, Error> {
     let n = Cc.nrows();
     if n == 0 {

@@ -76,11 +76,10 @@ pub struct Condensed {
 ///
 /// # Errors
 ///
-/// - [`FrameError::DofOutOfRange`] or
-///   [`FrameError::FixedDof`] for an `extra` DOF out of
+/// - [`FrameError::DofOutOfRange`] or [`FrameError::FixedDof`] for an `extra` DOF out of
 ///   range or supported.
-/// - [`FrameError::Mechanism`] when K_CC is singular,
-///   and [`Error::Solver`] when its sparse factorization fails otherwise.
+/// - [`FrameError::Mechanism`] when K_CC is singular, and [`Error::Solver`] when its sparse
+///   factorization fails otherwise.
 pub fn condense(s: &Structure, extra: &[usize]) -> Result<Condensed, Error> {
     let retained = retained_dofs(s, extra)?;
     let p = Partition::new(s, &retained);
@@ -279,8 +278,7 @@ impl Condensed {
     ///
     /// - The errors of [`Structure::check_parameters`](crate::Structure::check_parameters) for
     ///   invalid `params`.
-    /// - [`FrameError::Mechanism`] when K_R + K_J has no
-    ///   Cholesky factor.
+    /// - [`FrameError::Mechanism`] when K_R + K_J has no Cholesky factor.
     pub fn solve(&self, s: &Structure, params: &[Vec<f64>]) -> Result<Mat<f64>, Error> {
         s.check_parameters(params)?;
         self.solve_unchecked(s, params)

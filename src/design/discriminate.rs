@@ -138,8 +138,8 @@ pub fn effects(s: &Structure, cand: &Validated, inf: &Information) -> Result<Eff
 /// # Errors
 ///
 /// - The errors of [`Baseline::at`] and [`Baseline::read_at`] at `params`.
-/// - [`DesignError::UnknownCandidate`] for a
-///   `Representatives::Given` candidate the library does not have.
+/// - [`DesignError::UnknownCandidate`] for a `Representatives::Given` candidate the library
+///   does not have.
 /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a discrimination
 ///   column is not finite.
 pub fn effects_at(

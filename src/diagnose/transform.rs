@@ -104,9 +104,8 @@ impl Effect {
     ///
     /// # Errors
     ///
-    /// [`DiagnoseError::NotApplicable`] with the
-    /// reason when the candidate's family has no exact change or the change cannot be prepared
-    /// on `s`.
+    /// [`DiagnoseError::NotApplicable`] with the reason when the candidate's family has no
+    /// exact change or the change cannot be prepared on `s`.
     pub fn prepare(
         c: &Candidate,
         size: &[f64],
@@ -250,8 +249,8 @@ impl Effect {
     ///
     /// # Errors
     ///
-    /// [`DiagnoseError::NotApplicable`] with the
-    /// reason when the family has no exact change or the change cannot be written into `m`.
+    /// [`DiagnoseError::NotApplicable`] with the reason when the family has no exact change or
+    /// the change cannot be written into `m`.
     pub fn apply(&self, m: &mut Model, theta: &[f64]) -> Result<(), DiagnoseError> {
         self.apply_change(m, theta)
             .map_err(|reason| DiagnoseError::NotApplicable {

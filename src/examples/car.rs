@@ -196,9 +196,9 @@ fn orientation(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 ///
 /// # Panics
 ///
-/// If [`joint_load_cases`] refuses the built model
-/// (no joint `J1`, or a branch that is not one of its elements); the model built here always
-/// has both, and the load options are valid constants, so this does not happen.
+/// If [`joint_load_cases`] refuses the built model (no joint `J1`, or a branch that is not
+/// one of its elements); the model built here always has both, and the load options are
+/// valid constants, so this does not happen.
 pub fn car() -> Model {
     let mut m = Model::new("car");
     m.description = "Body-in-white space-frame stick model of a sedan (after the paper's section VI-B, \

@@ -10,9 +10,9 @@ use crate::simulate::{joint_load_cases, Layout};
 ///
 /// # Panics
 ///
-/// If [`joint_load_cases`] refuses the built model
-/// (no joint `J7`, or a branch that is not one of its elements); the model built here always
-/// has both, and the load options are valid constants, so this does not happen.
+/// If [`joint_load_cases`] refuses the built model (no joint `J7`, or a branch that is not
+/// one of its elements); the model built here always has both, and the load options are
+/// valid constants, so this does not happen.
 pub fn cube() -> Model {
     let mut m = Model::new("cube");
     m.description = "Cube frame of the paper's section VI-A: 0.2 m members, node 1 clamped, \

@@ -277,8 +277,7 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
 ///
 /// - The errors of the whitened Jacobian at `k` ([`whitened_scaled_jacobian`], or the full
 ///   joints' information matrix).
-/// - [`NumericalError::NoConvergence`] when its SVD
-///   does not converge.
+/// - [`NumericalError::NoConvergence`] when its SVD does not converge.
 /// - [`IdentifyError::NotIdentifiable`] naming the combination when the eigenvalue ratio is at
 ///   most [`NOT_IDENTIFIABLE`] (or NaN).
 pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> {

@@ -9,8 +9,8 @@ use crate::Error;
 ///
 /// # Errors
 ///
-/// - [`FrameError::Format`] when the JSON has a `format`
-///   other than the model format, or none.
+/// - [`FrameError::Format`] when the JSON has a `format` other than the model format, or
+///   none.
 /// - [`IoError::Json`] with the line and column when the text is not JSON or not a model.
 pub fn model_from_json(text: &str, source_name: &str) -> Result<Model, Error> {
     // Check the format tag first, so a wrong version reads as such rather than as a
