@@ -27,6 +27,7 @@
 // Every public item is documented (checked here, so that `cargo build` and clippy fail on a
 // new undocumented one).
 #![deny(missing_docs)]
+#![warn(clippy::missing_errors_doc, clippy::missing_panics_doc)]
 
 pub mod analysis;
 pub mod compare;

@@ -7,6 +7,10 @@ use crate::frame::model::*;
 /// The lattice of nx x ny x nz nodes with up to `n_joints` joints `J1`, `J2`, ... (a node drawn
 /// twice gets one), each with springs of 1e5 N·m/rad, and four load cases of 1 kN (along x, y, z,
 /// x) at the top-layer node (nx/2, ny/2). Needs nx, ny, nz of at least 3 (interior nodes).
+///
+/// # Panics
+///
+/// If `n_joints` > 0 and nx, ny or nz is below 3.
 pub fn lattice(nx: usize, ny: usize, nz: usize, n_joints: usize) -> Model {
     let mut m = Model::new(&format!("lattice-{nx}x{ny}x{nz}"));
     let id = |i: usize, j: usize, k: usize| (1 + i + nx * (j + ny * k)) as u64;
@@ -131,6 +135,10 @@ fn add_diagonal_joints(m: &mut Model, n: [usize; 3], n_joints: usize, id: impl F
 /// branch (1 kN, 12 cases for the six branches), and the joint's sensor sets
 /// ([`super::joint_sensor_sets`]: `away` reads the joint's translations, the branch-end
 /// rotations and all six DOFs of the six far ends).
+///
+/// # Panics
+///
+/// If nx, ny or nz is below 3 (the lattice has no interior node for its joint).
 pub fn with_far_loads(nx: usize, ny: usize, nz: usize) -> Model {
     let mut m = lattice(nx, ny, nz, 1);
     let j = m.joints[0].clone();

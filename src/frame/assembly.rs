@@ -243,6 +243,10 @@ pub fn branch_arms(
 /// comment, fields are trimmed): not empty, no comma, quote or line break, no leading
 /// '#', no surrounding whitespace. Refused here, at model load, so that no reading is
 /// ever dropped or misread later.
+///
+/// # Errors
+///
+/// [`FrameError::BadCaseName`] with the reason.
 pub fn check_case_name(name: &str) -> Result<(), FrameError> {
     let reason = if name.is_empty() {
         Some("is empty")
@@ -275,6 +279,16 @@ impl Structure {
     /// `dir` (global axes), at the element's own offsets, by central differences with step `h`
     /// ([`element::offset_element_derivative`]: the rigid link, flexible length and axes
     /// together). Used by the diagnosis' offset columns and the zone estimator's offsets.
+    ///
+    /// # Errors
+    ///
+    /// [`FrameError::UnknownId`] when `ed`'s element or one of its nodes is not in this
+    /// structure's model (an `ed` of another structure), and the element's own axis errors
+    /// ([`FrameError::ZeroLength`], [`FrameError::OrientationParallel`]) at the moved end.
+    ///
+    /// # Panics
+    ///
+    /// If `end` is not 0 or 1.
     pub fn offset_derivative(&self, ed: &ElementData, end: usize, dir: [f64; 3], h: f64) -> Result<Mat12, FrameError> {
         // `ed` may come from another structure: its element and nodes are looked up.
         let unknown = |kind: &'static str, id: u64| FrameError::UnknownId {
@@ -345,8 +359,16 @@ impl Structure {
 
     /// Global DOF of a user label. A translation at a joint may name a branch: that
     /// branch end's own translation when the joint has springs `kt`, else the joint's.
+    ///
+    /// # Errors
+    ///
+    /// The label's node is unknown ([`FrameError::UnknownId`]); it names a branch where the
+    /// node has no joint ([`FrameError::BranchNotAllowed`]) or an element that is not one of
+    /// the joint's branches ([`FrameError::NotABranch`]); a rotation at a joint names no branch
+    /// ([`FrameError::BranchRequired`]); or it lies inside a full joint's rigid region
+    /// ([`FrameError::InsideFullJoint`], [`FrameError::FullJointBranchTranslation`]).
     pub fn dof_of(&self, what: &str, l: &DofLabel) -> Result<usize, FrameError> {
-        let is_joint = self.joints.iter().any(|j| j.node == l.node);
+        let joint = self.joints.iter().find(|j| j.node == l.node);
         if !self.model.nodes.iter().any(|n| n.id == l.node) {
             return Err(FrameError::UnknownId {
                 owner: what.into(),
@@ -390,23 +412,22 @@ impl Structure {
                 }),
             };
         }
-        let key = match (is_joint, l.branch, l.dof.is_rotation()) {
-            (false, Some(b), _) => {
+        let key = match (joint, l.branch, l.dof.is_rotation()) {
+            (None, Some(b), _) => {
                 return Err(FrameError::BranchNotAllowed {
                     what: what.into(),
                     node: l.node,
                     branch: b,
                 })
             }
-            (true, None, true) => {
+            (Some(_), None, true) => {
                 return Err(FrameError::BranchRequired {
                     what: what.into(),
                     label: l.to_string(),
                     node: l.node,
                 })
             }
-            (true, Some(b), false) => {
-                let j = self.joints.iter().find(|j| j.node == l.node).expect("joint node");
+            (Some(j), Some(b), false) => {
                 if !j.branches.contains(&b) {
                     return Err(FrameError::NotABranch {
                         what: what.into(),
@@ -434,6 +455,11 @@ impl Structure {
     /// `away` set (the joint's DOFs plus the branches' far ends).
     /// A label of the set inside a full joint's rigid region is refused here, when the set is
     /// used ([`FrameError::InsideFullJoint`]).
+    ///
+    /// # Errors
+    ///
+    /// [`FrameError::UnknownId`] for a set the model does not define, and the errors of
+    /// [`Structure::dof_of`] for a label of the set (a fixed DOF: [`FrameError::FixedDof`]).
     pub fn sensor_set(&self, name: &str) -> Result<Vec<DofLabel>, FrameError> {
         let set = self.sensor_set_labels(name)?;
         for l in &set {
@@ -472,6 +498,11 @@ impl Structure {
     /// (the `names` of an estimate: the parameters of every joint that is not `known`, joint by
     /// joint; a known joint keeps its nominal values), or every joint's parameters in joint order.
     /// Any other length is a [`FrameError::FlatParameterCount`] naming both accepted lengths.
+    ///
+    /// # Errors
+    ///
+    /// [`FrameError::FlatParameterCount`] for any other length, and the joint model's own
+    /// check of each joint's values ([`Structure::check_parameters`]).
     pub fn parameters_from_flat(&self, flat: &[f64]) -> Result<Vec<Vec<f64>>, Error> {
         let known: Vec<bool> = self.model.joints.iter().map(|j| j.known).collect();
         let identified: usize = self
@@ -530,6 +561,12 @@ impl Structure {
     }
 
     /// Check a full parameter set (one vector per joint).
+    ///
+    /// # Errors
+    ///
+    /// [`FrameError::JointParameterSets`] when there is not one vector per joint, and the
+    /// joint model's check of each vector (its length, finite and admissible values:
+    /// [`crate::joint::JointError`]).
     pub fn check_parameters(&self, params: &[Vec<f64>]) -> Result<(), Error> {
         if params.len() != self.joints.len() {
             return Err(FrameError::JointParameterSets {

@@ -20,6 +20,12 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 impl Structure {
     /// Validate and number a model. Every id, property, geometry and joint is checked;
     /// the first problem found is returned as a named error.
+    ///
+    /// # Errors
+    ///
+    /// The first problem in the phases' order, as a [`FrameError`] (format, ids, references,
+    /// properties, geometry, supports, loads, sensor corrections and sets) or a
+    /// [`JointError`] (branches, parameters, per-branch fields, full joints' regions).
     pub fn build(model: &Model) -> Result<Structure, Error> {
         // The model's own ids, properties and joints, in file order.
         let v = Validated::check(model)?;

@@ -18,6 +18,16 @@ use std::collections::HashMap;
 /// K_region of joint `ji` of `s` at its nominal parameters, on the 6n far-node DOFs
 /// [u_1 θ_1 ... u_n θ_n], and the arms from the joint centre to the far nodes. A joint that is
 /// already full is refused (`JointError::FullUnsupported`).
+///
+/// # Errors
+///
+/// `JointError::FullUnsupported` for a full joint; a far node that is not a free DOF of `s`
+/// ([`Structure::dof_of`]'s errors); a region that is a mechanism once its far nodes are
+/// held ([`Structure::mechanism`]'s error naming the DOF).
+///
+/// # Panics
+///
+/// If `ji` is not the index of a joint of `s`.
 pub fn region_stiffness(s: &Structure, ji: usize) -> Result<(Mat<f64>, Vec<[f64; 3]>), Error> {
     let j = &s.joints[ji];
     if j.model.kind == JointModelKind::Full {
@@ -101,6 +111,14 @@ pub fn region_stiffness(s: &Structure, ji: usize) -> Result<(Mat<f64>, Vec<[f64;
 
 /// The parameters (upper triangle of K_f) of the full joint equivalent to joint `ji`'s
 /// region in `s` (see the module doc).
+///
+/// # Errors
+///
+/// Those of [`region_stiffness`].
+///
+/// # Panics
+///
+/// If `ji` is not the index of a joint of `s`.
 pub fn full_parameters(s: &Structure, ji: usize) -> Result<Vec<f64>, Error> {
     let (K_region, arms) = region_stiffness(s, ji)?;
     let Kf = full::from_region(K_region.as_ref(), &arms);
@@ -112,6 +130,13 @@ pub fn full_parameters(s: &Structure, ji: usize) -> Result<Vec<f64>, Error> {
 /// Refused with a named error where the region is not free of supports, or where a full
 /// joint is not possible (a branch ending at another joint, a load or sensor at the centre:
 /// the converted model's build says which).
+///
+/// # Errors
+///
+/// Those of [`Structure::build`] on `model` and on the converted model,
+/// [`FrameError::UnknownId`] for an `only` that names no joint,
+/// [`FrameError::InsideFullJoint`] for a support at a converted joint's node, and those of
+/// [`region_stiffness`].
 pub fn with_full_joints(model: &Model, only: Option<&str>) -> Result<Model, Error> {
     let s = Structure::build(model)?;
     if let Some(id) = only.filter(|id| s.joint_index(id).is_none()) {
@@ -157,6 +182,13 @@ pub fn with_full_joints(model: &Model, only: Option<&str>) -> Result<Model, Erro
 /// section and orientation. A model whose branch elements are whole members can then use the
 /// full joint or a rigid zone without editing its mesh. Lengths must be positive and
 /// shorter than their branch element (a named error says which is not).
+///
+/// # Errors
+///
+/// Those of [`Structure::build`] on `model` and on the result, [`FrameError::UnknownId`] for
+/// an `only` that names no joint, [`FrameError::RegionLengthCount`] for neither one length
+/// nor one per branch, and a [`FrameError`] naming a length that is not positive and finite
+/// or not shorter than its branch element.
 pub fn with_region_length(model: &Model, only: Option<&str>, lengths: &[f64]) -> Result<Model, Error> {
     Structure::build(model)?;
     if let Some(id) = only.filter(|id| !model.joints.iter().any(|j| j.id == *id)) {
@@ -179,21 +211,18 @@ pub fn with_region_length(model: &Model, only: Option<&str>, lengths: &[f64]) ->
             }
             .into());
         }
-        let x0 = node_xyz(&out, j.node);
+        let x0 = node_xyz(&out, j.node)?;
         for (bi, &b) in j.branches.iter().enumerate() {
             let l = if lengths.len() == 1 { lengths[0] } else { lengths[bi] };
-            let ei = out
-                .elements
-                .iter()
-                .position(|e| e.id == b)
-                .expect("a built model's branch exists");
-            let el = out.elements[ei].clone();
-            let far = if el.nodes[0] == j.node {
-                el.nodes[1]
-            } else {
-                el.nodes[0]
+            // In `out` as split so far. A branch shared with a joint split before no longer
+            // ends at this joint (its id names that joint's inner piece): the final build
+            // refuses the result (the branch not attached).
+            let Some(ei) = out.elements.iter().position(|e| e.id == b) else {
+                return Err(unknown("element", b).into());
             };
-            let xf = node_xyz(&out, far);
+            let el = out.elements[ei].clone();
+            let far = el.far_end(j.node);
+            let xf = node_xyz(&out, far)?;
             let a = [xf[0] - x0[0], xf[1] - x0[1], xf[2] - x0[2]];
             let member = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
             // A region reaching (nearly) the far node would leave a zero-length element.
@@ -232,10 +261,18 @@ pub fn with_region_length(model: &Model, only: Option<&str>, lengths: &[f64]) ->
     Ok(out)
 }
 
-fn node_xyz(m: &Model, id: u64) -> [f64; 3] {
+fn node_xyz(m: &Model, id: u64) -> Result<[f64; 3], FrameError> {
     m.nodes
         .iter()
         .find(|n| n.id == id)
-        .expect("a built model's node exists")
-        .xyz
+        .map(|n| n.xyz)
+        .ok_or_else(|| unknown("node", id))
+}
+
+fn unknown(kind: &'static str, id: u64) -> FrameError {
+    FrameError::UnknownId {
+        owner: "region length".into(),
+        kind,
+        id: id.to_string(),
+    }
 }

@@ -35,6 +35,10 @@ pub fn model_schema() -> Schema {
 }
 
 /// [`model_schema`] as the shipped file holds it: pretty-printed, with a trailing newline.
+///
+/// # Panics
+///
+/// Not in practice: the `expect` is on serializing a JSON value, whose keys are strings.
 pub fn model_schema_text() -> String {
     // A Schema is a serde_json::Value (string keys only): serializing it cannot fail.
     let mut text = serde_json::to_string_pretty(&model_schema()).expect("a JSON value serializes");

@@ -483,6 +483,10 @@ pub fn identify_zone_with(
 
 /// [`identify_zone_with`] on a built structure: every structure of the fit (the start's, each
 /// trial point's) solves with `s`'s solver settings and context ([`Structure::with_solver`]).
+///
+/// # Errors
+///
+/// Those of [`identify_zone_with`], but for `s`'s own build.
 pub fn identify_zone_on(
     s: &Structure,
     readings: &[Reading],
