@@ -140,14 +140,15 @@ pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
 ///   on the free DOFs, and [`Error::Solver`] when the sparse factorization fails otherwise.
 /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a sensitivity is not
 ///   finite.
-///
-/// `params` is not checked here (unlike [`solve`]).
+/// - The errors of [`Structure::check_parameters`] for `params`, as in [`solve`].
 pub fn sensitivities(
     s: &Structure,
     params: &[Vec<f64>],
     U: &Mat<f64>,
     dK: &[Vec<(usize, usize, f64)>],
 ) -> Result<Vec<Mat<f64>>, Error> {
+    // A short `params` would otherwise be cut short silently by joint_triplets' zip.
+    s.check_parameters(params)?;
     let mut t = s.structure_triplets();
     t.extend(s.joint_triplets(params));
     let n = s.n_free();

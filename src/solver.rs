@@ -206,14 +206,17 @@ impl SolverOptions {
     /// # Errors
     ///
     /// [`SolverError::BadThreads`] when `threads` is `Some(0)`, and
-    /// [`SolverError::BadThreadsEnv`] when `threads` is None and [`THREADS_ENV`] is set (as valid
-    /// Unicode) to anything but a positive integer.
+    /// [`SolverError::BadThreadsEnv`] when `threads` is None and [`THREADS_ENV`] is set to
+    /// anything but a positive integer (a value that is not Unicode shown lossily).
     pub fn thread_count(&self) -> Result<usize, SolverError> {
         match self.threads {
             Some(0) => Err(SolverError::BadThreads { value: 0 }),
             Some(t) => Ok(t),
             None => match std::env::var(THREADS_ENV) {
-                Err(_) => Ok(0),
+                Err(std::env::VarError::NotPresent) => Ok(0),
+                Err(std::env::VarError::NotUnicode(raw)) => Err(SolverError::BadThreadsEnv {
+                    value: raw.to_string_lossy().into_owned(),
+                }),
                 Ok(v) => match v.trim().parse::<usize>() {
                     Ok(t) if t > 0 => Ok(t),
                     _ => Err(SolverError::BadThreadsEnv { value: v }),

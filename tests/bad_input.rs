@@ -193,3 +193,32 @@ fn parameter_sets_and_dof_numbers_out_of_range_are_named() {
     );
     assert_eq!(e.to_string(), format!("retained DOF {n} out of range (n_dofs = {n})"));
 }
+
+#[test]
+fn direct_calls_below_the_estimators_name_their_bad_input() {
+    use flexjoint::identify::covariance::check_identifiable;
+    use flexjoint::identify::{IdentifyError, Problem};
+    use flexjoint::simulate::{simulate, SimulateOptions};
+    // Sensitivities with one parameter vector too few: named, not cut short by a zip.
+    let s = Structure::build(&cube()).unwrap();
+    let U = solve(&s, &s.nominal_parameters()).unwrap().U;
+    let e = flexjoint::analysis::sensitivities(&s, &[], &U, &[]).unwrap_err();
+    assert!(
+        matches!(e, Error::Frame(FrameError::JointParameterSets { joints: 1, given: 0 })),
+        "{e:?}"
+    );
+    // The identifiability check of a problem with no parameter (its one joint known).
+    let mut m = cube();
+    m.joints[0].known = true;
+    let s = Structure::build(&m).unwrap();
+    let sim = simulate(
+        &s,
+        &s.nominal_parameters(),
+        &s.sensor_set("joint").unwrap(),
+        &SimulateOptions::default(),
+    )
+    .unwrap();
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m)).unwrap();
+    let e = check_identifiable(&p, &[]).unwrap_err();
+    assert!(matches!(e, Error::Identify(IdentifyError::NoParameters)), "{e:?}");
+}

@@ -28,6 +28,16 @@ fn threads_from_the_environment_and_symbolic_reuse() {
             other => panic!("FLEXJOINT_THREADS={bad:?}: {:?}", other.map(|c| c.factor)),
         }
     }
+    // A value that is not Unicode is refused too, not read as unset (unix: arbitrary bytes).
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        std::env::set_var("FLEXJOINT_THREADS", std::ffi::OsStr::from_bytes(b"2\xff"));
+        match condense(&forced(None), &[]) {
+            Err(Error::Solver(SolverError::BadThreadsEnv { value })) => assert_eq!(value, "2\u{fffd}"),
+            other => panic!("non-Unicode FLEXJOINT_THREADS: {:?}", other.map(|c| c.factor)),
+        }
+    }
     std::env::remove_var("FLEXJOINT_THREADS");
 
     // A structure rebuilt with the first one's solver context (what a refit or a load change

@@ -280,6 +280,7 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
 /// - [`NumericalError::NoConvergence`] when its SVD does not converge.
 /// - [`IdentifyError::NotIdentifiable`] naming the combination when the eigenvalue ratio is at
 ///   most [`NOT_IDENTIFIABLE`] (or NaN).
+/// - [`IdentifyError::NoParameters`] when the problem has no parameter.
 pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error> {
     condition_of(problem, &whitened(problem, k)?)
 }
@@ -306,12 +307,10 @@ fn condition_of(problem: &Problem<'_>, w: &Whitened) -> Result<f64, Error> {
 /// Jacobian whose columns are `names` (the zone estimator's too): the condition number, or a
 /// [`IdentifyError::NotIdentifiable`] naming the combination of σ_min.
 pub(crate) fn refuse_if_singular(sigma: &[f64], V: &Mat<f64>, names: &[String]) -> Result<f64, Error> {
-    let (imin, lo) = sigma
-        .iter()
-        .copied()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .expect("at least one parameter");
+    // No parameter (every joint known): check_identifiable is public, so named here too.
+    let Some((imin, lo)) = sigma.iter().copied().enumerate().min_by(|a, b| a.1.total_cmp(&b.1)) else {
+        return Err(IdentifyError::NoParameters.into());
+    };
     let hi = sigma.iter().copied().fold(0.0f64, f64::max);
     let ratio = if hi > 0.0 { (lo / hi).powi(2) } else { 0.0 };
     if ratio.is_nan() || ratio <= NOT_IDENTIFIABLE {

@@ -64,7 +64,7 @@ fn local_rotation(u: &[f64; 12], L: f64, xi: f64) -> [f64; 3] {
 }
 
 /// The noise-free averaged reading of `label` (a branch-end rotation) in load case column
-/// `case` of the displacements `U`, and the number of stations averaged.
+/// `case` of the displacements `U` (the caller counts `avg.points` stations).
 ///
 /// # Errors
 ///
@@ -78,7 +78,7 @@ fn local_rotation(u: &[f64; 12], L: f64, xi: f64) -> [f64; 3] {
 /// [`Structure::readout`] has accepted, whose branch is an element of the model. With
 /// `avg.points` 0 (refused by [`Averaging::validate`]) the station count underflows, a panic
 /// when overflow checks are on.
-pub fn averaged_rotation(
+pub(crate) fn averaged_rotation(
     s: &Structure,
     U: &Mat<f64>,
     case: usize,
