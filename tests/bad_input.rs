@@ -201,8 +201,8 @@ fn direct_calls_below_the_estimators_name_their_bad_input() {
     use flexjoint::simulate::{simulate, SimulateOptions};
     // Sensitivities with one parameter vector too few: named, not cut short by a zip.
     let s = Structure::build(&cube()).unwrap();
-    let U = solve(&s, &s.nominal_parameters()).unwrap().U;
-    let e = flexjoint::analysis::sensitivities(&s, &[], &U, &[]).unwrap_err();
+    let u = solve(&s, &s.nominal_parameters()).unwrap().U;
+    let e = flexjoint::analysis::sensitivities(&s, &[], &u, &[]).unwrap_err();
     assert!(
         matches!(e, Error::Frame(FrameError::JointParameterSets { joints: 1, given: 0 })),
         "{e:?}"
