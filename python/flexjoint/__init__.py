@@ -50,8 +50,10 @@ from .errors import (
     StudyError,
 )
 from .frame import EXAMPLES, example, info, load, with_joints
+from .identify import DEFAULTS as IDENTIFY_DEFAULTS
 from .identify import deterministic, identify, identify_zone, result_json
 from .report_page import report
+from .simulate import DEFAULTS as SIMULATE_DEFAULTS
 from .simulate import Measurements, read_csv, simulate, write_csv
 from .solver import ORDERINGS, with_solver
 from .studies import read_study, study  # studies on Dask (docs/studies.md); dask itself is imported on use
@@ -62,7 +64,9 @@ __all__ = [
     "DIAGNOSE_OPTIONS",
     "EFFECT_FAMILIES",
     "EXAMPLES",
+    "IDENTIFY_DEFAULTS",
     "ORDERINGS",
+    "SIMULATE_DEFAULTS",
     "Condensed",
     "DesignError",
     "FileError",

@@ -14,8 +14,11 @@ __all__ = [
     "EFFECT_FAMILIES",
     "EXAMPLES",
     "FULL_JOINT_PROGRESS_STAGE",
+    "IDENTIFY_DEFAULTS",
     "JOINT_MODELS",
+    "READINGS_HEADER",
     "SCHEDULES",
+    "SIMULATE_DEFAULTS",
     "ZONE_PROGRESS_STAGE",
     "ZONE_START",
     "Condensed",
@@ -48,6 +51,9 @@ EFFECT_FAMILIES: tuple[str, ...]
 DIAGNOSE_OPTIONS: tuple[str, ...]
 DESIGN_DEFAULTS: dict[str, float | int | bool | str | tuple[float, float] | None]
 DIAGNOSE_DEFAULTS: dict[str, float | int | bool]
+IDENTIFY_DEFAULTS: dict[str, float | int | bool | str]
+READINGS_HEADER: str
+SIMULATE_DEFAULTS: dict[str, float | int | bool]
 SCHEDULES: tuple[str, ...]
 JOINT_MODELS: tuple[str, ...]
 
@@ -315,15 +321,15 @@ class Condensed:
     def expand(self, U_R: F64) -> F64: ...
 
 def simulate(model: Model, sensors: Sequence[Label], parameters: Params | None = None,
-             relative: float = 0.05, absolute: float | None = None,
-             floor: tuple[float, float] | None = None, weight_relative: float = 0.05,
-             seed: int | None = None, bias: float = 1.0, reference: bool = True,
+             relative: float | None = None, absolute: float | None = None,
+             floor: tuple[float, float] | None = None, weight_relative: float | None = None,
+             seed: int | None = None, bias: float | None = None, reference: bool | None = None,
              cases: int | None = None,
              averaging: tuple[int, float] | None = None) -> tuple[list[Row], F64, F64]: ...
 def identify(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
-             initial: Params | None = None, schedule: str = "combined",
+             initial: Params | None = None, schedule: str | None = None,
              fixed_point_steps: int | None = None, max_iterations: int | None = None,
-             step_tol: float = 1e-9, damped: bool = True, prior_factor: float | None = None,
+             step_tol: float | None = None, damped: bool | None = None, prior_factor: float | None = None,
              restarts: int | None = None,
              progress: Callable[[str, int, int], object] | None = None,
              notes: Sequence[str] | None = None) -> IdentifyResult:

@@ -628,7 +628,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_import)
     s = _command(sub, "simulate", help="simulate noisy measurements (section V)")
     s.add_argument("model", help=_MODEL_HELP)
-    s.add_argument("--noise", type=float, default=0.05,
+    sd = _core.SIMULATE_DEFAULTS  # the core's defaults, stated once
+    s.add_argument("--noise", type=float, default=sd["noise"],
                    help="relative sigma, sigma = NOISE x |reading| (the paper's 5%%); 0 gives exact readings, "
                         "weighted with sigma = 5%% x |reading|")
     s.add_argument("--floor", type=_floor_arg, metavar="T[,R]",
@@ -637,8 +638,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--average", type=_average_arg, metavar="N,SPACING",
                    help="read each branch-end rotation as the mean of N stations SPACING m apart along the "
                         "branch (section V)")
-    s.add_argument("--seed", type=int, default=0, help="seed of the noise")
-    s.add_argument("--bias", type=float, default=1.0, help="true loads = nominal x BIAS")
+    s.add_argument("--seed", type=int, default=sd["seed"], help="seed of the noise")
+    s.add_argument("--bias", type=float, default=sd["bias"], help="true loads = nominal x BIAS")
     s.add_argument("--sensors", default="joint",
                    help="a sensor-set name: joint (the joint's DOFs), all (every sensor of the model; for the "
                         "bundled examples the 'away' set: the joint plus the branches' far ends), or another set "
@@ -670,7 +671,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--zone-kt", action="store_true",
                    help="identify translational springs between the joint centre and each branch end too "
                         "(kt<branch>x|y|z, N/m; from the model's kt, else EA/L of the branch member)")
-    s.add_argument("--schedule", default="combined", choices=list(_core.SCHEDULES),
+    s.add_argument("--schedule", default=_core.IDENTIFY_DEFAULTS["schedule"], choices=list(_core.SCHEDULES),
                    help="combined: 3 fixed-point steps (the paper's), then the bounded trust-region driver; "
                         "newton: the driver alone; fixed-point: the fixed point alone")
     s.add_argument("--prior-factor", type=float, default=None, metavar="F",

@@ -19,12 +19,16 @@ from .solver import with_solver
 if TYPE_CHECKING:
     from ._core import IdentifyResult, ResultDocument
 
-__all__ = ["deterministic", "has_zone", "identify", "identify_zone", "result_json"]
+__all__ = ["DEFAULTS", "deterministic", "has_zone", "identify", "identify_zone", "result_json"]
+
+#: The estimator's defaults, stated once in the core (Rust ``identify::Options::default``); an
+#: option of :func:`identify` left None takes its value from here.
+DEFAULTS: dict = _core.IDENTIFY_DEFAULTS
 
 
-def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str = "combined",
-             fixed_point_steps: int = 3, max_iterations: int | None = None, step_tol: float = 1e-9,
-             damped: bool = True, ordering: str | None = None, threads: int | None = None,
+def identify(model: Model, measurements: Measurements, *, initial=None, schedule: str | None = None,
+             fixed_point_steps: int | None = None, max_iterations: int | None = None,
+             step_tol: float | None = None, damped: bool | None = None, ordering: str | None = None, threads: int | None = None,
              offsets: bool = False, kt: bool = False, prior: dict | None = None,
              restarts: int | None = None, progress=None) -> IdentifyResult:
     """Estimate the joint parameters from ``measurements``.
@@ -34,7 +38,9 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     ``initial=res["values"]`` restarts from an estimate), or a positive number, a factor on the
     nominal parameters (as the CLI's ``--initial`` and the studies take it); the model's nominal
     parameters when omitted. ``schedule`` is ``"combined"`` (``fixed_point_steps`` fixed-point steps, then Newton),
-    ``"newton"`` or ``"fixed-point"``. The combined and Newton schedules finish with the bounded
+    ``"newton"`` or ``"fixed-point"``. An option left None is the core's default
+    (:data:`DEFAULTS`, ``flexjoint.IDENTIFY_DEFAULTS``, Rust ``identify::Options::default``:
+    the combined schedule, 3 fixed-point steps, ``step_tol`` 1e-9, damped, 2 restarts). The combined and Newton schedules finish with the bounded
     trust-region driver (Rust ``identify::fit``: Levenberg-Marquardt in ln k, each spring boxed
     within a factor 1e6 of its nominal value, gain-ratio acceptance), restarted up to
     ``restarts`` times (default 2: once with the springs that ended at a bound or beyond a factor

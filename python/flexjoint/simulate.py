@@ -11,9 +11,13 @@ import numpy as np
 from . import _core
 from ._core import Model
 
-__all__ = ["Measurements", "covariance_csv", "is_own_sidecar", "read_csv", "sidecar_path", "simulate", "write_csv"]
+__all__ = ["DEFAULTS", "Measurements", "covariance_csv", "is_own_sidecar", "read_csv", "sidecar_path", "simulate", "write_csv"]
 
-HEADER = "case,node,branch,dof,value,sigma"
+HEADER: str = _core.READINGS_HEADER  # the readings CSV's header (Rust io::csv::HEADER)
+
+#: The simulation's defaults, stated once in the core (Rust ``simulate::SimulateOptions::default``);
+#: an option of :func:`simulate` left None takes its value from here.
+DEFAULTS: dict = _core.SIMULATE_DEFAULTS
 
 
 @dataclass
@@ -58,9 +62,9 @@ class Measurements:
         return _core.write_readings(list(self.rows))
 
 
-def simulate(model: Model, sensors="joint", *, parameters=None, noise: float = 0.05, absolute=None,
-             floor=None, weight_relative: float = 0.05, seed: int = 0, bias: float = 1.0,
-             reference: bool = True, cases: int | None = None, averaging=None, ordering: str | None = None,
+def simulate(model: Model, sensors="joint", *, parameters=None, noise: float | None = None, absolute=None,
+             floor=None, weight_relative: float | None = None, seed: int | None = None,
+             bias: float | None = None, reference: bool | None = None, cases: int | None = None, averaging=None, ordering: str | None = None,
              threads: int | None = None) -> Measurements:
     """Exact responses at ``sensors`` (a set name or ``(node, branch, dof)`` labels) with seeded
     Gaussian noise, the paper's section V / VI-A model: sigma = ``noise`` x |value| ("5% of the
@@ -75,7 +79,11 @@ def simulate(model: Model, sensors="joint", *, parameters=None, noise: float = 0
     as the mean of ``points`` stations ``spacing`` m apart along the branch member, starting at
     the branch end (section V's third error source; its noise is 1/sqrt(points) of one
     station's). ``ordering``, ``threads``: the sparse factorization of the solve
-    (:mod:`flexjoint.solver`)."""
+    (:mod:`flexjoint.solver`).
+
+    An option left None is the core's default (:data:`DEFAULTS`, ``flexjoint.SIMULATE_DEFAULTS``,
+    Rust ``simulate::SimulateOptions::default``: ``noise`` and ``weight_relative`` 0.05, seed 0,
+    ``bias`` 1, ``reference`` on)."""
     from .solver import with_solver
 
     model = with_solver(model, ordering, threads)

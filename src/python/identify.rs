@@ -15,9 +15,11 @@ use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-/// Weighted least-squares identification (section IV). Returns a dict.
+/// Weighted least-squares identification (section IV). Returns a dict. An option left None is
+/// the core's ([`crate::identify::Options::default`]; `max_iterations`:
+/// [`crate::identify::default_max_iterations`]).
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = "combined", fixed_point_steps = None, max_iterations = None, step_tol = 1e-9, damped = true, prior_factor = None, restarts = None, progress = None, notes = None))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = None, fixed_point_steps = None, max_iterations = None, step_tol = None, damped = None, prior_factor = None, restarts = None, progress = None, notes = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
@@ -25,11 +27,11 @@ pub fn identify<'py>(
     readings: Bound<'py, PyAny>,
     covariance: Option<PyReadonlyArray2<'py, f64>>,
     initial: Option<Bound<'py, PyAny>>,
-    schedule: &str,
+    schedule: Option<&str>,
     fixed_point_steps: Option<Bound<'py, PyAny>>,
     max_iterations: Option<Bound<'py, PyAny>>,
-    step_tol: f64,
-    damped: bool,
+    step_tol: Option<f64>,
+    damped: Option<bool>,
     prior_factor: Option<f64>,
     restarts: Option<Bound<'py, PyAny>>,
     progress: Option<Bound<'py, PyAny>>,
@@ -37,9 +39,10 @@ pub fn identify<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     use crate::identify::{Options, Problem, Schedule};
     let callback = super::progress::Callback::new(progress)?;
-    let restarts = opt_usize(restarts.as_ref(), "restarts")?.unwrap_or(Options::default().restarts);
+    let d = Options::default();
+    let restarts = opt_usize(restarts.as_ref(), "restarts")?.unwrap_or(d.restarts);
     let rows = rows_arg(&readings, "readings")?;
-    let fixed_point_steps = opt_usize(fixed_point_steps.as_ref(), "fixed_point_steps")?.unwrap_or(3);
+    let fixed_point_steps = opt_usize(fixed_point_steps.as_ref(), "fixed_point_steps")?.unwrap_or(d.fixed_point_steps);
     let max_iterations = opt_usize(max_iterations.as_ref(), "max_iterations")?
         .unwrap_or_else(|| crate::identify::default_max_iterations(&model.s));
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
@@ -48,15 +51,18 @@ pub fn identify<'py>(
         .s
         .check_parameters(&init)
         .map_err(|e| prefixed(to_py(e), "initial"))?;
-    let schedule: Schedule = schedule
-        .parse()
-        .map_err(|e: crate::identify::IdentifyError| to_py(e.into()))?;
+    let schedule: Schedule = match schedule {
+        None => d.schedule,
+        Some(name) => name
+            .parse()
+            .map_err(|e: crate::identify::IdentifyError| to_py(e.into()))?,
+    };
     let opts = Options {
         schedule,
         fixed_point_steps,
         max_iterations,
-        step_tol,
-        damped,
+        step_tol: step_tol.unwrap_or(d.step_tol),
+        damped: damped.unwrap_or(d.damped),
         prior: prior_factor.map(|factor| crate::identify::fit::Prior { factor }),
         restarts,
         progress: callback.progress.clone(),

@@ -95,28 +95,30 @@ fn readings_out(rows: &[io::Reading]) -> Vec<Row> {
         .collect()
 }
 
-/// Simulated measurements (section V). Returns (rows, V_m, exact).
+/// Simulated measurements (section V). Returns (rows, V_m, exact). An option left None is the
+/// core's ([`crate::simulate::SimulateOptions::default`]).
 #[pyfunction]
-#[pyo3(signature = (model, sensors, parameters = None, relative = 0.05, absolute = None, floor = None, weight_relative = 0.05, seed = None, bias = 1.0, reference = true, cases = None, averaging = None))]
+#[pyo3(signature = (model, sensors, parameters = None, relative = None, absolute = None, floor = None, weight_relative = None, seed = None, bias = None, reference = None, cases = None, averaging = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
     model: &PyModel,
     sensors: Bound<'py, PyAny>,
     parameters: Option<Bound<'py, PyAny>>,
-    relative: f64,
+    relative: Option<f64>,
     absolute: Option<f64>,
     floor: Option<(f64, f64)>,
-    weight_relative: f64,
+    weight_relative: Option<f64>,
     seed: Option<Bound<'py, PyAny>>,
-    bias: f64,
-    reference: bool,
+    bias: Option<f64>,
+    reference: Option<bool>,
     cases: Option<Bound<'py, PyAny>>,
     averaging: Option<(Bound<'py, PyAny>, f64)>,
 ) -> PyResult<Simulated<'py>> {
     let params = model.params_in(parameters.as_ref(), "parameters")?;
     let labels = labels_arg(&sensors, "sensors")?;
-    let seed = opt_uint_in(seed.as_ref(), "seed")?.unwrap_or(0);
+    let d = crate::simulate::SimulateOptions::default();
+    let seed = opt_uint_in(seed.as_ref(), "seed")?.unwrap_or(d.seed);
     let cases = match opt_uint_in(cases.as_ref(), "cases")? {
         None => None,
         Some(c) => Some(usize::try_from(c).map_err(|_| input_error(&format!("cases = {c} is too large")))?),
@@ -129,13 +131,13 @@ pub fn simulate<'py>(
         }),
     };
     let opts = crate::simulate::SimulateOptions {
-        relative,
+        relative: relative.unwrap_or(d.relative),
         absolute,
         floor: floor.map(|(t, r)| [t, r]),
-        weight_relative,
+        weight_relative: weight_relative.unwrap_or(d.weight_relative),
         seed,
-        bias,
-        reference,
+        bias: bias.unwrap_or(d.bias),
+        reference: reference.unwrap_or(d.reference),
         cases,
         averaging,
     };

@@ -110,6 +110,26 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         defaults.set_item("search_budget", d.search_budget)?;
         m.add("DESIGN_DEFAULTS", defaults)?;
     }
+    // The estimator's and the simulation's defaults (identify::Options::default,
+    // simulate::SimulateOptions::default): the wrappers pass None, the command line shows these.
+    {
+        let d = crate::identify::Options::default();
+        let defaults = pyo3::types::PyDict::new(m.py());
+        defaults.set_item("schedule", d.schedule.name())?;
+        defaults.set_item("fixed_point_steps", d.fixed_point_steps)?;
+        defaults.set_item("step_tol", d.step_tol)?;
+        defaults.set_item("damped", d.damped)?;
+        defaults.set_item("restarts", d.restarts)?;
+        m.add("IDENTIFY_DEFAULTS", defaults)?;
+        let d = crate::simulate::SimulateOptions::default();
+        let defaults = pyo3::types::PyDict::new(m.py());
+        defaults.set_item("noise", d.relative)?;
+        defaults.set_item("weight_relative", d.weight_relative)?;
+        defaults.set_item("seed", d.seed)?;
+        defaults.set_item("bias", d.bias)?;
+        defaults.set_item("reference", d.reference)?;
+        m.add("SIMULATE_DEFAULTS", defaults)?;
+    }
     // The estimator's schedules and the joint models, by the names the core parses.
     let schedules: Vec<&str> = crate::identify::Schedule::ALL.iter().map(|s| s.name()).collect();
     m.add("SCHEDULES", pyo3::types::PyTuple::new(m.py(), schedules)?)?;
@@ -120,6 +140,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("JOINT_MODELS", pyo3::types::PyTuple::new(m.py(), kinds)?)?;
     m.add("EXAMPLES", examples::NAMES.to_vec())?;
     m.add("ALL_SENSORS", crate::frame::assembly::ALL_SENSORS)?;
+    m.add("READINGS_HEADER", crate::io::csv::HEADER)?;
     m.add("ZONE_START", crate::identify::zone::ZONE_START)?;
     m.add("ZONE_PROGRESS_STAGE", crate::identify::zone::PROGRESS_STAGE)?;
     m.add("FULL_JOINT_PROGRESS_STAGE", crate::identify::compliance::PROGRESS_STAGE)?;

@@ -382,6 +382,38 @@ def test_the_core_owns_the_design_defaults():
     assert implicit["figures"] == explicit["figures"]
 
 
+def test_the_core_owns_the_estimator_and_simulation_defaults():
+    """issue 27: identify's and simulate's defaults are stated once, in Rust
+    (``identify::Options::default``, ``simulate::SimulateOptions::default``), exported as
+    ``fj.IDENTIFY_DEFAULTS`` and ``fj.SIMULATE_DEFAULTS``: the Python signatures pass None
+    through, the command line takes its defaults from them, and a run with every default is the
+    run with the paper's values (5% noise, three fixed-point steps) given explicitly."""
+    import inspect
+
+    from flexjoint import _core
+
+    di, ds = fj.IDENTIFY_DEFAULTS, fj.SIMULATE_DEFAULTS
+    assert di is _core.IDENTIFY_DEFAULTS and ds is _core.SIMULATE_DEFAULTS
+    assert di == {"schedule": "combined", "fixed_point_steps": 3, "step_tol": 1e-9, "damped": True, "restarts": 2}
+    assert ds == {"noise": 0.05, "weight_relative": 0.05, "seed": 0, "bias": 1.0, "reference": True}
+    for f, d in ((fj.identify, di), (fj.simulate, ds)):
+        sig = inspect.signature(f).parameters
+        assert all(sig[k].default is None for k in d), {k: sig[k].default for k in d}
+    sub = next(a for a in cli.build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    sim = sub.choices["simulate"]
+    assert (sim.get_default("noise"), sim.get_default("seed"), sim.get_default("bias")) == (0.05, 0, 1.0)
+    assert sub.choices["identify"].get_default("schedule") == "combined"
+    assert fj.simulate.__globals__["HEADER"] == _core.READINGS_HEADER == "case,node,branch,dof,value,sigma"
+    cube = fj.example("cube")
+    a = fj.simulate(cube, seed=3)
+    b = fj.simulate(cube, seed=3, noise=0.05, weight_relative=0.05, bias=1.0, reference=True)
+    assert a.rows == b.rows and np.array_equal(np.asarray(a.V_m), np.asarray(b.V_m))
+    assert fj.simulate(cube).rows == fj.simulate(cube, seed=0).rows
+    r1 = fj.identify(cube, a)
+    r2 = fj.identify(cube, a, schedule="combined", fixed_point_steps=3, step_tol=1e-9, damped=True, restarts=2)
+    assert np.array_equal(r1["values"], r2["values"]) and r1["chi2"] == r2["chi2"]
+
+
 def test_deterministic_takes_the_cores_iteration_limit():
     """issue 27: ``fj.deterministic(max_iterations=None)`` is the core's limit
     (``identify::default_max_iterations``: 100, 300 with a full joint), no longer a Python 100
