@@ -112,21 +112,37 @@ pub fn refit_pool(
     let mut keyed: Vec<(bool, usize)> = first.into_iter().zip(picks).map(|(f, i)| (!f, i)).collect();
     keyed.sort_by_key(|x| x.0);
     let picks: Vec<usize> = keyed.into_iter().map(|x| x.1).collect();
+    let (mut pool, notes) = prepare_picks(b.s, lib, scr, &picks, &channels, opts.max_refits);
+    let coarse: Vec<Effect> = pool.iter().flat_map(Effect::coarser).collect();
+    pool.extend(coarse);
+    (pool, notes)
+}
+
+/// The exact model changes of the picks, in order, until `max_refits` are prepared: a pick of a
+/// family with no exact change (a user effect) is skipped, one whose change cannot be made at
+/// its location is named in the notes.
+fn prepare_picks(
+    s: &crate::Structure,
+    lib: &Library,
+    scr: &Screening,
+    picks: &[usize],
+    channels: &[(DofLabel, f64)],
+    max_refits: usize,
+) -> (Vec<Effect>, Vec<String>) {
+    let (cands, scored) = (&lib.cands, &scr.scored);
     let mut pool: Vec<Effect> = vec![];
     let mut notes = vec![];
-    for i in picks
-        .into_iter()
-        .filter(|&i| super::family::change(cands[i].family).is_some())
+    for &i in picks
+        .iter()
+        .filter(|&&i| super::family::change(cands[i].family).is_some())
     {
-        if pool.len() == opts.max_refits {
+        if pool.len() == max_refits {
             break;
         }
-        match Effect::prepare(&cands[i], &scored[i].size, b.s, &channels) {
+        match Effect::prepare(&cands[i], &scored[i].size, s, channels) {
             Ok(e) => pool.push(e),
             Err(e) => notes.push(format!("not refitted (left to its screening rank): {e}")),
         }
     }
-    let coarse: Vec<Effect> = pool.iter().flat_map(Effect::coarser).collect();
-    pool.extend(coarse);
     (pool, notes)
 }

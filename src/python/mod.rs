@@ -77,6 +77,27 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "DIAGNOSE_OPTIONS",
         pyo3::types::PyTuple::new(m.py(), crate::diagnose::DiagnoseOptions::TUNABLE)?,
     )?;
+    add_defaults(m)?;
+    // The estimator's schedules and the joint models, by the names the core parses.
+    let schedules: Vec<&str> = crate::identify::Schedule::ALL.iter().map(|s| s.name()).collect();
+    m.add("SCHEDULES", pyo3::types::PyTuple::new(m.py(), schedules)?)?;
+    let kinds: Vec<String> = crate::frame::model::JointModelKind::ALL
+        .iter()
+        .map(|k| k.to_string())
+        .collect();
+    m.add("JOINT_MODELS", pyo3::types::PyTuple::new(m.py(), kinds)?)?;
+    m.add("EXAMPLES", examples::NAMES.to_vec())?;
+    m.add("ALL_SENSORS", crate::frame::assembly::ALL_SENSORS)?;
+    m.add("READINGS_HEADER", crate::io::csv::HEADER)?;
+    m.add("ZONE_START", crate::identify::zone::ZONE_START)?;
+    m.add("ZONE_PROGRESS_STAGE", crate::identify::zone::PROGRESS_STAGE)?;
+    m.add("FULL_JOINT_PROGRESS_STAGE", crate::identify::compliance::PROGRESS_STAGE)?;
+    Ok(())
+}
+
+/// The core's defaults, stated once in Rust (each options type's `Default`) and exported as
+/// dicts: the Python wrappers pass None through and show these, and so does the command line.
+fn add_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // The diagnosis' defaults, stated once in the core (DiagnoseOptions::default): the Python
     // wrapper and the command line pass None and show these.
     {
@@ -130,19 +151,5 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         defaults.set_item("reference", d.reference)?;
         m.add("SIMULATE_DEFAULTS", defaults)?;
     }
-    // The estimator's schedules and the joint models, by the names the core parses.
-    let schedules: Vec<&str> = crate::identify::Schedule::ALL.iter().map(|s| s.name()).collect();
-    m.add("SCHEDULES", pyo3::types::PyTuple::new(m.py(), schedules)?)?;
-    let kinds: Vec<String> = crate::frame::model::JointModelKind::ALL
-        .iter()
-        .map(|k| k.to_string())
-        .collect();
-    m.add("JOINT_MODELS", pyo3::types::PyTuple::new(m.py(), kinds)?)?;
-    m.add("EXAMPLES", examples::NAMES.to_vec())?;
-    m.add("ALL_SENSORS", crate::frame::assembly::ALL_SENSORS)?;
-    m.add("READINGS_HEADER", crate::io::csv::HEADER)?;
-    m.add("ZONE_START", crate::identify::zone::ZONE_START)?;
-    m.add("ZONE_PROGRESS_STAGE", crate::identify::zone::PROGRESS_STAGE)?;
-    m.add("FULL_JOINT_PROGRESS_STAGE", crate::identify::compliance::PROGRESS_STAGE)?;
     Ok(())
 }
