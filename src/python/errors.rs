@@ -160,6 +160,7 @@ pub fn to_py(e: Error) -> PyErr {
                     raise("ModelError", msg, &[])
                 }
                 SimulateError::BadOption { .. }
+                | SimulateError::JointRequired { .. }
                 | SimulateError::TooManyCases { .. }
                 | SimulateError::UnknownLayout { .. }
                 | SimulateError::Averaging { .. } => raise("InputError", msg, &[]),

@@ -126,8 +126,9 @@ impl PyModel {
     }
 
     /// The same model with `cases` seeded load cases in one of the layouts of section VI
-    /// (`at_joint`, `away`, `both`; `simulate::joint_load_cases`) replacing its own.
-    #[pyo3(signature = (layout, cases = None, joint = None, force = 100.0, moment = 10.0, seed = None))]
+    /// (`at_joint`, `away`, `both`; `simulate::with_load_layout`) replacing its own. An option
+    /// left None is the core's (`simulate::LoadLayout::new`).
+    #[pyo3(signature = (layout, cases = None, joint = None, force = None, moment = None, seed = None))]
     #[allow(clippy::too_many_arguments)]
     fn with_load_layout(
         &self,
@@ -135,28 +136,21 @@ impl PyModel {
         layout: &str,
         cases: Option<&Bound<'_, PyAny>>,
         joint: Option<String>,
-        force: f64,
-        moment: f64,
+        force: Option<f64>,
+        moment: Option<f64>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        use crate::simulate::{joint_load_cases, Layout};
-        let layout = Layout::parse(layout).map_err(|e| to_py(e.into()))?;
-        let n = opt_usize(cases, "cases")?.unwrap_or(20);
-        let seed = opt_uint_in(seed, "seed")?.unwrap_or(1);
-        let joint = match joint {
-            Some(j) => j,
-            None => match self.s.model.joints.as_slice() {
-                [j] => j.id.clone(),
-                js => {
-                    return Err(input_error(&format!(
-                        "with_load_layout: the model has {} joints; name one with joint=",
-                        js.len()
-                    )))
-                }
-            },
+        use crate::simulate::{with_load_layout, Layout, LoadLayout};
+        let d = LoadLayout::new(Layout::parse(layout).map_err(|e| to_py(e.into()))?);
+        let l = LoadLayout {
+            cases: opt_usize(cases, "cases")?.unwrap_or(d.cases),
+            joint,
+            force: force.unwrap_or(d.force),
+            moment: moment.unwrap_or(d.moment),
+            seed: opt_uint_in(seed, "seed")?.unwrap_or(d.seed),
+            ..d
         };
-        let mut m = self.s.model.clone();
-        m.load_cases = joint_load_cases(&m, &joint, layout, n, force, moment, seed).map_err(|e| to_py(e.into()))?;
+        let m = with_load_layout(&self.s.model, &l).map_err(|e| to_py(e.into()))?;
         let solver = self.s.solver.clone();
         let s = py.detach(move || Structure::build(&m)).map_err(to_py)?;
         Ok(PyModel {

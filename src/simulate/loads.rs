@@ -88,6 +88,57 @@ fn load_points(model: &Model, joint: &str, layout: Layout) -> Result<Vec<LoadPoi
     Ok(points)
 }
 
+/// The seeded load cases of one of section VI's layouts, as [`with_load_layout`] writes them
+/// ([`joint_load_cases`] for the loads themselves).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct LoadLayout {
+    /// Where the loads act.
+    pub layout: Layout,
+    /// The number of load cases (20: section VI's count for the cube).
+    pub cases: usize,
+    /// The joint the layout is for; None: the model's one joint.
+    pub joint: Option<String>,
+    /// Bound of each force component, N (100).
+    pub force: f64,
+    /// Bound of each moment component, N·m (10).
+    pub moment: f64,
+    /// Seed of the loads (1).
+    pub seed: u64,
+}
+
+impl LoadLayout {
+    /// `layout` with the defaults: 20 cases, the model's one joint, forces within ±100 N,
+    /// moments within ±10 N·m, seed 1.
+    pub fn new(layout: Layout) -> Self {
+        LoadLayout {
+            layout,
+            cases: 20,
+            joint: None,
+            force: 100.0,
+            moment: 10.0,
+            seed: 1,
+        }
+    }
+}
+
+/// A copy of `model` whose load cases are those of `l` instead of its own.
+///
+/// # Errors
+///
+/// [`SimulateError::JointRequired`] when `l.joint` is None and the model has not exactly one
+/// joint, and the errors of [`joint_load_cases`].
+pub fn with_load_layout(model: &Model, l: &LoadLayout) -> Result<Model, SimulateError> {
+    let joint = match (&l.joint, model.joints.as_slice()) {
+        (Some(j), _) => j.clone(),
+        (None, [j]) => j.id.clone(),
+        (None, js) => return Err(SimulateError::JointRequired { joints: js.len() }),
+    };
+    let mut m = model.clone();
+    m.load_cases = joint_load_cases(model, &joint, l.layout, l.cases, l.force, l.moment, l.seed)?;
+    Ok(m)
+}
+
 /// `n` seeded load cases (`case01`, ...) of independent uniform loads, forces in
 /// [−`force`, `force`] N and moments in [−`moment`, `moment`] N·m, at the load points of
 /// `layout` for joint `joint`.
@@ -149,6 +200,26 @@ pub fn joint_load_cases(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_load_layout_defaults_to_the_models_one_joint_and_names_a_missing_choice() {
+        let cube = crate::examples::cube::cube();
+        let m = with_load_layout(&cube, &LoadLayout::new(Layout::Away)).unwrap();
+        assert_eq!(
+            m.load_cases,
+            joint_load_cases(&cube, "J7", Layout::Away, 20, 100.0, 10.0, 1).unwrap()
+        );
+        let two = crate::examples::lattice::lattice(5, 5, 5, 2);
+        assert_eq!(two.joints.len(), 2);
+        let e = with_load_layout(&two, &LoadLayout::new(Layout::Both)).unwrap_err();
+        assert!(matches!(e, SimulateError::JointRequired { joints: 2 }), "{e:?}");
+        let named = LoadLayout {
+            joint: Some(two.joints[1].id.clone()),
+            cases: 3,
+            ..LoadLayout::new(Layout::Both)
+        };
+        assert_eq!(with_load_layout(&two, &named).unwrap().load_cases.len(), 3);
+    }
 
     #[test]
     fn layouts_load_the_paper_points_of_the_cube() {

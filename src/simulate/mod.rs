@@ -33,7 +33,7 @@ pub mod averaging;
 pub mod loads;
 
 pub use averaging::Averaging;
-pub use loads::{joint_load_cases, Layout};
+pub use loads::{joint_load_cases, with_load_layout, Layout, LoadLayout};
 
 use crate::analysis::solve;
 use crate::frame::{DofLabel, Structure};
@@ -85,6 +85,12 @@ pub enum SimulateError {
     UnknownJoint {
         /// The id given.
         joint: String,
+    },
+    /// A load layout that names no joint, on a model without exactly one.
+    #[error("the model has {joints} joints: name the one the load layout is for")]
+    JointRequired {
+        /// The model's number of joints.
+        joints: usize,
     },
     /// A branch element of a joint that the model does not have.
     #[error("joint '{joint}': branch element {element} is not in the model")]
