@@ -163,3 +163,49 @@ fn bad_region_lengths_are_named_errors() {
         Error::Frame(FrameError::UnknownId { kind: "joint", .. })
     ));
 }
+
+#[test]
+fn a_member_between_two_joints_is_split_at_both_ends() {
+    // The car with every node of three or more members a joint: many members join two joints.
+    use flexjoint::joint::select::{with_joints, Selection};
+    let many = with_joints(&examples::by_name("car").unwrap(), &Selection::All, None).unwrap();
+    let joint_nodes: Vec<u64> = many.joints.iter().map(|j| j.node).collect();
+    let shared: Vec<u64> = many
+        .elements
+        .iter()
+        .filter(|e| e.nodes.iter().all(|n| joint_nodes.contains(n)))
+        .map(|e| e.id)
+        .collect();
+    assert!(!shared.is_empty());
+    let split = with_region_length(&many, None, &[0.05]).unwrap();
+    // Every branch of every joint ends at its joint's node, and each shared member is three
+    // elements now (two regions and the part between).
+    for j in &split.joints {
+        for b in &j.branches {
+            let e = split.elements.iter().find(|e| e.id == *b).unwrap();
+            assert!(e.nodes.contains(&j.node), "joint {} branch {b}", j.id);
+        }
+    }
+    let added: usize = many.joints.iter().map(|j| j.branches.len()).sum();
+    assert_eq!(split.elements.len(), many.elements.len() + added);
+    // Splitting a nodally loaded prismatic element leaves the nodal displacements unchanged
+    // (the cubic Hermite element is exact at the new node), so the car's own nodes move as
+    // before, with the joints' nominal springs: to 1e-7 relative, since the 0.05 m pieces
+    // raise K's condition number by about (L / 0.05 m)³ ~ 1e4 for the car's 1 m members.
+    for &(node, dof) in &[(joint_nodes[0], Dof::Ux), (shared_far_node(&many), Dof::Uz)] {
+        let (a, b) = (displacement(&many, node, dof, 0), displacement(&split, node, dof, 0));
+        assert!(
+            (a - b).abs() <= 1e-7 * a.abs().max(1e-12),
+            "node {node} {dof}: {a} vs {b}"
+        );
+    }
+}
+
+/// A node of the car that is not a joint and not supported.
+fn shared_far_node(m: &Model) -> u64 {
+    m.nodes
+        .iter()
+        .map(|n| n.id)
+        .find(|&n| !m.joints.iter().any(|j| j.node == n) && !m.supports.iter().any(|s| s.node == n))
+        .unwrap()
+}

@@ -181,7 +181,10 @@ pub fn with_full_joints(model: &Model, only: Option<&str>) -> Result<Model, Erro
 /// that name it stay valid) and becomes the region's, the rest is a new element of the same
 /// section and orientation. A model whose branch elements are whole members can then use the
 /// full joint or a rigid zone without editing its mesh. Lengths must be positive and
-/// shorter than their branch element (a named error says which is not).
+/// shorter than their branch element (a named error says which is not). A member between two
+/// joints is split at both ends: it keeps its id at the first joint, and the second joint's
+/// branch, with the loads, sensors and corrections naming that branch end, becomes the new
+/// piece at its node.
 ///
 /// # Errors
 ///
@@ -202,7 +205,13 @@ pub fn with_region_length(model: &Model, only: Option<&str>, lengths: &[f64]) ->
     let mut out = model.clone();
     let mut next_node = model.nodes.iter().map(|n| n.id).max().unwrap_or(0) + 1;
     let mut next_element = model.elements.iter().map(|e| e.id).max().unwrap_or(0) + 1;
-    for j in model.joints.iter().filter(|j| only.is_none_or(|id| id == j.id)) {
+    // Element id -> the id of its outer piece, once split at one end: a member between two
+    // joints is split at both, and the second joint's branch becomes the piece at its node.
+    let mut outer_of: HashMap<u64, u64> = HashMap::new();
+    for (ji, j) in model.joints.iter().enumerate() {
+        if only.is_some_and(|id| id != j.id) {
+            continue;
+        }
         if lengths.len() != 1 && lengths.len() != j.branches.len() {
             return Err(FrameError::RegionLengthCount {
                 joint: j.id.clone(),
@@ -214,9 +223,14 @@ pub fn with_region_length(model: &Model, only: Option<&str>, lengths: &[f64]) ->
         let x0 = node_xyz(&out, j.node)?;
         for (bi, &b) in j.branches.iter().enumerate() {
             let l = if lengths.len() == 1 { lengths[0] } else { lengths[bi] };
-            // In `out` as split so far. A branch shared with a joint split before no longer
-            // ends at this joint (its id names that joint's inner piece): the final build
-            // refuses the result (the branch not attached).
+            // A branch shared with a joint split before: its piece at this joint's node.
+            let b = match outer_of.get(&b) {
+                Some(&piece) => {
+                    rename_branch(&mut out, ji, b, piece);
+                    piece
+                }
+                None => b,
+            };
             let Some(ei) = out.elements.iter().position(|e| e.id == b) else {
                 return Err(unknown("element", b).into());
             };
@@ -254,11 +268,35 @@ pub fn with_region_length(model: &Model, only: Option<&str>, lengths: &[f64]) ->
                 nodes: outer,
                 ..el
             });
+            outer_of.insert(b, next_element);
             next_element += 1;
         }
     }
     Structure::build(&out)?;
     Ok(out)
+}
+
+/// Joint `ji`'s branch `from` renamed `to` in `m`: in the joint's branch list and wherever a
+/// load, a sensor or a sensor correction names that branch end at the joint's node.
+fn rename_branch(m: &mut Model, ji: usize, from: u64, to: u64) {
+    let node = m.joints[ji].node;
+    for b in m.joints[ji].branches.iter_mut().filter(|b| **b == from) {
+        *b = to;
+    }
+    let at = |n: u64, b: &mut Option<u64>| {
+        if n == node && *b == Some(from) {
+            *b = Some(to);
+        }
+    };
+    for l in m.load_cases.iter_mut().flat_map(|c| c.loads.iter_mut()) {
+        at(l.node, &mut l.branch);
+    }
+    for l in m.sensors.values_mut().flatten() {
+        at(l.node, &mut l.branch);
+    }
+    for c in &mut m.sensor_corrections {
+        at(c.node, &mut c.branch);
+    }
 }
 
 fn node_xyz(m: &Model, id: u64) -> Result<[f64; 3], FrameError> {
