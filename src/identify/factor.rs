@@ -278,7 +278,10 @@ impl ComplianceFactor {
         let G = &self.Q * &M;
         let Q = &self.Q;
         let pairs = upper_pairs(M.nrows());
-        for (t, &(a, b)) in pairs.iter().enumerate() {
+        // D[w, t] = ∂c_w/∂x_t, so that A's block is Jc's block times D: one product, where a
+        // column-by-column sum read Jc across its columns (two thirds of a T-joint fit's time).
+        let D = Mat::<f64>::from_fn(pairs.len(), pairs.len(), |w, t| {
+            let (a, b) = pairs[t];
             // The coordinate of M_(p, q) = M_(b, a).
             let (p, q) = (b, a);
             let dx = if p != q {
@@ -289,14 +292,13 @@ impl ComplianceFactor {
             } else {
                 M[(p, p)]
             };
-            let d: Vec<f64> = pairs
-                .iter()
-                .map(|&(u, v)| Q[(u, p)] * G[(v, q)] + Q[(v, p)] * G[(u, q)])
-                .collect();
-            for i in 0..Jc.nrows() {
-                let v: f64 = d.iter().zip(&self.pos).map(|(dw, &pw)| Jc[(i, pw)] * dw).sum();
-                A[(i, self.pos[t])] = v * dx;
-            }
+            let (u, v) = pairs[w];
+            (Q[(u, p)] * G[(v, q)] + Q[(v, p)] * G[(u, q)]) * dx
+        });
+        let Jb = Mat::<f64>::from_fn(Jc.nrows(), self.pos.len(), |i, w| Jc[(i, self.pos[w])]);
+        let Ab = &Jb * &D;
+        for (t, &pt) in self.pos.iter().enumerate() {
+            A.col_mut(pt).copy_from(Ab.col(t));
         }
     }
 }
