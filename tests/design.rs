@@ -187,10 +187,11 @@ fn invalid_candidates_are_named_errors() {
             label: "node 1 uz".into()
         }
     );
-    let many = Structure::build(&flexjoint::examples::lattice::lattice(20, 20, 6, 1)).unwrap();
+    // 30 x 30 x 9 nodes, 7200 of them unsupported: 21600 translations, and branch rotations.
+    let many = Structure::build(&flexjoint::examples::lattice::lattice(30, 30, 9, 1)).unwrap();
     let e = err_of(&many, Candidates::default());
     assert!(
-        matches!(e, DesignError::TooManyCandidates { count, max: 5000 } if count > 5000),
+        matches!(e, DesignError::TooManyCandidates { count, max: 20000 } if count > 20000),
         "{e:?}"
     );
     let e = err_of(&s, with(vec![label(999, None, Dof::Ux)]));

@@ -10,11 +10,12 @@ use crate::frame::model::{Dof, DofLabel};
 use crate::frame::{FrameError, Structure};
 use serde::{Deserialize, Serialize};
 
-/// At most this many candidate channels (fixed ones included): the rows condense the structure
-/// onto every candidate DOF (a dense r x r stiffness) and map the readings through a dense
-/// whitening of the same size, 2 x 0.2 GB at this count; more is
-/// [`DesignError::TooManyCandidates`] before anything is allocated.
-pub const MAX_CANDIDATE_CHANNELS: usize = 5000;
+/// At most this many candidate channels (fixed ones included); more is
+/// [`DesignError::TooManyCandidates`] before anything is allocated. Above
+/// [`super::information::FULL_FIELD_ABOVE`] the rows come from the whole structure's sparse
+/// system; what grows with the count is the rows themselves (channels x parameters per case,
+/// 86 MB for 45 parameters and 12 cases at this count) and the layout search.
+pub const MAX_CANDIDATE_CHANNELS: usize = 20000;
 
 /// What a channel is, and which budget it counts against.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -9,7 +9,10 @@
 //!
 //! The sensitivities come from the estimator's own condensed problem ([`Problem`]: one
 //! condensation onto every candidate DOF, then Eq. 11, ∂U/∂k_p = −K⁻¹ G_p U, on the small
-//! system for every candidate case at once).
+//! system for every candidate case at once). Above [`FULL_FIELD_ABOVE`] candidate channels
+//! the condensed system (dense, one row and column per candidate DOF) costs more than it saves,
+//! and Eq. 11 is solved on the whole sparse structure instead
+//! ([`crate::analysis::sensitivities`]): the same rows, from one sparse factorization.
 #![allow(non_snake_case)]
 
 use super::candidates::{ChannelKind, Validated};
@@ -140,6 +143,20 @@ impl Information {
     }
 }
 
+/// Above this many candidate channels the rows come from the whole structure's sparse system,
+/// not from a condensation onto every candidate DOF (whose dense K_R has one row and column per
+/// candidate: 0.8 GB at 1e4).
+pub const FULL_FIELD_ABOVE: usize = 2000;
+
+/// The displacements and their sensitivities that the rows read: U (DOFs x candidate cases) and
+/// per parameter K⁻¹ G_p U (Eq. 11 without its sign), over the condensed system's retained DOFs
+/// or the whole structure's, with each channel's readout over the same DOFs.
+struct Field {
+    readouts: Vec<crate::frame::Readout>,
+    U: Mat<f64>,
+    dU: Vec<Mat<f64>>,
+}
+
 /// The rows of every candidate (channel, case) pair at the nominal parameters.
 ///
 /// # Errors
@@ -168,25 +185,40 @@ pub fn information_at(
     noise: &Noise,
     params: &[Vec<f64>],
 ) -> Result<Information, Error> {
+    information_by(s, cand, noise, params, cand.channels.len() > FULL_FIELD_ABOVE)
+}
+
+/// [`information_at`] from the whole structure's field (`full_field`) or the condensed one.
+fn information_by(
+    s: &Structure,
+    cand: &Validated,
+    noise: &Noise,
+    params: &[Vec<f64>],
+    full_field: bool,
+) -> Result<Information, Error> {
     let opts = noise.options()?;
-    let problem = candidate_problem(s, cand)?;
+    let problem = if full_field {
+        layout_problem(s, cand)?
+    } else {
+        candidate_problem(s, cand)?
+    };
     if problem.n_params() == 0 {
         return Err(DesignError::NoParameters.into());
     }
     s.check_parameters(params)?;
     let k = problem.flatten(params);
     let scales = problem.scales(&k);
-    let (llt, U) = problem.factor_and_solve(&k)?;
-    // ∂U/∂x_p = −K⁻¹ G_p U D_pp for every case at once (Eq. 11 on the condensed system).
-    let dU: Vec<Mat<f64>> = (0..problem.n_params())
-        .map(|p| llt.solve(problem.G_times(p, &U).as_ref()))
-        .collect();
+    let Field { readouts, U, dU } = if full_field {
+        whole_field(s, &problem, cand, params)?
+    } else {
+        condensed_field(&problem, cand, &k)?
+    };
     let (nch, ncase, np) = (cand.channels.len(), cand.cases.len(), problem.n_params());
     let mut rows = vec![Mat::<f64>::zeros(nch, np); ncase];
     let mut response = vec![vec![0.0; nch]; ncase];
     let mut sigma = vec![vec![0.0; nch]; ncase];
     for i in 0..nch {
-        let a = &problem.index[i].1;
+        let a = &readouts[i];
         let gain = s.corrections.get(&cand.dofs[i]).map_or(1.0, |c| c.0);
         let rotation = cand.channels[i].dof.is_rotation();
         for c in 0..ncase {
@@ -223,6 +255,78 @@ pub fn information_at(
     })
 }
 
+/// Eq. 11 on the condensed system, for every case at once: K⁻¹ G_p U (the row takes ∂U/∂x_p =
+/// −K⁻¹ G_p U D_pp).
+fn condensed_field(problem: &Problem<'_>, cand: &Validated, k: &[f64]) -> Result<Field, Error> {
+    let (llt, U) = problem.factor_and_solve(k)?;
+    let dU = (0..problem.n_params())
+        .map(|p| llt.solve(problem.G_times(p, &U).as_ref()))
+        .collect();
+    let readouts = problem.index[..cand.channels.len()]
+        .iter()
+        .map(|(_, a)| a.clone())
+        .collect();
+    Ok(Field { readouts, U, dU })
+}
+
+/// Eq. 11 on the whole structure ([`crate::analysis::sensitivities`], one sparse factorization):
+/// K⁻¹ G_p U on every DOF for every candidate case, G_p scattered onto the joint's global DOFs
+/// as the condensed problem scatters it onto its retained ones.
+fn whole_field(s: &Structure, problem: &Problem<'_>, cand: &Validated, params: &[Vec<f64>]) -> Result<Field, Error> {
+    let all = crate::analysis::solve(s, params)?.U;
+    let dK: Vec<Vec<(usize, usize, f64)>> = problem
+        .layout
+        .iter()
+        .map(|&(ji, pi)| {
+            let (dofs, G) = (&s.joints[ji].dofs, &s.joints[ji].model.G[pi]);
+            let mut t = vec![];
+            for (a, &ga) in dofs.iter().enumerate() {
+                for (b, &gb) in dofs.iter().enumerate() {
+                    if G[(a, b)] != 0.0 {
+                        t.push((ga, gb, G[(a, b)]));
+                    }
+                }
+            }
+            t
+        })
+        .collect();
+    // sensitivities returns −K⁻¹ G_p U (Eq. 11's sign); the field holds K⁻¹ G_p U.
+    let pick =
+        |m: &Mat<f64>, sign: f64| Mat::<f64>::from_fn(m.nrows(), cand.cases.len(), |r, c| sign * m[(r, cand.cases[c])]);
+    let dU = crate::analysis::sensitivities(s, params, &all, &dK)?
+        .iter()
+        .map(|m| pick(m, -1.0))
+        .collect();
+    let readouts = cand
+        .channels
+        .iter()
+        .map(|l| s.readout("design candidate", l))
+        .collect::<Result<_, _>>()?;
+    Ok(Field {
+        readouts,
+        U: pick(&all, 1.0),
+        dU,
+    })
+}
+
+/// The estimator's problem with one reading per candidate case (the first channel): its
+/// parameter layout, names and scales, on a condensation onto a few DOFs.
+fn layout_problem<'a>(s: &'a Structure, cand: &Validated) -> Result<Problem<'a>, Error> {
+    let readings: Vec<Reading> = cand
+        .cases
+        .iter()
+        .map(|&c| Reading {
+            case: s.case_names[c].clone(),
+            label: cand.channels[0],
+            value: 0.0,
+            sigma: Some(1.0),
+        })
+        .collect();
+    let n = readings.len();
+    let L = Mat::<f64>::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.0 });
+    Problem::with_factor(s, &readings, L)
+}
+
 /// The estimator's problem condensed onto every candidate DOF, with every candidate case as a
 /// column of its loads: each channel read once in the first case, the first channel once in
 /// each other case (the readings' values and σ are placeholders: only the condensation, the
@@ -252,4 +356,46 @@ fn candidate_problem<'a>(s: &'a Structure, cand: &Validated) -> Result<Problem<'
     let problem = Problem::with_factor(s, &readings, L)?;
     debug_assert_eq!(problem.cases, cand.cases, "cases appear in candidate order");
     Ok(problem)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The two fields give the same rows (both are Eq. 11, exact, on the condensed and on the
+    /// whole system), on the car with every default candidate and its own load cases.
+    #[test]
+    fn the_whole_structures_rows_are_the_condensed_ones() {
+        let s = Structure::build(&crate::examples::by_name("car").unwrap()).unwrap();
+        let cand = super::super::candidates::Candidates::defaults(&s).validate(&s).unwrap();
+        let noise = Noise::default();
+        let p = s.nominal_parameters();
+        let a = information_by(&s, &cand, &noise, &p, false).unwrap();
+        let b = information_by(&s, &cand, &noise, &p, true).unwrap();
+        assert_eq!((a.names.clone(), a.cases.clone()), (b.names.clone(), b.cases.clone()));
+        let biggest = a
+            .rows
+            .iter()
+            .flat_map(|m| m.col_iter().flat_map(|c| c.iter().copied()))
+            .fold(0.0f64, |x, v| x.max(v.abs()));
+        for (ma, mb) in a.rows.iter().zip(&b.rows) {
+            for i in 0..ma.nrows() {
+                for j in 0..ma.ncols() {
+                    assert!(
+                        (ma[(i, j)] - mb[(i, j)]).abs() <= 1e-8 * biggest,
+                        "{} vs {}",
+                        ma[(i, j)],
+                        mb[(i, j)]
+                    );
+                }
+            }
+        }
+        // Responses to 1e-9 of each case's largest (a reading near zero keeps no relative digits).
+        for (ra, rb) in a.response.iter().zip(&b.response) {
+            let top = ra.iter().fold(0.0f64, |x, v| x.max(v.abs()));
+            for (x, y) in ra.iter().zip(rb) {
+                assert!((x - y).abs() <= 1e-9 * top, "{x} vs {y}");
+            }
+        }
+    }
 }
