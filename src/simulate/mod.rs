@@ -231,7 +231,8 @@ pub struct Simulated {
 /// - The [`FrameError`](crate::frame::FrameError) of [`Structure::readout`] for a sensor that
 ///   is not a DOF of the structure.
 /// - The errors of [`solve`] at `params`.
-/// - The errors of [`averaging::averaged_rotation`] for an averaged branch-end rotation.
+/// - [`SimulateError::Averaging`] for an averaged branch-end rotation on a branch with a
+///   rigid offset or shear areas, or whose stations do not fit inside the member.
 /// - [`SimulateError::ZeroSigma`] for a reading whose σ is zero, and
 ///   [`NumericalError::Overflow`](crate::NumericalError::Overflow) for a σ, value or
 ///   covariance entry that is not finite.
