@@ -198,9 +198,9 @@ fn information_by(
 ) -> Result<Information, Error> {
     let opts = noise.options()?;
     let problem = if full_field {
-        layout_problem(s, cand)?
+        candidate_problem(s, cand, &cand.channels[..1])?
     } else {
-        candidate_problem(s, cand)?
+        candidate_problem(s, cand, &cand.channels)?
     };
     if problem.n_params() == 0 {
         return Err(DesignError::NoParameters.into());
@@ -278,15 +278,8 @@ fn whole_field(s: &Structure, problem: &Problem<'_>, cand: &Validated, params: &
         .layout
         .iter()
         .map(|&(ji, pi)| {
-            let (dofs, G) = (&s.joints[ji].dofs, &s.joints[ji].model.G[pi]);
             let mut t = vec![];
-            for (a, &ga) in dofs.iter().enumerate() {
-                for (b, &gb) in dofs.iter().enumerate() {
-                    if G[(a, b)] != 0.0 {
-                        t.push((ga, gb, G[(a, b)]));
-                    }
-                }
-            }
+            s.joints[ji].push_triplets(s.joints[ji].model.G[pi].as_ref(), &mut t);
             t
         })
         .collect();
@@ -309,32 +302,15 @@ fn whole_field(s: &Structure, problem: &Problem<'_>, cand: &Validated, params: &
     })
 }
 
-/// The estimator's problem with one reading per candidate case (the first channel): its
-/// parameter layout, names and scales, on a condensation onto a few DOFs.
-fn layout_problem<'a>(s: &'a Structure, cand: &Validated) -> Result<Problem<'a>, Error> {
-    let readings: Vec<Reading> = cand
-        .cases
-        .iter()
-        .map(|&c| Reading {
-            case: s.case_names[c].clone(),
-            label: cand.channels[0],
-            value: 0.0,
-            sigma: Some(1.0),
-        })
-        .collect();
-    let n = readings.len();
-    let L = Mat::<f64>::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.0 });
-    Problem::with_factor(s, &readings, L)
-}
-
-/// The estimator's problem condensed onto every candidate DOF, with every candidate case as a
-/// column of its loads: each channel read once in the first case, the first channel once in
-/// each other case (the readings' values and σ are placeholders: only the condensation, the
-/// reading-to-DOF map and the case columns are used).
-fn candidate_problem<'a>(s: &'a Structure, cand: &Validated) -> Result<Problem<'a>, Error> {
+/// The estimator's problem condensed onto the DOFs of `channels` (every candidate's, or only
+/// the first's where the rows come from the whole structure and the problem gives only the
+/// parameter layout, names and scales), with every candidate case as a column of its loads:
+/// each of `channels` read once in the first case, the first channel once in each other case
+/// (the readings' values and σ are placeholders: only the condensation, the reading-to-DOF map
+/// and the case columns are used).
+fn candidate_problem<'a>(s: &'a Structure, cand: &Validated, channels: &[DofLabel]) -> Result<Problem<'a>, Error> {
     let case = |c: usize| s.case_names[cand.cases[c]].clone();
-    let mut readings: Vec<Reading> = cand
-        .channels
+    let mut readings: Vec<Reading> = channels
         .iter()
         .map(|l| Reading {
             case: case(0),

@@ -78,6 +78,21 @@ pub struct JointData {
     pub branch_translations: Vec<[usize; 3]>,
 }
 
+impl JointData {
+    /// A matrix on the joint's DOFs ([`JointData::dofs`]: K_J, or one G_i) appended to `t` as
+    /// global triplets, its zero entries left out.
+    pub fn push_triplets(&self, M: faer::MatRef<'_, f64>, t: &mut Vec<(usize, usize, f64)>) {
+        for a in 0..self.dofs.len() {
+            for b in 0..self.dofs.len() {
+                let v = M[(a, b)];
+                if v != 0.0 {
+                    t.push((self.dofs[a], self.dofs[b], v));
+                }
+            }
+        }
+    }
+}
+
 /// The validated, numbered structure. Immutable once built: its parts are read through the
 /// accessors below (the crate itself reads the fields).
 #[derive(Debug, Clone)]
@@ -608,15 +623,7 @@ impl Structure {
     pub fn joint_triplets(&self, params: &[Vec<f64>]) -> Vec<(usize, usize, f64)> {
         let mut t = vec![];
         for (j, k) in self.joints.iter().zip(params) {
-            let KJ = j.model.stiffness(k);
-            for a in 0..j.dofs.len() {
-                for b in 0..j.dofs.len() {
-                    let v = KJ[(a, b)];
-                    if v != 0.0 {
-                        t.push((j.dofs[a], j.dofs[b], v));
-                    }
-                }
-            }
+            j.push_triplets(j.model.stiffness(k).as_ref(), &mut t);
         }
         t
     }
