@@ -93,6 +93,11 @@ pub struct RefitRecord {
     /// Vuong's statistic of this refit against the adopted one of its step (positive: the
     /// adopted fits better; [`vuong`]), where the cluster was decided; null otherwise.
     pub vuong_z: Option<f64>,
+    /// The Laplace log evidence of the refit over its effect parameters under the family's
+    /// stated prior ([`super::odds::log_evidence`]): what decides between two families this test
+    /// cannot tell apart; null for a family without a normal prior about zero (the one-sided
+    /// compliances, the joint-model changes) or a parameter the data do not determine.
+    pub log_evidence: Option<f64>,
     /// The whitened residuals at the refit (the pointwise log-likelihoods of [`vuong`]).
     #[serde(skip)]
     pub residuals: Option<Vec<f64>>,
@@ -220,6 +225,7 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
         fitted: vec![],
         notes: vec![],
         vuong_z: None,
+        log_evidence: None,
         residuals: None,
         cox_p: None,
         tangent: None,
@@ -267,6 +273,7 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
         })
         .collect();
     rec.notes = f.notes.clone();
+    rec.log_evidence = super::odds::log_evidence(e, f, off);
     rec.residuals = Some(f.estimate.residuals.clone());
     rec.tangent = f.tangent.clone();
     rec
@@ -367,11 +374,99 @@ fn refit_step(
 /// coupling that explains all of it (docs/diagnosis.md, "Fourth pass"). None: nothing is
 /// significant, and the adaptation stops.
 fn choose(refits: &[RefitRecord], ok: &[usize], tried: usize, alpha: f64) -> Option<usize> {
+    significant(refits, ok, tried, alpha).min_by(|&a, &b| by_evidence(&refits[a], &refits[b]))
+}
+
+/// The records of `ok` whose likelihood-ratio test is significant after the Bonferroni
+/// correction over the `tried` refits ([`choose`]).
+fn significant<'a>(
+    refits: &'a [RefitRecord],
+    ok: &'a [usize],
+    tried: usize,
+    alpha: f64,
+) -> impl Iterator<Item = usize> + 'a {
     let level = (alpha / tried.max(1) as f64).ln();
     ok.iter()
         .copied()
-        .filter(|&ri| refits[ri].lr_log_p_value.is_some_and(|l| l < level))
-        .min_by(|&a, &b| by_evidence(&refits[a], &refits[b]))
+        .filter(move |&ri| refits[ri].lr_log_p_value.is_some_and(|l| l < level))
+}
+
+/// The prior sd of the family named `name` (NaN for a name outside the library: custom).
+fn prior_sd(name: &str) -> f64 {
+    Family::ALL
+        .iter()
+        .find(|f| f.name() == name)
+        .map_or(f64::NAN, |f| f.prior_scale())
+}
+
+/// How far family `b`'s best screened location reproduces `a`'s fitted change after the joint
+/// parameters are projected out, or the other way round, whichever is larger (the cosines of
+/// [`ScreeningClusters`]); None when neither is in the other's first-order cluster.
+fn first_order_cosine(sc: &ScreeningClusters, a: &str, b: &str) -> Option<f64> {
+    let one = |x: &str, y: &str| sc.get(x).and_then(|v| v.iter().find(|e| e.0 == y)).map(|e| e.2);
+    match (one(a, b), one(b, a)) {
+        (Some(u), Some(v)) => Some(u.max(v)),
+        (u, v) => u.or(v),
+    }
+}
+
+/// Among the significant refits of families this test cannot tell from the chosen `best`'s
+/// (first-order cosine ≥ `collinear_correlation`), the one of the largest Laplace log evidence
+/// under the library's priors ([`super::odds`]): where the data cannot decide between two
+/// causes, their stated prior sizes do. Returns the refit to adopt and, per other family of
+/// that tie, the sentence that gives the odds; `best` itself when no such family has an
+/// evidence (or `best` has none).
+fn by_prior_odds(
+    refits: &[RefitRecord],
+    candidates: &[usize],
+    best: usize,
+    sc: &ScreeningClusters,
+    opts: &DiagnoseOptions,
+) -> (usize, BTreeMap<&'static str, String>) {
+    let mut said = BTreeMap::new();
+    if refits[best].log_evidence.is_none() {
+        return (best, said);
+    }
+    let fam0 = refits[best].effect;
+    // Per family of the tie, its refit of the largest evidence.
+    let mut tie: BTreeMap<&'static str, (usize, f64)> = BTreeMap::new();
+    for &ri in candidates {
+        let r = &refits[ri];
+        let Some(z) = r.log_evidence else { continue };
+        let cos = if r.effect == fam0 {
+            Some(1.0)
+        } else {
+            first_order_cosine(sc, fam0, r.effect)
+        };
+        if cos.is_some_and(|c| c >= opts.collinear_correlation) {
+            let e = tie.entry(r.effect).or_insert((ri, z));
+            if z > e.1 {
+                *e = (ri, z);
+            }
+        }
+    }
+    let Some((&fam, &(pick, z_pick))) = tie.iter().max_by(|a, b| a.1 .1.total_cmp(&b.1 .1)) else {
+        return (best, said);
+    };
+    for (&other, &(ri, z)) in tie.iter().filter(|x| *x.0 != fam) {
+        let (r, a) = (&refits[ri], &refits[pick]);
+        let cos = first_order_cosine(sc, fam, other).unwrap_or(f64::NAN);
+        said.insert(
+            other,
+            format!(
+                "this test cannot tell {other} from {fam} (to first order one reproduces the other's fitted change to a \
+                 cosine of {cos:.4} once the joints are refitted) and their refits reach χ² {:.3} and {:.3}: under the \
+                 library's prior sds ({} for {other}, {} for {fam}) the posterior odds are {:.2}:1 for {fam} \
+                 (Laplace evidence {z:.3} and {z_pick:.3}, refits[].log_evidence), which decides the verdict",
+                r.chi2.unwrap_or(f64::NAN),
+                a.chi2.unwrap_or(f64::NAN),
+                crate::util::num(prior_sd(other)),
+                crate::util::num(prior_sd(fam)),
+                (z_pick - z).exp(),
+            ),
+        );
+    }
+    (pick, said)
 }
 
 /// The standard normal quantile z_{1−α} by bisection on the survival function (χ²₁ of z²).
@@ -478,6 +573,35 @@ fn exact_cluster(
     let mut cluster: Vec<&'static str> = v.into_iter().map(|x| x.0).collect();
     first_order_neighbours(out, adopted, screening_cluster, opts, &mut cluster, &mut reasons);
     (cluster, reasons)
+}
+
+/// Each odds sentence of [`by_prior_odds`] added to its family's reason in the cluster (the
+/// reasons are in the cluster's order, the adopted family left out), or as a reason of its own
+/// when the family is not in the cluster yet.
+/// The adopted family is put first (the odds may have adopted one whose likelihood-ratio p is
+/// not the smallest; the others keep their order).
+fn with_odds(
+    cluster: &mut Vec<&'static str>,
+    reasons: &mut Vec<String>,
+    adopted: &'static str,
+    odds: &mut BTreeMap<&'static str, String>,
+) {
+    for (fam, why) in cluster.iter().filter(|f| **f != adopted).zip(reasons.iter_mut()) {
+        if let Some(s) = odds.remove(fam) {
+            why.push_str("; ");
+            why.push_str(&s);
+        }
+    }
+    // A family of the tie is first-order collinear with the adopted one, so
+    // `first_order_neighbours` has put it in the cluster; should it not be there, it joins.
+    for (fam, s) in std::mem::take(odds) {
+        cluster.push(fam);
+        reasons.push(format!("{fam}: {s}"));
+    }
+    if let Some(i) = cluster.iter().position(|f| *f == adopted) {
+        let a = cluster.remove(i);
+        cluster.insert(0, a);
+    }
 }
 
 /// Why family `fam`'s exact refit `r` (Vuong's z where computed) is in the cluster of the
@@ -633,15 +757,35 @@ pub fn adopt(
             .map(|x| x.1)
             .filter(|&ri| out.refits[ri].chi2_drop.is_some_and(|d| d > 0.0))
             .collect();
-        let Some(best) = choose(&out.refits, &ok, tried.len(), opts.alpha) else {
+        let Some(mut best) = choose(&out.refits, &ok, tried.len(), opts.alpha) else {
             break;
         };
+        let mut odds = BTreeMap::new();
+        if step == 0 && opts.prior_odds {
+            let sig: Vec<usize> = significant(&out.refits, &ok, tried.len(), opts.alpha).collect();
+            let chosen = best;
+            (best, odds) = by_prior_odds(&out.refits, &sig, chosen, screening_cluster, opts);
+            if best != chosen {
+                let (r, c) = (&out.refits[chosen], &out.refits[best]);
+                let note = format!(
+                    "adopted over {} ({}), whose refit reached the lower χ² ({:.3} against {:.3}): this test cannot \
+                     tell the two apart, and their posterior odds under the library's priors decide (the verdict's \
+                     cluster_reasons)",
+                    r.effect,
+                    r.location,
+                    r.chi2.unwrap_or(f64::NAN),
+                    c.chi2.unwrap_or(f64::NAN)
+                );
+                out.refits[best].notes.push(note);
+            }
+        }
         let pos = tried.iter().position(|x| x.1 == best).expect("best is tried");
         if step == 0 {
             if opts.cluster_bootstrap.is_some() {
                 cox_against(&mut out.refits, &ok, best, opts);
             }
             (out.cluster, out.cluster_reasons) = exact_cluster(&out, &ok, best, screening_cluster, opts);
+            with_odds(&mut out.cluster, &mut out.cluster_reasons, out.refits[best].effect, &mut odds);
             let adopted = (out.refits[best].residuals.clone(), out.refits[best].added_parameters);
             for &ri in &ok {
                 if let (Some(a), Some(b)) = (&adopted.0, &out.refits[ri].residuals) {
@@ -811,6 +955,7 @@ mod tests {
             fitted: vec![],
             notes: vec![],
             vuong_z: None,
+            log_evidence: None,
             residuals: None,
             cox_p: None,
             tangent: None,

@@ -42,6 +42,7 @@ pub mod detect;
 pub mod effects;
 pub mod error;
 mod family;
+pub mod odds;
 pub mod one_sided;
 pub mod pool;
 pub mod refit;
@@ -155,6 +156,12 @@ pub struct DiagnoseOptions {
     /// added channel or load case that would separate them best ([`separate`]); 0 in
     /// [`DiagnoseOptions::set`] switches it off.
     pub separators: bool,
+    /// Where the chosen refit's family and another significant one cannot be told apart by
+    /// this test (first-order cosine ≥ `collinear_correlation`), adopt the one of the larger
+    /// posterior odds under the library's prior sds ([`odds`]; the Laplace evidence of each
+    /// refit) rather than of the smaller likelihood-ratio p; 0 in [`DiagnoseOptions::set`]
+    /// switches it off (the likelihood ratio alone).
+    pub prior_odds: bool,
 }
 
 impl Default for DiagnoseOptions {
@@ -181,13 +188,14 @@ impl Default for DiagnoseOptions {
             min_sensitivity: 0.1,
             family_statistic_max_columns: 100,
             separators: true,
+            prior_odds: true,
         }
     }
 }
 
 impl DiagnoseOptions {
     /// The numeric options [`DiagnoseOptions::set`] knows, by name.
-    pub const TUNABLE: [&'static str; 17] = [
+    pub const TUNABLE: [&'static str; 18] = [
         "max_refits",
         "refit_top",
         "one_sided_locations",
@@ -205,6 +213,7 @@ impl DiagnoseOptions {
         "min_sensitivity",
         "family_statistic_max_columns",
         "separators",
+        "prior_odds",
     ];
 
     /// Set one of the [`DiagnoseOptions::TUNABLE`] options by name (the bindings' and the
@@ -215,7 +224,7 @@ impl DiagnoseOptions {
     ///
     /// [`DiagnoseError::UnknownOption`] when `name` is not in [`DiagnoseOptions::TUNABLE`], and
     /// [`DiagnoseError::InvalidOption`] when a count is not a whole number in 0..=`u32::MAX`
-    /// (or, for `separators`, not 0 or 1).
+    /// (or, for `separators` and `prior_odds`, not 0 or 1).
     pub fn set(&mut self, name: &str, v: f64) -> Result<(), Error> {
         let Some(&option) = Self::TUNABLE.iter().find(|&&t| t == name) else {
             return Err(DiagnoseError::UnknownOption { name: name.to_string() }.into());
@@ -244,11 +253,16 @@ impl DiagnoseOptions {
             "refit_decrease_tol" => self.refit.decrease_tol = v,
             "refit_fd_step" => self.refit.fd_step = v,
             "min_sensitivity" => self.min_sensitivity = v,
-            "separators" => {
-                self.separators = match count(v)? {
+            "separators" | "prior_odds" => {
+                let on = match count(v)? {
                     0 => false,
                     1 => true,
                     _ => return Err(invalid(option, v, "0 or 1")),
+                };
+                if option == "separators" {
+                    self.separators = on;
+                } else {
+                    self.prior_odds = on;
                 }
             }
             _ => unreachable!("every name of TUNABLE has an arm: {option}"),
