@@ -84,8 +84,12 @@ def effects(lo: int, hi: int, draws: int | None) -> None:
             r[0] += 1
             r[1] += top1
             r[2] += top1 or family in cluster
+            # The family the likelihood ratio alone would have adopted, where the posterior odds
+            # of two causes this test cannot tell apart decided instead (src/diagnose/odds.rs).
+            over = next((n.split("adopted over ")[1].split(" ")[0] for r in rep["refits"] for n in r["notes"]
+                         if n.startswith("adopted over ")), None)
             print(json.dumps({"effect": effect, "seed": s, "noncentrality": nc, "verdict": v.get("effect"),
-                              "status": v.get("status"), "cluster": cluster}), flush=True)
+                              "status": v.get("status"), "cluster": cluster, "odds_over": over}), flush=True)
     total = [sum(r[i] for r in res.values()) for i in range(4)]
     for effect, (n, t, i, e) in list(res.items()) + [("all", total)]:
         print(json.dumps({"effect": effect, "kept": n, "top1": t / max(n, 1), "in_cluster": i / max(n, 1),

@@ -56,7 +56,11 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     families of at most that many stacked columns, otherwise null with the reason in
     ``family_statistic_not_computed``; 0 never computes it), and ``separators`` (1: for each
     pair of the verdict's cluster, the added channel or load case that would separate them,
-    ``report["verdict"]["separators"]``; 0 skips it); defaults and meaning in
+    ``report["verdict"]["separators"]``; 0 skips it), and ``prior_odds`` (1: where the
+    chosen refit's family and another significant one cannot be told apart by this test, the
+    one of the larger posterior odds under the library's prior sds is adopted, its Laplace
+    evidence in ``report["refits"][i]["log_evidence"]``; 0: the likelihood ratio alone);
+    defaults and meaning in
     docs/diagnosis.md); ``families`` names from ``flexjoint.EFFECT_FAMILIES``.
 
     ``progress``: None (nothing reported), True (a progress bar on stderr when it is a terminal,

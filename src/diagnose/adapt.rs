@@ -992,4 +992,40 @@ mod tests {
         assert_eq!(choose(&refits, &[0, 1], 10, 0.05), Some(1));
         assert_eq!(choose(&refits, &[0, 2], 10, 0.05), Some(2));
     }
+
+    /// The odds decide only between families collinear to first order: the larger evidence
+    /// wins there (with its odds in the other's sentence), while a family of larger evidence
+    /// that the test can tell apart (cosine 0.9 < 0.99) changes nothing.
+    #[test]
+    fn the_odds_decide_between_collinear_families_only() {
+        let with = |effect: &'static str, drop: f64, z: f64| RefitRecord {
+            effect,
+            log_evidence: Some(z),
+            ..rec(drop, 1, 100.0, 50)
+        };
+        // The modulus has the larger drop (chosen by the likelihood ratio), the load scale the
+        // larger evidence; the sensor gain larger still, but separable.
+        let refits = vec![
+            with("member_stiffness_error", 60.2, -41.2),
+            with("load_scale", 60.1, -40.7),
+            with("sensor_gain", 40.0, -30.0),
+        ];
+        let mut sc = ScreeningClusters::new();
+        sc.insert("member_stiffness_error", vec![("load_scale", 1.0, 0.9999), ("sensor_gain", 0.95, 0.9)]);
+        let opts = DiagnoseOptions::default();
+        let (pick, said) = by_prior_odds(&refits, &[0, 1, 2], 0, &sc, &opts);
+        assert_eq!(pick, 1);
+        let s = &said["member_stiffness_error"];
+        assert!(s.contains(&format!("{:.2}:1 for load_scale", (0.5f64).exp())), "{s}");
+        assert!(!said.contains_key("sensor_gain"));
+        // Without an evidence for the chosen refit (a one-sided family), nothing changes.
+        let mut none = refits.clone();
+        none[0].log_evidence = None;
+        assert_eq!(by_prior_odds(&none, &[0, 1, 2], 0, &sc, &opts).0, 0);
+        // The cosine read either way round.
+        let mut back = ScreeningClusters::new();
+        back.insert("load_scale", vec![("member_stiffness_error", 1.0, 0.995)]);
+        assert_eq!(by_prior_odds(&refits, &[0, 1, 2], 0, &back, &opts).0, 1);
+    }
+
 }

@@ -110,7 +110,17 @@ def _check_adoption_rule(rep):
     best = min(significant, key=lambda r: (r["lr_log_p_value"], r["bic"]))
     assert steps, "a significant refit and nothing adopted"
     got = (steps[0]["effect"], steps[0]["location"], steps[0]["variant"])
-    assert got == (best["effect"], best["location"], best["variant"]), (got, best)
+    (adopted,) = [r for r in significant if (r["effect"], r["location"], r["variant"]) == got]
+    over = [n for n in adopted["notes"] if n.startswith("adopted over ")]
+    if over:
+        # Two causes this test cannot tell apart, decided by their posterior odds
+        # (src/diagnose/odds.rs): the likelihood ratio's choice is the one named, of another
+        # family, and of the smaller Laplace evidence.
+        assert over[0].startswith(f"adopted over {best['effect']} ({best['location']})"), (over, best)
+        assert best["effect"] != adopted["effect"]
+        assert adopted["log_evidence"] > best["log_evidence"], (adopted, best)
+    else:
+        assert got == (best["effect"], best["location"], best["variant"]), (got, best)
 
 
 def test_adapted_model_refits_to_the_reported_chi2(tmp_path):
@@ -314,3 +324,5 @@ def test_the_separators_option_is_named_and_checked():
     meas = fj.simulate(NOMINAL, "away", noise=0.05, seed=3)
     with pytest.raises(fj.InputError, match="separators = 2 must be 0 or 1"):
         fj.diagnose(NOMINAL, meas, draws=100, separators=2)
+    with pytest.raises(fj.InputError, match="prior_odds = 2 must be 0 or 1"):
+        fj.diagnose(NOMINAL, meas, draws=100, prior_odds=2)
