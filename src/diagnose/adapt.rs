@@ -785,7 +785,12 @@ pub fn adopt(
                 cox_against(&mut out.refits, &ok, best, opts);
             }
             (out.cluster, out.cluster_reasons) = exact_cluster(&out, &ok, best, screening_cluster, opts);
-            with_odds(&mut out.cluster, &mut out.cluster_reasons, out.refits[best].effect, &mut odds);
+            with_odds(
+                &mut out.cluster,
+                &mut out.cluster_reasons,
+                out.refits[best].effect,
+                &mut odds,
+            );
             let adopted = (out.refits[best].residuals.clone(), out.refits[best].added_parameters);
             for &ri in &ok {
                 if let (Some(a), Some(b)) = (&adopted.0, &out.refits[ri].residuals) {
@@ -1011,7 +1016,10 @@ mod tests {
             with("sensor_gain", 40.0, -30.0),
         ];
         let mut sc = ScreeningClusters::new();
-        sc.insert("member_stiffness_error", vec![("load_scale", 1.0, 0.9999), ("sensor_gain", 0.95, 0.9)]);
+        sc.insert(
+            "member_stiffness_error",
+            vec![("load_scale", 1.0, 0.9999), ("sensor_gain", 0.95, 0.9)],
+        );
         let opts = DiagnoseOptions::default();
         let (pick, said) = by_prior_odds(&refits, &[0, 1, 2], 0, &sc, &opts);
         assert_eq!(pick, 1);
@@ -1027,5 +1035,4 @@ mod tests {
         back.insert("load_scale", vec![("member_stiffness_error", 1.0, 0.995)]);
         assert_eq!(by_prior_odds(&refits, &[0, 1, 2], 0, &back, &opts).0, 1);
     }
-
 }

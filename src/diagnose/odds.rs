@@ -38,10 +38,9 @@ use super::transform::{Effect, Scale};
 /// ln |∂d/∂θ|; None for a family without a normal prior about zero on its parameters.
 fn prior_coordinate(family: Family, scale: Scale, theta: f64) -> Option<(f64, f64)> {
     match (family, scale) {
-        (
-            Family::MemberStiffnessError | Family::LoadScale | Family::LoadError | Family::SensorGain,
-            Scale::Log,
-        ) => Some((theta.exp_m1(), theta)),
+        (Family::MemberStiffnessError | Family::LoadScale | Family::LoadError | Family::SensorGain, Scale::Log) => {
+            Some((theta.exp_m1(), theta))
+        }
         (Family::SensorBias | Family::JointOffset, Scale::Linear) => Some((theta, 0.0)),
         _ => None,
     }
@@ -101,7 +100,10 @@ mod tests {
         // W Wᵀ = [[5.25, 2.5], [2.5, 3.25]], det = 17.0625 − 6.25 = 10.8125.
         let got = half_ln_det_gram(&W).unwrap();
         assert!((got - 0.5 * 10.8125f64.ln()).abs() < 1e-13, "{got}");
-        assert!(half_ln_det_gram(&faer::mat![[1.0, 2.0], [2.0, 4.0]]).is_none(), "rank 1");
+        assert!(
+            half_ln_det_gram(&faer::mat![[1.0, 2.0], [2.0, 4.0]]).is_none(),
+            "rank 1"
+        );
     }
 
     /// The prior coordinates: a factor's d = exp θ − 1 with ln |∂d/∂θ| = θ; an offset's d = θ;
@@ -110,7 +112,10 @@ mod tests {
     fn prior_coordinates_of_factors_offsets_and_compliances() {
         let (d, j) = prior_coordinate(Family::LoadScale, Scale::Log, 0.04).unwrap();
         assert!((d - (0.04f64.exp() - 1.0)).abs() < 1e-15 && (j - 0.04).abs() < 1e-15);
-        assert_eq!(prior_coordinate(Family::SensorBias, Scale::Linear, 3.0), Some((3.0, 0.0)));
+        assert_eq!(
+            prior_coordinate(Family::SensorBias, Scale::Linear, 3.0),
+            Some((3.0, 0.0))
+        );
         assert_eq!(prior_coordinate(Family::SupportFlexibility, Scale::Log, 0.0), None);
         assert_eq!(prior_coordinate(Family::LoadScale, Scale::Linear, 0.0), None);
         let want = -0.5 * 4.0 - 0.05f64.ln() - 0.5 * (2.0 * std::f64::consts::PI).ln();
