@@ -222,3 +222,17 @@ fn direct_calls_below_the_estimators_name_their_bad_input() {
     let e = check_identifiable(&p, &[]).unwrap_err();
     assert!(matches!(e, Error::Identify(IdentifyError::NoParameters)), "{e:?}");
 }
+
+#[test]
+fn an_offset_derivative_at_an_end_an_element_does_not_have_is_named() {
+    // Ends are 0 and 1; 2 used to index past the element's two offsets and panic.
+    let s = Structure::build(&cube()).unwrap();
+    let ed = &s.elements()[0];
+    assert!(s.offset_derivative(ed, 1, [1.0, 0.0, 0.0], 1e-6).is_ok());
+    let e = s.offset_derivative(ed, 2, [1.0, 0.0, 0.0], 1e-6).unwrap_err();
+    assert!(
+        matches!(&e, FrameError::UnknownId { kind: "end", id, .. } if id == "2"),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("end"), "{e}");
+}

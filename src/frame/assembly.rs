@@ -299,11 +299,8 @@ impl Structure {
     ///
     /// [`FrameError::UnknownId`] when `ed`'s element or one of its nodes is not in this
     /// structure's model (an `ed` of another structure), and the element's own axis errors
-    /// ([`FrameError::ZeroLength`], [`FrameError::OrientationParallel`]) at the moved end.
-    ///
-    /// # Panics
-    ///
-    /// If `end` is not 0 or 1.
+    /// ([`FrameError::ZeroLength`], [`FrameError::OrientationParallel`]) at the moved end;
+    /// [`FrameError::UnknownId`] (kind "end") when `end` is not 0 or 1.
     pub fn offset_derivative(&self, ed: &ElementData, end: usize, dir: [f64; 3], h: f64) -> Result<Mat12, FrameError> {
         // `ed` may come from another structure: its element and nodes are looked up.
         let unknown = |kind: &'static str, id: u64| FrameError::UnknownId {
@@ -311,6 +308,11 @@ impl Structure {
             kind,
             id: id.to_string(),
         };
+        let end = element::End::from_index(end).ok_or_else(|| FrameError::UnknownId {
+            owner: format!("element {} (ends 0 and 1)", ed.id),
+            kind: "end",
+            id: end.to_string(),
+        })?;
         let (el, sec) = self.element_section(ed.id).ok_or_else(|| unknown("element", ed.id))?;
         let mut x = [[0.0; 3]; 2];
         for (xi, &n) in x.iter_mut().zip(&ed.nodes) {

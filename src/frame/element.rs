@@ -335,6 +335,33 @@ pub fn offset_element(
     Ok(OffsetElement { L, lam, k_local, K })
 }
 
+/// One end of an element: its first node (i) or its second (j).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum End {
+    /// The first node.
+    I,
+    /// The second node.
+    J,
+}
+
+impl End {
+    /// The end of index 0 (i) or 1 (j); None for any other index.
+    pub fn from_index(end: usize) -> Option<End> {
+        match end {
+            0 => Some(End::I),
+            1 => Some(End::J),
+            _ => None,
+        }
+    }
+
+    fn index(self) -> usize {
+        match self {
+            End::I => 0,
+            End::J => 1,
+        }
+    }
+}
+
 /// ∂K/∂e of [`offset_element`] for the offset of end `end` along the unit vector `dir`
 /// (global axes), by central differences with step `h` (m). The offset moves three things at once — the rigid
 /// link, the flexible length and the member's axes — so the derivative is taken of the
@@ -349,13 +376,13 @@ pub fn offset_element_derivative(
     x: [[f64; 3]; 2],
     vecxz: Option<[f64; 3]>,
     offsets: &[[f64; 3]; 2],
-    end: usize,
+    end: End,
     dir: [f64; 3],
     h: f64,
 ) -> Result<Mat12, AxesError> {
     let shifted = |s: f64| {
         let mut o = *offsets;
-        for (o, u) in o[end].iter_mut().zip(dir) {
+        for (o, u) in o[end.index()].iter_mut().zip(dir) {
             *o += s * u;
         }
         offset_element(sec, x, vecxz, &o).map(|e| e.K)
