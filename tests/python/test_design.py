@@ -117,8 +117,8 @@ def test_the_designed_layout_beats_every_one_of_1000_random_layouts(which, reque
 
 
 @pytest.mark.xfail(strict=True, reason="issue 23 asks for 1/5 of the best of 1000 random layouts: the designed "
-                   "layout reaches 0.58 of it (0.066 vs 0.115), and every candidate in every case only 0.18 "
-                   "(0.021), so a fifth (0.023) is all but out of reach of 33 channels in 6 cases")
+                   "layout reaches 0.58 of it (0.066 vs 0.115), and no layout of 33 channels in 6 cases can reach "
+                   "a fifth (0.023): benches/python/design_bound.py bounds every one from below at 0.042")
 def test_issue_23_a_fifth_of_the_best_of_1000_random_layouts(car_design, random_layouts):
     assert car_design[0]["figures"]["worst_std"] <= random_layouts["car_design"][0] / 5
 
@@ -396,3 +396,42 @@ def test_the_cli_writes_the_plan_page(tmp_path):
     assert cli.main(["design", "cube", "--sensors", "6", "--inclinometers", "2", "--cases", "2", "--html",
                      str(out), "--out", str(tmp_path / "p.json")]) == 0
     assert "flexjoint test design: cube" in out.read_text(encoding="utf-8")
+
+
+def _bound_module():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benches" / "python" / "design_bound.py"
+    spec = importlib.util.spec_from_file_location("design_bound", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_relaxed_lower_bound_is_below_the_exhaustive_optimum():
+    """The convex relaxation of benches/python/design_bound.py (docs/design.md, "How far from the
+    best layout") bounds every layout's worst std from below: on the cube (the first 4 cases, 9
+    gauge and 9 inclinometer candidates, budget 5 + 2 in 2 cases) against all 27,216 layouts,
+    and it is tighter than the trivial bound of every candidate in every case."""
+    from itertools import combinations
+
+    db = _bound_module()
+    info = fj.design_information(CUBE, noise=NOISE, floor=FLOOR)
+    rows = np.asarray(info["rows"])
+    rot = np.array([str(c[2]).startswith("r") for c in info["channels"]])
+    keep = [i for i in range(len(rot)) if not rot[i]][:9] + [i for i in range(len(rot)) if rot[i]]
+    rows, rot = rows[:4][:, keep], rot[keep]
+    bound, _, _ = db.relaxed_bound(rows, rot, 5, 2, 2)
+    gauges, incl = np.flatnonzero(~rot), np.flatnonzero(rot)
+    layouts = [(cs, list(g) + list(r)) for cs in combinations(range(4), 2)
+               for g in combinations(gauges, 5) for r in combinations(incl, 2)]
+    stacks = np.stack([db.stack(rows, ch, cs) for cs, ch in layouts])
+    _, s, vt = np.linalg.svd(stacks, full_matrices=False)
+    ok = s[:, -1] > 1e-12 * s[:, 0]
+    std = np.sqrt(((np.transpose(vt, (0, 2, 1)) / s[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
+    best = std[ok].min()
+    assert len(layouts) == 27216 and ok.any()
+    assert bound <= best * (1 + 1e-6), (bound, best)
+    assert bound > db.worst_std(rows.reshape(-1, rows.shape[2])) * (1 + 1e-3)
+    print(f"cube: relaxed bound {bound:.4g}, exhaustive optimum {best:.4g}")
