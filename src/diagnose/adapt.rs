@@ -428,17 +428,17 @@ fn by_prior_odds(
         return (best, said);
     }
     let fam0 = refits[best].effect;
-    // Per family of the tie, its refit of the largest evidence.
+    // Per family of the tie, its refit of the largest evidence; of the chosen family, the chosen
+    // refit itself (the odds decide between families, not between one family's variants).
     let mut tie: BTreeMap<&'static str, (usize, f64)> = BTreeMap::new();
+    tie.insert(fam0, (best, refits[best].log_evidence.unwrap_or(f64::NEG_INFINITY)));
     for &ri in candidates {
         let r = &refits[ri];
         let Some(z) = r.log_evidence else { continue };
-        let cos = if r.effect == fam0 {
-            Some(1.0)
-        } else {
-            first_order_cosine(sc, fam0, r.effect)
-        };
-        if cos.is_some_and(|c| c >= opts.collinear_correlation) {
+        if r.effect == fam0 {
+            continue;
+        }
+        if first_order_cosine(sc, fam0, r.effect).is_some_and(|c| c >= opts.collinear_correlation) {
             let e = tie.entry(r.effect).or_insert((ri, z));
             if z > e.1 {
                 *e = (ri, z);
@@ -1000,7 +1000,8 @@ mod tests {
 
     /// The odds decide only between families collinear to first order: the larger evidence
     /// wins there (with its odds in the other's sentence), while a family of larger evidence
-    /// that the test can tell apart (cosine 0.9 < 0.99) changes nothing.
+    /// that the test can tell apart (cosine 0.9 < 0.99), or another variant of the chosen
+    /// family, changes nothing.
     #[test]
     fn the_odds_decide_between_collinear_families_only() {
         let with = |effect: &'static str, drop: f64, z: f64| RefitRecord {
@@ -1014,6 +1015,8 @@ mod tests {
             with("member_stiffness_error", 60.2, -41.2),
             with("load_scale", 60.1, -40.7),
             with("sensor_gain", 40.0, -30.0),
+            // Another variant of the chosen family: never picked by the odds.
+            with("member_stiffness_error", 59.0, -35.0),
         ];
         let mut sc = ScreeningClusters::new();
         sc.insert(
@@ -1021,7 +1024,7 @@ mod tests {
             vec![("load_scale", 1.0, 0.9999), ("sensor_gain", 0.95, 0.9)],
         );
         let opts = DiagnoseOptions::default();
-        let (pick, said) = by_prior_odds(&refits, &[0, 1, 2], 0, &sc, &opts);
+        let (pick, said) = by_prior_odds(&refits, &[0, 1, 2, 3], 0, &sc, &opts);
         assert_eq!(pick, 1);
         let s = &said["member_stiffness_error"];
         assert!(s.contains(&format!("{:.2}:1 for load_scale", (0.5f64).exp())), "{s}");
