@@ -58,7 +58,12 @@ def _arm(case, channels: list[dict], seed: int) -> dict:
     rep = fj.diagnose(case.nominal, meas, draws=500, seed=seed)
     v = rep["verdict"]
     want = FAMILY[case.effect]
+    # The family the likelihood ratio alone would have adopted, where the posterior odds of two
+    # causes this test cannot tell apart decided instead (src/diagnose/odds.rs).
+    over = next((n.split("adopted over ")[1].split(" ")[0] for r in rep["refits"] for n in r["notes"]
+                 if n.startswith("adopted over ")), None)
     return {"noncentrality": nc, "gap": rep["gap_detected"], "verdict": v["effect"], "status": v["status"],
+            "odds_over": over,
             "cluster": v["cluster"], "top1": v["effect"] == want,
             "in_cluster": v["effect"] == want or want in v["cluster"], "seconds": round(time.time() - t, 1),
             "readings": len(meas.rows)}
@@ -84,8 +89,11 @@ def summary(rows: list[dict]) -> None:
         n = len(det)
         t1 = sum(x["top1"] for x in det)
         ic = sum(x["in_cluster"] for x in det)
-        print(f"{arm:9s} detectable {n:3d} of {len(rows)}: top-1 {t1}/{n} = {t1 / max(n, 1):.3f}, "
-              f"in-cluster {ic}/{n} = {ic / max(n, 1):.3f}")
+        # Without the odds: the likelihood ratio's choice where the odds decided.
+        t0 = sum((x.get("odds_over") or x["verdict"]) == FAMILY[r["effect"]]
+                 for r in rows for x in [r[arm]] if (x["noncentrality"] or 0) >= DETECTABLE)
+        print(f"{arm:9s} detectable {n:3d} of {len(rows)}: top-1 {t1}/{n} = {t1 / max(n, 1):.3f} "
+              f"(without the odds {t0}/{n}), in-cluster {ic}/{n} = {ic / max(n, 1):.3f}")
     for eff in FAMILY:
         sub = [r for r in rows if r["effect"] == eff]
         line = []
