@@ -428,41 +428,60 @@ fn by_prior_odds(
         return (best, said);
     }
     let fam0 = refits[best].effect;
+    let chi2_best = refits[best].chi2.unwrap_or(f64::NAN);
     // Per family of the tie, its refit of the largest evidence; of the chosen family, the chosen
-    // refit itself (the odds decide between families, not between one family's variants).
-    let mut tie: BTreeMap<&'static str, (usize, f64)> = BTreeMap::new();
-    tie.insert(fam0, (best, refits[best].log_evidence.unwrap_or(f64::NEG_INFINITY)));
+    // refit itself (the odds decide between families, not between one family's variants). A
+    // family joins when it is collinear with the chosen one to first order (the screening's
+    // best locations) and its refit explains the data as well as the chosen one's by the
+    // cluster's own rule (χ² within `cluster_chi2`): the cosine is of the families' best
+    // screened locations, and the χ² rule keeps a refit elsewhere from riding on it.
+    let mut tie: BTreeMap<&'static str, (usize, f64, f64)> = BTreeMap::new();
     for &ri in candidates {
         let r = &refits[ri];
         let Some(z) = r.log_evidence else { continue };
-        if r.effect == fam0 {
+        if r.effect == fam0 || !r.chi2.is_some_and(|c| c <= chi2_best + opts.cluster_chi2) {
             continue;
         }
-        if first_order_cosine(sc, fam0, r.effect).is_some_and(|c| c >= opts.collinear_correlation) {
-            let e = tie.entry(r.effect).or_insert((ri, z));
-            if z > e.1 {
-                *e = (ri, z);
-            }
+        let Some(cos) = first_order_cosine(sc, fam0, r.effect).filter(|&c| c >= opts.collinear_correlation) else {
+            continue;
+        };
+        let e = tie.entry(r.effect).or_insert((ri, z, cos));
+        if z > e.1 {
+            *e = (ri, z, cos);
         }
     }
-    let Some((&fam, &(pick, z_pick))) = tie.iter().max_by(|a, b| a.1 .1.total_cmp(&b.1 .1)) else {
-        return (best, said);
-    };
-    for (&other, &(ri, z)) in tie.iter().filter(|x| *x.0 != fam) {
+    let z_best = refits[best].log_evidence.unwrap_or(f64::NEG_INFINITY);
+    // The chosen refit stays unless another family's evidence is strictly larger.
+    let (fam, pick, z_pick) = tie
+        .iter()
+        .filter(|x| x.1 .1 > z_best)
+        .max_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+        .map_or((fam0, best, z_best), |(&f, &(ri, z, _))| (f, ri, z));
+    tie.insert(fam0, (best, z_best, 1.0));
+    for (&other, &(ri, z, _)) in tie.iter().filter(|x| *x.0 != fam) {
         let (r, a) = (&refits[ri], &refits[pick]);
-        let cos = first_order_cosine(sc, fam, other).unwrap_or(f64::NAN);
+        // Every member of the tie is collinear with the chosen family (fam0), not
+        // necessarily with the pick: the cosine quoted is with fam0.
+        let cos = if other == fam0 { tie[fam].2 } else { tie[other].2 };
+        let ln_odds = z_pick - z;
+        let odds = if ln_odds < 700.0 {
+            format!("{:.2}:1", ln_odds.exp())
+        } else {
+            format!("e^{ln_odds:.1}:1")
+        };
         said.insert(
             other,
             format!(
-                "this test cannot tell {other} from {fam} (to first order one reproduces the other's fitted change to a \
-                 cosine of {cos:.4} once the joints are refitted) and their refits reach χ² {:.3} and {:.3}: under the \
-                 library's prior sds ({} for {other}, {} for {fam}) the posterior odds are {:.2}:1 for {fam} \
-                 (Laplace evidence {z:.3} and {z_pick:.3}, refits[].log_evidence), which decides the verdict",
+                "this test cannot tell {other} from {fam} (to first order {} reproduces {fam0}'s fitted change, or the \
+                 other way round, to a cosine of {cos:.4} once the joints are refitted) and their refits reach χ² \
+                 {:.3} and {:.3}: under the library's prior sds ({} for {other}, {} for {fam}) the posterior odds \
+                 are {odds} for {fam} (Laplace evidence {z:.3} and {z_pick:.3}, refits[].log_evidence), which decides \
+                 the verdict",
+                if other == fam0 { fam } else { other },
                 r.chi2.unwrap_or(f64::NAN),
                 a.chi2.unwrap_or(f64::NAN),
                 crate::util::num(prior_sd(other)),
                 crate::util::num(prior_sd(fam)),
-                (z_pick - z).exp(),
             ),
         );
     }
@@ -768,9 +787,9 @@ pub fn adopt(
             if best != chosen {
                 let (r, c) = (&out.refits[chosen], &out.refits[best]);
                 let note = format!(
-                    "adopted over {} ({}), whose refit reached the lower χ² ({:.3} against {:.3}): this test cannot \
-                     tell the two apart, and their posterior odds under the library's priors decide (the verdict's \
-                     cluster_reasons)",
+                    "adopted over {} ({}), which the likelihood ratio chose (its refit χ² {:.3}, this one's {:.3}): \
+                     this test cannot tell the two apart, and their posterior odds under the library's priors decide \
+                     (the verdict's cluster_reasons)",
                     r.effect,
                     r.location,
                     r.chi2.unwrap_or(f64::NAN),
@@ -1017,6 +1036,8 @@ mod tests {
             with("sensor_gain", 40.0, -30.0),
             // Another variant of the chosen family: never picked by the odds.
             with("member_stiffness_error", 59.0, -35.0),
+            // Collinear, of larger evidence, but its refit is 30 χ² units worse: the data decide.
+            with("load_error", 30.0, -20.0),
         ];
         let mut sc = ScreeningClusters::new();
         sc.insert(
@@ -1024,11 +1045,15 @@ mod tests {
             vec![("load_scale", 1.0, 0.9999), ("sensor_gain", 0.95, 0.9)],
         );
         let opts = DiagnoseOptions::default();
-        let (pick, said) = by_prior_odds(&refits, &[0, 1, 2, 3], 0, &sc, &opts);
+        let (pick, said) = by_prior_odds(&refits, &[0, 1, 2, 3, 4], 0, &sc, &opts);
         assert_eq!(pick, 1);
         let s = &said["member_stiffness_error"];
         assert!(s.contains(&format!("{:.2}:1 for load_scale", (0.5f64).exp())), "{s}");
-        assert!(!said.contains_key("sensor_gain"));
+        assert!(!said.contains_key("sensor_gain") && !said.contains_key("load_error"));
+        // Equal evidence: the likelihood ratio's choice stays.
+        let mut equal = refits.clone();
+        equal[1].log_evidence = equal[0].log_evidence;
+        assert_eq!(by_prior_odds(&equal, &[0, 1, 2, 3, 4], 0, &sc, &opts).0, 0);
         // Without an evidence for the chosen refit (a one-sided family), nothing changes.
         let mut none = refits.clone();
         none[0].log_evidence = None;

@@ -27,12 +27,21 @@
 //! d = exp θ − 1) and the linear offsets (sensor bias in σ, joint offset per branch length:
 //! d = θ). The one-sided compliances (a half-normal prior on a quantity that is zero in the
 //! baseline) and the joint-model changes (their parameters are joint parameters) have none, and
-//! a refit with a parameter the data do not determine has none.
+//! a refit with a parameter the data do not determine, on a bound, or of a std above 0.3 of its
+//! prior sd has none, nor has a refit not certified converged. Left out of Z, besides the joints'
+//! flat prior: ½ ln det of the joints' conditional covariance, which differs between two refits
+//! only through their adapted models' joint Jacobians (small between two nearly equivalent
+//! effects, not bounded here).
 #![allow(non_snake_case)]
 
 use super::effects::Family;
 use super::refit::Refit;
 use super::transform::{Effect, Scale};
+
+/// A parameter whose std (in the prior's coordinate d) exceeds this share of the prior sd τ has
+/// no evidence here: the Laplace approximation at θ̂ needs the posterior much narrower than the
+/// prior (on the car's load-scale ties the ratio is about 0.09).
+pub const MAX_STD_OVER_PRIOR: f64 = 0.3;
 
 /// The prior coordinate of one θ: the dimensionless size d the family's prior is stated on, and
 /// ln |∂d/∂θ|; None for a family without a normal prior about zero on its parameters.
@@ -53,18 +62,29 @@ fn ln_normal(d: f64, tau: f64) -> f64 {
 
 /// The Laplace log evidence of the refit `f` of effect `e` (module doc), its effect parameters
 /// the θ columns from `off` (the effects adopted before it come first); None where the family
-/// has no normal prior about zero, the refit has no covariance or no effect parameter, or a
-/// parameter is not determined.
+/// has no normal prior about zero, the refit has no covariance or no effect parameter, was not
+/// certified converged, or a parameter is not determined, on a bound, or has a std above
+/// [`MAX_STD_OVER_PRIOR`] of the prior sd.
 pub fn log_evidence(e: &Effect, f: &Refit, off: usize) -> Option<f64> {
     let theta = f.theta.get(off..)?;
     let q = theta.len();
-    if q == 0 || e.scale.len() != q || f.theta_std.get(off..)?.iter().any(Option::is_none) {
+    if q == 0 || e.scale.len() != q || e.lower.len() != q || e.upper.len() != q || !f.converged {
         return None;
     }
     let tau = e.family.prior_scale();
     let mut prior = 0.0;
-    for (&t, &s) in theta.iter().zip(&e.scale) {
+    for (j, (&t, &s)) in theta.iter().zip(&e.scale).enumerate() {
+        // At a bound θ̂ is no stationary point, and the Laplace approximation does not hold.
+        if t <= e.lower[j] + 1e-9 || t >= e.upper[j] - 1e-9 {
+            return None;
+        }
         let (d, ln_jac) = prior_coordinate(e.family, s, t)?;
+        // The approximation evaluates the prior at θ̂ with the likelihood's curvature alone:
+        // good while the posterior is much narrower than the prior (std in d well below τ).
+        let sd_d = f.theta_std.get(off + j).copied().flatten()? * ln_jac.exp();
+        if sd_d > MAX_STD_OVER_PRIOR * tau {
+            return None;
+        }
         prior += ln_normal(d, tau) + ln_jac;
     }
     let W = f.cov_root.as_ref()?;
