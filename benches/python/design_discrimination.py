@@ -60,8 +60,7 @@ def _arm(case, channels: list[dict], seed: int) -> dict:
     want = FAMILY[case.effect]
     # The family the likelihood ratio alone would have adopted, where the posterior odds of two
     # causes this test cannot tell apart decided instead (src/diagnose/odds.rs).
-    over = next((n.split("adopted over ")[1].split(" ")[0] for r in rep["refits"] for n in r["notes"]
-                 if n.startswith("adopted over ")), None)
+    over = next((r["odds_over"] for r in rep["refits"] if r.get("odds_over")), None)
     return {"noncentrality": nc, "gap": rep["gap_detected"], "verdict": v["effect"], "status": v["status"],
             "odds_over": over,
             "cluster": v["cluster"], "top1": v["effect"] == want,

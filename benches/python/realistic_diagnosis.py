@@ -86,8 +86,7 @@ def effects(lo: int, hi: int, draws: int | None) -> None:
             r[2] += top1 or family in cluster
             # The family the likelihood ratio alone would have adopted, where the posterior odds
             # of two causes this test cannot tell apart decided instead (src/diagnose/odds.rs).
-            over = next((n.split("adopted over ")[1].split(" ")[0] for r in rep["refits"] for n in r["notes"]
-                         if n.startswith("adopted over ")), None)
+            over = next((r["odds_over"] for r in rep["refits"] if r.get("odds_over")), None)
             print(json.dumps({"effect": effect, "seed": s, "noncentrality": nc, "verdict": v.get("effect"),
                               "status": v.get("status"), "cluster": cluster, "odds_over": over}), flush=True)
     total = [sum(r[i] for r in res.values()) for i in range(4)]

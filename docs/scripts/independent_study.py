@@ -85,8 +85,7 @@ def main(argv=None) -> int:
             row = grade(case, rep)
             # The family the likelihood ratio alone would have adopted, where the posterior odds
             # of two causes this test cannot tell apart decided instead (src/diagnose/odds.rs).
-            row["odds_over"] = next((n.split("adopted over ")[1].split(" ")[0] for r in rep["refits"]
-                                     for n in r["notes"] if n.startswith("adopted over ")), None)
+            row["odds_over"] = next((r["odds_over"] for r in rep["refits"] if r.get("odds_over")), None)
             if "out_of_library" in row["truth"]:
                 row["fair"] = fair_answer(case, row["verdict"])
             row["zero_drop_adoptions"] = sum(s["chi2_drop"] <= 0 for s in rep["shrinkage"]["steps"])

@@ -96,8 +96,13 @@ pub struct RefitRecord {
     /// The Laplace log evidence of the refit over its effect parameters under the family's
     /// stated prior ([`super::odds::log_evidence`]): what decides between two families this test
     /// cannot tell apart; null for a family without a normal prior about zero (the one-sided
-    /// compliances, the joint-model changes) or a parameter the data do not determine.
+    /// compliances, the joint-model changes), a refit not certified converged, or a parameter
+    /// not determined, on a bound, or of a std above `odds::MAX_STD_OVER_PRIOR` of its prior sd.
     pub log_evidence: Option<f64>,
+    /// On the adopted refit, where the posterior odds chose it ([`DiagnoseOptions::prior_odds`]):
+    /// the family the likelihood ratio alone would have adopted (the note says more); null
+    /// otherwise.
+    pub odds_over: Option<&'static str>,
     /// The whitened residuals at the refit (the pointwise log-likelihoods of [`vuong`]).
     #[serde(skip)]
     pub residuals: Option<Vec<f64>>,
@@ -226,6 +231,7 @@ fn record(step: usize, e: &Effect, st: &State, res: &Result<Refit, crate::Error>
         notes: vec![],
         vuong_z: None,
         log_evidence: None,
+        odds_over: None,
         residuals: None,
         cox_p: None,
         tangent: None,
@@ -411,11 +417,11 @@ fn first_order_cosine(sc: &ScreeningClusters, a: &str, b: &str) -> Option<f64> {
 }
 
 /// Among the significant refits of families this test cannot tell from the chosen `best`'s
-/// (first-order cosine ≥ `collinear_correlation`), the one of the largest Laplace log evidence
-/// under the library's priors ([`super::odds`]): where the data cannot decide between two
-/// causes, their stated prior sizes do. Returns the refit to adopt and, per other family of
-/// that tie, the sentence that gives the odds; `best` itself when no such family has an
-/// evidence (or `best` has none).
+/// (first-order cosine ≥ `collinear_correlation`, χ² within `cluster_chi2`), the one of the
+/// largest Laplace log evidence under the library's priors ([`super::odds`]): where the data
+/// cannot decide between two causes, their stated prior sizes do. Returns the refit to adopt
+/// and, per other family of that tie, the sentence that gives the odds; `best` itself when no
+/// such family has a strictly larger evidence (or `best` has none).
 fn by_prior_odds(
     refits: &[RefitRecord],
     candidates: &[usize],
@@ -595,27 +601,21 @@ fn exact_cluster(
 }
 
 /// Each odds sentence of [`by_prior_odds`] added to its family's reason in the cluster (the
-/// reasons are in the cluster's order, the adopted family left out), or as a reason of its own
-/// when the family is not in the cluster yet.
-/// The adopted family is put first (the odds may have adopted one whose likelihood-ratio p is
-/// not the smallest; the others keep their order).
+/// reasons are in the cluster's order, the adopted family left out; every family of the tie is
+/// in the cluster, its refit being within `cluster_chi2` of the chosen one's), and the adopted
+/// family put first (the odds may have adopted one whose likelihood-ratio p is not the
+/// smallest; the others keep their order).
 fn with_odds(
     cluster: &mut Vec<&'static str>,
-    reasons: &mut Vec<String>,
+    reasons: &mut [String],
     adopted: &'static str,
-    odds: &mut BTreeMap<&'static str, String>,
+    odds: &BTreeMap<&'static str, String>,
 ) {
     for (fam, why) in cluster.iter().filter(|f| **f != adopted).zip(reasons.iter_mut()) {
-        if let Some(s) = odds.remove(fam) {
+        if let Some(s) = odds.get(fam) {
             why.push_str("; ");
-            why.push_str(&s);
+            why.push_str(s);
         }
-    }
-    // A family of the tie is first-order collinear with the adopted one, so
-    // `first_order_neighbours` has put it in the cluster; should it not be there, it joins.
-    for (fam, s) in std::mem::take(odds) {
-        cluster.push(fam);
-        reasons.push(format!("{fam}: {s}"));
     }
     if let Some(i) = cluster.iter().position(|f| *f == adopted) {
         let a = cluster.remove(i);
@@ -796,6 +796,7 @@ pub fn adopt(
                     c.chi2.unwrap_or(f64::NAN)
                 );
                 out.refits[best].notes.push(note);
+                out.refits[best].odds_over = Some(out.refits[chosen].effect);
             }
         }
         let pos = tried.iter().position(|x| x.1 == best).expect("best is tried");
@@ -808,7 +809,7 @@ pub fn adopt(
                 &mut out.cluster,
                 &mut out.cluster_reasons,
                 out.refits[best].effect,
-                &mut odds,
+                &odds,
             );
             let adopted = (out.refits[best].residuals.clone(), out.refits[best].added_parameters);
             for &ri in &ok {
@@ -980,6 +981,7 @@ mod tests {
             notes: vec![],
             vuong_z: None,
             log_evidence: None,
+            odds_over: None,
             residuals: None,
             cox_p: None,
             tangent: None,

@@ -157,7 +157,7 @@ pub struct DiagnoseOptions {
     /// [`DiagnoseOptions::set`] switches it off.
     pub separators: bool,
     /// Where the chosen refit's family and another significant one cannot be told apart by
-    /// this test (first-order cosine ≥ `collinear_correlation`), adopt the one of the larger
+    /// this test (first-order cosine ≥ `collinear_correlation`, refits within `cluster_chi2`), adopt the one of the larger
     /// posterior odds under the library's prior sds ([`odds`]; the Laplace evidence of each
     /// refit) rather than of the smaller likelihood-ratio p; 0 in [`DiagnoseOptions::set`]
     /// switches it off (the likelihood ratio alone).
@@ -236,6 +236,13 @@ impl DiagnoseOptions {
                 Err(invalid(option, v, "a whole number >= 0"))
             }
         };
+        let flag = |v: f64| -> Result<bool, Error> {
+            match count(v)? {
+                0 => Ok(false),
+                1 => Ok(true),
+                _ => Err(invalid(option, v, "0 or 1")),
+            }
+        };
         match option {
             "max_refits" => self.max_refits = count(v)?,
             "refit_top" => self.refit_top = count(v)?,
@@ -253,18 +260,8 @@ impl DiagnoseOptions {
             "refit_decrease_tol" => self.refit.decrease_tol = v,
             "refit_fd_step" => self.refit.fd_step = v,
             "min_sensitivity" => self.min_sensitivity = v,
-            "separators" | "prior_odds" => {
-                let on = match count(v)? {
-                    0 => false,
-                    1 => true,
-                    _ => return Err(invalid(option, v, "0 or 1")),
-                };
-                if option == "separators" {
-                    self.separators = on;
-                } else {
-                    self.prior_odds = on;
-                }
-            }
+            "separators" => self.separators = flag(v)?,
+            "prior_odds" => self.prior_odds = flag(v)?,
             _ => unreachable!("every name of TUNABLE has an arm: {option}"),
         }
         Ok(())

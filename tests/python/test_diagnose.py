@@ -117,10 +117,11 @@ def _check_adoption_rule(rep):
         # (src/diagnose/odds.rs): the likelihood ratio's choice is the one named, of another
         # family, and of the smaller Laplace evidence.
         assert over[0].startswith(f"adopted over {best['effect']} ({best['location']})"), (over, best)
-        assert best["effect"] != adopted["effect"]
+        assert best["effect"] != adopted["effect"] and adopted["odds_over"] == best["effect"]
         assert adopted["log_evidence"] > best["log_evidence"], (adopted, best)
     else:
         assert got == (best["effect"], best["location"], best["variant"]), (got, best)
+        assert adopted["odds_over"] is None
 
 
 def test_adapted_model_refits_to_the_reported_chi2(tmp_path):

@@ -69,6 +69,7 @@ def test_a_load_scale_tied_with_the_modulus_is_named_by_its_odds(seed):
         assert r["log_evidence"] == pytest.approx(_laplace(r), rel=1e-9, abs=1e-9)
     assert ls["log_evidence"] > mod["log_evidence"]
     assert any("adopted over member_stiffness_error" in n for n in ls["notes"])
+    assert ls["odds_over"] == "member_stiffness_error" and mod["odds_over"] is None
 
 
 def _section_modulus_truth(case, factor: float, seed: int) -> fj.Measurements:
