@@ -551,3 +551,72 @@ fn rotations_and_loads_at_a_branch_end_are_the_far_nodes_through_the_rigid_arm()
         flexjoint::frame::FrameError::NotABranch { branch: 99, .. }
     ));
 }
+
+/// Too few load cases for a full joint: the readings of c < 12 independent wrenches determine
+/// C_f w for w in their span W only, so the symmetric compliances with C_f W = 0, of dimension
+/// (12 − c)(13 − c)/2, are not seen (the closed form this checks, every DOF of every other node
+/// measured). By default the design is refused by name; with `refuse_undetermined` false the
+/// fit reaches the exact readings to round-off, χ²'s dof count n − (78 − (12 − c)(13 − c)/2),
+/// and every stiffness entry's std is withheld (`not_determined`, `covariance::finish`).
+#[test]
+fn too_few_load_cases_for_a_full_joint_are_fitted_and_their_blind_directions_counted() {
+    for cases in [4usize, 6, 9] {
+        let mut m = cube_away(cases, 3);
+        m.joints[0].parameters = m.joints[0].parameters.iter().map(|k| 0.5 * k).collect();
+        let truth_model = with_full_joints(&m, None).unwrap();
+        let truth = truth_model.joints[0].parameters.clone();
+        let s = Structure::build(&truth_model).unwrap();
+        let sensors = s.sensor_set("far").unwrap();
+        let sim = simulate(
+            &s,
+            std::slice::from_ref(&truth),
+            &sensors,
+            &SimulateOptions {
+                relative: 0.0,
+                weight_relative: 0.05,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let start = with_full_joints(&cube_away(cases, 3), None).unwrap().joints[0]
+            .parameters
+            .clone();
+        let p = Problem::new(&s, &sim.readings, None).unwrap();
+        let refused = identify(&p, std::slice::from_ref(&start), &Options::default());
+        assert!(
+            matches!(
+                refused,
+                Err(Error::Identify(
+                    flexjoint::identify::IdentifyError::NotIdentifiable { .. }
+                ))
+            ),
+            "{cases} cases: {refused:?}"
+        );
+        let opts = Options {
+            refuse_undetermined: false,
+            ..Options::default()
+        };
+        let est = identify(&p, std::slice::from_ref(&start), &opts).unwrap();
+        let blind = (12 - cases) * (13 - cases) / 2;
+        assert_eq!(est.dof, sim.readings.len() - (78 - blind), "{cases} cases");
+        assert!(est.chi2 / (est.dof as f64) < 1e-12, "{cases} cases: chi2 {}", est.chi2);
+        assert_eq!(est.not_determined, (0..78).collect::<Vec<_>>(), "{cases} cases");
+        assert!(
+            est.std.iter().all(|v| v.is_nan()),
+            "{cases} cases: withheld std are NaN"
+        );
+        let c = est.information_coordinates.as_ref().unwrap();
+        assert!(!c.not_determined.is_empty() && c.not_determined.iter().all(|&i| c.std[i].is_nan()));
+        assert!(
+            est.notes
+                .iter()
+                .any(|n| n.contains(&format!("{blind} of the 78 directions"))),
+            "{:?}",
+            est.notes
+        );
+        // The one result type carries it: std None, the compliance's too.
+        let fit = flexjoint::identify::Fit::try_from(&est).unwrap();
+        assert!(fit.std.iter().all(Option::is_none));
+        assert!(fit.compliance.unwrap().std.iter().any(Option::is_none));
+    }
+}

@@ -118,7 +118,7 @@ def summary(path: str) -> None:
                 print(f"    missed {r['case']}: {r.get('effect')} {r.get('status')} {r.get('cluster')} {r.get('error', '')}")
 
 
-def full(root: str, cases: list[str], drop_translations: bool) -> None:
+def full(root: str, cases: list[str], drop_translations: bool, report_undetermined: bool = False) -> None:
     for case in cases:
         d = f"{root}/{case}"
         model = fj.load(f"{d}/model.json")
@@ -126,9 +126,10 @@ def full(root: str, cases: list[str], drop_translations: bool) -> None:
         meas = _readings(d, {truth["geometry"]["joint_node"]}, "drop" if drop_translations else "each")
         lengths = [b["region_length"] for b in truth["geometry"]["branches"]] if truth["variant"] == "coarse" else None
         try:
-            res = fj.identify(fj.with_joint_model(model, "full", region_length=lengths), meas)
+            res = fj.identify(fj.with_joint_model(model, "full", region_length=lengths), meas,
+                              refuse_undetermined=not report_undetermined)
             print(f"{case}: chi2 {res['chi2']:.1f} on {res['dof']} dof, chi2/dof {res['chi2'] / res['dof']:.3f}, "
-                  f"converged {res['converged']}")
+                  f"converged {res['converged']}, {len(res['not_determined'])} not determined")
         except fj.FlexjointError as e:
             print(f"{case}: {type(e).__name__}: {str(e)[:160]}")
 
@@ -146,13 +147,16 @@ def main(argv=None) -> int:
     a.add_argument("cases", nargs="+")
     a.add_argument("--drop-translations", action="store_true",
                    help="leave out the joint's translations (a full joint reads them at each branch's end)")
+    a.add_argument("--report-undetermined", action="store_true",
+                   help="fit what the readings determine where the design cannot determine every entry "
+                        "(identify(refuse_undetermined=False)) instead of refusing it")
     args = ap.parse_args(argv)
     if args.cmd == "diagnose":
         diagnose(args.data, args.out)
     elif args.cmd == "summary":
         summary(args.results)
     else:
-        full(args.data, args.cases, args.drop_translations)
+        full(args.data, args.cases, args.drop_translations, args.report_undetermined)
     return 0
 
 

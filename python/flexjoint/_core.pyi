@@ -149,8 +149,8 @@ class ComplianceEntries(TypedDict):
 
     names: list[str]
     values: F64
-    std: F64
-    covariance: F64
+    std: list[float | None]
+    covariance: list[list[float | None]]
 
 class IdentifyResult(TypedDict):
     """The estimators' one result (Rust ``identify::Fit``): :func:`flexjoint.identify`'s and
@@ -219,7 +219,7 @@ class ResultDocument(TypedDict):
     optimality: NotRequired[float | None]
     restarts: NotRequired[int]
     history: list[dict[str, Any]]
-    compliance: NotRequired[dict[str, dict[str, float]]]
+    compliance: NotRequired[dict[str, dict[str, float | None]]]
 
 class Verdict(TypedDict):
     """``diagnose(...)["verdict"]`` (docs/diagnosis.md)."""
@@ -331,7 +331,7 @@ def identify(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
              initial: Params | None = None, schedule: str | None = None,
              fixed_point_steps: int | None = None, max_iterations: int | None = None,
              step_tol: float | None = None, damped: bool | None = None, prior_factor: float | None = None,
-             restarts: int | None = None,
+             restarts: int | None = None, refuse_undetermined: bool | None = None,
              progress: Callable[[str, int, int], object] | None = None,
              notes: Sequence[str] | None = None) -> IdentifyResult:
     """Weighted least-squares identification; ``progress(stage, done, total)`` is called for the

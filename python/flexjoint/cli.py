@@ -296,6 +296,8 @@ def _cmd_identify(args) -> int:
             _say(f"note: {what} identified with the joint")
     if args.prior_factor is not None:
         ext["prior"] = {"factor": args.prior_factor}
+    if args.report_undetermined:
+        ext["refuse_undetermined"] = False
     res = _identify(model, meas, initial=initial, schedule=args.schedule, progress=True, **ext)
     doc = result_json(model, res)
     from ._files import dumps_json
@@ -329,6 +331,9 @@ def _print_result(doc) -> None:
              "conservative first-order map; all of them are under 'compliance' in the RESULT.json):")
         _say(f"  {'entry':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
         for name, p in doc["compliance"].items():
+            if p["std"] is None:  # in a direction the readings do not see (--report-undetermined)
+                _say(f"  {name:10s} {p['value']:14.6e} {'(not seen)':>12s}")
+                continue
             rel = f"{100 * p['std'] / abs(p['value']):7.2f}" if p["value"] != 0 else "      -"
             _say(f"  {name:10s} {p['value']:14.6e} {p['std']:12.4e} {rel}")
     for n in doc["notes"]:
@@ -677,6 +682,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--prior-factor", type=float, default=None, metavar="F",
                    help="log-normal prior on each uncoupled spring around its nominal value, std of ln k = ln F "
                         "(F > 1): the maximum a-posteriori estimate with its posterior covariance")
+    s.add_argument("--report-undetermined", action="store_true",
+                   help="fit what the readings determine instead of refusing a design that cannot determine every "
+                        "parameter: the directions they do not see are named, the dof count the others, and the "
+                        "std of the parameters they touch is withheld")
     s.add_argument("--initial", type=_positive_factor, default=1.0, metavar="FACTOR",
                    help="start at nominal x FACTOR")
     s.add_argument("--covariance", help="dense V_m CSV, one row per reading (default: MEAS.cov.csv when present)")

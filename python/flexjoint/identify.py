@@ -30,7 +30,8 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
              fixed_point_steps: int | None = None, max_iterations: int | None = None,
              step_tol: float | None = None, damped: bool | None = None, ordering: str | None = None, threads: int | None = None,
              offsets: bool = False, kt: bool = False, prior: dict | None = None,
-             restarts: int | None = None, progress=None) -> IdentifyResult:
+             restarts: int | None = None, refuse_undetermined: bool | None = None,
+             progress=None) -> IdentifyResult:
     """Estimate the joint parameters from ``measurements``.
 
     ``initial`` is the start: one array per joint, a mapping ``{joint id: array}`` (other joints
@@ -89,6 +90,17 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     std is their first-order map, conservative by orders of magnitude where a direction of the
     region is nearly rigid).
 
+    ``refuse_undetermined``: None or True (the default) refuses a design whose information
+    matrix is numerically singular (:class:`IdentifiabilityError`, naming the combination).
+    False fits what the readings determine and reports the rest: with the trust-region driver
+    (the combined or Newton schedule, damped) or a full joint, the directions the readings do
+    not see (eigenvalue ratio at most 1e-13) are named in ``notes``, chi2's ``dof`` count the
+    others only, and every parameter they touch is in ``not_determined`` with its std withheld
+    (with a full joint: all its stiffness entries, and the compliance entries with a projection
+    above 1e-6 on those directions, Rust ``identify::covariance::NULL_PROJECTION``, whose
+    ``compliance["std"]`` is None). The paper's iterations (``"fixed-point"``, ``damped=False``)
+    refuse as before.
+
     ``max_iterations``: None is the estimator's own default (100 for the paper's estimator, 300
     with a full joint, Rust ``identify::compliance::MAX_ITERATIONS``, 1000 for
     :func:`identify_zone`, Rust ``identify::zone::MAX_ITERATIONS``).
@@ -120,7 +132,8 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
         return _core.identify(model, rows, V, init, schedule, fixed_point_steps, max_iterations, step_tol, damped,
-                              _prior_factor(prior), restarts, report_progress, _notes(measurements))
+                              _prior_factor(prior), restarts, refuse_undetermined, report_progress,
+                              _notes(measurements))
 
 
 def _notes(measurements) -> list[str]:

@@ -628,7 +628,15 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
              stiffness entries are listed at their bound (no interior-point std)"
         ));
     }
-    let mut est = covariance::finish(problem, k, history, converged, iterations, notes)?;
+    let mut est = covariance::finish(
+        problem,
+        k,
+        history,
+        converged,
+        iterations,
+        notes,
+        !opts.refuse_undetermined,
+    )?;
     (est.stop, est.optimality) = (Some(out.reason), Some(out.optimality));
     if stiff || soft {
         // The stiffness of a nearly rigid direction is unbounded above and every entry of K_f

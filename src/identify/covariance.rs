@@ -96,10 +96,13 @@ pub struct InformationCoordinates {
     pub names: Vec<String>,
     /// The values in these coordinates.
     pub values: Vec<f64>,
-    /// Their standard deviations, from `covariance`.
+    /// Their standard deviations, from `covariance`; NaN where withheld (`not_determined`).
     pub std: Vec<f64>,
-    /// Eq. 10's covariance in these coordinates.
+    /// Eq. 10's covariance in these coordinates (NaN in a withheld coordinate's row and column).
     pub covariance: Mat<f64>,
+    /// The coordinates in a direction the readings do not see (`covariance::finish` with
+    /// undetermined directions reported): their std withheld.
+    pub not_determined: Vec<usize>,
 }
 
 /// An uncoupled spring this far below the median of its joint has run to the positivity bound.
@@ -141,9 +144,9 @@ struct Whitened {
     /// With full joints, the coordinates of J_s ([`super::compliance::information`]); None:
     /// the parameters themselves, scaled by D.
     coords: Option<Coordinates>,
-    /// With full joints, the thin SVD (σ, V) of J_s with unit columns: what the
-    /// identifiability check judges.
-    equilibrated: Option<(Vec<f64>, Mat<f64>)>,
+    /// With full joints, the thin SVD (σ, V) of J_s with unit columns, and the column norms
+    /// of J_s: what the identifiability check judges.
+    equilibrated: Option<(Vec<f64>, Mat<f64>, Vec<f64>)>,
 }
 
 /// The information coordinates θ with full joints: T = ∂k/∂θ D_θ of J_s = L⁻¹ (∂h/∂θ) D_θ,
@@ -256,7 +259,7 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
                 operation: "the SVD",
             })?;
             let S = svd.S().column_vector();
-            Some(((0..S.nrows()).map(|i| S[i]).collect(), svd.V().to_owned()))
+            Some(((0..S.nrows()).map(|i| S[i]).collect(), svd.V().to_owned(), norms))
         }
         None => None,
     };
@@ -287,7 +290,7 @@ pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error
 
 fn condition_of(problem: &Problem<'_>, w: &Whitened) -> Result<f64, Error> {
     match &w.equilibrated {
-        Some((sigma, V)) => refuse_if_singular(sigma, V, w.names(problem)).map_err(|e| match e {
+        Some((sigma, V, _)) => refuse_if_singular(sigma, V, w.names(problem)).map_err(|e| match e {
             Error::Identify(IdentifyError::NotIdentifiable { combination, ratio }) => IdentifyError::NotIdentifiable {
                 combination: format!(
                     "{combination}; a full joint needs load cases whose wrenches on its region span all 6(n-1) \
@@ -399,6 +402,24 @@ fn poorly_determined(problem: &Problem<'_>, w: &Whitened) -> (Vec<usize>, Option
     (flagged, Some(note))
 }
 
+/// Eq. 10 at the estimate `k` of the paper's iterations or the full joint's compliance fit: the
+/// covariance from the SVD of the whitened, scaled Jacobian (with full joints in their
+/// compliance entries, carried to K_f's entries by ∂k/∂c).
+///
+/// With `undetermined` (Rust [`super::Options::refuse_undetermined`] false) a design the
+/// identifiability check would refuse is reported instead: the directions whose eigenvalue
+/// ratio is at most [`NOT_IDENTIFIABLE`] (judged as the check judges them) are left out of the
+/// covariance (its pseudo-inverse on the others), χ²'s degrees of freedom count the others
+/// only, and every parameter those directions touch has its std withheld (`not_determined`):
+/// a coordinate whose unit vector has a projection above [`NULL_PROJECTION`] on them, and with
+/// full joints every stiffness entry of a joint with such a compliance entry (K_f = C_f⁻¹ mixes
+/// them all).
+///
+/// # Errors
+///
+/// The errors of the whitened Jacobian and of [`check_identifiable`] (not
+/// [`IdentifyError::NotIdentifiable`] with `undetermined`), and an overflow of a number of
+/// the estimate that is not withheld.
 pub(crate) fn finish(
     problem: &Problem<'_>,
     k: Vec<f64>,
@@ -406,26 +427,37 @@ pub(crate) fn finish(
     converged: bool,
     iterations: usize,
     notes: Vec<String>,
+    undetermined: bool,
 ) -> Result<Estimate, Error> {
     let w = whitened(problem, &k)?;
-    let condition = condition_of(problem, &w)?;
+    let (condition, null) = match condition_of(problem, &w) {
+        Ok(c) => (c, vec![]),
+        Err(Error::Identify(IdentifyError::NotIdentifiable { .. })) if undetermined => w.null_directions(),
+        Err(e) => return Err(e),
+    };
     let h = w.h.clone();
     let p = k.len();
-    // Eq. (10) in scaled form: V_s = (J_sᵀ J_s)⁻¹ = V Σ⁻² Vᵀ.
-    let Vs = Mat::<f64>::from_fn(p, p, |i, j| {
-        (0..p)
-            .map(|a| w.V[(i, a)] * w.V[(j, a)] / (w.sigma[a] * w.sigma[a]))
-            .sum()
-    });
+    // Eq. (10) in scaled form: V_s = (J_sᵀ J_s)⁻¹ = V Σ⁻² Vᵀ (on the determined directions).
+    let Vs = w.scaled_covariance(&null);
+    let withheld_theta = w.touched_by(&null);
+    let withheld: Vec<bool> = match &w.coords {
+        // K_f = C_f⁻¹: every stiffness entry of a block depends on each of its compliance
+        // entries (T's block is full), so one withheld compliance entry withholds them all.
+        Some(c) => (0..p)
+            .map(|i| (0..p).any(|j| withheld_theta[j] && c.T[(i, j)] != 0.0))
+            .collect(),
+        None => withheld_theta.clone(),
+    };
+    let nan_if = |flags: &[bool], i: usize, j: usize, v: f64| if flags[i] || flags[j] { f64::NAN } else { v };
     let covariance = match &w.coords {
         // Cov_k = T V_s Tᵀ: carried from the compliance entries by ∂k/∂c.
         Some(c) => {
             let C = &c.T * &Vs * c.T.transpose();
-            Mat::<f64>::from_fn(p, p, |i, j| 0.5 * (C[(i, j)] + C[(j, i)]))
+            Mat::<f64>::from_fn(p, p, |i, j| nan_if(&withheld, i, j, 0.5 * (C[(i, j)] + C[(j, i)])))
         }
         None => {
             let sc = problem.scales(&k);
-            Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * sc[i] * sc[j])
+            Mat::<f64>::from_fn(p, p, |i, j| nan_if(&withheld, i, j, Vs[(i, j)] * sc[i] * sc[j]))
         }
     };
     let std: Vec<f64> = (0..p).map(|i| covariance[(i, i)].sqrt()).collect();
@@ -433,25 +465,29 @@ pub(crate) fn finish(
     let r = problem.whitened_residual(&h);
     let residuals: Vec<f64> = (0..r.nrows()).map(|i| r[(i, 0)]).collect();
     let chi2 = r.squared_norm_l2();
-    crate::error::finite_or_overflow(|| "chi-square of the estimate".into(), chi2)?;
-    crate::error::all_finite("estimated parameters", &k)?;
-    crate::error::all_finite("standard deviations of the estimates", &std)?;
-    crate::error::all_finite("whitened residuals", &residuals)?;
+    check_finite(&k, &std, &covariance, &residuals, &withheld, chi2, condition)?;
     for j in 0..p {
         for i in 0..p {
-            crate::error::finite_or_overflow(|| format!("covariance of the estimates ({i}, {j})"), covariance[(i, j)])?;
-            crate::error::finite_or_overflow(
-                || format!("correlation of the estimates ({i}, {j})"),
-                correlation[(i, j)],
-            )?;
+            if !(withheld[i] || withheld[j]) {
+                crate::error::finite_or_overflow(
+                    || format!("correlation of the estimates ({i}, {j})"),
+                    correlation[(i, j)],
+                )?;
+            }
         }
     }
-    crate::error::finite_or_overflow(|| "condition number of the information matrix".into(), condition)?;
     let bound = at_bound(problem, &k);
     let n_iteration_notes = notes.len();
     let mut notes = notes;
-    let (poorly, note) = poorly_determined(problem, &w);
-    notes.extend(note);
+    let not_determined: Vec<usize> = (0..p).filter(|&i| withheld[i]).collect();
+    let poorly = if null.is_empty() {
+        let (poorly, note) = poorly_determined(problem, &w);
+        notes.extend(note);
+        poorly
+    } else {
+        notes.push(w.undetermined_note(problem, &null, not_determined.len()));
+        vec![]
+    };
     for &j in &bound {
         notes.push(format!(
             "{} = {:.3e} ran to its lower bound (below {AT_BOUND:.0e} of its joint's median): a symptom of \
@@ -460,12 +496,15 @@ pub(crate) fn finish(
         ));
     }
     let information_coordinates = w.coords.as_ref().map(|c| {
-        let cov = Mat::<f64>::from_fn(p, p, |i, j| Vs[(i, j)] * c.scales[i] * c.scales[j]);
+        let cov = Mat::<f64>::from_fn(p, p, |i, j| {
+            nan_if(&withheld_theta, i, j, Vs[(i, j)] * c.scales[i] * c.scales[j])
+        });
         InformationCoordinates {
             names: c.names.clone(),
             values: c.theta.clone(),
             std: (0..p).map(|i| cov[(i, i)].sqrt()).collect(),
             covariance: cov,
+            not_determined: (0..p).filter(|&i| withheld_theta[i]).collect(),
         }
     });
     Ok(Estimate {
@@ -477,7 +516,7 @@ pub(crate) fn finish(
         correlation,
         residuals,
         chi2,
-        dof: problem.n_readings() - p,
+        dof: problem.n_readings() - (p - null.len()),
         iterations,
         converged,
         history,
@@ -489,8 +528,100 @@ pub(crate) fn finish(
         stop: None,
         optimality: None,
         restarts: 0,
-        not_determined: vec![],
+        not_determined,
     })
+}
+
+/// A coordinate whose unit vector has a projection of at least this norm on the directions the
+/// readings do not see ([`finish`] with `undetermined`) is not determined: its variance is
+/// unbounded however small the projection, and this only allows for the SVD's round-off.
+pub const NULL_PROJECTION: f64 = 1e-6;
+
+impl Whitened {
+    /// The SVD the identifiability check judges: with full joints J_s's with unit columns.
+    fn judged(&self) -> (&[f64], &Mat<f64>) {
+        match &self.equilibrated {
+            Some((sigma, V, _)) => (sigma, V),
+            None => (&self.sigma, &self.V),
+        }
+    }
+
+    /// The condition number on the determined directions and the directions of [`Self::judged`]
+    /// whose eigenvalue ratio is at most [`NOT_IDENTIFIABLE`] (or NaN).
+    fn null_directions(&self) -> (f64, Vec<usize>) {
+        let (sigma, _) = self.judged();
+        let hi = sigma.iter().copied().fold(0.0f64, f64::max);
+        let null: Vec<usize> = (0..sigma.len())
+            .filter(|&a| hi <= 0.0 || sigma[a].is_nan() || (sigma[a] / hi).powi(2) <= NOT_IDENTIFIABLE)
+            .collect();
+        let lo = (0..sigma.len())
+            .filter(|a| !null.contains(a))
+            .map(|a| sigma[a])
+            .fold(f64::INFINITY, f64::min);
+        let condition = if lo.is_finite() && lo > 0.0 {
+            (hi / lo).powi(2)
+        } else {
+            1.0
+        };
+        (condition, null)
+    }
+
+    /// V_s = (J_sᵀ J_s)⁻¹ = V Σ⁻² Vᵀ with no direction `null`; else its pseudo-inverse on the
+    /// judged SVD's other directions (with full joints J_s = E N, E of unit columns and N their
+    /// norms: N⁻¹ V_E Σ_E⁻² V_Eᵀ N⁻¹ over them).
+    fn scaled_covariance(&self, null: &[usize]) -> Mat<f64> {
+        let p = self.V.nrows();
+        if null.is_empty() {
+            return Mat::<f64>::from_fn(p, p, |i, j| {
+                (0..self.sigma.len())
+                    .map(|a| self.V[(i, a)] * self.V[(j, a)] / (self.sigma[a] * self.sigma[a]))
+                    .sum()
+            });
+        }
+        let (sigma, V) = self.judged();
+        let norm = |i: usize| self.equilibrated.as_ref().map_or(1.0, |(_, _, n)| n[i]);
+        Mat::<f64>::from_fn(p, p, |i, j| {
+            let s: f64 = (0..sigma.len())
+                .filter(|a| !null.contains(a))
+                .map(|a| V[(i, a)] * V[(j, a)] / (sigma[a] * sigma[a]))
+                .sum();
+            s / (norm(i) * norm(j))
+        })
+    }
+
+    /// Which coordinates the directions `null` touch ([`NULL_PROJECTION`]).
+    fn touched_by(&self, null: &[usize]) -> Vec<bool> {
+        let (_, V) = self.judged();
+        (0..V.nrows())
+            .map(|i| null.iter().map(|&a| V[(i, a)] * V[(i, a)]).sum::<f64>().sqrt() >= NULL_PROJECTION)
+            .collect()
+    }
+
+    /// The note of a fit with directions the readings do not see.
+    fn undetermined_note(&self, problem: &Problem<'_>, null: &[usize], withheld: usize) -> String {
+        let (sigma, V) = self.judged();
+        let hi = sigma.iter().copied().fold(0.0f64, f64::max);
+        let weakest = null
+            .iter()
+            .copied()
+            .min_by(|&a, &b| sigma[a].total_cmp(&sigma[b]))
+            .expect("called with a direction");
+        let ratio = if hi > 0.0 { (sigma[weakest] / hi).powi(2) } else { 0.0 };
+        format!(
+            "not determined by this test: {} of the {} directions of the parameters{} (eigenvalue ratio at most \
+             {NOT_IDENTIFIABLE:.0e}; the weakest, at {ratio:.2e}, is {}); the fit reaches the minimum of chi2 along \
+             the others, chi2's dof count those only, and the std of the {withheld} parameters they touch is \
+             withheld",
+            null.len(),
+            sigma.len(),
+            if self.coords.is_some() {
+                " in their information coordinates (a full joint's compliance entries)"
+            } else {
+                ""
+            },
+            combination_of(V, weakest, self.names(problem)).0,
+        )
+    }
 }
 
 /// χ²'s degrees of freedom at the estimate. Without a prior, n less the rank of the free

@@ -363,7 +363,8 @@ pub struct Options {
     /// Refuse a design whose information matrix at the start is numerically singular
     /// ([`covariance::check_identifiable`]; the default). `false` (the diagnosis' baseline) fits
     /// what the readings determine and names the rest in `not_determined`; it needs the driver
-    /// (the combined or Newton schedule, damped).
+    /// (the combined or Newton schedule, damped), or a full joint (whose compliance fit always
+    /// runs on it; `covariance::finish`: the pseudo-inverse on the determined directions).
     pub refuse_undetermined: bool,
     /// Finish with the trust-region driver (the default). `false` runs the paper's iterations
     /// (fixed point, then Gauss-Newton halved until it lowers χ², or undamped with `damped:
@@ -1079,7 +1080,9 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
     check_not_mechanism(problem, initial)?;
     let k = problem.flatten(initial);
     let driver = opts.driver && opts.damped && opts.schedule != Schedule::FixedPoint && !compliance::applies(problem);
-    if opts.prior.is_none() && (opts.refuse_undetermined || !driver) {
+    // The full joint's compliance fit runs on the driver too, whatever the schedule: with
+    // `refuse_undetermined` false it reports the directions the readings do not see.
+    if opts.prior.is_none() && (opts.refuse_undetermined || !(driver || compliance::applies(problem))) {
         covariance::check_identifiable(problem, &k)?;
     }
     if compliance::applies(problem) {
@@ -1396,7 +1399,8 @@ fn paper_iterations(
             break;
         }
     }
-    covariance::finish(problem, k, history, converged, it, notes)
+    // The paper's iterations refuse an undetermined design up front (`identify`).
+    covariance::finish(problem, k, history, converged, it, notes, false)
 }
 
 #[cfg(test)]

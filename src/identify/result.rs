@@ -68,10 +68,11 @@ pub struct ComplianceEntries {
     pub names: Vec<String>,
     /// The entries at the estimate (a compliance entry in the inverse units of its stiffness).
     pub values: Vec<f64>,
-    /// Eq. 10's standard deviations in these coordinates.
-    pub std: Vec<f64>,
-    /// Eq. 10's covariance in these coordinates.
-    pub covariance: Vec<Vec<f64>>,
+    /// Eq. 10's standard deviations in these coordinates; None for an entry in a direction the
+    /// readings do not see (`not_determined`, [`super::covariance::NULL_PROJECTION`]).
+    pub std: Vec<Option<f64>>,
+    /// Eq. 10's covariance in these coordinates (None in a withheld entry's row and column).
+    pub covariance: Vec<Vec<Option<f64>>>,
 }
 
 /// An estimate with its uncertainty (Eq. 10) and how the fit ended: the result of every
@@ -175,14 +176,27 @@ impl TryFrom<&Estimate> for Fit {
                     .map_err(Error::from)
             })
             .collect::<Result<_, Error>>()?;
-        let compliance = e.information_coordinates.as_ref().map(|c| ComplianceEntries {
-            names: c.names.clone(),
-            values: c.values.clone(),
-            std: c.std.clone(),
-            covariance: (0..c.covariance.nrows())
-                .map(|i| (0..c.covariance.ncols()).map(|j| c.covariance[(i, j)]).collect())
-                .collect(),
-        });
+        let compliance = match &e.information_coordinates {
+            None => None,
+            Some(c) => {
+                let held: BTreeSet<usize> = c.not_determined.iter().copied().collect();
+                Some(ComplianceEntries {
+                    names: c.names.clone(),
+                    values: c.values.clone(),
+                    std: (0..c.std.len())
+                        .map(|i| {
+                            if held.contains(&i) {
+                                return Ok(None);
+                            }
+                            crate::error::finite_or_overflow(|| format!("the std of {}", c.names[i]), c.std[i])
+                                .map(Some)
+                                .map_err(Error::from)
+                        })
+                        .collect::<Result<_, Error>>()?,
+                    covariance: withhold(&c.covariance, &held, "the compliance covariance")?,
+                })
+            }
+        };
         let fit = Fit {
             estimator: Estimator::WeightedLeastSquares,
             names: e.names.clone(),
@@ -416,7 +430,8 @@ impl Fit {
         crate::error::all_finite("the residuals", &self.residuals)?;
         if let Some(c) = &self.compliance {
             crate::error::all_finite("the compliance values", &c.values)?;
-            crate::error::all_finite("the compliance std", &c.std)?;
+            let kept: Vec<f64> = c.std.iter().flatten().copied().collect();
+            crate::error::all_finite("the compliance std", &kept)?;
         }
         Ok(())
     }
@@ -633,6 +648,6 @@ pub struct ParameterEntry {
 pub struct ComplianceEntry {
     /// The entry at the estimate.
     pub value: f64,
-    /// Its Eq. 10 std in the compliance coordinates.
-    pub std: f64,
+    /// Its Eq. 10 std in the compliance coordinates; None (null) where withheld.
+    pub std: Option<f64>,
 }

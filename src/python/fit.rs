@@ -9,14 +9,13 @@ use super::errors::{input_error, to_py};
 use super::model::PyModel;
 use super::values::{value_in, value_out};
 use crate::identify::Fit;
-use numpy::ndarray::Array2;
-use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyMapping};
 
 /// The Python dict of a fit: its serde form (a withheld std None in `std` and in its row and
 /// column of `covariance` and `correlation`, which are lists: no NaN in any result), with
-/// `values`, `residuals` and the compliance entries' arrays as NumPy arrays.
+/// `values`, `residuals` and the compliance entries' `values` as NumPy arrays (their `std` and
+/// `covariance` lists, None where withheld).
 pub fn fit_out<'py>(py: Python<'py>, fit: &Fit) -> PyResult<Bound<'py, PyDict>> {
     let v = serde_json::to_value(fit).map_err(|e| input_error(&format!("result: {e}")))?;
     let d = value_out(py, &v)?.cast_into::<PyDict>()?;
@@ -26,12 +25,9 @@ pub fn fit_out<'py>(py: Python<'py>, fit: &Fit) -> PyResult<Bound<'py, PyDict>> 
         let cd = PyDict::new(py);
         cd.set_item("names", c.names.clone())?;
         cd.set_item("values", vec_out(py, c.values.clone()))?;
-        cd.set_item("std", vec_out(py, c.std.clone()))?;
-        let n = c.covariance.len();
-        cd.set_item(
-            "covariance",
-            Array2::from_shape_fn((n, n), |(i, j)| c.covariance[i][j]).into_pyarray(py),
-        )?;
+        // A withheld std is None here as in the stiffness entries' `std`: lists, no NaN.
+        cd.set_item("std", c.std.clone())?;
+        cd.set_item("covariance", c.covariance.clone())?;
         d.set_item("compliance", cd)?;
     }
     Ok(d)

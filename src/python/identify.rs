@@ -19,7 +19,7 @@ use pyo3::types::PyDict;
 /// the core's ([`crate::identify::Options::default`]; `max_iterations`:
 /// [`crate::identify::default_max_iterations`]).
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = None, fixed_point_steps = None, max_iterations = None, step_tol = None, damped = None, prior_factor = None, restarts = None, progress = None, notes = None))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = None, fixed_point_steps = None, max_iterations = None, step_tol = None, damped = None, prior_factor = None, restarts = None, refuse_undetermined = None, progress = None, notes = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
@@ -34,6 +34,7 @@ pub fn identify<'py>(
     damped: Option<bool>,
     prior_factor: Option<f64>,
     restarts: Option<Bound<'py, PyAny>>,
+    refuse_undetermined: Option<bool>,
     progress: Option<Bound<'py, PyAny>>,
     notes: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -65,6 +66,7 @@ pub fn identify<'py>(
         damped: damped.unwrap_or(d.damped),
         prior: prior_factor.map(|factor| crate::identify::fit::Prior { factor }),
         restarts,
+        refuse_undetermined: refuse_undetermined.unwrap_or(d.refuse_undetermined),
         progress: callback.progress.clone(),
         ..Default::default()
     };

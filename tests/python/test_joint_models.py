@@ -662,3 +662,49 @@ def test_the_rigid_zone_covariance_is_eq10_of_an_independent_jacobian():
                 assert abs(v - ref[i, j]) <= 1e-5 * np.sqrt(ref[i, i] * ref[j, j]), (r["names"][i], r["names"][j])
     assert np.allclose([r["std"][i] for i in range(len(d)) if i not in withheld],
                        [np.sqrt(ref[i, i]) for i in range(len(d)) if i not in withheld], rtol=1e-5)
+
+
+def test_a_full_joint_on_too_few_load_cases_is_fitted_on_what_the_readings_see(tmp_path):
+    """``refuse_undetermined=False`` with a full joint (Rust ``covariance::finish``): four load
+    cases on the cube's joint determine C_f w for the four wrenches w only, so (12-4)(13-4)/2 = 36
+    of the 78 compliance directions are not seen (the closed form, tests/full_joint.rs). On noisy
+    readings (8 seeds, 5 %): the default refuses by name; reported, each fit is at or below chi2
+    at the true parameters (a forward solve, not the estimator), its dof are n - (78 - 36), and
+    chi2/dof over the seeds averages 1 within 0.15 (3 sd of the mean of 8 x 102 dof; counted on
+    78 parameters it would be 1.55); every stiffness std and the compliance std of the blind
+    entries are None, and RESULT.json and the command line show them as withheld."""
+    cube = fj.example("cube").with_load_layout("away", cases=4, seed=1)
+    full = fj.with_joint_model(cube, "full")
+    far = [(n, None, d) for n in (2, 3, 4, 5, 6, 8) for d in ("ux", "uy", "uz", "rx", "ry", "rz")]
+    U = fj.solve(full)["displacements"]
+    ratios = []
+    for seed in range(1, 9):
+        meas = fj.simulate(full, far, noise=0.05, seed=seed)
+        with pytest.raises(fj.IdentifiabilityError, match="cannot determine the combination"):
+            fj.identify(full, meas)
+        r = fj.identify(full, meas, refuse_undetermined=False)
+        n = len(meas.rows)
+        assert r["dof"] == n - (78 - 36), r["dof"]
+        at_truth = sum(((row[4] - U[full.dof_index(row[1], row[3], row[2]), full.case_names.index(row[0])]) / row[5])
+                       ** 2 for row in meas.rows)
+        assert r["chi2"] <= at_truth * (1 + 1e-9), (seed, r["chi2"], at_truth)
+        assert any("36 of the 78 directions" in x for x in r["notes"]), r["notes"]
+        assert len(r["not_determined"]) == 78 and all(s is None for s in r["std"])
+        comp = r["compliance"]
+        assert len(comp["std"]) == 78 and any(s is None for s in comp["std"])
+        assert all(v is None for i, s in enumerate(comp["std"]) if s is None for v in comp["covariance"][i])
+        ratios.append(r["chi2"] / r["dof"])
+    assert abs(float(np.mean(ratios)) - 1.0) < 0.15, ratios
+    doc = fj.result_json(full, r)
+    assert all(p["std"] is None and p["not_determined"] for p in doc["joints"]["J7"]["parameters"].values())
+    assert any(e["std"] is None for e in doc["compliance"].values())
+    # the command line: refused without the flag, reported with it
+    model_path, meas_path = tmp_path / "full.json", tmp_path / "meas.csv"
+    model_path.write_text(full.to_json())
+    fj.write_csv(meas, str(meas_path))
+    refused = subprocess.run([sys.executable, "-m", "flexjoint.cli", "identify", str(model_path), str(meas_path)],
+                             check=False, capture_output=True, text=True, timeout=600)
+    assert refused.returncode != 0 and "cannot determine" in refused.stderr
+    out = _cli("identify", str(model_path), str(meas_path), "--report-undetermined", "--out", str(tmp_path / "r.json"))
+    assert "(not seen)" in out.stderr and "36 of the 78 directions" in out.stderr
+    assert json.loads((tmp_path / "r.json").read_text())["dof"] == len(meas.rows) - 42
