@@ -4,6 +4,7 @@
     python benches/python/shell_paper.py diagnose DATA --out grade.jsonl   # fj.diagnose per case
     python benches/python/shell_paper.py summary grade.jsonl                # top-1, in-cluster, cluster size
     python benches/python/shell_paper.py full DATA CASE ...                  # the full joint's chi2/dof
+    python benches/python/shell_paper.py truth DATA                          # controls' chi2 at the truth
 
 `diagnose` takes every control case and, of the shell truths, the first seed's (one per
 structure, variant and layout). A translation read at (joint node, branch b) is the joint's
@@ -134,6 +135,41 @@ def full(root: str, cases: list[str], drop_translations: bool, report_undetermin
             print(f"{case}: {type(e).__name__}: {str(e)[:160]}")
 
 
+def truth(root: str) -> None:
+    """For each `control-none` case (the truth is the beam model with other springs, listed in
+    truth.json): chi2 of meas.csv at the true springs (a forward solve, every reading) and its
+    p-value on n readings, beside the noise-free misfit. A diagnosis alarm on such a case is a
+    false alarm; one whose noise draw has a small p here is an alarm the data themselves raise."""
+    import io
+
+    from scipy import stats
+
+    for c in _load(f"{root}/manifest.json")["cases"]:
+        if not c["case"].split("/")[-1].startswith("control-none"):
+            continue
+        d = f"{root}/{c['case']}"
+        model = fj.load(f"{d}/model.json")
+        springs = [_load(f"{d}/truth.json")["true_springs"]]
+        pred = {(r["case"], r["node"], r["branch"], r["dof"]): float(r["value"])
+                for r in csv.DictReader(io.StringIO(model.responses_csv(parameters=springs)))}
+
+        def chi2(path: str) -> tuple[float, int]:
+            with open(path, newline="") as f:
+                rows = list(csv.DictReader(f))
+            total = 0.0
+            for r in rows:
+                key = (r["case"], r["node"], r["branch"], r["dof"])
+                # the uncoupled joint has one translation: a branch-labelled one is the joint's
+                y = pred[key] if key in pred else pred[(r["case"], r["node"], "", r["dof"])]
+                total += ((float(r["value"]) - y) / float(r["sigma"])) ** 2
+            return total, len(rows)
+
+        x, n = chi2(f"{d}/meas.csv")
+        x0, _ = chi2(f"{d}/exact.csv")
+        print(f"{c['case']}: chi2 at the true springs {x:.1f} on {n} readings, p {stats.chi2.sf(x, n):.4f} "
+              f"(noise-free {x0:.1e})")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -150,8 +186,12 @@ def main(argv=None) -> int:
     a.add_argument("--report-undetermined", action="store_true",
                    help="fit what the readings determine where the design cannot determine every entry "
                         "(identify(refuse_undetermined=False)) instead of refusing it")
+    a = sub.add_parser("truth", help="chi2 of each control-none case at its true springs, and its p-value")
+    a.add_argument("data")
     args = ap.parse_args(argv)
-    if args.cmd == "diagnose":
+    if args.cmd == "truth":
+        truth(args.data)
+    elif args.cmd == "diagnose":
         diagnose(args.data, args.out)
     elif args.cmd == "summary":
         summary(args.results)
