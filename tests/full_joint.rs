@@ -614,9 +614,15 @@ fn too_few_load_cases_for_a_full_joint_are_fitted_and_their_blind_directions_cou
             "{:?}",
             est.notes
         );
-        // The one result type carries it: std None, the compliance's too.
+        // The one result type carries it: std None, the compliance's too. With these generic
+        // load cases no single compliance entry is determined (only C_f w for their wrenches).
         let fit = flexjoint::identify::Fit::try_from(&est).unwrap();
         assert!(fit.std.iter().all(Option::is_none));
-        assert!(fit.compliance.unwrap().std.iter().any(Option::is_none));
+        assert!(fit.compliance.unwrap().std.iter().all(Option::is_none));
+        assert!(
+            !est.notes.iter().any(|n| n.contains("against its bound")),
+            "{:?}",
+            est.notes
+        );
     }
 }

@@ -135,6 +135,19 @@ def full(root: str, cases: list[str], drop_translations: bool, report_undetermin
             print(f"{case}: {type(e).__name__}: {str(e)[:160]}")
 
 
+def _chi2_at(pred: dict, path: str) -> tuple[float, int]:
+    """chi2 of the readings file `path` against the responses `pred` (by case, node, branch, dof)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    total = 0.0
+    for r in rows:
+        key = (r["case"], r["node"], r["branch"], r["dof"])
+        # the uncoupled joint has one translation: a branch-labelled one is the joint's
+        y = pred[key] if key in pred else pred[(r["case"], r["node"], "", r["dof"])]
+        total += ((float(r["value"]) - y) / float(r["sigma"])) ** 2
+    return total, len(rows)
+
+
 def truth(root: str) -> None:
     """For each `control-none` case (the truth is the beam model with other springs, listed in
     truth.json): chi2 of meas.csv at the true springs (a forward solve, every reading) and its
@@ -153,19 +166,8 @@ def truth(root: str) -> None:
         pred = {(r["case"], r["node"], r["branch"], r["dof"]): float(r["value"])
                 for r in csv.DictReader(io.StringIO(model.responses_csv(parameters=springs)))}
 
-        def chi2(path: str) -> tuple[float, int]:
-            with open(path, newline="") as f:
-                rows = list(csv.DictReader(f))
-            total = 0.0
-            for r in rows:
-                key = (r["case"], r["node"], r["branch"], r["dof"])
-                # the uncoupled joint has one translation: a branch-labelled one is the joint's
-                y = pred[key] if key in pred else pred[(r["case"], r["node"], "", r["dof"])]
-                total += ((float(r["value"]) - y) / float(r["sigma"])) ** 2
-            return total, len(rows)
-
-        x, n = chi2(f"{d}/meas.csv")
-        x0, _ = chi2(f"{d}/exact.csv")
+        x, n = _chi2_at(pred, f"{d}/meas.csv")
+        x0, _ = _chi2_at(pred, f"{d}/exact.csv")
         print(f"{c['case']}: chi2 at the true springs {x:.1f} on {n} readings, p {stats.chi2.sf(x, n):.4f} "
               f"(noise-free {x0:.1e})")
 

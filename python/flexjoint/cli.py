@@ -327,8 +327,12 @@ def _print_result(doc) -> None:
          + (f"; {len(poor)} poorly determined (!)" if poor else ""))
     if "compliance" in doc:
         # a full joint: the compliance entries carry the honest uncertainties
-        _say("compliance entries (C_f = K_f^-1; their std are the honest ones, the stiffness std above their "
-             "conservative first-order map; all of them are under 'compliance' in the RESULT.json):")
+        if all(p["std"] is None for p in doc["compliance"].values()):
+            _say("compliance entries (C_f = K_f^-1; no std: each lies in a direction this test does not see, "
+                 "see the notes; all of them are under 'compliance' in the RESULT.json):")
+        else:
+            _say("compliance entries (C_f = K_f^-1; their std are the honest ones, the stiffness std above their "
+                 "conservative first-order map; all of them are under 'compliance' in the RESULT.json):")
         _say(f"  {'entry':10s} {'value':>14s} {'std':>12s} {'std %':>7s}")
         for name, p in doc["compliance"].items():
             if p["std"] is None:  # in a direction the readings do not see (--report-undetermined)

@@ -95,11 +95,16 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     False fits what the readings determine and reports the rest: with the trust-region driver
     (the combined or Newton schedule, damped) or a full joint, the directions the readings do
     not see (eigenvalue ratio at most 1e-13) are named in ``notes``, chi2's ``dof`` count the
-    others only, and every parameter they touch is in ``not_determined`` with its std withheld
-    (with a full joint: all its stiffness entries, and the compliance entries with a projection
-    above 1e-6 on those directions, Rust ``identify::covariance::NULL_PROJECTION``, whose
-    ``compliance["std"]`` is None). The paper's iterations (``"fixed-point"``, ``damped=False``)
-    refuse as before.
+    others only, and the parameters they touch are in ``not_determined`` with their std withheld:
+    an uncoupled spring with a component above 0.2 in one of them (the diagnosis' rule, whose
+    baseline always fits this way), and with a full joint all its stiffness entries and every
+    compliance entry with a projection of at least 1e-6 on them (Rust
+    ``identify::covariance::NULL_PROJECTION``; its ``compliance["std"]`` is None). With generic
+    load cases no single compliance entry of an undetermined full joint is determined (only C_f w
+    for the cases' wrenches w), so all of them are withheld: the fit gives chi2 on honest dof and
+    the estimate, not entry-wise error bars. The paper's iterations (``"fixed-point"``,
+    ``damped=False``) refuse as before, and so does :func:`identify_zone` (an
+    :class:`InputError` with a zone, ``offsets`` or ``kt``).
 
     ``max_iterations``: None is the estimator's own default (100 for the paper's estimator, 300
     with a full joint, Rust ``identify::compliance::MAX_ITERATIONS``, 1000 for
@@ -126,6 +131,9 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
         if prior is not None:
             raise InputError("prior: the rigid-zone estimator (identify_zone) takes no prior; a prior applies to "
                              "the uncoupled springs of identify")
+        if refuse_undetermined is False:
+            raise InputError("refuse_undetermined=False: the rigid-zone estimator (identify_zone) always refuses a "
+                             "design it cannot determine; the option applies to identify's driver and full joints")
         return identify_zone(model, measurements, max_iterations=max_iterations, offsets=offsets, kt=kt,
                              progress=progress)
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core

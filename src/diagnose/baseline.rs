@@ -76,7 +76,8 @@ impl<'a> Baseline<'a> {
         // A clean test that cannot see some combination is diagnosed on what it can see: the
         // baseline names the rest (`not_determined`) instead of refusing.
         let opts = Options {
-            refuse_undetermined: false,
+            // A full joint's compliance is refused where undetermined (as in the refits).
+            refuse_undetermined: crate::identify::compliance::applies(&problem),
             ..Options::default()
         };
         let est = identify(&problem, &init, &opts)?;
@@ -104,7 +105,7 @@ impl<'a> Baseline<'a> {
     pub fn at(s: &'a Structure, readings: &[Reading], params: &[Vec<f64>]) -> Result<Baseline<'a>, Error> {
         let problem = Problem::new(s, readings, None)?;
         let opts = Options {
-            refuse_undetermined: false,
+            refuse_undetermined: crate::identify::compliance::applies(&problem),
             max_iterations: 0,
             restarts: 0,
             ..Options::default()

@@ -195,7 +195,10 @@ impl Setup<'_> {
         let prob = Problem::with_factor(&s, &rd, self.L.clone())?;
         let inner = Options {
             restarts,
-            refuse_undetermined: false,
+            // What the readings cannot see is named, not refused, except in a full joint's
+            // compliance (the `joint_region` variant): a refit that cannot determine it is
+            // refused as the graded diagnosis has it, and the rigid-zone variants answer.
+            refuse_undetermined: crate::identify::compliance::applies(&prob),
             ..Options::default()
         };
         let est = identify(&prob, &s.nominal_parameters(), &inner)?;

@@ -546,10 +546,16 @@ impl fit::Residual for FullResidual<'_, '_> {
 
 /// Whether the unconstrained Gauss-Newton step in the compliance's entries from the estimate
 /// `k` takes a full joint's C_f below its floor C_s/[`STIFFER_LIMIT`] (C_s the start's).
+///
+/// With `undetermined` (directions the readings do not see reported, not refused) the step is
+/// the minimum-norm one on the directions they see ([`min_norm_step`]): a least-squares solve of
+/// the rank-deficient system would put an arbitrary, large step along the blind directions and
+/// call every such fit "against its bound".
 fn unconstrained_step_leaves_the_cone(
     problem: &Problem<'_>,
     res: &FullResidual<'_, '_>,
     k: &[f64],
+    undetermined: bool,
 ) -> Result<bool, Error> {
     let layout = &res.layout;
     let (h, J) = response_and_jacobian(problem, layout, k)?;
@@ -557,12 +563,57 @@ fn unconstrained_step_leaves_the_cone(
     let r = problem.whitened_residual(&h);
     let theta = layout.to_theta(k).map_err(|_| IdentifyError::InadmissibleEstimate)?;
     let sc = theta_scales(problem, layout, &theta, k);
-    let z = covariance::scale_columns(&Jw, &sc).col_piv_qr().solve_lstsq(&r);
+    let Js = covariance::scale_columns(&Jw, &sc);
+    let z = if undetermined {
+        min_norm_step(&Js, &r)?
+    } else {
+        Js.col_piv_qr().solve_lstsq(&r)
+    };
     Ok(layout.blocks.iter().zip(&res.starts).any(|(b, C_s)| {
         let c: Vec<f64> = b.pos.iter().map(|&p| theta[p] + z[(p, 0)] * sc[p]).collect();
         let slack = &full::matrix(b.n, &c) - C_s * (1.0 / STIFFER_LIMIT);
         crate::linalg::dense_llt(slack.as_ref()).is_err()
     }))
+}
+
+/// The minimum-norm least-squares solution z of J z ≈ r on the directions the readings see
+/// (as `covariance::finish` reports them: J with unit columns, a column of norm at most
+/// [`covariance::SEEN_COLUMN`] of the largest zero, its directions of eigenvalue ratio above
+/// [`covariance::NOT_IDENTIFIABLE`]), from its thin SVD; zero along the others.
+fn min_norm_step(J: &Mat<f64>, r: &Mat<f64>) -> Result<Mat<f64>, Error> {
+    let norms: Vec<f64> = (0..J.ncols()).map(|j| J.col(j).norm_l2()).collect();
+    let top = norms.iter().copied().fold(0.0f64, f64::max);
+    let E = Mat::<f64>::from_fn(J.nrows(), J.ncols(), |i, j| {
+        if norms[j] > covariance::SEEN_COLUMN * top {
+            J[(i, j)] / norms[j]
+        } else {
+            0.0
+        }
+    });
+    let svd = E.thin_svd().map_err(|_| crate::error::NumericalError::NoConvergence {
+        what: "the full joint's unconstrained step".into(),
+        operation: "the SVD",
+    })?;
+    let (U, S, V) = (svd.U(), svd.S().column_vector(), svd.V());
+    let hi = (0..S.nrows()).map(|a| S[a]).fold(0.0f64, f64::max);
+    let Utr = U.transpose() * r;
+    let mut z = Mat::<f64>::zeros(J.ncols(), 1);
+    for a in 0..S.nrows() {
+        if hi > 0.0 && (S[a] / hi).powi(2) > covariance::NOT_IDENTIFIABLE {
+            let c = Utr[(a, 0)] / S[a];
+            for j in 0..J.ncols() {
+                z[(j, 0)] += V[(j, a)] * c;
+            }
+        }
+    }
+    for (j, &n) in norms.iter().enumerate() {
+        z[(j, 0)] = if n > covariance::SEEN_COLUMN * top {
+            z[(j, 0)] / n
+        } else {
+            0.0
+        };
+    }
+    Ok(z)
 }
 
 /// The estimator for a problem with full joints, from `k` (checked admissible and
@@ -612,7 +663,8 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
     // The minimum over positive definite compliances lies on the edge of the cone (a direction
     // of the region the readings cannot tell from rigid) when the unconstrained Gauss-Newton
     // step from it leaves the cone, whether or not the factor's diagonal reached its box.
-    let stiff = res.on_bound(&out.x).0 || unconstrained_step_leaves_the_cone(problem, &res, &k)?;
+    let stiff =
+        res.on_bound(&out.x).0 || unconstrained_step_leaves_the_cone(problem, &res, &k, !opts.refuse_undetermined)?;
     if stiff {
         notes.push(format!(
             "a full joint's compliance ends against its bound (the unconstrained Gauss-Newton step from the estimate \

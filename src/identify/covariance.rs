@@ -54,7 +54,8 @@ pub struct Estimate {
     pub converged: bool,
     /// The iteration history, one record per accepted step.
     pub history: Vec<IterRecord>,
-    /// Condition number of the scaled information matrix at the estimate.
+    /// Condition number of the scaled information matrix at the estimate (on the directions
+    /// the readings see, where some are reported as not determined).
     pub condition: f64,
     /// Findings about the iteration and the estimate (`n_iteration_notes` of them about the
     /// iteration first).
@@ -147,6 +148,8 @@ struct Whitened {
     /// With full joints, the thin SVD (σ, V) of J_s with unit columns, and the column norms
     /// of J_s: what the identifiability check judges.
     equilibrated: Option<(Vec<f64>, Mat<f64>, Vec<f64>)>,
+    /// With full joints, J_s itself (what [`Seen`] equilibrates again, its blind columns zero).
+    Js: Option<Mat<f64>>,
 }
 
 /// The information coordinates θ with full joints: T = ∂k/∂θ D_θ of J_s = L⁻¹ (∂h/∂θ) D_θ,
@@ -267,6 +270,7 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
         sigma: (0..S.nrows()).map(|i| S[i]).collect(),
         V: svd.V().to_owned(),
         h,
+        Js: coords.as_ref().map(|_| Js.clone()),
         coords,
         equilibrated,
     })
@@ -430,16 +434,27 @@ pub(crate) fn finish(
     undetermined: bool,
 ) -> Result<Estimate, Error> {
     let w = whitened(problem, &k)?;
-    let (condition, null) = match condition_of(problem, &w) {
-        Ok(c) => (c, vec![]),
-        Err(Error::Identify(IdentifyError::NotIdentifiable { .. })) if undetermined => w.null_directions(),
+    let (condition, seen) = match condition_of(problem, &w) {
+        Ok(c) => (c, None),
+        Err(Error::Identify(IdentifyError::NotIdentifiable { .. })) if undetermined => {
+            let seen = Seen::of(&w)?;
+            (seen.condition, Some(seen))
+        }
         Err(e) => return Err(e),
     };
+    let null: &[usize] = seen.as_ref().map_or(&[], |s| &s.null);
     let h = w.h.clone();
     let p = k.len();
     // Eq. (10) in scaled form: V_s = (J_sᵀ J_s)⁻¹ = V Σ⁻² Vᵀ (on the determined directions).
-    let Vs = w.scaled_covariance(&null);
-    let withheld_theta = w.touched_by(&null);
+    let withheld_theta = seen.as_ref().map_or_else(|| vec![false; p], Seen::touched);
+    let Vs = match &seen {
+        None => Mat::<f64>::from_fn(p, p, |i, j| {
+            (0..w.sigma.len())
+                .map(|a| w.V[(i, a)] * w.V[(j, a)] / (w.sigma[a] * w.sigma[a]))
+                .sum()
+        }),
+        Some(s) => s.scaled_covariance(&withheld_theta),
+    };
     let withheld: Vec<bool> = match &w.coords {
         // K_f = C_f⁻¹: every stiffness entry of a block depends on each of its compliance
         // entries (T's block is full), so one withheld compliance entry withholds them all.
@@ -485,8 +500,24 @@ pub(crate) fn finish(
         notes.extend(note);
         poorly
     } else {
-        notes.push(w.undetermined_note(problem, &null, not_determined.len()));
-        vec![]
+        let seen = seen.as_ref().expect("null directions come from it");
+        notes.push(seen.note(w.names(problem), w.coords.is_some(), not_determined.len()));
+        // The directions the readings see: a parameter whose std is reported and exceeds half
+        // its scale in one of them is flagged as without blind directions.
+        let flagged: Vec<usize> = poorly_determined_indices(&w.sigma, &w.parameter_directions())
+            .into_iter()
+            .filter(|&i| !withheld[i])
+            .collect();
+        if !flagged.is_empty() {
+            let names: Vec<&str> = flagged.iter().map(|&i| problem.names[i].as_str()).collect();
+            notes.push(format!(
+                "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of \
+                 the parameter scales)",
+                names.join(", "),
+                100.0 * POORLY_DETERMINED
+            ));
+        }
+        flagged
     };
     for &j in &bound {
         notes.push(format!(
@@ -534,22 +565,56 @@ pub(crate) fn finish(
 
 /// A coordinate whose unit vector has a projection of at least this norm on the directions the
 /// readings do not see ([`finish`] with `undetermined`) is not determined: its variance is
-/// unbounded however small the projection, and this only allows for the SVD's round-off.
+/// unbounded however small the projection. The threshold sits well above the SVD's round-off
+/// (about 1e-9 here): a coordinate projecting by less than it keeps the finite std of the
+/// directions seen, its blind part (below 1e-6 of its unit vector) ignored.
 pub const NULL_PROJECTION: f64 = 1e-6;
 
-impl Whitened {
-    /// The SVD the identifiability check judges: with full joints J_s's with unit columns.
-    fn judged(&self) -> (&[f64], &Mat<f64>) {
-        match &self.equilibrated {
-            Some((sigma, V, _)) => (sigma, V),
-            None => (&self.sigma, &self.V),
-        }
-    }
+/// A column of J_s whose norm is at most this share of the largest column's carries, on its
+/// own, an eigenvalue ratio of at most [`NOT_IDENTIFIABLE`] ( = this²): [`Seen`] treats it as
+/// zero before it equilibrates the others. Scaling such a column to unit norm, as the
+/// identifiability check does, would blow its round-off up into a direction of its own (on a
+/// full joint loaded at one branch only, the blind compliance entries' columns are 1e-18 to
+/// 1e-14 of the largest, and equilibrated they mixed the determined cross entries into the
+/// blind directions).
+pub const SEEN_COLUMN: f64 = 3.162_277_660_168_379_5e-7;
 
-    /// The condition number on the determined directions and the directions of [`Self::judged`]
-    /// whose eigenvalue ratio is at most [`NOT_IDENTIFIABLE`] (or NaN).
-    fn null_directions(&self) -> (f64, Vec<usize>) {
-        let (sigma, _) = self.judged();
+/// The directions the readings see, for a fit that reports the others ([`finish`] with
+/// `undetermined`): the thin SVD of J_s with unit columns (with full joints; J_s itself
+/// otherwise), columns of norm at most [`SEEN_COLUMN`] of the largest set to zero, and its
+/// directions of eigenvalue ratio at most [`NOT_IDENTIFIABLE`] (`null`).
+struct Seen {
+    sigma: Vec<f64>,
+    V: Mat<f64>,
+    /// The column norms of J_s (ones without full joints).
+    norms: Vec<f64>,
+    null: Vec<usize>,
+    /// The condition number on the directions seen.
+    condition: f64,
+}
+
+impl Seen {
+    fn of(w: &Whitened) -> Result<Seen, Error> {
+        let (sigma, V, norms) = match &w.Js {
+            Some(Js) => {
+                let norms: Vec<f64> = (0..Js.ncols()).map(|j| Js.col(j).norm_l2()).collect();
+                let top = norms.iter().copied().fold(0.0f64, f64::max);
+                let E = Mat::<f64>::from_fn(Js.nrows(), Js.ncols(), |i, j| {
+                    if norms[j] > SEEN_COLUMN * top {
+                        Js[(i, j)] / norms[j]
+                    } else {
+                        0.0
+                    }
+                });
+                let svd = E.thin_svd().map_err(|_| NumericalError::NoConvergence {
+                    what: "the seen directions' equilibrated Jacobian".into(),
+                    operation: "the SVD",
+                })?;
+                let S = svd.S().column_vector();
+                ((0..S.nrows()).map(|i| S[i]).collect(), svd.V().to_owned(), norms)
+            }
+            None => (w.sigma.clone(), w.V.clone(), vec![1.0; w.V.nrows()]),
+        };
         let hi = sigma.iter().copied().fold(0.0f64, f64::max);
         let null: Vec<usize> = (0..sigma.len())
             .filter(|&a| hi <= 0.0 || sigma[a].is_nan() || (sigma[a] / hi).powi(2) <= NOT_IDENTIFIABLE)
@@ -563,63 +628,75 @@ impl Whitened {
         } else {
             1.0
         };
-        (condition, null)
-    }
-
-    /// V_s = (J_sᵀ J_s)⁻¹ = V Σ⁻² Vᵀ with no direction `null`; else its pseudo-inverse on the
-    /// judged SVD's other directions (with full joints J_s = E N, E of unit columns and N their
-    /// norms: N⁻¹ V_E Σ_E⁻² V_Eᵀ N⁻¹ over them).
-    fn scaled_covariance(&self, null: &[usize]) -> Mat<f64> {
-        let p = self.V.nrows();
-        if null.is_empty() {
-            return Mat::<f64>::from_fn(p, p, |i, j| {
-                (0..self.sigma.len())
-                    .map(|a| self.V[(i, a)] * self.V[(j, a)] / (self.sigma[a] * self.sigma[a]))
-                    .sum()
-            });
-        }
-        let (sigma, V) = self.judged();
-        let norm = |i: usize| self.equilibrated.as_ref().map_or(1.0, |(_, _, n)| n[i]);
-        Mat::<f64>::from_fn(p, p, |i, j| {
-            let s: f64 = (0..sigma.len())
-                .filter(|a| !null.contains(a))
-                .map(|a| V[(i, a)] * V[(j, a)] / (sigma[a] * sigma[a]))
-                .sum();
-            s / (norm(i) * norm(j))
+        Ok(Seen {
+            sigma,
+            V,
+            norms,
+            null,
+            condition,
         })
     }
 
-    /// Which coordinates the directions `null` touch ([`NULL_PROJECTION`]).
-    fn touched_by(&self, null: &[usize]) -> Vec<bool> {
-        let (_, V) = self.judged();
-        (0..V.nrows())
-            .map(|i| null.iter().map(|&a| V[(i, a)] * V[(i, a)]).sum::<f64>().sqrt() >= NULL_PROJECTION)
+    /// A generalized inverse of J_sᵀ J_s on the directions seen: with J_s = E N (E of unit
+    /// columns, N their norms), N⁻¹ V_E Σ_E⁻² V_Eᵀ N⁻¹ over them (any generalized inverse gives
+    /// the same variance for what the readings determine), with the rows and columns of the
+    /// `withheld` coordinates zero (their std is withheld, and a column of zero norm must not
+    /// carry 0/0 into the others through T V_s Tᵀ).
+    fn scaled_covariance(&self, withheld: &[bool]) -> Mat<f64> {
+        let p = self.V.nrows();
+        Mat::<f64>::from_fn(p, p, |i, j| {
+            if withheld[i] || withheld[j] {
+                return 0.0;
+            }
+            let s: f64 = (0..self.sigma.len())
+                .filter(|a| !self.null.contains(a))
+                .map(|a| self.V[(i, a)] * self.V[(j, a)] / (self.sigma[a] * self.sigma[a]))
+                .sum();
+            s / (self.norms[i] * self.norms[j])
+        })
+    }
+
+    /// Which coordinates the directions not seen touch ([`NULL_PROJECTION`]).
+    fn touched(&self) -> Vec<bool> {
+        (0..self.V.nrows())
+            .map(|i| {
+                self.null
+                    .iter()
+                    .map(|&a| self.V[(i, a)] * self.V[(i, a)])
+                    .sum::<f64>()
+                    .sqrt()
+                    >= NULL_PROJECTION
+            })
             .collect()
     }
 
-    /// The note of a fit with directions the readings do not see.
-    fn undetermined_note(&self, problem: &Problem<'_>, null: &[usize], withheld: usize) -> String {
-        let (sigma, V) = self.judged();
-        let hi = sigma.iter().copied().fold(0.0f64, f64::max);
-        let weakest = null
+    /// The note of a fit with directions the readings do not see (`names`: J_s's columns).
+    fn note(&self, names: &[String], full: bool, withheld: usize) -> String {
+        let hi = self.sigma.iter().copied().fold(0.0f64, f64::max);
+        let weakest = self
+            .null
             .iter()
             .copied()
-            .min_by(|&a, &b| sigma[a].total_cmp(&sigma[b]))
+            .min_by(|&a, &b| self.sigma[a].total_cmp(&self.sigma[b]))
             .expect("called with a direction");
-        let ratio = if hi > 0.0 { (sigma[weakest] / hi).powi(2) } else { 0.0 };
+        let ratio = if hi > 0.0 {
+            (self.sigma[weakest] / hi).powi(2)
+        } else {
+            0.0
+        };
         format!(
             "not determined by this test: {} of the {} directions of the parameters{} (eigenvalue ratio at most \
              {NOT_IDENTIFIABLE:.0e}; the weakest, at {ratio:.2e}, is {}); the fit reaches the minimum of chi2 along \
              the others, chi2's dof count those only, and the std of the {withheld} parameters they touch is \
              withheld",
-            null.len(),
-            sigma.len(),
-            if self.coords.is_some() {
+            self.null.len(),
+            self.sigma.len(),
+            if full {
                 " in their information coordinates (a full joint's compliance entries)"
             } else {
                 ""
             },
-            combination_of(V, weakest, self.names(problem)).0,
+            combination_of(&self.V, weakest, names).0,
         )
     }
 }

@@ -1056,7 +1056,9 @@ pub fn check_not_mechanism(problem: &Problem<'_>, params: &[Vec<f64>]) -> Result
 ///   parameters.
 /// - The errors of [`check_not_mechanism`], and
 ///   [`IdentifyError::NotIdentifiable`] ([`covariance::check_identifiable`]) when the check
-///   applies (no prior, and `refuse_undetermined` or no driver).
+///   applies (no prior, and `refuse_undetermined`, or neither the driver nor a full joint),
+///   at the start and, for the paper's iterations and a full joint with `refuse_undetermined`,
+///   again at the estimate.
 /// - [`IdentifyError::InvalidOption`] for a prior with a full joint, or a prior without the
 ///   damped trust-region driver.
 /// - The errors of the iterations and the driver on the way (a mechanism, a value that is not

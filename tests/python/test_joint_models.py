@@ -691,7 +691,9 @@ def test_a_full_joint_on_too_few_load_cases_is_fitted_on_what_the_readings_see(t
         assert any("36 of the 78 directions" in x for x in r["notes"]), r["notes"]
         assert len(r["not_determined"]) == 78 and all(s is None for s in r["std"])
         comp = r["compliance"]
-        assert len(comp["std"]) == 78 and any(s is None for s in comp["std"])
+        # generic load cases: no single compliance entry is determined, only C_f w for their wrenches
+        assert len(comp["std"]) == 78 and all(s is None for s in comp["std"])
+        assert not any("against its bound" in x for x in r["notes"]), r["notes"]
         assert all(v is None for i, s in enumerate(comp["std"]) if s is None for v in comp["covariance"][i])
         ratios.append(r["chi2"] / r["dof"])
     assert abs(float(np.mean(ratios)) - 1.0) < 0.15, ratios
@@ -708,3 +710,58 @@ def test_a_full_joint_on_too_few_load_cases_is_fitted_on_what_the_readings_see(t
     out = _cli("identify", str(model_path), str(meas_path), "--report-undetermined", "--out", str(tmp_path / "r.json"))
     assert "(not seen)" in out.stderr and "36 of the 78 directions" in out.stderr
     assert json.loads((tmp_path / "r.json").read_text())["dof"] == len(meas.rows) - 42
+
+
+def _tee(load_node):
+    """A T of square tubes (tests/full_joint.rs's tee), the chord clamped at x = -0.5, its joint a
+    full joint; six load cases, one per DOF of node ``load_node`` (an interface), every DOF of every
+    other node read."""
+    dofs = ("ux", "uy", "uz", "rx", "ry", "rz")
+
+    def shs(i, a, inertia):
+        return {"id": i, "E": 2.1e11, "G": 8.08e10, "A": a, "Iy": inertia, "Iz": inertia, "J": 1.5 * inertia,
+                "Asy": 0.42 * a, "Asz": 0.42 * a}
+
+    xy = {1: (0, 0), 11: (-0.16, 0), 12: (-0.33, 0), 13: (-0.5, 0), 21: (0.16, 0), 22: (0.33, 0), 23: (0.5, 0),
+          31: (0, 0.14), 32: (0, 0.37), 33: (0, 0.6)}
+    chain = [(11, 1, 11, "chord"), (12, 11, 12, "chord"), (13, 12, 13, "chord"), (21, 1, 21, "chord"),
+             (22, 21, 22, "chord"), (23, 22, 23, "chord"), (31, 1, 31, "branch"), (32, 31, 32, "branch"),
+             (33, 32, 33, "branch")]
+    m = {"format": "flexjoint.model/1", "name": "tee",
+         "nodes": [{"id": i, "xyz": [x, y, 0.0]} for i, (x, y) in xy.items()],
+         "sections": [shs("chord", 9.24e-4, 9.13e-7), shs("branch", 3.84e-4, 1.47e-7)],
+         "elements": [{"id": i, "nodes": [a, b], "section": sec, "orientation": [0.0, 0.0, 1.0]}
+                      for i, a, b, sec in chain],
+         "supports": [{"node": 13, "fixed": list(dofs)}],
+         "joints": [{"id": "J1", "node": 1, "branches": [11, 21, 31], "model": "uncoupled", "parameters": [3e4] * 9}],
+         "load_cases": [{"name": f"c{d}", "loads": [{"node": load_node, "dof": d,
+                                                     "value": 300.0 if d[0] == "u" else 30.0}]} for d in dofs],
+         "sensors": {"far": [{"node": n, "dof": d} for n in (11, 12, 21, 22, 23, 31, 32, 33) for d in dofs]}}
+    return fj.with_joint_model(fj.Model.from_json(json.dumps(m)), "full")
+
+
+def test_the_compliance_entries_a_one_branch_test_determines_have_their_monte_carlo_std():
+    """Loads at one branch's interface only (six cases): the tee's wrenches excite one 6-block of
+    the joint's coordinates, so (12-6)(13-6)/2 = 21 compliance entries are blind and the other 57
+    (that block and its cross entries) are determined one by one. Reported with
+    ``refuse_undetermined=False`` at the exact readings: 57 std, 21 None, dof n - 57. Against
+    Monte Carlo (120 noisy redraws at 1 %, each fitted): the empirical std of each reported entry
+    within 0.7-1.3 of the predicted (the sampling sd of a std from 120 draws is 6.5 %), their median
+    ratio within 0.9-1.1; every redraw converged."""
+    full = _tee(31)
+    exact = fj.simulate(full, "far", noise=0.0, weight_relative=0.01, floor=(1e-7, 1e-7))
+    r0 = fj.identify(full, exact, refuse_undetermined=False)
+    pred = np.array([np.nan if s is None else s for s in r0["compliance"]["std"]])
+    seen = np.isfinite(pred)
+    assert seen.sum() == 57 and r0["dof"] == len(exact.rows) - 57, (seen.sum(), r0["dof"])
+    assert r0["converged"] and not any("against its bound" in x for x in r0["notes"]), r0["notes"]
+    est = []
+    for s in range(120):
+        r = fj.identify(full, fj.simulate(full, "far", noise=0.01, floor=(1e-7, 1e-7), seed=100 + s),
+                        refuse_undetermined=False)
+        assert r["converged"], (s, r["notes"])
+        assert [x is not None for x in r["compliance"]["std"]] == list(seen), s
+        est.append(r["compliance"]["values"])
+    ratio = np.std(np.array(est), axis=0, ddof=1)[seen] / pred[seen]
+    assert 0.7 < ratio.min() and ratio.max() < 1.3, (ratio.min(), ratio.max())
+    assert 0.9 < float(np.median(ratio)) < 1.1, np.median(ratio)

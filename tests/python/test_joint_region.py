@@ -93,3 +93,16 @@ def test_a_branch_member_named_keeps_the_joint_region_in_the_cluster():
     v = fj.diagnose(cube, meas, seed=21, draws=500)["verdict"]
     assert {"member_stiffness_error", "joint_region"} <= set(v["cluster"]), v
     assert any(r.startswith(("joint_region: ", "member_stiffness_error: ")) for r in v["cluster_reasons"]), v
+
+
+def test_the_full_joint_variant_is_still_refused_where_ten_cases_cannot_determine_it():
+    """The diagnosis' full joint of the region with 10 load cases (fewer than the 12 a three-branch
+    full joint needs): its refit is refused by name, as before ``identify``'s
+    ``refuse_undetermined=False`` learned to report a full joint (the diagnosis keeps the refusal
+    for full joints, src/diagnose/refit.rs), and the rigid-zone variants answer."""
+    truth = _zone_truth(0.15)
+    meas = fj.simulate(truth, "joint", noise=0.05, seed=11, cases=10)
+    rep = fj.diagnose(fj.example("cube"), meas, seed=11, draws=200)
+    full = [r for r in rep["refits"] if r["variant"] == "the full joint of the region"]
+    assert full and all(r["status"] == "failed" and "cannot determine" in r["reason"] for r in full), full
+    assert rep["verdict"]["effect"] == "joint_region", rep["verdict"]
