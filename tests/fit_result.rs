@@ -133,6 +133,7 @@ fn a_result_whose_parts_disagree_is_a_named_error() {
     assert!(matches!(
         error_of(v),
         IdentifyError::ResultShape {
+            part: "the estimate",
             names: 9,
             values: 8,
             std: 9
@@ -192,5 +193,78 @@ fn a_document_for_a_model_without_the_joint_names_the_parameter() {
         matches!(&err, Error::Identify(IdentifyError::ResultUnknownParameter { name, joints, .. })
             if name == "J7.kx12" && joints == "J1"),
         "{err}"
+    );
+}
+
+/// The compliance entries of a full joint's fit read back: one per parameter, and a covariance
+/// entry withheld only where a compliance std is (the estimate's own rules, on its `compliance`).
+#[test]
+fn compliance_entries_whose_parts_disagree_are_a_named_error() {
+    let mut m = examples::cube::cube();
+    m.load_cases = joint_load_cases(&m, "J7", Layout::Away, 20, 100.0, 10.0, 5).unwrap();
+    let labels: Vec<flexjoint::frame::model::DofLabel> = [2u64, 3, 4, 5, 6, 8]
+        .into_iter()
+        .flat_map(|node| {
+            flexjoint::frame::model::Dof::ALL
+                .into_iter()
+                .map(move |dof| flexjoint::frame::model::DofLabel {
+                    node,
+                    branch: None,
+                    dof,
+                })
+        })
+        .collect();
+    m.sensors = [("far".to_string(), labels)].into_iter().collect();
+    let full = flexjoint::frame::region::with_full_joints(&m, None).unwrap();
+    let s = Structure::build(&full).unwrap();
+    let sim = simulate(
+        &s,
+        &s.nominal_parameters(),
+        &s.sensor_set("far").unwrap(),
+        // Exact readings (weighted at 5 %): from these away-only loads a noisy fit of the cube's
+        // full joint is often refused at its estimate (docs/joint-models.md).
+        &SimulateOptions {
+            relative: 0.0,
+            weight_relative: 0.05,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let p = Problem::new(&s, &sim.readings, None).unwrap();
+    let fit = Fit::try_from(&identify(&p, &s.nominal_parameters(), &Options::default()).unwrap()).unwrap();
+    let base = serde_json::to_value(&fit).unwrap();
+    assert_eq!(Fit::from_value(base.clone()).unwrap(), fit);
+
+    let mut v = base.clone();
+    v["compliance"]["std"].as_array_mut().unwrap().pop();
+    assert!(matches!(
+        error_of(v),
+        IdentifyError::ResultShape {
+            part: "the compliance entries",
+            names: 78,
+            values: 78,
+            std: 77
+        }
+    ));
+    let mut v = base.clone();
+    v["compliance"]["covariance"][3].as_array_mut().unwrap().pop();
+    assert!(matches!(
+        error_of(v),
+        IdentifyError::ResultMatrixShape {
+            matrix: "the compliance covariance",
+            rows: 78,
+            cols: 77,
+            n: 78
+        }
+    ));
+    let mut v = base;
+    v["compliance"]["covariance"][3][5] = serde_json::Value::Null;
+    assert_eq!(
+        error_of(v),
+        IdentifyError::ResultEntryWithheld {
+            matrix: "the compliance covariance",
+            row: 3,
+            col: 5
+        }
     );
 }

@@ -218,9 +218,12 @@ pub enum IdentifyError {
     /// The end point of a run is not admissible when evaluated again for its covariance.
     #[error("the estimate is not admissible on re-evaluation")]
     InadmissibleEstimate,
-    /// A [`result::Fit`] (such as one read back from Python) whose parts disagree in length.
-    #[error("result: {names} names, {values} values and {std} std (one of each per parameter)")]
+    /// A [`result::Fit`] (such as one read back from Python) whose parts disagree in length:
+    /// its estimate, or its compliance entries (one per parameter too).
+    #[error("result: {part} has {names} names, {values} values and {std} std (one of each per parameter)")]
     ResultShape {
+        /// `the estimate` or `the compliance entries`.
+        part: &'static str,
         /// Names in the result.
         names: usize,
         /// Values in the result.
@@ -231,7 +234,7 @@ pub enum IdentifyError {
     /// A [`result::Fit`] matrix that is not one row and column per parameter.
     #[error("result: {matrix} is {rows}x{cols}, expected {n}x{n} (one row and column per parameter)")]
     ResultMatrixShape {
-        /// `covariance` or `correlation`.
+        /// `covariance`, `correlation` or `the compliance covariance`.
         matrix: &'static str,
         /// Its rows.
         rows: usize,
@@ -255,10 +258,10 @@ pub enum IdentifyError {
         name: String,
     },
     /// A [`result::Fit`] covariance or correlation entry withheld (None) outside the rows and
-    /// columns of a withheld std.
+    /// columns of a withheld std (the compliance covariance's: of a withheld compliance std).
     #[error("result: {matrix} entry ({row}, {col}) is withheld, but neither parameter's std is")]
     ResultEntryWithheld {
-        /// `covariance` or `correlation`.
+        /// `covariance`, `correlation` or `the compliance covariance`.
         matrix: &'static str,
         /// Row of the entry.
         row: usize,

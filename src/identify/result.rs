@@ -75,6 +75,55 @@ pub struct ComplianceEntries {
     pub covariance: Vec<Vec<Option<f64>>>,
 }
 
+impl ComplianceEntries {
+    /// One name, value, std and covariance row and column per parameter (`n` of them), every
+    /// number finite, and a covariance entry withheld only in the row or column of a withheld
+    /// std ([`Fit::validate`]'s rules for the estimate).
+    fn validate(&self, n: usize) -> Result<(), Error> {
+        if self.names.len() != n || self.values.len() != n || self.std.len() != n {
+            return Err(IdentifyError::ResultShape {
+                part: "the compliance entries",
+                names: self.names.len(),
+                values: self.values.len(),
+                std: self.std.len(),
+            }
+            .into());
+        }
+        let M = &self.covariance;
+        if M.len() != n || M.iter().any(|r| r.len() != n) {
+            return Err(IdentifyError::ResultMatrixShape {
+                matrix: "the compliance covariance",
+                rows: M.len(),
+                cols: M.iter().map(Vec::len).find(|&c| c != n).unwrap_or(n),
+                n,
+            }
+            .into());
+        }
+        crate::error::all_finite("the compliance values", &self.values)?;
+        let kept: Vec<f64> = self.std.iter().flatten().copied().collect();
+        crate::error::all_finite("the compliance std", &kept)?;
+        for (i, row) in M.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                match v {
+                    Some(x) => {
+                        crate::error::finite_or_overflow(|| format!("the compliance covariance[{i}][{j}]"), *x)?;
+                    }
+                    None if self.std[i].is_none() || self.std[j].is_none() => {}
+                    None => {
+                        return Err(IdentifyError::ResultEntryWithheld {
+                            matrix: "the compliance covariance",
+                            row: i,
+                            col: j,
+                        }
+                        .into())
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// An estimate with its uncertainty (Eq. 10) and how the fit ended: the result of every
 /// estimator (see the module doc for the rule of a withheld std).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -358,6 +407,7 @@ impl Fit {
         let n = self.names.len();
         if self.values.len() != n || self.std.len() != n {
             return Err(IdentifyError::ResultShape {
+                part: "the estimate",
                 names: n,
                 values: self.values.len(),
                 std: self.std.len(),
@@ -429,9 +479,7 @@ impl Fit {
         crate::error::finite_or_overflow(|| "chi2".into(), self.chi2)?;
         crate::error::all_finite("the residuals", &self.residuals)?;
         if let Some(c) = &self.compliance {
-            crate::error::all_finite("the compliance values", &c.values)?;
-            let kept: Vec<f64> = c.std.iter().flatten().copied().collect();
-            crate::error::all_finite("the compliance std", &kept)?;
+            c.validate(n)?;
         }
         Ok(())
     }
