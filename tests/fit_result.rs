@@ -134,6 +134,7 @@ fn a_result_whose_parts_disagree_is_a_named_error() {
         error_of(v),
         IdentifyError::ResultShape {
             part: "the estimate",
+            parameters: 9,
             names: 9,
             values: 8,
             std: 9
@@ -241,6 +242,7 @@ fn compliance_entries_whose_parts_disagree_are_a_named_error() {
         error_of(v),
         IdentifyError::ResultShape {
             part: "the compliance entries",
+            parameters: 78,
             names: 78,
             values: 78,
             std: 77

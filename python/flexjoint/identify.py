@@ -102,9 +102,10 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     ``identify::covariance::NULL_PROJECTION``; its ``compliance["std"]`` is None). With generic
     load cases no single compliance entry of an undetermined full joint is determined (only C_f w
     for the cases' wrenches w), so all of them are withheld: the fit gives chi2 on honest dof and
-    the estimate, not entry-wise error bars. The paper's iterations (``"fixed-point"``,
-    ``damped=False``) refuse as before, and so does :func:`identify_zone` (an
-    :class:`InputError` with a zone, ``offsets`` or ``kt``).
+    the estimate, not entry-wise error bars. Without a full joint the paper's iterations
+    (``"fixed-point"``, ``damped=False``) refuse as before (a full joint's fit ignores the
+    schedule), and so does :func:`identify_zone` (an :class:`InputError` with a zone,
+    ``offsets`` or ``kt``).
 
     ``max_iterations``: None is the estimator's own default (100 for the paper's estimator, 300
     with a full joint, Rust ``identify::compliance::MAX_ITERATIONS``, 1000 for

@@ -616,8 +616,8 @@ fn min_norm_step(J: &Mat<f64>, r: &Mat<f64>) -> Result<Mat<f64>, Error> {
     Ok(z)
 }
 
-/// The estimator for a problem with full joints, from `k` (checked admissible and
-/// identifiable by the caller): the driver in the compliance factor (`FullResidual`), then
+/// The estimator for a problem with full joints, from `k` (checked admissible by the caller,
+/// and identifiable unless [`Options::refuse_undetermined`] is false): the driver in the compliance factor (`FullResidual`), then
 /// Eq. 10 at the estimate. `converged` is the driver's certificate (projected gradient and
 /// predicted decrease below [`Options::gradient_tol`] and [`Options::decrease_tol`]), or a
 /// stall at the round-off floor of χ² ([`ROUND_OFF_DECREASE`], this module's); the notes say
@@ -663,8 +663,14 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
     // The minimum over positive definite compliances lies on the edge of the cone (a direction
     // of the region the readings cannot tell from rigid) when the unconstrained Gauss-Newton
     // step from it leaves the cone, whether or not the factor's diagonal reached its box.
-    let stiff =
-        res.on_bound(&out.x).0 || unconstrained_step_leaves_the_cone(problem, &res, &k, !opts.refuse_undetermined)?;
+    // The minimum-norm step only where the design is undetermined at the estimate: an
+    // identifiable one keeps the least-squares step of the refusing path.
+    let undetermined = !opts.refuse_undetermined
+        && matches!(
+            covariance::check_identifiable(problem, &k),
+            Err(Error::Identify(IdentifyError::NotIdentifiable { .. }))
+        );
+    let stiff = res.on_bound(&out.x).0 || unconstrained_step_leaves_the_cone(problem, &res, &k, undetermined)?;
     if stiff {
         notes.push(format!(
             "a full joint's compliance ends against its bound (the unconstrained Gauss-Newton step from the estimate \

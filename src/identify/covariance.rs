@@ -570,14 +570,15 @@ pub(crate) fn finish(
 /// directions seen, its blind part (below 1e-6 of its unit vector) ignored.
 pub const NULL_PROJECTION: f64 = 1e-6;
 
-/// A column of J_s whose norm is at most this share of the largest column's carries, on its
-/// own, an eigenvalue ratio of at most [`NOT_IDENTIFIABLE`] ( = this²): [`Seen`] treats it as
-/// zero before it equilibrates the others. Scaling such a column to unit norm, as the
-/// identifiability check does, would blow its round-off up into a direction of its own (on a
-/// full joint loaded at one branch only, the blind compliance entries' columns are 1e-18 to
-/// 1e-14 of the largest, and equilibrated they mixed the determined cross entries into the
-/// blind directions).
-pub const SEEN_COLUMN: f64 = 3.162_277_660_168_379_5e-7;
+/// A column of J_s whose norm is at most this share of the largest column's is round-off, not
+/// a reading's sensitivity: [`Seen`] treats it as zero before it equilibrates the others.
+/// Scaling such a column to unit norm, as the identifiability check does, would blow its
+/// round-off up into a direction of its own (on a full joint loaded at one branch only, the
+/// blind compliance entries' columns are 1e-18 to 2e-14 of the largest, and equilibrated they
+/// mixed the determined cross entries into the blind directions). Far below any sensitivity the
+/// equilibrated check counts as seen: a column scaled down by 1e-7 against the others, and
+/// determined, stays determined (`tests/python/test_joint_models.py`).
+pub const SEEN_COLUMN: f64 = 1e-11;
 
 /// The directions the readings see, for a fit that reports the others ([`finish`] with
 /// `undetermined`): the thin SVD of J_s with unit columns (with full joints; J_s itself

@@ -220,10 +220,12 @@ pub enum IdentifyError {
     InadmissibleEstimate,
     /// A [`result::Fit`] (such as one read back from Python) whose parts disagree in length:
     /// its estimate, or its compliance entries (one per parameter too).
-    #[error("result: {part} has {names} names, {values} values and {std} std (one of each per parameter)")]
+    #[error("result: {part}: {names} names, {values} values and {std} std for {parameters} parameters (one of each per parameter)")]
     ResultShape {
         /// `the estimate` or `the compliance entries`.
         part: &'static str,
+        /// The parameters of the result (its names for the estimate).
+        parameters: usize,
         /// Names in the result.
         names: usize,
         /// Values in the result.
@@ -364,7 +366,8 @@ pub struct Options {
     /// Restarts along poorly determined directions after the first run ([`RESTART_SD`]).
     pub restarts: usize,
     /// Refuse a design whose information matrix at the start is numerically singular
-    /// ([`covariance::check_identifiable`]; the default). `false` (the diagnosis' baseline) fits
+    /// ([`covariance::check_identifiable`]; the default). `false` (the diagnosis' baseline and
+    /// refits, except with a full joint) fits
     /// what the readings determine and names the rest in `not_determined`; it needs the driver
     /// (the combined or Newton schedule, damped), or a full joint (whose compliance fit always
     /// runs on it; `covariance::finish`: the pseudo-inverse on the determined directions).

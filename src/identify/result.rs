@@ -83,6 +83,7 @@ impl ComplianceEntries {
         if self.names.len() != n || self.values.len() != n || self.std.len() != n {
             return Err(IdentifyError::ResultShape {
                 part: "the compliance entries",
+                parameters: n,
                 names: self.names.len(),
                 values: self.values.len(),
                 std: self.std.len(),
@@ -408,6 +409,7 @@ impl Fit {
         if self.values.len() != n || self.std.len() != n {
             return Err(IdentifyError::ResultShape {
                 part: "the estimate",
+                parameters: n,
                 names: n,
                 values: self.values.len(),
                 std: self.std.len(),

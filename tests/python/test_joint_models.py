@@ -765,3 +765,69 @@ def test_the_compliance_entries_a_one_branch_test_determines_have_their_monte_ca
     ratio = np.std(np.array(est), axis=0, ddof=1)[seen] / pred[seen]
     assert 0.7 < ratio.min() and ratio.max() < 1.3, (ratio.min(), ratio.max())
     assert 0.9 < float(np.median(ratio)) < 1.1, np.median(ratio)
+
+
+def _tee_loaded(scale_21=1.0, drop=None, second_joint=False):
+    """The tee with unit load cases at both interfaces (21's scaled by ``scale_21``; ``drop``: the
+    index of a case left out), and optionally an uncoupled joint J2 at node 12 of the chord."""
+    d = json.loads(_tee(31).to_json())
+    cases = [{"name": f"c{n}{dof}", "loads": [{"node": n, "dof": dof,
+                                                "value": (300.0 if dof[0] == "u" else 30.0) * (scale_21 if n == 21 else 1)}]}
+             for n in (21, 31) for dof in ("ux", "uy", "uz", "rx", "ry", "rz")]
+    if drop is not None:
+        cases.pop(drop)
+    d["load_cases"] = cases
+    if second_joint:
+        d["joints"].append({"id": "J2", "node": 12, "branches": [12, 13], "model": "uncoupled", "parameters": [5e4] * 3})
+        d["sensors"]["far"] = [s if s["node"] != 12 or s["dof"][0] == "u" else dict(s, branch=13)
+                               for s in d["sensors"]["far"]]
+    return fj.Model.from_json(json.dumps(d))
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-7])
+def test_one_blind_direction_is_one_whatever_the_scale_of_the_other_loads(scale):
+    """Eleven unit load cases at the tee's two interfaces (one left out): the closed form leaves one
+    blind direction (the left-out coordinate's diagonal compliance entry), whether the loads at
+    one interface are scaled by 1e-7 or not (near-exact readings, sigma 1e-16): dof n - 77, 77
+    compliance std reported. A column cut relative to the largest one, rather than at round-off,
+    had withheld the whole scaled block."""
+    model = _tee_loaded(scale, drop=0)
+    meas = fj.simulate(model, "far", absolute=1e-16, seed=1)
+    r = fj.identify(model, meas, refuse_undetermined=False)
+    assert r["dof"] == len(meas.rows) - 77, r["dof"]
+    assert sum(s is not None for s in r["compliance"]["std"]) == 77
+
+
+def test_a_genuine_cone_edge_is_flagged_alike_with_and_without_the_option():
+    """The tee with all twelve unit load cases at 5 %: identifiable, and its fits end against the
+    positive definite cone's edge (the note); ``refuse_undetermined=False`` on this identifiable
+    design gives the same fit, notes included."""
+    model = _tee_loaded()
+    for seed in range(3):
+        meas = fj.simulate(model, "far", noise=0.05, floor=(1e-7, 1e-7), seed=seed)
+        a, b = fj.identify(model, meas), fj.identify(model, meas, refuse_undetermined=False)
+        assert any("against its bound" in n for n in a["notes"]), (seed, a["notes"])
+        assert a["notes"] == b["notes"] and a["chi2"] == b["chi2"] and a["dof"] == b["dof"], seed
+
+
+def test_a_second_joint_beside_an_undetermined_full_joint_keeps_its_monte_carlo_std():
+    """An uncoupled joint J2 on the chord beside the tee's full joint loaded at one branch (21
+    compliance entries blind, every stiffness entry of J1 withheld): J2's three springs keep a
+    finite std, and over redraws at 1 % the empirical std is close to it (a withheld
+    J1 row must not carry NaN into J2 through the map to the stiffness entries). 40 redraws (the
+    sampling sd of a std is 11 %: within 0.6-1.5); the driver reaches its 300-iteration limit in
+    about half of these fits, creeping along the blind directions, which J2's springs do not
+    share."""
+    model = _tee_loaded(second_joint=True)
+    d = json.loads(model.to_json())
+    d["load_cases"] = [c for c in d["load_cases"] if c["loads"][0]["node"] == 31]
+    model = fj.Model.from_json(json.dumps(d))
+    exact = fj.simulate(model, "far", noise=0.0, weight_relative=0.01, floor=(1e-7, 1e-7))
+    r0 = fj.identify(model, exact, refuse_undetermined=False)
+    j2 = [i for i, n in enumerate(r0["names"]) if n.startswith("J2.")]
+    pred = np.array([r0["std"][i] for i in j2], dtype=float)
+    assert len(j2) == 3 and np.all(np.isfinite(pred)) and len(r0["not_determined"]) == 78, r0["not_determined"]
+    est = [[fj.identify(model, fj.simulate(model, "far", noise=0.01, floor=(1e-7, 1e-7), seed=100 + s),
+                        refuse_undetermined=False)["values"][i] for i in j2] for s in range(40)]
+    ratio = np.std(np.array(est), axis=0, ddof=1) / pred
+    assert np.all((0.6 < ratio) & (ratio < 1.5)), ratio
