@@ -564,14 +564,15 @@ pub(crate) fn finish(
 }
 
 /// A coordinate whose unit vector has a projection of at least this norm on the directions the
-/// readings do not see ([`finish`] with `undetermined`) is not determined: its variance is
+/// readings do not see (`covariance::finish` with `undetermined`) is not determined: its variance is
 /// unbounded however small the projection. The threshold sits well above the SVD's round-off
 /// (about 1e-9 here): a coordinate projecting by less than it keeps the finite std of the
 /// directions seen, its blind part (below 1e-6 of its unit vector) ignored.
 pub const NULL_PROJECTION: f64 = 1e-6;
 
 /// A column of J_s whose norm is at most this share of the largest column's is round-off, not
-/// a reading's sensitivity: [`Seen`] treats it as zero before it equilibrates the others.
+/// a reading's sensitivity: the directions seen (`covariance::Seen`) treat it as zero before
+/// the others are equilibrated.
 /// Scaling such a column to unit norm, as the identifiability check does, would blow its
 /// round-off up into a direction of its own (on a full joint loaded at one branch only, the
 /// blind compliance entries' columns are 1e-18 to 2e-14 of the largest, and equilibrated they
