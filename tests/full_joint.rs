@@ -97,6 +97,22 @@ fn the_region_as_a_full_joint_reproduces_the_beam_model() {
 
 /// A full joint that is not the beams' region: the cube's region with a rigid zone and
 /// softer springs, converted.
+/// Exact readings of the "far" sensor set at the full joint's parameters `truth`, weighted as
+/// 5 % of each reading.
+fn exact_far_readings(s: &Structure, truth: &[f64]) -> flexjoint::simulate::Simulated {
+    simulate(
+        s,
+        &[truth.to_vec()],
+        &s.sensor_set("far").unwrap(),
+        &SimulateOptions {
+            relative: 0.0,
+            weight_relative: 0.05,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
 fn cube_full_truth() -> (Model, Vec<f64>) {
     let mut m = cube_away(20, 5);
     m.joints[0].zone = vec![0.02, 0.03, 0.015];
@@ -110,18 +126,7 @@ fn cube_full_truth() -> (Model, Vec<f64>) {
 fn exact_readings_recover_a_full_joint_in_a_structure_with_loops() {
     let (truth_model, truth) = cube_full_truth();
     let s = Structure::build(&truth_model).unwrap();
-    let sensors = s.sensor_set("far").unwrap();
-    let sim = simulate(
-        &s,
-        std::slice::from_ref(&truth),
-        &sensors,
-        &SimulateOptions {
-            relative: 0.0,
-            weight_relative: 0.05,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let sim = exact_far_readings(&s, &truth);
     // Start: the region of the plain cube (no zone, the paper's springs), 1e4 N·m/rad.
     let start = with_full_joints(&cube_away(20, 5), None).unwrap().joints[0]
         .parameters
@@ -566,18 +571,7 @@ fn too_few_load_cases_for_a_full_joint_are_fitted_and_their_blind_directions_cou
         let truth_model = with_full_joints(&m, None).unwrap();
         let truth = truth_model.joints[0].parameters.clone();
         let s = Structure::build(&truth_model).unwrap();
-        let sensors = s.sensor_set("far").unwrap();
-        let sim = simulate(
-            &s,
-            std::slice::from_ref(&truth),
-            &sensors,
-            &SimulateOptions {
-                relative: 0.0,
-                weight_relative: 0.05,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let sim = exact_far_readings(&s, &truth);
         let start = with_full_joints(&cube_away(cases, 3), None).unwrap().joints[0]
             .parameters
             .clone();

@@ -581,15 +581,8 @@ fn unconstrained_step_leaves_the_cone(
 /// [`covariance::SEEN_COLUMN`] of the largest zero, its directions of eigenvalue ratio above
 /// [`covariance::NOT_IDENTIFIABLE`]), from its thin SVD; zero along the others.
 fn min_norm_step(J: &Mat<f64>, r: &Mat<f64>) -> Result<Mat<f64>, Error> {
-    let norms: Vec<f64> = (0..J.ncols()).map(|j| J.col(j).norm_l2()).collect();
+    let (E, norms) = covariance::unit_columns(J, covariance::SEEN_COLUMN);
     let top = norms.iter().copied().fold(0.0f64, f64::max);
-    let E = Mat::<f64>::from_fn(J.nrows(), J.ncols(), |i, j| {
-        if norms[j] > covariance::SEEN_COLUMN * top {
-            J[(i, j)] / norms[j]
-        } else {
-            0.0
-        }
-    });
     let svd = E.thin_svd().map_err(|_| crate::error::NumericalError::NoConvergence {
         what: "the full joint's unconstrained step".into(),
         operation: "the SVD",

@@ -249,20 +249,9 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
     // not a design that cannot determine its parameters.
     let equilibrated = match &coords {
         Some(_) => {
-            let norms: Vec<f64> = (0..Js.ncols()).map(|j| Js.col(j).norm_l2()).collect();
-            let E = Mat::<f64>::from_fn(Js.nrows(), Js.ncols(), |i, j| {
-                if norms[j] > 0.0 {
-                    Js[(i, j)] / norms[j]
-                } else {
-                    0.0
-                }
-            });
-            let svd = E.thin_svd().map_err(|_| NumericalError::NoConvergence {
-                what: "the identifiability check's equilibrated Jacobian".into(),
-                operation: "the SVD",
-            })?;
-            let S = svd.S().column_vector();
-            Some(((0..S.nrows()).map(|i| S[i]).collect(), svd.V().to_owned(), norms))
+            let (E, norms) = unit_columns(&Js, 0.0);
+            let (sigma, V) = singular_values_and_V(&E, "the identifiability check's equilibrated Jacobian")?;
+            Some((sigma, V, norms))
         }
         None => None,
     };
@@ -563,6 +552,37 @@ pub(crate) fn finish(
     })
 }
 
+/// `J` with unit columns (van der Sluis' equilibration), and its column norms: a column of norm
+/// at most `cut` times the largest (or zero, or not a number) is left zero ([`SEEN_COLUMN`];
+/// `cut` 0: only a zero column).
+pub(crate) fn unit_columns(J: &Mat<f64>, cut: f64) -> (Mat<f64>, Vec<f64>) {
+    let norms: Vec<f64> = (0..J.ncols()).map(|j| J.col(j).norm_l2()).collect();
+    let floor = if cut > 0.0 {
+        cut * norms.iter().copied().fold(0.0f64, f64::max)
+    } else {
+        0.0
+    };
+    let E = Mat::<f64>::from_fn(J.nrows(), J.ncols(), |i, j| {
+        if norms[j] > floor {
+            J[(i, j)] / norms[j]
+        } else {
+            0.0
+        }
+    });
+    (E, norms)
+}
+
+/// The singular values and right singular vectors of `M` (its thin SVD); `what` names it in
+/// the error when the SVD does not converge.
+fn singular_values_and_V(M: &Mat<f64>, what: &str) -> Result<(Vec<f64>, Mat<f64>), Error> {
+    let svd = M.thin_svd().map_err(|_| NumericalError::NoConvergence {
+        what: what.into(),
+        operation: "the SVD",
+    })?;
+    let S = svd.S().column_vector();
+    Ok(((0..S.nrows()).map(|i| S[i]).collect(), svd.V().to_owned()))
+}
+
 /// A coordinate whose unit vector has a projection of at least this norm on the directions the
 /// readings do not see (`covariance::finish` with `undetermined`) is not determined: its variance is
 /// unbounded however small the projection. The threshold sits well above the SVD's round-off
@@ -599,21 +619,9 @@ impl Seen {
     fn of(w: &Whitened) -> Result<Seen, Error> {
         let (sigma, V, norms) = match &w.Js {
             Some(Js) => {
-                let norms: Vec<f64> = (0..Js.ncols()).map(|j| Js.col(j).norm_l2()).collect();
-                let top = norms.iter().copied().fold(0.0f64, f64::max);
-                let E = Mat::<f64>::from_fn(Js.nrows(), Js.ncols(), |i, j| {
-                    if norms[j] > SEEN_COLUMN * top {
-                        Js[(i, j)] / norms[j]
-                    } else {
-                        0.0
-                    }
-                });
-                let svd = E.thin_svd().map_err(|_| NumericalError::NoConvergence {
-                    what: "the seen directions' equilibrated Jacobian".into(),
-                    operation: "the SVD",
-                })?;
-                let S = svd.S().column_vector();
-                ((0..S.nrows()).map(|i| S[i]).collect(), svd.V().to_owned(), norms)
+                let (E, norms) = unit_columns(Js, SEEN_COLUMN);
+                let (sigma, V) = singular_values_and_V(&E, "the seen directions' equilibrated Jacobian")?;
+                (sigma, V, norms)
             }
             None => (w.sigma.clone(), w.V.clone(), vec![1.0; w.V.nrows()]),
         };

@@ -205,6 +205,21 @@ fn withhold(M: &Mat<f64>, withheld: &BTreeSet<usize>, what: &str) -> Result<Vec<
         .collect()
 }
 
+/// Each std as itself (finite, or an overflow error naming it), None at the `withheld` indices
+/// (NaN in the estimate there).
+fn std_or_withheld(std: &[f64], names: &[String], withheld: &BTreeSet<usize>) -> Result<Vec<Option<f64>>, Error> {
+    (0..std.len())
+        .map(|i| {
+            if withheld.contains(&i) {
+                return Ok(None);
+            }
+            crate::error::finite_or_overflow(|| format!("the std of {}", names[i]), std[i])
+                .map(Some)
+                .map_err(Error::from)
+        })
+        .collect()
+}
+
 fn names_of(names: &[String], idx: &[usize]) -> Vec<String> {
     idx.iter().map(|&i| names[i].clone()).collect()
 }
@@ -216,16 +231,7 @@ impl TryFrom<&Estimate> for Fit {
     /// [`Estimate::not_determined`] (their std is NaN there).
     fn try_from(e: &Estimate) -> Result<Fit, Error> {
         let withheld: BTreeSet<usize> = e.at_bound.iter().chain(&e.not_determined).copied().collect();
-        let std = (0..e.std.len())
-            .map(|i| {
-                if withheld.contains(&i) {
-                    return Ok(None);
-                }
-                crate::error::finite_or_overflow(|| format!("the std of {}", e.names[i]), e.std[i])
-                    .map(Some)
-                    .map_err(Error::from)
-            })
-            .collect::<Result<_, Error>>()?;
+        let std = std_or_withheld(&e.std, &e.names, &withheld)?;
         let compliance = match &e.information_coordinates {
             None => None,
             Some(c) => {
@@ -233,16 +239,7 @@ impl TryFrom<&Estimate> for Fit {
                 Some(ComplianceEntries {
                     names: c.names.clone(),
                     values: c.values.clone(),
-                    std: (0..c.std.len())
-                        .map(|i| {
-                            if held.contains(&i) {
-                                return Ok(None);
-                            }
-                            crate::error::finite_or_overflow(|| format!("the std of {}", c.names[i]), c.std[i])
-                                .map(Some)
-                                .map_err(Error::from)
-                        })
-                        .collect::<Result<_, Error>>()?,
+                    std: std_or_withheld(&c.std, &c.names, &held)?,
                     covariance: withhold(&c.covariance, &held, "the compliance covariance")?,
                 })
             }
