@@ -168,6 +168,24 @@ def test_offsets_need_a_zone_or_offsets_to_start_from():
         fj.identify(cube, meas, offsets=True, kt=True)
 
 
+def test_the_rigid_zone_estimator_refuses_to_report_an_undetermined_design(tmp_path):
+    """``refuse_undetermined=False`` (``--report-undetermined``) applies to identify's driver and
+    full joints only: with a rigid zone (identify_zone, which always refuses a design it cannot
+    determine) it is a named InputError, before any fit, and the command line says so on stderr
+    with exit code 2 and no traceback; the default on the same data still fits."""
+    zone = fj.with_joint_model(fj.example("cube"), "rigid-zone")
+    meas = fj.simulate(zone, "all", noise=0.05, seed=1)
+    with pytest.raises(fj.InputError, match=r"refuse_undetermined=False: the rigid-zone estimator"):
+        fj.identify(zone, meas, refuse_undetermined=False)
+    assert fj.identify(zone, meas, refuse_undetermined=True)["converged"]
+    (tmp_path / "zone.json").write_text(zone.to_json())
+    fj.write_csv(meas, str(tmp_path / "meas.csv"))
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "identify", str(tmp_path / "zone.json"),
+                        str(tmp_path / "meas.csv"), "--report-undetermined"],
+                       check=False, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "rigid-zone estimator" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
 def test_rigid_zone_explains_most_of_the_shell_t_joints_misfit(tjoint):
     model = fj.load(str(tjoint / "model.json"))
     meas = fj.read_csv(str(tjoint / "meas.csv"))
@@ -664,6 +682,25 @@ def test_the_rigid_zone_covariance_is_eq10_of_an_independent_jacobian():
                        [np.sqrt(ref[i, i]) for i in range(len(d)) if i not in withheld], rtol=1e-5)
 
 
+def _full_parameters(model):
+    """The upper triangle of the (first) full joint's K_f, as the model file holds it."""
+    return np.array(json.loads(model.to_json())["joints"][0]["parameters"], float)
+
+
+def _whitened(model, meas, k_upper):
+    """L^-1 (y - h(K_f)) with V_m = L L^T (the simulated readings' covariance: non-diagonal, the
+    reference-point scheme) and h from a forward solve of ``model`` with its first joint's K_f
+    replaced by ``k_upper`` (row-major upper triangle): the residual of an independent fit."""
+    import scipy.linalg as sl
+
+    d = json.loads(model.to_json())
+    d["joints"][0]["parameters"] = [float(v) for v in k_upper]
+    m = fj.Model.from_json(json.dumps(d))
+    U = fj.solve(m)["displacements"]
+    e = np.array([row[4] - U[m.dof_index(row[1], row[3], row[2]), m.case_names.index(row[0])] for row in meas.rows])
+    return sl.solve_triangular(np.linalg.cholesky(np.asarray(meas.V_m)), e, lower=True)
+
+
 def test_a_full_joint_on_too_few_load_cases_is_fitted_on_what_the_readings_see(tmp_path):
     """``refuse_undetermined=False`` with a full joint (Rust ``covariance::finish``): four load
     cases on the cube's joint determine C_f w for the four wrenches w only, so (12-4)(13-4)/2 = 36
@@ -676,7 +713,6 @@ def test_a_full_joint_on_too_few_load_cases_is_fitted_on_what_the_readings_see(t
     cube = fj.example("cube").with_load_layout("away", cases=4, seed=1)
     full = fj.with_joint_model(cube, "full")
     far = [(n, None, d) for n in (2, 3, 4, 5, 6, 8) for d in ("ux", "uy", "uz", "rx", "ry", "rz")]
-    U = fj.solve(full)["displacements"]
     ratios = []
     for seed in range(1, 9):
         meas = fj.simulate(full, far, noise=0.05, seed=seed)
@@ -685,8 +721,7 @@ def test_a_full_joint_on_too_few_load_cases_is_fitted_on_what_the_readings_see(t
         r = fj.identify(full, meas, refuse_undetermined=False)
         n = len(meas.rows)
         assert r["dof"] == n - (78 - 36), r["dof"]
-        at_truth = sum(((row[4] - U[full.dof_index(row[1], row[3], row[2]), full.case_names.index(row[0])]) / row[5])
-                       ** 2 for row in meas.rows)
+        at_truth = _whitened(full, meas, _full_parameters(full)) @ _whitened(full, meas, _full_parameters(full))
         assert r["chi2"] <= at_truth * (1 + 1e-9), (seed, r["chi2"], at_truth)
         assert any("36 of the 78 directions" in x for x in r["notes"]), r["notes"]
         assert len(r["not_determined"]) == 78 and all(s is None for s in r["std"])
@@ -710,6 +745,46 @@ def test_a_full_joint_on_too_few_load_cases_is_fitted_on_what_the_readings_see(t
     out = _cli("identify", str(model_path), str(meas_path), "--report-undetermined", "--out", str(tmp_path / "r.json"))
     assert "(not seen)" in out.stderr and "36 of the 78 directions" in out.stderr
     assert json.loads((tmp_path / "r.json").read_text())["dof"] == len(meas.rows) - 42
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_undetermined_full_joint_reaches_scipys_maximum_likelihood_fit(seed):
+    """The design above (36 of 78 directions blind) against an independent maximum-likelihood fit:
+    SciPy ``least_squares`` (``trf``, Jacobian by finite differences) over K_f = L L^T in the 78
+    entries of its Cholesky factor (every trial point positive definite; flexjoint fits the
+    compliance in another factor), each residual a forward solve whitened by V_m. flexjoint's
+    chi2 is at or below SciPy's + 0.01 (the issue's rule), equals the chi2 of a forward solve at
+    its reported K_f (so the reported estimate is the fitted point), and the two fits predict the
+    readings alike: where the parameters are not determined, the fitted response is."""
+    from scipy.optimize import least_squares
+
+    cube = fj.example("cube").with_load_layout("away", cases=4, seed=1)
+    full = fj.with_joint_model(cube, "full")
+    far = [(n, None, d) for n in (2, 3, 4, 5, 6, 8) for d in ("ux", "uy", "uz", "rx", "ry", "rz")]
+    meas = fj.simulate(full, far, noise=0.05, seed=seed)
+    r = fj.identify(full, meas, refuse_undetermined=False)
+    assert r["converged"], r["stop_reason"]
+    iu, il = np.triu_indices(12), np.tril_indices(12)
+    K0 = np.zeros((12, 12))
+    K0[iu] = _full_parameters(full)
+    K0 = K0 + np.triu(K0, 1).T
+    L0 = np.linalg.cholesky(K0)
+    scale = np.abs(L0[il]) + 1e-3 * np.abs(L0).max()
+
+    def k_upper(x):
+        L = np.zeros((12, 12))
+        L[il] = x * scale
+        return (L @ L.T)[iu]
+
+    ref = least_squares(lambda x: _whitened(full, meas, k_upper(x)), L0[il] / scale, method="trf", x_scale="jac",
+                        ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=400)
+    assert ref.status > 0, ref.message
+    chi2_ref = 2 * ref.cost
+    assert r["chi2"] <= chi2_ref + 0.01, (seed, r["chi2"], chi2_ref)
+    w_fj = _whitened(full, meas, r["values"])
+    assert w_fj @ w_fj == pytest.approx(r["chi2"], rel=1e-8)
+    # whitened fitted readings within 0.05 sd of each other (the noise is 1 sd per reading)
+    assert np.max(np.abs(w_fj - ref.fun)) < 0.05, np.max(np.abs(w_fj - ref.fun))
 
 
 def _tee(load_node):
