@@ -97,6 +97,37 @@ fn springs_and_zone_lengths_are_recovered_from_exact_readings() {
     assert_eq!(est.model.joints[0].zone.len(), 3);
 }
 
+/// The options of `identify` that the rigid-zone estimator does not take are refused by name,
+/// in the core (the Python layer passes them on): a prior, and `refuse_undetermined` false; the
+/// same readings fit with the default options.
+#[test]
+fn a_prior_and_reporting_an_undetermined_design_are_refused_by_name() {
+    use flexjoint::identify::fit::Prior;
+    use flexjoint::identify::IdentifyError;
+    let truth = cube_with_zone(&ZONE);
+    let sim = readings(&truth, 0.0, 1);
+    let refused = |opts: Options, option: &str| match identify_zone(&truth, &sim.readings, Some(sim.V_m.clone()), &opts)
+    {
+        Err(flexjoint::Error::Identify(IdentifyError::InvalidOption { option: o, .. })) => assert_eq!(o, option),
+        other => panic!("{option}: expected InvalidOption, got {other:?}"),
+    };
+    refused(
+        Options {
+            prior: Some(Prior { factor: 2.0 }),
+            ..Options::default()
+        },
+        "prior",
+    );
+    refused(
+        Options {
+            refuse_undetermined: false,
+            ..Options::default()
+        },
+        "refuse_undetermined",
+    );
+    assert!(identify_zone(&truth, &sim.readings, Some(sim.V_m.clone()), &Options::default()).is_ok());
+}
+
 #[test]
 fn noisy_estimates_are_within_their_std_over_seeds() {
     // Five noise draws at 5%: |estimate − truth| < 3 std for every zone length in every draw

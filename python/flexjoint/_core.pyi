@@ -339,6 +339,7 @@ def identify(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
     ``notes`` (the readings' own) come first in the result's notes."""
 def identify_zone(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
                   max_iterations: int | None = None, offsets: bool = False, kt: bool = False,
+                  prior_factor: float | None = None, refuse_undetermined: bool | None = None,
                   progress: Callable[[str, int, int], object] | None = None,
                   notes: Sequence[str] | None = None) -> IdentifyResult: ...
 def result_json(model: object, result: object) -> str:

@@ -104,8 +104,8 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     for the cases' wrenches w), so all of them are withheld: the fit gives chi2 on honest dof and
     the estimate, not entry-wise error bars. Without a full joint the paper's iterations
     (``"fixed-point"``, ``damped=False``) refuse as before (a full joint's fit ignores the
-    schedule), and so does :func:`identify_zone` (an :class:`InputError` with a zone,
-    ``offsets`` or ``kt``).
+    schedule), and so does :func:`identify_zone` (with a zone, ``offsets`` or ``kt`` the option is
+    an :class:`InputError` from the core, Rust ``identify::zone``, as a prior is).
 
     ``max_iterations``: None is the estimator's own default (100 for the paper's estimator, 300
     with a full joint, Rust ``identify::compliance::MAX_ITERATIONS``, 1000 for
@@ -129,14 +129,9 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     report_progress = resolve(progress, "identify")
     model = with_solver(model, ordering, threads)
     if has_zone(model) or offsets or kt:
-        if prior is not None:
-            raise InputError("prior: the rigid-zone estimator (identify_zone) takes no prior; a prior applies to "
-                             "the uncoupled springs of identify")
-        if refuse_undetermined is False:
-            raise InputError("refuse_undetermined=False: the rigid-zone estimator (identify_zone) always refuses a "
-                             "design it cannot determine; the option applies to identify's driver and full joints")
-        return identify_zone(model, measurements, max_iterations=max_iterations, offsets=offsets, kt=kt,
-                             progress=progress)
+        # a prior and refuse_undetermined=False go to the core, which refuses them by name
+        return _identify_zone(model, measurements, max_iterations, offsets, kt, _prior_factor(prior),
+                              refuse_undetermined, progress)
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
@@ -211,12 +206,21 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
     ``progress``: as in :func:`identify`; the stage is ``"rigid-zone fit iterations"`` (Rust
     ``identify::zone::PROGRESS_STAGE``): the driver's iterations done of ``max_iterations``, at the
     start, every 100 iterations and as all done when the fit ends, converged or not."""
+    return _identify_zone(model, measurements, max_iterations, offsets, kt, None, None, progress)
+
+
+def _identify_zone(model: Model, measurements: Measurements, max_iterations, offsets: bool, kt: bool,
+                   prior_factor: float | None, refuse_undetermined: bool | None, progress) -> IdentifyResult:
+    """:func:`identify_zone`, with the options of :func:`identify` it does not take passed on to
+    the core (Rust ``identify::zone::identify_zone_on`` refuses a prior and
+    ``refuse_undetermined=False`` by name)."""
     from ._progress import resolve
 
     report_progress = resolve(progress, "identify_zone")
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
-        return _core.identify_zone(model, rows, V, max_iterations, offsets, kt, report_progress, _notes(measurements))
+        return _core.identify_zone(model, rows, V, max_iterations, offsets, kt, prior_factor, refuse_undetermined,
+                                   report_progress, _notes(measurements))
 
 
 def deterministic(model: Model, measurements: Measurements, *, initial=None, max_iterations: int | None = None,

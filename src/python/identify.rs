@@ -89,7 +89,7 @@ pub fn identify<'py>(
 /// identified together. Returns the fit's dict, with `model`: the model with the estimates
 /// written in.
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, max_iterations = None, offsets = false, kt = false, progress = None, notes = None))]
+#[pyo3(signature = (model, readings, covariance = None, max_iterations = None, offsets = false, kt = false, prior_factor = None, refuse_undetermined = None, progress = None, notes = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify_zone<'py>(
     py: Python<'py>,
@@ -99,6 +99,8 @@ pub fn identify_zone<'py>(
     max_iterations: Option<Bound<'py, PyAny>>,
     offsets: bool,
     kt: bool,
+    prior_factor: Option<f64>,
+    refuse_undetermined: Option<bool>,
     progress: Option<Bound<'py, PyAny>>,
     notes: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -107,10 +109,14 @@ pub fn identify_zone<'py>(
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let max_iterations =
         opt_usize(max_iterations.as_ref(), "max_iterations")?.unwrap_or(crate::identify::zone::MAX_ITERATIONS);
+    let d = crate::identify::Options::default();
+    // A prior and `refuse_undetermined` false are passed on for the core to refuse by name.
     let opts = crate::identify::Options {
         max_iterations,
         progress: callback.progress.clone(),
-        ..Default::default()
+        prior: prior_factor.map(|factor| crate::identify::fit::Prior { factor }),
+        refuse_undetermined: refuse_undetermined.unwrap_or(d.refuse_undetermined),
+        ..d
     };
     let s = model.s.clone();
     let est = py

@@ -169,14 +169,17 @@ def test_offsets_need_a_zone_or_offsets_to_start_from():
 
 
 def test_the_rigid_zone_estimator_refuses_to_report_an_undetermined_design(tmp_path):
-    """``refuse_undetermined=False`` (``--report-undetermined``) applies to identify's driver and
-    full joints only: with a rigid zone (identify_zone, which always refuses a design it cannot
-    determine) it is a named InputError, before any fit, and the command line says so on stderr
+    """``refuse_undetermined=False`` (``--report-undetermined``) and a prior apply to identify's
+    driver (and the first to full joints) only: with a rigid zone (identify_zone, which always
+    refuses a design it cannot determine) each is a named InputError from the core (Rust
+    ``identify::zone`` refuses them; tests/rigid_zone.rs), and the command line says so on stderr
     with exit code 2 and no traceback; the default on the same data still fits."""
     zone = fj.with_joint_model(fj.example("cube"), "rigid-zone")
     meas = fj.simulate(zone, "all", noise=0.05, seed=1)
-    with pytest.raises(fj.InputError, match=r"refuse_undetermined=False: the rigid-zone estimator"):
+    with pytest.raises(fj.InputError, match=r"refuse_undetermined = false: must be true with a rigid zone"):
         fj.identify(zone, meas, refuse_undetermined=False)
+    with pytest.raises(fj.InputError, match=r"prior = factor 2: must be absent with a rigid zone"):
+        fj.identify(zone, meas, prior={"factor": 2.0})
     assert fj.identify(zone, meas, refuse_undetermined=True)["converged"]
     (tmp_path / "zone.json").write_text(zone.to_json())
     fj.write_csv(meas, str(tmp_path / "meas.csv"))

@@ -469,8 +469,9 @@ impl Residual for ZoneResidual<'_> {
 /// - [`IdentifyError::TooFewReadings`] when there are no more readings than parameters.
 /// - [`IdentifyError::InadmissibleStart`] or [`IdentifyError::InadmissibleEstimate`] when
 ///   the start or the end point is not admissible, [`IdentifyError::InvalidOption`] for a
-///   driver tolerance out of range, and the errors of the driver and of the covariance at the
-///   estimate.
+///   driver tolerance out of range, a prior, or `refuse_undetermined` false (options of
+///   [`identify`] this estimator does not take), and the errors of the driver and of the
+///   covariance at the estimate.
 pub fn identify_zone_with(
     model: &Model,
     readings: &[Reading],
@@ -479,6 +480,30 @@ pub fn identify_zone_with(
     zm: &ZoneModel,
 ) -> Result<ZoneEstimate, Error> {
     identify_zone_on(&Structure::build(model)?, readings, V, opts, zm)
+}
+
+/// The options of [`identify`] that this estimator does not take, refused by name rather than
+/// ignored: a prior (the maximum a-posteriori fit is the uncoupled springs' driver's) and
+/// `refuse_undetermined` false (the zone fit's design check always refuses a combination the
+/// readings cannot determine; reporting one is the driver's and the full joint's).
+fn refuse_options(opts: &Options) -> Result<(), IdentifyError> {
+    if let Some(p) = &opts.prior {
+        return Err(IdentifyError::InvalidOption {
+            option: "prior",
+            value: format!("factor {}", crate::util::num(p.factor)),
+            expected: "absent with a rigid zone (the rigid-zone estimator takes no prior; a prior applies to \
+                       identify's uncoupled springs)",
+        });
+    }
+    if !opts.refuse_undetermined {
+        return Err(IdentifyError::InvalidOption {
+            option: "refuse_undetermined",
+            value: "false".into(),
+            expected: "true with a rigid zone (the rigid-zone estimator always refuses a design it cannot \
+                       determine; reporting one applies to identify's driver and full joints)",
+        });
+    }
+    Ok(())
 }
 
 /// [`identify_zone_with`] on a built structure: every structure of the fit (the start's, each
@@ -496,6 +521,7 @@ pub fn identify_zone_on(
 ) -> Result<ZoneEstimate, Error> {
     let model = s.model();
     crate::joint::refuse_full(model, "the rigid-zone fit")?;
+    refuse_options(opts)?;
     let (m0, extras, x0) = params::layout(model, zm);
     if zm.offsets && !extras.iter().any(|x| matches!(x, Extra::Offset { .. })) {
         return Err(IdentifyError::NoOffsetsToIdentify.into());
