@@ -24,7 +24,11 @@ fn bad_options_are_named_errors_in_the_core() {
     let (s, sim) = cube_readings(10, 0);
     let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
     let start = s.nominal_parameters();
-    let cases: [(Options, &str); 5] = [
+    let own = |key: &str, f: f64| Prior {
+        factor: 2.0,
+        factors: vec![(key.to_string(), f)],
+    };
+    let cases: [(Options, &str); 8] = [
         (
             Options {
                 step_tol: f64::NAN,
@@ -48,18 +52,40 @@ fn bad_options_are_named_errors_in_the_core() {
         ),
         (
             Options {
-                prior: Some(Prior { factor: 0.5 }),
+                prior: Some(Prior::new(0.5)),
                 ..Default::default()
             },
             "prior factor",
         ),
         (
             Options {
-                prior: Some(Prior { factor: 2.0 }),
+                prior: Some(Prior::new(2.0)),
                 damped: false,
                 ..Default::default()
             },
             "prior",
+        ),
+        // an own factor out of range, and keys that name no joint or spring of the cube (J7)
+        (
+            Options {
+                prior: Some(own("J7.kx12", 1.0)),
+                ..Default::default()
+            },
+            "prior factor",
+        ),
+        (
+            Options {
+                prior: Some(own("J1", 3.0)),
+                ..Default::default()
+            },
+            "prior factors",
+        ),
+        (
+            Options {
+                prior: Some(own("J7.kq12", 3.0)),
+                ..Default::default()
+            },
+            "prior factors",
         ),
     ];
     for (opts, name) in cases {
@@ -115,7 +141,7 @@ fn a_tight_prior_returns_the_nominal_springs_with_the_prior_std() {
         &p,
         &s.nominal_parameters(),
         &Options {
-            prior: Some(Prior { factor }),
+            prior: Some(Prior::new(factor)),
             ..Default::default()
         },
     )
@@ -126,6 +152,61 @@ fn a_tight_prior_returns_the_nominal_springs_with_the_prior_std() {
         assert!(((v - k) / k).abs() < 1e-6, "{j}: {v} vs {k}");
         assert!((sd / factor.ln() - 1.0).abs() < 1e-2, "{j}: {sd} vs {}", factor.ln());
     }
+}
+
+#[test]
+fn a_springs_own_tight_prior_holds_it_alone_and_a_joints_factor_is_its_springs() {
+    // One spring's own factor 1 + 1e-7 (the limit above, for it alone), the others' 1e3 (a prior
+    // the readings outweigh): that spring ends at its nominal value with posterior std ln F_own,
+    // the others where the readings put them, with their own std far above ln F_own. And a
+    // factor given by the joint's id is the same prior as the default factor on its springs.
+    let (s, sim) = cube_readings(10, 1);
+    let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
+    let tight = 1.0 + 1e-7;
+    let with = |prior: Prior| {
+        identify(
+            &p,
+            &s.nominal_parameters(),
+            &Options {
+                prior: Some(prior),
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    };
+    let e = with(Prior {
+        factor: 1e3,
+        factors: vec![("J7.kx12".into(), tight)],
+    });
+    let nominal = p.flatten(&s.nominal_parameters());
+    let j = p.names.iter().position(|n| n == "J7.kx12").unwrap();
+    assert!(
+        ((e.values[j] - nominal[j]) / nominal[j]).abs() < 1e-6,
+        "{} vs {}",
+        e.values[j],
+        nominal[j]
+    );
+    assert!((e.std[j] / e.values[j] / tight.ln() - 1.0).abs() < 1e-2);
+    for i in (0..nominal.len()).filter(|&i| i != j) {
+        assert!(
+            e.std[i] / e.values[i] > 1e3 * tight.ln(),
+            "{}: {}",
+            p.names[i],
+            e.std[i]
+        );
+    }
+    assert!(
+        e.notes.iter().any(|n| n.contains("own factors: J7.kx12 1.0000001")),
+        "{:?}",
+        e.notes
+    );
+    let by_joint = with(Prior {
+        factor: 5.0,
+        factors: vec![("J7".into(), 2.0)],
+    });
+    let uniform = with(Prior::new(2.0));
+    assert_eq!(by_joint.values, uniform.values);
+    assert_eq!(by_joint.std, uniform.std);
 }
 
 #[test]

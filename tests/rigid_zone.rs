@@ -113,7 +113,7 @@ fn a_prior_and_reporting_an_undetermined_design_are_refused_by_name() {
     };
     refused(
         Options {
-            prior: Some(Prior { factor: 2.0 }),
+            prior: Some(Prior::new(2.0)),
             ..Options::default()
         },
         "prior",

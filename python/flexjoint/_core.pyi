@@ -330,7 +330,8 @@ def simulate(model: Model, sensors: Sequence[Label], parameters: Params | None =
 def identify(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
              initial: Params | None = None, schedule: str | None = None,
              fixed_point_steps: int | None = None, max_iterations: int | None = None,
-             step_tol: float | None = None, damped: bool | None = None, prior_factor: float | None = None,
+             step_tol: float | None = None, damped: bool | None = None,
+             prior: tuple[float, Sequence[tuple[str, float]]] | None = None,
              restarts: int | None = None, refuse_undetermined: bool | None = None,
              progress: Callable[[str, int, int], object] | None = None,
              notes: Sequence[str] | None = None) -> IdentifyResult:
@@ -339,7 +340,8 @@ def identify(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
     ``notes`` (the readings' own) come first in the result's notes."""
 def identify_zone(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
                   max_iterations: int | None = None, offsets: bool = False, kt: bool = False,
-                  prior_factor: float | None = None, refuse_undetermined: bool | None = None,
+                  prior: tuple[float, Sequence[tuple[str, float]]] | None = None,
+                  refuse_undetermined: bool | None = None,
                   progress: Callable[[str, int, int], object] | None = None,
                   notes: Sequence[str] | None = None) -> IdentifyResult: ...
 def result_json(model: object, result: object) -> str:

@@ -174,6 +174,18 @@ def _positive_factor(text: str) -> float:
     return v
 
 
+def _key_factor(text: str) -> tuple[str, float]:
+    """argparse type of --prior-for: NAME=F (the core checks the name and the factor)."""
+    name, sep, value = text.partition("=")
+    try:
+        if not sep or not name.strip():
+            raise ValueError
+        return name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected NAME=F (a joint id or a spring name, and a number), "
+                                         f"got '{text}'") from None
+
+
 def _floor_arg(text: str):
     try:
         v = [float(x) for x in text.split(",")]
@@ -294,8 +306,12 @@ def _cmd_identify(args) -> int:
                        ("kt", "translational springs at the branch ends")):
         if ext[flag]:
             _say(f"note: {what} identified with the joint")
+    if args.prior_for and args.prior_factor is None:
+        from .errors import InputError
+
+        raise InputError("--prior-for needs --prior-factor F (the factor of every spring it does not name)")
     if args.prior_factor is not None:
-        ext["prior"] = {"factor": args.prior_factor}
+        ext["prior"] = {"factor": args.prior_factor, "factors": dict(args.prior_for or [])}
     if args.report_undetermined:
         ext["refuse_undetermined"] = False
     res = _identify(model, meas, initial=initial, schedule=args.schedule, progress=True, **ext)
@@ -686,6 +702,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--prior-factor", type=float, default=None, metavar="F",
                    help="log-normal prior on each uncoupled spring around its nominal value, std of ln k = ln F "
                         "(F > 1): the maximum a-posteriori estimate with its posterior covariance")
+    s.add_argument("--prior-for", type=_key_factor, action="append", default=None, metavar="NAME=F",
+                   help="with --prior-factor: joint NAME's springs (J1) or one spring (J1.kx12, over its joint's) "
+                        "get their own factor F; repeatable")
     s.add_argument("--report-undetermined", action="store_true",
                    help="fit what the readings determine instead of refusing a design that cannot determine every "
                         "parameter: the directions they do not see are named, the dof count the others, and the "

@@ -58,6 +58,10 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     ``prior={"factor": F}``: a log-normal prior on each uncoupled spring around the model's
     nominal value, std of ln k = ln F (F > 1): the maximum a-posteriori estimate, with the
     posterior covariance in ``std`` and ``covariance``; ``chi2`` stays the readings' part.
+    ``prior={"factor": F, "factors": {"J1": F1, "J2.kx12": F2}}``: per joint (every spring of
+    joint ``J1``) or per spring (``J2.kx12``, which wins over its joint's) their own factor, the
+    others F (Rust ``identify::fit::Prior``; a key naming no identified uncoupled joint or spring
+    is an :class:`InputError`).
 
     Returns the estimators' one result (Rust ``identify::Fit``, the same keys from
     :func:`identify_zone`): ``estimator`` (``"weighted-least-squares"``), names, values, std,
@@ -130,13 +134,13 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     model = with_solver(model, ordering, threads)
     if has_zone(model) or offsets or kt:
         # a prior and refuse_undetermined=False go to the core, which refuses them by name
-        return _identify_zone(model, measurements, max_iterations, offsets, kt, _prior_factor(prior),
+        return _identify_zone(model, measurements, max_iterations, offsets, kt, _prior(prior),
                               refuse_undetermined, progress)
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
         return _core.identify(model, rows, V, init, schedule, fixed_point_steps, max_iterations, step_tol, damped,
-                              _prior_factor(prior), restarts, refuse_undetermined, report_progress,
+                              _prior(prior), restarts, refuse_undetermined, report_progress,
                               _notes(measurements))
 
 
@@ -160,16 +164,26 @@ def initial_start(model: Model, initial):
     return initial
 
 
-def _prior_factor(prior) -> float | None:
-    """The factor of ``prior={"factor": F}`` (None: no prior); its range is checked by the core."""
+def _prior(prior) -> tuple[float, list[tuple[str, float]]] | None:
+    """``prior={"factor": F[, "factors": {key: F_key}]}`` as the core's (F, [(key, F_key)])
+    (None: no prior); the factors' range and the keys are checked by the core."""
     if prior is None:
         return None
-    if not isinstance(prior, dict) or set(prior) != {"factor"}:
-        raise InputError(f"prior must be a dict {{'factor': F}}, got {prior!r}")
-    try:
-        return float(prior["factor"])
-    except (TypeError, ValueError):
-        raise InputError(f"prior factor must be a number, got {prior['factor']!r}") from None
+    if not isinstance(prior, dict) or "factor" not in prior or not set(prior) <= {"factor", "factors"}:
+        raise InputError(f"prior must be a dict {{'factor': F}} or {{'factor': F, 'factors': {{joint or spring: F}}}}, "
+                         f"got {prior!r}")
+
+    def number(v, what):
+        try:
+            return float(v)
+        except (TypeError, ValueError):
+            raise InputError(f"{what} must be a number, got {v!r}") from None
+
+    own = prior.get("factors", {})
+    if not isinstance(own, dict) or not all(isinstance(k, str) for k in own):
+        raise InputError(f"prior factors must be a dict {{joint id or spring name: F}}, got {own!r}")
+    return (number(prior["factor"], "prior factor"),
+            [(k, number(v, f"prior factor of '{k}'")) for k, v in own.items()])
 
 
 def has_zone(model: Model) -> bool:
@@ -210,7 +224,8 @@ def identify_zone(model: Model, measurements: Measurements, *, max_iterations: i
 
 
 def _identify_zone(model: Model, measurements: Measurements, max_iterations, offsets: bool, kt: bool,
-                   prior_factor: float | None, refuse_undetermined: bool | None, progress) -> IdentifyResult:
+                   prior: tuple[float, list[tuple[str, float]]] | None, refuse_undetermined: bool | None,
+                   progress) -> IdentifyResult:
     """:func:`identify_zone`, with the options of :func:`identify` it does not take passed on to
     the core (Rust ``identify::zone::identify_zone_on`` refuses a prior and
     ``refuse_undetermined=False`` by name)."""
@@ -219,7 +234,7 @@ def _identify_zone(model: Model, measurements: Measurements, max_iterations, off
     report_progress = resolve(progress, "identify_zone")
     rows, V = measurements_in(measurements)
     with naming_lines(measurements):
-        return _core.identify_zone(model, rows, V, max_iterations, offsets, kt, prior_factor, refuse_undetermined,
+        return _core.identify_zone(model, rows, V, max_iterations, offsets, kt, prior, refuse_undetermined,
                                    report_progress, _notes(measurements))
 
 

@@ -781,11 +781,17 @@ pub(crate) fn finish_fit(
     }
     let bound: Vec<usize> = (0..p).filter(|&j| end.held[j]).collect();
     notes.extend(held_notes(problem, res, &end.x, &k, &bound));
-    if let Some(prior) = res.prior {
+    if let Some(prior) = &res.prior {
         let prior_part: f64 = r[n..].iter().map(|v| v * v).sum();
+        let own: Vec<String> = prior.factors.iter().map(|(k, f)| format!("{k} {f}")).collect();
+        let own = if own.is_empty() {
+            String::new()
+        } else {
+            format!("; own factors: {}", own.join(", "))
+        };
         notes.push(format!(
             "maximum a-posteriori estimate: log-normal prior on each spring around its nominal value (factor {}, \
-             std of ln k {:.3}); std and covariance are posterior; the prior's rows add {prior_part:.3} to the \
+             std of ln k {:.3}{own}); std and covariance are posterior; the prior's rows add {prior_part:.3} to the \
              objective (chi2 {chi2:.3} is the readings' part alone)",
             prior.factor,
             prior.sigma_ln()

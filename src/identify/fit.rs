@@ -743,33 +743,93 @@ pub enum Coordinate {
     },
 }
 
-/// A log-normal prior on every positive spring: ln k ~ N(ln k_nom, (ln factor)²).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A log-normal prior on every positive spring: ln k ~ N(ln k_nom, (ln F)²), F the spring's
+/// factor: `factor` unless `factors` names the spring (`J1.kx12`) or its joint (`J1`), the
+/// spring's own name winning over its joint's.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Prior {
-    /// The prior's factor F > 1: ln k has std ln F about ln k_nom (k within a factor F either side
-    /// at one σ).
+    /// The factor F > 1 of every spring `factors` does not name: ln k has std ln F about
+    /// ln k_nom (k within a factor F either side at one σ).
     pub factor: f64,
+    /// Own factors, each by a joint id (every spring of that joint) or a parameter name
+    /// `<joint id>.<name>`: what the nominal design knows better or worse about some springs.
+    pub factors: Vec<(String, f64)>,
 }
 
 impl Prior {
-    /// σ of ln k.
+    /// The same factor on every spring.
+    pub fn new(factor: f64) -> Prior {
+        Prior {
+            factor,
+            factors: vec![],
+        }
+    }
+
+    /// σ of ln k of a spring `factors` does not name.
     pub fn sigma_ln(&self) -> f64 {
         self.factor.ln()
     }
 
-    /// The factor finite and above 1, else [`super::IdentifyError::InvalidOption`].
+    /// The factor of parameter `name` of joint `joint`: its own, else its joint's, else
+    /// `factor`.
+    pub fn factor_of(&self, joint: &str, name: &str) -> f64 {
+        let own = |key: &str| self.factors.iter().rev().find(|(k, _)| k == key).map(|&(_, f)| f);
+        own(name).or_else(|| own(joint)).unwrap_or(self.factor)
+    }
+
+    /// The largest σ of ln k over the default and the own factors: the scale of the restarts'
+    /// steps (two prior std of the widest prior).
+    pub fn largest_sigma_ln(&self) -> f64 {
+        self.factors
+            .iter()
+            .map(|&(_, f)| f.ln())
+            .fold(self.sigma_ln(), f64::max)
+    }
+
+    /// Every factor finite and above 1, else [`super::IdentifyError::InvalidOption`].
     ///
     /// # Errors
     ///
-    /// [`IdentifyError::InvalidOption`](super::IdentifyError::InvalidOption) when the factor is
-    /// not finite or not above 1.
+    /// [`IdentifyError::InvalidOption`](super::IdentifyError::InvalidOption) when the factor or
+    /// one of the own factors is not finite or not above 1.
     pub fn validate(&self) -> Result<(), super::IdentifyError> {
+        let bad = |value: String| super::IdentifyError::InvalidOption {
+            option: "prior factor",
+            value,
+            expected: "finite and above 1 (the prior's std of ln k is ln F)",
+        };
         if !(self.factor.is_finite() && self.factor > 1.0) {
-            return Err(super::IdentifyError::InvalidOption {
-                option: "prior factor",
-                value: self.factor.to_string(),
-                expected: "finite and above 1 (the prior's std of ln k is ln F)",
-            });
+            return Err(bad(self.factor.to_string()));
+        }
+        if let Some((k, f)) = self.factors.iter().find(|(_, f)| !(f.is_finite() && *f > 1.0)) {
+            return Err(bad(format!("{f} (of '{k}')")));
+        }
+        Ok(())
+    }
+
+    /// Every key of `factors` names an identified uncoupled joint or one of its springs, else
+    /// [`super::IdentifyError::InvalidOption`] naming the key (a prior applies to the uncoupled
+    /// springs only: a key naming nothing would silently leave its springs at `factor`).
+    ///
+    /// # Errors
+    ///
+    /// [`IdentifyError::InvalidOption`](super::IdentifyError::InvalidOption) for the first key
+    /// that names no identified uncoupled joint or spring.
+    pub fn check_names(&self, problem: &Problem<'_>) -> Result<(), super::IdentifyError> {
+        let uncoupled = |ji: usize| problem.s.joints[ji].model.kind == JointModelKind::Uncoupled;
+        for (key, _) in &self.factors {
+            let named = problem
+                .layout
+                .iter()
+                .zip(&problem.names)
+                .any(|(&(ji, _), name)| uncoupled(ji) && (name == key || problem.s.joints[ji].id == *key));
+            if !named {
+                return Err(super::IdentifyError::InvalidOption {
+                    option: "prior factors",
+                    value: format!("'{key}'"),
+                    expected: "a joint id or a parameter name (J1, J1.kx12) of an identified uncoupled joint",
+                });
+            }
         }
         Ok(())
     }
@@ -792,6 +852,9 @@ pub struct JointResidual<'p, 'a> {
     pub centre: Vec<f64>,
     /// The prior whose rows are appended to the residual; None: the readings only.
     pub prior: Option<Prior>,
+    /// Per coordinate, σ of ln k under the prior ([`Prior::factor_of`]; used for the log
+    /// coordinates only, empty without a prior).
+    pub prior_sigma: Vec<f64>,
 }
 
 impl<'p, 'a> JointResidual<'p, 'a> {
@@ -817,11 +880,20 @@ impl<'p, 'a> JointResidual<'p, 'a> {
                 Coordinate::Linear { scale } => k / scale,
             })
             .collect();
+        let prior_sigma = prior.as_ref().map_or_else(Vec::new, |pr| {
+            problem
+                .layout
+                .iter()
+                .zip(&problem.names)
+                .map(|(&(ji, _), name)| pr.factor_of(&problem.s.joints[ji].id, name).ln())
+                .collect()
+        });
         JointResidual {
             problem,
             coords,
             centre,
             prior,
+            prior_sigma,
         }
     }
 
@@ -872,11 +944,12 @@ impl<'p, 'a> JointResidual<'p, 'a> {
     /// The prior's whitened rows at x: ((x_nom − x)/σ_ln for each log coordinate), and which
     /// coordinate each row belongs to.
     fn prior_rows(&self, x: &[f64]) -> Vec<(usize, f64)> {
-        let Some(prior) = self.prior else { return vec![] };
-        let s = prior.sigma_ln();
+        if self.prior.is_none() {
+            return vec![];
+        }
         (0..x.len())
             .filter(|&j| self.coords[j] == Coordinate::Log)
-            .map(|j| (j, (self.centre[j] - x[j]) / s))
+            .map(|j| (j, (self.centre[j] - x[j]) / self.prior_sigma[j]))
             .collect()
     }
 }
@@ -926,12 +999,11 @@ impl Residual for JointResidual<'_, '_> {
         let A = J.map(|J| {
             let Jw = self.problem.whiten(J);
             let d = self.dk_dx(&k);
-            let s = self.prior.map_or(1.0, |p| p.sigma_ln());
             Mat::<f64>::from_fn(n + prior.len(), x.len(), |i, j| {
                 if i < n {
                     Jw[(i, j)] * d[j]
                 } else if prior[i - n].0 == j {
-                    1.0 / s
+                    1.0 / self.prior_sigma[j]
                 } else {
                     0.0
                 }
@@ -1085,7 +1157,28 @@ mod tests {
                 ..
             })
         ));
-        assert!(Prior { factor: 1.0 }.validate().is_err());
-        assert!(Prior { factor: 2.0 }.validate().is_ok());
+        assert!(Prior::new(1.0).validate().is_err());
+        assert!(Prior::new(2.0).validate().is_ok());
+        let own = |f: f64| Prior {
+            factor: 2.0,
+            factors: vec![("J1.kx12".into(), f)],
+        };
+        assert!(own(3.0).validate().is_ok());
+        assert!(own(0.5).validate().is_err() && own(f64::NAN).validate().is_err());
+    }
+
+    /// A spring's own factor wins over its joint's, which wins over the default; the restarts'
+    /// scale is the widest prior's.
+    #[test]
+    fn a_springs_factor_is_its_own_then_its_joints_then_the_default() {
+        let p = Prior {
+            factor: 2.0,
+            factors: vec![("J1".into(), 1.5), ("J1.kx12".into(), 4.0)],
+        };
+        assert_eq!(p.factor_of("J1", "J1.kx12"), 4.0);
+        assert_eq!(p.factor_of("J1", "J1.ky12"), 1.5);
+        assert_eq!(p.factor_of("J2", "J2.kx12"), 2.0);
+        assert!((p.largest_sigma_ln() - 4f64.ln()).abs() < 1e-15);
+        assert!((Prior::new(2.0).largest_sigma_ln() - 2f64.ln()).abs() < 1e-15);
     }
 }

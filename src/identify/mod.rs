@@ -1104,6 +1104,9 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         }
         return compliance::run(problem, k, opts, vec![]);
     }
+    if let Some(prior) = &opts.prior {
+        prior.check_names(problem)?;
+    }
     if opts.prior.is_some() && (opts.schedule == Schedule::FixedPoint || !opts.damped || !opts.driver) {
         return Err(IdentifyError::InvalidOption {
             option: "prior",
@@ -1166,7 +1169,7 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
 /// Whether the driver can evaluate its residual at `k` (admissible, not a mechanism).
 fn driver_can_start(problem: &Problem<'_>, k: &[f64], opts: &Options) -> Result<bool, Error> {
     use fit::Residual;
-    let res = fit::JointResidual::new(problem, k, opts.prior);
+    let res = fit::JointResidual::new(problem, k, opts.prior.clone());
     Ok(res.evaluate(&res.to_x(k), false)?.is_some())
 }
 
@@ -1206,7 +1209,7 @@ fn drive(
     mut history: Vec<covariance::IterRecord>,
     mut notes: Vec<String>,
 ) -> Result<Estimate, Error> {
-    let res = fit::JointResidual::new(problem, &k, opts.prior);
+    let res = fit::JointResidual::new(problem, &k, opts.prior.clone());
     let values = |x: &[f64]| res.to_k(x);
     let dopts = opts.driver();
     let scout_opts = fit::DriverOptions {
@@ -1222,7 +1225,7 @@ fn drive(
     history.extend(first.history.iter().cloned());
     let mut best = first;
     let mut restarts = 0;
-    let step = RESTART_STEP * opts.prior.map_or(1.0, |p| p.sigma_ln());
+    let step = RESTART_STEP * opts.prior.as_ref().map_or(1.0, fit::Prior::largest_sigma_ln);
     // No restarts without iterations: a restart's start is not an estimate.
     let max_restarts = if opts.max_iterations == 0 { 0 } else { opts.restarts };
     let points = restart_points(&res, &best, step, max_restarts)?;

@@ -19,7 +19,7 @@ use pyo3::types::PyDict;
 /// the core's ([`crate::identify::Options::default`]; `max_iterations`:
 /// [`crate::identify::default_max_iterations`]).
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = None, fixed_point_steps = None, max_iterations = None, step_tol = None, damped = None, prior_factor = None, restarts = None, refuse_undetermined = None, progress = None, notes = None))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, schedule = None, fixed_point_steps = None, max_iterations = None, step_tol = None, damped = None, prior = None, restarts = None, refuse_undetermined = None, progress = None, notes = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
@@ -32,7 +32,7 @@ pub fn identify<'py>(
     max_iterations: Option<Bound<'py, PyAny>>,
     step_tol: Option<f64>,
     damped: Option<bool>,
-    prior_factor: Option<f64>,
+    prior: Option<(f64, Vec<(String, f64)>)>,
     restarts: Option<Bound<'py, PyAny>>,
     refuse_undetermined: Option<bool>,
     progress: Option<Bound<'py, PyAny>>,
@@ -64,7 +64,7 @@ pub fn identify<'py>(
         max_iterations,
         step_tol: step_tol.unwrap_or(d.step_tol),
         damped: damped.unwrap_or(d.damped),
-        prior: prior_factor.map(|factor| crate::identify::fit::Prior { factor }),
+        prior: prior.map(|(factor, factors)| crate::identify::fit::Prior { factor, factors }),
         restarts,
         refuse_undetermined: refuse_undetermined.unwrap_or(d.refuse_undetermined),
         progress: callback.progress.clone(),
@@ -89,7 +89,7 @@ pub fn identify<'py>(
 /// identified together. Returns the fit's dict, with `model`: the model with the estimates
 /// written in.
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, max_iterations = None, offsets = false, kt = false, prior_factor = None, refuse_undetermined = None, progress = None, notes = None))]
+#[pyo3(signature = (model, readings, covariance = None, max_iterations = None, offsets = false, kt = false, prior = None, refuse_undetermined = None, progress = None, notes = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify_zone<'py>(
     py: Python<'py>,
@@ -99,7 +99,7 @@ pub fn identify_zone<'py>(
     max_iterations: Option<Bound<'py, PyAny>>,
     offsets: bool,
     kt: bool,
-    prior_factor: Option<f64>,
+    prior: Option<(f64, Vec<(String, f64)>)>,
     refuse_undetermined: Option<bool>,
     progress: Option<Bound<'py, PyAny>>,
     notes: Option<Vec<String>>,
@@ -114,7 +114,7 @@ pub fn identify_zone<'py>(
     let opts = crate::identify::Options {
         max_iterations,
         progress: callback.progress.clone(),
-        prior: prior_factor.map(|factor| crate::identify::fit::Prior { factor }),
+        prior: prior.map(|(factor, factors)| crate::identify::fit::Prior { factor, factors }),
         refuse_undetermined: refuse_undetermined.unwrap_or(d.refuse_undetermined),
         ..d
     };

@@ -46,7 +46,8 @@ pub fn value_out<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>>
 }
 
 /// Python objects (dicts and other mappings, lists, tuples, NumPy arrays and scalars, numbers,
-/// strings, None) as a JSON value, NaN as null; `at` names the place in an error.
+/// strings, None) as a JSON value; a NaN or an infinity is an InputError naming its place `at`
+/// (a withheld value is None, never a NaN read as null).
 pub fn value_in(obj: &Bound<'_, PyAny>, at: &str) -> PyResult<Value> {
     if obj.is_none() {
         return Ok(Value::Null);
@@ -64,7 +65,13 @@ pub fn value_in(obj: &Bound<'_, PyAny>, at: &str) -> PyResult<Value> {
     }
     if obj.is_instance_of::<PyFloat>() {
         let x: f64 = obj.extract()?;
-        return Ok(serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number));
+        // A result's withheld value is None; a NaN or an infinity is not one of its numbers, and
+        // reading it as null would turn it silently into a withheld value.
+        return serde_json::Number::from_f64(x).map(Value::Number).ok_or_else(|| {
+            input_error(&format!(
+                "{at}: the non-finite value {x} (a result's numbers are finite; a withheld value is None)"
+            ))
+        });
     }
     if let Ok(s) = obj.cast::<PyString>() {
         return Ok(Value::String(s.to_str()?.to_string()));

@@ -439,6 +439,18 @@ def test_cli_unreachable_scheduler_is_a_study_error(tmp_path):
 # Python arguments: (id, call, class, message text).
 
 CUBE = fj.example("cube")
+
+
+def _fit_with(key, index, value):
+    """A fit result of the cube with ``key`` (its entry ``index``, unless None) set to ``value``:
+    a NaN or an infinity, which a result never holds and result_json must name, not write as null."""
+    r = dict(fj.identify(CUBE, fj.simulate(CUBE, "joint", noise=0.05, seed=1)))
+    if index is None:
+        r[key] = value
+    else:
+        r[key] = list(r[key])
+        r[key][index] = value
+    return r
 ROW = ("case01", 7, None, "ux", 1e-4, 1e-5)
 DECK = Path(__file__).resolve().parents[2].joinpath("docs", "examples", "frame.bdf").read_text(encoding="utf-8")
 
@@ -547,6 +559,10 @@ PY = [
     ("result-json-empty", lambda: fj.result_json(CUBE, {}), E.InputError, "result: missing key(s) names"),
     ("result-json-list", lambda: fj.result_json(CUBE, [1]), E.InputError, "result: expected the dict"),
     ("result-json-model", lambda: fj.result_json("cube", {}), E.InputError, "model: expected a flexjoint.Model"),
+    ("result-json-nan-std", lambda: fj.result_json(CUBE, _fit_with("std", 0, float("nan"))), E.InputError,
+     "result.std[0]: the non-finite value NaN"),
+    ("result-json-inf-chi2", lambda: fj.result_json(CUBE, _fit_with("chi2", None, float("inf"))), E.InputError,
+     "result.chi2: the non-finite value inf"),
     ("export-result-list", lambda: fj.interop.export(CUBE, "json", [1]), E.FileFormatError,
      "expected a JSON object, found list"),
     ("from-bdf-none", lambda: fj.interop.from_bdf(None), E.InputError, "path_or_text: expected"),

@@ -6,7 +6,6 @@ disagree is a named error."""
 from __future__ import annotations
 
 import json
-import math
 
 import flexjoint as fj
 import numpy as np
@@ -66,7 +65,7 @@ def test_a_std_listed_at_its_bound_is_withheld_and_an_unlisted_gap_is_refused(fi
     assert doc["joints"]["J7"]["parameters"]["kz12"] == {"value": r["values"][2], "std": None, "at_bound": True}
     assert all(v is None for v in doc["covariance"][2]) and all(row[2] is None for row in doc["covariance"])
     r = dict(plain)
-    r["std"] = [*plain["std"][:3], math.nan, *plain["std"][4:]]
+    r["std"] = [*plain["std"][:3], None, *plain["std"][4:]]
     with pytest.raises(E.InputError, match=r"the std of J7\.kx23 is withheld, but J7\.kx23 is neither"):
         fj.result_json(cube, r)
     r = dict(plain)

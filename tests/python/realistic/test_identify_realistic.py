@@ -98,6 +98,38 @@ def test_the_prior_gives_the_map_estimate_of_an_independent_fit():
     np.testing.assert_allclose(np.asarray(r["std"], dtype=float) / np.asarray(r["values"]), sd_ref, rtol=2e-2)
 
 
+def test_own_prior_factors_give_the_map_estimate_of_an_independent_fit():
+    """prior={"factor": F, "factors": {...}}: the joint's springs get its factor, one spring its own
+    (which wins over its joint's); the MAP estimate equals SciPy's minimum of the data chi2 plus
+    the prior rows with each spring's own sigma, the posterior std the SVD of that stacked
+    Jacobian, on a layout where most springs are poorly determined (so the prior decides them)."""
+    from scipy.optimize import least_squares
+
+    case = gen.draw(1, rig="torsion")
+    names = fj.identify(case.nominal, case.readings, prior={"factor": 2.0})["names"]
+    one = names[4]
+    factors = {"J1": 1.5, one: 4.0}
+    r = fj.identify(case.nominal, case.readings, prior={"factor": 2.0, "factors": factors})
+    sig = np.array([np.log(4.0) if n == one else np.log(1.5) for n in names])
+    y, s = gen.readings_vector(case)
+    x0 = np.log(case.nominal_parameters)
+
+    def resid(x):
+        return np.concatenate([(y - gen.responses(case, np.exp(x))) / s, (x0 - x) / sig])
+
+    ref = least_squares(resid, x0, method="trf", jac="3-point", xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    assert r["converged"] and not r["at_bound"]
+    np.testing.assert_allclose(np.log(r["values"]), ref.x, atol=2e-3)
+    _, sv, Vt = np.linalg.svd(ref.jac, full_matrices=False)
+    sd_ref = np.sqrt(np.sum((Vt.T / sv) ** 2, axis=1))
+    np.testing.assert_allclose(np.asarray(r["std"], dtype=float) / np.asarray(r["values"]), sd_ref, rtol=2e-2)
+    # the spring's own prior is the wider one: its posterior is wider than under its joint's alone
+    joint_only = fj.identify(case.nominal, case.readings, prior={"factor": 2.0, "factors": {"J1": 1.5}})
+    i = names.index(one)
+    assert r["std"][i] / r["values"][i] > joint_only["std"][i] / joint_only["values"][i]
+    assert any(f"own factors: J1 1.5, {one} 4" in n for n in r["notes"]), r["notes"]
+
+
 def test_posterior_intervals_cover_truths_drawn_from_the_prior():
     """Truths drawn from the prior itself (ln k ~ N(ln k_nom, ln² F)), readings simulated on one
     rig layout, MAP fit: the 95 % posterior intervals of ln k cover the truth in 0.95 of
@@ -130,6 +162,15 @@ def test_bad_priors_are_named_errors():
         fj.identify(case.nominal, case.readings, prior={"F": 2.0})
     with pytest.raises(fj.InputError, match="prior"):
         fj.identify(case.nominal, case.readings, prior={"factor": 2.0}, damped=False)
+    # own factors: a key naming no joint or spring, a factor out of range, a shape that is not a mapping
+    with pytest.raises(fj.InputError, match=r"prior factors = 'J9': must be a joint id or a parameter name"):
+        fj.identify(case.nominal, case.readings, prior={"factor": 2.0, "factors": {"J9": 3.0}})
+    with pytest.raises(fj.InputError, match=r"prior factor = 0.5 \(of 'J1'\)"):
+        fj.identify(case.nominal, case.readings, prior={"factor": 2.0, "factors": {"J1": 0.5}})
+    with pytest.raises(fj.InputError, match="prior factors must be a dict"):
+        fj.identify(case.nominal, case.readings, prior={"factor": 2.0, "factors": [("J1", 3.0)]})
+    with pytest.raises(fj.InputError, match="prior must be a dict"):
+        fj.identify(case.nominal, case.readings, prior={"factors": {"J1": 3.0}})
 
 
 def test_the_command_line_takes_a_prior_and_writes_the_stop_reason(tmp_path):
@@ -151,6 +192,21 @@ def test_the_command_line_takes_a_prior_and_writes_the_stop_reason(tmp_path):
     got = [doc["joints"]["J1"]["parameters"][n.split(".", 1)[1]]["value"] for n in api["names"]]
     np.testing.assert_allclose(got, api["values"], rtol=1e-12)
     assert any("maximum a-posteriori" in n for n in doc["notes"])
+    # --prior-for: a spring's own factor, the same MAP estimate as the API's
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "identify", str(tmp_path / "model.json"),
+                        str(tmp_path / "readings.csv"), "--prior-factor", "2", "--prior-for", f"{api['names'][0]}=4",
+                        "--out", str(tmp_path / "own.json")], capture_output=True, text=True, check=False, timeout=300)
+    assert r.returncode == 0, r.stderr
+    own = fj.identify(case.nominal, fj.read_csv(str(tmp_path / "readings.csv")),
+                      prior={"factor": 2.0, "factors": {api["names"][0]: 4.0}})
+    doc = json.loads((tmp_path / "own.json").read_text())
+    got = [doc["joints"]["J1"]["parameters"][n.split(".", 1)[1]]["value"] for n in own["names"]]
+    np.testing.assert_allclose(got, own["values"], rtol=1e-12)
+    assert not np.allclose(own["values"], api["values"], rtol=1e-6)
+    bad = subprocess.run([sys.executable, "-m", "flexjoint.cli", "identify", str(tmp_path / "model.json"),
+                          str(tmp_path / "readings.csv"), "--prior-for", "J1=4"],
+                         capture_output=True, text=True, check=False, timeout=300)
+    assert bad.returncode == 2 and "--prior-for needs --prior-factor" in bad.stderr, bad.stderr
     plain = fj.result_json(case.nominal, fj.identify(case.nominal, case.readings))
     for n in plain["at_bound"] + plain["not_determined"]:
         jid, p = n.split(".", 1)
