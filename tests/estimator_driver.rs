@@ -207,6 +207,12 @@ fn a_springs_own_tight_prior_holds_it_alone_and_a_joints_factor_is_its_springs()
     let uniform = with(Prior::new(2.0));
     assert_eq!(by_joint.values, uniform.values);
     assert_eq!(by_joint.std, uniform.std);
+    // the same run, restarts included: their step is the widest prior a spring has, not the
+    // default factor no spring keeps
+    assert_eq!(
+        (by_joint.iterations, by_joint.restarts),
+        (uniform.iterations, uniform.restarts)
+    );
 }
 
 #[test]

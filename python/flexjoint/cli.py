@@ -310,8 +310,14 @@ def _cmd_identify(args) -> int:
         from .errors import InputError
 
         raise InputError("--prior-for needs --prior-factor F (the factor of every spring it does not name)")
+    own = dict(args.prior_for or [])
+    if len(own) < len(args.prior_for or []):
+        from .errors import InputError
+
+        twice = sorted({k for k, _ in args.prior_for if [x for x, _ in args.prior_for].count(k) > 1})
+        raise InputError(f"--prior-for: {', '.join(twice)} given more than once (each joint or spring at most once)")
     if args.prior_factor is not None:
-        ext["prior"] = {"factor": args.prior_factor, "factors": dict(args.prior_for or [])}
+        ext["prior"] = {"factor": args.prior_factor, "factors": own}
     if args.report_undetermined:
         ext["refuse_undetermined"] = False
     res = _identify(model, meas, initial=initial, schedule=args.schedule, progress=True, **ext)

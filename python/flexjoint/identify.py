@@ -270,7 +270,8 @@ def result_json(model: Model, result: Mapping[str, Any]) -> ResultDocument:
     ``identify::Fit::document``): each joint's parameters by name with value and std, a withheld
     std (``at_bound``, ``not_determined``) as null and flagged, the covariance and correlation
     with null in a withheld parameter's row and column. A ``result`` that is not such a dict (a
-    missing key, parts of different lengths, a std withheld (None or NaN) of a parameter listed
-    neither in ``at_bound`` nor in ``not_determined``, a parameter of a joint
-    ``model`` does not have) is an :class:`InputError` or :class:`JointError` naming what."""
+    missing key, parts of different lengths, a std withheld (None) of a parameter listed neither
+    in ``at_bound`` nor in ``not_determined``, a parameter of a joint ``model`` does not have, a
+    NaN or an infinity anywhere in it) is an :class:`InputError` or :class:`JointError` naming
+    what."""
     return json.loads(_core.result_json(model, result))

@@ -777,21 +777,13 @@ impl Prior {
         own(name).or_else(|| own(joint)).unwrap_or(self.factor)
     }
 
-    /// The largest σ of ln k over the default and the own factors: the scale of the restarts'
-    /// steps (two prior std of the widest prior).
-    pub fn largest_sigma_ln(&self) -> f64 {
-        self.factors
-            .iter()
-            .map(|&(_, f)| f.ln())
-            .fold(self.sigma_ln(), f64::max)
-    }
-
-    /// Every factor finite and above 1, else [`super::IdentifyError::InvalidOption`].
+    /// Every factor finite and above 1 and every key once, else
+    /// [`super::IdentifyError::InvalidOption`].
     ///
     /// # Errors
     ///
     /// [`IdentifyError::InvalidOption`](super::IdentifyError::InvalidOption) when the factor or
-    /// one of the own factors is not finite or not above 1.
+    /// one of the own factors is not finite or not above 1, or a key is given twice.
     pub fn validate(&self) -> Result<(), super::IdentifyError> {
         let bad = |value: String| super::IdentifyError::InvalidOption {
             option: "prior factor",
@@ -803,6 +795,19 @@ impl Prior {
         }
         if let Some((k, f)) = self.factors.iter().find(|(_, f)| !(f.is_finite() && *f > 1.0)) {
             return Err(bad(format!("{f} (of '{k}')")));
+        }
+        // A key given twice would leave one of its factors unused without a word.
+        if let Some((i, (k, _))) = self
+            .factors
+            .iter()
+            .enumerate()
+            .find(|(i, (k, _))| self.factors[..*i].iter().any(|(e, _)| e == k))
+        {
+            return Err(super::IdentifyError::InvalidOption {
+                option: "prior factors",
+                value: format!("'{k}' (entry {i}, given before)"),
+                expected: "each joint id or spring name at most once",
+            });
         }
         Ok(())
     }
@@ -850,11 +855,12 @@ pub struct JointResidual<'p, 'a> {
     pub coords: Vec<Coordinate>,
     /// ln k_nom (for [`Coordinate::Log`]), the centre of the box and of the prior.
     pub centre: Vec<f64>,
-    /// The prior whose rows are appended to the residual; None: the readings only.
-    pub prior: Option<Prior>,
+    /// The prior whose rows are appended to the residual; None: the readings only (set by
+    /// [`JointResidual::new`] only, with `prior_sigma`, which it must agree with).
+    pub(crate) prior: Option<Prior>,
     /// Per coordinate, σ of ln k under the prior ([`Prior::factor_of`]; used for the log
     /// coordinates only, empty without a prior).
-    pub prior_sigma: Vec<f64>,
+    prior_sigma: Vec<f64>,
 }
 
 impl<'p, 'a> JointResidual<'p, 'a> {
@@ -931,6 +937,18 @@ impl<'p, 'a> JointResidual<'p, 'a> {
                 Coordinate::Linear { scale } => *scale,
             })
             .collect()
+    }
+
+    /// The largest σ of ln k the prior gives a spring fitted in ln k (1 without a prior or such a
+    /// spring): the scale of the restarts' steps, two prior std of the widest prior a spring has
+    /// (a default factor that no spring keeps does not set it).
+    pub fn widest_prior_sigma(&self) -> f64 {
+        let log = self
+            .coords
+            .iter()
+            .zip(&self.prior_sigma)
+            .filter(|(c, _)| **c == Coordinate::Log);
+        log.map(|(_, &s)| s).reduce(f64::max).unwrap_or(1.0)
     }
 
     /// Number of prior rows (one per log coordinate, with a prior).
@@ -1165,10 +1183,20 @@ mod tests {
         };
         assert!(own(3.0).validate().is_ok());
         assert!(own(0.5).validate().is_err() && own(f64::NAN).validate().is_err());
+        let twice = Prior {
+            factor: 2.0,
+            factors: vec![("J1".into(), 3.0), ("J1.kx12".into(), 3.0), ("J1".into(), 4.0)],
+        };
+        assert!(matches!(
+            twice.validate(),
+            Err(super::super::IdentifyError::InvalidOption {
+                option: "prior factors",
+                ..
+            })
+        ));
     }
 
-    /// A spring's own factor wins over its joint's, which wins over the default; the restarts'
-    /// scale is the widest prior's.
+    /// A spring's own factor wins over its joint's, which wins over the default.
     #[test]
     fn a_springs_factor_is_its_own_then_its_joints_then_the_default() {
         let p = Prior {
@@ -1178,7 +1206,5 @@ mod tests {
         assert_eq!(p.factor_of("J1", "J1.kx12"), 4.0);
         assert_eq!(p.factor_of("J1", "J1.ky12"), 1.5);
         assert_eq!(p.factor_of("J2", "J2.kx12"), 2.0);
-        assert!((p.largest_sigma_ln() - 4f64.ln()).abs() < 1e-15);
-        assert!((Prior::new(2.0).largest_sigma_ln() - 2f64.ln()).abs() < 1e-15);
     }
 }

@@ -1225,7 +1225,7 @@ fn drive(
     history.extend(first.history.iter().cloned());
     let mut best = first;
     let mut restarts = 0;
-    let step = RESTART_STEP * opts.prior.as_ref().map_or(1.0, fit::Prior::largest_sigma_ln);
+    let step = RESTART_STEP * res.widest_prior_sigma();
     // No restarts without iterations: a restart's start is not an estimate.
     let max_restarts = if opts.max_iterations == 0 { 0 } else { opts.restarts };
     let points = restart_points(&res, &best, step, max_restarts)?;

@@ -756,9 +756,11 @@ def test_the_undetermined_full_joint_reaches_scipys_maximum_likelihood_fit(seed)
     SciPy ``least_squares`` (``trf``, Jacobian by finite differences) over K_f = L L^T in the 78
     entries of its Cholesky factor (every trial point positive definite; flexjoint fits the
     compliance in another factor), each residual a forward solve whitened by V_m. flexjoint's
-    chi2 is at or below SciPy's + 0.01 (the issue's rule), equals the chi2 of a forward solve at
-    its reported K_f (so the reported estimate is the fitted point), and the two fits predict the
-    readings alike: where the parameters are not determined, the fitted response is."""
+    chi2 is at or below SciPy's (measured: below by 6e-5 to 3.4e-4; allowed 1e-6 above, well
+    inside the issue's 0.01), equals the chi2 of a forward solve at its reported K_f (so the
+    reported estimate is the fitted point), and the two fits predict the readings alike (measured
+    within 0.009 sd per reading; allowed 0.02): where the parameters are not determined, the
+    fitted response is."""
     from scipy.optimize import least_squares
 
     cube = fj.example("cube").with_load_layout("away", cases=4, seed=1)
@@ -783,11 +785,11 @@ def test_the_undetermined_full_joint_reaches_scipys_maximum_likelihood_fit(seed)
                         ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=400)
     assert ref.status > 0, ref.message
     chi2_ref = 2 * ref.cost
-    assert r["chi2"] <= chi2_ref + 0.01, (seed, r["chi2"], chi2_ref)
+    assert r["chi2"] <= chi2_ref + 1e-6, (seed, r["chi2"], chi2_ref)
     w_fj = _whitened(full, meas, r["values"])
     assert w_fj @ w_fj == pytest.approx(r["chi2"], rel=1e-8)
-    # whitened fitted readings within 0.05 sd of each other (the noise is 1 sd per reading)
-    assert np.max(np.abs(w_fj - ref.fun)) < 0.05, np.max(np.abs(w_fj - ref.fun))
+    # whitened fitted readings within 0.02 sd of each other (the noise is 1 sd per reading)
+    assert np.max(np.abs(w_fj - ref.fun)) < 0.02, np.max(np.abs(w_fj - ref.fun))
 
 
 def _tee(load_node):

@@ -482,10 +482,11 @@ pub fn identify_zone_with(
     identify_zone_on(&Structure::build(model)?, readings, V, opts, zm)
 }
 
-/// The options of [`identify`] that this estimator does not take, refused by name rather than
+/// Two options of [`identify`] that this estimator cannot honour, refused by name rather than
 /// ignored: a prior (the maximum a-posteriori fit is the uncoupled springs' driver's) and
 /// `refuse_undetermined` false (the zone fit's design check always refuses a combination the
-/// readings cannot determine; reporting one is the driver's and the full joint's).
+/// readings cannot determine; reporting one is the driver's and the full joint's). (The
+/// restarts are not run here either; the Python and command-line layers do not pass them.)
 fn refuse_options(opts: &Options) -> Result<(), IdentifyError> {
     if let Some(p) = &opts.prior {
         return Err(IdentifyError::InvalidOption {

@@ -207,6 +207,10 @@ def test_the_command_line_takes_a_prior_and_writes_the_stop_reason(tmp_path):
                           str(tmp_path / "readings.csv"), "--prior-for", "J1=4"],
                          capture_output=True, text=True, check=False, timeout=300)
     assert bad.returncode == 2 and "--prior-for needs --prior-factor" in bad.stderr, bad.stderr
+    twice = subprocess.run([sys.executable, "-m", "flexjoint.cli", "identify", str(tmp_path / "model.json"),
+                            str(tmp_path / "readings.csv"), "--prior-factor", "2", "--prior-for", "J1=4",
+                            "--prior-for", "J1=3"], capture_output=True, text=True, check=False, timeout=300)
+    assert twice.returncode == 2 and "J1 given more than once" in twice.stderr, twice.stderr
     plain = fj.result_json(case.nominal, fj.identify(case.nominal, case.readings))
     for n in plain["at_bound"] + plain["not_determined"]:
         jid, p = n.split(".", 1)
