@@ -18,8 +18,8 @@ from . import __version__, _core, analysis, frame
 from ._files import atomic_write, refuse_overwrite
 from .errors import FlexjointError
 from .identify import deterministic as _deterministic
+from .identify import has_zone, result_json
 from .identify import identify as _identify
-from .identify import result_json
 from .simulate import is_own_sidecar, read_csv, refuse_over_sidecar, sidecar_path, write_csv
 from .simulate import simulate as _simulate
 
@@ -320,7 +320,13 @@ def _cmd_identify(args) -> int:
         ext["prior"] = {"factor": args.prior_factor, "factors": own}
     if args.report_undetermined:
         ext["refuse_undetermined"] = False
-    res = _identify(model, meas, initial=initial, schedule=args.schedule, progress=True, **ext)
+    start = {"initial": initial, "schedule": args.schedule}
+    if has_zone(model) or args.zone_offsets or args.zone_kt:
+        # the rigid-zone estimator starts from the model's values by its own schedule: the
+        # defaults are not passed, anything else is refused by name (fj.identify)
+        start = {"initial": None if args.initial == 1.0 else initial,
+                 "schedule": None if args.schedule == _core.IDENTIFY_DEFAULTS["schedule"] else args.schedule}
+    res = _identify(model, meas, progress=True, **start, **ext)
     doc = result_json(model, res)
     from ._files import dumps_json
 

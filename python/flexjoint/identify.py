@@ -81,8 +81,10 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     ``notes``): honest, large error bars, whatever ``converged`` says.
 
     A model whose joints carry a rigid ``zone`` (the rigid-zone joint model) is identified by
-    :func:`identify_zone` (springs and zone lengths together; ``initial`` and ``schedule`` do not
-    apply: it starts from the model's own values), and so is any model when ``offsets`` (a full
+    :func:`identify_zone` (springs and zone lengths together; it starts from the model's own
+    values, so ``initial``, ``schedule``, ``fixed_point_steps``, ``step_tol``, ``damped`` and
+    ``restarts`` do not apply and are an :class:`InputError` if given), and so is any model when
+    ``offsets`` (a full
     offset vector per branch instead of a zone length) or ``kt`` (translational springs at the
     branch ends) is asked for: the extensions of the rigid-zone model (docs/joint-models.md).
 
@@ -133,7 +135,16 @@ def identify(model: Model, measurements: Measurements, *, initial=None, schedule
     report_progress = resolve(progress, "identify")
     model = with_solver(model, ordering, threads)
     if has_zone(model) or offsets or kt:
-        # a prior and refuse_undetermined=False go to the core, which refuses them by name
+        # identify_zone starts from the model's values by its own schedule and runs no restarts:
+        # an option it would drop is refused by name (a prior and refuse_undetermined=False go
+        # to the core, which refuses them)
+        given = [name for name, v in (("initial", initial), ("schedule", schedule), ("fixed_point_steps",
+                                      fixed_point_steps), ("step_tol", step_tol), ("damped", damped),
+                                      ("restarts", restarts)) if v is not None]
+        if given:
+            raise InputError(f"{', '.join(given)}: the rigid-zone estimator (identify_zone, for a model with a zone, "
+                             f"offsets or kt) starts from the model's own values and takes none of these options "
+                             f"(write the start into the model: with_joint_model(..., parameters=, zone=))")
         return _identify_zone(model, measurements, max_iterations, offsets, kt, _prior(prior),
                               refuse_undetermined, progress)
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core

@@ -173,13 +173,19 @@ def test_the_rigid_zone_estimator_refuses_to_report_an_undetermined_design(tmp_p
     driver (and the first to full joints) only: with a rigid zone (identify_zone, which always
     refuses a design it cannot determine) each is a named InputError from the core (Rust
     ``identify::zone`` refuses them; tests/rigid_zone.rs), and the command line says so on stderr
-    with exit code 2 and no traceback; the default on the same data still fits."""
+    with exit code 2 and no traceback; the default on the same data still fits. The start and
+    schedule options identify_zone does not take are refused too (they were dropped silently)."""
     zone = fj.with_joint_model(fj.example("cube"), "rigid-zone")
     meas = fj.simulate(zone, "all", noise=0.05, seed=1)
     with pytest.raises(fj.InputError, match=r"refuse_undetermined = false: must be true with a rigid zone"):
         fj.identify(zone, meas, refuse_undetermined=False)
     with pytest.raises(fj.InputError, match=r"prior = factor 2: must be absent with a rigid zone"):
         fj.identify(zone, meas, prior={"factor": 2.0})
+    # the options identify_zone would drop: refused by name, not ignored
+    for kw in ({"initial": 2.0}, {"schedule": "newton"}, {"restarts": 3}, {"damped": False}, {"step_tol": 1e-9},
+               {"fixed_point_steps": 5}):
+        with pytest.raises(fj.InputError, match=rf"{next(iter(kw))}: the rigid-zone estimator .* takes none"):
+            fj.identify(zone, meas, **kw)
     assert fj.identify(zone, meas, refuse_undetermined=True)["converged"]
     (tmp_path / "zone.json").write_text(zone.to_json())
     fj.write_csv(meas, str(tmp_path / "meas.csv"))
@@ -187,6 +193,12 @@ def test_the_rigid_zone_estimator_refuses_to_report_an_undetermined_design(tmp_p
                         str(tmp_path / "meas.csv"), "--report-undetermined"],
                        check=False, capture_output=True, text=True, timeout=600)
     assert r.returncode == 2 and "rigid-zone estimator" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    # --initial other than 1 is refused (the default start is the zone fit's own), the defaults run
+    r = subprocess.run([sys.executable, "-m", "flexjoint.cli", "identify", str(tmp_path / "zone.json"),
+                        str(tmp_path / "meas.csv"), "--initial", "2"], check=False, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 2 and "initial: the rigid-zone estimator" in r.stderr, r.stderr
+    _cli("identify", str(tmp_path / "zone.json"), str(tmp_path / "meas.csv"))
 
 
 def test_rigid_zone_explains_most_of_the_shell_t_joints_misfit(tjoint):
