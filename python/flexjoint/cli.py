@@ -312,9 +312,11 @@ def _cmd_identify(args) -> int:
         raise InputError("--prior-for needs --prior-factor F (the factor of every spring it does not name)")
     own = dict(args.prior_for or [])
     if len(own) < len(args.prior_for or []):
+        from collections import Counter
+
         from .errors import InputError
 
-        twice = sorted({k for k, _ in args.prior_for if [x for x, _ in args.prior_for].count(k) > 1})
+        twice = sorted(k for k, n in Counter(k for k, _ in args.prior_for).items() if n > 1)
         raise InputError(f"--prior-for: {', '.join(twice)} given more than once (each joint or spring at most once)")
     if args.prior_factor is not None:
         ext["prior"] = {"factor": args.prior_factor, "factors": own}

@@ -588,11 +588,12 @@ fn min_norm_step(J: &Mat<f64>, r: &Mat<f64>) -> Result<Mat<f64>, Error> {
         operation: "the SVD",
     })?;
     let (U, S, V) = (svd.U(), svd.S().column_vector(), svd.V());
-    let hi = (0..S.nrows()).map(|a| S[a]).fold(0.0f64, f64::max);
+    let sigma: Vec<f64> = (0..S.nrows()).map(|a| S[a]).collect();
+    let (null, _) = covariance::null_and_condition(&sigma);
     let Utr = U.transpose() * r;
     let mut z = Mat::<f64>::zeros(J.ncols(), 1);
     for a in 0..S.nrows() {
-        if hi > 0.0 && (S[a] / hi).powi(2) > covariance::NOT_IDENTIFIABLE {
+        if !null.contains(&a) {
             let c = Utr[(a, 0)] / S[a];
             for j in 0..J.ncols() {
                 z[(j, 0)] += V[(j, a)] * c;

@@ -145,9 +145,9 @@ struct Whitened {
     /// With full joints, the coordinates of J_s ([`super::compliance::information`]); None:
     /// the parameters themselves, scaled by D.
     coords: Option<Coordinates>,
-    /// With full joints, the thin SVD (σ, V) of J_s with unit columns, and the column norms
-    /// of J_s: what the identifiability check judges.
-    equilibrated: Option<(Vec<f64>, Mat<f64>, Vec<f64>)>,
+    /// With full joints, the thin SVD (σ, V) of J_s with unit columns: what the
+    /// identifiability check judges.
+    equilibrated: Option<(Vec<f64>, Mat<f64>)>,
     /// With full joints, J_s itself (what [`Seen`] equilibrates again, its blind columns zero).
     Js: Option<Mat<f64>>,
 }
@@ -249,9 +249,11 @@ fn whitened(problem: &Problem<'_>, k: &[f64]) -> Result<Whitened, Error> {
     // not a design that cannot determine its parameters.
     let equilibrated = match &coords {
         Some(_) => {
-            let (E, norms) = unit_columns(&Js, 0.0);
-            let (sigma, V) = singular_values_and_V(&E, "the identifiability check's equilibrated Jacobian")?;
-            Some((sigma, V, norms))
+            let (E, _) = unit_columns(&Js, 0.0);
+            Some(singular_values_and_V(
+                &E,
+                "the identifiability check's equilibrated Jacobian",
+            )?)
         }
         None => None,
     };
@@ -283,7 +285,7 @@ pub fn check_identifiable(problem: &Problem<'_>, k: &[f64]) -> Result<f64, Error
 
 fn condition_of(problem: &Problem<'_>, w: &Whitened) -> Result<f64, Error> {
     match &w.equilibrated {
-        Some((sigma, V, _)) => refuse_if_singular(sigma, V, w.names(problem)).map_err(|e| match e {
+        Some((sigma, V)) => refuse_if_singular(sigma, V, w.names(problem)).map_err(|e| match e {
             Error::Identify(IdentifyError::NotIdentifiable { combination, ratio }) => IdentifyError::NotIdentifiable {
                 combination: format!(
                     "{combination}; a full joint needs load cases whose wrenches on its region span all 6(n-1) \
@@ -367,6 +369,18 @@ pub(crate) fn poorly_determined_indices(sigma: &[f64], V: &Mat<f64>) -> Vec<usiz
     flagged.into_iter().collect()
 }
 
+/// The first sentence of the poorly-determined note: the `flagged` parameters by name and the
+/// criterion.
+fn poorly_named(problem: &Problem<'_>, flagged: &[usize]) -> String {
+    let names: Vec<&str> = flagged.iter().map(|&i| problem.names[i].as_str()).collect();
+    format!(
+        "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of the \
+         parameter scales)",
+        names.join(", "),
+        100.0 * POORLY_DETERMINED
+    )
+}
+
 /// Flat indices (sorted) of the parameters in a poorly determined direction
 /// ([`POORLY_DETERMINED`]), and a note naming them and the weakest combination (None when
 /// every direction is well determined).
@@ -381,13 +395,10 @@ fn poorly_determined(problem: &Problem<'_>, w: &Whitened) -> (Vec<usize>, Option
     }
     let Some((sd, a)) = weakest else { return (vec![], None) };
     let hi = w.sigma.iter().copied().fold(0.0f64, f64::max);
-    let names: Vec<&str> = flagged.iter().map(|&i| problem.names[i].as_str()).collect();
     let note = format!(
-        "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of the \
-         parameter scales); the weakest is {} with a std of {:.0}% (eigenvalue ratio {:.2e}): more load cases or \
-         sensors, or a simpler joint model",
-        names.join(", "),
-        100.0 * POORLY_DETERMINED,
+        "{}; the weakest is {} with a std of {:.0}% (eigenvalue ratio {:.2e}): more load cases or sensors, or a \
+         simpler joint model",
+        poorly_named(problem, &flagged),
         combination(problem, w, a).0,
         100.0 * sd,
         (w.sigma[a] / hi).powi(2)
@@ -498,13 +509,7 @@ pub(crate) fn finish(
             .filter(|&i| !withheld[i])
             .collect();
         if !flagged.is_empty() {
-            let names: Vec<&str> = flagged.iter().map(|&i| problem.names[i].as_str()).collect();
-            notes.push(format!(
-                "poorly determined: {} (each in a direction of the information matrix whose std exceeds {:.0}% of \
-                 the parameter scales)",
-                names.join(", "),
-                100.0 * POORLY_DETERMINED
-            ));
+            notes.push(poorly_named(problem, &flagged));
         }
         flagged
     };
@@ -583,6 +588,26 @@ fn singular_values_and_V(M: &Mat<f64>, what: &str) -> Result<(Vec<f64>, Mat<f64>
     Ok(((0..S.nrows()).map(|i| S[i]).collect(), svd.V().to_owned()))
 }
 
+/// The directions of singular values `sigma` that carry no information (eigenvalue ratio
+/// (σ_a/σ_max)² at most [`NOT_IDENTIFIABLE`], or not a number; all of them when σ_max is not
+/// positive), and the condition number (σ_max/σ_min)² over the others (1 when none is left).
+pub(crate) fn null_and_condition(sigma: &[f64]) -> (Vec<usize>, f64) {
+    let hi = sigma.iter().copied().fold(0.0f64, f64::max);
+    let null: Vec<usize> = (0..sigma.len())
+        .filter(|&a| hi <= 0.0 || sigma[a].is_nan() || (sigma[a] / hi).powi(2) <= NOT_IDENTIFIABLE)
+        .collect();
+    let lo = (0..sigma.len())
+        .filter(|a| !null.contains(a))
+        .map(|a| sigma[a])
+        .fold(f64::INFINITY, f64::min);
+    let condition = if lo.is_finite() && lo > 0.0 {
+        (hi / lo).powi(2)
+    } else {
+        1.0
+    };
+    (null, condition)
+}
+
 /// A coordinate whose unit vector has a projection of at least this norm on the directions the
 /// readings do not see (`covariance::finish` with `undetermined`) is not determined: its variance is
 /// unbounded however small the projection. The threshold sits well above the SVD's round-off
@@ -625,19 +650,7 @@ impl Seen {
             }
             None => (w.sigma.clone(), w.V.clone(), vec![1.0; w.V.nrows()]),
         };
-        let hi = sigma.iter().copied().fold(0.0f64, f64::max);
-        let null: Vec<usize> = (0..sigma.len())
-            .filter(|&a| hi <= 0.0 || sigma[a].is_nan() || (sigma[a] / hi).powi(2) <= NOT_IDENTIFIABLE)
-            .collect();
-        let lo = (0..sigma.len())
-            .filter(|a| !null.contains(a))
-            .map(|a| sigma[a])
-            .fold(f64::INFINITY, f64::min);
-        let condition = if lo.is_finite() && lo > 0.0 {
-            (hi / lo).powi(2)
-        } else {
-            1.0
-        };
+        let (null, condition) = null_and_condition(&sigma);
         Ok(Seen {
             sigma,
             V,
@@ -882,23 +895,11 @@ struct Undetermined {
 /// others; a parameter with a component above 0.2 in such a direction has its std withheld,
 /// like one held at its bound.
 fn undetermined(sigma: &[f64], V: &Mat<f64>) -> Undetermined {
-    let hi = sigma.iter().copied().fold(0.0f64, f64::max);
-    let null: Vec<usize> = (0..sigma.len())
-        .filter(|&a| hi <= 0.0 || (sigma[a] / hi).powi(2) <= NOT_IDENTIFIABLE || sigma[a].is_nan())
-        .collect();
+    let (null, condition) = null_and_condition(sigma);
     let mut not_determined: Vec<usize> = (0..V.nrows())
         .filter(|&i| null.iter().any(|&a| V[(i, a)].abs() > 0.2))
         .collect();
     not_determined.sort_unstable();
-    let lo = (0..sigma.len())
-        .filter(|a| !null.contains(a))
-        .map(|a| sigma[a])
-        .fold(f64::INFINITY, f64::min);
-    let condition = if lo.is_finite() && lo > 0.0 {
-        (hi / lo).powi(2)
-    } else {
-        1.0
-    };
     Undetermined {
         null,
         not_determined,
