@@ -902,6 +902,74 @@ def test_a_genuine_cone_edge_is_flagged_alike_with_and_without_the_option():
         assert a["notes"] == b["notes"] and a["chi2"] == b["chi2"] and a["dof"] == b["dof"], seed
 
 
+def _convex_reference(model, meas):
+    """The minimum of chi2 over positive semidefinite compliances, by a convex solver: the tee is a
+    tree (the chord clamped, its joint's other branches free), so its readings are affine in the
+    full joint's compliance C_f, h(C) = h0 + A vec(C - C0). A is built column by column from forward
+    solves (``fj.solve``) at C0 + dC, dC one entry (checked affine to 1e-6 sd on a 30 % perturbation),
+    and chi2 = ||L^-1 (y - h(C))||^2 (V_m = L L^T) is minimized by CVXPY (Clarabel) under C >= 0:
+    no part of flexjoint's estimator. Returns that minimum, the unconstrained least-squares one and
+    the optimum's eigenvalues (of C scaled by its start's diagonal)."""
+    import cvxpy as cp
+    import scipy.linalg as sl
+
+    iu = np.triu_indices(12)
+
+    def sym(v):
+        M = np.zeros((12, 12))
+        M[iu] = v
+        return M + np.triu(M, 1).T
+
+    def h(C):
+        d = json.loads(model.to_json())
+        d["joints"][0]["parameters"] = [float(v) for v in np.linalg.inv(C)[iu]]
+        m = fj.Model.from_json(json.dumps(d))
+        U = fj.solve(m)["displacements"]
+        return np.array([U[m.dof_index(r[1], r[3], r[2]), m.case_names.index(r[0])] for r in meas.rows])
+
+    C0 = np.linalg.inv(sym(_full_parameters(model)))
+    h0 = h(C0)
+    A = np.empty((len(h0), 78))
+    for w, (i, j) in enumerate(zip(*iu)):
+        step = 1e-3 * np.sqrt(C0[i, i] * C0[j, j])
+        E = np.zeros((12, 12))
+        E[i, j] = E[j, i] = step
+        A[:, w] = (h(C0 + E) - h0) / step
+    L = np.linalg.cholesky(np.asarray(meas.V_m))
+    R = np.random.default_rng(0).standard_normal((12, 12))
+    R = (R + R.T) / np.abs(np.linalg.eigvalsh(R + R.T)).max()
+    root = sl.sqrtm(C0).real
+    P = 0.3 * root @ R @ root
+    assert np.max(np.abs(sl.solve_triangular(L, h0 + A @ P[iu] - h(C0 + P), lower=True))) < 1e-6
+    B = sl.solve_triangular(L, A, lower=True)
+    b = sl.solve_triangular(L, np.array([r[4] for r in meas.rows]) - h0, lower=True)
+    D = np.diag(np.sqrt(np.diag(C0)))
+    X = cp.Variable((12, 12), symmetric=True)
+    C = D @ X @ D
+    dc = cp.hstack([C[i, j] - C0[i, j] for i, j in zip(*iu)])
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(B @ dc - b)), [X >> 0])
+    problem.solve(solver="CLARABEL", tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+    z = np.linalg.lstsq(B, b, rcond=None)[0]
+    return problem.value, float(np.sum((B @ z - b) ** 2)), np.linalg.eigvalsh(X.value)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_fit_on_the_cone_edge_reaches_the_convex_minimum(seed):
+    """The cone-edge fits above against an independent reference: the minimum of chi2 over
+    positive semidefinite compliances by a convex solver (``_convex_reference``). The edge is
+    active (the unconstrained least-squares minimum lies 0.56-3.9 below, and the convex
+    optimum's smallest eigenvalue is below 1e-6 of the next); flexjoint's chi2 is within 2e-8 of
+    chi2 of it (measured: -7e-9 to +8e-9 relative, the solver's own accuracy), certified
+    converged. Its compliance floor, C_start/1e8, costs nothing measurable."""
+    model = _tee_loaded()
+    meas = fj.simulate(model, "far", noise=0.05, floor=(1e-7, 1e-7), seed=seed)
+    r = fj.identify(model, meas)
+    cvx, unconstrained, eig = _convex_reference(model, meas)
+    assert unconstrained < cvx - 0.1 and eig[0] < 1e-6 * eig[1], (unconstrained, cvx, eig[:2])
+    assert r["converged"], r["stop_reason"]
+    assert abs(r["chi2"] - cvx) <= 2e-8 * cvx, (seed, r["chi2"], cvx)
+
+
 def test_a_second_joint_beside_an_undetermined_full_joint_keeps_its_monte_carlo_std():
     """An uncoupled joint J2 on the chord beside the tee's full joint loaded at one branch (21
     compliance entries blind, every stiffness entry of J1 withheld): J2's three springs keep a
