@@ -331,6 +331,7 @@ def report(model: Model, report: Mapping[str, Any], path: str | os.PathLike[str]
 
     if not isinstance(report, dict) or report.get("format") != "flexjoint.diagnosis/1" or "view" not in report:
         raise InputError("report: expected the dict fj.diagnose returns (format flexjoint.diagnosis/1, with 'view')")
+    _check_inputs(model, report, path)
     v, sh = report["verdict"], report["shrinkage"]
     gap = report["gap_detected"]
     adapted = bool(sh["steps"])
@@ -405,6 +406,33 @@ def report(model: Model, report: Mapping[str, Any], path: str | os.PathLike[str]
         parts += ["<h2>Screening</h2>", _ranking(report)]
     parts += ["<h2>Provenance</h2>", _provenance(report, model)]
     return finish_page(parts, data, path)
+
+
+def _check_inputs(model: Model, report: dict, path: str | os.PathLike[str] | None) -> None:
+    """An :class:`InputError` when ``model`` is not the model the report was diagnosed on (the
+    SHA-256 of its canonical JSON, the provenance's own hash, or its name where the command line
+    recorded the file's bytes: a page about one model drawn with another's geometry and title
+    would be wrong without a word), or when ``path`` is one of the
+    report's input files (the readings, their covariance, the model file), which the page would
+    replace."""
+    from ._files import refuse_overwrite
+    from .diagnose import _sha256
+    from .errors import InputError
+
+    prov = report.get("provenance") or {}
+    src = prov.get("model") or {}
+    # The command line records the model file's bytes instead (hash_of "file bytes"): the name
+    # is then what can be compared.
+    canonical = src.get("hash_of") == "canonical model JSON"
+    want, got = src.get("sha256"), _sha256(model.to_json())
+    if (canonical and want and want != got) or ("name" in src and src["name"] != model.name):
+        raise InputError(f"model: the report was diagnosed on the model '{src.get('name')}'"
+                         + (f" (SHA-256 of its canonical JSON {want[:12]}...)" if canonical and want else "")
+                         + f", not on this one, '{model.name}'" + (f" ({got[:12]}...)" if canonical else "")
+                         + ": pass the model given to fj.diagnose")
+    if path is not None:
+        refuse_overwrite({"path": os.fspath(path)},
+                         {k: (prov.get(k) or {}).get("file") for k in ("readings", "covariance", "model")})
 
 
 def finish_page(parts: list[str], data: dict, path: str | os.PathLike[str] | None) -> str:

@@ -70,6 +70,11 @@ use refit::RefitOptions;
 use report::Undefined;
 use std::collections::BTreeMap;
 
+/// The most Monte Carlo draws [`DiagnoseOptions::draws`] may ask for: the calibration holds
+/// every draw's null residual at once (n readings x draws doubles, 0.8 GB for 1000 readings),
+/// and 1e5 draws resolve a family-wise p-value of 1e-4 to 3 %, far below any level in use.
+pub const MAX_DRAWS: usize = 100_000;
+
 /// Diagnosis options; every threshold of the stages is here, with its default.
 #[derive(Debug, Clone)]
 pub struct DiagnoseOptions {
@@ -276,8 +281,12 @@ impl DiagnoseOptions {
         if !(self.alpha > 0.0 && self.alpha < 1.0) {
             return Err(invalid("alpha", self.alpha, "in (0, 1)"));
         }
-        if self.draws < 100 {
-            return Err(invalid("draws", self.draws, "at least 100 (Monte Carlo draws)"));
+        if !(100..=MAX_DRAWS).contains(&self.draws) {
+            return Err(invalid(
+                "draws",
+                self.draws,
+                "from 100 to 100000 (Monte Carlo draws, MAX_DRAWS)",
+            ));
         }
         if !(self.cluster_threshold > 0.0 && self.cluster_threshold <= 1.0) {
             return Err(invalid("cluster_threshold", self.cluster_threshold, "in (0, 1]"));

@@ -44,11 +44,17 @@ impl Readout {
             terms: self.terms.iter().map(|&(g, c)| (f(g), c)).collect(),
         }
     }
+}
 
-    /// A key equal for equal functionals (two labels that read the same thing).
-    pub fn key(&self) -> Vec<(usize, u64)> {
-        self.terms.iter().map(|&(g, c)| (g, c.to_bits())).collect()
-    }
+/// What makes two readings of one load case the same reading ([`Structure::reading_key`]).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum ReadingKey {
+    /// The functional read (its DOFs and coefficients, bit for bit): two labels of one point,
+    /// such as a joint's translation with and without a branch, or rotations tied by rigid
+    /// springs.
+    Functional(Vec<(usize, u64)>),
+    /// A reading at a full joint's branch end, by its label (node, branch, DOF).
+    BranchEnd(u64, Option<u64>, Dof),
 }
 
 /// The coefficients of (a × θ)_t on θ = (θx, θy, θz), for translation component t.
@@ -61,6 +67,20 @@ fn cross_row(a: [f64; 3], t: usize) -> [f64; 3] {
 }
 
 impl Structure {
+    /// The key under which a reading of `l` (read as `g`, [`Structure::readout`]) is one
+    /// reading: two labels with equal keys in one load case are one gauge named twice
+    /// (identify refuses them, simulate keeps the first). Equal functionals are, except at a
+    /// full joint's branch end: its region is rigid in the model, not on the rig, so a gauge
+    /// there reads what one at the far node reads only through the model (θ_b = θ_far), and
+    /// the two are two gauges (found by a new-user test: the diagnosis' full-joint refit of
+    /// the cube's `away` readings refused them as measured twice).
+    pub fn reading_key(&self, l: &DofLabel, g: &Readout) -> ReadingKey {
+        match self.full_branch(l) {
+            Some(_) => ReadingKey::BranchEnd(l.node, l.branch, l.dof),
+            None => ReadingKey::Functional(g.terms.iter().map(|&(d, c)| (d, c.to_bits())).collect()),
+        }
+    }
+
     /// For a translation at a full joint's branch end, u_far + a_b × θ_far as (far-node DOF,
     /// coefficient), zero coefficients left out; None for every other label. A reading there
     /// is these terms, and a load there acts through the same terms (its transpose:

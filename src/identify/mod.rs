@@ -832,7 +832,8 @@ struct Mapped {
 }
 
 /// Each reading's DOFs and load case, checked: a label the structure cannot read, a supported
-/// DOF, an unknown case or a DOF read twice in one case is an error naming the reading.
+/// DOF, an unknown case or one reading twice in one case ([`crate::frame::Structure::reading_key`]) is an
+/// error naming the reading.
 fn map_readings(s: &Structure, readings: &[Reading]) -> Result<Mapped, Error> {
     let (mut dofs, mut case_of, mut cases) = (vec![], vec![], vec![]);
     let mut seen = std::collections::HashSet::new();
@@ -853,7 +854,8 @@ fn map_readings(s: &Structure, readings: &[Reading]) -> Result<Mapped, Error> {
                 index: i,
                 case: r.case.clone(),
             })?;
-        if !seen.insert((ci, g.key())) {
+        let key = s.reading_key(&r.label, &g);
+        if !seen.insert((ci, key)) {
             return Err(IdentifyError::DuplicateReading {
                 index: i,
                 label: r.label.to_string(),

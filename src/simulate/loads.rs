@@ -139,6 +139,10 @@ pub fn with_load_layout(model: &Model, l: &LoadLayout) -> Result<Model, Simulate
     Ok(m)
 }
 
+/// The most load cases [`joint_load_cases`] writes: a static test has a few dozen, and every
+/// case is a right-hand side of every solve after it (a column of n_dofs doubles).
+pub const MAX_LOAD_CASES: usize = 10_000;
+
 /// `n` seeded load cases (`case01`, ...) of independent uniform loads, forces in
 /// [−`force`, `force`] N and moments in [−`moment`, `moment`] N·m, at the load points of
 /// `layout` for joint `joint`.
@@ -146,7 +150,7 @@ pub fn with_load_layout(model: &Model, l: &LoadLayout) -> Result<Model, Simulate
 /// # Errors
 ///
 /// - [`SimulateError::BadOption`] when `force` or `moment` is not finite and positive, or
-///   `n` is 0.
+///   `n` is 0 or above [`MAX_LOAD_CASES`].
 /// - [`SimulateError::UnknownJoint`] when `model` has no joint `joint`, and
 ///   [`SimulateError::UnknownBranch`] when one of its branches is not an element of `model`
 ///   (`Layout::AtJoint` does not look at the branches).
@@ -168,11 +172,11 @@ pub fn joint_load_cases(
             });
         }
     }
-    if n == 0 {
+    if n == 0 || n > MAX_LOAD_CASES {
         return Err(SimulateError::BadOption {
             name: "cases",
-            value: 0.0,
-            why: "must be at least 1",
+            value: n as f64,
+            why: "must be from 1 to 10000 (MAX_LOAD_CASES)",
         });
     }
     let points = load_points(model, joint, layout)?;

@@ -272,8 +272,9 @@ pub fn simulate(
     })
 }
 
-/// The sensors with their readouts, where labels tied into one DOF by rigid joint springs
-/// measure the same thing: the first of them is kept.
+/// The sensors with their readouts, where labels that are one reading
+/// ([`Structure::reading_key`]: tied into one DOF by rigid joint springs, a joint's translation
+/// with and without a branch) measure the same thing: the first of them is kept.
 fn distinct_sensors(s: &Structure, sensors: &[DofLabel]) -> Result<(Vec<DofLabel>, Vec<crate::frame::Readout>), Error> {
     let all: Vec<crate::frame::Readout> = sensors
         .iter()
@@ -283,7 +284,7 @@ fn distinct_sensors(s: &Structure, sensors: &[DofLabel]) -> Result<(Vec<DofLabel
     Ok(sensors
         .iter()
         .zip(all)
-        .filter(|(_, g)| seen.insert(g.key()))
+        .filter(|(l, g)| seen.insert(s.reading_key(l, g)))
         .map(|(l, g)| (*l, g))
         .unzip())
 }

@@ -488,6 +488,11 @@ PY = [
     ("simulate-zero-reading", lambda: fj.simulate(fj.Model.from_json(_zero_case_cube()), noise=0.05), E.MeasurementError, "sigma would be 0"),
     ("simulate-params-nan", lambda: fj.simulate(CUBE, parameters=[np.full(9, np.nan)]), E.InputError,
      "parameters[0][0]"),
+    # Counts that size an allocation are bounded in the core (found by a new-user test: a
+    # billion draws panicked on allocation, a billion load cases aborted the process).
+    ("diagnose-draws-huge", lambda: fj.diagnose(CUBE, fj.simulate(CUBE, noise=0.05, seed=1), draws=10**9),
+     E.InputError, "draws = 1000000000"),
+    ("layout-cases-huge", lambda: CUBE.with_load_layout("both", cases=10**9), E.InputError, "cases"),
     ("identify-node-negative", lambda: fj.identify(CUBE, _rows(node=-7)), E.InputError, "readings[1]: node"),
     ("identify-value-nan", lambda: fj.identify(CUBE, _rows(value=float("nan"))), E.InputError, "readings[1]: value"),
     ("identify-value-text", lambda: fj.identify(CUBE, _rows(value="x")), E.InputError, "readings[1]: value"),

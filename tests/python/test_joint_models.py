@@ -859,6 +859,38 @@ def test_the_compliance_entries_a_one_branch_test_determines_have_their_monte_ca
     assert 0.9 < float(np.median(ratio)) < 1.1, np.median(ratio)
 
 
+def test_a_gauge_at_a_full_joints_branch_end_and_one_at_its_far_node_are_two_gauges():
+    """A rotation read at the tee's branch end (node 1, branch 31) and at the far node 31 read the
+    same functional in the full joint's model (its region rigid, theta_b = theta_far) but are two
+    gauges on the rig: both are kept, and the fit predicts them alike, where identify refused
+    them as "measured twice" (found by a new-user test). The same label twice is still refused,
+    and so are two labels of one point: on the uncoupled cube, node 7 ux with and without a
+    branch (the joint's one translation)."""
+    model = _tee_loaded()
+    far = [(n, None, d) for n in (11, 12, 21, 22, 23, 31, 32, 33) for d in ("ux", "uy", "uz", "rx", "ry", "rz")]
+    ends = [(1, 31, d) for d in ("rx", "ry", "rz")]
+    meas = fj.simulate(model, far + ends, noise=0.01, floor=(1e-7, 1e-7), seed=4)
+    r = fj.identify(model, meas)
+    assert r["converged"] and r["dof"] == len(meas.rows) - 78, (r["stop_reason"], r["dof"])
+    rows, sig = meas.rows, np.sqrt(np.diag(np.asarray(meas.V_m)))
+    pred = {}
+    w = np.linalg.cholesky(np.asarray(meas.V_m)) @ np.array(r["residuals"])
+    for i, row in enumerate(rows):
+        pred[(row[0], row[1], row[2], row[3])] = row[4] - w[i]
+    for case in model.case_names:
+        for d in ("rx", "ry", "rz"):
+            a, b = pred[(case, 1, 31, d)], pred[(case, 31, None, d)]
+            assert abs(a - b) <= 1e-9 * max(abs(a), 1e-12) + 1e-6 * sig.min(), (case, d, a, b)
+    twice = fj.Measurements(list(rows) + [rows[-1]], None)
+    with pytest.raises(fj.MeasurementError, match="measured twice"):
+        fj.identify(model, twice)
+    cube = fj.example("cube")
+    one = fj.simulate(cube, [(7, None, "ux"), (8, None, "uy")], noise=0.05, seed=1)
+    alias = [one.rows[0][:2] + (6,) + one.rows[0][3:]] + list(one.rows)
+    with pytest.raises(fj.MeasurementError, match="measured twice"):
+        fj.identify(cube, fj.Measurements(alias, None))
+
+
 def _tee_loaded(scale_21=1.0, drop=None, second_joint=False):
     """The tee with unit load cases at both interfaces (21's scaled by ``scale_21``; ``drop``: the
     index of a case left out), and optionally an uncoupled joint J2 at node 12 of the chord."""

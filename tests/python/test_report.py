@@ -187,6 +187,28 @@ def test_bad_input_is_a_named_error(tmp_path):
         fj.report(rc.NOMINAL, rep, tmp_path / "no such dir" / "r.html")
 
 
+
+def test_the_page_refuses_another_model_and_an_input_file_as_its_path(tmp_path):
+    """Found by a new-user test: fj.report drew a cube's report under a car's title, and wrote
+    the page over the readings file the report names. Both are named errors now (the command
+    line refused the second already), and the readings file is untouched."""
+    _, meas, _ = rc.case("no_gap")
+    csv = tmp_path / "meas.csv"
+    fj.write_csv(meas, csv)
+    before = csv.read_bytes()
+    rep = fj.diagnose(rc.NOMINAL, fj.read_csv(csv), draws=200, seed=3)
+    with pytest.raises(fj.InputError, match="diagnosed on the model 'cube'.*not on this one, 'car'"):
+        fj.report(fj.example("car"), rep, tmp_path / "x.html")
+    changed = json.loads(rc.NOMINAL.to_json())
+    changed["joints"][0]["parameters"][0] *= 2
+    with pytest.raises(fj.InputError, match="SHA-256 of its canonical JSON"):
+        fj.report(fj.Model.from_json(json.dumps(changed)), rep)
+    with pytest.raises(fj.InputError, match="refusing to overwrite an input file"):
+        fj.report(rc.NOMINAL, rep, csv)
+    assert csv.read_bytes() == before and not (tmp_path / "x.html").exists()
+    fj.report(rc.NOMINAL, rep, tmp_path / "ok.html")
+
+
 def test_the_cluster_says_what_would_separate_it(tmp_path):
     """The cube has one section: a global load scale and that section's stiffness factor differ only
     through the joint springs, which the refit absorbs, so no added gauge, inclinometer or load case
