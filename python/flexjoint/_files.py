@@ -28,7 +28,7 @@ except ImportError:  # Windows: a lock file is created exclusively instead
 
 from .errors import FileError, FileFormatError, InputError, NumericalError
 
-__all__ = ["WriterLock", "atomic_write", "decode_utf8", "dumps_json", "read_bytes", "read_text", "refuse_overwrite", "same_file",
+__all__ = ["WriterLock", "atomic_write", "check_writable", "decode_utf8", "dumps_json", "read_bytes", "read_text", "refuse_overwrite", "same_file",
            "sha256_bytes", "write_json"]
 
 
@@ -219,6 +219,27 @@ def refuse_overwrite(outputs: Mapping[str, str | None], inputs: Mapping[str, str
         for f2, p2 in outs[n + 1:]:
             if same_file(p1, p2):
                 raise InputError(f"{f1} '{p1}' and {f2} '{p2}' are the same file: choose two output paths")
+
+
+def check_writable(outputs: Mapping[str, str | None]) -> None:
+    """A :class:`FileError` now, before any work, for an output path that :func:`atomic_write`
+    would refuse at the end: a directory, or a path whose directory does not exist or cannot be
+    written (``outputs`` maps a flag name to a path; None: not given). A long run then does not
+    end in an error that throws its result away (found by a new-user test)."""
+    for flag, shown in outputs.items():
+        if not shown:
+            continue
+        path = os.path.realpath(os.fspath(shown))
+        if os.path.isdir(path):
+            raise FileError(f"{flag}: cannot write '{shown}': it is a directory")
+        if os.path.exists(path) and not _is_regular_or_absent(path):
+            continue  # a FIFO or a device: written through, as a shell redirection would
+        directory = os.path.dirname(path) or "."
+        if not os.path.isdir(directory):
+            raise FileError(f"{flag}: cannot write '{shown}': its directory '{os.path.dirname(os.fspath(shown))}' "
+                            "does not exist")
+        if not os.access(directory, os.W_OK | os.X_OK):
+            raise FileError(f"{flag}: cannot write '{shown}': its directory is not writable")
 
 
 class WriterLock:

@@ -15,7 +15,7 @@ import sys
 import numpy as np
 
 from . import __version__, _core, analysis, frame
-from ._files import atomic_write, refuse_overwrite
+from ._files import atomic_write, check_writable, refuse_overwrite
 from .errors import FlexjointError
 from .identify import deterministic as _deterministic
 from .identify import has_zone, result_json
@@ -831,7 +831,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        refuse_overwrite(*_paths(args))  # before any work
+        outputs, inputs = _paths(args)
+        refuse_overwrite(outputs, inputs)  # before any work
+        check_writable(outputs)
         return args.func(args)
     except FlexjointError as e:
         print(f"flexjoint: error: {type(e).__name__}: {e}", file=sys.stderr)

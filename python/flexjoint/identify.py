@@ -5,6 +5,7 @@ covariance of the estimates (Eq. 10)."""
 from __future__ import annotations
 
 import json
+import numbers
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -185,10 +186,10 @@ def _prior(prior) -> tuple[float, list[tuple[str, float]]] | None:
                          f"got {prior!r}")
 
     def number(v, what):
-        try:
-            return float(v)
-        except (TypeError, ValueError):
-            raise InputError(f"{what} must be a number, got {v!r}") from None
+        # A bool or a string is not a factor (float() would read True as 1 and "2" as 2).
+        if isinstance(v, (bool, str)) or not isinstance(v, numbers.Real):
+            raise InputError(f"{what} must be a number, got {type(v).__name__} {v!r}")
+        return float(v)
 
     own = prior.get("factors", {})
     if not isinstance(own, dict) or not all(isinstance(k, str) for k in own):

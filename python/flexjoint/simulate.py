@@ -90,10 +90,9 @@ def simulate(model: Model, sensors="joint", *, parameters=None, noise: float | N
     if isinstance(sensors, str):
         sensors = model.sensor_set(sensors)
     if floor is not None and not isinstance(floor, (tuple, list)):
-        floor = (floor, floor)
-    rows, V, exact = _core.simulate(model, list(sensors), parameters, noise, absolute,
-                                    None if floor is None else tuple(floor), weight_relative, seed, bias,
-                                    reference, cases, None if averaging is None else tuple(averaging))
+        floor = (floor, floor)  # one number for both kinds; the core checks every item
+    rows, V, exact = _core.simulate(model, sensors, parameters, noise, absolute, floor, weight_relative, seed, bias,
+                                    reference, cases, averaging)
     return Measurements(rows, V, exact)
 
 
@@ -280,6 +279,11 @@ def write_csv(meas: Measurements, path: str, covariance: str | None = "auto") ->
 
     from ._files import atomic_write
 
+    if not isinstance(meas, Measurements):
+        from .errors import MeasurementError
+
+        raise MeasurementError(f"write_csv: expected flexjoint.Measurements (from flexjoint.simulate or "
+                               f"flexjoint.read_csv), got {type(meas).__name__}")
     refuse_over_sidecar(path)
     text = meas.to_csv()
     V = None if meas.V_m is None else np.asarray(meas.V_m, dtype=float)

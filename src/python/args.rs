@@ -92,9 +92,39 @@ pub(super) fn str_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
         .map_err(|_| input_error(&format!("{what} must be a string, got {} {v}", type_name(v))))
 }
 
+/// A number argument: a bool or a string (which PyO3 would read as 1.0 or refuse with a bare
+/// `TypeError`) is an `InputError` naming `what`, as is anything without a float value.
 pub(super) fn f64_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
-    v.extract::<f64>()
-        .map_err(|_| input_error(&format!("{what} must be a number, got {} {v}", type_name(v))))
+    let refused = v.is_instance_of::<pyo3::types::PyBool>() || v.is_instance_of::<pyo3::types::PyString>();
+    (!refused)
+        .then(|| v.extract::<f64>().ok())
+        .flatten()
+        .ok_or_else(|| input_error(&format!("{what} must be a number, got {} {v:?}", type_name(v))))
+}
+
+/// [`f64_in`] of an optional argument (None: not given).
+pub(super) fn opt_f64_in(v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<f64>> {
+    match v {
+        Some(x) if !x.is_none() => f64_in(x, what).map(Some),
+        _ => Ok(None),
+    }
+}
+
+/// The two items of a pair argument `(a, b)`, named `first` and `second` in errors.
+pub(super) fn pair_in<'py>(
+    v: &Bound<'py, PyAny>,
+    what: &str,
+    items: &str,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    let mut got = seq_in(v, what)?;
+    if got.len() != 2 {
+        return Err(input_error(&format!(
+            "{what} must be a pair {items}, got {} items",
+            got.len()
+        )));
+    }
+    let b = got.pop().expect("two items");
+    Ok((got.pop().expect("two items"), b))
 }
 
 /// A DOF label `(node, branch or None, dof)` from any 3-item sequence.

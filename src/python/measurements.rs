@@ -1,7 +1,9 @@
 //! Readings across the boundary: the `(case, node, branch, dof, value, sigma)` rows in and
 //! out, the readings CSV (read, parse, write) and simulated measurements (`simulate`).
 
-use super::args::{f64_in, label_arg, label_in, labels_arg, opt_uint_in, seq_in, str_in, usize_in};
+use super::args::{
+    f64_in, label_arg, label_in, labels_arg, opt_f64_in, opt_uint_in, pair_in, seq_in, str_in, usize_in,
+};
 use super::arrays::{mat_out, vec_out};
 use super::errors::{input_error, to_py};
 use super::model::PyModel;
@@ -105,15 +107,15 @@ pub fn simulate<'py>(
     model: &PyModel,
     sensors: Bound<'py, PyAny>,
     parameters: Option<Bound<'py, PyAny>>,
-    relative: Option<f64>,
-    absolute: Option<f64>,
-    floor: Option<(f64, f64)>,
-    weight_relative: Option<f64>,
+    relative: Option<Bound<'py, PyAny>>,
+    absolute: Option<Bound<'py, PyAny>>,
+    floor: Option<Bound<'py, PyAny>>,
+    weight_relative: Option<Bound<'py, PyAny>>,
     seed: Option<Bound<'py, PyAny>>,
-    bias: Option<f64>,
+    bias: Option<Bound<'py, PyAny>>,
     reference: Option<bool>,
     cases: Option<Bound<'py, PyAny>>,
-    averaging: Option<(Bound<'py, PyAny>, f64)>,
+    averaging: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Simulated<'py>> {
     let params = model.params_in(parameters.as_ref(), "parameters")?;
     let labels = labels_arg(&sensors, "sensors")?;
@@ -123,20 +125,30 @@ pub fn simulate<'py>(
         None => None,
         Some(c) => Some(usize::try_from(c).map_err(|_| input_error(&format!("cases = {c} is too large")))?),
     };
-    let averaging = match averaging {
+    let averaging = match averaging.filter(|a| !a.is_none()) {
         None => None,
-        Some((points, spacing)) => Some(crate::simulate::Averaging {
-            points: usize_in(&points, "averaging points")?,
-            spacing,
-        }),
+        Some(a) => {
+            let (points, spacing) = pair_in(&a, "averaging", "(points, spacing)")?;
+            Some(crate::simulate::Averaging {
+                points: usize_in(&points, "averaging points")?,
+                spacing: f64_in(&spacing, "averaging spacing")?,
+            })
+        }
+    };
+    let floor = match floor.filter(|f| !f.is_none()) {
+        None => None,
+        Some(f) => {
+            let (t, r) = pair_in(&f, "floor", "(translations in m, rotations in rad)")?;
+            Some([f64_in(&t, "floor (translations)")?, f64_in(&r, "floor (rotations)")?])
+        }
     };
     let opts = crate::simulate::SimulateOptions {
-        relative: relative.unwrap_or(d.relative),
-        absolute,
-        floor: floor.map(|(t, r)| [t, r]),
-        weight_relative: weight_relative.unwrap_or(d.weight_relative),
+        relative: opt_f64_in(relative.as_ref(), "noise")?.unwrap_or(d.relative),
+        absolute: opt_f64_in(absolute.as_ref(), "absolute")?,
+        floor,
+        weight_relative: opt_f64_in(weight_relative.as_ref(), "weight_relative")?.unwrap_or(d.weight_relative),
         seed,
-        bias: bias.unwrap_or(d.bias),
+        bias: opt_f64_in(bias.as_ref(), "bias")?.unwrap_or(d.bias),
         reference: reference.unwrap_or(d.reference),
         cases,
         averaging,

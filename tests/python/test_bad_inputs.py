@@ -586,6 +586,24 @@ PY = [
     ("deterministic-not-measurements", lambda: fj.deterministic(CUBE, None), E.MeasurementError,
      "got NoneType"),
     ("diagnose-not-measurements", lambda: fj.diagnose(CUBE, "meas.csv"), E.MeasurementError, "got str"),
+    # found by a new-user test: PyO3's TypeError / ValueError, an AttributeError, and a bool or a
+    # string read as a number
+    ("simulate-noise-text", lambda: fj.simulate(CUBE, noise="5%"), E.InputError, "noise must be a number, got str"),
+    ("simulate-floor-text", lambda: fj.simulate(CUBE, floor="1e-9"), E.InputError,
+     "floor (translations) must be a number"),
+    ("simulate-floor-triple", lambda: fj.simulate(CUBE, floor=(1, 2, 3)), E.InputError, "floor must be a pair"),
+    ("simulate-averaging-text", lambda: fj.simulate(CUBE, averaging="3,0.001"), E.InputError,
+     "averaging must be a sequence"),
+    ("simulate-averaging-spacing", lambda: fj.simulate(CUBE, averaging=(3, "1mm")), E.InputError,
+     "averaging spacing must be a number"),
+    ("simulate-bias-bool", lambda: fj.simulate(CUBE, bias=True), E.InputError, "bias must be a number, got bool"),
+    ("simulate-sensors-none", lambda: fj.simulate(CUBE, None), E.InputError, "sensors must be a sequence"),
+    ("write-csv-list", lambda: fj.write_csv([1, 2], "never-written.csv"), E.MeasurementError,
+     "write_csv: expected flexjoint.Measurements"),
+    ("prior-factor-bool", lambda: fj.identify(CUBE, _rows(), prior={"factor": True}), E.InputError,
+     "prior factor must be a number, got bool"),
+    ("prior-factor-text", lambda: fj.identify(CUBE, _rows(), prior={"factor": "2"}), E.InputError,
+     "prior factor must be a number, got str"),
 ]
 
 

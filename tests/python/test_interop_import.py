@@ -359,7 +359,7 @@ def test_worked_example_of_docs(tmp_path):
     for f in ("frame.bdf", "frame_sensors.csv"):
         shutil.copy(docs / f, tmp_path / f)
     r = _cli("import", "frame.bdf", "--out", "frame.json", cwd=tmp_path)
-    assert "note: not imported: CONM2 90 (line" in r.stderr
+    assert "note: not imported: CONM2 90 (line 53)" in r.stderr  # as docs/interop.md quotes it
     m = fj.load(str(tmp_path / "frame.json"))
     k = {1: np.array([3e4, 4e4, 5e4]), 2: np.array([6e4, 2.5e4, 4.5e4]), 3: np.array([5e4, 3.5e4, 2e4])}
     total = k[1] + k[2] + k[3]

@@ -150,6 +150,23 @@ def test_cli_writes_are_atomic_and_never_over_an_input(tmp_path):
     assert head.startswith("# flexjoint covariance V_m of m.csv, readings sha256 ")
 
 
+def test_an_output_path_that_cannot_be_written_is_refused_before_any_work(tmp_path):
+    """A directory as --html, or an output in a directory that does not exist: a FileError naming
+    the flag before the diagnosis runs (its progress lines never start), and no other output
+    written (found by a new-user test: the diagnosis ran to its end, then failed, and --out's
+    valid path was not written either)."""
+    assert _cli("simulate", "cube", "--cases", 4, "--out", tmp_path / "m.csv").returncode == 0
+    (tmp_path / "outdir").mkdir()
+    for bad, flag in ((("--html", tmp_path / "outdir"), "--html"), (("--html", tmp_path / "nodir" / "r.html"), "--html"),
+                      (("--adapted-model", tmp_path / "nodir" / "a.json"), "--adapted-model")):
+        r = _cli("diagnose", "cube", tmp_path / "m.csv", "--draws", 200, "--out", tmp_path / "r.json", *bad)
+        assert r.returncode == 2 and f"FileError: {flag}: cannot write" in r.stderr, r.stderr
+        assert "diagnos" not in r.stderr.split("FileError")[0], r.stderr  # no progress line before it
+        assert not (tmp_path / "r.json").exists()
+    r = _cli("identify", "cube", tmp_path / "m.csv", "--out", tmp_path / "nodir" / "r.json")
+    assert r.returncode == 2 and "does not exist" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
 def test_simulate_without_reference_removes_the_stale_sidecar(tmp_path):
     assert _cli("simulate", "cube", "--cases", 3, "--out", tmp_path / "m.csv").returncode == 0
     assert (tmp_path / "m.cov.csv").exists()
