@@ -840,9 +840,11 @@ fn map_readings(s: &Structure, readings: &[Reading]) -> Result<Mapped, Error> {
     for (i, r) in readings.iter().enumerate() {
         let g = s.readout(&format!("reading {i}"), &r.label)?;
         if let Some(&(d, _)) = g.terms.iter().find(|&&(d, _)| s.fixed[d]) {
+            // Named by the reading, as every other reading error is (the CSV reader's callers
+            // put the file and line in front of "reading N").
             return Err(crate::frame::FrameError::FixedDof {
-                label: s.labels[d].to_string(),
-                role: "measured",
+                label: format!("reading {i}: {}", s.labels[d]),
+                role: "measured (the model holds it at 0; to read a support's give, model it as a spring)",
             }
             .into());
         }

@@ -211,7 +211,7 @@ CSV = [
     # found when the readings meet the model (identify)
     ("case-unknown", _row("case99,7,,ux,1.0,0.1"), E.MeasurementError, "case99"),
     ("dof-not-in-model", _row("case01,999,,ux,1.0,0.1"), E.ModelError, "999"),
-    ("dof-fixed", _row("case01,1,,ux,1.0,0.1"), E.ModelError, "node 1 ux"),
+    ("dof-fixed", _row("case01,1,,ux,1.0,0.1"), E.ModelError, "bad.csv, line 2: reading 0: node 1 ux is a fixed DOF"),
     ("joint-rotation-no-branch", _row("case01,7,,rx,1.0,0.1"), E.ModelError, "node 7"),
     ("reading-duplicate", lambda t: t + t.splitlines()[1] + "\n", E.MeasurementError, "measured twice"),
     ("reading-overflows", _row("case01,7,,ux,1e300,1e-10"), E.NumericalError, "reading 0"),
