@@ -223,8 +223,9 @@ fn bad_measurement_input() {
         identify(&p, &truth, &Options::default()),
         Err(Error::Identify(IdentifyError::TooFewReadings {
             readings: 8,
-            parameters: 9
-        }))
+            parameters: 9,
+            remedy,
+        })) if remedy.contains("prior")
     ));
     // a model without joints has nothing to identify
     let mut nj = examples::cube::cube();

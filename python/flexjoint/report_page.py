@@ -95,12 +95,15 @@ def _cluster_lines(report: dict) -> list[str]:
         return []
     entry = next((r for r in report.get("ranking", []) if r["effect"] == v["effect"]), None)
     seps = {m["effect"]: m for m in (entry or {}).get("cluster_members", [])}
+    # Where the design module finds no measurement that separates a pair, the first-order
+    # signatures' "differ most at" would read as advice that cannot work: left out for it.
+    inseparable = {f for x in v.get("separators") or [] if not x["separable"] for f in x["families"]}
     items = []
     for why in reasons:
         fam = why.split(":", 1)[0]
         m = seps.get(fam)
         sep = ""
-        if m and (m.get("separating_sensors") or m.get("separating_cases")):
+        if m and fam not in inseparable and (m.get("separating_sensors") or m.get("separating_cases")):
             sep = (f" To separate them, their readings differ most at {', '.join(m.get('separating_sensors') or [])}"
                    f" in load case(s) {', '.join(m.get('separating_cases') or [])}.")
         items.append(f"<li>{html.escape(why + '.' + sep)}</li>")

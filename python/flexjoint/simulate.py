@@ -48,7 +48,7 @@ class Measurements:
         cov = "diagonal V_m" if self.V_m is None else "full V_m"
         src = f", source={self.source!r}" if self.source else ""
         return (f"Measurements({len(self.rows)} readings, {len(cases)} load cases, {len(sensors)} sensors, "
-                f"{cov}{', exact values' if self.exact is not None else ''}{src})")
+                f"{cov}{', with the noise-free values (exact)' if self.exact is not None else ''}{src})")
 
     @classmethod
     def from_csv(cls, path: str, covariance: str | None = "auto") -> Measurements:

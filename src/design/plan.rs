@@ -447,7 +447,8 @@ fn discriminate_layout(
     let d = Discriminator::new(inf, &eff, req.alpha);
     let swaps = d.exchange_with(sel, req.goal == "both", progress);
     notes.push(format!(
-        "goal {}: {swaps} exchange(s) from the {:?}-optimal layout; families separated: {}",
+        "goal {}: {swaps} exchange(s) from the {:?}-optimal layout; the families it discriminates between (the pairs \
+         no layout of the candidates separates are listed in `inseparable`): {}",
         req.goal,
         req.criterion,
         eff.families.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")

@@ -638,7 +638,7 @@ fn refit_reason(
     let cox = opts.cluster_bootstrap.zip(r.cox_p).filter(|(level, p)| p > level);
     if chi2 <= best_chi2 + opts.cluster_chi2 {
         format!(
-            "{fam}: its exact refit ({}) reaches χ² {chi2:.2}, within {} of the adopted {adopted}'s {best_chi2:.2}",
+            "{fam}: its exact refit ({}) reaches χ² {chi2:.2}, within {} (cluster_chi2) of the adopted {adopted}'s {best_chi2:.2}",
             r.location,
             crate::util::num(opts.cluster_chi2)
         )

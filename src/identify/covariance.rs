@@ -788,8 +788,15 @@ pub(crate) fn finish_fit(
     let residuals: Vec<f64> = r[..n].to_vec();
     let chi2: f64 = residuals.iter().map(|v| v * v).sum();
     check_finite(&k, &std, &covariance, &residuals, &withheld, chi2, condition)?;
-    let poorly = poorly_determined_indices(&sigma, &V);
-    if let Some(note) = poorly_note(problem, &sigma, &V, &poorly, res.prior.is_some()) {
+    // A direction the readings do not see at all is not determined (its note above), not poorly
+    // determined, and a parameter whose std is withheld is not listed with one (a new-user test
+    // found a spring named "not determined" and then "poorly determined, std 8590845%").
+    let seen: Vec<usize> = (0..sigma.len()).filter(|a| !null.contains(a)).collect();
+    let sigma_seen: Vec<f64> = seen.iter().map(|&a| sigma[a]).collect();
+    let V_seen = Mat::<f64>::from_fn(V.nrows(), seen.len(), |i, c| V[(i, seen[c])]);
+    let mut poorly = poorly_determined_indices(&sigma_seen, &V_seen);
+    poorly.retain(|i| !not_determined.contains(i));
+    if let Some(note) = poorly_note(problem, &sigma_seen, &V_seen, &poorly, res.prior.is_some()) {
         notes.push(note);
     }
     let bound: Vec<usize> = (0..p).filter(|&j| end.held[j]).collect();
@@ -993,6 +1000,9 @@ fn held_notes(
 /// The note naming the poorly determined parameters and the weakest combination, for the
 /// driver's SVD (`V` rows by parameter).
 fn poorly_note(problem: &Problem<'_>, sigma: &[f64], V: &Mat<f64>, flagged: &[usize], prior: bool) -> Option<String> {
+    if flagged.is_empty() {
+        return None;
+    }
     let (sd, a) = sigma
         .iter()
         .enumerate()
@@ -1003,14 +1013,15 @@ fn poorly_note(problem: &Problem<'_>, sigma: &[f64], V: &Mat<f64>, flagged: &[us
     let names: Vec<&str> = flagged.iter().map(|&i| problem.names[i].as_str()).collect();
     Some(format!(
         "poorly determined{}: {} (each in a direction whose std exceeds {:.0}% of the parameter); the weakest is {} \
-         with a std of {:.0}% (eigenvalue ratio {:.2e}): more load cases or sensors where they see it, a prior, or a \
+         with a std of {:.0}% (eigenvalue ratio {:.2e}): more load cases or sensors where they see it, {}, or a \
          simpler joint model",
         if prior { " even with the prior" } else { "" },
         names.join(", "),
         100.0 * POORLY_DETERMINED,
         combination_of(V, a, &problem.names).0,
         100.0 * sd,
-        (sigma[a] / hi).powi(2)
+        (sigma[a] / hi).powi(2),
+        if prior { "a narrower prior" } else { "a prior" }
     ))
 }
 

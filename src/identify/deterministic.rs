@@ -67,6 +67,7 @@ pub fn deterministic(
         return Err(IdentifyError::TooFewReadings {
             readings: problem.n_readings(),
             parameters: p,
+            remedy: "",
         }
         .into());
     }

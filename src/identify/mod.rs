@@ -66,13 +66,15 @@ pub enum IdentifyError {
     NoParameters,
     /// No more readings than parameters (Eq. 9 needs redundancy).
     #[error(
-        "{readings} readings for {parameters} parameters: the probabilistic method needs more readings than parameters"
+        "{readings} readings for {parameters} parameters: the probabilistic method needs more readings than parameters{remedy}"
     )]
     TooFewReadings {
         /// How many readings were given.
         readings: usize,
         /// How many parameters the model has to identify.
         parameters: usize,
+        /// What would make it work with this estimator (empty where nothing but more readings).
+        remedy: &'static str,
     },
     /// A reading without σ, and no V_m to weight it.
     #[error("reading {index} ({label}, case '{case}') has no sigma and no covariance matrix was given")]
@@ -1086,6 +1088,8 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         return Err(IdentifyError::TooFewReadings {
             readings: problem.n_readings(),
             parameters: p,
+            remedy: "; a prior on the springs (prior={'factor': F}, --prior-factor F) gives the maximum \
+                     a-posteriori estimate from fewer",
         }
         .into());
     }

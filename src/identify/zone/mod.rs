@@ -552,6 +552,7 @@ pub fn identify_zone_on(
         return Err(IdentifyError::TooFewReadings {
             readings: readings.len(),
             parameters: names.len(),
+            remedy: "",
         }
         .into());
     }
