@@ -17,7 +17,9 @@
 //! its smallest eigenvalue is about −1e-2 of the largest: a direction of the region far stiffer
 //! than the readings can resolve): the fit then ends on the edge of the cone, and the note says
 //! so (the unconstrained Gauss-Newton step from the estimate leaves it). `converged` is the
-//! driver's certificate, or a stall at the round-off floor [`ROUND_OFF_DECREASE`].
+//! driver's certificate, or a stall at the round-off floor [`ROUND_OFF_DECREASE`]. Where the
+//! design leaves directions blind (`refuse_undetermined` false), a compliance nearing the edge
+//! is moved along them at re-centring, χ² unchanged (`centred_in_blind`).
 //!
 //! Measured against the barrier method this replaces (docs/joint-models.md, "The full joint"):
 //! on the beam tee's 8 noisy seeds the same χ² or up to 8.2e-4 above it (1.1e-6 of χ²), in
@@ -335,6 +337,150 @@ fn theta_scales(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]
     sc
 }
 
+/// A full joint's compliance nearer the edge of the positive definite cone than this, as the
+/// smallest generalized eigenvalue of C_f against the start's C_s (along every direction at
+/// least this share of the start's compliance), is moved along the directions the readings do
+/// not see (`centred_in_blind`) when it has any, in a fit with `refuse_undetermined` false.
+pub const CENTRE_BELOW: f64 = 0.5;
+
+/// A direction the readings do not see: the change of the parameters, and its vector in the
+/// Jacobian's unit columns (which says which parameters it involves).
+type Blind = (Vec<f64>, Vec<f64>);
+
+/// The directions of the parameters the readings do not see at the whitened Jacobian `Jw` (the
+/// full joints' columns in their compliance entries, [`set_dh_dc`]): the null directions of `Jw`
+/// with unit columns ([`covariance::null_and_condition`]), each carried back to a change of the
+/// parameters by the column norms (a column the readings do not see at all,
+/// [`covariance::SEEN_COLUMN`], by `entry_scale`), with its unit-column vector beside it. None
+/// when there are fewer readings than parameters (the thin SVD would not hold every null
+/// direction).
+fn blind_directions(Jw: &Mat<f64>, entry_scale: &[f64]) -> Result<Option<Vec<Blind>>, Error> {
+    if Jw.nrows() < Jw.ncols() {
+        return Ok(None);
+    }
+    let (E, norms) = covariance::unit_columns(Jw, covariance::SEEN_COLUMN);
+    let top = norms.iter().copied().fold(0.0f64, f64::max);
+    let (sigma, V) = covariance::singular_values_and_V(&E, "the full joint's blind directions")?;
+    let (null, _) = covariance::null_and_condition(&sigma);
+    Ok(Some(
+        null.iter()
+            .map(|&a| {
+                let unit: Vec<f64> = (0..Jw.ncols()).map(|j| V[(j, a)]).collect();
+                let z = (0..Jw.ncols())
+                    .map(|j| {
+                        if norms[j] > covariance::SEEN_COLUMN * top {
+                            unit[j] / norms[j]
+                        } else {
+                            unit[j] * entry_scale[j]
+                        }
+                    })
+                    .collect();
+                (z, unit)
+            })
+            .collect(),
+    ))
+}
+
+/// S^(−1/2) and S^(1/2) of a symmetric positive definite `S` (None if it is not).
+fn whitening(S: &Mat<f64>) -> Option<(Mat<f64>, Mat<f64>)> {
+    let evd = S.self_adjoint_eigen(Side::Lower).ok()?;
+    let (Q, s) = (evd.U(), evd.S().column_vector());
+    let m = S.nrows();
+    if !(0..m).all(|i| s[i] > 0.0 && s[i].is_finite()) {
+        return None;
+    }
+    let root = |p: f64| Mat::<f64>::from_fn(m, m, |a, b| (0..m).map(|i| Q[(a, i)] * s[i].powf(p) * Q[(b, i)]).sum());
+    Some((root(-0.5), root(0.5)))
+}
+
+/// Whether `C` is nearer the edge of the cone than [`CENTRE_BELOW`] of the start `S` along some
+/// direction (its smallest generalized eigenvalue against S).
+fn near_edge(C: &Mat<f64>, S: &Mat<f64>) -> bool {
+    whitening(S)
+        .and_then(|(W, _)| smallest_eigen(&(&W * C * &W)))
+        .is_some_and(|(phi, _)| phi < CENTRE_BELOW)
+}
+
+/// The smallest eigenvalue and its eigenvector of the symmetric `G`.
+fn smallest_eigen(G: &Mat<f64>) -> Option<(f64, Vec<f64>)> {
+    let evd = G.self_adjoint_eigen(Side::Lower).ok()?;
+    let s = evd.S().column_vector();
+    let U = evd.U();
+    Some((s[0], (0..G.nrows()).map(|i| U[(i, 0)]).collect()))
+}
+
+/// A compliance `C` near the edge of the cone (below [`CENTRE_BELOW`] of the start `S` along
+/// some direction) moved along the blind directions `dirs` (compliance changes the readings do
+/// not see, so that χ² is unchanged) to raise its smallest generalized eigenvalue against `S`,
+/// λ_min(W C W) with W = S^(−1/2): a supergradient ascent of that concave function (its
+/// supergradient along N is vᵀ W N W v, v the smallest eigenvector), each step kept only if it
+/// raises it, up to λ_min = 1 (the start's level) and a move of 10 times the start in W's
+/// units. None when it is not near the edge, or no step raises it by half.
+///
+/// Why: where the design leaves directions blind, the fit's minimum-norm steps do not move
+/// along them, and a compliance whose seen part the data push towards a stiffer region can
+/// then only approach the edge of the cone, which the factor coordinates reach linearly (on the
+/// beam tee loaded at one interface, with a second joint: 0.1 of χ² short of the convex
+/// minimum after 300 iterations, and still 0.03 short after 3000), although the blind part of
+/// C could keep it inside (that minimum is interior: tests/python/test_joint_models.py).
+fn centred_in_blind(C: &Mat<f64>, S: &Mat<f64>, dirs: &[Mat<f64>]) -> Option<Mat<f64>> {
+    let (W, Winv) = whitening(S)?;
+    let m = S.nrows();
+    let G0 = &W * C * &W;
+    let (phi0, _) = smallest_eigen(&G0)?;
+    if phi0 >= CENTRE_BELOW || dirs.is_empty() {
+        return None;
+    }
+    let N: Vec<Mat<f64>> = dirs
+        .iter()
+        .filter_map(|D| {
+            let M = &W * D * &W;
+            let f = M.norm_l2();
+            (f > 0.0 && f.is_finite()).then(|| M * (1.0 / f))
+        })
+        .collect();
+    let at = |t: &[f64]| {
+        let mut G = G0.clone();
+        for (Ni, &ti) in N.iter().zip(t) {
+            G += Ni * ti;
+        }
+        G
+    };
+    let (mut t, mut alpha) = (vec![0.0; N.len()], 0.5 * (1.0 - phi0));
+    let (mut phi, mut v) = smallest_eigen(&G0)?;
+    for _ in 0..60 {
+        if phi >= 1.0 || alpha < 1e-4 {
+            break;
+        }
+        let g: Vec<f64> = N
+            .iter()
+            .map(|Ni| {
+                (0..m)
+                    .flat_map(|a| (0..m).map(move |b| (a, b)))
+                    .map(|(a, b)| v[a] * Ni[(a, b)] * v[b])
+                    .sum()
+            })
+            .collect();
+        let gn = g.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if gn <= 1e-12 {
+            break;
+        }
+        let trial: Vec<f64> = t.iter().zip(&g).map(|(ti, gi)| ti + alpha * gi / gn).collect();
+        let Some((phi_t, v_t)) =
+            smallest_eigen(&at(&trial)).filter(|_| trial.iter().map(|x| x * x).sum::<f64>() <= 100.0)
+        else {
+            alpha *= 0.5;
+            continue;
+        };
+        if phi_t > phi {
+            (t, phi, v, alpha) = (trial, phi_t, v_t, alpha * 1.5);
+        } else {
+            alpha *= 0.5;
+        }
+    }
+    (phi > 1.5 * phi0.max(0.0) && phi > phi0).then(|| &Winv * at(&t) * &Winv)
+}
+
 /// Eq. 9's whitened residual of a problem with full joints in the driver's coordinates
 /// ([`super::fit::Residual`]): each full joint's compliance in its Cholesky factor
 /// ([`ComplianceFactor::full`]), re-centred after every accepted step
@@ -357,6 +503,10 @@ struct FullResidual<'p, 'a> {
     starts: Vec<Mat<f64>>,
     /// The last evaluation with a Jacobian.
     last: RefCell<Option<LastJacobian>>,
+    /// Whether blind directions are expected ([`Options::refuse_undetermined`] false) and a
+    /// compliance near the cone's edge is moved along them (`centred`); with the default the
+    /// design was checked identifiable before the fit, and there are none.
+    centre: bool,
 }
 
 /// The full joints' factors at one reference and the bounds of every coordinate with them.
@@ -377,8 +527,8 @@ impl Chart {
 type LastJacobian = (Vec<f64>, Vec<f64>, Mat<f64>);
 
 impl<'p, 'a> FullResidual<'p, 'a> {
-    /// The coordinates with their reference at `k`, the fit's start.
-    fn new(problem: &'p Problem<'a>, k: &[f64]) -> Result<Self, Error> {
+    /// The coordinates with their reference at `k`, the fit's start; `centre`: see the field.
+    fn new(problem: &'p Problem<'a>, k: &[f64], centre: bool) -> Result<Self, Error> {
         let layout = Layout::of(problem);
         let starts = layout
             .blocks
@@ -396,6 +546,7 @@ impl<'p, 'a> FullResidual<'p, 'a> {
             chart: RefCell::new(Chart { blocks: vec![], lo, hi }),
             starts,
             last: RefCell::new(None),
+            centre,
         };
         let chart = res
             .chart_at(k)
@@ -460,6 +611,82 @@ impl<'p, 'a> FullResidual<'p, 'a> {
             b.chain(Jw, x, &mut A);
         }
         A
+    }
+
+    /// The parameters `k` (at x, whose Jacobian the last evaluation holds) with each full
+    /// joint near the edge of the cone moved along the directions the readings do not see
+    /// ([`centred_in_blind`]; only directions within its own compliance entries), when that
+    /// keeps χ² (to 1e-9 of it); None otherwise, or without blind directions.
+    fn centred(&self, x: &[f64], k: &[f64]) -> Result<Option<Vec<f64>>, Error> {
+        if !self.centre {
+            return Ok(None);
+        }
+        let last = self.last.borrow();
+        let Some((_, _, Jw)) = last.as_ref().filter(|(at, _, _)| at.as_slice() == x) else {
+            return Ok(None);
+        };
+        let problem = self.rest.problem;
+        let Ok(theta) = self.layout.to_theta(k) else {
+            return Ok(None);
+        };
+        // Cheap first: is any block near the edge? Only then the SVD for the blind directions.
+        let near: Vec<usize> = (0..self.layout.blocks.len())
+            .filter(|&i| {
+                let b = &self.layout.blocks[i];
+                let C = full::matrix(b.n, &gather(&b.pos, &theta));
+                near_edge(&C, &self.starts[i])
+            })
+            .collect();
+        if near.is_empty() {
+            return Ok(None);
+        }
+        let Some(dirs) = blind_directions(Jw, &theta_scales(problem, &self.layout, &theta, k))? else {
+            return Ok(None);
+        };
+        let mut c = theta.clone();
+        let mut any = false;
+        for i in near {
+            let b = &self.layout.blocks[i];
+            let own: Vec<Mat<f64>> = dirs
+                .iter()
+                .filter(|(_, u)| {
+                    (0..u.len())
+                        .filter(|j| !b.pos.contains(j))
+                        .map(|j| u[j] * u[j])
+                        .sum::<f64>()
+                        <= 1e-12
+                })
+                .map(|(z, _)| full::matrix(b.n, &gather(&b.pos, z)))
+                .collect();
+            let C = full::matrix(b.n, &gather(&b.pos, &theta));
+            if let Some(Cc) = centred_in_blind(&C, &self.starts[i], &own) {
+                for (&p, v) in b.pos.iter().zip(coupled::parameters(Cc.as_ref())) {
+                    c[p] = v;
+                }
+                any = true;
+            }
+        }
+        if !any {
+            return Ok(None);
+        }
+        let mut kc = k.to_vec();
+        for b in &self.layout.blocks {
+            let Some(K) = spd_inverse(&full::matrix(b.n, &gather(&b.pos, &c))) else {
+                return Ok(None);
+            };
+            for (&p, v) in b.pos.iter().zip(coupled::parameters(K.as_ref())) {
+                kc[p] = v;
+            }
+        }
+        if !problem.admissible(&kc) {
+            return Ok(None);
+        }
+        let chi2 = |k: &[f64]| -> Result<f64, Error> {
+            let (h, _) = problem.response_and_jacobian(k, false)?;
+            Ok(problem.whitened_residual(&h).squared_norm_l2())
+        };
+        let (before, after) = (chi2(k)?, chi2(&kc)?);
+        Ok((after <= before + 1e-9 * before.max(1.0)).then_some(kc))
     }
 
     /// Whether a full joint's factor has a diagonal on the stiff (lower: C's direction small)
@@ -527,6 +754,12 @@ impl fit::Residual for FullResidual<'_, '_> {
     /// to the driver's evaluation there. The chart is replaced only when all of it is formed.
     fn recentre(&self, x: &[f64]) -> Result<Option<fit::Recentred>, Error> {
         let k = self.to_k(x).ok_or(IdentifyError::InadmissibleEstimate)?;
+        // Near the cone's edge, a compliance with blind directions is moved along them first
+        // (χ² unchanged, checked): the point then differs, and A is the driver's to evaluate.
+        let (k, moved) = match self.centred(x, &k)? {
+            Some(kc) => (kc, true),
+            None => (k, false),
+        };
         // Not positive definite to working accuracy at the new reference: keep the old chart.
         let Some(chart) = self.chart_at(&k) else {
             return Ok(None);
@@ -536,7 +769,9 @@ impl fit::Residual for FullResidual<'_, '_> {
         };
         let xn = chart.clamp(&exact);
         let A = match &*self.last.borrow() {
-            Some((at, k_at, Jw)) if at.as_slice() == x && xn == exact => Some(self.chain(&chart, Jw, k_at, &xn)),
+            Some((at, k_at, Jw)) if !moved && at.as_slice() == x && xn == exact => {
+                Some(self.chain(&chart, Jw, k_at, &xn))
+            }
             _ => None,
         };
         *self.chart.borrow_mut() = chart;
@@ -644,7 +879,7 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
         ..opts.driver()
     };
     dopts.validate()?;
-    let res = FullResidual::new(problem, &k)?;
+    let res = FullResidual::new(problem, &k, !opts.refuse_undetermined)?;
     let x0 = res
         .to_x(&k)
         .ok_or_else(|| ill_conditioned_start(problem, res.layout.blocks[0].joint))?;
@@ -707,6 +942,43 @@ mod tests {
 
     fn spd(m: usize, seed: u64) -> Mat<f64> {
         crate::linalg::random_spd(m, seed, 0.5)
+    }
+
+    /// The move along blind directions: C = S^(1/2) diag(0.01, 1, 1) S^(1/2) (the generalized
+    /// eigenvalue 0.01 along S^(1/2) e1) with the blind direction that raises exactly it is
+    /// moved to the start's level (λ_min against S at least 1) along that direction only; a
+    /// blind direction along another eigenvector cannot raise it (None), and a compliance
+    /// inside [`CENTRE_BELOW`] is left alone. Three seeds of S.
+    #[test]
+    fn a_compliance_near_the_edge_moves_along_the_blind_direction_that_raises_it() {
+        for seed in 1..=3u64 {
+            let S = spd(3, seed);
+            let (W, R) = whitening(&S).unwrap();
+            let G = Mat::<f64>::from_fn(3, 3, |i, j| {
+                if i != j {
+                    0.0
+                } else if i == 0 {
+                    0.01
+                } else {
+                    1.0
+                }
+            });
+            let C = &R * &G * &R;
+            let e = |a: usize| Mat::<f64>::from_fn(3, 3, |i, j| if i == a && j == a { 1.0 } else { 0.0 });
+            let raising = &R * e(0) * &R;
+            let moved =
+                centred_in_blind(&C, &S, std::slice::from_ref(&raising)).expect("near the edge, a raising direction");
+            let (phi, _) = smallest_eigen(&(&W * &moved * &W)).unwrap();
+            assert!(phi >= 1.0 - 1e-12, "seed {seed}: {phi}");
+            // The change is a multiple of the direction given.
+            let d = &moved - &C;
+            let t = d[(0, 0)] / raising[(0, 0)];
+            let off = (&d - &raising * t).norm_l2() / d.norm_l2();
+            assert!(t > 0.0 && off < 1e-12, "seed {seed}: t {t}, off {off:e}");
+            assert!(centred_in_blind(&C, &S, &[&R * e(1) * &R]).is_none(), "seed {seed}");
+            assert!(centred_in_blind(&S, &S, &[raising]).is_none(), "seed {seed}");
+            assert!(near_edge(&C, &S) && !near_edge(&S, &S));
+        }
     }
 
     /// ∂k/∂c against central differences of k(c) = vech((C)⁻¹), two sizes, three seeds.

@@ -579,7 +579,7 @@ pub(crate) fn unit_columns(J: &Mat<f64>, cut: f64) -> (Mat<f64>, Vec<f64>) {
 
 /// The singular values and right singular vectors of `M` (its thin SVD); `what` names it in
 /// the error when the SVD does not converge.
-fn singular_values_and_V(M: &Mat<f64>, what: &str) -> Result<(Vec<f64>, Mat<f64>), Error> {
+pub(crate) fn singular_values_and_V(M: &Mat<f64>, what: &str) -> Result<(Vec<f64>, Mat<f64>), Error> {
     let svd = M.thin_svd().map_err(|_| NumericalError::NoConvergence {
         what: what.into(),
         operation: "the SVD",

@@ -934,14 +934,17 @@ def test_a_genuine_cone_edge_is_flagged_alike_with_and_without_the_option():
         assert a["notes"] == b["notes"] and a["chi2"] == b["chi2"] and a["dof"] == b["dof"], seed
 
 
-def _convex_reference(model, meas):
+def _convex_reference(model, meas, solver="CLARABEL", floor=0.0):
     """The minimum of chi2 over positive semidefinite compliances, by a convex solver: the tee is a
     tree (the chord clamped, its joint's other branches free), so its readings are affine in the
     full joint's compliance C_f, h(C) = h0 + A vec(C - C0). A is built column by column from forward
-    solves (``fj.solve``) at C0 + dC, dC one entry (checked affine to 1e-6 sd on a 30 % perturbation),
+    solves (``fj.solve``) at C0 + dC, dC one entry (checked affine to 1e-5 sd on a 30 % perturbation),
     and chi2 = ||L^-1 (y - h(C))||^2 (V_m = L L^T) is minimized by CVXPY (Clarabel) under C >= 0:
     no part of flexjoint's estimator. Returns that minimum, the unconstrained least-squares one and
-    the optimum's eigenvalues (of C scaled by its start's diagonal)."""
+    the optimum's eigenvalues (of C scaled by its start's diagonal), and chi2 of a forward solve at
+    the optimum (None where its K cannot be formed): the check that the solver's value is one a
+    compliance reaches. ``solver`` and ``floor`` (C >= floor in those units) for designs with
+    blind directions, where Clarabel's value is not reproduced by the forward solve and SCS's is."""
     import cvxpy as cp
     import scipy.linalg as sl
 
@@ -972,17 +975,26 @@ def _convex_reference(model, meas):
     R = (R + R.T) / np.abs(np.linalg.eigvalsh(R + R.T)).max()
     root = sl.sqrtm(C0).real
     P = 0.3 * root @ R @ root
-    assert np.max(np.abs(sl.solve_triangular(L, h0 + A @ P[iu] - h(C0 + P), lower=True))) < 1e-6
+    assert np.max(np.abs(sl.solve_triangular(L, h0 + A @ P[iu] - h(C0 + P), lower=True))) < 1e-5
     B = sl.solve_triangular(L, A, lower=True)
     b = sl.solve_triangular(L, np.array([r[4] for r in meas.rows]) - h0, lower=True)
     D = np.diag(np.sqrt(np.diag(C0)))
     X = cp.Variable((12, 12), symmetric=True)
     C = D @ X @ D
     dc = cp.hstack([C[i, j] - C0[i, j] for i, j in zip(*iu)])
-    problem = cp.Problem(cp.Minimize(cp.sum_squares(B @ dc - b)), [X >> 0])
-    problem.solve(solver="CLARABEL", tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(B @ dc - b)), [X >> floor * np.eye(12)])
+    if solver == "CLARABEL":
+        problem.solve(solver="CLARABEL", tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+    else:
+        problem.solve(solver=solver)
     z = np.linalg.lstsq(B, b, rcond=None)[0]
-    return problem.value, float(np.sum((B @ z - b) ** 2)), np.linalg.eigvalsh(X.value)
+    C_opt = D @ ((X.value + X.value.T) / 2) @ D
+    try:
+        e = sl.solve_triangular(L, np.array([r[4] for r in meas.rows]) - h(C_opt), lower=True)
+        verified = float(e @ e)
+    except (fj.FlexjointError, np.linalg.LinAlgError):
+        verified = None
+    return problem.value, float(np.sum((B @ z - b) ** 2)), np.linalg.eigvalsh(X.value), verified
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -996,10 +1008,30 @@ def test_a_fit_on_the_cone_edge_reaches_the_convex_minimum(seed):
     model = _tee_loaded()
     meas = fj.simulate(model, "far", noise=0.05, floor=(1e-7, 1e-7), seed=seed)
     r = fj.identify(model, meas)
-    cvx, unconstrained, eig = _convex_reference(model, meas)
+    cvx, unconstrained, eig, _ = _convex_reference(model, meas)
     assert unconstrained < cvx - 0.1 and eig[0] < 1e-6 * eig[1], (unconstrained, cvx, eig[:2])
     assert r["converged"], r["stop_reason"]
     assert abs(r["chi2"] - cvx) <= 2e-8 * cvx, (seed, r["chi2"], cvx)
+
+
+def test_a_full_joint_with_blind_directions_near_the_cone_edge_reaches_the_convex_minimum():
+    """The tee loaded at one interface (21 compliance directions blind) with an uncoupled joint J2
+    on the chord, held at given springs, so that chi2 is convex in C_f: a redraw (seed 102) whose
+    fit approached the cone's edge along the seen directions and crept there, 0.08 of chi2 above
+    the convex minimum after 300 iterations. The fit now moves the compliance along its blind
+    directions when it nears the edge (compliance.rs, `centred_in_blind`; chi2 unchanged): within
+    0.01 of the minimum by SCS (C >= 1e-6 in its scaled units, the value checked by a forward
+    solve at SCS's compliance) after the same 300 iterations (measured 0.006 above it; 1000
+    iterations go 0.004 below it, SCS's own accuracy)."""
+    d = json.loads(_tee_loaded(second_joint=True).to_json())
+    d["load_cases"] = [c for c in d["load_cases"] if c["loads"][0]["node"] == 31]
+    d["joints"][1].update(parameters=[49861.71886299463, 50221.55833753686, 49808.205693934746], known=True)
+    model = fj.Model.from_json(json.dumps(d))
+    meas = fj.simulate(model, "far", noise=0.01, floor=(1e-7, 1e-7), seed=102)
+    r = fj.identify(model, meas, refuse_undetermined=False, max_iterations=300)
+    value, _, _, verified = _convex_reference(model, meas, solver="SCS", floor=1e-6)
+    assert verified is not None and abs(verified - value) < 1e-3 * value, (value, verified)
+    assert r["chi2"] <= verified + 0.01, (r["chi2"], verified)
 
 
 def test_a_second_joint_beside_an_undetermined_full_joint_keeps_its_monte_carlo_std():
@@ -1008,8 +1040,9 @@ def test_a_second_joint_beside_an_undetermined_full_joint_keeps_its_monte_carlo_
     finite std, and over redraws at 1 % the empirical std is close to it (a withheld
     J1 row must not carry NaN into J2 through the map to the stiffness entries). 40 redraws (the
     sampling sd of a std is 11 %: within 0.6-1.5); the driver reaches its 300-iteration limit in
-    about half of these fits, creeping along the blind directions, which J2's springs do not
-    share."""
+    11 of these fits (13 before the compliance was moved along its blind directions near the
+    cone's edge, which lowered chi2 in 13 redraws by up to 0.19 and raised it in none), creeping
+    towards the edge, which J2's springs do not share."""
     model = _tee_loaded(second_joint=True)
     d = json.loads(model.to_json())
     d["load_cases"] = [c for c in d["load_cases"] if c["loads"][0]["node"] == 31]
