@@ -78,6 +78,7 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     ``notes`` start with the measurements' own, such as :func:`read_csv`'s fallback to a diagonal
     V_m)."""
     zone_notes = []
+    caller_model = model  # the provenance's: what the caller gave (and fj.report is given)
     if baseline == "rigid-zone":
         model, zone_notes, zone_fit = _rigid_zone_baseline(model, measurements)
     elif baseline != "model":
@@ -102,7 +103,7 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     rep["baseline"] = {"joint_model": baseline}
     given = {"alpha": alpha, "draws": draws, "seed": seed, "max_steps": max_steps,
              "cluster_threshold": cluster_threshold, "loo": loo}
-    rep["provenance"] = _provenance(model, measurements, {
+    rep["provenance"] = _provenance(caller_model, measurements, {
         **{k: DEFAULTS[k] if v is None else v for k, v in given.items()}, "families": None if families is None else list(families), "custom": len(custom or []),
         "baseline": baseline, "initial": "model" if initial is None else "given", **options})
     if baseline == "rigid-zone":

@@ -89,8 +89,6 @@ def simulate(model: Model, sensors="joint", *, parameters=None, noise: float | N
     model = with_solver(model, ordering, threads)
     if isinstance(sensors, str):
         sensors = model.sensor_set(sensors)
-    if floor is not None and not isinstance(floor, (tuple, list)):
-        floor = (floor, floor)  # one number for both kinds; the core checks every item
     rows, V, exact = _core.simulate(model, sensors, parameters, noise, absolute, floor, weight_relative, seed, bias,
                                     reference, cases, averaging)
     return Measurements(rows, V, exact)

@@ -338,47 +338,71 @@ fn theta_scales(problem: &Problem<'_>, layout: &Layout, theta: &[f64], k: &[f64]
 }
 
 /// A full joint's compliance nearer the edge of the positive definite cone than this, as the
-/// smallest generalized eigenvalue of C_f against the start's C_s (along every direction at
-/// least this share of the start's compliance), is moved along the directions the readings do
-/// not see (`centred_in_blind`) when it has any, in a fit with `refuse_undetermined` false.
-pub const CENTRE_BELOW: f64 = 0.5;
+/// smallest generalized eigenvalue of C_f against the start's C_s (along some direction less
+/// than this share of the start's compliance), is moved along the directions the readings do
+/// not see (`centred_in_blind`) when it has any, in a fit with `refuse_undetermined` false, up
+/// to [`CENTRE_TO`]. Why 0.25: well inside the factor's box (1e-8 of the start, the rigid
+/// limit), so that a fit that only passes near the edge is not moved, and far enough out that
+/// the steps which approach the edge still have room.
+pub const CENTRE_BELOW: f64 = 0.25;
 
-/// A direction the readings do not see: the change of the parameters, and its vector in the
-/// Jacobian's unit columns (which says which parameters it involves).
-type Blind = (Vec<f64>, Vec<f64>);
+/// How far the move along blind directions goes: until the smallest generalized eigenvalue
+/// reaches this (twice [`CENTRE_BELOW`], so that the next steps do not trigger it at once), and
+/// no further: a larger move would change the blind part of C_f, which the readings do not
+/// determine, more than the fit needs (it shows in the fitted model's response to loads the
+/// test did not apply).
+pub const CENTRE_TO: f64 = 0.5;
 
 /// The directions of the parameters the readings do not see at the whitened Jacobian `Jw` (the
-/// full joints' columns in their compliance entries, [`set_dh_dc`]): the null directions of `Jw`
-/// with unit columns ([`covariance::null_and_condition`]), each carried back to a change of the
-/// parameters by the column norms (a column the readings do not see at all,
-/// [`covariance::SEEN_COLUMN`], by `entry_scale`), with its unit-column vector beside it. None
-/// when there are fewer readings than parameters (the thin SVD would not hold every null
-/// direction).
-fn blind_directions(Jw: &Mat<f64>, entry_scale: &[f64]) -> Result<Option<Vec<Blind>>, Error> {
+/// full joints' columns in their compliance entries, [`set_dh_dc`]), as `min_norm_step` finds
+/// them: the null directions of J_s = Jw diag(`sc`) with unit columns
+/// ([`covariance::null_and_condition`]; a column at most [`covariance::SEEN_COLUMN`] of the
+/// largest is not seen at all). Returned as (Z, U): Z's columns the changes of the parameters
+/// (p x q), U's the same directions in J_s's unit columns (which parameters they involve, on
+/// one scale). None when the SVD fails or there are fewer readings than parameters (the thin
+/// SVD would not hold every null direction): the move they serve is optional.
+fn blind_directions(Jw: &Mat<f64>, sc: &[f64]) -> Option<(Mat<f64>, Mat<f64>)> {
     if Jw.nrows() < Jw.ncols() {
-        return Ok(None);
+        return None;
     }
-    let (E, norms) = covariance::unit_columns(Jw, covariance::SEEN_COLUMN);
+    let (E, norms) = covariance::unit_columns(&covariance::scale_columns(Jw, sc), covariance::SEEN_COLUMN);
     let top = norms.iter().copied().fold(0.0f64, f64::max);
-    let (sigma, V) = covariance::singular_values_and_V(&E, "the full joint's blind directions")?;
+    let (sigma, V) = covariance::singular_values_and_V(&E, "the full joint's blind directions").ok()?;
     let (null, _) = covariance::null_and_condition(&sigma);
-    Ok(Some(
-        null.iter()
-            .map(|&a| {
-                let unit: Vec<f64> = (0..Jw.ncols()).map(|j| V[(j, a)]).collect();
-                let z = (0..Jw.ncols())
-                    .map(|j| {
-                        if norms[j] > covariance::SEEN_COLUMN * top {
-                            unit[j] / norms[j]
-                        } else {
-                            unit[j] * entry_scale[j]
-                        }
-                    })
-                    .collect();
-                (z, unit)
-            })
-            .collect(),
-    ))
+    let U = Mat::<f64>::from_fn(Jw.ncols(), null.len(), |j, a| V[(j, null[a])]);
+    let Z = Mat::<f64>::from_fn(Jw.ncols(), null.len(), |j, a| {
+        let seen = norms[j] > covariance::SEEN_COLUMN * top;
+        sc[j] * U[(j, a)] / if seen { norms[j] } else { 1.0 }
+    });
+    Some((Z, U))
+}
+
+/// The blind directions of (Z, U) ([`blind_directions`]) that change only the parameters at
+/// `pos` (one full joint's compliance entries), as changes of those: the combinations Z c with
+/// U's other rows times c zero, from the null space of those rows (a full SVD: an SVD basis of
+/// a repeated null space mixes its vectors freely, so a filter on single basis vectors could
+/// miss every one of them).
+fn block_directions(Z: &Mat<f64>, U: &Mat<f64>, pos: &[usize]) -> Vec<Vec<f64>> {
+    let q = Z.ncols();
+    let out: Vec<usize> = (0..Z.nrows()).filter(|j| !pos.contains(j)).collect();
+    let combos: Vec<Vec<f64>> = if out.is_empty() {
+        (0..q)
+            .map(|a| (0..q).map(|b| f64::from(u8::from(a == b))).collect())
+            .collect()
+    } else {
+        let Uo = Mat::<f64>::from_fn(out.len(), q, |i, a| U[(out[i], a)]);
+        let Ok(svd) = Uo.svd() else { return vec![] };
+        let (S, V) = (svd.S().column_vector(), svd.V());
+        // Rows of unit vectors: a combination whose out-of-block part is at round-off.
+        (0..q)
+            .filter(|&a| a >= S.nrows() || S[a] <= 1e-10)
+            .map(|a| (0..q).map(|b| V[(b, a)]).collect())
+            .collect()
+    };
+    combos
+        .iter()
+        .map(|c| pos.iter().map(|&j| (0..q).map(|a| Z[(j, a)] * c[a]).sum()).collect())
+        .collect()
 }
 
 /// S^(−1/2) and S^(1/2) of a symmetric positive definite `S` (None if it is not).
@@ -414,15 +438,15 @@ fn smallest_eigen(G: &Mat<f64>) -> Option<(f64, Vec<f64>)> {
 /// not see, so that χ² is unchanged) to raise its smallest generalized eigenvalue against `S`,
 /// λ_min(W C W) with W = S^(−1/2): a supergradient ascent of that concave function (its
 /// supergradient along N is vᵀ W N W v, v the smallest eigenvector), each step kept only if it
-/// raises it, up to λ_min = 1 (the start's level) and a move of 10 times the start in W's
-/// units. None when it is not near the edge, or no step raises it by half.
+/// raises it and none past [`CENTRE_TO`] (by 5 %: it is halved until it lands), within a move of 10 times the
+/// start in W's units. None when it is not near the edge, or no step raises it by half.
 ///
 /// Why: where the design leaves directions blind, the fit's minimum-norm steps do not move
 /// along them, and a compliance whose seen part the data push towards a stiffer region can
-/// then only approach the edge of the cone, which the factor coordinates reach linearly (on the
-/// beam tee loaded at one interface, with a second joint: 0.1 of χ² short of the convex
-/// minimum after 300 iterations, and still 0.03 short after 3000), although the blind part of
-/// C could keep it inside (that minimum is interior: tests/python/test_joint_models.py).
+/// then only approach the edge of the cone, which the factor coordinates reach slowly (on the
+/// beam tee loaded at one interface, with a second joint held: 0.08 of χ² above SCS's convex
+/// minimum after 300 iterations, 0.006 above with this move: tests/python/test_joint_models.py),
+/// although the blind part of C can move it off the edge without changing χ².
 fn centred_in_blind(C: &Mat<f64>, S: &Mat<f64>, dirs: &[Mat<f64>]) -> Option<Mat<f64>> {
     let (W, Winv) = whitening(S)?;
     let m = S.nrows();
@@ -449,7 +473,7 @@ fn centred_in_blind(C: &Mat<f64>, S: &Mat<f64>, dirs: &[Mat<f64>]) -> Option<Mat
     let (mut t, mut alpha) = (vec![0.0; N.len()], 0.5 * (1.0 - phi0));
     let (mut phi, mut v) = smallest_eigen(&G0)?;
     for _ in 0..60 {
-        if phi >= 1.0 || alpha < 1e-4 {
+        if phi >= CENTRE_TO || alpha < 1e-4 {
             break;
         }
         let g: Vec<f64> = N
@@ -472,6 +496,11 @@ fn centred_in_blind(C: &Mat<f64>, S: &Mat<f64>, dirs: &[Mat<f64>]) -> Option<Mat
             alpha *= 0.5;
             continue;
         };
+        if phi_t > 1.05 * CENTRE_TO {
+            // Past the target: a shorter step, so that the move is no larger than it needs.
+            alpha *= 0.5;
+            continue;
+        }
         if phi_t > phi {
             (t, phi, v, alpha) = (trial, phi_t, v_t, alpha * 1.5);
         } else {
@@ -507,6 +536,8 @@ struct FullResidual<'p, 'a> {
     /// compliance near the cone's edge is moved along them (`centred`); with the default the
     /// design was checked identifiable before the fit, and there are none.
     centre: bool,
+    /// How many times a compliance was moved along blind directions (`centred`).
+    moves: std::cell::Cell<usize>,
 }
 
 /// The full joints' factors at one reference and the bounds of every coordinate with them.
@@ -547,6 +578,7 @@ impl<'p, 'a> FullResidual<'p, 'a> {
             starts,
             last: RefCell::new(None),
             centre,
+            moves: std::cell::Cell::new(0),
         };
         let chart = res
             .chart_at(k)
@@ -615,78 +647,55 @@ impl<'p, 'a> FullResidual<'p, 'a> {
 
     /// The parameters `k` (at x, whose Jacobian the last evaluation holds) with each full
     /// joint near the edge of the cone moved along the directions the readings do not see
-    /// ([`centred_in_blind`]; only directions within its own compliance entries), when that
-    /// keeps χ² (to 1e-9 of it); None otherwise, or without blind directions.
-    fn centred(&self, x: &[f64], k: &[f64]) -> Result<Option<Vec<f64>>, Error> {
+    /// ([`centred_in_blind`]; only directions within its own compliance entries,
+    /// [`block_directions`]), when χ² does not rise (to round-off) and the point is admissible;
+    /// None otherwise, or without blind directions. The move is optional: a failure on the way
+    /// (an SVD, a mechanism at the moved point) leaves the point where it is. Only the moved
+    /// blocks' K_f are formed anew.
+    fn centred(&self, x: &[f64], k: &[f64]) -> Option<Vec<f64>> {
         if !self.centre {
-            return Ok(None);
+            return None;
         }
         let last = self.last.borrow();
-        let Some((_, _, Jw)) = last.as_ref().filter(|(at, _, _)| at.as_slice() == x) else {
-            return Ok(None);
-        };
+        let (_, _, Jw) = last.as_ref().filter(|(at, _, _)| at.as_slice() == x)?;
         let problem = self.rest.problem;
-        let Ok(theta) = self.layout.to_theta(k) else {
-            return Ok(None);
-        };
+        let theta = self.layout.to_theta(k).ok()?;
+        let block_C = |i: usize| full::matrix(self.layout.blocks[i].n, &gather(&self.layout.blocks[i].pos, &theta));
         // Cheap first: is any block near the edge? Only then the SVD for the blind directions.
         let near: Vec<usize> = (0..self.layout.blocks.len())
-            .filter(|&i| {
-                let b = &self.layout.blocks[i];
-                let C = full::matrix(b.n, &gather(&b.pos, &theta));
-                near_edge(&C, &self.starts[i])
-            })
+            .filter(|&i| near_edge(&block_C(i), &self.starts[i]))
             .collect();
         if near.is_empty() {
-            return Ok(None);
+            return None;
         }
-        let Some(dirs) = blind_directions(Jw, &theta_scales(problem, &self.layout, &theta, k))? else {
-            return Ok(None);
-        };
-        let mut c = theta.clone();
-        let mut any = false;
+        let (Z, U) = blind_directions(Jw, &theta_scales(problem, &self.layout, &theta, k))?;
+        let mut kc = k.to_vec();
+        let mut moved = false;
         for i in near {
             let b = &self.layout.blocks[i];
-            let own: Vec<Mat<f64>> = dirs
+            let own: Vec<Mat<f64>> = block_directions(&Z, &U, &b.pos)
                 .iter()
-                .filter(|(_, u)| {
-                    (0..u.len())
-                        .filter(|j| !b.pos.contains(j))
-                        .map(|j| u[j] * u[j])
-                        .sum::<f64>()
-                        <= 1e-12
-                })
-                .map(|(z, _)| full::matrix(b.n, &gather(&b.pos, z)))
+                .map(|z| full::matrix(b.n, z))
                 .collect();
-            let C = full::matrix(b.n, &gather(&b.pos, &theta));
-            if let Some(Cc) = centred_in_blind(&C, &self.starts[i], &own) {
-                for (&p, v) in b.pos.iter().zip(coupled::parameters(Cc.as_ref())) {
-                    c[p] = v;
-                }
-                any = true;
-            }
-        }
-        if !any {
-            return Ok(None);
-        }
-        let mut kc = k.to_vec();
-        for b in &self.layout.blocks {
-            let Some(K) = spd_inverse(&full::matrix(b.n, &gather(&b.pos, &c))) else {
-                return Ok(None);
+            let Some(Cc) = centred_in_blind(&block_C(i), &self.starts[i], &own) else {
+                continue;
             };
+            let K = spd_inverse(&Cc)?;
             for (&p, v) in b.pos.iter().zip(coupled::parameters(K.as_ref())) {
                 kc[p] = v;
             }
+            moved = true;
         }
-        if !problem.admissible(&kc) {
-            return Ok(None);
+        if !moved || !problem.admissible(&kc) {
+            return None;
         }
-        let chi2 = |k: &[f64]| -> Result<f64, Error> {
-            let (h, _) = problem.response_and_jacobian(k, false)?;
-            Ok(problem.whitened_residual(&h).squared_norm_l2())
+        let chi2 = |k: &[f64]| -> Option<f64> {
+            let (h, _) = problem.response_and_jacobian(k, false).ok()?;
+            Some(problem.whitened_residual(&h).squared_norm_l2())
         };
         let (before, after) = (chi2(k)?, chi2(&kc)?);
-        Ok((after <= before + 1e-9 * before.max(1.0)).then_some(kc))
+        // χ² is unchanged to first order; the driver stays monotone: no rise beyond round-off.
+        (after <= before * (1.0 + 1e-12)).then_some(kc)
     }
 
     /// Whether a full joint's factor has a diagonal on the stiff (lower: C's direction small)
@@ -753,17 +762,19 @@ impl fit::Residual for FullResidual<'_, '_> {
     /// changes at second): x is then projected onto the box, a different point, and A is left
     /// to the driver's evaluation there. The chart is replaced only when all of it is formed.
     fn recentre(&self, x: &[f64]) -> Result<Option<fit::Recentred>, Error> {
-        let k = self.to_k(x).ok_or(IdentifyError::InadmissibleEstimate)?;
+        let k0 = self.to_k(x).ok_or(IdentifyError::InadmissibleEstimate)?;
         // Near the cone's edge, a compliance with blind directions is moved along them first
         // (χ² unchanged, checked): the point then differs, and A is the driver's to evaluate.
-        let (k, moved) = match self.centred(x, &k)? {
-            Some(kc) => (kc, true),
-            None => (k, false),
-        };
+        // Where the moved point has no chart, the point stays and is re-centred as it is.
+        let centred = self.centred(x, &k0).and_then(|kc| Some((self.chart_at(&kc)?, kc)));
+        let moved = centred.is_some();
         // Not positive definite to working accuracy at the new reference: keep the old chart.
-        let Some(chart) = self.chart_at(&k) else {
+        let Some((chart, k)) = centred.or_else(|| Some((self.chart_at(&k0)?, k0))) else {
             return Ok(None);
         };
+        if moved {
+            self.moves.set(self.moves.get() + 1);
+        }
         let Some(exact) = self.x_in(&chart, &k) else {
             return Ok(None);
         };
@@ -885,6 +896,14 @@ pub fn run(problem: &Problem<'_>, k: Vec<f64>, opts: &Options, mut notes: Vec<St
         .ok_or_else(|| ill_conditioned_start(problem, res.layout.blocks[0].joint))?;
     let values = |x: &[f64]| res.to_k(x).unwrap_or_default();
     let out = fit::minimize(&res, &x0, &dopts, 0, &values)?;
+    if res.moves.get() > 0 {
+        notes.push(format!(
+            "a full joint's compliance was moved {} time(s) along directions the readings do not see, to keep it \
+             off the edge of the positive definite cone (chi2 unchanged, checked): its values along them are the \
+             fit's choice, not estimates (their std is withheld)",
+            res.moves.get()
+        ));
+    }
     let (history, iterations) = (out.history.clone(), out.iterations);
     let converged = fit::converged_or_below(&out, iterations, ROUND_OFF_DECREASE, &mut notes);
     let k = res.to_k(&out.x).ok_or(IdentifyError::InadmissibleEstimate)?;
@@ -946,7 +965,7 @@ mod tests {
 
     /// The move along blind directions: C = S^(1/2) diag(0.01, 1, 1) S^(1/2) (the generalized
     /// eigenvalue 0.01 along S^(1/2) e1) with the blind direction that raises exactly it is
-    /// moved to the start's level (λ_min against S at least 1) along that direction only; a
+    /// moved to [`CENTRE_TO`] (within 5 %) along that direction only; a
     /// blind direction along another eigenvector cannot raise it (None), and a compliance
     /// inside [`CENTRE_BELOW`] is left alone. Three seeds of S.
     #[test]
@@ -969,7 +988,7 @@ mod tests {
             let moved =
                 centred_in_blind(&C, &S, std::slice::from_ref(&raising)).expect("near the edge, a raising direction");
             let (phi, _) = smallest_eigen(&(&W * &moved * &W)).unwrap();
-            assert!(phi >= 1.0 - 1e-12, "seed {seed}: {phi}");
+            assert!((CENTRE_TO..=1.05 * CENTRE_TO).contains(&phi), "seed {seed}: {phi}");
             // The change is a multiple of the direction given.
             let d = &moved - &C;
             let t = d[(0, 0)] / raising[(0, 0)];
@@ -979,6 +998,28 @@ mod tests {
             assert!(centred_in_blind(&S, &S, &[raising]).is_none(), "seed {seed}");
             assert!(near_edge(&C, &S) && !near_edge(&S, &S));
         }
+    }
+
+    /// The block's own blind directions from a null basis that mixes them with another
+    /// parameter's: U spans {e0 + e2, e0 − e2, e1} (parameter 2 outside the block {0, 1}), whose
+    /// block-only part is span{e0, e1}; a filter on single basis vectors would find only e1.
+    #[test]
+    fn block_directions_are_found_inside_a_mixed_null_basis() {
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let U = faer::mat![[h, h, 0.0], [0.0, 0.0, 1.0], [h, -h, 0.0]];
+        let Z = &U * 2.0;
+        let dirs = block_directions(&Z, &U, &[0, 1]);
+        assert_eq!(dirs.len(), 2, "{dirs:?}");
+        // Together they span the block's two coordinates.
+        let M = faer::Mat::<f64>::from_fn(2, 2, |i, j| dirs[j][i]);
+        let det = M[(0, 0)] * M[(1, 1)] - M[(0, 1)] * M[(1, 0)];
+        assert!(det.abs() > 1e-6, "{det}");
+        // Parameter 2 alone is blind too ((e0 + e2) − (e0 − e2)); with U = {e0 + e2, e1} only
+        // (two directions) it is not.
+        let only2 = block_directions(&Z, &U, &[2]);
+        assert!(only2.len() == 1 && only2[0][0].abs() > 1e-6, "{only2:?}");
+        let U2 = faer::Mat::<f64>::from_fn(3, 2, |i, j| U[(i, if j == 0 { 0 } else { 2 })]);
+        assert!(block_directions(&(&U2 * 2.0), &U2, &[2]).is_empty());
     }
 
     /// ∂k/∂c against central differences of k(c) = vech((C)⁻¹), two sizes, three seeds.

@@ -1088,8 +1088,13 @@ pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> 
         return Err(IdentifyError::TooFewReadings {
             readings: problem.n_readings(),
             parameters: p,
-            remedy: "; a prior on the springs (prior={'factor': F}, --prior-factor F) gives the maximum \
-                     a-posteriori estimate from fewer",
+            // A full joint's compliance estimator takes no prior (refused below): no remedy there.
+            remedy: if compliance::applies(problem) {
+                ""
+            } else {
+                "; a prior on the springs (prior={'factor': F}, --prior-factor F) gives the maximum \
+                 a-posteriori estimate from fewer"
+            },
         }
         .into());
     }

@@ -92,20 +92,26 @@ pub(super) fn str_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
         .map_err(|_| input_error(&format!("{what} must be a string, got {} {v}", type_name(v))))
 }
 
-/// A number argument: a bool or a string (which PyO3 would read as 1.0 or refuse with a bare
-/// `TypeError`) is an `InputError` naming `what`, as is anything without a float value.
 pub(super) fn f64_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
-    let refused = v.is_instance_of::<pyo3::types::PyBool>() || v.is_instance_of::<pyo3::types::PyString>();
-    (!refused)
-        .then(|| v.extract::<f64>().ok())
-        .flatten()
-        .ok_or_else(|| input_error(&format!("{what} must be a number, got {} {v:?}", type_name(v))))
+    v.extract::<f64>()
+        .map_err(|_| input_error(&format!("{what} must be a number, got {} {v}", type_name(v))))
 }
 
-/// [`f64_in`] of an optional argument (None: not given).
-pub(super) fn opt_f64_in(v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<f64>> {
+/// A number that is a quantity (a noise level, a floor, a load factor): [`f64_in`], but a bool
+/// (Python's or NumPy's, which PyO3 reads as 1.0) is an `InputError` naming `what`. The
+/// diagnosis' options keep [`f64_in`]: some of them are switches, given as True or 1.
+pub(super) fn number_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
+    let is_bool = v.is_instance_of::<pyo3::types::PyBool>() || matches!(type_name(v).as_str(), "bool" | "bool_");
+    if is_bool {
+        return Err(input_error(&format!("{what} must be a number, got the bool {v}")));
+    }
+    f64_in(v, what)
+}
+
+/// [`number_in`] of an optional argument (None: not given).
+pub(super) fn opt_number_in(v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<f64>> {
     match v {
-        Some(x) if !x.is_none() => f64_in(x, what).map(Some),
+        Some(x) if !x.is_none() => number_in(x, what).map(Some),
         _ => Ok(None),
     }
 }

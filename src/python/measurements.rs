@@ -2,7 +2,7 @@
 //! out, the readings CSV (read, parse, write) and simulated measurements (`simulate`).
 
 use super::args::{
-    f64_in, label_arg, label_in, labels_arg, opt_f64_in, opt_uint_in, pair_in, seq_in, str_in, usize_in,
+    f64_in, label_arg, label_in, labels_arg, number_in, opt_number_in, opt_uint_in, pair_in, seq_in, str_in, usize_in,
 };
 use super::arrays::{mat_out, vec_out};
 use super::errors::{input_error, to_py};
@@ -131,24 +131,37 @@ pub fn simulate<'py>(
             let (points, spacing) = pair_in(&a, "averaging", "(points, spacing)")?;
             Some(crate::simulate::Averaging {
                 points: usize_in(&points, "averaging points")?,
-                spacing: f64_in(&spacing, "averaging spacing")?,
+                spacing: number_in(&spacing, "averaging spacing")?,
             })
         }
     };
+    // One number for both kinds, or a pair (any sequence of two, an array too).
     let floor = match floor.filter(|f| !f.is_none()) {
         None => None,
+        Some(f) if f.extract::<f64>().is_ok() => {
+            let v = number_in(&f, "floor")?;
+            Some([v, v])
+        }
+        Some(f) if f.is_instance_of::<pyo3::types::PyString>() => {
+            return Err(input_error(&format!(
+                "floor must be a number or a pair (translations in m, rotations in rad), got the string {f}"
+            )));
+        }
         Some(f) => {
             let (t, r) = pair_in(&f, "floor", "(translations in m, rotations in rad)")?;
-            Some([f64_in(&t, "floor (translations)")?, f64_in(&r, "floor (rotations)")?])
+            Some([
+                number_in(&t, "floor (translations)")?,
+                number_in(&r, "floor (rotations)")?,
+            ])
         }
     };
     let opts = crate::simulate::SimulateOptions {
-        relative: opt_f64_in(relative.as_ref(), "noise")?.unwrap_or(d.relative),
-        absolute: opt_f64_in(absolute.as_ref(), "absolute")?,
+        relative: opt_number_in(relative.as_ref(), "noise")?.unwrap_or(d.relative),
+        absolute: opt_number_in(absolute.as_ref(), "absolute")?,
         floor,
-        weight_relative: opt_f64_in(weight_relative.as_ref(), "weight_relative")?.unwrap_or(d.weight_relative),
+        weight_relative: opt_number_in(weight_relative.as_ref(), "weight_relative")?.unwrap_or(d.weight_relative),
         seed,
-        bias: opt_f64_in(bias.as_ref(), "bias")?.unwrap_or(d.bias),
+        bias: opt_number_in(bias.as_ref(), "bias")?.unwrap_or(d.bias),
         reference: reference.unwrap_or(d.reference),
         cases,
         averaging,

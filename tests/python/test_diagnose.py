@@ -327,3 +327,6 @@ def test_the_separators_option_is_named_and_checked():
         fj.diagnose(NOMINAL, meas, draws=100, separators=2)
     with pytest.raises(fj.InputError, match="prior_odds = 2 must be 0 or 1"):
         fj.diagnose(NOMINAL, meas, draws=100, prior_odds=2)
+    # A switch is given as True as well as 1 (a stricter number parser briefly refused a bool).
+    on = fj.diagnose(NOMINAL, meas, draws=100, separators=True, prior_odds=True)
+    assert on["verdict"] == fj.diagnose(NOMINAL, meas, draws=100, separators=1, prior_odds=1)["verdict"]

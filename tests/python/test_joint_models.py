@@ -891,6 +891,21 @@ def test_a_gauge_at_a_full_joints_branch_end_and_one_at_its_far_node_are_two_gau
         fj.identify(cube, fj.Measurements(alias, None))
 
 
+def test_too_few_readings_names_the_prior_only_where_the_estimator_takes_one():
+    """Too few readings for the springs: the error names the prior that makes identify work; for a
+    full joint, whose estimator refuses a prior, it does not (the review found the advice there)."""
+    cube = fj.example("cube")
+    few = fj.simulate(cube, [(7, None, "ux")], noise=0.05, seed=1, cases=3)
+    with pytest.raises(fj.FlexjointError, match="more readings than parameters; a prior on the springs"):
+        fj.identify(cube, few)
+    assert len(fj.identify(cube, few, prior={"factor": 2.0})["values"]) == 9
+    full = fj.with_joint_model(cube.with_load_layout("away", cases=20, seed=1), "full")
+    few_full = fj.simulate(full, [(8, None, "ux")], noise=0.05, seed=1, cases=3)
+    with pytest.raises(fj.FlexjointError, match="more readings than parameters") as e:
+        fj.identify(full, few_full)
+    assert "prior" not in str(e.value), str(e.value)
+
+
 def _tee_loaded(scale_21=1.0, drop=None, second_joint=False):
     """The tee with unit load cases at both interfaces (21's scaled by ``scale_21``; ``drop``: the
     index of a case left out), and optionally an uncoupled joint J2 at node 12 of the chord."""
@@ -1019,19 +1034,22 @@ def test_a_full_joint_with_blind_directions_near_the_cone_edge_reaches_the_conve
     on the chord, held at given springs, so that chi2 is convex in C_f: a redraw (seed 102) whose
     fit approached the cone's edge along the seen directions and crept there, 0.08 of chi2 above
     the convex minimum after 300 iterations. The fit now moves the compliance along its blind
-    directions when it nears the edge (compliance.rs, `centred_in_blind`; chi2 unchanged): within
-    0.01 of the minimum by SCS (C >= 1e-6 in its scaled units, the value checked by a forward
-    solve at SCS's compliance) after the same 300 iterations (measured 0.006 above it; 1000
-    iterations go 0.004 below it, SCS's own accuracy)."""
+    directions when it nears the edge (compliance.rs, `centred_in_blind`; chi2 unchanged; the
+    note says so): within 0.01 of the minimum by SCS (C >= 1e-6 in its scaled units, the value
+    checked by a forward solve at SCS's compliance to 1e-6) after the same 300 iterations
+    (measured 0.006 above it, not yet certified converged; 1000 iterations go 0.004 below it,
+    SCS's own accuracy)."""
     d = json.loads(_tee_loaded(second_joint=True).to_json())
     d["load_cases"] = [c for c in d["load_cases"] if c["loads"][0]["node"] == 31]
+    meas = fj.simulate(fj.Model.from_json(json.dumps(d)), "far", noise=0.01, floor=(1e-7, 1e-7), seed=102)
+    # J2 held where the fit of both joints put it (its springs 5e4 in the truth)
     d["joints"][1].update(parameters=[49861.71886299463, 50221.55833753686, 49808.205693934746], known=True)
     model = fj.Model.from_json(json.dumps(d))
-    meas = fj.simulate(model, "far", noise=0.01, floor=(1e-7, 1e-7), seed=102)
     r = fj.identify(model, meas, refuse_undetermined=False, max_iterations=300)
     value, _, _, verified = _convex_reference(model, meas, solver="SCS", floor=1e-6)
-    assert verified is not None and abs(verified - value) < 1e-3 * value, (value, verified)
-    assert r["chi2"] <= verified + 0.01, (r["chi2"], verified)
+    assert verified is not None and abs(verified - value) < 1e-6 * value, (value, verified)
+    assert abs(r["chi2"] - verified) <= 0.01, (r["chi2"], verified)
+    assert any("was moved" in n for n in r["notes"]), r["notes"]
 
 
 def test_a_second_joint_beside_an_undetermined_full_joint_keeps_its_monte_carlo_std():
@@ -1041,7 +1059,8 @@ def test_a_second_joint_beside_an_undetermined_full_joint_keeps_its_monte_carlo_
     J1 row must not carry NaN into J2 through the map to the stiffness entries). 40 redraws (the
     sampling sd of a std is 11 %: within 0.6-1.5); the driver reaches its 300-iteration limit in
     11 of these fits (13 before the compliance was moved along its blind directions near the
-    cone's edge, which lowered chi2 in 13 redraws by up to 0.19 and raised it in none), creeping
+    cone's edge, which lowered chi2 in 13 redraws by up to 0.19 and raised it in none, at most by
+    3.9e-9), creeping
     towards the edge, which J2's springs do not share."""
     model = _tee_loaded(second_joint=True)
     d = json.loads(model.to_json())

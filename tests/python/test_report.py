@@ -207,6 +207,11 @@ def test_the_page_refuses_another_model_and_an_input_file_as_its_path(tmp_path):
         fj.report(rc.NOMINAL, rep, csv)
     assert csv.read_bytes() == before and not (tmp_path / "x.html").exists()
     fj.report(rc.NOMINAL, rep, tmp_path / "ok.html")
+    # With the rigid-zone baseline the diagnosis runs on a fitted model; the provenance, and so
+    # the check, is of the model the caller gave (found by the review of the check).
+    zoned = fj.diagnose(rc.NOMINAL, fj.read_csv(csv), draws=200, seed=3, baseline="rigid-zone")
+    assert zoned["provenance"]["model"]["sha256"] == rep["provenance"]["model"]["sha256"]
+    fj.report(rc.NOMINAL, zoned, tmp_path / "zoned.html")
 
 
 def test_the_cluster_says_what_would_separate_it(tmp_path):
@@ -223,6 +228,11 @@ def test_the_cluster_says_what_would_separate_it(tmp_path):
            "stiffness error apart" in page
     # The design's reason for it, said on the page.
     assert x["reason"] and html.escape(x["reason"]) in page
+    # No advice that cannot work beside it: the first-order signatures' "differ most at" (which
+    # the ranking holds for the pair) is left out for an inseparable pair (a new user read both).
+    entry = next(r for r in rep["ranking"] if r["effect"] == rep["verdict"]["effect"])
+    assert any(m.get("separating_sensors") for m in entry["cluster_members"])
+    assert "differ most at" not in page
     _, _, ident = rc.case("identified")
     assert ident["verdict"]["separators"] == []
 

@@ -215,3 +215,24 @@ def test_the_command_line_takes_a_prior_and_writes_the_stop_reason(tmp_path):
     for n in plain["at_bound"] + plain["not_determined"]:
         jid, p = n.split(".", 1)
         assert plain["joints"][jid]["parameters"][p]["std"] is None
+
+
+@pytest.mark.parametrize("rig, seed", SEEDS)
+def test_a_spring_not_determined_is_not_also_poorly_determined(rig, seed):
+    """A direction the readings do not see at all is "not determined" (std withheld), not
+    "poorly determined" with a std of millions of percent: the two lists are disjoint, the
+    poorly-determined note names none of the withheld springs, and every spring of it has a
+    finite std (found by a new-user test, where J1.kz23 was both). With a prior (factor 100, wide
+    enough that springs stay poorly determined) the note's advice is a narrower prior, not "a
+    prior"."""
+    case, r = _fit(rig, seed, refuse_undetermined=False)
+    assert not set(r["not_determined"]) & set(r["poorly_determined"]), (r["not_determined"], r["poorly_determined"])
+    note = next((n for n in r["notes"] if n.startswith("poorly determined")), "")
+    named = note.split(":", 1)[1].split("(", 1)[0] if note else ""
+    assert not any(n in named.replace(",", " ").split() for n in r["not_determined"]), note
+    idx = {n: i for i, n in enumerate(r["names"])}
+    assert all(r["std"][idx[n]] is not None for n in r["poorly_determined"])
+    p = fj.identify(case.nominal, case.readings, prior={"factor": 100.0})
+    advice = [n for n in p["notes"] if n.startswith("poorly determined")]
+    assert advice and all("even with the prior" in n and "a narrower prior" in n and ", a prior," not in n
+                          for n in advice), p["notes"]
