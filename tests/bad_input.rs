@@ -236,3 +236,36 @@ fn an_offset_derivative_at_an_end_an_element_does_not_have_is_named() {
     );
     assert!(e.to_string().contains("end"), "{e}");
 }
+
+/// Counts that size the Monte Carlo calibration are bounded before any work: draws above
+/// `MAX_DRAWS`, and readings x draws above `MAX_NULL_ENTRIES` (a billion draws panicked on
+/// allocation before the bound; 2600 readings x 1e5 draws would hold 2 GB).
+#[test]
+fn the_diagnosis_calibration_size_is_bounded() {
+    use flexjoint::diagnose::{diagnose, DiagnoseError, DiagnoseOptions, MAX_DRAWS};
+    use flexjoint::io::Reading;
+    let s = Structure::build(&cube()).unwrap();
+    let reading = Reading {
+        case: cube().load_cases[0].name.clone(),
+        label: DofLabel {
+            node: 8,
+            branch: None,
+            dof: Dof::Ux,
+        },
+        value: 1e-3,
+        sigma: Some(1e-4),
+    };
+    let refused = |n: usize, draws: usize| {
+        let opts = DiagnoseOptions {
+            draws,
+            ..Default::default()
+        };
+        match diagnose(&s, &vec![reading.clone(); n], None, None, vec![], &opts) {
+            Err(Error::Diagnose(DiagnoseError::InvalidOption { option: "draws", .. })) => true,
+            Err(e) => panic!("{n} x {draws}: {e}"),
+            Ok(_) => false,
+        }
+    };
+    assert!(refused(10, 1_000_000_000) && refused(10, MAX_DRAWS + 1));
+    assert!(refused(2600, MAX_DRAWS));
+}

@@ -75,6 +75,10 @@ use std::collections::BTreeMap;
 /// and 1e5 draws resolve a family-wise p-value of 1e-4 to 3 %, far below any level in use.
 pub const MAX_DRAWS: usize = 100_000;
 
+/// The most readings x draws the calibration may hold (2 GB of doubles): [`MAX_DRAWS`] bounds
+/// one factor, this the product, which a large test layout reaches first.
+pub const MAX_NULL_ENTRIES: usize = 250_000_000;
+
 /// Diagnosis options; every threshold of the stages is here, with its default.
 #[derive(Debug, Clone)]
 pub struct DiagnoseOptions {
@@ -364,6 +368,14 @@ pub fn diagnose(
     opts: &DiagnoseOptions,
 ) -> Result<Report, Error> {
     opts.validate()?;
+    // The calibration's null residuals are n readings x draws doubles, held at once.
+    if readings.len().saturating_mul(opts.draws) > MAX_NULL_ENTRIES {
+        return Err(invalid(
+            "draws",
+            format!("{} with {} readings", opts.draws, readings.len()),
+            "at most 2.5e8 readings x draws (MAX_NULL_ENTRIES: 2 GB of Monte Carlo residuals)",
+        ));
+    }
     crate::joint::refuse_full(&s.model, "the diagnosis")?;
     // The refits build changed models: with this structure's solver settings.
     let opts = &with_solver(opts, s);
