@@ -24,9 +24,13 @@ fn bad_options_are_named_errors_in_the_core() {
     let (s, sim) = cube_readings(10, 0);
     let p = Problem::new(&s, &sim.readings, Some(sim.V_m.clone())).unwrap();
     let start = s.nominal_parameters();
-    let own = |key: &str, f: f64| Prior {
-        factor: 2.0,
-        factors: vec![(key.to_string(), f)],
+    // The options with a prior of factor 2 and one own factor `f` for `key`.
+    let own = |key: &str, f: f64| Options {
+        prior: Some(Prior {
+            factor: 2.0,
+            factors: vec![(key.to_string(), f)],
+        }),
+        ..Default::default()
     };
     let cases: [(Options, &str); 8] = [
         (
@@ -66,27 +70,9 @@ fn bad_options_are_named_errors_in_the_core() {
             "prior",
         ),
         // an own factor out of range, and keys that name no joint or spring of the cube (J7)
-        (
-            Options {
-                prior: Some(own("J7.kx12", 1.0)),
-                ..Default::default()
-            },
-            "prior factor",
-        ),
-        (
-            Options {
-                prior: Some(own("J1", 3.0)),
-                ..Default::default()
-            },
-            "prior factors",
-        ),
-        (
-            Options {
-                prior: Some(own("J7.kq12", 3.0)),
-                ..Default::default()
-            },
-            "prior factors",
-        ),
+        (own("J7.kx12", 1.0), "prior factor"),
+        (own("J1", 3.0), "prior factors"),
+        (own("J7.kq12", 3.0), "prior factors"),
     ];
     for (opts, name) in cases {
         match identify(&p, &start, &opts) {

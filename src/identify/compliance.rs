@@ -80,17 +80,24 @@ struct FullBlock {
     pos: Vec<usize>,
 }
 
+/// The eigenvectors Q and eigenvalues s of a symmetric positive definite matrix; None when it
+/// is not positive definite (smallest eigenvalue at most 1e-14 of the largest, or one not
+/// finite): what [`spd_inverse`] and the whitening by a start's compliance are formed from.
+fn spd_eigen(A: &Mat<f64>) -> Option<(Mat<f64>, Vec<f64>)> {
+    let evd = A.self_adjoint_eigen(Side::Lower).ok()?;
+    let s: Vec<f64> = (0..A.nrows()).map(|i| evd.S().column_vector()[i]).collect();
+    let big = s.iter().copied().fold(0.0f64, f64::max);
+    s.iter()
+        .all(|&v| v > 1e-14 * big && v.is_finite())
+        .then(|| (evd.U().to_owned(), s))
+}
+
 /// The symmetric inverse of a symmetric positive definite matrix by its eigendecomposition
 /// (K_f and C_f are model parameters in their own right here, not steps in a solve); None
-/// when it is not positive definite (smallest eigenvalue at most 1e-14 of the largest).
+/// when it is not positive definite ([`spd_eigen`]).
 pub(crate) fn spd_inverse(A: &Mat<f64>) -> Option<Mat<f64>> {
-    let evd = A.self_adjoint_eigen(Side::Lower).ok()?;
-    let (Q, s) = (evd.U(), evd.S().column_vector());
+    let (Q, s) = spd_eigen(A)?;
     let m = A.nrows();
-    let big = (0..m).map(|i| s[i]).fold(0.0f64, f64::max);
-    if !(0..m).all(|i| s[i] > 1e-14 * big && s[i].is_finite()) {
-        return None;
-    }
     Some(Mat::<f64>::from_fn(m, m, |a, b| {
         (0..m).map(|i| Q[(a, i)] * Q[(b, i)] / s[i]).sum()
     }))
@@ -405,14 +412,10 @@ fn block_directions(Z: &Mat<f64>, U: &Mat<f64>, pos: &[usize]) -> Vec<Vec<f64>> 
         .collect()
 }
 
-/// S^(−1/2) and S^(1/2) of a symmetric positive definite `S` (None if it is not).
+/// S^(−1/2) and S^(1/2) of a symmetric positive definite `S` (None if it is not, [`spd_eigen`]).
 fn whitening(S: &Mat<f64>) -> Option<(Mat<f64>, Mat<f64>)> {
-    let evd = S.self_adjoint_eigen(Side::Lower).ok()?;
-    let (Q, s) = (evd.U(), evd.S().column_vector());
+    let (Q, s) = spd_eigen(S)?;
     let m = S.nrows();
-    if !(0..m).all(|i| s[i] > 0.0 && s[i].is_finite()) {
-        return None;
-    }
     let root = |p: f64| Mat::<f64>::from_fn(m, m, |a, b| (0..m).map(|i| Q[(a, i)] * s[i].powf(p) * Q[(b, i)]).sum());
     Some((root(-0.5), root(0.5)))
 }
@@ -451,7 +454,7 @@ fn centred_in_blind(C: &Mat<f64>, S: &Mat<f64>, dirs: &[Mat<f64>]) -> Option<Mat
     let (W, Winv) = whitening(S)?;
     let m = S.nrows();
     let G0 = &W * C * &W;
-    let (phi0, _) = smallest_eigen(&G0)?;
+    let (phi0, v0) = smallest_eigen(&G0)?;
     if phi0 >= CENTRE_BELOW || dirs.is_empty() {
         return None;
     }
@@ -471,7 +474,7 @@ fn centred_in_blind(C: &Mat<f64>, S: &Mat<f64>, dirs: &[Mat<f64>]) -> Option<Mat
         G
     };
     let (mut t, mut alpha) = (vec![0.0; N.len()], 0.5 * (1.0 - phi0));
-    let (mut phi, mut v) = smallest_eigen(&G0)?;
+    let (mut phi, mut v) = (phi0, v0);
     for _ in 0..60 {
         if phi >= CENTRE_TO || alpha < 1e-4 {
             break;
@@ -689,10 +692,7 @@ impl<'p, 'a> FullResidual<'p, 'a> {
         if !moved || !problem.admissible(&kc) {
             return None;
         }
-        let chi2 = |k: &[f64]| -> Option<f64> {
-            let (h, _) = problem.response_and_jacobian(k, false).ok()?;
-            Some(problem.whitened_residual(&h).squared_norm_l2())
-        };
+        let chi2 = |k: &[f64]| super::gauss_newton::objective(problem, k).ok();
         let (before, after) = (chi2(k)?, chi2(&kc)?);
         // χ² is unchanged to first order; the driver stays monotone: no rise beyond round-off.
         (after <= before * (1.0 + 1e-12)).then_some(kc)

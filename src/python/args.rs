@@ -116,7 +116,8 @@ pub(super) fn opt_number_in(v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResul
     }
 }
 
-/// The two items of a pair argument `(a, b)`, named `first` and `second` in errors.
+/// The two items of a pair argument, any sequence of two; `items` describes them in the error
+/// for another length (`(points, spacing)`).
 pub(super) fn pair_in<'py>(
     v: &Bound<'py, PyAny>,
     what: &str,
