@@ -88,11 +88,49 @@ fn node_groups(s: &Structure, local_to_global: &[usize]) -> Vec<usize> {
 /// - [`NumericalError::Overflow`](crate::NumericalError::Overflow) when a displacement,
 ///   reaction or energy is not finite.
 pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
+    let (t, llt) = factored(s, params)?;
+    solve_factored(s, params, &t, &llt)
+}
+
+/// [`solve`] and [`sensitivities`] at the same `params` from one factorization of K(k_J)
+/// (Eq. 1 and Eq. 11's ∂U/∂p = −K⁻¹ (∂K/∂p) U): the solution and one n_dofs x n_cases matrix
+/// per entry of `dK`.
+///
+/// # Errors
+///
+/// Those of [`solve`] and of [`sensitivities`].
+pub fn solve_with_sensitivities(
+    s: &Structure,
+    params: &[Vec<f64>],
+    dK: &[Vec<(usize, usize, f64)>],
+) -> Result<(Solution, Vec<Mat<f64>>), Error> {
+    let (t, llt) = factored(s, params)?;
+    let sol = solve_factored(s, params, &t, &llt)?;
+    let dU = sensitivities_factored(s, &llt, &sol.U, dK)?;
+    Ok((sol, dU))
+}
+
+/// Global (row, column, value) triplets of a stiffness matrix.
+type Triplets = Vec<(usize, usize, f64)>;
+
+/// K(k_J)'s global triplets and its factorization on the free DOFs, `params` checked first
+/// (a short `params` would otherwise be cut short silently by joint_triplets' zip).
+fn factored(s: &Structure, params: &[Vec<f64>]) -> Result<(Triplets, SparseLlt), Error> {
     s.check_parameters(params)?;
     let mut t = s.structure_triplets();
     t.extend(s.joint_triplets(params));
+    let llt = factor_restricted(s, s.n_free(), &t, &s.free_index, &s.free)?;
+    Ok((t, llt))
+}
+
+/// Eq. 1 solved with K's factorization `llt` (of the triplets `t`), checked and post-processed.
+fn solve_factored(
+    s: &Structure,
+    params: &[Vec<f64>],
+    t: &[(usize, usize, f64)],
+    llt: &SparseLlt,
+) -> Result<Solution, Error> {
     let n = s.n_free();
-    let llt = factor_restricted(s, n, &t, &s.free_index, &s.free)?;
     let nc = s.n_cases();
     let mut rhs = Mat::<f64>::zeros(n, nc);
     for (a, &g) in s.free.iter().enumerate() {
@@ -108,7 +146,7 @@ pub fn solve(s: &Structure, params: &[Vec<f64>]) -> Result<Solution, Error> {
         }
     }
     check_finite_field(s, "displacement", &U)?;
-    check_not_near_singular(s, &t, &U)?;
+    check_not_near_singular(s, t, &U)?;
     let sol = postprocess(s, params, U);
     check_finite_field(s, "reaction", &sol.reactions)?;
     for (what, m) in [
@@ -147,12 +185,18 @@ pub fn sensitivities(
     U: &Mat<f64>,
     dK: &[Vec<(usize, usize, f64)>],
 ) -> Result<Vec<Mat<f64>>, Error> {
-    // A short `params` would otherwise be cut short silently by joint_triplets' zip.
-    s.check_parameters(params)?;
-    let mut t = s.structure_triplets();
-    t.extend(s.joint_triplets(params));
+    let (_, llt) = factored(s, params)?;
+    sensitivities_factored(s, &llt, U, dK)
+}
+
+/// Eq. 11's −K⁻¹ (∂K/∂p) U with K's factorization `llt`.
+fn sensitivities_factored(
+    s: &Structure,
+    llt: &SparseLlt,
+    U: &Mat<f64>,
+    dK: &[Vec<(usize, usize, f64)>],
+) -> Result<Vec<Mat<f64>>, Error> {
     let n = s.n_free();
-    let llt = factor_restricted(s, n, &t, &s.free_index, &s.free)?;
     let nc = U.ncols();
     let mut out = Vec::with_capacity(dK.len());
     for d in dK {

@@ -269,3 +269,31 @@ fn the_diagnosis_calibration_size_is_bounded() {
     assert!(refused(10, 1_000_000_000) && refused(10, MAX_DRAWS + 1));
     assert!(refused(2600, MAX_DRAWS));
 }
+
+/// A model whose load cases x DOFs exceed `MAX_LOAD_ENTRIES` is refused by the build, named,
+/// before the dense load vectors are allocated (each case is a right-hand side of every solve;
+/// 1e4 cases on a 4e5-DOF model would need 32 GB for F alone). The refusal comes before the
+/// cases' names are checked (they repeat none here), and a model's usual count still builds.
+#[test]
+fn the_load_vectors_size_is_bounded() {
+    use flexjoint::frame::MAX_LOAD_ENTRIES;
+    // A large model, so that the cases over the bound are a few thousand, not a million.
+    let mut m = examples::lattice::with_far_loads(15, 14, 9);
+    let n_dofs = Structure::build(&m).unwrap().n_dofs();
+    let first = m.load_cases[0].clone();
+    let at_limit = MAX_LOAD_ENTRIES / n_dofs;
+    m.load_cases = (0..=at_limit)
+        .map(|c| flexjoint::frame::model::LoadCase {
+            name: format!("c{c}"),
+            ..first.clone()
+        })
+        .collect();
+    let e = Structure::build(&m).unwrap_err();
+    assert!(
+        matches!(&e, Error::Frame(FrameError::TooManyLoadEntries { cases, dofs }) if *cases == at_limit + 1 && *dofs == n_dofs),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("MAX_LOAD_ENTRIES"), "{e}");
+    m.load_cases.truncate(50);
+    assert!(Structure::build(&m).is_ok());
+}

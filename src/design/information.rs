@@ -12,7 +12,7 @@
 //! system for every candidate case at once). Above [`FULL_FIELD_ABOVE`] candidate channels
 //! the condensed system (dense, one row and column per candidate DOF) costs more than it saves,
 //! and Eq. 11 is solved on the whole sparse structure instead
-//! ([`crate::analysis::sensitivities`]): the same rows, from one sparse factorization.
+//! ([`crate::analysis::solve_with_sensitivities`]): the same rows, from one sparse factorization.
 #![allow(non_snake_case)]
 
 use super::candidates::{ChannelKind, Validated};
@@ -269,11 +269,11 @@ fn condensed_field(problem: &Problem<'_>, cand: &Validated, k: &[f64]) -> Result
     Ok(Field { readouts, U, dU })
 }
 
-/// Eq. 11 on the whole structure ([`crate::analysis::sensitivities`], one sparse factorization):
+/// Eq. 11 on the whole structure ([`crate::analysis::solve_with_sensitivities`], one sparse
+/// factorization for U and every K⁻¹ G_p U):
 /// K⁻¹ G_p U on every DOF for every candidate case, G_p scattered onto the joint's global DOFs
 /// as the condensed problem scatters it onto its retained ones.
 fn whole_field(s: &Structure, problem: &Problem<'_>, cand: &Validated, params: &[Vec<f64>]) -> Result<Field, Error> {
-    let all = crate::analysis::solve(s, params)?.U;
     let dK: Vec<Vec<(usize, usize, f64)>> = problem
         .layout
         .iter()
@@ -286,10 +286,9 @@ fn whole_field(s: &Structure, problem: &Problem<'_>, cand: &Validated, params: &
     // sensitivities returns −K⁻¹ G_p U (Eq. 11's sign); the field holds K⁻¹ G_p U.
     let pick =
         |m: &Mat<f64>, sign: f64| Mat::<f64>::from_fn(m.nrows(), cand.cases.len(), |r, c| sign * m[(r, cand.cases[c])]);
-    let dU = crate::analysis::sensitivities(s, params, &all, &dK)?
-        .iter()
-        .map(|m| pick(m, -1.0))
-        .collect();
+    let (sol, dU) = crate::analysis::solve_with_sensitivities(s, params, &dK)?;
+    let all = sol.U;
+    let dU = dU.iter().map(|m| pick(m, -1.0)).collect();
     let readouts = cand
         .channels
         .iter()

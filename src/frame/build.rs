@@ -25,7 +25,9 @@ impl Structure {
     ///
     /// The first problem in the phases' order, as a [`FrameError`] (format, ids, references,
     /// properties, geometry, supports, loads, sensor corrections and sets) or a
-    /// [`JointError`] (branches, parameters, per-branch fields, full joints' regions).
+    /// [`JointError`] (branches, parameters, per-branch fields, full joints' regions);
+    /// [`FrameError::TooManyLoadEntries`] when load cases x DOFs exceed
+    /// [`MAX_LOAD_ENTRIES`](super::MAX_LOAD_ENTRIES).
     pub fn build(model: &Model) -> Result<Structure, Error> {
         // The model's own ids, properties and joints, in file order.
         let v = Validated::check(model)?;
@@ -963,7 +965,11 @@ fn load_vectors(s: &Structure) -> Result<(Vec<String>, Mat<f64>), Error> {
     let model = &s.model;
     let mut case_names = vec![];
     let mut seen_cases = HashSet::new();
-    let mut F = Mat::<f64>::zeros(s.n_dofs(), model.load_cases.len());
+    let (dofs, cases) = (s.n_dofs(), model.load_cases.len());
+    if dofs.saturating_mul(cases) > super::MAX_LOAD_ENTRIES {
+        return Err(FrameError::TooManyLoadEntries { cases, dofs }.into());
+    }
+    let mut F = Mat::<f64>::zeros(dofs, cases);
     for (c, lc) in model.load_cases.iter().enumerate() {
         if !seen_cases.insert(lc.name.clone()) {
             return Err(FrameError::DuplicateId {

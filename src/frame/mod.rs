@@ -35,6 +35,12 @@ pub mod region;
 pub mod schema;
 
 pub use assembly::Structure;
+
+/// The most load-vector entries (load cases x DOFs) a model may have: 2.5e8, 2 GB for F and
+/// as much again for U, the solves' right-hand sides and results (a 4e5-DOF model with 600
+/// cases). Above it the build refuses the model before allocating
+/// ([`FrameError::TooManyLoadEntries`]) rather than aborting on the allocation.
+pub const MAX_LOAD_ENTRIES: usize = 250_000_000;
 pub use model::{Dof, DofLabel, Model};
 pub use readout::Readout;
 
@@ -263,6 +269,20 @@ pub enum FrameError {
         joints: usize,
         /// The number of parameter vectors given.
         given: usize,
+    },
+    /// The model's load vectors would hold more than [`MAX_LOAD_ENTRIES`] numbers: every load
+    /// case is a dense right-hand side (n_dofs long) of every solve.
+    #[error(
+        "the model has {cases} load cases on {dofs} DOFs: {cases} x {dofs} exceeds {} entries \
+         (MAX_LOAD_ENTRIES; every case is a dense right-hand side of every solve, 8 bytes per entry): \
+         split the load cases over several models",
+        crate::util::num(MAX_LOAD_ENTRIES as f64)
+    )]
+    TooManyLoadEntries {
+        /// The model's load cases.
+        cases: usize,
+        /// The structure's DOFs.
+        dofs: usize,
     },
     /// A global DOF number beyond the structure's DOFs ([`crate::condense::condense`]).
     #[error("{role} DOF {dof} out of range (n_dofs = {n_dofs})")]

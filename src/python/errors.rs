@@ -78,7 +78,8 @@ pub fn to_py(e: Error) -> PyErr {
                 | FrameError::InsideFullJoint { .. }
                 | FrameError::FullJointBranchTranslation { .. }
                 | FrameError::RegionLength { .. }
-                | FrameError::RegionLengthCount { .. } => raise("ModelError", msg, &[]),
+                | FrameError::RegionLengthCount { .. }
+                | FrameError::TooManyLoadEntries { .. } => raise("ModelError", msg, &[]),
                 FrameError::FlatParameterCount { .. }
                 | FrameError::JointParameterSets { .. }
                 | FrameError::DofOutOfRange { .. } => raise("InputError", msg, &[]),

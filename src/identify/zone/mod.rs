@@ -100,12 +100,11 @@ pub fn dU_dzone(s: &Structure, params: &[Vec<f64>]) -> Result<Vec<Mat<f64>>, Err
 ///
 /// # Errors
 ///
-/// The errors of [`solve`](crate::analysis::solve) at `params`, of
-/// [`sensitivities`](crate::analysis::sensitivities), and of [`params::dK`].
+/// The errors of [`solve_with_sensitivities`](crate::analysis::solve_with_sensitivities) at
+/// `params` and of [`params::dK`].
 pub fn dU_dextra(s: &Structure, params: &[Vec<f64>], zm: &ZoneModel) -> Result<(Vec<Extra>, Vec<Mat<f64>>), Error> {
     let (_, extras, _) = params::layout(&s.model, zm);
-    let U = crate::analysis::solve(s, params)?.U;
-    let dU = crate::analysis::sensitivities(s, params, &U, &params::dK(s, &extras)?)?;
+    let (_, dU) = crate::analysis::solve_with_sensitivities(s, params, &params::dK(s, &extras)?)?;
     Ok((extras, dU))
 }
 
@@ -176,8 +175,7 @@ fn evaluate(
         None => None,
         Some(Jk) => {
             let prm = problem.split(k);
-            let U = crate::analysis::solve(&s, &prm)?.U;
-            let dU = crate::analysis::sensitivities(&s, &prm, &U, &params::dK(&s, extras)?)?;
+            let (_, dU) = crate::analysis::solve_with_sensitivities(&s, &prm, &params::dK(&s, extras)?)?;
             let n = problem.n_readings();
             let mut Jx = Mat::<f64>::zeros(n, extras.len());
             for (i, rd) in problem.readings.iter().enumerate() {
