@@ -79,6 +79,17 @@ pub struct JointData {
 }
 
 impl JointData {
+    /// The name of parameter `nm` of this joint as results, priors and the diagnosis name it:
+    /// `"{joint id}.{name}"` (e.g. `J7.kx12`).
+    pub fn qualified_name(&self, nm: &str) -> String {
+        format!("{}.{}", self.id, nm)
+    }
+
+    /// Every parameter's [`JointData::qualified_name`], in parameter order.
+    pub fn qualified_names(&self) -> Vec<String> {
+        self.model.names.iter().map(|nm| self.qualified_name(nm)).collect()
+    }
+
     /// A matrix on the joint's DOFs ([`JointData::dofs`]: K_J, or one G_i) appended to `t` as
     /// global triplets, its zero entries left out.
     pub fn push_triplets(&self, M: faer::MatRef<'_, f64>, t: &mut Vec<(usize, usize, f64)>) {

@@ -922,7 +922,7 @@ fn parameter_layout(s: &Structure) -> (Vec<(usize, usize)>, Vec<String>) {
     for (ji, j) in s.joints.iter().enumerate().filter(|(ji, _)| !s.model.joints[*ji].known) {
         for (pi, nm) in j.model.names.iter().enumerate() {
             layout.push((ji, pi));
-            names.push(format!("{}.{}", j.id, nm));
+            names.push(j.qualified_name(nm));
         }
     }
     (layout, names)

@@ -225,8 +225,14 @@ impl PyModel {
         self.s.joints.iter().map(|j| vec_out(py, j.nominal.clone())).collect()
     }
 
-    fn joint_parameter_names(&self, joint: &Bound<'_, PyAny>) -> PyResult<Vec<String>> {
-        Ok(self.joint(joint)?.model.names.clone())
+    #[pyo3(signature = (joint, qualified = false))]
+    fn joint_parameter_names(&self, joint: &Bound<'_, PyAny>, qualified: bool) -> PyResult<Vec<String>> {
+        let j = self.joint(joint)?;
+        Ok(if qualified {
+            j.qualified_names()
+        } else {
+            j.model.names.clone()
+        })
     }
 
     /// G_i of joint `joint` as an array (p, 3n, 3n): K_J = Σ k_i G_i.

@@ -151,6 +151,11 @@ def test_initial_takes_the_flat_values_a_mapping_or_arrays_per_joint():
 def test_joint_methods_take_the_joint_id_or_index():
     cube = fj.example("cube")
     assert cube.joint_parameter_names("J7") == cube.joint_parameter_names(0)
+    # qualified: the names results and priors use (the identification's own, here)
+    meas = fj.simulate(cube, "joint", noise=0.01, seed=3, cases=4)
+    names = cube.joint_parameter_names("J7", qualified=True)
+    assert names == fj.identify(cube, meas)["names"]
+    assert names == ["J7." + n for n in cube.joint_parameter_names("J7")]
     assert cube.joint_dofs("J7") == cube.joint_dofs(0)
     assert np.array_equal(cube.joint_G("J7"), cube.joint_G(0))
     k = cube.nominal_parameters()[0]

@@ -541,11 +541,7 @@ pub fn identify_zone_on(
     let start = identify(&p0, &s0.nominal_parameters(), &paper)?;
     let nk = start.values.len();
     let mut names = start.names.clone();
-    names.extend(
-        extras
-            .iter()
-            .map(|x| format!("{}.{}", m0.joints[x.joint()].id, x.name())),
-    );
+    names.extend(extras.iter().map(|x| s0.joints[x.joint()].qualified_name(&x.name())));
     if readings.len() <= names.len() {
         return Err(IdentifyError::TooFewReadings {
             readings: readings.len(),
