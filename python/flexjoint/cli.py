@@ -442,8 +442,10 @@ def _cmd_diagnose(args) -> int:
     if os.path.isfile(args.model):  # a model file (not a bundled example's name): its name and bytes' hash
         from ._files import read_bytes, sha256_bytes
 
-        rep["provenance"]["model"].update(file=args.model, sha256=sha256_bytes(read_bytes(args.model, "model")),
-                                          hash_of="file bytes")
+        from .diagnose import realpath_of
+
+        rep["provenance"]["model"].update(file=args.model, **realpath_of(args.model),
+                                          sha256=sha256_bytes(read_bytes(args.model, "model")), hash_of="file bytes")
     adapted = rep["adapted_model"]
     text = dumps_json({**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())},
                       "REPORT.json") + "\n"

@@ -434,8 +434,9 @@ def _check_inputs(model: Model, report: dict, path: str | os.PathLike[str] | Non
                          + f", not on this one, '{model.name}'" + (f" ({got[:12]}...)" if canonical else "")
                          + ": pass the model given to fj.diagnose")
     if path is not None:
-        refuse_overwrite({"path": os.fspath(path)},
-                         {k: (prov.get(k) or {}).get("file") for k in ("readings", "covariance", "model")})
+        # The absolute path where recorded: `file` is as given, relative to that run's directory.
+        given = {k: prov.get(k) or {} for k in ("readings", "covariance", "model")}
+        refuse_overwrite({"path": os.fspath(path)}, {k: v.get("realpath") or v.get("file") for k, v in given.items()})
 
 
 def finish_page(parts: list[str], data: dict, path: str | os.PathLike[str] | None) -> str:

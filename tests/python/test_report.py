@@ -8,6 +8,7 @@ test_report_browser.py."""
 import hashlib
 import html
 import json
+import os
 import re
 import subprocess
 import sys
@@ -212,6 +213,28 @@ def test_the_page_refuses_another_model_and_an_input_file_as_its_path(tmp_path):
     zoned = fj.diagnose(rc.NOMINAL, fj.read_csv(csv), draws=200, seed=3, baseline="rigid-zone")
     assert zoned["provenance"]["model"]["sha256"] == rep["provenance"]["model"]["sha256"]
     fj.report(rc.NOMINAL, zoned, tmp_path / "zoned.html")
+
+
+def test_the_input_file_check_holds_from_another_working_directory(tmp_path, monkeypatch):
+    """A report made from a relative readings path names the file as given; the page's check
+    compares the recorded absolute path, so the readings are refused as the page's path from any
+    directory (before, the relative path was resolved against the page's own working directory)."""
+    _, meas, _ = rc.case("no_gap")
+    (tmp_path / "run").mkdir()
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "run")
+    fj.write_csv(meas, "meas.csv")
+    before = (tmp_path / "run" / "meas.csv").read_bytes()
+    rep = fj.diagnose(rc.NOMINAL, fj.read_csv("meas.csv"), draws=200, seed=3)
+    assert rep["provenance"]["readings"]["file"] == "meas.csv"
+    assert rep["provenance"]["readings"]["realpath"] == os.path.realpath(tmp_path / "run" / "meas.csv")
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    with pytest.raises(fj.InputError, match="refusing to overwrite an input file"):
+        fj.report(rc.NOMINAL, rep, tmp_path / "run" / "meas.csv")
+    assert (tmp_path / "run" / "meas.csv").read_bytes() == before
+    # a file of that name here is not the input: the page is written
+    fj.report(rc.NOMINAL, rep, "meas.csv")
+    assert (tmp_path / "elsewhere" / "meas.csv").read_text(encoding="utf-8").startswith("<!doctype html>")
 
 
 def test_the_cluster_says_what_would_separate_it(tmp_path):
