@@ -441,7 +441,6 @@ def _cmd_diagnose(args) -> int:
                    baseline=args.baseline, progress=True, **options)
     if os.path.isfile(args.model):  # a model file (not a bundled example's name): its name and bytes' hash
         from ._files import read_bytes, sha256_bytes
-
         from .diagnose import realpath_of
 
         rep["provenance"]["model"].update(file=args.model, **realpath_of(args.model),
