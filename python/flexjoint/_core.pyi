@@ -27,6 +27,8 @@ __all__ = [
     "chi2_log_sf",
     "chi2_sf",
     "convert_parameters",
+    "covariance_csv",
+    "covariance_sidecar_of",
     "design",
     "design_effects",
     "design_information",
@@ -39,9 +41,11 @@ __all__ = [
     "mdse_flexibility",
     "parameter_names",
     "parse_readings",
+    "read_measurements",
     "read_readings",
     "reduced_stiffness",
     "result_json",
+    "sidecar_path",
     "simulate",
     "write_readings",
 ]
@@ -373,6 +377,17 @@ def parse_readings(text: str, source: str = "<string>") -> list[Row]:
 def write_readings(rows: Sequence[Row]) -> str:
     """Readings as CSV text (the one writer); refuses case names the reader could not read
     back and non-finite values."""
+def read_measurements(path: str, covariance: str | None = "auto") -> tuple[
+        list[Row], F64 | None, str, list[int], tuple[str, str] | None, list[str]]:
+    """A readings CSV and its covariance ("auto": the sidecar when it exists, a path, or None
+    for the sigma column): (rows, V_m or None, the readings' SHA-256, each reading's line, the
+    covariance file and its SHA-256 or None, notes)."""
+def covariance_csv(V: F64, readings_csv: str, readings_name: str) -> str:
+    """The covariance sidecar's text (the header with the readings' SHA-256, then V_m)."""
+def sidecar_path(readings_path: str) -> str:
+    """``MEAS.cov.csv`` beside ``MEAS.csv``."""
+def covariance_sidecar_of(first_line: str) -> str | None:
+    """The readings file a flexjoint covariance header names ("" when none); None otherwise."""
 def chi2_sf(x: float, k: int) -> float:
     """P(chi2_k > x) (Rust ``stats::chi2_sf``)."""
 def chi2_log_sf(x: float, k: int) -> float:

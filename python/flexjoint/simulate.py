@@ -94,9 +94,6 @@ def simulate(model: Model, sensors="joint", *, parameters=None, noise: float | N
     return Measurements(rows, V, exact)
 
 
-COV_TAG = "# flexjoint covariance V_m"
-
-
 def measurements_in(measurements, what: str = "measurements") -> tuple[list, np.ndarray | None]:
     """The readings and the dense V_m (None: diagonal) of a :class:`Measurements` argument, for
     the core; anything else is a :class:`~flexjoint.MeasurementError` naming the argument."""
@@ -128,9 +125,9 @@ def naming_lines(measurements):
 
 
 def sidecar_path(path) -> str:
-    """``MEAS.cov.csv`` beside ``MEAS.csv`` (``MEAS.cov.csv`` for any other name too)."""
-    path = str(path)
-    return path[:-4] + ".cov.csv" if path.endswith(".csv") else path + ".cov.csv"
+    """``MEAS.cov.csv`` beside ``MEAS.csv`` (``MEAS.cov.csv`` for any other name too): the core's
+    rule (``io::covariance::sidecar_path``)."""
+    return _core.sidecar_path(str(path))
 
 
 def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
@@ -144,100 +141,36 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
 
     A covariance file written by flexjoint carries the SHA-256 of its readings file in its
     header; a mismatch (a stale or half-replaced pair) is a :class:`FileFormatError`. In any
-    case its diagonal must agree with the sigma column (relative 1e-6)."""
-    import io
-    import os
-    import re
-
-    from ._files import decode_utf8, read_bytes
-    from .errors import FileFormatError
-
+    case its diagonal must agree with the sigma column (relative 1e-6). The reading and every
+    check are the core's (Rust ``io::read_measurements``), so a Rust caller gets the same."""
     path = str(path)
-    data = read_bytes(path, "readings")  # read once: the checksum and the parse see the same bytes
-    text = decode_utf8(data, path)
-    rows = _core.parse_readings(text, path)
-    notes = []
-    if covariance == "auto":
-        sidecar = sidecar_path(path)
-        covariance = sidecar if os.path.exists(sidecar) else None
-        if covariance is None:
-            notes.append(f"no covariance file {sidecar} beside {path}: V_m is diagonal from the sigma column "
-                         "(rotations taken as measured absolutely; readings of the reference-point scheme "
-                         "are correlated and need their covariance file)")
-    V = None
-    if covariance is not None:
-        covariance = str(covariance)
-        cdata = read_bytes(covariance, "covariance")
-        cov_digest = _sha256(cdata)
-        ctext = decode_utf8(cdata, covariance)
-        m = re.search(r"readings sha256 ([0-9a-f]{64})", ctext.split("\n", 1)[0])
-        if ctext.startswith(COV_TAG) and m is None:
-            raise FileFormatError(f"{covariance}: the header line has no 'readings sha256 <64 hex digits>' "
-                                  "checksum (the file is damaged)")
-        if m is not None:
-            have = _sha256(data)
-            if m.group(1) != have:
-                raise FileFormatError(f"{covariance}: written for other readings than {path} (its header names "
-                                      f"sha256 {m.group(1)[:12]}..., {path} has {have[:12]}...): the pair is stale "
-                                      "or half-replaced; rerun simulate, delete the covariance file, or pass "
-                                      "--covariance")
-        try:
-            import warnings
-
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")  # an empty file is an error, not a warning
-                V = np.loadtxt(io.StringIO(ctext), delimiter=",", ndmin=2)
-        except (ValueError, UserWarning) as e:
-            raise FileFormatError(f"{covariance}: not a comma-separated matrix of numbers ({e})") from None
-        n = len(rows)
-        if V.shape != (n, n):
-            raise FileFormatError(f"{covariance}: covariance is {V.shape[0]}x{V.shape[1]}, but {path} has {n} "
-                                  "readings (one row and column per reading)")
-        if not np.all(np.isfinite(V)):
-            i, j = np.argwhere(~np.isfinite(V))[0]
-            raise FileFormatError(f"{covariance}: entry ({i + 1}, {j + 1}) = {V[i, j]} is not finite")
-        sig = np.array([np.nan if r[5] is None else r[5] for r in rows])
-        have = ~np.isnan(sig)
-        d = np.sqrt(np.clip(np.diag(V), 0, None))
-        if np.any(np.abs(d[have] - sig[have]) > 1e-6 * np.abs(sig[have])):
-            i = int(np.argmax(np.abs(d - np.where(have, sig, d)) > 1e-6 * np.abs(np.where(have, sig, 1))))
-            raise FileFormatError(f"{covariance}: sqrt of the diagonal ({d[i]:.6g}) disagrees with the sigma of "
-                                  f"reading {i + 1} of {path} ({sig[i]:.6g}); the covariance file is stale or "
-                                  "belongs to other readings")
-    # The readings' lines, by the core's rule (blank lines and '#' comments skipped, then the header).
-    lines = [i + 1 for i, ln in enumerate(text.split("\n")) if ln.strip() and not ln.lstrip().startswith("#")][1:]
-    return Measurements(rows, V, source=path, covariance_source=covariance, notes=notes, sha256=_sha256(data),
-                        lines=lines if len(lines) == len(rows) else None,
-                        covariance_sha256=None if covariance is None else cov_digest)
-
-
-def _sha256(data: bytes) -> str:
-    from ._files import sha256_bytes
-
-    return sha256_bytes(data)
+    cov = None if covariance is None else str(covariance)
+    rows, V, digest, lines, cov_file, notes = _core.read_measurements(path, cov)
+    cov_path, cov_digest = cov_file if cov_file is not None else (None, None)
+    return Measurements(rows, V, source=path, covariance_source=cov_path, notes=notes, sha256=digest,
+                        lines=lines, covariance_sha256=cov_digest)
 
 
 def covariance_csv(V, readings_csv: str, readings_name: str) -> str:
     """The covariance sidecar text: a header naming the readings file and the SHA-256 of its
-    exact text, then V_m (17 significant digits); refuses a non-finite V_m."""
-    from .errors import NumericalError
+    exact text, then V_m (17 significant digits); refuses a non-finite V_m (the core's writer,
+    ``io::covariance::write_covariance``)."""
+    return _core.covariance_csv(np.ascontiguousarray(V, dtype=float), readings_csv, readings_name)
 
-    V = np.asarray(V, dtype=float)
-    if not np.all(np.isfinite(V)):
-        i, j = np.argwhere(~np.isfinite(V))[0]
-        raise NumericalError(f"covariance V_m entry ({i + 1}, {j + 1}) is {V[i, j]}; refusing to write it")
-    head = (f"{COV_TAG} of {readings_name}, readings sha256 {_sha256(readings_csv.encode('utf-8'))}\n")
-    body = "".join(",".join(f"{x:.17e}" for x in row) + "\n" for row in V)
-    return head + body
+
+def _sidecar_of(path) -> str | None:
+    """The readings file a covariance file flexjoint wrote names ("" when none), None when
+    ``path`` is not such a file (or cannot be read)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            return _core.covariance_sidecar_of(f.readline().rstrip("\n"))
+    except (OSError, UnicodeDecodeError):
+        return None
 
 
 def is_own_sidecar(path) -> bool:
     """Whether ``path`` is a covariance file flexjoint wrote (its first line carries the tag)."""
-    try:
-        with open(path, encoding="utf-8") as f:
-            return f.readline().startswith(COV_TAG)
-    except (OSError, UnicodeDecodeError):
-        return False
+    return _sidecar_of(path) is not None
 
 
 def refuse_over_sidecar(path) -> None:
@@ -246,13 +179,8 @@ def refuse_over_sidecar(path) -> None:
     away from the readings it belongs to."""
     from .errors import InputError
 
-    if is_own_sidecar(path):
-        try:
-            with open(path, encoding="utf-8") as f:
-                of = f.readline()[len(COV_TAG):].split(",")[0].strip()
-        except (OSError, UnicodeDecodeError):
-            of = ""
-        of = of.removeprefix("of ")
+    of = _sidecar_of(path)
+    if of is not None:
         raise InputError(f"'{path}' is the covariance file of the readings '{of or 'another readings file'}': "
                          "refusing to write readings over it (choose another output path)")
 

@@ -48,6 +48,16 @@ pub struct Reading {
 /// that is not finite, a sigma that is not positive and finite, or a load case name that is
 /// empty or could not be read back.
 pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Error> {
+    Ok(parse_readings_with_lines(text, source_name)?.0)
+}
+
+/// [`parse_readings`], with the line (1-based) each reading came from: what errors about a
+/// reading name beside its file.
+///
+/// # Errors
+///
+/// Those of [`parse_readings`].
+pub fn parse_readings_with_lines(text: &str, source_name: &str) -> Result<(Vec<Reading>, Vec<usize>), Error> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err = |line: usize, message: String| -> Error {
         IoError::Csv {
@@ -73,8 +83,10 @@ pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Err
         ));
     }
     let mut out = vec![];
+    let mut at = vec![];
     for (i, line) in lines {
         let ln = i + 1;
+        at.push(ln);
         let f: Vec<&str> = line.split(',').map(|c| c.trim()).collect();
         if f.len() != 6 {
             return Err(err(ln, format!("expected 6 fields, found {}", f.len())));
@@ -120,7 +132,7 @@ pub fn parse_readings(text: &str, source_name: &str) -> Result<Vec<Reading>, Err
             sigma,
         });
     }
-    Ok(out)
+    Ok((out, at))
 }
 
 /// Read a CSV file (read-only).

@@ -2,10 +2,13 @@
 //! response files (CSV `case,node,branch,dof,value,sigma`). Files are only ever read
 //! or newly written, never modified in place.
 
+pub mod covariance;
 pub mod csv;
+pub mod measurements;
 pub mod model;
 
 pub use csv::{parse_readings, read_readings, write_readings, Reading};
+pub use measurements::{read_measurements, CovarianceSource, Measurements};
 pub use model::{model_from_json, model_to_json, read_model};
 
 /// Errors reading or writing files.
@@ -39,6 +42,101 @@ pub enum IoError {
         column: usize,
         /// What is wrong.
         message: String,
+    },
+    /// A file that is not UTF-8 text.
+    #[error("{source_name}: not UTF-8 text (invalid byte at byte {byte})")]
+    NotUtf8 {
+        /// The file's path.
+        source_name: String,
+        /// The offset of the first byte that is not UTF-8 (0-based).
+        byte: usize,
+    },
+    /// A covariance file whose flexjoint header has no readings checksum.
+    #[error("{source_name}: the header line has no 'readings sha256 <64 hex digits>' checksum (the file is damaged)")]
+    CovarianceChecksum {
+        /// The covariance file.
+        source_name: String,
+    },
+    /// A covariance file written for other readings than these (its checksum differs).
+    #[error(
+        "{source_name}: written for other readings than {readings_name} (its header names sha256 {}..., \
+         {readings_name} has {}...): the pair is stale or half-replaced; rerun simulate, delete the \
+         covariance file, or pass --covariance",
+        &.header[..12], &.actual[..12]
+    )]
+    CovarianceStale {
+        /// The covariance file.
+        source_name: String,
+        /// The readings file.
+        readings_name: String,
+        /// The checksum its header names.
+        header: String,
+        /// The readings' own.
+        actual: String,
+    },
+    /// A covariance file that is not a comma-separated matrix of numbers.
+    #[error("{source_name}, line {line}: not a comma-separated matrix of numbers ({message})")]
+    CovarianceSyntax {
+        /// The covariance file.
+        source_name: String,
+        /// The line (1-based).
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A covariance matrix that is not one row and column per reading.
+    #[error("{source_name}: covariance is {rows}x{cols}, but {readings_name} has {readings} readings (one row and column per reading)")]
+    CovarianceShape {
+        /// The covariance file (or what the matrix is).
+        source_name: String,
+        /// Its rows.
+        rows: usize,
+        /// Its columns (of the first row).
+        cols: usize,
+        /// The readings file.
+        readings_name: String,
+        /// The number of readings.
+        readings: usize,
+    },
+    /// A covariance entry that is not finite.
+    #[error("{source_name}: entry ({row}, {col}) = {value} is not finite")]
+    CovarianceNonFinite {
+        /// The covariance file.
+        source_name: String,
+        /// The entry's row (1-based).
+        row: usize,
+        /// The entry's column (1-based).
+        col: usize,
+        /// The entry.
+        value: f64,
+    },
+    /// A covariance whose diagonal disagrees with the readings' sigma column.
+    #[error(
+        "{source_name}: sqrt of the diagonal ({}) disagrees with the sigma of reading {reading} of \
+         {readings_name} ({}); the covariance file is stale or belongs to other readings",
+        crate::util::num(.sqrt_diagonal), crate::util::num(.sigma)
+    )]
+    CovarianceDiagonal {
+        /// The covariance file.
+        source_name: String,
+        /// The reading (1-based, in file order).
+        reading: usize,
+        /// The readings file.
+        readings_name: String,
+        /// √(V_m)_ii.
+        sqrt_diagonal: f64,
+        /// The reading's sigma.
+        sigma: f64,
+    },
+    /// A covariance entry that cannot be written (not finite).
+    #[error("covariance V_m entry ({row}, {col}) is {value}; refusing to write it")]
+    CovarianceWrite {
+        /// The entry's row (1-based).
+        row: usize,
+        /// The entry's column (1-based).
+        col: usize,
+        /// The entry.
+        value: f64,
     },
     /// A readings CSV that does not parse.
     #[error("{source_name}, line {line}: {message}")]

@@ -112,8 +112,17 @@ pub fn to_py(e: Error) -> PyErr {
             },
             Error::Io(i) => match i {
                 IoError::Read { .. } => raise("FileError", msg, &[]),
-                IoError::Json { .. } | IoError::Csv { .. } => raise("FileFormatError", msg, &[]),
+                IoError::Json { .. }
+                | IoError::Csv { .. }
+                | IoError::NotUtf8 { .. }
+                | IoError::CovarianceChecksum { .. }
+                | IoError::CovarianceStale { .. }
+                | IoError::CovarianceSyntax { .. }
+                | IoError::CovarianceShape { .. }
+                | IoError::CovarianceNonFinite { .. }
+                | IoError::CovarianceDiagonal { .. } => raise("FileFormatError", msg, &[]),
                 IoError::CsvWrite { .. } => raise("InputError", msg, &[]),
+                IoError::CovarianceWrite { .. } => raise("NumericalError", msg, &[]),
             },
             Error::Identify(i) => match i {
                 IdentifyError::NotIdentifiable { .. } => raise("IdentifiabilityError", msg, &[]),

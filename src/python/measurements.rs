@@ -190,6 +190,66 @@ pub fn parse_readings(text: &str, source: &str) -> PyResult<Vec<Row>> {
     Ok(readings_out(&io::parse_readings(text, source).map_err(to_py)?))
 }
 
+/// (rows, V_m or None, sha256 of the readings' bytes, the line of each reading, the covariance
+/// file and its sha256 or None, notes): [`io::read_measurements`].
+type Read<'py> = (
+    Vec<Row>,
+    Option<Bound<'py, PyArray2<f64>>>,
+    String,
+    Vec<usize>,
+    Option<(String, String)>,
+    Vec<String>,
+);
+
+/// A readings CSV and its covariance (`covariance`: "auto", a path, or None for the sigma
+/// column), read by the core's one reader ([`io::read_measurements`]).
+#[pyfunction]
+#[pyo3(signature = (path, covariance = Some("auto")), text_signature = "(path, covariance='auto')")]
+pub fn read_measurements<'py>(py: Python<'py>, path: &str, covariance: Option<&str>) -> PyResult<Read<'py>> {
+    let source = match covariance {
+        None => io::CovarianceSource::Diagonal,
+        Some("auto") => io::CovarianceSource::Auto,
+        Some(p) => io::CovarianceSource::File(p.to_string()),
+    };
+    let m = io::read_measurements(path, &source).map_err(to_py)?;
+    Ok((
+        readings_out(&m.readings),
+        m.V_m.as_ref().map(|v| mat_out(py, v)),
+        m.sha256,
+        m.lines,
+        m.covariance.map(|c| (c.path, c.sha256)),
+        m.notes,
+    ))
+}
+
+/// The covariance sidecar's text for V_m and the readings CSV text it belongs to
+/// ([`io::covariance::write_covariance`]).
+#[pyfunction]
+#[allow(non_snake_case)]
+pub fn covariance_csv(
+    V: numpy::PyReadonlyArray2<'_, f64>,
+    readings_csv: &str,
+    readings_name: &str,
+) -> PyResult<String> {
+    // Not `mat_in`: a non-finite entry is the core's error to name (CovarianceWrite).
+    let v = V.as_array();
+    let V = faer::Mat::<f64>::from_fn(v.nrows(), v.ncols(), |i, j| v[(i, j)]);
+    io::covariance::write_covariance(V.as_ref(), readings_csv, readings_name).map_err(to_py)
+}
+
+/// `MEAS.cov.csv` beside `MEAS.csv` ([`io::covariance::sidecar_path`]).
+#[pyfunction]
+pub fn sidecar_path(readings_path: &str) -> String {
+    io::covariance::sidecar_path(readings_path)
+}
+
+/// The readings file a flexjoint covariance header names ("" when none), None when
+/// `first_line` is not one ([`io::covariance::sidecar_of`]).
+#[pyfunction]
+pub fn covariance_sidecar_of(first_line: &str) -> Option<String> {
+    io::covariance::sidecar_of(first_line)
+}
+
 /// Readings as CSV text (the one writer, `src/io/csv.rs`): refuses case names the reader
 /// could not read back and values that are not finite.
 #[pyfunction]

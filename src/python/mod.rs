@@ -57,6 +57,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(measurements::read_readings, m)?)?;
     m.add_function(wrap_pyfunction!(measurements::parse_readings, m)?)?;
     m.add_function(wrap_pyfunction!(measurements::write_readings, m)?)?;
+    m.add_function(wrap_pyfunction!(measurements::read_measurements, m)?)?;
+    m.add_function(wrap_pyfunction!(measurements::covariance_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(measurements::sidecar_path, m)?)?;
+    m.add_function(wrap_pyfunction!(measurements::covariance_sidecar_of, m)?)?;
     m.add_function(wrap_pyfunction!(diagnose::diagnose, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::mdse, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::mdse_flexibility, m)?)?;
