@@ -272,8 +272,8 @@ fn the_diagnosis_calibration_size_is_bounded() {
 
 /// A model whose load cases x DOFs exceed `MAX_LOAD_ENTRIES` is refused by the build, named,
 /// before the dense load vectors are allocated (each case is a right-hand side of every solve;
-/// 1e4 cases on a 4e5-DOF model would need 32 GB for F alone). The refusal comes before the
-/// cases' names are checked (they repeat none here), and a model's usual count still builds.
+/// 1e4 cases on a 4e5-DOF model would need 32 GB for F alone). A model's usual count still
+/// builds.
 #[test]
 fn the_load_vectors_size_is_bounded() {
     use flexjoint::frame::MAX_LOAD_ENTRIES;

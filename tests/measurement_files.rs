@@ -49,6 +49,8 @@ fn the_pair_reads_back_and_a_stale_or_missing_sidecar_is_named() {
         "the header is line 1"
     );
     assert!(m.notes.is_empty() && m.covariance.as_ref().unwrap().path == sidecar_path(&path));
+    let real = std::fs::canonicalize(&path).unwrap().to_string_lossy().into_owned();
+    assert_eq!(m.realpath.as_deref(), Some(real.as_str()));
     let d = read_measurements(&path, &CovarianceSource::Diagonal).unwrap();
     assert!(d.V_m.is_none() && d.covariance.is_none() && d.notes.is_empty());
 

@@ -378,12 +378,13 @@ def write_readings(rows: Sequence[Row]) -> str:
     """Readings as CSV text (the one writer); refuses case names the reader could not read
     back and non-finite values."""
 def read_measurements(path: str, covariance: str | None = "auto") -> tuple[
-        list[Row], F64 | None, str, list[int], tuple[str, str] | None, list[str]]:
+        list[Row], F64 | None, str | None, str, list[int], tuple[str, str | None, str] | None, list[str]]:
     """A readings CSV and its covariance ("auto": the sidecar when it exists, a path, or None
-    for the sigma column): (rows, V_m or None, the readings' SHA-256, each reading's line, the
-    covariance file and its SHA-256 or None, notes)."""
+    for the sigma column): (rows, V_m or None, the readings' realpath and SHA-256, each reading's
+    line, the covariance file, its realpath and SHA-256 or None, notes)."""
 def covariance_csv(V: F64, readings_csv: str, readings_name: str) -> str:
-    """The covariance sidecar's text (the header with the readings' SHA-256, then V_m)."""
+    """The covariance sidecar's text (the header with the readings' SHA-256, then V_m); a V_m
+    that is not square is an InputError, a non-finite entry a NumericalError."""
 def sidecar_path(readings_path: str) -> str:
     """``MEAS.cov.csv`` beside ``MEAS.csv``."""
 def covariance_sidecar_of(first_line: str) -> str | None:

@@ -441,9 +441,9 @@ def _cmd_diagnose(args) -> int:
                    baseline=args.baseline, progress=True, **options)
     if os.path.isfile(args.model):  # a model file (not a bundled example's name): its name and bytes' hash
         from ._files import read_bytes, sha256_bytes
-        from .diagnose import realpath_of
 
-        rep["provenance"]["model"].update(file=args.model, **realpath_of(args.model),
+        # the model was read in this working directory: its realpath now is the one it was read at
+        rep["provenance"]["model"].update(file=args.model, realpath=os.path.realpath(args.model),
                                           sha256=sha256_bytes(read_bytes(args.model, "model")), hash_of="file bytes")
     adapted = rep["adapted_model"]
     text = dumps_json({**rep, "adapted_model": None if adapted is None else json.loads(adapted.to_json())},

@@ -7,7 +7,6 @@ from __future__ import annotations
 import datetime
 import hashlib
 import json
-import os
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -133,23 +132,23 @@ def _provenance(model: Model, measurements: Measurements, options: dict) -> dict
         "flexjoint": _core.__version__,
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
         "model": {"name": model.name, "sha256": _sha256(model.to_json()), "hash_of": "canonical model JSON"},
-        "readings": {"file": src, **realpath_of(src), "sha256": digest, "count": len(measurements.rows),
-                     "hash_of": hash_of},
+        "readings": {"file": src, **_given(getattr(measurements, "source_realpath", None)), "sha256": digest,
+                     "count": len(measurements.rows), "hash_of": hash_of},
         "options": options,
     }
     cov = getattr(measurements, "covariance_source", None)
     if cov:
-        prov["covariance"] = {"file": cov, **realpath_of(cov), "sha256": getattr(measurements, "covariance_sha256", None)}
+        prov["covariance"] = {"file": cov, **_given(getattr(measurements, "covariance_realpath", None)),
+                              "sha256": getattr(measurements, "covariance_sha256", None)}
     return prov
 
 
-def realpath_of(path: str | None) -> dict:
-    """``{"realpath": ...}``, the file's absolute path with its links resolved, beside the path as
-    given (``file``, which may be relative to the working directory of that run): what
-    :func:`flexjoint.report` compares an output path with from any directory. Empty without a
-    file."""
-    return {"realpath": os.path.realpath(path)} if path else {}
-
+def _given(realpath: str | None) -> dict:
+    """``{"realpath": ...}``: the file's absolute path with its links resolved as :func:`read_csv`
+    found it, beside the path as given (``file``, relative to the working directory of that
+    moment): what :func:`flexjoint.report` compares an output path with from any directory.
+    Empty where none was recorded."""
+    return {"realpath": realpath} if realpath else {}
 
 
 def _rigid_zone_baseline(model: Model, measurements: Measurements):

@@ -34,6 +34,10 @@ class Measurements:
     #: read them; None for readings made in memory.
     sha256: str | None = None
     covariance_sha256: str | None = None
+    #: The files' absolute paths with links resolved, as :func:`read_csv` found them (``source``
+    #: is the path as given, relative to the working directory of that moment).
+    source_realpath: str | None = None
+    covariance_realpath: str | None = None
     #: The CSV line of each reading, as :func:`read_csv` read them (errors about a reading name
     #: the file and its line: :func:`naming_lines`); None for readings made in memory.
     lines: list[int] | None = None
@@ -145,15 +149,17 @@ def read_csv(path: str, covariance: str | None = "auto") -> Measurements:
     check are the core's (Rust ``io::read_measurements``), so a Rust caller gets the same."""
     path = str(path)
     cov = None if covariance is None else str(covariance)
-    rows, V, digest, lines, cov_file, notes = _core.read_measurements(path, cov)
-    cov_path, cov_digest = cov_file if cov_file is not None else (None, None)
+    rows, V, real, digest, lines, cov_file, notes = _core.read_measurements(path, cov)
+    cov_path, cov_real, cov_digest = cov_file if cov_file is not None else (None, None, None)
     return Measurements(rows, V, source=path, covariance_source=cov_path, notes=notes, sha256=digest,
-                        lines=lines, covariance_sha256=cov_digest)
+                        lines=lines, covariance_sha256=cov_digest, source_realpath=real,
+                        covariance_realpath=cov_real)
 
 
 def covariance_csv(V, readings_csv: str, readings_name: str) -> str:
     """The covariance sidecar text: a header naming the readings file and the SHA-256 of its
-    exact text, then V_m (17 significant digits); refuses a non-finite V_m (the core's writer,
+    exact text, then V_m (``{:.17e}``, 18 significant digits); refuses a V_m that is not square
+    (InputError) or not finite (NumericalError) (the core's writer,
     ``io::covariance::write_covariance``)."""
     return _core.covariance_csv(np.ascontiguousarray(V, dtype=float), readings_csv, readings_name)
 

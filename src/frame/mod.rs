@@ -275,7 +275,8 @@ pub enum FrameError {
     #[error(
         "the model has {cases} load cases on {dofs} DOFs: {cases} x {dofs} exceeds {} entries \
          (MAX_LOAD_ENTRIES; every case is a dense right-hand side of every solve, 8 bytes per entry): \
-         split the load cases over several models",
+         fewer cases per model (split the model's load cases over several models, or ask a generated load \
+         layout for fewer)",
         crate::util::num(MAX_LOAD_ENTRIES as f64)
     )]
     TooManyLoadEntries {

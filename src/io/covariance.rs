@@ -1,6 +1,7 @@
 //! The readings' covariance V_m (Eq. 9's weighting) as a sidecar file `MEAS.cov.csv` beside
 //! `MEAS.csv`: a header line naming the readings file and the SHA-256 of its exact bytes, then
-//! one comma-separated row of V_m per reading, 17 significant digits. The checksum ties the
+//! one comma-separated row of V_m per reading, each entry as `{:.17e}` (18 significant digits,
+//! the readings writer's format: read back to the bit). The checksum ties the
 //! pair: a covariance written for other readings (a stale or half-replaced pair) is refused, and
 //! so is one whose diagonal disagrees with the readings' sigma column.
 //!
@@ -29,6 +30,9 @@ use faer::{Mat, MatRef};
 
 /// The first words of a covariance file flexjoint writes.
 pub const TAG: &str = "# flexjoint covariance V_m";
+
+/// What precedes the readings' checksum in the header line.
+const CHECKSUM_KEY: &str = "readings sha256 ";
 
 /// Relative agreement required between √(V_m)_ii and reading i's sigma.
 const DIAGONAL_RTOL: f64 = 1e-6;
@@ -62,20 +66,17 @@ pub fn sidecar_of(first_line: &str) -> Option<String> {
 /// # Errors
 ///
 /// [`IoError::CovarianceWrite`] for an entry that is not finite, and
-/// [`IoError::CovarianceShape`] when `V` is not square.
+/// [`IoError::CovarianceWriteShape`] when `V` is not square.
 pub fn write_covariance(V: MatRef<'_, f64>, readings_csv: &str, readings_name: &str) -> Result<String, Error> {
     if V.nrows() != V.ncols() {
-        return Err(IoError::CovarianceShape {
-            source_name: format!("the covariance of {readings_name}"),
+        return Err(IoError::CovarianceWriteShape {
             rows: V.nrows(),
             cols: V.ncols(),
-            readings_name: readings_name.into(),
-            readings: V.nrows(),
         }
         .into());
     }
     let mut s = format!(
-        "{TAG} of {readings_name}, readings sha256 {}\n",
+        "{TAG} of {readings_name}, {CHECKSUM_KEY}{}\n",
         sha256_hex(readings_csv.as_bytes())
     );
     for i in 0..V.nrows() {
@@ -100,15 +101,15 @@ pub fn write_covariance(V: MatRef<'_, f64>, readings_csv: &str, readings_name: &
 }
 
 /// V_m from the sidecar text `text` (from the file `source_name`) for `readings`, parsed from
-/// the bytes `readings_bytes` of the file `readings_name`. Blank lines and `#` comments are
-/// skipped; a header flexjoint wrote must carry the readings' checksum and it must match.
+/// the bytes `readings_bytes` of the file `readings_name`. Blank (or whitespace-only) lines and
+/// `#` comments are skipped; a header flexjoint wrote must carry the readings' checksum and it must match.
 ///
 /// # Errors
 ///
 /// - [`IoError::CovarianceChecksum`] for a flexjoint header without a checksum, and
 ///   [`IoError::CovarianceStale`] for one naming other bytes than `readings_bytes`.
-/// - [`IoError::CovarianceSyntax`] for an entry that is not a number, a row of another
-///   length than the first, or no rows at all.
+/// - [`IoError::CovarianceSyntax`] for an entry that is not a number or a row of another
+///   length than the first, and [`IoError::CovarianceEmpty`] for no rows at all.
 /// - [`IoError::CovarianceShape`] when V_m is not one row and column per reading.
 /// - [`IoError::CovarianceNonFinite`] for an entry that is not finite.
 /// - [`IoError::CovarianceDiagonal`] where √(V_m)_ii differs from reading i's sigma by more
@@ -152,14 +153,17 @@ pub fn parse_covariance(
     Ok(V)
 }
 
-/// A flexjoint header's checksum present and equal to the readings' bytes'.
+/// A flexjoint header's checksum present and equal to the readings' bytes'. The checksum is the
+/// first 64 lowercase hex digits after any `readings sha256 ` of the first line (the file name
+/// before it may hold those words too).
 fn check_checksum(text: &str, source_name: &str, readings_bytes: &[u8], readings_name: &str) -> Result<(), Error> {
     let first = text.split('\n').next().unwrap_or("");
-    let named = first.split_once("readings sha256 ").map(|(_, rest)| {
-        let hex: String = rest.chars().take_while(|c| c.is_ascii_hexdigit()).collect();
-        hex
+    let named = first.match_indices(CHECKSUM_KEY).find_map(|(at, key)| {
+        let hex = first.get(at + key.len()..)?.get(..64)?;
+        hex.bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+            .then(|| hex.to_string())
     });
-    let named = named.filter(|h| h.len() == 64 && h.chars().all(|c| !c.is_ascii_uppercase()));
     match named {
         None if first.starts_with(TAG) => Err(IoError::CovarianceChecksum {
             source_name: source_name.into(),
@@ -219,7 +223,10 @@ fn matrix_rows(text: &str, source_name: &str) -> Result<Vec<Vec<f64>>, Error> {
         rows.push(row);
     }
     if rows.is_empty() {
-        return Err(syntax(1, "no rows of numbers".into()));
+        return Err(IoError::CovarianceEmpty {
+            source_name: source_name.into(),
+        }
+        .into());
     }
     Ok(rows)
 }
@@ -298,6 +305,34 @@ mod tests {
         let damaged = text.replacen("readings sha256", "readings sha-256", 1);
         let e = parse_covariance(&damaged, "m.cov.csv", &r, csv.as_bytes(), "m.csv").unwrap_err();
         assert!(matches!(e, Error::Io(IoError::CovarianceChecksum { .. })), "{e}");
+        // The checksum after any "readings sha256 " of the header, its first 64 hex digits.
+        let sum = sha256_hex(csv.as_bytes());
+        let wrong = sha256_hex(b"other");
+        let ok = |head: String| {
+            parse_covariance(
+                &format!("{head}\n1e-8,0\n0,4e-8\n"),
+                "m.cov.csv",
+                &r,
+                csv.as_bytes(),
+                "m.csv",
+            )
+        };
+        assert!(ok(format!("{TAG} of readings sha256 abc.csv, readings sha256 {sum}")).is_ok());
+        assert!(ok(format!("{TAG} of m.csv, readings sha256 {sum}0")).is_ok());
+        for stale in [
+            format!("# hand made, readings sha256 {wrong}0"),
+            format!("# readings sha256 x, readings sha256 {wrong}"),
+        ] {
+            let e = ok(stale.clone()).unwrap_err();
+            assert!(matches!(e, Error::Io(IoError::CovarianceStale { .. })), "{stale}: {e}");
+        }
+        let e = ok(format!("{TAG} of m.csv, readings sha256 ééé")).unwrap_err();
+        assert!(matches!(e, Error::Io(IoError::CovarianceChecksum { .. })), "{e}");
+        let e = write_covariance(Mat::<f64>::zeros(2, 3).as_ref(), csv, "m.csv").unwrap_err();
+        assert!(
+            matches!(e, Error::Io(IoError::CovarianceWriteShape { rows: 2, cols: 3 })),
+            "{e}"
+        );
         let mut bad = V.clone();
         bad[(0, 1)] = f64::NAN;
         let e = write_covariance(bad.as_ref(), csv, "m.csv").unwrap_err();
@@ -318,7 +353,12 @@ mod tests {
         };
         assert!(matches!(io("1,x\n0,4\n"), IoError::CovarianceSyntax { line: 1, .. }));
         assert!(matches!(io("1,0\n0\n"), IoError::CovarianceSyntax { line: 2, .. }));
-        assert!(matches!(io("# only a comment\n"), IoError::CovarianceSyntax { .. }));
+        assert!(matches!(io("# only a comment\n"), IoError::CovarianceEmpty { .. }));
+        assert_eq!(
+            parse("1,0\n   \n0,4\n").unwrap()[(1, 1)],
+            4.0,
+            "a whitespace-only line is blank"
+        );
         assert!(matches!(
             io("1\n"),
             IoError::CovarianceShape {

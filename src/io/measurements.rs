@@ -28,6 +28,8 @@ pub enum CovarianceSource {
 pub struct CovarianceFile {
     /// Its path, as given.
     pub path: String,
+    /// Its absolute path with links resolved, when it was read ([`realpath`]).
+    pub realpath: Option<String>,
     /// The SHA-256 of its bytes.
     pub sha256: String,
 }
@@ -41,6 +43,9 @@ pub struct Measurements {
     pub V_m: Option<Mat<f64>>,
     /// The readings file's path, as given.
     pub source: String,
+    /// Its absolute path with links resolved, when it was read ([`realpath`]): the file named
+    /// from any working directory later (the report's check of its output path).
+    pub realpath: Option<String>,
     /// The SHA-256 of the readings file's bytes.
     pub sha256: String,
     /// The line (1-based) of each reading in the file.
@@ -87,18 +92,35 @@ pub fn read_measurements(path: &str, covariance: &CovarianceSource) -> Result<Me
             let cdata = read_bytes(&cp)?;
             let V = parse_covariance(utf8(&cdata, &cp)?, &cp, &readings, &data, path)?;
             let sha256 = sha256_hex(&cdata);
-            (Some(V), Some(CovarianceFile { path: cp, sha256 }))
+            let realpath = realpath(&cp);
+            (
+                Some(V),
+                Some(CovarianceFile {
+                    path: cp,
+                    realpath,
+                    sha256,
+                }),
+            )
         }
     };
     Ok(Measurements {
         readings,
         V_m,
         source: path.into(),
+        realpath: realpath(path),
         sha256: sha256_hex(&data),
         lines,
         covariance,
         notes,
     })
+}
+
+/// `path` made absolute with its links resolved, as the working directory is now; None where
+/// the operating system cannot say (the file just read has gone).
+pub fn realpath(path: &str) -> Option<String> {
+    std::fs::canonicalize(path)
+        .ok()
+        .map(|p| p.to_string_lossy().into_owned())
 }
 
 fn read_bytes(path: &str) -> Result<Vec<u8>, IoError> {

@@ -62,7 +62,7 @@ pub enum IoError {
         "{source_name}: written for other readings than {readings_name} (its header names sha256 {}..., \
          {readings_name} has {}...): the pair is stale or half-replaced; rerun simulate, delete the \
          covariance file, or pass --covariance",
-        &.header[..12], &.actual[..12]
+        short(.header), short(.actual)
     )]
     CovarianceStale {
         /// The covariance file.
@@ -128,6 +128,22 @@ pub enum IoError {
         /// The reading's sigma.
         sigma: f64,
     },
+    /// A covariance file with no rows of numbers (empty, or comments only).
+    #[error("{source_name}: not a comma-separated matrix of numbers (no rows of numbers)")]
+    CovarianceEmpty {
+        /// The covariance file.
+        source_name: String,
+    },
+    /// A covariance matrix to write that is not square.
+    #[error(
+        "covariance V_m is {rows}x{cols}: it must be square (one row and column per reading); refusing to write it"
+    )]
+    CovarianceWriteShape {
+        /// Its rows.
+        rows: usize,
+        /// Its columns.
+        cols: usize,
+    },
     /// A covariance entry that cannot be written (not finite).
     #[error("covariance V_m entry ({row}, {col}) is {value}; refusing to write it")]
     CovarianceWrite {
@@ -148,4 +164,9 @@ pub enum IoError {
         /// What is wrong.
         message: String,
     },
+}
+
+/// The first 12 characters of a checksum, for messages (all of it when shorter).
+fn short(hex: &str) -> &str {
+    hex.get(..12).unwrap_or(hex)
 }

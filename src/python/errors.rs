@@ -119,9 +119,10 @@ pub fn to_py(e: Error) -> PyErr {
                 | IoError::CovarianceStale { .. }
                 | IoError::CovarianceSyntax { .. }
                 | IoError::CovarianceShape { .. }
+                | IoError::CovarianceEmpty { .. }
                 | IoError::CovarianceNonFinite { .. }
                 | IoError::CovarianceDiagonal { .. } => raise("FileFormatError", msg, &[]),
-                IoError::CsvWrite { .. } => raise("InputError", msg, &[]),
+                IoError::CsvWrite { .. } | IoError::CovarianceWriteShape { .. } => raise("InputError", msg, &[]),
                 IoError::CovarianceWrite { .. } => raise("NumericalError", msg, &[]),
             },
             Error::Identify(i) => match i {

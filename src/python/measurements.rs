@@ -190,14 +190,15 @@ pub fn parse_readings(text: &str, source: &str) -> PyResult<Vec<Row>> {
     Ok(readings_out(&io::parse_readings(text, source).map_err(to_py)?))
 }
 
-/// (rows, V_m or None, sha256 of the readings' bytes, the line of each reading, the covariance
-/// file and its sha256 or None, notes): [`io::read_measurements`].
+/// (rows, V_m or None, the readings' realpath and sha256, the line of each reading, the
+/// covariance file, its realpath and sha256 or None, notes): [`io::read_measurements`].
 type Read<'py> = (
     Vec<Row>,
     Option<Bound<'py, PyArray2<f64>>>,
+    Option<String>,
     String,
     Vec<usize>,
-    Option<(String, String)>,
+    Option<(String, Option<String>, String)>,
     Vec<String>,
 );
 
@@ -215,9 +216,10 @@ pub fn read_measurements<'py>(py: Python<'py>, path: &str, covariance: Option<&s
     Ok((
         readings_out(&m.readings),
         m.V_m.as_ref().map(|v| mat_out(py, v)),
+        m.realpath,
         m.sha256,
         m.lines,
-        m.covariance.map(|c| (c.path, c.sha256)),
+        m.covariance.map(|c| (c.path, c.realpath, c.sha256)),
         m.notes,
     ))
 }

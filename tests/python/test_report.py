@@ -225,14 +225,17 @@ def test_the_input_file_check_holds_from_another_working_directory(tmp_path, mon
     monkeypatch.chdir(tmp_path / "run")
     fj.write_csv(meas, "meas.csv")
     before = (tmp_path / "run" / "meas.csv").read_bytes()
-    rep = fj.diagnose(rc.NOMINAL, fj.read_csv("meas.csv"), draws=200, seed=3)
+    meas = fj.read_csv("meas.csv")
+    # the realpath is the one the file was read at, whatever the directory of the diagnosis
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    rep = fj.diagnose(rc.NOMINAL, meas, draws=200, seed=3)
     assert rep["provenance"]["readings"]["file"] == "meas.csv"
     assert rep["provenance"]["readings"]["realpath"] == os.path.realpath(tmp_path / "run" / "meas.csv")
-    monkeypatch.chdir(tmp_path / "elsewhere")
     with pytest.raises(fj.InputError, match="refusing to overwrite an input file"):
         fj.report(rc.NOMINAL, rep, tmp_path / "run" / "meas.csv")
     assert (tmp_path / "run" / "meas.csv").read_bytes() == before
-    # a file of that name here is not the input: the page is written
+    # a file of that name here is not the input: the page replaces it
+    (tmp_path / "elsewhere" / "meas.csv").write_text("another file\n", encoding="utf-8")
     fj.report(rc.NOMINAL, rep, "meas.csv")
     assert (tmp_path / "elsewhere" / "meas.csv").read_text(encoding="utf-8").startswith("<!doctype html>")
 
