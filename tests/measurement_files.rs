@@ -73,7 +73,8 @@ fn the_pair_reads_back_and_a_stale_or_missing_sidecar_is_named() {
         n.notes
     );
     let e = read_measurements(&path, &CovarianceSource::File(sidecar_path(&path))).unwrap_err();
-    assert!(matches!(&e, Error::Io(IoError::Read { .. })), "{e}");
+    assert!(matches!(&e, Error::Io(IoError::Read { what: "covariance", .. })), "{e}");
+    assert!(e.to_string().starts_with("cannot read covariance '"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -142,6 +142,7 @@ pub fn parse_readings_with_lines(text: &str, source_name: &str) -> Result<(Vec<R
 /// [`IoError::Read`] when the file cannot be read, else the errors of [`parse_readings`].
 pub fn read_readings(path: &str) -> Result<Vec<Reading>, Error> {
     let text = std::fs::read_to_string(path).map_err(|e| IoError::Read {
+        what: "readings",
         path: path.into(),
         message: e.to_string(),
     })?;

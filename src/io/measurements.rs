@@ -65,7 +65,7 @@ pub struct Measurements {
 /// - The errors of [`parse_readings`](super::csv::parse_readings) and of
 ///   [`parse_covariance`].
 pub fn read_measurements(path: &str, covariance: &CovarianceSource) -> Result<Measurements, Error> {
-    let data = read_bytes(path)?;
+    let data = read_bytes("readings", path)?;
     let text = utf8(&data, path)?;
     let (readings, lines) = parse_readings_with_lines(text, path)?;
     let mut notes = vec![];
@@ -89,7 +89,7 @@ pub fn read_measurements(path: &str, covariance: &CovarianceSource) -> Result<Me
     let (V_m, covariance) = match file {
         None => (None, None),
         Some(cp) => {
-            let cdata = read_bytes(&cp)?;
+            let cdata = read_bytes("covariance", &cp)?;
             let V = parse_covariance(utf8(&cdata, &cp)?, &cp, &readings, &data, path)?;
             let sha256 = sha256_hex(&cdata);
             let realpath = realpath(&cp);
@@ -123,8 +123,9 @@ pub fn realpath(path: &str) -> Option<String> {
         .map(|p| p.to_string_lossy().into_owned())
 }
 
-fn read_bytes(path: &str) -> Result<Vec<u8>, IoError> {
+fn read_bytes(what: &'static str, path: &str) -> Result<Vec<u8>, IoError> {
     std::fs::read(path).map_err(|e| IoError::Read {
+        what,
         path: path.into(),
         message: e.to_string(),
     })

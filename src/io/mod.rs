@@ -16,8 +16,10 @@ pub use model::{model_from_json, model_to_json, read_model};
 #[non_exhaustive]
 pub enum IoError {
     /// A file that cannot be read.
-    #[error("cannot read '{path}': {message}")]
+    #[error("cannot read {what} '{path}': {message}")]
     Read {
+        /// Which input it is (`readings`, `covariance`, `model`).
+        what: &'static str,
         /// The file's path.
         path: String,
         /// The operating system's message.

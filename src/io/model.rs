@@ -60,6 +60,7 @@ pub fn json_message(e: &serde_json::Error) -> String {
 /// [`IoError::Read`] when the file cannot be read, else the errors of [`model_from_json`].
 pub fn read_model(path: &str) -> Result<Model, Error> {
     let text = std::fs::read_to_string(path).map_err(|e| IoError::Read {
+        what: "model",
         path: path.into(),
         message: e.to_string(),
     })?;
