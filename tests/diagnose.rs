@@ -315,3 +315,46 @@ fn a_refit_that_cannot_converge_is_reported() {
         assert_eq!(Some(step.converged), rec.converged);
     }
 }
+
+/// The rigid-zone baseline is the core's (Python's `baseline="rigid-zone"` calls it): the
+/// zones and springs are fitted first and held, the report says so, and the readings' own
+/// notes follow the baseline's; an unknown baseline is a named option error.
+#[test]
+fn the_rigid_zone_baseline_is_fitted_held_and_reported() {
+    use flexjoint::diagnose::joint_baseline::JointBaseline;
+    let nominal = Structure::build(&examples::cube::cube()).unwrap();
+    let sim = common::readings(&nominal, &nominal.sensor_set("away").unwrap(), 3, Some(20));
+    let opts = DiagnoseOptions {
+        draws: 200,
+        loo: false,
+        baseline: JointBaseline::RigidZone,
+        input_notes: vec!["from the readings".into()],
+        ..Default::default()
+    };
+    let rep = diagnose(&nominal, &sim.readings, Some(sim.V_m), None, vec![], &opts).unwrap();
+    let fit = rep.baseline.zone_fit.as_ref().expect("a zone fit");
+    assert_eq!(rep.baseline.joint_model, JointBaseline::RigidZone);
+    let names: Vec<&str> = fit.zones_m.keys().map(String::as_str).collect();
+    assert_eq!(names, ["J7.zone11", "J7.zone6", "J7.zone7"]);
+    assert!(fit.zones_m.values().all(|&z| (0.0..=0.85).contains(&z)), "{fit:?}");
+    assert!(rep.notes[0].contains("held fixed"), "{:?}", rep.notes);
+    let at = rep
+        .notes
+        .iter()
+        .position(|n| n == "from the readings")
+        .expect("the readings' note");
+    assert!(
+        rep.notes[..at].iter().all(|n| n.starts_with("baseline: ")),
+        "{:?}",
+        rep.notes
+    );
+    let e = "shell".parse::<JointBaseline>().unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Diagnose(DiagnoseError::InvalidOption { option: "baseline", .. })
+        ),
+        "{e}"
+    );
+    assert_eq!(e.to_string(), "baseline = 'shell' must be 'model' or 'rigid-zone'");
+}

@@ -72,6 +72,14 @@ fn the_pair_reads_back_and_a_stale_or_missing_sidecar_is_named() {
         "{:?}",
         n.notes
     );
+    // A Rust caller hands the note to the estimator, which puts it first.
+    let p = flexjoint::identify::Problem::new(&s, &n.readings, n.V_m.clone()).unwrap();
+    let o = flexjoint::identify::Options {
+        input_notes: n.notes.clone(),
+        ..Default::default()
+    };
+    let est = flexjoint::identify::identify(&p, &s.nominal_parameters(), &o).unwrap();
+    assert_eq!(est.notes.first(), n.notes.first());
     let e = read_measurements(&path, &CovarianceSource::File(sidecar_path(&path))).unwrap_err();
     assert!(matches!(&e, Error::Io(IoError::Read { what: "covariance", .. })), "{e}");
     assert!(e.to_string().starts_with("cannot read covariance '"), "{e}");

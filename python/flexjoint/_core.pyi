@@ -92,6 +92,10 @@ class Model:
     def with_full_joints(self, joint: str | None = None) -> Model: ...
     def with_region_length(self, length: float | Sequence[float], joint: str | None = None) -> Model: ...
     def with_joints(self, nodes: str | Sequence[int] | None = None, stiffness: float | None = None) -> Model: ...
+    def with_joint_model(self, kind: str,
+                         parameters: Sequence[Sequence[float] | None] | Mapping[str | int, Sequence[float]] | None = None,
+                         zone: Sequence[Sequence[float] | None] | Mapping[str | int, Sequence[float]] | None = None,
+                         region_length: float | Sequence[float] | None = None) -> Model: ...
     def with_load_layout(self, layout: str, cases: int | None = None, joint: str | None = None,
                          force: float | None = None, moment: float | None = None,
                          seed: int | None = None) -> Model: ...
@@ -367,7 +371,8 @@ def diagnose(model: Model, readings: Sequence[Row], covariance: F64 | None = Non
              families: Sequence[str] | None = None,
              custom: Sequence[tuple[str, F64]] | None = None,
              options: Sequence[tuple[str, float]] | None = None,
-             progress: Callable[[str, int, int], object] | None = None) -> dict[str, Any]:
+             progress: Callable[[str, int, int], object] | None = None,
+             baseline: str | None = None, notes: Sequence[str] | None = None) -> dict[str, Any]:
     """The diagnosis report as a dict (``adapted_model`` as the model's JSON value; ``None`` for
     draws / seed / max_steps means the core's defaults: 2000, 0, 3)."""
 def read_readings(path: str) -> list[Row]:

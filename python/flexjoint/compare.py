@@ -39,61 +39,20 @@ ZONE_START = _core.ZONE_START  # x the branch member's length: where the rigid-z
 def with_joint_model(model: Model, kind: str, parameters=None, zone=None, region_length=None) -> Model:
     """A copy of ``model`` with every joint switched to ``kind``: ``uncoupled``, ``coupled``
     (parameters converted by least squares on the reduced joint stiffness unless given, one
-    array per joint or ``{joint id: array}``), ``rigid-zone`` (the joint's springs kept, a
-    rigid zone added on every branch: ``zone`` lengths per joint or by joint id, or ZONE_START x
-    each branch member's length) or ``full`` (the 6(n-1) x 6(n-1) joint on the branches' far
-    nodes; a joint that is not full yet starts at the stiffness of its region as the model has it,
-    ``Model.with_full_joints``, and ``parameters``, if given, then replace that).
+    array per joint or ``{joint id: array}``), ``rigid-zone`` (the joint's springs kept, or
+    ``parameters`` written as the zone fit's start; a rigid zone added on every branch: ``zone``
+    lengths per joint or by joint id, or ZONE_START x each branch member's length) or ``full``
+    (the 6(n-1) x 6(n-1) joint on the branches' far nodes; a joint that is not full yet starts at
+    the stiffness of its region as the model has it, ``Model.with_full_joints``, and
+    ``parameters``, if given, then replace that). ``zone`` is for ``rigid-zone`` only, and a full
+    joint converts only to ``full``: both are named errors.
 
     ``region_length`` (m; one for every branch, or one per branch): first end each joint's
     region that far from the joint node, inserting the interface node on every branch
-    (``Model.with_region_length``), for a model whose branch elements are whole members."""
-    from collections.abc import Mapping
+    (``Model.with_region_length``), for a model whose branch elements are whole members.
 
-    if region_length is not None:
-        model = model.with_region_length(region_length)
-
-    if kind == "full":
-        from .errors import InputError
-
-        if zone is not None:
-            raise InputError("with_joint_model(kind='full'): a full joint's region is rigid out to its branches' far "
-                             "nodes; zone= does not apply")
-        info = json.loads(model.info_json())["joints"]
-        if any(j["model"] != "full" for j in info):
-            model = model.with_full_joints()
-    d = json.loads(model.to_json())
-    full = [j["id"] for j in d["joints"] if j["model"] == "full"]
-    if full and kind != "full":
-        from .errors import JointError
-
-        raise JointError(f"joint '{full[0]}' is a full joint, whose matrix acts on its branches' far nodes: there is "
-                         f"no conversion to the {kind} model (start the {kind} model from the beam model instead)")
-
-    def per_joint(values, j: int):
-        """The entry of joint ``j`` in a per-joint sequence or a {joint id: ...} mapping (None: not given)."""
-        if values is None:
-            return None
-        if isinstance(values, Mapping):
-            return values.get(d["joints"][j]["id"])
-        return values[j]
-    if kind == "rigid-zone":
-        xyz = {n["id"]: np.array(n["xyz"], float) for n in d["nodes"]}
-        ends = {e["id"]: e["nodes"] for e in d["elements"]}
-        for j, jt in enumerate(d["joints"]):
-            jt.pop("offsets", None)
-            jt["zone"] = ([float(v) for v in per_joint(zone, j)] if per_joint(zone, j) is not None else
-                          [ZONE_START * float(np.linalg.norm(xyz[ends[b][0]] - xyz[ends[b][1]])) for b in jt["branches"]])
-        return Model.from_json(json.dumps(d), f"{model.name} (rigid-zone)")
-    for j, jt in enumerate(d["joints"]):
-        if per_joint(parameters, j) is not None:
-            jt["parameters"] = [float(v) for v in per_joint(parameters, j)]
-        elif jt["model"] != kind:
-            k = np.asarray(jt["parameters"], dtype=float)
-            jt["parameters"] = _core.convert_parameters(jt["model"], len(jt["branches"]), k, kind).tolist()
-        jt["model"] = kind
-        jt.pop("rigid", None)
-    return Model.from_json(json.dumps(d), f"{model.name} ({kind})")
+    The core does the conversion (``joint::switch::with_joint_model``)."""
+    return model.with_joint_model(kind, parameters, zone, region_length)
 
 
 def is_path(x) -> bool:

@@ -77,14 +77,7 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     default, ``"model"``, uses the joint model written in ``model``. Returns the report dict (its
     ``notes`` start with the measurements' own, such as :func:`read_csv`'s fallback to a diagonal
     V_m)."""
-    zone_notes = []
     caller_model = model  # the provenance's: what the caller gave (and fj.report is given)
-    if baseline == "rigid-zone":
-        model, zone_notes, zone_fit = _rigid_zone_baseline(model, measurements)
-    elif baseline != "model":
-        from .errors import InputError
-
-        raise InputError(f"baseline = {baseline!r}: expected 'model' or 'rigid-zone'")
     from .identify import initial_start
 
     init = initial_start(model, initial)  # a factor, or per joint / by joint id / flat: read by the core
@@ -95,20 +88,16 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
 
     report_progress = resolve(progress, "diagnose")
     with naming_lines(measurements):
+        # the core fits the rigid-zone baseline, puts the readings' notes in and reports `baseline`
         rep = _core.diagnose(model, rows, V, init, alpha, draws, seed, max_steps,
                               cluster_threshold, loo, None if families is None else list(families), cust,
                               [(str(k), v) for k, v in options.items()] or None,  # each value checked by the core
-                              report_progress)
-    rep["notes"] = [*getattr(measurements, "notes", []), *rep["notes"]]
-    rep["baseline"] = {"joint_model": baseline}
+                              report_progress, baseline, [str(n) for n in getattr(measurements, "notes", [])])
     given = {"alpha": alpha, "draws": draws, "seed": seed, "max_steps": max_steps,
              "cluster_threshold": cluster_threshold, "loo": loo}
     rep["provenance"] = _provenance(caller_model, measurements, {
         **{k: DEFAULTS[k] if v is None else v for k, v in given.items()}, "families": None if families is None else list(families), "custom": len(custom or []),
         "baseline": baseline, "initial": "model" if initial is None else "given", **options})
-    if baseline == "rigid-zone":
-        rep["baseline"]["zone_fit"] = zone_fit
-        rep["notes"] = zone_notes + rep["notes"]
     if rep["adapted_model"] is not None:
         rep["adapted_model"] = Model.from_json(json.dumps(rep["adapted_model"]), f"{model.name} (adapted)")
     return rep
@@ -149,32 +138,6 @@ def _given(realpath: str | None) -> dict:
     moment): what :func:`flexjoint.report` compares an output path with from any directory.
     Empty where none was recorded."""
     return {"realpath": realpath} if realpath else {}
-
-
-def _rigid_zone_baseline(model: Model, measurements: Measurements):
-    """``model`` with its joints' rigid zones and springs identified (zones held from here on),
-    the notes saying so, and the zone fit's summary for the report."""
-    from .compare import with_joint_model
-    from .errors import JointError
-    from .identify import identify_zone
-
-    d = json.loads(model.to_json())
-    full = [j["id"] for j in d["joints"] if j["model"] == "full"]
-    if full:
-        raise JointError(f"joint '{full[0]}' is a full joint, which the diagnosis (and its rigid-zone baseline) "
-                         "does not take (not built: docs/joint-models.md, \"The full joint\")")
-    start = model if all(j.get("zone") for j in d["joints"]) else with_joint_model(model, "rigid-zone")
-    fit = identify_zone(start, measurements)
-    zones = {n: float(v) for n, v in zip(fit["names"], fit["values"]) if ".zone" in n}
-    notes = ["baseline: rigid-zone joint model; zone lengths identified first and held fixed: "
-             + ", ".join(f"{n} = {1e3 * v:.1f} mm" for n, v in zones.items())]
-    if not fit["converged"]:
-        notes.append("baseline: the rigid-zone fit did not meet its convergence test "
-                     f"({fit['iterations']} iterations); the zones are its last iterate")
-    notes += [f"baseline: {n}" for n in fit["notes"]]
-    summary = {"chi2": float(fit["chi2"]), "dof": int(fit["dof"]), "converged": bool(fit["converged"]),
-               "zones_m": zones, "at_bound": list(fit["at_bound"])}
-    return fit["model"], notes, summary
 
 
 def report_html(model: Model, report: Mapping[str, Any]) -> str:

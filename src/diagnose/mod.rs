@@ -42,6 +42,7 @@ pub mod detect;
 pub mod effects;
 pub mod error;
 mod family;
+pub mod joint_baseline;
 pub mod odds;
 pub mod one_sided;
 pub mod pool;
@@ -171,6 +172,12 @@ pub struct DiagnoseOptions {
     /// refit) rather than of the smaller likelihood-ratio p; 0 in [`DiagnoseOptions::set`]
     /// switches it off (the likelihood ratio alone).
     pub prior_odds: bool,
+    /// The joint model of the baseline ([`joint_baseline`]): the model's own (default), or the
+    /// rigid-zone model, its zones identified first and held.
+    pub baseline: joint_baseline::JointBaseline,
+    /// The readings' own notes ([`crate::io::Measurements::notes`], such as the fallback to a
+    /// diagonal V_m), in the report's notes after the baseline's and before the diagnosis'.
+    pub input_notes: Vec<String>,
 }
 
 impl Default for DiagnoseOptions {
@@ -198,6 +205,8 @@ impl Default for DiagnoseOptions {
             family_statistic_max_columns: 100,
             separators: true,
             prior_odds: true,
+            baseline: joint_baseline::JointBaseline::Model,
+            input_notes: vec![],
         }
     }
 }
@@ -377,6 +386,9 @@ pub fn diagnose(
         ));
     }
     crate::joint::refuse_full(&s.model, "the diagnosis")?;
+    let (zoned, baseline_notes, baseline) =
+        joint_baseline::baseline_structure(s, opts.baseline, readings, V_m.clone())?;
+    let s = zoned.as_ref().unwrap_or(s);
     // The refits build changed models: with this structure's solver settings.
     let opts = &with_solver(opts, s);
     let u = Undefined::default();
@@ -392,7 +404,9 @@ pub fn diagnose(
     let ranking = cluster::rank(&base, &lib, &det, &scr, opts, &u);
     let gap_detected = det.p_value.min(scr.p_value) < opts.alpha / 2.0;
 
-    let mut notes = base.notes();
+    let mut notes = baseline_notes;
+    notes.extend(opts.input_notes.iter().cloned());
+    notes.extend(base.notes());
     let (pool, pool_notes) = pool::refit_pool(&base, &lib, &scr, &det, &ranking, opts);
     notes.extend(pool_notes);
     let adoption = if gap_detected {
@@ -457,6 +471,7 @@ pub fn diagnose(
         refits: adoption.refits,
         adapted_model: joints.adapted_model,
         notes,
+        baseline,
         undefined: u.into_inner(),
         monte_carlo_draws: opts.draws,
         view,

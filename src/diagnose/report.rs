@@ -358,6 +358,9 @@ pub struct Report {
     pub adapted_model: Option<crate::frame::model::Model>,
     /// Findings about the baseline fit itself (a spring run to its bound, no convergence).
     pub notes: Vec<String>,
+    /// The joint model of the baseline, with the rigid-zone fit its zones come from
+    /// ([`super::joint_baseline`]).
+    pub baseline: super::joint_baseline::BaselineReport,
     /// Report fields whose value came out NaN or infinite and is written as null.
     pub undefined: Vec<String>,
     /// Monte Carlo draws used for the calibration of the screening p-values.

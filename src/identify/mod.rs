@@ -384,6 +384,9 @@ pub struct Options {
     /// each tried or skipped). None by default: nothing reported and nothing spent. The other
     /// estimators (the paper's iterations, the compliance and rigid-zone ones) report nothing.
     pub progress: crate::progress::Progress,
+    /// The readings' own notes ([`crate::io::Measurements::notes`], such as the fallback to a
+    /// diagonal V_m), first in the estimate's notes (the plain and the rigid-zone estimator).
+    pub input_notes: Vec<String>,
 }
 
 impl Default for Options {
@@ -402,6 +405,7 @@ impl Default for Options {
             refuse_undetermined: true,
             driver: true,
             progress: crate::progress::Progress::default(),
+            input_notes: vec![],
         }
     }
 }
@@ -1076,6 +1080,13 @@ pub fn check_not_mechanism(problem: &Problem<'_>, params: &[Vec<f64>]) -> Result
 /// - The errors of the iterations and the driver on the way (a mechanism, a value that is not
 ///   finite, an inadmissible start or estimate, a fixed point that does not apply).
 pub fn identify(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> Result<Estimate, Error> {
+    let mut est = estimate(problem, initial, opts)?;
+    est.notes.splice(0..0, opts.input_notes.iter().cloned());
+    Ok(est)
+}
+
+/// [`identify`] without the readings' own notes.
+fn estimate(problem: &Problem<'_>, initial: &[Vec<f64>], opts: &Options) -> Result<Estimate, Error> {
     opts.validate()?;
     problem.s.check_parameters(initial)?;
     let p = problem.n_params();

@@ -30,6 +30,7 @@
 pub mod coupled;
 pub mod full;
 pub mod select;
+pub mod switch;
 pub mod uncoupled;
 
 use crate::frame::model::JointModelKind;
@@ -234,6 +235,40 @@ pub enum JointError {
     UnknownModel {
         /// The name given.
         name: String,
+    },
+    /// A target of [`switch::with_joint_model`] other than the four joint models.
+    #[error("joint model '{name}' is not 'uncoupled', 'coupled', 'rigid-zone' or 'full'")]
+    UnknownTarget {
+        /// The name given.
+        name: String,
+    },
+    /// A per-joint list of [`switch::with_joint_model`] without one entry per joint.
+    #[error(
+        "with_joint_model: {field} has {got} entries, expected one per joint ({expected}; or a mapping by joint id)"
+    )]
+    PerJointCount {
+        /// `parameters` or `zone`.
+        field: &'static str,
+        /// The model's joint count.
+        expected: usize,
+        /// The entries given.
+        got: usize,
+    },
+    /// An argument of [`switch::with_joint_model`] that its target does not take.
+    #[error("with_joint_model(kind='{target}'): {why}")]
+    ConversionArgument {
+        /// The target model.
+        target: String,
+        /// What does not apply, and why.
+        why: &'static str,
+    },
+    /// A full joint asked to become another model ([`switch::with_joint_model`]).
+    #[error("joint '{joint}' is a full joint, whose matrix acts on its branches' far nodes: there is no conversion to the {to} model (start the {to} model from the beam model instead)")]
+    FullNotConverted {
+        /// The joint's id.
+        joint: String,
+        /// The target model.
+        to: String,
     },
     /// A joint with more branches than its model's limit ([`max_branches`]).
     #[error("joint '{joint}': {count} branches is more than the {max} supported (a {model} joint of that size has {params} parameters)")]

@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 
 /// Sim-to-real gap diagnosis; returns the report as a dict (docs/diagnosis.md).
 #[pyfunction]
-#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = None, draws = None, seed = None, max_steps = None, cluster_threshold = None, loo = None, families = None, custom = None, options = None, progress = None))]
+#[pyo3(signature = (model, readings, covariance = None, initial = None, alpha = None, draws = None, seed = None, max_steps = None, cluster_threshold = None, loo = None, families = None, custom = None, options = None, progress = None, baseline = None, notes = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn diagnose<'py>(
     py: Python<'py>,
@@ -30,6 +30,8 @@ pub fn diagnose<'py>(
     custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
     options: Option<Vec<(String, Bound<'py, PyAny>)>>,
     progress: Option<Bound<'py, PyAny>>,
+    baseline: Option<&str>,
+    notes: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use crate::diagnose::effects::{Candidate, Family};
     // None is the core's default (DiagnoseOptions::default, exported as DIAGNOSE_DEFAULTS).
@@ -97,6 +99,11 @@ pub fn diagnose<'py>(
         cluster_threshold,
         loo,
         families: fams,
+        baseline: match baseline {
+            Some(b) => b.parse().map_err(to_py)?,
+            None => defaults.baseline,
+        },
+        input_notes: notes.unwrap_or_default(),
         ..Default::default()
     };
     for (name, v) in options.unwrap_or_default() {

@@ -106,9 +106,13 @@ pub fn to_py(e: Error) -> PyErr {
                 | JointError::FullUnsupported { .. }
                 | JointError::NotJointable { .. }
                 | JointError::NoJointableNode
+                | JointError::FullNotConverted { .. }
                 | JointError::NoNominalStiffness => raise("JointError", msg, &[]),
-                // A name given as an argument, not a property of a joint.
-                JointError::UnknownModel { .. } => raise("InputError", msg, &[]),
+                // A name or a list given as an argument, not a property of a joint.
+                JointError::UnknownModel { .. }
+                | JointError::UnknownTarget { .. }
+                | JointError::PerJointCount { .. }
+                | JointError::ConversionArgument { .. } => raise("InputError", msg, &[]),
             },
             Error::Io(i) => match i {
                 IoError::Read { .. } => raise("FileError", msg, &[]),

@@ -1,8 +1,9 @@
 //! Bindings of the identification ([`crate::identify`]): weighted least squares (`identify`,
 //! with the compliance coordinates of full joints), the rigid-zone model (`identify_zone`)
 //! and the deterministic approach (`deterministic`). The estimators return their
-//! [`crate::identify::Fit`] as one dict ([`super::fit::fit_out`]), the readings' own notes
-//! (`notes`, such as the CSV reader's fallback to a diagonal V_m) first.
+//! [`crate::identify::Fit`] as one dict ([`super::fit::fit_out`]); the readings' own notes
+//! (`notes`, such as the CSV reader's fallback to a diagonal V_m) go to the core
+//! ([`crate::identify::Options::input_notes`]), which puts them first.
 
 use super::args::opt_usize;
 use super::arrays::{mat_in, vec_out};
@@ -68,6 +69,7 @@ pub fn identify<'py>(
         restarts,
         refuse_undetermined: refuse_undetermined.unwrap_or(d.refuse_undetermined),
         progress: callback.progress.clone(),
+        input_notes: notes.unwrap_or_default(),
         ..Default::default()
     };
     opts.validate().map_err(|e| to_py(e.into()))?;
@@ -79,9 +81,7 @@ pub fn identify<'py>(
         })
         .map_err(to_py)?;
     callback.finish()?;
-    let mut fit = Fit::try_from(&est).map_err(to_py)?;
-    fit.notes.splice(0..0, notes.unwrap_or_default());
-    fit_out(py, &fit)
+    fit_out(py, &Fit::try_from(&est).map_err(to_py)?)
 }
 
 /// The rigid-zone joint model (docs/joint-models.md): springs and zone lengths of every joint
@@ -116,6 +116,7 @@ pub fn identify_zone<'py>(
         progress: callback.progress.clone(),
         prior: prior.map(|(factor, factors)| crate::identify::fit::Prior { factor, factors }),
         refuse_undetermined: refuse_undetermined.unwrap_or(d.refuse_undetermined),
+        input_notes: notes.unwrap_or_default(),
         ..d
     };
     let s = model.s.clone();
@@ -126,9 +127,7 @@ pub fn identify_zone<'py>(
         })
         .map_err(to_py)?;
     callback.finish()?;
-    let mut fit = Fit::try_from(&est).map_err(to_py)?;
-    fit.notes.splice(0..0, notes.unwrap_or_default());
-    let d = fit_out(py, &fit)?;
+    let d = fit_out(py, &Fit::try_from(&est).map_err(to_py)?)?;
     d.set_item("model", build_detached(py, est.model)?)?;
     Ok(d)
 }

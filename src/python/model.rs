@@ -82,19 +82,39 @@ impl PyModel {
     /// inserted there and the branch element split (`frame::region::with_region_length`).
     #[pyo3(signature = (length, joint = None))]
     fn with_region_length(&self, py: Python<'_>, length: &Bound<'_, PyAny>, joint: Option<String>) -> PyResult<Self> {
-        let lengths: Vec<f64> = match length.extract::<f64>() {
-            Ok(v) => vec![v],
-            Err(_) => length.extract::<Vec<f64>>().map_err(|_| {
-                errors::input_error(&format!(
-                    "with_region_length: length must be a number or a sequence of numbers (one per branch), not {}",
-                    length.get_type().name().map(|n| n.to_string()).unwrap_or_default()
-                ))
-            })?,
-        };
+        let lengths = lengths_in(length, "with_region_length: length")?;
         let m = self.s.model.clone();
         let out = py
             .detach(move || crate::frame::region::with_region_length(&m, joint.as_deref(), &lengths))
             .map_err(to_py)?;
+        build_detached(py, out)
+    }
+
+    /// The same model with every joint switched to `kind` (`uncoupled`, `coupled`,
+    /// `rigid-zone`, `full`; `joint::switch::with_joint_model`): `parameters` and `zone` one
+    /// entry per joint (None: converted or the default) or a mapping by joint id or index,
+    /// `region_length` a number or one per branch.
+    #[pyo3(signature = (kind, parameters = None, zone = None, region_length = None))]
+    fn with_joint_model(
+        &self,
+        py: Python<'_>,
+        kind: &str,
+        parameters: Option<&Bound<'_, PyAny>>,
+        zone: Option<&Bound<'_, PyAny>>,
+        region_length: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        use crate::joint::switch::{with_joint_model, Conversion, Target};
+        let to: Target = kind.parse().map_err(|e: crate::joint::JointError| to_py(e.into()))?;
+        let conv = Conversion {
+            parameters: per_joint_in(&self.s, parameters, "parameters")?,
+            zone: per_joint_in(&self.s, zone, "zone")?,
+            region_length: region_length
+                .filter(|v| !v.is_none())
+                .map(|v| lengths_in(v, "with_joint_model: region_length"))
+                .transpose()?,
+        };
+        let m = self.s.model.clone();
+        let out = py.detach(move || with_joint_model(&m, to, &conv)).map_err(to_py)?;
         build_detached(py, out)
     }
 
@@ -350,4 +370,44 @@ impl PyModel {
     fn joint(&self, j: &Bound<'_, PyAny>) -> PyResult<&crate::frame::assembly::JointData> {
         Ok(&self.s.joints[joint_index_in(&self.s, j, "joint")?])
     }
+}
+
+/// A length or one per branch: a number or a sequence of numbers.
+fn lengths_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    match v.extract::<f64>() {
+        Ok(x) => Ok(vec![x]),
+        Err(_) => v.extract::<Vec<f64>>().map_err(|_| {
+            errors::input_error(&format!(
+                "{what} must be a number or a sequence of numbers (one per branch), not {}",
+                v.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+            ))
+        }),
+    }
+}
+
+/// One optional list of numbers per joint, from None (none for any joint), a sequence with
+/// an entry (None or numbers) per joint in the model's order, or a mapping {joint id or
+/// index: numbers}. The count of a sequence is checked by the core.
+fn per_joint_in(s: &Structure, v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<Option<Vec<f64>>>> {
+    use super::args::{floats_in, seq_in};
+    let Some(v) = v.filter(|v| !v.is_none()) else {
+        return Ok(vec![]);
+    };
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut out = vec![None; s.joints.len()];
+        for (key, val) in d.iter() {
+            let j = joint_index_in(s, &key, what)?;
+            out[j] = Some(floats_in(&val, &format!("{what}[{key:?}]"))?);
+        }
+        return Ok(out);
+    }
+    seq_in(v, what)?
+        .iter()
+        .enumerate()
+        .map(|(j, p)| {
+            (!p.is_none())
+                .then(|| floats_in(p, &format!("{what}[{j}]")))
+                .transpose()
+        })
+        .collect()
 }

@@ -1075,3 +1075,32 @@ def test_a_second_joint_beside_an_undetermined_full_joint_keeps_its_monte_carlo_
                         refuse_undetermined=False)["values"][i] for i in j2] for s in range(40)]
     ratio = np.std(np.array(est), axis=0, ddof=1) / pred
     assert np.all((0.6 < ratio) & (ratio < 1.5)), ratio
+
+
+def test_with_joint_model_writes_what_it_is_given_and_refuses_what_does_not_apply():
+    cube = fj.example("cube")
+    d = json.loads(cube.to_json())
+    xyz = {n["id"]: np.array(n["xyz"], float) for n in d["nodes"]}
+    ends = {e["id"]: e["nodes"] for e in d["elements"]}
+    branches = d["joints"][0]["branches"]
+    zoned = json.loads(fj.with_joint_model(cube, "rigid-zone").to_json())["joints"][0]
+    # the default zone: a quarter of each branch member (numpy from the node coordinates)
+    want = [0.25 * np.linalg.norm(xyz[ends[b][0]] - xyz[ends[b][1]]) for b in branches]
+    assert np.allclose(zoned["zone"], want, rtol=1e-15, atol=0)
+    assert zoned["parameters"] == d["joints"][0]["parameters"]
+    # identify's advice for the rigid-zone estimator's start: with_joint_model(..., parameters=, zone=)
+    k = [1e4 * (i + 1) for i in range(9)]
+    start = json.loads(fj.with_joint_model(cube, "rigid-zone", parameters={"J7": k},
+                                           zone=[[0.01, 0.02, 0.03]]).to_json())["joints"][0]
+    assert start["parameters"] == k and start["zone"] == [0.01, 0.02, 0.03]
+    with pytest.raises(fj.InputError, match="kind='uncoupled'.*zone= gives rigid-zone lengths"):
+        fj.with_joint_model(cube, "uncoupled", zone=[[0.01, 0.02, 0.03]])
+    with pytest.raises(fj.InputError, match="parameters has 2 entries, expected one per joint"):
+        fj.with_joint_model(cube, "coupled", [None, None])
+    with pytest.raises(fj.InputError, match="no joint 'J8'"):
+        fj.with_joint_model(cube, "coupled", {"J8": k})
+    with pytest.raises(fj.InputError, match="joint model 'zone' is not"):
+        fj.with_joint_model(cube, "zone")
+    # the converted parameters name the joint they belong to
+    with pytest.raises(fj.JointError, match="joint 'J7'.*expected 9 parameters, got 2"):
+        fj.with_joint_model(cube, "uncoupled", [[1.0, 2.0]])

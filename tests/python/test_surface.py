@@ -100,6 +100,11 @@ def test_write_csv_writes_the_covariance_by_default_and_reads_back_the_same_fit(
     res = fj.identify(cube, diag)
     assert res["notes"][0] == diag.notes[0]
     assert "diagonal" in fj.result_json(cube, res)["notes"][0]
+    # the core puts them first in the zone fit's and the diagnosis' notes too
+    assert fj.identify_zone(fj.with_joint_model(cube, "rigid-zone"), diag)["notes"][0] == diag.notes[0]
+    assert fj.diagnose(cube, diag, draws=200, loo=False)["notes"][0] == diag.notes[0]
+    zoned = fj.diagnose(cube, diag, draws=200, loo=False, baseline="rigid-zone")["notes"]
+    assert "held fixed" in zoned[0] and zoned.count(diag.notes[0]) == 1
 
 
 def test_write_csv_without_correlations_writes_no_sidecar_and_removes_its_own_stale_one(tmp_path):

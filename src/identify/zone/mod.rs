@@ -536,6 +536,7 @@ pub fn identify_zone_on(
     let paper = Options {
         driver: false,
         progress: Default::default(),
+        input_notes: vec![],
         ..opts.clone()
     };
     let start = identify(&p0, &s0.nominal_parameters(), &paper)?;
@@ -570,7 +571,8 @@ pub fn identify_zone_on(
     let theta_start = res.to_theta(&x_start).ok_or(IdentifyError::InadmissibleStart)?;
     res.point(&theta_start, false, true)?
         .ok_or(IdentifyError::InadmissibleStart)?;
-    let mut notes = start_notes(&start);
+    let mut notes = opts.input_notes.clone();
+    notes.extend(start_notes(&start));
     // The estimator's one driver (identify::fit), on everything together.
     let dopts = opts.driver();
     dopts.validate()?;
