@@ -195,7 +195,7 @@ fn option_errors_name_the_option_and_the_value() {
     for (opts, option, value) in [
         (
             DiagnoseOptions {
-                draws: 50,
+                draws: 100,
                 ..Default::default()
             },
             "draws",
@@ -357,4 +357,56 @@ fn the_rigid_zone_baseline_is_fitted_held_and_reported() {
         "{e}"
     );
     assert_eq!(e.to_string(), "baseline = 'shell' must be 'model' or 'rigid-zone'");
+}
+
+/// A user-supplied effect is checked by the core: one sensitivity row per reading, a name per
+/// column, finite entries; a family name that is not the library's is named with the known ones.
+#[test]
+fn custom_effects_and_family_names_are_checked_in_the_core() {
+    use flexjoint::diagnose::effects::{Candidate, Family, Site};
+    let nominal = Structure::build(&examples::cube::cube()).unwrap();
+    let sim = common::readings(&nominal, &nominal.sensor_set("away").unwrap(), 1, Some(4));
+    let n = sim.readings.len();
+    let custom = |rows: usize, cols: usize, names: usize, bad: Option<(usize, usize)>| {
+        let mut C = faer::Mat::<f64>::from_fn(rows, cols, |i, j| (i + j) as f64);
+        if let Some((i, j)) = bad {
+            C[(i, j)] = f64::NAN;
+        }
+        Candidate {
+            family: Family::Custom,
+            site: Site::Custom,
+            location: "mine".into(),
+            nodes: vec![],
+            names: (0..names).map(|j| format!("mine[{j}]")).collect(),
+            C,
+        }
+    };
+    let opts = DiagnoseOptions {
+        draws: 100,
+        loo: false,
+        ..Default::default()
+    };
+    let run = |c: Candidate| diagnose(&nominal, &sim.readings, Some(sim.V_m.clone()), None, vec![c], &opts);
+    for (c, rows, cols) in [
+        (custom(n - 1, 1, 1, None), n - 1, 1),
+        (custom(n, 0, 0, None), n, 0),
+        (custom(n, 2, 1, None), n, 2),
+    ] {
+        let e = run(c).unwrap_err();
+        assert!(
+            matches!(&e, Error::Diagnose(DiagnoseError::CustomShape { rows: r, columns: k, readings, .. })
+                if *r == rows && *k == cols && *readings == n),
+            "{e}"
+        );
+    }
+    let e = run(custom(n, 2, 2, Some((3, 1)))).unwrap_err();
+    assert_eq!(e.to_string(), "custom effect 'mine'[3, 1] = NaN is not finite");
+    let e = Family::from_name("gremlins").unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("unknown effect family 'gremlins' (known: joint_coupling, "),
+        "{e}"
+    );
+    assert_eq!(Family::from_name("load_scale"), Ok(Family::LoadScale));
+    assert!(Family::from_name("custom").is_err(), "custom is not a library family");
 }

@@ -92,6 +92,18 @@ impl Family {
         }
     }
 
+    /// The library family of a report name ([`Family::name`]; `custom` is not one).
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::UnknownFamily`](super::DiagnoseError::UnknownFamily) naming the known ones.
+    pub fn from_name(name: &str) -> Result<Family, super::DiagnoseError> {
+        Family::ALL
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| super::DiagnoseError::UnknownFamily { name: name.into() })
+    }
+
     /// Whether the family's parameters can move one way only from the baseline: compliances
     /// that the baseline has at zero (a rigid support, a rigid node, a rigid joint centre,
     /// Euler-Bernoulli members), whose exact refits ([`super::transform`]) keep them

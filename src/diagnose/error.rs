@@ -55,6 +55,39 @@ pub enum DiagnoseError {
         /// The load case's name.
         case: String,
     },
+    /// A family name that is not one of the library's ([`super::effects::Family::ALL`]).
+    #[error("unknown effect family '{name}' (known: {})", Family::ALL.iter().map(|f| f.name()).collect::<Vec<_>>().join(", "))]
+    UnknownFamily {
+        /// The name given.
+        name: String,
+    },
+    /// A user-supplied effect ([`super::diagnose`]'s `extra`) whose sensitivity is not one row
+    /// per reading, with at least one column and a name for each.
+    #[error("custom effect '{name}' is {rows} x {columns} with {names} parameter names: expected one row per reading ({readings}), at least one column and one name per column")]
+    CustomShape {
+        /// The effect's location label.
+        name: String,
+        /// Rows of its sensitivity.
+        rows: usize,
+        /// Columns of its sensitivity.
+        columns: usize,
+        /// Parameter names given.
+        names: usize,
+        /// The number of readings.
+        readings: usize,
+    },
+    /// A user-supplied effect's sensitivity entry that is NaN or infinite.
+    #[error("custom effect '{name}'[{row}, {column}] = {value} is not finite")]
+    CustomNotFinite {
+        /// The effect's location label.
+        name: String,
+        /// The entry's row (reading, 0-based).
+        row: usize,
+        /// The entry's column (parameter, 0-based).
+        column: usize,
+        /// The value.
+        value: f64,
+    },
     /// An effect of the library that cannot be written as a model change here
     /// ([`super::transform::Effect::prepare`], [`super::transform::Effect::apply`]).
     #[error("{} at {location}: {reason}", family.name())]

@@ -385,6 +385,7 @@ pub fn diagnose(
             "at most 2.5e8 readings x draws (MAX_NULL_ENTRIES: 2 GB of Monte Carlo residuals)",
         ));
     }
+    check_custom(&extra, readings.len())?;
     crate::joint::refuse_full(&s.model, "the diagnosis")?;
     let (zoned, baseline_notes, baseline) =
         joint_baseline::baseline_structure(s, opts.baseline, readings, V_m.clone())?;
@@ -476,6 +477,35 @@ pub fn diagnose(
         monte_carlo_draws: opts.draws,
         view,
     })
+}
+
+/// The user-supplied effects: one sensitivity row per reading, a name per column, finite.
+fn check_custom(extra: &[Candidate], readings: usize) -> Result<(), Error> {
+    for c in extra {
+        let (rows, columns) = (c.C.nrows(), c.C.ncols());
+        if rows != readings || columns == 0 || c.names.len() != columns {
+            return Err(DiagnoseError::CustomShape {
+                name: c.location.clone(),
+                rows,
+                columns,
+                names: c.names.len(),
+                readings,
+            }
+            .into());
+        }
+        for column in 0..columns {
+            if let Some(row) = (0..rows).find(|&i| !c.C[(i, column)].is_finite()) {
+                return Err(DiagnoseError::CustomNotFinite {
+                    name: c.location.clone(),
+                    row,
+                    column,
+                    value: c.C[(row, column)],
+                }
+                .into());
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The options with the structure's solver settings for the refits' changed models.

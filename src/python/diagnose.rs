@@ -4,7 +4,7 @@
 
 use super::args::{f64_in, opt_usize, uint_in};
 use super::arrays::mat_in;
-use super::errors::{input_error, to_py};
+use super::errors::to_py;
 use super::measurements::{readings_in, Row};
 use super::model::PyModel;
 use numpy::PyReadonlyArray2;
@@ -52,7 +52,6 @@ pub fn diagnose<'py>(
     };
     let max_steps = opt_usize(max_steps, "max_steps")?.unwrap_or(defaults.max_steps);
     let rows = readings_in(readings)?;
-    let n = rows.len();
     let v_m = covariance.map(|c| mat_in(&c, "covariance")).transpose()?;
     let init = match &initial {
         Some(v) if !v.is_none() => Some(model.params_in(Some(v), "initial")?),
@@ -62,26 +61,14 @@ pub fn diagnose<'py>(
         .map(|names| {
             names
                 .iter()
-                .map(|nm| {
-                    Family::ALL.iter().copied().find(|f| f.name() == nm).ok_or_else(|| {
-                        input_error(&format!(
-                            "unknown effect family '{nm}' (known: {})",
-                            Family::ALL.iter().map(|f| f.name()).collect::<Vec<_>>().join(", ")
-                        ))
-                    })
-                })
-                .collect::<PyResult<Vec<_>>>()
+                .map(|nm| Family::from_name(nm))
+                .collect::<Result<Vec<_>, _>>()
         })
-        .transpose()?;
+        .transpose()
+        .map_err(|e| to_py(e.into()))?;
     let mut extra = vec![];
     for (name, c) in custom.unwrap_or_default() {
         let cm = mat_in(&c, &format!("custom effect '{name}'"))?;
-        if cm.nrows() != n {
-            return Err(input_error(&format!(
-                "custom effect '{name}' has {} rows, expected one per reading ({n})",
-                cm.nrows()
-            )));
-        }
         extra.push(Candidate {
             site: crate::diagnose::effects::Site::Custom,
             family: Family::Custom,

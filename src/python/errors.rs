@@ -217,6 +217,9 @@ pub fn to_py(e: Error) -> PyErr {
                 | DiagnoseError::UnreadChannel { .. }
                 | DiagnoseError::TestChannel { .. }
                 | DiagnoseError::TestCase { .. }
+                | DiagnoseError::UnknownFamily { .. }
+                | DiagnoseError::CustomShape { .. }
+                | DiagnoseError::CustomNotFinite { .. }
                 | DiagnoseError::NotApplicable { .. } => raise("InputError", msg, &[]),
             },
         }

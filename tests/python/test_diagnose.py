@@ -227,10 +227,12 @@ def test_bad_input_and_not_testable():
     car = fj.example("car")
     with pytest.raises(fj.ModelError):
         fj.diagnose(car, meas)  # measurements of another model: node 7 branch 6 is not a car DOF
-    with pytest.raises(fj.InputError, match="family"):
+    with pytest.raises(fj.InputError, match="unknown effect family 'gremlins' \\(known: joint_coupling"):
         fj.diagnose(NOMINAL, meas, families=["gremlins"])
-    with pytest.raises(fj.InputError, match="rows"):
+    with pytest.raises(fj.InputError, match=rf"'short' is 3 x 1 .*one row per reading \({n}\)"):
         fj.diagnose(NOMINAL, meas, custom=[("short", np.zeros((3, 1)))])
+    with pytest.raises(fj.InputError, match="'empty' is .* x 0 .*at least one column"):
+        fj.diagnose(NOMINAL, meas, custom=[("empty", np.zeros((n, 0)))])
     with pytest.raises(fj.InputError, match="draws"):
         fj.diagnose(NOMINAL, meas, draws=5)
     with pytest.raises(fj.InputError, match="draws = -5 must be a non-negative integer"):
