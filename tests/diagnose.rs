@@ -368,9 +368,9 @@ fn custom_effects_and_family_names_are_checked_in_the_core() {
     let sim = common::readings(&nominal, &nominal.sensor_set("away").unwrap(), 1, Some(4));
     let n = sim.readings.len();
     let custom = |rows: usize, cols: usize, names: usize, bad: Option<(usize, usize)>| {
-        let mut C = faer::Mat::<f64>::from_fn(rows, cols, |i, j| (i + j) as f64);
+        let mut sens = faer::Mat::<f64>::from_fn(rows, cols, |i, j| (i + j) as f64);
         if let Some((i, j)) = bad {
-            C[(i, j)] = f64::NAN;
+            sens[(i, j)] = f64::NAN;
         }
         Candidate {
             family: Family::Custom,
@@ -378,7 +378,7 @@ fn custom_effects_and_family_names_are_checked_in_the_core() {
             location: "mine".into(),
             nodes: vec![],
             names: (0..names).map(|j| format!("mine[{j}]")).collect(),
-            C,
+            C: sens,
         }
     };
     let opts = DiagnoseOptions {

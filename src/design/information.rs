@@ -12,7 +12,8 @@
 //! system for every candidate case at once). Above [`FULL_FIELD_ABOVE`] candidate channels
 //! the condensed system (dense, one row and column per candidate DOF) costs more than it saves,
 //! and Eq. 11 is solved on the whole sparse structure instead
-//! ([`crate::analysis::solve_with_sensitivities`]): the same rows, from one sparse factorization.
+//! ([`crate::analysis::solve_with_sensitivities`]): the same rows, from one sparse
+//! factorization, with the estimator's parameter layout and scales and no condensation.
 #![allow(non_snake_case)]
 
 use super::candidates::{ChannelKind, Validated};
@@ -197,23 +198,21 @@ fn information_by(
     full_field: bool,
 ) -> Result<Information, Error> {
     let opts = noise.options()?;
-    let problem = if full_field {
-        candidate_problem(s, cand, &cand.channels[..1])?
-    } else {
-        candidate_problem(s, cand, &cand.channels)?
-    };
-    if problem.n_params() == 0 {
+    // The whole structure's field needs only the estimator's parameter layout, names and
+    // scales; the condensed one needs its problem.
+    let (layout, names) = crate::identify::parameter_layout(s);
+    if layout.is_empty() {
         return Err(DesignError::NoParameters.into());
     }
     s.check_parameters(params)?;
-    let k = problem.flatten(params);
-    let scales = problem.scales(&k);
+    let k: Vec<f64> = layout.iter().map(|&(ji, pi)| params[ji][pi]).collect();
+    let scales = crate::identify::parameter_scales(s, &layout, &k);
     let Field { readouts, U, dU } = if full_field {
-        whole_field(s, &problem, cand, params)?
+        whole_field(s, &layout, cand, params)?
     } else {
-        condensed_field(&problem, cand, &k)?
+        condensed_field(&candidate_problem(s, cand)?, cand, &k)?
     };
-    let (nch, ncase, np) = (cand.channels.len(), cand.cases.len(), problem.n_params());
+    let (nch, ncase, np) = (cand.channels.len(), cand.cases.len(), layout.len());
     let mut rows = vec![Mat::<f64>::zeros(nch, np); ncase];
     let mut response = vec![vec![0.0; nch]; ncase];
     let mut sigma = vec![vec![0.0; nch]; ncase];
@@ -245,7 +244,7 @@ fn information_by(
         }
     }
     Ok(Information {
-        names: problem.names.clone(),
+        names,
         channels: cand.channels.clone(),
         n_fixed: cand.n_fixed,
         cases: cand.cases.iter().map(|&c| s.case_names[c].clone()).collect(),
@@ -273,9 +272,8 @@ fn condensed_field(problem: &Problem<'_>, cand: &Validated, k: &[f64]) -> Result
 /// factorization for U and every K⁻¹ G_p U):
 /// K⁻¹ G_p U on every DOF for every candidate case, G_p scattered onto the joint's global DOFs
 /// as the condensed problem scatters it onto its retained ones.
-fn whole_field(s: &Structure, problem: &Problem<'_>, cand: &Validated, params: &[Vec<f64>]) -> Result<Field, Error> {
-    let dK: Vec<Vec<(usize, usize, f64)>> = problem
-        .layout
+fn whole_field(s: &Structure, layout: &[(usize, usize)], cand: &Validated, params: &[Vec<f64>]) -> Result<Field, Error> {
+    let dK: Vec<Vec<(usize, usize, f64)>> = layout
         .iter()
         .map(|&(ji, pi)| {
             let mut t = vec![];
@@ -301,15 +299,14 @@ fn whole_field(s: &Structure, problem: &Problem<'_>, cand: &Validated, params: &
     })
 }
 
-/// The estimator's problem condensed onto the DOFs of `channels` (every candidate's, or only
-/// the first's where the rows come from the whole structure and the problem gives only the
-/// parameter layout, names and scales), with every candidate case as a column of its loads:
-/// each of `channels` read once in the first case, the first channel once in each other case
-/// (the readings' values and σ are placeholders: only the condensation, the reading-to-DOF map
-/// and the case columns are used).
-fn candidate_problem<'a>(s: &'a Structure, cand: &Validated, channels: &[DofLabel]) -> Result<Problem<'a>, Error> {
+/// The estimator's problem condensed onto every candidate's DOFs, with every candidate case
+/// as a column of its loads: each channel read once in the first case, the first channel once
+/// in each other case (the readings' values and σ are placeholders: only the condensation, the
+/// reading-to-DOF map and the case columns are used).
+fn candidate_problem<'a>(s: &'a Structure, cand: &Validated) -> Result<Problem<'a>, Error> {
     let case = |c: usize| s.case_names[cand.cases[c]].clone();
-    let mut readings: Vec<Reading> = channels
+    let mut readings: Vec<Reading> = cand
+        .channels
         .iter()
         .map(|l| Reading {
             case: case(0),

@@ -613,23 +613,7 @@ impl<'a> Problem<'a> {
 
     /// Flat vector -> one vector per joint (a known joint at its given parameters).
     pub fn split(&self, k: &[f64]) -> Vec<Vec<f64>> {
-        let mut out: Vec<Vec<f64>> = self
-            .s
-            .joints
-            .iter()
-            .zip(&self.s.model.joints)
-            .map(|(j, spec)| {
-                if spec.known {
-                    j.nominal.clone()
-                } else {
-                    vec![0.0; j.model.n_params()]
-                }
-            })
-            .collect();
-        for (&(ji, pi), &v) in self.layout.iter().zip(k) {
-            out[ji][pi] = v;
-        }
-        out
+        split_flat(self.s, &self.layout, k)
     }
 
     /// The flat parameter vector (in `layout`'s order) of per-joint parameters: the inverse
@@ -644,29 +628,7 @@ impl<'a> Problem<'a> {
     /// A full joint's entries mix units (N/m, N, N·m/rad), so its scales are √(K_ii K_jj)
     /// instead ([`crate::joint::full::entry_scales`]).
     pub fn scales(&self, k: &[f64]) -> Vec<f64> {
-        let mut big = vec![0.0f64; self.s.joints.len()];
-        for (&(ji, _), v) in self.layout.iter().zip(k) {
-            big[ji] = big[ji].max(v.abs());
-        }
-        let params = self.split(k);
-        let full: Vec<Option<Vec<f64>>> = self
-            .s
-            .joints
-            .iter()
-            .zip(&params)
-            .map(|(j, kj)| {
-                (j.model.kind == crate::frame::model::JointModelKind::Full)
-                    .then(|| crate::joint::full::entry_scales(j.model.n_branches, kj))
-            })
-            .collect();
-        self.layout
-            .iter()
-            .zip(k)
-            .map(|(&(ji, pi), v)| match &full[ji] {
-                Some(sc) => sc[pi].max(1e-300),
-                None => v.abs().max(1e-2 * big[ji]).max(1e-300),
-            })
-            .collect()
+        parameter_scales(self.s, &self.layout, k)
     }
 
     /// Largest step relative to the parameter scales.
@@ -918,9 +880,56 @@ fn corrected(
     Ok((y, L))
 }
 
+/// [`Problem::split`] for any `layout` of `s`'s parameters (a flat vector in its order).
+fn split_flat(s: &Structure, layout: &[(usize, usize)], k: &[f64]) -> Vec<Vec<f64>> {
+    let mut out: Vec<Vec<f64>> = s
+        .joints
+        .iter()
+        .zip(&s.model.joints)
+        .map(|(j, spec)| {
+            if spec.known {
+                j.nominal.clone()
+            } else {
+                vec![0.0; j.model.n_params()]
+            }
+        })
+        .collect();
+    for (&(ji, pi), &v) in layout.iter().zip(k) {
+        out[ji][pi] = v;
+    }
+    out
+}
+
+/// [`Problem::scales`] for any `layout` of `s`'s parameters: what the test design uses where
+/// it needs the estimator's scales without its condensed problem.
+pub(crate) fn parameter_scales(s: &Structure, layout: &[(usize, usize)], k: &[f64]) -> Vec<f64> {
+    let mut big = vec![0.0f64; s.joints.len()];
+    for (&(ji, _), v) in layout.iter().zip(k) {
+        big[ji] = big[ji].max(v.abs());
+    }
+    let params = split_flat(s, layout, k);
+    let full: Vec<Option<Vec<f64>>> = s
+        .joints
+        .iter()
+        .zip(&params)
+        .map(|(j, kj)| {
+            (j.model.kind == crate::frame::model::JointModelKind::Full)
+                .then(|| crate::joint::full::entry_scales(j.model.n_branches, kj))
+        })
+        .collect();
+    layout
+        .iter()
+        .zip(k)
+        .map(|(&(ji, pi), v)| match &full[ji] {
+            Some(sc) => sc[pi].max(1e-300),
+            None => v.abs().max(1e-2 * big[ji]).max(1e-300),
+        })
+        .collect()
+}
+
 /// The flat parameter layout (joint, local parameter index) and names `<joint id>.<name>` of
 /// the joints identified: known joints keep their parameters (see [`Problem::split`]).
-fn parameter_layout(s: &Structure) -> (Vec<(usize, usize)>, Vec<String>) {
+pub(crate) fn parameter_layout(s: &Structure) -> (Vec<(usize, usize)>, Vec<String>) {
     let mut layout = vec![];
     let mut names = vec![];
     for (ji, j) in s.joints.iter().enumerate().filter(|(ji, _)| !s.model.joints[*ji].known) {
