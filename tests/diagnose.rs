@@ -322,8 +322,17 @@ fn a_refit_that_cannot_converge_is_reported() {
 #[test]
 fn the_rigid_zone_baseline_is_fitted_held_and_reported() {
     use flexjoint::diagnose::joint_baseline::JointBaseline;
+    use flexjoint::joint::switch::{with_joint_model, Conversion, Target};
     let nominal = Structure::build(&examples::cube::cube()).unwrap();
-    let sim = common::readings(&nominal, &nominal.sensor_set("away").unwrap(), 3, Some(20));
+    // The truth has rigid zones (20, 30, 15 mm) that the nominal model lacks.
+    let zoned = Conversion {
+        zone: Some(vec![Some(vec![0.02, 0.03, 0.015])]),
+        ..Default::default()
+    };
+    let truth = Structure::build(&with_joint_model(nominal.model(), Target::RigidZone, &zoned).unwrap()).unwrap();
+    let sim = common::readings(&truth, &nominal.sensor_set("away").unwrap(), 3, Some(20));
+    let plain = flexjoint::identify::Problem::new(&nominal, &sim.readings, Some(sim.V_m.clone())).unwrap();
+    let plain = flexjoint::identify::identify(&plain, &nominal.nominal_parameters(), &Default::default()).unwrap();
     let opts = DiagnoseOptions {
         draws: 200,
         loo: false,
@@ -336,7 +345,29 @@ fn the_rigid_zone_baseline_is_fitted_held_and_reported() {
     assert_eq!(rep.baseline.joint_model, JointBaseline::RigidZone);
     let names: Vec<&str> = fit.zones_m.keys().map(String::as_str).collect();
     assert_eq!(names, ["J7.zone11", "J7.zone6", "J7.zone7"]);
-    assert!(fit.zones_m.values().all(|&z| (0.0..=0.85).contains(&z)), "{fit:?}");
+    // Each zone within its bound (0.85 of its member) and found near the truth's.
+    let members = nominal.model().joints[0].branches.iter().map(|b| {
+        let el = nominal.model().elements.iter().find(|e| e.id == *b).unwrap();
+        let xyz = |n: u64| nominal.model().nodes.iter().find(|x| x.id == n).unwrap().xyz;
+        let (p, q) = (xyz(el.nodes[0]), xyz(el.nodes[1]));
+        ((0..3).map(|i| (q[i] - p[i]).powi(2)).sum::<f64>().sqrt(), *b)
+    });
+    for ((length, b), want) in members.zip([0.02, 0.03, 0.015]) {
+        let z = fit.zones_m[&format!("J7.zone{b}")];
+        assert!(
+            (0.0..=0.85 * length).contains(&z) && (z - want).abs() < 0.01,
+            "zone{b} = {z}: {fit:?}"
+        );
+    }
+    // The diagnosis ran on the zoned structure with the zones held: its baseline χ² is the
+    // zone fit's (its springs refitted at those zones), far below the springs-alone fit's.
+    assert!(
+        (rep.chi2 - fit.chi2).abs() < 1e-3 * fit.chi2,
+        "{} against {}",
+        rep.chi2,
+        fit.chi2
+    );
+    assert!(plain.chi2 > 2.0 * rep.chi2, "{} against {}", plain.chi2, rep.chi2);
     assert!(rep.notes[0].contains("held fixed"), "{:?}", rep.notes);
     let at = rep
         .notes

@@ -73,10 +73,12 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
     the zone lengths and springs of every joint are identified first (:func:`identify_zone`, from
     ``model``'s own zones or 0.25 x each branch member) and the zones are then **held at their
     estimates** while the diagnosis refits the springs; their uncertainty is not propagated into
-    the screening (the report's ``notes`` and ``baseline`` say so and list the lengths). The
-    default, ``"model"``, uses the joint model written in ``model``. Returns the report dict (its
-    ``notes`` start with the measurements' own, such as :func:`read_csv`'s fallback to a diagonal
-    V_m)."""
+    the screening (the report's ``notes`` and ``baseline`` say so and list the lengths; the core
+    does all of it, Rust ``diagnose::joint_baseline``). ``initial`` is relative to ``model`` as
+    given (a factor on its nominal springs), not to the zone fit's springs. The default,
+    ``"model"``, uses the joint model written in ``model``. Returns the report dict (its ``notes``
+    start with the rigid-zone baseline's, then the measurements' own, such as :func:`read_csv`'s
+    fallback to a diagonal V_m)."""
     caller_model = model  # the provenance's: what the caller gave (and fj.report is given)
     from .identify import initial_start
 
@@ -97,7 +99,7 @@ def diagnose(model: Model, measurements: Measurements, *, initial=None, alpha: f
              "cluster_threshold": cluster_threshold, "loo": loo}
     rep["provenance"] = _provenance(caller_model, measurements, {
         **{k: DEFAULTS[k] if v is None else v for k, v in given.items()}, "families": None if families is None else list(families), "custom": len(custom or []),
-        "baseline": baseline, "initial": "model" if initial is None else "given", **options})
+        "baseline": rep["baseline"]["joint_model"], "initial": "model" if initial is None else "given", **options})
     if rep["adapted_model"] is not None:
         rep["adapted_model"] = Model.from_json(json.dumps(rep["adapted_model"]), f"{model.name} (adapted)")
     return rep

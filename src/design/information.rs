@@ -272,7 +272,12 @@ fn condensed_field(problem: &Problem<'_>, cand: &Validated, k: &[f64]) -> Result
 /// factorization for U and every K⁻¹ G_p U):
 /// K⁻¹ G_p U on every DOF for every candidate case, G_p scattered onto the joint's global DOFs
 /// as the condensed problem scatters it onto its retained ones.
-fn whole_field(s: &Structure, layout: &[(usize, usize)], cand: &Validated, params: &[Vec<f64>]) -> Result<Field, Error> {
+fn whole_field(
+    s: &Structure,
+    layout: &[(usize, usize)],
+    cand: &Validated,
+    params: &[Vec<f64>],
+) -> Result<Field, Error> {
     let dK: Vec<Vec<(usize, usize, f64)>> = layout
         .iter()
         .map(|&(ji, pi)| {

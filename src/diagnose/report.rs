@@ -356,7 +356,9 @@ pub struct Report {
     pub refits: Vec<RefitRecord>,
     /// The model with every adopted effect written in and its joints at the final estimate.
     pub adapted_model: Option<crate::frame::model::Model>,
-    /// Findings about the baseline fit itself (a spring run to its bound, no convergence).
+    /// The rigid-zone baseline's notes (each `baseline: ...`), the readings' own
+    /// ([`super::DiagnoseOptions::input_notes`]), then findings about the baseline fit itself (a
+    /// spring run to its bound, no convergence) and failed refits.
     pub notes: Vec<String>,
     /// The joint model of the baseline, with the rigid-zone fit its zones come from
     /// ([`super::joint_baseline`]).

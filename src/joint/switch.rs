@@ -47,17 +47,17 @@ impl fmt::Display for Target {
     }
 }
 
-/// What [`with_joint_model`] writes into the joints besides their model, per joint in the
-/// model's joint order (None: that joint's own, converted, or the default). An empty list
-/// gives nothing for any joint.
+/// What [`with_joint_model`] writes into the joints besides their model: None gives nothing
+/// for any joint; a list holds one entry per joint in the model's joint order (None: that
+/// joint's own, converted, or the default).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Conversion {
     /// Each joint's parameters in the target model's order (the rigid-zone target: in the
     /// joint's own model's order, its start for the zone fit).
-    pub parameters: Vec<Option<Vec<f64>>>,
+    pub parameters: Option<Vec<Option<Vec<f64>>>>,
     /// Each joint's zone lengths, one per branch (m; the rigid-zone target only); None:
     /// [`ZONE_START`] x each branch member's length.
-    pub zone: Vec<Option<Vec<f64>>>,
+    pub zone: Option<Vec<Option<Vec<f64>>>>,
     /// First end each joint's region this far from the joint node on every branch (one
     /// length, or one per branch: [`with_region_length`]), for a mesh whose branch elements
     /// are whole members.
@@ -84,7 +84,7 @@ pub fn with_joint_model(model: &Model, to: Target, conv: &Conversion) -> Result<
     Structure::build(model)?;
     let n = model.joints.len();
     for (field, list) in [("parameters", &conv.parameters), ("zone", &conv.zone)] {
-        if !list.is_empty() && list.len() != n {
+        if let Some(list) = list.as_ref().filter(|l| l.len() != n) {
             return Err(JointError::PerJointCount {
                 field,
                 expected: n,
@@ -93,7 +93,7 @@ pub fn with_joint_model(model: &Model, to: Target, conv: &Conversion) -> Result<
             .into());
         }
     }
-    if to != Target::RigidZone && conv.zone.iter().any(Option::is_some) {
+    if to != Target::RigidZone && conv.zone.is_some() {
         return Err(JointError::ConversionArgument {
             target: to.to_string(),
             why: if to == Target::Model(JointModelKind::Full) {
@@ -119,7 +119,7 @@ pub fn with_joint_model(model: &Model, to: Target, conv: &Conversion) -> Result<
         }
         .into());
     }
-    let given = |list: &[Option<Vec<f64>>], j: usize| list.get(j).cloned().flatten();
+    let given = |list: &Option<Vec<Option<Vec<f64>>>>, j: usize| list.as_ref().and_then(|l| l[j].clone());
     match to {
         Target::RigidZone => {
             let xyz: HashMap<u64, [f64; 3]> = out.nodes.iter().map(|n| (n.id, n.xyz)).collect();
@@ -146,14 +146,18 @@ pub fn with_joint_model(model: &Model, to: Target, conv: &Conversion) -> Result<
         }
         Target::Model(kind) => {
             for (j, jt) in out.joints.iter_mut().enumerate() {
+                let changed = jt.model != kind;
                 if let Some(k) = given(&conv.parameters, j) {
                     jt.parameters = k;
-                } else if jt.model != kind {
+                } else if changed {
                     jt.parameters =
                         super::convert_parameters(&jt.id, jt.model, jt.branches.len(), &jt.parameters, kind)?;
                 }
+                // Rigid springs are the uncoupled model's: kept where the model stays.
+                if changed {
+                    jt.rigid.clear();
+                }
                 jt.model = kind;
-                jt.rigid.clear();
             }
         }
     }
@@ -192,7 +196,7 @@ mod tests {
         assert_eq!(z.joints[0].parameters, m.joints[0].parameters);
         let k: Vec<f64> = (1..=9).map(|i| 1e4 * i as f64).collect();
         let conv = Conversion {
-            parameters: vec![Some(k.clone())],
+            parameters: Some(vec![Some(k.clone())]),
             ..Default::default()
         };
         assert_eq!(
@@ -204,7 +208,7 @@ mod tests {
     #[test]
     fn a_list_that_is_not_one_per_joint_is_named() {
         let conv = Conversion {
-            zone: vec![None, None],
+            zone: Some(vec![None, None]),
             ..Default::default()
         };
         let e = with_joint_model(&cube(), Target::RigidZone, &conv).unwrap_err();
@@ -219,5 +223,30 @@ mod tests {
             ),
             "{e}"
         );
+    }
+
+    /// An empty list is a list: not one per joint.
+    #[test]
+    fn an_empty_list_is_not_one_per_joint() {
+        let empty = Conversion {
+            parameters: Some(vec![]),
+            ..Default::default()
+        };
+        let e = with_joint_model(&cube(), Target::Model(JointModelKind::Coupled), &empty).unwrap_err();
+        assert!(
+            matches!(e, Error::Joint(JointError::PerJointCount { got: 0, .. })),
+            "{e}"
+        );
+    }
+
+    /// A joint that keeps its model keeps its rigid springs (and its parameters, which
+    /// exclude them); a change of model drops them with the conversion.
+    #[test]
+    fn rigid_springs_stay_where_the_model_stays() {
+        let mut m = cube();
+        m.joints[0].rigid = vec!["kx12".into()];
+        m.joints[0].parameters.remove(0);
+        let same = with_joint_model(&m, Target::Model(JointModelKind::Uncoupled), &Conversion::default()).unwrap();
+        assert_eq!(same.joints[0], m.joints[0]);
     }
 }

@@ -207,7 +207,7 @@ pub(super) fn joint_index_in(s: &Structure, j: &Bound<'_, PyAny>, what: &str) ->
     let i = usize_in(j, "joint index")?;
     if i >= s.joints.len() {
         return Err(input_error(&format!(
-            "joint index {i} out of range (model has {})",
+            "{what}: joint index {i} out of range (model has {})",
             s.joints.len()
         )));
     }

@@ -2,7 +2,7 @@
 //! effects and the progress callback in; the report out as Python objects
 //! ([`super::values::serde_out`]).
 
-use super::args::{f64_in, opt_usize, uint_in};
+use super::args::{f64_in, opt_usize, str_in, uint_in};
 use super::arrays::mat_in;
 use super::errors::to_py;
 use super::measurements::{readings_in, Row};
@@ -30,7 +30,7 @@ pub fn diagnose<'py>(
     custom: Option<Vec<(String, PyReadonlyArray2<'py, f64>)>>,
     options: Option<Vec<(String, Bound<'py, PyAny>)>>,
     progress: Option<Bound<'py, PyAny>>,
-    baseline: Option<&str>,
+    baseline: Option<Bound<'py, PyAny>>,
     notes: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use crate::diagnose::effects::{Candidate, Family};
@@ -86,8 +86,8 @@ pub fn diagnose<'py>(
         cluster_threshold,
         loo,
         families: fams,
-        baseline: match baseline {
-            Some(b) => b.parse().map_err(to_py)?,
+        baseline: match baseline.filter(|b| !b.is_none()) {
+            Some(b) => str_in(&b, "baseline")?.parse().map_err(to_py)?,
             None => defaults.baseline,
         },
         input_notes: notes.unwrap_or_default(),

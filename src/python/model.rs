@@ -385,23 +385,33 @@ fn lengths_in(v: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
     }
 }
 
-/// One optional list of numbers per joint, from None (none for any joint), a sequence with
-/// an entry (None or numbers) per joint in the model's order, or a mapping {joint id or
-/// index: numbers}. The count of a sequence is checked by the core.
-fn per_joint_in(s: &Structure, v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Vec<Option<Vec<f64>>>> {
+/// One optional list of numbers per joint: None (none for any joint), a sequence with an
+/// entry (None or numbers) per joint in the model's order (its count checked by the core), or
+/// a mapping {joint id or index: numbers or None} (a joint named twice is refused).
+fn per_joint_in(s: &Structure, v: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<Vec<Option<Vec<f64>>>>> {
     use super::args::{floats_in, seq_in};
     let Some(v) = v.filter(|v| !v.is_none()) else {
-        return Ok(vec![]);
+        return Ok(None);
     };
-    if let Ok(d) = v.cast::<PyDict>() {
+    if let Ok(d) = v.cast::<pyo3::types::PyMapping>() {
         let mut out = vec![None; s.joints.len()];
-        for (key, val) in d.iter() {
+        let mut seen = vec![false; s.joints.len()];
+        for item in d.items()?.iter() {
+            let (key, val): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
             let j = joint_index_in(s, &key, what)?;
-            out[j] = Some(floats_in(&val, &format!("{what}[{key:?}]"))?);
+            if std::mem::replace(&mut seen[j], true) {
+                return Err(input_error(&format!(
+                    "{what}: joint '{}' is named twice (by id and by index)",
+                    s.joints[j].id
+                )));
+            }
+            if !val.is_none() {
+                out[j] = Some(floats_in(&val, &format!("{what}[{key:?}]"))?);
+            }
         }
-        return Ok(out);
+        return Ok(Some(out));
     }
-    seq_in(v, what)?
+    let items = seq_in(v, what)?
         .iter()
         .enumerate()
         .map(|(j, p)| {
@@ -409,5 +419,6 @@ fn per_joint_in(s: &Structure, v: Option<&Bound<'_, PyAny>>, what: &str) -> PyRe
                 .then(|| floats_in(p, &format!("{what}[{j}]")))
                 .transpose()
         })
-        .collect()
+        .collect::<PyResult<_>>()?;
+    Ok(Some(items))
 }

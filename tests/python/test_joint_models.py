@@ -1104,3 +1104,28 @@ def test_with_joint_model_writes_what_it_is_given_and_refuses_what_does_not_appl
     # the converted parameters name the joint they belong to
     with pytest.raises(fj.JointError, match="joint 'J7'.*expected 9 parameters, got 2"):
         fj.with_joint_model(cube, "uncoupled", [[1.0, 2.0]])
+
+
+def test_with_joint_model_reads_every_per_joint_shape():
+    import types
+
+    four = fj.example("cube").with_joints("all")
+    ids = four.joint_ids
+    base = json.loads(fj.with_joint_model(four, "coupled").to_json())["joints"]
+    # None for a joint (in a mapping or a list) is "not given": converted, as when absent
+    assert json.loads(fj.with_joint_model(four, "coupled", {ids[1]: None}).to_json())["joints"] == base
+    assert json.loads(fj.with_joint_model(four, "coupled", [None] * len(ids)).to_json())["joints"] == base
+    # any Mapping, by id or by index
+    k = base[0]["parameters"]
+    k2 = [2 * v for v in k]
+    for given in (types.MappingProxyType({ids[0]: k2}), {0: k2}):
+        out = json.loads(fj.with_joint_model(four, "coupled", given).to_json())["joints"]
+        assert out[0]["parameters"] == k2 and out[1:] == base[1:]
+    with pytest.raises(fj.InputError, match=f"joint '{ids[0]}' is named twice"):
+        fj.with_joint_model(four, "coupled", {ids[0]: k2, 0: k2})
+    with pytest.raises(fj.InputError, match="parameters: joint index 9 out of range"):
+        fj.with_joint_model(four, "coupled", {9: k2})
+    with pytest.raises(fj.InputError, match="parameters has 0 entries, expected one per joint"):
+        fj.with_joint_model(four, "coupled", [])
+    with pytest.raises(fj.InputError, match="baseline must be a string"):
+        fj.diagnose(four, fj.simulate(four, "joint", cases=2, seed=1), baseline=1)

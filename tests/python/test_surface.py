@@ -104,7 +104,9 @@ def test_write_csv_writes_the_covariance_by_default_and_reads_back_the_same_fit(
     assert fj.identify_zone(fj.with_joint_model(cube, "rigid-zone"), diag)["notes"][0] == diag.notes[0]
     assert fj.diagnose(cube, diag, draws=200, loo=False)["notes"][0] == diag.notes[0]
     zoned = fj.diagnose(cube, diag, draws=200, loo=False, baseline="rigid-zone")["notes"]
+    # once, after the baseline's: the zone fit no longer repeats it as "baseline: ..."
     assert "held fixed" in zoned[0] and zoned.count(diag.notes[0]) == 1
+    assert not any(diag.notes[0] in n for n in zoned if n.startswith("baseline: "))
 
 
 def test_write_csv_without_correlations_writes_no_sidecar_and_removes_its_own_stale_one(tmp_path):
