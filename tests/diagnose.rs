@@ -195,7 +195,7 @@ fn option_errors_name_the_option_and_the_value() {
     for (opts, option, value) in [
         (
             DiagnoseOptions {
-                draws: 100,
+                draws: 50,
                 ..Default::default()
             },
             "draws",

@@ -125,7 +125,9 @@ pub fn to_py(e: Error) -> PyErr {
                 | IoError::CovarianceShape { .. }
                 | IoError::CovarianceEmpty { .. }
                 | IoError::CovarianceNonFinite { .. }
-                | IoError::CovarianceDiagonal { .. } => raise("FileFormatError", msg, &[]),
+                | IoError::CovarianceDiagonal { .. }
+                | IoError::ResultFormat { .. } => raise("FileFormatError", msg, &[]),
+                IoError::ResultJoint { .. } => raise("JointError", msg, &[]),
                 IoError::CsvWrite { .. } | IoError::CovarianceWriteShape { .. } => raise("InputError", msg, &[]),
                 IoError::CovarianceWrite { .. } => raise("NumericalError", msg, &[]),
             },

@@ -58,3 +58,50 @@ pub fn result_json(model: Bound<'_, PyAny>, result: Bound<'_, PyAny>) -> PyResul
     let doc = fit.document(&model.borrow().s.model).map_err(to_py)?;
     serde_json::to_string(&doc).map_err(|e| input_error(&format!("result: {e}")))
 }
+
+/// A RESULT.json document (a parsed dict) read back ([`crate::io::result::read_result`]): one
+/// `(joint id, model, values in the model's order, zone lengths or None)` per joint; `source`
+/// names the document in errors; with `model`, its joints and branches.
+#[pyfunction]
+#[pyo3(signature = (doc, source, model = None))]
+#[allow(clippy::type_complexity)]
+pub fn read_result(
+    doc: Bound<'_, PyAny>,
+    source: &str,
+    model: Option<PyRef<'_, PyModel>>,
+) -> PyResult<Vec<(String, String, Vec<f64>, Option<Vec<f64>>)>> {
+    // A NaN or an infinity (Python's json reads them) is the document's error, at its key.
+    let v = super::values::value_in_with(&doc, "", &|at, x| {
+        let x = if x.is_nan() {
+            "nan".into()
+        } else {
+            format!("{}inf", if x < 0.0 { "-" } else { "" })
+        };
+        to_py(
+            crate::io::IoError::ResultFormat {
+                source_name: source.into(),
+                at: at.trim_start_matches('.').into(),
+                what: format!("{x} is not a finite number"),
+            }
+            .into(),
+        )
+    })?;
+    let mut joints = crate::io::result::read_result(&v, source, model.as_ref().map(|m| &m.s.model)).map_err(to_py)?;
+    // In the document's own order (the JSON value's map is sorted by key).
+    let order: Vec<String> = doc
+        .get_item("joints")
+        .ok()
+        .and_then(|j| j.cast::<pyo3::types::PyMapping>().ok().map(|m| m.keys().ok()))
+        .flatten()
+        .map(|k| {
+            k.iter()
+                .map(|x| x.str().map(|s| s.to_string()).unwrap_or_default())
+                .collect()
+        })
+        .unwrap_or_default();
+    joints.sort_by_key(|j| order.iter().position(|k| *k == j.id).unwrap_or(usize::MAX));
+    Ok(joints
+        .into_iter()
+        .map(|j| (j.id, j.model.to_string(), j.values, j.zone))
+        .collect())
+}

@@ -84,3 +84,16 @@ def test_assembly_level_energies_order(tmp_path):
 def test_empty_matrices_are_refused():
     with pytest.raises(fj.InputError, match="empty"):
         fj.mdse(np.zeros((0, 0)), np.zeros((0, 0)))
+
+
+def test_read_result_keeps_the_documents_joint_order():
+    """The core reads the document (Rust ``io::result::read_result``); the joints come back in
+    the file's order, so the first joint is the file's first, not the alphabetically first."""
+    from flexjoint import _core
+
+    names = _core.parameter_names("uncoupled", 2)
+    doc = {"joints": {jid: {"model": "uncoupled", "parameters": {n: {"value": float(i + 1)} for n in names}}
+                      for i, jid in enumerate(["J2", "J10", "J1"])}}
+    out = fj.compare.read_result(doc)
+    assert list(out) == ["J2", "J10", "J1"]
+    assert [float(v[1][0]) for v in out.values()] == [1.0, 2.0, 3.0] and out["J2"][0] == "uncoupled"
