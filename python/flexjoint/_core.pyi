@@ -43,6 +43,7 @@ __all__ = [
     "parse_readings",
     "read_measurements",
     "read_readings",
+    "read_result",
     "reduced_stiffness",
     "result_json",
     "sidecar_path",
