@@ -270,35 +270,3 @@ fn compliance_entries_whose_parts_disagree_are_a_named_error() {
         }
     );
 }
-
-/// The core reads back what it writes (`io::result::read_result` of `Fit::document`): the
-/// springs in the model's parameter order and, for the zone fit, the zone lengths in branch
-/// order, each value exactly the fit's.
-#[test]
-fn a_result_document_reads_back_exactly() {
-    use flexjoint::io::result::read_result;
-    let mut cube = examples::cube::cube();
-    cube.load_cases = joint_load_cases(&cube, "J7", Layout::Both, 6, 100.0, 10.0, 1).unwrap();
-    cube.joints[0].zone = vec![0.02, 0.03, 0.015];
-    let (r, V) = readings(&cube, 5);
-    let fit = Fit::try_from(&identify_zone(&cube, &r, Some(V), &Options::default()).unwrap()).unwrap();
-    let doc = serde_json::to_value(fit.document(&cube).unwrap()).unwrap();
-    let back = read_result(&doc, "RESULT.json", Some(&cube)).unwrap();
-    assert_eq!(back.len(), 1);
-    let value = |name: &str| fit.values[fit.names.iter().position(|n| n == name).unwrap()];
-    let names = flexjoint::joint::parameter_names("J7", cube.joints[0].model, 3).unwrap();
-    let springs: Vec<f64> = names.iter().map(|n| value(&format!("J7.{n}"))).collect();
-    assert_eq!(back[0].values, springs);
-    let zones: Vec<f64> = cube.joints[0]
-        .branches
-        .iter()
-        .map(|b| value(&format!("J7.zone{b}")))
-        .collect();
-    assert_eq!(back[0].zone.as_deref(), Some(zones.as_slice()));
-    // Without the model: the springs by their count, the zones skipped.
-    let plain = read_result(&doc, "RESULT.json", None).unwrap();
-    assert_eq!(
-        (plain[0].values.as_slice(), plain[0].zone.as_ref()),
-        (springs.as_slice(), None)
-    );
-}

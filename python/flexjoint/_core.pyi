@@ -43,7 +43,6 @@ __all__ = [
     "parse_readings",
     "read_measurements",
     "read_readings",
-    "read_result",
     "reduced_stiffness",
     "result_json",
     "sidecar_path",
@@ -358,10 +357,6 @@ def identify_zone(model: Model, readings: Sequence[Row], covariance: F64 | None 
 def result_json(model: object, result: object) -> str:
     """The RESULT.json document of an estimator's result dict, as JSON text (Rust
     ``identify::Fit::document``)."""
-def read_result(doc: object, source: str,
-                model: Model | None = None) -> list[tuple[str, str, list[float], list[float] | None]]:
-    """A RESULT.json document's joints: (id, model, values in the model's order, zone lengths
-    or None), read by the core (Rust ``io::result::read_result``)."""
 def deterministic(model: Model, readings: Sequence[Row], covariance: F64 | None = None,
                   initial: Params | None = None, max_iterations: int | None = None) -> dict: ...
 def mdse(K_complex: F64, K_simple: F64) -> dict: ...

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -98,26 +99,108 @@ def read_result(path_or_doc, model: Model | None = None, source: str | None = No
     model's own parameter order; a missing or unexpected name, a missing key or a value that is
     not a finite number is a :class:`FileFormatError` naming the file (``source``, or the path)
     and the key. With ``model``, every joint must exist there; without it, the branch count is
-    the one whose parameter count matches. The core reads it (Rust ``io::result::read_result``)."""
-    return {jid: (kind, np.array(values)) for jid, kind, values, _ in _read(path_or_doc, model, source)}
+    the one whose parameter count matches."""
+    from .errors import FileFormatError, JointError
+
+    if not is_path(path_or_doc):  # a parsed document (checked below: a JSON array is no result)
+        doc, src = path_or_doc, source or "result"
+    else:
+        doc, src = _load_result_file(path_or_doc), source or str(path_or_doc)
+
+    def bad(where: str, what: str) -> FileFormatError:
+        return FileFormatError(f"{src}: {where}: {what}")
+
+    if not isinstance(doc, dict):
+        raise bad("top level", f"expected a JSON object, found {type(doc).__name__}")
+    if "joints" not in doc:
+        raise bad("top level", "missing key 'joints' (is this a RESULT.json of flexjoint identify?)")
+    joints = doc["joints"]
+    if not isinstance(joints, dict) or not joints:
+        raise bad("'joints'", "expected a non-empty object {joint id: {model, parameters}}")
+    info = None if model is None else {j["id"]: j for j in json.loads(model.info_json())["joints"]}
+    out = {}
+    for jid, j in joints.items():
+        where = f"joints.{jid}"
+        if not isinstance(j, dict):
+            raise bad(where, f"expected an object, found {type(j).__name__}")
+        for key in ("model", "parameters"):
+            if key not in j:
+                raise bad(where, f"missing key '{key}'")
+        kind = j["model"]
+        if kind not in _core.JOINT_MODELS:
+            raise bad(f"{where}.model", f"'{kind}' is not 'uncoupled', 'coupled' or 'full'")
+        params = j["parameters"]
+        if not isinstance(params, dict):
+            raise bad(f"{where}.parameters", f"expected an object {{name: {{value, std}}}}, found "
+                                              f"{type(params).__name__}")
+        if info is None and any(_ZONE.fullmatch(str(nm)) for nm in params):
+            params = {nm: v for nm, v in params.items() if not _ZONE.fullmatch(str(nm))}
+        if info is not None:
+            if jid not in info:
+                raise JointError(f"{src}: result joint '{jid}' is not a joint of model '{model.name}' "
+                                 f"(joints: {', '.join(info)})")
+            n = len(info[jid]["branches"])
+        else:
+            n = _branches_for(kind, len(params))
+            if n is None:
+                raise bad(f"{where}.parameters", f"{len(params)} parameters is no {kind} joint's count")
+        names = list(_core.parameter_names(kind, n))
+        missing = [nm for nm in names if nm not in params]
+        # Rigid-zone lengths (``zone<branch>``) are read by read_zones.
+        extra = [nm for nm in params if nm not in names and not _ZONE.fullmatch(str(nm))]
+        if missing or extra:
+            raise bad(f"{where}.parameters", f"the {n}-branch {kind} joint has parameters {', '.join(names)}; "
+                      + (f"missing {', '.join(missing)}" if missing else "")
+                      + ("; " if missing and extra else "")
+                      + (f"unexpected {', '.join(map(str, extra))}" if extra else ""))
+        values = []
+        for nm in names:
+            p = params[nm]
+            if not isinstance(p, dict) or "value" not in p:
+                raise bad(f"{where}.parameters.{nm}", "missing key 'value'")
+            v = p["value"]
+            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+                raise bad(f"{where}.parameters.{nm}.value", f"{v!r} is not a finite number")
+            values.append(float(v))
+        out[jid] = (kind, np.array(values))
+    return out
+
+
+_ZONE = re.compile(r"zone(\d+)")
 
 
 def read_zones(path_or_doc, model: Model, source: str | None = None) -> dict:
     """The rigid-zone lengths of a RESULT.json of ``identify --joint-model rigid-zone``, as
     {joint id: [length per branch, in the model's branch order]} (m); empty when the result has
     none. A joint with lengths for only some of its branches, or for a branch it does not have,
-    is a :class:`FileFormatError` naming the file and the key (the springs are checked as by
-    :func:`read_result`)."""
-    return {jid: zone for jid, _, _, zone in _read(path_or_doc, model, source) if zone is not None}
+    is a :class:`FileFormatError` naming the file and the key."""
+    from .errors import FileFormatError
 
-
-def _read(path_or_doc, model: Model | None, source: str | None) -> list:
-    """The core's reading of a RESULT.json path or parsed document."""
-    if is_path(path_or_doc):
-        doc, src = _load_result_file(path_or_doc), source or str(path_or_doc)
-    else:  # a parsed document (checked by the core: a JSON array is no result)
-        doc, src = path_or_doc, source or "result"
-    return _core.read_result(doc, src, model)
+    doc = _load_result_file(path_or_doc) if is_path(path_or_doc) else path_or_doc
+    src = source or (str(path_or_doc) if is_path(path_or_doc) else "result")
+    read_result(doc, model, src)  # the same checks of the springs
+    branches = {j["id"]: j["branches"] for j in json.loads(model.info_json())["joints"]}
+    out = {}
+    for jid, j in doc["joints"].items():
+        zones = {int(m.group(1)): v for nm, v in j["parameters"].items() if (m := _ZONE.fullmatch(str(nm)))}
+        if not zones:
+            continue
+        where = f"{src}: joints.{jid}.parameters"
+        unknown = sorted(set(zones) - set(branches[jid]))
+        missing = [b for b in branches[jid] if b not in zones]
+        if unknown or missing:
+            raise FileFormatError(f"{where}: rigid-zone lengths are needed for every branch of the joint "
+                                  f"({', '.join(f'zone{b}' for b in branches[jid])})"
+                                  + (f"; missing {', '.join(f'zone{b}' for b in missing)}" if missing else "")
+                                  + (f"; unexpected {', '.join(f'zone{b}' for b in unknown)}" if unknown else ""))
+        vals = []
+        for b in branches[jid]:
+            v = zones[b].get("value") if isinstance(zones[b], dict) else None
+            if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+                raise FileFormatError(f"{where}.zone{b}.value: {v!r} is not a finite number")
+            vals.append(float(v))
+        out[jid] = vals
+    return out
 
 
 def joint_level(result_complex, result_simple, n_branches: int | None = None, joint: str | None = None,

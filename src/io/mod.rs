@@ -6,7 +6,6 @@ pub mod covariance;
 pub mod csv;
 pub mod measurements;
 pub mod model;
-pub mod result;
 
 pub use csv::{parse_readings, read_readings, write_readings, Reading};
 pub use measurements::{read_measurements, CovarianceSource, Measurements};
@@ -16,28 +15,6 @@ pub use model::{model_from_json, model_to_json, read_model};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum IoError {
-    /// A RESULT.json that is not one ([`result::read_result`]): `at` names the key.
-    #[error("{source_name}: {at}: {what}")]
-    ResultFormat {
-        /// Where the document came from (a file name).
-        source_name: String,
-        /// The key (`top level`, `joints.J7.parameters.kx12.value`).
-        at: String,
-        /// What is wrong there.
-        what: String,
-    },
-    /// A RESULT.json joint that the model does not have ([`result::read_result`]).
-    #[error("{source_name}: result joint '{joint}' is not a joint of model '{model}' (joints: {joints})")]
-    ResultJoint {
-        /// Where the document came from.
-        source_name: String,
-        /// The result's joint id.
-        joint: String,
-        /// The model's name.
-        model: String,
-        /// The model's joint ids, listed.
-        joints: String,
-    },
     /// A file that cannot be read.
     #[error("cannot read {what} '{path}': {message}")]
     Read {

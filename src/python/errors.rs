@@ -125,9 +125,7 @@ pub fn to_py(e: Error) -> PyErr {
                 | IoError::CovarianceShape { .. }
                 | IoError::CovarianceEmpty { .. }
                 | IoError::CovarianceNonFinite { .. }
-                | IoError::CovarianceDiagonal { .. }
-                | IoError::ResultFormat { .. } => raise("FileFormatError", msg, &[]),
-                IoError::ResultJoint { .. } => raise("JointError", msg, &[]),
+                | IoError::CovarianceDiagonal { .. } => raise("FileFormatError", msg, &[]),
                 IoError::CsvWrite { .. } | IoError::CovarianceWriteShape { .. } => raise("InputError", msg, &[]),
                 IoError::CovarianceWrite { .. } => raise("NumericalError", msg, &[]),
             },

@@ -54,7 +54,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(identify::deterministic, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify_zone, m)?)?;
     m.add_function(wrap_pyfunction!(fit::result_json, m)?)?;
-    m.add_function(wrap_pyfunction!(fit::read_result, m)?)?;
     m.add_function(wrap_pyfunction!(measurements::read_readings, m)?)?;
     m.add_function(wrap_pyfunction!(measurements::parse_readings, m)?)?;
     m.add_function(wrap_pyfunction!(measurements::write_readings, m)?)?;

@@ -49,15 +49,20 @@ pub fn value_out<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>>
 /// strings, None) as a JSON value; a NaN or an infinity is an InputError naming its place `at`
 /// (a withheld value is None, never a NaN read as null).
 pub fn value_in(obj: &Bound<'_, PyAny>, at: &str) -> PyResult<Value> {
-    value_in_with(obj, at, &|at, x| {
-        input_error(&format!(
-            "{at}: the non-finite value {x} (a result's numbers are finite; a withheld value is None)"
-        ))
-    })
+    nested_in(obj, at, 0)
 }
 
-/// [`value_in`] with the error of a non-finite number at a place given by `nonfinite`.
-pub fn value_in_with(obj: &Bound<'_, PyAny>, at: &str, nonfinite: &dyn Fn(&str, f64) -> PyErr) -> PyResult<Value> {
+/// How deep [`value_in`] follows nested containers: a result is a few levels deep, and a
+/// container that holds itself would otherwise recurse until the stack overflows.
+pub const MAX_DEPTH: usize = 64;
+
+/// [`value_in`] at nesting `depth`.
+fn nested_in(obj: &Bound<'_, PyAny>, at: &str, depth: usize) -> PyResult<Value> {
+    if depth > MAX_DEPTH {
+        return Err(input_error(&format!(
+            "{at}: nested deeper than {MAX_DEPTH} levels (a result is a few levels deep; does a container hold itself?)"
+        )));
+    }
     if obj.is_none() {
         return Ok(Value::Null);
     }
@@ -76,16 +81,18 @@ pub fn value_in_with(obj: &Bound<'_, PyAny>, at: &str, nonfinite: &dyn Fn(&str, 
         let x: f64 = obj.extract()?;
         // A result's withheld value is None; a NaN or an infinity is not one of its numbers, and
         // reading it as null would turn it silently into a withheld value.
-        return serde_json::Number::from_f64(x)
-            .map(Value::Number)
-            .ok_or_else(|| nonfinite(at, x));
+        return serde_json::Number::from_f64(x).map(Value::Number).ok_or_else(|| {
+            input_error(&format!(
+                "{at}: the non-finite value {x} (a result's numbers are finite; a withheld value is None)"
+            ))
+        });
     }
     if let Ok(s) = obj.cast::<PyString>() {
         return Ok(Value::String(s.to_str()?.to_string()));
     }
     if obj.hasattr("tolist")? && obj.hasattr("dtype")? {
         // A NumPy array or scalar: its Python form.
-        return value_in_with(&obj.call_method0("tolist")?, at, nonfinite);
+        return nested_in(&obj.call_method0("tolist")?, at, depth + 1);
     }
     if let Ok(m) = obj.cast::<PyMapping>() {
         let mut out = serde_json::Map::new();
@@ -95,7 +102,7 @@ pub fn value_in_with(obj: &Bound<'_, PyAny>, at: &str, nonfinite: &dyn Fn(&str, 
             if v.is_instance_of::<PyModel>() {
                 continue; // a model object (identify_zone's fitted model): not a value
             }
-            let x = value_in_with(&v, &format!("{at}.{k}"), nonfinite)?;
+            let x = nested_in(&v, &format!("{at}.{k}"), depth + 1)?;
             out.insert(k, x);
         }
         return Ok(Value::Object(out));
@@ -103,7 +110,7 @@ pub fn value_in_with(obj: &Bound<'_, PyAny>, at: &str, nonfinite: &dyn Fn(&str, 
     if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
         let mut out = vec![];
         for (i, x) in obj.try_iter()?.enumerate() {
-            out.push(value_in_with(&x?, &format!("{at}[{i}]"), nonfinite)?);
+            out.push(nested_in(&x?, &format!("{at}[{i}]"), depth + 1)?);
         }
         return Ok(Value::Array(out));
     }

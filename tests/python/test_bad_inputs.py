@@ -562,6 +562,9 @@ PY = [
                                          "model": {"source": "cube"}}, progress=3, scheduler="sync"),
      E.StudyError, "progress = 3"),
     ("result-json-empty", lambda: fj.result_json(CUBE, {}), E.InputError, "result: missing key(s) names"),
+    # a container that holds itself: a named error, not a stack overflow of the core's reader
+    ("result-json-cyclic", lambda: fj.result_json(CUBE, (lambda d: (d.__setitem__("names", [d]), d)[1])({})),
+     E.InputError, "nested deeper than 64 levels"),
     ("result-json-list", lambda: fj.result_json(CUBE, [1]), E.InputError, "result: expected the dict"),
     ("result-json-model", lambda: fj.result_json("cube", {}), E.InputError, "model: expected a flexjoint.Model"),
     ("result-json-nan-std", lambda: fj.result_json(CUBE, _fit_with("std", 0, float("nan"))), E.InputError,

@@ -87,8 +87,8 @@ def test_empty_matrices_are_refused():
 
 
 def test_read_result_keeps_the_documents_joint_order():
-    """The core reads the document (Rust ``io::result::read_result``); the joints come back in
-    the file's order, so the first joint is the file's first, not the alphabetically first."""
+    """The joints come back in the document's order, so the first joint (the comparison's
+    default) is the file's first, not the alphabetically first."""
     from flexjoint import _core
 
     names = _core.parameter_names("uncoupled", 2)
