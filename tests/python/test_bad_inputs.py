@@ -25,6 +25,13 @@ from flexjoint import errors as E
 
 
 @pytest.fixture(scope="module")
+
+def _cyclic() -> dict:
+    """A dict that holds itself (under "names")."""
+    d: dict = {}
+    d["names"] = [d]
+    return d
+
 def data(tmp_path_factory):
     d = tmp_path_factory.mktemp("bad")
     cube = json.loads(fj.example("cube").to_json())
@@ -563,7 +570,7 @@ PY = [
      E.StudyError, "progress = 3"),
     ("result-json-empty", lambda: fj.result_json(CUBE, {}), E.InputError, "result: missing key(s) names"),
     # a container that holds itself: a named error, not a stack overflow of the core's reader
-    ("result-json-cyclic", lambda: fj.result_json(CUBE, (lambda d: (d.__setitem__("names", [d]), d)[1])({})),
+    ("result-json-cyclic", lambda: fj.result_json(CUBE, _cyclic()),
      E.InputError, "nested deeper than 64 levels"),
     ("result-json-list", lambda: fj.result_json(CUBE, [1]), E.InputError, "result: expected the dict"),
     ("result-json-model", lambda: fj.result_json("cube", {}), E.InputError, "model: expected a flexjoint.Model"),
