@@ -24,14 +24,14 @@ from flexjoint import errors as E
 # Shared data: the cube as a file, simulated readings with their sidecar.
 
 
-@pytest.fixture(scope="module")
-
 def _cyclic() -> dict:
     """A dict that holds itself (under "names")."""
     d: dict = {}
     d["names"] = [d]
     return d
 
+
+@pytest.fixture(scope="module")
 def data(tmp_path_factory):
     d = tmp_path_factory.mktemp("bad")
     cube = json.loads(fj.example("cube").to_json())
