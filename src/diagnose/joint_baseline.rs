@@ -70,8 +70,8 @@ pub struct ZoneFitSummary {
 ///
 /// # Errors
 ///
-/// Those of [`with_joint_model`], of [`identify_zone_on`] and of [`Structure::build`] on the
-/// fitted model.
+/// Those of [`with_joint_model`], of [`identify_zone_on`], of the zone estimate's
+/// [`crate::identify::Fit`] and of [`Structure::build`] on the fitted model.
 pub(super) fn baseline_structure(
     s: &Structure,
     which: JointBaseline,
@@ -124,10 +124,8 @@ pub(super) fn baseline_structure(
         ));
     }
     notes.extend(fit.notes.iter().map(|n| format!("baseline: {n}")));
-    let at_bound = (0..fit.names.len())
-        .filter(|&i| fit.std[i].is_none())
-        .map(|i| fit.names[i].clone())
-        .collect();
+    // The zone estimate's result type says which are withheld (on a bound): one rule.
+    let at_bound = crate::identify::Fit::try_from(&fit)?.at_bound;
     let summary = ZoneFitSummary {
         chi2: fit.chi2,
         dof: fit.dof,

@@ -66,16 +66,16 @@ pub struct Conversion {
 
 /// A copy of `model` with every joint switched to `to` (see the module's doc). A joint that
 /// is full already converts only to the full model; the parameters given replace the
-/// converted ones; the uncoupled and coupled targets clear the joints' rigid springs, the
-/// rigid-zone target replaces any offsets by the zone. The copy is built before it is
+/// converted ones; a joint whose model changes loses its rigid springs (the uncoupled model's),
+/// one that keeps it keeps them; the rigid-zone target replaces any offsets by the zone. The copy is built before it is
 /// returned, so every error of the result (a parameter count, a zone length) is named here.
 ///
 /// # Errors
 ///
 /// - Those of [`Structure::build`] on `model` and on the copy, of [`with_region_length`] and
 ///   of [`with_full_joints`].
-/// - [`JointError::PerJointCount`] for a non-empty `parameters` or `zone` that does not
-///   hold one entry per joint.
+/// - [`JointError::PerJointCount`] for a `parameters` or `zone` list (an empty one too) that
+///   does not hold one entry per joint.
 /// - [`JointError::ConversionArgument`] for a zone given to a target other than the
 ///   rigid-zone model.
 /// - [`JointError::FullNotConverted`] for a full joint and a target other than the full one.
